@@ -1,0 +1,45 @@
+// Gaussian-splat files.
+//  - Inria 3DGS PLY: binary little/big endian and ASCII; properties found by name (any order);
+//    SH degree inferred from the f_rest count; extra properties kept; reading then writing a standard
+//    file reproduces it bit-exactly.
+//  - antimatter15 .splat (32 bytes per splat: pos f32×3, scale f32×3, RGBA u8×4, quat u8×4): read/write.
+//  - PlayCanvas / SuperSplat compressed.ply (chunk + packed vertex elements): read.
+//  - Niantic .spz, versions 2–4 (gzip for ≤3, ZSTD streams for 4): read.
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "anamorph/model/splat_cloud.h"
+
+namespace anamorph {
+
+enum class SplatFormat { kPly, kCompressedPly, kSplat, kSpz };
+
+enum class PlyEncoding { kBinaryLittleEndian, kBinaryBigEndian, kAscii };
+
+// What a reader noticed that is not an error (e.g. "12345 trailing bytes after the last vertex").
+struct SplatReadInfo {
+  SplatFormat format = SplatFormat::kPly;
+  std::vector<std::string> warnings;
+};
+
+// Detects the format from the file's first bytes (and its PLY header). Throws FormatError if unknown.
+SplatFormat detect_splat_format(const std::filesystem::path& path);
+
+// Reads any supported splat file. Throws IoError / FormatError naming the file and the problem.
+SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info = nullptr);
+
+struct PlyWriteOptions {
+  PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian;
+};
+// Writes the standard Inria layout (x y z [nx ny nz] f_dc_0..2 f_rest_* opacity scale_0..2 rot_0..3,
+// then extras), atomically.
+void write_splats_ply(const std::filesystem::path& path, const SplatCloud& cloud,
+                      const PlyWriteOptions& options = {});
+// Writes antimatter15 .splat, atomically (lossy: colour to 8 bits, SH degree > 0 dropped).
+void write_splats_dotsplat(const std::filesystem::path& path, const SplatCloud& cloud);
+
+}  // namespace anamorph
