@@ -1,0 +1,10 @@
+# The `anamorph` command line: one file per subcommand.
+add_executable(anamorph
+  main.cpp
+  cli_util.cpp
+  cmd_info.cpp
+  cmd_convert.cpp
+  cmd_render.cpp)
+target_link_libraries(anamorph PRIVATE anamorph::anamorph anamorph::render CLI11::CLI11)
+anamorph_warnings(anamorph)
+install(TARGETS anamorph RUNTIME DESTINATION bin)

@@ -1,0 +1,126 @@
+// Argument parsing and shared helpers of the `anamorph` command line.
+#include "cli_util.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <sstream>
+
+#include "anamorph/core/error.h"
+#include "anamorph/io/model_io.h"
+#include "anamorph/model/demo_model.h"
+
+namespace anamorph::cli {
+
+namespace {
+std::vector<double> parse_numbers(const std::string& text, char sep, size_t count,
+                                  const std::string& option, const std::string& expected) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string part;
+  while (std::getline(ss, part, sep)) {
+    size_t used = 0;
+    double v = 0;
+    try {
+      v = std::stod(part, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != part.size() || !std::isfinite(v))
+      throw InputError(option + ": expected " + expected + ", got '" + text + "'");
+    out.push_back(v);
+  }
+  if (out.size() != count) throw InputError(option + ": expected " + expected + ", got '" + text + "'");
+  return out;
+}
+}  // namespace
+
+OrbitView parse_view(const std::string& text, const std::string& option) {
+  const auto v = parse_numbers(text, ',', 2, option, "AZIMUTH,POLAR in degrees (e.g. 30,10)");
+  if (std::abs(v[1]) > 90.0)
+    throw InputError(option + ": polar angle (elevation) must lie in [-90, 90] degrees, got " +
+                     std::to_string(v[1]));
+  return {wrap_angle(deg_to_rad(v[0])), deg_to_rad(v[1])};
+}
+
+std::pair<int, int> parse_size(const std::string& text, const std::string& option) {
+  const auto v = parse_numbers(text, 'x', 2, option, "WIDTHxHEIGHT in pixels (e.g. 800x600)");
+  for (double d : v)
+    if (d < 1 || d > 16384 || d != std::floor(d))
+      throw InputError(option + ": image size must be whole numbers in [1, 16384], got '" + text + "'");
+  return {static_cast<int>(v[0]), static_cast<int>(v[1])};
+}
+
+Eigen::Vector3f parse_color(const std::string& text, const std::string& option) {
+  const auto v = parse_numbers(text, ',', 3, option, "R,G,B (0..1 or 0..255)");
+  const bool bytes = v[0] > 1 || v[1] > 1 || v[2] > 1;
+  Eigen::Vector3f c;
+  for (int i = 0; i < 3; ++i) {
+    if (v[i] < 0 || v[i] > 255) throw InputError(option + ": colour components must lie in 0..255");
+    c[i] = static_cast<float>(bytes ? v[i] / 255.0 : v[i]);
+  }
+  return c;
+}
+
+Eigen::Vector2f parse_range(const std::string& text, const std::string& option) {
+  const auto v = parse_numbers(text, ',', 2, option, "NEAR,FAR camera depths (e.g. 1.5,3)");
+  if (!(v[0] >= 0 && v[0] < v[1]))
+    throw InputError(option + ": need 0 <= NEAR < FAR, got '" + text + "'");
+  return {static_cast<float>(v[0]), static_cast<float>(v[1])};
+}
+
+bool is_builtin_model(const std::string& name) {
+  return name == "demo" || name == "demo-splats" || name == "demo-mesh";
+}
+
+Model load_model_arg(const std::string& name) {
+  if (name == "demo" || name == "demo-splats") return make_demo_model(true);
+  if (name == "demo-mesh") return make_demo_model(false);
+  return load_model(name);
+}
+
+OrbitParams frame_model(const Model& model, const FramingOptions& o) {
+  if (!(o.fov_deg > 0 && o.fov_deg < 180))
+    throw InputError("--fov: field of view must lie in (0, 180) degrees, got " + std::to_string(o.fov_deg));
+  const Bounds b = model.bounds();
+  if (!b.valid) throw InputError("the model has no finite points to frame");
+  OrbitParams p;
+  p.target = b.center().cast<double>();
+  p.fov_y = deg_to_rad(o.fov_deg);
+  p.width = o.width;
+  p.height = o.height;
+  const double half_fov = 0.5 * std::min(p.fov_y, 2 * std::atan(std::tan(0.5 * p.fov_y) * o.width / o.height));
+  const double r = std::max(1e-6, static_cast<double>(b.radius()));
+  p.radius = o.radius ? *o.radius : 1.05 * r / std::sin(half_fov);
+  if (!(p.radius > 0)) throw InputError("--radius must be positive");
+  if (o.radius && *o.radius <= r)
+    std::fprintf(stderr, "anamorph: warning: radius %.3g puts the camera inside the model's bounding sphere (%.3g)\n",
+                 *o.radius, r);
+  return p;
+}
+
+Progress::Progress(std::string label, size_t total)
+    : label_(std::move(label)), total_(total), tty_(::isatty(STDERR_FILENO) != 0) {}
+
+void Progress::step(size_t done) {
+  const int pct = total_ ? static_cast<int>(100 * done / total_) : 100;
+  if (pct == last_percent_) return;
+  last_percent_ = pct;
+  const int width = 30, filled = pct * width / 100;
+  if (tty_) {
+    std::fprintf(stderr, "\r%s [%s%s] %zu/%zu", label_.c_str(), std::string(filled, '#').c_str(),
+                 std::string(width - filled, ' ').c_str(), done, total_);
+  } else if (pct % 25 == 0) {
+    std::fprintf(stderr, "%s: %d%% (%zu/%zu)\n", label_.c_str(), pct, done, total_);
+  }
+  std::fflush(stderr);
+}
+
+void Progress::finish() {
+  step(total_);
+  if (tty_) std::fprintf(stderr, "\n");
+}
+
+}  // namespace anamorph::cli

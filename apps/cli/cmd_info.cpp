@@ -1,0 +1,73 @@
+// `anamorph info MODEL`: what a file holds (format, counts, SH degree, bounds, attributes, warnings).
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <memory>
+
+#include "anamorph/io/splat_io.h"
+#include "anamorph/model/model.h"
+#include "cli_util.h"
+#include "commands.h"
+
+namespace anamorph::cli {
+
+namespace {
+const char* format_name(SplatFormat f) {
+  switch (f) {
+    case SplatFormat::kPly: return "3DGS PLY";
+    case SplatFormat::kCompressedPly: return "PlayCanvas compressed PLY";
+    case SplatFormat::kSplat: return "antimatter15 .splat";
+    case SplatFormat::kSpz: return "Niantic SPZ";
+  }
+  return "?";
+}
+
+void print_info(const std::string& path) {
+  const Model m = load_model_arg(path);
+  std::printf("file: %s\n", path.c_str());
+  if (m.has_splats()) {
+    if (!is_builtin_model(path)) {
+      SplatReadInfo ri;
+      // Reads the file a second time only to report the format and the reader's warnings.
+      read_splats(path, &ri);
+      std::printf("format: %s\n", format_name(ri.format));
+      for (const auto& w : ri.warnings) std::printf("warning: %s\n", w.c_str());
+    }
+    const auto& s = m.splats;
+    std::printf("splats: %zu\nsh degree: %d\n", s.size(), s.sh_degree);
+    if (!s.extras.empty()) {
+      std::printf("extra properties:");
+      for (const auto& e : s.extras) std::printf(" %s(%s)", e.name.c_str(), e.type.c_str());
+      std::printf("\n");
+    }
+  }
+  size_t verts = 0, tris = 0;
+  for (const auto& mesh : m.meshes) {
+    verts += mesh.vertices.rows();
+    tris += mesh.faces.rows();
+    std::printf("mesh '%s': %ld vertices, %ld triangles%s%s%s\n", mesh.name.c_str(),
+                static_cast<long>(mesh.vertices.rows()), static_cast<long>(mesh.faces.rows()),
+                mesh.uvs.rows() ? ", uvs" : "", mesh.colors.rows() ? ", vertex colours" : "",
+                mesh.base_color_texture.empty() ? "" : ", base-colour texture");
+    if (!mesh.base_color_texture.empty())
+      std::printf("  texture: %s (%dx%d)\n", mesh.base_color_path.c_str(), mesh.base_color_texture.width,
+                  mesh.base_color_texture.height);
+  }
+  if (!m.meshes.empty()) std::printf("meshes: %zu (%zu vertices, %zu triangles)\n", m.meshes.size(), verts, tris);
+  const Bounds b = m.bounds();
+  if (b.valid) {
+    std::printf("bounds: min (%g, %g, %g) max (%g, %g, %g)\n", b.min.x(), b.min.y(), b.min.z(), b.max.x(),
+                b.max.y(), b.max.z());
+    std::printf("centre: (%g, %g, %g) radius: %g\n", b.center().x(), b.center().y(), b.center().z(),
+                b.radius());
+  }
+}
+}  // namespace
+
+void add_info_command(CLI::App& app) {
+  auto path = std::make_shared<std::string>();
+  auto* cmd = app.add_subcommand("info", "Describe a model file (format, counts, SH degree, bounds)");
+  cmd->add_option("MODEL", *path, "Model file, or demo / demo-mesh")->required();
+  cmd->callback([path] { print_info(*path); });
+}
+
+}  // namespace anamorph::cli

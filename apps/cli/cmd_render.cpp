@@ -1,0 +1,88 @@
+// `anamorph render MODEL --view AZ,POLAR ... -o OUT.png [--mask MASK.png]`: headless rendering.
+// Several --view options give a contact sheet: the views side by side in one image.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+
+#include "anamorph/core/error.h"
+#include "anamorph/io/image_io.h"
+#include "anamorph/render/renderer.h"
+#include "cli_util.h"
+#include "commands.h"
+
+namespace anamorph::cli {
+
+namespace {
+struct RenderArgs {
+  std::string model;
+  std::vector<std::string> views;
+  std::optional<double> radius;
+  double fov = 50.0;
+  std::string size = "800x800";
+  std::string background = "1,1,1";
+  std::string depth_range;
+  std::string out, mask;
+};
+
+// Places images side by side, left to right, wrapping after `columns`.
+Image tile(const std::vector<Image>& images, int columns) {
+  const int w = images[0].width, h = images[0].height, c = images[0].channels;
+  const int cols = std::min<int>(columns, static_cast<int>(images.size()));
+  const int rows = static_cast<int>((images.size() + cols - 1) / cols);
+  Image sheet(w * cols, h * rows, c, 255);
+  for (size_t i = 0; i < images.size(); ++i) {
+    const int ox = static_cast<int>(i % cols) * w, oy = static_cast<int>(i / cols) * h;
+    for (int y = 0; y < h; ++y)
+      std::memcpy(sheet.pixel(ox, oy + y), images[i].pixel(0, y), static_cast<size_t>(w) * c);
+  }
+  return sheet;
+}
+
+void run_render(const RenderArgs& a) {
+  if (a.views.empty()) throw InputError("--view: at least one view is needed");
+  std::vector<OrbitView> views;
+  for (const auto& v : a.views) views.push_back(parse_view(v));
+  const auto [w, h] = parse_size(a.size);
+  RenderOptions ro;
+  ro.background = parse_color(a.background);
+  if (!a.depth_range.empty()) ro.depth_range = parse_range(a.depth_range);
+  const Model model = load_model_arg(a.model);
+  if (model.empty()) throw InputError("model '" + a.model + "' is empty");
+  const OrbitParams params = frame_model(model, {.radius = a.radius, .fov_deg = a.fov, .width = w, .height = h});
+
+  HeadlessContext context;
+  Renderer renderer;
+  std::vector<Image> colour, masks;
+  Progress progress("render", views.size());
+  for (size_t i = 0; i < views.size(); ++i) {
+    RenderResult r = renderer.render(model, make_orbit_camera(views[i], params), ro);
+    colour.push_back(std::move(r.rgba));
+    masks.push_back(std::move(r.mask));
+    progress.step(i + 1);
+  }
+  progress.finish();
+  const int columns = views.size() <= 4 ? static_cast<int>(views.size()) : 4;
+  write_image(a.out, views.size() == 1 ? colour[0] : tile(colour, columns));
+  if (!a.mask.empty()) write_image(a.mask, views.size() == 1 ? masks[0] : tile(masks, columns));
+  std::printf("wrote %s (%zu view%s, %dx%d each)\n", a.out.c_str(), views.size(), views.size() == 1 ? "" : "s", w, h);
+}
+}  // namespace
+
+void add_render_command(CLI::App& app) {
+  auto a = std::make_shared<RenderArgs>();
+  auto* cmd = app.add_subcommand("render", "Render a model from orbit views into a PNG (and its coverage mask)");
+  cmd->add_option("MODEL", a->model, "Model file, or demo / demo-splats / demo-mesh")->required();
+  cmd->add_option("--view", a->views, "AZIMUTH,POLAR in degrees (polar = elevation); repeat for a contact sheet")
+      ->required();
+  cmd->add_option("--radius", a->radius, "Orbit radius, world units (default: frames the model)");
+  cmd->add_option("--fov", a->fov, "Vertical field of view, degrees")->capture_default_str();
+  cmd->add_option("--size", a->size, "Image size WIDTHxHEIGHT, px")->capture_default_str();
+  cmd->add_option("--background", a->background, "Background R,G,B (0..1 or 0..255)")->capture_default_str();
+  cmd->add_option("--depth-range", a->depth_range, "Only draw camera depths NEAR,FAR (cutting planes)");
+  cmd->add_option("-o,--output", a->out, "Output image (.png, .jpg)")->required();
+  cmd->add_option("--mask", a->mask, "Also write the coverage mask (alpha) to this image");
+  cmd->callback([a] { run_render(*a); });
+}
+
+}  // namespace anamorph::cli

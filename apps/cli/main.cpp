@@ -1,0 +1,32 @@
+// `anamorph`: the whole pipeline from the command line. Errors are reported as one line on stderr
+// with a non-zero exit (1: bad input or file, 2: usage).
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+
+#include "anamorph/core/error.h"
+#include "commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"anamorph — view-dependent deformation of Gaussian splats and meshes"};
+  app.set_version_flag("--version", "anamorph 0.1.0");
+  app.require_subcommand(1);
+  anamorph::cli::add_info_command(app);
+  anamorph::cli::add_convert_command(app);
+  anamorph::cli::add_render_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const anamorph::Error& e) {
+    std::fprintf(stderr, "anamorph: error: %s\n", e.what());
+    return 1;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "anamorph: error: out of memory\n");
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "anamorph: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
