@@ -1,0 +1,106 @@
+// The view-dependent deformation field f_v (paper Eq. 9–10, corrected in DESIGN.md §3) and its hot
+// path: N points × n layers evaluated exactly at the current view, with Jacobians.
+//
+// Composition mode (the paper):  D_0 = p,  D_k = B_k(v)·Φ_k(D_{k−1}) + (1 − B_k(v))·D_{k−1},  f_v = D_n,
+//   J_k = B_k·DΦ_k(D_{k−1})·J_{k−1} + (1 − B_k)·J_{k−1}, J_0 = I.
+//   Each layer acts on the output of the layers before it, so a layer authored on the already-deformed
+//   model composes with them (φ2∘φ1 at a view where both weights are ~1).
+// VDG mode (Rademacher 1999, the baseline): f_v(p) = Σ_k w_k(v)·Φ_k(p), every Φ_k on the ORIGINAL p,
+//   w = barycentric weights of the key views on the view sphere (ViewTriangulation), Σ w_k = 1.
+//   The key views are the enabled layers' views plus `vdg_identity_views`, which carry the identity.
+//   Without identity views the blend of the nearest edits acts from EVERY view (VDG has no fall-off);
+//   add identity views (e.g. the 6 axis views away from the edits) to make edits fade out.
+//   Basis widths and the weight cutoff do not apply in VDG mode.
+//
+// Non-finite input points: FieldOptions::nan_policy (default: InputError naming the point index).
+// Points behind / too near a layer's camera: that layer is the identity there (LayerDepth gate).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <functional>
+#include <vector>
+
+#include "anamorph/core/camera.h"
+#include "anamorph/field/field_layer.h"
+#include "anamorph/field/view_triangulation.h"
+
+namespace anamorph {
+
+enum class BlendMode { kComposition, kVdg };
+enum class NanPolicy {
+  kThrow,        // InputError "point i is not finite"
+  kPassThrough,  // the point is returned unchanged (NaN stays NaN), Jacobian identity
+};
+
+struct FieldOptions {
+  BlendMode mode = BlendMode::kComposition;
+  double weight_cutoff = 1e-6;  // layers with B_k(v) below this are skipped entirely (cost nothing)
+  NanPolicy nan_policy = NanPolicy::kThrow;
+  size_t block_size = 512;      // points per parallel block (1..4096)
+};
+
+using RowPoints3f = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;
+
+class DeformationField {
+ public:
+  explicit DeformationField(FieldOptions options = {});
+
+  // Layers, in composition order. add/replace validate the layer (InputError).
+  size_t add_layer(FieldLayer layer);
+  void replace_layer(size_t index, FieldLayer layer);
+  void remove_layer(size_t index);
+  void set_layer_enabled(size_t index, bool enabled);
+  void clear();
+  size_t layer_count() const { return layers_.size(); }
+  const FieldLayer& layer(size_t index) const;
+  const std::vector<FieldLayer>& layers() const { return layers_; }
+
+  const FieldOptions& options() const { return options_; }
+  void set_options(const FieldOptions& options);  // validates
+  void set_vdg_identity_views(std::vector<OrbitView> views);
+  const std::vector<OrbitView>& vdg_identity_views() const { return identity_views_; }
+
+  // Per-layer blend weights at view v: B_k(v) (composition, 0 for disabled layers) or the VDG
+  // barycentric weight of the layer's key view.
+  std::vector<double> weights(const OrbitView& v) const;
+  // Indices of the layers that cost time at v (weight ≥ cutoff, enabled).
+  std::vector<size_t> active_layers(const OrbitView& v) const;
+
+  // Double-precision reference for one point (world units); jac (3×3) may be null.
+  Eigen::Vector3d evaluate_point(const Eigen::Vector3d& p, const OrbitView& v, Eigen::Matrix3d* jac) const;
+
+  // Hot path. positions: n × 3 row-major float (world). out_points: n × 3 (may equal positions).
+  // out_jacobians: n × 9 row-major 3×3 per point, or null. Parallel over blocks; no per-point allocation.
+  void evaluate(const float* positions, size_t n, const OrbitView& v, float* out_points,
+                float* out_jacobians) const;
+  void evaluate(const RowPoints3f& positions, const OrbitView& v, RowPoints3f& out_points,
+                std::vector<float>* out_jacobians = nullptr) const;
+
+  // Block form for fused consumers (apply): `sink(begin, count, points, jacobians)` is called once per
+  // block, concurrently from several threads, with the block's deformed points (count × 3) and
+  // Jacobians (count × 9, or null when !with_jacobians), valid only during the call. `identity` is
+  // true when no layer acts at v (then points are the input and Jacobians I).
+  using BlockSink = std::function<void(size_t begin, size_t count, const float* points, const float* jacobians)>;
+  void evaluate_blocks(const float* positions, size_t n, const OrbitView& v, bool with_jacobians,
+                       const BlockSink& sink) const;
+
+  // Whether the field is exactly the identity at v (no active layer).
+  bool is_identity(const OrbitView& v) const { return active_layers(v).empty(); }
+
+  // Heap + object bytes held per layer (layer record + its precomputed data; the warp's own memory is
+  // the warp's business and independent of the model size).
+  static size_t bytes_per_layer_record();
+
+ private:
+  void rebuild_vdg();
+  void active_with_weights(const OrbitView& v, std::vector<size_t>& idx, std::vector<double>& w) const;
+
+  FieldOptions options_;
+  std::vector<FieldLayer> layers_;
+  std::vector<OrbitView> identity_views_;
+  ViewTriangulation vdg_;
+  std::vector<int> vdg_keys_;  // triangulation index → layer index, or −1 for an identity view
+};
+
+}  // namespace anamorph

@@ -1,0 +1,12 @@
+# anamorph::field — view-dependent deformation fields: lifting 2D warps to 3D, view bases, blending.
+anamorph_module(field
+  SOURCES
+    ${CMAKE_CURRENT_SOURCE_DIR}/view_basis.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/lift.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/analytic_warps.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/grid_affine_warp.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/view_triangulation.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/field_layer.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/deformation_field.cpp
+  PUBLIC_DEPS anamorph::core
+  PRIVATE_DEPS TBB::tbb)
