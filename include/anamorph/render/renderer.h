@@ -1,11 +1,33 @@
 // OpenGL 4.5 renderer for splats and meshes (the only GL code of the project besides the studio).
 // It draws into its own framebuffer, so the same code serves headless runs (HeadlessContext, EGL
 // surfaceless) and the studio's window (its GLFW context): it needs a current GL 4.5 context.
+//
+// Splats follow the reference 3DGS rasteriser: Σ = R S Sᵀ Rᵀ, EWA projection Σ₂ = J W Σ Wᵀ Jᵀ + 0.3 I
+// (J at the camera-space mean, x/z and y/z clamped to 1.3× the frustum), α = o·exp(−½ dᵀΣ₂⁻¹d)
+// clamped to 0.99 and discarded below 1/255, colour from SH (degree ≤ 3) along (μ − eye)/|μ − eye|
+// plus 0.5 clamped at 0, back-to-front sorted by camera depth and blended with premultiplied colour.
+// Each splat is drawn as an oriented rectangle along the eigenvectors of Σ₂ that bounds exactly the
+// ellipse where α ≥ 1/255 (so nothing is cut that the reference would keep, and little is shaded
+// that it would discard). Splats with the mean at z ≤ 0.2 (camera space) are culled, as in the
+// reference, and so are splats whose rectangle lies outside the image.
+//
+// Meshes: vertex colours × base-colour texture (sampled at (u, 1 − v): OBJ's v is up) × the material
+// factor, Lambert shading with a headlight plus ambient, both windings, depth-tested. A fragment whose
+// alpha is below 0.5 is discarded (alpha cut-out); meshes are otherwise opaque. Meshes are drawn first
+// with depth writes, splats after them, depth-tested against the meshes without depth writes.
+//
+// Bad input: image sizes outside [1, 16384] (or above the GL limits) and non-finite cameras throw
+// InputError; mesh faces with out-of-range vertex indices throw InputError. Splats with non-finite
+// position, scale, rotation or opacity, and mesh faces with a non-finite vertex, are SKIPPED (not
+// drawn) and counted in RendererStats.
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "anamorph/core/camera.h"
 #include "anamorph/core/image.h"
@@ -15,17 +37,38 @@ namespace anamorph {
 
 struct RenderOptions {
   Eigen::Vector3f background = Eigen::Vector3f::Ones();  // RGB in [0,1], default white
-  // Only geometry whose camera depth z lies in [near, far] is drawn (the paper's "cutting plane").
-  std::optional<Eigen::Vector2f> depth_range;
+  // Only geometry whose camera depth z lies in [near, far] is drawn (the paper's "cutting plane"):
+  // per fragment for meshes, by the mean's depth for splats. Must satisfy 0 ≤ near < far.
+  std::optional<Eigen::Vector2f> depth_range = std::nullopt;  // default: no cut
+  bool draw_splats = true;     // default true
+  bool draw_meshes = true;     // default true
+  bool mesh_shading = true;    // Lambert + headlight; false: unlit (albedo only). Default true
+  float ambient = 0.3f;        // ambient term of the mesh shading, [0, 1]. Default 0.3
+  bool float_framebuffer = true;  // RGBA16F accumulation (default) or RGBA8
 };
 
 struct RenderResult {
-  Image rgba;  // width × height × 4, straight (non-premultiplied) colour over the background
-  Image mask;  // width × height × 1, coverage (accumulated alpha) 0..255; 0 where nothing was drawn
+  Image rgba;  // width × height × 4: colour composited over options.background, A = coverage
+  Image mask;  // width × height × 1, coverage (accumulated alpha 1 − Π(1 − α)) 0..255; 0 = nothing
+};
+
+// What the last upload/draw did, for benchmarks and the studio's status line. Times in milliseconds.
+struct RendererStats {
+  size_t splats_uploaded = 0;
+  size_t splats_skipped_invalid = 0;  // non-finite position/scale/rotation/opacity
+  size_t splats_culled = 0;           // behind the camera, outside the depth range or the image
+  size_t splats_drawn = 0;            // drawn instances (after CPU culling)
+  size_t mesh_triangles = 0;          // triangles uploaded
+  size_t mesh_faces_skipped = 0;      // faces with a non-finite vertex
+  double upload_ms = 0;    // last upload: CPU preparation (covariances) + buffer transfers
+  double sort_ms = 0;      // last draw: CPU depth keys, culling and radix sort
+  double draw_ms = 0;      // last draw: GL commands until glFinish
+  double readback_ms = 0;  // last read_back: glReadPixels + conversion
 };
 
 // Creates and owns a headless GL 4.5 core context (EGL, surfaceless Mesa or a GPU) and makes it
 // current on the calling thread. Throws anamorph::Error with a clear message when none can be had.
+// Order of attempts: EGL devices (EGL_EXT_platform_device), Mesa surfaceless, the default display.
 class HeadlessContext {
  public:
   HeadlessContext();
@@ -33,25 +76,60 @@ class HeadlessContext {
   HeadlessContext(const HeadlessContext&) = delete;
   HeadlessContext& operator=(const HeadlessContext&) = delete;
   void make_current();
+  // Which platform and GL renderer were obtained, e.g. "EGL device 0: llvmpipe (...), OpenGL 4.5 ...".
+  const std::string& description() const;
+
+  struct Impl;
 
  private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 
+// Renders models with the current GL context. All methods must be called with the same context
+// current as at construction. The renderer changes GL state (program, VAO, blend, depth, bound
+// buffers) and restores only the draw/read framebuffer bindings and the viewport.
 class Renderer {
  public:
-  Renderer();  // needs a current GL context
+  Renderer();  // needs a current GL 4.5 context; throws anamorph::Error otherwise
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
-  // Renders the model (splats and meshes together, depth-composited) and reads the image back.
+  // One call: uploads the model (splats and meshes), draws it from the camera, reads the image back.
   RenderResult render(const Model& model, const Camera& camera, const RenderOptions& options = {});
+  // The same from an orbit view (make_orbit_camera(view, params)).
+  RenderResult render(const Model& model, const OrbitView& view, const OrbitParams& params,
+                      const RenderOptions& options = {});
+
+  // Split interface for the interactive studio: upload once per model change, draw per frame.
+  // upload() replaces everything uploaded before; the covariances are computed here (CPU, parallel).
+  void upload(const Model& model);
+  void upload_splats(const SplatCloud& splats);
+  void upload_meshes(const std::vector<TriMesh>& meshes);
+  // Draws the uploaded content into the renderer's framebuffer (camera.width × camera.height).
+  void draw(const Camera& camera, const RenderOptions& options = {});
+  // Reads the last draw back (rows flipped: row 0 at the top), composited over options.background.
+  RenderResult read_back();
+  // GL names of the last draw's colour texture (premultiplied RGBA, GL row order: row 0 at the
+  // bottom) and of the framebuffer object holding it, e.g. for the studio to blit or sample.
+  unsigned int color_texture() const;
+  unsigned int framebuffer() const;
+
+  const RendererStats& stats() const;
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// One call without any GL set-up: creates a HeadlessContext, renders, and returns the image.
+// Slower than keeping a Renderer when rendering many frames.
+RenderResult render_headless(const Model& model, const Camera& camera, const RenderOptions& options = {});
+
+// Orbit parameters that frame a model: target at its bounds' centre, radius such that the bounding
+// sphere fills `fill` (0, 1] of the smaller image side at the given vertical field of view.
+// Throws InputError for an empty model, a non-positive size or a fill outside (0, 1].
+OrbitParams frame_model(const Model& model, int width, int height, double fov_y = 0.8726646259971648,
+                        double fill = 0.9);
 
 }  // namespace anamorph

@@ -1,0 +1,60 @@
+// The CPU side of splat rendering (no GL): covariances computed once per upload, culling per frame,
+// and a plain reference of the per-splat projection that the GPU pass performs (for tests and for
+// anyone who needs a splat's screen footprint without rendering).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "anamorph/core/camera.h"
+#include "anamorph/model/splat_cloud.h"
+
+namespace anamorph {
+
+// Reference constants of the 3DGS rasteriser.
+constexpr float kSplatNearZ = 0.2f;          // means at camera z ≤ this are culled
+constexpr float kSplatLowPass = 0.3f;        // px², added to the diagonal of Σ₂
+constexpr float kSplatMaxAlpha = 0.99f;      // α is clamped to this
+constexpr float kSplatMinAlpha = 1.f / 255;  // fragments below are discarded
+constexpr float kSplatFrustumClamp = 1.3f;   // J is evaluated with x/z, y/z clamped to 1.3× the frustum
+
+// Per-splat data derived once per upload. Invalid splats (any non-finite position, log scale,
+// rotation, opacity logit or SH coefficient) get NaN in cov6[6i] and extent[i] and are never drawn.
+struct SplatUploadData {
+  std::vector<float> cov6;    // 6 per splat: Σ upper triangle xx, xy, xz, yy, yz, zz (world units²)
+  std::vector<float> extent;  // per splat: largest scale σ_max (world units), bounds the footprint
+  size_t invalid = 0;         // number of invalid splats
+};
+SplatUploadData prepare_splats(const SplatCloud& splats);
+
+// Culls splats for one camera and returns those left, with their camera depths (unsorted).
+// A splat is kept when its data is valid, its mean's camera z lies in [max(z_min, kSplatNearZ),
+// z_max], and a conservative bound of its screen footprint meets the image.
+struct SplatCullResult {
+  std::vector<uint32_t> ids;
+  std::vector<float> depths;  // camera z of ids[k]
+};
+// positions: N × 3 splat means (world), data: prepare_splats() of the same cloud.
+void cull_splats(const RowMatrix3f& positions, const SplatUploadData& data, const Camera& camera,
+                 float z_min, float z_max, SplatCullResult& out);
+
+// The screen footprint of one splat, as drawn (reference implementation of the GPU pass).
+struct ProjectedSplat {
+  bool visible = false;       // false: culled (behind, degenerate, transparent) — other fields unset
+  Eigen::Vector2f center;     // px, image coordinates (camera.project(μ))
+  float depth = 0;            // camera z of the mean
+  Eigen::Matrix2f cov2d;      // Σ₂ including the low-pass, px²
+  Eigen::Matrix2f conic;      // Σ₂⁻¹
+  float opacity = 0;          // sigmoid(logit)
+  Eigen::Vector3f color;      // SH colour along (μ − eye)/|μ − eye|, + 0.5, ≥ 0
+  int radius = 0;             // ceil(3·sqrt(λmax(Σ₂))), px, as the reference
+  Eigen::Vector2f axis0, axis1;  // half-axes of the drawn rectangle (px): ±axis0 ± axis1 around center
+};
+ProjectedSplat project_splat(const SplatCloud& splats, size_t i, const Camera& camera);
+
+// Factor k such that o·exp(−½k²) = 1/255: the ellipse dᵀΣ₂⁻¹d ≤ k² holds all fragments with
+// α ≥ 1/255. Returns 0 when o < 1/255 (nothing visible).
+float splat_extent_sigmas(float opacity);
+
+}  // namespace anamorph

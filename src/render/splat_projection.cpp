@@ -1,0 +1,177 @@
+// CPU side of splat rendering: covariances per upload, culling per frame, reference projection.
+#include "anamorph/render/splat_projection.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace anamorph {
+
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+bool splat_is_valid(const SplatCloud& s, Eigen::Index i) {
+  if (!s.positions.row(i).allFinite() || !s.log_scales.row(i).allFinite() ||
+      !s.rotations.row(i).allFinite() || std::isnan(s.opacity_logits[i]) || !s.sh_dc.row(i).allFinite())
+    return false;
+  if (s.sh_rest.cols() > 0 && !s.sh_rest.row(i).allFinite()) return false;
+  return true;
+}
+
+// Frustum half-extents in tangent space for x/z and y/z, as the limits of the J clamp.
+struct TanLimits {
+  float x_lo, x_hi, y_lo, y_hi;
+};
+TanLimits tan_limits(const Camera& c) {
+  const float k = kSplatFrustumClamp;
+  return {static_cast<float>(-k * c.cx / c.fx), static_cast<float>(k * (c.width - c.cx) / c.fx),
+          static_cast<float>(-k * c.cy / c.fy), static_cast<float>(k * (c.height - c.cy) / c.fy)};
+}
+
+}  // namespace
+
+float splat_extent_sigmas(float opacity) {
+  if (!(opacity * 255.f > 1.f)) return 0.f;
+  return std::sqrt(2.f * std::log(255.f * opacity));
+}
+
+SplatUploadData prepare_splats(const SplatCloud& s) {
+  const size_t n = s.size();
+  SplatUploadData d;
+  d.cov6.resize(6 * n);
+  d.extent.resize(n);
+  std::vector<uint8_t> bad(n, 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t i = r.begin(); i < r.end(); ++i) {
+      const auto row = static_cast<Eigen::Index>(i);
+      float* c = &d.cov6[6 * i];
+      if (!splat_is_valid(s, row)) {
+        std::fill(c, c + 6, kNaN);
+        d.extent[i] = kNaN;
+        bad[i] = 1;
+        continue;
+      }
+      const Eigen::Matrix3f sigma = s.covariance(i);
+      const Eigen::Vector3f sc = s.scale(i);
+      if (!sigma.allFinite() || !sc.allFinite()) {
+        std::fill(c, c + 6, kNaN);
+        d.extent[i] = kNaN;
+        bad[i] = 1;
+        continue;
+      }
+      c[0] = sigma(0, 0);
+      c[1] = sigma(0, 1);
+      c[2] = sigma(0, 2);
+      c[3] = sigma(1, 1);
+      c[4] = sigma(1, 2);
+      c[5] = sigma(2, 2);
+      d.extent[i] = sc.maxCoeff();
+    }
+  });
+  for (uint8_t b : bad) d.invalid += b;
+  return d;
+}
+
+void cull_splats(const RowMatrix3f& positions, const SplatUploadData& data, const Camera& cam,
+                 float z_min, float z_max, SplatCullResult& out) {
+  const size_t n = static_cast<size_t>(positions.rows());
+  out.ids.resize(n);
+  out.depths.resize(n);
+  if (n == 0) return;
+  const Eigen::Matrix3f R = cam.R.cast<float>();
+  const Eigen::Vector3f t = cam.t.cast<float>();
+  const float fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
+  const float cx = static_cast<float>(cam.cx), cy = static_cast<float>(cam.cy);
+  const float w = static_cast<float>(cam.width), h = static_cast<float>(cam.height);
+  const float lo = std::max(z_min, kSplatNearZ);
+  const TanLimits lim = tan_limits(cam);
+  // |J row| ≤ f/z·sqrt(1 + tan²) with the clamped tangents; k ≤ sqrt(2 ln 255) ≈ 3.33.
+  const float tx = std::max(std::abs(lim.x_lo), std::abs(lim.x_hi));
+  const float ty = std::max(std::abs(lim.y_lo), std::abs(lim.y_hi));
+  const float gain = std::max(fx * std::sqrt(1.f + tx * tx), fy * std::sqrt(1.f + ty * ty));
+  const float k_max = 3.33f;
+
+  // Compact in blocks: each block writes its survivors at its own start, then blocks are packed.
+  constexpr size_t kBlock = 1 << 14;
+  const size_t blocks = (n + kBlock - 1) / kBlock;
+  std::vector<size_t> counts(blocks, 0);
+  tbb::parallel_for(size_t{0}, blocks, [&](size_t b) {
+    const size_t begin = b * kBlock, end = std::min(n, begin + kBlock);
+    size_t k = begin;
+    for (size_t i = begin; i < end; ++i) {
+      const float ext = data.extent[i];
+      if (std::isnan(ext)) continue;
+      const auto row = static_cast<Eigen::Index>(i);
+      const Eigen::Vector3f p = R * positions.row(row).transpose() + t;
+      const float z = p.z();
+      if (!(z > lo) || !(z <= z_max)) continue;
+      const float u = fx * p.x() / z + cx, v = fy * p.y() / z + cy;
+      const float sigma_px = ext * gain / z;
+      const float r = k_max * std::sqrt(sigma_px * sigma_px + kSplatLowPass) + 1.f;
+      if (u + r < 0.f || u - r > w || v + r < 0.f || v - r > h) continue;
+      out.ids[k] = static_cast<uint32_t>(i);
+      out.depths[k] = z;
+      ++k;
+    }
+    counts[b] = k - begin;
+  });
+  size_t total = 0;
+  for (size_t b = 0; b < blocks; ++b) {
+    const size_t begin = b * kBlock;
+    if (total != begin) {
+      std::copy_n(out.ids.begin() + static_cast<std::ptrdiff_t>(begin), counts[b],
+                  out.ids.begin() + static_cast<std::ptrdiff_t>(total));
+      std::copy_n(out.depths.begin() + static_cast<std::ptrdiff_t>(begin), counts[b],
+                  out.depths.begin() + static_cast<std::ptrdiff_t>(total));
+    }
+    total += counts[b];
+  }
+  out.ids.resize(total);
+  out.depths.resize(total);
+}
+
+ProjectedSplat project_splat(const SplatCloud& s, size_t i, const Camera& cam) {
+  ProjectedSplat ps;
+  const auto row = static_cast<Eigen::Index>(i);
+  if (!splat_is_valid(s, row)) return ps;
+  const Eigen::Matrix3f W = cam.R.cast<float>();
+  const Eigen::Vector3f mu = s.positions.row(row).transpose();
+  const Eigen::Vector3f p = W * mu + cam.t.cast<float>();
+  if (!(p.z() > kSplatNearZ)) return ps;
+  const float fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
+  const TanLimits lim = tan_limits(cam);
+  const float z = p.z();
+  const float tx = std::clamp(p.x() / z, lim.x_lo, lim.x_hi) * z;
+  const float ty = std::clamp(p.y() / z, lim.y_lo, lim.y_hi) * z;
+  Eigen::Matrix<float, 2, 3> J;
+  J << fx / z, 0.f, -fx * tx / (z * z), 0.f, fy / z, -fy * ty / (z * z);
+  const Eigen::Matrix<float, 2, 3> T = J * W;
+  Eigen::Matrix2f cov = T * s.covariance(i) * T.transpose();
+  cov(0, 0) += kSplatLowPass;
+  cov(1, 1) += kSplatLowPass;
+  const float det = cov.determinant();
+  if (!(det > 0.f)) return ps;
+  ps.opacity = s.opacity(i);
+  const float k = splat_extent_sigmas(ps.opacity);
+  if (k == 0.f) return ps;
+  ps.center = cam.project_camera(p.cast<double>()).cast<float>();
+  ps.depth = z;
+  ps.cov2d = cov;
+  ps.conic = cov.inverse();
+  const Eigen::Vector3f dir = (mu - cam.eye().cast<float>()).normalized();
+  ps.color = s.color(i, dir);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2f> es(cov);
+  const Eigen::Vector2f lambda = es.eigenvalues().cwiseMax(0.f);  // ascending
+  ps.radius = static_cast<int>(std::ceil(3.f * std::sqrt(lambda[1])));
+  ps.axis0 = k * std::sqrt(lambda[1]) * es.eigenvectors().col(1);
+  ps.axis1 = k * std::sqrt(lambda[0]) * es.eigenvectors().col(0);
+  ps.visible = true;
+  return ps;
+}
+
+}  // namespace anamorph

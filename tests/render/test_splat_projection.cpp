@@ -1,0 +1,84 @@
+// The CPU splat projection against an independent EWA computation, and CPU culling.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "anamorph/render/splat_projection.h"
+#include "gl_fixture.h"
+
+namespace anamorph {
+namespace {
+
+// Σ₂ computed in double from scratch: quaternion → matrix by the textbook formula, J at the mean.
+Eigen::Matrix2d reference_cov2d(const Camera& cam, const Eigen::Vector3d& mu, const Eigen::Vector3d& s,
+                                Eigen::Vector4d q) {
+  q.normalize();
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  Eigen::Matrix3d R;
+  R << 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y), 2 * (x * y + w * z),
+      1 - 2 * (x * x + z * z), 2 * (y * z - w * x), 2 * (x * z - w * y), 2 * (y * z + w * x),
+      1 - 2 * (x * x + y * y);
+  const Eigen::Matrix3d sigma = R * s.cwiseAbs2().asDiagonal() * R.transpose();
+  const Eigen::Vector3d p = cam.R * mu + cam.t;
+  Eigen::Matrix<double, 2, 3> J;
+  J << cam.fx / p.z(), 0, -cam.fx * p.x() / (p.z() * p.z()), 0, cam.fy / p.z(), -cam.fy * p.y() / (p.z() * p.z());
+  Eigen::Matrix2d c = J * cam.R * sigma * cam.R.transpose() * J.transpose();
+  c += 0.3 * Eigen::Matrix2d::Identity();
+  return c;
+}
+
+TEST(SplatProjection, MatchesIndependentEwa) {
+  const Camera cam = make_orbit_camera({0.7, 0.3}, {.target = {0.1, 0.0, -0.2}, .radius = 3.0, .width = 320, .height = 240});
+  const Eigen::Vector3f mu(0.2f, -0.1f, 0.15f), s(0.12f, 0.03f, 0.06f);
+  const Eigen::Vector4f q(0.9f, 0.3f, -0.4f, 0.2f);  // unnormalised on purpose
+  const SplatCloud cloud = test::one_splat(mu, s, q, 0.7f, {0.2f, 0.5f, 0.9f});
+  const ProjectedSplat ps = project_splat(cloud, 0, cam);
+  ASSERT_TRUE(ps.visible);
+  const Eigen::Matrix2d ref = reference_cov2d(cam, mu.cast<double>(), s.cast<double>(), q.cast<double>());
+  EXPECT_LT((ps.cov2d.cast<double>() - ref).norm(), 1e-3 * ref.norm());
+  EXPECT_LT((ps.center.cast<double>() - cam.project(mu.cast<double>())).norm(), 1e-3);
+  EXPECT_LT((ps.conic.cast<double>() * ref - Eigen::Matrix2d::Identity()).norm(), 1e-3);
+  EXPECT_NEAR(ps.opacity, 0.7f, 1e-6f);
+  // The drawn rectangle's half-axes are the eigen-axes scaled to the α = 1/255 level set.
+  const double k2 = 2.0 * std::log(255.0 * 0.7);
+  for (const Eigen::Vector2f& a : {ps.axis0, ps.axis1})
+    EXPECT_NEAR(a.cast<double>().dot(ref.inverse() * a.cast<double>()), k2, 1e-3 * k2);
+  EXPECT_NEAR(ps.axis0.dot(ps.axis1), 0.f, 1e-3f * ps.axis0.norm() * ps.axis1.norm());
+  const double lmax = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(ref).eigenvalues()[1];
+  EXPECT_EQ(ps.radius, static_cast<int>(std::ceil(3.0 * std::sqrt(lmax))));
+}
+
+TEST(SplatProjection, InvalidAndCulled) {
+  const Camera cam = test::make_camera(100, 100, 80, 50, 50);
+  SplatCloud c = test::one_splat({0, 0, 3}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0});
+  test::append(c, test::one_splat({0, 0, -3}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));  // behind
+  test::append(c, test::one_splat({0, 0, 0.1f}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));  // z < 0.2
+  test::append(c, test::one_splat({30, 0, 3}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));  // off-image
+  test::append(c, test::one_splat({0, 0, 8}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));  // far
+  test::append(c, test::one_splat({0.1f, 0, 3}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));
+  c.positions(5, 1) = std::nanf("");  // invalid
+  test::append(c, test::one_splat({0, 0.1f, 3}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));
+  c.log_scales(6, 2) = std::numeric_limits<float>::infinity();  // invalid
+  const SplatUploadData d = prepare_splats(c);
+  EXPECT_EQ(d.invalid, 2u);
+  EXPECT_TRUE(std::isnan(d.extent[5]));
+  EXPECT_FALSE(project_splat(c, 5, cam).visible);
+  EXPECT_FALSE(project_splat(c, 1, cam).visible);
+  SplatCullResult r;
+  cull_splats(c.positions, d, cam, 0.f, 5.f, r);
+  ASSERT_EQ(r.ids.size(), 1u);
+  EXPECT_EQ(r.ids[0], 0u);
+  EXPECT_FLOAT_EQ(r.depths[0], 3.f);
+  cull_splats(c.positions, d, cam, 0.f, 100.f, r);
+  EXPECT_EQ(r.ids.size(), 2u);
+}
+
+TEST(SplatProjection, ExtentSigmas) {
+  EXPECT_EQ(splat_extent_sigmas(0.5f / 255.f), 0.f);
+  const float k = splat_extent_sigmas(0.6f);
+  EXPECT_NEAR(0.6f * std::exp(-0.5f * k * k), 1.f / 255.f, 1e-6f);
+}
+
+}  // namespace
+}  // namespace anamorph
