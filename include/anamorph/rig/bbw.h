@@ -1,0 +1,67 @@
+// Bounded biharmonic weights (Jacobson et al. 2011) on a 2D triangle mesh, for point handles.
+//
+// Per handle j: min ½ wᵀ Q w subject to 0 ≤ w ≤ 1, w = 1 at handle j's vertex and 0 at the other
+// handles' vertices, with Q = L M⁻¹ L (L the cotangent Laplacian, M the lumped barycentric mass). Then
+// each vertex's row is normalised to sum to 1. Solved by a primal active-set method on a fixed sparsity
+// pattern: fixed and active variables become identity rows/columns of the same matrix, so the symbolic
+// factorisation (Eigen SimplicialLDLT::analyzePattern) is done once per worker thread and only the
+// numeric factorisation is redone per active set. Handles are solved in parallel (TBB).
+//
+// Connected components that hold no handle have no well-posed problem: their vertices get constant
+// Shepard weights (∝ 1/d² from the component's centroid to each handle), so they follow the handles
+// as one affine blend. A vertex whose solved weights are all 0 gets the same fallback.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <memory>
+#include <vector>
+
+namespace anamorph {
+
+struct BbwOptions {
+  int max_iterations = 100;  // active-set iterations per handle before giving up (result is clamped)
+  double tolerance = 1e-10;  // bound violation (absolute, on w) and multiplier sign (relative to max Q_ii)
+  bool parallel = true;      // solve handles in parallel with TBB
+};
+
+struct BbwStats {
+  std::vector<int> iterations;  // per handle: numeric factorisations beyond the shared first one
+  std::vector<bool> converged;  // per handle: KKT conditions met within max_iterations
+  double assembly_ms = 0;       // L, M, Q assembly
+  double analyze_ms = 0;        // symbolic factorisation (once)
+  double solve_ms = 0;          // last solve(): factorisations and active-set iterations
+};
+
+class BbwSolver {
+ public:
+  // V: #V × 2 rest positions (px); F: #F × 3 triangles (indices into V, non-degenerate, every vertex
+  // used); handles: #H distinct vertex indices. Throws InputError on bad input.
+  BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const std::vector<int>& handles,
+            const BbwOptions& options = {});
+  ~BbwSolver();
+  BbwSolver(const BbwSolver&) = delete;
+  BbwSolver& operator=(const BbwSolver&) = delete;
+
+  // #V × #H weights in [0, 1], rows summing to 1, row of handle j's vertex = e_j exactly.
+  Eigen::MatrixXd solve();
+  // The per-handle QP solutions before row normalisation (clamped to [0, 1]), #V × #H.
+  Eigen::MatrixXd solve_unnormalized();
+
+  const Eigen::SparseMatrix<double>& biharmonic() const;  // Q, #V × #V, symmetric
+  const Eigen::SparseMatrix<double>& laplacian() const;   // L (cotangent, positive semidefinite)
+  const Eigen::VectorXd& mass() const;                    // diagonal of M, px²
+  // Vertices whose weights are not a QP variable: handle vertices and handle-free components.
+  const std::vector<bool>& fixed() const;
+  const BbwStats& stats() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// One-shot form: BbwSolver(V, F, handles, options).solve().
+Eigen::MatrixXd bbw_weights(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F,
+                            const std::vector<int>& handles, const BbwOptions& options = {});
+
+}  // namespace anamorph

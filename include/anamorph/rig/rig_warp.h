@@ -1,0 +1,76 @@
+// The rig's 2D deformation φ as an anamorph::Warp2D: the piecewise-affine map of the rest mesh onto
+// the deformed (skinned) mesh, continued continuously everywhere in R².
+//
+// Inside a rig triangle t, φ(q) = A_t q + b_t and Dφ = A_t (exact barycentric interpolation of the
+// skinned vertices). Outside the silhouette (and in its holes) φ is the piecewise-linear interpolation
+// over the rig's skirt triangulation, whose extra vertices (the box around the image) move with the
+// displacement of their nearest silhouette boundary vertex; beyond the box, φ(q) = φ(p) + (q − p) with
+// p the closest point of the box, i.e. far away φ is a translation by the displacement of the nearest
+// boundary. φ is continuous everywhere (no jumps at the silhouette, at holes or at the box).
+// Point location is O(1): a uniform grid over the box lists the triangles overlapping each cell.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "anamorph/core/warp2d.h"
+#include "anamorph/rig/rig.h"
+
+namespace anamorph {
+
+struct RigWarpOptions {
+  double cell_px = 1.0;         // side of a point-location grid cell, px (> 0)
+  bool parallel_batch = true;   // map_batch splits large batches over TBB workers
+};
+
+class RigWarp final : public Warp2D {
+ public:
+  // Builds the location grid for rig.mesh and the pose for rig.handles. Throws InputError for a
+  // rig without a skirt or with an invalid option.
+  explicit RigWarp(const Rig& rig, const RigWarpOptions& options = {});
+
+  // Re-poses with the rig's current handle transforms (same mesh as at construction; the number of
+  // handles and the weights may have changed). Cheap: O(#V·#H + #F).
+  void set_pose(const Rig& rig);
+
+  Eigen::Vector2d map(const Eigen::Vector2d& q, Eigen::Matrix2d* jacobian) const override;
+  void map_batch(const double* q, size_t n, double* out, double* jac) const override;
+
+  // Index of the triangle containing q: [0, #F) a rig triangle, [#F, #F + #T) a skirt triangle,
+  // −1 outside the skirt box.
+  int locate(const Eigen::Vector2d& q) const;
+  int num_rig_triangles() const { return num_rig_; }
+  size_t grid_cells() const { return cell_start_.size() - 1; }
+  double mean_candidates() const;  // average triangles per grid cell
+  // All triangles (rig then skirt) as indices into rest_points()/deformed_points(): mesh vertices
+  // then skirt points, #V + #S rows, px.
+  const Eigen::MatrixX3i& all_triangles() const { return tris_; }
+  const Eigen::MatrixX2d& rest_points() const { return rest_; }
+  const Eigen::MatrixX2d& deformed_points() const { return deformed_; }
+
+ private:
+  struct Tri {
+    double px, py;           // rest vertex 0
+    double g1x, g1y;         // ∇λ1
+    double g2x, g2y;         // ∇λ2
+    double ox, oy;           // deformed vertex 0
+    double d1x, d1y;         // deformed vertex 1 − vertex 0
+    double d2x, d2y;         // deformed vertex 2 − vertex 0
+  };
+  int find(double x, double y, double& l1, double& l2) const;
+  void eval_inside(double x, double y, double* out, double* jac) const;
+  void eval(double x, double y, double* out, double* jac) const;
+
+  RigWarpOptions options_;
+  int num_rig_ = 0;
+  Eigen::MatrixX3i tris_;              // all triangles: rig then skirt, indices into rest_
+  Eigen::MatrixX2d rest_;              // mesh vertices then skirt points
+  Eigen::MatrixX2d deformed_;          // their images under the current pose
+  std::vector<int> skirt_anchor_;      // per skirt point: the boundary mesh vertex it follows
+  std::vector<Tri> tri_;
+  double x0_ = 0, y0_ = 0, x1_ = 0, y1_ = 0, inv_cell_ = 1;
+  int nx_ = 0, ny_ = 0;
+  std::vector<int> cell_start_, cell_tris_;
+};
+
+}  // namespace anamorph

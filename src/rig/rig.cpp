@@ -1,0 +1,165 @@
+// Rig construction, skinning and fold-over detection (see anamorph/rig/rig.h).
+#include "anamorph/rig/rig.h"
+
+#include <cmath>
+#include <string>
+
+#include "anamorph/core/error.h"
+
+namespace anamorph {
+namespace {
+
+std::string fmt(const Eigen::Vector2d& p) {
+  return "(" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ")";
+}
+
+void check_points_in_image(const std::vector<Eigen::Vector2d>& pts, int w, int h, const char* fn) {
+  for (size_t i = 0; i < pts.size(); ++i) {
+    const Eigen::Vector2d& p = pts[i];
+    if (!p.allFinite() || p.x() < 0 || p.y() < 0 || p.x() > w || p.y() > h)
+      throw InputError(std::string(fn) + ": handle point " + std::to_string(i) + " " + fmt(p) +
+                       " is not finite or lies outside the " + std::to_string(w) + "x" + std::to_string(h) +
+                       " image");
+  }
+}
+
+}  // namespace
+
+Eigen::Vector2d handle_transform(const RigHandle& h, const Eigen::Vector2d& x) {
+  const double c = std::cos(h.rotation), s = std::sin(h.rotation);
+  const Eigen::Vector2d d = x - h.rest;
+  return Eigen::Vector2d(c * d.x() - s * d.y(), s * d.x() + c * d.y()) + h.rest + h.translation;
+}
+
+void solve_weights(Rig& rig, const BbwOptions& bbw) {
+  if (rig.handles.empty()) {
+    rig.weights.resize(rig.mesh.vertices.rows(), 0);
+    return;
+  }
+  std::vector<int> hv;
+  for (const RigHandle& h : rig.handles) hv.push_back(h.vertex);
+  rig.weights = bbw_weights(rig.mesh.vertices, rig.mesh.triangles, hv, bbw);
+}
+
+Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camera,
+              const std::vector<Eigen::Vector2d>& handle_points, const RigOptions& options) {
+  if (mask.width != camera.width || mask.height != camera.height)
+    throw InputError("build_rig: mask is " + std::to_string(mask.width) + "x" + std::to_string(mask.height) +
+                     " but the camera image is " + std::to_string(camera.width) + "x" +
+                     std::to_string(camera.height));
+  check_points_in_image(handle_points, mask.width, mask.height, "build_rig");
+  Rig rig;
+  rig.view = view;
+  rig.camera = camera;
+  rig.mesh_options = options.mesh;
+  rig.silhouette = extract_silhouette(mask, options.silhouette);
+  Triangulation tri = triangulate_silhouette(rig.silhouette, handle_points, options.mesh);
+  rig.mesh = std::move(tri.mesh);
+  for (int v : tri.handle_vertices) {
+    RigHandle h;
+    h.vertex = v;
+    h.rest = rig.mesh.vertices.row(v).transpose();
+    rig.handles.push_back(h);
+  }
+  solve_weights(rig, options.bbw);
+  return rig;
+}
+
+std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& points, const BbwOptions& bbw) {
+  check_points_in_image(points, rig.silhouette.width, rig.silhouette.height, "add_handles");
+  for (size_t i = 0; i < points.size(); ++i)
+    for (size_t j = 0; j < rig.handles.size(); ++j)
+      if ((points[i] - rig.handles[j].rest).norm() < 0.5)
+        throw InputError("add_handles: point " + fmt(points[i]) + " is within 0.5 px of handle " +
+                         std::to_string(j) + " " + fmt(rig.handles[j].rest));
+  if (points.empty()) return {};
+  std::vector<Eigen::Vector2d> all;
+  for (const RigHandle& h : rig.handles) all.push_back(h.rest);
+  all.insert(all.end(), points.begin(), points.end());
+  Triangulation tri = triangulate_silhouette(rig.silhouette, all, rig.mesh_options);
+  rig.mesh = std::move(tri.mesh);
+  std::vector<int> added;
+  for (size_t k = 0; k < all.size(); ++k) {
+    const int v = tri.handle_vertices[k];
+    if (k < rig.handles.size()) {
+      rig.handles[k].vertex = v;
+      rig.handles[k].rest = rig.mesh.vertices.row(v).transpose();
+    } else {
+      RigHandle h;
+      h.vertex = v;
+      h.rest = rig.mesh.vertices.row(v).transpose();
+      added.push_back(static_cast<int>(rig.handles.size()));
+      rig.handles.push_back(h);
+    }
+  }
+  solve_weights(rig, bbw);
+  return added;
+}
+
+Eigen::MatrixX2d deformed_vertices(const Rig& rig) {
+  const Eigen::MatrixX2d& V = rig.mesh.vertices;
+  if (rig.handles.empty()) return V;
+  Eigen::MatrixX2d out = Eigen::MatrixX2d::Zero(V.rows(), 2);
+  for (size_t j = 0; j < rig.handles.size(); ++j) {
+    const RigHandle& h = rig.handles[j];
+    const double c = std::cos(h.rotation), s = std::sin(h.rotation);
+    Eigen::Matrix2d R;
+    R << c, -s, s, c;
+    // T_j(x) = R x + (c_j + t_j − R c_j)
+    const Eigen::Vector2d off = h.rest + h.translation - R * h.rest;
+    const auto wj = rig.weights.col(static_cast<Eigen::Index>(j));
+    out += (wj.asDiagonal() * ((V * R.transpose()).rowwise() + off.transpose()));
+  }
+  return out;
+}
+
+std::vector<int> folded_triangles(const Rig& rig) {
+  const Eigen::MatrixX2d X = deformed_vertices(rig);
+  const Eigen::MatrixX2d& V = rig.mesh.vertices;
+  std::vector<int> out;
+  for (Eigen::Index f = 0; f < rig.mesh.triangles.rows(); ++f) {
+    const int a = rig.mesh.triangles(f, 0), b = rig.mesh.triangles(f, 1), c = rig.mesh.triangles(f, 2);
+    const Eigen::Vector2d r1 = V.row(b) - V.row(a), r2 = V.row(c) - V.row(a);
+    const Eigen::Vector2d d1 = X.row(b) - X.row(a), d2 = X.row(c) - X.row(a);
+    const double rest = r1.x() * r2.y() - r1.y() * r2.x();
+    const double def = d1.x() * d2.y() - d1.y() * d2.x();
+    if (!(def / rest > 0)) out.push_back(static_cast<int>(f));  // det A_t = def / rest
+  }
+  return out;
+}
+
+void validate_rig(const Rig& rig, const std::string& what) {
+  auto bad = [&](const std::string& m) { throw FormatError(what + ": " + m); };
+  const RigMesh& m = rig.mesh;
+  const Eigen::Index nv = m.vertices.rows(), ns = m.skirt_points.rows();
+  if (rig.camera.width <= 0 || rig.camera.height <= 0) bad("image size must be positive");
+  if (rig.silhouette.width != rig.camera.width || rig.silhouette.height != rig.camera.height)
+    bad("silhouette size differs from the camera image size");
+  if (!std::isfinite(rig.view.azimuth) || !std::isfinite(rig.view.polar) || !rig.camera.target.allFinite() ||
+      !std::isfinite(rig.camera.radius) || !std::isfinite(rig.camera.fov_y))
+    bad("view or camera parameters are not finite");
+  if (nv < 3 || m.triangles.rows() < 1) bad("mesh has fewer than 3 vertices or no triangle");
+  if (!m.vertices.allFinite() || !m.skirt_points.allFinite() || !m.skirt_box.allFinite())
+    bad("mesh positions are not finite");
+  for (Eigen::Index i = 0; i < m.triangles.size(); ++i)
+    if (m.triangles.data()[i] < 0 || m.triangles.data()[i] >= nv) bad("triangle index out of range");
+  for (Eigen::Index i = 0; i < m.skirt_triangles.size(); ++i)
+    if (m.skirt_triangles.data()[i] < 0 || m.skirt_triangles.data()[i] >= nv + ns)
+      bad("skirt triangle index out of range");
+  for (const Outline& o : rig.silhouette.outlines)
+    if (o.points.rows() < 3 || !o.points.allFinite()) bad("outline with fewer than 3 points or non-finite points");
+  for (const Eigen::Vector2d& p : rig.silhouette.hole_seeds)
+    if (!p.allFinite()) bad("hole seed not finite");
+  for (size_t j = 0; j < rig.handles.size(); ++j) {
+    const RigHandle& h = rig.handles[j];
+    if (h.vertex < 0 || h.vertex >= nv) bad("handle " + std::to_string(j) + " vertex index out of range");
+    if (!h.rest.allFinite() || !h.translation.allFinite() || !std::isfinite(h.rotation))
+      bad("handle " + std::to_string(j) + " has non-finite values");
+  }
+  if (rig.weights.rows() != nv || rig.weights.cols() != static_cast<Eigen::Index>(rig.handles.size()))
+    bad("weights are " + std::to_string(rig.weights.rows()) + "x" + std::to_string(rig.weights.cols()) +
+        ", expected " + std::to_string(nv) + "x" + std::to_string(rig.handles.size()));
+  if (!rig.weights.allFinite()) bad("weights are not finite");
+}
+
+}  // namespace anamorph

@@ -1,0 +1,192 @@
+// Constrained quality triangulation of a silhouette with CGAL's 2D mesher. This is the only
+// translation unit of the project that includes CGAL (compile time).
+#include "anamorph/rig/triangulate.h"
+
+#include <CGAL/Constrained_Delaunay_triangulation_2.h>
+#include <CGAL/Delaunay_mesh_face_base_2.h>
+#include <CGAL/Delaunay_mesh_size_criteria_2.h>
+#include <CGAL/Delaunay_mesh_vertex_base_2.h>
+#include <CGAL/Delaunay_mesher_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <string>
+
+#include "anamorph/core/error.h"
+
+namespace anamorph {
+namespace {
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Vb = CGAL::Triangulation_vertex_base_with_info_2<int, K, CGAL::Delaunay_mesh_vertex_base_2<K>>;
+using Fb = CGAL::Delaunay_mesh_face_base_2<K>;
+using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
+// Exact_predicates_tag: crossing constraints (a simplified outline may touch itself) get an
+// intersection vertex instead of an exception.
+using CDT = CGAL::Constrained_Delaunay_triangulation_2<K, Tds, CGAL::Exact_predicates_tag>;
+using Criteria = CGAL::Delaunay_mesh_size_criteria_2<CDT>;
+using Mesher = CGAL::Delaunay_mesher_2<CDT, Criteria>;
+using Point = CDT::Point;
+
+double segment_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double l2 = ab.squaredNorm();
+  const double t = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
+  return (a + t * ab - p).norm();
+}
+
+double outline_distance(const Silhouette& s, const Eigen::Vector2d& p) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const Outline& o : s.outlines) {
+    const Eigen::Index m = o.points.rows();
+    for (Eigen::Index i = 0; i < m; ++i)
+      best = std::min(best, segment_distance(p, o.points.row(i).transpose(),
+                                             o.points.row((i + 1) % m).transpose()));
+  }
+  return best;
+}
+
+std::string fmt(const Eigen::Vector2d& p) {
+  return "(" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ")";
+}
+
+}  // namespace
+
+Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eigen::Vector2d>& handle_points,
+                                     const MeshOptions& o) {
+  if (!(o.min_angle_deg > 0.0 && o.min_angle_deg <= 34.0))
+    throw InputError("triangulate_silhouette: min_angle_deg " + std::to_string(o.min_angle_deg) +
+                     " outside (0, 34] (larger bounds may not terminate)");
+  if (!(o.max_area_px2 > 0.0) || !std::isfinite(o.max_area_px2))
+    throw InputError("triangulate_silhouette: max_area_px2 must be > 0, got " + std::to_string(o.max_area_px2));
+  if (s.width <= 0 || s.height <= 0 || s.outlines.empty())
+    throw InputError("triangulate_silhouette: empty silhouette");
+  if (!std::isfinite(o.skirt_margin_px))
+    throw InputError("triangulate_silhouette: skirt_margin_px is not finite");
+  for (const Outline& ol : s.outlines)
+    if (ol.points.rows() < 3 || !ol.points.allFinite())
+      throw InputError("triangulate_silhouette: an outline has fewer than 3 points or non-finite points");
+  for (size_t i = 0; i < handle_points.size(); ++i) {
+    if (!handle_points[i].allFinite())
+      throw InputError("triangulate_silhouette: handle point " + std::to_string(i) + " is not finite");
+    for (size_t j = 0; j < i; ++j)
+      if ((handle_points[i] - handle_points[j]).norm() < 0.5)
+        throw InputError("triangulate_silhouette: handle points " + std::to_string(j) + " " +
+                         fmt(handle_points[j]) + " and " + std::to_string(i) + " " + fmt(handle_points[i]) +
+                         " are closer than 0.5 px");
+  }
+
+  const double margin = o.skirt_margin_px >= 0 ? o.skirt_margin_px : 0.25 * std::max(s.width, s.height);
+  const double x0 = -margin, y0 = -margin, x1 = s.width + margin, y1 = s.height + margin;
+
+  CDT cdt;
+  // Skirt box: plain points (not constraints); the faces between the box and the silhouette stay
+  // outside the domain because they connect to the infinite face.
+  constexpr int kSide = 8;
+  for (int k = 0; k < kSide; ++k) {
+    const double t = static_cast<double>(k) / kSide;
+    cdt.insert(Point(x0 + t * (x1 - x0), y0));
+    cdt.insert(Point(x1, y0 + t * (y1 - y0)));
+    cdt.insert(Point(x1 - t * (x1 - x0), y1));
+    cdt.insert(Point(x0, y1 - t * (y1 - y0)));
+  }
+  for (const Outline& ol : s.outlines) {
+    const Eigen::Index m = ol.points.rows();
+    std::vector<CDT::Vertex_handle> vh(static_cast<size_t>(m));
+    for (Eigen::Index i = 0; i < m; ++i) vh[static_cast<size_t>(i)] = cdt.insert(Point(ol.points(i, 0), ol.points(i, 1)));
+    for (Eigen::Index i = 0; i < m; ++i) {
+      CDT::Vertex_handle a = vh[static_cast<size_t>(i)], b = vh[static_cast<size_t>((i + 1) % m)];
+      if (a != b) cdt.insert_constraint(a, b);
+    }
+  }
+  std::vector<Point> seeds;
+  for (const Eigen::Vector2d& p : s.hole_seeds) seeds.emplace_back(p.x(), p.y());
+
+  // Handles strictly inside the domain become vertices before refinement.
+  Mesher::mark_facets(cdt, seeds.begin(), seeds.end(), false);
+  std::vector<CDT::Vertex_handle> inserted(handle_points.size());
+  std::vector<bool> is_inserted(handle_points.size(), false);
+  for (size_t i = 0; i < handle_points.size(); ++i) {
+    const Eigen::Vector2d& p = handle_points[i];
+    const CDT::Face_handle f = cdt.locate(Point(p.x(), p.y()));
+    if (f == nullptr || cdt.is_infinite(f) || !f->is_in_domain()) continue;
+    if (outline_distance(s, p) <= 0.5) continue;
+    is_inserted[i] = true;
+  }
+  for (size_t i = 0; i < handle_points.size(); ++i)
+    if (is_inserted[i]) inserted[i] = cdt.insert(Point(handle_points[i].x(), handle_points[i].y()));
+
+  const double angle = o.min_angle_deg * std::numbers::pi / 180.0;
+  const double shape_bound = std::sin(angle) * std::sin(angle);
+  const double size_bound = std::sqrt(4.0 * o.max_area_px2 / std::sqrt(3.0));
+  Mesher mesher(cdt, Criteria(shape_bound, size_bound));
+  mesher.set_seeds(seeds.begin(), seeds.end(), false);
+  mesher.init();
+  size_t steps = 0;
+  while (!mesher.is_refinement_done()) {
+    mesher.try_one_step_refine_mesh();
+    if ((++steps & 1023) == 0 && cdt.number_of_vertices() > static_cast<size_t>(o.max_vertices))
+      throw InputError("triangulate_silhouette: refinement exceeded max_vertices = " +
+                       std::to_string(o.max_vertices) + " (max_area_px2 " + std::to_string(o.max_area_px2) +
+                       " too small for the silhouette?)");
+  }
+
+  // Number the vertices: mesh vertices (incident to a domain face) first, then skirt-only ones.
+  for (auto v = cdt.finite_vertices_begin(); v != cdt.finite_vertices_end(); ++v) v->info() = -1;
+  int nv = 0, nf = 0, nt = 0;
+  for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
+    if (!f->is_in_domain()) {
+      ++nt;
+      continue;
+    }
+    ++nf;
+    for (int k = 0; k < 3; ++k)
+      if (f->vertex(k)->info() < 0) f->vertex(k)->info() = nv++;
+  }
+  if (nf == 0) throw InputError("triangulate_silhouette: the silhouette has no area to mesh");
+  const int total = static_cast<int>(cdt.number_of_vertices());
+  Triangulation out;
+  RigMesh& mesh = out.mesh;
+  mesh.vertices.resize(nv, 2);
+  mesh.skirt_points.resize(total - nv, 2);
+  int ns = 0;
+  for (auto v = cdt.finite_vertices_begin(); v != cdt.finite_vertices_end(); ++v) {
+    if (v->info() < 0) {
+      v->info() = nv + ns;
+      mesh.skirt_points.row(ns++) << v->point().x(), v->point().y();
+    } else {
+      mesh.vertices.row(v->info()) << v->point().x(), v->point().y();
+    }
+  }
+  mesh.triangles.resize(nf, 3);
+  mesh.skirt_triangles.resize(nt, 3);
+  int fi = 0, ti = 0;
+  for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
+    auto row = f->is_in_domain() ? mesh.triangles.row(fi++) : mesh.skirt_triangles.row(ti++);
+    row << f->vertex(0)->info(), f->vertex(1)->info(), f->vertex(2)->info();
+  }
+  mesh.skirt_box << x0, y0, x1, y1;
+
+  out.handle_vertices.resize(handle_points.size());
+  for (size_t i = 0; i < handle_points.size(); ++i) {
+    if (is_inserted[i]) {
+      out.handle_vertices[i] = inserted[i]->info();
+      continue;
+    }
+    Eigen::Index best = 0;
+    (mesh.vertices.rowwise() - handle_points[i].transpose()).rowwise().squaredNorm().minCoeff(&best);
+    out.handle_vertices[i] = static_cast<int>(best);
+  }
+  for (size_t i = 0; i < handle_points.size(); ++i)
+    for (size_t j = 0; j < i; ++j)
+      if (out.handle_vertices[i] == out.handle_vertices[j])
+        throw InputError("triangulate_silhouette: handle points " + std::to_string(j) + " " +
+                         fmt(handle_points[j]) + " and " + std::to_string(i) + " " + fmt(handle_points[i]) +
+                         " fall on the same mesh vertex");
+  return out;
+}
+
+}  // namespace anamorph
