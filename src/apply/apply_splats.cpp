@@ -1,0 +1,159 @@
+// Deforming Gaussian splats by a view-dependent field (see anamorph/apply/apply_splats.h).
+#include "anamorph/apply/apply_splats.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "anamorph/apply/sh_rotation.h"
+#include "anamorph/core/error.h"
+
+namespace anamorph {
+
+void covariance_to_log_scale_rotation(const Eigen::Matrix3d& sigma, double min_rel, Eigen::Vector3f& log_scale,
+                                      Eigen::Vector4f& quat) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+  es.computeDirect(sigma);
+  Eigen::Matrix3d V = es.eigenvectors();
+  Eigen::Vector3d lam = es.eigenvalues();
+  if (!V.allFinite() || !lam.allFinite()) {  // not expected for a finite Σ; keep something sane
+    V.setIdentity();
+    lam = sigma.diagonal().cwiseAbs();
+  }
+  if (V.determinant() < 0) V.col(0) = -V.col(0);
+  const double floor = std::max(lam.cwiseAbs().maxCoeff() * min_rel, 1e-30);
+  for (int k = 0; k < 3; ++k) log_scale[k] = static_cast<float>(0.5 * std::log(std::max(lam[k], floor)));
+  const Eigen::Quaterniond q(V);
+  quat << static_cast<float>(q.w()), static_cast<float>(q.x()), static_cast<float>(q.y()),
+      static_cast<float>(q.z());
+}
+
+namespace {
+
+inline bool is_identity(const float* j) {
+  return j[0] == 1.f && j[4] == 1.f && j[8] == 1.f && j[1] == 0.f && j[2] == 0.f && j[3] == 0.f && j[5] == 0.f &&
+         j[6] == 0.f && j[7] == 0.f;
+}
+
+// Σ-factor M = R·diag(s) of splat i (float quaternion as SplatCloud::unit_rotation does it).
+inline Eigen::Matrix3d splat_factor(const SplatCloud& c, size_t i) {
+  const Eigen::Matrix3d R = c.unit_rotation(i).toRotationMatrix().cast<double>();
+  const Eigen::Vector3d s = c.log_scales.row(static_cast<Eigen::Index>(i)).transpose().cast<double>().array().exp();
+  return R * s.asDiagonal();
+}
+
+void prepare_output(const SplatCloud& in, SplatCloud& out, const SplatApplyOptions& o) {
+  const bool resized = out.size() != in.size() || out.sh_degree != in.sh_degree ||
+                       out.sh_rest.cols() != in.sh_rest.cols() || out.normals.rows() != in.normals.rows();
+  if (resized) out.resize(in.size(), in.sh_degree, in.normals.rows() > 0);
+  if (resized || o.copy_static) {
+    out.opacity_logits = in.opacity_logits;
+    out.sh_dc = in.sh_dc;
+    out.extras = in.extras;
+    out.sh_degree = in.sh_degree;
+  }
+}
+
+}  // namespace
+
+void deform_splats(const DeformationField& field, const OrbitView& v, const SplatCloud& in, SplatCloud& out,
+                   const SplatApplyOptions& o) {
+  if (&in == &out) throw InputError("deform_splats: output must be a different SplatCloud than the input");
+  if (in.sh_rest.cols() != 3 * (sh_coeff_count(in.sh_degree) - 1) || in.sh_degree < 0 || in.sh_degree > 3)
+    throw InputError("deform_splats: SH degree " + std::to_string(in.sh_degree) + " does not match " +
+                     std::to_string(in.sh_rest.cols()) + " higher-order coefficients");
+  if (!(o.min_eigenvalue_rel >= 0.0) || !std::isfinite(o.min_eigenvalue_rel))
+    throw InputError("deform_splats: min_eigenvalue_rel must be finite and >= 0");
+  prepare_output(in, out, o);
+  const size_t n = in.size();
+  if (n == 0) return;
+  const int degree = in.sh_degree;
+  const Eigen::Index ksh = in.sh_rest.cols();
+  const bool has_normals = in.normals.rows() > 0;
+  const bool need_jac = o.update_covariance || (o.rotate_sh && degree > 0) || has_normals;
+  field.evaluate_blocks(in.positions.data(), n, v, need_jac, [&](size_t begin, size_t cnt, const float* p, const float* jac) {
+    std::memcpy(out.positions.data() + 3 * begin, p, cnt * 3 * sizeof(float));
+    for (size_t a = 0; a < cnt; ++a) {
+      const size_t i = begin + a;
+      const auto row = static_cast<Eigen::Index>(i);
+      const float* j = jac ? jac + 9 * a : nullptr;
+      const bool ident = !j || is_identity(j);
+      Eigen::Matrix3d J;
+      if (!ident) J = Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(j).cast<double>();
+      // Covariance.
+      if (ident || !o.update_covariance) {
+        out.log_scales.row(row) = in.log_scales.row(row);
+        out.rotations.row(row) = in.rotations.row(row);
+      } else {
+        const Eigen::Matrix3d M = J * splat_factor(in, i);
+        Eigen::Vector3f ls;
+        Eigen::Vector4f q;
+        covariance_to_log_scale_rotation(M * M.transpose(), o.min_eigenvalue_rel, ls, q);
+        out.log_scales.row(row) = ls.transpose();
+        out.rotations.row(row) = q.transpose();
+      }
+      // Spherical harmonics.
+      if (ksh > 0) {
+        const float* src = in.sh_rest.data() + row * ksh;
+        float* dst = out.sh_rest.data() + row * ksh;
+        bool rotated = false;
+        if (!ident && o.rotate_sh) {
+          const Eigen::Matrix3d Q = polar_rotation(J);
+          if ((Q - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-7) {
+            rotate_sh_coefficients(Q.cast<float>(), degree, src, dst);
+            rotated = true;
+          }
+        }
+        if (!rotated) std::memcpy(dst, src, static_cast<size_t>(ksh) * sizeof(float));
+      }
+      // Normals (the reference files store zeros; a zero normal stays zero).
+      if (has_normals) {
+        const Eigen::Vector3f nin = in.normals.row(row).transpose();
+        if (ident || nin.squaredNorm() == 0.f) {
+          out.normals.row(row) = nin.transpose();
+        } else {
+          const Eigen::Vector3d nn = (J.inverse().transpose() * nin.cast<double>());
+          out.normals.row(row) = (nn.norm() > 0 ? nn.normalized() : nn).cast<float>().transpose();
+        }
+      }
+    }
+  });
+}
+
+SplatCloud deform_splats(const DeformationField& field, const OrbitView& v, const SplatCloud& in,
+                         const SplatApplyOptions& o) {
+  SplatCloud out;
+  deform_splats(field, v, in, out, o);
+  return out;
+}
+
+void deform_splat_covariances(const DeformationField& field, const OrbitView& v, const SplatCloud& in,
+                              RowMatrix3f& out_positions, std::vector<float>& out_cov6) {
+  const size_t n = in.size();
+  out_positions.resize(static_cast<Eigen::Index>(n), 3);
+  out_cov6.resize(6 * n);
+  if (n == 0) return;
+  field.evaluate_blocks(in.positions.data(), n, v, true, [&](size_t begin, size_t cnt, const float* p, const float* jac) {
+    std::memcpy(out_positions.data() + 3 * begin, p, cnt * 3 * sizeof(float));
+    for (size_t a = 0; a < cnt; ++a) {
+      const size_t i = begin + a;
+      // Σ = (R S)(R S)ᵀ from the float quaternion; Σ' = (J R S)(J R S)ᵀ.
+      const Eigen::Quaternionf q = in.unit_rotation(i);
+      const Eigen::Vector3f s = in.log_scales.row(static_cast<Eigen::Index>(i)).transpose().array().exp();
+      const Eigen::Matrix3f J = Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(jac + 9 * a);
+      const Eigen::Matrix3f M = J * q.toRotationMatrix() * s.asDiagonal();
+      const Eigen::Matrix3f S = M * M.transpose();
+      float* c = out_cov6.data() + 6 * i;
+      c[0] = S(0, 0);
+      c[1] = S(0, 1);
+      c[2] = S(0, 2);
+      c[3] = S(1, 1);
+      c[4] = S(1, 2);
+      c[5] = S(2, 2);
+    }
+  });
+}
+
+}  // namespace anamorph

@@ -1,0 +1,6 @@
+# Tests of anamorph::apply.
+anamorph_test(apply
+  SOURCES
+    ${CMAKE_CURRENT_SOURCE_DIR}/test_sh_rotation.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/test_apply_splats.cpp
+  DEPS anamorph::apply)

@@ -1,0 +1,98 @@
+// SH rotation in the 3DGS basis and the polar rotation of Jacobians.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <random>
+
+#include "anamorph/apply/sh_rotation.h"
+#include "anamorph/model/splat_cloud.h"
+
+namespace anamorph {
+namespace {
+
+Eigen::Matrix3f random_rotation(std::mt19937& rng) {
+  std::normal_distribution<float> n;
+  Eigen::Quaternionf q(n(rng), n(rng), n(rng), n(rng));
+  q.normalize();
+  return q.toRotationMatrix();
+}
+
+// Colour of SH coefficients (dc, rest) in direction d, as the rasteriser computes it (unclamped).
+Eigen::Vector3f sh_color(int degree, const Eigen::Vector3f& dc, const std::vector<float>& rest,
+                         const Eigen::Vector3f& d) {
+  float b[16];
+  eval_sh_basis(degree, d, b);
+  Eigen::Vector3f c = b[0] * dc;
+  for (int k = 1; k < sh_coeff_count(degree); ++k)
+    for (int ch = 0; ch < 3; ++ch) c[ch] += b[k] * rest[3 * (k - 1) + ch];
+  return c;
+}
+
+TEST(ShRotation, RotatedColourInDEqualsOriginalInRtD) {
+  std::mt19937 rng(42);
+  std::normal_distribution<float> n;
+  for (int degree = 1; degree <= 3; ++degree)
+    for (int trial = 0; trial < 20; ++trial) {
+      const Eigen::Matrix3f R = random_rotation(rng);
+      const int k = 3 * (sh_coeff_count(degree) - 1);
+      std::vector<float> in(k), out(k);
+      for (float& x : in) x = n(rng);
+      const Eigen::Vector3f dc(n(rng), n(rng), n(rng));
+      rotate_sh_coefficients(R, degree, in.data(), out.data());
+      for (int s = 0; s < 20; ++s) {
+        const Eigen::Vector3f d = Eigen::Vector3f(n(rng), n(rng), n(rng)).normalized();
+        const Eigen::Vector3f got = sh_color(degree, dc, out, d);
+        const Eigen::Vector3f want = sh_color(degree, dc, in, R.transpose() * d);
+        EXPECT_LT((got - want).norm(), 2e-5f) << "degree " << degree;
+      }
+      // A rotation preserves each band's energy.
+      float e_in = 0, e_out = 0;
+      for (int i = 0; i < k; ++i) {
+        e_in += in[i] * in[i];
+        e_out += out[i] * out[i];
+      }
+      EXPECT_NEAR(e_in, e_out, 1e-4f * e_in);
+    }
+}
+
+TEST(ShRotation, IdentityLeavesCoefficientsUnchanged) {
+  std::mt19937 rng(1);
+  std::normal_distribution<float> n;
+  std::vector<float> in(45), out(45);
+  for (float& x : in) x = n(rng);
+  rotate_sh_coefficients(Eigen::Matrix3f::Identity(), 3, in.data(), out.data());
+  for (int i = 0; i < 45; ++i) EXPECT_NEAR(out[i], in[i], 2e-6f);
+}
+
+TEST(ShRotation, ComposesLikeRotations) {
+  std::mt19937 rng(3);
+  std::normal_distribution<float> n;
+  const Eigen::Matrix3f A = random_rotation(rng), B = random_rotation(rng);
+  std::vector<float> in(45), t(45), ab(45), direct(45);
+  for (float& x : in) x = n(rng);
+  rotate_sh_coefficients(B, 3, in.data(), t.data());
+  rotate_sh_coefficients(A, 3, t.data(), ab.data());
+  rotate_sh_coefficients(A * B, 3, in.data(), direct.data());
+  for (int i = 0; i < 45; ++i) EXPECT_NEAR(ab[i], direct[i], 5e-5f);
+}
+
+TEST(PolarRotation, RecoversRotationOfRotatedStretch) {
+  std::mt19937 rng(4);
+  for (int trial = 0; trial < 50; ++trial) {
+    const Eigen::Matrix3d R = Eigen::Quaterniond(random_rotation(rng).cast<double>()).normalized().toRotationMatrix();
+    std::uniform_real_distribution<double> u(0.3, 3.0);
+    const Eigen::Matrix3d Q0 = Eigen::Quaterniond(random_rotation(rng).cast<double>()).normalized().toRotationMatrix();
+    const Eigen::Matrix3d S = Q0 * Eigen::Vector3d(u(rng), u(rng), u(rng)).asDiagonal() * Q0.transpose();
+    const Eigen::Matrix3d Q = polar_rotation(R * S);
+    EXPECT_LT((Q - R).norm(), 1e-9);
+    EXPECT_NEAR(Q.determinant(), 1.0, 1e-12);
+  }
+  // A reflection (fold-over): still a proper rotation.
+  const Eigen::Matrix3d F = Eigen::Vector3d(1, 1, -0.5).asDiagonal();
+  const Eigen::Matrix3d Q = polar_rotation(F);
+  EXPECT_NEAR(Q.determinant(), 1.0, 1e-12);
+  EXPECT_LT((Q.transpose() * Q - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+}
+
+}  // namespace
+}  // namespace anamorph
