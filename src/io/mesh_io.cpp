@@ -1,0 +1,617 @@
+// Triangle-mesh files through assimp (OBJ + MTL, PLY, OFF, glTF 2.0).
+//
+// [SECTION] Header sanity checks (lying/truncated PLY and OFF headers, before assimp allocates)
+// [SECTION] Reading: scene graph → TriMeshes (node transforms applied, one TriMesh per mesh instance)
+// [SECTION] Writing: TriMeshes → an aiScene we own → assimp's exporter (OFF written here: assimp 5.2
+//           has no OFF exporter)
+//
+// PLY is written as ASCII: assimp 5.2's binary PLY exporter declares vertex colours as uchar but
+// writes floats (a corrupt file); its ASCII writer is right (colours as 8-bit, positions with 9
+// significant digits, exact for float).
+//
+// Atomic writes: single-file formats (.ply, .glb, .off) are exported to a temporary beside the
+// destination and renamed (write_atomically). Formats with sibling files (.obj + .mtl + textures,
+// .gltf + .bin + textures) are exported into a temporary folder beside the destination under their
+// final names, then each file is renamed into place, siblings first and the main file last, so the
+// main file never appears before the files it names. assimp's logger is never created: it stays the
+// NullLogger, so nothing is printed.
+#include "anamorph/io/mesh_io.h"
+
+#include <algorithm>
+#include <assimp/Exporter.hpp>
+#include <assimp/Importer.hpp>
+#include <assimp/material.h>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <atomic>
+#include <cctype>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <system_error>
+#include <unistd.h>
+
+#include "anamorph/core/error.h"
+#include "anamorph/io/atomic_file.h"
+#include "anamorph/io/image_io.h"
+
+namespace anamorph {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
+std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+
+// ---------------------------------------------------------------------------------------------------
+// [SECTION] Header sanity checks
+// ---------------------------------------------------------------------------------------------------
+
+std::string read_prefix(const fs::path& path, size_t max_bytes) {
+  std::ifstream in(path, std::ios::binary);
+  std::string s(max_bytes, '\0');
+  in.read(s.data(), static_cast<std::streamsize>(max_bytes));
+  s.resize(static_cast<size_t>(in.gcount()));
+  return s;
+}
+
+// OFF: assimp's reader stops silently at a short file (and fills missing vertices with zeros), so we
+// count the data lines ourselves: the header's vertex and face counts must be present.
+void check_off(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  std::vector<std::string> tokens;
+  // Header: "OFF" (possibly with prefixes C/N/ST/4), then the counts (maybe on the same line).
+  auto next_data_line = [&](std::string& out) {
+    while (std::getline(in, out)) {
+      const auto hash = out.find('#');
+      if (hash != std::string::npos) out.resize(hash);
+      if (out.find_first_not_of(" \t\r") != std::string::npos) return true;
+    }
+    return false;
+  };
+  if (!next_data_line(line)) throw FormatError("cannot read mesh " + quoted(path) + ": no OFF header");
+  std::istringstream head(line);
+  std::string magic;
+  head >> magic;
+  if (magic.size() < 3 || magic.substr(magic.size() - 3) != "OFF")
+    throw FormatError("cannot read mesh " + quoted(path) + ": first word is '" + magic.substr(0, 40) +
+                      "', not OFF");
+  long long nv = -1, nf = -1;
+  if (!(head >> nv >> nf)) {
+    if (!next_data_line(line))
+      throw FormatError("cannot read mesh " + quoted(path) + ": OFF header has no vertex/face counts");
+    std::istringstream counts(line);
+    if (!(counts >> nv >> nf))
+      throw FormatError("cannot read mesh " + quoted(path) + ": bad OFF counts line '" +
+                        line.substr(0, 80) + "'");
+  }
+  if (nv < 0 || nf < 0)
+    throw FormatError("cannot read mesh " + quoted(path) + ": negative OFF counts (" +
+                      std::to_string(nv) + " vertices, " + std::to_string(nf) + " faces)");
+  const auto size = static_cast<long long>(fs::file_size(path));
+  if (nv * 6 + nf * 7 > size + 16)
+    throw FormatError("cannot read mesh " + quoted(path) + ": the header announces " +
+                      std::to_string(nv) + " vertices and " + std::to_string(nf) +
+                      " faces, more than its " + std::to_string(size) + " bytes can hold");
+  long long lines = 0;
+  while (lines < nv + nf && next_data_line(line)) ++lines;
+  if (lines < nv + nf)
+    throw FormatError("cannot read mesh " + quoted(path) + ": truncated: the header announces " +
+                      std::to_string(nv) + " vertices and " + std::to_string(nf) +
+                      " faces but only " + std::to_string(lines) + " data lines follow");
+}
+
+// PLY: the element counts times the smallest possible row must fit in the body, so that a lying
+// header cannot make the reader allocate gigabytes.
+void check_ply(const fs::path& path, uintmax_t file_size) {
+  const std::string prefix = read_prefix(path, 64 * 1024);
+  const auto end = prefix.find("end_header");
+  if (prefix.rfind("ply", 0) != 0 || end == std::string::npos)
+    throw FormatError("cannot read mesh " + quoted(path) + ": not a PLY file (no 'ply ... end_header')");
+  std::istringstream header(prefix.substr(0, end));
+  std::string line;
+  bool ascii = false;
+  long double needed = 0;
+  long long count = 0;
+  long double row = 0;
+  auto type_size = [](const std::string& t) -> int {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+    if (t == "double" || t == "float64") return 8;
+    return 4;
+  };
+  while (std::getline(header, line)) {
+    std::istringstream ls(line);
+    std::string word;
+    ls >> word;
+    if (word == "format") {
+      std::string f;
+      ls >> f;
+      ascii = f == "ascii";
+    } else if (word == "element") {
+      needed += static_cast<long double>(count) * row;
+      std::string name;
+      count = 0;
+      row = 0;
+      ls >> name >> count;
+      if (count < 0)
+        throw FormatError("cannot read mesh " + quoted(path) + ": element '" + name +
+                          "' has a negative count");
+    } else if (word == "property") {
+      std::string t;
+      ls >> t;
+      if (t == "list") ls >> t;  // only the count is certain to be there
+      row += ascii ? 2 : type_size(t);
+    }
+  }
+  needed += static_cast<long double>(count) * row;
+  const auto body = static_cast<long double>(file_size) - static_cast<long double>(end);
+  if (needed > body + 16)
+    throw FormatError("cannot read mesh " + quoted(path) + ": the PLY header announces at least " +
+                      std::to_string(static_cast<long long>(needed)) + " bytes of data but the file " +
+                      "holds " + std::to_string(static_cast<long long>(body)) +
+                      " (truncated or lying header)");
+}
+
+// ---------------------------------------------------------------------------------------------------
+// [SECTION] Reading
+// ---------------------------------------------------------------------------------------------------
+
+std::string percent_decode(const std::string& s) {
+  std::string out;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
+        std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
+      out += static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16));
+      i += 2;
+    } else {
+      out += s[i];
+    }
+  }
+  return out;
+}
+
+class TextureLoader {
+ public:
+  TextureLoader(const aiScene& scene, fs::path model) : scene_(scene), model_(std::move(model)) {}
+
+  // Loads the base-colour texture of a material; empty image when it names none.
+  Image load(const aiMaterial& mat, std::string* name_out) {
+    aiString tex;
+    if (mat.GetTexture(aiTextureType_BASE_COLOR, 0, &tex) != AI_SUCCESS &&
+        mat.GetTexture(aiTextureType_DIFFUSE, 0, &tex) != AI_SUCCESS)
+      return {};
+    std::string name = tex.C_Str();
+    *name_out = name;
+    if (name.empty()) return {};
+    auto it = cache_.find(name);
+    if (it != cache_.end()) return it->second;
+    Image img = load_uncached(mat, name);
+    cache_.emplace(name, img);
+    return img;
+  }
+
+ private:
+  Image load_uncached(const aiMaterial& mat, const std::string& name) {
+    if (const aiTexture* t = scene_.GetEmbeddedTexture(name.c_str())) {
+      const std::string what = quoted(model_) + " embedded texture '" + name + "'";
+      if (t->mHeight == 0)  // compressed file (PNG, JPEG) of mWidth bytes
+        return decode_image(reinterpret_cast<const uint8_t*>(t->pcData), t->mWidth, what);
+      Image img(static_cast<int>(t->mWidth), static_cast<int>(t->mHeight), 4);
+      for (size_t i = 0; i < static_cast<size_t>(t->mWidth) * t->mHeight; ++i) {
+        const aiTexel& px = t->pcData[i];
+        uint8_t* o = img.data.data() + 4 * i;
+        o[0] = px.r, o[1] = px.g, o[2] = px.b, o[3] = px.a;
+      }
+      return img;
+    }
+    if (!name.empty() && name[0] == '*')
+      throw FormatError("mesh " + quoted(model_) + ": material names embedded texture '" + name +
+                        "' that the file does not hold");
+    std::string rel = name;
+    std::replace(rel.begin(), rel.end(), '\\', '/');
+    const fs::path dir = model_.parent_path();
+    std::vector<fs::path> candidates;
+    for (const std::string& r : {rel, percent_decode(rel)}) {
+      const fs::path p(r);
+      candidates.push_back(p.is_absolute() ? p : dir / p);
+    }
+    candidates.push_back(dir / fs::path(rel).filename());
+    std::error_code ec;
+    for (const fs::path& c : candidates)
+      if (fs::is_regular_file(c, ec)) return read_image(c);
+    throw FormatError("mesh " + quoted(model_) + ": material '" + std::string(mat.GetName().C_Str()) +
+                      "' names texture '" + name + "', which is missing (looked for " +
+                      quoted(candidates.front()) + ")");
+  }
+
+  const aiScene& scene_;
+  fs::path model_;
+  std::map<std::string, Image> cache_;
+};
+
+Eigen::Vector4f base_color_factor(const aiMaterial& mat) {
+  Eigen::Vector4f f = Eigen::Vector4f::Ones();
+  if (std::string(mat.GetName().C_Str()) == AI_DEFAULT_MATERIAL_NAME) return f;  // file has none
+  aiColor4D c;
+  if (mat.Get(AI_MATKEY_BASE_COLOR, c) == AI_SUCCESS) return {c.r, c.g, c.b, c.a};
+  if (mat.Get(AI_MATKEY_COLOR_DIFFUSE, c) == AI_SUCCESS) f = {c.r, c.g, c.b, 1.f};
+  float opacity = 1.f;
+  if (mat.Get(AI_MATKEY_OPACITY, opacity) == AI_SUCCESS) f[3] = opacity;
+  return f;
+}
+
+struct ReadContext {
+  const aiScene& scene;
+  fs::path path;
+  TextureLoader textures;
+  std::vector<TriMesh> out;
+  size_t non_triangle_meshes = 0;
+};
+
+TriMesh convert_mesh(ReadContext& ctx, const aiMesh& m, const aiMatrix4x4& world,
+                     const std::string& node_name) {
+  TriMesh t;
+  t.name = m.mName.length > 0 ? m.mName.C_Str() : node_name;
+  const auto nv = static_cast<Eigen::Index>(m.mNumVertices);
+  t.vertices.resize(nv, 3);
+  for (Eigen::Index i = 0; i < nv; ++i) {
+    const aiVector3D p = world * m.mVertices[i];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+      throw FormatError("mesh " + quoted(ctx.path) + ": vertex " + std::to_string(i) + " of '" +
+                        t.name + "' is not finite (NaN or infinite coordinate)");
+    t.vertices.row(i) << p.x, p.y, p.z;
+  }
+  aiMatrix3x3 normal_matrix(world);
+  const bool flip = normal_matrix.Determinant() < 0;  // mirrored node: keep faces counter-clockwise
+  normal_matrix.Inverse().Transpose();
+  if (m.HasNormals()) {
+    t.normals.resize(nv, 3);
+    for (Eigen::Index i = 0; i < nv; ++i) {
+      aiVector3D n = normal_matrix * m.mNormals[i];
+      const float len = n.Length();
+      if (len > 0 && std::isfinite(len)) n /= len;
+      else n = aiVector3D(0, 0, 0);
+      t.normals.row(i) << n.x, n.y, n.z;
+    }
+  }
+  if (m.HasTextureCoords(0)) {
+    t.uvs.resize(nv, 2);
+    for (Eigen::Index i = 0; i < nv; ++i) t.uvs.row(i) << m.mTextureCoords[0][i].x, m.mTextureCoords[0][i].y;
+  }
+  if (m.HasVertexColors(0)) {
+    t.colors.resize(nv, 4);
+    for (Eigen::Index i = 0; i < nv; ++i) {
+      const aiColor4D& c = m.mColors[0][i];
+      t.colors.row(i) << c.r, c.g, c.b, c.a;
+    }
+  }
+  Eigen::Index nf = 0;
+  for (unsigned f = 0; f < m.mNumFaces; ++f) nf += m.mFaces[f].mNumIndices == 3;
+  t.faces.resize(nf, 3);
+  Eigen::Index k = 0;
+  for (unsigned f = 0; f < m.mNumFaces; ++f) {
+    const aiFace& face = m.mFaces[f];
+    if (face.mNumIndices != 3) continue;
+    for (int j = 0; j < 3; ++j)
+      if (face.mIndices[j] >= m.mNumVertices)
+        throw FormatError("mesh " + quoted(ctx.path) + ": face " + std::to_string(f) +
+                          " refers to vertex " + std::to_string(face.mIndices[j]) + " of " +
+                          std::to_string(m.mNumVertices));
+    t.faces.row(k++) << static_cast<int>(face.mIndices[0]), static_cast<int>(face.mIndices[flip ? 2 : 1]),
+        static_cast<int>(face.mIndices[flip ? 1 : 2]);
+  }
+  if (m.mMaterialIndex < ctx.scene.mNumMaterials) {
+    const aiMaterial& mat = *ctx.scene.mMaterials[m.mMaterialIndex];
+    t.base_color_factor = base_color_factor(mat);
+    t.base_color_texture = ctx.textures.load(mat, &t.base_color_path);
+  }
+  return t;
+}
+
+void visit(ReadContext& ctx, const aiNode& node, const aiMatrix4x4& parent) {
+  const aiMatrix4x4 world = parent * node.mTransformation;
+  for (unsigned i = 0; i < node.mNumMeshes; ++i) {
+    if (node.mMeshes[i] >= ctx.scene.mNumMeshes) continue;
+    const aiMesh& m = *ctx.scene.mMeshes[node.mMeshes[i]];
+    if (!(m.mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) {
+      ++ctx.non_triangle_meshes;
+      continue;
+    }
+    TriMesh t = convert_mesh(ctx, m, world, node.mName.C_Str());
+    if (t.faces.rows() > 0) ctx.out.push_back(std::move(t));
+  }
+  for (unsigned c = 0; c < node.mNumChildren; ++c) visit(ctx, *node.mChildren[c], world);
+}
+
+}  // namespace
+
+std::vector<TriMesh> read_meshes(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw IoError("cannot read mesh " + quoted(path) + ": no such file");
+  if (!fs::is_regular_file(path, ec))
+    throw IoError("cannot read mesh " + quoted(path) + ": not a regular file");
+  const uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw IoError("cannot read mesh " + quoted(path) + ": " + ec.message());
+  if (size == 0) throw FormatError("cannot read mesh " + quoted(path) + ": the file is empty");
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) throw IoError("cannot open mesh " + quoted(path) + " for reading");
+  }
+  const std::string ext = lower(path.extension().string());
+  if (ext == ".off") check_off(path);
+  if (ext == ".ply") check_ply(path, size);
+
+  Assimp::Importer importer;
+  const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                         aiProcess_SortByPType | aiProcess_ValidateDataStructure;
+  const aiScene* scene = nullptr;
+  try {
+    scene = importer.ReadFile(path.string(), flags);
+  } catch (const std::exception& e) {
+    throw FormatError("cannot read mesh " + quoted(path) + ": " + e.what());
+  }
+  if (!scene) {
+    std::string why = importer.GetErrorString();
+    if (why.empty()) why = "assimp could not parse it";
+    // assimp's validation rejects vertex-only meshes before we see them.
+    if (why.find("contains no faces") != std::string::npos)
+      throw FormatError("cannot read mesh " + quoted(path) + ": no triangles (only vertices: a point cloud?)");
+    throw FormatError("cannot read mesh " + quoted(path) + ": " + why);
+  }
+  ReadContext ctx{*scene, path, TextureLoader(*scene, path), {}, 0};
+  if (scene->mRootNode) visit(ctx, *scene->mRootNode, aiMatrix4x4());
+  if (ctx.out.empty())
+    throw FormatError("cannot read mesh " + quoted(path) + ": no triangles" +
+                      (ctx.non_triangle_meshes > 0 ? " (only points or lines: a point cloud?)" : ""));
+  return ctx.out;
+}
+
+// ---------------------------------------------------------------------------------------------------
+// [SECTION] Writing
+// ---------------------------------------------------------------------------------------------------
+
+namespace {
+
+void validate_for_writing(const fs::path& path, const std::vector<TriMesh>& meshes) {
+  if (meshes.empty()) throw InputError("cannot write " + quoted(path) + ": no meshes given");
+  for (size_t i = 0; i < meshes.size(); ++i) {
+    const TriMesh& m = meshes[i];
+    const std::string who = "cannot write " + quoted(path) + ": mesh " + std::to_string(i) + " ('" +
+                            m.name + "') ";
+    const Eigen::Index nv = m.vertices.rows();
+    if (nv == 0 || m.faces.rows() == 0) throw InputError(who + "has no triangles");
+    if (!m.vertices.allFinite()) throw InputError(who + "has non-finite vertex coordinates");
+    if (m.faces.minCoeff() < 0 || m.faces.maxCoeff() >= nv)
+      throw InputError(who + "has a face index outside [0, " + std::to_string(nv) + ")");
+    if ((m.normals.rows() != 0 && m.normals.rows() != nv) || (m.uvs.rows() != 0 && m.uvs.rows() != nv) ||
+        (m.colors.rows() != 0 && m.colors.rows() != nv))
+      throw InputError(who + "has normals/uvs/colors whose row count differs from its " +
+                       std::to_string(nv) + " vertices");
+    const Image& tex = m.base_color_texture;
+    if (!tex.empty() && tex.data.size() != static_cast<size_t>(tex.width) * tex.height * tex.channels)
+      throw InputError(who + "has an inconsistent texture image");
+  }
+}
+
+// Where each mesh's texture goes: "" for none, else a file name (sibling files) or "*k" (embedded).
+struct TexturePlan {
+  std::vector<std::string> ref;                     // per mesh
+  std::vector<std::pair<std::string, std::vector<uint8_t>>> files;  // name → PNG bytes, in order
+};
+
+TexturePlan plan_textures(const fs::path& path, const std::vector<TriMesh>& meshes, bool embed) {
+  TexturePlan plan;
+  plan.ref.resize(meshes.size());
+  std::vector<size_t> owner;  // mesh index whose texture is file k (identical images are shared)
+  size_t textured = 0;
+  for (const TriMesh& m : meshes) textured += !m.base_color_texture.empty();
+  for (size_t i = 0; i < meshes.size(); ++i) {
+    const Image& img = meshes[i].base_color_texture;
+    if (img.empty()) continue;
+    size_t k = 0;
+    for (; k < owner.size(); ++k) {
+      const Image& o = meshes[owner[k]].base_color_texture;
+      if (o.width == img.width && o.height == img.height && o.channels == img.channels && o.data == img.data)
+        break;
+    }
+    if (k == owner.size()) {
+      owner.push_back(i);
+      std::string name = path.stem().string() + "_texture" + (textured > 1 ? std::to_string(k) : "") + ".png";
+      plan.files.emplace_back(name, encode_image(img, ".png", name));
+    }
+    plan.ref[i] = embed ? "*" + std::to_string(k) : plan.files[k].first;
+  }
+  return plan;
+}
+
+std::unique_ptr<aiScene> build_scene(const std::vector<TriMesh>& meshes, const TexturePlan& plan,
+                                     bool embed) {
+  // Everything is allocated with new/new[]: aiScene's and aiMesh's destructors free it.
+  auto scene = std::make_unique<aiScene>();
+  const auto n = static_cast<unsigned>(meshes.size());
+  scene->mRootNode = new aiNode("root");
+  scene->mRootNode->mNumMeshes = n;
+  scene->mRootNode->mMeshes = new unsigned[n];
+  scene->mNumMeshes = n;
+  scene->mMeshes = new aiMesh*[n]();
+  scene->mNumMaterials = n;
+  scene->mMaterials = new aiMaterial*[n]();
+  for (unsigned i = 0; i < n; ++i) {
+    const TriMesh& t = meshes[i];
+    scene->mRootNode->mMeshes[i] = i;
+    aiMesh* m = new aiMesh();
+    scene->mMeshes[i] = m;
+    m->mName = aiString(t.name.empty() ? "mesh" + std::to_string(i) : t.name);
+    m->mMaterialIndex = i;
+    m->mPrimitiveTypes = aiPrimitiveType_TRIANGLE;
+    const auto nv = static_cast<unsigned>(t.vertices.rows());
+    m->mNumVertices = nv;
+    m->mVertices = new aiVector3D[nv];
+    for (unsigned v = 0; v < nv; ++v) m->mVertices[v] = aiVector3D(t.vertices(v, 0), t.vertices(v, 1), t.vertices(v, 2));
+    if (t.normals.rows() == nv) {
+      m->mNormals = new aiVector3D[nv];
+      for (unsigned v = 0; v < nv; ++v) m->mNormals[v] = aiVector3D(t.normals(v, 0), t.normals(v, 1), t.normals(v, 2));
+    }
+    if (t.uvs.rows() == nv) {
+      m->mTextureCoords[0] = new aiVector3D[nv];
+      m->mNumUVComponents[0] = 2;
+      for (unsigned v = 0; v < nv; ++v) m->mTextureCoords[0][v] = aiVector3D(t.uvs(v, 0), t.uvs(v, 1), 0.f);
+    }
+    if (t.colors.rows() == nv) {
+      m->mColors[0] = new aiColor4D[nv];
+      for (unsigned v = 0; v < nv; ++v)
+        m->mColors[0][v] = aiColor4D(t.colors(v, 0), t.colors(v, 1), t.colors(v, 2), t.colors(v, 3));
+    }
+    const auto nf = static_cast<unsigned>(t.faces.rows());
+    m->mNumFaces = nf;
+    m->mFaces = new aiFace[nf];
+    for (unsigned f = 0; f < nf; ++f) {
+      m->mFaces[f].mNumIndices = 3;
+      m->mFaces[f].mIndices = new unsigned[3];
+      for (int j = 0; j < 3; ++j) m->mFaces[f].mIndices[j] = static_cast<unsigned>(t.faces(f, j));
+    }
+    aiMaterial* mat = new aiMaterial();
+    scene->mMaterials[i] = mat;
+    const aiString mat_name("material" + std::to_string(i));
+    mat->AddProperty(&mat_name, AI_MATKEY_NAME);
+    const Eigen::Vector4f& c = t.base_color_factor;
+    const aiColor4D base(c[0], c[1], c[2], c[3]);
+    const aiColor3D diffuse(c[0], c[1], c[2]);
+    const float opacity = c[3];
+    mat->AddProperty(&base, 1, AI_MATKEY_BASE_COLOR);
+    mat->AddProperty(&diffuse, 1, AI_MATKEY_COLOR_DIFFUSE);
+    mat->AddProperty(&opacity, 1, AI_MATKEY_OPACITY);
+    if (!plan.ref[i].empty()) {
+      const aiString tex(plan.ref[i]);
+      mat->AddProperty(&tex, AI_MATKEY_TEXTURE(aiTextureType_DIFFUSE, 0));
+      mat->AddProperty(&tex, AI_MATKEY_TEXTURE(aiTextureType_BASE_COLOR, 0));
+    }
+  }
+  if (embed && !plan.files.empty()) {
+    const auto nt = static_cast<unsigned>(plan.files.size());
+    scene->mNumTextures = nt;
+    scene->mTextures = new aiTexture*[nt]();
+    for (unsigned k = 0; k < nt; ++k) {
+      const auto& bytes = plan.files[k].second;
+      aiTexture* tex = new aiTexture();
+      scene->mTextures[k] = tex;
+      tex->mWidth = static_cast<unsigned>(bytes.size());
+      tex->mHeight = 0;  // compressed
+      tex->pcData = new aiTexel[(bytes.size() + sizeof(aiTexel) - 1) / sizeof(aiTexel)];
+      std::memcpy(tex->pcData, bytes.data(), bytes.size());
+      std::strcpy(tex->achFormatHint, "png");
+      tex->mFilename = aiString(plan.files[k].first);
+    }
+  }
+  return scene;
+}
+
+void export_scene(const aiScene& scene, const char* format, const fs::path& target,
+                  const fs::path& shown) {
+  Assimp::Exporter exporter;
+  aiReturn r = aiReturn_FAILURE;
+  try {
+    r = exporter.Export(&scene, format, target.string());
+  } catch (const std::exception& e) {
+    throw IoError("cannot write " + quoted(shown) + ": " + e.what());
+  }
+  if (r != aiReturn_SUCCESS)
+    throw IoError("cannot write " + quoted(shown) + ": " + std::string(exporter.GetErrorString()));
+}
+
+// OFF (assimp 5.2 has no OFF exporter): all meshes in one vertex/face list; UVs, colours and
+// textures are not part of plain OFF and are dropped.
+std::string off_text(const std::vector<TriMesh>& meshes) {
+  std::ostringstream s;
+  s.precision(std::numeric_limits<float>::max_digits10);
+  Eigen::Index nv = 0, nf = 0;
+  for (const TriMesh& m : meshes) nv += m.vertices.rows(), nf += m.faces.rows();
+  s << "OFF\n" << nv << ' ' << nf << " 0\n";
+  for (const TriMesh& m : meshes)
+    for (Eigen::Index v = 0; v < m.vertices.rows(); ++v)
+      s << m.vertices(v, 0) << ' ' << m.vertices(v, 1) << ' ' << m.vertices(v, 2) << '\n';
+  Eigen::Index base = 0;
+  for (const TriMesh& m : meshes) {
+    for (Eigen::Index f = 0; f < m.faces.rows(); ++f)
+      s << "3 " << base + m.faces(f, 0) << ' ' << base + m.faces(f, 1) << ' ' << base + m.faces(f, 2) << '\n';
+    base += m.vertices.rows();
+  }
+  return s.str();
+}
+
+// Exports into a fresh folder beside `path`, then renames every file into place (main file last).
+void export_with_siblings(const fs::path& path, const aiScene& scene, const char* format,
+                          const TexturePlan& plan) {
+  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw IoError("cannot write " + quoted(path) + ": folder " + quoted(dir) + " does not exist");
+  static std::atomic<unsigned> counter{0};
+  const fs::path tmp = dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) +
+                              "-" + std::to_string(counter++) + ".d");
+  if (!fs::create_directory(tmp, ec))
+    throw IoError("cannot write " + quoted(path) + ": cannot create temporary folder " + quoted(tmp) +
+                  (ec ? ": " + ec.message() : std::string()));
+  try {
+    for (const auto& [name, bytes] : plan.files) {
+      std::ofstream out(tmp / name, std::ios::binary);
+      out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+      if (!out) throw IoError("cannot write texture " + quoted(dir / name) + " (disk full?)");
+    }
+    export_scene(scene, format, tmp / path.filename(), path);
+    if (!fs::is_regular_file(tmp / path.filename(), ec))
+      throw IoError("cannot write " + quoted(path) + ": the exporter produced no file");
+    std::vector<fs::path> files;
+    for (const auto& entry : fs::directory_iterator(tmp))
+      if (entry.path().filename() != path.filename()) files.push_back(entry.path().filename());
+    std::sort(files.begin(), files.end());
+    files.push_back(path.filename());
+    for (const fs::path& f : files) {
+      fs::rename(tmp / f, dir / f, ec);
+      if (ec) throw IoError("cannot write " + quoted(dir / f) + ": rename failed: " + ec.message());
+    }
+  } catch (...) {
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  fs::remove_all(tmp, ec);
+}
+
+}  // namespace
+
+void write_meshes(const fs::path& path, const std::vector<TriMesh>& meshes) {
+  const std::string ext = lower(path.extension().string());
+  if (ext != ".obj" && ext != ".ply" && ext != ".off" && ext != ".gltf" && ext != ".glb")
+    throw FormatError("cannot write " + quoted(path) + ": unknown mesh extension '" + ext +
+                      "' (supported: .obj, .ply, .off, .gltf, .glb)");
+  validate_for_writing(path, meshes);
+  if (ext == ".off") {
+    write_file_atomically(path, off_text(meshes));
+    return;
+  }
+  const bool embed = ext == ".glb";
+  const TexturePlan plan = ext == ".ply" ? TexturePlan{std::vector<std::string>(meshes.size()), {}}
+                                         : plan_textures(path, meshes, embed);
+  const std::unique_ptr<aiScene> scene = build_scene(meshes, plan, embed);
+  if (ext == ".ply" || ext == ".glb") {
+    write_atomically(path, [&](const fs::path& tmp) {
+      export_scene(*scene, ext == ".ply" ? "ply" : "glb2", tmp, path);
+    });
+  } else {
+    export_with_siblings(path, *scene, ext == ".obj" ? "obj" : "gltf2", plan);
+  }
+}
+
+}  // namespace anamorph
