@@ -4,8 +4,9 @@ anamorph_module(core
   PUBLIC_DEPS Eigen3::Eigen)
 
 anamorph_module(model
-  SOURCES model/splat_cloud.cpp model/mesh.cpp model/model.cpp
-  PUBLIC_DEPS anamorph::core)
+  SOURCES model/splat_cloud.cpp model/mesh.cpp model/model.cpp model/demo_model.cpp
+  PUBLIC_DEPS anamorph::core
+  PRIVATE_DEPS TBB::tbb)
 
 # Modules below are added by their owners as they land (io, rig, field, apply, render).
 foreach(mod io rig field apply render)
