@@ -29,7 +29,18 @@ struct SplatReadInfo {
 // Detects the format from the file's first bytes (and its PLY header). Throws FormatError if unknown.
 SplatFormat detect_splat_format(const std::filesystem::path& path);
 
+// Cheap check for routing .ply files: parses only the header (no body) and says whether it holds
+// Gaussian splats: a vertex element with x, y, z and one of scale_0 / rot_0 / opacity, or a
+// PlayCanvas compressed `chunk` element. False for a mesh PLY, a malformed header or a non-PLY file.
+// Throws IoError when the file cannot be opened.
+bool is_splat_ply(const std::filesystem::path& path);
+
 // Reads any supported splat file. Throws IoError / FormatError naming the file and the problem.
+// Policies: a NaN or infinite position is a FormatError naming the row; other attributes are kept
+// as stored (bit-exact). SPZ is converted from its RUB axes to the PLY convention (RDF: x right,
+// y down, z forward), as the Niantic library does when asked for PLY axes, so all formats load alike.
+// Lossy formats (.splat, compressed PLY, SPZ) are decoded to the 3DGS activations (log scales,
+// logit opacities with the 8-bit alphas 0 and 255 clamped to stay finite, SH DC coefficients).
 SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info = nullptr);
 
 struct PlyWriteOptions {

@@ -1,0 +1,84 @@
+// Splat I/O speed: a 1M-splat, SH degree 3 standard PLY (~248 MB) generated once in a temp folder.
+//   BM_ReadBytes  std::ifstream read of the whole file into a buffer (the floor)
+//   BM_ReadPly    read_splats (target: within 3× of BM_ReadBytes)
+//   BM_WritePly   write_splats_ply (atomic)
+// Run with e.g. --benchmark_min_time=1 (Google Benchmark ≥ 1.8 also takes "1s").
+#include <benchmark/benchmark.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <vector>
+
+#include "anamorph/io/splat_io.h"
+
+namespace {
+
+constexpr size_t kSplats = 1'000'000;
+
+struct Fixture {
+  std::filesystem::path dir;
+  std::filesystem::path file;
+  anamorph::SplatCloud cloud;
+
+  Fixture() {
+    dir = std::filesystem::temp_directory_path() / ("anamorph_bench_splat_io_" + std::to_string(std::random_device{}()));
+    std::filesystem::create_directories(dir);
+    file = dir / "bench.ply";
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> u(-1.f, 1.f);
+    cloud.resize(kSplats, 3, true);
+    for (float* m : {cloud.positions.data(), cloud.log_scales.data(), cloud.sh_dc.data(), cloud.normals.data()})
+      for (size_t i = 0; i < 3 * kSplats; ++i) m[i] = u(rng);
+    for (Eigen::Index i = 0; i < cloud.rotations.size(); ++i) cloud.rotations.data()[i] = u(rng);
+    for (Eigen::Index i = 0; i < cloud.sh_rest.size(); ++i) cloud.sh_rest.data()[i] = u(rng);
+    for (Eigen::Index i = 0; i < cloud.opacity_logits.size(); ++i) cloud.opacity_logits[i] = u(rng);
+    anamorph::write_splats_ply(file, cloud);
+  }
+  ~Fixture() {
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+};
+
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+void BM_ReadBytes(benchmark::State& state) {
+  const auto& f = fixture();
+  const auto size = std::filesystem::file_size(f.file);
+  std::vector<char> buf(size);
+  for (auto _ : state) {
+    std::ifstream in(f.file, std::ios::binary);
+    in.read(buf.data(), static_cast<std::streamsize>(size));
+    benchmark::DoNotOptimize(buf.data());
+  }
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * size));
+}
+
+void BM_ReadPly(benchmark::State& state) {
+  const auto& f = fixture();
+  const auto size = std::filesystem::file_size(f.file);
+  for (auto _ : state) {
+    anamorph::SplatCloud c = anamorph::read_splats(f.file);
+    benchmark::DoNotOptimize(c.positions.data());
+  }
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * size));
+}
+
+void BM_WritePly(benchmark::State& state) {
+  auto& f = fixture();
+  const auto out = f.dir / "written.ply";
+  for (auto _ : state) anamorph::write_splats_ply(out, f.cloud);
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * std::filesystem::file_size(out)));
+}
+
+BENCHMARK(BM_ReadBytes)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReadPly)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_WritePly)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,49 @@
+// Internal to anamorph::io: the per-format splat readers behind read_splats, and small helpers they
+// share (whole-file reading, SH layout conversion, finiteness checks).
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "anamorph/io/splat_io.h"
+#include "ply_header.h"
+
+namespace anamorph::splat_detail {
+
+// A whole file in memory, read with one read call (no zero-initialisation of the buffer).
+struct FileBytes {
+  std::unique_ptr<uint8_t[]> data;
+  size_t size = 0;
+};
+FileBytes read_file_bytes(const std::filesystem::path& path);
+
+// Readers; `info` is never null here. Each throws FormatError naming the file and the problem.
+SplatCloud read_ply(const std::filesystem::path& path, const FileBytes& bytes, const ply::Header& h,
+                    SplatReadInfo* info);
+SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileBytes& bytes,
+                               const ply::Header& h, SplatReadInfo* info);
+SplatCloud read_dotsplat(const std::filesystem::path& path, const FileBytes& bytes,
+                         SplatReadInfo* info);
+SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info);
+
+// Whether a parsed PLY header holds PlayCanvas compressed splats (a `chunk` element and a `vertex`
+// element with packed_position).
+bool is_compressed_ply_header(const ply::Header& h);
+// Whether it holds Inria 3DGS splats (vertex with x, y, z and one of scale_0 / rot_0 / opacity).
+bool is_gaussian_ply_header(const ply::Header& h);
+
+// SH degree for a count of f_rest values (0, 9, 24, 45) or -1.
+int sh_degree_for_rest_count(size_t count);
+
+// Throws FormatError naming the first row whose position is NaN or infinite.
+void check_positions_finite(const SplatCloud& cloud, const std::filesystem::path& path);
+
+inline float sigmoid(float x) { return 1.f / (1.f + std::exp(-x)); }
+// logit with p clamped to [eps, 1 − eps] so that 8-bit alphas of 0 and 255 stay finite.
+float clamped_logit(float p);
+
+}  // namespace anamorph::splat_detail

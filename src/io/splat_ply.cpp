@@ -1,0 +1,371 @@
+// Reading the Inria 3DGS PLY (binary little/big endian and ASCII). Properties are found by name;
+// every scalar type is accepted and converted to float; unknown vertex properties go to `extras`
+// byte-exactly. Binary bodies are decoded by a precomputed copy plan, in parallel over row ranges.
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cstring>
+#include <limits>
+
+#include "anamorph/core/error.h"
+#include "splat_internal.h"
+
+namespace anamorph::splat_detail {
+
+namespace {
+
+using ply::Type;
+
+[[noreturn]] void fail(const std::filesystem::path& path, const std::string& what) {
+  throw FormatError("splat PLY '" + path.string() + "': " + what);
+}
+
+// Where one vertex property goes.
+struct Field {
+  size_t src_off = 0;      // byte offset within a binary row
+  size_t prop = 0;         // property index in the vertex element
+  Type type = Type::kFloat32;
+  float* base = nullptr;   // float target: base[row * stride]; null for extras
+  size_t stride = 0;
+  int extra = -1;          // index into cloud.extras
+};
+
+// A run of consecutive binary fields with consecutive float targets.
+struct Run {
+  size_t src_off;
+  Type type;
+  float* base;
+  size_t stride;
+  size_t count;
+};
+
+struct Plan {
+  std::vector<Field> fields;  // in file order
+  int sh_degree = 0;
+  bool normals = false;
+};
+
+// Maps vertex properties to the cloud's arrays; throws for non-splat or inconsistent layouts.
+Plan make_plan(const std::filesystem::path& path, const ply::Header& h, const ply::Element& v) {
+  Plan plan;
+  std::vector<int> rest_index(v.properties.size(), -1);
+  size_t rest_count = 0;
+  for (size_t i = 0; i < v.properties.size(); ++i) {
+    const auto& p = v.properties[i];
+    if (p.is_list) fail(path, "vertex property '" + p.name + "' is a list; splat PLYs hold scalars");
+    for (size_t j = 0; j < i; ++j)
+      if (v.properties[j].name == p.name) fail(path, "vertex property '" + p.name + "' appears twice");
+    if (p.name.rfind("f_rest_", 0) == 0) {
+      int k = -1;
+      const char* b = p.name.data() + 7;
+      const char* e = p.name.data() + p.name.size();
+      const auto r = std::from_chars(b, e, k);
+      if (r.ec == std::errc() && r.ptr == e && k >= 0) {
+        rest_index[i] = k;
+        ++rest_count;
+      }
+    }
+  }
+  const bool xyz = v.find("x") >= 0 && v.find("y") >= 0 && v.find("z") >= 0;
+  if (!xyz) {
+    std::string missing;
+    for (const char* n : {"x", "y", "z"})
+      if (v.find(n) < 0) missing += std::string(missing.empty() ? "" : ", ") + n;
+    fail(path, "vertex element lacks the required position properties (" + missing + ")");
+  }
+  if (v.find("scale_0") < 0 && v.find("rot_0") < 0 && v.find("opacity") < 0) {
+    std::string others;
+    for (const auto& e : h.elements)
+      if (e.name != "vertex") others += " '" + e.name + "'";
+    fail(path, "not a Gaussian-splat file: the vertex element has no scale_*/rot_*/opacity "
+               "properties (a mesh or point-cloud PLY?" +
+                   (others.empty() ? std::string() : " other elements:" + others) + ")");
+  }
+  std::string missing;
+  for (const char* n : {"f_dc_0", "f_dc_1", "f_dc_2", "opacity", "scale_0", "scale_1", "scale_2",
+                        "rot_0", "rot_1", "rot_2", "rot_3"})
+    if (v.find(n) < 0) missing += std::string(missing.empty() ? "" : ", ") + n;
+  if (!missing.empty()) fail(path, "vertex element lacks required Gaussian properties: " + missing);
+
+  plan.sh_degree = sh_degree_for_rest_count(rest_count);
+  if (plan.sh_degree < 0)
+    fail(path, "has " + std::to_string(rest_count) +
+                   " f_rest_* properties; expected 0, 9, 24 or 45 (SH degree 0–3)");
+  for (size_t i = 0; i < v.properties.size(); ++i)
+    if (rest_index[i] >= static_cast<int>(rest_count))
+      fail(path, "f_rest indices are not contiguous: found '" + v.properties[i].name + "' among " +
+                     std::to_string(rest_count) + " f_rest properties");
+  plan.normals = v.find("nx") >= 0 && v.find("ny") >= 0 && v.find("nz") >= 0;
+
+  size_t off = 0;
+  for (size_t i = 0; i < v.properties.size(); ++i) {
+    Field f;
+    f.prop = i;
+    f.src_off = off;
+    f.type = v.properties[i].type;
+    off += ply::type_size(f.type);
+    plan.fields.push_back(f);
+  }
+  return plan;
+}
+
+// Points the plan's fields at the (already sized) cloud arrays; unknown properties become extras.
+void bind_plan(Plan& plan, const ply::Element& v, SplatCloud& c) {
+  const size_t n = c.size();
+  const size_t rest_per_channel = static_cast<size_t>(sh_coeff_count(plan.sh_degree) - 1);
+  auto bind = [](Field& f, auto& m, size_t col) {
+    f.base = m.data() + col;
+    f.stride = static_cast<size_t>(m.cols());
+  };
+  for (auto& f : plan.fields) {
+    const auto& p = v.properties[f.prop];
+    const std::string& nm = p.name;
+    if (nm == "x" || nm == "y" || nm == "z") bind(f, c.positions, static_cast<size_t>(nm[0] - 'x'));
+    else if (plan.normals && (nm == "nx" || nm == "ny" || nm == "nz"))
+      bind(f, c.normals, static_cast<size_t>(nm[1] - 'x'));
+    else if (nm.size() == 6 && nm.rfind("f_dc_", 0) == 0 && nm[5] >= '0' && nm[5] <= '2')
+      bind(f, c.sh_dc, static_cast<size_t>(nm[5] - '0'));
+    else if (nm == "opacity") {
+      f.base = c.opacity_logits.data();
+      f.stride = 1;
+    } else if (nm.size() == 7 && nm.rfind("scale_", 0) == 0 && nm[6] >= '0' && nm[6] <= '2')
+      bind(f, c.log_scales, static_cast<size_t>(nm[6] - '0'));
+    else if (nm.size() == 5 && nm.rfind("rot_", 0) == 0 && nm[4] >= '0' && nm[4] <= '3')
+      bind(f, c.rotations, static_cast<size_t>(nm[4] - '0'));
+    else {
+      int k = -1;
+      if (nm.rfind("f_rest_", 0) == 0) {
+        const auto r = std::from_chars(nm.data() + 7, nm.data() + nm.size(), k);
+        if (r.ec != std::errc() || r.ptr != nm.data() + nm.size()) k = -1;
+      }
+      if (k >= 0) {
+        // File: channel-major (all red coefficients, then green, then blue). Memory: coefficient-major.
+        const size_t ch = static_cast<size_t>(k) / rest_per_channel;
+        const size_t coeff = static_cast<size_t>(k) % rest_per_channel;  // coefficient index − 1
+        bind(f, c.sh_rest, 3 * coeff + ch);
+      } else {
+        ExtraProperty e;
+        e.name = nm;
+        e.type = p.type_text;
+        e.bytes.resize(n * ply::type_size(p.type));
+        f.extra = static_cast<int>(c.extras.size());
+        c.extras.push_back(std::move(e));
+      }
+    }
+  }
+}
+
+std::vector<Run> make_runs(const Plan& plan) {
+  std::vector<Run> runs;
+  for (const auto& f : plan.fields) {
+    if (!f.base) continue;
+    if (!runs.empty()) {
+      Run& r = runs.back();
+      const size_t ts = ply::type_size(r.type);
+      if (r.type == f.type && r.stride == f.stride && r.src_off + r.count * ts == f.src_off &&
+          r.base + r.count == f.base) {
+        ++r.count;
+        continue;
+      }
+    }
+    runs.push_back(Run{f.src_off, f.type, f.base, f.stride, 1});
+  }
+  return runs;
+}
+
+inline void swap_bytes(uint8_t* p, size_t n) { std::reverse(p, p + n); }
+
+void decode_binary(const Plan& plan, const ply::Element& v, const uint8_t* body, SplatCloud& c,
+                   bool swap) {
+  const std::vector<Run> runs = make_runs(plan);
+  const size_t row_bytes = v.row_bytes();
+  std::vector<Field> extras;
+  for (const auto& f : plan.fields)
+    if (f.extra >= 0) extras.push_back(f);
+  const size_t n = c.size();
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const tbb::blocked_range<size_t>& rg) {
+    for (size_t i = rg.begin(); i != rg.end(); ++i) {
+      const uint8_t* row = body + i * row_bytes;
+      for (const Run& r : runs) {
+        float* dst = r.base + i * r.stride;
+        const uint8_t* src = row + r.src_off;
+        if (r.type == Type::kFloat32 && !swap) {
+          if (r.count == 1) std::memcpy(dst, src, 4);
+          else std::memcpy(dst, src, 4 * r.count);
+        } else if (r.type == Type::kFloat32) {
+          for (size_t k = 0; k < r.count; ++k) {
+            uint8_t b[4] = {src[4 * k + 3], src[4 * k + 2], src[4 * k + 1], src[4 * k]};
+            std::memcpy(dst + k, b, 4);
+          }
+        } else {
+          const size_t ts = ply::type_size(r.type);
+          for (size_t k = 0; k < r.count; ++k)
+            dst[k] = static_cast<float>(ply::read_as_double(src + k * ts, r.type, swap));
+        }
+      }
+      for (const Field& f : extras) {
+        const size_t ts = ply::type_size(f.type);
+        uint8_t* dst = c.extras[static_cast<size_t>(f.extra)].bytes.data() + i * ts;
+        std::memcpy(dst, row + f.src_off, ts);
+        if (swap) swap_bytes(dst, ts);
+      }
+    }
+  });
+}
+
+// ---- ASCII ----
+
+struct Cursor {
+  const char* p;
+  const char* end;
+  // Next whitespace-separated token, or an empty view at the end of the data.
+  std::string_view next() {
+    while (p < end && (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r')) ++p;
+    const char* b = p;
+    while (p < end && *p != ' ' && *p != '\t' && *p != '\n' && *p != '\r') ++p;
+    return {b, static_cast<size_t>(p - b)};
+  }
+};
+
+template <typename T>
+bool parse_number(std::string_view tok, T& out) {
+  const char* b = tok.data();
+  const char* e = b + tok.size();
+  if (b < e && *b == '+') ++b;
+  const auto r = std::from_chars(b, e, out);
+  return r.ec == std::errc() && r.ptr == e;
+}
+
+// Parses one ASCII value of type t; writes the float value and, for extras, the host-order bytes.
+bool parse_ascii_value(std::string_view tok, Type t, float* as_float, uint8_t* bytes) {
+  if (t == Type::kFloat32) {
+    float v;
+    if (!parse_number(tok, v)) return false;
+    if (as_float) *as_float = v;
+    if (bytes) std::memcpy(bytes, &v, 4);
+    return true;
+  }
+  if (t == Type::kFloat64) {
+    double v;
+    if (!parse_number(tok, v)) return false;
+    if (as_float) *as_float = static_cast<float>(v);
+    if (bytes) std::memcpy(bytes, &v, 8);
+    return true;
+  }
+  int64_t v;
+  if (!parse_number(tok, v)) return false;
+  auto put = [&](auto typed, int64_t lo, int64_t hi) {
+    if (v < lo || v > hi) return false;
+    typed = static_cast<decltype(typed)>(v);
+    if (bytes) std::memcpy(bytes, &typed, sizeof(typed));
+    if (as_float) *as_float = static_cast<float>(v);
+    return true;
+  };
+  switch (t) {
+    case Type::kInt8: return put(int8_t{}, -128, 127);
+    case Type::kUInt8: return put(uint8_t{}, 0, 255);
+    case Type::kInt16: return put(int16_t{}, -32768, 32767);
+    case Type::kUInt16: return put(uint16_t{}, 0, 65535);
+    case Type::kInt32: return put(int32_t{}, std::numeric_limits<int32_t>::min(),
+                                  std::numeric_limits<int32_t>::max());
+    case Type::kUInt32: return put(uint32_t{}, 0, std::numeric_limits<uint32_t>::max());
+    default: return false;
+  }
+}
+
+void skip_ascii_element(const std::filesystem::path& path, const ply::Element& e, Cursor& cur) {
+  for (uint64_t r = 0; r < e.count; ++r) {
+    for (const auto& p : e.properties) {
+      uint64_t n = 1;
+      if (p.is_list) {
+        const auto tok = cur.next();
+        if (tok.empty() || !parse_number(tok, n))
+          fail(path, "element '" + e.name + "' row " + std::to_string(r) + ": bad list count");
+      }
+      for (uint64_t k = 0; k < n; ++k)
+        if (cur.next().empty())
+          fail(path, "ASCII body ends inside element '" + e.name + "' at row " + std::to_string(r) +
+                         " (truncated file?)");
+    }
+  }
+}
+
+void decode_ascii(const std::filesystem::path& path, const Plan& plan, const ply::Element& v,
+                  Cursor& cur, SplatCloud& c) {
+  const size_t n = c.size();
+  for (size_t i = 0; i < n; ++i) {
+    for (const Field& f : plan.fields) {
+      const auto tok = cur.next();
+      if (tok.empty())
+        fail(path, "ASCII body ends at vertex row " + std::to_string(i) + " of " +
+                       std::to_string(n) + " (truncated file or lying header)");
+      float* dst = f.base ? f.base + i * f.stride : nullptr;
+      uint8_t* bytes = nullptr;
+      if (f.extra >= 0)
+        bytes = c.extras[static_cast<size_t>(f.extra)].bytes.data() + i * ply::type_size(f.type);
+      if (!parse_ascii_value(tok, f.type, dst, bytes))
+        fail(path, "invalid value '" + std::string(tok.substr(0, 40)) + "' for property '" +
+                       v.properties[f.prop].name + "' at vertex row " + std::to_string(i));
+    }
+  }
+}
+
+}  // namespace
+
+SplatCloud read_ply(const std::filesystem::path& path, const FileBytes& bytes, const ply::Header& h,
+                    SplatReadInfo* info) {
+  const int vi = h.find("vertex");
+  if (vi < 0) fail(path, "has no 'vertex' element (not a splat file)");
+  const ply::Element& v = h.elements[static_cast<size_t>(vi)];
+  Plan plan = make_plan(path, h, v);
+  const uint8_t* data = bytes.data.get();
+  const size_t size = bytes.size;
+  const size_t nprops = v.properties.size();
+
+  SplatCloud cloud;
+  if (h.encoding == PlyEncoding::kAscii) {
+    Cursor cur{reinterpret_cast<const char*>(data) + h.body_offset,
+               reinterpret_cast<const char*>(data) + size};
+    for (int e = 0; e < vi; ++e) skip_ascii_element(path, h.elements[static_cast<size_t>(e)], cur);
+    // Every value needs at least one character and one separator: refuse lying counts before
+    // allocating anything.
+    const uint64_t avail = static_cast<uint64_t>(cur.end - cur.p);
+    if (v.count > (avail + 1) / (2 * nprops))
+      fail(path, "header says " + std::to_string(v.count) + " vertices of " +
+                     std::to_string(nprops) + " values (at least " +
+                     std::to_string(v.count > std::numeric_limits<uint64_t>::max() / (2 * nprops)
+                                        ? std::numeric_limits<uint64_t>::max()
+                                        : v.count * 2 * nprops) +
+                     " bytes of text) but only " + std::to_string(avail) +
+                     " bytes follow (truncated file or lying header)");
+    cloud.resize(static_cast<size_t>(v.count), plan.sh_degree, plan.normals);
+    bind_plan(plan, v, cloud);
+    decode_ascii(path, plan, v, cur, cloud);
+    if (static_cast<size_t>(vi) + 1 == h.elements.size()) {
+      if (!cur.next().empty())
+        info->warnings.push_back("trailing data after the last vertex row was ignored");
+    }
+  } else {
+    size_t begin = h.body_offset;
+    for (int e = 0; e < vi; ++e)
+      begin = ply::binary_element_end(h, static_cast<size_t>(e), data, size, begin, path);
+    const size_t end = ply::binary_element_end(h, static_cast<size_t>(vi), data, size, begin, path);
+    cloud.resize(static_cast<size_t>(v.count), plan.sh_degree, plan.normals);
+    bind_plan(plan, v, cloud);
+    const bool file_le = h.encoding == PlyEncoding::kBinaryLittleEndian;
+    decode_binary(plan, v, data + begin, cloud, file_le != ply::host_is_little_endian());
+    if (static_cast<size_t>(vi) + 1 == h.elements.size() && end < size)
+      info->warnings.push_back(std::to_string(size - end) + " trailing bytes after the last vertex");
+  }
+  for (size_t e = static_cast<size_t>(vi) + 1; e < h.elements.size(); ++e)
+    info->warnings.push_back("skipped element '" + h.elements[e].name + "' (" +
+                             std::to_string(h.elements[e].count) + " rows) after the vertices");
+  for (int e = 0; e < vi; ++e)
+    info->warnings.push_back("skipped element '" + h.elements[static_cast<size_t>(e)].name +
+                             "' before the vertices");
+  return cloud;
+}
+
+}  // namespace anamorph::splat_detail

@@ -1,0 +1,196 @@
+// Writing the Inria 3DGS PLY. The header is written exactly as the reference 3DGS code (plyfile)
+// writes it, so reading a standard file and writing it again reproduces it byte for byte.
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cstring>
+#include <fstream>
+
+#include "anamorph/core/error.h"
+#include "anamorph/io/atomic_file.h"
+#include "splat_internal.h"
+
+namespace anamorph {
+
+namespace {
+
+using ply::Type;
+
+struct ExtraLayout {
+  Type type;
+  size_t size;
+};
+
+// Validates the cloud's shapes and returns the extras' parsed types.
+std::vector<ExtraLayout> check_cloud(const std::filesystem::path& path, const SplatCloud& c) {
+  const auto n = static_cast<Eigen::Index>(c.size());
+  const std::string where = "cannot write '" + path.string() + "': ";
+  if (c.sh_degree < 0 || c.sh_degree > 3)
+    throw InputError(where + "SH degree " + std::to_string(c.sh_degree) + " is outside 0..3");
+  const auto rest_cols = 3 * (sh_coeff_count(c.sh_degree) - 1);
+  if (c.log_scales.rows() != n || c.rotations.rows() != n || c.opacity_logits.size() != n ||
+      c.sh_dc.rows() != n || c.sh_rest.rows() != n || c.sh_rest.cols() != rest_cols ||
+      (c.normals.rows() != 0 && c.normals.rows() != n))
+    throw InputError(where + "the cloud's arrays do not all have " + std::to_string(n) +
+                     " rows (or sh_rest does not have " + std::to_string(rest_cols) + " columns)");
+  std::vector<ExtraLayout> out;
+  for (const auto& e : c.extras) {
+    const auto t = ply::parse_type(e.type);
+    if (!t) throw InputError(where + "extra property '" + e.name + "' has unknown type '" + e.type + "'");
+    const size_t ts = ply::type_size(*t);
+    if (e.bytes.size() != c.size() * ts)
+      throw InputError(where + "extra property '" + e.name + "' holds " +
+                       std::to_string(e.bytes.size()) + " bytes, expected " +
+                       std::to_string(c.size() * ts));
+    if (e.name.empty() || e.name.find_first_of(" \t\r\n") != std::string::npos)
+      throw InputError(where + "extra property name '" + e.name + "' is empty or has spaces");
+    out.push_back({*t, ts});
+  }
+  return out;
+}
+
+std::string make_header(const SplatCloud& c, PlyEncoding enc) {
+  std::string h = "ply\nformat ";
+  h += enc == PlyEncoding::kAscii                ? "ascii"
+       : enc == PlyEncoding::kBinaryBigEndian    ? "binary_big_endian"
+                                                 : "binary_little_endian";
+  h += " 1.0\nelement vertex " + std::to_string(c.size()) + "\n";
+  auto prop = [&](const std::string& name) { h += "property float " + name + "\n"; };
+  for (const char* n : {"x", "y", "z"}) prop(n);
+  if (c.normals.rows() != 0)
+    for (const char* n : {"nx", "ny", "nz"}) prop(n);
+  for (int i = 0; i < 3; ++i) prop("f_dc_" + std::to_string(i));
+  for (Eigen::Index i = 0; i < c.sh_rest.cols(); ++i) prop("f_rest_" + std::to_string(i));
+  prop("opacity");
+  for (int i = 0; i < 3; ++i) prop("scale_" + std::to_string(i));
+  for (int i = 0; i < 4; ++i) prop("rot_" + std::to_string(i));
+  for (const auto& e : c.extras) h += "property " + e.type + " " + e.name + "\n";
+  h += "end_header\n";
+  return h;
+}
+
+// Float sources of one row, in file order: pointer to the first value and element stride.
+struct Source {
+  const float* base;
+  size_t stride;
+};
+
+std::vector<Source> float_sources(const SplatCloud& c) {
+  std::vector<Source> s;
+  auto cols = [&](const auto& m) {
+    for (Eigen::Index j = 0; j < m.cols(); ++j) s.push_back({m.data() + j, static_cast<size_t>(m.cols())});
+  };
+  cols(c.positions);
+  if (c.normals.rows() != 0) cols(c.normals);
+  cols(c.sh_dc);
+  // Memory: coefficient-major (column 3·(k−1)+ch). File: channel-major (f_rest_{ch·(K−1) + k−1}).
+  const size_t per = static_cast<size_t>(sh_coeff_count(c.sh_degree) - 1);
+  for (size_t ch = 0; ch < 3; ++ch)
+    for (size_t k = 0; k < per; ++k)
+      s.push_back({c.sh_rest.data() + 3 * k + ch, static_cast<size_t>(c.sh_rest.cols())});
+  s.push_back({c.opacity_logits.data(), 1});
+  cols(c.log_scales);
+  cols(c.rotations);
+  return s;
+}
+
+std::string encode_binary(const SplatCloud& c, const std::vector<ExtraLayout>& extras, bool swap) {
+  const std::vector<Source> src = float_sources(c);
+  size_t row = 4 * src.size();
+  for (const auto& e : extras) row += e.size;
+  const size_t n = c.size();
+  std::string out(n * row, '\0');
+  auto* base = reinterpret_cast<uint8_t*>(out.data());
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const tbb::blocked_range<size_t>& rg) {
+    for (size_t i = rg.begin(); i != rg.end(); ++i) {
+      uint8_t* p = base + i * row;
+      for (const Source& s : src) {
+        std::memcpy(p, s.base + i * s.stride, 4);
+        if (swap) std::reverse(p, p + 4);
+        p += 4;
+      }
+      for (size_t e = 0; e < extras.size(); ++e) {
+        const size_t ts = extras[e].size;
+        std::memcpy(p, c.extras[e].bytes.data() + i * ts, ts);
+        if (swap) std::reverse(p, p + ts);
+        p += ts;
+      }
+    }
+  });
+  return out;
+}
+
+void append_float(std::string& out, float v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof(buf), v);  // shortest round-trip form
+  out.append(buf, r.ptr);
+}
+
+void append_extra(std::string& out, const uint8_t* p, Type t) {
+  char buf[40];
+  std::to_chars_result r{};
+  auto as = [&](auto v) {
+    std::memcpy(&v, p, sizeof(v));
+    r = std::to_chars(buf, buf + sizeof(buf), v);
+  };
+  switch (t) {
+    case Type::kInt8: as(int8_t{}); break;
+    case Type::kUInt8: as(uint8_t{}); break;
+    case Type::kInt16: as(int16_t{}); break;
+    case Type::kUInt16: as(uint16_t{}); break;
+    case Type::kInt32: as(int32_t{}); break;
+    case Type::kUInt32: as(uint32_t{}); break;
+    case Type::kFloat32: as(float{}); break;
+    case Type::kFloat64: as(double{}); break;
+  }
+  out.append(buf, r.ptr);
+}
+
+std::string encode_ascii(const SplatCloud& c, const std::vector<ExtraLayout>& extras) {
+  const std::vector<Source> src = float_sources(c);
+  std::string out;
+  out.reserve(c.size() * (src.size() * 12 + extras.size() * 8));
+  for (size_t i = 0; i < c.size(); ++i) {
+    bool first = true;
+    for (const Source& s : src) {
+      if (!first) out += ' ';
+      first = false;
+      append_float(out, s.base[i * s.stride]);
+    }
+    for (size_t e = 0; e < extras.size(); ++e) {
+      out += ' ';
+      append_extra(out, c.extras[e].bytes.data() + i * extras[e].size, extras[e].type);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+void write_all(const std::filesystem::path& tmp, const std::string& a, const std::string& b) {
+  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+  if (!out) throw IoError("cannot open '" + tmp.string() + "' for writing");
+  out.write(a.data(), static_cast<std::streamsize>(a.size()));
+  out.write(b.data(), static_cast<std::streamsize>(b.size()));
+  out.flush();
+  if (!out) throw IoError("cannot write '" + tmp.string() + "' (disk full?)");
+}
+
+}  // namespace
+
+void write_splats_ply(const std::filesystem::path& path, const SplatCloud& cloud,
+                      const PlyWriteOptions& options) {
+  const std::vector<ExtraLayout> extras = check_cloud(path, cloud);
+  const std::string header = make_header(cloud, options.encoding);
+  std::string body;
+  if (options.encoding == PlyEncoding::kAscii) {
+    body = encode_ascii(cloud, extras);
+  } else {
+    const bool file_le = options.encoding == PlyEncoding::kBinaryLittleEndian;
+    body = encode_binary(cloud, extras, file_le != ply::host_is_little_endian());
+  }
+  write_atomically(path, [&](const std::filesystem::path& tmp) { write_all(tmp, header, body); });
+}
+
+}  // namespace anamorph

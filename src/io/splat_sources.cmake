@@ -1,0 +1,9 @@
+# Splat-file half of anamorph::io (Inria PLY, .splat, compressed PLY, SPZ); paths relative to src/.
+list(APPEND IO_SOURCES
+  io/splat_io.cpp
+  io/splat_ply_header.cpp
+  io/splat_ply.cpp
+  io/splat_ply_write.cpp
+  io/splat_dotsplat.cpp
+  io/splat_compressed_ply.cpp
+  io/splat_spz.cpp)
