@@ -9,7 +9,7 @@ anamorph_module(model
   PRIVATE_DEPS TBB::tbb)
 
 # Modules below are added by their owners as they land (io, rig, field, apply, render).
-foreach(mod io rig field apply render)
+foreach(mod io rig field apply project render)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${mod}/CMakeLists.txt)
     add_subdirectory(${mod})
   endif()
@@ -18,7 +18,7 @@ endforeach()
 add_library(anamorph_all INTERFACE)
 add_library(anamorph::anamorph ALIAS anamorph_all)
 target_link_libraries(anamorph_all INTERFACE anamorph::core anamorph::model)
-foreach(mod io rig field apply)
+foreach(mod io rig field apply project)
   if(TARGET anamorph_${mod})
     target_link_libraries(anamorph_all INTERFACE anamorph::${mod})
   endif()

@@ -1,0 +1,71 @@
+// Project files (`NAME.anamorph.json`): a model reference and the stack of view-dependent layers
+// authored on it. Versioned, written atomically, validated on load.
+//
+// Schema (version 1):
+//   {"format": "anamorph-project", "version": 1,
+//    "model": {"path": "bun.ply", "checksum": "fnv1a64:0123456789abcdef"},  path relative to the project
+//                                                   file's folder, or a built-in name ("demo", "demo-mesh")
+//    "blend": "composition" | "vdg",
+//    "layers": [{"name": "...", "enabled": true,
+//                "basis": {"kind": "separable" | "geodesic", "width_azimuth_deg": 15, "width_polar_deg": 15},
+//                "depth": {"use_range": false, "near": 0, "far": 0, "falloff": 0.05},
+//                "rig": { ...the rig's own JSON (anamorph/rig/rig_io.h)... }}]}
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "anamorph/field/deformation_field.h"
+#include "anamorph/field/lift.h"
+#include "anamorph/field/view_basis.h"
+#include "anamorph/rig/rig.h"
+
+namespace anamorph {
+
+constexpr int kProjectVersion = 1;
+
+struct ProjectLayer {
+  std::string name;
+  bool enabled = true;
+  ViewBasis basis;   // angular widths in degrees
+  LayerDepth depth;  // optional depth range (camera z of the rig's view, world units)
+  Rig rig;           // the 2D rig; its view and orbit camera are the layer's
+};
+
+struct Project {
+  std::string model_path;      // as stored: relative to the project's folder, absolute, or built-in
+  std::string model_checksum;  // "fnv1a64:<16 hex>" of the model file's bytes; "" for built-in models
+  BlendMode blend = BlendMode::kComposition;
+  std::vector<ProjectLayer> layers;
+};
+
+// FNV-1a 64 of a file's bytes as "fnv1a64:<16 lowercase hex digits>". Throws IoError.
+std::string file_checksum(const std::filesystem::path& path);
+
+// Starts a project for a model: stores its path relative to the project's folder and its checksum.
+// Built-in model names are stored as they are. Throws IoError when the model file does not exist.
+Project new_project(const std::string& model, const std::filesystem::path& project_path);
+
+// The model's path to open: built-in names unchanged, relative paths resolved against the project's
+// folder.
+std::string resolve_model_path(const Project& project, const std::filesystem::path& project_path);
+
+// Whether the model file still has the checksum recorded in the project (true for built-in models).
+bool model_matches_checksum(const Project& project, const std::filesystem::path& project_path);
+
+std::string project_to_json(const Project& project);
+// Throws FormatError naming `what` for malformed JSON, another format, a newer version ("written by a
+// newer Anamorph"), missing or wrong-typed fields, invalid layers (basis widths, depth, rig).
+Project project_from_json(const std::string& text, const std::string& what = "project");
+
+void save_project(const std::filesystem::path& path, const Project& project);  // atomic
+Project load_project(const std::filesystem::path& path);
+
+// The field of the project's enabled and disabled layers (disabled ones kept, switched off), each
+// layer's warp a RigWarp of its rig.
+DeformationField build_field(const Project& project, const FieldOptions& options = {});
+// One layer as the field sees it.
+FieldLayer field_layer(const ProjectLayer& layer);
+
+}  // namespace anamorph

@@ -1,0 +1,4 @@
+anamorph_module(project
+  SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/project.cpp ${CMAKE_CURRENT_SOURCE_DIR}/pipeline.cpp
+  PUBLIC_DEPS anamorph::field anamorph::rig anamorph::model anamorph::apply
+  PRIVATE_DEPS anamorph::io nlohmann_json::nlohmann_json)

@@ -1,0 +1,218 @@
+// Project files: JSON (de)serialisation with validation, model checksums, building the field.
+#include "anamorph/project/project.h"
+
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "anamorph/core/error.h"
+#include "anamorph/io/atomic_file.h"
+#include "anamorph/rig/rig_io.h"
+#include "anamorph/rig/rig_warp.h"
+
+namespace anamorph {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+bool is_builtin(const std::string& name) { return name == "demo" || name == "demo-splats" || name == "demo-mesh"; }
+
+std::string read_text(const fs::path& path, const char* what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(std::string("cannot open ") + what + " '" + path.string() + "'");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw IoError(std::string("cannot read ") + what + " '" + path.string() + "'");
+  return ss.str();
+}
+
+[[noreturn]] void fail(const std::string& what, const std::string& problem) {
+  throw FormatError(what + ": " + problem);
+}
+
+const json& field(const json& obj, const char* key, const std::string& what) {
+  if (!obj.is_object() || !obj.contains(key)) fail(what, std::string("missing field '") + key + "'");
+  return obj.at(key);
+}
+
+double number(const json& obj, const char* key, const std::string& what) {
+  const json& v = field(obj, key, what);
+  if (!v.is_number()) fail(what, std::string("field '") + key + "' must be a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) fail(what, std::string("field '") + key + "' is not finite");
+  return d;
+}
+
+bool boolean(const json& obj, const char* key, const std::string& what) {
+  const json& v = field(obj, key, what);
+  if (!v.is_boolean()) fail(what, std::string("field '") + key + "' must be true or false");
+  return v.get<bool>();
+}
+
+std::string string(const json& obj, const char* key, const std::string& what) {
+  const json& v = field(obj, key, what);
+  if (!v.is_string()) fail(what, std::string("field '") + key + "' must be a string");
+  return v.get<std::string>();
+}
+
+}  // namespace
+
+std::string file_checksum(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("cannot open '" + path.string() + "' to compute its checksum");
+  uint64_t h = 1469598103934665603ull;
+  std::vector<char> buf(1 << 20);
+  while (in) {
+    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    const std::streamsize got = in.gcount();
+    for (std::streamsize i = 0; i < got; ++i) {
+      h ^= static_cast<unsigned char>(buf[static_cast<size_t>(i)]);
+      h *= 1099511628211ull;
+    }
+  }
+  if (in.bad()) throw IoError("cannot read '" + path.string() + "' to compute its checksum");
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return std::string("fnv1a64:") + hex;
+}
+
+Project new_project(const std::string& model, const fs::path& project_path) {
+  Project p;
+  if (is_builtin(model)) {
+    p.model_path = model;
+    return p;
+  }
+  std::error_code ec;
+  if (!fs::is_regular_file(model, ec)) throw IoError("model file '" + model + "' does not exist");
+  const fs::path folder = fs::absolute(project_path).parent_path();
+  const fs::path rel = fs::relative(fs::absolute(model), folder, ec);
+  p.model_path = (ec || rel.empty()) ? fs::absolute(model).string() : rel.generic_string();
+  p.model_checksum = file_checksum(model);
+  return p;
+}
+
+std::string resolve_model_path(const Project& project, const fs::path& project_path) {
+  if (is_builtin(project.model_path)) return project.model_path;
+  const fs::path m(project.model_path);
+  if (m.is_absolute()) return m.string();
+  return (fs::absolute(project_path).parent_path() / m).lexically_normal().string();
+}
+
+bool model_matches_checksum(const Project& project, const fs::path& project_path) {
+  if (is_builtin(project.model_path) || project.model_checksum.empty()) return true;
+  return file_checksum(resolve_model_path(project, project_path)) == project.model_checksum;
+}
+
+std::string project_to_json(const Project& p) {
+  json j;
+  j["format"] = "anamorph-project";
+  j["version"] = kProjectVersion;
+  j["model"] = {{"path", p.model_path}, {"checksum", p.model_checksum}};
+  j["blend"] = p.blend == BlendMode::kVdg ? "vdg" : "composition";
+  j["layers"] = json::array();
+  for (const auto& l : p.layers) {
+    json lj;
+    lj["name"] = l.name;
+    lj["enabled"] = l.enabled;
+    lj["basis"] = {{"kind", l.basis.kind == BasisKind::kGeodesic ? "geodesic" : "separable"},
+                   {"width_azimuth_deg", l.basis.width_azimuth_deg},
+                   {"width_polar_deg", l.basis.width_polar_deg}};
+    lj["depth"] = {{"use_range", l.depth.use_range}, {"near", l.depth.near}, {"far", l.depth.far},
+                   {"falloff", l.depth.falloff}, {"min_depth", l.depth.min_depth},
+                   {"min_depth_falloff", l.depth.min_depth_falloff}};
+    lj["rig"] = json::parse(rig_to_json(l.rig));
+    j["layers"].push_back(std::move(lj));
+  }
+  return j.dump(1) + "\n";
+}
+
+Project project_from_json(const std::string& text, const std::string& what) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    fail(what, std::string("not valid JSON (") + e.what() + ")");
+  }
+  if (!j.is_object() || !j.contains("format") || j["format"] != "anamorph-project")
+    fail(what, "not an Anamorph project (missing \"format\": \"anamorph-project\")");
+  const double version = number(j, "version", what);
+  if (version > kProjectVersion)
+    fail(what, "version " + std::to_string(static_cast<int>(version)) + " was written by a newer Anamorph (this one reads up to " +
+                   std::to_string(kProjectVersion) + ")");
+  if (version < 1 || version != std::floor(version)) fail(what, "invalid version " + std::to_string(version));
+  Project p;
+  const json& model = field(j, "model", what);
+  p.model_path = string(model, "path", what + " model");
+  if (p.model_path.empty()) fail(what, "model path is empty");
+  if (model.contains("checksum")) p.model_checksum = string(model, "checksum", what + " model");
+  const std::string blend = j.contains("blend") ? string(j, "blend", what) : "composition";
+  if (blend == "vdg") p.blend = BlendMode::kVdg;
+  else if (blend == "composition") p.blend = BlendMode::kComposition;
+  else fail(what, "unknown blend mode '" + blend + "' (composition or vdg)");
+  const json& layers = field(j, "layers", what);
+  if (!layers.is_array()) fail(what, "'layers' must be an array");
+  for (size_t i = 0; i < layers.size(); ++i) {
+    const std::string lw = what + " layer " + std::to_string(i + 1);
+    const json& lj = layers[i];
+    ProjectLayer l;
+    l.name = string(lj, "name", lw);
+    l.enabled = boolean(lj, "enabled", lw);
+    const json& b = field(lj, "basis", lw);
+    const std::string kind = string(b, "kind", lw + " basis");
+    if (kind == "geodesic") l.basis.kind = BasisKind::kGeodesic;
+    else if (kind == "separable") l.basis.kind = BasisKind::kSeparable;
+    else fail(lw, "unknown basis kind '" + kind + "' (separable or geodesic)");
+    l.basis.width_azimuth_deg = number(b, "width_azimuth_deg", lw + " basis");
+    l.basis.width_polar_deg = number(b, "width_polar_deg", lw + " basis");
+    const json& d = field(lj, "depth", lw);
+    l.depth.use_range = boolean(d, "use_range", lw + " depth");
+    l.depth.near = number(d, "near", lw + " depth");
+    l.depth.far = number(d, "far", lw + " depth");
+    l.depth.falloff = number(d, "falloff", lw + " depth");
+    if (d.contains("min_depth")) l.depth.min_depth = number(d, "min_depth", lw + " depth");
+    if (d.contains("min_depth_falloff")) l.depth.min_depth_falloff = number(d, "min_depth_falloff", lw + " depth");
+    try {
+      validate_basis(l.basis);
+      validate_depth(l.depth);
+    } catch (const InputError& e) {
+      fail(lw, e.what());
+    }
+    l.rig = rig_from_json(field(lj, "rig", lw).dump(), lw + " rig");
+    p.layers.push_back(std::move(l));
+  }
+  return p;
+}
+
+void save_project(const fs::path& path, const Project& project) {
+  write_file_atomically(path, project_to_json(project));
+}
+
+Project load_project(const fs::path& path) {
+  return project_from_json(read_text(path, "project"), "project '" + path.string() + "'");
+}
+
+FieldLayer field_layer(const ProjectLayer& l) {
+  FieldLayer f;
+  f.name = l.name;
+  f.enabled = l.enabled;
+  f.warp = std::make_shared<RigWarp>(l.rig);
+  f.camera = make_orbit_camera(l.rig.view, l.rig.camera);
+  f.view = l.rig.view;
+  f.basis = l.basis;
+  f.depth = l.depth;
+  return f;
+}
+
+DeformationField build_field(const Project& project, const FieldOptions& options) {
+  FieldOptions o = options;
+  o.mode = project.blend;
+  DeformationField field(o);
+  for (const auto& l : project.layers) field.add_layer(field_layer(l));
+  return field;
+}
+
+}  // namespace anamorph

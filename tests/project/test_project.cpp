@@ -1,0 +1,120 @@
+// Project files: round trip, validation of broken and newer files, checksums, field building.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "anamorph/core/error.h"
+#include "anamorph/project/project.h"
+#include "anamorph/rig/rig.h"
+
+namespace fs = std::filesystem;
+using namespace anamorph;
+
+namespace {
+
+// A rig on a filled disc with two handles, one of them moved.
+Rig disc_rig() {
+  OrbitParams cam{.radius = 3.0, .width = 120, .height = 100};
+  Image mask(cam.width, cam.height, 1, 0);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x)
+      if ((x - 60.0) * (x - 60.0) + (y - 50.0) * (y - 50.0) < 35.0 * 35.0) *mask.pixel(x, y) = 255;
+  Rig rig = build_rig(mask, {0.3, 0.1}, cam, {{60.5, 30.5}, {60.5, 70.5}});
+  rig.handles[0].translation = {4.0, -2.0};
+  rig.handles[1].rotation = 0.1;
+  return rig;
+}
+
+fs::path temp_dir() {
+  const fs::path d = fs::temp_directory_path() / ("anamorph_project_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+}  // namespace
+
+TEST(Project, RoundTripsExactly) {
+  Project p;
+  p.model_path = "demo";
+  ProjectLayer l;
+  l.name = "ears";
+  l.basis = {.kind = BasisKind::kGeodesic, .width_azimuth_deg = 20.0, .width_polar_deg = 12.5};
+  l.depth.use_range = true;
+  l.depth.near = 2.0;
+  l.depth.far = 3.5;
+  l.rig = disc_rig();
+  p.layers.push_back(l);
+  l.name = "second";
+  l.enabled = false;
+  p.layers.push_back(l);
+  const std::string text = project_to_json(p);
+  const Project q = project_from_json(text);
+  EXPECT_EQ(project_to_json(q), text);
+  ASSERT_EQ(q.layers.size(), 2u);
+  EXPECT_EQ(q.layers[0].name, "ears");
+  EXPECT_FALSE(q.layers[1].enabled);
+  EXPECT_EQ(q.layers[0].basis.kind, BasisKind::kGeodesic);
+  EXPECT_EQ(q.layers[0].depth.far, 3.5);
+  EXPECT_EQ(q.layers[0].rig.weights, p.layers[0].rig.weights);
+  EXPECT_EQ(q.layers[0].rig.handles[0].translation, p.layers[0].rig.handles[0].translation);
+}
+
+TEST(Project, RejectsBrokenAndNewerFiles) {
+  EXPECT_THROW(project_from_json("{not json"), FormatError);
+  EXPECT_THROW(project_from_json(R"({"format": "something-else"})"), FormatError);
+  try {
+    project_from_json(R"({"format": "anamorph-project", "version": 99, "model": {"path": "demo"}, "layers": []})");
+    FAIL();
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("newer"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(project_from_json(R"({"format": "anamorph-project", "version": 1, "layers": []})"), FormatError);
+  Project p;
+  p.model_path = "demo";
+  ProjectLayer l;
+  l.name = "x";
+  l.rig = disc_rig();
+  p.layers.push_back(l);
+  std::string text = project_to_json(p);
+  const auto pos = text.find("\"width_azimuth_deg\": 15.0");
+  ASSERT_NE(pos, std::string::npos) << text.substr(0, 400);
+  text.replace(pos, std::string("\"width_azimuth_deg\": 15.0").size(), "\"width_azimuth_deg\": 0.0");
+  EXPECT_THROW(project_from_json(text), FormatError);
+}
+
+TEST(Project, RelativeModelPathAndChecksum) {
+  const fs::path dir = temp_dir();
+  fs::create_directories(dir / "models");
+  std::ofstream(dir / "models" / "m.ply") << "ply bytes";
+  const fs::path proj = dir / "p.anamorph.json";
+  const Project p = new_project((dir / "models" / "m.ply").string(), proj);
+  EXPECT_EQ(p.model_path, "models/m.ply");
+  EXPECT_EQ(p.model_checksum.rfind("fnv1a64:", 0), 0u);
+  save_project(proj, p);
+  const Project q = load_project(proj);
+  EXPECT_EQ(fs::path(resolve_model_path(q, proj)), (dir / "models" / "m.ply").lexically_normal());
+  EXPECT_TRUE(model_matches_checksum(q, proj));
+  std::ofstream(dir / "models" / "m.ply") << "changed";
+  EXPECT_FALSE(model_matches_checksum(q, proj));
+  EXPECT_THROW(new_project((dir / "missing.ply").string(), proj), IoError);
+  fs::remove_all(dir);
+}
+
+TEST(Project, BuildFieldReproducesRigAtItsView) {
+  Project p;
+  p.model_path = "demo";
+  ProjectLayer l;
+  l.name = "disc";
+  l.rig = disc_rig();
+  p.layers.push_back(l);
+  const DeformationField field = build_field(p);
+  ASSERT_EQ(field.layer_count(), 1u);
+  const Camera cam = make_orbit_camera(l.rig.view, l.rig.camera);
+  // A point that projects onto the first handle lands on the handle's target at the layer's view.
+  const Eigen::Vector3d p_cam = cam.unproject(l.rig.handles[0].rest, 2.5);
+  const Eigen::Vector3d out = field.evaluate_point(cam.to_world(p_cam), l.rig.view, nullptr);
+  const Eigen::Vector2d uv = cam.project(out);
+  const Eigen::Vector2d target = l.rig.handles[0].rest + l.rig.handles[0].translation;
+  EXPECT_NEAR((uv - target).norm(), 0.0, 1e-6);
+}
