@@ -139,6 +139,7 @@ struct Renderer::Impl {
 
   RendererStats stats;
   GLint max_dispatch_x = 65535;
+  bool profiling = false;
   GLint max_texture_buffer = 0;
 
   void ensure_framebuffer(int w, int h, bool use_float);
@@ -164,6 +165,7 @@ Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
 Renderer::~Renderer() = default;
 
 const RendererStats& Renderer::stats() const { return impl_->stats; }
+void Renderer::set_profiling(bool on) { impl_->profiling = on; }
 unsigned int Renderer::color_texture() const { return impl_->color.get(); }
 unsigned int Renderer::framebuffer() const { return impl_->fbo.get(); }
 
@@ -389,6 +391,10 @@ void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const Rend
     glDispatchCompute(static_cast<GLuint>((todo + kGroup - 1) / kGroup), 1, 1);
   }
   glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
+  if (profiling) {
+    glFinish();
+    stats.splat_project_ms = ms_since(t0) - stats.sort_ms;
+  }
 
   // Pass 2: instanced quads, back to front, premultiplied "over".
   const GLuint dp = splat_draw.get();
@@ -426,6 +432,7 @@ void Renderer::draw(const Camera& cam, const RenderOptions& opt) {
   Impl& m = *impl_;
   const auto t0 = Clock::now();
   m.stats.sort_ms = 0;
+  m.stats.splat_project_ms = 0;
   m.stats.splats_culled = m.stats.splats_drawn = 0;
   m.ensure_framebuffer(cam.width, cam.height, opt.float_framebuffer);
   m.background = opt.background;

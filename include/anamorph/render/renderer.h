@@ -63,6 +63,7 @@ struct RendererStats {
   double upload_ms = 0;    // last upload: CPU preparation (covariances) + buffer transfers
   double sort_ms = 0;      // last draw: CPU depth keys, culling and radix sort
   double draw_ms = 0;      // last draw: GL commands until glFinish
+  double splat_project_ms = 0;  // part of draw_ms: the splat projection pass (with set_profiling)
   double readback_ms = 0;  // last read_back: glReadPixels + conversion
 };
 
@@ -116,6 +117,9 @@ class Renderer {
   unsigned int framebuffer() const;
 
   const RendererStats& stats() const;
+  // Profiling: a glFinish after the splat projection pass, so that stats().splat_project_ms is
+  // measured (costs a pipeline stall; off by default).
+  void set_profiling(bool on);
 
  private:
   struct Impl;

@@ -1,0 +1,149 @@
+// Benchmarks of anamorph::render: the radix depth sort against std::sort, and full splat renders of
+// random degree-3 clouds (upload separately from draw + read-back) through a headless context.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <numeric>
+#include <random>
+#include <vector>
+
+#include "anamorph/core/error.h"
+#include "anamorph/render/depth_sort.h"
+#include "anamorph/render/renderer.h"
+
+namespace anamorph {
+namespace {
+
+std::vector<float> random_depths(size_t n) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<float> d(2.f, 5.f);
+  std::vector<float> v(n);
+  for (auto& x : v) x = d(rng);
+  return v;
+}
+
+void BM_DepthSortRadix(benchmark::State& state) {
+  const auto n = static_cast<size_t>(state.range(0));
+  const auto depths = random_depths(n);
+  std::vector<uint32_t> ids(n);
+  DepthSorter sorter;
+  for (auto _ : state) {
+    std::iota(ids.begin(), ids.end(), 0u);
+    sorter.sort(depths, ids);
+    benchmark::DoNotOptimize(ids.data());
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * n));
+}
+BENCHMARK(BM_DepthSortRadix)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_DepthSortStd(benchmark::State& state) {
+  const auto n = static_cast<size_t>(state.range(0));
+  const auto depths = random_depths(n);
+  std::vector<std::pair<float, uint32_t>> items(n);
+  for (auto _ : state) {
+    for (size_t i = 0; i < n; ++i) items[i] = {depths[i], static_cast<uint32_t>(i)};
+    std::sort(items.begin(), items.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+    benchmark::DoNotOptimize(items.data());
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * n));
+}
+BENCHMARK(BM_DepthSortStd)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// A random cloud in [-1, 1]³: σ log-uniform in [0.002, 0.02], opacity in [0.1, 0.99], degree-3 SH.
+Model random_cloud(size_t n) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.f, 1.f), ls(std::log(0.002f), std::log(0.02f)), op(0.1f, 0.99f),
+      sh(-0.3f, 0.3f);
+  std::normal_distribution<float> g;
+  Model m;
+  SplatCloud& s = m.splats;
+  s.resize(n, 3);
+  for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(n); ++i) {
+    s.positions.row(i) << u(rng), u(rng), u(rng);
+    s.log_scales.row(i) << ls(rng), ls(rng), ls(rng);
+    s.rotations.row(i) << g(rng), g(rng), g(rng), g(rng);
+    const float o = op(rng);
+    s.opacity_logits[i] = std::log(o / (1.f - o));
+    s.sh_dc.row(i) << sh(rng) / kShC0, sh(rng) / kShC0, sh(rng) / kShC0;
+    for (Eigen::Index c = 0; c < s.sh_rest.cols(); ++c) s.sh_rest(i, c) = 0.3f * sh(rng);
+  }
+  return m;
+}
+
+struct Gl {
+  std::unique_ptr<HeadlessContext> context;
+  std::unique_ptr<Renderer> renderer;
+  std::string error;
+};
+Gl& gl() {
+  static Gl g = [] {
+    Gl x;
+    try {
+      x.context = std::make_unique<HeadlessContext>();
+      x.renderer = std::make_unique<Renderer>();
+    } catch (const Error& e) {
+      x.error = e.what();
+    }
+    return x;
+  }();
+  return g;
+}
+
+const Model& cloud(size_t n) {
+  static std::vector<std::pair<size_t, std::unique_ptr<Model>>> cache;
+  for (auto& [k, m] : cache)
+    if (k == n) return *m;
+  cache.emplace_back(n, std::make_unique<Model>(random_cloud(n)));
+  return *cache.back().second;
+}
+
+Camera bench_camera() {
+  return make_orbit_camera({0.5, 0.3}, {.radius = 3.5, .width = 800, .height = 800});
+}
+
+void BM_SplatUpload(benchmark::State& state) {
+  if (!gl().renderer) {
+    state.SkipWithError(gl().error.c_str());
+    return;
+  }
+  const Model& m = cloud(static_cast<size_t>(state.range(0)));
+  for (auto _ : state) gl().renderer->upload(m);
+  state.counters["upload_ms"] = gl().renderer->stats().upload_ms;
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * state.range(0)));
+}
+BENCHMARK(BM_SplatUpload)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_SplatDrawReadback(benchmark::State& state) {
+  if (!gl().renderer) {
+    state.SkipWithError(gl().error.c_str());
+    return;
+  }
+  Renderer& r = *gl().renderer;
+  r.upload(cloud(static_cast<size_t>(state.range(0))));
+  const Camera cam = bench_camera();
+  r.set_profiling(true);
+  double sort = 0, draw = 0, read = 0, project = 0;
+  for (auto _ : state) {
+    r.draw(cam);
+    RenderResult res = r.read_back();
+    benchmark::DoNotOptimize(res.rgba.data.data());
+    sort += r.stats().sort_ms;
+    draw += r.stats().draw_ms;
+    read += r.stats().readback_ms;
+    project += r.stats().splat_project_ms;
+  }
+  const double it = static_cast<double>(state.iterations());
+  state.counters["sort_ms"] = sort / it;
+  state.counters["draw_ms"] = draw / it;
+  state.counters["readback_ms"] = read / it;
+  state.counters["project_ms"] = project / it;
+  state.counters["drawn"] = static_cast<double>(r.stats().splats_drawn);
+}
+BENCHMARK(BM_SplatDrawReadback)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace anamorph
+
+BENCHMARK_MAIN();
