@@ -1,5 +1,5 @@
 # Tests of anamorph::render. The GL tests skip (with the reason) when no EGL context can be created.
 anamorph_test(render
   SOURCES test_depth_sort.cpp test_splat_projection.cpp test_renderer_splats.cpp test_renderer_meshes.cpp
-          gl_fixture.cpp
-  DEPS anamorph::render)
+          test_renderer_reference.cpp gl_fixture.cpp
+  DEPS anamorph::render anamorph::io)
