@@ -1,6 +1,7 @@
 # Warnings for our own targets only (no global flags).
 function(anamorph_warnings target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wshadow -Wno-unused-parameter)
+  # -Wno-restrict: GCC 12 false positive on "literal" + std::string (GCC bug 105329).
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wshadow -Wno-unused-parameter -Wno-restrict)
 endfunction()
 
 # anamorph_module(NAME SOURCES... DEPS ...): one static library per module, exported as anamorph::NAME.
