@@ -75,7 +75,11 @@ struct BbwSolver::Impl {
     return b;
   }
 
-  // Active-set iterations for handle h from the solution w of the fixed-only system.
+  // Active-set iterations for handle h from the solution w of the fixed-only system: every bound
+  // violation is added at once; when the iterate is feasible, every active bound whose multiplier has
+  // the wrong sign (λ = (Qw)_i at a lower bound, −(Qw)_i at an upper one) is released. Converges when
+  // neither happens (KKT). Releases only occur at the front of the active region (Q couples 2-rings),
+  // so the front moves about a ring per iteration; on the 400×400 bear that is ~20 iterations.
   void active_set(int h, Eigen::VectorXd& w, Work& work, int& iterations, bool& converged) const {
     std::vector<uint8_t> state(n, 0);  // 0 free, 1 at lower bound, 2 at upper bound, 3 fixed
     for (int i = 0; i < n; ++i)
@@ -83,6 +87,7 @@ struct BbwSolver::Impl {
     Eigen::VectorXd x = fixed_values.col(h);
     iterations = 0;
     converged = false;
+    std::vector<uint8_t> clamp(n);
     for (int it = 0; it <= opt.max_iterations; ++it) {
       bool added = false;
       for (int i = 0; i < n; ++i) {
@@ -95,26 +100,20 @@ struct BbwSolver::Impl {
           added = true;
         }
       }
-      bool released = false;
       if (!added) {
-        // Primal feasible: check the multipliers of the active bounds (λ = g at lower, −g at upper).
         const Eigen::VectorXd g = Q * w;
-        for (int i = 0; i < n; ++i) {
-          if (state[i] == 1 && g[i] < -grad_tol) {
-            state[i] = 0;
-            released = true;
-          } else if (state[i] == 2 && g[i] > grad_tol) {
+        bool released = false;
+        for (int i = 0; i < n; ++i)
+          if ((state[i] == 1 && g[i] < -grad_tol) || (state[i] == 2 && g[i] > grad_tol)) {
             state[i] = 0;
             released = true;
           }
-        }
         if (!released) {
           converged = true;
           return;
         }
       }
       if (it == opt.max_iterations) break;
-      std::vector<uint8_t> clamp(n);
       for (int i = 0; i < n; ++i) {
         clamp[i] = state[i] != 0;
         if (state[i] == 1) x[i] = 0.0;

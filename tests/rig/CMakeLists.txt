@@ -1,1 +1,1 @@
-anamorph_test(rig SOURCES test_silhouette_mesh.cpp DEPS anamorph::rig opencv::core opencv::imgproc)
+anamorph_test(rig SOURCES test_silhouette_mesh.cpp test_bbw.cpp test_rig_warp.cpp test_rig_io.cpp DEPS anamorph::rig opencv::core opencv::imgproc nlohmann_json::nlohmann_json)

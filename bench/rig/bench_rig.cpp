@@ -1,0 +1,89 @@
+// Rig speed on a 400×400 bear silhouette: triangulation, weights for 10 handles, evaluating φ.
+// Mesh sizes are reported as counters (vertices, triangles).
+#include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
+
+#include <random>
+
+#include "anamorph/rig/bbw.h"
+#include "anamorph/rig/rig.h"
+#include "anamorph/rig/rig_warp.h"
+#include "rig_test_shapes.h"
+
+using namespace anamorph;
+
+namespace {
+
+const std::vector<Eigen::Vector2d> kHandles = {{200, 110}, {150, 62}, {250, 62}, {200, 200}, {200, 280},
+                                               {80, 240},  {320, 240}, {160, 360}, {240, 360}, {200, 160}};
+
+const Image& bear() {
+  static const Image m = test::bear_mask();
+  return m;
+}
+
+void BM_Silhouette(benchmark::State& state) {
+  for (auto _ : state) benchmark::DoNotOptimize(extract_silhouette(bear()));
+}
+BENCHMARK(BM_Silhouette)->Unit(benchmark::kMillisecond);
+
+void BM_Triangulate(benchmark::State& state) {
+  const Silhouette s = extract_silhouette(bear());
+  Triangulation t;
+  for (auto _ : state) t = triangulate_silhouette(s, kHandles);
+  state.counters["vertices"] = static_cast<double>(t.mesh.vertices.rows());
+  state.counters["triangles"] = static_cast<double>(t.mesh.triangles.rows());
+}
+BENCHMARK(BM_Triangulate)->Unit(benchmark::kMillisecond);
+
+void BM_Bbw10(benchmark::State& state) {
+  const Triangulation t = triangulate_silhouette(extract_silhouette(bear()), kHandles);
+  BbwOptions o;
+  o.parallel = state.range(0) != 0;
+  double assembly = 0, analyze = 0, solve = 0, iters = 0;
+  for (auto _ : state) {
+    BbwSolver solver(t.mesh.vertices, t.mesh.triangles, t.handle_vertices, o);
+    benchmark::DoNotOptimize(solver.solve());
+    assembly += solver.stats().assembly_ms;
+    analyze += solver.stats().analyze_ms;
+    solve += solver.stats().solve_ms;
+    for (int i : solver.stats().iterations) iters += i;
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["assembly_ms"] = assembly / n;
+  state.counters["analyze_ms"] = analyze / n;
+  state.counters["solve_ms"] = solve / n;
+  state.counters["factorizations"] = 1 + iters / n;
+  state.counters["vertices"] = static_cast<double>(t.mesh.vertices.rows());
+}
+BENCHMARK(BM_Bbw10)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_WarpEval(benchmark::State& state) {
+  Rig rig = build_rig(bear(), {}, OrbitParams{}, kHandles);
+  for (size_t j = 0; j < rig.handles.size(); ++j) {
+    rig.handles[j].translation = {5.0 * static_cast<double>(j % 3), -3.0 * static_cast<double>(j % 2)};
+    rig.handles[j].rotation = 0.05 * static_cast<double>(j);
+  }
+  RigWarpOptions wo;
+  wo.parallel_batch = state.range(1) != 0;
+  const RigWarp warp(rig, wo);
+  const size_t n = 1 << 20;
+  std::vector<double> q(2 * n), out(2 * n), jac(4 * n);
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> u(0.0, 400.0);
+  for (double& v : q) v = u(rng);
+  const bool with_jac = state.range(0) != 0;
+  for (auto _ : state) {
+    warp.map_batch(q.data(), n, out.data(), with_jac ? jac.data() : nullptr);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * n));
+  state.counters["ns_per_point"] = benchmark::Counter(static_cast<double>(state.iterations() * n),
+                                                      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["candidates_per_cell"] = warp.mean_candidates();
+}
+BENCHMARK(BM_WarpEval)->Args({0, 0})->Args({1, 0})->Args({1, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();

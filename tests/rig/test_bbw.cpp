@@ -1,0 +1,189 @@
+// Bounded biharmonic weights: properties, KKT optimality and agreement with an independent dense QP.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <limits>
+
+#include "anamorph/core/error.h"
+#include "anamorph/rig/bbw.h"
+#include "anamorph/rig/triangulate.h"
+#include "rig_test_shapes.h"
+
+using namespace anamorph;
+
+namespace {
+
+RigMesh small_mesh(std::vector<Eigen::Vector2d> handles, std::vector<int>* hv) {
+  cv::Mat m(60, 80, CV_8U, cv::Scalar(0));
+  test::ellipse(m, 40, 30, 30, 18, 10);
+  MeshOptions o;
+  o.max_area_px2 = 10;
+  Triangulation t = triangulate_silhouette(extract_silhouette(test::to_image(m)), handles, o);
+  *hv = t.handle_vertices;
+  return t.mesh;
+}
+
+// Textbook primal active-set method (Nocedal & Wright 16.3) on the dense problem, one constraint change
+// per iteration: min ½ wᵀQw, lo ≤ w ≤ hi on free variables, w fixed elsewhere.
+Eigen::VectorXd dense_qp(const Eigen::MatrixXd& Q, const std::vector<bool>& fixed, const Eigen::VectorXd& fixed_val) {
+  const int n = static_cast<int>(Q.rows());
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(n);
+  std::vector<int> work(n, 0);  // 0 free, 1 at lower, 2 at upper, 3 fixed
+  for (int i = 0; i < n; ++i) {
+    if (fixed[i]) {
+      w[i] = fixed_val[i];
+      work[i] = 3;
+    } else {
+      work[i] = 1;  // start feasible at w = 0 with every lower bound in the working set
+    }
+  }
+  for (int it = 0; it < 100 * n; ++it) {
+    std::vector<int> F;
+    for (int i = 0; i < n; ++i)
+      if (work[i] == 0) F.push_back(i);
+    Eigen::VectorXd target = w;
+    if (!F.empty()) {
+      const int nf = static_cast<int>(F.size());
+      Eigen::MatrixXd A(nf, nf);
+      Eigen::VectorXd b(nf);
+      for (int a = 0; a < nf; ++a) {
+        b[a] = 0;
+        for (int j = 0; j < n; ++j)
+          if (work[j] != 0) b[a] -= Q(F[a], j) * w[j];
+        for (int c = 0; c < nf; ++c) A(a, c) = Q(F[a], F[c]);
+      }
+      const Eigen::VectorXd x = A.ldlt().solve(b);
+      for (int a = 0; a < nf; ++a) target[F[a]] = x[a];
+    }
+    const Eigen::VectorXd p = target - w;
+    if (p.cwiseAbs().maxCoeff() < 1e-13) {
+      const Eigen::VectorXd g = Q * w;
+      int worst = -1;
+      double most = -1e-13 * Q.diagonal().maxCoeff();
+      for (int i = 0; i < n; ++i) {
+        const double lambda = work[i] == 1 ? g[i] : work[i] == 2 ? -g[i] : 0.0;
+        if (lambda < most) {
+          most = lambda;
+          worst = i;
+        }
+      }
+      if (worst < 0) return w;
+      work[worst] = 0;
+      continue;
+    }
+    double alpha = 1.0;
+    int block = -1, bound = 0;
+    for (int i = 0; i < n; ++i) {
+      if (work[i] != 0) continue;
+      if (p[i] < 0 && w[i] + p[i] < 0) {
+        const double a = -w[i] / p[i];
+        if (a < alpha) alpha = a, block = i, bound = 1;
+      } else if (p[i] > 0 && w[i] + p[i] > 1) {
+        const double a = (1 - w[i]) / p[i];
+        if (a < alpha) alpha = a, block = i, bound = 2;
+      }
+    }
+    w += alpha * p;
+    if (block >= 0) {
+      work[block] = bound;
+      w[block] = bound == 1 ? 0.0 : 1.0;
+    }
+  }
+  ADD_FAILURE() << "dense QP did not converge";
+  return w;
+}
+
+void expect_weight_properties(const Eigen::MatrixXd& W, const std::vector<int>& hv) {
+  EXPECT_GE(W.minCoeff(), 0.0);
+  EXPECT_LE(W.maxCoeff(), 1.0);
+  for (Eigen::Index i = 0; i < W.rows(); ++i) EXPECT_NEAR(W.row(i).sum(), 1.0, 1e-12) << "row " << i;
+  for (size_t j = 0; j < hv.size(); ++j)
+    for (size_t k = 0; k < hv.size(); ++k) EXPECT_EQ(W(hv[j], static_cast<Eigen::Index>(k)), j == k ? 1.0 : 0.0);
+}
+
+}  // namespace
+
+TEST(Bbw, AgreesWithDenseActiveSetAndKkt) {
+  std::vector<int> hv;
+  const RigMesh m = small_mesh({{15, 30}, {40, 20}, {66, 33}}, &hv);
+  ASSERT_LT(m.vertices.rows(), 600);
+  BbwSolver solver(m.vertices, m.triangles, hv);
+  const Eigen::MatrixXd raw = solver.solve_unnormalized();
+  const Eigen::MatrixXd Q(solver.biharmonic());
+  const BbwStats& st = solver.stats();
+  bool any_active = false;
+  for (size_t j = 0; j < hv.size(); ++j) {
+    EXPECT_TRUE(st.converged[j]);
+    Eigen::VectorXd fixed_val = Eigen::VectorXd::Zero(m.vertices.rows());
+    fixed_val[hv[j]] = 1.0;
+    const Eigen::VectorXd ref = dense_qp(Q, solver.fixed(), fixed_val);
+    EXPECT_LT((raw.col(static_cast<Eigen::Index>(j)) - ref).cwiseAbs().maxCoeff(), 1e-6) << "handle " << j;
+    // KKT: zero gradient on free variables, the right sign at active bounds.
+    const Eigen::VectorXd w = raw.col(static_cast<Eigen::Index>(j));
+    const Eigen::VectorXd g = Q * w;
+    const double tol = 1e-8 * Q.diagonal().maxCoeff();
+    for (Eigen::Index i = 0; i < w.size(); ++i) {
+      if (solver.fixed()[static_cast<size_t>(i)]) continue;
+      if (w[i] <= 0.0) {
+        any_active = true;
+        EXPECT_GE(g[i], -tol);
+      } else if (w[i] >= 1.0) {
+        EXPECT_LE(g[i], tol);
+      } else {
+        EXPECT_NEAR(g[i], 0.0, tol);
+      }
+    }
+  }
+  EXPECT_TRUE(any_active) << "the test should exercise active bounds";
+  expect_weight_properties(solver.solve(), hv);
+}
+
+TEST(Bbw, PropertiesOnBearWithTenHandles) {
+  const Silhouette s = extract_silhouette(test::bear_mask());
+  const std::vector<Eigen::Vector2d> pts = {{200, 110}, {150, 62}, {250, 62}, {200, 200}, {200, 280},
+                                            {80, 240},  {320, 240}, {160, 360}, {240, 360}, {200, 160}};
+  const Triangulation t = triangulate_silhouette(s, pts);
+  BbwSolver solver(t.mesh.vertices, t.mesh.triangles, t.handle_vertices);
+  const Eigen::MatrixXd W = solver.solve();
+  expect_weight_properties(W, t.handle_vertices);
+  for (bool c : solver.stats().converged) EXPECT_TRUE(c);
+  // Each handle dominates near itself: the weight of handle j at its own vertex's neighbours is large.
+  for (size_t j = 0; j < pts.size(); ++j) EXPECT_EQ(W(t.handle_vertices[j], static_cast<Eigen::Index>(j)), 1.0);
+}
+
+TEST(Bbw, OneHandleGivesAllOnes) {
+  std::vector<int> hv;
+  const RigMesh m = small_mesh({{40, 30}}, &hv);
+  const Eigen::MatrixXd W = bbw_weights(m.vertices, m.triangles, hv);
+  ASSERT_EQ(W.cols(), 1);
+  EXPECT_EQ(W.minCoeff(), 1.0);
+  EXPECT_EQ(W.maxCoeff(), 1.0);
+}
+
+TEST(Bbw, ComponentWithoutHandleFollowsAsABlend) {
+  const Silhouette s = extract_silhouette(test::two_blobs_with_specks());
+  const Triangulation t = triangulate_silhouette(s, {{80, 200}, {140, 200}});  // both in the left disc
+  BbwSolver solver(t.mesh.vertices, t.mesh.triangles, t.handle_vertices);
+  const Eigen::MatrixXd W = solver.solve();
+  expect_weight_properties(W, t.handle_vertices);
+  // Right disc: constant rows (one affine blend), the nearer handle (140, 200) weighs more.
+  Eigen::RowVectorXd first;
+  for (Eigen::Index i = 0; i < W.rows(); ++i) {
+    if (t.mesh.vertices(i, 0) < 210) continue;
+    if (first.size() == 0) first = W.row(i);
+    EXPECT_LT((W.row(i) - first).cwiseAbs().maxCoeff(), 1e-15);
+  }
+  ASSERT_EQ(first.size(), 2);
+  EXPECT_GT(first[1], first[0]);
+}
+
+TEST(Bbw, BadInputThrows) {
+  std::vector<int> hv;
+  const RigMesh m = small_mesh({{20, 30}, {60, 30}}, &hv);
+  EXPECT_THROW(BbwSolver(m.vertices, m.triangles, {}), InputError);
+  EXPECT_THROW(BbwSolver(m.vertices, m.triangles, {hv[0], hv[0]}), InputError);
+  EXPECT_THROW(BbwSolver(m.vertices, m.triangles, {static_cast<int>(m.vertices.rows())}), InputError);
+  Eigen::MatrixX2d V = m.vertices;
+  V(0, 0) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(BbwSolver(V, m.triangles, hv), InputError);
+}

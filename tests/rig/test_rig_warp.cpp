@@ -1,0 +1,185 @@
+// The rig's map φ: skinning at vertices, identity, Jacobians, continuity everywhere, fold-overs.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <random>
+
+#include "anamorph/core/error.h"
+#include "anamorph/rig/rig.h"
+#include "anamorph/rig/rig_warp.h"
+#include "rig_test_shapes.h"
+
+using namespace anamorph;
+
+namespace {
+
+// A ring (hole in the middle) with 4 handles; built once for the whole suite.
+const Rig& ring_rig() {
+  static const Rig rig = build_rig(test::ring_mask(), {}, OrbitParams{},
+                                   {{200, 100}, {300, 200}, {200, 300}, {100, 200}});
+  return rig;
+}
+
+Rig posed_ring() {
+  Rig rig = ring_rig();
+  rig.handles[0].translation = {25, -10};
+  rig.handles[0].rotation = 0.4;
+  rig.handles[1].translation = {-5, 20};
+  rig.handles[2].rotation = -0.3;
+  rig.handles[3].translation = {-30, 0};
+  return rig;
+}
+
+double max_jacobian_norm(const Rig& rig, const RigWarp& warp) {
+  double L = 0;
+  const Eigen::MatrixX3i& T = warp.all_triangles();
+  const Eigen::MatrixX2d& P = warp.rest_points();
+  for (Eigen::Index t = 0; t < T.rows(); ++t) {
+    const Eigen::Vector2d c = (P.row(T(t, 0)) + P.row(T(t, 1)) + P.row(T(t, 2))).transpose() / 3.0;
+    Eigen::Matrix2d J;
+    warp.map(c, &J);
+    L = std::max(L, J.operatorNorm());
+  }
+  return L;
+}
+
+}  // namespace
+
+TEST(RigWarp, MapsVerticesToSkinnedPositions) {
+  const Rig rig = posed_ring();
+  const RigWarp warp(rig);
+  const Eigen::MatrixX2d X = deformed_vertices(rig);
+  for (Eigen::Index v = 0; v < X.rows(); ++v) {
+    const Eigen::Vector2d p = warp.map(rig.mesh.vertices.row(v).transpose(), nullptr);
+    ASSERT_LT((p - X.row(v).transpose()).norm(), 1e-9) << "vertex " << v;
+  }
+  // Handles move rigidly with their own transform (their weight row is δ).
+  for (const RigHandle& h : rig.handles) EXPECT_LT((warp.map(h.rest, nullptr) - (h.rest + h.translation)).norm(), 1e-9);
+}
+
+TEST(RigWarp, IdentityHandlesGiveIdentity) {
+  const Rig& rig = ring_rig();
+  const RigWarp warp(rig);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-300.0, 700.0);  // inside, outside, and beyond the skirt box
+  for (int k = 0; k < 20000; ++k) {
+    const Eigen::Vector2d q(u(rng), u(rng));
+    Eigen::Matrix2d J;
+    const Eigen::Vector2d p = warp.map(q, &J);
+    ASSERT_LT((p - q).norm(), 1e-9) << q.transpose();
+    ASSERT_LT((J - Eigen::Matrix2d::Identity()).cwiseAbs().maxCoeff(), 1e-9);
+  }
+}
+
+TEST(RigWarp, JacobianMatchesFiniteDifferences) {
+  const Rig rig = posed_ring();
+  const RigWarp warp(rig);
+  const Eigen::MatrixX3i& T = warp.all_triangles();
+  const Eigen::MatrixX2d& P = warp.rest_points();
+  const double h = 1e-4;
+  for (Eigen::Index t = 0; t < T.rows(); t += 7) {  // rig and skirt triangles
+    const Eigen::Vector2d c = (P.row(T(t, 0)) + P.row(T(t, 1)) + P.row(T(t, 2))).transpose() / 3.0;
+    if (warp.locate(c) != t) continue;  // a sliver whose centroid rounds into a neighbour
+    Eigen::Matrix2d J, fd;
+    warp.map(c, &J);
+    for (int d = 0; d < 2; ++d) {
+      const Eigen::Vector2d e = Eigen::Vector2d::Unit(d) * h;
+      fd.col(d) = (warp.map(c + e, nullptr) - warp.map(c - e, nullptr)) / (2 * h);
+    }
+    EXPECT_LT((J - fd).cwiseAbs().maxCoeff(), 1e-5 * std::max(1.0, J.norm())) << "triangle " << t;
+  }
+  // Beyond the box: derivative of φ(p) + (q − p) in the clamped direction is 1.
+  const Eigen::Vector2d far(-500, 250);
+  Eigen::Matrix2d J, fd;
+  warp.map(far, &J);
+  for (int d = 0; d < 2; ++d) {
+    const Eigen::Vector2d e = Eigen::Vector2d::Unit(d) * h;
+    fd.col(d) = (warp.map(far + e, nullptr) - warp.map(far - e, nullptr)) / (2 * h);
+  }
+  EXPECT_LT((J - fd).cwiseAbs().maxCoeff(), 1e-5);
+}
+
+TEST(RigWarp, ContinuousAcrossBoundaryHolesAndBox) {
+  const Rig rig = posed_ring();
+  const RigWarp warp(rig);
+  const double L = max_jacobian_norm(rig, warp);  // Lipschitz bound of the continuous PL map
+  ASSERT_LT(L, 50.0) << "the bound must stay tight enough to catch a jump";
+  std::cout << "max |Dphi| = " << L << "\n";
+  const double step = 1e-3;
+  // Lines through the hole, across the outer boundary, along a diagonal, and out past the skirt box.
+  const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> lines = {
+      {{-250, 200.3}, {650, 200.3}}, {{200.7, -250}, {200.7, 650}}, {{-250, -240}, {640, 650}}, {{60, 330}, {345, 72}}};
+  for (const auto& [a, b] : lines) {
+    const int n = static_cast<int>((b - a).norm() / step);
+    Eigen::Vector2d prev = warp.map(a, nullptr);
+    double worst = 0;
+    for (int k = 1; k <= n; ++k) {
+      const Eigen::Vector2d q = a + (b - a) * (static_cast<double>(k) / n);
+      const Eigen::Vector2d p = warp.map(q, nullptr);
+      worst = std::max(worst, (p - prev).norm());
+      prev = p;
+    }
+    EXPECT_LE(worst, 1.01 * L * (b - a).norm() / n + 1e-9) << "jump along " << a.transpose() << " → " << b.transpose();
+  }
+  // Far away φ is a translation.
+  const Eigen::Vector2d q(-1000, -900);
+  EXPECT_LT(((warp.map(q, nullptr) - q) - (warp.map(q + Eigen::Vector2d(-50, -70), nullptr) - q - Eigen::Vector2d(-50, -70))).norm(), 1e-9);
+}
+
+TEST(RigWarp, BatchEqualsSingle) {
+  const Rig rig = posed_ring();
+  RigWarpOptions o;
+  const RigWarp warp(rig, o);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-50.0, 450.0);
+  const size_t n = 300000;  // big enough for the parallel path
+  std::vector<double> q(2 * n), out(2 * n), jac(4 * n);
+  for (double& v : q) v = u(rng);
+  warp.map_batch(q.data(), n, out.data(), jac.data());
+  for (size_t i = 0; i < n; i += 97) {
+    Eigen::Matrix2d J;
+    const Eigen::Vector2d p = warp.map({q[2 * i], q[2 * i + 1]}, &J);
+    ASSERT_EQ(p.x(), out[2 * i]);
+    ASSERT_EQ(p.y(), out[2 * i + 1]);
+    ASSERT_EQ(J(0, 1), jac[4 * i + 1]);
+    ASSERT_EQ(J(1, 0), jac[4 * i + 2]);
+  }
+  EXPECT_LT(warp.mean_candidates(), 4.0);
+}
+
+TEST(RigWarp, FoldOversAreReported) {
+  Rig rig = ring_rig();
+  EXPECT_TRUE(folded_triangles(rig).empty());
+  rig.handles[0].translation = {0, 260};  // drag the top through the bottom
+  const std::vector<int> folded = folded_triangles(rig);
+  ASSERT_FALSE(folded.empty());
+  const RigWarp warp(rig);
+  for (int t : folded) {
+    const Eigen::RowVector3i tri = rig.mesh.triangles.row(t);
+    const Eigen::Vector2d c = (rig.mesh.vertices.row(tri[0]) + rig.mesh.vertices.row(tri[1]) + rig.mesh.vertices.row(tri[2])).transpose() / 3.0;
+    Eigen::Matrix2d J;
+    warp.map(c, &J);
+    EXPECT_LE(J.determinant(), 1e-9);
+  }
+  // Every non-folded triangle has a positive Jacobian.
+  std::vector<bool> is_folded(static_cast<size_t>(rig.mesh.triangles.rows()), false);
+  for (int t : folded) is_folded[static_cast<size_t>(t)] = true;
+  for (Eigen::Index t = 0; t < rig.mesh.triangles.rows(); t += 5) {
+    if (is_folded[static_cast<size_t>(t)]) continue;
+    const Eigen::RowVector3i tri = rig.mesh.triangles.row(t);
+    const Eigen::Vector2d c = (rig.mesh.vertices.row(tri[0]) + rig.mesh.vertices.row(tri[1]) + rig.mesh.vertices.row(tri[2])).transpose() / 3.0;
+    if (warp.locate(c) != t) continue;
+    Eigen::Matrix2d J;
+    warp.map(c, &J);
+    EXPECT_GT(J.determinant(), 0.0);
+  }
+}
+
+TEST(RigWarp, RejectsBadOptionsAndMismatchedPose) {
+  RigWarpOptions o;
+  o.cell_px = 0;
+  EXPECT_THROW(RigWarp(ring_rig(), o), InputError);
+  RigWarp warp(ring_rig());
+  Rig other = build_rig(test::ellipse_mask(), {}, OrbitParams{}, {{200, 200}});
+  EXPECT_THROW(warp.set_pose(other), InputError);
+}
