@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <system_error>
+#include <utility>
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/atomic_file.h"
@@ -61,10 +62,39 @@ Image mat_to_image(cv::Mat mat, bool keep_channels, const std::string& what) {
   return img;
 }
 
+// Width and height from a PNG or JPEG header (0, 0 when the format is another or the header is cut),
+// so that a lying header is refused before the decoder allocates for it.
+std::pair<uint32_t, uint32_t> peek_dimensions(const uint8_t* b, size_t n) {
+  auto be32 = [&](size_t i) { return (uint32_t(b[i]) << 24) | (uint32_t(b[i + 1]) << 16) | (uint32_t(b[i + 2]) << 8) | b[i + 3]; };
+  if (n >= 24 && std::memcmp(b, "\x89PNG\r\n\x1a\n", 8) == 0 && std::memcmp(b + 12, "IHDR", 4) == 0)
+    return {be32(16), be32(20)};
+  if (n >= 4 && b[0] == 0xFF && b[1] == 0xD8) {  // JPEG: walk the markers to the first SOFn
+    size_t i = 2;
+    while (i + 9 < n) {
+      if (b[i] != 0xFF) return {0, 0};
+      const uint8_t marker = b[i + 1];
+      if (marker == 0xFF) { ++i; continue; }
+      const size_t len = (size_t(b[i + 2]) << 8) | b[i + 3];
+      const bool sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+      if (sof) return {(uint32_t(b[i + 7]) << 8) | b[i + 8], (uint32_t(b[i + 5]) << 8) | b[i + 6]};
+      if (len < 2) return {0, 0};
+      i += 2 + len;
+    }
+  }
+  return {0, 0};
+}
+
+constexpr uint64_t kMaxPixels = uint64_t{1} << 28;  // 16384 × 16384; 1 GiB as RGBA
+constexpr uint32_t kMaxSide = 65535;
+
 }  // namespace
 
 Image decode_image(const uint8_t* bytes, size_t size, const std::string& what, bool keep_channels) {
   if (size == 0) throw FormatError("'" + what + "' is empty (0 bytes), not an image");
+  const auto [w, h] = peek_dimensions(bytes, size);
+  if (w > kMaxSide || h > kMaxSide || uint64_t{w} * h > kMaxPixels)
+    throw FormatError("'" + what + "' claims " + std::to_string(w) + "×" + std::to_string(h) +
+                      " pixels, more than the " + std::to_string(kMaxPixels) + " this reader accepts");
   cv::Mat decoded;
   try {
     const cv::Mat buf(1, static_cast<int>(std::min<size_t>(size, INT32_MAX)), CV_8U,

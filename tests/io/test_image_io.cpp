@@ -148,3 +148,22 @@ TEST_F(ImageIo, DecodeAndEncodeInMemory) {
   EXPECT_EQ(back.data, img.data);
   EXPECT_THROW(decode_image(png.data(), 0, "memory"), FormatError);
 }
+
+TEST_F(ImageIo, LyingHeaderIsRefusedBeforeDecoding) {
+  // A valid PNG whose IHDR is patched to claim 100000 × 100000 pixels (40 GB as RGBA).
+  std::vector<uint8_t> png = encode_image(gradient(4, 4, 4), ".png", "memory");
+  for (int k : {16, 20}) png[k] = 0, png[k + 1] = 0x01, png[k + 2] = 0x86, png[k + 3] = 0xA0;
+  try {
+    decode_image(png.data(), png.size(), "liar.png");
+    FAIL() << "lying header accepted";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("100000"), std::string::npos) << e.what();
+  }
+  // JPEG: the same through its SOF marker.
+  std::vector<uint8_t> jpg = encode_image(gradient(8, 8, 3), ".jpg", "memory");
+  size_t i = 2;
+  while (i + 9 < jpg.size() && !(jpg[i + 1] >= 0xC0 && jpg[i + 1] <= 0xC2)) i += 2 + ((jpg[i + 2] << 8) | jpg[i + 3]);
+  ASSERT_LT(i + 9, jpg.size());
+  jpg[i + 5] = jpg[i + 6] = jpg[i + 7] = jpg[i + 8] = 0xFF;
+  EXPECT_THROW(decode_image(jpg.data(), jpg.size(), "liar.jpg"), FormatError);
+}
