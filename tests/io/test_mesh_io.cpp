@@ -226,3 +226,30 @@ TEST_F(MeshRead, CorruptTextureIsAFormatError) {
   write("bad.png", "not a png");
   EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(dir_ / "tex.obj"); }), "bad.png"));
 }
+
+// Real glTF files and assimp's own bad-input corpus (Debian package assimp-testmodels; skipped when
+// it is not installed).
+TEST_F(MeshRead, AssimpTestModels) {
+  const fs::path models = "/usr/share/assimp/models";
+  if (!fs::is_directory(models / "glTF2")) GTEST_SKIP() << "assimp-testmodels not installed: " << models;
+  for (const char* file : {"glTF2/BoxTextured-glTF/BoxTextured.gltf", "glTF2/BoxTextured-glTF-Binary/BoxTextured.glb",
+                           "glTF2/BoxTextured-glTF-Embedded/BoxTextured.gltf"}) {
+    const auto meshes = read_meshes(models / file);
+    ASSERT_EQ(meshes.size(), 1u) << file;
+    EXPECT_EQ(meshes[0].faces.rows(), 12) << file;
+    EXPECT_EQ(meshes[0].uvs.rows(), meshes[0].vertices.rows()) << file;
+    EXPECT_FALSE(meshes[0].base_color_texture.empty()) << file << ": texture (file, GLB buffer or data URI)";
+    EXPECT_EQ(meshes[0].base_color_texture.channels, 4) << file;
+  }
+  EXPECT_GT(read_meshes(models / "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb").size(), 100u);
+  EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(models / "glTF2/RecursiveNodes/RecursiveNodes.gltf"); }),
+                       "recursive"));
+  EXPECT_TRUE(contains(message_of<FormatError>([&] {
+                         read_meshes(models / "glTF2/BoxWithInfinites-glTF-Binary/BoxWithInfinites.glb");
+                       }),
+                       "not finite"));
+  EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(models / "invalid/OutOfMemory.off"); }), "announces"));
+  EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(models / "glTF2/MissingBin/BoxTextured.gltf"); }),
+                       "BoxTextured0.bin"));
+  EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(models / "PLY/points.ply"); }), "no triangles"));
+}
