@@ -9,11 +9,24 @@
 
 namespace anamorph {
 
-// Throws IoError / FormatError (missing file, parse error, no triangles, NaN vertices, ...). A texture
-// that the material names but that is missing on disk is reported as a FormatError naming it.
+// Polygons are triangulated and identical vertices joined (corners with different UVs or normals stay
+// split); node transforms are applied to positions and normals (glTF scenes come out placed), one
+// TriMesh per mesh instance (so per material). UVs: channel 0; colours: set 0, RGBA in [0, 1];
+// base colour: the material's base-colour (glTF) or diffuse (OBJ Kd, d) factor and texture, loaded
+// as RGBA relative to the model's folder or decoded from the file (GLB, data URIs).
+// Throws IoError / FormatError (missing file, parse error, no triangles, NaN vertices, header counts
+// the file cannot hold, ...). A texture that the material names but that is missing on disk is
+// reported as a FormatError naming it.
 std::vector<TriMesh> read_meshes(const std::filesystem::path& path);
 
-// Writes atomically; the format follows the extension (.obj writes .mtl and PNG textures beside it).
+// Writes atomically; the format follows the extension:
+//   .obj  + <stem>.mtl + <stem>_texture[k].png beside it (Kd/d from base_color_factor, map_Kd)
+//   .gltf + <stem>.bin + <stem>_texture[k].png beside it;  .glb: one file, textures embedded (PNG)
+//   .ply  ASCII (positions, UVs as s/t, 8-bit RGBA colours; no texture)
+//   .off  positions and triangles only (all meshes in one)
+// Files with siblings are exported into a temporary folder and renamed into place main file last.
+// Throws InputError for an empty list or an inconsistent mesh (index out of range, NaN, attribute
+// row counts), FormatError for an unknown extension, IoError when the folder is not writable.
 void write_meshes(const std::filesystem::path& path, const std::vector<TriMesh>& meshes);
 
 }  // namespace anamorph
