@@ -14,6 +14,10 @@
 
 #include "anamorph/core/error.h"
 
+// The 8-lane vector type below is only used inside always-inlined internal functions, so the ABI
+// note about passing AVX vectors without AVX does not concern any interface.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
 namespace anamorph {
 
 // ------------------------------------------------------------------------------ [SECTION] management
@@ -211,132 +215,207 @@ Kernel make_kernel(const FieldLayer& L, double blend) {
   return k;
 }
 
-inline float smooth(float t, float& ds) {
-  t = std::clamp(t, 0.f, 1.f);
-  ds = 6.f * t * (1.f - t);
-  return t * t * (3.f - 2.f * t);
-}
-
-// Gate g(z) and g'(z) in float, the same function as depth_gate().
-inline float gate(const Kernel& k, float z, float& dg) {
-  float ds;
-  float g = smooth((z - k.min_depth) * k.inv_clip_falloff, ds);
-  dg = ds * k.inv_clip_falloff;
-  if (k.use_range) {
-    float gr, dgr;
-    if (k.hard_range) {
-      gr = (z >= k.near && z <= k.far) ? 1.f : 0.f;
-      dgr = 0.f;
-    } else {
-      float d1, d2;
-      const float s1 = smooth((z - k.near_lo) * k.inv_range_falloff, d1);
-      const float s2 = smooth((k.far_hi - z) * k.inv_range_falloff, d2);
-      gr = s1 * s2;
-      dgr = (d1 * s2 - s1 * d2) * k.inv_range_falloff;
-    }
-    dg = dg * gr + g * dgr;
-    g *= gr;
-  }
-  return g;
-}
-
-// Per-thread scratch for one block, SoA.
+// Per-thread scratch for one block, SoA (each array holds `cap` entries per component).
 struct Scratch {
   size_t cap = 0;
-  std::vector<float> p0, p, jac, disp, amat, g, dg, z, out_aos, jac_aos;
+  std::vector<float> p0, p, jac, g, dg, z, qx, qy, du, fj;
   std::vector<double> q, u, dj;
-  std::vector<unsigned char> live, bad;
+  std::vector<float> out_aos, jac_aos;
+  std::vector<unsigned char> bad;
   void ensure(size_t b) {
     if (cap >= b) return;
     cap = b;
     p0.resize(3 * b);
     p.resize(3 * b);
     jac.resize(9 * b);
-    disp.resize(3 * b);
-    amat.resize(9 * b);
     g.resize(b);
     dg.resize(b);
     z.resize(b);
-    out_aos.resize(3 * b);
-    jac_aos.resize(9 * b);
+    qx.resize(b);
+    qy.resize(b);
+    du.resize(2 * b);
+    fj.resize(4 * b);
     q.resize(2 * b);
     u.resize(2 * b);
     dj.resize(4 * b);
-    live.resize(b);
+    out_aos.resize(3 * b);
+    jac_aos.resize(9 * b);
     bad.resize(b);
   }
 };
 
-// One layer on a block: from source points src (SoA, 3 × b) computes the world displacement
-// disp = blend·g·Rᵀ(Φ_cam − p_cam) and, if jac, amat = blend·(DΦ_g,world − I) (SoA, 9 × b).
-void run_layer(const Kernel& k, size_t n, size_t b, const float* src, bool jac, Scratch& s) {
-  const float* sx = src;
-  const float* sy = src + b;
-  const float* sz = src + 2 * b;
-  const float* r = k.r;
-  for (size_t i = 0; i < n; ++i) {
-    const float x = r[0] * sx[i] + r[1] * sy[i] + r[2] * sz[i] + k.t[0];
-    const float y = r[3] * sx[i] + r[4] * sy[i] + r[5] * sz[i] + k.t[1];
-    const float zc = r[6] * sx[i] + r[7] * sy[i] + r[8] * sz[i] + k.t[2];
-    float dg;
-    const float g = gate(k, zc, dg);
-    const bool live = zc > k.min_depth && (g != 0.f || dg != 0.f);
-    s.live[i] = live;
-    s.g[i] = g;
-    s.dg[i] = dg;
-    s.z[i] = zc;
-    if (live) {
-      const double iz = 1.0 / static_cast<double>(zc);
-      s.q[2 * i] = k.fx * static_cast<double>(x) * iz + k.cx;
-      s.q[2 * i + 1] = k.fy * static_cast<double>(y) * iz + k.cy;
-    } else {  // any valid pixel: the result is multiplied by 0
-      s.q[2 * i] = k.cx;
-      s.q[2 * i + 1] = k.cy;
+#define ANAMORPH_INLINE inline __attribute__((always_inline))
+
+// 8 float lanes (GCC/Clang vector extension): AVX registers in the AVX2 build of the block body, pairs
+// of SSE registers in the baseline one. Arrays in Scratch are padded to a multiple of 8 entries.
+typedef float V __attribute__((vector_size(32)));
+constexpr size_t kLanes = 8;
+ANAMORPH_INLINE V vload(const float* p) {
+  V v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+ANAMORPH_INLINE void vstore(float* p, V v) { std::memcpy(p, &v, sizeof v); }
+ANAMORPH_INLINE V vsplat(float x) { return V{} + x; }
+ANAMORPH_INLINE V vmin(V a, V b) { return a < b ? a : b; }
+ANAMORPH_INLINE V vmax(V a, V b) { return a > b ? a : b; }
+ANAMORPH_INLINE V vclamp01(V x) { return vmin(vmax(x, vsplat(0.f)), vsplat(1.f)); }
+
+// One layer on a block of n points (SoA stride b, both multiples of kLanes after padding).
+//  - Composition (!kVdg): src = dst = current points; dst += Δ, J ← (I + A)·J.
+//  - VDG (kVdg): src = original points; dst += Δ, J += A (dst, J start as p0 and I).
+// Δ = blend·g·Rᵀ(Φ_cam − p_cam) and A = blend·(DΦ_g,world − I) = blend·Rᵀ[E; 0]R, E = rows x, y of
+// DΦ_g − I in camera space (its row z is 0). Points with z ≤ min_depth have g = g' = 0 and are fed to
+// the warp at the principal point, so the lanes never branch.
+template <bool kJac, bool kVdg, int kRange>
+ANAMORPH_INLINE void run_layer(const Kernel& k, size_t n, size_t b, Scratch& s) {
+  const size_t n8 = (n + kLanes - 1) / kLanes * kLanes;
+  float* gv = s.g.data();
+  float* dgv = s.dg.data();
+  float* zv = s.z.data();
+  float* qxv = s.qx.data();
+  float* qyv = s.qy.data();
+  double* qd = s.q.data();
+  const V r0 = vsplat(k.r[0]), r1 = vsplat(k.r[1]), r2 = vsplat(k.r[2]), r3 = vsplat(k.r[3]),
+          r4 = vsplat(k.r[4]), r5 = vsplat(k.r[5]), r6 = vsplat(k.r[6]), r7 = vsplat(k.r[7]),
+          r8 = vsplat(k.r[8]), t0 = vsplat(k.t[0]), t1 = vsplat(k.t[1]), t2 = vsplat(k.t[2]);
+  const V fx = vsplat(static_cast<float>(k.fx)), fy = vsplat(static_cast<float>(k.fy));
+  const V cx = vsplat(static_cast<float>(k.cx)), cy = vsplat(static_cast<float>(k.cy));
+  const V one = vsplat(1.f), two = vsplat(2.f), three = vsplat(3.f), six = vsplat(6.f), zero = vsplat(0.f);
+  {
+    const float* sx = kVdg ? s.p0.data() : s.p.data();
+    const float* sy = sx + b;
+    const float* sz = sx + 2 * b;
+    const V min_depth = vsplat(k.min_depth), inv_clip = vsplat(k.inv_clip_falloff);
+    const V near = vsplat(k.near), far = vsplat(k.far), near_lo = vsplat(k.near_lo), far_hi = vsplat(k.far_hi),
+            inv_rf = vsplat(k.inv_range_falloff);
+    for (size_t i = 0; i < n8; i += kLanes) {
+      const V px = vload(sx + i), py = vload(sy + i), pz = vload(sz + i);
+      const V x = r0 * px + r1 * py + r2 * pz + t0;
+      const V y = r3 * px + r4 * py + r5 * pz + t1;
+      const V zc = r6 * px + r7 * py + r8 * pz + t2;
+      const V tc = vclamp01((zc - min_depth) * inv_clip);
+      V g = tc * tc * (three - two * tc);
+      V dg = six * tc * (one - tc) * inv_clip;
+      if constexpr (kRange == 1) {  // hard cut
+        const V gr = (zc >= near && zc <= far) ? one : zero;
+        dg *= gr;
+        g *= gr;
+      } else if constexpr (kRange == 2) {  // smooth ramps
+        const V a = vclamp01((zc - near_lo) * inv_rf), c = vclamp01((far_hi - zc) * inv_rf);
+        const V s1 = a * a * (three - two * a), s2 = c * c * (three - two * c);
+        const V gr = s1 * s2;
+        const V dgr = (six * a * (one - a) * s2 - s1 * six * c * (one - c)) * inv_rf;
+        dg = dg * gr + g * dgr;
+        g *= gr;
+      }
+      // A point at z ≤ min_depth (g = g' = 0) is sent to the principal point.
+      const V live = zc > min_depth ? one : zero;
+      const V iz = live / vmax(zc, min_depth);
+      vstore(gv + i, g);
+      vstore(dgv + i, dg);
+      vstore(zv + i, zc);
+      vstore(qxv + i, fx * x * iz + cx);
+      vstore(qyv + i, fy * y * iz + cy);
     }
   }
-  k.warp->map_batch(s.q.data(), n, s.u.data(), jac ? s.dj.data() : nullptr);
-  float* dx = s.disp.data();
-  float* dy = dx + b;
-  float* dz = dx + 2 * b;
   for (size_t i = 0; i < n; ++i) {
-    if (!s.live[i]) {
-      dx[i] = dy[i] = dz[i] = 0.f;
-      if (jac)
-        for (int e = 0; e < 9; ++e) s.amat[e * b + i] = 0.f;
-      continue;
+    qd[2 * i] = qxv[i];
+    qd[2 * i + 1] = qyv[i];
+  }
+  k.warp->map_batch(qd, n, s.u.data(), kJac ? s.dj.data() : nullptr);
+  {
+    const double* u = s.u.data();
+    float* dux = s.du.data();
+    float* duy = dux + b;
+    for (size_t i = 0; i < n; ++i) {
+      dux[i] = static_cast<float>(u[2 * i] - qd[2 * i]);
+      duy[i] = static_cast<float>(u[2 * i + 1] - qd[2 * i + 1]);
     }
-    const double zc = s.z[i];
-    const double qx = s.q[2 * i], qy = s.q[2 * i + 1], ux = s.u[2 * i], uy = s.u[2 * i + 1];
-    // Camera-space displacement of Φ (its z component is 0).
-    const float ddx = static_cast<float>(zc * (ux - qx) / k.fx);
-    const float ddy = static_cast<float>(zc * (uy - qy) / k.fy);
-    const float g = s.g[i];
-    const float w = k.blend * g;
-    dx[i] = w * (ddx * r[0] + ddy * r[3]);
-    dy[i] = w * (ddx * r[1] + ddy * r[4]);
-    dz[i] = w * (ddx * r[2] + ddy * r[5]);
-    if (!jac) continue;
-    const float a = static_cast<float>(s.dj[4 * i]), bb = static_cast<float>(s.dj[4 * i + 1]);
-    const float c = static_cast<float>(s.dj[4 * i + 2]), d = static_cast<float>(s.dj[4 * i + 3]);
-    const float qcx = static_cast<float>(qx - k.cx), qcy = static_cast<float>(qy - k.cy);
-    const float ucx = static_cast<float>(ux - k.cx), ucy = static_cast<float>(uy - k.cy);
-    const float dgz = s.dg[i];
-    // E = rows x, y of DΦ_g − I in camera space (row z is 0).
-    const float e00 = g * (a - 1.f), e01 = g * bb * k.fy_over_fx;
-    const float e02 = g * (ucx - a * qcx - bb * qcy) * k.inv_fx + ddx * dgz;
-    const float e10 = g * c * k.fx_over_fy, e11 = g * (d - 1.f);
-    const float e12 = g * (ucy - c * qcx - d * qcy) * k.inv_fy + ddy * dgz;
-    // ER = E·R (2 × 3), then A = blend·Rᵀ[E; 0]R = blend·(r0ᵀ ER0 + r1ᵀ ER1), r0/r1 = rows of R.
-    float er0[3], er1[3];
-    for (int j = 0; j < 3; ++j) {
-      er0[j] = e00 * r[j] + e01 * r[3 + j] + e02 * r[6 + j];
-      er1[j] = e10 * r[j] + e11 * r[3 + j] + e12 * r[6 + j];
-    }
-    for (int ii = 0; ii < 3; ++ii) {
-      const float a0 = k.blend * r[ii], a1 = k.blend * r[3 + ii];
-      for (int j = 0; j < 3; ++j) s.amat[(3 * ii + j) * b + i] = a0 * er0[j] + a1 * er1[j];
+    for (size_t i = n; i < n8; ++i) dux[i] = duy[i] = 0.f;  // padding lanes: no displacement
+    if constexpr (kJac) {
+      const double* dj = s.dj.data();
+      float* fj = s.fj.data();
+      for (size_t i = 0; i < n; ++i) {
+        fj[i] = static_cast<float>(dj[4 * i]);
+        fj[b + i] = static_cast<float>(dj[4 * i + 1]);
+        fj[2 * b + i] = static_cast<float>(dj[4 * i + 2]);
+        fj[3 * b + i] = static_cast<float>(dj[4 * i + 3]);
+      }
+      for (size_t i = n; i < n8; ++i) fj[i] = fj[b + i] = fj[2 * b + i] = fj[3 * b + i] = 0.f;
     }
   }
+  const float* dux = s.du.data();
+  const float* duy = dux + b;
+  float* px = s.p.data();
+  float* py = px + b;
+  float* pz = px + 2 * b;
+  const V blend = vsplat(k.blend), inv_fx = vsplat(k.inv_fx), inv_fy = vsplat(k.inv_fy);
+  const V fyx = vsplat(k.fy_over_fx), fxy = vsplat(k.fx_over_fy);
+  const float* fj = s.fj.data();
+  float* J = s.jac.data();
+  for (size_t i = 0; i < n8; i += kLanes) {
+    const V z = vload(zv + i), g = vload(gv + i);
+    const V du_x = vload(dux + i), du_y = vload(duy + i);
+    const V ddx = z * du_x * inv_fx, ddy = z * du_y * inv_fy;  // camera-space Φ − p
+    const V w = blend * g;
+    vstore(px + i, vload(px + i) + w * (ddx * r0 + ddy * r3));
+    vstore(py + i, vload(py + i) + w * (ddx * r1 + ddy * r4));
+    vstore(pz + i, vload(pz + i) + w * (ddx * r2 + ddy * r5));
+    if constexpr (kJac) {
+      const V a = vload(fj + i), bb = vload(fj + b + i), c = vload(fj + 2 * b + i), d = vload(fj + 3 * b + i);
+      const V qcx = vload(qxv + i) - cx, qcy = vload(qyv + i) - cy;
+      const V ucx = du_x + qcx, ucy = du_y + qcy;
+      const V dgz = vload(dgv + i);
+      const V e00 = g * (a - one), e01 = g * bb * fyx;
+      const V e02 = g * (ucx - a * qcx - bb * qcy) * inv_fx + ddx * dgz;
+      const V e10 = g * c * fxy, e11 = g * (d - one);
+      const V e12 = g * (ucy - c * qcx - d * qcy) * inv_fy + ddy * dgz;
+      // ER = blend·E·R (2 × 3); A = Rᵀ[ER; 0] = r0ᵀ·ER0 + r1ᵀ·ER1 (r0, r1 = rows of R).
+      const V f0 = blend * (e00 * r0 + e01 * r3 + e02 * r6);
+      const V f1 = blend * (e00 * r1 + e01 * r4 + e02 * r7);
+      const V f2 = blend * (e00 * r2 + e01 * r5 + e02 * r8);
+      const V h0 = blend * (e10 * r0 + e11 * r3 + e12 * r6);
+      const V h1 = blend * (e10 * r1 + e11 * r4 + e12 * r7);
+      const V h2 = blend * (e10 * r2 + e11 * r5 + e12 * r8);
+      V j[9];
+      for (int e = 0; e < 9; ++e) j[e] = vload(J + e * b + i);
+      if constexpr (kVdg) {
+        j[0] += r0 * f0 + r3 * h0;
+        j[1] += r0 * f1 + r3 * h1;
+        j[2] += r0 * f2 + r3 * h2;
+        j[3] += r1 * f0 + r4 * h0;
+        j[4] += r1 * f1 + r4 * h1;
+        j[5] += r1 * f2 + r4 * h2;
+        j[6] += r2 * f0 + r5 * h0;
+        j[7] += r2 * f1 + r5 * h1;
+        j[8] += r2 * f2 + r5 * h2;
+      } else {
+        // J ← J + Rᵀ[ER; 0]·J: first the two rows m = ER·J, then J += r0ᵀ m0 + r1ᵀ m1.
+        const V m00 = f0 * j[0] + f1 * j[3] + f2 * j[6], m01 = f0 * j[1] + f1 * j[4] + f2 * j[7],
+                m02 = f0 * j[2] + f1 * j[5] + f2 * j[8];
+        const V m10 = h0 * j[0] + h1 * j[3] + h2 * j[6], m11 = h0 * j[1] + h1 * j[4] + h2 * j[7],
+                m12 = h0 * j[2] + h1 * j[5] + h2 * j[8];
+        j[0] += r0 * m00 + r3 * m10;
+        j[1] += r0 * m01 + r3 * m11;
+        j[2] += r0 * m02 + r3 * m12;
+        j[3] += r1 * m00 + r4 * m10;
+        j[4] += r1 * m01 + r4 * m11;
+        j[5] += r1 * m02 + r4 * m12;
+        j[6] += r2 * m00 + r5 * m10;
+        j[7] += r2 * m01 + r5 * m11;
+        j[8] += r2 * m02 + r5 * m12;
+      }
+      for (int e = 0; e < 9; ++e) vstore(J + e * b + i, j[e]);
+    }
+  }
+}
+
+template <bool kJac, bool kVdg>
+ANAMORPH_INLINE void run_layer_dispatch(const Kernel& k, size_t n, size_t b, Scratch& s) {
+  if (!k.use_range) run_layer<kJac, kVdg, 0>(k, n, b, s);
+  else if (k.hard_range) run_layer<kJac, kVdg, 1>(k, n, b, s);
+  else run_layer<kJac, kVdg, 2>(k, n, b, s);
 }
 
 }  // namespace
@@ -352,7 +431,7 @@ struct BlockContext {
 };
 
 // Runs all active layers on points [begin, begin + n); leaves results in s.p (SoA) and s.jac (SoA).
-void process_block(const BlockContext& ctx, const float* positions, size_t begin, size_t n, bool jac,
+ANAMORPH_INLINE void process_block_body(const BlockContext& ctx, const float* positions, size_t begin, size_t n, bool jac,
                    Scratch& s) {
   const size_t b = ctx.block;
   s.ensure(b);
@@ -377,34 +456,14 @@ void process_block(const BlockContext& ctx, const float* positions, size_t begin
       std::fill_n(s.jac.data() + e * b, n, v);
     }
   }
-  if (ctx.vdg) {
-    std::copy_n(px, b * 3, s.p0.data());
-    for (const Kernel& k : ctx.kernels) {
-      run_layer(k, n, b, s.p0.data(), jac, s);
-      for (int c = 0; c < 3; ++c)
-        for (size_t i = 0; i < n; ++i) px[c * b + i] += s.disp[c * b + i];
-      if (jac)
-        for (int e = 0; e < 9; ++e)
-          for (size_t i = 0; i < n; ++i) s.jac[e * b + i] += s.amat[e * b + i];
-    }
-  } else {
-    for (const Kernel& k : ctx.kernels) {
-      run_layer(k, n, b, px, jac, s);
-      for (int c = 0; c < 3; ++c)
-        for (size_t i = 0; i < n; ++i) px[c * b + i] += s.disp[c * b + i];
-      if (!jac) continue;
-      // J ← (I + A)·J
-      float* J = s.jac.data();
-      const float* A = s.amat.data();
-      for (size_t i = 0; i < n; ++i) {
-        float m[9];
-        for (int rr = 0; rr < 3; ++rr)
-          for (int cc = 0; cc < 3; ++cc)
-            m[3 * rr + cc] = J[(3 * rr + cc) * b + i] + A[(3 * rr) * b + i] * J[cc * b + i] +
-                             A[(3 * rr + 1) * b + i] * J[(3 + cc) * b + i] +
-                             A[(3 * rr + 2) * b + i] * J[(6 + cc) * b + i];
-        for (int e = 0; e < 9; ++e) J[e * b + i] = m[e];
-      }
+  if (ctx.vdg) std::copy_n(px, b * 3, s.p0.data());
+  for (const Kernel& k : ctx.kernels) {
+    if (ctx.vdg) {
+      if (jac) run_layer_dispatch<true, true>(k, n, b, s);
+      else run_layer_dispatch<false, true>(k, n, b, s);
+    } else {
+      if (jac) run_layer_dispatch<true, false>(k, n, b, s);
+      else run_layer_dispatch<false, false>(k, n, b, s);
     }
   }
   if (any_bad)
@@ -415,6 +474,22 @@ void process_block(const BlockContext& ctx, const float* positions, size_t begin
       if (jac)
         for (int e = 0; e < 9; ++e) s.jac[e * b + i] = (e % 4 == 0) ? 1.f : 0.f;
     }
+}
+
+// The block body compiled twice, for AVX2+FMA and for the baseline ISA, picked once by the CPU.
+__attribute__((target("avx2,fma"))) void process_block_avx2(const BlockContext& ctx, const float* positions,
+                                                             size_t begin, size_t n, bool jac, Scratch& s) {
+  process_block_body(ctx, positions, begin, n, jac, s);
+}
+void process_block_base(const BlockContext& ctx, const float* positions, size_t begin, size_t n, bool jac,
+                        Scratch& s) {
+  process_block_body(ctx, positions, begin, n, jac, s);
+}
+void process_block(const BlockContext& ctx, const float* positions, size_t begin, size_t n, bool jac,
+                   Scratch& s) {
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  if (avx2) process_block_avx2(ctx, positions, begin, n, jac, s);
+  else process_block_base(ctx, positions, begin, n, jac, s);
 }
 
 Scratch& thread_scratch() {
@@ -432,7 +507,7 @@ void DeformationField::evaluate_blocks(const float* positions, size_t n, const O
   BlockContext ctx;
   ctx.vdg = options_.mode == BlendMode::kVdg;
   ctx.nan_policy = options_.nan_policy;
-  ctx.block = options_.block_size;
+  ctx.block = (options_.block_size + kLanes - 1) / kLanes * kLanes;  // lanes never straddle blocks
   for (size_t a = 0; a < idx.size(); ++a) ctx.kernels.push_back(make_kernel(layers_[idx[a]], w[a]));
   const size_t b = ctx.block;
   const size_t nblocks = (n + b - 1) / b;
@@ -461,7 +536,7 @@ void DeformationField::evaluate(const float* positions, size_t n, const OrbitVie
   BlockContext ctx;
   ctx.vdg = options_.mode == BlendMode::kVdg;
   ctx.nan_policy = options_.nan_policy;
-  ctx.block = options_.block_size;
+  ctx.block = (options_.block_size + kLanes - 1) / kLanes * kLanes;  // lanes never straddle blocks
   for (size_t a = 0; a < idx.size(); ++a) ctx.kernels.push_back(make_kernel(layers_[idx[a]], w[a]));
   const size_t b = ctx.block;
   const size_t nblocks = (n + b - 1) / b;

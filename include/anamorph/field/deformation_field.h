@@ -37,7 +37,7 @@ struct FieldOptions {
   BlendMode mode = BlendMode::kComposition;
   double weight_cutoff = 1e-6;  // layers with B_k(v) below this are skipped entirely (cost nothing)
   NanPolicy nan_policy = NanPolicy::kThrow;
-  size_t block_size = 512;      // points per parallel block (1..4096)
+  size_t block_size = 512;      // points per parallel block (1..4096, rounded up to a multiple of 8)
 };
 
 using RowPoints3f = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;

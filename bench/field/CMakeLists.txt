@@ -1,0 +1,4 @@
+# Benchmarks of the deformation field and of applying it to splats.
+anamorph_bench(field
+  SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/bench_field.cpp
+  DEPS anamorph::apply TBB::tbb)

@@ -1,0 +1,169 @@
+// Field evaluation and splat update for a large model: 750K Gaussians, 5 active layers, an analytic
+// warp (BumpWarp, one exp per point) and a grid piecewise-affine warp (GridAffineWarp, the memory
+// pattern of a rig's φ). Also 50 layers of which 5 act, and a memory table vs VDG's model copies.
+// Run: bench_field [--benchmark_filter=...]; threads: TBB's default (all cores), or
+// ANAMORPH_BENCH_THREADS=2 to limit them (the 2-core target).
+#include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <random>
+
+#include "anamorph/apply/apply_splats.h"
+#include "anamorph/field/analytic_warps.h"
+#include "anamorph/field/deformation_field.h"
+#include "anamorph/field/grid_affine_warp.h"
+
+namespace anamorph {
+namespace {
+
+constexpr size_t kSplats = 750'000;
+
+SplatCloud make_cloud(size_t n, int degree) {
+  SplatCloud c;
+  c.resize(n, degree, false);
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  std::normal_distribution<float> g;
+  for (size_t i = 0; i < n; ++i) {
+    const auto r = static_cast<Eigen::Index>(i);
+    Eigen::Vector3f p;
+    do p = Eigen::Vector3f(u(rng), u(rng), u(rng));
+    while (p.squaredNorm() > 1.f);
+    c.positions.row(r) = p.transpose();
+    c.log_scales.row(r) << std::log(0.01f), std::log(0.004f), std::log(0.002f);
+    c.rotations.row(r) << g(rng), g(rng), g(rng), g(rng);
+    c.opacity_logits[r] = 0.f;
+    c.sh_dc.row(r).setZero();
+    for (Eigen::Index k = 0; k < c.sh_rest.cols(); ++k) c.sh_rest(r, k) = 0.1f * g(rng);
+  }
+  return c;
+}
+
+const SplatCloud& cloud(int degree) {
+  static const SplatCloud c0 = make_cloud(kSplats, 0);
+  static const SplatCloud c3 = make_cloud(kSplats, 3);
+  return degree == 0 ? c0 : c3;
+}
+
+std::shared_ptr<const GridAffineWarp> grid_warp() {
+  static const auto w = [] {
+    const SwirlWarp s({200, 200}, 120.0, 0.5);
+    return std::make_shared<GridAffineWarp>(GridAffineWarp::from_function(
+        0, 0, 2.0, 200, 200, [&](const Eigen::Vector2d& q) { return s.map(q, nullptr); }));
+  }();
+  return w;
+}
+
+// n layers spread over 360° of azimuth, or 5 layers 4° apart around azimuth 8° (n = 5).
+DeformationField make_field(int n, bool grid) {
+  DeformationField f;
+  OrbitParams op;
+  op.radius = 3.0;
+  for (int k = 0; k < n; ++k) {
+    FieldLayer l;
+    l.name = "layer " + std::to_string(k);
+    l.warp = grid ? std::shared_ptr<const Warp2D>(grid_warp())
+                  : std::make_shared<BumpWarp>(Eigen::Vector2d(200 + 3 * k, 200), 120.0, Eigen::Vector2d(20, -10));
+    // 5 layers at 0..16° (all active at 8°); the others at 70°..290° with 5° widths (B < 1e-30 at 8°).
+    const double az = k < 5 ? 4.0 * k : 70.0 + 220.0 * (k - 5) / std::max(1, n - 6);
+    l.view = {deg_to_rad(az), 0.0};
+    l.camera = make_orbit_camera(l.view, op);
+    l.basis.width_azimuth_deg = k < 5 ? 30.0 : 5.0;
+    l.basis.width_polar_deg = 30.0;
+    f.add_layer(l);
+  }
+  return f;
+}
+
+const OrbitView kView{deg_to_rad(8.0), 0.0};
+
+void BM_FieldEvaluate(benchmark::State& st) {
+  const DeformationField f = make_field(static_cast<int>(st.range(0)), st.range(1) != 0);
+  const bool jac = st.range(2) != 0;
+  const SplatCloud& c = cloud(0);
+  std::vector<float> out(3 * kSplats), j(jac ? 9 * kSplats : 0);
+  st.counters["active_layers"] = static_cast<double>(f.active_layers(kView).size());
+  for (auto _ : st) {
+    f.evaluate(c.positions.data(), kSplats, kView, out.data(), jac ? j.data() : nullptr);
+    benchmark::DoNotOptimize(out.data());
+  }
+  st.SetItemsProcessed(static_cast<int64_t>(st.iterations() * kSplats));
+}
+
+void BM_SplatsMuSigma(benchmark::State& st) {
+  const DeformationField f = make_field(static_cast<int>(st.range(0)), st.range(1) != 0);
+  const SplatCloud& c = cloud(0);
+  RowMatrix3f pos;
+  std::vector<float> cov;
+  for (auto _ : st) {
+    deform_splat_covariances(f, kView, c, pos, cov);
+    benchmark::DoNotOptimize(cov.data());
+  }
+  st.SetItemsProcessed(static_cast<int64_t>(st.iterations() * kSplats));
+}
+
+void BM_SplatsFull(benchmark::State& st) {
+  const DeformationField f = make_field(static_cast<int>(st.range(0)), st.range(1) != 0);
+  const int degree = static_cast<int>(st.range(2));
+  const SplatCloud& c = cloud(degree);
+  SplatCloud out;
+  SplatApplyOptions o;
+  deform_splats(f, kView, c, out, o);  // first frame allocates
+  o.copy_static = false;
+  for (auto _ : st) {
+    deform_splats(f, kView, c, out, o);
+    benchmark::DoNotOptimize(out.positions.data());
+  }
+  st.SetItemsProcessed(static_cast<int64_t>(st.iterations() * kSplats));
+}
+
+// Args: layers, grid warp?, Jacobians?
+BENCHMARK(BM_FieldEvaluate)
+    ->ArgNames({"layers", "grid", "jac"})
+    ->Args({5, 0, 1})->Args({5, 1, 1})->Args({5, 1, 0})->Args({50, 0, 1})->Args({50, 1, 1})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+// μ and Σ' (6 floats) — what a renderer taking covariances needs.
+BENCHMARK(BM_SplatsMuSigma)->ArgNames({"layers", "grid"})->Args({5, 0})->Args({5, 1})->Args({50, 1})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+// Full SplatCloud update: μ, log scales + quaternion from Σ' (eigen), SH degree 0 or 3 rotated.
+BENCHMARK(BM_SplatsFull)->ArgNames({"layers", "grid", "sh"})->Args({5, 0, 0})->Args({5, 1, 0})->Args({5, 1, 3})
+    ->Args({50, 1, 3})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void print_memory_table() {
+  const size_t layer_bytes = DeformationField::bytes_per_layer_record();
+  const size_t grid_bytes = grid_warp()->memory_bytes();
+  const size_t splats = 250'000;
+  const size_t vdg_deg0 = splats * (12 + 12 + 16);            // per key view: μ, log scale, quaternion
+  const size_t vdg_deg3 = splats * (12 + 12 + 16 + 45 * 4);   // + rotated SH degree 3
+  std::printf("Memory per layer (independent of the model): layer record %zu B + its warp "
+              "(GridAffineWarp 400x400 px, 2 px cells: %zu B; a rig's warp is its own size)\n",
+              layer_bytes, grid_bytes);
+  std::printf("%8s %22s %24s %24s\n", "layers", "ours (record+grid) MB", "VDG copies deg0 (250K) MB",
+              "VDG copies deg3 (250K) MB");
+  for (int n : {1, 5, 10, 20, 50})
+    std::printf("%8d %22.2f %24.1f %24.1f\n", n, n * (layer_bytes + grid_bytes) / 1e6, n * vdg_deg0 / 1e6,
+                n * vdg_deg3 / 1e6);
+}
+
+}  // namespace
+}  // namespace anamorph
+
+int main(int argc, char** argv) {
+  const char* threads = std::getenv("ANAMORPH_BENCH_THREADS");
+  const int nthreads = threads ? std::atoi(threads) : 0;
+  std::unique_ptr<tbb::global_control> limit;
+  if (nthreads > 0)
+    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, nthreads);
+  std::printf("threads: %s\n", nthreads > 0 ? threads : "TBB default");
+  anamorph::print_memory_table();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
