@@ -1,5 +1,6 @@
 // Splat I/O speed: a 1M-splat, SH degree 3 standard PLY (~248 MB) generated once in a temp folder.
-//   BM_ReadBytes  std::ifstream read of the whole file into a buffer (the floor)
+//   BM_ReadBytes  std::ifstream read of the whole file into a reused buffer (the floor)
+//   BM_ReadBytesFreshBuffer  the same into a newly allocated buffer each time
 //   BM_ReadPly    read_splats (target: within 3× of BM_ReadBytes)
 //   BM_WritePly   write_splats_ply (atomic)
 // Run with e.g. --benchmark_min_time=1 (Google Benchmark ≥ 1.8 also takes "1s").
@@ -7,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -58,6 +60,20 @@ void BM_ReadBytes(benchmark::State& state) {
   state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * size));
 }
 
+// The same with a fresh (uninitialised) buffer each time, as any reader that returns data must pay
+// for the page faults of new memory.
+void BM_ReadBytesFreshBuffer(benchmark::State& state) {
+  const auto& f = fixture();
+  const auto size = std::filesystem::file_size(f.file);
+  for (auto _ : state) {
+    std::unique_ptr<char[]> buf(new char[size]);
+    std::ifstream in(f.file, std::ios::binary);
+    in.read(buf.get(), static_cast<std::streamsize>(size));
+    benchmark::DoNotOptimize(buf.get());
+  }
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * size));
+}
+
 void BM_ReadPly(benchmark::State& state) {
   const auto& f = fixture();
   const auto size = std::filesystem::file_size(f.file);
@@ -76,6 +92,7 @@ void BM_WritePly(benchmark::State& state) {
 }
 
 BENCHMARK(BM_ReadBytes)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReadBytesFreshBuffer)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadPly)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_WritePly)->Unit(benchmark::kMillisecond)->UseRealTime();
 

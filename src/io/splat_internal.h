@@ -22,8 +22,11 @@ struct FileBytes {
 FileBytes read_file_bytes(const std::filesystem::path& path);
 
 // Readers; `info` is never null here. Each throws FormatError naming the file and the problem.
-SplatCloud read_ply(const std::filesystem::path& path, const FileBytes& bytes, const ply::Header& h,
-                    SplatReadInfo* info);
+// Standard PLY. With bytes == nullptr the vertex rows are streamed from the file (binary layouts
+// for which can_stream_ply holds); file_size is then the file's size.
+SplatCloud read_ply(const std::filesystem::path& path, const FileBytes* bytes, uint64_t file_size,
+                    const ply::Header& h, SplatReadInfo* info);
+bool can_stream_ply(const ply::Header& h);
 SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileBytes& bytes,
                                const ply::Header& h, SplatReadInfo* info);
 SplatCloud read_dotsplat(const std::filesystem::path& path, const FileBytes& bytes,

@@ -143,12 +143,22 @@ SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info) {
   SplatReadInfo local;
   SplatReadInfo* out = info ? info : &local;
   *out = SplatReadInfo{};
+  SplatCloud cloud;
+  // Binary PLYs are streamed through a small buffer instead of being copied whole into memory.
+  if (detect_splat_format(path) == SplatFormat::kPly) {
+    const ply::Header h = ply::read_header(path);
+    if (splat_detail::can_stream_ply(h)) {
+      out->format = SplatFormat::kPly;
+      cloud = splat_detail::read_ply(path, nullptr, std::filesystem::file_size(path), h, out);
+      splat_detail::check_positions_finite(cloud, path);
+      return cloud;
+    }
+  }
   const FileBytes bytes = splat_detail::read_file_bytes(path);
   ply::Header header;
   out->format = detect_from_bytes(path, bytes, &header);
-  SplatCloud cloud;
   switch (out->format) {
-    case SplatFormat::kPly: cloud = splat_detail::read_ply(path, bytes, header, out); break;
+    case SplatFormat::kPly: cloud = splat_detail::read_ply(path, &bytes, bytes.size, header, out); break;
     case SplatFormat::kCompressedPly:
       cloud = splat_detail::read_compressed_ply(path, bytes, header, out);
       break;

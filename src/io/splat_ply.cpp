@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cstdio>
+#include <memory>
 #include <cstring>
 #include <limits>
 
@@ -177,17 +179,89 @@ std::vector<Run> make_runs(const Plan& plan) {
 
 inline void swap_bytes(uint8_t* p, size_t n) { std::reverse(p, p + n); }
 
+// The standard Inria layout (all float, file order x y z [nx ny nz] f_dc f_rest opacity scale rot,
+// no extras, host byte order): a fully unrolled row copy per SH degree.
+bool is_standard_layout(const Plan& plan, const ply::Element& v, bool swap) {
+  if (swap) return false;
+  std::vector<std::string> names = {"x", "y", "z"};
+  if (plan.normals) names.insert(names.end(), {"nx", "ny", "nz"});
+  for (int i = 0; i < 3; ++i) names.push_back("f_dc_" + std::to_string(i));
+  for (int i = 0; i < 3 * (sh_coeff_count(plan.sh_degree) - 1); ++i) names.push_back("f_rest_" + std::to_string(i));
+  names.push_back("opacity");
+  for (int i = 0; i < 3; ++i) names.push_back("scale_" + std::to_string(i));
+  for (int i = 0; i < 4; ++i) names.push_back("rot_" + std::to_string(i));
+  if (names.size() != v.properties.size()) return false;
+  for (size_t i = 0; i < names.size(); ++i)
+    if (v.properties[i].name != names[i] || v.properties[i].type != Type::kFloat32) return false;
+  return true;
+}
+
+template <int kDegree, bool kNormals>
+void decode_standard_rows(const uint8_t* body, SplatCloud& c, size_t first, size_t rows) {
+  constexpr int kPer = (kDegree + 1) * (kDegree + 1) - 1;  // f_rest per channel
+  constexpr size_t kFloats = (kNormals ? 17 : 14) + 3 * kPer;
+  float* pos = c.positions.data();
+  float* nrm = c.normals.data();
+  float* dc = c.sh_dc.data();
+  float* rest = c.sh_rest.data();
+  float* op = c.opacity_logits.data();
+  float* sc = c.log_scales.data();
+  float* rot = c.rotations.data();
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048), [&](const tbb::blocked_range<size_t>& rg) {
+    for (size_t j = rg.begin(); j != rg.end(); ++j) {
+      float r[kFloats];
+      std::memcpy(r, body + j * kFloats * 4, sizeof(r));
+      const size_t i = first + j;
+      const float* p = r;
+      std::memcpy(pos + 3 * i, p, 12);
+      p += 3;
+      if constexpr (kNormals) {
+        std::memcpy(nrm + 3 * i, p, 12);
+        p += 3;
+      }
+      std::memcpy(dc + 3 * i, p, 12);
+      p += 3;
+      if constexpr (kPer > 0) {
+        float* d = rest + 3 * kPer * i;
+        for (int k = 0; k < kPer; ++k)
+          for (int ch = 0; ch < 3; ++ch) d[3 * k + ch] = p[ch * kPer + k];
+      }
+      p += 3 * kPer;
+      op[i] = *p++;
+      std::memcpy(sc + 3 * i, p, 12);
+      std::memcpy(rot + 4 * i, p + 3, 16);
+    }
+  });
+}
+
+void decode_standard(int degree, bool normals, const uint8_t* body, SplatCloud& c, size_t first,
+                     size_t rows) {
+  switch (degree * 2 + (normals ? 1 : 0)) {
+    case 0: return decode_standard_rows<0, false>(body, c, first, rows);
+    case 1: return decode_standard_rows<0, true>(body, c, first, rows);
+    case 2: return decode_standard_rows<1, false>(body, c, first, rows);
+    case 3: return decode_standard_rows<1, true>(body, c, first, rows);
+    case 4: return decode_standard_rows<2, false>(body, c, first, rows);
+    case 5: return decode_standard_rows<2, true>(body, c, first, rows);
+    case 6: return decode_standard_rows<3, false>(body, c, first, rows);
+    default: return decode_standard_rows<3, true>(body, c, first, rows);
+  }
+}
+
+// Decodes `rows` binary rows starting at cloud row `first`; `body` points at that row's bytes.
 void decode_binary(const Plan& plan, const ply::Element& v, const uint8_t* body, SplatCloud& c,
-                   bool swap) {
+                   bool swap, size_t first, size_t rows) {
+  if (is_standard_layout(plan, v, swap))
+    return decode_standard(plan.sh_degree, plan.normals, body, c, first, rows);
   const std::vector<Run> runs = make_runs(plan);
   const size_t row_bytes = v.row_bytes();
   std::vector<Field> extras;
   for (const auto& f : plan.fields)
     if (f.extra >= 0) extras.push_back(f);
-  const size_t n = c.size();
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const tbb::blocked_range<size_t>& rg) {
-    for (size_t i = rg.begin(); i != rg.end(); ++i) {
-      const uint8_t* row = body + i * row_bytes;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048), [&](const tbb::blocked_range<size_t>& rg) {
+    for (size_t j = rg.begin(); j != rg.end(); ++j) {
+      const uint8_t* row = body + j * row_bytes;
+      const size_t i = first + j;
       for (const Run& r : runs) {
         float* dst = r.base + i * r.stride;
         const uint8_t* src = row + r.src_off;
@@ -213,6 +287,32 @@ void decode_binary(const Plan& plan, const ply::Element& v, const uint8_t* body,
       }
     }
   });
+}
+
+// Streams the vertex rows of a binary file through a fixed buffer: no copy of the whole file, and
+// the decode of each block runs while its bytes are still in cache.
+void stream_binary(const std::filesystem::path& path, const Plan& plan, const ply::Element& v,
+                   size_t begin, SplatCloud& c, bool swap) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) throw IoError("cannot open '" + path.string() + "'");
+  struct Closer {
+    std::FILE* f;
+    ~Closer() { std::fclose(f); }
+  } closer{f};
+  if (fseeko(f, static_cast<off_t>(begin), SEEK_SET) != 0)
+    throw IoError("cannot seek in '" + path.string() + "'");
+  const size_t row_bytes = v.row_bytes();
+  const size_t n = c.size();
+  const size_t block_rows = std::max<size_t>(1, (size_t{4} << 20) / std::max<size_t>(row_bytes, 1));
+  std::unique_ptr<uint8_t[]> buf(new uint8_t[block_rows * row_bytes + 1]);
+  for (size_t first = 0; first < n; first += block_rows) {
+    const size_t rows = std::min(block_rows, n - first);
+    const size_t want = rows * row_bytes;
+    if (std::fread(buf.get(), 1, want, f) != want)
+      fail(path, "file ended while reading vertex rows " + std::to_string(first) + ".." +
+                     std::to_string(first + rows) + " (changed while being read?)");
+    decode_binary(plan, v, buf.get(), c, swap, first, rows);
+  }
 }
 
 // ---- ASCII ----
@@ -314,14 +414,24 @@ void decode_ascii(const std::filesystem::path& path, const Plan& plan, const ply
 
 }  // namespace
 
-SplatCloud read_ply(const std::filesystem::path& path, const FileBytes& bytes, const ply::Header& h,
-                    SplatReadInfo* info) {
+bool can_stream_ply(const ply::Header& h) {
+  if (h.encoding == PlyEncoding::kAscii) return false;
+  for (const auto& e : h.elements) {
+    if (e.name == "vertex") return true;
+    if (e.has_lists()) return false;
+  }
+  return false;
+}
+
+SplatCloud read_ply(const std::filesystem::path& path, const FileBytes* bytes, uint64_t file_size,
+                    const ply::Header& h, SplatReadInfo* info) {
   const int vi = h.find("vertex");
   if (vi < 0) fail(path, "has no 'vertex' element (not a splat file)");
   const ply::Element& v = h.elements[static_cast<size_t>(vi)];
   Plan plan = make_plan(path, h, v);
-  const uint8_t* data = bytes.data.get();
-  const size_t size = bytes.size;
+  const uint8_t* data = bytes ? bytes->data.get() : nullptr;
+  const size_t size = bytes ? bytes->size : static_cast<size_t>(file_size);
+  if (!bytes && !can_stream_ply(h)) fail(path, "internal: this layout needs the whole file in memory");
   const size_t nprops = v.properties.size();
 
   SplatCloud cloud;
@@ -355,7 +465,9 @@ SplatCloud read_ply(const std::filesystem::path& path, const FileBytes& bytes, c
     cloud.resize(static_cast<size_t>(v.count), plan.sh_degree, plan.normals);
     bind_plan(plan, v, cloud);
     const bool file_le = h.encoding == PlyEncoding::kBinaryLittleEndian;
-    decode_binary(plan, v, data + begin, cloud, file_le != ply::host_is_little_endian());
+    const bool swap = file_le != ply::host_is_little_endian();
+    if (data) decode_binary(plan, v, data + begin, cloud, swap, 0, cloud.size());
+    else stream_binary(path, plan, v, begin, cloud, swap);
     if (static_cast<size_t>(vi) + 1 == h.elements.size() && end < size)
       info->warnings.push_back(std::to_string(size - end) + " trailing bytes after the last vertex");
   }

@@ -79,6 +79,25 @@ TEST(SplatPly, GeneratedCloudsOfEachDegreeRoundTripBitExactly) {
   }
 }
 
+// The unrolled standard-layout decoder (streamed in several 4 MiB blocks here) against the generic
+// per-property decoder, which an extra property forces.
+TEST(SplatPly, StandardFastPathMatchesTheGenericDecoder) {
+  TempDir dir;
+  for (int degree : {0, 3}) {
+    SplatCloud c = test::make_cloud(20000, degree, degree == 3, 90 + degree);  // > 16912 rows: 2 blocks
+    write_splats_ply(dir / "fast.ply", c);
+    c.extras.push_back({"id", "int", std::vector<uint8_t>(4 * c.size(), 7)});
+    write_splats_ply(dir / "generic.ply", c);
+    SplatCloud fast = read_splats(dir / "fast.ply");
+    const SplatCloud generic = read_splats(dir / "generic.ply");
+    ASSERT_EQ(generic.extras.size(), 1u);
+    EXPECT_EQ(generic.extras[0].bytes, c.extras[0].bytes);
+    fast.extras = generic.extras;
+    test::expect_same_cloud(generic, fast);
+    test::expect_same_cloud(c, fast);
+  }
+}
+
 TEST(SplatPly, FRestIsWrittenChannelMajor) {
   SplatCloud c = test::make_cloud(2, 1, false);
   for (int k = 0; k < 3; ++k)      // coefficient k+1
