@@ -109,7 +109,7 @@ TEST_F(MeshWrite, EveryFormatRoundTrips) {
     const char* ext;
     bool uvs, colors, texture;
   };
-  for (const Case& c : {Case{".obj", true, false, true}, Case{".ply", true, true, false},
+  for (const Case& c : {Case{".obj", true, true, true}, Case{".ply", true, true, false},
                         Case{".off", false, false, false}, Case{".gltf", true, true, true},
                         Case{".glb", true, true, true}}) {
     const fs::path p = dir_ / (std::string("cube") + c.ext);

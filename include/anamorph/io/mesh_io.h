@@ -20,7 +20,8 @@ namespace anamorph {
 std::vector<TriMesh> read_meshes(const std::filesystem::path& path);
 
 // Writes atomically; the format follows the extension:
-//   .obj  + <stem>.mtl + <stem>_texture[k].png beside it (Kd/d from base_color_factor, map_Kd)
+//   .obj  + <stem>.mtl + <stem>_texture[k].png beside it (Kd/d from base_color_factor, map_Kd);
+//         vertex colours as the common "v x y z r g b" extension (alpha dropped)
 //   .gltf + <stem>.bin + <stem>_texture[k].png beside it;  .glb: one file, textures embedded (PNG)
 //   .ply  ASCII (positions, UVs as s/t, 8-bit RGBA colours; no texture)
 //   .off  positions and triangles only (all meshes in one)
