@@ -1,5 +1,6 @@
 // Image files: RGBA conversion checked against a hand-written PPM, PNG/JPEG round trips, errors.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -18,7 +19,7 @@ class ImageIo : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("anamorph_image_io_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("anamorph_image_io_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }

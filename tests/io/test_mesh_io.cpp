@@ -1,5 +1,6 @@
 // Reading meshes: the real files in shared/data/meshes, glTF node transforms, and bad input.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -23,7 +24,7 @@ class MeshRead : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("anamorph_mesh_read_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("anamorph_mesh_read_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }

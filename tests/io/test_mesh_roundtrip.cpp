@@ -1,6 +1,7 @@
 // Writing meshes: every format written and read back keeps triangles, positions, UVs, colours and
 // textures (where the format holds them); writes are atomic and reject bad meshes.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -59,7 +60,7 @@ class MeshWrite : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("anamorph_mesh_write_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("anamorph_mesh_write_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }

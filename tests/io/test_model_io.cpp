@@ -1,6 +1,7 @@
 // Model dispatch: splat files → Model::splats, mesh files → Model::meshes (a PLY by its header),
 // saving by extension, and the errors for formats that do not fit the model.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -22,7 +23,7 @@ class ModelIo : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("anamorph_model_io_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("anamorph_model_io_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
