@@ -7,6 +7,7 @@
 #include <charconv>
 #include <cstring>
 #include <fstream>
+#include <memory>
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/atomic_file.h"
@@ -96,16 +97,21 @@ std::vector<Source> float_sources(const SplatCloud& c) {
   return s;
 }
 
-std::string encode_binary(const SplatCloud& c, const std::vector<ExtraLayout>& extras, bool swap) {
-  const std::vector<Source> src = float_sources(c);
+size_t binary_row_bytes(const std::vector<Source>& src, const std::vector<ExtraLayout>& extras) {
   size_t row = 4 * src.size();
   for (const auto& e : extras) row += e.size;
-  const size_t n = c.size();
-  std::string out(n * row, '\0');
-  auto* base = reinterpret_cast<uint8_t*>(out.data());
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const tbb::blocked_range<size_t>& rg) {
-    for (size_t i = rg.begin(); i != rg.end(); ++i) {
-      uint8_t* p = base + i * row;
+  return row;
+}
+
+// Encodes rows [first, first + rows) into out (row_bytes each), in parallel.
+void encode_binary_rows(const SplatCloud& c, const std::vector<Source>& src,
+                        const std::vector<ExtraLayout>& extras, bool swap, size_t first,
+                        size_t rows, uint8_t* out) {
+  const size_t row = binary_row_bytes(src, extras);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048), [&](const tbb::blocked_range<size_t>& rg) {
+    for (size_t j = rg.begin(); j != rg.end(); ++j) {
+      const size_t i = first + j;
+      uint8_t* p = out + j * row;
       for (const Source& s : src) {
         std::memcpy(p, s.base + i * s.stride, 4);
         if (swap) std::reverse(p, p + 4);
@@ -119,7 +125,6 @@ std::string encode_binary(const SplatCloud& c, const std::vector<ExtraLayout>& e
       }
     }
   });
-  return out;
 }
 
 void append_float(std::string& out, float v) {
@@ -168,12 +173,8 @@ std::string encode_ascii(const SplatCloud& c, const std::vector<ExtraLayout>& ex
   return out;
 }
 
-void write_all(const std::filesystem::path& tmp, const std::string& a, const std::string& b) {
-  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-  if (!out) throw IoError("cannot open '" + tmp.string() + "' for writing");
-  out.write(a.data(), static_cast<std::streamsize>(a.size()));
-  out.write(b.data(), static_cast<std::streamsize>(b.size()));
-  out.flush();
+void write_or_throw(std::ofstream& out, const std::filesystem::path& tmp, const char* data, size_t n) {
+  out.write(data, static_cast<std::streamsize>(n));
   if (!out) throw IoError("cannot write '" + tmp.string() + "' (disk full?)");
 }
 
@@ -183,14 +184,29 @@ void write_splats_ply(const std::filesystem::path& path, const SplatCloud& cloud
                       const PlyWriteOptions& options) {
   const std::vector<ExtraLayout> extras = check_cloud(path, cloud);
   const std::string header = make_header(cloud, options.encoding);
-  std::string body;
-  if (options.encoding == PlyEncoding::kAscii) {
-    body = encode_ascii(cloud, extras);
-  } else {
-    const bool file_le = options.encoding == PlyEncoding::kBinaryLittleEndian;
-    body = encode_binary(cloud, extras, file_le != ply::host_is_little_endian());
-  }
-  write_atomically(path, [&](const std::filesystem::path& tmp) { write_all(tmp, header, body); });
+  write_atomically(path, [&](const std::filesystem::path& tmp) {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw IoError("cannot open '" + tmp.string() + "' for writing");
+    write_or_throw(out, tmp, header.data(), header.size());
+    if (options.encoding == PlyEncoding::kAscii) {
+      const std::string body = encode_ascii(cloud, extras);
+      write_or_throw(out, tmp, body.data(), body.size());
+    } else {
+      // Encoded and written in blocks of about 4 MiB: no second full-size copy of the cloud.
+      const bool swap = (options.encoding == PlyEncoding::kBinaryLittleEndian) != ply::host_is_little_endian();
+      const std::vector<Source> src = float_sources(cloud);
+      const size_t row = binary_row_bytes(src, extras);
+      const size_t block = std::max<size_t>(1, (size_t{4} << 20) / row);
+      std::unique_ptr<uint8_t[]> buf(new uint8_t[block * row]);
+      for (size_t first = 0; first < cloud.size(); first += block) {
+        const size_t rows = std::min(block, cloud.size() - first);
+        encode_binary_rows(cloud, src, extras, swap, first, rows, buf.get());
+        write_or_throw(out, tmp, reinterpret_cast<const char*>(buf.get()), rows * row);
+      }
+    }
+    out.flush();
+    if (!out) throw IoError("cannot write '" + tmp.string() + "' (disk full?)");
+  });
 }
 
 }  // namespace anamorph

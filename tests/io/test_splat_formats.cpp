@@ -144,6 +144,8 @@ TEST(SplatFormats, CompressedPlyGuitar) {
   ASSERT_EQ(c.size(), 90854u);
   EXPECT_EQ(c.sh_degree, 0);
   expect_plausible(c, 100.f);
+  EXPECT_LT(c.positions.col(1).maxCoeff(), 0.2f);  // y down: the guitar extends towards −y
+  EXPECT_LT(c.positions.col(1).minCoeff(), -2.f);
 }
 
 // ---- SPZ ----
@@ -285,6 +287,10 @@ TEST(SplatFormats, SpzBikerVersion4) {
   ASSERT_EQ(c.size(), 152746u);
   EXPECT_EQ(c.sh_degree, 0);
   expect_plausible(c, 1000.f);
+  // SPZ's RUB is converted to the PLY convention (y down): the biker stands on y = 0 and extends
+  // towards −y, as guitar.compressed.ply (stored in the PLY convention) does.
+  EXPECT_LT(c.positions.col(1).maxCoeff(), 0.05f);
+  EXPECT_LT(c.positions.col(1).minCoeff(), -2.f);
 }
 
 TEST(SplatFormats, BadSpzFiles) {
