@@ -107,6 +107,16 @@ SplatFormat detect_from_bytes(const std::filesystem::path& path, const FileBytes
 
 }  // namespace
 
+const char* splat_format_name(SplatFormat format) {
+  switch (format) {
+    case SplatFormat::kPly: return "ply";
+    case SplatFormat::kCompressedPly: return "compressed-ply";
+    case SplatFormat::kSplat: return "splat";
+    case SplatFormat::kSpz: return "spz";
+  }
+  return "unknown";
+}
+
 SplatFormat detect_splat_format(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("cannot open '" + path.string() + "'");

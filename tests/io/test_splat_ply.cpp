@@ -258,6 +258,10 @@ TEST(SplatPly, IsSplatPlyAndDetectionLookOnlyAtTheHeader) {
   write_splats_ply(dir / "s.ply", test::make_cloud(3, 1, true));
   EXPECT_TRUE(is_splat_ply(dir / "s.ply"));
   EXPECT_EQ(detect_splat_format(dir / "s.ply"), SplatFormat::kPly);
+  EXPECT_STREQ(splat_format_name(SplatFormat::kCompressedPly), "compressed-ply");
+  write_splats_dotsplat(dir / "d.splat", test::make_cloud(3, 0, false));
+  EXPECT_EQ(detect_splat_format(dir / "d.splat"), SplatFormat::kSplat);
+  EXPECT_FALSE(is_splat_ply(dir / "d.splat"));
   test::write_all(dir / "mesh.ply",
                   "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                   "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"

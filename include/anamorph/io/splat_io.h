@@ -26,6 +26,9 @@ struct SplatReadInfo {
   std::vector<std::string> warnings;
 };
 
+// Short lower-case name for messages and `info` output: "ply", "compressed-ply", "splat", "spz".
+const char* splat_format_name(SplatFormat format);
+
 // Detects the format from the file's first bytes (and its PLY header). Throws FormatError if unknown.
 SplatFormat detect_splat_format(const std::filesystem::path& path);
 
