@@ -100,9 +100,9 @@ void deform_splats(const DeformationField& field, const OrbitView& v, const Spla
         float* dst = out.sh_rest.data() + row * ksh;
         bool rotated = false;
         if (!ident && o.rotate_sh) {
-          const Eigen::Matrix3d Q = polar_rotation(J);
-          if ((Q - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-7) {
-            rotate_sh_coefficients(Q.cast<float>(), degree, src, dst);
+          const Eigen::Matrix3f Q = polar_rotation_float(Eigen::Matrix3f(J.cast<float>()));
+          if ((Q - Eigen::Matrix3f::Identity()).cwiseAbs().maxCoeff() > 1e-7f) {
+            rotate_sh_coefficients(Q, degree, src, dst);
             rotated = true;
           }
         }

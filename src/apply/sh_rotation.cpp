@@ -139,25 +139,58 @@ void rotate_sh_coefficients(const Eigen::Matrix3f& R, int degree, const float* i
   rotate_band<7>(R, t.dir3, &t.inv3[0][0], 9, in, out, [](float x, float y, float z, float* o) { band3(x, y, z, o); });
 }
 
-Eigen::Matrix3d polar_rotation(const Eigen::Matrix3d& J) {
-  const double det = J.determinant();
-  if (std::isfinite(det) && det > 1e-12 * std::pow(J.squaredNorm() / 3.0, 1.5)) {
-    // Scaled Newton iteration Q ← ½(γQ + (γQ)⁻ᵀ) (Higham), quadratic; J is near a rotation in practice.
-    Eigen::Matrix3d Q = J;
-    for (int it = 0; it < 30; ++it) {
-      const Eigen::Matrix3d Qi = Q.inverse();
-      const double g = std::sqrt(std::sqrt(Qi.squaredNorm() / Q.squaredNorm()));
-      const Eigen::Matrix3d next = 0.5 * (g * Q + Qi.transpose() / g);
-      const double change = (next - Q).squaredNorm();
-      Q = next;
-      if (change < 1e-24) break;
-    }
-    return Q;
+namespace {
+
+// Cofactor matrix cof(Q) = det(Q)·Q⁻ᵀ from cross products of the columns.
+template <typename M>
+inline M cofactor(const M& q) {
+  M c;
+  c.col(0) = q.col(1).cross(q.col(2));
+  c.col(1) = q.col(2).cross(q.col(0));
+  c.col(2) = q.col(0).cross(q.col(1));
+  return c;
+}
+
+// Newton iteration Q ← ½(γQ + (γQ)⁻ᵀ) with the determinant scaling γ = |det Q|^(−1/3) (Higham);
+// quadratic, a few steps for the near-rotations a smooth deformation produces. Returns false when
+// J is (nearly) singular or reflecting, for the SVD fallback.
+template <typename M, typename T>
+bool polar_newton(const M& J, T tol, M& Q) {
+  Q = J;
+  const T scale2 = J.squaredNorm() / T(3);
+  for (int it = 0; it < 40; ++it) {
+    const M c = cofactor(Q);
+    const T det = Q.col(0).dot(c.col(0));
+    if (!(det > T(1e-9) * scale2 * std::sqrt(scale2))) return false;
+    const T g = T(1) / std::cbrt(det);
+    const M next = T(0.5) * (g * Q + c / (g * det));
+    const T change = (next - Q).cwiseAbs().maxCoeff();
+    Q = next;
+    if (change < tol) return true;
   }
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  return true;
+}
+
+template <typename M>
+M polar_svd(const M& J) {
+  Eigen::JacobiSVD<M> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  M D = M::Identity();
+  D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
   return svd.matrixU() * D * svd.matrixV().transpose();
+}
+
+}  // namespace
+
+Eigen::Matrix3d polar_rotation(const Eigen::Matrix3d& J) {
+  Eigen::Matrix3d Q;
+  if (J.allFinite() && polar_newton(J, 1e-13, Q)) return Q;
+  return polar_svd(J);
+}
+
+Eigen::Matrix3f polar_rotation_float(const Eigen::Matrix3f& J) {
+  Eigen::Matrix3f Q;
+  if (J.allFinite() && polar_newton(J, 2e-6f, Q)) return Q;
+  return polar_svd(J);
 }
 
 }  // namespace anamorph

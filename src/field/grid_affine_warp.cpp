@@ -46,13 +46,17 @@ GridAffineWarp::GridAffineWarp(double x0, double y0, double cell, int nx, int ny
         ed << d1 - d0, d2 - d0;
         const Eigen::Matrix2d a = ed * er.inverse();
         const Eigen::Vector2d b = d0 - a * r0;
-        double* dst = affine_.data() + ((static_cast<size_t>(j) * nx + i) * 2 + t) * 6;
-        dst[0] = a(0, 0);
-        dst[1] = a(0, 1);
-        dst[2] = a(1, 0);
-        dst[3] = a(1, 1);
-        dst[4] = b.x();
-        dst[5] = b.y();
+        // Stored as A − I and the displacement at the cell corner o, in float: small numbers, so float
+        // keeps ~1e-7 of the displacement (not of the pixel coordinate) and the table halves.
+        const Eigen::Vector2d o = rest(i, j);
+        const Eigen::Vector2d disp = a * o + b - o;
+        float* dst = affine_.data() + ((static_cast<size_t>(j) * nx + i) * 2 + t) * 6;
+        dst[0] = static_cast<float>(a(0, 0) - 1.0);
+        dst[1] = static_cast<float>(a(0, 1));
+        dst[2] = static_cast<float>(a(1, 0));
+        dst[3] = static_cast<float>(a(1, 1) - 1.0);
+        dst[4] = static_cast<float>(disp.x());
+        dst[5] = static_cast<float>(disp.y());
       }
     }
 }
@@ -90,18 +94,18 @@ void GridAffineWarp::map_batch(const double* q, size_t n, double* out, double* j
     const double cy = in_y ? gy : (gy > hmax ? hmax : 0.0);
     const int ci = std::min(static_cast<int>(cx), nx_ - 1), cj = std::min(static_cast<int>(cy), ny_ - 1);
     const int t = (cx - ci) >= (cy - cj) ? 0 : 1;
-    const double* a = affine_.data() + ((static_cast<size_t>(cj) * nx_ + ci) * 2 + t) * 6;
-    const double qx = x0_ + cx * cell_, qy = y0_ + cy * cell_;  // the clamped point, px
-    const double ux = a[0] * qx + a[1] * qy + a[4], uy = a[2] * qx + a[3] * qy + a[5];
-    out[2 * i] = q[2 * i] + (ux - qx);
-    out[2 * i + 1] = q[2 * i + 1] + (uy - qy);
+    const float* a = affine_.data() + ((static_cast<size_t>(cj) * nx_ + ci) * 2 + t) * 6;
+    const double rx = (cx - ci) * cell_, ry = (cy - cj) * cell_;  // clamped point − cell corner, px
+    // φ(q_c) − q_c = (A − I)(q_c − o) + (φ(o) − o); outside, q moves by the same amount.
+    out[2 * i] = q[2 * i] + (a[0] * rx + a[1] * ry + a[4]);
+    out[2 * i + 1] = q[2 * i + 1] + (a[2] * rx + a[3] * ry + a[5]);
     if (jac) {
       // Inside: A. Outside along an axis, the clamped coordinate does not move: I + (A − I)·P.
       const double px = in_x ? 1.0 : 0.0, py = in_y ? 1.0 : 0.0;
-      jac[4 * i] = 1.0 + (a[0] - 1.0) * px;
+      jac[4 * i] = 1.0 + a[0] * px;
       jac[4 * i + 1] = a[1] * py;
       jac[4 * i + 2] = a[2] * px;
-      jac[4 * i + 3] = 1.0 + (a[3] - 1.0) * py;
+      jac[4 * i + 3] = 1.0 + a[3] * py;
     }
   }
 }

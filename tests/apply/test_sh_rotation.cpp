@@ -1,6 +1,7 @@
 // SH rotation in the 3DGS basis and the polar rotation of Jacobians.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <random>
 
@@ -92,6 +93,29 @@ TEST(PolarRotation, RecoversRotationOfRotatedStretch) {
   const Eigen::Matrix3d Q = polar_rotation(F);
   EXPECT_NEAR(Q.determinant(), 1.0, 1e-12);
   EXPECT_LT((Q.transpose() * Q - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+}
+
+}  // namespace
+}  // namespace anamorph
+
+namespace anamorph {
+namespace {
+
+TEST(PolarRotation, FloatVersionAgreesWithDouble) {
+  std::mt19937 rng(12);
+  std::normal_distribution<double> g;
+  for (int t = 0; t < 100; ++t) {
+    Eigen::Matrix3d J = Eigen::Matrix3d::Identity();
+    for (int k = 0; k < 9; ++k) J.data()[k] += 0.4 * g(rng);
+    if (J.determinant() <= 0.05) continue;
+    const Eigen::Matrix3d Qd = polar_rotation(J);
+    const Eigen::Matrix3f Qf = polar_rotation_float(Eigen::Matrix3f(J.cast<float>()));
+    EXPECT_LT((Qf.cast<double>() - Qd).cwiseAbs().maxCoeff(), 2e-5);
+    // Q is the closest rotation: Qᵀ J is symmetric positive definite.
+    const Eigen::Matrix3d S = Qd.transpose() * J;
+    EXPECT_LT((S - S.transpose()).norm(), 1e-9);
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(0.5 * (S + S.transpose())).eigenvalues().minCoeff(), 0.0);
+  }
 }
 
 }  // namespace

@@ -59,14 +59,14 @@ TEST(GridAffineWarp, ReproducesTabulatedMapAndIsContinuous) {
   const SwirlWarp swirl({200, 200}, 80.0, 0.6);
   const auto grid = GridAffineWarp::from_function(0, 0, 4.0, 100, 100,
                                                   [&](const Eigen::Vector2d& q) { return swirl.map(q, nullptr); });
-  // Exact at vertices, close in between (piecewise-linear interpolation of a smooth map).
-  EXPECT_LT((grid.map({40, 44}, nullptr) - swirl.map({40, 44}, nullptr)).norm(), 1e-9);
+  // Exact at vertices (up to the float table), close in between (piecewise-linear interpolation).
+  EXPECT_LT((grid.map({40, 44}, nullptr) - swirl.map({40, 44}, nullptr)).norm(), 1e-4);
   EXPECT_LT((grid.map({201.3, 198.7}, nullptr) - swirl.map({201.3, 198.7}, nullptr)).norm(), 0.05);
   // Continuous across a diagonal, a cell edge and the domain border; Jacobian = the triangle's A.
   for (const Eigen::Vector2d& q : {Eigen::Vector2d(202, 202), Eigen::Vector2d(204, 201.3), Eigen::Vector2d(400, 150),
                                   Eigen::Vector2d(0, 0)}) {
     const Eigen::Vector2d e(1e-7, 3e-8);
-    EXPECT_LT((grid.map(q + e, nullptr) - grid.map(q - e, nullptr)).norm(), 1e-5) << q.transpose();
+    EXPECT_LT((grid.map(q + e, nullptr) - grid.map(q - e, nullptr)).norm(), 1e-4) << q.transpose();
   }
   Eigen::Matrix2d j;
   const Eigen::Vector2d q(201.1, 203.7);

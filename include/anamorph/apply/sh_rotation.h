@@ -20,5 +20,7 @@ void rotate_sh_coefficients(const Eigen::Matrix3f& R, int degree, const float* i
 // Rotation part Q of the polar decomposition J = Q·S (S symmetric positive definite), det Q = +1.
 // For det J ≤ 0 (a fold-over) the closest proper rotation U·diag(1, 1, det(UVᵀ))·Vᵀ from the SVD.
 Eigen::Matrix3d polar_rotation(const Eigen::Matrix3d& J);
+// Float version (accurate to ~1e-6, what SH rotation of float coefficients needs; the hot path).
+Eigen::Matrix3f polar_rotation_float(const Eigen::Matrix3f& J);
 
 }  // namespace anamorph

@@ -4,7 +4,7 @@
 //
 // Domain: [x0, x0 + nx·cell] × [y0, y0 + ny·cell] px, (nx+1)(ny+1) grid vertices with deformed
 // positions; each cell is split along its (i,j)–(i+1,j+1) diagonal into two triangles, each with its
-// own affine map φ(q) = A q + b, so φ is continuous. Outside the domain φ(q) = q + (φ(q_c) − q_c) with
+// own affine map φ(q) = A q + b, so φ is continuous (up to the float table: ~1e-5 px at edges). Outside the domain φ(q) = q + (φ(q_c) − q_c) with
 // q_c the closest domain point: continuous everywhere, the identity far away if the border is fixed.
 #pragma once
 
@@ -30,14 +30,15 @@ class GridAffineWarp final : public Warp2D {
   Eigen::Vector2d map(const Eigen::Vector2d& q, Eigen::Matrix2d* jacobian) const override;
   void map_batch(const double* q, size_t n, double* out, double* jac) const override;
 
-  size_t memory_bytes() const { return sizeof(*this) + affine_.capacity() * sizeof(double); }
+  size_t memory_bytes() const { return sizeof(*this) + affine_.capacity() * sizeof(float); }
   int nx() const { return nx_; }
   int ny() const { return ny_; }
 
  private:
   double x0_, y0_, cell_, inv_cell_;
   int nx_, ny_;
-  std::vector<double> affine_;  // per triangle (2 per cell, cell-major): a00 a01 a10 a11 b0 b1
+  // Per triangle (2 per cell, cell-major), float: A − I (4 values) and φ(o) − o at the cell corner o.
+  std::vector<float> affine_;
 };
 
 }  // namespace anamorph
