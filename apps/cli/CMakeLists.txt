@@ -4,7 +4,13 @@ add_executable(anamorph
   cli_util.cpp
   cmd_info.cpp
   cmd_convert.cpp
-  cmd_render.cpp)
-target_link_libraries(anamorph PRIVATE anamorph::anamorph anamorph::render CLI11::CLI11)
+  cmd_render.cpp
+  cmd_project.cpp
+  cmd_turntable.cpp
+  cmd_demo.cpp
+  cmd_rig.cpp
+  cmd_warp.cpp
+  turntable.cpp)
+target_link_libraries(anamorph PRIVATE anamorph::anamorph anamorph::project anamorph::render CLI11::CLI11)
 anamorph_warnings(anamorph)
 install(TARGETS anamorph RUNTIME DESTINATION bin)

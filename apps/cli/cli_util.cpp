@@ -64,6 +64,11 @@ Eigen::Vector3f parse_color(const std::string& text, const std::string& option) 
   return c;
 }
 
+Eigen::Vector2d parse_pair(const std::string& text, const std::string& option, const std::string& expected) {
+  const auto v = parse_numbers(text, ',', 2, option, expected);
+  return {v[0], v[1]};
+}
+
 Eigen::Vector2f parse_range(const std::string& text, const std::string& option) {
   const auto v = parse_numbers(text, ',', 2, option, "NEAR,FAR camera depths (e.g. 1.5,3)");
   if (!(v[0] >= 0 && v[0] < v[1]))
@@ -81,24 +86,33 @@ Model load_model_arg(const std::string& name) {
   return load_model(name);
 }
 
-OrbitParams frame_model(const Model& model, const FramingOptions& o) {
-  if (!(o.fov_deg > 0 && o.fov_deg < 180))
-    throw InputError("--fov: field of view must lie in (0, 180) degrees, got " + std::to_string(o.fov_deg));
-  const Bounds b = model.bounds();
-  if (!b.valid) throw InputError("the model has no finite points to frame");
-  OrbitParams p;
-  p.target = b.center().cast<double>();
-  p.fov_y = deg_to_rad(o.fov_deg);
-  p.width = o.width;
-  p.height = o.height;
-  const double half_fov = 0.5 * std::min(p.fov_y, 2 * std::atan(std::tan(0.5 * p.fov_y) * o.width / o.height));
-  const double r = std::max(1e-6, static_cast<double>(b.radius()));
-  p.radius = o.radius ? *o.radius : 1.05 * r / std::sin(half_fov);
-  if (!(p.radius > 0)) throw InputError("--radius must be positive");
-  if (o.radius && *o.radius <= r)
-    std::fprintf(stderr, "anamorph: warning: radius %.3g puts the camera inside the model's bounding sphere (%.3g)\n",
-                 *o.radius, r);
-  return p;
+ProjectSession load_project_session(const std::string& path, const std::string& model_override) {
+  ProjectSession s;
+  s.path = path;
+  s.project = load_project(path);
+  const std::string model = model_override.empty() ? resolve_model_path(s.project, path) : model_override;
+  if (model_override.empty() && !model_matches_checksum(s.project, path))
+    std::fprintf(stderr, "anamorph: warning: model '%s' changed since the project was made (checksum differs)\n",
+                 model.c_str());
+  s.model = load_model_arg(model);
+  s.field = build_field(s.project);
+  return s;
+}
+
+Renderer& Gl::renderer() {
+  if (!renderer_) {
+    context_ = std::make_unique<HeadlessContext>();
+    renderer_ = std::make_unique<Renderer>();
+  }
+  return *renderer_;
+}
+
+MaskRenderer Gl::mask_renderer() {
+  return [this](const Model& m, const Camera& c, const std::optional<Eigen::Vector2f>& range) {
+    RenderOptions o;
+    o.depth_range = range;
+    return renderer().render(m, c, o).mask;
+  };
 }
 
 Progress::Progress(std::string label, size_t total)

@@ -9,6 +9,10 @@
 
 #include "anamorph/core/camera.h"
 #include "anamorph/model/model.h"
+#include "anamorph/project/pipeline.h"
+#include "anamorph/project/project.h"
+#include "anamorph/render/renderer.h"
+#include <memory>
 
 namespace anamorph::cli {
 
@@ -18,6 +22,8 @@ OrbitView parse_view(const std::string& text, const std::string& option = "--vie
 std::pair<int, int> parse_size(const std::string& text, const std::string& option = "--size");
 // "1,1,1" or "255,255,255" → RGB in [0,1] (values > 1 are read as 0..255).
 Eigen::Vector3f parse_color(const std::string& text, const std::string& option = "--background");
+// "A,B" → two finite numbers.
+Eigen::Vector2d parse_pair(const std::string& text, const std::string& option, const std::string& expected);
 // "NEAR,FAR" → (near, far) with 0 ≤ near < far.
 Eigen::Vector2f parse_range(const std::string& text, const std::string& option = "--depth-range");
 
@@ -26,13 +32,28 @@ Eigen::Vector2f parse_range(const std::string& text, const std::string& option =
 Model load_model_arg(const std::string& name);
 bool is_builtin_model(const std::string& name);
 
-struct FramingOptions {
-  std::optional<double> radius;  // world units; default: frames the whole model
-  double fov_deg = 50.0;
-  int width = 800, height = 800;
+// A project with its model and field, as the project-level commands need it.
+struct ProjectSession {
+  std::string path;
+  Project project;
+  Model model;             // the undeformed model the project refers to
+  DeformationField field;  // built from the project's layers
 };
-// Orbit parameters that look at the model's bounding-box centre from far enough to see all of it.
-OrbitParams frame_model(const Model& model, const FramingOptions& options);
+// Loads the project and its model (or model_override, e.g. another resolution of the same model);
+// warns on stderr when the project's model changed since the project was made (checksum).
+ProjectSession load_project_session(const std::string& path, const std::string& model_override = "");
+
+// The headless GL context and renderer, created on first use (commands that never render need no GL).
+class Gl {
+ public:
+  Renderer& renderer();
+  // A mask renderer for author_layer.
+  MaskRenderer mask_renderer();
+
+ private:
+  std::unique_ptr<HeadlessContext> context_;
+  std::unique_ptr<Renderer> renderer_;
+};
 
 // A one-line progress bar on stderr ("label [#####     ] 12/40"), silent when stderr is no terminal
 // unless force is set.

@@ -23,6 +23,8 @@ struct RenderArgs {
   std::string background = "1,1,1";
   std::string depth_range;
   std::string out, mask;
+  std::string project;
+  std::string blend;
 };
 
 // Places images side by side, left to right, wrapping after `columns`.
@@ -47,16 +49,32 @@ void run_render(const RenderArgs& a) {
   RenderOptions ro;
   ro.background = parse_color(a.background);
   if (!a.depth_range.empty()) ro.depth_range = parse_range(a.depth_range);
-  const Model model = load_model_arg(a.model);
+  std::optional<ProjectSession> session;
+  Model loaded;
+  if (a.project.empty()) loaded = load_model_arg(a.model);
+  else session = load_project_session(a.project, a.model);
+  const Model& model = session ? session->model : loaded;
   if (model.empty()) throw InputError("model '" + a.model + "' is empty");
   const OrbitParams params = frame_model(model, {.radius = a.radius, .fov_deg = a.fov, .width = w, .height = h});
+  if (session) {
+    if (!a.blend.empty()) {
+      FieldOptions fo = session->field.options();
+      fo.mode = a.blend == "vdg" ? BlendMode::kVdg : BlendMode::kComposition;
+      session->field.set_options(fo);
+    }
+  }
 
-  HeadlessContext context;
-  Renderer renderer;
+  Gl gl;
   std::vector<Image> colour, masks;
   Progress progress("render", views.size());
+  Model deformed;
   for (size_t i = 0; i < views.size(); ++i) {
-    RenderResult r = renderer.render(model, make_orbit_camera(views[i], params), ro);
+    const Model* seen = &model;
+    if (session) {
+      deform_model(session->field, views[i], model, deformed);
+      seen = &deformed;
+    }
+    RenderResult r = gl.renderer().render(*seen, make_orbit_camera(views[i], params), ro);
     colour.push_back(std::move(r.rgba));
     masks.push_back(std::move(r.mask));
     progress.step(i + 1);
@@ -82,6 +100,8 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("--depth-range", a->depth_range, "Only draw camera depths NEAR,FAR (cutting planes)");
   cmd->add_option("-o,--output", a->out, "Output image (.png, .jpg)")->required();
   cmd->add_option("--mask", a->mask, "Also write the coverage mask (alpha) to this image");
+  cmd->add_option("-p,--project", a->project, "Render the model as deformed by this project's layers");
+  cmd->add_option("--blend", a->blend, "Override the project's blend mode")->check(CLI::IsMember({"composition", "vdg"}));
   cmd->callback([a] { run_render(*a); });
 }
 

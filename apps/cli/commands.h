@@ -10,5 +10,10 @@ namespace anamorph::cli {
 void add_info_command(CLI::App& app);
 void add_convert_command(CLI::App& app);
 void add_render_command(CLI::App& app);
+void add_project_commands(CLI::App& app);  // new, edit, bake
+void add_turntable_command(CLI::App& app);
+void add_demo_command(CLI::App& app);
+void add_rig_command(CLI::App& app);   // cmd_rig.cpp
+void add_warp_command(CLI::App& app);  // cmd_warp.cpp
 
 }  // namespace anamorph::cli

@@ -8,12 +8,18 @@
 #include "commands.h"
 
 int main(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress on stderr and results on stdout stay in order
   CLI::App app{"anamorph — view-dependent deformation of Gaussian splats and meshes"};
   app.set_version_flag("--version", "anamorph 0.1.0");
   app.require_subcommand(1);
   anamorph::cli::add_info_command(app);
   anamorph::cli::add_convert_command(app);
   anamorph::cli::add_render_command(app);
+  anamorph::cli::add_project_commands(app);
+  anamorph::cli::add_turntable_command(app);
+  anamorph::cli::add_demo_command(app);
+  anamorph::cli::add_rig_command(app);
+  anamorph::cli::add_warp_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,168 @@
+// Project commands: `anamorph new` starts a project, `anamorph edit` adds / removes / switches layers,
+// `anamorph bake` writes the model as deformed for one view.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cstdio>
+#include <memory>
+
+#include "anamorph/core/error.h"
+#include "anamorph/io/image_io.h"
+#include "anamorph/io/model_io.h"
+#include "anamorph/rig/handle_script.h"
+#include "anamorph/rig/preview.h"
+#include "cli_util.h"
+#include "commands.h"
+
+namespace anamorph::cli {
+
+namespace {
+
+void run_new(const std::string& model, const std::string& out) {
+  Project p = new_project(model, out);
+  // Load once so that a broken model is reported now, not at the first edit.
+  const Model m = load_model_arg(resolve_model_path(p, out));
+  if (m.empty()) throw InputError("model '" + model + "' is empty");
+  save_project(out, p);
+  std::printf("wrote %s (model %s, %zu splats, %zu meshes)\n", out.c_str(), p.model_path.c_str(), m.splats.size(),
+              m.meshes.size());
+}
+
+struct EditArgs {
+  std::string project;
+  bool add = false;
+  std::string view, handles, width = "15,15", depth_range, name, size = "400x400", preview;
+  double fov = 50.0;
+  std::optional<double> radius;
+  double min_angle = 32.5, max_area = 20.0, depth_falloff = 0.05;
+  bool geodesic = false;
+  std::vector<int> remove, enable, disable;
+  bool list = false;
+};
+
+size_t layer_index(const Project& p, int one_based, const char* option) {
+  if (one_based < 1 || static_cast<size_t>(one_based) > p.layers.size())
+    throw InputError(std::string(option) + ": no layer " + std::to_string(one_based) + " (the project has " +
+                     std::to_string(p.layers.size()) + ")");
+  return static_cast<size_t>(one_based - 1);
+}
+
+void list_layers(const Project& p) {
+  std::printf("model: %s\nblend: %s\nlayers: %zu\n", p.model_path.c_str(),
+              p.blend == BlendMode::kVdg ? "vdg" : "composition", p.layers.size());
+  for (size_t i = 0; i < p.layers.size(); ++i) {
+    const auto& l = p.layers[i];
+    std::printf("  %zu. %-16s %s view %.1f,%.1f  width %.1f,%.1f  %zu handles  %ld vertices%s\n", i + 1, l.name.c_str(),
+                l.enabled ? "on " : "off", rad_to_deg(l.rig.view.azimuth), rad_to_deg(l.rig.view.polar),
+                l.basis.width_azimuth_deg, l.basis.width_polar_deg, l.rig.handles.size(),
+                static_cast<long>(l.rig.mesh.vertices.rows()), l.depth.use_range ? "  depth range" : "");
+  }
+}
+
+void run_edit(const EditArgs& a) {
+  ProjectSession s = load_project_session(a.project);
+  bool changed = false;
+  if (a.add) {
+    if (a.view.empty() || a.handles.empty()) throw InputError("--add-layer needs --view and --handles");
+    const auto [w, h] = parse_size(a.size);
+    LayerRequest req;
+    req.name = a.name;
+    req.view = parse_view(a.view);
+    req.camera = frame_model(s.model, {.radius = a.radius, .fov_deg = a.fov, .width = w, .height = h});
+    const Eigen::Vector2d widths = parse_pair(a.width, "--width", "AZ_DEG,POLAR_DEG (e.g. 15,15)");
+    req.basis.width_azimuth_deg = widths[0];
+    req.basis.width_polar_deg = widths[1];
+    req.basis.kind = a.geodesic ? BasisKind::kGeodesic : BasisKind::kSeparable;
+    if (!a.depth_range.empty()) req.depth_range = parse_range(a.depth_range).cast<double>();
+    req.depth_falloff = a.depth_falloff;
+    req.rig.mesh.min_angle_deg = a.min_angle;
+    req.rig.mesh.max_area_px2 = a.max_area;
+    const HandleScript script = load_handle_script(a.handles, w, h);
+    Gl gl;
+    ProjectLayer layer = author_layer(s.project, s.model, req, script, gl.mask_renderer());
+    const auto folds = folded_triangles(layer.rig);
+    if (!folds.empty())
+      std::fprintf(stderr, "anamorph: warning: layer '%s': %zu rig triangles fold over (det <= 0); the edit tears there\n",
+                   layer.name.c_str(), folds.size());
+    if (!a.preview.empty()) {
+      // The rig over the render of the model as it looked when the layer was authored.
+      const Model seen = deform_model(s.field, req.view, s.model);
+      const Image base = gl.renderer().render(seen, make_orbit_camera(req.view, req.camera)).rgba;
+      write_image(a.preview, draw_rig_overlay(base, layer.rig, true));
+    }
+    std::printf("added layer %zu '%s': %ld vertices, %ld triangles, %zu handles\n", s.project.layers.size() + 1,
+                layer.name.c_str(), static_cast<long>(layer.rig.mesh.vertices.rows()),
+                static_cast<long>(layer.rig.mesh.triangles.rows()), layer.rig.handles.size());
+    s.project.layers.push_back(std::move(layer));
+    changed = true;
+  }
+  for (int i : a.enable) s.project.layers[layer_index(s.project, i, "--enable")].enabled = true, changed = true;
+  for (int i : a.disable) s.project.layers[layer_index(s.project, i, "--disable")].enabled = false, changed = true;
+  std::vector<size_t> remove;
+  for (int i : a.remove) remove.push_back(layer_index(s.project, i, "--remove-layer"));
+  std::sort(remove.rbegin(), remove.rend());
+  remove.erase(std::unique(remove.begin(), remove.end()), remove.end());
+  for (size_t i : remove) s.project.layers.erase(s.project.layers.begin() + static_cast<long>(i)), changed = true;
+  if (changed) save_project(a.project, s.project);
+  if (a.list || !changed) list_layers(s.project);
+}
+
+struct BakeArgs {
+  std::string project, view, out;
+};
+
+void run_bake(const BakeArgs& a) {
+  const ProjectSession s = load_project_session(a.project);
+  const OrbitView v = parse_view(a.view);
+  const Model deformed = deform_model(s.field, v, s.model);
+  save_model(a.out, deformed);
+  std::printf("wrote %s: the model as deformed for view %s\n", a.out.c_str(), a.view.c_str());
+}
+
+}  // namespace
+
+void add_project_commands(CLI::App& app) {
+  {
+    struct Args {
+      std::string model, out;
+    };
+    auto a = std::make_shared<Args>();
+    auto* cmd = app.add_subcommand("new", "Start a project on a model");
+    cmd->add_option("MODEL", a->model, "Model file, or demo / demo-mesh")->required();
+    cmd->add_option("-o,--output", a->out, "Project file to write (NAME.anamorph.json)")->required();
+    cmd->callback([a] { run_new(a->model, a->out); });
+  }
+  {
+    auto a = std::make_shared<EditArgs>();
+    auto* cmd = app.add_subcommand("edit", "Add, remove, enable or disable layers of a project");
+    cmd->add_option("PROJECT", a->project, "Project file")->required();
+    cmd->add_flag("--add-layer", a->add, "Add a layer authored at --view from --handles");
+    cmd->add_option("--view", a->view, "AZIMUTH,POLAR of the new layer, degrees");
+    cmd->add_option("--handles", a->handles, "Handle script (JSON, see README) in pixels of the layer's view");
+    cmd->add_option("--width", a->width, "How far from its view the layer acts: AZ_DEG,POLAR_DEG")->capture_default_str();
+    cmd->add_flag("--geodesic", a->geodesic, "Use the geodesic basis (angle to the view; width = AZ_DEG)");
+    cmd->add_option("--depth-range", a->depth_range, "Only act on camera depths NEAR,FAR of the layer's view");
+    cmd->add_option("--depth-falloff", a->depth_falloff, "Soft edge of the depth range, world units")->capture_default_str();
+    cmd->add_option("--name", a->name, "Layer name");
+    cmd->add_option("--size", a->size, "Rig image size WxH, px")->capture_default_str();
+    cmd->add_option("--fov", a->fov, "Vertical field of view of the layer's camera, degrees")->capture_default_str();
+    cmd->add_option("--radius", a->radius, "Orbit radius of the layer's camera (default: frames the model)");
+    cmd->add_option("--min-angle", a->min_angle, "Rig mesh minimum angle, degrees")->capture_default_str();
+    cmd->add_option("--max-area", a->max_area, "Rig mesh maximum triangle area, px^2")->capture_default_str();
+    cmd->add_option("--preview", a->preview, "Write the new layer's rig over its render to this PNG");
+    cmd->add_option("--remove-layer", a->remove, "Remove layer N (1-based; repeatable)");
+    cmd->add_option("--enable", a->enable, "Enable layer N");
+    cmd->add_option("--disable", a->disable, "Disable layer N");
+    cmd->add_flag("--list", a->list, "List the layers");
+    cmd->callback([a] { run_edit(*a); });
+  }
+  {
+    auto a = std::make_shared<BakeArgs>();
+    auto* cmd = app.add_subcommand("bake", "Write the model as deformed for one view (.ply/.splat or .obj/.ply/.off/.gltf/.glb)");
+    cmd->add_option("PROJECT", a->project, "Project file")->required();
+    cmd->add_option("--view", a->view, "AZIMUTH,POLAR, degrees")->required();
+    cmd->add_option("-o,--output", a->out, "Output model file")->required();
+    cmd->callback([a] { run_bake(*a); });
+  }
+}
+
+}  // namespace anamorph::cli

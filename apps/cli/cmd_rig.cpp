@@ -1,0 +1,73 @@
+// `anamorph rig MODEL --view AZ,POLAR -o RIG.json [--preview RIG.png]`: renders the model headless
+// from an orbit view and builds a 2D rig (silhouette mesh, no handles yet) on its coverage mask.
+// The rig file records the model (absolute path, or the built-in model's name) so that `anamorph warp`
+// can re-render it for its preview.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "anamorph/core/error.h"
+#include "anamorph/io/image_io.h"
+#include "anamorph/rig/preview.h"
+#include "anamorph/rig/rig.h"
+#include "anamorph/rig/rig_io.h"
+#include "cli_util.h"
+#include "commands.h"
+
+namespace anamorph::cli {
+
+namespace {
+struct RigArgs {
+  std::string model, view, size = "400x400", depth_range, out, preview;
+  std::optional<double> radius;
+  double fov = 50.0;
+  double min_angle = 32.5, max_area = 20.0;
+  int threshold = 32, dilation = 3;
+};
+
+void run_rig(const RigArgs& a) {
+  const OrbitView view = parse_view(a.view);
+  const auto [w, h] = parse_size(a.size);
+  const Model model = load_model_arg(a.model);
+  if (model.empty()) throw InputError("model '" + a.model + "' is empty");
+  const OrbitParams params = frame_model(model, {.radius = a.radius, .fov_deg = a.fov, .width = w, .height = h});
+  RenderOptions ro;
+  if (!a.depth_range.empty()) ro.depth_range = parse_range(a.depth_range);
+  Gl gl;
+  const RenderResult r = gl.renderer().render(model, make_orbit_camera(view, params), ro);
+  RigOptions opt;
+  opt.mesh.min_angle_deg = a.min_angle;
+  opt.mesh.max_area_px2 = a.max_area;
+  opt.silhouette.threshold = a.threshold;
+  opt.silhouette.dilation_px = a.dilation;
+  const Rig rig = build_rig(r.mask, view, params, {}, opt);
+  const std::string model_ref =
+      is_builtin_model(a.model) ? a.model : std::filesystem::absolute(a.model).lexically_normal().string();
+  save_rig(a.out, rig, model_ref);
+  if (!a.preview.empty()) write_image(a.preview, draw_rig_overlay(r.rgba, rig, false));
+  std::printf("wrote %s: %ld vertices, %ld triangles, %zu outlines (%dx%d, view %.1f,%.1f deg)\n", a.out.c_str(),
+              static_cast<long>(rig.mesh.vertices.rows()), static_cast<long>(rig.mesh.triangles.rows()),
+              rig.silhouette.outlines.size(), w, h, rad_to_deg(view.azimuth), rad_to_deg(view.polar));
+}
+}  // namespace
+
+void add_rig_command(CLI::App& app) {
+  auto a = std::make_shared<RigArgs>();
+  auto* cmd = app.add_subcommand("rig", "Render a model from a view and build a 2D rig on its silhouette");
+  cmd->add_option("MODEL", a->model, "Model file, or demo / demo-splats / demo-mesh")->required();
+  cmd->add_option("--view", a->view, "AZIMUTH,POLAR in degrees (polar = elevation)")->required();
+  cmd->add_option("--size", a->size, "Image size WIDTHxHEIGHT, px")->capture_default_str();
+  cmd->add_option("--radius", a->radius, "Orbit radius, world units (default: frames the model)");
+  cmd->add_option("--fov", a->fov, "Vertical field of view, degrees")->capture_default_str();
+  cmd->add_option("--min-angle", a->min_angle, "Smallest triangle angle, degrees (at most 34)")->capture_default_str();
+  cmd->add_option("--max-area", a->max_area, "Largest triangle area, px²")->capture_default_str();
+  cmd->add_option("--threshold", a->threshold, "Coverage above this (0..254) is the model")->capture_default_str();
+  cmd->add_option("--dilation", a->dilation, "Grow the silhouette by this many px")->capture_default_str();
+  cmd->add_option("--depth-range", a->depth_range, "Only camera depths NEAR,FAR make the silhouette");
+  cmd->add_option("-o,--output", a->out, "Rig file to write (.json)")->required();
+  cmd->add_option("--preview", a->preview, "Also write the mesh drawn over the render (.png)");
+  cmd->callback([a] { run_rig(*a); });
+}
+
+}  // namespace anamorph::cli

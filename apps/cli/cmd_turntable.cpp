@@ -1,0 +1,42 @@
+// `anamorph turntable PROJECT -o OUT.mp4|.gif|DIR/`: a camera orbit around the deformed model.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <memory>
+
+#include "commands.h"
+#include "turntable.h"
+
+namespace anamorph::cli {
+
+void add_turntable_command(CLI::App& app) {
+  struct Args {
+    std::string project, out, size = "400x400", blend;
+    TurntableOptions options;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand("turntable", "Render an orbit around the deformed model to .mp4, .gif or a folder of PNGs");
+  cmd->add_option("PROJECT", a->project, "Project file")->required();
+  cmd->add_option("-o,--output", a->out, "OUT.mp4, OUT.gif or DIR/ (numbered PNGs)")->required();
+  cmd->add_option("--frames", a->options.frames, "Number of frames over 360 degrees")->capture_default_str();
+  cmd->add_option("--polar", a->options.polar_deg, "Camera elevation, degrees")->capture_default_str();
+  cmd->add_option("--start", a->options.start_azimuth_deg, "Azimuth of the first frame, degrees")->capture_default_str();
+  cmd->add_flag("--side-by-side", a->options.side_by_side, "Show the undeformed model on the left");
+  cmd->add_option("--size", a->size, "Frame size WxH, px (per model)")->capture_default_str();
+  cmd->add_option("--fov", a->options.fov_deg, "Vertical field of view, degrees")->capture_default_str();
+  cmd->add_option("--fps", a->options.fps, "Frames per second of the video")->capture_default_str();
+  cmd->add_option("--blend", a->blend, "Override the project's blend mode")->check(CLI::IsMember({"composition", "vdg"}));
+  cmd->callback([a] {
+    std::tie(a->options.width, a->options.height) = parse_size(a->size);
+    ProjectSession s = load_project_session(a->project);
+    if (!a->blend.empty()) {
+      FieldOptions fo = s.field.options();
+      fo.mode = a->blend == "vdg" ? BlendMode::kVdg : BlendMode::kComposition;
+      s.field.set_options(fo);
+    }
+    Gl gl;
+    write_turntable(gl, s, a->out, a->options);
+    std::printf("wrote %s (%d frames)\n", a->out.c_str(), a->options.frames);
+  });
+}
+
+}  // namespace anamorph::cli
