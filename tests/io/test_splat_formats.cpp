@@ -277,6 +277,30 @@ TEST(SplatFormats, SpzVersions2To4RoundTripFromATestEncoder) {
   }
 }
 
+TEST(SplatFormats, SpzDegree4IsCutToDegree3AndExtensionRecordsAreSkipped) {
+  TempDir dir;
+  const SplatCloud c = test::make_cloud(30, 3, false, 5);
+  const std::string payload = spz_payload(c, 3);
+  const size_t sh_bytes = 45 * c.size();
+  std::string deg4 = payload.substr(0, payload.size() - sh_bytes);
+  for (size_t i = 0; i < c.size(); ++i) {  // 24 coefficients per channel instead of 15
+    deg4 += payload.substr(payload.size() - sh_bytes + 45 * i, 45);
+    deg4 += std::string(27, static_cast<char>(128));
+  }
+  std::string header = spz_header(c, 3);
+  header[12] = 4;
+  header[14] = 0x2;                                  // has extension records...
+  const std::string extension = "EXTENSION-RECORD";  // ...that sit between header and data
+  test::write_all(dir / "d4.spz", gzip(header + extension + deg4));
+  SplatReadInfo info;
+  const SplatCloud r = read_splats(dir / "d4.spz", &info);
+  EXPECT_EQ(r.sh_degree, 3);
+  expect_spz_close(c, r, 3);
+  ASSERT_EQ(info.warnings.size(), 2u);
+  EXPECT_NE(info.warnings[0].find("degree 4"), std::string::npos);
+  EXPECT_NE(info.warnings[1].find("extension"), std::string::npos);
+}
+
 TEST(SplatFormats, SpzBikerVersion4) {
   const auto src = test::shared_splats() / "biker.spz";
   if (!std::filesystem::exists(src)) GTEST_SKIP() << "shared data absent: " << src;
