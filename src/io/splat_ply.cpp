@@ -1,6 +1,8 @@
 // Reading the Inria 3DGS PLY (binary little/big endian and ASCII). Properties are found by name;
 // every scalar type is accepted and converted to float; unknown vertex properties go to `extras`
-// byte-exactly. Binary bodies are decoded by a precomputed copy plan, in parallel over row ranges.
+// byte-exactly. Binary vertex rows are streamed from the file in 4 MiB blocks and decoded in parallel
+// over row ranges, by an unrolled kernel for the standard all-float layout or else by a precomputed
+// per-property copy plan (the reference the kernel is tested against).
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
