@@ -12,6 +12,7 @@
 #include "anamorph/core/error.h"
 #include "anamorph/render/depth_sort.h"
 #include "anamorph/render/renderer.h"
+#include "anamorph/render/splat_projection.h"
 
 namespace anamorph {
 namespace {
@@ -103,6 +104,17 @@ Camera bench_camera() {
   return make_orbit_camera({0.5, 0.3}, {.radius = 3.5, .width = 800, .height = 800});
 }
 
+// The CPU part of an upload: validity checks and covariances (TBB).
+void BM_PrepareSplats(benchmark::State& state) {
+  const Model& m = cloud(static_cast<size_t>(state.range(0)));
+  for (auto _ : state) {
+    SplatUploadData d = prepare_splats(m.splats);
+    benchmark::DoNotOptimize(d.cov6.data());
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * state.range(0)));
+}
+BENCHMARK(BM_PrepareSplats)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_SplatUpload(benchmark::State& state) {
   if (!gl().renderer) {
     state.SkipWithError(gl().error.c_str());
@@ -124,6 +136,7 @@ void BM_SplatDrawReadback(benchmark::State& state) {
   r.upload(cloud(static_cast<size_t>(state.range(0))));
   const Camera cam = bench_camera();
   r.set_profiling(true);
+  r.set_default_splat_rasterizer(state.range(1) ? SplatRasterizer::kTiles : SplatRasterizer::kQuads);
   double sort = 0, draw = 0, read = 0, project = 0;
   for (auto _ : state) {
     r.draw(cam);
@@ -140,8 +153,17 @@ void BM_SplatDrawReadback(benchmark::State& state) {
   state.counters["readback_ms"] = read / it;
   state.counters["project_ms"] = project / it;
   state.counters["drawn"] = static_cast<double>(r.stats().splats_drawn);
+  state.counters["tile_entries"] = static_cast<double>(r.stats().tile_entries);
+  state.SetLabel(state.range(1) ? "tiles" : "quads");
 }
-BENCHMARK(BM_SplatDrawReadback)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
+// Args: splat count, rasteriser (0 quads, 1 tiles).
+BENCHMARK(BM_SplatDrawReadback)
+    ->Args({100000, 0})
+    ->Args({100000, 1})
+    ->Args({1000000, 0})
+    ->Args({1000000, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace anamorph

@@ -1,20 +1,17 @@
-// The renderer: framebuffer, splat pass (CPU cull + radix sort, GPU projection, instanced quads),
-// mesh pass, and read-back. See anamorph/render/renderer.h for the conventions.
+// The renderer: set-up, framebuffer, frame orchestration (near/far planes, passes) and read-back.
+// The passes: splat_pass.cpp and mesh_pass.cpp. Conventions: anamorph/render/renderer.h.
 #include "anamorph/render/renderer.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <string>
 
 #include "anamorph/core/error.h"
-#include "anamorph/render/depth_sort.h"
-#include "anamorph/render/splat_projection.h"
-#include "gl_util.h"
+#include "renderer_impl.h"
 #include "shaders.h"
 
 namespace anamorph {
@@ -22,20 +19,6 @@ namespace anamorph {
 namespace {
 
 constexpr int kMaxImageSide = 16384;
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-struct GpuMesh {
-  gl::VertexArray vao;
-  gl::Buffer positions, normals, uvs, colors, indices;
-  gl::Texture texture;
-  GLsizei index_count = 0;
-  bool has_texture = false, has_uvs = false, has_colors = false;
-  Eigen::Vector4f factor = Eigen::Vector4f::Ones();
-};
 
 void validate_camera(const Camera& c) {
   if (c.width < 1 || c.height < 1 || c.width > kMaxImageSide || c.height > kMaxImageSide)
@@ -62,91 +45,7 @@ Eigen::Matrix4f projection_from_intrinsics(const Camera& c, float n, float f) {
   return P;
 }
 
-void upload_texture(GpuMesh& gm, const Image& img, const std::string& mesh_name) {
-  if (img.empty()) return;
-  const size_t expected = static_cast<size_t>(img.width) * img.height * img.channels;
-  if (img.channels < 1 || img.channels > 4 || img.data.size() != expected)
-    throw InputError("renderer: base-colour texture of mesh '" + mesh_name + "' is malformed (" +
-                     std::to_string(img.width) + "x" + std::to_string(img.height) + "x" +
-                     std::to_string(img.channels) + ", " + std::to_string(img.data.size()) + " bytes)");
-  GLint max_size = 0;
-  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
-  if (img.width > max_size || img.height > max_size)
-    throw InputError("renderer: texture of mesh '" + mesh_name + "' is larger than GL_MAX_TEXTURE_SIZE (" +
-                     std::to_string(max_size) + ")");
-  static constexpr GLenum kInternal[4] = {GL_R8, GL_RG8, GL_RGB8, GL_RGBA8};
-  static constexpr GLenum kFormat[4] = {GL_RED, GL_RG, GL_RGB, GL_RGBA};
-  gm.texture = gl::make_texture(GL_TEXTURE_2D);
-  const GLuint tex = gm.texture.get();
-  const int levels = 1 + static_cast<int>(std::floor(std::log2(std::max(img.width, img.height))));
-  glTextureStorage2D(tex, levels, kInternal[img.channels - 1], img.width, img.height);
-  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
-  // Image row 0 (top) goes to t = 0; sampling at (u, 1 − v) puts OBJ's v = 1 at the top.
-  glTextureSubImage2D(tex, 0, 0, 0, img.width, img.height, kFormat[img.channels - 1], GL_UNSIGNED_BYTE,
-                      img.data.data());
-  if (img.channels == 1) {
-    const GLint swz[4] = {GL_RED, GL_RED, GL_RED, GL_ONE};
-    glTextureParameteriv(tex, GL_TEXTURE_SWIZZLE_RGBA, swz);
-  } else if (img.channels == 2) {
-    const GLint swz[4] = {GL_RED, GL_RED, GL_RED, GL_GREEN};
-    glTextureParameteriv(tex, GL_TEXTURE_SWIZZLE_RGBA, swz);
-  }
-  glGenerateTextureMipmap(tex);
-  glTextureParameteri(tex, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
-  glTextureParameteri(tex, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glTextureParameteri(tex, GL_TEXTURE_WRAP_S, GL_REPEAT);
-  glTextureParameteri(tex, GL_TEXTURE_WRAP_T, GL_REPEAT);
-  gm.has_texture = true;
-}
-
-// Attaches a float attribute array (count × comps floats) to the VAO at `location`.
-void attach_attribute(GLuint vao, gl::Buffer& buf, GLuint location, int comps, const float* data,
-                      size_t count) {
-  buf = gl::make_buffer();
-  glNamedBufferData(buf.get(), static_cast<GLsizeiptr>(count * comps * sizeof(float)), data, GL_STATIC_DRAW);
-  glVertexArrayVertexBuffer(vao, location, buf.get(), 0, static_cast<GLsizei>(comps * sizeof(float)));
-  glVertexArrayAttribFormat(vao, location, comps, GL_FLOAT, GL_FALSE, 0);
-  glVertexArrayAttribBinding(vao, location, location);
-  glEnableVertexArrayAttrib(vao, location);
-}
-
 }  // namespace
-
-struct Renderer::Impl {
-  gl::Program splat_project, splat_draw, mesh_program;
-  gl::VertexArray empty_vao;
-
-  // Splats: GPU arrays (buffer textures) and what the CPU needs per frame.
-  gl::BufferTexture pos{GL_RGB32F}, cov{GL_RGB32F}, logit{GL_R32F}, dc{GL_RGB32F}, rest{GL_RGB32F};
-  gl::BufferTexture order{GL_R32UI}, projected{GL_RGBA32F};
-  RowMatrix3f splat_positions;
-  SplatUploadData splat_data;
-  int sh_coeffs = 1;
-  Bounds splat_bounds;
-  SplatCullResult cull;
-  DepthSorter sorter;
-
-  std::vector<GpuMesh> meshes;
-  Bounds mesh_bounds;
-
-  gl::Framebuffer fbo;
-  gl::Texture color, depth;
-  int fb_width = 0, fb_height = 0;
-  bool fb_float = true;
-  bool has_frame = false;
-  Eigen::Vector3f background = Eigen::Vector3f::Ones();
-
-  RendererStats stats;
-  GLint max_dispatch_x = 65535;
-  bool profiling = false;
-  GLint max_texture_buffer = 0;
-
-  void ensure_framebuffer(int w, int h, bool use_float);
-  void draw_meshes(const Camera& cam, const Eigen::Matrix4f& proj, const RenderOptions& opt, float z_lo,
-                   float z_hi);
-  void draw_splats(const Camera& cam, float n, float f, const RenderOptions& opt, bool depth_test);
-};
 
 Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
   if (epoxy_gl_version() < 45)
@@ -156,6 +55,12 @@ Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
   impl_->splat_project = gl::make_compute_program("splat projection", shaders::kSplatProject);
   impl_->splat_draw = gl::make_program("splat quads", shaders::kSplatVertex, shaders::kSplatFragment);
   impl_->mesh_program = gl::make_program("mesh", shaders::kMeshVertex, shaders::kMeshFragment);
+  for (const auto& [format, program] : {std::pair{"rgba16f", &impl_->splat_tiles_f16},
+                                        std::pair{"rgba8", &impl_->splat_tiles_u8}}) {
+    std::string src = shaders::kSplatTiles;
+    src.replace(src.find("IMAGE_FORMAT"), 12, format);
+    *program = gl::make_compute_program("splat tiles", src.c_str());
+  }
   impl_->empty_vao = gl::make_vertex_array();
   glGetIntegeri_v(GL_MAX_COMPUTE_WORK_GROUP_COUNT, 0, &impl_->max_dispatch_x);
   glGetIntegerv(GL_MAX_TEXTURE_BUFFER_SIZE, &impl_->max_texture_buffer);
@@ -166,6 +71,7 @@ Renderer::~Renderer() = default;
 
 const RendererStats& Renderer::stats() const { return impl_->stats; }
 void Renderer::set_profiling(bool on) { impl_->profiling = on; }
+void Renderer::set_default_splat_rasterizer(SplatRasterizer method) { impl_->default_rasterizer = method; }
 unsigned int Renderer::color_texture() const { return impl_->color.get(); }
 unsigned int Renderer::framebuffer() const { return impl_->fbo.get(); }
 
@@ -174,104 +80,6 @@ void Renderer::upload(const Model& model) {
   const double splat_ms = impl_->stats.upload_ms;
   upload_meshes(model.meshes);
   impl_->stats.upload_ms += splat_ms;
-}
-
-void Renderer::upload_splats(const SplatCloud& s) {
-  const auto t0 = Clock::now();
-  Impl& m = *impl_;
-  const size_t n = s.size();
-  const int coeffs = sh_coeff_count(s.sh_degree);
-  if (s.sh_degree < 0 || s.sh_degree > 3)
-    throw InputError("renderer: SH degree must be 0..3, got " + std::to_string(s.sh_degree));
-  const auto rows = static_cast<Eigen::Index>(n);
-  if (s.log_scales.rows() != rows || s.rotations.rows() != rows || s.opacity_logits.size() != rows ||
-      s.sh_dc.rows() != rows || s.sh_rest.rows() != rows || s.sh_rest.cols() != 3 * (coeffs - 1))
-    throw InputError("renderer: splat arrays disagree in size (" + std::to_string(n) +
-                     " positions, SH degree " + std::to_string(s.sh_degree) + ", " +
-                     std::to_string(s.sh_rest.cols()) + " higher-order SH columns)");
-  const size_t rest_texels = n * static_cast<size_t>(coeffs - 1);
-  if (static_cast<double>(std::max(rest_texels, 2 * n)) > static_cast<double>(m.max_texture_buffer))
-    throw InputError("renderer: " + std::to_string(n) + " splats of SH degree " +
-                     std::to_string(s.sh_degree) + " exceed GL_MAX_TEXTURE_BUFFER_SIZE (" +
-                     std::to_string(m.max_texture_buffer) + " texels)");
-  m.splat_data = prepare_splats(s);
-  m.splat_positions = s.positions;
-  m.sh_coeffs = coeffs;
-  m.splat_bounds = Bounds{};
-  for (Eigen::Index i = 0; i < rows; ++i)
-    if (!std::isnan(m.splat_data.extent[static_cast<size_t>(i)]))
-      m.splat_bounds.extend(s.positions.row(i).transpose());
-  // SoA arrays go to the GPU as they are (row-major Eigen storage is contiguous).
-  m.pos.upload(s.positions.data(), n * 3 * sizeof(float));
-  m.cov.upload(m.splat_data.cov6.data(), n * 6 * sizeof(float));
-  m.logit.upload(s.opacity_logits.data(), n * sizeof(float));
-  m.dc.upload(s.sh_dc.data(), n * 3 * sizeof(float));
-  m.rest.upload(s.sh_rest.data(), rest_texels * 3 * sizeof(float));
-  gl::check_error("uploading splats");
-  m.stats.splats_uploaded = n;
-  m.stats.splats_skipped_invalid = m.splat_data.invalid;
-  m.stats.upload_ms = ms_since(t0);
-}
-
-void Renderer::upload_meshes(const std::vector<TriMesh>& meshes) {
-  const auto t0 = Clock::now();
-  Impl& m = *impl_;
-  m.meshes.clear();
-  m.mesh_bounds = Bounds{};
-  m.stats.mesh_triangles = 0;
-  m.stats.mesh_faces_skipped = 0;
-  for (const TriMesh& mesh : meshes) {
-    if (mesh.empty() || mesh.faces.rows() == 0) continue;
-    const Eigen::Index nv = mesh.vertices.rows();
-    std::vector<uint32_t> idx;
-    idx.reserve(static_cast<size_t>(mesh.faces.rows()) * 3);
-    for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {
-      bool finite = true;
-      for (int k = 0; k < 3; ++k) {
-        const int v = mesh.faces(f, k);
-        if (v < 0 || v >= nv)
-          throw InputError("renderer: mesh '" + mesh.name + "' face " + std::to_string(f) +
-                           " refers to vertex " + std::to_string(v) + " of " + std::to_string(nv));
-        finite = finite && mesh.vertices.row(v).allFinite();
-      }
-      if (!finite) {
-        ++m.stats.mesh_faces_skipped;
-        continue;
-      }
-      for (int k = 0; k < 3; ++k) {
-        idx.push_back(static_cast<uint32_t>(mesh.faces(f, k)));
-        m.mesh_bounds.extend(mesh.vertices.row(mesh.faces(f, k)).transpose());
-      }
-    }
-    if (idx.empty()) continue;
-    GpuMesh gm;
-    gm.vao = gl::make_vertex_array();
-    const GLuint vao = gm.vao.get();
-    const auto count = static_cast<size_t>(nv);
-    attach_attribute(vao, gm.positions, 0, 3, mesh.vertices.data(), count);
-    if (mesh.normals.rows() == nv) {
-      attach_attribute(vao, gm.normals, 1, 3, mesh.normals.data(), count);
-    } else {
-      const auto normals = compute_vertex_normals(mesh);
-      attach_attribute(vao, gm.normals, 1, 3, normals.data(), count);
-    }
-    const bool has_uvs = mesh.uvs.rows() == nv;
-    gm.has_uvs = has_uvs;
-    if (has_uvs) attach_attribute(vao, gm.uvs, 2, 2, mesh.uvs.data(), count);
-    gm.has_colors = mesh.colors.rows() == nv;
-    if (gm.has_colors) attach_attribute(vao, gm.colors, 3, 4, mesh.colors.data(), count);
-    gm.indices = gl::make_buffer();
-    glNamedBufferData(gm.indices.get(), static_cast<GLsizeiptr>(idx.size() * sizeof(uint32_t)), idx.data(),
-                      GL_STATIC_DRAW);
-    glVertexArrayElementBuffer(vao, gm.indices.get());
-    gm.index_count = static_cast<GLsizei>(idx.size());
-    if (has_uvs) upload_texture(gm, mesh.base_color_texture, mesh.name);
-    gm.factor = mesh.base_color_factor;
-    m.stats.mesh_triangles += idx.size() / 3;
-    m.meshes.push_back(std::move(gm));
-  }
-  gl::check_error("uploading meshes");
-  m.stats.upload_ms = ms_since(t0);
 }
 
 void Renderer::Impl::ensure_framebuffer(int w, int h, bool use_float) {
@@ -293,6 +101,8 @@ void Renderer::Impl::ensure_framebuffer(int w, int h, bool use_float) {
   glTextureParameteri(color.get(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   depth = gl::make_texture(GL_TEXTURE_2D);
   glTextureStorage2D(depth.get(), 1, GL_DEPTH_COMPONENT32F, w, h);
+  glTextureParameteri(depth.get(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);  // complete: the tiles read it
+  glTextureParameteri(depth.get(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   GLuint id = 0;
   glCreateFramebuffers(1, &id);
   fbo = gl::Framebuffer(id);
@@ -306,118 +116,6 @@ void Renderer::Impl::ensure_framebuffer(int w, int h, bool use_float) {
   fb_width = w;
   fb_height = h;
   fb_float = use_float;
-}
-
-void Renderer::Impl::draw_meshes(const Camera& cam, const Eigen::Matrix4f& proj, const RenderOptions& opt,
-                                 float z_lo, float z_hi) {
-  const GLuint p = mesh_program.get();
-  glUseProgram(p);
-  const Eigen::Matrix3f W = cam.R.cast<float>();
-  const Eigen::Vector3f t = cam.t.cast<float>();
-  glUniformMatrix3fv(glGetUniformLocation(p, "u_W"), 1, GL_FALSE, W.data());
-  glUniform3fv(glGetUniformLocation(p, "u_t"), 1, t.data());
-  glUniformMatrix4fv(glGetUniformLocation(p, "u_proj"), 1, GL_FALSE, proj.data());
-  glUniform1i(glGetUniformLocation(p, "u_shading"), opt.mesh_shading ? 1 : 0);
-  glUniform1f(glGetUniformLocation(p, "u_ambient"), std::clamp(opt.ambient, 0.f, 1.f));
-  glUniform2f(glGetUniformLocation(p, "u_range"), z_lo, z_hi);
-  const GLint loc_has_tex = glGetUniformLocation(p, "u_has_tex");
-  const GLint loc_factor = glGetUniformLocation(p, "u_factor");
-  glEnable(GL_DEPTH_TEST);
-  glDepthFunc(GL_LESS);
-  glDepthMask(GL_TRUE);
-  glDisable(GL_BLEND);
-  glDisable(GL_CULL_FACE);
-  for (const GpuMesh& gm : meshes) {
-    glBindVertexArray(gm.vao.get());
-    if (!gm.has_uvs) glVertexAttrib2f(2, 0.f, 0.f);
-    if (!gm.has_colors) glVertexAttrib4f(3, 1.f, 1.f, 1.f, 1.f);
-    glUniform1i(loc_has_tex, gm.has_texture ? 1 : 0);
-    glUniform4fv(loc_factor, 1, gm.factor.data());
-    if (gm.has_texture) glBindTextureUnit(0, gm.texture.get());
-    glDrawElements(GL_TRIANGLES, gm.index_count, GL_UNSIGNED_INT, nullptr);
-  }
-  glBindVertexArray(0);
-}
-
-void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const RenderOptions& opt,
-                                 bool depth_test) {
-  const auto t0 = Clock::now();
-  const float z_min = opt.depth_range ? (*opt.depth_range)[0] : 0.f;
-  const float z_max = opt.depth_range ? (*opt.depth_range)[1] : std::numeric_limits<float>::infinity();
-  cull_splats(splat_positions, splat_data, cam, z_min, z_max, cull);
-  sorter.sort(cull.depths, cull.ids);
-  stats.sort_ms = ms_since(t0);
-  const size_t count = cull.ids.size();
-  stats.splats_culled = splat_positions.rows() - splat_data.invalid - count;
-  stats.splats_drawn = count;
-  if (count == 0) return;
-
-  order.upload(cull.ids.data(), count * sizeof(uint32_t));
-  projected.upload(nullptr, count * 4 * 4 * sizeof(float));
-
-  // Pass 1: project the sorted splats.
-  const GLuint cp = splat_project.get();
-  glUseProgram(cp);
-  const Eigen::Matrix3f W = cam.R.cast<float>();
-  const Eigen::Vector3f t = cam.t.cast<float>();
-  const Eigen::Vector3f eye = cam.eye().cast<float>();
-  glUniformMatrix3fv(glGetUniformLocation(cp, "u_W"), 1, GL_FALSE, W.data());
-  glUniform3fv(glGetUniformLocation(cp, "u_t"), 1, t.data());
-  glUniform3fv(glGetUniformLocation(cp, "u_eye"), 1, eye.data());
-  glUniform4f(glGetUniformLocation(cp, "u_intr"), static_cast<float>(cam.fx), static_cast<float>(cam.fy),
-              static_cast<float>(cam.cx), static_cast<float>(cam.cy));
-  glUniform2f(glGetUniformLocation(cp, "u_size"), static_cast<float>(cam.width),
-              static_cast<float>(cam.height));
-  const float k = kSplatFrustumClamp;
-  glUniform4f(glGetUniformLocation(cp, "u_tan"), static_cast<float>(-k * cam.cx / cam.fx),
-              static_cast<float>(k * (cam.width - cam.cx) / cam.fx), static_cast<float>(-k * cam.cy / cam.fy),
-              static_cast<float>(k * (cam.height - cam.cy) / cam.fy));
-  glUniform1i(glGetUniformLocation(cp, "u_coeffs"), sh_coeffs);
-  glUniform2f(glGetUniformLocation(cp, "u_depth"), (f + n) / (f - n), 2.f * f * n / (f - n));
-  glUniform1ui(glGetUniformLocation(cp, "u_count"), static_cast<GLuint>(count));
-  glBindTextureUnit(0, pos.texture());
-  glBindTextureUnit(1, cov.texture());
-  glBindTextureUnit(2, logit.texture());
-  glBindTextureUnit(3, dc.texture());
-  glBindTextureUnit(4, rest.texture());
-  glBindTextureUnit(5, order.texture());
-  glBindImageTexture(0, projected.texture(), 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32F);
-  const GLint offset_loc = glGetUniformLocation(cp, "u_offset");
-  constexpr size_t kGroup = 128;  // local_size_x of the shader
-  const size_t max_per_dispatch = static_cast<size_t>(max_dispatch_x) * kGroup;
-  for (size_t off = 0; off < count; off += max_per_dispatch) {
-    const size_t todo = std::min(count - off, max_per_dispatch);
-    glUniform1ui(offset_loc, static_cast<GLuint>(off));
-    glDispatchCompute(static_cast<GLuint>((todo + kGroup - 1) / kGroup), 1, 1);
-  }
-  glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
-  if (profiling) {
-    glFinish();
-    stats.splat_project_ms = ms_since(t0) - stats.sort_ms;
-  }
-
-  // Pass 2: instanced quads, back to front, premultiplied "over".
-  const GLuint dp = splat_draw.get();
-  glUseProgram(dp);
-  glUniform2f(glGetUniformLocation(dp, "u_size"), static_cast<float>(cam.width),
-              static_cast<float>(cam.height));
-  glBindTextureUnit(0, projected.texture());
-  glBindVertexArray(empty_vao.get());
-  if (depth_test) {
-    glEnable(GL_DEPTH_TEST);
-    glDepthFunc(GL_LESS);
-  } else {
-    glDisable(GL_DEPTH_TEST);
-  }
-  glDepthMask(GL_FALSE);
-  glDisable(GL_CULL_FACE);
-  glEnable(GL_BLEND);
-  glBlendEquation(GL_FUNC_ADD);
-  glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
-  glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, static_cast<GLsizei>(count));
-  glDisable(GL_BLEND);
-  glDepthMask(GL_TRUE);
-  glBindVertexArray(0);
 }
 
 void Renderer::draw(const Camera& cam, const RenderOptions& opt) {

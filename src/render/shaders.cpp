@@ -161,6 +161,47 @@ void main() {
 }
 )GLSL";
 
+const char* const kSplatTiles = R"GLSL(
+#version 450
+layout(local_size_x = 16, local_size_y = 16) in;
+layout(binding = 0) uniform samplerBuffer u_splats;    // 4 texels per sorted splat (projection pass)
+layout(binding = 1) uniform usamplerBuffer u_offsets;  // tiles + 1 offsets into u_entries
+layout(binding = 2) uniform usamplerBuffer u_entries;  // sorted splat indices, ascending = back to front
+layout(binding = 3) uniform sampler2D u_depth;         // the meshes' window depth (GL rows)
+layout(IMAGE_FORMAT, binding = 0) uniform image2D u_color;  // premultiplied colour (GL rows)
+uniform ivec2 u_size;
+uniform int u_tiles_x;
+uniform int u_use_depth;
+
+void main() {
+  ivec2 pix = ivec2(gl_GlobalInvocationID.xy);  // image coordinates, row 0 at the top
+  if (pix.x >= u_size.x || pix.y >= u_size.y) return;
+  int tile = int(gl_WorkGroupID.y) * u_tiles_x + int(gl_WorkGroupID.x);
+  int begin = int(texelFetch(u_offsets, tile).r);
+  int end = int(texelFetch(u_offsets, tile + 1).r);
+  ivec2 glpix = ivec2(pix.x, u_size.y - 1 - pix.y);
+  float zbuf = u_use_depth != 0 ? texelFetch(u_depth, glpix, 0).r : 2.0;
+  vec2 pc = vec2(pix) + 0.5;
+  vec3 C = vec3(0.0);
+  float T = 1.0;
+  for (int e = end - 1; e >= begin; --e) {  // front to back
+    int k = int(texelFetch(u_entries, e).r);
+    vec4 o0 = texelFetch(u_splats, 4 * k);
+    if (!(o0.w > 0.0) || 0.5 * o0.z + 0.5 >= zbuf) continue;  // culled, or behind the mesh
+    vec2 d = pc - o0.xy;
+    vec3 con = texelFetch(u_splats, 4 * k + 2).xyz;
+    float power = -0.5 * (con.x * d.x * d.x + con.z * d.y * d.y) - con.y * d.x * d.y;
+    float alpha = min(0.99, o0.w * exp(power));
+    if (alpha < 1.0 / 255.0) continue;
+    C += T * alpha * texelFetch(u_splats, 4 * k + 3).rgb;
+    T *= 1.0 - alpha;
+    if (T < 1e-4) break;  // what is left behind cannot change an 8-bit result
+  }
+  vec4 dst = imageLoad(u_color, glpix);  // the meshes (opaque) or nothing
+  imageStore(u_color, glpix, vec4(C + T * dst.rgb, (1.0 - T) + T * dst.a));
+}
+)GLSL";
+
 const char* const kMeshVertex = R"GLSL(
 #version 450
 layout(location = 0) in vec3 a_pos;

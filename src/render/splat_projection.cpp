@@ -6,8 +6,12 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <string>
+
+#include "anamorph/core/error.h"
 
 namespace anamorph {
 
@@ -45,6 +49,7 @@ SplatUploadData prepare_splats(const SplatCloud& s) {
   SplatUploadData d;
   d.cov6.resize(6 * n);
   d.extent.resize(n);
+  d.opacity.resize(n);
   std::vector<uint8_t> bad(n, 0);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t i = r.begin(); i < r.end(); ++i) {
@@ -53,6 +58,7 @@ SplatUploadData prepare_splats(const SplatCloud& s) {
       if (!splat_is_valid(s, row)) {
         std::fill(c, c + 6, kNaN);
         d.extent[i] = kNaN;
+        d.opacity[i] = 0.f;
         bad[i] = 1;
         continue;
       }
@@ -61,6 +67,7 @@ SplatUploadData prepare_splats(const SplatCloud& s) {
       if (!sigma.allFinite() || !sc.allFinite()) {
         std::fill(c, c + 6, kNaN);
         d.extent[i] = kNaN;
+        d.opacity[i] = 0.f;
         bad[i] = 1;
         continue;
       }
@@ -71,6 +78,7 @@ SplatUploadData prepare_splats(const SplatCloud& s) {
       c[4] = sigma(1, 2);
       c[5] = sigma(2, 2);
       d.extent[i] = sc.maxCoeff();
+      d.opacity[i] = s.opacity(i);
     }
   });
   for (uint8_t b : bad) d.invalid += b;
@@ -80,6 +88,9 @@ SplatUploadData prepare_splats(const SplatCloud& s) {
 void cull_splats(const RowMatrix3f& positions, const SplatUploadData& data, const Camera& cam,
                  float z_min, float z_max, SplatCullResult& out) {
   const size_t n = static_cast<size_t>(positions.rows());
+  if (data.extent.size() != n || data.opacity.size() != n || data.cov6.size() != 6 * n)
+    throw InputError("cull_splats: upload data for " + std::to_string(data.extent.size()) +
+                     " splats, positions for " + std::to_string(n));
   out.ids.resize(n);
   out.depths.resize(n);
   if (n == 0) return;
@@ -105,7 +116,7 @@ void cull_splats(const RowMatrix3f& positions, const SplatUploadData& data, cons
     size_t k = begin;
     for (size_t i = begin; i < end; ++i) {
       const float ext = data.extent[i];
-      if (std::isnan(ext)) continue;
+      if (std::isnan(ext) || !(data.opacity[i] * 255.f > 1.f)) continue;
       const auto row = static_cast<Eigen::Index>(i);
       const Eigen::Vector3f p = R * positions.row(row).transpose() + t;
       const float z = p.z();
@@ -133,6 +144,95 @@ void cull_splats(const RowMatrix3f& positions, const SplatUploadData& data, cons
   }
   out.ids.resize(total);
   out.depths.resize(total);
+}
+
+void bin_splats(const RowMatrix3f& positions, const SplatUploadData& data, const Camera& cam,
+                const std::vector<uint32_t>& ids, int tile_size, TileBins& out, size_t max_entries) {
+  if (tile_size < 1) throw InputError("bin_splats: tile size must be positive");
+  const size_t n = static_cast<size_t>(positions.rows());
+  if (data.extent.size() != n || data.cov6.size() != 6 * n)
+    throw InputError("bin_splats: upload data does not match the positions");
+  out.tile_size = tile_size;
+  out.tiles_x = (cam.width + tile_size - 1) / tile_size;
+  out.tiles_y = (cam.height + tile_size - 1) / tile_size;
+  const size_t tiles = static_cast<size_t>(out.tiles_x) * out.tiles_y;
+  const size_t m = ids.size();
+  const Eigen::Matrix3f W = cam.R.cast<float>();
+  const Eigen::Vector3f t = cam.t.cast<float>();
+  const float fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
+  const float cx = static_cast<float>(cam.cx), cy = static_cast<float>(cam.cy);
+  const TanLimits lim = tan_limits(cam);
+
+  // Tile rectangle of each sorted splat (empty: x0 > x1), from the exact Σ₂ of the GPU pass.
+  std::vector<std::array<int32_t, 4>> rects(m);
+  const size_t blocks = std::clamp<size_t>(std::min(m / 4096, (size_t{1} << 24) / std::max<size_t>(tiles, 1)),
+                                           1, 64);
+  const size_t block_size = (m + blocks - 1) / std::max<size_t>(blocks, 1);
+  std::vector<uint32_t> counts(blocks * tiles, 0);
+  std::vector<size_t> block_entries(blocks, 0);
+  tbb::parallel_for(size_t{0}, blocks, [&](size_t b) {
+    uint32_t* cnt = counts.data() + b * tiles;
+    size_t total = 0;
+    for (size_t k = b * block_size, e = std::min(m, (b + 1) * block_size); k < e; ++k) {
+      auto& r = rects[k];
+      r = {1, 0, 1, 0};
+      const uint32_t id = ids[k];
+      const float* c6 = &data.cov6[6 * static_cast<size_t>(id)];
+      if (std::isnan(c6[0])) continue;
+      const Eigen::Vector3f p = W * positions.row(id).transpose() + t;
+      const float z = p.z();
+      if (!(z > kSplatNearZ)) continue;
+      const float tx = std::clamp(p.x() / z, lim.x_lo, lim.x_hi) * z;
+      const float ty = std::clamp(p.y() / z, lim.y_lo, lim.y_hi) * z;
+      Eigen::Matrix<float, 2, 3> J;
+      J << fx / z, 0.f, -fx * tx / (z * z), 0.f, fy / z, -fy * ty / (z * z);
+      const Eigen::Matrix<float, 2, 3> T = J * W;
+      Eigen::Matrix3f V;
+      V << c6[0], c6[1], c6[2], c6[1], c6[3], c6[4], c6[2], c6[4], c6[5];
+      const Eigen::Matrix2f cov = T * V * T.transpose();
+      const float kk = splat_extent_sigmas(data.opacity[id]);
+      if (kk == 0.f) continue;
+      const float hx = kk * std::sqrt(std::max(cov(0, 0) + kSplatLowPass, 0.f)) + 1.f;
+      const float hy = kk * std::sqrt(std::max(cov(1, 1) + kSplatLowPass, 0.f)) + 1.f;
+      const float u = fx * p.x() / z + cx, v = fy * p.y() / z + cy;
+      const float x0 = std::floor((u - hx) / tile_size), x1 = std::floor((u + hx) / tile_size);
+      const float y0 = std::floor((v - hy) / tile_size), y1 = std::floor((v + hy) / tile_size);
+      const float nx = static_cast<float>(out.tiles_x), ny = static_cast<float>(out.tiles_y);
+      r = {static_cast<int32_t>(std::clamp(x0, 0.f, nx)), static_cast<int32_t>(std::clamp(x1, -1.f, nx - 1.f)),
+           static_cast<int32_t>(std::clamp(y0, 0.f, ny)), static_cast<int32_t>(std::clamp(y1, -1.f, ny - 1.f))};
+      for (int32_t ty_ = r[2]; ty_ <= r[3]; ++ty_)
+        for (int32_t tx_ = r[0]; tx_ <= r[1]; ++tx_) ++cnt[static_cast<size_t>(ty_) * out.tiles_x + tx_];
+      if (r[0] <= r[1] && r[2] <= r[3]) total += static_cast<size_t>(r[1] - r[0] + 1) * (r[3] - r[2] + 1);
+    }
+    block_entries[b] = total;
+  });
+  size_t total = 0;
+  for (size_t e : block_entries) total += e;
+  if (total > max_entries)
+    throw InputError("bin_splats: " + std::to_string(total) + " tile entries exceed the limit of " +
+                     std::to_string(max_entries));
+  // Offsets tile-major, then block: each tile's entries stay in ascending k.
+  out.offsets.assign(tiles + 1, 0);
+  std::vector<uint32_t> cursor(blocks * tiles);
+  uint32_t running = 0;
+  for (size_t tile = 0; tile < tiles; ++tile) {
+    out.offsets[tile] = running;
+    for (size_t b = 0; b < blocks; ++b) {
+      cursor[b * tiles + tile] = running;
+      running += counts[b * tiles + tile];
+    }
+  }
+  out.offsets[tiles] = running;
+  out.entries.resize(running);
+  tbb::parallel_for(size_t{0}, blocks, [&](size_t b) {
+    uint32_t* cur = cursor.data() + b * tiles;
+    for (size_t k = b * block_size, e = std::min(m, (b + 1) * block_size); k < e; ++k) {
+      const auto& r = rects[k];
+      for (int32_t ty_ = r[2]; ty_ <= r[3]; ++ty_)
+        for (int32_t tx_ = r[0]; tx_ <= r[1]; ++tx_)
+          out.entries[cur[static_cast<size_t>(ty_) * out.tiles_x + tx_]++] = static_cast<uint32_t>(k);
+    }
+  });
 }
 
 ProjectedSplat project_splat(const SplatCloud& s, size_t i, const Camera& cam) {

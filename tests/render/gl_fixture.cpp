@@ -12,13 +12,19 @@ struct Shared {
   std::unique_ptr<HeadlessContext> context;
   std::unique_ptr<Renderer> renderer;
   std::string reason;
+  std::string renderer_error;
   Shared() {
     try {
       context = std::make_unique<HeadlessContext>();
-      renderer = std::make_unique<Renderer>();
     } catch (const Error& e) {
       reason = std::string("no OpenGL 4.5 context: ") + e.what();
-      renderer.reset();
+      return;
+    }
+    // With a context, a renderer that cannot be built (shader errors...) is a failure, not a skip.
+    try {
+      renderer = std::make_unique<Renderer>();
+    } catch (const Error& e) {
+      renderer_error = e.what();
     }
   }
 };
@@ -30,6 +36,15 @@ Shared& shared() {
 
 Renderer* shared_renderer() { return shared().renderer.get(); }
 const std::string& gl_unavailable_reason() { return shared().reason; }
+const std::string& renderer_error() { return shared().renderer_error; }
+
+std::string rasterizer_name(const ::testing::TestParamInfo<SplatRasterizer>& info) {
+  switch (info.param) {
+    case SplatRasterizer::kQuads: return "Quads";
+    case SplatRasterizer::kTiles: return "Tiles";
+    default: return "Auto";
+  }
+}
 
 Camera make_camera(int w, int h, double f, double cx, double cy) {
   Camera c;

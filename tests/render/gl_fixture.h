@@ -11,13 +11,26 @@
 
 namespace anamorph::test {
 
-// The process-wide context and renderer, or nullptr with why() telling the reason.
+// The process-wide context and renderer, or nullptr (see the two reasons below).
 Renderer* shared_renderer();
 const std::string& gl_unavailable_reason();
+const std::string& renderer_error();  // non-empty: a context exists but the Renderer failed
 
-#define ANAMORPH_REQUIRE_GL(r)                                            \
-  ::anamorph::Renderer* r = ::anamorph::test::shared_renderer();          \
+// Skips when EGL gives no context; fails when the context exists but the renderer does not build.
+#define ANAMORPH_REQUIRE_GL(r)                                                          \
+  ::anamorph::Renderer* r = ::anamorph::test::shared_renderer();                        \
+  if (!r && !::anamorph::test::renderer_error().empty())                                \
+    FAIL() << "renderer construction failed: " << ::anamorph::test::renderer_error();   \
   if (!r) GTEST_SKIP() << ::anamorph::test::gl_unavailable_reason()
+
+// The same for TEST_P suites parameterised by the splat rasteriser: every render of the test uses
+// GetParam() (through the renderer's default for kAuto).
+#define ANAMORPH_REQUIRE_GL_P(r)   \
+  ANAMORPH_REQUIRE_GL(r);          \
+  r->set_default_splat_rasterizer(GetParam())
+
+class RasterizerTest : public ::testing::TestWithParam<SplatRasterizer> {};
+std::string rasterizer_name(const ::testing::TestParamInfo<SplatRasterizer>& info);
 
 // A camera at the origin looking down +z (identity pose), square pixels, principal point cx, cy.
 Camera make_camera(int w, int h, double f, double cx, double cy);

@@ -10,6 +10,8 @@
 namespace anamorph {
 namespace {
 
+class RendererMeshes : public test::RasterizerTest {};
+
 // A quad with corners a, b, c, d (counter-clockwise), uv (0,0) (1,0) (1,1) (0,1).
 TriMesh quad(const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c, const Eigen::Vector3f& d) {
   TriMesh m;
@@ -41,8 +43,8 @@ double inside_margin(const std::vector<Eigen::Vector2d>& poly, const Eigen::Vect
   return m;  // distance to the nearest edge, positive inside
 }
 
-TEST(RendererMeshes, CoverageMatchesCameraProjection) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererMeshes, CoverageMatchesCameraProjection) {
+  ANAMORPH_REQUIRE_GL_P(r);
   const Camera cam = make_orbit_camera({0.4, 0.25}, {.target = {0.02, -0.01, 0.0}, .radius = 2.2,
                                                      .fov_y = 0.9, .width = 97, .height = 83});
   // A small tilted quad around a known point, and its projected corners.
@@ -75,8 +77,8 @@ TEST(RendererMeshes, CoverageMatchesCameraProjection) {
   EXPECT_LT((Eigen::Vector2d(sx / sw, sy / sw) - cam.project(p.cast<double>())).norm(), 0.5);
 }
 
-TEST(RendererMeshes, TextureAndVertexColoursAndFactor) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererMeshes, TextureAndVertexColoursAndFactor) {
+  ANAMORPH_REQUIRE_GL_P(r);
   const Camera cam = test::make_camera(100, 100, 100, 50, 50);
   // A 4×4 texture of 2×2 blocks: top half red, green; bottom half blue, white (blocks make the
   // quadrant centres exact under bilinear filtering).
@@ -123,8 +125,8 @@ TEST(RendererMeshes, TextureAndVertexColoursAndFactor) {
   expect_px(res, 50, 50, 64, 0, 128, 4);
 }
 
-TEST(RendererMeshes, LambertHeadlight) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererMeshes, LambertHeadlight) {
+  ANAMORPH_REQUIRE_GL_P(r);
   const Camera cam = test::make_camera(81, 81, 400, 40.5, 40.5);
   Model m;
   // A quad tilted by 60° about the y axis, centred on the optical axis at z = 3.
@@ -136,8 +138,8 @@ TEST(RendererMeshes, LambertHeadlight) {
   EXPECT_NEAR(res.rgba.pixel(40, 40)[0], 255.0 * (0.2 + 0.8 * 0.5), 2.0);
 }
 
-TEST(RendererMeshes, OcclusionWithSplatsAndMask) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererMeshes, OcclusionWithSplatsAndMask) {
+  ANAMORPH_REQUIRE_GL_P(r);
   const Camera cam = test::make_camera(81, 81, 80, 40.5, 40.5);
   Model m;
   TriMesh q = quad({-0.5f, -0.5f, 3}, {0.5f, -0.5f, 3}, {0.5f, 0.5f, 3}, {-0.5f, 0.5f, 3});
@@ -167,8 +169,8 @@ TEST(RendererMeshes, OcclusionWithSplatsAndMask) {
   EXPECT_LT(res.mask.pixel(u, 40)[0], 255);
 }
 
-TEST(RendererMeshes, DepthRangeCutsPerFragment) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererMeshes, DepthRangeCutsPerFragment) {
+  ANAMORPH_REQUIRE_GL_P(r);
   const Camera cam = test::make_camera(100, 100, 100, 50, 50);
   Model m;
   // A floor-like quad receding from z = 2 (bottom rows) to z = 6: plane y = 1.
@@ -193,8 +195,8 @@ TEST(RendererMeshes, DepthRangeCutsPerFragment) {
   EXPECT_GT(kept, 5);
 }
 
-TEST(RendererMeshes, BadMeshesThrowAndNanFacesAreSkipped) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererMeshes, BadMeshesThrowAndNanFacesAreSkipped) {
+  ANAMORPH_REQUIRE_GL_P(r);
   const Camera cam = test::make_camera(64, 64, 60, 32, 32);
   Model m;
   m.meshes.push_back(quad({-1, -1, 3}, {1, -1, 3}, {1, 1, 3}, {-1, 1, 3}));
@@ -209,8 +211,8 @@ TEST(RendererMeshes, BadMeshesThrowAndNanFacesAreSkipped) {
   EXPECT_EQ(res.mask.pixel(12, 50)[0], 0);    // face 1 is gone
 }
 
-TEST(RendererMeshes, FrameModelAndOneCallRender) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererMeshes, FrameModelAndOneCallRender) {
+  ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   m.meshes.push_back(quad({-1, -1, 0}, {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}));
   const OrbitParams p = frame_model(m, 64, 48);
@@ -222,6 +224,10 @@ TEST(RendererMeshes, FrameModelAndOneCallRender) {
   for (int x = 0; x < 64; ++x) EXPECT_EQ(res.mask.pixel(x, 0)[0], 0);
   EXPECT_THROW(frame_model(Model{}, 64, 48), InputError);
 }
+
+INSTANTIATE_TEST_SUITE_P(Rasterizers, RendererMeshes,
+                         ::testing::Values(SplatRasterizer::kQuads, SplatRasterizer::kTiles),
+                         test::rasterizer_name);
 
 }  // namespace
 }  // namespace anamorph

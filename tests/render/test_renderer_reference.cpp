@@ -14,6 +14,8 @@
 namespace anamorph {
 namespace {
 
+class RendererReference : public test::RasterizerTest {};
+
 struct Diff {
   int max = 0;
   double mean = 0;
@@ -49,8 +51,8 @@ SplatCloud random_cloud(size_t n, unsigned seed) {
   return s;
 }
 
-TEST(RendererReference, RandomDegree3CloudMatchesCpuReference) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererReference, RandomDegree3CloudMatchesCpuReference) {
+  ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   m.splats = random_cloud(400, 11);
   for (double az : {0.3, 2.5}) {
@@ -71,10 +73,10 @@ TEST(RendererReference, RandomDegree3CloudMatchesCpuReference) {
   EXPECT_LT(r->stats().splats_drawn, m.splats.size());
 }
 
-TEST(RendererReference, RealTrainedSplatsMatchCpuReference) {
+TEST_P(RendererReference, RealTrainedSplatsMatchCpuReference) {
   const std::filesystem::path file = std::filesystem::path(ANAMORPH_SHARED_DATA) / "splats" / "pc_short.ply";
   if (!std::filesystem::exists(file)) GTEST_SKIP() << "shared data not found: " << file;
-  ANAMORPH_REQUIRE_GL(r);
+  ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   m.splats = read_splats(file);
   ASSERT_EQ(m.splats.size(), 100u);
@@ -90,8 +92,8 @@ TEST(RendererReference, RealTrainedSplatsMatchCpuReference) {
   EXPECT_GT(covered, 100);  // something real was drawn
 }
 
-TEST(RendererReference, DemoModelWithMeshesAndSplats) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererReference, DemoModelWithMeshesAndSplats) {
+  ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   m.splats = make_demo_splats({.mesh_resolution = 24, .splat_count = 20000});
   m.meshes = make_demo_parts({.mesh_resolution = 24});
@@ -119,6 +121,10 @@ TEST(RendererReference, DemoModelWithMeshesAndSplats) {
   EXPECT_LE(d.max, 4);
   EXPECT_LT(d.mean, 0.3);
 }
+
+INSTANTIATE_TEST_SUITE_P(Rasterizers, RendererReference,
+                         ::testing::Values(SplatRasterizer::kQuads, SplatRasterizer::kTiles),
+                         test::rasterizer_name);
 
 }  // namespace
 }  // namespace anamorph

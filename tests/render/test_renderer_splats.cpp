@@ -9,6 +9,8 @@
 namespace anamorph {
 namespace {
 
+class RendererSplats : public test::RasterizerTest {};
+
 // Independent Σ₂ (double): textbook quaternion matrix, J at the mean, + 0.3 px².
 Eigen::Matrix2d analytic_cov2d(const Camera& cam, const Eigen::Vector3d& mu, const Eigen::Vector3d& s,
                                Eigen::Vector4d q) {
@@ -69,14 +71,14 @@ void check_footprint(Renderer& r, const FootprintCase& fc) {
   EXPECT_LT((centroid - c).norm(), 0.15) << "centroid " << centroid.transpose() << " vs " << c.transpose();
 }
 
-TEST(RendererSplats, IsotropicFootprintMatchesAnalyticGaussian) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererSplats, IsotropicFootprintMatchesAnalyticGaussian) {
+  ANAMORPH_REQUIRE_GL_P(r);
   check_footprint(*r, {"isotropic, off-centre principal point", test::make_camera(96, 80, 90, 47.3, 41.9),
                        {0.031f, -0.017f, 2.5f}, {0.06f, 0.06f, 0.06f}, {1, 0, 0, 0}, 0.8f});
 }
 
-TEST(RendererSplats, AnisotropicRotatedFootprintMatchesAnalyticGaussian) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererSplats, AnisotropicRotatedFootprintMatchesAnalyticGaussian) {
+  ANAMORPH_REQUIRE_GL_P(r);
   const Camera orbit = make_orbit_camera({0.6, -0.35}, {.target = {0.05, 0.02, -0.03}, .radius = 2.5,
                                                         .fov_y = 0.7, .width = 128, .height = 112});
   check_footprint(*r, {"anisotropic, rotated, orbit camera", orbit, {0.03f, -0.02f, 0.04f},
@@ -85,8 +87,8 @@ TEST(RendererSplats, AnisotropicRotatedFootprintMatchesAnalyticGaussian) {
                        {0.2f, 0.004f, 0.01f}, {0.92388f, 0.f, 0.f, 0.38268f}, 0.35f});
 }
 
-TEST(RendererSplats, ShColourFollowsViewDirection) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererSplats, ShColourFollowsViewDirection) {
+  ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   m.splats = test::one_splat({0.f, 0.f, 0.f}, {0.3f, 0.3f, 0.3f}, {1, 0, 0, 0}, 0.99f, {0.5f, 0.5f, 0.5f}, 1);
   // Degree-1 coefficients: colour varies with the view direction.
@@ -106,8 +108,8 @@ TEST(RendererSplats, ShColourFollowsViewDirection) {
   EXPECT_GT((c0 - c1).norm(), 0.1f);
 }
 
-TEST(RendererSplats, NearerSplatDominatesFromBothSides) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererSplats, NearerSplatDominatesFromBothSides) {
+  ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   const float o = 0.9f;
   m.splats = test::one_splat({0.f, 0.f, 0.5f}, {0.2f, 0.2f, 0.02f}, {1, 0, 0, 0}, o, {1, 0, 0});   // red, +z
@@ -135,8 +137,8 @@ TEST(RendererSplats, NearerSplatDominatesFromBothSides) {
   }
 }
 
-TEST(RendererSplats, InvalidSplatsAreSkippedAndStatsCount) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererSplats, InvalidSplatsAreSkippedAndStatsCount) {
+  ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   m.splats = test::one_splat({0.f, 0.f, 3.f}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0});
   test::append(m.splats, test::one_splat({0.2f, 0.f, 3.f}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {0, 1, 0}));
@@ -154,8 +156,8 @@ TEST(RendererSplats, InvalidSplatsAreSkippedAndStatsCount) {
   EXPECT_EQ(res.rgba.pixel(1, 1)[0], 255);  // white background
 }
 
-TEST(RendererSplats, DepthRangeCutsByTheMeansDepth) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererSplats, DepthRangeCutsByTheMeansDepth) {
+  ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   m.splats = test::one_splat({-0.3f, 0.f, 2.f}, {0.08f, 0.08f, 0.08f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0});
   test::append(m.splats, test::one_splat({0.3f, 0.f, 4.f}, {0.15f, 0.15f, 0.15f}, {1, 0, 0, 0}, 0.9f, {0, 1, 0}));
@@ -169,8 +171,8 @@ TEST(RendererSplats, DepthRangeCutsByTheMeansDepth) {
   EXPECT_GT(cut.mask.pixel(u_far, 40)[0], 200);
 }
 
-TEST(RendererSplats, BadInputsThrow) {
-  ANAMORPH_REQUIRE_GL(r);
+TEST_P(RendererSplats, BadInputsThrow) {
+  ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   m.splats = test::one_splat({0.f, 0.f, 3.f}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0});
   Camera cam = test::make_camera(0, 64, 60, 32, 32);
@@ -187,6 +189,10 @@ TEST(RendererSplats, BadInputsThrow) {
   // The renderer still works after the errors.
   EXPECT_GT(r->render(m, cam).mask.pixel(32, 32)[0], 150);
 }
+
+INSTANTIATE_TEST_SUITE_P(Rasterizers, RendererSplats,
+                         ::testing::Values(SplatRasterizer::kQuads, SplatRasterizer::kTiles),
+                         test::rasterizer_name);
 
 }  // namespace
 }  // namespace anamorph

@@ -2,8 +2,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
+#include <random>
 
+#include "anamorph/render/depth_sort.h"
 #include "anamorph/render/splat_projection.h"
 #include "gl_fixture.h"
 
@@ -78,6 +81,54 @@ TEST(SplatProjection, ExtentSigmas) {
   EXPECT_EQ(splat_extent_sigmas(0.5f / 255.f), 0.f);
   const float k = splat_extent_sigmas(0.6f);
   EXPECT_NEAR(0.6f * std::exp(-0.5f * k * k), 1.f / 255.f, 1e-6f);
+}
+
+}  // namespace
+}  // namespace anamorph
+
+namespace anamorph {
+namespace {
+
+// Tile binning: every pixel that a splat touches (α ≥ 1/255 by the reference footprint) lies in a
+// tile whose list holds the splat, and lists are ascending (back to front).
+TEST(SplatProjection, TileBinsCoverEveryFootprint) {
+  SplatCloud c;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-0.7f, 0.7f), ls(-4.5f, -2.f), op(0.02f, 0.99f);
+  for (int i = 0; i < 300; ++i) {
+    SplatCloud one = test::one_splat({u(rng), u(rng), u(rng)}, {std::exp(ls(rng)), std::exp(ls(rng)), std::exp(ls(rng))},
+                                     {u(rng), u(rng), u(rng), u(rng)}, op(rng), {0.5f, 0.5f, 0.5f});
+    if (i == 0) c = one; else test::append(c, one);
+  }
+  const Camera cam = make_orbit_camera({0.3, 0.2}, {.radius = 2.5, .width = 100, .height = 70});
+  const SplatUploadData d = prepare_splats(c);
+  SplatCullResult cull;
+  cull_splats(c.positions, d, cam, 0.f, 1e9f, cull);
+  sort_by_depth(cull.depths, cull.ids);
+  TileBins bins;
+  bin_splats(c.positions, d, cam, cull.ids, 16, bins);
+  ASSERT_EQ(bins.tiles_x, 7);
+  ASSERT_EQ(bins.tiles_y, 5);
+  ASSERT_EQ(bins.offsets.size(), 36u);
+  for (size_t t = 0; t < 35; ++t)
+    for (uint32_t e = bins.offsets[t] + 1; e < bins.offsets[t + 1]; ++e)
+      ASSERT_LT(bins.entries[e - 1], bins.entries[e]);
+  int touched = 0;
+  for (size_t k = 0; k < cull.ids.size(); ++k) {
+    const ProjectedSplat p = project_splat(c, cull.ids[k], cam);
+    if (!p.visible) continue;
+    for (int y = 0; y < cam.height; ++y)
+      for (int x = 0; x < cam.width; ++x) {
+        const Eigen::Vector2f dd(x + 0.5f - p.center.x(), y + 0.5f - p.center.y());
+        if (p.opacity * std::exp(-0.5f * dd.dot(p.conic * dd)) < 1.f / 255.f) continue;
+        ++touched;
+        const size_t t = static_cast<size_t>(y / 16) * bins.tiles_x + x / 16;
+        const auto b = bins.entries.begin() + bins.offsets[t], e = bins.entries.begin() + bins.offsets[t + 1];
+        ASSERT_TRUE(std::binary_search(b, e, static_cast<uint32_t>(k))) << "splat " << k << " pixel " << x << "," << y;
+      }
+  }
+  EXPECT_GT(touched, 1000);
+  EXPECT_LT(bins.entries.size(), 20 * cull.ids.size());  // boxes are tight, not the whole image
 }
 
 }  // namespace

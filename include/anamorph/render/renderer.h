@@ -6,10 +6,12 @@
 // (J at the camera-space mean, x/z and y/z clamped to 1.3× the frustum), α = o·exp(−½ dᵀΣ₂⁻¹d)
 // clamped to 0.99 and discarded below 1/255, colour from SH (degree ≤ 3) along (μ − eye)/|μ − eye|
 // plus 0.5 clamped at 0, back-to-front sorted by camera depth and blended with premultiplied colour.
-// Each splat is drawn as an oriented rectangle along the eigenvectors of Σ₂ that bounds exactly the
-// ellipse where α ≥ 1/255 (so nothing is cut that the reference would keep, and little is shaded
-// that it would discard). Splats with the mean at z ≤ 0.2 (camera space) are culled, as in the
-// reference, and so are splats whose rectangle lies outside the image.
+// Per frame: CPU culling and a TBB radix sort by camera depth, a compute pass that projects the
+// sorted splats (Σ₂, extent, SH colour), then SplatRasterizer::kQuads (default): one instanced quad
+// per splat, an oriented rectangle along the eigenvectors of Σ₂ that bounds exactly the ellipse
+// where α ≥ 1/255 (nothing is cut that the reference would keep, little is shaded that it would
+// discard); or kTiles (see below). Splats with the mean at z ≤ 0.2 (camera space) are culled, as in
+// the reference, and so are splats whose footprint lies outside the image.
 //
 // Meshes: vertex colours × base-colour texture (sampled at (u, 1 − v): OBJ's v is up) × the material
 // factor, Lambert shading with a headlight plus ambient, both windings, depth-tested. A fragment whose
@@ -18,8 +20,8 @@
 //
 // Bad input: image sizes outside [1, 16384] (or above the GL limits) and non-finite cameras throw
 // InputError; mesh faces with out-of-range vertex indices throw InputError. Splats with non-finite
-// position, scale, rotation or opacity, and mesh faces with a non-finite vertex, are SKIPPED (not
-// drawn) and counted in RendererStats.
+// position, scale, rotation, opacity or SH, and mesh faces with a non-finite vertex, are SKIPPED
+// (not drawn) and counted in RendererStats. Colours are used as stored (no sRGB conversion).
 #pragma once
 
 #include <Eigen/Core>
@@ -35,6 +37,14 @@
 
 namespace anamorph {
 
+// How splats are rasterised. Both give the same image (within 8-bit rounding; tested).
+enum class SplatRasterizer {
+  kAuto,   // the renderer's default (set_default_splat_rasterizer), else kQuads
+  kQuads,  // instanced quads, hardware rasterisation and blending, back to front
+  kTiles,  // compute shader per 16×16 tile, front to back, stopping when T < 1e-4 (the reference's
+           // method); splats binned on the CPU. On llvmpipe it pays only for very dense scenes.
+};
+
 struct RenderOptions {
   Eigen::Vector3f background = Eigen::Vector3f::Ones();  // RGB in [0,1], default white
   // Only geometry whose camera depth z lies in [near, far] is drawn (the paper's "cutting plane"):
@@ -45,6 +55,7 @@ struct RenderOptions {
   bool mesh_shading = true;    // Lambert + headlight; false: unlit (albedo only). Default true
   float ambient = 0.3f;        // ambient term of the mesh shading, [0, 1]. Default 0.3
   bool float_framebuffer = true;  // RGBA16F accumulation (default) or RGBA8
+  SplatRasterizer splat_rasterizer = SplatRasterizer::kAuto;
 };
 
 struct RenderResult {
@@ -58,6 +69,8 @@ struct RendererStats {
   size_t splats_skipped_invalid = 0;  // non-finite position/scale/rotation/opacity
   size_t splats_culled = 0;           // behind the camera, outside the depth range or the image
   size_t splats_drawn = 0;            // drawn instances (after CPU culling)
+  size_t tile_entries = 0;            // tiled rasteriser: (splat, tile) pairs of the last draw
+  bool used_tiles = false;            // the last draw used the tiled rasteriser
   size_t mesh_triangles = 0;          // triangles uploaded
   size_t mesh_faces_skipped = 0;      // faces with a non-finite vertex
   double upload_ms = 0;    // last upload: CPU preparation (covariances) + buffer transfers
@@ -117,6 +130,9 @@ class Renderer {
   unsigned int framebuffer() const;
 
   const RendererStats& stats() const;
+  // What RenderOptions::splat_rasterizer = kAuto means for this renderer (default kAuto: tiles on
+  // software GL, quads on hardware).
+  void set_default_splat_rasterizer(SplatRasterizer method);
   // Profiling: a glFinish after the splat projection pass, so that stats().splat_project_ms is
   // measured (costs a pipeline stall; off by default).
   void set_profiling(bool on);

@@ -24,6 +24,7 @@ constexpr float kSplatFrustumClamp = 1.3f;   // J is evaluated with x/z, y/z cla
 struct SplatUploadData {
   std::vector<float> cov6;    // 6 per splat: Σ upper triangle xx, xy, xz, yy, yz, zz (world units²)
   std::vector<float> extent;  // per splat: largest scale σ_max (world units), bounds the footprint
+  std::vector<float> opacity; // per splat: sigmoid(logit)
   size_t invalid = 0;         // number of invalid splats
 };
 SplatUploadData prepare_splats(const SplatCloud& splats);
@@ -38,6 +39,21 @@ struct SplatCullResult {
 // positions: N × 3 splat means (world), data: prepare_splats() of the same cloud.
 void cull_splats(const RowMatrix3f& positions, const SplatUploadData& data, const Camera& camera,
                  float z_min, float z_max, SplatCullResult& out);
+
+// Splats binned into square screen tiles for the tiled (compute) rasteriser. For each tile, the
+// entries are indices k into the sorted id array, ascending (so: back to front), of every splat whose
+// α ≥ 1/255 ellipse's bounding box (plus 1 px) meets the tile.
+struct TileBins {
+  int tile_size = 16;
+  int tiles_x = 0, tiles_y = 0;
+  std::vector<uint32_t> offsets;  // tiles_x·tiles_y + 1: entries of tile t are [offsets[t], offsets[t+1])
+  std::vector<uint32_t> entries;
+};
+// sorted_ids: splat ids (e.g. cull_splats + sort_by_depth). Tiles are row-major from the image's top
+// left. Throws InputError if more than max_entries entries would be needed (huge splats).
+void bin_splats(const RowMatrix3f& positions, const SplatUploadData& data, const Camera& camera,
+                const std::vector<uint32_t>& sorted_ids, int tile_size, TileBins& out,
+                size_t max_entries = size_t{1} << 28);
 
 // The screen footprint of one splat, as drawn (reference implementation of the GPU pass).
 struct ProjectedSplat {

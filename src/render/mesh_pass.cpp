@@ -1,0 +1,163 @@
+// Mesh pass: upload (vertex arrays, textures) and drawing with the headlight shading.
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "anamorph/core/error.h"
+#include "renderer_impl.h"
+#include "shaders.h"
+
+namespace anamorph {
+
+namespace {
+
+
+void upload_texture(GpuMesh& gm, const Image& img, const std::string& mesh_name) {
+  if (img.empty()) return;
+  const size_t expected = static_cast<size_t>(img.width) * img.height * img.channels;
+  if (img.channels < 1 || img.channels > 4 || img.data.size() != expected)
+    throw InputError("renderer: base-colour texture of mesh '" + mesh_name + "' is malformed (" +
+                     std::to_string(img.width) + "x" + std::to_string(img.height) + "x" +
+                     std::to_string(img.channels) + ", " + std::to_string(img.data.size()) + " bytes)");
+  GLint max_size = 0;
+  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
+  if (img.width > max_size || img.height > max_size)
+    throw InputError("renderer: texture of mesh '" + mesh_name + "' is larger than GL_MAX_TEXTURE_SIZE (" +
+                     std::to_string(max_size) + ")");
+  static constexpr GLenum kInternal[4] = {GL_R8, GL_RG8, GL_RGB8, GL_RGBA8};
+  static constexpr GLenum kFormat[4] = {GL_RED, GL_RG, GL_RGB, GL_RGBA};
+  gm.texture = gl::make_texture(GL_TEXTURE_2D);
+  const GLuint tex = gm.texture.get();
+  const int levels = 1 + static_cast<int>(std::floor(std::log2(std::max(img.width, img.height))));
+  glTextureStorage2D(tex, levels, kInternal[img.channels - 1], img.width, img.height);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
+  // Image row 0 (top) goes to t = 0; sampling at (u, 1 − v) puts OBJ's v = 1 at the top.
+  glTextureSubImage2D(tex, 0, 0, 0, img.width, img.height, kFormat[img.channels - 1], GL_UNSIGNED_BYTE,
+                      img.data.data());
+  if (img.channels == 1) {
+    const GLint swz[4] = {GL_RED, GL_RED, GL_RED, GL_ONE};
+    glTextureParameteriv(tex, GL_TEXTURE_SWIZZLE_RGBA, swz);
+  } else if (img.channels == 2) {
+    const GLint swz[4] = {GL_RED, GL_RED, GL_RED, GL_GREEN};
+    glTextureParameteriv(tex, GL_TEXTURE_SWIZZLE_RGBA, swz);
+  }
+  glGenerateTextureMipmap(tex);
+  glTextureParameteri(tex, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+  glTextureParameteri(tex, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTextureParameteri(tex, GL_TEXTURE_WRAP_S, GL_REPEAT);
+  glTextureParameteri(tex, GL_TEXTURE_WRAP_T, GL_REPEAT);
+  gm.has_texture = true;
+}
+
+
+// Attaches a float attribute array (count × comps floats) to the VAO at `location`.
+void attach_attribute(GLuint vao, gl::Buffer& buf, GLuint location, int comps, const float* data,
+                      size_t count) {
+  buf = gl::make_buffer();
+  glNamedBufferData(buf.get(), static_cast<GLsizeiptr>(count * comps * sizeof(float)), data, GL_STATIC_DRAW);
+  glVertexArrayVertexBuffer(vao, location, buf.get(), 0, static_cast<GLsizei>(comps * sizeof(float)));
+  glVertexArrayAttribFormat(vao, location, comps, GL_FLOAT, GL_FALSE, 0);
+  glVertexArrayAttribBinding(vao, location, location);
+  glEnableVertexArrayAttrib(vao, location);
+}
+
+}  // namespace
+
+void Renderer::upload_meshes(const std::vector<TriMesh>& meshes) {
+  const auto t0 = Clock::now();
+  Impl& m = *impl_;
+  m.meshes.clear();
+  m.mesh_bounds = Bounds{};
+  m.stats.mesh_triangles = 0;
+  m.stats.mesh_faces_skipped = 0;
+  for (const TriMesh& mesh : meshes) {
+    if (mesh.empty() || mesh.faces.rows() == 0) continue;
+    const Eigen::Index nv = mesh.vertices.rows();
+    std::vector<uint32_t> idx;
+    idx.reserve(static_cast<size_t>(mesh.faces.rows()) * 3);
+    for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {
+      bool finite = true;
+      for (int k = 0; k < 3; ++k) {
+        const int v = mesh.faces(f, k);
+        if (v < 0 || v >= nv)
+          throw InputError("renderer: mesh '" + mesh.name + "' face " + std::to_string(f) +
+                           " refers to vertex " + std::to_string(v) + " of " + std::to_string(nv));
+        finite = finite && mesh.vertices.row(v).allFinite();
+      }
+      if (!finite) {
+        ++m.stats.mesh_faces_skipped;
+        continue;
+      }
+      for (int k = 0; k < 3; ++k) {
+        idx.push_back(static_cast<uint32_t>(mesh.faces(f, k)));
+        m.mesh_bounds.extend(mesh.vertices.row(mesh.faces(f, k)).transpose());
+      }
+    }
+    if (idx.empty()) continue;
+    GpuMesh gm;
+    gm.vao = gl::make_vertex_array();
+    const GLuint vao = gm.vao.get();
+    const auto count = static_cast<size_t>(nv);
+    attach_attribute(vao, gm.positions, 0, 3, mesh.vertices.data(), count);
+    if (mesh.normals.rows() == nv) {
+      attach_attribute(vao, gm.normals, 1, 3, mesh.normals.data(), count);
+    } else {
+      const auto normals = compute_vertex_normals(mesh);
+      attach_attribute(vao, gm.normals, 1, 3, normals.data(), count);
+    }
+    const bool has_uvs = mesh.uvs.rows() == nv;
+    gm.has_uvs = has_uvs;
+    if (has_uvs) attach_attribute(vao, gm.uvs, 2, 2, mesh.uvs.data(), count);
+    gm.has_colors = mesh.colors.rows() == nv;
+    if (gm.has_colors) attach_attribute(vao, gm.colors, 3, 4, mesh.colors.data(), count);
+    gm.indices = gl::make_buffer();
+    glNamedBufferData(gm.indices.get(), static_cast<GLsizeiptr>(idx.size() * sizeof(uint32_t)), idx.data(),
+                      GL_STATIC_DRAW);
+    glVertexArrayElementBuffer(vao, gm.indices.get());
+    gm.index_count = static_cast<GLsizei>(idx.size());
+    if (has_uvs) upload_texture(gm, mesh.base_color_texture, mesh.name);
+    gm.factor = mesh.base_color_factor;
+    m.stats.mesh_triangles += idx.size() / 3;
+    m.meshes.push_back(std::move(gm));
+  }
+  gl::check_error("uploading meshes");
+  m.stats.upload_ms = ms_since(t0);
+}
+
+void Renderer::Impl::draw_meshes(const Camera& cam, const Eigen::Matrix4f& proj, const RenderOptions& opt,
+                                 float z_lo, float z_hi) {
+  const GLuint p = mesh_program.get();
+  glUseProgram(p);
+  const Eigen::Matrix3f W = cam.R.cast<float>();
+  const Eigen::Vector3f t = cam.t.cast<float>();
+  glUniformMatrix3fv(glGetUniformLocation(p, "u_W"), 1, GL_FALSE, W.data());
+  glUniform3fv(glGetUniformLocation(p, "u_t"), 1, t.data());
+  glUniformMatrix4fv(glGetUniformLocation(p, "u_proj"), 1, GL_FALSE, proj.data());
+  glUniform1i(glGetUniformLocation(p, "u_shading"), opt.mesh_shading ? 1 : 0);
+  glUniform1f(glGetUniformLocation(p, "u_ambient"), std::clamp(opt.ambient, 0.f, 1.f));
+  glUniform2f(glGetUniformLocation(p, "u_range"), z_lo, z_hi);
+  const GLint loc_has_tex = glGetUniformLocation(p, "u_has_tex");
+  const GLint loc_factor = glGetUniformLocation(p, "u_factor");
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glDepthMask(GL_TRUE);
+  glDisable(GL_BLEND);
+  glDisable(GL_CULL_FACE);
+  for (const GpuMesh& gm : meshes) {
+    glBindVertexArray(gm.vao.get());
+    if (!gm.has_uvs) glVertexAttrib2f(2, 0.f, 0.f);
+    if (!gm.has_colors) glVertexAttrib4f(3, 1.f, 1.f, 1.f, 1.f);
+    glUniform1i(loc_has_tex, gm.has_texture ? 1 : 0);
+    glUniform4fv(loc_factor, 1, gm.factor.data());
+    if (gm.has_texture) glBindTextureUnit(0, gm.texture.get());
+    glDrawElements(GL_TRIANGLES, gm.index_count, GL_UNSIGNED_INT, nullptr);
+  }
+  glBindVertexArray(0);
+}
+
+}  // namespace anamorph

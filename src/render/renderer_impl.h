@@ -1,0 +1,69 @@
+// Internal state of Renderer, shared by renderer.cpp, splat_pass.cpp and mesh_pass.cpp (not public).
+#pragma once
+
+#include <chrono>
+#include <vector>
+
+#include "anamorph/render/depth_sort.h"
+#include "anamorph/render/renderer.h"
+#include "anamorph/render/splat_projection.h"
+#include "gl_util.h"
+
+namespace anamorph {
+
+using Clock = std::chrono::steady_clock;
+inline double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+struct GpuMesh {
+  gl::VertexArray vao;
+  gl::Buffer positions, normals, uvs, colors, indices;
+  gl::Texture texture;
+  GLsizei index_count = 0;
+  bool has_texture = false, has_uvs = false, has_colors = false;
+  Eigen::Vector4f factor = Eigen::Vector4f::Ones();
+};
+
+struct Renderer::Impl {
+  gl::Program splat_project, splat_draw, mesh_program;
+  gl::Program splat_tiles_f16, splat_tiles_u8;  // tiled rasteriser for RGBA16F / RGBA8 colour
+  SplatRasterizer default_rasterizer = SplatRasterizer::kAuto;
+  gl::VertexArray empty_vao;
+
+  // Splats: GPU arrays (buffer textures) and what the CPU needs per frame.
+  gl::BufferTexture pos{GL_RGB32F}, cov{GL_RGB32F}, logit{GL_R32F}, dc{GL_RGB32F}, rest{GL_RGB32F};
+  gl::BufferTexture order{GL_R32UI}, projected{GL_RGBA32F};
+  gl::BufferTexture tile_offsets{GL_R32UI}, tile_entries{GL_R32UI};
+  TileBins bins;
+  RowMatrix3f splat_positions;
+  SplatUploadData splat_data;
+  int sh_coeffs = 1;
+  Bounds splat_bounds;
+  SplatCullResult cull;
+  DepthSorter sorter;
+
+  std::vector<GpuMesh> meshes;
+  Bounds mesh_bounds;
+
+  gl::Framebuffer fbo;
+  gl::Texture color, depth;
+  int fb_width = 0, fb_height = 0;
+  bool fb_float = true;
+  bool has_frame = false;
+  Eigen::Vector3f background = Eigen::Vector3f::Ones();
+
+  RendererStats stats;
+  GLint max_dispatch_x = 65535;
+  bool profiling = false;
+  GLint max_texture_buffer = 0;
+
+  void ensure_framebuffer(int w, int h, bool use_float);
+  void draw_meshes(const Camera& cam, const Eigen::Matrix4f& proj, const RenderOptions& opt, float z_lo,
+                   float z_hi);
+  void draw_splats(const Camera& cam, float n, float f, const RenderOptions& opt, bool depth_test);
+  void raster_tiles(const Camera& cam, bool depth_test);
+  void raster_quads(const Camera& cam, size_t count, bool depth_test);
+};
+
+}  // namespace anamorph

@@ -1,0 +1,176 @@
+// Splat pass: upload (SoA buffers, covariances), per frame CPU culling and radix sort, the GPU
+// projection pass, then instanced quads or the tiled compute rasteriser.
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "anamorph/core/error.h"
+#include "renderer_impl.h"
+#include "shaders.h"
+
+namespace anamorph {
+
+void Renderer::upload_splats(const SplatCloud& s) {
+  const auto t0 = Clock::now();
+  Impl& m = *impl_;
+  const size_t n = s.size();
+  const int coeffs = sh_coeff_count(s.sh_degree);
+  if (s.sh_degree < 0 || s.sh_degree > 3)
+    throw InputError("renderer: SH degree must be 0..3, got " + std::to_string(s.sh_degree));
+  const auto rows = static_cast<Eigen::Index>(n);
+  if (s.log_scales.rows() != rows || s.rotations.rows() != rows || s.opacity_logits.size() != rows ||
+      s.sh_dc.rows() != rows || s.sh_rest.rows() != rows || s.sh_rest.cols() != 3 * (coeffs - 1))
+    throw InputError("renderer: splat arrays disagree in size (" + std::to_string(n) +
+                     " positions, SH degree " + std::to_string(s.sh_degree) + ", " +
+                     std::to_string(s.sh_rest.cols()) + " higher-order SH columns)");
+  const size_t rest_texels = n * static_cast<size_t>(coeffs - 1);
+  if (static_cast<double>(std::max(rest_texels, 4 * n)) > static_cast<double>(m.max_texture_buffer))
+    throw InputError("renderer: " + std::to_string(n) + " splats of SH degree " +
+                     std::to_string(s.sh_degree) + " exceed GL_MAX_TEXTURE_BUFFER_SIZE (" +
+                     std::to_string(m.max_texture_buffer) + " texels)");
+  m.splat_data = prepare_splats(s);
+  m.splat_positions = s.positions;
+  m.sh_coeffs = coeffs;
+  m.splat_bounds = Bounds{};
+  for (Eigen::Index i = 0; i < rows; ++i)
+    if (!std::isnan(m.splat_data.extent[static_cast<size_t>(i)]))
+      m.splat_bounds.extend(s.positions.row(i).transpose());
+  // SoA arrays go to the GPU as they are (row-major Eigen storage is contiguous).
+  m.pos.upload(s.positions.data(), n * 3 * sizeof(float));
+  m.cov.upload(m.splat_data.cov6.data(), n * 6 * sizeof(float));
+  m.logit.upload(s.opacity_logits.data(), n * sizeof(float));
+  m.dc.upload(s.sh_dc.data(), n * 3 * sizeof(float));
+  m.rest.upload(s.sh_rest.data(), rest_texels * 3 * sizeof(float));
+  gl::check_error("uploading splats");
+  m.stats.splats_uploaded = n;
+  m.stats.splats_skipped_invalid = m.splat_data.invalid;
+  m.stats.upload_ms = ms_since(t0);
+}
+
+void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const RenderOptions& opt,
+                                 bool depth_test) {
+  const auto t0 = Clock::now();
+  const float z_min = opt.depth_range ? (*opt.depth_range)[0] : 0.f;
+  const float z_max = opt.depth_range ? (*opt.depth_range)[1] : std::numeric_limits<float>::infinity();
+  cull_splats(splat_positions, splat_data, cam, z_min, z_max, cull);
+  sorter.sort(cull.depths, cull.ids);
+  stats.sort_ms = ms_since(t0);
+  const size_t count = cull.ids.size();
+  stats.splats_culled = splat_positions.rows() - splat_data.invalid - count;
+  stats.splats_drawn = count;
+  if (count == 0) return;
+
+  order.upload(cull.ids.data(), count * sizeof(uint32_t));
+  projected.upload(nullptr, count * 4 * 4 * sizeof(float));
+
+  // Pass 1: project the sorted splats.
+  const GLuint cp = splat_project.get();
+  glUseProgram(cp);
+  const Eigen::Matrix3f W = cam.R.cast<float>();
+  const Eigen::Vector3f t = cam.t.cast<float>();
+  const Eigen::Vector3f eye = cam.eye().cast<float>();
+  glUniformMatrix3fv(glGetUniformLocation(cp, "u_W"), 1, GL_FALSE, W.data());
+  glUniform3fv(glGetUniformLocation(cp, "u_t"), 1, t.data());
+  glUniform3fv(glGetUniformLocation(cp, "u_eye"), 1, eye.data());
+  glUniform4f(glGetUniformLocation(cp, "u_intr"), static_cast<float>(cam.fx), static_cast<float>(cam.fy),
+              static_cast<float>(cam.cx), static_cast<float>(cam.cy));
+  glUniform2f(glGetUniformLocation(cp, "u_size"), static_cast<float>(cam.width),
+              static_cast<float>(cam.height));
+  const float k = kSplatFrustumClamp;
+  glUniform4f(glGetUniformLocation(cp, "u_tan"), static_cast<float>(-k * cam.cx / cam.fx),
+              static_cast<float>(k * (cam.width - cam.cx) / cam.fx), static_cast<float>(-k * cam.cy / cam.fy),
+              static_cast<float>(k * (cam.height - cam.cy) / cam.fy));
+  glUniform1i(glGetUniformLocation(cp, "u_coeffs"), sh_coeffs);
+  glUniform2f(glGetUniformLocation(cp, "u_depth"), (f + n) / (f - n), 2.f * f * n / (f - n));
+  glUniform1ui(glGetUniformLocation(cp, "u_count"), static_cast<GLuint>(count));
+  glBindTextureUnit(0, pos.texture());
+  glBindTextureUnit(1, cov.texture());
+  glBindTextureUnit(2, logit.texture());
+  glBindTextureUnit(3, dc.texture());
+  glBindTextureUnit(4, rest.texture());
+  glBindTextureUnit(5, order.texture());
+  glBindImageTexture(0, projected.texture(), 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32F);
+  const GLint offset_loc = glGetUniformLocation(cp, "u_offset");
+  constexpr size_t kGroup = 128;  // local_size_x of the shader
+  const size_t max_per_dispatch = static_cast<size_t>(max_dispatch_x) * kGroup;
+  for (size_t off = 0; off < count; off += max_per_dispatch) {
+    const size_t todo = std::min(count - off, max_per_dispatch);
+    glUniform1ui(offset_loc, static_cast<GLuint>(off));
+    glDispatchCompute(static_cast<GLuint>((todo + kGroup - 1) / kGroup), 1, 1);
+  }
+  glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
+  if (profiling) {
+    glFinish();
+    stats.splat_project_ms = ms_since(t0) - stats.sort_ms;
+  }
+
+  SplatRasterizer method = opt.splat_rasterizer;
+  if (method == SplatRasterizer::kAuto) method = default_rasterizer;
+  // Measured on llvmpipe (bench_render): quads win at 100K splats (about 4× less CPU), tiles only
+  // in very dense scenes (1M random splats, about 1.3×); quads are the default everywhere.
+  if (method == SplatRasterizer::kAuto) method = SplatRasterizer::kQuads;
+  const bool tiles = method == SplatRasterizer::kTiles;
+  stats.used_tiles = tiles;
+  stats.tile_entries = 0;
+  if (tiles) {
+    raster_tiles(cam, depth_test);
+  } else {
+    raster_quads(cam, count, depth_test);
+  }
+}
+
+// Pass 2, quads: instanced, back to front, premultiplied "over".
+void Renderer::Impl::raster_quads(const Camera& cam, size_t count, bool depth_test) {
+  const GLuint dp = splat_draw.get();
+  glUseProgram(dp);
+  glUniform2f(glGetUniformLocation(dp, "u_size"), static_cast<float>(cam.width),
+              static_cast<float>(cam.height));
+  glBindTextureUnit(0, projected.texture());
+  glBindVertexArray(empty_vao.get());
+  if (depth_test) {
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+  } else {
+    glDisable(GL_DEPTH_TEST);
+  }
+  glDepthMask(GL_FALSE);
+  glDisable(GL_CULL_FACE);
+  glEnable(GL_BLEND);
+  glBlendEquation(GL_FUNC_ADD);
+  glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+  glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, static_cast<GLsizei>(count));
+  glDisable(GL_BLEND);
+  glDepthMask(GL_TRUE);
+  glBindVertexArray(0);
+}
+
+// Pass 2, tiles: bin the sorted splats on the CPU, then one work group per tile, front to back.
+void Renderer::Impl::raster_tiles(const Camera& cam, bool depth_test) {
+  const auto t0 = Clock::now();
+  bin_splats(splat_positions, splat_data, cam, cull.ids, 16, bins);
+  stats.sort_ms += ms_since(t0);
+  stats.tile_entries = bins.entries.size();
+  tile_offsets.upload(bins.offsets.data(), bins.offsets.size() * sizeof(uint32_t));
+  tile_entries.upload(bins.entries.data(), std::max<size_t>(bins.entries.size(), 1) * sizeof(uint32_t));
+  const GLuint p = fb_float ? splat_tiles_f16.get() : splat_tiles_u8.get();
+  glUseProgram(p);
+  glUniform2i(glGetUniformLocation(p, "u_size"), cam.width, cam.height);
+  glUniform1i(glGetUniformLocation(p, "u_tiles_x"), bins.tiles_x);
+  glUniform1i(glGetUniformLocation(p, "u_use_depth"), depth_test ? 1 : 0);
+  glBindTextureUnit(0, projected.texture());
+  glBindTextureUnit(1, tile_offsets.texture());
+  glBindTextureUnit(2, tile_entries.texture());
+  glBindTextureUnit(3, depth.get());
+  glBindImageTexture(0, color.get(), 0, GL_FALSE, 0, GL_READ_WRITE, fb_float ? GL_RGBA16F : GL_RGBA8);
+  // Colour and depth were written by the mesh pass through the framebuffer.
+  glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_TEXTURE_FETCH_BARRIER_BIT);
+  glDispatchCompute(static_cast<GLuint>(bins.tiles_x), static_cast<GLuint>(bins.tiles_y), 1);
+  glMemoryBarrier(GL_ALL_BARRIER_BITS);
+  glBindTextureUnit(3, 0);
+}
+
+}  // namespace anamorph
