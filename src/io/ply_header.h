@@ -64,8 +64,8 @@ bool has_ply_magic(const uint8_t* data, size_t size);
 // End offset of element `e` in a binary body starting at `begin` (absolute offsets into data).
 // Fixed-size rows are checked against the size without touching the data; rows with lists are
 // walked. Throws FormatError naming the expected and available sizes when the data is too short.
-size_t binary_element_end(const Header& h, size_t e, const uint8_t* data, size_t size,
-                          size_t begin, const std::filesystem::path& path);
+size_t binary_element_end(const Header& h, size_t e, const uint8_t* data, size_t size, size_t begin,
+                          const std::filesystem::path& path);
 
 // Reads a scalar of type t from p (file byte order swapped when `swap`) as double/uint64.
 double read_as_double(const uint8_t* p, Type t, bool swap);

@@ -65,7 +65,8 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
     begin[e] = off;
     off = end[e] = ply::binary_element_end(h, e, data, size, off, path);
   }
-  if (off < size) info->warnings.push_back(std::to_string(size - off) + " trailing bytes after the last element");
+  if (off < size)
+    info->warnings.push_back(std::to_string(size - off) + " trailing bytes after the last element");
 
   const auto& ce = h.elements[static_cast<size_t>(h.find("chunk"))];
   const size_t vi = static_cast<size_t>(h.find("vertex"));
@@ -78,9 +79,10 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
 
   using T = ply::Type;
   static constexpr std::array<const char*, 12> kBox = {
-      "min_x", "min_y", "min_z", "max_x", "max_y", "max_z",
+      "min_x",       "min_y",       "min_z",       "max_x",       "max_y",       "max_z",
       "min_scale_x", "min_scale_y", "min_scale_z", "max_scale_x", "max_scale_y", "max_scale_z"};
-  static constexpr std::array<const char*, 6> kColor = {"min_r", "min_g", "min_b", "max_r", "max_g", "max_b"};
+  static constexpr std::array<const char*, 6> kColor = {"min_r", "min_g", "min_b",
+                                                        "max_r", "max_g", "max_b"};
   std::array<Col, 12> box;
   for (size_t k = 0; k < kBox.size(); ++k) box[k] = column(path, ce, kBox[k], T::kFloat32);
   const bool chunk_colors = ce.find("min_r") >= 0;
@@ -101,8 +103,8 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
       fail(path, "sh element has " + std::to_string(she->properties.size()) +
                      " properties; expected 9, 24 or 45");
     if (she->count != ve.count)
-      fail(path, "sh element has " + std::to_string(she->count) + " rows for " +
-                     std::to_string(n) + " splats");
+      fail(path, "sh element has " + std::to_string(she->count) + " rows for " + std::to_string(n) +
+                     " splats");
     for (size_t k = 0; k < she->properties.size(); ++k) {
       const auto& p = she->properties[k];
       if (p.name != "f_rest_" + std::to_string(k) || p.type != T::kUInt8)
@@ -111,8 +113,16 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
     }
   }
 
-  auto f32 = [](const uint8_t* p) { float v; std::memcpy(&v, p, 4); return v; };
-  auto u32 = [](const uint8_t* p) { uint32_t v; std::memcpy(&v, p, 4); return v; };
+  auto f32 = [](const uint8_t* p) {
+    float v;
+    std::memcpy(&v, p, 4);
+    return v;
+  };
+  auto u32 = [](const uint8_t* p) {
+    uint32_t v;
+    std::memcpy(&v, p, 4);
+    return v;
+  };
   const size_t crow = ce.row_bytes(), vrow = ve.row_bytes();
   const uint8_t* cdata = data + begin[static_cast<size_t>(h.find("chunk"))];
   const uint8_t* vdata = data + begin[vi];
@@ -150,7 +160,8 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
     const uint32_t rgba = u32(v + pc.off);
     float cc[3] = {unorm(rgba >> 24, 8), unorm(rgba >> 16, 8), unorm(rgba >> 8, 8)};
     if (chunk_colors)
-      for (size_t k = 0; k < 3; ++k) cc[k] = lerp(f32(ch + col[k].off), f32(ch + col[3 + k].off), cc[k]);
+      for (size_t k = 0; k < 3; ++k)
+        cc[k] = lerp(f32(ch + col[k].off), f32(ch + col[3 + k].off), cc[k]);
     for (int k = 0; k < 3; ++k) c.sh_dc(row, k) = (cc[k] - 0.5f) / kShC0;
     c.opacity_logits[row] = clamped_logit(unorm(rgba, 8));
   }

@@ -1,6 +1,7 @@
 // antimatter15 `.splat`: 32 bytes per splat, no header, little endian:
-//   position f32×3 · linear scale f32×3 · RGBA u8×4 (colour 0.5 + SH_C0·f_dc, alpha sigmoid(opacity))
-//   · quaternion u8×4 (w x y z of the unit quaternion, stored as q·128 + 128, clamped to 0..255).
+//   position f32×3 · linear scale f32×3 · RGBA u8×4 (colour 0.5 + SH_C0·f_dc, alpha
+//   sigmoid(opacity)) · quaternion u8×4 (w x y z of the unit quaternion, stored as q·128 + 128,
+//   clamped to 0..255).
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -56,9 +57,11 @@ SplatCloud read_dotsplat(const std::filesystem::path& path, const FileBytes& byt
       const float s = load_f32_le(r + 12 + 4 * k);
       c.log_scales(row, k) = s > 0.f ? std::log(s) : -30.f;  // a zero scale stays tiny, not −inf
     }
-    for (int k = 0; k < 3; ++k) c.sh_dc(row, k) = (static_cast<float>(r[24 + k]) / 255.f - 0.5f) / kShC0;
+    for (int k = 0; k < 3; ++k)
+      c.sh_dc(row, k) = (static_cast<float>(r[24 + k]) / 255.f - 0.5f) / kShC0;
     c.opacity_logits[row] = clamped_logit(static_cast<float>(r[27]) / 255.f);
-    for (int k = 0; k < 4; ++k) c.rotations(row, k) = (static_cast<float>(r[28 + k]) - 128.f) / 128.f;
+    for (int k = 0; k < 4; ++k)
+      c.rotations(row, k) = (static_cast<float>(r[28 + k]) - 128.f) / 128.f;
   }
   return c;
 }

@@ -1,12 +1,13 @@
 // Splat-file format detection and dispatch (read_splats, detect_splat_format, is_splat_ply) and the
 // helpers the per-format readers share.
+#include "anamorph/io/splat_io.h"
+
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 
 #include "anamorph/core/error.h"
-#include "anamorph/io/splat_io.h"
 #include "splat_internal.h"
 
 namespace anamorph {
@@ -50,11 +51,16 @@ bool is_gaussian_ply_header(const ply::Header& h) {
 
 int sh_degree_for_rest_count(size_t count) {
   switch (count) {
-    case 0: return 0;
-    case 9: return 1;
-    case 24: return 2;
-    case 45: return 3;
-    default: return -1;
+    case 0:
+      return 0;
+    case 9:
+      return 1;
+    case 24:
+      return 2;
+    case 45:
+      return 3;
+    default:
+      return -1;
   }
 }
 
@@ -98,7 +104,7 @@ SplatFormat detect_from_bytes(const std::filesystem::path& path, const FileBytes
     return compressed ? SplatFormat::kCompressedPly : SplatFormat::kPly;
   }
   const uint8_t* d = b.data.get();
-  if (b.size >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;  // gzip: SPZ v1–3
+  if (b.size >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;    // gzip: SPZ v1–3
   if (b.size >= 4 && std::memcmp(d, "NGSP", 4) == 0) return SplatFormat::kSpz;  // SPZ v4 / raw
   if (has_extension(path, ".splat")) return SplatFormat::kSplat;  // headerless: trust the name
   throw FormatError("splat file '" + path.string() +
@@ -109,10 +115,14 @@ SplatFormat detect_from_bytes(const std::filesystem::path& path, const FileBytes
 
 const char* splat_format_name(SplatFormat format) {
   switch (format) {
-    case SplatFormat::kPly: return "ply";
-    case SplatFormat::kCompressedPly: return "compressed-ply";
-    case SplatFormat::kSplat: return "splat";
-    case SplatFormat::kSpz: return "spz";
+    case SplatFormat::kPly:
+      return "ply";
+    case SplatFormat::kCompressedPly:
+      return "compressed-ply";
+    case SplatFormat::kSplat:
+      return "splat";
+    case SplatFormat::kSpz:
+      return "spz";
   }
   return "unknown";
 }
@@ -168,12 +178,18 @@ SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info) {
   ply::Header header;
   out->format = detect_from_bytes(path, bytes, &header);
   switch (out->format) {
-    case SplatFormat::kPly: cloud = splat_detail::read_ply(path, &bytes, bytes.size, header, out); break;
+    case SplatFormat::kPly:
+      cloud = splat_detail::read_ply(path, &bytes, bytes.size, header, out);
+      break;
     case SplatFormat::kCompressedPly:
       cloud = splat_detail::read_compressed_ply(path, bytes, header, out);
       break;
-    case SplatFormat::kSplat: cloud = splat_detail::read_dotsplat(path, bytes, out); break;
-    case SplatFormat::kSpz: cloud = splat_detail::read_spz(path, bytes, out); break;
+    case SplatFormat::kSplat:
+      cloud = splat_detail::read_dotsplat(path, bytes, out);
+      break;
+    case SplatFormat::kSpz:
+      cloud = splat_detail::read_spz(path, bytes, out);
+      break;
   }
   splat_detail::check_positions_finite(cloud, path);
   return cloud;

@@ -1,17 +1,17 @@
 // Reading the Inria 3DGS PLY (binary little/big endian and ASCII). Properties are found by name;
 // every scalar type is accepted and converted to float; unknown vertex properties go to `extras`
-// byte-exactly. Binary vertex rows are streamed from the file in 4 MiB blocks and decoded in parallel
-// over row ranges, by an unrolled kernel for the standard all-float layout or else by a precomputed
-// per-property copy plan (the reference the kernel is tested against).
+// byte-exactly. Binary vertex rows are streamed from the file in 4 MiB blocks and decoded in
+// parallel over row ranges, by an unrolled kernel for the standard all-float layout or else by a
+// precomputed per-property copy plan (the reference the kernel is tested against).
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <charconv>
 #include <cstdio>
-#include <memory>
 #include <cstring>
 #include <limits>
+#include <memory>
 
 #include "anamorph/core/error.h"
 #include "splat_internal.h"
@@ -28,12 +28,12 @@ using ply::Type;
 
 // Where one vertex property goes.
 struct Field {
-  size_t src_off = 0;      // byte offset within a binary row
-  size_t prop = 0;         // property index in the vertex element
+  size_t src_off = 0;  // byte offset within a binary row
+  size_t prop = 0;     // property index in the vertex element
   Type type = Type::kFloat32;
-  float* base = nullptr;   // float target: base[row * stride]; null for extras
+  float* base = nullptr;  // float target: base[row * stride]; null for extras
   size_t stride = 0;
-  int extra = -1;          // index into cloud.extras
+  int extra = -1;  // index into cloud.extras
 };
 
 // A run of consecutive binary fields with consecutive float targets.
@@ -58,9 +58,11 @@ Plan make_plan(const std::filesystem::path& path, const ply::Header& h, const pl
   size_t rest_count = 0;
   for (size_t i = 0; i < v.properties.size(); ++i) {
     const auto& p = v.properties[i];
-    if (p.is_list) fail(path, "vertex property '" + p.name + "' is a list; splat PLYs hold scalars");
+    if (p.is_list)
+      fail(path, "vertex property '" + p.name + "' is a list; splat PLYs hold scalars");
     for (size_t j = 0; j < i; ++j)
-      if (v.properties[j].name == p.name) fail(path, "vertex property '" + p.name + "' appears twice");
+      if (v.properties[j].name == p.name)
+        fail(path, "vertex property '" + p.name + "' appears twice");
     if (p.name.rfind("f_rest_", 0) == 0) {
       int k = -1;
       const char* b = p.name.data() + 7;
@@ -83,9 +85,10 @@ Plan make_plan(const std::filesystem::path& path, const ply::Header& h, const pl
     std::string others;
     for (const auto& e : h.elements)
       if (e.name != "vertex") others += " '" + e.name + "'";
-    fail(path, "not a Gaussian-splat file: the vertex element has no scale_*/rot_*/opacity "
-               "properties (a mesh or point-cloud PLY?" +
-                   (others.empty() ? std::string() : " other elements:" + others) + ")");
+    fail(path,
+         "not a Gaussian-splat file: the vertex element has no scale_*/rot_*/opacity "
+         "properties (a mesh or point-cloud PLY?" +
+             (others.empty() ? std::string() : " other elements:" + others) + ")");
   }
   std::string missing;
   for (const char* n : {"f_dc_0", "f_dc_1", "f_dc_2", "opacity", "scale_0", "scale_1", "scale_2",
@@ -126,7 +129,8 @@ void bind_plan(Plan& plan, const ply::Element& v, SplatCloud& c) {
   for (auto& f : plan.fields) {
     const auto& p = v.properties[f.prop];
     const std::string& nm = p.name;
-    if (nm == "x" || nm == "y" || nm == "z") bind(f, c.positions, static_cast<size_t>(nm[0] - 'x'));
+    if (nm == "x" || nm == "y" || nm == "z")
+      bind(f, c.positions, static_cast<size_t>(nm[0] - 'x'));
     else if (plan.normals && (nm == "nx" || nm == "ny" || nm == "nz"))
       bind(f, c.normals, static_cast<size_t>(nm[1] - 'x'));
     else if (nm.size() == 6 && nm.rfind("f_dc_", 0) == 0 && nm[5] >= '0' && nm[5] <= '2')
@@ -145,7 +149,8 @@ void bind_plan(Plan& plan, const ply::Element& v, SplatCloud& c) {
         if (r.ec != std::errc() || r.ptr != nm.data() + nm.size()) k = -1;
       }
       if (k >= 0) {
-        // File: channel-major (all red coefficients, then green, then blue). Memory: coefficient-major.
+        // File: channel-major (all red coefficients, then green, then blue). Memory:
+        // coefficient-major.
         const size_t ch = static_cast<size_t>(k) / rest_per_channel;
         const size_t coeff = static_cast<size_t>(k) % rest_per_channel;  // coefficient index − 1
         bind(f, c.sh_rest, 3 * coeff + ch);
@@ -188,7 +193,8 @@ bool is_standard_layout(const Plan& plan, const ply::Element& v, bool swap) {
   std::vector<std::string> names = {"x", "y", "z"};
   if (plan.normals) names.insert(names.end(), {"nx", "ny", "nz"});
   for (int i = 0; i < 3; ++i) names.push_back("f_dc_" + std::to_string(i));
-  for (int i = 0; i < 3 * (sh_coeff_count(plan.sh_degree) - 1); ++i) names.push_back("f_rest_" + std::to_string(i));
+  for (int i = 0; i < 3 * (sh_coeff_count(plan.sh_degree) - 1); ++i)
+    names.push_back("f_rest_" + std::to_string(i));
   names.push_back("opacity");
   for (int i = 0; i < 3; ++i) names.push_back("scale_" + std::to_string(i));
   for (int i = 0; i < 4; ++i) names.push_back("rot_" + std::to_string(i));
@@ -209,44 +215,53 @@ void decode_standard_rows(const uint8_t* body, SplatCloud& c, size_t first, size
   float* op = c.opacity_logits.data();
   float* sc = c.log_scales.data();
   float* rot = c.rotations.data();
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048), [&](const tbb::blocked_range<size_t>& rg) {
-    for (size_t j = rg.begin(); j != rg.end(); ++j) {
-      float r[kFloats];
-      std::memcpy(r, body + j * kFloats * 4, sizeof(r));
-      const size_t i = first + j;
-      const float* p = r;
-      std::memcpy(pos + 3 * i, p, 12);
-      p += 3;
-      if constexpr (kNormals) {
-        std::memcpy(nrm + 3 * i, p, 12);
-        p += 3;
-      }
-      std::memcpy(dc + 3 * i, p, 12);
-      p += 3;
-      if constexpr (kPer > 0) {
-        float* d = rest + 3 * kPer * i;
-        for (int k = 0; k < kPer; ++k)
-          for (int ch = 0; ch < 3; ++ch) d[3 * k + ch] = p[ch * kPer + k];
-      }
-      p += 3 * kPer;
-      op[i] = *p++;
-      std::memcpy(sc + 3 * i, p, 12);
-      std::memcpy(rot + 4 * i, p + 3, 16);
-    }
-  });
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048),
+                    [&](const tbb::blocked_range<size_t>& rg) {
+                      for (size_t j = rg.begin(); j != rg.end(); ++j) {
+                        float r[kFloats];
+                        std::memcpy(r, body + j * kFloats * 4, sizeof(r));
+                        const size_t i = first + j;
+                        const float* p = r;
+                        std::memcpy(pos + 3 * i, p, 12);
+                        p += 3;
+                        if constexpr (kNormals) {
+                          std::memcpy(nrm + 3 * i, p, 12);
+                          p += 3;
+                        }
+                        std::memcpy(dc + 3 * i, p, 12);
+                        p += 3;
+                        if constexpr (kPer > 0) {
+                          float* d = rest + 3 * kPer * i;
+                          for (int k = 0; k < kPer; ++k)
+                            for (int ch = 0; ch < 3; ++ch) d[3 * k + ch] = p[ch * kPer + k];
+                        }
+                        p += 3 * kPer;
+                        op[i] = *p++;
+                        std::memcpy(sc + 3 * i, p, 12);
+                        std::memcpy(rot + 4 * i, p + 3, 16);
+                      }
+                    });
 }
 
 void decode_standard(int degree, bool normals, const uint8_t* body, SplatCloud& c, size_t first,
                      size_t rows) {
   switch (degree * 2 + (normals ? 1 : 0)) {
-    case 0: return decode_standard_rows<0, false>(body, c, first, rows);
-    case 1: return decode_standard_rows<0, true>(body, c, first, rows);
-    case 2: return decode_standard_rows<1, false>(body, c, first, rows);
-    case 3: return decode_standard_rows<1, true>(body, c, first, rows);
-    case 4: return decode_standard_rows<2, false>(body, c, first, rows);
-    case 5: return decode_standard_rows<2, true>(body, c, first, rows);
-    case 6: return decode_standard_rows<3, false>(body, c, first, rows);
-    default: return decode_standard_rows<3, true>(body, c, first, rows);
+    case 0:
+      return decode_standard_rows<0, false>(body, c, first, rows);
+    case 1:
+      return decode_standard_rows<0, true>(body, c, first, rows);
+    case 2:
+      return decode_standard_rows<1, false>(body, c, first, rows);
+    case 3:
+      return decode_standard_rows<1, true>(body, c, first, rows);
+    case 4:
+      return decode_standard_rows<2, false>(body, c, first, rows);
+    case 5:
+      return decode_standard_rows<2, true>(body, c, first, rows);
+    case 6:
+      return decode_standard_rows<3, false>(body, c, first, rows);
+    default:
+      return decode_standard_rows<3, true>(body, c, first, rows);
   }
 }
 
@@ -260,35 +275,38 @@ void decode_binary(const Plan& plan, const ply::Element& v, const uint8_t* body,
   std::vector<Field> extras;
   for (const auto& f : plan.fields)
     if (f.extra >= 0) extras.push_back(f);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048), [&](const tbb::blocked_range<size_t>& rg) {
-    for (size_t j = rg.begin(); j != rg.end(); ++j) {
-      const uint8_t* row = body + j * row_bytes;
-      const size_t i = first + j;
-      for (const Run& r : runs) {
-        float* dst = r.base + i * r.stride;
-        const uint8_t* src = row + r.src_off;
-        if (r.type == Type::kFloat32 && !swap) {
-          if (r.count == 1) std::memcpy(dst, src, 4);
-          else std::memcpy(dst, src, 4 * r.count);
-        } else if (r.type == Type::kFloat32) {
-          for (size_t k = 0; k < r.count; ++k) {
-            uint8_t b[4] = {src[4 * k + 3], src[4 * k + 2], src[4 * k + 1], src[4 * k]};
-            std::memcpy(dst + k, b, 4);
+  tbb::parallel_for(
+      tbb::blocked_range<size_t>(0, rows, 2048), [&](const tbb::blocked_range<size_t>& rg) {
+        for (size_t j = rg.begin(); j != rg.end(); ++j) {
+          const uint8_t* row = body + j * row_bytes;
+          const size_t i = first + j;
+          for (const Run& r : runs) {
+            float* dst = r.base + i * r.stride;
+            const uint8_t* src = row + r.src_off;
+            if (r.type == Type::kFloat32 && !swap) {
+              if (r.count == 1)
+                std::memcpy(dst, src, 4);
+              else
+                std::memcpy(dst, src, 4 * r.count);
+            } else if (r.type == Type::kFloat32) {
+              for (size_t k = 0; k < r.count; ++k) {
+                uint8_t b[4] = {src[4 * k + 3], src[4 * k + 2], src[4 * k + 1], src[4 * k]};
+                std::memcpy(dst + k, b, 4);
+              }
+            } else {
+              const size_t ts = ply::type_size(r.type);
+              for (size_t k = 0; k < r.count; ++k)
+                dst[k] = static_cast<float>(ply::read_as_double(src + k * ts, r.type, swap));
+            }
           }
-        } else {
-          const size_t ts = ply::type_size(r.type);
-          for (size_t k = 0; k < r.count; ++k)
-            dst[k] = static_cast<float>(ply::read_as_double(src + k * ts, r.type, swap));
+          for (const Field& f : extras) {
+            const size_t ts = ply::type_size(f.type);
+            uint8_t* dst = c.extras[static_cast<size_t>(f.extra)].bytes.data() + i * ts;
+            std::memcpy(dst, row + f.src_off, ts);
+            if (swap) swap_bytes(dst, ts);
+          }
         }
-      }
-      for (const Field& f : extras) {
-        const size_t ts = ply::type_size(f.type);
-        uint8_t* dst = c.extras[static_cast<size_t>(f.extra)].bytes.data() + i * ts;
-        std::memcpy(dst, row + f.src_off, ts);
-        if (swap) swap_bytes(dst, ts);
-      }
-    }
-  });
+      });
 }
 
 // Streams the vertex rows of a binary file through a fixed buffer: no copy of the whole file, and
@@ -366,14 +384,21 @@ bool parse_ascii_value(std::string_view tok, Type t, float* as_float, uint8_t* b
     return true;
   };
   switch (t) {
-    case Type::kInt8: return put(int8_t{}, -128, 127);
-    case Type::kUInt8: return put(uint8_t{}, 0, 255);
-    case Type::kInt16: return put(int16_t{}, -32768, 32767);
-    case Type::kUInt16: return put(uint16_t{}, 0, 65535);
-    case Type::kInt32: return put(int32_t{}, std::numeric_limits<int32_t>::min(),
-                                  std::numeric_limits<int32_t>::max());
-    case Type::kUInt32: return put(uint32_t{}, 0, std::numeric_limits<uint32_t>::max());
-    default: return false;
+    case Type::kInt8:
+      return put(int8_t{}, -128, 127);
+    case Type::kUInt8:
+      return put(uint8_t{}, 0, 255);
+    case Type::kInt16:
+      return put(int16_t{}, -32768, 32767);
+    case Type::kUInt16:
+      return put(uint16_t{}, 0, 65535);
+    case Type::kInt32:
+      return put(int32_t{}, std::numeric_limits<int32_t>::min(),
+                 std::numeric_limits<int32_t>::max());
+    case Type::kUInt32:
+      return put(uint32_t{}, 0, std::numeric_limits<uint32_t>::max());
+    default:
+      return false;
   }
 }
 
@@ -433,7 +458,8 @@ SplatCloud read_ply(const std::filesystem::path& path, const FileBytes* bytes, u
   Plan plan = make_plan(path, h, v);
   const uint8_t* data = bytes ? bytes->data.get() : nullptr;
   const size_t size = bytes ? bytes->size : static_cast<size_t>(file_size);
-  if (!bytes && !can_stream_ply(h)) fail(path, "internal: this layout needs the whole file in memory");
+  if (!bytes && !can_stream_ply(h))
+    fail(path, "internal: this layout needs the whole file in memory");
   const size_t nprops = v.properties.size();
 
   SplatCloud cloud;
@@ -468,10 +494,13 @@ SplatCloud read_ply(const std::filesystem::path& path, const FileBytes* bytes, u
     bind_plan(plan, v, cloud);
     const bool file_le = h.encoding == PlyEncoding::kBinaryLittleEndian;
     const bool swap = file_le != ply::host_is_little_endian();
-    if (data) decode_binary(plan, v, data + begin, cloud, swap, 0, cloud.size());
-    else stream_binary(path, plan, v, begin, cloud, swap);
+    if (data)
+      decode_binary(plan, v, data + begin, cloud, swap, 0, cloud.size());
+    else
+      stream_binary(path, plan, v, begin, cloud, swap);
     if (static_cast<size_t>(vi) + 1 == h.elements.size() && end < size)
-      info->warnings.push_back(std::to_string(size - end) + " trailing bytes after the last vertex");
+      info->warnings.push_back(std::to_string(size - end) +
+                               " trailing bytes after the last vertex");
   }
   for (size_t e = static_cast<size_t>(vi) + 1; e < h.elements.size(); ++e)
     info->warnings.push_back("skipped element '" + h.elements[e].name + "' (" +

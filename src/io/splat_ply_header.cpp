@@ -50,13 +50,17 @@ T load(const uint8_t* p, bool swap) {
 size_t type_size(Type t) {
   switch (t) {
     case Type::kInt8:
-    case Type::kUInt8: return 1;
+    case Type::kUInt8:
+      return 1;
     case Type::kInt16:
-    case Type::kUInt16: return 2;
+    case Type::kUInt16:
+      return 2;
     case Type::kInt32:
     case Type::kUInt32:
-    case Type::kFloat32: return 4;
-    case Type::kFloat64: return 8;
+    case Type::kFloat32:
+      return 4;
+    case Type::kFloat64:
+      return 8;
   }
   return 0;
 }
@@ -76,7 +80,8 @@ std::optional<Type> parse_type(std::string_view n) {
 bool host_is_little_endian() { return std::endian::native == std::endian::little; }
 
 bool Element::has_lists() const {
-  return std::any_of(properties.begin(), properties.end(), [](const Property& p) { return p.is_list; });
+  return std::any_of(properties.begin(), properties.end(),
+                     [](const Property& p) { return p.is_list; });
 }
 
 size_t Element::row_bytes() const {
@@ -126,10 +131,14 @@ Header parse_header(const uint8_t* data, size_t size, const std::filesystem::pat
     if (w[0] == "comment" || w[0] == "obj_info") continue;
     if (w[0] == "format") {
       if (w.size() < 2) fail(path, "format line without a format" + where);
-      if (w[1] == "ascii") h.encoding = PlyEncoding::kAscii;
-      else if (w[1] == "binary_little_endian") h.encoding = PlyEncoding::kBinaryLittleEndian;
-      else if (w[1] == "binary_big_endian") h.encoding = PlyEncoding::kBinaryBigEndian;
-      else fail(path, "unknown format '" + std::string(w[1]) + "'" + where);
+      if (w[1] == "ascii")
+        h.encoding = PlyEncoding::kAscii;
+      else if (w[1] == "binary_little_endian")
+        h.encoding = PlyEncoding::kBinaryLittleEndian;
+      else if (w[1] == "binary_big_endian")
+        h.encoding = PlyEncoding::kBinaryBigEndian;
+      else
+        fail(path, "unknown format '" + std::string(w[1]) + "'" + where);
       have_format = true;
     } else if (w[0] == "element") {
       if (w.size() != 3) fail(path, "malformed element line '" + std::string(line) + "'" + where);
@@ -137,7 +146,8 @@ Header parse_header(const uint8_t* data, size_t size, const std::filesystem::pat
       e.name = std::string(w[1]);
       const auto r = std::from_chars(w[2].data(), w[2].data() + w[2].size(), e.count);
       if (r.ec != std::errc() || r.ptr != w[2].data() + w[2].size())
-        fail(path, "element '" + e.name + "' has an invalid count '" + std::string(w[2]) + "'" + where);
+        fail(path,
+             "element '" + e.name + "' has an invalid count '" + std::string(w[2]) + "'" + where);
       h.elements.push_back(std::move(e));
     } else if (w[0] == "property") {
       if (h.elements.empty()) fail(path, "property before any element" + where);
@@ -192,27 +202,42 @@ Header read_header(const std::filesystem::path& path) {
 
 double read_as_double(const uint8_t* p, Type t, bool swap) {
   switch (t) {
-    case Type::kInt8: return static_cast<int8_t>(p[0]);
-    case Type::kUInt8: return p[0];
-    case Type::kInt16: return load<int16_t>(p, swap);
-    case Type::kUInt16: return load<uint16_t>(p, swap);
-    case Type::kInt32: return load<int32_t>(p, swap);
-    case Type::kUInt32: return load<uint32_t>(p, swap);
-    case Type::kFloat32: return load<float>(p, swap);
-    case Type::kFloat64: return load<double>(p, swap);
+    case Type::kInt8:
+      return static_cast<int8_t>(p[0]);
+    case Type::kUInt8:
+      return p[0];
+    case Type::kInt16:
+      return load<int16_t>(p, swap);
+    case Type::kUInt16:
+      return load<uint16_t>(p, swap);
+    case Type::kInt32:
+      return load<int32_t>(p, swap);
+    case Type::kUInt32:
+      return load<uint32_t>(p, swap);
+    case Type::kFloat32:
+      return load<float>(p, swap);
+    case Type::kFloat64:
+      return load<double>(p, swap);
   }
   return 0.0;
 }
 
 uint64_t read_as_count(const uint8_t* p, Type t, bool swap) {
   switch (t) {
-    case Type::kInt8: return static_cast<uint64_t>(std::max<int>(0, static_cast<int8_t>(p[0])));
-    case Type::kUInt8: return p[0];
-    case Type::kInt16: return static_cast<uint64_t>(std::max<int>(0, load<int16_t>(p, swap)));
-    case Type::kUInt16: return load<uint16_t>(p, swap);
-    case Type::kInt32: return static_cast<uint64_t>(std::max<int32_t>(0, load<int32_t>(p, swap)));
-    case Type::kUInt32: return load<uint32_t>(p, swap);
-    default: return 0;
+    case Type::kInt8:
+      return static_cast<uint64_t>(std::max<int>(0, static_cast<int8_t>(p[0])));
+    case Type::kUInt8:
+      return p[0];
+    case Type::kInt16:
+      return static_cast<uint64_t>(std::max<int>(0, load<int16_t>(p, swap)));
+    case Type::kUInt16:
+      return load<uint16_t>(p, swap);
+    case Type::kInt32:
+      return static_cast<uint64_t>(std::max<int32_t>(0, load<int32_t>(p, swap)));
+    case Type::kUInt32:
+      return load<uint32_t>(p, swap);
+    default:
+      return 0;
   }
 }
 
@@ -227,9 +252,8 @@ size_t binary_element_end(const Header& h, size_t e, const uint8_t* data, size_t
     const uint64_t need = el.count * row;
     if (need > avail)
       fail(path, "header says " + std::to_string(el.count) + " '" + el.name + "' rows of " +
-                     std::to_string(row) + " bytes (" + std::to_string(need) +
-                     " bytes) but only " + std::to_string(avail) +
-                     " bytes follow (truncated file or lying header)");
+                     std::to_string(row) + " bytes (" + std::to_string(need) + " bytes) but only " +
+                     std::to_string(avail) + " bytes follow (truncated file or lying header)");
     return begin + static_cast<size_t>(need);
   }
   const bool swap = (h.encoding == PlyEncoding::kBinaryBigEndian) == host_is_little_endian();

@@ -39,7 +39,8 @@ std::vector<ExtraLayout> check_cloud(const std::filesystem::path& path, const Sp
   std::vector<ExtraLayout> out;
   for (const auto& e : c.extras) {
     const auto t = ply::parse_type(e.type);
-    if (!t) throw InputError(where + "extra property '" + e.name + "' has unknown type '" + e.type + "'");
+    if (!t)
+      throw InputError(where + "extra property '" + e.name + "' has unknown type '" + e.type + "'");
     const size_t ts = ply::type_size(*t);
     if (e.bytes.size() != c.size() * ts)
       throw InputError(where + "extra property '" + e.name + "' holds " +
@@ -54,9 +55,9 @@ std::vector<ExtraLayout> check_cloud(const std::filesystem::path& path, const Sp
 
 std::string make_header(const SplatCloud& c, PlyEncoding enc) {
   std::string h = "ply\nformat ";
-  h += enc == PlyEncoding::kAscii                ? "ascii"
-       : enc == PlyEncoding::kBinaryBigEndian    ? "binary_big_endian"
-                                                 : "binary_little_endian";
+  h += enc == PlyEncoding::kAscii             ? "ascii"
+       : enc == PlyEncoding::kBinaryBigEndian ? "binary_big_endian"
+                                              : "binary_little_endian";
   h += " 1.0\nelement vertex " + std::to_string(c.size()) + "\n";
   auto prop = [&](const std::string& name) { h += "property float " + name + "\n"; };
   for (const char* n : {"x", "y", "z"}) prop(n);
@@ -81,7 +82,8 @@ struct Source {
 std::vector<Source> float_sources(const SplatCloud& c) {
   std::vector<Source> s;
   auto cols = [&](const auto& m) {
-    for (Eigen::Index j = 0; j < m.cols(); ++j) s.push_back({m.data() + j, static_cast<size_t>(m.cols())});
+    for (Eigen::Index j = 0; j < m.cols(); ++j)
+      s.push_back({m.data() + j, static_cast<size_t>(m.cols())});
   };
   cols(c.positions);
   if (c.normals.rows() != 0) cols(c.normals);
@@ -108,23 +110,24 @@ void encode_binary_rows(const SplatCloud& c, const std::vector<Source>& src,
                         const std::vector<ExtraLayout>& extras, bool swap, size_t first,
                         size_t rows, uint8_t* out) {
   const size_t row = binary_row_bytes(src, extras);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048), [&](const tbb::blocked_range<size_t>& rg) {
-    for (size_t j = rg.begin(); j != rg.end(); ++j) {
-      const size_t i = first + j;
-      uint8_t* p = out + j * row;
-      for (const Source& s : src) {
-        std::memcpy(p, s.base + i * s.stride, 4);
-        if (swap) std::reverse(p, p + 4);
-        p += 4;
-      }
-      for (size_t e = 0; e < extras.size(); ++e) {
-        const size_t ts = extras[e].size;
-        std::memcpy(p, c.extras[e].bytes.data() + i * ts, ts);
-        if (swap) std::reverse(p, p + ts);
-        p += ts;
-      }
-    }
-  });
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048),
+                    [&](const tbb::blocked_range<size_t>& rg) {
+                      for (size_t j = rg.begin(); j != rg.end(); ++j) {
+                        const size_t i = first + j;
+                        uint8_t* p = out + j * row;
+                        for (const Source& s : src) {
+                          std::memcpy(p, s.base + i * s.stride, 4);
+                          if (swap) std::reverse(p, p + 4);
+                          p += 4;
+                        }
+                        for (size_t e = 0; e < extras.size(); ++e) {
+                          const size_t ts = extras[e].size;
+                          std::memcpy(p, c.extras[e].bytes.data() + i * ts, ts);
+                          if (swap) std::reverse(p, p + ts);
+                          p += ts;
+                        }
+                      }
+                    });
 }
 
 void append_float(std::string& out, float v) {
@@ -141,14 +144,30 @@ void append_extra(std::string& out, const uint8_t* p, Type t) {
     r = std::to_chars(buf, buf + sizeof(buf), v);
   };
   switch (t) {
-    case Type::kInt8: as(int8_t{}); break;
-    case Type::kUInt8: as(uint8_t{}); break;
-    case Type::kInt16: as(int16_t{}); break;
-    case Type::kUInt16: as(uint16_t{}); break;
-    case Type::kInt32: as(int32_t{}); break;
-    case Type::kUInt32: as(uint32_t{}); break;
-    case Type::kFloat32: as(float{}); break;
-    case Type::kFloat64: as(double{}); break;
+    case Type::kInt8:
+      as(int8_t{});
+      break;
+    case Type::kUInt8:
+      as(uint8_t{});
+      break;
+    case Type::kInt16:
+      as(int16_t{});
+      break;
+    case Type::kUInt16:
+      as(uint16_t{});
+      break;
+    case Type::kInt32:
+      as(int32_t{});
+      break;
+    case Type::kUInt32:
+      as(uint32_t{});
+      break;
+    case Type::kFloat32:
+      as(float{});
+      break;
+    case Type::kFloat64:
+      as(double{});
+      break;
   }
   out.append(buf, r.ptr);
 }
@@ -173,7 +192,8 @@ std::string encode_ascii(const SplatCloud& c, const std::vector<ExtraLayout>& ex
   return out;
 }
 
-void write_or_throw(std::ofstream& out, const std::filesystem::path& tmp, const char* data, size_t n) {
+void write_or_throw(std::ofstream& out, const std::filesystem::path& tmp, const char* data,
+                    size_t n) {
   out.write(data, static_cast<std::streamsize>(n));
   if (!out) throw IoError("cannot write '" + tmp.string() + "' (disk full?)");
 }
@@ -193,7 +213,8 @@ void write_splats_ply(const std::filesystem::path& path, const SplatCloud& cloud
       write_or_throw(out, tmp, body.data(), body.size());
     } else {
       // Encoded and written in blocks of about 4 MiB: no second full-size copy of the cloud.
-      const bool swap = (options.encoding == PlyEncoding::kBinaryLittleEndian) != ply::host_is_little_endian();
+      const bool swap =
+          (options.encoding == PlyEncoding::kBinaryLittleEndian) != ply::host_is_little_endian();
       const std::vector<Source> src = float_sources(cloud);
       const size_t row = binary_row_bytes(src, extras);
       const size_t block = std::max<size_t>(1, (size_t{4} << 20) / row);

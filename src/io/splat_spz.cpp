@@ -6,7 +6,8 @@
 //         (coefficient-major, channel fastest).
 //  v4:    a plain 32-byte header (the v3 fields, byte 15 = number of streams, u32 at 16 = offset of
 //         the table of contents), extension records between header and table, the table (per stream
-//         u64 compressed size, u64 uncompressed size), then one ZSTD frame per attribute, same order.
+//         u64 compressed size, u64 uncompressed size), then one ZSTD frame per attribute, same
+//         order.
 // Coordinates: SPZ stores RUB (x right, y up, z back, three.js). We load in the PLY convention
 // (RDF: x right, y down, z forward), converting exactly as the Niantic library does for
 // UnpackOptions{to = RDF}: negate y and z of positions, the y and z quaternion components, and the
@@ -105,8 +106,8 @@ std::vector<uint8_t> gunzip_spz(const std::filesystem::path& path, const uint8_t
     }
     if (out.size() > limit) {
       inflateEnd(&zs);
-      fail(path, "decompresses to more than the " + std::to_string(limit) +
-                     " bytes its header allows");
+      fail(path,
+           "decompresses to more than the " + std::to_string(limit) + " bytes its header allows");
     }
   }
   inflateEnd(&zs);
@@ -124,7 +125,8 @@ std::vector<uint8_t> unzstd(const std::filesystem::path& path, const uint8_t* d,
   size_t ret = 1;
   while (ret != 0) {
     const size_t old = out.size();
-    const size_t grow = static_cast<size_t>(std::min<uint64_t>(expected + 1 - old, size_t{8} << 20));
+    const size_t grow =
+        static_cast<size_t>(std::min<uint64_t>(expected + 1 - old, size_t{8} << 20));
     out.resize(old + std::max<size_t>(grow, 1));
     ZSTD_outBuffer ob{out.data(), out.size(), old};
     ret = ZSTD_decompressStream(ds, &ob, &in);
@@ -201,14 +203,16 @@ SplatCloud decode(const Streams& s, size_t n, int version, int file_degree, int 
     const uint8_t* sh = s.sh ? s.sh + static_cast<size_t>(3 * dim) * i : nullptr;
     for (int k = 0; k < keep; ++k)
       for (int ch = 0; ch < 3; ++ch)
-        c.sh_rest(row, 3 * k + ch) = kShFlip[k] * (static_cast<float>(sh[3 * k + ch]) - 128.f) / 128.f;
+        c.sh_rest(row, 3 * k + ch) =
+            kShFlip[k] * (static_cast<float>(sh[3 * k + ch]) - 128.f) / 128.f;
   }
   return c;
 }
 
 }  // namespace
 
-SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info) {
+SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes,
+                    SplatReadInfo* info) {
   const uint8_t* d = bytes.data.get();
   const size_t size = bytes.size;
   std::vector<uint8_t> inflated;
@@ -237,12 +241,16 @@ SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes, S
     const uint64_t payload = payload_bytes(n, static_cast<int>(version), degree);
     if (sz < 16 + payload)
       fail(path, "payload holds " + std::to_string(sz - 16) + " bytes but " + std::to_string(n) +
-                     " splats need " + std::to_string(payload) + " (truncated file or lying header)");
+                     " splats need " + std::to_string(payload) +
+                     " (truncated file or lying header)");
     // Extension records (if any) sit between header and data: the data is the last `payload` bytes.
     size_t off = 16;
     if (sz > 16 + payload) {
-      if (flags & 0x2) off = sz - static_cast<size_t>(payload);
-      else info->warnings.push_back(std::to_string(sz - 16 - payload) + " trailing bytes after the splats");
+      if (flags & 0x2)
+        off = sz - static_cast<size_t>(payload);
+      else
+        info->warnings.push_back(std::to_string(sz - 16 - payload) +
+                                 " trailing bytes after the splats");
     }
     s.positions = d + off;
     s.alphas = s.positions + 9 * n;
@@ -260,7 +268,8 @@ SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes, S
   const uint64_t toc = u32le(d + 16);
   const size_t want_streams = degree > 0 ? 6 : 5;
   if (streams != want_streams)
-    fail(path, "has " + std::to_string(streams) + " streams; expected " + std::to_string(want_streams));
+    fail(path,
+         "has " + std::to_string(streams) + " streams; expected " + std::to_string(want_streams));
   if (toc < 32 || toc + 16 * streams > sz) fail(path, "table of contents lies outside the file");
   const uint64_t expected[6] = {9 * n, n, 3 * n, 3 * n, 4 * n, dim3 * n};
   std::vector<std::vector<uint8_t>> data(streams);
@@ -269,15 +278,16 @@ SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes, S
     const uint64_t csize = u64le(d + toc + 16 * k);
     const uint64_t usize = u64le(d + toc + 16 * k + 8);
     if (usize != expected[k])
-      fail(path, "stream " + std::to_string(k) + " says " + std::to_string(usize) +
-                     " bytes; " + std::to_string(n) + " splats need " + std::to_string(expected[k]));
+      fail(path, "stream " + std::to_string(k) + " says " + std::to_string(usize) + " bytes; " +
+                     std::to_string(n) + " splats need " + std::to_string(expected[k]));
     if (csize > sz - off)
       fail(path, "stream " + std::to_string(k) + " needs " + std::to_string(csize) +
                      " bytes but only " + std::to_string(sz - off) + " remain (truncated file)");
     data[k] = unzstd(path, d + off, static_cast<size_t>(csize), usize, static_cast<int>(k));
     off += csize;
   }
-  if (off < sz) info->warnings.push_back(std::to_string(sz - off) + " trailing bytes after the streams");
+  if (off < sz)
+    info->warnings.push_back(std::to_string(sz - off) + " trailing bytes after the streams");
   s.positions = data[0].data();
   s.alphas = data[1].data();
   s.colors = data[2].data();
