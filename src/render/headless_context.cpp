@@ -18,6 +18,10 @@ struct HeadlessContext::Impl {
   EGLContext context = EGL_NO_CONTEXT;
   EGLSurface surface = EGL_NO_SURFACE;  // a 1×1 pbuffer, only when surfaceless contexts are missing
   std::string description;
+  // The EGL context current on this thread before ours (restored when ours goes away).
+  EGLDisplay prev_display = EGL_NO_DISPLAY;
+  EGLContext prev_context = EGL_NO_CONTEXT;
+  EGLSurface prev_draw = EGL_NO_SURFACE, prev_read = EGL_NO_SURFACE;
 };
 
 namespace {
@@ -126,6 +130,12 @@ bool try_display(EGLDisplay dpy, const std::string& what, HeadlessContext::Impl&
 }  // namespace
 
 HeadlessContext::HeadlessContext() : impl_(std::make_unique<Impl>()) {
+  impl_->prev_context = eglGetCurrentContext();
+  if (impl_->prev_context != EGL_NO_CONTEXT) {
+    impl_->prev_display = eglGetCurrentDisplay();
+    impl_->prev_draw = eglGetCurrentSurface(EGL_DRAW);
+    impl_->prev_read = eglGetCurrentSurface(EGL_READ);
+  }
   std::string log;
   bool ok = false;
   // 1. EGL devices (a real GPU; Mesa also lists a software device here).
@@ -163,10 +173,14 @@ HeadlessContext::HeadlessContext() : impl_(std::make_unique<Impl>()) {
 
 HeadlessContext::~HeadlessContext() {
   if (!impl_ || impl_->display == EGL_NO_DISPLAY) return;
-  eglMakeCurrent(impl_->display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+  const bool ours_current = eglGetCurrentContext() == impl_->context;
+  if (ours_current) eglMakeCurrent(impl_->display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
   if (impl_->surface != EGL_NO_SURFACE) eglDestroySurface(impl_->display, impl_->surface);
   if (impl_->context != EGL_NO_CONTEXT) eglDestroyContext(impl_->display, impl_->context);
   release_display(impl_->display);
+  // Hand the thread back to whoever had a context before (e.g. render_headless inside an app).
+  if (ours_current && impl_->prev_context != EGL_NO_CONTEXT)
+    eglMakeCurrent(impl_->prev_display, impl_->prev_draw, impl_->prev_read, impl_->prev_context);
 }
 
 void HeadlessContext::make_current() {

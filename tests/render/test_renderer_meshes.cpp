@@ -225,6 +225,26 @@ TEST_P(RendererMeshes, FrameModelAndOneCallRender) {
   EXPECT_THROW(frame_model(Model{}, 64, 48), InputError);
 }
 
+// A second context (render_headless) inside the process: it renders, and afterwards the shared
+// renderer's context is current again.
+TEST(HeadlessContext, OneCallRenderRestoresTheCallersContext) {
+  Renderer* shared = test::shared_renderer();
+  if (!shared) GTEST_SKIP() << test::gl_unavailable_reason();
+  Model m;
+  m.meshes.push_back(quad({-1, -1, 3}, {1, -1, 3}, {1, 1, 3}, {-1, 1, 3}));
+  const Camera cam = test::make_camera(32, 32, 30, 16, 16);
+  const RenderResult one = render_headless(m, cam);
+  EXPECT_EQ(one.mask.pixel(16, 16)[0], 255);
+  EXPECT_EQ(one.mask.pixel(1, 1)[0], 0);
+  const RenderResult again = shared->render(m, cam);
+  EXPECT_EQ(again.rgba.data, one.rgba.data);
+  {
+    HeadlessContext extra;
+    EXPECT_NE(extra.description().find("OpenGL"), std::string::npos) << extra.description();
+  }
+  EXPECT_EQ(shared->render(m, cam).rgba.data, one.rgba.data);
+}
+
 INSTANTIATE_TEST_SUITE_P(Rasterizers, RendererMeshes,
                          ::testing::Values(SplatRasterizer::kQuads, SplatRasterizer::kTiles),
                          test::rasterizer_name);
