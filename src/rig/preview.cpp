@@ -53,11 +53,14 @@ Image draw_rig_overlay(const Image& base, const Rig& rig, bool deformed) {
   cv::Mat m(h, w, CV_8UC4, out.data.data());
   const Eigen::MatrixX2d X = deformed ? deformed_vertices(rig) : rig.mesh.vertices;
   const cv::Scalar edge(40, 90, 220, 255), handle(230, 30, 30, 255), moved(20, 170, 40, 255);
+  // Edges at half opacity so the image stays readable under a dense mesh.
+  cv::Mat edges = m.clone();
   for (Eigen::Index f = 0; f < rig.mesh.triangles.rows(); ++f)
     for (int k = 0; k < 3; ++k) {
       const int a = rig.mesh.triangles(f, k), b = rig.mesh.triangles(f, (k + 1) % 3);
-      if (a < b || true) cv::line(m, to_cv(X.row(a)), to_cv(X.row(b)), edge, 1, cv::LINE_AA, kShift);
+      cv::line(edges, to_cv(X.row(a)), to_cv(X.row(b)), edge, 1, cv::LINE_AA, kShift);
     }
+  cv::addWeighted(edges, 0.5, m, 0.5, 0.0, m);
   for (const RigHandle& hd : rig.handles) {
     cv::circle(m, to_cv(hd.rest), 3 << kShift, handle, cv::FILLED, cv::LINE_AA, kShift);
     if (deformed) {

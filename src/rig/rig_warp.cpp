@@ -130,6 +130,10 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
       }
     }
   }
+  // Most cells see a single triangle: store it directly (one load), else −1 − (first list index).
+  cell_.resize(static_cast<size_t>(nx_) * ny_);
+  for (size_t c = 0; c < cell_.size(); ++c)
+    cell_[c] = cell_start_[c + 1] - cell_start_[c] == 1 ? cell_tris_[static_cast<size_t>(cell_start_[c])] : -1;
   set_pose(rig);
 }
 
@@ -159,11 +163,23 @@ void RigWarp::set_pose(const Rig& rig) {
 }
 
 // Returns the containing triangle (or, in a numerical gap, the candidate nearest to containing it).
-inline int RigWarp::find(double x, double y, double& l1, double& l2) const {
+inline size_t RigWarp::cell_of(double x, double y) const {
   int i = static_cast<int>((x - x0_) * inv_cell_), j = static_cast<int>((y - y0_) * inv_cell_);
   i = std::min(std::max(i, 0), nx_ - 1);
   j = std::min(std::max(j, 0), ny_ - 1);
-  const size_t c = static_cast<size_t>(j) * nx_ + i;
+  return static_cast<size_t>(j) * nx_ + i;
+}
+
+inline int RigWarp::find(double x, double y, double& l1, double& l2) const {
+  const size_t c = cell_of(x, y);
+  const int single = cell_[c];
+  if (single >= 0) {  // the cell lies inside this triangle
+    const Tri& T = tri_[static_cast<size_t>(single)];
+    const double dx = x - T.px, dy = y - T.py;
+    l1 = T.g1x * dx + T.g1y * dy;
+    l2 = T.g2x * dx + T.g2y * dy;
+    return single;
+  }
   const int* it = cell_tris_.data() + cell_start_[c];
   const int* end = cell_tris_.data() + cell_start_[c + 1];
   int best = -1;
@@ -237,8 +253,16 @@ Eigen::Vector2d RigWarp::map(const Eigen::Vector2d& q, Eigen::Matrix2d* jacobian
 }
 
 void RigWarp::map_batch(const double* q, size_t n, double* out, double* jac) const {
+  // Random queries miss the caches: prefetch the cell 16 points ahead and its triangle 8 ahead.
   auto range = [&](size_t b, size_t e) {
-    for (size_t i = b; i < e; ++i) eval(q[2 * i], q[2 * i + 1], out + 2 * i, jac ? jac + 4 * i : nullptr);
+    for (size_t i = b; i < e; ++i) {
+      if (i + 16 < e) __builtin_prefetch(&cell_[cell_of(q[2 * i + 32], q[2 * i + 33])]);
+      if (i + 8 < e) {
+        const int t = cell_[cell_of(q[2 * i + 16], q[2 * i + 17])];
+        if (t >= 0) __builtin_prefetch(&tri_[static_cast<size_t>(t)]);
+      }
+      eval(q[2 * i], q[2 * i + 1], out + 2 * i, jac ? jac + 4 * i : nullptr);
+    }
   };
   constexpr size_t kChunk = 16384;
   if (!options_.parallel_batch || n < 4 * kChunk) {

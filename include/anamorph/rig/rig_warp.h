@@ -57,6 +57,7 @@ class RigWarp final : public Warp2D {
     double d1x, d1y;         // deformed vertex 1 − vertex 0
     double d2x, d2y;         // deformed vertex 2 − vertex 0
   };
+  size_t cell_of(double x, double y) const;
   int find(double x, double y, double& l1, double& l2) const;
   void eval_inside(double x, double y, double* out, double* jac) const;
   void eval(double x, double y, double* out, double* jac) const;
@@ -70,7 +71,8 @@ class RigWarp final : public Warp2D {
   std::vector<Tri> tri_;
   double x0_ = 0, y0_ = 0, x1_ = 0, y1_ = 0, inv_cell_ = 1;
   int nx_ = 0, ny_ = 0;
-  std::vector<int> cell_start_, cell_tris_;
+  std::vector<int> cell_start_, cell_tris_;  // CSR: the triangles overlapping each cell
+  std::vector<int> cell_;                    // the cell's only triangle, or −1 when it has several
 };
 
 }  // namespace anamorph
