@@ -162,7 +162,8 @@ bool polar_newton(const M& J, T tol, M& Q) {
     const M c = cofactor(Q);
     const T det = Q.col(0).dot(c.col(0));
     if (!(det > T(1e-9) * scale2 * std::sqrt(scale2))) return false;
-    const T g = T(1) / std::cbrt(det);
+    // Scaling pays only while far from convergence (det → 1); cbrt is not free.
+    const T g = it < 2 ? T(1) / std::cbrt(det) : T(1);
     const M next = T(0.5) * (g * Q + c / (g * det));
     const T change = (next - Q).cwiseAbs().maxCoeff();
     Q = next;

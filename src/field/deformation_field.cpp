@@ -92,8 +92,6 @@ void DeformationField::rebuild_vdg() {
   vdg_ = ViewTriangulation(dirs);
 }
 
-size_t DeformationField::bytes_per_layer_record() { return sizeof(FieldLayer) + sizeof(Camera); }
-
 // ---------------------------------------------------------------------------------- [SECTION] weights
 std::vector<double> DeformationField::weights(const OrbitView& v) const {
   std::vector<double> w(layers_.size(), 0.0);
@@ -498,6 +496,11 @@ Scratch& thread_scratch() {
 }
 
 }  // namespace
+
+size_t DeformationField::bytes_per_layer_record() {
+  // The stored layer plus the kernel record built for it at each evaluation (transient).
+  return sizeof(FieldLayer) + sizeof(Kernel);
+}
 
 void DeformationField::evaluate_blocks(const float* positions, size_t n, const OrbitView& v, bool with_jac,
                                        const BlockSink& sink) const {

@@ -88,8 +88,9 @@ class DeformationField {
   // Whether the field is exactly the identity at v (no active layer).
   bool is_identity(const OrbitView& v) const { return active_layers(v).empty(); }
 
-  // Heap + object bytes held per layer (layer record + its precomputed data; the warp's own memory is
-  // the warp's business and independent of the model size).
+  // Bytes per layer besides its warp: the FieldLayer record plus the per-evaluation kernel record
+  // (the layer's name string beyond short-string size is extra). Independent of the model size;
+  // the warp's own memory is the warp's (GridAffineWarp::memory_bytes(), a rig's tables).
   static size_t bytes_per_layer_record();
 
  private:
