@@ -72,10 +72,14 @@ void Renderer::upload_meshes(const std::vector<TriMesh>& meshes) {
   const auto t0 = Clock::now();
   Impl& m = *impl_;
   m.meshes.clear();
+  m.uploaded_vertex_counts.clear();
+  m.gpu_mesh_of.clear();
   m.mesh_bounds = Bounds{};
   m.stats.mesh_triangles = 0;
   m.stats.mesh_faces_skipped = 0;
   for (const TriMesh& mesh : meshes) {
+    m.uploaded_vertex_counts.push_back(mesh.vertices.rows());
+    m.gpu_mesh_of.push_back(-1);
     if (mesh.empty() || mesh.faces.rows() == 0) continue;
     const Eigen::Index nv = mesh.vertices.rows();
     std::vector<uint32_t> idx;
@@ -123,9 +127,40 @@ void Renderer::upload_meshes(const std::vector<TriMesh>& meshes) {
     if (has_uvs) upload_texture(gm, mesh.base_color_texture, mesh.name);
     gm.factor = mesh.base_color_factor;
     m.stats.mesh_triangles += idx.size() / 3;
+    m.gpu_mesh_of.back() = static_cast<int>(m.meshes.size());
     m.meshes.push_back(std::move(gm));
   }
   gl::check_error("uploading meshes");
+  m.stats.upload_ms = ms_since(t0);
+}
+
+void Renderer::update_mesh_vertices(const std::vector<TriMesh>& meshes) {
+  Impl& m = *impl_;
+  bool same = meshes.size() == m.uploaded_vertex_counts.size();
+  for (size_t i = 0; same && i < meshes.size(); ++i)
+    same = meshes[i].vertices.rows() == m.uploaded_vertex_counts[i] && meshes[i].vertices.allFinite();
+  if (!same) {  // other shapes or non-finite vertices (faces to re-filter): a full upload
+    upload_meshes(meshes);
+    return;
+  }
+  const auto t0 = Clock::now();
+  m.mesh_bounds = Bounds{};
+  for (size_t i = 0; i < meshes.size(); ++i) {
+    if (m.gpu_mesh_of[i] < 0) continue;
+    const TriMesh& mesh = meshes[i];
+    GpuMesh& gm = m.meshes[static_cast<size_t>(m.gpu_mesh_of[i])];
+    const auto bytes = static_cast<GLsizeiptr>(mesh.vertices.rows() * 3 * sizeof(float));
+    glNamedBufferSubData(gm.positions.get(), 0, bytes, mesh.vertices.data());
+    if (mesh.normals.rows() == mesh.vertices.rows()) {
+      glNamedBufferSubData(gm.normals.get(), 0, bytes, mesh.normals.data());
+    } else {
+      const auto normals = compute_vertex_normals(mesh);
+      glNamedBufferSubData(gm.normals.get(), 0, bytes, normals.data());
+    }
+    // Bounds over the vertices the faces use (unused vertices may lie anywhere: over all is safe).
+    for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v) m.mesh_bounds.extend(mesh.vertices.row(v).transpose());
+  }
+  gl::check_error("updating mesh vertices");
   m.stats.upload_ms = ms_since(t0);
 }
 

@@ -44,6 +44,8 @@ struct Renderer::Impl {
   DepthSorter sorter;
 
   std::vector<GpuMesh> meshes;
+  std::vector<Eigen::Index> uploaded_vertex_counts;  // per input mesh of the last upload_meshes
+  std::vector<int> gpu_mesh_of;                      // per input mesh: index into meshes, or -1
   Bounds mesh_bounds;
 
   gl::Framebuffer fbo;

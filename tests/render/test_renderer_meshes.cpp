@@ -225,6 +225,28 @@ TEST_P(RendererMeshes, FrameModelAndOneCallRender) {
   EXPECT_THROW(frame_model(Model{}, 64, 48), InputError);
 }
 
+TEST_P(RendererMeshes, UpdateMeshVerticesMovesTheMesh) {
+  ANAMORPH_REQUIRE_GL_P(r);
+  const Camera cam = test::make_camera(64, 64, 60, 32, 32);
+  std::vector<TriMesh> meshes{quad({-0.5f, -0.5f, 3}, {0.5f, -0.5f, 3}, {0.5f, 0.5f, 3}, {-0.5f, 0.5f, 3})};
+  meshes[0].base_color_texture = Image(2, 2, 4, 200);
+  r->upload_meshes(meshes);
+  r->upload_splats(SplatCloud{});
+  r->draw(cam, {.mesh_shading = false});
+  EXPECT_EQ(r->read_back().mask.pixel(32, 32)[0], 255);
+  meshes[0].vertices.col(0).array() += 1.5f;  // move right by 1.5 units: 30 px
+  r->update_mesh_vertices(meshes);
+  r->draw(cam, {.mesh_shading = false});
+  RenderResult res = r->read_back();
+  EXPECT_EQ(res.mask.pixel(32, 32)[0], 0);
+  EXPECT_EQ(res.mask.pixel(62, 32)[0], 255);
+  EXPECT_NEAR(res.rgba.pixel(62, 32)[0], 200, 1);  // the texture was kept
+  // A non-finite vertex falls back to a full upload, which skips the faces it touches.
+  meshes[0].vertices(2, 0) = std::nanf("");
+  r->update_mesh_vertices(meshes);
+  EXPECT_EQ(r->stats().mesh_faces_skipped, 2u);
+}
+
 // A second context (render_headless) inside the process: it renders, and afterwards the shared
 // renderer's context is current again.
 TEST(HeadlessContext, OneCallRenderRestoresTheCallersContext) {

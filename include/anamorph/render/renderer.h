@@ -120,6 +120,11 @@ class Renderer {
   void upload(const Model& model);
   void upload_splats(const SplatCloud& splats);
   void upload_meshes(const std::vector<TriMesh>& meshes);
+  // For meshes deformed every frame: the same meshes as the last upload_meshes (same count, same
+  // vertex counts, same faces) with new vertex positions (and normals, else recomputed); only
+  // those buffers are rewritten, textures and indices are kept. Falls back to upload_meshes when
+  // the shapes differ or a vertex is non-finite.
+  void update_mesh_vertices(const std::vector<TriMesh>& meshes);
   // Draws the uploaded content into the renderer's framebuffer (camera.width × camera.height).
   void draw(const Camera& camera, const RenderOptions& options = {});
   // Reads the last draw back (rows flipped: row 0 at the top), composited over options.background.
