@@ -2,12 +2,19 @@
 #include "anamorph/apply/apply_mesh.h"
 
 #include <cstring>
+#include <string>
+
+#include "anamorph/core/error.h"
 
 namespace anamorph {
 
 void deform_mesh(const DeformationField& field, const OrbitView& v, const TriMesh& in, TriMesh& out,
                  const MeshApplyOptions& o) {
   const auto nv = in.vertices.rows();
+  if (in.normals.rows() != 0 && in.normals.rows() != nv)
+    throw InputError("deform_mesh: mesh '" + in.name + "' has " + std::to_string(in.normals.rows()) +
+                     " normals for " + std::to_string(nv) + " vertices");
+  if (&in == &out) throw InputError("deform_mesh: output must be a different TriMesh than the input");
   const bool resized = out.vertices.rows() != nv || out.normals.rows() != in.normals.rows();
   if (resized || o.copy_static) {
     out.name = in.name;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <string>
 
 #include "anamorph/apply/sh_rotation.h"
 #include "anamorph/core/error.h"
@@ -44,6 +45,22 @@ inline Eigen::Matrix3d splat_factor(const SplatCloud& c, size_t i) {
   return R * s.asDiagonal();
 }
 
+// Every per-splat array must have size() rows (a half-filled cloud would be read out of bounds).
+void validate_cloud(const SplatCloud& c) {
+  const Eigen::Index n = c.positions.rows();
+  auto check = [&](Eigen::Index rows, const char* what) {
+    if (rows != n)
+      throw InputError(std::string("deform_splats: ") + what + " has " + std::to_string(rows) + " rows for " +
+                       std::to_string(n) + " splats");
+  };
+  check(c.log_scales.rows(), "log_scales");
+  check(c.rotations.rows(), "rotations");
+  check(c.opacity_logits.rows(), "opacity_logits");
+  check(c.sh_dc.rows(), "sh_dc");
+  if (c.sh_rest.cols() > 0) check(c.sh_rest.rows(), "sh_rest");
+  if (c.normals.rows() > 0) check(c.normals.rows(), "normals");
+}
+
 void prepare_output(const SplatCloud& in, SplatCloud& out, const SplatApplyOptions& o) {
   const bool resized = out.size() != in.size() || out.sh_degree != in.sh_degree ||
                        out.sh_rest.cols() != in.sh_rest.cols() || out.normals.rows() != in.normals.rows();
@@ -66,6 +83,7 @@ void deform_splats(const DeformationField& field, const OrbitView& v, const Spla
                      std::to_string(in.sh_rest.cols()) + " higher-order coefficients");
   if (!(o.min_eigenvalue_rel >= 0.0) || !std::isfinite(o.min_eigenvalue_rel))
     throw InputError("deform_splats: min_eigenvalue_rel must be finite and >= 0");
+  validate_cloud(in);
   prepare_output(in, out, o);
   const size_t n = in.size();
   if (n == 0) return;
@@ -131,6 +149,7 @@ SplatCloud deform_splats(const DeformationField& field, const OrbitView& v, cons
 
 void deform_splat_covariances(const DeformationField& field, const OrbitView& v, const SplatCloud& in,
                               RowMatrix3f& out_positions, std::vector<float>& out_cov6) {
+  validate_cloud(in);
   const size_t n = in.size();
   out_positions.resize(static_cast<Eigen::Index>(n), 3);
   out_cov6.resize(6 * n);

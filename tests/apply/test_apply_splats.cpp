@@ -176,6 +176,12 @@ TEST(ApplySplats, UntouchedSplatsAreBitExactAndInputUnchanged) {
     EXPECT_NEAR(cov6[6 * i + 5], s(2, 2), 1e-5f * s.norm());
   }
   EXPECT_THROW(deform_splats(field, {0.0, 0.0}, out, out), InputError);
+  SplatCloud broken = in;
+  broken.log_scales.resize(10, 3);  // fewer rows than splats: must not be read out of bounds
+  EXPECT_THROW(deform_splats(field, {0.0, 0.0}, broken, out), InputError);
+  broken = in;
+  broken.sh_rest.resize(100, 3);  // degree 3 says 45 columns
+  EXPECT_THROW(deform_splats(field, {0.0, 0.0}, broken, out), InputError);
 }
 
 TEST(ApplyMesh, VerticesAndNormals) {
@@ -212,6 +218,10 @@ TEST(ApplyMesh, VerticesAndNormals) {
     moved += (n2 - n).norm();
   }
   EXPECT_GT(moved / 200, 0.01);
+  TriMesh bad = m;
+  bad.normals.resize(5, 3);
+  TriMesh bad_out;
+  EXPECT_THROW(deform_mesh(field, {0.0, 0.0}, bad, bad_out), InputError);
 }
 
 }  // namespace
