@@ -66,16 +66,16 @@ struct RenderResult {
 // What the last upload/draw did, for benchmarks and the studio's status line. Times in milliseconds.
 struct RendererStats {
   size_t splats_uploaded = 0;
-  size_t splats_skipped_invalid = 0;  // non-finite position/scale/rotation/opacity
-  size_t splats_culled = 0;           // behind the camera, outside the depth range or the image
+  size_t splats_skipped_invalid = 0;  // non-finite position/scale/rotation/opacity/SH
+  size_t splats_culled = 0;           // behind, outside the depth range or the image, o < 1/255
   size_t splats_drawn = 0;            // drawn instances (after CPU culling)
   size_t tile_entries = 0;            // tiled rasteriser: (splat, tile) pairs of the last draw
   bool used_tiles = false;            // the last draw used the tiled rasteriser
   size_t mesh_triangles = 0;          // triangles uploaded
   size_t mesh_faces_skipped = 0;      // faces with a non-finite vertex
   double upload_ms = 0;    // last upload: CPU preparation (covariances) + buffer transfers
-  double sort_ms = 0;      // last draw: CPU depth keys, culling and radix sort
-  double draw_ms = 0;      // last draw: GL commands until glFinish
+  double sort_ms = 0;      // last draw: CPU culling and radix sort (+ tile binning with kTiles)
+  double draw_ms = 0;      // last draw: everything else until glFinish (GPU work included)
   double splat_project_ms = 0;  // part of draw_ms: the splat projection pass (with set_profiling)
   double readback_ms = 0;  // last read_back: glReadPixels + conversion
 };
@@ -126,6 +126,7 @@ class Renderer {
   // the shapes differ or a vertex is non-finite.
   void update_mesh_vertices(const std::vector<TriMesh>& meshes);
   // Draws the uploaded content into the renderer's framebuffer (camera.width × camera.height).
+  // Throws InputError for a bad camera (size outside [1, 16384], non-finite) or depth range.
   void draw(const Camera& camera, const RenderOptions& options = {});
   // Reads the last draw back (rows flipped: row 0 at the top), composited over options.background.
   RenderResult read_back();
@@ -135,8 +136,7 @@ class Renderer {
   unsigned int framebuffer() const;
 
   const RendererStats& stats() const;
-  // What RenderOptions::splat_rasterizer = kAuto means for this renderer (default kAuto: tiles on
-  // software GL, quads on hardware).
+  // What RenderOptions::splat_rasterizer = kAuto means for this renderer (kAuto here: kQuads).
   void set_default_splat_rasterizer(SplatRasterizer method);
   // Profiling: a glFinish after the splat projection pass, so that stats().splat_project_ms is
   // measured (costs a pipeline stall; off by default).
