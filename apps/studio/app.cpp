@@ -1,0 +1,333 @@
+// The studio's frame loop, document handling (open, save, recover), worker jobs and shortcuts.
+#include "app.h"
+
+#include <epoxy/gl.h>
+// epoxy first: GLFW must not pull in the system GL header.
+#include <GLFW/glfw3.h>
+#include <imgui.h>
+#include <backends/imgui_impl_glfw.h>
+#include <backends/imgui_impl_opengl3.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "anamorph/core/error.h"
+#include "script_runner.h"
+
+namespace anamorph::studio {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+App::App(GLFWwindow* window, AppOptions options) : window_(window), options_(std::move(options)) {
+  glfwSetWindowUserPointer(window_, this);
+  glfwSetDropCallback(window_, [](GLFWwindow* w, int count, const char** paths) {
+    auto* app = static_cast<App*>(glfwGetWindowUserPointer(w));
+    for (int i = 0; i < count; ++i) app->dropped_.emplace_back(paths[i]);
+  });
+  mask_gl_ = std::make_unique<Renderer>();
+  layer_pane_.renderer = std::make_unique<Renderer>();
+  free_pane_.renderer = std::make_unique<Renderer>();
+  original_pane_.renderer = std::make_unique<Renderer>();
+  mask_renderer_ = [this](const Model& m, const Camera& c, const std::optional<Eigen::Vector2f>& range) {
+    RenderOptions o;
+    o.depth_range = range;
+    return mask_gl_->render(m, c, o).mask;
+  };
+  autosaver_ = std::make_unique<Autosaver>(AutosaveOptions{.interval_s = options_.autosave_s});
+  if (options_.recent) {
+    try {
+      recent_ = std::make_unique<RecentFiles>(config_folder() / "recent.json");
+      recent_->load();
+    } catch (const Error& e) {
+      message(std::string("recent files: ") + e.what(), true);
+    }
+  }
+  if (!options_.script.empty()) script_ = std::make_unique<ScriptRunner>(*this, load_script(options_.script));
+  open_now(options_.open.empty() ? "demo" : options_.open);
+}
+
+App::~App() { glfwSetDropCallback(window_, nullptr); }
+
+void App::message(const std::string& text, bool error) {
+  status_ = text;
+  if (error) last_error_ = text;
+  std::fprintf(error ? stderr : stdout, "%s%s\n", error ? "anamorph-studio: " : "", text.c_str());
+  std::fflush(error ? stderr : stdout);
+}
+
+void App::open(const std::string& path_or_name) {
+  if (doc_ && doc_->dirty()) {
+    pending_open_ = path_or_name;
+    ask_unsaved_ = true;
+    return;
+  }
+  open_now(path_or_name);
+}
+
+void App::open_now(const std::string& path_or_name) {
+  try {
+    auto d = std::make_unique<Document>(Document::open(path_or_name, options_.load, mask_renderer_));
+    doc_ = std::move(d);
+    if (recent_) {
+      recent_->add(path_or_name);
+      try {
+        recent_->save();
+      } catch (const Error& e) {
+        message(std::string("recent files: ") + e.what(), true);
+      }
+    }
+    after_open();
+    message("opened " + path_or_name + " (" + std::to_string(doc_->model().splats.size()) + " splats, " +
+            std::to_string(doc_->model().meshes.size()) + " meshes, " +
+            std::to_string(doc_->project().layers.size()) + " layers)");
+    if (!doc_->path().empty()) {
+      if (auto rec = recovery_candidate(doc_->path())) offer_recovery_ = rec->string(), ask_recover_ = true;
+      if (!model_matches_checksum(doc_->project(), doc_->path()))
+        message("the model changed since the project was saved (checksum differs)", true);
+    }
+  } catch (const Error& e) {
+    message(std::string("cannot open ") + path_or_name + ": " + e.what(), true);
+    if (!doc_) throw;  // nothing to show at all
+  }
+}
+
+void App::after_open() {
+  framing_ = frame_model(doc_->model(), FramingOptions{.width = options_.rig_size, .height = options_.rig_size});
+  layer_pane_.uploaded_key = free_pane_.uploaded_key = original_pane_.uploaded_key = ~0ull;
+  layer_pane_.drawn_key = free_pane_.drawn_key = original_pane_.drawn_key = ~0ull;
+  drag_.reset();
+  if (!doc_->project().layers.empty()) {
+    select_layer(0);
+    go_to_layer_view(0);
+  } else {
+    select_layer(std::nullopt);
+  }
+}
+
+void App::save(const std::string& path) {
+  if (path.empty() && doc_->path().empty()) {
+    ask_save_as_ = true;
+    return;
+  }
+  try {
+    const fs::path old = doc_->path();
+    doc_->save(path);
+    Autosaver::discard(*doc_);
+    if (!old.empty() && old != doc_->path()) {
+      std::error_code ec;
+      fs::remove(autosave_path(old), ec);
+    }
+    if (recent_) {
+      recent_->add(doc_->path().string());
+      recent_->save();
+    }
+    message("saved " + doc_->path().string());
+  } catch (const Error& e) {
+    message(std::string("cannot save: ") + e.what(), true);
+  }
+}
+
+void App::start_job(std::string label, std::function<std::function<void()>()> work) {
+  if (job_) {
+    message("busy: " + job_->label, true);
+    return;
+  }
+  job_ = Job{std::move(label), std::async(std::launch::async, std::move(work)), Clock::now()};
+}
+
+void App::poll_job() {
+  if (!job_ || job_->result.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
+  Job job = std::move(*job_);
+  job_.reset();
+  last_job_ms_ = std::chrono::duration<double, std::milli>(Clock::now() - job.started).count();
+  try {
+    job.result.get()();  // apply on the UI thread
+  } catch (const Error& e) {
+    message(job.label + ": " + e.what(), true);
+  } catch (const std::exception& e) {
+    message(job.label + " failed: " + e.what(), true);
+  }
+}
+
+void App::new_layer_here(const std::string& name) {
+  if (busy()) return;
+  NewLayerRequest r;
+  r.name = name;
+  r.view = free_view_;
+  r.camera = framing_;
+  LayerSeed seed;
+  try {
+    seed = doc_->seed_layer(r);  // renders the mask: GL, UI thread
+  } catch (const Error& e) {
+    message(std::string("new layer: ") + e.what(), true);
+    return;
+  }
+  start_job("building the rig", [seed = std::move(seed), this]() -> std::function<void()> {
+    auto layer = std::make_shared<ProjectLayer>(build_layer(seed));  // worker thread
+    return [this, layer] {
+      const size_t index = doc_->project().layers.size();
+      doc_->execute(make_add_layer(index, *layer));
+      select_layer(index);
+      message("new layer '" + layer->name + "': " + std::to_string(layer->rig.mesh.vertices.rows()) +
+              " vertices, " + std::to_string(layer->rig.mesh.triangles.rows()) + " triangles (" +
+              std::to_string(static_cast<int>(last_job_ms_)) + " ms)");
+    };
+  });
+}
+
+void App::select_layer(std::optional<size_t> layer) {
+  if (layer && *layer >= doc_->project().layers.size()) layer.reset();
+  doc_->selection() = {layer, std::nullopt};
+  drag_.reset();
+  folds_.clear();
+  if (layer) folds_ = folded_triangles(doc_->project().layers[*layer].rig);
+}
+
+void App::set_free_view(const OrbitView& v) {
+  free_view_.azimuth = wrap_angle(v.azimuth);
+  free_view_.polar = std::clamp(v.polar, -1.55, 1.55);
+}
+
+void App::go_to_layer_view(size_t layer) {
+  if (layer >= doc_->project().layers.size()) return;
+  set_free_view(doc_->project().layers[layer].rig.view);
+}
+
+void App::undo() {
+  if (busy() || !doc_->can_undo()) return;
+  const std::string l = doc_->undo_label();
+  doc_->undo();
+  select_layer(doc_->selection().layer);
+  message("undo " + l);
+}
+
+void App::redo() {
+  if (busy() || !doc_->can_redo()) return;
+  const std::string l = doc_->redo_label();
+  doc_->redo();
+  select_layer(doc_->selection().layer);
+  message("redo " + l);
+}
+
+void App::request_quit() {
+  if (doc_->dirty() && !script_) {
+    pending_open_.clear();
+    quit_requested_ = true;
+    ask_unsaved_ = true;
+    return;
+  }
+  quit_ = true;
+}
+
+void App::shortcuts() {
+  ImGuiIO& io = ImGui::GetIO();
+  if (io.WantTextInput) return;
+  const bool ctrl = io.KeyCtrl, shift = io.KeyShift;
+  if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_Z, false)) shift ? redo() : undo();
+  if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_Y, false)) redo();
+  if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_S, false)) shift ? void(ask_save_as_ = true) : save("");
+  if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_O, false)) ask_open_ = true;
+  if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_Q, false)) request_quit();
+  if (!ctrl && ImGui::IsKeyPressed(GLFW_KEY_N, false)) new_layer_here("");
+  if (!ctrl && ImGui::IsKeyPressed(GLFW_KEY_DELETE, false) && doc_->selection().layer && doc_->selection().handle)
+    remove_handle(*doc_->selection().handle);
+  if (ImGui::IsKeyPressed(GLFW_KEY_ESCAPE, false)) maximized_ = 0;
+}
+
+void App::tick_autosave() {
+  try {
+    if (auto p = autosaver_->tick(*doc_)) status_ = "autosaved to " + p->string();
+  } catch (const Error& e) {
+    message(std::string("autosave failed: ") + e.what(), true);
+  }
+}
+
+void App::export_turntable_step() {
+  if (!turntable_) return;
+  Turntable& t = *turntable_;
+  try {
+    const OrbitView v{wrap_angle(free_view_.azimuth + 2 * M_PI * t.done / t.frames), free_view_.polar};
+    OrbitParams p = free_params();
+    p.width = p.height = t.size;
+    Model deformed;
+    doc_->deformed(v, deformed);  // the field at this frame's own view
+    const Image img = mask_gl_->render(deformed, make_orbit_camera(v, p)).rgba;
+    t.writer->add_frame(img);
+    if (++t.done == t.frames) {
+      t.writer->finish();
+      message("wrote turntable " + t.path + " (" + std::to_string(t.frames) + " frames)");
+      turntable_.reset();
+    }
+  } catch (const Error& e) {
+    message(std::string("turntable: ") + e.what(), true);
+    turntable_.reset();
+  }
+}
+
+void App::frame() {
+  const auto t0 = Clock::now();
+  glfwPollEvents();
+  if (glfwWindowShouldClose(window_)) {
+    glfwSetWindowShouldClose(window_, GLFW_FALSE);
+    request_quit();
+  }
+  poll_job();
+  if (!dropped_.empty() && !busy()) {
+    const std::string last = dropped_.back();  // several files: the last one
+    dropped_.clear();
+    open(last);
+  }
+  if (script_ && !busy()) script_->step();
+  ImGui_ImplOpenGL3_NewFrame();
+  ImGui_ImplGlfw_NewFrame();
+  ImGui::NewFrame();
+  shortcuts();
+  update_renders();
+  draw_menu();
+  const ImGuiViewport* vp = ImGui::GetMainViewport();
+  const float menu_h = ImGui::GetFrameHeight(), status_h = ImGui::GetFrameHeightWithSpacing() + 6;
+  const float panel_w = 330;
+  ImGui::SetNextWindowPos(ImVec2(vp->Pos.x, vp->Pos.y + menu_h));
+  ImGui::SetNextWindowSize(ImVec2(panel_w, vp->Size.y - menu_h - status_h));
+  ImGui::Begin("Layers", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
+  draw_layers_panel();
+  draw_view_sphere();
+  ImGui::End();
+  ImGui::SetNextWindowPos(ImVec2(vp->Pos.x + panel_w, vp->Pos.y + menu_h));
+  ImGui::SetNextWindowSize(ImVec2(vp->Size.x - panel_w, vp->Size.y - menu_h - status_h));
+  ImGui::Begin("Views", nullptr,
+               ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse |
+                   ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoScrollbar);
+  draw_panes();
+  ImGui::End();
+  draw_status_bar();
+  draw_dialogs();
+  ImGui::Render();
+  int w, h;
+  glfwGetFramebufferSize(window_, &w, &h);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  glViewport(0, 0, w, h);
+  glDisable(GL_SCISSOR_TEST);
+  glClearColor(0.18f, 0.18f, 0.2f, 1.f);
+  glClear(GL_COLOR_BUFFER_BIT);
+  ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+  if (script_) script_->after_draw();
+  glfwSwapBuffers(window_);
+  export_turntable_step();
+  tick_autosave();
+  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  frame_ms_ = frame_ms_ == 0 ? ms : 0.9 * frame_ms_ + 0.1 * ms;
+  if (script_) script_->frame_time(ms);
+}
+
+int App::run() {
+  while (!quit_) frame();
+  if (job_) job_->result.wait();
+  if (!doc_->dirty()) Autosaver::discard(*doc_);
+  return script_ ? script_->exit_code() : exit_code_;
+}
+
+}  // namespace anamorph::studio

@@ -1,0 +1,150 @@
+// anamorph-studio: the authoring window. [SECTION] index of the implementation files:
+//   app.cpp      frame loop, documents (open/save/recover), worker jobs, keyboard shortcuts
+//   views.cpp    the four panes: rendering into the Renderer's FBOs, overlays, picking and dragging
+//   panels.cpp   menus, dialogs, the layers panel, the view-sphere widget, the status bar
+//   script.cpp   the scripted session (`--script`), one command per frame through the UI's actions
+// Everything that is not GL or ImGui lives in the document model (anamorph/studio/document.h).
+#pragma once
+
+#include <Eigen/Core>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <future>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "anamorph/io/video_io.h"
+#include "anamorph/render/renderer.h"
+#include "anamorph/studio/document.h"
+#include "anamorph/studio/script.h"
+#include "anamorph/studio/session_files.h"
+
+struct GLFWwindow;
+
+namespace anamorph::studio {
+
+struct AppOptions {
+  std::string open;            // model, project or built-in name to open at start ("" → demo)
+  std::string script;          // session script to run (then the app quits at its end)
+  ModelLoadOptions load;       // demo splat count
+  int rig_size = 400;          // new layers' image size, px
+  int pane_size = 400;         // render size of the free panes, px (maximised: up to 2×)
+  double autosave_s = 30.0;    // autosave interval, seconds
+  bool recent = true;          // keep ~/.config/anamorph/recent.json
+};
+
+// One pane's renderer and what it last drew, so it re-renders only when something changed.
+struct PaneRender {
+  std::unique_ptr<Renderer> renderer;
+  Model deformed;              // reused across frames
+  uint64_t uploaded_key = ~0ull, drawn_key = ~0ull;
+  Camera camera;
+  double deform_ms = 0, upload_ms = 0, draw_ms = 0;
+};
+
+// A long task on a worker thread, applied on the UI thread when ready.
+struct Job {
+  std::string label;
+  std::future<std::function<void()>> result;  // the returned function applies the result
+  std::chrono::steady_clock::time_point started;
+};
+
+struct Drag {
+  size_t layer = 0, handle = 0;
+  Eigen::Vector2d start_translation = Eigen::Vector2d::Zero();
+  double start_rotation = 0;
+  bool moved = false;
+};
+
+class App {
+ public:
+  App(GLFWwindow* window, AppOptions options);
+  ~App();
+  // Runs until quit; returns the process exit code.
+  int run();
+
+  // ---- actions shared by the UI and the script (app.cpp / views.cpp) ----
+  void open(const std::string& path_or_name);   // asks about unsaved changes first (UI), see force
+  void open_now(const std::string& path_or_name);
+  void save(const std::string& path);           // "" → current path (Save As when untitled)
+  void new_layer_here(const std::string& name);
+  void add_handle_at_screen(const Eigen::Vector2d& px);  // px in the layer image, as shown (deformed)
+  void begin_drag(size_t handle);
+  void update_drag(const Eigen::Vector2d& delta_px, double delta_rotation);
+  void end_drag();
+  void remove_handle(size_t handle);
+  void select_layer(std::optional<size_t> layer);
+  void set_free_view(const OrbitView& v);
+  void go_to_layer_view(size_t layer);
+  void undo();
+  void redo();
+  void request_quit();
+  bool busy() const { return job_.has_value(); }
+  void message(const std::string& text, bool error = false);
+
+ private:
+  friend class ScriptRunner;
+  // app.cpp
+  void frame();
+  void poll_job();
+  void start_job(std::string label, std::function<std::function<void()>()> work);
+  void shortcuts();
+  void tick_autosave();
+  void after_open();
+  void export_turntable_step();
+  // views.cpp
+  void update_renders();
+  void draw_panes();
+  void draw_pane(int pane, const char* title, float w, float h);
+  void draw_layer_overlay(const Eigen::Vector2f& origin, float scale);
+  void pane_input(int pane, const Eigen::Vector2f& origin, float scale);
+  OrbitParams free_params() const;
+  std::optional<size_t> handle_near(const Eigen::Vector2d& px, double radius_px) const;
+  Image pane_image(int pane);
+  // panels.cpp
+  void draw_menu();
+  void draw_layers_panel();
+  void draw_view_sphere();
+  void draw_status_bar();
+  void draw_dialogs();
+
+  GLFWwindow* window_;
+  AppOptions options_;
+  MaskRenderer mask_renderer_;
+  std::unique_ptr<Renderer> mask_gl_;  // renders layer masks
+  std::unique_ptr<Document> doc_;
+  PaneRender layer_pane_, free_pane_, original_pane_;
+  OrbitView free_view_{0.0, 0.17};
+  double free_radius_scale_ = 1.0;
+  OrbitParams framing_;                 // frame_model of the document's model at rig size
+  int maximized_ = 0;                   // 0: the 2×2 grid, else the pane shown alone
+  std::optional<Drag> drag_;
+  std::optional<Job> job_;
+  std::optional<std::chrono::steady_clock::time_point> job_done_at_;
+  std::unique_ptr<Autosaver> autosaver_;
+  std::unique_ptr<RecentFiles> recent_;
+  std::string status_, last_error_;
+  double frame_ms_ = 0, last_job_ms_ = 0;
+  std::vector<int> folds_;              // folded triangles of the selected layer
+  bool quit_ = false, quit_requested_ = false;
+  std::string pending_open_;            // waiting for the unsaved-changes answer
+  bool ask_unsaved_ = false, ask_recover_ = false, ask_open_ = false, ask_save_as_ = false, ask_export_ = false;
+  std::optional<std::string> offer_recovery_;
+  std::string input_path_;
+  int exit_code_ = 0;
+  // Turntable export in progress: one frame per UI frame.
+  struct Turntable {
+    std::unique_ptr<VideoWriter> writer;
+    int frames = 72, done = 0, size = 400;
+    std::string path;
+  };
+  std::optional<Turntable> turntable_;
+  std::unique_ptr<class ScriptRunner> script_;
+  std::vector<std::string> pending_screenshots_;  // "paneN|window FILE", done after the frame is drawn
+  std::vector<std::string> dropped_;              // files dropped on the window (GLFW callback)
+};
+
+}  // namespace anamorph::studio

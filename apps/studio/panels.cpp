@@ -1,0 +1,313 @@
+// Menus, dialogs (open, save as, export, unsaved changes, recovery), the layers panel, the
+// view-sphere widget and the status bar.
+#include <imgui.h>
+#include <imgui_stdlib.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "anamorph/core/error.h"
+#include "anamorph/io/model_io.h"
+#include "app.h"
+
+namespace anamorph::studio {
+
+void App::draw_menu() {
+  if (!ImGui::BeginMainMenuBar()) return;
+  if (ImGui::BeginMenu("File")) {
+    if (ImGui::MenuItem("Open...", "Ctrl+O")) ask_open_ = true;
+    if (ImGui::BeginMenu("Open recent", recent_ && !recent_->entries().empty())) {
+      for (const std::string& e : recent_->entries())
+        if (ImGui::MenuItem(e.c_str())) open(e);
+      ImGui::EndMenu();
+    }
+    if (ImGui::MenuItem("Open demo")) open("demo");
+    ImGui::Separator();
+    if (ImGui::MenuItem("Save", "Ctrl+S")) save("");
+    if (ImGui::MenuItem("Save as...", "Ctrl+Shift+S")) ask_save_as_ = true;
+    if (ImGui::MenuItem("Bake / export turntable...", nullptr, false, !busy() && !turntable_)) ask_export_ = true;
+    ImGui::Separator();
+    if (ImGui::MenuItem("Quit", "Ctrl+Q")) request_quit();
+    ImGui::EndMenu();
+  }
+  if (ImGui::BeginMenu("Edit")) {
+    const std::string u = "Undo " + doc_->undo_label(), r = "Redo " + doc_->redo_label();
+    if (ImGui::MenuItem(u.c_str(), "Ctrl+Z", false, doc_->can_undo() && !busy())) undo();
+    if (ImGui::MenuItem(r.c_str(), "Ctrl+Shift+Z", false, doc_->can_redo() && !busy())) redo();
+    ImGui::EndMenu();
+  }
+  if (ImGui::BeginMenu("Layer")) {
+    if (ImGui::MenuItem("New layer here", "N", false, !busy())) new_layer_here("");
+    const auto sel = doc_->selection().layer;
+    if (ImGui::MenuItem("Go to layer's view", nullptr, false, sel.has_value())) go_to_layer_view(*sel);
+    if (ImGui::MenuItem("Remove selected handle", "Del", false, sel && doc_->selection().handle && !busy()))
+      remove_handle(*doc_->selection().handle);
+    ImGui::EndMenu();
+  }
+  if (ImGui::BeginMenu("View")) {
+    static const char* names[5] = {"Grid of four", "1 layer view + rig", "2 layer view", "3 free view", "4 original"};
+    for (int i = 0; i <= 4; ++i)
+      if (ImGui::MenuItem(names[i], i == 0 ? "Esc" : nullptr, maximized_ == i)) maximized_ = i;
+    if (ImGui::MenuItem("Reset zoom")) free_radius_scale_ = 1.0;
+    ImGui::EndMenu();
+  }
+  ImGui::EndMainMenuBar();
+}
+
+void App::draw_layers_panel() {
+  const Project& p = doc_->project();
+  const auto weights = doc_->field().weights(free_view_);
+  const bool locked = busy();
+  if (locked) ImGui::BeginDisabled();
+  if (ImGui::Button("New layer here")) new_layer_here("");
+  ImGui::SameLine();
+  ImGui::TextDisabled("at %.0f°, %.0f°", rad_to_deg(free_view_.azimuth), rad_to_deg(free_view_.polar));
+  ImGui::Separator();
+  auto try_exec = [&](std::unique_ptr<Command> c, bool merge = false) {
+    try {
+      doc_->execute(std::move(c), merge);
+    } catch (const Error& e) {
+      message(e.what(), true);
+    }
+  };
+  std::optional<size_t> select;
+  for (size_t i = 0; i < p.layers.size(); ++i) {
+    const ProjectLayer& l = p.layers[i];
+    ImGui::PushID(static_cast<int>(i));
+    bool on = l.enabled;
+    if (ImGui::Checkbox("##on", &on)) try_exec(make_set_layer_enabled(i, on));
+    ImGui::SameLine();
+    char label[160];
+    std::snprintf(label, sizeof label, "%zu. %s   B=%.2f", i + 1, l.name.c_str(), i < weights.size() ? weights[i] : 0.0);
+    if (ImGui::Selectable(label, doc_->selection().layer == i)) select = i;
+    ImGui::PopID();
+  }
+  if (select) select_layer(*select);
+  const auto sel = doc_->selection().layer;
+  if (sel && *sel < p.layers.size()) {
+    const size_t i = *sel;
+    const ProjectLayer& l = p.layers[i];
+    ImGui::Separator();
+    static std::string name;
+    static size_t name_of = ~size_t{0};
+    if (name_of != i || !ImGui::IsAnyItemActive()) name = l.name, name_of = i;
+    if (ImGui::InputText("name", &name, ImGuiInputTextFlags_EnterReturnsTrue) && name != l.name)
+      try_exec(make_rename_layer(i, name));
+    if (ImGui::Button("Up") && i > 0) try_exec(make_move_layer(i, i - 1)), select_layer(i - 1);
+    ImGui::SameLine();
+    if (ImGui::Button("Down") && i + 1 < p.layers.size()) try_exec(make_move_layer(i, i + 1)), select_layer(i + 1);
+    ImGui::SameLine();
+    if (ImGui::Button("Duplicate")) try_exec(make_duplicate_layer(i)), select_layer(i + 1);
+    ImGui::SameLine();
+    if (ImGui::Button("Delete")) {
+      try_exec(make_remove_layer(i));
+      select_layer(p.layers.empty() ? std::nullopt : std::optional<size_t>(std::min(i, p.layers.size() - 1)));
+    }
+    if (doc_->selection().layer != i) {  // the layer moved or went away
+      if (locked) ImGui::EndDisabled();
+      return;
+    }
+    if (ImGui::Button("Go to this layer's view")) go_to_layer_view(i);
+    ImGui::Text("view %.1f°, %.1f°  weight here %.3f", rad_to_deg(l.rig.view.azimuth), rad_to_deg(l.rig.view.polar),
+                i < weights.size() ? weights[i] : 0.0);
+    ImGui::Text("%zu handles, %ld vertices, %ld triangles", l.rig.handles.size(),
+                static_cast<long>(l.rig.mesh.vertices.rows()), static_cast<long>(l.rig.mesh.triangles.rows()));
+    ViewBasis b = l.basis;
+    float wa = static_cast<float>(b.width_azimuth_deg), wp = static_cast<float>(b.width_polar_deg);
+    bool geo = b.kind == BasisKind::kGeodesic;
+    bool changed = ImGui::SliderFloat("azimuth width°", &wa, 1.f, 90.f, "%.1f");
+    bool merge = changed && !ImGui::IsItemActivated();
+    if (!geo) {
+      const bool c2 = ImGui::SliderFloat("polar width°", &wp, 1.f, 90.f, "%.1f");
+      merge = c2 ? !ImGui::IsItemActivated() : merge;
+      changed |= c2;
+    }
+    if (ImGui::Checkbox("geodesic basis", &geo)) changed = true, merge = false;
+    if (changed) {
+      b.width_azimuth_deg = wa, b.width_polar_deg = wp;
+      b.kind = geo ? BasisKind::kGeodesic : BasisKind::kSeparable;
+      try_exec(make_set_basis(i, b), merge);
+    }
+    LayerDepth d = l.depth;
+    bool dc = ImGui::Checkbox("depth range", &d.use_range);
+    bool dmerge = false;
+    if (d.use_range) {
+      if (d.far <= d.near) d.near = 0.5 * l.rig.camera.radius, d.far = 1.5 * l.rig.camera.radius;
+      float nf[2] = {static_cast<float>(d.near), static_cast<float>(d.far)};
+      if (ImGui::DragFloat2("near, far", nf, 0.01f, 0.0f, 100.f, "%.2f")) {
+        d.near = nf[0], d.far = std::max(nf[1], nf[0]);
+        dc = true, dmerge = !ImGui::IsItemActivated();
+      }
+      float fo = static_cast<float>(d.falloff);
+      if (ImGui::DragFloat("falloff", &fo, 0.005f, 0.f, 10.f, "%.3f")) d.falloff = fo, dc = true, dmerge = !ImGui::IsItemActivated();
+    }
+    if (dc) try_exec(make_set_depth(i, d), dmerge);
+    ImGui::TextDisabled("click: handle, drag: move, Shift+drag: rotate, right-click: remove");
+  }
+  if (locked) ImGui::EndDisabled();
+}
+
+// Every key view as a point on an equirectangular map of the view sphere (azimuth across, elevation
+// up), with its basis widths as an ellipse, and the free camera as a cross. Click to go there.
+void App::draw_view_sphere() {
+  ImGui::Separator();
+  ImGui::TextUnformatted("View sphere (azimuth × elevation)");
+  const float w = ImGui::GetContentRegionAvail().x, h = w / 2;
+  const ImVec2 o = ImGui::GetCursorScreenPos();
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  dl->AddRectFilled(o, ImVec2(o.x + w, o.y + h), IM_COL32(30, 34, 40, 255));
+  auto at = [&](double az, double pol) {
+    return ImVec2(o.x + static_cast<float>((az + M_PI) / (2 * M_PI)) * w, o.y + static_cast<float>((M_PI / 2 - pol) / M_PI) * h);
+  };
+  for (int k = -2; k <= 2; ++k) dl->AddLine(at(k * M_PI / 2, M_PI / 2), at(k * M_PI / 2, -M_PI / 2), IM_COL32(70, 70, 80, 255));
+  dl->AddLine(at(-M_PI, 0), at(M_PI, 0), IM_COL32(70, 70, 80, 255));
+  const Project& p = doc_->project();
+  for (size_t i = 0; i < p.layers.size(); ++i) {
+    const ProjectLayer& l = p.layers[i];
+    const ImVec2 c = at(l.rig.view.azimuth, l.rig.view.polar);
+    const bool selected = doc_->selection().layer == i;
+    const ImU32 col = !l.enabled ? IM_COL32(120, 120, 120, 255) : selected ? IM_COL32(255, 200, 0, 255) : IM_COL32(90, 200, 255, 255);
+    const float rx = static_cast<float>(l.basis.width_azimuth_deg / 360.0) * w;
+    const float ry = static_cast<float>((l.basis.kind == BasisKind::kGeodesic ? l.basis.width_azimuth_deg : l.basis.width_polar_deg) / 180.0) * h;
+    constexpr int n = 32;
+    ImVec2 pts[n];
+    for (int k = 0; k < n; ++k) pts[k] = ImVec2(c.x + rx * std::cos(2 * M_PI * k / n), c.y + ry * std::sin(2 * M_PI * k / n));
+    dl->AddPolyline(pts, n, (col & 0x00ffffff) | 0x80000000, ImDrawFlags_Closed, 1.f);
+    dl->AddCircleFilled(c, 4.f, col);
+  }
+  const ImVec2 cam = at(free_view_.azimuth, free_view_.polar);
+  dl->AddLine(ImVec2(cam.x - 6, cam.y), ImVec2(cam.x + 6, cam.y), IM_COL32(255, 80, 80, 255), 2.f);
+  dl->AddLine(ImVec2(cam.x, cam.y - 6), ImVec2(cam.x, cam.y + 6), IM_COL32(255, 80, 80, 255), 2.f);
+  ImGui::InvisibleButton("sphere", ImVec2(w, h));
+  if (ImGui::IsItemActive()) {
+    const ImVec2 m = ImGui::GetIO().MousePos;
+    set_free_view({(m.x - o.x) / w * 2 * M_PI - M_PI, M_PI / 2 - (m.y - o.y) / h * M_PI});
+  }
+}
+
+void App::draw_status_bar() {
+  const ImGuiViewport* vp = ImGui::GetMainViewport();
+  const float hgt = ImGui::GetFrameHeightWithSpacing() + 6;
+  ImGui::SetNextWindowPos(ImVec2(vp->Pos.x, vp->Pos.y + vp->Size.y - hgt));
+  ImGui::SetNextWindowSize(ImVec2(vp->Size.x, hgt));
+  ImGui::Begin("status", nullptr,
+               ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoSavedSettings);
+  if (job_) {
+    static const char spin[] = "|/-\\";
+    ImGui::Text("%c %s...", spin[static_cast<int>(ImGui::GetTime() * 8) % 4], job_->label.c_str());
+    ImGui::SameLine();
+  }
+  if (turntable_) {
+    ImGui::ProgressBar(static_cast<float>(turntable_->done) / turntable_->frames, ImVec2(120, 0), "turntable");
+    ImGui::SameLine();
+  }
+  const Model& m = doc_->model();
+  size_t verts = 0;
+  for (const auto& mesh : m.meshes) verts += static_cast<size_t>(mesh.vertices.rows());
+  ImGui::Text("%.1f ms/frame | %zu splats, %zu mesh vertices | deform %.0f ms, upload %.0f ms, draw %.0f ms | last job %.0f ms%s%s | %s",
+              frame_ms_, m.splats.size(), verts, free_pane_.deform_ms + layer_pane_.deform_ms,
+              free_pane_.upload_ms, free_pane_.draw_ms, last_job_ms_, doc_->dirty() ? " | modified" : "",
+              folds_.empty() ? "" : " | FOLD-OVERS", status_.c_str());
+  ImGui::End();
+}
+
+void App::draw_dialogs() {
+  auto modal = [](const char* id, bool& flag) {
+    if (flag) ImGui::OpenPopup(id), flag = false;
+    return ImGui::BeginPopupModal(id, nullptr, ImGuiWindowFlags_AlwaysAutoResize);
+  };
+  if (modal("Open", ask_open_)) {
+    ImGui::TextUnformatted("Model (.ply .splat .spz .obj .gltf .glb .off), project (.anamorph.json), or demo / demo-mesh");
+    if (ImGui::IsWindowAppearing()) ImGui::SetKeyboardFocusHere();
+    const bool enter = ImGui::InputText("path", &input_path_, ImGuiInputTextFlags_EnterReturnsTrue);
+    if (ImGui::Button("Open") || enter) open(input_path_), ImGui::CloseCurrentPopup();
+    ImGui::SameLine();
+    if (ImGui::Button("Cancel")) ImGui::CloseCurrentPopup();
+    ImGui::EndPopup();
+  }
+  if (modal("Save as", ask_save_as_)) {
+    if (ImGui::IsWindowAppearing()) ImGui::SetKeyboardFocusHere();
+    const bool enter = ImGui::InputText("project file", &input_path_, ImGuiInputTextFlags_EnterReturnsTrue);
+    if ((ImGui::Button("Save") || enter) && !input_path_.empty()) save(input_path_), ImGui::CloseCurrentPopup();
+    ImGui::SameLine();
+    if (ImGui::Button("Cancel")) ImGui::CloseCurrentPopup();
+    ImGui::EndPopup();
+  }
+  if (modal("Bake / export", ask_export_)) {
+    static std::string bake_path = "baked.ply", video_path = "turntable.mp4";
+    static int frames = 72;
+    ImGui::TextUnformatted("Bake: the model as deformed from the free view's current position");
+    ImGui::InputText("model file", &bake_path);
+    if (ImGui::Button("Bake")) {
+      const OrbitView v = free_view_;
+      auto model = std::make_shared<Model>();
+      const std::string path = bake_path;
+      start_job("baking", [this, v, model, path]() -> std::function<void()> {
+        doc_->deformed(v, *model);  // read-only use of the document while the UI is locked
+        save_model(path, *model);
+        return [this, path] { message("baked the model for this view to " + path); };
+      });
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::Separator();
+    ImGui::TextUnformatted("Turntable: a full turn around the free view's elevation (.mp4, .gif or a folder)");
+    ImGui::InputText("video", &video_path);
+    ImGui::SliderInt("frames", &frames, 8, 360);
+    if (ImGui::Button("Export turntable")) {
+      try {
+        turntable_ = Turntable{std::make_unique<VideoWriter>(video_path, 24.0), frames, 0, options_.pane_size, video_path};
+      } catch (const Error& e) {
+        message(std::string("turntable: ") + e.what(), true);
+      }
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Cancel")) ImGui::CloseCurrentPopup();
+    ImGui::EndPopup();
+  }
+  if (modal("Unsaved changes", ask_unsaved_)) {
+    ImGui::TextUnformatted("The project has unsaved changes.");
+    auto proceed = [this] {
+      if (quit_requested_) quit_ = true;
+      else if (!pending_open_.empty()) open_now(pending_open_);
+      quit_requested_ = false;
+      pending_open_.clear();
+    };
+    if (ImGui::Button("Save")) {
+      save("");
+      if (!doc_->dirty()) proceed();
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Discard")) {
+      Autosaver::discard(*doc_);
+      proceed();
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Cancel")) quit_requested_ = false, pending_open_.clear(), ImGui::CloseCurrentPopup();
+    ImGui::EndPopup();
+  }
+  if (script_) ask_recover_ = false;
+  if (modal("Recover autosave", ask_recover_)) {
+    ImGui::Text("An autosave newer than the project exists:\n%s", offer_recovery_->c_str());
+    if (ImGui::Button("Recover")) {
+      try {
+        const Project rec = load_project(*offer_recovery_);
+        doc_->execute(make_replace_layers(rec.layers));
+        select_layer(rec.layers.empty() ? std::nullopt : std::optional<size_t>(0));
+        message("recovered " + std::to_string(rec.layers.size()) + " layers from the autosave (not saved yet)");
+      } catch (const Error& e) {
+        message(std::string("recovery failed: ") + e.what(), true);
+      }
+      offer_recovery_.reset();
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Ignore")) offer_recovery_.reset(), ImGui::CloseCurrentPopup();
+    ImGui::EndPopup();
+  }
+}
+
+}  // namespace anamorph::studio

@@ -1,0 +1,178 @@
+// The scripted session: each command calls the same App action as the corresponding UI control.
+#include "script_runner.h"
+
+#include <epoxy/gl.h>
+// epoxy first: GLFW must not pull in the system GL header.
+#include <GLFW/glfw3.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <numeric>
+
+#include "anamorph/core/error.h"
+#include "anamorph/io/image_io.h"
+#include "app.h"
+
+namespace anamorph::studio {
+
+ScriptRunner::ScriptRunner(App& app, std::vector<ScriptCommand> commands)
+    : app_(app), commands_(std::move(commands)) {}
+
+void ScriptRunner::fail(const ScriptCommand& c, const std::string& message, int code) {
+  std::fprintf(stderr, "anamorph-studio: script line %d (%s): %s\n", c.line, c.name.c_str(), message.c_str());
+  exit_code_ = code;
+  app_.quit_ = true;
+}
+
+void ScriptRunner::step() {
+  if (app_.quit_) return;
+  if (!app_.last_error_.empty() && app_.last_error_ != seen_error_ && next_ > 0) {
+    fail(commands_[next_ - 1], app_.last_error_);  // the previous command (or its job) failed
+    return;
+  }
+  seen_error_ = app_.last_error_;
+  if (wait_frames_ > 0) {
+    --wait_frames_;
+    return;
+  }
+  if (timing_left_ > 0) {
+    timing_step();
+    return;
+  }
+  if (next_ >= commands_.size()) {
+    app_.quit_ = true;  // the script ended without quit
+    return;
+  }
+  const ScriptCommand& c = commands_[next_++];
+  try {
+    run(c);
+  } catch (const Error& e) {
+    fail(c, e.what());
+  }
+}
+
+void ScriptRunner::run(const ScriptCommand& c) {
+  Document& doc = *app_.doc_;
+  auto layer = [&]() -> size_t {
+    if (!doc.selection().layer) throw InputError("no layer is selected");
+    return *doc.selection().layer;
+  };
+  auto pane_of = [&](const std::string& s) {
+    if (s.size() == 5 && s.compare(0, 4, "pane") == 0 && s[4] >= '1' && s[4] <= '4') return s[4] - '0';
+    throw InputError("'" + s + "' is not pane1..pane4");
+  };
+  const std::string& n = c.name;
+  if (n == "open") app_.open_now(c.args[0]);
+  else if (n == "view") app_.set_free_view({deg_to_rad(c.number(0)), deg_to_rad(c.number(1))});
+  else if (n == "layer-view") app_.go_to_layer_view(layer());
+  else if (n == "new-layer") app_.new_layer_here(c.args.empty() ? "" : c.args[0]);
+  else if (n == "select-layer") {
+    if (static_cast<size_t>(c.integer(0)) >= doc.project().layers.size()) throw InputError("no such layer");
+    app_.select_layer(static_cast<size_t>(c.integer(0)));
+  } else if (n == "add-handle") app_.add_handle_at_screen({c.number(0), c.number(1)});
+  else if (n == "drag-handle") {
+    app_.begin_drag(static_cast<size_t>(c.integer(0)));
+    if (!app_.drag_) throw InputError("cannot drag handle " + c.args[0]);
+    app_.update_drag({c.number(1), c.number(2)}, c.args.size() > 3 ? deg_to_rad(c.number(3)) : 0.0);
+    app_.end_drag();
+  } else if (n == "remove-handle") app_.remove_handle(static_cast<size_t>(c.integer(0)));
+  else if (n == "width") {
+    ViewBasis b = doc.project().layers[layer()].basis;
+    b.width_azimuth_deg = c.number(0), b.width_polar_deg = c.number(1);
+    doc.execute(make_set_basis(layer(), b));
+  } else if (n == "depth") {
+    LayerDepth d = doc.project().layers[layer()].depth;
+    d.use_range = c.args[0] != "off";
+    if (d.use_range) d.near = c.number(0), d.far = c.number(1);
+    doc.execute(make_set_depth(layer(), d));
+  } else if (n == "enable" || n == "disable") doc.execute(make_set_layer_enabled(c.integer(0), n == "enable"));
+  else if (n == "delete-layer") doc.execute(make_remove_layer(c.integer(0))), app_.select_layer(std::nullopt);
+  else if (n == "duplicate-layer") doc.execute(make_duplicate_layer(c.integer(0)));
+  else if (n == "move-layer") doc.execute(make_move_layer(c.integer(0), c.integer(1)));
+  else if (n == "rename") doc.execute(make_rename_layer(c.integer(0), c.args[1]));
+  else if (n == "undo") app_.undo();
+  else if (n == "redo") app_.redo();
+  else if (n == "maximize") app_.maximized_ = pane_of(c.args[0]);
+  else if (n == "restore") app_.maximized_ = 0;
+  else if (n == "screenshot") {
+    if (c.args[0] != "window") pane_of(c.args[0]);
+    app_.pending_screenshots_.push_back(c.args[0] + " " + c.args[1]);
+  } else if (n == "save") app_.save(c.args[0]);
+  else if (n == "time-frames") {
+    timing_left_ = timing_total_ = std::max(1, c.integer(0));
+    timing_line_ = c.line;
+    times_.clear();
+  } else if (n == "expect-layers" || n == "expect-handles") {
+    const size_t want = static_cast<size_t>(c.integer(0));
+    const size_t have = n == "expect-layers" ? doc.project().layers.size() : doc.project().layers[layer()].rig.handles.size();
+    if (have != want) fail(c, "expected " + std::to_string(want) + ", have " + std::to_string(have), 2);
+  } else if (n == "wait") wait_frames_ = c.integer(0);
+  else if (n == "quit") app_.quit_ = true;
+  else throw InputError("command not handled");
+}
+
+// One timed frame: drag handle 0 of the selected layer by one more pixel and orbit the free view by
+// one degree, so both the layer pane and the free pane re-evaluate the field.
+void ScriptRunner::timing_step() {
+  Document& doc = *app_.doc_;
+  const int k = timing_total_ - timing_left_;
+  const auto l = doc.selection().layer;
+  if (l && !doc.project().layers[*l].rig.handles.empty()) {
+    if (!dragging_) app_.begin_drag(0), dragging_ = true;
+    const double x = (k % 40) < 20 ? (k % 20) : 20 - (k % 20);  // back and forth, 0..20 px
+    app_.update_drag({x, 0.5 * x}, 0.0);
+  }
+  app_.set_free_view({app_.free_view_.azimuth + deg_to_rad(1.0), app_.free_view_.polar});
+  timing_frame_ = true;
+  if (--timing_left_ == 0 && dragging_) app_.end_drag(), dragging_ = false;
+}
+
+void ScriptRunner::frame_time(double ms) {
+  if (!timing_frame_) return;
+  timing_frame_ = false;
+  times_.push_back(ms);
+  if (timing_left_ == 0) {
+    const double mean = std::accumulate(times_.begin(), times_.end(), 0.0) / times_.size();
+    std::vector<double> s = times_;
+    std::sort(s.begin(), s.end());
+    std::printf("time-frames: %zu frames, mean %.1f ms (median %.1f, min %.1f, max %.1f), %zu splats, "
+                "last frame: deform %.1f+%.1f ms, upload %.1f ms, draw %.1f ms\n",
+                times_.size(), mean, s[s.size() / 2], s.front(), s.back(), app_.doc_->model().splats.size(),
+                app_.layer_pane_.deform_ms, app_.free_pane_.deform_ms, app_.free_pane_.upload_ms,
+                app_.free_pane_.draw_ms);
+    std::fflush(stdout);
+  }
+}
+
+void ScriptRunner::after_draw() {
+  for (const std::string& s : app_.pending_screenshots_) {
+    const size_t sp = s.find(' ');
+    const std::string what = s.substr(0, sp), file = s.substr(sp + 1);
+    try {
+      Image img;
+      if (what == "window") {
+        int w, h;
+        glfwGetFramebufferSize(app_.window_, &w, &h);
+        Image raw(w, h, 4);
+        glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+        glReadBuffer(GL_BACK);
+        glPixelStorei(GL_PACK_ALIGNMENT, 1);
+        glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, raw.data.data());
+        img = Image(w, h, 4);
+        for (int y = 0; y < h; ++y)
+          std::copy_n(raw.pixel(0, h - 1 - y), static_cast<size_t>(w) * 4, img.pixel(0, y));
+      } else {
+        img = app_.pane_image(what[4] - '0');
+      }
+      write_image(file, img);
+      std::printf("screenshot %s -> %s (%dx%d)\n", what.c_str(), file.c_str(), img.width, img.height);
+    } catch (const Error& e) {
+      std::fprintf(stderr, "anamorph-studio: screenshot %s: %s\n", what.c_str(), e.what());
+      exit_code_ = 1;
+      app_.quit_ = true;
+    }
+  }
+  app_.pending_screenshots_.clear();
+}
+
+}  // namespace anamorph::studio

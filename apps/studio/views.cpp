@@ -1,0 +1,321 @@
+// The four panes: (1) the layer's view with its 2D mesh and handles, (2) the same without overlays,
+// (3) the free orbit view of the deformed model, (4) the undeformed model from the free view.
+// Each renders with its own Renderer into the renderer's FBO only when its inputs changed; ImGui
+// shows the FBO's colour texture (premultiplied, GL rows bottom-up: UVs flipped).
+#include <epoxy/gl.h>
+#include <imgui.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "anamorph/core/error.h"
+#include "anamorph/rig/preview.h"
+#include "app.h"
+
+namespace anamorph::studio {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+uint64_t mix(uint64_t h, uint64_t v) { return (h ^ v) * 1099511628211ull + 0x9e3779b97f4a7c15ull; }
+uint64_t mix(uint64_t h, double v) {
+  uint64_t bits;
+  std::memcpy(&bits, &v, sizeof bits);
+  return mix(h, bits);
+}
+
+double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+
+void premultiplied_blend(const ImDrawList*, const ImDrawCmd*) {
+  glBlendFuncSeparate(GL_ONE, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+}
+
+// The view and camera of pane 1/2: the selected layer's, or (no layer yet) where a new one would go.
+struct LayerView {
+  OrbitView view;
+  OrbitParams camera;
+  const Rig* rig = nullptr;
+  size_t layer = 0;
+};
+
+}  // namespace
+
+OrbitParams App::free_params() const {
+  OrbitParams p = framing_;
+  p.radius *= free_radius_scale_;
+  p.width = p.height = options_.pane_size;
+  return p;
+}
+
+static LayerView layer_view_of(const Document& doc, const OrbitView& free_view, const OrbitParams& framing) {
+  LayerView lv{free_view, framing, nullptr, 0};
+  if (const auto l = doc.selection().layer; l && *l < doc.project().layers.size()) {
+    const Rig& rig = doc.project().layers[*l].rig;
+    lv = {rig.view, rig.camera, &rig, *l};
+  }
+  return lv;
+}
+
+void App::update_renders() {
+  auto update = [&](PaneRender& p, const OrbitView& v, const OrbitParams& params, bool deform) {
+    const bool identity = !deform || doc_->field().is_identity(v);
+    const uint64_t model_key =
+        identity ? 1 : mix(mix(mix(7, doc_->field_revision()), v.azimuth), v.polar);
+    uint64_t draw_key = mix(mix(mix(mix(model_key, v.azimuth), v.polar), params.radius), uint64_t(params.width));
+    draw_key = mix(mix(draw_key, params.target.x()), params.target.y() + params.target.z());
+    try {
+      if (p.uploaded_key != model_key) {
+        const auto t = Clock::now();
+        if (identity) {
+          p.deform_ms = 0;
+          p.renderer->upload(doc_->model());
+        } else {
+          doc_->deformed(v, p.deformed);
+          p.deform_ms = ms_since(t);
+          p.renderer->upload(p.deformed);
+        }
+        p.upload_ms = p.renderer->stats().upload_ms;
+        p.uploaded_key = model_key;
+        p.drawn_key = ~0ull;
+      }
+      if (p.drawn_key != draw_key) {
+        p.camera = make_orbit_camera(v, params);
+        const auto t = Clock::now();
+        p.renderer->draw(p.camera);
+        p.draw_ms = ms_since(t);
+        p.drawn_key = draw_key;
+      }
+    } catch (const Error& e) {
+      message(std::string("render: ") + e.what(), true);
+      p.uploaded_key = p.drawn_key = model_key;  // do not retry every frame
+    }
+  };
+  const LayerView lv = layer_view_of(*doc_, free_view_, framing_);
+  update(layer_pane_, lv.view, lv.camera, true);
+  update(free_pane_, free_view_, free_params(), true);
+  update(original_pane_, free_view_, free_params(), false);
+}
+
+void App::draw_panes() {
+  static const char* titles[4] = {"1  layer view + rig", "2  layer view", "3  free view (deformed)",
+                                  "4  free view (original)"};
+  const ImVec2 avail = ImGui::GetContentRegionAvail();
+  if (maximized_ > 0) {
+    draw_pane(maximized_, titles[maximized_ - 1], avail.x, avail.y);
+    return;
+  }
+  const float w = (avail.x - ImGui::GetStyle().ItemSpacing.x) / 2, h = (avail.y - ImGui::GetStyle().ItemSpacing.y) / 2;
+  for (int pane = 1; pane <= 4; ++pane) {
+    draw_pane(pane, titles[pane - 1], w, h);
+    if (pane % 2 == 1) ImGui::SameLine();
+  }
+}
+
+void App::draw_pane(int pane, const char* title, float w, float h) {
+  ImGui::PushID(pane);
+  ImGui::BeginChild("pane", ImVec2(w, h), true, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+  ImGui::TextUnformatted(title);
+  ImGui::SameLine(ImGui::GetContentRegionAvail().x - 70 + ImGui::GetCursorPosX());
+  if (ImGui::SmallButton(maximized_ == pane ? "restore" : "maximise")) maximized_ = maximized_ == pane ? 0 : pane;
+  PaneRender& p = pane <= 2 ? layer_pane_ : pane == 3 ? free_pane_ : original_pane_;
+  const ImVec2 avail = ImGui::GetContentRegionAvail();
+  const float aspect = static_cast<float>(p.camera.width) / std::max(1, p.camera.height);
+  float dw = avail.x, dh = avail.x / aspect;
+  if (dh > avail.y) dh = avail.y, dw = avail.y * aspect;
+  const ImVec2 pos = ImGui::GetCursorScreenPos();
+  const ImVec2 origin(pos.x + (avail.x - dw) / 2, pos.y);
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  dl->AddRectFilled(origin, ImVec2(origin.x + dw, origin.y + dh), IM_COL32_WHITE);
+  if (p.camera.width > 0) {
+    dl->AddCallback(premultiplied_blend, nullptr);
+    dl->AddImage(reinterpret_cast<ImTextureID>(static_cast<intptr_t>(p.renderer->color_texture())), origin,
+                 ImVec2(origin.x + dw, origin.y + dh), ImVec2(0, 1), ImVec2(1, 0));
+    dl->AddCallback(ImDrawCallback_ResetRenderState, nullptr);
+  }
+  ImGui::SetCursorScreenPos(origin);
+  ImGui::InvisibleButton("image", ImVec2(std::max(dw, 1.f), std::max(dh, 1.f)),
+                         ImGuiButtonFlags_MouseButtonLeft | ImGuiButtonFlags_MouseButtonRight);
+  const float scale = p.camera.width > 0 ? dw / p.camera.width : 1.f;  // screen px per image px
+  if (pane == 1) draw_layer_overlay(Eigen::Vector2f(origin.x, origin.y), scale);
+  pane_input(pane, Eigen::Vector2f(origin.x, origin.y), scale);
+  ImGui::EndChild();
+  ImGui::PopID();
+}
+
+void App::draw_layer_overlay(const Eigen::Vector2f& origin, float scale) {
+  const LayerView lv = layer_view_of(*doc_, free_view_, framing_);
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  auto to_screen = [&](const Eigen::Vector2d& q) {
+    return ImVec2(origin.x() + static_cast<float>(q.x()) * scale, origin.y() + static_cast<float>(q.y()) * scale);
+  };
+  if (!lv.rig) {
+    dl->AddText(ImVec2(origin.x() + 8, origin.y() + 8), IM_COL32(60, 60, 60, 255),
+                "no layer: orbit in pane 3, then Layer > New layer here (N)");
+    return;
+  }
+  const Rig& rig = *lv.rig;
+  const Eigen::MatrixX2d V = deformed_vertices(rig);
+  const Eigen::MatrixX3i& F = rig.mesh.triangles;
+  for (long t = 0; t < F.rows(); ++t)
+    for (int e = 0; e < 3; ++e) {
+      const int a = F(t, e), b = F(t, (e + 1) % 3);
+      dl->AddLine(to_screen(V.row(a)), to_screen(V.row(b)), IM_COL32(40, 90, 200, 90));
+    }
+  for (int t : folds_) {
+    dl->AddTriangleFilled(to_screen(V.row(F(t, 0))), to_screen(V.row(F(t, 1))), to_screen(V.row(F(t, 2))),
+                          IM_COL32(230, 30, 30, 140));
+  }
+  const auto sel = doc_->selection().handle;
+  for (size_t j = 0; j < rig.handles.size(); ++j) {
+    const RigHandle& h = rig.handles[j];
+    const ImVec2 rest = to_screen(h.rest), now = to_screen(h.rest + h.translation);
+    dl->AddLine(rest, now, IM_COL32(120, 120, 120, 200), 1.5f);
+    const ImU32 c = sel && *sel == j ? IM_COL32(255, 200, 0, 255) : IM_COL32(220, 30, 30, 255);
+    dl->AddCircleFilled(now, 5.f, c);
+    const float r = 11.f;  // rotation tick
+    dl->AddLine(now, ImVec2(now.x + r * std::cos(static_cast<float>(h.rotation)), now.y + r * std::sin(static_cast<float>(h.rotation))), c, 2.f);
+  }
+}
+
+std::optional<size_t> App::handle_near(const Eigen::Vector2d& px, double radius_px) const {
+  const auto l = doc_->selection().layer;
+  if (!l) return std::nullopt;
+  const Rig& rig = doc_->project().layers[*l].rig;
+  std::optional<size_t> best;
+  double bd = radius_px;
+  for (size_t j = 0; j < rig.handles.size(); ++j) {
+    const double d = (rig.handles[j].rest + rig.handles[j].translation - px).norm();
+    if (d <= bd) bd = d, best = j;
+  }
+  return best;
+}
+
+void App::pane_input(int pane, const Eigen::Vector2f& origin, float scale) {
+  ImGuiIO& io = ImGui::GetIO();
+  const Eigen::Vector2d mouse_px((io.MousePos.x - origin.x()) / scale, (io.MousePos.y - origin.y()) / scale);
+  if (ImGui::IsItemHovered() && pane >= 3 && io.MouseWheel != 0)
+    free_radius_scale_ = std::clamp(free_radius_scale_ * std::pow(0.9, io.MouseWheel), 0.2, 5.0);
+  if (pane >= 3 && ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left, 0.f)) {
+    set_free_view({free_view_.azimuth - 0.01 * io.MouseDelta.x, free_view_.polar + 0.01 * io.MouseDelta.y});
+  }
+  if (pane != 1 || busy()) return;
+  if (ImGui::IsItemClicked(ImGuiMouseButton_Left)) {
+    if (const auto h = handle_near(mouse_px, 8.0 / scale)) begin_drag(*h);
+    else add_handle_at_screen(mouse_px);
+  }
+  if (ImGui::IsItemClicked(ImGuiMouseButton_Right)) {
+    if (const auto h = handle_near(mouse_px, 8.0 / scale)) remove_handle(*h);
+  }
+  if (drag_ && ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left, 1.f)) {
+    const ImVec2 d = ImGui::GetMouseDragDelta(ImGuiMouseButton_Left, 0.f);
+    if (io.KeyShift) update_drag(Eigen::Vector2d::Zero(), 0.01 * d.x);  // Shift+drag rotates
+    else update_drag(Eigen::Vector2d(d.x / scale, d.y / scale), 0.0);
+  }
+  if (drag_ && !ImGui::IsMouseDown(ImGuiMouseButton_Left)) end_drag();
+}
+
+void App::add_handle_at_screen(const Eigen::Vector2d& px) {
+  if (busy()) return;
+  const auto l = doc_->selection().layer;
+  if (!l) {
+    message("no layer to add a handle to: create one first (Layer > New layer here)", true);
+    return;
+  }
+  const Rig& rig = doc_->project().layers[*l].rig;
+  // The click is on the deformed mesh: map it back to the rest mesh (barycentric in the deformed
+  // triangle under it; else the nearest deformed vertex within 10 px).
+  const Eigen::MatrixX2d V = deformed_vertices(rig);
+  const Eigen::MatrixX3i& F = rig.mesh.triangles;
+  std::optional<Eigen::Vector2d> rest;
+  for (long t = 0; t < F.rows() && !rest; ++t) {
+    const Eigen::Vector2d a = V.row(F(t, 0)), b = V.row(F(t, 1)), c = V.row(F(t, 2));
+    Eigen::Matrix2d m;
+    m << b - a, c - a;
+    if (std::abs(m.determinant()) < 1e-12) continue;
+    const Eigen::Vector2d w = m.inverse() * (px - a);
+    if (w.x() >= -1e-9 && w.y() >= -1e-9 && w.sum() <= 1 + 1e-9) {
+      const Eigen::Vector2d ra = rig.mesh.vertices.row(F(t, 0)), rb = rig.mesh.vertices.row(F(t, 1)),
+                            rc = rig.mesh.vertices.row(F(t, 2));
+      rest = ra + w.x() * (rb - ra) + w.y() * (rc - ra);
+    }
+  }
+  if (!rest) {
+    double bd = 10.0;
+    for (long v = 0; v < V.rows(); ++v)
+      if (const double d = (V.row(v).transpose() - px).norm(); d < bd) bd = d, rest = rig.mesh.vertices.row(v).transpose();
+  }
+  if (!rest) {
+    message("click inside the layer's silhouette to add a handle", true);
+    return;
+  }
+  const size_t layer = *l;
+  const Eigen::Vector2d point = *rest;
+  start_job("adding a handle", [this, rig_copy = rig, layer, point]() -> std::function<void()> {
+    auto after = std::make_shared<Rig>(rig_with_handle(rig_copy, point));  // worker: re-mesh + BBW
+    return [this, after, layer, point] {
+      doc_->execute(make_add_handle(layer, *after));
+      select_layer(layer);
+      doc_->selection().handle = Document::handle_at(doc_->project().layers[layer].rig, point);
+      message("handle " + std::to_string(*doc_->selection().handle) + " added; weights solved in " +
+              std::to_string(static_cast<int>(last_job_ms_)) + " ms (" +
+              std::to_string(after->mesh.vertices.rows()) + " vertices)");
+    };
+  });
+}
+
+void App::begin_drag(size_t handle) {
+  const auto l = doc_->selection().layer;
+  if (!l || busy()) return;
+  const Rig& rig = doc_->project().layers[*l].rig;
+  if (handle >= rig.handles.size()) {
+    message("no handle " + std::to_string(handle) + " in this layer", true);
+    return;
+  }
+  doc_->selection().handle = handle;
+  drag_ = Drag{*l, handle, rig.handles[handle].translation, rig.handles[handle].rotation, false};
+}
+
+void App::update_drag(const Eigen::Vector2d& delta_px, double delta_rotation) {
+  if (!drag_) return;
+  try {
+    doc_->execute(make_move_handle(drag_->layer, drag_->handle, drag_->start_translation + delta_px,
+                                   drag_->start_rotation + delta_rotation),
+                  drag_->moved);
+    drag_->moved = true;
+  } catch (const Error& e) {
+    message(std::string("move handle: ") + e.what(), true);
+    drag_.reset();
+  }
+}
+
+void App::end_drag() {
+  if (!drag_) return;
+  folds_ = folded_triangles(doc_->project().layers[drag_->layer].rig);
+  if (!folds_.empty())
+    message(std::to_string(folds_.size()) + " rig triangles fold over: the edit tears there");
+  drag_.reset();
+}
+
+void App::remove_handle(size_t handle) {
+  const auto l = doc_->selection().layer;
+  if (!l || busy()) return;
+  try {
+    doc_->execute(make_remove_handle(*l, handle));
+    select_layer(*l);
+    message("handle " + std::to_string(handle) + " removed");
+  } catch (const Error& e) {
+    message(std::string("remove handle: ") + e.what(), true);
+  }
+}
+
+Image App::pane_image(int pane) {
+  PaneRender& p = pane <= 2 ? layer_pane_ : pane == 3 ? free_pane_ : original_pane_;
+  Image img = p.renderer->read_back().rgba;
+  const LayerView lv = layer_view_of(*doc_, free_view_, framing_);
+  if (pane == 1 && lv.rig) img = draw_rig_overlay(img, *lv.rig, true);
+  return img;
+}
+
+}  // namespace anamorph::studio

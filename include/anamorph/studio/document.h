@@ -1,0 +1,150 @@
+// The studio's document: a project, the model it deforms, the deformation field kept in step with the
+// project, the selection, and undo/redo over Commands. No GL: the mask of a new layer comes from a
+// MaskRenderer callback (the studio passes its GL renderer, tests a CPU rasteriser).
+//
+// Threading: a Document is used from one thread (the UI's). The slow parts of an edit (building a
+// rig, re-meshing for a new handle) are free functions on plain values (build_layer, rig_with_handle)
+// that may run on a worker; their result is applied with a command on the document's thread.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "anamorph/core/camera.h"
+#include "anamorph/core/image.h"
+#include "anamorph/field/deformation_field.h"
+#include "anamorph/model/model.h"
+#include "anamorph/project/pipeline.h"
+#include "anamorph/project/project.h"
+#include "anamorph/rig/rig.h"
+#include "anamorph/rig/rig_warp.h"
+#include "anamorph/studio/commands.h"
+
+namespace anamorph::studio {
+
+struct ModelLoadOptions {
+  size_t demo_splats = 300000;  // Gaussians of the built-in "demo" model (1..50,000,000)
+  int demo_mesh_resolution = 48;
+};
+
+// A model by file name or built-in name ("demo" / "demo-splats": the splat bunny, "demo-mesh").
+// Throws IoError / FormatError / InputError (empty model).
+Model load_studio_model(const std::string& name, const ModelLoadOptions& options = {});
+
+// Whether `path` names a project file (ends with .anamorph.json, or .json holding a project).
+bool is_project_file(const std::filesystem::path& path);
+
+// Inputs of a new layer whose mask has been rendered (on the UI thread).
+struct LayerSeed {
+  std::string name;
+  OrbitView view;        // radians
+  OrbitParams camera;    // orbit camera; its size is the rig (mask) size
+  ViewBasis basis;
+  LayerDepth depth;
+  RigOptions rig;
+  Image mask;            // 1 channel, camera.width × camera.height
+};
+
+// The slow half of "new layer here" (any thread): silhouette, quality mesh, no handles yet.
+// Throws InputError (empty mask, bad options).
+ProjectLayer build_layer(const LayerSeed& seed);
+
+// The slow half of "add handle" (any thread): a copy of `rig` with a handle at `point` (px; inserted
+// as a mesh vertex), re-meshed with every handle, weights re-solved, old transforms kept.
+// Throws InputError for a point outside the image or within 0.5 px of a handle.
+Rig rig_with_handle(const Rig& rig, const Eigen::Vector2d& point, const BbwOptions& bbw = {});
+
+struct NewLayerRequest {
+  std::string name;                // "" → "layer N"
+  OrbitView view;                  // radians
+  OrbitParams camera;              // the layer's orbit camera (size = rig size, px)
+  ViewBasis basis;                 // widths in degrees
+  std::optional<Eigen::Vector2d> depth_range;  // camera depths the layer acts on (and its mask shows)
+  double depth_falloff = 0.05;
+  RigOptions rig;
+};
+
+struct Selection {
+  std::optional<size_t> layer;
+  std::optional<size_t> handle;  // in the selected layer
+};
+
+class Document {
+ public:
+  // A new project on a model (model_name as stored in the project: a built-in name or a path).
+  Document(Model model, Project project, MaskRenderer render_mask = {});
+
+  // Opens a project file (its model resolved beside it) or a model file / built-in name (a new,
+  // untitled project). Throws as load_project / load_studio_model do.
+  static Document open(const std::string& path_or_name, const ModelLoadOptions& options = {},
+                       MaskRenderer render_mask = {});
+
+  const Project& project() const { return project_; }
+  const Model& model() const { return model_; }
+  // The field of the project (equal to build_field(project()) at every point), kept in step.
+  const DeformationField& field() const { return field_; }
+  // Bumped whenever the field changes (for the views to know when to re-deform).
+  uint64_t field_revision() const { return field_revision_; }
+
+  const std::filesystem::path& path() const { return path_; }  // "" while untitled
+  bool dirty() const;
+  // Saves (atomically) to `path` (or the current path when empty); clears the dirty flag. Throws
+  // InputError when untitled and no path is given, IoError when writing fails. The model path is
+  // stored relative to the new location.
+  void save(const std::filesystem::path& path = {});
+
+  void set_mask_renderer(MaskRenderer render_mask) { render_mask_ = std::move(render_mask); }
+
+  // Commands. execute applies and pushes (clearing redo); with `merge` a command that continues the
+  // previous one (same handle, same slider) folds into it. Exceptions from apply leave everything as
+  // it was.
+  void execute(std::unique_ptr<Command> command, bool merge = false);
+  bool can_undo() const { return undo_pos_ > 0; }
+  bool can_redo() const { return undo_pos_ < history_.size(); }
+  void undo();
+  void redo();
+  std::string undo_label() const;  // "" when nothing to undo
+  std::string redo_label() const;
+  size_t history_size() const { return history_.size(); }
+
+  // Renders the mask for a new layer at request.view of the model as deformed by the current layers
+  // (UI thread: the mask renderer may use GL). Throws InputError without a mask renderer.
+  LayerSeed seed_layer(const NewLayerRequest& request) const;
+  // Synchronous "new layer here": seed_layer + build_layer + AddLayer; returns the new layer's index.
+  size_t new_layer(const NewLayerRequest& request);
+  // Synchronous "add handle": rig_with_handle + AddHandle; returns the new handle's index.
+  size_t add_handle(size_t layer, const Eigen::Vector2d& point);
+  // The index of the handle whose rest position is within 0.5 px of `point` after add.
+  static size_t handle_at(const Rig& rig, const Eigen::Vector2d& point);
+
+  Selection& selection() { return selection_; }
+  const Selection& selection() const { return selection_; }
+
+  // The model deformed at view v into `out` (reused). Same as deform_model(field(), v, model(), out).
+  void deformed(const OrbitView& v, Model& out) const;
+
+ private:
+  void sync(const Change& change);
+  void rebuild_field();
+  void clamp_selection();
+
+  Model model_;
+  Project project_;
+  std::filesystem::path path_;
+  MaskRenderer render_mask_;
+  DeformationField field_;
+  std::vector<std::shared_ptr<RigWarp>> warps_;  // one per project layer, shared with field_
+  uint64_t field_revision_ = 0;
+  std::vector<std::unique_ptr<Command>> history_;
+  size_t undo_pos_ = 0;                     // commands [0, undo_pos_) are applied
+  std::optional<size_t> saved_pos_ = 0;     // undo_pos_ at the last save; nullopt: unreachable
+  Selection selection_;
+};
+
+}  // namespace anamorph::studio

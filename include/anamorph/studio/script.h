@@ -1,0 +1,47 @@
+// Studio session scripts (`anamorph-studio --script session.txt`): one command per line, run one per
+// frame through the same code paths as the UI, so that a test can drive the real window.
+//
+// Syntax: words separated by blanks; '#' starts a comment; blank lines are skipped. Commands
+// (angles in degrees, pixel positions in the layer's image, px):
+//   open MODEL|PROJECT            open demo / demo-mesh / a file (as the Open dialog does)
+//   view AZ POLAR                 set the free orbit view
+//   layer-view                    move the free view to the selected layer's view
+//   new-layer [NAME]              "new layer here" at the free view (waits for the rig to be built)
+//   select-layer I                select layer I (0-based)
+//   add-handle X Y                click in the layer pane at (X, Y) (waits for the re-mesh)
+//   drag-handle I DX DY [ROT]     drag handle I by (DX, DY) px, optionally rotate by ROT degrees
+//   remove-handle I
+//   width AZ_DEG POLAR_DEG        the selected layer's falloff widths
+//   depth NEAR FAR | depth off    the selected layer's depth range
+//   enable I | disable I | delete-layer I | duplicate-layer I | move-layer FROM TO | rename I NAME
+//   undo | redo
+//   maximize PANE | restore       PANE: pane1..pane4
+//   screenshot PANE|window FILE   pane1..pane4: the pane's render at its render size (pane1 with the
+//                                 rig overlay); window: the whole window as shown
+//   save FILE                     save the project
+//   time-frames N                 drag handle 0 and orbit the free view 1 px / 1° per frame for N
+//                                 frames, then print the mean frame time
+//   expect-layers N | expect-handles N     fail (exit code 2) when the count differs
+//   wait N                        idle for N frames
+//   quit
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace anamorph::studio {
+
+struct ScriptCommand {
+  int line = 0;                   // 1-based line in the script
+  std::string name;               // e.g. "drag-handle"
+  std::vector<std::string> args;  // the words after the name
+  double number(size_t i) const;  // args[i] as a finite number; throws FormatError naming the line
+  int integer(size_t i) const;    // args[i] as an integer ≥ 0; throws FormatError naming the line
+};
+
+// Parses and checks names and argument counts; throws FormatError naming `what`, the line and the
+// problem (unknown command, wrong number of arguments, a non-numeric number).
+std::vector<ScriptCommand> parse_script(const std::string& text, const std::string& what = "script");
+std::vector<ScriptCommand> load_script(const std::string& path);  // IoError when unreadable
+
+}  // namespace anamorph::studio

@@ -1,0 +1,299 @@
+// Undoable project edits: each command keeps the state it replaces.
+#include "anamorph/studio/commands.h"
+
+#include <cmath>
+#include <utility>
+
+#include "anamorph/core/error.h"
+#include "anamorph/field/lift.h"
+#include "anamorph/field/view_basis.h"
+
+namespace anamorph::studio {
+
+namespace {
+
+ProjectLayer& layer_at(Project& p, size_t i, const char* what) {
+  if (i >= p.layers.size())
+    throw InputError(std::string(what) + ": no layer " + std::to_string(i) + " (the project has " +
+                     std::to_string(p.layers.size()) + ")");
+  return p.layers[i];
+}
+
+class AddLayer final : public Command {
+ public:
+  AddLayer(size_t index, ProjectLayer layer) : index_(index), layer_(std::move(layer)) {}
+  Change apply(Project& p) override {
+    if (index_ > p.layers.size())
+      throw InputError("add layer: position " + std::to_string(index_) + " is past the end (" +
+                       std::to_string(p.layers.size()) + " layers)");
+    p.layers.insert(p.layers.begin() + static_cast<long>(index_), layer_);
+    return {Change::kStructure, index_};
+  }
+  Change revert(Project& p) override {
+    layer_at(p, index_, "undo add layer");
+    p.layers.erase(p.layers.begin() + static_cast<long>(index_));
+    return {Change::kStructure, index_};
+  }
+  std::string label() const override { return "add layer '" + layer_.name + "'"; }
+
+ protected:
+  size_t index_;
+  ProjectLayer layer_;
+};
+
+class RemoveLayer final : public Command {
+ public:
+  explicit RemoveLayer(size_t index) : index_(index) {}
+  Change apply(Project& p) override {
+    removed_ = layer_at(p, index_, "remove layer");
+    p.layers.erase(p.layers.begin() + static_cast<long>(index_));
+    return {Change::kStructure, index_};
+  }
+  Change revert(Project& p) override {
+    p.layers.insert(p.layers.begin() + static_cast<long>(index_), removed_);
+    return {Change::kStructure, index_};
+  }
+  std::string label() const override { return "remove layer '" + removed_.name + "'"; }
+
+ private:
+  size_t index_;
+  ProjectLayer removed_;
+};
+
+void move_layer(Project& p, size_t from, size_t to, const char* what) {
+  layer_at(p, from, what);
+  layer_at(p, to, what);
+  ProjectLayer l = std::move(p.layers[from]);
+  p.layers.erase(p.layers.begin() + static_cast<long>(from));
+  p.layers.insert(p.layers.begin() + static_cast<long>(to), std::move(l));
+}
+
+class MoveLayer final : public Command {
+ public:
+  MoveLayer(size_t from, size_t to) : from_(from), to_(to) {}
+  Change apply(Project& p) override {
+    move_layer(p, from_, to_, "move layer");
+    return {Change::kStructure, to_};
+  }
+  Change revert(Project& p) override {
+    move_layer(p, to_, from_, "undo move layer");
+    return {Change::kStructure, from_};
+  }
+  std::string label() const override { return "move layer"; }
+
+ private:
+  size_t from_, to_;
+};
+
+class DuplicateLayer final : public Command {
+ public:
+  explicit DuplicateLayer(size_t index) : index_(index) {}
+  Change apply(Project& p) override {
+    ProjectLayer copy = layer_at(p, index_, "duplicate layer");
+    copy.name += " copy";
+    p.layers.insert(p.layers.begin() + static_cast<long>(index_ + 1), std::move(copy));
+    return {Change::kStructure, index_ + 1};
+  }
+  Change revert(Project& p) override {
+    layer_at(p, index_ + 1, "undo duplicate layer");
+    p.layers.erase(p.layers.begin() + static_cast<long>(index_ + 1));
+    return {Change::kStructure, index_};
+  }
+  std::string label() const override { return "duplicate layer"; }
+
+ private:
+  size_t index_;
+};
+
+// A command that swaps one value of a layer (name, enabled, basis, depth, a handle's transform).
+template <typename T, typename Access>
+class SetValue : public Command {
+ public:
+  SetValue(size_t index, T value, Change::Kind kind, std::string label, Access access, bool mergeable)
+      : index_(index), value_(std::move(value)), kind_(kind), label_(std::move(label)), access_(access),
+        mergeable_(mergeable) {}
+  Change apply(Project& p) override {
+    T& slot = access_(layer_at(p, index_, label_.c_str()));
+    validate(value_);
+    old_ = slot;
+    slot = value_;
+    return {kind_, index_};
+  }
+  Change revert(Project& p) override {
+    access_(layer_at(p, index_, label_.c_str())) = old_;
+    return {kind_, index_};
+  }
+  std::string label() const override { return label_; }
+  bool merge(const Command& next) override {
+    const auto* n = dynamic_cast<const SetValue*>(&next);
+    if (!mergeable_ || !n || n->index_ != index_ || n->label_ != label_ || !same_target(*n)) return false;
+    value_ = n->value_;
+    return true;
+  }
+
+ protected:
+  virtual void validate(const T&) const {}
+  virtual bool same_target(const SetValue&) const { return true; }
+  size_t index_;
+  T value_, old_{};
+  Change::Kind kind_;
+  std::string label_;
+  Access access_;
+  bool mergeable_;
+};
+
+struct NameAccess {
+  std::string& operator()(ProjectLayer& l) const { return l.name; }
+};
+struct EnabledAccess {
+  bool& operator()(ProjectLayer& l) const { return l.enabled; }
+};
+struct BasisAccess {
+  ViewBasis& operator()(ProjectLayer& l) const { return l.basis; }
+};
+struct DepthAccess {
+  LayerDepth& operator()(ProjectLayer& l) const { return l.depth; }
+};
+
+class SetBasis final : public SetValue<ViewBasis, BasisAccess> {
+ public:
+  using SetValue::SetValue;
+  void validate(const ViewBasis& b) const override { validate_basis(b); }
+};
+class SetDepth final : public SetValue<LayerDepth, DepthAccess> {
+ public:
+  using SetValue::SetValue;
+  void validate(const LayerDepth& d) const override { validate_depth(d); }
+};
+
+struct HandlePose {
+  Eigen::Vector2d translation = Eigen::Vector2d::Zero();
+  double rotation = 0;
+};
+
+class MoveHandle final : public Command {
+ public:
+  MoveHandle(size_t index, size_t handle, HandlePose pose) : index_(index), handle_(handle), pose_(pose) {}
+  Change apply(Project& p) override {
+    RigHandle& h = handle_at(p);
+    if (!pose_.translation.allFinite() || !std::isfinite(pose_.rotation))
+      throw InputError("move handle: the transform is not finite");
+    old_ = {h.translation, h.rotation};
+    h.translation = pose_.translation;
+    h.rotation = pose_.rotation;
+    return {Change::kPose, index_};
+  }
+  Change revert(Project& p) override {
+    RigHandle& h = handle_at(p);
+    h.translation = old_.translation;
+    h.rotation = old_.rotation;
+    return {Change::kPose, index_};
+  }
+  std::string label() const override { return "move handle"; }
+  bool merge(const Command& next) override {
+    const auto* n = dynamic_cast<const MoveHandle*>(&next);
+    if (!n || n->index_ != index_ || n->handle_ != handle_) return false;
+    pose_ = n->pose_;
+    return true;
+  }
+
+ private:
+  RigHandle& handle_at(Project& p) {
+    Rig& rig = layer_at(p, index_, "move handle").rig;
+    if (handle_ >= rig.handles.size())
+      throw InputError("move handle: layer " + std::to_string(index_) + " has no handle " + std::to_string(handle_));
+    return rig.handles[handle_];
+  }
+  size_t index_, handle_;
+  HandlePose pose_, old_;
+};
+
+class ReplaceRig final : public Command {
+ public:
+  ReplaceRig(size_t index, std::optional<Rig> after, std::optional<size_t> remove_handle, std::string label)
+      : index_(index), after_(std::move(after)), remove_(remove_handle), label_(std::move(label)) {}
+  Change apply(Project& p) override {
+    Rig& rig = layer_at(p, index_, label_.c_str()).rig;
+    if (!after_) {  // remove a handle: computed once, on the first apply
+      if (!remove_ || *remove_ >= rig.handles.size())
+        throw InputError("remove handle: layer " + std::to_string(index_) + " has no handle " +
+                         std::to_string(remove_.value_or(0)));
+      Rig next = rig;
+      next.handles.erase(next.handles.begin() + static_cast<long>(*remove_));
+      solve_weights(next);
+      after_ = std::move(next);
+    }
+    before_ = rig;
+    rig = *after_;
+    return {Change::kLayer, index_};
+  }
+  Change revert(Project& p) override {
+    layer_at(p, index_, label_.c_str()).rig = before_;
+    return {Change::kLayer, index_};
+  }
+  std::string label() const override { return label_; }
+
+ private:
+  size_t index_;
+  std::optional<Rig> after_;
+  std::optional<size_t> remove_;
+  std::string label_;
+  Rig before_;
+};
+
+class ReplaceLayers final : public Command {
+ public:
+  explicit ReplaceLayers(std::vector<ProjectLayer> layers) : layers_(std::move(layers)) {}
+  Change apply(Project& p) override {
+    before_ = p.layers;
+    p.layers = layers_;
+    return {Change::kStructure, 0};
+  }
+  Change revert(Project& p) override {
+    p.layers = before_;
+    return {Change::kStructure, 0};
+  }
+  std::string label() const override { return "replace layers"; }
+
+ private:
+  std::vector<ProjectLayer> layers_, before_;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> make_replace_layers(std::vector<ProjectLayer> layers) {
+  return std::make_unique<ReplaceLayers>(std::move(layers));
+}
+
+std::unique_ptr<Command> make_add_layer(size_t index, ProjectLayer layer) {
+  return std::make_unique<AddLayer>(index, std::move(layer));
+}
+std::unique_ptr<Command> make_remove_layer(size_t index) { return std::make_unique<RemoveLayer>(index); }
+std::unique_ptr<Command> make_move_layer(size_t from, size_t to) { return std::make_unique<MoveLayer>(from, to); }
+std::unique_ptr<Command> make_duplicate_layer(size_t index) { return std::make_unique<DuplicateLayer>(index); }
+std::unique_ptr<Command> make_rename_layer(size_t index, std::string name) {
+  return std::make_unique<SetValue<std::string, NameAccess>>(index, std::move(name), Change::kParams,
+                                                              "rename layer", NameAccess{}, false);
+}
+std::unique_ptr<Command> make_set_layer_enabled(size_t index, bool enabled) {
+  return std::make_unique<SetValue<bool, EnabledAccess>>(index, enabled, Change::kParams,
+                                                         enabled ? "enable layer" : "disable layer",
+                                                         EnabledAccess{}, false);
+}
+std::unique_ptr<Command> make_set_basis(size_t index, ViewBasis basis) {
+  return std::make_unique<SetBasis>(index, basis, Change::kParams, "set widths", BasisAccess{}, true);
+}
+std::unique_ptr<Command> make_set_depth(size_t index, LayerDepth depth) {
+  return std::make_unique<SetDepth>(index, depth, Change::kParams, "set depth range", DepthAccess{}, true);
+}
+std::unique_ptr<Command> make_add_handle(size_t index, Rig after, std::string label) {
+  return std::make_unique<ReplaceRig>(index, std::move(after), std::nullopt, std::move(label));
+}
+std::unique_ptr<Command> make_move_handle(size_t index, size_t handle, Eigen::Vector2d translation, double rotation) {
+  return std::make_unique<MoveHandle>(index, handle, HandlePose{translation, rotation});
+}
+std::unique_ptr<Command> make_remove_handle(size_t index, size_t handle) {
+  return std::make_unique<ReplaceRig>(index, std::nullopt, handle, "remove handle");
+}
+
+}  // namespace anamorph::studio

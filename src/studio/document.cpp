@@ -1,0 +1,249 @@
+// The studio document: project + model + field in step, undo/redo over commands.
+#include "anamorph/studio/document.h"
+
+#include <fstream>
+#include <utility>
+
+#include "anamorph/core/error.h"
+#include "anamorph/io/model_io.h"
+#include "anamorph/model/demo_model.h"
+
+namespace anamorph::studio {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+bool is_builtin(const std::string& n) { return n == "demo" || n == "demo-splats" || n == "demo-mesh"; }
+
+fs::path untitled_base() { return fs::current_path() / "untitled.anamorph.json"; }
+
+// field_layer() without building a warp (the document keeps its own, re-posable ones).
+FieldLayer layer_record(const ProjectLayer& l, std::shared_ptr<const Warp2D> warp) {
+  FieldLayer f;
+  f.name = l.name;
+  f.enabled = l.enabled;
+  f.warp = std::move(warp);
+  f.camera = make_orbit_camera(l.rig.view, l.rig.camera);
+  f.view = l.rig.view;
+  f.basis = l.basis;
+  f.depth = l.depth;
+  return f;
+}
+
+}  // namespace
+
+Model load_studio_model(const std::string& name, const ModelLoadOptions& o) {
+  Model m;
+  if (name == "demo" || name == "demo-splats" || name == "demo-mesh") {
+    DemoOptions d;
+    d.splat_count = o.demo_splats;
+    d.mesh_resolution = o.demo_mesh_resolution;
+    m = make_demo_model(name != "demo-mesh", d);
+  } else {
+    m = load_model(name);
+  }
+  if (m.empty()) throw InputError("model '" + name + "' is empty");
+  return m;
+}
+
+bool is_project_file(const fs::path& path) {
+  const std::string s = path.filename().string();
+  auto ends = [&](const std::string& suffix) {
+    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  };
+  if (ends(".anamorph.json")) return true;
+  if (!ends(".json")) return false;
+  std::ifstream in(path);
+  std::string head(256, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<size_t>(in.gcount()));
+  return head.find("anamorph-project") != std::string::npos;
+}
+
+ProjectLayer build_layer(const LayerSeed& seed) {
+  ProjectLayer layer;
+  layer.name = seed.name;
+  layer.basis = seed.basis;
+  validate_basis(layer.basis);
+  layer.depth = seed.depth;
+  validate_depth(layer.depth);
+  layer.rig = build_rig(seed.mask, seed.view, seed.camera, {}, seed.rig);
+  if (layer.rig.mesh.vertices.rows() == 0)
+    throw InputError("the model covers nothing from this view: no silhouette to rig");
+  return layer;
+}
+
+Rig rig_with_handle(const Rig& rig, const Eigen::Vector2d& point, const BbwOptions& bbw) {
+  Rig out = rig;
+  add_handles(out, {point}, bbw);
+  return out;
+}
+
+Document::Document(Model model, Project project, MaskRenderer render_mask)
+    : model_(std::move(model)), project_(std::move(project)), render_mask_(std::move(render_mask)) {
+  rebuild_field();
+}
+
+Document Document::open(const std::string& path_or_name, const ModelLoadOptions& options, MaskRenderer render_mask) {
+  if (!is_builtin(path_or_name) && is_project_file(path_or_name)) {
+    Project p = load_project(path_or_name);
+    Model m = load_studio_model(resolve_model_path(p, path_or_name), options);
+    Document d(std::move(m), std::move(p), std::move(render_mask));
+    d.path_ = fs::absolute(path_or_name);
+    return d;
+  }
+  Model m = load_studio_model(path_or_name, options);
+  Project p = new_project(path_or_name, untitled_base());
+  return Document(std::move(m), std::move(p), std::move(render_mask));
+}
+
+bool Document::dirty() const { return !saved_pos_ || *saved_pos_ != undo_pos_; }
+
+void Document::save(const fs::path& path) {
+  if (path.empty() && path_.empty()) throw InputError("the project is untitled: give a file name to save it to");
+  const fs::path target = path.empty() ? path_ : fs::absolute(path);
+  Project p = project_;
+  if (target != path_) {
+    // Store the model path relative to the new location (and refresh its checksum).
+    const std::string model = resolve_model_path(project_, path_.empty() ? untitled_base() : path_);
+    const Project fresh = new_project(model, target);
+    p.model_path = fresh.model_path;
+    p.model_checksum = fresh.model_checksum;
+  }
+  save_project(target, p);
+  project_.model_path = p.model_path;
+  project_.model_checksum = p.model_checksum;
+  path_ = target;
+  saved_pos_ = undo_pos_;
+}
+
+void Document::execute(std::unique_ptr<Command> command, bool merge) {
+  const Change change = command->apply(project_);  // throws: nothing changed
+  if (merge && undo_pos_ > 0 && undo_pos_ == history_.size() && history_[undo_pos_ - 1]->merge(*command)) {
+    if (saved_pos_ && *saved_pos_ == undo_pos_) saved_pos_.reset();  // the saved step itself changed
+  } else {
+    history_.resize(undo_pos_);
+    if (saved_pos_ && *saved_pos_ > undo_pos_) saved_pos_.reset();
+    history_.push_back(std::move(command));
+    ++undo_pos_;
+  }
+  sync(change);
+}
+
+void Document::undo() {
+  if (!can_undo()) return;
+  const Change change = history_[undo_pos_ - 1]->revert(project_);
+  --undo_pos_;
+  sync(change);
+}
+
+void Document::redo() {
+  if (!can_redo()) return;
+  const Change change = history_[undo_pos_]->apply(project_);
+  ++undo_pos_;
+  sync(change);
+}
+
+std::string Document::undo_label() const { return can_undo() ? history_[undo_pos_ - 1]->label() : ""; }
+std::string Document::redo_label() const { return can_redo() ? history_[undo_pos_]->label() : ""; }
+
+LayerSeed Document::seed_layer(const NewLayerRequest& r) const {
+  if (!render_mask_) throw InputError("new layer: the document has no mask renderer");
+  LayerSeed s;
+  s.name = r.name.empty() ? "layer " + std::to_string(project_.layers.size() + 1) : r.name;
+  s.view = r.view;
+  s.camera = r.camera;
+  s.basis = r.basis;
+  if (r.depth_range) {
+    s.depth.use_range = true;
+    s.depth.near = (*r.depth_range)[0];
+    s.depth.far = (*r.depth_range)[1];
+    s.depth.falloff = r.depth_falloff;
+  }
+  validate_depth(s.depth);
+  s.rig = r.rig;
+  const Camera camera = make_orbit_camera(r.view, r.camera);
+  std::optional<Eigen::Vector2f> range;
+  if (r.depth_range) range = r.depth_range->cast<float>();
+  if (field_.is_identity(r.view)) {
+    s.mask = render_mask_(model_, camera, range);
+  } else {
+    Model seen;
+    deformed(r.view, seen);
+    s.mask = render_mask_(seen, camera, range);
+  }
+  if (s.mask.channels != 1 || s.mask.width != camera.width || s.mask.height != camera.height)
+    throw InputError("new layer: the mask renderer returned a " + std::to_string(s.mask.width) + "x" +
+                     std::to_string(s.mask.height) + "x" + std::to_string(s.mask.channels) + " image for a " +
+                     std::to_string(camera.width) + "x" + std::to_string(camera.height) + " view");
+  return s;
+}
+
+size_t Document::new_layer(const NewLayerRequest& request) {
+  ProjectLayer layer = build_layer(seed_layer(request));
+  const size_t index = project_.layers.size();
+  execute(make_add_layer(index, std::move(layer)));
+  selection_ = {index, std::nullopt};
+  return index;
+}
+
+size_t Document::handle_at(const Rig& rig, const Eigen::Vector2d& point) {
+  size_t best = rig.handles.size();
+  double best_d = 1e300;
+  for (size_t j = 0; j < rig.handles.size(); ++j) {
+    const double d = (rig.handles[j].rest - point).norm();
+    if (d < best_d) best_d = d, best = j;
+  }
+  if (best == rig.handles.size() || best_d > 0.5)
+    throw InputError("no handle at (" + std::to_string(point.x()) + ", " + std::to_string(point.y()) + ")");
+  return best;
+}
+
+size_t Document::add_handle(size_t layer, const Eigen::Vector2d& point) {
+  if (layer >= project_.layers.size()) throw InputError("add handle: no layer " + std::to_string(layer));
+  Rig after = rig_with_handle(project_.layers[layer].rig, point);
+  const size_t h = handle_at(after, point);
+  execute(make_add_handle(layer, std::move(after)));
+  selection_ = {layer, h};
+  return h;
+}
+
+void Document::deformed(const OrbitView& v, Model& out) const { deform_model(field_, v, model_, out); }
+
+void Document::rebuild_field() {
+  FieldOptions o = field_.options();
+  o.mode = project_.blend;
+  field_ = DeformationField(o);
+  warps_.clear();
+  for (const ProjectLayer& l : project_.layers) {
+    auto warp = std::make_shared<RigWarp>(l.rig);
+    warps_.push_back(warp);
+    field_.add_layer(layer_record(l, warp));
+  }
+}
+
+void Document::sync(const Change& c) {
+  ++field_revision_;
+  if (c.kind == Change::kStructure || c.layer >= warps_.size() || warps_.size() != project_.layers.size()) {
+    rebuild_field();
+  } else {
+    const ProjectLayer& l = project_.layers[c.layer];
+    if (c.kind == Change::kPose) {
+      warps_[c.layer]->set_pose(l.rig);
+    } else {
+      if (c.kind == Change::kLayer) warps_[c.layer] = std::make_shared<RigWarp>(l.rig);
+      field_.replace_layer(c.layer, layer_record(l, warps_[c.layer]));
+    }
+  }
+  clamp_selection();
+}
+
+void Document::clamp_selection() {
+  if (selection_.layer && *selection_.layer >= project_.layers.size()) selection_ = {};
+  if (selection_.layer && selection_.handle &&
+      *selection_.handle >= project_.layers[*selection_.layer].rig.handles.size())
+    selection_.handle.reset();
+}
+
+}  // namespace anamorph::studio

@@ -1,0 +1,100 @@
+// Parsing of studio session scripts.
+#include "anamorph/studio/script.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "anamorph/core/error.h"
+
+namespace anamorph::studio {
+
+namespace {
+
+struct Arity {
+  size_t min, max;
+  int numeric_from, numeric_to;  // args [from, to) must be numbers (-1: none)
+};
+
+const std::map<std::string, Arity>& commands() {
+  static const std::map<std::string, Arity> table = {
+      {"open", {1, 1, -1, -1}},         {"view", {2, 2, 0, 2}},          {"layer-view", {0, 0, -1, -1}},
+      {"new-layer", {0, 1, -1, -1}},    {"select-layer", {1, 1, 0, 1}},  {"add-handle", {2, 2, 0, 2}},
+      {"drag-handle", {3, 4, 0, 4}},    {"remove-handle", {1, 1, 0, 1}}, {"width", {2, 2, 0, 2}},
+      {"depth", {1, 2, -1, -1}},        {"enable", {1, 1, 0, 1}},        {"disable", {1, 1, 0, 1}},
+      {"delete-layer", {1, 1, 0, 1}},   {"duplicate-layer", {1, 1, 0, 1}}, {"move-layer", {2, 2, 0, 2}},
+      {"rename", {2, 2, 0, 1}},         {"undo", {0, 0, -1, -1}},        {"redo", {0, 0, -1, -1}},
+      {"maximize", {1, 1, -1, -1}},     {"restore", {0, 0, -1, -1}},     {"screenshot", {2, 2, -1, -1}},
+      {"save", {1, 1, -1, -1}},         {"time-frames", {1, 1, 0, 1}},   {"expect-layers", {1, 1, 0, 1}},
+      {"expect-handles", {1, 1, 0, 1}}, {"wait", {1, 1, 0, 1}},          {"quit", {0, 0, -1, -1}},
+  };
+  return table;
+}
+
+[[noreturn]] void fail(const std::string& what, int line, const std::string& msg) {
+  throw FormatError(what + ", line " + std::to_string(line) + ": " + msg);
+}
+
+}  // namespace
+
+double ScriptCommand::number(size_t i) const {
+  if (i >= args.size()) fail("script", line, name + ": missing argument " + std::to_string(i + 1));
+  char* end = nullptr;
+  const double v = std::strtod(args[i].c_str(), &end);
+  if (end == args[i].c_str() || *end != '\0' || !std::isfinite(v))
+    fail("script", line, name + ": '" + args[i] + "' is not a finite number");
+  return v;
+}
+
+int ScriptCommand::integer(size_t i) const {
+  const double v = number(i);
+  if (v < 0 || v != std::floor(v) || v > 1e9) fail("script", line, name + ": '" + args[i] + "' is not an index ≥ 0");
+  return static_cast<int>(v);
+}
+
+std::vector<ScriptCommand> parse_script(const std::string& text, const std::string& what) {
+  std::vector<ScriptCommand> out;
+  std::istringstream in(text);
+  std::string raw;
+  int line = 0;
+  while (std::getline(in, raw)) {
+    ++line;
+    if (const size_t hash = raw.find('#'); hash != std::string::npos) raw.resize(hash);
+    std::istringstream words(raw);
+    ScriptCommand c;
+    c.line = line;
+    if (!(words >> c.name)) continue;
+    for (std::string w; words >> w;) c.args.push_back(w);
+    const auto it = commands().find(c.name);
+    if (it == commands().end()) fail(what, line, "unknown command '" + c.name + "'");
+    const Arity& a = it->second;
+    if (c.args.size() < a.min || c.args.size() > a.max)
+      fail(what, line, c.name + " takes " + std::to_string(a.min) +
+                           (a.max != a.min ? ".." + std::to_string(a.max) : "") + " arguments, got " +
+                           std::to_string(c.args.size()));
+    for (int i = a.numeric_from; i >= 0 && i < a.numeric_to && static_cast<size_t>(i) < c.args.size(); ++i) {
+      try {
+        c.number(static_cast<size_t>(i));
+      } catch (const FormatError& e) {
+        fail(what, line, c.name + ": '" + c.args[static_cast<size_t>(i)] + "' is not a finite number");
+      }
+    }
+    if (c.name == "depth" && c.args.size() == 1 && c.args[0] != "off")
+      fail(what, line, "depth takes NEAR FAR or 'off'");
+    if (c.name == "depth" && c.args.size() == 2) c.number(0), c.number(1);
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+std::vector<ScriptCommand> load_script(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError("cannot open script '" + path + "'");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_script(ss.str(), "script '" + path + "'");
+}
+
+}  // namespace anamorph::studio

@@ -1,0 +1,138 @@
+// GUI test of anamorph-studio: runs a scripted session in a real window under Xvfb (xvfb-run), then
+// checks what it wrote: the layer pane changed where the dragged handle moved and (almost) nowhere far
+// from it, the edit is gone from a view far from the layer's, and the saved project reloads equal.
+// Exit codes: 0 pass, 1 fail, 77 skipped (no xvfb-run).
+//   studio_session_check STUDIO_EXE WORK_DIR
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "anamorph/core/error.h"
+#include "anamorph/io/image_io.h"
+#include "anamorph/project/project.h"
+
+namespace fs = std::filesystem;
+using namespace anamorph;
+
+namespace {
+
+int failures = 0;
+void check(bool ok, const std::string& what) {
+  std::printf("%s %s\n", ok ? "ok  " : "FAIL", what.c_str());
+  if (!ok) ++failures;
+}
+
+bool differs(const Image& a, const Image& b, int x, int y, int tol = 24) {
+  for (int c = 0; c < 3; ++c)
+    if (std::abs(int(a.pixel(x, y)[c]) - int(b.pixel(x, y)[c])) > tol) return true;
+  return false;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 3) {
+    std::fprintf(stderr, "usage: studio_session_check STUDIO_EXE WORK_DIR\n");
+    return 1;
+  }
+  if (std::system("command -v xvfb-run > /dev/null 2>&1") != 0) {
+    std::printf("xvfb-run not found: skipped\n");
+    return 77;
+  }
+  const fs::path exe = fs::absolute(argv[1]), dir = fs::absolute(argv[2]);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  // Front view of the demo bunny (400×400 rig): handles on the head, the belly, the feet; drag the head.
+  const std::string script = R"(# studio GUI test session
+open demo
+view 0 10
+new-layer head
+expect-layers 1
+add-handle 200 120
+add-handle 200 240
+add-handle 160 330
+add-handle 240 330
+expect-handles 4
+screenshot pane2 before.png
+drag-handle 0 18 -10
+screenshot pane2 after.png
+screenshot pane1 rig.png
+screenshot pane3 free_near.png
+screenshot window window.png
+width 20 20
+save out.anamorph.json
+view 100 10
+wait 1
+screenshot pane3 far_deformed.png
+screenshot pane4 far_original.png
+undo
+undo
+expect-handles 4
+redo
+time-frames 10
+quit
+)";
+  std::ofstream(dir / "session.txt") << script;
+  const std::string cmd = "cd '" + dir.string() + "' && HOME='" + dir.string() +
+                          "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() +
+                          "' --script session.txt --demo-splats 30000 --no-recent > log.txt 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream log(dir / "log.txt");
+  std::stringstream ls;
+  ls << log.rdbuf();
+  std::printf("---- studio log ----\n%s--------------------\n", ls.str().c_str());
+  check(rc == 0, "the scripted session exits with 0 (rc " + std::to_string(rc) + ")");
+  if (rc != 0) return 1;
+  try {
+    const Project p = load_project(dir / "out.anamorph.json");
+    std::ifstream in(dir / "out.anamorph.json");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    check(project_to_json(p) == ss.str(), "the saved project reloads equal (project_to_json of load_project)");
+    check(p.layers.size() == 1 && p.layers[0].rig.handles.size() == 4, "1 layer with 4 handles saved");
+    if (p.layers.size() != 1 || p.layers[0].rig.handles.size() != 4) return 1;
+    const RigHandle& h = p.layers[0].rig.handles[0];
+    check((h.translation - Eigen::Vector2d(18, -10)).norm() < 1e-9, "handle 0 saved with its drag (18, -10)");
+    check(std::abs(p.layers[0].basis.width_azimuth_deg - 20) < 1e-12, "the width change is saved");
+    check(p.model_path == "demo", "the model is the built-in demo");
+
+    const Image before = read_image(dir / "before.png"), after = read_image(dir / "after.png");
+    check(before.width == 400 && after.width == 400, "pane 2 screenshots are the 400x400 layer render");
+    const Eigen::Vector2d c = h.rest + 0.5 * h.translation;  // between the handle's old and new place
+    size_t near_changed = 0, far_changed = 0, far_total = 0, covered = 0;
+    for (int y = 0; y < before.height; ++y)
+      for (int x = 0; x < before.width; ++x) {
+        const double d = (Eigen::Vector2d(x + 0.5, y + 0.5) - c).norm();
+        const bool ch = differs(before, after, x, y);
+        if (before.pixel(x, y)[0] < 250 || before.pixel(x, y)[1] < 250) ++covered;
+        if (d < 40) near_changed += ch;
+        if (d > 160) far_total++, far_changed += ch;
+      }
+    std::printf("covered %zu px, changed near the handle %zu px, changed far from it %zu of %zu px\n", covered,
+                near_changed, far_changed, far_total);
+    check(covered > 10000, "the bunny is visible in the layer pane");
+    check(near_changed > 300, "pixels changed where the handle moved");
+    check(far_changed < far_total / 200, "almost nothing changed far from the handle (< 0.5%)");
+
+    const Image fd = read_image(dir / "far_deformed.png"), fo = read_image(dir / "far_original.png");
+    size_t diff = 0;
+    for (int y = 0; y < fd.height; ++y)
+      for (int x = 0; x < fd.width; ++x) diff += differs(fd, fo, x, y, 2);
+    check(fd.width == fo.width && diff == 0, "100 degrees away the edit has faded out (pane 3 = pane 4), " +
+                                                 std::to_string(diff) + " px differ");
+    const Image rig = read_image(dir / "rig.png"), win = read_image(dir / "window.png");
+    size_t blue = 0;
+    for (int y = 0; y < rig.height; ++y)
+      for (int x = 0; x < rig.width; ++x) blue += differs(rig, after, x, y, 40);
+    check(blue > 1000, "pane 1 shows the rig overlay over the render");
+    check(win.width == 1600 && win.height == 1000, "the window screenshot is 1600x1000");
+    check(ls.str().find("time-frames: 10 frames") != std::string::npos, "the timing command reports");
+  } catch (const Error& e) {
+    check(false, std::string("reading the session's output: ") + e.what());
+  }
+  return failures == 0 ? 0 : 1;
+}

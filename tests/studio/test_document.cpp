@@ -1,0 +1,259 @@
+// The studio's document model: every command's undo restores the exact project, redo re-applies,
+// the dirty flag follows saves, handles re-solve weights, the document's field equals build_field.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <unistd.h>
+
+#include "anamorph/core/error.h"
+#include "anamorph/studio/document.h"
+
+namespace anamorph::studio {
+namespace {
+
+namespace fs = std::filesystem;
+
+// CPU stand-in for the GL mask renderer: an ellipse filling the middle of the image.
+Image ellipse_mask(const Model&, const Camera& c, const std::optional<Eigen::Vector2f>&) {
+  Image m(c.width, c.height, 1);
+  const double cx = c.width / 2.0, cy = c.height / 2.0, rx = 0.35 * c.width, ry = 0.42 * c.height;
+  for (int y = 0; y < c.height; ++y)
+    for (int x = 0; x < c.width; ++x) {
+      const double dx = (x + 0.5 - cx) / rx, dy = (y + 0.5 - cy) / ry;
+      *m.pixel(x, y) = dx * dx + dy * dy <= 1.0 ? 255 : 0;
+    }
+  return m;
+}
+
+fs::path temp_dir() {
+  const fs::path d = fs::temp_directory_path() / ("anamorph_studio_test_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+class DocumentTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    doc_ = std::make_unique<Document>(Document::open("demo", {.demo_splats = 3000}, ellipse_mask));
+  }
+  NewLayerRequest request(double az_deg, double polar_deg) const {
+    NewLayerRequest r;
+    r.view = {deg_to_rad(az_deg), deg_to_rad(polar_deg)};
+    r.camera = frame_model(doc_->model(), FramingOptions{.width = 160, .height = 160});
+    r.rig.mesh.max_area_px2 = 40;
+    return r;
+  }
+  // A document with two layers, each with two handles, one of them moved.
+  void make_two_layers() {
+    for (int k = 0; k < 2; ++k) {
+      const size_t l = doc_->new_layer(request(k * 30.0, 10.0));
+      doc_->add_handle(l, {80, 50});
+      doc_->add_handle(l, {80, 120});
+      doc_->execute(make_move_handle(l, 0, {6.0 + k, -4.0}, 0.1));
+    }
+  }
+  std::string json() const { return project_to_json(doc_->project()); }
+  // Applies a command, checks that undo restores the JSON exactly and redo re-applies it.
+  void check_undo_redo(std::unique_ptr<Command> c) {
+    const std::string before = json();
+    const size_t n = doc_->history_size();
+    doc_->execute(std::move(c));
+    const std::string after = json();
+    EXPECT_NE(before, after);
+    doc_->undo();
+    EXPECT_EQ(json(), before);
+    doc_->redo();
+    EXPECT_EQ(json(), after);
+    EXPECT_EQ(doc_->history_size(), n + 1);
+  }
+  std::unique_ptr<Document> doc_;
+};
+
+TEST_F(DocumentTest, EveryCommandUndoesExactlyAndRedoes) {
+  make_two_layers();
+  check_undo_redo(make_rename_layer(0, "ears"));
+  check_undo_redo(make_set_layer_enabled(1, false));
+  check_undo_redo(make_set_basis(0, {BasisKind::kSeparable, 25.0, 8.0}));
+  LayerDepth d;
+  d.use_range = true, d.near = 1.0, d.far = 4.0, d.falloff = 0.1;
+  check_undo_redo(make_set_depth(1, d));
+  check_undo_redo(make_move_layer(0, 1));
+  check_undo_redo(make_duplicate_layer(0));
+  check_undo_redo(make_remove_layer(2));
+  check_undo_redo(make_move_handle(0, 1, {-3.0, 2.5}, -0.2));
+  check_undo_redo(make_add_handle(0, rig_with_handle(doc_->project().layers[0].rig, {60, 80})));
+  check_undo_redo(make_remove_handle(1, 0));
+  check_undo_redo(make_add_layer(0, build_layer(doc_->seed_layer(request(-60, 0)))));
+  // Undo everything back to the empty project, then redo it all.
+  const std::string full = json();
+  while (doc_->can_undo()) doc_->undo();
+  EXPECT_TRUE(doc_->project().layers.empty());
+  while (doc_->can_redo()) doc_->redo();
+  EXPECT_EQ(json(), full);
+}
+
+TEST_F(DocumentTest, BadEditsThrowAndChangeNothing) {
+  make_two_layers();
+  const std::string before = json();
+  const size_t n = doc_->history_size();
+  EXPECT_THROW(doc_->execute(make_set_basis(0, {BasisKind::kSeparable, 0.0, 15.0})), InputError);
+  LayerDepth d;
+  d.use_range = true, d.near = 3, d.far = 1;
+  EXPECT_THROW(doc_->execute(make_set_depth(0, d)), InputError);
+  EXPECT_THROW(doc_->execute(make_rename_layer(7, "x")), InputError);
+  EXPECT_THROW(doc_->execute(make_move_handle(0, 9, {1, 1}, 0)), InputError);
+  EXPECT_THROW(doc_->execute(make_move_handle(0, 0, {NAN, 1}, 0)), InputError);
+  EXPECT_THROW(doc_->execute(make_remove_handle(0, 5)), InputError);
+  EXPECT_THROW(doc_->add_handle(0, {80, 50}), InputError);  // already a handle there
+  EXPECT_THROW(doc_->add_handle(0, {500, 50}), InputError);  // outside the image
+  EXPECT_EQ(json(), before);
+  EXPECT_EQ(doc_->history_size(), n);
+}
+
+TEST_F(DocumentTest, DragsAndSlidersMergeIntoOneStep) {
+  make_two_layers();
+  const std::string before = json();
+  const size_t n = doc_->history_size();
+  for (int i = 1; i <= 10; ++i) doc_->execute(make_move_handle(1, 1, {i * 1.0, -i * 0.5}, 0.01 * i), true);
+  EXPECT_EQ(doc_->history_size(), n + 1);
+  EXPECT_DOUBLE_EQ(doc_->project().layers[1].rig.handles[1].translation.x(), 10.0);
+  for (int i = 1; i <= 5; ++i) doc_->execute(make_set_basis(1, {BasisKind::kSeparable, 15.0 + i, 15.0}), true);
+  EXPECT_EQ(doc_->history_size(), n + 2);
+  // Another handle does not merge into the drag of the first.
+  doc_->execute(make_move_handle(1, 0, {1, 1}, 0), true);
+  EXPECT_EQ(doc_->history_size(), n + 3);
+  doc_->undo();
+  doc_->undo();
+  EXPECT_DOUBLE_EQ(doc_->project().layers[1].basis.width_azimuth_deg, 15.0);
+  doc_->undo();
+  EXPECT_EQ(json(), before);
+}
+
+TEST_F(DocumentTest, DirtyFlagFollowsSavesUndoAndMerges) {
+  EXPECT_FALSE(doc_->dirty());
+  EXPECT_THROW(doc_->save(), InputError);  // untitled
+  const size_t l = doc_->new_layer(request(0, 0));
+  EXPECT_TRUE(doc_->dirty());
+  const fs::path file = temp_dir() / "dirty.anamorph.json";
+  doc_->save(file);
+  EXPECT_FALSE(doc_->dirty());
+  doc_->add_handle(l, {80, 80});
+  EXPECT_TRUE(doc_->dirty());
+  doc_->undo();
+  EXPECT_FALSE(doc_->dirty());  // back at the saved state
+  doc_->redo();
+  EXPECT_TRUE(doc_->dirty());
+  doc_->save();
+  doc_->execute(make_move_handle(l, 0, {2, 0}, 0));
+  doc_->save();
+  EXPECT_FALSE(doc_->dirty());
+  doc_->execute(make_move_handle(l, 0, {3, 0}, 0), true);  // merged into the saved step
+  EXPECT_TRUE(doc_->dirty());
+  doc_->undo();
+  doc_->execute(make_rename_layer(l, "x"));  // the saved state is now unreachable
+  EXPECT_TRUE(doc_->dirty());
+}
+
+TEST_F(DocumentTest, AddingHandlesResolvesWeights) {
+  const size_t l = doc_->new_layer(request(0, 0));
+  EXPECT_EQ(doc_->project().layers[l].rig.weights.cols(), 0);
+  const size_t h0 = doc_->add_handle(l, {80, 40});
+  doc_->execute(make_move_handle(l, h0, {5, 3}, 0.2));
+  const size_t h1 = doc_->add_handle(l, {70, 125});
+  const size_t h2 = doc_->add_handle(l, {100, 90});
+  const Rig& rig = doc_->project().layers[l].rig;
+  ASSERT_EQ(rig.handles.size(), 3u);
+  ASSERT_EQ(rig.weights.cols(), 3);
+  ASSERT_EQ(rig.weights.rows(), rig.mesh.vertices.rows());
+  for (size_t h : {h0, h1, h2}) {
+    EXPECT_NEAR(rig.weights(rig.handles[h].vertex, static_cast<long>(h)), 1.0, 1e-6);
+    EXPECT_LT((rig.mesh.vertices.row(rig.handles[h].vertex).transpose() - rig.handles[h].rest).norm(), 1e-9);
+  }
+  EXPECT_EQ(rig.handles[h0].translation, Eigen::Vector2d(5, 3));  // the old transform is kept
+  EXPECT_DOUBLE_EQ(rig.handles[h0].rotation, 0.2);
+  for (long v = 0; v < rig.weights.rows(); ++v) {
+    EXPECT_NEAR(rig.weights.row(v).sum(), 1.0, 1e-6);
+    EXPECT_GE(rig.weights.row(v).minCoeff(), -1e-9);
+  }
+  ASSERT_TRUE(doc_->selection().handle);
+  EXPECT_EQ(*doc_->selection().handle, h2);
+  // Removing one re-solves the others: still a partition of unity.
+  doc_->execute(make_remove_handle(l, h1));
+  const Rig& r2 = doc_->project().layers[l].rig;
+  ASSERT_EQ(r2.weights.cols(), 2);
+  for (long v = 0; v < r2.weights.rows(); ++v) EXPECT_NEAR(r2.weights.row(v).sum(), 1.0, 1e-6);
+}
+
+// The document's incrementally updated field against a field built from scratch.
+void expect_same_field(const Document& doc, const char* when) {
+  const DeformationField ref = build_field(doc.project());
+  ASSERT_EQ(ref.layer_count(), doc.field().layer_count()) << when;
+  const SplatCloud& s = doc.model().splats;
+  RowPoints3f p(s.size(), 3);
+  for (long i = 0; i < p.rows(); ++i) p.row(i) = s.positions.row(i);
+  for (double az : {-40.0, 0.0, 12.0, 30.0}) {
+    const OrbitView v{deg_to_rad(az), deg_to_rad(8.0)};
+    RowPoints3f a, b;
+    ref.evaluate(p, v, a);
+    doc.field().evaluate(p, v, b);
+    EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-6f) << when << " at azimuth " << az;
+    const auto wa = ref.weights(v), wb = doc.field().weights(v);
+    for (size_t k = 0; k < wa.size(); ++k) EXPECT_DOUBLE_EQ(wa[k], wb[k]) << when;
+  }
+}
+
+TEST_F(DocumentTest, FieldEqualsBuildFieldOfItsProject) {
+  make_two_layers();
+  expect_same_field(*doc_, "two layers");
+  // The field actually deforms at the first layer's view.
+  const SplatCloud& s = doc_->model().splats;
+  RowPoints3f p(s.size(), 3), q;
+  for (long i = 0; i < p.rows(); ++i) p.row(i) = s.positions.row(i);
+  doc_->field().evaluate(p, {0.0, deg_to_rad(10.0)}, q);
+  EXPECT_GT((p - q).cwiseAbs().maxCoeff(), 1e-3f);
+  doc_->execute(make_move_handle(0, 1, {-8, 5}, 0.3), true);
+  expect_same_field(*doc_, "after a handle move");
+  doc_->execute(make_set_basis(1, {BasisKind::kGeodesic, 40.0, 15.0}));
+  expect_same_field(*doc_, "after a basis change");
+  doc_->execute(make_set_layer_enabled(0, false));
+  expect_same_field(*doc_, "after disabling");
+  doc_->execute(make_move_layer(1, 0));
+  expect_same_field(*doc_, "after reordering");
+  doc_->add_handle(0, {60, 90});
+  expect_same_field(*doc_, "after adding a handle");
+  doc_->undo();
+  doc_->undo();
+  expect_same_field(*doc_, "after undo");
+  Model m;
+  doc_->deformed({0.0, 0.2}, m);
+  EXPECT_EQ(m.splats.size(), s.size());
+}
+
+TEST_F(DocumentTest, SavedProjectReopensEqual) {
+  make_two_layers();
+  const fs::path file = temp_dir() / "roundtrip.anamorph.json";
+  doc_->save(file);
+  const Document back = Document::open(file.string(), {.demo_splats = 3000}, ellipse_mask);
+  EXPECT_EQ(project_to_json(back.project()), json());
+  EXPECT_EQ(back.path(), fs::absolute(file));
+  EXPECT_FALSE(back.dirty());
+  EXPECT_TRUE(is_project_file(file));
+  EXPECT_FALSE(is_project_file("bun.ply"));
+  EXPECT_THROW(Document::open((temp_dir() / "missing.anamorph.json").string()), IoError);
+}
+
+TEST_F(DocumentTest, NewLayerNeedsAMaskRendererAndASilhouette) {
+  Document bare = Document::open("demo", {.demo_splats = 500});
+  EXPECT_THROW(bare.new_layer(request(0, 0)), InputError);
+  bare.set_mask_renderer([](const Model&, const Camera& c, const std::optional<Eigen::Vector2f>&) {
+    return Image(c.width, c.height, 1);  // covers nothing
+  });
+  EXPECT_THROW(bare.new_layer(request(0, 0)), InputError);
+  EXPECT_FALSE(bare.dirty());
+}
+
+}  // namespace
+}  // namespace anamorph::studio
