@@ -117,7 +117,13 @@ void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const Rend
   stats.used_tiles = tiles;
   stats.tile_entries = 0;
   if (tiles) {
-    raster_tiles(cam, depth_test);
+    try {
+      raster_tiles(cam, depth_test);
+    } catch (const InputError&) {  // too many (splat, tile) pairs (huge splats): quads cope
+      stats.used_tiles = false;
+      stats.tile_entries = 0;
+      raster_quads(cam, count, depth_test);
+    }
   } else {
     raster_quads(cam, count, depth_test);
   }
@@ -151,7 +157,8 @@ void Renderer::Impl::raster_quads(const Camera& cam, size_t count, bool depth_te
 // Pass 2, tiles: bin the sorted splats on the CPU, then one work group per tile, front to back.
 void Renderer::Impl::raster_tiles(const Camera& cam, bool depth_test) {
   const auto t0 = Clock::now();
-  bin_splats(splat_positions, splat_data, cam, cull.ids, 16, bins);
+  bin_splats(splat_positions, splat_data, cam, cull.ids, 16, bins,
+             std::min<size_t>(size_t{1} << 28, static_cast<size_t>(max_texture_buffer)));
   stats.sort_ms += ms_since(t0);
   stats.tile_entries = bins.entries.size();
   tile_offsets.upload(bins.offsets.data(), bins.offsets.size() * sizeof(uint32_t));
