@@ -1,0 +1,224 @@
+// The command line end to end: every subcommand on real (generated) files, and bad input giving one
+// clear error line with a non-zero exit.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "anamorph/io/image_io.h"
+#include "anamorph/io/model_io.h"
+#include "anamorph/io/splat_io.h"
+#include "anamorph/model/demo_model.h"
+#include "anamorph/project/pipeline.h"
+#include "anamorph/project/project.h"
+
+namespace fs = std::filesystem;
+using namespace anamorph;
+
+namespace {
+
+struct RunResult {
+  int code = -1;
+  std::string out;  // stdout and stderr together
+};
+
+RunResult run(const std::string& args) {
+  const std::string cmd = std::string(ANAMORPH_CLI) + " " + args + " 2>&1";
+  RunResult r;
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int status = ::pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("anamorph_cli_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  // Skips the test when no GL context can be made here (the message names the reason).
+  void require_gl(const RunResult& r) {
+    if (r.code != 0 && r.out.find("EGL") != std::string::npos) GTEST_SKIP() << "no headless GL here: " << r.out;
+  }
+  fs::path dir_;
+};
+
+size_t covered(const Image& mask) {
+  size_t n = 0;
+  for (size_t i = 0; i < mask.data.size(); i += mask.channels) n += mask.data[i] > 128;
+  return n;
+}
+
+}  // namespace
+
+TEST_F(Cli, HelpAndVersion) {
+  EXPECT_EQ(run("--version").code, 0);
+  const RunResult r = run("--help");
+  EXPECT_EQ(r.code, 0);
+  for (const char* sub : {"info", "convert", "render", "new", "edit", "bake", "turntable", "demo"})
+    EXPECT_NE(r.out.find(sub), std::string::npos) << sub;
+  EXPECT_NE(run("render --help").out.find("--view"), std::string::npos);
+}
+
+TEST_F(Cli, InfoAndConvertSplats) {
+  write_splats_ply(path("s.ply"), make_demo_splats({.splat_count = 500, .sh_degree = 2}));
+  RunResult r = run("info " + path("s.ply"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("splats: 500"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("sh degree: 2"), std::string::npos) << r.out;
+  r = run("convert " + path("s.ply") + " " + path("s.splat"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(read_splats(path("s.splat")).size(), 500u);
+  // Round trip through the CLI keeps the standard PLY bit-exact.
+  ASSERT_EQ(run("convert " + path("s.ply") + " " + path("t.ply")).code, 0);
+  std::ifstream a(path("s.ply"), std::ios::binary), b(path("t.ply"), std::ios::binary);
+  EXPECT_TRUE(std::equal(std::istreambuf_iterator<char>(a), {}, std::istreambuf_iterator<char>(b)));
+}
+
+TEST_F(Cli, ConvertMeshes) {
+  ASSERT_EQ(run("convert demo-mesh " + path("bun.obj")).code, 0);
+  const RunResult r = run("convert " + path("bun.obj") + " " + path("bun.glb"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Model m = load_model(path("bun.glb"));
+  EXPECT_EQ(m.meshes.at(0).faces.rows(), make_demo_mesh().faces.rows());
+}
+
+TEST_F(Cli, BadInputIsOneClearLineAndNonZeroExit) {
+  struct Case {
+    std::string args, expect;
+  };
+  std::ofstream(path("trunc.ply")) << "ply\nformat binary_little_endian 1.0\nelement vertex 1000\nproperty float x\n"
+                                      "property float y\nproperty float z\nend_header\n";
+  std::ofstream(path("junk.xyz")) << "hello";
+  const std::vector<Case> cases = {
+      {"info " + path("missing.ply"), "missing.ply"},
+      {"info " + path("trunc.ply"), "trunc.ply"},
+      {"info " + path("junk.xyz"), "junk.xyz"},
+      {"render demo-mesh --view 0,0 --size 0x0 -o " + path("x.png"), "--size"},
+      {"render demo-mesh --view 0,100 -o " + path("x.png"), "polar"},
+      {"render demo-mesh --view abc -o " + path("x.png"), "--view"},
+      {"render demo-mesh --view 0,0 --radius 0.1 -o " + path("x.png"), "inside"},
+      {"convert demo " + path("x.obj"), "splat"},
+      {"edit " + path("missing.anamorph.json") + " --list", "missing.anamorph.json"},
+  };
+  for (const auto& c : cases) {
+    const RunResult r = run(c.args);
+    EXPECT_EQ(r.code, 1) << c.args << "\n" << r.out;
+    EXPECT_NE(r.out.find("anamorph: error: "), std::string::npos) << c.args << "\n" << r.out;
+    EXPECT_NE(r.out.find(c.expect), std::string::npos) << c.args << "\n" << r.out;
+  }
+  EXPECT_FALSE(fs::exists(path("x.png")));
+  EXPECT_FALSE(fs::exists(path("x.obj")));
+}
+
+TEST_F(Cli, RenderWritesImageAndMask) {
+  const RunResult r = run("render demo-mesh --view 30,10 --size 96x80 -o " + path("a.png") + " --mask " + path("m.png"));
+  require_gl(r);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Image img = read_image(path("a.png")), mask = read_image(path("m.png"), true);
+  EXPECT_EQ(img.width, 96);
+  EXPECT_EQ(img.height, 80);
+  const size_t n = covered(mask);
+  EXPECT_GT(n, 96u * 80u / 20);  // the bunny covers a good part of the frame
+  EXPECT_LT(n, 96u * 80u / 2);
+  // Several views make a contact sheet.
+  ASSERT_EQ(run("render demo-mesh --view=-90,0 --view 0,0 --view 90,0 --size 40x40 -o " + path("s.png")).code, 0);
+  EXPECT_EQ(read_image(path("s.png")).width, 120);
+}
+
+TEST_F(Cli, ProjectPipelineNewEditRenderBakeTurntable) {
+  const std::string proj = path("p.anamorph.json");
+  ASSERT_EQ(run("new demo-mesh -o " + proj).code, 0);
+  // Pull the left ear tip 20 px to the right, pin the belly, in a 200×200 view from the front.
+  const Model bun = make_demo_model(false);
+  const OrbitParams params = frame_model(bun, {.width = 200, .height = 200});
+  const OrbitView front{0.0, 0.0};
+  const Camera cam = make_orbit_camera(front, params);
+  const Eigen::Vector2d ear = cam.project(demo_feature_point("left_ear_tip").position.cast<double>() * 0.97);
+  {
+    // The other parts are pinned (no translation) so that the edit stays local.
+    std::ofstream s(path("h.json"));
+    s << "{\"handles\": [{\"at\": [" << ear.x() << ", " << ear.y() << "], \"translate\": [20, 0]}";
+    for (const char* pin : {"belly", "right_ear_tip", "left_foot", "right_foot", "chin"}) {
+      const Eigen::Vector2d at = cam.project(demo_feature_point(pin).position.cast<double>());
+      s << ", {\"at\": [" << at.x() << ", " << at.y() << "]}";
+    }
+    s << "]}";
+  }
+  RunResult r = run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 20,20 --name ear --handles " +
+              path("h.json"));
+  require_gl(r);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Project p = load_project(proj);
+  ASSERT_EQ(p.layers.size(), 1u);
+  EXPECT_EQ(p.layers[0].name, "ear");
+  ASSERT_EQ(p.layers[0].rig.handles.size(), 6u);
+  EXPECT_EQ(p.layers[0].rig.handles[0].translation, Eigen::Vector2d(20, 0));
+
+  // From the front the ear moved: the deformed render differs from the original near the ear only.
+  ASSERT_EQ(run("render demo-mesh --view 0,0 --size 200x200 --mask " + path("m0.png") + " -o " + path("r0.png")).code, 0);
+  ASSERT_EQ(run("render demo-mesh -p " + proj + " --view 0,0 --size 200x200 --mask " + path("m1.png") + " -o " +
+                path("r1.png")).code, 0);
+  const Image m0 = read_image(path("m0.png"), true), m1 = read_image(path("m1.png"), true);
+  size_t near_ear = 0, far_away = 0;
+  for (int y = 0; y < 200; ++y)
+    for (int x = 0; x < 200; ++x) {
+      const bool changed = std::abs(int(*m0.pixel(x, y)) - int(*m1.pixel(x, y))) > 128;
+      if (!changed) continue;
+      (Eigen::Vector2d(x + 0.5, y + 0.5) - ear).norm() < 60 ? ++near_ear : ++far_away;
+    }
+  EXPECT_GT(near_ear, 50u);
+  EXPECT_LT(far_away, near_ear / 10 + 5) << "near the ear " << near_ear;
+  // From the side (90° away, width 20°) the edit has faded: the renders agree.
+  ASSERT_EQ(run("render demo-mesh --view 90,0 --size 200x200 --mask " + path("s0.png") + " -o " + path("x0.png")).code, 0);
+  ASSERT_EQ(run("render demo-mesh -p " + proj + " --view 90,0 --size 200x200 --mask " + path("s1.png") + " -o " +
+                path("x1.png")).code, 0);
+  const Image s0 = read_image(path("s0.png"), true), s1 = read_image(path("s1.png"), true);
+  EXPECT_EQ(s0.data, s1.data);
+
+  // Bake at the front view: the ear vertices moved right in the image, the count is kept.
+  ASSERT_EQ(run("bake " + proj + " --view 0,0 -o " + path("baked.obj")).code, 0);
+  const Model baked = load_model(path("baked.obj"));
+  ASSERT_EQ(baked.meshes.size(), 1u);
+  EXPECT_EQ(baked.meshes[0].faces.rows(), bun.meshes[0].faces.rows());
+
+  // Turntable as a folder of frames and as a GIF.
+  r = run("turntable " + proj + " --frames 4 --size 64x64 --side-by-side -o " + path("tt/"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(fs::exists(path("tt/frame_00003.png")));
+  EXPECT_EQ(read_image(path("tt/frame_00000.png")).width, 128);
+  ASSERT_EQ(run("turntable " + proj + " --frames 3 --size 48x48 -o " + path("t.gif")).code, 0);
+  EXPECT_GT(fs::file_size(path("t.gif")), 100u);
+
+  // Layer management.
+  r = run("edit " + proj + " --disable 1 --list");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("off"), std::string::npos) << r.out;
+  EXPECT_FALSE(load_project(proj).layers[0].enabled);
+  EXPECT_EQ(run("edit " + proj + " --remove-layer 3").code, 1);
+  ASSERT_EQ(run("edit " + proj + " --remove-layer 1").code, 0);
+  EXPECT_TRUE(load_project(proj).layers.empty());
+}
+
+TEST_F(Cli, DemoRunsTheWholePipeline) {
+  const RunResult r = run("demo -o " + path("demo") + " --frames 3 --splats 20000");
+  require_gl(r);
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (const char* f : {"bun.anamorph.json", "edit1.handles.json", "edit1.rig.png", "contact_sheet.png", "turntable.gif",
+                        "bun_front_view.ply"})
+    EXPECT_TRUE(fs::exists(path("demo/") + f)) << f;
+  EXPECT_EQ(load_project(path("demo/bun.anamorph.json")).layers.size(), 3u);
+  EXPECT_EQ(read_splats(path("demo/bun_front_view.ply")).size(), 20000u);
+}
