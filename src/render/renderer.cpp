@@ -59,8 +59,15 @@ Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
                                         std::pair{"rgba8", &impl_->splat_tiles_u8}}) {
     std::string src = shaders::kSplatTiles;
     src.replace(src.find("IMAGE_FORMAT"), 12, format);
+    for (size_t at = src.find("TILE_SIZE"); at != std::string::npos; at = src.find("TILE_SIZE"))
+      src.replace(at, 9, std::to_string(shaders::kTileSize));
     *program = gl::make_compute_program("splat tiles", src.c_str());
   }
+  const char* gl_renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+  const std::string name = gl_renderer ? gl_renderer : "";
+  impl_->software_gl = name.find("llvmpipe") != std::string::npos ||
+                       name.find("softpipe") != std::string::npos ||
+                       name.find("SwiftShader") != std::string::npos;
   impl_->empty_vao = gl::make_vertex_array();
   glGetIntegeri_v(GL_MAX_COMPUTE_WORK_GROUP_COUNT, 0, &impl_->max_dispatch_x);
   glGetIntegerv(GL_MAX_TEXTURE_BUFFER_SIZE, &impl_->max_texture_buffer);

@@ -29,6 +29,7 @@ struct Renderer::Impl {
   gl::Program splat_project, splat_draw, mesh_program;
   gl::Program splat_tiles_f16, splat_tiles_u8;  // tiled rasteriser for RGBA16F / RGBA8 colour
   SplatRasterizer default_rasterizer = SplatRasterizer::kAuto;
+  bool software_gl = false;  // llvmpipe & co: kAuto means kTiles there
   gl::VertexArray empty_vao;
 
   // Splats: GPU arrays (buffer textures) and what the CPU needs per frame.

@@ -163,7 +163,7 @@ void main() {
 
 const char* const kSplatTiles = R"GLSL(
 #version 450
-layout(local_size_x = 16, local_size_y = 16) in;
+layout(local_size_x = TILE_SIZE, local_size_y = TILE_SIZE) in;
 layout(binding = 0) uniform samplerBuffer u_splats;    // 4 texels per sorted splat (projection pass)
 layout(binding = 1) uniform usamplerBuffer u_offsets;  // tiles + 1 offsets into u_entries
 layout(binding = 2) uniform usamplerBuffer u_entries;  // sorted splat indices, ascending = back to front

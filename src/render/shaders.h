@@ -8,9 +8,10 @@ extern const char* const kSplatProject;
 // Splats, pass 2: instanced quads (4 vertices per splat) and the Gaussian fragment.
 extern const char* const kSplatVertex;
 extern const char* const kSplatFragment;
-// Splats, tiled alternative to pass 2 (compute): one work group per 16×16 tile walks the tile's
-// splats front to back and stops when the transmittance falls below 1e-4 (the reference's
-// algorithm). The colour image format is spliced in at "IMAGE_FORMAT" (rgba16f or rgba8).
+// Splats, tiled alternative to pass 2 (compute): one work group per tile walks the tile's splats
+// front to back and stops when the transmittance falls below 1e-4 (the reference's algorithm).
+// Spliced in before compiling: "IMAGE_FORMAT" (rgba16f or rgba8) and "TILE_SIZE" (kTileSize).
+constexpr int kTileSize = 8;  // px; 8 beats 16 on llvmpipe (fewer wasted pixel evaluations)
 extern const char* const kSplatTiles;
 // Meshes.
 extern const char* const kMeshVertex;

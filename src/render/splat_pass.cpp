@@ -110,9 +110,9 @@ void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const Rend
 
   SplatRasterizer method = opt.splat_rasterizer;
   if (method == SplatRasterizer::kAuto) method = default_rasterizer;
-  // Measured on llvmpipe (bench_render): quads win at 100K splats (about 4× less CPU), tiles only
-  // in very dense scenes (1M random splats, about 1.3×); quads are the default everywhere.
-  if (method == SplatRasterizer::kAuto) method = SplatRasterizer::kQuads;
+  // Measured on llvmpipe (bench_render, 800×800): tiles tie with quads at 100K random splats and
+  // are about 3.5× faster at 1M; on hardware rasterisation, quads.
+  if (method == SplatRasterizer::kAuto) method = software_gl ? SplatRasterizer::kTiles : SplatRasterizer::kQuads;
   const bool tiles = method == SplatRasterizer::kTiles;
   stats.used_tiles = tiles;
   stats.tile_entries = 0;
@@ -157,7 +157,7 @@ void Renderer::Impl::raster_quads(const Camera& cam, size_t count, bool depth_te
 // Pass 2, tiles: bin the sorted splats on the CPU, then one work group per tile, front to back.
 void Renderer::Impl::raster_tiles(const Camera& cam, bool depth_test) {
   const auto t0 = Clock::now();
-  bin_splats(splat_positions, splat_data, cam, cull.ids, 16, bins,
+  bin_splats(splat_positions, splat_data, cam, cull.ids, shaders::kTileSize, bins,
              std::min<size_t>(size_t{1} << 28, static_cast<size_t>(max_texture_buffer)));
   stats.sort_ms += ms_since(t0);
   stats.tile_entries = bins.entries.size();

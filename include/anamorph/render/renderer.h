@@ -7,11 +7,12 @@
 // clamped to 0.99 and discarded below 1/255, colour from SH (degree ≤ 3) along (μ − eye)/|μ − eye|
 // plus 0.5 clamped at 0, back-to-front sorted by camera depth and blended with premultiplied colour.
 // Per frame: CPU culling and a TBB radix sort by camera depth, a compute pass that projects the
-// sorted splats (Σ₂, extent, SH colour), then SplatRasterizer::kQuads (default): one instanced quad
-// per splat, an oriented rectangle along the eigenvectors of Σ₂ that bounds exactly the ellipse
-// where α ≥ 1/255 (nothing is cut that the reference would keep, little is shaded that it would
-// discard); or kTiles (see below). Splats with the mean at z ≤ 0.2 (camera space) are culled, as in
-// the reference, and so are splats whose footprint lies outside the image.
+// sorted splats (Σ₂, extent, SH colour), then one of two rasterisers (SplatRasterizer), same image:
+// kQuads (default on hardware): one instanced quad per splat, an oriented rectangle along the
+// eigenvectors of Σ₂ that bounds exactly the ellipse where α ≥ 1/255 (nothing is cut that the
+// reference would keep, little is shaded that it would discard); kTiles (default on software GL):
+// per-tile lists walked front to back in a compute shader. Splats with the mean at z ≤ 0.2 (camera
+// space) are culled, as in the reference, and so are splats whose footprint lies outside the image.
 //
 // Meshes: vertex colours × base-colour texture (sampled at (u, 1 − v): OBJ's v is up) × the material
 // factor, Lambert shading with a headlight plus ambient, both windings, depth-tested. A fragment whose
@@ -39,10 +40,11 @@ namespace anamorph {
 
 // How splats are rasterised. Both give the same image (within 8-bit rounding; tested).
 enum class SplatRasterizer {
-  kAuto,   // the renderer's default (set_default_splat_rasterizer), else kQuads
+  kAuto,   // the renderer's default (set_default_splat_rasterizer), else kTiles on software GL
+           // (llvmpipe, softpipe, SwiftShader) and kQuads on hardware
   kQuads,  // instanced quads, hardware rasterisation and blending, back to front
-  kTiles,  // compute shader per 16×16 tile, front to back, stopping when T < 1e-4 (the reference's
-           // method); splats binned on the CPU. On llvmpipe it pays only for very dense scenes.
+  kTiles,  // compute shader per 8×8 tile, front to back, stopping when T < 1e-4 (the reference's
+           // method); splats binned on the CPU. Falls back to quads when the bins would not fit.
 };
 
 struct RenderOptions {
@@ -136,7 +138,7 @@ class Renderer {
   unsigned int framebuffer() const;
 
   const RendererStats& stats() const;
-  // What RenderOptions::splat_rasterizer = kAuto means for this renderer (kAuto here: kQuads).
+  // What RenderOptions::splat_rasterizer = kAuto means for this renderer (kAuto: by GL renderer).
   void set_default_splat_rasterizer(SplatRasterizer method);
   // Profiling: a glFinish after the splat projection pass, so that stats().splat_project_ms is
   // measured (costs a pipeline stall; off by default).
