@@ -115,6 +115,24 @@ void BM_PrepareSplats(benchmark::State& state) {
 }
 BENCHMARK(BM_PrepareSplats)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// CPU per-frame work of the tiled rasteriser: culling, depth sort, binning into 8×8 tiles.
+void BM_CullSortBin(benchmark::State& state) {
+  const Model& m = cloud(static_cast<size_t>(state.range(0)));
+  const SplatUploadData d = prepare_splats(m.splats);
+  const Camera cam = make_orbit_camera({0.5, 0.3}, {.radius = 3.5, .width = 800, .height = 800});
+  SplatCullResult cull;
+  DepthSorter sorter;
+  TileBins bins;
+  for (auto _ : state) {
+    cull_splats(m.splats.positions, d, cam, 0.f, 1e30f, cull);
+    sorter.sort(cull.depths, cull.ids);
+    bin_splats(m.splats.positions, d, cam, cull.ids, 8, bins);
+    benchmark::DoNotOptimize(bins.entries.data());
+  }
+  state.counters["entries"] = static_cast<double>(bins.entries.size());
+}
+BENCHMARK(BM_CullSortBin)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_SplatUpload(benchmark::State& state) {
   if (!gl().renderer) {
     state.SkipWithError(gl().error.c_str());
