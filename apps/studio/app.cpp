@@ -14,6 +14,7 @@
 #include <filesystem>
 
 #include "anamorph/core/error.h"
+#include "anamorph/io/model_io.h"
 #include "script_runner.h"
 
 namespace anamorph::studio {
@@ -95,7 +96,7 @@ void App::open_now(const std::string& path_or_name) {
 }
 
 void App::after_open() {
-  framing_ = frame_model(doc_->model(), FramingOptions{.width = options_.rig_size, .height = options_.rig_size});
+  framing_ = frame_model(doc_->model(), framing_options(options_.rig_size));
   layer_pane_.uploaded_key = free_pane_.uploaded_key = original_pane_.uploaded_key = ~0ull;
   layer_pane_.drawn_key = free_pane_.drawn_key = original_pane_.drawn_key = ~0ull;
   drag_.reset();
@@ -245,6 +246,29 @@ void App::tick_autosave() {
   }
 }
 
+void App::bake(const std::string& path) {
+  const OrbitView v = free_view_;
+  auto model = std::make_shared<Model>();
+  start_job("baking", [this, v, model, path]() -> std::function<void()> {
+    doc_->deformed(v, *model);  // read-only use of the document: edits are locked while busy
+    save_model(path, *model);
+    return [this, path, v] {
+      message("baked the model as seen from " + std::to_string(rad_to_deg(v.azimuth)) + ", " +
+              std::to_string(rad_to_deg(v.polar)) + " degrees to " + path);
+    };
+  });
+}
+
+void App::start_turntable(const std::string& path, int frames) {
+  if (busy()) return;
+  try {
+    if (frames < 1 || frames > 10000) throw InputError("turntable: frames must lie in [1, 10000], got " + std::to_string(frames));
+    turntable_ = Turntable{std::make_unique<VideoWriter>(path, 24.0), frames, 0, options_.pane_size, path};
+  } catch (const Error& e) {
+    message(std::string("turntable: ") + e.what(), true);
+  }
+}
+
 void App::export_turntable_step() {
   if (!turntable_) return;
   Turntable& t = *turntable_;
@@ -269,7 +293,9 @@ void App::export_turntable_step() {
 
 void App::frame() {
   const auto t0 = Clock::now();
-  glfwPollEvents();
+  // Idle: wait for input (at most 50 ms); never while work is pending.
+  if (job_ || script_ || turntable_ || drag_) glfwPollEvents();
+  else glfwWaitEventsTimeout(0.05);
   if (glfwWindowShouldClose(window_)) {
     glfwSetWindowShouldClose(window_, GLFW_FALSE);
     request_quit();

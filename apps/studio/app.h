@@ -82,7 +82,9 @@ class App {
   void undo();
   void redo();
   void request_quit();
-  bool busy() const { return job_.has_value(); }
+  void bake(const std::string& path);                      // the model deformed for the free view (worker)
+  void start_turntable(const std::string& path, int frames);  // one frame per UI frame, progress bar
+  bool busy() const { return job_.has_value() || turntable_.has_value(); }
   void message(const std::string& text, bool error = false);
 
  private:
@@ -120,6 +122,7 @@ class App {
   OrbitView free_view_{0.0, 0.17};
   double free_radius_scale_ = 1.0;
   OrbitParams framing_;                 // frame_model of the document's model at rig size
+  bool share_free_ = false;            // pane 3 shows pane 2's render (same view and camera)
   int maximized_ = 0;                   // 0: the 2×2 grid, else the pane shown alone
   std::optional<Drag> drag_;
   std::optional<Job> job_;

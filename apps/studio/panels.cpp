@@ -207,7 +207,8 @@ void App::draw_status_bar() {
   for (const auto& mesh : m.meshes) verts += static_cast<size_t>(mesh.vertices.rows());
   ImGui::Text("%.1f ms/frame | %zu splats, %zu mesh vertices | deform %.0f ms, upload %.0f ms, draw %.0f ms | last job %.0f ms%s%s | %s",
               frame_ms_, m.splats.size(), verts, free_pane_.deform_ms + layer_pane_.deform_ms,
-              free_pane_.upload_ms, free_pane_.draw_ms, last_job_ms_, doc_->dirty() ? " | modified" : "",
+              free_pane_.upload_ms + layer_pane_.upload_ms + original_pane_.upload_ms,
+              free_pane_.draw_ms + layer_pane_.draw_ms + original_pane_.draw_ms, last_job_ms_, doc_->dirty() ? " | modified" : "",
               folds_.empty() ? "" : " | FOLD-OVERS", status_.c_str());
   ImGui::End();
 }
@@ -239,29 +240,12 @@ void App::draw_dialogs() {
     static int frames = 72;
     ImGui::TextUnformatted("Bake: the model as deformed from the free view's current position");
     ImGui::InputText("model file", &bake_path);
-    if (ImGui::Button("Bake")) {
-      const OrbitView v = free_view_;
-      auto model = std::make_shared<Model>();
-      const std::string path = bake_path;
-      start_job("baking", [this, v, model, path]() -> std::function<void()> {
-        doc_->deformed(v, *model);  // read-only use of the document while the UI is locked
-        save_model(path, *model);
-        return [this, path] { message("baked the model for this view to " + path); };
-      });
-      ImGui::CloseCurrentPopup();
-    }
+    if (ImGui::Button("Bake")) bake(bake_path), ImGui::CloseCurrentPopup();
     ImGui::Separator();
     ImGui::TextUnformatted("Turntable: a full turn around the free view's elevation (.mp4, .gif or a folder)");
     ImGui::InputText("video", &video_path);
     ImGui::SliderInt("frames", &frames, 8, 360);
-    if (ImGui::Button("Export turntable")) {
-      try {
-        turntable_ = Turntable{std::make_unique<VideoWriter>(video_path, 24.0), frames, 0, options_.pane_size, video_path};
-      } catch (const Error& e) {
-        message(std::string("turntable: ") + e.what(), true);
-      }
-      ImGui::CloseCurrentPopup();
-    }
+    if (ImGui::Button("Export turntable")) start_turntable(video_path, frames), ImGui::CloseCurrentPopup();
     ImGui::SameLine();
     if (ImGui::Button("Cancel")) ImGui::CloseCurrentPopup();
     ImGui::EndPopup();

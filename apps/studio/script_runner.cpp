@@ -107,6 +107,8 @@ void ScriptRunner::run(const ScriptCommand& c) {
     const size_t have = n == "expect-layers" ? doc.project().layers.size() : doc.project().layers[layer()].rig.handles.size();
     if (have != want) fail(c, "expected " + std::to_string(want) + ", have " + std::to_string(have), 2);
   } else if (n == "wait") wait_frames_ = c.integer(0);
+  else if (n == "bake") app_.bake(c.args[0]);
+  else if (n == "turntable") app_.start_turntable(c.args[0], c.integer(1));
   else if (n == "quit") app_.quit_ = true;
   else throw InputError("command not handled");
 }
@@ -136,10 +138,12 @@ void ScriptRunner::frame_time(double ms) {
     std::vector<double> s = times_;
     std::sort(s.begin(), s.end());
     std::printf("time-frames: %zu frames, mean %.1f ms (median %.1f, min %.1f, max %.1f), %zu splats, "
-                "last frame: deform %.1f+%.1f ms, upload %.1f ms, draw %.1f ms\n",
+                "last frame: deform %.1f (layer pane) + %.1f (free pane) ms, upload %.1f + %.1f ms, "
+                "draw %.1f + %.1f + %.1f (original) ms\n",
                 times_.size(), mean, s[s.size() / 2], s.front(), s.back(), app_.doc_->model().splats.size(),
-                app_.layer_pane_.deform_ms, app_.free_pane_.deform_ms, app_.free_pane_.upload_ms,
-                app_.free_pane_.draw_ms);
+                app_.layer_pane_.deform_ms, app_.free_pane_.deform_ms, app_.layer_pane_.upload_ms,
+                app_.free_pane_.upload_ms, app_.layer_pane_.draw_ms, app_.free_pane_.draw_ms,
+                app_.original_pane_.draw_ms);
     std::fflush(stdout);
   }
 }

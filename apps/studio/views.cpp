@@ -94,7 +94,14 @@ void App::update_renders() {
   };
   const LayerView lv = layer_view_of(*doc_, free_view_, framing_);
   update(layer_pane_, lv.view, lv.camera, true);
-  update(free_pane_, free_view_, free_params(), true);
+  // The free view often sits exactly at the layer's view (right after "new layer here"): then pane 3
+  // shows pane 2's render instead of deforming and drawing the same thing again.
+  const OrbitParams fp = free_params();
+  share_free_ = lv.view.azimuth == free_view_.azimuth && lv.view.polar == free_view_.polar &&
+                lv.camera.width == fp.width && lv.camera.height == fp.height && lv.camera.radius == fp.radius &&
+                lv.camera.fov_y == fp.fov_y && lv.camera.target == fp.target;
+  if (!share_free_) update(free_pane_, free_view_, fp, true);
+  else free_pane_.deform_ms = free_pane_.upload_ms = free_pane_.draw_ms = 0;
   update(original_pane_, free_view_, free_params(), false);
 }
 
@@ -119,7 +126,7 @@ void App::draw_pane(int pane, const char* title, float w, float h) {
   ImGui::TextUnformatted(title);
   ImGui::SameLine(ImGui::GetContentRegionAvail().x - 70 + ImGui::GetCursorPosX());
   if (ImGui::SmallButton(maximized_ == pane ? "restore" : "maximise")) maximized_ = maximized_ == pane ? 0 : pane;
-  PaneRender& p = pane <= 2 ? layer_pane_ : pane == 3 ? free_pane_ : original_pane_;
+  PaneRender& p = pane <= 2 || (pane == 3 && share_free_) ? layer_pane_ : pane == 3 ? free_pane_ : original_pane_;
   const ImVec2 avail = ImGui::GetContentRegionAvail();
   const float aspect = static_cast<float>(p.camera.width) / std::max(1, p.camera.height);
   float dw = avail.x, dh = avail.x / aspect;
@@ -311,7 +318,7 @@ void App::remove_handle(size_t handle) {
 }
 
 Image App::pane_image(int pane) {
-  PaneRender& p = pane <= 2 ? layer_pane_ : pane == 3 ? free_pane_ : original_pane_;
+  PaneRender& p = pane <= 2 || (pane == 3 && share_free_) ? layer_pane_ : pane == 3 ? free_pane_ : original_pane_;
   Image img = p.renderer->read_back().rgba;
   const LayerView lv = layer_view_of(*doc_, free_view_, framing_);
   if (pane == 1 && lv.rig) img = draw_rig_overlay(img, *lv.rig, true);

@@ -47,6 +47,12 @@ Model load_studio_model(const std::string& name, const ModelLoadOptions& o) {
   return m;
 }
 
+FramingOptions framing_options(int size) {
+  FramingOptions o;
+  o.width = o.height = size;
+  return o;
+}
+
 bool is_project_file(const fs::path& path) {
   const std::string s = path.filename().string();
   auto ends = [&](const std::string& suffix) {

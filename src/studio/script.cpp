@@ -28,7 +28,8 @@ const std::map<std::string, Arity>& commands() {
       {"rename", {2, 2, 0, 1}},         {"undo", {0, 0, -1, -1}},        {"redo", {0, 0, -1, -1}},
       {"maximize", {1, 1, -1, -1}},     {"restore", {0, 0, -1, -1}},     {"screenshot", {2, 2, -1, -1}},
       {"save", {1, 1, -1, -1}},         {"time-frames", {1, 1, 0, 1}},   {"expect-layers", {1, 1, 0, 1}},
-      {"expect-handles", {1, 1, 0, 1}}, {"wait", {1, 1, 0, 1}},          {"quit", {0, 0, -1, -1}},
+      {"expect-handles", {1, 1, 0, 1}}, {"wait", {1, 1, 0, 1}},          {"bake", {1, 1, -1, -1}},
+      {"turntable", {2, 2, 1, 2}},          {"quit", {0, 0, -1, -1}},
   };
   return table;
 }

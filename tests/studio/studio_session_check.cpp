@@ -13,6 +13,7 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
+#include "anamorph/io/model_io.h"
 #include "anamorph/project/project.h"
 
 namespace fs = std::filesystem;
@@ -73,6 +74,9 @@ undo
 undo
 expect-handles 4
 redo
+view 10 10
+bake baked.ply
+turntable turntable/ 4
 time-frames 10
 quit
 )";
@@ -130,6 +134,15 @@ quit
       for (int x = 0; x < rig.width; ++x) blue += differs(rig, after, x, y, 40);
     check(blue > 1000, "pane 1 shows the rig overlay over the render");
     check(win.width == 1600 && win.height == 1000, "the window screenshot is 1600x1000");
+    const Model baked = load_model(dir / "baked.ply");
+    check(baked.splats.size() == 30000, "bake wrote the deformed demo (" + std::to_string(baked.splats.size()) + " splats)");
+    bool frames = true;
+    for (int i = 0; i < 4; ++i) {
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%05d.png", i);
+      frames = frames && fs::exists(dir / "turntable" / name);
+    }
+    check(frames && !fs::exists(dir / "turntable" / "frame_00004.png"), "the turntable wrote 4 frames");
     check(ls.str().find("time-frames: 10 frames") != std::string::npos, "the timing command reports");
   } catch (const Error& e) {
     check(false, std::string("reading the session's output: ") + e.what());

@@ -42,7 +42,7 @@ class DocumentTest : public ::testing::Test {
   NewLayerRequest request(double az_deg, double polar_deg) const {
     NewLayerRequest r;
     r.view = {deg_to_rad(az_deg), deg_to_rad(polar_deg)};
-    r.camera = frame_model(doc_->model(), FramingOptions{.width = 160, .height = 160});
+    r.camera = frame_model(doc_->model(), framing_options(160));
     r.rig.mesh.max_area_px2 = 40;
     return r;
   }
@@ -87,6 +87,7 @@ TEST_F(DocumentTest, EveryCommandUndoesExactlyAndRedoes) {
   check_undo_redo(make_add_handle(0, rig_with_handle(doc_->project().layers[0].rig, {60, 80})));
   check_undo_redo(make_remove_handle(1, 0));
   check_undo_redo(make_add_layer(0, build_layer(doc_->seed_layer(request(-60, 0)))));
+  check_undo_redo(make_replace_layers({doc_->project().layers[1]}));
   // Undo everything back to the empty project, then redo it all.
   const std::string full = json();
   while (doc_->can_undo()) doc_->undo();

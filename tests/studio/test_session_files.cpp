@@ -46,7 +46,7 @@ TEST(Autosaver, WritesWhenDirtyAndDueAndOffersRecovery) {
   const auto t0 = Autosaver::Clock::now();
   EXPECT_FALSE(saver.tick(doc, t0));  // clean: nothing to do
   NewLayerRequest r;
-  r.camera = frame_model(doc.model(), FramingOptions{.width = 120, .height = 120});
+  r.camera = frame_model(doc.model(), framing_options(120));
   doc.new_layer(r);
   EXPECT_FALSE(saver.tick(doc, t0 + std::chrono::seconds(5)));  // dirty, not due yet
   const auto written = saver.tick(doc, t0 + std::chrono::seconds(11));

@@ -37,6 +37,9 @@ struct ModelLoadOptions {
 // Throws IoError / FormatError / InputError (empty model).
 Model load_studio_model(const std::string& name, const ModelLoadOptions& options = {});
 
+// Framing (anamorph/project/pipeline.h) for a size × size image with the other options at their defaults.
+FramingOptions framing_options(int size);
+
 // Whether `path` names a project file (ends with .anamorph.json, or .json holding a project).
 bool is_project_file(const std::filesystem::path& path);
 

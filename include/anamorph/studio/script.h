@@ -19,6 +19,8 @@
 //   screenshot PANE|window FILE   pane1..pane4: the pane's render at its render size (pane1 with the
 //                                 rig overlay); window: the whole window as shown
 //   save FILE                     save the project
+//   bake FILE                     write the model as deformed for the free view (waits for it)
+//   turntable PATH FRAMES         export a turntable around the free view (.mp4/.gif/folder/), waits
 //   time-frames N                 drag handle 0 and orbit the free view 1 px / 1° per frame for N
 //                                 frames, then print the mean frame time
 //   expect-layers N | expect-handles N     fail (exit code 2) when the count differs
