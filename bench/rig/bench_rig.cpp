@@ -58,6 +58,17 @@ void BM_Bbw10(benchmark::State& state) {
 }
 BENCHMARK(BM_Bbw10)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
+// What build_rig does: the same weights, the active sets seeded from a 16× coarser mesh.
+void BM_Bbw10CoarseToFine(benchmark::State& state) {
+  Rig rig = build_rig(bear(), {}, OrbitParams{}, kHandles);
+  for (auto _ : state) {
+    solve_weights(rig);
+    benchmark::DoNotOptimize(rig.weights.data());
+  }
+  state.counters["vertices"] = static_cast<double>(rig.mesh.vertices.rows());
+}
+BENCHMARK(BM_Bbw10CoarseToFine)->Unit(benchmark::kMillisecond);
+
 void BM_WarpEval(benchmark::State& state) {
   Rig rig = build_rig(bear(), {}, OrbitParams{}, kHandles);
   for (size_t j = 0; j < rig.handles.size(); ++j) {

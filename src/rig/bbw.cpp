@@ -80,7 +80,9 @@ struct BbwSolver::Impl {
   // the wrong sign (λ = (Qw)_i at a lower bound, −(Qw)_i at an upper one) is released. Converges when
   // neither happens (KKT). Releases only occur at the front of the active region (Q couples 2-rings),
   // so the front moves about a ring per iteration; on the 400×400 bear that is ~16 iterations.
-  void active_set(int h, Eigen::VectorXd& w, Work& work, int& iterations, bool& converged) const {
+  // With a guess (an approximate solution column), the first active set is read off it instead.
+  void active_set(int h, Eigen::VectorXd& w, Work& work, int& iterations, bool& converged,
+                  const double* guess) const {
     std::vector<uint8_t> state(n, 0);  // 0 free, 1 at lower bound, 2 at upper bound, 3 fixed
     for (int i = 0; i < n; ++i)
       if (fixed[i]) state[i] = 3;
@@ -88,6 +90,23 @@ struct BbwSolver::Impl {
     iterations = 0;
     converged = false;
     std::vector<uint8_t> clamp(n);
+    auto solve_state = [&] {
+      for (int i = 0; i < n; ++i) {
+        clamp[i] = state[i] != 0;
+        if (state[i] == 1) x[i] = 0.0;
+        if (state[i] == 2) x[i] = 1.0;
+      }
+      fill(work.a, clamp);
+      work.ldlt.factorize(work.a);
+      w = work.ldlt.solve(rhs(x, clamp));
+      ++iterations;
+    };
+    if (guess) {
+      for (int i = 0; i < n; ++i)
+        if (state[i] == 0 && guess[i] <= 0.0) state[i] = 1;
+        else if (state[i] == 0 && guess[i] >= 1.0) state[i] = 2;
+      solve_state();
+    }
     constexpr int kErode = 4;  // measured on the bear: 162 instead of 201 factorisations for 10 handles
     for (int it = 0; it <= opt.max_iterations; ++it) {
       bool added = false;
@@ -101,7 +120,7 @@ struct BbwSolver::Impl {
           added = true;
         }
       }
-      if (added && it == 0) {
+      if (added && it == 0 && !guess) {
         // Erode the first active set: the unconstrained solution is negative on a wider region than
         // the true zero set, and releases only move the front a ring per iteration.
         for (int step = 0; step < kErode; ++step) {
@@ -131,15 +150,7 @@ struct BbwSolver::Impl {
         }
       }
       if (it == opt.max_iterations) break;
-      for (int i = 0; i < n; ++i) {
-        clamp[i] = state[i] != 0;
-        if (state[i] == 1) x[i] = 0.0;
-        if (state[i] == 2) x[i] = 1.0;
-      }
-      fill(work.a, clamp);
-      work.ldlt.factorize(work.a);
-      w = work.ldlt.solve(rhs(x, clamp));
-      ++iterations;
+      solve_state();
     }
   }
 };
@@ -252,20 +263,30 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
 
 BbwSolver::~BbwSolver() = default;
 
-Eigen::MatrixXd BbwSolver::solve_unnormalized() {
+Eigen::MatrixXd BbwSolver::solve_unnormalized() { return solve_impl(nullptr); }
+Eigen::MatrixXd BbwSolver::solve_unnormalized(const Eigen::MatrixXd& guess) { return solve_impl(&guess); }
+Eigen::MatrixXd BbwSolver::solve() { return normalize(solve_impl(nullptr)); }
+Eigen::MatrixXd BbwSolver::solve(const Eigen::MatrixXd& guess) { return normalize(solve_impl(&guess)); }
+
+Eigen::MatrixXd BbwSolver::solve_impl(const Eigen::MatrixXd* guess) {
   Impl& m = *impl_;
   const auto t0 = Clock::now();
   const int n = m.n, nh = static_cast<int>(m.handles.size());
+  if (guess && (guess->rows() != n || guess->cols() != nh))
+    throw InputError("BbwSolver: guess is " + std::to_string(guess->rows()) + "x" + std::to_string(guess->cols()) +
+                     ", expected " + std::to_string(n) + "x" + std::to_string(nh));
   std::vector<uint8_t> clamp(n);
   for (int i = 0; i < n; ++i) clamp[i] = m.fixed[i];
   // The first system is the same for all handles (only the fixed vertices clamped): one factorisation.
-  Work& first = m.workers->local();
-  m.fill(first.a, clamp);
-  first.ldlt.factorize(first.a);
-  if (first.ldlt.info() != Eigen::Success)
-    throw InputError("BbwSolver: the biharmonic system is singular (degenerate mesh?)");
-  Eigen::MatrixXd W(n, nh);
-  for (int j = 0; j < nh; ++j) W.col(j) = first.ldlt.solve(m.rhs(m.fixed_values.col(j), clamp));
+  Eigen::MatrixXd W = Eigen::MatrixXd::Zero(n, nh);
+  if (!guess) {
+    Work& first = m.workers->local();
+    m.fill(first.a, clamp);
+    first.ldlt.factorize(first.a);
+    if (first.ldlt.info() != Eigen::Success)
+      throw InputError("BbwSolver: the biharmonic system is singular (degenerate mesh?)");
+    for (int j = 0; j < nh; ++j) W.col(j) = first.ldlt.solve(m.rhs(m.fixed_values.col(j), clamp));
+  }
 
   m.stats.iterations.assign(nh, 0);
   std::vector<char> conv(nh, 0);
@@ -273,7 +294,7 @@ Eigen::MatrixXd BbwSolver::solve_unnormalized() {
     Eigen::VectorXd w = W.col(j);
     int iters = 0;
     bool ok = false;
-    m.active_set(j, w, m.workers->local(), iters, ok);
+    m.active_set(j, w, m.workers->local(), iters, ok, guess ? guess->col(j).data() : nullptr);
     W.col(j) = w.cwiseMax(0.0).cwiseMin(1.0);
     for (int i = 0; i < n; ++i)
       if (m.fixed[i]) W(i, j) = m.fixed_values(i, j);
@@ -289,9 +310,8 @@ Eigen::MatrixXd BbwSolver::solve_unnormalized() {
   return W;
 }
 
-Eigen::MatrixXd BbwSolver::solve() {
-  Impl& m = *impl_;
-  Eigen::MatrixXd W = solve_unnormalized();
+Eigen::MatrixXd BbwSolver::normalize(Eigen::MatrixXd W) const {
+  const Impl& m = *impl_;
   const int nh = static_cast<int>(m.handles.size());
   for (int i = 0; i < m.n; ++i) {
     if (m.fixed[i]) continue;  // handle rows are δ, handle-free components already sum to 1

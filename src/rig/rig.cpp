@@ -2,9 +2,11 @@
 #include "anamorph/rig/rig.h"
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "anamorph/core/error.h"
+#include "anamorph/rig/rig_warp.h"
 
 namespace anamorph {
 namespace {
@@ -31,6 +33,47 @@ Eigen::Vector2d handle_transform(const RigHandle& h, const Eigen::Vector2d& x) {
   return Eigen::Vector2d(c * d.x() - s * d.y(), s * d.x() + c * d.y()) + h.rest + h.translation;
 }
 
+// Coarse-to-fine seed for the active sets: the (unnormalised) weights of a kCoarsen× coarser mesh of
+// the same silhouette and handles (itself seeded the same way while it is big), interpolated at the
+// vertices V (NaN → no information). Empty when the coarse mesh cannot be built (e.g. two handles snap
+// to one coarse vertex).
+constexpr double kCoarsen = 4.0;
+constexpr Eigen::Index kMinSeeded = 800;
+
+static Eigen::MatrixXd coarse_guess(const Silhouette& sil, MeshOptions co, const std::vector<Eigen::Vector2d>& pts,
+                                    const Eigen::MatrixX2d& V, const BbwOptions& bbw) {
+  co.max_area_px2 *= kCoarsen;
+  try {
+    const Triangulation coarse = triangulate_silhouette(sil, pts, co);
+    BbwSolver solver(coarse.mesh.vertices, coarse.mesh.triangles, coarse.handle_vertices, bbw);
+    Eigen::MatrixXd seed;
+    if (coarse.mesh.vertices.rows() > kMinSeeded) seed = coarse_guess(sil, co, pts, coarse.mesh.vertices, bbw);
+    const Eigen::MatrixXd Wc = seed.size() ? solver.solve_unnormalized(seed) : solver.solve_unnormalized();
+    Rig tmp;
+    tmp.mesh = coarse.mesh;
+    const RigWarp locator(tmp);
+    const Eigen::MatrixX2d& C = coarse.mesh.vertices;
+    Eigen::MatrixXd guess(V.rows(), Wc.cols());
+    for (Eigen::Index v = 0; v < V.rows(); ++v) {
+      const Eigen::Vector2d q = V.row(v);
+      const int t = locator.locate(q);
+      if (t < 0 || t >= locator.num_rig_triangles()) {
+        guess.row(v).setConstant(std::numeric_limits<double>::quiet_NaN());
+        continue;
+      }
+      const Eigen::RowVector3i f = coarse.mesh.triangles.row(t);
+      const Eigen::Vector2d a = C.row(f[0]), e1 = C.row(f[1]).transpose() - a, e2 = C.row(f[2]).transpose() - a;
+      const double det = e1.x() * e2.y() - e1.y() * e2.x();
+      const Eigen::Vector2d d = q - a;
+      const double l1 = (e2.y() * d.x() - e2.x() * d.y()) / det, l2 = (-e1.y() * d.x() + e1.x() * d.y()) / det;
+      guess.row(v) = (1 - l1 - l2) * Wc.row(f[0]) + l1 * Wc.row(f[1]) + l2 * Wc.row(f[2]);
+    }
+    return guess;
+  } catch (const InputError&) {
+    return {};
+  }
+}
+
 void solve_weights(Rig& rig, const BbwOptions& bbw) {
   if (rig.handles.empty()) {
     rig.weights.resize(rig.mesh.vertices.rows(), 0);
@@ -38,8 +81,18 @@ void solve_weights(Rig& rig, const BbwOptions& bbw) {
   }
   std::vector<int> hv;
   for (const RigHandle& h : rig.handles) hv.push_back(h.vertex);
-  rig.weights = bbw_weights(rig.mesh.vertices, rig.mesh.triangles, hv, bbw);
+  BbwSolver solver(rig.mesh.vertices, rig.mesh.triangles, hv, bbw);
+  // Big meshes: seed the active sets from a coarse solve (the optimum is the same, reached in fewer
+  // factorisations: the active-set front otherwise walks in about a ring per iteration).
+  Eigen::MatrixXd guess;
+  if (rig.mesh.vertices.rows() > kMinSeeded && !rig.silhouette.outlines.empty()) {
+    std::vector<Eigen::Vector2d> pts;
+    for (const RigHandle& h : rig.handles) pts.push_back(h.rest);
+    guess = coarse_guess(rig.silhouette, rig.mesh_options, pts, rig.mesh.vertices, bbw);
+  }
+  rig.weights = guess.size() ? solver.solve(guess) : solver.solve();
 }
+
 
 Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camera,
               const std::vector<Eigen::Vector2d>& handle_points, const RigOptions& options) {

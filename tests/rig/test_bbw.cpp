@@ -3,9 +3,11 @@
 
 #include <Eigen/Dense>
 #include <limits>
+#include <numeric>
 
 #include "anamorph/core/error.h"
 #include "anamorph/rig/bbw.h"
+#include "anamorph/rig/rig.h"
 #include "anamorph/rig/triangulate.h"
 #include "rig_test_shapes.h"
 
@@ -186,4 +188,23 @@ TEST(Bbw, BadInputThrows) {
   Eigen::MatrixX2d V = m.vertices;
   V(0, 0) = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(BbwSolver(V, m.triangles, hv), InputError);
+}
+
+TEST(Bbw, CoarseToFineSeedReachesTheSameOptimum) {
+  // build_rig seeds the active sets from coarser meshes; the optimum must not change.
+  const std::vector<Eigen::Vector2d> pts = {{200, 110}, {150, 62}, {200, 250}, {80, 240}, {240, 360}};
+  const Rig rig = build_rig(test::bear_mask(), {}, OrbitParams{}, pts);
+  std::vector<int> hv;
+  for (const RigHandle& h : rig.handles) hv.push_back(h.vertex);
+  BbwSolver solver(rig.mesh.vertices, rig.mesh.triangles, hv);
+  const Eigen::MatrixXd cold = solver.solve();
+  const int cold_iters = std::accumulate(solver.stats().iterations.begin(), solver.stats().iterations.end(), 0);
+  EXPECT_LT((rig.weights - cold).cwiseAbs().maxCoeff(), 1e-7);
+  // And a seed from the cold solution itself converges at once.
+  const Eigen::MatrixXd warm = solver.solve(solver.solve_unnormalized());
+  EXPECT_LT((warm - cold).cwiseAbs().maxCoeff(), 1e-9);
+  const int warm_iters = std::accumulate(solver.stats().iterations.begin(), solver.stats().iterations.end(), 0);
+  EXPECT_LE(warm_iters, 2 * static_cast<int>(pts.size()));
+  EXPECT_LT(warm_iters, cold_iters);
+  EXPECT_THROW(solver.solve(Eigen::MatrixXd::Zero(3, 3)), InputError);
 }

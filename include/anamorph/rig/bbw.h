@@ -45,8 +45,14 @@ class BbwSolver {
 
   // #V × #H weights in [0, 1], rows summing to 1, row of handle j's vertex = e_j exactly.
   Eigen::MatrixXd solve();
+  // The same, with the first active sets read off an approximate solution `guess` (#V × #H, e.g. the
+  // weights of a coarser mesh interpolated here): entries ≤ 0 start at the lower bound, ≥ 1 at the
+  // upper. The result is the same optimum (the method stops on the KKT conditions); only the number of
+  // iterations changes.
+  Eigen::MatrixXd solve(const Eigen::MatrixXd& guess);
   // The per-handle QP solutions before row normalisation (clamped to [0, 1]), #V × #H.
   Eigen::MatrixXd solve_unnormalized();
+  Eigen::MatrixXd solve_unnormalized(const Eigen::MatrixXd& guess);
 
   const Eigen::SparseMatrix<double>& biharmonic() const;  // Q, #V × #V, symmetric
   const Eigen::SparseMatrix<double>& laplacian() const;   // L (cotangent, positive semidefinite)
@@ -56,6 +62,8 @@ class BbwSolver {
   const BbwStats& stats() const;
 
  private:
+  Eigen::MatrixXd solve_impl(const Eigen::MatrixXd* guess);
+  Eigen::MatrixXd normalize(Eigen::MatrixXd W) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
