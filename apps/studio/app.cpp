@@ -20,7 +20,6 @@
 namespace anamorph::studio {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
 
 App::App(GLFWwindow* window, AppOptions options) : window_(window), options_(std::move(options)) {
   glfwSetWindowUserPointer(window_, this);
@@ -97,6 +96,9 @@ void App::open_now(const std::string& path_or_name) {
 
 void App::after_open() {
   framing_ = frame_model(doc_->model(), framing_options(options_.rig_size));
+  preview_ = options_.preview_splats > 0 && doc_->model().splats.size() > options_.preview_splats
+                 ? preview_model(doc_->model(), options_.preview_splats)
+                 : Model{};
   layer_pane_.uploaded_key = free_pane_.uploaded_key = original_pane_.uploaded_key = ~0ull;
   layer_pane_.drawn_key = free_pane_.drawn_key = original_pane_.drawn_key = ~0ull;
   drag_.reset();

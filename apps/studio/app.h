@@ -26,6 +26,8 @@ struct GLFWwindow;
 
 namespace anamorph::studio {
 
+using Clock = std::chrono::steady_clock;
+
 struct AppOptions {
   std::string open;            // model, project or built-in name to open at start ("" → demo)
   std::string script;          // session script to run (then the app quits at its end)
@@ -34,6 +36,7 @@ struct AppOptions {
   int pane_size = 400;         // render size of the free panes, px (maximised: up to 2×)
   double autosave_s = 30.0;    // autosave interval, seconds
   bool recent = true;          // keep ~/.config/anamorph/recent.json
+  size_t preview_splats = 200000;  // while dragging/orbiting draw at most this many splats (0: always all)
 };
 
 // One pane's renderer and what it last drew, so it re-renders only when something changed.
@@ -122,6 +125,10 @@ class App {
   OrbitView free_view_{0.0, 0.17};
   double free_radius_scale_ = 1.0;
   OrbitParams framing_;                 // frame_model of the document's model at rig size
+  Model preview_;                      // preview_model of the document's model (empty: not needed)
+  Clock::time_point last_change_{};    // last handle / camera change, for the preview to settle
+  uint64_t seen_revision_ = 0;
+  OrbitView seen_view_{};
   bool share_free_ = false;            // pane 3 shows pane 2's render (same view and camera)
   int maximized_ = 0;                   // 0: the 2×2 grid, else the pane shown alone
   std::optional<Drag> drag_;

@@ -31,6 +31,9 @@ int main(int argc, char** argv) {
   cli.add_option("--rig-size", o.rig_size, "Image size of new layers, px")->capture_default_str()->check(CLI::Range(64, 2048));
   cli.add_option("--pane-size", o.pane_size, "Render size of the free-view panes, px")->capture_default_str()->check(CLI::Range(64, 2048));
   cli.add_option("--autosave", o.autosave_s, "Autosave interval, seconds")->capture_default_str()->check(CLI::PositiveNumber);
+  cli.add_option("--preview-splats", o.preview_splats,
+                 "While a handle or the camera moves, draw at most this many splats (0: always all)")
+      ->capture_default_str();
   cli.add_option("--window", window, "Window size WxH")->capture_default_str();
   bool no_recent = false;
   cli.add_flag("--no-recent", no_recent, "Do not read or write the recent-files list");

@@ -18,6 +18,7 @@ class ScriptRunner {
   void after_draw();             // after the frame is drawn, before the swap: screenshots
   void frame_time(double ms);    // the frame's wall time
   int exit_code() const { return exit_code_; }
+  bool timing() const { return timing_left_ > 0 || timing_frame_; }  // inside time-frames
 
  private:
   void run(const ScriptCommand& c);

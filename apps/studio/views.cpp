@@ -12,12 +12,11 @@
 #include "anamorph/core/error.h"
 #include "anamorph/rig/preview.h"
 #include "app.h"
+#include "script_runner.h"
 
 namespace anamorph::studio {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
 
 uint64_t mix(uint64_t h, uint64_t v) { return (h ^ v) * 1099511628211ull + 0x9e3779b97f4a7c15ull; }
 uint64_t mix(uint64_t h, double v) {
@@ -59,10 +58,21 @@ static LayerView layer_view_of(const Document& doc, const OrbitView& free_view, 
 }
 
 void App::update_renders() {
+  // While a handle or the camera moves, large models are drawn from their preview (every k-th splat);
+  // the full model comes back once nothing has changed for 0.3 s.
+  if (doc_->field_revision() != seen_revision_ || free_view_.azimuth != seen_view_.azimuth ||
+      free_view_.polar != seen_view_.polar || drag_) {
+    last_change_ = Clock::now();
+    seen_revision_ = doc_->field_revision();
+    seen_view_ = free_view_;
+  }
+  // Scripts get full renders (deterministic screenshots), except while they time frames.
+  const bool preview = preview_.has_splats() && (!script_ || script_->timing()) && std::chrono::duration<double>(Clock::now() - last_change_).count() < 0.3;
+  const Model& source = preview ? preview_ : doc_->model();
   auto update = [&](PaneRender& p, const OrbitView& v, const OrbitParams& params, bool deform) {
     const bool identity = !deform || doc_->field().is_identity(v);
-    const uint64_t model_key =
-        identity ? 1 : mix(mix(mix(7, doc_->field_revision()), v.azimuth), v.polar);
+    const uint64_t model_key = mix(identity ? 1 : mix(mix(mix(7, doc_->field_revision()), v.azimuth), v.polar),
+                                   uint64_t(preview));
     uint64_t draw_key = mix(mix(mix(mix(model_key, v.azimuth), v.polar), params.radius), uint64_t(params.width));
     draw_key = mix(mix(draw_key, params.target.x()), params.target.y() + params.target.z());
     try {
@@ -70,9 +80,9 @@ void App::update_renders() {
         const auto t = Clock::now();
         if (identity) {
           p.deform_ms = 0;
-          p.renderer->upload(doc_->model());
+          p.renderer->upload(source);
         } else {
-          doc_->deformed(v, p.deformed);
+          deform_model(doc_->field(), v, source, p.deformed);
           p.deform_ms = ms_since(t);
           p.renderer->upload(p.deformed);
         }

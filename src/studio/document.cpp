@@ -1,6 +1,7 @@
 // The studio document: project + model + field in step, undo/redo over commands.
 #include "anamorph/studio/document.h"
 
+#include <cmath>
 #include <fstream>
 #include <utility>
 
@@ -45,6 +46,30 @@ Model load_studio_model(const std::string& name, const ModelLoadOptions& o) {
   }
   if (m.empty()) throw InputError("model '" + name + "' is empty");
   return m;
+}
+
+Model preview_model(const Model& model, size_t max_splats) {
+  if (max_splats == 0) throw InputError("preview_model: max_splats must be at least 1");
+  const SplatCloud& s = model.splats;
+  if (s.size() <= max_splats) return model;
+  const size_t k = (s.size() + max_splats - 1) / max_splats, n = (s.size() + k - 1) / k;
+  Model out;
+  out.source_path = model.source_path;
+  out.meshes = model.meshes;
+  SplatCloud& p = out.splats;
+  p.resize(n, s.sh_degree, s.normals.rows() > 0);
+  const float grow = 0.5f * std::log(static_cast<float>(k));
+  for (size_t i = 0; i < n; ++i) {
+    const long src = static_cast<long>(i * k), dst = static_cast<long>(i);
+    p.positions.row(dst) = s.positions.row(src);
+    p.log_scales.row(dst) = s.log_scales.row(src).array() + grow;
+    p.rotations.row(dst) = s.rotations.row(src);
+    p.opacity_logits[dst] = s.opacity_logits[src];
+    p.sh_dc.row(dst) = s.sh_dc.row(src);
+    if (s.sh_rest.cols() > 0) p.sh_rest.row(dst) = s.sh_rest.row(src);
+    if (s.normals.rows() > 0) p.normals.row(dst) = s.normals.row(src);
+  }
+  return out;
 }
 
 FramingOptions framing_options(int size) {

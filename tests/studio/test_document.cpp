@@ -256,5 +256,21 @@ TEST_F(DocumentTest, NewLayerNeedsAMaskRendererAndASilhouette) {
   EXPECT_FALSE(bare.dirty());
 }
 
+TEST(PreviewModel, KeepsEveryKthSplatGrownBySqrtK) {
+  const Model full = load_studio_model("demo", {.demo_splats = 10000});
+  const Model prev = preview_model(full, 2500);
+  ASSERT_EQ(prev.splats.size(), 2500u);
+  EXPECT_EQ(prev.splats.sh_degree, full.splats.sh_degree);
+  for (long i : {0L, 1L, 1234L, 2499L}) {
+    EXPECT_EQ(prev.splats.positions.row(i), full.splats.positions.row(4 * i));
+    EXPECT_EQ(prev.splats.sh_rest.row(i), full.splats.sh_rest.row(4 * i));
+    for (int a = 0; a < 3; ++a)
+      EXPECT_NEAR(std::exp(prev.splats.log_scales(i, a)), 2.0 * std::exp(full.splats.log_scales(4 * i, a)), 1e-5);
+  }
+  EXPECT_EQ(preview_model(full, 20000).splats.size(), 10000u);  // small enough already
+  EXPECT_EQ(preview_model(full, 3000).splats.size(), 2500u);    // k = 4
+  EXPECT_THROW(preview_model(full, 0), InputError);
+}
+
 }  // namespace
 }  // namespace anamorph::studio

@@ -37,6 +37,12 @@ struct ModelLoadOptions {
 // Throws IoError / FormatError / InputError (empty model).
 Model load_studio_model(const std::string& name, const ModelLoadOptions& options = {});
 
+// A lighter stand-in for interaction (the studio draws it while a handle or the camera moves): every
+// k-th splat, k = ceil(#splats / max_splats), each one's axes scaled by √k so that the surface stays
+// covered; meshes unchanged. Returns a copy of the model when it has at most max_splats splats.
+// Throws InputError for max_splats = 0.
+Model preview_model(const Model& model, size_t max_splats);
+
 // Framing (anamorph/project/pipeline.h) for a size × size image with the other options at their defaults.
 FramingOptions framing_options(int size);
 
