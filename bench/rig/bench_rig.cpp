@@ -3,6 +3,8 @@
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "anamorph/rig/bbw.h"
@@ -83,6 +85,14 @@ void BM_WarpEval(benchmark::State& state) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> u(0.0, 400.0);
   for (double& v : q) v = u(rng);
+  if (state.range(2) != 0) {  // coherent order (scanlines of 1 px), as from a rasteriser
+    std::vector<std::pair<double, double>> pts(n);
+    for (size_t i = 0; i < n; ++i) pts[i] = {q[2 * i + 1], q[2 * i]};
+    std::sort(pts.begin(), pts.end(), [](const auto& a, const auto& b) {
+      return std::floor(a.first) != std::floor(b.first) ? a.first < b.first : a.second < b.second;
+    });
+    for (size_t i = 0; i < n; ++i) q[2 * i] = pts[i].second, q[2 * i + 1] = pts[i].first;
+  }
   const bool with_jac = state.range(0) != 0;
   for (auto _ : state) {
     warp.map_batch(q.data(), n, out.data(), with_jac ? jac.data() : nullptr);
@@ -93,7 +103,8 @@ void BM_WarpEval(benchmark::State& state) {
                                                       benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["candidates_per_cell"] = warp.mean_candidates();
 }
-BENCHMARK(BM_WarpEval)->Args({0, 0})->Args({1, 0})->Args({1, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+// Args: with Jacobian, parallel batch, coherent (sorted) points.
+BENCHMARK(BM_WarpEval)->Args({0, 0, 0})->Args({1, 0, 0})->Args({1, 1, 0})->Args({1, 0, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

@@ -51,11 +51,15 @@ Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camer
               const std::vector<Eigen::Vector2d>& handle_points, const RigOptions& options = {});
 
 // Adds handles at the given points: re-triangulates with every handle (old and new) inserted, re-solves
-// the weights, keeps the old handles' transforms. Returns the indices of the new handles in rig.handles.
+// the weights (seeded coarse-to-fine, see solve_weights), keeps the old handles' transforms (a handle
+// that was snapped to a vertex is snapped again to the new mesh's nearest vertex, so its rest position
+// may shift by a fraction of a triangle). Returns the indices of the new handles in rig.handles.
 // Throws InputError for a point within 0.5 px of an existing handle or outside the image.
 std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& points, const BbwOptions& bbw = {});
 
-// Recomputes the weights for the current mesh and handles (#H ≥ 1; with no handles: #V × 0).
+// Recomputes the weights for the current mesh and handles (#H ≥ 1; with no handles: #V × 0). Meshes
+// above 800 vertices seed the active sets from the weights of 4× coarser meshes of the same silhouette
+// (recursively), which halves the time on the 400×400 bear; the optimum is the same.
 void solve_weights(Rig& rig, const BbwOptions& bbw = {});
 
 // T_j(x) for handle h.
