@@ -80,7 +80,7 @@ TEST_P(RendererReference, RealTrainedSplatsMatchCpuReference) {
   Model m;
   m.splats = read_splats(file);
   ASSERT_EQ(m.splats.size(), 100u);
-  const OrbitParams p = frame_model(m, 128, 128);
+  const OrbitParams p = orbit_params_for_model(m, 128, 128);
   const Camera cam = make_orbit_camera({0.4, 0.2}, p);
   const RenderResult gpu = r->render(m, cam);
   const RenderResult cpu = render_splats_reference(m.splats, cam);
@@ -97,7 +97,7 @@ TEST_P(RendererReference, DemoModelWithMeshesAndSplats) {
   Model m;
   m.splats = make_demo_splats({.mesh_resolution = 24, .splat_count = 20000});
   m.meshes = make_demo_parts({.mesh_resolution = 24});
-  const OrbitParams p = frame_model(m, 96, 96);
+  const OrbitParams p = orbit_params_for_model(m, 96, 96);
   const OrbitView v{0.5, 0.3};
   const RenderResult both = r->render(m, v, p);
   EXPECT_EQ(r->stats().splats_uploaded, 20000u);
