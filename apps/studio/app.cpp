@@ -31,6 +31,7 @@ App::App(GLFWwindow* window, AppOptions options) : window_(window), options_(std
   layer_pane_.renderer = std::make_unique<Renderer>();
   free_pane_.renderer = std::make_unique<Renderer>();
   original_pane_.renderer = std::make_unique<Renderer>();
+  for (PaneRender* p : {&layer_pane_, &free_pane_, &original_pane_}) p->renderer->set_default_splat_rasterizer(options_.rasterizer);
   mask_renderer_ = [this](const Model& m, const Camera& c, const std::optional<Eigen::Vector2f>& range) {
     RenderOptions o;
     o.depth_range = range;

@@ -36,6 +36,7 @@ struct AppOptions {
   int pane_size = 400;         // render size of the free panes, px (maximised: up to 2×)
   double autosave_s = 30.0;    // autosave interval, seconds
   bool recent = true;          // keep ~/.config/anamorph/recent.json
+  SplatRasterizer rasterizer = SplatRasterizer::kAuto;  // of the panes' renderers
   size_t preview_splats = 200000;  // while dragging/orbiting draw at most this many splats (0: always all)
 };
 

@@ -9,6 +9,7 @@
 #include <backends/imgui_impl_opengl3.h>
 
 #include <cstdio>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,11 @@ int main(int argc, char** argv) {
   cli.add_option("--preview-splats", o.preview_splats,
                  "While a handle or the camera moves, draw at most this many splats (0: always all)")
       ->capture_default_str();
+  const std::map<std::string, anamorph::SplatRasterizer> rasterizers = {
+      {"auto", anamorph::SplatRasterizer::kAuto}, {"quads", anamorph::SplatRasterizer::kQuads},
+      {"tiles", anamorph::SplatRasterizer::kTiles}};
+  cli.add_option("--rasterizer", o.rasterizer, "Splat rasteriser of the panes: auto, quads or tiles")
+      ->transform(CLI::CheckedTransformer(rasterizers, CLI::ignore_case));
   cli.add_option("--window", window, "Window size WxH")->capture_default_str();
   bool no_recent = false;
   cli.add_flag("--no-recent", no_recent, "Do not read or write the recent-files list");

@@ -144,6 +144,42 @@ quit
     }
     check(frames && !fs::exists(dir / "turntable" / "frame_00004.png"), "the turntable wrote 4 frames");
     check(ls.str().find("time-frames: 10 frames") != std::string::npos, "the timing command reports");
+    // A second session: reopen the saved project and edit its layers.
+    std::ofstream(dir / "session2.txt") << R"(# reopen and edit layers
+open out.anamorph.json
+expect-layers 1
+expect-handles 4
+duplicate-layer 0
+move-layer 1 0
+rename 0 copy
+disable 1
+select-layer 0
+depth 2 5
+maximize pane3
+screenshot window maximized.png
+restore
+delete-layer 1
+expect-layers 1
+undo
+expect-layers 2
+save out2.anamorph.json
+quit
+)";
+    const std::string cmd2 = "cd '" + dir.string() + "' && HOME='" + dir.string() +
+                             "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() +
+                             "' --script session2.txt --demo-splats 30000 --no-recent > log2.txt 2>&1";
+    check(std::system(cmd2.c_str()) == 0, "the second session (reopen, duplicate, move, rename, disable, depth, delete, undo) exits with 0");
+    const Project q = load_project(dir / "out2.anamorph.json");
+    check(q.layers.size() == 2 && q.layers[0].name == "copy" && q.layers[1].name == "head" && q.layers[0].enabled &&
+              !q.layers[1].enabled,
+          "layers reordered, renamed and disabled as scripted");
+    check(q.layers.size() == 2 && q.layers[0].depth.use_range && q.layers[0].depth.near == 2 &&
+              q.layers[0].depth.far == 5 && !q.layers[1].depth.use_range,
+          "the depth range is set on the selected layer only");
+    check(q.layers.size() == 2 && project_to_json(Project{q.model_path, q.model_checksum, q.blend, {q.layers[1]}}) ==
+                                      project_to_json(Project{p.model_path, p.model_checksum, p.blend,
+                                                              {[&] { ProjectLayer l = p.layers[0]; l.enabled = false; return l; }()}}),
+          "the original layer survived the round trip unchanged (but for being disabled)");
   } catch (const Error& e) {
     check(false, std::string("reading the session's output: ") + e.what());
   }
