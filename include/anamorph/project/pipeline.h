@@ -18,7 +18,7 @@
 namespace anamorph {
 
 struct FramingOptions {
-  std::optional<double> radius;  // orbit radius, world units; default: the whole model fits the image
+  std::optional<double> radius = std::nullopt;  // orbit radius, world units; default: the model fits
   double fov_deg = 50.0;         // vertical field of view, degrees, in (0, 180)
   int width = 800, height = 800; // image size, px
 };
