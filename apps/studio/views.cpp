@@ -44,7 +44,8 @@ struct LayerView {
 OrbitParams App::free_params() const {
   OrbitParams p = framing_;
   p.radius *= free_radius_scale_;
-  p.width = p.height = options_.pane_size;
+  // A maximised free pane renders at twice the size (it is shown about that large).
+  p.width = p.height = maximized_ >= 3 ? std::min(2 * options_.pane_size, 2048) : options_.pane_size;
   return p;
 }
 
