@@ -50,7 +50,10 @@ App::App(GLFWwindow* window, AppOptions options) : window_(window), options_(std
   open_now(options_.open.empty() ? "demo" : options_.open);
 }
 
-App::~App() { glfwSetDropCallback(window_, nullptr); }
+App::~App() {
+  glfwSetDropCallback(window_, nullptr);
+  if (reference_texture_) glDeleteTextures(1, &reference_texture_);
+}
 
 void App::message(const std::string& text, bool error) {
   status_ = text;

@@ -86,6 +86,8 @@ class App {
   void undo();
   void redo();
   void request_quit();
+  // A reference image (concept art, a photo) drawn over the layer panes; "" removes it.
+  void set_reference(const std::string& path, float opacity);
   void bake(const std::string& path);                      // the model deformed for the free view (worker)
   void start_turntable(const std::string& path, int frames);  // one frame per UI frame, progress bar
   bool busy() const { return job_.has_value() || turntable_.has_value(); }
@@ -130,6 +132,9 @@ class App {
   Clock::time_point last_change_{};    // last handle / camera change, for the preview to settle
   uint64_t seen_revision_ = 0;
   OrbitView seen_view_{};
+  unsigned int reference_texture_ = 0;  // GL texture of the reference image (0: none)
+  float reference_opacity_ = 0.5f;
+  std::string reference_path_;
   bool share_free_ = false;            // pane 3 shows pane 2's render (same view and camera)
   int maximized_ = 0;                   // 0: the 2×2 grid, else the pane shown alone
   std::optional<Drag> drag_;
@@ -142,7 +147,7 @@ class App {
   std::vector<int> folds_;              // folded triangles of the selected layer
   bool quit_ = false, quit_requested_ = false;
   std::string pending_open_;            // waiting for the unsaved-changes answer
-  bool ask_unsaved_ = false, ask_recover_ = false, ask_open_ = false, ask_save_as_ = false, ask_export_ = false;
+  bool ask_unsaved_ = false, ask_recover_ = false, ask_open_ = false, ask_save_as_ = false, ask_export_ = false, ask_reference_ = false;
   std::optional<std::string> offer_recovery_;
   std::string input_path_;
   int exit_code_ = 0;

@@ -50,6 +50,7 @@ void App::draw_menu() {
     for (int i = 0; i <= 4; ++i)
       if (ImGui::MenuItem(names[i], i == 0 ? "Esc" : nullptr, maximized_ == i)) maximized_ = i;
     if (ImGui::MenuItem("Reset zoom")) free_radius_scale_ = 1.0;
+    if (ImGui::MenuItem("Reference image...")) ask_reference_ = true;
     ImGui::EndMenu();
   }
   ImGui::EndMainMenuBar();
@@ -246,6 +247,17 @@ void App::draw_dialogs() {
     ImGui::InputText("video", &video_path);
     ImGui::SliderInt("frames", &frames, 8, 360);
     if (ImGui::Button("Export turntable")) start_turntable(video_path, frames), ImGui::CloseCurrentPopup();
+    ImGui::SameLine();
+    if (ImGui::Button("Cancel")) ImGui::CloseCurrentPopup();
+    ImGui::EndPopup();
+  }
+  if (modal("Reference image", ask_reference_)) {
+    static std::string path;
+    static float opacity = 0.5f;
+    ImGui::TextUnformatted("An image drawn over panes 1 and 2 (stretched to the layer's view); empty: none");
+    ImGui::InputText("image", &path);
+    ImGui::SliderFloat("opacity", &opacity, 0.f, 1.f);
+    if (ImGui::Button("Apply")) set_reference(path, opacity), ImGui::CloseCurrentPopup();
     ImGui::SameLine();
     if (ImGui::Button("Cancel")) ImGui::CloseCurrentPopup();
     ImGui::EndPopup();

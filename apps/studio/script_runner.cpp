@@ -107,6 +107,7 @@ void ScriptRunner::run(const ScriptCommand& c) {
     const size_t have = n == "expect-layers" ? doc.project().layers.size() : doc.project().layers[layer()].rig.handles.size();
     if (have != want) fail(c, "expected " + std::to_string(want) + ", have " + std::to_string(have), 2);
   } else if (n == "wait") wait_frames_ = c.integer(0);
+  else if (n == "reference") app_.set_reference(c.args[0] == "off" ? "" : c.args[0], c.args.size() > 1 ? static_cast<float>(c.number(1)) : 0.5f);
   else if (n == "bake") app_.bake(c.args[0]);
   else if (n == "turntable") app_.start_turntable(c.args[0], c.integer(1));
   else if (n == "quit") app_.quit_ = true;

@@ -10,6 +10,7 @@
 #include <cstring>
 
 #include "anamorph/core/error.h"
+#include "anamorph/io/image_io.h"
 #include "anamorph/rig/preview.h"
 #include "app.h"
 #include "script_runner.h"
@@ -152,6 +153,10 @@ void App::draw_pane(int pane, const char* title, float w, float h) {
                  ImVec2(origin.x + dw, origin.y + dh), ImVec2(0, 1), ImVec2(1, 0));
     dl->AddCallback(ImDrawCallback_ResetRenderState, nullptr);
   }
+  if (pane <= 2 && reference_texture_)
+    dl->AddImage(reinterpret_cast<ImTextureID>(static_cast<intptr_t>(reference_texture_)), origin,
+                 ImVec2(origin.x + dw, origin.y + dh), ImVec2(0, 0), ImVec2(1, 1),
+                 IM_COL32(255, 255, 255, static_cast<int>(255 * reference_opacity_)));
   ImGui::SetCursorScreenPos(origin);
   ImGui::InvisibleButton("image", ImVec2(std::max(dw, 1.f), std::max(dh, 1.f)),
                          ImGuiButtonFlags_MouseButtonLeft | ImGuiButtonFlags_MouseButtonRight);
@@ -325,6 +330,29 @@ void App::remove_handle(size_t handle) {
     message("handle " + std::to_string(handle) + " removed");
   } catch (const Error& e) {
     message(std::string("remove handle: ") + e.what(), true);
+  }
+}
+
+void App::set_reference(const std::string& path, float opacity) {
+  reference_opacity_ = std::clamp(opacity, 0.f, 1.f);
+  if (path == reference_path_ && (reference_texture_ || path.empty())) return;
+  if (reference_texture_) glDeleteTextures(1, &reference_texture_), reference_texture_ = 0;
+  reference_path_.clear();
+  if (path.empty()) return;
+  try {
+    const Image img = read_image(path);  // RGBA, row 0 at the top (uploaded first: v = 0 at the top)
+    glGenTextures(1, &reference_texture_);
+    glBindTexture(GL_TEXTURE_2D, reference_texture_);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, img.width, img.height, 0, GL_RGBA, GL_UNSIGNED_BYTE, img.data.data());
+    glBindTexture(GL_TEXTURE_2D, 0);
+    reference_path_ = path;
+    message("reference image " + path + " (" + std::to_string(img.width) + "x" + std::to_string(img.height) +
+            ") over the layer panes");
+  } catch (const Error& e) {
+    message(std::string("reference image: ") + e.what(), true);
   }
 }
 

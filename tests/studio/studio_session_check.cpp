@@ -64,6 +64,9 @@ screenshot pane2 after.png
 screenshot pane1 rig.png
 screenshot pane3 free_near.png
 screenshot window window.png
+reference before.png 0.4
+screenshot window window_reference.png
+reference off
 width 20 20
 save out.anamorph.json
 view 100 10
@@ -134,6 +137,11 @@ quit
       for (int x = 0; x < rig.width; ++x) blue += differs(rig, after, x, y, 40);
     check(blue > 1000, "pane 1 shows the rig overlay over the render");
     check(win.width == 1600 && win.height == 1000, "the window screenshot is 1600x1000");
+    const Image wr = read_image(dir / "window_reference.png");
+    size_t ref_diff = 0;
+    for (int y = 0; y < wr.height && wr.width == win.width && wr.height == win.height; ++y)
+      for (int x = 0; x < wr.width; ++x) ref_diff += differs(win, wr, x, y, 8);
+    check(ref_diff > 2000, "the reference image shows over the layer panes (" + std::to_string(ref_diff) + " px)");
     const Model baked = load_model(dir / "baked.ply");
     check(baked.splats.size() == 30000, "bake wrote the deformed demo (" + std::to_string(baked.splats.size()) + " splats)");
     bool frames = true;

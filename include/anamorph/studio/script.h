@@ -19,6 +19,7 @@
 //   screenshot PANE|window FILE   pane1..pane4: the pane's render at its render size (pane1 with the
 //                                 rig overlay); window: the whole window as shown
 //   save FILE                     save the project
+//   reference FILE [OPACITY] | reference off    a reference image over panes 1 and 2 (default 0.5)
 //   bake FILE                     write the model as deformed for the free view (waits for it)
 //   turntable PATH FRAMES         export a turntable around the free view (.mp4/.gif/folder/), waits
 //   time-frames N                 drag handle 0 and orbit the free view 1 px / 1° per frame for N
