@@ -31,7 +31,8 @@ void run_rig(const RigArgs& a) {
   const auto [w, h] = parse_size(a.size);
   const Model model = load_model_arg(a.model);
   if (model.empty()) throw InputError("model '" + a.model + "' is empty");
-  const OrbitParams params = frame_model(model, {.radius = a.radius, .fov_deg = a.fov, .width = w, .height = h});
+  const OrbitParams params =
+      frame_model(model, {.radius = a.radius, .fov_deg = a.fov, .width = w, .height = h});
   RenderOptions ro;
   if (!a.depth_range.empty()) ro.depth_range = parse_range(a.depth_range);
   Gl gl;
@@ -46,9 +47,10 @@ void run_rig(const RigArgs& a) {
       is_builtin_model(a.model) ? a.model : std::filesystem::absolute(a.model).lexically_normal().string();
   save_rig(a.out, rig, model_ref);
   if (!a.preview.empty()) write_image(a.preview, draw_rig_overlay(r.rgba, rig, false));
-  std::printf("wrote %s: %ld vertices, %ld triangles, %zu outlines (%dx%d, view %.1f,%.1f deg)\n", a.out.c_str(),
-              static_cast<long>(rig.mesh.vertices.rows()), static_cast<long>(rig.mesh.triangles.rows()),
-              rig.silhouette.outlines.size(), w, h, rad_to_deg(view.azimuth), rad_to_deg(view.polar));
+  std::printf("wrote %s: %ld vertices, %ld triangles, %zu outlines (%dx%d, view %.1f,%.1f deg)\n",
+              a.out.c_str(), static_cast<long>(rig.mesh.vertices.rows()),
+              static_cast<long>(rig.mesh.triangles.rows()), rig.silhouette.outlines.size(), w, h,
+              rad_to_deg(view.azimuth), rad_to_deg(view.polar));
 }
 }  // namespace
 
@@ -60,9 +62,11 @@ void add_rig_command(CLI::App& app) {
   cmd->add_option("--size", a->size, "Image size WIDTHxHEIGHT, px")->capture_default_str();
   cmd->add_option("--radius", a->radius, "Orbit radius, world units (default: frames the model)");
   cmd->add_option("--fov", a->fov, "Vertical field of view, degrees")->capture_default_str();
-  cmd->add_option("--min-angle", a->min_angle, "Smallest triangle angle, degrees (at most 34)")->capture_default_str();
+  cmd->add_option("--min-angle", a->min_angle, "Smallest triangle angle, degrees (at most 34)")
+      ->capture_default_str();
   cmd->add_option("--max-area", a->max_area, "Largest triangle area, px²")->capture_default_str();
-  cmd->add_option("--threshold", a->threshold, "Coverage above this (0..254) is the model")->capture_default_str();
+  cmd->add_option("--threshold", a->threshold, "Coverage above this (0..254) is the model")
+      ->capture_default_str();
   cmd->add_option("--dilation", a->dilation, "Grow the silhouette by this many px")->capture_default_str();
   cmd->add_option("--depth-range", a->depth_range, "Only camera depths NEAR,FAR make the silhouette");
   cmd->add_option("-o,--output", a->out, "Rig file to write (.json)")->required();

@@ -49,12 +49,14 @@ void add_warp_command(CLI::App& app) {
   auto a = std::make_shared<WarpArgs>();
   auto* cmd = app.add_subcommand("warp", "Place and move a rig's handles from a handle script");
   cmd->add_option("RIG", a->rig, "Rig file (.json, from `anamorph rig`)")->required();
-  cmd->add_option("--handles", a->handles,
-                  "Handle script: {\"handles\": [{\"at\": [x, y], \"translate\": [dx, dy], \"rotate_deg\": 0}]}")
+  cmd->add_option(
+         "--handles", a->handles,
+         "Handle script: {\"handles\": [{\"at\": [x, y], \"translate\": [dx, dy], \"rotate_deg\": 0}]}")
       ->required();
   cmd->add_option("-o,--output", a->out, "Rig file to write (may be RIG itself)")->required();
   cmd->add_option("--preview", a->preview, "Also write the warped render with the deformed mesh (.png)");
-  cmd->add_option("--model", a->model, "Model to re-render for the preview (default: the one the rig records)");
+  cmd->add_option("--model", a->model,
+                  "Model to re-render for the preview (default: the one the rig records)");
   cmd->callback([a] { run_warp(*a); });
 }
 

@@ -16,7 +16,7 @@ using namespace anamorph;
 
 namespace {
 
-const std::vector<Eigen::Vector2d> kHandles = {{200, 110}, {150, 62}, {250, 62}, {200, 200}, {200, 280},
+const std::vector<Eigen::Vector2d> kHandles = {{200, 110}, {150, 62},  {250, 62},  {200, 200}, {200, 280},
                                                {80, 240},  {320, 240}, {160, 360}, {240, 360}, {200, 160}};
 
 const Image& bear() {
@@ -99,12 +99,18 @@ void BM_WarpEval(benchmark::State& state) {
     benchmark::DoNotOptimize(out.data());
   }
   state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * n));
-  state.counters["ns_per_point"] = benchmark::Counter(static_cast<double>(state.iterations() * n),
-                                                      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_point"] = benchmark::Counter(
+      static_cast<double>(state.iterations() * n), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["candidates_per_cell"] = warp.mean_candidates();
 }
 // Args: with Jacobian, parallel batch, coherent (sorted) points.
-BENCHMARK(BM_WarpEval)->Args({0, 0, 0})->Args({1, 0, 0})->Args({1, 1, 0})->Args({1, 0, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_WarpEval)
+    ->Args({0, 0, 0})
+    ->Args({1, 0, 0})
+    ->Args({1, 1, 0})
+    ->Args({1, 0, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 

@@ -42,11 +42,11 @@ struct BbwSolver::Impl {
   Eigen::MatrixX2d V;
   std::vector<int> handles;
   BbwOptions opt;
-  Sparse L, Q, lower;              // lower: lower triangle of Q (the pattern factorised)
+  Sparse L, Q, lower;  // lower: lower triangle of Q (the pattern factorised)
   std::vector<int> lower_row, lower_col;
   Eigen::VectorXd mass;
-  std::vector<bool> fixed;         // handle vertices and handle-free components
-  Eigen::MatrixXd fixed_values;    // #V × #H values of the fixed vertices (0 elsewhere)
+  std::vector<bool> fixed;       // handle vertices and handle-free components
+  Eigen::MatrixXd fixed_values;  // #V × #H values of the fixed vertices (0 elsewhere)
   double grad_tol = 0;
   BbwStats stats;
   std::unique_ptr<tbb::enumerable_thread_specific<Work>> workers;
@@ -103,8 +103,10 @@ struct BbwSolver::Impl {
     };
     if (guess) {
       for (int i = 0; i < n; ++i)
-        if (state[i] == 0 && guess[i] <= 0.0) state[i] = 1;
-        else if (state[i] == 0 && guess[i] >= 1.0) state[i] = 2;
+        if (state[i] == 0 && guess[i] <= 0.0)
+          state[i] = 1;
+        else if (state[i] == 0 && guess[i] >= 1.0)
+          state[i] = 2;
       solve_state();
     }
     constexpr int kErode = 4;  // measured on the bear: 162 instead of 201 factorisations for 10 handles
@@ -172,7 +174,8 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
   if (handles.empty()) throw InputError("BbwSolver: no handles");
   std::vector<bool> is_handle(n, false);
   for (int hv : handles) {
-    if (hv < 0 || hv >= n) throw InputError("BbwSolver: handle vertex " + std::to_string(hv) + " out of range");
+    if (hv < 0 || hv >= n)
+      throw InputError("BbwSolver: handle vertex " + std::to_string(hv) + " out of range");
     if (is_handle[hv]) throw InputError("BbwSolver: vertex " + std::to_string(hv) + " is two handles");
     is_handle[hv] = true;
   }
@@ -250,7 +253,8 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
     m.fixed[i] = true;
     const Eigen::Vector2d c = centroid[r] / count[r];
     Eigen::VectorXd s(nh);
-    for (int j = 0; j < nh; ++j) s[j] = 1.0 / std::max((c - V.row(handles[j]).transpose()).squaredNorm(), 1e-12);
+    for (int j = 0; j < nh; ++j)
+      s[j] = 1.0 / std::max((c - V.row(handles[j]).transpose()).squaredNorm(), 1e-12);
     m.fixed_values.row(i) = (s / s.sum()).transpose();
   }
   m.stats.assembly_ms = ms_since(t0);
@@ -273,8 +277,9 @@ Eigen::MatrixXd BbwSolver::solve_impl(const Eigen::MatrixXd* guess) {
   const auto t0 = Clock::now();
   const int n = m.n, nh = static_cast<int>(m.handles.size());
   if (guess && (guess->rows() != n || guess->cols() != nh))
-    throw InputError("BbwSolver: guess is " + std::to_string(guess->rows()) + "x" + std::to_string(guess->cols()) +
-                     ", expected " + std::to_string(n) + "x" + std::to_string(nh));
+    throw InputError("BbwSolver: guess is " + std::to_string(guess->rows()) + "x" +
+                     std::to_string(guess->cols()) + ", expected " + std::to_string(n) + "x" +
+                     std::to_string(nh));
   std::vector<uint8_t> clamp(n);
   for (int i = 0; i < n; ++i) clamp[i] = m.fixed[i];
   // The first system is the same for all handles (only the fixed vertices clamped): one factorisation.
@@ -334,8 +339,8 @@ const Eigen::VectorXd& BbwSolver::mass() const { return impl_->mass; }
 const std::vector<bool>& BbwSolver::fixed() const { return impl_->fixed; }
 const BbwStats& BbwSolver::stats() const { return impl_->stats; }
 
-Eigen::MatrixXd bbw_weights(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const std::vector<int>& handles,
-                            const BbwOptions& options) {
+Eigen::MatrixXd bbw_weights(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F,
+                            const std::vector<int>& handles, const BbwOptions& options) {
   return BbwSolver(V, F, handles, options).solve();
 }
 

@@ -18,7 +18,8 @@ Eigen::Vector2d read_pair(const json& j, const std::string& where) {
   if (!j.is_array() || j.size() != 2) throw FormatError(where + " must be an array of 2 numbers");
   Eigen::Vector2d v;
   for (int k = 0; k < 2; ++k) {
-    if (!j[static_cast<size_t>(k)].is_number()) throw FormatError(where + " must hold numbers (NaN is not allowed)");
+    if (!j[static_cast<size_t>(k)].is_number())
+      throw FormatError(where + " must hold numbers (NaN is not allowed)");
     v[k] = j[static_cast<size_t>(k)].get<double>();
   }
   if (!v.allFinite()) throw FormatError(where + " is not finite");
@@ -52,7 +53,8 @@ HandleScript parse_handle_script(const std::string& text, int width, int height,
     m.at = read_pair(e["at"], where + ".at");
     if (m.at.x() < 0 || m.at.y() < 0 || m.at.x() > width || m.at.y() > height)
       throw FormatError(where + ".at (" + std::to_string(m.at.x()) + ", " + std::to_string(m.at.y()) +
-                        ") lies outside the " + std::to_string(width) + "x" + std::to_string(height) + " image");
+                        ") lies outside the " + std::to_string(width) + "x" + std::to_string(height) +
+                        " image");
     if (e.contains("translate")) m.translate = read_pair(e["translate"], where + ".translate");
     if (e.contains("rotate_deg")) {
       if (!e["rotate_deg"].is_number()) throw FormatError(where + ".rotate_deg must be a number");

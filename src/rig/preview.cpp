@@ -23,10 +23,11 @@ cv::Point to_cv(const Eigen::Vector2d& p) {  // pixel centres are at +0.5 in our
 void check_size(const Image& img, const Rig& rig, const char* fn) {
   if (img.width != rig.camera.width || img.height != rig.camera.height)
     throw InputError(std::string(fn) + ": image is " + std::to_string(img.width) + "x" +
-                     std::to_string(img.height) + " but the rig is " + std::to_string(rig.camera.width) + "x" +
-                     std::to_string(rig.camera.height));
+                     std::to_string(img.height) + " but the rig is " + std::to_string(rig.camera.width) +
+                     "x" + std::to_string(rig.camera.height));
   if (img.channels != 1 && img.channels != 3 && img.channels != 4)
-    throw InputError(std::string(fn) + ": image has " + std::to_string(img.channels) + " channels (1, 3 or 4)");
+    throw InputError(std::string(fn) + ": image has " + std::to_string(img.channels) +
+                     " channels (1, 3 or 4)");
   if (img.data.size() != static_cast<size_t>(img.width) * img.height * img.channels)
     throw InputError(std::string(fn) + ": image data size does not match its dimensions");
 }

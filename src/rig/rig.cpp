@@ -40,14 +40,16 @@ Eigen::Vector2d handle_transform(const RigHandle& h, const Eigen::Vector2d& x) {
 constexpr double kCoarsen = 4.0;
 constexpr Eigen::Index kMinSeeded = 800;
 
-static Eigen::MatrixXd coarse_guess(const Silhouette& sil, MeshOptions co, const std::vector<Eigen::Vector2d>& pts,
-                                    const Eigen::MatrixX2d& V, const BbwOptions& bbw) {
+static Eigen::MatrixXd coarse_guess(const Silhouette& sil, MeshOptions co,
+                                    const std::vector<Eigen::Vector2d>& pts, const Eigen::MatrixX2d& V,
+                                    const BbwOptions& bbw) {
   co.max_area_px2 *= kCoarsen;
   try {
     const Triangulation coarse = triangulate_silhouette(sil, pts, co);
     BbwSolver solver(coarse.mesh.vertices, coarse.mesh.triangles, coarse.handle_vertices, bbw);
     Eigen::MatrixXd seed;
-    if (coarse.mesh.vertices.rows() > kMinSeeded) seed = coarse_guess(sil, co, pts, coarse.mesh.vertices, bbw);
+    if (coarse.mesh.vertices.rows() > kMinSeeded)
+      seed = coarse_guess(sil, co, pts, coarse.mesh.vertices, bbw);
     const Eigen::MatrixXd Wc = seed.size() ? solver.solve_unnormalized(seed) : solver.solve_unnormalized();
     Rig tmp;
     tmp.mesh = coarse.mesh;
@@ -62,10 +64,12 @@ static Eigen::MatrixXd coarse_guess(const Silhouette& sil, MeshOptions co, const
         continue;
       }
       const Eigen::RowVector3i f = coarse.mesh.triangles.row(t);
-      const Eigen::Vector2d a = C.row(f[0]), e1 = C.row(f[1]).transpose() - a, e2 = C.row(f[2]).transpose() - a;
+      const Eigen::Vector2d a = C.row(f[0]), e1 = C.row(f[1]).transpose() - a,
+                            e2 = C.row(f[2]).transpose() - a;
       const double det = e1.x() * e2.y() - e1.y() * e2.x();
       const Eigen::Vector2d d = q - a;
-      const double l1 = (e2.y() * d.x() - e2.x() * d.y()) / det, l2 = (-e1.y() * d.x() + e1.x() * d.y()) / det;
+      const double l1 = (e2.y() * d.x() - e2.x() * d.y()) / det,
+                   l2 = (-e1.y() * d.x() + e1.x() * d.y()) / det;
       guess.row(v) = (1 - l1 - l2) * Wc.row(f[0]) + l1 * Wc.row(f[1]) + l2 * Wc.row(f[2]);
     }
     return guess;
@@ -92,7 +96,6 @@ void solve_weights(Rig& rig, const BbwOptions& bbw) {
   }
   rig.weights = guess.size() ? solver.solve(guess) : solver.solve();
 }
-
 
 Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camera,
               const std::vector<Eigen::Vector2d>& handle_points, const RigOptions& options) {
@@ -200,7 +203,8 @@ void validate_rig(const Rig& rig, const std::string& what) {
     if (m.skirt_triangles.data()[i] < 0 || m.skirt_triangles.data()[i] >= nv + ns)
       bad("skirt triangle index out of range");
   for (const Outline& o : rig.silhouette.outlines)
-    if (o.points.rows() < 3 || !o.points.allFinite()) bad("outline with fewer than 3 points or non-finite points");
+    if (o.points.rows() < 3 || !o.points.allFinite())
+      bad("outline with fewer than 3 points or non-finite points");
   for (const Eigen::Vector2d& p : rig.silhouette.hole_seeds)
     if (!p.allFinite()) bad("hole seed not finite");
   for (size_t j = 0; j < rig.handles.size(); ++j) {

@@ -54,17 +54,22 @@ struct Reader {
   Eigen::MatrixXd matrix(const json& j, const char* name, Eigen::Index cols, Eigen::Index rows = -1) const {
     if (!j.is_array()) fail(std::string("\"") + name + "\" must be an array");
     const auto n = static_cast<Eigen::Index>(j.size());
-    if (n % cols != 0) fail(std::string("\"") + name + "\" has " + std::to_string(n) + " values, not a multiple of " + std::to_string(cols));
+    if (n % cols != 0)
+      fail(std::string("\"") + name + "\" has " + std::to_string(n) + " values, not a multiple of " +
+           std::to_string(cols));
     if (rows >= 0 && n != rows * cols)
-      fail(std::string("\"") + name + "\" has " + std::to_string(n) + " values, expected " + std::to_string(rows * cols));
+      fail(std::string("\"") + name + "\" has " + std::to_string(n) + " values, expected " +
+           std::to_string(rows * cols));
     Eigen::MatrixXd m(n / cols, cols);
     for (Eigen::Index k = 0; k < n; ++k) m(k / cols, k % cols) = num(j[static_cast<size_t>(k)], name);
     return m;
   }
   Eigen::MatrixX3i triangles(const json& j, const char* name) const {
-    if (!j.is_array() || j.size() % 3 != 0) fail(std::string("\"") + name + "\" must be an array of index triples");
+    if (!j.is_array() || j.size() % 3 != 0)
+      fail(std::string("\"") + name + "\" must be an array of index triples");
     Eigen::MatrixX3i m(static_cast<Eigen::Index>(j.size() / 3), 3);
-    for (size_t k = 0; k < j.size(); ++k) m(static_cast<Eigen::Index>(k / 3), static_cast<Eigen::Index>(k % 3)) = integer(j[k], name);
+    for (size_t k = 0; k < j.size(); ++k)
+      m(static_cast<Eigen::Index>(k / 3), static_cast<Eigen::Index>(k % 3)) = integer(j[k], name);
     return m;
   }
   Eigen::Vector2d vec2(const json& j, const char* name) const {
@@ -131,10 +136,12 @@ Rig rig_from_json(const std::string& text, const std::string& what, std::string*
   }
   try {
     const json& fmt = r.field(j, "format");
-    if (!fmt.is_string() || fmt.get<std::string>() != "anamorph-rig") r.fail("\"format\" is not \"anamorph-rig\"");
+    if (!fmt.is_string() || fmt.get<std::string>() != "anamorph-rig")
+      r.fail("\"format\" is not \"anamorph-rig\"");
     const int version = r.integer(r.field(j, "version"), "version");
     if (version != kVersion)
-      r.fail("unsupported version " + std::to_string(version) + " (this build reads " + std::to_string(kVersion) + ")");
+      r.fail("unsupported version " + std::to_string(version) + " (this build reads " +
+             std::to_string(kVersion) + ")");
     Rig rig;
     const json& view = r.field(j, "view");
     rig.view.azimuth = r.num(r.field(view, "azimuth"), "view.azimuth");
@@ -145,9 +152,10 @@ Rig rig_from_json(const std::string& text, const std::string& what, std::string*
     rig.camera.fov_y = r.num(r.field(cam, "fov_y"), "camera.fov_y");
     rig.camera.width = r.integer(r.field(cam, "width"), "camera.width");
     rig.camera.height = r.integer(r.field(cam, "height"), "camera.height");
-    if (rig.camera.width <= 0 || rig.camera.height <= 0 || rig.camera.width > 65536 || rig.camera.height > 65536)
-      r.fail("camera image size " + std::to_string(rig.camera.width) + "x" + std::to_string(rig.camera.height) +
-             " out of range");
+    if (rig.camera.width <= 0 || rig.camera.height <= 0 || rig.camera.width > 65536 ||
+        rig.camera.height > 65536)
+      r.fail("camera image size " + std::to_string(rig.camera.width) + "x" +
+             std::to_string(rig.camera.height) + " out of range");
     if (model_path) {
       auto it = j.find("model");
       *model_path = (it != j.end() && it->is_string()) ? it->get<std::string>() : std::string();
@@ -171,7 +179,8 @@ Rig rig_from_json(const std::string& text, const std::string& what, std::string*
       rig.silhouette.outlines.push_back(std::move(out));
     }
     const Eigen::MatrixXd seeds = r.matrix(r.field(sil, "hole_seeds"), "silhouette.hole_seeds", 2);
-    for (Eigen::Index k = 0; k < seeds.rows(); ++k) rig.silhouette.hole_seeds.emplace_back(seeds(k, 0), seeds(k, 1));
+    for (Eigen::Index k = 0; k < seeds.rows(); ++k)
+      rig.silhouette.hole_seeds.emplace_back(seeds(k, 0), seeds(k, 1));
     const json& mesh = r.field(j, "mesh");
     rig.mesh.vertices = r.matrix(r.field(mesh, "vertices"), "mesh.vertices", 2);
     rig.mesh.triangles = r.triangles(r.field(mesh, "triangles"), "mesh.triangles");

@@ -58,7 +58,8 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
   const Eigen::Index nt = tris_.rows();
   tri_.resize(nt);
   for (Eigen::Index t = 0; t < nt; ++t) {
-    const Eigen::Vector2d p0 = rest_.row(tris_(t, 0)), p1 = rest_.row(tris_(t, 1)), p2 = rest_.row(tris_(t, 2));
+    const Eigen::Vector2d p0 = rest_.row(tris_(t, 0)), p1 = rest_.row(tris_(t, 1)),
+                          p2 = rest_.row(tris_(t, 2));
     const Eigen::Vector2d e1 = p1 - p0, e2 = p2 - p0;
     const double det = e1.x() * e2.y() - e1.y() * e2.x();
     Tri& T = tri_[t];
@@ -133,7 +134,8 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
   // Most cells see a single triangle: store it directly (one load), else −1 − (first list index).
   cell_.resize(static_cast<size_t>(nx_) * ny_);
   for (size_t c = 0; c < cell_.size(); ++c)
-    cell_[c] = cell_start_[c + 1] - cell_start_[c] == 1 ? cell_tris_[static_cast<size_t>(cell_start_[c])] : -1;
+    cell_[c] =
+        cell_start_[c + 1] - cell_start_[c] == 1 ? cell_tris_[static_cast<size_t>(cell_start_[c])] : -1;
   set_pose(rig);
 }
 

@@ -11,9 +11,7 @@
 namespace anamorph {
 namespace {
 
-std::string fmt_pt(double x, double y) {
-  return "(" + std::to_string(x) + ", " + std::to_string(y) + ")";
-}
+std::string fmt_pt(double x, double y) { return "(" + std::to_string(x) + ", " + std::to_string(y) + ")"; }
 
 // Removes 8-connected components of `bin` (0/255) with fewer than min_area pixels.
 void drop_specks(cv::Mat& bin, double min_area) {
@@ -38,7 +36,8 @@ Silhouette extract_silhouette(const Image& mask, const SilhouetteOptions& o) {
   if (o.threshold < 0 || o.threshold > 254)
     throw InputError("extract_silhouette: threshold " + std::to_string(o.threshold) + " outside [0, 254]");
   if (o.dilation_px < 0 || o.dilation_px > 100)
-    throw InputError("extract_silhouette: dilation_px " + std::to_string(o.dilation_px) + " outside [0, 100]");
+    throw InputError("extract_silhouette: dilation_px " + std::to_string(o.dilation_px) +
+                     " outside [0, 100]");
   if (!(o.simplify_epsilon_px > 0.0) || !std::isfinite(o.simplify_epsilon_px))
     throw InputError("extract_silhouette: simplify_epsilon_px must be > 0, got " +
                      std::to_string(o.simplify_epsilon_px));
@@ -120,8 +119,8 @@ Silhouette extract_silhouette(const Image& mask, const SilhouetteOptions& o) {
         simple = contours[i];
       } else {
         const cv::Point p = contours[i].front();
-        throw InputError("extract_silhouette: the outline of the component at pixel " +
-                         fmt_pt(p.x, p.y) + " is degenerate (" + std::to_string(contours[i].size()) +
+        throw InputError("extract_silhouette: the outline of the component at pixel " + fmt_pt(p.x, p.y) +
+                         " is degenerate (" + std::to_string(contours[i].size()) +
                          " contour points, no area after simplification); increase dilation_px");
       }
     }

@@ -43,8 +43,8 @@ double outline_distance(const Silhouette& s, const Eigen::Vector2d& p) {
   for (const Outline& o : s.outlines) {
     const Eigen::Index m = o.points.rows();
     for (Eigen::Index i = 0; i < m; ++i)
-      best = std::min(best, segment_distance(p, o.points.row(i).transpose(),
-                                             o.points.row((i + 1) % m).transpose()));
+      best = std::min(
+          best, segment_distance(p, o.points.row(i).transpose(), o.points.row((i + 1) % m).transpose()));
   }
   return best;
 }
@@ -61,7 +61,8 @@ Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eige
     throw InputError("triangulate_silhouette: min_angle_deg " + std::to_string(o.min_angle_deg) +
                      " outside (0, 34] (larger bounds may not terminate)");
   if (!(o.max_area_px2 > 0.0) || !std::isfinite(o.max_area_px2))
-    throw InputError("triangulate_silhouette: max_area_px2 must be > 0, got " + std::to_string(o.max_area_px2));
+    throw InputError("triangulate_silhouette: max_area_px2 must be > 0, got " +
+                     std::to_string(o.max_area_px2));
   if (s.width <= 0 || s.height <= 0 || s.outlines.empty())
     throw InputError("triangulate_silhouette: empty silhouette");
   if (!std::isfinite(o.skirt_margin_px))
@@ -96,7 +97,8 @@ Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eige
   for (const Outline& ol : s.outlines) {
     const Eigen::Index m = ol.points.rows();
     std::vector<CDT::Vertex_handle> vh(static_cast<size_t>(m));
-    for (Eigen::Index i = 0; i < m; ++i) vh[static_cast<size_t>(i)] = cdt.insert(Point(ol.points(i, 0), ol.points(i, 1)));
+    for (Eigen::Index i = 0; i < m; ++i)
+      vh[static_cast<size_t>(i)] = cdt.insert(Point(ol.points(i, 0), ol.points(i, 1)));
     for (Eigen::Index i = 0; i < m; ++i) {
       CDT::Vertex_handle a = vh[static_cast<size_t>(i)], b = vh[static_cast<size_t>((i + 1) % m)];
       if (a != b) cdt.insert_constraint(a, b);
@@ -129,9 +131,9 @@ Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eige
   while (!mesher.is_refinement_done()) {
     mesher.try_one_step_refine_mesh();
     if ((++steps & 1023) == 0 && cdt.number_of_vertices() > static_cast<size_t>(o.max_vertices))
-      throw InputError("triangulate_silhouette: refinement exceeded max_vertices = " +
-                       std::to_string(o.max_vertices) + " (max_area_px2 " + std::to_string(o.max_area_px2) +
-                       " too small for the silhouette?)");
+      throw InputError(
+          "triangulate_silhouette: refinement exceeded max_vertices = " + std::to_string(o.max_vertices) +
+          " (max_area_px2 " + std::to_string(o.max_area_px2) + " too small for the silhouette?)");
   }
 
   // Number the vertices: mesh vertices (incident to a domain face) first, then skirt-only ones.

@@ -16,10 +16,12 @@ inline Image to_image(const cv::Mat& m) {
   return img;
 }
 
-inline void ellipse(cv::Mat& m, double cx, double cy, double ax, double ay, double angle_deg, int value = 255) {
-  cv::ellipse(m, cv::RotatedRect({static_cast<float>(cx), static_cast<float>(cy)},
-                                 {static_cast<float>(2 * ax), static_cast<float>(2 * ay)},
-                                 static_cast<float>(angle_deg)),
+inline void ellipse(cv::Mat& m, double cx, double cy, double ax, double ay, double angle_deg,
+                    int value = 255) {
+  cv::ellipse(m,
+              cv::RotatedRect({static_cast<float>(cx), static_cast<float>(cy)},
+                              {static_cast<float>(2 * ax), static_cast<float>(2 * ay)},
+                              static_cast<float>(angle_deg)),
               cv::Scalar(value), cv::FILLED, cv::LINE_8);
 }
 
@@ -50,13 +52,13 @@ inline Image two_blobs_with_specks() {
 inline Image bear_mask(int w = 400, int h = 400) {
   cv::Mat m(h, w, CV_8U, cv::Scalar(0));
   const double s = w / 400.0;
-  ellipse(m, 200 * s, 110 * s, 62 * s, 56 * s, 0);    // head
-  ellipse(m, 150 * s, 62 * s, 22 * s, 22 * s, 0);     // ears
+  ellipse(m, 200 * s, 110 * s, 62 * s, 56 * s, 0);  // head
+  ellipse(m, 150 * s, 62 * s, 22 * s, 22 * s, 0);   // ears
   ellipse(m, 250 * s, 62 * s, 22 * s, 22 * s, 0);
   ellipse(m, 200 * s, 235 * s, 80 * s, 95 * s, 0);    // body
   ellipse(m, 110 * s, 215 * s, 55 * s, 20 * s, -35);  // arms
   ellipse(m, 290 * s, 215 * s, 55 * s, 20 * s, 35);
-  ellipse(m, 160 * s, 330 * s, 30 * s, 50 * s, 10);   // legs
+  ellipse(m, 160 * s, 330 * s, 30 * s, 50 * s, 10);  // legs
   ellipse(m, 240 * s, 330 * s, 30 * s, 50 * s, -10);
   return to_image(m);
 }

@@ -27,7 +27,8 @@ RigMesh small_mesh(std::vector<Eigen::Vector2d> handles, std::vector<int>* hv) {
 
 // Textbook primal active-set method (Nocedal & Wright 16.3) on the dense problem, one constraint change
 // per iteration: min ½ wᵀQw, lo ≤ w ≤ hi on free variables, w fixed elsewhere.
-Eigen::VectorXd dense_qp(const Eigen::MatrixXd& Q, const std::vector<bool>& fixed, const Eigen::VectorXd& fixed_val) {
+Eigen::VectorXd dense_qp(const Eigen::MatrixXd& Q, const std::vector<bool>& fixed,
+                         const Eigen::VectorXd& fixed_val) {
   const int n = static_cast<int>(Q.rows());
   Eigen::VectorXd w = Eigen::VectorXd::Zero(n);
   std::vector<int> work(n, 0);  // 0 free, 1 at lower, 2 at upper, 3 fixed
@@ -100,7 +101,8 @@ void expect_weight_properties(const Eigen::MatrixXd& W, const std::vector<int>& 
   EXPECT_LE(W.maxCoeff(), 1.0);
   for (Eigen::Index i = 0; i < W.rows(); ++i) EXPECT_NEAR(W.row(i).sum(), 1.0, 1e-12) << "row " << i;
   for (size_t j = 0; j < hv.size(); ++j)
-    for (size_t k = 0; k < hv.size(); ++k) EXPECT_EQ(W(hv[j], static_cast<Eigen::Index>(k)), j == k ? 1.0 : 0.0);
+    for (size_t k = 0; k < hv.size(); ++k)
+      EXPECT_EQ(W(hv[j], static_cast<Eigen::Index>(k)), j == k ? 1.0 : 0.0);
 }
 
 }  // namespace
@@ -142,7 +144,7 @@ TEST(Bbw, AgreesWithDenseActiveSetAndKkt) {
 
 TEST(Bbw, PropertiesOnBearWithTenHandles) {
   const Silhouette s = extract_silhouette(test::bear_mask());
-  const std::vector<Eigen::Vector2d> pts = {{200, 110}, {150, 62}, {250, 62}, {200, 200}, {200, 280},
+  const std::vector<Eigen::Vector2d> pts = {{200, 110}, {150, 62},  {250, 62},  {200, 200}, {200, 280},
                                             {80, 240},  {320, 240}, {160, 360}, {240, 360}, {200, 160}};
   const Triangulation t = triangulate_silhouette(s, pts);
   BbwSolver solver(t.mesh.vertices, t.mesh.triangles, t.handle_vertices);
@@ -150,7 +152,8 @@ TEST(Bbw, PropertiesOnBearWithTenHandles) {
   expect_weight_properties(W, t.handle_vertices);
   for (bool c : solver.stats().converged) EXPECT_TRUE(c);
   // Each handle dominates near itself: the weight of handle j at its own vertex's neighbours is large.
-  for (size_t j = 0; j < pts.size(); ++j) EXPECT_EQ(W(t.handle_vertices[j], static_cast<Eigen::Index>(j)), 1.0);
+  for (size_t j = 0; j < pts.size(); ++j)
+    EXPECT_EQ(W(t.handle_vertices[j], static_cast<Eigen::Index>(j)), 1.0);
 }
 
 TEST(Bbw, OneHandleGivesAllOnes) {
@@ -198,12 +201,14 @@ TEST(Bbw, CoarseToFineSeedReachesTheSameOptimum) {
   for (const RigHandle& h : rig.handles) hv.push_back(h.vertex);
   BbwSolver solver(rig.mesh.vertices, rig.mesh.triangles, hv);
   const Eigen::MatrixXd cold = solver.solve();
-  const int cold_iters = std::accumulate(solver.stats().iterations.begin(), solver.stats().iterations.end(), 0);
+  const int cold_iters =
+      std::accumulate(solver.stats().iterations.begin(), solver.stats().iterations.end(), 0);
   EXPECT_LT((rig.weights - cold).cwiseAbs().maxCoeff(), 1e-7);
   // And a seed from the cold solution itself converges at once.
   const Eigen::MatrixXd warm = solver.solve(solver.solve_unnormalized());
   EXPECT_LT((warm - cold).cwiseAbs().maxCoeff(), 1e-9);
-  const int warm_iters = std::accumulate(solver.stats().iterations.begin(), solver.stats().iterations.end(), 0);
+  const int warm_iters =
+      std::accumulate(solver.stats().iterations.begin(), solver.stats().iterations.end(), 0);
   EXPECT_LE(warm_iters, 2 * static_cast<int>(pts.size()));
   EXPECT_LT(warm_iters, cold_iters);
   EXPECT_THROW(solver.solve(Eigen::MatrixXd::Zero(3, 3)), InputError);

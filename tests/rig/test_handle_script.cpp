@@ -12,7 +12,8 @@ using namespace anamorph;
 
 TEST(HandleScript, ParsesWithDefaults) {
   const HandleScript s = parse_handle_script(
-      R"({"handles": [{"at": [10, 20.5], "translate": [3, -4], "rotate_deg": 90}, {"at": [400, 0]}]})", 400, 400);
+      R"({"handles": [{"at": [10, 20.5], "translate": [3, -4], "rotate_deg": 90}, {"at": [400, 0]}]})", 400,
+      400);
   ASSERT_EQ(s.handles.size(), 2u);
   EXPECT_EQ(s.handles[0].at, Eigen::Vector2d(10, 20.5));
   EXPECT_EQ(s.handles[0].translate, Eigen::Vector2d(3, -4));
@@ -27,20 +28,21 @@ TEST(HandleScript, InvalidScriptsGiveFormatErrors) {
       "not json",
       R"({})",
       R"({"handles": 3})",
-      R"({"handles": [{"translate": [1, 2]}]})",                      // missing at
-      R"({"handles": [{"at": [1]}]})",                                // wrong arity
-      R"({"handles": [{"at": [1, null]}]})",                          // NaN is written as null
-      R"({"handles": [{"at": [NaN, 1]}]})",                           // not JSON at all
+      R"({"handles": [{"translate": [1, 2]}]})",  // missing at
+      R"({"handles": [{"at": [1]}]})",            // wrong arity
+      R"({"handles": [{"at": [1, null]}]})",      // NaN is written as null
+      R"({"handles": [{"at": [NaN, 1]}]})",       // not JSON at all
       R"({"handles": [{"at": ["1", 2]}]})",
       R"({"handles": [{"at": [1, 2], "rotate_deg": null}]})",
-      R"({"handles": [{"at": [1, 2], "rotate": 30}]})",               // unknown key (typo)
-      R"({"handles": [{"at": [-1, 2]}]})",                            // outside the image
+      R"({"handles": [{"at": [1, 2], "rotate": 30}]})",  // unknown key (typo)
+      R"({"handles": [{"at": [-1, 2]}]})",               // outside the image
       R"({"handles": [{"at": [1, 401]}]})",
-      R"({"handles": [{"at": [1, 2]}, {"at": [1.2, 2.2]}]})",         // duplicates
-      R"({"handles": [{"at": [1, 2], "translate": [1e999, 0]}]})",    // overflow to infinity
+      R"({"handles": [{"at": [1, 2]}, {"at": [1.2, 2.2]}]})",       // duplicates
+      R"({"handles": [{"at": [1, 2], "translate": [1e999, 0]}]})",  // overflow to infinity
       R"({"handles": [], "extra": 1})",
   };
-  for (const std::string& text : bad) EXPECT_THROW(parse_handle_script(text, 400, 400, "s.json"), FormatError) << text;
+  for (const std::string& text : bad)
+    EXPECT_THROW(parse_handle_script(text, 400, 400, "s.json"), FormatError) << text;
   try {
     parse_handle_script(R"({"handles": [{"at": [1, 2]}, {"at": [500, 2]}]})", 400, 400, "s.json");
   } catch (const FormatError& e) {
@@ -53,7 +55,8 @@ TEST(HandleScript, UpdatesExistingAndAddsNewHandles) {
   Rig rig = build_rig(test::ring_mask(), {}, OrbitParams{}, {{200, 100}});
   const HandleScript s = parse_handle_script(
       R"({"handles": [{"at": [200.3, 100.2], "translate": [5, 0]},
-                      {"at": [300.5, 200.25], "translate": [0, 7], "rotate_deg": 30}]})", 400, 400);
+                      {"at": [300.5, 200.25], "translate": [0, 7], "rotate_deg": 30}]})",
+      400, 400);
   const ScriptResult r = apply_handle_script(rig, s);
   ASSERT_EQ(r.updated, std::vector<int>{0});
   ASSERT_EQ(r.added, std::vector<int>{1});

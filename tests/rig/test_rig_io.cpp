@@ -103,7 +103,10 @@ TEST(RigIo, ValidationGivesFormatErrors) {
       {"missing mesh", [](nlohmann::json& j) { j.erase("mesh"); }},
       {"missing camera width", [](nlohmann::json& j) { j["camera"].erase("width"); }},
       {"zero size", [](nlohmann::json& j) { j["camera"]["width"] = 0; }},
-      {"outline points", [](nlohmann::json& j) { j["silhouette"]["outlines"][0]["points"] = {1.0, 2.0, 3.0}; }},
+      {"outline points",
+       [](nlohmann::json& j) {
+         j["silhouette"]["outlines"][0]["points"] = {1.0, 2.0, 3.0};
+       }},
   };
   for (const auto& [name, f] : bad) {
     EXPECT_THROW(rig_from_json(mutate(good, f), "test"), FormatError) << name;

@@ -15,8 +15,8 @@ namespace {
 
 // A ring (hole in the middle) with 4 handles; built once for the whole suite.
 const Rig& ring_rig() {
-  static const Rig rig = build_rig(test::ring_mask(), {}, OrbitParams{},
-                                   {{200, 100}, {300, 200}, {200, 300}, {100, 200}});
+  static const Rig rig =
+      build_rig(test::ring_mask(), {}, OrbitParams{}, {{200, 100}, {300, 200}, {200, 300}, {100, 200}});
   return rig;
 }
 
@@ -54,7 +54,8 @@ TEST(RigWarp, MapsVerticesToSkinnedPositions) {
     ASSERT_LT((p - X.row(v).transpose()).norm(), 1e-9) << "vertex " << v;
   }
   // Handles move rigidly with their own transform (their weight row is δ).
-  for (const RigHandle& h : rig.handles) EXPECT_LT((warp.map(h.rest, nullptr) - (h.rest + h.translation)).norm(), 1e-9);
+  for (const RigHandle& h : rig.handles)
+    EXPECT_LT((warp.map(h.rest, nullptr) - (h.rest + h.translation)).norm(), 1e-9);
 }
 
 TEST(RigWarp, IdentityHandlesGiveIdentity) {
@@ -107,8 +108,10 @@ TEST(RigWarp, ContinuousAcrossBoundaryHolesAndBox) {
   std::cout << "max |Dphi| = " << L << "\n";
   const double step = 1e-3;
   // Lines through the hole, across the outer boundary, along a diagonal, and out past the skirt box.
-  const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> lines = {
-      {{-250, 200.3}, {650, 200.3}}, {{200.7, -250}, {200.7, 650}}, {{-250, -240}, {640, 650}}, {{60, 330}, {345, 72}}};
+  const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> lines = {{{-250, 200.3}, {650, 200.3}},
+                                                                          {{200.7, -250}, {200.7, 650}},
+                                                                          {{-250, -240}, {640, 650}},
+                                                                          {{60, 330}, {345, 72}}};
   for (const auto& [a, b] : lines) {
     const int n = static_cast<int>((b - a).norm() / step);
     Eigen::Vector2d prev = warp.map(a, nullptr);
@@ -119,11 +122,15 @@ TEST(RigWarp, ContinuousAcrossBoundaryHolesAndBox) {
       worst = std::max(worst, (p - prev).norm());
       prev = p;
     }
-    EXPECT_LE(worst, 1.01 * L * (b - a).norm() / n + 1e-9) << "jump along " << a.transpose() << " → " << b.transpose();
+    EXPECT_LE(worst, 1.01 * L * (b - a).norm() / n + 1e-9)
+        << "jump along " << a.transpose() << " → " << b.transpose();
   }
   // Far away φ is a translation.
   const Eigen::Vector2d q(-1000, -900);
-  EXPECT_LT(((warp.map(q, nullptr) - q) - (warp.map(q + Eigen::Vector2d(-50, -70), nullptr) - q - Eigen::Vector2d(-50, -70))).norm(), 1e-9);
+  EXPECT_LT(((warp.map(q, nullptr) - q) -
+             (warp.map(q + Eigen::Vector2d(-50, -70), nullptr) - q - Eigen::Vector2d(-50, -70)))
+                .norm(),
+            1e-9);
 }
 
 TEST(RigWarp, BatchEqualsSingle) {
@@ -156,7 +163,10 @@ TEST(RigWarp, FoldOversAreReported) {
   const RigWarp warp(rig);
   for (int t : folded) {
     const Eigen::RowVector3i tri = rig.mesh.triangles.row(t);
-    const Eigen::Vector2d c = (rig.mesh.vertices.row(tri[0]) + rig.mesh.vertices.row(tri[1]) + rig.mesh.vertices.row(tri[2])).transpose() / 3.0;
+    const Eigen::Vector2d c =
+        (rig.mesh.vertices.row(tri[0]) + rig.mesh.vertices.row(tri[1]) + rig.mesh.vertices.row(tri[2]))
+            .transpose() /
+        3.0;
     Eigen::Matrix2d J;
     warp.map(c, &J);
     EXPECT_LE(J.determinant(), 1e-9);
@@ -167,7 +177,10 @@ TEST(RigWarp, FoldOversAreReported) {
   for (Eigen::Index t = 0; t < rig.mesh.triangles.rows(); t += 5) {
     if (is_folded[static_cast<size_t>(t)]) continue;
     const Eigen::RowVector3i tri = rig.mesh.triangles.row(t);
-    const Eigen::Vector2d c = (rig.mesh.vertices.row(tri[0]) + rig.mesh.vertices.row(tri[1]) + rig.mesh.vertices.row(tri[2])).transpose() / 3.0;
+    const Eigen::Vector2d c =
+        (rig.mesh.vertices.row(tri[0]) + rig.mesh.vertices.row(tri[1]) + rig.mesh.vertices.row(tri[2]))
+            .transpose() /
+        3.0;
     if (warp.locate(c) != t) continue;
     Eigen::Matrix2d J;
     warp.map(c, &J);

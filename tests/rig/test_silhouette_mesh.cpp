@@ -17,7 +17,8 @@ double min_angle_deg(const Eigen::MatrixX2d& V, const Eigen::RowVector3i& t) {
   double best = 180;
   for (int k = 0; k < 3; ++k) {
     const Eigen::Vector2d a = V.row(t[(k + 1) % 3]) - V.row(t[k]), b = V.row(t[(k + 2) % 3]) - V.row(t[k]);
-    best = std::min(best, std::acos(std::clamp(a.dot(b) / (a.norm() * b.norm()), -1.0, 1.0)) * 180 / std::numbers::pi);
+    best = std::min(
+        best, std::acos(std::clamp(a.dot(b) / (a.norm() * b.norm()), -1.0, 1.0)) * 180 / std::numbers::pi);
   }
   return best;
 }
@@ -98,7 +99,8 @@ TEST(Silhouette, BadMasksGiveInputErrors) {
 }
 
 TEST(Triangulate, QualityBoundsAndExactDomain) {
-  for (const Image& mask : {test::ellipse_mask(), test::ring_mask(), test::two_blobs_with_specks(), test::bear_mask()}) {
+  for (const Image& mask :
+       {test::ellipse_mask(), test::ring_mask(), test::two_blobs_with_specks(), test::bear_mask()}) {
     const Silhouette s = extract_silhouette(mask);
     const Triangulation t = triangulate_silhouette(s, {});
     const RigMesh& m = t.mesh;
@@ -117,7 +119,8 @@ TEST(Triangulate, QualityBoundsAndExactDomain) {
     Eigen::MatrixX2d all(m.vertices.rows() + m.skirt_points.rows(), 2);
     all << m.vertices, m.skirt_points;
     double skirt = 0;
-    for (Eigen::Index f = 0; f < m.skirt_triangles.rows(); ++f) skirt += signed_area(all, m.skirt_triangles.row(f));
+    for (Eigen::Index f = 0; f < m.skirt_triangles.rows(); ++f)
+      skirt += signed_area(all, m.skirt_triangles.row(f));
     const Eigen::Vector4d b = m.skirt_box;
     EXPECT_NEAR(mesh_area(m) + skirt, (b[2] - b[0]) * (b[3] - b[1]), 1e-6 * (b[2] - b[0]) * (b[3] - b[1]));
   }
@@ -151,7 +154,9 @@ TEST(Triangulate, HandlesAreInsertedExactlyOrSnapped) {
   for (int k = 2; k < 4; ++k) {
     const Eigen::Vector2d v = t.mesh.vertices.row(t.handle_vertices[k]);
     const double d = (v - pts[k]).norm();
-    EXPECT_NEAR(d, std::sqrt((t.mesh.vertices.rowwise() - pts[k].transpose()).rowwise().squaredNorm().minCoeff()), 1e-12);
+    EXPECT_NEAR(
+        d, std::sqrt((t.mesh.vertices.rowwise() - pts[k].transpose()).rowwise().squaredNorm().minCoeff()),
+        1e-12);
     EXPECT_GT(d, 40.0);
   }
   EXPECT_THROW(triangulate_silhouette(s, {{200, 110}, {200.2, 110.2}}), InputError);

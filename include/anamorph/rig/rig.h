@@ -34,10 +34,10 @@ struct RigOptions {
 };
 
 struct Rig {
-  OrbitView view;       // the view the rig was built for (radians)
-  OrbitParams camera;   // orbit camera parameters; camera.width × camera.height is the mask size, px
-  Silhouette silhouette;    // simplified outlines (kept so handles can be added later)
-  MeshOptions mesh_options; // options the mesh was built with (reused when handles are added)
+  OrbitView view;            // the view the rig was built for (radians)
+  OrbitParams camera;        // orbit camera parameters; camera.width × camera.height is the mask size, px
+  Silhouette silhouette;     // simplified outlines (kept so handles can be added later)
+  MeshOptions mesh_options;  // options the mesh was built with (reused when handles are added)
   RigMesh mesh;
   std::vector<RigHandle> handles;
   Eigen::MatrixXd weights;  // #V × #H, rows sum to 1 (0 columns when there are no handles)
@@ -55,7 +55,8 @@ Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camer
 // that was snapped to a vertex is snapped again to the new mesh's nearest vertex, so its rest position
 // may shift by a fraction of a triangle). Returns the indices of the new handles in rig.handles.
 // Throws InputError for a point within 0.5 px of an existing handle or outside the image.
-std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& points, const BbwOptions& bbw = {});
+std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& points,
+                             const BbwOptions& bbw = {});
 
 // Recomputes the weights for the current mesh and handles (#H ≥ 1; with no handles: #V × 0). Meshes
 // above 800 vertices seed the active sets from the weights of 4× coarser meshes of the same silhouette

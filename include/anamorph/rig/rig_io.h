@@ -25,7 +25,8 @@ namespace anamorph {
 // FormatError for malformed JSON, a wrong format tag or version, missing fields, wrong sizes, NaN or
 // infinite values, indices out of range.
 std::string rig_to_json(const Rig& rig, const std::string& model_path = "");
-Rig rig_from_json(const std::string& text, const std::string& what = "rig", std::string* model_path = nullptr);
+Rig rig_from_json(const std::string& text, const std::string& what = "rig",
+                  std::string* model_path = nullptr);
 
 // Files (written atomically through a temporary file). IoError when a file cannot be read or written.
 void save_rig(const std::filesystem::path& path, const Rig& rig, const std::string& model_path = "");

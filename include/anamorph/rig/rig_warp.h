@@ -19,8 +19,8 @@
 namespace anamorph {
 
 struct RigWarpOptions {
-  double cell_px = 1.0;         // side of a point-location grid cell, px (> 0)
-  bool parallel_batch = true;   // map_batch splits large batches over TBB workers
+  double cell_px = 1.0;        // side of a point-location grid cell, px (> 0)
+  bool parallel_batch = true;  // map_batch splits large batches over TBB workers
 };
 
 class RigWarp final : public Warp2D {
@@ -50,12 +50,12 @@ class RigWarp final : public Warp2D {
 
  private:
   struct Tri {
-    double px, py;           // rest vertex 0
-    double g1x, g1y;         // ∇λ1
-    double g2x, g2y;         // ∇λ2
-    double ox, oy;           // deformed vertex 0
-    double d1x, d1y;         // deformed vertex 1 − vertex 0
-    double d2x, d2y;         // deformed vertex 2 − vertex 0
+    double px, py;    // rest vertex 0
+    double g1x, g1y;  // ∇λ1
+    double g2x, g2y;  // ∇λ2
+    double ox, oy;    // deformed vertex 0
+    double d1x, d1y;  // deformed vertex 1 − vertex 0
+    double d2x, d2y;  // deformed vertex 2 − vertex 0
   };
   size_t cell_of(double x, double y) const;
   int find(double x, double y, double& l1, double& l2) const;
@@ -64,10 +64,10 @@ class RigWarp final : public Warp2D {
 
   RigWarpOptions options_;
   int num_rig_ = 0;
-  Eigen::MatrixX3i tris_;              // all triangles: rig then skirt, indices into rest_
-  Eigen::MatrixX2d rest_;              // mesh vertices then skirt points
-  Eigen::MatrixX2d deformed_;          // their images under the current pose
-  std::vector<int> skirt_anchor_;      // per skirt point: the boundary mesh vertex it follows
+  Eigen::MatrixX3i tris_;          // all triangles: rig then skirt, indices into rest_
+  Eigen::MatrixX2d rest_;          // mesh vertices then skirt points
+  Eigen::MatrixX2d deformed_;      // their images under the current pose
+  std::vector<int> skirt_anchor_;  // per skirt point: the boundary mesh vertex it follows
   std::vector<Tri> tri_;
   double x0_ = 0, y0_ = 0, x1_ = 0, y1_ = 0, inv_cell_ = 1;
   int nx_ = 0, ny_ = 0;

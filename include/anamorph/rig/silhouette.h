@@ -28,9 +28,9 @@ struct Outline {
 };
 
 struct Silhouette {
-  int width = 0, height = 0;                 // size of the mask it was extracted from, px
-  std::vector<Outline> outlines;             // outer boundaries and holes of every kept component
-  std::vector<Eigen::Vector2d> hole_seeds;   // one point strictly inside each hole (kept unmeshed)
+  int width = 0, height = 0;                // size of the mask it was extracted from, px
+  std::vector<Outline> outlines;            // outer boundaries and holes of every kept component
+  std::vector<Eigen::Vector2d> hole_seeds;  // one point strictly inside each hole (kept unmeshed)
 };
 
 // Threshold → drop specks → dilate → fill small holes → contours (outer + holes, OpenCV RETR_CCOMP) →

@@ -12,10 +12,10 @@
 namespace anamorph {
 
 struct MeshOptions {
-  double min_angle_deg = 32.5;   // smallest angle of the rig triangles, degrees, in (0, 34]
-  double max_area_px2 = 20.0;    // largest rig triangle area, px² (> 0)
-  double skirt_margin_px = -1.0; // width of the skirt box beyond the image, px; < 0: max(W, H) / 4
-  int max_vertices = 500000;     // refinement stops with an InputError beyond this many vertices
+  double min_angle_deg = 32.5;    // smallest angle of the rig triangles, degrees, in (0, 34]
+  double max_area_px2 = 20.0;     // largest rig triangle area, px² (> 0)
+  double skirt_margin_px = -1.0;  // width of the skirt box beyond the image, px; < 0: max(W, H) / 4
+  int max_vertices = 500000;      // refinement stops with an InputError beyond this many vertices
 };
 
 // Triangles are index triples with positive signed area in (x, y) pixel coordinates
