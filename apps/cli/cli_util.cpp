@@ -76,15 +76,6 @@ Eigen::Vector2f parse_range(const std::string& text, const std::string& option) 
   return {static_cast<float>(v[0]), static_cast<float>(v[1])};
 }
 
-bool is_builtin_model(const std::string& name) {
-  return name == "demo" || name == "demo-splats" || name == "demo-mesh";
-}
-
-Model load_model_arg(const std::string& name) {
-  if (name == "demo" || name == "demo-splats") return make_demo_model(true);
-  if (name == "demo-mesh") return make_demo_model(false);
-  return load_model(name);
-}
 
 ProjectSession load_project_session(const std::string& path, const std::string& model_override) {
   ProjectSession s;

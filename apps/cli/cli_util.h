@@ -28,9 +28,8 @@ Eigen::Vector2d parse_pair(const std::string& text, const std::string& option, c
 Eigen::Vector2f parse_range(const std::string& text, const std::string& option = "--depth-range");
 
 // A file path, or one of the built-in models: "demo" / "demo-splats" (Gaussian splats) and
-// "demo-mesh" (the same character as a triangle mesh).
-Model load_model_arg(const std::string& name);
-bool is_builtin_model(const std::string& name);
+// "demo-mesh" (the same character as a triangle mesh). See load_model_or_builtin.
+inline Model load_model_arg(const std::string& name) { return load_model_or_builtin(name); }
 
 // A project with its model and field, as the project-level commands need it.
 struct ProjectSession {

@@ -9,6 +9,7 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/atomic_file.h"
+#include "anamorph/io/model_io.h"
 #include "anamorph/rig/rig_io.h"
 #include "anamorph/rig/rig_warp.h"
 
@@ -18,8 +19,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-bool is_builtin(const std::string& name) { return name == "demo" || name == "demo-splats" || name == "demo-mesh"; }
 
 std::string read_text(const fs::path& path, const char* what) {
   std::ifstream in(path, std::ios::binary);
@@ -61,6 +60,16 @@ std::string string(const json& obj, const char* key, const std::string& what) {
 
 }  // namespace
 
+bool is_builtin_model(const std::string& name) {
+  return name == "demo" || name == "demo-splats" || name == "demo-mesh";
+}
+
+Model load_model_or_builtin(const std::string& name, const DemoOptions& demo) {
+  Model m = is_builtin_model(name) ? make_demo_model(name != "demo-mesh", demo) : load_model(name);
+  if (m.empty()) throw InputError("model '" + name + "' is empty");
+  return m;
+}
+
 std::string file_checksum(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("cannot open '" + path.string() + "' to compute its checksum");
@@ -82,7 +91,7 @@ std::string file_checksum(const fs::path& path) {
 
 Project new_project(const std::string& model, const fs::path& project_path) {
   Project p;
-  if (is_builtin(model)) {
+  if (is_builtin_model(model)) {
     p.model_path = model;
     return p;
   }
@@ -96,14 +105,14 @@ Project new_project(const std::string& model, const fs::path& project_path) {
 }
 
 std::string resolve_model_path(const Project& project, const fs::path& project_path) {
-  if (is_builtin(project.model_path)) return project.model_path;
+  if (is_builtin_model(project.model_path)) return project.model_path;
   const fs::path m(project.model_path);
   if (m.is_absolute()) return m.string();
   return (fs::absolute(project_path).parent_path() / m).lexically_normal().string();
 }
 
 bool model_matches_checksum(const Project& project, const fs::path& project_path) {
-  if (is_builtin(project.model_path) || project.model_checksum.empty()) return true;
+  if (is_builtin_model(project.model_path) || project.model_checksum.empty()) return true;
   return file_checksum(resolve_model_path(project, project_path)) == project.model_checksum;
 }
 

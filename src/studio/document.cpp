@@ -15,8 +15,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-bool is_builtin(const std::string& n) { return n == "demo" || n == "demo-splats" || n == "demo-mesh"; }
-
 fs::path untitled_base() { return fs::current_path() / "untitled.anamorph.json"; }
 
 // field_layer() without building a warp (the document keeps its own, re-posable ones).
@@ -35,17 +33,10 @@ FieldLayer layer_record(const ProjectLayer& l, std::shared_ptr<const Warp2D> war
 }  // namespace
 
 Model load_studio_model(const std::string& name, const ModelLoadOptions& o) {
-  Model m;
-  if (name == "demo" || name == "demo-splats" || name == "demo-mesh") {
-    DemoOptions d;
-    d.splat_count = o.demo_splats;
-    d.mesh_resolution = o.demo_mesh_resolution;
-    m = make_demo_model(name != "demo-mesh", d);
-  } else {
-    m = load_model(name);
-  }
-  if (m.empty()) throw InputError("model '" + name + "' is empty");
-  return m;
+  DemoOptions d;
+  d.splat_count = o.demo_splats;
+  d.mesh_resolution = o.demo_mesh_resolution;
+  return load_model_or_builtin(name, d);
 }
 
 Model preview_model(const Model& model, size_t max_splats) {
@@ -117,7 +108,7 @@ Document::Document(Model model, Project project, MaskRenderer render_mask)
 }
 
 Document Document::open(const std::string& path_or_name, const ModelLoadOptions& options, MaskRenderer render_mask) {
-  if (!is_builtin(path_or_name) && is_project_file(path_or_name)) {
+  if (!is_builtin_model(path_or_name) && is_project_file(path_or_name)) {
     Project p = load_project(path_or_name);
     Model m = load_studio_model(resolve_model_path(p, path_or_name), options);
     Document d(std::move(m), std::move(p), std::move(render_mask));

@@ -105,7 +105,7 @@ void RecentFiles::save() const {
 }
 
 void RecentFiles::add(const std::string& path_or_name) {
-  const bool builtin = path_or_name == "demo" || path_or_name == "demo-splats" || path_or_name == "demo-mesh";
+  const bool builtin = is_builtin_model(path_or_name);
   const std::string entry = builtin ? path_or_name : fs::absolute(path_or_name).lexically_normal().string();
   remove(entry);
   entries_.insert(entries_.begin(), entry);

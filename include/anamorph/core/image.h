@@ -2,6 +2,7 @@
 // without pulling OpenCV or GL into public headers. Reading and writing files: anamorph/io/image_io.h.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 

@@ -19,11 +19,20 @@
 #include "anamorph/field/deformation_field.h"
 #include "anamorph/field/lift.h"
 #include "anamorph/field/view_basis.h"
+#include "anamorph/model/demo_model.h"
+#include "anamorph/model/model.h"
 #include "anamorph/rig/rig.h"
 
 namespace anamorph {
 
 constexpr int kProjectVersion = 1;
+
+// Built-in models, usable wherever a model file is: "demo" / "demo-splats" (the splat bunny) and
+// "demo-mesh" (the same bunny as a triangle mesh).
+bool is_builtin_model(const std::string& name);
+// A model by file name or built-in name (demo options apply to built-in ones). Throws IoError /
+// FormatError as load_model does, and InputError for an empty model.
+Model load_model_or_builtin(const std::string& name, const DemoOptions& demo = {});
 
 struct ProjectLayer {
   std::string name;
