@@ -73,6 +73,81 @@ void prepare_output(const SplatCloud& in, SplatCloud& out, const SplatApplyOptio
   }
 }
 
+struct SplatBlockContext {
+  const SplatCloud& in;
+  SplatCloud& out;
+  const SplatApplyOptions& o;
+  int degree;
+  Eigen::Index ksh;
+  bool has_normals;
+};
+
+// One block of deform_splats (deformed points p: cnt × 3, Jacobians jac: cnt × 9 or null), compiled
+// twice (AVX2+FMA and the baseline ISA, everything inlined) and picked once by the CPU.
+inline __attribute__((always_inline)) void splat_block_body(const SplatBlockContext& ctx, size_t begin, size_t cnt,
+                                                            const float* p, const float* jac) {
+  const SplatCloud& in = ctx.in;
+  SplatCloud& out = ctx.out;
+  const SplatApplyOptions& o = ctx.o;
+  const int degree = ctx.degree;
+  const Eigen::Index ksh = ctx.ksh;
+  const bool has_normals = ctx.has_normals;
+  std::memcpy(out.positions.data() + 3 * begin, p, cnt * 3 * sizeof(float));
+  for (size_t a = 0; a < cnt; ++a) {
+    const size_t i = begin + a;
+    const auto row = static_cast<Eigen::Index>(i);
+    const float* j = jac ? jac + 9 * a : nullptr;
+    const bool ident = !j || is_identity(j);
+    Eigen::Matrix3d J;
+    if (!ident) J = Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(j).cast<double>();
+    // Covariance.
+    if (ident || !o.update_covariance) {
+      out.log_scales.row(row) = in.log_scales.row(row);
+      out.rotations.row(row) = in.rotations.row(row);
+    } else {
+      const Eigen::Matrix3d M = J * splat_factor(in, i);
+      Eigen::Vector3f ls;
+      Eigen::Vector4f q;
+      covariance_to_log_scale_rotation(M * M.transpose(), o.min_eigenvalue_rel, ls, q);
+      out.log_scales.row(row) = ls.transpose();
+      out.rotations.row(row) = q.transpose();
+    }
+    // Spherical harmonics.
+    if (ksh > 0) {
+      const float* src = in.sh_rest.data() + row * ksh;
+      float* dst = out.sh_rest.data() + row * ksh;
+      bool rotated = false;
+      if (!ident && o.rotate_sh) {
+        const Eigen::Matrix3f Q = polar_rotation_float(Eigen::Matrix3f(J.cast<float>()));
+        if ((Q - Eigen::Matrix3f::Identity()).cwiseAbs().maxCoeff() > 1e-7f) {
+          rotate_sh_coefficients(Q, degree, src, dst);
+          rotated = true;
+        }
+      }
+      if (!rotated) std::memcpy(dst, src, static_cast<size_t>(ksh) * sizeof(float));
+    }
+    // Normals (the reference files store zeros; a zero normal stays zero).
+    if (has_normals) {
+      const Eigen::Vector3f nin = in.normals.row(row).transpose();
+      if (ident || nin.squaredNorm() == 0.f) {
+        out.normals.row(row) = nin.transpose();
+      } else {
+        const Eigen::Vector3d nn = (J.inverse().transpose() * nin.cast<double>());
+        out.normals.row(row) = (nn.norm() > 0 ? nn.normalized() : nn).cast<float>().transpose();
+      }
+    }
+  }
+}
+
+__attribute__((target("avx2,fma"), flatten)) void splat_block_avx2(const SplatBlockContext& ctx, size_t begin,
+                                                                   size_t cnt, const float* p, const float* jac) {
+  splat_block_body(ctx, begin, cnt, p, jac);
+}
+__attribute__((flatten)) void splat_block_base(const SplatBlockContext& ctx, size_t begin, size_t cnt, const float* p,
+                                               const float* jac) {
+  splat_block_body(ctx, begin, cnt, p, jac);
+}
+
 }  // namespace
 
 void deform_splats(const DeformationField& field, const OrbitView& v, const SplatCloud& in, SplatCloud& out,
@@ -91,52 +166,11 @@ void deform_splats(const DeformationField& field, const OrbitView& v, const Spla
   const Eigen::Index ksh = in.sh_rest.cols();
   const bool has_normals = in.normals.rows() > 0;
   const bool need_jac = o.update_covariance || (o.rotate_sh && degree > 0) || has_normals;
+  const SplatBlockContext ctx{in, out, o, degree, ksh, has_normals};
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   field.evaluate_blocks(in.positions.data(), n, v, need_jac, [&](size_t begin, size_t cnt, const float* p, const float* jac) {
-    std::memcpy(out.positions.data() + 3 * begin, p, cnt * 3 * sizeof(float));
-    for (size_t a = 0; a < cnt; ++a) {
-      const size_t i = begin + a;
-      const auto row = static_cast<Eigen::Index>(i);
-      const float* j = jac ? jac + 9 * a : nullptr;
-      const bool ident = !j || is_identity(j);
-      Eigen::Matrix3d J;
-      if (!ident) J = Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(j).cast<double>();
-      // Covariance.
-      if (ident || !o.update_covariance) {
-        out.log_scales.row(row) = in.log_scales.row(row);
-        out.rotations.row(row) = in.rotations.row(row);
-      } else {
-        const Eigen::Matrix3d M = J * splat_factor(in, i);
-        Eigen::Vector3f ls;
-        Eigen::Vector4f q;
-        covariance_to_log_scale_rotation(M * M.transpose(), o.min_eigenvalue_rel, ls, q);
-        out.log_scales.row(row) = ls.transpose();
-        out.rotations.row(row) = q.transpose();
-      }
-      // Spherical harmonics.
-      if (ksh > 0) {
-        const float* src = in.sh_rest.data() + row * ksh;
-        float* dst = out.sh_rest.data() + row * ksh;
-        bool rotated = false;
-        if (!ident && o.rotate_sh) {
-          const Eigen::Matrix3f Q = polar_rotation_float(Eigen::Matrix3f(J.cast<float>()));
-          if ((Q - Eigen::Matrix3f::Identity()).cwiseAbs().maxCoeff() > 1e-7f) {
-            rotate_sh_coefficients(Q, degree, src, dst);
-            rotated = true;
-          }
-        }
-        if (!rotated) std::memcpy(dst, src, static_cast<size_t>(ksh) * sizeof(float));
-      }
-      // Normals (the reference files store zeros; a zero normal stays zero).
-      if (has_normals) {
-        const Eigen::Vector3f nin = in.normals.row(row).transpose();
-        if (ident || nin.squaredNorm() == 0.f) {
-          out.normals.row(row) = nin.transpose();
-        } else {
-          const Eigen::Vector3d nn = (J.inverse().transpose() * nin.cast<double>());
-          out.normals.row(row) = (nn.norm() > 0 ? nn.normalized() : nn).cast<float>().transpose();
-        }
-      }
-    }
+    if (avx2) splat_block_avx2(ctx, begin, cnt, p, jac);
+    else splat_block_base(ctx, begin, cnt, p, jac);
   });
 }
 

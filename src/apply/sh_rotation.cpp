@@ -119,9 +119,10 @@ inline void rotate_band(const Eigen::Matrix3f& R, const float (*dirs)[3], const 
   }
 }
 
-}  // namespace
-
-void rotate_sh_coefficients(const Eigen::Matrix3f& R, int degree, const float* in, float* out) {
+// The per-splat body, compiled twice (AVX2+FMA and the baseline ISA) and picked once by the CPU, as
+// the field kernel does; the results differ only by FMA rounding.
+#define ANAMORPH_SH_INLINE inline __attribute__((always_inline))
+ANAMORPH_SH_INLINE void rotate_sh_body(const Eigen::Matrix3f& R, int degree, const float* in, float* out) {
   if (degree < 1) return;
   // Band 1: f(d) = C1·(−c0·y + c1·z − c2·x) = C1·a·d with a = (−c2, −c0, c1); f(Rᵀd) = C1·(Ra)·d.
   for (int ch = 0; ch < 3; ++ch) {
@@ -137,6 +138,26 @@ void rotate_sh_coefficients(const Eigen::Matrix3f& R, int degree, const float* i
   rotate_band<5>(R, t.dir2, &t.inv2[0][0], 4, in, out, [](float x, float y, float z, float* o) { band2(x, y, z, o); });
   if (degree < 3) return;
   rotate_band<7>(R, t.dir3, &t.inv3[0][0], 9, in, out, [](float x, float y, float z, float* o) { band3(x, y, z, o); });
+}
+
+__attribute__((target("avx2,fma"), flatten)) void rotate_sh_avx2(const Eigen::Matrix3f& R, int degree,
+                                                                 const float* in, float* out) {
+  rotate_sh_body(R, degree, in, out);
+}
+__attribute__((flatten)) void rotate_sh_base(const Eigen::Matrix3f& R, int degree, const float* in, float* out) {
+  rotate_sh_body(R, degree, in, out);
+}
+
+bool have_avx2() {
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return avx2;
+}
+
+}  // namespace
+
+void rotate_sh_coefficients(const Eigen::Matrix3f& R, int degree, const float* in, float* out) {
+  if (have_avx2()) rotate_sh_avx2(R, degree, in, out);
+  else rotate_sh_base(R, degree, in, out);
 }
 
 namespace {
@@ -188,9 +209,19 @@ Eigen::Matrix3d polar_rotation(const Eigen::Matrix3d& J) {
   return polar_svd(J);
 }
 
+namespace {
+__attribute__((target("avx2,fma"), flatten)) bool polar_newton_float_avx2(const Eigen::Matrix3f& J,
+                                                                          Eigen::Matrix3f& Q) {
+  return polar_newton(J, 2e-6f, Q);
+}
+__attribute__((flatten)) bool polar_newton_float_base(const Eigen::Matrix3f& J, Eigen::Matrix3f& Q) {
+  return polar_newton(J, 2e-6f, Q);
+}
+}  // namespace
+
 Eigen::Matrix3f polar_rotation_float(const Eigen::Matrix3f& J) {
   Eigen::Matrix3f Q;
-  if (J.allFinite() && polar_newton(J, 2e-6f, Q)) return Q;
+  if (J.allFinite() && (have_avx2() ? polar_newton_float_avx2(J, Q) : polar_newton_float_base(J, Q))) return Q;
   return polar_svd(J);
 }
 
