@@ -16,7 +16,8 @@ namespace anamorph {
 namespace {
 
 using Sparse = Eigen::SparseMatrix<double>;
-using Ldlt = Eigen::SimplicialLDLT<Sparse, Eigen::Lower>;
+// Natural ordering: the reduced systems are assembled already in a fill-reducing order (see Impl::Qp).
+using Ldlt = Eigen::SimplicialLDLT<Sparse, Eigen::Lower, Eigen::NaturalOrdering<int>>;
 using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t) {
@@ -28,11 +29,16 @@ int find_root(std::vector<int>& parent, int i) {
   return i;
 }
 
-// A worker's numeric state: a copy of the lower-triangular pattern and a solver analysed on it.
+// A worker's numeric state: the reduced system on the free variables and its factorisation, rebuilt
+// per active set (the free region of one handle is a fraction of the mesh, so this is much cheaper than
+// refactorising the full pattern with identity rows).
 struct Work {
   Sparse a;
   Ldlt ldlt;
-  explicit Work(const Sparse& pattern) : a(pattern) { ldlt.analyzePattern(a); }
+  std::vector<int> local;  // vertex -> index among the free variables, −1 when clamped
+  std::vector<int> free;      // free variables in the order of Impl::vertex_of
+  std::vector<int> free_pos;  // their positions in that order
+  Eigen::VectorXd b;
 };
 
 }  // namespace
@@ -42,37 +48,78 @@ struct BbwSolver::Impl {
   Eigen::MatrixX2d V;
   std::vector<int> handles;
   BbwOptions opt;
-  Sparse L, Q, lower;  // lower: lower triangle of Q (the pattern factorised)
-  std::vector<int> lower_row, lower_col;
+  Sparse L, Q;
+  // Q permuted by one AMD ordering of the whole mesh (Qp = P Q Pᵀ); vertex_of[p] is the vertex at
+  // position p. A reduced system takes its free variables in this order, which restricts the ordering
+  // to them: no minimum-degree pass per active set.
+  Sparse Qp;
+  std::vector<int> vertex_of;
   Eigen::VectorXd mass;
   std::vector<bool> fixed;       // handle vertices and handle-free components
   Eigen::MatrixXd fixed_values;  // #V × #H values of the fixed vertices (0 elsewhere)
   double grad_tol = 0;
   BbwStats stats;
   std::unique_ptr<tbb::enumerable_thread_specific<Work>> workers;
+  Work first;  // the fixed-only system, factorised once in the constructor
+  bool first_ok = false;
 
-  // Writes into w.a the system matrix for the vertices marked in `clamp` (identity rows/columns).
-  void fill(Sparse& a, const std::vector<uint8_t>& clamp) const {
-    double* val = a.valuePtr();
-    const double* q = lower.valuePtr();
-    for (Eigen::Index k = 0; k < lower.nonZeros(); ++k) {
-      const int r = lower_row[k], c = lower_col[k];
-      if (r == c)
-        val[k] = clamp[r] ? 1.0 : q[k];
-      else
-        val[k] = (clamp[r] || clamp[c]) ? 0.0 : q[k];
+  // The QP's equality-constrained subproblem for the variables marked in `clamp` (held at given
+  // values x_C): the others minimise ½wᵀQw, i.e. Q_FF w_F = −Q_FC x_C. factor() builds and factorises
+  // Q_FF (false when singular); solve_factored() then solves for any x.
+  bool factor(const std::vector<uint8_t>& clamp, Work& work) const {
+    work.local.assign(static_cast<size_t>(n), -1);
+    work.free.clear();
+    work.free_pos.clear();
+    for (int p = 0; p < n; ++p) {
+      const int i = vertex_of[static_cast<size_t>(p)];
+      if (!clamp[i]) {
+        work.local[i] = static_cast<int>(work.free.size());
+        work.free.push_back(i);
+        work.free_pos.push_back(p);
+      }
     }
+    const int nf = static_cast<int>(work.free.size());
+    if (nf == 0) return true;
+    // Lower triangle of Q_FF column by column, from Qp: local order follows the positions, so rows
+    // stay sorted.
+    Sparse& a = work.a;
+    a.resize(nf, nf);
+    a.reserve(Q.nonZeros() / 2 + n);
+    const int* outer = Qp.outerIndexPtr();
+    const int* inner = Qp.innerIndexPtr();
+    const double* val = Qp.valuePtr();
+    for (int k = 0; k < nf; ++k) {
+      const int c = work.free_pos[static_cast<size_t>(k)];
+      a.startVec(k);
+      for (int e = outer[c]; e < outer[c + 1]; ++e) {
+        const int lr = work.local[static_cast<size_t>(vertex_of[static_cast<size_t>(inner[e])])];
+        if (lr >= k) a.insertBack(lr, k) = val[e];
+      }
+    }
+    a.finalize();
+    work.ldlt.compute(a);
+    return work.ldlt.info() == Eigen::Success;
   }
 
-  // Right-hand side for values x (valid where clamp is set): −Q x on free rows, x on clamped rows.
-  Eigen::VectorXd rhs(const Eigen::VectorXd& x, const std::vector<uint8_t>& clamp) const {
-    Eigen::VectorXd xc = Eigen::VectorXd::Zero(n);
-    for (int i = 0; i < n; ++i)
-      if (clamp[i]) xc[i] = x[i];
-    Eigen::VectorXd b = -(Q * xc);
-    for (int i = 0; i < n; ++i)
-      if (clamp[i]) b[i] = x[i];
-    return b;
+  // w = x on the clamped variables, the subproblem's solution on the free ones (after factor()).
+  void solve_factored(const Eigen::VectorXd& x, Work& work, Eigen::VectorXd& w) const {
+    w = x;
+    const int nf = static_cast<int>(work.free.size());
+    if (nf == 0) return;
+    // Right-hand side −Q_FC x_C (Q is symmetric: column c holds row c's entries).
+    work.b.resize(nf);
+    const int* outer = Q.outerIndexPtr();
+    const int* inner = Q.innerIndexPtr();
+    const double* val = Q.valuePtr();
+    for (int k = 0; k < nf; ++k) {
+      const int c = work.free[static_cast<size_t>(k)];
+      double acc = 0;
+      for (int e = outer[c]; e < outer[c + 1]; ++e)
+        if (work.local[static_cast<size_t>(inner[e])] < 0) acc -= val[e] * x[inner[e]];
+      work.b[k] = acc;
+    }
+    const Eigen::VectorXd wf = work.ldlt.solve(work.b);
+    for (int k = 0; k < nf; ++k) w[work.free[static_cast<size_t>(k)]] = wf[k];
   }
 
   // Active-set iterations for handle h from the solution w of the fixed-only system: every bound
@@ -96,9 +143,8 @@ struct BbwSolver::Impl {
         if (state[i] == 1) x[i] = 0.0;
         if (state[i] == 2) x[i] = 1.0;
       }
-      fill(work.a, clamp);
-      work.ldlt.factorize(work.a);
-      w = work.ldlt.solve(rhs(x, clamp));
+      factor(clamp, work);
+      solve_factored(x, work, w);
       ++iterations;
     };
     if (guess) {
@@ -217,16 +263,21 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
   const Eigen::VectorXd minv = m.mass.cwiseInverse();
   m.Q = Sparse(m.L * minv.asDiagonal() * m.L);
   m.Q.makeCompressed();
-  m.lower = m.Q.triangularView<Eigen::Lower>();
-  m.lower.makeCompressed();
-  m.lower_row.resize(static_cast<size_t>(m.lower.nonZeros()));
-  m.lower_col.resize(m.lower_row.size());
-  for (int c = 0; c < n; ++c)
-    for (Sparse::InnerIterator it(m.lower, c); it; ++it) {
-      const auto k = &it.valueRef() - m.lower.valuePtr();
-      m.lower_row[static_cast<size_t>(k)] = static_cast<int>(it.row());
-      m.lower_col[static_cast<size_t>(k)] = c;
-    }
+  {
+    Eigen::AMDOrdering<int> amd;
+    Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;  // perm.indices()[p] = vertex
+    amd(m.Q, perm);
+    m.vertex_of.assign(perm.indices().data(), perm.indices().data() + n);
+    std::vector<int> pos(n);
+    for (int p = 0; p < n; ++p) pos[m.vertex_of[p]] = p;
+    std::vector<Eigen::Triplet<double>> qt;
+    qt.reserve(static_cast<size_t>(m.Q.nonZeros()));
+    for (int c = 0; c < n; ++c)
+      for (Sparse::InnerIterator it(m.Q, c); it; ++it)
+        qt.emplace_back(pos[static_cast<size_t>(it.row())], pos[c], it.value());
+    m.Qp.resize(n, n);
+    m.Qp.setFromTriplets(qt.begin(), qt.end());
+  }
   m.grad_tol = options.tolerance * m.Q.diagonal().cwiseAbs().maxCoeff();
 
   // Fixed vertices: handles (δ) and components without a handle (Shepard weights).
@@ -260,8 +311,11 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
   m.stats.assembly_ms = ms_since(t0);
 
   const auto t1 = Clock::now();
-  m.workers = std::make_unique<tbb::enumerable_thread_specific<Work>>(std::cref(m.lower));
-  m.workers->local();  // analyse once on this thread now (timed); other threads analyse on first use
+  m.workers = std::make_unique<tbb::enumerable_thread_specific<Work>>();
+  // The first system (only the fixed vertices clamped) is the same for every handle: factorise it once.
+  std::vector<uint8_t> clamp(n);
+  for (int i = 0; i < n; ++i) clamp[i] = m.fixed[i];
+  m.first_ok = m.factor(clamp, m.first);
   m.stats.analyze_ms = ms_since(t1);
 }
 
@@ -280,17 +334,17 @@ Eigen::MatrixXd BbwSolver::solve_impl(const Eigen::MatrixXd* guess) {
     throw InputError("BbwSolver: guess is " + std::to_string(guess->rows()) + "x" +
                      std::to_string(guess->cols()) + ", expected " + std::to_string(n) + "x" +
                      std::to_string(nh));
-  std::vector<uint8_t> clamp(n);
-  for (int i = 0; i < n; ++i) clamp[i] = m.fixed[i];
-  // The first system is the same for all handles (only the fixed vertices clamped): one factorisation.
+  // The first system is the same for all handles (only the fixed vertices clamped), factorised once
+  // in the constructor; its worker must not have been reused since (solve() refactorises it after).
   Eigen::MatrixXd W = Eigen::MatrixXd::Zero(n, nh);
   if (!guess) {
-    Work& first = m.workers->local();
-    m.fill(first.a, clamp);
-    first.ldlt.factorize(first.a);
-    if (first.ldlt.info() != Eigen::Success)
-      throw InputError("BbwSolver: the biharmonic system is singular (degenerate mesh?)");
-    for (int j = 0; j < nh; ++j) W.col(j) = first.ldlt.solve(m.rhs(m.fixed_values.col(j), clamp));
+    Work& first = m.first;
+    if (!m.first_ok) throw InputError("BbwSolver: the biharmonic system is singular (degenerate mesh?)");
+    Eigen::VectorXd w;
+    for (int j = 0; j < nh; ++j) {
+      m.solve_factored(m.fixed_values.col(j), first, w);
+      W.col(j) = w;
+    }
   }
 
   m.stats.iterations.assign(nh, 0);

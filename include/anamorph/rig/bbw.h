@@ -2,10 +2,10 @@
 //
 // Per handle j: min ½ wᵀ Q w subject to 0 ≤ w ≤ 1, w = 1 at handle j's vertex and 0 at the other
 // handles' vertices, with Q = L M⁻¹ L (L the cotangent Laplacian, M the lumped barycentric mass). Then
-// each vertex's row is normalised to sum to 1. Solved by a primal active-set method on a fixed sparsity
-// pattern: fixed and active variables become identity rows/columns of the same matrix, so the symbolic
-// factorisation (Eigen SimplicialLDLT::analyzePattern) is done once per worker thread and only the
-// numeric factorisation is redone per active set. Handles are solved in parallel (TBB).
+// each vertex's row is normalised to sum to 1. Solved by a primal active-set method: per active set only
+// the reduced system on the free variables (Q_FF w_F = −Q_FC x_C) is assembled and factorised (Eigen
+// SimplicialLDLT, AMD ordering); a handle's free region is a fraction of the mesh, so this is far
+// cheaper than refactorising the whole matrix. Handles are solved in parallel (TBB).
 //
 // Connected components that hold no handle have no well-posed problem: their vertices get constant
 // Shepard weights (∝ 1/d² from the component's centroid to each handle), so they follow the handles
@@ -29,7 +29,7 @@ struct BbwStats {
   std::vector<int> iterations;  // per handle: numeric factorisations beyond the shared first one
   std::vector<bool> converged;  // per handle: KKT conditions met within max_iterations
   double assembly_ms = 0;       // L, M, Q assembly
-  double analyze_ms = 0;        // symbolic factorisation (once)
+  double analyze_ms = 0;        // the shared first factorisation (only fixed vertices clamped), once
   double solve_ms = 0;          // last solve(): factorisations and active-set iterations
 };
 
