@@ -155,8 +155,22 @@ struct BbwSolver::Impl {
           state[i] = 2;
       solve_state();
     }
+    constexpr int kPrimalDual = 20;
     constexpr int kErode = 4;  // measured on the bear: 162 instead of 201 factorisations for 10 handles
     for (int it = 0; it <= opt.max_iterations; ++it) {
+      // Primal–dual steps first (Hintermüller–Ito–Kunisch): releases of wrong-signed multipliers and
+      // additions of violated bounds in the same step. On a non-M-matrix Q these may cycle, so after
+      // kPrimalDual steps the method falls back to the primal one (add, or release when feasible).
+      const bool primal_dual = it < kPrimalDual;
+      bool released = false;
+      if (primal_dual) {
+        const Eigen::VectorXd g = Q * w;
+        for (int i = 0; i < n; ++i)
+          if ((state[i] == 1 && g[i] < -grad_tol) || (state[i] == 2 && g[i] > grad_tol)) {
+            state[i] = 4;  // released in this step; becomes free below (not re-added in the same step)
+            released = true;
+          }
+      }
       bool added = false;
       for (int i = 0; i < n; ++i) {
         if (state[i] != 0) continue;
@@ -167,6 +181,13 @@ struct BbwSolver::Impl {
           state[i] = 2;
           added = true;
         }
+      }
+      if (released)
+        for (int i = 0; i < n; ++i)
+          if (state[i] == 4) state[i] = 0;
+      if (primal_dual && !added && !released) {
+        converged = true;
+        return;
       }
       if (added && it == 0 && !guess) {
         // Erode the first active set: the unconstrained solution is negative on a wider region than
@@ -184,9 +205,8 @@ struct BbwSolver::Impl {
           for (int i : ring) state[i] = 0;
         }
       }
-      if (!added) {
+      if (!added && !primal_dual) {
         const Eigen::VectorXd g = Q * w;
-        bool released = false;
         for (int i = 0; i < n; ++i)
           if ((state[i] == 1 && g[i] < -grad_tol) || (state[i] == 2 && g[i] > grad_tol)) {
             state[i] = 0;
