@@ -6,6 +6,9 @@
 #include <cmath>
 #include <random>
 
+// The 8-lane helpers below pass vectors by value between always-inlined functions only.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
 namespace anamorph {
 
 namespace {
@@ -38,11 +41,33 @@ inline void band3(T x, T y, T z, T* o) {
   o[6] = T(kC3[6]) * x * (xx - 3 * yy);
 }
 
+// 8 float lanes (GCC vector extension): one lane per sample direction of a band (5 or 7 used).
+typedef float V8 __attribute__((vector_size(32)));
+inline __attribute__((always_inline)) V8 vsplat(float x) { return V8{} + x; }
+
+// A band's tables in lane form: direction components per lane, and column i of Y⁻¹ (lane m holds
+// Y⁻¹(m, i)); unused lanes are zero.
+struct BandLanes {
+  V8 dx, dy, dz;
+  V8 inv_col[7];
+};
+
 // Sample directions and the inverse of the sampled basis, per band, chosen once (best conditioned of
 // a few fixed-seed random sets).
 struct BandTables {
   float dir2[5][3], dir3[7][3];
   float inv2[5][5], inv3[7][7];
+  BandLanes lanes2, lanes3;
+  static void to_lanes(int m, const float (*dirs)[3], const float* inv, BandLanes& b) {
+    b.dx = b.dy = b.dz = V8{};
+    for (V8& c : b.inv_col) c = V8{};
+    for (int i = 0; i < m; ++i) {
+      b.dx[i] = dirs[i][0];
+      b.dy[i] = dirs[i][1];
+      b.dz[i] = dirs[i][2];
+      for (int r = 0; r < m; ++r) b.inv_col[i][r] = inv[r * m + i];
+    }
+  }
   BandTables() {
     std::mt19937 rng(20250101);
     std::normal_distribution<double> nd;
@@ -72,6 +97,8 @@ struct BandTables {
     };
     pick(5, [](double x, double y, double z, double* o) { band2(x, y, z, o); }, dir2, &inv2[0][0]);
     pick(7, [](double x, double y, double z, double* o) { band3(x, y, z, o); }, dir3, &inv3[0][0]);
+    to_lanes(5, dir2, &inv2[0][0], lanes2);
+    to_lanes(7, dir3, &inv3[0][0], lanes3);
   }
 };
 
@@ -80,42 +107,43 @@ const BandTables& tables() {
   return t;
 }
 
+// Band polynomials evaluated at the 8 lanes' directions at once (same formulas as band2/band3).
+inline __attribute__((always_inline)) void band2_lanes(V8 x, V8 y, V8 z, V8* o) {
+  o[0] = vsplat(kC2[0]) * x * y;
+  o[1] = vsplat(kC2[1]) * y * z;
+  o[2] = vsplat(kC2[2]) * (vsplat(2.f) * z * z - x * x - y * y);
+  o[3] = vsplat(kC2[3]) * x * z;
+  o[4] = vsplat(kC2[4]) * (x * x - y * y);
+}
+inline __attribute__((always_inline)) void band3_lanes(V8 x, V8 y, V8 z, V8* o) {
+  const V8 xx = x * x, yy = y * y, zz = z * z;
+  o[0] = vsplat(kC3[0]) * y * (vsplat(3.f) * xx - yy);
+  o[1] = vsplat(kC3[1]) * x * y * z;
+  o[2] = vsplat(kC3[2]) * y * (vsplat(4.f) * zz - xx - yy);
+  o[3] = vsplat(kC3[3]) * z * (vsplat(2.f) * zz - vsplat(3.f) * xx - vsplat(3.f) * yy);
+  o[4] = vsplat(kC3[4]) * x * (vsplat(4.f) * zz - xx - yy);
+  o[5] = vsplat(kC3[5]) * z * (xx - yy);
+  o[6] = vsplat(kC3[6]) * x * (xx - vsplat(3.f) * yy);
+}
+
 // One band of degree ≥ 2: out = Y⁻¹ · Y(Rᵀd_i) · in, for the 3 channels; coefficient k0 is the band's
-// first coefficient index (4 for l = 2, 9 for l = 3).
+// first coefficient index (4 for l = 2, 9 for l = 3). Lane i carries sample direction i: column j of
+// Y(Rᵀd) is one vector, t = Y(Rᵀd)·c and Y⁻¹·t are M vector multiply-adds per channel.
 template <int M, typename Band>
-inline void rotate_band(const Eigen::Matrix3f& R, const float (*dirs)[3], const float* inv, int k0,
-                        const float* in, float* out, Band band) {
-  float t[M][3];
-  for (int i = 0; i < M; ++i) {
-    // Rᵀ d_i
-    const float x = R(0, 0) * dirs[i][0] + R(1, 0) * dirs[i][1] + R(2, 0) * dirs[i][2];
-    const float y = R(0, 1) * dirs[i][0] + R(1, 1) * dirs[i][1] + R(2, 1) * dirs[i][2];
-    const float z = R(0, 2) * dirs[i][0] + R(1, 2) * dirs[i][1] + R(2, 2) * dirs[i][2];
-    float y_row[M];
-    band(x, y, z, y_row);
-    float a0 = 0, a1 = 0, a2 = 0;
-    for (int j = 0; j < M; ++j) {
-      const float* c = in + 3 * (k0 + j - 1);
-      a0 += y_row[j] * c[0];
-      a1 += y_row[j] * c[1];
-      a2 += y_row[j] * c[2];
-    }
-    t[i][0] = a0;
-    t[i][1] = a1;
-    t[i][2] = a2;
-  }
-  for (int m = 0; m < M; ++m) {
-    float a0 = 0, a1 = 0, a2 = 0;
-    for (int i = 0; i < M; ++i) {
-      const float w = inv[m * M + i];
-      a0 += w * t[i][0];
-      a1 += w * t[i][1];
-      a2 += w * t[i][2];
-    }
-    float* o = out + 3 * (k0 + m - 1);
-    o[0] = a0;
-    o[1] = a1;
-    o[2] = a2;
+inline void rotate_band(const Eigen::Matrix3f& R, const BandLanes& b, int k0, const float* in, float* out,
+                        Band band) {
+  // Rᵀ d_i in every lane.
+  const V8 x = vsplat(R(0, 0)) * b.dx + vsplat(R(1, 0)) * b.dy + vsplat(R(2, 0)) * b.dz;
+  const V8 y = vsplat(R(0, 1)) * b.dx + vsplat(R(1, 1)) * b.dy + vsplat(R(2, 1)) * b.dz;
+  const V8 z = vsplat(R(0, 2)) * b.dx + vsplat(R(1, 2)) * b.dy + vsplat(R(2, 2)) * b.dz;
+  V8 ycol[M];
+  band(x, y, z, ycol);
+  for (int ch = 0; ch < 3; ++ch) {
+    V8 t = V8{};
+    for (int j = 0; j < M; ++j) t += ycol[j] * vsplat(in[3 * (k0 + j - 1) + ch]);
+    V8 o = V8{};
+    for (int i = 0; i < M; ++i) o += b.inv_col[i] * vsplat(t[i]);
+    for (int m = 0; m < M; ++m) out[3 * (k0 + m - 1) + ch] = o[m];
   }
 }
 
@@ -135,9 +163,9 @@ ANAMORPH_SH_INLINE void rotate_sh_body(const Eigen::Matrix3f& R, int degree, con
   }
   if (degree < 2) return;
   const BandTables& t = tables();
-  rotate_band<5>(R, t.dir2, &t.inv2[0][0], 4, in, out, [](float x, float y, float z, float* o) { band2(x, y, z, o); });
+  rotate_band<5>(R, t.lanes2, 4, in, out, [](V8 x, V8 y, V8 z, V8* o) { band2_lanes(x, y, z, o); });
   if (degree < 3) return;
-  rotate_band<7>(R, t.dir3, &t.inv3[0][0], 9, in, out, [](float x, float y, float z, float* o) { band3(x, y, z, o); });
+  rotate_band<7>(R, t.lanes3, 9, in, out, [](V8 x, V8 y, V8 z, V8* o) { band3_lanes(x, y, z, o); });
 }
 
 __attribute__((target("avx2,fma"), flatten)) void rotate_sh_avx2(const Eigen::Matrix3f& R, int degree,
