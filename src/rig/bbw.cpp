@@ -17,7 +17,8 @@ namespace {
 
 using Sparse = Eigen::SparseMatrix<double>;
 // Natural ordering: the reduced systems are assembled already in a fill-reducing order (see Impl::Qp).
-using Ldlt = Eigen::SimplicialLDLT<Sparse, Eigen::Lower, Eigen::NaturalOrdering<int>>;
+// Upper triangle: Eigen factorises it in place (the lower one would be transposed first).
+using Ldlt = Eigen::SimplicialLDLT<Sparse, Eigen::Upper, Eigen::NaturalOrdering<int>>;
 using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t) {
@@ -80,7 +81,7 @@ struct BbwSolver::Impl {
     }
     const int nf = static_cast<int>(work.free.size());
     if (nf == 0) return true;
-    // Lower triangle of Q_FF column by column, from Qp: local order follows the positions, so rows
+    // Upper triangle of Q_FF column by column, from Qp: local order follows the positions, so rows
     // stay sorted.
     Sparse& a = work.a;
     a.resize(nf, nf);
@@ -93,7 +94,7 @@ struct BbwSolver::Impl {
       a.startVec(k);
       for (int e = outer[c]; e < outer[c + 1]; ++e) {
         const int lr = work.local[static_cast<size_t>(vertex_of[static_cast<size_t>(inner[e])])];
-        if (lr >= k) a.insertBack(lr, k) = val[e];
+        if (lr >= 0 && lr <= k) a.insertBack(lr, k) = val[e];
       }
     }
     a.finalize();
