@@ -211,8 +211,9 @@ bool polar_newton(const M& J, T tol, M& Q) {
     const M c = cofactor(Q);
     const T det = Q.col(0).dot(c.col(0));
     if (!(det > T(1e-9) * scale2 * std::sqrt(scale2))) return false;
-    // Scaling pays only while far from convergence (det → 1); cbrt is not free.
-    const T g = it < 2 ? T(1) / std::cbrt(det) : T(1);
+    // Scaling pays only while far from convergence (det → 1). Frobenius scaling (Higham):
+    // γ = (‖Q⁻¹‖_F / ‖Q‖_F)^½ with Q⁻¹ = cof(Q)ᵀ/det: two square roots, cheaper than a cube root.
+    const T g = it < 2 ? std::sqrt(std::sqrt(c.squaredNorm() / (Q.squaredNorm() * det * det))) : T(1);
     const M next = T(0.5) * (g * Q + c / (g * det));
     const T change = (next - Q).cwiseAbs().maxCoeff();
     Q = next;

@@ -120,3 +120,36 @@ TEST(PolarRotation, FloatVersionAgreesWithDouble) {
 
 }  // namespace
 }  // namespace anamorph
+
+namespace anamorph {
+namespace {
+
+// Strong, very anisotropic stretches (the Newton scaling must still converge to the exact polar
+// factor, in double and in float).
+TEST(PolarRotation, StrongAnisotropicStretchRecoversTheRotation) {
+  std::mt19937 rng(31);
+  std::normal_distribution<double> g;
+  int tested = 0;
+  for (int t = 0; t < 50; ++t) {
+    const Eigen::Matrix3d Q0 =
+        Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
+    const Eigen::Matrix3d U =
+        Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
+    const double s0 = std::exp(3.0 * g(rng)), s1 = std::exp(3.0 * g(rng)), s2 = std::exp(3.0 * g(rng));
+    const double smax = std::max({s0, s1, s2}), smin = std::min({s0, s1, s2});
+    if (smax / smin > 1e4) continue;  // keep float conditioning meaningful
+    const Eigen::Matrix3d S = U * Eigen::Vector3d(s0, s1, s2).asDiagonal() * U.transpose();
+    const Eigen::Matrix3d J = Q0 * S;
+    const Eigen::Matrix3d Qd = polar_rotation(J);
+    EXPECT_LT((Qd - Q0).cwiseAbs().maxCoeff(), 1e-9) << "trial " << t;
+    const Eigen::Matrix3f Qf = polar_rotation_float(Eigen::Matrix3f(J.cast<float>()));
+    // Float rounding of J alone moves Q by ~1e-7·cond(J).
+    EXPECT_LT((Qf.cast<double>() - Q0).cwiseAbs().maxCoeff(), 1e-6 * smax / smin + 2e-5) << "trial " << t;
+    EXPECT_NEAR(Qf.determinant(), 1.f, 1e-5f);
+    ++tested;
+  }
+  EXPECT_GE(tested, 15);
+}
+
+}  // namespace
+}  // namespace anamorph
