@@ -123,11 +123,13 @@ struct BbwSolver::Impl {
     for (int k = 0; k < nf; ++k) w[work.free[static_cast<size_t>(k)]] = wf[k];
   }
 
-  // Active-set iterations for handle h from the solution w of the fixed-only system: every bound
-  // violation is added at once; when the iterate is feasible, every active bound whose multiplier has
-  // the wrong sign (λ = (Qw)_i at a lower bound, −(Qw)_i at an upper one) is released. Converges when
-  // neither happens (KKT). Releases only occur at the front of the active region (Q couples 2-rings),
-  // so the front moves about a ring per iteration; on the 400×400 bear that is ~16 iterations.
+  // Active-set iterations for handle h from the solution w of the fixed-only system. Primal–dual steps
+  // first: every bound violation is added and every active bound whose multiplier has the wrong sign
+  // (λ = (Qw)_i at a lower bound, −(Qw)_i at an upper one) is released, both at once; after kPrimalDual
+  // steps the primal method (add violations; release only when feasible) takes over, so cycling cannot
+  // last. Converges when neither happens (KKT). Releases only occur at the front of the active region
+  // (Q couples 2-rings), so the front moves about a ring per iteration; on the 400×400 bear that is ~14
+  // iterations per handle.
   // With a guess (an approximate solution column), the first active set is read off it instead.
   void active_set(int h, Eigen::VectorXd& w, Work& work, int& iterations, bool& converged,
                   const double* guess) const {
