@@ -1,12 +1,10 @@
 #!/usr/bin/env bash
-# The main job: installs what is missing, builds, and runs Anamorph on its bundled demo model.
-# Results go to out/ (or the folder given as the first argument).
+# The main job: installs what is missing, builds, and runs Anamorph's whole pipeline on its bundled
+# demo model (`anamorph demo`). Results go to out/demo/ (or the folder given as the first argument).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-out=${1:-$root/out}
+out=${1:-$root/out/demo}
 bash "$root/scripts/install-deps.sh"
 bash "$root/scripts/build.sh" -DANAMORPH_BUILD_BENCH=OFF
-mkdir -p "$out"
-"$root/build/apps/cli/anamorph" render demo --view=-60,10 --view=0,10 --view=60,10 --view=180,30 \
-  --size 400x400 -o "$out/demo_views.png" --mask "$out/demo_masks.png"
-echo "demo: results in $out"
+"$root/build/apps/cli/anamorph" demo -o "$out"
+echo "demo: results in $out (open contact_sheet.png and turntable.gif)"

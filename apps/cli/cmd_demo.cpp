@@ -43,7 +43,7 @@ const std::vector<DemoLayer>& demo_layers() {
       {"long nose (side)", 90, 5, 20,
        {{"nose_tip", -45, 4}, {"head_top", 0, 0}, {"belly", 0, 0}, {"tail", 0, 0}, {"left_foot", 0, 0}}},
       {"waving arm (3/4 back)", -135, 15, 25,
-       {{"right_hand", -10, -60}, {"head_top", 0, 0}, {"belly", 0, 0}, {"right_foot", 0, 0}, {"left_foot", 0, 0}}},
+       {{"right_hand", -15, -85}, {"head_top", 0, 0}, {"belly", 0, 0}, {"right_foot", 0, 0}, {"left_foot", 0, 0}}},
   };
   return layers;
 }

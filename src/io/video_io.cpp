@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <system_error>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <vector>
 
@@ -181,6 +182,10 @@ void VideoWriter::finish() {
     std::error_code ec;
     if (!fs::exists(impl_->tmp, ec) || fs::file_size(impl_->tmp, ec) == 0)
       throw IoError("writing '" + impl_->path.string() + "' produced no data");
+    // giflib creates its file owner-only (0600); give it the usual permissions (0666 less umask).
+    const mode_t mask = ::umask(0);
+    ::umask(mask);
+    fs::permissions(impl_->tmp, static_cast<fs::perms>(0666 & ~mask), ec);
     fs::rename(impl_->tmp, impl_->path, ec);
     if (ec) throw IoError("cannot write '" + impl_->path.string() + "': " + ec.message());
   }

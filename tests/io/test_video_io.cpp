@@ -68,6 +68,7 @@ TEST(VideoIo, GifHoldsEveryFrameWithItsColours) {
     EXPECT_NEAR(right.Red, 40 * i, 8);
   }
   DGifCloseFile(g, &err);
+  EXPECT_NE(fs::status(f).permissions() & fs::perms::others_read, fs::perms::none);  // not owner-only
   EXPECT_EQ(std::distance(fs::directory_iterator(d), fs::directory_iterator{}), 1);
   fs::remove_all(d);
 }
