@@ -98,9 +98,9 @@ void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const Rend
   constexpr size_t kGroup = 128;  // local_size_x of the shader
   const size_t max_per_dispatch = static_cast<size_t>(max_dispatch_x) * kGroup;
   for (size_t off = 0; off < count; off += max_per_dispatch) {
-    const size_t todo = std::min(count - off, max_per_dispatch);
+    const size_t batch = std::min(count - off, max_per_dispatch);
     glUniform1ui(offset_loc, static_cast<GLuint>(off));
-    glDispatchCompute(static_cast<GLuint>((todo + kGroup - 1) / kGroup), 1, 1);
+    glDispatchCompute(static_cast<GLuint>((batch + kGroup - 1) / kGroup), 1, 1);
   }
   glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
   if (profiling) {
