@@ -497,6 +497,21 @@ Scratch& thread_scratch() {
 
 }  // namespace
 
+namespace {
+
+// The per-evaluation context: the kernels of the active layers (idx, with weights w) and the block size.
+BlockContext make_context(const FieldOptions& options, const std::vector<FieldLayer>& layers,
+                          const std::vector<size_t>& idx, const std::vector<double>& w) {
+  BlockContext ctx;
+  ctx.vdg = options.mode == BlendMode::kVdg;
+  ctx.nan_policy = options.nan_policy;
+  ctx.block = (options.block_size + kLanes - 1) / kLanes * kLanes;  // lanes never straddle blocks
+  for (size_t a = 0; a < idx.size(); ++a) ctx.kernels.push_back(make_kernel(layers[idx[a]], w[a]));
+  return ctx;
+}
+
+}  // namespace
+
 size_t DeformationField::bytes_per_layer_record() {
   // The stored layer plus the kernel record built for it at each evaluation (transient).
   return sizeof(FieldLayer) + sizeof(Kernel);
@@ -507,11 +522,7 @@ void DeformationField::evaluate_blocks(const float* positions, size_t n, const O
   std::vector<size_t> idx;
   std::vector<double> w;
   active_with_weights(v, idx, w);
-  BlockContext ctx;
-  ctx.vdg = options_.mode == BlendMode::kVdg;
-  ctx.nan_policy = options_.nan_policy;
-  ctx.block = (options_.block_size + kLanes - 1) / kLanes * kLanes;  // lanes never straddle blocks
-  for (size_t a = 0; a < idx.size(); ++a) ctx.kernels.push_back(make_kernel(layers_[idx[a]], w[a]));
+  const BlockContext ctx = make_context(options_, layers_, idx, w);
   const size_t b = ctx.block;
   const size_t nblocks = (n + b - 1) / b;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nblocks), [&](const tbb::blocked_range<size_t>& range) {
@@ -536,11 +547,7 @@ void DeformationField::evaluate(const float* positions, size_t n, const OrbitVie
   std::vector<size_t> idx;
   std::vector<double> w;
   active_with_weights(v, idx, w);
-  BlockContext ctx;
-  ctx.vdg = options_.mode == BlendMode::kVdg;
-  ctx.nan_policy = options_.nan_policy;
-  ctx.block = (options_.block_size + kLanes - 1) / kLanes * kLanes;  // lanes never straddle blocks
-  for (size_t a = 0; a < idx.size(); ++a) ctx.kernels.push_back(make_kernel(layers_[idx[a]], w[a]));
+  const BlockContext ctx = make_context(options_, layers_, idx, w);
   const size_t b = ctx.block;
   const size_t nblocks = (n + b - 1) / b;
   const bool jac = out_jac != nullptr;
