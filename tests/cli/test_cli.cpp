@@ -14,6 +14,7 @@
 #include "anamorph/model/demo_model.h"
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
+#include "anamorph/rig/rig_io.h"
 
 namespace fs = std::filesystem;
 using namespace anamorph;
@@ -221,4 +222,35 @@ TEST_F(Cli, DemoRunsTheWholePipeline) {
     EXPECT_TRUE(fs::exists(path("demo/") + f)) << f;
   EXPECT_EQ(load_project(path("demo/bun.anamorph.json")).layers.size(), 3u);
   EXPECT_EQ(read_splats(path("demo/bun_front_view.ply")).size(), 20000u);
+}
+
+TEST_F(Cli, RigAndWarp) {
+  RunResult r = run("rig demo-mesh --view 0,0 --size 160x160 -o " + path("r.json") + " --preview " + path("r.png"));
+  require_gl(r);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Rig rig = load_rig(path("r.json"));
+  EXPECT_EQ(rig.camera.width, 160);
+  EXPECT_GT(rig.mesh.triangles.rows(), 100);
+  EXPECT_TRUE(rig.handles.empty());
+  EXPECT_EQ(read_image(path("r.png")).width, 160);
+  // Two handles at mesh vertices: one moved, one pinned.
+  const Eigen::Vector2d a = rig.mesh.vertices.row(0).transpose(), b = rig.mesh.vertices.row(rig.mesh.vertices.rows() / 2).transpose();
+  {
+    std::ofstream s(path("h.json"));
+    s << "{\"handles\": [{\"at\": [" << a.x() << ", " << a.y() << "], \"translate\": [5, -3], \"rotate_deg\": 10},"
+      << " {\"at\": [" << b.x() << ", " << b.y() << "]}]}";
+  }
+  r = run("warp " + path("r.json") + " --handles " + path("h.json") + " -o " + path("w.json") + " --preview " + path("w.png"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Rig warped = load_rig(path("w.json"));
+  ASSERT_EQ(warped.handles.size(), 2u);
+  EXPECT_EQ(warped.handles[0].translation, Eigen::Vector2d(5, -3));
+  EXPECT_NEAR(warped.handles[0].rotation, 10.0 * 3.14159265358979 / 180.0, 1e-12);
+  EXPECT_EQ(warped.weights.rows(), warped.mesh.vertices.rows());
+  EXPECT_TRUE(fs::exists(path("w.png")));
+  // Nothing in the depth range: the silhouette is empty, a clear error and no rig file.
+  r = run("rig demo-mesh --view 0,0 --size 160x160 --depth-range 100,200 -o " + path("empty.json"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("anamorph: error: "), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(path("empty.json")));
 }
