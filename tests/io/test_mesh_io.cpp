@@ -9,9 +9,12 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/mesh_io.h"
+#include "test_expect.h"
 
 namespace fs = std::filesystem;
 using namespace anamorph;
+using anamorph::test::contains;
+using anamorph::test::message_of;
 
 namespace {
 
@@ -35,20 +38,6 @@ class MeshRead : public ::testing::Test {
   }
   fs::path dir_;
 };
-
-template <class E>
-std::string message_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const E& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("WRONG TYPE: ") + e.what();
-  }
-  return "NO EXCEPTION";
-}
-
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
 std::string base64(const std::string& in) {
   static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";

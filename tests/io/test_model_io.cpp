@@ -11,9 +11,12 @@
 #include "anamorph/io/mesh_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
+#include "test_expect.h"
 
 namespace fs = std::filesystem;
 using namespace anamorph;
+using anamorph::test::contains;
+using anamorph::test::message_of;
 
 namespace {
 
@@ -30,20 +33,6 @@ class ModelIo : public ::testing::Test {
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_;
 };
-
-template <class E>
-std::string message_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const E& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("WRONG TYPE: ") + e.what();
-  }
-  return "NO EXCEPTION";
-}
-
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
 Model demo_splats() { return make_demo_model(true, {.splat_count = 2000, .sh_degree = 3}); }
 Model demo_mesh() { return make_demo_model(false, {.mesh_resolution = 12}); }

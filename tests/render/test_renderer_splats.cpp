@@ -4,28 +4,13 @@
 #include <cmath>
 
 #include "anamorph/core/error.h"
+#include "analytic_ewa.h"
 #include "gl_fixture.h"
 
 namespace anamorph {
 namespace {
 
 class RendererSplats : public test::RasterizerTest {};
-
-// Independent Σ₂ (double): textbook quaternion matrix, J at the mean, + 0.3 px².
-Eigen::Matrix2d analytic_cov2d(const Camera& cam, const Eigen::Vector3d& mu, const Eigen::Vector3d& s,
-                               Eigen::Vector4d q) {
-  q.normalize();
-  const double w = q[0], x = q[1], y = q[2], z = q[3];
-  Eigen::Matrix3d R;
-  R << 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y), 2 * (x * y + w * z),
-      1 - 2 * (x * x + z * z), 2 * (y * z - w * x), 2 * (x * z - w * y), 2 * (y * z + w * x),
-      1 - 2 * (x * x + y * y);
-  const Eigen::Matrix3d sigma = R * s.cwiseAbs2().asDiagonal() * R.transpose();
-  const Eigen::Vector3d p = cam.R * mu + cam.t;
-  Eigen::Matrix<double, 2, 3> J;
-  J << cam.fx / p.z(), 0, -cam.fx * p.x() / (p.z() * p.z()), 0, cam.fy / p.z(), -cam.fy * p.y() / (p.z() * p.z());
-  return J * cam.R * sigma * cam.R.transpose() * J.transpose() + 0.3 * Eigen::Matrix2d::Identity();
-}
 
 struct FootprintCase {
   const char* name;
@@ -43,7 +28,7 @@ void check_footprint(Renderer& r, const FootprintCase& fc) {
   ASSERT_EQ(res.mask.width, fc.camera.width);
   ASSERT_EQ(res.mask.height, fc.camera.height);
   const Eigen::Matrix2d inv =
-      analytic_cov2d(fc.camera, fc.mean.cast<double>(), fc.scales.cast<double>(), fc.rot.cast<double>()).inverse();
+      test::analytic_cov2d(fc.camera, fc.mean.cast<double>(), fc.scales.cast<double>(), fc.rot.cast<double>()).inverse();
   const Eigen::Vector2d c = fc.camera.project(fc.mean.cast<double>());
   double max_err = 0, sw = 0, sx = 0, sy = 0;
   int covered = 0;

@@ -8,28 +8,11 @@
 
 #include "anamorph/render/depth_sort.h"
 #include "anamorph/render/splat_projection.h"
+#include "analytic_ewa.h"
 #include "gl_fixture.h"
 
 namespace anamorph {
 namespace {
-
-// Σ₂ computed in double from scratch: quaternion → matrix by the textbook formula, J at the mean.
-Eigen::Matrix2d reference_cov2d(const Camera& cam, const Eigen::Vector3d& mu, const Eigen::Vector3d& s,
-                                Eigen::Vector4d q) {
-  q.normalize();
-  const double w = q[0], x = q[1], y = q[2], z = q[3];
-  Eigen::Matrix3d R;
-  R << 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y), 2 * (x * y + w * z),
-      1 - 2 * (x * x + z * z), 2 * (y * z - w * x), 2 * (x * z - w * y), 2 * (y * z + w * x),
-      1 - 2 * (x * x + y * y);
-  const Eigen::Matrix3d sigma = R * s.cwiseAbs2().asDiagonal() * R.transpose();
-  const Eigen::Vector3d p = cam.R * mu + cam.t;
-  Eigen::Matrix<double, 2, 3> J;
-  J << cam.fx / p.z(), 0, -cam.fx * p.x() / (p.z() * p.z()), 0, cam.fy / p.z(), -cam.fy * p.y() / (p.z() * p.z());
-  Eigen::Matrix2d c = J * cam.R * sigma * cam.R.transpose() * J.transpose();
-  c += 0.3 * Eigen::Matrix2d::Identity();
-  return c;
-}
 
 TEST(SplatProjection, MatchesIndependentEwa) {
   const Camera cam = make_orbit_camera({0.7, 0.3}, {.target = {0.1, 0.0, -0.2}, .radius = 3.0, .width = 320, .height = 240});
@@ -38,7 +21,7 @@ TEST(SplatProjection, MatchesIndependentEwa) {
   const SplatCloud cloud = test::one_splat(mu, s, q, 0.7f, {0.2f, 0.5f, 0.9f});
   const ProjectedSplat ps = project_splat(cloud, 0, cam);
   ASSERT_TRUE(ps.visible);
-  const Eigen::Matrix2d ref = reference_cov2d(cam, mu.cast<double>(), s.cast<double>(), q.cast<double>());
+  const Eigen::Matrix2d ref = test::analytic_cov2d(cam, mu.cast<double>(), s.cast<double>(), q.cast<double>());
   EXPECT_LT((ps.cov2d.cast<double>() - ref).norm(), 1e-3 * ref.norm());
   EXPECT_LT((ps.center.cast<double>() - cam.project(mu.cast<double>())).norm(), 1e-3);
   EXPECT_LT((ps.conic.cast<double>() * ref - Eigen::Matrix2d::Identity()).norm(), 1e-3);
