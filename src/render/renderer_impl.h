@@ -34,6 +34,8 @@ struct Renderer::Impl {
 
   // Splats: GPU arrays (buffer textures) and what the CPU needs per frame.
   gl::BufferTexture pos{GL_RGB32F}, cov{GL_RGB32F}, logit{GL_R32F}, dc{GL_RGB32F}, rest{GL_RGB32F};
+  gl::BufferTexture sh_rotation{GL_RGBA32F};  // per splat (w, x, y, z), valid when has_sh_rotation
+  bool has_sh_rotation = false;
   gl::BufferTexture order{GL_R32UI}, projected{GL_RGBA32F};
   gl::BufferTexture tile_offsets{GL_R32UI}, tile_entries{GL_R32UI};
   TileBins bins;

@@ -14,6 +14,7 @@ layout(binding = 2) uniform samplerBuffer u_logit;   // R32F: opacity logit
 layout(binding = 3) uniform samplerBuffer u_dc;      // RGB32F: SH coefficient 0
 layout(binding = 4) uniform samplerBuffer u_rest;    // RGB32F, (K-1) texels: SH coefficients 1..K-1
 layout(binding = 5) uniform usamplerBuffer u_order;  // R32UI: splat ids, back to front
+layout(binding = 6) uniform samplerBuffer u_sh_rot;  // RGBA32F: SH frame rotation (w, x, y, z) per splat
 layout(rgba32f, binding = 0) uniform writeonly imageBuffer u_out;  // 4 texels per drawn splat
 
 uniform uint u_offset;      // first sorted index of this dispatch
@@ -26,6 +27,7 @@ uniform vec4 u_tan;         // J clamp: x/z in [x, y], y/z in [z, w]
 uniform vec3 u_eye;         // camera centre (world)
 uniform int u_coeffs;       // (degree+1)^2
 uniform vec2 u_depth;       // z_ndc = u_depth.x - u_depth.y / z
+uniform int u_has_sh_rotation;  // 1: SH evaluated along R^T d (R from u_sh_rot), 0: along d
 
 const float C0 = 0.28209479177387814;
 const float C1 = 0.4886025119029199;
@@ -86,6 +88,17 @@ void main() {
 
   // SH colour along the viewing ray (world).
   vec3 d = normalize(mu - u_eye);
+  if (u_has_sh_rotation != 0) {
+    // R^T d = conj(q) d q (sh_frame_direction() on the CPU): d + w t + u x t, t = 2 u x d, u = -(x, y, z).
+    vec4 q = texelFetch(u_sh_rot, id);
+    float n2 = dot(q, q);
+    if (n2 > 0.0) {
+      q *= inversesqrt(n2);
+      vec3 u = -q.yzw;
+      vec3 t = 2.0 * cross(u, d);
+      d = normalize(d + q.x * t + cross(u, t));
+    }
+  }
   vec3 col = C0 * texelFetch(u_dc, id).rgb;
   if (u_coeffs > 1) {
     int base = id * (u_coeffs - 1) - 1;  // texel of coefficient i is base + i

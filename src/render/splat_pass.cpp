@@ -1,5 +1,6 @@
-// Splat pass: upload (SoA buffers, covariances), per frame CPU culling and radix sort, the GPU
-// projection pass, then instanced quads or the tiled compute rasteriser.
+// Splat pass: upload (SoA buffers, covariances), per-frame geometry updates (centres, covariances, SH
+// frame rotations), per frame CPU culling and radix sort, the GPU projection pass, then instanced
+// quads or the tiled compute rasteriser.
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -46,9 +47,29 @@ void Renderer::upload_splats(const SplatCloud& s) {
   m.dc.upload(s.sh_dc.data(), n * 3 * sizeof(float));
   m.rest.upload(s.sh_rest.data(), rest_texels * 3 * sizeof(float));
   gl::check_error("uploading splats");
+  m.has_sh_rotation = false;
   m.stats.splats_uploaded = n;
   m.stats.splats_skipped_invalid = m.splat_data.invalid;
   m.stats.upload_ms = ms_since(t0);
+}
+
+void Renderer::update_splat_geometry(const float* positions, const float* cov6, const float* sh_rotation_wxyz,
+                                     size_t n) {
+  const auto t0 = Clock::now();
+  Impl& m = *impl_;
+  const size_t uploaded = static_cast<size_t>(m.splat_positions.rows());
+  if (n != uploaded)
+    throw InputError("renderer: update_splat_geometry got " + std::to_string(n) +
+                     " splats, but the last upload_splats had " + std::to_string(uploaded) +
+                     " (upload the cloud again when its size changes)");
+  update_splat_geometry_data(positions, cov6, sh_rotation_wxyz, n, m.splat_data, m.splat_positions, m.splat_bounds);
+  m.pos.upload(m.splat_positions.data(), n * 3 * sizeof(float));
+  m.cov.upload(m.splat_data.cov6.data(), n * 6 * sizeof(float));
+  m.has_sh_rotation = sh_rotation_wxyz != nullptr && n > 0;
+  if (m.has_sh_rotation) m.sh_rotation.upload(sh_rotation_wxyz, n * 4 * sizeof(float));
+  gl::check_error("updating splat geometry");
+  m.stats.splats_skipped_invalid = m.splat_data.invalid;
+  m.stats.geometry_update_ms = ms_since(t0);
 }
 
 void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const RenderOptions& opt,
@@ -87,12 +108,14 @@ void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const Rend
   glUniform1i(glGetUniformLocation(cp, "u_coeffs"), sh_coeffs);
   glUniform2f(glGetUniformLocation(cp, "u_depth"), (f + n) / (f - n), 2.f * f * n / (f - n));
   glUniform1ui(glGetUniformLocation(cp, "u_count"), static_cast<GLuint>(count));
+  glUniform1i(glGetUniformLocation(cp, "u_has_sh_rotation"), has_sh_rotation ? 1 : 0);
   glBindTextureUnit(0, pos.texture());
   glBindTextureUnit(1, cov.texture());
   glBindTextureUnit(2, logit.texture());
   glBindTextureUnit(3, dc.texture());
   glBindTextureUnit(4, rest.texture());
   glBindTextureUnit(5, order.texture());
+  glBindTextureUnit(6, has_sh_rotation ? sh_rotation.texture() : 0);
   glBindImageTexture(0, projected.texture(), 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32F);
   const GLint offset_loc = glGetUniformLocation(cp, "u_offset");
   constexpr size_t kGroup = 128;  // local_size_x of the shader

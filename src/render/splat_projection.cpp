@@ -19,12 +19,19 @@ namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-bool splat_is_valid(const SplatCloud& s, Eigen::Index i) {
-  if (!s.positions.row(i).allFinite() || !s.log_scales.row(i).allFinite() ||
-      !s.rotations.row(i).allFinite() || std::isnan(s.opacity_logits[i]) || !s.sh_dc.row(i).allFinite())
-    return false;
+// What geometry updates keep: opacity, DC and higher-order SH.
+bool splat_attributes_valid(const SplatCloud& s, Eigen::Index i) {
+  if (std::isnan(s.opacity_logits[i]) || !s.sh_dc.row(i).allFinite()) return false;
   if (s.sh_rest.cols() > 0 && !s.sh_rest.row(i).allFinite()) return false;
   return true;
+}
+
+bool splat_geometry_valid(const SplatCloud& s, Eigen::Index i) {
+  return s.positions.row(i).allFinite() && s.log_scales.row(i).allFinite() && s.rotations.row(i).allFinite();
+}
+
+bool splat_is_valid(const SplatCloud& s, Eigen::Index i) {
+  return splat_geometry_valid(s, i) && splat_attributes_valid(s, i);
 }
 
 // Frustum half-extents in tangent space for x/z and y/z, as the limits of the J clamp.
@@ -50,15 +57,19 @@ SplatUploadData prepare_splats(const SplatCloud& s) {
   d.cov6.resize(6 * n);
   d.extent.resize(n);
   d.opacity.resize(n);
+  d.attributes_invalid.assign(n, 0);
   std::vector<uint8_t> bad(n, 0);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t i = r.begin(); i < r.end(); ++i) {
       const auto row = static_cast<Eigen::Index>(i);
       float* c = &d.cov6[6 * i];
-      if (!splat_is_valid(s, row)) {
+      const bool attributes_ok = splat_attributes_valid(s, row);
+      d.attributes_invalid[i] = attributes_ok ? 0 : 1;
+      // A splat invalid by its geometry only keeps its opacity: a geometry update may revive it.
+      d.opacity[i] = attributes_ok ? s.opacity(i) : 0.f;
+      if (!attributes_ok || !splat_geometry_valid(s, row)) {
         std::fill(c, c + 6, kNaN);
         d.extent[i] = kNaN;
-        d.opacity[i] = 0.f;
         bad[i] = 1;
         continue;
       }
@@ -67,7 +78,6 @@ SplatUploadData prepare_splats(const SplatCloud& s) {
       if (!sigma.allFinite() || !sc.allFinite()) {
         std::fill(c, c + 6, kNaN);
         d.extent[i] = kNaN;
-        d.opacity[i] = 0.f;
         bad[i] = 1;
         continue;
       }
@@ -78,7 +88,6 @@ SplatUploadData prepare_splats(const SplatCloud& s) {
       c[4] = sigma(1, 2);
       c[5] = sigma(2, 2);
       d.extent[i] = sc.maxCoeff();
-      d.opacity[i] = s.opacity(i);
     }
   });
   for (uint8_t b : bad) d.invalid += b;
@@ -235,10 +244,23 @@ void bin_splats(const RowMatrix3f& positions, const SplatUploadData& data, const
   });
 }
 
-ProjectedSplat project_splat(const SplatCloud& s, size_t i, const Camera& cam) {
+Eigen::Vector3f sh_frame_direction(const Eigen::Vector4f& q, const Eigen::Vector3f& d) {
+  const float n2 = q.squaredNorm();
+  if (!(n2 > 0.f)) return d;
+  // Rᵀd = q̄ d q for the unit quaternion: v' = v + w t + u × t, t = 2 u × v with u = −(x, y, z).
+  const Eigen::Vector4f qn = q / std::sqrt(n2);
+  const Eigen::Vector3f u = -qn.tail<3>();
+  const Eigen::Vector3f t = 2.f * u.cross(d);
+  return (d + qn[0] * t + u.cross(t)).normalized();
+}
+
+namespace {
+
+ProjectedSplat project_splat_impl(const SplatCloud& s, size_t i, const Camera& cam, const Eigen::Vector4f* q) {
   ProjectedSplat ps;
   const auto row = static_cast<Eigen::Index>(i);
   if (!splat_is_valid(s, row)) return ps;
+  if (q && !q->allFinite()) return ps;
   const Eigen::Matrix3f W = cam.R.cast<float>();
   const Eigen::Vector3f mu = s.positions.row(row).transpose();
   const Eigen::Vector3f p = W * mu + cam.t.cast<float>();
@@ -264,7 +286,7 @@ ProjectedSplat project_splat(const SplatCloud& s, size_t i, const Camera& cam) {
   ps.cov2d = cov;
   ps.conic = cov.inverse();
   const Eigen::Vector3f dir = (mu - cam.eye().cast<float>()).normalized();
-  ps.color = s.color(i, dir);
+  ps.color = s.color(i, q ? sh_frame_direction(*q, dir) : dir);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2f> es(cov);
   const Eigen::Vector2f lambda = es.eigenvalues().cwiseMax(0.f);  // ascending
   ps.radius = static_cast<int>(std::ceil(3.f * std::sqrt(lambda[1])));
@@ -272,6 +294,16 @@ ProjectedSplat project_splat(const SplatCloud& s, size_t i, const Camera& cam) {
   ps.axis1 = k * std::sqrt(lambda[0]) * es.eigenvectors().col(0);
   ps.visible = true;
   return ps;
+}
+
+}  // namespace
+
+ProjectedSplat project_splat(const SplatCloud& s, size_t i, const Camera& cam) {
+  return project_splat_impl(s, i, cam, nullptr);
+}
+
+ProjectedSplat project_splat(const SplatCloud& s, size_t i, const Camera& cam, const Eigen::Vector4f& q) {
+  return project_splat_impl(s, i, cam, &q);
 }
 
 }  // namespace anamorph

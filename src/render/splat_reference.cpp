@@ -17,7 +17,7 @@
 namespace anamorph {
 
 RenderResult render_splats_reference(const SplatCloud& splats, const Camera& cam, const Eigen::Vector3f& bg,
-                                     std::optional<Eigen::Vector2f> depth_range) {
+                                     std::optional<Eigen::Vector2f> depth_range, const float* sh_rotation) {
   if (cam.width < 1 || cam.height < 1 || cam.width > 16384 || cam.height > 16384)
     throw InputError("render_splats_reference: image size must be between 1 and 16384 px, got " +
                      std::to_string(cam.width) + "x" + std::to_string(cam.height));
@@ -25,7 +25,10 @@ RenderResult render_splats_reference(const SplatCloud& splats, const Camera& cam
   const float z_lo = depth_range ? (*depth_range)[0] : 0.f;
   const float z_hi = depth_range ? (*depth_range)[1] : std::numeric_limits<float>::infinity();
   std::vector<ProjectedSplat> proj(splats.size());
-  tbb::parallel_for(size_t{0}, splats.size(), [&](size_t i) { proj[i] = project_splat(splats, i, cam); });
+  tbb::parallel_for(size_t{0}, splats.size(), [&](size_t i) {
+    proj[i] = sh_rotation ? project_splat(splats, i, cam, Eigen::Map<const Eigen::Vector4f>(sh_rotation + 4 * i))
+                          : project_splat(splats, i, cam);
+  });
   std::vector<uint32_t> ids;
   std::vector<float> depths;
   for (size_t i = 0; i < proj.size(); ++i)

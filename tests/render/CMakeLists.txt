@@ -1,5 +1,6 @@
 # Tests of anamorph::render. The GL tests skip (with the reason) when no EGL context can be created.
+# anamorph::apply only for the test of update_splat_geometry (SH rotation, covariance to scales).
 anamorph_test(render
   SOURCES test_depth_sort.cpp test_splat_projection.cpp test_renderer_splats.cpp test_renderer_meshes.cpp
-          test_renderer_reference.cpp gl_fixture.cpp
-  DEPS anamorph::render anamorph::io)
+          test_renderer_reference.cpp test_splat_geometry_update.cpp gl_fixture.cpp
+  DEPS anamorph::render anamorph::io anamorph::apply)

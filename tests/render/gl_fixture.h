@@ -40,8 +40,18 @@ Camera make_camera(int w, int h, double f, double cx, double cy);
 SplatCloud one_splat(const Eigen::Vector3f& mean, const Eigen::Vector3f& scales,
                      const Eigen::Vector4f& rot_wxyz, float opacity, const Eigen::Vector3f& rgb,
                      int degree = 0);
+// n random splats in [-0.6, 0.6]³, SH degree 3 with random coefficients (|DC colour − 0.5| ≤ 0.4,
+// higher orders ≤ 0.2), σ log-uniform in [0.01, 0.12], opacity in [0.05, 0.99].
+SplatCloud random_cloud(size_t n, unsigned seed);
 // Appends cloud b to a (same SH degree).
 void append(SplatCloud& a, const SplatCloud& b);
+
+// Per-byte absolute difference of two images of the same size: largest and mean.
+struct Diff {
+  int max = 0;
+  double mean = 0;
+};
+Diff image_diff(const Image& a, const Image& b);
 
 // Alpha-weighted centroid of the mask (px, image coordinates, pixel centres at +0.5).
 Eigen::Vector2d mask_centroid(const Image& mask);

@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <filesystem>
-#include <random>
 
 #include "anamorph/io/splat_io.h"
 #include "anamorph/model/demo_model.h"
@@ -16,45 +15,13 @@ namespace {
 
 class RendererReference : public test::RasterizerTest {};
 
-struct Diff {
-  int max = 0;
-  double mean = 0;
-};
-Diff image_diff(const Image& a, const Image& b) {
-  Diff d;
-  EXPECT_EQ(a.data.size(), b.data.size());
-  for (size_t i = 0; i < a.data.size() && i < b.data.size(); ++i) {
-    const int e = std::abs(int(a.data[i]) - int(b.data[i]));
-    d.max = std::max(d.max, e);
-    d.mean += e;
-  }
-  d.mean /= std::max<size_t>(a.data.size(), 1);
-  return d;
-}
-
-SplatCloud random_cloud(size_t n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-0.6f, 0.6f), ls(std::log(0.01f), std::log(0.12f)), op(0.05f, 0.99f),
-      sh(-0.4f, 0.4f);
-  std::normal_distribution<float> g;
-  SplatCloud s;
-  s.resize(n, 3);
-  for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(n); ++i) {
-    s.positions.row(i) << u(rng), u(rng), u(rng);
-    s.log_scales.row(i) << ls(rng), ls(rng), ls(rng);
-    s.rotations.row(i) << g(rng), g(rng), g(rng), g(rng);
-    const float o = op(rng);
-    s.opacity_logits[i] = std::log(o / (1.f - o));
-    s.sh_dc.row(i) << sh(rng) / kShC0, sh(rng) / kShC0, sh(rng) / kShC0;
-    for (Eigen::Index c = 0; c < s.sh_rest.cols(); ++c) s.sh_rest(i, c) = 0.5f * sh(rng);
-  }
-  return s;
-}
+using test::Diff;
+using test::image_diff;
 
 TEST_P(RendererReference, RandomDegree3CloudMatchesCpuReference) {
   ANAMORPH_REQUIRE_GL_P(r);
   Model m;
-  m.splats = random_cloud(400, 11);
+  m.splats = test::random_cloud(400, 11);
   for (double az : {0.3, 2.5}) {
     const Camera cam = make_orbit_camera({az, 0.2}, {.radius = 2.6, .width = 120, .height = 96});
     const RenderResult gpu = r->render(m, cam, {.background = Eigen::Vector3f(0.2f, 0.3f, 0.4f)});

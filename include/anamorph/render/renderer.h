@@ -23,6 +23,8 @@
 // InputError; mesh faces with out-of-range vertex indices throw InputError. Splats with non-finite
 // position, scale, rotation, opacity or SH, and mesh faces with a non-finite vertex, are SKIPPED
 // (not drawn) and counted in RendererStats. Colours are used as stored (no sRGB conversion).
+// Deformed splats can be drawn per frame without a new upload: update_splat_geometry replaces centres
+// and covariances and sets a per-splat rotation of the SH frame (the SH coefficients stay uploaded).
 #pragma once
 
 #include <Eigen/Core>
@@ -76,6 +78,7 @@ struct RendererStats {
   size_t mesh_triangles = 0;          // triangles uploaded
   size_t mesh_faces_skipped = 0;      // faces with a non-finite vertex
   double upload_ms = 0;    // last upload: CPU preparation (covariances) + buffer transfers
+  double geometry_update_ms = 0;  // last update_splat_geometry: CPU pass + buffer transfers
   double sort_ms = 0;      // last draw: CPU culling and radix sort (+ tile binning with kTiles)
   double draw_ms = 0;      // last draw: everything else until glFinish (GPU work included)
   double splat_project_ms = 0;  // part of draw_ms: the splat projection pass (with set_profiling)
@@ -127,6 +130,17 @@ class Renderer {
   // those buffers are rewritten, textures and indices are kept. Falls back to upload_meshes when
   // the shapes differ or a vertex is non-finite.
   void update_mesh_vertices(const std::vector<TriMesh>& meshes);
+  // For splats deformed every frame (cheaper than upload_splats of a rewritten cloud): for the n
+  // splats of the last upload_splats (n must equal its count, else InputError), replaces the centres
+  // (positions: n × 3, world) and covariances (cov6: n × 6, Σ' upper triangle xx xy xz yy yz zz,
+  // world units²), and sets a per-splat SH frame rotation R (sh_rotation_wxyz: n × 4 quaternions
+  // w, x, y, z, normalised on use; null: none). With R, the uploaded SH are evaluated along Rᵀd
+  // instead of d = (μ' − eye)/|μ' − eye|, which draws exactly the cloud whose SH were rotated by R
+  // (anamorph/apply/sh_rotation.h) without rewriting them. Opacity, DC and higher-order SH stay as
+  // uploaded. Splats with a non-finite value are skipped and counted (stats().splats_skipped_invalid),
+  // as are those invalid by their attributes at upload. upload_splats resets the rotation to none.
+  // The arrays are copied; they need not outlive the call.
+  void update_splat_geometry(const float* positions, const float* cov6, const float* sh_rotation_wxyz, size_t n);
   // Draws the uploaded content into the renderer's framebuffer (camera.width × camera.height).
   // Throws InputError for a bad camera (size outside [1, 16384], non-finite) or depth range.
   void draw(const Camera& camera, const RenderOptions& options = {});
