@@ -1,5 +1,6 @@
 // Benchmarks of anamorph::render: the radix depth sort against std::sort, and full splat renders of
-// random degree-3 clouds (upload separately from draw + read-back) through a headless context.
+// random degree-3 clouds (upload separately from draw + read-back) through a headless context; the
+// per-frame geometry update of deformed splats against a full upload.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -145,6 +146,67 @@ void BM_SplatUpload(benchmark::State& state) {
 }
 BENCHMARK(BM_SplatUpload)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// A per-frame deformation of cloud(n) in the renderer's form: moved centres, the uploaded
+// covariances scaled by 1.1, random unit SH frame rotations.
+struct Geometry {
+  RowMatrix3f positions;
+  std::vector<float> cov6, quats;
+};
+const Geometry& geometry(size_t n) {
+  static std::vector<std::pair<size_t, std::unique_ptr<Geometry>>> cache;
+  for (auto& [k, g] : cache)
+    if (k == n) return *g;
+  const SplatCloud& s = cloud(n).splats;
+  auto g = std::make_unique<Geometry>();
+  std::mt19937 rng(3);
+  std::normal_distribution<float> nd;
+  g->positions = s.positions;
+  g->positions.array() += 0.01f;
+  g->cov6 = prepare_splats(s).cov6;
+  for (float& c : g->cov6) c *= 1.1f;
+  g->quats.resize(4 * n);
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector4f q = Eigen::Vector4f(nd(rng), nd(rng), nd(rng), nd(rng)).normalized();
+    std::copy_n(q.data(), 4, &g->quats[4 * i]);
+  }
+  cache.emplace_back(n, std::move(g));
+  return *cache.back().second;
+}
+
+// The CPU part of a per-frame geometry update (copy, validity, culling extents, bounds).
+void BM_UpdateSplatGeometryData(benchmark::State& state) {
+  const auto n = static_cast<size_t>(state.range(0));
+  const Geometry& g = geometry(n);
+  SplatUploadData d = prepare_splats(cloud(n).splats);
+  RowMatrix3f positions(static_cast<Eigen::Index>(n), 3);
+  Bounds b;
+  for (auto _ : state) {
+    update_splat_geometry_data(g.positions.data(), g.cov6.data(), g.quats.data(), n, d, positions, b);
+    benchmark::DoNotOptimize(d.extent.data());
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * state.range(0)));
+}
+BENCHMARK(BM_UpdateSplatGeometryData)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Renderer::update_splat_geometry (CPU pass + buffer transfers, with SH frame rotations): the
+// per-frame alternative to BM_SplatUpload of a rewritten cloud.
+void BM_SplatGeometryUpdate(benchmark::State& state) {
+  if (!gl().renderer) {
+    state.SkipWithError(gl().error.c_str());
+    return;
+  }
+  const auto n = static_cast<size_t>(state.range(0));
+  Renderer& r = *gl().renderer;
+  r.upload(cloud(n));
+  const Geometry& g = geometry(n);
+  for (auto _ : state) {
+    r.update_splat_geometry(g.positions.data(), g.cov6.data(), g.quats.data(), n);
+  }
+  state.counters["update_ms"] = r.stats().geometry_update_ms;
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * state.range(0)));
+}
+BENCHMARK(BM_SplatGeometryUpdate)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_SplatDrawReadback(benchmark::State& state) {
   if (!gl().renderer) {
     state.SkipWithError(gl().error.c_str());
@@ -174,6 +236,30 @@ void BM_SplatDrawReadback(benchmark::State& state) {
   state.counters["tile_entries"] = static_cast<double>(r.stats().tile_entries);
   state.SetLabel(state.range(1) ? "tiles" : "quads");
 }
+// The projection pass with and without SH frame rotations (after update_splat_geometry), tiles.
+void BM_SplatProjectShRotation(benchmark::State& state) {
+  if (!gl().renderer) {
+    state.SkipWithError(gl().error.c_str());
+    return;
+  }
+  const auto n = static_cast<size_t>(state.range(0));
+  Renderer& r = *gl().renderer;
+  r.upload(cloud(n));
+  const Geometry& g = geometry(n);
+  r.update_splat_geometry(g.positions.data(), g.cov6.data(), state.range(1) ? g.quats.data() : nullptr, n);
+  r.set_profiling(true);
+  r.set_default_splat_rasterizer(SplatRasterizer::kTiles);
+  const Camera cam = bench_camera();
+  double project = 0;
+  for (auto _ : state) {
+    r.draw(cam);
+    project += r.stats().splat_project_ms;
+  }
+  state.counters["project_ms"] = project / static_cast<double>(state.iterations());
+  state.SetLabel(state.range(1) ? "with SH rotation" : "without");
+}
+BENCHMARK(BM_SplatProjectShRotation)->Args({1000000, 0})->Args({1000000, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // Args: splat count, rasteriser (0 quads, 1 tiles).
 BENCHMARK(BM_SplatDrawReadback)
     ->Args({100000, 0})
