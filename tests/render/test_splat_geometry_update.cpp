@@ -93,14 +93,17 @@ TEST_P(SplatGeometryUpdate, MatchesUploadOfCloudWithRotatedShAndNewCovariances) 
     EXPECT_EQ(r->stats().splats_skipped_invalid, 0u);
     EXPECT_EQ(r->stats().splats_uploaded, cloud.size());
     EXPECT_GT(r->stats().splats_drawn, 200u);
-    // Control: the same geometry without the rotation (null resets it after the previous update).
-    r->update_splat_geometry(d.positions.data(), d.cov6.data(), nullptr, cloud.size());
-    r->draw(cam, opt);
-    const RenderResult unrotated = r->read_back();
-    // A: the baked cloud, uploaded normally (upload_splats resets the rotation, else A is rotated twice).
+    // A: the baked cloud, uploaded normally right after B (upload_splats must reset the rotation,
+    // else A is rotated twice).
     Model baked;
     baked.splats = d.baked;
     const RenderResult a = r->render(baked, cam, opt);
+    // Control: the same geometry without the rotation; then null after a rotation must clear it.
+    const RenderResult unrotated = draw_updated(*r, cloud, d, false, cam, opt);
+    r->update_splat_geometry(d.positions.data(), d.cov6.data(), d.quats.data(), cloud.size());
+    r->update_splat_geometry(d.positions.data(), d.cov6.data(), nullptr, cloud.size());
+    r->draw(cam, opt);
+    EXPECT_EQ(image_diff(r->read_back().rgba, unrotated.rgba).max, 0);
 
     const test::Diff ab = image_diff(a.rgba, b.rgba);
     EXPECT_LE(ab.max, 2);
