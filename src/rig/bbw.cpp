@@ -61,8 +61,8 @@ struct BbwSolver::Impl {
   double grad_tol = 0;
   BbwStats stats;
   std::unique_ptr<tbb::enumerable_thread_specific<Work>> workers;
-  Work first;  // the fixed-only system, factorised once in the constructor
-  bool first_ok = false;
+  Work first;  // the fixed-only system, the same for every handle: factorised once, on first use
+  bool first_done = false, first_ok = false;
 
   // The QP's equality-constrained subproblem for the variables marked in `clamp` (held at given
   // values x_C): the others minimise ½wᵀQw, i.e. Q_FF w_F = −Q_FC x_C. factor() builds and factorises
@@ -127,17 +127,21 @@ struct BbwSolver::Impl {
   // first: every bound violation is added and every active bound whose multiplier has the wrong sign
   // (λ = (Qw)_i at a lower bound, −(Qw)_i at an upper one) is released, both at once; after kPrimalDual
   // steps the primal method (add violations; release only when feasible) takes over, so cycling cannot
-  // last. Converges when neither happens (KKT). Releases only occur at the front of the active region
-  // (Q couples 2-rings), so the front moves about a ring per iteration; on the 400×400 bear that is ~14
-  // iterations per handle.
+  // last. Converges when neither happens (KKT), always checked on a solve of the whole free system.
+  // Releases only occur at the front of the active region (Q couples 2-rings), so alone the front moves
+  // about a ring per iteration (~14 whole-system factorisations per handle on the 400×400 bear). So
+  // before each whole-system solve of the primal–dual phase, band_sweep() runs the same iteration on a
+  // band of rings around the front with the rest of w held (small systems); the whole-system solve
+  // then only confirms or corrects the band's active set (3–4 per handle on the bear, seeded).
   // With a guess (an approximate solution column), the first active set is read off it instead.
-  void active_set(int h, Eigen::VectorXd& w, Work& work, int& iterations, bool& converged,
-                  const double* guess) const {
+  void active_set(int h, Eigen::VectorXd& w, Work& work, int& iterations, int& band_iterations,
+                  bool& converged, const double* guess) const {
     std::vector<uint8_t> state(n, 0);  // 0 free, 1 at lower bound, 2 at upper bound, 3 fixed
     for (int i = 0; i < n; ++i)
       if (fixed[i]) state[i] = 3;
     Eigen::VectorXd x = fixed_values.col(h);
     iterations = 0;
+    band_iterations = 0;
     converged = false;
     std::vector<uint8_t> clamp(n);
     auto solve_state = [&] {
@@ -221,8 +225,73 @@ struct BbwSolver::Impl {
         }
       }
       if (it == opt.max_iterations) break;
+      if (primal_dual) band_iterations += band_sweep(state, w, work);
       solve_state();
     }
+  }
+
+  // One primal–dual pass restricted to the band of vertices within opt.band_rings rings of the front
+  // (free vertices next to bound ones and vice versa), the other vertices held at their values in w0,
+  // repeated up to opt.band_iterations times or until the band's active set stops changing. Updates
+  // `state` (the next whole-system active set); returns the number of band factorisations.
+  int band_sweep(std::vector<uint8_t>& state, const Eigen::VectorXd& w0, Work& work) const {
+    if (opt.band_rings <= 0 || opt.band_iterations <= 0) return 0;
+    std::vector<int> dist(static_cast<size_t>(n), -1), band, frontier;
+    for (int i = 0; i < n; ++i) {
+      if (state[i] == 3) continue;
+      const bool bound = state[i] != 0;
+      for (Sparse::InnerIterator e(L, i); e; ++e) {
+        const uint8_t sk = state[static_cast<size_t>(e.row())];
+        if (sk != 3 && (sk != 0) != bound) {
+          dist[i] = 0;
+          frontier.push_back(i);
+          break;
+        }
+      }
+    }
+    band = frontier;
+    for (int r = 1; r <= opt.band_rings && !frontier.empty(); ++r) {
+      std::vector<int> next;
+      for (int i : frontier)
+        for (Sparse::InnerIterator e(L, i); e; ++e) {
+          const int k = static_cast<int>(e.row());
+          if (dist[k] < 0 && state[k] != 3) {
+            dist[k] = r;
+            next.push_back(k);
+          }
+        }
+      band.insert(band.end(), next.begin(), next.end());
+      frontier.swap(next);
+    }
+    if (band.empty()) return 0;
+    Eigen::VectorXd x = w0, wb;
+    std::vector<uint8_t> clamp(static_cast<size_t>(n), 1);
+    const int* outer = Q.outerIndexPtr();
+    const int* inner = Q.innerIndexPtr();
+    const double* val = Q.valuePtr();
+    int solves = 0;
+    while (solves < opt.band_iterations) {
+      for (int i : band) {
+        clamp[i] = state[i] != 0;
+        x[i] = state[i] == 2 ? 1.0 : 0.0;
+      }
+      if (!factor(clamp, work)) break;
+      solve_factored(x, work, wb);
+      ++solves;
+      bool changed = false;
+      for (int i : band) {
+        if (state[i] == 0) {
+          if (wb[i] < -opt.tolerance) state[i] = 1, changed = true;
+          else if (wb[i] > 1.0 + opt.tolerance) state[i] = 2, changed = true;
+          continue;
+        }
+        double g = 0;  // (Q wb)_i; Q is symmetric
+        for (int e = outer[i]; e < outer[i + 1]; ++e) g += val[e] * wb[inner[e]];
+        if ((state[i] == 1 && g < -grad_tol) || (state[i] == 2 && g > grad_tol)) state[i] = 0, changed = true;
+      }
+      if (!changed) break;
+    }
+    return solves;
   }
 };
 
@@ -333,13 +402,7 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
   }
   m.stats.assembly_ms = ms_since(t0);
 
-  const auto t1 = Clock::now();
   m.workers = std::make_unique<tbb::enumerable_thread_specific<Work>>();
-  // The first system (only the fixed vertices clamped) is the same for every handle: factorise it once.
-  std::vector<uint8_t> clamp(n);
-  for (int i = 0; i < n; ++i) clamp[i] = m.fixed[i];
-  m.first_ok = m.factor(clamp, m.first);
-  m.stats.analyze_ms = ms_since(t1);
 }
 
 BbwSolver::~BbwSolver() = default;
@@ -357,11 +420,19 @@ Eigen::MatrixXd BbwSolver::solve_impl(const Eigen::MatrixXd* guess) {
     throw InputError("BbwSolver: guess is " + std::to_string(guess->rows()) + "x" +
                      std::to_string(guess->cols()) + ", expected " + std::to_string(n) + "x" +
                      std::to_string(nh));
-  // The first system is the same for all handles (only the fixed vertices clamped), factorised once
-  // in the constructor; its worker must not have been reused since (solve() refactorises it after).
+  // The first system is the same for all handles (only the fixed vertices clamped), factorised once;
+  // it has its own Work, which the per-handle iterations never touch.
   Eigen::MatrixXd W = Eigen::MatrixXd::Zero(n, nh);
   if (!guess) {
     Work& first = m.first;
+    if (!m.first_done) {  // factorised on first use only: a seeded solve does not need it
+      const auto t1 = Clock::now();
+      std::vector<uint8_t> clamp(static_cast<size_t>(n));
+      for (int i = 0; i < n; ++i) clamp[i] = m.fixed[i];
+      m.first_ok = m.factor(clamp, first);
+      m.first_done = true;
+      m.stats.analyze_ms = ms_since(t1);
+    }
     if (!m.first_ok) throw InputError("BbwSolver: the biharmonic system is singular (degenerate mesh?)");
     Eigen::VectorXd w;
     for (int j = 0; j < nh; ++j) {
@@ -371,16 +442,18 @@ Eigen::MatrixXd BbwSolver::solve_impl(const Eigen::MatrixXd* guess) {
   }
 
   m.stats.iterations.assign(nh, 0);
+  m.stats.band_factorizations.assign(nh, 0);
   std::vector<char> conv(nh, 0);
   auto run = [&](int j) {
     Eigen::VectorXd w = W.col(j);
-    int iters = 0;
+    int iters = 0, band = 0;
     bool ok = false;
-    m.active_set(j, w, m.workers->local(), iters, ok, guess ? guess->col(j).data() : nullptr);
+    m.active_set(j, w, m.workers->local(), iters, band, ok, guess ? guess->col(j).data() : nullptr);
     W.col(j) = w.cwiseMax(0.0).cwiseMin(1.0);
     for (int i = 0; i < n; ++i)
       if (m.fixed[i]) W(i, j) = m.fixed_values(i, j);
     m.stats.iterations[j] = iters;
+    m.stats.band_factorizations[j] = band;
     conv[j] = ok;
   };
   if (m.opt.parallel)

@@ -1,12 +1,12 @@
 // Rig construction, skinning and fold-over detection (see anamorph/rig/rig.h).
 #include "anamorph/rig/rig.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
 
 #include "anamorph/core/error.h"
-#include "anamorph/rig/rig_warp.h"
 
 namespace anamorph {
 namespace {
@@ -33,6 +33,73 @@ Eigen::Vector2d handle_transform(const RigHandle& h, const Eigen::Vector2d& x) {
   return Eigen::Vector2d(c * d.x() - s * d.y(), s * d.x() + c * d.y()) + h.rest + h.translation;
 }
 
+// Linear interpolation of per-vertex values W (#C × k) on the triangle mesh (C, F) at the points V
+// (#V × 2); NaN rows for points in no triangle (beyond a 1e-6 barycentric slack, taking the triangle
+// nearest to containing the point). Point location through a bucket grid of the triangles' boxes.
+static Eigen::MatrixXd interpolate_on_mesh(const Eigen::MatrixX2d& C, const Eigen::MatrixX3i& F,
+                                           const Eigen::MatrixXd& W, const Eigen::MatrixX2d& V) {
+  Eigen::MatrixXd out(V.rows(), W.cols());
+  if (F.rows() == 0 || V.rows() == 0) {
+    out.setConstant(std::numeric_limits<double>::quiet_NaN());
+    return out;
+  }
+  const Eigen::Vector2d lo = C.colwise().minCoeff().transpose(), hi = C.colwise().maxCoeff().transpose();
+  // About one triangle per cell on average.
+  const double cell = std::max(std::sqrt((hi - lo).prod() / static_cast<double>(F.rows())), 1e-9);
+  const int nx = std::clamp(static_cast<int>((hi.x() - lo.x()) / cell) + 1, 1, 4096);
+  const int ny = std::clamp(static_cast<int>((hi.y() - lo.y()) / cell) + 1, 1, 4096);
+  auto cx = [&](double x) { return std::clamp(static_cast<int>((x - lo.x()) / cell), 0, nx - 1); };
+  auto cy = [&](double y) { return std::clamp(static_cast<int>((y - lo.y()) / cell), 0, ny - 1); };
+  std::vector<int> start(static_cast<size_t>(nx) * ny + 1, 0), items;
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<int> cursor;
+    if (pass == 1) {
+      for (size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+      items.resize(static_cast<size_t>(start.back()));
+      cursor.assign(start.begin(), start.end() - 1);
+    }
+    for (Eigen::Index t = 0; t < F.rows(); ++t) {
+      const Eigen::Vector2d a = C.row(F(t, 0)), b = C.row(F(t, 1)), c = C.row(F(t, 2));
+      const int i0 = cx(std::min({a.x(), b.x(), c.x()})), i1 = cx(std::max({a.x(), b.x(), c.x()}));
+      const int j0 = cy(std::min({a.y(), b.y(), c.y()})), j1 = cy(std::max({a.y(), b.y(), c.y()}));
+      for (int j = j0; j <= j1; ++j)
+        for (int i = i0; i <= i1; ++i) {
+          const size_t k = static_cast<size_t>(j) * nx + i;
+          if (pass == 0)
+            ++start[k + 1];
+          else
+            items[static_cast<size_t>(cursor[k]++)] = static_cast<int>(t);
+        }
+    }
+  }
+  for (Eigen::Index v = 0; v < V.rows(); ++v) {
+    const Eigen::Vector2d q = V.row(v);
+    const size_t k = static_cast<size_t>(cy(q.y())) * nx + cx(q.x());
+    int best = -1;
+    double best_min = -1e-6, l1b = 0, l2b = 0;
+    for (int e = start[k]; e < start[k + 1]; ++e) {
+      const int t = items[static_cast<size_t>(e)];
+      const Eigen::Vector2d a = C.row(F(t, 0)), e1 = C.row(F(t, 1)).transpose() - a,
+                            e2 = C.row(F(t, 2)).transpose() - a, d = q - a;
+      const double det = e1.x() * e2.y() - e1.y() * e2.x();
+      const double l1 = (e2.y() * d.x() - e2.x() * d.y()) / det, l2 = (-e1.y() * d.x() + e1.x() * d.y()) / det;
+      const double mn = std::min({l1, l2, 1.0 - l1 - l2});
+      if (mn >= best_min) {
+        best_min = mn;
+        best = t;
+        l1b = l1;
+        l2b = l2;
+      }
+    }
+    if (best < 0) {
+      out.row(v).setConstant(std::numeric_limits<double>::quiet_NaN());
+      continue;
+    }
+    out.row(v) = (1 - l1b - l2b) * W.row(F(best, 0)) + l1b * W.row(F(best, 1)) + l2b * W.row(F(best, 2));
+  }
+  return out;
+}
+
 // Coarse-to-fine seed for the active sets: the (unnormalised) weights of a kCoarsen× coarser mesh of
 // the same silhouette and handles (itself seeded the same way while it is big), interpolated at the
 // vertices V (NaN → no information). Empty when the coarse mesh cannot be built (e.g. two handles snap
@@ -51,27 +118,7 @@ static Eigen::MatrixXd coarse_guess(const Silhouette& sil, MeshOptions co,
     if (coarse.mesh.vertices.rows() > kMinSeeded)
       seed = coarse_guess(sil, co, pts, coarse.mesh.vertices, bbw);
     const Eigen::MatrixXd Wc = seed.size() ? solver.solve_unnormalized(seed) : solver.solve_unnormalized();
-    Rig tmp;
-    tmp.mesh = coarse.mesh;
-    const RigWarp locator(tmp);
-    const Eigen::MatrixX2d& C = coarse.mesh.vertices;
-    Eigen::MatrixXd guess(V.rows(), Wc.cols());
-    for (Eigen::Index v = 0; v < V.rows(); ++v) {
-      const Eigen::Vector2d q = V.row(v);
-      const int t = locator.locate(q);
-      if (t < 0 || t >= locator.num_rig_triangles()) {
-        guess.row(v).setConstant(std::numeric_limits<double>::quiet_NaN());
-        continue;
-      }
-      const Eigen::RowVector3i f = coarse.mesh.triangles.row(t);
-      const Eigen::Vector2d a = C.row(f[0]), e1 = C.row(f[1]).transpose() - a,
-                            e2 = C.row(f[2]).transpose() - a;
-      const double det = e1.x() * e2.y() - e1.y() * e2.x();
-      const Eigen::Vector2d d = q - a;
-      const double l1 = (e2.y() * d.x() - e2.x() * d.y()) / det,
-                   l2 = (-e1.y() * d.x() + e1.x() * d.y()) / det;
-      guess.row(v) = (1 - l1 - l2) * Wc.row(f[0]) + l1 * Wc.row(f[1]) + l2 * Wc.row(f[2]);
-    }
+    const Eigen::MatrixXd guess = interpolate_on_mesh(coarse.mesh.vertices, coarse.mesh.triangles, Wc, V);
     return guess;
   } catch (const InputError&) {
     return {};

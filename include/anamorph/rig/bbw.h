@@ -23,13 +23,20 @@ struct BbwOptions {
   int max_iterations = 100;  // active-set iterations per handle before giving up (result is clamped)
   double tolerance = 1e-10;  // bound violation (absolute, on w) and multiplier sign (relative to max Q_ii)
   bool parallel = true;      // solve handles in parallel with TBB
+  // Band sweeps that move the active-set front between whole-system solves (see bbw.cpp): the band's
+  // width in rings around the front and the most band solves per sweep. 0 turns them off (the
+  // optimum is the same, reached in more whole-system factorisations).
+  int band_rings = 3;
+  int band_iterations = 8;
 };
 
 struct BbwStats {
-  std::vector<int> iterations;  // per handle: numeric factorisations beyond the shared first one
+  std::vector<int> iterations;  // per handle: whole-system factorisations beyond the shared first one
+  std::vector<int> band_factorizations;  // per handle: factorisations of band systems (small)
   std::vector<bool> converged;  // per handle: KKT conditions met within max_iterations
   double assembly_ms = 0;       // L, M, Q assembly
-  double analyze_ms = 0;        // the shared first factorisation (only fixed vertices clamped), once
+  double analyze_ms = 0;        // the shared first factorisation (only fixed vertices clamped), on the
+                                // first unseeded solve (0 until then)
   double solve_ms = 0;          // last solve(): factorisations and active-set iterations
 };
 
