@@ -14,9 +14,13 @@
 #include <random>
 
 #include "anamorph/apply/apply_splats.h"
+#include "anamorph/apply/splat_deformer.h"
 #include "anamorph/field/analytic_warps.h"
 #include "anamorph/field/deformation_field.h"
 #include "anamorph/field/grid_affine_warp.h"
+#include "anamorph/rig/rig.h"
+#include "anamorph/rig/rig_warp.h"
+#include "rig_test_shapes.h"
 
 namespace anamorph {
 namespace {
@@ -59,16 +63,38 @@ std::shared_ptr<const GridAffineWarp> grid_warp() {
   return w;
 }
 
+// A real rig's φ: the 400×400 bear silhouette of the rig tests (≈3,000 vertices, 10 handles), posed.
+std::shared_ptr<const RigWarp> rig_warp() {
+  static const auto w = [] {
+    const std::vector<Eigen::Vector2d> handles = {{200, 110}, {150, 62},  {250, 62},  {200, 200}, {200, 280},
+                                                  {80, 240},  {320, 240}, {160, 360}, {240, 360}, {200, 160}};
+    Rig rig = build_rig(test::bear_mask(), {}, OrbitParams{}, handles);
+    for (size_t j = 0; j < rig.handles.size(); ++j) {
+      rig.handles[j].translation = {6.0 * static_cast<double>(j % 3) - 6.0, -4.0 * static_cast<double>(j % 2)};
+      rig.handles[j].rotation = 0.05 * static_cast<double>(j);
+    }
+    return std::make_shared<RigWarp>(rig);
+  }();
+  return w;
+}
+
+// Which 2D map drives the layers: 0 an analytic bump (one exp per point), 1 a grid piecewise-affine
+// warp (400×400 px, 2 px cells), 2 a real rig (RigWarp of the bear).
+std::shared_ptr<const Warp2D> layer_warp(int kind, int k) {
+  if (kind == 1) return grid_warp();
+  if (kind == 2) return rig_warp();
+  return std::make_shared<BumpWarp>(Eigen::Vector2d(200 + 3 * k, 200), 120.0, Eigen::Vector2d(20, -10));
+}
+
 // n layers spread over 360° of azimuth, or 5 layers 4° apart around azimuth 8° (n = 5).
-DeformationField make_field(int n, bool grid) {
+DeformationField make_field(int n, int warp_kind) {
   DeformationField f;
   OrbitParams op;
   op.radius = 3.0;
   for (int k = 0; k < n; ++k) {
     FieldLayer l;
     l.name = "layer " + std::to_string(k);
-    l.warp = grid ? std::shared_ptr<const Warp2D>(grid_warp())
-                  : std::make_shared<BumpWarp>(Eigen::Vector2d(200 + 3 * k, 200), 120.0, Eigen::Vector2d(20, -10));
+    l.warp = layer_warp(warp_kind, k);
     // 5 layers at 0..16° (all active at 8°); the others at 70°..290° with 5° widths (B < 1e-30 at 8°).
     const double az = k < 5 ? 4.0 * k : 70.0 + 220.0 * (k - 5) / std::max(1, n - 6);
     l.view = {deg_to_rad(az), 0.0};
@@ -82,8 +108,36 @@ DeformationField make_field(int n, bool grid) {
 
 const OrbitView kView{deg_to_rad(8.0), 0.0};
 
+// φ alone through the field's float path: 1M points uniform in the 400×400 image (random order, or
+// sorted into 1-px scanlines as a coherent order), one thread.
+void BM_RigDisplacement(benchmark::State& st) {
+  const auto w = rig_warp();
+  const size_t n = 1 << 20;
+  std::vector<float> qx(n), qy(n), dx(n), dy(n), j(4 * n);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0.f, 400.f);
+  for (size_t i = 0; i < n; ++i) {
+    do qx[i] = u(rng), qy[i] = u(rng);  // range 2: a disk of radius 150 px (mostly inside the bear)
+    while (st.range(1) != 0 && std::hypot(qx[i] - 200.f, qy[i] - 200.f) > 150.f);
+  }
+  if (st.range(0) != 0) {
+    std::vector<std::pair<float, float>> p(n);
+    for (size_t i = 0; i < n; ++i) p[i] = {std::floor(qy[i]) + qx[i] / 400.f, qy[i]};
+    std::sort(p.begin(), p.end());
+    for (size_t i = 0; i < n; ++i) qx[i] = (p[i].first - std::floor(p[i].first)) * 400.f, qy[i] = p[i].second;
+  }
+  for (auto _ : st) {
+    w->displacement_batch(qx.data(), qy.data(), n, dx.data(), dy.data(), j.data(), n);
+    benchmark::DoNotOptimize(dx.data());
+  }
+  st.counters["ns_per_point"] = benchmark::Counter(static_cast<double>(st.iterations() * n),
+                                                   benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_RigDisplacement)->ArgNames({"sorted", "disk"})->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})
+    ->Unit(benchmark::kMillisecond);
+
 void BM_FieldEvaluate(benchmark::State& st) {
-  const DeformationField f = make_field(static_cast<int>(st.range(0)), st.range(1) != 0);
+  const DeformationField f = make_field(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
   const bool jac = st.range(2) != 0;
   const SplatCloud& c = cloud(0);
   std::vector<float> out(3 * kSplats), j(jac ? 9 * kSplats : 0);
@@ -96,7 +150,7 @@ void BM_FieldEvaluate(benchmark::State& st) {
 }
 
 void BM_SplatsMuSigma(benchmark::State& st) {
-  const DeformationField f = make_field(static_cast<int>(st.range(0)), st.range(1) != 0);
+  const DeformationField f = make_field(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
   const SplatCloud& c = cloud(0);
   RowMatrix3f pos;
   std::vector<float> cov;
@@ -107,8 +161,22 @@ void BM_SplatsMuSigma(benchmark::State& st) {
   st.SetItemsProcessed(static_cast<int64_t>(st.iterations() * kSplats));
 }
 
+// The per-frame path: a SplatDeformer prepared once, then μ', Σ' and (optionally) the SH frame rotation.
+void BM_SplatDeformer(benchmark::State& st) {
+  const DeformationField f = make_field(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
+  const bool rot = st.range(2) != 0;
+  const SplatDeformer d(cloud(0));
+  DeformedSplatGeometry g;
+  d.update(f, kView, g, rot);  // first frame allocates
+  for (auto _ : st) {
+    d.update(f, kView, g, rot);
+    benchmark::DoNotOptimize(g.cov6.data());
+  }
+  st.SetItemsProcessed(static_cast<int64_t>(st.iterations() * kSplats));
+}
+
 void BM_SplatsFull(benchmark::State& st) {
-  const DeformationField f = make_field(static_cast<int>(st.range(0)), st.range(1) != 0);
+  const DeformationField f = make_field(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
   const int degree = static_cast<int>(st.range(2));
   const SplatCloud& c = cloud(degree);
   SplatCloud out;
@@ -122,17 +190,20 @@ void BM_SplatsFull(benchmark::State& st) {
   st.SetItemsProcessed(static_cast<int64_t>(st.iterations() * kSplats));
 }
 
-// Args: layers, grid warp?, Jacobians?
+// Args: layers, warp kind (0 bump, 1 grid, 2 rig), Jacobians?
 BENCHMARK(BM_FieldEvaluate)
-    ->ArgNames({"layers", "grid", "jac"})
-    ->Args({5, 0, 1})->Args({5, 1, 1})->Args({5, 1, 0})->Args({50, 0, 1})->Args({50, 1, 1})
+    ->ArgNames({"layers", "warp", "jac"})
+    ->Args({5, 0, 1})->Args({5, 1, 1})->Args({5, 2, 1})->Args({5, 2, 0})->Args({50, 2, 1})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 // μ and Σ' (6 floats) — what a renderer taking covariances needs.
-BENCHMARK(BM_SplatsMuSigma)->ArgNames({"layers", "grid"})->Args({5, 0})->Args({5, 1})->Args({50, 1})
+BENCHMARK(BM_SplatsMuSigma)->ArgNames({"layers", "warp"})->Args({5, 0})->Args({5, 1})->Args({5, 2})->Args({50, 2})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
+// Per frame: μ, Σ' and the SH frame rotation (quaternion of the polar rotation of J) for a renderer
+// that evaluates the original SH along Rᵀd (the same colours as rotated coefficients).
+BENCHMARK(BM_SplatDeformer)->ArgNames({"layers", "warp", "shrot"})->Args({5, 2, 0})->Args({5, 2, 1})
+    ->Args({50, 2, 1})->Args({5, 1, 0})->Args({5, 1, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 // Full SplatCloud update: μ, log scales + quaternion from Σ' (eigen), SH degree 0 or 3 rotated.
-BENCHMARK(BM_SplatsFull)->ArgNames({"layers", "grid", "sh"})->Args({5, 0, 0})->Args({5, 1, 0})->Args({5, 1, 3})
-    ->Args({50, 1, 3})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SplatsFull)->ArgNames({"layers", "warp", "sh"})->Args({5, 2, 0})->Args({5, 2, 3})->Args({50, 2, 3})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void print_memory_table() {
   const size_t layer_bytes = DeformationField::bytes_per_layer_record();

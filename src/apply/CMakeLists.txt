@@ -3,6 +3,7 @@ anamorph_module(apply
   SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/sh_rotation.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/apply_splats.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/splat_deformer.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/apply_mesh.cpp
   PUBLIC_DEPS anamorph::field anamorph::model
   PRIVATE_DEPS TBB::tbb)

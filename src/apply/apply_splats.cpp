@@ -9,6 +9,7 @@
 #include <string>
 
 #include "anamorph/apply/sh_rotation.h"
+#include "anamorph/apply/splat_deformer.h"
 #include "anamorph/core/error.h"
 
 namespace anamorph {
@@ -184,29 +185,18 @@ SplatCloud deform_splats(const DeformationField& field, const OrbitView& v, cons
 void deform_splat_covariances(const DeformationField& field, const OrbitView& v, const SplatCloud& in,
                               RowMatrix3f& out_positions, std::vector<float>& out_cov6) {
   validate_cloud(in);
+  const SplatDeformer d(in);
+  DeformedSplatGeometry g;
+  d.update(field, v, g, false);
+  // Back to the input's order.
   const size_t n = in.size();
   out_positions.resize(static_cast<Eigen::Index>(n), 3);
   out_cov6.resize(6 * n);
-  if (n == 0) return;
-  field.evaluate_blocks(in.positions.data(), n, v, true, [&](size_t begin, size_t cnt, const float* p, const float* jac) {
-    std::memcpy(out_positions.data() + 3 * begin, p, cnt * 3 * sizeof(float));
-    for (size_t a = 0; a < cnt; ++a) {
-      const size_t i = begin + a;
-      // Σ = (R S)(R S)ᵀ from the float quaternion; Σ' = (J R S)(J R S)ᵀ.
-      const Eigen::Quaternionf q = in.unit_rotation(i);
-      const Eigen::Vector3f s = in.log_scales.row(static_cast<Eigen::Index>(i)).transpose().array().exp();
-      const Eigen::Matrix3f J = Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(jac + 9 * a);
-      const Eigen::Matrix3f M = J * q.toRotationMatrix() * s.asDiagonal();
-      const Eigen::Matrix3f S = M * M.transpose();
-      float* c = out_cov6.data() + 6 * i;
-      c[0] = S(0, 0);
-      c[1] = S(0, 1);
-      c[2] = S(0, 2);
-      c[3] = S(1, 1);
-      c[4] = S(1, 2);
-      c[5] = S(2, 2);
-    }
-  });
+  const std::vector<uint32_t>& order = d.order();
+  for (size_t k = 0; k < n; ++k) {
+    std::memcpy(out_positions.data() + 3 * size_t{order[k]}, g.positions.data() + 3 * k, 3 * sizeof(float));
+    std::memcpy(out_cov6.data() + 6 * size_t{order[k]}, g.cov6.data() + 6 * k, 6 * sizeof(float));
+  }
 }
 
 }  // namespace anamorph

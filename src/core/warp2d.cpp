@@ -1,6 +1,8 @@
 // Default batch evaluation of a 2D warp.
 #include "anamorph/core/warp2d.h"
 
+#include <algorithm>
+
 namespace anamorph {
 
 void Warp2D::map_batch(const double* q, size_t n, double* out, double* jac) const {
@@ -14,6 +16,26 @@ void Warp2D::map_batch(const double* q, size_t n, double* out, double* jac) cons
       jac[4 * i + 1] = j(0, 1);
       jac[4 * i + 2] = j(1, 0);
       jac[4 * i + 3] = j(1, 1);
+    }
+  }
+}
+
+void Warp2D::displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
+                                size_t stride) const {
+  constexpr size_t kChunk = 256;
+  double q[2 * kChunk], out[2 * kChunk], j[4 * kChunk];
+  for (size_t b = 0; b < n; b += kChunk) {
+    const size_t m = std::min(kChunk, n - b);
+    for (size_t i = 0; i < m; ++i) {
+      q[2 * i] = qx[b + i];
+      q[2 * i + 1] = qy[b + i];
+    }
+    map_batch(q, m, out, jac ? j : nullptr);
+    for (size_t i = 0; i < m; ++i) {
+      dx[b + i] = static_cast<float>(out[2 * i] - q[2 * i]);
+      dy[b + i] = static_cast<float>(out[2 * i + 1] - q[2 * i + 1]);
+      if (jac)
+        for (int e = 0; e < 4; ++e) jac[e * stride + b + i] = static_cast<float>(j[4 * i + e]);
     }
   }
 }

@@ -217,7 +217,6 @@ Kernel make_kernel(const FieldLayer& L, double blend) {
 struct Scratch {
   size_t cap = 0;
   std::vector<float> p0, p, jac, g, dg, z, qx, qy, du, fj;
-  std::vector<double> q, u, dj;
   std::vector<float> out_aos, jac_aos;
   std::vector<unsigned char> bad;
   void ensure(size_t b) {
@@ -233,9 +232,6 @@ struct Scratch {
     qy.resize(b);
     du.resize(2 * b);
     fj.resize(4 * b);
-    q.resize(2 * b);
-    u.resize(2 * b);
-    dj.resize(4 * b);
     out_aos.resize(3 * b);
     jac_aos.resize(9 * b);
     bad.resize(b);
@@ -273,7 +269,6 @@ ANAMORPH_INLINE void run_layer(const Kernel& k, size_t n, size_t b, Scratch& s) 
   float* zv = s.z.data();
   float* qxv = s.qx.data();
   float* qyv = s.qy.data();
-  double* qd = s.q.data();
   const V r0 = vsplat(k.r[0]), r1 = vsplat(k.r[1]), r2 = vsplat(k.r[2]), r3 = vsplat(k.r[3]),
           r4 = vsplat(k.r[4]), r5 = vsplat(k.r[5]), r6 = vsplat(k.r[6]), r7 = vsplat(k.r[7]),
           r8 = vsplat(k.r[8]), t0 = vsplat(k.t[0]), t1 = vsplat(k.t[1]), t2 = vsplat(k.t[2]);
@@ -317,31 +312,14 @@ ANAMORPH_INLINE void run_layer(const Kernel& k, size_t n, size_t b, Scratch& s) 
       vstore(qyv + i, fy * y * iz + cy);
     }
   }
-  for (size_t i = 0; i < n; ++i) {
-    qd[2 * i] = qxv[i];
-    qd[2 * i + 1] = qyv[i];
-  }
-  k.warp->map_batch(qd, n, s.u.data(), kJac ? s.dj.data() : nullptr);
   {
-    const double* u = s.u.data();
     float* dux = s.du.data();
     float* duy = dux + b;
-    for (size_t i = 0; i < n; ++i) {
-      dux[i] = static_cast<float>(u[2 * i] - qd[2 * i]);
-      duy[i] = static_cast<float>(u[2 * i + 1] - qd[2 * i + 1]);
-    }
+    float* fj = s.fj.data();
+    k.warp->displacement_batch(qxv, qyv, n, dux, duy, kJac ? fj : nullptr, b);
     for (size_t i = n; i < n8; ++i) dux[i] = duy[i] = 0.f;  // padding lanes: no displacement
-    if constexpr (kJac) {
-      const double* dj = s.dj.data();
-      float* fj = s.fj.data();
-      for (size_t i = 0; i < n; ++i) {
-        fj[i] = static_cast<float>(dj[4 * i]);
-        fj[b + i] = static_cast<float>(dj[4 * i + 1]);
-        fj[2 * b + i] = static_cast<float>(dj[4 * i + 2]);
-        fj[3 * b + i] = static_cast<float>(dj[4 * i + 3]);
-      }
+    if constexpr (kJac)
       for (size_t i = n; i < n8; ++i) fj[i] = fj[b + i] = fj[2 * b + i] = fj[3 * b + i] = 0.f;
-    }
   }
   const float* dux = s.du.data();
   const float* duy = dux + b;
@@ -538,6 +516,30 @@ void DeformationField::evaluate_blocks(const float* positions, size_t n, const O
         for (size_t i = 0; i < cnt; ++i)
           for (int e = 0; e < 9; ++e) ja[9 * i + e] = s.jac[e * b + i];
       sink(begin, cnt, pa, ja);
+    }
+  });
+}
+
+void DeformationField::evaluate_blocks_soa(const float* positions, size_t n, const OrbitView& v, bool with_jac,
+                                           const SoaBlockSink& sink) const {
+  std::vector<size_t> idx;
+  std::vector<double> w;
+  active_with_weights(v, idx, w);
+  const BlockContext ctx = make_context(options_, layers_, idx, w);
+  const size_t b = ctx.block;
+  const size_t nblocks = (n + b - 1) / b;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nblocks), [&](const tbb::blocked_range<size_t>& range) {
+    Scratch& s = thread_scratch();
+    for (size_t blk = range.begin(); blk != range.end(); ++blk) {
+      const size_t begin = blk * b, cnt = std::min(b, n - begin);
+      process_block(ctx, positions, begin, cnt, with_jac, s);
+      const size_t n8 = (cnt + kLanes - 1) / kLanes * kLanes;
+      for (size_t i = cnt; i < n8; ++i) {  // the promised padding
+        for (int c = 0; c < 3; ++c) s.p[c * b + i] = 0.f;
+        if (with_jac)
+          for (int e = 0; e < 9; ++e) s.jac[e * b + i] = (e % 4 == 0) ? 1.f : 0.f;
+      }
+      sink(begin, cnt, b, s.p.data(), with_jac ? s.jac.data() : nullptr);
     }
   });
 }

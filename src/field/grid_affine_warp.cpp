@@ -110,4 +110,33 @@ void GridAffineWarp::map_batch(const double* q, size_t n, double* out, double* j
   }
 }
 
+void GridAffineWarp::displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy,
+                                        float* jac, size_t stride) const {
+  // The same map as map_batch, in float: grid units relative to the origin stay small numbers.
+  const float wmax = static_cast<float>(nx_), hmax = static_cast<float>(ny_);
+  const float fx0 = static_cast<float>(x0_), fy0 = static_cast<float>(y0_);
+  const float inv = static_cast<float>(inv_cell_), cell = static_cast<float>(cell_);
+  const float* table = affine_.data();
+  for (size_t i = 0; i < n; ++i) {
+    const float gx = (qx[i] - fx0) * inv, gy = (qy[i] - fy0) * inv;
+    const bool in_x = gx >= 0.f && gx <= wmax, in_y = gy >= 0.f && gy <= hmax;
+    const float cx = in_x ? gx : (gx > wmax ? wmax : 0.f);
+    const float cy = in_y ? gy : (gy > hmax ? hmax : 0.f);
+    const int ci = std::min(static_cast<int>(cx), nx_ - 1), cj = std::min(static_cast<int>(cy), ny_ - 1);
+    const float fx = cx - static_cast<float>(ci), fy = cy - static_cast<float>(cj);
+    const int t = fx >= fy ? 0 : 1;
+    const float* a = table + ((static_cast<size_t>(cj) * nx_ + ci) * 2 + t) * 6;
+    const float rx = fx * cell, ry = fy * cell;
+    dx[i] = a[0] * rx + a[1] * ry + a[4];
+    dy[i] = a[2] * rx + a[3] * ry + a[5];
+    if (jac) {
+      const float px = in_x ? 1.f : 0.f, py = in_y ? 1.f : 0.f;
+      jac[i] = 1.f + a[0] * px;
+      jac[stride + i] = a[1] * py;
+      jac[2 * stride + i] = a[2] * px;
+      jac[3 * stride + i] = 1.f + a[3] * py;
+    }
+  }
+}
+
 }  // namespace anamorph

@@ -3,4 +3,5 @@ anamorph_test(apply
   SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/test_sh_rotation.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/test_apply_splats.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/test_splat_deformer.cpp
   DEPS anamorph::apply)

@@ -154,6 +154,47 @@ TEST(RigWarp, BatchEqualsSingle) {
   EXPECT_LT(warp.mean_candidates(), 4.0);
 }
 
+// The float structure-of-arrays path (what the field uses) is the same map as the double one, inside
+// the mesh, in its hole, in the skirt, beyond the box, on vertices and edges, and for NaN.
+TEST(RigWarp, FloatDisplacementsMatchTheDoubleMap) {
+  const Rig rig = posed_ring();
+  const RigWarp warp(rig);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<float> u(-400.f, 800.f), v(0.f, 400.f);
+  std::vector<float> qx, qy;
+  for (int i = 0; i < 20000; ++i) {
+    qx.push_back(i % 2 ? u(rng) : v(rng));
+    qy.push_back(i % 2 ? u(rng) : v(rng));
+  }
+  for (Eigen::Index k = 0; k < warp.rest_points().rows(); ++k) {  // exactly on vertices
+    qx.push_back(static_cast<float>(warp.rest_points()(k, 0)));
+    qy.push_back(static_cast<float>(warp.rest_points()(k, 1)));
+  }
+  qx.push_back(std::numeric_limits<float>::quiet_NaN());
+  qy.push_back(100.f);
+  const size_t n = qx.size(), stride = n + 5;
+  std::vector<float> dx(n), dy(n), jac(4 * stride);
+  warp.displacement_batch(qx.data(), qy.data(), n, dx.data(), dy.data(), jac.data(), stride);
+  double worst = 0, worst_j = 0;
+  for (size_t i = 0; i + 1 < n; ++i) {
+    Eigen::Matrix2d J;
+    const Eigen::Vector2d q(qx[i], qy[i]);
+    const Eigen::Vector2d d = warp.map(q, &J) - q;
+    worst = std::max(worst, (d - Eigen::Vector2d(dx[i], dy[i])).norm());
+    // On an edge or a vertex either neighbour's A is right; compare where the point is inside.
+    const Eigen::Vector2d e(1e-3, 0.7e-3);
+    Eigen::Matrix2d Ja, Jb;
+    warp.map(q + e, &Ja);
+    warp.map(q - e, &Jb);
+    if ((Ja - Jb).norm() > 1e-9) continue;
+    const Eigen::Matrix2d got{{jac[i], jac[stride + i]}, {jac[2 * stride + i], jac[3 * stride + i]}};
+    worst_j = std::max(worst_j, (got - J).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(worst, 2e-3);  // px; float positions of up to 800 px
+  EXPECT_LT(worst_j, 1e-4);
+  EXPECT_TRUE(std::isfinite(dx[n - 1]) && std::isfinite(dy[n - 1]));  // NaN: defined, no crash
+}
+
 TEST(RigWarp, FoldOversAreReported) {
   Rig rig = ring_rig();
   EXPECT_TRUE(folded_triangles(rig).empty());

@@ -17,6 +17,13 @@ class Warp2D {
   // Batch form: q, out are n × 2 interleaved (x, y); jac is n × 4 row-major (J00 J01 J10 J11) or null.
   // The default loops over map(); implementations override it for speed.
   virtual void map_batch(const double* q, size_t n, double* out, double* jac) const;
+  // The field's float hot path, structure of arrays: for i < n and q_i = (qx[i], qy[i]) px, writes the
+  // displacement φ(q_i) − q_i to (dx[i], dy[i]) and, when jac is non-null, Dφ(q_i) to the four arrays
+  // jac[i], jac[jac_stride + i], jac[2·jac_stride + i], jac[3·jac_stride + i] (J00 J01 J10 J11).
+  // A displacement keeps float's precision for the (small) motion rather than for the pixel position.
+  // The default converts through map_batch in double, in chunks; RigWarp and GridAffineWarp override it.
+  virtual void displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
+                                  size_t jac_stride) const;
 };
 
 }  // namespace anamorph

@@ -85,6 +85,17 @@ class DeformationField {
   void evaluate_blocks(const float* positions, size_t n, const OrbitView& v, bool with_jacobians,
                        const BlockSink& sink) const;
 
+  // Structure-of-arrays block form, the fastest (no transposition): `sink(begin, count, stride, points,
+  // jacobians)` per block, concurrently, with points as 3 arrays (x, y, z; entry a of component c at
+  // points[c·stride + a]) and Jacobians as 9 arrays (row-major J00 … J22 at jacobians[e·stride + a]) or
+  // null. Entries [0, count) are the block's points; stride ≥ count is a multiple of 8, and entries
+  // [count, ⌈count/8⌉·8) are finite padding (zero points, identity Jacobians), so that 8-lane consumers
+  // need no tail loop. Valid only during the call.
+  using SoaBlockSink = std::function<void(size_t begin, size_t count, size_t stride, const float* points,
+                                          const float* jacobians)>;
+  void evaluate_blocks_soa(const float* positions, size_t n, const OrbitView& v, bool with_jacobians,
+                           const SoaBlockSink& sink) const;
+
   // Whether the field is exactly the identity at v (no active layer).
   bool is_identity(const OrbitView& v) const { return active_layers(v).empty(); }
 

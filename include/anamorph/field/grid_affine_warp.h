@@ -29,6 +29,8 @@ class GridAffineWarp final : public Warp2D {
 
   Eigen::Vector2d map(const Eigen::Vector2d& q, Eigen::Matrix2d* jacobian) const override;
   void map_batch(const double* q, size_t n, double* out, double* jac) const override;
+  void displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
+                          size_t jac_stride) const override;
 
   size_t memory_bytes() const { return sizeof(*this) + affine_.capacity() * sizeof(float); }
   int nx() const { return nx_; }

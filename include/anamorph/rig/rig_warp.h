@@ -11,6 +11,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "anamorph/core/warp2d.h"
@@ -35,6 +36,10 @@ class RigWarp final : public Warp2D {
 
   Eigen::Vector2d map(const Eigen::Vector2d& q, Eigen::Matrix2d* jacobian) const override;
   void map_batch(const double* q, size_t n, double* out, double* jac) const override;
+  // Float structure-of-arrays path (the field's hot loop): the same map from float tables, one cell
+  // load and one 32-byte triangle record per point where the cell lies in a single triangle.
+  void displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
+                          size_t jac_stride) const override;
 
   // Index of the triangle containing q: [0, #F) a rig triangle, [#F, #F + #T) a skirt triangle,
   // −1 outside the skirt box.
@@ -73,6 +78,16 @@ class RigWarp final : public Warp2D {
   int nx_ = 0, ny_ = 0;
   std::vector<int> cell_start_, cell_tris_;  // CSR: the triangles overlapping each cell
   std::vector<int> cell_;                    // the cell's only triangle, or −1 when it has several
+  // Float tables for displacement_batch (the field's hot loop). Per triangle 12 floats: rest vertex 0
+  // (p0), A − I (row-major 2×2), φ(p0) − p0, ∇λ1, ∇λ2. Per cell one 32-bit word of two 16-bit triangle
+  // ids (the second 0xFFFF for a single triangle), or 0xFFFFFFFF for cells with more candidates, whose
+  // ids are in quad_ (4 per cell, unused ones 0xFFFF; 0xFFFE first: more than four, use the CSR lists).
+  // 4 bytes per cell and one 48-byte record per point in most cells keep the hot tables of a 400×400
+  // rig in the L2 cache. Empty when the rig has 65,534 triangles or more (then the double path is used).
+  std::vector<float> rec_f_;
+  std::vector<uint32_t> pair_;
+  std::vector<uint16_t> quad_;
+  float fx0_ = 0, fy0_ = 0, fx1_ = 0, fy1_ = 0, finv_cell_ = 1;
 };
 
 }  // namespace anamorph
