@@ -3,6 +3,7 @@
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <Eigen/SparseCholesky>
 #include <chrono>
@@ -456,9 +457,23 @@ Eigen::MatrixXd BbwSolver::solve_impl(const Eigen::MatrixXd* guess) {
     m.stats.band_factorizations[j] = band;
     conv[j] = ok;
   };
-  if (m.opt.parallel)
-    tbb::parallel_for(0, nh, run);
-  else
+  if (m.opt.parallel) {
+    // Largest first, each worker taking the next handle when done (the costs differ by 4× or more: a
+    // handle's cost grows with its support, and an even split in index order leaves one core idle).
+    std::vector<std::pair<Eigen::Index, int>> order(static_cast<size_t>(nh));
+    for (int j = 0; j < nh; ++j) {
+      const double* col = guess ? guess->col(j).data() : W.col(j).data();
+      Eigen::Index support = 0;
+      for (int i = 0; i < n; ++i) support += col[i] > 0.0;
+      order[static_cast<size_t>(j)] = {-support, j};
+    }
+    std::sort(order.begin(), order.end());
+    std::atomic<int> next{0};
+    const int workers = std::min(nh, tbb::this_task_arena::max_concurrency());
+    tbb::parallel_for(0, workers, [&](int) {
+      for (int k = next++; k < nh; k = next++) run(order[static_cast<size_t>(k)].second);
+    });
+  } else
     for (int j = 0; j < nh; ++j) run(j);
   m.stats.converged.assign(conv.begin(), conv.end());
   m.stats.solve_ms = ms_since(t0);

@@ -4,7 +4,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <string>
+
+#include <tbb/parallel_invoke.h>
 
 #include "anamorph/core/error.h"
 
@@ -132,16 +135,26 @@ void solve_weights(Rig& rig, const BbwOptions& bbw) {
   }
   std::vector<int> hv;
   for (const RigHandle& h : rig.handles) hv.push_back(h.vertex);
-  BbwSolver solver(rig.mesh.vertices, rig.mesh.triangles, hv, bbw);
   // Big meshes: seed the active sets from a coarse solve (the optimum is the same, reached in fewer
-  // factorisations: the active-set front otherwise walks in about a ring per iteration).
+  // factorisations: the active-set front otherwise walks in about a ring per iteration). The fine
+  // solver's assembly runs meanwhile.
+  std::unique_ptr<BbwSolver> solver;
   Eigen::MatrixXd guess;
+  auto assemble = [&] { solver = std::make_unique<BbwSolver>(rig.mesh.vertices, rig.mesh.triangles, hv, bbw); };
   if (rig.mesh.vertices.rows() > kMinSeeded && !rig.silhouette.outlines.empty()) {
     std::vector<Eigen::Vector2d> pts;
     for (const RigHandle& h : rig.handles) pts.push_back(h.rest);
-    guess = coarse_guess(rig.silhouette, rig.mesh_options, pts, rig.mesh.vertices, bbw);
+    auto seed = [&] { guess = coarse_guess(rig.silhouette, rig.mesh_options, pts, rig.mesh.vertices, bbw); };
+    if (bbw.parallel) {
+      tbb::parallel_invoke(assemble, seed);
+    } else {
+      assemble();
+      seed();
+    }
+  } else {
+    assemble();
   }
-  rig.weights = guess.size() ? solver.solve(guess) : solver.solve();
+  rig.weights = guess.size() ? solver->solve(guess) : solver->solve();
 }
 
 Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camera,

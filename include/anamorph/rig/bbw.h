@@ -5,7 +5,11 @@
 // each vertex's row is normalised to sum to 1. Solved by a primal active-set method: per active set only
 // the reduced system on the free variables (Q_FF w_F = −Q_FC x_C) is assembled and factorised (Eigen
 // SimplicialLDLT, AMD ordering); a handle's free region is a fraction of the mesh, so this is far
-// cheaper than refactorising the whole matrix. Handles are solved in parallel (TBB).
+// cheaper than refactorising the whole matrix. Between these whole-system solves, "band sweeps" run the
+// same iteration on small systems in a band of rings around the active-set front (the rest held), which
+// moves the front many rings per whole-system solve; the stopping test (KKT) is always made on a
+// whole-system solution, so the result is the QP's optimum either way. Handles are solved in parallel
+// (TBB), largest support first.
 //
 // Connected components that hold no handle have no well-posed problem: their vertices get constant
 // Shepard weights (∝ 1/d² from the component's centroid to each handle), so they follow the handles
@@ -26,8 +30,8 @@ struct BbwOptions {
   // Band sweeps that move the active-set front between whole-system solves (see bbw.cpp): the band's
   // width in rings around the front and the most band solves per sweep. 0 turns them off (the
   // optimum is the same, reached in more whole-system factorisations).
-  int band_rings = 3;
-  int band_iterations = 8;
+  int band_rings = 2;
+  int band_iterations = 4;
 };
 
 struct BbwStats {
