@@ -9,7 +9,7 @@ anamorph_module(model
   PRIVATE_DEPS TBB::tbb)
 
 # Modules below are added by their owners as they land (io, rig, field, apply, render).
-foreach(mod io rig field apply project render studio)
+foreach(mod io rig field apply project render view studio)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${mod}/CMakeLists.txt)
     add_subdirectory(${mod})
   endif()

@@ -1,6 +1,6 @@
 include(GoogleTest)
 anamorph_test(core SOURCES core/test_camera.cpp model/test_splat_cloud.cpp model/test_demo_model.cpp DEPS anamorph::model)
-foreach(mod io rig field apply project render cli studio)
+foreach(mod io rig field apply project render view cli studio)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${mod}/CMakeLists.txt)
     add_subdirectory(${mod})
   endif()

@@ -11,6 +11,6 @@ add_executable(anamorph
   cmd_rig.cpp
   cmd_warp.cpp
   turntable.cpp)
-target_link_libraries(anamorph PRIVATE anamorph::anamorph anamorph::project anamorph::render CLI11::CLI11)
+target_link_libraries(anamorph PRIVATE anamorph::anamorph anamorph::project anamorph::render anamorph::view CLI11::CLI11)
 anamorph_warnings(anamorph)
 install(TARGETS anamorph RUNTIME DESTINATION bin)

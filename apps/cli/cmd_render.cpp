@@ -8,6 +8,7 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/render/renderer.h"
+#include "anamorph/view/deformed_renderer.h"
 #include "cli_util.h"
 #include "commands.h"
 
@@ -67,14 +68,15 @@ void run_render(const RenderArgs& a) {
   Gl gl;
   std::vector<Image> colour, masks;
   Progress progress("render", views.size());
-  Model deformed;
+  // With a project: the model is uploaded once and deformed per view (DeformedRenderer).
+  std::unique_ptr<DeformedRenderer> dr;
+  if (session) {
+    dr = std::make_unique<DeformedRenderer>(gl.renderer());
+    dr->set_model(model);
+  }
   for (size_t i = 0; i < views.size(); ++i) {
-    const Model* seen = &model;
-    if (session) {
-      deform_model(session->field, views[i], model, deformed);
-      seen = &deformed;
-    }
-    RenderResult r = gl.renderer().render(*seen, make_orbit_camera(views[i], params), ro);
+    const Camera cam = make_orbit_camera(views[i], params);
+    RenderResult r = dr ? dr->render(session->field, views[i], cam, ro) : gl.renderer().render(model, cam, ro);
     colour.push_back(std::move(r.rgba));
     masks.push_back(std::move(r.mask));
     progress.step(i + 1);

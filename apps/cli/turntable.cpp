@@ -5,6 +5,7 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/video_io.h"
+#include "anamorph/view/deformed_renderer.h"
 
 namespace anamorph::cli {
 
@@ -38,13 +39,13 @@ void write_turntable(Gl& gl, const ProjectSession& s, const std::string& out, co
   const OrbitParams params = frame_model(s.model, {.fov_deg = o.fov_deg, .width = o.width, .height = o.height});
   VideoWriter writer(out, o.fps);
   Progress progress("turntable", static_cast<size_t>(o.frames));
-  Model deformed;
+  DeformedRenderer dr(gl.renderer());  // one upload, the field evaluated per frame
+  dr.set_model(s.model);
   for (int i = 0; i < o.frames; ++i) {
     const OrbitView v{wrap_angle(deg_to_rad(o.start_azimuth_deg + 360.0 * i / o.frames)), deg_to_rad(o.polar_deg)};
     const Camera cam = make_orbit_camera(v, params);
-    deform_model(s.field, v, s.model, deformed);
-    Image frame = gl.renderer().render(deformed, cam).rgba;
-    if (o.side_by_side) frame = hconcat({gl.renderer().render(s.model, cam).rgba, frame});
+    Image frame = dr.render(s.field, v, cam).rgba;
+    if (o.side_by_side) frame = hconcat({dr.render_rest(cam).rgba, frame});
     writer.add_frame(frame);
     progress.step(static_cast<size_t>(i + 1));
   }
@@ -56,12 +57,12 @@ Image contact_sheet(Gl& gl, const ProjectSession& s, const std::vector<OrbitView
                     double fov_deg, bool with_original) {
   const OrbitParams params = frame_model(s.model, {.fov_deg = fov_deg, .width = width, .height = height});
   std::vector<Image> top, bottom;
-  Model deformed;
+  DeformedRenderer dr(gl.renderer());
+  dr.set_model(s.model);
   for (const auto& v : views) {
     const Camera cam = make_orbit_camera(v, params);
-    deform_model(s.field, v, s.model, deformed);
-    bottom.push_back(gl.renderer().render(deformed, cam).rgba);
-    if (with_original) top.push_back(gl.renderer().render(s.model, cam).rgba);
+    bottom.push_back(dr.render(s.field, v, cam).rgba);
+    if (with_original) top.push_back(dr.render_rest(cam).rgba);
   }
   if (!with_original) return hconcat(bottom);
   return vconcat({hconcat(top), hconcat(bottom)});

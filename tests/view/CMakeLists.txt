@@ -1,0 +1,5 @@
+# Tests of anamorph::view (GL: skipped with the reason when EGL gives no context).
+anamorph_test(view
+  SOURCES test_deformed_renderer.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../render/gl_fixture.cpp
+  DEPS anamorph::view)
+target_include_directories(test_view PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../render)
