@@ -31,7 +31,11 @@ App::App(GLFWwindow* window, AppOptions options) : window_(window), options_(std
   layer_pane_.renderer = std::make_unique<Renderer>();
   free_pane_.renderer = std::make_unique<Renderer>();
   original_pane_.renderer = std::make_unique<Renderer>();
-  for (PaneRender* p : {&layer_pane_, &free_pane_, &original_pane_}) p->renderer->set_default_splat_rasterizer(options_.rasterizer);
+  for (PaneRender* p : {&layer_pane_, &free_pane_, &original_pane_}) {
+    p->renderer->set_default_splat_rasterizer(options_.rasterizer);
+    p->full = std::make_unique<DeformedRenderer>(*p->renderer);
+    p->shown = p->renderer.get();
+  }
   mask_renderer_ = [this](const Model& m, const Camera& c, const std::optional<Eigen::Vector2f>& range) {
     RenderOptions o;
     o.depth_range = range;
@@ -103,6 +107,7 @@ void App::after_open() {
   preview_ = options_.preview_splats > 0 && doc_->model().splats.size() > options_.preview_splats
                  ? preview_model(doc_->model(), options_.preview_splats)
                  : Model{};
+  ++model_gen_;
   layer_pane_.uploaded_key = free_pane_.uploaded_key = original_pane_.uploaded_key = ~0ull;
   layer_pane_.drawn_key = free_pane_.drawn_key = original_pane_.drawn_key = ~0ull;
   drag_.reset();
@@ -269,7 +274,12 @@ void App::start_turntable(const std::string& path, int frames) {
   if (busy()) return;
   try {
     if (frames < 1 || frames > 10000) throw InputError("turntable: frames must lie in [1, 10000], got " + std::to_string(frames));
-    turntable_ = Turntable{std::make_unique<VideoWriter>(path, 24.0), frames, 0, options_.pane_size, path};
+    Turntable t{std::make_unique<VideoWriter>(path, 24.0), frames, 0, options_.pane_size, path, nullptr, nullptr};
+    t.gl = std::make_unique<Renderer>();
+    t.gl->set_default_splat_rasterizer(options_.rasterizer);
+    t.draw = std::make_unique<DeformedRenderer>(*t.gl);
+    t.draw->set_model(doc_->model());
+    turntable_ = std::move(t);
   } catch (const Error& e) {
     message(std::string("turntable: ") + e.what(), true);
   }
@@ -282,9 +292,7 @@ void App::export_turntable_step() {
     const OrbitView v{wrap_angle(free_view_.azimuth + 2 * M_PI * t.done / t.frames), free_view_.polar};
     OrbitParams p = free_params();
     p.width = p.height = t.size;
-    Model deformed;
-    doc_->deformed(v, deformed);  // the field at this frame's own view
-    const Image img = mask_gl_->render(deformed, make_orbit_camera(v, p)).rgba;
+    const Image img = t.draw->render(doc_->field(), v, make_orbit_camera(v, p)).rgba;  // the field at this frame's view
     t.writer->add_frame(img);
     if (++t.done == t.frames) {
       t.writer->finish();

@@ -21,6 +21,7 @@
 #include "anamorph/studio/document.h"
 #include "anamorph/studio/script.h"
 #include "anamorph/studio/session_files.h"
+#include "anamorph/view/deformed_renderer.h"
 
 struct GLFWwindow;
 
@@ -41,9 +42,13 @@ struct AppOptions {
 };
 
 // One pane's renderer and what it last drew, so it re-renders only when something changed.
+// The model is uploaded once per pane (and its preview once more, to a second renderer); per frame only
+// the deformed geometry is handed over (DeformedRenderer).
 struct PaneRender {
-  std::unique_ptr<Renderer> renderer;
-  Model deformed;              // reused across frames
+  std::unique_ptr<Renderer> renderer, preview_renderer;  // full model; its preview (created when needed)
+  std::unique_ptr<DeformedRenderer> full, preview;
+  uint64_t full_gen = 0, preview_gen = 0;  // App::model_gen_ each one holds (0: nothing)
+  Renderer* shown = nullptr;               // the renderer that drew last (its texture is displayed)
   uint64_t uploaded_key = ~0ull, drawn_key = ~0ull;
   Camera camera;
   double deform_ms = 0, upload_ms = 0, draw_ms = 0;
@@ -131,6 +136,7 @@ class App {
   Model preview_;                      // preview_model of the document's model (empty: not needed)
   Clock::time_point last_change_{};    // last handle / camera change, for the preview to settle
   uint64_t seen_revision_ = 0;
+  uint64_t model_gen_ = 0;  // bumped when a model is opened (the panes upload it again)
   OrbitView seen_view_{};
   unsigned int reference_texture_ = 0;  // GL texture of the reference image (0: none)
   float reference_opacity_ = 0.5f;
@@ -156,6 +162,8 @@ class App {
     std::unique_ptr<VideoWriter> writer;
     int frames = 72, done = 0, size = 400;
     std::string path;
+    std::unique_ptr<Renderer> gl;            // its own renderer: the model is uploaded once
+    std::unique_ptr<DeformedRenderer> draw;  // and deformed per frame
   };
   std::optional<Turntable> turntable_;
   std::unique_ptr<class ScriptRunner> script_;

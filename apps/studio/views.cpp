@@ -78,26 +78,33 @@ void App::update_renders() {
     uint64_t draw_key = mix(mix(mix(mix(model_key, v.azimuth), v.polar), params.radius), uint64_t(params.width));
     draw_key = mix(mix(draw_key, params.target.x()), params.target.y() + params.target.z());
     try {
+      if (preview && !p.preview) {
+        p.preview_renderer = std::make_unique<Renderer>();
+        p.preview_renderer->set_default_splat_rasterizer(options_.rasterizer);
+        p.preview = std::make_unique<DeformedRenderer>(*p.preview_renderer);
+      }
+      DeformedRenderer& dr = preview ? *p.preview : *p.full;
+      uint64_t& gen = preview ? p.preview_gen : p.full_gen;
+      if (gen != model_gen_) {  // a newly opened model: upload it once
+        dr.set_model(source);
+        gen = model_gen_;
+        p.uploaded_key = ~0ull;
+      }
       if (p.uploaded_key != model_key) {
-        const auto t = Clock::now();
-        if (identity) {
-          p.deform_ms = 0;
-          p.renderer->upload(source);
-        } else {
-          deform_model(doc_->field(), v, source, p.deformed);
-          p.deform_ms = ms_since(t);
-          p.renderer->upload(p.deformed);
-        }
-        p.upload_ms = p.renderer->stats().upload_ms;
+        if (identity) dr.update_rest();
+        else dr.update(doc_->field(), v);
+        p.deform_ms = dr.stats().deform_ms;
+        p.upload_ms = dr.stats().update_ms;
         p.uploaded_key = model_key;
         p.drawn_key = ~0ull;
       }
       if (p.drawn_key != draw_key) {
         p.camera = make_orbit_camera(v, params);
         const auto t = Clock::now();
-        p.renderer->draw(p.camera);
+        dr.renderer().draw(p.camera);
         p.draw_ms = ms_since(t);
         p.drawn_key = draw_key;
+        p.shown = &dr.renderer();
       }
     } catch (const Error& e) {
       message(std::string("render: ") + e.what(), true);
@@ -149,7 +156,7 @@ void App::draw_pane(int pane, const char* title, float w, float h) {
   dl->AddRectFilled(origin, ImVec2(origin.x + dw, origin.y + dh), IM_COL32_WHITE);
   if (p.camera.width > 0) {
     dl->AddCallback(premultiplied_blend, nullptr);
-    dl->AddImage(reinterpret_cast<ImTextureID>(static_cast<intptr_t>(p.renderer->color_texture())), origin,
+    dl->AddImage(reinterpret_cast<ImTextureID>(static_cast<intptr_t>(p.shown->color_texture())), origin,
                  ImVec2(origin.x + dw, origin.y + dh), ImVec2(0, 1), ImVec2(1, 0));
     dl->AddCallback(ImDrawCallback_ResetRenderState, nullptr);
   }
@@ -358,7 +365,7 @@ void App::set_reference(const std::string& path, float opacity) {
 
 Image App::pane_image(int pane) {
   PaneRender& p = pane <= 2 || (pane == 3 && share_free_) ? layer_pane_ : pane == 3 ? free_pane_ : original_pane_;
-  Image img = p.renderer->read_back().rgba;
+  Image img = p.shown->read_back().rgba;
   const LayerView lv = layer_view_of(*doc_, free_view_, framing_);
   if (pane == 1 && lv.rig) img = draw_rig_overlay(img, *lv.rig, true);
   return img;

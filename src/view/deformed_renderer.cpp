@@ -36,20 +36,19 @@ void DeformedRenderer::apply_geometry(const DeformedSplatGeometry& g, const std:
   stats_.update_ms = ms_since(t0);
 }
 
-void DeformedRenderer::draw(const DeformationField& field, const OrbitView& v, const Camera& cam,
-                            const RenderOptions& options) {
+void DeformedRenderer::update(const DeformationField& field, const OrbitView& v) {
   if (!has_model_) throw InputError("DeformedRenderer: no model (call set_model first)");
   const auto t0 = Clock::now();
   deformer_->update(field, v, geometry_, sh_degree_ > 0);
   deformed_meshes_.resize(meshes_.size());
   MeshApplyOptions mo;
+  mo.copy_static = false;  // faces, UVs, texture: copied on the first frame only (the size differs)
   for (size_t i = 0; i < meshes_.size(); ++i) deform_mesh(field, v, meshes_[i], deformed_meshes_[i], mo);
   stats_.deform_ms = ms_since(t0);
   apply_geometry(geometry_, deformed_meshes_);
-  renderer_.draw(cam, options);
 }
 
-void DeformedRenderer::draw_rest(const Camera& cam, const RenderOptions& options) {
+void DeformedRenderer::update_rest() {
   if (!has_model_) throw InputError("DeformedRenderer: no model (call set_model first)");
   if (!rest_ready_) {
     deformer_->update(DeformationField{}, OrbitView{}, rest_, false);  // no layer: the rest geometry
@@ -57,6 +56,16 @@ void DeformedRenderer::draw_rest(const Camera& cam, const RenderOptions& options
   }
   stats_.deform_ms = 0;
   apply_geometry(rest_, meshes_);
+}
+
+void DeformedRenderer::draw(const DeformationField& field, const OrbitView& v, const Camera& cam,
+                            const RenderOptions& options) {
+  update(field, v);
+  renderer_.draw(cam, options);
+}
+
+void DeformedRenderer::draw_rest(const Camera& cam, const RenderOptions& options) {
+  update_rest();
   renderer_.draw(cam, options);
 }
 

@@ -32,6 +32,10 @@ class DeformedRenderer {
   void set_model(const Model& model);
   bool has_model() const { return has_model_; }
 
+  // Hands the model as deformed for view v (update) or undeformed (update_rest) to the renderer,
+  // without drawing: for callers that draw the same geometry through several cameras.
+  void update(const DeformationField& field, const OrbitView& v);
+  void update_rest();
   // Deforms the model for view v and draws it through cam (no read-back: see Renderer::read_back).
   void draw(const DeformationField& field, const OrbitView& v, const Camera& cam, const RenderOptions& options = {});
   // The undeformed model (rest geometry, no SH rotation).
