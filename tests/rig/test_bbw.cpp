@@ -213,3 +213,49 @@ TEST(Bbw, CoarseToFineSeedReachesTheSameOptimum) {
   EXPECT_LT(warm_iters, cold_iters);
   EXPECT_THROW(solver.solve(Eigen::MatrixXd::Zero(3, 3)), InputError);
 }
+
+TEST(Bbw, BandSweepsAndSeedsMatchThePlainActiveSetOnTheBear) {
+  // The fast path (band sweeps, coarse-to-fine seeds, as build_rig runs it) against the plain
+  // primal–dual active set (no sweeps, no seed) on the full-size bear with 10 handles.
+  const std::vector<Eigen::Vector2d> pts = {{200, 110}, {150, 62},  {250, 62},  {200, 200}, {200, 280},
+                                            {80, 240},  {320, 240}, {160, 360}, {240, 360}, {200, 160}};
+  const Rig rig = build_rig(test::bear_mask(), {}, OrbitParams{}, pts);
+  ASSERT_GT(rig.mesh.vertices.rows(), 2500);
+  std::vector<int> hv;
+  for (const RigHandle& h : rig.handles) hv.push_back(h.vertex);
+  BbwOptions plain;
+  plain.band_rings = 0;
+  BbwSolver reference(rig.mesh.vertices, rig.mesh.triangles, hv, plain);
+  const Eigen::MatrixXd ref = reference.solve_unnormalized();
+  const int plain_iters =
+      std::accumulate(reference.stats().iterations.begin(), reference.stats().iterations.end(), 0);
+  BbwSolver fast(rig.mesh.vertices, rig.mesh.triangles, hv);
+  const Eigen::MatrixXd raw = fast.solve_unnormalized();
+  const int fast_iters = std::accumulate(fast.stats().iterations.begin(), fast.stats().iterations.end(), 0);
+  const int band_solves =
+      std::accumulate(fast.stats().band_factorizations.begin(), fast.stats().band_factorizations.end(), 0);
+  for (size_t j = 0; j < hv.size(); ++j) {
+    EXPECT_TRUE(reference.stats().converged[j]);
+    EXPECT_TRUE(fast.stats().converged[j]);
+  }
+  EXPECT_LT((raw - ref).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_GT(band_solves, 0);
+  EXPECT_LT(fast_iters, plain_iters);  // fewer whole-system factorisations
+  // KKT of the fast result: zero gradient where free, the right sign at the bounds.
+  const Eigen::SparseMatrix<double>& Q = fast.biharmonic();
+  const double tol = 1e-8 * Q.diagonal().maxCoeff();
+  for (Eigen::Index j = 0; j < raw.cols(); ++j) {
+    const Eigen::VectorXd w = raw.col(j), g = Q * w;
+    int bad = 0;
+    for (Eigen::Index i = 0; i < w.size(); ++i) {
+      if (fast.fixed()[static_cast<size_t>(i)]) continue;
+      if (w[i] <= 0.0) bad += g[i] < -tol;
+      else if (w[i] >= 1.0) bad += g[i] > tol;
+      else bad += std::abs(g[i]) > tol;
+    }
+    EXPECT_EQ(bad, 0) << "handle " << j;
+  }
+  // The rig's weights (seeded, with sweeps) are the normalised reference.
+  BbwSolver normalizer(rig.mesh.vertices, rig.mesh.triangles, hv, plain);
+  EXPECT_LT((rig.weights - normalizer.solve(ref)).cwiseAbs().maxCoeff(), 1e-9);
+}
