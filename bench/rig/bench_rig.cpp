@@ -1,5 +1,6 @@
-// Rig speed on a 400×400 bear silhouette: triangulation, weights for 10 handles, evaluating φ.
-// Mesh sizes are reported as counters (vertices, triangles).
+// Rig speed on 400×400 silhouettes: the bear of the tests, and the demo bunny seen from the front
+// (its mesh projected and filled without GL, framed as the demo frames it): triangulation, weights for
+// 10 handles, evaluating φ. Mesh sizes are reported as counters (vertices, triangles).
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
@@ -7,6 +8,8 @@
 #include <cmath>
 #include <random>
 
+#include "anamorph/core/camera.h"
+#include "anamorph/model/demo_model.h"
 #include "anamorph/rig/bbw.h"
 #include "anamorph/rig/rig.h"
 #include "anamorph/rig/rig_warp.h"
@@ -22,6 +25,43 @@ const std::vector<Eigen::Vector2d> kHandles = {{200, 110}, {150, 62},  {250, 62}
 const Image& bear() {
   static const Image m = test::bear_mask();
   return m;
+}
+
+// The demo bunny's coverage from the front view (azimuth 0, elevation 0), 400×400, vertical field of
+// view 50°, the orbit radius chosen as frame_model does (the bounding sphere fits with 5 % margin):
+// every triangle of the demo mesh projected and filled.
+struct BunnyView {
+  Image mask;
+  std::vector<Eigen::Vector2d> handles;  // 10 demo feature points, projected
+};
+
+const BunnyView& bunny() {
+  static const BunnyView b = [] {
+    const TriMesh mesh = make_demo_mesh();
+    const Eigen::Vector3f lo = mesh.vertices.colwise().minCoeff(), hi = mesh.vertices.colwise().maxCoeff();
+    OrbitParams p;
+    p.target = (0.5f * (lo + hi)).cast<double>();
+    p.fov_y = deg_to_rad(50.0);
+    p.width = p.height = 400;
+    p.radius = 1.05 * (0.5 * (hi - lo).cast<double>().norm()) / std::sin(0.5 * p.fov_y);
+    const Camera cam = make_orbit_camera(OrbitView{}, p);
+    cv::Mat m(p.height, p.width, CV_8U, cv::Scalar(0));
+    for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {
+      cv::Point pts[3];
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Vector2d uv = cam.project(mesh.vertices.row(mesh.faces(f, k)).transpose().cast<double>());
+        pts[k] = cv::Point(static_cast<int>(std::lround(uv.x() * 16)), static_cast<int>(std::lround(uv.y() * 16)));
+      }
+      cv::fillConvexPoly(m, pts, 3, cv::Scalar(255), cv::LINE_8, 4);  // 4 fractional bits
+    }
+    BunnyView out;
+    out.mask = test::to_image(m);
+    for (const char* name : {"head_top", "left_ear_tip", "right_ear_tip", "nose_tip", "chin", "belly", "left_hand",
+                             "right_hand", "left_foot", "right_foot"})
+      out.handles.push_back(cam.project(demo_feature_point(name).position.cast<double>()));
+    return out;
+  }();
+  return b;
 }
 
 void BM_Silhouette(benchmark::State& state) {
@@ -70,6 +110,25 @@ void BM_Bbw10CoarseToFine(benchmark::State& state) {
   state.counters["vertices"] = static_cast<double>(rig.mesh.vertices.rows());
 }
 BENCHMARK(BM_Bbw10CoarseToFine)->Unit(benchmark::kMillisecond);
+
+void BM_BunnyTriangulate(benchmark::State& state) {
+  const Silhouette s = extract_silhouette(bunny().mask);
+  Triangulation t;
+  for (auto _ : state) t = triangulate_silhouette(s, bunny().handles);
+  state.counters["vertices"] = static_cast<double>(t.mesh.vertices.rows());
+  state.counters["triangles"] = static_cast<double>(t.mesh.triangles.rows());
+}
+BENCHMARK(BM_BunnyTriangulate)->Unit(benchmark::kMillisecond);
+
+void BM_BunnyBbw10CoarseToFine(benchmark::State& state) {
+  Rig rig = build_rig(bunny().mask, {}, OrbitParams{}, bunny().handles);
+  for (auto _ : state) {
+    solve_weights(rig);
+    benchmark::DoNotOptimize(rig.weights.data());
+  }
+  state.counters["vertices"] = static_cast<double>(rig.mesh.vertices.rows());
+}
+BENCHMARK(BM_BunnyBbw10CoarseToFine)->Unit(benchmark::kMillisecond);
 
 void BM_WarpEval(benchmark::State& state) {
   Rig rig = build_rig(bear(), {}, OrbitParams{}, kHandles);
