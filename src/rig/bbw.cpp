@@ -5,6 +5,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <Eigen/LU>
 #include <Eigen/SparseCholesky>
 #include <chrono>
 #include <cmath>
@@ -43,6 +44,13 @@ struct Work {
   Eigen::VectorXd b;
 };
 
+// A worker's two systems: the whole free system of the current handle (kept between active sets for
+// low-rank updates) and the band systems of band_sweep().
+struct Workers {
+  Work whole, band;
+  std::vector<uint8_t> factored;  // the clamp pattern `whole` was factorised for (empty: none)
+};
+
 }  // namespace
 
 struct BbwSolver::Impl {
@@ -61,7 +69,7 @@ struct BbwSolver::Impl {
   Eigen::MatrixXd fixed_values;  // #V × #H values of the fixed vertices (0 elsewhere)
   double grad_tol = 0;
   BbwStats stats;
-  std::unique_ptr<tbb::enumerable_thread_specific<Work>> workers;
+  std::unique_ptr<tbb::enumerable_thread_specific<Workers>> workers;
   Work first;  // the fixed-only system, the same for every handle: factorised once, on first use
   bool first_done = false, first_ok = false;
 
@@ -135,14 +143,17 @@ struct BbwSolver::Impl {
   // band of rings around the front with the rest of w held (small systems); the whole-system solve
   // then only confirms or corrects the band's active set (3–4 per handle on the bear, seeded).
   // With a guess (an approximate solution column), the first active set is read off it instead.
-  void active_set(int h, Eigen::VectorXd& w, Work& work, int& iterations, int& band_iterations,
-                  bool& converged, const double* guess) const {
+  void active_set(int h, Eigen::VectorXd& w, Workers& ws, int& iterations, int& band_iterations,
+                  int& updates, bool& converged, const double* guess) const {
+    Work& work = ws.whole;
+    ws.factored.clear();
     std::vector<uint8_t> state(n, 0);  // 0 free, 1 at lower bound, 2 at upper bound, 3 fixed
     for (int i = 0; i < n; ++i)
       if (fixed[i]) state[i] = 3;
     Eigen::VectorXd x = fixed_values.col(h);
     iterations = 0;
     band_iterations = 0;
+    updates = 0;
     converged = false;
     std::vector<uint8_t> clamp(n);
     auto solve_state = [&] {
@@ -151,8 +162,13 @@ struct BbwSolver::Impl {
         if (state[i] == 1) x[i] = 0.0;
         if (state[i] == 2) x[i] = 1.0;
       }
+      if (!ws.factored.empty() && update_solve(clamp, x, ws, w)) {
+        ++updates;
+        return;
+      }
       factor(clamp, work);
       solve_factored(x, work, w);
+      ws.factored = clamp;
       ++iterations;
     };
     if (guess) {
@@ -226,9 +242,73 @@ struct BbwSolver::Impl {
         }
       }
       if (it == opt.max_iterations) break;
-      if (primal_dual) band_iterations += band_sweep(state, w, work);
+      if (primal_dual) band_iterations += band_sweep(state, w, ws.band);
       solve_state();
     }
+  }
+
+  // The whole-system solution for the active set `clamp` (values x on the clamped variables) from the
+  // factorisation of a nearby one (workers.factored): with K = Q_FF factorised, D the variables of F
+  // now clamped and R the clamped ones now free, solve the bordered system
+  //   [K  B  E] [u]   [b_F]
+  //   [Bᵀ C  0] [v] = [b_R]     B = Q_FR, C = Q_RR, E = I_FD, b = −Q·x over the variables clamped in both,
+  //   [Eᵀ 0  0] [μ]   [x_D]
+  // by its Schur complement on (v, μ) (|R| + |D| ≤ opt.max_update, dense); then u = w_F, v = w_R. The same
+  // optimum as refactorising, to rounding. False when more variables changed (nothing written).
+  bool update_solve(const std::vector<uint8_t>& clamp, const Eigen::VectorXd& x, const Workers& ws,
+                    Eigen::VectorXd& w) const {
+    const Work& work = ws.whole;
+    const std::vector<uint8_t>& old = ws.factored;
+    std::vector<int> R, D;
+    for (int i = 0; i < n; ++i) {
+      if (clamp[i] == old[i]) continue;
+      (clamp[i] ? D : R).push_back(i);
+      if (static_cast<int>(R.size() + D.size()) > opt.max_update) return false;
+    }
+    const int nf = static_cast<int>(work.free.size()), nr = static_cast<int>(R.size()),
+              nd = static_cast<int>(D.size()), m = nr + nd;
+    if (nf == 0) return false;
+    const int* outer = Q.outerIndexPtr();
+    const int* inner = Q.innerIndexPtr();
+    const double* val = Q.valuePtr();
+    auto rhs = [&](int i) {  // −Σ Q_ij x_j over j clamped in both patterns
+      double acc = 0;
+      for (int e = outer[i]; e < outer[i + 1]; ++e) {
+        const int j = inner[e];
+        if (old[j] && clamp[j]) acc -= val[e] * x[j];
+      }
+      return acc;
+    };
+    Eigen::VectorXd bF(nf);
+    for (int k = 0; k < nf; ++k) bF[k] = rhs(work.free[static_cast<size_t>(k)]);
+    // Columns of [B E] in F's local numbering, then Z = K⁻¹ [B E] and u0 = K⁻¹ b_F.
+    Eigen::MatrixXd BE = Eigen::MatrixXd::Zero(nf, m);
+    for (int c = 0; c < nr; ++c)
+      for (int e = outer[R[c]]; e < outer[R[c] + 1]; ++e) {
+        const int l = work.local[static_cast<size_t>(inner[e])];
+        if (l >= 0) BE(l, c) = val[e];
+      }
+    for (int c = 0; c < nd; ++c) BE(work.local[static_cast<size_t>(D[c])], nr + c) = 1.0;
+    const Eigen::MatrixXd Z = work.ldlt.solve(BE);
+    const Eigen::VectorXd u0 = work.ldlt.solve(bF);
+    // S = [[C − BᵀZ_B, −BᵀZ_E], [−EᵀZ_B, −EᵀZ_E]], r = [b_R − Bᵀu0; x_D − Eᵀu0].
+    Eigen::MatrixXd S = -(BE.transpose() * Z);
+    Eigen::VectorXd r = -(BE.transpose() * u0);
+    for (int a = 0; a < nr; ++a) {
+      r[a] += rhs(R[a]);
+      for (int e = outer[R[a]]; e < outer[R[a] + 1]; ++e)
+        for (int b = 0; b < nr; ++b)
+          if (inner[e] == R[b]) S(a, b) += val[e];
+    }
+    for (int c = 0; c < nd; ++c) r[nr + c] += x[D[c]];
+    const Eigen::VectorXd vm = S.fullPivLu().solve(r);
+    if (!vm.allFinite()) return false;
+    const Eigen::VectorXd u = u0 - Z * vm;
+    w = x;
+    for (int k = 0; k < nf; ++k) w[work.free[static_cast<size_t>(k)]] = u[k];
+    for (int a = 0; a < nr; ++a) w[R[a]] = vm[a];
+    for (int c = 0; c < nd; ++c) w[D[c]] = x[D[c]];
+    return true;
   }
 
   // One primal–dual pass restricted to the band of vertices within opt.band_rings rings of the front
@@ -403,7 +483,7 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
   }
   m.stats.assembly_ms = ms_since(t0);
 
-  m.workers = std::make_unique<tbb::enumerable_thread_specific<Work>>();
+  m.workers = std::make_unique<tbb::enumerable_thread_specific<Workers>>();
 }
 
 BbwSolver::~BbwSolver() = default;
@@ -444,17 +524,19 @@ Eigen::MatrixXd BbwSolver::solve_impl(const Eigen::MatrixXd* guess) {
 
   m.stats.iterations.assign(nh, 0);
   m.stats.band_factorizations.assign(nh, 0);
+  m.stats.updates.assign(nh, 0);
   std::vector<char> conv(nh, 0);
   auto run = [&](int j) {
     Eigen::VectorXd w = W.col(j);
-    int iters = 0, band = 0;
+    int iters = 0, band = 0, updates = 0;
     bool ok = false;
-    m.active_set(j, w, m.workers->local(), iters, band, ok, guess ? guess->col(j).data() : nullptr);
+    m.active_set(j, w, m.workers->local(), iters, band, updates, ok, guess ? guess->col(j).data() : nullptr);
     W.col(j) = w.cwiseMax(0.0).cwiseMin(1.0);
     for (int i = 0; i < n; ++i)
       if (m.fixed[i]) W(i, j) = m.fixed_values(i, j);
     m.stats.iterations[j] = iters;
     m.stats.band_factorizations[j] = band;
+    m.stats.updates[j] = updates;
     conv[j] = ok;
   };
   if (m.opt.parallel) {

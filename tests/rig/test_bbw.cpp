@@ -215,8 +215,8 @@ TEST(Bbw, CoarseToFineSeedReachesTheSameOptimum) {
 }
 
 TEST(Bbw, BandSweepsAndSeedsMatchThePlainActiveSetOnTheBear) {
-  // The fast path (band sweeps, coarse-to-fine seeds, as build_rig runs it) against the plain
-  // primal–dual active set (no sweeps, no seed) on the full-size bear with 10 handles.
+  // The fast path (band sweeps, low-rank updates, coarse-to-fine seeds, as build_rig runs it) against
+  // the plain primal–dual active set (no sweeps, no updates, no seed) on the full-size bear, 10 handles.
   const std::vector<Eigen::Vector2d> pts = {{200, 110}, {150, 62},  {250, 62},  {200, 200}, {200, 280},
                                             {80, 240},  {320, 240}, {160, 360}, {240, 360}, {200, 160}};
   const Rig rig = build_rig(test::bear_mask(), {}, OrbitParams{}, pts);
@@ -225,6 +225,7 @@ TEST(Bbw, BandSweepsAndSeedsMatchThePlainActiveSetOnTheBear) {
   for (const RigHandle& h : rig.handles) hv.push_back(h.vertex);
   BbwOptions plain;
   plain.band_rings = 0;
+  plain.max_update = 0;
   BbwSolver reference(rig.mesh.vertices, rig.mesh.triangles, hv, plain);
   const Eigen::MatrixXd ref = reference.solve_unnormalized();
   const int plain_iters =
@@ -240,6 +241,7 @@ TEST(Bbw, BandSweepsAndSeedsMatchThePlainActiveSetOnTheBear) {
   }
   EXPECT_LT((raw - ref).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_GT(band_solves, 0);
+  EXPECT_EQ(std::accumulate(reference.stats().updates.begin(), reference.stats().updates.end(), 0), 0);
   EXPECT_LT(fast_iters, plain_iters);  // fewer whole-system factorisations
   // KKT of the fast result: zero gradient where free, the right sign at the bounds.
   const Eigen::SparseMatrix<double>& Q = fast.biharmonic();

@@ -32,11 +32,16 @@ struct BbwOptions {
   // optimum is the same, reached in more whole-system factorisations).
   int band_rings = 2;
   int band_iterations = 4;
+  // A whole-system solve whose active set differs from the last factorised one in at most this many
+  // variables reuses that factorisation (a small dense Schur complement; each changed variable costs
+  // one solve with the factor, about 1/20 of a factorisation on the bear). 0: always refactorise.
+  int max_update = 16;
 };
 
 struct BbwStats {
   std::vector<int> iterations;  // per handle: whole-system factorisations beyond the shared first one
   std::vector<int> band_factorizations;  // per handle: factorisations of band systems (small)
+  std::vector<int> updates;  // per handle: whole-system solves by a low-rank update of the last factor
   std::vector<bool> converged;  // per handle: KKT conditions met within max_iterations
   double assembly_ms = 0;       // L, M, Q assembly
   double analyze_ms = 0;        // the shared first factorisation (only fixed vertices clamped), on the
