@@ -18,9 +18,19 @@ namespace anamorph {
 namespace {
 
 using Sparse = Eigen::SparseMatrix<double>;
-// Natural ordering: the reduced systems are assembled already in a fill-reducing order (see Impl::Qp).
-// Upper triangle: Eigen factorises it in place (the lower one would be transposed first).
-using Ldlt = Eigen::SimplicialLDLT<Sparse, Eigen::Upper, Eigen::NaturalOrdering<int>>;
+// LDLᵀ of a matrix given by its upper triangle and already in a fill-reducing order (the reduced
+// systems are assembled that way, see Impl::Qp), factorised in place. Eigen's own compute() with
+// NaturalOrdering<int> still symmetrises and "permutes" a copy (its no-ordering shortcut tests for
+// NaturalOrdering<Index>, which does not compile with int indices): 7 % of the solve on the bear.
+class Ldlt : public Eigen::SimplicialLDLT<Sparse, Eigen::Upper, Eigen::NaturalOrdering<int>> {
+ public:
+  void compute(const Sparse& upper) {
+    m_P.resize(0);
+    m_Pinv.resize(0);
+    analyzePattern_preordered(upper, true);
+    factorize_preordered<true>(upper);
+  }
+};
 using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t) {
@@ -162,7 +172,7 @@ struct BbwSolver::Impl {
         if (state[i] == 1) x[i] = 0.0;
         if (state[i] == 2) x[i] = 1.0;
       }
-      if (!ws.factored.empty() && update_solve(clamp, x, ws, w)) {
+      if (!ws.factored.empty() && update_solve(clamp, x, ws.whole, ws.factored, w)) {
         ++updates;
         return;
       }
@@ -248,17 +258,15 @@ struct BbwSolver::Impl {
   }
 
   // The whole-system solution for the active set `clamp` (values x on the clamped variables) from the
-  // factorisation of a nearby one (workers.factored): with K = Q_FF factorised, D the variables of F
+  // factorisation `work` of a nearby one (clamp pattern `old`): with K = Q_FF factorised, D the variables of F
   // now clamped and R the clamped ones now free, solve the bordered system
   //   [K  B  E] [u]   [b_F]
   //   [Bᵀ C  0] [v] = [b_R]     B = Q_FR, C = Q_RR, E = I_FD, b = −Q·x over the variables clamped in both,
   //   [Eᵀ 0  0] [μ]   [x_D]
   // by its Schur complement on (v, μ) (|R| + |D| ≤ opt.max_update, dense); then u = w_F, v = w_R. The same
   // optimum as refactorising, to rounding. False when more variables changed (nothing written).
-  bool update_solve(const std::vector<uint8_t>& clamp, const Eigen::VectorXd& x, const Workers& ws,
-                    Eigen::VectorXd& w) const {
-    const Work& work = ws.whole;
-    const std::vector<uint8_t>& old = ws.factored;
+  bool update_solve(const std::vector<uint8_t>& clamp, const Eigen::VectorXd& x, const Work& work,
+                    const std::vector<uint8_t>& old, Eigen::VectorXd& w) const {
     std::vector<int> R, D;
     for (int i = 0; i < n; ++i) {
       if (clamp[i] == old[i]) continue;
@@ -350,15 +358,20 @@ struct BbwSolver::Impl {
     const int* outer = Q.outerIndexPtr();
     const int* inner = Q.innerIndexPtr();
     const double* val = Q.valuePtr();
-    int solves = 0;
-    while (solves < opt.band_iterations) {
+    int solves = 0, rounds = 0;
+    std::vector<uint8_t> factored;
+    while (rounds < opt.band_iterations) {
       for (int i : band) {
         clamp[i] = state[i] != 0;
         x[i] = state[i] == 2 ? 1.0 : 0.0;
       }
-      if (!factor(clamp, work)) break;
-      solve_factored(x, work, wb);
-      ++solves;
+      if (factored.empty() || !update_solve(clamp, x, work, factored, wb)) {
+        if (!factor(clamp, work)) break;
+        solve_factored(x, work, wb);
+        factored = clamp;
+        ++solves;
+      }
+      ++rounds;
       bool changed = false;
       for (int i : band) {
         if (state[i] == 0) {
