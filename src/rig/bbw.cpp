@@ -151,7 +151,8 @@ struct BbwSolver::Impl {
   // about a ring per iteration (~14 whole-system factorisations per handle on the 400×400 bear). So
   // before each whole-system solve of the primal–dual phase, band_sweep() runs the same iteration on a
   // band of rings around the front with the rest of w held (small systems); the whole-system solve
-  // then only confirms or corrects the band's active set (3–4 per handle on the bear, seeded).
+  // then only confirms or corrects the band's active set (about 3 per handle on the bear, seeded),
+  // and when few variables changed it is a low-rank update of the last factorisation (update_solve).
   // With a guess (an approximate solution column), the first active set is read off it instead.
   void active_set(int h, Eigen::VectorXd& w, Workers& ws, int& iterations, int& band_iterations,
                   int& updates, bool& converged, const double* guess) const {
@@ -374,14 +375,15 @@ struct BbwSolver::Impl {
       ++rounds;
       bool changed = false;
       for (int i : band) {
-        if (state[i] == 0) {
-          if (wb[i] < -opt.tolerance) state[i] = 1, changed = true;
-          else if (wb[i] > 1.0 + opt.tolerance) state[i] = 2, changed = true;
-          continue;
+        const uint8_t before = state[i];
+        if (before == 0) {
+          state[i] = wb[i] < -opt.tolerance ? 1 : wb[i] > 1.0 + opt.tolerance ? 2 : 0;
+        } else {
+          double g = 0;  // (Q wb)_i; Q is symmetric
+          for (int e = outer[i]; e < outer[i + 1]; ++e) g += val[e] * wb[inner[e]];
+          if ((before == 1 && g < -grad_tol) || (before == 2 && g > grad_tol)) state[i] = 0;
         }
-        double g = 0;  // (Q wb)_i; Q is symmetric
-        for (int e = outer[i]; e < outer[i + 1]; ++e) g += val[e] * wb[inner[e]];
-        if ((state[i] == 1 && g < -grad_tol) || (state[i] == 2 && g > grad_tol)) state[i] = 0, changed = true;
+        changed |= state[i] != before;
       }
       if (!changed) break;
     }
