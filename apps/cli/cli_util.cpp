@@ -86,6 +86,7 @@ ProjectSession load_project_session(const std::string& path, const std::string& 
     std::fprintf(stderr, "anamorph: warning: model '%s' changed since the project was made (checksum differs)\n",
                  model.c_str());
   s.model = load_model_arg(model);
+  to_y_up(s.model, s.project.up);  // the project works Y-up
   s.field = build_field(s.project);
   return s;
 }

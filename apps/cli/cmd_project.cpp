@@ -17,14 +17,15 @@ namespace anamorph::cli {
 
 namespace {
 
-void run_new(const std::string& model, const std::string& out) {
+void run_new(const std::string& model, const std::string& out, const std::string& up) {
   Project p = new_project(model, out);
+  p.up = parse_up_axis(up);
   // Load once so that a broken model is reported now, not at the first edit.
   const Model m = load_model_arg(resolve_model_path(p, out));
   if (m.empty()) throw InputError("model '" + model + "' is empty");
   save_project(out, p);
-  std::printf("wrote %s (model %s, %zu splats, %zu meshes)\n", out.c_str(), p.model_path.c_str(), m.splats.size(),
-              m.meshes.size());
+  std::printf("wrote %s (model %s, %zu splats, %zu meshes, up axis %s)\n", out.c_str(), p.model_path.c_str(),
+              m.splats.size(), m.meshes.size(), up_axis_name(p.up).c_str());
 }
 
 struct EditArgs {
@@ -47,7 +48,7 @@ size_t layer_index(const Project& p, int one_based, const char* option) {
 }
 
 void list_layers(const Project& p) {
-  std::printf("model: %s\nblend: %s\nlayers: %zu\n", p.model_path.c_str(),
+  std::printf("model: %s (up axis %s)\nblend: %s\nlayers: %zu\n", p.model_path.c_str(), up_axis_name(p.up).c_str(),
               p.blend == BlendMode::kVdg ? "vdg" : "composition", p.layers.size());
   for (size_t i = 0; i < p.layers.size(); ++i) {
     const auto& l = p.layers[i];
@@ -113,7 +114,8 @@ struct BakeArgs {
 void run_bake(const BakeArgs& a) {
   const ProjectSession s = load_project_session(a.project);
   const OrbitView v = parse_view(a.view);
-  const Model deformed = deform_model(s.field, v, s.model);
+  Model deformed = deform_model(s.field, v, s.model);
+  from_y_up(deformed, s.project.up);  // back to the file's own frame
   save_model(a.out, deformed);
   std::printf("wrote %s: the model as deformed for view %s\n", a.out.c_str(), a.view.c_str());
 }
@@ -123,13 +125,17 @@ void run_bake(const BakeArgs& a) {
 void add_project_commands(CLI::App& app) {
   {
     struct Args {
-      std::string model, out;
+      std::string model, out, up = "+y";
     };
     auto a = std::make_shared<Args>();
     auto* cmd = app.add_subcommand("new", "Start a project on a model");
     cmd->add_option("MODEL", a->model, "Model file, or demo / demo-mesh")->required();
     cmd->add_option("-o,--output", a->out, "Project file to write (NAME.anamorph.json)")->required();
-    cmd->callback([a] { run_new(a->model, a->out); });
+    cmd->add_option("--up", a->up,
+                    "The model file's up axis: +y, -y (scenes trained from COLMAP poses), +z (Z-up exports); "
+                    "turned to Y-up for editing and back on bake")
+        ->capture_default_str();
+    cmd->callback([a] { run_new(a->model, a->out, a->up); });
   }
   {
     auto a = std::make_shared<EditArgs>();

@@ -26,6 +26,7 @@ struct RenderArgs {
   std::string out, mask;
   std::string project;
   std::string blend;
+  std::string up;
 };
 
 // Places images side by side, left to right, wrapping after `columns`.
@@ -52,8 +53,15 @@ void run_render(const RenderArgs& a) {
   if (!a.depth_range.empty()) ro.depth_range = parse_range(a.depth_range);
   std::optional<ProjectSession> session;
   Model loaded;
-  if (a.project.empty()) loaded = load_model_arg(a.model);
-  else session = load_project_session(a.project, a.model);
+  if (a.project.empty()) {
+    loaded = load_model_arg(a.model);
+    if (!a.up.empty()) to_y_up(loaded, parse_up_axis(a.up));
+  } else {
+    session = load_project_session(a.project, a.model);
+    if (!a.up.empty() && parse_up_axis(a.up) != session->project.up)
+      throw InputError("--up " + a.up + " contradicts the project's up axis " + up_axis_name(session->project.up) +
+                       " (the project's layers were authored in that frame)");
+  }
   const Model& model = session ? session->model : loaded;
   if (model.empty()) throw InputError("model '" + a.model + "' is empty");
   const OrbitParams params = frame_model(model, {.radius = a.radius, .fov_deg = a.fov, .width = w, .height = h});
@@ -104,6 +112,8 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("--mask", a->mask, "Also write the coverage mask (alpha) to this image");
   cmd->add_option("-p,--project", a->project, "Render the model as deformed by this project's layers");
   cmd->add_option("--blend", a->blend, "Override the project's blend mode")->check(CLI::IsMember({"composition", "vdg"}));
+  cmd->add_option("--up", a->up, "The model file's up axis: +y (default), -y (scenes from COLMAP poses), +z; "
+                                  "with -p the project's own");
   cmd->callback([a] { run_render(*a); });
 }
 

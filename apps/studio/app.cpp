@@ -262,6 +262,7 @@ void App::bake(const std::string& path) {
   auto model = std::make_shared<Model>();
   start_job("baking", [this, v, model, path]() -> std::function<void()> {
     doc_->deformed(v, *model);  // read-only use of the document: edits are locked while busy
+    from_y_up(*model, doc_->project().up);  // back to the model file's own frame
     save_model(path, *model);
     return [this, path, v] {
       message("baked the model as seen from " + std::to_string(rad_to_deg(v.azimuth)) + ", " +

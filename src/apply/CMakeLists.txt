@@ -5,5 +5,6 @@ anamorph_module(apply
     ${CMAKE_CURRENT_SOURCE_DIR}/apply_splats.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/splat_deformer.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/apply_mesh.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/orient.cpp
   PUBLIC_DEPS anamorph::field anamorph::model
   PRIVATE_DEPS TBB::tbb)

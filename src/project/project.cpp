@@ -121,6 +121,7 @@ std::string project_to_json(const Project& p) {
   j["format"] = "anamorph-project";
   j["version"] = kProjectVersion;
   j["model"] = {{"path", p.model_path}, {"checksum", p.model_checksum}};
+  if (p.up != UpAxis::kPlusY) j["model"]["up"] = up_axis_name(p.up);  // absent: +y (older files too)
   j["blend"] = p.blend == BlendMode::kVdg ? "vdg" : "composition";
   j["layers"] = json::array();
   for (const auto& l : p.layers) {
@@ -158,6 +159,13 @@ Project project_from_json(const std::string& text, const std::string& what) {
   p.model_path = string(model, "path", what + " model");
   if (p.model_path.empty()) fail(what, "model path is empty");
   if (model.contains("checksum")) p.model_checksum = string(model, "checksum", what + " model");
+  if (model.contains("up")) {
+    try {
+      p.up = parse_up_axis(string(model, "up", what + " model"));
+    } catch (const InputError& e) {
+      fail(what, std::string("model: ") + e.what());
+    }
+  }
   const std::string blend = j.contains("blend") ? string(j, "blend", what) : "composition";
   if (blend == "vdg") p.blend = BlendMode::kVdg;
   else if (blend == "composition") p.blend = BlendMode::kComposition;

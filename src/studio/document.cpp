@@ -111,6 +111,7 @@ Document Document::open(const std::string& path_or_name, const ModelLoadOptions&
   if (!is_builtin_model(path_or_name) && is_project_file(path_or_name)) {
     Project p = load_project(path_or_name);
     Model m = load_studio_model(resolve_model_path(p, path_or_name), options);
+    to_y_up(m, p.up);  // the project works Y-up
     Document d(std::move(m), std::move(p), std::move(render_mask));
     d.path_ = fs::absolute(path_or_name);
     return d;

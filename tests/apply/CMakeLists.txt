@@ -4,4 +4,5 @@ anamorph_test(apply
     ${CMAKE_CURRENT_SOURCE_DIR}/test_sh_rotation.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/test_apply_splats.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/test_splat_deformer.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/test_orient.cpp
   DEPS anamorph::apply)

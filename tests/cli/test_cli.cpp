@@ -213,6 +213,39 @@ TEST_F(Cli, ProjectPipelineNewEditRenderBakeTurntable) {
   EXPECT_TRUE(load_project(proj).layers.empty());
 }
 
+// A Y-down file (as 3DGS scenes trained from COLMAP poses are): the project turns it Y-up for editing
+// and a bake with no edit gives the file's splats back bit for bit.
+TEST_F(Cli, UpAxisOfAProjectIsUndoneOnBake) {
+  const fs::path data = fs::path(ANAMORPH_SHARED_DATA) / "splats" / "donut_fused.ply";
+  if (!fs::exists(data)) GTEST_SKIP() << "no shared test data at " << data;
+  const std::string proj = path("d.anamorph.json");
+  const RunResult n = run("new " + data.string() + " --up -y -o " + proj);
+  ASSERT_EQ(n.code, 0) << n.out;
+  EXPECT_NE(n.out.find("up axis -y"), std::string::npos) << n.out;
+  EXPECT_EQ(load_project(proj).up, UpAxis::kMinusY);
+  const RunResult b = run("bake " + proj + " --view 0,0 -o " + path("back.ply"));
+  ASSERT_EQ(b.code, 0) << b.out;
+  const SplatCloud a = read_splats(data.string()), c = read_splats(path("back.ply"));
+  EXPECT_EQ(a.positions, c.positions);
+  EXPECT_EQ(a.rotations, c.rotations);
+  EXPECT_EQ(a.log_scales, c.log_scales);
+  EXPECT_EQ(a.sh_dc, c.sh_dc);
+  // Rendering with the project (no layers) equals rendering the file with --up -y, and differs from
+  // rendering it as it is stored (upside down).
+  const RunResult r1 = run("render " + data.string() + " -p " + proj + " --view 0,10 --size 96x96 -o " + path("p.png"));
+  require_gl(r1);
+  ASSERT_EQ(r1.code, 0) << r1.out;
+  ASSERT_EQ(run("render " + data.string() + " --up -y --view 0,10 --size 96x96 -o " + path("u.png")).code, 0);
+  ASSERT_EQ(run("render " + data.string() + " --view 0,10 --size 96x96 -o " + path("s.png")).code, 0);
+  const Image p1 = read_image(path("p.png")), u1 = read_image(path("u.png")), s1 = read_image(path("s.png"));
+  EXPECT_EQ(p1.data, u1.data);
+  EXPECT_NE(p1.data, s1.data);
+  const RunResult bad = run("render " + data.string() + " -p " + proj + " --up +z --view 0,0 -o " + path("x.png"));
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.out.find("contradicts"), std::string::npos) << bad.out;
+  EXPECT_NE(run("new " + data.string() + " --up sideways -o " + path("e.anamorph.json")).code, 0);
+}
+
 TEST_F(Cli, DemoRunsTheWholePipeline) {
   const RunResult r = run("demo -o " + path("demo") + " --frames 3 --splats 20000");
   require_gl(r);

@@ -83,6 +83,26 @@ TEST(Project, RejectsBrokenAndNewerFiles) {
   EXPECT_THROW(project_from_json(text), FormatError);
 }
 
+TEST(Project, StoresTheModelsUpAxis) {
+  Project p;
+  p.model_path = "scene.ply";
+  const std::string plain = project_to_json(p);
+  EXPECT_EQ(plain.find("\"up\""), std::string::npos);  // +y is the default and is not written
+  EXPECT_EQ(project_from_json(plain).up, UpAxis::kPlusY);
+  p.up = UpAxis::kMinusY;
+  const std::string text = project_to_json(p);
+  EXPECT_NE(text.find("\"up\": \"-y\""), std::string::npos) << text;
+  EXPECT_EQ(project_from_json(text).up, UpAxis::kMinusY);
+  std::string bad = text;
+  bad.replace(bad.find("\"-y\""), 4, "\"-x\"");
+  try {
+    project_from_json(bad, "p.anamorph.json");
+    FAIL();
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("up axis"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Project, RelativeModelPathAndChecksum) {
   const fs::path dir = temp_dir();
   fs::create_directories(dir / "models");

@@ -3,8 +3,9 @@
 //
 // Schema (version 1):
 //   {"format": "anamorph-project", "version": 1,
-//    "model": {"path": "bun.ply", "checksum": "fnv1a64:0123456789abcdef"},  path relative to the project
-//                                                   file's folder, or a built-in name ("demo", "demo-mesh")
+//    "model": {"path": "bun.ply", "checksum": "fnv1a64:0123456789abcdef", "up": "-y"},  path relative to
+//             the project file's folder, or a built-in name ("demo", "demo-mesh"); "up": the file's up
+//             axis (+y when absent, -y, +z; anamorph/apply/orient.h)
 //    "blend": "composition" | "vdg",
 //    "layers": [{"name": "...", "enabled": true,
 //                "basis": {"kind": "separable" | "geodesic", "width_azimuth_deg": 15, "width_polar_deg": 15},
@@ -16,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "anamorph/apply/orient.h"
 #include "anamorph/field/deformation_field.h"
 #include "anamorph/field/lift.h"
 #include "anamorph/field/view_basis.h"
@@ -47,6 +49,7 @@ struct Project {
   std::string model_checksum;  // "fnv1a64:<16 hex>" of the model file's bytes; "" for built-in models
   BlendMode blend = BlendMode::kComposition;
   std::vector<ProjectLayer> layers;
+  UpAxis up = UpAxis::kPlusY;  // the model file's up axis: turned to Y-up on load, back on bake
 };
 
 // FNV-1a 64 of a file's bytes as "fnv1a64:<16 lowercase hex digits>". Throws IoError.
