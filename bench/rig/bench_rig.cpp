@@ -49,15 +49,17 @@ const BunnyView& bunny() {
     for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {
       cv::Point pts[3];
       for (int k = 0; k < 3; ++k) {
-        const Eigen::Vector2d uv = cam.project(mesh.vertices.row(mesh.faces(f, k)).transpose().cast<double>());
-        pts[k] = cv::Point(static_cast<int>(std::lround(uv.x() * 16)), static_cast<int>(std::lround(uv.y() * 16)));
+        const Eigen::Vector2d uv =
+            cam.project(mesh.vertices.row(mesh.faces(f, k)).transpose().cast<double>());
+        pts[k] =
+            cv::Point(static_cast<int>(std::lround(uv.x() * 16)), static_cast<int>(std::lround(uv.y() * 16)));
       }
       cv::fillConvexPoly(m, pts, 3, cv::Scalar(255), cv::LINE_8, 4);  // 4 fractional bits
     }
     BunnyView out;
     out.mask = test::to_image(m);
-    for (const char* name : {"head_top", "left_ear_tip", "right_ear_tip", "nose_tip", "chin", "belly", "left_hand",
-                             "right_hand", "left_foot", "right_foot"})
+    for (const char* name : {"head_top", "left_ear_tip", "right_ear_tip", "nose_tip", "chin", "belly",
+                             "left_hand", "right_hand", "left_foot", "right_foot"})
       out.handles.push_back(cam.project(demo_feature_point(name).position.cast<double>()));
     return out;
   }();

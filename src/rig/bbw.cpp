@@ -48,9 +48,10 @@ int find_root(std::vector<int>& parent, int i) {
 struct Work {
   Sparse a;
   Ldlt ldlt;
-  std::vector<int> local;  // vertex -> index among the free variables, −1 when clamped
-  std::vector<int> free;      // free variables in the order of Impl::vertex_of
-  std::vector<int> free_pos;  // their positions in that order
+  std::vector<int> local;      // vertex -> index among the free variables, −1 when clamped
+  std::vector<int> local_pos;  // the same by position in Impl::vertex_of
+  std::vector<int> free;       // free variables in the order of Impl::vertex_of
+  std::vector<int> free_pos;   // their positions in that order
   Eigen::VectorXd b;
 };
 
@@ -69,9 +70,9 @@ struct BbwSolver::Impl {
   std::vector<int> handles;
   BbwOptions opt;
   Sparse L, Q;
-  // Q permuted by one AMD ordering of the whole mesh (Qp = P Q Pᵀ); vertex_of[p] is the vertex at
-  // position p. A reduced system takes its free variables in this order, which restricts the ordering
-  // to them: no minimum-degree pass per active set.
+  // Upper triangle of Q permuted by one AMD ordering of the whole mesh (Qp = P Q Pᵀ); vertex_of[p] is
+  // the vertex at position p. A reduced system takes its free variables in this order, which
+  // restricts the ordering to them: no minimum-degree pass per active set.
   Sparse Qp;
   std::vector<int> vertex_of;
   Eigen::VectorXd mass;
@@ -88,32 +89,34 @@ struct BbwSolver::Impl {
   // Q_FF (false when singular); solve_factored() then solves for any x.
   bool factor(const std::vector<uint8_t>& clamp, Work& work) const {
     work.local.assign(static_cast<size_t>(n), -1);
+    work.local_pos.assign(static_cast<size_t>(n), -1);
     work.free.clear();
     work.free_pos.clear();
     for (int p = 0; p < n; ++p) {
       const int i = vertex_of[static_cast<size_t>(p)];
       if (!clamp[i]) {
-        work.local[i] = static_cast<int>(work.free.size());
+        work.local[i] = work.local_pos[p] = static_cast<int>(work.free.size());
         work.free.push_back(i);
         work.free_pos.push_back(p);
       }
     }
     const int nf = static_cast<int>(work.free.size());
     if (nf == 0) return true;
-    // Upper triangle of Q_FF column by column, from Qp: local order follows the positions, so rows
-    // stay sorted.
+    // Upper triangle of Q_FF column by column, from the upper triangle Qp: local order follows the
+    // positions, so rows stay sorted.
     Sparse& a = work.a;
     a.resize(nf, nf);
-    a.reserve(Q.nonZeros() / 2 + n);
+    a.reserve(Qp.nonZeros());
     const int* outer = Qp.outerIndexPtr();
     const int* inner = Qp.innerIndexPtr();
     const double* val = Qp.valuePtr();
+    const int* lp = work.local_pos.data();
     for (int k = 0; k < nf; ++k) {
       const int c = work.free_pos[static_cast<size_t>(k)];
       a.startVec(k);
       for (int e = outer[c]; e < outer[c + 1]; ++e) {
-        const int lr = work.local[static_cast<size_t>(vertex_of[static_cast<size_t>(inner[e])])];
-        if (lr >= 0 && lr <= k) a.insertBack(lr, k) = val[e];
+        const int lr = lp[inner[e]];
+        if (lr >= 0) a.insertBack(lr, k) = val[e];
       }
     }
     a.finalize();
@@ -154,8 +157,8 @@ struct BbwSolver::Impl {
   // then only confirms or corrects the band's active set (about 3 per handle on the bear, seeded),
   // and when few variables changed it is a low-rank update of the last factorisation (update_solve).
   // With a guess (an approximate solution column), the first active set is read off it instead.
-  void active_set(int h, Eigen::VectorXd& w, Workers& ws, int& iterations, int& band_iterations,
-                  int& updates, bool& converged, const double* guess) const {
+  void active_set(int h, Eigen::VectorXd& w, Workers& ws, int& iterations, int& band_iterations, int& updates,
+                  bool& converged, const double* guess) const {
     Work& work = ws.whole;
     ws.factored.clear();
     std::vector<uint8_t> state(n, 0);  // 0 free, 1 at lower bound, 2 at upper bound, 3 fixed
@@ -259,8 +262,8 @@ struct BbwSolver::Impl {
   }
 
   // The whole-system solution for the active set `clamp` (values x on the clamped variables) from the
-  // factorisation `work` of a nearby one (clamp pattern `old`): with K = Q_FF factorised, D the variables of F
-  // now clamped and R the clamped ones now free, solve the bordered system
+  // factorisation `work` of a nearby one (clamp pattern `old`): with K = Q_FF factorised, D the variables of
+  // F now clamped and R the clamped ones now free, solve the bordered system
   //   [K  B  E] [u]   [b_F]
   //   [Bᵀ C  0] [v] = [b_R]     B = Q_FR, C = Q_RR, E = I_FD, b = −Q·x over the variables clamped in both,
   //   [Eᵀ 0  0] [μ]   [x_D]
@@ -462,7 +465,8 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
     qt.reserve(static_cast<size_t>(m.Q.nonZeros()));
     for (int c = 0; c < n; ++c)
       for (Sparse::InnerIterator it(m.Q, c); it; ++it)
-        qt.emplace_back(pos[static_cast<size_t>(it.row())], pos[c], it.value());
+        if (pos[static_cast<size_t>(it.row())] <= pos[c])
+          qt.emplace_back(pos[static_cast<size_t>(it.row())], pos[c], it.value());
     m.Qp.resize(n, n);
     m.Qp.setFromTriplets(qt.begin(), qt.end());
   }

@@ -1,13 +1,13 @@
 // Rig construction, skinning and fold-over detection (see anamorph/rig/rig.h).
 #include "anamorph/rig/rig.h"
 
+#include <tbb/parallel_invoke.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
 #include <string>
-
-#include <tbb/parallel_invoke.h>
 
 #include "anamorph/core/error.h"
 
@@ -85,7 +85,8 @@ static Eigen::MatrixXd interpolate_on_mesh(const Eigen::MatrixX2d& C, const Eige
       const Eigen::Vector2d a = C.row(F(t, 0)), e1 = C.row(F(t, 1)).transpose() - a,
                             e2 = C.row(F(t, 2)).transpose() - a, d = q - a;
       const double det = e1.x() * e2.y() - e1.y() * e2.x();
-      const double l1 = (e2.y() * d.x() - e2.x() * d.y()) / det, l2 = (-e1.y() * d.x() + e1.x() * d.y()) / det;
+      const double l1 = (e2.y() * d.x() - e2.x() * d.y()) / det,
+                   l2 = (-e1.y() * d.x() + e1.x() * d.y()) / det;
       const double mn = std::min({l1, l2, 1.0 - l1 - l2});
       if (mn >= best_min) {
         best_min = mn;
@@ -140,7 +141,9 @@ void solve_weights(Rig& rig, const BbwOptions& bbw) {
   // solver's assembly runs meanwhile.
   std::unique_ptr<BbwSolver> solver;
   Eigen::MatrixXd guess;
-  auto assemble = [&] { solver = std::make_unique<BbwSolver>(rig.mesh.vertices, rig.mesh.triangles, hv, bbw); };
+  auto assemble = [&] {
+    solver = std::make_unique<BbwSolver>(rig.mesh.vertices, rig.mesh.triangles, hv, bbw);
+  };
   if (rig.mesh.vertices.rows() > kMinSeeded && !rig.silhouette.outlines.empty()) {
     std::vector<Eigen::Vector2d> pts;
     for (const RigHandle& h : rig.handles) pts.push_back(h.rest);

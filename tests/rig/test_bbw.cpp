@@ -251,9 +251,12 @@ TEST(Bbw, BandSweepsAndSeedsMatchThePlainActiveSetOnTheBear) {
     int bad = 0;
     for (Eigen::Index i = 0; i < w.size(); ++i) {
       if (fast.fixed()[static_cast<size_t>(i)]) continue;
-      if (w[i] <= 0.0) bad += g[i] < -tol;
-      else if (w[i] >= 1.0) bad += g[i] > tol;
-      else bad += std::abs(g[i]) > tol;
+      if (w[i] <= 0.0)
+        bad += g[i] < -tol;
+      else if (w[i] >= 1.0)
+        bad += g[i] > tol;
+      else
+        bad += std::abs(g[i]) > tol;
     }
     EXPECT_EQ(bad, 0) << "handle " << j;
   }

@@ -41,7 +41,7 @@ struct BbwOptions {
 struct BbwStats {
   std::vector<int> iterations;  // per handle: whole-system factorisations beyond the shared first one
   std::vector<int> band_factorizations;  // per handle: factorisations of band systems (small)
-  std::vector<int> updates;  // per handle: whole-system solves by a low-rank update of the last factor
+  std::vector<int> updates;     // per handle: whole-system solves by a low-rank update of the last factor
   std::vector<bool> converged;  // per handle: KKT conditions met within max_iterations
   double assembly_ms = 0;       // L, M, Q assembly
   double analyze_ms = 0;        // the shared first factorisation (only fixed vertices clamped), on the
