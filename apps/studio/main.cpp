@@ -43,7 +43,17 @@ int main(int argc, char** argv) {
   cli.add_option("--window", window, "Window size WxH")->capture_default_str();
   bool no_recent = false;
   cli.add_flag("--no-recent", no_recent, "Do not read or write the recent-files list");
+  std::string up = "+y";
+  cli.add_option("--up", up, "Up axis of a model opened on its own: +y, -y (scenes from COLMAP poses), +z "
+                             "(a project keeps its own)")
+      ->capture_default_str();
   CLI11_PARSE(cli, argc, argv);
+  try {
+    o.load.up = anamorph::parse_up_axis(up);
+  } catch (const anamorph::Error& e) {
+    std::fprintf(stderr, "anamorph-studio: --up: %s\n", e.what());
+    return 1;
+  }
   o.recent = !no_recent;
   int ww = 1600, wh = 1000;
   if (std::sscanf(window.c_str(), "%dx%d", &ww, &wh) != 2 || ww < 320 || wh < 240) {

@@ -118,6 +118,8 @@ Document Document::open(const std::string& path_or_name, const ModelLoadOptions&
   }
   Model m = load_studio_model(path_or_name, options);
   Project p = new_project(path_or_name, untitled_base());
+  p.up = options.up;
+  to_y_up(m, p.up);
   return Document(std::move(m), std::move(p), std::move(render_mask));
 }
 

@@ -246,6 +246,21 @@ TEST_F(DocumentTest, SavedProjectReopensEqual) {
   EXPECT_THROW(Document::open((temp_dir() / "missing.anamorph.json").string()), IoError);
 }
 
+TEST_F(DocumentTest, UpAxisOfAModelOpenedOnItsOwnIsKeptInItsProject) {
+  const Document plain = Document::open("demo", {.demo_splats = 500});
+  const Document turned = Document::open("demo", {.demo_splats = 500, .up = UpAxis::kMinusY});
+  EXPECT_EQ(turned.project().up, UpAxis::kMinusY);
+  const Eigen::Matrix3f r = up_axis_rotation(UpAxis::kMinusY);
+  for (Eigen::Index i = 0; i < 500; i += 37)
+    EXPECT_EQ(turned.model().splats.positions.row(i).transpose(), r * plain.model().splats.positions.row(i).transpose());
+  // Saved and opened again, the project turns the model the same way (whatever the open options say).
+  const fs::path file = temp_dir() / "up.anamorph.json";
+  save_project(file, turned.project());
+  const Document back = Document::open(file.string(), {.demo_splats = 500});
+  EXPECT_EQ(back.project().up, UpAxis::kMinusY);
+  EXPECT_EQ(back.model().splats.positions, turned.model().splats.positions);
+}
+
 TEST_F(DocumentTest, NewLayerNeedsAMaskRendererAndASilhouette) {
   Document bare = Document::open("demo", {.demo_splats = 500});
   EXPECT_THROW(bare.new_layer(request(0, 0)), InputError);

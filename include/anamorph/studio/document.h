@@ -31,6 +31,7 @@ namespace anamorph::studio {
 struct ModelLoadOptions {
   size_t demo_splats = 300000;  // Gaussians of the built-in "demo" model (1..50,000,000)
   int demo_mesh_resolution = 48;
+  UpAxis up = UpAxis::kPlusY;   // up axis of a model opened on its own (a project has its own)
 };
 
 // A model by file name or built-in name ("demo" / "demo-splats": the splat bunny, "demo-mesh").
