@@ -264,3 +264,28 @@ TEST(Bbw, BandSweepsAndSeedsMatchThePlainActiveSetOnTheBear) {
   BbwSolver normalizer(rig.mesh.vertices, rig.mesh.triangles, hv, plain);
   EXPECT_LT((rig.weights - normalizer.solve(ref)).cwiseAbs().maxCoeff(), 1e-9);
 }
+
+TEST(Bbw, FastPathMatchesThePlainActiveSetWithHolesAndComponents) {
+  struct Case {
+    Image mask;
+    std::vector<Eigen::Vector2d> pts;
+  };
+  const std::vector<Case> cases = {
+      {test::ring_mask(), {{200, 85}, {315, 200}, {200, 315}, {85, 200}, {280, 120}}},     // a hole
+      {test::two_blobs_with_specks(), {{80, 200}, {140, 200}, {290, 200}, {300, 150}}}};  // two parts
+  for (const Case& c : cases) {
+    const Rig rig = build_rig(c.mask, {}, OrbitParams{}, c.pts);
+    std::vector<int> hv;
+    for (const RigHandle& h : rig.handles) hv.push_back(h.vertex);
+    BbwOptions plain;
+    plain.band_rings = 0;
+    plain.max_update = 0;
+    BbwSolver reference(rig.mesh.vertices, rig.mesh.triangles, hv, plain);
+    const Eigen::MatrixXd ref = reference.solve();
+    BbwSolver fast(rig.mesh.vertices, rig.mesh.triangles, hv);
+    EXPECT_LT((fast.solve() - ref).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((rig.weights - ref).cwiseAbs().maxCoeff(), 1e-9);
+    for (bool ok : fast.stats().converged) EXPECT_TRUE(ok);
+    expect_weight_properties(rig.weights, hv);
+  }
+}
