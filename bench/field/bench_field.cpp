@@ -208,16 +208,17 @@ BENCHMARK(BM_SplatsFull)->ArgNames({"layers", "warp", "sh"})->Args({5, 2, 0})->A
 void print_memory_table() {
   const size_t layer_bytes = DeformationField::bytes_per_layer_record();
   const size_t grid_bytes = grid_warp()->memory_bytes();
+  const size_t rig_bytes = rig_warp()->memory_bytes();
   const size_t splats = 250'000;
   const size_t vdg_deg0 = splats * (12 + 12 + 16);            // per key view: μ, log scale, quaternion
   const size_t vdg_deg3 = splats * (12 + 12 + 16 + 45 * 4);   // + rotated SH degree 3
   std::printf("Memory per layer (independent of the model): layer record %zu B + its warp "
-              "(GridAffineWarp 400x400 px, 2 px cells: %zu B; a rig's warp is its own size)\n",
-              layer_bytes, grid_bytes);
-  std::printf("%8s %22s %24s %24s\n", "layers", "ours (record+grid) MB", "VDG copies deg0 (250K) MB",
+              "(the bear rig's RigWarp, 400x400 px: %zu B; GridAffineWarp 400x400 px, 2 px cells: %zu B)\n",
+              layer_bytes, rig_bytes, grid_bytes);
+  std::printf("%8s %22s %24s %24s\n", "layers", "ours (record+rig) MB", "VDG copies deg0 (250K) MB",
               "VDG copies deg3 (250K) MB");
   for (int n : {1, 5, 10, 20, 50})
-    std::printf("%8d %22.2f %24.1f %24.1f\n", n, n * (layer_bytes + grid_bytes) / 1e6, n * vdg_deg0 / 1e6,
+    std::printf("%8d %22.2f %24.1f %24.1f\n", n, n * (layer_bytes + rig_bytes) / 1e6, n * vdg_deg0 / 1e6,
                 n * vdg_deg3 / 1e6);
 }
 

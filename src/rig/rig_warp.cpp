@@ -132,20 +132,21 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
       }
     }
   }
-  // Most cells see a single triangle: store it directly (one load), else −1 − (first list index).
-  cell_.resize(static_cast<size_t>(nx_) * ny_);
-  for (size_t c = 0; c < cell_.size(); ++c)
-    cell_[c] =
-        cell_start_[c + 1] - cell_start_[c] == 1 ? cell_tris_[static_cast<size_t>(cell_start_[c])] : -1;
+  mean_candidates_ = static_cast<double>(cell_tris_.size()) / static_cast<double>(static_cast<size_t>(nx_) * ny_);
   fx0_ = static_cast<float>(x0_);
   fy0_ = static_cast<float>(y0_);
   fx1_ = static_cast<float>(x1_);
   fy1_ = static_cast<float>(y1_);
   finv_cell_ = static_cast<float>(inv_cell_);
-  if (nt < 0xFFFE) {  // ids 0 … 0xFFFD; 0xFFFE and 0xFFFF are markers
-    pair_.resize(cell_.size());
-    quad_.assign(4 * cell_.size(), 0xFFFF);
-    for (size_t c = 0; c < cell_.size(); ++c) {
+  // Compact tables (triangle ids 0 … 0xFFFD; 0xFFFE and 0xFFFF are markers): one word per cell, a quad
+  // record per cell with 3–4 candidates, a list for the few crowded cells; the CSR lists are dropped.
+  const size_t cells = static_cast<size_t>(nx_) * ny_;
+  bool compact = options.compact_tables && nt < 0xFFFE;
+  if (compact) {
+    pair_.assign(cells, 0xFFFFFFFFu);
+    quad_.clear();
+    crowded_.clear();
+    for (size_t c = 0; c < cells && compact; ++c) {
       uint16_t ids[4] = {0xFFFF, 0xFFFF, 0xFFFF, 0xFFFF};
       int k = 0;  // valid (non-degenerate) candidates
       for (int e = cell_start_[c]; e < cell_start_[c + 1]; ++e) {
@@ -158,10 +159,36 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
         pair_[c] = uint32_t{ids[0]} | (uint32_t{ids[1]} << 16);
         continue;
       }
-      if (k == 0 || k > 4) ids[0] = 0xFFFE;  // (none cannot happen inside a covered box)
-      pair_[c] = 0xFFFFFFFFu;
-      std::copy(ids, ids + 4, quad_.begin() + static_cast<std::ptrdiff_t>(4 * c));
+      const size_t q = quad_.size() / 4;
+      if (q >= 0xFFFF) {  // too many crowded cells for 16-bit record indices: keep the CSR lists
+        compact = false;
+        break;
+      }
+      pair_[c] = 0xFFFFu | (static_cast<uint32_t>(q) << 16);
+      if (k == 0 || k > 4) {  // every candidate (slivers too) in crowded_: 0xFFFE, offset (2 × 16 bits), count
+        const uint32_t off = static_cast<uint32_t>(crowded_.size());
+        const int count = cell_start_[c + 1] - cell_start_[c];
+        for (int e = cell_start_[c]; e < cell_start_[c + 1]; ++e) crowded_.push_back(cell_tris_[static_cast<size_t>(e)]);
+        ids[0] = 0xFFFE;
+        ids[1] = static_cast<uint16_t>(off & 0xFFFFu);
+        ids[2] = static_cast<uint16_t>(off >> 16);
+        ids[3] = static_cast<uint16_t>(std::min(count, 0xFFFF));
+      }
+      quad_.insert(quad_.end(), ids, ids + 4);
     }
+  }
+  if (compact) {
+    std::vector<int>().swap(cell_start_);
+    std::vector<int>().swap(cell_tris_);
+    quad_.shrink_to_fit();
+    crowded_.shrink_to_fit();
+  } else {  // large rigs: the single-triangle shortcut per cell plus the CSR lists
+    std::vector<uint32_t>().swap(pair_);
+    std::vector<uint16_t>().swap(quad_);
+    std::vector<int>().swap(crowded_);
+    cell_.resize(cells);
+    for (size_t c = 0; c < cells; ++c)
+      cell_[c] = cell_start_[c + 1] - cell_start_[c] == 1 ? cell_tris_[static_cast<size_t>(cell_start_[c])] : -1;
   }
   set_pose(rig);
 }
@@ -190,10 +217,11 @@ void RigWarp::set_pose(const Rig& rig) {
     T.d2y = b.y() - o.y();
   }
   if (pair_.empty()) return;
-  rec_f_.resize(12 * tri_.size());
+  // 16 floats per triangle, 64-byte aligned (one cache line per record).
+  rec_f_.assign(16 * tri_.size(), 0.f);
   for (size_t t = 0; t < tri_.size(); ++t) {
     const Tri& T = tri_[t];
-    float* a = rec_f_.data() + 12 * t;
+    float* a = rec_f_.data() + 16 * t;
     const bool ok = std::isfinite(T.g1x);  // degenerate skirt slivers: never chosen as containing
     const float nan = std::numeric_limits<float>::quiet_NaN();
     a[0] = static_cast<float>(T.px);
@@ -204,10 +232,12 @@ void RigWarp::set_pose(const Rig& rig) {
     a[5] = ok ? static_cast<float>(T.d1y * T.g1y + T.d2y * T.g2y - 1.0) : 0.f;
     a[6] = static_cast<float>(T.ox - T.px);
     a[7] = static_cast<float>(T.oy - T.py);
-    a[8] = ok ? static_cast<float>(T.g1x) : nan;
-    a[9] = ok ? static_cast<float>(T.g1y) : nan;
-    a[10] = ok ? static_cast<float>(T.g2x) : nan;
-    a[11] = ok ? static_cast<float>(T.g2y) : nan;
+    a[8] = a[0];
+    a[9] = a[1];
+    a[10] = ok ? static_cast<float>(T.g1x) : nan;
+    a[11] = ok ? static_cast<float>(T.g1y) : nan;
+    a[12] = ok ? static_cast<float>(T.g2x) : nan;
+    a[13] = ok ? static_cast<float>(T.g2y) : nan;
   }
 }
 
@@ -219,18 +249,49 @@ inline size_t RigWarp::cell_of(double x, double y) const {
   return static_cast<size_t>(j) * nx_ + i;
 }
 
+// The candidate triangles of cell c: [begin, end), in buf (≥ 4 ints) or in the tables.
+inline void RigWarp::candidates(size_t c, int* buf, const int*& begin, const int*& end) const {
+  if (pair_.empty()) {
+    begin = cell_tris_.data() + cell_start_[c];
+    end = cell_tris_.data() + cell_start_[c + 1];
+    return;
+  }
+  const uint32_t e = pair_[c];
+  begin = buf;
+  if ((e & 0xFFFFu) != 0xFFFFu) {
+    buf[0] = static_cast<int>(e & 0xFFFFu);
+    end = buf + ((e >> 16) != 0xFFFFu ? (buf[1] = static_cast<int>(e >> 16), 2) : 1);
+    return;
+  }
+  const uint16_t* q = quad_.data() + 4 * static_cast<size_t>(e >> 16);
+  if (q[0] == 0xFFFEu) {
+    begin = crowded_.data() + (uint32_t{q[1]} | (uint32_t{q[2]} << 16));
+    end = begin + q[3];
+    return;
+  }
+  int k = 0;
+  while (k < 4 && q[k] != 0xFFFFu) buf[k] = q[k], ++k;
+  end = buf + k;
+}
+
 inline int RigWarp::find(double x, double y, double& l1, double& l2) const {
   const size_t c = cell_of(x, y);
-  const int single = cell_[c];
-  if (single >= 0) {  // the cell lies inside this triangle
-    const Tri& T = tri_[static_cast<size_t>(single)];
+  int buf[4];
+  const int *it, *end;
+  if (!pair_.empty() || cell_[c] < 0) {
+    candidates(c, buf, it, end);
+  } else {
+    buf[0] = cell_[c];
+    it = buf;
+    end = buf + 1;
+  }
+  if (end - it == 1) {  // the cell lies inside this triangle
+    const Tri& T = tri_[static_cast<size_t>(*it)];
     const double dx = x - T.px, dy = y - T.py;
     l1 = T.g1x * dx + T.g1y * dy;
     l2 = T.g2x * dx + T.g2y * dy;
-    return single;
+    return *it;
   }
-  const int* it = cell_tris_.data() + cell_start_[c];
-  const int* end = cell_tris_.data() + cell_start_[c + 1];
   int best = -1;
   double best_min = -std::numeric_limits<double>::infinity();
   for (; it != end; ++it) {
@@ -303,12 +364,13 @@ Eigen::Vector2d RigWarp::map(const Eigen::Vector2d& q, Eigen::Matrix2d* jacobian
 
 void RigWarp::map_batch(const double* q, size_t n, double* out, double* jac) const {
   // Random queries miss the caches: prefetch the cell 16 points ahead and its triangle 8 ahead.
+  const uint32_t* words = pair_.empty() ? reinterpret_cast<const uint32_t*>(cell_.data()) : pair_.data();
   auto range = [&](size_t b, size_t e) {
     for (size_t i = b; i < e; ++i) {
-      if (i + 16 < e) __builtin_prefetch(&cell_[cell_of(q[2 * i + 32], q[2 * i + 33])]);
+      if (i + 16 < e) __builtin_prefetch(&words[cell_of(q[2 * i + 32], q[2 * i + 33])]);
       if (i + 8 < e) {
-        const int t = cell_[cell_of(q[2 * i + 16], q[2 * i + 17])];
-        if (t >= 0) __builtin_prefetch(&tri_[static_cast<size_t>(t)]);
+        const uint32_t t = words[cell_of(q[2 * i + 16], q[2 * i + 17])] & (pair_.empty() ? 0xFFFFFFFFu : 0xFFFFu);
+        if (t < tri_.size()) __builtin_prefetch(&tri_[t]);
       }
       eval(q[2 * i], q[2 * i + 1], out + 2 * i, jac ? jac + 4 * i : nullptr);
     }
@@ -328,8 +390,15 @@ int RigWarp::locate(const Eigen::Vector2d& q) const {
   return find(q.x(), q.y(), l1, l2);
 }
 
+size_t RigWarp::memory_bytes() const {
+  auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
+  return sizeof(*this) + bytes(skirt_anchor_) + bytes(tri_) + bytes(cell_start_) + bytes(cell_tris_) + bytes(cell_) +
+         bytes(rec_f_) + bytes(pair_) + bytes(quad_) + bytes(crowded_) +
+         static_cast<size_t>(tris_.size() * sizeof(int) + (rest_.size() + deformed_.size()) * sizeof(double));
+}
+
 double RigWarp::mean_candidates() const {
-  return static_cast<double>(cell_tris_.size()) / static_cast<double>(grid_cells());
+  return mean_candidates_;
 }
 
 namespace {
@@ -339,16 +408,15 @@ struct FloatTables {
   const float* rec;
   const uint32_t* pairs;
   const uint16_t* quad;
-  const int* cell_start;
-  const int* cell_tris;
+  const int* crowded;
   float x0, y0, x1, y1, inv_cell;
   int nx, ny;
 };
 
 // Smallest barycentric coordinate of (x, y) in triangle record r (NaN for degenerate slivers).
 inline float inside(const float* r, float x, float y) {
-  const float ex = x - r[0], ey = y - r[1];
-  const float l1 = r[8] * ex + r[9] * ey, l2 = r[10] * ex + r[11] * ey;
+  const float ex = x - r[8], ey = y - r[9];
+  const float l1 = r[10] * ex + r[11] * ey, l2 = r[12] * ex + r[13] * ey;
   return std::min(std::min(l1, l2), 1.f - l1 - l2);
 }
 
@@ -365,13 +433,13 @@ inline void displacement_one(const FloatTables& T, float x, float y, float* dx, 
   uint32_t t = 0xFFFFu;
   if ((e & 0xFFFFu) != 0xFFFFu) {  // one or two candidates covering the cell
     t = e & 0xFFFFu;
-    if ((e >> 16) != 0xFFFFu && !(inside(T.rec + 12 * static_cast<size_t>(t), cx, cy) >= -1e-6f))
+    if ((e >> 16) != 0xFFFFu && !(inside(T.rec + 16 * static_cast<size_t>(t), cx, cy) >= -1e-6f))
       t = e >> 16;  // not in the first, so in the second
   } else {  // more: the containing one, else the nearest to containing
-    const uint16_t* q = T.quad + 4 * c;
+    const uint16_t* q = T.quad + 4 * static_cast<size_t>(e >> 16);
     float best_min = -std::numeric_limits<float>::infinity();
     auto consider = [&](uint32_t cand) {
-      const float mn = inside(T.rec + 12 * static_cast<size_t>(cand), cx, cy);
+      const float mn = inside(T.rec + 16 * static_cast<size_t>(cand), cx, cy);
       if (mn > best_min || t == 0xFFFFu) {
         best_min = mn;
         t = cand;
@@ -382,7 +450,8 @@ inline void displacement_one(const FloatTables& T, float x, float y, float* dx, 
       for (int k = 0; k < 4 && q[k] != 0xFFFFu; ++k)
         if (consider(q[k])) break;
     } else {
-      for (const int* it = T.cell_tris + T.cell_start[c]; it != T.cell_tris + T.cell_start[c + 1]; ++it)
+      const int* list = T.crowded + (uint32_t{q[1]} | (uint32_t{q[2]} << 16));
+      for (const int* it = list; it != list + q[3]; ++it)
         if (consider(static_cast<uint32_t>(*it))) break;
     }
     if (t == 0xFFFFu) {  // cannot happen for a box covered by the skirt; stay defined anyway
@@ -391,7 +460,7 @@ inline void displacement_one(const FloatTables& T, float x, float y, float* dx, 
       return;
     }
   }
-  const float* a = T.rec + 12 * static_cast<size_t>(t);
+  const float* a = T.rec + 16 * static_cast<size_t>(t);
   const float rx = cx - a[0], ry = cy - a[1];
   *dx = a[2] * rx + a[3] * ry + a[6];
   *dy = a[4] * rx + a[5] * ry + a[7];
@@ -410,8 +479,36 @@ void displacement_scalar(const FloatTables& T, const float* qx, const float* qy,
     displacement_one(T, qx[i], qy[i], dx + i, dy + i, jac ? jac + i : nullptr, stride);
 }
 
-// 8 points at a time with AVX2 gathers: the loads of neighbouring points (cell word, triangle records)
-// overlap instead of waiting on each other, and which candidate contains a point is a select, not a
+// Half `half` (0 or 8) of the records of triangles id[0..7], transposed: f[k] holds float k of the
+// half for the 8 lanes. Eight 32-byte loads and an 8×8 transpose: cheaper than eight gathers.
+__attribute__((target("avx2,fma"))) inline void load_transposed(const float* rec, const int* id, int half,
+                                                                __m256* f) {
+  __m256 r[8];
+  for (int k = 0; k < 8; ++k) r[k] = _mm256_load_ps(rec + 16 * static_cast<size_t>(id[k]) + half);
+  const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+  const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+  const __m256 t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
+  const __m256 t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
+  const __m256 u0 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 u1 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
+  const __m256 u2 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 u3 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
+  const __m256 u4 = _mm256_shuffle_ps(t4, t6, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 u5 = _mm256_shuffle_ps(t4, t6, _MM_SHUFFLE(3, 2, 3, 2));
+  const __m256 u6 = _mm256_shuffle_ps(t5, t7, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 u7 = _mm256_shuffle_ps(t5, t7, _MM_SHUFFLE(3, 2, 3, 2));
+  f[0] = _mm256_permute2f128_ps(u0, u4, 0x20);
+  f[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
+  f[2] = _mm256_permute2f128_ps(u2, u6, 0x20);
+  f[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
+  f[4] = _mm256_permute2f128_ps(u0, u4, 0x31);
+  f[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
+  f[6] = _mm256_permute2f128_ps(u2, u6, 0x31);
+  f[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
+}
+
+// 8 points at a time with AVX2: the loads of neighbouring points (cell word, triangle records) overlap
+// instead of waiting on each other, and which candidate contains a point is a select, not a
 // (mispredicted) branch. Lanes whose cell has more than four candidates are redone by the scalar path.
 __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T, const float* qx, const float* qy,
                                                            size_t n, float* dx, float* dy, float* jac,
@@ -420,8 +517,7 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
                y1 = _mm256_set1_ps(T.y1), inv = _mm256_set1_ps(T.inv_cell), one = _mm256_set1_ps(1.f),
                zero = _mm256_setzero_ps(), tol = _mm256_set1_ps(-1e-6f);
   const __m256i nxm = _mm256_set1_epi32(T.nx - 1), nym = _mm256_set1_epi32(T.ny - 1),
-                nx = _mm256_set1_epi32(T.nx), twelve = _mm256_set1_epi32(12);
-#define ANAMORPH_G(base, k) _mm256_i32gather_ps(T.rec + (k), (base), 4)
+                nx = _mm256_set1_epi32(T.nx);
   const size_t n8 = n / 8 * 8;
   for (size_t i = 0; i < n8; i += 8) {
     const __m256 x = _mm256_loadu_ps(qx + i), y = _mm256_loadu_ps(qy + i);
@@ -435,20 +531,19 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
     // Candidates per lane: the cell word (two ids), or for cells with more, their four ids.
     const __m256i none = _mm256_set1_epi32(0xFFFF);
     const __m256i e = _mm256_i32gather_epi32(reinterpret_cast<const int*>(T.pairs), cell, 4);
-    const __m256i multi = _mm256_cmpeq_epi32(e, _mm256_set1_epi32(-1));
     __m256i cand[4];
     cand[0] = _mm256_and_si256(e, none);
-    cand[1] = _mm256_srli_epi32(e, 16);
+    cand[1] = _mm256_srli_epi32(e, 16);  // for cells with more candidates: their quad record
+    const __m256i multi = _mm256_cmpeq_epi32(cand[0], none);
     cand[2] = cand[3] = none;
     int redo = 0;
     if (_mm256_movemask_ps(_mm256_castsi256_ps(multi))) [[unlikely]] {
-      alignas(32) int cidx[8], cq[4][8];
-      _mm256_store_si256(reinterpret_cast<__m256i*>(cidx), cell);
+      alignas(32) int cq[4][8];
       for (int c = 0; c < 4; ++c) _mm256_store_si256(reinterpret_cast<__m256i*>(cq[c]), cand[c]);
       const int m = _mm256_movemask_ps(_mm256_castsi256_ps(multi));
       for (int k = 0; k < 8; ++k) {
         if (!(m & (1 << k))) continue;
-        const uint16_t* q = T.quad + 4 * static_cast<size_t>(cidx[k]);
+        const uint16_t* q = T.quad + 4 * static_cast<size_t>(static_cast<uint32_t>(cq[1][k]));
         for (int c = 0; c < 4; ++c) cq[c][k] = q[c];
         if (q[0] == 0xFFFEu) redo |= 1 << k, cq[0][k] = 0, cq[1][k] = 0xFFFF;  // scalar afterwards
       }
@@ -457,11 +552,14 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
     // The first candidate that contains the point; the last one without a test (the cell is covered).
     __m256i best = cand[0];
     __m256i resolved = _mm256_cmpeq_epi32(cand[1], none);
+    alignas(32) int tid[8];
+    __m256 f[8];
     for (int c = 0; c < 3 && _mm256_movemask_ps(_mm256_castsi256_ps(resolved)) != 0xFF; ++c) {
-      const __m256i b0 = _mm256_mullo_epi32(_mm256_andnot_si256(resolved, cand[c]), twelve);
-      const __m256 ex = _mm256_sub_ps(cx, ANAMORPH_G(b0, 0)), ey = _mm256_sub_ps(cy, ANAMORPH_G(b0, 1));
-      const __m256 l1 = _mm256_fmadd_ps(ANAMORPH_G(b0, 8), ex, _mm256_mul_ps(ANAMORPH_G(b0, 9), ey));
-      const __m256 l2 = _mm256_fmadd_ps(ANAMORPH_G(b0, 10), ex, _mm256_mul_ps(ANAMORPH_G(b0, 11), ey));
+      _mm256_store_si256(reinterpret_cast<__m256i*>(tid), _mm256_andnot_si256(resolved, cand[c]));
+      load_transposed(T.rec, tid, 8, f);  // f[0], f[1]: p0; f[2..5]: ∇λ1, ∇λ2
+      const __m256 ex = _mm256_sub_ps(cx, f[0]), ey = _mm256_sub_ps(cy, f[1]);
+      const __m256 l1 = _mm256_fmadd_ps(f[2], ex, _mm256_mul_ps(f[3], ey));
+      const __m256 l2 = _mm256_fmadd_ps(f[4], ex, _mm256_mul_ps(f[5], ey));
       const __m256 mn = _mm256_min_ps(_mm256_min_ps(l1, l2), _mm256_sub_ps(_mm256_sub_ps(one, l1), l2));
       const __m256i in_c = _mm256_andnot_si256(resolved, _mm256_castps_si256(_mm256_cmp_ps(mn, tol, _CMP_GE_OQ)));
       best = _mm256_blendv_epi8(best, cand[c], in_c);
@@ -472,11 +570,12 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
       best = _mm256_blendv_epi8(best, cand[c + 1], take);
       resolved = _mm256_or_si256(resolved, take);
     }
-    const __m256i b = _mm256_mullo_epi32(best, twelve);
-    const __m256 rx = _mm256_sub_ps(cx, ANAMORPH_G(b, 0)), ry = _mm256_sub_ps(cy, ANAMORPH_G(b, 1));
-    const __m256 a2 = ANAMORPH_G(b, 2), a3 = ANAMORPH_G(b, 3), a4 = ANAMORPH_G(b, 4), a5 = ANAMORPH_G(b, 5);
-    _mm256_storeu_ps(dx + i, _mm256_fmadd_ps(a2, rx, _mm256_fmadd_ps(a3, ry, ANAMORPH_G(b, 6))));
-    _mm256_storeu_ps(dy + i, _mm256_fmadd_ps(a4, rx, _mm256_fmadd_ps(a5, ry, ANAMORPH_G(b, 7))));
+    _mm256_store_si256(reinterpret_cast<__m256i*>(tid), best);
+    load_transposed(T.rec, tid, 0, f);  // p0, A − I, φ(p0) − p0
+    const __m256 rx = _mm256_sub_ps(cx, f[0]), ry = _mm256_sub_ps(cy, f[1]);
+    const __m256 a2 = f[2], a3 = f[3], a4 = f[4], a5 = f[5];
+    _mm256_storeu_ps(dx + i, _mm256_fmadd_ps(a2, rx, _mm256_fmadd_ps(a3, ry, f[6])));
+    _mm256_storeu_ps(dy + i, _mm256_fmadd_ps(a4, rx, _mm256_fmadd_ps(a5, ry, f[7])));
     if (jac) {
       const __m256 px = _mm256_blendv_ps(zero, one, in_x), py = _mm256_blendv_ps(zero, one, in_y);
       _mm256_storeu_ps(jac + i, _mm256_fmadd_ps(a2, px, one));
@@ -490,7 +589,6 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
           displacement_one(T, qx[i + k], qy[i + k], dx + i + k, dy + i + k, jac ? jac + i + k : nullptr, stride);
   }
   displacement_scalar(T, qx, qy, n8, n, dx, dy, jac, stride);
-#undef ANAMORPH_G
 }
 
 }  // namespace
@@ -501,7 +599,7 @@ void RigWarp::displacement_batch(const float* qx, const float* qy, size_t n, flo
     Warp2D::displacement_batch(qx, qy, n, dx, dy, jac, stride);
     return;
   }
-  const FloatTables T{rec_f_.data(), pair_.data(), quad_.data(), cell_start_.data(), cell_tris_.data(), fx0_, fy0_, fx1_,
+  const FloatTables T{rec_f_.data(), pair_.data(), quad_.data(), crowded_.data(), fx0_, fy0_, fx1_,
                       fy1_, finv_cell_, nx_, ny_};
   static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   if (avx2) displacement_avx2(T, qx, qy, n, dx, dy, jac, stride);

@@ -195,6 +195,36 @@ TEST(RigWarp, FloatDisplacementsMatchTheDoubleMap) {
   EXPECT_TRUE(std::isfinite(dx[n - 1]) && std::isfinite(dy[n - 1]));  // NaN: defined, no crash
 }
 
+// The compact tables and the general (CSR) ones give the same map, on both paths.
+TEST(RigWarp, CompactAndGeneralTablesAgree) {
+  const Rig rig = posed_ring();
+  RigWarpOptions general;
+  general.compact_tables = false;
+  const RigWarp a(rig), b(rig, general);
+  EXPECT_LT(a.memory_bytes(), b.memory_bytes());
+  EXPECT_DOUBLE_EQ(a.mean_candidates(), b.mean_candidates());
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(-300.f, 700.f);
+  const size_t n = 5000;
+  std::vector<float> qx(n), qy(n), dxa(n), dya(n), ja(4 * n), dxb(n), dyb(n), jb(4 * n);
+  for (size_t i = 0; i < n; ++i) qx[i] = u(rng), qy[i] = u(rng);
+  a.displacement_batch(qx.data(), qy.data(), n, dxa.data(), dya.data(), ja.data(), n);
+  b.displacement_batch(qx.data(), qy.data(), n, dxb.data(), dyb.data(), jb.data(), n);
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d q(qx[i], qy[i]);
+    Eigen::Matrix2d Ja, Jb;
+    EXPECT_EQ(a.map(q, &Ja), b.map(q, &Jb));
+    EXPECT_EQ(a.locate(q), b.locate(q));
+    EXPECT_NEAR(dxa[i], dxb[i], 2e-3);  // float path vs double map
+    EXPECT_NEAR(dya[i], dyb[i], 2e-3);
+  }
+  // A copy keeps working (its tables are its own, aligned).
+  const RigWarp c = a;
+  std::vector<float> dxc(n), dyc(n);
+  c.displacement_batch(qx.data(), qy.data(), n, dxc.data(), dyc.data(), nullptr, n);
+  EXPECT_EQ(dxc, dxa);
+}
+
 TEST(RigWarp, FoldOversAreReported) {
   Rig rig = ring_rig();
   EXPECT_TRUE(folded_triangles(rig).empty());

@@ -12,6 +12,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <new>
 #include <vector>
 
 #include "anamorph/core/warp2d.h"
@@ -22,6 +23,9 @@ namespace anamorph {
 struct RigWarpOptions {
   double cell_px = 1.0;        // side of a point-location grid cell, px (> 0)
   bool parallel_batch = true;  // map_batch splits large batches over TBB workers
+  // Compact 16-bit location tables (fast, ≈ 4 bytes per cell), used when the rig has fewer than
+  // 65,534 triangles; false, or a larger rig: the general CSR tables (any size, ≈ 3× the memory).
+  bool compact_tables = true;
 };
 
 class RigWarp final : public Warp2D {
@@ -45,8 +49,9 @@ class RigWarp final : public Warp2D {
   // −1 outside the skirt box.
   int locate(const Eigen::Vector2d& q) const;
   int num_rig_triangles() const { return num_rig_; }
-  size_t grid_cells() const { return cell_start_.size() - 1; }
+  size_t grid_cells() const { return static_cast<size_t>(nx_) * static_cast<size_t>(ny_); }
   double mean_candidates() const;  // average triangles per grid cell
+  size_t memory_bytes() const;     // everything the warp holds (tables, mesh, pose)
   // All triangles (rig then skirt) as indices into rest_points()/deformed_points(): mesh vertices
   // then skirt points, #V + #S rows, px.
   const Eigen::MatrixX3i& all_triangles() const { return tris_; }
@@ -64,6 +69,7 @@ class RigWarp final : public Warp2D {
   };
   size_t cell_of(double x, double y) const;
   int find(double x, double y, double& l1, double& l2) const;
+  void candidates(size_t cell, int* buf, const int*& begin, const int*& end) const;
   void eval_inside(double x, double y, double* out, double* jac) const;
   void eval(double x, double y, double* out, double* jac) const;
 
@@ -76,17 +82,31 @@ class RigWarp final : public Warp2D {
   std::vector<Tri> tri_;
   double x0_ = 0, y0_ = 0, x1_ = 0, y1_ = 0, inv_cell_ = 1;
   int nx_ = 0, ny_ = 0;
-  std::vector<int> cell_start_, cell_tris_;  // CSR: the triangles overlapping each cell
-  std::vector<int> cell_;                    // the cell's only triangle, or −1 when it has several
-  // Float tables for displacement_batch (the field's hot loop). Per triangle 12 floats: rest vertex 0
-  // (p0), A − I (row-major 2×2), φ(p0) − p0, ∇λ1, ∇λ2. Per cell one 32-bit word of two 16-bit triangle
-  // ids (the second 0xFFFF for a single triangle), or 0xFFFFFFFF for cells with more candidates, whose
-  // ids are in quad_ (4 per cell, unused ones 0xFFFF; 0xFFFE first: more than four, use the CSR lists).
-  // 4 bytes per cell and one 48-byte record per point in most cells keep the hot tables of a 400×400
-  // rig in the L2 cache. Empty when the rig has 65,534 triangles or more (then the double path is used).
-  std::vector<float> rec_f_;
+  // Large rigs only (65,534 triangles or more, or too many crowded cells): CSR lists of the triangles
+  // overlapping each cell, and the cell's only triangle (−1 when it has several).
+  std::vector<int> cell_start_, cell_tris_;
+  std::vector<int> cell_;
+  double mean_candidates_ = 0;
+  // Compact tables (rigs with fewer than 65,534 triangles), used by every path. Per cell one 32-bit
+  // word: two 16-bit triangle ids (the second 0xFFFF for a single triangle), or 0xFFFF and the index
+  // of a quad_ record (3–4 ids, unused ones 0xFFFF; or 0xFFFE, a 32-bit offset into crowded_ and a
+  // count, for the few cells with more). Per triangle 16 floats (a cache line) for the float path:
+  // rest vertex 0 (p0), A − I (row-major 2×2), φ(p0) − p0 | p0 again, ∇λ1, ∇λ2, 2 unused.
+  // A 400×400 rig holds ≈ 1.5 MB of cell words and 0.4 MB of records: the hot tables stay in L2.
+  template <class T>
+  struct LineAligned {  // 64-byte aligned storage (copies of the warp stay aligned)
+    using value_type = T;
+    LineAligned() = default;
+    template <class U>
+    LineAligned(const LineAligned<U>&) {}
+    T* allocate(size_t n) { return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{64})); }
+    void deallocate(T* p, size_t) { ::operator delete(p, std::align_val_t{64}); }
+    friend bool operator==(const LineAligned&, const LineAligned&) { return true; }
+  };
+  std::vector<float, LineAligned<float>> rec_f_;
   std::vector<uint32_t> pair_;
   std::vector<uint16_t> quad_;
+  std::vector<int> crowded_;
   float fx0_ = 0, fy0_ = 0, fx1_ = 0, fy1_ = 0, finv_cell_ = 1;
 };
 
