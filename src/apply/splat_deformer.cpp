@@ -51,8 +51,35 @@ struct IsaAvx2 {
     __m256 r = _mm256_sqrt_ps(reinterpret_cast<__m256&>(x));
     return reinterpret_cast<V&>(r);
   }
+  // Writes 8 records of m ≤ 8 components (c[k] = component k of the 8 lanes) to dst as 8·m contiguous
+  // floats: an 8×8 transpose and 8 overlapping 8-float stores in increasing order, so it writes up to
+  // 8 − m floats past the records (the caller guarantees they exist and rewrites them later).
+  __attribute__((target("avx2,fma"))) static inline void store_records(const V* c, int m, float* dst) {
+    __m256 r[8];
+    for (int k = 0; k < 8; ++k) r[k] = k < m ? reinterpret_cast<const __m256&>(c[k]) : _mm256_setzero_ps();
+    const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+    const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+    const __m256 t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
+    const __m256 t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
+    const __m256 u0 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
+    const __m256 u1 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m256 u2 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
+    const __m256 u3 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m256 u4 = _mm256_shuffle_ps(t4, t6, _MM_SHUFFLE(1, 0, 1, 0));
+    const __m256 u5 = _mm256_shuffle_ps(t4, t6, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m256 u6 = _mm256_shuffle_ps(t5, t7, _MM_SHUFFLE(1, 0, 1, 0));
+    const __m256 u7 = _mm256_shuffle_ps(t5, t7, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m256 row[8] = {_mm256_permute2f128_ps(u0, u4, 0x20), _mm256_permute2f128_ps(u1, u5, 0x20),
+                           _mm256_permute2f128_ps(u2, u6, 0x20), _mm256_permute2f128_ps(u3, u7, 0x20),
+                           _mm256_permute2f128_ps(u0, u4, 0x31), _mm256_permute2f128_ps(u1, u5, 0x31),
+                           _mm256_permute2f128_ps(u2, u6, 0x31), _mm256_permute2f128_ps(u3, u7, 0x31)};
+    for (int k = 0; k < 8; ++k) _mm256_storeu_ps(dst + m * k, row[k]);
+  }
+  static constexpr bool kRecords = true;
 };
 struct IsaBase {
+  static void store_records(const V*, int, float*) {}
+  static constexpr bool kRecords = false;
   ANAMORPH_INLINE static V sqrt(V x) {
     float f[8];
     std::memcpy(f, &x, sizeof f);
@@ -72,6 +99,20 @@ struct BlockOut {
   float* cov6;       // n × 6
   float* quat;       // n × 4, or null
 };
+
+// Writes `lanes` records of m components to dst (8 lanes with room for the spill: transposed stores;
+// else one float at a time).
+template <class Isa>
+ANAMORPH_INLINE void write_records(const V* c, int m, float* dst, size_t lanes, bool room) {
+  if constexpr (Isa::kRecords) {
+    if (lanes == kLanes && room) {
+      Isa::store_records(c, m, dst);
+      return;
+    }
+  }
+  for (size_t a = 0; a < lanes; ++a)
+    for (int e = 0; e < m; ++e) dst[static_cast<size_t>(m) * a + e] = c[e][a];
+}
 
 // Polar rotation of 8 Jacobians x[9] (row-major, replaced by the rotations). Newton with Frobenius
 // scaling at every step (the lanes converge together in ~4–6 steps; unscaled steps after the first two,
@@ -116,7 +157,7 @@ ANAMORPH_INLINE void polar8(V* x, VI& fallback) {
       x[e] = nx;
     }
     change = fallback ? V{} : change;
-    if (hmax(change) < 2e-6f) break;
+    if (hmax(change) < 1e-5f) break;
   }
 }
 
@@ -153,10 +194,15 @@ ANAMORPH_INLINE void quat8(const V* r, V* q) {
 template <class Isa>
 ANAMORPH_INLINE void block_body(const BlockOut& o, size_t begin, size_t cnt, size_t stride, const float* p,
                                 const float* jac) {
-  for (size_t c = 0; c < 3; ++c)
-    for (size_t a = 0; a < cnt; ++a) o.positions[3 * (begin + a) + c] = p[c * stride + a];
   for (size_t i = 0; i < cnt; i += kLanes) {
     const size_t lanes = std::min(kLanes, cnt - i);
+    // The transposed stores spill up to 5 floats into the next two splats' records: only where those
+    // belong to this block (written again just after, by this thread; another block may run elsewhere).
+    const bool room = i + kLanes + 2 <= cnt;
+    {
+      const V pc[3] = {vload(p + i), vload(p + stride + i), vload(p + 2 * stride + i)};
+      write_records<Isa>(pc, 3, o.positions + 3 * (begin + i), lanes, room);
+    }
     V j[9];
     for (int e = 0; e < 9; ++e) j[e] = vload(jac + e * stride + i);
     V s[6];
@@ -173,9 +219,7 @@ ANAMORPH_INLINE void block_body(const BlockOut& o, size_t begin, size_t cnt, siz
     int k = 0;
     for (int r = 0; r < 3; ++r)
       for (int c = r; c < 3; ++c) out[k++] = m[3 * r] * j[3 * c] + m[3 * r + 1] * j[3 * c + 1] + m[3 * r + 2] * j[3 * c + 2];
-    float* dst = o.cov6 + 6 * (begin + i);
-    for (size_t a = 0; a < lanes; ++a)
-      for (int e = 0; e < 6; ++e) dst[6 * a + e] = out[e][a];
+    write_records<Isa>(out, 6, o.cov6 + 6 * (begin + i), lanes, room);
     if (!o.quat) continue;
     V x[9];
     for (int e = 0; e < 9; ++e) x[e] = j[e];
@@ -184,6 +228,10 @@ ANAMORPH_INLINE void block_body(const BlockOut& o, size_t begin, size_t cnt, siz
     V q[4];
     quat8<Isa>(x, q);
     float* qd = o.quat + 4 * (begin + i);
+    write_records<Isa>(q, 4, qd, lanes, room);
+    bool any_fallback = false;
+    for (size_t a = 0; a < lanes; ++a) any_fallback |= fallback[a] != 0;
+    if (!any_fallback) continue;
     for (size_t a = 0; a < lanes; ++a) {
       if (fallback[a]) {  // fold-over or degenerate: the closest rotation from the SVD, in scalar
         Eigen::Matrix3f J;
@@ -194,9 +242,7 @@ ANAMORPH_INLINE void block_body(const BlockOut& o, size_t begin, size_t cnt, siz
         qd[4 * a + 1] = sg * r.x();
         qd[4 * a + 2] = sg * r.y();
         qd[4 * a + 3] = sg * r.z();
-        continue;
       }
-      for (int e = 0; e < 4; ++e) qd[4 * a + e] = q[e][a];
     }
   }
 }

@@ -13,6 +13,10 @@
 
 namespace anamorph {
 
+namespace {
+constexpr int kQuad = 8;  // candidate ids per record of a cell with 3 or more (RigWarp::quad_)
+}  // namespace
+
 RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(options) {
   const RigMesh& m = rig.mesh;
   if (!(options.cell_px > 0.0) || !std::isfinite(options.cell_px))
@@ -147,25 +151,26 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
     quad_.clear();
     crowded_.clear();
     for (size_t c = 0; c < cells && compact; ++c) {
-      uint16_t ids[4] = {0xFFFF, 0xFFFF, 0xFFFF, 0xFFFF};
+      uint16_t ids[kQuad];
+      std::fill(ids, ids + kQuad, uint16_t{0xFFFF});
       int k = 0;  // valid (non-degenerate) candidates
       for (int e = cell_start_[c]; e < cell_start_[c + 1]; ++e) {
         const int t = cell_tris_[static_cast<size_t>(e)];
         if (!std::isfinite(tri_[static_cast<size_t>(t)].g1x)) continue;
-        if (k < 4) ids[k] = static_cast<uint16_t>(t);
+        if (k < kQuad) ids[k] = static_cast<uint16_t>(t);
         ++k;
       }
       if (k >= 1 && k <= 2) {
         pair_[c] = uint32_t{ids[0]} | (uint32_t{ids[1]} << 16);
         continue;
       }
-      const size_t q = quad_.size() / 4;
+      const size_t q = quad_.size() / kQuad;
       if (q >= 0xFFFF) {  // too many crowded cells for 16-bit record indices: keep the CSR lists
         compact = false;
         break;
       }
       pair_[c] = 0xFFFFu | (static_cast<uint32_t>(q) << 16);
-      if (k == 0 || k > 4) {  // every candidate (slivers too) in crowded_: 0xFFFE, offset (2 × 16 bits), count
+      if (k == 0 || k > kQuad) {  // every candidate (slivers too) in crowded_: 0xFFFE, offset (2 × 16 bits), count
         const uint32_t off = static_cast<uint32_t>(crowded_.size());
         const int count = cell_start_[c + 1] - cell_start_[c];
         for (int e = cell_start_[c]; e < cell_start_[c + 1]; ++e) crowded_.push_back(cell_tris_[static_cast<size_t>(e)]);
@@ -174,7 +179,7 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
         ids[2] = static_cast<uint16_t>(off >> 16);
         ids[3] = static_cast<uint16_t>(std::min(count, 0xFFFF));
       }
-      quad_.insert(quad_.end(), ids, ids + 4);
+      quad_.insert(quad_.end(), ids, ids + kQuad);
     }
   }
   if (compact) {
@@ -249,7 +254,7 @@ inline size_t RigWarp::cell_of(double x, double y) const {
   return static_cast<size_t>(j) * nx_ + i;
 }
 
-// The candidate triangles of cell c: [begin, end), in buf (≥ 4 ints) or in the tables.
+// The candidate triangles of cell c: [begin, end), in buf (≥ kQuad ints) or in the tables.
 inline void RigWarp::candidates(size_t c, int* buf, const int*& begin, const int*& end) const {
   if (pair_.empty()) {
     begin = cell_tris_.data() + cell_start_[c];
@@ -263,20 +268,20 @@ inline void RigWarp::candidates(size_t c, int* buf, const int*& begin, const int
     end = buf + ((e >> 16) != 0xFFFFu ? (buf[1] = static_cast<int>(e >> 16), 2) : 1);
     return;
   }
-  const uint16_t* q = quad_.data() + 4 * static_cast<size_t>(e >> 16);
+  const uint16_t* q = quad_.data() + kQuad * static_cast<size_t>(e >> 16);
   if (q[0] == 0xFFFEu) {
     begin = crowded_.data() + (uint32_t{q[1]} | (uint32_t{q[2]} << 16));
     end = begin + q[3];
     return;
   }
   int k = 0;
-  while (k < 4 && q[k] != 0xFFFFu) buf[k] = q[k], ++k;
+  while (k < kQuad && q[k] != 0xFFFFu) buf[k] = q[k], ++k;
   end = buf + k;
 }
 
 inline int RigWarp::find(double x, double y, double& l1, double& l2) const {
   const size_t c = cell_of(x, y);
-  int buf[4];
+  int buf[kQuad];
   const int *it, *end;
   if (!pair_.empty() || cell_[c] < 0) {
     candidates(c, buf, it, end);
@@ -436,7 +441,7 @@ inline void displacement_one(const FloatTables& T, float x, float y, float* dx, 
     if ((e >> 16) != 0xFFFFu && !(inside(T.rec + 16 * static_cast<size_t>(t), cx, cy) >= -1e-6f))
       t = e >> 16;  // not in the first, so in the second
   } else {  // more: the containing one, else the nearest to containing
-    const uint16_t* q = T.quad + 4 * static_cast<size_t>(e >> 16);
+    const uint16_t* q = T.quad + kQuad * static_cast<size_t>(e >> 16);
     float best_min = -std::numeric_limits<float>::infinity();
     auto consider = [&](uint32_t cand) {
       const float mn = inside(T.rec + 16 * static_cast<size_t>(cand), cx, cy);
@@ -447,7 +452,7 @@ inline void displacement_one(const FloatTables& T, float x, float y, float* dx, 
       return mn >= -1e-6f;
     };
     if (q[0] != 0xFFFEu) {
-      for (int k = 0; k < 4 && q[k] != 0xFFFFu; ++k)
+      for (int k = 0; k < kQuad && q[k] != 0xFFFFu; ++k)
         if (consider(q[k])) break;
     } else {
       const int* list = T.crowded + (uint32_t{q[1]} | (uint32_t{q[2]} << 16));
@@ -531,30 +536,30 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
     // Candidates per lane: the cell word (two ids), or for cells with more, their four ids.
     const __m256i none = _mm256_set1_epi32(0xFFFF);
     const __m256i e = _mm256_i32gather_epi32(reinterpret_cast<const int*>(T.pairs), cell, 4);
-    __m256i cand[4];
+    __m256i cand[kQuad];
     cand[0] = _mm256_and_si256(e, none);
     cand[1] = _mm256_srli_epi32(e, 16);  // for cells with more candidates: their quad record
     const __m256i multi = _mm256_cmpeq_epi32(cand[0], none);
-    cand[2] = cand[3] = none;
+    for (int c = 2; c < kQuad; ++c) cand[c] = none;
     int redo = 0;
     if (_mm256_movemask_ps(_mm256_castsi256_ps(multi))) [[unlikely]] {
-      alignas(32) int cq[4][8];
-      for (int c = 0; c < 4; ++c) _mm256_store_si256(reinterpret_cast<__m256i*>(cq[c]), cand[c]);
+      alignas(32) int cq[kQuad][8];
+      for (int c = 0; c < kQuad; ++c) _mm256_store_si256(reinterpret_cast<__m256i*>(cq[c]), cand[c]);
       const int m = _mm256_movemask_ps(_mm256_castsi256_ps(multi));
       for (int k = 0; k < 8; ++k) {
         if (!(m & (1 << k))) continue;
-        const uint16_t* q = T.quad + 4 * static_cast<size_t>(static_cast<uint32_t>(cq[1][k]));
-        for (int c = 0; c < 4; ++c) cq[c][k] = q[c];
+        const uint16_t* q = T.quad + kQuad * static_cast<size_t>(static_cast<uint32_t>(cq[1][k]));
+        for (int c = 0; c < kQuad; ++c) cq[c][k] = q[c];
         if (q[0] == 0xFFFEu) redo |= 1 << k, cq[0][k] = 0, cq[1][k] = 0xFFFF;  // scalar afterwards
       }
-      for (int c = 0; c < 4; ++c) cand[c] = _mm256_load_si256(reinterpret_cast<const __m256i*>(cq[c]));
+      for (int c = 0; c < kQuad; ++c) cand[c] = _mm256_load_si256(reinterpret_cast<const __m256i*>(cq[c]));
     }
     // The first candidate that contains the point; the last one without a test (the cell is covered).
     __m256i best = cand[0];
     __m256i resolved = _mm256_cmpeq_epi32(cand[1], none);
     alignas(32) int tid[8];
     __m256 f[8];
-    for (int c = 0; c < 3 && _mm256_movemask_ps(_mm256_castsi256_ps(resolved)) != 0xFF; ++c) {
+    for (int c = 0; c < kQuad - 1 && _mm256_movemask_ps(_mm256_castsi256_ps(resolved)) != 0xFF; ++c) {
       _mm256_store_si256(reinterpret_cast<__m256i*>(tid), _mm256_andnot_si256(resolved, cand[c]));
       load_transposed(T.rec, tid, 8, f);  // f[0], f[1]: p0; f[2..5]: ∇λ1, ∇λ2
       const __m256 ex = _mm256_sub_ps(cx, f[0]), ey = _mm256_sub_ps(cy, f[1]);
@@ -565,7 +570,7 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
       best = _mm256_blendv_epi8(best, cand[c], in_c);
       resolved = _mm256_or_si256(resolved, in_c);
       // Not in candidate c and c + 1 is the last: take it.
-      const __m256i last = c + 2 > 3 ? _mm256_set1_epi32(-1) : _mm256_cmpeq_epi32(cand[c + 2], none);
+      const __m256i last = c + 2 > kQuad - 1 ? _mm256_set1_epi32(-1) : _mm256_cmpeq_epi32(cand[c + 2], none);
       const __m256i take = _mm256_andnot_si256(resolved, last);
       best = _mm256_blendv_epi8(best, cand[c + 1], take);
       resolved = _mm256_or_si256(resolved, take);
