@@ -314,7 +314,8 @@ struct BbwSolver::Impl {
     }
     for (int c = 0; c < nd; ++c) r[nr + c] += x[D[c]];
     const Eigen::VectorXd vm = S.fullPivLu().solve(r);
-    if (!vm.allFinite()) return false;
+    // A singular bordered system (a free part without any clamped vertex) is left to factor().
+    if (!vm.allFinite() || (S * vm - r).norm() > 1e-10 * (S.norm() * vm.norm() + r.norm())) return false;
     const Eigen::VectorXd u = u0 - Z * vm;
     w = x;
     for (int k = 0; k < nf; ++k) w[work.free[static_cast<size_t>(k)]] = u[k];
