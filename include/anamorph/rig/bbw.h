@@ -8,8 +8,9 @@
 // cheaper than refactorising the whole matrix. Between these whole-system solves, "band sweeps" run the
 // same iteration on small systems in a band of rings around the active-set front (the rest held), which
 // moves the front many rings per whole-system solve; the stopping test (KKT) is always made on a
-// whole-system solution, so the result is the QP's optimum either way. Handles are solved in parallel
-// (TBB), largest support first.
+// whole-system solution, so the result is the QP's optimum either way. A solve whose active set differs
+// from the last factorised one in a few variables reuses that factorisation (bordered system, small
+// dense Schur complement). Handles are solved in parallel (TBB), largest support first.
 //
 // Connected components that hold no handle have no well-posed problem: their vertices get constant
 // Shepard weights (∝ 1/d² from the component's centroid to each handle), so they follow the handles
