@@ -149,18 +149,6 @@ void BM_FieldEvaluate(benchmark::State& st) {
   st.SetItemsProcessed(static_cast<int64_t>(st.iterations() * kSplats));
 }
 
-void BM_SplatsMuSigma(benchmark::State& st) {
-  const DeformationField f = make_field(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
-  const SplatCloud& c = cloud(0);
-  RowMatrix3f pos;
-  std::vector<float> cov;
-  for (auto _ : st) {
-    deform_splat_covariances(f, kView, c, pos, cov);
-    benchmark::DoNotOptimize(cov.data());
-  }
-  st.SetItemsProcessed(static_cast<int64_t>(st.iterations() * kSplats));
-}
-
 // The per-frame path: a SplatDeformer prepared once, then μ', Σ' and (optionally) the SH frame rotation.
 void BM_SplatDeformer(benchmark::State& st) {
   const DeformationField f = make_field(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
@@ -194,9 +182,6 @@ void BM_SplatsFull(benchmark::State& st) {
 BENCHMARK(BM_FieldEvaluate)
     ->ArgNames({"layers", "warp", "jac"})
     ->Args({5, 0, 1})->Args({5, 1, 1})->Args({5, 2, 1})->Args({5, 2, 0})->Args({50, 2, 1})
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
-// μ and Σ' (6 floats) — what a renderer taking covariances needs.
-BENCHMARK(BM_SplatsMuSigma)->ArgNames({"layers", "warp"})->Args({5, 0})->Args({5, 1})->Args({5, 2})->Args({50, 2})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 // Per frame: μ, Σ' and the SH frame rotation (quaternion of the polar rotation of J) for a renderer
 // that evaluates the original SH along Rᵀd (the same colours as rotated coefficients).

@@ -33,7 +33,9 @@ SplatCloud deform_splats(const DeformationField& field, const OrbitView& v, cons
                          const SplatApplyOptions& options = {});
 
 // For renderers that take covariances directly: deformed centres (n × 3) and Σ' as its upper triangle
-// (n × 6: xx xy xz yy yz zz), without the eigen-decomposition. Outputs are resized.
+// (n × 6: xx xy xz yy yz zz), without the eigen-decomposition, in the input's order. Outputs are
+// resized. One call prepares a SplatDeformer (sorting the splats, rest covariances) and drops it: for
+// frame after frame keep a SplatDeformer (splat_deformer.h) instead.
 void deform_splat_covariances(const DeformationField& field, const OrbitView& v, const SplatCloud& input,
                               RowMatrix3f& out_positions, std::vector<float>& out_cov6);
 
