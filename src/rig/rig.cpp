@@ -110,6 +110,7 @@ static Eigen::MatrixXd interpolate_on_mesh(const Eigen::MatrixX2d& C, const Eige
 // to one coarse vertex).
 constexpr double kCoarsen = 4.0;
 constexpr Eigen::Index kMinSeeded = 800;
+constexpr double kSeedZero = 1e-4;
 
 static Eigen::MatrixXd coarse_guess(const Silhouette& sil, MeshOptions co,
                                     const std::vector<Eigen::Vector2d>& pts, const Eigen::MatrixX2d& V,
@@ -122,7 +123,12 @@ static Eigen::MatrixXd coarse_guess(const Silhouette& sil, MeshOptions co,
     if (coarse.mesh.vertices.rows() > kMinSeeded)
       seed = coarse_guess(sil, co, pts, coarse.mesh.vertices, bbw);
     const Eigen::MatrixXd Wc = seed.size() ? solver.solve_unnormalized(seed) : solver.solve_unnormalized();
-    const Eigen::MatrixXd guess = interpolate_on_mesh(coarse.mesh.vertices, coarse.mesh.triangles, Wc, V);
+    Eigen::MatrixXd guess = interpolate_on_mesh(coarse.mesh.vertices, coarse.mesh.triangles, Wc, V);
+    // Interpolation smears the coarse zero front into small positive values; reading those as zero
+    // too gives smaller first systems, and the band sweeps release what should be free (about 7 %
+    // faster on the bear than reading only ≤ 0 as zero).
+    for (Eigen::Index i = 0; i < guess.size(); ++i)
+      if (guess.data()[i] < kSeedZero) guess.data()[i] = 0.0;
     return guess;
   } catch (const InputError&) {
     return {};
