@@ -72,7 +72,7 @@ int check_against_reference(const DeformationField& field, const OrbitView& v, c
     const float* s = g.cov6.data() + 6 * k;
     const double got[6] = {s[0], s[1], s[2], s[3], s[4], s[5]};
     const double want[6] = {S(0, 0), S(0, 1), S(0, 2), S(1, 1), S(1, 2), S(2, 2)};
-    for (int k = 0; k < 6; ++k) EXPECT_NEAR(got[k], want[k], cov_tol * S.norm()) << "splat " << i << " entry " << k;
+    for (int e = 0; e < 6; ++e) EXPECT_NEAR(got[e], want[e], cov_tol * S.norm()) << "splat " << i << " entry " << e;
     const float* q = g.sh_rotation.data() + 4 * k;
     EXPECT_NEAR(Eigen::Vector4d(q[0], q[1], q[2], q[3]).norm(), 1.0, 1e-5);
     EXPECT_GE(q[0], 0.f);
