@@ -116,7 +116,9 @@ ANAMORPH_INLINE void write_records(const V* c, int m, float* dst, size_t lanes, 
 
 // Polar rotation of 8 Jacobians x[9] (row-major, replaced by the rotations). Newton with Frobenius
 // scaling at every step (the lanes converge together in ~4–6 steps; unscaled steps after the first two,
-// as polar_rotation_float takes them, need more) until every lane moves < 2e-6, at most 16 steps.
+// as polar_rotation_float takes them, need more), at most 16 steps. Newton converges quadratically: a
+// step that moves every lane by less than 1e-3 leaves an error of about (1e-3)²/2, below float's
+// resolution of the result, so the iteration stops there (one confirming step fewer).
 // Lanes whose det J is not clearly positive are flagged in `fallback` (their x is left unusable).
 template <class Isa>
 ANAMORPH_INLINE void polar8(V* x, VI& fallback) {
@@ -157,7 +159,7 @@ ANAMORPH_INLINE void polar8(V* x, VI& fallback) {
       x[e] = nx;
     }
     change = fallback ? V{} : change;
-    if (hmax(change) < 1e-5f) break;
+    if (hmax(change) < 1e-3f) break;
   }
 }
 
