@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <string>
 
 #include "anamorph/core/error.h"
@@ -159,6 +160,31 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
         if (!std::isfinite(tri_[static_cast<size_t>(t)].g1x)) continue;
         if (k < kQuad) ids[k] = static_cast<uint16_t>(t);
         ++k;
+      }
+      if (k >= 2 && k <= kQuad) {
+        // Most-covering candidate first (3×3 samples of the cell): the vector path tests candidates in
+        // order and stops once every lane has found its triangle.
+        int hits[kQuad] = {};
+        const double cx0 = x0_ + static_cast<double>(c % static_cast<size_t>(nx_)) * options.cell_px;
+        const double cy0 = y0_ + static_cast<double>(c / static_cast<size_t>(nx_)) * options.cell_px;
+        for (int sy = 0; sy < 3; ++sy)
+          for (int sx = 0; sx < 3; ++sx) {
+            const double px = cx0 + (sx + 0.5) / 3.0 * options.cell_px, py = cy0 + (sy + 0.5) / 3.0 * options.cell_px;
+            for (int a = 0; a < k; ++a) {
+              const Tri& T = tri_[ids[a]];
+              const double l1 = T.g1x * (px - T.px) + T.g1y * (py - T.py), l2 = T.g2x * (px - T.px) + T.g2y * (py - T.py);
+              if (std::min(std::min(l1, l2), 1.0 - l1 - l2) >= 0.0) {
+                ++hits[a];
+                break;
+              }
+            }
+          }
+        int order[kQuad];
+        std::iota(order, order + k, 0);
+        std::stable_sort(order, order + k, [&](int a, int b) { return hits[a] > hits[b]; });
+        uint16_t sorted[kQuad];
+        for (int a = 0; a < k; ++a) sorted[a] = ids[order[a]];
+        std::copy(sorted, sorted + k, ids);
       }
       if (k >= 1 && k <= 2) {
         pair_[c] = uint32_t{ids[0]} | (uint32_t{ids[1]} << 16);
