@@ -1,11 +1,13 @@
 // The studio document: project + model + field in step, undo/redo over commands.
 #include "anamorph/studio/document.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <utility>
 
 #include "anamorph/core/error.h"
+#include "anamorph/rig/rig_warp.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
 
@@ -98,7 +100,19 @@ ProjectLayer build_layer(const LayerSeed& seed) {
 
 Rig rig_with_handle(const Rig& rig, const Eigen::Vector2d& point, const BbwOptions& bbw) {
   Rig out = rig;
-  add_handles(out, {point}, bbw);
+  const std::vector<int> added = add_handles(out, {point}, bbw);
+  const bool posed = std::any_of(rig.handles.begin(), rig.handles.end(), [](const RigHandle& h) {
+    return h.translation.squaredNorm() > 0 || h.rotation != 0;
+  });
+  if (posed && rig.mesh.skirt_triangles.rows() > 0) {
+    const RigWarp before(rig);  // the pose as it was, at the new handle's (snapped) rest position
+    for (int k : added) {
+      RigHandle& h = out.handles[static_cast<size_t>(k)];
+      Eigen::Matrix2d J;
+      h.translation = before.map(h.rest, &J) - h.rest;
+      h.rotation = std::atan2(J(1, 0) - J(0, 1), J(0, 0) + J(1, 1));  // closest rotation's angle
+    }
+  }
   return out;
 }
 

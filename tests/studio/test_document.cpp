@@ -2,6 +2,8 @@
 // the dirty flag follows saves, handles re-solve weights, the document's field equals build_field.
 #include <gtest/gtest.h>
 
+#include "anamorph/rig/rig_warp.h"
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -156,6 +158,29 @@ TEST_F(DocumentTest, DirtyFlagFollowsSavesUndoAndMerges) {
   doc_->undo();
   doc_->execute(make_rename_layer(l, "x"));  // the saved state is now unreachable
   EXPECT_TRUE(doc_->dirty());
+}
+
+// A handle added to a posed rig starts where the pose carries its point (it does not pull it back).
+TEST_F(DocumentTest, NewHandleOnAPosedRigKeepsThePose) {
+  const size_t l = doc_->new_layer(request(0, 0));
+  const size_t h0 = doc_->add_handle(l, {80, 40});
+  doc_->execute(make_move_handle(l, h0, {5, 3}, 0.2));  // one handle: a rigid motion of the whole rig
+  const Rig before = doc_->project().layers[l].rig;
+  const RigWarp phi(before);
+  const size_t h1 = doc_->add_handle(l, {70, 125});
+  const Rig& rig = doc_->project().layers[l].rig;
+  const RigHandle& h = rig.handles[h1];
+  EXPECT_NEAR(h.rotation, 0.2, 1e-9);
+  EXPECT_LT((h.rest + h.translation - phi.map(h.rest, nullptr)).norm(), 1e-9);
+  // Still the same rigid motion everywhere: the deformed mesh is φ of the rest mesh.
+  const Eigen::MatrixX2d X = deformed_vertices(rig);
+  for (Eigen::Index v = 0; v < X.rows(); v += 17)
+    EXPECT_LT((X.row(v).transpose() - phi.map(rig.mesh.vertices.row(v).transpose(), nullptr)).norm(), 1e-6);
+  // On an unposed rig a new handle starts at identity.
+  const size_t l2 = doc_->new_layer(request(0, 0));
+  doc_->add_handle(l2, {80, 40});
+  const size_t k = doc_->add_handle(l2, {70, 125});
+  EXPECT_EQ(doc_->project().layers[l2].rig.handles[k].translation, Eigen::Vector2d::Zero());
 }
 
 TEST_F(DocumentTest, AddingHandlesResolvesWeights) {

@@ -66,8 +66,10 @@ struct LayerSeed {
 ProjectLayer build_layer(const LayerSeed& seed);
 
 // The slow half of "add handle" (any thread): a copy of `rig` with a handle at `point` (px; inserted
-// as a mesh vertex), re-meshed with every handle, weights re-solved, old transforms kept.
-// Throws InputError for a point outside the image or within 0.5 px of a handle.
+// as a mesh vertex), re-meshed with every handle, weights re-solved, old transforms kept. The new
+// handle starts where the current pose already carries its point — translation φ(p) − p, rotation the
+// angle of Dφ(p)'s rotation part — so adding a handle to a posed rig does not pull that part back to
+// rest. Throws InputError for a point outside the image or within 0.5 px of a handle.
 Rig rig_with_handle(const Rig& rig, const Eigen::Vector2d& point, const BbwOptions& bbw = {});
 
 struct NewLayerRequest {
