@@ -495,31 +495,7 @@ size_t DeformationField::bytes_per_layer_record() {
   return sizeof(FieldLayer) + sizeof(Kernel);
 }
 
-void DeformationField::evaluate_blocks(const float* positions, size_t n, const OrbitView& v, bool with_jac,
-                                       const BlockSink& sink) const {
-  std::vector<size_t> idx;
-  std::vector<double> w;
-  active_with_weights(v, idx, w);
-  const BlockContext ctx = make_context(options_, layers_, idx, w);
-  const size_t b = ctx.block;
-  const size_t nblocks = (n + b - 1) / b;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nblocks), [&](const tbb::blocked_range<size_t>& range) {
-    Scratch& s = thread_scratch();
-    for (size_t blk = range.begin(); blk != range.end(); ++blk) {
-      const size_t begin = blk * b, cnt = std::min(b, n - begin);
-      process_block(ctx, positions, begin, cnt, with_jac, s);
-      float* pa = s.out_aos.data();
-      for (size_t i = 0; i < cnt; ++i)
-        for (int c = 0; c < 3; ++c) pa[3 * i + c] = s.p[c * b + i];
-      float* ja = with_jac ? s.jac_aos.data() : nullptr;
-      if (ja)
-        for (size_t i = 0; i < cnt; ++i)
-          for (int e = 0; e < 9; ++e) ja[9 * i + e] = s.jac[e * b + i];
-      sink(begin, cnt, pa, ja);
-    }
-  });
-}
-
+// The one parallel driver: evaluate_blocks and evaluate are transpositions of its blocks.
 void DeformationField::evaluate_blocks_soa(const float* positions, size_t n, const OrbitView& v, bool with_jac,
                                            const SoaBlockSink& sink) const {
   std::vector<size_t> idx;
@@ -544,30 +520,34 @@ void DeformationField::evaluate_blocks_soa(const float* positions, size_t n, con
   });
 }
 
+namespace {
+
+// Structure of arrays (stride b) → rows of m floats.
+void soa_to_rows(const float* soa, size_t b, size_t cnt, int m, float* rows) {
+  for (size_t i = 0; i < cnt; ++i)
+    for (int c = 0; c < m; ++c) rows[static_cast<size_t>(m) * i + c] = soa[c * b + i];
+}
+
+}  // namespace
+
+void DeformationField::evaluate_blocks(const float* positions, size_t n, const OrbitView& v, bool with_jac,
+                                       const BlockSink& sink) const {
+  evaluate_blocks_soa(positions, n, v, with_jac,
+                      [&](size_t begin, size_t cnt, size_t b, const float* p, const float* j) {
+                        Scratch& s = thread_scratch();  // the same thread's scratch: its AoS buffers
+                        soa_to_rows(p, b, cnt, 3, s.out_aos.data());
+                        if (j) soa_to_rows(j, b, cnt, 9, s.jac_aos.data());
+                        sink(begin, cnt, s.out_aos.data(), j ? s.jac_aos.data() : nullptr);
+                      });
+}
+
 void DeformationField::evaluate(const float* positions, size_t n, const OrbitView& v, float* out_points,
                                 float* out_jac) const {
-  std::vector<size_t> idx;
-  std::vector<double> w;
-  active_with_weights(v, idx, w);
-  const BlockContext ctx = make_context(options_, layers_, idx, w);
-  const size_t b = ctx.block;
-  const size_t nblocks = (n + b - 1) / b;
-  const bool jac = out_jac != nullptr;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nblocks), [&](const tbb::blocked_range<size_t>& range) {
-    Scratch& s = thread_scratch();
-    for (size_t blk = range.begin(); blk != range.end(); ++blk) {
-      const size_t begin = blk * b, cnt = std::min(b, n - begin);
-      process_block(ctx, positions, begin, cnt, jac, s);
-      float* po = out_points + 3 * begin;
-      for (size_t i = 0; i < cnt; ++i)
-        for (int c = 0; c < 3; ++c) po[3 * i + c] = s.p[c * b + i];
-      if (jac) {
-        float* jo = out_jac + 9 * begin;
-        for (size_t i = 0; i < cnt; ++i)
-          for (int e = 0; e < 9; ++e) jo[9 * i + e] = s.jac[e * b + i];
-      }
-    }
-  });
+  evaluate_blocks_soa(positions, n, v, out_jac != nullptr,
+                      [&](size_t begin, size_t cnt, size_t b, const float* p, const float* j) {
+                        soa_to_rows(p, b, cnt, 3, out_points + 3 * begin);
+                        if (j) soa_to_rows(j, b, cnt, 9, out_jac + 9 * begin);
+                      });
 }
 
 void DeformationField::evaluate(const RowPoints3f& positions, const OrbitView& v, RowPoints3f& out,

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "anamorph/core/error.h"
+#include "anamorph/core/transpose8.h"
 
 namespace anamorph {
 
@@ -516,26 +517,7 @@ __attribute__((target("avx2,fma"))) inline void load_transposed(const float* rec
                                                                 __m256* f) {
   __m256 r[8];
   for (int k = 0; k < 8; ++k) r[k] = _mm256_load_ps(rec + 16 * static_cast<size_t>(id[k]) + half);
-  const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
-  const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
-  const __m256 t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
-  const __m256 t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
-  const __m256 u0 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
-  const __m256 u1 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
-  const __m256 u2 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
-  const __m256 u3 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
-  const __m256 u4 = _mm256_shuffle_ps(t4, t6, _MM_SHUFFLE(1, 0, 1, 0));
-  const __m256 u5 = _mm256_shuffle_ps(t4, t6, _MM_SHUFFLE(3, 2, 3, 2));
-  const __m256 u6 = _mm256_shuffle_ps(t5, t7, _MM_SHUFFLE(1, 0, 1, 0));
-  const __m256 u7 = _mm256_shuffle_ps(t5, t7, _MM_SHUFFLE(3, 2, 3, 2));
-  f[0] = _mm256_permute2f128_ps(u0, u4, 0x20);
-  f[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
-  f[2] = _mm256_permute2f128_ps(u2, u6, 0x20);
-  f[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
-  f[4] = _mm256_permute2f128_ps(u0, u4, 0x31);
-  f[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
-  f[6] = _mm256_permute2f128_ps(u2, u6, 0x31);
-  f[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
+  detail::transpose8(r, f);
 }
 
 // 8 points at a time with AVX2: the loads of neighbouring points (cell word, triangle records) overlap

@@ -11,21 +11,14 @@
 #include "anamorph/apply/apply_splats.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/analytic_warps.h"
+#include "test_helpers.h"
 
 namespace anamorph {
 namespace {
 
+// The field tests' orbit layer (radius 3, 400×400) at elevation 0, with equal widths.
 FieldLayer layer(std::shared_ptr<const Warp2D> w, double az_deg, double width = 20) {
-  FieldLayer l;
-  l.name = "test";
-  l.warp = std::move(w);
-  l.view = {deg_to_rad(az_deg), 0.0};
-  OrbitParams op;
-  op.radius = 3.0;
-  l.camera = make_orbit_camera(l.view, op);
-  l.basis.width_azimuth_deg = width;
-  l.basis.width_polar_deg = width;
-  return l;
+  return test::orbit_layer(std::move(w), az_deg, 0.0, width, "test");
 }
 
 SplatCloud random_cloud(size_t n, int degree, unsigned seed, float scale = 0.02f) {
