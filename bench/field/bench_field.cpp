@@ -64,8 +64,8 @@ std::shared_ptr<const GridAffineWarp> grid_warp() {
 }
 
 // A real rig's φ: the 400×400 bear silhouette of the rig tests (≈3,000 vertices, 10 handles), posed.
-std::shared_ptr<const RigWarp> rig_warp() {
-  static const auto w = [] {
+const Rig& posed_bear_rig() {
+  static const Rig r = [] {
     const std::vector<Eigen::Vector2d> handles = {{200, 110}, {150, 62},  {250, 62},  {200, 200}, {200, 280},
                                                   {80, 240},  {320, 240}, {160, 360}, {240, 360}, {200, 160}};
     Rig rig = build_rig(test::bear_mask(), {}, OrbitParams{}, handles);
@@ -73,8 +73,13 @@ std::shared_ptr<const RigWarp> rig_warp() {
       rig.handles[j].translation = {6.0 * static_cast<double>(j % 3) - 6.0, -4.0 * static_cast<double>(j % 2)};
       rig.handles[j].rotation = 0.05 * static_cast<double>(j);
     }
-    return std::make_shared<RigWarp>(rig);
+    return rig;
   }();
+  return r;
+}
+
+std::shared_ptr<const RigWarp> rig_warp() {
+  static const auto w = std::make_shared<RigWarp>(posed_bear_rig());
   return w;
 }
 
@@ -135,6 +140,36 @@ void BM_RigDisplacement(benchmark::State& st) {
 }
 BENCHMARK(BM_RigDisplacement)->ArgNames({"sorted", "disk"})->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})
     ->Unit(benchmark::kMillisecond);
+
+// φ alone on the queries the field makes: the bench cloud in the SplatDeformer's (Morton) order, projected
+// by the first layer's camera, in the field's blocks of 512 (one thread). Arg: grid cells per pixel
+// (1 is RigWarp's default; 2 trades 2.5× the memory for ~20 % less time).
+void BM_RigDisplacementField(benchmark::State& st) {
+  RigWarpOptions o;
+  o.cell_px = 1.0 / static_cast<double>(st.range(0));
+  const auto w = std::make_shared<RigWarp>(posed_bear_rig(), o);
+  const SplatCloud sorted = SplatDeformer(cloud(0)).reorder(cloud(0));
+  OrbitParams op;
+  op.radius = 3.0;
+  const Camera cam = make_orbit_camera({0.0, 0.0}, op);
+  const size_t n = kSplats, b = 512;
+  std::vector<float> qx(n), qy(n), dx(b), dy(b), j(4 * b);
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d q = cam.project(sorted.positions.row(static_cast<Eigen::Index>(i)).cast<double>().transpose());
+    qx[i] = static_cast<float>(q.x());
+    qy[i] = static_cast<float>(q.y());
+  }
+  for (auto _ : st) {
+    for (size_t i = 0; i < n; i += b) {
+      w->displacement_batch(qx.data() + i, qy.data() + i, std::min(b, n - i), dx.data(), dy.data(), j.data(), b);
+      benchmark::DoNotOptimize(dx.data());
+    }
+  }
+  st.counters["warp_MB"] = static_cast<double>(w->memory_bytes()) / 1e6;
+  st.counters["ns_per_point"] = benchmark::Counter(static_cast<double>(st.iterations() * n),
+                                                   benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_RigDisplacementField)->ArgName("cells_per_px")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 void BM_FieldEvaluate(benchmark::State& st) {
   const DeformationField f = make_field(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
