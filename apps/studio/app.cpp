@@ -102,14 +102,29 @@ void App::open_now(const std::string& path_or_name) {
   }
 }
 
-void App::after_open() {
+void App::refresh_model() {
   framing_ = frame_model(doc_->model(), framing_options(options_.rig_size));
   preview_ = options_.preview_splats > 0 && doc_->model().splats.size() > options_.preview_splats
                  ? preview_model(doc_->model(), options_.preview_splats)
                  : Model{};
   ++model_gen_;
+  seen_model_revision_ = doc_->model_revision();
   layer_pane_.uploaded_key = free_pane_.uploaded_key = original_pane_.uploaded_key = ~0ull;
   layer_pane_.drawn_key = free_pane_.drawn_key = original_pane_.drawn_key = ~0ull;
+}
+
+void App::set_up_axis(UpAxis up) {
+  if (busy()) return;
+  try {
+    doc_->execute(make_set_up_axis(up));
+    message("model up axis " + up_axis_name(up) + " (undo to go back)");
+  } catch (const Error& e) {
+    message(e.what(), true);
+  }
+}
+
+void App::after_open() {
+  refresh_model();
   drag_.reset();
   if (!doc_->project().layers.empty()) {
     select_layer(0);
@@ -326,6 +341,7 @@ void App::frame() {
   ImGui_ImplGlfw_NewFrame();
   ImGui::NewFrame();
   shortcuts();
+  if (doc_->model_revision() != seen_model_revision_) refresh_model();  // turned (up axis), or its undo
   update_renders();
   draw_menu();
   const ImGuiViewport* vp = ImGui::GetMainViewport();

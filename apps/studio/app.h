@@ -107,6 +107,8 @@ class App {
   void shortcuts();
   void tick_autosave();
   void after_open();
+  void refresh_model();  // framing, preview and uploads of the document's model (new or turned)
+  void set_up_axis(UpAxis up);
   void export_turntable_step();
   // views.cpp
   void update_renders();
@@ -136,7 +138,8 @@ class App {
   Model preview_;                      // preview_model of the document's model (empty: not needed)
   Clock::time_point last_change_{};    // last handle / camera change, for the preview to settle
   uint64_t seen_revision_ = 0;
-  uint64_t model_gen_ = 0;  // bumped when a model is opened (the panes upload it again)
+  uint64_t model_gen_ = 0;  // bumped when a model is opened or turned (the panes upload it again)
+  uint64_t seen_model_revision_ = 0;  // the document's model_revision() that model_gen_ reflects
   OrbitView seen_view_{};
   unsigned int reference_texture_ = 0;  // GL texture of the reference image (0: none)
   float reference_opacity_ = 0.5f;

@@ -45,6 +45,22 @@ void App::draw_menu() {
       remove_handle(*doc_->selection().handle);
     ImGui::EndMenu();
   }
+  if (ImGui::BeginMenu("Model")) {
+    const bool can = doc_->project().layers.empty() && !busy();
+    if (ImGui::BeginMenu("Up axis")) {
+      static const std::pair<UpAxis, const char*> axes[] = {
+          {UpAxis::kPlusY, "+Y (Anamorph, most meshes)"},
+          {UpAxis::kMinusY, "-Y (3DGS scenes from COLMAP poses)"},
+          {UpAxis::kPlusZ, "+Z (CAD, Blender exports)"}};
+      for (const auto& [axis, label] : axes)
+        if (ImGui::MenuItem(label, nullptr, doc_->project().up == axis, can && doc_->project().up != axis))
+          set_up_axis(axis);
+      ImGui::EndMenu();
+    }
+    if (!can && ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
+      ImGui::SetTooltip("The up axis can change only before the first layer");
+    ImGui::EndMenu();
+  }
   if (ImGui::BeginMenu("View")) {
     static const char* names[5] = {"Grid of four", "1 layer view + rig", "2 layer view", "3 free view", "4 original"};
     for (int i = 0; i <= 4; ++i)

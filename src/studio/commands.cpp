@@ -296,4 +296,32 @@ std::unique_ptr<Command> make_remove_handle(size_t index, size_t handle) {
   return std::make_unique<ReplaceRig>(index, std::nullopt, handle, "remove handle");
 }
 
+namespace {
+
+class SetUpAxis final : public Command {
+ public:
+  explicit SetUpAxis(UpAxis up) : up_(up) {}
+  Change apply(Project& p) override {
+    if (!p.layers.empty())
+      throw InputError("the up axis can only change before the first layer (layers are authored on the model as "
+                       "it stands): remove the layers first, or start a new project with the right axis");
+    if (p.up == up_) throw InputError("the model's up axis is already " + up_axis_name(up_));
+    before_ = p.up;
+    p.up = up_;
+    return {Change::kModelFrame, 0};
+  }
+  Change revert(Project& p) override {
+    p.up = before_;
+    return {Change::kModelFrame, 0};
+  }
+  std::string label() const override { return "set up axis " + up_axis_name(up_); }
+
+ private:
+  UpAxis up_, before_ = UpAxis::kPlusY;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> make_set_up_axis(UpAxis up) { return std::make_unique<SetUpAxis>(up); }
+
 }  // namespace anamorph::studio

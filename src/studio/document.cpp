@@ -117,7 +117,8 @@ Rig rig_with_handle(const Rig& rig, const Eigen::Vector2d& point, const BbwOptio
 }
 
 Document::Document(Model model, Project project, MaskRenderer render_mask)
-    : model_(std::move(model)), project_(std::move(project)), render_mask_(std::move(render_mask)) {
+    : model_(std::move(model)), project_(std::move(project)), render_mask_(std::move(render_mask)),
+      model_up_(project_.up) {
   rebuild_field();
 }
 
@@ -264,7 +265,14 @@ void Document::rebuild_field() {
 
 void Document::sync(const Change& c) {
   ++field_revision_;
-  if (c.kind == Change::kStructure || c.layer >= warps_.size() || warps_.size() != project_.layers.size()) {
+  if (c.kind == Change::kModelFrame && project_.up != model_up_) {
+    // Back to the file's frame, then up from the new axis (−y ↔ +y only flips signs: exact).
+    from_y_up(model_, model_up_);
+    to_y_up(model_, project_.up);
+    model_up_ = project_.up;
+    ++model_revision_;
+  }
+  if (c.kind == Change::kStructure || c.kind == Change::kModelFrame || c.layer >= warps_.size() || warps_.size() != project_.layers.size()) {
     rebuild_field();
   } else {
     const ProjectLayer& l = project_.layers[c.layer];

@@ -29,7 +29,7 @@ const std::map<std::string, Arity>& commands() {
       {"maximize", {1, 1, -1, -1}},     {"restore", {0, 0, -1, -1}},     {"screenshot", {2, 2, -1, -1}},
       {"save", {1, 1, -1, -1}},         {"time-frames", {1, 1, 0, 1}},   {"expect-layers", {1, 1, 0, 1}},
       {"expect-handles", {1, 1, 0, 1}}, {"wait", {1, 1, 0, 1}},          {"bake", {1, 1, -1, -1}},
-      {"reference", {1, 2, 1, 2}},
+      {"reference", {1, 2, 1, 2}},      {"up", {1, 1, -1, -1}},
       {"turntable", {2, 2, 1, 2}},          {"quit", {0, 0, -1, -1}},
   };
   return table;

@@ -188,6 +188,47 @@ quit
                                       project_to_json(Project{p.model_path, p.model_checksum, p.blend,
                                                               {[&] { ProjectLayer l = p.layers[0]; l.enabled = false; return l; }()}}),
           "the original layer survived the round trip unchanged (but for being disabled)");
+    // A third session: the demo opened with the wrong up axis is turned from the Model menu's command.
+    std::ofstream(dir / "session3.txt") << R"(# turn the model (Model > Up axis), undo, redo, save
+open demo
+view 0 0
+wait 1
+screenshot pane4 up_plus.png
+up -y
+wait 1
+screenshot pane4 up_minus.png
+undo
+wait 1
+screenshot pane4 up_back.png
+redo
+save up.anamorph.json
+quit
+)";
+    const std::string cmd3 = "cd '" + dir.string() + "' && HOME='" + dir.string() +
+                             "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() +
+                             "' --script session3.txt --demo-splats 30000 --no-recent > log3.txt 2>&1";
+    check(std::system(cmd3.c_str()) == 0, "the third session (up -y, undo, redo, save) exits with 0");
+    const Image up = read_image(dir / "up_plus.png"), down = read_image(dir / "up_minus.png"),
+                back = read_image(dir / "up_back.png");
+    // Turned upside down about X, the front silhouette is the vertical mirror of the upright one.
+    auto covered_at = [](const Image& im, int x, int y) { return im.pixel(x, y)[0] < 250 || im.pixel(x, y)[1] < 250; };
+    size_t both_mirror = 0, either_mirror = 0, both_plain = 0, either_plain = 0, back_diff = 0;
+    for (int y = 0; y < up.height && down.height == up.height && down.width == up.width; ++y)
+      for (int x = 0; x < up.width; ++x) {
+        const bool a = covered_at(up, x, up.height - 1 - y), b = covered_at(down, x, y), c = covered_at(up, x, y);
+        both_mirror += a && b;
+        either_mirror += a || b;
+        both_plain += c && b;
+        either_plain += c || b;
+        if (back.width == up.width && back.height == up.height) back_diff += differs(up, back, x, y, 2);
+      }
+    const double iou_mirror = either_mirror ? double(both_mirror) / either_mirror : 0,
+                 iou_plain = either_plain ? double(both_plain) / either_plain : 1;
+    std::printf("up -y: silhouette IoU with the mirrored upright one %.3f, with the upright one %.3f\n", iou_mirror,
+                iou_plain);
+    check(iou_mirror > 0.85 && iou_plain < iou_mirror - 0.1, "up -y turns the model upside down");
+    check(back.width == up.width && back_diff == 0, "undo turns it back (" + std::to_string(back_diff) + " px differ)");
+    check(load_project(dir / "up.anamorph.json").up == UpAxis::kMinusY, "the saved project records up -y");
   } catch (const Error& e) {
     check(false, std::string("reading the session's output: ") + e.what());
   }

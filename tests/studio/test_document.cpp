@@ -286,6 +286,41 @@ TEST_F(DocumentTest, UpAxisOfAModelOpenedOnItsOwnIsKeptInItsProject) {
   EXPECT_EQ(back.model().splats.positions, turned.model().splats.positions);
 }
 
+// The up axis can be changed after opening (a Y-down scene opened without --up), undoably, before
+// the first layer; the model turns exactly as opening it with that axis would, and back on undo.
+TEST_F(DocumentTest, UpAxisChangesBeforeTheFirstLayerAndUndoes) {
+  Document doc = Document::open("demo", {.demo_splats = 500});
+  const Document turned = Document::open("demo", {.demo_splats = 500, .up = UpAxis::kMinusY});
+  const Model rest = doc.model();
+  const uint64_t rev = doc.model_revision();
+  doc.execute(make_set_up_axis(UpAxis::kMinusY));
+  EXPECT_EQ(doc.project().up, UpAxis::kMinusY);
+  EXPECT_GT(doc.model_revision(), rev);
+  EXPECT_TRUE(doc.dirty());
+  EXPECT_EQ(doc.model().splats.positions, turned.model().splats.positions);
+  EXPECT_EQ(doc.model().splats.rotations, turned.model().splats.rotations);
+  EXPECT_EQ(doc.model().splats.sh_rest, turned.model().splats.sh_rest);
+  EXPECT_EQ(doc.undo_label(), "set up axis -y");
+  doc.undo();  // −y is a half turn: undone bit for bit
+  EXPECT_EQ(doc.project().up, UpAxis::kPlusY);
+  EXPECT_EQ(doc.model().splats.positions, rest.splats.positions);
+  EXPECT_EQ(doc.model().splats.sh_rest, rest.splats.sh_rest);
+  doc.redo();
+  EXPECT_EQ(doc.model().splats.positions, turned.model().splats.positions);
+  // +z from −y: the same as opening with +z (to float rounding of the quarter turn).
+  const Document zup = Document::open("demo", {.demo_splats = 500, .up = UpAxis::kPlusZ});
+  doc.execute(make_set_up_axis(UpAxis::kPlusZ));
+  EXPECT_LT((doc.model().splats.positions - zup.model().splats.positions).cwiseAbs().maxCoeff(), 1e-5f);
+  EXPECT_THROW(doc.execute(make_set_up_axis(UpAxis::kPlusZ)), InputError);  // already
+  // With a layer the axis is fixed: the command throws and nothing changes.
+  make_two_layers();
+  const std::string before = json();
+  const Model m = doc_->model();
+  EXPECT_THROW(doc_->execute(make_set_up_axis(UpAxis::kMinusY)), InputError);
+  EXPECT_EQ(json(), before);
+  EXPECT_EQ(doc_->model().splats.positions, m.splats.positions);
+}
+
 TEST_F(DocumentTest, NewLayerNeedsAMaskRendererAndASilhouette) {
   Document bare = Document::open("demo", {.demo_splats = 500});
   EXPECT_THROW(bare.new_layer(request(0, 0)), InputError);

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "anamorph/apply/orient.h"
 #include "anamorph/project/project.h"
 
 namespace anamorph::studio {
@@ -22,6 +23,7 @@ struct Change {
     kParams,      // name / enabled / basis / depth of `layer`: same warp, new field record
     kLayer,       // the rig of `layer` (mesh, handles, weights): new warp
     kStructure,   // layers inserted, removed or reordered: rebuild everything
+    kModelFrame,  // the model's up axis: turn the model, rebuild everything
   };
   Kind kind = kStructure;
   size_t layer = 0;
@@ -62,5 +64,8 @@ std::unique_ptr<Command> make_move_handle(size_t index, size_t handle, Eigen::Ve
 std::unique_ptr<Command> make_replace_layers(std::vector<ProjectLayer> layers);
 // Removes a handle and re-solves the weights of the others (the mesh keeps its vertex).
 std::unique_ptr<Command> make_remove_handle(size_t index, size_t handle);
+// Sets the up axis of the project's model file (the document turns the model). Only before the first
+// layer: layers are authored on the model as it stands, so with layers apply throws InputError.
+std::unique_ptr<Command> make_set_up_axis(UpAxis up);
 
 }  // namespace anamorph::studio

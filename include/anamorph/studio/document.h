@@ -103,6 +103,8 @@ class Document {
   const DeformationField& field() const { return field_; }
   // Bumped whenever the field changes (for the views to know when to re-deform).
   uint64_t field_revision() const { return field_revision_; }
+  // Bumped whenever the model itself changes (its up axis: the views upload it again).
+  uint64_t model_revision() const { return model_revision_; }
 
   const std::filesystem::path& path() const { return path_; }  // "" while untitled
   bool dirty() const;
@@ -153,6 +155,8 @@ class Document {
   DeformationField field_;
   std::vector<std::shared_ptr<RigWarp>> warps_;  // one per project layer, shared with field_
   uint64_t field_revision_ = 0;
+  UpAxis model_up_ = UpAxis::kPlusY;  // the up axis model_ was turned from (follows project_.up)
+  uint64_t model_revision_ = 0;
   std::vector<std::unique_ptr<Command>> history_;
   size_t undo_pos_ = 0;                     // commands [0, undo_pos_) are applied
   std::optional<size_t> saved_pos_ = 0;     // undo_pos_ at the last save; nullopt: unreachable

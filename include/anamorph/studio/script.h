@@ -14,6 +14,7 @@
 //   width AZ_DEG POLAR_DEG        the selected layer's falloff widths
 //   depth NEAR FAR | depth off    the selected layer's depth range
 //   enable I | disable I | delete-layer I | duplicate-layer I | move-layer FROM TO | rename I NAME
+//   up +y|-y|+z                  the model's up axis (Model > Up axis; only before the first layer)
 //   undo | redo
 //   maximize PANE | restore       PANE: pane1..pane4
 //   screenshot PANE|window FILE   pane1..pane4: the pane's render at its render size (pane1 with the
