@@ -26,3 +26,12 @@ function(anamorph_test name)
   anamorph_warnings(test_${name})
   gtest_discover_tests(test_${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
+
+# anamorph_test_simd_levels(NAME): runs test_NAME once more per lower vector level (ANAMORPH_SIMD=avx2,
+# scalar; see anamorph/core/simd.h), so the paths this CPU would not pick are tested too.
+function(anamorph_test_simd_levels name)
+  foreach(level avx2 scalar)
+    add_test(NAME ${name}_simd_${level} COMMAND test_${name})
+    set_tests_properties(${name}_simd_${level} PROPERTIES ENVIRONMENT ANAMORPH_SIMD=${level} TIMEOUT 600)
+  endforeach()
+endfunction()

@@ -11,6 +11,7 @@
 #include "anamorph/apply/sh_rotation.h"
 #include "anamorph/apply/splat_deformer.h"
 #include "anamorph/core/error.h"
+#include "anamorph/core/simd.h"
 
 namespace anamorph {
 
@@ -168,7 +169,7 @@ void deform_splats(const DeformationField& field, const OrbitView& v, const Spla
   const bool has_normals = in.normals.rows() > 0;
   const bool need_jac = o.update_covariance || (o.rotate_sh && degree > 0) || has_normals;
   const SplatBlockContext ctx{in, out, o, degree, ksh, has_normals};
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  static const bool avx2 = simd_level() >= SimdLevel::kAvx2;
   field.evaluate_blocks(in.positions.data(), n, v, need_jac, [&](size_t begin, size_t cnt, const float* p, const float* jac) {
     if (avx2) splat_block_avx2(ctx, begin, cnt, p, jac);
     else splat_block_base(ctx, begin, cnt, p, jac);

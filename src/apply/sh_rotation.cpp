@@ -6,6 +6,8 @@
 #include <cmath>
 #include <random>
 
+#include "anamorph/core/simd.h"
+
 // The 8-lane helpers below pass vectors by value between always-inlined functions only.
 #pragma GCC diagnostic ignored "-Wpsabi"
 
@@ -177,7 +179,7 @@ __attribute__((flatten)) void rotate_sh_base(const Eigen::Matrix3f& R, int degre
 }
 
 bool have_avx2() {
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  static const bool avx2 = simd_level() >= SimdLevel::kAvx2;
   return avx2;
 }
 

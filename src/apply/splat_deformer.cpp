@@ -18,6 +18,7 @@
 
 #include "anamorph/apply/sh_rotation.h"
 #include "anamorph/core/error.h"
+#include "anamorph/core/simd.h"
 #include "anamorph/core/transpose8.h"
 
 // The 8-lane vector type is only passed between always-inlined internal functions.
@@ -236,6 +237,10 @@ ANAMORPH_INLINE void block_body(const BlockOut& o, size_t begin, size_t cnt, siz
   }
 }
 
+__attribute__((target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw"), flatten)) void block_avx512(
+    const BlockOut& o, size_t begin, size_t cnt, size_t stride, const float* p, const float* jac) {
+  block_body<IsaAvx2>(o, begin, cnt, stride, p, jac);
+}
 __attribute__((target("avx2,fma"), flatten)) void block_avx2(const BlockOut& o, size_t begin, size_t cnt,
                                                              size_t stride, const float* p, const float* jac) {
   block_body<IsaAvx2>(o, begin, cnt, stride, p, jac);
@@ -375,10 +380,11 @@ void SplatDeformer::update(const DeformationField& field, const OrbitView& v, De
   }
   const BlockOut o{cov_.data(), stride_, out.positions.data(), out.cov6.data(),
                    with_sh_rotation ? out.sh_rotation.data() : nullptr};
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  static const SimdLevel level = simd_level();
   field.evaluate_blocks_soa(positions_.data(), n_, v, true,
                             [&](size_t begin, size_t cnt, size_t stride, const float* p, const float* jac) {
-                              if (avx2) block_avx2(o, begin, cnt, stride, p, jac);
+                              if (level == SimdLevel::kAvx512) block_avx512(o, begin, cnt, stride, p, jac);
+                              else if (level == SimdLevel::kAvx2) block_avx2(o, begin, cnt, stride, p, jac);
                               else block_base(o, begin, cnt, stride, p, jac);
                             });
 }

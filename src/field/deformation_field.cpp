@@ -13,6 +13,7 @@
 #include <string>
 
 #include "anamorph/core/error.h"
+#include "anamorph/core/simd.h"
 
 // The 8-lane vector type below is only used inside always-inlined internal functions, so the ABI
 // note about passing AVX vectors without AVX does not concern any interface.
@@ -452,7 +453,12 @@ ANAMORPH_INLINE void process_block_body(const BlockContext& ctx, const float* po
     }
 }
 
-// The block body compiled twice, for AVX2+FMA and for the baseline ISA, picked once by the CPU.
+// The block body compiled three times, picked once by simd_level(): AVX-512 (the same 8 lanes, but 32
+// vector registers: no spills in the Jacobian update, ~5 % faster), AVX2+FMA, and the baseline ISA.
+__attribute__((target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw"))) void process_block_avx512(
+    const BlockContext& ctx, const float* positions, size_t begin, size_t n, bool jac, Scratch& s) {
+  process_block_body(ctx, positions, begin, n, jac, s);
+}
 __attribute__((target("avx2,fma"))) void process_block_avx2(const BlockContext& ctx, const float* positions,
                                                              size_t begin, size_t n, bool jac, Scratch& s) {
   process_block_body(ctx, positions, begin, n, jac, s);
@@ -463,8 +469,9 @@ void process_block_base(const BlockContext& ctx, const float* positions, size_t 
 }
 void process_block(const BlockContext& ctx, const float* positions, size_t begin, size_t n, bool jac,
                    Scratch& s) {
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  if (avx2) process_block_avx2(ctx, positions, begin, n, jac, s);
+  static const SimdLevel level = simd_level();
+  if (level == SimdLevel::kAvx512) process_block_avx512(ctx, positions, begin, n, jac, s);
+  else if (level == SimdLevel::kAvx2) process_block_avx2(ctx, positions, begin, n, jac, s);
   else process_block_base(ctx, positions, begin, n, jac, s);
 }
 

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "anamorph/core/error.h"
+#include "anamorph/core/simd.h"
 #include "anamorph/core/transpose8.h"
 
 namespace anamorph {
@@ -614,7 +615,7 @@ void RigWarp::displacement_batch(const float* qx, const float* qy, size_t n, flo
   }
   const FloatTables T{rec_f_.data(), pair_.data(), quad_.data(), crowded_.data(), fx0_, fy0_, fx1_,
                       fy1_, finv_cell_, nx_, ny_};
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  static const bool avx2 = simd_level() >= SimdLevel::kAvx2;
   if (avx2) displacement_avx2(T, qx, qy, n, dx, dy, jac, stride);
   else displacement_scalar(T, qx, qy, 0, n, dx, dy, jac, stride);
 }

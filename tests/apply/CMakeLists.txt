@@ -7,3 +7,4 @@ anamorph_test(apply
     ${CMAKE_CURRENT_SOURCE_DIR}/test_orient.cpp
   DEPS anamorph::apply)
 target_include_directories(test_apply PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../field)  # test_helpers.h
+anamorph_test_simd_levels(apply)

@@ -5,3 +5,4 @@ anamorph_test(field
     ${CMAKE_CURRENT_SOURCE_DIR}/test_view_basis.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/test_deformation_field.cpp
   DEPS anamorph::field)
+anamorph_test_simd_levels(field)

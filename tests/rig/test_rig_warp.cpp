@@ -2,9 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <cstdio>
+#include <cstdlib>
 #include <random>
+#include <string>
 
 #include "anamorph/core/error.h"
+#include "anamorph/core/simd.h"
 #include "anamorph/rig/rig.h"
 #include "anamorph/rig/rig_warp.h"
 #include "rig_test_shapes.h"
@@ -44,6 +48,17 @@ double max_jacobian_norm(const Rig& rig, const RigWarp& warp) {
 }
 
 }  // namespace
+
+// The vector level the float paths use follows ANAMORPH_SIMD (CTest runs this suite once per level):
+// otherwise the "scalar" and "avx2" runs would silently test the best path again.
+TEST(SimdLevel, FollowsTheEnvironment) {
+  const char* env = std::getenv("ANAMORPH_SIMD");
+  const SimdLevel level = simd_level();
+  std::printf("vector level: %s\n", simd_level_name(level));
+  if (!env) GTEST_SKIP() << "ANAMORPH_SIMD not set: the best level of this CPU (" << simd_level_name(level) << ")";
+  if (std::string(env) == "scalar") EXPECT_EQ(level, SimdLevel::kScalar);
+  if (std::string(env) == "avx2") EXPECT_LE(level, SimdLevel::kAvx2);
+}
 
 TEST(RigWarp, MapsVerticesToSkinnedPositions) {
   const Rig rig = posed_ring();

@@ -3,3 +3,4 @@ anamorph_test(view
   SOURCES test_deformed_renderer.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../render/gl_fixture.cpp
   DEPS anamorph::view)
 target_include_directories(test_view PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../render)
+anamorph_test_simd_levels(view)
