@@ -56,8 +56,11 @@ TEST(SimdLevel, FollowsTheEnvironment) {
   const SimdLevel level = simd_level();
   std::printf("vector level: %s\n", simd_level_name(level));
   if (!env) GTEST_SKIP() << "ANAMORPH_SIMD not set: the best level of this CPU (" << simd_level_name(level) << ")";
-  if (std::string(env) == "scalar") EXPECT_EQ(level, SimdLevel::kScalar);
-  if (std::string(env) == "avx2") EXPECT_LE(level, SimdLevel::kAvx2);
+  if (std::string(env) == "scalar") {
+    EXPECT_EQ(level, SimdLevel::kScalar);
+  } else if (std::string(env) == "avx2") {
+    EXPECT_LE(level, SimdLevel::kAvx2);
+  }
 }
 
 TEST(RigWarp, MapsVerticesToSkinnedPositions) {
