@@ -171,6 +171,17 @@ void BM_RigDisplacementField(benchmark::State& st) {
 }
 BENCHMARK(BM_RigDisplacementField)->ArgName("cells_per_px")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
+// Building the bear rig's warp (location grid, compact tables with sub-cells, float records): what a
+// new or re-meshed layer costs before its first frame (re-posing a warp is set_pose, much cheaper).
+void BM_RigWarpBuild(benchmark::State& st) {
+  const Rig& rig = posed_bear_rig();
+  for (auto _ : st) {
+    RigWarp w(rig);
+    benchmark::DoNotOptimize(&w);
+  }
+}
+BENCHMARK(BM_RigWarpBuild)->Unit(benchmark::kMillisecond);
+
 void BM_FieldEvaluate(benchmark::State& st) {
   const DeformationField f = make_field(static_cast<int>(st.range(0)), static_cast<int>(st.range(1)));
   const bool jac = st.range(2) != 0;

@@ -2,6 +2,7 @@
 #include "anamorph/rig/rig_warp.h"
 
 #include <immintrin.h>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -18,6 +19,10 @@ namespace anamorph {
 
 namespace {
 constexpr int kQuad = 8;  // candidate ids per record of a cell with 3 or more (RigWarp::quad_)
+constexpr int kSub = 4;   // such a cell is also split kSub × kSub for the float path
+constexpr int kSubWords = kSub * kSub;
+constexpr int kQuadStride = kQuad + 2 * kSubWords;  // uint16 per quad_ record: ids, then the sub-cell words
+
 }  // namespace
 
 RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(options) {
@@ -149,8 +154,10 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
   // record per cell with 3–4 candidates, a list for the few crowded cells; the CSR lists are dropped.
   const size_t cells = static_cast<size_t>(nx_) * ny_;
   bool compact = options.compact_tables && nt < 0xFFFE;
+  std::vector<size_t> quad_cells;  // the cell of each quad_ record
   if (compact) {
     pair_.assign(cells, 0xFFFFFFFFu);
+    quad_cells.clear();
     quad_.clear();
     crowded_.clear();
     for (size_t c = 0; c < cells && compact; ++c) {
@@ -192,7 +199,7 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
         pair_[c] = uint32_t{ids[0]} | (uint32_t{ids[1]} << 16);
         continue;
       }
-      const size_t q = quad_.size() / kQuad;
+      const size_t q = quad_.size() / kQuadStride;
       if (q >= 0xFFFF) {  // too many crowded cells for 16-bit record indices: keep the CSR lists
         compact = false;
         break;
@@ -208,9 +215,81 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
         ids[3] = static_cast<uint16_t>(std::min(count, 0xFFFF));
       }
       quad_.insert(quad_.end(), ids, ids + kQuad);
+      quad_.insert(quad_.end(), 2 * kSubWords, uint16_t{0xFFFF});  // sub-cell words: filled below
+      quad_cells.push_back(c);
     }
   }
   if (compact) {
+    // The float path's sub-cells of every quad cell (in parallel): a pair word (one or two ids, the one
+    // covering more of the sub-cell first) where at most two of the cell's candidates overlap the
+    // sub-cell grown by 1e-4 px, else 0xFFFFFFFF (the cell's list).
+    const double sub = options.cell_px / kSub, grow = 1e-4 * options.cell_px;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, quad_cells.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t qi = r.begin(); qi < r.end(); ++qi) {
+        uint16_t* rec = quad_.data() + qi * kQuadStride;
+        int k = 0;
+        while (k < kQuad && rec[k] < 0xFFFE) ++k;
+        if (k < 3) continue;  // a crowded cell (0xFFFE): its list only
+        const size_t c = quad_cells[qi];
+        const double cx0 = x0_ + static_cast<double>(c % static_cast<size_t>(nx_)) * options.cell_px;
+        const double cy0 = y0_ + static_cast<double>(c / static_cast<size_t>(nx_)) * options.cell_px;
+        // Separating axes per candidate: its bounding box, and its three edge lines evaluated once at
+        // the (kSub + 1)² sub-cell corners (a sub-cell is outside an edge when all its corners are,
+        // by more than the growth).
+        bool over[kQuad][kSubWords];
+        for (int a = 0; a < k; ++a) {
+          Eigen::Vector2d v[3];
+          for (int i = 0; i < 3; ++i) v[i] = rest_.row(tris_(rec[a], i)).transpose();
+          const double bx0 = std::min({v[0].x(), v[1].x(), v[2].x()}), bx1 = std::max({v[0].x(), v[1].x(), v[2].x()});
+          const double by0 = std::min({v[0].y(), v[1].y(), v[2].y()}), by1 = std::max({v[0].y(), v[1].y(), v[2].y()});
+          double val[3][(kSub + 1) * (kSub + 1)], slack[3];
+          for (int e = 0; e < 3; ++e) {
+            const Eigen::Vector2d p = v[e], q = v[(e + 1) % 3], apex = v[(e + 2) % 3];
+            Eigen::Vector2d n(q.y() - p.y(), p.x() - q.x());
+            if (n.dot(apex - p) < 0) n = -n;  // inside: ≥ 0
+            slack[e] = (std::abs(n.x()) + std::abs(n.y())) * grow;
+            for (int j = 0; j <= kSub; ++j)
+              for (int i = 0; i <= kSub; ++i)
+                val[e][j * (kSub + 1) + i] = n.dot(Eigen::Vector2d(cx0 + i * sub, cy0 + j * sub) - p);
+          }
+          for (int w = 0; w < kSubWords; ++w) {
+            const int i = w % kSub, j = w / kSub;
+            const double x0 = cx0 + i * sub - grow, x1 = cx0 + (i + 1) * sub + grow;
+            const double y0 = cy0 + j * sub - grow, y1 = cy0 + (j + 1) * sub + grow;
+            bool o = !(bx1 < x0 || bx0 > x1 || by1 < y0 || by0 > y1);
+            for (int e = 0; e < 3 && o; ++e) {
+              const double* f = val[e];
+              const double most = std::max({f[j * (kSub + 1) + i], f[j * (kSub + 1) + i + 1], f[(j + 1) * (kSub + 1) + i],
+                                         f[(j + 1) * (kSub + 1) + i + 1]});
+              o = most >= -slack[e];
+            }
+            over[a][w] = o;
+          }
+        }
+        for (int w = 0; w < kSubWords; ++w) {
+          const double bx = cx0 + (w % kSub) * sub, by = cy0 + (w / kSub) * sub;
+          int hit[3], nh = 0;
+          for (int a = 0; a < k && nh < 3; ++a)
+            if (over[a][w]) hit[nh++] = rec[a];
+          if (nh == 0 || nh == 3) continue;
+          uint32_t word = static_cast<uint32_t>(hit[0]) | 0xFFFF0000u;
+          if (nh == 2) {
+            int cover[2] = {0, 0};  // 3×3 samples of the sub-cell: the first test usually settles it
+            const Tri& T0 = tri_[static_cast<size_t>(hit[0])];
+            for (int sy = 0; sy < 3; ++sy)
+              for (int sx = 0; sx < 3; ++sx) {
+                const double px = bx + (sx + 0.5) / 3.0 * sub, py = by + (sy + 0.5) / 3.0 * sub;
+                const double l1 = T0.g1x * (px - T0.px) + T0.g1y * (py - T0.py), l2 = T0.g2x * (px - T0.px) + T0.g2y * (py - T0.py);
+                ++cover[std::min(std::min(l1, l2), 1.0 - l1 - l2) >= 0.0 ? 0 : 1];
+              }
+            if (cover[1] > cover[0]) std::swap(hit[0], hit[1]);
+            word = static_cast<uint32_t>(hit[0]) | (static_cast<uint32_t>(hit[1]) << 16);
+          }
+          rec[kQuad + 2 * w] = static_cast<uint16_t>(word & 0xFFFFu);
+          rec[kQuad + 2 * w + 1] = static_cast<uint16_t>(word >> 16);
+        }
+      }
+    });
     std::vector<int>().swap(cell_start_);
     std::vector<int>().swap(cell_tris_);
     quad_.shrink_to_fit();
@@ -296,7 +375,7 @@ inline void RigWarp::candidates(size_t c, int* buf, const int*& begin, const int
     end = buf + ((e >> 16) != 0xFFFFu ? (buf[1] = static_cast<int>(e >> 16), 2) : 1);
     return;
   }
-  const uint16_t* q = quad_.data() + kQuad * static_cast<size_t>(e >> 16);
+  const uint16_t* q = quad_.data() + kQuadStride * static_cast<size_t>(e >> 16);
   if (q[0] == 0xFFFEu) {
     begin = crowded_.data() + (uint32_t{q[1]} | (uint32_t{q[2]} << 16));
     end = begin + q[3];
@@ -469,7 +548,7 @@ inline void displacement_one(const FloatTables& T, float x, float y, float* dx, 
     if ((e >> 16) != 0xFFFFu && !(inside(T.rec + 16 * static_cast<size_t>(t), cx, cy) >= -1e-6f))
       t = e >> 16;  // not in the first, so in the second
   } else {  // more: the containing one, else the nearest to containing
-    const uint16_t* q = T.quad + kQuad * static_cast<size_t>(e >> 16);
+    const uint16_t* q = T.quad + kQuadStride * static_cast<size_t>(e >> 16);
     float best_min = -std::numeric_limits<float>::infinity();
     auto consider = [&](uint32_t cand) {
       const float mn = inside(T.rec + 16 * static_cast<size_t>(cand), cx, cy);
@@ -548,7 +627,30 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
     __m256i cand[kQuad];
     cand[0] = _mm256_and_si256(e, none);
     cand[1] = _mm256_srli_epi32(e, 16);  // for cells with more candidates: their quad record
-    const __m256i multi = _mm256_cmpeq_epi32(cand[0], none);
+    __m256i multi = _mm256_cmpeq_epi32(cand[0], none);
+    if (_mm256_movemask_ps(_mm256_castsi256_ps(multi))) {
+      // Most such points lie in a sub-cell that one or two of the candidates cover: its word instead.
+      const __m256 sub = _mm256_set1_ps(static_cast<float>(kSub));
+      const __m256i top = _mm256_set1_epi32(kSub - 1);
+      const __m256i si = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(
+                                              _mm256_sub_ps(_mm256_mul_ps(_mm256_sub_ps(cx, x0), inv), _mm256_cvtepi32_ps(ci)), sub)),
+                                          top);
+      const __m256i sj = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(
+                                              _mm256_sub_ps(_mm256_mul_ps(_mm256_sub_ps(cy, y0), inv), _mm256_cvtepi32_ps(cj)), sub)),
+                                          top);
+      const __m256i sub_si = _mm256_max_epi32(si, _mm256_setzero_si256()), sub_sj = _mm256_max_epi32(sj, _mm256_setzero_si256());
+      // 32-bit word index: record q starts at word q·kQuadStride/2, its sub-cell words after kQuad/2 words.
+      const __m256i widx = _mm256_add_epi32(
+          _mm256_add_epi32(_mm256_mullo_epi32(cand[1], _mm256_set1_epi32(kQuadStride / 2)), _mm256_set1_epi32(kQuad / 2)),
+          _mm256_add_epi32(sub_si, _mm256_mullo_epi32(sub_sj, _mm256_set1_epi32(kSub))));
+      const __m256i w = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), reinterpret_cast<const int*>(T.quad), widx,
+                                                    multi, 4);
+      const __m256i w0 = _mm256_and_si256(w, none);
+      const __m256i found = _mm256_andnot_si256(_mm256_cmpeq_epi32(w0, none), multi);
+      cand[0] = _mm256_blendv_epi8(cand[0], w0, found);
+      cand[1] = _mm256_blendv_epi8(cand[1], _mm256_srli_epi32(w, 16), found);
+      multi = _mm256_andnot_si256(found, multi);
+    }
     for (int c = 2; c < kQuad; ++c) cand[c] = none;
     int redo = 0;
     if (_mm256_movemask_ps(_mm256_castsi256_ps(multi))) [[unlikely]] {
@@ -557,7 +659,7 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
       const int m = _mm256_movemask_ps(_mm256_castsi256_ps(multi));
       for (int k = 0; k < 8; ++k) {
         if (!(m & (1 << k))) continue;
-        const uint16_t* q = T.quad + kQuad * static_cast<size_t>(static_cast<uint32_t>(cq[1][k]));
+        const uint16_t* q = T.quad + kQuadStride * static_cast<size_t>(static_cast<uint32_t>(cq[1][k]));
         for (int c = 0; c < kQuad; ++c) cq[c][k] = q[c];
         if (q[0] == 0xFFFEu) redo |= 1 << k, cq[0][k] = 0, cq[1][k] = 0xFFFF;  // scalar afterwards
       }

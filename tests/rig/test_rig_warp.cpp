@@ -213,6 +213,41 @@ TEST(RigWarp, FloatDisplacementsMatchTheDoubleMap) {
   EXPECT_TRUE(std::isfinite(dx[n - 1]) && std::isfinite(dy[n - 1]));  // NaN: defined, no crash
 }
 
+// Around the vertices (cells with three or more candidates, where the float path reads the 0.25-px
+// sub-cell words) the float path is the same map as the double one too.
+TEST(RigWarp, FloatDisplacementsMatchNearVertices) {
+  const Rig rig = posed_ring();
+  const RigWarp warp(rig);
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<float> u(-1.2f, 1.2f);
+  std::vector<float> qx, qy;
+  for (Eigen::Index k = 0; k < warp.rest_points().rows(); ++k)
+    for (int r = 0; r < 24; ++r) {
+      qx.push_back(static_cast<float>(warp.rest_points()(k, 0)) + u(rng));
+      qy.push_back(static_cast<float>(warp.rest_points()(k, 1)) + u(rng));
+    }
+  const size_t n = qx.size();
+  std::vector<float> dx(n), dy(n), jac(4 * n);
+  warp.displacement_batch(qx.data(), qy.data(), n, dx.data(), dy.data(), jac.data(), n);
+  double worst = 0, worst_j = 0;
+  size_t compared = 0;
+  for (size_t i = 0; i < n; ++i) {
+    Eigen::Matrix2d J, Ja, Jb;
+    const Eigen::Vector2d q(qx[i], qy[i]);
+    worst = std::max(worst, (warp.map(q, &J) - q - Eigen::Vector2d(dx[i], dy[i])).norm());
+    const Eigen::Vector2d e(1e-3, 0.7e-3);
+    warp.map(q + e, &Ja);
+    warp.map(q - e, &Jb);
+    if ((Ja - Jb).norm() > 1e-9) continue;  // on an edge: either side's A is right
+    ++compared;
+    const Eigen::Matrix2d got{{jac[i], jac[n + i]}, {jac[2 * n + i], jac[3 * n + i]}};
+    worst_j = std::max(worst_j, (got - J).cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(compared, n / 2);
+  EXPECT_LT(worst, 2e-3);
+  EXPECT_LT(worst_j, 1e-4);
+}
+
 // The compact tables and the general (CSR) ones give the same map, on both paths.
 TEST(RigWarp, CompactAndGeneralTablesAgree) {
   const Rig rig = posed_ring();
