@@ -612,45 +612,59 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
   const __m256i nxm = _mm256_set1_epi32(T.nx - 1), nym = _mm256_set1_epi32(T.ny - 1),
                 nx = _mm256_set1_epi32(T.nx);
   const size_t n8 = n / 8 * 8;
-  for (size_t i = 0; i < n8; i += 8) {
+  const __m256i none = _mm256_set1_epi32(0xFFFF);
+  // Two passes per chunk: first every point's one or two candidates (the cell word, and for cells with
+  // more the sub-cell word: two dependent gathers, which a loop of short independent steps keeps many
+  // of in flight), then the tests and the affine maps.
+  constexpr size_t kChunk = 256;
+  alignas(32) int c0_buf[kChunk], c1_buf[kChunk];
+  for (size_t chunk = 0; chunk < n8; chunk += kChunk) {
+    const size_t end = std::min(n8, chunk + kChunk);
+    for (size_t i = chunk; i < end; i += 8) {
+      const __m256 x = _mm256_loadu_ps(qx + i), y = _mm256_loadu_ps(qy + i);
+      const __m256 in_x = _mm256_and_ps(_mm256_cmp_ps(x, x0, _CMP_GE_OQ), _mm256_cmp_ps(x, x1, _CMP_LE_OQ));
+      const __m256 in_y = _mm256_and_ps(_mm256_cmp_ps(y, y0, _CMP_GE_OQ), _mm256_cmp_ps(y, y1, _CMP_LE_OQ));
+      const __m256 cx = _mm256_blendv_ps(_mm256_blendv_ps(x0, x1, _mm256_cmp_ps(x, x1, _CMP_GT_OQ)), x, in_x);
+      const __m256 cy = _mm256_blendv_ps(_mm256_blendv_ps(y0, y1, _mm256_cmp_ps(y, y1, _CMP_GT_OQ)), y, in_y);
+      const __m256 gx = _mm256_mul_ps(_mm256_sub_ps(cx, x0), inv), gy = _mm256_mul_ps(_mm256_sub_ps(cy, y0), inv);
+      const __m256i ci = _mm256_min_epi32(_mm256_cvttps_epi32(gx), nxm);
+      const __m256i cj = _mm256_min_epi32(_mm256_cvttps_epi32(gy), nym);
+      const __m256i cell = _mm256_add_epi32(_mm256_mullo_epi32(cj, nx), ci);
+      const __m256i e = _mm256_i32gather_epi32(reinterpret_cast<const int*>(T.pairs), cell, 4);
+      __m256i c0 = _mm256_and_si256(e, none), c1 = _mm256_srli_epi32(e, 16);  // multi: 0xFFFF, quad record
+      const __m256i multi = _mm256_cmpeq_epi32(c0, none);
+      if (_mm256_movemask_ps(_mm256_castsi256_ps(multi))) {
+        // Most such points lie in a sub-cell that one or two of the candidates cover: its word instead.
+        const __m256 sub = _mm256_set1_ps(static_cast<float>(kSub));
+        const __m256i top = _mm256_set1_epi32(kSub - 1), zi = _mm256_setzero_si256();
+        const __m256i si = _mm256_max_epi32(
+            _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gx, _mm256_cvtepi32_ps(ci)), sub)), top), zi);
+        const __m256i sj = _mm256_max_epi32(
+            _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gy, _mm256_cvtepi32_ps(cj)), sub)), top), zi);
+        // 32-bit word index: record q starts at word q·kQuadStride/2, its sub-cell words after kQuad/2 words.
+        const __m256i widx = _mm256_add_epi32(
+            _mm256_add_epi32(_mm256_mullo_epi32(c1, _mm256_set1_epi32(kQuadStride / 2)), _mm256_set1_epi32(kQuad / 2)),
+            _mm256_add_epi32(si, _mm256_mullo_epi32(sj, _mm256_set1_epi32(kSub))));
+        const __m256i w = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), reinterpret_cast<const int*>(T.quad),
+                                                      widx, multi, 4);
+        const __m256i w0 = _mm256_and_si256(w, none);
+        const __m256i found = _mm256_andnot_si256(_mm256_cmpeq_epi32(w0, none), multi);
+        c0 = _mm256_blendv_epi8(c0, w0, found);
+        c1 = _mm256_blendv_epi8(c1, _mm256_srli_epi32(w, 16), found);
+      }
+      _mm256_store_si256(reinterpret_cast<__m256i*>(c0_buf + (i - chunk)), c0);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(c1_buf + (i - chunk)), c1);
+    }
+  for (size_t i = chunk; i < end; i += 8) {
     const __m256 x = _mm256_loadu_ps(qx + i), y = _mm256_loadu_ps(qy + i);
     const __m256 in_x = _mm256_and_ps(_mm256_cmp_ps(x, x0, _CMP_GE_OQ), _mm256_cmp_ps(x, x1, _CMP_LE_OQ));
     const __m256 in_y = _mm256_and_ps(_mm256_cmp_ps(y, y0, _CMP_GE_OQ), _mm256_cmp_ps(y, y1, _CMP_LE_OQ));
     const __m256 cx = _mm256_blendv_ps(_mm256_blendv_ps(x0, x1, _mm256_cmp_ps(x, x1, _CMP_GT_OQ)), x, in_x);
     const __m256 cy = _mm256_blendv_ps(_mm256_blendv_ps(y0, y1, _mm256_cmp_ps(y, y1, _CMP_GT_OQ)), y, in_y);
-    const __m256i ci = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(cx, x0), inv)), nxm);
-    const __m256i cj = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(cy, y0), inv)), nym);
-    const __m256i cell = _mm256_add_epi32(_mm256_mullo_epi32(cj, nx), ci);
-    // Candidates per lane: the cell word (two ids), or for cells with more, their four ids.
-    const __m256i none = _mm256_set1_epi32(0xFFFF);
-    const __m256i e = _mm256_i32gather_epi32(reinterpret_cast<const int*>(T.pairs), cell, 4);
     __m256i cand[kQuad];
-    cand[0] = _mm256_and_si256(e, none);
-    cand[1] = _mm256_srli_epi32(e, 16);  // for cells with more candidates: their quad record
-    __m256i multi = _mm256_cmpeq_epi32(cand[0], none);
-    if (_mm256_movemask_ps(_mm256_castsi256_ps(multi))) {
-      // Most such points lie in a sub-cell that one or two of the candidates cover: its word instead.
-      const __m256 sub = _mm256_set1_ps(static_cast<float>(kSub));
-      const __m256i top = _mm256_set1_epi32(kSub - 1);
-      const __m256i si = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(
-                                              _mm256_sub_ps(_mm256_mul_ps(_mm256_sub_ps(cx, x0), inv), _mm256_cvtepi32_ps(ci)), sub)),
-                                          top);
-      const __m256i sj = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(
-                                              _mm256_sub_ps(_mm256_mul_ps(_mm256_sub_ps(cy, y0), inv), _mm256_cvtepi32_ps(cj)), sub)),
-                                          top);
-      const __m256i sub_si = _mm256_max_epi32(si, _mm256_setzero_si256()), sub_sj = _mm256_max_epi32(sj, _mm256_setzero_si256());
-      // 32-bit word index: record q starts at word q·kQuadStride/2, its sub-cell words after kQuad/2 words.
-      const __m256i widx = _mm256_add_epi32(
-          _mm256_add_epi32(_mm256_mullo_epi32(cand[1], _mm256_set1_epi32(kQuadStride / 2)), _mm256_set1_epi32(kQuad / 2)),
-          _mm256_add_epi32(sub_si, _mm256_mullo_epi32(sub_sj, _mm256_set1_epi32(kSub))));
-      const __m256i w = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), reinterpret_cast<const int*>(T.quad), widx,
-                                                    multi, 4);
-      const __m256i w0 = _mm256_and_si256(w, none);
-      const __m256i found = _mm256_andnot_si256(_mm256_cmpeq_epi32(w0, none), multi);
-      cand[0] = _mm256_blendv_epi8(cand[0], w0, found);
-      cand[1] = _mm256_blendv_epi8(cand[1], _mm256_srli_epi32(w, 16), found);
-      multi = _mm256_andnot_si256(found, multi);
-    }
+    cand[0] = _mm256_load_si256(reinterpret_cast<const __m256i*>(c0_buf + (i - chunk)));
+    cand[1] = _mm256_load_si256(reinterpret_cast<const __m256i*>(c1_buf + (i - chunk)));
+    const __m256i multi = _mm256_cmpeq_epi32(cand[0], none);
     for (int c = 2; c < kQuad; ++c) cand[c] = none;
     int redo = 0;
     if (_mm256_movemask_ps(_mm256_castsi256_ps(multi))) [[unlikely]] {
@@ -703,6 +717,7 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
       for (int k = 0; k < 8; ++k)
         if (redo & (1 << k))
           displacement_one(T, qx[i + k], qy[i + k], dx + i + k, dy + i + k, jac ? jac + i + k : nullptr, stride);
+  }
   }
   displacement_scalar(T, qx, qy, n8, n, dx, dy, jac, stride);
 }
