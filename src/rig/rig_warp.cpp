@@ -618,6 +618,7 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
   // of in flight), then the tests and the affine maps.
   constexpr size_t kChunk = 256;
   alignas(32) int c0_buf[kChunk], c1_buf[kChunk];
+  uint8_t redo_buf[kChunk / 8];
   for (size_t chunk = 0; chunk < n8; chunk += kChunk) {
     const size_t end = std::min(n8, chunk + kChunk);
     for (size_t i = chunk; i < end; i += 8) {
@@ -700,8 +701,19 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
       best = _mm256_blendv_epi8(best, cand[c + 1], take);
       resolved = _mm256_or_si256(resolved, take);
     }
-    _mm256_store_si256(reinterpret_cast<__m256i*>(tid), best);
-    load_transposed(T.rec, tid, 0, f);  // p0, A − I, φ(p0) − p0
+    _mm256_store_si256(reinterpret_cast<__m256i*>(c0_buf + (i - chunk)), best);
+    redo_buf[(i - chunk) / 8] = static_cast<uint8_t>(redo);
+  }
+  // Third pass: the affine maps of the chosen triangles (loads independent of the tests above).
+  for (size_t i = chunk; i < end; i += 8) {
+    const __m256 x = _mm256_loadu_ps(qx + i), y = _mm256_loadu_ps(qy + i);
+    const __m256 in_x = _mm256_and_ps(_mm256_cmp_ps(x, x0, _CMP_GE_OQ), _mm256_cmp_ps(x, x1, _CMP_LE_OQ));
+    const __m256 in_y = _mm256_and_ps(_mm256_cmp_ps(y, y0, _CMP_GE_OQ), _mm256_cmp_ps(y, y1, _CMP_LE_OQ));
+    const __m256 cx = _mm256_blendv_ps(_mm256_blendv_ps(x0, x1, _mm256_cmp_ps(x, x1, _CMP_GT_OQ)), x, in_x);
+    const __m256 cy = _mm256_blendv_ps(_mm256_blendv_ps(y0, y1, _mm256_cmp_ps(y, y1, _CMP_GT_OQ)), y, in_y);
+    __m256 f[8];
+    load_transposed(T.rec, c0_buf + (i - chunk), 0, f);  // p0, A − I, φ(p0) − p0
+    const int redo = redo_buf[(i - chunk) / 8];
     const __m256 rx = _mm256_sub_ps(cx, f[0]), ry = _mm256_sub_ps(cy, f[1]);
     const __m256 a2 = f[2], a3 = f[3], a4 = f[4], a5 = f[5];
     _mm256_storeu_ps(dx + i, _mm256_fmadd_ps(a2, rx, _mm256_fmadd_ps(a3, ry, f[6])));
