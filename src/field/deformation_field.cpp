@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <string>
 
 #include "anamorph/core/error.h"
@@ -413,19 +414,30 @@ ANAMORPH_INLINE void process_block_body(const BlockContext& ctx, const float* po
   const size_t b = ctx.block;
   s.ensure(b);
   float* px = s.p.data();
-  bool any_bad = false;
+  // Rows to SoA without branches (|x| ≤ FLT_MAX is false for ±inf and NaN).
+  const float* src = positions + 3 * begin;
+  constexpr float kMax = std::numeric_limits<float>::max();
+  unsigned nonfinite = 0;
   for (size_t i = 0; i < n; ++i) {
-    const float* q = positions + 3 * (begin + i);
-    const bool ok = std::isfinite(q[0]) && std::isfinite(q[1]) && std::isfinite(q[2]);
-    s.bad[i] = !ok;
-    if (!ok) {
+    const float a = src[3 * i], c = src[3 * i + 1], d = src[3 * i + 2];
+    px[i] = a;
+    px[b + i] = c;
+    px[2 * b + i] = d;
+    nonfinite |= static_cast<unsigned>(!(std::fabs(a) <= kMax)) | static_cast<unsigned>(!(std::fabs(c) <= kMax)) |
+                 static_cast<unsigned>(!(std::fabs(d) <= kMax));
+  }
+  bool any_bad = false;
+  if (nonfinite) {  // some point is not finite: flag it and feed the kernel 0
+    for (size_t i = 0; i < n; ++i) {
+      const float* q = src + 3 * i;
+      const bool ok = std::isfinite(q[0]) && std::isfinite(q[1]) && std::isfinite(q[2]);
+      s.bad[i] = !ok;
+      if (ok) continue;
       if (ctx.nan_policy == NanPolicy::kThrow)
         throw InputError("deformation field: point " + std::to_string(begin + i) + " is not finite");
       any_bad = true;
+      px[i] = px[b + i] = px[2 * b + i] = 0.f;
     }
-    px[i] = ok ? q[0] : 0.f;
-    px[b + i] = ok ? q[1] : 0.f;
-    px[2 * b + i] = ok ? q[2] : 0.f;
   }
   if (jac) {
     for (int e = 0; e < 9; ++e) {
