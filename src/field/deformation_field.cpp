@@ -263,7 +263,7 @@ ANAMORPH_INLINE V vclamp01(V x) { return vmin(vmax(x, vsplat(0.f)), vsplat(1.f))
 // Δ = blend·g·Rᵀ(Φ_cam − p_cam) and A = blend·(DΦ_g,world − I) = blend·Rᵀ[E; 0]R, E = rows x, y of
 // DΦ_g − I in camera space (its row z is 0). Points with z ≤ min_depth have g = g' = 0 and are fed to
 // the warp at the principal point, so the lanes never branch.
-template <bool kJac, bool kVdg, int kRange>
+template <bool kJac, bool kVdg, int kRange, bool kFirst>
 ANAMORPH_INLINE void run_layer(const Kernel& k, size_t n, size_t b, Scratch& s) {
   const size_t n8 = (n + kLanes - 1) / kLanes * kLanes;
   float* gv = s.g.data();
@@ -356,8 +356,8 @@ ANAMORPH_INLINE void run_layer(const Kernel& k, size_t n, size_t b, Scratch& s) 
       const V h0 = blend * (e10 * r0 + e11 * r3 + e12 * r6);
       const V h1 = blend * (e10 * r1 + e11 * r4 + e12 * r7);
       const V h2 = blend * (e10 * r2 + e11 * r5 + e12 * r8);
-      V j[9];
-      for (int e = 0; e < 9; ++e) j[e] = vload(J + e * b + i);
+      V j[9];  // the first layer starts from J = I (not read from the scratch)
+      for (int e = 0; e < 9; ++e) j[e] = kFirst ? ((e % 4 == 0) ? one : zero) : vload(J + e * b + i);
       if constexpr (kVdg) {
         j[0] += r0 * f0 + r3 * h0;
         j[1] += r0 * f1 + r3 * h1;
@@ -389,11 +389,16 @@ ANAMORPH_INLINE void run_layer(const Kernel& k, size_t n, size_t b, Scratch& s) 
   }
 }
 
+template <bool kJac, bool kVdg, bool kFirst>
+ANAMORPH_INLINE void run_layer_range(const Kernel& k, size_t n, size_t b, Scratch& s) {
+  if (!k.use_range) run_layer<kJac, kVdg, 0, kFirst>(k, n, b, s);
+  else if (k.hard_range) run_layer<kJac, kVdg, 1, kFirst>(k, n, b, s);
+  else run_layer<kJac, kVdg, 2, kFirst>(k, n, b, s);
+}
 template <bool kJac, bool kVdg>
-ANAMORPH_INLINE void run_layer_dispatch(const Kernel& k, size_t n, size_t b, Scratch& s) {
-  if (!k.use_range) run_layer<kJac, kVdg, 0>(k, n, b, s);
-  else if (k.hard_range) run_layer<kJac, kVdg, 1>(k, n, b, s);
-  else run_layer<kJac, kVdg, 2>(k, n, b, s);
+ANAMORPH_INLINE void run_layer_dispatch(const Kernel& k, size_t n, size_t b, Scratch& s, bool first) {
+  if (kJac && first) run_layer_range<kJac, kVdg, true>(k, n, b, s);
+  else run_layer_range<kJac, kVdg, false>(k, n, b, s);
 }
 
 }  // namespace
@@ -439,21 +444,23 @@ ANAMORPH_INLINE void process_block_body(const BlockContext& ctx, const float* po
       px[i] = px[b + i] = px[2 * b + i] = 0.f;
     }
   }
-  if (jac) {
+  if (jac && ctx.kernels.empty()) {  // else the first layer writes J from J = I
     for (int e = 0; e < 9; ++e) {
       const float v = (e % 4 == 0) ? 1.f : 0.f;
       std::fill_n(s.jac.data() + e * b, n, v);
     }
   }
   if (ctx.vdg) std::copy_n(px, b * 3, s.p0.data());
+  bool first = true;
   for (const Kernel& k : ctx.kernels) {
     if (ctx.vdg) {
-      if (jac) run_layer_dispatch<true, true>(k, n, b, s);
-      else run_layer_dispatch<false, true>(k, n, b, s);
+      if (jac) run_layer_dispatch<true, true>(k, n, b, s, first);
+      else run_layer_dispatch<false, true>(k, n, b, s, first);
     } else {
-      if (jac) run_layer_dispatch<true, false>(k, n, b, s);
-      else run_layer_dispatch<false, false>(k, n, b, s);
+      if (jac) run_layer_dispatch<true, false>(k, n, b, s, first);
+      else run_layer_dispatch<false, false>(k, n, b, s, first);
     }
+    first = false;
   }
   if (any_bad)
     for (size_t i = 0; i < n; ++i) {
