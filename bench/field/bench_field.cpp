@@ -83,11 +83,24 @@ std::shared_ptr<const RigWarp> rig_warp() {
   return w;
 }
 
+// Layer k's own warp: the bear rig with its handles moved by a k-dependent amount. Every layer has its
+// own tables (as real layers do: five rigs do not share caches the way one shared warp would).
+std::shared_ptr<const RigWarp> layer_rig_warp(int k) {
+  static std::vector<std::shared_ptr<const RigWarp>> warps;
+  while (static_cast<int>(warps.size()) <= k) {
+    Rig rig = posed_bear_rig();
+    const double s = 1.0 + 0.1 * static_cast<double>(warps.size());
+    for (RigHandle& h : rig.handles) h.translation *= s;
+    warps.push_back(std::make_shared<RigWarp>(rig));
+  }
+  return warps[static_cast<size_t>(k)];
+}
+
 // Which 2D map drives the layers: 0 an analytic bump (one exp per point), 1 a grid piecewise-affine
-// warp (400×400 px, 2 px cells), 2 a real rig (RigWarp of the bear).
+// warp (400×400 px, 2 px cells; one shared by all layers), 2 a real rig (a RigWarp of the bear per layer).
 std::shared_ptr<const Warp2D> layer_warp(int kind, int k) {
   if (kind == 1) return grid_warp();
-  if (kind == 2) return rig_warp();
+  if (kind == 2) return layer_rig_warp(k);
   return std::make_shared<BumpWarp>(Eigen::Vector2d(200 + 3 * k, 200), 120.0, Eigen::Vector2d(20, -10));
 }
 
