@@ -259,6 +259,9 @@ void print_memory_table() {
   std::printf("Memory per layer (independent of the model): layer record %zu B + its warp "
               "(the bear rig's RigWarp, 400x400 px: %zu B; GridAffineWarp 400x400 px, 2 px cells: %zu B)\n",
               layer_bytes, rig_bytes, grid_bytes);
+  std::printf("the bear rig's warp: %zu grid cells (1 px), %ld triangles (rig and skirt), %.2f candidates per cell\n",
+              rig_warp()->grid_cells(), static_cast<long>(rig_warp()->all_triangles().rows()),
+              rig_warp()->mean_candidates());
   std::printf("%8s %22s %24s %24s\n", "layers", "ours (record+rig) MB", "VDG copies deg0 (250K) MB",
               "VDG copies deg3 (250K) MB");
   for (int n : {1, 5, 10, 20, 50})

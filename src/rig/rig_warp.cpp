@@ -21,7 +21,7 @@ namespace {
 constexpr int kQuad = 8;  // candidate ids per record of a cell with 3 or more (RigWarp::quad_)
 constexpr int kSub = 4;   // such a cell is also split kSub × kSub for the float path
 constexpr int kSubWords = kSub * kSub;
-constexpr int kQuadStride = kQuad + 2 * kSubWords;  // uint16 per quad_ record: ids, then the sub-cell words
+constexpr int kQuadStride = kQuad + kSubWords / 2;  // uint16 per quad_ record (32 bytes): ids, then a byte per sub-cell
 
 }  // namespace
 
@@ -215,14 +215,14 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
         ids[3] = static_cast<uint16_t>(std::min(count, 0xFFFF));
       }
       quad_.insert(quad_.end(), ids, ids + kQuad);
-      quad_.insert(quad_.end(), 2 * kSubWords, uint16_t{0xFFFF});  // sub-cell words: filled below
+      quad_.insert(quad_.end(), kSubWords / 2, uint16_t{0xFFFF});  // sub-cell bytes: filled below
       quad_cells.push_back(c);
     }
   }
   if (compact) {
-    // The float path's sub-cells of every quad cell (in parallel): a pair word (one or two ids, the one
-    // covering more of the sub-cell first) where at most two of the cell's candidates overlap the
-    // sub-cell grown by 1e-4 px, else 0xFFFFFFFF (the cell's list).
+    // The float path's sub-cells of every quad cell (in parallel): a byte with the positions (4 bits
+    // each, in the record's id list; the one covering more of the sub-cell first, 0xF for none) of the
+    // one or two candidates that overlap the sub-cell grown by 1e-4 px, else 0xFF (the cell's list).
     const double sub = options.cell_px / kSub, grow = 1e-4 * options.cell_px;
     tbb::parallel_for(tbb::blocked_range<size_t>(0, quad_cells.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t qi = r.begin(); qi < r.end(); ++qi) {
@@ -266,16 +266,16 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
             over[a][w] = o;
           }
         }
+        uint8_t* bytes = reinterpret_cast<uint8_t*>(rec + kQuad);
         for (int w = 0; w < kSubWords; ++w) {
           const double bx = cx0 + (w % kSub) * sub, by = cy0 + (w / kSub) * sub;
-          int hit[3], nh = 0;
+          int hit[3], nh = 0;  // positions in the record's id list
           for (int a = 0; a < k && nh < 3; ++a)
-            if (over[a][w]) hit[nh++] = rec[a];
+            if (over[a][w]) hit[nh++] = a;
           if (nh == 0 || nh == 3) continue;
-          uint32_t word = static_cast<uint32_t>(hit[0]) | 0xFFFF0000u;
           if (nh == 2) {
             int cover[2] = {0, 0};  // 3×3 samples of the sub-cell: the first test usually settles it
-            const Tri& T0 = tri_[static_cast<size_t>(hit[0])];
+            const Tri& T0 = tri_[static_cast<size_t>(rec[hit[0]])];
             for (int sy = 0; sy < 3; ++sy)
               for (int sx = 0; sx < 3; ++sx) {
                 const double px = bx + (sx + 0.5) / 3.0 * sub, py = by + (sy + 0.5) / 3.0 * sub;
@@ -283,10 +283,8 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
                 ++cover[std::min(std::min(l1, l2), 1.0 - l1 - l2) >= 0.0 ? 0 : 1];
               }
             if (cover[1] > cover[0]) std::swap(hit[0], hit[1]);
-            word = static_cast<uint32_t>(hit[0]) | (static_cast<uint32_t>(hit[1]) << 16);
           }
-          rec[kQuad + 2 * w] = static_cast<uint16_t>(word & 0xFFFFu);
-          rec[kQuad + 2 * w + 1] = static_cast<uint16_t>(word >> 16);
+          bytes[w] = static_cast<uint8_t>(hit[0] | ((nh == 2 ? hit[1] : 0xF) << 4));
         }
       }
     });
@@ -600,6 +598,15 @@ __attribute__((target("avx2,fma"))) inline void load_transposed(const float* rec
   detail::transpose8(r, f);
 }
 
+// The 16-bit ids at positions pos of the quad records starting at 32-bit words base (lanes of mask).
+__attribute__((target("avx2,fma"))) inline __m256i quad_id_at(const int* words, __m256i base, __m256i pos,
+                                                              __m256i mask) {
+  const __m256i w = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), words, _mm256_add_epi32(base, _mm256_srli_epi32(pos, 1)),
+                                                mask, 4);
+  return _mm256_and_si256(_mm256_srlv_epi32(w, _mm256_slli_epi32(_mm256_and_si256(pos, _mm256_set1_epi32(1)), 4)),
+                          _mm256_set1_epi32(0xFFFF));
+}
+
 // 8 points at a time with AVX2: the loads of neighbouring points (cell word, triangle records) overlap
 // instead of waiting on each other, and which candidate contains a point is a select, not a
 // (mispredicted) branch. Lanes whose cell has more than four candidates are redone by the scalar path.
@@ -642,16 +649,22 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
             _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gx, _mm256_cvtepi32_ps(ci)), sub)), top), zi);
         const __m256i sj = _mm256_max_epi32(
             _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gy, _mm256_cvtepi32_ps(cj)), sub)), top), zi);
-        // 32-bit word index: record q starts at word q·kQuadStride/2, its sub-cell words after kQuad/2 words.
-        const __m256i widx = _mm256_add_epi32(
-            _mm256_add_epi32(_mm256_mullo_epi32(c1, _mm256_set1_epi32(kQuadStride / 2)), _mm256_set1_epi32(kQuad / 2)),
-            _mm256_add_epi32(si, _mm256_mullo_epi32(sj, _mm256_set1_epi32(kSub))));
-        const __m256i w = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), reinterpret_cast<const int*>(T.quad),
-                                                      widx, multi, 4);
-        const __m256i w0 = _mm256_and_si256(w, none);
-        const __m256i found = _mm256_andnot_si256(_mm256_cmpeq_epi32(w0, none), multi);
-        c0 = _mm256_blendv_epi8(c0, w0, found);
-        c1 = _mm256_blendv_epi8(c1, _mm256_srli_epi32(w, 16), found);
+        // The sub-cell's byte (record q: 32-bit words 8q … 8q + 7, the bytes from word 4), then the ids at
+        // the positions it names (the same cache line).
+        const int* words = reinterpret_cast<const int*>(T.quad);
+        const __m256i base = _mm256_mullo_epi32(c1, _mm256_set1_epi32(kQuadStride / 2));
+        const __m256i sidx = _mm256_add_epi32(si, _mm256_mullo_epi32(sj, _mm256_set1_epi32(kSub)));
+        const __m256i bw = _mm256_mask_i32gather_epi32(
+            _mm256_set1_epi32(-1), words, _mm256_add_epi32(_mm256_add_epi32(base, _mm256_set1_epi32(kQuad / 2)), _mm256_srli_epi32(sidx, 2)),
+            multi, 4);
+        const __m256i byte = _mm256_and_si256(_mm256_srlv_epi32(bw, _mm256_slli_epi32(_mm256_and_si256(sidx, _mm256_set1_epi32(3)), 3)),
+                                              _mm256_set1_epi32(0xFF));
+        const __m256i p0 = _mm256_and_si256(byte, _mm256_set1_epi32(0xF)), p1 = _mm256_srli_epi32(byte, 4);
+        const __m256i fifteen = _mm256_set1_epi32(0xF);
+        const __m256i found = _mm256_andnot_si256(_mm256_cmpeq_epi32(p0, fifteen), multi);
+        const __m256i has1 = _mm256_andnot_si256(_mm256_cmpeq_epi32(p1, fifteen), found);
+        c0 = _mm256_blendv_epi8(c0, quad_id_at(words, base, p0, found), found);
+        c1 = _mm256_blendv_epi8(c1, _mm256_blendv_epi8(none, quad_id_at(words, base, p1, has1), has1), found);
       }
       _mm256_store_si256(reinterpret_cast<__m256i*>(c0_buf + (i - chunk)), c0);
       _mm256_store_si256(reinterpret_cast<__m256i*>(c1_buf + (i - chunk)), c1);

@@ -89,14 +89,14 @@ class RigWarp final : public Warp2D {
   double mean_candidates_ = 0;
   // Compact tables (rigs with fewer than 65,534 triangles), used by every path. Per cell one 32-bit
   // word: two 16-bit triangle ids (the second 0xFFFF for a single triangle), or 0xFFFF and the index
-  // of a quad_ record. A quad record (32 uint16) holds the cell's candidates (3–8 ids, most-covering
+  // of a quad_ record. A quad record (32 bytes) holds the cell's candidates (3–8 ids, most-covering
   // first, unused ones 0xFFFF — a vertex's cell overlaps all its triangles; or 0xFFFE, a 32-bit
-  // offset into crowded_ and a count, for the rare cells with more), then one 32-bit word per 0.25-px
-  // sub-cell (4 × 4): the one or two candidates overlapping it, or 0xFFFFFFFF (use the list). With
-  // them the float path tests at most two triangles for 99 % of the points (the sub-cells cost ≈ 0.8 MB
-  // for a 400×400 rig and cut its lookup time by a quarter). Per triangle 16 floats (a cache line)
-  // for the float path: rest vertex 0 (p0), A − I (row-major 2×2), φ(p0) − p0 | p0 again, ∇λ1, ∇λ2,
-  // 2 unused. A 400×400 rig holds ≈ 3.7 MB in all; the hot tables stay in L2.
+  // offset into crowded_ and a count, for the rare cells with more), then one byte per 0.25-px
+  // sub-cell (4 × 4): the positions in that list (4 bits each, 0xF none) of the one or two candidates
+  // overlapping the sub-cell, or 0xFF (use the whole list). With them the float path tests at most two
+  // triangles for 99 % of the points. Per triangle 16 floats (a cache line) for the float path: rest
+  // vertex 0 (p0), A − I (row-major 2×2), φ(p0) − p0 | p0 again, ∇λ1, ∇λ2, 2 unused. A 400×400 rig
+  // (a 600×600-cell box with the skirt) holds ≈ 3.0 MB in all.
   template <class T>
   struct LineAligned {  // 64-byte aligned storage (copies of the warp stay aligned)
     using value_type = T;
