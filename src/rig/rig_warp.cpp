@@ -598,6 +598,18 @@ __attribute__((target("avx2,fma"))) inline void load_transposed(const float* rec
   detail::transpose8(r, f);
 }
 
+// 8 query points clamped to the box (beyond it φ continues by the displacement at the closest box point;
+// NaN goes to x0/y0), with the masks of the coordinates that were inside.
+__attribute__((target("avx2,fma"))) inline void clamp_to_box(const float* qx, const float* qy, __m256 x0, __m256 y0,
+                                                             __m256 x1, __m256 y1, __m256& cx, __m256& cy,
+                                                             __m256& in_x, __m256& in_y) {
+  const __m256 x = _mm256_loadu_ps(qx), y = _mm256_loadu_ps(qy);
+  in_x = _mm256_and_ps(_mm256_cmp_ps(x, x0, _CMP_GE_OQ), _mm256_cmp_ps(x, x1, _CMP_LE_OQ));
+  in_y = _mm256_and_ps(_mm256_cmp_ps(y, y0, _CMP_GE_OQ), _mm256_cmp_ps(y, y1, _CMP_LE_OQ));
+  cx = _mm256_blendv_ps(_mm256_blendv_ps(x0, x1, _mm256_cmp_ps(x, x1, _CMP_GT_OQ)), x, in_x);
+  cy = _mm256_blendv_ps(_mm256_blendv_ps(y0, y1, _mm256_cmp_ps(y, y1, _CMP_GT_OQ)), y, in_y);
+}
+
 // The 16-bit ids at positions pos of the quad records starting at 32-bit words base (lanes of mask).
 __attribute__((target("avx2,fma"))) inline __m256i quad_id_at(const int* words, __m256i base, __m256i pos,
                                                               __m256i mask) {
@@ -610,9 +622,9 @@ __attribute__((target("avx2,fma"))) inline __m256i quad_id_at(const int* words, 
 // 8 points at a time with AVX2: the loads of neighbouring points (cell word, triangle records) overlap
 // instead of waiting on each other, and which candidate contains a point is a select, not a
 // (mispredicted) branch. Lanes whose cell has more than four candidates are redone by the scalar path.
-__attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T, const float* qx, const float* qy,
-                                                           size_t n, float* dx, float* dy, float* jac,
-                                                           size_t stride) {
+__attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T, const float* qx,
+                                                           const float* qy, size_t n, float* dx, float* dy,
+                                                           float* jac, size_t stride) {
   const __m256 x0 = _mm256_set1_ps(T.x0), y0 = _mm256_set1_ps(T.y0), x1 = _mm256_set1_ps(T.x1),
                y1 = _mm256_set1_ps(T.y1), inv = _mm256_set1_ps(T.inv_cell), one = _mm256_set1_ps(1.f),
                zero = _mm256_setzero_ps(), tol = _mm256_set1_ps(-1e-6f);
@@ -620,21 +632,19 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
                 nx = _mm256_set1_epi32(T.nx);
   const size_t n8 = n / 8 * 8;
   const __m256i none = _mm256_set1_epi32(0xFFFF);
-  // Two passes per chunk: first every point's one or two candidates (the cell word, and for cells with
-  // more the sub-cell word: two dependent gathers, which a loop of short independent steps keeps many
-  // of in flight), then the tests and the affine maps.
+  // Three passes per chunk: first every point's one or two candidates (the cell word, and for cells
+  // with more the sub-cell byte and its ids: dependent gathers, which a loop of short independent steps
+  // keeps many of in flight), then the tests, then the affine maps.
   constexpr size_t kChunk = 256;
   alignas(32) int c0_buf[kChunk], c1_buf[kChunk];
   uint8_t redo_buf[kChunk / 8];
   for (size_t chunk = 0; chunk < n8; chunk += kChunk) {
     const size_t end = std::min(n8, chunk + kChunk);
     for (size_t i = chunk; i < end; i += 8) {
-      const __m256 x = _mm256_loadu_ps(qx + i), y = _mm256_loadu_ps(qy + i);
-      const __m256 in_x = _mm256_and_ps(_mm256_cmp_ps(x, x0, _CMP_GE_OQ), _mm256_cmp_ps(x, x1, _CMP_LE_OQ));
-      const __m256 in_y = _mm256_and_ps(_mm256_cmp_ps(y, y0, _CMP_GE_OQ), _mm256_cmp_ps(y, y1, _CMP_LE_OQ));
-      const __m256 cx = _mm256_blendv_ps(_mm256_blendv_ps(x0, x1, _mm256_cmp_ps(x, x1, _CMP_GT_OQ)), x, in_x);
-      const __m256 cy = _mm256_blendv_ps(_mm256_blendv_ps(y0, y1, _mm256_cmp_ps(y, y1, _CMP_GT_OQ)), y, in_y);
-      const __m256 gx = _mm256_mul_ps(_mm256_sub_ps(cx, x0), inv), gy = _mm256_mul_ps(_mm256_sub_ps(cy, y0), inv);
+      __m256 cx, cy, in_x, in_y;
+      clamp_to_box(qx + i, qy + i, x0, y0, x1, y1, cx, cy, in_x, in_y);
+      const __m256 gx = _mm256_mul_ps(_mm256_sub_ps(cx, x0), inv),
+                   gy = _mm256_mul_ps(_mm256_sub_ps(cy, y0), inv);
       const __m256i ci = _mm256_min_epi32(_mm256_cvttps_epi32(gx), nxm);
       const __m256i cj = _mm256_min_epi32(_mm256_cvttps_epi32(gy), nym);
       const __m256i cell = _mm256_add_epi32(_mm256_mullo_epi32(cj, nx), ci);
@@ -642,23 +652,30 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
       __m256i c0 = _mm256_and_si256(e, none), c1 = _mm256_srli_epi32(e, 16);  // multi: 0xFFFF, quad record
       const __m256i multi = _mm256_cmpeq_epi32(c0, none);
       if (_mm256_movemask_ps(_mm256_castsi256_ps(multi))) {
-        // Most such points lie in a sub-cell that one or two of the candidates cover: its word instead.
+        // Most such points lie in a sub-cell that one or two of the candidates cover: those instead.
         const __m256 sub = _mm256_set1_ps(static_cast<float>(kSub));
         const __m256i top = _mm256_set1_epi32(kSub - 1), zi = _mm256_setzero_si256();
         const __m256i si = _mm256_max_epi32(
-            _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gx, _mm256_cvtepi32_ps(ci)), sub)), top), zi);
+            _mm256_min_epi32(
+                _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gx, _mm256_cvtepi32_ps(ci)), sub)), top),
+            zi);
         const __m256i sj = _mm256_max_epi32(
-            _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gy, _mm256_cvtepi32_ps(cj)), sub)), top), zi);
+            _mm256_min_epi32(
+                _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gy, _mm256_cvtepi32_ps(cj)), sub)), top),
+            zi);
         // The sub-cell's byte (record q: 32-bit words 8q … 8q + 7, the bytes from word 4), then the ids at
         // the positions it names (the same cache line).
         const int* words = reinterpret_cast<const int*>(T.quad);
         const __m256i base = _mm256_mullo_epi32(c1, _mm256_set1_epi32(kQuadStride / 2));
         const __m256i sidx = _mm256_add_epi32(si, _mm256_mullo_epi32(sj, _mm256_set1_epi32(kSub)));
-        const __m256i bw = _mm256_mask_i32gather_epi32(
-            _mm256_set1_epi32(-1), words, _mm256_add_epi32(_mm256_add_epi32(base, _mm256_set1_epi32(kQuad / 2)), _mm256_srli_epi32(sidx, 2)),
-            multi, 4);
-        const __m256i byte = _mm256_and_si256(_mm256_srlv_epi32(bw, _mm256_slli_epi32(_mm256_and_si256(sidx, _mm256_set1_epi32(3)), 3)),
-                                              _mm256_set1_epi32(0xFF));
+        const __m256i bw =
+            _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), words,
+                                        _mm256_add_epi32(_mm256_add_epi32(base, _mm256_set1_epi32(kQuad / 2)),
+                                                         _mm256_srli_epi32(sidx, 2)),
+                                        multi, 4);
+        const __m256i byte = _mm256_and_si256(
+            _mm256_srlv_epi32(bw, _mm256_slli_epi32(_mm256_and_si256(sidx, _mm256_set1_epi32(3)), 3)),
+            _mm256_set1_epi32(0xFF));
         const __m256i p0 = _mm256_and_si256(byte, _mm256_set1_epi32(0xF)), p1 = _mm256_srli_epi32(byte, 4);
         const __m256i fifteen = _mm256_set1_epi32(0xF);
         const __m256i found = _mm256_andnot_si256(_mm256_cmpeq_epi32(p0, fifteen), multi);
@@ -669,80 +686,77 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
       _mm256_store_si256(reinterpret_cast<__m256i*>(c0_buf + (i - chunk)), c0);
       _mm256_store_si256(reinterpret_cast<__m256i*>(c1_buf + (i - chunk)), c1);
     }
-  for (size_t i = chunk; i < end; i += 8) {
-    const __m256 x = _mm256_loadu_ps(qx + i), y = _mm256_loadu_ps(qy + i);
-    const __m256 in_x = _mm256_and_ps(_mm256_cmp_ps(x, x0, _CMP_GE_OQ), _mm256_cmp_ps(x, x1, _CMP_LE_OQ));
-    const __m256 in_y = _mm256_and_ps(_mm256_cmp_ps(y, y0, _CMP_GE_OQ), _mm256_cmp_ps(y, y1, _CMP_LE_OQ));
-    const __m256 cx = _mm256_blendv_ps(_mm256_blendv_ps(x0, x1, _mm256_cmp_ps(x, x1, _CMP_GT_OQ)), x, in_x);
-    const __m256 cy = _mm256_blendv_ps(_mm256_blendv_ps(y0, y1, _mm256_cmp_ps(y, y1, _CMP_GT_OQ)), y, in_y);
-    __m256i cand[kQuad];
-    cand[0] = _mm256_load_si256(reinterpret_cast<const __m256i*>(c0_buf + (i - chunk)));
-    cand[1] = _mm256_load_si256(reinterpret_cast<const __m256i*>(c1_buf + (i - chunk)));
-    const __m256i multi = _mm256_cmpeq_epi32(cand[0], none);
-    for (int c = 2; c < kQuad; ++c) cand[c] = none;
-    int redo = 0;
-    if (_mm256_movemask_ps(_mm256_castsi256_ps(multi))) [[unlikely]] {
-      alignas(32) int cq[kQuad][8];
-      for (int c = 0; c < kQuad; ++c) _mm256_store_si256(reinterpret_cast<__m256i*>(cq[c]), cand[c]);
-      const int m = _mm256_movemask_ps(_mm256_castsi256_ps(multi));
-      for (int k = 0; k < 8; ++k) {
-        if (!(m & (1 << k))) continue;
-        const uint16_t* q = T.quad + kQuadStride * static_cast<size_t>(static_cast<uint32_t>(cq[1][k]));
-        for (int c = 0; c < kQuad; ++c) cq[c][k] = q[c];
-        if (q[0] == 0xFFFEu) redo |= 1 << k, cq[0][k] = 0, cq[1][k] = 0xFFFF;  // scalar afterwards
+    for (size_t i = chunk; i < end; i += 8) {
+      __m256 cx, cy, in_x, in_y;
+      clamp_to_box(qx + i, qy + i, x0, y0, x1, y1, cx, cy, in_x, in_y);
+      __m256i cand[kQuad];
+      cand[0] = _mm256_load_si256(reinterpret_cast<const __m256i*>(c0_buf + (i - chunk)));
+      cand[1] = _mm256_load_si256(reinterpret_cast<const __m256i*>(c1_buf + (i - chunk)));
+      const __m256i multi = _mm256_cmpeq_epi32(cand[0], none);
+      for (int c = 2; c < kQuad; ++c) cand[c] = none;
+      int redo = 0;
+      if (_mm256_movemask_ps(_mm256_castsi256_ps(multi))) [[unlikely]] {
+        alignas(32) int cq[kQuad][8];
+        for (int c = 0; c < kQuad; ++c) _mm256_store_si256(reinterpret_cast<__m256i*>(cq[c]), cand[c]);
+        const int m = _mm256_movemask_ps(_mm256_castsi256_ps(multi));
+        for (int k = 0; k < 8; ++k) {
+          if (!(m & (1 << k))) continue;
+          const uint16_t* q = T.quad + kQuadStride * static_cast<size_t>(static_cast<uint32_t>(cq[1][k]));
+          for (int c = 0; c < kQuad; ++c) cq[c][k] = q[c];
+          if (q[0] == 0xFFFEu) redo |= 1 << k, cq[0][k] = 0, cq[1][k] = 0xFFFF;  // scalar afterwards
+        }
+        for (int c = 0; c < kQuad; ++c) cand[c] = _mm256_load_si256(reinterpret_cast<const __m256i*>(cq[c]));
       }
-      for (int c = 0; c < kQuad; ++c) cand[c] = _mm256_load_si256(reinterpret_cast<const __m256i*>(cq[c]));
+      // The first candidate that contains the point; the last one without a test (the cell is covered).
+      __m256i best = cand[0];
+      __m256i resolved = _mm256_cmpeq_epi32(cand[1], none);
+      alignas(32) int tid[8];
+      __m256 f[8];
+      for (int c = 0; c < kQuad - 1 && _mm256_movemask_ps(_mm256_castsi256_ps(resolved)) != 0xFF; ++c) {
+        _mm256_store_si256(reinterpret_cast<__m256i*>(tid), _mm256_andnot_si256(resolved, cand[c]));
+        load_transposed(T.rec, tid, 8, f);  // f[0], f[1]: p0; f[2..5]: ∇λ1, ∇λ2
+        const __m256 ex = _mm256_sub_ps(cx, f[0]), ey = _mm256_sub_ps(cy, f[1]);
+        const __m256 l1 = _mm256_fmadd_ps(f[2], ex, _mm256_mul_ps(f[3], ey));
+        const __m256 l2 = _mm256_fmadd_ps(f[4], ex, _mm256_mul_ps(f[5], ey));
+        const __m256 mn = _mm256_min_ps(_mm256_min_ps(l1, l2), _mm256_sub_ps(_mm256_sub_ps(one, l1), l2));
+        const __m256i in_c =
+            _mm256_andnot_si256(resolved, _mm256_castps_si256(_mm256_cmp_ps(mn, tol, _CMP_GE_OQ)));
+        best = _mm256_blendv_epi8(best, cand[c], in_c);
+        resolved = _mm256_or_si256(resolved, in_c);
+        // Not in candidate c and c + 1 is the last: take it.
+        const __m256i last =
+            c + 2 > kQuad - 1 ? _mm256_set1_epi32(-1) : _mm256_cmpeq_epi32(cand[c + 2], none);
+        const __m256i take = _mm256_andnot_si256(resolved, last);
+        best = _mm256_blendv_epi8(best, cand[c + 1], take);
+        resolved = _mm256_or_si256(resolved, take);
+      }
+      _mm256_store_si256(reinterpret_cast<__m256i*>(c0_buf + (i - chunk)), best);
+      redo_buf[(i - chunk) / 8] = static_cast<uint8_t>(redo);
     }
-    // The first candidate that contains the point; the last one without a test (the cell is covered).
-    __m256i best = cand[0];
-    __m256i resolved = _mm256_cmpeq_epi32(cand[1], none);
-    alignas(32) int tid[8];
-    __m256 f[8];
-    for (int c = 0; c < kQuad - 1 && _mm256_movemask_ps(_mm256_castsi256_ps(resolved)) != 0xFF; ++c) {
-      _mm256_store_si256(reinterpret_cast<__m256i*>(tid), _mm256_andnot_si256(resolved, cand[c]));
-      load_transposed(T.rec, tid, 8, f);  // f[0], f[1]: p0; f[2..5]: ∇λ1, ∇λ2
-      const __m256 ex = _mm256_sub_ps(cx, f[0]), ey = _mm256_sub_ps(cy, f[1]);
-      const __m256 l1 = _mm256_fmadd_ps(f[2], ex, _mm256_mul_ps(f[3], ey));
-      const __m256 l2 = _mm256_fmadd_ps(f[4], ex, _mm256_mul_ps(f[5], ey));
-      const __m256 mn = _mm256_min_ps(_mm256_min_ps(l1, l2), _mm256_sub_ps(_mm256_sub_ps(one, l1), l2));
-      const __m256i in_c = _mm256_andnot_si256(resolved, _mm256_castps_si256(_mm256_cmp_ps(mn, tol, _CMP_GE_OQ)));
-      best = _mm256_blendv_epi8(best, cand[c], in_c);
-      resolved = _mm256_or_si256(resolved, in_c);
-      // Not in candidate c and c + 1 is the last: take it.
-      const __m256i last = c + 2 > kQuad - 1 ? _mm256_set1_epi32(-1) : _mm256_cmpeq_epi32(cand[c + 2], none);
-      const __m256i take = _mm256_andnot_si256(resolved, last);
-      best = _mm256_blendv_epi8(best, cand[c + 1], take);
-      resolved = _mm256_or_si256(resolved, take);
+    // Third pass: the affine maps of the chosen triangles (loads independent of the tests above).
+    for (size_t i = chunk; i < end; i += 8) {
+      __m256 cx, cy, in_x, in_y;
+      clamp_to_box(qx + i, qy + i, x0, y0, x1, y1, cx, cy, in_x, in_y);
+      __m256 f[8];
+      load_transposed(T.rec, c0_buf + (i - chunk), 0, f);  // p0, A − I, φ(p0) − p0
+      const int redo = redo_buf[(i - chunk) / 8];
+      const __m256 rx = _mm256_sub_ps(cx, f[0]), ry = _mm256_sub_ps(cy, f[1]);
+      const __m256 a2 = f[2], a3 = f[3], a4 = f[4], a5 = f[5];
+      _mm256_storeu_ps(dx + i, _mm256_fmadd_ps(a2, rx, _mm256_fmadd_ps(a3, ry, f[6])));
+      _mm256_storeu_ps(dy + i, _mm256_fmadd_ps(a4, rx, _mm256_fmadd_ps(a5, ry, f[7])));
+      if (jac) {
+        const __m256 px = _mm256_blendv_ps(zero, one, in_x), py = _mm256_blendv_ps(zero, one, in_y);
+        _mm256_storeu_ps(jac + i, _mm256_fmadd_ps(a2, px, one));
+        _mm256_storeu_ps(jac + stride + i, _mm256_mul_ps(a3, py));
+        _mm256_storeu_ps(jac + 2 * stride + i, _mm256_mul_ps(a4, px));
+        _mm256_storeu_ps(jac + 3 * stride + i, _mm256_fmadd_ps(a5, py, one));
+      }
+      if (redo)
+        for (int k = 0; k < 8; ++k)
+          if (redo & (1 << k))
+            displacement_one(T, qx[i + k], qy[i + k], dx + i + k, dy + i + k, jac ? jac + i + k : nullptr,
+                             stride);
     }
-    _mm256_store_si256(reinterpret_cast<__m256i*>(c0_buf + (i - chunk)), best);
-    redo_buf[(i - chunk) / 8] = static_cast<uint8_t>(redo);
-  }
-  // Third pass: the affine maps of the chosen triangles (loads independent of the tests above).
-  for (size_t i = chunk; i < end; i += 8) {
-    const __m256 x = _mm256_loadu_ps(qx + i), y = _mm256_loadu_ps(qy + i);
-    const __m256 in_x = _mm256_and_ps(_mm256_cmp_ps(x, x0, _CMP_GE_OQ), _mm256_cmp_ps(x, x1, _CMP_LE_OQ));
-    const __m256 in_y = _mm256_and_ps(_mm256_cmp_ps(y, y0, _CMP_GE_OQ), _mm256_cmp_ps(y, y1, _CMP_LE_OQ));
-    const __m256 cx = _mm256_blendv_ps(_mm256_blendv_ps(x0, x1, _mm256_cmp_ps(x, x1, _CMP_GT_OQ)), x, in_x);
-    const __m256 cy = _mm256_blendv_ps(_mm256_blendv_ps(y0, y1, _mm256_cmp_ps(y, y1, _CMP_GT_OQ)), y, in_y);
-    __m256 f[8];
-    load_transposed(T.rec, c0_buf + (i - chunk), 0, f);  // p0, A − I, φ(p0) − p0
-    const int redo = redo_buf[(i - chunk) / 8];
-    const __m256 rx = _mm256_sub_ps(cx, f[0]), ry = _mm256_sub_ps(cy, f[1]);
-    const __m256 a2 = f[2], a3 = f[3], a4 = f[4], a5 = f[5];
-    _mm256_storeu_ps(dx + i, _mm256_fmadd_ps(a2, rx, _mm256_fmadd_ps(a3, ry, f[6])));
-    _mm256_storeu_ps(dy + i, _mm256_fmadd_ps(a4, rx, _mm256_fmadd_ps(a5, ry, f[7])));
-    if (jac) {
-      const __m256 px = _mm256_blendv_ps(zero, one, in_x), py = _mm256_blendv_ps(zero, one, in_y);
-      _mm256_storeu_ps(jac + i, _mm256_fmadd_ps(a2, px, one));
-      _mm256_storeu_ps(jac + stride + i, _mm256_mul_ps(a3, py));
-      _mm256_storeu_ps(jac + 2 * stride + i, _mm256_mul_ps(a4, px));
-      _mm256_storeu_ps(jac + 3 * stride + i, _mm256_fmadd_ps(a5, py, one));
-    }
-    if (redo)
-      for (int k = 0; k < 8; ++k)
-        if (redo & (1 << k))
-          displacement_one(T, qx[i + k], qy[i + k], dx + i + k, dy + i + k, jac ? jac + i + k : nullptr, stride);
-  }
   }
   displacement_scalar(T, qx, qy, n8, n, dx, dy, jac, stride);
 }
