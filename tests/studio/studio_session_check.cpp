@@ -215,11 +215,11 @@ quit
     size_t both_mirror = 0, either_mirror = 0, both_plain = 0, either_plain = 0, back_diff = 0;
     for (int y = 0; y < up.height && down.height == up.height && down.width == up.width; ++y)
       for (int x = 0; x < up.width; ++x) {
-        const bool a = covered_at(up, x, up.height - 1 - y), b = covered_at(down, x, y), c = covered_at(up, x, y);
+        const bool a = covered_at(up, x, up.height - 1 - y), b = covered_at(down, x, y), upright = covered_at(up, x, y);
         both_mirror += a && b;
         either_mirror += a || b;
-        both_plain += c && b;
-        either_plain += c || b;
+        both_plain += upright && b;
+        either_plain += upright || b;
         if (back.width == up.width && back.height == up.height) back_diff += differs(up, back, x, y, 2);
       }
     const double iou_mirror = either_mirror ? double(both_mirror) / either_mirror : 0,
