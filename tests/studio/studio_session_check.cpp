@@ -84,10 +84,14 @@ time-frames 10
 quit
 )";
   std::ofstream(dir / "session.txt") << script;
-  const std::string cmd = "cd '" + dir.string() + "' && HOME='" + dir.string() +
-                          "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() +
-                          "' --script session.txt --demo-splats 30000 --no-recent > log.txt 2>&1";
-  const int rc = std::system(cmd.c_str());
+  // Runs a session script in a 1600×1000 virtual screen, HOME in the work folder; returns its exit status.
+  auto run_session = [&](const std::string& script_file, const std::string& log_file) {
+    const std::string cmd = "cd '" + dir.string() + "' && HOME='" + dir.string() +
+                            "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() + "' --script " + script_file +
+                            " --demo-splats 30000 --no-recent > " + log_file + " 2>&1";
+    return std::system(cmd.c_str());
+  };
+  const int rc = run_session("session.txt", "log.txt");
   std::ifstream log(dir / "log.txt");
   std::stringstream ls;
   ls << log.rdbuf();
@@ -173,10 +177,7 @@ expect-layers 2
 save out2.anamorph.json
 quit
 )";
-    const std::string cmd2 = "cd '" + dir.string() + "' && HOME='" + dir.string() +
-                             "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() +
-                             "' --script session2.txt --demo-splats 30000 --no-recent > log2.txt 2>&1";
-    check(std::system(cmd2.c_str()) == 0, "the second session (reopen, duplicate, move, rename, disable, depth, delete, undo) exits with 0");
+    check(run_session("session2.txt", "log2.txt") == 0, "the second session (reopen, duplicate, move, rename, disable, depth, delete, undo) exits with 0");
     const Project q = load_project(dir / "out2.anamorph.json");
     check(q.layers.size() == 2 && q.layers[0].name == "copy" && q.layers[1].name == "head" && q.layers[0].enabled &&
               !q.layers[1].enabled,
@@ -204,10 +205,7 @@ redo
 save up.anamorph.json
 quit
 )";
-    const std::string cmd3 = "cd '" + dir.string() + "' && HOME='" + dir.string() +
-                             "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() +
-                             "' --script session3.txt --demo-splats 30000 --no-recent > log3.txt 2>&1";
-    check(std::system(cmd3.c_str()) == 0, "the third session (up -y, undo, redo, save) exits with 0");
+    check(run_session("session3.txt", "log3.txt") == 0, "the third session (up -y, undo, redo, save) exits with 0");
     const Image up = read_image(dir / "up_plus.png"), down = read_image(dir / "up_minus.png"),
                 back = read_image(dir / "up_back.png");
     // Turned upside down about X, the front silhouette is the vertical mirror of the upright one.
