@@ -90,7 +90,7 @@ void ScriptRunner::run(const ScriptCommand& c) {
   else if (n == "duplicate-layer") doc.execute(make_duplicate_layer(c.integer(0)));
   else if (n == "move-layer") doc.execute(make_move_layer(c.integer(0), c.integer(1)));
   else if (n == "rename") doc.execute(make_rename_layer(c.integer(0), c.args[1]));
-  else if (n == "up") doc.execute(make_set_up_axis(parse_up_axis(c.args[0])));
+  else if (n == "up") app_.set_up_axis(parse_up_axis(c.args[0]));
   else if (n == "undo") app_.undo();
   else if (n == "redo") app_.redo();
   else if (n == "maximize") app_.maximized_ = pane_of(c.args[0]);
