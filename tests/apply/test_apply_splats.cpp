@@ -11,33 +11,13 @@
 #include "anamorph/apply/apply_splats.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/analytic_warps.h"
-#include "test_helpers.h"
+#include "apply_test_helpers.h"
 
 namespace anamorph {
 namespace {
 
-// The field tests' orbit layer (radius 3, 400×400) at elevation 0, with equal widths.
-FieldLayer layer(std::shared_ptr<const Warp2D> w, double az_deg, double width = 20) {
-  return test::orbit_layer(std::move(w), az_deg, 0.0, width, "test");
-}
+using test::layer;
 
-SplatCloud random_cloud(size_t n, int degree, unsigned seed, float scale = 0.02f) {
-  SplatCloud c;
-  c.resize(n, degree, false);
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-0.8f, 0.8f);
-  std::normal_distribution<float> g;
-  for (size_t i = 0; i < n; ++i) {
-    const auto r = static_cast<Eigen::Index>(i);
-    c.positions.row(r) << u(rng), u(rng), u(rng);
-    c.log_scales.row(r) << std::log(scale * (1 + std::abs(g(rng)))), std::log(scale * 0.3f), std::log(scale);
-    c.rotations.row(r) << g(rng), g(rng), g(rng), g(rng);  // unnormalised, as real files
-    c.opacity_logits[r] = g(rng);
-    c.sh_dc.row(r) << g(rng), g(rng), g(rng);
-    for (Eigen::Index k = 0; k < c.sh_rest.cols(); ++k) c.sh_rest(r, k) = 0.3f * g(rng);
-  }
-  return c;
-}
 
 std::shared_ptr<const Warp2D> swirl() { return std::make_shared<SwirlWarp>(Eigen::Vector2d(200, 200), 120.0, 0.7); }
 
@@ -46,7 +26,7 @@ TEST(ApplySplats, CovarianceMatchesMonteCarloPushForward) {
   field.add_layer(layer(swirl(), 0));
   field.add_layer(layer(std::make_shared<RadialBulgeWarp>(Eigen::Vector2d(210, 190), 90.0, 0.4), 10));
   const OrbitView v{deg_to_rad(4), 0.0};
-  SplatCloud c = random_cloud(6, 0, 11, 0.01f);
+  SplatCloud c = test::random_cloud(6, 0, 11, 0.01f);
   const SplatCloud out = deform_splats(field, v, c);
   std::mt19937 rng(99);
   std::normal_distribution<double> g;
@@ -117,7 +97,7 @@ TEST(ApplySplats, ColoursFollowARigidRotation) {
   Rz.topLeftCorner<2, 2>() = rot;
   const Eigen::Matrix3f Rw = (Rcam.transpose() * Rz * Rcam).cast<float>();
   for (int degree = 1; degree <= 3; ++degree) {
-    const SplatCloud in = random_cloud(50, degree, 7 + degree);
+    const SplatCloud in = test::random_cloud(50, degree, 7 + degree);
     const SplatCloud out = deform_splats(field, l.view, in);
     SplatApplyOptions no_sh;
     no_sh.rotate_sh = false;
@@ -139,7 +119,7 @@ TEST(ApplySplats, ColoursFollowARigidRotation) {
 TEST(ApplySplats, UntouchedSplatsAreBitExactAndInputUnchanged) {
   DeformationField field;
   field.add_layer(layer(swirl(), 0, 15));
-  const SplatCloud in = random_cloud(100, 3, 21);
+  const SplatCloud in = test::random_cloud(100, 3, 21);
   const SplatCloud copy = in;
   SplatCloud out;
   deform_splats(field, {deg_to_rad(150), 0.0}, in, out);  // far away: no active layer

@@ -13,31 +13,13 @@
 #include "anamorph/apply/splat_deformer.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/analytic_warps.h"
-#include "test_helpers.h"
+#include "apply_test_helpers.h"
 
 namespace anamorph {
 namespace {
 
-// The field tests' orbit layer (radius 3, 400×400) at elevation 0, with equal widths.
-FieldLayer layer(std::shared_ptr<const Warp2D> w, double az_deg, double width = 20) {
-  return test::orbit_layer(std::move(w), az_deg, 0.0, width, "test");
-}
+using test::layer;
 
-SplatCloud random_cloud(size_t n, unsigned seed) {
-  SplatCloud c;
-  c.resize(n, 0, false);
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-0.8f, 0.8f);
-  std::normal_distribution<float> g;
-  for (size_t i = 0; i < n; ++i) {
-    const auto r = static_cast<Eigen::Index>(i);
-    c.positions.row(r) << u(rng), u(rng), u(rng);
-    c.log_scales.row(r) << std::log(0.02f * (1 + std::abs(g(rng)))), std::log(0.006f), std::log(0.02f);
-    c.rotations.row(r) << g(rng), g(rng), g(rng), g(rng);
-    c.opacity_logits[r] = 0.f;
-  }
-  return c;
-}
 
 Eigen::Matrix3d quat_matrix(const float* q) {
   return Eigen::Quaterniond(q[0], q[1], q[2], q[3]).toRotationMatrix();
@@ -82,7 +64,7 @@ TEST(SplatDeformer, MatchesDoubleReferenceWithStackedLayers) {
   field.add_layer(layer(std::make_shared<RadialBulgeWarp>(Eigen::Vector2d(210, 190), 90.0, 0.5), 10));
   field.add_layer(layer(std::make_shared<BumpWarp>(Eigen::Vector2d(190, 210), 60.0, Eigen::Vector2d(25, -10)), 6));
   // 1,003 splats: blocks of 512 and a tail that is not a multiple of 8.
-  const SplatCloud c = random_cloud(1003, 3);
+  const SplatCloud c = test::random_cloud(1003, 0, 3);
   const int moved = check_against_reference(field, {deg_to_rad(5), 0.1}, c, 2e-5, 2e-4);
   EXPECT_GT(moved, 300);  // the test is not vacuous
 }
@@ -96,7 +78,7 @@ TEST(SplatDeformer, LargeRotationsAndFoldOvers) {
   const Eigen::Vector2d c(200, 200);
   DeformationField f1;
   f1.add_layer(layer(std::make_shared<AffineWarp>(rot, c - rot * c), 0));
-  const SplatCloud cloud = random_cloud(203, 5);
+  const SplatCloud cloud = test::random_cloud(203, 0, 5);
   EXPECT_GT(check_against_reference(f1, {0.0, 0.0}, cloud, 2e-5, 2e-4), 150);
 
   Eigen::Matrix2d flip;
@@ -109,7 +91,7 @@ TEST(SplatDeformer, LargeRotationsAndFoldOvers) {
 TEST(SplatDeformer, IdentityViewGivesRestGeometry) {
   DeformationField field;
   field.add_layer(layer(std::make_shared<SwirlWarp>(Eigen::Vector2d(200, 200), 120.0, 0.8), 0, 10));
-  const SplatCloud c = random_cloud(50, 7);
+  const SplatCloud c = test::random_cloud(50, 0, 7);
   const SplatDeformer d(c);
   DeformedSplatGeometry g;
   d.update(field, {deg_to_rad(180), 0.0}, g);
@@ -133,7 +115,7 @@ TEST(SplatDeformer, IdentityViewGivesRestGeometry) {
 TEST(SplatDeformer, CovariancesEqualTheStatelessFunction) {
   DeformationField field;
   field.add_layer(layer(std::make_shared<SwirlWarp>(Eigen::Vector2d(200, 200), 120.0, 0.8), 0));
-  const SplatCloud c = random_cloud(300, 9);
+  const SplatCloud c = test::random_cloud(300, 0, 9);
   const OrbitView v{deg_to_rad(3), 0.0};
   RowMatrix3f pos;
   std::vector<float> cov;
@@ -149,7 +131,7 @@ TEST(SplatDeformer, CovariancesEqualTheStatelessFunction) {
 }
 
 TEST(SplatDeformer, ReorderIsAPermutationOfEveryArrayAndSpatiallyCoherent) {
-  SplatCloud c = random_cloud(4000, 12);
+  SplatCloud c = test::random_cloud(4000, 0, 12);
   c.sh_degree = 1;
   c.sh_rest = RowMatrixXf::Random(4000, 9);
   c.normals = RowMatrix3f::Random(4000, 3);
@@ -181,11 +163,11 @@ TEST(SplatDeformer, ReorderIsAPermutationOfEveryArrayAndSpatiallyCoherent) {
     }
   }
   EXPECT_LT(step_sorted, 0.25 * step_input);  // neighbours in the order are neighbours in space
-  EXPECT_THROW(d.reorder(random_cloud(3, 1)), InputError);
+  EXPECT_THROW(d.reorder(test::random_cloud(3, 0, 1)), InputError);
 }
 
 TEST(SplatDeformer, BadSplatsGetNaNCovarianceAndBadCentresThrow) {
-  SplatCloud c = random_cloud(20, 2);
+  SplatCloud c = test::random_cloud(20, 0, 2);
   c.log_scales(4, 1) = std::numeric_limits<float>::quiet_NaN();
   const SplatDeformer d(c);
   for (size_t k = 0; k < d.size(); ++k) {
