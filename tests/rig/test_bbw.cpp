@@ -107,6 +107,20 @@ void expect_weight_properties(const Eigen::MatrixXd& W, const std::vector<int>& 
 
 }  // namespace
 
+// The handle vertices of a rig, and the plain primal–dual active-set solver on its mesh (no band
+// sweeps, no low-rank updates): the reference the fast solver must match.
+std::vector<int> handle_vertices(const Rig& rig) {
+  std::vector<int> hv;
+  for (const RigHandle& h : rig.handles) hv.push_back(h.vertex);
+  return hv;
+}
+BbwSolver plain_solver(const Rig& rig) {
+  BbwOptions plain;
+  plain.band_rings = 0;
+  plain.max_update = 0;
+  return BbwSolver(rig.mesh.vertices, rig.mesh.triangles, handle_vertices(rig), plain);
+}
+
 TEST(Bbw, AgreesWithDenseActiveSetAndKkt) {
   std::vector<int> hv;
   const RigMesh m = small_mesh({{15, 30}, {40, 20}, {66, 33}}, &hv);
@@ -221,12 +235,8 @@ TEST(Bbw, BandSweepsAndSeedsMatchThePlainActiveSetOnTheBear) {
                                             {80, 240},  {320, 240}, {160, 360}, {240, 360}, {200, 160}};
   const Rig rig = build_rig(test::bear_mask(), {}, OrbitParams{}, pts);
   ASSERT_GT(rig.mesh.vertices.rows(), 2500);
-  std::vector<int> hv;
-  for (const RigHandle& h : rig.handles) hv.push_back(h.vertex);
-  BbwOptions plain;
-  plain.band_rings = 0;
-  plain.max_update = 0;
-  BbwSolver reference(rig.mesh.vertices, rig.mesh.triangles, hv, plain);
+  const std::vector<int> hv = handle_vertices(rig);
+  BbwSolver reference = plain_solver(rig);
   const Eigen::MatrixXd ref = reference.solve_unnormalized();
   const int plain_iters =
       std::accumulate(reference.stats().iterations.begin(), reference.stats().iterations.end(), 0);
@@ -261,7 +271,7 @@ TEST(Bbw, BandSweepsAndSeedsMatchThePlainActiveSetOnTheBear) {
     EXPECT_EQ(bad, 0) << "handle " << j;
   }
   // The rig's weights (seeded, with sweeps) are the normalised reference.
-  BbwSolver normalizer(rig.mesh.vertices, rig.mesh.triangles, hv, plain);
+  BbwSolver normalizer = plain_solver(rig);
   EXPECT_LT((rig.weights - normalizer.solve(ref)).cwiseAbs().maxCoeff(), 1e-9);
 }
 
@@ -275,12 +285,8 @@ TEST(Bbw, FastPathMatchesThePlainActiveSetWithHolesAndComponents) {
       {test::two_blobs_with_specks(), {{80, 200}, {140, 200}, {290, 200}, {300, 150}}}};  // two parts
   for (const Case& c : cases) {
     const Rig rig = build_rig(c.mask, {}, OrbitParams{}, c.pts);
-    std::vector<int> hv;
-    for (const RigHandle& h : rig.handles) hv.push_back(h.vertex);
-    BbwOptions plain;
-    plain.band_rings = 0;
-    plain.max_update = 0;
-    BbwSolver reference(rig.mesh.vertices, rig.mesh.triangles, hv, plain);
+    const std::vector<int> hv = handle_vertices(rig);
+    BbwSolver reference = plain_solver(rig);
     const Eigen::MatrixXd ref = reference.solve();
     BbwSolver fast(rig.mesh.vertices, rig.mesh.triangles, hv);
     EXPECT_LT((fast.solve() - ref).cwiseAbs().maxCoeff(), 1e-9);
