@@ -14,6 +14,7 @@
 #include "anamorph/render/depth_sort.h"
 #include "anamorph/render/renderer.h"
 #include "anamorph/render/splat_projection.h"
+#include "random_splats.h"
 
 namespace anamorph {
 namespace {
@@ -55,22 +56,9 @@ BENCHMARK(BM_DepthSortStd)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisec
 
 // A random cloud in [-1, 1]³: σ log-uniform in [0.002, 0.02], opacity in [0.1, 0.99], degree-3 SH.
 Model random_cloud(size_t n) {
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<float> u(-1.f, 1.f), ls(std::log(0.002f), std::log(0.02f)), op(0.1f, 0.99f),
-      sh(-0.3f, 0.3f);
-  std::normal_distribution<float> g;
   Model m;
-  SplatCloud& s = m.splats;
-  s.resize(n, 3);
-  for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(n); ++i) {
-    s.positions.row(i) << u(rng), u(rng), u(rng);
-    s.log_scales.row(i) << ls(rng), ls(rng), ls(rng);
-    s.rotations.row(i) << g(rng), g(rng), g(rng), g(rng);
-    const float o = op(rng);
-    s.opacity_logits[i] = std::log(o / (1.f - o));
-    s.sh_dc.row(i) << sh(rng) / kShC0, sh(rng) / kShC0, sh(rng) / kShC0;
-    for (Eigen::Index c = 0; c < s.sh_rest.cols(); ++c) s.sh_rest(i, c) = 0.3f * sh(rng);
-  }
+  m.splats = test::random_splats(n, 7, {.half_extent = 1.f, .sigma_min = 0.002f, .sigma_max = 0.02f, .opacity_min = 0.1f,
+                                        .opacity_max = 0.99f, .sh = 0.3f, .rest_scale = 0.3f});
   return m;
 }
 
@@ -91,6 +79,13 @@ Gl& gl() {
     return x;
   }();
   return g;
+}
+
+// Whether GL is there; if not, the benchmark is skipped with the reason.
+bool have_gl(benchmark::State& state) {
+  if (gl().renderer) return true;
+  state.SkipWithError(gl().error.c_str());
+  return false;
 }
 
 const Model& cloud(size_t n) {
@@ -135,10 +130,7 @@ void BM_CullSortBin(benchmark::State& state) {
 BENCHMARK(BM_CullSortBin)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_SplatUpload(benchmark::State& state) {
-  if (!gl().renderer) {
-    state.SkipWithError(gl().error.c_str());
-    return;
-  }
+  if (!have_gl(state)) return;
   const Model& m = cloud(static_cast<size_t>(state.range(0)));
   for (auto _ : state) gl().renderer->upload(m);
   state.counters["upload_ms"] = gl().renderer->stats().upload_ms;
@@ -191,10 +183,7 @@ BENCHMARK(BM_UpdateSplatGeometryData)->Arg(100000)->Arg(1000000)->Unit(benchmark
 // Renderer::update_splat_geometry (CPU pass + buffer transfers, with SH frame rotations): the
 // per-frame alternative to BM_SplatUpload of a rewritten cloud.
 void BM_SplatGeometryUpdate(benchmark::State& state) {
-  if (!gl().renderer) {
-    state.SkipWithError(gl().error.c_str());
-    return;
-  }
+  if (!have_gl(state)) return;
   const auto n = static_cast<size_t>(state.range(0));
   Renderer& r = *gl().renderer;
   r.upload(cloud(n));
@@ -208,10 +197,7 @@ void BM_SplatGeometryUpdate(benchmark::State& state) {
 BENCHMARK(BM_SplatGeometryUpdate)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_SplatDrawReadback(benchmark::State& state) {
-  if (!gl().renderer) {
-    state.SkipWithError(gl().error.c_str());
-    return;
-  }
+  if (!have_gl(state)) return;
   Renderer& r = *gl().renderer;
   r.upload(cloud(static_cast<size_t>(state.range(0))));
   const Camera cam = bench_camera();
@@ -238,10 +224,7 @@ void BM_SplatDrawReadback(benchmark::State& state) {
 }
 // The projection pass with and without SH frame rotations (after update_splat_geometry), tiles.
 void BM_SplatProjectShRotation(benchmark::State& state) {
-  if (!gl().renderer) {
-    state.SkipWithError(gl().error.c_str());
-    return;
-  }
+  if (!have_gl(state)) return;
   const auto n = static_cast<size_t>(state.range(0));
   Renderer& r = *gl().renderer;
   r.upload(cloud(n));

@@ -1,6 +1,8 @@
 // Shared GL fixture of the render tests.
 #include "gl_fixture.h"
 
+#include "random_splats.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -72,24 +74,7 @@ SplatCloud one_splat(const Eigen::Vector3f& mean, const Eigen::Vector3f& scales,
   return s;
 }
 
-SplatCloud random_cloud(size_t n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-0.6f, 0.6f), ls(std::log(0.01f), std::log(0.12f)), op(0.05f, 0.99f),
-      sh(-0.4f, 0.4f);
-  std::normal_distribution<float> g;
-  SplatCloud s;
-  s.resize(n, 3);
-  for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(n); ++i) {
-    s.positions.row(i) << u(rng), u(rng), u(rng);
-    s.log_scales.row(i) << ls(rng), ls(rng), ls(rng);
-    s.rotations.row(i) << g(rng), g(rng), g(rng), g(rng);
-    const float o = op(rng);
-    s.opacity_logits[i] = std::log(o / (1.f - o));
-    s.sh_dc.row(i) << sh(rng) / kShC0, sh(rng) / kShC0, sh(rng) / kShC0;
-    for (Eigen::Index c = 0; c < s.sh_rest.cols(); ++c) s.sh_rest(i, c) = 0.5f * sh(rng);
-  }
-  return s;
-}
+SplatCloud random_cloud(size_t n, unsigned seed) { return random_splats(n, seed); }
 
 void append(SplatCloud& a, const SplatCloud& b) {
   SplatCloud c;
