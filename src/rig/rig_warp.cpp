@@ -6,6 +6,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -619,9 +620,51 @@ __attribute__((target("avx2,fma"))) inline __m256i quad_id_at(const int* words, 
                           _mm256_set1_epi32(0xFFFF));
 }
 
-// 8 points at a time with AVX2: the loads of neighbouring points (cell word, triangle records) overlap
-// instead of waiting on each other, and which candidate contains a point is a select, not a
-// (mispredicted) branch. Lanes whose cell has more than four candidates are redone by the scalar path.
+// The positions of the set bits of every 8-bit mask, packed 4 bits each (low nibble first).
+constexpr std::array<uint32_t, 256> make_lane_lists() {
+  std::array<uint32_t, 256> t{};
+  for (unsigned m = 0; m < 256; ++m) {
+    uint32_t packed = 0;
+    int k = 0;
+    for (unsigned b = 0; b < 8; ++b)
+      if (m & (1u << b)) packed |= b << (4 * k++);
+    t[m] = packed;
+  }
+  return t;
+}
+constexpr std::array<uint32_t, 256> kLaneLists = make_lane_lists();
+
+// Appends the lanes of each of the vectors v[0..m) selected by mask (8 bits), in order, to out[k] + at
+// (8 ints are written to each); returns the count of selected lanes.
+template <int m>
+__attribute__((target("avx2,fma"))) inline int append_lanes(int* const* out, int at, const __m256i* v, int mask) {
+  const __m256i shifts = _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28);
+  const __m256i lanes = _mm256_and_si256(
+      _mm256_srlv_epi32(_mm256_set1_epi32(static_cast<int>(kLaneLists[static_cast<size_t>(mask)])), shifts),
+      _mm256_set1_epi32(0xF));
+  for (int k = 0; k < m; ++k)
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[k] + at), _mm256_permutevar8x32_epi32(v[k], lanes));
+  return __builtin_popcount(static_cast<unsigned>(mask));
+}
+
+// Lanes [0, count) of a group of 8 list entries (count ≤ 8), as a vector mask.
+__attribute__((target("avx2,fma"))) inline __m256i first_lanes(int count) {
+  return _mm256_cmpgt_epi32(_mm256_set1_epi32(count), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+}
+
+// 8 points at a time with AVX2, in passes per chunk of 256 points:
+//  A. every point: its cell word; points of cells with one candidate are settled, those with two go to
+//     the list of points to test, those with more to the list of sub-cell lookups;
+//  B. the sub-cell lookups, 8 listed points at a time: the sub-cell's byte and the one or two ids it
+//     names (two: to the test list); a sub-cell that meets three or more candidates goes to the list
+//     for B', a crowded cell's point to the scalar list;
+//  B'. up to 8 candidates of the cell's record tested in turn, 8 listed points at a time;
+//  C. the tests, 8 listed points at a time: inside the first candidate, else the second;
+//  D. every point: the affine map of its triangle; then the scalar list by the scalar path.
+// Listing the points that need B, B' or C packs them into full vectors: the dependent gathers of those
+// steps run once per 8 such points instead of once per 8 points of which one or two need them (φ on the
+// field's queries: −27 %), and which candidate contains a point is a select, not a
+// (mispredicted) branch.
 __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T, const float* qx,
                                                            const float* qy, size_t n, float* dx, float* dy,
                                                            float* jac, size_t stride) {
@@ -632,114 +675,152 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
                 nx = _mm256_set1_epi32(T.nx);
   const size_t n8 = n / 8 * 8;
   const __m256i none = _mm256_set1_epi32(0xFFFF);
-  // Three passes per chunk: first every point's one or two candidates (the cell word, and for cells
-  // with more the sub-cell byte and its ids: dependent gathers, which a loop of short independent steps
-  // keeps many of in flight), then the tests, then the affine maps.
+  const int* words = reinterpret_cast<const int*>(T.quad);
   constexpr size_t kChunk = 256;
-  alignas(32) int c0_buf[kChunk], c1_buf[kChunk];
-  uint8_t redo_buf[kChunk / 8];
+  alignas(32) int tri_buf[kChunk];  // each point's triangle
+  // The lists (chunk offset, query x and y as float bits, and the cell's word halves or candidates).
+  alignas(32) int sub_at[kChunk + 8], sub_x[kChunk + 8], sub_y[kChunk + 8], sub_rec[kChunk + 8];
+  alignas(32) int test_at[kChunk + 8], test_x[kChunk + 8], test_y[kChunk + 8], test_c0[kChunk + 8],
+      test_c1[kChunk + 8];
+  alignas(32) int list_at[kChunk + 8], list_x[kChunk + 8], list_y[kChunk + 8], list_rec[kChunk + 8];
+  alignas(32) int slow_at[kChunk + 8];
+  int* const sub_lists[4] = {sub_at, sub_x, sub_y, sub_rec};
+  int* const test_lists[5] = {test_at, test_x, test_y, test_c0, test_c1};
+  int* const many_lists[4] = {list_at, list_x, list_y, list_rec};
+  int* const slow_lists[1] = {slow_at};
   for (size_t chunk = 0; chunk < n8; chunk += kChunk) {
     const size_t end = std::min(n8, chunk + kChunk);
+    int n_sub = 0, n_test = 0, n_list = 0, n_slow = 0;
+    // A. The cell words.
     for (size_t i = chunk; i < end; i += 8) {
       __m256 cx, cy, in_x, in_y;
       clamp_to_box(qx + i, qy + i, x0, y0, x1, y1, cx, cy, in_x, in_y);
-      const __m256 gx = _mm256_mul_ps(_mm256_sub_ps(cx, x0), inv),
-                   gy = _mm256_mul_ps(_mm256_sub_ps(cy, y0), inv);
-      const __m256i ci = _mm256_min_epi32(_mm256_cvttps_epi32(gx), nxm);
-      const __m256i cj = _mm256_min_epi32(_mm256_cvttps_epi32(gy), nym);
+      const __m256i ci = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(cx, x0), inv)), nxm);
+      const __m256i cj = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(cy, y0), inv)), nym);
       const __m256i cell = _mm256_add_epi32(_mm256_mullo_epi32(cj, nx), ci);
       const __m256i e = _mm256_i32gather_epi32(reinterpret_cast<const int*>(T.pairs), cell, 4);
-      __m256i c0 = _mm256_and_si256(e, none), c1 = _mm256_srli_epi32(e, 16);  // multi: 0xFFFF, quad record
-      const __m256i multi = _mm256_cmpeq_epi32(c0, none);
-      if (_mm256_movemask_ps(_mm256_castsi256_ps(multi))) {
-        // Most such points lie in a sub-cell that one or two of the candidates cover: those instead.
-        const __m256 sub = _mm256_set1_ps(static_cast<float>(kSub));
-        const __m256i top = _mm256_set1_epi32(kSub - 1), zi = _mm256_setzero_si256();
-        const __m256i si = _mm256_max_epi32(
-            _mm256_min_epi32(
-                _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gx, _mm256_cvtepi32_ps(ci)), sub)), top),
-            zi);
-        const __m256i sj = _mm256_max_epi32(
-            _mm256_min_epi32(
-                _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gy, _mm256_cvtepi32_ps(cj)), sub)), top),
-            zi);
-        // The sub-cell's byte (record q: 32-bit words 8q … 8q + 7, the bytes from word 4), then the ids at
-        // the positions it names (the same cache line).
-        const int* words = reinterpret_cast<const int*>(T.quad);
-        const __m256i base = _mm256_mullo_epi32(c1, _mm256_set1_epi32(kQuadStride / 2));
-        const __m256i sidx = _mm256_add_epi32(si, _mm256_mullo_epi32(sj, _mm256_set1_epi32(kSub)));
-        const __m256i bw =
-            _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), words,
-                                        _mm256_add_epi32(_mm256_add_epi32(base, _mm256_set1_epi32(kQuad / 2)),
-                                                         _mm256_srli_epi32(sidx, 2)),
-                                        multi, 4);
-        const __m256i byte = _mm256_and_si256(
-            _mm256_srlv_epi32(bw, _mm256_slli_epi32(_mm256_and_si256(sidx, _mm256_set1_epi32(3)), 3)),
-            _mm256_set1_epi32(0xFF));
-        const __m256i p0 = _mm256_and_si256(byte, _mm256_set1_epi32(0xF)), p1 = _mm256_srli_epi32(byte, 4);
-        const __m256i fifteen = _mm256_set1_epi32(0xF);
-        const __m256i found = _mm256_andnot_si256(_mm256_cmpeq_epi32(p0, fifteen), multi);
-        const __m256i has1 = _mm256_andnot_si256(_mm256_cmpeq_epi32(p1, fifteen), found);
-        c0 = _mm256_blendv_epi8(c0, quad_id_at(words, base, p0, found), found);
-        c1 = _mm256_blendv_epi8(c1, _mm256_blendv_epi8(none, quad_id_at(words, base, p1, has1), has1), found);
-      }
-      _mm256_store_si256(reinterpret_cast<__m256i*>(c0_buf + (i - chunk)), c0);
-      _mm256_store_si256(reinterpret_cast<__m256i*>(c1_buf + (i - chunk)), c1);
+      const __m256i c0 = _mm256_and_si256(e, none), c1 = _mm256_srli_epi32(e, 16);  // more: 0xFFFF, quad record
+      _mm256_store_si256(reinterpret_cast<__m256i*>(tri_buf + (i - chunk)), c0);
+      const int multi = _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(c0, none)));
+      const int second = _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(c1, none))) ^ 0xFF;
+      if ((multi | second) == 0) continue;
+      const __m256i v[5] = {_mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(i - chunk)),
+                                             _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)),
+                            _mm256_castps_si256(cx), _mm256_castps_si256(cy), c0, c1};
+      const __m256i w[4] = {v[0], v[1], v[2], c1};
+      n_sub += append_lanes<4>(sub_lists, n_sub, w, multi);
+      n_test += append_lanes<5>(test_lists, n_test, v, second & ~multi);
     }
-    for (size_t i = chunk; i < end; i += 8) {
-      __m256 cx, cy, in_x, in_y;
-      clamp_to_box(qx + i, qy + i, x0, y0, x1, y1, cx, cy, in_x, in_y);
-      __m256i cand[kQuad];
-      cand[0] = _mm256_load_si256(reinterpret_cast<const __m256i*>(c0_buf + (i - chunk)));
-      cand[1] = _mm256_load_si256(reinterpret_cast<const __m256i*>(c1_buf + (i - chunk)));
-      const __m256i multi = _mm256_cmpeq_epi32(cand[0], none);
-      for (int c = 2; c < kQuad; ++c) cand[c] = none;
-      int redo = 0;
-      if (_mm256_movemask_ps(_mm256_castsi256_ps(multi))) [[unlikely]] {
-        alignas(32) int cq[kQuad][8];
-        for (int c = 0; c < kQuad; ++c) _mm256_store_si256(reinterpret_cast<__m256i*>(cq[c]), cand[c]);
-        const int m = _mm256_movemask_ps(_mm256_castsi256_ps(multi));
-        for (int k = 0; k < 8; ++k) {
-          if (!(m & (1 << k))) continue;
-          const uint16_t* q = T.quad + kQuadStride * static_cast<size_t>(static_cast<uint32_t>(cq[1][k]));
-          for (int c = 0; c < kQuad; ++c) cq[c][k] = q[c];
-          if (q[0] == 0xFFFEu) redo |= 1 << k, cq[0][k] = 0, cq[1][k] = 0xFFFF;  // scalar afterwards
-        }
-        for (int c = 0; c < kQuad; ++c) cand[c] = _mm256_load_si256(reinterpret_cast<const __m256i*>(cq[c]));
+    // B. Sub-cells of the cells with three or more candidates (coordinates already clamped to the box).
+    for (int g = 0; g < n_sub; g += 8) {
+      const int lanes = std::min(8, n_sub - g);
+      const __m256i valid = first_lanes(lanes);
+      const __m256 cx = _mm256_loadu_ps(reinterpret_cast<const float*>(sub_x + g)),
+                   cy = _mm256_loadu_ps(reinterpret_cast<const float*>(sub_y + g));
+      const __m256 gx = _mm256_mul_ps(_mm256_sub_ps(cx, x0), inv), gy = _mm256_mul_ps(_mm256_sub_ps(cy, y0), inv);
+      const __m256i ci = _mm256_min_epi32(_mm256_cvttps_epi32(gx), nxm);
+      const __m256i cj = _mm256_min_epi32(_mm256_cvttps_epi32(gy), nym);
+      const __m256 sub = _mm256_set1_ps(static_cast<float>(kSub));
+      const __m256i top = _mm256_set1_epi32(kSub - 1), zi = _mm256_setzero_si256();
+      const __m256i si = _mm256_max_epi32(
+          _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gx, _mm256_cvtepi32_ps(ci)), sub)), top), zi);
+      const __m256i sj = _mm256_max_epi32(
+          _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gy, _mm256_cvtepi32_ps(cj)), sub)), top), zi);
+      // The sub-cell's byte (record q: 32-bit words 8q … 8q + 7, the bytes from word 4), then the ids at
+      // the positions it names (the same cache line).
+      const __m256i rec = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(sub_rec + g)), valid);
+      const __m256i base = _mm256_mullo_epi32(rec, _mm256_set1_epi32(kQuadStride / 2));
+      const __m256i sidx = _mm256_add_epi32(si, _mm256_mullo_epi32(sj, _mm256_set1_epi32(kSub)));
+      const __m256i bw = _mm256_mask_i32gather_epi32(
+          _mm256_set1_epi32(-1), words,
+          _mm256_add_epi32(_mm256_add_epi32(base, _mm256_set1_epi32(kQuad / 2)), _mm256_srli_epi32(sidx, 2)), valid, 4);
+      const __m256i byte = _mm256_and_si256(
+          _mm256_srlv_epi32(bw, _mm256_slli_epi32(_mm256_and_si256(sidx, _mm256_set1_epi32(3)), 3)),
+          _mm256_set1_epi32(0xFF));
+      const __m256i p0 = _mm256_and_si256(byte, _mm256_set1_epi32(0xF)), p1 = _mm256_srli_epi32(byte, 4);
+      const __m256i fifteen = _mm256_set1_epi32(0xF);
+      const __m256i found = _mm256_andnot_si256(_mm256_cmpeq_epi32(p0, fifteen), valid);
+      const __m256i has1 = _mm256_andnot_si256(_mm256_cmpeq_epi32(p1, fifteen), found);
+      // Not found (the cell's whole list, or a crowded cell): triangle 0 for now, then the scalar path.
+      const __m256i id0 = _mm256_blendv_epi8(zi, quad_id_at(words, base, p0, found), found);
+      const __m256i id1 = _mm256_blendv_epi8(none, quad_id_at(words, base, p1, has1), has1);
+      alignas(32) int at[8], tri[8];
+      const __m256i atv = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(sub_at + g));
+      _mm256_store_si256(reinterpret_cast<__m256i*>(at), atv);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(tri), id0);
+      for (int k = 0; k < lanes; ++k) tri_buf[at[k]] = tri[k];
+      {  // not found: the record's list of up to 8 (in step B'), or a crowded cell's (the scalar path)
+        const __m256i crowded = _mm256_cmpeq_epi32(quad_id_at(words, base, zi, valid), _mm256_set1_epi32(0xFFFE));
+        const int lost = ~_mm256_movemask_ps(_mm256_castsi256_ps(found)) & ((1 << lanes) - 1);
+        const int cm = _mm256_movemask_ps(_mm256_castsi256_ps(crowded));
+        n_slow += append_lanes<1>(slow_lists, n_slow, &atv, lost & cm);
+        const __m256i w[4] = {atv, _mm256_castps_si256(cx), _mm256_castps_si256(cy), rec};
+        n_list += append_lanes<4>(many_lists, n_list, w, lost & ~cm);
       }
-      // The first candidate that contains the point; the last one without a test (the cell is covered).
-      __m256i best = cand[0];
-      __m256i resolved = _mm256_cmpeq_epi32(cand[1], none);
-      alignas(32) int tid[8];
-      __m256 f[8];
-      for (int c = 0; c < kQuad - 1 && _mm256_movemask_ps(_mm256_castsi256_ps(resolved)) != 0xFF; ++c) {
-        _mm256_store_si256(reinterpret_cast<__m256i*>(tid), _mm256_andnot_si256(resolved, cand[c]));
-        load_transposed(T.rec, tid, 8, f);  // f[0], f[1]: p0; f[2..5]: ∇λ1, ∇λ2
+      const __m256i v[5] = {atv, _mm256_castps_si256(cx), _mm256_castps_si256(cy), id0, id1};
+      n_test += append_lanes<5>(test_lists, n_test, v, _mm256_movemask_ps(_mm256_castsi256_ps(has1)));
+    }
+    // B'. Points whose sub-cell meets three or more of the cell's candidates: the first that contains
+    // the point, else the one nearest to containing it (as the scalar path decides).
+    for (int g = 0; g < n_list; g += 8) {
+      const int lanes = std::min(8, n_list - g);
+      const __m256i valid = first_lanes(lanes);
+      const __m256 cx = _mm256_loadu_ps(reinterpret_cast<const float*>(list_x + g)),
+                   cy = _mm256_loadu_ps(reinterpret_cast<const float*>(list_y + g));
+      const __m256i rec = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(list_rec + g)), valid);
+      const __m256i base = _mm256_mullo_epi32(rec, _mm256_set1_epi32(kQuadStride / 2));
+      __m256i best = quad_id_at(words, base, _mm256_setzero_si256(), valid);
+      best = _mm256_and_si256(best, valid);  // unused lanes: triangle 0
+      __m256 best_min = _mm256_set1_ps(-std::numeric_limits<float>::infinity());
+      __m256i resolved = _mm256_xor_si256(valid, _mm256_set1_epi32(-1));
+      for (int c = 0; c < kQuad && _mm256_movemask_ps(_mm256_castsi256_ps(resolved)) != 0xFF; ++c) {
+        const __m256i open = _mm256_xor_si256(resolved, _mm256_set1_epi32(-1));
+        const __m256i id = quad_id_at(words, base, _mm256_set1_epi32(c), open);
+        const __m256i exists = _mm256_andnot_si256(_mm256_cmpeq_epi32(id, none), open);
+        alignas(32) int tid[8];
+        _mm256_store_si256(reinterpret_cast<__m256i*>(tid), _mm256_and_si256(id, exists));
+        __m256 f[8];
+        load_transposed(T.rec, tid, 8, f);
         const __m256 ex = _mm256_sub_ps(cx, f[0]), ey = _mm256_sub_ps(cy, f[1]);
         const __m256 l1 = _mm256_fmadd_ps(f[2], ex, _mm256_mul_ps(f[3], ey));
         const __m256 l2 = _mm256_fmadd_ps(f[4], ex, _mm256_mul_ps(f[5], ey));
         const __m256 mn = _mm256_min_ps(_mm256_min_ps(l1, l2), _mm256_sub_ps(_mm256_sub_ps(one, l1), l2));
-        const __m256i in_c =
-            _mm256_andnot_si256(resolved, _mm256_castps_si256(_mm256_cmp_ps(mn, tol, _CMP_GE_OQ)));
-        best = _mm256_blendv_epi8(best, cand[c], in_c);
-        resolved = _mm256_or_si256(resolved, in_c);
-        // Not in candidate c and c + 1 is the last: take it.
-        const __m256i last =
-            c + 2 > kQuad - 1 ? _mm256_set1_epi32(-1) : _mm256_cmpeq_epi32(cand[c + 2], none);
-        const __m256i take = _mm256_andnot_si256(resolved, last);
-        best = _mm256_blendv_epi8(best, cand[c + 1], take);
-        resolved = _mm256_or_si256(resolved, take);
+        const __m256i better = _mm256_and_si256(exists, _mm256_castps_si256(_mm256_cmp_ps(mn, best_min, _CMP_GT_OQ)));
+        best = _mm256_blendv_epi8(best, id, better);
+        best_min = _mm256_blendv_ps(best_min, mn, _mm256_castsi256_ps(better));
+        const __m256i inside = _mm256_and_si256(exists, _mm256_castps_si256(_mm256_cmp_ps(mn, tol, _CMP_GE_OQ)));
+        resolved = _mm256_or_si256(resolved, _mm256_or_si256(inside, _mm256_andnot_si256(exists, open)));
       }
-      _mm256_store_si256(reinterpret_cast<__m256i*>(c0_buf + (i - chunk)), best);
-      redo_buf[(i - chunk) / 8] = static_cast<uint8_t>(redo);
+      alignas(32) int tri[8];
+      _mm256_store_si256(reinterpret_cast<__m256i*>(tri), best);
+      for (int k = 0; k < lanes; ++k) tri_buf[list_at[g + k]] = tri[k];
     }
-    // Third pass: the affine maps of the chosen triangles (loads independent of the tests above).
+    // C. Inside the first candidate, else the second (the cell or sub-cell is covered by the two).
+    for (int g = 0; g < n_test; g += 8) {
+      const int lanes = std::min(8, n_test - g);
+      const __m256i valid = first_lanes(lanes);
+      const __m256 cx = _mm256_loadu_ps(reinterpret_cast<const float*>(test_x + g)),
+                   cy = _mm256_loadu_ps(reinterpret_cast<const float*>(test_y + g));
+      const __m256i c0 = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(test_c0 + g)), valid);
+      const __m256i c1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(test_c1 + g));
+      alignas(32) int tid[8], best[8];
+      _mm256_store_si256(reinterpret_cast<__m256i*>(tid), c0);
+      __m256 f[8];
+      load_transposed(T.rec, tid, 8, f);  // f[0], f[1]: p0; f[2..5]: ∇λ1, ∇λ2
+      const __m256 ex = _mm256_sub_ps(cx, f[0]), ey = _mm256_sub_ps(cy, f[1]);
+      const __m256 l1 = _mm256_fmadd_ps(f[2], ex, _mm256_mul_ps(f[3], ey));
+      const __m256 l2 = _mm256_fmadd_ps(f[4], ex, _mm256_mul_ps(f[5], ey));
+      const __m256 mn = _mm256_min_ps(_mm256_min_ps(l1, l2), _mm256_sub_ps(_mm256_sub_ps(one, l1), l2));
+      const __m256i in0 = _mm256_castps_si256(_mm256_cmp_ps(mn, tol, _CMP_GE_OQ));
+      _mm256_store_si256(reinterpret_cast<__m256i*>(best), _mm256_blendv_epi8(c1, c0, in0));
+      for (int k = 0; k < lanes; ++k) tri_buf[test_at[g + k]] = best[k];
+    }
+    // D. The affine maps of the chosen triangles.
     for (size_t i = chunk; i < end; i += 8) {
       __m256 cx, cy, in_x, in_y;
       clamp_to_box(qx + i, qy + i, x0, y0, x1, y1, cx, cy, in_x, in_y);
       __m256 f[8];
-      load_transposed(T.rec, c0_buf + (i - chunk), 0, f);  // p0, A − I, φ(p0) − p0
-      const int redo = redo_buf[(i - chunk) / 8];
+      load_transposed(T.rec, tri_buf + (i - chunk), 0, f);  // p0, A − I, φ(p0) − p0
       const __m256 rx = _mm256_sub_ps(cx, f[0]), ry = _mm256_sub_ps(cy, f[1]);
       const __m256 a2 = f[2], a3 = f[3], a4 = f[4], a5 = f[5];
       _mm256_storeu_ps(dx + i, _mm256_fmadd_ps(a2, rx, _mm256_fmadd_ps(a3, ry, f[6])));
@@ -751,11 +832,10 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
         _mm256_storeu_ps(jac + 2 * stride + i, _mm256_mul_ps(a4, px));
         _mm256_storeu_ps(jac + 3 * stride + i, _mm256_fmadd_ps(a5, py, one));
       }
-      if (redo)
-        for (int k = 0; k < 8; ++k)
-          if (redo & (1 << k))
-            displacement_one(T, qx[i + k], qy[i + k], dx + i + k, dy + i + k, jac ? jac + i + k : nullptr,
-                             stride);
+    }
+    for (int k = 0; k < n_slow; ++k) {
+      const size_t i = chunk + static_cast<size_t>(slow_at[k]);
+      displacement_one(T, qx[i], qy[i], dx + i, dy + i, jac ? jac + i : nullptr, stride);
     }
   }
   displacement_scalar(T, qx, qy, n8, n, dx, dy, jac, stride);
