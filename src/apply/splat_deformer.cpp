@@ -63,10 +63,23 @@ struct IsaAvx2 {
     detail::transpose8(r, row);
     for (int k = 0; k < 8; ++k) _mm256_storeu_ps(dst + m * k, row[k]);
   }
+  // The same 8 records streamed to dst (16-byte aligned) with non-temporal stores: exactly 8·m floats,
+  // which bypass the caches (the output is not read again in this frame, and writing it through the
+  // caches would both read each line first and evict the warps' tables).
+  __attribute__((target("avx2,fma"))) static inline void stream_records(const V* c, int m, float* dst) {
+    __m256 r[8];
+    for (int k = 0; k < 8; ++k) r[k] = k < m ? reinterpret_cast<const __m256&>(c[k]) : _mm256_setzero_ps();
+    __m256 row[8];
+    detail::transpose8(r, row);
+    alignas(32) float buf[72];
+    for (int k = 0; k < 8; ++k) _mm256_storeu_ps(buf + m * k, row[k]);
+    for (int j = 0; j < 2 * m; ++j) _mm_stream_ps(dst + 4 * j, _mm_load_ps(buf + 4 * j));
+  }
   static constexpr bool kRecords = true;
 };
 struct IsaBase {
   static void store_records(const V*, int, float*) {}
+  static void stream_records(const V*, int, float*) {}
   static constexpr bool kRecords = false;
   ANAMORPH_INLINE static V sqrt(V x) {
     float f[8];
@@ -93,6 +106,10 @@ struct BlockOut {
 template <class Isa>
 ANAMORPH_INLINE void write_records(const V* c, int m, float* dst, size_t lanes, bool room) {
   if constexpr (Isa::kRecords) {
+    if (lanes == kLanes && (reinterpret_cast<uintptr_t>(dst) & 15) == 0) {
+      Isa::stream_records(c, m, dst);
+      return;
+    }
     if (lanes == kLanes && room) {
       Isa::store_records(c, m, dst);
       return;
@@ -235,6 +252,7 @@ ANAMORPH_INLINE void block_body(const BlockOut& o, size_t begin, size_t cnt, siz
       }
     }
   }
+  if constexpr (Isa::kRecords) _mm_sfence();  // the streamed records are visible to other threads
 }
 
 __attribute__((target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw"), flatten)) void block_avx512(
