@@ -591,12 +591,24 @@ void displacement_scalar(const FloatTables& T, const float* qx, const float* qy,
 }
 
 // Half `half` (0 or 8) of the records of triangles id[0..7], transposed: f[k] holds float k of the
-// half for the 8 lanes. Eight 32-byte loads and an 8×8 transpose: cheaper than eight gathers.
+// half for the 8 lanes. Records k and k + 4 share a register (16-byte loads, the upper ones inserted
+// straight from memory, which needs no shuffle unit), then two in-lane 4×4 transposes: 16 shuffles
+// where a full 8×8 transpose takes 24, and the shuffle port is what this lookup waits on.
 __attribute__((target("avx2,fma"))) inline void load_transposed(const float* rec, const int* id, int half,
                                                                 __m256* f) {
-  __m256 r[8];
-  for (int k = 0; k < 8; ++k) r[k] = _mm256_load_ps(rec + 16 * static_cast<size_t>(id[k]) + half);
-  detail::transpose8(r, f);
+  const float* r[8];
+  for (int k = 0; k < 8; ++k) r[k] = rec + 16 * static_cast<size_t>(id[k]) + half;
+  for (int h = 0; h < 2; ++h) {
+    __m256 in[4];
+    for (int k = 0; k < 4; ++k)
+      in[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(r[k] + 4 * h)), _mm_load_ps(r[k + 4] + 4 * h), 1);
+    const __m256 t0 = _mm256_unpacklo_ps(in[0], in[1]), t1 = _mm256_unpackhi_ps(in[0], in[1]);
+    const __m256 t2 = _mm256_unpacklo_ps(in[2], in[3]), t3 = _mm256_unpackhi_ps(in[2], in[3]);
+    f[4 * h] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
+    f[4 * h + 1] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
+    f[4 * h + 2] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
+    f[4 * h + 3] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
+  }
 }
 
 // 8 query points clamped to the box (beyond it φ continues by the displacement at the closest box point;
