@@ -328,11 +328,15 @@ void RigWarp::set_pose(const Rig& rig) {
     T.d2y = b.y() - o.y();
   }
   if (pair_.empty()) return;
-  // 16 floats per triangle, 64-byte aligned (one cache line per record).
-  rec_f_.assign(16 * tri_.size(), 0.f);
-  for (size_t t = 0; t < tri_.size(); ++t) {
+  // Two records of 8 floats per triangle, 32-byte aligned: its affine map, then (in the second half of
+  // the array) its containment test. Every lookup reads a map; only points in cells with more than one
+  // candidate read tests, so the maps alone share the cache lines (two triangles per line).
+  const size_t nt = tri_.size();
+  rec_f_.assign(16 * nt, 0.f);
+  for (size_t t = 0; t < nt; ++t) {
     const Tri& T = tri_[t];
-    float* a = rec_f_.data() + 16 * t;
+    float* a = rec_f_.data() + 8 * t;
+    float* b = rec_f_.data() + 8 * (nt + t);
     const bool ok = std::isfinite(T.g1x);  // degenerate skirt slivers: never chosen as containing
     const float nan = std::numeric_limits<float>::quiet_NaN();
     a[0] = static_cast<float>(T.px);
@@ -343,12 +347,12 @@ void RigWarp::set_pose(const Rig& rig) {
     a[5] = ok ? static_cast<float>(T.d1y * T.g1y + T.d2y * T.g2y - 1.0) : 0.f;
     a[6] = static_cast<float>(T.ox - T.px);
     a[7] = static_cast<float>(T.oy - T.py);
-    a[8] = a[0];
-    a[9] = a[1];
-    a[10] = ok ? static_cast<float>(T.g1x) : nan;
-    a[11] = ok ? static_cast<float>(T.g1y) : nan;
-    a[12] = ok ? static_cast<float>(T.g2x) : nan;
-    a[13] = ok ? static_cast<float>(T.g2y) : nan;
+    b[0] = a[0];
+    b[1] = a[1];
+    b[2] = ok ? static_cast<float>(T.g1x) : nan;
+    b[3] = ok ? static_cast<float>(T.g1y) : nan;
+    b[4] = ok ? static_cast<float>(T.g2x) : nan;
+    b[5] = ok ? static_cast<float>(T.g2y) : nan;
   }
 }
 
@@ -516,7 +520,8 @@ namespace {
 
 // The float tables of a RigWarp, for the free functions below.
 struct FloatTables {
-  const float* rec;
+  const float* map;   // 8 floats per triangle: p0, A − I, φ(p0) − p0
+  const float* test;  // 8 floats per triangle: p0, ∇λ1, ∇λ2
   const uint32_t* pairs;
   const uint16_t* quad;
   const int* crowded;
@@ -524,10 +529,10 @@ struct FloatTables {
   int nx, ny;
 };
 
-// Smallest barycentric coordinate of (x, y) in triangle record r (NaN for degenerate slivers).
+// Smallest barycentric coordinate of (x, y) in test record r (NaN for degenerate slivers).
 inline float inside(const float* r, float x, float y) {
-  const float ex = x - r[8], ey = y - r[9];
-  const float l1 = r[10] * ex + r[11] * ey, l2 = r[12] * ex + r[13] * ey;
+  const float ex = x - r[0], ey = y - r[1];
+  const float l1 = r[2] * ex + r[3] * ey, l2 = r[4] * ex + r[5] * ey;
   return std::min(std::min(l1, l2), 1.f - l1 - l2);
 }
 
@@ -544,13 +549,13 @@ inline void displacement_one(const FloatTables& T, float x, float y, float* dx, 
   uint32_t t = 0xFFFFu;
   if ((e & 0xFFFFu) != 0xFFFFu) {  // one or two candidates covering the cell
     t = e & 0xFFFFu;
-    if ((e >> 16) != 0xFFFFu && !(inside(T.rec + 16 * static_cast<size_t>(t), cx, cy) >= -1e-6f))
+    if ((e >> 16) != 0xFFFFu && !(inside(T.test + 8 * static_cast<size_t>(t), cx, cy) >= -1e-6f))
       t = e >> 16;  // not in the first, so in the second
   } else {  // more: the containing one, else the nearest to containing
     const uint16_t* q = T.quad + kQuadStride * static_cast<size_t>(e >> 16);
     float best_min = -std::numeric_limits<float>::infinity();
     auto consider = [&](uint32_t cand) {
-      const float mn = inside(T.rec + 16 * static_cast<size_t>(cand), cx, cy);
+      const float mn = inside(T.test + 8 * static_cast<size_t>(cand), cx, cy);
       if (mn > best_min || t == 0xFFFFu) {
         best_min = mn;
         t = cand;
@@ -571,7 +576,7 @@ inline void displacement_one(const FloatTables& T, float x, float y, float* dx, 
       return;
     }
   }
-  const float* a = T.rec + 16 * static_cast<size_t>(t);
+  const float* a = T.map + 8 * static_cast<size_t>(t);
   const float rx = cx - a[0], ry = cy - a[1];
   *dx = a[2] * rx + a[3] * ry + a[6];
   *dy = a[4] * rx + a[5] * ry + a[7];
@@ -590,14 +595,12 @@ void displacement_scalar(const FloatTables& T, const float* qx, const float* qy,
     displacement_one(T, qx[i], qy[i], dx + i, dy + i, jac ? jac + i : nullptr, stride);
 }
 
-// Half `half` (0 or 8) of the records of triangles id[0..7], transposed: f[k] holds float k of the
-// half for the 8 lanes. Records k and k + 4 share a register (16-byte loads, the upper ones inserted
+// The 8-float records (of `recs`) of triangles id[0..7], transposed: f[k] holds float k for the 8 lanes. Records k and k + 4 share a register (16-byte loads, the upper ones inserted
 // straight from memory, which needs no shuffle unit), then two in-lane 4×4 transposes: 16 shuffles
 // where a full 8×8 transpose takes 24, and the shuffle port is what this lookup waits on.
-__attribute__((target("avx2,fma"))) inline void load_transposed(const float* rec, const int* id, int half,
-                                                                __m256* f) {
+__attribute__((target("avx2,fma"))) inline void load_transposed(const float* recs, const int* id, __m256* f) {
   const float* r[8];
-  for (int k = 0; k < 8; ++k) r[k] = rec + 16 * static_cast<size_t>(id[k]) + half;
+  for (int k = 0; k < 8; ++k) r[k] = recs + 8 * static_cast<size_t>(id[k]);
   for (int h = 0; h < 2; ++h) {
     __m256 in[4];
     for (int k = 0; k < 4; ++k)
@@ -792,7 +795,7 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
         alignas(32) int tid[8];
         _mm256_store_si256(reinterpret_cast<__m256i*>(tid), _mm256_and_si256(id, exists));
         __m256 f[8];
-        load_transposed(T.rec, tid, 8, f);
+        load_transposed(T.test, tid, f);
         const __m256 ex = _mm256_sub_ps(cx, f[0]), ey = _mm256_sub_ps(cy, f[1]);
         const __m256 l1 = _mm256_fmadd_ps(f[2], ex, _mm256_mul_ps(f[3], ey));
         const __m256 l2 = _mm256_fmadd_ps(f[4], ex, _mm256_mul_ps(f[5], ey));
@@ -818,7 +821,7 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
       alignas(32) int tid[8], best[8];
       _mm256_store_si256(reinterpret_cast<__m256i*>(tid), c0);
       __m256 f[8];
-      load_transposed(T.rec, tid, 8, f);  // f[0], f[1]: p0; f[2..5]: ∇λ1, ∇λ2
+      load_transposed(T.test, tid, f);  // f[0], f[1]: p0; f[2..5]: ∇λ1, ∇λ2
       const __m256 ex = _mm256_sub_ps(cx, f[0]), ey = _mm256_sub_ps(cy, f[1]);
       const __m256 l1 = _mm256_fmadd_ps(f[2], ex, _mm256_mul_ps(f[3], ey));
       const __m256 l2 = _mm256_fmadd_ps(f[4], ex, _mm256_mul_ps(f[5], ey));
@@ -832,7 +835,7 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
       __m256 cx, cy, in_x, in_y;
       clamp_to_box(qx + i, qy + i, x0, y0, x1, y1, cx, cy, in_x, in_y);
       __m256 f[8];
-      load_transposed(T.rec, tri_buf + (i - chunk), 0, f);  // p0, A − I, φ(p0) − p0
+      load_transposed(T.map, tri_buf + (i - chunk), f);  // p0, A − I, φ(p0) − p0
       const __m256 rx = _mm256_sub_ps(cx, f[0]), ry = _mm256_sub_ps(cy, f[1]);
       const __m256 a2 = f[2], a3 = f[3], a4 = f[4], a5 = f[5];
       _mm256_storeu_ps(dx + i, _mm256_fmadd_ps(a2, rx, _mm256_fmadd_ps(a3, ry, f[6])));
@@ -861,7 +864,7 @@ void RigWarp::displacement_batch(const float* qx, const float* qy, size_t n, flo
     Warp2D::displacement_batch(qx, qy, n, dx, dy, jac, stride);
     return;
   }
-  const FloatTables T{rec_f_.data(), pair_.data(), quad_.data(), crowded_.data(), fx0_, fy0_, fx1_,
+  const FloatTables T{rec_f_.data(), rec_f_.data() + 8 * tri_.size(), pair_.data(), quad_.data(), crowded_.data(), fx0_, fy0_, fx1_,
                       fy1_, finv_cell_, nx_, ny_};
   static const bool avx2 = simd_level() >= SimdLevel::kAvx2;
   if (avx2) displacement_avx2(T, qx, qy, n, dx, dy, jac, stride);
