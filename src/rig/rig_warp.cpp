@@ -680,9 +680,9 @@ __attribute__((target("avx2,fma"))) inline __m256i first_lanes(int count) {
 // steps run once per 8 such points instead of once per 8 points of which one or two need them (φ on the
 // field's queries: −27 %), and which candidate contains a point is a select, not a
 // (mispredicted) branch.
-__attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T, const float* qx,
-                                                           const float* qy, size_t n, float* dx, float* dy,
-                                                           float* jac, size_t stride) {
+__attribute__((target("avx2,fma"))) inline __attribute__((always_inline)) void displacement_avx2_body(
+    const FloatTables& T, const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
+    size_t stride) {
   const __m256 x0 = _mm256_set1_ps(T.x0), y0 = _mm256_set1_ps(T.y0), x1 = _mm256_set1_ps(T.x1),
                y1 = _mm256_set1_ps(T.y1), inv = _mm256_set1_ps(T.inv_cell), one = _mm256_set1_ps(1.f),
                zero = _mm256_setzero_ps(), tol = _mm256_set1_ps(-1e-6f);
@@ -856,6 +856,17 @@ __attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T,
   displacement_scalar(T, qx, qy, n8, n, dx, dy, jac, stride);
 }
 
+// The body compiled twice: for AVX2 + FMA, and with AVX-512VL (the same 8 lanes and instructions, but
+// 32 vector registers, so the many constants and lists of the passes stay in registers).
+__attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T, const float* qx, const float* qy,
+                                                           size_t n, float* dx, float* dy, float* jac, size_t stride) {
+  displacement_avx2_body(T, qx, qy, n, dx, dy, jac, stride);
+}
+__attribute__((target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw"))) void displacement_avx512(
+    const FloatTables& T, const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac, size_t stride) {
+  displacement_avx2_body(T, qx, qy, n, dx, dy, jac, stride);
+}
+
 }  // namespace
 
 void RigWarp::displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
@@ -866,8 +877,9 @@ void RigWarp::displacement_batch(const float* qx, const float* qy, size_t n, flo
   }
   const FloatTables T{rec_f_.data(), rec_f_.data() + 8 * tri_.size(), pair_.data(), quad_.data(), crowded_.data(), fx0_, fy0_, fx1_,
                       fy1_, finv_cell_, nx_, ny_};
-  static const bool avx2 = simd_level() >= SimdLevel::kAvx2;
-  if (avx2) displacement_avx2(T, qx, qy, n, dx, dy, jac, stride);
+  static const SimdLevel level = simd_level();
+  if (level == SimdLevel::kAvx512) displacement_avx512(T, qx, qy, n, dx, dy, jac, stride);
+  else if (level == SimdLevel::kAvx2) displacement_avx2(T, qx, qy, n, dx, dy, jac, stride);
   else displacement_scalar(T, qx, qy, 0, n, dx, dy, jac, stride);
 }
 
