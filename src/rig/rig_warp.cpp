@@ -693,6 +693,8 @@ __attribute__((target("avx2,fma"))) inline __attribute__((always_inline)) void d
   const int* words = reinterpret_cast<const int*>(T.quad);
   constexpr size_t kChunk = 256;
   alignas(32) int tri_buf[kChunk];  // each point's triangle
+  alignas(32) float cx_buf[kChunk], cy_buf[kChunk];  // each point clamped to the box
+  uint8_t beyond[kChunk / 8];  // per 8 points: whether any lies beyond the box
   // The lists (chunk offset, query x and y as float bits, and the cell's word halves or candidates).
   alignas(32) int sub_at[kChunk + 8], sub_x[kChunk + 8], sub_y[kChunk + 8], sub_rec[kChunk + 8];
   alignas(32) int test_at[kChunk + 8], test_x[kChunk + 8], test_y[kChunk + 8], test_c0[kChunk + 8],
@@ -716,6 +718,9 @@ __attribute__((target("avx2,fma"))) inline __attribute__((always_inline)) void d
       const __m256i e = _mm256_i32gather_epi32(reinterpret_cast<const int*>(T.pairs), cell, 4);
       const __m256i c0 = _mm256_and_si256(e, none), c1 = _mm256_srli_epi32(e, 16);  // more: 0xFFFF, quad record
       _mm256_store_si256(reinterpret_cast<__m256i*>(tri_buf + (i - chunk)), c0);
+      _mm256_store_ps(cx_buf + (i - chunk), cx);
+      _mm256_store_ps(cy_buf + (i - chunk), cy);
+      beyond[(i - chunk) / 8] = _mm256_movemask_ps(_mm256_and_ps(in_x, in_y)) != 0xFF;
       const int multi = _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(c0, none)));
       const int second = _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(c1, none))) ^ 0xFF;
       if ((multi | second) == 0) continue;
@@ -832,15 +837,21 @@ __attribute__((target("avx2,fma"))) inline __attribute__((always_inline)) void d
     }
     // D. The affine maps of the chosen triangles.
     for (size_t i = chunk; i < end; i += 8) {
-      __m256 cx, cy, in_x, in_y;
-      clamp_to_box(qx + i, qy + i, x0, y0, x1, y1, cx, cy, in_x, in_y);
+      const __m256 cx = _mm256_load_ps(cx_buf + (i - chunk)), cy = _mm256_load_ps(cy_buf + (i - chunk));
       __m256 f[8];
       load_transposed(T.map, tri_buf + (i - chunk), f);  // p0, A − I, φ(p0) − p0
       const __m256 rx = _mm256_sub_ps(cx, f[0]), ry = _mm256_sub_ps(cy, f[1]);
       const __m256 a2 = f[2], a3 = f[3], a4 = f[4], a5 = f[5];
       _mm256_storeu_ps(dx + i, _mm256_fmadd_ps(a2, rx, _mm256_fmadd_ps(a3, ry, f[6])));
       _mm256_storeu_ps(dy + i, _mm256_fmadd_ps(a4, rx, _mm256_fmadd_ps(a5, ry, f[7])));
-      if (jac) {
+      if (jac && !beyond[(i - chunk) / 8]) {  // inside: A
+        _mm256_storeu_ps(jac + i, _mm256_add_ps(a2, one));
+        _mm256_storeu_ps(jac + stride + i, a3);
+        _mm256_storeu_ps(jac + 2 * stride + i, a4);
+        _mm256_storeu_ps(jac + 3 * stride + i, _mm256_add_ps(a5, one));
+      } else if (jac) {  // beyond the box along an axis: I + (A − I)·P, P = diag(in_x, in_y)
+        __m256 ccx, ccy, in_x, in_y;
+        clamp_to_box(qx + i, qy + i, x0, y0, x1, y1, ccx, ccy, in_x, in_y);
         const __m256 px = _mm256_blendv_ps(zero, one, in_x), py = _mm256_blendv_ps(zero, one, in_y);
         _mm256_storeu_ps(jac + i, _mm256_fmadd_ps(a2, px, one));
         _mm256_storeu_ps(jac + stride + i, _mm256_mul_ps(a3, py));
