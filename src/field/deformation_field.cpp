@@ -218,7 +218,7 @@ Kernel make_kernel(const FieldLayer& L, double blend) {
 // Per-thread scratch for one block, SoA (each array holds `cap` entries per component).
 struct Scratch {
   size_t cap = 0;
-  std::vector<float> p0, p, jac, g, dg, z, qx, qy, du, fj;
+  std::vector<float> p0, p, jac, z, qx, qy, du, fj;
   std::vector<float> out_aos, jac_aos;
   std::vector<unsigned char> bad;
   void ensure(size_t b) {
@@ -227,8 +227,6 @@ struct Scratch {
     p0.resize(3 * b);
     p.resize(3 * b);
     jac.resize(9 * b);
-    g.resize(b);
-    dg.resize(b);
     z.resize(b);
     qx.resize(b);
     qy.resize(b);
@@ -263,11 +261,15 @@ ANAMORPH_INLINE V vclamp01(V x) { return vmin(vmax(x, vsplat(0.f)), vsplat(1.f))
 // Δ = blend·g·Rᵀ(Φ_cam − p_cam) and A = blend·(DΦ_g,world − I) = blend·Rᵀ[E; 0]R, E = rows x, y of
 // DΦ_g − I in camera space (its row z is 0). Points with z ≤ min_depth have g = g' = 0 and are fed to
 // the warp at the principal point, so the lanes never branch.
-template <bool kJac, bool kVdg, int kRange, bool kFirst>
-ANAMORPH_INLINE void run_layer(const Kernel& k, size_t n, size_t b, Scratch& s) {
+// kRange: 0 the camera clip only, 1 and a hard depth range, 2 and a smooth one; 3 none of them acts on
+// this block (every point beyond the clip's ramp, no range: g = 1, g' = 0 exactly, and no gate math).
+constexpr int kUngated = 3;
+
+// The first half of a layer: points to the layer's image (qx, qy) and camera depth (z); returns the
+// smallest depth of the block.
+template <bool kVdg>
+ANAMORPH_INLINE float project_layer(const Kernel& k, size_t n, size_t b, Scratch& s) {
   const size_t n8 = (n + kLanes - 1) / kLanes * kLanes;
-  float* gv = s.g.data();
-  float* dgv = s.dg.data();
   float* zv = s.z.data();
   float* qxv = s.qx.data();
   float* qyv = s.qy.data();
@@ -276,53 +278,58 @@ ANAMORPH_INLINE void run_layer(const Kernel& k, size_t n, size_t b, Scratch& s) 
           r8 = vsplat(k.r[8]), t0 = vsplat(k.t[0]), t1 = vsplat(k.t[1]), t2 = vsplat(k.t[2]);
   const V fx = vsplat(static_cast<float>(k.fx)), fy = vsplat(static_cast<float>(k.fy));
   const V cx = vsplat(static_cast<float>(k.cx)), cy = vsplat(static_cast<float>(k.cy));
+  const V one = vsplat(1.f), zero = vsplat(0.f);
+  const float* sx = kVdg ? s.p0.data() : s.p.data();
+  const float* sy = sx + b;
+  const float* sz = sx + 2 * b;
+  const V min_depth = vsplat(k.min_depth);
+  V zmin = vsplat(std::numeric_limits<float>::infinity());
+  for (size_t i = 0; i < n8; i += kLanes) {
+    const V px = vload(sx + i), py = vload(sy + i), pz = vload(sz + i);
+    const V x = r0 * px + r1 * py + r2 * pz + t0;
+    const V y = r3 * px + r4 * py + r5 * pz + t1;
+    const V zc = r6 * px + r7 * py + r8 * pz + t2;
+    zmin = vmin(zmin, zc);
+    // A point at z ≤ min_depth (g = g' = 0) is sent to the principal point.
+    const V live = zc > min_depth ? one : zero;
+    const V iz = live / vmax(zc, min_depth);
+    vstore(zv + i, zc);
+    vstore(qxv + i, fx * x * iz + cx);
+    vstore(qyv + i, fy * y * iz + cy);
+  }
+  float m = zmin[0];
+  for (size_t l = 1; l < kLanes; ++l) m = std::min(m, zmin[l]);  // NaN lanes: not the minimum, but
+  return m;                                                        // NaN depths are never fed here
+}
+
+// φ of the layer's warp at the projected points (displacements du, Jacobians fj).
+template <bool kJac>
+ANAMORPH_INLINE void warp_layer(const Kernel& k, size_t n, size_t b, Scratch& s) {
+  const size_t n8 = (n + kLanes - 1) / kLanes * kLanes;
+  float* dux = s.du.data();
+  float* duy = dux + b;
+  float* fj = s.fj.data();
+  k.warp->displacement_batch(s.qx.data(), s.qy.data(), n, dux, duy, kJac ? fj : nullptr, b);
+  for (size_t i = n; i < n8; ++i) dux[i] = duy[i] = 0.f;  // padding lanes: no displacement
+  if constexpr (kJac)
+    for (size_t i = n; i < n8; ++i) fj[i] = fj[b + i] = fj[2 * b + i] = fj[3 * b + i] = 0.f;
+}
+
+// The second half: the gates g(z) (clip and depth range), then the points and Jacobians updated.
+template <bool kJac, bool kVdg, int kRange, bool kFirst>
+ANAMORPH_INLINE void update_layer(const Kernel& k, size_t n, size_t b, Scratch& s) {
+  const size_t n8 = (n + kLanes - 1) / kLanes * kLanes;
+  const float* zv = s.z.data();
+  const float* qxv = s.qx.data();
+  const float* qyv = s.qy.data();
+  const V r0 = vsplat(k.r[0]), r1 = vsplat(k.r[1]), r2 = vsplat(k.r[2]), r3 = vsplat(k.r[3]),
+          r4 = vsplat(k.r[4]), r5 = vsplat(k.r[5]), r6 = vsplat(k.r[6]), r7 = vsplat(k.r[7]),
+          r8 = vsplat(k.r[8]);
+  const V cx = vsplat(static_cast<float>(k.cx)), cy = vsplat(static_cast<float>(k.cy));
   const V one = vsplat(1.f), two = vsplat(2.f), three = vsplat(3.f), six = vsplat(6.f), zero = vsplat(0.f);
-  {
-    const float* sx = kVdg ? s.p0.data() : s.p.data();
-    const float* sy = sx + b;
-    const float* sz = sx + 2 * b;
-    const V min_depth = vsplat(k.min_depth), inv_clip = vsplat(k.inv_clip_falloff);
-    const V near = vsplat(k.near), far = vsplat(k.far), near_lo = vsplat(k.near_lo), far_hi = vsplat(k.far_hi),
-            inv_rf = vsplat(k.inv_range_falloff);
-    for (size_t i = 0; i < n8; i += kLanes) {
-      const V px = vload(sx + i), py = vload(sy + i), pz = vload(sz + i);
-      const V x = r0 * px + r1 * py + r2 * pz + t0;
-      const V y = r3 * px + r4 * py + r5 * pz + t1;
-      const V zc = r6 * px + r7 * py + r8 * pz + t2;
-      const V tc = vclamp01((zc - min_depth) * inv_clip);
-      V g = tc * tc * (three - two * tc);
-      V dg = six * tc * (one - tc) * inv_clip;
-      if constexpr (kRange == 1) {  // hard cut
-        const V gr = (zc >= near && zc <= far) ? one : zero;
-        dg *= gr;
-        g *= gr;
-      } else if constexpr (kRange == 2) {  // smooth ramps
-        const V a = vclamp01((zc - near_lo) * inv_rf), c = vclamp01((far_hi - zc) * inv_rf);
-        const V s1 = a * a * (three - two * a), s2 = c * c * (three - two * c);
-        const V gr = s1 * s2;
-        const V dgr = (six * a * (one - a) * s2 - s1 * six * c * (one - c)) * inv_rf;
-        dg = dg * gr + g * dgr;
-        g *= gr;
-      }
-      // A point at z ≤ min_depth (g = g' = 0) is sent to the principal point.
-      const V live = zc > min_depth ? one : zero;
-      const V iz = live / vmax(zc, min_depth);
-      vstore(gv + i, g);
-      vstore(dgv + i, dg);
-      vstore(zv + i, zc);
-      vstore(qxv + i, fx * x * iz + cx);
-      vstore(qyv + i, fy * y * iz + cy);
-    }
-  }
-  {
-    float* dux = s.du.data();
-    float* duy = dux + b;
-    float* fj = s.fj.data();
-    k.warp->displacement_batch(qxv, qyv, n, dux, duy, kJac ? fj : nullptr, b);
-    for (size_t i = n; i < n8; ++i) dux[i] = duy[i] = 0.f;  // padding lanes: no displacement
-    if constexpr (kJac)
-      for (size_t i = n; i < n8; ++i) fj[i] = fj[b + i] = fj[2 * b + i] = fj[3 * b + i] = 0.f;
-  }
+  const V min_depth = vsplat(k.min_depth), inv_clip = vsplat(k.inv_clip_falloff);
+  const V near = vsplat(k.near), far = vsplat(k.far), near_lo = vsplat(k.near_lo), far_hi = vsplat(k.far_hi),
+          inv_rf = vsplat(k.inv_range_falloff);
   const float* dux = s.du.data();
   const float* duy = dux + b;
   float* px = s.p.data();
@@ -333,7 +340,25 @@ ANAMORPH_INLINE void run_layer(const Kernel& k, size_t n, size_t b, Scratch& s) 
   const float* fj = s.fj.data();
   float* J = s.jac.data();
   for (size_t i = 0; i < n8; i += kLanes) {
-    const V z = vload(zv + i), g = vload(gv + i);
+    const V z = vload(zv + i);
+    V g = one, dgz = zero;
+    if constexpr (kRange != kUngated) {
+      const V tc = vclamp01((z - min_depth) * inv_clip);
+      g = tc * tc * (three - two * tc);
+      dgz = six * tc * (one - tc) * inv_clip;
+      if constexpr (kRange == 1) {  // hard cut
+        const V gr = (z >= near && z <= far) ? one : zero;
+        dgz *= gr;
+        g *= gr;
+      } else if constexpr (kRange == 2) {  // smooth ramps
+        const V a = vclamp01((z - near_lo) * inv_rf), c = vclamp01((far_hi - z) * inv_rf);
+        const V s1 = a * a * (three - two * a), s2 = c * c * (three - two * c);
+        const V gr = s1 * s2;
+        const V dgr = (six * a * (one - a) * s2 - s1 * six * c * (one - c)) * inv_rf;
+        dgz = dgz * gr + g * dgr;
+        g *= gr;
+      }
+    }
     const V du_x = vload(dux + i), du_y = vload(duy + i);
     const V ddx = z * du_x * inv_fx, ddy = z * du_y * inv_fy;  // camera-space Φ − p
     const V w = blend * g;
@@ -344,7 +369,6 @@ ANAMORPH_INLINE void run_layer(const Kernel& k, size_t n, size_t b, Scratch& s) 
       const V a = vload(fj + i), bb = vload(fj + b + i), c = vload(fj + 2 * b + i), d = vload(fj + 3 * b + i);
       const V qcx = vload(qxv + i) - cx, qcy = vload(qyv + i) - cy;
       const V ucx = du_x + qcx, ucy = du_y + qcy;
-      const V dgz = vload(dgv + i);
       const V e00 = g * (a - one), e01 = g * bb * fyx;
       const V e02 = g * (ucx - a * qcx - bb * qcy) * inv_fx + ddx * dgz;
       const V e10 = g * c * fxy, e11 = g * (d - one);
@@ -389,11 +413,15 @@ ANAMORPH_INLINE void run_layer(const Kernel& k, size_t n, size_t b, Scratch& s) 
   }
 }
 
+// One layer on a block: project, warp, update; the gates are left out where they are 1 for the whole block.
 template <bool kJac, bool kVdg, bool kFirst>
 ANAMORPH_INLINE void run_layer_range(const Kernel& k, size_t n, size_t b, Scratch& s) {
-  if (!k.use_range) run_layer<kJac, kVdg, 0, kFirst>(k, n, b, s);
-  else if (k.hard_range) run_layer<kJac, kVdg, 1, kFirst>(k, n, b, s);
-  else run_layer<kJac, kVdg, 2, kFirst>(k, n, b, s);
+  const float zmin = project_layer<kVdg>(k, n, b, s);
+  warp_layer<kJac>(k, n, b, s);
+  if (!k.use_range && (zmin - k.min_depth) * k.inv_clip_falloff >= 1.f) update_layer<kJac, kVdg, kUngated, kFirst>(k, n, b, s);
+  else if (!k.use_range) update_layer<kJac, kVdg, 0, kFirst>(k, n, b, s);
+  else if (k.hard_range) update_layer<kJac, kVdg, 1, kFirst>(k, n, b, s);
+  else update_layer<kJac, kVdg, 2, kFirst>(k, n, b, s);
 }
 template <bool kJac, bool kVdg>
 ANAMORPH_INLINE void run_layer_dispatch(const Kernel& k, size_t n, size_t b, Scratch& s, bool first) {
