@@ -255,7 +255,8 @@ ANAMORPH_INLINE V vmin(V a, V b) { return a < b ? a : b; }
 ANAMORPH_INLINE V vmax(V a, V b) { return a > b ? a : b; }
 ANAMORPH_INLINE V vclamp01(V x) { return vmin(vmax(x, vsplat(0.f)), vsplat(1.f)); }
 
-// One layer on a block of n points (SoA stride b, both multiples of kLanes after padding).
+// One layer on a block of n points (SoA stride b, both multiples of kLanes after padding), in three
+// steps: project_layer, warp_layer (φ), update_layer.
 //  - Composition (!kVdg): src = dst = current points; dst += Δ, J ← (I + A)·J.
 //  - VDG (kVdg): src = original points; dst += Δ, J += A (dst, J start as p0 and I).
 // Δ = blend·g·Rᵀ(Φ_cam − p_cam) and A = blend·(DΦ_g,world − I) = blend·Rᵀ[E; 0]R, E = rows x, y of
