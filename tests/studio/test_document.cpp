@@ -8,10 +8,10 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <unistd.h>
 
 #include "anamorph/core/error.h"
 #include "anamorph/studio/document.h"
+#include "scoped_temp_dir.h"
 
 namespace anamorph::studio {
 namespace {
@@ -28,12 +28,6 @@ Image ellipse_mask(const Model&, const Camera& c, const std::optional<Eigen::Vec
       *m.pixel(x, y) = dx * dx + dy * dy <= 1.0 ? 255 : 0;
     }
   return m;
-}
-
-fs::path temp_dir() {
-  const fs::path d = fs::temp_directory_path() / ("anamorph_studio_test_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
 }
 
 class DocumentTest : public ::testing::Test {
@@ -140,7 +134,8 @@ TEST_F(DocumentTest, DirtyFlagFollowsSavesUndoAndMerges) {
   EXPECT_THROW(doc_->save(), InputError);  // untitled
   const size_t l = doc_->new_layer(request(0, 0));
   EXPECT_TRUE(doc_->dirty());
-  const fs::path file = temp_dir() / "dirty.anamorph.json";
+  const test::ScopedTempDir dir("document");
+  const fs::path file = dir / "dirty.anamorph.json";
   doc_->save(file);
   EXPECT_FALSE(doc_->dirty());
   doc_->add_handle(l, {80, 80});
@@ -260,7 +255,8 @@ TEST_F(DocumentTest, FieldEqualsBuildFieldOfItsProject) {
 
 TEST_F(DocumentTest, SavedProjectReopensEqual) {
   make_two_layers();
-  const fs::path file = temp_dir() / "roundtrip.anamorph.json";
+  const test::ScopedTempDir dir("document");
+  const fs::path file = dir / "roundtrip.anamorph.json";
   doc_->save(file);
   const Document back = Document::open(file.string(), {.demo_splats = 3000}, ellipse_mask);
   EXPECT_EQ(project_to_json(back.project()), json());
@@ -268,7 +264,7 @@ TEST_F(DocumentTest, SavedProjectReopensEqual) {
   EXPECT_FALSE(back.dirty());
   EXPECT_TRUE(is_project_file(file));
   EXPECT_FALSE(is_project_file("bun.ply"));
-  EXPECT_THROW(Document::open((temp_dir() / "missing.anamorph.json").string()), IoError);
+  EXPECT_THROW(Document::open((dir / "missing.anamorph.json").string()), IoError);
 }
 
 TEST_F(DocumentTest, UpAxisOfAModelOpenedOnItsOwnIsKeptInItsProject) {
@@ -279,7 +275,8 @@ TEST_F(DocumentTest, UpAxisOfAModelOpenedOnItsOwnIsKeptInItsProject) {
   for (Eigen::Index i = 0; i < 500; i += 37)
     EXPECT_EQ(turned.model().splats.positions.row(i).transpose(), r * plain.model().splats.positions.row(i).transpose());
   // Saved and opened again, the project turns the model the same way (whatever the open options say).
-  const fs::path file = temp_dir() / "up.anamorph.json";
+  const test::ScopedTempDir dir("document");
+  const fs::path file = dir / "up.anamorph.json";
   save_project(file, turned.project());
   const Document back = Document::open(file.string(), {.demo_splats = 500});
   EXPECT_EQ(back.project().up, UpAxis::kMinusY);

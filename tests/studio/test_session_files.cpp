@@ -1,6 +1,5 @@
 // Autosave, recovery offer, recent files and session-script parsing.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -9,18 +8,12 @@
 #include "anamorph/core/error.h"
 #include "anamorph/studio/script.h"
 #include "anamorph/studio/session_files.h"
+#include "scoped_temp_dir.h"
 
 namespace anamorph::studio {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path temp_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("anamorph_studio_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
 
 Image disc_mask(const Model&, const Camera& c, const std::optional<Eigen::Vector2f>&) {
   Image m(c.width, c.height, 1);
@@ -38,7 +31,8 @@ TEST(AutosavePath, SitsBesideTheProject) {
 }
 
 TEST(Autosaver, WritesWhenDirtyAndDueAndOffersRecovery) {
-  const fs::path dir = temp_dir("autosave");
+  const test::ScopedTempDir tmp("autosave");
+  const fs::path& dir = tmp.path();
   const fs::path file = dir / "a.anamorph.json";
   Document doc = Document::open("demo", {.demo_splats = 500}, disc_mask);
   doc.save(file);
@@ -69,7 +63,8 @@ TEST(Autosaver, WritesWhenDirtyAndDueAndOffersRecovery) {
 }
 
 TEST(RecentFiles, NewestFirstWithoutDuplicatesAndBounded) {
-  const fs::path dir = temp_dir("recent");
+  const test::ScopedTempDir tmp("recent");
+  const fs::path& dir = tmp.path();
   RecentFiles r(dir / "cfg" / "recent.json", 3);
   r.load();  // missing file: empty
   EXPECT_TRUE(r.entries().empty());
