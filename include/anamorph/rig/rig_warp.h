@@ -41,7 +41,8 @@ class RigWarp final : public Warp2D {
   Eigen::Vector2d map(const Eigen::Vector2d& q, Eigen::Matrix2d* jacobian) const override;
   void map_batch(const double* q, size_t n, double* out, double* jac) const override;
   // Float structure-of-arrays path (the field's hot loop): the same map from float tables, one cell
-  // load and one 32-byte triangle record per point where the cell lies in a single triangle.
+  // load and one 32-byte map record per point where the cell lies in a single triangle; the points
+  // that need a test or a sub-cell lookup are listed and done 8 at a time.
   void displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
                           size_t jac_stride) const override;
 
@@ -94,8 +95,9 @@ class RigWarp final : public Warp2D {
   // offset into crowded_ and a count, for the rare cells with more), then one byte per 0.25-px
   // sub-cell (4 × 4): the positions in that list (4 bits each, 0xF none) of the one or two candidates
   // overlapping the sub-cell, or 0xFF (use the whole list). With them the float path tests at most two
-  // triangles for 99 % of the points. Per triangle 16 floats (a cache line) for the float path: rest
-  // vertex 0 (p0), A − I (row-major 2×2), φ(p0) − p0 | p0 again, ∇λ1, ∇λ2, 2 unused. A 400×400 rig
+  // triangles for 99 % of the points. Per triangle two 8-float records for the float path, in the two
+  // halves of rec_f_: the map (rest vertex 0 p0, A − I row-major, φ(p0) − p0) and the containment test
+  // (p0 again, ∇λ1, ∇λ2, 2 unused). A 400×400 rig
   // (a 600×600-cell box with the skirt) holds ≈ 3.0 MB in all.
   template <class T>
   struct LineAligned {  // 64-byte aligned storage (copies of the warp stay aligned)
