@@ -614,6 +614,18 @@ __attribute__((target("avx2,fma"))) inline void load_transposed(const float* rec
   }
 }
 
+// The smallest barycentric coordinate of the points (x, y) in the triangles tid[0..7] (their test
+// records: p0, ∇λ1, ∇λ2); NaN for degenerate slivers.
+__attribute__((target("avx2,fma"))) inline __m256 min_barycentric8(const float* tests, const int* tid, __m256 x,
+                                                                   __m256 y) {
+  __m256 f[8];
+  load_transposed(tests, tid, f);
+  const __m256 ex = _mm256_sub_ps(x, f[0]), ey = _mm256_sub_ps(y, f[1]);
+  const __m256 l1 = _mm256_fmadd_ps(f[2], ex, _mm256_mul_ps(f[3], ey));
+  const __m256 l2 = _mm256_fmadd_ps(f[4], ex, _mm256_mul_ps(f[5], ey));
+  return _mm256_min_ps(_mm256_min_ps(l1, l2), _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(1.f), l1), l2));
+}
+
 // 8 query points clamped to the box (beyond it φ continues by the displacement at the closest box point;
 // NaN goes to x0/y0), with the masks of the coordinates that were inside.
 __attribute__((target("avx2,fma"))) inline void clamp_to_box(const float* qx, const float* qy, __m256 x0, __m256 y0,
@@ -799,12 +811,7 @@ __attribute__((target("avx2,fma"))) inline __attribute__((always_inline)) void d
         const __m256i exists = _mm256_andnot_si256(_mm256_cmpeq_epi32(id, none), open);
         alignas(32) int tid[8];
         _mm256_store_si256(reinterpret_cast<__m256i*>(tid), _mm256_and_si256(id, exists));
-        __m256 f[8];
-        load_transposed(T.test, tid, f);
-        const __m256 ex = _mm256_sub_ps(cx, f[0]), ey = _mm256_sub_ps(cy, f[1]);
-        const __m256 l1 = _mm256_fmadd_ps(f[2], ex, _mm256_mul_ps(f[3], ey));
-        const __m256 l2 = _mm256_fmadd_ps(f[4], ex, _mm256_mul_ps(f[5], ey));
-        const __m256 mn = _mm256_min_ps(_mm256_min_ps(l1, l2), _mm256_sub_ps(_mm256_sub_ps(one, l1), l2));
+        const __m256 mn = min_barycentric8(T.test, tid, cx, cy);
         const __m256i better = _mm256_and_si256(exists, _mm256_castps_si256(_mm256_cmp_ps(mn, best_min, _CMP_GT_OQ)));
         best = _mm256_blendv_epi8(best, id, better);
         best_min = _mm256_blendv_ps(best_min, mn, _mm256_castsi256_ps(better));
@@ -825,12 +832,7 @@ __attribute__((target("avx2,fma"))) inline __attribute__((always_inline)) void d
       const __m256i c1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(test_c1 + g));
       alignas(32) int tid[8], best[8];
       _mm256_store_si256(reinterpret_cast<__m256i*>(tid), c0);
-      __m256 f[8];
-      load_transposed(T.test, tid, f);  // f[0], f[1]: p0; f[2..5]: ∇λ1, ∇λ2
-      const __m256 ex = _mm256_sub_ps(cx, f[0]), ey = _mm256_sub_ps(cy, f[1]);
-      const __m256 l1 = _mm256_fmadd_ps(f[2], ex, _mm256_mul_ps(f[3], ey));
-      const __m256 l2 = _mm256_fmadd_ps(f[4], ex, _mm256_mul_ps(f[5], ey));
-      const __m256 mn = _mm256_min_ps(_mm256_min_ps(l1, l2), _mm256_sub_ps(_mm256_sub_ps(one, l1), l2));
+      const __m256 mn = min_barycentric8(T.test, tid, cx, cy);
       const __m256i in0 = _mm256_castps_si256(_mm256_cmp_ps(mn, tol, _CMP_GE_OQ));
       _mm256_store_si256(reinterpret_cast<__m256i*>(best), _mm256_blendv_epi8(c1, c0, in0));
       for (int k = 0; k < lanes; ++k) tri_buf[test_at[g + k]] = best[k];
