@@ -10,7 +10,8 @@ add_executable(anamorph
   cmd_demo.cpp
   cmd_rig.cpp
   cmd_warp.cpp
+  cmd_benchmark.cpp
   turntable.cpp)
-target_link_libraries(anamorph PRIVATE anamorph::anamorph anamorph::project anamorph::render anamorph::view CLI11::CLI11)
+target_link_libraries(anamorph PRIVATE anamorph::anamorph anamorph::project anamorph::render anamorph::view CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb)
 anamorph_warnings(anamorph)
 install(TARGETS anamorph RUNTIME DESTINATION bin)

@@ -15,5 +15,6 @@ void add_turntable_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 void add_rig_command(CLI::App& app);   // cmd_rig.cpp
 void add_warp_command(CLI::App& app);  // cmd_warp.cpp
+void add_benchmark_command(CLI::App& app);
 
 }  // namespace anamorph::cli

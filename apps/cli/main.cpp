@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   anamorph::cli::add_demo_command(app);
   anamorph::cli::add_rig_command(app);
   anamorph::cli::add_warp_command(app);
+  anamorph::cli::add_benchmark_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

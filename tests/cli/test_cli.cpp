@@ -15,6 +15,7 @@
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
 #include "anamorph/rig/rig_io.h"
+#include <nlohmann/json.hpp>
 
 namespace fs = std::filesystem;
 using namespace anamorph;
@@ -68,7 +69,7 @@ TEST_F(Cli, HelpAndVersion) {
   EXPECT_EQ(run("--version").code, 0);
   const RunResult r = run("--help");
   EXPECT_EQ(r.code, 0);
-  for (const char* sub : {"info", "convert", "render", "new", "edit", "bake", "turntable", "demo"})
+  for (const char* sub : {"info", "convert", "render", "new", "edit", "bake", "turntable", "demo", "benchmark"})
     EXPECT_NE(r.out.find(sub), std::string::npos) << sub;
   EXPECT_NE(run("render --help").out.find("--view"), std::string::npos);
 }
@@ -255,6 +256,40 @@ TEST_F(Cli, DemoRunsTheWholePipeline) {
     EXPECT_TRUE(fs::exists(path("demo/") + f)) << f;
   EXPECT_EQ(load_project(path("demo/bun.anamorph.json")).layers.size(), 3u);
   EXPECT_EQ(read_splats(path("demo/bun_front_view.ply")).size(), 20000u);
+
+  // `benchmark` on the demo's project: at the first layer's view that layer acts in full, the timings
+  // are positive and ordered, the JSON report says the same, and each layer's memory is its record + rig.
+  const std::string proj = path("demo/bun.anamorph.json");
+  RunResult b = run("benchmark " + proj + " --frames 3 --threads 1 --json " + path("bench.json"));
+  ASSERT_EQ(b.code, 0) << b.out;
+  for (const char* line : {"3 layers, ", "active at view 0.0,10.0", "threads: 1", "'big ears (front)': active, weight 1,",
+                           "per frame, centres and covariances", "per frame with the SH frame rotation",
+                           "the whole model as baked"})
+    EXPECT_NE(b.out.find(line), std::string::npos) << line << "\n" << b.out;
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(path("bench.json")));
+  EXPECT_GT(j["splats"].get<int>(), 0);
+  EXPECT_GE(j["active_layers"].get<int>(), 1);
+  EXPECT_EQ(j["threads"], 1);
+  for (const char* k : {"frame", "frame_sh", "bake"}) {
+    EXPECT_GT(j[k]["min_ms"].get<double>(), 0.0) << k;
+    EXPECT_LE(j[k]["min_ms"].get<double>(), j[k]["median_ms"].get<double>()) << k;
+  }
+  ASSERT_EQ(j["layer_memory"].size(), 3u);
+  for (const auto& l : j["layer_memory"]) EXPECT_GT(l["bytes"].get<double>(), 1e5) << l.dump();
+  EXPECT_TRUE(j["layer_memory"][0]["active"].get<bool>());
+  EXPECT_EQ(j["layer_memory"][0]["weight"].get<double>(), 1.0);
+  // With every layer off nothing acts, and it says so; bad counts and files are one clear error.
+  ASSERT_EQ(run("edit " + proj + " --disable 1 --disable 2 --disable 3").code, 0);
+  b = run("benchmark " + proj + " --view 0,10 --frames 2");
+  ASSERT_EQ(b.code, 0) << b.out;
+  EXPECT_NE(b.out.find("0 active"), std::string::npos) << b.out;
+  EXPECT_NE(b.out.find("no layer acts at this view"), std::string::npos) << b.out;
+  b = run("benchmark " + proj + " --frames 0");
+  EXPECT_EQ(b.code, 1);
+  EXPECT_NE(b.out.find("--frames must lie in [1, 100000]"), std::string::npos) << b.out;
+  b = run("benchmark " + path("none.anamorph.json"));
+  EXPECT_EQ(b.code, 1);
+  EXPECT_NE(b.out.find("none.anamorph.json"), std::string::npos) << b.out;
 }
 
 TEST_F(Cli, RigAndWarp) {

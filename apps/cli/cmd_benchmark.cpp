@@ -1,0 +1,151 @@
+// `anamorph benchmark PROJECT`: how fast the project's field runs on its own model at a view — the
+// per-frame update a viewer pays (μ', Σ' and the SH frame rotation for splats; vertices and normals
+// for meshes), the bake path, and what each layer holds in memory. Prints a report; --json writes it
+// as a file too (atomically).
+#include <CLI/CLI.hpp>
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "anamorph/apply/splat_deformer.h"
+#include "anamorph/core/error.h"
+#include "anamorph/io/atomic_file.h"
+#include "anamorph/rig/rig_warp.h"
+#include "cli_util.h"
+#include "commands.h"
+
+namespace anamorph::cli {
+
+namespace {
+
+struct BenchArgs {
+  std::string project, view, json;
+  int frames = 20;
+  int threads = 0;
+};
+
+struct Timing {
+  double min_ms = 0, median_ms = 0;
+};
+
+// Runs f `frames` times after one untimed warm-up call; min and median wall time.
+template <class F>
+Timing time_frames(int frames, F&& f) {
+  f();
+  std::vector<double> ms;
+  for (int i = 0; i < frames; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(ms.begin(), ms.end());
+  return {ms.front(), ms[ms.size() / 2]};
+}
+
+nlohmann::json to_json(const Timing& t) { return {{"min_ms", t.min_ms}, {"median_ms", t.median_ms}}; }
+
+void run_benchmark(const BenchArgs& a) {
+  if (a.frames < 1 || a.frames > 100000) throw InputError("--frames must lie in [1, 100000], got " + std::to_string(a.frames));
+  if (a.threads < 0) throw InputError("--threads must be 0 (all cores) or more, got " + std::to_string(a.threads));
+  std::unique_ptr<tbb::global_control> limit;
+  if (a.threads > 0)
+    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(a.threads));
+  const ProjectSession s = load_project_session(a.project);
+  if (s.model.empty()) throw InputError("the project's model is empty: nothing to time");
+  // The view: as given, else the first enabled layer's own view (where that layer acts in full).
+  OrbitView v{0.0, 0.0};
+  if (!a.view.empty()) {
+    v = parse_view(a.view);
+  } else {
+    for (const ProjectLayer& l : s.project.layers)
+      if (l.enabled) {
+        v = l.rig.view;
+        break;
+      }
+  }
+  const std::vector<size_t> active = s.field.active_layers(v);
+  const std::vector<double> weights = s.field.weights(v);
+  const size_t threads = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
+  nlohmann::json report;
+  report["project"] = a.project;
+  report["view_deg"] = {rad_to_deg(v.azimuth), rad_to_deg(v.polar)};
+  report["threads"] = threads;
+  report["frames"] = a.frames;
+  report["layers"] = s.project.layers.size();
+  report["active_layers"] = active.size();
+  std::printf("project: %s, %zu layers, %zu active at view %.1f,%.1f\nthreads: %zu; frames per figure: %d (after one warm-up)\n",
+              a.project.c_str(), s.project.layers.size(), active.size(), rad_to_deg(v.azimuth), rad_to_deg(v.polar),
+              threads, a.frames);
+  if (active.empty())
+    std::printf("  (no layer acts at this view: the deformation is the identity and costs nothing; pass --view)\n");
+
+  // What each layer holds (independent of the model's size).
+  nlohmann::json mem = nlohmann::json::array();
+  for (size_t i = 0; i < s.field.layers().size(); ++i) {
+    const FieldLayer& l = s.field.layers()[i];
+    const auto* rig = dynamic_cast<const RigWarp*>(l.warp.get());
+    const size_t warp_bytes = rig ? rig->memory_bytes() : 0;
+    const size_t bytes = DeformationField::bytes_per_layer_record() + warp_bytes;
+    const bool acts = std::find(active.begin(), active.end(), i) != active.end();
+    std::printf("  layer %zu '%s': %s, weight %.3g, %.2f MB (record %zu B + warp %.2f MB)\n", i + 1, l.name.c_str(),
+                acts ? "active" : "inactive", weights[i], bytes / 1e6, DeformationField::bytes_per_layer_record(),
+                warp_bytes / 1e6);
+    mem.push_back({{"name", l.name}, {"active", acts}, {"weight", weights[i]}, {"bytes", bytes}});
+  }
+  report["layer_memory"] = mem;
+
+  if (s.model.splats.size() > 0) {
+    const SplatCloud& c = s.model.splats;
+    const auto t0 = std::chrono::steady_clock::now();
+    const SplatDeformer d(c);
+    const double prep = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    DeformedSplatGeometry g;
+    const Timing frame = time_frames(a.frames, [&] { d.update(s.field, v, g, false); });
+    std::printf("splats: %zu (SH degree %d); preparing the deformer %.1f ms\n", c.size(), c.sh_degree, prep);
+    std::printf("  per frame, centres and covariances (SplatDeformer::update): min %.2f ms, median %.2f ms\n",
+                frame.min_ms, frame.median_ms);
+    report["splats"] = c.size();
+    report["prepare_ms"] = prep;
+    report["frame"] = to_json(frame);
+    if (c.sh_degree > 0) {
+      const Timing sh = time_frames(a.frames, [&] { d.update(s.field, v, g, true); });
+      std::printf("  per frame with the SH frame rotation: min %.2f ms, median %.2f ms\n", sh.min_ms, sh.median_ms);
+      report["frame_sh"] = to_json(sh);
+    }
+  }
+  // The bake path (what `bake` writes: scales and rotations, rotated SH coefficients, mesh normals).
+  Model out;
+  const Timing bake = time_frames(std::min(a.frames, 5), [&] { deform_model(s.field, v, s.model, out); });
+  size_t vertices = 0;
+  for (const TriMesh& m : s.model.meshes) vertices += static_cast<size_t>(m.vertices.rows());
+  if (vertices > 0) std::printf("meshes: %zu, %zu vertices\n", s.model.meshes.size(), vertices);
+  std::printf("  the whole model as baked (deform_model, %d frames): min %.2f ms, median %.2f ms\n", std::min(a.frames, 5),
+              bake.min_ms, bake.median_ms);
+  report["mesh_vertices"] = vertices;
+  report["bake"] = to_json(bake);
+  if (!a.json.empty()) {
+    write_file_atomically(a.json, report.dump(2) + "\n");
+    std::printf("wrote %s\n", a.json.c_str());
+  }
+}
+
+}  // namespace
+
+void add_benchmark_command(CLI::App& app) {
+  auto a = std::make_shared<BenchArgs>();
+  auto* cmd = app.add_subcommand("benchmark", "Time a project's deformation on its model at a view (per frame, baked) and report memory per layer");
+  cmd->add_option("PROJECT", a->project, "Project file")->required();
+  cmd->add_option("--view", a->view, "AZIMUTH,POLAR, degrees (default: the first enabled layer's view)");
+  cmd->add_option("--frames", a->frames, "Timed frames per measurement (after one warm-up)")->capture_default_str();
+  cmd->add_option("--threads", a->threads, "Worker threads (0: all cores)")->capture_default_str();
+  cmd->add_option("--json", a->json, "Also write the report as JSON to this file");
+  cmd->callback([a] { run_benchmark(*a); });
+}
+
+}  // namespace anamorph::cli
