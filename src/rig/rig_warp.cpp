@@ -679,6 +679,19 @@ __attribute__((target("avx2,fma"))) inline __m256i first_lanes(int count) {
   return _mm256_cmpgt_epi32(_mm256_set1_epi32(count), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
 }
 
+// Group g (8 entries from g) of a list of `count` points: how many are real, their lane mask, and the
+// coordinates the list carries (float bits in int arrays).
+struct ListGroup {
+  int lanes;
+  __m256i valid;
+  __m256 x, y;
+};
+__attribute__((target("avx2,fma"))) inline ListGroup list_group(const int* xs, const int* ys, int g, int count) {
+  const int lanes = std::min(8, count - g);
+  return {lanes, first_lanes(lanes), _mm256_loadu_ps(reinterpret_cast<const float*>(xs + g)),
+          _mm256_loadu_ps(reinterpret_cast<const float*>(ys + g))};
+}
+
 // 8 points at a time with AVX2, in passes per chunk of 256 points:
 //  A. every point: its cell word; points of cells with one candidate are settled, those with two go to
 //     the list of points to test, those with more to the list of sub-cell lookups;
@@ -745,10 +758,7 @@ __attribute__((target("avx2,fma"))) inline __attribute__((always_inline)) void d
     }
     // B. Sub-cells of the cells with three or more candidates (coordinates already clamped to the box).
     for (int g = 0; g < n_sub; g += 8) {
-      const int lanes = std::min(8, n_sub - g);
-      const __m256i valid = first_lanes(lanes);
-      const __m256 cx = _mm256_loadu_ps(reinterpret_cast<const float*>(sub_x + g)),
-                   cy = _mm256_loadu_ps(reinterpret_cast<const float*>(sub_y + g));
+      const auto [lanes, valid, cx, cy] = list_group(sub_x, sub_y, g, n_sub);
       const __m256 gx = _mm256_mul_ps(_mm256_sub_ps(cx, x0), inv), gy = _mm256_mul_ps(_mm256_sub_ps(cy, y0), inv);
       const __m256i ci = _mm256_min_epi32(_mm256_cvttps_epi32(gx), nxm);
       const __m256i cj = _mm256_min_epi32(_mm256_cvttps_epi32(gy), nym);
@@ -795,10 +805,7 @@ __attribute__((target("avx2,fma"))) inline __attribute__((always_inline)) void d
     // B'. Points whose sub-cell meets three or more of the cell's candidates: the first that contains
     // the point, else the one nearest to containing it (as the scalar path decides).
     for (int g = 0; g < n_list; g += 8) {
-      const int lanes = std::min(8, n_list - g);
-      const __m256i valid = first_lanes(lanes);
-      const __m256 cx = _mm256_loadu_ps(reinterpret_cast<const float*>(list_x + g)),
-                   cy = _mm256_loadu_ps(reinterpret_cast<const float*>(list_y + g));
+      const auto [lanes, valid, cx, cy] = list_group(list_x, list_y, g, n_list);
       const __m256i rec = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(list_rec + g)), valid);
       const __m256i base = _mm256_mullo_epi32(rec, _mm256_set1_epi32(kQuadStride / 2));
       __m256i best = quad_id_at(words, base, _mm256_setzero_si256(), valid);
@@ -824,10 +831,7 @@ __attribute__((target("avx2,fma"))) inline __attribute__((always_inline)) void d
     }
     // C. Inside the first candidate, else the second (the cell or sub-cell is covered by the two).
     for (int g = 0; g < n_test; g += 8) {
-      const int lanes = std::min(8, n_test - g);
-      const __m256i valid = first_lanes(lanes);
-      const __m256 cx = _mm256_loadu_ps(reinterpret_cast<const float*>(test_x + g)),
-                   cy = _mm256_loadu_ps(reinterpret_cast<const float*>(test_y + g));
+      const auto [lanes, valid, cx, cy] = list_group(test_x, test_y, g, n_test);
       const __m256i c0 = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(test_c0 + g)), valid);
       const __m256i c1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(test_c1 + g));
       alignas(32) int tid[8], best[8];
