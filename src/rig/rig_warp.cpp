@@ -720,19 +720,20 @@ __attribute__((target("avx2,fma"))) inline __attribute__((always_inline)) void d
   alignas(32) int tri_buf[kChunk];  // each point's triangle
   alignas(32) float cx_buf[kChunk], cy_buf[kChunk];  // each point clamped to the box
   uint8_t beyond[kChunk / 8];  // per 8 points: whether any lies beyond the box
-  // The lists (chunk offset, query x and y as float bits, and the cell's word halves or candidates).
+  // The lists: chunk offset, the point clamped to the box (float bits), the cell word's halves (sub, many:
+  // the quad record; test: the two candidates).
   alignas(32) int sub_at[kChunk + 8], sub_x[kChunk + 8], sub_y[kChunk + 8], sub_rec[kChunk + 8];
   alignas(32) int test_at[kChunk + 8], test_x[kChunk + 8], test_y[kChunk + 8], test_c0[kChunk + 8],
       test_c1[kChunk + 8];
-  alignas(32) int list_at[kChunk + 8], list_x[kChunk + 8], list_y[kChunk + 8], list_rec[kChunk + 8];
+  alignas(32) int many_at[kChunk + 8], many_x[kChunk + 8], many_y[kChunk + 8], many_rec[kChunk + 8];
   alignas(32) int slow_at[kChunk + 8];
   int* const sub_lists[4] = {sub_at, sub_x, sub_y, sub_rec};
   int* const test_lists[5] = {test_at, test_x, test_y, test_c0, test_c1};
-  int* const many_lists[4] = {list_at, list_x, list_y, list_rec};
+  int* const many_lists[4] = {many_at, many_x, many_y, many_rec};
   int* const slow_lists[1] = {slow_at};
   for (size_t chunk = 0; chunk < n8; chunk += kChunk) {
     const size_t end = std::min(n8, chunk + kChunk);
-    int n_sub = 0, n_test = 0, n_list = 0, n_slow = 0;
+    int n_sub = 0, n_test = 0, n_many = 0, n_slow = 0;
     // A. The cell words.
     for (size_t i = chunk; i < end; i += 8) {
       __m256 cx, cy, in_x, in_y;
@@ -797,16 +798,16 @@ __attribute__((target("avx2,fma"))) inline __attribute__((always_inline)) void d
         const int cm = _mm256_movemask_ps(_mm256_castsi256_ps(crowded));
         n_slow += append_lanes<1>(slow_lists, n_slow, &atv, lost & cm);
         const __m256i w[4] = {atv, _mm256_castps_si256(cx), _mm256_castps_si256(cy), rec};
-        n_list += append_lanes<4>(many_lists, n_list, w, lost & ~cm);
+        n_many += append_lanes<4>(many_lists, n_many, w, lost & ~cm);
       }
       const __m256i v[5] = {atv, _mm256_castps_si256(cx), _mm256_castps_si256(cy), id0, id1};
       n_test += append_lanes<5>(test_lists, n_test, v, _mm256_movemask_ps(_mm256_castsi256_ps(has1)));
     }
     // B'. Points whose sub-cell meets three or more of the cell's candidates: the first that contains
     // the point, else the one nearest to containing it (as the scalar path decides).
-    for (int g = 0; g < n_list; g += 8) {
-      const auto [lanes, valid, cx, cy] = list_group(list_x, list_y, g, n_list);
-      const __m256i rec = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(list_rec + g)), valid);
+    for (int g = 0; g < n_many; g += 8) {
+      const auto [lanes, valid, cx, cy] = list_group(many_x, many_y, g, n_many);
+      const __m256i rec = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(many_rec + g)), valid);
       const __m256i base = _mm256_mullo_epi32(rec, _mm256_set1_epi32(kQuadStride / 2));
       __m256i best = quad_id_at(words, base, _mm256_setzero_si256(), valid);
       best = _mm256_and_si256(best, valid);  // unused lanes: triangle 0
@@ -827,7 +828,7 @@ __attribute__((target("avx2,fma"))) inline __attribute__((always_inline)) void d
       }
       alignas(32) int tri[8];
       _mm256_store_si256(reinterpret_cast<__m256i*>(tri), best);
-      for (int k = 0; k < lanes; ++k) tri_buf[list_at[g + k]] = tri[k];
+      for (int k = 0; k < lanes; ++k) tri_buf[many_at[g + k]] = tri[k];
     }
     // C. Inside the first candidate, else the second (the cell or sub-cell is covered by the two).
     for (int g = 0; g < n_test; g += 8) {
