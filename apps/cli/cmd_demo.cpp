@@ -70,7 +70,7 @@ void run_demo(const std::string& dir, int frames, size_t splats) {
   std::printf("demo: making the bunny (%zu splats, SH degree 3)\n", splats);
   ProjectSession s;
   s.path = project_path.string();
-  s.project = new_project("demo", project_path);
+  s.project = new_project(builtin_model_name(splats), project_path);  // reopens exactly this bunny
   s.model = make_demo_model(true, {.splat_count = splats});
   Gl gl;
   const int size = 400;

@@ -255,6 +255,7 @@ TEST_F(Cli, DemoRunsTheWholePipeline) {
                         "bun_front_view.ply"})
     EXPECT_TRUE(fs::exists(path("demo/") + f)) << f;
   EXPECT_EQ(load_project(path("demo/bun.anamorph.json")).layers.size(), 3u);
+  EXPECT_EQ(load_project(path("demo/bun.anamorph.json")).model_path, "demo:20000");  // reopens this very bunny
   EXPECT_EQ(read_splats(path("demo/bun_front_view.ply")).size(), 20000u);
 
   // `benchmark` on the demo's project: at the first layer's view that layer acts in full, the timings
@@ -267,7 +268,7 @@ TEST_F(Cli, DemoRunsTheWholePipeline) {
                            "the whole model as baked"})
     EXPECT_NE(b.out.find(line), std::string::npos) << line << "\n" << b.out;
   const nlohmann::json j = nlohmann::json::parse(std::ifstream(path("bench.json")));
-  EXPECT_GT(j["splats"].get<int>(), 0);
+  EXPECT_EQ(j["splats"], 20000);
   EXPECT_GE(j["active_layers"].get<int>(), 1);
   EXPECT_EQ(j["threads"], 1);
   for (const char* k : {"frame", "frame_sh", "bake"}) {

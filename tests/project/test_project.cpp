@@ -121,6 +121,37 @@ TEST(Project, RelativeModelPathAndChecksum) {
   fs::remove_all(dir);
 }
 
+// "demo:N" names the splat bunny with N Gaussians: a project on it stores the name (no file, no
+// checksum) and reopens exactly that model; a bad count is one clear error, not a missing file.
+TEST(Project, BuiltinDemoWithASplatCount) {
+  EXPECT_TRUE(is_builtin_model("demo:1500"));
+  EXPECT_TRUE(is_builtin_model("demo-splats:7"));
+  EXPECT_FALSE(is_builtin_model("demo-mesh:10"));
+  EXPECT_FALSE(is_builtin_model("mydemo:10"));
+  EXPECT_EQ(builtin_model_name(1500), "demo:1500");
+  const Model a = load_model_or_builtin("demo:1500", {.splat_count = 99});  // the name's count wins
+  EXPECT_EQ(a.splats.size(), 1500u);
+  EXPECT_EQ(a.splats.positions, make_demo_model(true, {.splat_count = 1500}).splats.positions);
+  EXPECT_EQ(load_model_or_builtin("demo", {.splat_count = 99}).splats.size(), 99u);
+  const fs::path dir = temp_dir();
+  const fs::path proj = dir / "d.anamorph.json";
+  const Project p = new_project("demo:1500", proj);
+  EXPECT_EQ(p.model_path, "demo:1500");
+  EXPECT_TRUE(p.model_checksum.empty());
+  save_project(proj, p);
+  EXPECT_EQ(resolve_model_path(load_project(proj), proj), "demo:1500");
+  EXPECT_TRUE(model_matches_checksum(load_project(proj), proj));
+  for (const char* bad : {"demo:", "demo:0", "demo:x", "demo:-5", "demo:99999999999"}) {
+    try {
+      load_model_or_builtin(bad);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("splat count after ':'"), std::string::npos) << e.what();
+    }
+  }
+  fs::remove_all(dir);
+}
+
 TEST(Project, BuildFieldReproducesRigAtItsView) {
   Project p;
   p.model_path = "demo";

@@ -29,11 +29,14 @@ namespace anamorph {
 
 constexpr int kProjectVersion = 1;
 
-// Built-in models, usable wherever a model file is: "demo" / "demo-splats" (the splat bunny) and
-// "demo-mesh" (the same bunny as a triangle mesh).
+// Built-in models, usable wherever a model file is: "demo" / "demo-splats" (the splat bunny),
+// "demo:N" / "demo-splats:N" (the same with N Gaussians, 1 … 50,000,000: a project made on it reopens
+// exactly that model) and "demo-mesh" (the same bunny as a triangle mesh).
 bool is_builtin_model(const std::string& name);
-// A model by file name or built-in name (demo options apply to built-in ones). Throws IoError /
-// FormatError as load_model does, and InputError for an empty model.
+// The built-in name of the splat bunny with splat_count Gaussians ("demo:N").
+std::string builtin_model_name(size_t splat_count);
+// A model by file name or built-in name (demo options apply to built-in ones; a count in the name wins).
+// Throws IoError / FormatError as load_model does, and InputError for an empty model or a bad count.
 Model load_model_or_builtin(const std::string& name, const DemoOptions& demo = {});
 
 struct ProjectLayer {
