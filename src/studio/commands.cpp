@@ -2,6 +2,7 @@
 #include "anamorph/studio/commands.h"
 
 #include <cmath>
+#include <functional>
 #include <utility>
 
 #include "anamorph/core/error.h"
@@ -241,28 +242,39 @@ class ReplaceRig final : public Command {
   Rig before_;
 };
 
-class ReplaceLayers final : public Command {
+// Sets one whole field of the project (the layers, the up axis), keeping the value it replaces; `check`
+// may refuse the change (it throws) before anything is touched.
+template <class T>
+class SetProjectField final : public Command {
  public:
-  explicit ReplaceLayers(std::vector<ProjectLayer> layers) : layers_(std::move(layers)) {}
+  SetProjectField(T Project::*field, T value, Change::Kind kind, std::string label,
+                  std::function<void(const Project&, const T&)> check = {})
+      : field_(field), value_(std::move(value)), kind_(kind), label_(std::move(label)), check_(std::move(check)) {}
   Change apply(Project& p) override {
-    before_ = p.layers;
-    p.layers = layers_;
-    return {Change::kStructure, 0};
+    if (check_) check_(p, value_);
+    before_ = p.*field_;
+    p.*field_ = value_;
+    return {kind_, 0};
   }
   Change revert(Project& p) override {
-    p.layers = before_;
-    return {Change::kStructure, 0};
+    p.*field_ = before_;
+    return {kind_, 0};
   }
-  std::string label() const override { return "replace layers"; }
+  std::string label() const override { return label_; }
 
  private:
-  std::vector<ProjectLayer> layers_, before_;
+  T Project::*field_;
+  T value_, before_{};
+  Change::Kind kind_;
+  std::string label_;
+  std::function<void(const Project&, const T&)> check_;
 };
 
 }  // namespace
 
 std::unique_ptr<Command> make_replace_layers(std::vector<ProjectLayer> layers) {
-  return std::make_unique<ReplaceLayers>(std::move(layers));
+  return std::make_unique<SetProjectField<std::vector<ProjectLayer>>>(&Project::layers, std::move(layers),
+                                                                      Change::kStructure, "replace layers");
 }
 
 std::unique_ptr<Command> make_add_layer(size_t index, ProjectLayer layer) {
@@ -296,32 +308,14 @@ std::unique_ptr<Command> make_remove_handle(size_t index, size_t handle) {
   return std::make_unique<ReplaceRig>(index, std::nullopt, handle, "remove handle");
 }
 
-namespace {
-
-class SetUpAxis final : public Command {
- public:
-  explicit SetUpAxis(UpAxis up) : up_(up) {}
-  Change apply(Project& p) override {
-    if (!p.layers.empty())
-      throw InputError("the up axis can only change before the first layer (layers are authored on the model as "
-                       "it stands): remove the layers first, or start a new project with the right axis");
-    if (p.up == up_) throw InputError("the model's up axis is already " + up_axis_name(up_));
-    before_ = p.up;
-    p.up = up_;
-    return {Change::kModelFrame, 0};
-  }
-  Change revert(Project& p) override {
-    p.up = before_;
-    return {Change::kModelFrame, 0};
-  }
-  std::string label() const override { return "set up axis " + up_axis_name(up_); }
-
- private:
-  UpAxis up_, before_ = UpAxis::kPlusY;
-};
-
-}  // namespace
-
-std::unique_ptr<Command> make_set_up_axis(UpAxis up) { return std::make_unique<SetUpAxis>(up); }
+std::unique_ptr<Command> make_set_up_axis(UpAxis up) {
+  return std::make_unique<SetProjectField<UpAxis>>(
+      &Project::up, up, Change::kModelFrame, "set up axis " + up_axis_name(up), [](const Project& p, const UpAxis& to) {
+        if (!p.layers.empty())
+          throw InputError("the up axis can only change before the first layer (layers are authored on the model "
+                           "as it stands): remove the layers first, or start a new project with the right axis");
+        if (p.up == to) throw InputError("the model's up axis is already " + up_axis_name(to));
+      });
+}
 
 }  // namespace anamorph::studio
