@@ -53,18 +53,9 @@ struct IsaAvx2 {
     __m256 r = _mm256_sqrt_ps(reinterpret_cast<__m256&>(x));
     return reinterpret_cast<V&>(r);
   }
-  // Writes 8 records of m ≤ 8 components (c[k] = component k of the 8 lanes) to dst as 8·m contiguous
-  // floats: an 8×8 transpose and 8 overlapping 8-float stores in increasing order, so it writes up to
-  // 8 − m floats past the records (the caller guarantees they exist and rewrites them later).
-  __attribute__((target("avx2,fma"))) static inline void store_records(const V* c, int m, float* dst) {
-    __m256 r[8];
-    for (int k = 0; k < 8; ++k) r[k] = k < m ? reinterpret_cast<const __m256&>(c[k]) : _mm256_setzero_ps();
-    __m256 row[8];
-    detail::transpose8(r, row);
-    for (int k = 0; k < 8; ++k) _mm256_storeu_ps(dst + m * k, row[k]);
-  }
-  // The same 8 records streamed to dst (16-byte aligned) with non-temporal stores: exactly 8·m floats,
-  // which bypass the caches (the output is not read again in this frame, and writing it through the
+  // Writes 8 records of m ≤ 8 components (c[k] = component k of the 8 lanes) to dst (16-byte aligned) as
+  // 8·m contiguous floats, streamed with non-temporal stores (an 8×8 transpose into a buffer, then
+  // 16-byte stores), which bypass the caches (the output is not read again in this frame, and writing it through the
   // caches would both read each line first and evict the warps' tables).
   __attribute__((target("avx2,fma"))) static inline void stream_records(const V* c, int m, float* dst) {
     __m256 r[8];
@@ -78,7 +69,6 @@ struct IsaAvx2 {
   static constexpr bool kRecords = true;
 };
 struct IsaBase {
-  static void store_records(const V*, int, float*) {}
   static void stream_records(const V*, int, float*) {}
   static constexpr bool kRecords = false;
   ANAMORPH_INLINE static V sqrt(V x) {
@@ -101,17 +91,13 @@ struct BlockOut {
   float* quat;       // n × 4, or null
 };
 
-// Writes `lanes` records of m components to dst (8 lanes with room for the spill: transposed stores;
-// else one float at a time).
+// Writes `lanes` records of m components to dst (8 lanes at a 16-byte aligned address, as the output
+// buffers' are: streamed; else one float at a time).
 template <class Isa>
-ANAMORPH_INLINE void write_records(const V* c, int m, float* dst, size_t lanes, bool room) {
+ANAMORPH_INLINE void write_records(const V* c, int m, float* dst, size_t lanes) {
   if constexpr (Isa::kRecords) {
     if (lanes == kLanes && (reinterpret_cast<uintptr_t>(dst) & 15) == 0) {
       Isa::stream_records(c, m, dst);
-      return;
-    }
-    if (lanes == kLanes && room) {
-      Isa::store_records(c, m, dst);
       return;
     }
   }
@@ -203,12 +189,9 @@ ANAMORPH_INLINE void block_body(const BlockOut& o, size_t begin, size_t cnt, siz
                                 const float* jac) {
   for (size_t i = 0; i < cnt; i += kLanes) {
     const size_t lanes = std::min(kLanes, cnt - i);
-    // The transposed stores spill up to 5 floats into the next two splats' records: only where those
-    // belong to this block (written again just after, by this thread; another block may run elsewhere).
-    const bool room = i + kLanes + 2 <= cnt;
     {
       const V pc[3] = {vload(p + i), vload(p + stride + i), vload(p + 2 * stride + i)};
-      write_records<Isa>(pc, 3, o.positions + 3 * (begin + i), lanes, room);
+      write_records<Isa>(pc, 3, o.positions + 3 * (begin + i), lanes);
     }
     V j[9];
     for (int e = 0; e < 9; ++e) j[e] = vload(jac + e * stride + i);
@@ -226,7 +209,7 @@ ANAMORPH_INLINE void block_body(const BlockOut& o, size_t begin, size_t cnt, siz
     int k = 0;
     for (int r = 0; r < 3; ++r)
       for (int c = r; c < 3; ++c) out[k++] = m[3 * r] * j[3 * c] + m[3 * r + 1] * j[3 * c + 1] + m[3 * r + 2] * j[3 * c + 2];
-    write_records<Isa>(out, 6, o.cov6 + 6 * (begin + i), lanes, room);
+    write_records<Isa>(out, 6, o.cov6 + 6 * (begin + i), lanes);
     if (!o.quat) continue;
     V x[9];
     for (int e = 0; e < 9; ++e) x[e] = j[e];
@@ -235,7 +218,7 @@ ANAMORPH_INLINE void block_body(const BlockOut& o, size_t begin, size_t cnt, siz
     V q[4];
     quat8<Isa>(x, q);
     float* qd = o.quat + 4 * (begin + i);
-    write_records<Isa>(q, 4, qd, lanes, room);
+    write_records<Isa>(q, 4, qd, lanes);
     bool any_fallback = false;
     for (size_t a = 0; a < lanes; ++a) any_fallback |= fallback[a] != 0;
     if (!any_fallback) continue;
