@@ -1,12 +1,10 @@
-# Google Benchmark programs, one per module; each adds itself when present.
+# Google Benchmark programs, one per module.
 function(anamorph_bench name)
   cmake_parse_arguments(B "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(bench_${name} ${B_SOURCES})
   target_link_libraries(bench_${name} PRIVATE ${B_DEPS} benchmark::benchmark)
   anamorph_warnings(bench_${name})
 endfunction()
-foreach(mod io rig field apply render)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${mod}/CMakeLists.txt)
-    add_subdirectory(${mod})
-  endif()
+foreach(mod io rig field render)
+  add_subdirectory(${mod})
 endforeach()

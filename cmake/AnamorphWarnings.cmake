@@ -1,7 +1,30 @@
-# Warnings for our own targets only (no global flags).
+# Build flags for our own targets only (no global flags): warnings, ANAMORPH_WERROR, ANAMORPH_SANITIZE.
+# Every target of ours (modules, tests, apps, benchmarks, fuzz targets) goes through anamorph_warnings.
+
+# ASan + UBSan. UBSan does not recover, so a finding aborts the program and fails its test; frame
+# pointers keep the reports' stacks whole. The link flags are PUBLIC so that whatever links one of our
+# static libraries (an app, a test, a consumer of the installed package) links the runtimes too.
+set(ANAMORPH_SANITIZER_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+
 function(anamorph_warnings target)
-  # -Wno-restrict: GCC 12 false positive on "literal" + std::string (GCC bug 105329).
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wshadow -Wno-unused-parameter -Wno-restrict)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wshadow -Wno-unused-parameter)
+  # -Wno-restrict: GCC 12 false positive on "literal" + std::string (GCC bug 105329); clang has no such
+  # warning and would warn about the unknown option.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${target} PRIVATE -Wno-restrict)
+  endif()
+  if(ANAMORPH_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  # The fuzz targets need the sanitizers and libFuzzer's coverage hooks in the code they reach. The
+  # hooks' callbacks have weak defaults in the sanitizer runtime, so the tests link without libFuzzer.
+  if(ANAMORPH_SANITIZE OR ANAMORPH_BUILD_FUZZ)
+    target_compile_options(${target} PRIVATE ${ANAMORPH_SANITIZER_FLAGS})
+    target_link_options(${target} PUBLIC -fsanitize=address,undefined)
+  endif()
+  if(ANAMORPH_BUILD_FUZZ)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
+  endif()
 endfunction()
 
 # anamorph_module(NAME SOURCES... DEPS ...): one static library per module, exported as anamorph::NAME.
@@ -9,9 +32,10 @@ function(anamorph_module name)
   cmake_parse_arguments(M "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(anamorph_${name} STATIC ${M_SOURCES})
   add_library(anamorph::${name} ALIAS anamorph_${name})
-  target_include_directories(anamorph_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_include_directories(anamorph_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                                    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_link_libraries(anamorph_${name} PUBLIC ${M_PUBLIC_DEPS} PRIVATE ${M_PRIVATE_DEPS})
-  set_target_properties(anamorph_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  set_target_properties(anamorph_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME ${name})
   anamorph_warnings(anamorph_${name})
 endfunction()
 

@@ -8,18 +8,12 @@ anamorph_module(model
   PUBLIC_DEPS anamorph::core
   PRIVATE_DEPS TBB::tbb)
 
-# Modules below are added by their owners as they land (io, rig, field, apply, render).
+# Every module is required: a missing folder is a configure error.
 foreach(mod io rig field apply project render view studio)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${mod}/CMakeLists.txt)
-    add_subdirectory(${mod})
-  endif()
+  add_subdirectory(${mod})
 endforeach()
 
 add_library(anamorph_all INTERFACE)
 add_library(anamorph::anamorph ALIAS anamorph_all)
-target_link_libraries(anamorph_all INTERFACE anamorph::core anamorph::model)
-foreach(mod io rig field apply project)
-  if(TARGET anamorph_${mod})
-    target_link_libraries(anamorph_all INTERFACE anamorph::${mod})
-  endif()
-endforeach()
+target_link_libraries(anamorph_all INTERFACE anamorph::core anamorph::model anamorph::io anamorph::rig
+                      anamorph::field anamorph::apply anamorph::project)
