@@ -2,6 +2,8 @@
 # its headers and a CMake package, so that another project can `find_package(anamorph)` and link
 # `anamorph::anamorph`. The GL modules (render, view) and the studio's document model stay out: they
 # belong to the apps, and their pkg-config'd GL targets would have to be re-created by every consumer.
+# All of it is the install component "library" (`cmake --install BUILD --component library`); the apps
+# install as the default component.
 include(CMakePackageConfigHelpers)
 
 set(ANAMORPH_EXPORTED_MODULES core model io rig field apply project)
@@ -12,13 +14,13 @@ set(exported_targets anamorph_all)
 foreach(mod ${ANAMORPH_EXPORTED_MODULES})
   list(APPEND exported_targets anamorph_${mod})
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/anamorph/${mod}
-          DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/anamorph)
+          DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/anamorph COMPONENT library)
 endforeach()
 
 install(TARGETS ${exported_targets} EXPORT anamorphTargets
-        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT library
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT anamorphTargets NAMESPACE anamorph:: DESTINATION ${ANAMORPH_CMAKE_DIR})
+install(EXPORT anamorphTargets NAMESPACE anamorph:: DESTINATION ${ANAMORPH_CMAKE_DIR} COMPONENT library)
 
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/anamorphConfig.cmake.in
                               ${PROJECT_BINARY_DIR}/anamorphConfig.cmake
@@ -28,4 +30,4 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/anamorphConfigVersion.cma
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/anamorphConfig.cmake ${PROJECT_BINARY_DIR}/anamorphConfigVersion.cmake
               ${PROJECT_SOURCE_DIR}/cmake/FindOpenCVComponents.cmake
-        DESTINATION ${ANAMORPH_CMAKE_DIR})
+        DESTINATION ${ANAMORPH_CMAKE_DIR} COMPONENT library)

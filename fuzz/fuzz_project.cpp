@@ -19,7 +19,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     std::vector<OrbitView> views{{0.3, -0.2}};
     for (const ProjectLayer& l : project.layers) views.push_back(l.rig.view);
     for (const OrbitView& v : views) {
-      for (const Eigen::Vector3d p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.3, -0.5, 0.2)}) {
+      for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.3, -0.5, 0.2)}) {
         Eigen::Matrix3d jac;
         const Eigen::Vector3d q = field.evaluate_point(p, v, &jac);
         if (!q.allFinite() || !jac.allFinite())

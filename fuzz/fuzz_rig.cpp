@@ -19,8 +19,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       fuzz::fail("rig", "write + parse does not give back the same rig");
     const RigWarp warp(rig);
     const double w = rig.camera.width, h = rig.camera.height;
-    for (const Eigen::Vector2d q : {Eigen::Vector2d(0.5 * w, 0.5 * h), Eigen::Vector2d(0.25 * w, 0.75 * h),
-                                    Eigen::Vector2d(-10.0, -10.0)}) {
+    for (const Eigen::Vector2d& q : {Eigen::Vector2d(0.5 * w, 0.5 * h), Eigen::Vector2d(0.25 * w, 0.75 * h),
+                                     Eigen::Vector2d(-10.0, -10.0)}) {
       Eigen::Matrix2d jac;
       const Eigen::Vector2d p = warp.map(q, &jac);
       if (!p.allFinite() || !jac.allFinite()) fuzz::fail("rig", "the warp of an accepted rig is not finite");

@@ -29,7 +29,8 @@ piece_sanitize() {
 }
 piece_fuzz() {
   [ -f "$asan_build/CMakeCache.txt" ] || configure_asan || return 1
-  ANAMORPH_FUZZ_BUILD="$asan_build" bash scripts/fuzz.sh "${ANAMORPH_FUZZ_SECONDS:-6}"
+  ANAMORPH_FUZZ_BUILD="$asan_build" ANAMORPH_FUZZ_SEED="${ANAMORPH_FUZZ_SEED:-1}" \
+    bash scripts/fuzz.sh "${ANAMORPH_FUZZ_SECONDS:-6}"
 }
 
 failed=()

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (clang, ASan + UBSan, fuzz/) and runs each for SECONDS (default 60) on
-# its seeds (fuzz/corpus/<target>/). New inputs go to <build>/fuzz-corpus/<target>/ (kept between runs,
+# its seeds (fuzz/corpus/<target>/) and past findings (fuzz/regressions/<target>/, inputs that once
+# crashed, hung or leaked: each run replays them first). New inputs go to <build>/fuzz-corpus/<target>/ (kept between runs,
 # so later runs start where earlier ones stopped), never into the repository. A crash, a sanitizer
 # report, an input that runs past the timeout (a hang) or past the memory limit is a finding: its input
 # is saved as fuzz-findings/<target>/{crash,timeout,oom,leak}-<sha1>, and the script exits non-zero
@@ -9,12 +10,14 @@
 #   scripts/fuzz.sh --make-corpus                        (rewrite the generated seeds, fuzz/make_corpus.cpp)
 # Environment: ANAMORPH_FUZZ_BUILD (default build-fuzz/; an existing build configured with
 # ANAMORPH_BUILD_FUZZ=ON is used as it is), ANAMORPH_FUZZ_FINDINGS (default fuzz-findings/),
-# ANAMORPH_FUZZ_TIMEOUT (seconds per input, default 10), ANAMORPH_FUZZ_RSS_MB (default 2048).
+# ANAMORPH_FUZZ_SEEDS (default fuzz/corpus/), ANAMORPH_FUZZ_SEED (libFuzzer's -seed, default 0:
+# random; CI fixes it so that a finding replays), ANAMORPH_FUZZ_TIMEOUT (seconds per input, default 10), ANAMORPH_FUZZ_RSS_MB (default 2048).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 all_targets=(splat_ply splat_dotsplat splat_spz compressed_ply mesh rig project handle_script image)
 build=${ANAMORPH_FUZZ_BUILD:-$root/build-fuzz}
 findings=${ANAMORPH_FUZZ_FINDINGS:-$root/fuzz-findings}
+seeds=${ANAMORPH_FUZZ_SEEDS:-$root/fuzz/corpus}
 timeout=${ANAMORPH_FUZZ_TIMEOUT:-10}
 rss_mb=${ANAMORPH_FUZZ_RSS_MB:-2048}
 jobs=${ANAMORPH_JOBS:-$(nproc)}
@@ -43,7 +46,7 @@ fi
 
 if [ -n "$make_corpus" ]; then
   cmake --build "$build" -j "$jobs" --target fuzz_make_corpus
-  "$build/fuzz/fuzz_make_corpus" "$root/fuzz/corpus" "$root/../shared/data"
+  "$build/fuzz/fuzz_make_corpus" "$seeds" "$root/../shared/data"
   exit 0
 fi
 cmake --build "$build" -j "$jobs" --target "${targets[@]/#/fuzz_}"
@@ -58,9 +61,11 @@ for t in "${targets[@]}"; do
   mkdir -p "$work" "$out"
   log="$build/fuzz-$t.log"
   echo "fuzz: $t for ${seconds}s (log: $log)"
+  dirs=("$work" "$seeds/$t")
+  [ -d "$root/fuzz/regressions/$t" ] && dirs+=("$root/fuzz/regressions/$t")
   rc=0
   "$build/fuzz/fuzz_$t" -max_total_time="$seconds" -timeout="$timeout" -rss_limit_mb="$rss_mb" \
-    -artifact_prefix="$out/" -print_final_stats=1 "$work" "$root/fuzz/corpus/$t" >"$log" 2>&1 || rc=$?
+    -seed="${ANAMORPH_FUZZ_SEED:-0}" -artifact_prefix="$out/" -print_final_stats=1 "${dirs[@]}" >"$log" 2>&1 || rc=$?
   runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || true)
   if [ "$rc" -ne 0 ]; then
     failed+=("$t")

@@ -1,4 +1,4 @@
-# Installs the build tree into a fresh prefix, builds tests/install/consumer against it with
+# Installs the library from the build tree into a fresh prefix, builds tests/install/consumer against it with
 # find_package(anamorph), and runs it. Run as a test:
 #   cmake -DBUILD_DIR=... -DWORK_DIR=... -DSOURCE_DIR=... -DCXX=... -DC=... [-DGENERATOR=...] -P run_consumer.cmake
 foreach(var BUILD_DIR WORK_DIR SOURCE_DIR CXX C)
@@ -20,7 +20,8 @@ endfunction()
 file(REMOVE_RECURSE ${WORK_DIR})
 file(MAKE_DIRECTORY ${WORK_DIR}/run)
 set(prefix ${WORK_DIR}/prefix)
-run_step("cmake --install" ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix})
+# The library component only: the package must stand without the apps.
+run_step("cmake --install" ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix} --component library)
 run_step("configuring the consumer"
   ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/install/consumer -B ${WORK_DIR}/build -G ${GENERATOR}
   -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_CXX_COMPILER=${CXX} -DCMAKE_C_COMPILER=${C}
