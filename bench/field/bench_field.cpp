@@ -156,7 +156,7 @@ BENCHMARK(BM_RigDisplacement)->ArgNames({"sorted", "disk"})->Args({0, 0})->Args(
 
 // φ alone on the queries the field makes: the bench cloud in the SplatDeformer's (Morton) order, projected
 // by the first layer's camera, in the field's blocks of 512 (one thread). Arg: grid cells per pixel
-// (1 is RigWarp's default; 2 trades 2.5× the memory for ~20 % less time).
+// (1 is RigWarp's default; 2 trades memory for time: docs/performance.md).
 void BM_RigDisplacementField(benchmark::State& st) {
   RigWarpOptions o;
   o.cell_px = 1.0 / static_cast<double>(st.range(0));

@@ -11,7 +11,7 @@ extern const char* const kSplatFragment;
 // Splats, tiled alternative to pass 2 (compute): one work group per tile walks the tile's splats
 // front to back and stops when the transmittance falls below 1e-4 (the reference's algorithm).
 // Spliced in before compiling: "IMAGE_FORMAT" (rgba16f or rgba8) and "TILE_SIZE" (kTileSize).
-constexpr int kTileSize = 8;  // px; 8 beats 16 on llvmpipe (fewer wasted pixel evaluations)
+constexpr int kTileSize = 8;  // px; smaller tiles waste fewer pixel evaluations on llvmpipe than 16
 extern const char* const kSplatTiles;
 // Meshes.
 extern const char* const kMeshVertex;

@@ -133,8 +133,8 @@ void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const Rend
 
   SplatRasterizer method = opt.splat_rasterizer;
   if (method == SplatRasterizer::kAuto) method = default_rasterizer;
-  // Measured on llvmpipe (bench_render, 800×800): tiles tie with quads at 100K random splats and
-  // are about 3.5× faster at 1M; on hardware rasterisation, quads.
+  // Software GL rasterises quads slowly and tiles stop early once a pixel is opaque, so tiles win there
+  // (figures: docs/performance.md, "Rendering"); on hardware rasterisation, quads.
   if (method == SplatRasterizer::kAuto) method = software_gl ? SplatRasterizer::kTiles : SplatRasterizer::kQuads;
   const bool tiles = method == SplatRasterizer::kTiles;
   stats.used_tiles = tiles;

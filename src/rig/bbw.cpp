@@ -21,7 +21,8 @@ using Sparse = Eigen::SparseMatrix<double>;
 // LDLᵀ of a matrix given by its upper triangle and already in a fill-reducing order (the reduced
 // systems are assembled that way, see Impl::Qp), factorised in place. Eigen's own compute() with
 // NaturalOrdering<int> still symmetrises and "permutes" a copy (its no-ordering shortcut tests for
-// NaturalOrdering<Index>, which does not compile with int indices): 7 % of the solve on the bear.
+// NaturalOrdering<Index>, which does not compile with int indices), a copy per factorisation that this
+// class skips (its share of the solve: docs/performance.md, "2D rig").
 class Ldlt : public Eigen::SimplicialLDLT<Sparse, Eigen::Upper, Eigen::NaturalOrdering<int>> {
  public:
   void compute(const Sparse& upper) {
@@ -194,7 +195,7 @@ struct BbwSolver::Impl {
       solve_state();
     }
     constexpr int kPrimalDual = 20;
-    constexpr int kErode = 4;  // measured on the bear: 162 instead of 201 factorisations for 10 handles
+    constexpr int kErode = 4;  // rings the first active set is eroded by (tuned on the bear: docs/performance.md)
     for (int it = 0; it <= opt.max_iterations; ++it) {
       // Primal–dual steps first (Hintermüller–Ito–Kunisch): releases of wrong-signed multipliers and
       // additions of violated bounds in the same step. On a non-M-matrix Q these may cycle, so after

@@ -125,8 +125,8 @@ static Eigen::MatrixXd coarse_guess(const Silhouette& sil, MeshOptions co,
     const Eigen::MatrixXd Wc = seed.size() ? solver.solve_unnormalized(seed) : solver.solve_unnormalized();
     Eigen::MatrixXd guess = interpolate_on_mesh(coarse.mesh.vertices, coarse.mesh.triangles, Wc, V);
     // Interpolation smears the coarse zero front into small positive values; reading those as zero
-    // too gives smaller first systems, and the band sweeps release what should be free (about 7 %
-    // faster on the bear than reading only ≤ 0 as zero).
+    // too gives smaller first systems, and the band sweeps release what should be free (measured:
+    // docs/performance.md, "2D rig").
     for (Eigen::Index i = 0; i < guess.size(); ++i)
       if (guess.data()[i] < kSeedZero) guess.data()[i] = 0.0;
     return guess;

@@ -60,7 +60,8 @@ std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& point
 
 // Recomputes the weights for the current mesh and handles (#H ≥ 1; with no handles: #V × 0). Meshes
 // above 800 vertices seed the active sets from the weights of 4× coarser meshes of the same silhouette
-// (recursively), which halves the time on the 400×400 bear; the optimum is the same.
+// (recursively), so far fewer active-set iterations are needed (docs/performance.md); the optimum is
+// the same.
 void solve_weights(Rig& rig, const BbwOptions& bbw = {});
 
 // T_j(x) for handle h.
