@@ -1,4 +1,4 @@
-// Applying a view-dependent deformation field to Gaussian splats (paper §3.3, DESIGN.md §4):
+// Applying a view-dependent deformation field to Gaussian splats (paper §3.3, docs/design.md §4):
 //   μ' = f_v(μ),   Σ' = J Σ Jᵀ  (J = Df_v(μ); the paper's JᵀΣJ is wrong for a push-forward),
 //   Σ' re-expressed as log scales + a unit quaternion (symmetric 3×3 eigen-decomposition, proper
 //   rotation, eigenvalues floored), SH degree 1–3 rotated by the polar rotation of J.

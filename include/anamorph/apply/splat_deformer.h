@@ -1,5 +1,5 @@
 // The per-frame deformation of a fixed splat cloud for drawing: the hot path of the studio, of
-// `render -p` and of turntables (paper §3.3, DESIGN.md §4).
+// `render -p` and of turntables (paper §3.3, docs/design.md §4).
 //
 // Prepared once from a cloud (its centres and rest covariances Σ = R S Sᵀ Rᵀ, kept as structure of
 // arrays), then per view v, for every splat with J = Df_v(μ):
@@ -12,7 +12,7 @@
 //
 // Order: the deformer works on the splats sorted along a 3D Morton (Z-order) curve of their centres,
 // so that the splats of a block project close together in every layer's image and the rig's lookup
-// tables stay in cache (random order is ~3× slower on a 400×400 rig). Its outputs come in that order:
+// tables stay in cache (random order is cache-bound: docs/performance.md). Its outputs come in that order:
 // row k is input splat order()[k]. A renderer is given the cloud reordered once (reorder()); the
 // depth sort of every frame makes the order irrelevant to the image.
 //

@@ -1,4 +1,4 @@
-// The view-dependent deformation field f_v (paper Eq. 9–10, corrected in DESIGN.md §3) and its hot
+// The view-dependent deformation field f_v (paper Eq. 9–10, corrected in docs/design.md §3) and its hot
 // path: N points × n layers evaluated exactly at the current view, with Jacobians.
 //
 // Composition mode (the paper):  D_0 = p,  D_k = B_k(v)·Φ_k(D_{k−1}) + (1 − B_k(v))·D_{k−1},  f_v = D_n,

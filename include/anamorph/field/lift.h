@@ -1,5 +1,5 @@
 // Lifting a 2D warp φ (pixels of a layer's camera) to a 3D deformation Φ (paper Eq. 5–7, with the
-// full Jacobian of DESIGN.md §2). This is the double-precision REFERENCE; the fast float path lives
+// full Jacobian of docs/design.md §2). This is the double-precision REFERENCE; the fast float path lives
 // in DeformationField and is compared against it in the tests.
 //
 // In the layer camera's coordinates p = (x, y, z), z > 0 in front:

@@ -1,5 +1,5 @@
 // View-dependent basis functions B_k(v): how strongly a layer authored at key view v_k acts when the
-// model is seen from view v (paper Eq. 8, corrected in DESIGN.md §3).
+// model is seen from view v (paper Eq. 8, corrected in docs/design.md §3).
 //  - Separable (the paper): B(v) = exp(−σ1·Δθ² − σ2·Δη²), Δ wrapped periodically to [−π, π].
 //  - Geodesic: B(v) = exp(−σ·angle(v, v_k)²), angle between the two orbit directions; free of the
 //    azimuth singularity at the poles.

@@ -1,5 +1,5 @@
 // The authoring pipeline without a window: frame a model, deform it for a view, and author a new
-// layer on the render of the model as already deformed at that view (DESIGN.md §1, step 1). The GL
+// layer on the render of the model as already deformed at that view (docs/design.md §1, step 1). The GL
 // renderer is passed in as a callback so that this library stays free of GL.
 #pragma once
 
