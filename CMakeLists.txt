@@ -28,6 +28,12 @@ pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
 find_package(CLI11 REQUIRED)
 
 include(cmake/AnamorphWarnings.cmake)
+# The version's one place is project(VERSION) above; code reads it from the generated header
+# anamorph/version.h of the header-only target anamorph::version.
+configure_file(cmake/version.h.in ${PROJECT_BINARY_DIR}/generated/anamorph/version.h @ONLY)
+add_library(anamorph_version INTERFACE)
+add_library(anamorph::version ALIAS anamorph_version)
+target_include_directories(anamorph_version INTERFACE $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated>)
 
 add_subdirectory(src)
 add_subdirectory(apps)

@@ -12,6 +12,6 @@ add_executable(anamorph
   cmd_warp.cpp
   cmd_benchmark.cpp
   turntable.cpp)
-target_link_libraries(anamorph PRIVATE anamorph::anamorph anamorph::project anamorph::render anamorph::view CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb)
+target_link_libraries(anamorph PRIVATE anamorph::anamorph anamorph::version anamorph::project anamorph::render anamorph::view CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb)
 anamorph_warnings(anamorph)
 install(TARGETS anamorph RUNTIME DESTINATION bin)

@@ -3,14 +3,16 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
+#include <string>
 
 #include "anamorph/core/error.h"
+#include "anamorph/version.h"
 #include "commands.h"
 
 int main(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress on stderr and results on stdout stay in order
   CLI::App app{"anamorph — view-dependent deformation of Gaussian splats and meshes"};
-  app.set_version_flag("--version", "anamorph 0.1.0");
+  app.set_version_flag("--version", std::string("anamorph ") + anamorph::kVersion);
   app.require_subcommand(1);
   anamorph::cli::add_info_command(app);
   anamorph::cli::add_convert_command(app);

@@ -8,7 +8,7 @@ add_executable(anamorph-studio
   panels.cpp
   script_runner.cpp)
 target_link_libraries(anamorph-studio PRIVATE
-  anamorph::studio_doc anamorph::project anamorph::render anamorph::view anamorph::io anamorph::rig
+  anamorph::studio_doc anamorph::project anamorph::render anamorph::view anamorph::io anamorph::rig anamorph::version
   glfw PkgConfig::IMGUI PkgConfig::EPOXY CLI11::CLI11)
 anamorph_warnings(anamorph-studio)
 install(TARGETS anamorph-studio RUNTIME DESTINATION bin)

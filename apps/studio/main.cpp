@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "anamorph/core/error.h"
+#include "anamorph/version.h"
 #include "app.h"
 
 namespace {
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
   anamorph::studio::AppOptions o;
   std::string window = "1600x1000";
   CLI::App cli("anamorph-studio: author view-dependent deformations of splats and meshes");
+  cli.set_version_flag("--version", std::string("anamorph-studio ") + anamorph::kVersion);
   cli.add_option("MODEL", o.open, "Model file, project (.anamorph.json) or demo / demo-mesh (default demo)");
   cli.add_option("--script", o.script, "Run a session script (one command per frame), then quit");
   cli.add_option("--demo-splats", o.load.demo_splats, "Gaussians of the built-in demo model")->capture_default_str();

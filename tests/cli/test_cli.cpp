@@ -74,6 +74,24 @@ TEST_F(Cli, HelpAndVersion) {
   EXPECT_NE(run("render --help").out.find("--view"), std::string::npos);
 }
 
+// The version printed is the one CMake's project(VERSION) sets, for the CLI and the studio alike.
+TEST_F(Cli, VersionIsTheCMakeProjectVersion) {
+  const RunResult r = run("--version");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_EQ(r.out, std::string("anamorph ") + ANAMORPH_CMAKE_VERSION + "\n");
+#ifdef ANAMORPH_STUDIO
+  const std::string cmd = std::string(ANAMORPH_STUDIO) + " --version 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[256];
+  while (fgets(buf, sizeof buf, p)) out += buf;
+  const int status = pclose(p);
+  EXPECT_EQ(WIFEXITED(status) ? WEXITSTATUS(status) : -1, 0) << out;
+  EXPECT_EQ(out, std::string("anamorph-studio ") + ANAMORPH_CMAKE_VERSION + "\n");
+#endif
+}
+
 TEST_F(Cli, InfoAndConvertSplats) {
   write_splats_ply(path("s.ply"), make_demo_splats({.splat_count = 500, .sh_degree = 2}));
   RunResult r = run("info " + path("s.ply"));
