@@ -8,4 +8,6 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 find_package(anamorph 0.1 REQUIRED)
 
 add_executable(anamorph_consumer main.cpp)
-target_link_libraries(anamorph_consumer PRIVATE anamorph::anamorph)
+target_link_libraries(anamorph_consumer PRIVATE anamorph::anamorph anamorph::version)
+# The version the package file reports, to compare with the header's.
+target_compile_definitions(anamorph_consumer PRIVATE PACKAGE_VERSION="${anamorph_VERSION}")

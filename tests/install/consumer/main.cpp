@@ -4,6 +4,7 @@
 // Usage: anamorph_consumer WORK_DIR. Prints one line per check; exits non-zero on the first failure.
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <memory>
@@ -15,6 +16,7 @@
 #include "anamorph/io/model_io.h"
 #include "anamorph/io/splat_io.h"
 #include "anamorph/model/demo_model.h"
+#include "anamorph/version.h"
 
 namespace {
 
@@ -25,6 +27,9 @@ bool check(bool ok, const char* what, double value) {
 
 int run(const std::filesystem::path& dir) {
   using namespace anamorph;
+  if (!check(std::strcmp(kVersion, PACKAGE_VERSION) == 0, "version.h agrees with anamorphConfigVersion.cmake",
+             0.0))
+    return 1;
   const std::filesystem::path file = dir / "bun.ply";
   write_splats_ply(file, make_demo_splats({.splat_count = 2000, .sh_degree = 1}));
   const Model model = load_model(file);
