@@ -188,22 +188,39 @@ std::vector<uint8_t> cut_ply(const fs::path& path, const std::vector<size_t>& ke
   return result;
 }
 
-// The first vertices of an OBJ and the faces that use only them.
-std::vector<uint8_t> cut_obj(const fs::path& path, int vertices) {
+// The first `faces` faces of an OBJ with the vertices they use, renumbered (UV and normal indices
+// dropped).
+std::vector<uint8_t> cut_obj(const fs::path& path, int faces) {
   std::ifstream in(path);
-  std::string line, out;
-  int v = 0;
+  std::string line;
+  std::vector<std::string> vertices;
+  std::vector<std::vector<int>> kept;
   while (std::getline(in, line)) {
-    if (line.rfind("v ", 0) == 0) {
-      if (++v <= vertices) out += line + "\n";
-    } else if (line.rfind("f ", 0) == 0) {
+    if (line.rfind("v ", 0) == 0) vertices.push_back(line);
+    if (line.rfind("f ", 0) == 0 && static_cast<int>(kept.size()) < faces) {
       std::istringstream ls(line.substr(2));
       std::string corner;
-      bool ok = true;
-      while (ls >> corner) ok &= std::stoi(corner) <= vertices;  // "12/7/3" → 12
-      if (ok) out += line + "\n";
+      kept.emplace_back();
+      while (ls >> corner) kept.back().push_back(std::stoi(corner));  // "12/7/3" → 12
     }
   }
+  std::vector<int> renumber(vertices.size() + 1, 0);
+  std::string out, face_lines;
+  int next = 0;
+  for (const auto& f : kept) {
+    face_lines += "f";
+    for (int v : f) {
+      if (v < 1 || v > static_cast<int>(vertices.size()))
+        throw FormatError("'" + path.string() + "': bad face");
+      if (renumber[v] == 0) {
+        renumber[v] = ++next;
+        out += vertices[v - 1] + "\n";
+      }
+      face_lines += " " + std::to_string(renumber[v]);
+    }
+    face_lines += "\n";
+  }
+  out += face_lines;
   return {out.begin(), out.end()};
 }
 
@@ -331,7 +348,7 @@ void make(const fs::path& root, const fs::path& shared) {
     write_bytes(dir("splat_ply") / "cut-donut_fused.ply", cut_ply(shared / "splats/donut_fused.ply", {6}));
     write_bytes(dir("compressed_ply") / "cut-guitar.compressed.ply",
                 cut_ply(shared / "splats/guitar.compressed.ply", {1, 256}));
-    std::vector<uint8_t> obj = cut_obj(shared / "meshes/spot_triangulated.obj", 60);
+    std::vector<uint8_t> obj = cut_obj(shared / "meshes/spot_triangulated.obj", 40);
     obj.insert(obj.begin(), 1);
     write_bytes(dir("mesh") / "cut-spot.obj", obj);
   } else {

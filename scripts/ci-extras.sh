@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # CI's checks beyond the Release build and suite (scripts/test.sh), run by .ci/run after it:
 #   format     clang-format on the files changed since .ci/lint-base    (scripts/check-format.sh)
-#   tidy       clang-tidy on the same files, build/'s compile database  (scripts/check-tidy.sh)
 #   sanitize   clang build with ASan + UBSan (and the fuzz targets) in build-asan/, and the test suites
 #              under it
 #   fuzz       each fuzz target briefly on its seeds (scripts/fuzz.sh, same build)
+#   tidy       clang-tidy on the changed files, with build-asan/'s compile database (clang's flags, and
+#              it holds the fuzz targets too)                            (scripts/check-tidy.sh)
 # Every piece runs even when an earlier one failed; the script prints each piece's time and exits
 # non-zero if any failed. Pieces can be picked: scripts/ci-extras.sh [PIECE...].
 # ANAMORPH_FUZZ_SECONDS: seconds per fuzz target (default 6: about a minute for the nine targets).
@@ -13,7 +14,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 jobs=${ANAMORPH_JOBS:-$(nproc)}
 pieces=("$@")
-[ ${#pieces[@]} -gt 0 ] || pieces=(format tidy sanitize fuzz)
+[ ${#pieces[@]} -gt 0 ] || pieces=(format sanitize fuzz tidy)
 asan_build="$root/build-asan"
 
 configure_asan() {
@@ -21,7 +22,10 @@ configure_asan() {
 }
 
 piece_format() { bash scripts/check-format.sh; }
-piece_tidy() { bash scripts/check-tidy.sh; }
+piece_tidy() {
+  [ -f "$asan_build/compile_commands.json" ] || configure_asan || return 1
+  ANAMORPH_TIDY_BUILD="$asan_build" bash scripts/check-tidy.sh
+}
 piece_sanitize() {
   configure_asan && cmake --build "$asan_build" -j "$jobs" || return 1
   # The preset's test environment: leaks count, UBSan halts (see CMakePresets.json).
@@ -37,7 +41,7 @@ failed=()
 summary=()
 for p in "${pieces[@]}"; do
   if ! declare -F "piece_$p" >/dev/null; then
-    echo "ci-extras: unknown piece '$p' (format tidy sanitize fuzz)" >&2
+    echo "ci-extras: unknown piece '$p' (format sanitize fuzz tidy)" >&2
     exit 2
   fi
   echo "=== ci-extras: $p"
