@@ -224,6 +224,33 @@ std::vector<uint8_t> cut_obj(const fs::path& path, int faces) {
   return {out.begin(), out.end()};
 }
 
+std::string base64(const std::vector<uint8_t>& b) {
+  static const char* const kDigits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (size_t i = 0; i < b.size(); i += 3) {
+    const uint32_t v = uint32_t(b[i]) << 16 | (i + 1 < b.size() ? uint32_t(b[i + 1]) << 8 : 0) |
+                       (i + 2 < b.size() ? uint32_t(b[i + 2]) : 0);
+    out += kDigits[v >> 18];
+    out += kDigits[(v >> 12) & 63];
+    out += i + 1 < b.size() ? kDigits[(v >> 6) & 63] : '=';
+    out += i + 2 < b.size() ? kDigits[v & 63] : '=';
+  }
+  return out;
+}
+
+// The fuzz target writes one file, so the .gltf seed carries its buffer as a data URI.
+void embed_gltf_buffer(const fs::path& gltf) {
+  const std::vector<uint8_t> b = read_bytes(gltf);
+  std::string text(b.begin(), b.end());
+  const std::string bin = gltf.stem().string() + ".bin";
+  const size_t at = text.find("\"" + bin + "\"");
+  if (at == std::string::npos) throw FormatError("'" + gltf.string() + "' does not name " + bin);
+  text.replace(
+      at, bin.size() + 2,
+      "\"data:application/octet-stream;base64," + base64(read_bytes(gltf.parent_path() / bin)) + "\"");
+  write_bytes(gltf, {text.begin(), text.end()});
+}
+
 TriMesh tetrahedron() {
   TriMesh m;
   m.name = "tet";
@@ -290,6 +317,7 @@ void make(const fs::path& root, const fs::path& shared) {
   for (uint8_t k = 0; k < 5; ++k) {
     const fs::path file = tmp / (std::string("tet") + exts[k]);
     write_meshes(file, tet);
+    if (k == 3) embed_gltf_buffer(file);
     write_with_prefix(dir("mesh") / (std::string("gen-tet") + exts[k]), k, file);
   }
   write_with_prefix(dir("mesh") / "gen-splats.ply", 0, root / "splat_ply" / "gen-le.ply");
