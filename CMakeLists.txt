@@ -12,6 +12,13 @@ endif()
 option(ANAMORPH_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(ANAMORPH_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(ANAMORPH_BUILD_STUDIO "Build anamorph-studio (GLFW + Dear ImGui)" ON)
+# The AVX2/AVX-512 kernels (picked at run time by the CPU); OFF, or off x86-64: the portable paths only.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(ANAMORPH_X86_SIMD_DEFAULT ON)
+else()
+  set(ANAMORPH_X86_SIMD_DEFAULT OFF)
+endif()
+option(ANAMORPH_X86_SIMD "Compile the x86 vector kernels (AVX2+FMA, AVX-512)" ${ANAMORPH_X86_SIMD_DEFAULT})
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)

@@ -10,6 +10,8 @@ function(anamorph_module name)
   add_library(anamorph_${name} STATIC ${M_SOURCES})
   add_library(anamorph::${name} ALIAS anamorph_${name})
   target_include_directories(anamorph_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_include_directories(anamorph_${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)  # internal headers
+  target_compile_definitions(anamorph_${name} PRIVATE ANAMORPH_X86_SIMD=$<BOOL:${ANAMORPH_X86_SIMD}>)
   target_link_libraries(anamorph_${name} PUBLIC ${M_PUBLIC_DEPS} PRIVATE ${M_PRIVATE_DEPS})
   set_target_properties(anamorph_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   anamorph_warnings(anamorph_${name})

@@ -12,6 +12,7 @@
 #include "anamorph/apply/splat_deformer.h"
 #include "anamorph/core/error.h"
 #include "anamorph/core/simd.h"
+#include "core/simd_lanes.h"
 
 namespace anamorph {
 
@@ -141,10 +142,12 @@ inline __attribute__((always_inline)) void splat_block_body(const SplatBlockCont
   }
 }
 
+#if ANAMORPH_X86_SIMD
 __attribute__((target("avx2,fma"), flatten)) void splat_block_avx2(const SplatBlockContext& ctx, size_t begin,
                                                                    size_t cnt, const float* p, const float* jac) {
   splat_block_body(ctx, begin, cnt, p, jac);
 }
+#endif
 __attribute__((flatten)) void splat_block_base(const SplatBlockContext& ctx, size_t begin, size_t cnt, const float* p,
                                                const float* jac) {
   splat_block_body(ctx, begin, cnt, p, jac);
@@ -169,10 +172,14 @@ void deform_splats(const DeformationField& field, const OrbitView& v, const Spla
   const bool has_normals = in.normals.rows() > 0;
   const bool need_jac = o.update_covariance || (o.rotate_sh && degree > 0) || has_normals;
   const SplatBlockContext ctx{in, out, o, degree, ksh, has_normals};
+#if ANAMORPH_X86_SIMD
   static const bool avx2 = simd_level() >= SimdLevel::kAvx2;
+#endif
   field.evaluate_blocks(in.positions.data(), n, v, need_jac, [&](size_t begin, size_t cnt, const float* p, const float* jac) {
-    if (avx2) splat_block_avx2(ctx, begin, cnt, p, jac);
-    else splat_block_base(ctx, begin, cnt, p, jac);
+#if ANAMORPH_X86_SIMD
+    if (avx2) return splat_block_avx2(ctx, begin, cnt, p, jac);
+#endif
+    splat_block_base(ctx, begin, cnt, p, jac);
   });
 }
 

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "anamorph/core/simd.h"
+#include "core/simd_lanes.h"
 
 // The 8-lane helpers below pass vectors by value between always-inlined functions only.
 #pragma GCC diagnostic ignored "-Wpsabi"
@@ -43,9 +44,9 @@ inline void band3(T x, T y, T z, T* o) {
   o[6] = T(kC3[6]) * x * (xx - 3 * yy);
 }
 
-// 8 float lanes (GCC vector extension): one lane per sample direction of a band (5 or 7 used).
-typedef float V8 __attribute__((vector_size(32)));
-inline __attribute__((always_inline)) V8 vsplat(float x) { return V8{} + x; }
+// 8 float lanes (core/simd_lanes.h): one lane per sample direction of a band (5 or 7 used).
+using V8 = detail::V;
+using detail::vsplat;
 
 // A band's tables in lane form: direction components per lane, and column i of Y⁻¹ (lane m holds
 // Y⁻¹(m, i)); unused lanes are zero.
@@ -170,24 +171,30 @@ ANAMORPH_SH_INLINE void rotate_sh_body(const Eigen::Matrix3f& R, int degree, con
   rotate_band<7>(R, t.lanes3, 9, in, out, [](V8 x, V8 y, V8 z, V8* o) { band3_lanes(x, y, z, o); });
 }
 
+#if ANAMORPH_X86_SIMD
 __attribute__((target("avx2,fma"), flatten)) void rotate_sh_avx2(const Eigen::Matrix3f& R, int degree,
                                                                  const float* in, float* out) {
   rotate_sh_body(R, degree, in, out);
 }
+#endif
 __attribute__((flatten)) void rotate_sh_base(const Eigen::Matrix3f& R, int degree, const float* in, float* out) {
   rotate_sh_body(R, degree, in, out);
 }
 
+#if ANAMORPH_X86_SIMD
 bool have_avx2() {
   static const bool avx2 = simd_level() >= SimdLevel::kAvx2;
   return avx2;
 }
+#endif
 
 }  // namespace
 
 void rotate_sh_coefficients(const Eigen::Matrix3f& R, int degree, const float* in, float* out) {
-  if (have_avx2()) rotate_sh_avx2(R, degree, in, out);
-  else rotate_sh_base(R, degree, in, out);
+#if ANAMORPH_X86_SIMD
+  if (have_avx2()) return rotate_sh_avx2(R, degree, in, out);
+#endif
+  rotate_sh_base(R, degree, in, out);
 }
 
 namespace {
@@ -241,18 +248,26 @@ Eigen::Matrix3d polar_rotation(const Eigen::Matrix3d& J) {
 }
 
 namespace {
+#if ANAMORPH_X86_SIMD
 __attribute__((target("avx2,fma"), flatten)) bool polar_newton_float_avx2(const Eigen::Matrix3f& J,
                                                                           Eigen::Matrix3f& Q) {
   return polar_newton(J, 2e-6f, Q);
 }
+#endif
 __attribute__((flatten)) bool polar_newton_float_base(const Eigen::Matrix3f& J, Eigen::Matrix3f& Q) {
   return polar_newton(J, 2e-6f, Q);
+}
+bool polar_newton_float(const Eigen::Matrix3f& J, Eigen::Matrix3f& Q) {
+#if ANAMORPH_X86_SIMD
+  if (have_avx2()) return polar_newton_float_avx2(J, Q);
+#endif
+  return polar_newton_float_base(J, Q);
 }
 }  // namespace
 
 Eigen::Matrix3f polar_rotation_float(const Eigen::Matrix3f& J) {
   Eigen::Matrix3f Q;
-  if (J.allFinite() && (have_avx2() ? polar_newton_float_avx2(J, Q) : polar_newton_float_base(J, Q))) return Q;
+  if (J.allFinite() && polar_newton_float(J, Q)) return Q;
   return polar_svd(J);
 }
 

@@ -3,8 +3,6 @@
 // [SECTION] lanes · block kernel (Σ' and the polar rotation) · SplatDeformer
 #include "anamorph/apply/splat_deformer.h"
 
-#include <immintrin.h>
-
 #include <Eigen/Geometry>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -19,35 +17,24 @@
 #include "anamorph/apply/sh_rotation.h"
 #include "anamorph/core/error.h"
 #include "anamorph/core/simd.h"
-#include "anamorph/core/transpose8.h"
-
-// The 8-lane vector type is only passed between always-inlined internal functions.
-#pragma GCC diagnostic ignored "-Wpsabi"
+#include "core/simd_lanes.h"
 
 namespace anamorph {
 namespace {
 
 // ------------------------------------------------------------------------------------- [SECTION] lanes
-typedef float V __attribute__((vector_size(32)));
-typedef int VI __attribute__((vector_size(32)));
-constexpr size_t kLanes = 8;
-#define ANAMORPH_INLINE inline __attribute__((always_inline))
+using detail::hmax;
+using detail::kLanes;
+using detail::V;
+using detail::VI;
+using detail::vabs;
+using detail::vload;
+using detail::vmax;
+using detail::vsplat;
 
-ANAMORPH_INLINE V vload(const float* p) {
-  V v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-ANAMORPH_INLINE V vsplat(float x) { return V{} + x; }
-ANAMORPH_INLINE V vabs(V x) { return x < 0 ? -x : x; }
-ANAMORPH_INLINE V vmax(V a, V b) { return a > b ? a : b; }
-ANAMORPH_INLINE float hmax(V x) {
-  float m = x[0];
-  for (size_t k = 1; k < kLanes; ++k) m = std::max(m, x[k]);
-  return m;
-}
-
-// Square roots: one AVX instruction, or two SSE ones in the baseline build.
+// Square roots: one AVX instruction, or two SSE ones in the baseline build (a portable lane loop
+// where the x86 paths are not compiled; all three are IEEE square roots, so they agree exactly).
+#if ANAMORPH_X86_SIMD
 struct IsaAvx2 {
   __attribute__((target("avx2,fma"))) static inline V sqrt(V x) {  // inlined by block_avx2's flatten
     __m256 r = _mm256_sqrt_ps(reinterpret_cast<__m256&>(x));
@@ -66,16 +53,23 @@ struct IsaAvx2 {
     for (int k = 0; k < 8; ++k) _mm256_storeu_ps(buf + m * k, row[k]);
     for (int j = 0; j < 2 * m; ++j) _mm_stream_ps(dst + 4 * j, _mm_load_ps(buf + 4 * j));
   }
+  static void fence() { _mm_sfence(); }  // the streamed records are visible to other threads
   static constexpr bool kRecords = true;
 };
+#endif
 struct IsaBase {
   static void stream_records(const V*, int, float*) {}
+  static void fence() {}
   static constexpr bool kRecords = false;
   ANAMORPH_INLINE static V sqrt(V x) {
     float f[8];
     std::memcpy(f, &x, sizeof f);
+#if ANAMORPH_X86_SIMD
     _mm_storeu_ps(f, _mm_sqrt_ps(_mm_loadu_ps(f)));
     _mm_storeu_ps(f + 4, _mm_sqrt_ps(_mm_loadu_ps(f + 4)));
+#else
+    for (float& v : f) v = __builtin_sqrtf(v);
+#endif
     V r;
     std::memcpy(&r, f, sizeof r);
     return r;
@@ -235,9 +229,10 @@ ANAMORPH_INLINE void block_body(const BlockOut& o, size_t begin, size_t cnt, siz
       }
     }
   }
-  if constexpr (Isa::kRecords) _mm_sfence();  // the streamed records are visible to other threads
+  Isa::fence();
 }
 
+#if ANAMORPH_X86_SIMD
 __attribute__((target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw"), flatten)) void block_avx512(
     const BlockOut& o, size_t begin, size_t cnt, size_t stride, const float* p, const float* jac) {
   block_body<IsaAvx2>(o, begin, cnt, stride, p, jac);
@@ -246,6 +241,7 @@ __attribute__((target("avx2,fma"), flatten)) void block_avx2(const BlockOut& o, 
                                                              size_t stride, const float* p, const float* jac) {
   block_body<IsaAvx2>(o, begin, cnt, stride, p, jac);
 }
+#endif
 __attribute__((flatten)) void block_base(const BlockOut& o, size_t begin, size_t cnt, size_t stride,
                                          const float* p, const float* jac) {
   block_body<IsaBase>(o, begin, cnt, stride, p, jac);
@@ -384,9 +380,11 @@ void SplatDeformer::update(const DeformationField& field, const OrbitView& v, De
   static const SimdLevel level = simd_level();
   field.evaluate_blocks_soa(positions_.data(), n_, v, true,
                             [&](size_t begin, size_t cnt, size_t stride, const float* p, const float* jac) {
-                              if (level == SimdLevel::kAvx512) block_avx512(o, begin, cnt, stride, p, jac);
-                              else if (level == SimdLevel::kAvx2) block_avx2(o, begin, cnt, stride, p, jac);
-                              else block_base(o, begin, cnt, stride, p, jac);
+#if ANAMORPH_X86_SIMD
+                              if (level == SimdLevel::kAvx512) return block_avx512(o, begin, cnt, stride, p, jac);
+                              if (level == SimdLevel::kAvx2) return block_avx2(o, begin, cnt, stride, p, jac);
+#endif
+                              block_base(o, begin, cnt, stride, p, jac);
                             });
 }
 

@@ -6,18 +6,22 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "core/simd_lanes.h"  // ANAMORPH_X86_SIMD
+
 namespace anamorph {
 
 namespace {
 
 SimdLevel detect() {
   SimdLevel cpu = SimdLevel::kScalar;
+#if ANAMORPH_X86_SIMD
   if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
     cpu = SimdLevel::kAvx2;
     if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw"))
       cpu = SimdLevel::kAvx512;
   }
+#endif
   const char* env = std::getenv("ANAMORPH_SIMD");
   if (!env || !*env) return cpu;
   for (SimdLevel l : {SimdLevel::kScalar, SimdLevel::kAvx2, SimdLevel::kAvx512})

@@ -15,10 +15,7 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/core/simd.h"
-
-// The 8-lane vector type below is only used inside always-inlined internal functions, so the ABI
-// note about passing AVX vectors without AVX does not concern any interface.
-#pragma GCC diagnostic ignored "-Wpsabi"
+#include "core/simd_lanes.h"
 
 namespace anamorph {
 
@@ -238,21 +235,15 @@ struct Scratch {
   }
 };
 
-#define ANAMORPH_INLINE inline __attribute__((always_inline))
-
-// 8 float lanes (GCC/Clang vector extension): AVX registers in the AVX2 build of the block body, pairs
-// of SSE registers in the baseline one. Arrays in Scratch are padded to a multiple of 8 entries.
-typedef float V __attribute__((vector_size(32)));
-constexpr size_t kLanes = 8;
-ANAMORPH_INLINE V vload(const float* p) {
-  V v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-ANAMORPH_INLINE void vstore(float* p, V v) { std::memcpy(p, &v, sizeof v); }
-ANAMORPH_INLINE V vsplat(float x) { return V{} + x; }
-ANAMORPH_INLINE V vmin(V a, V b) { return a < b ? a : b; }
-ANAMORPH_INLINE V vmax(V a, V b) { return a > b ? a : b; }
+// 8 float lanes (core/simd_lanes.h): AVX registers in the AVX2 build of the block body, pairs of SSE
+// registers in the baseline one. Arrays in Scratch are padded to a multiple of 8 entries.
+using detail::kLanes;
+using detail::V;
+using detail::vload;
+using detail::vmax;
+using detail::vmin;
+using detail::vsplat;
+using detail::vstore;
 ANAMORPH_INLINE V vclamp01(V x) { return vmin(vmax(x, vsplat(0.f)), vsplat(1.f)); }
 
 // One layer on a block of n points (SoA stride b, both multiples of kLanes after padding), in three
@@ -502,7 +493,9 @@ ANAMORPH_INLINE void process_block_body(const BlockContext& ctx, const float* po
 }
 
 // The block body compiled three times, picked once by simd_level(): AVX-512 (the same 8 lanes, but 32
-// vector registers: no spills in the Jacobian update, ~5 % faster), AVX2+FMA, and the baseline ISA.
+// vector registers: no spills in the Jacobian update), AVX2+FMA, and the baseline ISA (the only one
+// where the x86 paths are not compiled, see core/simd_lanes.h).
+#if ANAMORPH_X86_SIMD
 __attribute__((target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw"))) void process_block_avx512(
     const BlockContext& ctx, const float* positions, size_t begin, size_t n, bool jac, Scratch& s) {
   process_block_body(ctx, positions, begin, n, jac, s);
@@ -511,16 +504,19 @@ __attribute__((target("avx2,fma"))) void process_block_avx2(const BlockContext& 
                                                              size_t begin, size_t n, bool jac, Scratch& s) {
   process_block_body(ctx, positions, begin, n, jac, s);
 }
+#endif
 void process_block_base(const BlockContext& ctx, const float* positions, size_t begin, size_t n, bool jac,
                         Scratch& s) {
   process_block_body(ctx, positions, begin, n, jac, s);
 }
 void process_block(const BlockContext& ctx, const float* positions, size_t begin, size_t n, bool jac,
                    Scratch& s) {
+#if ANAMORPH_X86_SIMD
   static const SimdLevel level = simd_level();
-  if (level == SimdLevel::kAvx512) process_block_avx512(ctx, positions, begin, n, jac, s);
-  else if (level == SimdLevel::kAvx2) process_block_avx2(ctx, positions, begin, n, jac, s);
-  else process_block_base(ctx, positions, begin, n, jac, s);
+  if (level == SimdLevel::kAvx512) return process_block_avx512(ctx, positions, begin, n, jac, s);
+  if (level == SimdLevel::kAvx2) return process_block_avx2(ctx, positions, begin, n, jac, s);
+#endif
+  process_block_base(ctx, positions, begin, n, jac, s);
 }
 
 Scratch& thread_scratch() {

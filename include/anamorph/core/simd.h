@@ -2,6 +2,8 @@
 // SH rotation, bake) use: the best the CPU has, or a lower one named by the environment variable
 // ANAMORPH_SIMD = scalar | avx2 | avx512 (for comparing paths and for the tests, which run the
 // affected suites once per level). Results agree between levels to float rounding.
+// A build without the x86 paths (CMake -DANAMORPH_X86_SIMD=OFF, the default off x86-64) has only
+// kScalar: the portable paths, whatever the CPU and ANAMORPH_SIMD say.
 #pragma once
 
 namespace anamorph {
