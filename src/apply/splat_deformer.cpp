@@ -377,7 +377,9 @@ void SplatDeformer::update(const DeformationField& field, const OrbitView& v, De
   }
   const BlockOut o{cov_.data(), stride_, out.positions.data(), out.cov6.data(),
                    with_sh_rotation ? out.sh_rotation.data() : nullptr};
+#if ANAMORPH_X86_SIMD
   static const SimdLevel level = simd_level();
+#endif
   field.evaluate_blocks_soa(positions_.data(), n_, v, true,
                             [&](size_t begin, size_t cnt, size_t stride, const float* p, const float* jac) {
 #if ANAMORPH_X86_SIMD
