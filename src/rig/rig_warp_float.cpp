@@ -231,13 +231,18 @@ struct ChunkLists {
       test_c1[kChunk + 8];
   alignas(32) int many_at[kChunk + 8], many_x[kChunk + 8], many_y[kChunk + 8], many_rec[kChunk + 8];
   alignas(32) int slow_at[kChunk + 8];
-  int n_sub = 0, n_test = 0, n_many = 0, n_slow = 0;
+};
+// The lists' lengths, apart from the lists (stores into a list then cannot alias them, so they stay
+// in registers).
+struct ListCounts {
+  int sub = 0, test = 0, many = 0, slow = 0;
 };
 
 // A. The cell words of points [chunk, end).
 __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_cell_words(const FloatTables& T, const BoxLanes& B,
                                                                          const float* qx, const float* qy,
-                                                                         size_t chunk, size_t end, ChunkLists& L) {
+                                                                         size_t chunk, size_t end, ChunkLists& L,
+                                                                         ListCounts& len) {
   int* const sub_lists[4] = {L.sub_at, L.sub_x, L.sub_y, L.sub_rec};
   int* const test_lists[5] = {L.test_at, L.test_x, L.test_y, L.test_c0, L.test_c1};
   for (size_t i = chunk; i < end; i += 8) {
@@ -259,21 +264,21 @@ __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_cell_words(const F
                                            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)),
                           _mm256_castps_si256(cx), _mm256_castps_si256(cy), c0, c1};
     const __m256i w[4] = {v[0], v[1], v[2], c1};
-    L.n_sub += append_lanes<4>(sub_lists, L.n_sub, w, multi);
-    L.n_test += append_lanes<5>(test_lists, L.n_test, v, second & ~multi);
+    len.sub += append_lanes<4>(sub_lists, len.sub, w, multi);
+    len.test += append_lanes<5>(test_lists, len.test, v, second & ~multi);
   }
 }
 
 // B. Sub-cells of the listed points of cells with three or more candidates (coordinates already
 // clamped to the box).
 __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_subcells(const FloatTables& T, const BoxLanes& B,
-                                                                       ChunkLists& L) {
+                                                                       ChunkLists& L, ListCounts& len) {
   const int* words = reinterpret_cast<const int*>(T.quad);
   int* const test_lists[5] = {L.test_at, L.test_x, L.test_y, L.test_c0, L.test_c1};
   int* const many_lists[4] = {L.many_at, L.many_x, L.many_y, L.many_rec};
   int* const slow_lists[1] = {L.slow_at};
-  for (int g = 0; g < L.n_sub; g += 8) {
-    const auto [lanes, valid, cx, cy] = list_group(L.sub_x, L.sub_y, g, L.n_sub);
+  for (int g = 0; g < len.sub; g += 8) {
+    const auto [lanes, valid, cx, cy] = list_group(L.sub_x, L.sub_y, g, len.sub);
     const __m256 gx = _mm256_mul_ps(_mm256_sub_ps(cx, B.x0), B.inv), gy = _mm256_mul_ps(_mm256_sub_ps(cy, B.y0), B.inv);
     const __m256i ci = _mm256_min_epi32(_mm256_cvttps_epi32(gx), B.nxm);
     const __m256i cj = _mm256_min_epi32(_mm256_cvttps_epi32(gy), B.nym);
@@ -310,22 +315,22 @@ __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_subcells(const Flo
       const __m256i crowded = _mm256_cmpeq_epi32(quad_id_at(words, base, zi, valid), _mm256_set1_epi32(kCrowdedId));
       const int lost = ~_mm256_movemask_ps(_mm256_castsi256_ps(found)) & ((1 << lanes) - 1);
       const int cm = _mm256_movemask_ps(_mm256_castsi256_ps(crowded));
-      L.n_slow += append_lanes<1>(slow_lists, L.n_slow, &atv, lost & cm);
+      len.slow += append_lanes<1>(slow_lists, len.slow, &atv, lost & cm);
       const __m256i w[4] = {atv, _mm256_castps_si256(cx), _mm256_castps_si256(cy), rec};
-      L.n_many += append_lanes<4>(many_lists, L.n_many, w, lost & ~cm);
+      len.many += append_lanes<4>(many_lists, len.many, w, lost & ~cm);
     }
     const __m256i v[5] = {atv, _mm256_castps_si256(cx), _mm256_castps_si256(cy), id0, id1};
-    L.n_test += append_lanes<5>(test_lists, L.n_test, v, _mm256_movemask_ps(_mm256_castsi256_ps(has1)));
+    len.test += append_lanes<5>(test_lists, len.test, v, _mm256_movemask_ps(_mm256_castsi256_ps(has1)));
   }
 }
 
 // B'. Listed points whose sub-cell meets three or more of the cell's candidates: the first that
 // contains the point, else the one nearest to containing it (as the scalar path decides).
 __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_many(const FloatTables& T, const BoxLanes& B,
-                                                                   ChunkLists& L) {
+                                                                   ChunkLists& L, const ListCounts& len) {
   const int* words = reinterpret_cast<const int*>(T.quad);
-  for (int g = 0; g < L.n_many; g += 8) {
-    const auto [lanes, valid, cx, cy] = list_group(L.many_x, L.many_y, g, L.n_many);
+  for (int g = 0; g < len.many; g += 8) {
+    const auto [lanes, valid, cx, cy] = list_group(L.many_x, L.many_y, g, len.many);
     const __m256i rec = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(L.many_rec + g)), valid);
     const __m256i base = _mm256_mullo_epi32(rec, _mm256_set1_epi32(kQuadStride / 2));
     __m256i best = quad_id_at(words, base, _mm256_setzero_si256(), valid);
@@ -354,9 +359,9 @@ __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_many(const FloatTa
 // C. The listed tests: inside the first candidate, else the second (the cell or sub-cell is covered
 // by the two).
 __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_tests(const FloatTables& T, const BoxLanes& B,
-                                                                    ChunkLists& L) {
-  for (int g = 0; g < L.n_test; g += 8) {
-    const auto [lanes, valid, cx, cy] = list_group(L.test_x, L.test_y, g, L.n_test);
+                                                                    ChunkLists& L, const ListCounts& len) {
+  for (int g = 0; g < len.test; g += 8) {
+    const auto [lanes, valid, cx, cy] = list_group(L.test_x, L.test_y, g, len.test);
     const __m256i c0 = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(L.test_c0 + g)), valid);
     const __m256i c1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(L.test_c1 + g));
     alignas(32) int tid[8], best[8];
@@ -406,13 +411,13 @@ __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void displacement_avx2_body(
   ChunkLists L;
   for (size_t chunk = 0; chunk < n8; chunk += kChunk) {
     const size_t end = std::min(n8, chunk + kChunk);
-    L.n_sub = L.n_test = L.n_many = L.n_slow = 0;
-    pass_cell_words(T, B, qx, qy, chunk, end, L);
-    pass_subcells(T, B, L);
-    pass_many(T, B, L);
-    pass_tests(T, B, L);
+    ListCounts len;
+    pass_cell_words(T, B, qx, qy, chunk, end, L, len);
+    pass_subcells(T, B, L, len);
+    pass_many(T, B, L, len);
+    pass_tests(T, B, L, len);
     pass_maps(T, B, qx, qy, chunk, end, L, dx, dy, jac, stride);
-    for (int k = 0; k < L.n_slow; ++k) {  // crowded cells
+    for (int k = 0; k < len.slow; ++k) {  // crowded cells
       const size_t i = chunk + static_cast<size_t>(L.slow_at[k]);
       displacement_one(T, qx[i], qy[i], dx + i, dy + i, jac ? jac + i : nullptr, stride);
     }
