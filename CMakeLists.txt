@@ -15,6 +15,13 @@ option(ANAMORPH_BUILD_STUDIO "Build anamorph-studio (GLFW + Dear ImGui)" ON)
 option(ANAMORPH_WERROR "Treat warnings as errors in our own targets (CI turns it on)" OFF)
 option(ANAMORPH_SANITIZE "Build our targets and tests with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(ANAMORPH_BUILD_FUZZ "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
+# The AVX2/AVX-512 kernels (picked at run time by the CPU); OFF, or off x86-64: the portable paths only.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(ANAMORPH_X86_SIMD_DEFAULT ON)
+else()
+  set(ANAMORPH_X86_SIMD_DEFAULT OFF)
+endif()
+option(ANAMORPH_X86_SIMD "Compile the x86 vector kernels (AVX2+FMA, AVX-512)" ${ANAMORPH_X86_SIMD_DEFAULT})
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
