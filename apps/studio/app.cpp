@@ -181,7 +181,7 @@ void App::poll_job() {
 
 void App::new_layer_here(const std::string& name) {
   if (busy()) return;
-  NewLayerRequest r;
+  LayerRequest r;
   r.name = name;
   r.view = free_view_;
   r.camera = framing_;

@@ -243,11 +243,11 @@ Project load_project(const fs::path& path) {
   return project_from_json(read_text(path, "project"), "project '" + path.string() + "'");
 }
 
-FieldLayer field_layer(const ProjectLayer& l) {
+FieldLayer field_layer(const ProjectLayer& l, std::shared_ptr<const Warp2D> warp) {
   FieldLayer f;
   f.name = l.name;
   f.enabled = l.enabled;
-  f.warp = std::make_shared<RigWarp>(l.rig);
+  f.warp = warp ? std::move(warp) : std::make_shared<RigWarp>(l.rig);
   f.camera = make_orbit_camera(l.rig.view, l.rig.camera);
   f.view = l.rig.view;
   f.basis = l.basis;

@@ -254,29 +254,4 @@ RenderResult render_headless(const Model& model, const Camera& camera, const Ren
   return renderer.render(model, camera, options);
 }
 
-OrbitParams orbit_params_for_model(const Model& model, int width, int height, double fov_y, double fill) {
-  const Bounds b = model.bounds();
-  if (!b.valid)
-    throw InputError("orbit_params_for_model: the model has no finite splat or vertex to frame");
-  if (width < 1 || height < 1)
-    throw InputError("orbit_params_for_model: image size must be positive, got " + std::to_string(width) + "x" +
-                     std::to_string(height));
-  if (!(fov_y > 0 && fov_y < 3.14159))
-    throw InputError("orbit_params_for_model: vertical field of view must lie in (0, pi) radians, got " +
-                     std::to_string(fov_y));
-  if (!(fill > 0 && fill <= 1))
-    throw InputError("orbit_params_for_model: fill must lie in (0, 1], got " + std::to_string(fill));
-  const double fov_x = 2.0 * std::atan(std::tan(0.5 * fov_y) * width / height);
-  const double half = 0.5 * std::min(fov_x, fov_y);
-  const double r = std::max(static_cast<double>(b.radius()), 1e-6);
-  OrbitParams p;
-  p.target = b.center().cast<double>();
-  // The sphere's silhouette subtends asin(r/d): make it `fill` of the half field of view.
-  p.radius = r / std::sin(std::min(half * fill, 1.5));
-  p.fov_y = fov_y;
-  p.width = width;
-  p.height = height;
-  return p;
-}
-
 }  // namespace anamorph

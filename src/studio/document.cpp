@@ -19,19 +19,6 @@ namespace {
 
 fs::path untitled_base() { return fs::current_path() / "untitled.anamorph.json"; }
 
-// field_layer() without building a warp (the document keeps its own, re-posable ones).
-FieldLayer layer_record(const ProjectLayer& l, std::shared_ptr<const Warp2D> warp) {
-  FieldLayer f;
-  f.name = l.name;
-  f.enabled = l.enabled;
-  f.warp = std::move(warp);
-  f.camera = make_orbit_camera(l.rig.view, l.rig.camera);
-  f.view = l.rig.view;
-  f.basis = l.basis;
-  f.depth = l.depth;
-  return f;
-}
-
 }  // namespace
 
 Model load_studio_model(const std::string& name, const ModelLoadOptions& o) {
@@ -85,18 +72,7 @@ bool is_project_file(const fs::path& path) {
   return head.find("anamorph-project") != std::string::npos;
 }
 
-ProjectLayer build_layer(const LayerSeed& seed) {
-  ProjectLayer layer;
-  layer.name = seed.name;
-  layer.basis = seed.basis;
-  validate_basis(layer.basis);
-  layer.depth = seed.depth;
-  validate_depth(layer.depth);
-  layer.rig = build_rig(seed.mask, seed.view, seed.camera, {}, seed.rig);
-  if (layer.rig.mesh.vertices.rows() == 0)
-    throw InputError("the model covers nothing from this view: no silhouette to rig");
-  return layer;
-}
+ProjectLayer build_layer(const LayerSeed& seed) { return layer_from_mask(seed.request, seed.mask); }
 
 Rig rig_with_handle(const Rig& rig, const Eigen::Vector2d& point, const BbwOptions& bbw) {
   Rig out = rig;
@@ -188,39 +164,17 @@ void Document::redo() {
 std::string Document::undo_label() const { return can_undo() ? history_[undo_pos_ - 1]->label() : ""; }
 std::string Document::redo_label() const { return can_redo() ? history_[undo_pos_]->label() : ""; }
 
-LayerSeed Document::seed_layer(const NewLayerRequest& r) const {
+LayerSeed Document::seed_layer(const LayerRequest& r) const {
   if (!render_mask_) throw InputError("new layer: the document has no mask renderer");
   LayerSeed s;
-  s.name = r.name.empty() ? "layer " + std::to_string(project_.layers.size() + 1) : r.name;
-  s.view = r.view;
-  s.camera = r.camera;
-  s.basis = r.basis;
-  if (r.depth_range) {
-    s.depth.use_range = true;
-    s.depth.near = (*r.depth_range)[0];
-    s.depth.far = (*r.depth_range)[1];
-    s.depth.falloff = r.depth_falloff;
-  }
-  validate_depth(s.depth);
-  s.rig = r.rig;
-  const Camera camera = make_orbit_camera(r.view, r.camera);
-  std::optional<Eigen::Vector2f> range;
-  if (r.depth_range) range = r.depth_range->cast<float>();
-  if (field_.is_identity(r.view)) {
-    s.mask = render_mask_(model_, camera, range);
-  } else {
-    Model seen;
-    deformed(r.view, seen);
-    s.mask = render_mask_(seen, camera, range);
-  }
-  if (s.mask.channels != 1 || s.mask.width != camera.width || s.mask.height != camera.height)
-    throw InputError("new layer: the mask renderer returned a " + std::to_string(s.mask.width) + "x" +
-                     std::to_string(s.mask.height) + "x" + std::to_string(s.mask.channels) + " image for a " +
-                     std::to_string(camera.width) + "x" + std::to_string(camera.height) + " view");
+  s.request = r;
+  s.request.name = layer_name(r, project_.layers.size());
+  layer_depth(r);  // a bad range is reported before the (slow) render
+  s.mask = render_layer_mask(field_, model_, s.request, render_mask_);
   return s;
 }
 
-size_t Document::new_layer(const NewLayerRequest& request) {
+size_t Document::new_layer(const LayerRequest& request) {
   ProjectLayer layer = build_layer(seed_layer(request));
   const size_t index = project_.layers.size();
   execute(make_add_layer(index, std::move(layer)));
@@ -259,7 +213,7 @@ void Document::rebuild_field() {
   for (const ProjectLayer& l : project_.layers) {
     auto warp = std::make_shared<RigWarp>(l.rig);
     warps_.push_back(warp);
-    field_.add_layer(layer_record(l, warp));
+    field_.add_layer(field_layer(l, warp));
   }
 }
 
@@ -280,7 +234,7 @@ void Document::sync(const Change& c) {
       warps_[c.layer]->set_pose(l.rig);
     } else {
       if (c.kind == Change::kLayer) warps_[c.layer] = std::make_shared<RigWarp>(l.rig);
-      field_.replace_layer(c.layer, layer_record(l, warps_[c.layer]));
+      field_.replace_layer(c.layer, field_layer(l, warps_[c.layer]));
     }
   }
   clamp_selection();

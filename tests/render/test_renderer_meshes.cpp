@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "anamorph/core/error.h"
+#include "anamorph/model/framing.h"
 #include "gl_fixture.h"
 
 namespace anamorph {
@@ -215,14 +216,14 @@ TEST_P(RendererMeshes, FrameModelAndOneCallRender) {
   ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   m.meshes.push_back(quad({-1, -1, 0}, {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}));
-  const OrbitParams p = orbit_params_for_model(m, 64, 48);
+  const OrbitParams p = frame_model(m, {.width = 64, .height = 48});
   const RenderResult res = r->render(m, OrbitView{0.0, 0.0}, p);
   EXPECT_EQ(res.rgba.width, 64);
   EXPECT_EQ(res.rgba.height, 48);
   EXPECT_EQ(res.mask.pixel(32, 24)[0], 255);
   // The quad is framed: nothing touches the border.
   for (int x = 0; x < 64; ++x) EXPECT_EQ(res.mask.pixel(x, 0)[0], 0);
-  EXPECT_THROW(orbit_params_for_model(Model{}, 64, 48), InputError);
+  EXPECT_THROW(frame_model(Model{}, {.width = 64, .height = 48}), InputError);
 }
 
 TEST_P(RendererMeshes, UpdateMeshVerticesMovesTheMesh) {

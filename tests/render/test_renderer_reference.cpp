@@ -7,6 +7,7 @@
 
 #include "anamorph/io/splat_io.h"
 #include "anamorph/model/demo_model.h"
+#include "anamorph/model/framing.h"
 #include "anamorph/render/splat_reference.h"
 #include "gl_fixture.h"
 
@@ -47,7 +48,7 @@ TEST_P(RendererReference, RealTrainedSplatsMatchCpuReference) {
   Model m;
   m.splats = read_splats(file);
   ASSERT_EQ(m.splats.size(), 100u);
-  const OrbitParams p = orbit_params_for_model(m, 128, 128);
+  const OrbitParams p = frame_model(m, {.width = 128, .height = 128});
   const Camera cam = make_orbit_camera({0.4, 0.2}, p);
   const RenderResult gpu = r->render(m, cam);
   const RenderResult cpu = render_splats_reference(m.splats, cam);
@@ -64,7 +65,7 @@ TEST_P(RendererReference, DemoModelWithMeshesAndSplats) {
   Model m;
   m.splats = make_demo_splats({.mesh_resolution = 24, .splat_count = 20000});
   m.meshes = make_demo_parts({.mesh_resolution = 24});
-  const OrbitParams p = orbit_params_for_model(m, 96, 96);
+  const OrbitParams p = frame_model(m, {.width = 96, .height = 96});
   const OrbitView v{0.5, 0.3};
   const RenderResult both = r->render(m, v, p);
   EXPECT_EQ(r->stats().splats_uploaded, 20000u);

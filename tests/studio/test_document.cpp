@@ -35,8 +35,8 @@ class DocumentTest : public ::testing::Test {
   void SetUp() override {
     doc_ = std::make_unique<Document>(Document::open("demo", {.demo_splats = 3000}, ellipse_mask));
   }
-  NewLayerRequest request(double az_deg, double polar_deg) const {
-    NewLayerRequest r;
+  LayerRequest request(double az_deg, double polar_deg) const {
+    LayerRequest r;
     r.view = {deg_to_rad(az_deg), deg_to_rad(polar_deg)};
     r.camera = frame_model(doc_->model(), framing_options(160));
     r.rig.mesh.max_area_px2 = 40;

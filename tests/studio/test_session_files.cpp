@@ -39,7 +39,7 @@ TEST(Autosaver, WritesWhenDirtyAndDueAndOffersRecovery) {
   Autosaver saver({.interval_s = 10.0});
   const auto t0 = Autosaver::Clock::now();
   EXPECT_FALSE(saver.tick(doc, t0));  // clean: nothing to do
-  NewLayerRequest r;
+  LayerRequest r;
   r.camera = frame_model(doc.model(), framing_options(120));
   doc.new_layer(r);
   EXPECT_FALSE(saver.tick(doc, t0 + std::chrono::seconds(5)));  // dirty, not due yet

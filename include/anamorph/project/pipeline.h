@@ -6,27 +6,18 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "anamorph/core/camera.h"
 #include "anamorph/core/image.h"
 #include "anamorph/field/deformation_field.h"
+#include "anamorph/model/framing.h"
 #include "anamorph/model/model.h"
 #include "anamorph/project/project.h"
 #include "anamorph/rig/handle_script.h"
 #include "anamorph/rig/rig.h"
 
 namespace anamorph {
-
-struct FramingOptions {
-  std::optional<double> radius = std::nullopt;  // orbit radius, world units; default: the model fits
-  double fov_deg = 50.0;         // vertical field of view, degrees, in (0, 180)
-  int width = 800, height = 800; // image size, px
-};
-
-// Orbit parameters that look at the model's bounding-box centre from far enough to see all of it
-// (or from `radius`). Throws InputError for an empty model, a bad field of view or size, and for a
-// radius that puts the camera inside the model's bounding sphere.
-OrbitParams frame_model(const Model& model, const FramingOptions& options = {});
 
 // The model as the field deforms it when seen from v (splats: means, covariances, SH; meshes:
 // vertices and normals). `out` is reused across calls (no reallocation when sizes match).
@@ -48,9 +39,29 @@ struct LayerRequest {
   RigOptions rig;                         // silhouette, mesh and weight options
 };
 
+// The name a new layer gets: request.name, or "layer N" for the N-th layer when it is empty.
+std::string layer_name(const LayerRequest& request, size_t layer_count);
+
+// The layer's depth gate from the request's range and falloff; InputError for a bad range.
+LayerDepth layer_depth(const LayerRequest& request);
+
+// The mask a new layer is rigged on: the model as deformed by `field` at request.view (the
+// undeformed model where the field is the identity there), seen from the request's camera, only the
+// depths in its depth range. Throws InputError without a mask renderer or when the renderer returns
+// an image of another size or channel count.
+Image render_layer_mask(const DeformationField& field, const Model& original, const LayerRequest& request,
+                        const MaskRenderer& render_mask);
+
+// A layer from its mask: the basis and depth validated, the silhouette meshed with `handle_points`
+// inserted as vertices (px), the weights solved, every handle at rest; named request.name as it is.
+// Throws InputError for bad options and for a mask that covers nothing.
+ProjectLayer layer_from_mask(const LayerRequest& request, const Image& mask,
+                             const std::vector<Eigen::Vector2d>& handle_points = {});
+
 // Builds a layer: renders the model deformed by the project's current layers at request.view,
 // extracts the silhouette, meshes it with the script's handles inserted, solves the weights and sets
-// the handles' transforms from the script. The project is not modified.
+// the handles' transforms from the script (render_layer_mask + layer_from_mask). The project is not
+// modified.
 ProjectLayer author_layer(const Project& project, const Model& original, const LayerRequest& request,
                           const HandleScript& script, const MaskRenderer& render_mask);
 

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -80,7 +81,8 @@ Project load_project(const std::filesystem::path& path);
 // The field of the project's enabled and disabled layers (disabled ones kept, switched off), each
 // layer's warp a RigWarp of its rig.
 DeformationField build_field(const Project& project, const FieldOptions& options = {});
-// One layer as the field sees it.
-FieldLayer field_layer(const ProjectLayer& layer);
+// One layer as the field sees it; its warp is `warp` when given (a caller that keeps its own, e.g. to
+// re-pose it), a new RigWarp of the layer's rig otherwise.
+FieldLayer field_layer(const ProjectLayer& layer, std::shared_ptr<const Warp2D> warp = nullptr);
 
 }  // namespace anamorph

@@ -167,12 +167,4 @@ class Renderer {
 // Slower than keeping a Renderer when rendering many frames.
 RenderResult render_headless(const Model& model, const Camera& camera, const RenderOptions& options = {});
 
-// Orbit parameters that frame a model: target at its bounds' centre, radius such that the bounding
-// sphere fills `fill` (0, 1] of the smaller image side at the given vertical field of view.
-// Throws InputError for an empty model, a non-positive size or a fill outside (0, 1].
-// (The project module's frame_model(model, FramingOptions) is the pipeline's framing; this one
-// needs no project dependency.)
-OrbitParams orbit_params_for_model(const Model& model, int width, int height,
-                                   double fov_y = 0.8726646259971648, double fill = 0.9);
-
 }  // namespace anamorph

@@ -44,7 +44,7 @@ Model load_studio_model(const std::string& name, const ModelLoadOptions& options
 // Throws InputError for max_splats = 0.
 Model preview_model(const Model& model, size_t max_splats);
 
-// Framing (anamorph/project/pipeline.h) for a size × size image with the other options at their defaults.
+// Framing (anamorph/model/framing.h) for a size × size image with the other options at their defaults.
 FramingOptions framing_options(int size);
 
 // Whether `path` names a project file (ends with .anamorph.json, or .json holding a project).
@@ -52,17 +52,12 @@ bool is_project_file(const std::filesystem::path& path);
 
 // Inputs of a new layer whose mask has been rendered (on the UI thread).
 struct LayerSeed {
-  std::string name;
-  OrbitView view;        // radians
-  OrbitParams camera;    // orbit camera; its size is the rig (mask) size
-  ViewBasis basis;
-  LayerDepth depth;
-  RigOptions rig;
-  Image mask;            // 1 channel, camera.width × camera.height
+  LayerRequest request;  // its name resolved ("layer N" when it was empty)
+  Image mask;            // 1 channel, request.camera.width × request.camera.height
 };
 
-// The slow half of "new layer here" (any thread): silhouette, quality mesh, no handles yet.
-// Throws InputError (empty mask, bad options).
+// The slow half of "new layer here" (any thread): silhouette, quality mesh, no handles yet
+// (layer_from_mask). Throws InputError (empty mask, bad options).
 ProjectLayer build_layer(const LayerSeed& seed);
 
 // The slow half of "add handle" (any thread): a copy of `rig` with a handle at `point` (px; inserted
@@ -71,16 +66,6 @@ ProjectLayer build_layer(const LayerSeed& seed);
 // angle of Dφ(p)'s rotation part — so adding a handle to a posed rig does not pull that part back to
 // rest. Throws InputError for a point outside the image or within 0.5 px of a handle.
 Rig rig_with_handle(const Rig& rig, const Eigen::Vector2d& point, const BbwOptions& bbw = {});
-
-struct NewLayerRequest {
-  std::string name;                // "" → "layer N"
-  OrbitView view;                  // radians
-  OrbitParams camera;              // the layer's orbit camera (size = rig size, px)
-  ViewBasis basis;                 // widths in degrees
-  std::optional<Eigen::Vector2d> depth_range;  // camera depths the layer acts on (and its mask shows)
-  double depth_falloff = 0.05;
-  RigOptions rig;
-};
 
 struct Selection {
   std::optional<size_t> layer;
@@ -129,9 +114,9 @@ class Document {
 
   // Renders the mask for a new layer at request.view of the model as deformed by the current layers
   // (UI thread: the mask renderer may use GL). Throws InputError without a mask renderer.
-  LayerSeed seed_layer(const NewLayerRequest& request) const;
+  LayerSeed seed_layer(const LayerRequest& request) const;
   // Synchronous "new layer here": seed_layer + build_layer + AddLayer; returns the new layer's index.
-  size_t new_layer(const NewLayerRequest& request);
+  size_t new_layer(const LayerRequest& request);
   // Synchronous "add handle": rig_with_handle + AddHandle; returns the new handle's index.
   size_t add_handle(size_t layer, const Eigen::Vector2d& point);
   // The index of the handle whose rest position is within 0.5 px of `point` after add.
