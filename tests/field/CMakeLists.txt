@@ -4,5 +4,6 @@ anamorph_test(field
     ${CMAKE_CURRENT_SOURCE_DIR}/test_lift.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/test_view_basis.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/test_deformation_field.cpp
-  DEPS anamorph::field)
+    ${CMAKE_CURRENT_SOURCE_DIR}/test_field_gpu_data.cpp
+  DEPS anamorph::field anamorph::rig)
 anamorph_test_simd_levels(field)
