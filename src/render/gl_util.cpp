@@ -2,6 +2,7 @@
 #include "gl_util.h"
 
 #include <algorithm>
+#include <functional>
 #include <vector>
 
 #include "anamorph/core/error.h"
@@ -51,9 +52,11 @@ GLuint compile(const char* name, GLenum type, const char* src) {
   return s;
 }
 
-Program link(const char* name, std::initializer_list<GLuint> shaders) {
+Program link(const char* name, std::initializer_list<GLuint> shaders,
+             const std::function<void(GLuint)>& before_link = {}) {
   const GLuint p = glCreateProgram();
   for (GLuint s : shaders) glAttachShader(p, s);
+  if (before_link) before_link(p);
   glLinkProgram(p);
   for (GLuint s : shaders) {
     glDetachShader(p, s);
@@ -78,6 +81,16 @@ Program make_program(const char* name, const char* vertex_src, const char* fragm
   const GLuint vs = compile(name, GL_VERTEX_SHADER, vertex_src);
   const GLuint fs = compile(name, GL_FRAGMENT_SHADER, fragment_src);
   return link(name, {vs, fs});
+}
+
+Program make_feedback_program(const char* name, const char* vertex_src, const char* fragment_src,
+                              const std::vector<const char*>& inputs, const std::vector<const char*>& varyings) {
+  const GLuint vs = compile(name, GL_VERTEX_SHADER, vertex_src);
+  const GLuint fs = compile(name, GL_FRAGMENT_SHADER, fragment_src);
+  return link(name, {vs, fs}, [&](GLuint p) {
+    for (size_t i = 0; i < inputs.size(); ++i) glBindAttribLocation(p, static_cast<GLuint>(i), inputs[i]);
+    glTransformFeedbackVaryings(p, static_cast<GLsizei>(varyings.size()), varyings.data(), GL_SEPARATE_ATTRIBS);
+  });
 }
 
 Program make_compute_program(const char* name, const char* compute_src) {

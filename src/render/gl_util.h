@@ -5,6 +5,7 @@
 
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace anamorph::gl {
 
@@ -54,6 +55,10 @@ VertexArray make_vertex_array();
 // Compiles and links; throws anamorph::Error with the info log on failure. `name` labels messages.
 Program make_program(const char* name, const char* vertex_src, const char* fragment_src);
 Program make_compute_program(const char* name, const char* compute_src);
+// A transform-feedback program: vertex inputs bound to locations 0, 1, … in order, the varyings
+// captured into separate buffers (binding i ← varyings[i]).
+Program make_feedback_program(const char* name, const char* vertex_src, const char* fragment_src,
+                              const std::vector<const char*>& inputs, const std::vector<const char*>& varyings);
 
 // Throws anamorph::Error naming `where` if glGetError reports an error (out of memory etc.).
 void check_error(const char* where);
