@@ -275,7 +275,6 @@ TEST(GpuField, ManyLayersDepthRangesBothBasesAndRepose) {
   for (const OrbitView& v : views_near(p)) {
     most_active = std::max(most_active, f.active_layers(v).size());
     compare_splats(*g, f, rest, v, radius);
-    const Compared c = compare_splats(*g, f, rest, v, radius);
   }
   EXPECT_GE(most_active, 3u);  // views where several layers compose
   // Re-pose a handle of layer 2: only its maps are re-uploaded, and the GPU follows the CPU field.
