@@ -76,6 +76,8 @@ Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
 
 Renderer::~Renderer() = default;
 
+bool Renderer::software_gl() const { return impl_->software_gl; }
+
 const RendererStats& Renderer::stats() const { return impl_->stats; }
 void Renderer::set_profiling(bool on) { impl_->profiling = on; }
 void Renderer::set_default_splat_rasterizer(SplatRasterizer method) { impl_->default_rasterizer = method; }

@@ -152,6 +152,8 @@ class Renderer {
   unsigned int framebuffer() const;
 
   const RendererStats& stats() const;
+  // Whether the GL is a software one (llvmpipe, softpipe, SwiftShader), by GL_RENDERER.
+  bool software_gl() const;
   // What RenderOptions::splat_rasterizer = kAuto means for this renderer (kAuto: by GL renderer).
   void set_default_splat_rasterizer(SplatRasterizer method);
   // Profiling: a glFinish after the splat projection pass, so that stats().splat_project_ms is

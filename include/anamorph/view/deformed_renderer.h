@@ -7,25 +7,53 @@
 // (Renderer::update_splat_geometry, update_mesh_vertices). The image equals drawing
 // deform_model(field, v, model) — the splats' SH along Rᵀd are the rotated coefficients' colours —
 // within 8-bit rounding (tested), at a fraction of the cost. Needs the renderer's GL context current.
+//
+// Field paths (set_field_path): kCpu evaluates the field with SplatDeformer / deform_mesh; kGpu with
+// GpuField (render/shaders/field.glsl, a transform-feedback pass) and reads the result back for the
+// renderer's CPU culling and depth sort; kAuto (default) takes the GPU where the GL is a hardware one
+// and the field's warps are all rig warps, the CPU otherwise. The GPU tables are re-packed when a
+// layer's camera, depth or count changes, and only a layer's triangle maps when its warp object is
+// replaced by one with the same mesh (a re-posed rig; a warp changed in place is not noticed).
 #pragma once
 
+#include <memory>
+#include <string>
 #include <vector>
 
 #include "anamorph/apply/splat_deformer.h"
 #include "anamorph/field/deformation_field.h"
+#include "anamorph/field/field_gpu_data.h"
 #include "anamorph/model/model.h"
+#include "anamorph/render/gpu_field.h"
 #include "anamorph/render/renderer.h"
 
 namespace anamorph {
 
+enum class FieldPath { kAuto, kCpu, kGpu };
+const char* field_path_name(FieldPath path);  // "auto", "cpu", "gpu"
+// Parses "auto", "cpu" or "gpu"; throws InputError naming `what` otherwise.
+FieldPath parse_field_path(const std::string& text, const std::string& what = "--field");
+
 struct DeformedDrawStats {
   double deform_ms = 0;  // field evaluation: splats (μ', Σ', rotations) and meshes
   double update_ms = 0;  // handing the new geometry to the renderer
+  FieldPath path = FieldPath::kCpu;  // the path the last update took (kCpu or kGpu)
+  double gpu_pass_ms = 0;  // GPU time of the last field pass (kGpu with set_gpu_timing), else 0
 };
 
 class DeformedRenderer {
  public:
-  explicit DeformedRenderer(Renderer& renderer) : renderer_(renderer) {}
+  explicit DeformedRenderer(Renderer& renderer);
+  ~DeformedRenderer();
+
+  // Default kAuto. kGpu throws InputError at the next update when the field has a warp other than a
+  // rig's (or more than kFieldGpuMaxActive layers act), or anamorph::Error when the GL cannot run it.
+  void set_field_path(FieldPath path) { path_ = path; }
+  FieldPath field_path() const { return path_; }
+  // Whether kAuto takes the GPU for this field (hardware GL, rig warps).
+  bool gpu_path_for(const DeformationField& field) const;
+  // GL timer queries around the GPU field pass (stats().gpu_pass_ms); costs a wait per frame.
+  void set_gpu_timing(bool on);
 
   // Uploads the model (replacing what the renderer held). The model is copied where needed; it may
   // go away after the call.
@@ -50,6 +78,8 @@ class DeformedRenderer {
 
  private:
   void apply_geometry(const DeformedSplatGeometry& g, const std::vector<TriMesh>& meshes);
+  void update_gpu(const DeformationField& field, const OrbitView& v);
+  void sync_gpu_field(const DeformationField& field);
 
   Renderer& renderer_;
   bool has_model_ = false;
@@ -61,6 +91,18 @@ class DeformedRenderer {
   DeformedSplatGeometry rest_;          // rest geometry (identity rotations), built on first use
   bool rest_ready_ = false;
   DeformedDrawStats stats_;
+  FieldPath path_ = FieldPath::kAuto;
+  // GPU path: the pass, the packed tables and what they were packed from, the rest splats uploaded.
+  std::unique_ptr<GpuField> gpu_;
+  FieldGpuData gpu_data_;
+  struct PackedLayer {
+    const Warp2D* warp = nullptr;
+    Camera camera;
+    LayerDepth depth;
+  };
+  std::vector<PackedLayer> packed_;
+  bool gpu_packed_ = false, gpu_splats_ = false, gpu_timing_ = false;
+  RowMatrix3f rest_positions_;  // splat centres in the deformer's order
 };
 
 }  // namespace anamorph
