@@ -15,7 +15,9 @@
 
 #include "anamorph/apply/splat_deformer.h"
 #include "anamorph/core/error.h"
+#include "anamorph/field/field_gpu_data.h"
 #include "anamorph/io/atomic_file.h"
+#include "anamorph/render/gpu_field.h"
 #include "anamorph/rig/rig_warp.h"
 #include "cli_util.h"
 #include "commands.h"
@@ -28,6 +30,7 @@ struct BenchArgs {
   std::string project, view, json;
   int frames = 20;
   int threads = 0;
+  bool no_gpu = false;
 };
 
 struct Timing {
@@ -49,6 +52,56 @@ Timing time_frames(int frames, F&& f) {
 }
 
 nlohmann::json to_json(const Timing& t) { return {{"min_ms", t.min_ms}, {"median_ms", t.median_ms}}; }
+
+// The GPU field (GpuField, shaders/field.glsl) on the same splats and view: the pass alone by GL timer
+// queries, and the pass with the read-back the renderer's CPU sort needs today, by wall clock.
+void bench_gpu_field(const ProjectSession& s, const OrbitView& v, int frames, nlohmann::json& report) {
+  if (!field_gpu_supported(s.field)) {
+    std::printf("  GPU field: not available for this project (a layer's warp is not a rig warp)\n");
+    return;
+  }
+  std::unique_ptr<Gl> gl;
+  std::unique_ptr<GpuField> g;
+  try {
+    gl = std::make_unique<Gl>();
+    gl->renderer();
+    g = std::make_unique<GpuField>();
+  } catch (const Error& e) {
+    std::printf("  GPU field: no GL (%s)\n", e.what());
+    return;
+  }
+  const SplatCloud& c = s.model.splats;
+  const SplatDeformer d(c);
+  const size_t n = d.size();
+  std::vector<float> pos(3 * n), cov(6 * n), rot(4 * n);
+  for (size_t k = 0; k < n; ++k) {
+    for (int j = 0; j < 3; ++j) pos[3 * k + j] = c.positions(d.order()[k], j);
+    d.rest_covariance(k, cov.data() + 6 * k);
+  }
+  const FieldGpuData data = pack_field_gpu(s.field);
+  g->set_field(data);
+  g->set_splats(pos.data(), cov.data(), n);
+  g->set_view(field_gpu_view(s.field, v));
+  g->set_timing(true);
+  std::vector<double> pass;
+  const Timing wall = time_frames(frames, [&] {
+    g->deform_splats();
+    pass.push_back(g->last_pass_ms());
+    g->read_splats(pos.data(), cov.data(), rot.data());
+  });
+  std::sort(pass.begin(), pass.end());
+  const Timing gpu{pass.front(), pass[pass.size() / 2]};
+  const char* kind = gl->renderer().software_gl() ? "software GL" : "hardware GL";
+  // Software GL (llvmpipe) runs the vertex work outside what its timer queries see: they read 0 there.
+  const bool timed = gpu.median_ms > 0.0;
+  std::printf("  GPU field (%s; tables %.2f MB), with the SH rotation: pass (GL timer query) %s; pass + read-back "
+              "(wall clock): min %.2f ms, median %.2f ms\n",
+              kind, static_cast<double>(data.bytes()) / 1e6,
+              timed ? ("min " + std::to_string(gpu.min_ms) + " ms, median " + std::to_string(gpu.median_ms) + " ms").c_str()
+                    : "not measurable on this GL (the timer query reads 0)",
+              wall.min_ms, wall.median_ms);
+  report["gpu_field"] = {{"gl", kind}, {"tables_bytes", data.bytes()}, {"pass", to_json(gpu)}, {"with_readback", to_json(wall)}};
+}
 
 void run_benchmark(const BenchArgs& a) {
   if (a.frames < 1 || a.frames > 100000) throw InputError("--frames must lie in [1, 100000], got " + std::to_string(a.frames));
@@ -119,6 +172,7 @@ void run_benchmark(const BenchArgs& a) {
       report["frame_sh"] = to_json(sh);
     }
   }
+  if (s.model.splats.size() > 0 && !a.no_gpu) bench_gpu_field(s, v, a.frames, report);
   // The bake path (what `bake` writes: scales and rotations, rotated SH coefficients, mesh normals).
   Model out;
   const Timing bake = time_frames(std::min(a.frames, 5), [&] { deform_model(s.field, v, s.model, out); });
@@ -145,6 +199,7 @@ void add_benchmark_command(CLI::App& app) {
   cmd->add_option("--frames", a->frames, "Timed frames per measurement (after one warm-up)")->capture_default_str();
   cmd->add_option("--threads", a->threads, "Worker threads (0: all cores)")->capture_default_str();
   cmd->add_option("--json", a->json, "Also write the report as JSON to this file");
+  cmd->add_flag("--no-gpu", a->no_gpu, "Skip the GPU field's timing (it needs a GL context)");
   cmd->callback([a] { run_benchmark(*a); });
 }
 

@@ -27,6 +27,7 @@ struct RenderArgs {
   std::string project;
   std::string blend;
   std::string up;
+  std::string field = "auto";
 };
 
 // Places images side by side, left to right, wrapping after `columns`.
@@ -80,6 +81,7 @@ void run_render(const RenderArgs& a) {
   std::unique_ptr<DeformedRenderer> dr;
   if (session) {
     dr = std::make_unique<DeformedRenderer>(gl.renderer());
+    dr->set_field_path(parse_field_path(a.field));
     dr->set_model(model);
   }
   for (size_t i = 0; i < views.size(); ++i) {
@@ -111,6 +113,9 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("-o,--output", a->out, "Output image (.png, .jpg)")->required();
   cmd->add_option("--mask", a->mask, "Also write the coverage mask (alpha) to this image");
   cmd->add_option("-p,--project", a->project, "Render the model as deformed by this project's layers");
+  cmd->add_option("--field", a->field, "With -p, where the field runs: auto (GPU on hardware GL, CPU on software GL), cpu, gpu")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "cpu", "gpu"}));
   cmd->add_option("--blend", a->blend, "Override the project's blend mode")->check(CLI::IsMember({"composition", "vdg"}));
   cmd->add_option("--up", a->up, "The model file's up axis: +y (default), -y (scenes from COLMAP poses), +z; "
                                   "with -p the project's own");

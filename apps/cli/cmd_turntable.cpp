@@ -10,7 +10,7 @@ namespace anamorph::cli {
 
 void add_turntable_command(CLI::App& app) {
   struct Args {
-    std::string project, out, size = "400x400", blend;
+    std::string project, out, size = "400x400", blend, field = "auto";
     TurntableOptions options;
   };
   auto a = std::make_shared<Args>();
@@ -25,8 +25,12 @@ void add_turntable_command(CLI::App& app) {
   cmd->add_option("--fov", a->options.fov_deg, "Vertical field of view, degrees")->capture_default_str();
   cmd->add_option("--fps", a->options.fps, "Frames per second of the video")->capture_default_str();
   cmd->add_option("--blend", a->blend, "Override the project's blend mode")->check(CLI::IsMember({"composition", "vdg"}));
+  cmd->add_option("--field", a->field, "Where the field runs: auto (GPU on hardware GL, CPU on software GL), cpu, gpu")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "cpu", "gpu"}));
   cmd->callback([a] {
     std::tie(a->options.width, a->options.height) = parse_size(a->size);
+    a->options.field = parse_field_path(a->field);
     ProjectSession s = load_project_session(a->project);
     if (!a->blend.empty()) {
       FieldOptions fo = s.field.options();

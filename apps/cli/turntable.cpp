@@ -40,6 +40,7 @@ void write_turntable(Gl& gl, const ProjectSession& s, const std::string& out, co
   VideoWriter writer(out, o.fps);
   Progress progress("turntable", static_cast<size_t>(o.frames));
   DeformedRenderer dr(gl.renderer());  // one upload, the field evaluated per frame
+  dr.set_field_path(o.field);
   dr.set_model(s.model);
   for (int i = 0; i < o.frames; ++i) {
     const OrbitView v{wrap_angle(deg_to_rad(o.start_azimuth_deg + 360.0 * i / o.frames)), deg_to_rad(o.polar_deg)};

@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "anamorph/view/deformed_renderer.h"
 #include "cli_util.h"
 
 namespace anamorph::cli {
@@ -16,6 +17,7 @@ struct TurntableOptions {
   int width = 400, height = 400;
   double fov_deg = 50.0;
   double fps = 24.0;
+  FieldPath field = FieldPath::kAuto;  // where the field runs (DeformedRenderer::set_field_path)
 };
 
 // Writes the turntable of session's model to `out` (.mp4, .gif or a folder ending in '/').
