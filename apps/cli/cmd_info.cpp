@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "anamorph/io/model_io.h"
 #include "anamorph/io/splat_io.h"
 #include "anamorph/model/model.h"
 #include "cli_util.h"
@@ -22,16 +23,17 @@ const char* format_name(SplatFormat f) {
 }
 
 void print_info(const std::string& path) {
-  const Model m = load_model_arg(path);
+  // One load: the format and the reader's warnings come from the same read as the model.
+  ModelReadInfo ri;
+  const bool builtin = is_builtin_model(path);
+  const Model m = builtin ? load_model_arg(path) : load_model(path, &ri);
   std::printf("file: %s\n", path.c_str());
+  if (!builtin) {
+    if (ri.splats) std::printf("format: %s\n", format_name(ri.splat_format));
+    else std::printf("format: %s mesh\n", ri.mesh_format.c_str());
+    for (const auto& w : ri.warnings) std::printf("warning: %s\n", w.c_str());
+  }
   if (m.has_splats()) {
-    if (!is_builtin_model(path)) {
-      SplatReadInfo ri;
-      // Reads the file a second time only to report the format and the reader's warnings.
-      read_splats(path, &ri);
-      std::printf("format: %s\n", format_name(ri.format));
-      for (const auto& w : ri.warnings) std::printf("warning: %s\n", w.c_str());
-    }
     const auto& s = m.splats;
     std::printf("splats: %zu\nsh degree: %d\n", s.size(), s.sh_degree);
     if (!s.extras.empty()) {

@@ -1,5 +1,6 @@
-// Header sanity checks for mesh files, run before assimp parses them: assimp's OFF reader stops
-// silently at a short file, and a lying PLY/OFF header could make a reader allocate gigabytes.
+// Header sanity checks for OFF files, run before assimp parses them: assimp's OFF reader stops
+// silently at a short file, and a lying header could make it allocate gigabytes. (PLY meshes are
+// read by our own reader, mesh_ply.cpp.)
 #include "mesh_file_checks.h"
 
 #include <fstream>
@@ -16,15 +17,6 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
-
-
-std::string read_prefix(const fs::path& path, size_t max_bytes) {
-  std::ifstream in(path, std::ios::binary);
-  std::string s(max_bytes, '\0');
-  in.read(s.data(), static_cast<std::streamsize>(max_bytes));
-  s.resize(static_cast<size_t>(in.gcount()));
-  return s;
-}
 
 // OFF: assimp's reader stops silently at a short file (and fills missing vertices with zeros), so we
 // count the data lines ourselves: the header's vertex and face counts must be present.
@@ -73,58 +65,6 @@ void check_off_counts(const fs::path& path) {
     throw FormatError("cannot read mesh " + quoted(path) + ": truncated: the header announces " +
                       std::to_string(nv) + " vertices and " + std::to_string(nf) +
                       " faces but only " + std::to_string(lines) + " data lines follow");
-}
-
-// PLY: the element counts times the smallest possible row must fit in the body, so that a lying
-// header cannot make the reader allocate gigabytes.
-void check_ply_counts(const fs::path& path, uintmax_t file_size) {
-  const std::string prefix = read_prefix(path, 64 * 1024);
-  const auto end = prefix.find("end_header");
-  if (prefix.rfind("ply", 0) != 0 || end == std::string::npos)
-    throw FormatError("cannot read mesh " + quoted(path) + ": not a PLY file (no 'ply ... end_header')");
-  std::istringstream header(prefix.substr(0, end));
-  std::string line;
-  bool ascii = false;
-  long double needed = 0;
-  long long count = 0;
-  long double row = 0;
-  auto type_size = [](const std::string& t) -> int {
-    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-    if (t == "double" || t == "float64") return 8;
-    return 4;
-  };
-  while (std::getline(header, line)) {
-    std::istringstream ls(line);
-    std::string word;
-    ls >> word;
-    if (word == "format") {
-      std::string f;
-      ls >> f;
-      ascii = f == "ascii";
-    } else if (word == "element") {
-      needed += static_cast<long double>(count) * row;
-      std::string name;
-      count = 0;
-      row = 0;
-      ls >> name >> count;
-      if (count < 0)
-        throw FormatError("cannot read mesh " + quoted(path) + ": element '" + name +
-                          "' has a negative count");
-    } else if (word == "property") {
-      std::string t;
-      ls >> t;
-      if (t == "list") ls >> t;  // only the count is certain to be there
-      row += ascii ? 2 : type_size(t);
-    }
-  }
-  needed += static_cast<long double>(count) * row;
-  const auto body = static_cast<long double>(file_size) - static_cast<long double>(end);
-  if (needed > body + 16)
-    throw FormatError("cannot read mesh " + quoted(path) + ": the PLY header announces at least " +
-                      std::to_string(static_cast<long long>(needed)) + " bytes of data but the file " +
-                      "holds " + std::to_string(static_cast<long long>(body)) +
-                      " (truncated or lying header)");
 }
 
 }  // namespace anamorph::mesh_detail

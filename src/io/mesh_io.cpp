@@ -1,6 +1,7 @@
-// Triangle-mesh files through assimp (OBJ + MTL, PLY, OFF, glTF 2.0).
+// Triangle-mesh files: OBJ + MTL, OFF and glTF 2.0 through assimp; PLY by our own reader
+// (mesh_ply.cpp), so untrusted PLY bytes never reach assimp's PLY importer.
 //
-// Header sanity checks (lying/truncated PLY and OFF headers) live in mesh_file_checks.cpp.
+// OFF header sanity checks (lying/truncated headers) live in mesh_file_checks.cpp.
 //
 // [SECTION] Reading: scene graph → TriMeshes (node transforms applied, one TriMesh per mesh instance)
 // [SECTION] Writing: TriMeshes → an aiScene we own → assimp's exporter (OFF written here: assimp 5.2
@@ -40,7 +41,9 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/atomic_file.h"
 #include "anamorph/io/image_io.h"
+#include "file_probe.h"
 #include "mesh_file_checks.h"
+#include "mesh_ply.h"
 
 namespace anamorph {
 
@@ -228,21 +231,24 @@ void visit(ReadContext& ctx, const aiNode& node, const aiMatrix4x4& parent) {
 
 }  // namespace
 
-std::vector<TriMesh> read_meshes(const fs::path& path) {
-  std::error_code ec;
-  if (!fs::exists(path, ec)) throw IoError("cannot read mesh " + quoted(path) + ": no such file");
-  if (!fs::is_regular_file(path, ec))
-    throw IoError("cannot read mesh " + quoted(path) + ": not a regular file");
-  const uintmax_t size = fs::file_size(path, ec);
-  if (ec) throw IoError("cannot read mesh " + quoted(path) + ": " + ec.message());
-  if (size == 0) throw FormatError("cannot read mesh " + quoted(path) + ": the file is empty");
-  {
-    std::ifstream probe(path, std::ios::binary);
-    if (!probe) throw IoError("cannot open mesh " + quoted(path) + " for reading");
+namespace mesh_detail {
+
+std::vector<TriMesh> read_meshes_probed(const io_detail::FileProbe& probe, std::vector<std::string>* warnings) {
+  const fs::path& path = probe.path;
+  if (probe.size == 0) throw FormatError("cannot read mesh " + quoted(path) + ": the file is empty");
+  if (probe.ply) {
+    // Our own reader: untrusted PLY bytes never reach assimp (its PLY reader crashes or hangs on
+    // damaged headers).
+    const io_detail::FileBytes bytes = io_detail::read_whole(probe);
+    return read_mesh_ply(path, *probe.ply, bytes.data.get(), bytes.size, warnings);
   }
   const std::string ext = lower(path.extension().string());
-  if (ext == ".off") mesh_detail::check_off_counts(path);
-  if (ext == ".ply") mesh_detail::check_ply_counts(path, size);
+  if (ext == ".ply")
+    throw FormatError("cannot read mesh " + quoted(path) + ": does not start with the 'ply' magic line");
+  if (ext != ".obj" && ext != ".off" && ext != ".gltf" && ext != ".glb")
+    throw FormatError("cannot read mesh " + quoted(path) + ": unsupported extension '" + ext +
+                      "' (supported: .obj, .ply, .off, .gltf, .glb)");
+  if (ext == ".off") check_off_counts(path);
 
   Assimp::Importer importer;
   const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
@@ -267,6 +273,16 @@ std::vector<TriMesh> read_meshes(const fs::path& path) {
     throw FormatError("cannot read mesh " + quoted(path) + ": no triangles" +
                       (ctx.non_triangle_meshes > 0 ? " (only points or lines: a point cloud?)" : ""));
   return ctx.out;
+}
+
+}  // namespace mesh_detail
+
+std::vector<TriMesh> read_meshes(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw IoError("cannot read mesh " + quoted(path) + ": no such file");
+  if (!fs::is_regular_file(path, ec))
+    throw IoError("cannot read mesh " + quoted(path) + ": not a regular file");
+  return mesh_detail::read_meshes_probed(io_detail::probe_file(path), nullptr);
 }
 
 // ---------------------------------------------------------------------------------------------------

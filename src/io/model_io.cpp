@@ -1,17 +1,23 @@
 // Model files by name: routes splat files to the splat readers/writers (anamorph/io/splat_io.h) and
-// mesh files to assimp (anamorph/io/mesh_io.h). A .ply is routed by its header (is_splat_ply):
-// Gaussian-splat properties → splats, otherwise a mesh.
+// mesh files to the mesh readers (anamorph/io/mesh_io.h). The file is probed once (size, first
+// bytes, PLY header parsed by our own parser) and the probe is handed to the reader, so the format
+// is detected once and the file read once per load. A PLY is routed by its header: Gaussian-splat
+// properties → splats; otherwise it must be a valid mesh header, else a FormatError names the line.
 #include "anamorph/io/model_io.h"
 
 #include <algorithm>
 #include <cctype>
-#include <fstream>
+#include <cstring>
 #include <string>
 #include <system_error>
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/mesh_io.h"
 #include "anamorph/io/splat_io.h"
+#include "file_probe.h"
+#include "mesh_file_checks.h"
+#include "mesh_ply.h"
+#include "splat_internal.h"
 
 namespace anamorph {
 
@@ -33,40 +39,48 @@ bool is_mesh_extension(const std::string& ext) {
   return ext == ".obj" || ext == ".off" || ext == ".gltf" || ext == ".glb";
 }
 
-bool starts_with_ply(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  char magic[4] = {};
-  in.read(magic, 4);
-  return in.gcount() == 4 && magic[0] == 'p' && magic[1] == 'l' && magic[2] == 'y' &&
-         (magic[3] == '\n' || magic[3] == '\r');
-}
-
 enum class Kind { kSplats, kMeshes };
 
-Kind classify(const fs::path& path, const std::string& ext) {
+Kind classify(const io_detail::FileProbe& probe, const std::string& ext) {
   if (ext == ".splat" || ext == ".spz") return Kind::kSplats;
-  if (ext == ".ply") return is_splat_ply(path) ? Kind::kSplats : Kind::kMeshes;
-  if (is_mesh_extension(ext)) return Kind::kMeshes;
-  // Unknown extension: a PLY or a splat file may still be recognised by its content.
-  if (starts_with_ply(path)) return is_splat_ply(path) ? Kind::kSplats : Kind::kMeshes;
-  try {
-    detect_splat_format(path);
-    return Kind::kSplats;
-  } catch (const FormatError&) {
+  if (probe.ply) {
+    if (splat_detail::is_splat_ply_header_for_routing(*probe.ply)) return Kind::kSplats;
+    mesh_detail::check_mesh_ply_header(*probe.ply, probe.path);
+    return Kind::kMeshes;
   }
-  throw FormatError("cannot load '" + path.string() + "': unknown model format (extension '" + ext +
+  if (ext == ".ply" || is_mesh_extension(ext)) return Kind::kMeshes;  // the mesh reader says why not
+  // Unknown extension: a splat file may still be recognised by its content.
+  const auto* d = reinterpret_cast<const uint8_t*>(probe.head.data());
+  const size_t n = probe.head.size();
+  if ((n >= 2 && d[0] == 0x1f && d[1] == 0x8b) || (n >= 4 && std::memcmp(d, "NGSP", 4) == 0))
+    return Kind::kSplats;
+  throw FormatError("cannot load '" + probe.path.string() + "': unknown model format (extension '" + ext +
                     "'); supported: " + kReadable);
 }
 
 }  // namespace
 
-Model load_model(const fs::path& path) {
+Model load_model(const fs::path& path) { return load_model(path, nullptr); }
+
+Model load_model(const fs::path& path, ModelReadInfo* info) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw IoError("cannot load '" + path.string() + "': no such file");
   if (!fs::is_regular_file(path, ec)) throw IoError("cannot load '" + path.string() + "': not a regular file");
+  const io_detail::FileProbe probe = io_detail::probe_file(path);
+  ModelReadInfo local;
+  ModelReadInfo& out = info ? *info : local;
+  out = ModelReadInfo{};
   Model model;
-  if (classify(path, lower_extension(path)) == Kind::kSplats) model.splats = read_splats(path);
-  else model.meshes = read_meshes(path);
+  if (classify(probe, lower_extension(path)) == Kind::kSplats) {
+    SplatReadInfo si;
+    model.splats = splat_detail::read_splats_probed(probe, &si);
+    out.splats = true;
+    out.splat_format = si.format;
+    out.warnings = std::move(si.warnings);
+  } else {
+    model.meshes = mesh_detail::read_meshes_probed(probe, &out.warnings);
+    out.mesh_format = probe.ply ? "ply" : lower_extension(path).substr(1);
+  }
   model.source_path = path.string();
   return model;
 }

@@ -21,8 +21,12 @@ size_t type_size(Type t);
 // int/int32, uint/uint32, float/float32, double/float64.
 std::optional<Type> parse_type(std::string_view name);
 
+// Headers longer than this are refused (a header is a few KiB; this bounds what a reader holds).
+constexpr size_t kMaxHeaderBytes = size_t{1} << 20;
+
 struct Property {
   std::string name;
+  int line = 0;  // header line it was declared on (1-based, the magic is line 1)
   std::string type_text;  // the type as the file spelled it (kept for writing extras back)
   Type type = Type::kFloat32;
   bool is_list = false;
@@ -31,6 +35,7 @@ struct Property {
 
 struct Element {
   std::string name;
+  int line = 0;
   uint64_t count = 0;
   std::vector<Property> properties;
 
@@ -45,18 +50,18 @@ struct Header {
   PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian;
   std::vector<Element> elements;
   size_t body_offset = 0;  // first byte after "end_header\n"
+  std::vector<std::string> lines;  // the header's lines, printable (for messages)
 
   int find(std::string_view element) const;  // index or -1
+  // " (header line N: 'text')" for messages about what line N declared.
+  std::string where(int line) const;
 };
 
 // Parses the header at the start of data (which may hold more than the header). Throws FormatError
-// naming `path` when the text is not a PLY header or is malformed (unknown type, missing
-// end_header, ...).
+// naming `path` and the line (number and text) when the text is not a PLY header or is malformed
+// (unknown keyword or type, bad count, property before any element, an element or property declared
+// twice, missing end_header, more than kMaxHeaderBytes, ...).
 Header parse_header(const uint8_t* data, size_t size, const std::filesystem::path& path);
-
-// Reads only as much of the file as the header needs (at most 1 MiB) and parses it.
-// Throws IoError when the file cannot be opened, FormatError as parse_header.
-Header read_header(const std::filesystem::path& path);
 
 // True when the bytes start like a PLY file ("ply" then a line break).
 bool has_ply_magic(const uint8_t* data, size_t size);

@@ -1,25 +1,29 @@
 // Internal to anamorph::io: the per-format splat readers behind read_splats, and small helpers they
-// share (whole-file reading, SH layout conversion, finiteness checks).
+// share (SH layout conversion, finiteness checks).
 #pragma once
 
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
-#include <memory>
 #include <string>
 
 #include "anamorph/io/splat_io.h"
+#include "file_probe.h"
 #include "ply_header.h"
 
 namespace anamorph::splat_detail {
 
-// A whole file in memory, read with one read call (no zero-initialisation of the buffer).
-struct FileBytes {
-  std::unique_ptr<uint8_t[]> data;
-  size_t size = 0;
-};
-FileBytes read_file_bytes(const std::filesystem::path& path);
+using io_detail::FileBytes;
+
+// read_splats on a file already probed (its header parsed once; see file_probe.h).
+SplatCloud read_splats_probed(const io_detail::FileProbe& probe, SplatReadInfo* info);
+
+// Routing for load_model: whether a PLY header is meant as splats. Broader than is_splat_ply: a
+// vertex element with any Gaussian property (f_dc_*, f_rest_*, scale_*, rot_*, opacity) or a
+// compressed layout, so that a damaged splat header gets the splat reader's message (what is
+// missing) rather than the mesh reader's.
+bool is_splat_ply_header_for_routing(const ply::Header& h);
 
 // Readers; `info` is never null here. Each throws FormatError naming the file and the problem.
 // Standard PLY. With bytes == nullptr the vertex rows are streamed from the file (binary layouts

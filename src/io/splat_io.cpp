@@ -3,9 +3,7 @@
 #include "anamorph/io/splat_io.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <cstring>
-#include <fstream>
 
 #include "anamorph/core/error.h"
 #include "splat_internal.h"
@@ -14,31 +12,22 @@ namespace anamorph {
 
 namespace splat_detail {
 
-FileBytes read_file_bytes(const std::filesystem::path& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw IoError("cannot open '" + path.string() + "': not a regular file");
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) throw IoError("cannot open '" + path.string() + "'");
-  FileBytes out;
-  const auto size = std::filesystem::file_size(path, ec);
-  if (ec) {
-    std::fclose(f);
-    throw IoError("cannot stat '" + path.string() + "': " + ec.message());
-  }
-  out.size = static_cast<size_t>(size);
-  out.data.reset(new uint8_t[std::max<size_t>(out.size, 1)]);
-  const size_t got = out.size ? std::fread(out.data.get(), 1, out.size, f) : 0;
-  std::fclose(f);
-  if (got != out.size)
-    throw IoError("cannot read '" + path.string() + "': got " + std::to_string(got) + " of " +
-                  std::to_string(out.size) + " bytes");
-  return out;
-}
-
 bool is_compressed_ply_header(const ply::Header& h) {
   const int v = h.find("vertex");
   return h.find("chunk") >= 0 && v >= 0 && h.elements[v].find("packed_position") >= 0;
+}
+
+bool is_splat_ply_header_for_routing(const ply::Header& h) {
+  if (is_gaussian_ply_header(h) || is_compressed_ply_header(h)) return true;
+  const int v = h.find("vertex");
+  if (v < 0) return false;
+  int gaussian = 0;
+  for (const auto& p : h.elements[static_cast<size_t>(v)].properties) {
+    const std::string& n = p.name;
+    gaussian += n.rfind("f_dc_", 0) == 0 || n.rfind("f_rest_", 0) == 0 || n.rfind("scale_", 0) == 0 ||
+                n.rfind("rot_", 0) == 0 || n == "opacity";
+  }
+  return gaussian >= 2;
 }
 
 bool is_gaussian_ply_header(const ply::Header& h) {
@@ -86,7 +75,7 @@ float clamped_logit(float p) {
 
 namespace {
 
-using splat_detail::FileBytes;
+using io_detail::FileProbe;
 
 bool has_extension(const std::filesystem::path& path, const char* ext) {
   std::string e = path.extension().string();
@@ -94,20 +83,17 @@ bool has_extension(const std::filesystem::path& path, const char* ext) {
   return e == ext;
 }
 
-SplatFormat detect_from_bytes(const std::filesystem::path& path, const FileBytes& b,
-                              ply::Header* header) {
-  if (b.size == 0) throw FormatError("splat file '" + path.string() + "' is empty");
-  if (ply::has_ply_magic(b.data.get(), b.size)) {
-    ply::Header h = ply::parse_header(b.data.get(), b.size, path);
-    const bool compressed = splat_detail::is_compressed_ply_header(h);
-    if (header) *header = std::move(h);
-    return compressed ? SplatFormat::kCompressedPly : SplatFormat::kPly;
-  }
-  const uint8_t* d = b.data.get();
-  if (b.size >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;    // gzip: SPZ v1–3
-  if (b.size >= 4 && std::memcmp(d, "NGSP", 4) == 0) return SplatFormat::kSpz;  // SPZ v4 / raw
-  if (has_extension(path, ".splat")) return SplatFormat::kSplat;  // headerless: trust the name
-  throw FormatError("splat file '" + path.string() +
+// The format of a probed file: a PLY by its (already parsed) header, the others by magic bytes.
+SplatFormat detect(const FileProbe& p) {
+  if (p.size == 0) throw FormatError("splat file '" + p.path.string() + "' is empty");
+  if (p.ply)
+    return splat_detail::is_compressed_ply_header(*p.ply) ? SplatFormat::kCompressedPly : SplatFormat::kPly;
+  const auto* d = reinterpret_cast<const uint8_t*>(p.head.data());
+  const size_t n = p.head.size();
+  if (n >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;    // gzip: SPZ v1–3
+  if (n >= 4 && std::memcmp(d, "NGSP", 4) == 0) return SplatFormat::kSpz;  // SPZ v4 / raw
+  if (has_extension(p.path, ".splat")) return SplatFormat::kSplat;      // headerless: trust the name
+  throw FormatError("splat file '" + p.path.string() +
                     "': unknown format (not PLY, not gzip/NGSP SPZ, and no .splat extension)");
 }
 
@@ -128,71 +114,57 @@ const char* splat_format_name(SplatFormat format) {
 }
 
 SplatFormat detect_splat_format(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("cannot open '" + path.string() + "'");
-  uint8_t head[8] = {};
-  in.read(reinterpret_cast<char*>(head), sizeof(head));
-  const size_t got = static_cast<size_t>(in.gcount());
-  if (got == 0) throw FormatError("splat file '" + path.string() + "' is empty");
-  if (ply::has_ply_magic(head, got)) {
-    const ply::Header h = ply::read_header(path);
-    return splat_detail::is_compressed_ply_header(h) ? SplatFormat::kCompressedPly
-                                                     : SplatFormat::kPly;
-  }
-  FileBytes b;
-  b.size = got;
-  b.data.reset(new uint8_t[got]);
-  std::memcpy(b.data.get(), head, got);
-  return detect_from_bytes(path, b, nullptr);
+  return detect(io_detail::probe_file(path));
 }
 
 bool is_splat_ply(const std::filesystem::path& path) {
-  {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError("cannot open '" + path.string() + "'");
-  }
   try {
-    const ply::Header h = ply::read_header(path);
-    return splat_detail::is_gaussian_ply_header(h) || splat_detail::is_compressed_ply_header(h);
+    const FileProbe p = io_detail::probe_file(path);
+    return p.ply && (splat_detail::is_gaussian_ply_header(*p.ply) ||
+                     splat_detail::is_compressed_ply_header(*p.ply));
   } catch (const FormatError&) {
     return false;
   }
 }
 
-SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info) {
+namespace splat_detail {
+
+SplatCloud read_splats_probed(const FileProbe& probe, SplatReadInfo* info) {
   SplatReadInfo local;
   SplatReadInfo* out = info ? info : &local;
   *out = SplatReadInfo{};
+  const std::filesystem::path& path = probe.path;
+  out->format = detect(probe);
   SplatCloud cloud;
   // Binary PLYs are streamed through a small buffer instead of being copied whole into memory.
-  if (detect_splat_format(path) == SplatFormat::kPly) {
-    const ply::Header h = ply::read_header(path);
-    if (splat_detail::can_stream_ply(h)) {
-      out->format = SplatFormat::kPly;
-      cloud = splat_detail::read_ply(path, nullptr, std::filesystem::file_size(path), h, out);
-      splat_detail::check_positions_finite(cloud, path);
-      return cloud;
-    }
+  if (out->format == SplatFormat::kPly && can_stream_ply(*probe.ply)) {
+    cloud = read_ply(path, nullptr, probe.size, *probe.ply, out);
+    check_positions_finite(cloud, path);
+    return cloud;
   }
-  const FileBytes bytes = splat_detail::read_file_bytes(path);
-  ply::Header header;
-  out->format = detect_from_bytes(path, bytes, &header);
+  const FileBytes bytes = io_detail::read_whole(probe);
   switch (out->format) {
     case SplatFormat::kPly:
-      cloud = splat_detail::read_ply(path, &bytes, bytes.size, header, out);
+      cloud = read_ply(path, &bytes, bytes.size, *probe.ply, out);
       break;
     case SplatFormat::kCompressedPly:
-      cloud = splat_detail::read_compressed_ply(path, bytes, header, out);
+      cloud = read_compressed_ply(path, bytes, *probe.ply, out);
       break;
     case SplatFormat::kSplat:
-      cloud = splat_detail::read_dotsplat(path, bytes, out);
+      cloud = read_dotsplat(path, bytes, out);
       break;
     case SplatFormat::kSpz:
-      cloud = splat_detail::read_spz(path, bytes, out);
+      cloud = read_spz(path, bytes, out);
       break;
   }
-  splat_detail::check_positions_finite(cloud, path);
+  check_positions_finite(cloud, path);
   return cloud;
+}
+
+}  // namespace splat_detail
+
+SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info) {
+  return splat_detail::read_splats_probed(io_detail::probe_file(path), info);
 }
 
 }  // namespace anamorph

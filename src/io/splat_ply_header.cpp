@@ -3,7 +3,6 @@
 #include <bit>
 #include <charconv>
 #include <cstring>
-#include <fstream>
 #include <limits>
 
 #include "anamorph/core/error.h"
@@ -12,8 +11,6 @@
 namespace anamorph::ply {
 
 namespace {
-
-constexpr size_t kMaxHeaderBytes = size_t{1} << 20;
 
 [[noreturn]] void fail(const std::filesystem::path& path, const std::string& what) {
   throw FormatError("PLY file '" + path.string() + "': " + what);
@@ -30,6 +27,24 @@ std::vector<std::string_view> split_words(std::string_view line) {
     i = j;
   }
   return words;
+}
+
+// The line as messages show it: non-printable bytes as '?', at most 80 characters.
+std::string printable(std::string_view line) {
+  std::string s(line.substr(0, 80));
+  for (char& c : s)
+    if (static_cast<unsigned char>(c) < 32 || static_cast<unsigned char>(c) > 126) c = '?';
+  if (line.size() > 80) s += "...";
+  return s;
+}
+
+// An element that declares rows but nothing in them would make row walks spin for nothing.
+void check_element_done(const Header& h, const std::filesystem::path& path) {
+  if (h.elements.empty()) return;
+  const Element& e = h.elements.back();
+  if (e.count > 0 && e.properties.empty())
+    fail(path, "element '" + e.name + "' declares " + std::to_string(e.count) +
+                   " rows but no properties" + h.where(e.line));
 }
 
 template <typename T>
@@ -96,6 +111,11 @@ int Element::find(std::string_view property) const {
   return -1;
 }
 
+std::string Header::where(int line) const {
+  if (line < 1 || static_cast<size_t>(line) > lines.size()) return {};
+  return " (header line " + std::to_string(line) + ": '" + lines[static_cast<size_t>(line) - 1] + "')";
+}
+
 int Header::find(std::string_view element) const {
   for (size_t i = 0; i < elements.size(); ++i)
     if (elements[i].name == element) return static_cast<int>(i);
@@ -117,19 +137,22 @@ Header parse_header(const uint8_t* data, size_t size, const std::filesystem::pat
   while (true) {
     const size_t nl = text.find('\n', pos);
     if (nl == std::string_view::npos)
-      fail(path, size > kMaxHeaderBytes ? "no 'end_header' within the first 1 MiB"
+      fail(path, size > kMaxHeaderBytes ? "no 'end_header' within the first 1 MiB (header line " +
+                                              std::to_string(line_no + 1) + " and on)"
                                         : "header ends without 'end_header' (truncated file?)");
     std::string_view line = text.substr(pos, nl - pos);
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     pos = nl + 1;
     ++line_no;
+    h.lines.push_back(printable(line));
     if (line_no == 1) continue;  // "ply"
     const auto w = split_words(line);
     if (w.empty()) continue;
-    const std::string where = " (header line " + std::to_string(line_no) + ")";
+    const std::string where = h.where(line_no);
     if (w[0] == "end_header") break;
     if (w[0] == "comment" || w[0] == "obj_info") continue;
     if (w[0] == "format") {
+      if (have_format) fail(path, "second format line" + where);
       if (w.size() < 2) fail(path, "format line without a format" + where);
       if (w[1] == "ascii")
         h.encoding = PlyEncoding::kAscii;
@@ -138,27 +161,31 @@ Header parse_header(const uint8_t* data, size_t size, const std::filesystem::pat
       else if (w[1] == "binary_big_endian")
         h.encoding = PlyEncoding::kBinaryBigEndian;
       else
-        fail(path, "unknown format '" + std::string(w[1]) + "'" + where);
+        fail(path, "unknown format '" + printable(w[1]) + "'" + where);
       have_format = true;
     } else if (w[0] == "element") {
-      if (w.size() != 3) fail(path, "malformed element line '" + std::string(line) + "'" + where);
+      if (w.size() != 3) fail(path, "malformed element line" + where);
+      check_element_done(h, path);
       Element e;
       e.name = std::string(w[1]);
+      e.line = line_no;
       const auto r = std::from_chars(w[2].data(), w[2].data() + w[2].size(), e.count);
       if (r.ec != std::errc() || r.ptr != w[2].data() + w[2].size())
-        fail(path,
-             "element '" + e.name + "' has an invalid count '" + std::string(w[2]) + "'" + where);
+        fail(path, "element '" + printable(e.name) + "' has an invalid count '" + printable(w[2]) + "'" +
+                       where);
+      if (h.find(e.name) >= 0) fail(path, "element '" + printable(e.name) + "' is declared twice" + where);
       h.elements.push_back(std::move(e));
     } else if (w[0] == "property") {
       if (h.elements.empty()) fail(path, "property before any element" + where);
       Property p;
+      p.line = line_no;
       if (w.size() == 5 && w[1] == "list") {
         p.is_list = true;
         const auto ct = parse_type(w[2]);
         const auto it = parse_type(w[3]);
         if (!ct || ct == Type::kFloat32 || ct == Type::kFloat64)
-          fail(path, "unsupported list count type '" + std::string(w[2]) + "'" + where);
-        if (!it) fail(path, "unsupported property type '" + std::string(w[3]) + "'" + where);
+          fail(path, "unsupported list count type '" + printable(w[2]) + "'" + where);
+        if (!it) fail(path, "unsupported property type '" + printable(w[3]) + "'" + where);
         p.count_type = *ct;
         p.type = *it;
         p.type_text = std::string(w[3]);
@@ -166,38 +193,27 @@ Header parse_header(const uint8_t* data, size_t size, const std::filesystem::pat
       } else if (w.size() == 3) {
         const auto t = parse_type(w[1]);
         if (!t)
-          fail(path, "unsupported property type '" + std::string(w[1]) + "' for property '" +
-                         std::string(w[2]) + "'" + where);
+          fail(path, "unsupported property type '" + printable(w[1]) + "' for property '" +
+                         printable(w[2]) + "'" + where);
         p.type = *t;
         p.type_text = std::string(w[1]);
         p.name = std::string(w[2]);
       } else {
-        fail(path, "malformed property line '" + std::string(line) + "'" + where);
+        fail(path, "malformed property line" + where);
       }
-      h.elements.back().properties.push_back(std::move(p));
+      Element& e = h.elements.back();
+      if (e.find(p.name) >= 0)
+        fail(path, "property '" + printable(p.name) + "' of element '" + printable(e.name) +
+                       "' appears twice" + where);
+      e.properties.push_back(std::move(p));
     } else {
-      fail(path, "unknown header keyword '" + std::string(w[0]) + "'" + where);
+      fail(path, "unknown header keyword '" + printable(w[0]) + "'" + where);
     }
   }
   if (!have_format) fail(path, "header has no format line");
+  check_element_done(h, path);
   h.body_offset = pos;
   return h;
-}
-
-Header read_header(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("cannot open '" + path.string() + "'");
-  std::string buf;
-  size_t chunk = 4096;
-  while (buf.size() < kMaxHeaderBytes) {
-    const size_t old = buf.size();
-    buf.resize(old + chunk);
-    in.read(buf.data() + old, static_cast<std::streamsize>(chunk));
-    buf.resize(old + static_cast<size_t>(in.gcount()));
-    if (buf.find("end_header", old >= 16 ? old - 16 : 0) != std::string::npos || !in) break;
-    chunk *= 2;
-  }
-  return parse_header(reinterpret_cast<const uint8_t*>(buf.data()), buf.size(), path);
 }
 
 double read_as_double(const uint8_t* p, Type t, bool swap) {

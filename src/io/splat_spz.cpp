@@ -29,6 +29,13 @@ namespace {
 
 constexpr uint32_t kMagic = 0x5053474e;
 constexpr size_t kExtensionAllowance = size_t{1} << 20;  // extension records we accept in v2/v3
+// Decompression bombs: what a header may declare is bounded by what the compressed bytes can hold
+// (deflate expands at most 1032:1; a ZSTD block of 128 KiB takes at least 4 bytes, so < 32768:1 —
+// 65536 leaves a margin) and by an absolute cap on the decompressed size (4 GiB: some 60 million
+// splats of degree 3, far beyond any real scene).
+constexpr uint64_t kMaxDeflateRatio = 1032;
+constexpr uint64_t kMaxZstdRatio = 65536;
+constexpr uint64_t kMaxDecompressed = uint64_t{4} << 30;
 constexpr float kColorScale = 0.15f;                     // SPZ's DC colour scale
 // RUB → RDF sign of SH coefficient k = 1..15 (reference 3DGS ordering), from the y·z parity.
 constexpr float kShFlip[15] = {-1, -1, 1, -1, 1, 1, -1, 1, -1, 1, -1, -1, 1, -1, 1};
@@ -101,8 +108,19 @@ std::vector<uint8_t> gunzip_spz(const std::filesystem::path& path, const uint8_t
         fail(path, "unsupported gzip SPZ version " + std::to_string(version) + " / SH degree " +
                        std::to_string(degree) + " (supported: versions 2 and 3, degree 0–4)");
       }
-      limit = 16 + payload_bytes(u32le(out.data() + 8), static_cast<int>(version), degree) +
-              kExtensionAllowance;
+      const uint64_t n = u32le(out.data() + 8);
+      const uint64_t need = 16 + payload_bytes(n, static_cast<int>(version), degree);
+      const uint64_t can_hold = kMaxDeflateRatio * size + 4096;
+      if (need > can_hold || need > kMaxDecompressed) {
+        inflateEnd(&zs);
+        fail(path, "header declares " + std::to_string(n) + " splats, which need " + std::to_string(need) +
+                       " bytes decompressed, but " +
+                       (need > can_hold ? std::to_string(size) + " bytes of gzip data cannot hold that"
+                                        : std::string("the reader's cap is ") +
+                                              std::to_string(kMaxDecompressed) + " bytes") +
+                       " (lying header or decompression bomb)");
+      }
+      limit = std::min(need + kExtensionAllowance, can_hold);
     }
     if (out.size() > limit) {
       inflateEnd(&zs);
@@ -272,6 +290,12 @@ SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes,
          "has " + std::to_string(streams) + " streams; expected " + std::to_string(want_streams));
   if (toc < 32 || toc + 16 * streams > sz) fail(path, "table of contents lies outside the file");
   const uint64_t expected[6] = {9 * n, n, 3 * n, 3 * n, 4 * n, dim3 * n};
+  uint64_t total = 0;
+  for (size_t k = 0; k < streams; ++k) total += expected[k];
+  if (total > kMaxDecompressed)
+    fail(path, "header declares " + std::to_string(n) + " splats (" + std::to_string(total) +
+                   " bytes decompressed), more than the reader's cap of " +
+                   std::to_string(kMaxDecompressed) + " bytes");
   std::vector<std::vector<uint8_t>> data(streams);
   uint64_t off = toc + 16 * streams;
   for (size_t k = 0; k < streams; ++k) {
@@ -283,6 +307,10 @@ SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes,
     if (csize > sz - off)
       fail(path, "stream " + std::to_string(k) + " needs " + std::to_string(csize) +
                      " bytes but only " + std::to_string(sz - off) + " remain (truncated file)");
+    if (usize > kMaxZstdRatio * csize + 1024)
+      fail(path, "stream " + std::to_string(k) + " declares " + std::to_string(usize) +
+                     " bytes from " + std::to_string(csize) + " compressed bytes, more than ZSTD " +
+                     "can expand to (lying header or decompression bomb)");
     data[k] = unzstd(path, d + off, static_cast<size_t>(csize), usize, static_cast<int>(k));
     off += csize;
   }

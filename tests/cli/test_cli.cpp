@@ -80,6 +80,7 @@ TEST_F(Cli, InfoAndConvertSplats) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("splats: 500"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("sh degree: 2"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("format: 3DGS PLY"), std::string::npos) << r.out;
   r = run("convert " + path("s.ply") + " " + path("s.splat"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(read_splats(path("s.splat")).size(), 500u);

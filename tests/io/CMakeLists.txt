@@ -4,3 +4,6 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/splat_tests.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/mesh_tests.cmake OPTIONAL)
 list(TRANSFORM IO_TEST_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/../)
 anamorph_test(io SOURCES ${IO_TEST_SOURCES} DEPS anamorph::io GIF::GIF opencv::videoio opencv::core)
+# The mutation run forks a child per load: its own executable, so no other test's threads are live.
+anamorph_test(ply_mutations SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_ply_mutations.cpp
+  DEPS anamorph::io TBB::tbb ZLIB::ZLIB zstd::libzstd_shared)

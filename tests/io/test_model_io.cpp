@@ -10,6 +10,7 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/mesh_io.h"
 #include "anamorph/io/model_io.h"
+#include "anamorph/io/splat_io.h"
 #include "anamorph/model/demo_model.h"
 #include "test_expect.h"
 
@@ -33,6 +34,27 @@ class ModelIo : public ::testing::Test {
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_;
 };
+
+// Bytes this process has read through read(2) so far (-1 where /proc/self/io is unavailable).
+long long bytes_read_so_far() {
+  std::ifstream in("/proc/self/io");
+  std::string key;
+  long long value = -1;
+  while (in >> key >> value)
+    if (key == "rchar:") return value;
+  return -1;
+}
+
+// Inserts `bytes` of comment lines after the format line of a PLY file.
+void pad_header(const fs::path& p, size_t bytes) {
+  std::ifstream in(p, std::ios::binary);
+  std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  std::string pad;
+  while (pad.size() < bytes) pad += "comment " + std::string(90, 'p') + "\n";
+  s.insert(s.find('\n', s.find("format")) + 1, pad);
+  std::ofstream(p, std::ios::binary | std::ios::trunc) << s;
+}
 
 Model demo_splats() { return make_demo_model(true, {.splat_count = 2000, .sh_degree = 3}); }
 Model demo_mesh() { return make_demo_model(false, {.mesh_resolution = 12}); }
@@ -124,4 +146,60 @@ TEST_F(ModelIo, UnknownFormatsAndMissingFiles) {
   std::ofstream(dir_ / "points.ply") << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
                                         "property float y\nproperty float z\nend_header\n0 0 0\n";
   EXPECT_TRUE(contains(message_of<FormatError>([&] { load_model(dir_ / "points.ply"); }), "no triangles"));
+}
+
+// load_model used to detect the format three times (the header read and parsed each time) and
+// `anamorph info` loaded twice. The file is now probed once and the reader continues from the probe:
+// what a load reads is the file's size (plus what the probe read ahead), and the format and the
+// reader's warnings come back from that one read. Headers are padded to 300 KB so that any second
+// header read would show.
+TEST_F(ModelIo, ALoadReadsTheFileOnceAndReportsItsFormat) {
+  if (bytes_read_so_far() < 0) GTEST_SKIP() << "/proc/self/io unavailable";
+  const Model splats = demo_splats(), mesh = demo_mesh();
+  write_splats_ply(dir_ / "le.ply", splats.splats);
+  write_splats_ply(dir_ / "ascii.ply", splats.splats, {.encoding = PlyEncoding::kAscii});
+  save_model(dir_ / "mesh.ply", mesh);
+  for (const char* name : {"le.ply", "ascii.ply", "mesh.ply"}) pad_header(dir_ / name, 300000);
+  std::ofstream(dir_ / "le.ply", std::ios::binary | std::ios::app) << "trailing";
+  save_model(dir_ / "s.splat", splats);
+  struct Case {
+    const char* name;
+    bool splats;
+    const char* format;
+  };
+  for (const Case& c : {Case{"le.ply", true, "ply"}, Case{"ascii.ply", true, "ply"}, Case{"mesh.ply", false, "ply"},
+                        Case{"s.splat", true, "splat"}}) {
+    const auto size = static_cast<long long>(fs::file_size(dir_ / c.name));
+    ModelReadInfo info;
+    const long long before = bytes_read_so_far();
+    const Model m = load_model(dir_ / c.name, &info);
+    const long long read = bytes_read_so_far() - before;
+    EXPECT_GE(read, size) << c.name;
+    EXPECT_LE(read, size + 64 * 1024) << c.name << ": read " << read << " bytes of a " << size << "-byte file";
+    EXPECT_EQ(info.splats, c.splats) << c.name;
+    EXPECT_EQ(c.splats ? std::string(splat_format_name(info.splat_format)) : info.mesh_format, c.format) << c.name;
+    EXPECT_EQ(m.has_splats(), c.splats) << c.name;
+  }
+  ModelReadInfo info;
+  load_model(dir_ / "le.ply", &info);
+  ASSERT_EQ(info.warnings.size(), 1u);
+  EXPECT_TRUE(contains(info.warnings[0], "8 trailing bytes")) << info.warnings[0];
+}
+
+// A header that is neither a splat nor a mesh header names the line at fault; a damaged splat
+// header (Gaussian properties, but x renamed) gets the splat reader's message.
+TEST_F(ModelIo, PlyThatIsNeitherSplatsNorMeshNamesTheLine) {
+  std::ofstream(dir_ / "odd.ply") << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                                      "property float y\nproperty float z\nelement face 1\n"
+                                      "property list uchar int corners\nend_header\n0 0 0\n0\n";
+  std::string m = message_of<FormatError>([&] { load_model(dir_ / "odd.ply"); });
+  EXPECT_TRUE(contains(m, "neither") && contains(m, "header line 7: 'element face 1'")) << m;
+  std::ofstream(dir_ / "nov.ply") << "ply\nformat ascii 1.0\nelement point 1\nproperty float x\nend_header\n0\n";
+  m = message_of<FormatError>([&] { load_model(dir_ / "nov.ply"); });
+  EXPECT_TRUE(contains(m, "no 'vertex' element") && contains(m, "header line 3")) << m;
+  std::ofstream(dir_ / "splat.ply") << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float q\n"
+                                        "property float y\nproperty float z\nproperty float opacity\n"
+                                        "property float scale_0\nend_header\n0 0 0 0 0\n";
+  m = message_of<FormatError>([&] { load_model(dir_ / "splat.ply"); });
+  EXPECT_TRUE(contains(m, "position properties (x)")) << m;
 }

@@ -1,5 +1,6 @@
-// Triangle-mesh files through assimp: OBJ (+MTL, textures), PLY, OFF, glTF 2.0 (.gltf/.glb). UVs,
-// vertex colours and the base-colour texture are kept; one TriMesh per material.
+// Triangle-mesh files: OBJ (+MTL, textures), OFF, glTF 2.0 (.gltf/.glb) through assimp; PLY (binary
+// little/big endian, ASCII) by our own reader. UVs, vertex colours and the base-colour texture are
+// kept; one TriMesh per material.
 #pragma once
 
 #include <filesystem>
@@ -14,9 +15,15 @@ namespace anamorph {
 // TriMesh per mesh instance (so per material). UVs: channel 0; colours: set 0, RGBA in [0, 1];
 // base colour: the material's base-colour (glTF) or diffuse (OBJ Kd, d) factor and texture, loaded
 // as RGBA relative to the model's folder or decoded from the file (GLB, data URIs).
-// Throws IoError / FormatError (missing file, parse error, no triangles, NaN vertices, header counts
-// the file cannot hold, ...). A texture that the material names but that is missing on disk is
-// reported as a FormatError naming it.
+// PLY (recognised by its 'ply' magic line whatever the extension; never handed to assimp): one
+// TriMesh (unnamed, as assimp left it), vertices in file order (none joined or dropped); x y z, optional
+// nx ny nz (normalised), red green blue [alpha] (uchar/ushort scaled to [0, 1], floats as stored,
+// alpha 1 when absent), s t / u v UVs; faces from the vertex_indices (or vertex_index) list of any
+// integer type, polygons fan-triangulated; other elements and properties skipped; no texture.
+// Other extensions than .obj/.ply/.off/.gltf/.glb are refused.
+// Throws IoError / FormatError (missing file, parse error naming the PLY header line, no triangles,
+// NaN vertices, header counts the file cannot hold, face indices out of range, ...). A texture that
+// the material names but that is missing on disk is reported as a FormatError naming it.
 std::vector<TriMesh> read_meshes(const std::filesystem::path& path);
 
 // Writes atomically; the format follows the extension:

@@ -7,13 +7,30 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
+#include <vector>
 
+#include "anamorph/io/splat_io.h"
 #include "anamorph/model/model.h"
 
 namespace anamorph {
 
 // Throws IoError (cannot open) or FormatError (malformed; message names the file and the problem).
+// A PLY is routed by its header, parsed by our own parser before any reader sees the file: splat
+// properties → the splat readers; otherwise it must be a mesh header (vertex x y z, faces as an
+// integer vertex_indices list), else a FormatError names the header line at fault. PLY meshes are
+// read by our own reader, never by a third-party importer.
 Model load_model(const std::filesystem::path& path);
+
+// What a load noticed besides the model.
+struct ModelReadInfo {
+  bool splats = false;                           // which reader ran
+  SplatFormat splat_format = SplatFormat::kPly;  // when splats
+  std::string mesh_format;                       // when meshes: "ply", "obj", "off", "gltf", "glb"
+  std::vector<std::string> warnings;             // trailing bytes, skipped elements, ...
+};
+// As load_model(path), and fills `info` (may be null) from the same read: no second pass.
+Model load_model(const std::filesystem::path& path, ModelReadInfo* info);
 
 // Writes atomically (temporary file in the same folder, then rename). A splat model goes to .ply or
 // .splat; a mesh model to .obj/.ply/.off/.gltf/.glb. Throws InputError when the model does not fit
