@@ -4,7 +4,7 @@ anamorph_module(core
   PUBLIC_DEPS Eigen3::Eigen)
 
 anamorph_module(model
-  SOURCES model/splat_cloud.cpp model/mesh.cpp model/model.cpp model/demo_model.cpp
+  SOURCES model/splat_cloud.cpp model/splat_validity.cpp model/mesh.cpp model/model.cpp model/demo_model.cpp
   PUBLIC_DEPS anamorph::core
   PRIVATE_DEPS TBB::tbb)
 

@@ -3,6 +3,8 @@
 
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
+
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -76,6 +78,26 @@ Eigen::Vector2f parse_range(const std::string& text, const std::string& option) 
   return {static_cast<float>(v[0]), static_cast<float>(v[1])};
 }
 
+namespace {
+SplatReadOptions g_model_read_options;  // set by the command line's parser, read by load_model_arg
+}  // namespace
+
+void add_model_read_options(CLI::App& cmd) {
+  cmd.add_flag("--keep-invalid", g_model_read_options.keep_invalid,
+               "Keep bad splat values (NaN, infinities, zero quaternions, absurd scales) as stored instead of "
+               "dropping their splats or repairing them (for bit-exact round trips); they are still counted");
+}
+
+const SplatReadOptions& model_read_options() { return g_model_read_options; }
+
+Model load_model_arg(const std::string& name, SplatReadInfo* info) {
+  SplatReadInfo local;
+  Model m = load_model_or_builtin(name, {}, g_model_read_options, info ? info : &local);
+  if (!info)
+    for (const std::string& w : local.warnings)
+      std::fprintf(stderr, "anamorph: warning: '%s': %s\n", name.c_str(), w.c_str());
+  return m;
+}
 
 ProjectSession load_project_session(const std::string& path, const std::string& model_override) {
   ProjectSession s;

@@ -8,11 +8,16 @@
 #include <vector>
 
 #include "anamorph/core/camera.h"
+#include "anamorph/io/splat_io.h"
 #include "anamorph/model/model.h"
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
 #include "anamorph/render/renderer.h"
 #include <memory>
+
+namespace CLI {
+class App;
+}
 
 namespace anamorph::cli {
 
@@ -27,9 +32,16 @@ Eigen::Vector2d parse_pair(const std::string& text, const std::string& option, c
 // "NEAR,FAR" → (near, far) with 0 ≤ near < far.
 Eigen::Vector2f parse_range(const std::string& text, const std::string& option = "--depth-range");
 
+// The options of every command that reads models (one place, added to each subcommand by main):
+// --keep-invalid (SplatReadOptions::keep_invalid). add_model_read_options registers them on cmd.
+void add_model_read_options(CLI::App& cmd);
+const SplatReadOptions& model_read_options();
+
 // A file path, or one of the built-in models: "demo" / "demo-splats" (Gaussian splats) and
-// "demo-mesh" (the same character as a triangle mesh). See load_model_or_builtin.
-inline Model load_model_arg(const std::string& name) { return load_model_or_builtin(name); }
+// "demo-mesh" (the same character as a triangle mesh). See load_model_or_builtin. Read with
+// model_read_options(); the reader's warnings (bad values found, ...) go to stderr, or to *info when
+// info is not null (the caller reports them).
+Model load_model_arg(const std::string& name, SplatReadInfo* info = nullptr);
 
 // A project with its model and field, as the project-level commands need it.
 struct ProjectSession {

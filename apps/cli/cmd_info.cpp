@@ -21,16 +21,32 @@ const char* format_name(SplatFormat f) {
   return "?";
 }
 
+// Bad values as found in the file, per kind, whether or not they were repaired on load.
+void print_defects(const SplatDefects& d) {
+  if (!d.any()) {
+    std::printf("bad values: none\n");
+    return;
+  }
+  std::printf("bad values (splats as found in the file; %s):\n",
+              d.repaired ? "repaired or dropped on load" : "kept as stored, --keep-invalid");
+  for (size_t k = 0; k < kSplatDefectKinds; ++k) {
+    const auto kind = static_cast<SplatDefect>(k);
+    if (d.count[k] > 0)
+      std::printf("  %s: %zu (first: splat %zu) -> %s\n", splat_defect_name(kind), d.count[k], d.first[k],
+                  d.repaired ? splat_defect_rule(kind) : "kept");
+  }
+  if (d.repaired) std::printf("  splats dropped: %zu\n", d.dropped);
+}
+
 void print_info(const std::string& path) {
-  const Model m = load_model_arg(path);
+  SplatReadInfo ri;
+  const Model m = load_model_arg(path, &ri);
   std::printf("file: %s\n", path.c_str());
   if (m.has_splats()) {
     if (!is_builtin_model(path)) {
-      SplatReadInfo ri;
-      // Reads the file a second time only to report the format and the reader's warnings.
-      read_splats(path, &ri);
       std::printf("format: %s\n", format_name(ri.format));
       for (const auto& w : ri.warnings) std::printf("warning: %s\n", w.c_str());
+      print_defects(ri.defects);
     }
     const auto& s = m.splats;
     std::printf("splats: %zu\nsh degree: %d\n", s.size(), s.sh_degree);

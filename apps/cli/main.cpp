@@ -5,6 +5,7 @@
 #include <exception>
 
 #include "anamorph/core/error.h"
+#include "cli_util.h"
 #include "commands.h"
 
 int main(int argc, char** argv) {
@@ -21,6 +22,8 @@ int main(int argc, char** argv) {
   anamorph::cli::add_rig_command(app);
   anamorph::cli::add_warp_command(app);
   anamorph::cli::add_benchmark_command(app);
+  for (CLI::App* cmd : app.get_subcommands([](CLI::App* c) { return c->get_name() != "demo"; }))
+    anamorph::cli::add_model_read_options(*cmd);  // every command that reads a model file
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -128,14 +128,21 @@ inline __attribute__((always_inline)) void splat_block_body(const SplatBlockCont
       }
       if (!rotated) std::memcpy(dst, src, static_cast<size_t>(ksh) * sizeof(float));
     }
-    // Normals (the reference files store zeros; a zero normal stays zero).
+    // Normals (the reference files store zeros; a zero normal stays zero), as meshes do it: by the
+    // cofactor cof(J) = det(J)·J⁻ᵀ, built from cross products without a division, so a singular J
+    // (a splat flattened by the field) gives a finite normal, or zero where cof(J)·n vanishes.
     if (has_normals) {
       const Eigen::Vector3f nin = in.normals.row(row).transpose();
       if (ident || nin.squaredNorm() == 0.f) {
         out.normals.row(row) = nin.transpose();
       } else {
-        const Eigen::Vector3d nn = (J.inverse().transpose() * nin.cast<double>());
-        out.normals.row(row) = (nn.norm() > 0 ? nn.normalized() : nn).cast<float>().transpose();
+        Eigen::Matrix3d cof;
+        cof.col(0) = J.col(1).cross(J.col(2));
+        cof.col(1) = J.col(2).cross(J.col(0));
+        cof.col(2) = J.col(0).cross(J.col(1));
+        const Eigen::Vector3d nn = cof * nin.cast<double>();
+        const double len = nn.norm();
+        out.normals.row(row) = (len > 0 ? (nn / len).eval() : nn).cast<float>().transpose();
       }
     }
   }

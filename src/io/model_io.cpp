@@ -60,12 +60,12 @@ Kind classify(const fs::path& path, const std::string& ext) {
 
 }  // namespace
 
-Model load_model(const fs::path& path) {
+Model load_model(const fs::path& path, const SplatReadOptions& splat_options, SplatReadInfo* splat_info) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw IoError("cannot load '" + path.string() + "': no such file");
   if (!fs::is_regular_file(path, ec)) throw IoError("cannot load '" + path.string() + "': not a regular file");
   Model model;
-  if (classify(path, lower_extension(path)) == Kind::kSplats) model.splats = read_splats(path);
+  if (classify(path, lower_extension(path)) == Kind::kSplats) model.splats = read_splats(path, splat_info, splat_options);
   else model.meshes = read_meshes(path);
   model.source_path = path.string();
   return model;

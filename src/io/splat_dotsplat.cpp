@@ -55,7 +55,8 @@ SplatCloud read_dotsplat(const std::filesystem::path& path, const FileBytes& byt
     for (int k = 0; k < 3; ++k) {
       c.positions(row, k) = load_f32_le(r + 4 * k);
       const float s = load_f32_le(r + 12 + 4 * k);
-      c.log_scales(row, k) = s > 0.f ? std::log(s) : -30.f;  // a zero scale stays tiny, not −inf
+      // A zero scale gives −inf, a negative or NaN one NaN: read_splats' value rules see them.
+      c.log_scales(row, k) = std::log(s);
     }
     for (int k = 0; k < 3; ++k)
       c.sh_dc(row, k) = (static_cast<float>(r[24 + k]) / 255.f - 0.5f) / kShC0;
@@ -86,7 +87,10 @@ void write_splats_dotsplat(const std::filesystem::path& path, const SplatCloud& 
     r[27] = to_u8(splat_detail::sigmoid(c.opacity_logits[row]) * 255.f);
     const Eigen::Quaternionf q = c.unit_rotation(i);
     const float wxyz[4] = {q.w(), q.x(), q.y(), q.z()};
-    for (int k = 0; k < 4; ++k) r[28 + k] = to_u8(wxyz[k] * 128.f + 128.f);
+    // A zero quaternion kept as read (SplatReadOptions::keep_invalid) is written as the zero it was.
+    const auto stored = c.rotations.row(row);
+    const bool zero = stored.squaredNorm() == 0.f;
+    for (int k = 0; k < 4; ++k) r[28 + k] = zero ? 128 : to_u8(wxyz[k] * 128.f + 128.f);
   }
   write_atomically(path, [&](const std::filesystem::path& tmp) {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);

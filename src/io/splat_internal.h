@@ -1,5 +1,5 @@
 // Internal to anamorph::io: the per-format splat readers behind read_splats, and small helpers they
-// share (whole-file reading, SH layout conversion, finiteness checks).
+// share (whole-file reading, SH layout conversion).
 #pragma once
 
 #include <cmath>
@@ -41,9 +41,6 @@ bool is_gaussian_ply_header(const ply::Header& h);
 
 // SH degree for a count of f_rest values (0, 9, 24, 45) or -1.
 int sh_degree_for_rest_count(size_t count);
-
-// Throws FormatError naming the first row whose position is NaN or infinite.
-void check_positions_finite(const SplatCloud& cloud, const std::filesystem::path& path);
 
 inline float sigmoid(float x) { return 1.f / (1.f + std::exp(-x)); }
 // logit with p clamped to [eps, 1 − eps] so that 8-bit alphas of 0 and 255 stay finite.

@@ -64,18 +64,6 @@ int sh_degree_for_rest_count(size_t count) {
   }
 }
 
-void check_positions_finite(const SplatCloud& cloud, const std::filesystem::path& path) {
-  const float* p = cloud.positions.data();
-  const size_t n = cloud.size();
-  for (size_t i = 0; i < n; ++i) {
-    if (!std::isfinite(p[3 * i]) || !std::isfinite(p[3 * i + 1]) || !std::isfinite(p[3 * i + 2])) {
-      throw FormatError("splat file '" + path.string() + "': position of splat " +
-                        std::to_string(i) + " is not finite (" + std::to_string(p[3 * i]) + ", " +
-                        std::to_string(p[3 * i + 1]) + ", " + std::to_string(p[3 * i + 2]) + ")");
-    }
-  }
-}
-
 float clamped_logit(float p) {
   constexpr float kEps = 1e-6f;
   p = std::clamp(p, kEps, 1.f - kEps);
@@ -159,7 +147,17 @@ bool is_splat_ply(const std::filesystem::path& path) {
   }
 }
 
-SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info) {
+namespace {
+
+// The one pass over every decoded cloud, whatever its format: bad values found, repaired unless kept.
+void apply_value_rules(SplatCloud& cloud, SplatReadInfo* info, const SplatReadOptions& options) {
+  info->defects = options.keep_invalid ? find_splat_defects(cloud) : repair_splat_defects(cloud);
+  for (std::string& w : describe_splat_defects(info->defects)) info->warnings.push_back(std::move(w));
+}
+
+}  // namespace
+
+SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info, const SplatReadOptions& options) {
   SplatReadInfo local;
   SplatReadInfo* out = info ? info : &local;
   *out = SplatReadInfo{};
@@ -170,7 +168,7 @@ SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info) {
     if (splat_detail::can_stream_ply(h)) {
       out->format = SplatFormat::kPly;
       cloud = splat_detail::read_ply(path, nullptr, std::filesystem::file_size(path), h, out);
-      splat_detail::check_positions_finite(cloud, path);
+      apply_value_rules(cloud, out, options);
       return cloud;
     }
   }
@@ -191,7 +189,7 @@ SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info) {
       cloud = splat_detail::read_spz(path, bytes, out);
       break;
   }
-  splat_detail::check_positions_finite(cloud, path);
+  apply_value_rules(cloud, out, options);
   return cloud;
 }
 

@@ -84,7 +84,8 @@ bool is_builtin_model(const std::string& name) { return !builtin_base(name, null
 
 std::string builtin_model_name(size_t splat_count) { return "demo:" + std::to_string(splat_count); }
 
-Model load_model_or_builtin(const std::string& name, const DemoOptions& demo) {
+Model load_model_or_builtin(const std::string& name, const DemoOptions& demo, const SplatReadOptions& splat_options,
+                            SplatReadInfo* splat_info) {
   std::string count;
   const std::string base = builtin_base(name, &count);
   DemoOptions options = demo;
@@ -96,7 +97,13 @@ Model load_model_or_builtin(const std::string& name, const DemoOptions& demo) {
       throw InputError("built-in model '" + name + "': the splat count after ':' must be a whole number from 1 to 50000000");
     options.splat_count = n;
   }
-  Model m = !base.empty() ? make_demo_model(base != "demo-mesh", options) : load_model(name);
+  SplatReadInfo local;
+  SplatReadInfo* info = splat_info ? splat_info : &local;
+  Model m = !base.empty() ? make_demo_model(base != "demo-mesh", options)
+                          : load_model(name, splat_options, info);
+  if (m.empty() && info->defects.dropped > 0)
+    throw InputError("model '" + name + "' is empty: all its " + std::to_string(info->defects.dropped) +
+                     " splats have a non-finite or absurd position, scale or opacity and were dropped");
   if (m.empty()) throw InputError("model '" + name + "' is empty");
   return m;
 }

@@ -8,3 +8,7 @@ anamorph_test(apply
   DEPS anamorph::apply)
 target_include_directories(test_apply PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../field)  # test_helpers.h
 anamorph_test_simd_levels(apply)
+# Degenerate input on the bake path: singular Jacobians (normals), splat files with bad values.
+anamorph_test(apply_bad_values SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_apply_bad_values.cpp DEPS anamorph::apply anamorph::io)
+target_include_directories(test_apply_bad_values PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../field)  # test_helpers.h
+anamorph_test_simd_levels(apply_bad_values)

@@ -6,3 +6,5 @@ anamorph_test(field
     ${CMAKE_CURRENT_SOURCE_DIR}/test_deformation_field.cpp
   DEPS anamorph::field)
 anamorph_test_simd_levels(field)
+# No NaN in the field's outputs at any view on several projects (the demo's layers need anamorph::project).
+anamorph_test(field_finite SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_field_finite.cpp DEPS anamorph::project anamorph::apply)

@@ -98,20 +98,27 @@ TEST_F(SplatErrors, UnknownFormatsAndEmptyFiles) {
   EXPECT_NE(format_error(dir / "h.ply").find("end_header"), std::string::npos);
 }
 
+// Bad values are no format error: their splats are dropped (or repaired) with a warning naming the row
+// (all kinds: test_splat_bad_values.cpp), or kept as stored on request.
 TEST_F(SplatErrors, NonFinitePositionsNameTheRow) {
   SplatCloud c = test::make_cloud(10, 0, false);
   c.positions(3, 1) = std::numeric_limits<float>::quiet_NaN();
   write_splats_ply(dir / "n.ply", c);
-  EXPECT_NE(format_error(dir / "n.ply").find("splat 3"), std::string::npos);
+  SplatReadInfo info;
+  EXPECT_EQ(read_splats(dir / "n.ply", &info).size(), 9u);
+  ASSERT_EQ(info.warnings.size(), 1u);
+  EXPECT_NE(info.warnings[0].find("splat 3"), std::string::npos);
   c.positions(3, 1) = 0.f;
   c.positions(7, 2) = std::numeric_limits<float>::infinity();
   write_splats_ply(dir / "i.ply", c, {.encoding = PlyEncoding::kAscii});
-  EXPECT_NE(format_error(dir / "i.ply").find("splat 7"), std::string::npos);
-  // NaN elsewhere (e.g. an opacity) is kept as stored, bit-exactly.
+  EXPECT_EQ(read_splats(dir / "i.ply", &info).size(), 9u);
+  ASSERT_EQ(info.warnings.size(), 1u);
+  EXPECT_NE(info.warnings[0].find("splat 7"), std::string::npos);
+  // Kept as stored on request, bit-exactly.
   c.positions(7, 2) = 0.f;
   c.opacity_logits[2] = std::numeric_limits<float>::quiet_NaN();
   write_splats_ply(dir / "o.ply", c);
-  EXPECT_TRUE(std::isnan(read_splats(dir / "o.ply").opacity_logits[2]));
+  EXPECT_TRUE(std::isnan(read_splats(dir / "o.ply", nullptr, {.keep_invalid = true}).opacity_logits[2]));
 }
 
 TEST_F(SplatErrors, MissingPropertiesAndBadTypes) {

@@ -1,7 +1,9 @@
 // Applying a view-dependent deformation field to Gaussian splats (paper §3.3, DESIGN.md §4):
 //   μ' = f_v(μ),   Σ' = J Σ Jᵀ  (J = Df_v(μ); the paper's JᵀΣJ is wrong for a push-forward),
 //   Σ' re-expressed as log scales + a unit quaternion (symmetric 3×3 eigen-decomposition, proper
-//   rotation, eigenvalues floored), SH degree 1–3 rotated by the polar rotation of J.
+//   rotation, eigenvalues floored), SH degree 1–3 rotated by the polar rotation of J, normals (when the
+//   cloud has them) by the cofactor cof(J) = det(J)·J⁻ᵀ, normalised, as meshes (apply_mesh.h): finite
+//   for a singular J, zero where cof(J)·n = 0.
 // Splats the field does not touch (J = I exactly, e.g. no active layer or behind every camera) keep
 // their stored scale, quaternion and SH bit for bit.
 // Output goes to a separate SplatCloud whose buffers are reused from frame to frame (no reallocation

@@ -8,12 +8,16 @@
 
 #include <filesystem>
 
+#include "anamorph/io/splat_io.h"
 #include "anamorph/model/model.h"
 
 namespace anamorph {
 
 // Throws IoError (cannot open) or FormatError (malformed; message names the file and the problem).
-Model load_model(const std::filesystem::path& path);
+// Splat files are read with splat_options; splat_info (if not null) receives the reader's format,
+// warnings and bad-value counts (left default for meshes).
+Model load_model(const std::filesystem::path& path, const SplatReadOptions& splat_options = {},
+                 SplatReadInfo* splat_info = nullptr);
 
 // Writes atomically (temporary file in the same folder, then rename). A splat model goes to .ply or
 // .splat; a mesh model to .obj/.ply/.off/.gltf/.glb. Throws InputError when the model does not fit

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "anamorph/model/splat_cloud.h"
+#include "anamorph/model/splat_validity.h"
 
 namespace anamorph {
 
@@ -20,10 +21,19 @@ enum class SplatFormat { kPly, kCompressedPly, kSplat, kSpz };
 
 enum class PlyEncoding { kBinaryLittleEndian, kBinaryBigEndian, kAscii };
 
-// What a reader noticed that is not an error (e.g. "12345 trailing bytes after the last vertex").
+struct SplatReadOptions {
+  // false (default): bad values are repaired or their splats dropped by the rules of
+  // anamorph/model/splat_validity.h, so that no NaN or infinity leaves the reader. true: every value
+  // is kept as stored (a standard PLY then round-trips bit-exactly); the bad values are still counted.
+  bool keep_invalid = false;
+};
+
+// What a reader noticed that is not an error (e.g. "12345 trailing bytes after the last vertex", or
+// the bad values found and what was done with them: one warning per kind, naming the count).
 struct SplatReadInfo {
   SplatFormat format = SplatFormat::kPly;
   std::vector<std::string> warnings;
+  SplatDefects defects;  // bad values as found in the file (before any repair), per kind
 };
 
 // Short lower-case name for messages and `info` output: "ply", "compressed-ply", "splat", "spz".
@@ -39,12 +49,13 @@ SplatFormat detect_splat_format(const std::filesystem::path& path);
 bool is_splat_ply(const std::filesystem::path& path);
 
 // Reads any supported splat file. Throws IoError / FormatError naming the file and the problem.
-// Policies: a NaN or infinite position is a FormatError naming the row; other attributes are kept
-// as stored (bit-exact). SPZ is converted from its RUB axes to the PLY convention (RDF: x right,
+// Bad values (NaN, infinities, zero quaternions, absurd magnitudes) follow options.keep_invalid and
+// are reported in info; all other values are kept as stored (bit-exact). SPZ is converted from its RUB axes to the PLY convention (RDF: x right,
 // y down, z forward), as the Niantic library does when asked for PLY axes, so all formats load alike.
 // Lossy formats (.splat, compressed PLY, SPZ) are decoded to the 3DGS activations (log scales,
 // logit opacities with the 8-bit alphas 0 and 255 clamped to stay finite, SH DC coefficients).
-SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info = nullptr);
+SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info = nullptr,
+                       const SplatReadOptions& options = {});
 
 struct PlyWriteOptions {
   PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian;

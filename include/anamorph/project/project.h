@@ -21,6 +21,7 @@
 #include "anamorph/field/deformation_field.h"
 #include "anamorph/field/lift.h"
 #include "anamorph/field/view_basis.h"
+#include "anamorph/io/splat_io.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/model/model.h"
 #include "anamorph/rig/rig.h"
@@ -36,8 +37,10 @@ bool is_builtin_model(const std::string& name);
 // The built-in name of the splat bunny with splat_count Gaussians ("demo:N").
 std::string builtin_model_name(size_t splat_count);
 // A model by file name or built-in name (demo options apply to built-in ones; a count in the name wins).
+// Files are read as load_model reads them (splat_options, splat_info; built-in models are clean).
 // Throws IoError / FormatError as load_model does, and InputError for an empty model or a bad count.
-Model load_model_or_builtin(const std::string& name, const DemoOptions& demo = {});
+Model load_model_or_builtin(const std::string& name, const DemoOptions& demo = {},
+                            const SplatReadOptions& splat_options = {}, SplatReadInfo* splat_info = nullptr);
 
 struct ProjectLayer {
   std::string name;
