@@ -8,3 +8,4 @@ anamorph_test(field
 anamorph_test_simd_levels(field)
 # No NaN in the field's outputs at any view on several projects (the demo's layers need anamorph::project).
 anamorph_test(field_finite SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_field_finite.cpp DEPS anamorph::project anamorph::apply)
+anamorph_test_simd_levels(field_finite)

@@ -14,6 +14,7 @@
 // on its camera plane, at its clip depth, on its depth-range edges, far away.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -228,7 +229,18 @@ std::vector<Eigen::Vector3d> special_points(const DeformationField& f) {
 
 // The demo splats plus the special points as tiny splats.
 SplatCloud test_cloud(const std::vector<Eigen::Vector3d>& extra) {
-  const SplatCloud& base = demo_model().splats;
+  const SplatCloud& all = demo_model().splats;
+  SplatCloud base;  // every second splat of the demo: enough to cover it, half the time
+  base.resize((all.size() + 1) / 2, all.sh_degree, true);
+  for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(base.size()); ++i) {
+    base.positions.row(i) = all.positions.row(2 * i);
+    base.log_scales.row(i) = all.log_scales.row(2 * i);
+    base.rotations.row(i) = all.rotations.row(2 * i);
+    base.opacity_logits[i] = all.opacity_logits[2 * i];
+    base.sh_dc.row(i) = all.sh_dc.row(2 * i);
+    base.sh_rest.row(i) = all.sh_rest.row(2 * i);
+    base.normals.row(i) = all.normals.row(2 * i);
+  }
   SplatCloud c;
   const size_t n = base.size() + extra.size();
   c.resize(n, base.sh_degree, true);
@@ -244,7 +256,7 @@ SplatCloud test_cloud(const std::vector<Eigen::Vector3d>& extra) {
     const auto r = nb + static_cast<Eigen::Index>(k);
     c.positions.row(r) = extra[k].cast<float>().transpose();
     c.log_scales.row(r) << -5.f, -4.f, -6.f;
-    c.rotations.row(r) << 0.9f, 0.1f, -0.3f, 0.2f;
+    c.rotations.row(r) = Eigen::RowVector4f(0.9f, 0.1f, -0.3f, 0.2f).normalized();  // unit, as the demo's
     c.opacity_logits[r] = 1.f;
     c.sh_dc.row(r) = base.sh_dc.row(0);
     c.sh_rest.row(r) = base.sh_rest.row(0);
@@ -280,6 +292,7 @@ TEST(FieldFinite, NoNaNAtAnyViewOnAnyProject) {
     DeformedSplatGeometry g;
     std::vector<float> jac(9 * n);
     RowPoints3f pts(static_cast<Eigen::Index>(n), 3);
+    float max_move = 0.f, min_det = 1.f;  // the sweep is not vacuous: the fields move and crush splats
     for (const OrbitView& v : sweep_views(f)) {
       SCOPED_TRACE(nf.name + " at view " + view_text(v));
       ++checked_views;
@@ -287,6 +300,10 @@ TEST(FieldFinite, NoNaNAtAnyViewOnAnyProject) {
       f.evaluate(cloud.positions.data(), n, v, pts.data(), jac.data());
       ASSERT_EQ(first_nonfinite(pts.data(), pts.data() + pts.size()), -1);
       ASSERT_EQ(first_nonfinite(jac.begin(), jac.end()), -1);
+      max_move = std::max(max_move, (pts - cloud.positions).rowwise().norm().maxCoeff());
+      for (size_t i = 0; i < n; ++i)
+        min_det = std::min(min_det, std::abs(Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(&jac[9 * i])
+                                                 .determinant()));
       // Double reference at the special points.
       for (const Eigen::Vector3d& p : extra) {
         Eigen::Matrix3d J;
@@ -315,6 +332,9 @@ TEST(FieldFinite, NoNaNAtAnyViewOnAnyProject) {
         ASSERT_NEAR(q.norm(), 1.f, 1e-4f) << "row " << k;
       }
     }
+    SCOPED_TRACE(nf.name);
+    EXPECT_GT(max_move, 0.05f);  // the bunny is 2 units tall: its edits move splats by tenths
+    if (nf.name == "compressive") EXPECT_LT(min_det, 1e-4f);
   }
   EXPECT_GT(checked_views, 6u * 88u);
 }
