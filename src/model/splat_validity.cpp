@@ -53,6 +53,10 @@ std::vector<uint8_t> defect_masks(const SplatCloud& c) {
   const Eigen::Index ksh = c.sh_rest.rows() == static_cast<Eigen::Index>(n) ? c.sh_rest.cols() : 0;
   const bool normals = c.normals.rows() > 0;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 16384), [&](const tbb::blocked_range<size_t>& r) {
+    // SH are most of the bytes: one long vectorised scan per block, rows looked at only when it finds one.
+    const auto b = static_cast<Eigen::Index>(r.begin()), len = static_cast<Eigen::Index>(r.size());
+    const bool sh_clean = !nonfinite_bits(c.sh_dc.data() + 3 * b, 3 * len) &&
+                          !nonfinite_bits(c.sh_rest.data() + ksh * b, ksh * len);
     for (size_t i = r.begin(); i < r.end(); ++i) {
       const auto row = static_cast<Eigen::Index>(i);
       const float* p = c.positions.data() + 3 * i;
@@ -66,7 +70,7 @@ std::vector<uint8_t> defect_masks(const SplatCloud& c) {
       if (log_scale_tiny(s[0]) || log_scale_tiny(s[1]) || log_scale_tiny(s[2])) m |= bit(SplatDefect::kTinyScale);
       if (!std::isfinite(c.opacity_logits[row])) m |= bit(SplatDefect::kOpacity);
       if (quaternion_degenerate(c.rotations.data() + 4 * i)) m |= bit(SplatDefect::kRotation);
-      if (nonfinite_bits(c.sh_dc.data() + 3 * i, 3) | nonfinite_bits(c.sh_rest.data() + ksh * row, ksh))
+      if (!sh_clean && (nonfinite_bits(c.sh_dc.data() + 3 * i, 3) | nonfinite_bits(c.sh_rest.data() + ksh * row, ksh)))
         m |= bit(SplatDefect::kSh);
       if (normals && nonfinite_bits(c.normals.data() + 3 * i, 3)) m |= bit(SplatDefect::kNormal);
       masks[i] = m;
