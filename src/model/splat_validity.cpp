@@ -17,7 +17,8 @@ namespace anamorph {
 namespace {
 
 constexpr uint8_t bit(SplatDefect d) { return static_cast<uint8_t>(1u << static_cast<unsigned>(d)); }
-constexpr uint8_t kDropMask = bit(SplatDefect::kPosition) | bit(SplatDefect::kScale) | bit(SplatDefect::kOpacity);
+constexpr uint8_t kDropMask =
+    bit(SplatDefect::kPosition) | bit(SplatDefect::kScale) | bit(SplatDefect::kOpacity);
 
 // Finite by the exponent bits: integer work that the compiler vectorises over a row of SH.
 inline uint32_t nonfinite_bits(const float* v, Eigen::Index count) {
@@ -67,10 +68,12 @@ std::vector<uint8_t> defect_masks(const SplatCloud& c) {
         m |= bit(SplatDefect::kPosition);
       if (log_scale_droppable(s[0]) || log_scale_droppable(s[1]) || log_scale_droppable(s[2]))
         m |= bit(SplatDefect::kScale);
-      if (log_scale_tiny(s[0]) || log_scale_tiny(s[1]) || log_scale_tiny(s[2])) m |= bit(SplatDefect::kTinyScale);
+      if (log_scale_tiny(s[0]) || log_scale_tiny(s[1]) || log_scale_tiny(s[2]))
+        m |= bit(SplatDefect::kTinyScale);
       if (!std::isfinite(c.opacity_logits[row])) m |= bit(SplatDefect::kOpacity);
       if (quaternion_degenerate(c.rotations.data() + 4 * i)) m |= bit(SplatDefect::kRotation);
-      if (!sh_clean && (nonfinite_bits(c.sh_dc.data() + 3 * i, 3) | nonfinite_bits(c.sh_rest.data() + ksh * row, ksh)))
+      if (!sh_clean &&
+          (nonfinite_bits(c.sh_dc.data() + 3 * i, 3) | nonfinite_bits(c.sh_rest.data() + ksh * row, ksh)))
         m |= bit(SplatDefect::kSh);
       if (normals && nonfinite_bits(c.normals.data() + 3 * i, 3)) m |= bit(SplatDefect::kNormal);
       masks[i] = m;
@@ -141,13 +144,20 @@ bool SplatDefects::any() const {
 
 const char* splat_defect_name(SplatDefect d) {
   switch (d) {
-    case SplatDefect::kPosition: return "a non-finite or absurd position (|x| > 1e18)";
-    case SplatDefect::kScale: return "a non-finite or absurd scale (log scale NaN, +inf or > 20)";
-    case SplatDefect::kOpacity: return "a non-finite opacity";
-    case SplatDefect::kTinyScale: return "a zero or tiny scale (log scale < -40)";
-    case SplatDefect::kRotation: return "a zero or non-finite quaternion";
-    case SplatDefect::kSh: return "a non-finite SH coefficient";
-    case SplatDefect::kNormal: return "a non-finite normal";
+    case SplatDefect::kPosition:
+      return "a non-finite or absurd position (|x| > 1e18)";
+    case SplatDefect::kScale:
+      return "a non-finite or absurd scale (log scale NaN, +inf or > 20)";
+    case SplatDefect::kOpacity:
+      return "a non-finite opacity";
+    case SplatDefect::kTinyScale:
+      return "a zero or tiny scale (log scale < -40)";
+    case SplatDefect::kRotation:
+      return "a zero or non-finite quaternion";
+    case SplatDefect::kSh:
+      return "a non-finite SH coefficient";
+    case SplatDefect::kNormal:
+      return "a non-finite normal";
   }
   return "?";
 }
@@ -156,11 +166,16 @@ const char* splat_defect_rule(SplatDefect d) {
   switch (d) {
     case SplatDefect::kPosition:
     case SplatDefect::kScale:
-    case SplatDefect::kOpacity: return "dropped";
-    case SplatDefect::kTinyScale: return "log scale raised to -40";
-    case SplatDefect::kRotation: return "rotation set to the identity";
-    case SplatDefect::kSh: return "those coefficients set to 0";
-    case SplatDefect::kNormal: return "normal set to (0, 0, 0)";
+    case SplatDefect::kOpacity:
+      return "dropped";
+    case SplatDefect::kTinyScale:
+      return "log scale raised to -40";
+    case SplatDefect::kRotation:
+      return "rotation set to the identity";
+    case SplatDefect::kSh:
+      return "those coefficients set to 0";
+    case SplatDefect::kNormal:
+      return "normal set to (0, 0, 0)";
   }
   return "?";
 }

@@ -38,7 +38,8 @@ SplatCloud cloud_with_normals(size_t n, unsigned seed) {
   c.normals.resize(static_cast<Eigen::Index>(n), 3);
   std::mt19937 rng(seed + 1);
   std::normal_distribution<float> g;
-  for (Eigen::Index i = 0; i < c.normals.rows(); ++i) c.normals.row(i) = Eigen::RowVector3f(g(rng), g(rng), g(rng)).normalized();
+  for (Eigen::Index i = 0; i < c.normals.rows(); ++i)
+    c.normals.row(i) = Eigen::RowVector3f(g(rng), g(rng), g(rng)).normalized();
   return c;
 }
 
@@ -93,7 +94,8 @@ TEST(ApplyBadValues, NormalsUnderANearlySingularJacobianMatchTheInverseTranspose
     Eigen::Matrix3d J;
     f.evaluate_point(c.positions.row(i).transpose().cast<double>(), key, &J);
     ASSERT_GT(J.determinant(), 0.0);
-    const Eigen::Vector3d want = (J.inverse().transpose() * c.normals.row(i).transpose().cast<double>()).normalized();
+    const Eigen::Vector3d want =
+        (J.inverse().transpose() * c.normals.row(i).transpose().cast<double>()).normalized();
     const Eigen::Vector3f n = out.normals.row(i).transpose();
     ASSERT_TRUE(n.allFinite()) << "splat " << i;
     EXPECT_LT((n.cast<double>() - want).norm(), 2e-3) << "splat " << i;
@@ -119,7 +121,8 @@ SplatCloud bad_cloud() {
 
 bool all_finite(const SplatCloud& c) {
   return c.positions.allFinite() && c.log_scales.allFinite() && c.rotations.allFinite() &&
-         c.opacity_logits.allFinite() && c.sh_dc.allFinite() && c.sh_rest.allFinite() && c.normals.allFinite();
+         c.opacity_logits.allFinite() && c.sh_dc.allFinite() && c.sh_rest.allFinite() &&
+         c.normals.allFinite();
 }
 
 TEST(ApplyBadValues, AProjectOnABadFileBakesAndDeformsWithoutNaN) {

@@ -63,13 +63,13 @@ class CliBadValues : public ::testing::Test {
     // The demo bunny with bad values in a few splats, and the same cloud cleaned by hand by the rules.
     const SplatCloud good = make_demo_splats({.splat_count = 4000, .sh_degree = 1});
     SplatCloud bad = good;
-    bad.positions(3, 0) = kNaN;        // dropped
-    bad.positions(40, 2) = -kInf;      // dropped
-    bad.log_scales(50, 1) = 1e3f;      // absurd: dropped
-    bad.opacity_logits[60] = kNaN;     // dropped
-    bad.rotations.row(70).setZero();   // identity
+    bad.positions(3, 0) = kNaN;       // dropped
+    bad.positions(40, 2) = -kInf;     // dropped
+    bad.log_scales(50, 1) = 1e3f;     // absurd: dropped
+    bad.opacity_logits[60] = kNaN;    // dropped
+    bad.rotations.row(70).setZero();  // identity
     bad.rotations.row(71).setZero();
-    bad.sh_rest(80, 2) = kInf;         // 0
+    bad.sh_rest(80, 2) = kInf;  // 0
     write_splats_ply(path("bad.ply"), bad);
     SplatCloud clean;
     const std::vector<Eigen::Index> drop = {3, 40, 50, 60};
@@ -96,21 +96,31 @@ class CliBadValues : public ::testing::Test {
 TEST_F(CliBadValues, InfoCountsEachKindWhetherRepairedOrKept) {
   CliRun r = run("info " + path("bad.ply"));
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("bad values (splats as found in the file; repaired or dropped on load):"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("a non-finite or absurd position (|x| > 1e18): 2 (first: splat 3) -> dropped"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("a non-finite or absurd scale (log scale NaN, +inf or > 20): 1 (first: splat 50) -> dropped"),
-            std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("bad values (splats as found in the file; repaired or dropped on load):"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("a non-finite or absurd position (|x| > 1e18): 2 (first: splat 3) -> dropped"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find(
+                "a non-finite or absurd scale (log scale NaN, +inf or > 20): 1 (first: splat 50) -> dropped"),
+            std::string::npos)
+      << r.out;
   EXPECT_NE(r.out.find("a non-finite opacity: 1 (first: splat 60) -> dropped"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("a zero or non-finite quaternion: 2 (first: splat 70) -> rotation set to the identity"),
-            std::string::npos) << r.out;
+  EXPECT_NE(
+      r.out.find("a zero or non-finite quaternion: 2 (first: splat 70) -> rotation set to the identity"),
+      std::string::npos)
+      << r.out;
   EXPECT_NE(r.out.find("a non-finite SH coefficient: 1 (first: splat 80) -> those coefficients set to 0"),
-            std::string::npos) << r.out;
+            std::string::npos)
+      << r.out;
   EXPECT_NE(r.out.find("splats dropped: 4"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("splats: 3996\n"), std::string::npos) << r.out;
   r = run("info --keep-invalid " + path("bad.ply"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("kept as stored, --keep-invalid"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("a zero or non-finite quaternion: 2 (first: splat 70) -> kept"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("a zero or non-finite quaternion: 2 (first: splat 70) -> kept"), std::string::npos)
+      << r.out;
   EXPECT_NE(r.out.find("splats: 4000\n"), std::string::npos) << r.out;
   r = run("info " + path("clean.ply"));
   EXPECT_NE(r.out.find("bad values: none"), std::string::npos) << r.out;
@@ -119,9 +129,11 @@ TEST_F(CliBadValues, InfoCountsEachKindWhetherRepairedOrKept) {
 TEST_F(CliBadValues, ConvertRepairsWithAWarningOrKeepsTheFileByteForByte) {
   CliRun r = run("convert " + path("bad.ply") + " " + path("out.ply"));
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("anamorph: warning: '" + path("bad.ply") +
-                       "': 2 splats with a non-finite or absurd position (|x| > 1e18) (first: splat 3): dropped"),
-            std::string::npos) << r.out;
+  EXPECT_NE(
+      r.out.find("anamorph: warning: '" + path("bad.ply") +
+                 "': 2 splats with a non-finite or absurd position (|x| > 1e18) (first: splat 3): dropped"),
+      std::string::npos)
+      << r.out;
   EXPECT_EQ(bytes_of(path("out.ply")), bytes_of(path("clean.ply")));  // the rules, as applied by hand
   r = run("convert " + path("bad.ply") + " " + path("same.ply") + " --keep-invalid");
   ASSERT_EQ(r.code, 0) << r.out;
@@ -133,7 +145,8 @@ TEST_F(CliBadValues, ConvertRepairsWithAWarningOrKeepsTheFileByteForByte) {
   write_splats_ply(path("all.ply"), all);
   r = run("convert " + path("all.ply") + " " + path("none.ply"));
   EXPECT_EQ(r.code, 1) << r.out;
-  EXPECT_NE(r.out.find("all its 10 splats have a non-finite or absurd position, scale or opacity"), std::string::npos)
+  EXPECT_NE(r.out.find("all its 10 splats have a non-finite or absurd position, scale or opacity"),
+            std::string::npos)
       << r.out;
   EXPECT_FALSE(fs::exists(path("none.ply")));
 }
@@ -145,7 +158,8 @@ TEST_F(CliBadValues, AProjectOnABadModelRendersAsTheCleanOneAndBakesFinite) {
   const Camera cam = make_orbit_camera({0.0, 0.0}, frame_model(bun, {.width = 200, .height = 200}));
   {
     std::ofstream s(path("h.json"));
-    const Eigen::Vector2d ear = cam.project(demo_feature_point("left_ear_tip").position.cast<double>() * 0.97);
+    const Eigen::Vector2d ear =
+        cam.project(demo_feature_point("left_ear_tip").position.cast<double>() * 0.97);
     s << "{\"handles\": [{\"at\": [" << ear.x() << ", " << ear.y() << "], \"translate\": [25, 0]}";
     for (const char* pin : {"belly", "left_foot", "right_foot"}) {
       const Eigen::Vector2d at = cam.project(demo_feature_point(pin).position.cast<double>());
@@ -153,7 +167,8 @@ TEST_F(CliBadValues, AProjectOnABadModelRendersAsTheCleanOneAndBakesFinite) {
     }
     s << "]}";
   }
-  CliRun r = run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 30,30 --handles " + path("h.json"));
+  CliRun r = run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 30,30 --handles " +
+                 path("h.json"));
   if (r.code != 0 && r.out.find("EGL") != std::string::npos) GTEST_SKIP() << "no headless GL here: " << r.out;
   ASSERT_EQ(r.code, 0) << r.out;
   for (const char* view : {"0,0", "10,5", "180,-90"}) {

@@ -44,7 +44,8 @@ Image centre_mask(const Model& m, const Camera& c, const std::optional<Eigen::Ve
     const Eigen::Vector2d uv = c.project_camera(p);
     for (int dy = -3; dy <= 3; ++dy)
       for (int dx = -3; dx <= 3; ++dx) {
-        const int x = static_cast<int>(std::floor(uv.x())) + dx, y = static_cast<int>(std::floor(uv.y())) + dy;
+        const int x = static_cast<int>(std::floor(uv.x())) + dx,
+                  y = static_cast<int>(std::floor(uv.y())) + dy;
         if (dx * dx + dy * dy <= 9 && x >= 0 && y >= 0 && x < c.width && y < c.height) *img.pixel(x, y) = 255;
       }
   }
@@ -64,13 +65,30 @@ struct DemoEdit {
 // The edits of `anamorph demo` (apps/cli/cmd_demo.cpp).
 const std::vector<DemoEdit>& demo_edits() {
   static const std::vector<DemoEdit> edits = {
-      {"ears", 0, 10, 20,
-       {{"left_ear_tip", 40, -30}, {"right_ear_tip", -40, -30}, {"belly", 0, 0}, {"left_foot", 0, 0},
-        {"right_foot", 0, 0}, {"chin", 0, 0}}},
-      {"nose", 90, 5, 20,
+      {"ears",
+       0,
+       10,
+       20,
+       {{"left_ear_tip", 40, -30},
+        {"right_ear_tip", -40, -30},
+        {"belly", 0, 0},
+        {"left_foot", 0, 0},
+        {"right_foot", 0, 0},
+        {"chin", 0, 0}}},
+      {"nose",
+       90,
+       5,
+       20,
        {{"nose_tip", -45, 4}, {"head_top", 0, 0}, {"belly", 0, 0}, {"tail", 0, 0}, {"left_foot", 0, 0}}},
-      {"arm", -135, 15, 25,
-       {{"right_hand", -15, -85}, {"head_top", 0, 0}, {"belly", 0, 0}, {"right_foot", 0, 0}, {"left_foot", 0, 0}}},
+      {"arm",
+       -135,
+       15,
+       25,
+       {{"right_hand", -15, -85},
+        {"head_top", 0, 0},
+        {"belly", 0, 0},
+        {"right_foot", 0, 0},
+        {"left_foot", 0, 0}}},
   };
   return edits;
 }
@@ -84,7 +102,8 @@ const Model& demo_model() {
     s.normals.resize(static_cast<Eigen::Index>(s.size()), 3);
     std::mt19937 rng(5);
     std::normal_distribution<float> g;
-    for (Eigen::Index i = 0; i < s.normals.rows(); ++i) s.normals.row(i) = Eigen::RowVector3f(g(rng), g(rng), g(rng)).normalized();
+    for (Eigen::Index i = 0; i < s.normals.rows(); ++i)
+      s.normals.row(i) = Eigen::RowVector3f(g(rng), g(rng), g(rng)).normalized();
     return model;
   }();
   return m;
@@ -165,13 +184,21 @@ std::vector<NamedField> fields() {
       const Eigen::Vector2d c(100 + 200 * u(rng), 100 + 200 * u(rng));
       std::shared_ptr<const Warp2D> w;
       switch (k % 3) {
-        case 0: w = std::make_shared<RadialBulgeWarp>(c, 20 + 80 * u(rng), 2 * u(rng) - 1); break;
-        case 1: w = std::make_shared<SwirlWarp>(c, 20 + 80 * u(rng), 6 * u(rng) - 3); break;
-        default: w = std::make_shared<BumpWarp>(c, 20 + 80 * u(rng), Eigen::Vector2d(80 * u(rng) - 40, 80 * u(rng) - 40));
+        case 0:
+          w = std::make_shared<RadialBulgeWarp>(c, 20 + 80 * u(rng), 2 * u(rng) - 1);
+          break;
+        case 1:
+          w = std::make_shared<SwirlWarp>(c, 20 + 80 * u(rng), 6 * u(rng) - 3);
+          break;
+        default:
+          w = std::make_shared<BumpWarp>(c, 20 + 80 * u(rng),
+                                         Eigen::Vector2d(80 * u(rng) - 40, 80 * u(rng) - 40));
       }
       FieldLayer l = test::orbit_layer(w, az, el, width);
-      if (k % 2) l.basis.kind = BasisKind::kGeodesic;
-      else l.basis.width_polar_deg = 1 + 89 * u(rng);
+      if (k % 2)
+        l.basis.kind = BasisKind::kGeodesic;
+      else
+        l.basis.width_polar_deg = 1 + 89 * u(rng);
       many.add_layer(l);
     }
     out.push_back({"many", std::move(many)});
@@ -202,7 +229,7 @@ std::vector<OrbitView> sweep_views(const DeformationField& f) {
     for (double az : {-180.0, -179.999, -135.0, -90.0, -1e-9, 0.0, 45.0, 90.0, 135.0, 179.999, 180.0})
       views.push_back({deg_to_rad(az), deg_to_rad(el)});  // −180° left unwrapped on purpose
   for (const FieldLayer& l : f.layers()) {
-    views.push_back(l.view);                                                       // at the key view
+    views.push_back(l.view);                                                          // at the key view
     views.push_back({wrap_angle(l.view.azimuth + std::numbers::pi), -l.view.polar});  // opposite it
     views.push_back({l.view.azimuth, std::numbers::pi / 2});
     views.push_back({l.view.azimuth, -std::numbers::pi / 2});
@@ -217,9 +244,14 @@ std::vector<Eigen::Vector3d> special_points(const DeformationField& f) {
   for (const FieldLayer& l : f.layers()) {
     const Camera& c = l.camera;
     const LayerDepth& d = l.depth;
-    std::vector<Eigen::Vector3d> cam = {{0, 0, 0},  {0.3, -0.2, 0}, {5, 5, 0}, {0, 0, d.min_depth},
+    std::vector<Eigen::Vector3d> cam = {{0, 0, 0},
+                                        {0.3, -0.2, 0},
+                                        {5, 5, 0},
+                                        {0, 0, d.min_depth},
                                         {0.1, 0.1, d.min_depth + 0.5 * d.min_depth_falloff},
-                                        {50, -50, d.min_depth}, {0, 0, -1}, {0, 0, 1e6}};
+                                        {50, -50, d.min_depth},
+                                        {0, 0, -1},
+                                        {0, 0, 1e6}};
     if (d.use_range)
       for (double z : {d.near - d.falloff, d.near, d.far, d.far + d.falloff}) cam.push_back({0.05, 0.02, z});
     for (const auto& p : cam) pts.push_back(c.to_world(p));
@@ -302,8 +334,10 @@ TEST(FieldFinite, NoNaNAtAnyViewOnAnyProject) {
       ASSERT_EQ(first_nonfinite(jac.begin(), jac.end()), -1);
       max_move = std::max(max_move, (pts - cloud.positions).rowwise().norm().maxCoeff());
       for (size_t i = 0; i < n; ++i)
-        min_det = std::min(min_det, std::abs(Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(&jac[9 * i])
-                                                 .determinant()));
+        min_det = std::min(
+            min_det,
+            std::abs(
+                Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(&jac[9 * i]).determinant()));
       // Double reference at the special points.
       for (const Eigen::Vector3d& p : extra) {
         Eigen::Matrix3d J;
@@ -313,7 +347,8 @@ TEST(FieldFinite, NoNaNAtAnyViewOnAnyProject) {
       // Bake path.
       deform_splats(f, v, cloud, baked);
       ASSERT_EQ(first_nonfinite(baked.positions.data(), baked.positions.data() + baked.positions.size()), -1);
-      ASSERT_EQ(first_nonfinite(baked.log_scales.data(), baked.log_scales.data() + baked.log_scales.size()), -1);
+      ASSERT_EQ(first_nonfinite(baked.log_scales.data(), baked.log_scales.data() + baked.log_scales.size()),
+                -1);
       ASSERT_EQ(first_nonfinite(baked.sh_rest.data(), baked.sh_rest.data() + baked.sh_rest.size()), -1);
       ASSERT_EQ(first_nonfinite(baked.normals.data(), baked.normals.data() + baked.normals.size()), -1);
       for (Eigen::Index i = 0; i < baked.rotations.rows(); ++i)

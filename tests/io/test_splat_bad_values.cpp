@@ -29,7 +29,8 @@ size_t first(const SplatDefects& d, SplatDefect k) { return d.first[static_cast<
 
 bool all_finite(const SplatCloud& c) {
   return c.positions.allFinite() && c.log_scales.allFinite() && c.rotations.allFinite() &&
-         c.opacity_logits.allFinite() && c.sh_dc.allFinite() && c.sh_rest.allFinite() && c.normals.allFinite();
+         c.opacity_logits.allFinite() && c.sh_dc.allFinite() && c.sh_rest.allFinite() &&
+         c.normals.allFinite();
 }
 
 // 40 plausible splats (degree 2, normals, a per-splat extra holding the row index) with one kind of bad
@@ -54,8 +55,8 @@ SplatCloud bad_cloud() {
   c.log_scales(16, 0) = -45.f;  // below e^-40
   c.rotations.row(18).setZero();
   c.rotations(19, 2) = kNaN;
-  c.rotations.row(20) << 1e-30f, 0.f, 0.f, 0.f;   // squared norm underflows
-  c.rotations.row(21) << 3e19f, 1.f, 0.f, 0.f;    // squared norm overflows
+  c.rotations.row(20) << 1e-30f, 0.f, 0.f, 0.f;  // squared norm underflows
+  c.rotations.row(21) << 3e19f, 1.f, 0.f, 0.f;   // squared norm overflows
   c.sh_dc(23, 1) = kNaN;
   c.sh_rest(24, 7) = kInf;
   c.normals(26, 0) = kNaN;
@@ -144,7 +145,8 @@ TEST(SplatBadValues, OneRulePerKindOnACloud) {
   const auto lines = describe_splat_defects(fixed);
   ASSERT_EQ(lines.size(), kSplatDefectKinds + 1);  // + "9 splats dropped in all"
   EXPECT_EQ(lines[0], "4 splats with a non-finite or absurd position (|x| > 1e18) (first: splat 3): dropped");
-  EXPECT_EQ(lines[4], "4 splats with a zero or non-finite quaternion (first: splat 18): rotation set to the identity");
+  EXPECT_EQ(lines[4],
+            "4 splats with a zero or non-finite quaternion (first: splat 18): rotation set to the identity");
   EXPECT_EQ(lines[6], "1 splat with a non-finite normal (splat 26): normal set to (0, 0, 0)");
   EXPECT_EQ(lines.back(), "9 splats dropped in all");
   EXPECT_NE(describe_splat_defects(found)[0].find("kept as stored"), std::string::npos);
@@ -152,11 +154,11 @@ TEST(SplatBadValues, OneRulePerKindOnACloud) {
 
 TEST(SplatBadValues, BoundsOfTheAbsurdAreExact) {
   SplatCloud c = test::make_cloud(6, 0, false, 3);
-  c.positions(0, 0) = 1e18f;                 // at the bound: kept
+  c.positions(0, 0) = 1e18f;  // at the bound: kept
   c.positions(1, 0) = std::nextafter(1e18f, kInf);
-  c.log_scales(2, 0) = 20.f;                 // at the bound: kept
+  c.log_scales(2, 0) = 20.f;  // at the bound: kept
   c.log_scales(3, 0) = std::nextafter(20.f, kInf);
-  c.log_scales(4, 0) = -40.f;                // at the bound: kept, not "tiny"
+  c.log_scales(4, 0) = -40.f;  // at the bound: kept, not "tiny"
   c.log_scales(5, 0) = std::nextafter(-40.f, -kInf);
   const SplatDefects d = find_splat_defects(c);
   EXPECT_EQ(of(d, SplatDefect::kPosition), 1u);
@@ -179,7 +181,8 @@ TEST(SplatBadValues, PlyEveryKindCountedAndRepairedOnLoad) {
   TempDir dir;
   const SplatCloud src = bad_cloud();
   const SplatCloud want = repaired_by_hand(src);
-  for (PlyEncoding enc : {PlyEncoding::kBinaryLittleEndian, PlyEncoding::kBinaryBigEndian, PlyEncoding::kAscii}) {
+  for (PlyEncoding enc :
+       {PlyEncoding::kBinaryLittleEndian, PlyEncoding::kBinaryBigEndian, PlyEncoding::kAscii}) {
     SCOPED_TRACE(static_cast<int>(enc));
     write_splats_ply(dir / "bad.ply", src, {.encoding = enc});
     SplatReadInfo info;
@@ -188,8 +191,10 @@ TEST(SplatBadValues, PlyEveryKindCountedAndRepairedOnLoad) {
     EXPECT_TRUE(info.defects.repaired);
     test::expect_same_cloud(got, want);
     EXPECT_TRUE(all_finite(got));
-    EXPECT_TRUE(has_warning(info, "4 splats with a non-finite or absurd position (|x| > 1e18) (first: splat 3): dropped"));
-    EXPECT_TRUE(has_warning(info, "3 splats with a non-finite SH coefficient (first: splat 23): those coefficients set to 0"));
+    EXPECT_TRUE(has_warning(
+        info, "4 splats with a non-finite or absurd position (|x| > 1e18) (first: splat 3): dropped"));
+    EXPECT_TRUE(has_warning(
+        info, "3 splats with a non-finite SH coefficient (first: splat 23): those coefficients set to 0"));
     EXPECT_TRUE(has_warning(info, "9 splats dropped in all"));
   }
 }
@@ -197,7 +202,8 @@ TEST(SplatBadValues, PlyEveryKindCountedAndRepairedOnLoad) {
 TEST(SplatBadValues, PlyKeptAsStoredRoundTripsBitExactly) {
   TempDir dir;
   const SplatCloud src = bad_cloud();
-  for (PlyEncoding enc : {PlyEncoding::kBinaryLittleEndian, PlyEncoding::kBinaryBigEndian, PlyEncoding::kAscii}) {
+  for (PlyEncoding enc :
+       {PlyEncoding::kBinaryLittleEndian, PlyEncoding::kBinaryBigEndian, PlyEncoding::kAscii}) {
     SCOPED_TRACE(static_cast<int>(enc));
     write_splats_ply(dir / "bad.ply", src, {.encoding = enc});
     SplatReadInfo info;
@@ -221,7 +227,8 @@ TEST(SplatBadValues, AllSplatsBadGivesAnEmptyCloudAndNamesTheRow) {
   SplatReadInfo info;
   EXPECT_EQ(read_splats(dir / "all.ply", &info).size(), 0u);
   EXPECT_EQ(info.defects.dropped, 3u);
-  EXPECT_TRUE(has_warning(info, "3 splats with a non-finite or absurd position (|x| > 1e18) (first: splat 0): dropped"));
+  EXPECT_TRUE(has_warning(
+      info, "3 splats with a non-finite or absurd position (|x| > 1e18) (first: splat 0): dropped"));
 }
 
 // ---- .splat: positions and linear scales are float32; the quaternion bytes can encode zero ----
@@ -243,14 +250,29 @@ TEST(SplatBadValues, DotSplatEveryKindItCanCarry) {
   // so the whole file can be compared when the bad values are kept.
   std::string file;
   auto row = [&](const float* p, const float* s, const uint8_t* q) { file += dotsplat_row(p, s, 255, q); };
-  row(ok_pos, ok_scale, ident);                                                    // 0 clean
-  { const float p[3] = {kNaN, 0.f, 0.f}; row(p, ok_scale, ident); }               // 1 position
-  { const float p[3] = {0.f, -kInf, 0.f}; row(p, ok_scale, ident); }              // 2 position
-  { const float s[3] = {1.f, kNaN, 1.f}; row(ok_pos, s, ident); }                 // 3 scale
-  { const float s[3] = {kInf, 1.f, 1.f}; row(ok_pos, s, ident); }                 // 4 scale
-  { const float s[3] = {1.f, 1.f, 0.f}; row(ok_pos, s, ident); }                  // 5 zero scale
-  row(ok_pos, ok_scale, zero);                                                     // 6 zero quaternion
-  row(ok_pos, ok_scale, ident);                                                    // 7 clean
+  row(ok_pos, ok_scale, ident);  // 0 clean
+  {
+    const float p[3] = {kNaN, 0.f, 0.f};
+    row(p, ok_scale, ident);
+  }  // 1 position
+  {
+    const float p[3] = {0.f, -kInf, 0.f};
+    row(p, ok_scale, ident);
+  }  // 2 position
+  {
+    const float s[3] = {1.f, kNaN, 1.f};
+    row(ok_pos, s, ident);
+  }  // 3 scale
+  {
+    const float s[3] = {kInf, 1.f, 1.f};
+    row(ok_pos, s, ident);
+  }  // 4 scale
+  {
+    const float s[3] = {1.f, 1.f, 0.f};
+    row(ok_pos, s, ident);
+  }                              // 5 zero scale
+  row(ok_pos, ok_scale, zero);   // 6 zero quaternion
+  row(ok_pos, ok_scale, ident);  // 7 clean
   test::write_all(dir / "bad.splat", file);
 
   SplatReadInfo info;
@@ -270,7 +292,10 @@ TEST(SplatBadValues, DotSplatEveryKindItCanCarry) {
   EXPECT_EQ(c.rotations.row(2), Eigen::RowVector4f(1.f, 0.f, 0.f, 0.f));
   EXPECT_EQ(c.positions.row(3), Eigen::RowVector3f(0.5f, -1.f, 2.f));
   // A negative scale has no log: it reads as NaN and goes with the non-finite scales.
-  { const float s[3] = {1.f, -2.f, 1.f}; test::write_all(dir / "neg.splat", dotsplat_row(ok_pos, s, 255, ident)); }
+  {
+    const float s[3] = {1.f, -2.f, 1.f};
+    test::write_all(dir / "neg.splat", dotsplat_row(ok_pos, s, 255, ident));
+  }
   SplatReadInfo neg;
   EXPECT_EQ(read_splats(dir / "neg.splat", &neg).size(), 0u);
   EXPECT_EQ(of(neg.defects, SplatDefect::kScale), 1u);
@@ -292,9 +317,9 @@ uint32_t unorm_bits(float t, int bits) { return static_cast<uint32_t>(std::lroun
 // NaN colour bound; chunk 0 is clean.
 std::string compressed_ply_with_bad_chunks() {
   std::string h = "ply\nformat binary_little_endian 1.0\nelement chunk 4\n";
-  for (const char* n : {"min_x", "min_y", "min_z", "max_x", "max_y", "max_z", "min_scale_x", "min_scale_y",
-                        "min_scale_z", "max_scale_x", "max_scale_y", "max_scale_z", "min_r", "min_g", "min_b",
-                        "max_r", "max_g", "max_b"})
+  for (const char* n :
+       {"min_x", "min_y", "min_z", "max_x", "max_y", "max_z", "min_scale_x", "min_scale_y", "min_scale_z",
+        "max_scale_x", "max_scale_y", "max_scale_z", "min_r", "min_g", "min_b", "max_r", "max_g", "max_b"})
     h += std::string("property float ") + n + "\n";
   h += "element vertex 1024\nproperty uint packed_position\nproperty uint packed_rotation\n"
        "property uint packed_scale\nproperty uint packed_color\nend_header\n";

@@ -40,7 +40,7 @@ constexpr size_t kSplatDefectKinds = 7;
 struct SplatDefects {
   std::array<size_t, kSplatDefectKinds> count{};  // splats with each kind
   std::array<size_t, kSplatDefectKinds> first{};  // index of the first such splat (valid when count > 0)
-  size_t dropped = 0;   // splats with a position, scale or opacity defect (each once)
+  size_t dropped = 0;     // splats with a position, scale or opacity defect (each once)
   bool repaired = false;  // the rules were applied (false: found only, or kept as stored)
 
   size_t of(SplatDefect d) const { return count[static_cast<size_t>(d)]; }
