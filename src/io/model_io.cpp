@@ -60,9 +60,9 @@ Kind classify(const io_detail::FileProbe& probe, const std::string& ext) {
 
 }  // namespace
 
-Model load_model(const fs::path& path) { return load_model(path, nullptr); }
+Model load_model(const fs::path& path, ModelReadInfo* info) { return load_model(path, {}, info); }
 
-Model load_model(const fs::path& path, ModelReadInfo* info) {
+Model load_model(const fs::path& path, const SplatReadOptions& splat_options, ModelReadInfo* info) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw IoError("cannot load '" + path.string() + "': no such file");
   if (!fs::is_regular_file(path, ec)) throw IoError("cannot load '" + path.string() + "': not a regular file");
@@ -73,10 +73,11 @@ Model load_model(const fs::path& path, ModelReadInfo* info) {
   Model model;
   if (classify(probe, lower_extension(path)) == Kind::kSplats) {
     SplatReadInfo si;
-    model.splats = splat_detail::read_splats_probed(probe, &si);
+    model.splats = splat_detail::read_splats_probed(probe, &si, splat_options);
     out.splats = true;
     out.splat_format = si.format;
     out.warnings = std::move(si.warnings);
+    out.defects = si.defects;
   } else {
     model.meshes = mesh_detail::read_meshes_probed(probe, &out.warnings);
     out.mesh_format = probe.ply ? "ply" : lower_extension(path).substr(1);

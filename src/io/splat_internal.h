@@ -17,7 +17,8 @@ namespace anamorph::splat_detail {
 using io_detail::FileBytes;
 
 // read_splats on a file already probed (its header parsed once; see file_probe.h).
-SplatCloud read_splats_probed(const io_detail::FileProbe& probe, SplatReadInfo* info);
+SplatCloud read_splats_probed(const io_detail::FileProbe& probe, SplatReadInfo* info,
+                              const SplatReadOptions& options = {});
 
 // Routing for load_model: whether a PLY header is meant as splats. Broader than is_splat_ply: a
 // vertex element with any Gaussian property (f_dc_*, f_rest_*, scale_*, rot_*, opacity) or a
@@ -45,9 +46,6 @@ bool is_gaussian_ply_header(const ply::Header& h);
 
 // SH degree for a count of f_rest values (0, 9, 24, 45) or -1.
 int sh_degree_for_rest_count(size_t count);
-
-// Throws FormatError naming the first row whose position is NaN or infinite.
-void check_positions_finite(const SplatCloud& cloud, const std::filesystem::path& path);
 
 inline float sigmoid(float x) { return 1.f / (1.f + std::exp(-x)); }
 // logit with p clamped to [eps, 1 − eps] so that 8-bit alphas of 0 and 255 stay finite.

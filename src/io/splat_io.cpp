@@ -53,18 +53,6 @@ int sh_degree_for_rest_count(size_t count) {
   }
 }
 
-void check_positions_finite(const SplatCloud& cloud, const std::filesystem::path& path) {
-  const float* p = cloud.positions.data();
-  const size_t n = cloud.size();
-  for (size_t i = 0; i < n; ++i) {
-    if (!std::isfinite(p[3 * i]) || !std::isfinite(p[3 * i + 1]) || !std::isfinite(p[3 * i + 2])) {
-      throw FormatError("splat file '" + path.string() + "': position of splat " +
-                        std::to_string(i) + " is not finite (" + std::to_string(p[3 * i]) + ", " +
-                        std::to_string(p[3 * i + 1]) + ", " + std::to_string(p[3 * i + 2]) + ")");
-    }
-  }
-}
-
 float clamped_logit(float p) {
   constexpr float kEps = 1e-6f;
   p = std::clamp(p, kEps, 1.f - kEps);
@@ -127,9 +115,19 @@ bool is_splat_ply(const std::filesystem::path& path) {
   }
 }
 
+namespace {
+
+// The one pass over every decoded cloud, whatever its format: bad values found, repaired unless kept.
+void apply_value_rules(SplatCloud& cloud, SplatReadInfo* info, const SplatReadOptions& options) {
+  info->defects = options.keep_invalid ? find_splat_defects(cloud) : repair_splat_defects(cloud);
+  for (std::string& w : describe_splat_defects(info->defects)) info->warnings.push_back(std::move(w));
+}
+
+}  // namespace
+
 namespace splat_detail {
 
-SplatCloud read_splats_probed(const FileProbe& probe, SplatReadInfo* info) {
+SplatCloud read_splats_probed(const FileProbe& probe, SplatReadInfo* info, const SplatReadOptions& options) {
   SplatReadInfo local;
   SplatReadInfo* out = info ? info : &local;
   *out = SplatReadInfo{};
@@ -139,7 +137,7 @@ SplatCloud read_splats_probed(const FileProbe& probe, SplatReadInfo* info) {
   // Binary PLYs are streamed through a small buffer instead of being copied whole into memory.
   if (out->format == SplatFormat::kPly && can_stream_ply(*probe.ply)) {
     cloud = read_ply(path, nullptr, probe.size, *probe.ply, out);
-    check_positions_finite(cloud, path);
+    apply_value_rules(cloud, out, options);
     return cloud;
   }
   const FileBytes bytes = io_detail::read_whole(probe);
@@ -157,14 +155,14 @@ SplatCloud read_splats_probed(const FileProbe& probe, SplatReadInfo* info) {
       cloud = read_spz(path, bytes, out);
       break;
   }
-  check_positions_finite(cloud, path);
+  apply_value_rules(cloud, out, options);
   return cloud;
 }
 
 }  // namespace splat_detail
 
-SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info) {
-  return splat_detail::read_splats_probed(io_detail::probe_file(path), info);
+SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info, const SplatReadOptions& options) {
+  return splat_detail::read_splats_probed(io_detail::probe_file(path), info, options);
 }
 
 }  // namespace anamorph
