@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "anamorph/core/error.h"
+#include "anamorph/field/vdg_identity_views.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/rig/handle_script.h"
@@ -38,6 +39,9 @@ struct EditArgs {
   bool geodesic = false;
   std::vector<int> remove, enable, disable;
   bool list = false;
+  std::string blend, auto_identity;
+  std::vector<std::string> add_identity;
+  bool clear_identity = false;
 };
 
 size_t layer_index(const Project& p, int one_based, const char* option) {
@@ -48,8 +52,20 @@ size_t layer_index(const Project& p, int one_based, const char* option) {
 }
 
 void list_layers(const Project& p) {
-  std::printf("model: %s (up axis %s)\nblend: %s\nlayers: %zu\n", p.model_path.c_str(), up_axis_name(p.up).c_str(),
-              p.blend == BlendMode::kVdg ? "vdg" : "composition", p.layers.size());
+  std::printf("model: %s (up axis %s)\nblend: %s\n", p.model_path.c_str(), up_axis_name(p.up).c_str(),
+              p.blend == BlendMode::kVdg ? "vdg" : "composition");
+  if (p.blend == BlendMode::kVdg || !p.vdg.is_default()) {
+    std::vector<OrbitView> keys;
+    std::vector<ViewBasis> bases;
+    for (const auto& l : p.layers)
+      if (l.enabled) keys.push_back(l.rig.view), bases.push_back(l.basis);
+    const size_t automatic = p.vdg.auto_identity_views ? vdg_auto_identity_views(keys, bases).size() : 0;
+    std::printf("vdg identity views: automatic %s (%zu), set %zu", p.vdg.auto_identity_views ? "on" : "off", automatic,
+                p.vdg.identity_views_deg.size());
+    for (const auto& v : p.vdg.identity_views_deg) std::printf(" %g,%g", v[0], v[1]);
+    std::printf("\n");
+  }
+  std::printf("layers: %zu\n", p.layers.size());
   for (size_t i = 0; i < p.layers.size(); ++i) {
     const auto& l = p.layers[i];
     std::printf("  %zu. %-16s %s view %.1f,%.1f  width %.1f,%.1f  %zu handles  %ld vertices%s\n", i + 1, l.name.c_str(),
@@ -94,6 +110,23 @@ void run_edit(const EditArgs& a) {
                 layer.name.c_str(), static_cast<long>(layer.rig.mesh.vertices.rows()),
                 static_cast<long>(layer.rig.mesh.triangles.rows()), layer.rig.handles.size());
     s.project.layers.push_back(std::move(layer));
+    changed = true;
+  }
+  if (!a.blend.empty()) {
+    s.project.blend = a.blend == "vdg" ? BlendMode::kVdg : BlendMode::kComposition;
+    changed = true;
+  }
+  if (!a.auto_identity.empty()) {
+    s.project.vdg.auto_identity_views = a.auto_identity == "on";
+    changed = true;
+  }
+  if (a.clear_identity) {
+    s.project.vdg.identity_views_deg.clear();
+    changed = true;
+  }
+  for (const auto& text : a.add_identity) {
+    parse_view(text, "--add-identity-view");  // validates; the degrees are kept as written
+    s.project.vdg.identity_views_deg.push_back(parse_pair(text, "--add-identity-view", "AZIMUTH,POLAR in degrees"));
     changed = true;
   }
   for (int i : a.enable) s.project.layers[layer_index(s.project, i, "--enable")].enabled = true, changed = true;
@@ -159,6 +192,14 @@ void add_project_commands(CLI::App& app) {
     cmd->add_option("--enable", a->enable, "Enable layer N");
     cmd->add_option("--disable", a->disable, "Disable layer N");
     cmd->add_flag("--list", a->list, "List the layers");
+    cmd->add_option("--blend", a->blend, "Set the project's blend mode: composition (the paper) or vdg (Rademacher 1999)")
+        ->check(CLI::IsMember({"composition", "vdg"}));
+    cmd->add_option("--auto-identity-views", a->auto_identity,
+                    "VDG mode: identity views on a ring 2.5 basis widths around each key view (default on)")
+        ->check(CLI::IsMember({"on", "off"}));
+    cmd->add_option("--add-identity-view", a->add_identity,
+                    "VDG mode: add an identity key view AZIMUTH,POLAR in degrees, where no edit acts (repeatable)");
+    cmd->add_flag("--clear-identity-views", a->clear_identity, "VDG mode: remove the identity views added before (first)");
     cmd->callback([a] { run_edit(*a); });
   }
   {

@@ -6,6 +6,7 @@ anamorph_module(field
     ${CMAKE_CURRENT_SOURCE_DIR}/analytic_warps.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/grid_affine_warp.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/view_triangulation.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/vdg_identity_views.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/field_layer.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/deformation_field.cpp
   PUBLIC_DEPS anamorph::core

@@ -15,6 +15,7 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/core/simd.h"
+#include "anamorph/field/vdg_identity_views.h"
 
 // The 8-lane vector type below is only used inside always-inlined internal functions, so the ABI
 // note about passing AVX vectors without AVX does not concern any interface.
@@ -32,7 +33,9 @@ void DeformationField::set_options(const FieldOptions& o) {
   if (o.block_size < 1 || o.block_size > 4096)
     throw InputError("deformation field: block_size must lie in [1, 4096], got " +
                      std::to_string(o.block_size));
+  const bool vdg_changed = o.mode != options_.mode || o.vdg_auto_identity_views != options_.vdg_auto_identity_views;
   options_ = o;
+  if (vdg_changed) rebuild_vdg();
 }
 
 size_t DeformationField::add_layer(FieldLayer layer) {
@@ -80,17 +83,27 @@ void DeformationField::set_vdg_identity_views(std::vector<OrbitView> views) {
 }
 
 void DeformationField::rebuild_vdg() {
-  std::vector<Eigen::Vector3d> dirs;
+  // Only the VDG mode uses the triangulation: composition fields skip its cost.
   vdg_keys_.clear();
+  auto_identity_views_.clear();
+  vdg_ = ViewTriangulation();
+  if (options_.mode != BlendMode::kVdg) return;
+  std::vector<Eigen::Vector3d> dirs;
+  std::vector<OrbitView> keys;
+  std::vector<ViewBasis> bases;
   for (size_t i = 0; i < layers_.size(); ++i)
     if (layers_[i].enabled) {
       dirs.push_back(orbit_direction(layers_[i].view));
       vdg_keys_.push_back(static_cast<int>(i));
+      keys.push_back(layers_[i].view);
+      bases.push_back(layers_[i].basis);
     }
-  for (const auto& v : identity_views_) {
-    dirs.push_back(orbit_direction(v));
-    vdg_keys_.push_back(-1);
-  }
+  if (options_.vdg_auto_identity_views) auto_identity_views_ = anamorph::vdg_auto_identity_views(keys, bases);
+  for (const auto* views : {&auto_identity_views_, &identity_views_})
+    for (const auto& v : *views) {
+      dirs.push_back(orbit_direction(v));
+      vdg_keys_.push_back(-1);
+    }
   vdg_ = ViewTriangulation(dirs);
 }
 

@@ -2,6 +2,7 @@
 #include "anamorph/project/project.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -154,6 +155,11 @@ std::string project_to_json(const Project& p) {
   j["model"] = {{"path", p.model_path}, {"checksum", p.model_checksum}};
   if (p.up != UpAxis::kPlusY) j["model"]["up"] = up_axis_name(p.up);  // absent: +y (older files too)
   j["blend"] = p.blend == BlendMode::kVdg ? "vdg" : "composition";
+  if (!p.vdg.is_default()) {  // absent: automatic identity views only (older files too)
+    json views = json::array();
+    for (const auto& v : p.vdg.identity_views_deg) views.push_back({{"azimuth_deg", v[0]}, {"polar_deg", v[1]}});
+    j["vdg"] = {{"auto_identity_views", p.vdg.auto_identity_views}, {"identity_views", std::move(views)}};
+  }
   j["layers"] = json::array();
   for (const auto& l : p.layers) {
     json lj;
@@ -201,6 +207,22 @@ Project project_from_json(const std::string& text, const std::string& what) {
   if (blend == "vdg") p.blend = BlendMode::kVdg;
   else if (blend == "composition") p.blend = BlendMode::kComposition;
   else fail(what, "unknown blend mode '" + blend + "' (composition or vdg)");
+  if (j.contains("vdg")) {
+    const json& vdg = j["vdg"];
+    const std::string vw = what + " vdg";
+    if (!vdg.is_object()) fail(what, "'vdg' must be an object");
+    if (vdg.contains("auto_identity_views")) p.vdg.auto_identity_views = boolean(vdg, "auto_identity_views", vw);
+    if (vdg.contains("identity_views")) {
+      const json& views = vdg["identity_views"];
+      if (!views.is_array()) fail(vw, "'identity_views' must be an array");
+      for (size_t i = 0; i < views.size(); ++i) {
+        const std::string iw = vw + " identity view " + std::to_string(i + 1);
+        const Eigen::Vector2d v(number(views[i], "azimuth_deg", iw), number(views[i], "polar_deg", iw));
+        if (std::abs(v[1]) > 90.0) fail(iw, "polar_deg must lie in [-90, 90], got " + std::to_string(v[1]));
+        p.vdg.identity_views_deg.push_back(v);
+      }
+    }
+  }
   const json& layers = field(j, "layers", what);
   if (!layers.is_array()) fail(what, "'layers' must be an array");
   for (size_t i = 0; i < layers.size(); ++i) {
@@ -255,10 +277,30 @@ FieldLayer field_layer(const ProjectLayer& l) {
   return f;
 }
 
+std::vector<OrbitView> vdg_identity_views(const ProjectVdg& vdg) {
+  std::vector<OrbitView> out;
+  for (size_t i = 0; i < vdg.identity_views_deg.size(); ++i) {
+    const Eigen::Vector2d& v = vdg.identity_views_deg[i];
+    if (!v.allFinite() || std::abs(v[1]) > 90.0)
+      throw InputError("VDG identity view " + std::to_string(i + 1) + ": azimuth and polar angle must be finite, polar in [-90, 90] degrees");
+    out.push_back({wrap_angle(deg_to_rad(v[0])), deg_to_rad(v[1])});
+  }
+  return out;
+}
+
+void apply_vdg_settings(const Project& project, DeformationField& field) {
+  FieldOptions o = field.options();
+  o.vdg_auto_identity_views = project.vdg.auto_identity_views;
+  field.set_options(o);
+  field.set_vdg_identity_views(vdg_identity_views(project.vdg));
+}
+
 DeformationField build_field(const Project& project, const FieldOptions& options) {
   FieldOptions o = options;
   o.mode = project.blend;
+  o.vdg_auto_identity_views = project.vdg.auto_identity_views;
   DeformationField field(o);
+  field.set_vdg_identity_views(vdg_identity_views(project.vdg));
   for (const auto& l : project.layers) field.add_layer(field_layer(l));
   return field;
 }

@@ -260,6 +260,7 @@ TEST(DeformationField, CompositionDiffersFromVdgAsInThePapersTree) {
 TEST(DeformationField, VdgWithoutIdentityViewsActsEverywhereWithThemFades) {
   FieldOptions vo;
   vo.mode = BlendMode::kVdg;
+  vo.vdg_auto_identity_views = false;  // only the views set below (the automatic ones: test_vdg_field.cpp)
   DeformationField vdg(vo);
   vdg.add_layer(orbit_layer(bump(30, 0), 0, 0));
   const Eigen::Vector3d p(0, 0, 0);

@@ -7,10 +7,12 @@
 //   model composes with them (φ2∘φ1 at a view where both weights are ~1).
 // VDG mode (Rademacher 1999, the baseline): f_v(p) = Σ_k w_k(v)·Φ_k(p), every Φ_k on the ORIGINAL p,
 //   w = barycentric weights of the key views on the view sphere (ViewTriangulation), Σ w_k = 1.
-//   The key views are the enabled layers' views plus `vdg_identity_views`, which carry the identity.
-//   Without identity views the blend of the nearest edits acts from EVERY view (VDG has no fall-off);
-//   add identity views (e.g. the 6 axis views away from the edits) to make edits fade out.
-//   Basis widths and the weight cutoff do not apply in VDG mode.
+//   The key views are the enabled layers' views plus identity views, which carry the identity and make
+//   an edit fade out: the automatic ones (FieldOptions::vdg_auto_identity_views, on by default: a ring
+//   around each key view at 2.5 basis widths, anamorph/field/vdg_identity_views.h) and those set with
+//   set_vdg_identity_views. Without any identity view the blend of the nearest edits acts from EVERY
+//   view (VDG itself has no fall-off). The weight cutoff does not apply in VDG mode; the basis widths
+//   only place the automatic identity views.
 //
 // Non-finite input points: FieldOptions::nan_policy (default: InputError naming the point index).
 // Points behind / too near a layer's camera: that layer is the identity there (LayerDepth gate).
@@ -38,6 +40,7 @@ struct FieldOptions {
   double weight_cutoff = 1e-6;  // layers with B_k(v) below this are skipped entirely (cost nothing)
   NanPolicy nan_policy = NanPolicy::kThrow;
   size_t block_size = 512;      // points per parallel block (1..4096, rounded up to a multiple of 8)
+  bool vdg_auto_identity_views = true;  // VDG mode: add identity views around the key views
 };
 
 using RowPoints3f = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;
@@ -60,6 +63,8 @@ class DeformationField {
   void set_options(const FieldOptions& options);  // validates
   void set_vdg_identity_views(std::vector<OrbitView> views);
   const std::vector<OrbitView>& vdg_identity_views() const { return identity_views_; }
+  // The automatic identity views in use (VDG mode with vdg_auto_identity_views; empty otherwise).
+  const std::vector<OrbitView>& vdg_auto_identity_views() const { return auto_identity_views_; }
 
   // Per-layer blend weights at view v: B_k(v) (composition, 0 for disabled layers) or the VDG
   // barycentric weight of the layer's key view.
@@ -111,6 +116,7 @@ class DeformationField {
   FieldOptions options_;
   std::vector<FieldLayer> layers_;
   std::vector<OrbitView> identity_views_;
+  std::vector<OrbitView> auto_identity_views_;
   ViewTriangulation vdg_;
   std::vector<int> vdg_keys_;  // triangulation index → layer index, or −1 for an identity view
 };

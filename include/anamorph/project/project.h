@@ -7,6 +7,8 @@
 //             the project file's folder, or a built-in name ("demo", "demo-mesh"); "up": the file's up
 //             axis (+y when absent, -y, +z; anamorph/apply/orient.h)
 //    "blend": "composition" | "vdg",
+//    "vdg": {"auto_identity_views": true,                           optional, written only when not
+//            "identity_views": [{"azimuth_deg": 90, "polar_deg": 0}]},  the default (auto on, none set)
 //    "layers": [{"name": "...", "enabled": true,
 //                "basis": {"kind": "separable" | "geodesic", "width_azimuth_deg": 15, "width_polar_deg": 15},
 //                "depth": {"use_range": false, "near": 0, "far": 0, "falloff": 0.05},
@@ -47,10 +49,19 @@ struct ProjectLayer {
   Rig rig;           // the 2D rig; its view and orbit camera are the layer's
 };
 
+// The VDG mode's identity key views (anamorph/field/deformation_field.h): the automatic ring around each
+// key view, and views set by the user (azimuth and polar angle in degrees, polar in [−90, 90]).
+struct ProjectVdg {
+  bool auto_identity_views = true;
+  std::vector<Eigen::Vector2d> identity_views_deg;  // (azimuth, polar)
+  bool is_default() const { return auto_identity_views && identity_views_deg.empty(); }
+};
+
 struct Project {
   std::string model_path;      // as stored: relative to the project's folder, absolute, or built-in
   std::string model_checksum;  // "fnv1a64:<16 hex>" of the model file's bytes; "" for built-in models
   BlendMode blend = BlendMode::kComposition;
+  ProjectVdg vdg;              // used in VDG mode only
   std::vector<ProjectLayer> layers;
   UpAxis up = UpAxis::kPlusY;  // the model file's up axis: turned to Y-up on load, back on bake
 };
@@ -78,8 +89,14 @@ void save_project(const std::filesystem::path& path, const Project& project);  /
 Project load_project(const std::filesystem::path& path);
 
 // The field of the project's enabled and disabled layers (disabled ones kept, switched off), each
-// layer's warp a RigWarp of its rig.
+// layer's warp a RigWarp of its rig; the project's blend mode and VDG identity views.
 DeformationField build_field(const Project& project, const FieldOptions& options = {});
+// Gives a field the project's VDG identity views (the automatic switch and the views set), for fields
+// built layer by layer elsewhere (the studio).
+void apply_vdg_settings(const Project& project, DeformationField& field);
+// The project's set identity views as orbit views (radians). Throws InputError for a polar angle
+// outside [−90°, 90°] or a non-finite angle.
+std::vector<OrbitView> vdg_identity_views(const ProjectVdg& vdg);
 // One layer as the field sees it.
 FieldLayer field_layer(const ProjectLayer& layer);
 
