@@ -217,7 +217,10 @@ Project project_from_json(const std::string& text, const std::string& what) {
       if (!views.is_array()) fail(vw, "'identity_views' must be an array");
       for (size_t i = 0; i < views.size(); ++i) {
         const std::string iw = vw + " identity view " + std::to_string(i + 1);
-        const Eigen::Vector2d v(number(views[i], "azimuth_deg", iw), number(views[i], "polar_deg", iw));
+        if (!views[i].is_object()) fail(iw, R"(must be an object {"azimuth_deg": A, "polar_deg": P})");
+        Eigen::Vector2d v;
+        v[0] = number(views[i], "azimuth_deg", iw);
+        v[1] = number(views[i], "polar_deg", iw);
         if (std::abs(v[1]) > 90.0) fail(iw, "polar_deg must lie in [-90, 90], got " + std::to_string(v[1]));
         p.vdg.identity_views_deg.push_back(v);
       }

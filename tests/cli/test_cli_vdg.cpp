@@ -35,15 +35,18 @@ RunResult run(const std::string& args) {
   return r;
 }
 
-// The demo mesh with one layer seen from the front that drags the middle of the image sideways.
+// The demo mesh with one layer seen from the front that drags the middle of a disc sideways.
 void write_project(const std::string& path) {
   const OrbitParams cam{.radius = 3.0, .width = 200, .height = 200};
-  Image mask(cam.width, cam.height, 1, 255);
+  Image mask(cam.width, cam.height, 1, 0);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x)
+      if ((x - 100.0) * (x - 100.0) + (y - 100.0) * (y - 100.0) < 85.0 * 85.0) *mask.pixel(x, y) = 255;
   Project p;
   p.model_path = "demo-mesh";
   ProjectLayer l;
   l.name = "drag";
-  l.rig = build_rig(mask, {0.0, 0.0}, cam, {{100.5, 100.5}, {10.5, 10.5}, {190.5, 190.5}});
+  l.rig = build_rig(mask, {0.0, 0.0}, cam, {{100.5, 100.5}, {100.5, 25.5}, {100.5, 175.5}});
   l.rig.handles[0].translation = {25.0, 0.0};
   p.layers.push_back(l);
   save_project(path, p);

@@ -73,7 +73,8 @@ TEST(ProjectVdg, BadSettingsNameTheProblem) {
   expect_error(R"({"identity_views": {}})", "'identity_views' must be an array");
   expect_error(R"({"identity_views": [{"azimuth_deg": 0, "polar_deg": 95}]})", "identity view 1");
   expect_error(R"({"identity_views": [{"azimuth_deg": 0, "polar_deg": 0}, {"polar_deg": 0}]})", "identity view 2");
-  expect_error(R"({"identity_views": [[0, 0]]})", "azimuth_deg");
+  expect_error(R"({"identity_views": [[0, 0]]})", "identity view 1: must be an object");
+  expect_error(R"({"identity_views": [{"azimuth_deg": "east", "polar_deg": 0}]})", "'azimuth_deg' must be a number");
   Project p;
   p.vdg.identity_views_deg = {{0.0, 91.0}};
   EXPECT_THROW(vdg_identity_views(p.vdg), InputError);
