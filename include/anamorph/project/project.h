@@ -61,9 +61,9 @@ struct Project {
   std::string model_path;      // as stored: relative to the project's folder, absolute, or built-in
   std::string model_checksum;  // "fnv1a64:<16 hex>" of the model file's bytes; "" for built-in models
   BlendMode blend = BlendMode::kComposition;
-  ProjectVdg vdg;              // used in VDG mode only
   std::vector<ProjectLayer> layers;
   UpAxis up = UpAxis::kPlusY;  // the model file's up axis: turned to Y-up on load, back on bake
+  ProjectVdg vdg;              // used in VDG mode only (last: positional initialisers stay valid)
 };
 
 // FNV-1a 64 of a file's bytes as "fnv1a64:<16 lowercase hex digits>". Throws IoError.
