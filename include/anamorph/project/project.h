@@ -63,7 +63,7 @@ struct Project {
   BlendMode blend = BlendMode::kComposition;
   std::vector<ProjectLayer> layers;
   UpAxis up = UpAxis::kPlusY;  // the model file's up axis: turned to Y-up on load, back on bake
-  ProjectVdg vdg;              // used in VDG mode only (last: positional initialisers stay valid)
+  ProjectVdg vdg = {};         // used in VDG mode only (last: positional initialisers stay valid)
 };
 
 // FNV-1a 64 of a file's bytes as "fnv1a64:<16 lowercase hex digits>". Throws IoError.
