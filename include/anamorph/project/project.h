@@ -16,6 +16,7 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -97,7 +98,8 @@ void apply_vdg_settings(const Project& project, DeformationField& field);
 // The project's set identity views as orbit views (radians). Throws InputError for a polar angle
 // outside [−90°, 90°] or a non-finite angle.
 std::vector<OrbitView> vdg_identity_views(const ProjectVdg& vdg);
-// One layer as the field sees it.
-FieldLayer field_layer(const ProjectLayer& layer);
+// One layer as the field sees it; its warp is `warp` when given (a caller that keeps its own, e.g. to
+// re-pose it), a new RigWarp of the layer's rig otherwise.
+FieldLayer field_layer(const ProjectLayer& layer, std::shared_ptr<const Warp2D> warp = nullptr);
 
 }  // namespace anamorph
