@@ -92,7 +92,10 @@ void App::open_now(const std::string& path_or_name) {
             std::to_string(doc_->model().meshes.size()) + " meshes, " +
             std::to_string(doc_->project().layers.size()) + " layers)");
     if (!doc_->path().empty()) {
-      if (auto rec = recovery_candidate(doc_->path())) offer_recovery_ = rec->string(), ask_recover_ = true;
+      if (auto rec = recovery_candidate(doc_->path())) {
+        offer_recovery_ = rec->string(), ask_recover_ = true;
+        message("an autosave newer than the project exists: " + rec->string() + " (offered for recovery)");
+      }
       if (!model_matches_checksum(doc_->project(), doc_->path()))
         message("the model changed since the project was saved (checksum differs)", true);
     }

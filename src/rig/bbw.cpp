@@ -395,6 +395,48 @@ struct BbwSolver::Impl {
   }
 };
 
+BiharmonicSystem assemble_biharmonic(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F) {
+  const Eigen::Index n = V.rows();
+  if (n < 3 || F.rows() < 1) throw InputError("BbwSolver: mesh needs at least 3 vertices and 1 triangle");
+  if (!V.allFinite()) throw InputError("BbwSolver: vertex positions are not finite");
+  // Cotangent Laplacian (L_ij = −½(cot α + cot β), L_ii = −Σ L_ij) and lumped barycentric mass.
+  BiharmonicSystem sys;
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(static_cast<size_t>(F.rows()) * 12);
+  sys.mass = Eigen::VectorXd::Zero(n);
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    int idx[3];
+    for (int k = 0; k < 3; ++k) {
+      idx[k] = F(f, k);
+      if (idx[k] < 0 || idx[k] >= n)
+        throw InputError("BbwSolver: triangle " + std::to_string(f) + " has vertex index out of range");
+    }
+    const Eigen::Vector2d p0 = V.row(idx[0]), p1 = V.row(idx[1]), p2 = V.row(idx[2]);
+    const Eigen::Vector2d e1 = p1 - p0, e2 = p2 - p0;
+    const double area2 = std::abs(e1.x() * e2.y() - e1.y() * e2.x());
+    if (!(area2 > 1e-12)) throw InputError("BbwSolver: triangle " + std::to_string(f) + " is degenerate");
+    for (int k = 0; k < 3; ++k) {
+      const int i = idx[k], j = idx[(k + 1) % 3], o = idx[(k + 2) % 3];
+      const Eigen::Vector2d a = V.row(i).transpose() - V.row(o).transpose();
+      const Eigen::Vector2d b = V.row(j).transpose() - V.row(o).transpose();
+      const double cot = a.dot(b) / area2;  // cot of the angle at o, opposite edge (i, j)
+      trip.emplace_back(i, j, -0.5 * cot);
+      trip.emplace_back(j, i, -0.5 * cot);
+      trip.emplace_back(i, i, 0.5 * cot);
+      trip.emplace_back(j, j, 0.5 * cot);
+      sys.mass[i] += area2 / 6.0;
+    }
+  }
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (!(sys.mass[i] > 0)) throw InputError("BbwSolver: vertex " + std::to_string(i) + " is in no triangle");
+  sys.L.resize(n, n);
+  sys.L.setFromTriplets(trip.begin(), trip.end());
+  const Eigen::VectorXd minv = sys.mass.cwiseInverse();
+  sys.Q = Sparse(sys.L * minv.asDiagonal() * sys.L);
+  sys.Q.makeCompressed();
+  return sys;
+}
+
 BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const std::vector<int>& handles,
                      const BbwOptions& options)
     : impl_(std::make_unique<Impl>()) {
@@ -418,43 +460,15 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
     is_handle[hv] = true;
   }
 
-  // Cotangent Laplacian (L_ij = −½(cot α + cot β), L_ii = −Σ L_ij) and lumped barycentric mass.
-  std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(static_cast<size_t>(F.rows()) * 12);
-  m.mass = Eigen::VectorXd::Zero(n);
+  BiharmonicSystem sys = assemble_biharmonic(V, F);
+  m.L = std::move(sys.L);
+  m.mass = std::move(sys.mass);
+  m.Q = std::move(sys.Q);
+  // Connected components (union–find over the triangles' edges).
   std::vector<int> parent(n);
   std::iota(parent.begin(), parent.end(), 0);
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    int idx[3];
-    for (int k = 0; k < 3; ++k) {
-      idx[k] = F(f, k);
-      if (idx[k] < 0 || idx[k] >= n)
-        throw InputError("BbwSolver: triangle " + std::to_string(f) + " has vertex index out of range");
-    }
-    const Eigen::Vector2d p0 = V.row(idx[0]), p1 = V.row(idx[1]), p2 = V.row(idx[2]);
-    const Eigen::Vector2d e1 = p1 - p0, e2 = p2 - p0;
-    const double area2 = std::abs(e1.x() * e2.y() - e1.y() * e2.x());
-    if (!(area2 > 1e-12)) throw InputError("BbwSolver: triangle " + std::to_string(f) + " is degenerate");
-    for (int k = 0; k < 3; ++k) {
-      const int i = idx[k], j = idx[(k + 1) % 3], o = idx[(k + 2) % 3];
-      const Eigen::Vector2d a = V.row(i).transpose() - V.row(o).transpose();
-      const Eigen::Vector2d b = V.row(j).transpose() - V.row(o).transpose();
-      const double cot = a.dot(b) / area2;  // cot of the angle at o, opposite edge (i, j)
-      trip.emplace_back(i, j, -0.5 * cot);
-      trip.emplace_back(j, i, -0.5 * cot);
-      trip.emplace_back(i, i, 0.5 * cot);
-      trip.emplace_back(j, j, 0.5 * cot);
-      m.mass[i] += area2 / 6.0;
-      parent[find_root(parent, i)] = find_root(parent, j);
-    }
-  }
-  for (int i = 0; i < n; ++i)
-    if (!(m.mass[i] > 0)) throw InputError("BbwSolver: vertex " + std::to_string(i) + " is in no triangle");
-  m.L.resize(n, n);
-  m.L.setFromTriplets(trip.begin(), trip.end());
-  const Eigen::VectorXd minv = m.mass.cwiseInverse();
-  m.Q = Sparse(m.L * minv.asDiagonal() * m.L);
-  m.Q.makeCompressed();
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) parent[find_root(parent, F(f, k))] = find_root(parent, F(f, (k + 1) % 3));
   {
     Eigen::AMDOrdering<int> amd;
     Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;  // perm.indices()[p] = vertex

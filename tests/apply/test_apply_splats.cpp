@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <memory>
 #include <numbers>
 #include <random>
@@ -72,14 +73,36 @@ TEST(ApplySplats, EigenReexpressionIsExactAndProper) {
     const Eigen::Vector3d s = ls.cast<double>().array().exp();
     const Eigen::Matrix3d back = R * s.array().square().matrix().asDiagonal() * R.transpose();
     EXPECT_LT((back - sigma).norm(), 2e-6 * sigma.norm());
+    // That bound is looser than the thin axis itself (its variance is ≈ 1e-6·|Σ| or less), so each
+    // principal axis's variance is checked against its own size (floored at 1e-12 of the largest, as
+    // asked): a flat splat must stay as thin. The absolute term is the float quaternion's rounding
+    // (δ ≈ 1e-7 rad moves δ²·λmax into the thin axis).
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(sigma);
+    const double lmax = es.eigenvalues()[2];
+    ASSERT_LT(es.eigenvalues()[0], 1e-5 * lmax);  // the case this test is about
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d u = es.eigenvectors().col(k);
+      const double want = std::max(es.eigenvalues()[k], 1e-12 * lmax);
+      EXPECT_NEAR(u.dot(back * u), want, 1e-4 * want + 1e-13 * lmax) << "trial " << t << " axis " << k;
+    }
   }
   // Degenerate: a rank-1 covariance gets floored, finite log scales.
   Eigen::Vector3f ls;
   Eigen::Vector4f q;
   covariance_to_log_scale_rotation(Eigen::Vector3d(1, 0, 0) * Eigen::RowVector3d(1, 0, 0), 1e-12, ls, q);
   EXPECT_TRUE(ls.allFinite());
-  EXPECT_NEAR(ls[0] > ls[2] ? ls.maxCoeff() : ls.maxCoeff(), 0.f, 1e-6f);
+  // One axis of length 1 (log 0) along x, the thinnest floored at √1e-12; the other, at a double
+  // eigenvalue 0, comes out of the closed-form eigensolver at ≈ 6e-5 (σ relative to the long axis),
+  // still far below what a render shows.
+  int longest = 0;
+  EXPECT_NEAR(ls.maxCoeff(&longest), 0.f, 1e-6f);
   EXPECT_NEAR(ls.minCoeff(), 0.5f * std::log(1e-12f), 1e-3f);
+  for (int k = 0; k < 3; ++k)
+    if (k != longest) {
+      EXPECT_LT(ls[k], std::log(1e-4f)) << "axis " << k;
+    }
+  const Eigen::Matrix3f Rq = Eigen::Quaternionf(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+  EXPECT_NEAR(std::abs(Rq(0, longest)), 1.f, 1e-5f);  // the long axis is x
 }
 
 TEST(ApplySplats, ColoursFollowARigidRotation) {

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <memory>
+#include <numbers>
 #include <sstream>
 #include <string>
 
@@ -129,7 +130,7 @@ TEST(DeformationField, SmoothAcrossTheAzimuthWrap) {
   const RowPoints3f pts = to_rows(test::random_ball(300, 1.0, 3));
   const int steps = 3600;  // 0.1° apart
   RowPoints3f prev, cur;
-  double max_step = 0, wrap_step = 0, total = 0;
+  double max_step = 0, total = 0;
   for (int s = 0; s <= steps; ++s) {
     const double az = -std::numbers::pi + 2 * std::numbers::pi * s / steps;
     field.evaluate(pts, {az, 0.0}, cur);
@@ -137,16 +138,14 @@ TEST(DeformationField, SmoothAcrossTheAzimuthWrap) {
       const double step = (cur - prev).rowwise().norm().maxCoeff();
       max_step = std::max(max_step, step);
       total += step;
-    } else {
-      // The sweep starts at −180°, which is also +180°: compare with the end point below.
     }
-    if (s == 0) wrap_step = 0;
     prev = cur;
   }
+  // The sweep's ends are the same view (−180° = +180°); just either side of it the field must agree.
   RowPoints3f first, just_before;
   field.evaluate(pts, {-std::numbers::pi + 1e-4, 0.0}, first);
   field.evaluate(pts, {std::numbers::pi - 1e-4, 0.0}, just_before);
-  wrap_step = (first - just_before).rowwise().norm().maxCoeff();
+  const double wrap_step = (first - just_before).rowwise().norm().maxCoeff();
   EXPECT_GT(total, 0.01) << "the sweep must see the edits";
   EXPECT_LT(max_step, 0.01);  // 0.1° steps of a model of radius 1
   EXPECT_LT(wrap_step, 1e-3) << "no jump at ±180°";

@@ -127,6 +127,8 @@ TEST(ViewTriangulation, HemisphereOutsideUsesBoundaryArc) {
     const auto w = t.weights(v), w2 = t.weights(v + 1e-8 * Eigen::Vector3d(1, 1, 1));
     EXPECT_NEAR(sum(w), 1.0, 1e-12);
     for (double x : w) EXPECT_GE(x, 0.0);
+    // Continuity below the views too: a tiny move changes the weights a little.
+    for (size_t k = 0; k < w.size(); ++k) EXPECT_NEAR(w[k], w2[k], 1e-5) << "view " << k;
   }
   // Just below the edge between views 0 and 1 the weights are that edge's.
   const auto w = t.weights(Eigen::Vector3d(1, 0.2, 1));

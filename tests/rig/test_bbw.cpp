@@ -1,9 +1,15 @@
-// Bounded biharmonic weights: properties, KKT optimality and agreement with an independent dense QP.
+// Bounded biharmonic weights: the assembly of L, M and Q against their formulas, weight properties,
+// KKT optimality and agreement with an independent dense QP on an independently built Q.
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
+#include <cmath>
 #include <limits>
+#include <map>
 #include <numeric>
+#include <random>
+#include <tuple>
 
 #include "anamorph/core/error.h"
 #include "anamorph/rig/bbw.h"
@@ -105,7 +111,191 @@ void expect_weight_properties(const Eigen::MatrixXd& W, const std::vector<int>& 
       EXPECT_EQ(W(hv[j], static_cast<Eigen::Index>(k)), j == k ? 1.0 : 0.0);
 }
 
+// The discretisation written from its formulas, densely and with angles (not the solver's dot/area
+// form): L_ij = −½ Σ cot θ over the angles θ opposite edge (i, j), L_ii = −Σ_j L_ij; M_ii = ⅓ of
+// the incident triangles' areas; Q = L M⁻¹ L.
+struct DenseReference {
+  Eigen::MatrixXd L, Q;
+  Eigen::VectorXd mass;
+};
+DenseReference dense_reference(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F) {
+  const Eigen::Index n = V.rows();
+  DenseReference r{Eigen::MatrixXd::Zero(n, n), Eigen::MatrixXd(), Eigen::VectorXd::Zero(n)};
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int o = F(f, k), i = F(f, (k + 1) % 3), j = F(f, (k + 2) % 3);
+      const Eigen::Vector2d a = V.row(i) - V.row(o), b = V.row(j) - V.row(o);
+      const double theta = std::atan2(std::abs(a.x() * b.y() - a.y() * b.x()), a.dot(b));
+      const double w = 0.5 / std::tan(theta);
+      r.L(i, j) -= w;
+      r.L(j, i) -= w;
+      r.L(i, i) += w;
+      r.L(j, j) += w;
+      r.mass[o] += 0.5 * std::abs(a.x() * b.y() - a.y() * b.x()) / 3.0;
+    }
+  r.Q = r.L * r.mass.cwiseInverse().asDiagonal() * r.L;
+  return r;
+}
+
+// A flat mesh and which of its vertices are interior (not on a boundary edge).
+struct FlatMesh {
+  Eigen::MatrixX2d V;
+  Eigen::MatrixX3i F;
+  std::vector<bool> interior;
+};
+
+std::vector<bool> interior_vertices(const Eigen::MatrixX3i& F, Eigen::Index n) {
+  std::map<std::pair<int, int>, int> edges;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      ++edges[{std::min(a, b), std::max(a, b)}];
+    }
+  std::vector<bool> in(static_cast<size_t>(n), true);
+  for (const auto& [e, count] : edges)
+    if (count == 1) in[static_cast<size_t>(e.first)] = in[static_cast<size_t>(e.second)] = false;
+  return in;
+}
+
+// An nx × ny-cell grid over [0, w] × [0, h]: interior vertices jittered by up to 0.3 cells (the quads
+// stay convex), each quad cut along a random diagonal. Its area is w·h exactly.
+FlatMesh jittered_grid(int nx, int ny, double w, double h, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  FlatMesh m;
+  m.V.resize((nx + 1) * (ny + 1), 2);
+  for (int y = 0; y <= ny; ++y)
+    for (int x = 0; x <= nx; ++x) {
+      const bool inner = x > 0 && x < nx && y > 0 && y < ny;
+      m.V.row(y * (nx + 1) + x) << (x + (inner ? u(rng) : 0.0)) * w / nx, (y + (inner ? u(rng) : 0.0)) * h / ny;
+    }
+  m.F.resize(2 * nx * ny, 3);
+  int t = 0;
+  for (int y = 0; y < ny; ++y)
+    for (int x = 0; x < nx; ++x) {
+      const int a = y * (nx + 1) + x, b = a + 1, c = a + nx + 1, d = c + 1;
+      if (rng() & 1) {
+        m.F.row(t++) << a, b, d;
+        m.F.row(t++) << a, d, c;
+      } else {
+        m.F.row(t++) << a, b, c;
+        m.F.row(t++) << b, d, c;
+      }
+    }
+  m.interior = interior_vertices(m.F, m.V.rows());
+  return m;
+}
+
+// The rig's own kind of mesh: a refined triangulation of an ellipse silhouette.
+FlatMesh ellipse_mesh(double ax, double ay, double angle_deg, double max_area) {
+  cv::Mat img(80, 100, CV_8U, cv::Scalar(0));
+  test::ellipse(img, 50, 40, ax, ay, angle_deg);
+  MeshOptions o;
+  o.max_area_px2 = max_area;
+  const Triangulation t = triangulate_silhouette(extract_silhouette(test::to_image(img)), {}, o);
+  FlatMesh m{t.mesh.vertices, t.mesh.triangles, {}};
+  m.interior = interior_vertices(m.F, m.V.rows());
+  return m;
+}
+
+double triangle_area_sum(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F) {
+  double s = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector2d a = V.row(F(f, 1)) - V.row(F(f, 0)), b = V.row(F(f, 2)) - V.row(F(f, 0));
+    s += 0.5 * std::abs(a.x() * b.y() - a.y() * b.x());
+  }
+  return s;
+}
+
 }  // namespace
+
+// L·1 = 0 everywhere; L·(linear function) = 0 at interior vertices (the cotangent Laplacian is exact
+// for linear functions) but not on the boundary; uᵀLu = ∫|∇u|² = area for u = x (pins the ½ of the
+// cotangent weights, which the two null-space properties cannot see); L and M equal the formulas.
+TEST(BbwAssembly, LaplacianAnnihilatesConstantsAndLinearFunctionsInside) {
+  std::vector<std::pair<FlatMesh, double>> meshes;  // mesh and its area
+  for (unsigned seed : {1u, 2u, 3u}) meshes.emplace_back(jittered_grid(9 + seed, 7, 90.0, 50.0 + 10 * seed, seed),
+                                                          90.0 * (50.0 + 10 * seed));
+  for (const auto& [ax, ay, ang] : {std::tuple{40.0, 25.0, 10.0}, {30.0, 30.0, 0.0}, {45.0, 12.0, -35.0}}) {
+    FlatMesh m = ellipse_mesh(ax, ay, ang, 8.0);
+    const double area = triangle_area_sum(m.V, m.F);
+    meshes.emplace_back(std::move(m), area);
+  }
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g;
+  for (size_t k = 0; k < meshes.size(); ++k) {
+    const FlatMesh& m = meshes[k].first;
+    const double area = meshes[k].second;
+    const BiharmonicSystem sys = assemble_biharmonic(m.V, m.F);
+    const Eigen::Index n = m.V.rows();
+    ASSERT_EQ(sys.L.rows(), n);
+    const double scale = Eigen::MatrixXd(sys.L).diagonal().maxCoeff();
+    EXPECT_LT((sys.L * Eigen::VectorXd::Ones(n)).cwiseAbs().maxCoeff(), 1e-12 * scale) << "mesh " << k;
+    int inner = 0;
+    double boundary_max = 0;
+    for (int trial = 0; trial < 3; ++trial) {
+      const double a = g(rng), b = g(rng), c = g(rng);
+      const Eigen::VectorXd u = a * m.V.col(0) + b * m.V.col(1) + c * Eigen::VectorXd::Ones(n);
+      const Eigen::VectorXd Lu = sys.L * u;
+      for (Eigen::Index i = 0; i < n; ++i)
+        if (m.interior[static_cast<size_t>(i)]) {
+          EXPECT_NEAR(Lu[i], 0.0, 1e-10 * scale * 100) << "mesh " << k << " vertex " << i;
+          ++inner;
+        } else {
+          boundary_max = std::max(boundary_max, std::abs(Lu[i]));
+        }
+    }
+    EXPECT_GT(inner, 30) << "mesh " << k;
+    EXPECT_GT(boundary_max, 1e-3) << "on the boundary L·u is the normal flux, not 0 (mesh " << k << ")";
+    // Dirichlet energy of u = x and u = y: ∫|∇u|² dA = area.
+    const Eigen::VectorXd x = m.V.col(0), y = m.V.col(1);
+    EXPECT_NEAR(x.dot(sys.L * x), area, 1e-9 * area) << "mesh " << k;
+    EXPECT_NEAR(y.dot(sys.L * y), area, 1e-9 * area) << "mesh " << k;
+    // The lumped mass sums to the area; each vertex holds a third of its triangles.
+    EXPECT_NEAR(sys.mass.sum(), area, 1e-9 * area) << "mesh " << k;
+    const DenseReference ref = dense_reference(m.V, m.F);
+    EXPECT_LT((sys.mass - ref.mass).cwiseAbs().maxCoeff(), 1e-12 * area) << "mesh " << k;
+    EXPECT_LT((Eigen::MatrixXd(sys.L) - ref.L).cwiseAbs().maxCoeff(), 1e-12 * scale) << "mesh " << k;
+  }
+}
+
+// Q = L M⁻¹ L: equal to the formula, symmetric, positive semidefinite with the constants as null space.
+TEST(BbwAssembly, BiharmonicIsSymmetricPositiveSemidefinite) {
+  for (unsigned seed : {4u, 5u}) {
+    const FlatMesh m = jittered_grid(8, 6, 40.0, 30.0, seed);
+    const BiharmonicSystem sys = assemble_biharmonic(m.V, m.F);
+    const Eigen::MatrixXd Q(sys.Q);
+    const DenseReference ref = dense_reference(m.V, m.F);
+    const double scale = Q.cwiseAbs().maxCoeff();
+    EXPECT_LT((Q - ref.Q).cwiseAbs().maxCoeff(), 1e-12 * scale);
+    EXPECT_LT((Q - Q.transpose()).cwiseAbs().maxCoeff(), 1e-14 * scale);
+    const Eigen::VectorXd ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(0.5 * (Q + Q.transpose())).eigenvalues();
+    EXPECT_GT(ev.minCoeff(), -1e-12 * ev.maxCoeff());
+    EXPECT_LT(std::abs(ev[0]), 1e-12 * ev.maxCoeff());  // the constants
+    EXPECT_GT(ev[1], 1e-9 * ev.maxCoeff());              // and nothing else (one component)
+    EXPECT_LT((Q * Eigen::VectorXd::Ones(m.V.rows())).cwiseAbs().maxCoeff(), 1e-12 * scale);
+  }
+  // The solver uses exactly this assembly.
+  const FlatMesh m = jittered_grid(6, 6, 30.0, 30.0, 6);
+  const BbwSolver solver(m.V, m.F, {8, 30});
+  const BiharmonicSystem sys = assemble_biharmonic(m.V, m.F);
+  EXPECT_EQ(Eigen::MatrixXd(solver.biharmonic()), Eigen::MatrixXd(sys.Q));
+  EXPECT_EQ(Eigen::MatrixXd(solver.laplacian()), Eigen::MatrixXd(sys.L));
+  EXPECT_EQ(solver.mass(), sys.mass);
+}
+
+TEST(BbwAssembly, BadMeshesThrow) {
+  const FlatMesh m = jittered_grid(3, 3, 10.0, 10.0, 1);
+  Eigen::MatrixX3i F = m.F;
+  F(2, 1) = static_cast<int>(m.V.rows());
+  EXPECT_THROW(assemble_biharmonic(m.V, F), InputError);
+  F = m.F;
+  F(2, 1) = F(2, 0);  // degenerate
+  EXPECT_THROW(assemble_biharmonic(m.V, F), InputError);
+  Eigen::MatrixX2d V(m.V.rows() + 1, 2);
+  V << m.V, Eigen::RowVector2d(50, 50);  // a vertex in no triangle
+  EXPECT_THROW(assemble_biharmonic(V, m.F), InputError);
+}
 
 // The handle vertices of a rig, and the plain primal–dual active-set solver on its mesh (no band
 // sweeps, no low-rank updates): the reference the fast solver must match.
@@ -127,21 +317,26 @@ TEST(Bbw, AgreesWithDenseActiveSetAndKkt) {
   ASSERT_LT(m.vertices.rows(), 600);
   BbwSolver solver(m.vertices, m.triangles, hv);
   const Eigen::MatrixXd raw = solver.solve_unnormalized();
-  const Eigen::MatrixXd Q(solver.biharmonic());
+  // The reference QP is built here from the formulas, not taken from the solver; one component, so
+  // only the handle vertices are fixed.
+  const Eigen::MatrixXd Q = dense_reference(m.vertices, m.triangles).Q;
+  std::vector<bool> fixed(static_cast<size_t>(m.vertices.rows()), false);
+  for (int v : hv) fixed[static_cast<size_t>(v)] = true;
+  ASSERT_EQ(solver.fixed(), fixed);
   const BbwStats& st = solver.stats();
   bool any_active = false;
   for (size_t j = 0; j < hv.size(); ++j) {
     EXPECT_TRUE(st.converged[j]);
     Eigen::VectorXd fixed_val = Eigen::VectorXd::Zero(m.vertices.rows());
     fixed_val[hv[j]] = 1.0;
-    const Eigen::VectorXd ref = dense_qp(Q, solver.fixed(), fixed_val);
+    const Eigen::VectorXd ref = dense_qp(Q, fixed, fixed_val);
     EXPECT_LT((raw.col(static_cast<Eigen::Index>(j)) - ref).cwiseAbs().maxCoeff(), 1e-6) << "handle " << j;
     // KKT: zero gradient on free variables, the right sign at active bounds.
     const Eigen::VectorXd w = raw.col(static_cast<Eigen::Index>(j));
     const Eigen::VectorXd g = Q * w;
     const double tol = 1e-8 * Q.diagonal().maxCoeff();
     for (Eigen::Index i = 0; i < w.size(); ++i) {
-      if (solver.fixed()[static_cast<size_t>(i)]) continue;
+      if (fixed[static_cast<size_t>(i)]) continue;
       if (w[i] <= 0.0) {
         any_active = true;
         EXPECT_GE(g[i], -tol);
@@ -165,9 +360,25 @@ TEST(Bbw, PropertiesOnBearWithTenHandles) {
   const Eigen::MatrixXd W = solver.solve();
   expect_weight_properties(W, t.handle_vertices);
   for (bool c : solver.stats().converged) EXPECT_TRUE(c);
-  // Each handle dominates near itself: the weight of handle j at its own vertex's neighbours is large.
-  for (size_t j = 0; j < pts.size(); ++j)
-    EXPECT_EQ(W(t.handle_vertices[j], static_cast<Eigen::Index>(j)), 1.0);
+  // Each handle dominates near itself: at the neighbours of handle j's vertex (its 1-ring) handle j
+  // has the largest weight of the row, and more than half of it.
+  for (size_t j = 0; j < pts.size(); ++j) {
+    const int hv = t.handle_vertices[j];
+    int ring = 0;
+    for (Eigen::Index f = 0; f < t.mesh.triangles.rows(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        if (t.mesh.triangles(f, k) != hv) continue;
+        for (int e : {1, 2}) {
+          const int nb = t.mesh.triangles(f, (k + e) % 3);
+          Eigen::Index best;
+          W.row(nb).maxCoeff(&best);
+          EXPECT_EQ(best, static_cast<Eigen::Index>(j)) << "handle " << j << " neighbour " << nb;
+          EXPECT_GT(W(nb, static_cast<Eigen::Index>(j)), 0.5) << "handle " << j << " neighbour " << nb;
+          ++ring;
+        }
+      }
+    EXPECT_GE(ring, 6) << "handle " << j;  // each neighbour counted twice (two triangles per edge)
+  }
 }
 
 TEST(Bbw, OneHandleGivesAllOnes) {

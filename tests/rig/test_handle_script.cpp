@@ -45,6 +45,7 @@ TEST(HandleScript, InvalidScriptsGiveFormatErrors) {
     EXPECT_THROW(parse_handle_script(text, 400, 400, "s.json"), FormatError) << text;
   try {
     parse_handle_script(R"({"handles": [{"at": [1, 2]}, {"at": [500, 2]}]})", 400, 400, "s.json");
+    FAIL() << "a handle outside the 400x400 image was accepted";
   } catch (const FormatError& e) {
     EXPECT_NE(std::string(e.what()).find("handles[1]"), std::string::npos) << e.what();
   }

@@ -116,6 +116,7 @@ TEST(RigIo, ValidationGivesFormatErrors) {
   EXPECT_THROW(load_rig("/nonexistent/rig.json"), IoError);
   try {
     rig_from_json(mutate(good, [](nlohmann::json& j) { j["version"] = 7; }), "bear.rig.json");
+    FAIL() << "a rig of version 7 was accepted";
   } catch (const FormatError& e) {
     EXPECT_NE(std::string(e.what()).find("bear.rig.json"), std::string::npos);
     EXPECT_NE(std::string(e.what()).find("version 7"), std::string::npos);

@@ -5,9 +5,9 @@ anamorph_test(studio
 # The app in a real window under Xvfb (skipped, return code 77, when xvfb-run is missing).
 if(TARGET anamorph-studio)
   add_executable(studio_session_check ${CMAKE_CURRENT_SOURCE_DIR}/studio_session_check.cpp)
-  target_link_libraries(studio_session_check PRIVATE anamorph::project anamorph::io)
+  target_link_libraries(studio_session_check PRIVATE anamorph::project anamorph::io anamorph::studio_doc)
   anamorph_warnings(studio_session_check)
   add_test(NAME studio_gui_session
            COMMAND studio_session_check $<TARGET_FILE:anamorph-studio> ${CMAKE_CURRENT_BINARY_DIR}/gui_session)
-  set_tests_properties(studio_gui_session PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  set_tests_properties(studio_gui_session PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()

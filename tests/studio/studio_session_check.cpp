@@ -1,8 +1,12 @@
 // GUI test of anamorph-studio: runs a scripted session in a real window under Xvfb (xvfb-run), then
 // checks what it wrote: the layer pane changed where the dragged handle moved and (almost) nowhere far
-// from it, the edit is gone from a view far from the layer's, and the saved project reloads equal.
+// from it, the edit is gone from a view far from the layer's, and the saved project reloads equal; and
+// killed with SIGKILL during an edit, the studio leaves an autosave that it offers when reopened.
 // Exit codes: 0 pass, 1 fail, 77 skipped (no xvfb-run).
 //   studio_session_check STUDIO_EXE WORK_DIR
+#include <signal.h>
+
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -10,11 +14,13 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/project/project.h"
+#include "anamorph/studio/session_files.h"
 
 namespace fs = std::filesystem;
 using namespace anamorph;
@@ -31,6 +37,96 @@ bool differs(const Image& a, const Image& b, int x, int y, int tol = 24) {
   for (int c = 0; c < 3; ++c)
     if (std::abs(int(a.pixel(x, y)[c]) - int(b.pixel(x, y)[c])) > tol) return true;
   return false;
+}
+
+// Work is never lost: the studio is killed (SIGKILL) while a handle is being dragged, after its
+// autosave (every 0.5 s here) caught the edit; the project file is untouched, the autosave holds the
+// edit, and the studio reopening the project offers it for recovery.
+void check_killed_session(const fs::path& exe, const fs::path& dir, const Project& saved) {
+  const fs::path project = dir / "crash.anamorph.json", autosave = dir / "crash.autosave.json";
+  fs::copy_file(dir / "out.anamorph.json", project, fs::copy_options::overwrite_existing);
+  const std::string project_bytes = [&] {
+    std::ifstream in(project, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  }();
+  fs::remove(autosave);
+  fs::remove(dir / "studio4.pid");
+  fs::remove(dir / "session4.rc");
+  // An edit, then a drag that goes on until the kill (time-frames drags handle 0 every frame).
+  std::ofstream(dir / "session4.txt") << "open crash.anamorph.json\nexpect-layers 1\ndrag-handle 0 -25 15\n"
+                                         "time-frames 100000000\n";
+  // The studio's own pid (exec keeps it), the session's exit status when xvfb-run returns.
+  const std::string cmd = "cd '" + dir.string() + "' && (HOME='" + dir.string() +
+                          "' xvfb-run -a -s '-screen 0 1600x1000x24' sh -c 'echo $$ > studio4.pid; exec \"$0\" \"$@\"' '" +
+                          exe.string() + "' --script session4.txt --demo-splats 30000 --no-recent --autosave 0.5" +
+                          " > log4.txt 2>&1; echo $? > session4.rc) &";
+  if (std::system(cmd.c_str()) != 0) {
+    check(false, "starting the fourth session");
+    return;
+  }
+  // Wait (up to 3 minutes) for an autosave that holds the edit.
+  pid_t pid = 0;
+  bool edited = false;
+  for (int i = 0; i < 1800 && !edited; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (pid == 0) std::ifstream(dir / "studio4.pid") >> pid;
+    if (fs::exists(dir / "session4.rc")) break;  // the studio ended by itself: a failure
+    try {
+      if (fs::exists(autosave)) {
+        const Project a = load_project(autosave);
+        edited = a.layers.size() == 1 && a.layers[0].rig.handles.size() == 4 &&
+                 (a.layers[0].rig.handles[0].translation - saved.layers[0].rig.handles[0].translation).norm() > 1;
+      }
+    } catch (const Error&) {
+      // an autosave is replaced atomically, so this would be a failure; load_project below says so
+    }
+  }
+  check(pid > 0 && edited, "the studio autosaved the edit while the drag goes on (pid " + std::to_string(pid) + ")");
+  if (pid <= 0) return;
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));  // more autosaves of the ongoing drag
+  check(kill(pid, SIGKILL) == 0, "SIGKILL sent to the studio in the middle of the drag");
+  for (int i = 0; i < 300 && !fs::exists(dir / "session4.rc"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  int rc = -1;
+  std::ifstream(dir / "session4.rc") >> rc;
+  check(rc != 0 && rc != -1, "the killed session did not end normally (xvfb-run status " + std::to_string(rc) + ")");
+  std::ifstream in(project, std::ios::binary);
+  std::stringstream now;
+  now << in.rdbuf();
+  check(now.str() == project_bytes, "the project file is untouched by the killed session");
+  try {
+    const Project a = load_project(autosave);
+    check(a.layers.size() == 1 && (a.layers[0].rig.handles[0].translation -
+                                   saved.layers[0].rig.handles[0].translation).norm() > 1,
+          "the autosave left by the killed studio loads and holds the moved handle");
+  } catch (const Error& e) {
+    check(false, std::string("the autosave left by the killed studio loads: ") + e.what());
+  }
+  size_t stray = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind(".crash.autosave.json.tmp-", 0) == 0) fs::remove(e.path());  // killed mid-autosave
+    else if (name.find("crash") != std::string::npos && name != "crash.anamorph.json" && name != "crash.autosave.json")
+      ++stray;
+  }
+  check(stray == 0, "no other file named after the project is left");
+  const auto candidate = studio::recovery_candidate(project);
+  check(candidate && *candidate == autosave, "recovery_candidate offers the autosave");
+  // Reopened, the studio offers it.
+  std::ofstream(dir / "session5.txt") << "open crash.anamorph.json\nexpect-layers 1\nquit\n";
+  const std::string cmd5 = "cd '" + dir.string() + "' && HOME='" + dir.string() +
+                           "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() +
+                           "' --script session5.txt --demo-splats 30000 --no-recent > log5.txt 2>&1";
+  const int rc5 = std::system(cmd5.c_str());
+  std::ifstream log5(dir / "log5.txt");
+  std::stringstream l5;
+  l5 << log5.rdbuf();
+  std::printf("---- log of the reopened session ----\n%s--------------------\n", l5.str().c_str());
+  check(rc5 == 0, "the reopened session exits with 0");
+  check(l5.str().find("an autosave newer than the project exists: " + autosave.string()) != std::string::npos,
+        "the reopened studio offers the autosave for recovery");
 }
 
 }  // namespace
@@ -227,6 +323,7 @@ quit
     check(iou_mirror > 0.85 && iou_plain < iou_mirror - 0.1, "up -y turns the model upside down");
     check(back.width == up.width && back_diff == 0, "undo turns it back (" + std::to_string(back_diff) + " px differ)");
     check(load_project(dir / "up.anamorph.json").up == UpAxis::kMinusY, "the saved project records up -y");
+    check_killed_session(exe, dir, p);
   } catch (const Error& e) {
     check(false, std::string("reading the session's output: ") + e.what());
   }

@@ -50,6 +50,21 @@ struct BbwStats {
   double solve_ms = 0;          // last solve(): factorisations and active-set iterations
 };
 
+// The QP's matrices on their own (what BbwSolver assembles; a separate function so that tests can
+// check the discretisation against its formulas).
+struct BiharmonicSystem {
+  // #V × #V cotangent Laplacian, L_ij = −½(cot α_ij + cot β_ij) over the one or two triangles of edge
+  // (i, j) (α, β the angles opposite it), L_ii = −Σ_j L_ij: symmetric positive semidefinite, L·1 = 0.
+  Eigen::SparseMatrix<double> L;
+  Eigen::VectorXd mass;           // #V lumped barycentric mass: ⅓ of each incident triangle's area, px²
+  Eigen::SparseMatrix<double> Q;  // L M⁻¹ L, #V × #V, symmetric positive semidefinite
+};
+
+// V: #V × 2 positions (px), F: #F × 3 triangles. Throws InputError (naming the triangle or vertex) for
+// fewer than 3 vertices, non-finite positions, an index out of range, a degenerate triangle or a
+// vertex in no triangle.
+BiharmonicSystem assemble_biharmonic(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F);
+
 class BbwSolver {
  public:
   // V: #V × 2 rest positions (px); F: #F × 3 triangles (indices into V, non-degenerate, every vertex
