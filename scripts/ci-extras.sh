@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # CI's checks beyond the Release build and suite (scripts/test.sh), run by .ci/run after it:
 #   format     clang-format on the files changed since .ci/lint-base    (scripts/check-format.sh)
-#   sanitize   clang build with ASan + UBSan (and the fuzz targets) in build-asan/, and the test suites
-#              under it
+#   sanitize   clang build with ASan + UBSan (and the fuzz targets) in build-asan/, and the GL-free test
+#              suites under it (list below)
 #   fuzz       each fuzz target briefly on its seeds (scripts/fuzz.sh, same build)
 #   tidy       clang-tidy on the changed files, with build-asan/'s compile database (clang's flags, and
 #              it holds the fuzz targets too)                            (scripts/check-tidy.sh)
@@ -18,7 +18,12 @@ pieces=("$@")
 asan_build="$root/build-asan"
 
 configure_asan() {
-  cmake --preset asan -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DANAMORPH_BUILD_FUZZ=ON
+  local launcher=()
+  if command -v ccache >/dev/null; then
+    export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$(dirname "$root")}
+    launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+  fi
+  cmake --preset asan -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DANAMORPH_BUILD_FUZZ=ON "${launcher[@]}"
 }
 
 piece_format() { bash scripts/check-format.sh; }
@@ -26,10 +31,28 @@ piece_tidy() {
   [ -f "$asan_build/compile_commands.json" ] || configure_asan || return 1
   ANAMORPH_TIDY_BUILD="$asan_build" bash scripts/check-tidy.sh
 }
+# The suites that run under the sanitizers: every GL-free one (the GL suites run on llvmpipe, whose
+# own code is not instrumented and would make the run several times longer than CI allows; the
+# readers, the rig, the field, apply, projects and the studio's document are all covered here).
+sanitize_suites=(test_core test_io test_ply_mutations test_rig test_field test_field_finite test_apply
+                 test_apply_bad_values test_project test_never_lost test_studio)
 piece_sanitize() {
-  configure_asan && cmake --build "$asan_build" -j "$jobs" || return 1
-  # The preset's test environment: leaks count, UBSan halts (see CMakePresets.json).
-  (cd "$root" && ctest --preset asan -j "$jobs")
+  configure_asan || return 1
+  local fuzz_targets
+  fuzz_targets=$(sed -n 's/^anamorph_fuzz(\([a-z_]*\).*/fuzz_\1/p' fuzz/CMakeLists.txt)
+  cmake --build "$asan_build" -j "$jobs" --target "${sanitize_suites[@]}" never_lost_writer $fuzz_targets || return 1
+  # The preset's environment: leaks count, UBSan halts (see CMakePresets.json).
+  local status=0
+  for t in "${sanitize_suites[@]}"; do
+    local bin
+    bin=$(find "$asan_build/tests" -name "$t" -type f -perm -u+x | head -1)
+    [ -n "$bin" ] || { echo "ci-extras: $t was not built" >&2; status=1; continue; }
+    echo "--- sanitize: $t"
+    (cd "$(dirname "$bin")" &&
+     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:check_initialization_order=1 \
+     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 "$bin" --gtest_brief=1) || status=1
+  done
+  return $status
 }
 piece_fuzz() {
   [ -f "$asan_build/CMakeCache.txt" ] || configure_asan || return 1

@@ -209,6 +209,7 @@ void Document::rebuild_field() {
   FieldOptions o = field_.options();
   o.mode = project_.blend;
   field_ = DeformationField(o);
+  apply_vdg_settings(project_, field_);  // identity views, as build_field sets them
   warps_.clear();
   for (const ProjectLayer& l : project_.layers) {
     auto warp = std::make_shared<RigWarp>(l.rig);
