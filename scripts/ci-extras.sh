@@ -23,7 +23,12 @@ configure_asan() {
     export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$(dirname "$root")}
     launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
   fi
-  cmake --preset asan -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DANAMORPH_BUILD_FUZZ=ON "${launcher[@]}"
+  # -DANAMORPH_X86_SIMD=OFF: clang 14 refuses the kernels' target-attributed AVX helpers called from
+  # templates that are inlined into AVX functions only later ("AVX vector argument ... changes the
+  # ABI"); the sanitizers check the portable paths, and the Release suites compare the vector paths
+  # with them at every level.
+  cmake --preset asan -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DANAMORPH_BUILD_FUZZ=ON \
+    -DANAMORPH_X86_SIMD=OFF "${launcher[@]}"
 }
 
 piece_format() { bash scripts/check-format.sh; }

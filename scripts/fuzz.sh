@@ -37,7 +37,7 @@ done
 
 if [ ! -f "$build/CMakeCache.txt" ]; then
   cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DANAMORPH_BUILD_FUZZ=ON \
+    -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DANAMORPH_BUILD_FUZZ=ON -DANAMORPH_X86_SIMD=OFF \
     -DANAMORPH_BUILD_TESTS=OFF -DANAMORPH_BUILD_BENCH=OFF -DANAMORPH_BUILD_STUDIO=OFF
 elif ! grep -q '^ANAMORPH_BUILD_FUZZ:BOOL=ON' "$build/CMakeCache.txt"; then
   echo "fuzz: $build is not configured with -DANAMORPH_BUILD_FUZZ=ON" >&2

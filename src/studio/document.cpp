@@ -232,11 +232,15 @@ void Document::sync(const Change& c) {
   } else {
     const ProjectLayer& l = project_.layers[c.layer];
     if (c.kind == Change::kPose) {
-      warps_[c.layer]->set_pose(l.rig);
-    } else {
-      if (c.kind == Change::kLayer) warps_[c.layer] = std::make_shared<RigWarp>(l.rig);
-      field_.replace_layer(c.layer, field_layer(l, warps_[c.layer]));
+      // A re-posed copy goes to the field: a warp the field holds is never changed under it (a view
+      // may be deforming with it). The copy keeps the location tables; only the pose is recomputed.
+      auto posed = std::make_shared<RigWarp>(*warps_[c.layer]);
+      posed->set_pose(l.rig);
+      warps_[c.layer] = std::move(posed);
+    } else if (c.kind == Change::kLayer) {
+      warps_[c.layer] = std::make_shared<RigWarp>(l.rig);
     }
+    field_.replace_layer(c.layer, field_layer(l, warps_[c.layer]));
   }
   clamp_selection();
 }

@@ -369,7 +369,9 @@ TEST(FieldFinite, NoNaNAtAnyViewOnAnyProject) {
     }
     SCOPED_TRACE(nf.name);
     EXPECT_GT(max_move, 0.05f);  // the bunny is 2 units tall: its edits move splats by tenths
-    if (nf.name == "compressive") EXPECT_LT(min_det, 1e-4f);
+    if (nf.name == "compressive") {
+      EXPECT_LT(min_det, 1e-4f);
+    }
   }
   EXPECT_GT(checked_views, 6u * 88u);
 }

@@ -138,7 +138,9 @@ class Document {
   std::filesystem::path path_;
   MaskRenderer render_mask_;
   DeformationField field_;
-  std::vector<std::shared_ptr<RigWarp>> warps_;  // one per project layer, shared with field_
+  // One per project layer, shared with field_ and never changed once handed to it (a re-pose hands
+  // it a re-posed copy).
+  std::vector<std::shared_ptr<const RigWarp>> warps_;
   uint64_t field_revision_ = 0;
   UpAxis model_up_ = UpAxis::kPlusY;  // the up axis model_ was turned from (follows project_.up)
   uint64_t model_revision_ = 0;
