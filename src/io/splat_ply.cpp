@@ -123,7 +123,7 @@ void bind_plan(Plan& plan, const ply::Element& v, SplatCloud& c) {
   const size_t n = c.size();
   const size_t rest_per_channel = static_cast<size_t>(sh_coeff_count(plan.sh_degree) - 1);
   auto bind = [](Field& f, auto& m, size_t col) {
-    f.base = m.data() + col;
+    f.base = m.size() > 0 ? m.data() + col : nullptr;  // an empty matrix's data() is null: no offset on it
     f.stride = static_cast<size_t>(m.cols());
   };
   for (auto& f : plan.fields) {

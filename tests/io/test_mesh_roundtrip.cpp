@@ -49,7 +49,7 @@ TriMesh textured_cube(float shift = 0.f) {
   for (int y = 0; y < 8; ++y)
     for (int x = 0; x < 16; ++x) {
       uint8_t* p = m.base_color_texture.pixel(x, y);
-      p[0] = static_cast<uint8_t>(x * 16), p[1] = static_cast<uint8_t>(y * 32 + shift * 40),
+      p[0] = static_cast<uint8_t>(x * 16), p[1] = static_cast<uint8_t>(static_cast<int>(y * 32 + shift * 40) & 255),  // wraps, as before
       p[2] = static_cast<uint8_t>((x ^ y) * 15), p[3] = 255;
     }
   m.base_color_factor << 0.9f, 0.8f, 0.7f, 1.f;

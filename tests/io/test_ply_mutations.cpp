@@ -35,6 +35,18 @@
 namespace fs = std::filesystem;
 using namespace anamorph;
 
+// GCC says __SANITIZE_ADDRESS__, clang __has_feature(address_sanitizer).
+#if defined(__SANITIZE_ADDRESS__)
+#define ANAMORPH_TEST_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define ANAMORPH_TEST_UNDER_ASAN 1
+#endif
+#endif
+#ifndef ANAMORPH_TEST_UNDER_ASAN
+#define ANAMORPH_TEST_UNDER_ASAN 0
+#endif
+
 namespace {
 
 constexpr unsigned kTimeLimitS = 5;  // per load; these files load in milliseconds
@@ -92,7 +104,7 @@ void run_in_children(const fs::path& path, size_t count, const std::function<std
     ASSERT_GE(pid, 0);
     if (pid == 0) {
       close(fds[0]);
-#if !defined(__SANITIZE_ADDRESS__)
+#if !ANAMORPH_TEST_UNDER_ASAN  // ASan reserves terabytes of shadow address space: no RLIMIT_AS there
       // A lying header must be refused before allocating, not by the machine running out of memory.
       const rlim_t limit = rlim_t{6} << 30;
       const rlimit rl{limit, limit};
