@@ -33,7 +33,8 @@ bool lexicographic_less(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 
 // Cone coefficients of v on the arc (a, b), clamped to it and normalised: the weights a face gives
 // on its edge (a, b).
-std::pair<double, double> arc_weights(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& v) {
+std::pair<double, double> arc_weights(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                      const Eigen::Vector3d& v) {
   const double g = a.dot(b), va = v.dot(a), vb = v.dot(b);
   double ca = std::max(va - g * vb, 0.0), cb = std::max(vb - g * va, 0.0);  // × (1 − g²) > 0
   if (ca + cb <= 0.0) ca = 1.0;
@@ -155,7 +156,8 @@ bool ViewTriangulation::build_hull() {
     }
     const Eigen::Vector2d db = (p[b] - p[a]).head<2>();
     const double cr = db.x() * dk.y() - db.y() * dk.x();
-    if (cr < -kPlaneEps * db.norm() * dk.norm() || (std::abs(cr) <= kPlaneEps * db.norm() * dk.norm() && dk.squaredNorm() > db.squaredNorm()))
+    if (cr < -kPlaneEps * db.norm() * dk.norm() ||
+        (std::abs(cr) <= kPlaneEps * db.norm() * dk.norm() && dk.squaredNorm() > db.squaredNorm()))
       b = k;
   }
   if (b < 0) return false;
@@ -163,10 +165,10 @@ bool ViewTriangulation::build_hull() {
   bool origin_inside = true;
   std::set<std::pair<int, int>> done;  // directed edges of the faces made
   std::set<std::vector<int>> seen;
-  std::vector<std::pair<int, int>> todo = {{a, b}};  // the next face has u → v among its corners
-  while (!todo.empty()) {
-    const auto [u, v] = todo.back();
-    todo.pop_back();
+  std::vector<std::pair<int, int>> open_edges = {{a, b}};  // the next face has u → v among its corners
+  while (!open_edges.empty()) {
+    const auto [u, v] = open_edges.back();
+    open_edges.pop_back();
     if (done.count({u, v})) continue;
     // Turn the plane about u → v: a direction outside the candidate plane becomes the candidate.
     int c = -1;
@@ -199,11 +201,11 @@ bool ViewTriangulation::build_hull() {
     for (size_t i = 0; i < k; ++i) {
       const int x = corners[i], y = corners[(i + 1) % k];
       done.insert({x, y});
-      if (!done.count({y, x})) todo.push_back({y, x});
+      if (!done.count({y, x})) open_edges.push_back({y, x});
     }
     done.insert({u, v});
     if (!seen.insert(on).second) continue;  // `on` is sorted
-    if (!(off > kOriginEps)) {  // faces the origin or passes through it: covers nothing
+    if (!(off > kOriginEps)) {              // faces the origin or passes through it: covers nothing
       origin_inside = false;
       continue;
     }

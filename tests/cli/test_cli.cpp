@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
@@ -15,30 +16,15 @@
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
 #include "anamorph/rig/rig_io.h"
-#include <nlohmann/json.hpp>
+#include "cli_run.h"
 
 namespace fs = std::filesystem;
 using namespace anamorph;
 
 namespace {
 
-struct RunResult {
-  int code = -1;
-  std::string out;  // stdout and stderr together
-};
-
-RunResult run(const std::string& args) {
-  const std::string cmd = std::string(ANAMORPH_CLI) + " " + args + " 2>&1";
-  RunResult r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = ::pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using cli_test::run;
+using cli_test::RunResult;
 
 class Cli : public ::testing::Test {
  protected:
@@ -52,7 +38,8 @@ class Cli : public ::testing::Test {
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
   // Skips the test when no GL context can be made here (the message names the reason).
   void require_gl(const RunResult& r) {
-    if (r.code != 0 && r.out.find("EGL") != std::string::npos) GTEST_SKIP() << "no headless GL here: " << r.out;
+    if (r.code != 0 && r.out.find("EGL") != std::string::npos)
+      GTEST_SKIP() << "no headless GL here: " << r.out;
   }
   fs::path dir_;
 };
@@ -69,7 +56,8 @@ TEST_F(Cli, HelpAndVersion) {
   EXPECT_EQ(run("--version").code, 0);
   const RunResult r = run("--help");
   EXPECT_EQ(r.code, 0);
-  for (const char* sub : {"info", "convert", "render", "new", "edit", "bake", "turntable", "demo", "benchmark"})
+  for (const char* sub :
+       {"info", "convert", "render", "new", "edit", "bake", "turntable", "demo", "benchmark"})
     EXPECT_NE(r.out.find(sub), std::string::npos) << sub;
   EXPECT_NE(run("render --help").out.find("--view"), std::string::npos);
 }
@@ -120,8 +108,9 @@ TEST_F(Cli, BadInputIsOneClearLineAndNonZeroExit) {
   struct Case {
     std::string args, expect;
   };
-  std::ofstream(path("trunc.ply")) << "ply\nformat binary_little_endian 1.0\nelement vertex 1000\nproperty float x\n"
-                                      "property float y\nproperty float z\nend_header\n";
+  std::ofstream(path("trunc.ply"))
+      << "ply\nformat binary_little_endian 1.0\nelement vertex 1000\nproperty float x\n"
+         "property float y\nproperty float z\nend_header\n";
   std::ofstream(path("junk.xyz")) << "hello";
   const std::vector<Case> cases = {
       {"info " + path("missing.ply"), "missing.ply"},
@@ -145,7 +134,8 @@ TEST_F(Cli, BadInputIsOneClearLineAndNonZeroExit) {
 }
 
 TEST_F(Cli, RenderWritesImageAndMask) {
-  const RunResult r = run("render demo-mesh --view 30,10 --size 96x80 -o " + path("a.png") + " --mask " + path("m.png"));
+  const RunResult r =
+      run("render demo-mesh --view 30,10 --size 96x80 -o " + path("a.png") + " --mask " + path("m.png"));
   require_gl(r);
   ASSERT_EQ(r.code, 0) << r.out;
   const Image img = read_image(path("a.png")), mask = read_image(path("m.png"), true);
@@ -155,7 +145,8 @@ TEST_F(Cli, RenderWritesImageAndMask) {
   EXPECT_GT(n, 96u * 80u / 20);  // the bunny covers a good part of the frame
   EXPECT_LT(n, 96u * 80u / 2);
   // Several views make a contact sheet.
-  ASSERT_EQ(run("render demo-mesh --view=-90,0 --view 0,0 --view 90,0 --size 40x40 -o " + path("s.png")).code, 0);
+  ASSERT_EQ(run("render demo-mesh --view=-90,0 --view 0,0 --view 90,0 --size 40x40 -o " + path("s.png")).code,
+            0);
   EXPECT_EQ(read_image(path("s.png")).width, 120);
 }
 
@@ -178,8 +169,9 @@ TEST_F(Cli, ProjectPipelineNewEditRenderBakeTurntable) {
     }
     s << "]}";
   }
-  RunResult r = run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 20,20 --name ear --handles " +
-              path("h.json"));
+  RunResult r =
+      run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 20,20 --name ear --handles " +
+          path("h.json"));
   require_gl(r);
   ASSERT_EQ(r.code, 0) << r.out;
   const Project p = load_project(proj);
@@ -189,9 +181,14 @@ TEST_F(Cli, ProjectPipelineNewEditRenderBakeTurntable) {
   EXPECT_EQ(p.layers[0].rig.handles[0].translation, Eigen::Vector2d(20, 0));
 
   // From the front the ear moved: the deformed render differs from the original near the ear only.
-  ASSERT_EQ(run("render demo-mesh --view 0,0 --size 200x200 --mask " + path("m0.png") + " -o " + path("r0.png")).code, 0);
-  ASSERT_EQ(run("render demo-mesh -p " + proj + " --view 0,0 --size 200x200 --mask " + path("m1.png") + " -o " +
-                path("r1.png")).code, 0);
+  ASSERT_EQ(
+      run("render demo-mesh --view 0,0 --size 200x200 --mask " + path("m0.png") + " -o " + path("r0.png"))
+          .code,
+      0);
+  ASSERT_EQ(run("render demo-mesh -p " + proj + " --view 0,0 --size 200x200 --mask " + path("m1.png") +
+                " -o " + path("r1.png"))
+                .code,
+            0);
   const Image m0 = read_image(path("m0.png"), true), m1 = read_image(path("m1.png"), true);
   size_t near_ear = 0, far_away = 0;
   for (int y = 0; y < 200; ++y)
@@ -203,9 +200,14 @@ TEST_F(Cli, ProjectPipelineNewEditRenderBakeTurntable) {
   EXPECT_GT(near_ear, 50u);
   EXPECT_LT(far_away, near_ear / 10 + 5) << "near the ear " << near_ear;
   // From the side (90° away, width 20°) the edit has faded: the renders agree.
-  ASSERT_EQ(run("render demo-mesh --view 90,0 --size 200x200 --mask " + path("s0.png") + " -o " + path("x0.png")).code, 0);
-  ASSERT_EQ(run("render demo-mesh -p " + proj + " --view 90,0 --size 200x200 --mask " + path("s1.png") + " -o " +
-                path("x1.png")).code, 0);
+  ASSERT_EQ(
+      run("render demo-mesh --view 90,0 --size 200x200 --mask " + path("s0.png") + " -o " + path("x0.png"))
+          .code,
+      0);
+  ASSERT_EQ(run("render demo-mesh -p " + proj + " --view 90,0 --size 200x200 --mask " + path("s1.png") +
+                " -o " + path("x1.png"))
+                .code,
+            0);
   const Image s0 = read_image(path("s0.png"), true), s1 = read_image(path("s1.png"), true);
   EXPECT_EQ(s0.data, s1.data);
 
@@ -252,7 +254,8 @@ TEST_F(Cli, UpAxisOfAProjectIsUndoneOnBake) {
   EXPECT_EQ(a.sh_dc, c.sh_dc);
   // Rendering with the project (no layers) equals rendering the file with --up -y, and differs from
   // rendering it as it is stored (upside down).
-  const RunResult r1 = run("render " + data.string() + " -p " + proj + " --view 0,10 --size 96x96 -o " + path("p.png"));
+  const RunResult r1 =
+      run("render " + data.string() + " -p " + proj + " --view 0,10 --size 96x96 -o " + path("p.png"));
   require_gl(r1);
   ASSERT_EQ(r1.code, 0) << r1.out;
   ASSERT_EQ(run("render " + data.string() + " --up -y --view 0,10 --size 96x96 -o " + path("u.png")).code, 0);
@@ -260,7 +263,8 @@ TEST_F(Cli, UpAxisOfAProjectIsUndoneOnBake) {
   const Image p1 = read_image(path("p.png")), u1 = read_image(path("u.png")), s1 = read_image(path("s.png"));
   EXPECT_EQ(p1.data, u1.data);
   EXPECT_NE(p1.data, s1.data);
-  const RunResult bad = run("render " + data.string() + " -p " + proj + " --up +z --view 0,0 -o " + path("x.png"));
+  const RunResult bad =
+      run("render " + data.string() + " -p " + proj + " --up +z --view 0,0 -o " + path("x.png"));
   EXPECT_NE(bad.code, 0);
   EXPECT_NE(bad.out.find("contradicts"), std::string::npos) << bad.out;
   EXPECT_NE(run("new " + data.string() + " --up sideways -o " + path("e.anamorph.json")).code, 0);
@@ -270,11 +274,12 @@ TEST_F(Cli, DemoRunsTheWholePipeline) {
   const RunResult r = run("demo -o " + path("demo") + " --frames 3 --splats 20000");
   require_gl(r);
   ASSERT_EQ(r.code, 0) << r.out;
-  for (const char* f : {"bun.anamorph.json", "edit1.handles.json", "edit1.rig.png", "contact_sheet.png", "turntable.gif",
-                        "bun_front_view.ply"})
+  for (const char* f : {"bun.anamorph.json", "edit1.handles.json", "edit1.rig.png", "contact_sheet.png",
+                        "turntable.gif", "bun_front_view.ply"})
     EXPECT_TRUE(fs::exists(path("demo/") + f)) << f;
   EXPECT_EQ(load_project(path("demo/bun.anamorph.json")).layers.size(), 3u);
-  EXPECT_EQ(load_project(path("demo/bun.anamorph.json")).model_path, "demo:20000");  // reopens this very bunny
+  EXPECT_EQ(load_project(path("demo/bun.anamorph.json")).model_path,
+            "demo:20000");  // reopens this very bunny
   EXPECT_EQ(read_splats(path("demo/bun_front_view.ply")).size(), 20000u);
 
   // `benchmark` on the demo's project: at the first layer's view that layer acts in full, the timings
@@ -282,9 +287,9 @@ TEST_F(Cli, DemoRunsTheWholePipeline) {
   const std::string proj = path("demo/bun.anamorph.json");
   RunResult b = run("benchmark " + proj + " --frames 3 --threads 1 --json " + path("bench.json"));
   ASSERT_EQ(b.code, 0) << b.out;
-  for (const char* line : {"3 layers, ", "active at view 0.0,10.0", "threads: 1", "'big ears (front)': active, weight 1,",
-                           "per frame, centres and covariances", "per frame with the SH frame rotation",
-                           "the whole model as baked"})
+  for (const char* line : {"3 layers, ", "active at view 0.0,10.0", "threads: 1",
+                           "'big ears (front)': active, weight 1,", "per frame, centres and covariances",
+                           "per frame with the SH frame rotation", "the whole model as baked"})
     EXPECT_NE(b.out.find(line), std::string::npos) << line << "\n" << b.out;
   const nlohmann::json j = nlohmann::json::parse(std::ifstream(path("bench.json")));
   EXPECT_EQ(j["splats"], 20000);
@@ -313,7 +318,8 @@ TEST_F(Cli, DemoRunsTheWholePipeline) {
 }
 
 TEST_F(Cli, RigAndWarp) {
-  RunResult r = run("rig demo-mesh --view 0,0 --size 160x160 -o " + path("r.json") + " --preview " + path("r.png"));
+  RunResult r =
+      run("rig demo-mesh --view 0,0 --size 160x160 -o " + path("r.json") + " --preview " + path("r.png"));
   require_gl(r);
   ASSERT_EQ(r.code, 0) << r.out;
   const Rig rig = load_rig(path("r.json"));
@@ -322,13 +328,16 @@ TEST_F(Cli, RigAndWarp) {
   EXPECT_TRUE(rig.handles.empty());
   EXPECT_EQ(read_image(path("r.png")).width, 160);
   // Two handles at mesh vertices: one moved, one pinned.
-  const Eigen::Vector2d a = rig.mesh.vertices.row(0).transpose(), b = rig.mesh.vertices.row(rig.mesh.vertices.rows() / 2).transpose();
+  const Eigen::Vector2d a = rig.mesh.vertices.row(0).transpose(),
+                        b = rig.mesh.vertices.row(rig.mesh.vertices.rows() / 2).transpose();
   {
     std::ofstream s(path("h.json"));
-    s << "{\"handles\": [{\"at\": [" << a.x() << ", " << a.y() << "], \"translate\": [5, -3], \"rotate_deg\": 10},"
+    s << "{\"handles\": [{\"at\": [" << a.x() << ", " << a.y()
+      << "], \"translate\": [5, -3], \"rotate_deg\": 10},"
       << " {\"at\": [" << b.x() << ", " << b.y() << "]}]}";
   }
-  r = run("warp " + path("r.json") + " --handles " + path("h.json") + " -o " + path("w.json") + " --preview " + path("w.png"));
+  r = run("warp " + path("r.json") + " --handles " + path("h.json") + " -o " + path("w.json") +
+          " --preview " + path("w.png"));
   ASSERT_EQ(r.code, 0) << r.out;
   const Rig warped = load_rig(path("w.json"));
   ASSERT_EQ(warped.handles.size(), 2u);

@@ -19,6 +19,7 @@
 #include "anamorph/model/demo_model.h"
 #include "anamorph/model/splat_validity.h"
 #include "anamorph/project/pipeline.h"
+#include "cli_run.h"
 
 namespace fs = std::filesystem;
 using namespace anamorph;
@@ -28,23 +29,8 @@ namespace {
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
-struct CliRun {
-  int code = -1;
-  std::string out;  // stdout and stderr together
-};
-
-CliRun run(const std::string& args) {
-  const std::string cmd = std::string(ANAMORPH_CLI) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = ::pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using cli_test::run;
+using cli_test::RunResult;
 
 std::string bytes_of(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -94,7 +80,7 @@ class CliBadValues : public ::testing::Test {
 };
 
 TEST_F(CliBadValues, InfoCountsEachKindWhetherRepairedOrKept) {
-  CliRun r = run("info " + path("bad.ply"));
+  RunResult r = run("info " + path("bad.ply"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("bad values (splats as found in the file; repaired or dropped on load):"),
             std::string::npos)
@@ -127,7 +113,7 @@ TEST_F(CliBadValues, InfoCountsEachKindWhetherRepairedOrKept) {
 }
 
 TEST_F(CliBadValues, ConvertRepairsWithAWarningOrKeepsTheFileByteForByte) {
-  CliRun r = run("convert " + path("bad.ply") + " " + path("out.ply"));
+  RunResult r = run("convert " + path("bad.ply") + " " + path("out.ply"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(
       r.out.find("anamorph: warning: '" + path("bad.ply") +
@@ -167,8 +153,8 @@ TEST_F(CliBadValues, AProjectOnABadModelRendersAsTheCleanOneAndBakesFinite) {
     }
     s << "]}";
   }
-  CliRun r = run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 30,30 --handles " +
-                 path("h.json"));
+  RunResult r = run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 30,30 --handles " +
+                    path("h.json"));
   if (r.code != 0 && r.out.find("EGL") != std::string::npos) GTEST_SKIP() << "no headless GL here: " << r.out;
   ASSERT_EQ(r.code, 0) << r.out;
   for (const char* view : {"0,0", "10,5", "180,-90"}) {

@@ -11,29 +11,15 @@
 #include "anamorph/io/model_io.h"
 #include "anamorph/project/project.h"
 #include "anamorph/rig/rig.h"
+#include "cli_run.h"
 
 namespace fs = std::filesystem;
 using namespace anamorph;
 
 namespace {
 
-struct RunResult {
-  int code = -1;
-  std::string out;  // stdout and stderr together
-};
-
-RunResult run(const std::string& args) {
-  const std::string cmd = std::string(ANAMORPH_CLI) + " " + args + " 2>&1";
-  RunResult r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = ::pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using cli_test::run;
+using cli_test::RunResult;
 
 // The demo mesh with one layer seen from the front that drags the middle of a disc sideways.
 void write_project(const std::string& path) {
@@ -69,10 +55,12 @@ TEST(CliVdg, EditSetsTheBlendAndIdentityViewsAndBakesFadeOut) {
   const auto file = [&](const char* name) { return (dir / name).string(); };
   write_project(proj);
 
-  RunResult r = run("edit " + proj + " --blend vdg --add-identity-view 180,0 --add-identity-view -90,45 --list");
+  RunResult r =
+      run("edit " + proj + " --blend vdg --add-identity-view 180,0 --add-identity-view -90,45 --list");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("blend: vdg"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("vdg identity views: automatic on (8), set 2 180,0 -90,45"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("vdg identity views: automatic on (8), set 2 180,0 -90,45"), std::string::npos)
+      << r.out;
   Project p = load_project(proj);
   EXPECT_EQ(p.blend, BlendMode::kVdg);
   ASSERT_EQ(p.vdg.identity_views_deg.size(), 2u);
@@ -88,7 +76,8 @@ TEST(CliVdg, EditSetsTheBlendAndIdentityViewsAndBakesFadeOut) {
   EXPECT_EQ(max_vertex_gap(load_model(file("side.obj")), plain), 0.0);
 
   // Automatic views off: only the two set views bound the edit, so from the side it still acts.
-  r = run("edit " + proj + " --enable 1 --auto-identity-views off --clear-identity-views --add-identity-view 180,0 --list");
+  r = run("edit " + proj +
+          " --enable 1 --auto-identity-views off --clear-identity-views --add-identity-view 180,0 --list");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("automatic off (0), set 1 180,0"), std::string::npos) << r.out;
   p = load_project(proj);
