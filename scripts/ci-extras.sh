@@ -39,7 +39,7 @@ piece_tidy() {
 # The suites that run under the sanitizers: every GL-free one (the GL suites run on llvmpipe, whose
 # own code is not instrumented and would make the run several times longer than CI allows; the
 # readers, the rig, the field, apply, projects and the studio's document are all covered here).
-sanitize_suites=(test_core test_io test_ply_mutations test_rig test_field test_field_finite test_apply
+sanitize_suites=(test_core test_model test_io test_ply_mutations test_rig test_field test_field_finite test_apply
                  test_apply_bad_values test_project test_never_lost test_studio)
 piece_sanitize() {
   configure_asan || return 1

@@ -1,10 +1,8 @@
 # anamorph::apply — applying deformation fields to splats (μ, Σ, SH) and meshes.
 anamorph_module(apply
   SOURCES
-    ${CMAKE_CURRENT_SOURCE_DIR}/sh_rotation.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/apply_splats.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/splat_deformer.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/apply_mesh.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/orient.cpp
   PUBLIC_DEPS anamorph::field anamorph::model
   PRIVATE_DEPS TBB::tbb)

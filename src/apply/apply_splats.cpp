@@ -8,7 +8,7 @@
 #include <cstring>
 #include <string>
 
-#include "anamorph/apply/sh_rotation.h"
+#include "anamorph/model/sh_rotation.h"
 #include "anamorph/apply/splat_deformer.h"
 #include "anamorph/core/error.h"
 #include "anamorph/core/simd.h"

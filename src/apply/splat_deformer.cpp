@@ -14,7 +14,7 @@
 #include <limits>
 #include <string>
 
-#include "anamorph/apply/sh_rotation.h"
+#include "anamorph/model/sh_rotation.h"
 #include "anamorph/core/error.h"
 #include "anamorph/core/simd.h"
 #include "core/simd_lanes.h"

@@ -62,53 +62,6 @@ std::string string(const json& obj, const char* key, const std::string& what) {
 
 }  // namespace
 
-namespace {
-
-// "demo:N" / "demo-splats:N": the splat bunny with N Gaussians. Returns the base name and sets count
-// (0 when the name has no count); not a built-in name: "".
-std::string builtin_base(const std::string& name, std::string* count) {
-  if (count) count->clear();
-  if (name == "demo" || name == "demo-splats" || name == "demo-mesh") return name;
-  for (const char* base : {"demo:", "demo-splats:"}) {
-    const std::string b(base);
-    if (name.compare(0, b.size(), b) == 0) {
-      if (count) *count = name.substr(b.size());
-      return b.substr(0, b.size() - 1);
-    }
-  }
-  return "";
-}
-
-}  // namespace
-
-bool is_builtin_model(const std::string& name) { return !builtin_base(name, nullptr).empty(); }
-
-std::string builtin_model_name(size_t splat_count) { return "demo:" + std::to_string(splat_count); }
-
-Model load_model_or_builtin(const std::string& name, const DemoOptions& demo, const SplatReadOptions& splat_options,
-                            ModelReadInfo* read_info) {
-  std::string count;
-  const std::string base = builtin_base(name, &count);
-  DemoOptions options = demo;
-  if (!base.empty() && name != base) {  // "demo:N": the count is the model's own, it wins over the options
-    const bool digits = !count.empty() && count.size() <= 9 &&
-                        std::all_of(count.begin(), count.end(), [](char c) { return c >= '0' && c <= '9'; });
-    const size_t n = digits ? std::stoul(count) : 0;
-    if (n < 1 || n > 50'000'000)
-      throw InputError("built-in model '" + name + "': the splat count after ':' must be a whole number from 1 to 50000000");
-    options.splat_count = n;
-  }
-  ModelReadInfo local;
-  ModelReadInfo* info = read_info ? read_info : &local;
-  Model m = !base.empty() ? make_demo_model(base != "demo-mesh", options)
-                          : load_model(name, splat_options, info);
-  if (m.empty() && info->defects.dropped > 0)
-    throw InputError("model '" + name + "' is empty: all its " + std::to_string(info->defects.dropped) +
-                     " splats have a non-finite or absurd position, scale or opacity and were dropped");
-  if (m.empty()) throw InputError("model '" + name + "' is empty");
-  return m;
-}
-
 std::string file_checksum(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("cannot open '" + path.string() + "' to compute its checksum");
@@ -164,7 +117,8 @@ std::string project_to_json(const Project& p) {
   j["blend"] = p.blend == BlendMode::kVdg ? "vdg" : "composition";
   if (!p.vdg.is_default()) {  // absent: automatic identity views only (older files too)
     json views = json::array();
-    for (const auto& v : p.vdg.identity_views_deg) views.push_back({{"azimuth_deg", v[0]}, {"polar_deg", v[1]}});
+    for (const auto& v : p.vdg.identity_views_deg)
+      views.push_back({{"azimuth_deg", v[0]}, {"polar_deg", v[1]}});
     j["vdg"] = {{"auto_identity_views", p.vdg.auto_identity_views}, {"identity_views", std::move(views)}};
   }
   j["layers"] = json::array();
@@ -175,8 +129,11 @@ std::string project_to_json(const Project& p) {
     lj["basis"] = {{"kind", l.basis.kind == BasisKind::kGeodesic ? "geodesic" : "separable"},
                    {"width_azimuth_deg", l.basis.width_azimuth_deg},
                    {"width_polar_deg", l.basis.width_polar_deg}};
-    lj["depth"] = {{"use_range", l.depth.use_range}, {"near", l.depth.near}, {"far", l.depth.far},
-                   {"falloff", l.depth.falloff}, {"min_depth", l.depth.min_depth},
+    lj["depth"] = {{"use_range", l.depth.use_range},
+                   {"near", l.depth.near},
+                   {"far", l.depth.far},
+                   {"falloff", l.depth.falloff},
+                   {"min_depth", l.depth.min_depth},
                    {"min_depth_falloff", l.depth.min_depth_falloff}};
     lj["rig"] = json::parse(rig_to_json(l.rig));
     j["layers"].push_back(std::move(lj));
@@ -195,7 +152,8 @@ Project project_from_json(const std::string& text, const std::string& what) {
     fail(what, "not an Anamorph project (missing \"format\": \"anamorph-project\")");
   const double version = number(j, "version", what);
   if (version > kProjectVersion)
-    fail(what, "version " + std::to_string(static_cast<int>(version)) + " was written by a newer Anamorph (this one reads up to " +
+    fail(what, "version " + std::to_string(static_cast<int>(version)) +
+                   " was written by a newer Anamorph (this one reads up to " +
                    std::to_string(kProjectVersion) + ")");
   if (version < 1 || version != std::floor(version)) fail(what, "invalid version " + std::to_string(version));
   Project p;
@@ -211,14 +169,18 @@ Project project_from_json(const std::string& text, const std::string& what) {
     }
   }
   const std::string blend = j.contains("blend") ? string(j, "blend", what) : "composition";
-  if (blend == "vdg") p.blend = BlendMode::kVdg;
-  else if (blend == "composition") p.blend = BlendMode::kComposition;
-  else fail(what, "unknown blend mode '" + blend + "' (composition or vdg)");
+  if (blend == "vdg")
+    p.blend = BlendMode::kVdg;
+  else if (blend == "composition")
+    p.blend = BlendMode::kComposition;
+  else
+    fail(what, "unknown blend mode '" + blend + "' (composition or vdg)");
   if (j.contains("vdg")) {
     const json& vdg = j["vdg"];
     const std::string vw = what + " vdg";
     if (!vdg.is_object()) fail(what, "'vdg' must be an object");
-    if (vdg.contains("auto_identity_views")) p.vdg.auto_identity_views = boolean(vdg, "auto_identity_views", vw);
+    if (vdg.contains("auto_identity_views"))
+      p.vdg.auto_identity_views = boolean(vdg, "auto_identity_views", vw);
     if (vdg.contains("identity_views")) {
       const json& views = vdg["identity_views"];
       if (!views.is_array()) fail(vw, "'identity_views' must be an array");
@@ -243,9 +205,12 @@ Project project_from_json(const std::string& text, const std::string& what) {
     l.enabled = boolean(lj, "enabled", lw);
     const json& b = field(lj, "basis", lw);
     const std::string kind = string(b, "kind", lw + " basis");
-    if (kind == "geodesic") l.basis.kind = BasisKind::kGeodesic;
-    else if (kind == "separable") l.basis.kind = BasisKind::kSeparable;
-    else fail(lw, "unknown basis kind '" + kind + "' (separable or geodesic)");
+    if (kind == "geodesic")
+      l.basis.kind = BasisKind::kGeodesic;
+    else if (kind == "separable")
+      l.basis.kind = BasisKind::kSeparable;
+    else
+      fail(lw, "unknown basis kind '" + kind + "' (separable or geodesic)");
     l.basis.width_azimuth_deg = number(b, "width_azimuth_deg", lw + " basis");
     l.basis.width_polar_deg = number(b, "width_polar_deg", lw + " basis");
     const json& d = field(lj, "depth", lw);
@@ -254,7 +219,8 @@ Project project_from_json(const std::string& text, const std::string& what) {
     l.depth.far = number(d, "far", lw + " depth");
     l.depth.falloff = number(d, "falloff", lw + " depth");
     if (d.contains("min_depth")) l.depth.min_depth = number(d, "min_depth", lw + " depth");
-    if (d.contains("min_depth_falloff")) l.depth.min_depth_falloff = number(d, "min_depth_falloff", lw + " depth");
+    if (d.contains("min_depth_falloff"))
+      l.depth.min_depth_falloff = number(d, "min_depth_falloff", lw + " depth");
     try {
       validate_basis(l.basis);
       validate_depth(l.depth);
@@ -292,7 +258,8 @@ std::vector<OrbitView> vdg_identity_views(const ProjectVdg& vdg) {
   for (size_t i = 0; i < vdg.identity_views_deg.size(); ++i) {
     const Eigen::Vector2d& v = vdg.identity_views_deg[i];
     if (!v.allFinite() || std::abs(v[1]) > 90.0)
-      throw InputError("VDG identity view " + std::to_string(i + 1) + ": azimuth and polar angle must be finite, polar in [-90, 90] degrees");
+      throw InputError("VDG identity view " + std::to_string(i + 1) +
+                       ": azimuth and polar angle must be finite, polar in [-90, 90] degrees");
     out.push_back({wrap_angle(deg_to_rad(v[0])), deg_to_rad(v[1])});
   }
   return out;

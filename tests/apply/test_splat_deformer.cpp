@@ -9,7 +9,7 @@
 #include <random>
 
 #include "anamorph/apply/apply_splats.h"
-#include "anamorph/apply/sh_rotation.h"
+#include "anamorph/model/sh_rotation.h"
 #include "anamorph/apply/splat_deformer.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/analytic_warps.h"

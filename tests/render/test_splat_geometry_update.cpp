@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "anamorph/apply/apply_splats.h"
-#include "anamorph/apply/sh_rotation.h"
+#include "anamorph/model/sh_rotation.h"
 #include "anamorph/core/error.h"
 #include "anamorph/render/splat_projection.h"
 #include "anamorph/render/splat_reference.h"

@@ -5,7 +5,7 @@
 //   {"format": "anamorph-project", "version": 1,
 //    "model": {"path": "bun.ply", "checksum": "fnv1a64:0123456789abcdef", "up": "-y"},  path relative to
 //             the project file's folder, or a built-in name ("demo", "demo-mesh"); "up": the file's up
-//             axis (+y when absent, -y, +z; anamorph/apply/orient.h)
+//             axis (+y when absent, -y, +z; anamorph/model/up_axis.h)
 //    "blend": "composition" | "vdg",
 //    "vdg": {"auto_identity_views": true,                           optional, written only when not
 //            "identity_views": [{"azimuth_deg": 90, "polar_deg": 0}]},  the default (auto on, none set)
@@ -20,30 +20,19 @@
 #include <string>
 #include <vector>
 
-#include "anamorph/apply/orient.h"
 #include "anamorph/field/deformation_field.h"
 #include "anamorph/field/lift.h"
 #include "anamorph/field/view_basis.h"
+#include "anamorph/io/builtin_models.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/model/model.h"
+#include "anamorph/model/up_axis.h"
 #include "anamorph/rig/rig.h"
 
 namespace anamorph {
 
 constexpr int kProjectVersion = 1;
-
-// Built-in models, usable wherever a model file is: "demo" / "demo-splats" (the splat bunny),
-// "demo:N" / "demo-splats:N" (the same with N Gaussians, 1 … 50,000,000: a project made on it reopens
-// exactly that model) and "demo-mesh" (the same bunny as a triangle mesh).
-bool is_builtin_model(const std::string& name);
-// The built-in name of the splat bunny with splat_count Gaussians ("demo:N").
-std::string builtin_model_name(size_t splat_count);
-// A model by file name or built-in name (demo options apply to built-in ones; a count in the name wins).
-// Files are read as load_model reads them (splat_options; `info` as load_model fills it, left default for built-in models, which are clean).
-// Throws IoError / FormatError as load_model does, and InputError for an empty model or a bad count.
-Model load_model_or_builtin(const std::string& name, const DemoOptions& demo = {},
-                            const SplatReadOptions& splat_options = {}, ModelReadInfo* info = nullptr);
 
 struct ProjectLayer {
   std::string name;

@@ -54,10 +54,10 @@ struct RenderOptions {
   // Only geometry whose camera depth z lies in [near, far] is drawn (the paper's "cutting plane"):
   // per fragment for meshes, by the mean's depth for splats. Must satisfy 0 ≤ near < far.
   std::optional<Eigen::Vector2f> depth_range = std::nullopt;  // default: no cut
-  bool draw_splats = true;     // default true
-  bool draw_meshes = true;     // default true
-  bool mesh_shading = true;    // Lambert + headlight; false: unlit (albedo only). Default true
-  float ambient = 0.3f;        // ambient term of the mesh shading, [0, 1]. Default 0.3
+  bool draw_splats = true;                                    // default true
+  bool draw_meshes = true;                                    // default true
+  bool mesh_shading = true;       // Lambert + headlight; false: unlit (albedo only). Default true
+  float ambient = 0.3f;           // ambient term of the mesh shading, [0, 1]. Default 0.3
   bool float_framebuffer = true;  // RGBA16F accumulation (default) or RGBA8
   SplatRasterizer splat_rasterizer = SplatRasterizer::kAuto;
 };
@@ -77,12 +77,12 @@ struct RendererStats {
   bool used_tiles = false;            // the last draw used the tiled rasteriser
   size_t mesh_triangles = 0;          // triangles uploaded
   size_t mesh_faces_skipped = 0;      // faces with a non-finite vertex
-  double upload_ms = 0;    // last upload: CPU preparation (covariances) + buffer transfers
-  double geometry_update_ms = 0;  // last update_splat_geometry: CPU pass + buffer transfers
-  double sort_ms = 0;      // last draw: CPU culling and radix sort (+ tile binning with kTiles)
-  double draw_ms = 0;      // last draw: everything else until glFinish (GPU work included)
-  double splat_project_ms = 0;  // part of draw_ms: the splat projection pass (with set_profiling)
-  double readback_ms = 0;  // last read_back: glReadPixels + conversion
+  double upload_ms = 0;               // last upload: CPU preparation (covariances) + buffer transfers
+  double geometry_update_ms = 0;      // last update_splat_geometry: CPU pass + buffer transfers
+  double sort_ms = 0;                 // last draw: CPU culling and radix sort (+ tile binning with kTiles)
+  double draw_ms = 0;                 // last draw: everything else until glFinish (GPU work included)
+  double splat_project_ms = 0;        // part of draw_ms: the splat projection pass (with set_profiling)
+  double readback_ms = 0;             // last read_back: glReadPixels + conversion
 };
 
 // Creates and owns a headless GL 4.5 core context (EGL, surfaceless Mesa or a GPU) and makes it
@@ -136,11 +136,12 @@ class Renderer {
   // world units²), and sets a per-splat SH frame rotation R (sh_rotation_wxyz: n × 4 quaternions
   // w, x, y, z, normalised on use; null: none). With R, the uploaded SH are evaluated along Rᵀd
   // instead of d = (μ' − eye)/|μ' − eye|, which draws exactly the cloud whose SH were rotated by R
-  // (anamorph/apply/sh_rotation.h) without rewriting them. Opacity, DC and higher-order SH stay as
+  // (anamorph/model/sh_rotation.h) without rewriting them. Opacity, DC and higher-order SH stay as
   // uploaded. Splats with a non-finite value are skipped and counted (stats().splats_skipped_invalid),
   // as are those invalid by their attributes at upload. upload_splats resets the rotation to none.
   // The arrays are copied; they need not outlive the call.
-  void update_splat_geometry(const float* positions, const float* cov6, const float* sh_rotation_wxyz, size_t n);
+  void update_splat_geometry(const float* positions, const float* cov6, const float* sh_rotation_wxyz,
+                             size_t n);
   // Draws the uploaded content into the renderer's framebuffer (camera.width × camera.height).
   // Throws InputError for a bad camera (size outside [1, 16384], non-finite) or depth range.
   void draw(const Camera& camera, const RenderOptions& options = {});

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "anamorph/apply/orient.h"
+#include "anamorph/model/up_axis.h"
 #include "anamorph/project/project.h"
 
 namespace anamorph::studio {
@@ -59,7 +59,8 @@ std::unique_ptr<Command> make_set_depth(size_t index, LayerDepth depth);
 std::unique_ptr<Command> make_add_handle(size_t index, Rig after, std::string label = "add handle");
 // Sets handle `handle`'s transform (absolute: translation px, rotation radians); consecutive moves
 // of the same handle merge (one drag = one undo step).
-std::unique_ptr<Command> make_move_handle(size_t index, size_t handle, Eigen::Vector2d translation, double rotation);
+std::unique_ptr<Command> make_move_handle(size_t index, size_t handle, Eigen::Vector2d translation,
+                                          double rotation);
 // Replaces all layers (e.g. by those of a recovered autosave).
 std::unique_ptr<Command> make_replace_layers(std::vector<ProjectLayer> layers);
 // Removes a handle and re-solves the weights of the others (the mesh keeps its vertex).

@@ -1,5 +1,5 @@
-// Turning models between their file's up axis and Anamorph's Y-up frame (see anamorph/apply/orient.h).
-#include "anamorph/apply/orient.h"
+// Turning models between their file's up axis and Anamorph's Y-up frame (see anamorph/model/up_axis.h).
+#include "anamorph/model/up_axis.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -7,7 +7,7 @@
 #include <cmath>
 #include <vector>
 
-#include "anamorph/apply/sh_rotation.h"
+#include "anamorph/model/sh_rotation.h"
 #include "anamorph/core/error.h"
 
 namespace anamorph {

@@ -8,7 +8,7 @@
 #include <random>
 #include <vector>
 
-#include "anamorph/apply/sh_rotation.h"
+#include "anamorph/model/sh_rotation.h"
 #include "anamorph/model/splat_cloud.h"
 
 namespace anamorph {

@@ -4,7 +4,7 @@
 
 #include <random>
 
-#include "anamorph/apply/orient.h"
+#include "anamorph/model/up_axis.h"
 #include "anamorph/core/error.h"
 
 namespace anamorph {

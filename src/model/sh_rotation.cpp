@@ -1,5 +1,5 @@
-// SH rotation by sampling and the polar rotation of a Jacobian (see anamorph/apply/sh_rotation.h).
-#include "anamorph/apply/sh_rotation.h"
+// SH rotation by sampling and the polar rotation of a Jacobian (see anamorph/model/sh_rotation.h).
+#include "anamorph/model/sh_rotation.h"
 
 #include <Eigen/Dense>
 #include <Eigen/SVD>
