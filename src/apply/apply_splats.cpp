@@ -8,16 +8,16 @@
 #include <cstring>
 #include <string>
 
-#include "anamorph/model/sh_rotation.h"
 #include "anamorph/apply/splat_deformer.h"
 #include "anamorph/core/error.h"
 #include "anamorph/core/simd.h"
+#include "anamorph/model/sh_rotation.h"
 #include "core/simd_lanes.h"
 
 namespace anamorph {
 
-void covariance_to_log_scale_rotation(const Eigen::Matrix3d& sigma, double min_rel, Eigen::Vector3f& log_scale,
-                                      Eigen::Vector4f& quat) {
+void covariance_to_log_scale_rotation(const Eigen::Matrix3d& sigma, double min_rel,
+                                      Eigen::Vector3f& log_scale, Eigen::Vector4f& quat) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
   es.computeDirect(sigma);
   Eigen::Matrix3d V = es.eigenvectors();
@@ -37,14 +37,15 @@ void covariance_to_log_scale_rotation(const Eigen::Matrix3d& sigma, double min_r
 namespace {
 
 inline bool is_identity(const float* j) {
-  return j[0] == 1.f && j[4] == 1.f && j[8] == 1.f && j[1] == 0.f && j[2] == 0.f && j[3] == 0.f && j[5] == 0.f &&
-         j[6] == 0.f && j[7] == 0.f;
+  return j[0] == 1.f && j[4] == 1.f && j[8] == 1.f && j[1] == 0.f && j[2] == 0.f && j[3] == 0.f &&
+         j[5] == 0.f && j[6] == 0.f && j[7] == 0.f;
 }
 
 // Σ-factor M = R·diag(s) of splat i (float quaternion as SplatCloud::unit_rotation does it).
 inline Eigen::Matrix3d splat_factor(const SplatCloud& c, size_t i) {
   const Eigen::Matrix3d R = c.unit_rotation(i).toRotationMatrix().cast<double>();
-  const Eigen::Vector3d s = c.log_scales.row(static_cast<Eigen::Index>(i)).transpose().cast<double>().array().exp();
+  const Eigen::Vector3d s =
+      c.log_scales.row(static_cast<Eigen::Index>(i)).transpose().cast<double>().array().exp();
   return R * s.asDiagonal();
 }
 
@@ -87,8 +88,8 @@ struct SplatBlockContext {
 
 // One block of deform_splats (deformed points p: cnt × 3, Jacobians jac: cnt × 9 or null), compiled
 // twice (AVX2+FMA and the baseline ISA, everything inlined) and picked once by the CPU.
-inline __attribute__((always_inline)) void splat_block_body(const SplatBlockContext& ctx, size_t begin, size_t cnt,
-                                                            const float* p, const float* jac) {
+inline __attribute__((always_inline)) void splat_block_body(const SplatBlockContext& ctx, size_t begin,
+                                                            size_t cnt, const float* p, const float* jac) {
   const SplatCloud& in = ctx.in;
   SplatCloud& out = ctx.out;
   const SplatApplyOptions& o = ctx.o;
@@ -151,12 +152,13 @@ inline __attribute__((always_inline)) void splat_block_body(const SplatBlockCont
 
 #if ANAMORPH_X86_SIMD
 __attribute__((target("avx2,fma"), flatten)) void splat_block_avx2(const SplatBlockContext& ctx, size_t begin,
-                                                                   size_t cnt, const float* p, const float* jac) {
+                                                                   size_t cnt, const float* p,
+                                                                   const float* jac) {
   splat_block_body(ctx, begin, cnt, p, jac);
 }
 #endif
-__attribute__((flatten)) void splat_block_base(const SplatBlockContext& ctx, size_t begin, size_t cnt, const float* p,
-                                               const float* jac) {
+__attribute__((flatten)) void splat_block_base(const SplatBlockContext& ctx, size_t begin, size_t cnt,
+                                               const float* p, const float* jac) {
   splat_block_body(ctx, begin, cnt, p, jac);
 }
 
@@ -182,12 +184,13 @@ void deform_splats(const DeformationField& field, const OrbitView& v, const Spla
 #if ANAMORPH_X86_SIMD
   static const bool avx2 = simd_level() >= SimdLevel::kAvx2;
 #endif
-  field.evaluate_blocks(in.positions.data(), n, v, need_jac, [&](size_t begin, size_t cnt, const float* p, const float* jac) {
+  field.evaluate_blocks(in.positions.data(), n, v, need_jac,
+                        [&](size_t begin, size_t cnt, const float* p, const float* jac) {
 #if ANAMORPH_X86_SIMD
-    if (avx2) return splat_block_avx2(ctx, begin, cnt, p, jac);
+                          if (avx2) return splat_block_avx2(ctx, begin, cnt, p, jac);
 #endif
-    splat_block_base(ctx, begin, cnt, p, jac);
-  });
+                          splat_block_base(ctx, begin, cnt, p, jac);
+                        });
 }
 
 SplatCloud deform_splats(const DeformationField& field, const OrbitView& v, const SplatCloud& in,

@@ -3,20 +3,20 @@
 // [SECTION] lanes · block kernel (Σ' and the polar rotation) · SplatDeformer
 #include "anamorph/apply/splat_deformer.h"
 
-#include <Eigen/Geometry>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <string>
 
-#include "anamorph/model/sh_rotation.h"
 #include "anamorph/core/error.h"
 #include "anamorph/core/simd.h"
+#include "anamorph/model/sh_rotation.h"
 #include "core/simd_lanes.h"
 
 namespace anamorph {
@@ -26,8 +26,8 @@ namespace {
 using detail::hmax;
 using detail::kLanes;
 using detail::V;
-using detail::VI;
 using detail::vabs;
+using detail::VI;
 using detail::vload;
 using detail::vmax;
 using detail::vsplat;
@@ -42,8 +42,8 @@ struct IsaAvx2 {
   }
   // Writes 8 records of m ≤ 8 components (c[k] = component k of the 8 lanes) to dst (16-byte aligned) as
   // 8·m contiguous floats, streamed with non-temporal stores (an 8×8 transpose into a buffer, then
-  // 16-byte stores), which bypass the caches (the output is not read again in this frame, and writing it through the
-  // caches would both read each line first and evict the warps' tables).
+  // 16-byte stores), which bypass the caches (the output is not read again in this frame, and writing it
+  // through the caches would both read each line first and evict the warps' tables).
   __attribute__((target("avx2,fma"))) static inline void stream_records(const V* c, int m, float* dst) {
     __m256 r[8];
     for (int k = 0; k < 8; ++k) r[k] = k < m ? reinterpret_cast<const __m256&>(c[k]) : _mm256_setzero_ps();
@@ -202,7 +202,8 @@ ANAMORPH_INLINE void block_body(const BlockOut& o, size_t begin, size_t cnt, siz
     V out[6];
     int k = 0;
     for (int r = 0; r < 3; ++r)
-      for (int c = r; c < 3; ++c) out[k++] = m[3 * r] * j[3 * c] + m[3 * r + 1] * j[3 * c + 1] + m[3 * r + 2] * j[3 * c + 2];
+      for (int c = r; c < 3; ++c)
+        out[k++] = m[3 * r] * j[3 * c] + m[3 * r + 1] * j[3 * c + 1] + m[3 * r + 2] * j[3 * c + 2];
     write_records<Isa>(out, 6, o.cov6 + 6 * (begin + i), lanes);
     if (!o.quat) continue;
     V x[9];
@@ -238,7 +239,8 @@ __attribute__((target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw"), flatten)) 
   block_body<IsaAvx2>(o, begin, cnt, stride, p, jac);
 }
 __attribute__((target("avx2,fma"), flatten)) void block_avx2(const BlockOut& o, size_t begin, size_t cnt,
-                                                             size_t stride, const float* p, const float* jac) {
+                                                             size_t stride, const float* p,
+                                                             const float* jac) {
   block_body<IsaAvx2>(o, begin, cnt, stride, p, jac);
 }
 #endif
@@ -338,7 +340,8 @@ SplatCloud SplatDeformer::reorder(const SplatCloud& in) const {
   gather_rows(in.normals, order_, out.normals);
   out.opacity_logits.resize(in.opacity_logits.size());
   if (in.opacity_logits.size() == static_cast<Eigen::Index>(n_))
-    for (size_t k = 0; k < n_; ++k) out.opacity_logits[static_cast<Eigen::Index>(k)] = in.opacity_logits[order_[k]];
+    for (size_t k = 0; k < n_; ++k)
+      out.opacity_logits[static_cast<Eigen::Index>(k)] = in.opacity_logits[order_[k]];
   for (const ExtraProperty& e : in.extras) {
     ExtraProperty r{e.name, e.type, std::vector<uint8_t>(e.bytes.size())};
     const size_t w = n_ > 0 ? e.bytes.size() / n_ : 0;
@@ -383,7 +386,8 @@ void SplatDeformer::update(const DeformationField& field, const OrbitView& v, De
   field.evaluate_blocks_soa(positions_.data(), n_, v, true,
                             [&](size_t begin, size_t cnt, size_t stride, const float* p, const float* jac) {
 #if ANAMORPH_X86_SIMD
-                              if (level == SimdLevel::kAvx512) return block_avx512(o, begin, cnt, stride, p, jac);
+                              if (level == SimdLevel::kAvx512)
+                                return block_avx512(o, begin, cnt, stride, p, jac);
                               if (level == SimdLevel::kAvx2) return block_avx2(o, begin, cnt, stride, p, jac);
 #endif
                               block_base(o, begin, cnt, stride, p, jac);

@@ -19,9 +19,8 @@ namespace {
 // Band polynomials of the 3DGS basis (the same constants and signs as eval_sh_basis).
 constexpr float kC2[5] = {1.0925484305920792f, -1.0925484305920792f, 0.31539156525252005f,
                           -1.0925484305920792f, 0.5462742152960396f};
-constexpr float kC3[7] = {-0.5900435899266435f, 2.890611442640554f, -0.4570457994644658f,
-                          0.3731763325901154f,  -0.4570457994644658f, 1.445305721320277f,
-                          -0.5900435899266435f};
+constexpr float kC3[7] = {-0.5900435899266435f, 2.890611442640554f, -0.4570457994644658f, 0.3731763325901154f,
+                          -0.4570457994644658f, 1.445305721320277f, -0.5900435899266435f};
 
 template <typename T>
 inline void band2(T x, T y, T z, T* o) {
@@ -74,7 +73,7 @@ struct BandTables {
   BandTables() {
     std::mt19937 rng(20250101);
     std::normal_distribution<double> nd;
-    auto pick = [&](int m, auto band, float (*dirs)[3], float* inv) {
+    auto pick = [&](int m, auto band, float(*dirs)[3], float* inv) {
       double best = 1e300;
       for (int trial = 0; trial < 64; ++trial) {
         Eigen::MatrixXd Y(m, m), D(m, 3);
@@ -98,8 +97,10 @@ struct BandTables {
         }
       }
     };
-    pick(5, [](double x, double y, double z, double* o) { band2(x, y, z, o); }, dir2, &inv2[0][0]);
-    pick(7, [](double x, double y, double z, double* o) { band3(x, y, z, o); }, dir3, &inv3[0][0]);
+    pick(
+        5, [](double x, double y, double z, double* o) { band2(x, y, z, o); }, dir2, &inv2[0][0]);
+    pick(
+        7, [](double x, double y, double z, double* o) { band3(x, y, z, o); }, dir3, &inv3[0][0]);
     to_lanes(5, dir2, &inv2[0][0], lanes2);
     to_lanes(7, dir3, &inv3[0][0], lanes3);
   }
@@ -177,7 +178,8 @@ __attribute__((target("avx2,fma"), flatten)) void rotate_sh_avx2(const Eigen::Ma
   rotate_sh_body(R, degree, in, out);
 }
 #endif
-__attribute__((flatten)) void rotate_sh_base(const Eigen::Matrix3f& R, int degree, const float* in, float* out) {
+__attribute__((flatten)) void rotate_sh_base(const Eigen::Matrix3f& R, int degree, const float* in,
+                                             float* out) {
   rotate_sh_body(R, degree, in, out);
 }
 

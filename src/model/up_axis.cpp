@@ -7,14 +7,15 @@
 #include <cmath>
 #include <vector>
 
-#include "anamorph/model/sh_rotation.h"
 #include "anamorph/core/error.h"
+#include "anamorph/model/sh_rotation.h"
 
 namespace anamorph {
 
 UpAxis parse_up_axis(const std::string& text) {
   std::string t = text;
-  std::transform(t.begin(), t.end(), t.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(t.begin(), t.end(), t.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   if (t == "+y" || t == "y") return UpAxis::kPlusY;
   if (t == "-y") return UpAxis::kMinusY;
   if (t == "+z" || t == "z") return UpAxis::kPlusZ;
@@ -23,9 +24,12 @@ UpAxis parse_up_axis(const std::string& text) {
 
 std::string up_axis_name(UpAxis up) {
   switch (up) {
-    case UpAxis::kMinusY: return "-y";
-    case UpAxis::kPlusZ: return "+z";
-    default: return "+y";
+    case UpAxis::kMinusY:
+      return "-y";
+    case UpAxis::kPlusZ:
+      return "+z";
+    default:
+      return "+y";
   }
 }
 
@@ -77,8 +81,10 @@ void rotate(Model& m, const Eigen::Matrix3f& r, const Eigen::Quaternionf& qr) {
     }
   }
   for (TriMesh& t : m.meshes) {
-    for (Eigen::Index i = 0; i < t.vertices.rows(); ++i) t.vertices.row(i) = (r * t.vertices.row(i).transpose()).transpose();
-    for (Eigen::Index i = 0; i < t.normals.rows(); ++i) t.normals.row(i) = (r * t.normals.row(i).transpose()).transpose();
+    for (Eigen::Index i = 0; i < t.vertices.rows(); ++i)
+      t.vertices.row(i) = (r * t.vertices.row(i).transpose()).transpose();
+    for (Eigen::Index i = 0; i < t.normals.rows(); ++i)
+      t.normals.row(i) = (r * t.normals.row(i).transpose()).transpose();
   }
 }
 

@@ -9,17 +9,16 @@
 #include <random>
 
 #include "anamorph/apply/apply_splats.h"
-#include "anamorph/model/sh_rotation.h"
 #include "anamorph/apply/splat_deformer.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/analytic_warps.h"
+#include "anamorph/model/sh_rotation.h"
 #include "apply_test_helpers.h"
 
 namespace anamorph {
 namespace {
 
 using test::layer;
-
 
 Eigen::Matrix3d quat_matrix(const float* q) {
   return Eigen::Quaterniond(q[0], q[1], q[2], q[3]).toRotationMatrix();
@@ -47,7 +46,8 @@ int check_against_reference(const DeformationField& field, const OrbitView& v, c
     const float* s = g.cov6.data() + 6 * k;
     const double got[6] = {s[0], s[1], s[2], s[3], s[4], s[5]};
     const double want[6] = {S(0, 0), S(0, 1), S(0, 2), S(1, 1), S(1, 2), S(2, 2)};
-    for (int e = 0; e < 6; ++e) EXPECT_NEAR(got[e], want[e], cov_tol * S.norm()) << "splat " << i << " entry " << e;
+    for (int e = 0; e < 6; ++e)
+      EXPECT_NEAR(got[e], want[e], cov_tol * S.norm()) << "splat " << i << " entry " << e;
     const float* q = g.sh_rotation.data() + 4 * k;
     EXPECT_NEAR(Eigen::Vector4d(q[0], q[1], q[2], q[3]).norm(), 1.0, 1e-5);
     EXPECT_GE(q[0], 0.f);
@@ -62,7 +62,8 @@ TEST(SplatDeformer, MatchesDoubleReferenceWithStackedLayers) {
   DeformationField field;
   field.add_layer(layer(std::make_shared<SwirlWarp>(Eigen::Vector2d(200, 200), 120.0, 0.8), 0));
   field.add_layer(layer(std::make_shared<RadialBulgeWarp>(Eigen::Vector2d(210, 190), 90.0, 0.5), 10));
-  field.add_layer(layer(std::make_shared<BumpWarp>(Eigen::Vector2d(190, 210), 60.0, Eigen::Vector2d(25, -10)), 6));
+  field.add_layer(
+      layer(std::make_shared<BumpWarp>(Eigen::Vector2d(190, 210), 60.0, Eigen::Vector2d(25, -10)), 6));
   // 1,003 splats: blocks of 512 and a tail that is not a multiple of 8.
   const SplatCloud c = test::random_cloud(1003, 0, 3);
   const int moved = check_against_reference(field, {deg_to_rad(5), 0.1}, c, 2e-5, 2e-4);

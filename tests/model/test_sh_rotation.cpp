@@ -83,9 +83,11 @@ TEST(ShRotation, ComposesLikeRotations) {
 TEST(PolarRotation, RecoversRotationOfRotatedStretch) {
   std::mt19937 rng(4);
   for (int trial = 0; trial < 50; ++trial) {
-    const Eigen::Matrix3d R = Eigen::Quaterniond(random_rotation(rng).cast<double>()).normalized().toRotationMatrix();
+    const Eigen::Matrix3d R =
+        Eigen::Quaterniond(random_rotation(rng).cast<double>()).normalized().toRotationMatrix();
     std::uniform_real_distribution<double> u(0.3, 3.0);
-    const Eigen::Matrix3d Q0 = Eigen::Quaterniond(random_rotation(rng).cast<double>()).normalized().toRotationMatrix();
+    const Eigen::Matrix3d Q0 =
+        Eigen::Quaterniond(random_rotation(rng).cast<double>()).normalized().toRotationMatrix();
     const Eigen::Matrix3d S = Q0 * Eigen::Vector3d(u(rng), u(rng), u(rng)).asDiagonal() * Q0.transpose();
     const Eigen::Matrix3d Q = polar_rotation(R * S);
     EXPECT_LT((Q - R).norm(), 1e-9);
@@ -117,7 +119,9 @@ TEST(PolarRotation, FloatVersionAgreesWithDouble) {
     // Q is the closest rotation: Qᵀ J is symmetric positive definite.
     const Eigen::Matrix3d S = Qd.transpose() * J;
     EXPECT_LT((S - S.transpose()).norm(), 1e-9);
-    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(0.5 * (S + S.transpose())).eigenvalues().minCoeff(), 0.0);
+    EXPECT_GT(
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(0.5 * (S + S.transpose())).eigenvalues().minCoeff(),
+        0.0);
   }
 }
 
@@ -165,8 +169,8 @@ namespace {
 // from the camera to the splat, sh[k] the k-th coefficient of one channel; +0.5, clamped at 0.
 constexpr double kRefC0 = 0.28209479177387814;
 constexpr double kRefC1 = 0.4886025119029199;
-constexpr double kRefC2[5] = {1.0925484305920792, -1.0925484305920792, 0.31539156525252005, -1.0925484305920792,
-                              0.5462742152960396};
+constexpr double kRefC2[5] = {1.0925484305920792, -1.0925484305920792, 0.31539156525252005,
+                              -1.0925484305920792, 0.5462742152960396};
 constexpr double kRefC3[7] = {-0.5900435899266435, 2.890611442640554, -0.4570457994644658, 0.3731763325901154,
                               -0.4570457994644658, 1.445305721320277, -0.5900435899266435};
 
@@ -180,7 +184,8 @@ double reference_sh_sum(int degree, const Eigen::Vector3d& d, const double* sh) 
         kRefC2[3] * xz * sh[7] + kRefC2[4] * (xx - yy) * sh[8];
     if (degree > 2)
       r = r + kRefC3[0] * y * (3.0 * xx - yy) * sh[9] + kRefC3[1] * xy * z * sh[10] +
-          kRefC3[2] * y * (4.0 * zz - xx - yy) * sh[11] + kRefC3[3] * z * (2.0 * zz - 3.0 * xx - 3.0 * yy) * sh[12] +
+          kRefC3[2] * y * (4.0 * zz - xx - yy) * sh[11] +
+          kRefC3[3] * z * (2.0 * zz - 3.0 * xx - 3.0 * yy) * sh[12] +
           kRefC3[4] * x * (4.0 * zz - xx - yy) * sh[13] + kRefC3[5] * z * (xx - yy) * sh[14] +
           kRefC3[6] * x * (xx - 3.0 * yy) * sh[15];
   }
@@ -191,7 +196,8 @@ double reference_sh_sum(int degree, const Eigen::Vector3d& d, const double* sh) 
 std::vector<double> channel(float dc, const std::vector<float>& rest, int degree, int ch) {
   std::vector<double> sh(16, 0.0);
   sh[0] = dc;
-  for (int k = 1; k < sh_coeff_count(degree); ++k) sh[static_cast<size_t>(k)] = rest[static_cast<size_t>(3 * (k - 1) + ch)];
+  for (int k = 1; k < sh_coeff_count(degree); ++k)
+    sh[static_cast<size_t>(k)] = rest[static_cast<size_t>(3 * (k - 1) + ch)];
   return sh;
 }
 
@@ -241,7 +247,8 @@ TEST(ShConventions, Band1NinetyDegreeRotationsMatchPublishedVectors) {
                         {Eigen::Vector3f::UnitX(), {2, -1, 3}}};
   const float channel_scale[3] = {1.f, -2.f, 0.5f};  // each channel its own multiple, to catch mixing
   for (const Case& c : cases) {
-    const Eigen::Matrix3f R = Eigen::AngleAxisf(static_cast<float>(std::numbers::pi / 2), c.axis).toRotationMatrix();
+    const Eigen::Matrix3f R =
+        Eigen::AngleAxisf(static_cast<float>(std::numbers::pi / 2), c.axis).toRotationMatrix();
     float in[9], out[9];
     for (int k = 0; k < 3; ++k)
       for (int ch = 0; ch < 3; ++ch) in[3 * k + ch] = static_cast<float>(k + 1) * channel_scale[ch];
@@ -260,7 +267,8 @@ TEST(ShConventions, RotatedCoefficientsAlongRdEqualOriginalAlongD) {
   std::normal_distribution<float> g;
   for (int degree = 1; degree <= 3; ++degree)
     for (int trial = 0; trial < 10; ++trial) {
-      const Eigen::Matrix3f R = Eigen::Quaternionf(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
+      const Eigen::Matrix3f R =
+          Eigen::Quaternionf(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
       const int k = 3 * (sh_coeff_count(degree) - 1);
       std::vector<float> in(static_cast<size_t>(k)), out(static_cast<size_t>(k));
       for (float& v : in) v = g(rng);

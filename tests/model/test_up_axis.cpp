@@ -4,8 +4,8 @@
 
 #include <random>
 
-#include "anamorph/model/up_axis.h"
 #include "anamorph/core/error.h"
+#include "anamorph/model/up_axis.h"
 
 namespace anamorph {
 namespace {
@@ -77,12 +77,15 @@ TEST(Orient, ColoursCovariancesAndPointsFollowTheRotation) {
     to_y_up(b, u);
     for (size_t i = 0; i < a.splats.size(); i += 7) {
       const auto r = static_cast<Eigen::Index>(i);
-      EXPECT_LT((b.splats.positions.row(r).transpose() - R * a.splats.positions.row(r).transpose()).norm(), 1e-6f);
+      EXPECT_LT((b.splats.positions.row(r).transpose() - R * a.splats.positions.row(r).transpose()).norm(),
+                1e-6f);
       EXPECT_LT((b.splats.covariance(i) - R * a.splats.covariance(i) * R.transpose()).norm(),
                 1e-5f * a.splats.covariance(i).norm());
-      EXPECT_FLOAT_EQ(b.splats.rotations.row(r).norm(), a.splats.rotations.row(r).norm());  // stored length kept
+      EXPECT_FLOAT_EQ(b.splats.rotations.row(r).norm(),
+                      a.splats.rotations.row(r).norm());  // stored length kept
       const Eigen::Vector3f d = Eigen::Vector3f(g(rng), g(rng), g(rng)).normalized();
-      EXPECT_LT((b.splats.color(i, d) - a.splats.color(i, R.transpose() * d)).norm(), 1e-5f) << up_axis_name(u);
+      EXPECT_LT((b.splats.color(i, d) - a.splats.color(i, R.transpose() * d)).norm(), 1e-5f)
+          << up_axis_name(u);
     }
     Model c = b;
     from_y_up(c, u);

@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "anamorph/apply/apply_splats.h"
-#include "anamorph/model/sh_rotation.h"
 #include "anamorph/core/error.h"
+#include "anamorph/model/sh_rotation.h"
 #include "anamorph/render/splat_projection.h"
 #include "anamorph/render/splat_reference.h"
 #include "gl_fixture.h"
@@ -114,7 +114,8 @@ TEST_P(SplatGeometryUpdate, MatchesUploadOfCloudWithRotatedShAndNewCovariances) 
     EXPECT_GT(control.mean, 1.0);
     EXPECT_LE(image_diff(b.mask, unrotated.mask).max, 0) << "the rotation changes colours, not coverage";
     // The CPU reference with the rotation gives the same image.
-    const RenderResult cpu = render_splats_reference(d.geometry, cam, opt.background, std::nullopt, d.quats.data());
+    const RenderResult cpu =
+        render_splats_reference(d.geometry, cam, opt.background, std::nullopt, d.quats.data());
     EXPECT_LE(image_diff(cpu.rgba, b.rgba).max, 3);
     EXPECT_LT(image_diff(cpu.rgba, b.rgba).mean, 0.3);
   }
@@ -164,8 +165,10 @@ TEST_P(SplatGeometryUpdate, NonFiniteValuesSkipSplatsUntilFiniteAgain) {
   r->update_splat_geometry(d.positions.data(), d.cov6.data(), d.quats.data(), cloud.size());
   EXPECT_EQ(r->stats().splats_skipped_invalid, 0u);
   r->draw(cam, {});
-  EXPECT_EQ(image_diff(r->read_back().rgba, draw_updated(*r, test::random_cloud(60, 21), d, true, cam, {}).rgba).max,
-            0);
+  EXPECT_EQ(
+      image_diff(r->read_back().rgba, draw_updated(*r, test::random_cloud(60, 21), d, true, cam, {}).rgba)
+          .max,
+      0);
 }
 
 INSTANTIATE_TEST_SUITE_P(Rasterizers, SplatGeometryUpdate,
