@@ -19,12 +19,15 @@
 // NullLogger, so nothing is printed.
 #include "anamorph/io/mesh_io.h"
 
-#include <algorithm>
-#include <assimp/Exporter.hpp>
-#include <assimp/Importer.hpp>
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <assimp/Exporter.hpp>
+#include <assimp/Importer.hpp>
 #include <atomic>
 #include <cctype>
 #include <cmath>
@@ -36,7 +39,6 @@
 #include <sstream>
 #include <string>
 #include <system_error>
-#include <unistd.h>
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/atomic_file.h"
@@ -50,6 +52,24 @@ namespace anamorph {
 namespace fs = std::filesystem;
 
 namespace {
+
+// assimp opens the files that a model names (OBJ material libraries, glTF buffers and images, the
+// model itself) through this: regular files only, so a name that is a directory, a device
+// (/dev/zero, /dev/stdin) or a FIFO is "not found" instead of read. assimp's OBJ reader leaked the
+// stream of a material library it opened but could not read (a directory; fuzz/regressions/mesh/).
+class RegularFilesOnly : public Assimp::DefaultIOSystem {
+ public:
+  bool Exists(const char* file) const override { return regular(file) && DefaultIOSystem::Exists(file); }
+  Assimp::IOStream* Open(const char* file, const char* mode) override {
+    return regular(file) ? DefaultIOSystem::Open(file, mode) : nullptr;
+  }
+
+ private:
+  static bool regular(const char* file) {
+    std::error_code ec;
+    return file != nullptr && fs::is_regular_file(fs::path(file), ec);
+  }
+};
 
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
@@ -163,8 +183,8 @@ TriMesh convert_mesh(ReadContext& ctx, const aiMesh& m, const aiMatrix4x4& world
   for (Eigen::Index i = 0; i < nv; ++i) {
     const aiVector3D p = world * m.mVertices[i];
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-      throw FormatError("mesh " + quoted(ctx.path) + ": vertex " + std::to_string(i) + " of '" +
-                        t.name + "' is not finite (NaN or infinite coordinate)");
+      throw FormatError("mesh " + quoted(ctx.path) + ": vertex " + std::to_string(i) + " of '" + t.name +
+                        "' is not finite (NaN or infinite coordinate)");
     t.vertices.row(i) << p.x, p.y, p.z;
   }
   aiMatrix3x3 normal_matrix(world);
@@ -175,8 +195,10 @@ TriMesh convert_mesh(ReadContext& ctx, const aiMesh& m, const aiMatrix4x4& world
     for (Eigen::Index i = 0; i < nv; ++i) {
       aiVector3D n = normal_matrix * m.mNormals[i];
       const float len = n.Length();
-      if (len > 0 && std::isfinite(len)) n /= len;
-      else n = aiVector3D(0, 0, 0);
+      if (len > 0 && std::isfinite(len))
+        n /= len;
+      else
+        n = aiVector3D(0, 0, 0);
       t.normals.row(i) << n.x, n.y, n.z;
     }
   }
@@ -200,9 +222,8 @@ TriMesh convert_mesh(ReadContext& ctx, const aiMesh& m, const aiMatrix4x4& world
     if (face.mNumIndices != 3) continue;
     for (int j = 0; j < 3; ++j)
       if (face.mIndices[j] >= m.mNumVertices)
-        throw FormatError("mesh " + quoted(ctx.path) + ": face " + std::to_string(f) +
-                          " refers to vertex " + std::to_string(face.mIndices[j]) + " of " +
-                          std::to_string(m.mNumVertices));
+        throw FormatError("mesh " + quoted(ctx.path) + ": face " + std::to_string(f) + " refers to vertex " +
+                          std::to_string(face.mIndices[j]) + " of " + std::to_string(m.mNumVertices));
     t.faces.row(k++) << static_cast<int>(face.mIndices[0]), static_cast<int>(face.mIndices[flip ? 2 : 1]),
         static_cast<int>(face.mIndices[flip ? 1 : 2]);
   }
@@ -233,7 +254,8 @@ void visit(ReadContext& ctx, const aiNode& node, const aiMatrix4x4& parent) {
 
 namespace mesh_detail {
 
-std::vector<TriMesh> read_meshes_probed(const io_detail::FileProbe& probe, std::vector<std::string>* warnings) {
+std::vector<TriMesh> read_meshes_probed(const io_detail::FileProbe& probe,
+                                        std::vector<std::string>* warnings) {
   const fs::path& path = probe.path;
   if (probe.size == 0) throw FormatError("cannot read mesh " + quoted(path) + ": the file is empty");
   if (probe.ply) {
@@ -251,8 +273,9 @@ std::vector<TriMesh> read_meshes_probed(const io_detail::FileProbe& probe, std::
   if (ext == ".off") check_off_counts(path);
 
   Assimp::Importer importer;
-  const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
-                         aiProcess_SortByPType | aiProcess_ValidateDataStructure;
+  importer.SetIOHandler(new RegularFilesOnly);  // the importer owns and deletes it
+  const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType |
+                         aiProcess_ValidateDataStructure;
   const aiScene* scene = nullptr;
   try {
     scene = importer.ReadFile(path.string(), flags);
@@ -264,7 +287,8 @@ std::vector<TriMesh> read_meshes_probed(const io_detail::FileProbe& probe, std::
     if (why.empty()) why = "assimp could not parse it";
     // assimp's validation rejects vertex-only meshes before we see them.
     if (why.find("contains no faces") != std::string::npos)
-      throw FormatError("cannot read mesh " + quoted(path) + ": no triangles (only vertices: a point cloud?)");
+      throw FormatError("cannot read mesh " + quoted(path) +
+                        ": no triangles (only vertices: a point cloud?)");
     throw FormatError("cannot read mesh " + quoted(path) + ": " + why);
   }
   ReadContext ctx{*scene, path, TextureLoader(*scene, path), {}, 0};
@@ -295,8 +319,8 @@ void validate_for_writing(const fs::path& path, const std::vector<TriMesh>& mesh
   if (meshes.empty()) throw InputError("cannot write " + quoted(path) + ": no meshes given");
   for (size_t i = 0; i < meshes.size(); ++i) {
     const TriMesh& m = meshes[i];
-    const std::string who = "cannot write " + quoted(path) + ": mesh " + std::to_string(i) + " ('" +
-                            m.name + "') ";
+    const std::string who =
+        "cannot write " + quoted(path) + ": mesh " + std::to_string(i) + " ('" + m.name + "') ";
     const Eigen::Index nv = m.vertices.rows();
     if (nv == 0 || m.faces.rows() == 0) throw InputError(who + "has no triangles");
     if (!m.vertices.allFinite()) throw InputError(who + "has non-finite vertex coordinates");
@@ -304,8 +328,8 @@ void validate_for_writing(const fs::path& path, const std::vector<TriMesh>& mesh
       throw InputError(who + "has a face index outside [0, " + std::to_string(nv) + ")");
     if ((m.normals.rows() != 0 && m.normals.rows() != nv) || (m.uvs.rows() != 0 && m.uvs.rows() != nv) ||
         (m.colors.rows() != 0 && m.colors.rows() != nv))
-      throw InputError(who + "has normals/uvs/colors whose row count differs from its " +
-                       std::to_string(nv) + " vertices");
+      throw InputError(who + "has normals/uvs/colors whose row count differs from its " + std::to_string(nv) +
+                       " vertices");
     const Image& tex = m.base_color_texture;
     if (!tex.empty() && tex.data.size() != static_cast<size_t>(tex.width) * tex.height * tex.channels)
       throw InputError(who + "has an inconsistent texture image");
@@ -314,7 +338,7 @@ void validate_for_writing(const fs::path& path, const std::vector<TriMesh>& mesh
 
 // Where each mesh's texture goes: "" for none, else a file name (sibling files) or "*k" (embedded).
 struct TexturePlan {
-  std::vector<std::string> ref;                     // per mesh
+  std::vector<std::string> ref;                                     // per mesh
   std::vector<std::pair<std::string, std::vector<uint8_t>>> files;  // name → PNG bytes, in order
 };
 
@@ -366,10 +390,12 @@ std::unique_ptr<aiScene> build_scene(const std::vector<TriMesh>& meshes, const T
     const auto nv = static_cast<unsigned>(t.vertices.rows());
     m->mNumVertices = nv;
     m->mVertices = new aiVector3D[nv];
-    for (unsigned v = 0; v < nv; ++v) m->mVertices[v] = aiVector3D(t.vertices(v, 0), t.vertices(v, 1), t.vertices(v, 2));
+    for (unsigned v = 0; v < nv; ++v)
+      m->mVertices[v] = aiVector3D(t.vertices(v, 0), t.vertices(v, 1), t.vertices(v, 2));
     if (t.normals.rows() == nv) {
       m->mNormals = new aiVector3D[nv];
-      for (unsigned v = 0; v < nv; ++v) m->mNormals[v] = aiVector3D(t.normals(v, 0), t.normals(v, 1), t.normals(v, 2));
+      for (unsigned v = 0; v < nv; ++v)
+        m->mNormals[v] = aiVector3D(t.normals(v, 0), t.normals(v, 1), t.normals(v, 2));
     }
     if (t.uvs.rows() == nv) {
       m->mTextureCoords[0] = new aiVector3D[nv];
@@ -425,8 +451,7 @@ std::unique_ptr<aiScene> build_scene(const std::vector<TriMesh>& meshes, const T
   return scene;
 }
 
-void export_scene(const aiScene& scene, const char* format, const fs::path& target,
-                  const fs::path& shown) {
+void export_scene(const aiScene& scene, const char* format, const fs::path& target, const fs::path& shown) {
   Assimp::Exporter exporter;
   aiReturn r = aiReturn_FAILURE;
   try {
@@ -466,8 +491,8 @@ void export_with_siblings(const fs::path& path, const aiScene& scene, const char
   if (!fs::is_directory(dir, ec))
     throw IoError("cannot write " + quoted(path) + ": folder " + quoted(dir) + " does not exist");
   static std::atomic<unsigned> counter{0};
-  const fs::path tmp = dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) +
-                              "-" + std::to_string(counter++) + ".d");
+  const fs::path tmp = dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+                              std::to_string(counter++) + ".d");
   if (!fs::create_directory(tmp, ec))
     throw IoError("cannot write " + quoted(path) + ": cannot create temporary folder " + quoted(tmp) +
                   (ec ? ": " + ec.message() : std::string()));
@@ -513,9 +538,8 @@ void write_meshes(const fs::path& path, const std::vector<TriMesh>& meshes) {
                                          : plan_textures(path, meshes, embed);
   const std::unique_ptr<aiScene> scene = build_scene(meshes, plan, embed);
   if (ext == ".ply" || ext == ".glb") {
-    write_atomically(path, [&](const fs::path& tmp) {
-      export_scene(*scene, ext == ".ply" ? "ply" : "glb2", tmp, path);
-    });
+    write_atomically(
+        path, [&](const fs::path& tmp) { export_scene(*scene, ext == ".ply" ? "ply" : "glb2", tmp, path); });
   } else {
     export_with_siblings(path, *scene, ext == ".obj" ? "obj" : "gltf2", plan);
   }

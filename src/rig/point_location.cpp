@@ -16,8 +16,8 @@
 
 namespace anamorph::detail {
 
-PointLocation::PointLocation(const Eigen::MatrixX3i& tris, const Eigen::MatrixX2d& rest, const Eigen::Vector4d& box,
-                             const RigWarpOptions& options) {
+PointLocation::PointLocation(const Eigen::MatrixX3i& tris, const Eigen::MatrixX2d& rest,
+                             const Eigen::Vector4d& box, const RigWarpOptions& options) {
   make_triangles(tris, rest);
   make_grid(box, options.cell_px);
   list_cells(tris, rest);
@@ -58,11 +58,16 @@ void PointLocation::make_grid(const Eigen::Vector4d& box, double cell_px) {
   x1_ = box[2];
   y1_ = box[3];
   inv_cell_ = 1.0 / cell_px;
-  nx_ = std::max(1, static_cast<int>(std::ceil((x1_ - x0_) * inv_cell_)));
-  ny_ = std::max(1, static_cast<int>(std::ceil((y1_ - y0_) * inv_cell_)));
-  if (static_cast<double>(nx_) * ny_ > 64e6)
-    throw InputError("RigWarp: location grid of " + std::to_string(nx_) + "x" + std::to_string(ny_) +
-                     " cells is too large; raise cell_px");
+  // Counted in double and checked before the conversion to int (a huge or non-finite box has none).
+  const auto cells = [](double extent) {
+    return std::isfinite(extent) ? std::clamp(std::ceil(extent), 1.0, 1e9) : 1e9;
+  };
+  const double gx = cells((x1_ - x0_) * inv_cell_), gy = cells((y1_ - y0_) * inv_cell_);
+  if (gx * gy > 64e6)
+    throw InputError("RigWarp: location grid of " + std::to_string(static_cast<long long>(gx)) + "x" +
+                     std::to_string(static_cast<long long>(gy)) + " cells is too large; raise cell_px");
+  nx_ = static_cast<int>(gx);
+  ny_ = static_cast<int>(gy);
   fx0_ = static_cast<float>(x0_);
   fy0_ = static_cast<float>(y0_);
   fx1_ = static_cast<float>(x1_);
@@ -89,8 +94,8 @@ void PointLocation::list_cells(const Eigen::MatrixX3i& tris, const Eigen::Matrix
         vy[k] = (rest(tris(t, k), 1) - y0_) * inv_cell_;
       }
       const double ymin = std::min({vy[0], vy[1], vy[2]}), ymax = std::max({vy[0], vy[1], vy[2]});
-      const int j0 = std::clamp(static_cast<int>(std::floor(ymin - 1e-7)), 0, ny_ - 1);
-      const int j1 = std::clamp(static_cast<int>(std::floor(ymax + 1e-7)), 0, ny_ - 1);
+      const int j0 = clamped_cell(std::floor(ymin - 1e-7), ny_);
+      const int j1 = clamped_cell(std::floor(ymax + 1e-7), ny_);
       for (int j = j0; j <= j1; ++j) {
         // The triangle's x extent within row j: its vertices in the row and its edges at the row's bounds.
         const double ya = std::max<double>(j, ymin), yb = std::min<double>(j + 1, ymax);
@@ -111,8 +116,8 @@ void PointLocation::list_cells(const Eigen::MatrixX3i& tris, const Eigen::Matrix
           }
         }
         if (!(xmin <= xmax)) continue;
-        const int i0 = std::clamp(static_cast<int>(std::floor(xmin - 1e-7)), 0, nx_ - 1);
-        const int i1 = std::clamp(static_cast<int>(std::floor(xmax + 1e-7)), 0, nx_ - 1);
+        const int i0 = clamped_cell(std::floor(xmin - 1e-7), nx_);
+        const int i1 = clamped_cell(std::floor(xmax + 1e-7), nx_);
         for (int i = i0; i <= i1; ++i) {
           const size_t c = static_cast<size_t>(j) * nx_ + i;
           if (pass == 0)
@@ -163,7 +168,8 @@ void PointLocation::order_by_coverage(size_t c, double cell_px, uint16_t* ids, i
       const double px = cx0 + (sx + 0.5) / 3.0 * cell_px, py = cy0 + (sy + 0.5) / 3.0 * cell_px;
       for (int a = 0; a < k; ++a) {
         const RigTriangle& T = tri_[ids[a]];
-        const double l1 = T.g1x * (px - T.px) + T.g1y * (py - T.py), l2 = T.g2x * (px - T.px) + T.g2y * (py - T.py);
+        const double l1 = T.g1x * (px - T.px) + T.g1y * (py - T.py),
+                     l2 = T.g2x * (px - T.px) + T.g2y * (py - T.py);
         if (std::min(std::min(l1, l2), 1.0 - l1 - l2) >= 0.0) {
           ++hits[a];
           break;
@@ -195,10 +201,12 @@ std::vector<size_t> PointLocation::encode_compact(double cell_px) {
     }
     const size_t q = quad_.size() / kQuadStride;  // < 0xFFFF (fits_compact)
     pair_[c] = kNoId | (static_cast<uint32_t>(q) << 16);
-    if (k == 0 || k > kQuad) {  // every candidate (slivers too) in crowded_: kCrowdedId, offset (2 × 16 bits), count
+    if (k == 0 ||
+        k > kQuad) {  // every candidate (slivers too) in crowded_: kCrowdedId, offset (2 × 16 bits), count
       const uint32_t off = static_cast<uint32_t>(crowded_.size());
       const int count = cell_start_[c + 1] - cell_start_[c];
-      for (int e = cell_start_[c]; e < cell_start_[c + 1]; ++e) crowded_.push_back(cell_tris_[static_cast<size_t>(e)]);
+      for (int e = cell_start_[c]; e < cell_start_[c + 1]; ++e)
+        crowded_.push_back(cell_tris_[static_cast<size_t>(e)]);
       ids[0] = kCrowdedId;
       ids[1] = static_cast<uint16_t>(off & 0xFFFFu);
       ids[2] = static_cast<uint16_t>(off >> 16);
@@ -214,10 +222,11 @@ std::vector<size_t> PointLocation::encode_compact(double cell_px) {
 // The sub-cell bytes of every record (in parallel); the CSR lists are dropped.
 void PointLocation::fill_subcells(const Eigen::MatrixX3i& tris, const Eigen::MatrixX2d& rest,
                                   const std::vector<size_t>& quad_cells, double cell_px) {
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, quad_cells.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t qi = r.begin(); qi < r.end(); ++qi)
-      fill_subcell_bytes(tris, rest, quad_cells[qi], quad_.data() + qi * kQuadStride, cell_px);
-  });
+  tbb::parallel_for(
+      tbb::blocked_range<size_t>(0, quad_cells.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t qi = r.begin(); qi < r.end(); ++qi)
+          fill_subcell_bytes(tris, rest, quad_cells[qi], quad_.data() + qi * kQuadStride, cell_px);
+      });
   std::vector<int>().swap(cell_start_);
   std::vector<int>().swap(cell_tris_);
   quad_.shrink_to_fit();
@@ -242,8 +251,10 @@ void PointLocation::fill_subcell_bytes(const Eigen::MatrixX3i& tris, const Eigen
   for (int a = 0; a < k; ++a) {
     Eigen::Vector2d v[3];
     for (int i = 0; i < 3; ++i) v[i] = rest.row(tris(rec[a], i)).transpose();
-    const double bx0 = std::min({v[0].x(), v[1].x(), v[2].x()}), bx1 = std::max({v[0].x(), v[1].x(), v[2].x()});
-    const double by0 = std::min({v[0].y(), v[1].y(), v[2].y()}), by1 = std::max({v[0].y(), v[1].y(), v[2].y()});
+    const double bx0 = std::min({v[0].x(), v[1].x(), v[2].x()}),
+                 bx1 = std::max({v[0].x(), v[1].x(), v[2].x()});
+    const double by0 = std::min({v[0].y(), v[1].y(), v[2].y()}),
+                 by1 = std::max({v[0].y(), v[1].y(), v[2].y()});
     double val[3][(kSub + 1) * (kSub + 1)], slack[3];
     for (int e = 0; e < 3; ++e) {
       const Eigen::Vector2d p = v[e], q = v[(e + 1) % 3], apex = v[(e + 2) % 3];
@@ -251,7 +262,8 @@ void PointLocation::fill_subcell_bytes(const Eigen::MatrixX3i& tris, const Eigen
       if (n.dot(apex - p) < 0) n = -n;  // inside: ≥ 0
       slack[e] = (std::abs(n.x()) + std::abs(n.y())) * grow;
       for (int j = 0; j <= kSub; ++j)
-        for (int i = 0; i <= kSub; ++i) val[e][j * (kSub + 1) + i] = n.dot(Eigen::Vector2d(cx0 + i * sub, cy0 + j * sub) - p);
+        for (int i = 0; i <= kSub; ++i)
+          val[e][j * (kSub + 1) + i] = n.dot(Eigen::Vector2d(cx0 + i * sub, cy0 + j * sub) - p);
     }
     for (int w = 0; w < kSubWords; ++w) {
       const int i = w % kSub, j = w / kSub;
@@ -260,8 +272,8 @@ void PointLocation::fill_subcell_bytes(const Eigen::MatrixX3i& tris, const Eigen
       bool o = !(bx1 < sx0 || bx0 > sx1 || by1 < sy0 || by0 > sy1);
       for (int e = 0; e < 3 && o; ++e) {
         const double* f = val[e];
-        const double most = std::max({f[j * (kSub + 1) + i], f[j * (kSub + 1) + i + 1], f[(j + 1) * (kSub + 1) + i],
-                                      f[(j + 1) * (kSub + 1) + i + 1]});
+        const double most = std::max({f[j * (kSub + 1) + i], f[j * (kSub + 1) + i + 1],
+                                      f[(j + 1) * (kSub + 1) + i], f[(j + 1) * (kSub + 1) + i + 1]});
         o = most >= -slack[e];
       }
       over[a][w] = o;
@@ -280,7 +292,8 @@ void PointLocation::fill_subcell_bytes(const Eigen::MatrixX3i& tris, const Eigen
       for (int sy = 0; sy < 3; ++sy)
         for (int sx = 0; sx < 3; ++sx) {
           const double px = bx + (sx + 0.5) / 3.0 * sub, py = by + (sy + 0.5) / 3.0 * sub;
-          const double l1 = T0.g1x * (px - T0.px) + T0.g1y * (py - T0.py), l2 = T0.g2x * (px - T0.px) + T0.g2y * (py - T0.py);
+          const double l1 = T0.g1x * (px - T0.px) + T0.g1y * (py - T0.py),
+                       l2 = T0.g2x * (px - T0.px) + T0.g2y * (py - T0.py);
           ++cover[std::min(std::min(l1, l2), 1.0 - l1 - l2) >= 0.0 ? 0 : 1];
         }
       if (cover[1] > cover[0]) std::swap(hit[0], hit[1]);
@@ -293,13 +306,15 @@ void PointLocation::fill_subcell_bytes(const Eigen::MatrixX3i& tris, const Eigen
 void PointLocation::keep_general() {
   cell_.resize(grid_cells());
   for (size_t c = 0; c < cell_.size(); ++c)
-    cell_[c] = cell_start_[c + 1] - cell_start_[c] == 1 ? cell_tris_[static_cast<size_t>(cell_start_[c])] : -1;
+    cell_[c] =
+        cell_start_[c + 1] - cell_start_[c] == 1 ? cell_tris_[static_cast<size_t>(cell_start_[c])] : -1;
 }
 
 void PointLocation::set_pose(const Eigen::MatrixX3i& tris, const Eigen::MatrixX2d& deformed) {
   for (Eigen::Index t = 0; t < tris.rows(); ++t) {
     RigTriangle& T = tri_[static_cast<size_t>(t)];
-    const Eigen::Vector2d o = deformed.row(tris(t, 0)), a = deformed.row(tris(t, 1)), b = deformed.row(tris(t, 2));
+    const Eigen::Vector2d o = deformed.row(tris(t, 0)), a = deformed.row(tris(t, 1)),
+                          b = deformed.row(tris(t, 2));
     T.ox = o.x();
     T.oy = o.y();
     T.d1x = a.x() - o.x();
@@ -340,8 +355,18 @@ void PointLocation::write_float_records() {
 }
 
 FloatTables PointLocation::float_tables() const {
-  return {rec_f_.data(), rec_f_.data() + 8 * tri_.size(), pair_.data(), quad_.data(), crowded_.data(), fx0_, fy0_, fx1_,
-          fy1_, finv_cell_, nx_, ny_};
+  return {rec_f_.data(),
+          rec_f_.data() + 8 * tri_.size(),
+          pair_.data(),
+          quad_.data(),
+          crowded_.data(),
+          fx0_,
+          fy0_,
+          fx1_,
+          fy1_,
+          finv_cell_,
+          nx_,
+          ny_};
 }
 
 const uint32_t* PointLocation::cell_words() const {

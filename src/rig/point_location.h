@@ -36,9 +36,10 @@ namespace anamorph::detail {
 constexpr int kQuad = 8;  // candidate ids per quad_ record
 constexpr int kSub = 4;   // a record's cell is split kSub × kSub for the float path
 constexpr int kSubWords = kSub * kSub;
-constexpr int kQuadStride = kQuad + kSubWords / 2;  // uint16 per record (32 bytes): ids, then a byte per sub-cell
-constexpr uint16_t kNoId = 0xFFFF;                  // no triangle (and: the cell word names a record)
-constexpr uint16_t kCrowdedId = 0xFFFE;             // first id of a record whose list is in crowded_
+constexpr int kQuadStride =
+    kQuad + kSubWords / 2;               // uint16 per record (32 bytes): ids, then a byte per sub-cell
+constexpr uint16_t kNoId = 0xFFFF;       // no triangle (and: the cell word names a record)
+constexpr uint16_t kCrowdedId = 0xFFFE;  // first id of a record whose list is in crowded_
 
 // One triangle of the rig or the skirt: rest vertex 0, the barycentric gradients (NaN for a
 // degenerate skirt sliver, which never contains anything), and — set by the pose — deformed
@@ -59,8 +60,8 @@ struct LineAligned {
   LineAligned() = default;
   template <class U>
   LineAligned(const LineAligned<U>&) {}
-  T* allocate(size_t n) { return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{64})); }
-  void deallocate(T* p, size_t) { ::operator delete(p, std::align_val_t{64}); }
+  T* allocate(size_t n) { return static_cast<T*>(::operator new (n * sizeof(T), std::align_val_t{64})); }
+  void deallocate(T* p, size_t) { ::operator delete (p, std::align_val_t{64}); }
   friend bool operator==(const LineAligned&, const LineAligned&) { return true; }
 };
 
@@ -117,8 +118,8 @@ class PointLocation {
   bool fits_compact(const RigWarpOptions& options) const;
   std::vector<size_t> encode_compact(double cell_px);
   void order_by_coverage(size_t c, double cell_px, uint16_t* ids, int k) const;
-  void fill_subcells(const Eigen::MatrixX3i& tris, const Eigen::MatrixX2d& rest, const std::vector<size_t>& quad_cells,
-                     double cell_px);
+  void fill_subcells(const Eigen::MatrixX3i& tris, const Eigen::MatrixX2d& rest,
+                     const std::vector<size_t>& quad_cells, double cell_px);
   void fill_subcell_bytes(const Eigen::MatrixX3i& tris, const Eigen::MatrixX2d& rest, size_t c, uint16_t* rec,
                           double cell_px) const;
   void keep_general();
@@ -143,10 +144,15 @@ class PointLocation {
 
 // ------------------------------------------------------------------ inline lookups (RigWarp::map)
 
+// The cell index of grid coordinate v (in cells) on an axis of n cells, clamped to [0, n − 1] before
+// the conversion to int (a coordinate beyond int's range, or NaN, has no defined conversion).
+inline int clamped_cell(double v, int n) {
+  if (!(v > 0.0)) return 0;  // also NaN
+  return v < static_cast<double>(n - 1) ? static_cast<int>(v) : n - 1;
+}
+
 inline size_t PointLocation::cell_of(double x, double y) const {
-  int i = static_cast<int>((x - x0_) * inv_cell_), j = static_cast<int>((y - y0_) * inv_cell_);
-  i = std::min(std::max(i, 0), nx_ - 1);
-  j = std::min(std::max(j, 0), ny_ - 1);
+  const int i = clamped_cell((x - x0_) * inv_cell_, nx_), j = clamped_cell((y - y0_) * inv_cell_, ny_);
   return static_cast<size_t>(j) * nx_ + i;
 }
 

@@ -266,6 +266,21 @@ void validate_rig(const Rig& rig, const std::string& what) {
   if (nv < 3 || m.triangles.rows() < 1) bad("mesh has fewer than 3 vertices or no triangle");
   if (!m.vertices.allFinite() || !m.skirt_points.allFinite() || !m.skirt_box.allFinite())
     bad("mesh positions are not finite");
+  // The skirt fills the box around the rig (the warp's location grid spans the box): every point of
+  // the mesh lies in it.
+  const Eigen::Vector4d& box = m.skirt_box;
+  if (!(box[0] < box[2] && box[1] < box[3]))
+    bad("skirt box is empty (expected [x0, y0, x1, y1], x0 < x1, y0 < y1)");
+  const auto outside = [&](const Eigen::MatrixX2d& pts, const char* name) {
+    const double tol = 1e-6 * std::max(box[2] - box[0], box[3] - box[1]);
+    for (Eigen::Index i = 0; i < pts.rows(); ++i)
+      if (pts(i, 0) < box[0] - tol || pts(i, 0) > box[2] + tol || pts(i, 1) < box[1] - tol ||
+          pts(i, 1) > box[3] + tol)
+        bad(std::string(name) + " " + std::to_string(i) + " at (" + std::to_string(pts(i, 0)) + ", " +
+            std::to_string(pts(i, 1)) + ") lies outside the skirt box");
+  };
+  outside(m.vertices, "vertex");
+  outside(m.skirt_points, "skirt point");
   for (Eigen::Index i = 0; i < m.triangles.size(); ++i)
     if (m.triangles.data()[i] < 0 || m.triangles.data()[i] >= nv) bad("triangle index out of range");
   for (Eigen::Index i = 0; i < m.skirt_triangles.size(); ++i)

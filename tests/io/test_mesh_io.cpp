@@ -20,14 +20,16 @@ namespace {
 
 const fs::path kMeshes = fs::path(ANAMORPH_SHARED_DATA) / "meshes";
 
-#define SKIP_WITHOUT_MESHES()                                                            \
+#define SKIP_WITHOUT_MESHES() \
   if (!fs::is_directory(kMeshes)) GTEST_SKIP() << "shared test data absent: " << kMeshes
 
 class MeshRead : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("anamorph_mesh_read_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" + std::to_string(::getpid()));
+           ("anamorph_mesh_read_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -117,7 +119,8 @@ TEST_F(MeshRead, ObjWithMtlLoadsTheTexture) {
 TEST_F(MeshRead, CowAndElephantOff) {
   SKIP_WITHOUT_MESHES();
   // cow.off lists 2,904 positions of which two are identical: joined, 2,903 remain.
-  for (const auto& [name, nv, nf] : {std::tuple{"cow.off", 2903, 5804}, std::tuple{"elephant.off", 2775, 5558}}) {
+  for (const auto& [name, nv, nf] :
+       {std::tuple{"cow.off", 2903, 5804}, std::tuple{"elephant.off", 2775, 5558}}) {
     const auto meshes = read_meshes(kMeshes / name);
     ASSERT_EQ(meshes.size(), 1u) << name;
     EXPECT_EQ(meshes[0].faces.rows(), nf) << name;
@@ -138,7 +141,8 @@ TEST_F(MeshRead, GltfNodeTransformsAreApplied) {
   "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
   "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}],
   "bufferViews":[{"buffer":0,"byteLength":36}],
-  "buffers":[{"byteLength":36,"uri":"data:application/octet-stream;base64,)" + base64(buf) + R"("}]})";
+  "buffers":[{"byteLength":36,"uri":"data:application/octet-stream;base64,)" +
+                           base64(buf) + R"("}]})";
   const auto meshes = read_meshes(write("tri.gltf", gltf));
   ASSERT_EQ(meshes.size(), 1u);
   EXPECT_EQ(meshes[0].faces.rows(), 1);
@@ -152,6 +156,19 @@ TEST_F(MeshRead, QuadsAreTriangulated) {
   ASSERT_EQ(meshes.size(), 1u);
   EXPECT_EQ(meshes[0].faces.rows(), 2);
   EXPECT_EQ(meshes[0].vertices.rows(), 4);
+}
+
+// A material library that is not a regular file (a directory, a device) is not opened: the mesh loads
+// without its materials. assimp opened a directory, failed to read it, dropped the whole model and
+// leaked the stream (the mesh fuzzer's finding, fuzz/regressions/mesh/); /dev/zero would be read.
+TEST_F(MeshRead, MaterialLibraryThatIsNotAFileIsIgnored) {
+  fs::create_directories(dir_ / "materials.mtl");
+  for (const std::string lib : {"materials.mtl", "/dev/zero", "."}) {
+    const auto meshes =
+        read_meshes(write("tri.obj", "mtllib " + lib + "\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"));
+    ASSERT_EQ(meshes.size(), 1u) << lib;
+    EXPECT_EQ(meshes[0].faces.rows(), 1) << lib;
+  }
 }
 
 TEST_F(MeshRead, MissingAndEmptyFiles) {
@@ -203,7 +220,8 @@ TEST_F(MeshRead, NanVertexIsAFormatError) {
 }
 
 TEST_F(MeshRead, MissingTextureIsNamed) {
-  write("tex.obj", "mtllib tex.mtl\nusemtl m\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n");
+  write("tex.obj",
+        "mtllib tex.mtl\nusemtl m\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n");
   write("tex.mtl", "newmtl m\nKd 1 1 1\nmap_Kd textures/absent_albedo.png\n");
   const std::string msg = message_of<FormatError>([&] { read_meshes(dir_ / "tex.obj"); });
   EXPECT_TRUE(contains(msg, "absent_albedo.png")) << msg;
@@ -211,7 +229,8 @@ TEST_F(MeshRead, MissingTextureIsNamed) {
 }
 
 TEST_F(MeshRead, CorruptTextureIsAFormatError) {
-  write("tex.obj", "mtllib tex.mtl\nusemtl m\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n");
+  write("tex.obj",
+        "mtllib tex.mtl\nusemtl m\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n");
   write("tex.mtl", "newmtl m\nmap_Kd bad.png\n");
   write("bad.png", "not a png");
   EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(dir_ / "tex.obj"); }), "bad.png"));
@@ -222,8 +241,9 @@ TEST_F(MeshRead, CorruptTextureIsAFormatError) {
 TEST_F(MeshRead, AssimpTestModels) {
   const fs::path models = "/usr/share/assimp/models";
   if (!fs::is_directory(models / "glTF2")) GTEST_SKIP() << "assimp-testmodels not installed: " << models;
-  for (const char* file : {"glTF2/BoxTextured-glTF/BoxTextured.gltf", "glTF2/BoxTextured-glTF-Binary/BoxTextured.glb",
-                           "glTF2/BoxTextured-glTF-Embedded/BoxTextured.gltf"}) {
+  for (const char* file :
+       {"glTF2/BoxTextured-glTF/BoxTextured.gltf", "glTF2/BoxTextured-glTF-Binary/BoxTextured.glb",
+        "glTF2/BoxTextured-glTF-Embedded/BoxTextured.gltf"}) {
     const auto meshes = read_meshes(models / file);
     ASSERT_EQ(meshes.size(), 1u) << file;
     EXPECT_EQ(meshes[0].faces.rows(), 12) << file;
@@ -232,14 +252,18 @@ TEST_F(MeshRead, AssimpTestModels) {
     EXPECT_EQ(meshes[0].base_color_texture.channels, 4) << file;
   }
   EXPECT_GT(read_meshes(models / "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb").size(), 100u);
-  EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(models / "glTF2/RecursiveNodes/RecursiveNodes.gltf"); }),
-                       "recursive"));
+  EXPECT_TRUE(contains(
+      message_of<FormatError>([&] { read_meshes(models / "glTF2/RecursiveNodes/RecursiveNodes.gltf"); }),
+      "recursive"));
   EXPECT_TRUE(contains(message_of<FormatError>([&] {
                          read_meshes(models / "glTF2/BoxWithInfinites-glTF-Binary/BoxWithInfinites.glb");
                        }),
                        "not finite"));
-  EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(models / "invalid/OutOfMemory.off"); }), "announces"));
-  EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(models / "glTF2/MissingBin/BoxTextured.gltf"); }),
-                       "BoxTextured0.bin"));
-  EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(models / "PLY/points.ply"); }), "no triangles"));
+  EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(models / "invalid/OutOfMemory.off"); }),
+                       "announces"));
+  EXPECT_TRUE(
+      contains(message_of<FormatError>([&] { read_meshes(models / "glTF2/MissingBin/BoxTextured.gltf"); }),
+               "BoxTextured0.bin"));
+  EXPECT_TRUE(
+      contains(message_of<FormatError>([&] { read_meshes(models / "PLY/points.ply"); }), "no triangles"));
 }

@@ -103,6 +103,10 @@ TEST(RigIo, ValidationGivesFormatErrors) {
       {"missing mesh", [](nlohmann::json& j) { j.erase("mesh"); }},
       {"missing camera width", [](nlohmann::json& j) { j["camera"].erase("width"); }},
       {"zero size", [](nlohmann::json& j) { j["camera"]["width"] = 0; }},
+      // A vertex far outside the skirt box (the fuzzer's rig finding: an int overflow in the grid).
+      {"vertex outside box", [](nlohmann::json& j) { j["mesh"]["vertices"][1] = 2.5e16; }},
+      {"skirt point outside box", [](nlohmann::json& j) { j["mesh"]["skirt_points"][0] = -1e9; }},
+      {"empty skirt box", [](nlohmann::json& j) { j["mesh"]["skirt_box"][2] = j["mesh"]["skirt_box"][0]; }},
       {"outline points",
        [](nlohmann::json& j) {
          j["silhouette"]["outlines"][0]["points"] = {1.0, 2.0, 3.0};

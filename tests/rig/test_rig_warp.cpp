@@ -55,7 +55,8 @@ TEST(SimdLevel, FollowsTheEnvironment) {
   const char* env = std::getenv("ANAMORPH_SIMD");
   const SimdLevel level = simd_level();
   std::printf("vector level: %s\n", simd_level_name(level));
-  if (!env) GTEST_SKIP() << "ANAMORPH_SIMD not set: the best level of this CPU (" << simd_level_name(level) << ")";
+  if (!env)
+    GTEST_SKIP() << "ANAMORPH_SIMD not set: the best level of this CPU (" << simd_level_name(level) << ")";
   if (std::string(env) == "scalar") {
     EXPECT_EQ(level, SimdLevel::kScalar);
   } else if (std::string(env) == "avx2") {
@@ -319,4 +320,26 @@ TEST(RigWarp, RejectsBadOptionsAndMismatchedPose) {
   RigWarp warp(ring_rig());
   Rig other = build_rig(test::ellipse_mask(), {}, OrbitParams{}, {{200, 200}});
   EXPECT_THROW(warp.set_pose(other), InputError);
+}
+
+// Points far beyond the location grid (1e16 px, NaN) and rigs whose points reach far outside the
+// box: the grid cell is found by clamping before the conversion to int (the fuzzer's rig finding was
+// a float-to-int overflow there, undefined behaviour that UBSan reports in the sanitizer run).
+TEST(RigWarp, FarPointsAndFarVerticesStayInTheGrid) {
+  const Rig rig = posed_ring();
+  const RigWarp warp(rig);
+  for (const Eigen::Vector2d& q :
+       {Eigen::Vector2d(2.5e16, 100.0), Eigen::Vector2d(-3e18, -7e17), Eigen::Vector2d(120.0, 1e300)}) {
+    Eigen::Matrix2d J;
+    const Eigen::Vector2d p = warp.map(q, &J);
+    EXPECT_TRUE(p.allFinite() && J.allFinite()) << q.transpose();
+  }
+  // A rig vertex pushed 2.5e16 px away (refused by validate_rig when read from a file, but RigWarp is
+  // also built from rigs in memory): building the tables must not overflow either.
+  Rig far = rig;
+  far.mesh.vertices(1, 1) = 2.5e16;
+  EXPECT_THROW(validate_rig(far, "test"), FormatError);
+  const RigWarp far_warp(far);
+  Eigen::Matrix2d J;
+  EXPECT_TRUE(far_warp.map(Eigen::Vector2d(200, 200), &J).allFinite());
 }
