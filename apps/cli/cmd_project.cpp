@@ -204,7 +204,7 @@ void add_project_commands(CLI::App& app) {
   }
   {
     auto a = std::make_shared<BakeArgs>();
-    auto* cmd = app.add_subcommand("bake", "Write the model as deformed for one view (.ply/.splat or .obj/.ply/.off/.gltf/.glb)");
+    auto* cmd = app.add_subcommand("bake", "Write the model as deformed for one view (.ply/.splat/.spz or .obj/.ply/.off/.gltf/.glb)");
     cmd->add_option("PROJECT", a->project, "Project file")->required();
     cmd->add_option("--view", a->view, "AZIMUTH,POLAR, degrees")->required();
     cmd->add_option("-o,--output", a->out, "Output model file")->required();

@@ -27,7 +27,7 @@ namespace {
 
 constexpr const char* kReadable =
     "splats: .ply (3DGS / compressed), .splat, .spz; meshes: .obj, .ply, .off, .gltf, .glb";
-constexpr const char* kWritable = "splats: .ply, .splat; meshes: .obj, .ply, .off, .gltf, .glb";
+constexpr const char* kWritable = "splats: .ply, .splat, .spz; meshes: .obj, .ply, .off, .gltf, .glb";
 
 std::string lower_extension(const fs::path& p) {
   std::string ext = p.extension().string();
@@ -65,7 +65,8 @@ Model load_model(const fs::path& path, ModelReadInfo* info) { return load_model(
 Model load_model(const fs::path& path, const SplatReadOptions& splat_options, ModelReadInfo* info) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw IoError("cannot load '" + path.string() + "': no such file");
-  if (!fs::is_regular_file(path, ec)) throw IoError("cannot load '" + path.string() + "': not a regular file");
+  if (!fs::is_regular_file(path, ec))
+    throw IoError("cannot load '" + path.string() + "': not a regular file");
   const io_detail::FileProbe probe = io_detail::probe_file(path);
   ModelReadInfo local;
   ModelReadInfo& out = info ? *info : local;
@@ -89,9 +90,7 @@ Model load_model(const fs::path& path, const SplatReadOptions& splat_options, Mo
 void save_model(const fs::path& path, const Model& model) {
   const std::string ext = lower_extension(path);
   const std::string where = "cannot save '" + path.string() + "': ";
-  if (ext == ".spz")
-    throw FormatError(where + ".spz is read-only here; writable: " + std::string(kWritable));
-  if (ext != ".ply" && ext != ".splat" && !is_mesh_extension(ext))
+  if (ext != ".ply" && ext != ".splat" && ext != ".spz" && !is_mesh_extension(ext))
     throw FormatError(where + "unknown extension '" + ext + "'; writable: " + kWritable);
   if (model.empty()) throw InputError(where + "the model is empty (no splats, no mesh triangles)");
   std::vector<TriMesh> meshes;
@@ -103,20 +102,26 @@ void save_model(const fs::path& path, const Model& model) {
                      ") and meshes (" + std::to_string(meshes.size()) +
                      "); a file holds one kind: save them to separate files");
   if (ext == ".ply") {
-    if (splats) write_splats_ply(path, model.splats);
-    else write_meshes(path, meshes);
+    if (splats)
+      write_splats_ply(path, model.splats);
+    else
+      write_meshes(path, meshes);
     return;
   }
-  if (ext == ".splat") {
+  if (ext == ".splat" || ext == ".spz") {
     if (!splats)
-      throw InputError(where + ".splat holds Gaussian splats but the model is a mesh; use .obj, .ply, "
+      throw InputError(where + ext +
+                       " holds Gaussian splats but the model is a mesh; use .obj, .ply, "
                        ".off, .gltf or .glb");
-    write_splats_dotsplat(path, model.splats);
+    if (ext == ".splat")
+      write_splats_dotsplat(path, model.splats);
+    else
+      write_splats_spz(path, model.splats);
     return;
   }
   if (splats)
     throw InputError(where + ext + " is a mesh format but the model holds Gaussian splats (" +
-                     std::to_string(model.splats.size()) + "); use .ply or .splat");
+                     std::to_string(model.splats.size()) + "); use .ply, .splat or .spz");
   write_meshes(path, meshes);
 }
 

@@ -34,8 +34,7 @@ SplatCloud read_ply(const std::filesystem::path& path, const FileBytes* bytes, u
 bool can_stream_ply(const ply::Header& h);
 SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileBytes& bytes,
                                const ply::Header& h, SplatReadInfo* info);
-SplatCloud read_dotsplat(const std::filesystem::path& path, const FileBytes& bytes,
-                         SplatReadInfo* info);
+SplatCloud read_dotsplat(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info);
 SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info);
 
 // Whether a parsed PLY header holds PlayCanvas compressed splats (a `chunk` element and a `vertex`
@@ -46,6 +45,24 @@ bool is_gaussian_ply_header(const ply::Header& h);
 
 // SH degree for a count of f_rest values (0, 9, 24, 45) or -1.
 int sh_degree_for_rest_count(size_t count);
+
+// SPZ, shared by its reader (splat_spz.cpp) and writer (splat_spz_write.cpp).
+constexpr uint32_t kSpzMagic = 0x5053474e;  // "NGSP"
+// The most a file may decompress to: the reader refuses more (some 60 million splats of degree 3,
+// far beyond any real scene), and the writer refuses to write what the reader would refuse.
+constexpr uint64_t kSpzMaxDecompressed = uint64_t{4} << 30;
+constexpr float kSpzColorScale = 0.15f;  // DC colour c is stored as c·0.15·255 + 127.5
+// RUB ↔ RDF sign of SH coefficient k = 1..15 (reference 3DGS ordering), from the y·z parity.
+constexpr float kSpzShFlip[15] = {-1, -1, 1, -1, 1, 1, -1, 1, -1, 1, -1, -1, 1, -1, 1};
+// SH coefficients per channel beyond DC for a degree (0..4).
+constexpr int spz_sh_dim(int degree) { return (degree + 1) * (degree + 1) - 1; }
+// Bytes of the attribute data of n splats (all streams together).
+constexpr uint64_t spz_payload_bytes(uint64_t n, int version, int degree) {
+  return n * (9 + 1 + 3 + 3 + (version >= 3 ? 4 : 3) + 3 * static_cast<uint64_t>(spz_sh_dim(degree)));
+}
+// Decodes one stored rotation (version 2: 3 bytes x y z; 3 and 4: the u32 "smallest three") to a
+// unit quaternion x y z w in the file's axes.
+void spz_unpack_rotation(const uint8_t* p, int version, float xyzw[4]);
 
 inline float sigmoid(float x) { return 1.f / (1.f + std::exp(-x)); }
 // logit with p clamped to [eps, 1 − eps] so that 8-bit alphas of 0 and 255 stay finite.

@@ -90,6 +90,12 @@ TEST_F(Cli, InfoAndConvertSplats) {
   r = run("convert " + path("s.ply") + " " + path("s.splat"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(read_splats(path("s.splat")).size(), 500u);
+  r = run("convert " + path("s.ply") + " " + path("s.spz"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const SplatCloud spz = read_splats(path("s.spz"));
+  EXPECT_EQ(spz.size(), 500u);
+  EXPECT_EQ(spz.sh_degree, 2);
+  EXPECT_NE(run("info " + path("s.spz")).out.find("format: Niantic SPZ"), std::string::npos);
   // Round trip through the CLI keeps the standard PLY bit-exact.
   ASSERT_EQ(run("convert " + path("s.ply") + " " + path("t.ply")).code, 0);
   std::ifstream a(path("s.ply"), std::ios::binary), b(path("t.ply"), std::ios::binary);
@@ -121,6 +127,7 @@ TEST_F(Cli, BadInputIsOneClearLineAndNonZeroExit) {
       {"render demo-mesh --view abc -o " + path("x.png"), "--view"},
       {"render demo-mesh --view 0,0 --radius 0.1 -o " + path("x.png"), "inside"},
       {"convert demo " + path("x.obj"), "splat"},
+      {"convert demo-mesh " + path("x.spz"), "mesh"},
       {"edit " + path("missing.anamorph.json") + " --list", "missing.anamorph.json"},
   };
   for (const auto& c : cases) {

@@ -26,8 +26,10 @@ const fs::path kData = fs::path(ANAMORPH_SHARED_DATA);
 class ModelIo : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("anamorph_model_io_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" + std::to_string(::getpid()));
+    dir_ =
+        fs::temp_directory_path() /
+        ("anamorph_model_io_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+         "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -63,9 +65,9 @@ Model demo_mesh() { return make_demo_model(false, {.mesh_resolution = 12}); }
 
 TEST_F(ModelIo, SharedSplatFilesLoadAsSplats) {
   if (!fs::is_directory(kData / "splats")) GTEST_SKIP() << "shared test data absent: " << kData / "splats";
-  for (const auto& [name, count] : {std::pair{"pc_short.ply", size_t{100}}, std::pair{"donut_fused.ply", size_t{45624}},
-                                    std::pair{"guitar.compressed.ply", size_t{90854}},
-                                    std::pair{"biker.spz", size_t{152746}}}) {
+  for (const auto& [name, count] :
+       {std::pair{"pc_short.ply", size_t{100}}, std::pair{"donut_fused.ply", size_t{45624}},
+        std::pair{"guitar.compressed.ply", size_t{90854}}, std::pair{"biker.spz", size_t{152746}}}) {
     const Model m = load_model(kData / "splats" / name);
     EXPECT_EQ(m.splats.size(), count) << name;
     EXPECT_FALSE(m.has_meshes()) << name;
@@ -100,13 +102,16 @@ TEST_F(ModelIo, PlyIsRoutedByItsHeader) {
 
 TEST_F(ModelIo, SaveAndLoadEveryWritableFormat) {
   const Model splats = demo_splats();
-  for (const char* ext : {".ply", ".splat"}) {
+  for (const char* ext : {".ply", ".splat", ".spz"}) {
     const fs::path p = dir_ / (std::string("s") + ext);
     save_model(p, splats);
     const Model back = load_model(p);
     ASSERT_EQ(back.splats.size(), splats.splats.size()) << ext;
-    EXPECT_TRUE(back.splats.positions.isApprox(splats.splats.positions, 1e-6f)) << ext;
+    // .spz: 24-bit fixed point with 12 fractional bits, so within half of 2^-12.
+    const float tolerance = std::string(ext) == ".spz" ? 0.5f / 4096.f + 1e-6f : 1e-6f;
+    EXPECT_LE((back.splats.positions - splats.splats.positions).cwiseAbs().maxCoeff(), tolerance) << ext;
   }
+  EXPECT_EQ(load_model(dir_ / "s.spz").splats.sh_degree, 3);
   const Model mesh = demo_mesh();
   for (const char* ext : {".obj", ".ply", ".off", ".gltf", ".glb"}) {
     const fs::path p = dir_ / (std::string("m") + ext);
@@ -122,10 +127,12 @@ TEST_F(ModelIo, SaveAndLoadEveryWritableFormat) {
 TEST_F(ModelIo, MismatchesAreInputErrors) {
   const Model splats = demo_splats(), mesh = demo_mesh();
   for (const char* ext : {".obj", ".off", ".gltf", ".glb"}) {
-    const std::string msg = message_of<InputError>([&] { save_model(dir_ / (std::string("x") + ext), splats); });
+    const std::string msg =
+        message_of<InputError>([&] { save_model(dir_ / (std::string("x") + ext), splats); });
     EXPECT_TRUE(contains(msg, "splats") && contains(msg, ".ply")) << ext << ": " << msg;
   }
   EXPECT_TRUE(contains(message_of<InputError>([&] { save_model(dir_ / "x.splat", mesh); }), "mesh"));
+  EXPECT_TRUE(contains(message_of<InputError>([&] { save_model(dir_ / "x.spz", mesh); }), "mesh"));
   Model both = splats;
   both.meshes = mesh.meshes;
   EXPECT_TRUE(contains(message_of<InputError>([&] { save_model(dir_ / "x.ply", both); }), "both"));
@@ -135,8 +142,8 @@ TEST_F(ModelIo, MismatchesAreInputErrors) {
 
 TEST_F(ModelIo, UnknownFormatsAndMissingFiles) {
   const std::string save_msg = message_of<FormatError>([&] { save_model(dir_ / "x.fbx", demo_mesh()); });
-  EXPECT_TRUE(contains(save_msg, ".fbx") && contains(save_msg, ".glb")) << save_msg;
-  EXPECT_TRUE(contains(message_of<FormatError>([&] { save_model(dir_ / "x.spz", demo_splats()); }), "read-only"));
+  EXPECT_TRUE(contains(save_msg, ".fbx") && contains(save_msg, ".glb") && contains(save_msg, ".spz"))
+      << save_msg;
   std::ofstream(dir_ / "notes.txt") << "hello, not a model\n";
   const std::string load_msg = message_of<FormatError>([&] { load_model(dir_ / "notes.txt"); });
   EXPECT_TRUE(contains(load_msg, "notes.txt") && contains(load_msg, ".splat") && contains(load_msg, ".obj"))
@@ -167,17 +174,19 @@ TEST_F(ModelIo, ALoadReadsTheFileOnceAndReportsItsFormat) {
     bool splats;
     const char* format;
   };
-  for (const Case& c : {Case{"le.ply", true, "ply"}, Case{"ascii.ply", true, "ply"}, Case{"mesh.ply", false, "ply"},
-                        Case{"s.splat", true, "splat"}}) {
+  for (const Case& c : {Case{"le.ply", true, "ply"}, Case{"ascii.ply", true, "ply"},
+                        Case{"mesh.ply", false, "ply"}, Case{"s.splat", true, "splat"}}) {
     const auto size = static_cast<long long>(fs::file_size(dir_ / c.name));
     ModelReadInfo info;
     const long long before = bytes_read_so_far();
     const Model m = load_model(dir_ / c.name, &info);
     const long long read = bytes_read_so_far() - before;
     EXPECT_GE(read, size) << c.name;
-    EXPECT_LE(read, size + 64 * 1024) << c.name << ": read " << read << " bytes of a " << size << "-byte file";
+    EXPECT_LE(read, size + 64 * 1024)
+        << c.name << ": read " << read << " bytes of a " << size << "-byte file";
     EXPECT_EQ(info.splats, c.splats) << c.name;
-    EXPECT_EQ(c.splats ? std::string(splat_format_name(info.splat_format)) : info.mesh_format, c.format) << c.name;
+    EXPECT_EQ(c.splats ? std::string(splat_format_name(info.splat_format)) : info.mesh_format, c.format)
+        << c.name;
     EXPECT_EQ(m.has_splats(), c.splats) << c.name;
   }
   ModelReadInfo info;
@@ -190,16 +199,17 @@ TEST_F(ModelIo, ALoadReadsTheFileOnceAndReportsItsFormat) {
 // header (Gaussian properties, but x renamed) gets the splat reader's message.
 TEST_F(ModelIo, PlyThatIsNeitherSplatsNorMeshNamesTheLine) {
   std::ofstream(dir_ / "odd.ply") << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
-                                      "property float y\nproperty float z\nelement face 1\n"
-                                      "property list uchar int corners\nend_header\n0 0 0\n0\n";
+                                     "property float y\nproperty float z\nelement face 1\n"
+                                     "property list uchar int corners\nend_header\n0 0 0\n0\n";
   std::string m = message_of<FormatError>([&] { load_model(dir_ / "odd.ply"); });
   EXPECT_TRUE(contains(m, "neither") && contains(m, "header line 7: 'element face 1'")) << m;
-  std::ofstream(dir_ / "nov.ply") << "ply\nformat ascii 1.0\nelement point 1\nproperty float x\nend_header\n0\n";
+  std::ofstream(dir_ / "nov.ply")
+      << "ply\nformat ascii 1.0\nelement point 1\nproperty float x\nend_header\n0\n";
   m = message_of<FormatError>([&] { load_model(dir_ / "nov.ply"); });
   EXPECT_TRUE(contains(m, "no 'vertex' element") && contains(m, "header line 3")) << m;
   std::ofstream(dir_ / "splat.ply") << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float q\n"
-                                        "property float y\nproperty float z\nproperty float opacity\n"
-                                        "property float scale_0\nend_header\n0 0 0 0 0\n";
+                                       "property float y\nproperty float z\nproperty float opacity\n"
+                                       "property float scale_0\nend_header\n0 0 0 0 0\n";
   m = message_of<FormatError>([&] { load_model(dir_ / "splat.ply"); });
   EXPECT_TRUE(contains(m, "position properties (x)")) << m;
 }

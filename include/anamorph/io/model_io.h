@@ -2,7 +2,7 @@
 // bytes, PLY header) and, for writing, from its extension. Everything a file holds that the Model
 // has a place for is kept.
 //
-//   splats: .ply (Inria 3DGS layout; PlayCanvas compressed.ply read-only), .splat, .spz (read-only)
+//   splats: .ply (Inria 3DGS layout; PlayCanvas compressed.ply read-only), .splat, .spz (version 3)
 //   meshes: .obj (+ .mtl + textures), .ply (faces), .off, .gltf, .glb
 #pragma once
 
@@ -36,9 +36,10 @@ Model load_model(const std::filesystem::path& path, const SplatReadOptions& spla
 // `info` (may be null) is filled from the same read: no second pass.
 Model load_model(const std::filesystem::path& path, ModelReadInfo* info);  // default splat options
 
-// Writes atomically (temporary file in the same folder, then rename). A splat model goes to .ply or
-// .splat; a mesh model to .obj/.ply/.off/.gltf/.glb. Throws InputError when the model does not fit
-// the format (splats to .obj, ...).
+// Writes atomically (temporary file in the same folder, then rename). A splat model goes to .ply,
+// .splat or .spz (version 3 with the default SpzWriteOptions); a mesh model to
+// .obj/.ply/.off/.gltf/.glb. Throws InputError when the model does not fit the format (splats to
+// .obj, ...).
 void save_model(const std::filesystem::path& path, const Model& model);
 
 }  // namespace anamorph

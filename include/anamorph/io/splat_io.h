@@ -4,10 +4,11 @@
 //    file reproduces it bit-exactly.
 //  - antimatter15 .splat (32 bytes per splat: pos f32×3, scale f32×3, RGBA u8×4, quat u8×4): read/write.
 //  - PlayCanvas / SuperSplat compressed.ply (chunk + packed vertex elements): read.
-//  - Niantic .spz, versions 2–4 (gzip for ≤3, ZSTD streams for 4): read.
+//  - Niantic .spz, versions 2–4 (gzip for ≤3, ZSTD streams for 4): read; write (version 3 by default).
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -50,10 +51,11 @@ bool is_splat_ply(const std::filesystem::path& path);
 
 // Reads any supported splat file. Throws IoError / FormatError naming the file and the problem.
 // Bad values (NaN, infinities, zero quaternions, absurd magnitudes) follow options.keep_invalid and
-// are reported in info; all other values are kept as stored (bit-exact). SPZ is converted from its RUB axes to the PLY convention (RDF: x right,
-// y down, z forward), as the Niantic library does when asked for PLY axes, so all formats load alike.
-// Lossy formats (.splat, compressed PLY, SPZ) are decoded to the 3DGS activations (log scales,
-// logit opacities with the 8-bit alphas 0 and 255 clamped to stay finite, SH DC coefficients).
+// are reported in info; all other values are kept as stored (bit-exact). SPZ is converted from its RUB axes
+// to the PLY convention (RDF: x right, y down, z forward), as the Niantic library does when asked for PLY
+// axes, so all formats load alike. Lossy formats (.splat, compressed PLY, SPZ) are decoded to the 3DGS
+// activations (log scales, logit opacities with the 8-bit alphas 0 and 255 clamped to stay finite, SH DC
+// coefficients).
 SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info = nullptr,
                        const SplatReadOptions& options = {});
 
@@ -66,5 +68,35 @@ void write_splats_ply(const std::filesystem::path& path, const SplatCloud& cloud
                       const PlyWriteOptions& options = {});
 // Writes antimatter15 .splat, atomically (lossy: colour to 8 bits, SH degree > 0 dropped).
 void write_splats_dotsplat(const std::filesystem::path& path, const SplatCloud& cloud);
+
+struct SpzWriteOptions {
+  // 3 (default): gzip, "smallest three" rotations: what web viewers read (Spark 2.1 reads 1–3 only).
+  // 4: the Niantic library's current default (32-byte header, one ZSTD stream per attribute).
+  // 2: gzip with (x, y, z) rotations, for old readers.
+  int version = 3;
+  // Bits kept of the 8 stored per SH coefficient (degree 1, degrees 2–3), as the Niantic library's
+  // PackOptions (same defaults): fewer bits compress better. 8 keeps the full 8-bit precision.
+  int sh1_bits = 5;
+  int sh_rest_bits = 4;
+};
+
+// Writes Niantic .spz, atomically, in the format's RUB axes (converted from the PLY convention as
+// the Niantic library does for PackOptions{from = RDF}; read_splats converts back). Quantisation,
+// per value, is the format's: positions 24-bit fixed point with 12 fractional bits (fewer only when a
+// coordinate reaches ±2048), log scales to 1/16, opacity to 1/255 after the sigmoid, DC colour to
+// 1/(0.15·255), rotations to 9 bits per component (version 2: 8), SH to 1/128 and then to the bits
+// of `options`. Writing what read_splats returned for a file we wrote gives the same bytes again.
+// Throws InputError naming the file when the cloud does not fit: bad values (NaN positions, ...,
+// see anamorph/model/splat_validity.h; read without keep_invalid to repair them), coordinates
+// beyond the 24-bit range, too many splats (check_spz_capacity), bad options. Normals and extras
+// are not stored (SPZ has no place for them).
+void write_splats_spz(const std::filesystem::path& path, const SplatCloud& cloud,
+                      const SpzWriteOptions& options = {});
+
+// Throws InputError naming `path` when `count` splats of `sh_degree` do not fit an SPZ file of
+// options.version: the header's count is 32-bit, and read_splats refuses SPZ files that decompress
+// to more than 4 GiB (about 214 million splats of degree 0, 66 million of degree 3 in version 3).
+void check_spz_capacity(const std::filesystem::path& path, uint64_t count, int sh_degree,
+                        const SpzWriteOptions& options = {});
 
 }  // namespace anamorph
