@@ -29,7 +29,14 @@ std::vector<TriMesh> read_meshes(const std::filesystem::path& path);
 // Writes atomically; the format follows the extension:
 //   .obj  + <stem>.mtl + <stem>_texture[k].png beside it (Kd/d from base_color_factor, map_Kd);
 //         vertex colours as the common "v x y z r g b" extension (alpha dropped)
-//   .gltf + <stem>.bin + <stem>_texture[k].png beside it;  .glb: one file, textures embedded (PNG)
+//   .gltf + <stem>.bin + <stem>_texture[k].png beside it;  .glb: one file, textures embedded (PNG).
+//         Per primitive: POSITION (with min/max), NORMAL (unit length), TEXCOORD_0 (v flipped to
+//         glTF's top-left origin), COLOR_0 (RGBA float), the triangles as indices, the material's
+//         baseColorFactor / baseColorTexture (metallic 0). Coordinates are written as they are,
+//         under an identity node: glTF readers (three.js) take +Y as up and one unit as one metre,
+//         so write a model in the Y-up frame (anamorph/apply/orient.h) for them. The exporter
+//         (assimp, which enforces JoinIdenticalVertices here) renumbers vertices: identical ones
+//         are joined and unreferenced ones dropped; triangles keep their order and corners.
 //   .ply  ASCII (positions, UVs as s/t, 8-bit RGBA colours; no texture)
 //   .off  positions and triangles only (all meshes in one)
 // Files with siblings are exported into a temporary folder and renamed into place main file last.
