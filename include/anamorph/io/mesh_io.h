@@ -34,7 +34,7 @@ std::vector<TriMesh> read_meshes(const std::filesystem::path& path);
 //         glTF's top-left origin), COLOR_0 (RGBA float), the triangles as indices, the material's
 //         baseColorFactor / baseColorTexture (metallic 0). Coordinates are written as they are,
 //         under an identity node: glTF readers (three.js) take +Y as up and one unit as one metre,
-//         so write a model in the Y-up frame (anamorph/apply/orient.h) for them. The exporter
+//         so write a model in the Y-up frame (anamorph/model/up_axis.h) for them. The exporter
 //         (assimp, which enforces JoinIdenticalVertices here) renumbers vertices: identical ones
 //         are joined and unreferenced ones dropped; triangles keep their order and corners.
 //   .ply  ASCII (positions, UVs as s/t, 8-bit RGBA colours; no texture)
