@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 
 #include "anamorph/core/error.h"
@@ -34,11 +35,22 @@ App::App(GLFWwindow* window, AppOptions options) : window_(window), options_(std
   for (PaneRender* p : {&layer_pane_, &free_pane_, &original_pane_}) {
     p->renderer->set_default_splat_rasterizer(options_.rasterizer);
     p->full = std::make_unique<DeformedRenderer>(*p->renderer);
+    p->full->set_field_path(options_.field);
     p->shown = p->renderer.get();
   }
   mask_renderer_ = [this](const Model& m, const Camera& c, const std::optional<Eigen::Vector2f>& range) {
     RenderOptions o;
     o.depth_range = range;
+    // The document's own model (no layer acts at the new layer's view) draws from the panes' upload;
+    // a deformed copy of it is a model of its own.
+    if (DeformedRenderer* from = doc_ && &m == &doc_->model() ? model_holder(false) : nullptr) {
+      if (!mask_draw_) mask_draw_ = std::make_unique<DeformedRenderer>(*mask_gl_);
+      if (mask_gen_ != model_gen_) mask_draw_->share_model(*from), mask_gen_ = model_gen_;
+      mask_draw_->update_rest();
+      mask_gl_->draw(c, o);
+      return mask_gl_->read_back().mask;
+    }
+    mask_gen_ = 0;  // mask_gl_ now holds another model: share again next time
     return mask_gl_->render(m, c, o).mask;
   };
   autosaver_ = std::make_unique<Autosaver>(AutosaveOptions{.interval_s = options_.autosave_s});
@@ -107,10 +119,14 @@ void App::open_now(const std::string& path_or_name) {
 
 void App::refresh_model() {
   framing_ = frame_model(doc_->model(), framing_options(options_.rig_size));
-  preview_ = options_.preview_splats > 0 && doc_->model().splats.size() > options_.preview_splats
-                 ? preview_model(doc_->model(), options_.preview_splats)
+  preview_target_ = options_.preview_splats;
+  preview_ = preview_target_ > 0 && doc_->model().splats.size() > preview_target_
+                 ? preview_model(doc_->model(), preview_target_)
                  : Model{};
+  interactive_ms_.clear();
   ++model_gen_;
+  ++preview_gen_;
+  uploads_at_open_ = splat_uploads_total();  // model_uploads() counts from here
   seen_model_revision_ = doc_->model_revision();
   layer_pane_.uploaded_key = free_pane_.uploaded_key = original_pane_.uploaded_key = ~0ull;
   layer_pane_.drawn_key = free_pane_.drawn_key = original_pane_.drawn_key = ~0ull;
@@ -297,7 +313,9 @@ void App::start_turntable(const std::string& path, int frames) {
     t.gl = std::make_unique<Renderer>();
     t.gl->set_default_splat_rasterizer(options_.rasterizer);
     t.draw = std::make_unique<DeformedRenderer>(*t.gl);
-    t.draw->set_model(doc_->model());
+    t.draw->set_field_path(options_.field);
+    if (DeformedRenderer* from = model_holder(false)) t.draw->share_model(*from);  // no second upload
+    else t.draw->set_model(doc_->model());
     turntable_ = std::move(t);
   } catch (const Error& e) {
     message(std::string("turntable: ") + e.what(), true);
@@ -316,16 +334,74 @@ void App::export_turntable_step() {
     if (++t.done == t.frames) {
       t.writer->finish();
       message("wrote turntable " + t.path + " (" + std::to_string(t.frames) + " frames)");
+      turntable_uploads_ += t.gl->stats().splat_uploads;
       turntable_.reset();
     }
   } catch (const Error& e) {
     message(std::string("turntable: ") + e.what(), true);
+    turntable_uploads_ += t.gl->stats().splat_uploads;
     turntable_.reset();
   }
 }
 
+// Frame time grows with the preview's splats (fixed costs aside): after an interaction whose median
+// frame went over the budget, the next preview gets proportionally fewer splats (down to 1/16 of
+// --preview-splats, at least 10000); well under it, twice as many (up to --preview-splats).
+void App::adapt_preview() {
+  std::vector<double> t = std::move(interactive_ms_);
+  interactive_ms_.clear();
+  if (options_.frame_budget_ms <= 0 || t.size() < 3 || !preview_.has_splats()) return;
+  std::sort(t.begin(), t.end());
+  const double median = t[t.size() / 2], budget = options_.frame_budget_ms;
+  const size_t floor = std::max<size_t>(std::min<size_t>(10000, options_.preview_splats), options_.preview_splats / 16);
+  size_t target = preview_target_;
+  if (median > budget) target = std::max(floor, static_cast<size_t>(0.9 * budget / median * preview_target_));
+  else if (median < 0.4 * budget) target = std::min(options_.preview_splats, 2 * preview_target_);
+  if (target == preview_target_ || (target > 0.9 * preview_target_ && target < 1.1 * preview_target_)) return;
+  preview_target_ = target;
+  preview_ = preview_model(doc_->model(), preview_target_);
+  ++preview_gen_;
+  message("interactive preview: " + std::to_string(preview_.splats.size()) + " splats (the last interaction's " +
+          "median frame took " + std::to_string(static_cast<int>(median)) + " ms, budget " +
+          std::to_string(static_cast<int>(budget)) + " ms)");
+}
+
+void App::set_field_path(FieldPath path) {
+  options_.field = path;
+  for (PaneRender* p : {&layer_pane_, &free_pane_, &original_pane_}) {
+    if (p->full) p->full->set_field_path(path);
+    if (p->preview) p->preview->set_field_path(path);
+    p->uploaded_key = p->drawn_key = ~0ull;  // deform again on the new path
+  }
+  if (turntable_) turntable_->draw->set_field_path(path);
+  message(std::string("field: ") + field_path_name(path) +
+          (path == FieldPath::kAuto ? " (GPU on a hardware GL with rig warps, else CPU)" : ""));
+}
+
+size_t App::model_uploads() const { return splat_uploads_total() - uploads_at_open_; }
+
+size_t App::splat_uploads_total() const {
+  size_t n = turntable_uploads_;
+  for (const PaneRender* p : {&layer_pane_, &free_pane_, &original_pane_})
+    for (const Renderer* r : {p->renderer.get(), p->preview_renderer.get()})
+      if (r) n += r->stats().splat_uploads;
+  if (turntable_) n += turntable_->gl->stats().splat_uploads;
+  return n;
+}
+
+namespace {
+// CPU time of the whole process (all threads, llvmpipe's included), ms: with other processes on the
+// machine, a frame's wall time says little, its CPU time what the frame costs.
+double process_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+}  // namespace
+
 void App::frame() {
   const auto t0 = Clock::now();
+  const double cpu0 = process_cpu_ms();
   // Idle: wait for input (at most 50 ms); never while work is pending.
   if (job_ || script_ || turntable_ || drag_) glfwPollEvents();
   else glfwWaitEventsTimeout(0.05);
@@ -380,7 +456,8 @@ void App::frame() {
   tick_autosave();
   const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   frame_ms_ = frame_ms_ == 0 ? ms : 0.9 * frame_ms_ + 0.1 * ms;
-  if (script_) script_->frame_time(ms);
+  if (interactive_frame_) interactive_ms_.push_back(ms);
+  if (script_) script_->frame_time(ms, process_cpu_ms() - cpu0);
 }
 
 int App::run() {

@@ -39,19 +39,25 @@ struct AppOptions {
   bool recent = true;          // keep ~/.config/anamorph/recent.json
   SplatRasterizer rasterizer = SplatRasterizer::kAuto;  // of the panes' renderers
   size_t preview_splats = 200000;  // while dragging/orbiting draw at most this many splats (0: always all)
+  int preview_downscale = 2;       // and render the panes at 1/N of their size (1: full size)
+  double frame_budget_ms = 100;    // interactive frames above it make the next preview smaller (0: off)
+  FieldPath field = FieldPath::kAuto;  // where the panes evaluate the field (View > Field, `field`)
 };
 
 // One pane's renderer and what it last drew, so it re-renders only when something changed.
-// The model is uploaded once per pane (and its preview once more, to a second renderer); per frame only
-// the deformed geometry is handed over (DeformedRenderer).
+// The model is uploaded once for all panes (and its preview once more): the first pane to draw it
+// uploads it, the others share that upload (DeformedRenderer::share_model) and keep only their own
+// deformed geometry; per frame only that geometry is handed over.
 struct PaneRender {
   std::unique_ptr<Renderer> renderer, preview_renderer;  // full model; its preview (created when needed)
   std::unique_ptr<DeformedRenderer> full, preview;
-  uint64_t full_gen = 0, preview_gen = 0;  // App::model_gen_ each one holds (0: nothing)
+  uint64_t full_gen = 0, preview_gen = 0;  // App::model_gen_ / preview_gen_ each one holds (0: nothing)
   Renderer* shown = nullptr;               // the renderer that drew last (its texture is displayed)
   uint64_t uploaded_key = ~0ull, drawn_key = ~0ull;
   Camera camera;
-  double deform_ms = 0, upload_ms = 0, draw_ms = 0;
+  int display_width = 0;  // the pane's size in image px (camera.width is less while interactive)
+  double deform_ms = 0, upload_ms = 0, draw_ms = 0, readback_ms = 0;
+  FieldPath field_path = FieldPath::kCpu;  // the path the last deformation took
 };
 
 // A long task on a worker thread, applied on the UI thread when ready.
@@ -97,6 +103,11 @@ class App {
   void start_turntable(const std::string& path, int frames);  // one frame per UI frame, progress bar
   bool busy() const { return job_.has_value() || turntable_.has_value(); }
   void message(const std::string& text, bool error = false);
+  // Where the panes evaluate the field: auto (GPU on a hardware GL), cpu or gpu (View > Field).
+  void set_field_path(FieldPath path);
+  // GPU transfers of the document's model (its splats; its preview counted too) by the panes' and the
+  // turntables' renderers since it was opened: 1 (2 with a preview) when the panes share one upload.
+  size_t model_uploads() const;
 
  private:
   friend class ScriptRunner;
@@ -112,6 +123,9 @@ class App {
   void export_turntable_step();
   // views.cpp
   void update_renders();
+  DeformedRenderer* model_holder(bool preview);  // a pane's renderer already holding the model
+  void adapt_preview();  // after an interaction: a preview that keeps the next one within the budget
+  size_t splat_uploads_total() const;
   void draw_panes();
   void draw_pane(int pane, const char* title, float w, float h);
   void draw_layer_overlay(const Eigen::Vector2f& origin, float scale);
@@ -130,12 +144,18 @@ class App {
   AppOptions options_;
   MaskRenderer mask_renderer_;
   std::unique_ptr<Renderer> mask_gl_;  // renders layer masks
+  std::unique_ptr<DeformedRenderer> mask_draw_;  // on mask_gl_: the document's model, shared with the panes
+  uint64_t mask_gen_ = 0;
   std::unique_ptr<Document> doc_;
   PaneRender layer_pane_, free_pane_, original_pane_;
   OrbitView free_view_{0.0, 0.17};
   double free_radius_scale_ = 1.0;
   OrbitParams framing_;                 // frame_model of the document's model at rig size
   Model preview_;                      // preview_model of the document's model (empty: not needed)
+  size_t preview_target_ = 0;          // its splat count (--preview-splats, lowered by adapt_preview)
+  uint64_t preview_gen_ = 0;           // bumped when preview_ is rebuilt
+  std::vector<double> interactive_ms_; // wall times of the frames drawn from the preview since the last settle
+  bool interactive_frame_ = false;     // this frame draws from the preview
   Clock::time_point last_change_{};    // last handle / camera change, for the preview to settle
   uint64_t seen_revision_ = 0;
   uint64_t model_gen_ = 0;  // bumped when a model is opened or turned (the panes upload it again)
@@ -172,6 +192,7 @@ class App {
   std::unique_ptr<class ScriptRunner> script_;
   std::vector<std::string> pending_screenshots_;  // "paneN|window FILE", done after the frame is drawn
   std::vector<std::string> dropped_;              // files dropped on the window (GLFW callback)
+  size_t uploads_at_open_ = 0, turntable_uploads_ = 0;  // for model_uploads()
 };
 
 }  // namespace anamorph::studio

@@ -1,5 +1,5 @@
 // anamorph-studio: open a model or project, author view-dependent layers by dragging handles.
-//   anamorph-studio [MODEL|PROJECT] [--script session.txt] [--demo-splats N] [--window WxH]
+//   anamorph-studio [MODEL|PROJECT] [--script session.txt] [--demo-splats N] [--window WxH] [--field auto|cpu|gpu]
 #include <CLI/CLI.hpp>
 #include <epoxy/gl.h>
 // epoxy first: GLFW must not pull in the system GL header.
@@ -37,6 +37,18 @@ int main(int argc, char** argv) {
   cli.add_option("--preview-splats", o.preview_splats,
                  "While a handle or the camera moves, draw at most this many splats (0: always all)")
       ->capture_default_str();
+  cli.add_option("--preview-downscale", o.preview_downscale,
+                 "While a handle or the camera moves (a model above --preview-splats), render the panes at "
+                 "1/N of their size (1: full size)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 8));
+  cli.add_option("--frame-budget", o.frame_budget_ms,
+                 "Interactive frames slower than this (ms) make the next interaction's preview smaller (0: off)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 10000.0));
+  std::string field = "auto";
+  cli.add_option("--field", field, "Where the panes evaluate the field: auto (GPU on a hardware GL), cpu or gpu")
+      ->capture_default_str();
   const std::map<std::string, anamorph::SplatRasterizer> rasterizers = {
       {"auto", anamorph::SplatRasterizer::kAuto}, {"quads", anamorph::SplatRasterizer::kQuads},
       {"tiles", anamorph::SplatRasterizer::kTiles}};
@@ -54,6 +66,12 @@ int main(int argc, char** argv) {
     o.load.up = anamorph::parse_up_axis(up);
   } catch (const anamorph::Error& e) {
     std::fprintf(stderr, "anamorph-studio: --up: %s\n", e.what());
+    return 1;
+  }
+  try {
+    o.field = anamorph::parse_field_path(field, "--field");
+  } catch (const anamorph::Error& e) {
+    std::fprintf(stderr, "anamorph-studio: %s\n", e.what());
     return 1;
   }
   o.recent = !no_recent;

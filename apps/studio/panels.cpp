@@ -67,6 +67,13 @@ void App::draw_menu() {
       if (ImGui::MenuItem(names[i], i == 0 ? "Esc" : nullptr, maximized_ == i)) maximized_ = i;
     if (ImGui::MenuItem("Reset zoom")) free_radius_scale_ = 1.0;
     if (ImGui::MenuItem("Reference image...")) ask_reference_ = true;
+    if (ImGui::BeginMenu("Field")) {
+      static const std::pair<FieldPath, const char*> paths[] = {
+          {FieldPath::kAuto, "Auto (GPU on a hardware GL)"}, {FieldPath::kCpu, "CPU"}, {FieldPath::kGpu, "GPU shader"}};
+      for (const auto& [path, label] : paths)
+        if (ImGui::MenuItem(label, nullptr, options_.field == path) && options_.field != path) set_field_path(path);
+      ImGui::EndMenu();
+    }
     ImGui::EndMenu();
   }
   ImGui::EndMainMenuBar();
@@ -222,8 +229,8 @@ void App::draw_status_bar() {
   const Model& m = doc_->model();
   size_t verts = 0;
   for (const auto& mesh : m.meshes) verts += static_cast<size_t>(mesh.vertices.rows());
-  ImGui::Text("%.1f ms/frame | %zu splats, %zu mesh vertices | deform %.0f ms, upload %.0f ms, draw %.0f ms | last job %.0f ms%s%s | %s",
-              frame_ms_, m.splats.size(), verts, free_pane_.deform_ms + layer_pane_.deform_ms,
+  ImGui::Text("%.1f ms/frame | %zu splats, %zu mesh vertices | %s field: deform %.0f ms, upload %.0f ms, draw %.0f ms | last job %.0f ms%s%s | %s",
+              frame_ms_, m.splats.size(), verts, field_path_name(layer_pane_.field_path), free_pane_.deform_ms + layer_pane_.deform_ms,
               free_pane_.upload_ms + layer_pane_.upload_ms + original_pane_.upload_ms,
               free_pane_.draw_ms + layer_pane_.draw_ms + original_pane_.draw_ms, last_job_ms_, doc_->dirty() ? " | modified" : "",
               folds_.empty() ? "" : " | FOLD-OVERS", status_.c_str());

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <numeric>
 
 #include "anamorph/core/error.h"
@@ -103,6 +104,7 @@ void ScriptRunner::run(const ScriptCommand& c) {
     timing_left_ = timing_total_ = std::max(1, c.integer(0));
     timing_line_ = c.line;
     times_.clear();
+    cpu_times_.clear();
   } else if (n == "expect-layers" || n == "expect-handles") {
     const size_t want = static_cast<size_t>(c.integer(0));
     const size_t have = n == "expect-layers" ? doc.project().layers.size() : doc.project().layers[layer()].rig.handles.size();
@@ -111,7 +113,13 @@ void ScriptRunner::run(const ScriptCommand& c) {
   else if (n == "reference") app_.set_reference(c.args[0] == "off" ? "" : c.args[0], c.args.size() > 1 ? static_cast<float>(c.number(1)) : 0.5f);
   else if (n == "bake") app_.bake(c.args[0]);
   else if (n == "turntable") app_.start_turntable(c.args[0], c.integer(1));
-  else if (n == "quit") app_.quit_ = true;
+  else if (n == "field") app_.set_field_path(parse_field_path(c.args[0], "field"));
+  else if (n == "expect-uploads") {
+    const size_t want = static_cast<size_t>(c.integer(0)), have = app_.model_uploads();
+    if (have != want)
+      fail(c, "expected the model uploaded " + std::to_string(want) + " times, it was uploaded " + std::to_string(have) +
+                  " times", 2);
+  } else if (n == "quit") app_.quit_ = true;
   else throw InputError("command not handled");
 }
 
@@ -131,21 +139,29 @@ void ScriptRunner::timing_step() {
   if (--timing_left_ == 0 && dragging_) app_.end_drag(), dragging_ = false;
 }
 
-void ScriptRunner::frame_time(double ms) {
+void ScriptRunner::frame_time(double ms, double cpu_ms) {
   if (!timing_frame_) return;
   timing_frame_ = false;
   times_.push_back(ms);
+  cpu_times_.push_back(cpu_ms);
   if (timing_left_ == 0) {
     const double mean = std::accumulate(times_.begin(), times_.end(), 0.0) / times_.size();
-    std::vector<double> s = times_;
+    std::vector<double> s = times_, cpu = cpu_times_;
     std::sort(s.begin(), s.end());
-    std::printf("time-frames: %zu frames, mean %.1f ms (median %.1f, min %.1f, max %.1f), %zu splats, "
-                "last frame: deform %.1f (layer pane) + %.1f (free pane) ms, upload %.1f + %.1f ms, "
-                "draw %.1f + %.1f + %.1f (original) ms\n",
-                times_.size(), mean, s[s.size() / 2], s.front(), s.back(), app_.doc_->model().splats.size(),
-                app_.layer_pane_.deform_ms, app_.free_pane_.deform_ms, app_.layer_pane_.upload_ms,
-                app_.free_pane_.upload_ms, app_.layer_pane_.draw_ms, app_.free_pane_.draw_ms,
-                app_.original_pane_.draw_ms);
+    std::sort(cpu.begin(), cpu.end());
+    double load[3] = {0, 0, 0};
+    if (getloadavg(load, 3) < 1) load[0] = -1;
+    const PaneRender& lp = app_.layer_pane_;
+    std::printf("time-frames: %zu frames, mean %.1f ms (median %.1f, min %.1f, max %.1f), process CPU time per frame "
+                "median %.1f ms (all threads), load average %.2f, %zu splats (%zu drawn, "
+                "%dx%d px), %s field, last frame: deform %.1f (layer pane) + %.1f (free pane) ms (GPU read-back "
+                "%.1f + %.1f ms), upload %.1f + %.1f ms, draw %.1f + %.1f + %.1f (original) ms\n",
+                times_.size(), mean, s[s.size() / 2], s.front(), s.back(), cpu[cpu.size() / 2], load[0],
+                app_.doc_->model().splats.size(),
+                lp.shown ? lp.shown->stats().splats_uploaded : size_t{0}, lp.camera.width, lp.camera.height,
+                field_path_name(lp.field_path), lp.deform_ms, app_.free_pane_.deform_ms, lp.readback_ms,
+                app_.free_pane_.readback_ms, lp.upload_ms, app_.free_pane_.upload_ms, lp.draw_ms,
+                app_.free_pane_.draw_ms, app_.original_pane_.draw_ms);
     std::fflush(stdout);
   }
 }

@@ -16,7 +16,7 @@ class ScriptRunner {
   ScriptRunner(App& app, std::vector<ScriptCommand> commands);
   void step();                   // at the start of a frame, when no job is running
   void after_draw();             // after the frame is drawn, before the swap: screenshots
-  void frame_time(double ms);    // the frame's wall time
+  void frame_time(double ms, double cpu_ms);  // the frame's wall time and the process's CPU time in it
   int exit_code() const { return exit_code_; }
   bool timing() const { return timing_left_ > 0 || timing_frame_; }  // inside time-frames
 
@@ -31,7 +31,7 @@ class ScriptRunner {
   int wait_frames_ = 0;
   int timing_left_ = 0, timing_total_ = 0, timing_line_ = 0;
   bool timing_frame_ = false, dragging_ = false;
-  std::vector<double> times_;
+  std::vector<double> times_, cpu_times_;
   std::string seen_error_;
   int exit_code_ = 0;
 };

@@ -59,9 +59,18 @@ static LayerView layer_view_of(const Document& doc, const OrbitView& free_view, 
   return lv;
 }
 
+DeformedRenderer* App::model_holder(bool preview) {
+  for (PaneRender* p : {&layer_pane_, &free_pane_, &original_pane_}) {
+    if (preview && p->preview && p->preview_gen == preview_gen_) return p->preview.get();
+    if (!preview && p->full && p->full_gen == model_gen_) return p->full.get();
+  }
+  return nullptr;
+}
+
 void App::update_renders() {
-  // While a handle or the camera moves, large models are drawn from their preview (every k-th splat);
-  // the full model comes back once nothing has changed for 0.3 s.
+  // Interactive quality: while a handle or the camera moves, large models (more splats than
+  // --preview-splats) are drawn from their preview (every k-th splat) at 1/--preview-downscale of the
+  // panes' size; full quality comes back once nothing has changed for 0.3 s.
   if (doc_->field_revision() != seen_revision_ || free_view_.azimuth != seen_view_.azimuth ||
       free_view_.polar != seen_view_.polar || drag_) {
     last_change_ = Clock::now();
@@ -70,8 +79,14 @@ void App::update_renders() {
   }
   // Scripts get full renders (deterministic screenshots), except while they time frames.
   const bool preview = preview_.has_splats() && (!script_ || script_->timing()) && std::chrono::duration<double>(Clock::now() - last_change_).count() < 0.3;
+  if (!preview && interactive_frame_) adapt_preview();  // the interaction ended
+  interactive_frame_ = preview;
   const Model& source = preview ? preview_ : doc_->model();
-  auto update = [&](PaneRender& p, const OrbitView& v, const OrbitParams& params, bool deform) {
+  const int downscale = preview ? std::max(1, options_.preview_downscale) : 1;
+  auto update = [&](PaneRender& p, const OrbitView& v, const OrbitParams& full_params, bool deform) {
+    OrbitParams params = full_params;
+    params.width = std::max(1, full_params.width / downscale);
+    params.height = std::max(1, full_params.height / downscale);
     const bool identity = !deform || doc_->field().is_identity(v);
     const uint64_t model_key = mix(identity ? 1 : mix(mix(mix(7, doc_->field_revision()), v.azimuth), v.polar),
                                    uint64_t(preview));
@@ -82,12 +97,15 @@ void App::update_renders() {
         p.preview_renderer = std::make_unique<Renderer>();
         p.preview_renderer->set_default_splat_rasterizer(options_.rasterizer);
         p.preview = std::make_unique<DeformedRenderer>(*p.preview_renderer);
+        p.preview->set_field_path(options_.field);
       }
       DeformedRenderer& dr = preview ? *p.preview : *p.full;
       uint64_t& gen = preview ? p.preview_gen : p.full_gen;
-      if (gen != model_gen_) {  // a newly opened model: upload it once
-        dr.set_model(source);
-        gen = model_gen_;
+      const uint64_t want = preview ? preview_gen_ : model_gen_;
+      if (gen != want) {  // a newly opened model (or preview): uploaded once, shared by the other panes
+        if (DeformedRenderer* from = model_holder(preview)) dr.share_model(*from);
+        else dr.set_model(source);
+        gen = want;
         p.uploaded_key = ~0ull;
       }
       if (p.uploaded_key != model_key) {
@@ -95,11 +113,14 @@ void App::update_renders() {
         else dr.update(doc_->field(), v);
         p.deform_ms = dr.stats().deform_ms;
         p.upload_ms = dr.stats().update_ms;
+        p.readback_ms = dr.stats().readback_ms;
+        if (!identity) p.field_path = dr.stats().path;
         p.uploaded_key = model_key;
         p.drawn_key = ~0ull;
       }
       if (p.drawn_key != draw_key) {
         p.camera = make_orbit_camera(v, params);
+        p.display_width = full_params.width;
         const auto t = Clock::now();
         dr.renderer().draw(p.camera);
         p.draw_ms = ms_since(t);
@@ -167,7 +188,8 @@ void App::draw_pane(int pane, const char* title, float w, float h) {
   ImGui::SetCursorScreenPos(origin);
   ImGui::InvisibleButton("image", ImVec2(std::max(dw, 1.f), std::max(dh, 1.f)),
                          ImGuiButtonFlags_MouseButtonLeft | ImGuiButtonFlags_MouseButtonRight);
-  const float scale = p.camera.width > 0 ? dw / p.camera.width : 1.f;  // screen px per image px
+  // Screen px per image px of the pane's full size (overlays and clicks are in those px).
+  const float scale = p.display_width > 0 ? dw / p.display_width : 1.f;
   if (pane == 1) draw_layer_overlay(Eigen::Vector2f(origin.x, origin.y), scale);
   pane_input(pane, Eigen::Vector2f(origin.x, origin.y), scale);
   ImGui::EndChild();

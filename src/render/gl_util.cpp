@@ -126,4 +126,16 @@ void BufferTexture::upload(const void* data, size_t bytes) {
   if (realloc) glTextureBuffer(texture_.get(), format_, buffer_.get());
 }
 
+void BufferTexture::copy_from_buffer(GLuint src, size_t bytes) {
+  upload(nullptr, bytes);
+  if (bytes > 0) glCopyNamedBufferSubData(src, buffer(), 0, 0, static_cast<GLsizeiptr>(bytes));
+}
+
+Buffer copy_buffer(const Buffer& src, size_t bytes) {
+  Buffer b = make_buffer();
+  glNamedBufferData(b.get(), static_cast<GLsizeiptr>(bytes), nullptr, GL_STATIC_DRAW);
+  if (bytes > 0) glCopyNamedBufferSubData(src.get(), b.get(), 0, 0, static_cast<GLsizeiptr>(bytes));
+  return b;
+}
+
 }  // namespace anamorph::gl

@@ -60,6 +60,9 @@ Program make_compute_program(const char* name, const char* compute_src);
 Program make_feedback_program(const char* name, const char* vertex_src, const char* fragment_src,
                               const std::vector<const char*>& inputs, const std::vector<const char*>& varyings);
 
+// A new buffer holding a copy of the first `bytes` bytes of src, copied on the GPU.
+Buffer copy_buffer(const Buffer& src, size_t bytes);
+
 // Throws anamorph::Error naming `where` if glGetError reports an error (out of memory etc.).
 void check_error(const char* where);
 
@@ -82,6 +85,9 @@ class BufferTexture {
  public:
   explicit BufferTexture(GLenum format) : format_(format) {}
   void upload(const void* data, size_t bytes);
+  // The first `bytes` bytes of src, copied on the GPU (no transfer from the CPU).
+  void copy_from(const BufferTexture& src, size_t bytes) { copy_from_buffer(src.buffer(), bytes); }
+  void copy_from_buffer(GLuint src, size_t bytes);
   GLuint texture() const { return texture_.get(); }
   GLuint buffer() const { return buffer_.get(); }
   GLenum format() const { return format_; }

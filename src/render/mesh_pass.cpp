@@ -16,7 +16,7 @@ namespace anamorph {
 namespace {
 
 
-void upload_texture(GpuMesh& gm, const Image& img, const std::string& mesh_name) {
+void upload_texture(MeshAttributes& gm, const Image& img, const std::string& mesh_name) {
   if (img.empty()) return;
   const size_t expected = static_cast<size_t>(img.width) * img.height * img.channels;
   if (img.channels < 1 || img.channels > 4 || img.data.size() != expected)
@@ -55,15 +55,30 @@ void upload_texture(GpuMesh& gm, const Image& img, const std::string& mesh_name)
 }
 
 
-// Attaches a float attribute array (count × comps floats) to the VAO at `location`.
-void attach_attribute(GLuint vao, gl::Buffer& buf, GLuint location, int comps, const float* data,
-                      size_t count) {
-  buf = gl::make_buffer();
-  glNamedBufferData(buf.get(), static_cast<GLsizeiptr>(count * comps * sizeof(float)), data, GL_STATIC_DRAW);
+// Binds a float attribute array (comps floats per vertex) to the VAO at `location`.
+void bind_attribute(GLuint vao, const gl::Buffer& buf, GLuint location, int comps) {
   glVertexArrayVertexBuffer(vao, location, buf.get(), 0, static_cast<GLsizei>(comps * sizeof(float)));
   glVertexArrayAttribFormat(vao, location, comps, GL_FLOAT, GL_FALSE, 0);
   glVertexArrayAttribBinding(vao, location, location);
   glEnableVertexArrayAttrib(vao, location);
+}
+
+// Makes a buffer holding count × comps floats (data may be null: storage only) and binds it.
+void attach_attribute(GLuint vao, gl::Buffer& buf, GLuint location, int comps, const float* data,
+                      size_t count) {
+  buf = gl::make_buffer();
+  glNamedBufferData(buf.get(), static_cast<GLsizeiptr>(count * comps * sizeof(float)), data, GL_STATIC_DRAW);
+  bind_attribute(vao, buf, location, comps);
+}
+
+// A vertex array over gm's own positions and normals and its shared attributes.
+void bind_mesh(GpuMesh& gm) {
+  const GLuint vao = gm.vao.get();
+  bind_attribute(vao, gm.positions, 0, 3);
+  bind_attribute(vao, gm.normals, 1, 3);
+  if (gm.shared->has_uvs) bind_attribute(vao, gm.shared->uvs, 2, 2);
+  if (gm.shared->has_colors) bind_attribute(vao, gm.shared->colors, 3, 4);
+  glVertexArrayElementBuffer(vao, gm.shared->indices.get());
 }
 
 }  // namespace
@@ -104,9 +119,11 @@ void Renderer::upload_meshes(const std::vector<TriMesh>& meshes) {
     }
     if (idx.empty()) continue;
     GpuMesh gm;
+    auto shared = std::make_shared<MeshAttributes>();
     gm.vao = gl::make_vertex_array();
     const GLuint vao = gm.vao.get();
     const auto count = static_cast<size_t>(nv);
+    gm.vertex_count = count;
     attach_attribute(vao, gm.positions, 0, 3, mesh.vertices.data(), count);
     if (mesh.normals.rows() == nv) {
       attach_attribute(vao, gm.normals, 1, 3, mesh.normals.data(), count);
@@ -115,23 +132,45 @@ void Renderer::upload_meshes(const std::vector<TriMesh>& meshes) {
       attach_attribute(vao, gm.normals, 1, 3, normals.data(), count);
     }
     const bool has_uvs = mesh.uvs.rows() == nv;
-    gm.has_uvs = has_uvs;
-    if (has_uvs) attach_attribute(vao, gm.uvs, 2, 2, mesh.uvs.data(), count);
-    gm.has_colors = mesh.colors.rows() == nv;
-    if (gm.has_colors) attach_attribute(vao, gm.colors, 3, 4, mesh.colors.data(), count);
-    gm.indices = gl::make_buffer();
-    glNamedBufferData(gm.indices.get(), static_cast<GLsizeiptr>(idx.size() * sizeof(uint32_t)), idx.data(),
+    shared->has_uvs = has_uvs;
+    if (has_uvs) attach_attribute(vao, shared->uvs, 2, 2, mesh.uvs.data(), count);
+    shared->has_colors = mesh.colors.rows() == nv;
+    if (shared->has_colors) attach_attribute(vao, shared->colors, 3, 4, mesh.colors.data(), count);
+    shared->indices = gl::make_buffer();
+    glNamedBufferData(shared->indices.get(), static_cast<GLsizeiptr>(idx.size() * sizeof(uint32_t)), idx.data(),
                       GL_STATIC_DRAW);
-    glVertexArrayElementBuffer(vao, gm.indices.get());
-    gm.index_count = static_cast<GLsizei>(idx.size());
-    if (has_uvs) upload_texture(gm, mesh.base_color_texture, mesh.name);
-    gm.factor = mesh.base_color_factor;
+    glVertexArrayElementBuffer(vao, shared->indices.get());
+    shared->index_count = static_cast<GLsizei>(idx.size());
+    if (has_uvs) upload_texture(*shared, mesh.base_color_texture, mesh.name);
+    shared->factor = mesh.base_color_factor;
+    gm.shared = std::move(shared);
     m.stats.mesh_triangles += idx.size() / 3;
     m.gpu_mesh_of.back() = static_cast<int>(m.meshes.size());
     m.meshes.push_back(std::move(gm));
   }
   gl::check_error("uploading meshes");
+  ++m.stats.mesh_uploads;
   m.stats.upload_ms = ms_since(t0);
+}
+
+void Renderer::Impl::share_meshes(const Impl& src) {
+  meshes.clear();
+  for (const GpuMesh& from : src.meshes) {
+    GpuMesh gm;
+    gm.vao = gl::make_vertex_array();
+    gm.vertex_count = from.vertex_count;
+    gm.positions = gl::copy_buffer(from.positions, from.vertex_count * 3 * sizeof(float));
+    gm.normals = gl::copy_buffer(from.normals, from.vertex_count * 3 * sizeof(float));
+    gm.shared = from.shared;
+    bind_mesh(gm);
+    meshes.push_back(std::move(gm));
+  }
+  uploaded_vertex_counts = src.uploaded_vertex_counts;
+  gpu_mesh_of = src.gpu_mesh_of;
+  mesh_bounds = src.mesh_bounds;
+  stats.mesh_triangles = src.stats.mesh_triangles;
+  stats.mesh_faces_skipped = src.stats.mesh_faces_skipped;
+  gl::check_error("sharing meshes");
 }
 
 void Renderer::update_mesh_vertices(const std::vector<TriMesh>& meshes) {
@@ -183,8 +222,9 @@ void Renderer::Impl::draw_meshes(const Camera& cam, const Eigen::Matrix4f& proj,
   glDepthMask(GL_TRUE);
   glDisable(GL_BLEND);
   glDisable(GL_CULL_FACE);
-  for (const GpuMesh& gm : meshes) {
-    glBindVertexArray(gm.vao.get());
+  for (const GpuMesh& mesh : meshes) {
+    glBindVertexArray(mesh.vao.get());
+    const MeshAttributes& gm = *mesh.shared;
     if (!gm.has_uvs) glVertexAttrib2f(2, 0.f, 0.f);
     if (!gm.has_colors) glVertexAttrib4f(3, 1.f, 1.f, 1.f, 1.f);
     glUniform1i(loc_has_tex, gm.has_texture ? 1 : 0);

@@ -91,6 +91,14 @@ void Renderer::upload(const Model& model) {
   impl_->stats.upload_ms += splat_ms;
 }
 
+void Renderer::share_model(const Renderer& source) {
+  if (&source == this) return;
+  const auto t0 = Clock::now();
+  impl_->share_splats(*source.impl_);
+  impl_->share_meshes(*source.impl_);
+  impl_->stats.upload_ms = ms_since(t0);
+}
+
 void Renderer::Impl::ensure_framebuffer(int w, int h, bool use_float) {
   if (fbo.get() && w == fb_width && h == fb_height && use_float == fb_float) return;
   GLint max_rb = 0, max_tex = 0, vp[2] = {0, 0};
@@ -141,6 +149,7 @@ void Renderer::draw(const Camera& cam, const RenderOptions& opt) {
   m.stats.sort_ms = 0;
   m.stats.splat_project_ms = 0;
   m.stats.splats_culled = m.stats.splats_drawn = 0;
+  m.drawn_count = 0;
   m.ensure_framebuffer(cam.width, cam.height, opt.float_framebuffer);
   m.background = opt.background;
 
@@ -198,6 +207,15 @@ void Renderer::draw(const Camera& cam, const RenderOptions& opt) {
   glUseProgram(0);
   m.has_frame = true;
   m.stats.draw_ms = ms_since(t0) - m.stats.sort_ms;
+}
+
+std::vector<uint32_t> Renderer::draw_order() const {
+  const Impl& m = *impl_;
+  std::vector<uint32_t> ids(m.drawn_count);
+  if (!ids.empty())
+    glGetNamedBufferSubData(m.order.buffer(), 0, static_cast<GLsizeiptr>(ids.size() * sizeof(uint32_t)), ids.data());
+  gl::check_error("reading the draw order back");
+  return ids;
 }
 
 RenderResult Renderer::read_back() {

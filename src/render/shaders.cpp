@@ -268,4 +268,150 @@ void main() {
 }
 )GLSL";
 
+// GPU culling and depth keys of splats whose geometry lives on the GPU (update_splat_geometry_gpu).
+// Mirrors update_splat_geometry_data (validity, the σ_max bound) and cull_splats (kept splats) in
+// splat_geometry.cpp / splat_projection.cpp; keep them in step.
+const char* const kSplatKeys = R"GLSL(
+#version 450
+layout(local_size_x = 256) in;
+
+layout(binding = 0) uniform samplerBuffer u_pos;      // RGB32F: μ (world)
+layout(binding = 1) uniform samplerBuffer u_cov;      // RGB32F, 2 texels: Σ xx xy xz | yy yz zz
+layout(binding = 2) uniform samplerBuffer u_opacity;  // R32F: sigmoid(logit); -1: invalid attributes
+layout(binding = 3) uniform samplerBuffer u_sh_rot;   // RGBA32F (w, x, y, z), with u_has_sh_rotation
+layout(std430, binding = 0) writeonly buffer Items { uvec2 items[]; };  // (depth key, id) per splat
+layout(std430, binding = 1) buffer Counters {
+  uint visible;  // mode 1: splats kept
+  uint invalid;  // mode 0: splats with a non-finite value or invalid attributes
+  uint lo[3];    // mode 0: bounds of the valid centres as order keys
+  uint hi[3];
+};
+
+uniform int u_mode;             // 0: validity and bounds (per geometry update), 1: keys (per draw)
+uniform uint u_n;               // splats
+uniform uint u_padded;          // items to fill (a power of two ≥ u_n): the rest sort last
+uniform int u_has_sh_rotation;
+uniform mat3 u_W;
+uniform vec3 u_t;
+uniform vec4 u_intr;            // fx, fy, cx, cy
+uniform vec2 u_size;            // width, height
+uniform vec2 u_z;               // kept camera depths: z > u_z.x and z <= u_z.y
+uniform float u_gain;           // bound of |J row|·z (cull_splats)
+
+uint order_key(float f) {
+  uint b = floatBitsToUint(f);
+  return (b & 0x80000000u) != 0u ? ~b : (b | 0x80000000u);
+}
+bool is_finite(vec4 v) { return !any(isnan(v)) && !any(isinf(v)); }
+
+void main() {
+  uint i = gl_GlobalInvocationID.x;
+  if (i >= u_n) {
+    if (u_mode == 1 && i < u_padded) items[i] = uvec2(0xFFFFFFFFu);
+    return;
+  }
+  int id = int(i);
+  vec3 mu = texelFetch(u_pos, id).xyz;
+  vec3 c0 = texelFetch(u_cov, 2 * id).xyz;
+  vec3 c1 = texelFetch(u_cov, 2 * id + 1).xyz;
+  float o = texelFetch(u_opacity, id).r;
+  bool valid = is_finite(vec4(mu, 0.0)) && is_finite(vec4(c0, 0.0)) && is_finite(vec4(c1, 0.0)) && o >= 0.0;
+  if (u_has_sh_rotation != 0) valid = valid && is_finite(texelFetch(u_sh_rot, id));
+  // Upper bound of sqrt(λ_max(Σ)) from the trace and the deviatoric norm (sigma_max_bound).
+  float m = (c0.x + c1.x + c1.z) * (1.0 / 3.0);
+  float a = c0.x - m, b = c1.x - m, d = c1.z - m;
+  float dev2 = a * a + b * b + d * d + 2.0 * (c0.y * c0.y + c0.z * c0.z + c1.y * c1.y);
+  float ext = sqrt(max(m + sqrt((2.0 / 3.0) * dev2), 0.0));
+  valid = valid && !isnan(ext) && !isinf(ext);
+  if (u_mode == 0) {
+    if (!valid) {
+      atomicAdd(invalid, 1u);
+      return;
+    }
+    for (int c = 0; c < 3; ++c) {
+      atomicMin(lo[c], order_key(mu[c]));
+      atomicMax(hi[c], order_key(mu[c]));
+    }
+    return;
+  }
+  bool keep = valid && o * 255.0 > 1.0;
+  vec3 p = u_W * mu + u_t;
+  float z = p.z;
+  keep = keep && z > u_z.x && z <= u_z.y;
+  if (keep) {
+    float u = u_intr.x * p.x / z + u_intr.z, v = u_intr.y * p.y / z + u_intr.w;
+    float sigma_px = ext * u_gain / z;
+    float r = 3.33 * sqrt(sigma_px * sigma_px + 0.3) + 1.0;
+    keep = !(u + r < 0.0 || u - r > u_size.x || v + r < 0.0 || v - r > u_size.y);
+  }
+  if (keep) {
+    items[i] = uvec2(~order_key(z), i);  // ascending key: farthest first; ties by id, as the CPU sort
+    atomicAdd(visible, 1u);
+  } else {
+    items[i] = uvec2(0xFFFFFFFFu);
+  }
+}
+)GLSL";
+
+// Bitonic sort of (key, id) pairs, ascending by key then id, on 2^k ≥ 1024 items. Mode 0 sorts each
+// block of 1024 in shared memory; mode 1 is one global compare-exchange step (u_k, u_j ≥ 1024);
+// mode 2 finishes stage u_k in shared memory (steps j = 512 … 1).
+const char* const kSplatSort = R"GLSL(
+#version 450
+layout(local_size_x = 512) in;
+layout(std430, binding = 0) buffer Items { uvec2 items[]; };
+uniform int u_mode;
+uniform uint u_k, u_j;
+shared uvec2 s[1024];
+
+bool less(uvec2 a, uvec2 b) { return a.x < b.x || (a.x == b.x && a.y < b.y); }
+
+void main() {
+  uint t = gl_LocalInvocationID.x;
+  if (u_mode == 1) {
+    uint i = gl_GlobalInvocationID.x;
+    uint lo = 2u * u_j * (i / u_j) + (i % u_j), hi = lo + u_j;
+    bool up = (lo & u_k) == 0u;
+    uvec2 a = items[lo], b = items[hi];
+    if (less(b, a) == up) {
+      items[lo] = b;
+      items[hi] = a;
+    }
+    return;
+  }
+  uint base = gl_WorkGroupID.x * 1024u;
+  s[t] = items[base + t];
+  s[t + 512u] = items[base + t + 512u];
+  barrier();
+  uint k_first = u_mode == 0 ? 2u : u_k, k_last = u_mode == 0 ? 1024u : u_k;
+  for (uint k = k_first; k <= k_last; k <<= 1) {
+    for (uint j = min(k >> 1, 512u); j > 0u; j >>= 1) {
+      uint lo = 2u * j * (t / j) + (t % j), hi = lo + j;
+      bool up = ((base + lo) & k) == 0u;
+      uvec2 a = s[lo], b = s[hi];
+      if (less(b, a) == up) {
+        s[lo] = b;
+        s[hi] = a;
+      }
+      barrier();
+    }
+  }
+  items[base + t] = s[t];
+  items[base + t + 512u] = s[t + 512u];
+}
+)GLSL";
+
+// The sorted ids of the kept splats into the order buffer that the projection pass reads.
+const char* const kSplatOrder = R"GLSL(
+#version 450
+layout(local_size_x = 256) in;
+layout(std430, binding = 0) readonly buffer Items { uvec2 items[]; };
+layout(std430, binding = 1) writeonly buffer Order { uint order[]; };
+uniform uint u_count;
+void main() {
+  uint k = gl_GlobalInvocationID.x;
+  if (k < u_count) order[k] = items[k].y;
+}
+)GLSL";
+
 }  // namespace anamorph::shaders

@@ -13,6 +13,12 @@ extern const char* const kSplatFragment;
 // Spliced in before compiling: "IMAGE_FORMAT" (rgba16f or rgba8) and "TILE_SIZE" (kTileSize).
 constexpr int kTileSize = 8;  // px; smaller tiles waste fewer pixel evaluations on llvmpipe than 16
 extern const char* const kSplatTiles;
+// Splats whose geometry is on the GPU: validity/bounds and culling/depth keys (compute), a bitonic
+// sort of (key, id) pairs (compute, shared memory for the steps within 1024 items), the sorted ids
+// into the order buffer of pass 1.
+extern const char* const kSplatKeys;
+extern const char* const kSplatSort;
+extern const char* const kSplatOrder;
 // Meshes.
 extern const char* const kMeshVertex;
 extern const char* const kMeshFragment;

@@ -43,14 +43,43 @@ void Renderer::upload_splats(const SplatCloud& s) {
   // SoA arrays go to the GPU as they are (row-major Eigen storage is contiguous).
   m.pos.upload(s.positions.data(), n * 3 * sizeof(float));
   m.cov.upload(m.splat_data.cov6.data(), n * 6 * sizeof(float));
-  m.logit.upload(s.opacity_logits.data(), n * sizeof(float));
-  m.dc.upload(s.sh_dc.data(), n * 3 * sizeof(float));
-  m.rest.upload(s.sh_rest.data(), rest_texels * 3 * sizeof(float));
+  // New attribute buffers: renderers sharing the previous ones (share_model) keep drawing those.
+  auto attributes = std::make_shared<SplatAttributes>();
+  attributes->logit.upload(s.opacity_logits.data(), n * sizeof(float));
+  attributes->dc.upload(s.sh_dc.data(), n * 3 * sizeof(float));
+  attributes->rest.upload(s.sh_rest.data(), rest_texels * 3 * sizeof(float));
+  std::vector<float> opacity(m.splat_data.opacity);
+  for (size_t i = 0; i < n; ++i)
+    if (m.splat_data.attributes_invalid[i]) opacity[i] = -1.f;
+  attributes->opacity.upload(opacity.data(), n * sizeof(float));
+  m.attributes = std::move(attributes);
   gl::check_error("uploading splats");
+  ++m.stats.splat_uploads;
   m.has_sh_rotation = false;
+  m.gpu_geometry = false;
   m.stats.splats_uploaded = n;
   m.stats.splats_skipped_invalid = m.splat_data.invalid;
   m.stats.upload_ms = ms_since(t0);
+}
+
+void Renderer::Impl::share_splats(const Impl& src) {
+  const size_t n = static_cast<size_t>(src.splat_positions.rows());
+  splat_data = src.splat_data;
+  splat_positions = src.splat_positions;
+  sh_coeffs = src.sh_coeffs;
+  splat_bounds = src.splat_bounds;
+  attributes = src.attributes;
+  if (n > 0) {
+    pos.copy_from(src.pos, n * 3 * sizeof(float));
+    cov.copy_from(src.cov, n * 6 * sizeof(float));
+  }
+  has_sh_rotation = src.has_sh_rotation;
+  if (has_sh_rotation) sh_rotation.copy_from(src.sh_rotation, n * 4 * sizeof(float));
+  gpu_geometry = src.gpu_geometry;
+  gpu_invalid = src.gpu_invalid;
+  gl::check_error("sharing splats");
+  stats.splats_uploaded = src.stats.splats_uploaded;
+  stats.splats_skipped_invalid = gpu_geometry ? gpu_invalid : splat_data.invalid;
 }
 
 void Renderer::update_splat_geometry(const float* positions, const float* cov6, const float* sh_rotation_wxyz,
@@ -67,8 +96,31 @@ void Renderer::update_splat_geometry(const float* positions, const float* cov6, 
   m.cov.upload(m.splat_data.cov6.data(), n * 6 * sizeof(float));
   m.has_sh_rotation = sh_rotation_wxyz != nullptr && n > 0;
   if (m.has_sh_rotation) m.sh_rotation.upload(sh_rotation_wxyz, n * 4 * sizeof(float));
+  m.gpu_geometry = false;
   gl::check_error("updating splat geometry");
   m.stats.splats_skipped_invalid = m.splat_data.invalid;
+  m.stats.geometry_update_ms = ms_since(t0);
+}
+
+void Renderer::update_splat_geometry_gpu(unsigned int positions, unsigned int cov6, unsigned int sh_rotation_wxyz,
+                                         size_t n) {
+  const auto t0 = Clock::now();
+  Impl& m = *impl_;
+  const size_t uploaded = static_cast<size_t>(m.splat_positions.rows());
+  if (n != uploaded)
+    throw InputError("renderer: update_splat_geometry_gpu got " + std::to_string(n) +
+                     " splats, but the last upload_splats had " + std::to_string(uploaded));
+  if (n > 0 && (!positions || !cov6))
+    throw InputError("renderer: update_splat_geometry_gpu needs position and covariance buffers");
+  if (n > 0) {
+    m.pos.copy_from_buffer(positions, n * 3 * sizeof(float));
+    m.cov.copy_from_buffer(cov6, n * 6 * sizeof(float));
+  }
+  m.has_sh_rotation = sh_rotation_wxyz != 0 && n > 0;
+  if (m.has_sh_rotation) m.sh_rotation.copy_from_buffer(sh_rotation_wxyz, n * 4 * sizeof(float));
+  m.gpu_geometry = true;
+  m.gpu_geometry_bounds();
+  m.stats.splats_skipped_invalid = m.gpu_invalid;
   m.stats.geometry_update_ms = ms_since(t0);
 }
 
@@ -77,15 +129,22 @@ void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const Rend
   const auto t0 = Clock::now();
   const float z_min = opt.depth_range ? (*opt.depth_range)[0] : 0.f;
   const float z_max = opt.depth_range ? (*opt.depth_range)[1] : std::numeric_limits<float>::infinity();
-  cull_splats(splat_positions, splat_data, cam, z_min, z_max, cull);
-  sorter.sort(cull.depths, cull.ids);
+  size_t count = 0;
+  if (gpu_geometry) {
+    count = gpu_cull_and_sort(cam, z_min, z_max);
+    stats.splats_culled = splat_positions.rows() - gpu_invalid - count;
+  } else {
+    cull_splats(splat_positions, splat_data, cam, z_min, z_max, cull);
+    sorter.sort(cull.depths, cull.ids);
+    count = cull.ids.size();
+    stats.splats_culled = splat_positions.rows() - splat_data.invalid - count;
+    if (count > 0) order.upload(cull.ids.data(), count * sizeof(uint32_t));
+  }
   stats.sort_ms = ms_since(t0);
-  const size_t count = cull.ids.size();
-  stats.splats_culled = splat_positions.rows() - splat_data.invalid - count;
   stats.splats_drawn = count;
+  drawn_count = count;
   if (count == 0) return;
 
-  order.upload(cull.ids.data(), count * sizeof(uint32_t));
   projected.upload(nullptr, count * 4 * 4 * sizeof(float));
 
   // Pass 1: project the sorted splats.
@@ -111,9 +170,9 @@ void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const Rend
   glUniform1i(glGetUniformLocation(cp, "u_has_sh_rotation"), has_sh_rotation ? 1 : 0);
   glBindTextureUnit(0, pos.texture());
   glBindTextureUnit(1, cov.texture());
-  glBindTextureUnit(2, logit.texture());
-  glBindTextureUnit(3, dc.texture());
-  glBindTextureUnit(4, rest.texture());
+  glBindTextureUnit(2, attributes->logit.texture());
+  glBindTextureUnit(3, attributes->dc.texture());
+  glBindTextureUnit(4, attributes->rest.texture());
   glBindTextureUnit(5, order.texture());
   glBindTextureUnit(6, has_sh_rotation ? sh_rotation.texture() : 0);
   glBindImageTexture(0, projected.texture(), 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32F);
@@ -136,7 +195,8 @@ void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const Rend
   // Software GL rasterises quads slowly and tiles stop early once a pixel is opaque, so tiles win there
   // (figures: docs/performance.md, "Rendering"); on hardware rasterisation, quads.
   if (method == SplatRasterizer::kAuto) method = software_gl ? SplatRasterizer::kTiles : SplatRasterizer::kQuads;
-  const bool tiles = method == SplatRasterizer::kTiles;
+  // Tiles are binned on the CPU, which does not hold GPU geometry: quads then.
+  const bool tiles = method == SplatRasterizer::kTiles && !gpu_geometry;
   stats.used_tiles = tiles;
   stats.tile_entries = 0;
   if (tiles) {

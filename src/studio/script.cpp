@@ -31,6 +31,7 @@ const std::map<std::string, Arity>& commands() {
       {"expect-handles", {1, 1, 0, 1}}, {"wait", {1, 1, 0, 1}},          {"bake", {1, 1, -1, -1}},
       {"reference", {1, 2, 1, 2}},      {"up", {1, 1, -1, -1}},
       {"turntable", {2, 2, 1, 2}},          {"quit", {0, 0, -1, -1}},
+      {"field", {1, 1, -1, -1}},        {"expect-uploads", {1, 1, 0, 1}},
   };
   return table;
 }

@@ -6,6 +6,7 @@
 //   studio_session_check STUDIO_EXE WORK_DIR
 #include <signal.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -129,6 +130,63 @@ void check_killed_session(const fs::path& exe, const fs::path& dir, const Projec
         "the reopened studio offers the autosave for recovery");
 }
 
+// The field setting: the saved project's edit seen from the layer's view (pane 2) and from 20° beside
+// it (pane 3), evaluated on the CPU and then by the GPU shader (the studio's `field` command, as View >
+// Field), with a preview so that the interactive path (fewer splats, half size) and its upload count
+// are exercised too. On llvmpipe both paths draw the same splats in the same order; the images differ
+// only by float rounding (GPU field vs CPU field, quads vs tiles): no channel of any pixel by more
+// than 8 levels of 255 (2–3 seen).
+template <class RunSession>
+void check_field_paths(RunSession& run_session, const fs::path& dir, const Image& before) {
+  std::ofstream(dir / "session_field.txt") << R"(# the field on the CPU, then on the GPU
+open out.anamorph.json
+expect-layers 1
+view 20 10
+field cpu
+wait 1
+screenshot pane2 field_cpu2.png
+screenshot pane3 field_cpu3.png
+field gpu
+wait 1
+screenshot pane2 field_gpu2.png
+screenshot pane3 field_gpu3.png
+time-frames 6
+expect-uploads 2
+field auto
+wait 1
+quit
+)";
+  const int rc = run_session("session_field.txt", "log_field.txt", "--preview-splats 10000");
+  std::ifstream log(dir / "log_field.txt");
+  std::stringstream ls;
+  ls << log.rdbuf();
+  std::printf("---- log of the field session ----\n%s--------------------\n", ls.str().c_str());
+  check(rc == 0, "the field session (cpu, gpu, time-frames, expect-uploads 2 with a preview) exits with 0");
+  if (rc != 0) return;
+  check(ls.str().find("gpu field") != std::string::npos, "time-frames ran on the GPU field");
+  for (const char* pane : {"2", "3"}) {
+    const Image cpu = read_image(dir / (std::string("field_cpu") + pane + ".png"));
+    const Image gpu = read_image(dir / (std::string("field_gpu") + pane + ".png"));
+    size_t off = 0, max_diff = 0;
+    for (int y = 0; y < cpu.height && gpu.width == cpu.width && gpu.height == cpu.height; ++y)
+      for (int x = 0; x < cpu.width; ++x) {
+        off += differs(cpu, gpu, x, y, 8);
+        for (int c = 0; c < 3; ++c)
+          max_diff = std::max<size_t>(max_diff, std::abs(int(cpu.pixel(x, y)[c]) - int(gpu.pixel(x, y)[c])));
+      }
+    const size_t total = static_cast<size_t>(cpu.width) * cpu.height;
+    std::printf("pane %s: GPU field vs CPU field: %zu of %zu px differ by more than 8 levels, largest %zu\n", pane,
+                off, total, max_diff);
+    check(gpu.width == cpu.width && gpu.height == cpu.height && off == 0 && max_diff <= 8,
+          std::string("pane ") + pane + ": the GPU field renders as the CPU field (within 8 levels everywhere)");
+  }
+  size_t shown = 0;
+  const Image gpu2 = read_image(dir / "field_gpu2.png");
+  for (int y = 0; y < gpu2.height && gpu2.width == before.width; ++y)
+    for (int x = 0; x < gpu2.width; ++x) shown += differs(before, gpu2, x, y);
+  check(shown > 300, "the GPU field shows the edit in the layer pane (" + std::to_string(shown) + " px from the rest)");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -177,14 +235,15 @@ view 10 10
 bake baked.ply
 turntable turntable/ 4
 time-frames 10
+expect-uploads 1
 quit
 )";
   std::ofstream(dir / "session.txt") << script;
   // Runs a session script in a 1600×1000 virtual screen, HOME in the work folder; returns its exit status.
-  auto run_session = [&](const std::string& script_file, const std::string& log_file) {
+  auto run_session = [&](const std::string& script_file, const std::string& log_file, const std::string& extra = "") {
     const std::string cmd = "cd '" + dir.string() + "' && HOME='" + dir.string() +
                             "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() + "' --script " + script_file +
-                            " --demo-splats 30000 --no-recent > " + log_file + " 2>&1";
+                            " --demo-splats 30000 --no-recent " + extra + " > " + log_file + " 2>&1";
     return std::system(cmd.c_str());
   };
   const int rc = run_session("session.txt", "log.txt");
@@ -252,6 +311,9 @@ quit
     }
     check(frames && !fs::exists(dir / "turntable" / "frame_00004.png"), "the turntable wrote 4 frames");
     check(ls.str().find("time-frames: 10 frames") != std::string::npos, "the timing command reports");
+    // expect-uploads 1 passed (else the session's exit code): the four panes and the turntable drew
+    // the model from one upload.
+    check(ls.str().find("expected the model uploaded") == std::string::npos, "the panes and the turntable share one upload");
     // A second session: reopen the saved project and edit its layers.
     std::ofstream(dir / "session2.txt") << R"(# reopen and edit layers
 open out.anamorph.json
@@ -323,6 +385,7 @@ quit
     check(iou_mirror > 0.85 && iou_plain < iou_mirror - 0.1, "up -y turns the model upside down");
     check(back.width == up.width && back_diff == 0, "undo turns it back (" + std::to_string(back_diff) + " px differ)");
     check(load_project(dir / "up.anamorph.json").up == UpAxis::kMinusY, "the saved project records up -y");
+    check_field_paths(run_session, dir, before);
     check_killed_session(exe, dir, p);
   } catch (const Error& e) {
     check(false, std::string("reading the session's output: ") + e.what());

@@ -92,6 +92,46 @@ TEST(FieldPaths, GpuFieldDrawsWhatTheCpuFieldDraws) {
   EXPECT_LE(test::image_diff(a, cpu.render(s.field, v, cam).rgba).max, 2);
 }
 
+// Panes of the studio: three renderers draw one upload (share_model), each at its own view and on its
+// own path; the GPU field's outputs, shared too, are copied per renderer, so a pane deformed on the
+// GPU keeps its view when another pane runs the pass. Each image equals the same draw by a renderer
+// of its own (same path: identical up to one level).
+TEST(FieldPaths, PanesSharingOneUploadDrawTheirOwnViews) {
+  ANAMORPH_REQUIRE_GL(r);
+  Scene s = make_scene(*r);
+  Renderer r2, r3;
+  DeformedRenderer a(*r), b(r2), c(r3);
+  a.set_model(s.model);
+  b.share_model(a);
+  c.share_model(b);
+  EXPECT_EQ(r2.stats().splat_uploads + r3.stats().splat_uploads, 0u);
+  a.set_field_path(FieldPath::kGpu);
+  b.set_field_path(FieldPath::kGpu);
+  c.set_field_path(FieldPath::kCpu);
+  const OrbitView va{deg_to_rad(0.0), deg_to_rad(10.0)}, vb{deg_to_rad(40.0), deg_to_rad(10.0)};
+  const Camera ca = make_orbit_camera(va, s.op), cb = make_orbit_camera(vb, s.op);
+  a.update(s.field, va);
+  b.update(s.field, vb);  // the shared GPU field now holds vb's splats
+  c.update(s.field, va);
+  r->draw(ca);
+  const Image ia = r->read_back().rgba;
+  r2.draw(cb);
+  const Image ib = r2.read_back().rgba;
+  r3.draw(ca);
+  const Image ic = r3.read_back().rgba;
+  EXPECT_EQ(r2.stats().splat_uploads + r3.stats().splat_uploads, 0u);
+
+  Renderer own_gl;
+  DeformedRenderer own(own_gl);
+  own.set_model(s.model);
+  own.set_field_path(FieldPath::kGpu);
+  EXPECT_LE(test::image_diff(ia, own.render(s.field, va, ca).rgba).max, 1) << "pane a kept its view";
+  EXPECT_LE(test::image_diff(ib, own.render(s.field, vb, cb).rgba).max, 1);
+  own.set_field_path(FieldPath::kCpu);
+  EXPECT_LE(test::image_diff(ic, own.render(s.field, va, ca).rgba).max, 1);
+  EXPECT_GT(test::image_diff(ia, ib).max, 40) << "the two views differ";
+}
+
 TEST(FieldPaths, AutoTakesTheCpuOnSoftwareGlAndNonRigWarpsAreAnError) {
   ANAMORPH_REQUIRE_GL(r);
   DeformedRenderer dr(*r);

@@ -6,7 +6,8 @@
 // (J at the camera-space mean, x/z and y/z clamped to 1.3× the frustum), α = o·exp(−½ dᵀΣ₂⁻¹d)
 // clamped to 0.99 and discarded below 1/255, colour from SH (degree ≤ 3) along (μ − eye)/|μ − eye|
 // plus 0.5 clamped at 0, back-to-front sorted by camera depth and blended with premultiplied colour.
-// Per frame: CPU culling and a TBB radix sort by camera depth, a compute pass that projects the
+// Per frame: CPU culling and a TBB radix sort by camera depth (GPU culling and a bitonic sort for
+// geometry left on the GPU: update_splat_geometry_gpu), a compute pass that projects the
 // sorted splats (Σ₂, extent, SH colour), then one of two rasterisers (SplatRasterizer), same image:
 // kQuads (default on hardware): one instanced quad per splat, an oriented rectangle along the
 // eigenvectors of Σ₂ that bounds exactly the ellipse where α ≥ 1/255 (nothing is cut that the
@@ -77,6 +78,9 @@ struct RendererStats {
   bool used_tiles = false;            // the last draw used the tiled rasteriser
   size_t mesh_triangles = 0;          // triangles uploaded
   size_t mesh_faces_skipped = 0;      // faces with a non-finite vertex
+  // Transfers of a model to the GPU since construction: upload_splats / upload_meshes calls (the
+  // fallback of update_mesh_vertices included); share_model and geometry updates do not count.
+  size_t splat_uploads = 0, mesh_uploads = 0;
   double upload_ms = 0;    // last upload: CPU preparation (covariances) + buffer transfers
   double geometry_update_ms = 0;  // last update_splat_geometry: CPU pass + buffer transfers
   double sort_ms = 0;      // last draw: CPU culling and radix sort (+ tile binning with kTiles)
@@ -125,6 +129,13 @@ class Renderer {
   void upload(const Model& model);
   void upload_splats(const SplatCloud& splats);
   void upload_meshes(const std::vector<TriMesh>& meshes);
+  // Draws what `source` last uploaded without uploading it again: its splat attributes (opacity, SH)
+  // and mesh attributes (indices, UVs, colours, textures) are shared, its current centres,
+  // covariances, SH rotations and mesh vertices copied on the GPU into this renderer's own buffers,
+  // which geometry updates then change for this renderer only. For several views of one model in one
+  // GL context (the studio's panes). A later upload on either renderer makes new buffers and leaves the
+  // other drawing the old ones. Both renderers must use the same context (or share objects with it).
+  void share_model(const Renderer& source);
   // For meshes deformed every frame: the same meshes as the last upload_meshes (same count, same
   // vertex counts, same faces) with new vertex positions (and normals, else recomputed); only
   // those buffers are rewritten, textures and indices are kept. Falls back to upload_meshes when
@@ -141,9 +152,20 @@ class Renderer {
   // as are those invalid by their attributes at upload. upload_splats resets the rotation to none.
   // The arrays are copied; they need not outlive the call.
   void update_splat_geometry(const float* positions, const float* cov6, const float* sh_rotation_wxyz, size_t n);
+  // The same with the new geometry in GL buffers of this context (e.g. GpuField's outputs: positions
+  // n × 3, cov6 n × 6, sh_rotation_wxyz n × 4 floats or 0 for none), copied on the GPU: nothing comes
+  // back to the CPU but a few counters (invalid splats, bounds). Draws of such geometry cull and sort
+  // on the GPU: a compute pass of depth keys with the culling of cull_splats, a bitonic sort of
+  // (key, id) pairs giving the CPU radix sort's order (depth descending, ties by id), then the
+  // projection pass as usual, rasterised with quads (SplatRasterizer::kTiles bins on the CPU, so it is
+  // not used for GPU geometry). update_splat_geometry or upload_splats go back to the CPU path.
+  void update_splat_geometry_gpu(unsigned int positions, unsigned int cov6, unsigned int sh_rotation_wxyz, size_t n);
   // Draws the uploaded content into the renderer's framebuffer (camera.width × camera.height).
   // Throws InputError for a bad camera (size outside [1, 16384], non-finite) or depth range.
   void draw(const Camera& camera, const RenderOptions& options = {});
+  // The ids (in upload order) of the splats the last draw kept after culling, back to front as
+  // blended (read from the GPU: for tests and diagnostics).
+  std::vector<uint32_t> draw_order() const;
   // Reads the last draw back (rows flipped: row 0 at the top), composited over options.background.
   RenderResult read_back();
   // GL names of the last draw's colour texture (premultiplied RGBA, GL row order: row 0 at the

@@ -26,6 +26,9 @@
 //   time-frames N                 drag handle 0 and orbit the free view 1 px / 1° per frame for N
 //                                 frames, then print the mean frame time
 //   expect-layers N | expect-handles N     fail (exit code 2) when the count differs
+//   field auto|cpu|gpu            where the panes evaluate the field (View > Field)
+//   expect-uploads N              fail (exit code 2) unless the model went to the GPU N times since it
+//                                 was opened (its preview counts too; panes share one upload)
 //   wait N                        idle for N frames
 //   quit
 #pragma once

@@ -9,11 +9,19 @@
 // within 8-bit rounding (tested), at a fraction of the cost. Needs the renderer's GL context current.
 //
 // Field paths (set_field_path): kCpu evaluates the field with SplatDeformer / deform_mesh; kGpu with
-// GpuField (render/shaders/field.glsl, a transform-feedback pass) and reads the result back for the
-// renderer's CPU culling and depth sort; kAuto (default) takes the GPU where the GL is a hardware one
+// GpuField (render/shaders/field.glsl, a transform-feedback pass) whose splats stay on the GPU: the
+// renderer culls and depth-sorts them there by their deformed centres (Renderer::
+// update_splat_geometry_gpu; set_gpu_readback(true): read back for the CPU sort instead, to compare).
+// Mesh vertices are read back (small). kAuto (default) takes the GPU where the GL is a hardware one
 // and the field's warps are all rig warps, the CPU otherwise. The GPU tables are re-packed when a
 // layer's camera, depth or count changes, and only a layer's triangle maps when its warp object is
 // replaced by one with the same mesh (a re-posed rig; a warp changed in place is not noticed).
+//
+// Several views of one model (the studio's panes): share_model() makes a DeformedRenderer draw the
+// model another one set, without a second upload: the renderers share the GPU attributes
+// (Renderer::share_model), the deformer's rest data, the rest geometry and the GPU field (its tables
+// and rest splats; each update runs the pass and reads it back before returning, so one pass serves
+// the sharers in turn). Each keeps its own deformed geometry, i.e. its own view.
 #pragma once
 
 #include <memory>
@@ -39,6 +47,7 @@ struct DeformedDrawStats {
   double update_ms = 0;  // handing the new geometry to the renderer
   FieldPath path = FieldPath::kCpu;  // the path the last update took (kCpu or kGpu)
   double gpu_pass_ms = 0;  // GPU time of the last field pass (kGpu with set_gpu_timing), else 0
+  double readback_ms = 0;  // kGpu with set_gpu_readback: reading μ', Σ', rotations back, else 0
 };
 
 class DeformedRenderer {
@@ -54,11 +63,16 @@ class DeformedRenderer {
   bool gpu_path_for(const DeformationField& field) const;
   // GL timer queries around the GPU field pass (stats().gpu_pass_ms); costs a wait per frame.
   void set_gpu_timing(bool on);
+  // kGpu: read the deformed splats back and sort them on the CPU (the earlier path; off by default).
+  void set_gpu_readback(bool on) { gpu_readback_ = on; }
 
   // Uploads the model (replacing what the renderer held). The model is copied where needed; it may
   // go away after the call.
   void set_model(const Model& model);
-  bool has_model() const { return has_model_; }
+  // Draws the model that `source` holds (set_model or share_model), sharing its upload: see the top.
+  // `source` must draw with the same GL context. Throws InputError when source has no model.
+  void share_model(const DeformedRenderer& source);
+  bool has_model() const { return model_ != nullptr; }
 
   // Hands the model as deformed for view v (update) or undeformed (update_rest) to the renderer,
   // without drawing: for callers that draw the same geometry through several cameras.
@@ -77,32 +91,17 @@ class DeformedRenderer {
   Renderer& renderer() { return renderer_; }
 
  private:
+  struct Shared;
   void apply_geometry(const DeformedSplatGeometry& g, const std::vector<TriMesh>& meshes);
   void update_gpu(const DeformationField& field, const OrbitView& v);
-  void sync_gpu_field(const DeformationField& field);
 
   Renderer& renderer_;
-  bool has_model_ = false;
-  std::unique_ptr<SplatDeformer> deformer_;
-  int sh_degree_ = 0;
-  std::vector<TriMesh> meshes_;         // rest meshes
+  std::shared_ptr<Shared> model_;  // the model's rest data and GPU field, shared by share_model
   std::vector<TriMesh> deformed_meshes_;
   DeformedSplatGeometry geometry_;
-  DeformedSplatGeometry rest_;          // rest geometry (identity rotations), built on first use
-  bool rest_ready_ = false;
   DeformedDrawStats stats_;
   FieldPath path_ = FieldPath::kAuto;
-  // GPU path: the pass, the packed tables and what they were packed from, the rest splats uploaded.
-  std::unique_ptr<GpuField> gpu_;
-  FieldGpuData gpu_data_;
-  struct PackedLayer {
-    const Warp2D* warp = nullptr;
-    Camera camera;
-    LayerDepth depth;
-  };
-  std::vector<PackedLayer> packed_;
-  bool gpu_packed_ = false, gpu_splats_ = false, gpu_timing_ = false;
-  RowMatrix3f rest_positions_;  // splat centres in the deformer's order
+  bool gpu_timing_ = false, gpu_readback_ = false;
 };
 
 }  // namespace anamorph
