@@ -55,10 +55,10 @@ struct RenderOptions {
   // Only geometry whose camera depth z lies in [near, far] is drawn (the paper's "cutting plane"):
   // per fragment for meshes, by the mean's depth for splats. Must satisfy 0 ≤ near < far.
   std::optional<Eigen::Vector2f> depth_range = std::nullopt;  // default: no cut
-  bool draw_splats = true;     // default true
-  bool draw_meshes = true;     // default true
-  bool mesh_shading = true;    // Lambert + headlight; false: unlit (albedo only). Default true
-  float ambient = 0.3f;        // ambient term of the mesh shading, [0, 1]. Default 0.3
+  bool draw_splats = true;                                    // default true
+  bool draw_meshes = true;                                    // default true
+  bool mesh_shading = true;       // Lambert + headlight; false: unlit (albedo only). Default true
+  float ambient = 0.3f;           // ambient term of the mesh shading, [0, 1]. Default 0.3
   bool float_framebuffer = true;  // RGBA16F accumulation (default) or RGBA8
   SplatRasterizer splat_rasterizer = SplatRasterizer::kAuto;
 };
@@ -81,12 +81,12 @@ struct RendererStats {
   // Transfers of a model to the GPU since construction: upload_splats / upload_meshes calls (the
   // fallback of update_mesh_vertices included); share_model and geometry updates do not count.
   size_t splat_uploads = 0, mesh_uploads = 0;
-  double upload_ms = 0;    // last upload: CPU preparation (covariances) + buffer transfers
-  double geometry_update_ms = 0;  // last update_splat_geometry: CPU pass + buffer transfers
-  double sort_ms = 0;      // last draw: CPU culling and radix sort (+ tile binning with kTiles)
-  double draw_ms = 0;      // last draw: everything else until glFinish (GPU work included)
-  double splat_project_ms = 0;  // part of draw_ms: the splat projection pass (with set_profiling)
-  double readback_ms = 0;  // last read_back: glReadPixels + conversion
+  double upload_ms = 0;               // last upload: CPU preparation (covariances) + buffer transfers
+  double geometry_update_ms = 0;      // last update_splat_geometry: CPU pass + buffer transfers
+  double sort_ms = 0;                 // last draw: CPU culling and radix sort (+ tile binning with kTiles)
+  double draw_ms = 0;                 // last draw: everything else until glFinish (GPU work included)
+  double splat_project_ms = 0;        // part of draw_ms: the splat projection pass (with set_profiling)
+  double readback_ms = 0;             // last read_back: glReadPixels + conversion
 };
 
 // Creates and owns a headless GL 4.5 core context (EGL, surfaceless Mesa or a GPU) and makes it
@@ -147,11 +147,12 @@ class Renderer {
   // world units²), and sets a per-splat SH frame rotation R (sh_rotation_wxyz: n × 4 quaternions
   // w, x, y, z, normalised on use; null: none). With R, the uploaded SH are evaluated along Rᵀd
   // instead of d = (μ' − eye)/|μ' − eye|, which draws exactly the cloud whose SH were rotated by R
-  // (anamorph/apply/sh_rotation.h) without rewriting them. Opacity, DC and higher-order SH stay as
+  // (anamorph/model/sh_rotation.h) without rewriting them. Opacity, DC and higher-order SH stay as
   // uploaded. Splats with a non-finite value are skipped and counted (stats().splats_skipped_invalid),
   // as are those invalid by their attributes at upload. upload_splats resets the rotation to none.
   // The arrays are copied; they need not outlive the call.
-  void update_splat_geometry(const float* positions, const float* cov6, const float* sh_rotation_wxyz, size_t n);
+  void update_splat_geometry(const float* positions, const float* cov6, const float* sh_rotation_wxyz,
+                             size_t n);
   // The same with the new geometry in GL buffers of this context (e.g. GpuField's outputs: positions
   // n × 3, cov6 n × 6, sh_rotation_wxyz n × 4 floats or 0 for none), copied on the GPU: nothing comes
   // back to the CPU but a few counters (invalid splats, bounds). Draws of such geometry cull and sort
@@ -159,7 +160,8 @@ class Renderer {
   // (key, id) pairs giving the CPU radix sort's order (depth descending, ties by id), then the
   // projection pass as usual, rasterised with quads (SplatRasterizer::kTiles bins on the CPU, so it is
   // not used for GPU geometry). update_splat_geometry or upload_splats go back to the CPU path.
-  void update_splat_geometry_gpu(unsigned int positions, unsigned int cov6, unsigned int sh_rotation_wxyz, size_t n);
+  void update_splat_geometry_gpu(unsigned int positions, unsigned int cov6, unsigned int sh_rotation_wxyz,
+                                 size_t n);
   // Draws the uploaded content into the renderer's framebuffer (camera.width × camera.height).
   // Throws InputError for a bad camera (size outside [1, 16384], non-finite) or depth range.
   void draw(const Camera& camera, const RenderOptions& options = {});
