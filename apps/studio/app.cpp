@@ -4,9 +4,9 @@
 #include <epoxy/gl.h>
 // epoxy first: GLFW must not pull in the system GL header.
 #include <GLFW/glfw3.h>
-#include <imgui.h>
 #include <backends/imgui_impl_glfw.h>
 #include <backends/imgui_impl_opengl3.h>
+#include <imgui.h>
 
 #include <algorithm>
 #include <cmath>
@@ -278,7 +278,8 @@ void App::shortcuts() {
   if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_O, false)) ask_open_ = true;
   if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_Q, false)) request_quit();
   if (!ctrl && ImGui::IsKeyPressed(GLFW_KEY_N, false)) new_layer_here("");
-  if (!ctrl && ImGui::IsKeyPressed(GLFW_KEY_DELETE, false) && doc_->selection().layer && doc_->selection().handle)
+  if (!ctrl && ImGui::IsKeyPressed(GLFW_KEY_DELETE, false) && doc_->selection().layer &&
+      doc_->selection().handle)
     remove_handle(*doc_->selection().handle);
   if (ImGui::IsKeyPressed(GLFW_KEY_ESCAPE, false)) maximized_ = 0;
 }
@@ -295,7 +296,7 @@ void App::bake(const std::string& path) {
   const OrbitView v = free_view_;
   auto model = std::make_shared<Model>();
   start_job("baking", [this, v, model, path]() -> std::function<void()> {
-    doc_->deformed(v, *model);  // read-only use of the document: edits are locked while busy
+    doc_->deformed(v, *model);              // read-only use of the document: edits are locked while busy
     from_y_up(*model, doc_->project().up);  // back to the model file's own frame
     save_model(path, *model);
     return [this, path, v] {
@@ -308,14 +309,18 @@ void App::bake(const std::string& path) {
 void App::start_turntable(const std::string& path, int frames) {
   if (busy()) return;
   try {
-    if (frames < 1 || frames > 10000) throw InputError("turntable: frames must lie in [1, 10000], got " + std::to_string(frames));
-    Turntable t{std::make_unique<VideoWriter>(path, 24.0), frames, 0, options_.pane_size, path, nullptr, nullptr};
+    if (frames < 1 || frames > 10000)
+      throw InputError("turntable: frames must lie in [1, 10000], got " + std::to_string(frames));
+    Turntable t{
+        std::make_unique<VideoWriter>(path, 24.0), frames, 0, options_.pane_size, path, nullptr, nullptr};
     t.gl = std::make_unique<Renderer>();
     t.gl->set_default_splat_rasterizer(options_.rasterizer);
     t.draw = std::make_unique<DeformedRenderer>(*t.gl);
     t.draw->set_field_path(options_.field);
-    if (DeformedRenderer* from = model_holder(false)) t.draw->share_model(*from);  // no second upload
-    else t.draw->set_model(doc_->model());
+    if (DeformedRenderer* from = model_holder(false))
+      t.draw->share_model(*from);  // no second upload
+    else
+      t.draw->set_model(doc_->model());
     turntable_ = std::move(t);
   } catch (const Error& e) {
     message(std::string("turntable: ") + e.what(), true);
@@ -329,7 +334,8 @@ void App::export_turntable_step() {
     const OrbitView v{wrap_angle(free_view_.azimuth + 2 * M_PI * t.done / t.frames), free_view_.polar};
     OrbitParams p = free_params();
     p.width = p.height = t.size;
-    const Image img = t.draw->render(doc_->field(), v, make_orbit_camera(v, p)).rgba;  // the field at this frame's view
+    const Image img =
+        t.draw->render(doc_->field(), v, make_orbit_camera(v, p)).rgba;  // the field at this frame's view
     t.writer->add_frame(img);
     if (++t.done == t.frames) {
       t.writer->finish();
@@ -353,16 +359,20 @@ void App::adapt_preview() {
   if (options_.frame_budget_ms <= 0 || t.size() < 3 || !preview_.has_splats()) return;
   std::sort(t.begin(), t.end());
   const double median = t[t.size() / 2], budget = options_.frame_budget_ms;
-  const size_t floor = std::max<size_t>(std::min<size_t>(10000, options_.preview_splats), options_.preview_splats / 16);
+  const size_t floor =
+      std::max<size_t>(std::min<size_t>(10000, options_.preview_splats), options_.preview_splats / 16);
   size_t target = preview_target_;
-  if (median > budget) target = std::max(floor, static_cast<size_t>(0.9 * budget / median * preview_target_));
-  else if (median < 0.4 * budget) target = std::min(options_.preview_splats, 2 * preview_target_);
+  if (median > budget)
+    target = std::max(floor, static_cast<size_t>(0.9 * budget / median * preview_target_));
+  else if (median < 0.4 * budget)
+    target = std::min(options_.preview_splats, 2 * preview_target_);
   if (target == preview_target_ || (target > 0.9 * preview_target_ && target < 1.1 * preview_target_)) return;
   preview_target_ = target;
   preview_ = preview_model(doc_->model(), preview_target_);
   ++preview_gen_;
-  message("interactive preview: " + std::to_string(preview_.splats.size()) + " splats (the last interaction's " +
-          "median frame took " + std::to_string(static_cast<int>(median)) + " ms, budget " +
+  message("interactive preview: " + std::to_string(preview_.splats.size()) +
+          " splats (the last interaction's " + "median frame took " +
+          std::to_string(static_cast<int>(median)) + " ms, budget " +
           std::to_string(static_cast<int>(budget)) + " ms)");
 }
 
@@ -403,8 +413,10 @@ void App::frame() {
   const auto t0 = Clock::now();
   const double cpu0 = process_cpu_ms();
   // Idle: wait for input (at most 50 ms); never while work is pending.
-  if (job_ || script_ || turntable_ || drag_) glfwPollEvents();
-  else glfwWaitEventsTimeout(0.05);
+  if (job_ || script_ || turntable_ || drag_)
+    glfwPollEvents();
+  else
+    glfwWaitEventsTimeout(0.05);
   if (glfwWindowShouldClose(window_)) {
     glfwSetWindowShouldClose(window_, GLFW_FALSE);
     request_quit();
@@ -428,7 +440,8 @@ void App::frame() {
   const float panel_w = 330;
   ImGui::SetNextWindowPos(ImVec2(vp->Pos.x, vp->Pos.y + menu_h));
   ImGui::SetNextWindowSize(ImVec2(panel_w, vp->Size.y - menu_h - status_h));
-  ImGui::Begin("Layers", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
+  ImGui::Begin("Layers", nullptr,
+               ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
   draw_layers_panel();
   draw_view_sphere();
   ImGui::End();

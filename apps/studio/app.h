@@ -30,13 +30,13 @@ namespace anamorph::studio {
 using Clock = std::chrono::steady_clock;
 
 struct AppOptions {
-  std::string open;            // model, project or built-in name to open at start ("" → demo)
-  std::string script;          // session script to run (then the app quits at its end)
-  ModelLoadOptions load;       // demo splat count
-  int rig_size = 400;          // new layers' image size, px
-  int pane_size = 400;         // render size of the free panes, px (maximised: up to 2×)
-  double autosave_s = 30.0;    // autosave interval, seconds
-  bool recent = true;          // keep ~/.config/anamorph/recent.json
+  std::string open;          // model, project or built-in name to open at start ("" → demo)
+  std::string script;        // session script to run (then the app quits at its end)
+  ModelLoadOptions load;     // demo splat count
+  int rig_size = 400;        // new layers' image size, px
+  int pane_size = 400;       // render size of the free panes, px (maximised: up to 2×)
+  double autosave_s = 30.0;  // autosave interval, seconds
+  bool recent = true;        // keep ~/.config/anamorph/recent.json
   SplatRasterizer rasterizer = SplatRasterizer::kAuto;  // of the panes' renderers
   size_t preview_splats = 200000;  // while dragging/orbiting draw at most this many splats (0: always all)
   int preview_downscale = 2;       // and render the panes at 1/N of their size (1: full size)
@@ -82,9 +82,9 @@ class App {
   int run();
 
   // ---- actions shared by the UI and the script (app.cpp / views.cpp) ----
-  void open(const std::string& path_or_name);   // asks about unsaved changes first (UI), see force
+  void open(const std::string& path_or_name);  // asks about unsaved changes first (UI), see force
   void open_now(const std::string& path_or_name);
-  void save(const std::string& path);           // "" → current path (Save As when untitled)
+  void save(const std::string& path);  // "" → current path (Save As when untitled)
   void new_layer_here(const std::string& name);
   void add_handle_at_screen(const Eigen::Vector2d& px);  // px in the layer image, as shown (deformed)
   void begin_drag(size_t handle);
@@ -99,7 +99,7 @@ class App {
   void request_quit();
   // A reference image (concept art, a photo) drawn over the layer panes; "" removes it.
   void set_reference(const std::string& path, float opacity);
-  void bake(const std::string& path);                      // the model deformed for the free view (worker)
+  void bake(const std::string& path);                         // the model deformed for the free view (worker)
   void start_turntable(const std::string& path, int frames);  // one frame per UI frame, progress bar
   bool busy() const { return job_.has_value() || turntable_.has_value(); }
   void message(const std::string& text, bool error = false);
@@ -143,29 +143,30 @@ class App {
   GLFWwindow* window_;
   AppOptions options_;
   MaskRenderer mask_renderer_;
-  std::unique_ptr<Renderer> mask_gl_;  // renders layer masks
+  std::unique_ptr<Renderer> mask_gl_;            // renders layer masks
   std::unique_ptr<DeformedRenderer> mask_draw_;  // on mask_gl_: the document's model, shared with the panes
   uint64_t mask_gen_ = 0;
   std::unique_ptr<Document> doc_;
   PaneRender layer_pane_, free_pane_, original_pane_;
   OrbitView free_view_{0.0, 0.17};
   double free_radius_scale_ = 1.0;
-  OrbitParams framing_;                 // frame_model of the document's model at rig size
-  Model preview_;                      // preview_model of the document's model (empty: not needed)
-  size_t preview_target_ = 0;          // its splat count (--preview-splats, lowered by adapt_preview)
-  uint64_t preview_gen_ = 0;           // bumped when preview_ is rebuilt
-  std::vector<double> interactive_ms_; // wall times of the frames drawn from the preview since the last settle
-  bool interactive_frame_ = false;     // this frame draws from the preview
-  Clock::time_point last_change_{};    // last handle / camera change, for the preview to settle
+  OrbitParams framing_;        // frame_model of the document's model at rig size
+  Model preview_;              // preview_model of the document's model (empty: not needed)
+  size_t preview_target_ = 0;  // its splat count (--preview-splats, lowered by adapt_preview)
+  uint64_t preview_gen_ = 0;   // bumped when preview_ is rebuilt
+  std::vector<double>
+      interactive_ms_;               // wall times of the frames drawn from the preview since the last settle
+  bool interactive_frame_ = false;   // this frame draws from the preview
+  Clock::time_point last_change_{};  // last handle / camera change, for the preview to settle
   uint64_t seen_revision_ = 0;
-  uint64_t model_gen_ = 0;  // bumped when a model is opened or turned (the panes upload it again)
+  uint64_t model_gen_ = 0;            // bumped when a model is opened or turned (the panes upload it again)
   uint64_t seen_model_revision_ = 0;  // the document's model_revision() that model_gen_ reflects
   OrbitView seen_view_{};
   unsigned int reference_texture_ = 0;  // GL texture of the reference image (0: none)
   float reference_opacity_ = 0.5f;
   std::string reference_path_;
-  bool share_free_ = false;            // pane 3 shows pane 2's render (same view and camera)
-  int maximized_ = 0;                   // 0: the 2×2 grid, else the pane shown alone
+  bool share_free_ = false;  // pane 3 shows pane 2's render (same view and camera)
+  int maximized_ = 0;        // 0: the 2×2 grid, else the pane shown alone
   std::optional<Drag> drag_;
   std::optional<Job> job_;
   std::optional<std::chrono::steady_clock::time_point> job_done_at_;
@@ -173,10 +174,11 @@ class App {
   std::unique_ptr<RecentFiles> recent_;
   std::string status_, last_error_;
   double frame_ms_ = 0, last_job_ms_ = 0;
-  std::vector<int> folds_;              // folded triangles of the selected layer
+  std::vector<int> folds_;  // folded triangles of the selected layer
   bool quit_ = false, quit_requested_ = false;
-  std::string pending_open_;            // waiting for the unsaved-changes answer
-  bool ask_unsaved_ = false, ask_recover_ = false, ask_open_ = false, ask_save_as_ = false, ask_export_ = false, ask_reference_ = false;
+  std::string pending_open_;  // waiting for the unsaved-changes answer
+  bool ask_unsaved_ = false, ask_recover_ = false, ask_open_ = false, ask_save_as_ = false,
+       ask_export_ = false, ask_reference_ = false;
   std::optional<std::string> offer_recovery_;
   std::string input_path_;
   int exit_code_ = 0;
@@ -190,8 +192,8 @@ class App {
   };
   std::optional<Turntable> turntable_;
   std::unique_ptr<class ScriptRunner> script_;
-  std::vector<std::string> pending_screenshots_;  // "paneN|window FILE", done after the frame is drawn
-  std::vector<std::string> dropped_;              // files dropped on the window (GLFW callback)
+  std::vector<std::string> pending_screenshots_;        // "paneN|window FILE", done after the frame is drawn
+  std::vector<std::string> dropped_;                    // files dropped on the window (GLFW callback)
   size_t uploads_at_open_ = 0, turntable_uploads_ = 0;  // for model_uploads()
 };
 

@@ -1,12 +1,14 @@
 // anamorph-studio: open a model or project, author view-dependent layers by dragging handles.
-//   anamorph-studio [MODEL|PROJECT] [--script session.txt] [--demo-splats N] [--window WxH] [--field auto|cpu|gpu]
-#include <CLI/CLI.hpp>
+//   anamorph-studio [MODEL|PROJECT] [--script session.txt] [--demo-splats N] [--window WxH] [--field
+//   auto|cpu|gpu]
 #include <epoxy/gl.h>
+
+#include <CLI/CLI.hpp>
 // epoxy first: GLFW must not pull in the system GL header.
 #include <GLFW/glfw3.h>
-#include <imgui.h>
 #include <backends/imgui_impl_glfw.h>
 #include <backends/imgui_impl_opengl3.h>
+#include <imgui.h>
 
 #include <cstdio>
 #include <map>
@@ -19,7 +21,9 @@
 
 namespace {
 
-void on_glfw_error(int code, const char* text) { std::fprintf(stderr, "anamorph-studio: GLFW error %d: %s\n", code, text); }
+void on_glfw_error(int code, const char* text) {
+  std::fprintf(stderr, "anamorph-studio: GLFW error %d: %s\n", code, text);
+}
 
 }  // namespace
 
@@ -30,10 +34,17 @@ int main(int argc, char** argv) {
   cli.set_version_flag("--version", std::string("anamorph-studio ") + anamorph::kVersion);
   cli.add_option("MODEL", o.open, "Model file, project (.anamorph.json) or demo / demo-mesh (default demo)");
   cli.add_option("--script", o.script, "Run a session script (one command per frame), then quit");
-  cli.add_option("--demo-splats", o.load.demo_splats, "Gaussians of the built-in demo model")->capture_default_str();
-  cli.add_option("--rig-size", o.rig_size, "Image size of new layers, px")->capture_default_str()->check(CLI::Range(64, 2048));
-  cli.add_option("--pane-size", o.pane_size, "Render size of the free-view panes, px")->capture_default_str()->check(CLI::Range(64, 2048));
-  cli.add_option("--autosave", o.autosave_s, "Autosave interval, seconds")->capture_default_str()->check(CLI::PositiveNumber);
+  cli.add_option("--demo-splats", o.load.demo_splats, "Gaussians of the built-in demo model")
+      ->capture_default_str();
+  cli.add_option("--rig-size", o.rig_size, "Image size of new layers, px")
+      ->capture_default_str()
+      ->check(CLI::Range(64, 2048));
+  cli.add_option("--pane-size", o.pane_size, "Render size of the free-view panes, px")
+      ->capture_default_str()
+      ->check(CLI::Range(64, 2048));
+  cli.add_option("--autosave", o.autosave_s, "Autosave interval, seconds")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   cli.add_option("--preview-splats", o.preview_splats,
                  "While a handle or the camera moves, draw at most this many splats (0: always all)")
       ->capture_default_str();
@@ -42,15 +53,18 @@ int main(int argc, char** argv) {
                  "1/N of their size (1: full size)")
       ->capture_default_str()
       ->check(CLI::Range(1, 8));
-  cli.add_option("--frame-budget", o.frame_budget_ms,
-                 "Interactive frames slower than this (ms) make the next interaction's preview smaller (0: off)")
+  cli.add_option(
+         "--frame-budget", o.frame_budget_ms,
+         "Interactive frames slower than this (ms) make the next interaction's preview smaller (0: off)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 10000.0));
   std::string field = "auto";
-  cli.add_option("--field", field, "Where the panes evaluate the field: auto (GPU on a hardware GL), cpu or gpu")
+  cli.add_option("--field", field,
+                 "Where the panes evaluate the field: auto (GPU on a hardware GL), cpu or gpu")
       ->capture_default_str();
   const std::map<std::string, anamorph::SplatRasterizer> rasterizers = {
-      {"auto", anamorph::SplatRasterizer::kAuto}, {"quads", anamorph::SplatRasterizer::kQuads},
+      {"auto", anamorph::SplatRasterizer::kAuto},
+      {"quads", anamorph::SplatRasterizer::kQuads},
       {"tiles", anamorph::SplatRasterizer::kTiles}};
   cli.add_option("--rasterizer", o.rasterizer, "Splat rasteriser of the panes: auto, quads or tiles")
       ->transform(CLI::CheckedTransformer(rasterizers, CLI::ignore_case));
@@ -58,8 +72,9 @@ int main(int argc, char** argv) {
   bool no_recent = false;
   cli.add_flag("--no-recent", no_recent, "Do not read or write the recent-files list");
   std::string up = "+y";
-  cli.add_option("--up", up, "Up axis of a model opened on its own: +y, -y (scenes from COLMAP poses), +z "
-                             "(a project keeps its own)")
+  cli.add_option("--up", up,
+                 "Up axis of a model opened on its own: +y, -y (scenes from COLMAP poses), +z "
+                 "(a project keeps its own)")
       ->capture_default_str();
   CLI11_PARSE(cli, argc, argv);
   try {
@@ -77,7 +92,8 @@ int main(int argc, char** argv) {
   o.recent = !no_recent;
   int ww = 1600, wh = 1000;
   if (std::sscanf(window.c_str(), "%dx%d", &ww, &wh) != 2 || ww < 320 || wh < 240) {
-    std::fprintf(stderr, "anamorph-studio: --window must be WxH (at least 320x240), got '%s'\n", window.c_str());
+    std::fprintf(stderr, "anamorph-studio: --window must be WxH (at least 320x240), got '%s'\n",
+                 window.c_str());
     return 1;
   }
   glfwSetErrorCallback(on_glfw_error);

@@ -26,7 +26,8 @@ void App::draw_menu() {
     ImGui::Separator();
     if (ImGui::MenuItem("Save", "Ctrl+S")) save("");
     if (ImGui::MenuItem("Save as...", "Ctrl+Shift+S")) ask_save_as_ = true;
-    if (ImGui::MenuItem("Bake / export turntable...", nullptr, false, !busy() && !turntable_)) ask_export_ = true;
+    if (ImGui::MenuItem("Bake / export turntable...", nullptr, false, !busy() && !turntable_))
+      ask_export_ = true;
     ImGui::Separator();
     if (ImGui::MenuItem("Quit", "Ctrl+Q")) request_quit();
     ImGui::EndMenu();
@@ -62,16 +63,20 @@ void App::draw_menu() {
     ImGui::EndMenu();
   }
   if (ImGui::BeginMenu("View")) {
-    static const char* names[5] = {"Grid of four", "1 layer view + rig", "2 layer view", "3 free view", "4 original"};
+    static const char* names[5] = {"Grid of four", "1 layer view + rig", "2 layer view", "3 free view",
+                                   "4 original"};
     for (int i = 0; i <= 4; ++i)
       if (ImGui::MenuItem(names[i], i == 0 ? "Esc" : nullptr, maximized_ == i)) maximized_ = i;
     if (ImGui::MenuItem("Reset zoom")) free_radius_scale_ = 1.0;
     if (ImGui::MenuItem("Reference image...")) ask_reference_ = true;
     if (ImGui::BeginMenu("Field")) {
       static const std::pair<FieldPath, const char*> paths[] = {
-          {FieldPath::kAuto, "Auto (GPU on a hardware GL)"}, {FieldPath::kCpu, "CPU"}, {FieldPath::kGpu, "GPU shader"}};
+          {FieldPath::kAuto, "Auto (GPU on a hardware GL)"},
+          {FieldPath::kCpu, "CPU"},
+          {FieldPath::kGpu, "GPU shader"}};
       for (const auto& [path, label] : paths)
-        if (ImGui::MenuItem(label, nullptr, options_.field == path) && options_.field != path) set_field_path(path);
+        if (ImGui::MenuItem(label, nullptr, options_.field == path) && options_.field != path)
+          set_field_path(path);
       ImGui::EndMenu();
     }
     ImGui::EndMenu();
@@ -103,7 +108,8 @@ void App::draw_layers_panel() {
     if (ImGui::Checkbox("##on", &on)) try_exec(make_set_layer_enabled(i, on));
     ImGui::SameLine();
     char label[160];
-    std::snprintf(label, sizeof label, "%zu. %s   B=%.2f", i + 1, l.name.c_str(), i < weights.size() ? weights[i] : 0.0);
+    std::snprintf(label, sizeof label, "%zu. %s   B=%.2f", i + 1, l.name.c_str(),
+                  i < weights.size() ? weights[i] : 0.0);
     if (ImGui::Selectable(label, doc_->selection().layer == i)) select = i;
     ImGui::PopID();
   }
@@ -120,7 +126,8 @@ void App::draw_layers_panel() {
       try_exec(make_rename_layer(i, name));
     if (ImGui::Button("Up") && i > 0) try_exec(make_move_layer(i, i - 1)), select_layer(i - 1);
     ImGui::SameLine();
-    if (ImGui::Button("Down") && i + 1 < p.layers.size()) try_exec(make_move_layer(i, i + 1)), select_layer(i + 1);
+    if (ImGui::Button("Down") && i + 1 < p.layers.size())
+      try_exec(make_move_layer(i, i + 1)), select_layer(i + 1);
     ImGui::SameLine();
     if (ImGui::Button("Duplicate")) try_exec(make_duplicate_layer(i)), select_layer(i + 1);
     ImGui::SameLine();
@@ -133,10 +140,11 @@ void App::draw_layers_panel() {
       return;
     }
     if (ImGui::Button("Go to this layer's view")) go_to_layer_view(i);
-    ImGui::Text("view %.1f°, %.1f°  weight here %.3f", rad_to_deg(l.rig.view.azimuth), rad_to_deg(l.rig.view.polar),
-                i < weights.size() ? weights[i] : 0.0);
+    ImGui::Text("view %.1f°, %.1f°  weight here %.3f", rad_to_deg(l.rig.view.azimuth),
+                rad_to_deg(l.rig.view.polar), i < weights.size() ? weights[i] : 0.0);
     ImGui::Text("%zu handles, %ld vertices, %ld triangles", l.rig.handles.size(),
-                static_cast<long>(l.rig.mesh.vertices.rows()), static_cast<long>(l.rig.mesh.triangles.rows()));
+                static_cast<long>(l.rig.mesh.vertices.rows()),
+                static_cast<long>(l.rig.mesh.triangles.rows()));
     ViewBasis b = l.basis;
     float wa = static_cast<float>(b.width_azimuth_deg), wp = static_cast<float>(b.width_polar_deg);
     bool geo = b.kind == BasisKind::kGeodesic;
@@ -164,7 +172,8 @@ void App::draw_layers_panel() {
         dc = true, dmerge = !ImGui::IsItemActivated();
       }
       float fo = static_cast<float>(d.falloff);
-      if (ImGui::DragFloat("falloff", &fo, 0.005f, 0.f, 10.f, "%.3f")) d.falloff = fo, dc = true, dmerge = !ImGui::IsItemActivated();
+      if (ImGui::DragFloat("falloff", &fo, 0.005f, 0.f, 10.f, "%.3f"))
+        d.falloff = fo, dc = true, dmerge = !ImGui::IsItemActivated();
     }
     if (dc) try_exec(make_set_depth(i, d), dmerge);
     ImGui::TextDisabled("click: handle, drag: move, Shift+drag: rotate, right-click: remove");
@@ -182,21 +191,29 @@ void App::draw_view_sphere() {
   ImDrawList* dl = ImGui::GetWindowDrawList();
   dl->AddRectFilled(o, ImVec2(o.x + w, o.y + h), IM_COL32(30, 34, 40, 255));
   auto at = [&](double az, double pol) {
-    return ImVec2(o.x + static_cast<float>((az + M_PI) / (2 * M_PI)) * w, o.y + static_cast<float>((M_PI / 2 - pol) / M_PI) * h);
+    return ImVec2(o.x + static_cast<float>((az + M_PI) / (2 * M_PI)) * w,
+                  o.y + static_cast<float>((M_PI / 2 - pol) / M_PI) * h);
   };
-  for (int k = -2; k <= 2; ++k) dl->AddLine(at(k * M_PI / 2, M_PI / 2), at(k * M_PI / 2, -M_PI / 2), IM_COL32(70, 70, 80, 255));
+  for (int k = -2; k <= 2; ++k)
+    dl->AddLine(at(k * M_PI / 2, M_PI / 2), at(k * M_PI / 2, -M_PI / 2), IM_COL32(70, 70, 80, 255));
   dl->AddLine(at(-M_PI, 0), at(M_PI, 0), IM_COL32(70, 70, 80, 255));
   const Project& p = doc_->project();
   for (size_t i = 0; i < p.layers.size(); ++i) {
     const ProjectLayer& l = p.layers[i];
     const ImVec2 c = at(l.rig.view.azimuth, l.rig.view.polar);
     const bool selected = doc_->selection().layer == i;
-    const ImU32 col = !l.enabled ? IM_COL32(120, 120, 120, 255) : selected ? IM_COL32(255, 200, 0, 255) : IM_COL32(90, 200, 255, 255);
+    const ImU32 col = !l.enabled ? IM_COL32(120, 120, 120, 255)
+                      : selected ? IM_COL32(255, 200, 0, 255)
+                                 : IM_COL32(90, 200, 255, 255);
     const float rx = static_cast<float>(l.basis.width_azimuth_deg / 360.0) * w;
-    const float ry = static_cast<float>((l.basis.kind == BasisKind::kGeodesic ? l.basis.width_azimuth_deg : l.basis.width_polar_deg) / 180.0) * h;
+    const float ry = static_cast<float>((l.basis.kind == BasisKind::kGeodesic ? l.basis.width_azimuth_deg
+                                                                              : l.basis.width_polar_deg) /
+                                        180.0) *
+                     h;
     constexpr int n = 32;
     ImVec2 pts[n];
-    for (int k = 0; k < n; ++k) pts[k] = ImVec2(c.x + rx * std::cos(2 * M_PI * k / n), c.y + ry * std::sin(2 * M_PI * k / n));
+    for (int k = 0; k < n; ++k)
+      pts[k] = ImVec2(c.x + rx * std::cos(2 * M_PI * k / n), c.y + ry * std::sin(2 * M_PI * k / n));
     dl->AddPolyline(pts, n, (col & 0x00ffffff) | 0x80000000, ImDrawFlags_Closed, 1.f);
     dl->AddCircleFilled(c, 4.f, col);
   }
@@ -223,17 +240,21 @@ void App::draw_status_bar() {
     ImGui::SameLine();
   }
   if (turntable_) {
-    ImGui::ProgressBar(static_cast<float>(turntable_->done) / turntable_->frames, ImVec2(120, 0), "turntable");
+    ImGui::ProgressBar(static_cast<float>(turntable_->done) / turntable_->frames, ImVec2(120, 0),
+                       "turntable");
     ImGui::SameLine();
   }
   const Model& m = doc_->model();
   size_t verts = 0;
   for (const auto& mesh : m.meshes) verts += static_cast<size_t>(mesh.vertices.rows());
-  ImGui::Text("%.1f ms/frame | %zu splats, %zu mesh vertices | %s field: deform %.0f ms, upload %.0f ms, draw %.0f ms | last job %.0f ms%s%s | %s",
-              frame_ms_, m.splats.size(), verts, field_path_name(layer_pane_.field_path), free_pane_.deform_ms + layer_pane_.deform_ms,
-              free_pane_.upload_ms + layer_pane_.upload_ms + original_pane_.upload_ms,
-              free_pane_.draw_ms + layer_pane_.draw_ms + original_pane_.draw_ms, last_job_ms_, doc_->dirty() ? " | modified" : "",
-              folds_.empty() ? "" : " | FOLD-OVERS", status_.c_str());
+  ImGui::Text(
+      "%.1f ms/frame | %zu splats, %zu mesh vertices | %s field: deform %.0f ms, upload %.0f ms, draw %.0f "
+      "ms | last job %.0f ms%s%s | %s",
+      frame_ms_, m.splats.size(), verts, field_path_name(layer_pane_.field_path),
+      free_pane_.deform_ms + layer_pane_.deform_ms,
+      free_pane_.upload_ms + layer_pane_.upload_ms + original_pane_.upload_ms,
+      free_pane_.draw_ms + layer_pane_.draw_ms + original_pane_.draw_ms, last_job_ms_,
+      doc_->dirty() ? " | modified" : "", folds_.empty() ? "" : " | FOLD-OVERS", status_.c_str());
   ImGui::End();
 }
 
@@ -243,7 +264,8 @@ void App::draw_dialogs() {
     return ImGui::BeginPopupModal(id, nullptr, ImGuiWindowFlags_AlwaysAutoResize);
   };
   if (modal("Open", ask_open_)) {
-    ImGui::TextUnformatted("Model (.ply .splat .spz .obj .gltf .glb .off), project (.anamorph.json), or demo / demo-mesh");
+    ImGui::TextUnformatted(
+        "Model (.ply .splat .spz .obj .gltf .glb .off), project (.anamorph.json), or demo / demo-mesh");
     if (ImGui::IsWindowAppearing()) ImGui::SetKeyboardFocusHere();
     const bool enter = ImGui::InputText("path", &input_path_, ImGuiInputTextFlags_EnterReturnsTrue);
     if (ImGui::Button("Open") || enter) open(input_path_), ImGui::CloseCurrentPopup();
@@ -254,7 +276,8 @@ void App::draw_dialogs() {
   if (modal("Save as", ask_save_as_)) {
     if (ImGui::IsWindowAppearing()) ImGui::SetKeyboardFocusHere();
     const bool enter = ImGui::InputText("project file", &input_path_, ImGuiInputTextFlags_EnterReturnsTrue);
-    if ((ImGui::Button("Save") || enter) && !input_path_.empty()) save(input_path_), ImGui::CloseCurrentPopup();
+    if ((ImGui::Button("Save") || enter) && !input_path_.empty())
+      save(input_path_), ImGui::CloseCurrentPopup();
     ImGui::SameLine();
     if (ImGui::Button("Cancel")) ImGui::CloseCurrentPopup();
     ImGui::EndPopup();
@@ -266,7 +289,8 @@ void App::draw_dialogs() {
     ImGui::InputText("model file", &bake_path);
     if (ImGui::Button("Bake")) bake(bake_path), ImGui::CloseCurrentPopup();
     ImGui::Separator();
-    ImGui::TextUnformatted("Turntable: a full turn around the free view's elevation (.mp4, .gif or a folder)");
+    ImGui::TextUnformatted(
+        "Turntable: a full turn around the free view's elevation (.mp4, .gif or a folder)");
     ImGui::InputText("video", &video_path);
     ImGui::SliderInt("frames", &frames, 8, 360);
     if (ImGui::Button("Export turntable")) start_turntable(video_path, frames), ImGui::CloseCurrentPopup();
@@ -288,8 +312,10 @@ void App::draw_dialogs() {
   if (modal("Unsaved changes", ask_unsaved_)) {
     ImGui::TextUnformatted("The project has unsaved changes.");
     auto proceed = [this] {
-      if (quit_requested_) quit_ = true;
-      else if (!pending_open_.empty()) open_now(pending_open_);
+      if (quit_requested_)
+        quit_ = true;
+      else if (!pending_open_.empty())
+        open_now(pending_open_);
       quit_requested_ = false;
       pending_open_.clear();
     };
@@ -316,7 +342,8 @@ void App::draw_dialogs() {
         const Project rec = load_project(*offer_recovery_);
         doc_->execute(make_replace_layers(rec.layers));
         select_layer(rec.layers.empty() ? std::nullopt : std::optional<size_t>(0));
-        message("recovered " + std::to_string(rec.layers.size()) + " layers from the autosave (not saved yet)");
+        message("recovered " + std::to_string(rec.layers.size()) +
+                " layers from the autosave (not saved yet)");
       } catch (const Error& e) {
         message(std::string("recovery failed: ") + e.what(), true);
       }

@@ -63,20 +63,26 @@ void ScriptRunner::run(const ScriptCommand& c) {
     throw InputError("'" + s + "' is not pane1..pane4");
   };
   const std::string& n = c.name;
-  if (n == "open") app_.open_now(c.args[0]);
-  else if (n == "view") app_.set_free_view({deg_to_rad(c.number(0)), deg_to_rad(c.number(1))});
-  else if (n == "layer-view") app_.go_to_layer_view(layer());
-  else if (n == "new-layer") app_.new_layer_here(c.args.empty() ? "" : c.args[0]);
+  if (n == "open")
+    app_.open_now(c.args[0]);
+  else if (n == "view")
+    app_.set_free_view({deg_to_rad(c.number(0)), deg_to_rad(c.number(1))});
+  else if (n == "layer-view")
+    app_.go_to_layer_view(layer());
+  else if (n == "new-layer")
+    app_.new_layer_here(c.args.empty() ? "" : c.args[0]);
   else if (n == "select-layer") {
     if (static_cast<size_t>(c.integer(0)) >= doc.project().layers.size()) throw InputError("no such layer");
     app_.select_layer(static_cast<size_t>(c.integer(0)));
-  } else if (n == "add-handle") app_.add_handle_at_screen({c.number(0), c.number(1)});
+  } else if (n == "add-handle")
+    app_.add_handle_at_screen({c.number(0), c.number(1)});
   else if (n == "drag-handle") {
     app_.begin_drag(static_cast<size_t>(c.integer(0)));
     if (!app_.drag_) throw InputError("cannot drag handle " + c.args[0]);
     app_.update_drag({c.number(1), c.number(2)}, c.args.size() > 3 ? deg_to_rad(c.number(3)) : 0.0);
     app_.end_drag();
-  } else if (n == "remove-handle") app_.remove_handle(static_cast<size_t>(c.integer(0)));
+  } else if (n == "remove-handle")
+    app_.remove_handle(static_cast<size_t>(c.integer(0)));
   else if (n == "width") {
     ViewBasis b = doc.project().layers[layer()].basis;
     b.width_azimuth_deg = c.number(0), b.width_polar_deg = c.number(1);
@@ -86,20 +92,31 @@ void ScriptRunner::run(const ScriptCommand& c) {
     d.use_range = c.args[0] != "off";
     if (d.use_range) d.near = c.number(0), d.far = c.number(1);
     doc.execute(make_set_depth(layer(), d));
-  } else if (n == "enable" || n == "disable") doc.execute(make_set_layer_enabled(c.integer(0), n == "enable"));
-  else if (n == "delete-layer") doc.execute(make_remove_layer(c.integer(0))), app_.select_layer(std::nullopt);
-  else if (n == "duplicate-layer") doc.execute(make_duplicate_layer(c.integer(0)));
-  else if (n == "move-layer") doc.execute(make_move_layer(c.integer(0), c.integer(1)));
-  else if (n == "rename") doc.execute(make_rename_layer(c.integer(0), c.args[1]));
-  else if (n == "up") app_.set_up_axis(parse_up_axis(c.args[0]));
-  else if (n == "undo") app_.undo();
-  else if (n == "redo") app_.redo();
-  else if (n == "maximize") app_.maximized_ = pane_of(c.args[0]);
-  else if (n == "restore") app_.maximized_ = 0;
+  } else if (n == "enable" || n == "disable")
+    doc.execute(make_set_layer_enabled(c.integer(0), n == "enable"));
+  else if (n == "delete-layer")
+    doc.execute(make_remove_layer(c.integer(0))), app_.select_layer(std::nullopt);
+  else if (n == "duplicate-layer")
+    doc.execute(make_duplicate_layer(c.integer(0)));
+  else if (n == "move-layer")
+    doc.execute(make_move_layer(c.integer(0), c.integer(1)));
+  else if (n == "rename")
+    doc.execute(make_rename_layer(c.integer(0), c.args[1]));
+  else if (n == "up")
+    app_.set_up_axis(parse_up_axis(c.args[0]));
+  else if (n == "undo")
+    app_.undo();
+  else if (n == "redo")
+    app_.redo();
+  else if (n == "maximize")
+    app_.maximized_ = pane_of(c.args[0]);
+  else if (n == "restore")
+    app_.maximized_ = 0;
   else if (n == "screenshot") {
     if (c.args[0] != "window") pane_of(c.args[0]);
     app_.pending_screenshots_.push_back(c.args[0] + " " + c.args[1]);
-  } else if (n == "save") app_.save(c.args[0]);
+  } else if (n == "save")
+    app_.save(c.args[0]);
   else if (n == "time-frames") {
     timing_left_ = timing_total_ = std::max(1, c.integer(0));
     timing_line_ = c.line;
@@ -107,20 +124,31 @@ void ScriptRunner::run(const ScriptCommand& c) {
     cpu_times_.clear();
   } else if (n == "expect-layers" || n == "expect-handles") {
     const size_t want = static_cast<size_t>(c.integer(0));
-    const size_t have = n == "expect-layers" ? doc.project().layers.size() : doc.project().layers[layer()].rig.handles.size();
+    const size_t have =
+        n == "expect-layers" ? doc.project().layers.size() : doc.project().layers[layer()].rig.handles.size();
     if (have != want) fail(c, "expected " + std::to_string(want) + ", have " + std::to_string(have), 2);
-  } else if (n == "wait") wait_frames_ = c.integer(0);
-  else if (n == "reference") app_.set_reference(c.args[0] == "off" ? "" : c.args[0], c.args.size() > 1 ? static_cast<float>(c.number(1)) : 0.5f);
-  else if (n == "bake") app_.bake(c.args[0]);
-  else if (n == "turntable") app_.start_turntable(c.args[0], c.integer(1));
-  else if (n == "field") app_.set_field_path(parse_field_path(c.args[0], "field"));
+  } else if (n == "wait")
+    wait_frames_ = c.integer(0);
+  else if (n == "reference")
+    app_.set_reference(c.args[0] == "off" ? "" : c.args[0],
+                       c.args.size() > 1 ? static_cast<float>(c.number(1)) : 0.5f);
+  else if (n == "bake")
+    app_.bake(c.args[0]);
+  else if (n == "turntable")
+    app_.start_turntable(c.args[0], c.integer(1));
+  else if (n == "field")
+    app_.set_field_path(parse_field_path(c.args[0], "field"));
   else if (n == "expect-uploads") {
     const size_t want = static_cast<size_t>(c.integer(0)), have = app_.model_uploads();
     if (have != want)
-      fail(c, "expected the model uploaded " + std::to_string(want) + " times, it was uploaded " + std::to_string(have) +
-                  " times", 2);
-  } else if (n == "quit") app_.quit_ = true;
-  else throw InputError("command not handled");
+      fail(c,
+           "expected the model uploaded " + std::to_string(want) + " times, it was uploaded " +
+               std::to_string(have) + " times",
+           2);
+  } else if (n == "quit")
+    app_.quit_ = true;
+  else
+    throw InputError("command not handled");
 }
 
 // One timed frame: drag handle 0 of the selected layer by one more pixel and orbit the free view by
@@ -152,16 +180,16 @@ void ScriptRunner::frame_time(double ms, double cpu_ms) {
     double load[3] = {0, 0, 0};
     if (getloadavg(load, 3) < 1) load[0] = -1;
     const PaneRender& lp = app_.layer_pane_;
-    std::printf("time-frames: %zu frames, mean %.1f ms (median %.1f, min %.1f, max %.1f), process CPU time per frame "
-                "median %.1f ms (all threads), load average %.2f, %zu splats (%zu drawn, "
-                "%dx%d px), %s field, last frame: deform %.1f (layer pane) + %.1f (free pane) ms (GPU read-back "
-                "%.1f + %.1f ms), upload %.1f + %.1f ms, draw %.1f + %.1f + %.1f (original) ms\n",
-                times_.size(), mean, s[s.size() / 2], s.front(), s.back(), cpu[cpu.size() / 2], load[0],
-                app_.doc_->model().splats.size(),
-                lp.shown ? lp.shown->stats().splats_uploaded : size_t{0}, lp.camera.width, lp.camera.height,
-                field_path_name(lp.field_path), lp.deform_ms, app_.free_pane_.deform_ms, lp.readback_ms,
-                app_.free_pane_.readback_ms, lp.upload_ms, app_.free_pane_.upload_ms, lp.draw_ms,
-                app_.free_pane_.draw_ms, app_.original_pane_.draw_ms);
+    std::printf(
+        "time-frames: %zu frames, mean %.1f ms (median %.1f, min %.1f, max %.1f), process CPU time per frame "
+        "median %.1f ms (all threads), load average %.2f, %zu splats (%zu drawn, "
+        "%dx%d px), %s field, last frame: deform %.1f (layer pane) + %.1f (free pane) ms (GPU read-back "
+        "%.1f + %.1f ms), upload %.1f + %.1f ms, draw %.1f + %.1f + %.1f (original) ms\n",
+        times_.size(), mean, s[s.size() / 2], s.front(), s.back(), cpu[cpu.size() / 2], load[0],
+        app_.doc_->model().splats.size(), lp.shown ? lp.shown->stats().splats_uploaded : size_t{0},
+        lp.camera.width, lp.camera.height, field_path_name(lp.field_path), lp.deform_ms,
+        app_.free_pane_.deform_ms, lp.readback_ms, app_.free_pane_.readback_ms, lp.upload_ms,
+        app_.free_pane_.upload_ms, lp.draw_ms, app_.free_pane_.draw_ms, app_.original_pane_.draw_ms);
     std::fflush(stdout);
   }
 }

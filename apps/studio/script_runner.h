@@ -14,8 +14,8 @@ class App;
 class ScriptRunner {
  public:
   ScriptRunner(App& app, std::vector<ScriptCommand> commands);
-  void step();                   // at the start of a frame, when no job is running
-  void after_draw();             // after the frame is drawn, before the swap: screenshots
+  void step();                                // at the start of a frame, when no job is running
+  void after_draw();                          // after the frame is drawn, before the swap: screenshots
   void frame_time(double ms, double cpu_ms);  // the frame's wall time and the process's CPU time in it
   int exit_code() const { return exit_code_; }
   bool timing() const { return timing_left_ > 0 || timing_frame_; }  // inside time-frames

@@ -26,7 +26,9 @@ uint64_t mix(uint64_t h, double v) {
   return mix(h, bits);
 }
 
-double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
 
 void premultiplied_blend(const ImDrawList*, const ImDrawCmd*) {
   glBlendFuncSeparate(GL_ONE, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
@@ -78,7 +80,8 @@ void App::update_renders() {
     seen_view_ = free_view_;
   }
   // Scripts get full renders (deterministic screenshots), except while they time frames.
-  const bool preview = preview_.has_splats() && (!script_ || script_->timing()) && std::chrono::duration<double>(Clock::now() - last_change_).count() < 0.3;
+  const bool preview = preview_.has_splats() && (!script_ || script_->timing()) &&
+                       std::chrono::duration<double>(Clock::now() - last_change_).count() < 0.3;
   if (!preview && interactive_frame_) adapt_preview();  // the interaction ended
   interactive_frame_ = preview;
   const Model& source = preview ? preview_ : doc_->model();
@@ -88,9 +91,10 @@ void App::update_renders() {
     params.width = std::max(1, full_params.width / downscale);
     params.height = std::max(1, full_params.height / downscale);
     const bool identity = !deform || doc_->field().is_identity(v);
-    const uint64_t model_key = mix(identity ? 1 : mix(mix(mix(7, doc_->field_revision()), v.azimuth), v.polar),
-                                   uint64_t(preview));
-    uint64_t draw_key = mix(mix(mix(mix(model_key, v.azimuth), v.polar), params.radius), uint64_t(params.width));
+    const uint64_t model_key =
+        mix(identity ? 1 : mix(mix(mix(7, doc_->field_revision()), v.azimuth), v.polar), uint64_t(preview));
+    uint64_t draw_key =
+        mix(mix(mix(mix(model_key, v.azimuth), v.polar), params.radius), uint64_t(params.width));
     draw_key = mix(mix(draw_key, params.target.x()), params.target.y() + params.target.z());
     try {
       if (preview && !p.preview) {
@@ -103,14 +107,18 @@ void App::update_renders() {
       uint64_t& gen = preview ? p.preview_gen : p.full_gen;
       const uint64_t want = preview ? preview_gen_ : model_gen_;
       if (gen != want) {  // a newly opened model (or preview): uploaded once, shared by the other panes
-        if (DeformedRenderer* from = model_holder(preview)) dr.share_model(*from);
-        else dr.set_model(source);
+        if (DeformedRenderer* from = model_holder(preview))
+          dr.share_model(*from);
+        else
+          dr.set_model(source);
         gen = want;
         p.uploaded_key = ~0ull;
       }
       if (p.uploaded_key != model_key) {
-        if (identity) dr.update_rest();
-        else dr.update(doc_->field(), v);
+        if (identity)
+          dr.update_rest();
+        else
+          dr.update(doc_->field(), v);
         p.deform_ms = dr.stats().deform_ms;
         p.upload_ms = dr.stats().update_ms;
         p.readback_ms = dr.stats().readback_ms;
@@ -138,10 +146,12 @@ void App::update_renders() {
   // shows pane 2's render instead of deforming and drawing the same thing again.
   const OrbitParams fp = free_params();
   share_free_ = lv.view.azimuth == free_view_.azimuth && lv.view.polar == free_view_.polar &&
-                lv.camera.width == fp.width && lv.camera.height == fp.height && lv.camera.radius == fp.radius &&
-                lv.camera.fov_y == fp.fov_y && lv.camera.target == fp.target;
-  if (!share_free_) update(free_pane_, free_view_, fp, true);
-  else free_pane_.deform_ms = free_pane_.upload_ms = free_pane_.draw_ms = 0;
+                lv.camera.width == fp.width && lv.camera.height == fp.height &&
+                lv.camera.radius == fp.radius && lv.camera.fov_y == fp.fov_y && lv.camera.target == fp.target;
+  if (!share_free_)
+    update(free_pane_, free_view_, fp, true);
+  else
+    free_pane_.deform_ms = free_pane_.upload_ms = free_pane_.draw_ms = 0;
   update(original_pane_, free_view_, free_params(), false);
 }
 
@@ -153,7 +163,8 @@ void App::draw_panes() {
     draw_pane(maximized_, titles[maximized_ - 1], avail.x, avail.y);
     return;
   }
-  const float w = (avail.x - ImGui::GetStyle().ItemSpacing.x) / 2, h = (avail.y - ImGui::GetStyle().ItemSpacing.y) / 2;
+  const float w = (avail.x - ImGui::GetStyle().ItemSpacing.x) / 2,
+              h = (avail.y - ImGui::GetStyle().ItemSpacing.y) / 2;
   for (int pane = 1; pane <= 4; ++pane) {
     draw_pane(pane, titles[pane - 1], w, h);
     if (pane % 2 == 1) ImGui::SameLine();
@@ -162,11 +173,15 @@ void App::draw_panes() {
 
 void App::draw_pane(int pane, const char* title, float w, float h) {
   ImGui::PushID(pane);
-  ImGui::BeginChild("pane", ImVec2(w, h), true, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+  ImGui::BeginChild("pane", ImVec2(w, h), true,
+                    ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
   ImGui::TextUnformatted(title);
   ImGui::SameLine(ImGui::GetContentRegionAvail().x - 70 + ImGui::GetCursorPosX());
-  if (ImGui::SmallButton(maximized_ == pane ? "restore" : "maximise")) maximized_ = maximized_ == pane ? 0 : pane;
-  PaneRender& p = pane <= 2 || (pane == 3 && share_free_) ? layer_pane_ : pane == 3 ? free_pane_ : original_pane_;
+  if (ImGui::SmallButton(maximized_ == pane ? "restore" : "maximise"))
+    maximized_ = maximized_ == pane ? 0 : pane;
+  PaneRender& p = pane <= 2 || (pane == 3 && share_free_) ? layer_pane_
+                  : pane == 3                             ? free_pane_
+                                                          : original_pane_;
   const ImVec2 avail = ImGui::GetContentRegionAvail();
   const float aspect = static_cast<float>(p.camera.width) / std::max(1, p.camera.height);
   float dw = avail.x, dh = avail.x / aspect;
@@ -200,7 +215,8 @@ void App::draw_layer_overlay(const Eigen::Vector2f& origin, float scale) {
   const LayerView lv = layer_view_of(*doc_, free_view_, framing_);
   ImDrawList* dl = ImGui::GetWindowDrawList();
   auto to_screen = [&](const Eigen::Vector2d& q) {
-    return ImVec2(origin.x() + static_cast<float>(q.x()) * scale, origin.y() + static_cast<float>(q.y()) * scale);
+    return ImVec2(origin.x() + static_cast<float>(q.x()) * scale,
+                  origin.y() + static_cast<float>(q.y()) * scale);
   };
   if (!lv.rig) {
     dl->AddText(ImVec2(origin.x() + 8, origin.y() + 8), IM_COL32(60, 60, 60, 255),
@@ -227,7 +243,10 @@ void App::draw_layer_overlay(const Eigen::Vector2f& origin, float scale) {
     const ImU32 c = sel && *sel == j ? IM_COL32(255, 200, 0, 255) : IM_COL32(220, 30, 30, 255);
     dl->AddCircleFilled(now, 5.f, c);
     const float r = 11.f;  // rotation tick
-    dl->AddLine(now, ImVec2(now.x + r * std::cos(static_cast<float>(h.rotation)), now.y + r * std::sin(static_cast<float>(h.rotation))), c, 2.f);
+    dl->AddLine(now,
+                ImVec2(now.x + r * std::cos(static_cast<float>(h.rotation)),
+                       now.y + r * std::sin(static_cast<float>(h.rotation))),
+                c, 2.f);
   }
 }
 
@@ -254,16 +273,20 @@ void App::pane_input(int pane, const Eigen::Vector2f& origin, float scale) {
   }
   if (pane != 1 || busy()) return;
   if (ImGui::IsItemClicked(ImGuiMouseButton_Left)) {
-    if (const auto h = handle_near(mouse_px, 8.0 / scale)) begin_drag(*h);
-    else add_handle_at_screen(mouse_px);
+    if (const auto h = handle_near(mouse_px, 8.0 / scale))
+      begin_drag(*h);
+    else
+      add_handle_at_screen(mouse_px);
   }
   if (ImGui::IsItemClicked(ImGuiMouseButton_Right)) {
     if (const auto h = handle_near(mouse_px, 8.0 / scale)) remove_handle(*h);
   }
   if (drag_ && ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left, 1.f)) {
     const ImVec2 d = ImGui::GetMouseDragDelta(ImGuiMouseButton_Left, 0.f);
-    if (io.KeyShift) update_drag(Eigen::Vector2d::Zero(), 0.01 * d.x);  // Shift+drag rotates
-    else update_drag(Eigen::Vector2d(d.x / scale, d.y / scale), 0.0);
+    if (io.KeyShift)
+      update_drag(Eigen::Vector2d::Zero(), 0.01 * d.x);  // Shift+drag rotates
+    else
+      update_drag(Eigen::Vector2d(d.x / scale, d.y / scale), 0.0);
   }
   if (drag_ && !ImGui::IsMouseDown(ImGuiMouseButton_Left)) end_drag();
 }
@@ -296,7 +319,8 @@ void App::add_handle_at_screen(const Eigen::Vector2d& px) {
   if (!rest) {
     double bd = 10.0;
     for (long v = 0; v < V.rows(); ++v)
-      if (const double d = (V.row(v).transpose() - px).norm(); d < bd) bd = d, rest = rig.mesh.vertices.row(v).transpose();
+      if (const double d = (V.row(v).transpose() - px).norm(); d < bd)
+        bd = d, rest = rig.mesh.vertices.row(v).transpose();
   }
   if (!rest) {
     message("click inside the layer's silhouette to add a handle", true);
@@ -375,7 +399,8 @@ void App::set_reference(const std::string& path, float opacity) {
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, img.width, img.height, 0, GL_RGBA, GL_UNSIGNED_BYTE, img.data.data());
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, img.width, img.height, 0, GL_RGBA, GL_UNSIGNED_BYTE,
+                 img.data.data());
     glBindTexture(GL_TEXTURE_2D, 0);
     reference_path_ = path;
     message("reference image " + path + " (" + std::to_string(img.width) + "x" + std::to_string(img.height) +
@@ -386,7 +411,9 @@ void App::set_reference(const std::string& path, float opacity) {
 }
 
 Image App::pane_image(int pane) {
-  PaneRender& p = pane <= 2 || (pane == 3 && share_free_) ? layer_pane_ : pane == 3 ? free_pane_ : original_pane_;
+  PaneRender& p = pane <= 2 || (pane == 3 && share_free_) ? layer_pane_
+                  : pane == 3                             ? free_pane_
+                                                          : original_pane_;
   Image img = p.shown->read_back().rgba;
   const LayerView lv = layer_view_of(*doc_, free_view_, framing_);
   if (pane == 1 && lv.rig) img = draw_rig_overlay(img, *lv.rig, true);

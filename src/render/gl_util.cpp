@@ -84,12 +84,14 @@ Program make_program(const char* name, const char* vertex_src, const char* fragm
 }
 
 Program make_feedback_program(const char* name, const char* vertex_src, const char* fragment_src,
-                              const std::vector<const char*>& inputs, const std::vector<const char*>& varyings) {
+                              const std::vector<const char*>& inputs,
+                              const std::vector<const char*>& varyings) {
   const GLuint vs = compile(name, GL_VERTEX_SHADER, vertex_src);
   const GLuint fs = compile(name, GL_FRAGMENT_SHADER, fragment_src);
   return link(name, {vs, fs}, [&](GLuint p) {
     for (size_t i = 0; i < inputs.size(); ++i) glBindAttribLocation(p, static_cast<GLuint>(i), inputs[i]);
-    glTransformFeedbackVaryings(p, static_cast<GLsizei>(varyings.size()), varyings.data(), GL_SEPARATE_ATTRIBS);
+    glTransformFeedbackVaryings(p, static_cast<GLsizei>(varyings.size()), varyings.data(),
+                                GL_SEPARATE_ATTRIBS);
   });
 }
 

@@ -58,7 +58,8 @@ Program make_compute_program(const char* name, const char* compute_src);
 // A transform-feedback program: vertex inputs bound to locations 0, 1, … in order, the varyings
 // captured into separate buffers (binding i ← varyings[i]).
 Program make_feedback_program(const char* name, const char* vertex_src, const char* fragment_src,
-                              const std::vector<const char*>& inputs, const std::vector<const char*>& varyings);
+                              const std::vector<const char*>& inputs,
+                              const std::vector<const char*>& varyings);
 
 // A new buffer holding a copy of the first `bytes` bytes of src, copied on the GPU.
 Buffer copy_buffer(const Buffer& src, size_t bytes);

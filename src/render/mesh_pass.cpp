@@ -15,7 +15,6 @@ namespace anamorph {
 
 namespace {
 
-
 void upload_texture(MeshAttributes& gm, const Image& img, const std::string& mesh_name) {
   if (img.empty()) return;
   const size_t expected = static_cast<size_t>(img.width) * img.height * img.channels;
@@ -53,7 +52,6 @@ void upload_texture(MeshAttributes& gm, const Image& img, const std::string& mes
   glTextureParameteri(tex, GL_TEXTURE_WRAP_T, GL_REPEAT);
   gm.has_texture = true;
 }
-
 
 // Binds a float attribute array (comps floats per vertex) to the VAO at `location`.
 void bind_attribute(GLuint vao, const gl::Buffer& buf, GLuint location, int comps) {
@@ -137,8 +135,8 @@ void Renderer::upload_meshes(const std::vector<TriMesh>& meshes) {
     shared->has_colors = mesh.colors.rows() == nv;
     if (shared->has_colors) attach_attribute(vao, shared->colors, 3, 4, mesh.colors.data(), count);
     shared->indices = gl::make_buffer();
-    glNamedBufferData(shared->indices.get(), static_cast<GLsizeiptr>(idx.size() * sizeof(uint32_t)), idx.data(),
-                      GL_STATIC_DRAW);
+    glNamedBufferData(shared->indices.get(), static_cast<GLsizeiptr>(idx.size() * sizeof(uint32_t)),
+                      idx.data(), GL_STATIC_DRAW);
     glVertexArrayElementBuffer(vao, shared->indices.get());
     shared->index_count = static_cast<GLsizei>(idx.size());
     if (has_uvs) upload_texture(*shared, mesh.base_color_texture, mesh.name);
@@ -197,7 +195,8 @@ void Renderer::update_mesh_vertices(const std::vector<TriMesh>& meshes) {
       glNamedBufferSubData(gm.normals.get(), 0, bytes, normals.data());
     }
     // Bounds over the vertices the faces use (unused vertices may lie anywhere: over all is safe).
-    for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v) m.mesh_bounds.extend(mesh.vertices.row(v).transpose());
+    for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v)
+      m.mesh_bounds.extend(mesh.vertices.row(v).transpose());
   }
   gl::check_error("updating mesh vertices");
   m.stats.upload_ms = ms_since(t0);

@@ -24,8 +24,8 @@ void validate_camera(const Camera& c) {
   if (c.width < 1 || c.height < 1 || c.width > kMaxImageSide || c.height > kMaxImageSide)
     throw InputError("renderer: image size must be between 1 and " + std::to_string(kMaxImageSide) +
                      " px per side, got " + std::to_string(c.width) + "x" + std::to_string(c.height));
-  if (!(c.fx > 0) || !(c.fy > 0) || !std::isfinite(c.fx) || !std::isfinite(c.fy) ||
-      !std::isfinite(c.cx) || !std::isfinite(c.cy))
+  if (!(c.fx > 0) || !(c.fy > 0) || !std::isfinite(c.fx) || !std::isfinite(c.fy) || !std::isfinite(c.cx) ||
+      !std::isfinite(c.cy))
     throw InputError("renderer: camera intrinsics must be finite with fx, fy > 0, got fx=" +
                      std::to_string(c.fx) + " fy=" + std::to_string(c.fy));
   if (!c.R.allFinite() || !c.t.allFinite()) throw InputError("renderer: camera pose must be finite");
@@ -50,13 +50,14 @@ Eigen::Matrix4f projection_from_intrinsics(const Camera& c, float n, float f) {
 Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
   if (epoxy_gl_version() < 45)
     throw Error("renderer: needs a current OpenGL 4.5 context, got version " +
-                std::to_string(epoxy_gl_version()) + " (headless: use HeadlessContext; packages "
+                std::to_string(epoxy_gl_version()) +
+                " (headless: use HeadlessContext; packages "
                 "libegl1 libegl-mesa0 libgl1-mesa-dri)");
   impl_->splat_project = gl::make_compute_program("splat projection", shaders::kSplatProject);
   impl_->splat_draw = gl::make_program("splat quads", shaders::kSplatVertex, shaders::kSplatFragment);
   impl_->mesh_program = gl::make_program("mesh", shaders::kMeshVertex, shaders::kMeshFragment);
-  for (const auto& [format, program] : {std::pair{"rgba16f", &impl_->splat_tiles_f16},
-                                        std::pair{"rgba8", &impl_->splat_tiles_u8}}) {
+  for (const auto& [format, program] :
+       {std::pair{"rgba16f", &impl_->splat_tiles_f16}, std::pair{"rgba8", &impl_->splat_tiles_u8}}) {
     std::string src = shaders::kSplatTiles;
     src.replace(src.find("IMAGE_FORMAT"), 12, format);
     for (size_t at = src.find("TILE_SIZE"); at != std::string::npos; at = src.find("TILE_SIZE"))
@@ -213,7 +214,8 @@ std::vector<uint32_t> Renderer::draw_order() const {
   const Impl& m = *impl_;
   std::vector<uint32_t> ids(m.drawn_count);
   if (!ids.empty())
-    glGetNamedBufferSubData(m.order.buffer(), 0, static_cast<GLsizeiptr>(ids.size() * sizeof(uint32_t)), ids.data());
+    glGetNamedBufferSubData(m.order.buffer(), 0, static_cast<GLsizeiptr>(ids.size() * sizeof(uint32_t)),
+                            ids.data());
   gl::check_error("reading the draw order back");
   return ids;
 }

@@ -66,9 +66,9 @@ struct Renderer::Impl {
   // Geometry on the GPU (update_splat_geometry_gpu): splat_positions and splat_data.cov6/extent are
   // stale, culling and sorting run on the GPU (splat_gpu_sort.cpp).
   bool gpu_geometry = false;
-  size_t gpu_invalid = 0;                               // invalid splats of the GPU geometry
-  size_t drawn_count = 0;                               // ids in `order` after the last draw
-  gl::Program splat_keys, splat_sort, splat_order;      // compiled on first use
+  size_t gpu_invalid = 0;                           // invalid splats of the GPU geometry
+  size_t drawn_count = 0;                           // ids in `order` after the last draw
+  gl::Program splat_keys, splat_sort, splat_order;  // compiled on first use
   gl::GrowingBuffer sort_items, counters;
 
   std::vector<GpuMesh> meshes;

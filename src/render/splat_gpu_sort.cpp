@@ -25,9 +25,7 @@ struct Counters {
   std::array<uint32_t, 3> lo{~0u, ~0u, ~0u}, hi{0u, 0u, 0u};
 };
 
-float from_order_key(uint32_t k) {
-  return std::bit_cast<float>((k & 0x80000000u) ? (k & 0x7FFFFFFFu) : ~k);
-}
+float from_order_key(uint32_t k) { return std::bit_cast<float>((k & 0x80000000u) ? (k & 0x7FFFFFFFu) : ~k); }
 
 void reset_counters(gl::GrowingBuffer& b) {
   const Counters c;
@@ -103,8 +101,10 @@ size_t Renderer::Impl::gpu_cull_and_sort(const Camera& cam, float z_min, float z
   const Eigen::Vector3f t = cam.t.cast<float>();
   // The footprint bound of cull_splats, computed the same way (float limits of the J clamp).
   const float k = kSplatFrustumClamp;
-  const float x_lo = static_cast<float>(-k * cam.cx / cam.fx), x_hi = static_cast<float>(k * (cam.width - cam.cx) / cam.fx);
-  const float y_lo = static_cast<float>(-k * cam.cy / cam.fy), y_hi = static_cast<float>(k * (cam.height - cam.cy) / cam.fy);
+  const float x_lo = static_cast<float>(-k * cam.cx / cam.fx),
+              x_hi = static_cast<float>(k * (cam.width - cam.cx) / cam.fx);
+  const float y_lo = static_cast<float>(-k * cam.cy / cam.fy),
+              y_hi = static_cast<float>(k * (cam.height - cam.cy) / cam.fy);
   const float tx = std::max(std::abs(x_lo), std::abs(x_hi)), ty = std::max(std::abs(y_lo), std::abs(y_hi));
   const float gain = std::max(static_cast<float>(cam.fx) * std::sqrt(1.f + tx * tx),
                               static_cast<float>(cam.fy) * std::sqrt(1.f + ty * ty));
@@ -116,8 +116,10 @@ size_t Renderer::Impl::gpu_cull_and_sort(const Camera& cam, float z_min, float z
   glUniform3fv(glGetUniformLocation(kp, "u_t"), 1, t.data());
   glUniform4f(glGetUniformLocation(kp, "u_intr"), static_cast<float>(cam.fx), static_cast<float>(cam.fy),
               static_cast<float>(cam.cx), static_cast<float>(cam.cy));
-  glUniform2f(glGetUniformLocation(kp, "u_size"), static_cast<float>(cam.width), static_cast<float>(cam.height));
-  glUniform2f(glGetUniformLocation(kp, "u_z"), std::max(z_min, kSplatNearZ), std::min(z_max, std::numeric_limits<float>::max()));
+  glUniform2f(glGetUniformLocation(kp, "u_size"), static_cast<float>(cam.width),
+              static_cast<float>(cam.height));
+  glUniform2f(glGetUniformLocation(kp, "u_z"), std::max(z_min, kSplatNearZ),
+              std::min(z_max, std::numeric_limits<float>::max()));
   glUniform1f(glGetUniformLocation(kp, "u_gain"), gain);
   glBindTextureUnit(0, pos.texture());
   glBindTextureUnit(1, cov.texture());

@@ -91,7 +91,8 @@ void Renderer::update_splat_geometry(const float* positions, const float* cov6, 
     throw InputError("renderer: update_splat_geometry got " + std::to_string(n) +
                      " splats, but the last upload_splats had " + std::to_string(uploaded) +
                      " (upload the cloud again when its size changes)");
-  update_splat_geometry_data(positions, cov6, sh_rotation_wxyz, n, m.splat_data, m.splat_positions, m.splat_bounds);
+  update_splat_geometry_data(positions, cov6, sh_rotation_wxyz, n, m.splat_data, m.splat_positions,
+                             m.splat_bounds);
   m.pos.upload(m.splat_positions.data(), n * 3 * sizeof(float));
   m.cov.upload(m.splat_data.cov6.data(), n * 6 * sizeof(float));
   m.has_sh_rotation = sh_rotation_wxyz != nullptr && n > 0;
@@ -102,8 +103,8 @@ void Renderer::update_splat_geometry(const float* positions, const float* cov6, 
   m.stats.geometry_update_ms = ms_since(t0);
 }
 
-void Renderer::update_splat_geometry_gpu(unsigned int positions, unsigned int cov6, unsigned int sh_rotation_wxyz,
-                                         size_t n) {
+void Renderer::update_splat_geometry_gpu(unsigned int positions, unsigned int cov6,
+                                         unsigned int sh_rotation_wxyz, size_t n) {
   const auto t0 = Clock::now();
   Impl& m = *impl_;
   const size_t uploaded = static_cast<size_t>(m.splat_positions.rows());
@@ -194,7 +195,8 @@ void Renderer::Impl::draw_splats(const Camera& cam, float n, float f, const Rend
   if (method == SplatRasterizer::kAuto) method = default_rasterizer;
   // Software GL rasterises quads slowly and tiles stop early once a pixel is opaque, so tiles win there
   // (figures: docs/performance.md, "Rendering"); on hardware rasterisation, quads.
-  if (method == SplatRasterizer::kAuto) method = software_gl ? SplatRasterizer::kTiles : SplatRasterizer::kQuads;
+  if (method == SplatRasterizer::kAuto)
+    method = software_gl ? SplatRasterizer::kTiles : SplatRasterizer::kQuads;
   // Tiles are binned on the CPU, which does not hold GPU geometry: quads then.
   const bool tiles = method == SplatRasterizer::kTiles && !gpu_geometry;
   stats.used_tiles = tiles;

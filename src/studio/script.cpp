@@ -20,18 +20,23 @@ struct Arity {
 
 const std::map<std::string, Arity>& commands() {
   static const std::map<std::string, Arity> table = {
-      {"open", {1, 1, -1, -1}},         {"view", {2, 2, 0, 2}},          {"layer-view", {0, 0, -1, -1}},
-      {"new-layer", {0, 1, -1, -1}},    {"select-layer", {1, 1, 0, 1}},  {"add-handle", {2, 2, 0, 2}},
-      {"drag-handle", {3, 4, 0, 4}},    {"remove-handle", {1, 1, 0, 1}}, {"width", {2, 2, 0, 2}},
-      {"depth", {1, 2, -1, -1}},        {"enable", {1, 1, 0, 1}},        {"disable", {1, 1, 0, 1}},
-      {"delete-layer", {1, 1, 0, 1}},   {"duplicate-layer", {1, 1, 0, 1}}, {"move-layer", {2, 2, 0, 2}},
-      {"rename", {2, 2, 0, 1}},         {"undo", {0, 0, -1, -1}},        {"redo", {0, 0, -1, -1}},
-      {"maximize", {1, 1, -1, -1}},     {"restore", {0, 0, -1, -1}},     {"screenshot", {2, 2, -1, -1}},
-      {"save", {1, 1, -1, -1}},         {"time-frames", {1, 1, 0, 1}},   {"expect-layers", {1, 1, 0, 1}},
-      {"expect-handles", {1, 1, 0, 1}}, {"wait", {1, 1, 0, 1}},          {"bake", {1, 1, -1, -1}},
-      {"reference", {1, 2, 1, 2}},      {"up", {1, 1, -1, -1}},
-      {"turntable", {2, 2, 1, 2}},          {"quit", {0, 0, -1, -1}},
-      {"field", {1, 1, -1, -1}},        {"expect-uploads", {1, 1, 0, 1}},
+      {"open", {1, 1, -1, -1}},         {"view", {2, 2, 0, 2}},
+      {"layer-view", {0, 0, -1, -1}},   {"new-layer", {0, 1, -1, -1}},
+      {"select-layer", {1, 1, 0, 1}},   {"add-handle", {2, 2, 0, 2}},
+      {"drag-handle", {3, 4, 0, 4}},    {"remove-handle", {1, 1, 0, 1}},
+      {"width", {2, 2, 0, 2}},          {"depth", {1, 2, -1, -1}},
+      {"enable", {1, 1, 0, 1}},         {"disable", {1, 1, 0, 1}},
+      {"delete-layer", {1, 1, 0, 1}},   {"duplicate-layer", {1, 1, 0, 1}},
+      {"move-layer", {2, 2, 0, 2}},     {"rename", {2, 2, 0, 1}},
+      {"undo", {0, 0, -1, -1}},         {"redo", {0, 0, -1, -1}},
+      {"maximize", {1, 1, -1, -1}},     {"restore", {0, 0, -1, -1}},
+      {"screenshot", {2, 2, -1, -1}},   {"save", {1, 1, -1, -1}},
+      {"time-frames", {1, 1, 0, 1}},    {"expect-layers", {1, 1, 0, 1}},
+      {"expect-handles", {1, 1, 0, 1}}, {"wait", {1, 1, 0, 1}},
+      {"bake", {1, 1, -1, -1}},         {"reference", {1, 2, 1, 2}},
+      {"up", {1, 1, -1, -1}},           {"turntable", {2, 2, 1, 2}},
+      {"quit", {0, 0, -1, -1}},         {"field", {1, 1, -1, -1}},
+      {"expect-uploads", {1, 1, 0, 1}},
   };
   return table;
 }
@@ -53,7 +58,8 @@ double ScriptCommand::number(size_t i) const {
 
 int ScriptCommand::integer(size_t i) const {
   const double v = number(i);
-  if (v < 0 || v != std::floor(v) || v > 1e9) fail("script", line, name + ": '" + args[i] + "' is not an index ≥ 0");
+  if (v < 0 || v != std::floor(v) || v > 1e9)
+    fail("script", line, name + ": '" + args[i] + "' is not an index ≥ 0");
   return static_cast<int>(v);
 }
 
@@ -74,9 +80,9 @@ std::vector<ScriptCommand> parse_script(const std::string& text, const std::stri
     if (it == commands().end()) fail(what, line, "unknown command '" + c.name + "'");
     const Arity& a = it->second;
     if (c.args.size() < a.min || c.args.size() > a.max)
-      fail(what, line, c.name + " takes " + std::to_string(a.min) +
-                           (a.max != a.min ? ".." + std::to_string(a.max) : "") + " arguments, got " +
-                           std::to_string(c.args.size()));
+      fail(what, line,
+           c.name + " takes " + std::to_string(a.min) + (a.max != a.min ? ".." + std::to_string(a.max) : "") +
+               " arguments, got " + std::to_string(c.args.size()));
     for (int i = a.numeric_from; i >= 0 && i < a.numeric_to && static_cast<size_t>(i) < c.args.size(); ++i) {
       try {
         c.number(static_cast<size_t>(i));

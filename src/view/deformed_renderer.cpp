@@ -3,22 +3,23 @@
 
 #include <chrono>
 
-#include "anamorph/core/error.h"
-
 #include "anamorph/apply/apply_mesh.h"
+#include "anamorph/core/error.h"
 
 namespace anamorph {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
 
 bool same_camera(const Camera& a, const Camera& b) {
   return a.R == b.R && a.t == b.t && a.fx == b.fx && a.fy == b.fy && a.cx == b.cx && a.cy == b.cy;
 }
 bool same_depth(const LayerDepth& a, const LayerDepth& b) {
-  return a.min_depth == b.min_depth && a.min_depth_falloff == b.min_depth_falloff && a.use_range == b.use_range &&
-         a.near == b.near && a.far == b.far && a.falloff == b.falloff;
+  return a.min_depth == b.min_depth && a.min_depth_falloff == b.min_depth_falloff &&
+         a.use_range == b.use_range && a.near == b.near && a.far == b.far && a.falloff == b.falloff;
 }
 
 }  // namespace
@@ -106,7 +107,8 @@ void DeformedRenderer::Shared::sync_gpu_field(const DeformationField& field) {
     for (size_t k = 0; k < L.size() && !full; ++k) {
       if (L[k].warp.get() == packed[k].warp) continue;
       AffineTriangulation t;
-      if (!affine_triangulation(*L[k].warp, &t) || static_cast<size_t>(t.triangles.rows()) != gpu_data.info[k].tri_count) {
+      if (!affine_triangulation(*L[k].warp, &t) ||
+          static_cast<size_t>(t.triangles.rows()) != gpu_data.info[k].tri_count) {
         full = true;  // a new rig mesh: new tables
         break;
       }
@@ -169,10 +171,12 @@ void DeformedRenderer::update_gpu(const DeformationField& field, const OrbitView
   for (size_t i = 0; i < sm.meshes.size(); ++i) {
     const TriMesh& m = sm.meshes[i];
     TriMesh& d = deformed_meshes_[i];
-    if (d.vertices.rows() != m.vertices.rows() || d.faces.rows() != m.faces.rows()) d = m;  // static parts once
+    if (d.vertices.rows() != m.vertices.rows() || d.faces.rows() != m.faces.rows())
+      d = m;  // static parts once
     const bool normals = m.normals.rows() == m.vertices.rows() && m.normals.rows() > 0;
-    gpu.deform_points(m.vertices.data(), normals ? m.normals.data() : nullptr, static_cast<size_t>(m.vertices.rows()),
-                      d.vertices.data(), normals ? d.normals.data() : nullptr);
+    gpu.deform_points(m.vertices.data(), normals ? m.normals.data() : nullptr,
+                      static_cast<size_t>(m.vertices.rows()), d.vertices.data(),
+                      normals ? d.normals.data() : nullptr);
     gpu_ms += gpu.last_pass_ms();
   }
   stats_.gpu_pass_ms = gpu_ms;
@@ -187,7 +191,8 @@ void DeformedRenderer::update(const DeformationField& field, const OrbitView& v)
   if (!model_) throw InputError("DeformedRenderer: no model (call set_model first)");
   if (path_ == FieldPath::kGpu || (path_ == FieldPath::kAuto && gpu_path_for(field))) {
     if (!field_gpu_supported(field))
-      throw InputError("GPU field: the project has a layer whose 2D warp is not a rig warp; use the CPU field");
+      throw InputError(
+          "GPU field: the project has a layer whose 2D warp is not a rig warp; use the CPU field");
     update_gpu(field, v);
     return;
   }

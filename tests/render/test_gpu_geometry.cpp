@@ -60,8 +60,8 @@ SplatCloud test_cloud(size_t n, unsigned seed) {
     const auto r = static_cast<Eigen::Index>(i);
     s.positions(r, 2) += 3.f;
     if (i % 3 == 0) s.positions(r, 2) = std::round(s.positions(r, 2) * 20.f) / 20.f;
-    if (i % 97 == 5) s.positions(r, 2) = -1.f;                    // behind
-    if (i % 101 == 7) s.positions(r, 0) = 40.f;                   // far outside the image
+    if (i % 97 == 5) s.positions(r, 2) = -1.f;   // behind
+    if (i % 101 == 7) s.positions(r, 0) = 40.f;  // far outside the image
     if (i % 211 == 9) s.positions(r, 1) = std::numeric_limits<float>::quiet_NaN();
     if (i % 223 == 11) s.opacity_logits[r] = std::numeric_limits<float>::quiet_NaN();
   }

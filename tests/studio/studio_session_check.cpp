@@ -59,10 +59,11 @@ void check_killed_session(const fs::path& exe, const fs::path& dir, const Projec
   std::ofstream(dir / "session4.txt") << "open crash.anamorph.json\nexpect-layers 1\ndrag-handle 0 -25 15\n"
                                          "time-frames 100000000\n";
   // The studio's own pid (exec keeps it), the session's exit status when xvfb-run returns.
-  const std::string cmd = "cd '" + dir.string() + "' && (HOME='" + dir.string() +
-                          "' xvfb-run -a -s '-screen 0 1600x1000x24' sh -c 'echo $$ > studio4.pid; exec \"$0\" \"$@\"' '" +
-                          exe.string() + "' --script session4.txt --demo-splats 30000 --no-recent --autosave 0.5" +
-                          " > log4.txt 2>&1; echo $? > session4.rc) &";
+  const std::string cmd =
+      "cd '" + dir.string() + "' && (HOME='" + dir.string() +
+      "' xvfb-run -a -s '-screen 0 1600x1000x24' sh -c 'echo $$ > studio4.pid; exec \"$0\" \"$@\"' '" +
+      exe.string() + "' --script session4.txt --demo-splats 30000 --no-recent --autosave 0.5" +
+      " > log4.txt 2>&1; echo $? > session4.rc) &";
   if (std::system(cmd.c_str()) != 0) {
     check(false, "starting the fourth session");
     return;
@@ -77,14 +78,16 @@ void check_killed_session(const fs::path& exe, const fs::path& dir, const Projec
     try {
       if (fs::exists(autosave)) {
         const Project a = load_project(autosave);
-        edited = a.layers.size() == 1 && a.layers[0].rig.handles.size() == 4 &&
-                 (a.layers[0].rig.handles[0].translation - saved.layers[0].rig.handles[0].translation).norm() > 1;
+        edited =
+            a.layers.size() == 1 && a.layers[0].rig.handles.size() == 4 &&
+            (a.layers[0].rig.handles[0].translation - saved.layers[0].rig.handles[0].translation).norm() > 1;
       }
     } catch (const Error&) {
       // an autosave is replaced atomically, so this would be a failure; load_project below says so
     }
   }
-  check(pid > 0 && edited, "the studio autosaved the edit while the drag goes on (pid " + std::to_string(pid) + ")");
+  check(pid > 0 && edited,
+        "the studio autosaved the edit while the drag goes on (pid " + std::to_string(pid) + ")");
   if (pid <= 0) return;
   std::this_thread::sleep_for(std::chrono::milliseconds(700));  // more autosaves of the ongoing drag
   check(kill(pid, SIGKILL) == 0, "SIGKILL sent to the studio in the middle of the drag");
@@ -92,24 +95,28 @@ void check_killed_session(const fs::path& exe, const fs::path& dir, const Projec
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   int rc = -1;
   std::ifstream(dir / "session4.rc") >> rc;
-  check(rc != 0 && rc != -1, "the killed session did not end normally (xvfb-run status " + std::to_string(rc) + ")");
+  check(rc != 0 && rc != -1,
+        "the killed session did not end normally (xvfb-run status " + std::to_string(rc) + ")");
   std::ifstream in(project, std::ios::binary);
   std::stringstream now;
   now << in.rdbuf();
   check(now.str() == project_bytes, "the project file is untouched by the killed session");
   try {
     const Project a = load_project(autosave);
-    check(a.layers.size() == 1 && (a.layers[0].rig.handles[0].translation -
-                                   saved.layers[0].rig.handles[0].translation).norm() > 1,
-          "the autosave left by the killed studio loads and holds the moved handle");
+    check(
+        a.layers.size() == 1 &&
+            (a.layers[0].rig.handles[0].translation - saved.layers[0].rig.handles[0].translation).norm() > 1,
+        "the autosave left by the killed studio loads and holds the moved handle");
   } catch (const Error& e) {
     check(false, std::string("the autosave left by the killed studio loads: ") + e.what());
   }
   size_t stray = 0;
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
-    if (name.rfind(".crash.autosave.json.tmp-", 0) == 0) fs::remove(e.path());  // killed mid-autosave
-    else if (name.find("crash") != std::string::npos && name != "crash.anamorph.json" && name != "crash.autosave.json")
+    if (name.rfind(".crash.autosave.json.tmp-", 0) == 0)
+      fs::remove(e.path());  // killed mid-autosave
+    else if (name.find("crash") != std::string::npos && name != "crash.anamorph.json" &&
+             name != "crash.autosave.json")
       ++stray;
   }
   check(stray == 0, "no other file named after the project is left");
@@ -175,16 +182,18 @@ quit
           max_diff = std::max<size_t>(max_diff, std::abs(int(cpu.pixel(x, y)[c]) - int(gpu.pixel(x, y)[c])));
       }
     const size_t total = static_cast<size_t>(cpu.width) * cpu.height;
-    std::printf("pane %s: GPU field vs CPU field: %zu of %zu px differ by more than 8 levels, largest %zu\n", pane,
-                off, total, max_diff);
+    std::printf("pane %s: GPU field vs CPU field: %zu of %zu px differ by more than 8 levels, largest %zu\n",
+                pane, off, total, max_diff);
     check(gpu.width == cpu.width && gpu.height == cpu.height && off == 0 && max_diff <= 8,
-          std::string("pane ") + pane + ": the GPU field renders as the CPU field (within 8 levels everywhere)");
+          std::string("pane ") + pane +
+              ": the GPU field renders as the CPU field (within 8 levels everywhere)");
   }
   size_t shown = 0;
   const Image gpu2 = read_image(dir / "field_gpu2.png");
   for (int y = 0; y < gpu2.height && gpu2.width == before.width; ++y)
     for (int x = 0; x < gpu2.width; ++x) shown += differs(before, gpu2, x, y);
-  check(shown > 300, "the GPU field shows the edit in the layer pane (" + std::to_string(shown) + " px from the rest)");
+  check(shown > 300,
+        "the GPU field shows the edit in the layer pane (" + std::to_string(shown) + " px from the rest)");
 }
 
 }  // namespace
@@ -240,10 +249,12 @@ quit
 )";
   std::ofstream(dir / "session.txt") << script;
   // Runs a session script in a 1600×1000 virtual screen, HOME in the work folder; returns its exit status.
-  auto run_session = [&](const std::string& script_file, const std::string& log_file, const std::string& extra = "") {
+  auto run_session = [&](const std::string& script_file, const std::string& log_file,
+                         const std::string& extra = "") {
     const std::string cmd = "cd '" + dir.string() + "' && HOME='" + dir.string() +
-                            "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() + "' --script " + script_file +
-                            " --demo-splats 30000 --no-recent " + extra + " > " + log_file + " 2>&1";
+                            "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() + "' --script " +
+                            script_file + " --demo-splats 30000 --no-recent " + extra + " > " + log_file +
+                            " 2>&1";
     return std::system(cmd.c_str());
   };
   const int rc = run_session("session.txt", "log.txt");
@@ -258,7 +269,8 @@ quit
     std::ifstream in(dir / "out.anamorph.json");
     std::stringstream ss;
     ss << in.rdbuf();
-    check(project_to_json(p) == ss.str(), "the saved project reloads equal (project_to_json of load_project)");
+    check(project_to_json(p) == ss.str(),
+          "the saved project reloads equal (project_to_json of load_project)");
     check(p.layers.size() == 1 && p.layers[0].rig.handles.size() == 4, "1 layer with 4 handles saved");
     if (p.layers.size() != 1 || p.layers[0].rig.handles.size() != 4) return 1;
     const RigHandle& h = p.layers[0].rig.handles[0];
@@ -278,8 +290,8 @@ quit
         if (d < 40) near_changed += ch;
         if (d > 160) far_total++, far_changed += ch;
       }
-    std::printf("covered %zu px, changed near the handle %zu px, changed far from it %zu of %zu px\n", covered,
-                near_changed, far_changed, far_total);
+    std::printf("covered %zu px, changed near the handle %zu px, changed far from it %zu of %zu px\n",
+                covered, near_changed, far_changed, far_total);
     check(covered > 10000, "the bunny is visible in the layer pane");
     check(near_changed > 300, "pixels changed where the handle moved");
     check(far_changed < far_total / 200, "almost nothing changed far from the handle (< 0.5%)");
@@ -300,9 +312,11 @@ quit
     size_t ref_diff = 0;
     for (int y = 0; y < wr.height && wr.width == win.width && wr.height == win.height; ++y)
       for (int x = 0; x < wr.width; ++x) ref_diff += differs(win, wr, x, y, 8);
-    check(ref_diff > 2000, "the reference image shows over the layer panes (" + std::to_string(ref_diff) + " px)");
+    check(ref_diff > 2000,
+          "the reference image shows over the layer panes (" + std::to_string(ref_diff) + " px)");
     const Model baked = load_model(dir / "baked.ply");
-    check(baked.splats.size() == 30000, "bake wrote the deformed demo (" + std::to_string(baked.splats.size()) + " splats)");
+    check(baked.splats.size() == 30000,
+          "bake wrote the deformed demo (" + std::to_string(baked.splats.size()) + " splats)");
     bool frames = true;
     for (int i = 0; i < 4; ++i) {
       char name[32];
@@ -313,7 +327,8 @@ quit
     check(ls.str().find("time-frames: 10 frames") != std::string::npos, "the timing command reports");
     // expect-uploads 1 passed (else the session's exit code): the four panes and the turntable drew
     // the model from one upload.
-    check(ls.str().find("expected the model uploaded") == std::string::npos, "the panes and the turntable share one upload");
+    check(ls.str().find("expected the model uploaded") == std::string::npos,
+          "the panes and the turntable share one upload");
     // A second session: reopen the saved project and edit its layers.
     std::ofstream(dir / "session2.txt") << R"(# reopen and edit layers
 open out.anamorph.json
@@ -335,17 +350,22 @@ expect-layers 2
 save out2.anamorph.json
 quit
 )";
-    check(run_session("session2.txt", "log2.txt") == 0, "the second session (reopen, duplicate, move, rename, disable, depth, delete, undo) exits with 0");
+    check(run_session("session2.txt", "log2.txt") == 0,
+          "the second session (reopen, duplicate, move, rename, disable, depth, delete, undo) exits with 0");
     const Project q = load_project(dir / "out2.anamorph.json");
-    check(q.layers.size() == 2 && q.layers[0].name == "copy" && q.layers[1].name == "head" && q.layers[0].enabled &&
-              !q.layers[1].enabled,
+    check(q.layers.size() == 2 && q.layers[0].name == "copy" && q.layers[1].name == "head" &&
+              q.layers[0].enabled && !q.layers[1].enabled,
           "layers reordered, renamed and disabled as scripted");
     check(q.layers.size() == 2 && q.layers[0].depth.use_range && q.layers[0].depth.near == 2 &&
               q.layers[0].depth.far == 5 && !q.layers[1].depth.use_range,
           "the depth range is set on the selected layer only");
-    check(q.layers.size() == 2 && project_to_json(Project{q.model_path, q.model_checksum, q.blend, {q.layers[1]}}) ==
-                                      project_to_json(Project{p.model_path, p.model_checksum, p.blend,
-                                                              {[&] { ProjectLayer l = p.layers[0]; l.enabled = false; return l; }()}}),
+    check(q.layers.size() == 2 &&
+              project_to_json(Project{q.model_path, q.model_checksum, q.blend, {q.layers[1]}}) ==
+                  project_to_json(Project{p.model_path, p.model_checksum, p.blend, {[&] {
+                                            ProjectLayer l = p.layers[0];
+                                            l.enabled = false;
+                                            return l;
+                                          }()}}),
           "the original layer survived the round trip unchanged (but for being disabled)");
     // A third session: the demo opened with the wrong up axis is turned from the Model menu's command.
     std::ofstream(dir / "session3.txt") << R"(# turn the model (Model > Up axis), undo, redo, save
@@ -363,15 +383,19 @@ redo
 save up.anamorph.json
 quit
 )";
-    check(run_session("session3.txt", "log3.txt") == 0, "the third session (up -y, undo, redo, save) exits with 0");
+    check(run_session("session3.txt", "log3.txt") == 0,
+          "the third session (up -y, undo, redo, save) exits with 0");
     const Image up = read_image(dir / "up_plus.png"), down = read_image(dir / "up_minus.png"),
                 back = read_image(dir / "up_back.png");
     // Turned upside down about X, the front silhouette is the vertical mirror of the upright one.
-    auto covered_at = [](const Image& im, int x, int y) { return im.pixel(x, y)[0] < 250 || im.pixel(x, y)[1] < 250; };
+    auto covered_at = [](const Image& im, int x, int y) {
+      return im.pixel(x, y)[0] < 250 || im.pixel(x, y)[1] < 250;
+    };
     size_t both_mirror = 0, either_mirror = 0, both_plain = 0, either_plain = 0, back_diff = 0;
     for (int y = 0; y < up.height && down.height == up.height && down.width == up.width; ++y)
       for (int x = 0; x < up.width; ++x) {
-        const bool a = covered_at(up, x, up.height - 1 - y), b = covered_at(down, x, y), upright = covered_at(up, x, y);
+        const bool a = covered_at(up, x, up.height - 1 - y), b = covered_at(down, x, y),
+                   upright = covered_at(up, x, y);
         both_mirror += a && b;
         either_mirror += a || b;
         both_plain += upright && b;
@@ -380,10 +404,11 @@ quit
       }
     const double iou_mirror = either_mirror ? double(both_mirror) / either_mirror : 0,
                  iou_plain = either_plain ? double(both_plain) / either_plain : 1;
-    std::printf("up -y: silhouette IoU with the mirrored upright one %.3f, with the upright one %.3f\n", iou_mirror,
-                iou_plain);
+    std::printf("up -y: silhouette IoU with the mirrored upright one %.3f, with the upright one %.3f\n",
+                iou_mirror, iou_plain);
     check(iou_mirror > 0.85 && iou_plain < iou_mirror - 0.1, "up -y turns the model upside down");
-    check(back.width == up.width && back_diff == 0, "undo turns it back (" + std::to_string(back_diff) + " px differ)");
+    check(back.width == up.width && back_diff == 0,
+          "undo turns it back (" + std::to_string(back_diff) + " px differ)");
     check(load_project(dir / "up.anamorph.json").up == UpAxis::kMinusY, "the saved project records up -y");
     check_field_paths(run_session, dir, before);
     check_killed_session(exe, dir, p);

@@ -4,7 +4,9 @@
 //
 // Image tolerance: both paths draw through the same renderer from geometry equal to float rounding
 // (test_gpu_field: |Δμ'| ~1e-7 of the model size, ΔΣ' ≤ 3e-4 relative): at most 2 levels of 255 per
-// channel anywhere (a depth-sort tie or an α at the 1/255 cut flipping), mean ≤ 0.02.
+// channel anywhere (a depth-sort tie or an α at the 1/255 cut flipping), mean ≤ 0.02. The GPU path's
+// splats stay on the GPU and are drawn with quads, so both paths draw with quads here (quads and tiles
+// agree within 8-bit rounding: test_renderer_splats).
 #include <gtest/gtest.h>
 
 #include <memory>
@@ -35,7 +37,8 @@ Scene make_scene(Renderer& r) {
   for (Eigen::Index i = 0; i < mesh.vertices.rows(); ++i) mesh.vertices(i, 0) += 0.9f;
   s.model.meshes.push_back(mesh);
   s.op = frame_model(s.model, {.fov_deg = 50.0, .width = 200, .height = 200});
-  const MaskRenderer masks = [&r](const Model& m, const Camera& c, const std::optional<Eigen::Vector2f>& range) {
+  const MaskRenderer masks = [&r](const Model& m, const Camera& c,
+                                  const std::optional<Eigen::Vector2f>& range) {
     RenderOptions o;
     o.depth_range = range;
     return r.render(m, c, o).mask;
@@ -47,7 +50,8 @@ Scene make_scene(Renderer& r) {
     req.basis.width_azimuth_deg = req.basis.width_polar_deg = 25.0;
     const Camera cam = make_orbit_camera(req.view, s.op);
     HandleScript script;
-    script.handles.push_back({.at = cam.project(demo_feature_point("left_ear_tip").position.cast<double>()), .translate = {14, -10}});
+    script.handles.push_back({.at = cam.project(demo_feature_point("left_ear_tip").position.cast<double>()),
+                              .translate = {14, -10}});
     script.handles.push_back({.at = cam.project(demo_feature_point("belly").position.cast<double>())});
     script.handles.push_back({.at = cam.project(demo_feature_point("right_foot").position.cast<double>())});
     s.project.layers.push_back(author_layer(s.project, s.model, req, script, masks));
@@ -63,14 +67,16 @@ TEST(FieldPaths, GpuFieldDrawsWhatTheCpuFieldDraws) {
   DeformedRenderer gpu(*r), cpu(*r);
   gpu.set_field_path(FieldPath::kGpu);
   cpu.set_field_path(FieldPath::kCpu);
+  RenderOptions quads;
+  quads.splat_rasterizer = SplatRasterizer::kQuads;
   for (double az : {0.0, 20.0, 40.0, 180.0}) {
     const OrbitView v{deg_to_rad(az), deg_to_rad(10.0)};
     const Camera cam = make_orbit_camera(v, s.op);
     gpu.set_model(s.model);
-    const Image a = gpu.render(s.field, v, cam).rgba;
+    const Image a = gpu.render(s.field, v, cam, quads).rgba;
     EXPECT_EQ(gpu.stats().path, FieldPath::kGpu);
     cpu.set_model(s.model);
-    const Image b = cpu.render(s.field, v, cam).rgba;
+    const Image b = cpu.render(s.field, v, cam, quads).rgba;
     EXPECT_EQ(cpu.stats().path, FieldPath::kCpu);
     const test::Diff d = test::image_diff(a, b);
     EXPECT_LE(d.max, 2) << "azimuth " << az;
@@ -87,9 +93,9 @@ TEST(FieldPaths, GpuFieldDrawsWhatTheCpuFieldDraws) {
   const OrbitView v{deg_to_rad(40.0), deg_to_rad(10.0)};
   const Camera cam = make_orbit_camera(v, s.op);
   gpu.set_model(s.model);
-  const Image a = gpu.render(s.field, v, cam).rgba;
+  const Image a = gpu.render(s.field, v, cam, quads).rgba;
   cpu.set_model(s.model);
-  EXPECT_LE(test::image_diff(a, cpu.render(s.field, v, cam).rgba).max, 2);
+  EXPECT_LE(test::image_diff(a, cpu.render(s.field, v, cam, quads).rgba).max, 2);
 }
 
 // Panes of the studio: three renderers draw one upload (share_model), each at its own view and on its

@@ -81,12 +81,12 @@ struct RendererStats {
   // Transfers of a model to the GPU since construction: upload_splats / upload_meshes calls (the
   // fallback of update_mesh_vertices included); share_model and geometry updates do not count.
   size_t splat_uploads = 0, mesh_uploads = 0;
-  double upload_ms = 0;               // last upload: CPU preparation (covariances) + buffer transfers
-  double geometry_update_ms = 0;      // last update_splat_geometry: CPU pass + buffer transfers
-  double sort_ms = 0;                 // last draw: CPU culling and radix sort (+ tile binning with kTiles)
-  double draw_ms = 0;                 // last draw: everything else until glFinish (GPU work included)
-  double splat_project_ms = 0;        // part of draw_ms: the splat projection pass (with set_profiling)
-  double readback_ms = 0;             // last read_back: glReadPixels + conversion
+  double upload_ms = 0;           // last upload: CPU preparation (covariances) + buffer transfers
+  double geometry_update_ms = 0;  // last update_splat_geometry: CPU pass + buffer transfers
+  double sort_ms = 0;             // last draw: CPU culling and radix sort (+ tile binning with kTiles)
+  double draw_ms = 0;             // last draw: everything else until glFinish (GPU work included)
+  double splat_project_ms = 0;    // part of draw_ms: the splat projection pass (with set_profiling)
+  double readback_ms = 0;         // last read_back: glReadPixels + conversion
 };
 
 // Creates and owns a headless GL 4.5 core context (EGL, surfaceless Mesa or a GPU) and makes it

@@ -43,11 +43,11 @@ const char* field_path_name(FieldPath path);  // "auto", "cpu", "gpu"
 FieldPath parse_field_path(const std::string& text, const std::string& what = "--field");
 
 struct DeformedDrawStats {
-  double deform_ms = 0;  // field evaluation: splats (μ', Σ', rotations) and meshes
-  double update_ms = 0;  // handing the new geometry to the renderer
+  double deform_ms = 0;              // field evaluation: splats (μ', Σ', rotations) and meshes
+  double update_ms = 0;              // handing the new geometry to the renderer
   FieldPath path = FieldPath::kCpu;  // the path the last update took (kCpu or kGpu)
-  double gpu_pass_ms = 0;  // GPU time of the last field pass (kGpu with set_gpu_timing), else 0
-  double readback_ms = 0;  // kGpu with set_gpu_readback: reading μ', Σ', rotations back, else 0
+  double gpu_pass_ms = 0;            // GPU time of the last field pass (kGpu with set_gpu_timing), else 0
+  double readback_ms = 0;            // kGpu with set_gpu_readback: reading μ', Σ', rotations back, else 0
 };
 
 class DeformedRenderer {
@@ -79,7 +79,8 @@ class DeformedRenderer {
   void update(const DeformationField& field, const OrbitView& v);
   void update_rest();
   // Deforms the model for view v and draws it through cam (no read-back: see Renderer::read_back).
-  void draw(const DeformationField& field, const OrbitView& v, const Camera& cam, const RenderOptions& options = {});
+  void draw(const DeformationField& field, const OrbitView& v, const Camera& cam,
+            const RenderOptions& options = {});
   // The undeformed model (rest geometry, no SH rotation).
   void draw_rest(const Camera& cam, const RenderOptions& options = {});
   // The same with the image read back.
