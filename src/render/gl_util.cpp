@@ -84,12 +84,14 @@ Program make_program(const char* name, const char* vertex_src, const char* fragm
 }
 
 Program make_feedback_program(const char* name, const char* vertex_src, const char* fragment_src,
-                              const std::vector<const char*>& inputs, const std::vector<const char*>& varyings) {
+                              const std::vector<const char*>& inputs,
+                              const std::vector<const char*>& varyings) {
   const GLuint vs = compile(name, GL_VERTEX_SHADER, vertex_src);
   const GLuint fs = compile(name, GL_FRAGMENT_SHADER, fragment_src);
   return link(name, {vs, fs}, [&](GLuint p) {
     for (size_t i = 0; i < inputs.size(); ++i) glBindAttribLocation(p, static_cast<GLuint>(i), inputs[i]);
-    glTransformFeedbackVaryings(p, static_cast<GLsizei>(varyings.size()), varyings.data(), GL_SEPARATE_ATTRIBS);
+    glTransformFeedbackVaryings(p, static_cast<GLsizei>(varyings.size()), varyings.data(),
+                                GL_SEPARATE_ATTRIBS);
   });
 }
 
@@ -124,6 +126,18 @@ void BufferTexture::upload(const void* data, size_t bytes) {
   const bool realloc = buffer_.upload(data, bytes);
   if (!texture_.get()) texture_ = make_texture(GL_TEXTURE_BUFFER);
   if (realloc) glTextureBuffer(texture_.get(), format_, buffer_.get());
+}
+
+void BufferTexture::copy_from_buffer(GLuint src, size_t bytes) {
+  upload(nullptr, bytes);
+  if (bytes > 0) glCopyNamedBufferSubData(src, buffer(), 0, 0, static_cast<GLsizeiptr>(bytes));
+}
+
+Buffer copy_buffer(const Buffer& src, size_t bytes) {
+  Buffer b = make_buffer();
+  glNamedBufferData(b.get(), static_cast<GLsizeiptr>(bytes), nullptr, GL_STATIC_DRAW);
+  if (bytes > 0) glCopyNamedBufferSubData(src.get(), b.get(), 0, 0, static_cast<GLsizeiptr>(bytes));
+  return b;
 }
 
 }  // namespace anamorph::gl

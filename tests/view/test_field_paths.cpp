@@ -4,7 +4,9 @@
 //
 // Image tolerance: both paths draw through the same renderer from geometry equal to float rounding
 // (test_gpu_field: |Δμ'| ~1e-7 of the model size, ΔΣ' ≤ 3e-4 relative): at most 2 levels of 255 per
-// channel anywhere (a depth-sort tie or an α at the 1/255 cut flipping), mean ≤ 0.02.
+// channel anywhere (a depth-sort tie or an α at the 1/255 cut flipping), mean ≤ 0.02. The GPU path's
+// splats stay on the GPU and are drawn with quads, so both paths draw with quads here (quads and tiles
+// agree within 8-bit rounding: test_renderer_splats).
 #include <gtest/gtest.h>
 
 #include <memory>
@@ -35,7 +37,8 @@ Scene make_scene(Renderer& r) {
   for (Eigen::Index i = 0; i < mesh.vertices.rows(); ++i) mesh.vertices(i, 0) += 0.9f;
   s.model.meshes.push_back(mesh);
   s.op = frame_model(s.model, {.fov_deg = 50.0, .width = 200, .height = 200});
-  const MaskRenderer masks = [&r](const Model& m, const Camera& c, const std::optional<Eigen::Vector2f>& range) {
+  const MaskRenderer masks = [&r](const Model& m, const Camera& c,
+                                  const std::optional<Eigen::Vector2f>& range) {
     RenderOptions o;
     o.depth_range = range;
     return r.render(m, c, o).mask;
@@ -47,7 +50,8 @@ Scene make_scene(Renderer& r) {
     req.basis.width_azimuth_deg = req.basis.width_polar_deg = 25.0;
     const Camera cam = make_orbit_camera(req.view, s.op);
     HandleScript script;
-    script.handles.push_back({.at = cam.project(demo_feature_point("left_ear_tip").position.cast<double>()), .translate = {14, -10}});
+    script.handles.push_back({.at = cam.project(demo_feature_point("left_ear_tip").position.cast<double>()),
+                              .translate = {14, -10}});
     script.handles.push_back({.at = cam.project(demo_feature_point("belly").position.cast<double>())});
     script.handles.push_back({.at = cam.project(demo_feature_point("right_foot").position.cast<double>())});
     s.project.layers.push_back(author_layer(s.project, s.model, req, script, masks));
@@ -63,14 +67,16 @@ TEST(FieldPaths, GpuFieldDrawsWhatTheCpuFieldDraws) {
   DeformedRenderer gpu(*r), cpu(*r);
   gpu.set_field_path(FieldPath::kGpu);
   cpu.set_field_path(FieldPath::kCpu);
+  RenderOptions quads;
+  quads.splat_rasterizer = SplatRasterizer::kQuads;
   for (double az : {0.0, 20.0, 40.0, 180.0}) {
     const OrbitView v{deg_to_rad(az), deg_to_rad(10.0)};
     const Camera cam = make_orbit_camera(v, s.op);
     gpu.set_model(s.model);
-    const Image a = gpu.render(s.field, v, cam).rgba;
+    const Image a = gpu.render(s.field, v, cam, quads).rgba;
     EXPECT_EQ(gpu.stats().path, FieldPath::kGpu);
     cpu.set_model(s.model);
-    const Image b = cpu.render(s.field, v, cam).rgba;
+    const Image b = cpu.render(s.field, v, cam, quads).rgba;
     EXPECT_EQ(cpu.stats().path, FieldPath::kCpu);
     const test::Diff d = test::image_diff(a, b);
     EXPECT_LE(d.max, 2) << "azimuth " << az;
@@ -87,9 +93,49 @@ TEST(FieldPaths, GpuFieldDrawsWhatTheCpuFieldDraws) {
   const OrbitView v{deg_to_rad(40.0), deg_to_rad(10.0)};
   const Camera cam = make_orbit_camera(v, s.op);
   gpu.set_model(s.model);
-  const Image a = gpu.render(s.field, v, cam).rgba;
+  const Image a = gpu.render(s.field, v, cam, quads).rgba;
   cpu.set_model(s.model);
-  EXPECT_LE(test::image_diff(a, cpu.render(s.field, v, cam).rgba).max, 2);
+  EXPECT_LE(test::image_diff(a, cpu.render(s.field, v, cam, quads).rgba).max, 2);
+}
+
+// Panes of the studio: three renderers draw one upload (share_model), each at its own view and on its
+// own path; the GPU field's outputs, shared too, are copied per renderer, so a pane deformed on the
+// GPU keeps its view when another pane runs the pass. Each image equals the same draw by a renderer
+// of its own (same path: identical up to one level).
+TEST(FieldPaths, PanesSharingOneUploadDrawTheirOwnViews) {
+  ANAMORPH_REQUIRE_GL(r);
+  Scene s = make_scene(*r);
+  Renderer r2, r3;
+  DeformedRenderer a(*r), b(r2), c(r3);
+  a.set_model(s.model);
+  b.share_model(a);
+  c.share_model(b);
+  EXPECT_EQ(r2.stats().splat_uploads + r3.stats().splat_uploads, 0u);
+  a.set_field_path(FieldPath::kGpu);
+  b.set_field_path(FieldPath::kGpu);
+  c.set_field_path(FieldPath::kCpu);
+  const OrbitView va{deg_to_rad(0.0), deg_to_rad(10.0)}, vb{deg_to_rad(40.0), deg_to_rad(10.0)};
+  const Camera ca = make_orbit_camera(va, s.op), cb = make_orbit_camera(vb, s.op);
+  a.update(s.field, va);
+  b.update(s.field, vb);  // the shared GPU field now holds vb's splats
+  c.update(s.field, va);
+  r->draw(ca);
+  const Image ia = r->read_back().rgba;
+  r2.draw(cb);
+  const Image ib = r2.read_back().rgba;
+  r3.draw(ca);
+  const Image ic = r3.read_back().rgba;
+  EXPECT_EQ(r2.stats().splat_uploads + r3.stats().splat_uploads, 0u);
+
+  Renderer own_gl;
+  DeformedRenderer own(own_gl);
+  own.set_model(s.model);
+  own.set_field_path(FieldPath::kGpu);
+  EXPECT_LE(test::image_diff(ia, own.render(s.field, va, ca).rgba).max, 1) << "pane a kept its view";
+  EXPECT_LE(test::image_diff(ib, own.render(s.field, vb, cb).rgba).max, 1);
+  own.set_field_path(FieldPath::kCpu);
+  EXPECT_LE(test::image_diff(ic, own.render(s.field, va, ca).rgba).max, 1);
+  EXPECT_GT(test::image_diff(ia, ib).max, 40) << "the two views differ";
 }
 
 TEST(FieldPaths, AutoTakesTheCpuOnSoftwareGlAndNonRigWarpsAreAnError) {
