@@ -4,3 +4,15 @@ foreach(mod io rig field apply project render view cli studio)
   add_subdirectory(${mod})
 endforeach()
 add_subdirectory(install)
+# The web export in headless Chromium (tests/web/test_export_web.mjs); exit 77 = skipped: Chromium cannot
+# start or web/node_modules is absent (install-deps.sh runs `npm ci`).
+if(TARGET anamorph)
+  find_program(ANAMORPH_NODE node)
+  if(ANAMORPH_NODE)
+    add_test(NAME web_export COMMAND ${ANAMORPH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/test_export_web.mjs
+             --anamorph $<TARGET_FILE:anamorph> --web ${PROJECT_SOURCE_DIR}/web --work ${CMAKE_CURRENT_BINARY_DIR}/web_export)
+  else()
+    add_test(NAME web_export COMMAND sh -c "echo 'web_export: SKIP: node is not installed (scripts/packages.txt: nodejs)'; exit 77")
+  endif()
+  set_tests_properties(web_export PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200)
+endif()

@@ -11,7 +11,10 @@ add_executable(anamorph
   cmd_rig.cpp
   cmd_warp.cpp
   cmd_benchmark.cpp
+  cmd_export_web.cpp
   turntable.cpp)
 target_link_libraries(anamorph PRIVATE anamorph::anamorph anamorph::version anamorph::project anamorph::render anamorph::view CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb)
 anamorph_warnings(anamorph)
+# export-web's default runtime folder (the player and web/node_modules after `npm ci`).
+target_compile_definitions(anamorph PRIVATE ANAMORPH_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
 install(TARGETS anamorph RUNTIME DESTINATION bin)

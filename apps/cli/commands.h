@@ -16,5 +16,6 @@ void add_demo_command(CLI::App& app);
 void add_rig_command(CLI::App& app);   // cmd_rig.cpp
 void add_warp_command(CLI::App& app);  // cmd_warp.cpp
 void add_benchmark_command(CLI::App& app);
+void add_export_web_command(CLI::App& app);  // cmd_export_web.cpp
 
 }  // namespace anamorph::cli

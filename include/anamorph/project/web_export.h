@@ -1,0 +1,86 @@
+// The web export (`anamorph export-web`): a self-contained folder that any static web server can serve,
+// in which the view-dependent field stays live in a browser. The page runs the one GLSL source of the
+// field (render/shaders/field.glsl) inside Spark, a three.js Gaussian-splat renderer, as a per-splat
+// modifier; Spark depth-sorts the splats after its modifiers run, i.e. by their deformed centres.
+//
+// The folder (written to a temporary next to it and renamed into place, so it is complete or absent):
+//   index.html            the player page (orbit/zoom, a button per layer's key view, "original" toggle)
+//   anamorph-field.js     the ES module: loads the field and adds it to a Spark SplatMesh
+//   anamorph-player.js    the page's own script
+//   field.glsl            the field's GLSL source, exactly as the desktop renderer compiles it
+//   field.json            the manifest (below); field.bin the tables (below)
+//   model.ply             the model, Y-up, as the project's layers were authored on it
+//   vendor/               three.js and Spark, copied from web/node_modules (with their licences)
+//   anamorph-export.json  marks the folder as an export (so --force only ever replaces an export)
+//
+// field.bin, version 1 (little-endian): "ANMFIELD", u32 version, u32 width, u32 layer_rows,
+// u32 uint_rows, u32 tri_rows, u32 0, u32 0, then the four tables of anamorph/field/field_gpu_data.h
+// in this order, each width × rows texels: layers (RGBA32F), uints (R32UI), tri_rest (RGBA32F),
+// tri_map (RGBA32F). field.json ("format": "anamorph-web-field", "version": 1) names the binary, its
+// size and the tables' offsets, the blend mode, the weight cutoff, the page's framing (orbit target,
+// radius, vertical fov, size) and per layer its name, enabled flag, key view (degrees), the basis
+// (kind, σ_θ, σ_η: B = exp(−σ_θ Δθ² − σ_η Δη²), or exp(−σ_θ angle²) for the geodesic kind) and the
+// rig's own orbit camera.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "anamorph/core/camera.h"
+#include "anamorph/field/deformation_field.h"
+#include "anamorph/field/field_gpu_data.h"
+#include "anamorph/model/model.h"
+#include "anamorph/project/project.h"
+
+namespace anamorph {
+
+constexpr int kWebFieldVersion = 1;
+// WebGL2 guarantees textures of 2048 × 2048 and 256 array layers (MAX_TEXTURE_SIZE, MAX_ARRAY_TEXTURE_LAYERS).
+constexpr int kWebMaxTextureSize = 2048;
+// Spark keeps splats in 2048 × 2048 layers of a 2D array texture: the guaranteed WebGL2 limit.
+constexpr size_t kWebMaxSplats = size_t{2048} * 2048 * 256;
+
+enum class WebModelFormat { kPly, kSpz };
+
+struct WebExportOptions {
+  bool force = false;                    // replace an existing export (never any other folder)
+  WebModelFormat format = WebModelFormat::kPly;
+  int width = 800, height = 800;         // the page's canvas (the framing of `render`), px
+  size_t max_splats = kWebMaxSplats;     // refuse bigger models (InputError naming the limit)
+  int max_texture_size = kWebMaxTextureSize;  // the field tables' width and most rows
+};
+
+// What the export needs besides the project. field_glsl: the shader source (render/field_shader.h's
+// field_glsl(), passed in so that this library stays free of the renderer). runtime_dir: the web/
+// folder of the source tree (web/src and web/node_modules after `npm ci`).
+struct WebExportInputs {
+  std::filesystem::path project_path;
+  std::string field_glsl;
+  std::filesystem::path runtime_dir;
+};
+
+struct WebExportResult {
+  size_t splats = 0;
+  size_t layers = 0;
+  size_t field_bytes = 0;             // field.bin
+  std::vector<std::string> files;     // relative paths written
+};
+
+// Loads the project, checks its model (InputError when it is missing or its checksum differs from the
+// project's), and writes the export to out_dir. InputError for an existing out_dir without force, a
+// non-export folder even with force, a mesh model (not supported by the web player yet), the VDG
+// blend (the player computes composition weights only), a model beyond options.max_splats or field
+// tables beyond options.max_texture_size (both name the limit), a missing runtime (names `npm ci`).
+WebExportResult export_web(const std::filesystem::path& out_dir, const WebExportInputs& inputs,
+                           const WebExportOptions& options = {});
+
+// The field tables as field.bin's bytes (the layout above).
+std::string web_field_binary(const FieldGpuData& data);
+// field.json's text for a project, its field's packed tables, the framing of the page and the model's file.
+std::string web_field_manifest(const Project& project, const DeformationField& field, const FieldGpuData& data,
+                               const OrbitParams& framing, const std::string& model_file, size_t splat_count);
+
+}  // namespace anamorph

@@ -1,0 +1,261 @@
+// The web export: the field's tables as a versioned binary + JSON manifest, the model, the player and
+// its third-party runtime, written as one folder that appears complete or not at all.
+#include "anamorph/project/web_export.h"
+
+#include <unistd.h>
+
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <system_error>
+
+#include "anamorph/apply/orient.h"
+#include "anamorph/core/error.h"
+#include "anamorph/field/view_basis.h"
+#include "anamorph/io/atomic_file.h"
+#include "anamorph/io/splat_io.h"
+#include "anamorph/model/framing.h"
+
+namespace anamorph {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+static_assert(std::endian::native == std::endian::little, "field.bin is written as the host's bytes");
+
+namespace {
+
+constexpr const char* kMarker = "anamorph-export.json";
+
+// The player's files in the source tree (web/src) and the third-party files in web/node_modules,
+// with their place in the export.
+struct RuntimeFile {
+  const char* from;  // relative to the runtime folder (web/)
+  const char* to;    // relative to the export
+};
+constexpr RuntimeFile kRuntimeFiles[] = {
+    {"src/index.html", "index.html"},
+    {"src/anamorph-field.js", "anamorph-field.js"},
+    {"src/anamorph-player.js", "anamorph-player.js"},
+    {"node_modules/three/build/three.module.js", "vendor/three/three.module.js"},
+    {"node_modules/three/build/three.core.js", "vendor/three/three.core.js"},
+    {"node_modules/three/examples/jsm/postprocessing/Pass.js", "vendor/three/addons/postprocessing/Pass.js"},
+    {"node_modules/three/examples/jsm/controls/OrbitControls.js", "vendor/three/addons/controls/OrbitControls.js"},
+    {"node_modules/three/LICENSE", "vendor/three/LICENSE"},
+    {"node_modules/@sparkjsdev/spark/dist/spark.module.js", "vendor/spark/spark.module.js"},
+    {"node_modules/@sparkjsdev/spark/LICENSE", "vendor/spark/LICENSE"},
+};
+
+void put_u32(std::string& out, uint32_t v) {
+  char b[4];
+  std::memcpy(b, &v, 4);
+  out.append(b, 4);
+}
+
+template <class T>
+void put_array(std::string& out, const std::vector<T>& v) {
+  out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+
+json view_json(const OrbitView& v) {
+  return {{"azimuth_deg", rad_to_deg(v.azimuth)}, {"polar_deg", rad_to_deg(v.polar)}};
+}
+
+json orbit_json(const OrbitParams& p) {
+  return {{"target", {p.target.x(), p.target.y(), p.target.z()}},
+          {"radius", p.radius},
+          {"fov_deg", rad_to_deg(p.fov_y)},
+          {"width", p.width},
+          {"height", p.height}};
+}
+
+// A unique sibling of `path` (same folder, so that the final rename does not cross file systems).
+fs::path sibling(const fs::path& path, const char* tag) {
+  static std::mt19937_64 rng{std::random_device{}()};
+  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  return dir / ("." + path.filename().string() + tag + std::to_string(::getpid()) + "-" + std::to_string(rng() % 1000000000));
+}
+
+void copy_runtime_file(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  fs::create_directories(to.parent_path(), ec);
+  if (ec) throw IoError("cannot create folder '" + to.parent_path().string() + "': " + ec.message());
+  if (!fs::copy_file(from, to, fs::copy_options::overwrite_existing, ec) || ec)
+    throw IoError("cannot copy '" + from.string() + "' to '" + to.string() + "': " + ec.message());
+}
+
+void write_bytes(const fs::path& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.close();
+  if (!out) throw IoError("cannot write '" + path.string() + "'");
+}
+
+// Refuses out_dir unless it is absent, or (with force) an empty folder or an earlier export.
+void check_destination(const fs::path& out_dir, bool force) {
+  std::error_code ec;
+  const fs::file_status st = fs::symlink_status(out_dir, ec);
+  if (!fs::exists(st)) return;
+  if (!fs::is_directory(st))
+    throw InputError("-o: '" + out_dir.string() + "' exists and is not a folder; not replacing it");
+  if (!force) throw InputError("-o: '" + out_dir.string() + "' exists (pass --force to replace an earlier export)");
+  const bool empty = fs::is_empty(out_dir, ec);
+  if (!empty && !fs::exists(out_dir / kMarker))
+    throw InputError("-o: '" + out_dir.string() + "' is not an Anamorph web export (no " + kMarker +
+                     "); --force replaces only an export, never another folder");
+}
+
+}  // namespace
+
+std::string web_field_binary(const FieldGpuData& d) {
+  std::string out;
+  out.reserve(32 + d.bytes());
+  out.append("ANMFIELD", 8);
+  put_u32(out, kWebFieldVersion);
+  put_u32(out, static_cast<uint32_t>(d.width));
+  put_u32(out, static_cast<uint32_t>(d.layer_rows()));
+  put_u32(out, static_cast<uint32_t>(d.uint_rows()));
+  put_u32(out, static_cast<uint32_t>(d.tri_rows()));
+  put_u32(out, 0);
+  put_u32(out, 0);
+  put_array(out, d.layers);
+  put_array(out, d.uints);
+  put_array(out, d.tri_rest);
+  put_array(out, d.tri_map);
+  return out;
+}
+
+std::string web_field_manifest(const Project& project, const DeformationField& field, const FieldGpuData& d,
+                               const OrbitParams& framing, const std::string& model_file, size_t splat_count) {
+  const size_t layers_at = 32, uints_at = layers_at + 4 * d.layers.size();
+  const size_t rest_at = uints_at + 4 * d.uints.size(), map_at = rest_at + 4 * d.tri_rest.size();
+  json layers = json::array();
+  for (size_t i = 0; i < project.layers.size(); ++i) {
+    const ProjectLayer& l = project.layers[i];
+    const bool geodesic = l.basis.kind == BasisKind::kGeodesic;
+    layers.push_back({{"name", l.name},
+                      {"enabled", l.enabled},
+                      {"view", view_json(l.rig.view)},
+                      {"basis",
+                       {{"kind", geodesic ? "geodesic" : "separable"},
+                        {"sigma_azimuth", basis_sigma_from_width_deg(l.basis.width_azimuth_deg)},
+                        {"sigma_polar", basis_sigma_from_width_deg(l.basis.width_polar_deg)},
+                        {"width_azimuth_deg", l.basis.width_azimuth_deg},
+                        {"width_polar_deg", l.basis.width_polar_deg}}},
+                      {"camera", orbit_json(l.rig.camera)},
+                      {"triangles", d.info[i].tri_count}});
+  }
+  json m = {{"format", "anamorph-web-field"},
+            {"version", kWebFieldVersion},
+            {"binary", "field.bin"},
+            {"bytes", 32 + d.bytes()},
+            {"tables",
+             {{"width", d.width},
+              {"width_log2", d.width_log2},
+              {"layer_rows", d.layer_rows()},
+              {"uint_rows", d.uint_rows()},
+              {"tri_rows", d.tri_rows()},
+              {"offsets", {{"layers", layers_at}, {"uints", uints_at}, {"tri_rest", rest_at}, {"tri_map", map_at}}},
+              {"texels", {{"layers", d.layers.size() / 4}, {"uints", d.uints.size()}, {"tri", d.tri_rest.size() / 4}}},
+              {"cell_px", d.cell_px}}},
+            {"shader", "field.glsl"},
+            {"blend", "composition"},
+            {"weight_cutoff", field.options().weight_cutoff},
+            {"max_active", kFieldGpuMaxActive},
+            {"model", {{"file", model_file}, {"splats", splat_count}}},
+            {"framing", orbit_json(framing)},
+            {"layers", layers}};
+  return m.dump(1) + "\n";
+}
+
+WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, const WebExportOptions& o) {
+  if (out_dir.empty()) throw InputError("-o: an output folder is needed");
+  check_destination(out_dir, o.force);
+  if (o.format == WebModelFormat::kSpz)
+    throw InputError("--format spz: the SPZ writer is not in this build yet; use --format ply");
+  if (in.field_glsl.empty()) throw InputError("export-web: no field shader source");
+  for (const RuntimeFile& f : kRuntimeFiles)
+    if (!fs::exists(in.runtime_dir / f.from))
+      throw InputError("export-web: the web runtime file '" + (in.runtime_dir / f.from).string() +
+                       "' is missing (run `npm ci` in the web/ folder of the source tree, or pass --web-dir)");
+
+  // The project and its model: missing or changed models are refused (the layers were rigged on it).
+  const Project project = load_project(in.project_path);
+  const std::string model_path = resolve_model_path(project, in.project_path);
+  if (!is_builtin_model(model_path) && !fs::exists(model_path))
+    throw InputError("project '" + in.project_path.string() + "': its model '" + model_path + "' is missing");
+  if (!model_matches_checksum(project, in.project_path))
+    throw InputError("project '" + in.project_path.string() + "': its model '" + model_path +
+                     "' changed since the project was made (checksum differs from " + project.model_checksum +
+                     "); the layers would not fit it");
+  if (project.blend == BlendMode::kVdg)
+    throw InputError("project '" + in.project_path.string() +
+                     "': the VDG blend is not supported by the web player (composition only)");
+  Model model = load_model_or_builtin(model_path);
+  to_y_up(model, project.up);
+  if (model.has_meshes())
+    throw InputError("project '" + in.project_path.string() + "': meshes are not supported by the web player yet");
+  if (!model.has_splats()) throw InputError("project '" + in.project_path.string() + "': the model has no splats");
+  const size_t n = model.splats.size();
+  if (n > o.max_splats)
+    throw InputError("model '" + model_path + "' has " + std::to_string(n) + " splats; WebGL2 textures hold at most " +
+                     std::to_string(o.max_splats) + " (2048 x 2048 x 256 texels, Spark's packed layout)");
+
+  const DeformationField field = build_field(project);
+  FieldGpuOptions go;
+  go.width = o.max_texture_size;
+  const FieldGpuData data = pack_field_gpu(field, go);
+  const int rows = std::max({data.layer_rows(), data.uint_rows(), data.tri_rows()});
+  if (rows > o.max_texture_size)
+    throw InputError("project '" + in.project_path.string() + "': the field's tables need " + std::to_string(rows) +
+                     " rows of " + std::to_string(data.width) + " texels; WebGL2 guarantees textures of at most " +
+                     std::to_string(o.max_texture_size) + " x " + std::to_string(o.max_texture_size));
+  const OrbitParams framing = frame_model(model, {.width = o.width, .height = o.height});
+
+  WebExportResult result;
+  result.splats = n;
+  result.layers = project.layers.size();
+  const fs::path tmp = sibling(out_dir, ".tmp-");
+  std::error_code ec;
+  fs::create_directories(tmp, ec);
+  if (ec) throw IoError("cannot create folder '" + tmp.string() + "': " + ec.message());
+  try {
+    for (const RuntimeFile& f : kRuntimeFiles) {
+      copy_runtime_file(in.runtime_dir / f.from, tmp / f.to);
+      result.files.emplace_back(f.to);
+    }
+    const std::string bin = web_field_binary(data);
+    result.field_bytes = bin.size();
+    write_bytes(tmp / "field.bin", bin);
+    write_bytes(tmp / "field.json", web_field_manifest(project, field, data, framing, "model.ply", n));
+    write_bytes(tmp / "field.glsl", in.field_glsl);
+    write_splats_ply(tmp / "model.ply", model.splats);
+    const json marker = {{"format", "anamorph-web-export"},
+                         {"version", kWebFieldVersion},
+                         {"project", fs::absolute(in.project_path).lexically_normal().string()}};
+    write_bytes(tmp / kMarker, marker.dump(1) + "\n");
+    for (const char* f : {"field.bin", "field.json", "field.glsl", "model.ply", kMarker}) result.files.emplace_back(f);
+
+    // Into place: an earlier export is moved aside first and removed only once the new one is there.
+    fs::path old;
+    if (fs::exists(out_dir)) {
+      old = sibling(out_dir, ".old-");
+      fs::rename(out_dir, old);
+    }
+    fs::rename(tmp, out_dir, ec);
+    if (ec) {
+      if (!old.empty()) fs::rename(old, out_dir);
+      throw IoError("cannot rename '" + tmp.string() + "' to '" + out_dir.string() + "': " + ec.message());
+    }
+    if (!old.empty()) fs::remove_all(old, ec);
+  } catch (...) {
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  return result;
+}
+
+}  // namespace anamorph

@@ -1,0 +1,276 @@
+// The web export in a real browser: `anamorph export-web` writes the page, headless Chromium (SwiftShader
+// WebGL2, driven by playwright-core) opens it from a local HTTP server, and its screenshots are
+// compared with `anamorph render` from the same cameras.
+//
+//   node test_export_web.mjs --anamorph BIN --web WEB_DIR --work WORK_DIR
+//
+// Exit 0: passed; 1: failed; 77 (ctest SKIP_RETURN_CODE): web/node_modules is absent or Chromium
+// cannot start (the message says which).
+//
+// Tolerances, and why: Spark and our GL renderer rasterise the same Gaussians differently (Spark packs
+// splats to 8-16 bit fields, cuts them at sqrt(8) sigma and adds its own anti-aliasing filter; ours keeps
+// floats), so images agree only statistically: mean absolute difference <= MAD_TOL (of full scale) and
+// silhouette IoU >= IOU_TOL. To show that the agreement is the FIELD's, the page's deformed image must
+// also be much closer to our deformed render than to our undeformed one at the key view (the edit is
+// visible), and equal to the page's own "original" image where no layer acts.
+import { spawnSync } from "node:child_process";
+import { createReadStream, existsSync, mkdirSync, rmSync, statSync, writeFileSync } from "node:fs";
+import { createServer } from "node:http";
+import { createRequire } from "node:module";
+import path from "node:path";
+import { readPng } from "./png.mjs";
+
+const MAD_TOL = 0.035;  // mean |web − ours| per channel, of 255
+const IOU_TOL = 0.9;    // silhouettes (pixels further than 30/255 from the white background)
+const SIZE = 400;
+
+const args = {};
+for (let i = 2; i < process.argv.length; i += 2) args[process.argv[i].replace(/^--/, "")] = process.argv[i + 1];
+const skip = (why) => {
+  console.log(`web_export: SKIP: ${why}`);
+  process.exit(77);
+};
+const failures = [];
+const check = (ok, what) => {
+  console.log(`${ok ? "ok  " : "FAIL"} ${what}`);
+  if (!ok) failures.push(what);
+};
+
+const webDir = path.resolve(args.web);
+const work = path.resolve(args.work);
+const bin = path.resolve(args.anamorph);
+if (!existsSync(path.join(webDir, "node_modules", "playwright-core")) || !existsSync(path.join(webDir, "node_modules", "@sparkjsdev", "spark")))
+  skip(`${webDir}/node_modules is absent (run \`npm ci\` in ${webDir})`);
+const require = createRequire(path.join(webDir, "package.json"));
+const { chromium } = require("playwright-core");
+
+function anamorph(argv, { mayFail = false } = {}) {
+  const r = spawnSync(bin, argv, { encoding: "utf8" });
+  const out = (r.stdout || "") + (r.stderr || "");
+  if (!mayFail && r.status !== 0) throw new Error(`anamorph ${argv.join(" ")} failed (${r.status}):\n${out}`);
+  return { code: r.status, out };
+}
+
+// ---- images
+const covered = (img, i) => Math.max(255 - img.rgb[3 * i], 255 - img.rgb[3 * i + 1], 255 - img.rgb[3 * i + 2]) > 30;
+function compare(a, b) {
+  if (a.width !== b.width || a.height !== b.height) throw new Error(`image sizes differ: ${a.width}x${a.height} vs ${b.width}x${b.height}`);
+  let sum = 0, inter = 0, uni = 0;
+  const n = a.width * a.height;
+  for (let i = 0; i < 3 * n; ++i) sum += Math.abs(a.rgb[i] - b.rgb[i]);
+  for (let i = 0; i < n; ++i) {
+    const ca = covered(a, i), cb = covered(b, i);
+    inter += ca && cb;
+    uni += ca || cb;
+  }
+  return { mad: sum / (3 * n * 255), iou: uni ? inter / uni : 1 };
+}
+const fmt = (m) => `MAD ${m.mad.toFixed(4)}, IoU ${m.iou.toFixed(3)}`;
+function meanColour(img, cx, cy, r) {
+  const c = [0, 0, 0];
+  let n = 0;
+  for (let y = cy - r; y <= cy + r; ++y)
+    for (let x = cx - r; x <= cx + r; ++x, ++n) for (let k = 0; k < 3; ++k) c[k] += img.rgb[3 * (y * img.width + x) + k];
+  return c.map((v) => v / n);
+}
+
+// ---- the depth-order scene: a red ball A at x = −0.25 and a blue ball B at x = +0.25. The layer,
+// authored from the front, pushes A to the right past B; seen from +X (azimuth 90°) A is then in front
+// of B, while undeformed B hides A. Spark must sort by the deformed centres to draw red there.
+function writePartsPly(file) {
+  const per = 3000;
+  const props = ["x", "y", "z", "f_dc_0", "f_dc_1", "f_dc_2", "opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"];
+  const header = `ply\nformat binary_little_endian 1.0\nelement vertex ${2 * per}\n${props.map((p) => `property float ${p}`).join("\n")}\nend_header\n`;
+  const body = Buffer.alloc(2 * per * props.length * 4);
+  let seed = 12345;
+  const rand = () => ((seed = (seed * 1103515245 + 12345) % 2147483648) / 2147483648);
+  const dc = (c) => (c - 0.5) / 0.28209479177387814;
+  let o = 0;
+  for (let part = 0; part < 2; ++part) {
+    const cx = part === 0 ? -0.25 : 0.25;
+    const col = part === 0 ? [0.95, 0.1, 0.1] : [0.1, 0.1, 0.95];
+    for (let i = 0; i < per; ++i) {
+      let x, y, z;
+      do [x, y, z] = [2 * rand() - 1, 2 * rand() - 1, 2 * rand() - 1];
+      while (x * x + y * y + z * z > 1);
+      const v = [cx + 0.1 * x, 0.1 * y, 0.1 * z, dc(col[0]), dc(col[1]), dc(col[2]), 5.0, Math.log(0.012), Math.log(0.012), Math.log(0.012), 1, 0, 0, 0];
+      for (const f of v) (body.writeFloatLE(f, o), (o += 4));
+    }
+  }
+  writeFileSync(file, Buffer.concat([Buffer.from(header, "latin1"), body]));
+}
+
+// ---- a static server for the work folder
+function serve(root) {
+  const types = { ".html": "text/html", ".js": "text/javascript", ".json": "application/json", ".glsl": "text/plain", ".png": "image/png" };
+  const server = createServer((req, res) => {
+    const rel = decodeURIComponent(new URL(req.url, "http://x").pathname);
+    const file = path.join(root, path.normalize(rel));
+    if (!file.startsWith(root) || !existsSync(file) || !statSync(file).isFile()) {
+      res.writeHead(404);
+      res.end();
+      return;
+    }
+    res.writeHead(200, { "Content-Type": types[path.extname(file)] || "application/octet-stream", "Content-Length": statSync(file).size });
+    createReadStream(file).pipe(res);
+  });
+  return new Promise((resolve) => server.listen(0, "127.0.0.1", () => resolve(server)));
+}
+
+async function openPage(browser, url) {
+  const page = await browser.newPage({ viewport: { width: SIZE, height: SIZE } });
+  const logs = [];
+  page.on("console", (m) => logs.push(`${m.type()}: ${m.text()}`));
+  page.on("pageerror", (e) => logs.push(`pageerror: ${e.message}`));
+  await page.goto(url);
+  try {
+    await page.waitForFunction(() => window.anamorph && (window.anamorph.ready || window.anamorph.error), null, { timeout: 180000 });
+  } catch (e) {
+    throw new Error(`${url} did not become ready: ${e.message}\n${logs.join("\n")}`);
+  }
+  const err = await page.evaluate(() => window.anamorph.error);
+  if (err) throw new Error(`${url}: ${err}\n${logs.join("\n")}`);
+  return page;
+}
+
+async function shot(page, file, view, original) {
+  await page.evaluate(async ([v, o]) => {
+    await window.anamorph.setOriginal(o);
+    await window.anamorph.setView(v[0], v[1]);
+  }, [view, original]);
+  await page.locator("canvas").screenshot({ path: file });
+  return readPng(file);
+}
+
+async function main() {
+  rmSync(work, { recursive: true, force: true });
+  mkdirSync(work, { recursive: true });
+
+  // The demo project (three layers: front 0°/10°, side 90°/5°, 3/4 back −135°/15°).
+  anamorph(["demo", "-o", path.join(work, "demo"), "--frames", "2", "--splats", "20000"]);
+  const project = path.join(work, "demo", "bun.anamorph.json");
+  const exp = path.join(work, "exp");
+  const r = anamorph(["export-web", project, "-o", exp, "--size", `${SIZE}x${SIZE}`]);
+  check(/wrote .*20000 splats, 3 layers/.test(r.out), `export-web writes the demo (${r.out.trim()})`);
+  for (const f of ["index.html", "anamorph-field.js", "field.glsl", "field.json", "field.bin", "model.ply", "vendor/spark/spark.module.js", "vendor/three/three.module.js"])
+    check(existsSync(path.join(exp, f)), `export has ${f}`);
+  const again = anamorph(["export-web", project, "-o", exp], { mayFail: true });
+  check(again.code !== 0 && /exists.*--force/.test(again.out), `an existing folder is refused without --force (${again.out.trim()})`);
+  check(anamorph(["export-web", project, "-o", exp, "--force", "--size", `${SIZE}x${SIZE}`]).code === 0, "--force replaces an earlier export");
+  mkdirSync(path.join(work, "other"));
+  writeFileSync(path.join(work, "other", "keep.txt"), "mine");
+  const other = anamorph(["export-web", project, "-o", path.join(work, "other"), "--force"], { mayFail: true });
+  check(other.code !== 0 && /not an Anamorph web export/.test(other.out) && existsSync(path.join(work, "other", "keep.txt")),
+    "--force never replaces a folder that is not an export");
+
+  // The depth-order scene.
+  const parts = path.join(work, "parts");
+  mkdirSync(parts);
+  writePartsPly(path.join(parts, "parts.ply"));
+  writeFileSync(path.join(parts, "swap.handles.json"), JSON.stringify({ handles: [
+    { at: [200 - (428.9 * 0.25) / 3, 200], translate: [(428.9 * 0.8) / 3, 0], rotate_deg: 0 },
+    { at: [200 + (428.9 * 0.25) / 3, 200], translate: [0, 0], rotate_deg: 0 },
+  ] }));
+  const partsProject = path.join(parts, "parts.anamorph.json");
+  anamorph(["project", "new", path.join(parts, "parts.ply"), "-o", partsProject]);
+  anamorph(["project", "edit", partsProject, "--add-layer", "--view", "0,0", "--handles", path.join(parts, "swap.handles.json"),
+    "--width", "180,180", "--radius", "3", "--size", "400x400", "--fov", "50", "--name", "swap"]);
+  anamorph(["export-web", partsProject, "-o", path.join(work, "exp_parts"), "--size", `${SIZE}x${SIZE}`]);
+
+  // Our renders from the same cameras (the framing of `render` is the page's).
+  const ref = (model, proj, view, file) => {
+    anamorph(["render", model, ...(proj ? ["-p", proj] : []), "--view", view.join(","), "--size", `${SIZE}x${SIZE}`, "-o", file]);
+    return readPng(file);
+  };
+
+  const server = await serve(work);
+  const base = `http://127.0.0.1:${server.address().port}`;
+  let browser;
+  try {
+    browser = await chromium.launch({
+      executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
+      args: ["--use-angle=swiftshader", "--use-gl=angle", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist", "--no-sandbox"],
+    });
+  } catch (e) {
+    server.close();
+    skip(`Chromium cannot start: ${e.message.split("\n")[0]}`);
+  }
+  try {
+    const page = await openPage(browser, `${base}/exp/index.html?size=${SIZE}x${SIZE}&clean`);
+    const gl = await page.evaluate(() => {
+      const c = document.createElement("canvas").getContext("webgl2");
+      const d = c && c.getExtension("WEBGL_debug_renderer_info");
+      return c ? (d ? c.getParameter(d.UNMASKED_RENDERER_WEBGL) : c.getParameter(c.RENDERER)) : "none";
+    });
+    console.log(`WebGL2 renderer: ${gl}`);
+    const views = {
+      key: [0, 10],        // layer 1's key view
+      half: [45, 7.5],     // halfway between layers 1 and 2
+      turn: [180, 10],     // half a turn from layer 1
+      none: [0, -80],      // from below: every weight < 1e-3
+    };
+    const model = "demo:20000";
+    const results = {};
+    for (const [name, v] of Object.entries(views)) {
+      const webDef = await shot(page, path.join(work, `web_${name}.png`), v, false);
+      const acting = await page.evaluate(() => window.anamorph.acting());
+      const webOrig = await shot(page, path.join(work, `web_${name}_original.png`), v, true);
+      const refDef = ref(model, project, v, path.join(work, `ref_${name}.png`));
+      const refOrig = ref(model, null, v, path.join(work, `ref_${name}_original.png`));
+      const m = { def: compare(webDef, refDef), orig: compare(webOrig, refOrig), webEdit: compare(webDef, webOrig),
+        refEdit: compare(refDef, refOrig), cross: compare(webDef, refOrig), acting };
+      results[name] = m;
+      console.log(`view ${name} (${v}): web vs ours deformed ${fmt(m.def)}; undeformed ${fmt(m.orig)}; ` +
+        `web deformed vs undeformed ${fmt(m.webEdit)}; ours ${fmt(m.refEdit)}; acting ${JSON.stringify(acting)}`);
+      check(m.def.mad <= MAD_TOL && m.def.iou >= IOU_TOL, `${name}: the page matches \`render -p\` (${fmt(m.def)})`);
+      check(m.orig.mad <= MAD_TOL && m.orig.iou >= IOU_TOL, `${name}: the page's original matches \`render\` (${fmt(m.orig)})`);
+    }
+    const k = results.key;
+    check(k.refEdit.iou < 0.97 && k.webEdit.iou < 0.97, `key view: the edit changes the silhouette (ours IoU ${k.refEdit.iou.toFixed(3)}, web ${k.webEdit.iou.toFixed(3)})`);
+    check(k.def.mad < 0.5 * k.cross.mad, `key view: the page is nearer our deformed render (MAD ${k.def.mad.toFixed(4)}) than our undeformed one (${k.cross.mad.toFixed(4)})`);
+    const h = results.half;
+    check(h.acting.layers.length >= 2, `halfway: two layers act (${JSON.stringify(h.acting)})`);
+    const nn = results.none;
+    check(Math.max(0, ...nn.acting.weights) < 1e-3, `from below no layer acts (weights ${JSON.stringify(nn.acting.weights)})`);
+    check(nn.webEdit.mad < 0.004 && nn.webEdit.iou > 0.99, `from below the page's deformed and original images agree (${fmt(nn.webEdit)})`);
+    // Orbiting with the mouse moves the camera and keeps the field live (the view updates the uniforms).
+    await page.evaluate(() => window.anamorph.setView(0, 10));
+    const before = await page.evaluate(() => window.anamorph.acting());
+    await page.mouse.move(200, 200);
+    await page.mouse.down();
+    await page.mouse.move(320, 200, { steps: 8 });
+    await page.mouse.up();
+    await page.evaluate(() => window.anamorph.settled());
+    const after = await page.evaluate(() => window.anamorph.acting());
+    check(JSON.stringify(before) !== JSON.stringify(after), `dragging orbits the camera and the weights follow (${JSON.stringify(before.weights)} -> ${JSON.stringify(after.weights)})`);
+    await page.close();
+
+    // The depth order follows the deformed centres.
+    const pp = await openPage(browser, `${base}/exp_parts/index.html?size=${SIZE}x${SIZE}&clean`);
+    const side = [90, 0];
+    const c = SIZE / 2;
+    const webDef = meanColour(await shot(pp, path.join(work, "parts_web.png"), side, false), c, c, 3);
+    const webOrig = meanColour(await shot(pp, path.join(work, "parts_web_original.png"), side, true), c, c, 3);
+    const ours = meanColour(ref(path.join(parts, "parts.ply"), partsProject, side, path.join(work, "parts_ref.png")), c, c, 3);
+    const ourOrig = meanColour(ref(path.join(parts, "parts.ply"), null, side, path.join(work, "parts_ref_original.png")), c, c, 3);
+    const rgb = (x) => x.map((v) => v.toFixed(0)).join(",");
+    console.log(`parts from +X, centre colour: web ${rgb(webDef)}, web original ${rgb(webOrig)}, ours ${rgb(ours)}, ours original ${rgb(ourOrig)}`);
+    check(ourOrig[2] > ourOrig[0] + 80 && webOrig[2] > webOrig[0] + 80, "undeformed, the blue part is in front (both renderers)");
+    check(ours[0] > ours[2] + 80, "deformed, our renderer draws the red part in front");
+    check(webDef[0] > webDef[2] + 80, "deformed, the page draws the red part in front: Spark sorts by the deformed centres");
+    await pp.close();
+  } finally {
+    await browser.close();
+    server.close();
+  }
+  if (failures.length) {
+    console.log(`web_export: ${failures.length} check(s) failed`);
+    process.exit(1);
+  }
+  console.log("web_export: all checks passed");
+}
+
+main().catch((e) => {
+  console.error(`web_export: error: ${e.stack || e}`);
+  process.exit(1);
+});

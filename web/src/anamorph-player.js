@@ -1,0 +1,107 @@
+// The export's page: the model on Spark, orbit/zoom around it (as the studio's free view), a button per
+// layer that flies to its key view, an "original" toggle. URL parameters: ?view=AZ,POLAR (degrees),
+// &size=WxH (a fixed canvas instead of the window), &clean (no controls drawn: for screenshots).
+// window.anamorph is the page's handle for scripts and tests (setView, setOriginal, settled).
+import * as THREE from "three";
+import { OrbitControls } from "three/addons/controls/OrbitControls.js";
+import { SparkRenderer } from "@sparkjsdev/spark";
+import { AnamorphModel, orbitEye, orbitViewOf } from "./anamorph-field.js";
+
+const params = new URLSearchParams(location.search);
+const status = document.getElementById("status");
+const fail = (e) => {
+  const box = document.getElementById("error");
+  box.textContent = `Anamorph: ${e && e.message ? e.message : e}`;
+  box.style.display = "flex";
+  window.anamorph = { error: String(e && e.message ? e.message : e) };
+  console.error(e);
+};
+
+async function main() {
+  if (params.has("clean")) document.body.classList.add("clean");
+  const holder = document.getElementById("view");
+  const fixed = params.get("size")?.match(/^(\d+)x(\d+)$/);
+  const size = () => (fixed ? [Number(fixed[1]), Number(fixed[2])] : [window.innerWidth, window.innerHeight]);
+  const renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
+  if (!renderer.capabilities.isWebGL2) throw new Error("this page needs WebGL2");
+  renderer.setPixelRatio(fixed ? 1 : window.devicePixelRatio);
+  holder.appendChild(renderer.domElement);
+  const scene = new THREE.Scene();
+  scene.background = new THREE.Color(1, 1, 1);
+  const spark = new SparkRenderer({ renderer });
+  scene.add(spark);
+
+  const model = await AnamorphModel.load("./");
+  const framing = model.field.manifest.framing;
+  const target = new THREE.Vector3(...framing.target);
+  const camera = new THREE.PerspectiveCamera(framing.fov_deg, 1, framing.radius * 0.01, framing.radius * 100);
+  scene.add(model.mesh);
+  const controls = new OrbitControls(camera, renderer.domElement);
+  controls.target.copy(target);
+  controls.enableDamping = false;
+
+  const resize = () => {
+    const [w, h] = size();
+    renderer.setSize(w, h, true);
+    camera.aspect = w / h;
+    camera.updateProjectionMatrix();
+  };
+  resize();
+  window.addEventListener("resize", resize);
+
+  const deg = Math.PI / 180;
+  const setView = (azDeg, polarDeg, radius = framing.radius) => {
+    controls.target.copy(target);
+    camera.position.copy(orbitEye({ azimuth: azDeg * deg, polar: polarDeg * deg }, radius, target));
+    camera.up.set(0, 1, 0);
+    camera.lookAt(target);
+    controls.update();
+  };
+  const start = params.get("view")?.split(",").map(Number);
+  if (start && start.length === 2 && start.every(Number.isFinite)) setView(start[0], start[1]);
+  else if (model.field.manifest.layers.length) {
+    const v = model.field.manifest.layers[0].view;
+    setView(v.azimuth_deg, v.polar_deg);
+  } else setView(0, 0);
+
+  const bar = document.getElementById("layers");
+  model.field.manifest.layers.forEach((l) => {
+    const b = document.createElement("button");
+    b.textContent = l.name;
+    b.title = `key view ${l.view.azimuth_deg.toFixed(1)}°, ${l.view.polar_deg.toFixed(1)}°${l.enabled ? "" : " (disabled)"}`;
+    b.onclick = () => setView(l.view.azimuth_deg, l.view.polar_deg);
+    bar.appendChild(b);
+  });
+  const original = document.getElementById("original");
+  original.onchange = () => (model.original = original.checked);
+
+  let frames = 0;
+  renderer.setAnimationLoop(() => {
+    controls.update();
+    renderer.render(scene, camera);
+    frames++;
+    const v = orbitViewOf(camera.position, target);
+    const acting = model.field.acting.layers.map((l, i) => `${model.field.manifest.layers[l].name} ${model.field.acting.weights[i].toFixed(2)}`);
+    status.textContent = `view ${(v.azimuth / deg).toFixed(1)}°, ${(v.polar / deg).toFixed(1)}° · ` +
+      (model.original ? "original" : acting.length ? `acting: ${acting.join(", ")}` : "no layer acts");
+  });
+
+  // Resolves once the current view has been generated, sorted and drawn (a few frames after the last change).
+  const settled = async () => {
+    const waitFrames = (n) => new Promise((res) => { const f0 = frames; const tick = () => (frames >= f0 + n ? res() : requestAnimationFrame(tick)); tick(); });
+    await waitFrames(3);
+    for (let i = 0; i < 600 && (spark.sorting || spark.sortDirty); ++i) await waitFrames(1);
+    await waitFrames(3);
+  };
+  window.anamorph = {
+    model, spark, camera, controls, manifest: model.field.manifest,
+    setView: async (az, polar, radius) => { setView(az, polar, radius); await settled(); },
+    setOriginal: async (on) => { original.checked = !!on; model.original = !!on; await settled(); },
+    settled,
+    acting: () => ({ layers: [...model.field.acting.layers], weights: [...model.field.acting.weights] }),
+  };
+  await settled();
+  window.anamorph.ready = true;
+}
+
+main().catch(fail);
