@@ -119,8 +119,7 @@ std::string web_field_binary(const FieldGpuData& d) {
   put_u32(out, static_cast<uint32_t>(d.layer_rows()));
   put_u32(out, static_cast<uint32_t>(d.uint_rows()));
   put_u32(out, static_cast<uint32_t>(d.tri_rows()));
-  put_u32(out, 0);
-  put_u32(out, 0);
+  put_u32(out, 0);  // reserved: the tables start at byte 32
   put_array(out, d.layers);
   put_array(out, d.uints);
   put_array(out, d.tri_rest);

@@ -39,7 +39,7 @@ std::string slurp(const fs::path& p) {
   return ss.str();
 }
 
-struct Fixture : ::testing::Test {
+struct WebExport : ::testing::Test {
   fs::path dir, runtime, project_path;
   void SetUp() override {
     dir = fs::temp_directory_path() / ("anamorph_web_export_" + std::to_string(::getpid()));
@@ -82,7 +82,7 @@ std::string error_of(const fs::path& out, const WebExportInputs& in, const WebEx
 
 }  // namespace
 
-TEST_F(Fixture, WritesTheFolderWithAConsistentBinaryAndManifest) {
+TEST_F(WebExport, WritesTheFolderWithAConsistentBinaryAndManifest) {
   const fs::path out = dir / "out";
   const WebExportResult r = export_web(out, inputs());
   EXPECT_EQ(r.splats, 500u);
@@ -105,7 +105,7 @@ TEST_F(Fixture, WritesTheFolderWithAConsistentBinaryAndManifest) {
   const std::string bin = slurp(out / "field.bin");
   EXPECT_EQ(bin, web_field_binary(d));
   ASSERT_EQ(bin.substr(0, 8), "ANMFIELD");
-  uint32_t head[7];
+  uint32_t head[6];
   std::memcpy(head, bin.data() + 8, sizeof head);
   EXPECT_EQ(head[0], 1u);
   EXPECT_EQ(head[1], 2048u);
@@ -126,7 +126,7 @@ TEST_F(Fixture, WritesTheFolderWithAConsistentBinaryAndManifest) {
   EXPECT_EQ(m["framing"]["width"].get<int>(), 800);
 }
 
-TEST_F(Fixture, RefusesAnExistingFolderAndReplacesOnlyAnExport) {
+TEST_F(WebExport, RefusesAnExistingFolderAndReplacesOnlyAnExport) {
   const fs::path out = dir / "out";
   export_web(out, inputs());
   EXPECT_NE(error_of(out, inputs()).find("exists (pass --force"), std::string::npos);
@@ -142,7 +142,7 @@ TEST_F(Fixture, RefusesAnExistingFolderAndReplacesOnlyAnExport) {
   EXPECT_NE(error_of(dir / "file", inputs(), force).find("not a folder"), std::string::npos);
 }
 
-TEST_F(Fixture, RefusesAMissingOrChangedModel) {
+TEST_F(WebExport, RefusesAMissingOrChangedModel) {
   std::ofstream(dir / "model.ply", std::ios::app) << "changed";
   const std::string changed = error_of(dir / "out", inputs());
   EXPECT_NE(changed.find("changed since the project was made"), std::string::npos) << changed;
@@ -152,7 +152,7 @@ TEST_F(Fixture, RefusesAMissingOrChangedModel) {
   EXPECT_FALSE(fs::exists(dir / "out"));
 }
 
-TEST_F(Fixture, RefusesTooManySplatsNamingTheLimit) {
+TEST_F(WebExport, RefusesTooManySplatsNamingTheLimit) {
   WebExportOptions o;
   o.max_splats = 499;
   const std::string e = error_of(dir / "out", inputs(), o);
@@ -163,7 +163,7 @@ TEST_F(Fixture, RefusesTooManySplatsNamingTheLimit) {
   EXPECT_EQ(kWebMaxSplats, size_t{1} << 30);
 }
 
-TEST_F(Fixture, RefusesAMissingRuntimeNamingNpmCi) {
+TEST_F(WebExport, RefusesAMissingRuntimeNamingNpmCi) {
   WebExportInputs in = inputs();
   in.runtime_dir = dir / "nowhere";
   const std::string e = error_of(dir / "out", in);

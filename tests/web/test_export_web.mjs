@@ -10,7 +10,8 @@
 // Tolerances, and why: Spark and our GL renderer rasterise the same Gaussians differently (Spark packs
 // splats to 8-16 bit fields, cuts them at sqrt(8) sigma and adds its own anti-aliasing filter; ours keeps
 // floats), so images agree only statistically: mean absolute difference <= MAD_TOL (of full scale) and
-// silhouette IoU >= IOU_TOL. To show that the agreement is the FIELD's, the page's deformed image must
+// silhouette IoU >= IOU_TOL. Both draw on a green background (no model colour is near it), so that
+// the silhouette is every pixel away from it. To show that the agreement is the FIELD's, the page's deformed image must
 // also be much closer to our deformed render than to our undeformed one at the key view (the edit is
 // visible), and equal to the page's own "original" image where no layer acts.
 import { spawnSync } from "node:child_process";
@@ -21,7 +22,8 @@ import path from "node:path";
 import { readPng } from "./png.mjs";
 
 const MAD_TOL = 0.035;  // mean |web − ours| per channel, of 255
-const IOU_TOL = 0.9;    // silhouettes (pixels further than 30/255 from the white background)
+const IOU_TOL = 0.9;    // silhouettes (pixels further than 40/255 from the background)
+const BG = [0, 255, 0];
 const SIZE = 400;
 
 const args = {};
@@ -52,7 +54,7 @@ function anamorph(argv, { mayFail = false } = {}) {
 }
 
 // ---- images
-const covered = (img, i) => Math.max(255 - img.rgb[3 * i], 255 - img.rgb[3 * i + 1], 255 - img.rgb[3 * i + 2]) > 30;
+const covered = (img, i) => Math.max(...[0, 1, 2].map((k) => Math.abs(img.rgb[3 * i + k] - BG[k]))) > 40;
 function compare(a, b) {
   if (a.width !== b.width || a.height !== b.height) throw new Error(`image sizes differ: ${a.width}x${a.height} vs ${b.width}x${b.height}`);
   let sum = 0, inter = 0, uni = 0;
@@ -172,14 +174,15 @@ async function main() {
     { at: [200 + (428.9 * 0.25) / 3, 200], translate: [0, 0], rotate_deg: 0 },
   ] }));
   const partsProject = path.join(parts, "parts.anamorph.json");
-  anamorph(["project", "new", path.join(parts, "parts.ply"), "-o", partsProject]);
-  anamorph(["project", "edit", partsProject, "--add-layer", "--view", "0,0", "--handles", path.join(parts, "swap.handles.json"),
+  anamorph(["new", path.join(parts, "parts.ply"), "-o", partsProject]);
+  anamorph(["edit", partsProject, "--add-layer", "--view", "0,0", "--handles", path.join(parts, "swap.handles.json"),
     "--width", "180,180", "--radius", "3", "--size", "400x400", "--fov", "50", "--name", "swap"]);
   anamorph(["export-web", partsProject, "-o", path.join(work, "exp_parts"), "--size", `${SIZE}x${SIZE}`]);
 
   // Our renders from the same cameras (the framing of `render` is the page's).
   const ref = (model, proj, view, file) => {
-    anamorph(["render", model, ...(proj ? ["-p", proj] : []), "--view", view.join(","), "--size", `${SIZE}x${SIZE}`, "-o", file]);
+    anamorph(["render", model, ...(proj ? ["-p", proj] : []), "--view", view.join(","), "--size", `${SIZE}x${SIZE}`,
+      "--background", BG.map((c) => c / 255).join(","), "-o", file]);
     return readPng(file);
   };
 
@@ -196,7 +199,7 @@ async function main() {
     skip(`Chromium cannot start: ${e.message.split("\n")[0]}`);
   }
   try {
-    const page = await openPage(browser, `${base}/exp/index.html?size=${SIZE}x${SIZE}&clean`);
+    const page = await openPage(browser, `${base}/exp/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`);
     const gl = await page.evaluate(() => {
       const c = document.createElement("canvas").getContext("webgl2");
       const d = c && c.getExtension("WEBGL_debug_renderer_info");
@@ -234,7 +237,10 @@ async function main() {
     check(Math.max(0, ...nn.acting.weights) < 1e-3, `from below no layer acts (weights ${JSON.stringify(nn.acting.weights)})`);
     check(nn.webEdit.mad < 0.004 && nn.webEdit.iou > 0.99, `from below the page's deformed and original images agree (${fmt(nn.webEdit)})`);
     // Orbiting with the mouse moves the camera and keeps the field live (the view updates the uniforms).
-    await page.evaluate(() => window.anamorph.setView(0, 10));
+    await page.evaluate(async () => {
+      await window.anamorph.setOriginal(false);
+      await window.anamorph.setView(0, 10);
+    });
     const before = await page.evaluate(() => window.anamorph.acting());
     await page.mouse.move(200, 200);
     await page.mouse.down();
@@ -246,7 +252,7 @@ async function main() {
     await page.close();
 
     // The depth order follows the deformed centres.
-    const pp = await openPage(browser, `${base}/exp_parts/index.html?size=${SIZE}x${SIZE}&clean`);
+    const pp = await openPage(browser, `${base}/exp_parts/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`);
     const side = [90, 0];
     const c = SIZE / 2;
     const webDef = meanColour(await shot(pp, path.join(work, "parts_web.png"), side, false), c, c, 3);

@@ -1,6 +1,7 @@
 // The export's page: the model on Spark, orbit/zoom around it (as the studio's free view), a button per
 // layer that flies to its key view, an "original" toggle. URL parameters: ?view=AZ,POLAR (degrees),
-// &size=WxH (a fixed canvas instead of the window), &clean (no controls drawn: for screenshots).
+// &size=WxH (a fixed canvas instead of the window), &bg=R,G,B (background, 0..1; white by default),
+// &clean (no controls drawn: for screenshots).
 // window.anamorph is the page's handle for scripts and tests (setView, setOriginal, settled).
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
@@ -27,7 +28,9 @@ async function main() {
   renderer.setPixelRatio(fixed ? 1 : window.devicePixelRatio);
   holder.appendChild(renderer.domElement);
   const scene = new THREE.Scene();
-  scene.background = new THREE.Color(1, 1, 1);
+  const bg = params.get("bg")?.split(",").map(Number);
+  scene.background = bg && bg.length === 3 && bg.every(Number.isFinite) ? new THREE.Color(...bg) : new THREE.Color(1, 1, 1);
+  document.body.style.background = `#${scene.background.getHexString()}`;
   const spark = new SparkRenderer({ renderer });
   scene.add(spark);
 

@@ -14,7 +14,7 @@
 //   anamorph-export.json  marks the folder as an export (so --force only ever replaces an export)
 //
 // field.bin, version 1 (little-endian): "ANMFIELD", u32 version, u32 width, u32 layer_rows,
-// u32 uint_rows, u32 tri_rows, u32 0, u32 0, then the four tables of anamorph/field/field_gpu_data.h
+// u32 uint_rows, u32 tri_rows, u32 0 (32 bytes in all), then the four tables of anamorph/field/field_gpu_data.h
 // in this order, each width × rows texels: layers (RGBA32F), uints (R32UI), tri_rest (RGBA32F),
 // tri_map (RGBA32F). field.json ("format": "anamorph-web-field", "version": 1) names the binary, its
 // size and the tables' offsets, the blend mode, the weight cutoff, the page's framing (orbit target,
