@@ -10,7 +10,8 @@ if(TARGET anamorph)
   find_program(ANAMORPH_NODE node)
   if(ANAMORPH_NODE)
     add_test(NAME web_export COMMAND ${ANAMORPH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/test_export_web.mjs
-             --anamorph $<TARGET_FILE:anamorph> --web ${PROJECT_SOURCE_DIR}/web --work ${CMAKE_CURRENT_BINARY_DIR}/web_export)
+             --anamorph $<TARGET_FILE:anamorph> --web ${PROJECT_SOURCE_DIR}/web --work ${CMAKE_CURRENT_BINARY_DIR}/web_export
+             --data ${PROJECT_SOURCE_DIR}/../shared/data)
   else()
     add_test(NAME web_export COMMAND sh -c "echo 'web_export: SKIP: node is not installed (scripts/packages.txt: nodejs)'; exit 77")
   endif()

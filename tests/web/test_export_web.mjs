@@ -2,7 +2,10 @@
 // WebGL2, driven by playwright-core) opens it from a local HTTP server, and its screenshots are
 // compared with `anamorph render` from the same cameras.
 //
-//   node test_export_web.mjs --anamorph BIN --web WEB_DIR --work WORK_DIR
+//   node test_export_web.mjs --anamorph BIN --web WEB_DIR --work WORK_DIR [--data SHARED_DATA_DIR]
+//
+// With --data (../shared/data), a real capture (donut_fused.ply) is exported and checked too; that part
+// is skipped with a message when the file is absent.
 //
 // Exit 0: passed; 1: failed; 77 (ctest SKIP_RETURN_CODE): web/node_modules is absent or Chromium
 // cannot start (the message says which).
@@ -21,8 +24,8 @@ import { createRequire } from "node:module";
 import path from "node:path";
 import { readPng } from "./png.mjs";
 
-const MAD_TOL = 0.035;  // mean |web − ours| per channel, of 255
-const IOU_TOL = 0.9;    // silhouettes (pixels further than 40/255 from the background)
+const MAD_TOL = 0.01;   // mean |web − ours| per channel, of full scale (measured: ≤ 0.003)
+const IOU_TOL = 0.97;   // silhouettes, pixels further than 40/255 from the background (measured: ≥ 0.985)
 const BG = [0, 255, 0];
 const SIZE = 400;
 
@@ -265,6 +268,37 @@ async function main() {
     check(ours[0] > ours[2] + 80, "deformed, our renderer draws the red part in front");
     check(webDef[0] > webDef[2] + 80, "deformed, the page draws the red part in front: Spark sorts by the deformed centres");
     await pp.close();
+
+    // A real capture: a layer that stretches the donut's top, checked at its key view and half a turn away.
+    const donutPly = args.data ? path.join(path.resolve(args.data), "splats", "donut_fused.ply") : "";
+    if (!donutPly || !existsSync(donutPly)) console.log(`skip the real capture: ${donutPly || "no --data"} is absent`);
+    else {
+      const dd = path.join(work, "donut");
+      mkdirSync(dd);
+      const dp = path.join(dd, "donut.anamorph.json");
+      writeFileSync(path.join(dd, "stretch.handles.json"), JSON.stringify({ handles: [
+        { at: [200, 95], translate: [0, -45], rotate_deg: 0 },
+        { at: [200, 305], translate: [0, 0], rotate_deg: 0 },
+        { at: [95, 200], translate: [0, 0], rotate_deg: 0 },
+        { at: [305, 200], translate: [0, 0], rotate_deg: 0 },
+      ] }));
+      anamorph(["new", donutPly, "-o", dp]);
+      anamorph(["edit", dp, "--add-layer", "--view", "0,0", "--handles", path.join(dd, "stretch.handles.json"), "--size", "400x400", "--name", "stretch"]);
+      anamorph(["export-web", dp, "-o", path.join(work, "exp_donut"), "--size", `${SIZE}x${SIZE}`]);
+      const dpage = await openPage(browser, `${base}/exp_donut/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`);
+      for (const [name, v] of Object.entries({ key: [0, 0], turn: [180, 0] })) {
+        const wd = await shot(dpage, path.join(work, `donut_web_${name}.png`), v, false);
+        const wo = await shot(dpage, path.join(work, `donut_web_${name}_original.png`), v, true);
+        const rd = ref(donutPly, dp, v, path.join(work, `donut_ref_${name}.png`));
+        const ro = ref(donutPly, null, v, path.join(work, `donut_ref_${name}_original.png`));
+        const md = compare(wd, rd), mo = compare(wo, ro), edit = compare(rd, ro), cross = compare(wd, ro);
+        console.log(`donut ${name} (${v}): web vs ours deformed ${fmt(md)}; undeformed ${fmt(mo)}; ours deformed vs undeformed ${fmt(edit)}`);
+        check(md.mad <= MAD_TOL && md.iou >= IOU_TOL, `donut ${name}: the page matches \`render -p\` (${fmt(md)})`);
+        check(mo.mad <= MAD_TOL && mo.iou >= IOU_TOL, `donut ${name}: the page's original matches \`render\` (${fmt(mo)})`);
+        if (name === "key") check(edit.iou < 0.95 && md.mad < 0.5 * cross.mad, `donut key view: the edit shows and the page has it (${fmt(edit)})`);
+      }
+      await dpage.close();
+    }
   } finally {
     await browser.close();
     server.close();
