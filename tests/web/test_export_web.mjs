@@ -182,12 +182,20 @@ async function main() {
     "--width", "180,180", "--radius", "3", "--size", "400x400", "--fov", "50", "--name", "swap"]);
   anamorph(["export-web", partsProject, "-o", path.join(work, "exp_parts"), "--size", `${SIZE}x${SIZE}`]);
 
-  // Our renders from the same cameras (the framing of `render` is the page's).
-  const ref = (model, proj, view, file) => {
-    anamorph(["render", model, ...(proj ? ["-p", proj] : []), "--view", view.join(","), "--size", `${SIZE}x${SIZE}`,
-      "--background", BG.map((c) => c / 255).join(","), "-o", file]);
-    return readPng(file);
+  // Our renders from the same cameras (the framing of `render` is the page's): one `render` per model and
+  // project for all views (its contact sheet, SIZE × SIZE tiles, 4 to a row), cut into the views.
+  const refs = (model, proj, views, file) => {
+    anamorph(["render", model, ...(proj ? ["-p", proj] : []), ...views.flatMap((v) => ["--view", v.join(",")]),
+      "--size", `${SIZE}x${SIZE}`, "--background", BG.map((c) => c / 255).join(","), "-o", file]);
+    const sheet = readPng(file);
+    return views.map((_, i) => {
+      const ox = (i % 4) * SIZE, oy = Math.floor(i / 4) * SIZE;
+      const rgb = new Uint8Array(SIZE * SIZE * 3);
+      for (let y = 0; y < SIZE; ++y) rgb.set(sheet.rgb.subarray(3 * ((oy + y) * sheet.width + ox), 3 * ((oy + y) * sheet.width + ox + SIZE)), 3 * y * SIZE);
+      return { width: SIZE, height: SIZE, rgb };
+    });
   };
+  const ref = (model, proj, view, file) => refs(model, proj, [view], file)[0];
 
   const server = await serve(work);
   const base = `http://127.0.0.1:${server.address().port}`;
@@ -217,12 +225,13 @@ async function main() {
     };
     const model = "demo:20000";
     const results = {};
-    for (const [name, v] of Object.entries(views)) {
+    const refDefs = refs(model, project, Object.values(views), path.join(work, "ref.png"));
+    const refOrigs = refs(model, null, Object.values(views), path.join(work, "ref_original.png"));
+    for (const [index, [name, v]] of Object.entries(views).entries()) {
       const webDef = await shot(page, path.join(work, `web_${name}.png`), v, false);
       const acting = await page.evaluate(() => window.anamorph.acting());
       const webOrig = await shot(page, path.join(work, `web_${name}_original.png`), v, true);
-      const refDef = ref(model, project, v, path.join(work, `ref_${name}.png`));
-      const refOrig = ref(model, null, v, path.join(work, `ref_${name}_original.png`));
+      const refDef = refDefs[index], refOrig = refOrigs[index];
       const m = { def: compare(webDef, refDef), orig: compare(webOrig, refOrig), webEdit: compare(webDef, webOrig),
         refEdit: compare(refDef, refOrig), cross: compare(webDef, refOrig), acting };
       results[name] = m;
@@ -286,11 +295,13 @@ async function main() {
       anamorph(["edit", dp, "--add-layer", "--view", "0,0", "--handles", path.join(dd, "stretch.handles.json"), "--size", "400x400", "--name", "stretch"]);
       anamorph(["export-web", dp, "-o", path.join(work, "exp_donut"), "--size", `${SIZE}x${SIZE}`]);
       const dpage = await openPage(browser, `${base}/exp_donut/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`);
-      for (const [name, v] of Object.entries({ key: [0, 0], turn: [180, 0] })) {
+      const dviews = { key: [0, 0], turn: [180, 0] };
+      const rds = refs(donutPly, dp, Object.values(dviews), path.join(work, "donut_ref.png"));
+      const ros = refs(donutPly, null, Object.values(dviews), path.join(work, "donut_ref_original.png"));
+      for (const [index, [name, v]] of Object.entries(dviews).entries()) {
         const wd = await shot(dpage, path.join(work, `donut_web_${name}.png`), v, false);
         const wo = await shot(dpage, path.join(work, `donut_web_${name}_original.png`), v, true);
-        const rd = ref(donutPly, dp, v, path.join(work, `donut_ref_${name}.png`));
-        const ro = ref(donutPly, null, v, path.join(work, `donut_ref_${name}_original.png`));
+        const rd = rds[index], ro = ros[index];
         const md = compare(wd, rd), mo = compare(wo, ro), edit = compare(rd, ro), cross = compare(wd, ro);
         console.log(`donut ${name} (${v}): web vs ours deformed ${fmt(md)}; undeformed ${fmt(mo)}; ours deformed vs undeformed ${fmt(edit)}`);
         check(md.mad <= MAD_TOL && md.iou >= IOU_TOL, `donut ${name}: the page matches \`render -p\` (${fmt(md)})`);
