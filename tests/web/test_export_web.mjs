@@ -24,7 +24,7 @@ import { createRequire } from "node:module";
 import path from "node:path";
 import { readPng } from "./png.mjs";
 
-const MAD_TOL = 0.01;   // mean |web − ours| per channel, of full scale (measured: ≤ 0.003)
+const MAD_TOL = 0.015;  // mean |web − ours| per channel, of full scale (measured: ≤ 0.003 demo, ≤ 0.009 donut)
 const IOU_TOL = 0.97;   // silhouettes, pixels further than 40/255 from the background (measured: ≥ 0.985)
 const BG = [0, 255, 0];
 const SIZE = 400;
