@@ -148,6 +148,24 @@ async function shot(page, file, view, original) {
 }
 
 async function main() {
+  // Chromium first: where it cannot start, the test skips before any work.
+  let browser;
+  try {
+    browser = await chromium.launch({
+      executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
+      args: ["--use-angle=swiftshader", "--use-gl=angle", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist", "--no-sandbox"],
+    });
+  } catch (e) {
+    skip(`Chromium cannot start: ${e.message.split("\n")[0]}`);
+  }
+  try {
+    await run(browser);
+  } finally {
+    await browser.close();
+  }
+}
+
+async function run(browser) {
   rmSync(work, { recursive: true, force: true });
   mkdirSync(work, { recursive: true });
 
@@ -199,16 +217,6 @@ async function main() {
 
   const server = await serve(work);
   const base = `http://127.0.0.1:${server.address().port}`;
-  let browser;
-  try {
-    browser = await chromium.launch({
-      executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
-      args: ["--use-angle=swiftshader", "--use-gl=angle", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist", "--no-sandbox"],
-    });
-  } catch (e) {
-    server.close();
-    skip(`Chromium cannot start: ${e.message.split("\n")[0]}`);
-  }
   try {
     const page = await openPage(browser, `${base}/exp/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`);
     const gl = await page.evaluate(() => {
@@ -311,7 +319,6 @@ async function main() {
       await dpage.close();
     }
   } finally {
-    await browser.close();
     server.close();
   }
   if (failures.length) {
