@@ -37,23 +37,30 @@ void run_export_web(const ExportWebArgs& a) {
   const char* env = std::getenv("ANAMORPH_WEB_DIR");
   in.runtime_dir = !a.web_dir.empty() ? a.web_dir : (env && *env ? env : ANAMORPH_WEB_DIR);
   const WebExportResult r = export_web(a.out, in, o);
-  std::printf("wrote %s (%zu splats, %zu layer%s, field %zu bytes, %zu files); serve it with `python3 -m http.server -d %s`\n",
-              a.out.c_str(), r.splats, r.layers, r.layers == 1 ? "" : "s", r.field_bytes, r.files.size(), a.out.c_str());
+  std::printf(
+      "wrote %s (%zu splats, %zu layer%s, field %zu bytes, %zu files); serve it with `python3 -m http.server "
+      "-d %s`\n",
+      a.out.c_str(), r.splats, r.layers, r.layers == 1 ? "" : "s", r.field_bytes, r.files.size(),
+      a.out.c_str());
 }
 }  // namespace
 
 void add_export_web_command(CLI::App& app) {
   auto a = std::make_shared<ExportWebArgs>();
-  auto* cmd = app.add_subcommand("export-web", "Write a web page (three.js + Spark) in which the project's field stays live");
+  auto* cmd = app.add_subcommand(
+      "export-web", "Write a web page (three.js + Spark) in which the project's field stays live");
   cmd->add_option("PROJECT", a->project, "Project file (.anamorph.json)")->required();
-  cmd->add_option("-o,--output", a->out, "Output folder (created; must not exist unless --force)")->required();
+  cmd->add_option("-o,--output", a->out, "Output folder (created; must not exist unless --force)")
+      ->required();
   cmd->add_flag("--force", a->force, "Replace an earlier export in the output folder");
   cmd->add_option("--format", a->format, "Model format in the export")
       ->capture_default_str()
       ->check(CLI::IsMember({"ply", "spz"}));
-  cmd->add_option("--size", a->size, "The page's canvas WIDTHxHEIGHT, px (the framing `render` uses)")->capture_default_str();
-  cmd->add_option("--web-dir", a->web_dir, "The web/ folder with the player and node_modules (default: $ANAMORPH_WEB_DIR, "
-                                           "else the source tree's)");
+  cmd->add_option("--size", a->size, "The page's canvas WIDTHxHEIGHT, px (the framing `render` uses)")
+      ->capture_default_str();
+  cmd->add_option("--web-dir", a->web_dir,
+                  "The web/ folder with the player and node_modules (default: $ANAMORPH_WEB_DIR, "
+                  "else the source tree's)");
   cmd->callback([a] { run_export_web(*a); });
 }
 

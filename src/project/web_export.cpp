@@ -12,12 +12,12 @@
 #include <random>
 #include <system_error>
 
-#include "anamorph/apply/orient.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/view_basis.h"
 #include "anamorph/io/atomic_file.h"
 #include "anamorph/io/splat_io.h"
 #include "anamorph/model/framing.h"
+#include "anamorph/model/up_axis.h"
 
 namespace anamorph {
 
@@ -43,7 +43,8 @@ constexpr RuntimeFile kRuntimeFiles[] = {
     {"node_modules/three/build/three.module.js", "vendor/three/three.module.js"},
     {"node_modules/three/build/three.core.js", "vendor/three/three.core.js"},
     {"node_modules/three/examples/jsm/postprocessing/Pass.js", "vendor/three/addons/postprocessing/Pass.js"},
-    {"node_modules/three/examples/jsm/controls/OrbitControls.js", "vendor/three/addons/controls/OrbitControls.js"},
+    {"node_modules/three/examples/jsm/controls/OrbitControls.js",
+     "vendor/three/addons/controls/OrbitControls.js"},
     {"node_modules/three/LICENSE", "vendor/three/LICENSE"},
     {"node_modules/@sparkjsdev/spark/dist/spark.module.js", "vendor/spark/spark.module.js"},
     {"node_modules/@sparkjsdev/spark/LICENSE", "vendor/spark/LICENSE"},
@@ -76,7 +77,8 @@ json orbit_json(const OrbitParams& p) {
 fs::path sibling(const fs::path& path, const char* tag) {
   static std::mt19937_64 rng{std::random_device{}()};
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  return dir / ("." + path.filename().string() + tag + std::to_string(::getpid()) + "-" + std::to_string(rng() % 1000000000));
+  return dir / ("." + path.filename().string() + tag + std::to_string(::getpid()) + "-" +
+                std::to_string(rng() % 1000000000));
 }
 
 void copy_runtime_file(const fs::path& from, const fs::path& to) {
@@ -101,7 +103,8 @@ void check_destination(const fs::path& out_dir, bool force) {
   if (!fs::exists(st)) return;
   if (!fs::is_directory(st))
     throw InputError("-o: '" + out_dir.string() + "' exists and is not a folder; not replacing it");
-  if (!force) throw InputError("-o: '" + out_dir.string() + "' exists (pass --force to replace an earlier export)");
+  if (!force)
+    throw InputError("-o: '" + out_dir.string() + "' exists (pass --force to replace an earlier export)");
   const bool empty = fs::is_empty(out_dir, ec);
   if (!empty && !fs::exists(out_dir / kMarker))
     throw InputError("-o: '" + out_dir.string() + "' is not an Anamorph web export (no " + kMarker +
@@ -128,7 +131,8 @@ std::string web_field_binary(const FieldGpuData& d) {
 }
 
 std::string web_field_manifest(const Project& project, const DeformationField& field, const FieldGpuData& d,
-                               const OrbitParams& framing, const std::string& model_file, size_t splat_count) {
+                               const OrbitParams& framing, const std::string& model_file,
+                               size_t splat_count) {
   const size_t layers_at = 32, uints_at = layers_at + 4 * d.layers.size();
   const size_t rest_at = uints_at + 4 * d.uints.size(), map_at = rest_at + 4 * d.tri_rest.size();
   json layers = json::array();
@@ -147,26 +151,28 @@ std::string web_field_manifest(const Project& project, const DeformationField& f
                       {"camera", orbit_json(l.rig.camera)},
                       {"triangles", d.info[i].tri_count}});
   }
-  json m = {{"format", "anamorph-web-field"},
-            {"version", kWebFieldVersion},
-            {"binary", "field.bin"},
-            {"bytes", 32 + d.bytes()},
-            {"tables",
-             {{"width", d.width},
-              {"width_log2", d.width_log2},
-              {"layer_rows", d.layer_rows()},
-              {"uint_rows", d.uint_rows()},
-              {"tri_rows", d.tri_rows()},
-              {"offsets", {{"layers", layers_at}, {"uints", uints_at}, {"tri_rest", rest_at}, {"tri_map", map_at}}},
-              {"texels", {{"layers", d.layers.size() / 4}, {"uints", d.uints.size()}, {"tri", d.tri_rest.size() / 4}}},
-              {"cell_px", d.cell_px}}},
-            {"shader", "field.glsl"},
-            {"blend", "composition"},
-            {"weight_cutoff", field.options().weight_cutoff},
-            {"max_active", kFieldGpuMaxActive},
-            {"model", {{"file", model_file}, {"splats", splat_count}}},
-            {"framing", orbit_json(framing)},
-            {"layers", layers}};
+  json m = {
+      {"format", "anamorph-web-field"},
+      {"version", kWebFieldVersion},
+      {"binary", "field.bin"},
+      {"bytes", 32 + d.bytes()},
+      {"tables",
+       {{"width", d.width},
+        {"width_log2", d.width_log2},
+        {"layer_rows", d.layer_rows()},
+        {"uint_rows", d.uint_rows()},
+        {"tri_rows", d.tri_rows()},
+        {"offsets", {{"layers", layers_at}, {"uints", uints_at}, {"tri_rest", rest_at}, {"tri_map", map_at}}},
+        {"texels",
+         {{"layers", d.layers.size() / 4}, {"uints", d.uints.size()}, {"tri", d.tri_rest.size() / 4}}},
+        {"cell_px", d.cell_px}}},
+      {"shader", "field.glsl"},
+      {"blend", "composition"},
+      {"weight_cutoff", field.options().weight_cutoff},
+      {"max_active", kFieldGpuMaxActive},
+      {"model", {{"file", model_file}, {"splats", splat_count}}},
+      {"framing", orbit_json(framing)},
+      {"layers", layers}};
   return m.dump(1) + "\n";
 }
 
@@ -178,8 +184,9 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
   if (in.field_glsl.empty()) throw InputError("export-web: no field shader source");
   for (const RuntimeFile& f : kRuntimeFiles)
     if (!fs::exists(in.runtime_dir / f.from))
-      throw InputError("export-web: the web runtime file '" + (in.runtime_dir / f.from).string() +
-                       "' is missing (run `npm ci` in the web/ folder of the source tree, or pass --web-dir)");
+      throw InputError(
+          "export-web: the web runtime file '" + (in.runtime_dir / f.from).string() +
+          "' is missing (run `npm ci` in the web/ folder of the source tree, or pass --web-dir)");
 
   // The project and its model: missing or changed models are refused (the layers were rigged on it).
   const Project project = load_project(in.project_path);
@@ -196,12 +203,15 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
   Model model = load_model_or_builtin(model_path);
   to_y_up(model, project.up);
   if (model.has_meshes())
-    throw InputError("project '" + in.project_path.string() + "': meshes are not supported by the web player yet");
-  if (!model.has_splats()) throw InputError("project '" + in.project_path.string() + "': the model has no splats");
+    throw InputError("project '" + in.project_path.string() +
+                     "': meshes are not supported by the web player yet");
+  if (!model.has_splats())
+    throw InputError("project '" + in.project_path.string() + "': the model has no splats");
   const size_t n = model.splats.size();
   if (n > o.max_splats)
-    throw InputError("model '" + model_path + "' has " + std::to_string(n) + " splats; WebGL2 textures hold at most " +
-                     std::to_string(o.max_splats) + " (2048 x 2048 x 256 texels, Spark's packed layout)");
+    throw InputError("model '" + model_path + "' has " + std::to_string(n) +
+                     " splats; WebGL2 textures hold at most " + std::to_string(o.max_splats) +
+                     " (2048 x 2048 x 256 texels, Spark's packed layout)");
 
   const DeformationField field = build_field(project);
   FieldGpuOptions go;
@@ -209,9 +219,10 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
   const FieldGpuData data = pack_field_gpu(field, go);
   const int rows = std::max({data.layer_rows(), data.uint_rows(), data.tri_rows()});
   if (rows > o.max_texture_size)
-    throw InputError("project '" + in.project_path.string() + "': the field's tables need " + std::to_string(rows) +
-                     " rows of " + std::to_string(data.width) + " texels; WebGL2 guarantees textures of at most " +
-                     std::to_string(o.max_texture_size) + " x " + std::to_string(o.max_texture_size));
+    throw InputError("project '" + in.project_path.string() + "': the field's tables need " +
+                     std::to_string(rows) + " rows of " + std::to_string(data.width) +
+                     " texels; WebGL2 guarantees textures of at most " + std::to_string(o.max_texture_size) +
+                     " x " + std::to_string(o.max_texture_size));
   const OrbitParams framing = frame_model(model, {.width = o.width, .height = o.height});
 
   WebExportResult result;
@@ -236,7 +247,8 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
                          {"version", kWebFieldVersion},
                          {"project", fs::absolute(in.project_path).lexically_normal().string()}};
     write_bytes(tmp / kMarker, marker.dump(1) + "\n");
-    for (const char* f : {"field.bin", "field.json", "field.glsl", "model.ply", kMarker}) result.files.emplace_back(f);
+    for (const char* f : {"field.bin", "field.json", "field.glsl", "model.ply", kMarker})
+      result.files.emplace_back(f);
 
     // Into place: an earlier export is moved aside first and removed only once the new one is there.
     fs::path old;

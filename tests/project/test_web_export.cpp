@@ -47,11 +47,12 @@ struct WebExport : ::testing::Test {
     fs::create_directories(dir);
     // A stand-in runtime: the files export_web copies (their contents do not matter here).
     runtime = dir / "web";
-    for (const char* f : {"src/index.html", "src/anamorph-field.js", "src/anamorph-player.js",
-                          "node_modules/three/build/three.module.js", "node_modules/three/build/three.core.js",
-                          "node_modules/three/examples/jsm/postprocessing/Pass.js",
-                          "node_modules/three/examples/jsm/controls/OrbitControls.js", "node_modules/three/LICENSE",
-                          "node_modules/@sparkjsdev/spark/dist/spark.module.js", "node_modules/@sparkjsdev/spark/LICENSE"}) {
+    for (const char* f :
+         {"src/index.html", "src/anamorph-field.js", "src/anamorph-player.js",
+          "node_modules/three/build/three.module.js", "node_modules/three/build/three.core.js",
+          "node_modules/three/examples/jsm/postprocessing/Pass.js",
+          "node_modules/three/examples/jsm/controls/OrbitControls.js", "node_modules/three/LICENSE",
+          "node_modules/@sparkjsdev/spark/dist/spark.module.js", "node_modules/@sparkjsdev/spark/LICENSE"}) {
       fs::create_directories((runtime / f).parent_path());
       std::ofstream(runtime / f) << f;
     }
@@ -87,14 +88,16 @@ TEST_F(WebExport, WritesTheFolderWithAConsistentBinaryAndManifest) {
   const WebExportResult r = export_web(out, inputs());
   EXPECT_EQ(r.splats, 500u);
   EXPECT_EQ(r.layers, 1u);
-  for (const char* f : {"index.html", "anamorph-field.js", "anamorph-player.js", "field.glsl", "field.json", "field.bin",
-                        "model.ply", "vendor/spark/spark.module.js", "vendor/three/three.module.js",
-                        "vendor/three/addons/controls/OrbitControls.js", "anamorph-export.json"})
+  for (const char* f :
+       {"index.html", "anamorph-field.js", "anamorph-player.js", "field.glsl", "field.json", "field.bin",
+        "model.ply", "vendor/spark/spark.module.js", "vendor/three/three.module.js",
+        "vendor/three/addons/controls/OrbitControls.js", "anamorph-export.json"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
   EXPECT_EQ(slurp(out / "field.glsl"), "// field\n");
   EXPECT_EQ(read_splats(out / "model.ply").size(), 500u);
   // No temporary left beside it.
-  for (const auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().filename().string().find(".out.tmp"), std::string::npos);
+  for (const auto& e : fs::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename().string().find(".out.tmp"), std::string::npos);
 
   // The binary is the packed field, at the manifest's offsets.
   const Project p = load_project(project_path);
@@ -114,7 +117,8 @@ TEST_F(WebExport, WritesTheFolderWithAConsistentBinaryAndManifest) {
   EXPECT_EQ(m["format"], "anamorph-web-field");
   EXPECT_EQ(m["bytes"].get<size_t>(), bin.size());
   const auto& off = m["tables"]["offsets"];
-  EXPECT_EQ(0, std::memcmp(bin.data() + off["tri_map"].get<size_t>(), d.tri_map.data(), 4 * d.tri_map.size()));
+  EXPECT_EQ(0,
+            std::memcmp(bin.data() + off["tri_map"].get<size_t>(), d.tri_map.data(), 4 * d.tri_map.size()));
   EXPECT_EQ(0, std::memcmp(bin.data() + off["uints"].get<size_t>(), d.uints.data(), 4 * d.uints.size()));
   EXPECT_EQ(off["tri_map"].get<size_t>() + 4 * d.tri_map.size(), bin.size());
   ASSERT_EQ(m["layers"].size(), 1u);

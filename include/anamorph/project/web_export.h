@@ -14,11 +14,11 @@
 //   anamorph-export.json  marks the folder as an export (so --force only ever replaces an export)
 //
 // field.bin, version 1 (little-endian): "ANMFIELD", u32 version, u32 width, u32 layer_rows,
-// u32 uint_rows, u32 tri_rows, u32 0 (32 bytes in all), then the four tables of anamorph/field/field_gpu_data.h
-// in this order, each width × rows texels: layers (RGBA32F), uints (R32UI), tri_rest (RGBA32F),
-// tri_map (RGBA32F). field.json ("format": "anamorph-web-field", "version": 1) names the binary, its
-// size and the tables' offsets, the blend mode, the weight cutoff, the page's framing (orbit target,
-// radius, vertical fov, size) and per layer its name, enabled flag, key view (degrees), the basis
+// u32 uint_rows, u32 tri_rows, u32 0 (32 bytes in all), then the four tables of
+// anamorph/field/field_gpu_data.h in this order, each width × rows texels: layers (RGBA32F), uints (R32UI),
+// tri_rest (RGBA32F), tri_map (RGBA32F). field.json ("format": "anamorph-web-field", "version": 1) names the
+// binary, its size and the tables' offsets, the blend mode, the weight cutoff, the page's framing (orbit
+// target, radius, vertical fov, size) and per layer its name, enabled flag, key view (degrees), the basis
 // (kind, σ_θ, σ_η: B = exp(−σ_θ Δθ² − σ_η Δη²), or exp(−σ_θ angle²) for the geodesic kind) and the
 // rig's own orbit camera.
 #pragma once
@@ -38,7 +38,8 @@
 namespace anamorph {
 
 constexpr int kWebFieldVersion = 1;
-// WebGL2 guarantees textures of 2048 × 2048 and 256 array layers (MAX_TEXTURE_SIZE, MAX_ARRAY_TEXTURE_LAYERS).
+// WebGL2 guarantees textures of 2048 × 2048 and 256 array layers (MAX_TEXTURE_SIZE,
+// MAX_ARRAY_TEXTURE_LAYERS).
 constexpr int kWebMaxTextureSize = 2048;
 // Spark keeps splats in 2048 × 2048 layers of a 2D array texture: the guaranteed WebGL2 limit.
 constexpr size_t kWebMaxSplats = size_t{2048} * 2048 * 256;
@@ -46,10 +47,10 @@ constexpr size_t kWebMaxSplats = size_t{2048} * 2048 * 256;
 enum class WebModelFormat { kPly, kSpz };
 
 struct WebExportOptions {
-  bool force = false;                    // replace an existing export (never any other folder)
+  bool force = false;  // replace an existing export (never any other folder)
   WebModelFormat format = WebModelFormat::kPly;
-  int width = 800, height = 800;         // the page's canvas (the framing of `render`), px
-  size_t max_splats = kWebMaxSplats;     // refuse bigger models (InputError naming the limit)
+  int width = 800, height = 800;              // the page's canvas (the framing of `render`), px
+  size_t max_splats = kWebMaxSplats;          // refuse bigger models (InputError naming the limit)
   int max_texture_size = kWebMaxTextureSize;  // the field tables' width and most rows
 };
 
@@ -65,8 +66,8 @@ struct WebExportInputs {
 struct WebExportResult {
   size_t splats = 0;
   size_t layers = 0;
-  size_t field_bytes = 0;             // field.bin
-  std::vector<std::string> files;     // relative paths written
+  size_t field_bytes = 0;          // field.bin
+  std::vector<std::string> files;  // relative paths written
 };
 
 // Loads the project, checks its model (InputError when it is missing or its checksum differs from the
@@ -80,7 +81,8 @@ WebExportResult export_web(const std::filesystem::path& out_dir, const WebExport
 // The field tables as field.bin's bytes (the layout above).
 std::string web_field_binary(const FieldGpuData& data);
 // field.json's text for a project, its field's packed tables, the framing of the page and the model's file.
-std::string web_field_manifest(const Project& project, const DeformationField& field, const FieldGpuData& data,
-                               const OrbitParams& framing, const std::string& model_file, size_t splat_count);
+std::string web_field_manifest(const Project& project, const DeformationField& field,
+                               const FieldGpuData& data, const OrbitParams& framing,
+                               const std::string& model_file, size_t splat_count);
 
 }  // namespace anamorph
