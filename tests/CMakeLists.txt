@@ -1,5 +1,6 @@
 include(GoogleTest)
 anamorph_test(core SOURCES core/test_camera.cpp model/test_splat_cloud.cpp model/test_demo_model.cpp DEPS anamorph::model)
+anamorph_test(model_framing SOURCES model/test_framing.cpp DEPS anamorph::io anamorph::model)
 foreach(mod io rig field apply project render view cli studio)
   add_subdirectory(${mod})
 endforeach()
