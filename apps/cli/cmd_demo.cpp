@@ -93,7 +93,7 @@ void run_demo(const std::string& dir, int frames, size_t splats) {
     write_file_atomically(d / script_name, script_json(script));
     ProjectLayer layer = author_layer(s.project, s.model, req, script, gl.mask_renderer());
     // The rig over the model as it looked when this layer was authored.
-    const Model seen = deform_model(s.field, req.view, s.model);
+    const Model seen = deform_model(s.field, FieldView(req.view, req.camera), s.model);
     write_image(d / ("edit" + std::to_string(s.project.layers.size() + 1) + ".rig.png"),
                 draw_rig_overlay(gl.renderer().render(seen, cam).rgba, layer.rig, true));
     std::printf("demo: layer %zu '%s' at %.0f,%.0f: %ld rig vertices, %zu handles (%s)\n", s.project.layers.size() + 1,

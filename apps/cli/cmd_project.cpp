@@ -102,7 +102,7 @@ void run_edit(const EditArgs& a) {
                    layer.name.c_str(), folds.size());
     if (!a.preview.empty()) {
       // The rig over the render of the model as it looked when the layer was authored.
-      const Model seen = deform_model(s.field, req.view, s.model);
+      const Model seen = deform_model(s.field, FieldView(req.view, req.camera), s.model);
       const Image base = gl.renderer().render(seen, make_orbit_camera(req.view, req.camera)).rgba;
       write_image(a.preview, draw_rig_overlay(base, layer.rig, true));
     }

@@ -8,7 +8,7 @@
 
 namespace anamorph {
 
-void deform_mesh(const DeformationField& field, const OrbitView& v, const TriMesh& in, TriMesh& out,
+void deform_mesh(const DeformationField& field, const FieldView& v, const TriMesh& in, TriMesh& out,
                  const MeshApplyOptions& o) {
   const auto nv = in.vertices.rows();
   if (in.normals.rows() != 0 && in.normals.rows() != nv)
@@ -49,7 +49,7 @@ void deform_mesh(const DeformationField& field, const OrbitView& v, const TriMes
                         });
 }
 
-TriMesh deform_mesh(const DeformationField& field, const OrbitView& v, const TriMesh& in) {
+TriMesh deform_mesh(const DeformationField& field, const FieldView& v, const TriMesh& in) {
   TriMesh out;
   deform_mesh(field, v, in, out);
   return out;

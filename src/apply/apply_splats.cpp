@@ -162,7 +162,7 @@ __attribute__((flatten)) void splat_block_base(const SplatBlockContext& ctx, siz
 
 }  // namespace
 
-void deform_splats(const DeformationField& field, const OrbitView& v, const SplatCloud& in, SplatCloud& out,
+void deform_splats(const DeformationField& field, const FieldView& v, const SplatCloud& in, SplatCloud& out,
                    const SplatApplyOptions& o) {
   if (&in == &out) throw InputError("deform_splats: output must be a different SplatCloud than the input");
   if (in.sh_rest.cols() != 3 * (sh_coeff_count(in.sh_degree) - 1) || in.sh_degree < 0 || in.sh_degree > 3)
@@ -190,14 +190,14 @@ void deform_splats(const DeformationField& field, const OrbitView& v, const Spla
   });
 }
 
-SplatCloud deform_splats(const DeformationField& field, const OrbitView& v, const SplatCloud& in,
+SplatCloud deform_splats(const DeformationField& field, const FieldView& v, const SplatCloud& in,
                          const SplatApplyOptions& o) {
   SplatCloud out;
   deform_splats(field, v, in, out, o);
   return out;
 }
 
-void deform_splat_covariances(const DeformationField& field, const OrbitView& v, const SplatCloud& in,
+void deform_splat_covariances(const DeformationField& field, const FieldView& v, const SplatCloud& in,
                               RowMatrix3f& out_positions, std::vector<float>& out_cov6) {
   validate_cloud(in);
   const SplatDeformer d(in);

@@ -353,7 +353,7 @@ void SplatDeformer::rest_covariance(size_t i, float* c) const {
   for (int k = 0; k < 6; ++k) c[k] = cov_[k * stride_ + i];
 }
 
-void SplatDeformer::update(const DeformationField& field, const OrbitView& v, DeformedSplatGeometry& out,
+void SplatDeformer::update(const DeformationField& field, const FieldView& v, DeformedSplatGeometry& out,
                            bool with_sh_rotation) const {
   const auto rows = static_cast<Eigen::Index>(n_);
   if (out.positions.rows() != rows) out.positions.resize(rows, 3);

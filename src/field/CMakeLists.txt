@@ -2,6 +2,7 @@
 anamorph_module(field
   SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/view_basis.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/field_view.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/lift.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/analytic_warps.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/grid_affine_warp.cpp

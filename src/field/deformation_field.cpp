@@ -105,23 +105,31 @@ void DeformationField::rebuild_vdg() {
 }
 
 // ---------------------------------------------------------------------------------- [SECTION] weights
-std::vector<double> DeformationField::weights(const OrbitView& v) const {
+std::vector<double> DeformationField::weights(const FieldView& v) const {
   std::vector<double> w(layers_.size(), 0.0);
   if (options_.mode == BlendMode::kVdg) {
-    const std::vector<double> tw = vdg_.weights(orbit_direction(v));
+    // One direction for the whole triangulation: about the first enabled layer's target.
+    std::optional<Eigen::Vector3d> target;
+    for (const FieldLayer& l : layers_)
+      if (l.enabled) {
+        target = l.target;
+        break;
+      }
+    const std::vector<double> tw = vdg_.weights(orbit_direction(v.about(target)));
     for (size_t k = 0; k < tw.size(); ++k)
       if (vdg_keys_[k] >= 0) w[static_cast<size_t>(vdg_keys_[k])] = tw[k];
     return w;
   }
   for (size_t i = 0; i < layers_.size(); ++i)
-    if (layers_[i].enabled) w[i] = basis_weight(layers_[i].basis, layers_[i].view, v);
+    if (layers_[i].enabled) w[i] = basis_weight(layers_[i].basis, layers_[i].view, v.about(layers_[i].target));
   return w;
 }
 
-void DeformationField::active_with_weights(const OrbitView& v, std::vector<size_t>& idx,
+void DeformationField::active_with_weights(const FieldView& v, std::vector<size_t>& idx,
                                            std::vector<double>& w) const {
-  if (!std::isfinite(v.azimuth) || !std::isfinite(v.polar))
+  if (!std::isfinite(v.view.azimuth) || !std::isfinite(v.view.polar))
     throw InputError("deformation field: view angles must be finite");
+  if (v.eye && !v.eye->allFinite()) throw InputError("deformation field: the camera's position must be finite");
   const std::vector<double> all = weights(v);
   idx.clear();
   w.clear();
@@ -134,7 +142,7 @@ void DeformationField::active_with_weights(const OrbitView& v, std::vector<size_
     }
 }
 
-std::vector<size_t> DeformationField::active_layers(const OrbitView& v) const {
+std::vector<size_t> DeformationField::active_layers(const FieldView& v) const {
   std::vector<size_t> idx;
   std::vector<double> w;
   active_with_weights(v, idx, w);
@@ -142,7 +150,7 @@ std::vector<size_t> DeformationField::active_layers(const OrbitView& v) const {
 }
 
 // ------------------------------------------------------------------------------- [SECTION] reference
-Eigen::Vector3d DeformationField::evaluate_point(const Eigen::Vector3d& p, const OrbitView& v,
+Eigen::Vector3d DeformationField::evaluate_point(const Eigen::Vector3d& p, const FieldView& v,
                                                  Eigen::Matrix3d* jac) const {
   if (!p.allFinite()) {
     if (options_.nan_policy == NanPolicy::kThrow)
@@ -560,7 +568,7 @@ size_t DeformationField::bytes_per_layer_record() {
 }
 
 // The one parallel driver: evaluate_blocks and evaluate are transpositions of its blocks.
-void DeformationField::evaluate_blocks_soa(const float* positions, size_t n, const OrbitView& v, bool with_jac,
+void DeformationField::evaluate_blocks_soa(const float* positions, size_t n, const FieldView& v, bool with_jac,
                                            const SoaBlockSink& sink) const {
   std::vector<size_t> idx;
   std::vector<double> w;
@@ -594,7 +602,7 @@ void soa_to_rows(const float* soa, size_t b, size_t cnt, int m, float* rows) {
 
 }  // namespace
 
-void DeformationField::evaluate_blocks(const float* positions, size_t n, const OrbitView& v, bool with_jac,
+void DeformationField::evaluate_blocks(const float* positions, size_t n, const FieldView& v, bool with_jac,
                                        const BlockSink& sink) const {
   evaluate_blocks_soa(positions, n, v, with_jac,
                       [&](size_t begin, size_t cnt, size_t b, const float* p, const float* j) {
@@ -605,7 +613,7 @@ void DeformationField::evaluate_blocks(const float* positions, size_t n, const O
                       });
 }
 
-void DeformationField::evaluate(const float* positions, size_t n, const OrbitView& v, float* out_points,
+void DeformationField::evaluate(const float* positions, size_t n, const FieldView& v, float* out_points,
                                 float* out_jac) const {
   evaluate_blocks_soa(positions, n, v, out_jac != nullptr,
                       [&](size_t begin, size_t cnt, size_t b, const float* p, const float* j) {
@@ -614,7 +622,7 @@ void DeformationField::evaluate(const float* positions, size_t n, const OrbitVie
                       });
 }
 
-void DeformationField::evaluate(const RowPoints3f& positions, const OrbitView& v, RowPoints3f& out,
+void DeformationField::evaluate(const RowPoints3f& positions, const FieldView& v, RowPoints3f& out,
                                 std::vector<float>* out_jac) const {
   const size_t n = static_cast<size_t>(positions.rows());
   if (out.rows() != positions.rows()) out.resize(positions.rows(), 3);

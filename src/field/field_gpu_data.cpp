@@ -238,7 +238,7 @@ std::pair<int, int> repack_layer_maps(FieldGpuData& d, size_t layer, const Warp2
   return {static_cast<int>(first >> d.width_log2), static_cast<int>(last >> d.width_log2)};
 }
 
-FieldGpuView field_gpu_view(const DeformationField& field, const OrbitView& v) {
+FieldGpuView field_gpu_view(const DeformationField& field, const FieldView& v) {
   FieldGpuView out;
   out.vdg = field.options().mode == BlendMode::kVdg;
   const std::vector<size_t> idx = field.active_layers(v);

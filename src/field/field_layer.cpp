@@ -22,6 +22,7 @@ void validate_layer(const FieldLayer& l) {
     throw InputError(who + "camera R must be a rotation matrix (orthonormal, det +1)");
   if (!std::isfinite(l.view.azimuth) || !std::isfinite(l.view.polar))
     throw InputError(who + "view angles must be finite");
+  if (l.target && !l.target->allFinite()) throw InputError(who + "orbit target must be finite");
   try {
     validate_basis(l.basis);
     validate_depth(l.depth);

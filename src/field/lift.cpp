@@ -98,6 +98,11 @@ Eigen::Vector3d lift_camera(const Warp2D& warp, const Camera& cam, const LayerDe
 Eigen::Vector3d lift_world(const Warp2D& warp, const Camera& cam, const LayerDepth& depth,
                            const Eigen::Vector3d& p, Eigen::Matrix3d* jac) {
   const Eigen::Vector3d pc = cam.R * p + cam.t;
+  double dg = 0.0;
+  if (depth_gate(depth, pc.z(), &dg) == 0.0 && dg == 0.0) {  // clipped: p itself, not its round trip
+    if (jac) jac->setIdentity();
+    return p;
+  }
   Eigen::Matrix3d jc;
   const Eigen::Vector3d out_c = lift_camera(warp, cam, depth, pc, jac ? &jc : nullptr);
   if (jac) *jac = cam.R.transpose() * jc * cam.R;

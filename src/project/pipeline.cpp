@@ -9,7 +9,7 @@
 
 namespace anamorph {
 
-void deform_model(const DeformationField& field, const OrbitView& v, const Model& model, Model& out) {
+void deform_model(const DeformationField& field, const FieldView& v, const Model& model, Model& out) {
   out.source_path = model.source_path;
   if (model.has_splats()) deform_splats(field, v, model.splats, out.splats);
   else out.splats = SplatCloud{};
@@ -17,7 +17,7 @@ void deform_model(const DeformationField& field, const OrbitView& v, const Model
   for (size_t i = 0; i < model.meshes.size(); ++i) deform_mesh(field, v, model.meshes[i], out.meshes[i]);
 }
 
-Model deform_model(const DeformationField& field, const OrbitView& v, const Model& model) {
+Model deform_model(const DeformationField& field, const FieldView& v, const Model& model) {
   Model out;
   deform_model(field, v, model, out);
   return out;
@@ -45,8 +45,9 @@ Image render_layer_mask(const DeformationField& field, const Model& original, co
   const Camera camera = make_orbit_camera(req.view, req.camera);
   std::optional<Eigen::Vector2f> range;
   if (req.depth_range) range = req.depth_range->cast<float>();
-  Image mask = field.is_identity(req.view) ? render_mask(original, camera, range)
-                                           : render_mask(deform_model(field, req.view, original), camera, range);
+  const FieldView seen_from(req.view, req.camera);  // the layers before, weighed from this camera
+  Image mask = field.is_identity(seen_from) ? render_mask(original, camera, range)
+                                            : render_mask(deform_model(field, seen_from, original), camera, range);
   if (mask.channels != 1 || mask.width != camera.width || mask.height != camera.height)
     throw InputError("new layer: the mask renderer returned a " + std::to_string(mask.width) + "x" +
                      std::to_string(mask.height) + "x" + std::to_string(mask.channels) + " image for a " +

@@ -284,6 +284,7 @@ FieldLayer field_layer(const ProjectLayer& l, std::shared_ptr<const Warp2D> warp
   f.view = l.rig.view;
   f.basis = l.basis;
   f.depth = l.depth;
+  f.target = l.rig.camera.target;  // B_k follows the camera about the layer's own orbit target
   return f;
 }
 

@@ -97,7 +97,7 @@ void DeformedRenderer::sync_gpu_field(const DeformationField& field) {
   gpu_packed_ = true;
 }
 
-void DeformedRenderer::update_gpu(const DeformationField& field, const OrbitView& v) {
+void DeformedRenderer::update_gpu(const DeformationField& field, const FieldView& v) {
   const auto t0 = Clock::now();
   if (!gpu_) {
     gpu_ = std::make_unique<GpuField>();
@@ -140,7 +140,7 @@ void DeformedRenderer::update_gpu(const DeformationField& field, const OrbitView
   apply_geometry(geometry_, deformed_meshes_);
 }
 
-void DeformedRenderer::update(const DeformationField& field, const OrbitView& v) {
+void DeformedRenderer::update(const DeformationField& field, const FieldView& v) {
   if (!has_model_) throw InputError("DeformedRenderer: no model (call set_model first)");
   if (path_ == FieldPath::kGpu || (path_ == FieldPath::kAuto && gpu_path_for(field))) {
     if (!field_gpu_supported(field))
@@ -170,9 +170,9 @@ void DeformedRenderer::update_rest() {
   apply_geometry(rest_, meshes_);
 }
 
-void DeformedRenderer::draw(const DeformationField& field, const OrbitView& v, const Camera& cam,
+void DeformedRenderer::draw(const DeformationField& field, const FieldView& v, const Camera& cam,
                             const RenderOptions& options) {
-  update(field, v);
+  update(field, v.eye ? v : FieldView(v.view, cam.eye()));  // B_k about each layer's target from cam's eye
   renderer_.draw(cam, options);
 }
 
@@ -181,7 +181,7 @@ void DeformedRenderer::draw_rest(const Camera& cam, const RenderOptions& options
   renderer_.draw(cam, options);
 }
 
-RenderResult DeformedRenderer::render(const DeformationField& field, const OrbitView& v, const Camera& cam,
+RenderResult DeformedRenderer::render(const DeformationField& field, const FieldView& v, const Camera& cam,
                                       const RenderOptions& options) {
   draw(field, v, cam, options);
   return renderer_.read_back();

@@ -19,8 +19,8 @@ struct MeshApplyOptions {
 
 // Deforms `input` into `output` (buffers reused). A mesh without normals gets none (compute them with
 // compute_vertex_normals if needed).
-void deform_mesh(const DeformationField& field, const OrbitView& v, const TriMesh& input, TriMesh& output,
+void deform_mesh(const DeformationField& field, const FieldView& v, const TriMesh& input, TriMesh& output,
                  const MeshApplyOptions& options = {});
-TriMesh deform_mesh(const DeformationField& field, const OrbitView& v, const TriMesh& input);
+TriMesh deform_mesh(const DeformationField& field, const FieldView& v, const TriMesh& input);
 
 }  // namespace anamorph

@@ -29,16 +29,16 @@ struct SplatApplyOptions {
 };
 
 // Deforms `input` as seen from view v into `output`. Throws what DeformationField::evaluate throws.
-void deform_splats(const DeformationField& field, const OrbitView& v, const SplatCloud& input,
+void deform_splats(const DeformationField& field, const FieldView& v, const SplatCloud& input,
                    SplatCloud& output, const SplatApplyOptions& options = {});
-SplatCloud deform_splats(const DeformationField& field, const OrbitView& v, const SplatCloud& input,
+SplatCloud deform_splats(const DeformationField& field, const FieldView& v, const SplatCloud& input,
                          const SplatApplyOptions& options = {});
 
 // For renderers that take covariances directly: deformed centres (n × 3) and Σ' as its upper triangle
 // (n × 6: xx xy xz yy yz zz), without the eigen-decomposition, in the input's order. Outputs are
 // resized. One call prepares a SplatDeformer (sorting the splats, rest covariances) and drops it: for
 // frame after frame keep a SplatDeformer (splat_deformer.h) instead.
-void deform_splat_covariances(const DeformationField& field, const OrbitView& v, const SplatCloud& input,
+void deform_splat_covariances(const DeformationField& field, const FieldView& v, const SplatCloud& input,
                               RowMatrix3f& out_positions, std::vector<float>& out_cov6);
 
 // Σ → (log scales, unit quaternion w x y z): eigen-decomposition with a proper rotation (det +1) and

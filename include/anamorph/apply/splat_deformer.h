@@ -52,7 +52,7 @@ class SplatDeformer {
   // Deforms the prepared cloud as seen from v into out (buffers reused when their sizes match).
   // with_sh_rotation = false leaves out.sh_rotation empty (for clouds of SH degree 0).
   // Throws what DeformationField::evaluate throws (e.g. a non-finite centre under NanPolicy::kThrow).
-  void update(const DeformationField& field, const OrbitView& v, DeformedSplatGeometry& out,
+  void update(const DeformationField& field, const FieldView& v, DeformedSplatGeometry& out,
               bool with_sh_rotation = true) const;
 
   // The rest covariance of output row k (input splat order()[k]; upper triangle, 6 floats).

@@ -15,7 +15,11 @@
 //   only place the automatic identity views.
 //
 // Non-finite input points: FieldOptions::nan_policy (default: InputError naming the point index).
-// Points behind / too near a layer's camera: that layer is the identity there (LayerDepth gate).
+// Points behind / too near a layer's camera: that layer is the identity there (LayerDepth gate), so a
+// layer may be authored from a camera inside the scene.
+// Views: a FieldView (anamorph/field/field_view.h); B_k follows the viewing camera's direction about the
+// layer's own target when the view carries the camera's eye. In VDG mode the one direction the key-view
+// triangulation is queried with is measured about the first enabled layer's target.
 #pragma once
 
 #include <Eigen/Core>
@@ -25,6 +29,7 @@
 
 #include "anamorph/core/camera.h"
 #include "anamorph/field/field_layer.h"
+#include "anamorph/field/field_view.h"
 #include "anamorph/field/view_triangulation.h"
 
 namespace anamorph {
@@ -68,18 +73,18 @@ class DeformationField {
 
   // Per-layer blend weights at view v: B_k(v) (composition, 0 for disabled layers) or the VDG
   // barycentric weight of the layer's key view.
-  std::vector<double> weights(const OrbitView& v) const;
+  std::vector<double> weights(const FieldView& v) const;
   // Indices of the layers that cost time at v (weight ≥ cutoff, enabled).
-  std::vector<size_t> active_layers(const OrbitView& v) const;
+  std::vector<size_t> active_layers(const FieldView& v) const;
 
   // Double-precision reference for one point (world units); jac (3×3) may be null.
-  Eigen::Vector3d evaluate_point(const Eigen::Vector3d& p, const OrbitView& v, Eigen::Matrix3d* jac) const;
+  Eigen::Vector3d evaluate_point(const Eigen::Vector3d& p, const FieldView& v, Eigen::Matrix3d* jac) const;
 
   // Hot path. positions: n × 3 row-major float (world). out_points: n × 3 (may equal positions).
   // out_jacobians: n × 9 row-major 3×3 per point, or null. Parallel over blocks; no per-point allocation.
-  void evaluate(const float* positions, size_t n, const OrbitView& v, float* out_points,
+  void evaluate(const float* positions, size_t n, const FieldView& v, float* out_points,
                 float* out_jacobians) const;
-  void evaluate(const RowPoints3f& positions, const OrbitView& v, RowPoints3f& out_points,
+  void evaluate(const RowPoints3f& positions, const FieldView& v, RowPoints3f& out_points,
                 std::vector<float>* out_jacobians = nullptr) const;
 
   // Block form for fused consumers (apply): `sink(begin, count, points, jacobians)` is called once per
@@ -87,7 +92,7 @@ class DeformationField {
   // Jacobians (count × 9, or null when !with_jacobians), valid only during the call. `identity` is
   // true when no layer acts at v (then points are the input and Jacobians I).
   using BlockSink = std::function<void(size_t begin, size_t count, const float* points, const float* jacobians)>;
-  void evaluate_blocks(const float* positions, size_t n, const OrbitView& v, bool with_jacobians,
+  void evaluate_blocks(const float* positions, size_t n, const FieldView& v, bool with_jacobians,
                        const BlockSink& sink) const;
 
   // Structure-of-arrays block form, the fastest (no transposition): `sink(begin, count, stride, points,
@@ -98,11 +103,11 @@ class DeformationField {
   // need no tail loop. Valid only during the call.
   using SoaBlockSink = std::function<void(size_t begin, size_t count, size_t stride, const float* points,
                                           const float* jacobians)>;
-  void evaluate_blocks_soa(const float* positions, size_t n, const OrbitView& v, bool with_jacobians,
+  void evaluate_blocks_soa(const float* positions, size_t n, const FieldView& v, bool with_jacobians,
                            const SoaBlockSink& sink) const;
 
   // Whether the field is exactly the identity at v (no active layer).
-  bool is_identity(const OrbitView& v) const { return active_layers(v).empty(); }
+  bool is_identity(const FieldView& v) const { return active_layers(v).empty(); }
 
   // Bytes per layer besides its warp: the FieldLayer record plus the per-evaluation kernel record
   // (the layer's name string beyond short-string size is extra). Independent of the model size;
@@ -111,7 +116,7 @@ class DeformationField {
 
  private:
   void rebuild_vdg();
-  void active_with_weights(const OrbitView& v, std::vector<size_t>& idx, std::vector<double>& w) const;
+  void active_with_weights(const FieldView& v, std::vector<size_t>& idx, std::vector<double>& w) const;
 
   FieldOptions options_;
   std::vector<FieldLayer> layers_;

@@ -97,7 +97,7 @@ struct FieldGpuView {
   std::vector<float> weights;
   bool vdg = false;
 };
-FieldGpuView field_gpu_view(const DeformationField& field, const OrbitView& v);
+FieldGpuView field_gpu_view(const DeformationField& field, const FieldView& v);
 
 // The most layers one shader pass takes at a view (the uniform arrays' size in field.glsl).
 constexpr int kFieldGpuMaxActive = 64;

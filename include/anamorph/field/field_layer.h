@@ -2,7 +2,9 @@
 // and faded in and out by a basis function of the current view (paper §3.1–3.2).
 #pragma once
 
+#include <Eigen/Core>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "anamorph/core/camera.h"
@@ -20,10 +22,13 @@ struct FieldLayer {
   OrbitView view;                         // its orbit view v_k, radians (the basis is centred here)
   ViewBasis basis;                        // widths in degrees
   LayerDepth depth;                       // where along the camera's z the layer acts
+  // The orbit target of `camera`, world: B_k measures the viewing camera's direction about this point
+  // (anamorph/field/field_view.h). None: B_k takes the field view's orbit view as given.
+  std::optional<Eigen::Vector3d> target = std::nullopt;
 };
 
 // Throws InputError naming the layer and the problem: null warp, camera with non-positive or
-// non-finite intrinsics or a non-rotation R, non-finite view, bad basis widths or depth settings.
+// non-finite intrinsics or a non-rotation R, non-finite view or target, bad basis widths or depth settings.
 void validate_layer(const FieldLayer& layer);
 
 }  // namespace anamorph

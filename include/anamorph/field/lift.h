@@ -47,7 +47,8 @@ Eigen::Vector3d lift_camera_ungated(const Warp2D& warp, const Camera& cam, const
 Eigen::Vector3d lift_camera(const Warp2D& warp, const Camera& cam, const LayerDepth& depth,
                             const Eigen::Vector3d& p_cam, Eigen::Matrix3d* jac);
 
-// Gated Φ in world coordinates: Φ_w(p) = Rᵀ(Φ_g(Rp + t) − t), J_w = Rᵀ J_cam R.
+// Gated Φ in world coordinates: Φ_w(p) = Rᵀ(Φ_g(Rp + t) − t), J_w = Rᵀ J_cam R; exactly p (J = I) where
+// the gate is 0 (behind or too near the camera, outside the depth range).
 Eigen::Vector3d lift_world(const Warp2D& warp, const Camera& cam, const LayerDepth& depth,
                            const Eigen::Vector3d& p_world, Eigen::Matrix3d* jac);
 

@@ -21,8 +21,8 @@ namespace anamorph {
 
 // The model as the field deforms it when seen from v (splats: means, covariances, SH; meshes:
 // vertices and normals). `out` is reused across calls (no reallocation when sizes match).
-void deform_model(const DeformationField& field, const OrbitView& v, const Model& model, Model& out);
-Model deform_model(const DeformationField& field, const OrbitView& v, const Model& model);
+void deform_model(const DeformationField& field, const FieldView& v, const Model& model, Model& out);
+Model deform_model(const DeformationField& field, const FieldView& v, const Model& model);
 
 // Renders a model's coverage mask (1 channel) for a camera, drawing only camera depths in
 // depth_range when it is set. The CLI and the studio pass the GL renderer here.

@@ -62,14 +62,15 @@ class DeformedRenderer {
 
   // Hands the model as deformed for view v (update) or undeformed (update_rest) to the renderer,
   // without drawing: for callers that draw the same geometry through several cameras.
-  void update(const DeformationField& field, const OrbitView& v);
+  void update(const DeformationField& field, const FieldView& v);
   void update_rest();
-  // Deforms the model for view v and draws it through cam (no read-back: see Renderer::read_back).
-  void draw(const DeformationField& field, const OrbitView& v, const Camera& cam, const RenderOptions& options = {});
+  // Deforms the model for view v and draws it through cam (no read-back: see Renderer::read_back). The
+  // layers' weights follow cam's eye about each layer's target unless v carries an eye of its own.
+  void draw(const DeformationField& field, const FieldView& v, const Camera& cam, const RenderOptions& options = {});
   // The undeformed model (rest geometry, no SH rotation).
   void draw_rest(const Camera& cam, const RenderOptions& options = {});
   // The same with the image read back.
-  RenderResult render(const DeformationField& field, const OrbitView& v, const Camera& cam,
+  RenderResult render(const DeformationField& field, const FieldView& v, const Camera& cam,
                       const RenderOptions& options = {});
   RenderResult render_rest(const Camera& cam, const RenderOptions& options = {});
 
@@ -78,7 +79,7 @@ class DeformedRenderer {
 
  private:
   void apply_geometry(const DeformedSplatGeometry& g, const std::vector<TriMesh>& meshes);
-  void update_gpu(const DeformationField& field, const OrbitView& v);
+  void update_gpu(const DeformationField& field, const FieldView& v);
   void sync_gpu_field(const DeformationField& field);
 
   Renderer& renderer_;
