@@ -13,6 +13,7 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
+#include "anamorph/model/framing.h"
 
 namespace anamorph::cli {
 
@@ -76,6 +77,29 @@ Eigen::Vector2f parse_range(const std::string& text, const std::string& option) 
   if (!(v[0] >= 0 && v[0] < v[1]))
     throw InputError(option + ": need 0 <= NEAR < FAR, got '" + text + "'");
   return {static_cast<float>(v[0]), static_cast<float>(v[1])};
+}
+
+Eigen::Vector3d parse_target(const std::string& text, const std::string& option) {
+  const auto v = parse_numbers(text, ',', 3, option, "X,Y,Z in world units (e.g. 0,0.5,0)");
+  return {v[0], v[1], v[2]};
+}
+
+void add_camera_options(CLI::App& cmd, CameraArgs& a, const std::string& whose) {
+  cmd.add_option("--target", a.target,
+                 "Orbit target X,Y,Z of the " + whose + ", world units (default: the centre of the model's bulk)");
+  cmd.add_option("--radius", a.radius,
+                 "Orbit radius of the " + whose + ", world units, > 0; may lie inside the model (default: the bulk fits)");
+  cmd.add_option("--fov", a.fov, "Vertical field of view of the " + whose + ", degrees")->capture_default_str();
+}
+
+OrbitParams camera_params(const Model& model, const CameraArgs& a, int width, int height) {
+  FramingOptions o{.radius = a.radius, .fov_deg = a.fov, .width = width, .height = height};
+  if (!a.target.empty()) o.target = parse_target(a.target);
+  if (a.radius && !(*a.radius > 0 && std::isfinite(*a.radius)))
+    throw InputError("--radius: the orbit radius must be positive and finite, got " + std::to_string(*a.radius));
+  if (!(a.fov > 0 && a.fov < 180))
+    throw InputError("--fov: the field of view must lie in (0, 180) degrees, got " + std::to_string(a.fov));
+  return frame_model(model, o);
 }
 
 namespace {

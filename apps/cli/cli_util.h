@@ -1,5 +1,5 @@
-// Small helpers shared by the subcommands: parsing "AZ,POLAR", "WxH", "R,G,B"; loading a model by
-// name (files or the built-in demo models); choosing an orbit camera that frames the model; progress.
+// Small helpers shared by the subcommands: parsing "AZ,POLAR", "WxH", "R,G,B", "X,Y,Z"; loading a model
+// by name (files or the built-in demo models); the orbit camera options and framing; progress.
 #pragma once
 
 #include <Eigen/Core>
@@ -31,6 +31,23 @@ Eigen::Vector3f parse_color(const std::string& text, const std::string& option =
 Eigen::Vector2d parse_pair(const std::string& text, const std::string& option, const std::string& expected);
 // "NEAR,FAR" → (near, far) with 0 ≤ near < far.
 Eigen::Vector2f parse_range(const std::string& text, const std::string& option = "--depth-range");
+
+// "X,Y,Z" → a finite world point (an orbit target).
+Eigen::Vector3d parse_target(const std::string& text, const std::string& option = "--target");
+
+// The orbit camera of every command that takes a view (render, rig, edit, bake, turntable): one set
+// of options, one parser. add_camera_options registers --target, --radius and --fov on cmd;
+// camera_params frames the model with them (anamorph/model/framing.h: the bulk of the model, at the
+// distance where it fits) for a width × height image, and throws InputError naming the option for a
+// bad target ("X,Y,Z", finite), a radius that is not positive and finite, or a field of view outside
+// (0, 180) degrees. The camera may stand inside the model: the near plane clips what is behind it.
+struct CameraArgs {
+  std::string target;                  // "X,Y,Z", world units of the model as turned Y-up; "" = framed
+  std::optional<double> radius;        // orbit radius, world units; none = framed
+  double fov = 50.0;                   // vertical field of view, degrees
+};
+void add_camera_options(CLI::App& cmd, CameraArgs& args, const std::string& whose = "camera");
+OrbitParams camera_params(const Model& model, const CameraArgs& args, int width, int height);
 
 // The options of every command that reads models (one place, added to each subcommand by main):
 // --keep-invalid (SplatReadOptions::keep_invalid). add_model_read_options registers them on cmd.

@@ -33,8 +33,7 @@ struct EditArgs {
   std::string project;
   bool add = false;
   std::string view, handles, width = "15,15", depth_range, name, size = "400x400", preview;
-  double fov = 50.0;
-  std::optional<double> radius;
+  CameraArgs camera;
   double min_angle = 32.5, max_area = 20.0, depth_falloff = 0.05;
   bool geodesic = false;
   std::vector<int> remove, enable, disable;
@@ -84,7 +83,7 @@ void run_edit(const EditArgs& a) {
     LayerRequest req;
     req.name = a.name;
     req.view = parse_view(a.view);
-    req.camera = frame_model(s.model, {.radius = a.radius, .fov_deg = a.fov, .width = w, .height = h});
+    req.camera = camera_params(s.model, a.camera, w, h);  // the layer keeps this camera (and its target)
     const Eigen::Vector2d widths = parse_pair(a.width, "--width", "AZ_DEG,POLAR_DEG (e.g. 15,15)");
     req.basis.width_azimuth_deg = widths[0];
     req.basis.width_polar_deg = widths[1];
@@ -142,12 +141,15 @@ void run_edit(const EditArgs& a) {
 
 struct BakeArgs {
   std::string project, view, out;
+  CameraArgs camera;
 };
 
 void run_bake(const BakeArgs& a) {
   const ProjectSession s = load_project_session(a.project);
   const OrbitView v = parse_view(a.view);
-  Model deformed = deform_model(s.field, v, s.model);
+  // The camera the model is deformed for: each layer weighs its direction about the layer's target.
+  const OrbitParams camera = camera_params(s.model, a.camera, 400, 400);
+  Model deformed = deform_model(s.field, FieldView(v, camera), s.model);
   from_y_up(deformed, s.project.up);  // back to the file's own frame
   save_model(a.out, deformed);
   std::printf("wrote %s: the model as deformed for view %s\n", a.out.c_str(), a.view.c_str());
@@ -183,8 +185,7 @@ void add_project_commands(CLI::App& app) {
     cmd->add_option("--depth-falloff", a->depth_falloff, "Soft edge of the depth range, world units")->capture_default_str();
     cmd->add_option("--name", a->name, "Layer name");
     cmd->add_option("--size", a->size, "Rig image size WxH, px")->capture_default_str();
-    cmd->add_option("--fov", a->fov, "Vertical field of view of the layer's camera, degrees")->capture_default_str();
-    cmd->add_option("--radius", a->radius, "Orbit radius of the layer's camera (default: frames the model)");
+    add_camera_options(*cmd, a->camera, "new layer's camera");
     cmd->add_option("--min-angle", a->min_angle, "Rig mesh minimum angle, degrees")->capture_default_str();
     cmd->add_option("--max-area", a->max_area, "Rig mesh maximum triangle area, px^2")->capture_default_str();
     cmd->add_option("--preview", a->preview, "Write the new layer's rig over its render to this PNG");
@@ -207,6 +208,7 @@ void add_project_commands(CLI::App& app) {
     auto* cmd = app.add_subcommand("bake", "Write the model as deformed for one view (.ply/.splat or .obj/.ply/.off/.gltf/.glb)");
     cmd->add_option("PROJECT", a->project, "Project file")->required();
     cmd->add_option("--view", a->view, "AZIMUTH,POLAR, degrees")->required();
+    add_camera_options(*cmd, a->camera, "camera the model is deformed for");
     cmd->add_option("-o,--output", a->out, "Output model file")->required();
     cmd->callback([a] { run_bake(*a); });
   }

@@ -18,8 +18,7 @@ namespace {
 struct RenderArgs {
   std::string model;
   std::vector<std::string> views;
-  std::optional<double> radius;
-  double fov = 50.0;
+  CameraArgs camera;
   std::string size = "800x800";
   std::string background = "1,1,1";
   std::string depth_range;
@@ -65,7 +64,7 @@ void run_render(const RenderArgs& a) {
   }
   const Model& model = session ? session->model : loaded;
   if (model.empty()) throw InputError("model '" + a.model + "' is empty");
-  const OrbitParams params = frame_model(model, {.radius = a.radius, .fov_deg = a.fov, .width = w, .height = h});
+  const OrbitParams params = camera_params(model, a.camera, w, h);
   if (session) {
     if (!a.blend.empty()) {
       FieldOptions fo = session->field.options();
@@ -105,8 +104,7 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("MODEL", a->model, "Model file, or demo / demo-splats / demo-mesh")->required();
   cmd->add_option("--view", a->views, "AZIMUTH,POLAR in degrees (polar = elevation); repeat for a contact sheet")
       ->required();
-  cmd->add_option("--radius", a->radius, "Orbit radius, world units (default: frames the model)");
-  cmd->add_option("--fov", a->fov, "Vertical field of view, degrees")->capture_default_str();
+  add_camera_options(*cmd, a->camera);
   cmd->add_option("--size", a->size, "Image size WIDTHxHEIGHT, px")->capture_default_str();
   cmd->add_option("--background", a->background, "Background R,G,B (0..1 or 0..255)")->capture_default_str();
   cmd->add_option("--depth-range", a->depth_range, "Only draw camera depths NEAR,FAR (cutting planes)");

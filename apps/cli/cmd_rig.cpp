@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "anamorph/apply/orient.h"
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/rig/preview.h"
@@ -19,9 +20,8 @@ namespace anamorph::cli {
 
 namespace {
 struct RigArgs {
-  std::string model, view, size = "400x400", depth_range, out, preview;
-  std::optional<double> radius;
-  double fov = 50.0;
+  std::string model, view, size = "400x400", depth_range, out, preview, up = "+y";
+  CameraArgs camera;
   double min_angle = 32.5, max_area = 20.0;
   int threshold = 32, dilation = 3;
 };
@@ -29,10 +29,10 @@ struct RigArgs {
 void run_rig(const RigArgs& a) {
   const OrbitView view = parse_view(a.view);
   const auto [w, h] = parse_size(a.size);
-  const Model model = load_model_arg(a.model);
+  Model model = load_model_arg(a.model);
   if (model.empty()) throw InputError("model '" + a.model + "' is empty");
-  const OrbitParams params =
-      frame_model(model, {.radius = a.radius, .fov_deg = a.fov, .width = w, .height = h});
+  to_y_up(model, parse_up_axis(a.up));  // as `new --up` and `render --up` turn it
+  const OrbitParams params = camera_params(model, a.camera, w, h);
   RenderOptions ro;
   if (!a.depth_range.empty()) ro.depth_range = parse_range(a.depth_range);
   Gl gl;
@@ -60,8 +60,9 @@ void add_rig_command(CLI::App& app) {
   cmd->add_option("MODEL", a->model, "Model file, or demo / demo-splats / demo-mesh")->required();
   cmd->add_option("--view", a->view, "AZIMUTH,POLAR in degrees (polar = elevation)")->required();
   cmd->add_option("--size", a->size, "Image size WIDTHxHEIGHT, px")->capture_default_str();
-  cmd->add_option("--radius", a->radius, "Orbit radius, world units (default: frames the model)");
-  cmd->add_option("--fov", a->fov, "Vertical field of view, degrees")->capture_default_str();
+  add_camera_options(*cmd, a->camera);
+  cmd->add_option("--up", a->up, "The model file's up axis: +y, -y (scenes from COLMAP poses), +z; pass the same to warp")
+      ->capture_default_str();
   cmd->add_option("--min-angle", a->min_angle, "Smallest triangle angle, degrees (at most 34)")
       ->capture_default_str();
   cmd->add_option("--max-area", a->max_area, "Largest triangle area, px²")->capture_default_str();

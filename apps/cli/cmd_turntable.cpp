@@ -11,6 +11,7 @@ namespace anamorph::cli {
 void add_turntable_command(CLI::App& app) {
   struct Args {
     std::string project, out, size = "400x400", blend, field = "auto";
+    CameraArgs camera;
     TurntableOptions options;
   };
   auto a = std::make_shared<Args>();
@@ -22,7 +23,7 @@ void add_turntable_command(CLI::App& app) {
   cmd->add_option("--start", a->options.start_azimuth_deg, "Azimuth of the first frame, degrees")->capture_default_str();
   cmd->add_flag("--side-by-side", a->options.side_by_side, "Show the undeformed model on the left");
   cmd->add_option("--size", a->size, "Frame size WxH, px (per model)")->capture_default_str();
-  cmd->add_option("--fov", a->options.fov_deg, "Vertical field of view, degrees")->capture_default_str();
+  add_camera_options(*cmd, a->camera);
   cmd->add_option("--fps", a->options.fps, "Frames per second of the video")->capture_default_str();
   cmd->add_option("--blend", a->blend, "Override the project's blend mode")->check(CLI::IsMember({"composition", "vdg"}));
   cmd->add_option("--field", a->field, "Where the field runs: auto (GPU on hardware GL, CPU on software GL), cpu, gpu")
@@ -32,6 +33,10 @@ void add_turntable_command(CLI::App& app) {
     std::tie(a->options.width, a->options.height) = parse_size(a->size);
     a->options.field = parse_field_path(a->field);
     ProjectSession s = load_project_session(a->project);
+    const OrbitParams framed = camera_params(s.model, a->camera, a->options.width, a->options.height);  // validates
+    a->options.fov_deg = a->camera.fov;
+    a->options.target = framed.target;
+    a->options.radius = framed.radius;
     if (!a->blend.empty()) {
       FieldOptions fo = s.field.options();
       fo.mode = a->blend == "vdg" ? BlendMode::kVdg : BlendMode::kComposition;

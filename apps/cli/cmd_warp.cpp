@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "anamorph/apply/orient.h"
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/rig/handle_script.h"
@@ -18,10 +19,11 @@ namespace anamorph::cli {
 
 namespace {
 struct WarpArgs {
-  std::string rig, handles, out, preview, model;
+  std::string rig, handles, out, preview, model, up = "+y";
 };
 
 void run_warp(const WarpArgs& a) {
+  const UpAxis up = parse_up_axis(a.up);  // checked before anything is written
   std::string model_ref;
   Rig rig = load_rig(a.rig, &model_ref);
   const HandleScript script = load_handle_script(a.handles, rig.camera.width, rig.camera.height);
@@ -34,7 +36,8 @@ void run_warp(const WarpArgs& a) {
   if (!a.preview.empty()) {
     if (model_arg.empty())
       throw InputError("--preview: " + a.rig + " records no model; pass it with --model");
-    const Model model = load_model_arg(model_arg);
+    Model model = load_model_arg(model_arg);
+    to_y_up(model, up);  // as `rig --up` turned it
     Gl gl;
     const Image render = gl.renderer().render(model, make_orbit_camera(rig.view, rig.camera)).rgba;
     write_image(a.preview, draw_rig_overlay(warp_image(render, rig), rig, true));
@@ -57,6 +60,8 @@ void add_warp_command(CLI::App& app) {
   cmd->add_option("--preview", a->preview, "Also write the warped render with the deformed mesh (.png)");
   cmd->add_option("--model", a->model,
                   "Model to re-render for the preview (default: the one the rig records)");
+  cmd->add_option("--up", a->up, "The model file's up axis for the preview, as given to `anamorph rig`: +y, -y, +z")
+      ->capture_default_str();
   cmd->callback([a] { run_warp(*a); });
 }
 

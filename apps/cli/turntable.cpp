@@ -36,7 +36,8 @@ Image vconcat(const std::vector<Image>& images) {
 void write_turntable(Gl& gl, const ProjectSession& s, const std::string& out, const TurntableOptions& o) {
   if (o.frames < 1 || o.frames > 100000) throw InputError("--frames must lie in [1, 100000], got " + std::to_string(o.frames));
   if (std::abs(o.polar_deg) > 90) throw InputError("--polar must lie in [-90, 90] degrees");
-  const OrbitParams params = frame_model(s.model, {.fov_deg = o.fov_deg, .width = o.width, .height = o.height});
+  const OrbitParams params = frame_model(
+      s.model, {.radius = o.radius, .fov_deg = o.fov_deg, .width = o.width, .height = o.height, .target = o.target});
   VideoWriter writer(out, o.fps);
   Progress progress("turntable", static_cast<size_t>(o.frames));
   DeformedRenderer dr(gl.renderer());  // one upload, the field evaluated per frame

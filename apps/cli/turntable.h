@@ -2,6 +2,8 @@
 // around the deformed model, optionally beside the undeformed one, into a video or a folder.
 #pragma once
 
+#include <Eigen/Core>
+#include <optional>
 #include <string>
 
 #include "anamorph/view/deformed_renderer.h"
@@ -16,6 +18,8 @@ struct TurntableOptions {
   bool side_by_side = false;  // undeformed model on the left, deformed on the right
   int width = 400, height = 400;
   double fov_deg = 50.0;
+  std::optional<Eigen::Vector3d> target = std::nullopt;  // orbit target, world; default: framed (model/framing.h)
+  std::optional<double> radius = std::nullopt;           // orbit radius, world units; default: framed
   double fps = 24.0;
   FieldPath field = FieldPath::kAuto;  // where the field runs (DeformedRenderer::set_field_path)
 };

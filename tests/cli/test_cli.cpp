@@ -119,7 +119,7 @@ TEST_F(Cli, BadInputIsOneClearLineAndNonZeroExit) {
       {"render demo-mesh --view 0,0 --size 0x0 -o " + path("x.png"), "--size"},
       {"render demo-mesh --view 0,100 -o " + path("x.png"), "polar"},
       {"render demo-mesh --view abc -o " + path("x.png"), "--view"},
-      {"render demo-mesh --view 0,0 --radius 0.1 -o " + path("x.png"), "inside"},
+      {"render demo-mesh --view 0,0 --radius 0 -o " + path("x.png"), "--radius"},
       {"convert demo " + path("x.obj"), "splat"},
       {"edit " + path("missing.anamorph.json") + " --list", "missing.anamorph.json"},
   };
