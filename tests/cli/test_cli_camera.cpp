@@ -135,33 +135,55 @@ TEST_F(CliCamera, TargetAndRadiusAreTakenAndKept) {
   EXPECT_TRUE(fs::exists(path("t/frame_00001.png")));
 }
 
-// The camera inside the model (once refused: "puts the camera inside the model"): rig, edit, render
-// and bake work, and the baked model is finite.
-TEST_F(CliCamera, CameraInsideTheModel) {
-  const Model bun = make_demo_model(true, {.splat_count = 20000});
-  const double inside = 0.2 * bun.bounds().radius();
-  char radius[64];
-  std::snprintf(radius, sizeof radius, "%.17g", inside);
-  const std::string model = "demo:20000";
-  RunResult r = run("rig " + model + " --view 0,0 --size 96x96 --radius " + radius + " -o " + path("r.json"));
+// Two copies of a cloud, the second moved by `offset` (every array stacked).
+SplatCloud two_copies(const SplatCloud& a, const Eigen::Vector3f& offset) {
+  SplatCloud s;
+  const auto n = static_cast<Eigen::Index>(a.size());
+  s.resize(2 * a.size(), a.sh_degree, a.normals.rows() > 0);
+  s.positions << a.positions, a.positions.rowwise() + offset.transpose();
+  s.log_scales << a.log_scales, a.log_scales;
+  s.rotations << a.rotations, a.rotations;
+  s.opacity_logits << a.opacity_logits, a.opacity_logits;
+  s.sh_dc << a.sh_dc, a.sh_dc;
+  if (a.sh_rest.cols() > 0) s.sh_rest << a.sh_rest, a.sh_rest;
+  if (a.normals.rows() > 0) s.normals << a.normals, a.normals;
+  EXPECT_EQ(s.positions.rows(), 2 * n);
+  return s;
+}
+
+// The camera inside the scene's bounds (once refused: "puts the camera inside the model"): a scene of
+// two bunnies 4 apart, the camera between them looking at the first, the second behind it. rig, edit,
+// render and bake work; the baked scene is finite, the bunny behind the camera has not moved by a bit,
+// the one in front has.
+TEST_F(CliCamera, CameraInsideTheScene) {
+  Model scene;
+  scene.splats = two_copies(make_demo_splats({.splat_count = 10000}), Eigen::Vector3f(0, 0, 4));
+  save_model(path("two.ply"), scene);
+  const std::string model = path("two.ply"), cam = " --view 0,0 --size 96x96 --fov 70 --target 0,0,0 --radius 2";
+  const Eigen::Vector3f eye(0, 0, 2);
+  ASSERT_LT((eye - scene.bounds().center()).norm(), scene.bounds().radius());  // inside its bounding sphere
+  RunResult r = run("rig " + model + cam + " -o " + path("r.json"));
   require_gl(r);
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_EQ(load_rig(path("r.json")).camera.radius, inside);
+  EXPECT_EQ(load_rig(path("r.json")).camera.radius, 2.0);
   const std::string proj = path("p.anamorph.json");
   ASSERT_EQ(run("new " + model + " -o " + proj).code, 0);
   write_handles(path("h.json"), 96);
-  r = run("edit " + proj + " --add-layer --view 0,0 --size 96x96 --radius " + radius + " --handles " + path("h.json"));
+  r = run("edit " + proj + " --add-layer" + cam + " --handles " + path("h.json"));
   ASSERT_EQ(r.code, 0) << r.out;
-  r = run("render " + model + " -p " + proj + " --field cpu --view 0,0 --size 96x96 --radius " + radius + " -o " +
-          path("in.png"));
+  r = run("render " + model + " -p " + proj + " --field cpu" + cam + " -o " + path("in.png"));
   ASSERT_EQ(r.code, 0) << r.out;
-  ASSERT_EQ(run("bake " + proj + " --view 0,0 --radius " + std::string(radius) + " -o " + path("b.ply")).code, 0);
+  r = run("bake " + proj + " --view 0,0 --fov 70 --target 0,0,0 --radius 2 -o " + path("b.ply"));
+  ASSERT_EQ(r.code, 0) << r.out;
   const Model baked = load_model(path("b.ply"));
-  ASSERT_EQ(baked.splats.size(), bun.splats.size());
+  ASSERT_EQ(baked.splats.size(), scene.splats.size());
   EXPECT_TRUE(baked.splats.positions.allFinite());
   EXPECT_TRUE(baked.splats.rotations.allFinite());
   EXPECT_TRUE(baked.splats.log_scales.allFinite());
-  EXPECT_NE(baked.splats.positions, bun.splats.positions);  // the layer acts (on what is in front)
+  const Eigen::Index n = static_cast<Eigen::Index>(scene.splats.size() / 2);
+  EXPECT_EQ(baked.splats.positions.bottomRows(n), scene.splats.positions.bottomRows(n));  // behind: identity
+  EXPECT_GT((baked.splats.positions.topRows(n) - scene.splats.positions.topRows(n)).rowwise().norm().maxCoeff(),
+            1e-3);  // in front: the edit acts
 }
 
 // `rig --up` and `warp --up` turn the file as `render --up` and `new --up` do: a Y-down copy of the
