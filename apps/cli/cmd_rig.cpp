@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <memory>
 
-#include "anamorph/apply/orient.h"
+#include "anamorph/model/up_axis.h"
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/rig/preview.h"

@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <memory>
 
-#include "anamorph/apply/orient.h"
+#include "anamorph/model/up_axis.h"
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/rig/handle_script.h"

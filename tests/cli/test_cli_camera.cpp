@@ -8,7 +8,7 @@
 #include <fstream>
 #include <string>
 
-#include "anamorph/apply/orient.h"
+#include "anamorph/model/up_axis.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
