@@ -124,7 +124,7 @@ void DeformedRenderer::Shared::sync_gpu_field(const DeformationField& field) {
   gpu_packed = true;
 }
 
-void DeformedRenderer::update_gpu(const DeformationField& field, const OrbitView& v) {
+void DeformedRenderer::update_gpu(const DeformationField& field, const FieldView& v) {
   const auto t0 = Clock::now();
   Shared& sm = *model_;
   if (!sm.gpu) sm.gpu = std::make_unique<GpuField>();
@@ -187,7 +187,7 @@ void DeformedRenderer::update_gpu(const DeformationField& field, const OrbitView
   stats_.update_ms = handoff_ms + ms_since(u0);
 }
 
-void DeformedRenderer::update(const DeformationField& field, const OrbitView& v) {
+void DeformedRenderer::update(const DeformationField& field, const FieldView& v) {
   if (!model_) throw InputError("DeformedRenderer: no model (call set_model first)");
   if (path_ == FieldPath::kGpu || (path_ == FieldPath::kAuto && gpu_path_for(field))) {
     if (!field_gpu_supported(field))
@@ -222,9 +222,9 @@ void DeformedRenderer::update_rest() {
   apply_geometry(sm.rest, sm.meshes);
 }
 
-void DeformedRenderer::draw(const DeformationField& field, const OrbitView& v, const Camera& cam,
+void DeformedRenderer::draw(const DeformationField& field, const FieldView& v, const Camera& cam,
                             const RenderOptions& options) {
-  update(field, v);
+  update(field, v.eye ? v : FieldView(v.view, cam.eye()));  // B_k about each layer's target from cam's eye
   renderer_.draw(cam, options);
 }
 
@@ -233,7 +233,7 @@ void DeformedRenderer::draw_rest(const Camera& cam, const RenderOptions& options
   renderer_.draw(cam, options);
 }
 
-RenderResult DeformedRenderer::render(const DeformationField& field, const OrbitView& v, const Camera& cam,
+RenderResult DeformedRenderer::render(const DeformationField& field, const FieldView& v, const Camera& cam,
                                       const RenderOptions& options) {
   draw(field, v, cam, options);
   return renderer_.read_back();
