@@ -5,14 +5,20 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <numbers>
 #include <sstream>
 
 #include "anamorph/core/error.h"
+#include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
+#include "anamorph/rig/region.h"
 
 namespace anamorph::cli {
 
@@ -149,6 +155,50 @@ void Progress::step(size_t done) {
 void Progress::finish() {
   step(total_);
   if (tty_) std::fprintf(stderr, "\n");
+}
+
+RegionRequest region_arg(const std::string& region_file, const std::string& pick) {
+  RegionRequest r;
+  if (!region_file.empty() && !pick.empty())
+    throw InputError("--region and --pick: give one of them (a picked part inside a drawn region is not supported)");
+  if (!pick.empty()) {
+    r.pick = parse_pair(pick, "--pick", "X,Y in the layer's pixels");
+    r.source = "--pick " + pick;
+    return r;
+  }
+  if (region_file.empty()) return r;
+  r.source = "region '" + region_file + "'";
+  const std::filesystem::path path(region_file);
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext == ".json") {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) throw IoError("--region: cannot open '" + region_file + "'");
+    std::ostringstream ss;
+    ss << f.rdbuf();
+    r.polygon = parse_region_polygon(ss.str(), r.source);
+    if (r.polygon.empty()) throw InputError(r.source + ": empty region: the polygon has no vertices");
+  } else {
+    r.mask = read_image(path, true);
+    if (r.mask.empty()) throw InputError(r.source + ": the mask image is empty");
+  }
+  return r;
+}
+
+std::string silhouette_report(const Rig& rig, const SilhouetteOptions& o, double min_opacity, size_t faint) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "silhouette: %zu splats below opacity %g left out, %d specks under %g px dropped",
+                faint, min_opacity, rig.silhouette.dropped_specks, o.min_component_area_px);
+  std::string s = buf;
+  const SilhouetteRegion& r = rig.silhouette.region;
+  if (!r.empty()) {
+    if (r.kind == "pick")
+      std::snprintf(buf, sizeof buf, "; region: the part at %g,%g", r.pick.x(), r.pick.y());
+    else
+      std::snprintf(buf, sizeof buf, "; region: %s, %zu outline(s)", r.kind.c_str(), r.outlines.size());
+    s += buf;
+  }
+  return s;
 }
 
 }  // namespace anamorph::cli

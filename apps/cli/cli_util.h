@@ -54,6 +54,15 @@ struct ProjectSession {
 // warns on stderr when the project's model changed since the project was made (checksum).
 ProjectSession load_project_session(const std::string& path, const std::string& model_override = "");
 
+// --region FILE and --pick X,Y (either may be empty) as a RegionRequest: FILE is a polygon file when
+// it ends in .json ({"polygon": [[x, y], ...]} in the layer's pixels), a mask image otherwise. Throws
+// InputError for both given, IoError / FormatError naming the file when it cannot be read.
+RegionRequest region_arg(const std::string& region_file, const std::string& pick);
+
+// One line saying what the silhouette left out (faint splats, specks) and the region, for stdout and
+// the --preview caption.
+std::string silhouette_report(const Rig& rig, const SilhouetteOptions& options, double min_opacity, size_t faint);
+
 // The headless GL context and renderer, created on first use (commands that never render need no GL).
 class Gl {
  public:

@@ -42,6 +42,8 @@ struct EditArgs {
   std::string blend, auto_identity;
   std::vector<std::string> add_identity;
   bool clear_identity = false;
+  std::string region, pick;  // the new layer's region: a polygon / mask file, or a picked part
+  double min_opacity = kDefaultMinOpacity, min_speck_area = SilhouetteOptions{}.min_component_area_px;
 };
 
 size_t layer_index(const Project& p, int one_based, const char* option) {
@@ -93,6 +95,9 @@ void run_edit(const EditArgs& a) {
     req.depth_falloff = a.depth_falloff;
     req.rig.mesh.min_angle_deg = a.min_angle;
     req.rig.mesh.max_area_px2 = a.max_area;
+    req.rig.region = region_arg(a.region, a.pick);
+    req.min_opacity = a.min_opacity;
+    req.rig.silhouette.min_component_area_px = a.min_speck_area;
     const HandleScript script = load_handle_script(a.handles, w, h);
     Gl gl;
     ProjectLayer layer = author_layer(s.project, s.model, req, script, gl.mask_renderer());
@@ -104,8 +109,13 @@ void run_edit(const EditArgs& a) {
       // The rig over the render of the model as it looked when the layer was authored.
       const Model seen = deform_model(s.field, req.view, s.model);
       const Image base = gl.renderer().render(seen, make_orbit_camera(req.view, req.camera)).rgba;
-      write_image(a.preview, draw_rig_overlay(base, layer.rig, true));
+      write_image(a.preview, draw_rig_overlay(base, layer.rig, true,
+                                              silhouette_report(layer.rig, req.rig.silhouette, req.min_opacity,
+                                                                count_faint_splats(s.model, req.min_opacity))));
     }
+    std::printf("%s\n", silhouette_report(layer.rig, req.rig.silhouette, req.min_opacity,
+                                          count_faint_splats(s.model, req.min_opacity))
+                            .c_str());
     std::printf("added layer %zu '%s': %ld vertices, %ld triangles, %zu handles\n", s.project.layers.size() + 1,
                 layer.name.c_str(), static_cast<long>(layer.rig.mesh.vertices.rows()),
                 static_cast<long>(layer.rig.mesh.triangles.rows()), layer.rig.handles.size());
@@ -188,6 +198,16 @@ void add_project_commands(CLI::App& app) {
     cmd->add_option("--min-angle", a->min_angle, "Rig mesh minimum angle, degrees")->capture_default_str();
     cmd->add_option("--max-area", a->max_area, "Rig mesh maximum triangle area, px^2")->capture_default_str();
     cmd->add_option("--preview", a->preview, "Write the new layer's rig over its render to this PNG");
+    cmd->add_option("--region", a->region,
+                    "Restrict the new layer to a region of its view: a polygon file (.json, {\"polygon\": [[x, y], ...]} "
+                    "in the layer's pixels) or a mask image of the layer's size; outside it nothing moves");
+    cmd->add_option("--pick", a->pick,
+                    "Restrict the new layer to the part of the silhouette under pixel X,Y (after the depth range)");
+    cmd->add_option("--min-opacity", a->min_opacity, "Splats fainter than this do not make the silhouette (floaters)")
+        ->capture_default_str();
+    cmd->add_option("--min-speck-area", a->min_speck_area,
+                    "Silhouette parts smaller than this many px are dropped (specks)")
+        ->capture_default_str();
     cmd->add_option("--remove-layer", a->remove, "Remove layer N (1-based; repeatable)");
     cmd->add_option("--enable", a->enable, "Enable layer N");
     cmd->add_option("--disable", a->disable, "Disable layer N");

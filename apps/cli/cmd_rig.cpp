@@ -24,6 +24,8 @@ struct RigArgs {
   double fov = 50.0;
   double min_angle = 32.5, max_area = 20.0;
   int threshold = 32, dilation = 3;
+  std::string region, pick;  // restrict the rig to a region: a polygon / mask file, or a picked part
+  double min_opacity = kDefaultMinOpacity, min_speck_area = SilhouetteOptions{}.min_component_area_px;
 };
 
 void run_rig(const RigArgs& a) {
@@ -35,9 +37,16 @@ void run_rig(const RigArgs& a) {
       frame_model(model, {.radius = a.radius, .fov_deg = a.fov, .width = w, .height = h});
   RenderOptions ro;
   if (!a.depth_range.empty()) ro.depth_range = parse_range(a.depth_range);
+  if (!(a.min_opacity >= 0.0 && a.min_opacity <= 1.0))
+    throw InputError("--min-opacity must be in [0, 1], got " + std::to_string(a.min_opacity));
+  const size_t faint = a.min_opacity > 0 ? count_faint_splats(model, a.min_opacity) : 0;
   Gl gl;
-  const RenderResult r = gl.renderer().render(model, make_orbit_camera(view, params), ro);
+  const Camera camera = make_orbit_camera(view, params);
+  const RenderResult r = faint ? gl.renderer().render(without_faint_splats(model, a.min_opacity), camera, ro)
+                               : gl.renderer().render(model, camera, ro);
   RigOptions opt;
+  opt.region = region_arg(a.region, a.pick);
+  opt.silhouette.min_component_area_px = a.min_speck_area;
   opt.mesh.min_angle_deg = a.min_angle;
   opt.mesh.max_area_px2 = a.max_area;
   opt.silhouette.threshold = a.threshold;
@@ -46,11 +55,14 @@ void run_rig(const RigArgs& a) {
   const std::string model_ref =
       is_builtin_model(a.model) ? a.model : std::filesystem::absolute(a.model).lexically_normal().string();
   save_rig(a.out, rig, model_ref);
-  if (!a.preview.empty()) write_image(a.preview, draw_rig_overlay(r.rgba, rig, false));
+  const std::string report = silhouette_report(rig, opt.silhouette, a.min_opacity, faint);
+  if (!a.preview.empty())
+    write_image(a.preview, draw_rig_overlay(faint ? gl.renderer().render(model, camera, ro).rgba : r.rgba, rig, false, report));
   std::printf("wrote %s: %ld vertices, %ld triangles, %zu outlines (%dx%d, view %.1f,%.1f deg)\n",
               a.out.c_str(), static_cast<long>(rig.mesh.vertices.rows()),
               static_cast<long>(rig.mesh.triangles.rows()), rig.silhouette.outlines.size(), w, h,
               rad_to_deg(view.azimuth), rad_to_deg(view.polar));
+  std::printf("%s\n", report.c_str());
 }
 }  // namespace
 
@@ -71,6 +83,14 @@ void add_rig_command(CLI::App& app) {
   cmd->add_option("--depth-range", a->depth_range, "Only camera depths NEAR,FAR make the silhouette");
   cmd->add_option("-o,--output", a->out, "Rig file to write (.json)")->required();
   cmd->add_option("--preview", a->preview, "Also write the mesh drawn over the render (.png)");
+  cmd->add_option("--region", a->region,
+                  "Restrict the rig to a region of the view: a polygon file (.json, {\"polygon\": [[x, y], ...]} in "
+                  "px) or a mask image of the view's size");
+  cmd->add_option("--pick", a->pick, "Restrict the rig to the part of the silhouette under pixel X,Y");
+  cmd->add_option("--min-opacity", a->min_opacity, "Splats fainter than this do not make the silhouette (floaters)")
+      ->capture_default_str();
+  cmd->add_option("--min-speck-area", a->min_speck_area, "Silhouette parts smaller than this many px are dropped")
+      ->capture_default_str();
   cmd->callback([a] { run_rig(*a); });
 }
 

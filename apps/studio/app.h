@@ -85,6 +85,9 @@ class App {
   void update_drag(const Eigen::Vector2d& delta_px, double delta_rotation);
   void end_drag();
   void remove_handle(size_t handle);
+  // Pane 1's region tools: restrict the selected layer to a lasso polygon or to the part under a pixel
+  // (px in the layer image), or lift the restriction; one undoable step each.
+  void set_region(const RegionRequest& region);
   void select_layer(std::optional<size_t> layer);
   void set_free_view(const OrbitView& v);
   void go_to_layer_view(size_t layer);
@@ -147,6 +150,9 @@ class App {
   bool share_free_ = false;            // pane 3 shows pane 2's render (same view and camera)
   int maximized_ = 0;                   // 0: the 2×2 grid, else the pane shown alone
   std::optional<Drag> drag_;
+  enum class PaneTool { kHandles, kLasso, kPick };
+  PaneTool tool_ = PaneTool::kHandles;  // what a left click in pane 1 does
+  std::vector<Eigen::Vector2d> lasso_;  // the lasso being drawn, layer px
   std::optional<Job> job_;
   std::optional<std::chrono::steady_clock::time_point> job_done_at_;
   std::unique_ptr<Autosaver> autosaver_;

@@ -143,6 +143,21 @@ void App::draw_pane(int pane, const char* title, float w, float h) {
   ImGui::PushID(pane);
   ImGui::BeginChild("pane", ImVec2(w, h), true, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
   ImGui::TextUnformatted(title);
+  if (pane == 1) {  // what a left click does: handles, or the layer's region (a lasso, a picked part)
+    int tool = static_cast<int>(tool_);
+    ImGui::SameLine();
+    ImGui::RadioButton("handles", &tool, 0);
+    ImGui::SameLine();
+    ImGui::RadioButton("lasso", &tool, 1);
+    ImGui::SameLine();
+    ImGui::RadioButton("pick part", &tool, 2);
+    tool_ = static_cast<PaneTool>(tool);
+    const auto l = doc_->selection().layer;
+    if (l && *l < doc_->project().layers.size() && !doc_->project().layers[*l].rig.silhouette.region.empty()) {
+      ImGui::SameLine();
+      if (ImGui::SmallButton("clear region")) set_region(RegionRequest{});
+    }
+  }
   ImGui::SameLine(ImGui::GetContentRegionAvail().x - 70 + ImGui::GetCursorPosX());
   if (ImGui::SmallButton(maximized_ == pane ? "restore" : "maximise")) maximized_ = maximized_ == pane ? 0 : pane;
   PaneRender& p = pane <= 2 || (pane == 3 && share_free_) ? layer_pane_ : pane == 3 ? free_pane_ : original_pane_;
@@ -197,6 +212,19 @@ void App::draw_layer_overlay(const Eigen::Vector2f& origin, float scale) {
     dl->AddTriangleFilled(to_screen(V.row(F(t, 0))), to_screen(V.row(F(t, 1))), to_screen(V.row(F(t, 2))),
                           IM_COL32(230, 30, 30, 140));
   }
+  // The region (at rest: its border is fixed) and the lasso being drawn, in orange.
+  for (const Outline& o : rig.silhouette.region.outlines) {
+    std::vector<ImVec2> pts;
+    for (long i = 0; i < o.points.rows(); ++i) pts.push_back(to_screen(o.points.row(i).transpose()));
+    dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), IM_COL32(255, 140, 0, 230), ImDrawFlags_Closed, 2.f);
+  }
+  if (rig.silhouette.region.kind == "pick")
+    dl->AddCircle(to_screen(rig.silhouette.region.pick), 6.f, IM_COL32(255, 140, 0, 230), 0, 2.f);
+  if (lasso_.size() > 1) {
+    std::vector<ImVec2> pts;
+    for (const Eigen::Vector2d& q : lasso_) pts.push_back(to_screen(q));
+    dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), IM_COL32(255, 140, 0, 255), ImDrawFlags_None, 1.5f);
+  }
   const auto sel = doc_->selection().handle;
   for (size_t j = 0; j < rig.handles.size(); ++j) {
     const RigHandle& h = rig.handles[j];
@@ -231,6 +259,30 @@ void App::pane_input(int pane, const Eigen::Vector2f& origin, float scale) {
     set_free_view({free_view_.azimuth - 0.01 * io.MouseDelta.x, free_view_.polar + 0.01 * io.MouseDelta.y});
   }
   if (pane != 1 || busy()) return;
+  if (tool_ == PaneTool::kLasso) {  // press, drag around the part, release
+    if (ImGui::IsItemActive() && ImGui::IsMouseDown(ImGuiMouseButton_Left)) {
+      const Eigen::Vector2d q = mouse_px.cwiseMax(0.0).cwiseMin(
+          Eigen::Vector2d(layer_pane_.camera.width, layer_pane_.camera.height));
+      if (lasso_.empty() || (q - lasso_.back()).norm() * scale >= 4.0) lasso_.push_back(q);
+    } else if (!lasso_.empty()) {
+      RegionRequest r;
+      r.polygon = std::move(lasso_);
+      r.source = "lasso";
+      lasso_.clear();
+      if (r.polygon.size() >= 3) set_region(r);
+      else message("lasso: drag around the part to edit", true);
+    }
+    return;
+  }
+  if (tool_ == PaneTool::kPick) {
+    if (ImGui::IsItemClicked(ImGuiMouseButton_Left)) {
+      RegionRequest r;
+      r.pick = mouse_px;
+      r.source = "pick";
+      set_region(r);
+    }
+    return;
+  }
   if (ImGui::IsItemClicked(ImGuiMouseButton_Left)) {
     if (const auto h = handle_near(mouse_px, 8.0 / scale)) begin_drag(*h);
     else add_handle_at_screen(mouse_px);
@@ -337,6 +389,21 @@ void App::remove_handle(size_t handle) {
     message("handle " + std::to_string(handle) + " removed");
   } catch (const Error& e) {
     message(std::string("remove handle: ") + e.what(), true);
+  }
+}
+
+void App::set_region(const RegionRequest& region) {
+  const auto l = doc_->selection().layer;
+  if (!l || busy()) {
+    if (!l) message("no layer to restrict: create one first (Layer > New layer here)", true);
+    return;
+  }
+  try {
+    doc_->set_region(*l, region);  // renders the layer's mask (GL): on the UI thread
+    select_layer(*l);
+    message(region.empty() ? "region cleared" : "region set: outside it nothing moves (undo: Ctrl+Z)");
+  } catch (const Error& e) {
+    message(std::string("region: ") + e.what(), true);
   }
 }
 

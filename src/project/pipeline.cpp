@@ -39,14 +39,36 @@ LayerDepth layer_depth(const LayerRequest& req) {
   return d;
 }
 
+size_t count_faint_splats(const Model& model, double min_opacity) {
+  size_t n = 0;
+  for (size_t i = 0; i < model.splats.size(); ++i) n += model.splats.opacity(i) < min_opacity;
+  return n;
+}
+
+Model without_faint_splats(const Model& model, double min_opacity) {
+  Model out = model;
+  for (size_t i = 0; i < out.splats.size(); ++i)
+    if (out.splats.opacity(i) < min_opacity) out.splats.opacity_logits[static_cast<Eigen::Index>(i)] = -1e4f;
+  return out;
+}
+
 Image render_layer_mask(const DeformationField& field, const Model& original, const LayerRequest& req,
                         const MaskRenderer& render_mask) {
   if (!render_mask) throw InputError("a new layer needs a mask renderer");
   const Camera camera = make_orbit_camera(req.view, req.camera);
   std::optional<Eigen::Vector2f> range;
   if (req.depth_range) range = req.depth_range->cast<float>();
-  Image mask = field.is_identity(req.view) ? render_mask(original, camera, range)
-                                           : render_mask(deform_model(field, req.view, original), camera, range);
+  if (!(req.min_opacity >= 0.0 && req.min_opacity <= 1.0))
+    throw InputError("new layer: the minimum opacity must be in [0, 1], got " + std::to_string(req.min_opacity));
+  const bool faint = req.min_opacity > 0.0 && count_faint_splats(original, req.min_opacity) > 0;
+  Image mask;
+  if (field.is_identity(req.view))
+    mask = faint ? render_mask(without_faint_splats(original, req.min_opacity), camera, range)
+                 : render_mask(original, camera, range);
+  else
+    mask = render_mask(faint ? without_faint_splats(deform_model(field, req.view, original), req.min_opacity)
+                             : deform_model(field, req.view, original),
+                       camera, range);
   if (mask.channels != 1 || mask.width != camera.width || mask.height != camera.height)
     throw InputError("new layer: the mask renderer returned a " + std::to_string(mask.width) + "x" +
                      std::to_string(mask.height) + "x" + std::to_string(mask.channels) + " image for a " +

@@ -69,6 +69,7 @@ struct BbwSolver::Impl {
   int n = 0;
   Eigen::MatrixX2d V;
   std::vector<int> handles;
+  int cols = 0;  // QP columns: the handles, then the identity handle of the pinned vertices (if any)
   BbwOptions opt;
   Sparse L, Q;
   // Upper triangle of Q permuted by one AMD ordering of the whole mesh (Qp = P Q Pᵀ); vertex_of[p] is
@@ -439,7 +440,7 @@ BiharmonicSystem assemble_biharmonic(const Eigen::MatrixX2d& V, const Eigen::Mat
 }
 
 BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const std::vector<int>& handles,
-                     const BbwOptions& options)
+                     const BbwOptions& options, const std::vector<int>& pinned)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   const auto t0 = Clock::now();
@@ -459,6 +460,11 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
       throw InputError("BbwSolver: handle vertex " + std::to_string(hv) + " out of range");
     if (is_handle[hv]) throw InputError("BbwSolver: vertex " + std::to_string(hv) + " is two handles");
     is_handle[hv] = true;
+  }
+  for (int pv : pinned) {
+    if (pv < 0 || pv >= n) throw InputError("BbwSolver: pinned vertex " + std::to_string(pv) + " out of range");
+    if (is_handle[pv])
+      throw InputError("BbwSolver: vertex " + std::to_string(pv) + " is a handle and pinned (on the fixed boundary)");
   }
 
   BiharmonicSystem sys = assemble_biharmonic(V, F);
@@ -489,17 +495,25 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
   m.grad_tol = options.tolerance * m.Q.diagonal().cwiseAbs().maxCoeff();
 
   // Fixed vertices: handles (δ) and components without a handle (Shepard weights).
+  // Pinned vertices are the vertices of one more handle, the identity: its column is 1 there (every
+  // other handle's is 0), so the moving handles' weights vanish on the fixed boundary.
   const int nh = static_cast<int>(handles.size());
+  m.cols = nh + (pinned.empty() ? 0 : 1);
   m.fixed.assign(n, false);
-  m.fixed_values = Eigen::MatrixXd::Zero(n, nh);
+  m.fixed_values = Eigen::MatrixXd::Zero(n, m.cols);
   for (int j = 0; j < nh; ++j) {
     m.fixed[handles[j]] = true;
     m.fixed_values(handles[j], j) = 1.0;
+  }
+  for (int pv : pinned) {
+    m.fixed[pv] = true;
+    m.fixed_values(pv, nh) = 1.0;
   }
   std::vector<int> root(n);
   std::vector<bool> comp_has_handle(n, false);
   for (int i = 0; i < n; ++i) root[i] = find_root(parent, i);
   for (int hv : handles) comp_has_handle[root[hv]] = true;
+  for (int pv : pinned) comp_has_handle[root[pv]] = true;
   std::vector<Eigen::Vector2d> centroid(n, Eigen::Vector2d::Zero());
   std::vector<int> count(n, 0);
   for (int i = 0; i < n; ++i) {
@@ -514,7 +528,7 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
     Eigen::VectorXd s(nh);
     for (int j = 0; j < nh; ++j)
       s[j] = 1.0 / std::max((c - V.row(handles[j]).transpose()).squaredNorm(), 1e-12);
-    m.fixed_values.row(i) = (s / s.sum()).transpose();
+    m.fixed_values.row(i).head(nh) = (s / s.sum()).transpose();
   }
   m.stats.assembly_ms = ms_since(t0);
 
@@ -525,13 +539,17 @@ BbwSolver::~BbwSolver() = default;
 
 Eigen::MatrixXd BbwSolver::solve_unnormalized() { return solve_impl(nullptr); }
 Eigen::MatrixXd BbwSolver::solve_unnormalized(const Eigen::MatrixXd& guess) { return solve_impl(&guess); }
-Eigen::MatrixXd BbwSolver::solve() { return normalize(solve_impl(nullptr)); }
-Eigen::MatrixXd BbwSolver::solve(const Eigen::MatrixXd& guess) { return normalize(solve_impl(&guess)); }
+Eigen::MatrixXd BbwSolver::solve() {
+  return normalize(solve_impl(nullptr)).leftCols(static_cast<Eigen::Index>(impl_->handles.size()));
+}
+Eigen::MatrixXd BbwSolver::solve(const Eigen::MatrixXd& guess) {
+  return normalize(solve_impl(&guess)).leftCols(static_cast<Eigen::Index>(impl_->handles.size()));
+}
 
 Eigen::MatrixXd BbwSolver::solve_impl(const Eigen::MatrixXd* guess) {
   Impl& m = *impl_;
   const auto t0 = Clock::now();
-  const int n = m.n, nh = static_cast<int>(m.handles.size());
+  const int n = m.n, nh = m.cols;
   if (guess && (guess->rows() != n || guess->cols() != nh))
     throw InputError("BbwSolver: guess is " + std::to_string(guess->rows()) + "x" +
                      std::to_string(guess->cols()) + ", expected " + std::to_string(n) + "x" +
@@ -606,10 +624,11 @@ Eigen::MatrixXd BbwSolver::normalize(Eigen::MatrixXd W) const {
     if (s > 1e-12) {
       W.row(i) /= s;
     } else {
-      Eigen::VectorXd r(nh);  // all weights vanished: Shepard fallback
+      Eigen::VectorXd r(nh);  // all weights vanished: Shepard fallback (over the moving handles)
       for (int j = 0; j < nh; ++j)
         r[j] = 1.0 / std::max((m.V.row(i) - m.V.row(m.handles[j])).squaredNorm(), 1e-12);
-      W.row(i) = (r / r.sum()).transpose();
+      W.row(i).setZero();
+      W.row(i).head(nh) = (r / r.sum()).transpose();
     }
   }
   return W;
@@ -622,8 +641,9 @@ const std::vector<bool>& BbwSolver::fixed() const { return impl_->fixed; }
 const BbwStats& BbwSolver::stats() const { return impl_->stats; }
 
 Eigen::MatrixXd bbw_weights(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F,
-                            const std::vector<int>& handles, const BbwOptions& options) {
-  return BbwSolver(V, F, handles, options).solve();
+                            const std::vector<int>& handles, const BbwOptions& options,
+                            const std::vector<int>& pinned) {
+  return BbwSolver(V, F, handles, options, pinned).solve();
 }
 
 }  // namespace anamorph

@@ -296,7 +296,10 @@ void PointLocation::keep_general() {
     cell_[c] = cell_start_[c + 1] - cell_start_[c] == 1 ? cell_tris_[static_cast<size_t>(cell_start_[c])] : -1;
 }
 
-void PointLocation::set_pose(const Eigen::MatrixX3i& tris, const Eigen::MatrixX2d& deformed) {
+void PointLocation::set_pose(const Eigen::MatrixX3i& tris, const Eigen::MatrixX2d& deformed,
+                             const std::vector<uint8_t>* still) {
+  if (still) still_ = *still;
+  else still_.clear();
   for (Eigen::Index t = 0; t < tris.rows(); ++t) {
     RigTriangle& T = tri_[static_cast<size_t>(t)];
     const Eigen::Vector2d o = deformed.row(tris(t, 0)), a = deformed.row(tris(t, 1)), b = deformed.row(tris(t, 2));
@@ -324,18 +327,19 @@ void PointLocation::write_float_records() {
     const float nan = std::numeric_limits<float>::quiet_NaN();
     a[0] = static_cast<float>(T.px);
     a[1] = static_cast<float>(T.py);
-    a[2] = ok ? static_cast<float>(T.d1x * T.g1x + T.d2x * T.g2x - 1.0) : 0.f;
-    a[3] = ok ? static_cast<float>(T.d1x * T.g1y + T.d2x * T.g2y) : 0.f;
-    a[4] = ok ? static_cast<float>(T.d1y * T.g1x + T.d2y * T.g2x) : 0.f;
-    a[5] = ok ? static_cast<float>(T.d1y * T.g1y + T.d2y * T.g2y - 1.0) : 0.f;
-    a[6] = static_cast<float>(T.ox - T.px);
-    a[7] = static_cast<float>(T.oy - T.py);
     b[0] = a[0];
     b[1] = a[1];
     b[2] = ok ? static_cast<float>(T.g1x) : nan;
     b[3] = ok ? static_cast<float>(T.g1y) : nan;
     b[4] = ok ? static_cast<float>(T.g2x) : nan;
     b[5] = ok ? static_cast<float>(T.g2y) : nan;
+    if (still(t)) continue;  // the exact identity: a[2..7] stay 0
+    a[2] = ok ? static_cast<float>(T.d1x * T.g1x + T.d2x * T.g2x - 1.0) : 0.f;
+    a[3] = ok ? static_cast<float>(T.d1x * T.g1y + T.d2x * T.g2y) : 0.f;
+    a[4] = ok ? static_cast<float>(T.d1y * T.g1x + T.d2y * T.g2x) : 0.f;
+    a[5] = ok ? static_cast<float>(T.d1y * T.g1y + T.d2y * T.g2y - 1.0) : 0.f;
+    a[6] = static_cast<float>(T.ox - T.px);
+    a[7] = static_cast<float>(T.oy - T.py);
   }
 }
 

@@ -83,7 +83,11 @@ class PointLocation {
                 const RigWarpOptions& options);
 
   // The deformed side of every triangle from the deformed points (rows as `rest`), and the float records.
-  void set_pose(const Eigen::MatrixX3i& tris, const Eigen::MatrixX2d& deformed);
+  // still (optional, one entry per triangle): triangles whose three vertices are exactly at rest; their
+  // map is stored as the exact identity (zero displacement, A − I = 0), not as a rounded affine map.
+  void set_pose(const Eigen::MatrixX3i& tris, const Eigen::MatrixX2d& deformed,
+                const std::vector<uint8_t>* still = nullptr);
+  bool still(size_t t) const { return !still_.empty() && still_[t] != 0; }
 
   // The triangle containing (x, y) (inside the box) with its barycentric λ1, λ2; in a numerical gap
   // the candidate nearest to containing it; −1 where the cell has none (cannot happen for a box
@@ -127,6 +131,7 @@ class PointLocation {
   void candidates(size_t cell, int* buf, const int*& begin, const int*& end) const;
 
   std::vector<RigTriangle> tri_;
+  std::vector<uint8_t> still_;  // per triangle: exactly at rest (empty: none is flagged)
   double x0_ = 0, y0_ = 0, x1_ = 0, y1_ = 0, inv_cell_ = 1;
   int nx_ = 0, ny_ = 0;
   double mean_candidates_ = 0;

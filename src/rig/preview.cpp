@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <vector>
 
 #include "anamorph/core/error.h"
 #include "anamorph/rig/rig_warp.h"
@@ -34,7 +35,7 @@ void check_size(const Image& img, const Rig& rig, const char* fn) {
 
 }  // namespace
 
-Image draw_rig_overlay(const Image& base, const Rig& rig, bool deformed) {
+Image draw_rig_overlay(const Image& base, const Rig& rig, bool deformed, const std::string& caption) {
   const int w = rig.camera.width, h = rig.camera.height;
   Image out(w, h, 4, 255);
   if (!base.empty()) {
@@ -62,6 +63,18 @@ Image draw_rig_overlay(const Image& base, const Rig& rig, bool deformed) {
       cv::line(edges, to_cv(X.row(a)), to_cv(X.row(b)), edge, 1, cv::LINE_AA, kShift);
     }
   cv::addWeighted(edges, 0.5, m, 0.5, 0.0, m);
+  // The region's border in orange (fixed, so drawn at rest): outside it the map is the identity.
+  const cv::Scalar region(255, 140, 0, 255);
+  for (const Outline& o : rig.silhouette.region.outlines) {
+    std::vector<cv::Point> pts;
+    for (Eigen::Index i = 0; i < o.points.rows(); ++i) pts.push_back(to_cv(o.points.row(i).transpose()));
+    cv::polylines(m, pts, true, region, 2, cv::LINE_AA, kShift);
+  }
+  if (rig.silhouette.region.kind == "pick")
+    cv::drawMarker(m,
+                   cv::Point(static_cast<int>(std::lround(rig.silhouette.region.pick.x() - 0.5)),
+                             static_cast<int>(std::lround(rig.silhouette.region.pick.y() - 0.5))),
+                   region, cv::MARKER_CROSS, 12, 2, cv::LINE_AA);
   for (const RigHandle& hd : rig.handles) {
     cv::circle(m, to_cv(hd.rest), 3 << kShift, handle, cv::FILLED, cv::LINE_AA, kShift);
     if (deformed) {
@@ -69,6 +82,19 @@ Image draw_rig_overlay(const Image& base, const Rig& rig, bool deformed) {
       cv::arrowedLine(m, to_cv(hd.rest), to_cv(to), moved, 1, cv::LINE_AA, kShift, 0.2);
       cv::circle(m, to_cv(to), 3 << kShift, moved, cv::FILLED, cv::LINE_AA, kShift);
     }
+  }
+  if (!caption.empty()) {  // bottom left, dark on a light box
+    int baseline = 0;
+    double scale = 0.4;
+    cv::Size ts = cv::getTextSize(caption, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline);
+    if (ts.width > w - 8) {  // shrink to fit the image's width
+      scale *= static_cast<double>(w - 8) / ts.width;
+      ts = cv::getTextSize(caption, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline);
+    }
+    const cv::Point org(4, h - 4 - baseline);
+    cv::rectangle(m, org + cv::Point(-2, baseline + 2), org + cv::Point(ts.width + 2, -ts.height - 2),
+                  cv::Scalar(255, 255, 255, 255), cv::FILLED);
+    cv::putText(m, caption, org, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0, 255), 1, cv::LINE_AA);
   }
   return out;
 }

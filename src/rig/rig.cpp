@@ -10,6 +10,7 @@
 #include <string>
 
 #include "anamorph/core/error.h"
+#include "anamorph/rig/region.h"
 
 namespace anamorph {
 namespace {
@@ -25,6 +26,20 @@ void check_points_in_image(const std::vector<Eigen::Vector2d>& pts, int w, int h
       throw InputError(std::string(fn) + ": handle point " + std::to_string(i) + " " + fmt(p) +
                        " is not finite or lies outside the " + std::to_string(w) + "x" + std::to_string(h) +
                        " image");
+  }
+}
+
+// With a region, handles must lie inside it and off its border (where the map is fixed).
+void check_points_in_region(const std::vector<Eigen::Vector2d>& pts, const SilhouetteRegion& region, const char* fn,
+                            const std::string& source) {
+  if (region.empty()) return;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (!region_contains(region, pts[i]))
+      throw InputError(std::string(fn) + ": handle point " + std::to_string(i) + " " + fmt(pts[i]) +
+                       " lies outside the layer's region (" + source + ")");
+    if (region_border_distance(region, pts[i]) <= 0.5)
+      throw InputError(std::string(fn) + ": handle point " + std::to_string(i) + " " + fmt(pts[i]) +
+                       " lies on the border of the layer's region (" + source + "), where the map is fixed");
   }
 }
 
@@ -118,7 +133,8 @@ static Eigen::MatrixXd coarse_guess(const Silhouette& sil, MeshOptions co,
   co.max_area_px2 *= kCoarsen;
   try {
     const Triangulation coarse = triangulate_silhouette(sil, pts, co);
-    BbwSolver solver(coarse.mesh.vertices, coarse.mesh.triangles, coarse.handle_vertices, bbw);
+    BbwSolver solver(coarse.mesh.vertices, coarse.mesh.triangles, coarse.handle_vertices, bbw,
+                     coarse.pinned_vertices);
     Eigen::MatrixXd seed;
     if (coarse.mesh.vertices.rows() > kMinSeeded)
       seed = coarse_guess(sil, co, pts, coarse.mesh.vertices, bbw);
@@ -145,10 +161,11 @@ void solve_weights(Rig& rig, const BbwOptions& bbw) {
   // Big meshes: seed the active sets from a coarse solve (the optimum is the same, reached in fewer
   // factorisations: the active-set front otherwise walks in about a ring per iteration). The fine
   // solver's assembly runs meanwhile.
+  const std::vector<int> pinned = region_border_vertices(rig.mesh, rig.silhouette.region);
   std::unique_ptr<BbwSolver> solver;
   Eigen::MatrixXd guess;
   auto assemble = [&] {
-    solver = std::make_unique<BbwSolver>(rig.mesh.vertices, rig.mesh.triangles, hv, bbw);
+    solver = std::make_unique<BbwSolver>(rig.mesh.vertices, rig.mesh.triangles, hv, bbw, pinned);
   };
   if (rig.mesh.vertices.rows() > kMinSeeded && !rig.silhouette.outlines.empty()) {
     std::vector<Eigen::Vector2d> pts;
@@ -163,6 +180,9 @@ void solve_weights(Rig& rig, const BbwOptions& bbw) {
   } else {
     assemble();
   }
+  // A coarse mesh may lack what the fine one has (e.g. no border vertex): then no seed.
+  const Eigen::Index cols = static_cast<Eigen::Index>(hv.size() + (pinned.empty() ? 0 : 1));
+  if (guess.size() && guess.cols() != cols) guess.resize(0, 0);
   rig.weights = guess.size() ? solver->solve(guess) : solver->solve();
 }
 
@@ -178,7 +198,15 @@ Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camer
   rig.camera = camera;
   rig.mesh_options = options.mesh;
   rig.silhouette = extract_silhouette(mask, options.silhouette);
-  Triangulation tri = triangulate_silhouette(rig.silhouette, handle_points, options.mesh);
+  rig.silhouette.region = resolve_region(options.region, mask, options.silhouette);
+  Triangulation tri;
+  try {
+    tri = triangulate_silhouette(rig.silhouette, handle_points, options.mesh);
+  } catch (const InputError& e) {
+    if (rig.silhouette.region.empty()) throw;
+    throw InputError(options.region.source + ": " + e.what());
+  }
+  check_points_in_region(handle_points, rig.silhouette.region, "build_rig", options.region.source);
   rig.mesh = std::move(tri.mesh);
   for (int v : tri.handle_vertices) {
     RigHandle h;
@@ -192,6 +220,7 @@ Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camer
 
 std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& points, const BbwOptions& bbw) {
   check_points_in_image(points, rig.silhouette.width, rig.silhouette.height, "add_handles");
+  check_points_in_region(points, rig.silhouette.region, "add_handles", "the rig's " + rig.silhouette.region.kind);
   for (size_t i = 0; i < points.size(); ++i)
     for (size_t j = 0; j < rig.handles.size(); ++j)
       if ((points[i] - rig.handles[j].rest).norm() < 0.5)
@@ -235,6 +264,12 @@ Eigen::MatrixX2d deformed_vertices(const Rig& rig) {
     const auto wj = rig.weights.col(static_cast<Eigen::Index>(j));
     out += (wj.asDiagonal() * ((V * R.transpose()).rowwise() + off.transpose()));
   }
+  // A rig cut to a region: the rest of each row is the weight of the identity (1 on the region's
+  // border, where every handle's weight is exactly 0, so those vertices stay exactly at rest).
+  if (!rig.silhouette.region.empty()) {
+    const Eigen::VectorXd rest = Eigen::VectorXd::Ones(V.rows()) - rig.weights.rowwise().sum();
+    out += rest.asDiagonal() * V;
+  }
   return out;
 }
 
@@ -276,6 +311,8 @@ void validate_rig(const Rig& rig, const std::string& what) {
       bad("outline with fewer than 3 points or non-finite points");
   for (const Eigen::Vector2d& p : rig.silhouette.hole_seeds)
     if (!p.allFinite()) bad("hole seed not finite");
+  for (const Outline& o : rig.silhouette.region.outlines)
+    if (o.points.rows() < 3 || !o.points.allFinite()) bad("region outline with fewer than 3 points or non-finite points");
   for (size_t j = 0; j < rig.handles.size(); ++j) {
     const RigHandle& h = rig.handles[j];
     if (h.vertex < 0 || h.vertex >= nv) bad("handle " + std::to_string(j) + " vertex index out of range");

@@ -109,6 +109,14 @@ std::string rig_to_json(const Rig& rig, const std::string& model_path) {
     seeds.push_back(p.y());
   }
   j["silhouette"] = {{"outlines", outlines}, {"hole_seeds", seeds}};
+  if (!rig.silhouette.region.empty()) {  // written only when set: files without one stay as they were
+    const SilhouetteRegion& rg = rig.silhouette.region;
+    json ro = json::array();
+    for (const Outline& o : rg.outlines) ro.push_back({{"hole", o.hole}, {"points", flatd(o.points)}});
+    json rj = {{"kind", rg.kind}, {"outlines", ro}};
+    if (rg.kind == "pick") rj["pick"] = {rg.pick.x(), rg.pick.y()};
+    j["silhouette"]["region"] = rj;
+  }
   const RigMesh& m = rig.mesh;
   j["mesh"] = {{"vertices", flatd(m.vertices)},
                {"triangles", flati(m.triangles)},
@@ -181,6 +189,26 @@ Rig rig_from_json(const std::string& text, const std::string& what, std::string*
     const Eigen::MatrixXd seeds = r.matrix(r.field(sil, "hole_seeds"), "silhouette.hole_seeds", 2);
     for (Eigen::Index k = 0; k < seeds.rows(); ++k)
       rig.silhouette.hole_seeds.emplace_back(seeds(k, 0), seeds(k, 1));
+    if (sil.contains("region")) {
+      const json& rj = sil["region"];
+      SilhouetteRegion& rg = rig.silhouette.region;
+      const json& kind = r.field(rj, "kind");
+      if (!kind.is_string() || (kind != "polygon" && kind != "mask" && kind != "pick"))
+        r.fail("\"silhouette.region.kind\" must be \"polygon\", \"mask\" or \"pick\"");
+      rg.kind = kind.get<std::string>();
+      const json& ro = r.field(rj, "outlines");
+      if (!ro.is_array() || ro.empty()) r.fail("\"silhouette.region.outlines\" must be a non-empty array");
+      for (const json& o : ro) {
+        Outline out;
+        const json& hole = r.field(o, "hole");
+        if (!hole.is_boolean()) r.fail("\"silhouette.region.outlines[].hole\" must be a boolean");
+        out.hole = hole.get<bool>();
+        out.points = r.matrix(r.field(o, "points"), "silhouette.region.outlines[].points", 2);
+        if (out.points.rows() < 3) r.fail("a region outline has fewer than 3 points");
+        rg.outlines.push_back(std::move(out));
+      }
+      if (rg.kind == "pick") rg.pick = r.vec2(r.field(rj, "pick"), "silhouette.region.pick");
+    }
     const json& mesh = r.field(j, "mesh");
     rig.mesh.vertices = r.matrix(r.field(mesh, "vertices"), "mesh.vertices", 2);
     rig.mesh.triangles = r.triangles(r.field(mesh, "triangles"), "mesh.triangles");

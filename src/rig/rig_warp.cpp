@@ -59,6 +59,11 @@ RigWarp::RigWarp(const Rig& rig, const RigWarpOptions& options) : options_(optio
   rest_.resize(m.vertices.rows() + m.skirt_points.rows(), 2);
   rest_ << m.vertices, m.skirt_points;
   skirt_anchor_ = skirt_anchors(m);
+  // Cut to a region: every skirt point lies on the region's border or outside it (the box, the
+  // border's own vertices, outlines outside the region), so it stays at rest: the map is the identity
+  // outside the region.
+  fixed_skirt_ = !rig.silhouette.region.empty();
+  if (fixed_skirt_) std::fill(skirt_anchor_.begin(), skirt_anchor_.end(), -1);
   loc_ = std::make_unique<detail::PointLocation>(tris_, rest_, m.skirt_box, options);
   set_pose(rig);
 }
@@ -70,6 +75,7 @@ RigWarp::RigWarp(const RigWarp& o)
       rest_(o.rest_),
       deformed_(o.deformed_),
       skirt_anchor_(o.skirt_anchor_),
+      fixed_skirt_(o.fixed_skirt_),
       loc_(o.loc_ ? std::make_unique<detail::PointLocation>(*o.loc_) : nullptr) {}
 RigWarp::RigWarp(RigWarp&& o) noexcept = default;
 RigWarp& RigWarp::operator=(const RigWarp& o) {
@@ -88,21 +94,34 @@ void RigWarp::set_pose(const Rig& rig) {
   D.topRows(nv) = X;
   for (size_t s = 0; s < skirt_anchor_.size(); ++s) {
     const int a = skirt_anchor_[s];
-    D.row(nv + static_cast<Eigen::Index>(s)) =
-        rest_.row(nv + static_cast<Eigen::Index>(s)) + (X.row(a) - rest_.row(a));
+    const Eigen::Index r = nv + static_cast<Eigen::Index>(s);
+    D.row(r) = a < 0 ? Eigen::RowVector2d(rest_.row(r)) : Eigen::RowVector2d(rest_.row(r) + (X.row(a) - rest_.row(a)));
   }
   deformed_ = D;
-  loc_->set_pose(tris_, D);
+  if (!fixed_skirt_) {
+    loc_->set_pose(tris_, D);
+    return;
+  }
+  // Triangles whose vertices are all exactly at rest map exactly as the identity (no rounding of a
+  // nearly-identity affine map), so that what lies outside the region keeps its bits.
+  std::vector<uint8_t> at_rest(static_cast<size_t>(D.rows())), still(static_cast<size_t>(tris_.rows()));
+  for (Eigen::Index i = 0; i < D.rows(); ++i)
+    at_rest[static_cast<size_t>(i)] = D(i, 0) == rest_(i, 0) && D(i, 1) == rest_(i, 1);
+  for (Eigen::Index t = 0; t < tris_.rows(); ++t)
+    still[static_cast<size_t>(t)] = at_rest[static_cast<size_t>(tris_(t, 0))] &&
+                                    at_rest[static_cast<size_t>(tris_(t, 1))] &&
+                                    at_rest[static_cast<size_t>(tris_(t, 2))];
+  loc_->set_pose(tris_, D, &still);
 }
 
-inline void RigWarp::eval_inside(double x, double y, double* out, double* jac) const {
+inline int RigWarp::eval_inside(double x, double y, double* out, double* jac) const {
   double l1 = 0, l2 = 0;
   const int t = loc_->find(x, y, l1, l2);
-  if (t < 0) {  // cannot happen for a box fully covered by the skirt; stay defined anyway
-    out[0] = x;
+  if (t < 0 || loc_->still(static_cast<size_t>(t))) {  // t < 0 cannot happen for a box fully covered
+    out[0] = x;                                          // by the skirt; stay defined anyway
     out[1] = y;
     if (jac) jac[0] = 1, jac[1] = 0, jac[2] = 0, jac[3] = 1;
-    return;
+    return t;
   }
   const detail::RigTriangle& T = loc_->triangle(static_cast<size_t>(t));
   out[0] = T.ox + l1 * T.d1x + l2 * T.d2x;
@@ -113,6 +132,7 @@ inline void RigWarp::eval_inside(double x, double y, double* out, double* jac) c
     jac[2] = T.d1y * T.g1x + T.d2y * T.g2x;
     jac[3] = T.d1y * T.g1y + T.d2y * T.g2y;
   }
+  return t;
 }
 
 inline void RigWarp::eval(double x, double y, double* out, double* jac) const {
@@ -125,7 +145,13 @@ inline void RigWarp::eval(double x, double y, double* out, double* jac) const {
   // Beyond the box: φ(p) + (q − p), p the closest box point; Dφ = A·P + (I − P), P = diag(in_x, in_y).
   const double cx = std::clamp(x, x0, x1), cy = std::clamp(y, y0, y1);
   double j[4];
-  eval_inside(cx, cy, out, jac ? j : nullptr);
+  const int t = eval_inside(cx, cy, out, jac ? j : nullptr);
+  if (t >= 0 && loc_->still(static_cast<size_t>(t))) {  // identity there: exactly q beyond it too
+    out[0] = x;
+    out[1] = y;
+    if (jac) jac[0] = 1, jac[1] = 0, jac[2] = 0, jac[3] = 1;
+    return;
+  }
   out[0] += x - cx;
   out[1] += y - cy;
   if (jac) {

@@ -1,6 +1,7 @@
 // Silhouette extraction with OpenCV (see anamorph/rig/silhouette.h).
 #include "anamorph/rig/silhouette.h"
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -14,21 +15,26 @@ namespace {
 std::string fmt_pt(double x, double y) { return "(" + std::to_string(x) + ", " + std::to_string(y) + ")"; }
 
 // Removes 8-connected components of `bin` (0/255) with fewer than min_area pixels.
-void drop_specks(cv::Mat& bin, double min_area) {
+int drop_specks(cv::Mat& bin, double min_area) {
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(bin, labels, stats, centroids, 8, CV_32S);
   std::vector<uint8_t> keep(n, 0);
-  for (int l = 1; l < n; ++l) keep[l] = stats.at<int>(l, cv::CC_STAT_AREA) >= min_area ? 255 : 0;
+  int dropped = 0;
+  for (int l = 1; l < n; ++l) {
+    keep[l] = stats.at<int>(l, cv::CC_STAT_AREA) >= min_area ? 255 : 0;
+    dropped += keep[l] == 0;
+  }
   for (int y = 0; y < bin.rows; ++y) {
     const int* lab = labels.ptr<int>(y);
     uint8_t* b = bin.ptr<uint8_t>(y);
     for (int x = 0; x < bin.cols; ++x) b[x] = lab[x] > 0 ? keep[lab[x]] : 0;
   }
+  return dropped;
 }
 
-}  // namespace
-
-Silhouette extract_silhouette(const Image& mask, const SilhouetteOptions& o) {
+// Threshold → drop specks → dilate → fill small holes; the seeds of the holes kept go to `seeds`.
+cv::Mat coverage(const Image& mask, const SilhouetteOptions& o, std::vector<Eigen::Vector2d>& seeds,
+                 int* specks = nullptr) {
   if (mask.empty() || mask.channels < 1 ||
       mask.data.size() != static_cast<size_t>(mask.width) * mask.height * mask.channels)
     throw InputError("extract_silhouette: empty or inconsistent mask image (" + std::to_string(mask.width) +
@@ -51,7 +57,8 @@ Silhouette extract_silhouette(const Image& mask, const SilhouetteOptions& o) {
   if (cv::countNonZero(bin) == 0)
     throw InputError("extract_silhouette: the mask covers nothing (no value > threshold " +
                      std::to_string(o.threshold) + ")");
-  drop_specks(bin, o.min_component_area_px);
+  const int dropped = drop_specks(bin, o.min_component_area_px);
+  if (specks) *specks = dropped;
   if (cv::countNonZero(bin) == 0)
     throw InputError("extract_silhouette: every covered component is a speck smaller than " +
                      std::to_string(o.min_component_area_px) + " px");
@@ -89,16 +96,13 @@ Silhouette extract_silhouette(const Image& mask, const SilhouetteOptions& o) {
       }
     }
   }
-  Silhouette s;
-  s.width = w;
-  s.height = h;
   std::vector<bool> fill(n, false);
   for (int l = 1; l < n; ++l) {
     if (touches[l]) continue;
     if (stats.at<int>(l, cv::CC_STAT_AREA) < o.min_hole_area_px || depth[l] <= o.simplify_epsilon_px + 1.0)
       fill[l] = true;
     else
-      s.hole_seeds.emplace_back(deepest[l].x + 0.5, deepest[l].y + 0.5);
+      seeds.emplace_back(deepest[l].x + 0.5, deepest[l].y + 0.5);
   }
   for (int y = 0; y < h; ++y) {
     const int* lab = labels.ptr<int>(y);
@@ -106,9 +110,27 @@ Silhouette extract_silhouette(const Image& mask, const SilhouetteOptions& o) {
       if (lab[x] > 0 && fill[lab[x]]) bin.at<uint8_t>(y, x) = 255;
   }
 
+  return bin;
+}
+
+}  // namespace
+
+Image silhouette_coverage(const Image& mask, const SilhouetteOptions& o) {
+  std::vector<Eigen::Vector2d> seeds;
+  const cv::Mat bin = coverage(mask, o, seeds);
+  Image out(bin.cols, bin.rows, 1);
+  for (int y = 0; y < bin.rows; ++y) std::copy_n(bin.ptr<uint8_t>(y), bin.cols, out.pixel(0, y));
+  return out;
+}
+
+Silhouette extract_silhouette(const Image& mask, const SilhouetteOptions& o) {
+  Silhouette s;
+  s.width = mask.width;
+  s.height = mask.height;
+  const cv::Mat bin = coverage(mask, o, s.hole_seeds, &s.dropped_specks);
   std::vector<std::vector<cv::Point>> contours;
   std::vector<cv::Vec4i> hierarchy;
-  cv::findContours(bin, contours, hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_NONE);
+  cv::findContours(bin.clone(), contours, hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_NONE);
   for (size_t i = 0; i < contours.size(); ++i) {
     const bool hole = hierarchy[i][3] >= 0;
     std::vector<cv::Point> simple;

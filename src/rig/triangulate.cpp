@@ -16,6 +16,7 @@
 #include <string>
 
 #include "anamorph/core/error.h"
+#include "anamorph/rig/region.h"
 
 namespace anamorph {
 namespace {
@@ -51,6 +52,19 @@ double outline_distance(const Silhouette& s, const Eigen::Vector2d& p) {
 
 std::string fmt(const Eigen::Vector2d& p) {
   return "(" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ")";
+}
+
+// Domain of a rig cut to a region: faces whose centroid is inside the silhouette and the region.
+void mark_region_domain(CDT& cdt, const Silhouette& s) {
+  for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) {
+    if (cdt.is_infinite(f)) {
+      f->set_in_domain(false);
+      continue;
+    }
+    const Point a = f->vertex(0)->point(), b = f->vertex(1)->point(), c = f->vertex(2)->point();
+    const Eigen::Vector2d m((a.x() + b.x() + c.x()) / 3.0, (a.y() + b.y() + c.y()) / 3.0);
+    f->set_in_domain(silhouette_contains(s, m) && region_contains(s.region, m));
+  }
 }
 
 }  // namespace
@@ -106,9 +120,26 @@ Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eige
   }
   std::vector<Point> seeds;
   for (const Eigen::Vector2d& p : s.hole_seeds) seeds.emplace_back(p.x(), p.y());
-
+  const bool cut = !s.region.empty();
+  if (cut) {
+    // The region's border as constraints too (crossings with the outlines get intersection vertices),
+    // so every face lies on one side of it: the domain is the faces inside the silhouette and inside
+    // the region (each face tested at its centroid), the rest is skirt.
+    for (const Outline& ol : s.region.outlines) {
+      const Eigen::Index m = ol.points.rows();
+      std::vector<CDT::Vertex_handle> vh(static_cast<size_t>(m));
+      for (Eigen::Index i = 0; i < m; ++i)
+        vh[static_cast<size_t>(i)] = cdt.insert(Point(ol.points(i, 0), ol.points(i, 1)));
+      for (Eigen::Index i = 0; i < m; ++i) {
+        CDT::Vertex_handle a = vh[static_cast<size_t>(i)], b = vh[static_cast<size_t>((i + 1) % m)];
+        if (a != b) cdt.insert_constraint(a, b);
+      }
+    }
+    mark_region_domain(cdt, s);
+  } else {
+    Mesher::mark_facets(cdt, seeds.begin(), seeds.end(), false);
+  }
   // Handles strictly inside the domain become vertices before refinement.
-  Mesher::mark_facets(cdt, seeds.begin(), seeds.end(), false);
   std::vector<CDT::Vertex_handle> inserted(handle_points.size());
   std::vector<bool> is_inserted(handle_points.size(), false);
   for (size_t i = 0; i < handle_points.size(); ++i) {
@@ -116,6 +147,7 @@ Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eige
     const CDT::Face_handle f = cdt.locate(Point(p.x(), p.y()));
     if (f == nullptr || cdt.is_infinite(f) || !f->is_in_domain()) continue;
     if (outline_distance(s, p) <= 0.5) continue;
+    if (cut && region_border_distance(s.region, p) <= 0.5) continue;
     is_inserted[i] = true;
   }
   for (size_t i = 0; i < handle_points.size(); ++i)
@@ -125,8 +157,13 @@ Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eige
   const double shape_bound = std::sin(angle) * std::sin(angle);
   const double size_bound = std::sqrt(4.0 * o.max_area_px2 / std::sqrt(3.0));
   Mesher mesher(cdt, Criteria(shape_bound, size_bound));
-  mesher.set_seeds(seeds.begin(), seeds.end(), false);
-  mesher.init();
+  if (cut) {
+    mark_region_domain(cdt, s);  // the handles' insertion split faces: mark again
+    mesher.init(true);
+  } else {
+    mesher.set_seeds(seeds.begin(), seeds.end(), false);
+    mesher.init();
+  }
   size_t steps = 0;
   while (!mesher.is_refinement_done()) {
     mesher.try_one_step_refine_mesh();
@@ -148,6 +185,8 @@ Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eige
     for (int k = 0; k < 3; ++k)
       if (f->vertex(k)->info() < 0) f->vertex(k)->info() = nv++;
   }
+  if (nf == 0 && cut)
+    throw InputError("triangulate_silhouette: empty region: the region contains no part of the silhouette");
   if (nf == 0) throw InputError("triangulate_silhouette: the silhouette has no area to mesh");
   const int total = static_cast<int>(cdt.number_of_vertices());
   Triangulation out;
@@ -188,6 +227,7 @@ Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eige
         throw InputError("triangulate_silhouette: handle points " + std::to_string(j) + " " +
                          fmt(handle_points[j]) + " and " + std::to_string(i) + " " + fmt(handle_points[i]) +
                          " fall on the same mesh vertex");
+  out.pinned_vertices = region_border_vertices(mesh, s.region);
   return out;
 }
 

@@ -182,6 +182,31 @@ size_t Document::new_layer(const LayerRequest& request) {
   return index;
 }
 
+void Document::set_region(size_t layer, const RegionRequest& region) {
+  if (layer >= project_.layers.size()) throw InputError("set region: no layer " + std::to_string(layer));
+  if (!render_mask_) throw InputError("set region: the document has no mask renderer");
+  const ProjectLayer& l = project_.layers[layer];
+  // The layer was rigged on the model as the layers below it deform it.
+  Project below = project_;
+  below.layers.resize(layer);
+  LayerRequest req;
+  req.view = l.rig.view;
+  req.camera = l.rig.camera;
+  if (l.depth.use_range) req.depth_range = Eigen::Vector2d(l.depth.near, l.depth.far);
+  const Image mask = render_layer_mask(build_field(below), model_, req, render_mask_);
+  RigOptions options;
+  options.mesh = l.rig.mesh_options;
+  options.region = region;
+  std::vector<Eigen::Vector2d> points;
+  for (const RigHandle& h : l.rig.handles) points.push_back(h.rest);
+  Rig rig = build_rig(mask, l.rig.view, l.rig.camera, points, options);
+  for (size_t j = 0; j < rig.handles.size(); ++j) {
+    rig.handles[j].translation = l.rig.handles[j].translation;
+    rig.handles[j].rotation = l.rig.handles[j].rotation;
+  }
+  execute(make_add_handle(layer, std::move(rig), region.empty() ? "clear region" : "set region"));
+}
+
 size_t Document::handle_at(const Rig& rig, const Eigen::Vector2d& point) {
   size_t best = rig.handles.size();
   double best_d = 1e300;

@@ -346,3 +346,49 @@ TEST(PreviewModel, KeepsEveryKthSplatGrownBySqrtK) {
 
 }  // namespace
 }  // namespace anamorph::studio
+
+namespace anamorph::studio {
+
+// "Lasso" and "pick part": a layer restricted to a region of its view in one undoable step; the
+// field is then the identity outside the region; a bad region changes nothing.
+TEST_F(DocumentTest, SetRegionIsOneUndoableStep) {
+  const size_t l = doc_->new_layer(request(0.0, 10.0));
+  doc_->add_handle(l, {80, 50});
+  doc_->execute(make_move_handle(l, 0, {6.0, -4.0}, 0.1));
+  const std::string before = json();
+  RegionRequest lasso;
+  lasso.polygon = {{30, 20}, {130, 20}, {130, 90}, {30, 90}};
+  lasso.source = "lasso";
+  doc_->set_region(l, lasso);
+  const std::string after = json();
+  EXPECT_NE(after, before);
+  const Rig& rig = doc_->project().layers[l].rig;
+  ASSERT_EQ(rig.silhouette.region.kind, "polygon");
+  EXPECT_EQ(rig.handles[0].translation, Eigen::Vector2d(6.0, -4.0));  // the pose is kept
+  EXPECT_EQ(doc_->undo_label(), "set region");
+  const RigWarp warp(rig);
+  for (const Eigen::Vector2d q : {Eigen::Vector2d(80, 130), Eigen::Vector2d(10, 10), Eigen::Vector2d(150, 60)})
+    EXPECT_EQ(warp.map(q, nullptr), q);
+  EXPECT_NE(warp.map({80, 50}, nullptr), Eigen::Vector2d(80, 50));
+  doc_->undo();
+  EXPECT_EQ(json(), before);
+  doc_->redo();
+  EXPECT_EQ(json(), after);
+  // Pick the part under a pixel, then lift the region again.
+  RegionRequest pick;
+  pick.pick = Eigen::Vector2d(80, 80);
+  pick.source = "pick";
+  doc_->set_region(l, pick);
+  EXPECT_EQ(doc_->project().layers[l].rig.silhouette.region.kind, "pick");
+  doc_->set_region(l, RegionRequest{});
+  EXPECT_TRUE(doc_->project().layers[l].rig.silhouette.region.empty());
+  // A lasso that leaves the handle out is refused, and nothing changes.
+  const std::string now = json();
+  RegionRequest away;
+  away.polygon = {{90, 100}, {150, 100}, {150, 150}, {90, 150}};
+  away.source = "lasso";
+  EXPECT_THROW(doc_->set_region(l, away), InputError);
+  EXPECT_EQ(json(), now);
+}
+
+}  // namespace anamorph::studio

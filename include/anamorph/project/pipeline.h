@@ -29,6 +29,16 @@ Model deform_model(const DeformationField& field, const OrbitView& v, const Mode
 using MaskRenderer = std::function<Image(const Model& model, const Camera& camera,
                                          const std::optional<Eigen::Vector2f>& depth_range)>;
 
+// The default opacity below which splats do not make a layer's silhouette. One splat this faint
+// never passes the mask threshold (32/255) on its own; the option removes piles of them (floaters).
+constexpr double kDefaultMinOpacity = 0.1;
+
+// The number of splats of `model` with opacity < min_opacity (what the silhouette leaves out).
+size_t count_faint_splats(const Model& model, double min_opacity);
+
+// A copy of the model for a coverage mask: splats with opacity < min_opacity made fully transparent.
+Model without_faint_splats(const Model& model, double min_opacity);
+
 struct LayerRequest {
   std::string name;                       // "" → "layer N"
   OrbitView view;                         // where the layer is authored (radians)
@@ -36,7 +46,10 @@ struct LayerRequest {
   ViewBasis basis;                        // angular widths, degrees
   std::optional<Eigen::Vector2d> depth_range;  // camera depths [near, far] the layer acts on
   double depth_falloff = 0.05;            // soft edge of the depth range, world units
-  RigOptions rig;                         // silhouette, mesh and weight options
+  RigOptions rig;                         // silhouette, mesh, weight and region options
+  // Splats with a lower opacity do not make the silhouette (faint floaters of real captures; they are
+  // still deformed like the rest). 0 keeps every splat.
+  double min_opacity = kDefaultMinOpacity;
 };
 
 // The name a new layer gets: request.name, or "layer N" for the N-th layer when it is empty.
@@ -47,7 +60,7 @@ LayerDepth layer_depth(const LayerRequest& request);
 
 // The mask a new layer is rigged on: the model as deformed by `field` at request.view (the
 // undeformed model where the field is the identity there), seen from the request's camera, only the
-// depths in its depth range. Throws InputError without a mask renderer or when the renderer returns
+// depths in its depth range, without the splats fainter than request.min_opacity. Throws InputError without a mask renderer or when the renderer returns
 // an image of another size or channel count.
 Image render_layer_mask(const DeformationField& field, const Model& original, const LayerRequest& request,
                         const MaskRenderer& render_mask);

@@ -69,20 +69,26 @@ class BbwSolver {
  public:
   // V: #V × 2 rest positions (px); F: #F × 3 triangles (indices into V, non-degenerate, every vertex
   // used); handles: #H distinct vertex indices. Throws InputError on bad input.
+  // pinned: vertices of a fixed boundary (a region's border, anamorph/rig/region.h), distinct from the
+  // handles: they are the vertices of one more, implicit handle, the identity, solved like the others
+  // (w = 1 on them, 0 at the handles) and then left out of the result, so that the returned rows sum
+  // to 1 − w_identity ≤ 1 and every handle's weight is exactly 0 on a pinned vertex.
   BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const std::vector<int>& handles,
-            const BbwOptions& options = {});
+            const BbwOptions& options = {}, const std::vector<int>& pinned = {});
   ~BbwSolver();
   BbwSolver(const BbwSolver&) = delete;
   BbwSolver& operator=(const BbwSolver&) = delete;
 
-  // #V × #H weights in [0, 1], rows summing to 1, row of handle j's vertex = e_j exactly.
+  // #V × #H weights in [0, 1], rows summing to 1 (to 1 − the identity's weight with pinned vertices),
+  // row of handle j's vertex = e_j exactly.
   Eigen::MatrixXd solve();
   // The same, with the first active sets read off an approximate solution `guess` (#V × #H, e.g. the
   // weights of a coarser mesh interpolated here): entries ≤ 0 start at the lower bound, ≥ 1 at the
   // upper. The result is the same optimum (the method stops on the KKT conditions); only the number of
   // iterations changes.
   Eigen::MatrixXd solve(const Eigen::MatrixXd& guess);
-  // The per-handle QP solutions before row normalisation (clamped to [0, 1]), #V × #H.
+  // The per-handle QP solutions before row normalisation (clamped to [0, 1]), #V × #H (#H + 1 with
+  // pinned vertices: the identity's column last). A guess for solve() has the same shape.
   Eigen::MatrixXd solve_unnormalized();
   Eigen::MatrixXd solve_unnormalized(const Eigen::MatrixXd& guess);
 
@@ -102,6 +108,7 @@ class BbwSolver {
 
 // One-shot form: BbwSolver(V, F, handles, options).solve().
 Eigen::MatrixXd bbw_weights(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F,
-                            const std::vector<int>& handles, const BbwOptions& options = {});
+                            const std::vector<int>& handles, const BbwOptions& options = {},
+                            const std::vector<int>& pinned = {});
 
 }  // namespace anamorph

@@ -14,6 +14,7 @@
 #include "anamorph/core/camera.h"
 #include "anamorph/core/image.h"
 #include "anamorph/rig/bbw.h"
+#include "anamorph/rig/region.h"
 #include "anamorph/rig/silhouette.h"
 #include "anamorph/rig/triangulate.h"
 
@@ -31,6 +32,7 @@ struct RigOptions {
   SilhouetteOptions silhouette;
   MeshOptions mesh;
   BbwOptions bbw;
+  RegionRequest region;  // restrict the rig to a region of the view (empty: the whole silhouette)
 };
 
 struct Rig {
@@ -40,13 +42,18 @@ struct Rig {
   MeshOptions mesh_options;  // options the mesh was built with (reused when handles are added)
   RigMesh mesh;
   std::vector<RigHandle> handles;
-  Eigen::MatrixXd weights;  // #V × #H, rows sum to 1 (0 columns when there are no handles)
+  // #V × #H, rows sum to 1 (0 columns when there are no handles). A rig cut to a region
+  // (silhouette.region) has one more, implicit handle, the identity, fixed on the region's border:
+  // its weight 1 − Σ_j w_vj is left out, so rows sum to ≤ 1 and are 0 on the border.
+  Eigen::MatrixXd weights;
 };
 
 // Builds a rig from a coverage mask (1 channel, 0..255, camera.width × camera.height) and the handle
 // points (px; inserted as vertices, see triangulate_silhouette; the handles start with identity
-// transforms). Throws InputError (see extract_silhouette, triangulate_silhouette, BbwSolver) and when
-// the mask size differs from the camera's image size.
+// transforms). With options.region, the region is resolved on this mask (resolve_region) and the rig
+// is cut to it (triangulate_silhouette); handle points must then lie inside it, off its border.
+// Throws InputError (see extract_silhouette, resolve_region, triangulate_silhouette, BbwSolver) and
+// when the mask size differs from the camera's image size.
 Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camera,
               const std::vector<Eigen::Vector2d>& handle_points, const RigOptions& options = {});
 
@@ -67,8 +74,8 @@ void solve_weights(Rig& rig, const BbwOptions& bbw = {});
 // T_j(x) for handle h.
 Eigen::Vector2d handle_transform(const RigHandle& h, const Eigen::Vector2d& x);
 
-// Deformed vertex positions x'_v = Σ_j w_vj T_j(x_v), #V × 2 px (the rest positions when there are no
-// handles).
+// Deformed vertex positions x'_v = Σ_j w_vj T_j(x_v) (+ (1 − Σ_j w_vj) x_v for a rig cut to a region),
+// #V × 2 px (the rest positions when there are no handles).
 Eigen::MatrixX2d deformed_vertices(const Rig& rig);
 
 // Rig triangles whose deformed Jacobian has det ≤ 0 (folded over or collapsed), indices into

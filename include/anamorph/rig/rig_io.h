@@ -7,7 +7,10 @@
 //    "camera": {"target": [x,y,z], "radius": r, "fov_y": rad, "width": W, "height": H},
 //    "model": "path or empty",                  (optional, the model the rig was made from)
 //    "mesh_options": {"min_angle_deg":…, "max_area_px2":…, "skirt_margin_px":…, "max_vertices":…},
-//    "silhouette": {"outlines": [{"hole": false, "points": [x0,y0,x1,y1,…]}], "hole_seeds": [x,y,…]},
+//    "silhouette": {"outlines": [{"hole": false, "points": [x0,y0,x1,y1,…]}], "hole_seeds": [x,y,…],
+//                   "region": {"kind": "polygon" | "mask" | "pick", "pick": [x,y] (kind pick only),
+//                              "outlines": [{"hole": false, "points": [x0,y0,…]}]}},   (optional: only
+//                   written for a rig cut to a region, anamorph/rig/region.h; files without it load as before)
 //    "mesh": {"vertices": [x,y,…], "triangles": [a,b,c,…], "skirt_points": [x,y,…],
 //             "skirt_triangles": [a,b,c,…], "skirt_box": [x0,y0,x1,y1]},
 //    "handles": [{"rest": [x,y], "vertex": v, "translation": [dx,dy], "rotation": rad}],

@@ -7,6 +7,10 @@
 // displacement of their nearest silhouette boundary vertex; beyond the box, φ(q) = φ(p) + (q − p) with
 // p the closest point of the box, i.e. far away φ is a translation by the displacement of the nearest
 // boundary. φ is continuous everywhere (no jumps at the silhouette, at holes or at the box).
+// A rig cut to a region (silhouette.region) keeps every skirt point at rest instead: its mesh vertices
+// on the region's border are fixed by the weights (anamorph/rig/rig.h), so φ is the identity outside
+// the region, exactly (triangles whose vertices are all at rest are evaluated as q itself, in double
+// and float), and continuous across the region's border.
 // Point location is O(1): a uniform grid over the box lists the triangles overlapping each cell (its
 // tables are private: src/rig/point_location.h).
 #pragma once
@@ -70,7 +74,7 @@ class RigWarp final : public Warp2D {
   const Eigen::MatrixX2d& deformed_points() const { return deformed_; }
 
  private:
-  void eval_inside(double x, double y, double* out, double* jac) const;
+  int eval_inside(double x, double y, double* out, double* jac) const;  // returns the triangle
   void eval(double x, double y, double* out, double* jac) const;
 
   RigWarpOptions options_;
@@ -78,7 +82,8 @@ class RigWarp final : public Warp2D {
   Eigen::MatrixX3i tris_;          // all triangles: rig then skirt, indices into rest_
   Eigen::MatrixX2d rest_;          // mesh vertices then skirt points
   Eigen::MatrixX2d deformed_;      // their images under the current pose
-  std::vector<int> skirt_anchor_;  // per skirt point: the boundary mesh vertex it follows
+  std::vector<int> skirt_anchor_;  // per skirt point: the boundary mesh vertex it follows (−1: fixed)
+  bool fixed_skirt_ = false;       // the rig is cut to a region: the skirt stays at rest
   std::unique_ptr<detail::PointLocation> loc_;  // grid, cell tables, per-triangle records
 };
 

@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include "anamorph/core/image.h"
@@ -27,10 +28,22 @@ struct Outline {
   bool hole = false;        // true for the boundary of a hole inside a component
 };
 
+// The part of the view a rig is restricted to (anamorph/rig/region.h): closed polygons in px, a point
+// being inside by even–odd crossing over all of them. Empty: the whole view. The rig is meshed on the
+// silhouette inside the region only, and the region's border is a fixed (identity) boundary of its map.
+struct SilhouetteRegion {
+  std::string kind;                // how it was given: "polygon", "mask" or "pick" ("" when empty)
+  std::vector<Outline> outlines;   // its border (hole flags as traced; containment is even–odd)
+  Eigen::Vector2d pick = Eigen::Vector2d::Zero();  // kind "pick": the pixel picked, px
+  bool empty() const { return outlines.empty(); }
+};
+
 struct Silhouette {
   int width = 0, height = 0;                // size of the mask it was extracted from, px
   std::vector<Outline> outlines;            // outer boundaries and holes of every kept component
   std::vector<Eigen::Vector2d> hole_seeds;  // one point strictly inside each hole (kept unmeshed)
+  SilhouetteRegion region;                  // the region the rig is cut to (empty: the whole view)
+  int dropped_specks = 0;  // covered components smaller than min_component_area_px left out (not saved)
 };
 
 // Threshold → drop specks → dilate → fill small holes → contours (outer + holes, OpenCV RETR_CCOMP) →
@@ -39,6 +52,10 @@ struct Silhouette {
 // covers the whole image, a degenerate outline (fewer than 3 vertices or no area after simplification:
 // increase dilation_px), or options out of range.
 Silhouette extract_silhouette(const Image& mask, const SilhouetteOptions& options = {});
+
+// The covered pixels as extract_silhouette sees them before tracing (thresholded, specks dropped,
+// dilated, small holes filled): 1 channel, 0 or 255. Same errors as extract_silhouette.
+Image silhouette_coverage(const Image& mask, const SilhouetteOptions& options = {});
 
 // True when point p lies inside the silhouette (inside an outer boundary and not inside one of the holes),
 // by even–odd crossing over all outlines.

@@ -34,6 +34,9 @@ struct Triangulation {
   // silhouette (farther than 0.5 px from every outline edge) is inserted as a vertex before refinement,
   // so the vertex lies exactly at it; any other point snaps to the nearest mesh vertex (after refinement).
   std::vector<int> handle_vertices;
+  // Mesh vertices on the border of the silhouette's region (region_border_vertices): the map's fixed
+  // boundary. Empty without a region.
+  std::vector<int> pinned_vertices;
 };
 
 // Builds the rig mesh: outlines as constraints, hole_seeds mark holes as unmeshed, the rest is refined
@@ -41,6 +44,9 @@ struct Triangulation {
 // the squared sine of a triangle's smallest angle) and edge bound S = sqrt(4·max_area/√3) (the largest
 // triangle with all edges ≤ S is equilateral with area max_area). Throws InputError for options out of
 // range, NaN handle points, two handle points closer than 0.5 px, or a refinement exceeding max_vertices.
+// With a region (silhouette.region), its border is a constraint too and only the silhouette inside the
+// region is meshed; everything else (outside the region, and between it and the silhouette) is skirt.
+// Throws InputError when the region contains no part of the silhouette.
 Triangulation triangulate_silhouette(const Silhouette& silhouette,
                                      const std::vector<Eigen::Vector2d>& handle_points,
                                      const MeshOptions& options = {});

@@ -119,6 +119,12 @@ class Document {
   size_t new_layer(const LayerRequest& request);
   // Synchronous "add handle": rig_with_handle + AddHandle; returns the new handle's index.
   size_t add_handle(size_t layer, const Eigen::Vector2d& point);
+  // Restricts layer `layer` to a region of its view (a lasso polygon, a mask or a picked part; an empty
+  // request lifts the restriction): re-renders the mask it was rigged on (the model as deformed by the
+  // layers below it), rebuilds its rig cut to the region with the same handles and transforms, and
+  // executes it as one undoable step ("set region" / "clear region"). Throws InputError (bad region,
+  // a handle outside it, no mask renderer); the project is then unchanged.
+  void set_region(size_t layer, const RegionRequest& region);
   // The index of the handle whose rest position is within 0.5 px of `point` after add.
   static size_t handle_at(const Rig& rig, const Eigen::Vector2d& point);
 
