@@ -12,6 +12,7 @@ endif()
 option(ANAMORPH_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(ANAMORPH_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(ANAMORPH_BUILD_STUDIO "Build anamorph-studio (GLFW + Dear ImGui)" ON)
+option(ANAMORPH_BUILD_PYTHON "Build the Python module `anamorph` (pybind11, NumPy; python/)" ON)
 option(ANAMORPH_WERROR "Treat warnings as errors in our own targets (CI turns it on)" OFF)
 option(ANAMORPH_SANITIZE "Build our targets and tests with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(ANAMORPH_BUILD_FUZZ "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
@@ -48,6 +49,14 @@ target_include_directories(anamorph_version INTERFACE $<BUILD_INTERFACE:${PROJEC
 
 add_subdirectory(src)
 add_subdirectory(apps)
+# Not under the sanitizers: importing an instrumented module would need their runtime preloaded.
+if(ANAMORPH_BUILD_PYTHON AND (ANAMORPH_SANITIZE OR ANAMORPH_BUILD_FUZZ))
+  message(STATUS "ANAMORPH_BUILD_PYTHON: the Python module is not built with the sanitizers or fuzz targets")
+  set(ANAMORPH_BUILD_PYTHON OFF)
+endif()
+if(ANAMORPH_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 include(cmake/AnamorphInstall.cmake)
 
 if(ANAMORPH_BUILD_TESTS)

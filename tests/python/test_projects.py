@@ -1,0 +1,94 @@
+"""Projects from Python: a layer added from Python equals the CLI's `edit --add-layer`, layers listed,
+enabled, reordered, renamed and removed, files that the CLI reads back, bake equal to `anamorph bake`."""
+
+import json
+
+import numpy as np
+import pytest
+
+import anamorph as am
+from conftest import DEMO, EARS, FRONT, run_cli
+
+
+def test_add_layer_equals_cli(cli_project, tmp_path):
+    p = am.Project.create(DEMO, tmp_path / "py.anamorph.json")
+    assert len(p) == 0 and p.field.is_identity(FRONT)
+    index = p.add_layer(FRONT, EARS["handles"], width=(20, 20))
+    assert index == 0
+    cli = am.Project.open(cli_project)
+    a, b = p.layers[0], cli.layers[0]
+    assert a["name"] == b["name"] == "layer 1"
+    assert a["width"] == (20.0, 20.0) and a["basis"] == "separable" and a["depth_range"] is None
+    assert np.array_equal(a["rig"].vertices, b["rig"].vertices)
+    assert np.array_equal(a["rig"].weights, b["rig"].weights)
+    assert a["rig"].handles == b["rig"].handles
+    pts = p.model.splats.positions
+    np.testing.assert_array_equal(p.field.evaluate(pts, FRONT, jacobians=False),
+                                  cli.field.evaluate(pts, FRONT, jacobians=False))
+    # Handles as an array (x, y, dx, dy) are the same script.
+    q = am.Project.create(DEMO, tmp_path / "q.anamorph.json")
+    arr = np.array([h["at"] + h.get("translate", [0, 0]) for h in EARS["handles"]], np.float64)
+    q.add_layer(FRONT, arr, width=(20, 20))
+    assert np.array_equal(q.layers[0]["rig"].deformed_vertices, a["rig"].deformed_vertices)
+
+
+def test_save_reopen_and_cli_reads_it(tmp_path):
+    path = tmp_path / "p.anamorph.json"
+    p = am.Project.create(DEMO, path)
+    p.add_layer(FRONT, EARS, width=(20, 20), name="ears")
+    p.add_layer((90, 0), [{"at": [200, 200], "translate": [15, 0]}, {"at": [200, 330]}], name="side",
+                depth_range=(0.5, 50), depth_falloff=0.1, geodesic=True, size=(400, 400))
+    p.save()
+    listing = run_cli("edit", path, "--list").stdout
+    assert "1. ears" in listing and "2. side" in listing and "depth range" in listing
+    back = am.Project.open(path)
+    assert [l["name"] for l in back.layers] == ["ears", "side"]
+    assert back.layers[1]["basis"] == "geodesic" and back.layers[1]["depth_range"] == (0.5, 50.0)
+    assert back.layers[1]["depth_falloff"] == 0.1
+    # Reorder, disable, rename, remove; each shows in the field and in the file.
+    back.move_layer(1, 0)
+    assert [l["name"] for l in back.layers] == ["side", "ears"]
+    back.disable_layer(-1)
+    assert back.field.weights(FRONT)[1] == 0.0 and not back.layers[1]["enabled"]
+    back.enable_layer(1)
+    assert back.field.weights(FRONT)[1] == pytest.approx(1.0)
+    back.rename_layer(0, "profile")
+    back.remove_layer(1)
+    (tmp_path / "moved").mkdir()
+    back.save(tmp_path / "moved" / "p2.anamorph.json")
+    again = am.Project.open(tmp_path / "moved" / "p2.anamorph.json")
+    assert [l["name"] for l in again.layers] == ["profile"] and len(again) == 1
+    stored = json.loads((tmp_path / "moved" / "p2.anamorph.json").read_text())
+    assert stored["model"]["path"] == DEMO
+
+
+def test_project_model_file_path_is_reanchored(tmp_path):
+    am.save(tmp_path / "bun.ply", am.load("demo:3000"))
+    p = am.Project.create(tmp_path / "bun.ply", tmp_path / "a" / "p.anamorph.json")
+    (tmp_path / "a").mkdir()
+    p.save()
+    assert json.loads((tmp_path / "a" / "p.anamorph.json").read_text())["model"]["path"] == "../bun.ply"
+    (tmp_path / "b" / "c").mkdir(parents=True)
+    p.save(tmp_path / "b" / "c" / "p.anamorph.json")
+    assert am.Project.open(tmp_path / "b" / "c" / "p.anamorph.json").model_path == "../../bun.ply"
+    assert len(am.Project.open(tmp_path / "b" / "c" / "p.anamorph.json").model.splats) == 3000
+
+
+def test_bake_equals_cli_bake(cli_project, tmp_path):
+    p = am.Project.open(cli_project)
+    p.bake((10, 10), tmp_path / "py.ply")
+    run_cli("bake", cli_project, "--view", "10,10", "-o", tmp_path / "cli.ply")
+    assert (tmp_path / "py.ply").read_bytes() == (tmp_path / "cli.ply").read_bytes()
+
+
+def test_blend_and_identity_views(cli_project, tmp_path):
+    p = am.Project.open(cli_project)
+    p.blend = "vdg"
+    p.auto_identity_views = False
+    p.identity_views = [(180, 0), (90, 45)]
+    assert p.field.blend == "vdg"
+    p.save(tmp_path / "v.anamorph.json")
+    stored = json.loads((tmp_path / "v.anamorph.json").read_text())
+    assert stored["blend"] == "vdg" and stored["vdg"]["auto_identity_views"] is False
+    assert am.Project.open(tmp_path / "v.anamorph.json").identity_views == [(180.0, 0.0), (90.0, 45.0)]
+    assert "vdg identity views: automatic off (0), set 2" in run_cli("edit", tmp_path / "v.anamorph.json", "--list").stdout
