@@ -42,7 +42,12 @@ void BM_ProjectFieldEvaluate(benchmark::State& st) {
   }
   st.SetItemsProcessed(static_cast<int64_t>(st.iterations() * n));
 }
-BENCHMARK(BM_ProjectFieldEvaluate)->ArgNames({"jac"})->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ProjectFieldEvaluate)
+    ->ArgNames({"jac"})
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace anamorph
@@ -57,7 +62,8 @@ int main(int argc, char** argv) {
   const char* threads = std::getenv("ANAMORPH_BENCH_THREADS");
   std::unique_ptr<tbb::global_control> limit;
   if (threads && std::atoi(threads) > 0)
-    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, std::atoi(threads));
+    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                  std::atoi(threads));
   anamorph::Setup setup;
   try {
     setup.field = anamorph::build_field(anamorph::load_project(project));
@@ -66,7 +72,8 @@ int main(int argc, char** argv) {
     const auto bytes = static_cast<size_t>(in.tellg());
     setup.points.resize(bytes / sizeof(float) / 3 * 3);
     in.seekg(0);
-    in.read(reinterpret_cast<char*>(setup.points.data()), static_cast<std::streamsize>(setup.points.size() * sizeof(float)));
+    in.read(reinterpret_cast<char*>(setup.points.data()),
+            static_cast<std::streamsize>(setup.points.size() * sizeof(float)));
     double az = 0, polar = 10;
     if (const char* v = std::getenv("ANAMORPH_BENCH_VIEW")) std::sscanf(v, "%lf,%lf", &az, &polar);
     setup.view = {anamorph::wrap_angle(anamorph::deg_to_rad(az)), anamorph::deg_to_rad(polar)};

@@ -28,7 +28,7 @@ EARS = [
 
 
 def cpp_time_ms(binary, env, jac):
-    r = subprocess.run([binary, f"--benchmark_filter=BM_ProjectFieldEvaluate/jac:{int(jac)}$",
+    r = subprocess.run([binary, f"--benchmark_filter=BM_ProjectFieldEvaluate/jac:{int(jac)}/",
                         "--benchmark_repetitions=3", "--benchmark_format=json"],
                        capture_output=True, text=True, env=env, check=True)
     runs = [b for b in json.loads(r.stdout)["benchmarks"] if b.get("run_type") == "iteration"]

@@ -26,14 +26,17 @@ py::array as_array(py::handle obj, const std::string& what) {
     return py::array::ensure(obj);
   } catch (const py::error_already_set&) {
   }
-  throw InputError(what + ": expected an array, got " + std::string(py::str(py::type::handle_of(obj).attr("__name__"))));
+  throw InputError(what + ": expected an array, got " +
+                   std::string(py::str(py::type::handle_of(obj).attr("__name__"))));
 }
 
 void check_shape(const py::array& a, const std::string& what, const std::vector<py::ssize_t>& shape,
                  const std::string& shape_text) {
   bool ok = a.ndim() == static_cast<py::ssize_t>(shape.size());
-  for (size_t d = 0; ok && d < shape.size(); ++d) ok = shape[d] < 0 || a.shape(static_cast<py::ssize_t>(d)) == shape[d];
-  if (!ok) throw InputError(what + ": expected an array of shape " + shape_text + ", got shape " + shape_of(a));
+  for (size_t d = 0; ok && d < shape.size(); ++d)
+    ok = shape[d] < 0 || a.shape(static_cast<py::ssize_t>(d)) == shape[d];
+  if (!ok)
+    throw InputError(what + ": expected an array of shape " + shape_text + ", got shape " + shape_of(a));
 }
 
 }  // namespace
@@ -83,13 +86,16 @@ IntArray int_array(py::handle obj, const std::string& what, const std::vector<py
 }
 
 namespace {
-std::vector<double> numbers(py::handle obj, size_t count, const std::string& what, const std::string& expected) {
+std::vector<double> numbers(py::handle obj, size_t count, const std::string& what,
+                            const std::string& expected) {
   std::vector<double> out;
-  bool ok = !obj.is_none() && !py::isinstance<py::str>(obj) && py::hasattr(obj, "__len__") && py::len(obj) == count;
+  bool ok =
+      !obj.is_none() && !py::isinstance<py::str>(obj) && py::hasattr(obj, "__len__") && py::len(obj) == count;
   if (ok) {
     for (py::handle item : obj) {
-      if (py::isinstance<py::bool_>(item) || !(py::isinstance<py::int_>(item) || py::isinstance<py::float_>(item) ||
-                                               py::hasattr(item, "__float__"))) {
+      if (py::isinstance<py::bool_>(item) ||
+          !(py::isinstance<py::int_>(item) || py::isinstance<py::float_>(item) ||
+            py::hasattr(item, "__float__"))) {
         ok = false;
         break;
       }
@@ -109,7 +115,8 @@ std::vector<double> numbers(py::handle obj, size_t count, const std::string& wha
 OrbitView to_view(py::handle obj, const std::string& what) {
   const auto v = numbers(obj, 2, what, "(azimuth, polar) in degrees, e.g. (30, 10)");
   if (std::abs(v[1]) > 90.0)
-    throw InputError(what + ": polar angle (elevation) must lie in [-90, 90] degrees, got " + std::to_string(v[1]));
+    throw InputError(what + ": polar angle (elevation) must lie in [-90, 90] degrees, got " +
+                     std::to_string(v[1]));
   return {wrap_angle(deg_to_rad(v[0])), deg_to_rad(v[1])};
 }
 
@@ -148,11 +155,12 @@ Eigen::Vector3f to_color(py::handle obj, const std::string& what) {
 py::array float_view(float* data, py::ssize_t rows, py::ssize_t cols, py::handle owner) {
   // An empty Eigen matrix has no storage to view: a fresh empty array of the same shape.
   if (data == nullptr || rows == 0)
-    return cols == 0 ? py::array_t<float>(std::vector<py::ssize_t>{rows}) : py::array_t<float>(std::vector<py::ssize_t>{rows, cols});
+    return cols == 0 ? py::array_t<float>(std::vector<py::ssize_t>{rows})
+                     : py::array_t<float>(std::vector<py::ssize_t>{rows, cols});
   if (cols == 0) return py::array_t<float>({rows}, {static_cast<py::ssize_t>(sizeof(float))}, data, owner);
-  return py::array_t<float>({rows, cols},
-                            {static_cast<py::ssize_t>(cols * sizeof(float)), static_cast<py::ssize_t>(sizeof(float))},
-                            data, owner);
+  return py::array_t<float>(
+      {rows, cols}, {static_cast<py::ssize_t>(cols * sizeof(float)), static_cast<py::ssize_t>(sizeof(float))},
+      data, owner);
 }
 
 void warn(const std::string& message) {

@@ -19,11 +19,15 @@ Views are (azimuth, polar) in degrees, polar the elevation in [-90, 90] (as the 
       .def_property_readonly("layer_count", &DeformationField::layer_count,
                              "Number of layers (disabled ones included; they act with weight 0).")
       .def_property_readonly(
-          "blend", [](const DeformationField& f) { return f.options().mode == BlendMode::kVdg ? "vdg" : "composition"; },
+          "blend",
+          [](const DeformationField& f) {
+            return f.options().mode == BlendMode::kVdg ? "vdg" : "composition";
+          },
           "\"composition\" (the paper) or \"vdg\" (Rademacher 1999).")
       .def(
           "evaluate",
-          [](const DeformationField& f, py::handle points, py::handle view, bool jacobians, py::handle out) -> py::object {
+          [](const DeformationField& f, py::handle points, py::handle view, bool jacobians,
+             py::handle out) -> py::object {
             const OrbitView v = to_view(view);
             // No finiteness pass here: the field reports the first non-finite point itself ("point i
             // is not finite"), as for the CLI.
@@ -35,19 +39,25 @@ Views are (azimuth, polar) in degrees, polar the elevation in [-90, 90] (as the 
               if (jacobians) jac = py::array_t<float>({n, py::ssize_t{3}, py::ssize_t{3}});
             } else {
               // Preallocated outputs (reused across calls: no allocation, no page faults).
-              auto take = [&](py::handle a, const char* what, std::vector<py::ssize_t> shape, const char* text) {
+              auto take = [&](py::handle a, const char* what, std::vector<py::ssize_t> shape,
+                              const char* text) {
                 py::array arr = py::array::ensure(a);
                 if (!arr || arr.dtype().kind() != 'f' || arr.dtype().itemsize() != 4 ||
                     !(arr.flags() & py::array::c_style) || !arr.writeable())
-                  throw InputError(std::string(what) + ": expected a writable C-contiguous float32 array of shape " + text);
+                  throw InputError(std::string(what) +
+                                   ": expected a writable C-contiguous float32 array of shape " + text);
                 bool ok = arr.ndim() == static_cast<py::ssize_t>(shape.size());
-                for (size_t d = 0; ok && d < shape.size(); ++d) ok = arr.shape(static_cast<py::ssize_t>(d)) == shape[d];
-                if (!ok) throw InputError(std::string(what) + ": expected a writable C-contiguous float32 array of shape " + text);
+                for (size_t d = 0; ok && d < shape.size(); ++d)
+                  ok = arr.shape(static_cast<py::ssize_t>(d)) == shape[d];
+                if (!ok)
+                  throw InputError(std::string(what) +
+                                   ": expected a writable C-contiguous float32 array of shape " + text);
                 return py::array_t<float>(arr);
               };
               if (jacobians) {
                 if (!py::isinstance<py::tuple>(out) || py::len(out) != 2)
-                  throw InputError("out: expected a tuple (positions (N, 3), jacobians (N, 3, 3)) with jacobians=True");
+                  throw InputError(
+                      "out: expected a tuple (positions (N, 3), jacobians (N, 3, 3)) with jacobians=True");
                 pos = take(out[py::int_(0)], "out[0]", {n, 3}, "(N, 3)");
                 jac = take(out[py::int_(1)], "out[1]", {n, 3, 3}, "(N, 3, 3)");
               } else {
@@ -76,8 +86,7 @@ float32 C-contiguous outputs to write into and return, (positions, jacobians) or
             const FloatArray p = float_array(point, "point", {3}, "(3,)");
             const OrbitView v = to_view(view);
             Eigen::Matrix3d J;
-            const Eigen::Vector3d q =
-                f.evaluate_point(Eigen::Vector3d(p.at(0), p.at(1), p.at(2)), v, &J);
+            const Eigen::Vector3d q = f.evaluate_point(Eigen::Vector3d(p.at(0), p.at(1), p.at(2)), v, &J);
             py::array_t<double> pos(3), jac({py::ssize_t{3}, py::ssize_t{3}});
             for (int r = 0; r < 3; ++r) {
               pos.mutable_at(r) = q[r];
@@ -98,10 +107,11 @@ float32 C-contiguous outputs to write into and return, (positions, jacobians) or
           "layers), the barycentric weight of the layer's key view in VDG mode.")
       .def(
           "active_layers",
-          [](const DeformationField& f, py::handle view) { return f.active_layers(to_view(view)); }, py::arg("view"),
-          "Indices of the layers that act at view (enabled, weight above the cutoff).")
+          [](const DeformationField& f, py::handle view) { return f.active_layers(to_view(view)); },
+          py::arg("view"), "Indices of the layers that act at view (enabled, weight above the cutoff).")
       .def(
-          "is_identity", [](const DeformationField& f, py::handle view) { return f.is_identity(to_view(view)); },
+          "is_identity",
+          [](const DeformationField& f, py::handle view) { return f.is_identity(to_view(view)); },
           py::arg("view"), "Whether no layer acts at view (the model is exactly undeformed there).")
       .def(
           "deform",

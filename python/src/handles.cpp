@@ -18,11 +18,13 @@ std::string to_json(py::handle obj) {
   py::module_ json = py::module_::import("json");
   py::cpp_function numpy_default([](py::handle o) -> py::object {
     if (py::hasattr(o, "tolist")) return o.attr("tolist")();
-    throw InputError("handles: a value of type " + std::string(py::str(py::type::handle_of(o).attr("__name__"))) +
+    throw InputError("handles: a value of type " +
+                     std::string(py::str(py::type::handle_of(o).attr("__name__"))) +
                      " is not a number, list or dict");
   });
   try {
-    return json.attr("dumps")(obj, py::arg("allow_nan") = false, py::arg("default") = numpy_default).cast<std::string>();
+    return json.attr("dumps")(obj, py::arg("allow_nan") = false, py::arg("default") = numpy_default)
+        .cast<std::string>();
   } catch (py::error_already_set& e) {
     if (e.matches(PyExc_ValueError))
       throw InputError("handles: every value must be a finite number (NaN or infinity found)");
@@ -52,8 +54,10 @@ HandleScript handle_script(py::handle obj, int width, int height) {
     const FloatArray a = float_array(obj, "handles", {-1, -1}, "(N, 2), (N, 4) or (N, 5)");
     const py::ssize_t cols = a.shape(1);
     if (cols != 2 && cols != 4 && cols != 5)
-      throw InputError("handles: expected an array of shape (N, 2), (N, 4) or (N, 5) (x, y[, dx, dy[, rotate_deg]]), "
-                       "got " + std::to_string(cols) + " columns");
+      throw InputError(
+          "handles: expected an array of shape (N, 2), (N, 4) or (N, 5) (x, y[, dx, dy[, rotate_deg]]), "
+          "got " +
+          std::to_string(cols) + " columns");
     std::ostringstream s;
     s << "{\"handles\": [";
     for (py::ssize_t i = 0; i < a.shape(0); ++i) {

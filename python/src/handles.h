@@ -27,7 +27,7 @@ class Gl {
  public:
   static Gl& instance();
   std::unique_lock<std::mutex> lock();
-  Renderer& renderer();  // needs lock() held; throws anamorph::Error when no GL context can be made
+  Renderer& renderer();          // needs lock() held; throws anamorph::Error when no GL context can be made
   MaskRenderer mask_renderer();  // for author_layer; needs lock() held while it is used
 
  private:

@@ -40,16 +40,18 @@ int sh_rest_degree(const py::array& a, size_t n) {
                      std::to_string(a.ndim()) + " dimensions");
   const py::ssize_t coeffs = a.ndim() == 3 ? a.shape(1) * a.shape(2) : a.shape(1);
   if (a.shape(0) != static_cast<py::ssize_t>(n) || (a.ndim() == 3 && a.shape(2) != 3))
-    throw InputError("sh_rest: expected an array of shape (" + std::to_string(n) + ", K, 3), got first/last sizes " +
-                     std::to_string(a.shape(0)) + "/" + std::to_string(a.shape(a.ndim() - 1)));
+    throw InputError("sh_rest: expected an array of shape (" + std::to_string(n) +
+                     ", K, 3), got first/last sizes " + std::to_string(a.shape(0)) + "/" +
+                     std::to_string(a.shape(a.ndim() - 1)));
   for (int d = 0; d <= 3; ++d)
     if (coeffs == 3 * (sh_coeff_count(d) - 1)) return d;
   throw InputError("sh_rest: " + std::to_string(coeffs / 3) +
                    " coefficients per channel is no SH degree (0, 3, 8 or 15 for degrees 0 to 3)");
 }
 
-SplatPtr cloud_from_arrays(py::handle positions, py::handle log_scales, py::handle rotations, py::handle opacity_logits,
-                           py::handle sh_dc, py::handle sh_rest, py::handle normals) {
+SplatPtr cloud_from_arrays(py::handle positions, py::handle log_scales, py::handle rotations,
+                           py::handle opacity_logits, py::handle sh_dc, py::handle sh_rest,
+                           py::handle normals) {
   const FloatArray p = float_array(positions, "positions", {-1, 3}, "(N, 3)");
   const size_t n = static_cast<size_t>(p.shape(0));
   int degree = 0;
@@ -86,8 +88,8 @@ SplatPtr cloud_from_arrays(py::handle positions, py::handle log_scales, py::hand
   return c;
 }
 
-MeshPtr mesh_from_arrays(py::handle vertices, py::handle faces, py::handle normals, py::handle uvs, py::handle colors,
-                         const std::string& name) {
+MeshPtr mesh_from_arrays(py::handle vertices, py::handle faces, py::handle normals, py::handle uvs,
+                         py::handle colors, const std::string& name) {
   auto m = std::make_shared<TriMesh>();
   m->name = name;
   const FloatArray v = float_array(vertices, "vertices", {-1, 3}, "(V, 3)");
@@ -135,7 +137,8 @@ From a gsplat/nerfstudio dump: SplatCloud(means, scales, quats, opacities, sh0, 
 tensors' .numpy() (sh0 (N, 1, 3) or (N, 3), shN (N, K, 3)).)doc");
   cloud
       .def(py::init(&cloud_from_arrays), py::arg("positions"), py::arg("log_scales"), py::arg("rotations"),
-           py::arg("opacity_logits"), py::arg("sh_dc"), py::arg("sh_rest") = py::none(), py::arg("normals") = py::none(),
+           py::arg("opacity_logits"), py::arg("sh_dc"), py::arg("sh_rest") = py::none(),
+           py::arg("normals") = py::none(),
            R"doc(A cloud from arrays (copied once into the cloud's float32 layout).
 
 positions (N, 3) world units; log_scales (N, 3) per-axis log sigma; rotations (N, 4) quaternions
@@ -144,7 +147,8 @@ positions (N, 3) world units; log_scales (N, 3) per-axis log sigma; rotations (N
 (or flattened (N, 3K)); normals None or (N, 3). Floats or integers of any width (converted to float32);
 every value must be finite (InputError naming the array and row otherwise).)doc")
       .def("__len__", &SplatCloud::size)
-      .def_property_readonly("sh_degree", [](const SplatCloud& c) { return c.sh_degree; }, "SH degree, 0 to 3.")
+      .def_property_readonly(
+          "sh_degree", [](const SplatCloud& c) { return c.sh_degree; }, "SH degree, 0 to 3.")
       .def_property(
           "positions", [](SplatPtr& c) { return view_of(c->positions, py::cast(c)); },
           [](SplatCloud& c, py::handle v) { assign_rows(c.positions, v, "positions", c.size()); },
@@ -175,7 +179,8 @@ every value must be finite (InputError naming the array and row otherwise).)doc"
           "(N, K, 3) float32 view, K = (d+1)^2 - 1: higher-order SH, coefficient-major (gsplat's shN); "
           "write into it to change them.")
       .def_property_readonly(
-          "normals", [](SplatPtr& c) -> py::object {
+          "normals",
+          [](SplatPtr& c) -> py::object {
             if (c->normals.rows() == 0) return py::none();
             return view_of(c->normals, py::cast(c));
           },
@@ -198,37 +203,56 @@ every value must be finite (InputError naming the array and row otherwise).)doc"
             return out;
           },
           "(N,) float32 copy: sigmoid(opacity_logits).")
-      .def("copy", [](const SplatCloud& c) { return std::make_shared<SplatCloud>(c); }, "A deep copy.")
+      .def(
+          "copy", [](const SplatCloud& c) { return std::make_shared<SplatCloud>(c); }, "A deep copy.")
       .def("__repr__", [](const SplatCloud& c) {
-        return "<anamorph.SplatCloud " + std::to_string(c.size()) + " splats, SH degree " + std::to_string(c.sh_degree) + ">";
+        return "<anamorph.SplatCloud " + std::to_string(c.size()) + " splats, SH degree " +
+               std::to_string(c.sh_degree) + ">";
       });
 
-  py::class_<TriMesh, MeshPtr>(m, "Mesh", "A triangle mesh: vertex and face arrays (NumPy views of its memory), "
-                                          "optional normals, UVs and RGBA colours per vertex.")
-      .def(py::init(&mesh_from_arrays), py::arg("vertices"), py::arg("faces"), py::arg("normals") = py::none(),
-           py::arg("uvs") = py::none(), py::arg("colors") = py::none(), py::arg("name") = "",
+  py::class_<TriMesh, MeshPtr>(m, "Mesh",
+                               "A triangle mesh: vertex and face arrays (NumPy views of its memory), "
+                               "optional normals, UVs and RGBA colours per vertex.")
+      .def(py::init(&mesh_from_arrays), py::arg("vertices"), py::arg("faces"),
+           py::arg("normals") = py::none(), py::arg("uvs") = py::none(), py::arg("colors") = py::none(),
+           py::arg("name") = "",
            R"doc(A mesh from arrays (copied): vertices (V, 3) world units, faces (F, 3) integer vertex indices
 in [0, V) (counter-clockwise), normals (V, 3), uvs (V, 2) (v up, as OBJ), colors (V, 4) RGBA in [0, 1].)doc")
-      .def_property_readonly("name", [](const TriMesh& t) { return t.name; }, "The mesh's name (\"\" when unnamed).")
-      .def_property_readonly("vertices", [](MeshPtr& t) { return view_of(t->vertices, py::cast(t)); },
-                             "(V, 3) float32 view: vertex positions, world units.")
+      .def_property_readonly(
+          "name", [](const TriMesh& t) { return t.name; }, "The mesh's name (\"\" when unnamed).")
+      .def_property_readonly(
+          "vertices", [](MeshPtr& t) { return view_of(t->vertices, py::cast(t)); },
+          "(V, 3) float32 view: vertex positions, world units.")
       .def_property_readonly(
           "faces",
           [](MeshPtr& t) {
             if (t->faces.rows() == 0) return py::array(py::array_t<int>(std::vector<py::ssize_t>{0, 3}));
             return py::array(py::array_t<int>({static_cast<py::ssize_t>(t->faces.rows()), py::ssize_t{3}},
-                                              {py::ssize_t{12}, py::ssize_t{4}}, t->faces.data(), py::cast(t)));
+                                              {py::ssize_t{12}, py::ssize_t{4}}, t->faces.data(),
+                                              py::cast(t)));
           },
           "(F, 3) int32 view: triangles, counter-clockwise seen from outside.")
-      .def_property_readonly("normals", [](MeshPtr& t) -> py::object {
+      .def_property_readonly(
+          "normals",
+          [](MeshPtr& t) -> py::object {
             if (t->normals.rows() == 0) return py::none();
-            return view_of(t->normals, py::cast(t)); }, "(V, 3) float32 view, or None.")
-      .def_property_readonly("uvs", [](MeshPtr& t) -> py::object {
+            return view_of(t->normals, py::cast(t));
+          },
+          "(V, 3) float32 view, or None.")
+      .def_property_readonly(
+          "uvs",
+          [](MeshPtr& t) -> py::object {
             if (t->uvs.rows() == 0) return py::none();
-            return view_of(t->uvs, py::cast(t)); }, "(V, 2) float32 view, or None.")
-      .def_property_readonly("colors", [](MeshPtr& t) -> py::object {
+            return view_of(t->uvs, py::cast(t));
+          },
+          "(V, 2) float32 view, or None.")
+      .def_property_readonly(
+          "colors",
+          [](MeshPtr& t) -> py::object {
             if (t->colors.rows() == 0) return py::none();
-            return view_of(t->colors, py::cast(t)); }, "(V, 4) float32 view (RGBA in [0, 1]), or None.")
+            return view_of(t->colors, py::cast(t));
+          },
+          "(V, 4) float32 view (RGBA in [0, 1]), or None.")
       .def("__repr__", [](const TriMesh& t) {
         return "<anamorph.Mesh '" + t.name + "' " + std::to_string(t.vertices.rows()) + " vertices, " +
                std::to_string(t.faces.rows()) + " triangles>";
@@ -262,8 +286,9 @@ data (editing their arrays edits the model). Models are in Anamorph's frame: Y u
             return out;
           },
           "The meshes (views of the model's), one per material.")
-      .def_property_readonly("source_path", [](const Model& mo) { return mo.source_path; },
-                             "The file it was loaded from (\"\" for generated models).")
+      .def_property_readonly(
+          "source_path", [](const Model& mo) { return mo.source_path; },
+          "The file it was loaded from (\"\" for generated models).")
       .def_property_readonly(
           "bounds",
           [](const Model& mo) {
@@ -272,10 +297,12 @@ data (editing their arrays edits the model). Models are in Anamorph's frame: Y u
             return py::make_tuple(py::array_t<float>(3, b.min.data()), py::array_t<float>(3, b.max.data()));
           },
           "(min, max) corners of the bounding box over splat centres and mesh vertices, each (3,).")
-      .def("copy", [](const Model& mo) { return std::make_shared<Model>(mo); }, "A deep copy.")
+      .def(
+          "copy", [](const Model& mo) { return std::make_shared<Model>(mo); }, "A deep copy.")
       .def("__repr__", [](const Model& mo) {
-        return "<anamorph.Model " + std::to_string(mo.splats.size()) + " splats, " + std::to_string(mo.meshes.size()) +
-               " meshes" + (mo.source_path.empty() ? "" : " from '" + mo.source_path + "'") + ">";
+        return "<anamorph.Model " + std::to_string(mo.splats.size()) + " splats, " +
+               std::to_string(mo.meshes.size()) + " meshes" +
+               (mo.source_path.empty() ? "" : " from '" + mo.source_path + "'") + ">";
       });
 
   m.def(

@@ -26,7 +26,8 @@ PyObject* make_class(py::module_& m, const char* name, py::tuple bases, const ch
   py::dict ns;
   ns["__doc__"] = doc;
   ns["__module__"] = "anamorph";
-  py::object cls = py::reinterpret_borrow<py::object>(reinterpret_cast<PyObject*>(&PyType_Type))(name, bases, ns);
+  py::object cls =
+      py::reinterpret_borrow<py::object>(reinterpret_cast<PyObject*>(&PyType_Type))(name, bases, ns);
   m.attr(name) = cls;
   return cls.release().ptr();
 }
@@ -34,7 +35,8 @@ PyObject* make_class(py::module_& m, const char* name, py::tuple bases, const ch
 
 void bind_errors(py::module_& m) {
   py::object runtime = py::reinterpret_borrow<py::object>(PyExc_RuntimeError);
-  g_error = make_class(m, "Error", py::make_tuple(runtime), "Base of the errors Anamorph reports (a RuntimeError).");
+  g_error = make_class(m, "Error", py::make_tuple(runtime),
+                       "Base of the errors Anamorph reports (a RuntimeError).");
   py::handle err(g_error);
   g_input_error = make_class(m, "InputError", py::make_tuple(err, py::handle(PyExc_ValueError)),
                              "A value given to Anamorph is out of its domain (a ValueError).");
@@ -61,8 +63,9 @@ void bind_errors(py::module_& m) {
 
 PYBIND11_MODULE(_anamorph, m) {
   using namespace anamorph::python;
-  m.doc() = "Anamorph: view-dependent deformation of 3D Gaussian splats and meshes (the compiled core of "
-            "the `anamorph` package; import `anamorph`).";
+  m.doc() =
+      "Anamorph: view-dependent deformation of 3D Gaussian splats and meshes (the compiled core of "
+      "the `anamorph` package; import `anamorph`).";
   m.attr("__version__") = ANAMORPH_VERSION;
   bind_errors(m);
   bind_models(m);

@@ -13,10 +13,10 @@
 namespace anamorph::python {
 
 struct PyProject {
-  std::string path;                          // where it is saved ("" never: create() takes one)
+  std::string path;  // where it is saved ("" never: create() takes one)
   Project project;
-  std::shared_ptr<Model> model;              // the undeformed model, Y-up
-  std::shared_ptr<DeformationField> field;   // a new one after each change (held ones stay valid)
+  std::shared_ptr<Model> model;             // the undeformed model, Y-up
+  std::shared_ptr<DeformationField> field;  // a new one after each change (held ones stay valid)
   ModelReadInfo read_info;
 
   void rebuild();

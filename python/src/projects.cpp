@@ -27,8 +27,8 @@ size_t layer_index(const PyProject& p, long index) {
   const long n = static_cast<long>(p.project.layers.size());
   const long i = index < 0 ? index + n : index;
   if (i < 0 || i >= n)
-    throw InputError("layer " + std::to_string(index) + " out of range (the project has " + std::to_string(n) +
-                     " layer" + (n == 1 ? "" : "s") + "; indices from 0)");
+    throw InputError("layer " + std::to_string(index) + " out of range (the project has " +
+                     std::to_string(n) + " layer" + (n == 1 ? "" : "s") + "; indices from 0)");
   return static_cast<size_t>(i);
 }
 
@@ -39,7 +39,8 @@ py::dict layer_dict(const ProjectLayer& l) {
   d["view"] = from_view(l.rig.view);
   d["basis"] = l.basis.kind == BasisKind::kGeodesic ? "geodesic" : "separable";
   d["width"] = py::make_tuple(l.basis.width_azimuth_deg, l.basis.width_polar_deg);
-  d["depth_range"] = l.depth.use_range ? py::object(py::make_tuple(l.depth.near, l.depth.far)) : py::object(py::none());
+  d["depth_range"] =
+      l.depth.use_range ? py::object(py::make_tuple(l.depth.near, l.depth.far)) : py::object(py::none());
   d["depth_falloff"] = l.depth.falloff;
   d["handles"] = l.rig.handles.size();
   d["vertices"] = l.rig.mesh.vertices.rows();
@@ -76,12 +77,18 @@ A project (NAME.anamorph.json): a model and the stack of view-dependent layers a
 CLI's `new`, `edit` and `bake` handle them. Layers are indexed from 0 (negative indices count from the
 end). Changes are in memory until save(). `model` is the undeformed model in Anamorph's Y-up frame,
 `field` the current field (rebuilt after each change to the layers).)doc")
-      .def_static("open", [](const std::filesystem::path& path, const std::string& model) { return PyProject::open(path.string(), model); }, py::arg("path"), py::arg("model") = "",
-                  "Opens a project and loads its model (or `model` instead, e.g. another resolution); warns when "
-                  "the model file changed since the project was made. Raises IoError / FormatError.")
+      .def_static(
+          "open",
+          [](const std::filesystem::path& path, const std::string& model) {
+            return PyProject::open(path.string(), model);
+          },
+          py::arg("path"), py::arg("model") = "",
+          "Opens a project and loads its model (or `model` instead, e.g. another resolution); warns when "
+          "the model file changed since the project was made. Raises IoError / FormatError.")
       .def_static(
           "create",
-          [](const std::filesystem::path& model_arg, const std::filesystem::path& file, const std::string& up) {
+          [](const std::filesystem::path& model_arg, const std::filesystem::path& file,
+             const std::string& up) {
             const std::string model = model_arg.string(), path = file.string();
             auto p = std::make_shared<PyProject>();
             p->path = path;
@@ -105,7 +112,8 @@ path (the model is recorded relative to it, with its checksum); up: the model fi
       .def(
           "save",
           [](PyProject& p, std::optional<std::filesystem::path> file) {
-            const std::optional<std::string> path = file ? std::optional<std::string>(file->string()) : std::nullopt;
+            const std::optional<std::string> path =
+                file ? std::optional<std::string>(file->string()) : std::nullopt;
             const std::string out = path ? *path : p.path;
             if (out.empty()) throw InputError("save: the project has no path yet; pass one");
             if (path && *path != p.path && !is_builtin_model(p.project.model_path)) {
@@ -120,18 +128,25 @@ path (the model is recorded relative to it, with its checksum); up: the model fi
             });
             p.path = out;
           },
-          py::arg("path") = py::none(), "Writes the project atomically (to path, or where it was opened / created).")
-      .def_property_readonly("path", [](const PyProject& p) { return p.path; }, "Where the project is saved.")
-      .def_property_readonly("model_path", [](const PyProject& p) { return p.project.model_path; },
-                             "The model as the project records it (relative to the project's folder, or built-in).")
-      .def_property_readonly("up", [](const PyProject& p) { return up_axis_name(p.project.up); },
-                             "The model file's up axis (\"+y\", \"-y\", \"+z\").")
-      .def_property_readonly("model", [](const PyProject& p) { return p.model; },
-                             "The undeformed model (Y-up). Editing its arrays changes what later renders and "
-                             "layers see, not the model file.")
-      .def_property_readonly("field", [](const PyProject& p) { return p.field; }, "The project's Field (a snapshot).")
+          py::arg("path") = py::none(),
+          "Writes the project atomically (to path, or where it was opened / created).")
+      .def_property_readonly(
+          "path", [](const PyProject& p) { return p.path; }, "Where the project is saved.")
+      .def_property_readonly(
+          "model_path", [](const PyProject& p) { return p.project.model_path; },
+          "The model as the project records it (relative to the project's folder, or built-in).")
+      .def_property_readonly(
+          "up", [](const PyProject& p) { return up_axis_name(p.project.up); },
+          "The model file's up axis (\"+y\", \"-y\", \"+z\").")
+      .def_property_readonly(
+          "model", [](const PyProject& p) { return p.model; },
+          "The undeformed model (Y-up). Editing its arrays changes what later renders and "
+          "layers see, not the model file.")
+      .def_property_readonly(
+          "field", [](const PyProject& p) { return p.field; }, "The project's Field (a snapshot).")
       .def_property(
-          "blend", [](const PyProject& p) { return p.project.blend == BlendMode::kVdg ? "vdg" : "composition"; },
+          "blend",
+          [](const PyProject& p) { return p.project.blend == BlendMode::kVdg ? "vdg" : "composition"; },
           [](PyProject& p, const std::string& mode) {
             if (mode != "composition" && mode != "vdg")
               throw InputError("blend: expected \"composition\" or \"vdg\", got '" + mode + "'");
@@ -205,22 +220,26 @@ handles and vertices (counts), rig (a Rig).)doc")
             p.rebuild();
           },
           py::arg("index"), py::arg("to"),
-          "Moves a layer to position `to` in the stack (composition order: later layers act on earlier ones' result).")
+          "Moves a layer to position `to` in the stack (composition order: later layers act on earlier ones' "
+          "result).")
       .def(
           "rename_layer",
-          [](PyProject& p, long i, const std::string& name) { p.project.layers[layer_index(p, i)].name = name; },
+          [](PyProject& p, long i, const std::string& name) {
+            p.project.layers[layer_index(p, i)].name = name;
+          },
           py::arg("index"), py::arg("name"), "Renames a layer.")
       .def(
           "add_layer",
-          [](PyProject& p, py::handle view, py::handle handles, py::handle width, bool geodesic, py::handle depth_range,
-             double depth_falloff, const std::string& name, py::handle size, double fov, std::optional<double> radius,
-             double min_angle, double max_area) {
+          [](PyProject& p, py::handle view, py::handle handles, py::handle width, bool geodesic,
+             py::handle depth_range, double depth_falloff, const std::string& name, py::handle size,
+             double fov, std::optional<double> radius, double min_angle, double max_area) {
             LayerRequest req;
             req.name = name;
             req.view = to_view(view);
             const auto [w, h] = to_size(size);
             req.camera = frame_model(*p.model, {.radius = radius, .fov_deg = fov, .width = w, .height = h});
-            const Eigen::Vector2d widths = to_pair(width, "width", "(azimuth, polar) widths in degrees, e.g. (15, 15)");
+            const Eigen::Vector2d widths =
+                to_pair(width, "width", "(azimuth, polar) widths in degrees, e.g. (15, 15)");
             req.basis.width_azimuth_deg = widths[0];
             req.basis.width_polar_deg = widths[1];
             req.basis.kind = geodesic ? BasisKind::kGeodesic : BasisKind::kSeparable;
@@ -276,7 +295,8 @@ min_angle / max_area: rig mesh quality. Returns the new layer's index. Needs EGL
             });
           },
           py::arg("view"), py::arg("path"),
-          "Writes the model as deformed for view, in the model file's own frame (its up axis), as `anamorph bake`.")
+          "Writes the model as deformed for view, in the model file's own frame (its up axis), as `anamorph "
+          "bake`.")
       .def("__repr__", [](const PyProject& p) {
         return "<anamorph.Project '" + p.path + "' model '" + p.project.model_path + "', " +
                std::to_string(p.project.layers.size()) + " layers>";

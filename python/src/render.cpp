@@ -24,9 +24,10 @@ namespace {
 py::array_t<uint8_t> to_array(Image&& img) {
   auto* owned = new Image(std::move(img));
   py::capsule free_it(owned, [](void* p) { delete static_cast<Image*>(p); });
-  return py::array_t<uint8_t>({static_cast<py::ssize_t>(owned->height), static_cast<py::ssize_t>(owned->width),
-                               static_cast<py::ssize_t>(owned->channels)},
-                              owned->data.data(), free_it);
+  return py::array_t<uint8_t>(
+      {static_cast<py::ssize_t>(owned->height), static_cast<py::ssize_t>(owned->width),
+       static_cast<py::ssize_t>(owned->channels)},
+      owned->data.data(), free_it);
 }
 
 Image hconcat(const Image& a, const Image& b) {
@@ -56,7 +57,8 @@ Scene scene_of(py::handle what, py::handle field) {
     throw InputError("render: expected a Model or a Project, got " + describe(what));
   }
   if (!field.is_none()) {
-    if (!py::isinstance<DeformationField>(field)) throw InputError("field: expected a Field, got " + describe(field));
+    if (!py::isinstance<DeformationField>(field))
+      throw InputError("field: expected a Field, got " + describe(field));
     s.field = field.cast<std::shared_ptr<DeformationField>>();
   }
   if (!s.model || s.model->empty()) throw InputError("render: the model is empty");
@@ -126,10 +128,10 @@ void bind_render(py::module_& m) {
         });
         return to_array(std::move(img));
       },
-      py::arg("what"), py::arg("view"), py::kw_only(), py::arg("size") = py::make_tuple(800, 800), py::arg("fov") = 50.0,
-      py::arg("radius") = py::none(), py::arg("camera") = py::none(), py::arg("background") = py::make_tuple(1.0, 1.0, 1.0),
-      py::arg("depth_range") = py::none(), py::arg("field") = py::none(), py::arg("deformed") = true,
-      py::arg("field_path") = "auto",
+      py::arg("what"), py::arg("view"), py::kw_only(), py::arg("size") = py::make_tuple(800, 800),
+      py::arg("fov") = 50.0, py::arg("radius") = py::none(), py::arg("camera") = py::none(),
+      py::arg("background") = py::make_tuple(1.0, 1.0, 1.0), py::arg("depth_range") = py::none(),
+      py::arg("field") = py::none(), py::arg("deformed") = true, py::arg("field_path") = "auto",
       R"doc(Renders a Model, or a Project's model as deformed by its layers at view (as `anamorph render
 [-p]`), headless through EGL. Returns an (H, W, 4) uint8 array: RGB over `background`, A = coverage.
 view (azimuth, polar) degrees; size (width, height) px; fov vertical field of view, degrees; radius
@@ -140,8 +142,9 @@ InputError for bad arguments and Error when no GL context can be made.)doc");
 
   m.def(
       "turntable",
-      [](const std::shared_ptr<PyProject>& p, const std::filesystem::path& out, int frames, double polar, double start,
-         bool side_by_side, py::handle size, double fov, double fps, const std::string& field_path) {
+      [](const std::shared_ptr<PyProject>& p, const std::filesystem::path& out, int frames, double polar,
+         double start, bool side_by_side, py::handle size, double fov, double fps,
+         const std::string& field_path) {
         if (!p) throw InputError("turntable: project is None");
         if (frames < 1 || frames > 100000)
           throw InputError("frames must lie in [1, 100000], got " + std::to_string(frames));

@@ -40,8 +40,8 @@ Image mask_image(py::handle obj, int* width, int* height) {
     for (py::ssize_t i = 0; i < f.size(); ++i) {
       const double v = f.data()[i];
       if (!(v >= 0.0 && v <= 1.0))
-        throw InputError("mask: float values must lie in [0, 1] (coverage), got " + std::to_string(v) + " at index " +
-                         std::to_string(i));
+        throw InputError("mask: float values must lie in [0, 1] (coverage), got " + std::to_string(v) +
+                         " at index " + std::to_string(i));
       img.data[static_cast<size_t>(i)] = static_cast<uint8_t>(v * 255.0 + 0.5);
     }
   } else if (kind == 'u' || kind == 'i') {
@@ -54,7 +54,8 @@ Image mask_image(py::handle obj, int* width, int* height) {
       img.data[static_cast<size_t>(i)] = static_cast<uint8_t>(v);
     }
   } else {
-    throw InputError("mask: expected uint8, bool or float coverage, got dtype " + std::string(py::str(a.dtype())));
+    throw InputError("mask: expected uint8, bool or float coverage, got dtype " +
+                     std::string(py::str(a.dtype())));
   }
   *width = img.width;
   *height = img.height;
@@ -95,13 +96,20 @@ void bind_rigs(py::module_& m) {
   py::class_<OrbitParams>(m, "OrbitCamera", R"doc(
 An orbit camera around a target: eye = target + radius * (cos polar sin az, sin polar, cos polar cos az);
 OpenCV camera axes (x right, y down, z forward), square pixels, principal point at the image centre.)doc")
-      .def(py::init(&orbit_camera), py::arg("target") = py::make_tuple(0.0, 0.0, 0.0), py::arg("radius") = 3.0,
-           py::arg("fov") = 50.0, py::arg("size") = py::make_tuple(400, 400),
-           "target (3,) world units, radius world units, fov the vertical field of view in degrees, size (width, height) px.")
-      .def_property_readonly("target", [](const OrbitParams& p) { return py::array_t<double>(3, p.target.data()); })
-      .def_property_readonly("radius", [](const OrbitParams& p) { return p.radius; })
-      .def_property_readonly("fov", [](const OrbitParams& p) { return rad_to_deg(p.fov_y); }, "Degrees.")
-      .def_property_readonly("size", [](const OrbitParams& p) { return py::make_tuple(p.width, p.height); })
+      .def(py::init(&orbit_camera), py::arg("target") = py::make_tuple(0.0, 0.0, 0.0),
+           py::arg("radius") = 3.0, py::arg("fov") = 50.0, py::arg("size") = py::make_tuple(400, 400),
+           "target (3,) world units, radius world units, fov the vertical field of view in degrees, size "
+           "(width, height) px.")
+      .def_property_readonly(
+          "target", [](const OrbitParams& p) { return py::array_t<double>(3, p.target.data()); },
+          "(3,) the point the camera orbits and looks at, world units.")
+      .def_property_readonly(
+          "radius", [](const OrbitParams& p) { return p.radius; }, "Distance eye-target, world units.")
+      .def_property_readonly(
+          "fov", [](const OrbitParams& p) { return rad_to_deg(p.fov_y); }, "Degrees.")
+      .def_property_readonly(
+          "size", [](const OrbitParams& p) { return py::make_tuple(p.width, p.height); },
+          "(width, height) of the image, px.")
       .def(
           "project",
           [](const OrbitParams& p, py::handle points, py::handle view) {
@@ -109,18 +117,21 @@ OpenCV camera axes (x right, y down, z forward), square pixels, principal point 
             const FloatArray pts = float_array(points, "points", {-1, 3}, "(N, 3)");
             py::array_t<double> out({pts.shape(0), py::ssize_t{2}});
             for (py::ssize_t i = 0; i < pts.shape(0); ++i) {
-              const Eigen::Vector2d uv = cam.project(Eigen::Vector3d(pts.at(i, 0), pts.at(i, 1), pts.at(i, 2)));
+              const Eigen::Vector2d uv =
+                  cam.project(Eigen::Vector3d(pts.at(i, 0), pts.at(i, 1), pts.at(i, 2)));
               out.mutable_at(i, 0) = uv.x();
               out.mutable_at(i, 1) = uv.y();
             }
             return out;
           },
           py::arg("points"), py::arg("view"),
-          "Pixel positions (N, 2) of world points (N, 3) seen from view (azimuth, polar) in degrees: where to "
+          "Pixel positions (N, 2) of world points (N, 3) seen from view (azimuth, polar) in degrees: where "
+          "to "
           "put handles.")
       .def("__repr__", [](const OrbitParams& p) {
-        return "<anamorph.OrbitCamera radius " + std::to_string(p.radius) + ", fov " + std::to_string(rad_to_deg(p.fov_y)) +
-               " deg, " + std::to_string(p.width) + "x" + std::to_string(p.height) + ">";
+        return "<anamorph.OrbitCamera radius " + std::to_string(p.radius) + ", fov " +
+               std::to_string(rad_to_deg(p.fov_y)) + " deg, " + std::to_string(p.width) + "x" +
+               std::to_string(p.height) + ">";
       });
 
   m.def(
@@ -140,8 +151,8 @@ A 2D rig of one view: the quality triangle mesh of a silhouette (px, x right, y 
 their transforms and the bounded biharmonic weights; phi maps the rest mesh onto the skinned one.)doc")
       .def_static(
           "build",
-          [](py::handle mask, py::handle view, const OrbitParams& camera, py::handle handles, double min_angle,
-             double max_area, int threshold, int dilation) {
+          [](py::handle mask, py::handle view, const OrbitParams& camera, py::handle handles,
+             double min_angle, double max_area, int threshold, int dilation) {
             int w = 0, h = 0;
             const Image img = mask_image(mask, &w, &h);
             OrbitParams cam = camera;
@@ -159,14 +170,17 @@ their transforms and the bounded biharmonic weights; phi maps the rest mesh onto
             return without_gil([&] { return std::make_shared<Rig>(build_rig(img, v, cam, points, opt)); });
           },
           py::arg("mask"), py::arg("view"), py::arg("camera"), py::arg("handles") = py::none(),
-          py::arg("min_angle") = 32.5, py::arg("max_area") = 20.0, py::arg("threshold") = 32, py::arg("dilation") = 3,
+          py::arg("min_angle") = 32.5, py::arg("max_area") = 20.0, py::arg("threshold") = 32,
+          py::arg("dilation") = 3,
           R"doc(A rig from a coverage mask (H, W) (uint8 0..255, bool, or floats in [0, 1]; an (H, W, 4)
 render's alpha is used) seen from view (degrees) through camera (an OrbitCamera of size (W, H)), as
 `anamorph rig`: threshold (0..254) and dilation (px) make the silhouette, min_angle (degrees, at most
 34) and max_area (px^2) bound its triangles; handles (N, 2) px are inserted as vertices (at rest).)doc")
       .def_static(
           "load",
-          [](const std::filesystem::path& path) { return without_gil([&] { return std::make_shared<Rig>(load_rig(path)); }); },
+          [](const std::filesystem::path& path) {
+            return without_gil([&] { return std::make_shared<Rig>(load_rig(path)); });
+          },
           py::arg("path"), "Reads a rig file (RIG.json). Raises IoError / FormatError.")
       .def(
           "save",
@@ -176,7 +190,8 @@ render's alpha is used) seen from view (degrees) through camera (an OrbitCamera 
               return 0;
             });
           },
-          py::arg("path"), py::arg("model") = "", "Writes the rig file atomically (model: the model it records, optional).")
+          py::arg("path"), py::arg("model") = "",
+          "Writes the rig file atomically (model: the model it records, optional).")
       .def(
           "apply_handles",
           [](Rig& r, py::handle script) {
@@ -198,7 +213,8 @@ handle updates it, the others are added (mesh rebuilt, weights re-solved). Retur
           [](const Rig& r, py::handle points, bool jacobians) -> py::object {
             float_array(points, "points", {-1, 2}, "(N, 2)");  // checks shape, dtype, finiteness
             // In double, as the rig's map is: float would round px positions to ~1e-5.
-            const auto p = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(py::array::ensure(points));
+            const auto p = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(
+                py::array::ensure(points));
             const py::ssize_t n = p.shape(0);
             const std::vector<double> q(p.data(), p.data() + 2 * n);
             py::array_t<double> out({n, py::ssize_t{2}});
@@ -217,15 +233,22 @@ handle updates it, the others are added (mesh rebuilt, weights re-solved). Retur
           py::arg("points"), py::arg("jacobians") = true,
           "phi at image points (N, 2) px: (mapped (N, 2), D phi (N, 2, 2)) as float64, or the points alone. "
           "phi is piecewise affine on the mesh and continued continuously outside it.")
-      .def_property_readonly("view", [](const Rig& r) { return from_view(r.view); }, "(azimuth, polar), degrees.")
-      .def_property_readonly("camera", [](const Rig& r) { return r.camera; }, "The rig's OrbitCamera.")
-      .def_property_readonly("vertices", [](const Rig& r) { return r.mesh.vertices; }, "(V, 2) rest positions, px (a copy).")
-      .def_property_readonly("triangles", [](const Rig& r) { return r.mesh.triangles; }, "(F, 3) vertex indices (a copy).")
-      .def_property_readonly("weights", [](const Rig& r) { return r.weights; }, "(V, H) weights, rows summing to 1 (a copy).")
-      .def_property_readonly("deformed_vertices", [](const Rig& r) { return deformed_vertices(r); },
-                             "(V, 2) skinned vertex positions, px.")
-      .def_property_readonly("folded_triangles", [](const Rig& r) { return folded_triangles(r); },
-                             "Indices of triangles that fold over under the current pose (det <= 0).")
+      .def_property_readonly(
+          "view", [](const Rig& r) { return from_view(r.view); }, "(azimuth, polar), degrees.")
+      .def_property_readonly(
+          "camera", [](const Rig& r) { return r.camera; }, "The rig's OrbitCamera.")
+      .def_property_readonly(
+          "vertices", [](const Rig& r) { return r.mesh.vertices; }, "(V, 2) rest positions, px (a copy).")
+      .def_property_readonly(
+          "triangles", [](const Rig& r) { return r.mesh.triangles; }, "(F, 3) vertex indices (a copy).")
+      .def_property_readonly(
+          "weights", [](const Rig& r) { return r.weights; }, "(V, H) weights, rows summing to 1 (a copy).")
+      .def_property_readonly(
+          "deformed_vertices", [](const Rig& r) { return deformed_vertices(r); },
+          "(V, 2) skinned vertex positions, px.")
+      .def_property_readonly(
+          "folded_triangles", [](const Rig& r) { return folded_triangles(r); },
+          "Indices of triangles that fold over under the current pose (det <= 0).")
       .def_property_readonly(
           "handles",
           [](const Rig& r) {
@@ -236,7 +259,8 @@ handle updates it, the others are added (mesh rebuilt, weights re-solved). Retur
           "The handles as dicts {\"at\", \"vertex\", \"translate\", \"rotate_deg\"} (px, degrees).")
       .def("__repr__", [](const Rig& r) {
         return "<anamorph.Rig " + std::to_string(r.mesh.vertices.rows()) + " vertices, " +
-               std::to_string(r.mesh.triangles.rows()) + " triangles, " + std::to_string(r.handles.size()) + " handles>";
+               std::to_string(r.mesh.triangles.rows()) + " triangles, " + std::to_string(r.handles.size()) +
+               " handles>";
       });
 }
 
