@@ -6,11 +6,11 @@
 #include <cmath>
 #include <cstring>
 
-#include "anamorph/apply/orient.h"
 #include "anamorph/core/error.h"
+#include "anamorph/io/builtin_models.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
-#include "anamorph/project/project.h"
+#include "anamorph/model/up_axis.h"
 #include "convert.h"
 
 namespace anamorph::python {
