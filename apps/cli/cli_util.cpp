@@ -4,7 +4,6 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
-
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -24,8 +23,8 @@
 namespace anamorph::cli {
 
 namespace {
-std::vector<double> parse_numbers(const std::string& text, char sep, size_t count,
-                                  const std::string& option, const std::string& expected) {
+std::vector<double> parse_numbers(const std::string& text, char sep, size_t count, const std::string& option,
+                                  const std::string& expected) {
   std::vector<double> out;
   std::stringstream ss(text);
   std::string part;
@@ -80,8 +79,7 @@ Eigen::Vector2d parse_pair(const std::string& text, const std::string& option, c
 
 Eigen::Vector2f parse_range(const std::string& text, const std::string& option) {
   const auto v = parse_numbers(text, ',', 2, option, "NEAR,FAR camera depths (e.g. 1.5,3)");
-  if (!(v[0] >= 0 && v[0] < v[1]))
-    throw InputError(option + ": need 0 <= NEAR < FAR, got '" + text + "'");
+  if (!(v[0] >= 0 && v[0] < v[1])) throw InputError(option + ": need 0 <= NEAR < FAR, got '" + text + "'");
   return {static_cast<float>(v[0]), static_cast<float>(v[1])};
 }
 
@@ -91,18 +89,22 @@ Eigen::Vector3d parse_target(const std::string& text, const std::string& option)
 }
 
 void add_camera_options(CLI::App& cmd, CameraArgs& a, const std::string& whose) {
-  cmd.add_option("--target", a.target,
-                 "Orbit target X,Y,Z of the " + whose + ", world units (default: the centre of the model's bulk)");
+  cmd.add_option(
+      "--target", a.target,
+      "Orbit target X,Y,Z of the " + whose + ", world units (default: the centre of the model's bulk)");
   cmd.add_option("--radius", a.radius,
-                 "Orbit radius of the " + whose + ", world units, > 0; may lie inside the model (default: the bulk fits)");
-  cmd.add_option("--fov", a.fov, "Vertical field of view of the " + whose + ", degrees")->capture_default_str();
+                 "Orbit radius of the " + whose +
+                     ", world units, > 0; may lie inside the model (default: the bulk fits)");
+  cmd.add_option("--fov", a.fov, "Vertical field of view of the " + whose + ", degrees")
+      ->capture_default_str();
 }
 
 OrbitParams camera_params(const Model& model, const CameraArgs& a, int width, int height) {
   FramingOptions o{.radius = a.radius, .fov_deg = a.fov, .width = width, .height = height};
   if (!a.target.empty()) o.target = parse_target(a.target);
   if (a.radius && !(*a.radius > 0 && std::isfinite(*a.radius)))
-    throw InputError("--radius: the orbit radius must be positive and finite, got " + std::to_string(*a.radius));
+    throw InputError("--radius: the orbit radius must be positive and finite, got " +
+                     std::to_string(*a.radius));
   if (!(a.fov > 0 && a.fov < 180))
     throw InputError("--fov: the field of view must lie in (0, 180) degrees, got " + std::to_string(a.fov));
   return frame_model(model, o);
@@ -113,9 +115,10 @@ SplatReadOptions g_model_read_options;  // set by the command line's parser, rea
 }  // namespace
 
 void add_model_read_options(CLI::App& cmd) {
-  cmd.add_flag("--keep-invalid", g_model_read_options.keep_invalid,
-               "Keep bad splat values (NaN, infinities, zero quaternions, absurd scales) as stored instead of "
-               "dropping their splats or repairing them (for bit-exact round trips); they are still counted");
+  cmd.add_flag(
+      "--keep-invalid", g_model_read_options.keep_invalid,
+      "Keep bad splat values (NaN, infinities, zero quaternions, absurd scales) as stored instead of "
+      "dropping their splats or repairing them (for bit-exact round trips); they are still counted");
 }
 
 const SplatReadOptions& model_read_options() { return g_model_read_options; }
@@ -135,7 +138,8 @@ ProjectSession load_project_session(const std::string& path, const std::string& 
   s.project = load_project(path);
   const std::string model = model_override.empty() ? resolve_model_path(s.project, path) : model_override;
   if (model_override.empty() && !model_matches_checksum(s.project, path))
-    std::fprintf(stderr, "anamorph: warning: model '%s' changed since the project was made (checksum differs)\n",
+    std::fprintf(stderr,
+                 "anamorph: warning: model '%s' changed since the project was made (checksum differs)\n",
                  model.c_str());
   s.model = load_model_arg(model);
   to_y_up(s.model, s.project.up);  // the project works Y-up
@@ -184,7 +188,8 @@ void Progress::finish() {
 RegionRequest region_arg(const std::string& region_file, const std::string& pick) {
   RegionRequest r;
   if (!region_file.empty() && !pick.empty())
-    throw InputError("--region and --pick: give one of them (a picked part inside a drawn region is not supported)");
+    throw InputError(
+        "--region and --pick: give one of them (a picked part inside a drawn region is not supported)");
   if (!pick.empty()) {
     r.pick = parse_pair(pick, "--pick", "X,Y in the layer's pixels");
     r.source = "--pick " + pick;
@@ -194,7 +199,8 @@ RegionRequest region_arg(const std::string& region_file, const std::string& pick
   r.source = "region '" + region_file + "'";
   const std::filesystem::path path(region_file);
   std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   if (ext == ".json") {
     std::ifstream f(path, std::ios::binary);
     if (!f) throw IoError("--region: cannot open '" + region_file + "'");
@@ -211,8 +217,9 @@ RegionRequest region_arg(const std::string& region_file, const std::string& pick
 
 std::string silhouette_report(const Rig& rig, const SilhouetteOptions& o, double min_opacity, size_t faint) {
   char buf[256];
-  std::snprintf(buf, sizeof buf, "silhouette: %zu splats below opacity %g left out, %d specks under %g px dropped",
-                faint, min_opacity, rig.silhouette.dropped_specks, o.min_component_area_px);
+  std::snprintf(buf, sizeof buf,
+                "silhouette: %zu splats below opacity %g left out, %d specks under %g px dropped", faint,
+                min_opacity, rig.silhouette.dropped_specks, o.min_component_area_px);
   std::string s = buf;
   const SilhouetteRegion& r = rig.silhouette.region;
   if (!r.empty()) {

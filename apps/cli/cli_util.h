@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -13,7 +14,6 @@
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
 #include "anamorph/render/renderer.h"
-#include <memory>
 
 namespace CLI {
 class App;
@@ -42,9 +42,9 @@ Eigen::Vector3d parse_target(const std::string& text, const std::string& option 
 // bad target ("X,Y,Z", finite), a radius that is not positive and finite, or a field of view outside
 // (0, 180) degrees. The camera may stand inside the model: the near plane clips what is behind it.
 struct CameraArgs {
-  std::string target;                  // "X,Y,Z", world units of the model as turned Y-up; "" = framed
-  std::optional<double> radius;        // orbit radius, world units; none = framed
-  double fov = 50.0;                   // vertical field of view, degrees
+  std::string target;            // "X,Y,Z", world units of the model as turned Y-up; "" = framed
+  std::optional<double> radius;  // orbit radius, world units; none = framed
+  double fov = 50.0;             // vertical field of view, degrees
 };
 void add_camera_options(CLI::App& cmd, CameraArgs& args, const std::string& whose = "camera");
 OrbitParams camera_params(const Model& model, const CameraArgs& args, int width, int height);
@@ -78,7 +78,8 @@ RegionRequest region_arg(const std::string& region_file, const std::string& pick
 
 // One line saying what the silhouette left out (faint splats, specks) and the region, for stdout and
 // the --preview caption.
-std::string silhouette_report(const Rig& rig, const SilhouetteOptions& options, double min_opacity, size_t faint);
+std::string silhouette_report(const Rig& rig, const SilhouetteOptions& options, double min_opacity,
+                              size_t faint);
 
 // The headless GL context and renderer, created on first use (commands that never render need no GL).
 class Gl {

@@ -37,13 +37,30 @@ struct DemoLayer {
 // The bundled edits. Handles with (0, 0) pin the parts that must stay.
 const std::vector<DemoLayer>& demo_layers() {
   static const std::vector<DemoLayer> layers = {
-      {"big ears (front)", 0, 10, 20,
-       {{"left_ear_tip", 40, -30}, {"right_ear_tip", -40, -30}, {"belly", 0, 0}, {"left_foot", 0, 0},
-        {"right_foot", 0, 0}, {"chin", 0, 0}}},
-      {"long nose (side)", 90, 5, 20,
+      {"big ears (front)",
+       0,
+       10,
+       20,
+       {{"left_ear_tip", 40, -30},
+        {"right_ear_tip", -40, -30},
+        {"belly", 0, 0},
+        {"left_foot", 0, 0},
+        {"right_foot", 0, 0},
+        {"chin", 0, 0}}},
+      {"long nose (side)",
+       90,
+       5,
+       20,
        {{"nose_tip", -45, 4}, {"head_top", 0, 0}, {"belly", 0, 0}, {"tail", 0, 0}, {"left_foot", 0, 0}}},
-      {"waving arm (3/4 back)", -135, 15, 25,
-       {{"right_hand", -15, -85}, {"head_top", 0, 0}, {"belly", 0, 0}, {"right_foot", 0, 0}, {"left_foot", 0, 0}}},
+      {"waving arm (3/4 back)",
+       -135,
+       15,
+       25,
+       {{"right_hand", -15, -85},
+        {"head_top", 0, 0},
+        {"belly", 0, 0},
+        {"right_foot", 0, 0},
+        {"left_foot", 0, 0}}},
   };
   return layers;
 }
@@ -52,9 +69,10 @@ std::string script_json(const HandleScript& s) {
   std::string out = "{\"handles\": [\n";
   for (size_t i = 0; i < s.handles.size(); ++i) {
     char line[256];
-    std::snprintf(line, sizeof line, "  {\"at\": [%.3f, %.3f], \"translate\": [%.3f, %.3f], \"rotate_deg\": %.3f}%s\n",
-                  s.handles[i].at.x(), s.handles[i].at.y(), s.handles[i].translate.x(), s.handles[i].translate.y(),
-                  s.handles[i].rotate_deg, i + 1 < s.handles.size() ? "," : "");
+    std::snprintf(line, sizeof line,
+                  "  {\"at\": [%.3f, %.3f], \"translate\": [%.3f, %.3f], \"rotate_deg\": %.3f}%s\n",
+                  s.handles[i].at.x(), s.handles[i].at.y(), s.handles[i].translate.x(),
+                  s.handles[i].translate.y(), s.handles[i].rotate_deg, i + 1 < s.handles.size() ? "," : "");
     out += line;
   }
   return out + "]}\n";
@@ -96,23 +114,27 @@ void run_demo(const std::string& dir, int frames, size_t splats) {
     const Model seen = deform_model(s.field, FieldView(req.view, req.camera), s.model);
     write_image(d / ("edit" + std::to_string(s.project.layers.size() + 1) + ".rig.png"),
                 draw_rig_overlay(gl.renderer().render(seen, cam).rgba, layer.rig, true));
-    std::printf("demo: layer %zu '%s' at %.0f,%.0f: %ld rig vertices, %zu handles (%s)\n", s.project.layers.size() + 1,
-                dl.name, dl.azimuth_deg, dl.polar_deg, static_cast<long>(layer.rig.mesh.vertices.rows()),
-                layer.rig.handles.size(), script_name.c_str());
+    std::printf("demo: layer %zu '%s' at %.0f,%.0f: %ld rig vertices, %zu handles (%s)\n",
+                s.project.layers.size() + 1, dl.name, dl.azimuth_deg, dl.polar_deg,
+                static_cast<long>(layer.rig.mesh.vertices.rows()), layer.rig.handles.size(),
+                script_name.c_str());
     s.project.layers.push_back(std::move(layer));
     s.field = build_field(s.project);
   }
   save_project(project_path, s.project);
 
   std::vector<OrbitView> views;
-  for (double az : {0.0, 45.0, 90.0, 180.0, -135.0, -90.0}) views.push_back({wrap_angle(deg_to_rad(az)), deg_to_rad(10.0)});
+  for (double az : {0.0, 45.0, 90.0, 180.0, -135.0, -90.0})
+    views.push_back({wrap_angle(deg_to_rad(az)), deg_to_rad(10.0)});
   write_image(d / "contact_sheet.png", contact_sheet(gl, s, views, 300, 300, 50.0, true));
   write_turntable(gl, s, (d / "turntable.gif").string(),
                   {.frames = frames, .polar_deg = 10.0, .side_by_side = true, .width = 300, .height = 300});
   save_model(d / "bun_front_view.ply", deform_model(s.field, {0.0, deg_to_rad(10.0)}, s.model));
-  std::printf("demo: wrote %s: bun.anamorph.json, edit*.handles.json, edit*.rig.png, contact_sheet.png "
-              "(top: original, bottom: deformed; views 0, 45, 90, 180, -135, -90), turntable.gif, bun_front_view.ply\n",
-              dir.c_str());
+  std::printf(
+      "demo: wrote %s: bun.anamorph.json, edit*.handles.json, edit*.rig.png, contact_sheet.png "
+      "(top: original, bottom: deformed; views 0, 45, 90, 180, -135, -90), turntable.gif, "
+      "bun_front_view.ply\n",
+      dir.c_str());
 }
 
 }  // namespace

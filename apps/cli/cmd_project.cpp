@@ -61,18 +61,19 @@ void list_layers(const Project& p) {
     for (const auto& l : p.layers)
       if (l.enabled) keys.push_back(l.rig.view), bases.push_back(l.basis);
     const size_t automatic = p.vdg.auto_identity_views ? vdg_auto_identity_views(keys, bases).size() : 0;
-    std::printf("vdg identity views: automatic %s (%zu), set %zu", p.vdg.auto_identity_views ? "on" : "off", automatic,
-                p.vdg.identity_views_deg.size());
+    std::printf("vdg identity views: automatic %s (%zu), set %zu", p.vdg.auto_identity_views ? "on" : "off",
+                automatic, p.vdg.identity_views_deg.size());
     for (const auto& v : p.vdg.identity_views_deg) std::printf(" %g,%g", v[0], v[1]);
     std::printf("\n");
   }
   std::printf("layers: %zu\n", p.layers.size());
   for (size_t i = 0; i < p.layers.size(); ++i) {
     const auto& l = p.layers[i];
-    std::printf("  %zu. %-16s %s view %.1f,%.1f  width %.1f,%.1f  %zu handles  %ld vertices%s\n", i + 1, l.name.c_str(),
-                l.enabled ? "on " : "off", rad_to_deg(l.rig.view.azimuth), rad_to_deg(l.rig.view.polar),
-                l.basis.width_azimuth_deg, l.basis.width_polar_deg, l.rig.handles.size(),
-                static_cast<long>(l.rig.mesh.vertices.rows()), l.depth.use_range ? "  depth range" : "");
+    std::printf("  %zu. %-16s %s view %.1f,%.1f  width %.1f,%.1f  %zu handles  %ld vertices%s\n", i + 1,
+                l.name.c_str(), l.enabled ? "on " : "off", rad_to_deg(l.rig.view.azimuth),
+                rad_to_deg(l.rig.view.polar), l.basis.width_azimuth_deg, l.basis.width_polar_deg,
+                l.rig.handles.size(), static_cast<long>(l.rig.mesh.vertices.rows()),
+                l.depth.use_range ? "  depth range" : "");
   }
 }
 
@@ -102,21 +103,25 @@ void run_edit(const EditArgs& a) {
     ProjectLayer layer = author_layer(s.project, s.model, req, script, gl.mask_renderer());
     const auto folds = folded_triangles(layer.rig);
     if (!folds.empty())
-      std::fprintf(stderr, "anamorph: warning: layer '%s': %zu rig triangles fold over (det <= 0); the edit tears there\n",
-                   layer.name.c_str(), folds.size());
+      std::fprintf(
+          stderr,
+          "anamorph: warning: layer '%s': %zu rig triangles fold over (det <= 0); the edit tears there\n",
+          layer.name.c_str(), folds.size());
     if (!a.preview.empty()) {
       // The rig over the render of the model as it looked when the layer was authored.
       const Model seen = deform_model(s.field, FieldView(req.view, req.camera), s.model);
       const Image base = gl.renderer().render(seen, make_orbit_camera(req.view, req.camera)).rgba;
-      write_image(a.preview, draw_rig_overlay(base, layer.rig, true,
-                                              silhouette_report(layer.rig, req.rig.silhouette, req.min_opacity,
-                                                                count_faint_splats(s.model, req.min_opacity))));
+      write_image(a.preview,
+                  draw_rig_overlay(base, layer.rig, true,
+                                   silhouette_report(layer.rig, req.rig.silhouette, req.min_opacity,
+                                                     count_faint_splats(s.model, req.min_opacity))));
     }
     std::printf("%s\n", silhouette_report(layer.rig, req.rig.silhouette, req.min_opacity,
                                           count_faint_splats(s.model, req.min_opacity))
                             .c_str());
-    std::printf("added layer %zu '%s': %ld vertices, %ld triangles, %zu handles\n", s.project.layers.size() + 1,
-                layer.name.c_str(), static_cast<long>(layer.rig.mesh.vertices.rows()),
+    std::printf("added layer %zu '%s': %ld vertices, %ld triangles, %zu handles\n",
+                s.project.layers.size() + 1, layer.name.c_str(),
+                static_cast<long>(layer.rig.mesh.vertices.rows()),
                 static_cast<long>(layer.rig.mesh.triangles.rows()), layer.rig.handles.size());
     s.project.layers.push_back(std::move(layer));
     changed = true;
@@ -135,16 +140,20 @@ void run_edit(const EditArgs& a) {
   }
   for (const auto& text : a.add_identity) {
     parse_view(text, "--add-identity-view");  // validates; the degrees are kept as written
-    s.project.vdg.identity_views_deg.push_back(parse_pair(text, "--add-identity-view", "AZIMUTH,POLAR in degrees"));
+    s.project.vdg.identity_views_deg.push_back(
+        parse_pair(text, "--add-identity-view", "AZIMUTH,POLAR in degrees"));
     changed = true;
   }
-  for (int i : a.enable) s.project.layers[layer_index(s.project, i, "--enable")].enabled = true, changed = true;
-  for (int i : a.disable) s.project.layers[layer_index(s.project, i, "--disable")].enabled = false, changed = true;
+  for (int i : a.enable)
+    s.project.layers[layer_index(s.project, i, "--enable")].enabled = true, changed = true;
+  for (int i : a.disable)
+    s.project.layers[layer_index(s.project, i, "--disable")].enabled = false, changed = true;
   std::vector<size_t> remove;
   for (int i : a.remove) remove.push_back(layer_index(s.project, i, "--remove-layer"));
   std::sort(remove.rbegin(), remove.rend());
   remove.erase(std::unique(remove.begin(), remove.end()), remove.end());
-  for (size_t i : remove) s.project.layers.erase(s.project.layers.begin() + static_cast<long>(i)), changed = true;
+  for (size_t i : remove)
+    s.project.layers.erase(s.project.layers.begin() + static_cast<long>(i)), changed = true;
   if (changed) save_project(a.project, s.project);
   if (a.list || !changed) list_layers(s.project);
 }
@@ -188,23 +197,30 @@ void add_project_commands(CLI::App& app) {
     cmd->add_option("PROJECT", a->project, "Project file")->required();
     cmd->add_flag("--add-layer", a->add, "Add a layer authored at --view from --handles");
     cmd->add_option("--view", a->view, "AZIMUTH,POLAR of the new layer, degrees");
-    cmd->add_option("--handles", a->handles, "Handle script (JSON, see README) in pixels of the layer's view");
-    cmd->add_option("--width", a->width, "How far from its view the layer acts: AZ_DEG,POLAR_DEG")->capture_default_str();
+    cmd->add_option("--handles", a->handles,
+                    "Handle script (JSON, see README) in pixels of the layer's view");
+    cmd->add_option("--width", a->width, "How far from its view the layer acts: AZ_DEG,POLAR_DEG")
+        ->capture_default_str();
     cmd->add_flag("--geodesic", a->geodesic, "Use the geodesic basis (angle to the view; width = AZ_DEG)");
-    cmd->add_option("--depth-range", a->depth_range, "Only act on camera depths NEAR,FAR of the layer's view");
-    cmd->add_option("--depth-falloff", a->depth_falloff, "Soft edge of the depth range, world units")->capture_default_str();
+    cmd->add_option("--depth-range", a->depth_range,
+                    "Only act on camera depths NEAR,FAR of the layer's view");
+    cmd->add_option("--depth-falloff", a->depth_falloff, "Soft edge of the depth range, world units")
+        ->capture_default_str();
     cmd->add_option("--name", a->name, "Layer name");
     cmd->add_option("--size", a->size, "Rig image size WxH, px")->capture_default_str();
     add_camera_options(*cmd, a->camera, "new layer's camera");
     cmd->add_option("--min-angle", a->min_angle, "Rig mesh minimum angle, degrees")->capture_default_str();
     cmd->add_option("--max-area", a->max_area, "Rig mesh maximum triangle area, px^2")->capture_default_str();
     cmd->add_option("--preview", a->preview, "Write the new layer's rig over its render to this PNG");
-    cmd->add_option("--region", a->region,
-                    "Restrict the new layer to a region of its view: a polygon file (.json, {\"polygon\": [[x, y], ...]} "
-                    "in the layer's pixels) or a mask image of the layer's size; outside it nothing moves");
-    cmd->add_option("--pick", a->pick,
-                    "Restrict the new layer to the part of the silhouette under pixel X,Y (after the depth range)");
-    cmd->add_option("--min-opacity", a->min_opacity, "Splats fainter than this do not make the silhouette (floaters)")
+    cmd->add_option(
+        "--region", a->region,
+        "Restrict the new layer to a region of its view: a polygon file (.json, {\"polygon\": [[x, y], ...]} "
+        "in the layer's pixels) or a mask image of the layer's size; outside it nothing moves");
+    cmd->add_option(
+        "--pick", a->pick,
+        "Restrict the new layer to the part of the silhouette under pixel X,Y (after the depth range)");
+    cmd->add_option("--min-opacity", a->min_opacity,
+                    "Splats fainter than this do not make the silhouette (floaters)")
         ->capture_default_str();
     cmd->add_option("--min-speck-area", a->min_speck_area,
                     "Silhouette parts smaller than this many px are dropped (specks)")
@@ -213,19 +229,23 @@ void add_project_commands(CLI::App& app) {
     cmd->add_option("--enable", a->enable, "Enable layer N");
     cmd->add_option("--disable", a->disable, "Disable layer N");
     cmd->add_flag("--list", a->list, "List the layers");
-    cmd->add_option("--blend", a->blend, "Set the project's blend mode: composition (the paper) or vdg (Rademacher 1999)")
+    cmd->add_option("--blend", a->blend,
+                    "Set the project's blend mode: composition (the paper) or vdg (Rademacher 1999)")
         ->check(CLI::IsMember({"composition", "vdg"}));
     cmd->add_option("--auto-identity-views", a->auto_identity,
                     "VDG mode: identity views on a ring 2.5 basis widths around each key view (default on)")
         ->check(CLI::IsMember({"on", "off"}));
-    cmd->add_option("--add-identity-view", a->add_identity,
-                    "VDG mode: add an identity key view AZIMUTH,POLAR in degrees, where no edit acts (repeatable)");
-    cmd->add_flag("--clear-identity-views", a->clear_identity, "VDG mode: remove the identity views added before (first)");
+    cmd->add_option(
+        "--add-identity-view", a->add_identity,
+        "VDG mode: add an identity key view AZIMUTH,POLAR in degrees, where no edit acts (repeatable)");
+    cmd->add_flag("--clear-identity-views", a->clear_identity,
+                  "VDG mode: remove the identity views added before (first)");
     cmd->callback([a] { run_edit(*a); });
   }
   {
     auto a = std::make_shared<BakeArgs>();
-    auto* cmd = app.add_subcommand("bake", "Write the model as deformed for one view (.ply/.splat/.spz or .obj/.ply/.off/.gltf/.glb)");
+    auto* cmd = app.add_subcommand(
+        "bake", "Write the model as deformed for one view (.ply/.splat/.spz or .obj/.ply/.off/.gltf/.glb)");
     cmd->add_option("PROJECT", a->project, "Project file")->required();
     cmd->add_option("--view", a->view, "AZIMUTH,POLAR, degrees")->required();
     add_camera_options(*cmd, a->camera, "camera the model is deformed for");

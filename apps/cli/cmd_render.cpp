@@ -59,7 +59,8 @@ void run_render(const RenderArgs& a) {
   } else {
     session = load_project_session(a.project, a.model);
     if (!a.up.empty() && parse_up_axis(a.up) != session->project.up)
-      throw InputError("--up " + a.up + " contradicts the project's up axis " + up_axis_name(session->project.up) +
+      throw InputError("--up " + a.up + " contradicts the project's up axis " +
+                       up_axis_name(session->project.up) +
                        " (the project's layers were authored in that frame)");
   }
   const Model& model = session ? session->model : loaded;
@@ -85,7 +86,8 @@ void run_render(const RenderArgs& a) {
   }
   for (size_t i = 0; i < views.size(); ++i) {
     const Camera cam = make_orbit_camera(views[i], params);
-    RenderResult r = dr ? dr->render(session->field, views[i], cam, ro) : gl.renderer().render(model, cam, ro);
+    RenderResult r =
+        dr ? dr->render(session->field, views[i], cam, ro) : gl.renderer().render(model, cam, ro);
     colour.push_back(std::move(r.rgba));
     masks.push_back(std::move(r.mask));
     progress.step(i + 1);
@@ -94,15 +96,18 @@ void run_render(const RenderArgs& a) {
   const int columns = views.size() <= 4 ? static_cast<int>(views.size()) : 4;
   write_image(a.out, views.size() == 1 ? colour[0] : tile(colour, columns));
   if (!a.mask.empty()) write_image(a.mask, views.size() == 1 ? masks[0] : tile(masks, columns));
-  std::printf("wrote %s (%zu view%s, %dx%d each)\n", a.out.c_str(), views.size(), views.size() == 1 ? "" : "s", w, h);
+  std::printf("wrote %s (%zu view%s, %dx%d each)\n", a.out.c_str(), views.size(),
+              views.size() == 1 ? "" : "s", w, h);
 }
 }  // namespace
 
 void add_render_command(CLI::App& app) {
   auto a = std::make_shared<RenderArgs>();
-  auto* cmd = app.add_subcommand("render", "Render a model from orbit views into a PNG (and its coverage mask)");
+  auto* cmd =
+      app.add_subcommand("render", "Render a model from orbit views into a PNG (and its coverage mask)");
   cmd->add_option("MODEL", a->model, "Model file, or demo / demo-splats / demo-mesh")->required();
-  cmd->add_option("--view", a->views, "AZIMUTH,POLAR in degrees (polar = elevation); repeat for a contact sheet")
+  cmd->add_option("--view", a->views,
+                  "AZIMUTH,POLAR in degrees (polar = elevation); repeat for a contact sheet")
       ->required();
   add_camera_options(*cmd, a->camera);
   cmd->add_option("--size", a->size, "Image size WIDTHxHEIGHT, px")->capture_default_str();
@@ -111,12 +116,15 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("-o,--output", a->out, "Output image (.png, .jpg)")->required();
   cmd->add_option("--mask", a->mask, "Also write the coverage mask (alpha) to this image");
   cmd->add_option("-p,--project", a->project, "Render the model as deformed by this project's layers");
-  cmd->add_option("--field", a->field, "With -p, where the field runs: auto (GPU on hardware GL, CPU on software GL), cpu, gpu")
+  cmd->add_option("--field", a->field,
+                  "With -p, where the field runs: auto (GPU on hardware GL, CPU on software GL), cpu, gpu")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "cpu", "gpu"}));
-  cmd->add_option("--blend", a->blend, "Override the project's blend mode")->check(CLI::IsMember({"composition", "vdg"}));
-  cmd->add_option("--up", a->up, "The model file's up axis: +y (default), -y (scenes from COLMAP poses), +z; "
-                                  "with -p the project's own");
+  cmd->add_option("--blend", a->blend, "Override the project's blend mode")
+      ->check(CLI::IsMember({"composition", "vdg"}));
+  cmd->add_option("--up", a->up,
+                  "The model file's up axis: +y (default), -y (scenes from COLMAP poses), +z; "
+                  "with -p the project's own");
   cmd->callback([a] { run_render(*a); });
 }
 

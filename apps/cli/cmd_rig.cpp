@@ -7,9 +7,9 @@
 #include <filesystem>
 #include <memory>
 
-#include "anamorph/model/up_axis.h"
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
+#include "anamorph/model/up_axis.h"
 #include "anamorph/rig/preview.h"
 #include "anamorph/rig/rig.h"
 #include "anamorph/rig/rig_io.h"
@@ -57,7 +57,8 @@ void run_rig(const RigArgs& a) {
   save_rig(a.out, rig, model_ref);
   const std::string report = silhouette_report(rig, opt.silhouette, a.min_opacity, faint);
   if (!a.preview.empty())
-    write_image(a.preview, draw_rig_overlay(faint ? gl.renderer().render(model, camera, ro).rgba : r.rgba, rig, false, report));
+    write_image(a.preview, draw_rig_overlay(faint ? gl.renderer().render(model, camera, ro).rgba : r.rgba,
+                                            rig, false, report));
   std::printf("wrote %s: %ld vertices, %ld triangles, %zu outlines (%dx%d, view %.1f,%.1f deg)\n",
               a.out.c_str(), static_cast<long>(rig.mesh.vertices.rows()),
               static_cast<long>(rig.mesh.triangles.rows()), rig.silhouette.outlines.size(), w, h,
@@ -73,7 +74,8 @@ void add_rig_command(CLI::App& app) {
   cmd->add_option("--view", a->view, "AZIMUTH,POLAR in degrees (polar = elevation)")->required();
   cmd->add_option("--size", a->size, "Image size WIDTHxHEIGHT, px")->capture_default_str();
   add_camera_options(*cmd, a->camera);
-  cmd->add_option("--up", a->up, "The model file's up axis: +y, -y (scenes from COLMAP poses), +z; pass the same to warp")
+  cmd->add_option("--up", a->up,
+                  "The model file's up axis: +y, -y (scenes from COLMAP poses), +z; pass the same to warp")
       ->capture_default_str();
   cmd->add_option("--min-angle", a->min_angle, "Smallest triangle angle, degrees (at most 34)")
       ->capture_default_str();
@@ -84,13 +86,16 @@ void add_rig_command(CLI::App& app) {
   cmd->add_option("--depth-range", a->depth_range, "Only camera depths NEAR,FAR make the silhouette");
   cmd->add_option("-o,--output", a->out, "Rig file to write (.json)")->required();
   cmd->add_option("--preview", a->preview, "Also write the mesh drawn over the render (.png)");
-  cmd->add_option("--region", a->region,
-                  "Restrict the rig to a region of the view: a polygon file (.json, {\"polygon\": [[x, y], ...]} in "
-                  "px) or a mask image of the view's size");
+  cmd->add_option(
+      "--region", a->region,
+      "Restrict the rig to a region of the view: a polygon file (.json, {\"polygon\": [[x, y], ...]} in "
+      "px) or a mask image of the view's size");
   cmd->add_option("--pick", a->pick, "Restrict the rig to the part of the silhouette under pixel X,Y");
-  cmd->add_option("--min-opacity", a->min_opacity, "Splats fainter than this do not make the silhouette (floaters)")
+  cmd->add_option("--min-opacity", a->min_opacity,
+                  "Splats fainter than this do not make the silhouette (floaters)")
       ->capture_default_str();
-  cmd->add_option("--min-speck-area", a->min_speck_area, "Silhouette parts smaller than this many px are dropped")
+  cmd->add_option("--min-speck-area", a->min_speck_area,
+                  "Silhouette parts smaller than this many px are dropped")
       ->capture_default_str();
   cmd->callback([a] { run_rig(*a); });
 }

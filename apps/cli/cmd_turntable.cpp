@@ -15,25 +15,30 @@ void add_turntable_command(CLI::App& app) {
     TurntableOptions options;
   };
   auto a = std::make_shared<Args>();
-  auto* cmd = app.add_subcommand("turntable", "Render an orbit around the deformed model to .mp4, .gif or a folder of PNGs");
+  auto* cmd = app.add_subcommand(
+      "turntable", "Render an orbit around the deformed model to .mp4, .gif or a folder of PNGs");
   cmd->add_option("PROJECT", a->project, "Project file")->required();
   cmd->add_option("-o,--output", a->out, "OUT.mp4, OUT.gif or DIR/ (numbered PNGs)")->required();
   cmd->add_option("--frames", a->options.frames, "Number of frames over 360 degrees")->capture_default_str();
   cmd->add_option("--polar", a->options.polar_deg, "Camera elevation, degrees")->capture_default_str();
-  cmd->add_option("--start", a->options.start_azimuth_deg, "Azimuth of the first frame, degrees")->capture_default_str();
+  cmd->add_option("--start", a->options.start_azimuth_deg, "Azimuth of the first frame, degrees")
+      ->capture_default_str();
   cmd->add_flag("--side-by-side", a->options.side_by_side, "Show the undeformed model on the left");
   cmd->add_option("--size", a->size, "Frame size WxH, px (per model)")->capture_default_str();
   add_camera_options(*cmd, a->camera);
   cmd->add_option("--fps", a->options.fps, "Frames per second of the video")->capture_default_str();
-  cmd->add_option("--blend", a->blend, "Override the project's blend mode")->check(CLI::IsMember({"composition", "vdg"}));
-  cmd->add_option("--field", a->field, "Where the field runs: auto (GPU on hardware GL, CPU on software GL), cpu, gpu")
+  cmd->add_option("--blend", a->blend, "Override the project's blend mode")
+      ->check(CLI::IsMember({"composition", "vdg"}));
+  cmd->add_option("--field", a->field,
+                  "Where the field runs: auto (GPU on hardware GL, CPU on software GL), cpu, gpu")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "cpu", "gpu"}));
   cmd->callback([a] {
     std::tie(a->options.width, a->options.height) = parse_size(a->size);
     a->options.field = parse_field_path(a->field);
     ProjectSession s = load_project_session(a->project);
-    const OrbitParams framed = camera_params(s.model, a->camera, a->options.width, a->options.height);  // validates
+    const OrbitParams framed =
+        camera_params(s.model, a->camera, a->options.width, a->options.height);  // validates
     a->options.fov_deg = a->camera.fov;
     a->options.target = framed.target;
     a->options.radius = framed.radius;

@@ -6,9 +6,9 @@
 #include <cstdio>
 #include <memory>
 
-#include "anamorph/model/up_axis.h"
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
+#include "anamorph/model/up_axis.h"
 #include "anamorph/rig/handle_script.h"
 #include "anamorph/rig/preview.h"
 #include "anamorph/rig/rig_io.h"
@@ -60,7 +60,8 @@ void add_warp_command(CLI::App& app) {
   cmd->add_option("--preview", a->preview, "Also write the warped render with the deformed mesh (.png)");
   cmd->add_option("--model", a->model,
                   "Model to re-render for the preview (default: the one the rig records)");
-  cmd->add_option("--up", a->up, "The model file's up axis for the preview, as given to `anamorph rig`: +y, -y, +z")
+  cmd->add_option("--up", a->up,
+                  "The model file's up axis for the preview, as given to `anamorph rig`: +y, -y, +z")
       ->capture_default_str();
   cmd->callback([a] { run_warp(*a); });
 }

@@ -34,17 +34,20 @@ Image vconcat(const std::vector<Image>& images) {
 }
 
 void write_turntable(Gl& gl, const ProjectSession& s, const std::string& out, const TurntableOptions& o) {
-  if (o.frames < 1 || o.frames > 100000) throw InputError("--frames must lie in [1, 100000], got " + std::to_string(o.frames));
+  if (o.frames < 1 || o.frames > 100000)
+    throw InputError("--frames must lie in [1, 100000], got " + std::to_string(o.frames));
   if (std::abs(o.polar_deg) > 90) throw InputError("--polar must lie in [-90, 90] degrees");
   const OrbitParams params = frame_model(
-      s.model, {.radius = o.radius, .fov_deg = o.fov_deg, .width = o.width, .height = o.height, .target = o.target});
+      s.model,
+      {.radius = o.radius, .fov_deg = o.fov_deg, .width = o.width, .height = o.height, .target = o.target});
   VideoWriter writer(out, o.fps);
   Progress progress("turntable", static_cast<size_t>(o.frames));
   DeformedRenderer dr(gl.renderer());  // one upload, the field evaluated per frame
   dr.set_field_path(o.field);
   dr.set_model(s.model);
   for (int i = 0; i < o.frames; ++i) {
-    const OrbitView v{wrap_angle(deg_to_rad(o.start_azimuth_deg + 360.0 * i / o.frames)), deg_to_rad(o.polar_deg)};
+    const OrbitView v{wrap_angle(deg_to_rad(o.start_azimuth_deg + 360.0 * i / o.frames)),
+                      deg_to_rad(o.polar_deg)};
     const Camera cam = make_orbit_camera(v, params);
     Image frame = dr.render(s.field, v, cam).rgba;
     if (o.side_by_side) frame = hconcat({dr.render_rest(cam).rgba, frame});
@@ -55,8 +58,8 @@ void write_turntable(Gl& gl, const ProjectSession& s, const std::string& out, co
   writer.finish();
 }
 
-Image contact_sheet(Gl& gl, const ProjectSession& s, const std::vector<OrbitView>& views, int width, int height,
-                    double fov_deg, bool with_original) {
+Image contact_sheet(Gl& gl, const ProjectSession& s, const std::vector<OrbitView>& views, int width,
+                    int height, double fov_deg, bool with_original) {
   const OrbitParams params = frame_model(s.model, {.fov_deg = fov_deg, .width = width, .height = height});
   std::vector<Image> top, bottom;
   DeformedRenderer dr(gl.renderer());

@@ -18,19 +18,21 @@ struct TurntableOptions {
   bool side_by_side = false;  // undeformed model on the left, deformed on the right
   int width = 400, height = 400;
   double fov_deg = 50.0;
-  std::optional<Eigen::Vector3d> target = std::nullopt;  // orbit target, world; default: framed (model/framing.h)
-  std::optional<double> radius = std::nullopt;           // orbit radius, world units; default: framed
+  std::optional<Eigen::Vector3d> target =
+      std::nullopt;                             // orbit target, world; default: framed (model/framing.h)
+  std::optional<double> radius = std::nullopt;  // orbit radius, world units; default: framed
   double fps = 24.0;
   FieldPath field = FieldPath::kAuto;  // where the field runs (DeformedRenderer::set_field_path)
 };
 
 // Writes the turntable of session's model to `out` (.mp4, .gif or a folder ending in '/').
-void write_turntable(Gl& gl, const ProjectSession& session, const std::string& out, const TurntableOptions& options);
+void write_turntable(Gl& gl, const ProjectSession& session, const std::string& out,
+                     const TurntableOptions& options);
 
 // Renders views of the deformed model in a grid (row 1: undeformed, row 2: deformed when
 // with_original; else one row).
-Image contact_sheet(Gl& gl, const ProjectSession& session, const std::vector<OrbitView>& views, int width, int height,
-                    double fov_deg, bool with_original);
+Image contact_sheet(Gl& gl, const ProjectSession& session, const std::vector<OrbitView>& views, int width,
+                    int height, double fov_deg, bool with_original);
 
 // Images side by side (same height and channels), left to right.
 Image hconcat(const std::vector<Image>& images);

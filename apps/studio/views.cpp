@@ -186,7 +186,8 @@ void App::draw_pane(int pane, const char* title, float w, float h) {
     ImGui::RadioButton("pick part", &tool, 2);
     tool_ = static_cast<PaneTool>(tool);
     const auto l = doc_->selection().layer;
-    if (l && *l < doc_->project().layers.size() && !doc_->project().layers[*l].rig.silhouette.region.empty()) {
+    if (l && *l < doc_->project().layers.size() &&
+        !doc_->project().layers[*l].rig.silhouette.region.empty()) {
       ImGui::SameLine();
       if (ImGui::SmallButton("clear region")) set_region(RegionRequest{});
     }
@@ -254,14 +255,16 @@ void App::draw_layer_overlay(const Eigen::Vector2f& origin, float scale) {
   for (const Outline& o : rig.silhouette.region.outlines) {
     std::vector<ImVec2> pts;
     for (long i = 0; i < o.points.rows(); ++i) pts.push_back(to_screen(o.points.row(i).transpose()));
-    dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), IM_COL32(255, 140, 0, 230), ImDrawFlags_Closed, 2.f);
+    dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), IM_COL32(255, 140, 0, 230), ImDrawFlags_Closed,
+                    2.f);
   }
   if (rig.silhouette.region.kind == "pick")
     dl->AddCircle(to_screen(rig.silhouette.region.pick), 6.f, IM_COL32(255, 140, 0, 230), 0, 2.f);
   if (lasso_.size() > 1) {
     std::vector<ImVec2> pts;
     for (const Eigen::Vector2d& q : lasso_) pts.push_back(to_screen(q));
-    dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), IM_COL32(255, 140, 0, 255), ImDrawFlags_None, 1.5f);
+    dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), IM_COL32(255, 140, 0, 255), ImDrawFlags_None,
+                    1.5f);
   }
   const auto sel = doc_->selection().handle;
   for (size_t j = 0; j < rig.handles.size(); ++j) {
@@ -310,8 +313,10 @@ void App::pane_input(int pane, const Eigen::Vector2f& origin, float scale) {
       r.polygon = std::move(lasso_);
       r.source = "lasso";
       lasso_.clear();
-      if (r.polygon.size() >= 3) set_region(r);
-      else message("lasso: drag around the part to edit", true);
+      if (r.polygon.size() >= 3)
+        set_region(r);
+      else
+        message("lasso: drag around the part to edit", true);
     }
     return;
   }

@@ -29,24 +29,25 @@ void deform_mesh(const DeformationField& field, const FieldView& v, const TriMes
   out.normals.resize(in.normals.rows(), 3);
   if (nv == 0) return;
   const bool normals = in.normals.rows() == nv;
-  field.evaluate_blocks(in.vertices.data(), static_cast<size_t>(nv), v, normals,
-                        [&](size_t begin, size_t cnt, const float* p, const float* jac) {
-                          std::memcpy(out.vertices.data() + 3 * begin, p, cnt * 3 * sizeof(float));
-                          if (!normals) return;
-                          for (size_t a = 0; a < cnt; ++a) {
-                            const auto row = static_cast<Eigen::Index>(begin + a);
-                            const Eigen::Matrix3d J =
-                                Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(jac + 9 * a).cast<double>();
-                            // cof(J) = det(J)·J⁻ᵀ, by cross products of the columns (no division).
-                            Eigen::Matrix3d cof;
-                            cof.col(0) = J.col(1).cross(J.col(2));
-                            cof.col(1) = J.col(2).cross(J.col(0));
-                            cof.col(2) = J.col(0).cross(J.col(1));
-                            const Eigen::Vector3d n = cof * in.normals.row(row).transpose().cast<double>();
-                            const double len = n.norm();
-                            out.normals.row(row) = (len > 0 ? (n / len).eval() : n).cast<float>().transpose();
-                          }
-                        });
+  field.evaluate_blocks(
+      in.vertices.data(), static_cast<size_t>(nv), v, normals,
+      [&](size_t begin, size_t cnt, const float* p, const float* jac) {
+        std::memcpy(out.vertices.data() + 3 * begin, p, cnt * 3 * sizeof(float));
+        if (!normals) return;
+        for (size_t a = 0; a < cnt; ++a) {
+          const auto row = static_cast<Eigen::Index>(begin + a);
+          const Eigen::Matrix3d J =
+              Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(jac + 9 * a).cast<double>();
+          // cof(J) = det(J)·J⁻ᵀ, by cross products of the columns (no division).
+          Eigen::Matrix3d cof;
+          cof.col(0) = J.col(1).cross(J.col(2));
+          cof.col(1) = J.col(2).cross(J.col(0));
+          cof.col(2) = J.col(0).cross(J.col(1));
+          const Eigen::Vector3d n = cof * in.normals.row(row).transpose().cast<double>();
+          const double len = n.norm();
+          out.normals.row(row) = (len > 0 ? (n / len).eval() : n).cast<float>().transpose();
+        }
+      });
 }
 
 TriMesh deform_mesh(const DeformationField& field, const FieldView& v, const TriMesh& in) {

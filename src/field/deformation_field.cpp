@@ -30,7 +30,8 @@ void DeformationField::set_options(const FieldOptions& o) {
   if (o.block_size < 1 || o.block_size > 4096)
     throw InputError("deformation field: block_size must lie in [1, 4096], got " +
                      std::to_string(o.block_size));
-  const bool vdg_changed = o.mode != options_.mode || o.vdg_auto_identity_views != options_.vdg_auto_identity_views;
+  const bool vdg_changed =
+      o.mode != options_.mode || o.vdg_auto_identity_views != options_.vdg_auto_identity_views;
   options_ = o;
   if (vdg_changed) rebuild_vdg();
 }
@@ -121,7 +122,8 @@ std::vector<double> DeformationField::weights(const FieldView& v) const {
     return w;
   }
   for (size_t i = 0; i < layers_.size(); ++i)
-    if (layers_[i].enabled) w[i] = basis_weight(layers_[i].basis, layers_[i].view, v.about(layers_[i].target));
+    if (layers_[i].enabled)
+      w[i] = basis_weight(layers_[i].basis, layers_[i].view, v.about(layers_[i].target));
   return w;
 }
 
@@ -129,7 +131,8 @@ void DeformationField::active_with_weights(const FieldView& v, std::vector<size_
                                            std::vector<double>& w) const {
   if (!std::isfinite(v.view.azimuth) || !std::isfinite(v.view.polar))
     throw InputError("deformation field: view angles must be finite");
-  if (v.eye && !v.eye->allFinite()) throw InputError("deformation field: the camera's position must be finite");
+  if (v.eye && !v.eye->allFinite())
+    throw InputError("deformation field: the camera's position must be finite");
   const std::vector<double> all = weights(v);
   idx.clear();
   w.clear();
@@ -153,8 +156,7 @@ std::vector<size_t> DeformationField::active_layers(const FieldView& v) const {
 Eigen::Vector3d DeformationField::evaluate_point(const Eigen::Vector3d& p, const FieldView& v,
                                                  Eigen::Matrix3d* jac) const {
   if (!p.allFinite()) {
-    if (options_.nan_policy == NanPolicy::kThrow)
-      throw InputError("deformation field: point is not finite");
+    if (options_.nan_policy == NanPolicy::kThrow) throw InputError("deformation field: point is not finite");
     if (jac) jac->setIdentity();
     return p;
   }
@@ -193,7 +195,7 @@ namespace {
 // A layer's data in the form the kernel wants it, made once per evaluate call.
 struct Kernel {
   const Warp2D* warp = nullptr;
-  float r[9];             // R row-major (world → camera)
+  float r[9];  // R row-major (world → camera)
   float t[3];
   double fx, fy, cx, cy;
   float fy_over_fx, fx_over_fy, inv_fx, inv_fy;
@@ -312,7 +314,7 @@ ANAMORPH_INLINE float project_layer(const Kernel& k, size_t n, size_t b, Scratch
   }
   float m = zmin[0];
   for (size_t l = 1; l < kLanes; ++l) m = std::min(m, zmin[l]);  // NaN lanes: not the minimum, but
-  return m;                                                        // NaN depths are never fed here
+  return m;                                                      // NaN depths are never fed here
 }
 
 // φ of the layer's warp at the projected points (displacements du, Jacobians fj).
@@ -431,15 +433,21 @@ template <bool kJac, bool kVdg, bool kFirst>
 ANAMORPH_INLINE void run_layer_range(const Kernel& k, size_t n, size_t b, Scratch& s) {
   const float zmin = project_layer<kVdg>(k, n, b, s);
   warp_layer<kJac>(k, n, b, s);
-  if (!k.use_range && (zmin - k.min_depth) * k.inv_clip_falloff >= 1.f) update_layer<kJac, kVdg, kUngated, kFirst>(k, n, b, s);
-  else if (!k.use_range) update_layer<kJac, kVdg, 0, kFirst>(k, n, b, s);
-  else if (k.hard_range) update_layer<kJac, kVdg, 1, kFirst>(k, n, b, s);
-  else update_layer<kJac, kVdg, 2, kFirst>(k, n, b, s);
+  if (!k.use_range && (zmin - k.min_depth) * k.inv_clip_falloff >= 1.f)
+    update_layer<kJac, kVdg, kUngated, kFirst>(k, n, b, s);
+  else if (!k.use_range)
+    update_layer<kJac, kVdg, 0, kFirst>(k, n, b, s);
+  else if (k.hard_range)
+    update_layer<kJac, kVdg, 1, kFirst>(k, n, b, s);
+  else
+    update_layer<kJac, kVdg, 2, kFirst>(k, n, b, s);
 }
 template <bool kJac, bool kVdg>
 ANAMORPH_INLINE void run_layer_dispatch(const Kernel& k, size_t n, size_t b, Scratch& s, bool first) {
-  if (kJac && first) run_layer_range<kJac, kVdg, true>(k, n, b, s);
-  else run_layer_range<kJac, kVdg, false>(k, n, b, s);
+  if (kJac && first)
+    run_layer_range<kJac, kVdg, true>(k, n, b, s);
+  else
+    run_layer_range<kJac, kVdg, false>(k, n, b, s);
 }
 
 }  // namespace
@@ -455,8 +463,8 @@ struct BlockContext {
 };
 
 // Runs all active layers on points [begin, begin + n); leaves results in s.p (SoA) and s.jac (SoA).
-ANAMORPH_INLINE void process_block_body(const BlockContext& ctx, const float* positions, size_t begin, size_t n, bool jac,
-                   Scratch& s) {
+ANAMORPH_INLINE void process_block_body(const BlockContext& ctx, const float* positions, size_t begin,
+                                        size_t n, bool jac, Scratch& s) {
   const size_t b = ctx.block;
   s.ensure(b);
   float* px = s.p.data();
@@ -469,7 +477,8 @@ ANAMORPH_INLINE void process_block_body(const BlockContext& ctx, const float* po
     px[i] = a;
     px[b + i] = c;
     px[2 * b + i] = d;
-    nonfinite |= static_cast<unsigned>(!(std::fabs(a) <= kMax)) | static_cast<unsigned>(!(std::fabs(c) <= kMax)) |
+    nonfinite |= static_cast<unsigned>(!(std::fabs(a) <= kMax)) |
+                 static_cast<unsigned>(!(std::fabs(c) <= kMax)) |
                  static_cast<unsigned>(!(std::fabs(d) <= kMax));
   }
   bool any_bad = false;
@@ -495,11 +504,15 @@ ANAMORPH_INLINE void process_block_body(const BlockContext& ctx, const float* po
   bool first = true;
   for (const Kernel& k : ctx.kernels) {
     if (ctx.vdg) {
-      if (jac) run_layer_dispatch<true, true>(k, n, b, s, first);
-      else run_layer_dispatch<false, true>(k, n, b, s, first);
+      if (jac)
+        run_layer_dispatch<true, true>(k, n, b, s, first);
+      else
+        run_layer_dispatch<false, true>(k, n, b, s, first);
     } else {
-      if (jac) run_layer_dispatch<true, false>(k, n, b, s, first);
-      else run_layer_dispatch<false, false>(k, n, b, s, first);
+      if (jac)
+        run_layer_dispatch<true, false>(k, n, b, s, first);
+      else
+        run_layer_dispatch<false, false>(k, n, b, s, first);
     }
     first = false;
   }
@@ -522,7 +535,7 @@ __attribute__((target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw"))) void proc
   process_block_body(ctx, positions, begin, n, jac, s);
 }
 __attribute__((target("avx2,fma"))) void process_block_avx2(const BlockContext& ctx, const float* positions,
-                                                             size_t begin, size_t n, bool jac, Scratch& s) {
+                                                            size_t begin, size_t n, bool jac, Scratch& s) {
   process_block_body(ctx, positions, begin, n, jac, s);
 }
 #endif
@@ -568,8 +581,8 @@ size_t DeformationField::bytes_per_layer_record() {
 }
 
 // The one parallel driver: evaluate_blocks and evaluate are transpositions of its blocks.
-void DeformationField::evaluate_blocks_soa(const float* positions, size_t n, const FieldView& v, bool with_jac,
-                                           const SoaBlockSink& sink) const {
+void DeformationField::evaluate_blocks_soa(const float* positions, size_t n, const FieldView& v,
+                                           bool with_jac, const SoaBlockSink& sink) const {
   std::vector<size_t> idx;
   std::vector<double> w;
   active_with_weights(v, idx, w);

@@ -18,7 +18,9 @@ constexpr int kHeaderWords = 8;
 
 size_t round_up(size_t n, size_t w) { return std::max<size_t>(1, (n + w - 1) / w) * w; }
 
-std::string who(const DeformationField& f, size_t k) { return "GPU field: layer " + std::to_string(k) + " '" + f.layer(k).name + "'"; }
+std::string who(const DeformationField& f, size_t k) {
+  return "GPU field: layer " + std::to_string(k) + " '" + f.layer(k).name + "'";
+}
 
 // Writes triangle t's pose record (A − I, φ(p0) − p0: two texels) to dst; zeros for a degenerate rest
 // triangle (never listed in the grid).
@@ -45,7 +47,8 @@ void check_triangulation(const AffineTriangulation& m, const std::string& what) 
   const Eigen::Index np = m.rest.rows();
   if (m.triangles.rows() == 0 || np == 0) throw InputError(what + ": the warp has no triangles");
   if (m.deformed.rows() != np) throw InputError(what + ": rest and deformed point counts differ");
-  if (m.triangles.minCoeff() < 0 || m.triangles.maxCoeff() >= np) throw InputError(what + ": triangle index out of range");
+  if (m.triangles.minCoeff() < 0 || m.triangles.maxCoeff() >= np)
+    throw InputError(what + ": triangle index out of range");
   if (!m.rest.allFinite() || !m.deformed.allFinite() || !m.box.allFinite() || !(m.box[2] > m.box[0]) ||
       !(m.box[3] > m.box[1]))
     throw InputError(what + ": non-finite points or an empty box");
@@ -94,7 +97,8 @@ FieldGpuData pack_field_gpu(const DeformationField& field, const FieldGpuOptions
     const FieldLayer& L = field.layer(k);
     AffineTriangulation m;
     if (!L.warp || !affine_triangulation(*L.warp, &m))
-      throw InputError(who(field, k) + ": its 2D warp is not piecewise affine (the GPU field takes rig warps)");
+      throw InputError(who(field, k) +
+                       ": its 2D warp is not piecewise affine (the GPU field takes rig warps)");
     check_triangulation(m, who(field, k));
     FieldGpuLayerInfo& info = d.info[k];
     const Eigen::Index nt = m.triangles.rows();
@@ -129,7 +133,8 @@ FieldGpuData pack_field_gpu(const DeformationField& field, const FieldGpuOptions
     maps.resize(maps.size() + 8 * static_cast<size_t>(nt), 0.f);
     std::vector<bool> ok(static_cast<size_t>(nt));
     for (Eigen::Index t = 0; t < nt; ++t) {
-      const Eigen::Vector2d p0 = m.rest.row(m.triangles(t, 0)), e1 = m.rest.row(m.triangles(t, 1)).transpose() - p0,
+      const Eigen::Vector2d p0 = m.rest.row(m.triangles(t, 0)),
+                            e1 = m.rest.row(m.triangles(t, 1)).transpose() - p0,
                             e2 = m.rest.row(m.triangles(t, 2)).transpose() - p0;
       const double det = e1.x() * e2.y() - e1.y() * e2.x();
       float* a = rest.data() + 8 * (info.tri_begin + static_cast<size_t>(t));
@@ -168,9 +173,12 @@ FieldGpuData pack_field_gpu(const DeformationField& field, const FieldGpuOptions
       for (Eigen::Index t = 0; t < nt; ++t) {
         if (!ok[static_cast<size_t>(t)]) continue;
         Eigen::Vector2d v[3];
-        for (int i = 0; i < 3; ++i) v[i] = ((m.rest.row(m.triangles(t, i)).transpose() - Eigen::Vector2d(x0, y0)) * inv_cell);
-        const double bx0 = std::min({v[0].x(), v[1].x(), v[2].x()}), bx1 = std::max({v[0].x(), v[1].x(), v[2].x()});
-        const double by0 = std::min({v[0].y(), v[1].y(), v[2].y()}), by1 = std::max({v[0].y(), v[1].y(), v[2].y()});
+        for (int i = 0; i < 3; ++i)
+          v[i] = ((m.rest.row(m.triangles(t, i)).transpose() - Eigen::Vector2d(x0, y0)) * inv_cell);
+        const double bx0 = std::min({v[0].x(), v[1].x(), v[2].x()}),
+                     bx1 = std::max({v[0].x(), v[1].x(), v[2].x()});
+        const double by0 = std::min({v[0].y(), v[1].y(), v[2].y()}),
+                     by1 = std::max({v[0].y(), v[1].y(), v[2].y()});
         const int i0 = std::clamp(static_cast<int>(std::floor(bx0 - grow)), 0, nx - 1);
         const int i1 = std::clamp(static_cast<int>(std::floor(bx1 + grow)), 0, nx - 1);
         const int j0 = std::clamp(static_cast<int>(std::floor(by0 - grow)), 0, ny - 1);
@@ -187,7 +195,8 @@ FieldGpuData pack_field_gpu(const DeformationField& field, const FieldGpuOptions
           for (int i = i0; i <= i1; ++i) {
             bool over = true;
             for (int e = 0; e < 3 && over; ++e) {  // the cell's corner farthest along n must be inside
-              const double fx = n[e].x() >= 0 ? i + 1 + grow : i - grow, fy = n[e].y() >= 0 ? j + 1 + grow : j - grow;
+              const double fx = n[e].x() >= 0 ? i + 1 + grow : i - grow,
+                           fy = n[e].y() >= 0 ? j + 1 + grow : j - grow;
               over = n[e].x() * fx + n[e].y() * fy - off[e] >= 0.0;
             }
             if (!over) continue;
@@ -211,7 +220,8 @@ FieldGpuData pack_field_gpu(const DeformationField& field, const FieldGpuOptions
     h[3] = static_cast<uint32_t>(nx);
     h[4] = static_cast<uint32_t>(ny);
     h[5] = static_cast<uint32_t>(nt);
-    if (words.size() > 0xFFFFFFF0u) throw InputError(who(field, k) + ": the location tables exceed 2^32 words");
+    if (words.size() > 0xFFFFFFF0u)
+      throw InputError(who(field, k) + ": the location tables exceed 2^32 words");
   }
   words.resize(round_up(words.size(), static_cast<size_t>(w)), 0u);
   rest.resize(round_up(rest.size() / 4, static_cast<size_t>(w)) * 4, 0.f);
@@ -229,8 +239,9 @@ std::pair<int, int> repack_layer_maps(FieldGpuData& d, size_t layer, const Warp2
     throw InputError("GPU field: layer " + std::to_string(layer) + ": its 2D warp is not piecewise affine");
   const FieldGpuLayerInfo& info = d.info[layer];
   if (static_cast<size_t>(m.triangles.rows()) != info.tri_count)
-    throw InputError("GPU field: layer " + std::to_string(layer) + " has " + std::to_string(m.triangles.rows()) +
-                     " triangles, the packed layer " + std::to_string(info.tri_count) + " (re-pack the field)");
+    throw InputError("GPU field: layer " + std::to_string(layer) + " has " +
+                     std::to_string(m.triangles.rows()) + " triangles, the packed layer " +
+                     std::to_string(info.tri_count) + " (re-pack the field)");
   check_triangulation(m, "GPU field: layer " + std::to_string(layer));
   for (Eigen::Index t = 0; t < m.triangles.rows(); ++t)
     write_map(m, t, d.tri_map.data() + 8 * (info.tri_begin + static_cast<size_t>(t)));
@@ -248,8 +259,8 @@ FieldGpuView field_gpu_view(const DeformationField& field, const FieldView& v) {
     out.weights.push_back(static_cast<float>(w[i]));
   }
   if (out.layers.size() > static_cast<size_t>(kFieldGpuMaxActive))
-    throw InputError("GPU field: " + std::to_string(out.layers.size()) + " layers act at this view; one pass takes " +
-                     std::to_string(kFieldGpuMaxActive));
+    throw InputError("GPU field: " + std::to_string(out.layers.size()) +
+                     " layers act at this view; one pass takes " + std::to_string(kFieldGpuMaxActive));
   return out;
 }
 

@@ -34,7 +34,8 @@ Bounds splat_bulk_bounds(const SplatCloud& s, const BulkOptions& o) {
   use.reserve(n / stride + 1);
   for (size_t i = 0; i < n; i += stride) {
     const float w = s.opacity(i);
-    if (s.positions.row(static_cast<Eigen::Index>(i)).allFinite() && std::isfinite(w) && w > 0.f) use.push_back(i);
+    if (s.positions.row(static_cast<Eigen::Index>(i)).allFinite() && std::isfinite(w) && w > 0.f)
+      use.push_back(i);
   }
   Bounds bulk;
   if (use.empty()) {  // every sampled splat transparent: fall back to the centres' bounding box
@@ -89,7 +90,8 @@ Bounds model_bulk_bounds(const Model& model, const BulkOptions& o) {
 
 OrbitParams frame_bounds(const Bounds& b, const FramingOptions& o) {
   validate_framing(o);
-  if (!b.valid || !b.min.allFinite() || !b.max.allFinite()) throw InputError("framing: nothing to frame (empty box)");
+  if (!b.valid || !b.min.allFinite() || !b.max.allFinite())
+    throw InputError("framing: nothing to frame (empty box)");
   OrbitParams p;
   p.target = o.target ? *o.target : b.center().cast<double>();
   p.fov_y = deg_to_rad(o.fov_deg);

@@ -11,8 +11,10 @@ namespace anamorph {
 
 void deform_model(const DeformationField& field, const FieldView& v, const Model& model, Model& out) {
   out.source_path = model.source_path;
-  if (model.has_splats()) deform_splats(field, v, model.splats, out.splats);
-  else out.splats = SplatCloud{};
+  if (model.has_splats())
+    deform_splats(field, v, model.splats, out.splats);
+  else
+    out.splats = SplatCloud{};
   out.meshes.resize(model.meshes.size());
   for (size_t i = 0; i < model.meshes.size(); ++i) deform_mesh(field, v, model.meshes[i], out.meshes[i]);
 }
@@ -60,7 +62,8 @@ Image render_layer_mask(const DeformationField& field, const Model& original, co
   if (req.depth_range) range = req.depth_range->cast<float>();
   const FieldView seen_from(req.view, req.camera);  // the layers before, weighed from this camera
   if (!(req.min_opacity >= 0.0 && req.min_opacity <= 1.0))
-    throw InputError("new layer: the minimum opacity must be in [0, 1], got " + std::to_string(req.min_opacity));
+    throw InputError("new layer: the minimum opacity must be in [0, 1], got " +
+                     std::to_string(req.min_opacity));
   const bool faint = req.min_opacity > 0.0 && count_faint_splats(original, req.min_opacity) > 0;
   Image mask;
   if (field.is_identity(seen_from))

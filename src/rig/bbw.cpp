@@ -196,7 +196,8 @@ struct BbwSolver::Impl {
       solve_state();
     }
     constexpr int kPrimalDual = 20;
-    constexpr int kErode = 4;  // rings the first active set is eroded by (tuned on the bear: docs/performance.md)
+    constexpr int kErode =
+        4;  // rings the first active set is eroded by (tuned on the bear: docs/performance.md)
     for (int it = 0; it <= opt.max_iterations; ++it) {
       // Primal–dual steps first (Hintermüller–Ito–Kunisch): releases of wrong-signed multipliers and
       // additions of violated bounds in the same step. On a non-M-matrix Q these may cycle, so after
@@ -462,9 +463,11 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
     is_handle[hv] = true;
   }
   for (int pv : pinned) {
-    if (pv < 0 || pv >= n) throw InputError("BbwSolver: pinned vertex " + std::to_string(pv) + " out of range");
+    if (pv < 0 || pv >= n)
+      throw InputError("BbwSolver: pinned vertex " + std::to_string(pv) + " out of range");
     if (is_handle[pv])
-      throw InputError("BbwSolver: vertex " + std::to_string(pv) + " is a handle and pinned (on the fixed boundary)");
+      throw InputError("BbwSolver: vertex " + std::to_string(pv) +
+                       " is a handle and pinned (on the fixed boundary)");
   }
 
   BiharmonicSystem sys = assemble_biharmonic(V, F);

@@ -312,8 +312,10 @@ void PointLocation::keep_general() {
 
 void PointLocation::set_pose(const Eigen::MatrixX3i& tris, const Eigen::MatrixX2d& deformed,
                              const std::vector<uint8_t>* still) {
-  if (still) still_ = *still;
-  else still_.clear();
+  if (still)
+    still_ = *still;
+  else
+    still_.clear();
   for (Eigen::Index t = 0; t < tris.rows(); ++t) {
     RigTriangle& T = tri_[static_cast<size_t>(t)];
     const Eigen::Vector2d o = deformed.row(tris(t, 0)), a = deformed.row(tris(t, 1)),

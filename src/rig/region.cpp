@@ -28,8 +28,8 @@ double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Ve
 }
 
 bool on_segment(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& p) {
-  return std::min(a.x(), b.x()) <= p.x() && p.x() <= std::max(a.x(), b.x()) && std::min(a.y(), b.y()) <= p.y() &&
-         p.y() <= std::max(a.y(), b.y());
+  return std::min(a.x(), b.x()) <= p.x() && p.x() <= std::max(a.x(), b.x()) &&
+         std::min(a.y(), b.y()) <= p.y() && p.y() <= std::max(a.y(), b.y());
 }
 
 // Closed segments ab and cd share a point.
@@ -37,8 +37,8 @@ bool segments_meet(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eig
                    const Eigen::Vector2d& d) {
   const double d1 = cross(c, d, a), d2 = cross(c, d, b), d3 = cross(a, b, c), d4 = cross(a, b, d);
   if (((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0))) return true;
-  return (d1 == 0 && on_segment(c, d, a)) || (d2 == 0 && on_segment(c, d, b)) || (d3 == 0 && on_segment(a, b, c)) ||
-         (d4 == 0 && on_segment(a, b, d));
+  return (d1 == 0 && on_segment(c, d, a)) || (d2 == 0 && on_segment(c, d, b)) ||
+         (d3 == 0 && on_segment(a, b, c)) || (d4 == 0 && on_segment(a, b, d));
 }
 
 double segment_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
@@ -72,13 +72,13 @@ SilhouetteRegion polygon_region(const RegionRequest& req, int w, int h) {
     // The next edge turning straight back over this one.
     const Eigen::Vector2d& c = pts[(i + 2) % n];
     if (cross(a, b, c) == 0 && (b - a).dot(c - b) < 0)
-      throw InputError(src + ": the polygon intersects itself (edge " + std::to_string(i) + " " + fmt(a) + "-" +
-                       fmt(b) + " doubles back along the next one)");
+      throw InputError(src + ": the polygon intersects itself (edge " + std::to_string(i) + " " + fmt(a) +
+                       "-" + fmt(b) + " doubles back along the next one)");
     for (size_t j = i + 2; j < n; ++j) {
       if (i == 0 && j == n - 1) continue;  // adjacent through the closing edge
       if (segments_meet(a, b, pts[j], pts[(j + 1) % n]))
-        throw InputError(src + ": the polygon intersects itself: edge " + std::to_string(i) + " " + fmt(a) + "-" +
-                         fmt(b) + " meets edge " + std::to_string(j) + " " + fmt(pts[j]) + "-" +
+        throw InputError(src + ": the polygon intersects itself: edge " + std::to_string(i) + " " + fmt(a) +
+                         "-" + fmt(b) + " meets edge " + std::to_string(j) + " " + fmt(pts[j]) + "-" +
                          fmt(pts[(j + 1) % n]));
     }
   }
@@ -119,8 +119,9 @@ std::vector<Outline> raster_outlines(const cv::Mat& bin) {
 SilhouetteRegion mask_region(const RegionRequest& req, int w, int h) {
   const Image& m = req.mask;
   if (m.width != w || m.height != h)
-    throw InputError(req.source + ": the region mask is " + std::to_string(m.width) + "x" + std::to_string(m.height) +
-                     " but the layer's view is " + std::to_string(w) + "x" + std::to_string(h));
+    throw InputError(req.source + ": the region mask is " + std::to_string(m.width) + "x" +
+                     std::to_string(m.height) + " but the layer's view is " + std::to_string(w) + "x" +
+                     std::to_string(h));
   cv::Mat bin(h, w, CV_8U);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) bin.at<uint8_t>(y, x) = region_mask_pixel(m, x, y) ? 255 : 0;
@@ -130,16 +131,18 @@ SilhouetteRegion mask_region(const RegionRequest& req, int w, int h) {
   r.kind = "mask";
   r.outlines = raster_outlines(bin);
   if (r.outlines.empty())
-    throw InputError(req.source + ": empty region: the mask's set pixels enclose no area (thin lines or dots)");
+    throw InputError(req.source +
+                     ": empty region: the mask's set pixels enclose no area (thin lines or dots)");
   return r;
 }
 
-SilhouetteRegion pick_region(const RegionRequest& req, const Image& coverage_mask, const SilhouetteOptions& so) {
+SilhouetteRegion pick_region(const RegionRequest& req, const Image& coverage_mask,
+                             const SilhouetteOptions& so) {
   const int w = coverage_mask.width, h = coverage_mask.height;
   const Eigen::Vector2d p = *req.pick;
   if (!p.allFinite() || p.x() < 0 || p.y() < 0 || p.x() >= w || p.y() >= h)
-    throw InputError(req.source + ": the picked point " + fmt(p) + " lies outside the " + std::to_string(w) + "x" +
-                     std::to_string(h) + " image of the layer's view");
+    throw InputError(req.source + ": the picked point " + fmt(p) + " lies outside the " + std::to_string(w) +
+                     "x" + std::to_string(h) + " image of the layer's view");
   Image cov;
   try {
     cov = silhouette_coverage(coverage_mask, so);
@@ -152,9 +155,10 @@ SilhouetteRegion pick_region(const RegionRequest& req, const Image& coverage_mas
   const int px = static_cast<int>(std::floor(p.x())), py = static_cast<int>(std::floor(p.y()));
   const int picked = labels.at<int>(py, px);
   if (picked == 0)
-    throw InputError(req.source + ": the picked point " + fmt(p) +
-                     " is on the background (no part of the silhouette there, after the threshold, the depth range"
-                     " and the speck removal)");
+    throw InputError(
+        req.source + ": the picked point " + fmt(p) +
+        " is on the background (no part of the silhouette there, after the threshold, the depth range"
+        " and the speck removal)");
   // Distances to the picked component and to all the others; the region is the picked one's side.
   cv::Mat mine = labels == picked, others = (labels > 0) & (labels != picked);
   cv::Mat not_mine, not_others, d_mine, d_others;
@@ -175,8 +179,7 @@ SilhouetteRegion pick_region(const RegionRequest& req, const Image& coverage_mas
   r.kind = "pick";
   r.pick = p;
   r.outlines = raster_outlines(region);
-  if (r.outlines.empty())
-    throw InputError(req.source + ": the part at " + fmt(p) + " is too small to rig");
+  if (r.outlines.empty()) throw InputError(req.source + ": the part at " + fmt(p) + " is too small to rig");
   return r;
 }
 
@@ -214,7 +217,8 @@ bool region_mask_pixel(const Image& m, int x, int y) {
   return px[0] >= 128;
 }
 
-SilhouetteRegion resolve_region(const RegionRequest& req, const Image& coverage_mask, const SilhouetteOptions& so) {
+SilhouetteRegion resolve_region(const RegionRequest& req, const Image& coverage_mask,
+                                const SilhouetteOptions& so) {
   const int given = (req.polygon.empty() ? 0 : 1) + (req.mask.empty() ? 0 : 1) + (req.pick ? 1 : 0);
   if (given == 0) return {};
   if (given > 1) throw InputError(req.source + ": give one of a polygon, a mask and a pick, not several");
@@ -242,7 +246,8 @@ double region_border_distance(const SilhouetteRegion& r, const Eigen::Vector2d& 
   for (const Outline& o : r.outlines) {
     const Eigen::Index m = o.points.rows();
     for (Eigen::Index i = 0; i < m; ++i)
-      best = std::min(best, segment_distance(p, o.points.row(i).transpose(), o.points.row((i + 1) % m).transpose()));
+      best = std::min(
+          best, segment_distance(p, o.points.row(i).transpose(), o.points.row((i + 1) % m).transpose()));
   }
   return best;
 }

@@ -30,8 +30,8 @@ void check_points_in_image(const std::vector<Eigen::Vector2d>& pts, int w, int h
 }
 
 // With a region, handles must lie inside it and off its border (where the map is fixed).
-void check_points_in_region(const std::vector<Eigen::Vector2d>& pts, const SilhouetteRegion& region, const char* fn,
-                            const std::string& source) {
+void check_points_in_region(const std::vector<Eigen::Vector2d>& pts, const SilhouetteRegion& region,
+                            const char* fn, const std::string& source) {
   if (region.empty()) return;
   for (size_t i = 0; i < pts.size(); ++i) {
     if (!region_contains(region, pts[i]))
@@ -220,7 +220,8 @@ Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camer
 
 std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& points, const BbwOptions& bbw) {
   check_points_in_image(points, rig.silhouette.width, rig.silhouette.height, "add_handles");
-  check_points_in_region(points, rig.silhouette.region, "add_handles", "the rig's " + rig.silhouette.region.kind);
+  check_points_in_region(points, rig.silhouette.region, "add_handles",
+                         "the rig's " + rig.silhouette.region.kind);
   for (size_t i = 0; i < points.size(); ++i)
     for (size_t j = 0; j < rig.handles.size(); ++j)
       if ((points[i] - rig.handles[j].rest).norm() < 0.5)
@@ -327,7 +328,8 @@ void validate_rig(const Rig& rig, const std::string& what) {
   for (const Eigen::Vector2d& p : rig.silhouette.hole_seeds)
     if (!p.allFinite()) bad("hole seed not finite");
   for (const Outline& o : rig.silhouette.region.outlines)
-    if (o.points.rows() < 3 || !o.points.allFinite()) bad("region outline with fewer than 3 points or non-finite points");
+    if (o.points.rows() < 3 || !o.points.allFinite())
+      bad("region outline with fewer than 3 points or non-finite points");
   for (size_t j = 0; j < rig.handles.size(); ++j) {
     const RigHandle& h = rig.handles[j];
     if (h.vertex < 0 || h.vertex >= nv) bad("handle " + std::to_string(j) + " vertex index out of range");

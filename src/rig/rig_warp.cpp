@@ -95,7 +95,8 @@ void RigWarp::set_pose(const Rig& rig) {
   for (size_t s = 0; s < skirt_anchor_.size(); ++s) {
     const int a = skirt_anchor_[s];
     const Eigen::Index r = nv + static_cast<Eigen::Index>(s);
-    D.row(r) = a < 0 ? Eigen::RowVector2d(rest_.row(r)) : Eigen::RowVector2d(rest_.row(r) + (X.row(a) - rest_.row(a)));
+    D.row(r) = a < 0 ? Eigen::RowVector2d(rest_.row(r))
+                     : Eigen::RowVector2d(rest_.row(r) + (X.row(a) - rest_.row(a)));
   }
   deformed_ = D;
   if (!fixed_skirt_) {
@@ -118,7 +119,7 @@ inline int RigWarp::eval_inside(double x, double y, double* out, double* jac) co
   double l1 = 0, l2 = 0;
   const int t = loc_->find(x, y, l1, l2);
   if (t < 0 || loc_->still(static_cast<size_t>(t))) {  // t < 0 cannot happen for a box fully covered
-    out[0] = x;                                          // by the skirt; stay defined anyway
+    out[0] = x;                                        // by the skirt; stay defined anyway
     out[1] = y;
     if (jac) jac[0] = 1, jac[1] = 0, jac[2] = 0, jac[3] = 1;
     return t;
@@ -206,12 +207,8 @@ size_t RigWarp::memory_bytes() const {
          static_cast<size_t>(tris_.size() * sizeof(int) + (rest_.size() + deformed_.size()) * sizeof(double));
 }
 
-double RigWarp::mean_candidates() const {
-  return loc_->mean_candidates();
-}
+double RigWarp::mean_candidates() const { return loc_->mean_candidates(); }
 
-size_t RigWarp::grid_cells() const {
-  return loc_->grid_cells();
-}
+size_t RigWarp::grid_cells() const { return loc_->grid_cells(); }
 
 }  // namespace anamorph

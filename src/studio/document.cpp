@@ -7,9 +7,9 @@
 #include <utility>
 
 #include "anamorph/core/error.h"
-#include "anamorph/rig/rig_warp.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
+#include "anamorph/rig/rig_warp.h"
 
 namespace anamorph::studio {
 
@@ -93,12 +93,15 @@ Rig rig_with_handle(const Rig& rig, const Eigen::Vector2d& point, const BbwOptio
 }
 
 Document::Document(Model model, Project project, MaskRenderer render_mask)
-    : model_(std::move(model)), project_(std::move(project)), render_mask_(std::move(render_mask)),
+    : model_(std::move(model)),
+      project_(std::move(project)),
+      render_mask_(std::move(render_mask)),
       model_up_(project_.up) {
   rebuild_field();
 }
 
-Document Document::open(const std::string& path_or_name, const ModelLoadOptions& options, MaskRenderer render_mask) {
+Document Document::open(const std::string& path_or_name, const ModelLoadOptions& options,
+                        MaskRenderer render_mask) {
   if (!is_builtin_model(path_or_name) && is_project_file(path_or_name)) {
     Project p = load_project(path_or_name);
     Model m = load_studio_model(resolve_model_path(p, path_or_name), options);
@@ -117,7 +120,8 @@ Document Document::open(const std::string& path_or_name, const ModelLoadOptions&
 bool Document::dirty() const { return !saved_pos_ || *saved_pos_ != undo_pos_; }
 
 void Document::save(const fs::path& path) {
-  if (path.empty() && path_.empty()) throw InputError("the project is untitled: give a file name to save it to");
+  if (path.empty() && path_.empty())
+    throw InputError("the project is untitled: give a file name to save it to");
   const fs::path target = path.empty() ? path_ : fs::absolute(path);
   Project p = project_;
   if (target != path_) {
@@ -252,7 +256,8 @@ void Document::sync(const Change& c) {
     model_up_ = project_.up;
     ++model_revision_;
   }
-  if (c.kind == Change::kStructure || c.kind == Change::kModelFrame || c.layer >= warps_.size() || warps_.size() != project_.layers.size()) {
+  if (c.kind == Change::kStructure || c.kind == Change::kModelFrame || c.layer >= warps_.size() ||
+      warps_.size() != project_.layers.size()) {
     rebuild_field();
   } else {
     const ProjectLayer& l = project_.layers[c.layer];

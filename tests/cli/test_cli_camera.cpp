@@ -8,11 +8,11 @@
 #include <fstream>
 #include <string>
 
-#include "anamorph/model/up_axis.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/model/framing.h"
+#include "anamorph/model/up_axis.h"
 #include "anamorph/project/project.h"
 #include "anamorph/rig/rig_io.h"
 #include "cli_run.h"
@@ -36,7 +36,8 @@ class CliCamera : public ::testing::Test {
   void TearDown() override { fs::remove_all(dir_); }
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
   void require_gl(const RunResult& r) {
-    if (r.code != 0 && r.out.find("EGL") != std::string::npos) GTEST_SKIP() << "no headless GL here: " << r.out;
+    if (r.code != 0 && r.out.find("EGL") != std::string::npos)
+      GTEST_SKIP() << "no headless GL here: " << r.out;
   }
   fs::path dir_;
 };
@@ -70,9 +71,9 @@ TEST_F(CliCamera, BadCameraOptionsAreOneClearError) {
       "turntable " + proj + " --frames 2 --size 32x32 -o " + path("out.gif"),
   };
   const std::vector<std::pair<std::string, std::string>> bad = {
-      {"--target 1,2", "--target"},       {"--target a,b,c", "--target"}, {"--target nan,0,0", "--target"},
-      {"--target 1,2,3,4", "--target"},   {"--radius 0", "--radius"},     {"--radius=-1", "--radius"},
-      {"--radius nan", "--radius"},       {"--radius inf", "--radius"},   {"--fov 0", "--fov"},
+      {"--target 1,2", "--target"},     {"--target a,b,c", "--target"}, {"--target nan,0,0", "--target"},
+      {"--target 1,2,3,4", "--target"}, {"--radius 0", "--radius"},     {"--radius=-1", "--radius"},
+      {"--radius nan", "--radius"},     {"--radius inf", "--radius"},   {"--fov 0", "--fov"},
       {"--fov 180", "--fov"},
   };
   const std::string before = project_to_json(load_project(proj));
@@ -100,17 +101,20 @@ TEST_F(CliCamera, TargetAndRadiusAreTakenAndKept) {
   ASSERT_EQ(r.code, 0) << r.out;
   char radius[64];
   std::snprintf(radius, sizeof radius, "%.17g", framed.radius);
-  ASSERT_EQ(run("render demo-mesh --view 20,10 --size 96x96 --fov 40 --target " + xyz(framed.target) + " --radius " +
-                radius + " -o " + path("b.png"))
+  ASSERT_EQ(run("render demo-mesh --view 20,10 --size 96x96 --fov 40 --target " + xyz(framed.target) +
+                " --radius " + radius + " -o " + path("b.png"))
                 .code,
             0);
   const Eigen::Vector3d ear = demo_feature_point("left_ear_tip").position.cast<double>();
-  ASSERT_EQ(run("render demo-mesh --view 20,10 --size 96x96 --fov 40 --target " + xyz(ear) + " -o " + path("c.png")).code,
-            0);
+  ASSERT_EQ(
+      run("render demo-mesh --view 20,10 --size 96x96 --fov 40 --target " + xyz(ear) + " -o " + path("c.png"))
+          .code,
+      0);
   EXPECT_EQ(read_image(path("a.png")).data, read_image(path("b.png")).data);
   EXPECT_NE(read_image(path("a.png")).data, read_image(path("c.png")).data);
 
-  r = run("rig demo-mesh --view 20,10 --size 96x96 --target " + xyz(ear) + " --radius 1.5 -o " + path("r.json"));
+  r = run("rig demo-mesh --view 20,10 --size 96x96 --target " + xyz(ear) + " --radius 1.5 -o " +
+          path("r.json"));
   ASSERT_EQ(r.code, 0) << r.out;
   const Rig rig = load_rig(path("r.json"));
   EXPECT_LT((rig.camera.target - ear).norm(), 1e-12);
@@ -119,8 +123,8 @@ TEST_F(CliCamera, TargetAndRadiusAreTakenAndKept) {
   const std::string proj = path("p.anamorph.json");
   ASSERT_EQ(run("new demo-mesh -o " + proj).code, 0);
   write_handles(path("h.json"), 96);
-  r = run("edit " + proj + " --add-layer --view 20,10 --size 96x96 --target " + xyz(ear) + " --radius 1.5 --handles " +
-          path("h.json"));
+  r = run("edit " + proj + " --add-layer --view 20,10 --size 96x96 --target " + xyz(ear) +
+          " --radius 1.5 --handles " + path("h.json"));
   ASSERT_EQ(r.code, 0) << r.out;
   const Project p = load_project(proj);
   ASSERT_EQ(p.layers.size(), 1u);
@@ -129,8 +133,12 @@ TEST_F(CliCamera, TargetAndRadiusAreTakenAndKept) {
   // The project reloads and saves byte-identically with its layer's target.
   EXPECT_EQ(project_to_json(project_from_json(project_to_json(p))), project_to_json(p));
   // Bake and turntable take the camera options too.
-  ASSERT_EQ(run("bake " + proj + " --view 20,10 --target " + xyz(ear) + " --radius 1.5 -o " + path("b.obj")).code, 0);
-  ASSERT_EQ(run("turntable " + proj + " --frames 2 --size 32x32 --target " + xyz(ear) + " --radius 2 -o " + path("t/")).code,
+  ASSERT_EQ(
+      run("bake " + proj + " --view 20,10 --target " + xyz(ear) + " --radius 1.5 -o " + path("b.obj")).code,
+      0);
+  ASSERT_EQ(run("turntable " + proj + " --frames 2 --size 32x32 --target " + xyz(ear) + " --radius 2 -o " +
+                path("t/"))
+                .code,
             0);
   EXPECT_TRUE(fs::exists(path("t/frame_00001.png")));
 }
@@ -159,7 +167,8 @@ TEST_F(CliCamera, CameraInsideTheScene) {
   Model scene;
   scene.splats = two_copies(make_demo_splats({.splat_count = 10000}), Eigen::Vector3f(0, 0, 4));
   save_model(path("two.ply"), scene);
-  const std::string model = path("two.ply"), cam = " --view 0,0 --size 96x96 --fov 70 --target 0,0,0 --radius 2";
+  const std::string model = path("two.ply"),
+                    cam = " --view 0,0 --size 96x96 --fov 70 --target 0,0,0 --radius 2";
   const Eigen::Vector3f eye(0, 0, 2);
   ASSERT_LT((eye - scene.bounds().center()).norm(), scene.bounds().radius());  // inside its bounding sphere
   RunResult r = run("rig " + model + cam + " -o " + path("r.json"));
@@ -182,8 +191,9 @@ TEST_F(CliCamera, CameraInsideTheScene) {
   EXPECT_TRUE(baked.splats.log_scales.allFinite());
   const Eigen::Index n = static_cast<Eigen::Index>(scene.splats.size() / 2);
   EXPECT_EQ(baked.splats.positions.bottomRows(n), scene.splats.positions.bottomRows(n));  // behind: identity
-  EXPECT_GT((baked.splats.positions.topRows(n) - scene.splats.positions.topRows(n)).rowwise().norm().maxCoeff(),
-            1e-3);  // in front: the edit acts
+  EXPECT_GT(
+      (baked.splats.positions.topRows(n) - scene.splats.positions.topRows(n)).rowwise().norm().maxCoeff(),
+      1e-3);  // in front: the edit acts
 }
 
 // `rig --up` and `warp --up` turn the file as `render --up` and `new --up` do: a Y-down copy of the
@@ -202,17 +212,18 @@ TEST_F(CliCamera, RigAndWarpTakeUp) {
   EXPECT_EQ(a.mesh.vertices, b.mesh.vertices);
   EXPECT_FALSE(a.mesh.vertices.rows() == c.mesh.vertices.rows() && a.mesh.vertices == c.mesh.vertices);
   const Eigen::Vector2d at = a.mesh.vertices.row(0).transpose();
-  std::ofstream(path("h.json")) << "{\"handles\": [{\"at\": [" << at.x() << ", " << at.y() << "], \"translate\": [4, 2]}]}";
-  ASSERT_EQ(run("warp " + path("a.json") + " --handles " + path("h.json") + " -o " + path("a2.json") + " --preview " +
-                path("a.png"))
+  std::ofstream(path("h.json")) << "{\"handles\": [{\"at\": [" << at.x() << ", " << at.y()
+                                << "], \"translate\": [4, 2]}]}";
+  ASSERT_EQ(run("warp " + path("a.json") + " --handles " + path("h.json") + " -o " + path("a2.json") +
+                " --preview " + path("a.png"))
                 .code,
             0);
   ASSERT_EQ(run("warp " + path("b.json") + " --up -y --handles " + path("h.json") + " -o " + path("b2.json") +
                 " --preview " + path("b.png"))
                 .code,
             0);
-  ASSERT_EQ(run("warp " + path("b.json") + " --handles " + path("h.json") + " -o " + path("c2.json") + " --preview " +
-                path("c.png"))
+  ASSERT_EQ(run("warp " + path("b.json") + " --handles " + path("h.json") + " -o " + path("c2.json") +
+                " --preview " + path("c.png"))
                 .code,
             0);
   EXPECT_EQ(read_image(path("a.png")).data, read_image(path("b.png")).data);

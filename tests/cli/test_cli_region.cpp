@@ -50,7 +50,8 @@ std::string slurp(const std::string& p) {
 // An outdoor-like scene made from a real capture (the shared data has clean cut-outs only): the donut
 // capture as the subject, on a generated ground disc of splats 4× its size, with faint floaters above.
 SplatCloud compose_scene(const SplatCloud& subject) {
-  const Eigen::Vector3f lo = subject.positions.colwise().minCoeff(), hi = subject.positions.colwise().maxCoeff();
+  const Eigen::Vector3f lo = subject.positions.colwise().minCoeff(),
+                        hi = subject.positions.colwise().maxCoeff();
   const Eigen::Vector3f c = 0.5f * (lo + hi);
   const float r = 0.5f * (hi - lo).norm();
   const size_t ns = subject.size(), ng = 20000, nf = 400;
@@ -75,10 +76,12 @@ SplatCloud compose_scene(const SplatCloud& subject) {
       while (p.squaredNorm() > 1.f);
       p = Eigen::Vector3f(c.x() + 4 * r * p.x(), lo.y() - 0.02f * r, c.z() + 4 * r * p.z());
     } else {  // floaters: faint splats in a slab above
-      p = Eigen::Vector3f(c.x() + 3 * r * u(rng), hi.y() + r * (1.2f + 0.8f * u(rng)), c.z() + 3 * r * u(rng));
+      p = Eigen::Vector3f(c.x() + 3 * r * u(rng), hi.y() + r * (1.2f + 0.8f * u(rng)),
+                          c.z() + 3 * r * u(rng));
     }
     out.positions.row(k) = p.transpose();
-    out.log_scales.row(k) << std::log(0.02f * r), std::log(ground ? 0.003f * r : 0.02f * r), std::log(0.02f * r);
+    out.log_scales.row(k) << std::log(0.02f * r), std::log(ground ? 0.003f * r : 0.02f * r),
+        std::log(0.02f * r);
     out.rotations.row(k) << 1.f, 0.f, 0.f, 0.f;
     out.opacity_logits[k] = ground ? 3.f : std::log(0.05f / 0.95f);
     out.sh_dc.row(k) << (ground ? -0.6f : 0.8f), (ground ? -0.3f : 0.8f), -0.8f;
@@ -101,9 +104,11 @@ LayerSide compare(const SplatCloud& before, const SplatCloud& after, const Rig& 
     const Eigen::Vector3d p = before.positions.row(k).cast<double>().transpose();
     const Eigen::Vector2d q = cam.project(p);
     const bool same = (before.positions.row(k).array() == after.positions.row(k).array()).all();
-    if (!region_contains(rig.silhouette.region, q) && region_border_distance(rig.silhouette.region, q) > 1e-3) {
+    if (!region_contains(rig.silhouette.region, q) &&
+        region_border_distance(rig.silhouette.region, q) > 1e-3) {
       ++s.outside;
-      EXPECT_TRUE(same) << "splat " << i << " at pixel " << q.transpose() << " is outside the region but moved";
+      EXPECT_TRUE(same) << "splat " << i << " at pixel " << q.transpose()
+                        << " is outside the region but moved";
       if (!same) break;
     } else if (!same) {
       ++s.inside_moved;
@@ -123,7 +128,8 @@ TEST_F(CliRegion, LassoedSubjectOfARealCaptureMovesAndNothingElseDoes) {
   write_splats_ply(path("scene.ply"), scene);
   // The layer's camera, to draw the lasso around the subject: a plain rig at the same view and size.
   const std::string view = "20,25", size = "240x240";
-  RunResult r = run("rig " + path("scene.ply") + " --view " + view + " --size " + size + " -o " + path("plain.json"));
+  RunResult r =
+      run("rig " + path("scene.ply") + " --view " + view + " --size " + size + " -o " + path("plain.json"));
   if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
   ASSERT_EQ(r.code, 0) << r.out;
   // The 400 floaters (and the capture's own faint splats) are left out of the silhouette.
@@ -150,8 +156,8 @@ TEST_F(CliRegion, LassoedSubjectOfARealCaptureMovesAndNothingElseDoes) {
   hi = (hi.array() + 6.0).min(240.0);
   ASSERT_LT(hi.x() - lo.x(), 200.0) << "the subject is framed small (the ground disc is 4x its size)";
   char buf[256];
-  std::snprintf(buf, sizeof buf, R"({"polygon": [[%.1f, %.1f], [%.1f, %.1f], [%.1f, %.1f], [%.1f, %.1f]]})", lo.x(),
-                lo.y(), hi.x(), lo.y(), hi.x(), hi.y(), lo.x(), hi.y());
+  std::snprintf(buf, sizeof buf, R"({"polygon": [[%.1f, %.1f], [%.1f, %.1f], [%.1f, %.1f], [%.1f, %.1f]]})",
+                lo.x(), lo.y(), hi.x(), lo.y(), hi.x(), hi.y(), lo.x(), hi.y());
   write("lasso.json", buf);
   const double falloff = 0.02 * (zfar - znear);
   std::snprintf(buf, sizeof buf, "%.6f,%.6f", znear - falloff, zfar + falloff);
@@ -161,8 +167,8 @@ TEST_F(CliRegion, LassoedSubjectOfARealCaptureMovesAndNothingElseDoes) {
   const std::string at = std::to_string(best % 240) + ".5, " + std::to_string(best / 240) + ".5";
 
   // `rig --region`: the rig covers the subject, not the ground disc around it.
-  r = run("rig " + path("scene.ply") + " --view " + view + " --size " + size + " --region " + path("lasso.json") +
-          " --depth-range " + range + " -o " + path("cut.json"));
+  r = run("rig " + path("scene.ply") + " --view " + view + " --size " + size + " --region " +
+          path("lasso.json") + " --depth-range " + range + " -o " + path("cut.json"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_LT(load_rig(path("cut.json")).mesh.vertices.rows(), plain.mesh.vertices.rows() / 2);
 
@@ -193,7 +199,8 @@ TEST_F(CliRegion, LassoedSubjectOfARealCaptureMovesAndNothingElseDoes) {
   for (size_t i = ns; i < scene.size(); ++i) {
     const auto k = static_cast<Eigen::Index>(i);
     const Eigen::Vector3d c = before.positions.row(k).cast<double>().transpose();
-    if (cam.to_camera(c).z() <= zfar + 2 * falloff + 1e-6 && cam.to_camera(c).z() >= znear - 2 * falloff - 1e-6)
+    if (cam.to_camera(c).z() <= zfar + 2 * falloff + 1e-6 &&
+        cam.to_camera(c).z() >= znear - 2 * falloff - 1e-6)
       continue;
     ++behind;
     ASSERT_TRUE((before.positions.row(k).array() == key.positions.row(k).array()).all()) << "splat " << i;
@@ -207,8 +214,8 @@ TEST_F(CliRegion, LassoedSubjectOfARealCaptureMovesAndNothingElseDoes) {
     fs::create_directories(keep);
     for (const char* f : {"scene.ply", "lasso.json", "h.json", "s.anamorph.json", "edit.png"})
       fs::copy_file(path(f), fs::path(keep) / f, fs::copy_options::overwrite_existing);
-    std::ofstream(fs::path(keep) / "args.txt") << "view " << view << "\nsize " << size << "\nrange " << range
-                                              << "\nfalloff " << falloff << "\n";
+    std::ofstream(fs::path(keep) / "args.txt")
+        << "view " << view << "\nsize " << size << "\nrange " << range << "\nfalloff " << falloff << "\n";
   }
 }
 
@@ -217,7 +224,8 @@ TEST_F(CliRegion, BadRegionsAreClearErrorsAndLeaveTheProject) {
   ASSERT_EQ(run("new demo -o " + proj).code, 0);
   const std::string original = slurp(proj);
   write("h.json", R"({"handles": [{"at": [100, 100], "translate": [5, 0]}]})");
-  const std::string add = "edit " + proj + " --add-layer --view 0,0 --size 200x200 --handles " + path("h.json");
+  const std::string add =
+      "edit " + proj + " --add-layer --view 0,0 --size 200x200 --handles " + path("h.json");
   auto expect_error = [&](const std::string& extra, const std::string& file, const std::string& problem) {
     const RunResult r = run(add + " " + extra);
     if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
@@ -253,8 +261,9 @@ TEST_F(CliRegion, LassoRegionOnTheDemoIsStoredAndPreviewed) {
   ASSERT_EQ(run("new demo -o " + proj).code, 0);
   write("h.json", R"({"handles": [{"at": [100, 90], "translate": [6, -4]}]})");
   write("lasso.json", R"({"polygon": [[40, 30], [160, 30], [160, 120], [40, 120]]})");
-  const RunResult r = run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --region " + path("lasso.json") +
-                          " --handles " + path("h.json") + " --preview " + path("p.png"));
+  const RunResult r =
+      run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --region " + path("lasso.json") +
+          " --handles " + path("h.json") + " --preview " + path("p.png"));
   if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("region: polygon, 1 outline(s)"), std::string::npos) << r.out;
@@ -277,12 +286,13 @@ TEST_F(CliRegion, LassoRegionOnTheDemoIsStoredAndPreviewed) {
   EXPECT_GT(s.outside, 100u);
   EXPECT_GT(s.inside_moved, 100u);
   // And `rig --region` makes the same cut.
-  const RunResult rr = run("rig demo --view 0,0 --size 200x200 --region " + path("lasso.json") + " -o " + path("r.json"));
+  const RunResult rr =
+      run("rig demo --view 0,0 --size 200x200 --region " + path("lasso.json") + " -o " + path("r.json"));
   ASSERT_EQ(rr.code, 0) << rr.out;
   EXPECT_EQ(load_rig(path("r.json")).silhouette.region.outlines[0].points, reg.outlines[0].points);
   // `rig --pick` on the bunny (one part): the region is the bunny and a band around it.
-  const RunResult rp = run("rig demo --view 0,0 --size 200x200 --pick 100,100 -o " + path("k.json") + " --preview " +
-                           path("k.png"));
+  const RunResult rp = run("rig demo --view 0,0 --size 200x200 --pick 100,100 -o " + path("k.json") +
+                           " --preview " + path("k.png"));
   ASSERT_EQ(rp.code, 0) << rp.out;
   EXPECT_NE(rp.out.find("region: the part at 100,100"), std::string::npos) << rp.out;
   const Rig pr = load_rig(path("k.json"));

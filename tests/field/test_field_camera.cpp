@@ -32,8 +32,8 @@ std::shared_ptr<const Warp2D> turn_and_shift() {
 }
 
 // A layer authored about `target` from `radius` at view (az, el), degrees.
-FieldLayer layer_about(std::shared_ptr<const Warp2D> warp, const Eigen::Vector3d& target, double radius, double az,
-                       double el, BasisKind kind = BasisKind::kSeparable) {
+FieldLayer layer_about(std::shared_ptr<const Warp2D> warp, const Eigen::Vector3d& target, double radius,
+                       double az, double el, BasisKind kind = BasisKind::kSeparable) {
   OrbitParams p = test::test_orbit();
   p.target = target;
   p.radius = radius;
@@ -113,8 +113,9 @@ TEST(FieldCamera, WeightsFollowTheCameraAboutTheLayersTarget) {
     }
   // The eye's position must be finite.
   EXPECT_THROW(f.active_layers(FieldView(seen, Eigen::Vector3d(0, NAN, 0))), InputError);
-  EXPECT_THROW(f.evaluate_point(Eigen::Vector3d::Zero(), FieldView(seen, Eigen::Vector3d(INFINITY, 0, 0)), nullptr),
-               InputError);
+  EXPECT_THROW(
+      f.evaluate_point(Eigen::Vector3d::Zero(), FieldView(seen, Eigen::Vector3d(INFINITY, 0, 0)), nullptr),
+      InputError);
 }
 
 // A layer authored from a camera inside a scene (a room of points 4 units wide, the camera 0.5 from its
@@ -137,11 +138,11 @@ TEST(FieldCamera, LayerAuthoredFromInsideTheScene) {
   const Eigen::Vector3d eye = cam.eye();
   pts.push_back(eye);
   for (const double z : {0.0, 1e-12, -1e-12, near, near * (1 + 1e-9), ramp_end})
-    for (const double x : {0.0, 0.3, -1.7})
-      pts.push_back(cam.to_world(Eigen::Vector3d(x, 0.5 * x, z)));
+    for (const double x : {0.0, 0.3, -1.7}) pts.push_back(cam.to_world(Eigen::Vector3d(x, 0.5 * x, z)));
   size_t behind = 0, in_front = 0;
   RowPoints3f rows(static_cast<Eigen::Index>(pts.size()), 3);
-  for (size_t i = 0; i < pts.size(); ++i) rows.row(static_cast<Eigen::Index>(i)) = pts[i].cast<float>().transpose();
+  for (size_t i = 0; i < pts.size(); ++i)
+    rows.row(static_cast<Eigen::Index>(i)) = pts[i].cast<float>().transpose();
   RowPoints3f out;
   std::vector<float> jac;
   f.evaluate(rows, l.view, out, &jac);
@@ -171,9 +172,11 @@ TEST(FieldCamera, LayerAuthoredFromInsideTheScene) {
   // Continuity across the near plane, along camera rays at several lateral offsets: no jump between
   // samples 1e-6 apart in depth beyond what the Jacobian allows, while the layer does act beyond.
   const double h = 1e-6;
-  for (const Eigen::Vector2d& lateral : {Eigen::Vector2d(0.3, -0.2), Eigen::Vector2d(-1.5, 0.9), Eigen::Vector2d(0, 0)}) {
+  for (const Eigen::Vector2d& lateral :
+       {Eigen::Vector2d(0.3, -0.2), Eigen::Vector2d(-1.5, 0.9), Eigen::Vector2d(0, 0)}) {
     double worst = 0, max_j = 0;
-    Eigen::Vector3d prev = f.evaluate_point(cam.to_world({lateral.x(), lateral.y(), -0.005}), l.view, nullptr);
+    Eigen::Vector3d prev =
+        f.evaluate_point(cam.to_world({lateral.x(), lateral.y(), -0.005}), l.view, nullptr);
     for (double z = -0.005 + h; z < 2 * ramp_end; z += h) {
       Eigen::Matrix3d J;
       const Eigen::Vector3d p = cam.to_world({lateral.x(), lateral.y(), z});

@@ -6,8 +6,8 @@
 
 #include <cmath>
 #include <cstdio>
-#include <functional>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <random>
 #include <string>
@@ -79,8 +79,9 @@ Model scene_of(Model m, size_t floaters, float floater_opacity, unsigned seed) {
       m.splats, floaters,
       [&](size_t) {
         const float a = two_pi * u(rng), el = 1.2f * u(rng), d = r * (4.f + 6.f * u(rng));
-        return Eigen::Vector3f(c.x() + d * std::cos(el) * std::cos(a), c.y() - d * std::sin(el),
-                               c.z() + d * std::cos(el) * std::sin(a));  // y down: "above" is −y in these files
+        return Eigen::Vector3f(
+            c.x() + d * std::cos(el) * std::cos(a), c.y() - d * std::sin(el),
+            c.z() + d * std::cos(el) * std::sin(a));  // y down: "above" is −y in these files
       },
       floater_opacity);
   return m;
@@ -117,11 +118,14 @@ TEST(Framing, FloatersDoNotChangeTheFraming) {
       const OrbitParams a = frame_model(clean, {.width = 400, .height = 300});
       const OrbitParams b = frame_model(noisy, {.width = 400, .height = 300});
       const OrbitParams box = frame_bounds(noisy.bounds(), {.width = 400, .height = 300});
-      std::printf("%s + floaters (opacity %.2f): radius %.4f (clean scene %.4f, bounding box %.4f), target moved %.4f\n",
-                  name, opacity, b.radius, a.radius, box.radius, (b.target - a.target).norm());
+      std::printf(
+          "%s + floaters (opacity %.2f): radius %.4f (clean scene %.4f, bounding box %.4f), target moved "
+          "%.4f\n",
+          name, opacity, b.radius, a.radius, box.radius, (b.target - a.target).norm());
       EXPECT_NEAR(b.radius / a.radius, 1.0, 0.05) << name << " opacity " << opacity;
       EXPECT_LT((b.target - a.target).norm(), 0.05 * a.radius) << name << " opacity " << opacity;
-      EXPECT_GT(box.radius, 2.0 * b.radius) << name << ": the floaters do not lie far out (the test proves nothing)";
+      EXPECT_GT(box.radius, 2.0 * b.radius)
+          << name << ": the floaters do not lie far out (the test proves nothing)";
     }
   }
 }
@@ -131,7 +135,8 @@ TEST(Framing, SampledQuantilesAgree) {
   SKIP_WITHOUT_SPLATS();
   const Model noisy = scene_of(capture("biker.spz"), 800, 0.3f, 2);
   const OrbitParams full = frame_model(noisy, {.width = 400, .height = 400});
-  const OrbitParams sampled = frame_model(noisy, {.width = 400, .height = 400, .bulk = {.max_samples = 5000}});
+  const OrbitParams sampled =
+      frame_model(noisy, {.width = 400, .height = 400, .bulk = {.max_samples = 5000}});
   EXPECT_NEAR(sampled.radius / full.radius, 1.0, 0.02);
   EXPECT_LT((sampled.target - full.target).norm(), 0.02 * full.radius);
 }

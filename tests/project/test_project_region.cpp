@@ -22,7 +22,8 @@ namespace {
 
 constexpr int kSize = 200;
 const OrbitView kView{0.0, 0.0};
-const OrbitParams kCam{.target = Eigen::Vector3d::Zero(), .radius = 4.0, .fov_y = 0.6, .width = kSize, .height = kSize};
+const OrbitParams kCam{
+    .target = Eigen::Vector3d::Zero(), .radius = 4.0, .fov_y = 0.6, .width = kSize, .height = kSize};
 
 struct Scene {
   Model model;
@@ -86,7 +87,8 @@ std::vector<Eigen::Vector2d> statue_lasso() {
   const Camera cam = make_orbit_camera(kView, kCam);
   const Eigen::Vector2d c = cam.project(Eigen::Vector3d::Zero());
   const double r = 0.35 / 4.0 * cam.fx + 10;  // the ball's radius in px, plus a margin
-  return {c + Eigen::Vector2d(-r, -r), c + Eigen::Vector2d(r, -r), c + Eigen::Vector2d(r, r), c + Eigen::Vector2d(-r, r)};
+  return {c + Eigen::Vector2d(-r, -r), c + Eigen::Vector2d(r, -r), c + Eigen::Vector2d(r, r),
+          c + Eigen::Vector2d(-r, r)};
 }
 
 Project project_with(const LayerRequest& req, const Image& mask, const Eigen::Vector2d& move) {
@@ -138,17 +140,19 @@ TEST(ProjectRegion, OutsideTheRegionSplatsKeepTheirBitsAtEveryView) {
     double moved_inside = 0;
     outside = 0;
     for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d c = s.model.splats.positions.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
+      const Eigen::Vector3d c =
+          s.model.splats.positions.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
       const Eigen::Vector2d q = cam.project(c);
       if (!region_contains(region, q) && region_border_distance(region, q) > 1e-3) {
         ++outside;
         ASSERT_TRUE(rows_equal(d.splats, s.model.splats, i))
-            << "splat " << i << " at pixel " << q.transpose() << " outside the region changed at view " << v.azimuth;
+            << "splat " << i << " at pixel " << q.transpose() << " outside the region changed at view "
+            << v.azimuth;
       } else {
-        moved_inside = std::max<double>(
-            moved_inside, (d.splats.positions.row(static_cast<Eigen::Index>(i)) -
-                           s.model.splats.positions.row(static_cast<Eigen::Index>(i)))
-                              .norm());
+        moved_inside =
+            std::max<double>(moved_inside, (d.splats.positions.row(static_cast<Eigen::Index>(i)) -
+                                            s.model.splats.positions.row(static_cast<Eigen::Index>(i)))
+                                               .norm());
       }
     }
     if (v.azimuth == 0.0) {
@@ -178,7 +182,8 @@ TEST(ProjectRegion, NoJumpAcrossTheBorderAfterTheLift) {
           const Eigen::Vector2d on = a + u * (b - a);
           const Eigen::Vector3d p1 = cam.to_world(cam.unproject(on + eps * nrm, z));
           const Eigen::Vector3d p2 = cam.to_world(cam.unproject(on - eps * nrm, z));
-          const Eigen::Vector3d d1 = field.evaluate_point(p1, v, nullptr), d2 = field.evaluate_point(p2, v, nullptr);
+          const Eigen::Vector3d d1 = field.evaluate_point(p1, v, nullptr),
+                                d2 = field.evaluate_point(p2, v, nullptr);
           ASSERT_LT(((d1 - p1) - (d2 - p2)).norm(), 1e-6) << "edge " << e << " at " << on.transpose();
           const Eigen::Vector3d inner = cam.to_world(cam.unproject(on + 8.0 * nrm, z));
           largest_inside = std::max(largest_inside, (field.evaluate_point(inner, v, nullptr) - inner).norm());
@@ -193,14 +198,16 @@ TEST(ProjectRegion, WithADepthRangeOnlyWhatIsInRangeAndInTheRegionMoves) {
   LayerRequest req = request();
   req.depth_range = Eigen::Vector2d(3.5, 4.5);  // the statue (and the ground next to it), not the wall
   req.depth_falloff = 0.1;
-  const Project p = project_with(req, paint_mask(s.model, 0, s.statue + s.ground + s.wall, 3.5, 4.5), {10, 0});
+  const Project p =
+      project_with(req, paint_mask(s.model, 0, s.statue + s.ground + s.wall, 3.5, 4.5), {10, 0});
   const DeformationField field = build_field(p);
   const Model d = deform_model(field, kView, s.model);
   const Camera cam = make_orbit_camera(kView, kCam);
   const SilhouetteRegion& region = p.layers[0].rig.silhouette.region;
   size_t wall_in_region = 0;
   for (size_t i = s.statue + s.ground; i < s.model.splats.size(); ++i) {
-    const Eigen::Vector3d c = s.model.splats.positions.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
+    const Eigen::Vector3d c =
+        s.model.splats.positions.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
     wall_in_region += region_contains(region, cam.project(c));
     ASSERT_GT(cam.to_camera(c).z(), 4.5 + 0.1);
     ASSERT_TRUE(rows_equal(d.splats, s.model.splats, i)) << "wall splat " << i << " moved";
@@ -221,7 +228,8 @@ TEST(ProjectRegion, TheProjectFileKeepsTheRegion) {
   const Project q = project_from_json(text);
   EXPECT_EQ(project_to_json(q), text);
   ASSERT_EQ(q.layers[0].rig.silhouette.region.outlines.size(), 1u);
-  EXPECT_EQ(q.layers[0].rig.silhouette.region.outlines[0].points, p.layers[0].rig.silhouette.region.outlines[0].points);
+  EXPECT_EQ(q.layers[0].rig.silhouette.region.outlines[0].points,
+            p.layers[0].rig.silhouette.region.outlines[0].points);
 }
 
 TEST(ProjectRegion, FaintSplatsDoNotMakeTheSilhouette) {

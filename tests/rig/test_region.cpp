@@ -31,7 +31,8 @@ RigOptions lasso_options() {
 }
 
 const Rig& lasso_rig() {
-  static const Rig rig = build_rig(test::ellipse_mask(), {}, OrbitParams{}, {{140, 190}, {190, 200}}, lasso_options());
+  static const Rig rig =
+      build_rig(test::ellipse_mask(), {}, OrbitParams{}, {{140, 190}, {190, 200}}, lasso_options());
   return rig;
 }
 
@@ -147,7 +148,8 @@ TEST(Region, NoJumpAcrossTheBorderAtAnyPose) {
     const Rig rig = posed(lasso_rig(), rng);
     const RigWarp warp(rig);
     double moved = 0;  // the handles do move things inside
-    for (const RigHandle& h : rig.handles) moved = std::max(moved, (warp.map(h.rest, nullptr) - h.rest).norm());
+    for (const RigHandle& h : rig.handles)
+      moved = std::max(moved, (warp.map(h.rest, nullptr) - h.rest).norm());
     EXPECT_GT(moved, 1.0);
     const double eps = 1e-6;
     for (Eigen::Index e = 0; e < P.rows(); ++e) {
@@ -209,7 +211,8 @@ TEST(Region, MaskRegion) {
 }
 
 TEST(Region, BadRegionsAreClearErrors) {
-  auto fails = [](RigOptions o, const std::string& expect, std::vector<Eigen::Vector2d> handles = {{140, 190}}) {
+  auto fails = [](RigOptions o, const std::string& expect,
+                  std::vector<Eigen::Vector2d> handles = {{140, 190}}) {
     try {
       build_rig(test::ellipse_mask(), {}, OrbitParams{}, handles, o);
       ADD_FAILURE() << "no error, expected '" << expect << "'";

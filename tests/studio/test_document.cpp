@@ -2,14 +2,13 @@
 // the dirty flag follows saves, handles re-solve weights, the document's field equals build_field.
 #include <gtest/gtest.h>
 
-#include "anamorph/rig/rig_warp.h"
-
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 
 #include "anamorph/core/error.h"
+#include "anamorph/rig/rig_warp.h"
 #include "anamorph/studio/document.h"
 #include "scoped_temp_dir.h"
 
@@ -104,7 +103,7 @@ TEST_F(DocumentTest, BadEditsThrowAndChangeNothing) {
   EXPECT_THROW(doc_->execute(make_move_handle(0, 9, {1, 1}, 0)), InputError);
   EXPECT_THROW(doc_->execute(make_move_handle(0, 0, {NAN, 1}, 0)), InputError);
   EXPECT_THROW(doc_->execute(make_remove_handle(0, 5)), InputError);
-  EXPECT_THROW(doc_->add_handle(0, {80, 50}), InputError);  // already a handle there
+  EXPECT_THROW(doc_->add_handle(0, {80, 50}), InputError);   // already a handle there
   EXPECT_THROW(doc_->add_handle(0, {500, 50}), InputError);  // outside the image
   EXPECT_EQ(json(), before);
   EXPECT_EQ(doc_->history_size(), n);
@@ -117,7 +116,8 @@ TEST_F(DocumentTest, DragsAndSlidersMergeIntoOneStep) {
   for (int i = 1; i <= 10; ++i) doc_->execute(make_move_handle(1, 1, {i * 1.0, -i * 0.5}, 0.01 * i), true);
   EXPECT_EQ(doc_->history_size(), n + 1);
   EXPECT_DOUBLE_EQ(doc_->project().layers[1].rig.handles[1].translation.x(), 10.0);
-  for (int i = 1; i <= 5; ++i) doc_->execute(make_set_basis(1, {BasisKind::kSeparable, 15.0 + i, 15.0}), true);
+  for (int i = 1; i <= 5; ++i)
+    doc_->execute(make_set_basis(1, {BasisKind::kSeparable, 15.0 + i, 15.0}), true);
   EXPECT_EQ(doc_->history_size(), n + 2);
   // Another handle does not merge into the drag of the first.
   doc_->execute(make_move_handle(1, 0, {1, 1}, 0), true);
@@ -273,7 +273,8 @@ TEST_F(DocumentTest, UpAxisOfAModelOpenedOnItsOwnIsKeptInItsProject) {
   EXPECT_EQ(turned.project().up, UpAxis::kMinusY);
   const Eigen::Matrix3f r = up_axis_rotation(UpAxis::kMinusY);
   for (Eigen::Index i = 0; i < 500; i += 37)
-    EXPECT_EQ(turned.model().splats.positions.row(i).transpose(), r * plain.model().splats.positions.row(i).transpose());
+    EXPECT_EQ(turned.model().splats.positions.row(i).transpose(),
+              r * plain.model().splats.positions.row(i).transpose());
   // Saved and opened again, the project turns the model the same way (whatever the open options say).
   const test::ScopedTempDir dir("document");
   const fs::path file = dir / "up.anamorph.json";
@@ -337,7 +338,8 @@ TEST(PreviewModel, KeepsEveryKthSplatGrownBySqrtK) {
     EXPECT_EQ(prev.splats.positions.row(i), full.splats.positions.row(4 * i));
     EXPECT_EQ(prev.splats.sh_rest.row(i), full.splats.sh_rest.row(4 * i));
     for (int a = 0; a < 3; ++a)
-      EXPECT_NEAR(std::exp(prev.splats.log_scales(i, a)), 2.0 * std::exp(full.splats.log_scales(4 * i, a)), 1e-5);
+      EXPECT_NEAR(std::exp(prev.splats.log_scales(i, a)), 2.0 * std::exp(full.splats.log_scales(4 * i, a)),
+                  1e-5);
   }
   EXPECT_EQ(preview_model(full, 20000).splats.size(), 10000u);  // small enough already
   EXPECT_EQ(preview_model(full, 3000).splats.size(), 2500u);    // k = 4
@@ -367,7 +369,8 @@ TEST_F(DocumentTest, SetRegionIsOneUndoableStep) {
   EXPECT_EQ(rig.handles[0].translation, Eigen::Vector2d(6.0, -4.0));  // the pose is kept
   EXPECT_EQ(doc_->undo_label(), "set region");
   const RigWarp warp(rig);
-  for (const Eigen::Vector2d q : {Eigen::Vector2d(80, 130), Eigen::Vector2d(10, 10), Eigen::Vector2d(150, 60)})
+  for (const Eigen::Vector2d q :
+       {Eigen::Vector2d(80, 130), Eigen::Vector2d(10, 10), Eigen::Vector2d(150, 60)})
     EXPECT_EQ(warp.map(q, nullptr), q);
   EXPECT_NE(warp.map({80, 50}, nullptr), Eigen::Vector2d(80, 50));
   doc_->undo();

@@ -19,8 +19,8 @@
 namespace anamorph {
 
 struct SplatApplyOptions {
-  bool update_covariance = true;   // false: only positions move, scales/rotations are copied
-  bool rotate_sh = true;           // false: SH coefficients are copied unrotated (colours may smear)
+  bool update_covariance = true;  // false: only positions move, scales/rotations are copied
+  bool rotate_sh = true;          // false: SH coefficients are copied unrotated (colours may smear)
   // Attributes the field never changes (opacity, DC colour, extras, SH degree) are copied only when
   // true or when the output's size differs; a studio deforming the same input every frame can set it
   // false after the first frame.

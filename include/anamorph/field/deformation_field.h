@@ -44,7 +44,7 @@ struct FieldOptions {
   BlendMode mode = BlendMode::kComposition;
   double weight_cutoff = 1e-6;  // layers with B_k(v) below this are skipped entirely (cost nothing)
   NanPolicy nan_policy = NanPolicy::kThrow;
-  size_t block_size = 512;      // points per parallel block (1..4096, rounded up to a multiple of 8)
+  size_t block_size = 512;              // points per parallel block (1..4096, rounded up to a multiple of 8)
   bool vdg_auto_identity_views = true;  // VDG mode: add identity views around the key views
 };
 
@@ -91,7 +91,8 @@ class DeformationField {
   // block, concurrently from several threads, with the block's deformed points (count × 3) and
   // Jacobians (count × 9, or null when !with_jacobians), valid only during the call. `identity` is
   // true when no layer acts at v (then points are the input and Jacobians I).
-  using BlockSink = std::function<void(size_t begin, size_t count, const float* points, const float* jacobians)>;
+  using BlockSink =
+      std::function<void(size_t begin, size_t count, const float* points, const float* jacobians)>;
   void evaluate_blocks(const float* positions, size_t n, const FieldView& v, bool with_jacobians,
                        const BlockSink& sink) const;
 

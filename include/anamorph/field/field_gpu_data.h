@@ -38,9 +38,9 @@ namespace anamorph {
 // A piecewise-affine 2D warp as triangles: the rest mesh, where its vertices go, the box it covers
 // (px). RigWarp gives its rig and skirt triangles (all_triangles, rest_points, deformed_points).
 struct AffineTriangulation {
-  Eigen::MatrixX3i triangles;  // #T × 3 indices into rest / deformed
-  Eigen::MatrixX2d rest;       // #P × 2 rest positions, px
-  Eigen::MatrixX2d deformed;   // #P × 2 deformed positions, px
+  Eigen::MatrixX3i triangles;                     // #T × 3 indices into rest / deformed
+  Eigen::MatrixX2d rest;                          // #P × 2 rest positions, px
+  Eigen::MatrixX2d deformed;                      // #P × 2 deformed positions, px
   Eigen::Vector4d box = Eigen::Vector4d::Zero();  // x0, y0, x1, y1: the triangles cover it
 };
 
@@ -62,10 +62,10 @@ struct FieldGpuLayerInfo {
 struct FieldGpuData {
   int width = 4096;
   int width_log2 = 12;
-  std::vector<float> layers;     // RGBA32F texels (4 floats each), padded to whole rows
-  std::vector<uint32_t> uints;   // R32UI texels, padded to whole rows
-  std::vector<float> tri_rest;   // RGBA32F texels, padded to whole rows
-  std::vector<float> tri_map;    // RGBA32F texels, padded to whole rows
+  std::vector<float> layers;            // RGBA32F texels (4 floats each), padded to whole rows
+  std::vector<uint32_t> uints;          // R32UI texels, padded to whole rows
+  std::vector<float> tri_rest;          // RGBA32F texels, padded to whole rows
+  std::vector<float> tri_map;           // RGBA32F texels, padded to whole rows
   std::vector<FieldGpuLayerInfo> info;  // per field layer
   double cell_px = 2.0;
 
@@ -74,9 +74,7 @@ struct FieldGpuData {
   int layer_rows() const { return static_cast<int>(layers.size() / 4 / static_cast<size_t>(width)); }
   int uint_rows() const { return static_cast<int>(uints.size() / static_cast<size_t>(width)); }
   int tri_rows() const { return static_cast<int>(tri_rest.size() / 4 / static_cast<size_t>(width)); }
-  size_t bytes() const {
-    return 4 * (layers.size() + uints.size() + tri_rest.size() + tri_map.size());
-  }
+  size_t bytes() const { return 4 * (layers.size() + uints.size() + tri_rest.size() + tri_map.size()); }
 };
 
 // Packs every layer of the field (all must have warps affine_triangulation accepts: InputError naming

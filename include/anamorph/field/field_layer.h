@@ -16,12 +16,12 @@ namespace anamorph {
 
 struct FieldLayer {
   std::string name;
-  bool enabled = true;                    // a disabled layer is skipped (weight 0)
-  std::shared_ptr<const Warp2D> warp;     // φ_k in the pixels of `camera`; never null in a field
-  Camera camera;                          // the camera the layer was authored from
-  OrbitView view;                         // its orbit view v_k, radians (the basis is centred here)
-  ViewBasis basis;                        // widths in degrees
-  LayerDepth depth;                       // where along the camera's z the layer acts
+  bool enabled = true;                 // a disabled layer is skipped (weight 0)
+  std::shared_ptr<const Warp2D> warp;  // φ_k in the pixels of `camera`; never null in a field
+  Camera camera;                       // the camera the layer was authored from
+  OrbitView view;                      // its orbit view v_k, radians (the basis is centred here)
+  ViewBasis basis;                     // widths in degrees
+  LayerDepth depth;                    // where along the camera's z the layer acts
   // The orbit target of `camera`, world: B_k measures the viewing camera's direction about this point
   // (anamorph/field/field_view.h). None: B_k takes the field view's orbit view as given.
   std::optional<Eigen::Vector3d> target = std::nullopt;

@@ -20,7 +20,8 @@ struct FieldView {
   OrbitView view;                      // the camera's orbit view, radians
   std::optional<Eigen::Vector3d> eye;  // the camera centre, world units, when known
 
-  FieldView(const OrbitView& v) : view(v) {}  // NOLINT(google-explicit-constructor): an orbit view is a field view
+  FieldView(const OrbitView& v)
+      : view(v) {}  // NOLINT(google-explicit-constructor): an orbit view is a field view
   FieldView(double azimuth, double polar) : view{azimuth, polar} {}  // {θ, η} where an OrbitView is taken
   FieldView(const OrbitView& v, const Eigen::Vector3d& eye_world) : view(v), eye(eye_world) {}
   // The orbit camera's eye: params.target + params.radius · orbit_direction(v).

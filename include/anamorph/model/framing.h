@@ -27,8 +27,8 @@
 namespace anamorph {
 
 struct BulkOptions {
-  double quantile = 0.02;      // per-axis weighted quantile of the bulk box, in [0, 0.5)
-  double margin = 0.1;         // growth of the bulk box, × its diagonal, per side, ≥ 0
+  double quantile = 0.02;         // per-axis weighted quantile of the bulk box, in [0, 0.5)
+  double margin = 0.1;            // growth of the bulk box, × its diagonal, per side, ≥ 0
   size_t max_samples = 1u << 20;  // splats the quantiles are estimated on (evenly strided), ≥ 1
 };
 

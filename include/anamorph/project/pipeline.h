@@ -40,13 +40,13 @@ size_t count_faint_splats(const Model& model, double min_opacity);
 Model without_faint_splats(const Model& model, double min_opacity);
 
 struct LayerRequest {
-  std::string name;                       // "" → "layer N"
-  OrbitView view;                         // where the layer is authored (radians)
-  OrbitParams camera;                     // its orbit camera (see frame_model); size = rig size
-  ViewBasis basis;                        // angular widths, degrees
+  std::string name;                            // "" → "layer N"
+  OrbitView view;                              // where the layer is authored (radians)
+  OrbitParams camera;                          // its orbit camera (see frame_model); size = rig size
+  ViewBasis basis;                             // angular widths, degrees
   std::optional<Eigen::Vector2d> depth_range;  // camera depths [near, far] the layer acts on
-  double depth_falloff = 0.05;            // soft edge of the depth range, world units
-  RigOptions rig;                         // silhouette, mesh, weight and region options
+  double depth_falloff = 0.05;                 // soft edge of the depth range, world units
+  RigOptions rig;                              // silhouette, mesh, weight and region options
   // Splats with a lower opacity do not make the silhouette (faint floaters of real captures; they are
   // still deformed like the rest). 0 keeps every splat.
   double min_opacity = kDefaultMinOpacity;
@@ -60,8 +60,8 @@ LayerDepth layer_depth(const LayerRequest& request);
 
 // The mask a new layer is rigged on: the model as deformed by `field` at request.view (the
 // undeformed model where the field is the identity there), seen from the request's camera, only the
-// depths in its depth range, without the splats fainter than request.min_opacity. Throws InputError without a mask renderer or when the renderer returns
-// an image of another size or channel count.
+// depths in its depth range, without the splats fainter than request.min_opacity. Throws InputError without a
+// mask renderer or when the renderer returns an image of another size or channel count.
 Image render_layer_mask(const DeformationField& field, const Model& original, const LayerRequest& request,
                         const MaskRenderer& render_mask);
 

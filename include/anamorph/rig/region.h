@@ -36,7 +36,8 @@ constexpr double kPickBandPx = 8.0;
 // naming `what` for malformed JSON, a missing or wrong-typed "polygon", unknown keys or non-finite
 // values; geometric problems are left to resolve_region (they need the view's size too, and are
 // InputErrors).
-std::vector<Eigen::Vector2d> parse_region_polygon(const std::string& text, const std::string& what = "region");
+std::vector<Eigen::Vector2d> parse_region_polygon(const std::string& text,
+                                                  const std::string& what = "region");
 
 // Resolves a request against the view's coverage mask (1 channel, what build_rig is given) into the
 // region's border polygons. Throws InputError naming request.source for: a polygon with fewer than 3

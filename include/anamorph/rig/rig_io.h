@@ -10,7 +10,8 @@
 //    "silhouette": {"outlines": [{"hole": false, "points": [x0,y0,x1,y1,…]}], "hole_seeds": [x,y,…],
 //                   "region": {"kind": "polygon" | "mask" | "pick", "pick": [x,y] (kind pick only),
 //                              "outlines": [{"hole": false, "points": [x0,y0,…]}]}},   (optional: only
-//                   written for a rig cut to a region, anamorph/rig/region.h; files without it load as before)
+//                   written for a rig cut to a region, anamorph/rig/region.h; files without it load as
+//                   before)
 //    "mesh": {"vertices": [x,y,…], "triangles": [a,b,c,…], "skirt_points": [x,y,…],
 //             "skirt_triangles": [a,b,c,…], "skirt_box": [x0,y0,x1,y1]},
 //    "handles": [{"rest": [x,y], "vertex": v, "translation": [dx,dy], "rotation": rad}],

@@ -42,7 +42,7 @@ class RigWarp final : public Warp2D {
   // Builds the location grid for rig.mesh and the pose for rig.handles. Throws InputError for a
   // rig without a skirt or with an invalid option.
   explicit RigWarp(const Rig& rig, const RigWarpOptions& options = {});
-  RigWarp(const RigWarp& other);  // deep copy of the tables
+  RigWarp(const RigWarp& other);      // deep copy of the tables
   RigWarp(RigWarp&& other) noexcept;  // leaves `other` only fit to be assigned to or destroyed
   RigWarp& operator=(const RigWarp& other);
   RigWarp& operator=(RigWarp&& other) noexcept;

@@ -32,8 +32,8 @@ struct Outline {
 // being inside by even–odd crossing over all of them. Empty: the whole view. The rig is meshed on the
 // silhouette inside the region only, and the region's border is a fixed (identity) boundary of its map.
 struct SilhouetteRegion {
-  std::string kind;                // how it was given: "polygon", "mask" or "pick" ("" when empty)
-  std::vector<Outline> outlines;   // its border (hole flags as traced; containment is even–odd)
+  std::string kind;               // how it was given: "polygon", "mask" or "pick" ("" when empty)
+  std::vector<Outline> outlines;  // its border (hole flags as traced; containment is even–odd)
   Eigen::Vector2d pick = Eigen::Vector2d::Zero();  // kind "pick": the pixel picked, px
   bool empty() const { return outlines.empty(); }
 };

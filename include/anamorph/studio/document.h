@@ -31,7 +31,7 @@ namespace anamorph::studio {
 struct ModelLoadOptions {
   size_t demo_splats = 300000;  // Gaussians of the built-in "demo" model (1..50,000,000)
   int demo_mesh_resolution = 48;
-  UpAxis up = UpAxis::kPlusY;   // up axis of a model opened on its own (a project has its own)
+  UpAxis up = UpAxis::kPlusY;  // up axis of a model opened on its own (a project has its own)
 };
 
 // A model by file name or built-in name ("demo" / "demo-splats": the splat bunny, "demo-mesh").
@@ -151,8 +151,8 @@ class Document {
   UpAxis model_up_ = UpAxis::kPlusY;  // the up axis model_ was turned from (follows project_.up)
   uint64_t model_revision_ = 0;
   std::vector<std::unique_ptr<Command>> history_;
-  size_t undo_pos_ = 0;                     // commands [0, undo_pos_) are applied
-  std::optional<size_t> saved_pos_ = 0;     // undo_pos_ at the last save; nullopt: unreachable
+  size_t undo_pos_ = 0;                  // commands [0, undo_pos_) are applied
+  std::optional<size_t> saved_pos_ = 0;  // undo_pos_ at the last save; nullopt: unreachable
   Selection selection_;
 };
 

@@ -80,7 +80,8 @@ class DeformedRenderer {
   void update_rest();
   // Deforms the model for view v and draws it through cam (no read-back: see Renderer::read_back). The
   // layers' weights follow cam's eye about each layer's target unless v carries an eye of its own.
-  void draw(const DeformationField& field, const FieldView& v, const Camera& cam, const RenderOptions& options = {});
+  void draw(const DeformationField& field, const FieldView& v, const Camera& cam,
+            const RenderOptions& options = {});
   // The undeformed model (rest geometry, no SH rotation).
   void draw_rest(const Camera& cam, const RenderOptions& options = {});
   // The same with the image read back.
