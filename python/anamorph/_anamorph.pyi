@@ -212,6 +212,10 @@ class Project:
         radius: float | None = None,
         min_angle: float = 32.5,
         max_area: float = 20.0,
+        target: tuple[float, float, float] | None = None,
+        region: ArrayLike | None = None,
+        pick: tuple[float, float] | None = None,
+        min_opacity: float = 0.1,
     ) -> int: ...
     def deform(self, view: View) -> Model: ...
     def bake(self, view: View, path: StrPath) -> None: ...

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "anamorph/core/camera.h"
+#include "anamorph/core/image.h"
 #include "anamorph/model/model.h"
 
 namespace anamorph::python {
@@ -54,6 +55,11 @@ py::array float_view(float* data, py::ssize_t rows, py::ssize_t cols, py::handle
 
 // Issues a Python UserWarning (`warnings.warn`) with `message`.
 void warn(const std::string& message);
+
+// A coverage mask (H, W) (uint8 0..255, bool, or floats in [0, 1]; an (H, W, 4) render's alpha) as a
+// one-channel Image; sets width and height. Throws InputError naming "mask" for other shapes, dtypes
+// and values (python/src/rigs.cpp).
+Image mask_image(py::handle obj, int* width, int* height);
 
 // The built-in or file model a Python argument names, for messages.
 std::string describe(py::handle obj);

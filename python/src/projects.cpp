@@ -232,12 +232,43 @@ handles and vertices (counts), rig (a Rig).)doc")
           "add_layer",
           [](PyProject& p, py::handle view, py::handle handles, py::handle width, bool geodesic,
              py::handle depth_range, double depth_falloff, const std::string& name, py::handle size,
-             double fov, std::optional<double> radius, double min_angle, double max_area) {
+             double fov, std::optional<double> radius, double min_angle, double max_area, py::handle target,
+             py::handle region, py::handle pick, double min_opacity) {
             LayerRequest req;
             req.name = name;
             req.view = to_view(view);
             const auto [w, h] = to_size(size);
-            req.camera = frame_model(*p.model, {.radius = radius, .fov_deg = fov, .width = w, .height = h});
+            FramingOptions framing{.radius = radius, .fov_deg = fov, .width = w, .height = h};
+            if (!target.is_none()) {
+              const FloatArray t = float_array(target, "target", {3}, "(3,)");
+              framing.target = Eigen::Vector3d(t.data()[0], t.data()[1], t.data()[2]);
+            }
+            req.camera = frame_model(*p.model, framing);
+            // The region, as `edit --region` / `--pick`: a polygon (N, 2) in px, or a mask (H, W) of the
+            // render's size; or the part under a pixel.
+            if (!region.is_none() && !pick.is_none())
+              throw InputError("add_layer: give region or pick, not both");
+            if (!region.is_none()) {
+              const py::array a = py::array::ensure(region);
+              if (a && a.ndim() == 2 && a.shape(1) == 2 && !(a.shape(0) == h && a.shape(1) == w)) {
+                const FloatArray poly = float_array(region, "region", {-1, 2}, "(N, 2)");
+                for (py::ssize_t k = 0; k < poly.shape(0); ++k)
+                  req.rig.region.polygon.emplace_back(poly.at(k, 0), poly.at(k, 1));
+                req.rig.region.source = "region (polygon array)";
+              } else {
+                int mw = 0, mh = 0;
+                req.rig.region.mask = mask_image(region, &mw, &mh);
+                if (mw != w || mh != h)
+                  throw InputError("region: the mask is " + std::to_string(mw) + "x" + std::to_string(mh) +
+                                   ", the layer's view is " + std::to_string(w) + "x" + std::to_string(h));
+                req.rig.region.source = "region (mask array)";
+              }
+            }
+            if (!pick.is_none()) {
+              req.rig.region.pick = to_pair(pick, "pick", "a pixel (x, y)");
+              req.rig.region.source = "pick";
+            }
+            req.min_opacity = min_opacity;
             const Eigen::Vector2d widths =
                 to_pair(width, "width", "(azimuth, polar) widths in degrees, e.g. (15, 15)");
             req.basis.width_azimuth_deg = widths[0];
@@ -267,6 +298,8 @@ handles and vertices (counts), rig (a Rig).)doc")
           py::arg("geodesic") = false, py::arg("depth_range") = py::none(), py::arg("depth_falloff") = 0.05,
           py::arg("name") = "", py::arg("size") = py::make_tuple(400, 400), py::arg("fov") = 50.0,
           py::arg("radius") = py::none(), py::arg("min_angle") = 32.5, py::arg("max_area") = 20.0,
+          py::arg("target") = py::none(), py::arg("region") = py::none(), py::arg("pick") = py::none(),
+          py::arg("min_opacity") = kDefaultMinOpacity,
           R"doc(Adds a layer on top, as `anamorph edit --add-layer`: renders the model as already deformed
 at view (degrees) through a camera framing it (size px, fov degrees, radius), meshes its silhouette
 with the handles inserted, solves the weights and poses the handles. handles: a handle script as
@@ -275,7 +308,10 @@ array (N, 2) / (N, 4) / (N, 5) of x, y[, dx, dy[, rotate_deg]], px in that rende
 rotations in degrees clockwise on screen; handles without a translation pin the model. width: how far
 from its view the edit acts, (azimuth, polar) degrees (B = e^-1/2 one width away; geodesic uses the
 first); depth_range (near, far) camera depths the layer acts on, with a soft edge depth_falloff;
-min_angle / max_area: rig mesh quality. Returns the new layer's index. Needs EGL.)doc")
+min_angle / max_area: rig mesh quality; target (x, y, z): the orbit target (default: the model's bulk
+centre); region: a polygon (N, 2) in px or a mask (H, W) of the render's size, outside which the layer
+is the identity; pick (x, y): the part of the silhouette under that pixel instead; min_opacity: splats
+fainter than this do not make the silhouette. Returns the new layer's index. Needs EGL.)doc")
       .def(
           "deform",
           [](const PyProject& p, py::handle view) {

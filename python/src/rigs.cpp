@@ -21,6 +21,8 @@ namespace {
 
 using RigPtr = std::shared_ptr<Rig>;
 
+}  // namespace
+
 // A coverage mask (H, W) of 0..255 (uint8, or bool / floats in [0, 1] scaled to 0..255) as an Image.
 Image mask_image(py::handle obj, int* width, int* height) {
   py::array a = py::array::ensure(obj);
@@ -61,6 +63,8 @@ Image mask_image(py::handle obj, int* width, int* height) {
   *height = img.height;
   return img;
 }
+
+namespace {
 
 std::vector<Eigen::Vector2d> points2(py::handle obj, const std::string& what) {
   std::vector<Eigen::Vector2d> out;

@@ -92,3 +92,36 @@ def test_blend_and_identity_views(cli_project, tmp_path):
     assert stored["blend"] == "vdg" and stored["vdg"]["auto_identity_views"] is False
     assert am.Project.open(tmp_path / "v.anamorph.json").identity_views == [(180.0, 0.0), (90.0, 45.0)]
     assert "vdg identity views: automatic off (0), set 2" in run_cli("edit", tmp_path / "v.anamorph.json", "--list").stdout
+
+
+def test_region_target_and_pick_equal_the_cli(tmp_path, ears_script):
+    # A lasso around the ears (the top of the 400x400 front render): from Python as an (N, 2) array,
+    # from the CLI as a polygon file; the same rig, the same field.
+    lasso = [[120, 10], [280, 10], [280, 150], [120, 150]]
+    (tmp_path / "lasso.json").write_text(json.dumps({"polygon": lasso}))
+    cli_path = tmp_path / "cli.anamorph.json"
+    run_cli("new", DEMO, "-o", cli_path)
+    ears_only = tmp_path / "ears_only.json"
+    ears_only.write_text(json.dumps({"handles": EARS["handles"][:2]}))
+    run_cli("edit", cli_path, "--add-layer", "--view", "0,10", "--handles", ears_only, "--width", "20,20",
+            "--region", tmp_path / "lasso.json", "--target", "0,0.1,0")
+    cli = am.Project.open(cli_path)
+    p = am.Project.create(DEMO, tmp_path / "py.anamorph.json")
+    p.add_layer(FRONT, EARS["handles"][:2], width=(20, 20), region=np.array(lasso, np.float64),
+                target=(0, 0.1, 0))
+    a, b = p.layers[0]["rig"], cli.layers[0]["rig"]
+    assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.weights, b.weights)
+    # The rig lies inside the lasso (its bounding box), so it is much smaller than the whole silhouette.
+    assert a.vertices[:, 1].max() <= 150 + 1e-9
+    pts = p.model.splats.positions
+    moved = p.field.evaluate(pts, FRONT, jacobians=False)
+    np.testing.assert_array_equal(moved, cli.field.evaluate(pts, FRONT, jacobians=False))
+    still = np.all(moved == pts, axis=1)
+    assert still.sum() > 0.5 * len(pts)  # the body, outside the lasso, does not move at all
+    # A mask of the wrong size, region and pick together, and a bad target are clear errors.
+    with pytest.raises(am.InputError, match="mask"):
+        p.add_layer(FRONT, EARS["handles"][:2], region=np.ones((10, 10), np.uint8))
+    with pytest.raises(am.InputError, match="not both"):
+        p.add_layer(FRONT, EARS["handles"][:2], region=np.array(lasso, float), pick=(200, 60))
+    with pytest.raises(am.InputError, match="target"):
+        p.add_layer(FRONT, EARS["handles"][:2], target=(0, float("nan"), 0))

@@ -119,8 +119,12 @@ TEST(GpuGeometry, CullsAndSortsLikeTheCpu) {
           ASSERT_LT(cpu.order[k - 1], cpu.order[k]);
         }
       }
-      if (n >= 3001) EXPECT_GT(ties, n / 20) << "the test should exercise ties";
-      if (n >= 700 && !o.depth_range) EXPECT_GT(cpu.drawn, n / 2);
+      if (n >= 3001) {
+        EXPECT_GT(ties, n / 20) << "the test should exercise ties";
+      }
+      if (n >= 700 && !o.depth_range) {
+        EXPECT_GT(cpu.drawn, n / 2);
+      }
     }
     // Without SH rotations too, and back to CPU geometry afterwards.
     const GlBuffer bp(g.pos), bc(g.cov);

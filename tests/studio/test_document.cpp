@@ -369,7 +369,7 @@ TEST_F(DocumentTest, SetRegionIsOneUndoableStep) {
   EXPECT_EQ(rig.handles[0].translation, Eigen::Vector2d(6.0, -4.0));  // the pose is kept
   EXPECT_EQ(doc_->undo_label(), "set region");
   const RigWarp warp(rig);
-  for (const Eigen::Vector2d q :
+  for (const Eigen::Vector2d& q :
        {Eigen::Vector2d(80, 130), Eigen::Vector2d(10, 10), Eigen::Vector2d(150, 60)})
     EXPECT_EQ(warp.map(q, nullptr), q);
   EXPECT_NE(warp.map({80, 50}, nullptr), Eigen::Vector2d(80, 50));
