@@ -53,6 +53,15 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// The first n bytes of a file (fewer for a shorter one).
+std::string first_bytes(const fs::path& path, size_t n) {
+  std::ifstream in(path, std::ios::binary);
+  std::string out(n, '\0');
+  in.read(out.data(), static_cast<std::streamsize>(n));
+  out.resize(static_cast<size_t>(std::max<std::streamsize>(in.gcount(), 0)));
+  return out;
+}
+
 // assimp opens the files that a model names (OBJ material libraries, glTF buffers and images, the
 // model itself) through this: regular files only, so a name that is a directory, a device
 // (/dev/zero, /dev/stdin) or a FIFO is "not found" instead of read. assimp's OBJ reader leaked the
@@ -270,7 +279,20 @@ std::vector<TriMesh> read_meshes_probed(const io_detail::FileProbe& probe,
   if (ext != ".obj" && ext != ".off" && ext != ".gltf" && ext != ".glb")
     throw FormatError("cannot read mesh " + quoted(path) + ": unsupported extension '" + ext +
                       "' (supported: .obj, .ply, .off, .gltf, .glb)");
-  if (ext == ".off") check_off_counts(path);
+  // assimp picks an importer by content when the extension's importer declines the file, so content
+  // that is not what the name says could reach any of its readers (an OFF header with a huge count in a
+  // ".gltf" ran assimp's OFF reader out of memory: fuzz/regressions/mesh/). The name must match the
+  // content for glTF/GLB, and an OFF header is checked whatever the name.
+  const std::string head = first_bytes(path, 64);
+  if (ext == ".glb" && head.compare(0, 4, "glTF") != 0)
+    throw FormatError("cannot read mesh " + quoted(path) + ": not a GLB file (no 'glTF' magic)");
+  const size_t first = head.find_first_not_of(" \t\r\n");
+  if (ext == ".gltf" && (first == std::string::npos || head[first] != '{'))
+    throw FormatError("cannot read mesh " + quoted(path) + ": not a glTF file (JSON starting with '{')");
+  const size_t word_end = head.find_first_of(" \t\r\n#", first == std::string::npos ? 0 : first);
+  const std::string word = first == std::string::npos ? "" : head.substr(first, word_end - first);
+  if (ext == ".off" || (word.size() >= 3 && word.compare(word.size() - 3, 3, "OFF") == 0))
+    check_off_counts(path);
 
   Assimp::Importer importer;
   importer.SetIOHandler(new RegularFilesOnly);  // the importer owns and deletes it

@@ -171,6 +171,16 @@ TEST_F(MeshRead, MaterialLibraryThatIsNotAFileIsIgnored) {
   }
 }
 
+// Content that is not what the name says never reaches another of assimp's readers: an OFF header
+// announcing 4.7e24 faces in a ".gltf" ran assimp's OFF reader out of memory (the mesh fuzzer's finding).
+TEST_F(MeshRead, ContentMustMatchTheName) {
+  const std::string bomb = "OFF\n4 4666666666666666666666660# ";
+  for (const char* name : {"bomb.gltf", "bomb.obj", "bomb.off"})
+    EXPECT_THROW(read_meshes(write(name, bomb)), FormatError) << name;
+  EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(write("x.glb", "OFF\n3 1 0\n")); }), "GLB"));
+  EXPECT_TRUE(contains(message_of<FormatError>([&] { read_meshes(write("x.gltf", "v 0 0 0\n")); }), "glTF"));
+}
+
 TEST_F(MeshRead, MissingAndEmptyFiles) {
   EXPECT_TRUE(contains(message_of<IoError>([&] { read_meshes(dir_ / "nope.obj"); }), "nope.obj"));
   write("empty.obj", "");
