@@ -68,4 +68,8 @@ inline float sigmoid(float x) { return 1.f / (1.f + std::exp(-x)); }
 // logit with p clamped to [eps, 1 − eps] so that 8-bit alphas of 0 and 255 stay finite.
 float clamped_logit(float p);
 
+// The writers' check of a cloud's layout: SH degree 0..3, every array n rows, sh_rest 3·(K−1) columns,
+// normals absent or n rows. Throws InputError naming the file ("cannot write 'PATH': ...").
+void check_cloud_shape(const std::filesystem::path& path, const SplatCloud& c);
+
 }  // namespace anamorph::splat_detail

@@ -12,6 +12,19 @@ namespace anamorph {
 
 namespace splat_detail {
 
+void check_cloud_shape(const std::filesystem::path& path, const SplatCloud& c) {
+  const auto n = static_cast<Eigen::Index>(c.size());
+  const std::string where = "cannot write '" + path.string() + "': ";
+  if (c.sh_degree < 0 || c.sh_degree > 3)
+    throw InputError(where + "SH degree " + std::to_string(c.sh_degree) + " is outside 0..3");
+  const auto rest_cols = 3 * (sh_coeff_count(c.sh_degree) - 1);
+  if (c.log_scales.rows() != n || c.rotations.rows() != n || c.opacity_logits.size() != n ||
+      c.sh_dc.rows() != n || c.sh_rest.rows() != n || c.sh_rest.cols() != rest_cols ||
+      (c.normals.rows() != 0 && c.normals.rows() != n))
+    throw InputError(where + "the cloud's arrays do not all have " + std::to_string(n) +
+                     " rows (or sh_rest does not have " + std::to_string(rest_cols) + " columns)");
+}
+
 bool is_compressed_ply_header(const ply::Header& h) {
   const int v = h.find("vertex");
   return h.find("chunk") >= 0 && v >= 0 && h.elements[v].find("packed_position") >= 0;
@@ -80,7 +93,7 @@ SplatFormat detect(const FileProbe& p) {
   const size_t n = p.head.size();
   if (n >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;    // gzip: SPZ v1–3
   if (n >= 4 && std::memcmp(d, "NGSP", 4) == 0) return SplatFormat::kSpz;  // SPZ v4 / raw
-  if (has_extension(p.path, ".splat")) return SplatFormat::kSplat;      // headerless: trust the name
+  if (has_extension(p.path, ".splat")) return SplatFormat::kSplat;         // headerless: trust the name
   throw FormatError("splat file '" + p.path.string() +
                     "': unknown format (not PLY, not gzip/NGSP SPZ, and no .splat extension)");
 }
@@ -108,8 +121,8 @@ SplatFormat detect_splat_format(const std::filesystem::path& path) {
 bool is_splat_ply(const std::filesystem::path& path) {
   try {
     const FileProbe p = io_detail::probe_file(path);
-    return p.ply && (splat_detail::is_gaussian_ply_header(*p.ply) ||
-                     splat_detail::is_compressed_ply_header(*p.ply));
+    return p.ply &&
+           (splat_detail::is_gaussian_ply_header(*p.ply) || splat_detail::is_compressed_ply_header(*p.ply));
   } catch (const FormatError&) {
     return false;
   }
@@ -161,7 +174,8 @@ SplatCloud read_splats_probed(const FileProbe& probe, SplatReadInfo* info, const
 
 }  // namespace splat_detail
 
-SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info, const SplatReadOptions& options) {
+SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info,
+                       const SplatReadOptions& options) {
   return splat_detail::read_splats_probed(io_detail::probe_file(path), info, options);
 }
 

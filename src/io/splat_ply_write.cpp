@@ -26,26 +26,16 @@ struct ExtraLayout {
 
 // Validates the cloud's shapes and returns the extras' parsed types.
 std::vector<ExtraLayout> check_cloud(const std::filesystem::path& path, const SplatCloud& c) {
-  const auto n = static_cast<Eigen::Index>(c.size());
+  splat_detail::check_cloud_shape(path, c);
   const std::string where = "cannot write '" + path.string() + "': ";
-  if (c.sh_degree < 0 || c.sh_degree > 3)
-    throw InputError(where + "SH degree " + std::to_string(c.sh_degree) + " is outside 0..3");
-  const auto rest_cols = 3 * (sh_coeff_count(c.sh_degree) - 1);
-  if (c.log_scales.rows() != n || c.rotations.rows() != n || c.opacity_logits.size() != n ||
-      c.sh_dc.rows() != n || c.sh_rest.rows() != n || c.sh_rest.cols() != rest_cols ||
-      (c.normals.rows() != 0 && c.normals.rows() != n))
-    throw InputError(where + "the cloud's arrays do not all have " + std::to_string(n) +
-                     " rows (or sh_rest does not have " + std::to_string(rest_cols) + " columns)");
   std::vector<ExtraLayout> out;
   for (const auto& e : c.extras) {
     const auto t = ply::parse_type(e.type);
-    if (!t)
-      throw InputError(where + "extra property '" + e.name + "' has unknown type '" + e.type + "'");
+    if (!t) throw InputError(where + "extra property '" + e.name + "' has unknown type '" + e.type + "'");
     const size_t ts = ply::type_size(*t);
     if (e.bytes.size() != c.size() * ts)
-      throw InputError(where + "extra property '" + e.name + "' holds " +
-                       std::to_string(e.bytes.size()) + " bytes, expected " +
-                       std::to_string(c.size() * ts));
+      throw InputError(where + "extra property '" + e.name + "' holds " + std::to_string(e.bytes.size()) +
+                       " bytes, expected " + std::to_string(c.size() * ts));
     if (e.name.empty() || e.name.find_first_of(" \t\r\n") != std::string::npos)
       throw InputError(where + "extra property name '" + e.name + "' is empty or has spaces");
     out.push_back({*t, ts});
@@ -82,8 +72,7 @@ struct Source {
 std::vector<Source> float_sources(const SplatCloud& c) {
   std::vector<Source> s;
   auto cols = [&](const auto& m) {
-    for (Eigen::Index j = 0; j < m.cols(); ++j)
-      s.push_back({m.data() + j, static_cast<size_t>(m.cols())});
+    for (Eigen::Index j = 0; j < m.cols(); ++j) s.push_back({m.data() + j, static_cast<size_t>(m.cols())});
   };
   cols(c.positions);
   if (c.normals.rows() != 0) cols(c.normals);
@@ -107,27 +96,26 @@ size_t binary_row_bytes(const std::vector<Source>& src, const std::vector<ExtraL
 
 // Encodes rows [first, first + rows) into out (row_bytes each), in parallel.
 void encode_binary_rows(const SplatCloud& c, const std::vector<Source>& src,
-                        const std::vector<ExtraLayout>& extras, bool swap, size_t first,
-                        size_t rows, uint8_t* out) {
+                        const std::vector<ExtraLayout>& extras, bool swap, size_t first, size_t rows,
+                        uint8_t* out) {
   const size_t row = binary_row_bytes(src, extras);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048),
-                    [&](const tbb::blocked_range<size_t>& rg) {
-                      for (size_t j = rg.begin(); j != rg.end(); ++j) {
-                        const size_t i = first + j;
-                        uint8_t* p = out + j * row;
-                        for (const Source& s : src) {
-                          std::memcpy(p, s.base + i * s.stride, 4);
-                          if (swap) std::reverse(p, p + 4);
-                          p += 4;
-                        }
-                        for (size_t e = 0; e < extras.size(); ++e) {
-                          const size_t ts = extras[e].size;
-                          std::memcpy(p, c.extras[e].bytes.data() + i * ts, ts);
-                          if (swap) std::reverse(p, p + ts);
-                          p += ts;
-                        }
-                      }
-                    });
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048), [&](const tbb::blocked_range<size_t>& rg) {
+    for (size_t j = rg.begin(); j != rg.end(); ++j) {
+      const size_t i = first + j;
+      uint8_t* p = out + j * row;
+      for (const Source& s : src) {
+        std::memcpy(p, s.base + i * s.stride, 4);
+        if (swap) std::reverse(p, p + 4);
+        p += 4;
+      }
+      for (size_t e = 0; e < extras.size(); ++e) {
+        const size_t ts = extras[e].size;
+        std::memcpy(p, c.extras[e].bytes.data() + i * ts, ts);
+        if (swap) std::reverse(p, p + ts);
+        p += ts;
+      }
+    }
+  });
 }
 
 void append_float(std::string& out, float v) {
@@ -192,8 +180,7 @@ std::string encode_ascii(const SplatCloud& c, const std::vector<ExtraLayout>& ex
   return out;
 }
 
-void write_or_throw(std::ofstream& out, const std::filesystem::path& tmp, const char* data,
-                    size_t n) {
+void write_or_throw(std::ofstream& out, const std::filesystem::path& tmp, const char* data, size_t n) {
   out.write(data, static_cast<std::streamsize>(n));
   if (!out) throw IoError("cannot write '" + tmp.string() + "' (disk full?)");
 }

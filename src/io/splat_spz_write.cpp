@@ -129,16 +129,8 @@ void check_options(const std::filesystem::path& path, const SpzWriteOptions& o) 
 }
 
 void check_cloud(const std::filesystem::path& path, const SplatCloud& c) {
+  splat_detail::check_cloud_shape(path, c);
   const std::string where = "cannot write '" + path.string() + "': ";
-  const auto n = static_cast<Eigen::Index>(c.size());
-  if (c.sh_degree < 0 || c.sh_degree > 3)
-    throw InputError(where + "SH degree " + std::to_string(c.sh_degree) + " is outside 0..3");
-  const auto rest_cols = 3 * (sh_coeff_count(c.sh_degree) - 1);
-  if (c.log_scales.rows() != n || c.rotations.rows() != n || c.opacity_logits.size() != n ||
-      c.sh_dc.rows() != n || c.sh_rest.rows() != n || c.sh_rest.cols() != rest_cols ||
-      (c.normals.rows() != 0 && c.normals.rows() != n))
-    throw InputError(where + "the cloud's arrays do not all have " + std::to_string(n) +
-                     " rows (or sh_rest does not have " + std::to_string(rest_cols) + " columns)");
   // SPZ has no code for these (a tiny scale saturates to the smallest stored one; normals are not
   // stored).
   const SplatDefects d = find_splat_defects(c);
