@@ -31,7 +31,7 @@ using splat_detail::spz_sh_dim;
 constexpr int kFractionalBits = 12;           // the Niantic library's choice (≈ 0.25 mm in metres)
 constexpr int32_t kMaxFixed = (1 << 23) - 1;  // symmetric, so that a re-write picks the same bits
 constexpr int kZstdLevel = 12;
-constexpr float kSqrt1_2 = 0.707106781186547524401f;
+constexpr float kSqrtHalf = 0.707106781186547524401f;
 
 // v is never NaN here (bad values are refused before packing).
 uint8_t to_u8(float v) { return static_cast<uint8_t>(std::clamp(std::round(v), 0.f, 255.f)); }
@@ -72,7 +72,7 @@ void pack_rotation(const std::array<float, 4>& q, int version, uint8_t* out) {
     // signbit, not q < 0: a −0 decoded from a stored sign with magnitude 0 keeps its sign bit.
     const uint32_t sign = std::signbit(q[k]) != negate;
     const auto mag =
-        std::min(static_cast<uint32_t>(511.f * (std::abs(q[k]) / kSqrt1_2) + 0.5f), uint32_t{511});
+        std::min(static_cast<uint32_t>(std::lround(511.f * (std::abs(q[k]) / kSqrtHalf))), uint32_t{511});
     comp = comp << 10 | sign << 9 | mag;
   }
   for (int b = 0; b < 4; ++b) out[b] = static_cast<uint8_t>((comp >> (8 * b)) & 0xffu);
