@@ -4,7 +4,7 @@ anamorph_module(core
   PUBLIC_DEPS Eigen3::Eigen)
 
 anamorph_module(model
-  SOURCES model/splat_cloud.cpp model/splat_validity.cpp model/mesh.cpp model/model.cpp model/demo_model.cpp model/framing.cpp
+  SOURCES model/splat_cloud.cpp model/splat_validity.cpp model/mesh.cpp model/model.cpp model/demo_model.cpp model/demo_edits.cpp model/framing.cpp
           model/sh_rotation.cpp model/up_axis.cpp
   PUBLIC_DEPS anamorph::core
   PRIVATE_DEPS TBB::tbb)

@@ -11,6 +11,7 @@
 #include "anamorph/io/atomic_file.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
+#include "anamorph/model/demo_edits.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/rig/handle_script.h"
 #include "anamorph/rig/preview.h"
@@ -22,48 +23,6 @@ namespace anamorph::cli {
 namespace fs = std::filesystem;
 
 namespace {
-
-struct DemoHandle {
-  const char* feature;  // demo feature point
-  double dx, dy;        // translation, px of the 400×400 layer view
-};
-
-struct DemoLayer {
-  const char* name;
-  double azimuth_deg, polar_deg, width_deg;
-  std::vector<DemoHandle> handles;
-};
-
-// The bundled edits. Handles with (0, 0) pin the parts that must stay.
-const std::vector<DemoLayer>& demo_layers() {
-  static const std::vector<DemoLayer> layers = {
-      {"big ears (front)",
-       0,
-       10,
-       20,
-       {{"left_ear_tip", 40, -30},
-        {"right_ear_tip", -40, -30},
-        {"belly", 0, 0},
-        {"left_foot", 0, 0},
-        {"right_foot", 0, 0},
-        {"chin", 0, 0}}},
-      {"long nose (side)",
-       90,
-       5,
-       20,
-       {{"nose_tip", -45, 4}, {"head_top", 0, 0}, {"belly", 0, 0}, {"tail", 0, 0}, {"left_foot", 0, 0}}},
-      {"waving arm (3/4 back)",
-       -135,
-       15,
-       25,
-       {{"right_hand", -15, -85},
-        {"head_top", 0, 0},
-        {"belly", 0, 0},
-        {"right_foot", 0, 0},
-        {"left_foot", 0, 0}}},
-  };
-  return layers;
-}
 
 std::string script_json(const HandleScript& s) {
   std::string out = "{\"handles\": [\n";
@@ -94,7 +53,7 @@ void run_demo(const std::string& dir, int frames, size_t splats) {
   const int size = 400;
   const OrbitParams cam_params = frame_model(s.model, {.fov_deg = 50.0, .width = size, .height = size});
 
-  for (const auto& dl : demo_layers()) {
+  for (const DemoEdit& dl : demo_edits()) {
     LayerRequest req;
     req.name = dl.name;
     req.view = {wrap_angle(deg_to_rad(dl.azimuth_deg)), deg_to_rad(dl.polar_deg)};
@@ -115,7 +74,7 @@ void run_demo(const std::string& dir, int frames, size_t splats) {
     write_image(d / ("edit" + std::to_string(s.project.layers.size() + 1) + ".rig.png"),
                 draw_rig_overlay(gl.renderer().render(seen, cam).rgba, layer.rig, true));
     std::printf("demo: layer %zu '%s' at %.0f,%.0f: %ld rig vertices, %zu handles (%s)\n",
-                s.project.layers.size() + 1, dl.name, dl.azimuth_deg, dl.polar_deg,
+                s.project.layers.size() + 1, dl.name.c_str(), dl.azimuth_deg, dl.polar_deg,
                 static_cast<long>(layer.rig.mesh.vertices.rows()), layer.rig.handles.size(),
                 script_name.c_str());
     s.project.layers.push_back(std::move(layer));

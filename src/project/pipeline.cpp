@@ -29,8 +29,20 @@ std::string layer_name(const LayerRequest& request, size_t layer_count) {
   return request.name.empty() ? "layer " + std::to_string(layer_count + 1) : request.name;
 }
 
+// A new layer's camera clip in units of its orbit radius: the identity up to r/3000 in front of the
+// camera, fully acting from r/3000 + r/300 on (1e-3 and 1e-2 world units at the default r = 3), so
+// the gate is the same at any scene scale (docs/design.md §2).
+constexpr double kMinDepthPerRadius = 1.0 / 3000.0;
+constexpr double kMinDepthFalloffPerRadius = 1.0 / 300.0;
+
 LayerDepth layer_depth(const LayerRequest& req) {
   LayerDepth d;
+  // A capture in millimetres gets the gate a metre-scale one gets (with fixed world units its ramp
+  // would be 1000× too steep there, and g' enters J).
+  if (std::isfinite(req.camera.radius) && req.camera.radius > 0.0) {
+    d.min_depth = kMinDepthPerRadius * req.camera.radius;
+    d.min_depth_falloff = kMinDepthFalloffPerRadius * req.camera.radius;
+  }
   if (req.depth_range) {
     d.use_range = true;
     d.near = (*req.depth_range)[0];

@@ -1,11 +1,14 @@
 // Runs the built `anamorph` program (ANAMORPH_CLI) for the CLI tests and collects its exit code and
-// output (stdout and stderr together).
+// output (stdout and stderr together); the CLI tests' fixture (a temporary folder per test).
 #pragma once
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <string>
 
 namespace cli_test {
@@ -27,5 +30,23 @@ inline RunResult run(const std::string& args) {
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
 }
+
+// A test in a fresh temporary folder of its own (named by the suite and the test), removed after it.
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const ::testing::TestInfo* t = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = std::filesystem::temp_directory_path() / ("anamorph_" + std::string(t->test_suite_name()) + "_" +
+                                                     std::to_string(::getpid()) + "_" + t->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  // True when the command failed because no headless GL context can be made here (the test skips,
+  // naming the reason: `if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;`).
+  static bool no_gl(const RunResult& r) { return r.code != 0 && r.out.find("EGL") != std::string::npos; }
+  std::filesystem::path dir_;
+};
 
 }  // namespace cli_test

@@ -26,23 +26,7 @@ namespace {
 using cli_test::run;
 using cli_test::RunResult;
 
-class Cli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("anamorph_cli_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  // Skips the test when no GL context can be made here (the message names the reason).
-  void require_gl(const RunResult& r) {
-    if (r.code != 0 && r.out.find("EGL") != std::string::npos)
-      GTEST_SKIP() << "no headless GL here: " << r.out;
-  }
-  fs::path dir_;
-};
+class Cli : public cli_test::CliTest {};
 
 size_t covered(const Image& mask) {
   size_t n = 0;
@@ -143,7 +127,7 @@ TEST_F(Cli, BadInputIsOneClearLineAndNonZeroExit) {
 TEST_F(Cli, RenderWritesImageAndMask) {
   const RunResult r =
       run("render demo-mesh --view 30,10 --size 96x80 -o " + path("a.png") + " --mask " + path("m.png"));
-  require_gl(r);
+  if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
   ASSERT_EQ(r.code, 0) << r.out;
   const Image img = read_image(path("a.png")), mask = read_image(path("m.png"), true);
   EXPECT_EQ(img.width, 96);
@@ -179,7 +163,7 @@ TEST_F(Cli, ProjectPipelineNewEditRenderBakeTurntable) {
   RunResult r =
       run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 20,20 --name ear --handles " +
           path("h.json"));
-  require_gl(r);
+  if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
   ASSERT_EQ(r.code, 0) << r.out;
   const Project p = load_project(proj);
   ASSERT_EQ(p.layers.size(), 1u);
@@ -263,7 +247,7 @@ TEST_F(Cli, UpAxisOfAProjectIsUndoneOnBake) {
   // rendering it as it is stored (upside down).
   const RunResult r1 =
       run("render " + data.string() + " -p " + proj + " --view 0,10 --size 96x96 -o " + path("p.png"));
-  require_gl(r1);
+  if (no_gl(r1)) GTEST_SKIP() << "no headless GL here: " << r1.out;
   ASSERT_EQ(r1.code, 0) << r1.out;
   ASSERT_EQ(run("render " + data.string() + " --up -y --view 0,10 --size 96x96 -o " + path("u.png")).code, 0);
   ASSERT_EQ(run("render " + data.string() + " --view 0,10 --size 96x96 -o " + path("s.png")).code, 0);
@@ -279,7 +263,7 @@ TEST_F(Cli, UpAxisOfAProjectIsUndoneOnBake) {
 
 TEST_F(Cli, DemoRunsTheWholePipeline) {
   const RunResult r = run("demo -o " + path("demo") + " --frames 3 --splats 20000");
-  require_gl(r);
+  if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
   ASSERT_EQ(r.code, 0) << r.out;
   for (const char* f : {"bun.anamorph.json", "edit1.handles.json", "edit1.rig.png", "contact_sheet.png",
                         "turntable.gif", "bun_front_view.ply"})
@@ -327,7 +311,7 @@ TEST_F(Cli, DemoRunsTheWholePipeline) {
 TEST_F(Cli, RigAndWarp) {
   RunResult r =
       run("rig demo-mesh --view 0,0 --size 160x160 -o " + path("r.json") + " --preview " + path("r.png"));
-  require_gl(r);
+  if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
   ASSERT_EQ(r.code, 0) << r.out;
   const Rig rig = load_rig(path("r.json"));
   EXPECT_EQ(rig.camera.width, 160);

@@ -39,13 +39,10 @@ std::string bytes_of(const fs::path& p) {
   return s.str();
 }
 
-class CliBadValues : public ::testing::Test {
+class CliBadValues : public cli_test::CliTest {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("anamorph_cli_bad_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    CliTest::SetUp();
     // The demo bunny with bad values in a few splats, and the same cloud cleaned by hand by the rules.
     const SplatCloud good = make_demo_splats({.splat_count = 4000, .sh_degree = 1});
     SplatCloud bad = good;

@@ -25,22 +25,7 @@ namespace {
 using cli_test::run;
 using cli_test::RunResult;
 
-class CliCamera : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("anamorph_cli_camera_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  void require_gl(const RunResult& r) {
-    if (r.code != 0 && r.out.find("EGL") != std::string::npos)
-      GTEST_SKIP() << "no headless GL here: " << r.out;
-  }
-  fs::path dir_;
-};
+class CliCamera : public cli_test::CliTest {};
 
 std::string xyz(const Eigen::Vector3d& p) {
   char buf[128];
@@ -97,7 +82,7 @@ TEST_F(CliCamera, TargetAndRadiusAreTakenAndKept) {
   const Model bun = make_demo_model(false);
   const OrbitParams framed = frame_model(bun, {.fov_deg = 40, .width = 96, .height = 96});
   RunResult r = run("render demo-mesh --view 20,10 --size 96x96 --fov 40 -o " + path("a.png"));
-  require_gl(r);
+  if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
   ASSERT_EQ(r.code, 0) << r.out;
   char radius[64];
   std::snprintf(radius, sizeof radius, "%.17g", framed.radius);
@@ -172,7 +157,7 @@ TEST_F(CliCamera, CameraInsideTheScene) {
   const Eigen::Vector3f eye(0, 0, 2);
   ASSERT_LT((eye - scene.bounds().center()).norm(), scene.bounds().radius());  // inside its bounding sphere
   RunResult r = run("rig " + model + cam + " -o " + path("r.json"));
-  require_gl(r);
+  if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(load_rig(path("r.json")).camera.radius, 2.0);
   const std::string proj = path("p.anamorph.json");
@@ -204,7 +189,7 @@ TEST_F(CliCamera, RigAndWarpTakeUp) {
   save_model(path("down.obj"), flipped);
   ASSERT_EQ(run("convert demo-mesh " + path("up.obj")).code, 0);
   RunResult r = run("rig " + path("up.obj") + " --view 0,0 --size 96x96 -o " + path("a.json"));
-  require_gl(r);
+  if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
   ASSERT_EQ(r.code, 0) << r.out;
   ASSERT_EQ(run("rig " + path("down.obj") + " --up -y --view 0,0 --size 96x96 -o " + path("b.json")).code, 0);
   ASSERT_EQ(run("rig " + path("down.obj") + " --view 0,0 --size 96x96 -o " + path("c.json")).code, 0);

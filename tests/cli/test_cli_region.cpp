@@ -27,19 +27,9 @@ namespace {
 using cli_test::run;
 using cli_test::RunResult;
 
-class CliRegion : public ::testing::Test {
+class CliRegion : public cli_test::CliTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("anamorph_cli_region_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
   void write(const std::string& name, const std::string& text) const { std::ofstream(path(name)) << text; }
-  bool no_gl(const RunResult& r) const { return r.code != 0 && r.out.find("EGL") != std::string::npos; }
-  fs::path dir_;
 };
 
 std::string slurp(const std::string& p) {

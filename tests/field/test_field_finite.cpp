@@ -26,6 +26,7 @@
 #include "anamorph/apply/apply_splats.h"
 #include "anamorph/apply/splat_deformer.h"
 #include "anamorph/field/analytic_warps.h"
+#include "anamorph/model/demo_edits.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
@@ -52,47 +53,6 @@ Image centre_mask(const Model& m, const Camera& c, const std::optional<Eigen::Ve
   return img;
 }
 
-struct DemoHandle {
-  const char* feature;
-  double dx, dy;
-};
-struct DemoEdit {
-  const char* name;
-  double az, el, width;
-  std::vector<DemoHandle> handles;
-};
-
-// The edits of `anamorph demo` (apps/cli/cmd_demo.cpp).
-const std::vector<DemoEdit>& demo_edits() {
-  static const std::vector<DemoEdit> edits = {
-      {"ears",
-       0,
-       10,
-       20,
-       {{"left_ear_tip", 40, -30},
-        {"right_ear_tip", -40, -30},
-        {"belly", 0, 0},
-        {"left_foot", 0, 0},
-        {"right_foot", 0, 0},
-        {"chin", 0, 0}}},
-      {"nose",
-       90,
-       5,
-       20,
-       {{"nose_tip", -45, 4}, {"head_top", 0, 0}, {"belly", 0, 0}, {"tail", 0, 0}, {"left_foot", 0, 0}}},
-      {"arm",
-       -135,
-       15,
-       25,
-       {{"right_hand", -15, -85},
-        {"head_top", 0, 0},
-        {"belly", 0, 0},
-        {"right_foot", 0, 0},
-        {"left_foot", 0, 0}}},
-  };
-  return edits;
-}
-
 // The demo bunny's splats (a few thousand, SH degree 3) with unit normals, so that every output of
 // the bake path is exercised.
 const Model& demo_model() {
@@ -116,15 +76,15 @@ const Project& demo_project() {
     proj.model_path = "demo:6000";
     const Model& model = demo_model();
     const OrbitParams cam = frame_model(model, {.fov_deg = 50.0, .width = 400, .height = 400});
-    for (const DemoEdit& e : demo_edits()) {
+    for (const DemoEdit& e : demo_edits()) {  // the edits of `anamorph demo`
       LayerRequest req;
       req.name = e.name;
-      req.view = {wrap_angle(deg_to_rad(e.az)), deg_to_rad(e.el)};
+      req.view = {wrap_angle(deg_to_rad(e.azimuth_deg)), deg_to_rad(e.polar_deg)};
       req.camera = cam;
-      req.basis.width_azimuth_deg = req.basis.width_polar_deg = e.width;
+      req.basis.width_azimuth_deg = req.basis.width_polar_deg = e.width_deg;
       const Camera c = make_orbit_camera(req.view, cam);
       HandleScript script;
-      for (const DemoHandle& h : e.handles)
+      for (const DemoHandleEdit& h : e.handles)
         script.handles.push_back({.at = c.project(demo_feature_point(h.feature).position.cast<double>()),
                                   .translate = {h.dx, h.dy}});
       proj.layers.push_back(author_layer(proj, model, req, script, centre_mask));

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "anamorph/core/error.h"
+#include "anamorph/model/demo_edits.h"
 #include "anamorph/model/demo_model.h"
 
 using namespace anamorph;
@@ -83,7 +84,8 @@ TEST(DemoModel, EveryPartIsClosedAndOutwardOriented) {
     EXPECT_EQ(inward, 0) << p.name << ": normals pointing inwards";
   }
   EXPECT_EQ(names.size(), parts.size()) << "part names are unique";
-  for (const char* n : {"head", "body", "nose", "left_ear", "right_ear", "left_eye", "left_arm", "right_leg", "tail"})
+  for (const char* n :
+       {"head", "body", "nose", "left_ear", "right_ear", "left_eye", "left_arm", "right_leg", "tail"})
     EXPECT_TRUE(names.count(n)) << n;
   const TriMesh all = make_demo_mesh();
   size_t nf = 0;
@@ -134,7 +136,8 @@ TEST(DemoModel, FeaturePointsLieOnTheSurface) {
 }
 
 TEST(DemoModel, SplatsAreDeterministicAndExactInCount) {
-  const SplatCloud a = make_demo_splats(small(7)), b = make_demo_splats(small(7)), c = make_demo_splats(small(8));
+  const SplatCloud a = make_demo_splats(small(7)), b = make_demo_splats(small(7)),
+                   c = make_demo_splats(small(8));
   ASSERT_EQ(a.size(), 30000u);
   EXPECT_EQ(a.positions, b.positions);
   EXPECT_EQ(a.rotations, b.rotations);
@@ -180,7 +183,8 @@ TEST(DemoModel, SplatsLieOnTheVisibleSurfaceWithItsOrientation) {
     misaligned += dot < 0.9f;
   }
   EXPECT_EQ(inside, 0) << "splats hidden inside another part";
-  EXPECT_LE(misaligned, checked / 100) << "of " << checked;  // right at part junctions the own part is ambiguous
+  EXPECT_LE(misaligned, checked / 100)
+      << "of " << checked;  // right at part junctions the own part is ambiguous
   EXPECT_GT(dot_sum / checked, 0.98);
   // Tangent scale ≈ spacing: a disc per (2σ)² of surface at most a few times over.
   const float sigma = s.scale(0).maxCoeff();
@@ -201,8 +205,10 @@ TEST(DemoModel, PartsHaveTheirColoursAndTheNoseIsGlossy) {
   size_t a_nose = 0;
   for (size_t i = 0; i < s.size(); ++i) {
     const Eigen::Vector3f p = s.positions.row(static_cast<Eigen::Index>(i));
-    if ((p - nose_tip).norm() < 0.015f) nose_dc += s.sh_dc.row(static_cast<Eigen::Index>(i)).transpose(), ++nose_n, a_nose = i;
-    if ((p - head_top).norm() < 0.03f) fur_dc += s.sh_dc.row(static_cast<Eigen::Index>(i)).transpose(), ++fur_n;
+    if ((p - nose_tip).norm() < 0.015f)
+      nose_dc += s.sh_dc.row(static_cast<Eigen::Index>(i)).transpose(), ++nose_n, a_nose = i;
+    if ((p - head_top).norm() < 0.03f)
+      fur_dc += s.sh_dc.row(static_cast<Eigen::Index>(i)).transpose(), ++fur_n;
   }
   ASSERT_GT(nose_n, 0);
   ASSERT_GT(fur_n, 0);
@@ -234,4 +240,22 @@ TEST(DemoModel, ModelAndOptionChecks) {
   EXPECT_THROW(make_demo_mesh({.mesh_resolution = 2}), InputError);
   EXPECT_THROW(make_demo_splats({.splat_count = 0}), InputError);
   EXPECT_THROW(make_demo_splats({.sh_degree = 4}), InputError);
+}
+
+// The demo's bundled edits (`anamorph demo`, and the field tests built on them) name feature points
+// that exist, and each layer both moves something and pins something (else BBW has nothing to hold).
+TEST(DemoModel, BundledEditsNameKnownFeaturesAndPinTheRest) {
+  ASSERT_EQ(demo_edits().size(), 3u);
+  std::set<std::string> names;
+  for (const DemoEdit& e : demo_edits()) {
+    EXPECT_TRUE(names.insert(e.name).second) << "two layers named " << e.name;
+    EXPECT_GT(e.width_deg, 0.0) << e.name;
+    int moving = 0, pinned = 0;
+    for (const DemoHandleEdit& h : e.handles) {
+      EXPECT_NO_THROW(demo_feature_point(h.feature)) << e.name << ": " << h.feature;
+      (h.dx != 0.0 || h.dy != 0.0 ? moving : pinned) += 1;
+    }
+    EXPECT_GE(moving, 1) << e.name;
+    EXPECT_GE(pinned, 2) << e.name;
+  }
 }

@@ -5,6 +5,9 @@
 #include <fstream>
 
 #include "anamorph/core/error.h"
+#include "anamorph/field/analytic_warps.h"
+#include "anamorph/field/lift.h"
+#include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
 #include "anamorph/rig/rig.h"
 
@@ -64,12 +67,14 @@ TEST(Project, RejectsBrokenAndNewerFiles) {
   EXPECT_THROW(project_from_json("{not json"), FormatError);
   EXPECT_THROW(project_from_json(R"({"format": "something-else"})"), FormatError);
   try {
-    project_from_json(R"({"format": "anamorph-project", "version": 99, "model": {"path": "demo"}, "layers": []})");
+    project_from_json(
+        R"({"format": "anamorph-project", "version": 99, "model": {"path": "demo"}, "layers": []})");
     FAIL();
   } catch (const FormatError& e) {
     EXPECT_NE(std::string(e.what()).find("newer"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(project_from_json(R"({"format": "anamorph-project", "version": 1, "layers": []})"), FormatError);
+  EXPECT_THROW(project_from_json(R"({"format": "anamorph-project", "version": 1, "layers": []})"),
+               FormatError);
   Project p;
   p.model_path = "demo";
   ProjectLayer l;
@@ -168,4 +173,39 @@ TEST(Project, BuildFieldReproducesRigAtItsView) {
   const Eigen::Vector2d uv = cam.project(out);
   const Eigen::Vector2d target = l.rig.handles[0].rest + l.rig.handles[0].translation;
   EXPECT_NEAR((uv - target).norm(), 0.0, 1e-6);
+}
+
+// A layer's camera clip scales with its orbit radius, so the same edit on the same scene in other
+// units (a capture in millimetres) is the same field, scaled: Φ_s(s·p) = s·Φ(p) and J_s(s·p) = J(p),
+// also for points in the clip's ramp just in front of the camera (where g' enters J). With the
+// clip in fixed world units this fails there by the whole displacement.
+TEST(LayerDepth, CameraClipScalesWithTheOrbitRadius) {
+  LayerRequest small, large;
+  small.camera = {.radius = 3.0, .width = 200, .height = 200};
+  large.camera = small.camera;
+  const double s = 1000.0;
+  large.camera.radius *= s;
+  const LayerDepth ds = layer_depth(small), dl = layer_depth(large);
+  EXPECT_DOUBLE_EQ(ds.min_depth, 1e-3);  // the earlier fixed values at the default radius
+  EXPECT_DOUBLE_EQ(ds.min_depth_falloff, 1e-2);
+  EXPECT_DOUBLE_EQ(dl.min_depth, s * ds.min_depth);
+  EXPECT_DOUBLE_EQ(dl.min_depth_falloff, s * ds.min_depth_falloff);
+
+  const OrbitView v{0.3, 0.1};
+  const Camera cs = make_orbit_camera(v, small.camera), cl = make_orbit_camera(v, large.camera);
+  const BumpWarp warp({100.0, 100.0}, 80.0, {25.0, -10.0});  // a drag at the image centre
+  const Eigen::Vector3d eye = cs.eye();
+  const Eigen::Vector3d forward = (small.camera.target - eye).normalized();
+  int in_ramp = 0;
+  for (double z : {5e-4, 2e-3, 6e-3, 1.05e-2, 0.5, 2.9}) {  // camera depths: clipped, ramp, full
+    const Eigen::Vector3d p = eye + z * forward + Eigen::Vector3d(0.2, -0.1, 0.05) * z;
+    Eigen::Matrix3d js, jl;
+    const Eigen::Vector3d fs = lift_world(warp, cs, ds, p, &js);
+    const Eigen::Vector3d fl = lift_world(warp, cl, dl, s * p, &jl);
+    EXPECT_LT((fl - s * fs).norm(), 1e-9 * s * (1.0 + p.norm())) << "z = " << z;
+    EXPECT_LT((jl - js).norm(), 1e-7 * (1.0 + js.norm())) << "z = " << z;
+    const double g = depth_gate(ds, cs.to_camera(p).z());
+    in_ramp += g > 0.0 && g < 1.0;
+  }
+  EXPECT_GE(in_ramp, 2) << "the check must reach into the clip's ramp";
 }
