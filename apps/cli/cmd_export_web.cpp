@@ -20,7 +20,7 @@ namespace {
 struct ExportWebArgs {
   std::string project, out;
   bool force = false;
-  std::string format = "ply";
+  std::string format = "spz";
   std::string size = "800x800";
   std::string web_dir;
 };
@@ -53,7 +53,8 @@ void add_export_web_command(CLI::App& app) {
   cmd->add_option("-o,--output", a->out, "Output folder (created; must not exist unless --force)")
       ->required();
   cmd->add_flag("--force", a->force, "Replace an earlier export in the output folder");
-  cmd->add_option("--format", a->format, "Model format in the export")
+  cmd->add_option("--format", a->format,
+                  "Model format in the export: spz (compact, quantised) or ply (full precision)")
       ->capture_default_str()
       ->check(CLI::IsMember({"ply", "spz"}));
   cmd->add_option("--size", a->size, "The page's canvas WIDTHxHEIGHT, px (the framing `render` uses)")

@@ -4,17 +4,21 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <set>
 #include <system_error>
 
 #include "anamorph/core/error.h"
 #include "anamorph/field/view_basis.h"
+#include "anamorph/field/view_triangulation.h"
 #include "anamorph/io/atomic_file.h"
+#include "anamorph/io/mesh_io.h"
 #include "anamorph/io/splat_io.h"
 #include "anamorph/model/framing.h"
 #include "anamorph/model/up_axis.h"
@@ -40,11 +44,15 @@ constexpr RuntimeFile kRuntimeFiles[] = {
     {"src/index.html", "index.html"},
     {"src/anamorph-field.js", "anamorph-field.js"},
     {"src/anamorph-player.js", "anamorph-player.js"},
+    {"src/anamorph-views.js", "anamorph-views.js"},
     {"node_modules/three/build/three.module.js", "vendor/three/three.module.js"},
     {"node_modules/three/build/three.core.js", "vendor/three/three.core.js"},
     {"node_modules/three/examples/jsm/postprocessing/Pass.js", "vendor/three/addons/postprocessing/Pass.js"},
     {"node_modules/three/examples/jsm/controls/OrbitControls.js",
      "vendor/three/addons/controls/OrbitControls.js"},
+    {"node_modules/three/examples/jsm/loaders/GLTFLoader.js", "vendor/three/addons/loaders/GLTFLoader.js"},
+    {"node_modules/three/examples/jsm/utils/BufferGeometryUtils.js",
+     "vendor/three/addons/utils/BufferGeometryUtils.js"},
     {"node_modules/three/LICENSE", "vendor/three/LICENSE"},
     {"node_modules/@sparkjsdev/spark/dist/spark.module.js", "vendor/spark/spark.module.js"},
     {"node_modules/@sparkjsdev/spark/LICENSE", "vendor/spark/LICENSE"},
@@ -111,6 +119,77 @@ void check_destination(const fs::path& out_dir, bool force) {
                      "); --force replaces only an export, never another folder");
 }
 
+// The VDG blend's key-view triangulation (field/view_triangulation.h) as the page needs it to compute
+// DeformationField::weights: the distinct unit directions (canonical order) then the virtual ones, the
+// hull's faces, each virtual direction's shares, and per triangulated view (the enabled layers' views,
+// then the automatic and the set identity views, as DeformationField builds it) its layer (-1 for an
+// identity view) and distinct direction. The page redoes face_weights on these in double precision.
+json vdg_json(const DeformationField& field) {
+  std::vector<Eigen::Vector3d> dirs;
+  std::vector<int> layer_of;
+  json target = nullptr;  // the first enabled layer's target (null: none, the orbit view as given)
+  for (size_t i = 0; i < field.layer_count(); ++i)
+    if (field.layer(i).enabled) {
+      const auto& t = field.layer(i).target;
+      if (layer_of.empty() && t) target = {t->x(), t->y(), t->z()};
+      dirs.push_back(orbit_direction(field.layer(i).view));
+      layer_of.push_back(static_cast<int>(i));
+    }
+  for (const auto* views : {&field.vdg_auto_identity_views(), &field.vdg_identity_views()})
+    for (const OrbitView& v : *views) {
+      dirs.push_back(orbit_direction(v));
+      layer_of.push_back(-1);
+    }
+  const ViewTriangulation tri(dirs);
+  const size_t real = tri.distinct_count(), all = real + tri.virtual_count();
+  json directions = json::array(), faces = json::array(), shares = json::array(), inputs = json::array();
+  for (size_t k = 0; k < all; ++k) {
+    const Eigen::Vector3d& d = tri.direction(k);
+    directions.push_back({d.x(), d.y(), d.z()});
+  }
+  for (size_t f = 0; f < tri.face_count(); ++f) faces.push_back(tri.face(f));
+  // As ViewTriangulation: a virtual direction's weight goes in equal shares to the real views it
+  // shares a face with (all of them when none).
+  for (size_t j = real; j < all; ++j) {
+    std::set<int> near;
+    for (size_t f = 0; f < tri.face_count(); ++f) {
+      const std::vector<int>& c = tri.face(f);
+      if (std::find(c.begin(), c.end(), static_cast<int>(j)) != c.end())
+        for (int k : c)
+          if (k < static_cast<int>(real)) near.insert(k);
+    }
+    if (near.empty())
+      for (size_t k = 0; k < real; ++k) near.insert(static_cast<int>(k));
+    json s = json::array();
+    for (int k : near) s.push_back({k, 1.0 / static_cast<double>(near.size())});
+    shares.push_back(s);
+  }
+  // Each view's distinct direction: the first one within ViewTriangulation's 1e-9 rad.
+  for (size_t i = 0; i < dirs.size(); ++i) {
+    const Eigen::Vector3d u = dirs[i].normalized();
+    int group = -1;
+    for (size_t k = 0; k < real && group < 0; ++k)
+      if (std::atan2(u.cross(tri.direction(k)).norm(), u.dot(tri.direction(k))) < 1e-9)
+        group = static_cast<int>(k);
+    inputs.push_back({{"layer", layer_of[i]}, {"group", group}});
+  }
+  const char* mode = real == 0                            ? "empty"
+                     : real == 1                          ? "single"
+                     : real == 2 && tri.face_count() == 0 ? "antipodal"
+                                                          : "faces";
+  return {{"target", target}, {"mode", mode},     {"directions", directions}, {"real", real},
+          {"faces", faces},   {"shares", shares}, {"views", inputs}};
+}
+
+// field.json's "model". Splats: .spz stores them in its RUB axes, (x, -y, -z) of the model's frame
+// (io/splat_io.h), and Spark keeps them as stored: flip_yz tells the page to turn them back.
+// Meshes: the triangle count lets the page check the file (GLB writing joins identical vertices).
+json model_json(const WebModelInfo& m) {
+  const bool glb = m.file.ends_with(".glb");
+  if (glb) return {{"file", m.file}, {"kind", "mesh"}, {"vertices", m.vertices}, {"triangles", m.triangles}};
+  return {{"file", m.file}, {"kind", "splats"}, {"splats", m.splats}, {"flip_yz", m.file.ends_with(".spz")}};
+}
+
 }  // namespace
 
 std::string web_field_binary(const FieldGpuData& d) {
@@ -131,10 +210,10 @@ std::string web_field_binary(const FieldGpuData& d) {
 }
 
 std::string web_field_manifest(const Project& project, const DeformationField& field, const FieldGpuData& d,
-                               const OrbitParams& framing, const std::string& model_file,
-                               size_t splat_count) {
+                               const OrbitParams& framing, const WebModelInfo& model) {
   const size_t layers_at = 32, uints_at = layers_at + 4 * d.layers.size();
   const size_t rest_at = uints_at + 4 * d.uints.size(), map_at = rest_at + 4 * d.tri_rest.size();
+  const bool vdg = field.options().mode == BlendMode::kVdg;
   json layers = json::array();
   for (size_t i = 0; i < project.layers.size(); ++i) {
     const ProjectLayer& l = project.layers[i];
@@ -167,20 +246,19 @@ std::string web_field_manifest(const Project& project, const DeformationField& f
          {{"layers", d.layers.size() / 4}, {"uints", d.uints.size()}, {"tri", d.tri_rest.size() / 4}}},
         {"cell_px", d.cell_px}}},
       {"shader", "field.glsl"},
-      {"blend", "composition"},
+      {"blend", vdg ? "vdg" : "composition"},
       {"weight_cutoff", field.options().weight_cutoff},
       {"max_active", kFieldGpuMaxActive},
-      {"model", {{"file", model_file}, {"splats", splat_count}}},
+      {"model", model_json(model)},
       {"framing", orbit_json(framing)},
       {"layers", layers}};
+  if (vdg) m["vdg"] = vdg_json(field);
   return m.dump(1) + "\n";
 }
 
 WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, const WebExportOptions& o) {
   if (out_dir.empty()) throw InputError("-o: an output folder is needed");
   check_destination(out_dir, o.force);
-  if (o.format == WebModelFormat::kSpz)
-    throw InputError("--format spz: the SPZ writer is not in this build yet; use --format ply");
   if (in.field_glsl.empty()) throw InputError("export-web: no field shader source");
   for (const RuntimeFile& f : kRuntimeFiles)
     if (!fs::exists(in.runtime_dir / f.from))
@@ -197,18 +275,16 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
     throw InputError("project '" + in.project_path.string() + "': its model '" + model_path +
                      "' changed since the project was made (checksum differs from " + project.model_checksum +
                      "); the layers would not fit it");
-  if (project.blend == BlendMode::kVdg)
-    throw InputError("project '" + in.project_path.string() +
-                     "': the VDG blend is not supported by the web player (composition only)");
   Model model = load_model_or_builtin(model_path);
   to_y_up(model, project.up);
-  if (model.has_meshes())
-    throw InputError("project '" + in.project_path.string() +
-                     "': meshes are not supported by the web player yet");
-  if (!model.has_splats())
-    throw InputError("project '" + in.project_path.string() + "': the model has no splats");
+  const bool mesh = model.has_meshes();
+  if (mesh && model.has_splats())
+    throw InputError("project '" + in.project_path.string() + "': the model '" + model_path +
+                     "' has both splats and meshes; the web player shows one kind");
+  if (!mesh && !model.has_splats())
+    throw InputError("project '" + in.project_path.string() + "': the model has no splats and no mesh");
   const size_t n = model.splats.size();
-  if (n > o.max_splats)
+  if (!mesh && n > o.max_splats)
     throw InputError("model '" + model_path + "' has " + std::to_string(n) +
                      " splats; WebGL2 textures hold at most " + std::to_string(o.max_splats) +
                      " (2048 x 2048 x 256 texels, Spark's packed layout)");
@@ -225,6 +301,20 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
                      " x " + std::to_string(o.max_texture_size));
   const OrbitParams framing = frame_model(model, {.width = o.width, .height = o.height});
 
+  // Splats: SPZ (the default) is the compact one, about a tenth of the PLY's size; Spark reads both.
+  // Meshes: one .glb (the --format applies to splats only), with normals for three.js's lit material.
+  const bool spz = !mesh && o.format == WebModelFormat::kSpz;
+  WebModelInfo info;
+  info.file = mesh ? "model.glb" : spz ? "model.spz" : "model.ply";
+  info.splats = n;
+  for (TriMesh& m : model.meshes) {
+    if (m.normals.rows() != m.vertices.rows()) m.normals = compute_vertex_normals(m);
+    info.vertices += static_cast<size_t>(m.vertices.rows());
+    info.triangles += static_cast<size_t>(m.faces.rows());
+  }
+  const std::string& model_file = info.file;
+  if (spz) check_spz_capacity(out_dir / model_file, n, model.splats.sh_degree);
+
   WebExportResult result;
   result.splats = n;
   result.layers = project.layers.size();
@@ -240,15 +330,21 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
     const std::string bin = web_field_binary(data);
     result.field_bytes = bin.size();
     write_bytes(tmp / "field.bin", bin);
-    write_bytes(tmp / "field.json", web_field_manifest(project, field, data, framing, "model.ply", n));
+    write_bytes(tmp / "field.json", web_field_manifest(project, field, data, framing, info));
     write_bytes(tmp / "field.glsl", in.field_glsl);
-    write_splats_ply(tmp / "model.ply", model.splats);
+    if (mesh)
+      write_meshes(tmp / model_file, model.meshes);
+    else if (spz)
+      write_splats_spz(tmp / model_file, model.splats);
+    else
+      write_splats_ply(tmp / model_file, model.splats);
     const json marker = {{"format", "anamorph-web-export"},
                          {"version", kWebFieldVersion},
                          {"project", fs::absolute(in.project_path).lexically_normal().string()}};
     write_bytes(tmp / kMarker, marker.dump(1) + "\n");
-    for (const char* f : {"field.bin", "field.json", "field.glsl", "model.ply", kMarker})
-      result.files.emplace_back(f);
+    for (const std::string& f : {std::string("field.bin"), std::string("field.json"),
+                                 std::string("field.glsl"), model_file, std::string(kMarker)})
+      result.files.push_back(f);
 
     // Into place: an earlier export is moved aside first and removed only once the new one is there.
     fs::path old;

@@ -1,9 +1,11 @@
-// The web export's library side: field.bin's layout and manifest, the folder written atomically, and
+// The web export's library side: field.bin's layout and manifest, the model (.spz by default, PLY, a
+// mesh as .glb), the VDG triangulation in the manifest, the folder written atomically, and
 // the refusals (existing folder, --force on a non-export, missing or changed model, too many splats,
 // missing runtime). The page itself is tested in a browser by tests/web/test_export_web.mjs.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +13,8 @@
 #include <sstream>
 
 #include "anamorph/core/error.h"
+#include "anamorph/field/view_basis.h"
+#include "anamorph/io/mesh_io.h"
 #include "anamorph/io/splat_io.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/project/web_export.h"
@@ -48,10 +52,12 @@ struct WebExport : ::testing::Test {
     // A stand-in runtime: the files export_web copies (their contents do not matter here).
     runtime = dir / "web";
     for (const char* f :
-         {"src/index.html", "src/anamorph-field.js", "src/anamorph-player.js",
+         {"src/index.html", "src/anamorph-field.js", "src/anamorph-player.js", "src/anamorph-views.js",
           "node_modules/three/build/three.module.js", "node_modules/three/build/three.core.js",
           "node_modules/three/examples/jsm/postprocessing/Pass.js",
-          "node_modules/three/examples/jsm/controls/OrbitControls.js", "node_modules/three/LICENSE",
+          "node_modules/three/examples/jsm/controls/OrbitControls.js",
+          "node_modules/three/examples/jsm/loaders/GLTFLoader.js",
+          "node_modules/three/examples/jsm/utils/BufferGeometryUtils.js", "node_modules/three/LICENSE",
           "node_modules/@sparkjsdev/spark/dist/spark.module.js", "node_modules/@sparkjsdev/spark/LICENSE"}) {
       fs::create_directories((runtime / f).parent_path());
       std::ofstream(runtime / f) << f;
@@ -90,11 +96,12 @@ TEST_F(WebExport, WritesTheFolderWithAConsistentBinaryAndManifest) {
   EXPECT_EQ(r.layers, 1u);
   for (const char* f :
        {"index.html", "anamorph-field.js", "anamorph-player.js", "field.glsl", "field.json", "field.bin",
-        "model.ply", "vendor/spark/spark.module.js", "vendor/three/three.module.js",
+        "model.spz", "vendor/spark/spark.module.js", "vendor/three/three.module.js",
         "vendor/three/addons/controls/OrbitControls.js", "anamorph-export.json"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
+  EXPECT_FALSE(fs::exists(out / "model.ply"));  // SPZ is the default
   EXPECT_EQ(slurp(out / "field.glsl"), "// field\n");
-  EXPECT_EQ(read_splats(out / "model.ply").size(), 500u);
+  EXPECT_EQ(read_splats(out / "model.spz").size(), 500u);
   // No temporary left beside it.
   for (const auto& e : fs::directory_iterator(dir))
     EXPECT_EQ(e.path().filename().string().find(".out.tmp"), std::string::npos);
@@ -127,7 +134,47 @@ TEST_F(WebExport, WritesTheFolderWithAConsistentBinaryAndManifest) {
   const double w = deg_to_rad(15.0);
   EXPECT_NEAR(m["layers"][0]["basis"]["sigma_azimuth"].get<double>(), 1.0 / (2 * w * w), 1e-9);
   EXPECT_EQ(m["model"]["splats"].get<size_t>(), 500u);
+  EXPECT_EQ(m["model"]["file"], "model.spz");
   EXPECT_EQ(m["framing"]["width"].get<int>(), 800);
+}
+
+// The .spz in the export reads back (with our reader) to the project's model within SPZ's quantisation
+// (io/splat_io.h): positions to 2^-12 (half a step after rounding), log scales to 1/16, opacity to 1/255
+// after the sigmoid, DC colour to 1/(0.15*255), rotations 9 bits per component; --format ply keeps it
+// exactly.
+TEST_F(WebExport, SpzModelReadsBackToTheModelWithinQuantisation) {
+  const SplatCloud model = read_splats(dir / "model.ply");
+  export_web(dir / "out", inputs());
+  const SplatCloud back = read_splats(dir / "out" / "model.spz");
+  ASSERT_EQ(back.size(), model.size());
+  ASSERT_EQ(back.sh_degree, model.sh_degree);
+  const auto sigmoid = [](float x) { return 1.0f / (1.0f + std::exp(-x)); };
+  float pos = 0, scale = 0, opacity = 0, colour = 0, angle = 0;
+  for (size_t i = 0; i < model.size(); ++i) {
+    const auto r = static_cast<Eigen::Index>(i);
+    pos = std::max(pos, (back.positions.row(r) - model.positions.row(r)).cwiseAbs().maxCoeff());
+    scale = std::max(scale, (back.log_scales.row(r) - model.log_scales.row(r)).cwiseAbs().maxCoeff());
+    opacity = std::max(opacity, std::abs(sigmoid(back.opacity_logits[r]) - sigmoid(model.opacity_logits[r])));
+    colour = std::max(colour, (back.sh_dc.row(r) - model.sh_dc.row(r)).cwiseAbs().maxCoeff());
+    angle = std::max(angle, back.unit_rotation(i).angularDistance(model.unit_rotation(i)));
+  }
+  EXPECT_LE(pos, 0.5f / 4096 + 1e-6f);
+  EXPECT_LE(scale, 0.5f / 16 + 1e-5f);
+  EXPECT_LE(opacity, 0.5f / 255 + 1e-5f);
+  EXPECT_LE(colour, 0.5f / (0.15f * 255) + 1e-5f);
+  EXPECT_LE(angle, 0.01f);       // 9 bits over [-1/sqrt 2, 1/sqrt 2] per component: < 0.6 degrees
+  EXPECT_GT(pos + scale, 0.0f);  // it is the quantised file, not a copy of the PLY
+  // The compact format is much smaller than the PLY of the same model.
+  EXPECT_LT(fs::file_size(dir / "out" / "model.spz"), fs::file_size(dir / "model.ply") / 3);
+
+  WebExportOptions ply;
+  ply.format = WebModelFormat::kPly;
+  export_web(dir / "out_ply", inputs(), ply);
+  EXPECT_FALSE(fs::exists(dir / "out_ply" / "model.spz"));
+  const SplatCloud same = read_splats(dir / "out_ply" / "model.ply");
+  EXPECT_EQ(same.positions, model.positions);
+  EXPECT_EQ(same.log_scales, model.log_scales);
+  EXPECT_EQ(nlohmann::json::parse(slurp(dir / "out_ply" / "field.json"))["model"]["file"], "model.ply");
 }
 
 TEST_F(WebExport, RefusesAnExistingFolderAndReplacesOnlyAnExport) {
@@ -173,4 +220,66 @@ TEST_F(WebExport, RefusesAMissingRuntimeNamingNpmCi) {
   const std::string e = error_of(dir / "out", in);
   EXPECT_NE(e.find("npm ci"), std::string::npos) << e;
   EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+// A VDG project exports (the VDG blend was refused before): the manifest names the blend and carries the
+// key-view triangulation the page needs to redo DeformationField's weights (each triangulated view's
+// layer, -1 for the automatic identity views; weights per distinct direction through the hull's faces).
+TEST_F(WebExport, VdgProjectCarriesItsKeyViewTriangulation) {
+  Project p = load_project(project_path);
+  p.blend = BlendMode::kVdg;
+  save_project(project_path, p);
+  export_web(dir / "out", inputs());
+  const auto m = nlohmann::json::parse(slurp(dir / "out" / "field.json"));
+  EXPECT_EQ(m["blend"], "vdg");
+  ASSERT_TRUE(m.contains("vdg"));
+  const auto& v = m["vdg"];
+  const DeformationField field = build_field(p);
+  ASSERT_EQ(v["views"].size(), 1 + field.vdg_auto_identity_views().size());
+  EXPECT_EQ(v["views"][0]["layer"], 0);
+  for (size_t i = 1; i < v["views"].size(); ++i) EXPECT_EQ(v["views"][i]["layer"], -1);
+  EXPECT_EQ(v["mode"], "faces");
+  EXPECT_GE(v["faces"].size(), 4u);
+  const size_t real = v["real"].get<size_t>();
+  EXPECT_EQ(v["shares"].size(), v["directions"].size() - real);
+  // The key view's own direction is one of the distinct directions, and its group points at it.
+  const Eigen::Vector3d key = orbit_direction(p.layers[0].rig.view);
+  const auto& d = v["directions"][v["views"][0]["group"].get<size_t>()];
+  EXPECT_NEAR((Eigen::Vector3d(d[0], d[1], d[2]) - key).norm(), 0.0, 1e-12);
+  // The composition manifest has no triangulation.
+  p.blend = BlendMode::kComposition;
+  save_project(project_path, p);
+  WebExportOptions force;
+  force.force = true;
+  export_web(dir / "out", inputs(), force);
+  const auto c = nlohmann::json::parse(slurp(dir / "out" / "field.json"));
+  EXPECT_EQ(c["blend"], "composition");
+  EXPECT_FALSE(c.contains("vdg"));
+}
+
+// A mesh project exports its mesh as one .glb (meshes were refused before) that reads back with its
+// triangles, and the manifest says "mesh" with the counts the page checks.
+TEST_F(WebExport, MeshProjectWritesAGlb) {
+  const fs::path mp = dir / "mesh.anamorph.json";
+  Project p = new_project("demo-mesh", mp);
+  ProjectLayer l;
+  l.name = "disc";
+  l.rig = disc_rig();
+  p.layers.push_back(l);
+  save_project(mp, p);
+  WebExportInputs in = inputs();
+  in.project_path = mp;
+  const WebExportResult r = export_web(dir / "out", in);
+  EXPECT_EQ(r.splats, 0u);
+  EXPECT_TRUE(fs::exists(dir / "out" / "model.glb"));
+  EXPECT_FALSE(fs::exists(dir / "out" / "model.spz"));
+  const auto m = nlohmann::json::parse(slurp(dir / "out" / "field.json"));
+  EXPECT_EQ(m["model"]["kind"], "mesh");
+  EXPECT_EQ(m["model"]["file"], "model.glb");
+  const std::vector<TriMesh> back = read_meshes(dir / "out" / "model.glb");
+  size_t tris = 0;
+  for (const TriMesh& t : back) tris += static_cast<size_t>(t.faces.rows());
+  EXPECT_EQ(m["model"]["triangles"].get<size_t>(), tris);
+  EXPECT_GT(tris, 100u);
+  for (const TriMesh& t : back) EXPECT_EQ(t.normals.rows(), t.vertices.rows());
 }

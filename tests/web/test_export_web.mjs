@@ -17,16 +17,28 @@
 // the silhouette is every pixel away from it. To show that the agreement is the FIELD's, the page's deformed image must
 // also be much closer to our deformed render than to our undeformed one at the key view (the edit is
 // visible), and equal to the page's own "original" image where no layer acts.
+// The demo is exported as .spz (the default): SPZ quantises positions to 2^-12, log scales to 1/16,
+// colours to ~1/38 and rotations to 9 bits, changes far below the tolerances above (each splat's size
+// by at most 3 %, its place by 1/8000 of a unit on a model ~1 unit tall); the depth-order scene uses
+// --format ply, so both formats are tested.
+// VDG: the page's weights (anamorph-views.js) equal DeformationField's (`benchmark --json`) within
+// 1e-9 at several views for a composition and a VDG project, and a VDG export matches `render -p`.
+// Meshes: three.js shades its own way (its lights and materials, not ours), so a mesh page is compared
+// with `render -p` by silhouette only: the XOR of the two masks over their union (MESH_XOR_TOL); the
+// undeformed page against the deformed render must miss that clearly at the key view.
 import { spawnSync } from "node:child_process";
-import { createReadStream, existsSync, mkdirSync, rmSync, statSync, writeFileSync } from "node:fs";
+import { createReadStream, existsSync, mkdirSync, readFileSync, rmSync, statSync, writeFileSync } from "node:fs";
 import { createServer } from "node:http";
 import { createRequire } from "node:module";
 import path from "node:path";
+import { pathToFileURL } from "node:url";
 import { readPng } from "./png.mjs";
 
 const MAD_TOL = 0.015;  // mean |web − ours| per channel, of full scale (measured: ≤ 0.003 demo, ≤ 0.009 donut)
 const IOU_TOL = 0.97;   // silhouettes, pixels further than 40/255 from the background (measured: ≥ 0.985)
 const BG = [0, 255, 0];
+const WEIGHT_TOL = 1e-9;  // JS vs C++ layer weights (both double precision, the same formulas)
+const MESH_XOR_TOL = 0.04;  // mesh silhouettes: |A xor B| / |A or B| (edge pixels: different rasterisers)
 const SIZE = 400;
 
 const args = {};
@@ -68,7 +80,7 @@ function compare(a, b) {
     inter += ca && cb;
     uni += ca || cb;
   }
-  return { mad: sum / (3 * n * 255), iou: uni ? inter / uni : 1 };
+  return { mad: sum / (3 * n * 255), iou: uni ? inter / uni : 1, xor: uni ? (uni - inter) / uni : 0 };
 }
 const fmt = (m) => `MAD ${m.mad.toFixed(4)}, IoU ${m.iou.toFixed(3)}`;
 function meanColour(img, cx, cy, r) {
@@ -107,7 +119,7 @@ function writePartsPly(file) {
 
 // ---- a static server for the work folder
 function serve(root) {
-  const types = { ".html": "text/html", ".js": "text/javascript", ".json": "application/json", ".glsl": "text/plain", ".png": "image/png" };
+  const types = { ".glb": "model/gltf-binary", ".html": "text/html", ".js": "text/javascript", ".json": "application/json", ".glsl": "text/plain", ".png": "image/png" };
   const server = createServer((req, res) => {
     const rel = decodeURIComponent(new URL(req.url, "http://x").pathname);
     const file = path.join(root, path.normalize(rel));
@@ -175,7 +187,7 @@ async function run(browser) {
   const exp = path.join(work, "exp");
   const r = anamorph(["export-web", project, "-o", exp, "--size", `${SIZE}x${SIZE}`]);
   check(/wrote .*20000 splats, 3 layers/.test(r.out), `export-web writes the demo (${r.out.trim()})`);
-  for (const f of ["index.html", "anamorph-field.js", "field.glsl", "field.json", "field.bin", "model.ply", "vendor/spark/spark.module.js", "vendor/three/three.module.js"])
+  for (const f of ["index.html", "anamorph-field.js", "anamorph-views.js", "field.glsl", "field.json", "field.bin", "model.spz", "vendor/spark/spark.module.js", "vendor/three/three.module.js", "vendor/three/addons/loaders/GLTFLoader.js"])
     check(existsSync(path.join(exp, f)), `export has ${f}`);
   const again = anamorph(["export-web", project, "-o", exp], { mayFail: true });
   check(again.code !== 0 && /exists.*--force/.test(again.out), `an existing folder is refused without --force (${again.out.trim()})`);
@@ -198,7 +210,46 @@ async function run(browser) {
   anamorph(["new", path.join(parts, "parts.ply"), "-o", partsProject]);
   anamorph(["edit", partsProject, "--add-layer", "--view", "0,0", "--handles", path.join(parts, "swap.handles.json"),
     "--width", "180,180", "--radius", "3", "--size", "400x400", "--fov", "50", "--name", "swap"]);
-  anamorph(["export-web", partsProject, "-o", path.join(work, "exp_parts"), "--size", `${SIZE}x${SIZE}`]);
+  anamorph(["export-web", partsProject, "-o", path.join(work, "exp_parts"), "--size", `${SIZE}x${SIZE}`, "--format", "ply"]);
+  check(existsSync(path.join(work, "exp_parts", "model.ply")), "--format ply writes model.ply");
+
+  // The same demo with the VDG blend, and a mesh project (the built-in mesh bunny, its ears pulled apart).
+  const vdgDir = path.join(work, "vdg");
+  mkdirSync(vdgDir);
+  const vdgProject = path.join(vdgDir, "bun.anamorph.json");
+  writeFileSync(vdgProject, readFileSync(project));
+  anamorph(["edit", vdgProject, "--blend", "vdg"]);
+  anamorph(["export-web", vdgProject, "-o", path.join(work, "exp_vdg"), "--size", `${SIZE}x${SIZE}`]);
+  const meshDir = path.join(work, "mesh");
+  mkdirSync(meshDir);
+  const meshProject = path.join(meshDir, "mesh.anamorph.json");
+  writeFileSync(path.join(meshDir, "ears.handles.json"), JSON.stringify({ handles: [
+    { at: [162, 51], translate: [-60, -30] }, { at: [238, 51], translate: [60, -30] },
+    { at: [200, 285] }, { at: [168, 349] }, { at: [232, 349] }, { at: [200, 210] },
+  ] }));
+  anamorph(["new", "demo-mesh", "-o", meshProject]);
+  anamorph(["edit", meshProject, "--add-layer", "--view", "0,10", "--width", "20,20", "--handles", path.join(meshDir, "ears.handles.json"),
+    "--size", "400x400", "--name", "ears"]);
+  const rm = anamorph(["export-web", meshProject, "-o", path.join(work, "exp_mesh"), "--size", `${SIZE}x${SIZE}`]);
+  check(existsSync(path.join(work, "exp_mesh", "model.glb")), `a mesh project exports its mesh as model.glb (${rm.out.trim()})`);
+
+  // The page's layer weights are DeformationField's (composition and VDG), at views around the sphere.
+  const views = await import(pathToFileURL(path.join(webDir, "src", "anamorph-views.js")).href);
+  for (const [name, proj, exp] of [["composition", project, "exp"], ["vdg", vdgProject, "exp_vdg"]]) {
+    const manifest = JSON.parse(readFileSync(path.join(work, exp, "field.json"), "utf8"));
+    const target = manifest.layers[0].camera.target;
+    let worst = 0, partial = 0;
+    for (const v of [[0, 10], [12, 10], [30, 8], [45, 7.5], [70, 20], [100, 5], [-120, 15], [-150, -20], [180, 10], [0, -80]]) {
+      const json = path.join(work, `weights_${name}.json`);
+      anamorph(["benchmark", proj, "--view", v.join(","), "--frames", "1", "--no-gpu", "--json", json]);
+      const ours = JSON.parse(readFileSync(json, "utf8")).layer_memory.map((l) => l.weight);
+      const eye = views.directionOf({ azimuth: (v[0] * Math.PI) / 180, polar: (v[1] * Math.PI) / 180 }).map((d, k) => target[k] + 3 * d);
+      const web = views.layerWeights(manifest, eye);
+      worst = Math.max(worst, ...web.map((w, i) => Math.abs(w - ours[i])));
+      partial += web.some((w) => w > 0.05 && w < 0.95);
+    }
+    check(worst <= WEIGHT_TOL && partial >= 2, `${name}: the page's layer weights are DeformationField's at 10 views (worst |difference| ${worst.toExponential(2)}, ${partial} views with a partial weight)`);
+  }
 
   // Our renders from the same cameras (the framing of `render` is the page's): one `render` per model and
   // project for all views (its contact sheet, SIZE × SIZE tiles, 4 to a row), cut into the views.
@@ -285,6 +336,43 @@ async function run(browser) {
     check(ours[0] > ours[2] + 80, "deformed, our renderer draws the red part in front");
     check(webDef[0] > webDef[2] + 80, "deformed, the page draws the red part in front: Spark sorts by the deformed centres");
     await pp.close();
+
+    // VDG: at a view between the front key view and its identity ring, a partial weight acts.
+    const vp = await openPage(browser, `${base}/exp_vdg/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`);
+    const vview = [12, 10];
+    const vweb = await shot(vp, path.join(work, "vdg_web.png"), vview, false);
+    const vacting = await vp.evaluate(() => window.anamorph.acting());
+    const vweborig = await shot(vp, path.join(work, "vdg_web_original.png"), vview, true);
+    const [vref] = refs(model, vdgProject, [vview], path.join(work, "vdg_ref.png"));
+    const [vcomp] = refs(model, project, [vview], path.join(work, "vdg_ref_composition.png"));
+    const vm = compare(vweb, vref), vedit = compare(vweb, vweborig), vcross = compare(vweb, vcomp), vrefcomp = compare(vref, vcomp);
+    console.log(`vdg (${vview}): web vs ours ${fmt(vm)}; web deformed vs undeformed ${fmt(vedit)}; web vs our composition ${fmt(vcross)} (ours vdg vs composition ${fmt(vrefcomp)}); acting ${JSON.stringify(vacting)}`);
+    check(vacting.weights.some((w) => w > 0.05 && w < 0.95), `vdg: a partial weight acts at ${vview} (${JSON.stringify(vacting.weights)})`);
+    check(vm.mad <= MAD_TOL && vm.iou >= IOU_TOL, `vdg: the page matches \`render -p\` of the VDG project (${fmt(vm)})`);
+    check(vedit.mad > 2 * vm.mad, `vdg: the page's edit shows (deformed vs undeformed MAD ${vedit.mad.toFixed(4)} > 2 x ${vm.mad.toFixed(4)})`);
+    await vp.close();
+
+    // Meshes: the page's silhouettes against `render -p` at the key view, halfway (a partial weight) and
+    // half a turn away; undeformed vs deformed must differ clearly at the key view.
+    const mp = await openPage(browser, `${base}/exp_mesh/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`);
+    const mviews = { key: [0, 10], half: [20, 10], turn: [180, 10] };
+    const mrefs = refs("demo-mesh", meshProject, Object.values(mviews), path.join(work, "mesh_ref.png"));
+    const mrefOrig = refs("demo-mesh", null, [mviews.key], path.join(work, "mesh_ref_original.png"))[0];
+    for (const [index, [name, v]] of Object.entries(mviews).entries()) {
+      const wd = await shot(mp, path.join(work, `mesh_web_${name}.png`), v, false);
+      const acting = await mp.evaluate(() => window.anamorph.acting());
+      const md = compare(wd, mrefs[index]);
+      console.log(`mesh ${name} (${v}): web vs ours deformed silhouette XOR ${md.xor.toFixed(4)}, IoU ${md.iou.toFixed(3)}; acting ${JSON.stringify(acting)}`);
+      check(md.xor <= MESH_XOR_TOL, `mesh ${name}: the page's silhouette matches \`render -p\` (XOR ${md.xor.toFixed(4)} <= ${MESH_XOR_TOL})`);
+      if (name === "half") check(acting.weights.length === 1 && acting.weights[0] > 0.2 && acting.weights[0] < 0.9, `mesh halfway: a partial weight acts (${acting.weights})`);
+      if (name === "key") {
+        const wo = await shot(mp, path.join(work, "mesh_web_key_original.png"), v, true);
+        const off = compare(wo, mrefs[index]), orig = compare(wo, mrefOrig);
+        console.log(`mesh key, field off: web original vs ours deformed XOR ${off.xor.toFixed(4)}; vs ours undeformed XOR ${orig.xor.toFixed(4)}`);
+        check(off.xor > 3 * MESH_XOR_TOL && orig.xor <= MESH_XOR_TOL, `mesh key: with the field off the page misses the deformed silhouette (XOR ${off.xor.toFixed(4)}) and matches the undeformed one (${orig.xor.toFixed(4)})`);
+      }
+    }
+    await mp.close();
 
     // A real capture: a layer that stretches the donut's top, checked at its key view and half a turn away.
     const donutPly = args.data ? path.join(path.resolve(args.data), "splats", "donut_fused.ply") : "";

@@ -1,83 +1,50 @@
-// Anamorph's view-dependent field in a three.js scene, on Spark's Gaussian-splat renderer.
+// Anamorph's view-dependent field in a three.js scene: Gaussian splats on Spark, meshes on three.js's own
+// materials, both running field.glsl, the one GLSL source our desktop renderer compiles too.
 //
-// The field runs on the GPU as a Spark per-splat modifier (a "dyno" with custom GLSL): field.glsl, the
-// one source our desktop renderer compiles too, evaluates f_v and its Jacobian J at every splat's rest
-// centre; the glue below turns J into the deformed Gaussian (Σ' = J Σ Jᵀ, re-expressed as Spark's
-// scales + rotation). Spark runs modifiers when it generates the frame's splats and sorts the generated
-// splats, so the depth order is that of the DEFORMED centres. Per view, this module computes on the CPU
-// what depends only on the view (which layers act, their weights B_k(v)) and hands it to the shader as
-// uniforms, exactly as the C++ DeformationField does (composition mode).
+// AnamorphField holds what splats and meshes share: the manifest, the field's tables as data textures,
+// the shader source and the uniforms it reads. Per view, it computes on the CPU what depends only on the
+// view (which layers act and their weights, for the composition and the VDG blend; anamorph-views.js,
+// as the C++ DeformationField does) and sets the uniforms; the GPU evaluates f_v and its Jacobian J.
+//   Splats: a Spark per-splat modifier (a "dyno" with custom GLSL) deforms every splat's centre and its
+//   Gaussian (Σ' = J Σ Jᵀ, re-expressed as Spark's scales + rotation). Spark runs modifiers when it
+//   generates the frame's splats and sorts the generated splats, so the depth order is that of the
+//   DEFORMED centres.
+//   Meshes (a .glb, loaded with GLTFLoader): the material's vertex stage (onBeforeCompile) moves each
+//   vertex by field_eval and turns its normal by the cofactor cof(J) n; the z-buffer orders them.
 //
-// In a page of your own (three.js + Spark, an import map for "three" and "@sparkjsdev/spark"):
+// In a page of your own (an import map for "three", "three/addons/" and "@sparkjsdev/spark"; for splats a
+// SparkRenderer in the scene, for meshes lights for the lit material):
 //   import { AnamorphModel } from "./anamorph-field.js";
 //   const model = await AnamorphModel.load("./");   // the export-web folder: field.json, field.glsl, model
 //   scene.add(model.mesh);                           // the field follows whatever camera renders it
+// model.mesh is a Spark SplatMesh (splat exports) or a three.js Group (mesh exports); model.original =
+// true shows the undeformed model.
 import * as THREE from "three";
+import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 import { SplatMesh, dyno } from "@sparkjsdev/spark";
+import { activeLayers, directionOf, viewOfDirection } from "./anamorph-views.js";
+
+export { activeLayers, basisWeight, layerWeights, wrapAngle } from "./anamorph-views.js";
 
 const MAX_ACTIVE = 64;  // the uniform arrays' size in field.glsl
-
-// Wraps an angle to (−π, π], as core/camera.h's wrap_angle.
-export function wrapAngle(a) {
-  let r = a - 2 * Math.PI * Math.round(a / (2 * Math.PI));
-  if (r <= -Math.PI) r += 2 * Math.PI;
-  if (r > Math.PI) r -= 2 * Math.PI;
-  return r;
-}
 
 // The orbit view (azimuth θ, elevation η; radians) of an eye around a target (camera.h's conventions:
 // eye = target + r (cos η sin θ, sin η, cos η cos θ), Y up, the front faces +Z).
 export function orbitViewOf(eye, target) {
-  const d = new THREE.Vector3().subVectors(eye, target);
-  const r = d.length();
-  if (!(r > 0)) return { azimuth: 0, polar: 0 };
-  return { azimuth: Math.atan2(d.x, d.z), polar: Math.asin(Math.max(-1, Math.min(1, d.y / r))) };
+  return viewOfDirection([eye.x - target.x, eye.y - target.y, eye.z - target.z]) ?? { azimuth: 0, polar: 0 };
 }
 
 // The eye of orbit view (θ, η) at radius r around target.
 export function orbitEye(view, radius, target) {
-  const c = Math.cos(view.polar);
-  return new THREE.Vector3(c * Math.sin(view.azimuth), Math.sin(view.polar), c * Math.cos(view.azimuth))
-    .multiplyScalar(radius)
-    .add(target);
+  return new THREE.Vector3(...directionOf(view)).multiplyScalar(radius).add(target);
 }
 
-function directionOf(v) {
-  const c = Math.cos(v.polar);
-  return [c * Math.sin(v.azimuth), Math.sin(v.polar), c * Math.cos(v.azimuth)];
-}
-
-// B_k(v) (field/view_basis.h): separable exp(−σθ Δθ² − ση Δη²) or geodesic exp(−σ angle²).
-export function basisWeight(basis, key, v) {
-  if (basis.kind === "geodesic") {
-    const a = directionOf(key), b = directionOf(v);
-    const dot = Math.max(-1, Math.min(1, a[0] * b[0] + a[1] * b[1] + a[2] * b[2]));
-    const ang = Math.acos(dot);
-    return Math.exp(-basis.sigma_azimuth * ang * ang);
-  }
-  const dt = wrapAngle(v.azimuth - key.azimuth), de = wrapAngle(v.polar - key.polar);
-  return Math.exp(-basis.sigma_azimuth * dt * dt - basis.sigma_polar * de * de);
-}
-
-// The acting layers at view v, in stacking order, with their weights (DeformationField::active_layers).
-export function activeLayers(manifest, v) {
-  const out = { layers: [], weights: [] };
-  manifest.layers.forEach((l, i) => {
-    if (!l.enabled) return;
-    const key = { azimuth: (l.view.azimuth_deg * Math.PI) / 180, polar: (l.view.polar_deg * Math.PI) / 180 };
-    const w = basisWeight(l.basis, key, v);
-    if (w > 0 && w >= manifest.weight_cutoff) {
-      out.layers.push(i);
-      out.weights.push(w);
-    }
-  });
-  if (out.layers.length > MAX_ACTIVE) throw new Error(`anamorph: ${out.layers.length} layers act at this view; the shader takes ${MAX_ACTIVE}`);
-  return out;
-}
-
-// Spark's Gsplat keeps scales and a rotation quaternion (x, y, z, w); the field gives J. The deformed
-// covariance M Mᵀ, M = J R diag(s), is diagonalised with field.glsl's own Jacobi rotations.
-const GLUE = `
+// Splats: Spark's Gsplat keeps scales and a rotation quaternion (x, y, z, w); the field gives J. The
+// deformed covariance M Mᵀ, M = J R diag(s), is diagonalised with field.glsl's own Jacobi rotations.
+// u_anamorph_axes: the file's axes relative to the model's frame ((1, −1, −1) for .spz, whose RUB axes
+// Spark keeps): the field acts in the model's frame, F J F in the file's.
+const SPLAT_GLUE = `
+uniform vec3 u_anamorph_axes;
 mat3 anamorph_quat_mat(vec4 q) {
   return mat3(1.0 - 2.0 * (q.y * q.y + q.z * q.z), 2.0 * (q.x * q.y + q.w * q.z), 2.0 * (q.x * q.z - q.w * q.y),
               2.0 * (q.x * q.y - q.w * q.z), 1.0 - 2.0 * (q.x * q.x + q.z * q.z), 2.0 * (q.y * q.z + q.w * q.x),
@@ -86,7 +53,9 @@ mat3 anamorph_quat_mat(vec4 q) {
 void anamorph_deform(inout vec3 center, inout vec3 scales, inout vec4 quat) {
   if (u_field_count == 0) return;
   mat3 J;
-  center = field_eval(center, J);
+  vec3 F = u_anamorph_axes;
+  center = F * field_eval(F * center, J);
+  J = mat3(F.x * F * J[0], F.y * F * J[1], F.z * F * J[2]);
   mat3 M = J * anamorph_quat_mat(normalize(quat)) * mat3(scales.x, 0.0, 0.0, 0.0, scales.y, 0.0, 0.0, 0.0, scales.z);
   mat3 S = M * transpose(M), V = mat3(1.0);
   for (int sweep = 0; sweep < 8; ++sweep) {
@@ -99,6 +68,30 @@ void anamorph_deform(inout vec3 center, inout vec3 scales, inout vec4 quat) {
   vec4 q = field_quaternion(V);  // (w, x, y, z)
   quat = vec4(q.y, q.z, q.w, q.x);
 }
+`;
+
+// Meshes: three.js's vertex chunks, with the deformed position and the cofactor normal (as deform_mesh
+// and field.glsl's ANAMORPH_FIELD_MESH entry). beginnormal_vertex runs before begin_vertex.
+const MESH_NORMAL = `
+vec3 objectNormal = vec3( normal );
+vec3 anamorph_position = position;
+if (u_field_count > 0) {
+  mat3 J;
+  anamorph_position = field_eval(position, J);
+  mat3 cof = mat3(cross(J[1], J[2]), cross(J[2], J[0]), cross(J[0], J[1]));
+  vec3 n = cof * objectNormal;
+  float len = length(n);
+  objectNormal = len > 0.0 ? n / len : objectNormal;
+}
+#ifdef USE_TANGENT
+  vec3 objectTangent = vec3( tangent.xyz );
+#endif
+`;
+const MESH_POSITION = `
+vec3 transformed = anamorph_position;
+#ifdef USE_ALPHAHASH
+  vPosition = vec3( position );
+#endif
 `;
 
 function dataTexture(data, width, rows, integer) {
@@ -114,7 +107,10 @@ function dataTexture(data, width, rows, integer) {
   return tex;
 }
 
-// The field: its manifest, its tables as textures, its shader, and the uniforms it sets per view.
+const urlIn = (base, f) => new URL(f, new URL(base, document.baseURI)).href;
+
+// The field: its manifest, its tables as textures, its shader, and the uniforms it sets per view. Shared
+// by the splat and the mesh models (one uniforms object: every material that uses it follows).
 export class AnamorphField {
   constructor(manifest, binary, glsl) {
     if (manifest.format !== "anamorph-web-field") throw new Error("anamorph: field.json is not an Anamorph web field");
@@ -124,10 +120,12 @@ export class AnamorphField {
     if (magic !== "ANMFIELD" || binary.byteLength !== manifest.bytes)
       throw new Error(`anamorph: ${manifest.binary} is not the field the manifest describes (${binary.byteLength} bytes, expected ${manifest.bytes})`);
     if (head.getUint32(8, true) !== manifest.version) throw new Error("anamorph: field.bin and field.json versions differ");
+    if (manifest.blend === "vdg" && !manifest.vdg) throw new Error("anamorph: field.json has the VDG blend but no key-view triangulation");
     const t = manifest.tables;
     const w = t.width;
     const at = t.offsets;
     this.manifest = manifest;
+    this.glsl = glsl;
     this.target = new THREE.Vector3(...manifest.framing.target);
     this.original = false;  // true: the undeformed model (the page's "original" toggle)
     this.active = new Int32Array(4 * 16);
@@ -141,13 +139,55 @@ export class AnamorphField {
       u_field_count: { value: 0 },
       u_field_active: { value: this.active },
       u_field_weight: { value: this.weights },
-      u_field_vdg: { value: 0 },
+      u_field_vdg: { value: manifest.blend === "vdg" ? 1 : 0 },
     };
+    this.eye = orbitEye({ azimuth: 0, polar: 0 }, manifest.framing.radius, this.target);
     this.view = { azimuth: 0, polar: 0 };
     this.acting = { layers: [], weights: [] };
-    const uniforms = this.uniforms;
-    const globals = [glsl, GLUE];
-    this.modifier = new dyno.Dyno({
+  }
+
+  static async load(base = "./") {
+    const get = async (f) => {
+      const r = await fetch(urlIn(base, f));
+      if (!r.ok) throw new Error(`anamorph: cannot load ${urlIn(base, f)}: ${r.status} ${r.statusText}`);
+      return r;
+    };
+    const manifest = await (await get("field.json")).json();
+    const [binary, glsl] = await Promise.all([
+      get(manifest.binary).then((r) => r.arrayBuffer()),
+      get(manifest.shader).then((r) => r.text()),
+    ]);
+    return new AnamorphField(manifest, binary, glsl);
+  }
+
+  // Sets the uniforms for a camera at `eye` (a THREE.Vector3 in the model's frame). Returns true when
+  // they changed.
+  setEye(eye) {
+    this.eye = eye.clone();
+    this.view = orbitViewOf(eye, this.target);
+    const acting = this.original ? { layers: [], weights: [] } : activeLayers(this.manifest, [eye.x, eye.y, eye.z]);
+    if (acting.layers.length > MAX_ACTIVE)
+      throw new Error(`anamorph: ${acting.layers.length} layers act at this view; the shader takes ${MAX_ACTIVE}`);
+    const same =
+      acting.layers.length === this.acting.layers.length &&
+      acting.layers.every((l, i) => l === this.acting.layers[i] && Math.fround(acting.weights[i]) === this.weights[i]);
+    if (same) return false;
+    this.acting = acting;
+    this.active.fill(0);
+    this.weights.fill(0);
+    acting.layers.forEach((l, i) => {
+      this.active[i] = l;
+      this.weights[i] = acting.weights[i];
+    });
+    this.uniforms.u_field_count.value = acting.layers.length;
+    return true;
+  }
+
+  // A Spark modifier that deforms a SplatMesh's splats; axes: the file's axes in the model's frame.
+  splatModifier(axes) {
+    const uniforms = { ...this.uniforms, u_anamorph_axes: { value: new THREE.Vector3(...axes) } };
+    const globals = [this.glsl, SPLAT_GLUE];
+    return new dyno.Dyno({
       inTypes: { gsplat: dyno.Gsplat },
       outTypes: { gsplat: dyno.Gsplat },
       generate: ({ inputs, outputs }) => ({
@@ -161,75 +201,92 @@ export class AnamorphField {
     });
   }
 
-  static async load(base = "./") {
-    const url = (f) => new URL(f, new URL(base, document.baseURI)).href;
-    const get = async (f) => {
-      const r = await fetch(url(f));
-      if (!r.ok) throw new Error(`anamorph: cannot load ${url(f)}: ${r.status} ${r.statusText}`);
-      return r;
+  // Makes a three.js material (any built-in one whose vertex shader uses the standard chunks) run the
+  // field in its vertex stage.
+  patchMaterial(material) {
+    const glsl = this.glsl, uniforms = this.uniforms;
+    material.onBeforeCompile = (shader) => {
+      Object.assign(shader.uniforms, uniforms);
+      shader.vertexShader = `${glsl}\n${shader.vertexShader}`
+        .replace("#include <beginnormal_vertex>", MESH_NORMAL)
+        .replace("#include <begin_vertex>", MESH_POSITION);
     };
-    const manifest = await (await get("field.json")).json();
-    const [binary, glsl] = await Promise.all([
-      get(manifest.binary).then((r) => r.arrayBuffer()),
-      get(manifest.shader).then((r) => r.text()),
-    ]);
-    return new AnamorphField(manifest, binary, glsl);
-  }
-
-  // Sets the uniforms for view v (radians). Returns true when they changed.
-  setView(v) {
-    const acting = this.original ? { layers: [], weights: [] } : activeLayers(this.manifest, v);
-    const same =
-      acting.layers.length === this.acting.layers.length &&
-      acting.layers.every((l, i) => l === this.acting.layers[i] && Math.fround(acting.weights[i]) === this.weights[i]);
-    this.view = v;
-    if (same) return false;
-    this.acting = acting;
-    this.active.fill(0);
-    this.weights.fill(0);
-    acting.layers.forEach((l, i) => {
-      this.active[i] = l;
-      this.weights[i] = acting.weights[i];
-    });
-    this.uniforms.u_field_count.value = acting.layers.length;
-    return true;
+    material.customProgramCacheKey = () => "anamorph-field";
+    material.needsUpdate = true;
+    return material;
   }
 }
 
-// A splat model with its field: `mesh` is a Spark SplatMesh whose splats the field deforms for the
-// camera that renders it (the view is that camera's direction from the model's centre, in the mesh's
-// own frame, so the mesh may be moved, turned and scaled in the scene).
+// A model with its field: `mesh` is what to add to the scene, deformed for the camera that renders it
+// (the view is that camera's position in the model's own frame, so it may be moved, turned and scaled).
 export class AnamorphModel {
-  constructor(field, mesh) {
+  constructor(field, mesh, frame) {
     this.field = field;
     this.mesh = mesh;
-    mesh.objectModifier = field.modifier;
-    const update = mesh.update.bind(mesh);
-    const toObject = new THREE.Matrix4(), eye = new THREE.Vector3();
-    mesh.update = (ctx) => {
-      mesh.updateMatrixWorld();
-      eye.setFromMatrixPosition(ctx.viewToWorld).applyMatrix4(toObject.copy(mesh.matrixWorld).invert());
-      if (field.setView(orbitViewOf(eye, field.target))) mesh.updateVersion();
-      update(ctx);
-    };
+    this.frame = frame;  // the object whose local frame is the model's
+  }
+
+  // The camera's position in the model's frame, from the camera's world matrix.
+  eyeOf(cameraWorld) {
+    this.frame.updateMatrixWorld();
+    const toModel = new THREE.Matrix4().copy(this.frame.matrixWorld).invert();
+    return new THREE.Vector3().setFromMatrixPosition(cameraWorld).applyMatrix4(toModel);
   }
 
   static async load(base = "./", options = {}) {
     const field = await AnamorphField.load(base);
-    const url = new URL(field.manifest.model.file, new URL(base, document.baseURI)).href;
-    const mesh = new SplatMesh({ url, ...options });
+    const m = field.manifest.model;
+    return m.kind === "mesh" ? AnamorphModel.#loadMesh(field, base) : AnamorphModel.#loadSplats(field, base, options);
+  }
+
+  static async #loadSplats(field, base, options) {
+    const m = field.manifest.model;
+    const mesh = new SplatMesh({ url: urlIn(base, m.file), ...options });
     await mesh.initialized;
     const n = mesh.packedSplats?.numSplats ?? mesh.numSplats;
-    if (n !== field.manifest.model.splats)
-      throw new Error(`anamorph: ${field.manifest.model.file} has ${n} splats, the field was made for ${field.manifest.model.splats}`);
-    return new AnamorphModel(field, mesh);
+    if (n !== m.splats) throw new Error(`anamorph: ${m.file} has ${n} splats, the field was made for ${m.splats}`);
+    // .spz keeps its RUB axes, (x, −y, −z) of the model's: turned back by half a turn about X.
+    const axes = m.flip_yz ? [1, -1, -1] : [1, 1, 1];
+    if (m.flip_yz) mesh.quaternion.set(1, 0, 0, 0);
+    const model = new AnamorphModel(field, mesh, mesh);
+    mesh.objectModifier = field.splatModifier(axes);
+    const update = mesh.update.bind(mesh);
+    const F = new THREE.Vector3(...axes);
+    mesh.update = (ctx) => {
+      // eyeOf gives the file's frame here (the mesh's own): F takes it to the model's.
+      if (field.setEye(model.eyeOf(ctx.viewToWorld).multiply(F))) mesh.updateVersion();
+      update(ctx);
+    };
+    model.changed = () => mesh.updateVersion();
+    return model;
+  }
+
+  static async #loadMesh(field, base) {
+    const m = field.manifest.model;
+    const gltf = await new GLTFLoader().loadAsync(urlIn(base, m.file));
+    const root = gltf.scene;
+    let vertices = 0;
+    const model = new AnamorphModel(field, root, root);
+    root.traverse((o) => {
+      if (!o.isMesh) return;
+      vertices += o.geometry.attributes.position.count;
+      o.frustumCulled = false;  // the deformed mesh may leave its rest bounds
+      const mats = Array.isArray(o.material) ? o.material : [o.material];
+      mats.forEach((mat) => field.patchMaterial(mat));
+      o.onBeforeRender = (_renderer, _scene, camera) => field.setEye(model.eyeOf(camera.matrixWorld));
+    });
+    if (vertices !== m.vertices)
+      throw new Error(`anamorph: ${m.file} has ${vertices} vertices, the field was made for ${m.vertices}`);
+    model.changed = () => {};
+    return model;
   }
 
   // Shows the undeformed model (true) or the field's (false).
   set original(on) {
     this.field.original = !!on;
-    this.field.setView(this.field.view);
-    this.mesh.updateVersion();
+    this.field.acting = { layers: [null], weights: [] };  // differs from any: setEye rewrites the uniforms
+    this.field.setEye(this.field.eye);
+    this.changed();
   }
   get original() {
     return this.field.original;

@@ -1,4 +1,4 @@
-// The export's page: the model on Spark, orbit/zoom around it (as the studio's free view), a button per
+// The export's page: the model (splats on Spark, or a lit mesh), orbit/zoom around it (as the studio's free view), a button per
 // layer that flies to its key view, an "original" toggle. URL parameters: ?view=AZ,POLAR (degrees),
 // &size=WxH (a fixed canvas instead of the window), &bg=R,G,B (background, 0..1; white by default),
 // &clean (no controls drawn: for screenshots).
@@ -31,10 +31,19 @@ async function main() {
   const bg = params.get("bg")?.split(",").map(Number);
   scene.background = bg && bg.length === 3 && bg.every(Number.isFinite) ? new THREE.Color(...bg) : new THREE.Color(1, 1, 1);
   document.body.style.background = `#${scene.background.getHexString()}`;
-  const spark = new SparkRenderer({ renderer });
-  scene.add(spark);
-
   const model = await AnamorphModel.load("./");
+  const isMesh = model.field.manifest.model.kind === "mesh";
+  let spark = null;
+  if (isMesh) {
+    // A key light from above the viewer and a soft fill (three.js shades; only the shape is the field's).
+    scene.add(new THREE.HemisphereLight(0xffffff, 0x808080, 1.5));
+    const sun = new THREE.DirectionalLight(0xffffff, 1.5);
+    sun.position.set(0.5, 1, 1);
+    scene.add(sun);
+  } else {
+    spark = new SparkRenderer({ renderer });
+    scene.add(spark);
+  }
   const framing = model.field.manifest.framing;
   const target = new THREE.Vector3(...framing.target);
   const camera = new THREE.PerspectiveCamera(framing.fov_deg, 1, framing.radius * 0.01, framing.radius * 100);
@@ -93,7 +102,7 @@ async function main() {
   const settled = async () => {
     const waitFrames = (n) => new Promise((res) => { const f0 = frames; const tick = () => (frames >= f0 + n ? res() : requestAnimationFrame(tick)); tick(); });
     await waitFrames(3);
-    for (let i = 0; i < 600 && (spark.sorting || spark.sortDirty); ++i) await waitFrames(1);
+    for (let i = 0; spark && i < 600 && (spark.sorting || spark.sortDirty); ++i) await waitFrames(1);
     await waitFrames(3);
   };
   window.anamorph = {

@@ -1,15 +1,19 @@
 // The web export (`anamorph export-web`): a self-contained folder that any static web server can serve,
 // in which the view-dependent field stays live in a browser. The page runs the one GLSL source of the
 // field (render/shaders/field.glsl) inside Spark, a three.js Gaussian-splat renderer, as a per-splat
-// modifier; Spark depth-sorts the splats after its modifiers run, i.e. by their deformed centres.
+// modifier; Spark depth-sorts the splats after its modifiers run, i.e. by their deformed centres. A mesh
+// model runs the same source in a three.js material's vertex stage (positions and cofactor normals).
 //
 // The folder (written to a temporary next to it and renamed into place, so it is complete or absent):
 //   index.html            the player page (orbit/zoom, a button per layer's key view, "original" toggle)
-//   anamorph-field.js     the ES module: loads the field and adds it to a Spark SplatMesh
+//   anamorph-field.js     the ES module: loads the field and the model (a Spark SplatMesh or a glTF mesh)
+//   anamorph-views.js     which layers act at a view and their weights (composition and VDG), as C++
 //   anamorph-player.js    the page's own script
 //   field.glsl            the field's GLSL source, exactly as the desktop renderer compiles it
 //   field.json            the manifest (below); field.bin the tables (below)
-//   model.ply             the model, Y-up, as the project's layers were authored on it
+//   model.spz | model.ply the model, Y-up, as the project's layers were authored on it: Niantic .spz
+//   | model.glb           (version 3, the default: compact, quantised as io/splat_io.h says) or PLY;
+//                         a mesh model as one binary glTF (normals included), for three.js's GLTFLoader
 //   vendor/               three.js and Spark, copied from web/node_modules (with their licences)
 //   anamorph-export.json  marks the folder as an export (so --force only ever replaces an export)
 //
@@ -20,7 +24,9 @@
 // binary, its size and the tables' offsets, the blend mode, the weight cutoff, the page's framing (orbit
 // target, radius, vertical fov, size) and per layer its name, enabled flag, key view (degrees), the basis
 // (kind, σ_θ, σ_η: B = exp(−σ_θ Δθ² − σ_η Δη²), or exp(−σ_θ angle²) for the geodesic kind) and the
-// rig's own orbit camera.
+// rig's own orbit camera (whose target B_k is measured about); "model" (file, kind "splats" with the
+// count and flip_yz for SPZ's axes, or "mesh" with vertex and triangle counts); for the VDG blend, "vdg":
+// the key-view triangulation (directions, hull faces, virtual directions' shares, each view's layer).
 #pragma once
 
 #include <cstddef>
@@ -48,7 +54,7 @@ enum class WebModelFormat { kPly, kSpz };
 
 struct WebExportOptions {
   bool force = false;  // replace an existing export (never any other folder)
-  WebModelFormat format = WebModelFormat::kPly;
+  WebModelFormat format = WebModelFormat::kSpz;
   int width = 800, height = 800;              // the page's canvas (the framing of `render`), px
   size_t max_splats = kWebMaxSplats;          // refuse bigger models (InputError naming the limit)
   int max_texture_size = kWebMaxTextureSize;  // the field tables' width and most rows
@@ -72,17 +78,23 @@ struct WebExportResult {
 
 // Loads the project, checks its model (InputError when it is missing or its checksum differs from the
 // project's), and writes the export to out_dir. InputError for an existing out_dir without force, a
-// non-export folder even with force, a mesh model (not supported by the web player yet), the VDG
-// blend (the player computes composition weights only), a model beyond options.max_splats or field
+// non-export folder even with force, a model with both splats and meshes, a splat model beyond
+// options.max_splats or field
 // tables beyond options.max_texture_size (both name the limit), a missing runtime (names `npm ci`).
 WebExportResult export_web(const std::filesystem::path& out_dir, const WebExportInputs& inputs,
                            const WebExportOptions& options = {});
 
 // The field tables as field.bin's bytes (the layout above).
 std::string web_field_binary(const FieldGpuData& data);
+// The model file of an export: splats (model.spz / model.ply) or meshes (model.glb).
+struct WebModelInfo {
+  std::string file;
+  size_t splats = 0;
+  size_t vertices = 0, triangles = 0;  // meshes, all of them together
+};
 // field.json's text for a project, its field's packed tables, the framing of the page and the model's file.
 std::string web_field_manifest(const Project& project, const DeformationField& field,
                                const FieldGpuData& data, const OrbitParams& framing,
-                               const std::string& model_file, size_t splat_count);
+                               const WebModelInfo& model);
 
 }  // namespace anamorph
