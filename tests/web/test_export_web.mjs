@@ -38,7 +38,7 @@ const MAD_TOL = 0.015;  // mean |web − ours| per channel, of full scale (measu
 const IOU_TOL = 0.97;   // silhouettes, pixels further than 40/255 from the background (measured: ≥ 0.985)
 const BG = [0, 255, 0];
 const WEIGHT_TOL = 1e-9;  // JS vs C++ layer weights (both double precision, the same formulas)
-const MESH_XOR_TOL = 0.04;  // mesh silhouettes: |A xor B| / |A or B| (edge pixels: different rasterisers)
+const MESH_XOR_TOL = 0.01;  // mesh silhouettes: |A xor B| / |A or B|, edge pixels only (measured ≤ 0.001)
 const SIZE = 400;
 
 const args = {};
@@ -349,6 +349,7 @@ async function run(browser) {
     console.log(`vdg (${vview}): web vs ours ${fmt(vm)}; web deformed vs undeformed ${fmt(vedit)}; web vs our composition ${fmt(vcross)} (ours vdg vs composition ${fmt(vrefcomp)}); acting ${JSON.stringify(vacting)}`);
     check(vacting.weights.some((w) => w > 0.05 && w < 0.95), `vdg: a partial weight acts at ${vview} (${JSON.stringify(vacting.weights)})`);
     check(vm.mad <= MAD_TOL && vm.iou >= IOU_TOL, `vdg: the page matches \`render -p\` of the VDG project (${fmt(vm)})`);
+    check(vm.mad < vcross.mad, `vdg: the page is nearer our VDG render (MAD ${vm.mad.toFixed(4)}) than our composition one (${vcross.mad.toFixed(4)})`);
     check(vedit.mad > 2 * vm.mad, `vdg: the page's edit shows (deformed vs undeformed MAD ${vedit.mad.toFixed(4)} > 2 x ${vm.mad.toFixed(4)})`);
     await vp.close();
 

@@ -18,7 +18,8 @@
 //   const model = await AnamorphModel.load("./");   // the export-web folder: field.json, field.glsl, model
 //   scene.add(model.mesh);                           // the field follows whatever camera renders it
 // model.mesh is a Spark SplatMesh (splat exports) or a three.js Group (mesh exports); model.original =
-// true shows the undeformed model.
+// true shows the undeformed model. A .spz SplatMesh is turned half a turn about X (SPZ's axes): to place
+// the model, put model.mesh in a Group and move, turn or scale the group.
 import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 import { SplatMesh, dyno } from "@sparkjsdev/spark";
@@ -265,18 +266,20 @@ export class AnamorphModel {
     const m = field.manifest.model;
     const gltf = await new GLTFLoader().loadAsync(urlIn(base, m.file));
     const root = gltf.scene;
-    let vertices = 0;
+    let triangles = 0;
     const model = new AnamorphModel(field, root, root);
     root.traverse((o) => {
       if (!o.isMesh) return;
-      vertices += o.geometry.attributes.position.count;
+      const g = o.geometry;
+      triangles += (g.index ? g.index.count : g.attributes.position.count) / 3;
       o.frustumCulled = false;  // the deformed mesh may leave its rest bounds
       const mats = Array.isArray(o.material) ? o.material : [o.material];
       mats.forEach((mat) => field.patchMaterial(mat));
       o.onBeforeRender = (_renderer, _scene, camera) => field.setEye(model.eyeOf(camera.matrixWorld));
     });
-    if (vertices !== m.vertices)
-      throw new Error(`anamorph: ${m.file} has ${vertices} vertices, the field was made for ${m.vertices}`);
+    // Triangles, not vertices: writing the .glb joins identical vertices but keeps every triangle.
+    if (triangles !== m.triangles)
+      throw new Error(`anamorph: ${m.file} has ${triangles} triangles, the field was made for ${m.triangles}`);
     model.changed = () => {};
     return model;
   }
