@@ -119,6 +119,8 @@ void App::open_now(const std::string& path_or_name) {
 
 void App::refresh_model() {
   framing_ = frame_model(doc_->model(), framing_options(options_.rig_size));
+  free_target_ = framing_.target;
+  free_radius_scale_ = 1.0;
   preview_target_ = options_.preview_splats;
   preview_ = preview_target_ > 0 && doc_->model().splats.size() > preview_target_
                  ? preview_model(doc_->model(), preview_target_)
@@ -203,7 +205,7 @@ void App::new_layer_here(const std::string& name) {
   LayerRequest r;
   r.name = name;
   r.view = free_view_;
-  r.camera = framing_;
+  r.camera = free_params_at(options_.rig_size);  // the free camera: target, radius and zoom
   LayerSeed seed;
   try {
     seed = doc_->seed_layer(r);  // renders the mask: GL, UI thread
@@ -239,7 +241,10 @@ void App::set_free_view(const OrbitView& v) {
 
 void App::go_to_layer_view(size_t layer) {
   if (layer >= doc_->project().layers.size()) return;
-  set_free_view(doc_->project().layers[layer].rig.view);
+  const Rig& rig = doc_->project().layers[layer].rig;
+  set_free_view(rig.view);
+  free_target_ = rig.camera.target;  // a layer keeps its own camera
+  free_radius_scale_ = rig.camera.radius / framing_.radius;
 }
 
 void App::undo() {
@@ -278,6 +283,8 @@ void App::shortcuts() {
   if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_O, false)) ask_open_ = true;
   if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_Q, false)) request_quit();
   if (!ctrl && ImGui::IsKeyPressed(GLFW_KEY_N, false)) new_layer_here("");
+  if (!ctrl && ImGui::IsKeyPressed(GLFW_KEY_F, false)) frame_region();
+  if (!ctrl && ImGui::IsKeyPressed(GLFW_KEY_HOME, false)) frame_all();
   if (!ctrl && ImGui::IsKeyPressed(GLFW_KEY_DELETE, false) && doc_->selection().layer &&
       doc_->selection().handle)
     remove_handle(*doc_->selection().handle);
@@ -294,9 +301,10 @@ void App::tick_autosave() {
 
 void App::bake(const std::string& path) {
   const OrbitView v = free_view_;
+  const FieldView fv(v, free_params());
   auto model = std::make_shared<Model>();
-  start_job("baking", [this, v, model, path]() -> std::function<void()> {
-    doc_->deformed(v, *model);              // read-only use of the document: edits are locked while busy
+  start_job("baking", [this, v, fv, model, path]() -> std::function<void()> {
+    doc_->deformed(fv, *model);             // read-only use of the document: edits are locked while busy
     from_y_up(*model, doc_->project().up);  // back to the model file's own frame
     save_model(path, *model);
     return [this, path, v] {
@@ -334,8 +342,8 @@ void App::export_turntable_step() {
     const OrbitView v{wrap_angle(free_view_.azimuth + 2 * M_PI * t.done / t.frames), free_view_.polar};
     OrbitParams p = free_params();
     p.width = p.height = t.size;
-    const Image img =
-        t.draw->render(doc_->field(), v, make_orbit_camera(v, p)).rgba;  // the field at this frame's view
+    const Image img = t.draw->render(doc_->field(), FieldView(v, p), make_orbit_camera(v, p))
+                          .rgba;  // the field at this frame's view
     t.writer->add_frame(img);
     if (++t.done == t.frames) {
       t.writer->finish();

@@ -94,8 +94,25 @@ class App {
   // Pane 1's region tools: restrict the selected layer to a lasso polygon or to the part under a pixel
   // (px in the layer image), or lift the restriction; one undoable step each.
   void set_region(const RegionRequest& region);
+  void lasso_region(std::vector<Eigen::Vector2d> polygon);  // the lasso tool released (layer px)
+  void pick_part(const Eigen::Vector2d& px);                // the "pick part" tool clicked (layer px)
+  // The free view's radius, × the default framing's (the mouse wheel), clamped to [0.02, 20].
+  void set_zoom(double radius_scale);
   void select_layer(std::optional<size_t> layer);
   void set_free_view(const OrbitView& v);
+  // "Frame this": a double-click at px (image px of the pane at its full size) in pane 2 (the layer's
+  // view), 3 or 4 (the free view): the free view orbits about the point of the model shown there
+  // (pick_surface on the model as that pane draws it), keeping its direction (pane 2: the layer's) and
+  // standing at the point's depth, so the point slides to the pane's centre at the same size. Nothing
+  // there: a status message and no change. Returns whether the view moved.
+  bool frame_point(int pane, const Eigen::Vector2d& px);
+  // The free view fits what the selected layer acts on (its region, else its silhouette; the bulk
+  // rule), keeping its direction (View > Frame region, F).
+  void frame_region();
+  // Back to the model's default framing (frame_model: the bulk's centre and radius; View > Frame all,
+  // Home).
+  void frame_all();
+  const Eigen::Vector3d& free_target() const { return free_target_; }
   void go_to_layer_view(size_t layer);
   void undo();
   void redo();
@@ -134,6 +151,7 @@ class App {
   void draw_layer_overlay(const Eigen::Vector2f& origin, float scale);
   void pane_input(int pane, const Eigen::Vector2f& origin, float scale);
   OrbitParams free_params() const;
+  OrbitParams free_params_at(int size) const;  // the free camera at size × size px (new layers: rig size)
   std::optional<size_t> handle_near(const Eigen::Vector2d& px, double radius_px) const;
   Image pane_image(int pane);
   // panels.cpp
@@ -152,8 +170,9 @@ class App {
   std::unique_ptr<Document> doc_;
   PaneRender layer_pane_, free_pane_, original_pane_;
   OrbitView free_view_{0.0, 0.17};
-  double free_radius_scale_ = 1.0;
-  OrbitParams framing_;        // frame_model of the document's model at rig size
+  double free_radius_scale_ = 1.0;  // the free view's radius, × framing_.radius (wheel, "frame this")
+  Eigen::Vector3d free_target_ = Eigen::Vector3d::Zero();  // its orbit target (framing_'s at open)
+  OrbitParams framing_;                                    // frame_model of the document's model at rig size
   Model preview_;              // preview_model of the document's model (empty: not needed)
   size_t preview_target_ = 0;  // its splat count (--preview-splats, lowered by adapt_preview)
   uint64_t preview_gen_ = 0;   // bumped when preview_ is rebuilt

@@ -68,6 +68,10 @@ void App::draw_menu() {
     for (int i = 0; i <= 4; ++i)
       if (ImGui::MenuItem(names[i], i == 0 ? "Esc" : nullptr, maximized_ == i)) maximized_ = i;
     if (ImGui::MenuItem("Reset zoom")) free_radius_scale_ = 1.0;
+    if (ImGui::MenuItem("Frame region", "F", false, doc_->selection().layer.has_value())) frame_region();
+    if (ImGui::MenuItem("Frame all", "Home")) frame_all();
+    if (ImGui::IsItemHovered())
+      ImGui::SetTooltip("Double-click a point in pane 2, 3 or 4 to orbit about it (\"frame this\")");
     if (ImGui::MenuItem("Reference image...")) ask_reference_ = true;
     if (ImGui::BeginMenu("Field")) {
       static const std::pair<FieldPath, const char*> paths[] = {
@@ -86,7 +90,7 @@ void App::draw_menu() {
 
 void App::draw_layers_panel() {
   const Project& p = doc_->project();
-  const auto weights = doc_->field().weights(free_view_);
+  const auto weights = doc_->field().weights(FieldView(free_view_, free_params()));
   const bool locked = busy();
   if (locked) ImGui::BeginDisabled();
   if (ImGui::Button("New layer here")) new_layer_here("");
@@ -220,6 +224,14 @@ void App::draw_view_sphere() {
   const ImVec2 cam = at(free_view_.azimuth, free_view_.polar);
   dl->AddLine(ImVec2(cam.x - 6, cam.y), ImVec2(cam.x + 6, cam.y), IM_COL32(255, 80, 80, 255), 2.f);
   dl->AddLine(ImVec2(cam.x, cam.y - 6), ImVec2(cam.x, cam.y + 6), IM_COL32(255, 80, 80, 255), 2.f);
+  // B_k of the selected layer follows the camera's direction about the layer's own target: where the
+  // free camera stands as that layer sees it (a ring, when the free view orbits another point).
+  if (const auto sl = doc_->selection().layer; sl && *sl < p.layers.size()) {
+    const OrbitView about = FieldView(free_view_, free_params()).about(p.layers[*sl].rig.camera.target);
+    if (std::abs(wrap_angle(about.azimuth - free_view_.azimuth)) + std::abs(about.polar - free_view_.polar) >
+        deg_to_rad(0.5))
+      dl->AddCircle(at(about.azimuth, about.polar), 6.f, IM_COL32(255, 80, 80, 255), 0, 2.f);
+  }
   ImGui::InvisibleButton("sphere", ImVec2(w, h));
   if (ImGui::IsItemActive()) {
     const ImVec2 m = ImGui::GetIO().MousePos;

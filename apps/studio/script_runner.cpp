@@ -145,6 +145,34 @@ void ScriptRunner::run(const ScriptCommand& c) {
            "expected the model uploaded " + std::to_string(want) + " times, it was uploaded " +
                std::to_string(have) + " times",
            2);
+  } else if (n == "lasso") {
+    std::vector<Eigen::Vector2d> polygon;
+    for (size_t i = 0; i < c.args.size(); ++i) polygon.push_back(c.point(i));
+    app_.lasso_region(std::move(polygon));
+  } else if (n == "pick")
+    app_.pick_part({c.number(0), c.number(1)});
+  else if (n == "clear-region")
+    app_.set_region(RegionRequest{});
+  else if (n == "expect-region") {
+    const SilhouetteRegion& r = doc.project().layers[layer()].rig.silhouette.region;
+    const std::string have = r.empty() ? "none" : r.kind;
+    if (have != c.args[0]) fail(c, "expected region " + c.args[0] + ", the layer's is " + have, 2);
+  } else if (n == "double-click")
+    app_.frame_point(pane_of(c.args[0]), {c.number(1), c.number(2)});
+  else if (n == "frame-region")
+    app_.frame_region();
+  else if (n == "frame-all")
+    app_.frame_all();
+  else if (n == "zoom")
+    app_.set_zoom(c.number(0));
+  else if (n == "expect-target") {
+    const Eigen::Vector3d want(c.number(0), c.number(1), c.number(2)), have = app_.free_target();
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "the free view's target is (%.4f, %.4f, %.4f), %.4f from (%.4f, %.4f, %.4f)", have.x(),
+                  have.y(), have.z(), (have - want).norm(), want.x(), want.y(), want.z());
+    std::printf("expect-target: %s\n", text);
+    if ((have - want).norm() > c.number(3)) fail(c, text, 2);
   } else if (n == "quit")
     app_.quit_ = true;
   else

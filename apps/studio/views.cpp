@@ -7,10 +7,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
+#include "anamorph/render/surface_pick.h"
 #include "anamorph/rig/preview.h"
 #include "app.h"
 #include "script_runner.h"
@@ -44,14 +46,20 @@ struct LayerView {
 
 }  // namespace
 
-OrbitParams App::free_params() const {
+OrbitParams App::free_params_at(int size) const {
   OrbitParams p = framing_;
+  p.target = free_target_;
   p.radius *= free_radius_scale_;
-  // A maximised free pane renders at twice the size (it is shown about that large).
-  p.width = p.height = maximized_ >= 3 ? std::min(2 * options_.pane_size, 2048) : options_.pane_size;
+  p.width = p.height = size;
   return p;
 }
 
+OrbitParams App::free_params() const {
+  // A maximised free pane renders at twice the size (it is shown about that large).
+  return free_params_at(maximized_ >= 3 ? std::min(2 * options_.pane_size, 2048) : options_.pane_size);
+}
+
+// No layer selected: panes 1 and 2 show where a new layer would go (the free camera at rig size).
 static LayerView layer_view_of(const Document& doc, const OrbitView& free_view, const OrbitParams& framing) {
   LayerView lv{free_view, framing, nullptr, 0};
   if (const auto l = doc.selection().layer; l && *l < doc.project().layers.size()) {
@@ -90,12 +98,19 @@ void App::update_renders() {
     OrbitParams params = full_params;
     params.width = std::max(1, full_params.width / downscale);
     params.height = std::max(1, full_params.height / downscale);
-    const bool identity = !deform || doc_->field().is_identity(v);
-    const uint64_t model_key =
-        mix(identity ? 1 : mix(mix(mix(7, doc_->field_revision()), v.azimuth), v.polar), uint64_t(preview));
+    // B_k follows the camera's direction about each layer's own target (FieldView with the eye).
+    const FieldView fv(v, full_params);
+    const bool identity = !deform || doc_->field().is_identity(fv);
+    const Eigen::Vector3d eye = *fv.eye;
+    const uint64_t model_key = mix(
+        identity
+            ? 1
+            : mix(mix(mix(mix(mix(mix(7, doc_->field_revision()), v.azimuth), v.polar), eye.x()), eye.y()),
+                  eye.z()),
+        uint64_t(preview));
     uint64_t draw_key =
         mix(mix(mix(mix(model_key, v.azimuth), v.polar), params.radius), uint64_t(params.width));
-    draw_key = mix(mix(draw_key, params.target.x()), params.target.y() + params.target.z());
+    draw_key = mix(mix(mix(draw_key, params.target.x()), params.target.y()), params.target.z());
     try {
       if (preview && !p.preview) {
         p.preview_renderer = std::make_unique<Renderer>();
@@ -118,7 +133,7 @@ void App::update_renders() {
         if (identity)
           dr.update_rest();
         else
-          dr.update(doc_->field(), v);
+          dr.update(doc_->field(), fv);
         p.deform_ms = dr.stats().deform_ms;
         p.upload_ms = dr.stats().update_ms;
         p.readback_ms = dr.stats().readback_ms;
@@ -140,7 +155,7 @@ void App::update_renders() {
       p.uploaded_key = p.drawn_key = model_key;  // do not retry every frame
     }
   };
-  const LayerView lv = layer_view_of(*doc_, free_view_, framing_);
+  const LayerView lv = layer_view_of(*doc_, free_view_, free_params_at(options_.rig_size));
   update(layer_pane_, lv.view, lv.camera, true);
   // The free view often sits exactly at the layer's view (right after "new layer here"): then pane 3
   // shows pane 2's render instead of deforming and drawing the same thing again.
@@ -152,7 +167,7 @@ void App::update_renders() {
     update(free_pane_, free_view_, fp, true);
   else
     free_pane_.deform_ms = free_pane_.upload_ms = free_pane_.draw_ms = 0;
-  update(original_pane_, free_view_, free_params(), false);
+  update(original_pane_, free_view_, fp, false);
 }
 
 void App::draw_panes() {
@@ -228,7 +243,7 @@ void App::draw_pane(int pane, const char* title, float w, float h) {
 }
 
 void App::draw_layer_overlay(const Eigen::Vector2f& origin, float scale) {
-  const LayerView lv = layer_view_of(*doc_, free_view_, framing_);
+  const LayerView lv = layer_view_of(*doc_, free_view_, free_params_at(options_.rig_size));
   ImDrawList* dl = ImGui::GetWindowDrawList();
   auto to_screen = [&](const Eigen::Vector2d& q) {
     return ImVec2(origin.x() + static_cast<float>(q.x()) * scale,
@@ -298,10 +313,13 @@ void App::pane_input(int pane, const Eigen::Vector2f& origin, float scale) {
   ImGuiIO& io = ImGui::GetIO();
   const Eigen::Vector2d mouse_px((io.MousePos.x - origin.x()) / scale, (io.MousePos.y - origin.y()) / scale);
   if (ImGui::IsItemHovered() && pane >= 3 && io.MouseWheel != 0)
-    free_radius_scale_ = std::clamp(free_radius_scale_ * std::pow(0.9, io.MouseWheel), 0.2, 5.0);
+    set_zoom(free_radius_scale_ * std::pow(0.9, io.MouseWheel));
   if (pane >= 3 && ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left, 0.f)) {
     set_free_view({free_view_.azimuth - 0.01 * io.MouseDelta.x, free_view_.polar + 0.01 * io.MouseDelta.y});
   }
+  // "Frame this": orbit about the point under a double-click (pane 1's clicks are the tools').
+  if (pane >= 2 && ImGui::IsItemHovered() && ImGui::IsMouseDoubleClicked(ImGuiMouseButton_Left))
+    frame_point(pane, mouse_px);
   if (pane != 1 || busy()) return;
   if (tool_ == PaneTool::kLasso) {  // press, drag around the part, release
     if (ImGui::IsItemActive() && ImGui::IsMouseDown(ImGuiMouseButton_Left)) {
@@ -309,24 +327,14 @@ void App::pane_input(int pane, const Eigen::Vector2f& origin, float scale) {
           Eigen::Vector2d(layer_pane_.camera.width, layer_pane_.camera.height));
       if (lasso_.empty() || (q - lasso_.back()).norm() * scale >= 4.0) lasso_.push_back(q);
     } else if (!lasso_.empty()) {
-      RegionRequest r;
-      r.polygon = std::move(lasso_);
-      r.source = "lasso";
+      std::vector<Eigen::Vector2d> polygon = std::move(lasso_);
       lasso_.clear();
-      if (r.polygon.size() >= 3)
-        set_region(r);
-      else
-        message("lasso: drag around the part to edit", true);
+      lasso_region(std::move(polygon));
     }
     return;
   }
   if (tool_ == PaneTool::kPick) {
-    if (ImGui::IsItemClicked(ImGuiMouseButton_Left)) {
-      RegionRequest r;
-      r.pick = mouse_px;
-      r.source = "pick";
-      set_region(r);
-    }
+    if (ImGui::IsItemClicked(ImGuiMouseButton_Left)) pick_part(mouse_px);
     return;
   }
   if (ImGui::IsItemClicked(ImGuiMouseButton_Left)) {
@@ -458,6 +466,97 @@ void App::set_region(const RegionRequest& region) {
   }
 }
 
+void App::lasso_region(std::vector<Eigen::Vector2d> polygon) {
+  if (polygon.size() < 3) {
+    message("lasso: drag around the part to edit", true);
+    return;
+  }
+  RegionRequest r;
+  r.polygon = std::move(polygon);
+  r.source = "lasso";
+  set_region(r);
+}
+
+void App::pick_part(const Eigen::Vector2d& px) {
+  RegionRequest r;
+  r.pick = px;
+  r.source = "pick part";
+  set_region(r);
+}
+
+void App::set_zoom(double radius_scale) { free_radius_scale_ = std::clamp(radius_scale, 0.02, 20.0); }
+
+bool App::frame_point(int pane, const Eigen::Vector2d& px) {
+  if (pane < 2 || pane > 4) {
+    message("frame this: double-click in pane 2 (the layer's view), 3 or 4 (the free view)", true);
+    return false;
+  }
+  // The camera and the model as the pane draws them (pane 2: the layer's view; 4: undeformed).
+  OrbitView v = free_view_;
+  OrbitParams params = free_params();
+  if (pane == 2) {
+    const LayerView lv = layer_view_of(*doc_, free_view_, free_params_at(options_.rig_size));
+    v = lv.view, params = lv.camera;
+  }
+  char where[96];
+  std::snprintf(where, sizeof where, "(%.0f, %.0f) in pane %d", px.x(), px.y(), pane);
+  try {
+    const Camera cam = make_orbit_camera(v, params);
+    const FieldView fv(v, params);
+    Model deformed;
+    const Model* shown = &doc_->model();
+    if (pane != 4 && !doc_->field().is_identity(fv)) {
+      deform_model(doc_->field(), fv, doc_->model(), deformed);
+      shown = &deformed;
+    }
+    const auto hit = pick_surface(*shown, cam, px);
+    if (!hit) {
+      message(std::string("frame this: nothing of the model at ") + where + "; the view is unchanged");
+      return false;
+    }
+    free_target_ = hit->point;
+    free_radius_scale_ = hit->depth / framing_.radius;  // at the point's depth: the view pans to it
+    set_free_view(v);
+    char text[160];
+    std::snprintf(text, sizeof text, "orbiting about (%.3f, %.3f, %.3f), picked at %s", hit->point.x(),
+                  hit->point.y(), hit->point.z(), where);
+    message(text);
+    return true;
+  } catch (const Error& e) {
+    message(std::string("frame this: ") + e.what(), true);
+    return false;
+  }
+}
+
+void App::frame_region() {
+  const auto l = doc_->selection().layer;
+  if (!l) {
+    message("frame region: no layer is selected", true);
+    return;
+  }
+  try {
+    FramingOptions o = framing_options(options_.pane_size);
+    o.fov_deg = rad_to_deg(framing_.fov_y);
+    const OrbitParams p = doc_->frame_layer_region(*l, o);
+    free_target_ = p.target;
+    free_radius_scale_ = p.radius / framing_.radius;
+    const bool region = !doc_->project().layers[*l].rig.silhouette.region.empty();
+    char text[200];
+    std::snprintf(text, sizeof text, "framed layer '%s''s %s: target (%.3f, %.3f, %.3f), radius %.3f",
+                  doc_->project().layers[*l].name.c_str(), region ? "region" : "silhouette", p.target.x(),
+                  p.target.y(), p.target.z(), p.radius);
+    message(text);
+  } catch (const Error& e) {
+    message(e.what(), true);
+  }
+}
+
+void App::frame_all() {
+  free_target_ = framing_.target;
+  free_radius_scale_ = 1.0;
+  message("framed the whole model (its bulk: model/framing.h)");
+}
+
 void App::set_reference(const std::string& path, float opacity) {
   reference_opacity_ = std::clamp(opacity, 0.f, 1.f);
   if (path == reference_path_ && (reference_texture_ || path.empty())) return;
@@ -487,7 +586,7 @@ Image App::pane_image(int pane) {
                   : pane == 3                             ? free_pane_
                                                           : original_pane_;
   Image img = p.shown->read_back().rgba;
-  const LayerView lv = layer_view_of(*doc_, free_view_, framing_);
+  const LayerView lv = layer_view_of(*doc_, free_view_, free_params_at(options_.rig_size));
   if (pane == 1 && lv.rig) img = draw_rig_overlay(img, *lv.rig, true);
   return img;
 }

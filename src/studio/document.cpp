@@ -9,6 +9,8 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
+#include "anamorph/model/framing.h"
+#include "anamorph/rig/region.h"
 #include "anamorph/rig/rig_warp.h"
 
 namespace anamorph::studio {
@@ -211,6 +213,54 @@ void Document::set_region(size_t layer, const RegionRequest& region) {
   execute(make_add_handle(layer, std::move(rig), region.empty() ? "clear region" : "set region"));
 }
 
+OrbitParams Document::frame_layer_region(size_t layer, const FramingOptions& options) const {
+  if (layer >= project_.layers.size()) throw InputError("frame region: no layer " + std::to_string(layer));
+  const ProjectLayer& l = project_.layers[layer];
+  const Rig& rig = l.rig;
+  // What the layer was rigged on: the model as the layers below it deform it at the layer's view.
+  Project below = project_;
+  below.layers.resize(layer);
+  const Model seen = deform_model(build_field(below), FieldView(rig.view, rig.camera), model_);
+  const Camera cam = make_orbit_camera(rig.view, rig.camera);
+  auto acts_on = [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector3d c = cam.to_camera(p);
+    if (!(c.z() > 0) || (l.depth.use_range && (c.z() < l.depth.near || c.z() > l.depth.far))) return false;
+    const Eigen::Vector2d px = cam.project_camera(c);
+    return px.allFinite() && silhouette_contains(rig.silhouette, px) &&
+           region_contains(rig.silhouette.region, px);
+  };
+  // The points inside (splat centres with their opacities, mesh vertices), framed by the bulk rule.
+  Model inside;
+  std::vector<Eigen::Index> rows;
+  for (Eigen::Index i = 0; i < seen.splats.positions.rows(); ++i)
+    if (acts_on(seen.splats.positions.row(i).transpose().cast<double>())) rows.push_back(i);
+  inside.splats.resize(rows.size(), 0);
+  for (size_t k = 0; k < rows.size(); ++k) {
+    const auto r = static_cast<Eigen::Index>(k);
+    inside.splats.positions.row(r) = seen.splats.positions.row(rows[k]);
+    inside.splats.opacity_logits[r] = seen.splats.opacity_logits[rows[k]];
+    inside.splats.log_scales.row(r).setZero();
+    inside.splats.rotations.row(r) << 1, 0, 0, 0;
+    inside.splats.sh_dc.row(r).setZero();
+  }
+  TriMesh vertices;
+  std::vector<Eigen::Vector3f> kept;
+  for (const TriMesh& m : seen.meshes)
+    for (Eigen::Index v = 0; v < m.vertices.rows(); ++v)
+      if (acts_on(m.vertices.row(v).transpose().cast<double>()))
+        kept.push_back(m.vertices.row(v).transpose());
+  if (!kept.empty()) {
+    vertices.vertices.resize(static_cast<Eigen::Index>(kept.size()), 3);
+    for (size_t k = 0; k < kept.size(); ++k) vertices.vertices.row(static_cast<Eigen::Index>(k)) = kept[k];
+    inside.meshes.push_back(std::move(vertices));
+  }
+  const Bounds box = model_bulk_bounds(inside, options.bulk);
+  if (!box.valid)
+    throw InputError("frame region: nothing of the model lies inside layer '" + l.name + "'" +
+                     (rig.silhouette.region.empty() ? "'s silhouette" : "'s region") + " at its view");
+  return frame_bounds(box, options);
+}
+
 size_t Document::handle_at(const Rig& rig, const Eigen::Vector2d& point) {
   size_t best = rig.handles.size();
   double best_d = 1e300;
@@ -232,7 +282,7 @@ size_t Document::add_handle(size_t layer, const Eigen::Vector2d& point) {
   return h;
 }
 
-void Document::deformed(const OrbitView& v, Model& out) const { deform_model(field_, v, model_, out); }
+void Document::deformed(const FieldView& v, Model& out) const { deform_model(field_, v, model_, out); }
 
 void Document::rebuild_field() {
   FieldOptions o = field_.options();

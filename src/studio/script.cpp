@@ -20,23 +20,48 @@ struct Arity {
 
 const std::map<std::string, Arity>& commands() {
   static const std::map<std::string, Arity> table = {
-      {"open", {1, 1, -1, -1}},         {"view", {2, 2, 0, 2}},
-      {"layer-view", {0, 0, -1, -1}},   {"new-layer", {0, 1, -1, -1}},
-      {"select-layer", {1, 1, 0, 1}},   {"add-handle", {2, 2, 0, 2}},
-      {"drag-handle", {3, 4, 0, 4}},    {"remove-handle", {1, 1, 0, 1}},
-      {"width", {2, 2, 0, 2}},          {"depth", {1, 2, -1, -1}},
-      {"enable", {1, 1, 0, 1}},         {"disable", {1, 1, 0, 1}},
-      {"delete-layer", {1, 1, 0, 1}},   {"duplicate-layer", {1, 1, 0, 1}},
-      {"move-layer", {2, 2, 0, 2}},     {"rename", {2, 2, 0, 1}},
-      {"undo", {0, 0, -1, -1}},         {"redo", {0, 0, -1, -1}},
-      {"maximize", {1, 1, -1, -1}},     {"restore", {0, 0, -1, -1}},
-      {"screenshot", {2, 2, -1, -1}},   {"save", {1, 1, -1, -1}},
-      {"time-frames", {1, 1, 0, 1}},    {"expect-layers", {1, 1, 0, 1}},
-      {"expect-handles", {1, 1, 0, 1}}, {"wait", {1, 1, 0, 1}},
-      {"bake", {1, 1, -1, -1}},         {"reference", {1, 2, 1, 2}},
-      {"up", {1, 1, -1, -1}},           {"turntable", {2, 2, 1, 2}},
-      {"quit", {0, 0, -1, -1}},         {"field", {1, 1, -1, -1}},
+      {"open", {1, 1, -1, -1}},
+      {"view", {2, 2, 0, 2}},
+      {"layer-view", {0, 0, -1, -1}},
+      {"new-layer", {0, 1, -1, -1}},
+      {"select-layer", {1, 1, 0, 1}},
+      {"add-handle", {2, 2, 0, 2}},
+      {"drag-handle", {3, 4, 0, 4}},
+      {"remove-handle", {1, 1, 0, 1}},
+      {"width", {2, 2, 0, 2}},
+      {"depth", {1, 2, -1, -1}},
+      {"enable", {1, 1, 0, 1}},
+      {"disable", {1, 1, 0, 1}},
+      {"delete-layer", {1, 1, 0, 1}},
+      {"duplicate-layer", {1, 1, 0, 1}},
+      {"move-layer", {2, 2, 0, 2}},
+      {"rename", {2, 2, 0, 1}},
+      {"undo", {0, 0, -1, -1}},
+      {"redo", {0, 0, -1, -1}},
+      {"maximize", {1, 1, -1, -1}},
+      {"restore", {0, 0, -1, -1}},
+      {"screenshot", {2, 2, -1, -1}},
+      {"save", {1, 1, -1, -1}},
+      {"time-frames", {1, 1, 0, 1}},
+      {"expect-layers", {1, 1, 0, 1}},
+      {"expect-handles", {1, 1, 0, 1}},
+      {"wait", {1, 1, 0, 1}},
+      {"bake", {1, 1, -1, -1}},
+      {"reference", {1, 2, 1, 2}},
+      {"up", {1, 1, -1, -1}},
+      {"turntable", {2, 2, 1, 2}},
+      {"quit", {0, 0, -1, -1}},
+      {"field", {1, 1, -1, -1}},
       {"expect-uploads", {1, 1, 0, 1}},
+      {"lasso", {3, 10000, -1, -1}},
+      {"pick", {2, 2, 0, 2}},
+      {"clear-region", {0, 0, -1, -1}},
+      {"expect-region", {1, 1, -1, -1}},
+      {"double-click", {3, 3, 1, 3}},
+      {"frame-region", {0, 0, -1, -1}},
+      {"frame-all", {0, 0, -1, -1}},
+      {"expect-target", {4, 4, 0, 4}},
+      {"zoom", {1, 1, 0, 1}},
   };
   return table;
 }
@@ -61,6 +86,19 @@ int ScriptCommand::integer(size_t i) const {
   if (v < 0 || v != std::floor(v) || v > 1e9)
     fail("script", line, name + ": '" + args[i] + "' is not an index ≥ 0");
   return static_cast<int>(v);
+}
+
+Eigen::Vector2d ScriptCommand::point(size_t i) const {
+  if (i >= args.size()) fail("script", line, name + ": missing argument " + std::to_string(i + 1));
+  const std::string& a = args[i];
+  const size_t comma = a.find(',');
+  char* end = nullptr;
+  const double x = comma == std::string::npos ? NAN : std::strtod(a.c_str(), &end);
+  const bool x_ok = comma != std::string::npos && end == a.c_str() + comma;
+  const double y = x_ok ? std::strtod(a.c_str() + comma + 1, &end) : NAN;
+  if (!x_ok || end == a.c_str() + comma + 1 || *end != '\0' || !std::isfinite(x) || !std::isfinite(y))
+    fail("script", line, name + ": '" + a + "' is not a point X,Y");
+  return {x, y};
 }
 
 std::vector<ScriptCommand> parse_script(const std::string& text, const std::string& what) {
@@ -93,6 +131,12 @@ std::vector<ScriptCommand> parse_script(const std::string& text, const std::stri
     if (c.name == "depth" && c.args.size() == 1 && c.args[0] != "off")
       fail(what, line, "depth takes NEAR FAR or 'off'");
     if (c.name == "depth" && c.args.size() == 2) c.number(0), c.number(1);
+    if (c.name == "lasso")
+      for (size_t i = 0; i < c.args.size(); ++i) c.point(i);
+    if (c.name == "expect-region" && c.args[0] != "none" && c.args[0] != "polygon" && c.args[0] != "pick" &&
+        c.args[0] != "mask")
+      fail(what, line, "expect-region takes none, polygon, pick or mask, got '" + c.args[0] + "'");
+    if (c.name == "zoom" && !(c.number(0) > 0)) fail(what, line, "zoom takes a factor > 0");
     out.push_back(std::move(c));
   }
   return out;

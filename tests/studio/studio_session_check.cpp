@@ -20,7 +20,9 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
+#include "anamorph/model/framing.h"
 #include "anamorph/project/project.h"
+#include "anamorph/studio/document.h"
 #include "anamorph/studio/session_files.h"
 
 namespace fs = std::filesystem;
@@ -194,6 +196,197 @@ quit
     for (int x = 0; x < gpu2.width; ++x) shown += differs(before, gpu2, x, y);
   check(shown > 300,
         "the GPU field shows the edit in the layer pane (" + std::to_string(shown) + " px from the rest)");
+}
+
+// A generated scene of two separate parts, for the region tools and "frame this": two balls of radius
+// 0.3 (splats on their spheres, σ 0.035, opacity 0.95), red A at (−0.55, 0, 0), blue B at (0.55, 0, 0).
+constexpr double kBallRadius = 0.3;
+const Eigen::Vector3d kBallA(-0.55, 0, 0), kBallB(0.55, 0, 0);
+
+Model two_balls() {
+  Model m;
+  const int per = 5000;
+  m.splats.resize(2 * per, 0);
+  for (int b = 0; b < 2; ++b)
+    for (int i = 0; i < per; ++i) {
+      const Eigen::Index k = b * per + i;
+      // Fibonacci sphere.
+      const double y = 1 - 2 * (i + 0.5) / per, r = std::sqrt(1 - y * y), phi = i * 2.399963229728653;
+      const Eigen::Vector3d c = b == 0 ? kBallA : kBallB;
+      const Eigen::Vector3d p = c + kBallRadius * Eigen::Vector3d(r * std::cos(phi), y, r * std::sin(phi));
+      m.splats.positions.row(k) = p.cast<float>().transpose();
+      m.splats.log_scales.row(k).setConstant(std::log(0.035f));
+      m.splats.rotations.row(k) << 1, 0, 0, 0;
+      m.splats.opacity_logits[k] = std::log(0.95f / 0.05f);
+      const float red = b == 0 ? 0.45f : -0.4f, blue = b == 0 ? -0.4f : 0.45f;  // colour − 0.5
+      m.splats.sh_dc.row(k) << red / kShC0, -0.3f / kShC0, blue / kShC0;
+    }
+  return m;
+}
+
+bool is_red(const Image& im, int x, int y) { return im.pixel(x, y)[0] > im.pixel(x, y)[2] + 60; }
+bool is_blue(const Image& im, int x, int y) { return im.pixel(x, y)[2] > im.pixel(x, y)[0] + 60; }
+bool is_orange(const Image& im, int x, int y) {
+  const uint8_t* p = im.pixel(x, y);
+  return p[0] > 220 && p[1] > 100 && p[1] < 180 && p[2] < 60;
+}
+size_t count_orange(const Image& im) {
+  size_t n = 0;
+  for (int y = 0; y < im.height; ++y)
+    for (int x = 0; x < im.width; ++x) n += is_orange(im, x, y);
+  return n;
+}
+// Centroid of the pixels for which pred holds (and their count).
+template <class Pred>
+Eigen::Vector2d centroid(const Image& im, Pred pred, size_t* count) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  size_t n = 0;
+  for (int y = 0; y < im.height; ++y)
+    for (int x = 0; x < im.width; ++x)
+      if (pred(im, x, y)) sum += Eigen::Vector2d(x + 0.5, y + 0.5), ++n;
+  *count = n;
+  return n ? Eigen::Vector2d(sum / double(n)) : Eigen::Vector2d(-1e9, -1e9);
+}
+
+std::string vec(const Eigen::Vector3d& v) {
+  char b[96];
+  std::snprintf(b, sizeof b, "%.17g %.17g %.17g", v.x(), v.y(), v.z());
+  return b;
+}
+std::string px(const Eigen::Vector2d& v) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.2f %.2f", v.x(), v.y());
+  return b;
+}
+
+// The region tools of pane 1 and "frame this", on the two balls: pick ball A (pane 1's "pick part"),
+// add a handle on it and drag it: in the layer pane A moves and every pixel of B stays the same; the
+// saved project holds the region; the region's outline is drawn (orange); undo removes the region.
+// Then in the free view (30°, 10°): double-clicking ball B makes the orbit target B's surface point
+// under the cursor (within the ball's radius of its centre) and shows B at the pane's centre;
+// double-clicking the background changes nothing; "frame region" frames ball A (the layer's region);
+// "frame all" goes back to the default framing.
+template <class RunSession>
+void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
+  const Model model = two_balls();
+  save_model(dir / "balls.ply", model);
+  const OrbitParams fr = frame_model(load_model(dir / "balls.ply"), studio::framing_options(400));
+  const Camera layer_cam = make_orbit_camera({0.0, 0.0}, fr);
+  const Eigen::Vector2d a_px = layer_cam.project(kBallA), b_layer_px = layer_cam.project(kBallB);
+  const Camera free_cam = make_orbit_camera({deg_to_rad(30.0), deg_to_rad(10.0)}, fr);
+  const Eigen::Vector2d b_px = free_cam.project(kBallB);
+  // Where the double-click at B's centre should land: the ray's entry into B's sphere; the free view
+  // then stands at that point's depth, so B's centre (0.3 further along the oblique ray) shows a little
+  // beside the pane's centre (parallax).
+  const Eigen::Vector3d eye = free_cam.eye(),
+                        ray = (free_cam.to_world(free_cam.unproject(b_px, 1.0)) - eye).normalized();
+  const double hb = ray.dot(eye - kBallB), hc = (eye - kBallB).squaredNorm() - kBallRadius * kBallRadius;
+  const Eigen::Vector3d b_surface = eye + (-hb - std::sqrt(hb * hb - hc)) * ray;
+  OrbitParams panned = fr;
+  panned.target = b_surface;
+  panned.radius = free_cam.to_camera(b_surface).z();
+  const Eigen::Vector2d b_expected =
+      make_orbit_camera({deg_to_rad(30.0), deg_to_rad(10.0)}, panned).project(kBallB);
+  std::ofstream(dir / "session_regions.txt")
+      << "# region tools and frame this, on two balls\nopen balls.ply\nview 0 0\nnew-layer balls\n"
+      << "expect-region none\nscreenshot pane1 reg_plain_rig.png\nscreenshot window reg_plain_window.png\n"
+      << "pick " << px(a_px) << "\nexpect-region pick\n"
+      << "add-handle " << px(a_px) << "\nexpect-handles 1\n"
+      << "screenshot pane2 reg_before.png\n"
+      << "drag-handle 0 30 -20\n"
+      << "screenshot pane2 reg_after.png\nscreenshot pane1 reg_rig.png\nscreenshot window reg_window.png\n"
+      << "save regions.anamorph.json\n"
+      // the free view: frame all, double-click ball B, then the background, frame region, frame all
+      << "view 30 10\nframe-all\nexpect-target " << vec(fr.target) << " 1e-12\n"
+      << "screenshot pane3 frame_before.png\n"
+      << "double-click pane3 " << px(b_px) << "\n"
+      << "expect-target " << vec(b_surface) << " 0.06\n"
+      << "expect-target " << vec(kBallB) << " " << kBallRadius + 0.06 << "\n"
+      << "screenshot pane3 frame_b.png\n"
+      << "double-click pane3 4 4\n"
+      << "expect-target " << vec(b_surface) << " 0.06\n"
+      << "screenshot pane3 frame_bg.png\n"
+      << "frame-region\nexpect-target " << vec(kBallA) << " 0.05\n"
+      << "screenshot pane4 frame_region.png\n"
+      << "frame-all\nexpect-target " << vec(fr.target)
+      << " 1e-9\n"
+      // undo: the drag, the handle, the region
+      << "undo\nundo\nundo\nexpect-region none\nexpect-handles 0\nsave regions_undone.anamorph.json\n"
+      << "redo\nexpect-region pick\nclear-region\nexpect-region none\nundo\nexpect-region pick\n"
+      << "lasso 10,10 190,10 190,390 10,390\nexpect-region polygon\nquit\n";
+  const int rc = run_session("session_regions.txt", "log_regions.txt", "");
+  std::ifstream log(dir / "log_regions.txt");
+  std::stringstream ls;
+  ls << log.rdbuf();
+  std::printf("---- log of the regions and framing session ----\n%s--------------------\n", ls.str().c_str());
+  check(rc == 0,
+        "the regions and framing session (pick, drag, undo, clear-region, lasso, double-click, frame-region, "
+        "frame-all, expect-target, expect-region) exits with 0");
+  if (rc != 0) return;
+  // The layer pane: A moved, B's pixels are bit-identical.
+  const Image before = read_image(dir / "reg_before.png"), after = read_image(dir / "reg_after.png");
+  size_t b_pixels = 0, b_changed = 0, a_changed = 0;
+  for (int y = 0; y < before.height; ++y)
+    for (int x = 0; x < before.width; ++x) {
+      const bool on_b = is_blue(before, x, y) || is_blue(after, x, y);
+      const bool ch = differs(before, after, x, y, 0);
+      if (on_b) ++b_pixels, b_changed += ch;
+      if (x < before.width / 2) a_changed += ch;
+    }
+  std::printf("layer pane: ball B covers %zu px, %zu of them changed; %zu px changed on A's side\n", b_pixels,
+              b_changed, a_changed);
+  check(b_pixels > 3000 && b_changed == 0, "every pixel of the other part (ball B) is unchanged");
+  check(a_changed > 300, "the picked part (ball A) moved with its handle");
+  size_t a_count = 0, a_count_after = 0;
+  const Eigen::Vector2d ca = centroid(before, is_red, &a_count),
+                        ca2 = centroid(after, is_red, &a_count_after);
+  check((ca2 - ca).x() > 3 && (ca2 - ca).y() < -2,
+        "ball A's pixels moved the way the handle was dragged (centroid moved by " + px(ca2 - ca) + " px)");
+  // The region is drawn: orange in pane 1's overlay and in the window, none before it was set.
+  const Image plain = read_image(dir / "reg_plain_rig.png"), rig = read_image(dir / "reg_rig.png"),
+              win = read_image(dir / "reg_window.png");
+  std::printf("orange px: pane 1 without a region %zu, with it %zu, window %zu\n", count_orange(plain),
+              count_orange(rig), count_orange(win));
+  check(count_orange(plain) == 0 && count_orange(rig) > 100, "pane 1 draws the region's outline in orange");
+  const size_t plain_win = count_orange(read_image(dir / "reg_plain_window.png"));
+  check(count_orange(win) > plain_win + 100, "the window shows the region's outline in orange (" +
+                                                 std::to_string(plain_win) + " orange px before)");
+  // The saved project holds the region (around A only); the undone one has none.
+  const Project saved = load_project(dir / "regions.anamorph.json");
+  bool around_a = saved.layers.size() == 1 && saved.layers[0].rig.silhouette.region.kind == "pick" &&
+                  !saved.layers[0].rig.silhouette.region.outlines.empty();
+  for (const ProjectLayer& l : saved.layers)
+    for (const Outline& o : l.rig.silhouette.region.outlines)
+      around_a = around_a && o.points.col(0).maxCoeff() < 0.5 * (a_px.x() + b_layer_px.x());
+  check(around_a, "the saved project holds the picked region, around ball A only");
+  const Project undone = load_project(dir / "regions_undone.anamorph.json");
+  check(undone.layers.size() == 1 && undone.layers[0].rig.silhouette.region.empty(),
+        "undo removes the region");
+  // Frame this: after the double-click ball B is at the pane's centre (it was not before); a
+  // double-click on the background changes nothing; frame region centres ball A.
+  const Image f0 = read_image(dir / "frame_before.png"), fb = read_image(dir / "frame_b.png"),
+              fbg = read_image(dir / "frame_bg.png"), fa = read_image(dir / "frame_region.png");
+  const Eigen::Vector2d centre(fb.width / 2.0, fb.height / 2.0);
+  size_t n0 = 0, n1 = 0, n2 = 0;
+  const Eigen::Vector2d b0 = centroid(f0, is_blue, &n0), b1 = centroid(fb, is_blue, &n1),
+                        a2 = centroid(fa, is_red, &n2);
+  std::printf(
+      "free pane: ball B's centroid %s before the double-click, %s after; A's after frame-region %s\n",
+      px(b0).c_str(), px(b1).c_str(), px(a2).c_str());
+  check(n0 > 1000 && (b0 - centre).norm() > 40, "before the double-click ball B is off the pane's centre");
+  check(n1 > 1000 && (b1 - b_expected).norm() < 4 && is_blue(fb, fb.width / 2, fb.height / 2),
+        "after the double-click ball B is at the pane's centre (its centroid within 4 px of " +
+            px(b_expected) + ", the centre pixel blue)");
+  check(std::abs(static_cast<double>(n1) - static_cast<double>(n0)) < 0.1 * n0,
+        "the double-click pans (ball B keeps its size on screen)");
+  size_t bg_diff = 0;
+  for (int y = 0; y < fb.height && fbg.width == fb.width; ++y)
+    for (int x = 0; x < fb.width; ++x) bg_diff += differs(fb, fbg, x, y, 0);
+  check(fbg.width == fb.width && bg_diff == 0, "a double-click on the background changes nothing");
+  check(ls.str().find("frame this: nothing of the model at") != std::string::npos,
+        "a double-click on the background says so in the status line");
+  // Frame region frames the part as it was rigged: pane 4 (the undeformed model) shows it centred.
+  check(n2 > 1000 && (a2 - centre).norm() < 3, "frame region shows the region's part (ball A) at the centre");
 }
 
 }  // namespace
@@ -410,6 +603,7 @@ quit
     check(back.width == up.width && back_diff == 0,
           "undo turns it back (" + std::to_string(back_diff) + " px differ)");
     check(load_project(dir / "up.anamorph.json").up == UpAxis::kMinusY, "the saved project records up -y");
+    check_regions_and_framing(run_session, dir);
     check_field_paths(run_session, dir, before);
     check_killed_session(exe, dir, p);
   } catch (const Error& e) {

@@ -395,3 +395,70 @@ TEST_F(DocumentTest, SetRegionIsOneUndoableStep) {
 }
 
 }  // namespace anamorph::studio
+
+namespace anamorph::studio {
+namespace {
+
+// Two clusters of splats (centres (∓0.6, 0, 0), a cube of side 0.4 each) and a CPU mask renderer that
+// covers a disc of 4 px around every projected centre in the depth range.
+Model two_clusters() {
+  Model m;
+  const int per = 9 * 9 * 9;
+  m.splats.resize(2 * per, 0);
+  Eigen::Index k = 0;
+  for (int c = 0; c < 2; ++c)
+    for (int i = 0; i < 9; ++i)
+      for (int j = 0; j < 9; ++j)
+        for (int l = 0; l < 9; ++l, ++k) {
+          m.splats.positions.row(k) << (c ? 0.6f : -0.6f) + 0.05f * (i - 4), 0.05f * (j - 4), 0.05f * (l - 4);
+          m.splats.log_scales.row(k).setConstant(std::log(0.03f));
+          m.splats.rotations.row(k) << 1, 0, 0, 0;
+          m.splats.opacity_logits[k] = 3.f;
+          m.splats.sh_dc.row(k).setZero();
+        }
+  return m;
+}
+
+Image centre_discs(const Model& m, const Camera& c, const std::optional<Eigen::Vector2f>& range) {
+  Image out(c.width, c.height, 1);
+  for (Eigen::Index i = 0; i < m.splats.positions.rows(); ++i) {
+    const Eigen::Vector3d p = c.to_camera(m.splats.positions.row(i).transpose().cast<double>());
+    if (p.z() <= 0 || (range && (p.z() < range->x() || p.z() > range->y()))) continue;
+    const Eigen::Vector2d q = c.project_camera(p);
+    for (int y = std::max(0, int(q.y()) - 4); y <= std::min(c.height - 1, int(q.y()) + 4); ++y)
+      for (int x = std::max(0, int(q.x()) - 4); x <= std::min(c.width - 1, int(q.x()) + 4); ++x)
+        if ((Eigen::Vector2d(x + 0.5, y + 0.5) - q).norm() <= 4) *out.pixel(x, y) = 255;
+  }
+  return out;
+}
+
+// "Frame region": the silhouette frames both clusters, a region around one frames that one (target at
+// its centre, a smaller radius), and a depth range that holds nothing is refused.
+TEST(FrameLayerRegion, FramesTheRegionsPartOrTheSilhouette) {
+  Document doc(two_clusters(), Project{}, centre_discs);
+  LayerRequest r;
+  r.view = {0.0, 0.0};
+  r.camera = frame_model(doc.model(), framing_options(200));
+  const size_t l = doc.new_layer(r);
+  const FramingOptions o = framing_options(300);
+  const OrbitParams all = doc.frame_layer_region(l, o);
+  EXPECT_LT(all.target.norm(), 1e-3);
+  EXPECT_EQ(all.width, 300);
+  // The left cluster (x < 0 projects to the left half).
+  RegionRequest lasso;
+  lasso.polygon = {{5, 5}, {99, 5}, {99, 195}, {5, 195}};
+  lasso.source = "lasso";
+  doc.set_region(l, lasso);
+  const OrbitParams left = doc.frame_layer_region(l, o);
+  EXPECT_LT((left.target - Eigen::Vector3d(-0.6, 0, 0)).norm(), 1e-3) << left.target.transpose();
+  EXPECT_LT(left.radius, 0.5 * all.radius);
+  // Nothing in the layer's depth range: a clear error.
+  LayerDepth d;
+  d.use_range = true, d.near = 0.1, d.far = 0.2;
+  doc.execute(make_set_depth(l, d));
+  EXPECT_THROW(doc.frame_layer_region(l, o), InputError);
+  EXPECT_THROW(doc.frame_layer_region(5, o), InputError);
+}
+
+}  // namespace
+}  // namespace anamorph::studio

@@ -19,6 +19,7 @@
 #include "anamorph/core/camera.h"
 #include "anamorph/core/image.h"
 #include "anamorph/field/deformation_field.h"
+#include "anamorph/model/framing.h"
 #include "anamorph/model/model.h"
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
@@ -125,6 +126,13 @@ class Document {
   // executes it as one undoable step ("set region" / "clear region"). Throws InputError (bad region,
   // a handle outside it, no mask renderer); the project is then unchanged.
   void set_region(size_t layer, const RegionRequest& region);
+  // "Frame region": orbit parameters (options' size, field of view and bulk rule; the target the box's
+  // centre unless options.target) that fit what layer `layer` acts on — the model as the layers below
+  // it deform it at the layer's view, the splat centres and mesh vertices that project inside the
+  // layer's silhouette and region and lie in its depth range — framed by the bulk rule
+  // (anamorph/model/framing.h), so a few stray splats do not count. Throws InputError for no such layer
+  // or when nothing lies inside.
+  OrbitParams frame_layer_region(size_t layer, const FramingOptions& options) const;
   // The index of the handle whose rest position is within 0.5 px of `point` after add.
   static size_t handle_at(const Rig& rig, const Eigen::Vector2d& point);
 
@@ -132,7 +140,7 @@ class Document {
   const Selection& selection() const { return selection_; }
 
   // The model deformed at view v into `out` (reused). Same as deform_model(field(), v, model(), out).
-  void deformed(const OrbitView& v, Model& out) const;
+  void deformed(const FieldView& v, Model& out) const;
 
  private:
   void sync(const Change& change);

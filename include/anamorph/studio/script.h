@@ -29,21 +29,32 @@
 //   field auto|cpu|gpu            where the panes evaluate the field (View > Field)
 //   expect-uploads N              fail (exit code 2) unless the model went to the GPU N times since it
 //                                 was opened (its preview counts too; panes share one upload)
+//   lasso X,Y X,Y X,Y ...         pane 1's lasso: restrict the selected layer to this polygon (layer px)
+//   pick X Y                      pane 1's "pick part": restrict it to the part under (X, Y)
+//   clear-region                  pane 1's "clear region"
+//   expect-region none|polygon|pick|mask   fail (exit code 2) unless the selected layer's region is so
+//   double-click PANE X Y         "frame this": orbit the free view about the point shown at (X, Y),
+//                                 image px of pane2..pane4 at its full size (nothing there: no change)
+//   frame-region | frame-all      View > Frame region (F) / Frame all (Home)
+//   zoom F                        the free view's radius, F × the default framing's (the mouse wheel)
+//   expect-target X Y Z TOL       fail (exit code 2) unless the free view's orbit target is within TOL
 //   wait N                        idle for N frames
 //   quit
 #pragma once
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
 
 namespace anamorph::studio {
 
 struct ScriptCommand {
-  int line = 0;                   // 1-based line in the script
-  std::string name;               // e.g. "drag-handle"
-  std::vector<std::string> args;  // the words after the name
-  double number(size_t i) const;  // args[i] as a finite number; throws FormatError naming the line
-  int integer(size_t i) const;    // args[i] as an integer ≥ 0; throws FormatError naming the line
+  int line = 0;                           // 1-based line in the script
+  std::string name;                       // e.g. "drag-handle"
+  std::vector<std::string> args;          // the words after the name
+  double number(size_t i) const;          // args[i] as a finite number; throws FormatError naming the line
+  int integer(size_t i) const;            // args[i] as an integer ≥ 0; throws FormatError naming the line
+  Eigen::Vector2d point(size_t i) const;  // args[i] "X,Y" as a finite point; throws FormatError
 };
 
 // Parses and checks names and argument counts; throws FormatError naming `what`, the line and the
