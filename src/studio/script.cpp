@@ -94,7 +94,7 @@ Eigen::Vector2d ScriptCommand::point(size_t i) const {
   const size_t comma = a.find(',');
   char* end = nullptr;
   const double x = comma == std::string::npos ? NAN : std::strtod(a.c_str(), &end);
-  const bool x_ok = comma != std::string::npos && end == a.c_str() + comma;
+  const bool x_ok = comma != std::string::npos && comma > 0 && end == a.c_str() + comma;
   const double y = x_ok ? std::strtod(a.c_str() + comma + 1, &end) : NAN;
   if (!x_ok || end == a.c_str() + comma + 1 || *end != '\0' || !std::isfinite(x) || !std::isfinite(y))
     fail("script", line, name + ": '" + a + "' is not a point X,Y");

@@ -88,8 +88,9 @@ TEST(RecentFiles, NewestFirstWithoutDuplicatesAndBounded) {
 }
 
 TEST(Script, ParsesCommandsAndRejectsMistakesWithTheLine) {
-  const auto s = parse_script("# a session\nopen demo\n\nview 0 10   # front\nnew-layer ears\n"
-                              "add-handle 200 120\ndrag-handle 0 15 -4 10\ndepth off\nscreenshot pane2 a.png\nquit\n");
+  const auto s = parse_script(
+      "# a session\nopen demo\n\nview 0 10   # front\nnew-layer ears\n"
+      "add-handle 200 120\ndrag-handle 0 15 -4 10\ndepth off\nscreenshot pane2 a.png\nquit\n");
   ASSERT_EQ(s.size(), 8u);
   EXPECT_EQ(s[0].name, "open");
   EXPECT_EQ(s[1].line, 4);
@@ -112,6 +113,34 @@ TEST(Script, ParsesCommandsAndRejectsMistakesWithTheLine) {
   EXPECT_EQ(s[4].integer(1), 15);
   EXPECT_THROW(s[4].integer(2), FormatError);  // -4 is not an index
   EXPECT_THROW(load_script("/nonexistent/session.txt"), IoError);
+}
+
+TEST(Script, RegionAndFramingCommands) {
+  const auto s = parse_script(
+      "lasso 10,20 30.5,20 30,-4e1\npick 12 40\nclear-region\nexpect-region pick\n"
+      "double-click pane3 200 180\nframe-region\nframe-all\nzoom 0.3\nexpect-target 0.5 0 -1 0.01\n");
+  ASSERT_EQ(s.size(), 9u);
+  EXPECT_EQ(s[0].point(1), Eigen::Vector2d(30.5, 20));
+  EXPECT_EQ(s[0].point(2), Eigen::Vector2d(30, -40));
+  EXPECT_DOUBLE_EQ(s[4].number(2), 180.0);
+  EXPECT_DOUBLE_EQ(s[8].number(2), -1.0);
+  auto error_of = [](const std::string& text) {
+    try {
+      parse_script(text, "t");
+    } catch (const FormatError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of("lasso 1,2 3,4").find("takes 3.."), std::string::npos);
+  for (const char* bad : {"lasso 1,2 3,4 5", "lasso 1,2 3,4 5,", "lasso 1,2 3,4 ,5", "lasso 1,2 3,4 5,6,7",
+                          "lasso 1,2 3,4 nan,1"})
+    EXPECT_NE(error_of(bad).find("is not a point X,Y"), std::string::npos) << bad;
+  EXPECT_NE(error_of("expect-region lasso").find("none, polygon, pick or mask"), std::string::npos);
+  EXPECT_NE(error_of("double-click pane3 1").find("takes 3"), std::string::npos);
+  EXPECT_NE(error_of("double-click pane3 1 x").find("not a finite number"), std::string::npos);
+  EXPECT_NE(error_of("zoom 0").find("zoom takes a factor > 0"), std::string::npos);
+  EXPECT_NE(error_of("expect-target 1 2 3").find("takes 4"), std::string::npos);
 }
 
 }  // namespace
