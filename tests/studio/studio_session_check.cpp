@@ -389,6 +389,98 @@ void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
   check(n2 > 1000 && (a2 - centre).norm() < 3, "frame region shows the region's part (ball A) at the centre");
 }
 
+// A courtyard: a red "statue" (a ball of radius 0.3 at the origin) inside a ring of seven blue pillars
+// (radius 0.12, y in [−1, 1]) at distance 2 (every 45°, the one straight behind the statue left out)
+// and an eighth at (1.1, 0, −1.6).
+Model courtyard() {
+  Model m = two_balls();
+  const int statue = 5000, rings = 51, around = 12;
+  std::vector<Eigen::Vector2d> pillars;
+  for (int k = 0; k < 8; ++k)
+    if (k != 4) pillars.emplace_back(2 * std::sin(k * M_PI / 4), 2 * std::cos(k * M_PI / 4));
+  pillars.emplace_back(1.1, -1.6);
+  const int n = statue + static_cast<int>(pillars.size()) * rings * around;
+  SplatCloud s;
+  s.resize(n, 0);
+  for (int i = 0; i < statue; ++i) {  // ball A of two_balls, moved to the origin
+    s.positions.row(i) = m.splats.positions.row(i) - kBallA.cast<float>().transpose();
+    s.log_scales.row(i) = m.splats.log_scales.row(i);
+    s.rotations.row(i) = m.splats.rotations.row(i);
+    s.opacity_logits[i] = m.splats.opacity_logits[i];
+    s.sh_dc.row(i) = m.splats.sh_dc.row(i);
+  }
+  Eigen::Index k = statue;
+  for (const Eigen::Vector2d& c : pillars)
+    for (int j = 0; j < rings; ++j)
+      for (int a = 0; a < around; ++a, ++k) {
+        const double phi = 2 * M_PI * a / around;
+        s.positions.row(k) << static_cast<float>(c.x() + 0.12 * std::cos(phi)), -1.f + 2.f * j / (rings - 1),
+            static_cast<float>(c.y() + 0.12 * std::sin(phi));
+        s.log_scales.row(k).setConstant(std::log(0.04f));
+        s.rotations.row(k) << 1, 0, 0, 0;
+        s.opacity_logits[k] = std::log(0.95f / 0.05f);
+        s.sh_dc.row(k) << -0.4f / kShC0, -0.3f / kShC0, 0.45f / kShC0;
+      }
+  Model out;
+  out.splats = std::move(s);
+  return out;
+}
+
+// A layer authored from inside a scene: the free view zoomed until the camera stands inside the
+// courtyard (1.5 from the centre, inside the ring of pillars: some behind the camera, one nearer than the
+// near plane), "new layer here", pick the statue, drag a handle on it: the statue moves, the pillars in view
+// do not; the saved layer keeps that camera (its eye inside the model's bounds).
+template <class RunSession>
+void check_inside_scene(RunSession& run_session, const fs::path& dir) {
+  save_model(dir / "courtyard.ply", courtyard());
+  const Model model = load_model(dir / "courtyard.ply");
+  const OrbitParams fr = frame_model(model, studio::framing_options(400));
+  const double inside_radius = 1.5;
+  OrbitParams cam_params = fr;
+  cam_params.radius = inside_radius;
+  const Camera cam = make_orbit_camera({0.0, 0.0}, cam_params);
+  const Eigen::Vector2d statue_px = cam.project(Eigen::Vector3d::Zero());
+  char zoom[64];
+  std::snprintf(zoom, sizeof zoom, "%.17g", inside_radius / fr.radius);
+  std::ofstream(dir / "session_inside.txt")
+      << "# a layer from inside the courtyard\nopen courtyard.ply\nview 0 0\nzoom " << zoom << "\n"
+      << "new-layer inside\npick " << px(statue_px) << "\nadd-handle " << px(statue_px) << "\n"
+      << "screenshot pane2 inside_before.png\ndrag-handle 0 20 10\nscreenshot pane2 inside_after.png\n"
+      << "screenshot pane3 inside_free.png\nsave inside.anamorph.json\nquit\n";
+  const int rc = run_session("session_inside.txt", "log_inside.txt", "");
+  std::ifstream log(dir / "log_inside.txt");
+  std::stringstream ls;
+  ls << log.rdbuf();
+  std::printf("---- log of the session inside the scene ----\n%s--------------------\n", ls.str().c_str());
+  check(rc == 0, "the session that authors a layer from inside the courtyard exits with 0");
+  if (rc != 0) return;
+  const Project p = load_project(dir / "inside.anamorph.json");
+  const Bounds b = model.bounds();
+  bool inside = p.layers.size() == 1;
+  if (inside) {
+    const Eigen::Vector3d eye = make_orbit_camera(p.layers[0].rig.view, p.layers[0].rig.camera).eye();
+    inside = (eye.cast<float>().array() > b.min.array()).all() &&
+             (eye.cast<float>().array() < b.max.array()).all();
+    std::printf("the layer's camera: radius %.3f, eye (%s) in the courtyard's bounds [%.2f, %.2f]³\n",
+                p.layers[0].rig.camera.radius, vec(eye).c_str(), b.min.minCoeff(), b.max.maxCoeff());
+    inside = inside && std::abs(p.layers[0].rig.camera.radius - inside_radius) < 1e-9;
+  }
+  check(inside, "the layer keeps the camera it was authored with, standing inside the scene's bounds");
+  check(p.layers.size() == 1 && p.layers[0].rig.silhouette.region.kind == "pick", "the statue was picked");
+  const Image before = read_image(dir / "inside_before.png"), after = read_image(dir / "inside_after.png");
+  size_t blue = 0, blue_changed = 0, red_changed = 0;
+  for (int y = 0; y < before.height; ++y)
+    for (int x = 0; x < before.width; ++x) {
+      const bool ch = differs(before, after, x, y, 0);
+      if (is_blue(before, x, y) || is_blue(after, x, y)) ++blue, blue_changed += ch;
+      if (is_red(before, x, y) || is_red(after, x, y)) red_changed += ch;
+    }
+  std::printf("inside the courtyard: pillars cover %zu px (%zu changed), %zu px of the statue changed\n",
+              blue, blue_changed, red_changed);
+  check(blue > 1000 && blue_changed == 0, "the pillars in view are unchanged");
+  check(red_changed > 300, "the statue moved");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -604,6 +696,7 @@ quit
           "undo turns it back (" + std::to_string(back_diff) + " px differ)");
     check(load_project(dir / "up.anamorph.json").up == UpAxis::kMinusY, "the saved project records up -y");
     check_regions_and_framing(run_session, dir);
+    check_inside_scene(run_session, dir);
     check_field_paths(run_session, dir, before);
     check_killed_session(exe, dir, p);
   } catch (const Error& e) {
