@@ -6,6 +6,7 @@
 #include <GLFW/glfw3.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <numeric>
@@ -173,6 +174,15 @@ void ScriptRunner::run(const ScriptCommand& c) {
                   have.y(), have.z(), (have - want).norm(), want.x(), want.y(), want.z());
     std::printf("expect-target: %s\n", text);
     if ((have - want).norm() > c.number(3)) fail(c, text, 2);
+  } else if (n == "expect-weight") {
+    const size_t i = static_cast<size_t>(c.integer(0));
+    const auto w = doc.field().weights(FieldView(app_.free_view_, app_.free_params()));  // as the panes
+    if (i >= w.size()) throw InputError("no layer " + c.args[0]);
+    char text[160];
+    std::snprintf(text, sizeof text, "layer %zu's weight at the free camera is %.4f, expected %.4f", i, w[i],
+                  c.number(1));
+    std::printf("expect-weight: %s\n", text);
+    if (std::abs(w[i] - c.number(1)) > c.number(2)) fail(c, text, 2);
   } else if (n == "quit")
     app_.quit_ = true;
   else

@@ -62,6 +62,7 @@ const std::map<std::string, Arity>& commands() {
       {"frame-all", {0, 0, -1, -1}},
       {"expect-target", {4, 4, 0, 4}},
       {"zoom", {1, 1, 0, 1}},
+      {"expect-weight", {3, 3, 0, 3}},
   };
   return table;
 }

@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "anamorph/core/error.h"
+#include "anamorph/field/field_view.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/framing.h"
@@ -289,27 +290,14 @@ void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
       make_orbit_camera({deg_to_rad(30.0), deg_to_rad(10.0)}, panned).project(kBallB);
   std::ofstream(dir / "session_regions.txt")
       << "# region tools and frame this, on two balls\nopen balls.ply\nview 0 0\nnew-layer balls\n"
-      << "expect-region none\nscreenshot pane1 reg_plain_rig.png\nscreenshot window reg_plain_window.png\n"
+      << "width 30 30\nexpect-region none\nscreenshot pane1 reg_plain_rig.png\nscreenshot window "
+         "reg_plain_window.png\n"
       << "pick " << px(a_px) << "\nexpect-region pick\n"
       << "add-handle " << px(a_px) << "\nexpect-handles 1\n"
       << "screenshot pane2 reg_before.png\n"
       << "drag-handle 0 30 -20\n"
       << "screenshot pane2 reg_after.png\nscreenshot pane1 reg_rig.png\nscreenshot window reg_window.png\n"
       << "save regions.anamorph.json\n"
-      // the free view: frame all, double-click ball B, then the background, frame region, frame all
-      << "view 30 10\nframe-all\nexpect-target " << vec(fr.target) << " 1e-12\n"
-      << "screenshot pane3 frame_before.png\n"
-      << "double-click pane3 " << px(b_px) << "\n"
-      << "expect-target " << vec(b_surface) << " 0.06\n"
-      << "expect-target " << vec(kBallB) << " " << kBallRadius + 0.06 << "\n"
-      << "screenshot pane3 frame_b.png\n"
-      << "double-click pane3 4 4\n"
-      << "expect-target " << vec(b_surface) << " 0.06\n"
-      << "screenshot pane3 frame_bg.png\n"
-      << "frame-region\nexpect-target " << vec(kBallA) << " 0.05\n"
-      << "screenshot pane4 frame_region.png\n"
-      << "frame-all\nexpect-target " << vec(fr.target)
-      << " 1e-9\n"
       // undo: the drag, the handle, the region
       << "undo\nundo\nundo\nexpect-region none\nexpect-handles 0\nsave regions_undone.anamorph.json\n"
       << "redo\nexpect-region pick\nclear-region\nexpect-region none\nundo\nexpect-region pick\n"
@@ -319,10 +307,49 @@ void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
   std::stringstream ls;
   ls << log.rdbuf();
   std::printf("---- log of the regions and framing session ----\n%s--------------------\n", ls.str().c_str());
-  check(rc == 0,
-        "the regions and framing session (pick, drag, undo, clear-region, lasso, double-click, frame-region, "
-        "frame-all, expect-target, expect-region) exits with 0");
+  check(rc == 0, "the regions session (pick, drag, undo, clear-region, lasso, expect-region) exits with 0");
   if (rc != 0) return;
+  // The free view on the saved project: frame all, double-click ball B, then the background, frame
+  // region, frame all. B_k (width 30°) follows the camera's direction about the layer's target: after
+  // the double-click the camera stands elsewhere than the bare orbit view (30°, 10°) about that target.
+  const Project saved = load_project(dir / "regions.anamorph.json");
+  const DeformationField field = build_field(saved);
+  const OrbitView v30{deg_to_rad(30.0), deg_to_rad(10.0)};
+  const double w_bare = field.weights(v30).at(0), w_eye = field.weights(FieldView(v30, panned)).at(0);
+  std::printf(
+      "B_0 at the free camera: %.4f about the layer's target after the double-click, %.4f for the bare "
+      "view\n",
+      w_eye, w_bare);
+  check(std::abs(w_eye - w_bare) > 0.1, "the double-click moves the camera about the layer's target");
+  char weights[64], bare[64];
+  std::snprintf(weights, sizeof weights, "%.17g", w_eye);
+  std::snprintf(bare, sizeof bare, "%.17g", w_bare);
+  std::ofstream(dir / "session_framing.txt")
+      << "# frame this, frame region, frame all\nopen regions.anamorph.json\nexpect-region pick\n"
+      << "view 30 10\nframe-all\nexpect-target " << vec(fr.target) << " 1e-12\n"
+      << "expect-weight 0 " << bare << " 1e-9\n"
+      << "screenshot pane3 frame_before.png\n"
+      << "double-click pane3 " << px(b_px) << "\n"
+      << "expect-target " << vec(b_surface) << " 0.06\n"
+      << "expect-target " << vec(kBallB) << " " << kBallRadius + 0.06 << "\n"
+      << "expect-weight 0 " << weights << " 0.03\n"
+      << "screenshot pane3 frame_b.png\n"
+      << "double-click pane3 4 4\n"
+      << "expect-target " << vec(b_surface) << " 0.06\n"
+      << "screenshot pane3 frame_bg.png\n"
+      << "frame-region\nexpect-target " << vec(kBallA) << " 0.05\n"
+      << "screenshot pane4 frame_region.png\n"
+      << "frame-all\nexpect-target " << vec(fr.target) << " 1e-12\nexpect-weight 0 " << w_bare
+      << " 1e-6\nquit\n";
+  const int rc2 = run_session("session_framing.txt", "log_framing.txt", "");
+  std::ifstream log2(dir / "log_framing.txt");
+  std::stringstream ls2;
+  ls2 << log2.rdbuf();
+  std::printf("---- log of the framing session ----\n%s--------------------\n", ls2.str().c_str());
+  check(rc2 == 0,
+        "the framing session (double-click, frame-region, frame-all, expect-target, expect-weight) exits "
+        "with 0");
+  if (rc2 != 0) return;
   // The layer pane: A moved, B's pixels are bit-identical.
   const Image before = read_image(dir / "reg_before.png"), after = read_image(dir / "reg_after.png");
   size_t b_pixels = 0, b_changed = 0, a_changed = 0;
@@ -352,7 +379,6 @@ void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
   check(count_orange(win) > plain_win + 100, "the window shows the region's outline in orange (" +
                                                  std::to_string(plain_win) + " orange px before)");
   // The saved project holds the region (around A only); the undone one has none.
-  const Project saved = load_project(dir / "regions.anamorph.json");
   bool around_a = saved.layers.size() == 1 && saved.layers[0].rig.silhouette.region.kind == "pick" &&
                   !saved.layers[0].rig.silhouette.region.outlines.empty();
   for (const ProjectLayer& l : saved.layers)
@@ -383,7 +409,7 @@ void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
   for (int y = 0; y < fb.height && fbg.width == fb.width; ++y)
     for (int x = 0; x < fb.width; ++x) bg_diff += differs(fb, fbg, x, y, 0);
   check(fbg.width == fb.width && bg_diff == 0, "a double-click on the background changes nothing");
-  check(ls.str().find("frame this: nothing of the model at") != std::string::npos,
+  check(ls2.str().find("frame this: nothing of the model at") != std::string::npos,
         "a double-click on the background says so in the status line");
   // Frame region frames the part as it was rigged: pane 4 (the undeformed model) shows it centred.
   check(n2 > 1000 && (a2 - centre).norm() < 3, "frame region shows the region's part (ball A) at the centre");

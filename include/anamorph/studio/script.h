@@ -38,6 +38,8 @@
 //   frame-region | frame-all      View > Frame region (F) / Frame all (Home)
 //   zoom F                        the free view's radius, F × the default framing's (the mouse wheel)
 //   expect-target X Y Z TOL       fail (exit code 2) unless the free view's orbit target is within TOL
+//   expect-weight I W TOL         fail (exit code 2) unless layer I's B_k at the free camera (its
+//                                 direction about the layer's target) is within TOL of W
 //   wait N                        idle for N frames
 //   quit
 #pragma once
