@@ -333,7 +333,7 @@ void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
       << "expect-target " << vec(b_surface) << " 0.06\n"
       << "expect-target " << vec(kBallB) << " " << kBallRadius + 0.06 << "\n"
       << "expect-weight 0 " << weights << " 0.03\n"
-      << "screenshot pane3 frame_b.png\n"
+      << "screenshot pane3 frame_b.png\nfield gpu\nwait 1\nscreenshot pane3 frame_b_gpu.png\nfield auto\n"
       << "double-click pane3 4 4\n"
       << "expect-target " << vec(b_surface) << " 0.06\n"
       << "screenshot pane3 frame_bg.png\n"
@@ -409,6 +409,14 @@ void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
   for (int y = 0; y < fb.height && fbg.width == fb.width; ++y)
     for (int x = 0; x < fb.width; ++x) bg_diff += differs(fb, fbg, x, y, 0);
   check(fbg.width == fb.width && bg_diff == 0, "a double-click on the background changes nothing");
+  // The GPU field gets the same eye (B_k about the layer's target): the same image within rounding.
+  const Image fgpu = read_image(dir / "frame_b_gpu.png");
+  size_t gpu_diff = 0;
+  for (int y = 0; y < fb.height && fgpu.width == fb.width; ++y)
+    for (int x = 0; x < fb.width; ++x) gpu_diff += differs(fb, fgpu, x, y, 8);
+  check(fgpu.width == fb.width && gpu_diff == 0,
+        "after the double-click the GPU field renders as the CPU field (" + std::to_string(gpu_diff) +
+            " px differ by more than 8 levels)");
   check(ls2.str().find("frame this: nothing of the model at") != std::string::npos,
         "a double-click on the background says so in the status line");
   // Frame region frames the part as it was rigged: pane 4 (the undeformed model) shows it centred.
