@@ -515,6 +515,129 @@ void check_inside_scene(RunSession& run_session, const fs::path& dir) {
   check(red_changed > 300, "the statue moved");
 }
 
+// The region tools and "frame this" on a real capture: donut_fused.ply (45,624 trained Gaussians, a
+// ring about 0.21 across in the XY plane) with a generated blue ball (radius 0.06) placed beside it at
+// (0.25, 0, 0.04). Pick the donut at one of its opaque splats, drag a handle there: the donut moves, the
+// ball's pixels stay the same; double-click the same point in the free view: the orbit target lies on
+// the donut and the pane's centre shows the donut. Skipped (with a message) without ../shared/data.
+template <class RunSession>
+void check_real_capture(RunSession& run_session, const fs::path& dir) {
+  const fs::path donut_file = fs::path(ANAMORPH_SHARED_DATA) / "splats" / "donut_fused.ply";
+  if (!fs::exists(donut_file)) {
+    std::printf("skipped the real-capture session: %s is absent\n", donut_file.string().c_str());
+    return;
+  }
+  const Model donut = load_model(donut_file);
+  const SplatCloud& d = donut.splats;
+  const Eigen::Index nd = static_cast<Eigen::Index>(d.size()), nb = 3000;
+  Model scene;
+  SplatCloud& s = scene.splats;
+  s.resize(static_cast<size_t>(nd + nb), 0);
+  s.positions.topRows(nd) = d.positions;
+  s.log_scales.topRows(nd) = d.log_scales;
+  s.rotations.topRows(nd) = d.rotations;
+  s.opacity_logits.head(nd) = d.opacity_logits;
+  s.sh_dc.topRows(nd) = d.sh_dc;
+  const Eigen::Vector3d ball(0.25, 0.0, 0.04);
+  for (Eigen::Index i = 0; i < nb; ++i) {
+    const double y = 1 - 2 * (i + 0.5) / nb, r = std::sqrt(1 - y * y), phi = i * 2.399963229728653;
+    s.positions.row(nd + i) =
+        (ball + 0.06 * Eigen::Vector3d(r * std::cos(phi), y, r * std::sin(phi))).cast<float>().transpose();
+    s.log_scales.row(nd + i).setConstant(std::log(0.008f));
+    s.rotations.row(nd + i) << 1, 0, 0, 0;
+    s.opacity_logits[nd + i] = std::log(0.95f / 0.05f);
+    s.sh_dc.row(nd + i) << -0.4f / kShC0, -0.3f / kShC0, 0.45f / kShC0;
+  }
+  save_model(dir / "donut_scene.ply", scene);
+  const OrbitParams fr = frame_model(load_model(dir / "donut_scene.ply"), studio::framing_options(400));
+  const Camera cam = make_orbit_camera({0.0, 0.0}, fr);
+  // An opaque donut splat on the ring's left side, in front: its pixel is on the donut.
+  Eigen::Index best = -1;
+  double best_score = 1e300;
+  for (Eigen::Index i = 0; i < nd; ++i) {
+    if (d.opacity(static_cast<size_t>(i)) < 0.9f) continue;
+    const Eigen::Vector3f p = d.positions.row(i).transpose();
+    const double score = std::abs(p.x() + 0.075) + std::abs(p.y()) - 0.5 * p.z();
+    if (score < best_score) best_score = score, best = i;
+  }
+  if (best < 0) {
+    check(false, "the donut has an opaque splat to pick");
+    return;
+  }
+  const Eigen::Vector2d pick_px = cam.project(d.positions.row(best).transpose().cast<double>());
+  std::ofstream(dir / "session_donut.txt")
+      << "# a real capture: pick the donut, drag it; frame this on it\nopen donut_scene.ply\nview 0 0\n"
+      << "new-layer donut\npick " << px(pick_px) << "\nexpect-region pick\nadd-handle " << px(pick_px) << "\n"
+      << "screenshot pane2 donut_before.png\ndrag-handle 0 15 -10\nscreenshot pane2 donut_after.png\n"
+      << "screenshot pane1 donut_rig.png\nsave donut.anamorph.json\n"
+      << "view 20 10\nlayer-view\nscreenshot pane4 donut_unframed.png\ndouble-click pane4 " << px(pick_px)
+      << "\nscreenshot pane4 donut_framed.png\n"
+      << "double-click pane4 4 4\nquit\n";
+  const int rc = run_session("session_donut.txt", "log_donut.txt", "");
+  std::ifstream log(dir / "log_donut.txt");
+  std::stringstream ls;
+  ls << log.rdbuf();
+  std::printf("---- log of the real-capture session ----\n%s--------------------\n", ls.str().c_str());
+  check(rc == 0, "the real-capture session (donut_fused.ply beside a ball) exits with 0");
+  if (rc != 0) return;
+  const Image before = read_image(dir / "donut_before.png"), after = read_image(dir / "donut_after.png");
+  // The ball's pixels: its disc in the layer's view and 4 px around it (the donut has blue sprinkles).
+  const Eigen::Vector2d ball_px = cam.project(ball);
+  const double ball_r = 0.06 * cam.fx / cam.to_camera(ball).z() + 4;
+  size_t blue = 0, blue_changed = 0, changed = 0;
+  for (int y = 0; y < before.height; ++y)
+    for (int x = 0; x < before.width; ++x) {
+      const bool ch = differs(before, after, x, y, 0);
+      changed += ch;
+      if ((Eigen::Vector2d(x + 0.5, y + 0.5) - ball_px).norm() < ball_r) ++blue, blue_changed += ch;
+    }
+  std::printf("real capture: the ball covers %zu px (%zu changed), %zu px changed in all\n", blue,
+              blue_changed, changed);
+  check(blue > 500 && blue_changed == 0, "real capture: the ball beside the picked donut is unchanged");
+  check(changed > 500, "real capture: the picked donut moved");
+  const Project p = load_project(dir / "donut.anamorph.json");
+  check(p.layers.size() == 1 && p.layers[0].rig.silhouette.region.kind == "pick",
+        "real capture: the saved project holds the picked region");
+  // "Frame this" on the donut: the target is on the donut, the pane's centre shows it.
+  const std::string key = "orbiting about (";
+  const size_t at = ls.str().find(key);
+  Eigen::Vector3d target = Eigen::Vector3d::Constant(1e9);
+  if (at != std::string::npos)
+    std::sscanf(ls.str().c_str() + at + key.size(), "%lf, %lf, %lf", &target.x(), &target.y(), &target.z());
+  const Bounds b = donut.bounds();
+  const bool on_donut = ((target.cast<float>().array() > b.min.array() - 0.01f) &&
+                         (target.cast<float>().array() < b.max.array() + 0.01f))
+                            .all();
+  check(on_donut, "real capture: the double-click's orbit target (" + vec(target) + ") lies on the donut");
+  const Image framed = read_image(dir / "donut_framed.png");
+  const uint8_t* c = framed.pixel(framed.width / 2, framed.height / 2);
+  // The donut's pink (red > 120, not white; the ball and the sprinkles are blue) slid, at the same size.
+  auto pink = [](const Image& im, int x, int y) {
+    const uint8_t* q = im.pixel(x, y);
+    return q[0] > 120 && !(q[0] > 235 && q[1] > 235 && q[2] > 235) && q[0] > q[2];
+  };
+  size_t n0 = 0, n1 = 0;
+  const Eigen::Vector2d c0 = centroid(read_image(dir / "donut_unframed.png"), pink, &n0),
+                        c1 = centroid(framed, pink, &n1);
+  // The view pans at the picked point's depth: the picked point moves to the centre, the donut's
+  // middle (a little further away) a little less.
+  OrbitParams panned = fr;
+  panned.target = target;
+  panned.radius = cam.to_camera(target).z();
+  const Eigen::Vector3d middle = b.center().cast<double>();
+  const Eigen::Vector2d expected =
+      c0 + make_orbit_camera({0.0, 0.0}, panned).project(middle) - cam.project(middle);
+  std::printf("real capture: the donut's centroid %s before the double-click, %s after (expected %s)\n",
+              px(c0).c_str(), px(c1).c_str(), px(expected).c_str());
+  check(n0 > 1000 && (c1 - expected).norm() < 4 && std::abs(double(n1) - double(n0)) < 0.1 * n0,
+        "real capture: the double-click pans the picked point to the pane's centre");
+  // Covered (the donut is pink with blue sprinkles; the ball lies far to the right of the centre now).
+  check(c[0] < 235 || c[1] < 235 || c[2] < 235,
+        "real capture: after the double-click the pane's centre shows the donut");
+  check(ls.str().find("frame this: nothing of the model at (4, 4) in pane 4") != std::string::npos,
+        "real capture: a double-click on the background is refused with a message");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -731,6 +854,7 @@ quit
     check(load_project(dir / "up.anamorph.json").up == UpAxis::kMinusY, "the saved project records up -y");
     check_regions_and_framing(run_session, dir);
     check_inside_scene(run_session, dir);
+    check_real_capture(run_session, dir);
     check_field_paths(run_session, dir, before);
     check_killed_session(exe, dir, p);
   } catch (const Error& e) {
