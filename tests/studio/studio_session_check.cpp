@@ -18,9 +18,12 @@
 #include <thread>
 
 #include "anamorph/core/error.h"
+#include "anamorph/field/field_view.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
+#include "anamorph/model/framing.h"
 #include "anamorph/project/project.h"
+#include "anamorph/studio/document.h"
 #include "anamorph/studio/session_files.h"
 
 namespace fs = std::filesystem;
@@ -194,6 +197,445 @@ quit
     for (int x = 0; x < gpu2.width; ++x) shown += differs(before, gpu2, x, y);
   check(shown > 300,
         "the GPU field shows the edit in the layer pane (" + std::to_string(shown) + " px from the rest)");
+}
+
+// A generated scene of two separate parts, for the region tools and "frame this": two balls of radius
+// 0.3 (splats on their spheres, σ 0.035, opacity 0.95), red A at (−0.55, 0, 0), blue B at (0.55, 0, 0).
+constexpr double kBallRadius = 0.3;
+const Eigen::Vector3d kBallA(-0.55, 0, 0), kBallB(0.55, 0, 0);
+
+Model two_balls() {
+  Model m;
+  const int per = 5000;
+  m.splats.resize(2 * per, 0);
+  for (int b = 0; b < 2; ++b)
+    for (int i = 0; i < per; ++i) {
+      const Eigen::Index k = b * per + i;
+      // Fibonacci sphere.
+      const double y = 1 - 2 * (i + 0.5) / per, r = std::sqrt(1 - y * y), phi = i * 2.399963229728653;
+      const Eigen::Vector3d c = b == 0 ? kBallA : kBallB;
+      const Eigen::Vector3d p = c + kBallRadius * Eigen::Vector3d(r * std::cos(phi), y, r * std::sin(phi));
+      m.splats.positions.row(k) = p.cast<float>().transpose();
+      m.splats.log_scales.row(k).setConstant(std::log(0.035f));
+      m.splats.rotations.row(k) << 1, 0, 0, 0;
+      m.splats.opacity_logits[k] = std::log(0.95f / 0.05f);
+      const float red = b == 0 ? 0.45f : -0.4f, blue = b == 0 ? -0.4f : 0.45f;  // colour − 0.5
+      m.splats.sh_dc.row(k) << red / kShC0, -0.3f / kShC0, blue / kShC0;
+    }
+  return m;
+}
+
+bool is_red(const Image& im, int x, int y) { return im.pixel(x, y)[0] > im.pixel(x, y)[2] + 60; }
+bool is_blue(const Image& im, int x, int y) { return im.pixel(x, y)[2] > im.pixel(x, y)[0] + 60; }
+bool is_orange(const Image& im, int x, int y) {
+  const uint8_t* p = im.pixel(x, y);
+  return p[0] > 220 && p[1] > 100 && p[1] < 180 && p[2] < 60;
+}
+size_t count_orange(const Image& im) {
+  size_t n = 0;
+  for (int y = 0; y < im.height; ++y)
+    for (int x = 0; x < im.width; ++x) n += is_orange(im, x, y);
+  return n;
+}
+// Centroid of the pixels for which pred holds (and their count).
+template <class Pred>
+Eigen::Vector2d centroid(const Image& im, Pred pred, size_t* count) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  size_t n = 0;
+  for (int y = 0; y < im.height; ++y)
+    for (int x = 0; x < im.width; ++x)
+      if (pred(im, x, y)) sum += Eigen::Vector2d(x + 0.5, y + 0.5), ++n;
+  *count = n;
+  return n ? Eigen::Vector2d(sum / double(n)) : Eigen::Vector2d(-1e9, -1e9);
+}
+
+std::string vec(const Eigen::Vector3d& v) {
+  char b[96];
+  std::snprintf(b, sizeof b, "%.17g %.17g %.17g", v.x(), v.y(), v.z());
+  return b;
+}
+std::string px(const Eigen::Vector2d& v) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.2f %.2f", v.x(), v.y());
+  return b;
+}
+
+// The region tools of pane 1 and "frame this", on the two balls: pick ball A (pane 1's "pick part"),
+// add a handle on it and drag it: in the layer pane A moves and every pixel of B stays the same; the
+// saved project holds the region; the region's outline is drawn (orange); undo removes the region.
+// Then in the free view (30°, 10°): double-clicking ball B makes the orbit target B's surface point
+// under the cursor (within the ball's radius of its centre) and shows B at the pane's centre;
+// double-clicking the background changes nothing; "frame region" frames ball A (the layer's region);
+// "frame all" goes back to the default framing.
+template <class RunSession>
+void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
+  const Model model = two_balls();
+  save_model(dir / "balls.ply", model);
+  const OrbitParams fr = frame_model(load_model(dir / "balls.ply"), studio::framing_options(400));
+  const Camera layer_cam = make_orbit_camera({0.0, 0.0}, fr);
+  const Eigen::Vector2d a_px = layer_cam.project(kBallA), b_layer_px = layer_cam.project(kBallB);
+  const Camera free_cam = make_orbit_camera({deg_to_rad(30.0), deg_to_rad(10.0)}, fr);
+  const Eigen::Vector2d b_px = free_cam.project(kBallB);
+  // Where the double-click at B's centre should land: the ray's entry into B's sphere; the free view
+  // then stands at that point's depth, so B's centre (0.3 further along the oblique ray) shows a little
+  // beside the pane's centre (parallax).
+  const Eigen::Vector3d eye = free_cam.eye(),
+                        ray = (free_cam.to_world(free_cam.unproject(b_px, 1.0)) - eye).normalized();
+  const double hb = ray.dot(eye - kBallB), hc = (eye - kBallB).squaredNorm() - kBallRadius * kBallRadius;
+  const Eigen::Vector3d b_surface = eye + (-hb - std::sqrt(hb * hb - hc)) * ray;
+  OrbitParams panned = fr;
+  panned.target = b_surface;
+  panned.radius = free_cam.to_camera(b_surface).z();
+  const Eigen::Vector2d b_expected =
+      make_orbit_camera({deg_to_rad(30.0), deg_to_rad(10.0)}, panned).project(kBallB);
+  std::ofstream(dir / "session_regions.txt")
+      << "# region tools and frame this, on two balls\nopen balls.ply\nview 0 0\nnew-layer balls\n"
+      << "width 30 30\nexpect-region none\nscreenshot pane1 reg_plain_rig.png\nscreenshot window "
+         "reg_plain_window.png\n"
+      << "pick " << px(a_px) << "\nexpect-region pick\n"
+      << "add-handle " << px(a_px) << "\nexpect-handles 1\n"
+      << "screenshot pane2 reg_before.png\n"
+      << "drag-handle 0 30 -20\n"
+      << "screenshot pane2 reg_after.png\nscreenshot pane1 reg_rig.png\nscreenshot window reg_window.png\n"
+      << "save regions.anamorph.json\n"
+      // undo: the drag, the handle, the region
+      << "undo\nundo\nundo\nexpect-region none\nexpect-handles 0\nsave regions_undone.anamorph.json\n"
+      << "redo\nexpect-region pick\nclear-region\nexpect-region none\nundo\nexpect-region pick\n"
+      << "lasso 10,10 190,10 190,390 10,390\nexpect-region polygon\nquit\n";
+  const int rc = run_session("session_regions.txt", "log_regions.txt", "");
+  std::ifstream log(dir / "log_regions.txt");
+  std::stringstream ls;
+  ls << log.rdbuf();
+  std::printf("---- log of the regions and framing session ----\n%s--------------------\n", ls.str().c_str());
+  check(rc == 0, "the regions session (pick, drag, undo, clear-region, lasso, expect-region) exits with 0");
+  if (rc != 0) return;
+  // The free view on the saved project: frame all, double-click ball B, then the background, frame
+  // region, frame all. B_k (width 30°) follows the camera's direction about the layer's target: after
+  // the double-click the camera stands elsewhere than the bare orbit view (30°, 10°) about that target.
+  const Project saved = load_project(dir / "regions.anamorph.json");
+  const DeformationField field = build_field(saved);
+  const OrbitView v30{deg_to_rad(30.0), deg_to_rad(10.0)};
+  const double w_bare = field.weights(v30).at(0), w_eye = field.weights(FieldView(v30, panned)).at(0);
+  std::printf(
+      "B_0 at the free camera: %.4f about the layer's target after the double-click, %.4f for the bare "
+      "view\n",
+      w_eye, w_bare);
+  check(std::abs(w_eye - w_bare) > 0.1, "the double-click moves the camera about the layer's target");
+  char weights[64], bare[64];
+  std::snprintf(weights, sizeof weights, "%.17g", w_eye);
+  std::snprintf(bare, sizeof bare, "%.17g", w_bare);
+  std::ofstream(dir / "session_framing.txt")
+      << "# frame this, frame region, frame all\nopen regions.anamorph.json\nexpect-region pick\n"
+      << "view 30 10\nframe-all\nexpect-target " << vec(fr.target) << " 1e-12\n"
+      << "expect-weight 0 " << bare << " 1e-9\n"
+      << "screenshot pane3 frame_before.png\n"
+      << "double-click pane3 " << px(b_px) << "\n"
+      << "expect-target " << vec(b_surface) << " 0.06\n"
+      << "expect-target " << vec(kBallB) << " " << kBallRadius + 0.06 << "\n"
+      << "expect-weight 0 " << weights << " 0.03\n"
+      << "screenshot pane3 frame_b.png\nfield gpu\nwait 1\nscreenshot pane3 frame_b_gpu.png\nfield auto\n"
+      << "double-click pane3 4 4\n"
+      << "expect-target " << vec(b_surface) << " 0.06\n"
+      << "screenshot pane3 frame_bg.png\n"
+      << "frame-region\nexpect-target " << vec(kBallA) << " 0.05\n"
+      << "screenshot pane4 frame_region.png\n"
+      << "frame-all\nexpect-target " << vec(fr.target) << " 1e-12\nexpect-weight 0 " << w_bare
+      << " 1e-6\nquit\n";
+  const int rc2 = run_session("session_framing.txt", "log_framing.txt", "");
+  std::ifstream log2(dir / "log_framing.txt");
+  std::stringstream ls2;
+  ls2 << log2.rdbuf();
+  std::printf("---- log of the framing session ----\n%s--------------------\n", ls2.str().c_str());
+  check(rc2 == 0,
+        "the framing session (double-click, frame-region, frame-all, expect-target, expect-weight) exits "
+        "with 0");
+  if (rc2 != 0) return;
+  // The layer pane: A moved, B's pixels are bit-identical.
+  const Image before = read_image(dir / "reg_before.png"), after = read_image(dir / "reg_after.png");
+  size_t b_pixels = 0, b_changed = 0, a_changed = 0;
+  for (int y = 0; y < before.height; ++y)
+    for (int x = 0; x < before.width; ++x) {
+      const bool on_b = is_blue(before, x, y) || is_blue(after, x, y);
+      const bool ch = differs(before, after, x, y, 0);
+      if (on_b) ++b_pixels, b_changed += ch;
+      if (x < before.width / 2) a_changed += ch;
+    }
+  std::printf("layer pane: ball B covers %zu px, %zu of them changed; %zu px changed on A's side\n", b_pixels,
+              b_changed, a_changed);
+  check(b_pixels > 3000 && b_changed == 0, "every pixel of the other part (ball B) is unchanged");
+  check(a_changed > 300, "the picked part (ball A) moved with its handle");
+  size_t a_count = 0, a_count_after = 0;
+  const Eigen::Vector2d ca = centroid(before, is_red, &a_count),
+                        ca2 = centroid(after, is_red, &a_count_after);
+  check((ca2 - ca).x() > 3 && (ca2 - ca).y() < -2,
+        "ball A's pixels moved the way the handle was dragged (centroid moved by " + px(ca2 - ca) + " px)");
+  // The region is drawn: orange in pane 1's overlay and in the window, none before it was set.
+  const Image plain = read_image(dir / "reg_plain_rig.png"), rig = read_image(dir / "reg_rig.png"),
+              win = read_image(dir / "reg_window.png");
+  std::printf("orange px: pane 1 without a region %zu, with it %zu, window %zu\n", count_orange(plain),
+              count_orange(rig), count_orange(win));
+  check(count_orange(plain) == 0 && count_orange(rig) > 100, "pane 1 draws the region's outline in orange");
+  const size_t plain_win = count_orange(read_image(dir / "reg_plain_window.png"));
+  check(count_orange(win) > plain_win + 100, "the window shows the region's outline in orange (" +
+                                                 std::to_string(plain_win) + " orange px before)");
+  // The saved project holds the region (around A only); the undone one has none.
+  bool around_a = saved.layers.size() == 1 && saved.layers[0].rig.silhouette.region.kind == "pick" &&
+                  !saved.layers[0].rig.silhouette.region.outlines.empty();
+  for (const ProjectLayer& l : saved.layers)
+    for (const Outline& o : l.rig.silhouette.region.outlines)
+      around_a = around_a && o.points.col(0).maxCoeff() < 0.5 * (a_px.x() + b_layer_px.x());
+  check(around_a, "the saved project holds the picked region, around ball A only");
+  const Project undone = load_project(dir / "regions_undone.anamorph.json");
+  check(undone.layers.size() == 1 && undone.layers[0].rig.silhouette.region.empty(),
+        "undo removes the region");
+  // Frame this: after the double-click ball B is at the pane's centre (it was not before); a
+  // double-click on the background changes nothing; frame region centres ball A.
+  const Image f0 = read_image(dir / "frame_before.png"), fb = read_image(dir / "frame_b.png"),
+              fbg = read_image(dir / "frame_bg.png"), fa = read_image(dir / "frame_region.png");
+  const Eigen::Vector2d centre(fb.width / 2.0, fb.height / 2.0);
+  size_t n0 = 0, n1 = 0, n2 = 0;
+  const Eigen::Vector2d b0 = centroid(f0, is_blue, &n0), b1 = centroid(fb, is_blue, &n1),
+                        a2 = centroid(fa, is_red, &n2);
+  std::printf(
+      "free pane: ball B's centroid %s before the double-click, %s after; A's after frame-region %s\n",
+      px(b0).c_str(), px(b1).c_str(), px(a2).c_str());
+  check(n0 > 1000 && (b0 - centre).norm() > 40, "before the double-click ball B is off the pane's centre");
+  check(n1 > 1000 && (b1 - b_expected).norm() < 4 && is_blue(fb, fb.width / 2, fb.height / 2),
+        "after the double-click ball B is at the pane's centre (its centroid within 4 px of " +
+            px(b_expected) + ", the centre pixel blue)");
+  check(std::abs(static_cast<double>(n1) - static_cast<double>(n0)) < 0.1 * n0,
+        "the double-click pans (ball B keeps its size on screen)");
+  size_t bg_diff = 0;
+  for (int y = 0; y < fb.height && fbg.width == fb.width; ++y)
+    for (int x = 0; x < fb.width; ++x) bg_diff += differs(fb, fbg, x, y, 0);
+  check(fbg.width == fb.width && bg_diff == 0, "a double-click on the background changes nothing");
+  // The GPU field gets the same eye (B_k about the layer's target): the same image within rounding.
+  const Image fgpu = read_image(dir / "frame_b_gpu.png");
+  size_t gpu_diff = 0;
+  for (int y = 0; y < fb.height && fgpu.width == fb.width; ++y)
+    for (int x = 0; x < fb.width; ++x) gpu_diff += differs(fb, fgpu, x, y, 8);
+  check(fgpu.width == fb.width && gpu_diff == 0,
+        "after the double-click the GPU field renders as the CPU field (" + std::to_string(gpu_diff) +
+            " px differ by more than 8 levels)");
+  check(ls2.str().find("frame this: nothing of the model at") != std::string::npos,
+        "a double-click on the background says so in the status line");
+  // Frame region frames the part as it was rigged: pane 4 (the undeformed model) shows it centred.
+  check(n2 > 1000 && (a2 - centre).norm() < 3, "frame region shows the region's part (ball A) at the centre");
+}
+
+// A courtyard: a red "statue" (a ball of radius 0.3 at the origin) inside a ring of seven blue pillars
+// (radius 0.12, y in [−1, 1]) at distance 2 (every 45°, the one straight behind the statue left out)
+// and an eighth at (1.1, 0, −1.6).
+Model courtyard() {
+  Model m = two_balls();
+  const int statue = 5000, rings = 51, around = 12;
+  std::vector<Eigen::Vector2d> pillars;
+  for (int k = 0; k < 8; ++k)
+    if (k != 4) pillars.emplace_back(2 * std::sin(k * M_PI / 4), 2 * std::cos(k * M_PI / 4));
+  pillars.emplace_back(1.1, -1.6);
+  const int n = statue + static_cast<int>(pillars.size()) * rings * around;
+  SplatCloud s;
+  s.resize(n, 0);
+  for (int i = 0; i < statue; ++i) {  // ball A of two_balls, moved to the origin
+    s.positions.row(i) = m.splats.positions.row(i) - kBallA.cast<float>().transpose();
+    s.log_scales.row(i) = m.splats.log_scales.row(i);
+    s.rotations.row(i) = m.splats.rotations.row(i);
+    s.opacity_logits[i] = m.splats.opacity_logits[i];
+    s.sh_dc.row(i) = m.splats.sh_dc.row(i);
+  }
+  Eigen::Index k = statue;
+  for (const Eigen::Vector2d& c : pillars)
+    for (int j = 0; j < rings; ++j)
+      for (int a = 0; a < around; ++a, ++k) {
+        const double phi = 2 * M_PI * a / around;
+        s.positions.row(k) << static_cast<float>(c.x() + 0.12 * std::cos(phi)), -1.f + 2.f * j / (rings - 1),
+            static_cast<float>(c.y() + 0.12 * std::sin(phi));
+        s.log_scales.row(k).setConstant(std::log(0.04f));
+        s.rotations.row(k) << 1, 0, 0, 0;
+        s.opacity_logits[k] = std::log(0.95f / 0.05f);
+        s.sh_dc.row(k) << -0.4f / kShC0, -0.3f / kShC0, 0.45f / kShC0;
+      }
+  Model out;
+  out.splats = std::move(s);
+  return out;
+}
+
+// A layer authored from inside a scene: the free view zoomed until the camera stands inside the
+// courtyard (1.5 from the centre, inside the ring of pillars: some behind the camera, one nearer than the
+// near plane), "new layer here", pick the statue, drag a handle on it: the statue moves, the pillars in view
+// do not; the saved layer keeps that camera (its eye inside the model's bounds).
+template <class RunSession>
+void check_inside_scene(RunSession& run_session, const fs::path& dir) {
+  save_model(dir / "courtyard.ply", courtyard());
+  const Model model = load_model(dir / "courtyard.ply");
+  const OrbitParams fr = frame_model(model, studio::framing_options(400));
+  const double inside_radius = 1.5;
+  OrbitParams cam_params = fr;
+  cam_params.radius = inside_radius;
+  const Camera cam = make_orbit_camera({0.0, 0.0}, cam_params);
+  const Eigen::Vector2d statue_px = cam.project(Eigen::Vector3d::Zero());
+  char zoom[64];
+  std::snprintf(zoom, sizeof zoom, "%.17g", inside_radius / fr.radius);
+  std::ofstream(dir / "session_inside.txt")
+      << "# a layer from inside the courtyard\nopen courtyard.ply\nview 0 0\nzoom " << zoom << "\n"
+      << "new-layer inside\npick " << px(statue_px) << "\nadd-handle " << px(statue_px) << "\n"
+      << "screenshot pane2 inside_before.png\ndrag-handle 0 20 10\nscreenshot pane2 inside_after.png\n"
+      << "screenshot pane3 inside_free.png\nsave inside.anamorph.json\nquit\n";
+  const int rc = run_session("session_inside.txt", "log_inside.txt", "");
+  std::ifstream log(dir / "log_inside.txt");
+  std::stringstream ls;
+  ls << log.rdbuf();
+  std::printf("---- log of the session inside the scene ----\n%s--------------------\n", ls.str().c_str());
+  check(rc == 0, "the session that authors a layer from inside the courtyard exits with 0");
+  if (rc != 0) return;
+  const Project p = load_project(dir / "inside.anamorph.json");
+  const Bounds b = model.bounds();
+  bool inside = p.layers.size() == 1;
+  if (inside) {
+    const Eigen::Vector3d eye = make_orbit_camera(p.layers[0].rig.view, p.layers[0].rig.camera).eye();
+    inside = (eye.cast<float>().array() > b.min.array()).all() &&
+             (eye.cast<float>().array() < b.max.array()).all();
+    std::printf("the layer's camera: radius %.3f, eye (%s) in the courtyard's bounds [%.2f, %.2f]³\n",
+                p.layers[0].rig.camera.radius, vec(eye).c_str(), b.min.minCoeff(), b.max.maxCoeff());
+    inside = inside && std::abs(p.layers[0].rig.camera.radius - inside_radius) < 1e-9;
+  }
+  check(inside, "the layer keeps the camera it was authored with, standing inside the scene's bounds");
+  check(p.layers.size() == 1 && p.layers[0].rig.silhouette.region.kind == "pick", "the statue was picked");
+  const Image before = read_image(dir / "inside_before.png"), after = read_image(dir / "inside_after.png");
+  size_t blue = 0, blue_changed = 0, red_changed = 0;
+  for (int y = 0; y < before.height; ++y)
+    for (int x = 0; x < before.width; ++x) {
+      const bool ch = differs(before, after, x, y, 0);
+      if (is_blue(before, x, y) || is_blue(after, x, y)) ++blue, blue_changed += ch;
+      if (is_red(before, x, y) || is_red(after, x, y)) red_changed += ch;
+    }
+  std::printf("inside the courtyard: pillars cover %zu px (%zu changed), %zu px of the statue changed\n",
+              blue, blue_changed, red_changed);
+  check(blue > 1000 && blue_changed == 0, "the pillars in view are unchanged");
+  check(red_changed > 300, "the statue moved");
+}
+
+// The region tools and "frame this" on a real capture: donut_fused.ply (45,624 trained Gaussians, a
+// ring about 0.21 across in the XY plane) with a generated blue ball (radius 0.06) placed beside it at
+// (0.25, 0, 0.04). Pick the donut at one of its opaque splats, drag a handle there: the donut moves, the
+// ball's pixels stay the same; double-click the same point in the free view: the orbit target lies on
+// the donut and the pane's centre shows the donut. Skipped (with a message) without ../shared/data.
+template <class RunSession>
+void check_real_capture(RunSession& run_session, const fs::path& dir) {
+  const fs::path donut_file = fs::path(ANAMORPH_SHARED_DATA) / "splats" / "donut_fused.ply";
+  if (!fs::exists(donut_file)) {
+    std::printf("skipped the real-capture session: %s is absent\n", donut_file.string().c_str());
+    return;
+  }
+  const Model donut = load_model(donut_file);
+  const SplatCloud& d = donut.splats;
+  const Eigen::Index nd = static_cast<Eigen::Index>(d.size()), nb = 3000;
+  Model scene;
+  SplatCloud& s = scene.splats;
+  s.resize(static_cast<size_t>(nd + nb), 0);
+  s.positions.topRows(nd) = d.positions;
+  s.log_scales.topRows(nd) = d.log_scales;
+  s.rotations.topRows(nd) = d.rotations;
+  s.opacity_logits.head(nd) = d.opacity_logits;
+  s.sh_dc.topRows(nd) = d.sh_dc;
+  const Eigen::Vector3d ball(0.25, 0.0, 0.04);
+  for (Eigen::Index i = 0; i < nb; ++i) {
+    const double y = 1 - 2 * (i + 0.5) / nb, r = std::sqrt(1 - y * y), phi = i * 2.399963229728653;
+    s.positions.row(nd + i) =
+        (ball + 0.06 * Eigen::Vector3d(r * std::cos(phi), y, r * std::sin(phi))).cast<float>().transpose();
+    s.log_scales.row(nd + i).setConstant(std::log(0.008f));
+    s.rotations.row(nd + i) << 1, 0, 0, 0;
+    s.opacity_logits[nd + i] = std::log(0.95f / 0.05f);
+    s.sh_dc.row(nd + i) << -0.4f / kShC0, -0.3f / kShC0, 0.45f / kShC0;
+  }
+  save_model(dir / "donut_scene.ply", scene);
+  const OrbitParams fr = frame_model(load_model(dir / "donut_scene.ply"), studio::framing_options(400));
+  const Camera cam = make_orbit_camera({0.0, 0.0}, fr);
+  // An opaque donut splat on the ring's left side, in front: its pixel is on the donut.
+  Eigen::Index best = -1;
+  double best_score = 1e300;
+  for (Eigen::Index i = 0; i < nd; ++i) {
+    if (d.opacity(static_cast<size_t>(i)) < 0.9f) continue;
+    const Eigen::Vector3f p = d.positions.row(i).transpose();
+    const double score = std::abs(p.x() + 0.075) + std::abs(p.y()) - 0.5 * p.z();
+    if (score < best_score) best_score = score, best = i;
+  }
+  if (best < 0) {
+    check(false, "the donut has an opaque splat to pick");
+    return;
+  }
+  const Eigen::Vector2d pick_px = cam.project(d.positions.row(best).transpose().cast<double>());
+  std::ofstream(dir / "session_donut.txt")
+      << "# a real capture: pick the donut, drag it; frame this on it\nopen donut_scene.ply\nview 0 0\n"
+      << "new-layer donut\npick " << px(pick_px) << "\nexpect-region pick\nadd-handle " << px(pick_px) << "\n"
+      << "screenshot pane2 donut_before.png\ndrag-handle 0 15 -10\nscreenshot pane2 donut_after.png\n"
+      << "screenshot pane1 donut_rig.png\nsave donut.anamorph.json\n"
+      << "view 20 10\nlayer-view\nscreenshot pane4 donut_unframed.png\ndouble-click pane4 " << px(pick_px)
+      << "\nscreenshot pane4 donut_framed.png\n"
+      << "double-click pane4 4 4\nquit\n";
+  const int rc = run_session("session_donut.txt", "log_donut.txt", "");
+  std::ifstream log(dir / "log_donut.txt");
+  std::stringstream ls;
+  ls << log.rdbuf();
+  std::printf("---- log of the real-capture session ----\n%s--------------------\n", ls.str().c_str());
+  check(rc == 0, "the real-capture session (donut_fused.ply beside a ball) exits with 0");
+  if (rc != 0) return;
+  const Image before = read_image(dir / "donut_before.png"), after = read_image(dir / "donut_after.png");
+  // The ball's pixels: its disc in the layer's view and 4 px around it (the donut has blue sprinkles).
+  const Eigen::Vector2d ball_px = cam.project(ball);
+  const double ball_r = 0.06 * cam.fx / cam.to_camera(ball).z() + 4;
+  size_t blue = 0, blue_changed = 0, changed = 0;
+  for (int y = 0; y < before.height; ++y)
+    for (int x = 0; x < before.width; ++x) {
+      const bool ch = differs(before, after, x, y, 0);
+      changed += ch;
+      if ((Eigen::Vector2d(x + 0.5, y + 0.5) - ball_px).norm() < ball_r) ++blue, blue_changed += ch;
+    }
+  std::printf("real capture: the ball covers %zu px (%zu changed), %zu px changed in all\n", blue,
+              blue_changed, changed);
+  check(blue > 500 && blue_changed == 0, "real capture: the ball beside the picked donut is unchanged");
+  check(changed > 500, "real capture: the picked donut moved");
+  const Project p = load_project(dir / "donut.anamorph.json");
+  check(p.layers.size() == 1 && p.layers[0].rig.silhouette.region.kind == "pick",
+        "real capture: the saved project holds the picked region");
+  // "Frame this" on the donut: the target is on the donut, the pane's centre shows it.
+  const std::string key = "orbiting about (";
+  const size_t at = ls.str().find(key);
+  Eigen::Vector3d target = Eigen::Vector3d::Constant(1e9);
+  if (at != std::string::npos)
+    std::sscanf(ls.str().c_str() + at + key.size(), "%lf, %lf, %lf", &target.x(), &target.y(), &target.z());
+  const Bounds b = donut.bounds();
+  const bool on_donut = ((target.cast<float>().array() > b.min.array() - 0.01f) &&
+                         (target.cast<float>().array() < b.max.array() + 0.01f))
+                            .all();
+  check(on_donut, "real capture: the double-click's orbit target (" + vec(target) + ") lies on the donut");
+  const Image framed = read_image(dir / "donut_framed.png");
+  const uint8_t* c = framed.pixel(framed.width / 2, framed.height / 2);
+  // The donut's pink (red > 120, not white; the ball and the sprinkles are blue) slid, at the same size.
+  auto pink = [](const Image& im, int x, int y) {
+    const uint8_t* q = im.pixel(x, y);
+    return q[0] > 120 && !(q[0] > 235 && q[1] > 235 && q[2] > 235) && q[0] > q[2];
+  };
+  size_t n0 = 0, n1 = 0;
+  const Eigen::Vector2d c0 = centroid(read_image(dir / "donut_unframed.png"), pink, &n0),
+                        c1 = centroid(framed, pink, &n1);
+  // The view pans at the picked point's depth: the picked point moves to the centre, the donut's
+  // middle (a little further away) a little less.
+  OrbitParams panned = fr;
+  panned.target = target;
+  panned.radius = cam.to_camera(target).z();
+  const Eigen::Vector3d middle = b.center().cast<double>();
+  const Eigen::Vector2d expected =
+      c0 + make_orbit_camera({0.0, 0.0}, panned).project(middle) - cam.project(middle);
+  std::printf("real capture: the donut's centroid %s before the double-click, %s after (expected %s)\n",
+              px(c0).c_str(), px(c1).c_str(), px(expected).c_str());
+  check(n0 > 1000 && (c1 - expected).norm() < 4 && std::abs(double(n1) - double(n0)) < 0.1 * n0,
+        "real capture: the double-click pans the picked point to the pane's centre");
+  // Covered (the donut is pink with blue sprinkles; the ball lies far to the right of the centre now).
+  check(c[0] < 235 || c[1] < 235 || c[2] < 235,
+        "real capture: after the double-click the pane's centre shows the donut");
+  check(ls.str().find("frame this: nothing of the model at (4, 4) in pane 4") != std::string::npos,
+        "real capture: a double-click on the background is refused with a message");
 }
 
 }  // namespace
@@ -410,6 +852,9 @@ quit
     check(back.width == up.width && back_diff == 0,
           "undo turns it back (" + std::to_string(back_diff) + " px differ)");
     check(load_project(dir / "up.anamorph.json").up == UpAxis::kMinusY, "the saved project records up -y");
+    check_regions_and_framing(run_session, dir);
+    check_inside_scene(run_session, dir);
+    check_real_capture(run_session, dir);
     check_field_paths(run_session, dir, before);
     check_killed_session(exe, dir, p);
   } catch (const Error& e) {
