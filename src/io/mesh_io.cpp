@@ -175,12 +175,26 @@ Eigen::Vector4f base_color_factor(const aiMaterial& mat) {
   return f;
 }
 
+// glTF stores vertex colours (COLOR_0) and the base-colour factor in linear RGB; TriMesh colours are
+// display (sRGB) values, as OBJ's, PLY's and OFF's are and as the renderer draws them. glTF files are
+// converted on the way in and out (alpha is linear in both), so that other viewers show our .glb in
+// the colours Anamorph shows, and glTF from other tools looks here as it does there.
+float srgb_to_linear(float c) {
+  const double x = c;
+  return static_cast<float>(x <= 0.04045 ? x / 12.92 : std::pow((x + 0.055) / 1.055, 2.4));
+}
+float linear_to_srgb(float c) {
+  const double x = c;
+  return static_cast<float>(x <= 0.0031308 ? x * 12.92 : 1.055 * std::pow(x, 1.0 / 2.4) - 0.055);
+}
+
 struct ReadContext {
   const aiScene& scene;
   fs::path path;
   TextureLoader textures;
   std::vector<TriMesh> out;
   size_t non_triangle_meshes = 0;
+  bool linear_colors = false;  // glTF: colours are linear RGB in the file
 };
 
 TriMesh convert_mesh(ReadContext& ctx, const aiMesh& m, const aiMatrix4x4& world,
@@ -219,7 +233,10 @@ TriMesh convert_mesh(ReadContext& ctx, const aiMesh& m, const aiMatrix4x4& world
     t.colors.resize(nv, 4);
     for (Eigen::Index i = 0; i < nv; ++i) {
       const aiColor4D& c = m.mColors[0][i];
-      t.colors.row(i) << c.r, c.g, c.b, c.a;
+      if (ctx.linear_colors)
+        t.colors.row(i) << linear_to_srgb(c.r), linear_to_srgb(c.g), linear_to_srgb(c.b), c.a;
+      else
+        t.colors.row(i) << c.r, c.g, c.b, c.a;
     }
   }
   Eigen::Index nf = 0;
@@ -239,6 +256,8 @@ TriMesh convert_mesh(ReadContext& ctx, const aiMesh& m, const aiMatrix4x4& world
   if (m.mMaterialIndex < ctx.scene.mNumMaterials) {
     const aiMaterial& mat = *ctx.scene.mMaterials[m.mMaterialIndex];
     t.base_color_factor = base_color_factor(mat);
+    if (ctx.linear_colors)
+      for (int c = 0; c < 3; ++c) t.base_color_factor[c] = linear_to_srgb(t.base_color_factor[c]);
     t.base_color_texture = ctx.textures.load(mat, &t.base_color_path);
   }
   return t;
@@ -313,7 +332,7 @@ std::vector<TriMesh> read_meshes_probed(const io_detail::FileProbe& probe,
                         ": no triangles (only vertices: a point cloud?)");
     throw FormatError("cannot read mesh " + quoted(path) + ": " + why);
   }
-  ReadContext ctx{*scene, path, TextureLoader(*scene, path), {}, 0};
+  ReadContext ctx{*scene, path, TextureLoader(*scene, path), {}, 0, ext == ".gltf" || ext == ".glb"};
   if (scene->mRootNode) visit(ctx, *scene->mRootNode, aiMatrix4x4());
   if (ctx.out.empty())
     throw FormatError("cannot read mesh " + quoted(path) + ": no triangles" +
@@ -389,8 +408,9 @@ TexturePlan plan_textures(const fs::path& path, const std::vector<TriMesh>& mesh
   return plan;
 }
 
-std::unique_ptr<aiScene> build_scene(const std::vector<TriMesh>& meshes, const TexturePlan& plan,
-                                     bool embed) {
+std::unique_ptr<aiScene> build_scene(const std::vector<TriMesh>& meshes, const TexturePlan& plan, bool embed,
+                                     bool linear_colors) {
+  const auto out_color = [&](float c) { return linear_colors ? srgb_to_linear(c) : c; };
   // Everything is allocated with new/new[]: aiScene's and aiMesh's destructors free it.
   auto scene = std::make_unique<aiScene>();
   const auto n = static_cast<unsigned>(meshes.size());
@@ -427,7 +447,8 @@ std::unique_ptr<aiScene> build_scene(const std::vector<TriMesh>& meshes, const T
     if (t.colors.rows() == nv) {
       m->mColors[0] = new aiColor4D[nv];
       for (unsigned v = 0; v < nv; ++v)
-        m->mColors[0][v] = aiColor4D(t.colors(v, 0), t.colors(v, 1), t.colors(v, 2), t.colors(v, 3));
+        m->mColors[0][v] = aiColor4D(out_color(t.colors(v, 0)), out_color(t.colors(v, 1)),
+                                     out_color(t.colors(v, 2)), t.colors(v, 3));
     }
     const auto nf = static_cast<unsigned>(t.faces.rows());
     m->mNumFaces = nf;
@@ -441,7 +462,8 @@ std::unique_ptr<aiScene> build_scene(const std::vector<TriMesh>& meshes, const T
     scene->mMaterials[i] = mat;
     const aiString mat_name("material" + std::to_string(i));
     mat->AddProperty(&mat_name, AI_MATKEY_NAME);
-    const Eigen::Vector4f& c = t.base_color_factor;
+    const Eigen::Vector4f c(out_color(t.base_color_factor[0]), out_color(t.base_color_factor[1]),
+                            out_color(t.base_color_factor[2]), t.base_color_factor[3]);
     const aiColor4D base(c[0], c[1], c[2], c[3]);
     const aiColor3D diffuse(c[0], c[1], c[2]);
     const float opacity = c[3];
@@ -558,7 +580,7 @@ void write_meshes(const fs::path& path, const std::vector<TriMesh>& meshes) {
   const bool embed = ext == ".glb";
   const TexturePlan plan = ext == ".ply" ? TexturePlan{std::vector<std::string>(meshes.size()), {}}
                                          : plan_textures(path, meshes, embed);
-  const std::unique_ptr<aiScene> scene = build_scene(meshes, plan, embed);
+  const std::unique_ptr<aiScene> scene = build_scene(meshes, plan, embed, ext == ".gltf" || ext == ".glb");
   if (ext == ".ply" || ext == ".glb") {
     write_atomically(
         path, [&](const fs::path& tmp) { export_scene(*scene, ext == ".ply" ? "ply" : "glb2", tmp, path); });

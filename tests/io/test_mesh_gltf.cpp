@@ -1,8 +1,10 @@
 // What a .glb written by write_meshes holds, read by an independent GLB parser (the test's, not
 // assimp's): the glTF 2.0 container, one triangle primitive per mesh with POSITION (with its
-// min/max), NORMAL, TEXCOORD_0 and COLOR_0 equal to the mesh's values, the indices, an identity node
+// min/max), NORMAL, TEXCOORD_0 and COLOR_0 equal to the mesh's values (colours and the base-colour
+// factor in glTF's linear RGB: TriMesh colours are sRGB display values), the indices, an identity node
 // transform, the base-colour factor and the embedded PNG texture; then read back by read_meshes with
-// every attribute equal. This is what a three.js GLTFLoader sees.
+// every attribute equal (colours within float rounding of the two conversions). This is what a
+// three.js GLTFLoader sees.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -25,6 +27,11 @@ namespace anamorph {
 namespace {
 
 const fs::path kMeshes = fs::path(ANAMORPH_SHARED_DATA) / "meshes";
+
+// The sRGB transfer function (IEC 61966-2-1), written here independently of the library's.
+float linear_of_srgb(float c) {
+  return c <= 0.04045f ? c / 12.92f : static_cast<float>(std::pow((c + 0.055) / 1.055, 2.4));
+}
 
 // A UV sphere off the origin (7 rings of 13 vertices, the poles' extra vertices unreferenced):
 // smooth normals, UVs from longitude/latitude, colours with alphas below 1, a texture.
@@ -197,7 +204,9 @@ TEST_F(MeshGltf, GlbHoldsPositionsNormalsUvsColoursAndTheTexture) {
       // glTF's UV origin is the texture's top-left; TriMesh's v points up (OBJ): v_gltf = 1 − v.
       bad += static_cast<float>(t[0]) != m.uvs(r, 0);
       bad += std::abs(static_cast<float>(t[1]) - (1.f - m.uvs(r, 1))) > 1e-6f;
-      for (int k = 0; k < 4; ++k) bad += static_cast<float>(c[k]) != m.colors(r, k);
+      for (int k = 0; k < 3; ++k)
+        bad += std::abs(static_cast<float>(c[k]) - linear_of_srgb(m.colors(r, k))) > 1e-6f;
+      bad += static_cast<float>(c[3]) != m.colors(r, 3);  // alpha is linear in both
     }
   EXPECT_EQ(bad, 0) << "attribute values that differ from the mesh's";
   // Every node on the way to the mesh has an identity transform: coordinates are the file's.
@@ -209,7 +218,9 @@ TEST_F(MeshGltf, GlbHoldsPositionsNormalsUvsColoursAndTheTexture) {
   }
   // Material: the base-colour factor and the texture, a PNG inside the BIN chunk.
   const json& mat = g.doc["materials"][prim["material"].get<int>()]["pbrMetallicRoughness"];
-  for (int k = 0; k < 4; ++k) EXPECT_FLOAT_EQ(mat["baseColorFactor"][k].get<float>(), m.base_color_factor[k]);
+  for (int k = 0; k < 3; ++k)
+    EXPECT_NEAR(mat["baseColorFactor"][k].get<float>(), linear_of_srgb(m.base_color_factor[k]), 1e-6f);
+  EXPECT_FLOAT_EQ(mat["baseColorFactor"][3].get<float>(), m.base_color_factor[3]);
   EXPECT_EQ(mat.value("metallicFactor", 1.0), 0.0) << "glTF's default, 1, would render as metal";
   const int texture = mat["baseColorTexture"]["index"];
   const json& image = g.doc["images"][g.doc["textures"][texture]["source"].get<int>()];
@@ -234,8 +245,9 @@ TEST_F(MeshGltf, GlbHoldsPositionsNormalsUvsColoursAndTheTexture) {
       EXPECT_EQ(b.vertices.row(vb), m.vertices.row(va)) << f;
       EXPECT_TRUE(b.normals.row(vb).isApprox(m.normals.row(va), 1e-6f)) << f;
       EXPECT_TRUE(b.uvs.row(vb).isApprox(m.uvs.row(va), 1e-6f)) << f;
-      EXPECT_EQ(b.colors.row(vb), m.colors.row(va)) << f;
+      EXPECT_TRUE((b.colors.row(vb) - m.colors.row(va)).cwiseAbs().maxCoeff() <= 1e-6f) << f;
     }
+  EXPECT_TRUE((b.base_color_factor - m.base_color_factor).cwiseAbs().maxCoeff() <= 1e-6f);
   EXPECT_EQ(b.base_color_texture.data, m.base_color_texture.data);
 }
 
@@ -257,7 +269,7 @@ TEST_F(MeshGltf, SpotThroughGlb) {
       bad += b.vertices.row(vb) != spot.vertices.row(va);
       bad += !b.normals.row(vb).isApprox(spot.normals.row(va), 1e-5f);
       bad += !b.uvs.row(vb).isApprox(spot.uvs.row(va), 1e-5f);
-      bad += b.colors.row(vb) != spot.colors.row(va);
+      bad += (b.colors.row(vb) - spot.colors.row(va)).cwiseAbs().maxCoeff() > 1e-6f;
     }
   EXPECT_EQ(bad, 0);
   EXPECT_EQ(b.base_color_texture.width, spot.base_color_texture.width);

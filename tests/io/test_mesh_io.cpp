@@ -151,6 +151,38 @@ TEST_F(MeshRead, GltfNodeTransformsAreApplied) {
   EXPECT_TRUE(has_vertex(meshes[0], {-4.f, 1.f, 3.f}, 1e-5f)) << meshes[0].vertices;  // (0,1,0)
 }
 
+// glTF's COLOR_0 and baseColorFactor are linear RGB (the glTF 2.0 spec); TriMesh colours are sRGB
+// display values, as the renderer draws them: linear 0.2140 is sRGB 0.5, and alpha stays as stored.
+TEST_F(MeshRead, GltfColoursAreLinearInTheFile) {
+  std::string buf;
+  const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const float lin = 0.21404114f, col[12] = {lin, 0.f, 1.f, 0.25f, lin, 0.f, 1.f, 0.25f, lin, 0.f, 1.f, 0.25f};
+  buf.append(reinterpret_cast<const char*>(pos), sizeof(pos));
+  buf.append(reinterpret_cast<const char*>(col), sizeof(col));
+  const std::string gltf = R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],
+  "nodes":[{"mesh":0}],
+  "meshes":[{"primitives":[{"attributes":{"POSITION":0,"COLOR_0":1},"material":0}]}],
+  "materials":[{"pbrMetallicRoughness":{"baseColorFactor":[0.21404114,1,0,0.5]}}],
+  "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+               {"bufferView":1,"componentType":5126,"count":3,"type":"VEC4"}],
+  "bufferViews":[{"buffer":0,"byteLength":36},{"buffer":0,"byteOffset":36,"byteLength":48}],
+  "buffers":[{"byteLength":84,"uri":"data:application/octet-stream;base64,)" +
+                           base64(buf) + R"("}]})";
+  const auto meshes = read_meshes(write("coloured.gltf", gltf));
+  ASSERT_EQ(meshes.size(), 1u);
+  const TriMesh& m = meshes[0];
+  ASSERT_EQ(m.colors.rows(), 3);
+  for (Eigen::Index v = 0; v < 3; ++v) {
+    EXPECT_NEAR(m.colors(v, 0), 0.5f, 1e-5f);
+    EXPECT_EQ(m.colors(v, 1), 0.f);
+    EXPECT_NEAR(m.colors(v, 2), 1.f, 1e-6f);
+    EXPECT_EQ(m.colors(v, 3), 0.25f);
+  }
+  EXPECT_NEAR(m.base_color_factor[0], 0.5f, 1e-5f);
+  EXPECT_NEAR(m.base_color_factor[1], 1.f, 1e-6f);
+  EXPECT_EQ(m.base_color_factor[3], 0.5f);
+}
+
 TEST_F(MeshRead, QuadsAreTriangulated) {
   const auto meshes = read_meshes(write("quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n"));
   ASSERT_EQ(meshes.size(), 1u);
