@@ -214,11 +214,12 @@ void App::draw_view_sphere() {
                                                                               : l.basis.width_polar_deg) /
                                         180.0) *
                      h;
-    constexpr int n = 32;
-    ImVec2 pts[n];
-    for (int k = 0; k < n; ++k)
-      pts[k] = ImVec2(c.x + rx * std::cos(2 * M_PI * k / n), c.y + ry * std::sin(2 * M_PI * k / n));
-    dl->AddPolyline(pts, n, (col & 0x00ffffff) | 0x80000000, ImDrawFlags_Closed, 1.f);
+    constexpr int kSegments = 32;
+    ImVec2 pts[kSegments];
+    for (int k = 0; k < kSegments; ++k)
+      pts[k] = ImVec2(c.x + rx * std::cos(2 * M_PI * k / kSegments),
+                      c.y + ry * std::sin(2 * M_PI * k / kSegments));
+    dl->AddPolyline(pts, kSegments, (col & 0x00ffffff) | 0x80000000, ImDrawFlags_Closed, 1.f);
     dl->AddCircleFilled(c, 4.f, col);
   }
   const ImVec2 cam = at(free_view_.azimuth, free_view_.polar);

@@ -140,7 +140,7 @@ TEST_F(CliRegion, LassoedSubjectOfARealCaptureMovesAndNothingElseDoes) {
     znear = std::min(znear, cam.to_camera(p).z());
     zfar = std::max(zfar, cam.to_camera(p).z());
     const int x = static_cast<int>(q.x()), y = static_cast<int>(q.y());
-    if (x >= 0 && y >= 0 && x < 240 && y < 240) ++hist[static_cast<size_t>(y * 240 + x)];
+    if (x >= 0 && y >= 0 && x < 240 && y < 240) ++hist[static_cast<size_t>(y) * 240 + static_cast<size_t>(x)];
   }
   lo = (lo.array() - 6.0).max(0.0);
   hi = (hi.array() + 6.0).min(240.0);

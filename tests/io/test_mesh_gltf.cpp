@@ -79,7 +79,7 @@ TriMesh ball() {
   return m;
 }
 
-struct Glb {
+struct Glb {  // NOLINT(bugprone-exception-escape): nlohmann::json's implicit moves, in a test helper
   json doc;
   std::string bin;
 };

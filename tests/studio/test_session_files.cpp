@@ -25,6 +25,16 @@ Image disc_mask(const Model&, const Camera& c, const std::optional<Eigen::Vector
   return m;
 }
 
+// The message of the FormatError that parsing `text` throws ("" when it parses).
+std::string error_of(const std::string& text) {
+  try {
+    parse_script(text, "t");
+  } catch (const FormatError& e) {
+    return std::string(e.what());
+  }
+  return std::string();
+}
+
 TEST(AutosavePath, SitsBesideTheProject) {
   EXPECT_EQ(autosave_path("/a/b/bun.anamorph.json"), fs::path("/a/b/bun.autosave.json"));
   EXPECT_EQ(autosave_path("/a/b/bun.json"), fs::path("/a/b/bun.json.autosave.json"));
@@ -97,14 +107,6 @@ TEST(Script, ParsesCommandsAndRejectsMistakesWithTheLine) {
   EXPECT_DOUBLE_EQ(s[1].number(1), 10.0);
   EXPECT_EQ(s[4].integer(0), 0);
   EXPECT_DOUBLE_EQ(s[4].number(3), 10.0);
-  auto error_of = [](const std::string& text) {
-    try {
-      parse_script(text, "t");
-    } catch (const FormatError& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
   EXPECT_NE(error_of("open demo\nfly 1").find("line 2: unknown command 'fly'"), std::string::npos);
   EXPECT_NE(error_of("view 10").find("line 1"), std::string::npos);
   EXPECT_NE(error_of("view 10 abc").find("not a finite number"), std::string::npos);
@@ -124,14 +126,6 @@ TEST(Script, RegionAndFramingCommands) {
   EXPECT_EQ(s[0].point(2), Eigen::Vector2d(30, -40));
   EXPECT_DOUBLE_EQ(s[4].number(2), 180.0);
   EXPECT_DOUBLE_EQ(s[8].number(2), -1.0);
-  auto error_of = [](const std::string& text) {
-    try {
-      parse_script(text, "t");
-    } catch (const FormatError& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
   EXPECT_NE(error_of("lasso 1,2 3,4").find("takes 3.."), std::string::npos);
   for (const char* bad : {"lasso 1,2 3,4 5", "lasso 1,2 3,4 5,", "lasso 1,2 3,4 ,5", "lasso 1,2 3,4 5,6,7",
                           "lasso 1,2 3,4 nan,1"})

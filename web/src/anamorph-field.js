@@ -79,10 +79,8 @@ vec3 anamorph_position = position;
 if (u_field_count > 0) {
   mat3 J;
   anamorph_position = field_eval(position, J);
-  mat3 cof = mat3(cross(J[1], J[2]), cross(J[2], J[0]), cross(J[0], J[1]));
-  vec3 n = cof * objectNormal;
-  float len = length(n);
-  objectNormal = len > 0.0 ? n / len : objectNormal;
+  vec3 n = field_normal(J, objectNormal);  // field.glsl: the cofactor normal, normalised
+  objectNormal = dot(n, n) > 0.0 ? n : objectNormal;
 }
 #ifdef USE_TANGENT
   vec3 objectTangent = vec3( tangent.xyz );

@@ -231,6 +231,15 @@ vec4 field_quaternion(mat3 R) {
   return (q.x < 0.0 ? -1.0 : 1.0) * normalize(q);
 }
 
+// A normal n carried by the field: cof(J) n = det(J) J^-T n, by cross products of J's columns (no
+// division, as deform_mesh), normalised; where that is zero (a degenerate J) the zero vector.
+vec3 field_normal(mat3 J, vec3 n) {
+  mat3 cof = mat3(cross(J[1], J[2]), cross(J[2], J[0]), cross(J[0], J[1]));
+  vec3 m = cof * n;
+  float len = length(m);
+  return len > 0.0 ? m / len : m;
+}
+
 #ifdef ANAMORPH_FIELD_SPLATS
 in vec3 a_position;  // rest centre, world
 in vec3 a_cov_a;     // rest S: xx xy xz
@@ -262,11 +271,7 @@ out vec3 v_normal;
 void main() {
   mat3 J;
   v_position = field_eval(a_position, J);
-  // cof(J) = det(J)*J^-T, by cross products of the columns (no division), as deform_mesh.
-  mat3 cof = mat3(cross(J[1], J[2]), cross(J[2], J[0]), cross(J[0], J[1]));
-  vec3 n = cof * a_normal;
-  float len = length(n);
-  v_normal = len > 0.0 ? n / len : n;
+  v_normal = field_normal(J, a_normal);
   gl_Position = vec4(0.0, 0.0, 0.0, 1.0);
 }
 #endif
