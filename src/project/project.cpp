@@ -145,7 +145,7 @@ Project project_from_json(const std::string& text, const std::string& what) {
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number beyond double
     fail(what, std::string("not valid JSON (") + e.what() + ")");
   }
   if (!j.is_object() || !j.contains("format") || j["format"] != "anamorph-project")

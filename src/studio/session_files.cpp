@@ -13,7 +13,7 @@
 namespace anamorph::studio {
 
 namespace fs = std::filesystem;
-using json = nlohmann::json;
+using nlohmann::json;
 
 fs::path config_folder() {
   if (const char* x = std::getenv("XDG_CONFIG_HOME"); x && *x) return fs::path(x) / "anamorph";
@@ -46,7 +46,8 @@ std::optional<fs::path> recovery_candidate(const fs::path& project_path) {
 }
 
 Autosaver::Autosaver(AutosaveOptions options) : options_(options) {
-  if (!(options_.interval_s > 0)) throw InputError("autosave interval must be positive, got " + std::to_string(options_.interval_s));
+  if (!(options_.interval_s > 0))
+    throw InputError("autosave interval must be positive, got " + std::to_string(options_.interval_s));
 }
 
 std::optional<fs::path> Autosaver::tick(const Document& doc, Clock::time_point now) {
@@ -85,7 +86,7 @@ void RecentFiles::load() {
   json j;
   try {
     j = json::parse(ss.str());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number beyond double
     throw FormatError("recent files '" + file_.string() + "': not valid JSON (" + e.what() + ")");
   }
   if (!j.is_object() || !j.contains("recent") || !j["recent"].is_array())

@@ -66,6 +66,14 @@ TEST(Project, RoundTripsExactly) {
 TEST(Project, RejectsBrokenAndNewerFiles) {
   EXPECT_THROW(project_from_json("{not json"), FormatError);
   EXPECT_THROW(project_from_json(R"({"format": "something-else"})"), FormatError);
+  // A number beyond double: nlohmann throws out_of_range (406), not parse_error, while parsing (the
+  // project fuzz target's finding, fuzz/regressions/project/); still a FormatError naming JSON.
+  try {
+    project_from_json(R"({"format": "anamorph-project", "version": 1, "x": 0.87266e6259971648})");
+    FAIL() << "a number beyond double was accepted";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("not valid JSON"), std::string::npos) << e.what();
+  }
   try {
     project_from_json(
         R"({"format": "anamorph-project", "version": 99, "model": {"path": "demo"}, "layers": []})");
