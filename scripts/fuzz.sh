@@ -54,6 +54,8 @@ cmake --build "$build" -j "$jobs" --target "${targets[@]/#/fuzz_}"
 # UBSan findings abort (the build does not recover); leaks count (LeakSanitizer).
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+# Leaks inside assimp are not ours to fix (fuzz/lsan.supp says which); everything else still counts.
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/fuzz/lsan.supp}
 failed=()
 for t in "${targets[@]}"; do
   work="$build/fuzz-corpus/$t"
