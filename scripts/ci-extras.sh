@@ -62,9 +62,7 @@ piece_sanitize() {
 piece_fuzz() {
   [ -f "$asan_build/CMakeCache.txt" ] || configure_asan || return 1
   ANAMORPH_FUZZ_BUILD="$asan_build" ANAMORPH_FUZZ_SEED="${ANAMORPH_FUZZ_SEED:-1}" \
-    # A fixed libFuzzer seed in CI (scripts/fuzz.sh alone picks a random one): the same mutations on
-    # every run, so a landing does not depend on the luck of 6 seconds; past findings always run.
-    ANAMORPH_FUZZ_SEED="${ANAMORPH_FUZZ_SEED:-1}" bash scripts/fuzz.sh "${ANAMORPH_FUZZ_SECONDS:-6}"
+    bash scripts/fuzz.sh "${ANAMORPH_FUZZ_SECONDS:-6}"
 }
 
 failed=()
