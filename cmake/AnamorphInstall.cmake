@@ -7,7 +7,7 @@
 # install as the default component.
 include(CMakePackageConfigHelpers)
 
-set(ANAMORPH_EXPORTED_MODULES core model io rig field apply project)
+set(ANAMORPH_EXPORTED_MODULES core model anim io rig field apply project)
 set(ANAMORPH_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/anamorph)
 
 set_target_properties(anamorph_all PROPERTIES EXPORT_NAME anamorph)

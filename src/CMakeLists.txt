@@ -10,11 +10,11 @@ anamorph_module(model
   PRIVATE_DEPS TBB::tbb)
 
 # Every module is required: a missing folder is a configure error.
-foreach(mod io rig field apply project render view studio)
+foreach(mod anim io rig field apply project render view studio)
   add_subdirectory(${mod})
 endforeach()
 
 add_library(anamorph_all INTERFACE)
 add_library(anamorph::anamorph ALIAS anamorph_all)
-target_link_libraries(anamorph_all INTERFACE anamorph::core anamorph::model anamorph::io anamorph::rig
+target_link_libraries(anamorph_all INTERFACE anamorph::core anamorph::model anamorph::anim anamorph::io anamorph::rig
                       anamorph::field anamorph::apply anamorph::project)

@@ -4,7 +4,7 @@ anamorph_test(model_framing SOURCES model/test_framing.cpp DEPS anamorph::io ana
 # The model's own math: up axes and SH rotation (its vector kernels at every level).
 anamorph_test(model SOURCES model/test_up_axis.cpp model/test_sh_rotation.cpp DEPS anamorph::model)
 anamorph_test_simd_levels(model)
-foreach(mod io rig field apply project render view cli studio)
+foreach(mod anim io rig field apply project render view cli studio)
   add_subdirectory(${mod})
 endforeach()
 add_subdirectory(install)

@@ -1,0 +1,185 @@
+// `anamorph shot PROJECT --path PATH -o OUT.mp4|OUT.gif|DIR/ [--frames A:B] [--bake DIR/]`: the
+// deformed model rendered (and baked) along a camera path, every frame with the field evaluated for
+// that frame's camera (project/shot.h). See docs/shots.md.
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "anamorph/anim/camera_path_io.h"
+#include "anamorph/core/error.h"
+#include "anamorph/io/image_io.h"
+#include "anamorph/io/model_io.h"
+#include "anamorph/io/video_io.h"
+#include "anamorph/model/framing.h"
+#include "anamorph/project/shot.h"
+#include "anamorph/view/deformed_renderer.h"
+#include "cli_util.h"
+#include "commands.h"
+#include "turntable.h"
+
+namespace anamorph::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ShotArgs {
+  std::string project, path, out, frames, size, blend, field = "auto", up, bake, bake_format;
+  std::optional<double> fps;
+  bool side_by_side = false;
+};
+
+// Digits of the frame numbers in file names: 4, more for a shot past frame 9999 (the same for every
+// chunk of one shot, so a farm's chunks sort together).
+int frame_digits(int frame_count) {
+  int digits = 4;
+  for (int n = frame_count - 1; n >= 10000; n /= 10) ++digits;
+  return digits;
+}
+
+std::string bake_extension(const ShotArgs& a, const Model& model) {
+  std::string f = a.bake_format;
+  if (f.empty()) f = model.splats.empty() ? "obj" : "ply";
+  const bool splats = !model.splats.empty();
+  if (splats && f != "ply" && f != "spz" && f != "splat")
+    throw InputError("--bake-format " + f + ": a splat model bakes to ply, spz or splat");
+  if (!splats && f != "obj" && f != "ply" && f != "glb" && f != "gltf" && f != "off")
+    throw InputError("--bake-format " + f + ": a mesh model bakes to obj, ply, glb, gltf or off");
+  return "." + f;
+}
+
+void ensure_folder(const std::string& dir, const char* option) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    throw IoError(std::string(option) + ": cannot create folder '" + dir + "'");
+}
+
+void run_shot(const ShotArgs& a) {
+  if (a.out.empty() && a.bake.empty())
+    throw InputError("shot: give -o OUT (.mp4, .gif or DIR/) or --bake DIR/");
+  ProjectSession s = load_project_session(a.project);
+  if (!a.up.empty() && parse_up_axis(a.up) != s.project.up)
+    throw InputError("--up " + a.up + " contradicts the project's up axis " + up_axis_name(s.project.up) +
+                     " (the project's layers were authored in that frame)");
+  if (s.model.empty()) throw InputError("the project's model is empty");
+  if (!a.blend.empty()) {
+    FieldOptions fo = s.field.options();
+    fo.mode = a.blend == "vdg" ? BlendMode::kVdg : BlendMode::kComposition;
+    s.field.set_options(fo);
+  }
+  if (a.fps && (!(*a.fps > 0) || !std::isfinite(*a.fps) || *a.fps > 1000))
+    throw InputError("--fps must lie in (0, 1000], got " + std::to_string(*a.fps));
+  if (!a.out.empty()) video_kind_for(a.out);  // a bad output name is refused before any work
+  int width = 400, height = 400;
+  if (!a.size.empty()) std::tie(width, height) = parse_size(a.size);
+  // The model's framing at the frame size (as `render`'s): the target and radius of view keys that
+  // have none, and the point poses without a look-at point turn about.
+  auto read = [&](int w, int h, OrbitParams* framed) {
+    *framed = frame_model(s.model, {.width = w, .height = h});
+    CameraPathReadOptions ro{
+        .up = s.project.up, .default_target = framed->target, .default_radius = framed->radius};
+    if (a.fps) ro.gltf_fps = *a.fps;
+    return read_camera_path(a.path, ro);
+  };
+  OrbitParams framed;
+  CameraPath path = read(width, height, &framed);
+  if (a.size.empty() && path.render_width && path.render_height) {
+    width = *path.render_width, height = *path.render_height;
+    if (width > 16384 || height > 16384)
+      throw InputError("the path's render size exceeds 16384 px; give --size");
+    path = read(width, height, &framed);
+  }
+  if (a.fps && *a.fps != path.fps) {  // resample: the same duration at the new rate
+    const double seconds = path.frame_count() / path.fps;
+    path.fps = *a.fps;
+    path.frames = std::max(1, static_cast<int>(std::lround(seconds * path.fps)));
+  }
+  const int count = path.frame_count();
+  const FrameRange range = parse_frame_range(a.frames, count);
+  const std::vector<ShotFrame> frames = shot_frames(path, range, width, height, framed.target);
+  const int digits = frame_digits(count);
+
+  if (!a.bake.empty()) {
+    const std::string ext = bake_extension(a, s.model);
+    ensure_folder(a.bake, "--bake");
+    ShotMeshFrames mesh_frames;  // the per-frame vertex cache an animated shot.glb is written from
+    Progress progress("bake", frames.size());
+    for (size_t i = 0; i < frames.size(); ++i) {
+      Model deformed = deform_model(s.field, frames[i].view, s.model);
+      if (!deformed.meshes.empty()) {
+        mesh_frames.numbers.push_back(frames[i].number);
+        mesh_frames.times.push_back(frames[i].t);
+        mesh_frames.cameras.push_back(frames[i].camera);
+        mesh_frames.meshes.push_back(deformed.meshes);
+      }
+      from_y_up(deformed, s.project.up);  // back to the file's own frame
+      save_model(shot_frame_file(a.bake, "frame", frames[i].number, ext, digits), deformed);
+      progress.step(i + 1);
+    }
+    progress.finish();
+    std::printf("baked %zu frames (%d:%d) to %s\n", frames.size(), range.first, range.last, a.bake.c_str());
+  }
+  if (a.out.empty()) return;
+
+  const bool folder = video_kind_for(a.out) == VideoKind::kFolder;
+  if (folder) ensure_folder(a.out, "-o");
+  std::unique_ptr<VideoWriter> writer;
+  if (!folder) writer = std::make_unique<VideoWriter>(a.out, path.fps);
+  Gl gl;
+  DeformedRenderer dr(gl.renderer());  // one upload, the field evaluated per frame
+  dr.set_field_path(parse_field_path(a.field));
+  dr.set_model(s.model);
+  Progress progress("shot", frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const ShotFrame& f = frames[i];
+    Image image = dr.render(s.field, f.view, f.camera).rgba;
+    if (a.side_by_side) image = hconcat({dr.render_rest(f.camera).rgba, image});
+    if (folder)
+      write_image(shot_frame_file(a.out, "frame", f.number, ".png", digits), image);
+    else
+      writer->add_frame(image);
+    progress.step(i + 1);
+  }
+  progress.finish();
+  if (writer) writer->finish();
+  std::printf("wrote %s (frames %d:%d of %d, %dx%d, %g fps)\n", a.out.c_str(), range.first, range.last, count,
+              width, height, path.fps);
+}
+
+}  // namespace
+
+void add_shot_command(CLI::App& app) {
+  auto a = std::make_shared<ShotArgs>();
+  auto* cmd = app.add_subcommand("shot", "Render (and bake) the deformed model along a camera path");
+  cmd->add_option("PROJECT", a->project, "Project file")->required();
+  cmd->add_option("--path", a->path,
+                  "Camera path: our keyframe file, nerfstudio camera_path.json, SuperSplat settings.json or "
+                  "document.json, or a .gltf/.glb with an animated camera")
+      ->required();
+  cmd->add_option("-o,--output", a->out,
+                  "OUT.mp4, OUT.gif or DIR/ (frame_NNNN.png, the shot's frame numbers)");
+  cmd->add_option("--frames", a->frames, "Render only frames FIRST:LAST (inclusive, the shot's own numbers)");
+  cmd->add_option("--size", a->size, "Frame size WxH, px (default: the path's render size, else 400x400)");
+  cmd->add_option("--fps", a->fps,
+                  "Frame rate: the path is sampled at it and the video plays at it "
+                  "(default: the path's; glTF: 24)");
+  cmd->add_flag("--side-by-side", a->side_by_side, "Show the undeformed model on the left");
+  cmd->add_option("--blend", a->blend, "Override the project's blend mode")
+      ->check(CLI::IsMember({"composition", "vdg"}));
+  cmd->add_option("--field", a->field,
+                  "Where the field runs: auto (GPU on hardware GL, CPU on software GL), cpu, gpu")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "cpu", "gpu"}));
+  cmd->add_option("--up", a->up, "The path's and model's up axis (default and only: the project's)");
+  cmd->add_option("--bake", a->bake, "Also write the model as deformed for each frame to DIR/frame_NNNN.EXT");
+  cmd->add_option(
+      "--bake-format", a->bake_format,
+      "Baked frames' format: ply (splats, default), spz, splat; obj (meshes, default), ply, glb, gltf, off");
+  cmd->callback([a] { run_shot(*a); });
+}
+
+}  // namespace anamorph::cli
