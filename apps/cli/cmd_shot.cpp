@@ -32,14 +32,6 @@ struct ShotArgs {
   bool side_by_side = false;
 };
 
-// Digits of the frame numbers in file names: 4, more for a shot past frame 9999 (the same for every
-// chunk of one shot, so a farm's chunks sort together).
-int frame_digits(int frame_count) {
-  int digits = 4;
-  for (int n = frame_count - 1; n >= 10000; n /= 10) ++digits;
-  return digits;
-}
-
 std::string bake_extension(const ShotArgs& a, const Model& model) {
   std::string f = a.bake_format;
   if (f.empty()) f = model.splats.empty() ? "obj" : "ply";
@@ -71,37 +63,16 @@ void run_shot(const ShotArgs& a) {
     fo.mode = a.blend == "vdg" ? BlendMode::kVdg : BlendMode::kComposition;
     s.field.set_options(fo);
   }
-  if (a.fps && (!(*a.fps > 0) || !std::isfinite(*a.fps) || *a.fps > 1000))
-    throw InputError("--fps must lie in (0, 1000], got " + std::to_string(*a.fps));
   if (!a.out.empty()) video_kind_for(a.out);  // a bad output name is refused before any work
-  int width = 400, height = 400;
-  if (!a.size.empty()) std::tie(width, height) = parse_size(a.size);
-  // The model's framing at the frame size (as `render`'s): the target and radius of view keys that
-  // have none, and the point poses without a look-at point turn about.
-  auto read = [&](int w, int h, OrbitParams* framed) {
-    *framed = frame_model(s.model, {.width = w, .height = h});
-    CameraPathReadOptions ro{
-        .up = s.project.up, .default_target = framed->target, .default_radius = framed->radius};
-    if (a.fps) ro.gltf_fps = *a.fps;
-    return read_camera_path(a.path, ro);
-  };
-  OrbitParams framed;
-  CameraPath path = read(width, height, &framed);
-  if (a.size.empty() && path.render_width && path.render_height) {
-    width = *path.render_width, height = *path.render_height;
-    if (width > 16384 || height > 16384)
-      throw InputError("the path's render size exceeds 16384 px; give --size");
-    path = read(width, height, &framed);
-  }
-  if (a.fps && *a.fps != path.fps) {  // resample: the same duration at the new rate
-    const double seconds = path.frame_count() / path.fps;
-    path.fps = *a.fps;
-    path.frames = std::max(1, static_cast<int>(std::lround(seconds * path.fps)));
-  }
+  ShotPathOptions po{.up = s.project.up, .fps = a.fps};
+  if (!a.size.empty()) std::tie(po.width, po.height) = parse_size(a.size);
+  const ShotSetup setup = read_shot_path(a.path, s.model, po);
+  const CameraPath& path = setup.path;
+  const int width = setup.width, height = setup.height;
   const int count = path.frame_count();
   const FrameRange range = parse_frame_range(a.frames, count);
-  const std::vector<ShotFrame> frames = shot_frames(path, range, width, height, framed.target);
-  const int digits = frame_digits(count);
+  const std::vector<ShotFrame> frames = shot_frames(path, range, width, height, setup.framed.target);
+  const int digits = shot_frame_digits(count);
 
   if (!a.bake.empty()) {
     const std::string ext = bake_extension(a, s.model);

@@ -35,6 +35,7 @@ from ._anamorph import (
     read_image,
     render,
     save,
+    shot,
     turntable,
     write_image,
 )
@@ -65,6 +66,7 @@ __all__ = [
     "read_image",
     "render",
     "save",
+    "shot",
     "turntable",
     "write_image",
 ]

@@ -247,5 +247,16 @@ def turntable(
     fps: float = 24.0,
     field_path: Literal["auto", "cpu", "gpu"] = "auto",
 ) -> None: ...
+def shot(
+    project: Project,
+    path: StrPath,
+    *,
+    frames: tuple[int, int] | None = None,
+    size: Size | None = None,
+    out: StrPath | None = None,
+    fps: float | None = None,
+    side_by_side: bool = False,
+    field_path: Literal["auto", "cpu", "gpu"] = "auto",
+) -> list[npt.NDArray[np.uint8]] | None: ...
 def read_image(path: StrPath) -> npt.NDArray[np.uint8]: ...
 def write_image(path: StrPath, image: ArrayLike) -> None: ...

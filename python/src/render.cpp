@@ -1,6 +1,7 @@
 // Rendering from Python through the library's EGL renderer: anamorph.render (a model, or a project's
 // model as deformed at the view, as `anamorph render [-p]`) into an (H, W, 4) uint8 array, and
-// anamorph.turntable into a video or a folder of PNGs, as `anamorph turntable`.
+// anamorph.turntable into a video or a folder of PNGs, as `anamorph turntable`; anamorph.shot along a
+// camera path, as `anamorph shot` (project/shot.h), into arrays or files.
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
@@ -12,6 +13,7 @@
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/video_io.h"
 #include "anamorph/model/framing.h"
+#include "anamorph/project/shot.h"
 #include "anamorph/view/deformed_renderer.h"
 #include "convert.h"
 #include "handles.h"
@@ -178,6 +180,75 @@ InputError for bad arguments and Error when no GL context can be made.)doc");
 ending in '/' for numbered PNGs), as `anamorph turntable`: frames over 360 degrees from azimuth
 `start` at elevation `polar` (degrees), optionally beside the undeformed model; size per model, px.
 The file appears only when complete.)doc");
+
+  m.def(
+      "shot",
+      [](const std::shared_ptr<PyProject>& p, const std::filesystem::path& path_file, py::handle frames,
+         py::handle size, std::optional<std::filesystem::path> out, std::optional<double> fps,
+         bool side_by_side, const std::string& field_path) -> py::object {
+        if (!p) throw InputError("shot: project is None");
+        ShotPathOptions po{.up = p->project.up, .fps = fps};
+        if (!size.is_none()) std::tie(po.width, po.height) = to_size(size);
+        std::string range_text;
+        if (!frames.is_none()) {
+          const auto [a, b] = frames.cast<std::pair<int, int>>();
+          range_text = std::to_string(a) + ":" + std::to_string(b);
+          if (a < 0 || b < 0)
+            throw InputError("frames (" + range_text + ") must be non-negative frame numbers");
+        }
+        const FieldPath fp = parse_field_path(field_path, "field_path");
+        if (out) video_kind_for(*out);
+        std::vector<Image> images = without_gil([&] {
+          const ShotSetup setup = read_shot_path(path_file, *p->model, po);
+          const int count = setup.path.frame_count();
+          const FrameRange range = parse_frame_range(range_text, count, "frames");
+          const std::vector<ShotFrame> shot =
+              shot_frames(setup.path, range, setup.width, setup.height, setup.framed.target);
+          // The CLI's shot (apps/cli/cmd_shot.cpp): one upload, the field evaluated per frame.
+          std::vector<Image> result;
+          std::unique_ptr<VideoWriter> writer;
+          const bool folder = out && video_kind_for(*out) == VideoKind::kFolder;
+          if (folder) {
+            std::error_code ec;
+            std::filesystem::create_directories(*out, ec);
+            if (ec) throw IoError("cannot create folder '" + out->string() + "'");
+          } else if (out) {
+            writer = std::make_unique<VideoWriter>(*out, setup.path.fps);
+          }
+          Gl& gl = Gl::instance();
+          auto lock = gl.lock();
+          DeformedRenderer dr(gl.renderer());
+          dr.set_field_path(fp);
+          dr.set_model(*p->model);
+          for (const ShotFrame& f : shot) {
+            Image image = dr.render(*p->field, f.view, f.camera).rgba;
+            if (side_by_side) image = hconcat(dr.render_rest(f.camera).rgba, image);
+            if (folder)
+              write_image(shot_frame_file(out->string(), "frame", f.number, ".png", shot_frame_digits(count)),
+                          image);
+            else if (writer)
+              writer->add_frame(image);
+            else
+              result.push_back(std::move(image));
+          }
+          if (writer) writer->finish();
+          return result;
+        });
+        if (out) return py::none();
+        py::list list;
+        for (Image& im : images) list.append(to_array(std::move(im)));
+        return list;
+      },
+      py::arg("project"), py::arg("path"), py::kw_only(), py::arg("frames") = py::none(),
+      py::arg("size") = py::none(), py::arg("out") = py::none(), py::arg("fps") = py::none(),
+      py::arg("side_by_side") = false, py::arg("field_path") = "auto",
+      R"doc(Renders the project's deformed model along a camera path, as `anamorph shot` (our keyframe
+file, nerfstudio camera_path.json, SuperSplat settings.json / document.json, or a .gltf/.glb camera
+animation; docs/shots.md), the field evaluated for every frame's camera. frames (first, last): an
+inclusive range of the shot's own frame numbers (default all); size (width, height) px (default the
+path's render size, else 400x400); fps resamples the path. Returns a list of (H, W, 4) uint8 arrays,
+one per frame in order, or writes them to out (.mp4, .gif, or a folder ending in '/' of
+frame_NNNN.png named by the shot's frame numbers) and returns None.)doc");
 }
 
 }  // namespace anamorph::python

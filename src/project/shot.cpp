@@ -1,10 +1,13 @@
 // Shot frames: cameras and field views along a camera path (see anamorph/project/shot.h).
 #include "anamorph/project/shot.h"
 
+#include <cmath>
 #include <cstdio>
 #include <string>
 
+#include "anamorph/anim/camera_path_io.h"
 #include "anamorph/core/error.h"
+#include "anamorph/model/framing.h"
 
 namespace anamorph {
 
@@ -71,6 +74,39 @@ std::vector<ShotFrame> shot_frames(const CameraPath& path, const FrameRange& ran
                       .view = shot_field_view(pose, cam, framed_target)});
   }
   return frames;
+}
+
+ShotSetup read_shot_path(const std::filesystem::path& file, const Model& model, const ShotPathOptions& o) {
+  if (o.fps && (!(*o.fps > 0) || !std::isfinite(*o.fps) || *o.fps > 1000))
+    throw InputError("fps must lie in (0, 1000], got " + std::to_string(*o.fps));
+  if (o.width.has_value() != o.height.has_value()) throw InputError("shot: give both width and height");
+  ShotSetup s;
+  if (o.width) s.width = *o.width, s.height = *o.height;
+  auto read = [&] {
+    s.framed = frame_model(model, {.width = s.width, .height = s.height});  // validates the size
+    CameraPathReadOptions ro{
+        .up = o.up, .default_target = s.framed.target, .default_radius = s.framed.radius};
+    if (o.fps) ro.gltf_fps = *o.fps;
+    s.path = read_camera_path(file, ro);
+  };
+  read();
+  if (!o.width && s.path.render_width && s.path.render_height &&
+      (*s.path.render_width != s.width || *s.path.render_height != s.height)) {
+    s.width = *s.path.render_width, s.height = *s.path.render_height;
+    read();  // framed at the path's own size
+  }
+  if (o.fps && *o.fps != s.path.fps) {  // resample: the same duration at the new rate
+    const double seconds = s.path.frame_count() / s.path.fps;
+    s.path.fps = *o.fps;
+    s.path.frames = std::max(1, static_cast<int>(std::lround(seconds * s.path.fps)));
+  }
+  return s;
+}
+
+int shot_frame_digits(int frame_count) {
+  int digits = 4;
+  for (int n = frame_count - 1; n >= 10000; n /= 10) ++digits;
+  return digits;
 }
 
 std::string shot_frame_file(const std::string& dir, const std::string& stem, int number,

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
@@ -12,6 +13,8 @@
 #include "anamorph/core/camera.h"
 #include "anamorph/field/field_view.h"
 #include "anamorph/model/mesh.h"
+#include "anamorph/model/model.h"
+#include "anamorph/model/up_axis.h"
 
 namespace anamorph {
 
@@ -45,6 +48,30 @@ FrameRange parse_frame_range(const std::string& text, int frame_count,
 // outside the path's frames or a bad size.
 std::vector<ShotFrame> shot_frames(const CameraPath& path, const FrameRange& range, int width, int height,
                                    const Eigen::Vector3d& framed_target);
+
+// A shot's path as read for a model: the path, the frame size and the model's framing at that size.
+struct ShotSetup {
+  CameraPath path;
+  int width = 400, height = 400;  // px
+  OrbitParams framed;             // frame_model(model) at width × height (50°)
+};
+struct ShotPathOptions {
+  UpAxis up = UpAxis::kPlusY;  // the project's up axis
+  std::optional<int> width =
+      std::nullopt;  // the frame size, px; default the path's render size, else 400 × 400
+  std::optional<int> height = std::nullopt;
+  std::optional<double> fps =
+      std::nullopt;  // resample the path at this rate (the same duration); glTF's rate
+};
+// Reads the path with the model's framing as the default target and radius of view keys (and the point
+// poses without a target turn about), at the size the options or the path give. Throws what
+// read_camera_path throws, and InputError for a bad size or fps.
+ShotSetup read_shot_path(const std::filesystem::path& file, const Model& model,
+                         const ShotPathOptions& options = {});
+
+// Digits of the frame numbers in a shot's file names: 4, more past frame 9999 (the same for every chunk
+// of one shot, so that a farm's chunks sort together).
+int shot_frame_digits(int frame_count);
 
 // A numbered file of a shot's frame: dir / (stem + "_" + frame number zero-padded to `digits` + ext),
 // e.g. frame_0120.png — the shot's own frame numbers, so a farm's chunks land side by side.
