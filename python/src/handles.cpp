@@ -77,7 +77,11 @@ Gl& Gl::instance() {
   return *gl;
 }
 
-std::unique_lock<std::mutex> Gl::lock() { return std::unique_lock<std::mutex>(mutex_); }
+GlLock Gl::lock() { return GlLock(*this, mutex_); }
+
+GlLock::~GlLock() {
+  if (gl_.context_) gl_.context_->release_current();
+}
 
 Renderer& Gl::renderer() {
   if (!renderer_) {

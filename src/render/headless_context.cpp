@@ -189,6 +189,11 @@ void HeadlessContext::make_current() {
                 egl_error_string(eglGetError()) + ")");
 }
 
+void HeadlessContext::release_current() {
+  if (eglGetCurrentContext() == impl_->context)
+    eglMakeCurrent(impl_->display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+}
+
 const std::string& HeadlessContext::description() const { return impl_->description; }
 
 }  // namespace anamorph

@@ -99,6 +99,9 @@ class HeadlessContext {
   HeadlessContext(const HeadlessContext&) = delete;
   HeadlessContext& operator=(const HeadlessContext&) = delete;
   void make_current();
+  // Makes no context current on the calling thread, so that another thread may make this one current
+  // (EGL refuses a context current in another thread).
+  void release_current();
   // Which platform and GL renderer were obtained, e.g. "EGL device 0: llvmpipe (...), OpenGL 4.5 ...".
   const std::string& description() const;
 
