@@ -13,6 +13,8 @@ namespace anamorph {
 
 namespace {
 
+constexpr int kMaxPathFrames = 10'000'000;
+
 std::string num(double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%g", v);
@@ -132,7 +134,8 @@ Camera camera_at(const CameraPose& pose, int width, int height) {
 int CameraPath::frame_count() const {
   if (frames) return *frames;
   if (keys.empty()) return 0;
-  return static_cast<int>(std::floor(keys.back().t * fps + 1e-9)) + 1;
+  const double last = std::floor(keys.back().t * fps + 1e-9);
+  return last >= 0 && last < kMaxPathFrames ? static_cast<int>(last) + 1 : kMaxPathFrames;
 }
 
 CameraPose CameraPath::pose_at(double t) const {
@@ -187,8 +190,8 @@ CameraPose CameraPath::pose_at(double t) const {
 void validate_camera_path(const CameraPath& path) {
   const std::string where = "camera path " + path.source;
   if (path.keys.empty()) throw InputError(where + ": no frames or keys");
-  if (!(path.fps > 0) || !std::isfinite(path.fps))
-    throw InputError(where + ": fps must be positive, got " + num(path.fps));
+  if (!(path.fps > 0) || !(path.fps <= 1000))
+    throw InputError(where + ": fps must lie in (0, 1000], got " + num(path.fps));
   if (path.frames && *path.frames < 1)
     throw InputError(where + ": frame count must be at least 1, got " + std::to_string(*path.frames));
   if ((path.render_width && *path.render_width < 1) || (path.render_height && *path.render_height < 1))
@@ -213,6 +216,8 @@ void validate_camera_path(const CameraPath& path) {
     if (!(p.fov_y > 0 && p.fov_y < std::numbers::pi))
       throw InputError(key + ": field of view must lie in (0, 180) degrees, got " + num(rad_to_deg(p.fov_y)));
   }
+  if (!path.frames && !(path.keys.back().t * path.fps < kMaxPathFrames - 1))
+    throw InputError(where + ": longer than " + std::to_string(kMaxPathFrames) + " frames");
 }
 
 }  // namespace anamorph

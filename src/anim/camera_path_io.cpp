@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -38,6 +39,12 @@ json parse_json(const std::string& bytes, const std::filesystem::path& file) {
   }
 }
 
+// o[key], or null where o is no object or lacks the key (const json's operator[] must not miss).
+const json& get(const json& o, const char* key) {
+  static const json kNull;
+  return o.is_object() && o.contains(key) ? o[key] : kNull;
+}
+
 // Field access with errors that name the file and where in it.
 struct Ctx {
   std::string file;
@@ -49,6 +56,13 @@ struct Ctx {
     const double v = j.get<double>();
     if (!std::isfinite(v)) fail(where, "not a finite number");
     return v;
+  }
+  // A whole number in [lo, hi].
+  int count(const json& j, const std::string& where, int lo, int hi) const {
+    const double v = number(j, where);
+    if (v != std::floor(v) || v < lo || v > hi)
+      fail(where, "expected a whole number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return static_cast<int>(v);
   }
   double number_at(const json& obj, const char* key, const std::string& where) const {
     if (!obj.is_object() || !obj.contains(key)) fail(where, std::string("missing \"") + key + "\"");
@@ -71,6 +85,8 @@ double fov_rad(const Ctx& c, double deg, const std::string& where) {
   return deg_to_rad(deg);
 }
 
+constexpr int kMaxFrames = 10'000'000;
+
 std::string key_name(size_t i) { return "key " + std::to_string(i); }
 std::string frame_name(size_t i) { return "frame " + std::to_string(i); }
 
@@ -89,12 +105,12 @@ CameraPose look_at_key(const Ctx& c, const Turn& turn, const Eigen::Vector3d& po
 CameraPath read_anamorph(const json& j, const Ctx& c, const Turn& turn, const CameraPathReadOptions& o) {
   CameraPath path;
   if (j.contains("fps")) path.fps = c.number(j["fps"], "fps");
-  if (j.contains("frames")) path.frames = static_cast<int>(c.number(j["frames"], "frames"));
+  if (j.contains("frames")) path.frames = c.count(j["frames"], "frames", 1, kMaxFrames);
   if (j.contains("size")) {
     const json& s = j["size"];
     if (!s.is_array() || s.size() != 2) c.fail("size", "expected [width, height]");
-    path.render_width = static_cast<int>(c.number(s[0], "size"));
-    path.render_height = static_cast<int>(c.number(s[1], "size"));
+    path.render_width = c.count(s[0], "size", 1, 16384);
+    path.render_height = c.count(s[1], "size", 1, 16384);
   }
   if (j.contains("interpolation")) {
     const json& m = j["interpolation"];
@@ -156,10 +172,9 @@ CameraPath read_nerfstudio(const json& j, const Ctx& c, const Turn& turn) {
   CameraPath path;
   path.interpolation = PathInterpolation::kLinear;
   if (j.contains("fps")) path.fps = c.number(j["fps"], "fps");
-  if (j.contains("render_width"))
-    path.render_width = static_cast<int>(c.number(j["render_width"], "render_width"));
+  if (j.contains("render_width")) path.render_width = c.count(j["render_width"], "render_width", 1, 16384);
   if (j.contains("render_height"))
-    path.render_height = static_cast<int>(c.number(j["render_height"], "render_height"));
+    path.render_height = c.count(j["render_height"], "render_height", 1, 16384);
   if (j.contains("camera_type") && j["camera_type"] != "perspective")
     c.fail("camera_type", "only \"perspective\" cameras are supported, got " + j["camera_type"].dump());
   const json& frames = j["camera_path"];
@@ -229,29 +244,29 @@ CameraPath read_supersplat_settings(const json& j, const Ctx& c, const Turn& tur
   path.interpolation = t.value("interpolation", std::string("spline")) == "step" ? PathInterpolation::kStep
                                                                                  : PathInterpolation::kSmooth;
   if (t.contains("smoothness")) path.smoothness = c.number(t["smoothness"], "smoothness");
-  const json& kf = t["keyframes"];
-  if (!kf.is_object() || !kf["times"].is_array() || kf["times"].empty())
-    c.fail("keyframes.times", "no keyframes");
-  const json& values = kf["values"];
+  const json& kf = get(t, "keyframes");
+  const json& times = get(kf, "times");
+  if (!times.is_array() || times.empty()) c.fail("keyframes.times", "no keyframes");
+  const json& values = get(kf, "values");
   if (!values.is_object()) c.fail("keyframes.values", "missing");
   const double default_fov = j.contains("camera") && j["camera"].is_object() && j["camera"].contains("fov")
                                  ? c.number(j["camera"]["fov"], "camera.fov")
                                  : 50.0;
   std::vector<double> frames, fovs;
   std::vector<Eigen::Vector3d> pos, tgt;
-  for (size_t i = 0; i < kf["times"].size(); ++i) {
-    frames.push_back(c.number(kf["times"][i], "keyframes.times"));
-    pos.push_back(c.triple(values["position"], i, key_name(i) + ": values.position"));
-    tgt.push_back(c.triple(values["target"], i, key_name(i) + ": values.target"));
-    fovs.push_back(values.contains("fov") && values["fov"].is_array() && values["fov"].size() > i
-                       ? c.number(values["fov"][i], key_name(i) + ": values.fov")
-                       : default_fov);
+  const json& fov = get(values, "fov");
+  for (size_t i = 0; i < times.size(); ++i) {
+    frames.push_back(c.number(times[i], "keyframes.times"));
+    pos.push_back(c.triple(get(values, "position"), i, key_name(i) + ": values.position"));
+    tgt.push_back(c.triple(get(values, "target"), i, key_name(i) + ": values.target"));
+    fovs.push_back(fov.is_array() && fov.size() > i ? c.number(fov[i], key_name(i) + ": values.fov")
+                                                    : default_fov);
   }
   supersplat_keys(path, c, turn, frames, pos, tgt, fovs);
   if (t.contains("duration")) {
     const double d = c.number(t["duration"], "duration");
     // The track loops over `duration` seconds: frames 0 … d·fps − 1 (the next would be frame 0 again).
-    if (d > 0) path.frames = std::max(1, static_cast<int>(std::lround(d * path.fps)));
+    if (d > 0) path.frames = static_cast<int>(std::clamp(std::round(d * path.fps), 1.0, double(kMaxFrames)));
   }
   return path;
 }
@@ -259,14 +274,14 @@ CameraPath read_supersplat_settings(const json& j, const Ctx& c, const Turn& tur
 CameraPath read_supersplat_document(const json& j, const Ctx& c, const Turn& turn) {
   const json& sets = j["poseSets"];
   if (!sets.is_array() || sets.empty() || !sets[0].is_object()) c.fail("poseSets", "no pose sets");
-  const json& poses = sets[0]["poses"];
+  const json& poses = get(sets[0], "poses");
   if (!poses.is_array() || poses.empty()) c.fail("poseSets[0].poses", "no poses");
   CameraPath path;
   path.fps = 30.0;
   if (j.contains("timeline") && j["timeline"].is_object()) {
     const json& tl = j["timeline"];
     if (tl.contains("frameRate")) path.fps = c.number(tl["frameRate"], "timeline.frameRate");
-    if (tl.contains("frames")) path.frames = static_cast<int>(c.number(tl["frames"], "timeline.frames"));
+    if (tl.contains("frames")) path.frames = c.count(tl["frames"], "timeline.frames", 1, kMaxFrames);
     if (tl.contains("smoothness")) path.smoothness = c.number(tl["smoothness"], "timeline.smoothness");
   }
   const double default_fov = j.contains("camera") && j["camera"].is_object() && j["camera"].contains("fov")

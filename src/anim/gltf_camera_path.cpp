@@ -137,6 +137,7 @@ std::vector<float> read_accessor(const Gltf& g, size_t index, int* components) {
   const int size = ct == 5126 ? 4 : (ct == 5120 || ct == 5121) ? 1 : (ct == 5122 || ct == 5123) ? 2 : 0;
   if (size == 0) g.fail(where + ": unsupported component type " + std::to_string(ct));
   const size_t count = a.value("count", size_t{0});
+  if (count > (1u << 26)) g.fail(where + ": count " + std::to_string(count) + " is too large");
   if (!a.contains("bufferView")) return std::vector<float>(count * nc, 0.0f);
   const json& views = g.doc.value("bufferViews", json::array());
   const size_t vi = a["bufferView"].get<size_t>();
@@ -146,7 +147,9 @@ std::vector<float> read_accessor(const Gltf& g, size_t index, int* components) {
   if (bi >= g.buffers.size()) g.fail(where + ": buffer does not exist");
   const std::string& buf = g.buffers[bi];
   const size_t stride = v.value("byteStride", size_t{0}) ? v["byteStride"].get<size_t>() : size_t(nc) * size;
+  if (stride > 252) g.fail(where + ": byteStride " + std::to_string(stride) + " exceeds 252");
   const size_t start = v.value("byteOffset", size_t{0}) + a.value("byteOffset", size_t{0});
+  if (start > buf.size()) g.fail(where + ": byteOffset past its buffer");
   const size_t view_end = v.value("byteOffset", size_t{0}) + v.value("byteLength", size_t{0});
   if (count > 0 && (view_end > buf.size() || start + (count - 1) * stride + size_t(nc) * size > view_end))
     g.fail(where + ": runs past its buffer view");
@@ -281,8 +284,10 @@ bool looks_like_gltf(const std::string& bytes) {
 CameraPath read_gltf_camera_path(const std::string& bytes, const std::filesystem::path& file, double fps,
                                  const Turn& turn) {
   if (!(fps > 0) || !std::isfinite(fps)) throw InputError("glTF camera path: fps must be positive");
-  Gltf g = load(bytes, file);
+  Gltf g;
+  g.file = file.string();
   try {
+    g = load(bytes, file);
     const json& nodes = g.doc.value("nodes", json::array());
     const json& cameras = g.doc.value("cameras", json::array());
     std::vector<int> parent(nodes.size(), -1);

@@ -488,4 +488,19 @@ TEST_F(CameraPathIo, UnknownAndBrokenFiles) {
       "o.json",
       R"({"keys": [{"t": 1, "view": [0, 0], "radius": 2, "target": [0,0,0]}, {"t": 1, "view": [9, 0], "radius": 2, "target": [0,0,0]}]})");
   EXPECT_NE(error_of(order).find("key 1: times must increase"), std::string::npos) << error_of(order);
+  // Counts and rates out of range, missing members: errors, never undefined behaviour.
+  const std::string huge = write(
+      "h.json", R"({"frames": 1e30, "keys": [{"t": 0, "view": [0, 0], "radius": 2, "target": [0,0,0]}]})");
+  EXPECT_NE(error_of(huge).find("frames: expected a whole number"), std::string::npos) << error_of(huge);
+  const std::string fast = write(
+      "f.json", R"({"fps": 1e300, "keys": [{"t": 0, "view": [0, 0], "radius": 2, "target": [0,0,0]}]})");
+  EXPECT_NE(error_of(fast).find("fps must lie in (0, 1000]"), std::string::npos) << error_of(fast);
+  const std::string tracks = write("t.json", R"({"animTracks": [{"keyframes": {"times": [0, 1]}}]})");
+  EXPECT_NE(error_of(tracks).find("keyframes.values: missing"), std::string::npos) << error_of(tracks);
+  const std::string sets = write("s.json", R"({"poseSets": [{"name": "x"}]})");
+  EXPECT_NE(error_of(sets).find("poses: no poses"), std::string::npos) << error_of(sets);
+  const std::string gltf = write("g.gltf", R"({"asset": {"version": "2.0"}, "buffers": [{"uri": 5}]})");
+  EXPECT_NE(error_of(gltf).find("(glTF): malformed"), std::string::npos) << error_of(gltf);
+  const std::string nocam = write("n.gltf", R"({"asset": {"version": "2.0"}, "nodes": [{}]})");
+  EXPECT_NE(error_of(nocam).find("no perspective camera node"), std::string::npos) << error_of(nocam);
 }
