@@ -1,7 +1,8 @@
 // `anamorph shot` end to end on a demo-mesh project with one layer: a folder of frames named by the
 // shot's own frame numbers (--frames A:B), a view-key frame equal bit for bit to `render -p` from the
 // same orbit camera, a nerfstudio frame equal to it within rounding, GIF and MP4 output, --bake's
-// numbered models equal to `bake` at the same camera, and bad paths refused with nothing written.
+// numbered models equal to `bake` at the same camera, glTF and SuperSplat paths, splat bakes (.ply,
+// .spz), and bad paths refused with nothing written.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -229,4 +230,64 @@ TEST_F(CliShot, BadPathsAreOneLineAndWriteNothing) {
   r = run("shot " + proj + " --path " + path("bad.json"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("give -o"), std::string::npos) << r.out;
+}
+
+// A glTF still camera and a SuperSplat track whose first key is the orbit camera at 20,10 render as
+// `render -p` does there (to rounding: their poses come through other axes).
+TEST_F(CliShot, GltfAndSuperSplatPathsRenderAsRenderP) {
+  const std::string proj = make_project();
+  const OrbitParams framed = demo_framing();
+  const Camera cam = make_orbit_camera({deg_to_rad(20), deg_to_rad(10)}, framed);
+  const Eigen::Quaterniond q(Eigen::Matrix3d(cam.R.transpose() * Eigen::Vector3d(1, -1, -1).asDiagonal()));
+  const Eigen::Vector3d e = cam.eye(), t = framed.target;
+  const json gltf = {
+      {"asset", {{"version", "2.0"}}},
+      {"nodes",
+       {{{"camera", 0}, {"translation", {e.x(), e.y(), e.z()}}, {"rotation", {q.x(), q.y(), q.z(), q.w()}}}}},
+      {"cameras", {{{"type", "perspective"}, {"perspective", {{"yfov", framed.fov_y}, {"znear", 0.01}}}}}}};
+  std::ofstream(path("cam.gltf")) << gltf.dump();
+  const json track = {{"name", "cameraAnim"},
+                      {"duration", 1},
+                      {"frameRate", 4},
+                      {"interpolation", "spline"},
+                      {"smoothness", 1},
+                      {"keyframes",
+                       {{"times", {0, 4}},
+                        {"values",
+                         {{"position", {e.x(), e.y(), e.z(), e.x() + 1, e.y(), e.z()}},
+                          {"target", {t.x(), t.y(), t.z(), t.x(), t.y(), t.z()}},
+                          {"fov", {50, 50}}}}}}};
+  std::ofstream(path("settings.json")) << json({{"animTracks", {track}}}).dump();
+  RunResult r = run("render demo-mesh -p " + proj + " --view 20,10 --size 64x64 --field cpu --target " +
+                    xyz(t) + " --radius " + num(framed.radius) + " -o " + path("r.png"));
+  if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Image want = read_image(path("r.png"));
+  for (const char* file : {"cam.gltf", "settings.json"}) {
+    const std::string dir = path(std::string(file) + ".frames/");
+    r = run("shot " + proj + " --path " + path(file) + " --size 64x64 --frames 0 --field cpu -o " + dir);
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_LT(mean_abs_diff(read_image(dir + "frame_0000.png"), want), 0.05) << file;
+  }
+  // The project's up axis is the path's: another one is refused.
+  r = run("shot " + proj + " --path " + path("cam.gltf") + " --up +z -o " + path("z/"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("contradicts the project's up axis"), std::string::npos) << r.out;
+}
+
+// Splats bake to .ply (default) or .spz, numbered by the shot's frames.
+TEST_F(CliShot, SplatsBakeToPlyAndSpz) {
+  const std::string proj = path("s.anamorph.json");
+  ASSERT_EQ(run("new demo:2000 -o " + proj).code, 0);
+  std::ofstream(path("p.json"))
+      << R"({"fps": 2, "keys": [{"t": 0, "view": [0, 0]}, {"t": 1, "view": [40, 0]}]})";
+  RunResult r = run("shot " + proj + " --path " + path("p.json") + " --frames 1:2 --bake " + path("ply/"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(fs::exists(path("ply/frame_0001.ply")));
+  EXPECT_TRUE(fs::exists(path("ply/frame_0002.ply")));
+  r = run("shot " + proj + " --path " + path("p.json") + " --frames 0 --bake " + path("spz/") +
+          " --bake-format spz");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Model m = load_model(path("spz/frame_0000.spz"));
+  EXPECT_EQ(m.splats.size(), 2000u);
 }
