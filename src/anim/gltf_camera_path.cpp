@@ -33,6 +33,7 @@ uint32_t u32(const std::string& b, size_t at) {
   return v;
 }
 
+// NOLINTNEXTLINE(bugprone-exception-escape): the check cannot see through nlohmann::json's implicit members
 struct Gltf {
   std::string file;
   json doc;
@@ -68,9 +69,8 @@ std::string base64_decode(const std::string& in, const Gltf& g) {
   return out;
 }
 
-Gltf load(const std::string& bytes, const std::filesystem::path& file) {
-  Gltf g;
-  g.file = file.string();
+// Parses the document and loads its buffers into g (g.file set by the caller).
+void load(Gltf& g, const std::string& bytes, const std::filesystem::path& file) {
   std::string bin;
   bool has_bin = false;
   std::string text = bytes;
@@ -117,7 +117,6 @@ Gltf load(const std::string& bytes, const std::filesystem::path& file) {
       g.buffers.push_back(ss.str());
     }
   }
-  return g;
 }
 
 // An accessor's values as floats, `count` × components (normalized integers mapped as the spec says).
@@ -287,7 +286,7 @@ CameraPath read_gltf_camera_path(const std::string& bytes, const std::filesystem
   Gltf g;
   g.file = file.string();
   try {
-    g = load(bytes, file);
+    load(g, bytes, file);
     const json& nodes = g.doc.value("nodes", json::array());
     const json& cameras = g.doc.value("cameras", json::array());
     std::vector<int> parent(nodes.size(), -1);

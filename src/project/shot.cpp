@@ -62,7 +62,7 @@ std::vector<ShotFrame> shot_frames(const CameraPath& path, const FrameRange& ran
     throw InputError("shot: frames " + std::to_string(range.first) + ":" + std::to_string(range.last) +
                      " are outside the path's frames 0:" + std::to_string(count - 1));
   std::vector<ShotFrame> frames;
-  frames.reserve(static_cast<size_t>(range.last - range.first + 1));
+  frames.reserve(static_cast<size_t>(range.last) - static_cast<size_t>(range.first) + 1);
   for (int i = range.first; i <= range.last; ++i) {
     const double t = path.frame_time(i);
     const CameraPose pose = path.pose_at(t);
