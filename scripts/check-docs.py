@@ -30,6 +30,8 @@ GENERATED = ("build/", "out/", "../", "/", "~", "fuzz-findings/", "web/node_modu
 SOURCE_DIRS = ("include", "src", "apps", "python")
 SOURCE_EXTS = (".h", ".hpp", ".cpp", ".cc", ".glsl", ".py", ".pyi", ".js", ".mjs", ".cmake", ".txt")
 PATH_BASES = ("", "include", "include/anamorph", "src")
+# Namespaces of other libraries: their members are not looked up in the sources.
+FOREIGN = ("Eigen", "CLI", "CGAL", "GL", "Spark", "THREE")
 
 problems = []
 
@@ -149,6 +151,8 @@ def check_members(root, doc, text, index):
         for span in inline_code(line):
             for m in re.finditer(r"\b([A-Z]\w*)::(~?\w+)", span):
                 t, member = m.group(1), m.group(2).lstrip("~")
+                if t in FOREIGN:
+                    continue
                 if not any(t in words and member in words for words in index):
                     problem(doc, n, f"no source file names both {t} and {member} (`{m.group(0)}`)")
 
