@@ -30,6 +30,10 @@ GENERATED = ("build/", "out/", "../", "/", "~", "fuzz-findings/", "web/node_modu
 SOURCE_DIRS = ("include", "src", "apps", "python")
 SOURCE_EXTS = (".h", ".hpp", ".cpp", ".cc", ".glsl", ".py", ".pyi", ".js", ".mjs", ".cmake", ".txt")
 PATH_BASES = ("", "include", "include/anamorph", "src")
+# Documents that branches being merged add (linked from the README already); a link to one of them that
+# does not resolve yet is reported as pending, not as a problem. Empty this once they are merged.
+PENDING = ("docs/shots.md", "docs/gltf.md", "docs/blender.md")
+pending = []
 # Namespaces of other libraries: their members are not looked up in the sources.
 FOREIGN = ("Eigen", "CLI", "CGAL", "GL", "Spark", "THREE")
 
@@ -105,7 +109,10 @@ def check_links(root, doc, text):
             file_part, _, anchor = target.partition("#")
             path = os.path.join(here, file_part) if file_part else os.path.join(root, doc)
             if not os.path.exists(path):
-                problem(doc, n, f"link target does not exist: {target}")
+                if os.path.relpath(path, root) in PENDING:
+                    pending.append(f"{doc}:{n}: pending (added by a branch being merged): {target}")
+                else:
+                    problem(doc, n, f"link target does not exist: {target}")
                 continue
             if anchor and path.endswith(".md") and anchor not in anchors_of(path):
                 problem(doc, n, f"no heading for anchor #{anchor} in {os.path.relpath(path, root)}")
@@ -276,6 +283,8 @@ def main():
         check_cli(root, a.anamorph)
     if a.studio:
         check_studio(root, a.studio)
+    for p in pending:
+        print(p)
     for p in problems:
         print(p)
     checked = ", ".join(docs)

@@ -198,7 +198,7 @@ void add_project_commands(CLI::App& app) {
     cmd->add_flag("--add-layer", a->add, "Add a layer authored at --view from --handles");
     cmd->add_option("--view", a->view, "AZIMUTH,POLAR of the new layer, degrees");
     cmd->add_option("--handles", a->handles,
-                    "Handle script (JSON, see README) in pixels of the layer's view");
+                    "Handle script (JSON, see docs/formats.md) in pixels of the layer's view");
     cmd->add_option("--width", a->width, "How far from its view the layer acts: AZ_DEG,POLAR_DEG")
         ->capture_default_str();
     cmd->add_flag("--geodesic", a->geodesic, "Use the geodesic basis (angle to the view; width = AZ_DEG)");

@@ -1,6 +1,6 @@
 // Pinhole cameras and the orbit camera that places them around a model.
 //
-// Conventions (fixed once for the whole project, see README "Conventions"):
+// Conventions (fixed once for the whole project, docs/design.md §5):
 // - World: right-handed, Y up. A model's front faces +Z.
 // - Orbit view v = (azimuth θ, polar η), radians. η is the ELEVATION above the horizontal (XZ) plane,
 //   η ∈ [−π/2, π/2]; θ ∈ (−π, π], θ = 0 looks at the model's front from +Z, θ = +π/2 from +X.

@@ -1,4 +1,4 @@
-// The up axis of a model file. Anamorph works Y-up (front +Z, see README "Conventions"); many files
+// The up axis of a model file. Anamorph works Y-up (front +Z, see docs/design.md §5); many files
 // are not: scenes trained with the reference 3DGS code from COLMAP poses are usually Y-down, and CAD
 // or Blender exports are often Z-up. A project records its model's up axis; the model is turned to
 // Y-up when it is loaded and back to its own frame when a deformed copy is baked, so that the baked
