@@ -21,6 +21,23 @@ if(TARGET anamorph)
   endif()
   set_tests_properties(web_export PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800)
 endif()
+# The documents against the code (scripts/check-docs.py): links and anchors, repository paths and
+# Type::member names in README.md and docs/*.md exist, and docs/cli.md (docs/studio.md) lists exactly
+# the options of each command's --help.
+if(TARGET anamorph)
+  find_package(Python3 COMPONENTS Interpreter QUIET)
+  if(Python3_Interpreter_FOUND)
+    set(_docs_check_args --anamorph $<TARGET_FILE:anamorph>)
+    if(TARGET anamorph-studio)
+      list(APPEND _docs_check_args --studio $<TARGET_FILE:anamorph-studio>)
+    endif()
+    add_test(NAME docs_check COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check-docs.py
+             --root ${PROJECT_SOURCE_DIR} ${_docs_check_args})
+  else()
+    add_test(NAME docs_check COMMAND sh -c "echo 'docs_check: SKIP: python3 is not installed'; [ \"$ANAMORPH_REQUIRE_ALL\" = 1 ] && exit 1; exit 77")
+  endif()
+  set_tests_properties(docs_check PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+endif()
 if(ANAMORPH_BUILD_PYTHON)
   add_subdirectory(python)
 endif()
