@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Checks that the user documents (README.md and docs/*.md) are true to the repository.
+"""Checks that the user documents (README.md, docs/*.md, apps/studio/README.md) are true to the repository.
 
   python3 scripts/check-docs.py [--anamorph PATH] [--studio PATH] [--root DIR]
 
@@ -270,7 +270,7 @@ def main():
     ap.add_argument("--studio", help="the built `anamorph-studio` (checks docs/studio.md's options)")
     a = ap.parse_args()
     root = os.path.abspath(a.root)
-    docs = ["README.md"] + sorted(
+    docs = ["README.md", "apps/studio/README.md"] + sorted(
         os.path.join("docs", f) for f in os.listdir(os.path.join(root, "docs")) if f.endswith(".md"))
     index = source_index(root)
     for doc in docs:
