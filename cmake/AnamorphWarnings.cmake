@@ -44,8 +44,14 @@ endfunction()
 # anamorph_test(NAME SOURCES... DEPS ...): one GoogleTest executable per module, registered with CTest.
 function(anamorph_test name)
   cmake_parse_arguments(T "" "" "SOURCES;DEPS" ${ARGN})
+  # One main for every suite (tests/support/test_main.cpp): with ANAMORPH_REQUIRE_ALL=1 a skip fails.
+  if(NOT TARGET anamorph_test_main)
+    add_library(anamorph_test_main STATIC ${PROJECT_SOURCE_DIR}/tests/support/test_main.cpp)
+    target_link_libraries(anamorph_test_main PUBLIC GTest::gtest)
+    anamorph_warnings(anamorph_test_main)
+  endif()
   add_executable(test_${name} ${T_SOURCES})
-  target_link_libraries(test_${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
+  target_link_libraries(test_${name} PRIVATE ${T_DEPS} GTest::gtest anamorph_test_main)
   target_compile_definitions(test_${name} PRIVATE
     ANAMORPH_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
     ANAMORPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

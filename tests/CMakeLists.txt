@@ -17,7 +17,7 @@ if(TARGET anamorph)
              --anamorph $<TARGET_FILE:anamorph> --web ${PROJECT_SOURCE_DIR}/web --work ${CMAKE_CURRENT_BINARY_DIR}/web_export
              --data ${PROJECT_SOURCE_DIR}/../shared/data)
   else()
-    add_test(NAME web_export COMMAND sh -c "echo 'web_export: SKIP: node is not installed (scripts/packages.txt: nodejs)'; exit 77")
+    add_test(NAME web_export COMMAND sh -c "echo 'web_export: SKIP: node is not installed (scripts/packages-test.txt: nodejs)'; test \"\${ANAMORPH_REQUIRE_ALL:-}\" = 1 && exit 1; exit 77")
   endif()
   set_tests_properties(web_export PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800)
 endif()

@@ -161,7 +161,7 @@ TEST_F(ModelIo, UnknownFormatsAndMissingFiles) {
 // reader's warnings come back from that one read. Headers are padded to 300 KB so that any second
 // header read would show.
 TEST_F(ModelIo, ALoadReadsTheFileOnceAndReportsItsFormat) {
-  if (bytes_read_so_far() < 0) GTEST_SKIP() << "/proc/self/io unavailable";
+  if (bytes_read_so_far() < 0) GTEST_SKIP() << "optional: /proc/self/io unavailable";
   const Model splats = demo_splats(), mesh = demo_mesh();
   write_splats_ply(dir_ / "le.ply", splats.splats);
   write_splats_ply(dir_ / "ascii.ply", splats.splats, {.encoding = PlyEncoding::kAscii});

@@ -11,6 +11,20 @@ import pytest
 CLI = os.environ.get("ANAMORPH_CLI", "")
 DATA = Path(os.environ.get("ANAMORPH_DATA", Path(__file__).resolve().parents[3] / "shared" / "data"))
 
+REQUIRE_ALL = os.environ.get("ANAMORPH_REQUIRE_ALL") == "1"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """With ANAMORPH_REQUIRE_ALL=1 (CI) a skipped test fails: a broken install must not pass as a skip."""
+    outcome = yield
+    report = outcome.get_result()
+    if REQUIRE_ALL and report.skipped and not hasattr(report, "wasxfail"):
+        report.outcome = "failed"
+        why = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
+        report.longrepr = f"ANAMORPH_REQUIRE_ALL=1: this test may not skip here ({why})"
+
+
 # The README's first edit, at the front view on a 400x400 rig (pixel positions of the demo's ears).
 EARS = {
     "handles": [

@@ -14,6 +14,8 @@
 //       the double reference on a sample (≤ 5e-4). Dφ is piecewise constant, so a point within float rounding (~1e-5 px)
 //       of a rig edge can take the neighbour's Dφ on one side only: at most max(3, n/20000) such
 //       splats may differ more in Σ' and rotation (their positions must still agree).
+#include <dlfcn.h>
+
 #include <gtest/gtest.h>
 #include <epoxy/egl.h>
 #include <epoxy/gl.h>
@@ -382,6 +384,17 @@ TEST(GpuField, SourceCompilesAsGlslEs300) {
   if (ctx == EGL_NO_CONTEXT) {
     eglBindAPI(EGL_OPENGL_API);
     GTEST_SKIP() << "no OpenGL ES 3.0 context through EGL";
+  }
+  // libepoxy loads libGLESv2.so.2 on the first ES call and aborts the process when it cannot: say so
+  // as a failure instead (Debian's libgles2, in scripts/packages-test.txt).
+  if (void* gles = dlopen("libGLESv2.so.2", RTLD_LAZY | RTLD_LOCAL); gles != nullptr) {
+    dlclose(gles);
+  } else {
+    const char* why = dlerror();
+    eglDestroyContext(dpy, ctx);
+    eglBindAPI(EGL_OPENGL_API);
+    FAIL() << "libGLESv2.so.2 cannot be loaded (" << (why != nullptr ? why : "?")
+           << "): install Debian's libgles2";
   }
   EGLSurface surf = EGL_NO_SURFACE;
   if (have_cfg && !epoxy_has_egl_extension(dpy, "EGL_KHR_surfaceless_context")) {

@@ -32,6 +32,11 @@ using namespace anamorph;
 namespace {
 
 int failures = 0;
+// ANAMORPH_REQUIRE_ALL=1 (CI): what would be skipped for a missing tool or data fails instead.
+bool require_all() {
+  const char* v = std::getenv("ANAMORPH_REQUIRE_ALL");
+  return v != nullptr && std::string(v) == "1";
+}
 void check(bool ok, const std::string& what) {
   std::printf("%s %s\n", ok ? "ok  " : "FAIL", what.c_str());
   if (!ok) ++failures;
@@ -525,6 +530,7 @@ void check_real_capture(RunSession& run_session, const fs::path& dir) {
   const fs::path donut_file = fs::path(ANAMORPH_SHARED_DATA) / "splats" / "donut_fused.ply";
   if (!fs::exists(donut_file)) {
     std::printf("skipped the real-capture session: %s is absent\n", donut_file.string().c_str());
+    check(!require_all(), "ANAMORPH_REQUIRE_ALL=1: the real-capture session may not skip here");
     return;
   }
   const Model donut = load_model(donut_file);
@@ -647,7 +653,7 @@ int main(int argc, char** argv) {
   }
   if (std::system("command -v xvfb-run > /dev/null 2>&1") != 0) {
     std::printf("xvfb-run not found: skipped\n");
-    return 77;
+    return require_all() ? 1 : 77;  // ANAMORPH_REQUIRE_ALL=1 (CI): a skip is a failure
   }
   const fs::path exe = fs::absolute(argv[1]), dir = fs::absolute(argv[2]);
   fs::remove_all(dir);

@@ -43,7 +43,12 @@ const SIZE = 400;
 
 const args = {};
 for (let i = 2; i < process.argv.length; i += 2) args[process.argv[i].replace(/^--/, "")] = process.argv[i + 1];
+// With ANAMORPH_REQUIRE_ALL=1 (CI) a skip is a failure: a broken install must not pass as a skip.
 const skip = (why) => {
+  if (process.env.ANAMORPH_REQUIRE_ALL === "1") {
+    console.log(`web_export: FAIL: ${why} (ANAMORPH_REQUIRE_ALL=1: this test may not skip here)`);
+    process.exit(1);
+  }
   console.log(`web_export: SKIP: ${why}`);
   process.exit(77);
 };
@@ -377,7 +382,11 @@ async function run(browser) {
 
     // A real capture: a layer that stretches the donut's top, checked at its key view and half a turn away.
     const donutPly = args.data ? path.join(path.resolve(args.data), "splats", "donut_fused.ply") : "";
-    if (!donutPly || !existsSync(donutPly)) console.log(`skip the real capture: ${donutPly || "no --data"} is absent`);
+    if (!donutPly || !existsSync(donutPly)) {
+      const why = `the real capture ${donutPly || "(no --data)"} is absent`;
+      if (process.env.ANAMORPH_REQUIRE_ALL === "1") failures.push(`${why} (ANAMORPH_REQUIRE_ALL=1: this part may not skip here)`);
+      else console.log(`skip: ${why}`);
+    }
     else {
       const dd = path.join(work, "donut");
       mkdirSync(dd);
