@@ -34,11 +34,8 @@ class RefuseSkips : public testing::EmptyTestEventListener {
 
 int main(int argc, char** argv) {
   testing::InitGoogleTest(&argc, argv);
-  if (require_all()) {  // ours first, then the printer again: it must see the failure we add
-    testing::TestEventListeners& listeners = testing::UnitTest::GetInstance()->listeners();
-    testing::TestEventListener* printer = listeners.Release(listeners.default_result_printer());
-    listeners.Append(new RefuseSkips);  // owned by gtest
-    if (printer != nullptr) listeners.Append(printer);
-  }
+  // gtest calls OnTestEnd in the reverse order of the listeners: ours, appended after the result
+  // printer, runs before it, so the printer sees the failure it adds.
+  if (require_all()) testing::UnitTest::GetInstance()->listeners().Append(new RefuseSkips);  // gtest owns it
   return RUN_ALL_TESTS();
 }
