@@ -34,7 +34,7 @@ if(TARGET anamorph)
     add_test(NAME docs_check COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check-docs.py
              --root ${PROJECT_SOURCE_DIR} ${_docs_check_args})
   else()
-    add_test(NAME docs_check COMMAND sh -c "echo 'docs_check: SKIP: python3 is not installed'; [ \"$ANAMORPH_REQUIRE_ALL\" = 1 ] && exit 1; exit 77")
+    add_test(NAME docs_check COMMAND sh -c "echo 'docs_check: SKIP: python3 is not installed'; test \"\${ANAMORPH_REQUIRE_ALL:-}\" = 1 && exit 1; exit 77")
   endif()
   set_tests_properties(docs_check PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 endif()
