@@ -141,6 +141,9 @@ function serve(root) {
 
 async function openPage(browser, url) {
   const page = await browser.newPage({ viewport: { width: SIZE, height: SIZE } });
+  // Software WebGL (SwiftShader) on a busy machine can take longer than Playwright's 30 s default for a
+  // screenshot of a large capture; what is checked is the image, not the time.
+  page.setDefaultTimeout(180000);
   const logs = [];
   page.on("console", (m) => logs.push(`${m.type()}: ${m.text()}`));
   page.on("pageerror", (e) => logs.push(`pageerror: ${e.message}`));
