@@ -24,3 +24,25 @@ endif()
 if(ANAMORPH_BUILD_PYTHON)
   add_subdirectory(python)
 endif()
+# The Blender add-on (blender/anamorph_blender) in headless Blender, rendering with Cycles on the CPU
+# (tests/blender/test_addon.py). Exit 77 = skipped: no blender, no Python module, or Blender's Python
+# cannot import it; with ANAMORPH_REQUIRE_ALL=1 each of these fails instead.
+if(TARGET anamorph)
+  find_program(ANAMORPH_BLENDER blender)
+  if(ANAMORPH_BLENDER AND ANAMORPH_BUILD_PYTHON)
+    add_test(NAME blender_addon
+             COMMAND ${ANAMORPH_BLENDER} -b --factory-startup --python-exit-code 1
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_addon.py --
+                     --cli $<TARGET_FILE:anamorph> --pythonpath ${PROJECT_BINARY_DIR}/python
+                     --addon-dir ${PROJECT_SOURCE_DIR}/blender --work ${CMAKE_CURRENT_BINARY_DIR}/blender_addon)
+  else()
+    if(ANAMORPH_BLENDER)
+      set(_anamorph_blender_why "the Python module is not built (-DANAMORPH_BUILD_PYTHON=OFF)")
+    else()
+      set(_anamorph_blender_why "blender is not installed (scripts/packages.txt: blender)")
+    endif()
+    add_test(NAME blender_addon
+             COMMAND sh -c "echo 'blender_addon: SKIP: ${_anamorph_blender_why}'; test \"$ANAMORPH_REQUIRE_ALL\" = 1 && exit 1; exit 77")
+  endif()
+  set_tests_properties(blender_addon PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200 LABELS blender)
+endif()

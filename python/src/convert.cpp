@@ -120,6 +120,11 @@ OrbitView to_view(py::handle obj, const std::string& what) {
   return {wrap_angle(deg_to_rad(v[0])), deg_to_rad(v[1])};
 }
 
+Eigen::Vector3d to_point(py::handle obj, const std::string& what) {
+  const auto v = numbers(obj, 3, what, "(x, y, z), finite numbers");
+  return {v[0], v[1], v[2]};
+}
+
 py::tuple from_view(const OrbitView& v) { return py::make_tuple(rad_to_deg(v.azimuth), rad_to_deg(v.polar)); }
 
 std::pair<int, int> to_size(py::handle obj, const std::string& what) {

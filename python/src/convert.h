@@ -38,6 +38,8 @@ IntArray int_array(py::handle obj, const std::string& what, const std::vector<py
 // A view (azimuth, polar) in DEGREES, polar the elevation in [−90, 90] (the CLI's --view), as an
 // OrbitView in radians. Throws InputError naming `what`.
 OrbitView to_view(py::handle obj, const std::string& what = "view");
+// A point (x, y, z) of three finite numbers, in double precision. Throws InputError naming `what`.
+Eigen::Vector3d to_point(py::handle obj, const std::string& what);
 // (azimuth, polar) in degrees of an OrbitView.
 py::tuple from_view(const OrbitView& v);
 // (width, height) in px, whole numbers in [1, 16384] (the CLI's --size). Throws InputError.

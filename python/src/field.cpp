@@ -10,6 +10,16 @@
 
 namespace anamorph::python {
 
+namespace {
+// The field view of a call: the orbit view, and the camera's eye (world, (3,)) when given, so that each
+// layer's weight follows the camera's direction about that layer's own target (field_view.h).
+FieldView field_view(py::handle view, py::handle eye) {
+  const OrbitView v = to_view(view);
+  if (eye.is_none()) return FieldView(v);
+  return FieldView(v, to_point(eye, "eye"));
+}
+}  // namespace
+
 void bind_field(py::module_& m) {
   py::class_<DeformationField, std::shared_ptr<DeformationField>>(m, "Field", R"doc(
 The view-dependent deformation field f_v of a project's layers (Project.field). A Field is a snapshot:
@@ -26,9 +36,9 @@ Views are (azimuth, polar) in degrees, polar the elevation in [-90, 90] (as the 
           "\"composition\" (the paper) or \"vdg\" (Rademacher 1999).")
       .def(
           "evaluate",
-          [](const DeformationField& f, py::handle points, py::handle view, bool jacobians,
-             py::handle out) -> py::object {
-            const OrbitView v = to_view(view);
+          [](const DeformationField& f, py::handle points, py::handle view, bool jacobians, py::handle out,
+             py::handle eye) -> py::object {
+            const FieldView v = field_view(view, eye);
             // No finiteness pass here: the field reports the first non-finite point itself ("point i
             // is not finite"), as for the CLI.
             const FloatArray p = float_array(points, "points", {-1, 3}, "(N, 3)", false);
@@ -75,8 +85,11 @@ Views are (azimuth, polar) in degrees, polar the elevation in [-90, 90] (as the 
             return pos;
           },
           py::arg("points"), py::arg("view"), py::arg("jacobians") = true, py::arg("out") = py::none(),
+          py::kw_only(), py::arg("eye") = py::none(),
           R"doc(f_v at points (N, 3) (world units, float32 or float64; float32 C-contiguous arrays are read
-in place) seen from view (azimuth, polar) in degrees. Returns (positions (N, 3), jacobians (N, 3, 3))
+in place) seen from view (azimuth, polar) in degrees. eye: the camera centre (3,), world units, when
+known (a camera that does not orbit a layer's target): each layer then weighs itself by the camera's
+direction about its own target, as the renderer does (`render -p --target`). Returns (positions (N, 3), jacobians (N, 3, 3))
 as float32, or positions alone with jacobians=False; J[i] = d f_v(p_i) / d p_i. Raises InputError for
 a non-finite point ("point i is not finite"). Runs in parallel without the GIL. out: preallocated
 float32 C-contiguous outputs to write into and return, (positions, jacobians) or positions alone.)doc")
@@ -98,21 +111,25 @@ float32 C-contiguous outputs to write into and return, (positions, jacobians) or
           "The double-precision reference for one point (3,): (position (3,), jacobian (3, 3)) as float64.")
       .def(
           "weights",
-          [](const DeformationField& f, py::handle view) {
-            const std::vector<double> w = f.weights(to_view(view));
+          [](const DeformationField& f, py::handle view, py::handle eye) {
+            const std::vector<double> w = f.weights(field_view(view, eye));
             return py::array_t<double>(static_cast<py::ssize_t>(w.size()), w.data());
           },
-          py::arg("view"),
+          py::arg("view"), py::kw_only(), py::arg("eye") = py::none(),
           "Per-layer blend weights at view (layer_count,): B_k(v) in composition mode (0 for disabled "
           "layers), the barycentric weight of the layer's key view in VDG mode.")
       .def(
           "active_layers",
-          [](const DeformationField& f, py::handle view) { return f.active_layers(to_view(view)); },
-          py::arg("view"), "Indices of the layers that act at view (enabled, weight above the cutoff).")
+          [](const DeformationField& f, py::handle view, py::handle eye) {
+            return f.active_layers(field_view(view, eye));
+          },
+          py::arg("view"), py::kw_only(), py::arg("eye") = py::none(), "Indices of the layers that act at view (enabled, weight above the cutoff).")
       .def(
           "is_identity",
-          [](const DeformationField& f, py::handle view) { return f.is_identity(to_view(view)); },
-          py::arg("view"), "Whether no layer acts at view (the model is exactly undeformed there).")
+          [](const DeformationField& f, py::handle view, py::handle eye) {
+            return f.is_identity(field_view(view, eye));
+          },
+          py::arg("view"), py::kw_only(), py::arg("eye") = py::none(), "Whether no layer acts at view (the model is exactly undeformed there).")
       .def(
           "deform",
           [](const DeformationField& f, const std::shared_ptr<Model>& model, py::handle view) {
