@@ -42,7 +42,7 @@ if(TARGET anamorph)
       set(_anamorph_blender_why "blender is not installed (scripts/packages.txt: blender)")
     endif()
     add_test(NAME blender_addon
-             COMMAND sh -c "echo 'blender_addon: SKIP: ${_anamorph_blender_why}'; test \"$ANAMORPH_REQUIRE_ALL\" = 1 && exit 1; exit 77")
+             COMMAND sh -c "if test \"$ANAMORPH_REQUIRE_ALL\" = 1; then echo 'blender_addon: FAIL: ${_anamorph_blender_why} (ANAMORPH_REQUIRE_ALL=1)'; exit 1; fi; echo 'blender_addon: SKIP: ${_anamorph_blender_why}'; exit 77")
   endif()
   set_tests_properties(blender_addon PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200 LABELS blender)
 endif()

@@ -31,7 +31,7 @@ from . import core
 REST = "anamorph_rest"  # the mesh attribute holding the rest positions (Blender object space, POINT domain)
 
 _module = None  # the imported `anamorph` module
-_bindings = {}  # Object.session_uid -> _Binding
+_bindings = {}  # Object.as_pointer() -> _Binding (a new pointer after undo: a reload)
 
 
 def anamorph_module():
@@ -88,7 +88,7 @@ def rest_positions(mesh):
 def _binding(obj):
     """The object's binding, loading its project on first use (or after its path changed)."""
     path = bpy.path.abspath(obj.anamorph.project_path)
-    b = _bindings.get(obj.session_uid)
+    b = _bindings.get(obj.as_pointer())
     if b is not None and b.path == path and len(b.rest) == len(obj.data.vertices):
         return b
     am = anamorph_module()
@@ -105,7 +105,7 @@ def _binding(obj):
         b = _Binding(path, None, rest)
         b.error = str(e)
         print(f"anamorph: error: {obj.name}: {e}", file=sys.stderr)
-    _bindings[obj.session_uid] = b
+    _bindings[obj.as_pointer()] = b
     return b
 
 
@@ -127,7 +127,7 @@ def restore(obj):
     if obj is None or obj.type != "MESH" or REST not in obj.data.attributes:
         return
     write_positions(obj, rest_positions(obj.data))
-    b = _bindings.get(obj.session_uid)
+    b = _bindings.get(obj.as_pointer())
     if b is not None:
         b.key = None
 
@@ -196,7 +196,7 @@ _HANDLERS = (
 def _on_toggle(settings, context):
     obj = settings.id_data
     if settings.enabled:
-        b = _bindings.get(obj.session_uid)
+        b = _bindings.get(obj.as_pointer())
         if b is not None:
             b.key = None
         if context.scene is not None:
@@ -332,7 +332,7 @@ class ANAMORPH_OT_reload_project(bpy.types.Operator):
 
     def execute(self, context):
         obj = context.active_object
-        _bindings.pop(obj.session_uid, None)
+        _bindings.pop(obj.as_pointer(), None)
         b = _binding(obj)
         if b.error:
             self.report({"ERROR"}, b.error)
@@ -430,7 +430,7 @@ class ANAMORPH_PT_panel(bpy.types.Panel):
         if is_anamorph_object(obj):
             layout.prop(obj.anamorph, "enabled")
             layout.label(text=os.path.basename(obj.anamorph.project_path), icon="FILE")
-            b = _bindings.get(obj.session_uid)
+            b = _bindings.get(obj.as_pointer())
             if b is not None and b.error:
                 layout.label(text=b.error, icon="ERROR")
             layout.operator(ANAMORPH_OT_reload_project.bl_idname, text="Reload project")

@@ -123,13 +123,15 @@ float32 C-contiguous outputs to write into and return, (positions, jacobians) or
           [](const DeformationField& f, py::handle view, py::handle eye) {
             return f.active_layers(field_view(view, eye));
           },
-          py::arg("view"), py::kw_only(), py::arg("eye") = py::none(), "Indices of the layers that act at view (enabled, weight above the cutoff).")
+          py::arg("view"), py::kw_only(), py::arg("eye") = py::none(),
+          "Indices of the layers that act at view (enabled, weight above the cutoff).")
       .def(
           "is_identity",
           [](const DeformationField& f, py::handle view, py::handle eye) {
             return f.is_identity(field_view(view, eye));
           },
-          py::arg("view"), py::kw_only(), py::arg("eye") = py::none(), "Whether no layer acts at view (the model is exactly undeformed there).")
+          py::arg("view"), py::kw_only(), py::arg("eye") = py::none(),
+          "Whether no layer acts at view (the model is exactly undeformed there).")
       .def(
           "deform",
           [](const DeformationField& f, const std::shared_ptr<Model>& model, py::handle view) {

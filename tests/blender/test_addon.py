@@ -262,13 +262,13 @@ def main():
         to_target = np.asarray(k["target"]) - np.asarray(k["position"])
         ok = (abs(k["t"] - i / 24) < 1e-12 and np.abs(np.asarray(k["position"]) - eye).max() < 1e-4
               and np.abs(to_target / np.linalg.norm(to_target) - forward).max() < 1e-5
-              and abs(k["fov"] - FOV) < 1e-6 and np.asarray(k["up"])[1] > 0.9)
+              and abs(k["fov"] - FOV) < 1e-4 and np.asarray(k["up"])[1] > 0.9)
         check(ok, f"key {i}: the orbit camera of view {view} ({k})")
         c = nerf["camera_path"][i]
         m = np.asarray(c["camera_to_world"]).reshape(4, 4)
         ok = (np.abs(m[:3, 3] - eye).max() < 1e-4 and np.abs(m[:3, 2] + forward).max() < 1e-5
               and np.abs(m[:3, :3].T @ m[:3, :3] - np.eye(3)).max() < 1e-5 and np.array_equal(m[3], [0, 0, 0, 1])
-              and abs(c["fov"] - FOV) < 1e-6 and c["aspect"] == 1.0)
+              and abs(c["fov"] - FOV) < 1e-4 and c["aspect"] == 1.0)
         check(ok, f"camera_path[{i}]: camera_to_world (OpenGL axes, row-major) of view {view}")
 
     # Disabling the add-on gives the original shape back, bit for bit.

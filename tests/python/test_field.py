@@ -89,3 +89,36 @@ def test_field_is_a_snapshot(cli_project):
     assert before.weights(FRONT)[0] == pytest.approx(1.0)  # the old snapshot is unchanged
     assert p.field.weights(FRONT)[0] == 0.0
     assert p.field.is_identity(FRONT)
+
+
+def _orbit_eye(target, radius, view):
+    az, polar = np.radians(view[0]), np.radians(view[1])
+    return np.asarray(target, np.float64) + radius * np.array(
+        [np.cos(polar) * np.sin(az), np.sin(polar), np.cos(polar) * np.cos(az)])
+
+
+def test_eye_weighs_layers_about_their_target_as_the_cli(project, cli_project, tmp_path):
+    """eye=: a camera that does not orbit the layer's target. The field at (view, eye) equals the CLI's
+    bake with --target/--radius (the same camera), and differs from the bare view's."""
+    points = project.model.splats.positions
+    lo, hi = project.model.bounds
+    target = (0.3 * np.asarray(lo, np.float64) + 0.7 * np.asarray(hi, np.float64))  # not the layer's target
+    radius = 2.5
+    view = (12.0, 5.0)
+    eye = _orbit_eye(target, radius, view)
+    out = tmp_path / "bake_eye.ply"
+    run_cli("bake", cli_project, "--view", f"{view[0]},{view[1]}", "--target", ",".join(repr(float(v)) for v in target),
+            "--radius", repr(radius), "-o", out)
+    pos = project.field.evaluate(points, view, jacobians=False, eye=eye)
+    np.testing.assert_array_equal(pos, am.load(out).splats.positions)
+    assert np.abs(pos - project.field.evaluate(points, view, jacobians=False)).max() > 1e-4
+    _, jac = project.field.evaluate(points, view, eye=tuple(eye))  # any 3-sequence, with Jacobians
+    assert jac.shape == (len(points), 3, 3)
+    w = project.field.weights(view, eye=eye)
+    assert w.shape == (1,) and w[0] != pytest.approx(project.field.weights(view)[0], rel=1e-6)
+    assert project.field.active_layers(view, eye=eye) == [0]
+    # An eye behind the model from the layer's key view: the layer is off, whatever view is passed.
+    assert project.field.is_identity(FRONT, eye=_orbit_eye(target, radius, (180, 0)))
+    for bad in [(0, 0), (0, 0, np.nan), "abc"]:
+        with pytest.raises(am.InputError, match="eye"):
+            project.field.evaluate(points[:4], view, eye=bad)
