@@ -154,6 +154,20 @@ def main():
     check(np.array_equal(stored.reshape(-1, 3), rest_b), "the rest positions are stored exactly")
     check(os.path.samefile(obj.anamorph.project_path, project_path), "the object holds the project's path")
 
+    # Bad input is one error naming the file; nothing is added to the scene.
+    splats_path = os.path.join(work, "splats.anamorph.json")
+    run(args.cli, "new", "demo:2000", "-o", splats_path)
+    objects_before = len(bpy.data.objects)
+    for bad, words in [(splats_path, ["splats.anamorph.json", "no mesh", "splats"]),
+                       (os.path.join(work, "missing.anamorph.json"), ["missing.anamorph.json"])]:
+        try:
+            bpy.ops.anamorph.import_project(filepath=bad)
+            message = ""
+        except RuntimeError as e:
+            message = str(e)
+        check(all(w in message for w in words) and len(bpy.data.objects) == objects_before,
+              f"importing {os.path.basename(bad)} is refused: {message.strip()}")
+
     # The camera: an orbit about a target that is not the layer's, keyed on frames 1..3.
     framing = am.frame(project.model, size=(SIZE, SIZE), fov=FOV)
     target = np.asarray(project.model.bounds[0], dtype=np.float64) * 0.25 + \
@@ -187,6 +201,21 @@ def main():
     err = float(np.abs(co.reshape(-1, 3) - core.to_blender(expected)).max())
     check(moved > 1e-2, f"at the key view the vertices moved (by up to {moved:.4f})")
     check(err < 1e-4, f"and to the field's positions for the orbit camera (max error {err:.2e})")
+
+    # A camera moved by hand (no frame change): the scene update deforms for it, as in the viewport.
+    moved_view = (20.0, 0.0)
+    eye = orbit_eye(target, radius, moved_view)
+    saved = camera.location.copy(), camera.rotation_quaternion.copy()
+    camera.location = Vector(core.to_blender(eye))
+    camera.rotation_quaternion = Vector(core.to_blender(target - eye)).to_track_quat("-Z", "Y")
+    bpy.context.view_layer.update()
+    mesh.vertices.foreach_get("co", co)
+    expected = project.field.evaluate(np.asarray(model_mesh.vertices, dtype=np.float32), moved_view,
+                                      jacobians=False, eye=eye)
+    err = float(np.abs(co.reshape(-1, 3) - core.to_blender(expected)).max())
+    check(err < 1e-4, f"a camera moved without a frame change deforms the mesh for it (max error {err:.2e})")
+    camera.location, camera.rotation_quaternion = saved
+    scene.frame_set(1)
 
     # Cycles, CPU, a few samples: the animation rendered through the frame handlers.
     scene.render.engine = "CYCLES"
