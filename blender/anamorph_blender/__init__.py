@@ -17,6 +17,7 @@ bl_info = {
     "category": "Import-Export",
 }
 
+import math
 import os
 import sys
 
@@ -29,6 +30,7 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 from . import core
 
 REST = "anamorph_rest"  # the mesh attribute holding the rest positions (Blender object space, POINT domain)
+REST_NORMAL = "anamorph_rest_normal"  # the model's normals, when it has them (Blender object space, POINT)
 
 _module = None  # the imported `anamorph` module
 _bindings = {}  # Object.as_pointer() -> _Binding (a new pointer after undo: a reload)
@@ -60,14 +62,17 @@ def anamorph_module():
 
 
 class _Binding:
-    """What an object's per-frame update needs: the project's field, the rest positions in Anamorph's
-    world as float32 (V, 3), an output buffer, and the last field view written (to skip repeats)."""
+    """What an object's per-frame update needs: the project's field, the rest positions (and normals,
+    or None) in Anamorph's world as float32 (V, 3), output buffers, and the last field view written (to
+    skip repeats)."""
 
-    def __init__(self, path, field, rest):
+    def __init__(self, path, field, rest, normals):
         self.path = path
         self.field = field
         self.rest = rest
+        self.normals = normals
         self.out = np.empty_like(rest)
+        self.jac = np.empty((len(rest), 3, 3), dtype=np.float32)
         self.key = None
         self.error = ""
 
@@ -77,12 +82,30 @@ def is_anamorph_object(obj):
             and REST in obj.data.attributes)
 
 
-def rest_positions(mesh):
-    """The rest positions (V, 3) float32 in Blender object space, from the mesh's rest attribute."""
-    attr = mesh.attributes[REST]
+def rest_positions(mesh, name=REST):
+    """The rest positions (or with name=REST_NORMAL the rest normals) (V, 3) float32 in Blender object
+    space, from the mesh's attribute."""
+    attr = mesh.attributes[name]
     rest = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
     attr.data.foreach_get("vector", rest)
     return rest.reshape(-1, 3)
+
+
+def rest_normals(mesh):
+    return rest_positions(mesh, REST_NORMAL) if REST_NORMAL in mesh.attributes else None
+
+
+def field_normals(normals, jacobians):
+    """Normals carried by the field: cof(J) n / |cof(J) n|, cof(J) = det(J) J^-T by cross products of
+    J's columns (as apply/deform_mesh.cpp, without a division); a zero normal stays zero."""
+    j = jacobians.astype(np.float64)
+    cof = np.empty_like(j)
+    cof[:, :, 0] = np.cross(j[:, :, 1], j[:, :, 2])
+    cof[:, :, 1] = np.cross(j[:, :, 2], j[:, :, 0])
+    cof[:, :, 2] = np.cross(j[:, :, 0], j[:, :, 1])
+    n = np.einsum("nij,nj->ni", cof, normals.astype(np.float64))
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.where(length > 0, n / np.where(length > 0, length, 1.0), n)
 
 
 def _binding(obj):
@@ -93,6 +116,9 @@ def _binding(obj):
         return b
     am = anamorph_module()
     rest = np.ascontiguousarray(core.from_blender(rest_positions(obj.data)), dtype=np.float32)
+    normals = rest_normals(obj.data)
+    if normals is not None:
+        normals = np.ascontiguousarray(core.from_blender(normals), dtype=np.float32)
     try:
         project = am.Project.open(path)
         field = project.field
@@ -100,9 +126,9 @@ def _binding(obj):
         if count != len(rest):
             raise ValueError(f"{path}: the project's model has {count} vertices, the mesh "
                              f"'{obj.data.name}' {len(rest)} (was its geometry edited?)")
-        b = _Binding(path, field, rest)
+        b = _Binding(path, field, rest, normals)
     except Exception as e:  # the error is shown on the object and printed once, not raised per frame
-        b = _Binding(path, None, rest)
+        b = _Binding(path, None, rest, normals)
         b.error = str(e)
         print(f"anamorph: error: {obj.name}: {e}", file=sys.stderr)
     _bindings[obj.as_pointer()] = b
@@ -116,17 +142,24 @@ def _matrix(obj, depsgraph):
     return np.array(obj.matrix_world, dtype=np.float64)
 
 
-def write_positions(obj, positions_blender):
+def write_positions(obj, positions_blender, normals_blender=None):
+    """Writes vertex positions, and custom normals when given (else Blender's own normals are used)."""
     mesh = obj.data
     mesh.vertices.foreach_set("co", np.ascontiguousarray(positions_blender, dtype=np.float32).reshape(-1))
+    if normals_blender is not None:
+        mesh.use_auto_smooth = True
+        mesh.auto_smooth_angle = math.pi
+        mesh.normals_split_custom_set_from_vertices(np.ascontiguousarray(normals_blender, dtype=np.float32))
     mesh.update()
 
 
 def restore(obj):
-    """Puts the rest positions back (exactly: they are the stored float32 values)."""
+    """Puts the rest positions back (exactly: they are the stored float32 values), and the model's
+    normals where they are in use."""
     if obj is None or obj.type != "MESH" or REST not in obj.data.attributes:
         return
-    write_positions(obj, rest_positions(obj.data))
+    normals = rest_normals(obj.data) if obj.data.use_auto_smooth else None
+    write_positions(obj, rest_positions(obj.data), normals)
     b = _bindings.get(obj.as_pointer())
     if b is not None:
         b.key = None
@@ -147,11 +180,19 @@ def deform(obj, scene, depsgraph=None):
     cam_data = camera.evaluated_get(depsgraph).data if depsgraph is not None else camera.data
     # An orthographic camera has no eye: its direction alone weighs the layers.
     eye_arg = None if cam_data.type == "ORTHO" else eye
-    key = (round(view[0], 9), round(view[1], 9), None if eye_arg is None else tuple(np.round(eye, 9)))
+    with_normals = obj.anamorph.field_normals and b.normals is not None
+    key = (round(view[0], 9), round(view[1], 9), None if eye_arg is None else tuple(np.round(eye, 9)),
+           with_normals)
     if key == b.key:
         return
-    positions = b.field.evaluate(b.rest, view, jacobians=False, out=b.out, eye=eye_arg)
-    write_positions(obj, core.to_blender(positions))
+    if with_normals:
+        positions, jacobians = b.field.evaluate(b.rest, view, out=(b.out, b.jac), eye=eye_arg)
+        write_positions(obj, core.to_blender(positions), core.to_blender(field_normals(b.normals, jacobians)))
+    else:
+        positions = b.field.evaluate(b.rest, view, jacobians=False, out=b.out, eye=eye_arg)
+        if b.normals is not None and obj.data.use_auto_smooth:
+            obj.data.use_auto_smooth = False  # Blender's normals of the deformed surface, not ours
+        write_positions(obj, core.to_blender(positions))
     b.key = key
 
 
@@ -213,6 +254,10 @@ class AnamorphObjectSettings(bpy.types.PropertyGroup):
                                  description="The Anamorph project (.anamorph.json) whose field deforms this mesh")
     enabled: BoolProperty(name="Anamorph", default=True, update=_on_toggle,
                           description="Deform the mesh for the scene camera (off: the rest shape)")
+    field_normals: BoolProperty(
+        name="Field normals", default=False, update=_on_toggle,
+        description="Shade with the model's normals carried by the field (J^-T n, as `anamorph bake`; "
+                    "slower per frame) instead of Blender's normals of the deformed surface")
 
 
 class AnamorphPreferences(bpy.types.AddonPreferences):
@@ -260,6 +305,10 @@ def build_mesh(name, meshes):
         attr.data.foreach_set("color", np.ascontiguousarray(colors).reshape(-1))
     rest = mesh.attributes.new(REST, "FLOAT_VECTOR", "POINT")
     rest.data.foreach_set("vector", co.reshape(-1))
+    if all(m.normals is not None for m in meshes):
+        normals = np.concatenate([np.asarray(m.normals, dtype=np.float32) for m in meshes])
+        attr = mesh.attributes.new(REST_NORMAL, "FLOAT_VECTOR", "POINT")
+        attr.data.foreach_set("vector", np.ascontiguousarray(core.to_blender(normals)).reshape(-1))
     mesh.update(calc_edges=True)
     mesh.validate()
     if len(mesh.vertices) != len(co):
@@ -429,6 +478,9 @@ class ANAMORPH_PT_panel(bpy.types.Panel):
         obj = context.active_object
         if is_anamorph_object(obj):
             layout.prop(obj.anamorph, "enabled")
+            row = layout.row()
+            row.enabled = REST_NORMAL in obj.data.attributes
+            row.prop(obj.anamorph, "field_normals")
             layout.label(text=os.path.basename(obj.anamorph.project_path), icon="FILE")
             b = _bindings.get(obj.as_pointer())
             if b is not None and b.error:

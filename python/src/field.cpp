@@ -134,15 +134,16 @@ float32 C-contiguous outputs to write into and return, (positions, jacobians) or
           "Whether no layer acts at view (the model is exactly undeformed there).")
       .def(
           "deform",
-          [](const DeformationField& f, const std::shared_ptr<Model>& model, py::handle view) {
+          [](const DeformationField& f, const std::shared_ptr<Model>& model, py::handle view,
+             py::handle eye) {
             if (!model) throw InputError("deform: model is None");
-            const OrbitView v = to_view(view);
+            const FieldView v = field_view(view, eye);
             return without_gil([&] { return std::make_shared<Model>(deform_model(f, v, *model)); });
           },
-          py::arg("model"), py::arg("view"),
+          py::arg("model"), py::arg("view"), py::kw_only(), py::arg("eye") = py::none(),
           R"doc(The model as the field deforms it seen from view: splats' centres, covariances (J Sigma J^T
 as scales and rotations) and SH rotated; meshes' vertices and normals (what `anamorph bake` writes).
-A new Model; the input is unchanged.)doc")
+A new Model; the input is unchanged. eye: the camera centre (3,), as for evaluate.)doc")
       .def("__repr__", [](const DeformationField& f) {
         return "<anamorph.Field " + std::to_string(f.layer_count()) + " layers, " +
                (f.options().mode == BlendMode::kVdg ? "vdg" : "composition") + ">";

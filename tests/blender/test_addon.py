@@ -270,6 +270,24 @@ def main():
     mesh.vertices.foreach_get("co", co)
     check(float(np.abs(co.reshape(-1, 3) - rest_b).max()) > 1e-2, "the toggle on deforms again")
 
+    # Field normals: the model's normals carried by the field, as the module's deform (anamorph bake).
+    scene.frame_set(KEY_FRAME)
+    obj.anamorph.field_normals = True
+    key_eye = orbit_eye(target, radius, VIEWS[KEY_FRAME - 1])
+    reference = project.field.deform(project.model, VIEWS[KEY_FRAME - 1], eye=key_eye).meshes[0]
+    mesh.calc_normals_split()
+    normals = np.empty(len(mesh.loops) * 3, dtype=np.float32)
+    mesh.loops.foreach_get("normal", normals)
+    want = core.to_blender(np.asarray(reference.normals, dtype=np.float64))[loops]
+    rest_n = core.to_blender(np.asarray(model_mesh.normals, dtype=np.float64))[loops]
+    dots = (normals.reshape(-1, 3) * want).sum(axis=1)
+    turned = float(np.degrees(np.arccos(np.clip((want * rest_n).sum(axis=1), -1, 1))).max())
+    check(mesh.use_auto_smooth and dots.min() > 0.9995 and turned > 5,
+          f"field normals equal deform()'s (min cos {dots.min():.6f}; the field turned them by up to "
+          f"{turned:.1f} degrees)")
+    obj.anamorph.field_normals = False
+    check(not mesh.use_auto_smooth, "field normals off: Blender's normals of the deformed surface")
+
     # The camera path, in the model's frame: the orbit eyes, targets on the viewing rays, the fov.
     keys_path, nerf_path = os.path.join(work, "path.json"), os.path.join(work, "camera_path.json")
     check(bpy.ops.anamorph.export_camera_path(filepath=keys_path, format="ANAMORPH") == {"FINISHED"},

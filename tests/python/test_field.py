@@ -112,6 +112,7 @@ def test_eye_weighs_layers_about_their_target_as_the_cli(project, cli_project, t
     pos = project.field.evaluate(points, view, jacobians=False, eye=eye)
     np.testing.assert_array_equal(pos, am.load(out).splats.positions)
     assert np.abs(pos - project.field.evaluate(points, view, jacobians=False)).max() > 1e-4
+    np.testing.assert_array_equal(project.field.deform(project.model, view, eye=eye).splats.positions, pos)
     _, jac = project.field.evaluate(points, view, eye=tuple(eye))  # any 3-sequence, with Jacobians
     assert jac.shape == (len(points), 3, 3)
     w = project.field.weights(view, eye=eye)
