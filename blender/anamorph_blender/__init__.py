@@ -114,13 +114,12 @@ def _binding(obj):
     b = _bindings.get(obj.as_pointer())
     if b is not None and b.path == path and len(b.rest) == len(obj.data.vertices):
         return b
-    am = anamorph_module()
     rest = np.ascontiguousarray(core.from_blender(rest_positions(obj.data)), dtype=np.float32)
     normals = rest_normals(obj.data)
     if normals is not None:
         normals = np.ascontiguousarray(core.from_blender(normals), dtype=np.float32)
     try:
-        project = am.Project.open(path)
+        project = anamorph_module().Project.open(path)
         field = project.field
         count = sum(len(m.vertices) for m in project.model.meshes)
         if count != len(rest):
@@ -260,10 +259,14 @@ class AnamorphObjectSettings(bpy.types.PropertyGroup):
                     "slower per frame) instead of Blender's normals of the deformed surface")
 
 
+def _on_module_path(_prefs, _context):
+    _bindings.clear()  # objects that failed for want of the module try again
+
+
 class AnamorphPreferences(bpy.types.AddonPreferences):
     bl_idname = __package__
     module_path: StringProperty(
-        name="Python module folder", subtype="DIR_PATH",
+        name="Python module folder", subtype="DIR_PATH", update=_on_module_path,
         description="Folder holding the `anamorph` package (e.g. <build>/python), when Blender's Python "
                     "does not find it by itself")
 
