@@ -178,7 +178,7 @@ def deform(obj, scene, depsgraph=None):
     view, eye = core.field_view(_matrix(obj, depsgraph), _matrix(camera, depsgraph))
     cam_data = camera.evaluated_get(depsgraph).data if depsgraph is not None else camera.data
     # An orthographic camera has no eye: its direction alone weighs the layers.
-    eye_arg = None if cam_data.type == "ORTHO" else eye
+    eye_arg = None if getattr(cam_data, "type", "PERSP") == "ORTHO" else eye  # any object can be the camera
     with_normals = obj.anamorph.field_normals and b.normals is not None
     key = (round(view[0], 9), round(view[1], 9), None if eye_arg is None else tuple(np.round(eye, 9)),
            with_normals)
