@@ -97,7 +97,7 @@ def rest_normals(mesh):
 
 def field_normals(normals, jacobians):
     """Normals carried by the field: cof(J) n / |cof(J) n|, cof(J) = det(J) J^-T by cross products of
-    J's columns (as apply/deform_mesh.cpp, without a division); a zero normal stays zero."""
+    J's columns (as src/apply/apply_mesh.cpp, without a division); a zero normal stays zero."""
     j = jacobians.astype(np.float64)
     cof = np.empty_like(j)
     cof[:, :, 0] = np.cross(j[:, :, 1], j[:, :, 2])
