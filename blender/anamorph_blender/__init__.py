@@ -403,7 +403,8 @@ def reference_object(context):
 
 def export_camera_path(context, filepath, fmt):
     """Writes the scene camera over frame_start..frame_end as Anamorph's keyframe file ('ANAMORPH') or a
-    nerfstudio camera_path.json ('NERFSTUDIO'), in the reference object's model frame (Y up)."""
+    nerfstudio camera_path.json ('NERFSTUDIO'), in the reference object's model file's frame (its
+    project's up axis undone, as `anamorph shot` reads paths)."""
     scene = context.scene
     if scene.camera is None:
         raise ValueError("the scene has no camera")
@@ -414,7 +415,9 @@ def export_camera_path(context, filepath, fmt):
     pixel_aspect = render.pixel_aspect_x / render.pixel_aspect_y
     ref = reference_object(context)
     center = None
+    up_axis = "+y"  # the reference object's model file's up axis (its project's)
     if ref is not None:
+        up_axis = anamorph_module().Project.open(bpy.path.abspath(ref.anamorph.project_path)).up
         rest = core.from_blender(rest_positions(ref.data).astype(np.float64))
         center = 0.5 * (rest.min(axis=0) + rest.max(axis=0))
     keys, poses, fovs = [], [], []
@@ -434,8 +437,10 @@ def export_camera_path(context, filepath, fmt):
             distance = float(np.linalg.norm(center - eye)) if center is not None else float(np.linalg.norm(eye))
             if not distance > 0.0:
                 distance = 1.0
-            keys.append(core.camera_key((frame - scene.frame_start) / fps, eye, forward, up, fov, distance))
-            poses.append((rotation, eye))
+            # Written in the model file's frame, as `anamorph shot` reads paths (it applies the up axis).
+            eye_f, forward_f, up_f = (core.to_file_frame(v, up_axis) for v in (eye, forward, up))
+            keys.append(core.camera_key((frame - scene.frame_start) / fps, eye_f, forward_f, up_f, fov, distance))
+            poses.append((core.UP_AXIS_ROTATION[up_axis].T @ rotation, eye_f))
             fovs.append(fov)
     finally:
         scene.frame_set(frame_now)

@@ -45,6 +45,21 @@ def from_blender(points):
     return out
 
 
+# Anamorph's up axes (model/up_axis.h): a model file with up axis U is turned Y-up by p_yup = R_U p_file.
+UP_AXIS_ROTATION = {
+    "+y": np.eye(3),
+    "-y": np.diag([1.0, -1.0, -1.0]),  # half a turn about X
+    "+z": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]),  # (x, y, z) -> (x, z, -y)
+}
+
+
+def to_file_frame(points, up):
+    """(N, 3) or (3,) points or directions from the project's Y-up working frame to its model file's frame
+    (the frame camera paths are written in: `anamorph shot` turns them Y-up with the project's up axis)."""
+    r = UP_AXIS_ROTATION[up]
+    return np.asarray(points, dtype=np.float64) @ r  # rows: p_file = R^T p_yup
+
+
 def orbit_view(direction):
     """The orbit view (azimuth, polar) in degrees whose direction (from the target towards the eye) is
     `direction` (Anamorph's world): azimuth = atan2(x, z), polar = asin(y / |d|), as core/camera.h's
