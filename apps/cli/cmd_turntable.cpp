@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "anamorph/core/error.h"
 #include "commands.h"
 #include "turntable.h"
 
@@ -10,7 +11,7 @@ namespace anamorph::cli {
 
 void add_turntable_command(CLI::App& app) {
   struct Args {
-    std::string project, out, size = "400x400", blend, field = "auto";
+    std::string project, out, bake_glb, size = "400x400", blend, field = "auto";
     CameraArgs camera;
     TurntableOptions options;
   };
@@ -18,7 +19,10 @@ void add_turntable_command(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "turntable", "Render an orbit around the deformed model to .mp4, .gif or a folder of PNGs");
   cmd->add_option("PROJECT", a->project, "Project file")->required();
-  cmd->add_option("-o,--output", a->out, "OUT.mp4, OUT.gif or DIR/ (numbered PNGs)")->required();
+  cmd->add_option("-o,--output", a->out, "OUT.mp4, OUT.gif or DIR/ (numbered PNGs)");
+  cmd->add_option("--bake-glb", a->bake_glb,
+                  "Also (or only) write the orbit as an animated glTF: the camera and the mesh as deformed "
+                  "for each frame, one morph target per frame (docs/gltf.md)");
   cmd->add_option("--frames", a->options.frames, "Number of frames over 360 degrees")->capture_default_str();
   cmd->add_option("--polar", a->options.polar_deg, "Camera elevation, degrees")->capture_default_str();
   cmd->add_option("--start", a->options.start_azimuth_deg, "Azimuth of the first frame, degrees")
@@ -34,6 +38,7 @@ void add_turntable_command(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "cpu", "gpu"}));
   cmd->callback([a] {
+    if (a->out.empty() && a->bake_glb.empty()) throw InputError("turntable needs -o OUT and/or --bake-glb OUT.glb");
     std::tie(a->options.width, a->options.height) = parse_size(a->size);
     a->options.field = parse_field_path(a->field);
     ProjectSession s = load_project_session(a->project);
@@ -47,9 +52,15 @@ void add_turntable_command(CLI::App& app) {
       fo.mode = a->blend == "vdg" ? BlendMode::kVdg : BlendMode::kComposition;
       s.field.set_options(fo);
     }
-    Gl gl;
-    write_turntable(gl, s, a->out, a->options);
-    std::printf("wrote %s (%d frames)\n", a->out.c_str(), a->options.frames);
+    if (!a->bake_glb.empty()) {
+      write_turntable_glb(s, a->bake_glb, a->options);
+      std::printf("wrote %s (%d frames)\n", a->bake_glb.c_str(), a->options.frames);
+    }
+    if (!a->out.empty()) {
+      Gl gl;
+      write_turntable(gl, s, a->out, a->options);
+      std::printf("wrote %s (%d frames)\n", a->out.c_str(), a->options.frames);
+    }
   });
 }
 

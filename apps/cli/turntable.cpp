@@ -1,10 +1,13 @@
 // Turntables and contact sheets.
 #include "turntable.h"
 
+#include <cstdio>
 #include <cstring>
 
 #include "anamorph/core/error.h"
+#include "anamorph/io/shot_gltf.h"
 #include "anamorph/io/video_io.h"
+#include "anamorph/project/pipeline.h"
 #include "anamorph/view/deformed_renderer.h"
 
 namespace anamorph::cli {
@@ -33,25 +36,70 @@ Image vconcat(const std::vector<Image>& images) {
   return out;
 }
 
-void write_turntable(Gl& gl, const ProjectSession& s, const std::string& out, const TurntableOptions& o) {
+namespace {
+
+void check_turntable_options(const TurntableOptions& o) {
   if (o.frames < 1 || o.frames > 100000)
     throw InputError("--frames must lie in [1, 100000], got " + std::to_string(o.frames));
   if (std::abs(o.polar_deg) > 90) throw InputError("--polar must lie in [-90, 90] degrees");
-  const OrbitParams params = frame_model(
+}
+
+OrbitParams turntable_params(const ProjectSession& s, const TurntableOptions& o) {
+  return frame_model(
       s.model,
       {.radius = o.radius, .fov_deg = o.fov_deg, .width = o.width, .height = o.height, .target = o.target});
+}
+
+// Frame i's view: the azimuth steps 360° / frames from --start, at --polar.
+OrbitView turntable_view(const TurntableOptions& o, int i) {
+  return {wrap_angle(deg_to_rad(o.start_azimuth_deg + 360.0 * i / o.frames)), deg_to_rad(o.polar_deg)};
+}
+
+}  // namespace
+
+void write_turntable(Gl& gl, const ProjectSession& s, const std::string& out, const TurntableOptions& o) {
+  check_turntable_options(o);
+  const OrbitParams params = turntable_params(s, o);
   VideoWriter writer(out, o.fps);
   Progress progress("turntable", static_cast<size_t>(o.frames));
   DeformedRenderer dr(gl.renderer());  // one upload, the field evaluated per frame
   dr.set_field_path(o.field);
   dr.set_model(s.model);
   for (int i = 0; i < o.frames; ++i) {
-    const OrbitView v{wrap_angle(deg_to_rad(o.start_azimuth_deg + 360.0 * i / o.frames)),
-                      deg_to_rad(o.polar_deg)};
+    const OrbitView v = turntable_view(o, i);
     const Camera cam = make_orbit_camera(v, params);
     Image frame = dr.render(s.field, v, cam).rgba;
     if (o.side_by_side) frame = hconcat({dr.render_rest(cam).rgba, frame});
     writer.add_frame(frame);
+    progress.step(static_cast<size_t>(i + 1));
+  }
+  progress.finish();
+  writer.finish();
+}
+
+void write_turntable_glb(const ProjectSession& s, const std::string& out, const TurntableOptions& o) {
+  check_turntable_options(o);
+  if (static_cast<size_t>(o.frames) > kMaxShotGlbFrames)
+    throw InputError("--bake-glb holds at most " + std::to_string(kMaxShotGlbFrames) + " frames, got " +
+                     std::to_string(o.frames));
+  if (!s.model.has_meshes())
+    throw InputError("--bake-glb needs a mesh model; " + s.project.model_path +
+                     " has splats only (bake splats frame by frame with `anamorph bake`)");
+  if (s.model.has_splats())
+    std::fprintf(stderr, "anamorph: note: %s has splats too; shot.glb holds the meshes only\n",
+                 s.project.model_path.c_str());
+  const OrbitParams params = turntable_params(s, o);
+  Model meshes;
+  meshes.meshes = s.model.meshes;
+  ShotGlbWriter writer(out, meshes.meshes, {.fps = o.fps});
+  Progress progress("shot.glb", static_cast<size_t>(o.frames));
+  Model deformed;
+  for (int i = 0; i < o.frames; ++i) {
+    const OrbitView v = turntable_view(o, i);
+    const Camera cam = make_orbit_camera(v, params);
+    // As the turntable's render evaluates it: each layer's view about its target from cam's eye.
+    deform_model(s.field, FieldView(v, cam.eye()), meshes, deformed);
+    writer.add_frame(cam, deformed.meshes);
     progress.step(static_cast<size_t>(i + 1));
   }
   progress.finish();

@@ -29,6 +29,12 @@ struct TurntableOptions {
 void write_turntable(Gl& gl, const ProjectSession& session, const std::string& out,
                      const TurntableOptions& options);
 
+// Writes the same orbit as a shot.glb (anamorph/io/shot_gltf.h): the camera flying it and the mesh
+// model as deformed for each frame's camera, one morph target per frame, in the project's Y-up working
+// frame (glTF's own). No GL: the field is evaluated on the CPU. InputError for a model without meshes
+// (splats of a mixed model are left out, with a note on stderr).
+void write_turntable_glb(const ProjectSession& session, const std::string& out, const TurntableOptions& options);
+
 // Renders views of the deformed model in a grid (row 1: undeformed, row 2: deformed when
 // with_original; else one row).
 Image contact_sheet(Gl& gl, const ProjectSession& session, const std::vector<OrbitView>& views, int width,

@@ -44,6 +44,7 @@
 #include "anamorph/io/atomic_file.h"
 #include "anamorph/io/image_io.h"
 #include "file_probe.h"
+#include "gltf_color.h"
 #include "mesh_file_checks.h"
 #include "mesh_ply.h"
 
@@ -175,18 +176,11 @@ Eigen::Vector4f base_color_factor(const aiMaterial& mat) {
   return f;
 }
 
-// glTF stores vertex colours (COLOR_0) and the base-colour factor in linear RGB; TriMesh colours are
-// display (sRGB) values, as OBJ's, PLY's and OFF's are and as the renderer draws them. glTF files are
-// converted on the way in and out (alpha is linear in both), so that other viewers show our .glb in
-// the colours Anamorph shows, and glTF from other tools looks here as it does there.
-float srgb_to_linear(float c) {
-  const double x = c;
-  return static_cast<float>(x <= 0.04045 ? x / 12.92 : std::pow((x + 0.055) / 1.055, 2.4));
-}
-float linear_to_srgb(float c) {
-  const double x = c;
-  return static_cast<float>(x <= 0.0031308 ? x * 12.92 : 1.055 * std::pow(x, 1.0 / 2.4) - 0.055);
-}
+// glTF colours are linear RGB, ours sRGB (gltf_color.h): converted on the way in and out, so that
+// other viewers show our .glb in the colours Anamorph shows, and glTF from other tools looks here as it
+// does there.
+using io_detail::linear_to_srgb;
+using io_detail::srgb_to_linear;
 
 struct ReadContext {
   const aiScene& scene;

@@ -9,3 +9,16 @@ if(TARGET anamorph)
     add_dependencies(test_cli anamorph-studio)
   endif()
 endif()
+# Every glTF the command line writes, through the Khronos validator (tests/gltf/validate.mjs on node).
+if(TARGET anamorph)
+  find_program(ANAMORPH_NODE node)
+  set(ANAMORPH_NODE_PATH "")
+  if(ANAMORPH_NODE)
+    set(ANAMORPH_NODE_PATH ${ANAMORPH_NODE})
+  endif()
+  anamorph_test(cli_gltf SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_gltf.cpp
+    DEPS anamorph::io anamorph::project nlohmann_json::nlohmann_json)
+  target_compile_definitions(test_cli_gltf PRIVATE ANAMORPH_CLI="$<TARGET_FILE:anamorph>"
+    ANAMORPH_NODE="${ANAMORPH_NODE_PATH}")
+  add_dependencies(test_cli_gltf anamorph)
+endif()

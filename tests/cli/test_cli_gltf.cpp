@@ -1,0 +1,189 @@
+// Every kind of glTF file the command line writes passes the Khronos glTF Validator with no error
+// (tests/gltf/validate.mjs, npm `gltf-validator` pinned in web/): `convert` of the demo mesh (normals,
+// colours) and of a textured, UV-mapped box to .glb and .gltf, `bake` of a mesh project to .glb,
+// `export-web`'s model.glb and `turntable --bake-glb`'s shot.glb. The shot.glb is also read back: its
+// camera keys are the turntable's orbit cameras and each frame's morph target is the mesh as `bake`
+// deforms it for that camera (the library's deform_model, to float rounding). Without node, the
+// validator package or the test models the tests skip (fail under ANAMORPH_REQUIRE_ALL=1).
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "../gltf/gltf_check.h"
+#include "anamorph/core/camera.h"
+#include "anamorph/model/demo_model.h"
+#include "anamorph/model/framing.h"
+#include "anamorph/project/pipeline.h"
+#include "anamorph/project/project.h"
+#include "cli_run.h"
+
+namespace fs = std::filesystem;
+using cli_test::run;
+using cli_test::RunResult;
+
+namespace anamorph {
+namespace {
+
+const fs::path kBoxTextured = "/usr/share/assimp/models/glTF2/BoxTextured-glTF-Binary/BoxTextured.glb";
+
+class CliGltf : public cli_test::CliTest {
+ protected:
+  // A demo-mesh project with one layer: the left ear pulled 20 px to the right from the front (the
+  // pipeline test's edit). False (the test skips) without headless GL.
+  bool make_project(const std::string& proj) {
+    EXPECT_EQ(run("new demo-mesh -o " + proj).code, 0);
+    const Model bun = make_demo_model(false);
+    const OrbitParams params = frame_model(bun, {.width = 200, .height = 200});
+    const Camera cam = make_orbit_camera({0.0, 0.0}, params);
+    const Eigen::Vector2d ear = cam.project(demo_feature_point("left_ear_tip").position.cast<double>() * 0.97);
+    {
+      std::ofstream s(path("h.json"));
+      s << "{\"handles\": [{\"at\": [" << ear.x() << ", " << ear.y() << "], \"translate\": [20, 0]}";
+      for (const char* pin : {"belly", "right_ear_tip", "left_foot", "right_foot", "chin"}) {
+        const Eigen::Vector2d at = cam.project(demo_feature_point(pin).position.cast<double>());
+        s << ", {\"at\": [" << at.x() << ", " << at.y() << "]}";
+      }
+      s << "]}";
+    }
+    const RunResult r = run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 20,20 --handles " +
+                            path("h.json"));
+    if (no_gl(r)) {
+      no_gl_ = r.out;
+      return false;
+    }
+    EXPECT_EQ(r.code, 0) << r.out;
+    return r.code == 0;
+  }
+  std::string no_gl_;
+};
+
+#define MAKE_PROJECT_OR_SKIP(proj)                                               \
+  do {                                                                           \
+    if (!make_project(proj)) {                                                   \
+      if (!no_gl_.empty()) GTEST_SKIP() << "no headless GL here: " << no_gl_;    \
+      FAIL() << "cannot make the project";                                       \
+    }                                                                            \
+  } while (0)
+
+TEST_F(CliGltf, ConvertDemoMeshToGlbIsValid) {
+  const RunResult r = run("convert demo-mesh " + path("bun.glb"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_GLTF_VALID(path("bun.glb"));
+}
+
+TEST_F(CliGltf, ConvertDemoMeshToGltfIsValid) {
+  const RunResult r = run("convert demo-mesh " + path("bun.gltf"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(fs::exists(path("bun.bin")));
+  EXPECT_GLTF_VALID(path("bun.gltf"));
+}
+
+TEST_F(CliGltf, ConvertTexturedBoxIsValid) {
+  if (!fs::exists(kBoxTextured)) {
+    const std::string why = kBoxTextured.string() + " is absent (scripts/packages.txt: assimp-testmodels)";
+    if (gltf_check::require_all()) FAIL() << why;
+    GTEST_SKIP() << why;
+  }
+  for (const char* out : {"box.glb", "box.gltf"}) {
+    const RunResult r = run("convert " + kBoxTextured.string() + " " + path(out));
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_GLTF_VALID(path(out));
+  }
+  EXPECT_TRUE(fs::exists(path("box_texture.png")));  // the .gltf's texture beside it
+}
+
+TEST_F(CliGltf, BakeExportWebAndTurntableGlbAreValid) {
+  const std::string proj = path("p.anamorph.json");
+  MAKE_PROJECT_OR_SKIP(proj);
+  RunResult r = run("bake " + proj + " --view 0,0 -o " + path("front.glb"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_GLTF_VALID(path("front.glb"));
+
+  r = run("export-web " + proj + " -o " + path("web") + " --web-dir " + ANAMORPH_SOURCE_DIR + "/web");
+  if (r.code != 0 && r.out.find("node_modules") != std::string::npos && !gltf_check::require_all())
+    GTEST_SKIP() << "export-web needs web/node_modules: " << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_GLTF_VALID(path("web/model.glb"));
+
+  r = run("turntable " + proj + " --frames 8 --bake-glb " + path("shot.glb"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_GLTF_VALID(path("shot.glb"));
+}
+
+TEST_F(CliGltf, TurntableBakeGlbHoldsTheOrbitAndTheDeformedMesh) {
+  const std::string proj = path("p.anamorph.json");
+  MAKE_PROJECT_OR_SKIP(proj);
+  const int frames = 12;
+  const RunResult r = run("turntable " + proj + " --frames 12 --polar 5 --size 320x240 --fps 6 --bake-glb " +
+                          path("shot.glb"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_FALSE(fs::exists(path("shot.mp4")));
+  const gltf_check::Glb g = gltf_check::read_glb(path("shot.glb"));
+  const auto& doc = g.doc;
+
+  // What the turntable renders: the orbit cameras, the field evaluated from each camera's eye.
+  const Project p = load_project(proj);
+  Model bun;
+  bun.meshes = make_demo_model(false).meshes;
+  const DeformationField field = build_field(p);
+  const OrbitParams params = frame_model(bun, {.width = 320, .height = 240});
+  const auto& anim = doc["animations"][0];
+  std::map<std::string, std::vector<float>> out;
+  for (const auto& ch : anim["channels"])
+    out[ch["target"]["path"]] = gltf_check::read_floats(g, anim["samplers"][ch["sampler"].get<int>()]["output"]);
+  const std::vector<float> times = gltf_check::read_floats(g, anim["samplers"][0]["input"]);
+  ASSERT_EQ(times.size(), static_cast<size_t>(frames));
+  EXPECT_FLOAT_EQ(times[3], 0.5f);  // 6 fps
+  ASSERT_EQ(bun.meshes.size(), doc["meshes"][0]["primitives"].size());
+  size_t moved_frames = 0;
+  for (int i = 0; i < frames; ++i) {
+    const OrbitView v{wrap_angle(deg_to_rad(360.0 * i / frames)), deg_to_rad(5.0)};
+    const Camera cam = make_orbit_camera(v, params);
+    const Eigen::Vector3d eye(out["translation"][3 * i], out["translation"][3 * i + 1], out["translation"][3 * i + 2]);
+    EXPECT_LT((eye - cam.eye()).norm(), 1e-5) << "frame " << i;
+    const Eigen::Quaterniond q(out["rotation"][4 * i + 3], out["rotation"][4 * i], out["rotation"][4 * i + 1],
+                               out["rotation"][4 * i + 2]);
+    EXPECT_LT((q.normalized() * Eigen::Vector3d(0, 0, -1) - cam.R.transpose() * Eigen::Vector3d(0, 0, 1)).norm(), 1e-5)
+        << "frame " << i;
+    const Model deformed = deform_model(field, FieldView(v, cam.eye()), bun);
+    bool moved = false;
+    for (size_t m = 0; m < bun.meshes.size(); ++m) {
+      const auto& prim = doc["meshes"][0]["primitives"][m];
+      const std::vector<float> d = gltf_check::read_floats(g, prim["targets"][i]["POSITION"]);
+      const TriMesh& rest = bun.meshes[m];
+      ASSERT_EQ(d.size(), static_cast<size_t>(rest.vertices.size()));
+      for (size_t c = 0; c < d.size(); ++c) {
+        const float want = deformed.meshes[m].vertices.data()[c];
+        ASSERT_NEAR(rest.vertices.data()[c] + d[c], want, 2e-7f * std::max(1.f, std::abs(want)))
+            << "frame " << i << " mesh " << m << " component " << c;
+        moved = moved || d[c] != 0.f;
+      }
+    }
+    moved_frames += moved;
+    EXPECT_EQ(out["weights"][static_cast<size_t>(i) * frames + i], 1.f);
+  }
+  // The layer acts about the front and fades behind: some frames move, not all, and those sparsely.
+  EXPECT_GT(moved_frames, 0u);
+  EXPECT_LT(moved_frames, static_cast<size_t>(frames));
+  EXPECT_NEAR(doc["cameras"][0]["perspective"]["aspectRatio"].get<double>(), 320.0 / 240.0, 1e-12);
+  EXPECT_NEAR(doc["cameras"][0]["perspective"]["yfov"].get<double>(), deg_to_rad(50.0), 1e-6);
+}
+
+TEST_F(CliGltf, TurntableNeedsAnOutputAndBakeGlbNeedsMeshes) {
+  RunResult r = run("new demo:2000 -o " + path("s.anamorph.json"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("turntable " + path("s.anamorph.json"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("-o OUT and/or --bake-glb"), std::string::npos) << r.out;
+  r = run("turntable " + path("s.anamorph.json") + " --bake-glb " + path("s.glb"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("needs a mesh model"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(path("s.glb")));
+}
+
+}  // namespace
+}  // namespace anamorph
