@@ -38,7 +38,8 @@ void add_turntable_command(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "cpu", "gpu"}));
   cmd->callback([a] {
-    if (a->out.empty() && a->bake_glb.empty()) throw InputError("turntable needs -o OUT and/or --bake-glb OUT.glb");
+    if (a->out.empty() && a->bake_glb.empty())
+      throw InputError("turntable needs -o OUT and/or --bake-glb OUT.glb");
     std::tie(a->options.width, a->options.height) = parse_size(a->size);
     a->options.field = parse_field_path(a->field);
     ProjectSession s = load_project_session(a->project);

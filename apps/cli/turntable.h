@@ -33,7 +33,8 @@ void write_turntable(Gl& gl, const ProjectSession& session, const std::string& o
 // model as deformed for each frame's camera, one morph target per frame, in the project's Y-up working
 // frame (glTF's own). No GL: the field is evaluated on the CPU. InputError for a model without meshes
 // (splats of a mixed model are left out, with a note on stderr).
-void write_turntable_glb(const ProjectSession& session, const std::string& out, const TurntableOptions& options);
+void write_turntable_glb(const ProjectSession& session, const std::string& out,
+                         const TurntableOptions& options);
 
 // Renders views of the deformed model in a grid (row 1: undeformed, row 2: deformed when
 // with_original; else one row).

@@ -44,7 +44,7 @@
 #include "anamorph/io/atomic_file.h"
 #include "anamorph/io/image_io.h"
 #include "file_probe.h"
-#include "gltf_color.h"
+#include "gltf_detail.h"
 #include "mesh_file_checks.h"
 #include "mesh_ply.h"
 
@@ -176,7 +176,7 @@ Eigen::Vector4f base_color_factor(const aiMaterial& mat) {
   return f;
 }
 
-// glTF colours are linear RGB, ours sRGB (gltf_color.h): converted on the way in and out, so that
+// glTF colours are linear RGB, ours sRGB (gltf_detail.h): converted on the way in and out, so that
 // other viewers show our .glb in the colours Anamorph shows, and glTF from other tools looks here as it
 // does there.
 using io_detail::linear_to_srgb;
@@ -403,8 +403,9 @@ TexturePlan plan_textures(const fs::path& path, const std::vector<TriMesh>& mesh
 }
 
 std::unique_ptr<aiScene> build_scene(const std::vector<TriMesh>& meshes, const TexturePlan& plan, bool embed,
-                                     bool linear_colors) {
-  const auto out_color = [&](float c) { return linear_colors ? srgb_to_linear(c) : c; };
+                                     bool gltf) {
+  // glTF: colours in linear RGB, normals of unit length (the format requires both).
+  const auto out_color = [&](float c) { return gltf ? srgb_to_linear(c) : c; };
   // Everything is allocated with new/new[]: aiScene's and aiMesh's destructors free it.
   auto scene = std::make_unique<aiScene>();
   const auto n = static_cast<unsigned>(meshes.size());
@@ -429,9 +430,11 @@ std::unique_ptr<aiScene> build_scene(const std::vector<TriMesh>& meshes, const T
     for (unsigned v = 0; v < nv; ++v)
       m->mVertices[v] = aiVector3D(t.vertices(v, 0), t.vertices(v, 1), t.vertices(v, 2));
     if (t.normals.rows() == nv) {
+      auto normals = t.normals;
+      if (gltf) io_detail::make_unit_normals(normals, t.vertices, t);
       m->mNormals = new aiVector3D[nv];
       for (unsigned v = 0; v < nv; ++v)
-        m->mNormals[v] = aiVector3D(t.normals(v, 0), t.normals(v, 1), t.normals(v, 2));
+        m->mNormals[v] = aiVector3D(normals(v, 0), normals(v, 1), normals(v, 2));
     }
     if (t.uvs.rows() == nv) {
       m->mTextureCoords[0] = new aiVector3D[nv];

@@ -19,7 +19,7 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/atomic_file.h"
 #include "anamorph/io/image_io.h"
-#include "gltf_color.h"
+#include "gltf_detail.h"
 
 namespace anamorph {
 
@@ -93,7 +93,8 @@ std::pair<json, json> bounds3(const float* xyz, size_t count, bool with_zero) {
     hi[c] = with_zero || count == 0 ? 0.f : -std::numeric_limits<float>::infinity();
   }
   for (size_t i = 0; i < count; ++i)
-    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], xyz[3 * i + c]), hi[c] = std::max(hi[c], xyz[3 * i + c]);
+    for (int c = 0; c < 3; ++c)
+      lo[c] = std::min(lo[c], xyz[3 * i + c]), hi[c] = std::max(hi[c], xyz[3 * i + c]);
   return {vec(lo, 3), vec(hi, 3)};
 }
 
@@ -101,7 +102,8 @@ void check_rest(const fs::path& path, const std::vector<TriMesh>& rest) {
   if (rest.empty()) throw InputError("cannot write " + quoted(path) + ": no meshes given");
   for (size_t i = 0; i < rest.size(); ++i) {
     const TriMesh& m = rest[i];
-    const std::string who = "cannot write " + quoted(path) + ": mesh " + std::to_string(i) + " ('" + m.name + "') ";
+    const std::string who =
+        "cannot write " + quoted(path) + ": mesh " + std::to_string(i) + " ('" + m.name + "') ";
     const Eigen::Index nv = m.vertices.rows();
     if (nv == 0 || m.faces.rows() == 0) throw InputError(who + "has no triangles");
     if (!m.vertices.allFinite()) throw InputError(who + "has non-finite vertex coordinates");
@@ -152,6 +154,7 @@ struct ShotGlbWriter::State {
   Eigen::Vector3d lo, hi;        // bounds of every position, rest and deformed
   bool finished = false;
   std::vector<float> delta, ndelta, gathered;  // per-frame scratch
+  ShotVertices unit;
   std::vector<uint32_t> moved;
 
   int add_accessor(json a) {
@@ -199,7 +202,8 @@ void ShotGlbWriter::State::add_materials() {
     }
     if (k == owner.size()) {
       owner.push_back(i);
-      const std::vector<uint8_t> png = encode_image(img, ".png", "the texture of mesh '" + rest[i].name + "'");
+      const std::vector<uint8_t> png =
+          encode_image(img, ".png", "the texture of mesh '" + rest[i].name + "'");
       images.push_back({{"bufferView", bin.add(png)}, {"mimeType", "image/png"}});
     }
     texture_of[i] = static_cast<int>(k);
@@ -207,7 +211,8 @@ void ShotGlbWriter::State::add_materials() {
   for (size_t i = 0; i < rest.size(); ++i) {
     const Eigen::Vector4f& f = rest[i].base_color_factor;
     json pbr = {{"baseColorFactor",
-                 {io_detail::srgb_to_linear(std::clamp(f[0], 0.f, 1.f)), io_detail::srgb_to_linear(std::clamp(f[1], 0.f, 1.f)),
+                 {io_detail::srgb_to_linear(std::clamp(f[0], 0.f, 1.f)),
+                  io_detail::srgb_to_linear(std::clamp(f[1], 0.f, 1.f)),
                   io_detail::srgb_to_linear(std::clamp(f[2], 0.f, 1.f)), std::clamp(f[3], 0.f, 1.f)}},
                 {"metallicFactor", 0.0}};
     if (texture_of[i] >= 0) pbr["baseColorTexture"] = {{"index", texture_of[i]}};
@@ -244,7 +249,8 @@ void ShotGlbWriter::State::add_rest() {
       std::vector<float> c(4 * nv);
       for (size_t v = 0; v < nv; ++v) {
         const auto r = static_cast<Eigen::Index>(v);
-        for (int k = 0; k < 3; ++k) c[4 * v + k] = io_detail::srgb_to_linear(std::clamp(m.colors(r, k), 0.f, 1.f));
+        for (int k = 0; k < 3; ++k)
+          c[4 * v + k] = io_detail::srgb_to_linear(std::clamp(m.colors(r, k), 0.f, 1.f));
         c[4 * v + 3] = std::clamp(m.colors(r, 3), 0.f, 1.f);
       }
       attributes["COLOR_0"] = add_float_accessor(c, "VEC4", 4, kArrayBuffer);
@@ -252,9 +258,13 @@ void ShotGlbWriter::State::add_rest() {
     const auto [itype, isize] = index_type(nv - 1);
     const std::vector<uint32_t> idx(m.faces.data(), m.faces.data() + m.faces.size());
     const int iv = bin.add(pack_indices(idx, isize), kElementArrayBuffer);
-    const int ia = add_accessor({{"bufferView", iv}, {"componentType", itype}, {"count", idx.size()}, {"type", "SCALAR"}});
-    primitives.push_back(
-        {{"attributes", attributes}, {"indices", ia}, {"material", i}, {"mode", 4}, {"targets", json::array()}});
+    const int ia = add_accessor(
+        {{"bufferView", iv}, {"componentType", itype}, {"count", idx.size()}, {"type", "SCALAR"}});
+    primitives.push_back({{"attributes", attributes},
+                          {"indices", ia},
+                          {"material", i},
+                          {"mode", 4},
+                          {"targets", json::array()}});
   }
 }
 
@@ -269,7 +279,8 @@ json ShotGlbWriter::State::encode_target(size_t p) {
                                        {"type", "VEC3"},
                                        {"min", {0.0, 0.0, 0.0}},
                                        {"max", {0.0, 0.0, 0.0}}});
-    if (normals) target["NORMAL"] = add_accessor({{"componentType", kFloat}, {"count", nv}, {"type", "VEC3"}});
+    if (normals)
+      target["NORMAL"] = add_accessor({{"componentType", kFloat}, {"count", nv}, {"type", "VEC3"}});
     return target;
   }
   const auto [itype, isize] = index_type(nv - 1);
@@ -297,8 +308,8 @@ json ShotGlbWriter::State::encode_target(size_t p) {
   pos["min"] = std::move(lo3), pos["max"] = std::move(hi3);
   target["POSITION"] = add_accessor(std::move(pos));
   if (normals)
-    target["NORMAL"] =
-        add_accessor({{"componentType", kFloat}, {"count", nv}, {"type", "VEC3"}, {"sparse", sparse_of(ndelta)}});
+    target["NORMAL"] = add_accessor(
+        {{"componentType", kFloat}, {"count", nv}, {"type", "VEC3"}, {"sparse", sparse_of(ndelta)}});
   return target;
 }
 
@@ -311,25 +322,33 @@ void ShotGlbWriter::State::add_frame(const Camera& camera, const std::vector<con
     throw InputError(at + "a shot.glb holds at most " + std::to_string(kMaxShotGlbFrames) + " frames");
   check_camera(path, k, camera);
   if (pos.size() != rest.size())
-    throw InputError(at + std::to_string(pos.size()) + " meshes for the rest's " + std::to_string(rest.size()));
+    throw InputError(at + std::to_string(pos.size()) + " meshes for the rest's " +
+                     std::to_string(rest.size()));
   for (size_t p = 0; p < rest.size(); ++p) {  // everything checked before anything is added
     const Eigen::Index nv = rest[p].vertices.rows();
     if (pos[p]->rows() != nv)
       throw InputError(at + "mesh " + std::to_string(p) + " has " + std::to_string(pos[p]->rows()) +
                        " vertices, the rest " + std::to_string(nv));
-    if (!pos[p]->allFinite()) throw InputError(at + "mesh " + std::to_string(p) + " has non-finite positions");
+    if (!pos[p]->allFinite())
+      throw InputError(at + "mesh " + std::to_string(p) + " has non-finite positions");
     if (nrm[p] && nrm[p]->rows() != 0 && rest[p].normals.rows() != 0) {
       if (nrm[p]->rows() != nv)
         throw InputError(at + "mesh " + std::to_string(p) + " has " + std::to_string(nrm[p]->rows()) +
                          " normals for " + std::to_string(nv) + " vertices");
-      if (!nrm[p]->allFinite()) throw InputError(at + "mesh " + std::to_string(p) + " has non-finite normals");
+      if (!nrm[p]->allFinite())
+        throw InputError(at + "mesh " + std::to_string(p) + " has non-finite normals");
     }
   }
   for (size_t p = 0; p < rest.size(); ++p) {
     const TriMesh& m = rest[p];
     const auto nv = static_cast<size_t>(m.vertices.rows());
     const bool normals = m.normals.rows() > 0;
-    const ShotVertices* n = normals && nrm[p] && nrm[p]->rows() > 0 ? nrm[p] : nullptr;
+    const ShotVertices* n = nullptr;
+    if (normals && nrm[p] && nrm[p]->rows() > 0) {
+      unit = *nrm[p];
+      io_detail::make_unit_normals(unit, *pos[p], m);  // as the rest's (glTF wants unit normals)
+      n = &unit;
+    }
     const float* a = pos[p]->data();
     const float* r = m.vertices.data();
     delta.assign(3 * nv, 0.f);
@@ -345,7 +364,8 @@ void ShotGlbWriter::State::add_frame(const Camera& camera, const std::vector<con
       if (n) {
         bool turn = false;
         for (size_t c = 3 * v; c < 3 * v + 3; ++c) {
-          ndelta[c] = static_cast<float>(static_cast<double>(n->data()[c]) - static_cast<double>(m.normals.data()[c]));
+          ndelta[c] = static_cast<float>(static_cast<double>(n->data()[c]) -
+                                         static_cast<double>(m.normals.data()[c]));
           turn = turn || std::abs(ndelta[c]) > options.normal_tolerance;
         }
         if (!move && !turn) ndelta[3 * v] = ndelta[3 * v + 1] = ndelta[3 * v + 2] = 0.f;
@@ -392,7 +412,8 @@ void ShotGlbWriter::State::write() {
   const double znear = std::max(dmin > 0 ? 0.5 * dmin : 0.0, 1e-4 * zfar);
 
   const auto float_acc = [&](const std::vector<float>& v, const char* type, int comps) {
-    return add_acc({{"bufferView", b.add(v)}, {"componentType", kFloat}, {"count", v.size() / comps}, {"type", type}});
+    return add_acc(
+        {{"bufferView", b.add(v)}, {"componentType", kFloat}, {"count", v.size() / comps}, {"type", type}});
   };
   const int time_acc = float_acc(times, "SCALAR", 1);
   acc[time_acc]["min"] = {times.front()}, acc[time_acc]["max"] = {times.back()};
@@ -405,13 +426,14 @@ void ShotGlbWriter::State::write() {
   for (size_t i = 0; i < n; ++i) one_at[i] = static_cast<uint32_t>(i * n + i);
   const std::vector<float> ones(n, 1.f);
   const int ones_view = b.add(ones);
-  const int weight_acc = add_acc({{"componentType", kFloat},
-                                  {"count", count},
-                                  {"type", "SCALAR"},
-                                  {"sparse",
-                                   {{"count", n},
-                                    {"indices", {{"bufferView", b.add(pack_indices(one_at, wsize))}, {"componentType", wtype}}},
-                                    {"values", {{"bufferView", ones_view}}}}}});
+  const int weight_acc =
+      add_acc({{"componentType", kFloat},
+               {"count", count},
+               {"type", "SCALAR"},
+               {"sparse",
+                {{"count", n},
+                 {"indices", {{"bufferView", b.add(pack_indices(one_at, wsize))}, {"componentType", wtype}}},
+                 {"values", {{"bufferView", ones_view}}}}}});
 
   json samplers = json::array(), channels = json::array();
   const auto channel = [&](int output, json target) {
@@ -425,10 +447,12 @@ void ShotGlbWriter::State::write() {
   for (float f : yfov) fov_varies = fov_varies || f != yfov[0];
   if (fov_varies)
     channel(float_acc(yfov, "SCALAR", 1),
-            {{"path", "pointer"}, {"extensions", {{"KHR_animation_pointer", {{"pointer", "/cameras/0/perspective/yfov"}}}}}});
+            {{"path", "pointer"},
+             {"extensions", {{"KHR_animation_pointer", {{"pointer", "/cameras/0/perspective/yfov"}}}}}});
 
   json weights = json::array(), names = json::array();
-  for (size_t i = 0; i < n; ++i) weights.push_back(i == 0 ? 1.0 : 0.0), names.push_back("frame " + std::to_string(i));
+  for (size_t i = 0; i < n; ++i)
+    weights.push_back(i == 0 ? 1.0 : 0.0), names.push_back("frame " + std::to_string(i));
   json prims = json::array();
   for (const json& p : primitives) prims.push_back(p);
   std::string name;
@@ -478,13 +502,15 @@ void ShotGlbWriter::State::write() {
   js.resize((js.size() + 3) & ~size_t{3}, ' ');
   const uint64_t total = 12 + 8 + js.size() + 8 + b.bytes.size();
   if (total > std::numeric_limits<uint32_t>::max())
-    throw InputError(who() + "the shot needs " + std::to_string(total >> 20) + " MiB, more than a GLB holds (4 GiB)");
+    throw InputError(who() + "the shot needs " + std::to_string(total >> 20) +
+                     " MiB, more than a GLB holds (4 GiB)");
   write_atomically(path, [&](const fs::path& tmp) {
     std::ofstream out(tmp, std::ios::binary);
     const auto u32 = [&](uint32_t v) { out.write(reinterpret_cast<const char*>(&v), 4); };
     out.write("glTF", 4);
     u32(2), u32(static_cast<uint32_t>(total));
-    u32(static_cast<uint32_t>(js.size())), out.write("JSON", 4), out.write(js.data(), static_cast<std::streamsize>(js.size()));
+    u32(static_cast<uint32_t>(js.size())), out.write("JSON", 4),
+        out.write(js.data(), static_cast<std::streamsize>(js.size()));
     u32(static_cast<uint32_t>(b.bytes.size())), out.write("BIN\0", 4);
     out.write(b.bytes.data(), static_cast<std::streamsize>(b.bytes.size()));
     out.close();
@@ -502,6 +528,8 @@ ShotGlbWriter::ShotGlbWriter(fs::path path, std::vector<TriMesh> rest, const Sho
   if (!std::isfinite(options.normal_tolerance) || options.normal_tolerance < 0)
     throw InputError(s.who() + "the normal tolerance must be >= 0");
   s.rest = std::move(rest);
+  for (TriMesh& m : s.rest)
+    if (m.normals.rows() > 0) io_detail::make_unit_normals(m.normals, m.vertices, m);
   s.options = options;
   s.lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   s.hi = -s.lo;
@@ -535,8 +563,8 @@ void ShotGlbWriter::finish() {
   s.write();
 }
 
-void write_shot_glb(const fs::path& path, const std::vector<TriMesh>& rest, const std::vector<ShotFrame>& frames,
-                    const ShotGlbOptions& options) {
+void write_shot_glb(const fs::path& path, const std::vector<TriMesh>& rest,
+                    const std::vector<ShotFrame>& frames, const ShotGlbOptions& options) {
   ShotGlbWriter writer(path, rest, options);
   for (const ShotFrame& f : frames) writer.add_frame(f);
   writer.finish();

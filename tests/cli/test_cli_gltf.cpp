@@ -39,7 +39,8 @@ class CliGltf : public cli_test::CliTest {
     const Model bun = make_demo_model(false);
     const OrbitParams params = frame_model(bun, {.width = 200, .height = 200});
     const Camera cam = make_orbit_camera({0.0, 0.0}, params);
-    const Eigen::Vector2d ear = cam.project(demo_feature_point("left_ear_tip").position.cast<double>() * 0.97);
+    const Eigen::Vector2d ear =
+        cam.project(demo_feature_point("left_ear_tip").position.cast<double>() * 0.97);
     {
       std::ofstream s(path("h.json"));
       s << "{\"handles\": [{\"at\": [" << ear.x() << ", " << ear.y() << "], \"translate\": [20, 0]}";
@@ -49,8 +50,8 @@ class CliGltf : public cli_test::CliTest {
       }
       s << "]}";
     }
-    const RunResult r = run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 20,20 --handles " +
-                            path("h.json"));
+    const RunResult r = run(
+        "edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 20,20 --handles " + path("h.json"));
     if (no_gl(r)) {
       no_gl_ = r.out;
       return false;
@@ -61,12 +62,12 @@ class CliGltf : public cli_test::CliTest {
   std::string no_gl_;
 };
 
-#define MAKE_PROJECT_OR_SKIP(proj)                                               \
-  do {                                                                           \
-    if (!make_project(proj)) {                                                   \
-      if (!no_gl_.empty()) GTEST_SKIP() << "no headless GL here: " << no_gl_;    \
-      FAIL() << "cannot make the project";                                       \
-    }                                                                            \
+#define MAKE_PROJECT_OR_SKIP(proj)                                            \
+  do {                                                                        \
+    if (!make_project(proj)) {                                                \
+      if (!no_gl_.empty()) GTEST_SKIP() << "no headless GL here: " << no_gl_; \
+      FAIL() << "cannot make the project";                                    \
+    }                                                                         \
   } while (0)
 
 TEST_F(CliGltf, ConvertDemoMeshToGlbIsValid) {
@@ -94,6 +95,26 @@ TEST_F(CliGltf, ConvertTexturedBoxIsValid) {
     EXPECT_GLTF_VALID(path(out));
   }
   EXPECT_TRUE(fs::exists(path("box_texture.png")));  // the .gltf's texture beside it
+}
+
+// glTF requires unit normals: a file's zero normal is written as the vertex's face normal.
+TEST_F(CliGltf, ZeroNormalIsWrittenAsTheFaceNormal) {
+  {
+    std::ofstream s(path("z.ply"));
+    s << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+         "property float nx\nproperty float ny\nproperty float nz\nelement face 1\n"
+         "property list uchar int vertex_indices\nend_header\n0 0 0 0 0 0\n1 0 0 0 0 1\n0 1 0 0 0 2\n3 0 1 "
+         "2\n";
+  }
+  const RunResult r = run("convert " + path("z.ply") + " " + path("z.glb"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const gltf_check::Glb g = gltf_check::read_glb(path("z.glb"));
+  const std::vector<float> n =
+      gltf_check::read_floats(g, g.doc["meshes"][0]["primitives"][0]["attributes"]["NORMAL"].get<int>());
+  ASSERT_EQ(n.size(), 9u);
+  for (int k = 0; k < 3; ++k)
+    EXPECT_EQ(Eigen::Vector3f(n[3 * k], n[3 * k + 1], n[3 * k + 2]), Eigen::Vector3f(0, 0, 1));
+  EXPECT_GLTF_VALID(path("z.glb"));
 }
 
 TEST_F(CliGltf, BakeExportWebAndTurntableGlbAreValid) {
@@ -134,7 +155,8 @@ TEST_F(CliGltf, TurntableBakeGlbHoldsTheOrbitAndTheDeformedMesh) {
   const auto& anim = doc["animations"][0];
   std::map<std::string, std::vector<float>> out;
   for (const auto& ch : anim["channels"])
-    out[ch["target"]["path"]] = gltf_check::read_floats(g, anim["samplers"][ch["sampler"].get<int>()]["output"]);
+    out[ch["target"]["path"]] =
+        gltf_check::read_floats(g, anim["samplers"][ch["sampler"].get<int>()]["output"]);
   const std::vector<float> times = gltf_check::read_floats(g, anim["samplers"][0]["input"]);
   ASSERT_EQ(times.size(), static_cast<size_t>(frames));
   EXPECT_FLOAT_EQ(times[3], 0.5f);  // 6 fps
@@ -143,11 +165,14 @@ TEST_F(CliGltf, TurntableBakeGlbHoldsTheOrbitAndTheDeformedMesh) {
   for (int i = 0; i < frames; ++i) {
     const OrbitView v{wrap_angle(deg_to_rad(360.0 * i / frames)), deg_to_rad(5.0)};
     const Camera cam = make_orbit_camera(v, params);
-    const Eigen::Vector3d eye(out["translation"][3 * i], out["translation"][3 * i + 1], out["translation"][3 * i + 2]);
+    const Eigen::Vector3d eye(out["translation"][3 * i], out["translation"][3 * i + 1],
+                              out["translation"][3 * i + 2]);
     EXPECT_LT((eye - cam.eye()).norm(), 1e-5) << "frame " << i;
     const Eigen::Quaterniond q(out["rotation"][4 * i + 3], out["rotation"][4 * i], out["rotation"][4 * i + 1],
                                out["rotation"][4 * i + 2]);
-    EXPECT_LT((q.normalized() * Eigen::Vector3d(0, 0, -1) - cam.R.transpose() * Eigen::Vector3d(0, 0, 1)).norm(), 1e-5)
+    EXPECT_LT(
+        (q.normalized() * Eigen::Vector3d(0, 0, -1) - cam.R.transpose() * Eigen::Vector3d(0, 0, 1)).norm(),
+        1e-5)
         << "frame " << i;
     const Model deformed = deform_model(field, FieldView(v, cam.eye()), bun);
     bool moved = false;

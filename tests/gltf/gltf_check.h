@@ -31,21 +31,24 @@ inline bool require_all() {
 }
 
 struct Validation {
-  bool ran = false;     // false: node or the validator package is missing (why: `output`)
-  bool ok = false;      // no errors
-  std::string output;   // every issue, one per line, and the summary
+  bool ran = false;    // false: node or the validator package is missing (why: `output`)
+  bool ok = false;     // no errors
+  std::string output;  // every issue, one per line, and the summary
 };
 
 inline Validation validate(const std::filesystem::path& file) {
   Validation v;
   const std::string node = ANAMORPH_NODE;
   const std::string src = ANAMORPH_SOURCE_DIR;
+  // The web/ folder with node_modules: $ANAMORPH_WEB_DIR (as export-web takes it), else the source tree's.
+  const char* env_web = std::getenv("ANAMORPH_WEB_DIR");
+  const std::string web = env_web && *env_web ? env_web : src + "/web";
   if (node.empty()) {
     v.output = "node is not installed (scripts/packages.txt: nodejs)";
     return v;
   }
-  const std::string cmd = "'" + node + "' '" + src + "/tests/gltf/validate.mjs' --web '" + src + "/web' '" +
-                          file.string() + "' 2>&1";
+  const std::string cmd =
+      "'" + node + "' '" + src + "/tests/gltf/validate.mjs' --web '" + web + "' '" + file.string() + "' 2>&1";
   FILE* p = ::popen(cmd.c_str(), "r");
   if (!p) {
     v.output = "cannot run " + cmd;
@@ -62,15 +65,15 @@ inline Validation validate(const std::filesystem::path& file) {
 }
 
 // Validates `file`; a missing validator skips the calling test (fails it under ANAMORPH_REQUIRE_ALL=1).
-#define EXPECT_GLTF_VALID(file)                                                                        \
-  do {                                                                                                 \
-    const ::gltf_check::Validation v_ = ::gltf_check::validate(file);                                  \
-    if (!v_.ran) {                                                                                     \
-      if (::gltf_check::require_all()) FAIL() << "glTF validator unavailable: " << v_.output;          \
-      GTEST_SKIP() << "glTF validator unavailable: " << v_.output;                                     \
-    }                                                                                                  \
-    EXPECT_TRUE(v_.ok) << v_.output;                                                                   \
-    std::printf("%s", v_.output.c_str());                                                              \
+#define EXPECT_GLTF_VALID(file)                                                               \
+  do {                                                                                        \
+    const ::gltf_check::Validation v_ = ::gltf_check::validate(file);                         \
+    if (!v_.ran) {                                                                            \
+      if (::gltf_check::require_all()) FAIL() << "glTF validator unavailable: " << v_.output; \
+      GTEST_SKIP() << "glTF validator unavailable: " << v_.output;                            \
+    }                                                                                         \
+    EXPECT_TRUE(v_.ok) << v_.output;                                                          \
+    std::printf("%s", v_.output.c_str());                                                     \
   } while (0)
 
 struct Glb {
@@ -95,7 +98,8 @@ inline Glb read_glb(const std::filesystem::path& path) {
   size_t at = 12;
   while (at + 8 <= s.size()) {
     const uint32_t len = u32_at(s, at), type = u32_at(s, at + 4);
-    if (at + 8 + len > s.size() || len % 4 != 0) throw std::runtime_error("bad GLB chunk in " + path.string());
+    if (at + 8 + len > s.size() || len % 4 != 0)
+      throw std::runtime_error("bad GLB chunk in " + path.string());
     if (type == 0x4E4F534A) g.doc = nlohmann::json::parse(s.substr(at + 8, len));
     if (type == 0x004E4942) g.bin = s.substr(at + 8, len);
     at += 8 + len;
@@ -166,7 +170,8 @@ inline std::vector<uint32_t> sparse_indices(const Glb& g, int index) {
   if (!a.contains("sparse")) return out;
   const auto& sp = a["sparse"];
   const char* ip = view_data(g, sp["indices"]["bufferView"], sp["indices"].value("byteOffset", size_t{0}));
-  for (size_t j = 0; j < sp["count"].get<size_t>(); ++j) out.push_back(index_at(ip, sp["indices"]["componentType"], j));
+  for (size_t j = 0; j < sp["count"].get<size_t>(); ++j)
+    out.push_back(index_at(ip, sp["indices"]["componentType"], j));
   return out;
 }
 

@@ -70,7 +70,8 @@ Shot make_shot() {
   Shot s;
   s.rest = {make_demo_mesh({.mesh_resolution = 12}), textured_quad()};
   const TriMesh& bun = s.rest[0];
-  const OrbitParams params{.target = Eigen::Vector3d::Zero(), .radius = 4.0, .fov_y = 0.8, .width = 320, .height = 240};
+  const OrbitParams params{
+      .target = Eigen::Vector3d::Zero(), .radius = 4.0, .fov_y = 0.8, .width = 320, .height = 240};
   for (int i = 0; i < 5; ++i) {
     ShotFrame f;
     OrbitParams p = params;
@@ -96,10 +97,12 @@ Shot make_shot() {
 }
 
 // |rest + delta − deformed| within float rounding of the sum.
-void expect_sum(const float* rest, const std::vector<float>& delta, const float* want, size_t n, const std::string& what) {
+void expect_sum(const float* rest, const std::vector<float>& delta, const float* want, size_t n,
+                const std::string& what) {
   for (size_t c = 0; c < n; ++c) {
     const float got = rest[c] + delta[c];
-    const float tol = std::numeric_limits<float>::epsilon() * std::max({std::abs(want[c]), std::abs(rest[c]), 1e-30f});
+    const float tol =
+        std::numeric_limits<float>::epsilon() * std::max({std::abs(want[c]), std::abs(rest[c]), 1e-30f});
     ASSERT_LE(std::abs(got - want[c]), tol) << what << " component " << c;
   }
 }
@@ -151,7 +154,8 @@ TEST_F(ShotGlb, ValidatesAndReadsBackTargetsCameraAndWeights) {
         bool m = (s.frames[i].positions[p].row(static_cast<Eigen::Index>(v)) !=
                   rest.vertices.row(static_cast<Eigen::Index>(v)));
         if (rest.normals.rows() > 0)
-          m = m || (s.frames[i].normals[p].row(static_cast<Eigen::Index>(v)) - rest.normals.row(static_cast<Eigen::Index>(v)))
+          m = m || (s.frames[i].normals[p].row(static_cast<Eigen::Index>(v)) -
+                    rest.normals.row(static_cast<Eigen::Index>(v)))
                            .cwiseAbs()
                            .maxCoeff() > 1e-6f;
         if (m) moved.push_back(static_cast<uint32_t>(v));
@@ -170,7 +174,8 @@ TEST_F(ShotGlb, ValidatesAndReadsBackTargetsCameraAndWeights) {
       // Every vertex outside the sparse set has a zero displacement (and is where it was).
       for (size_t v = 0; v < nv; ++v) {
         if (!std::binary_search(moved.begin(), moved.end(), static_cast<uint32_t>(v))) {
-          ASSERT_TRUE(d[3 * v] == 0.f && d[3 * v + 1] == 0.f && d[3 * v + 2] == 0.f) << what << " vertex " << v;
+          ASSERT_TRUE(d[3 * v] == 0.f && d[3 * v + 1] == 0.f && d[3 * v + 2] == 0.f)
+              << what << " vertex " << v;
         }
       }
       // POSITION targets carry their exact bounds (glTF requires them).
@@ -184,7 +189,8 @@ TEST_F(ShotGlb, ValidatesAndReadsBackTargetsCameraAndWeights) {
         const std::vector<float> dn = read_floats(g, target["NORMAL"]);
         for (uint32_t v : moved)
           expect_sum(rest.normals.data() + 3 * v, {dn[3 * v], dn[3 * v + 1], dn[3 * v + 2]},
-                     s.frames[i].normals[p].data() + 3 * v, 3, what + " normal of vertex " + std::to_string(v));
+                     s.frames[i].normals[p].data() + 3 * v, 3,
+                     what + " normal of vertex " + std::to_string(v));
       } else {
         EXPECT_FALSE(target.contains("NORMAL"));
       }
@@ -213,7 +219,8 @@ TEST_F(ShotGlb, ValidatesAndReadsBackTargetsCameraAndWeights) {
     const std::string path = ch["target"]["path"];
     out[path] = read_floats(g, smp["output"]);
     if (path == "pointer") {
-      EXPECT_EQ(ch["target"]["extensions"]["KHR_animation_pointer"]["pointer"], "/cameras/0/perspective/yfov");
+      EXPECT_EQ(ch["target"]["extensions"]["KHR_animation_pointer"]["pointer"],
+                "/cameras/0/perspective/yfov");
     } else {
       EXPECT_EQ(ch["target"]["node"], path == "weights" ? 0 : 1);
     }
@@ -225,18 +232,22 @@ TEST_F(ShotGlb, ValidatesAndReadsBackTargetsCameraAndWeights) {
   ASSERT_EQ(out["rotation"].size(), 4 * n);
   for (size_t i = 0; i < n; ++i) {
     const Camera& cam = s.frames[i].camera;
-    const Eigen::Vector3d eye(out["translation"][3 * i], out["translation"][3 * i + 1], out["translation"][3 * i + 2]);
+    const Eigen::Vector3d eye(out["translation"][3 * i], out["translation"][3 * i + 1],
+                              out["translation"][3 * i + 2]);
     EXPECT_LT((eye - cam.eye()).norm(), 1e-5) << "frame " << i;
     const Eigen::Quaterniond q(out["rotation"][4 * i + 3], out["rotation"][4 * i], out["rotation"][4 * i + 1],
                                out["rotation"][4 * i + 2]);
     EXPECT_NEAR(q.norm(), 1.0, 1e-6);
     const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
     // glTF cameras look down local −Z with +Y up; OpenCV's look down +Z with −Y up.
-    EXPECT_LT((r * Eigen::Vector3d(0, 0, -1) - cam.R.transpose() * Eigen::Vector3d(0, 0, 1)).norm(), 1e-5) << i;
-    EXPECT_LT((r * Eigen::Vector3d(0, 1, 0) - cam.R.transpose() * Eigen::Vector3d(0, -1, 0)).norm(), 1e-5) << i;
+    EXPECT_LT((r * Eigen::Vector3d(0, 0, -1) - cam.R.transpose() * Eigen::Vector3d(0, 0, 1)).norm(), 1e-5)
+        << i;
+    EXPECT_LT((r * Eigen::Vector3d(0, 1, 0) - cam.R.transpose() * Eigen::Vector3d(0, -1, 0)).norm(), 1e-5)
+        << i;
     if (i > 0) {  // consecutive keys in one hemisphere: slerp goes the short way
-      const double dot = q.coeffs().dot(Eigen::Vector4d(out["rotation"][4 * i - 4], out["rotation"][4 * i - 3],
-                                                        out["rotation"][4 * i - 2], out["rotation"][4 * i - 1]));
+      const double dot =
+          q.coeffs().dot(Eigen::Vector4d(out["rotation"][4 * i - 4], out["rotation"][4 * i - 3],
+                                         out["rotation"][4 * i - 2], out["rotation"][4 * i - 1]));
       EXPECT_GT(dot, 0) << i;
     }
     EXPECT_NEAR(out["pointer"][i], 2 * std::atan(0.5 * cam.height / cam.fy), 1e-6) << i;
@@ -289,6 +300,29 @@ TEST_F(ShotGlb, OneFrameShotIsValid) {
   EXPECT_EQ(g.doc["meshes"][0]["weights"], nlohmann::json({1.0}));
   EXPECT_FALSE(g.doc.contains("extensionsUsed"));  // the field of view does not change
   EXPECT_GLTF_VALID(dir_ / "one.glb");
+}
+
+// glTF requires unit normals: zero ones (rest or frame) become face normals, long ones are
+// renormalised, and the file stays valid.
+TEST_F(ShotGlb, NormalsAreWrittenUnitLength) {
+  Shot s = make_shot();
+  s.frames.resize(2);
+  s.rest[0].normals.row(0).setZero();
+  s.rest[0].normals.row(1) *= 3.f;
+  s.frames[1].normals[0].row(2).setZero();
+  write_shot_glb(dir_ / "n.glb", s.rest, s.frames);
+  const Glb g = read_glb(dir_ / "n.glb");
+  const auto& prim = g.doc["meshes"][0]["primitives"][0];
+  const std::vector<float> n = read_floats(g, prim["attributes"]["NORMAL"]);
+  const std::vector<float> d = read_floats(g, prim["targets"][1]["NORMAL"]);
+  for (size_t v = 0; v < 3; ++v) {
+    EXPECT_NEAR(Eigen::Vector3f(n[3 * v], n[3 * v + 1], n[3 * v + 2]).norm(), 1.f, 1e-6f) << v;
+    EXPECT_NEAR(
+        Eigen::Vector3f(n[3 * v] + d[3 * v], n[3 * v + 1] + d[3 * v + 1], n[3 * v + 2] + d[3 * v + 2]).norm(),
+        1.f, 1e-6f)
+        << v;
+  }
+  EXPECT_GLTF_VALID(dir_ / "n.glb");
 }
 
 TEST_F(ShotGlb, BadInputIsAnInputErrorNamingTheFrameAndWritesNothing) {

@@ -30,7 +30,9 @@ std::vector<TriMesh> read_meshes(const std::filesystem::path& path);
 //   .obj  + <stem>.mtl + <stem>_texture[k].png beside it (Kd/d from base_color_factor, map_Kd);
 //         vertex colours as the common "v x y z r g b" extension (alpha dropped)
 //   .gltf + <stem>.bin + <stem>_texture[k].png beside it;  .glb: one file, textures embedded (PNG).
-//         Per primitive: POSITION (with min/max), NORMAL (unit length), TEXCOORD_0 (v flipped to
+//         Per primitive: POSITION (with min/max), NORMAL (unit length, as glTF requires: a normal
+//         off by more than 1e-3 is renormalised, a zero one replaced by the vertex's face normal, or
+//         +Z for an unreferenced vertex), TEXCOORD_0 (v flipped to
 //         glTF's top-left origin), COLOR_0 (RGBA float), the triangles as indices, the material's
 //         baseColorFactor / baseColorTexture (metallic 0). Coordinates are written as they are,
 //         under an identity node: glTF readers (three.js) take +Y as up and one unit as one metre,

@@ -5,9 +5,10 @@
 //
 // Frame i is shown at t_i = i / fps. The file holds:
 // - node 0 "model": one glTF mesh, one primitive per TriMesh (its attributes as write_meshes writes a
-//   .glb: POSITION, NORMAL, TEXCOORD_0 with v flipped, COLOR_0 in linear RGB, the base-colour material
-//   and texture), but every vertex kept in order (none joined), and one morph target per frame:
-//   target i holds frame i's displacement from rest (POSITION, and NORMAL where the mesh has normals).
+//   .glb: POSITION, NORMAL made unit length, TEXCOORD_0 with v flipped, COLOR_0 in linear RGB, the
+//   base-colour material and texture), but every vertex kept in order (none joined), and one morph
+//   target per frame: target i holds frame i's displacement from rest (POSITION, and NORMAL where the
+//   mesh has normals, between the unit-length rest and frame normals).
 //   A target whose vertices mostly stay put is a SPARSE accessor naming only the vertices that moved
 //   (all of them where that is smaller); a frame where nothing moves stores no data at all. The
 //   targets are named "frame N" (mesh.extras.targetNames, read by three.js and Blender).
