@@ -3,7 +3,9 @@
 // colours) and of a textured, UV-mapped box to .glb and .gltf, `bake` of a mesh project to .glb,
 // `export-web`'s model.glb and `turntable --bake-glb`'s shot.glb. The shot.glb is also read back: its
 // camera keys are the turntable's orbit cameras and each frame's morph target is the mesh as `bake`
-// deforms it for that camera (the library's deform_model, to float rounding). Without node, the
+// deforms it for that camera (the library's deform_model, to float rounding), and three.js plays it
+// so: at each frame time its camera and morphed vertices are those (tests/gltf/three_playback.mjs).
+// Without node, the
 // validator package or the test models the tests skip (fail under ANAMORPH_REQUIRE_ALL=1).
 #include <gtest/gtest.h>
 
@@ -162,6 +164,7 @@ TEST_F(CliGltf, TurntableBakeGlbHoldsTheOrbitAndTheDeformedMesh) {
   EXPECT_FLOAT_EQ(times[3], 0.5f);  // 6 fps
   ASSERT_EQ(bun.meshes.size(), doc["meshes"][0]["primitives"].size());
   size_t moved_frames = 0;
+  nlohmann::json expect_three = {{"frames", nlohmann::json::array()}, {"tol", 1e-5}};
   for (int i = 0; i < frames; ++i) {
     const OrbitView v{wrap_angle(deg_to_rad(360.0 * i / frames)), deg_to_rad(5.0)};
     const Camera cam = make_orbit_camera(v, params);
@@ -189,6 +192,22 @@ TEST_F(CliGltf, TurntableBakeGlbHoldsTheOrbitAndTheDeformedMesh) {
       }
     }
     moved_frames += moved;
+    // What three.js must show at t_i: this camera, and the deformed mesh (its most displaced vertex,
+    // the first and the last).
+    const auto vec3 = [](const Eigen::Vector3d& x) { return nlohmann::json{x.x(), x.y(), x.z()}; };
+    nlohmann::json f = {{"t", times[i]},
+                        {"eye", vec3(cam.eye())},
+                        {"forward", vec3(cam.R.transpose() * Eigen::Vector3d(0, 0, 1))},
+                        {"up", vec3(cam.R.transpose() * Eigen::Vector3d(0, -1, 0))},
+                        {"vertices", nlohmann::json::array()}};
+    for (size_t m = 0; m < bun.meshes.size(); ++m) {
+      const auto& dv = deformed.meshes[m].vertices;
+      Eigen::Index far = 0;
+      (dv - bun.meshes[m].vertices).rowwise().norm().maxCoeff(&far);
+      for (Eigen::Index k : {far, Eigen::Index{0}, dv.rows() - 1})
+        f["vertices"].push_back({m, k, dv(k, 0), dv(k, 1), dv(k, 2)});
+    }
+    expect_three["frames"].push_back(f);
     EXPECT_EQ(out["weights"][static_cast<size_t>(i) * frames + i], 1.f);
   }
   // The layer acts about the front and fades behind: some frames move, not all, and those sparsely.
@@ -196,6 +215,13 @@ TEST_F(CliGltf, TurntableBakeGlbHoldsTheOrbitAndTheDeformedMesh) {
   EXPECT_LT(moved_frames, static_cast<size_t>(frames));
   EXPECT_NEAR(doc["cameras"][0]["perspective"]["aspectRatio"].get<double>(), 320.0 / 240.0, 1e-12);
   EXPECT_NEAR(doc["cameras"][0]["perspective"]["yfov"].get<double>(), deg_to_rad(50.0), 1e-6);
+
+  // three.js (GLTFLoader + AnimationMixer, tests/gltf/three_playback.mjs) plays the same at each t_i.
+  std::ofstream(path("expect.json")) << expect_three.dump();
+  EXPECT_NODE_SCRIPT_OK(
+      gltf_check::run_node_script("three_playback.mjs",
+                                  "--glb '" + path("shot.glb") + "' --expect '" + path("expect.json") + "'"),
+      "three.js playback");
 }
 
 TEST_F(CliGltf, TurntableNeedsAnOutputAndBakeGlbNeedsMeshes) {

@@ -36,7 +36,8 @@ struct Validation {
   std::string output;  // every issue, one per line, and the summary
 };
 
-inline Validation validate(const std::filesystem::path& file) {
+// Runs `node tests/gltf/SCRIPT ARGS... --web WEB_DIR` (exit 77: skipped, what it needs is missing).
+inline Validation run_node_script(const std::string& script, const std::string& args) {
   Validation v;
   const std::string node = ANAMORPH_NODE;
   const std::string src = ANAMORPH_SOURCE_DIR;
@@ -48,7 +49,7 @@ inline Validation validate(const std::filesystem::path& file) {
     return v;
   }
   const std::string cmd =
-      "'" + node + "' '" + src + "/tests/gltf/validate.mjs' --web '" + web + "' '" + file.string() + "' 2>&1";
+      "'" + node + "' '" + src + "/tests/gltf/" + script + "' --web '" + web + "' " + args + " 2>&1";
   FILE* p = ::popen(cmd.c_str(), "r");
   if (!p) {
     v.output = "cannot run " + cmd;
@@ -64,16 +65,25 @@ inline Validation validate(const std::filesystem::path& file) {
   return v;
 }
 
+// The Khronos validator on one file (tests/gltf/validate.mjs).
+inline Validation validate(const std::filesystem::path& file) {
+  return run_node_script("validate.mjs", "'" + file.string() + "'");
+}
+
 // Validates `file`; a missing validator skips the calling test (fails it under ANAMORPH_REQUIRE_ALL=1).
-#define EXPECT_GLTF_VALID(file)                                                               \
-  do {                                                                                        \
-    const ::gltf_check::Validation v_ = ::gltf_check::validate(file);                         \
-    if (!v_.ran) {                                                                            \
-      if (::gltf_check::require_all()) FAIL() << "glTF validator unavailable: " << v_.output; \
-      GTEST_SKIP() << "glTF validator unavailable: " << v_.output;                            \
-    }                                                                                         \
-    EXPECT_TRUE(v_.ok) << v_.output;                                                          \
-    std::printf("%s", v_.output.c_str());                                                     \
+#define EXPECT_GLTF_VALID(file) EXPECT_NODE_SCRIPT_OK(::gltf_check::validate(file), "glTF validator")
+
+// A node script's result: a skip (what it needs is missing) skips the calling test, or fails it under
+// ANAMORPH_REQUIRE_ALL=1; otherwise it must have passed. Its output is printed either way.
+#define EXPECT_NODE_SCRIPT_OK(result, what)                                             \
+  do {                                                                                  \
+    const ::gltf_check::Validation v_ = (result);                                       \
+    if (!v_.ran) {                                                                      \
+      if (::gltf_check::require_all()) FAIL() << what << " unavailable: " << v_.output; \
+      GTEST_SKIP() << what << " unavailable: " << v_.output;                            \
+    }                                                                                   \
+    EXPECT_TRUE(v_.ok) << v_.output;                                                    \
+    std::printf("%s", v_.output.c_str());                                               \
   } while (0)
 
 struct Glb {
