@@ -32,6 +32,41 @@ namespace {
 
 const fs::path kBoxTextured = "/usr/share/assimp/models/glTF2/BoxTextured-glTF-Binary/BoxTextured.glb";
 
+// The turntable that TurntableBakeGlb* bake: 12 frames at 6 fps, 320×240, 5° up.
+constexpr int kShotFrames = 12;
+const char* const kShotArgs = " --frames 12 --polar 5 --size 320x240 --fps 6 --bake-glb ";
+
+// What a player must show at each frame time of that turntable's shot.glb (tests/gltf/
+// three_playback.mjs and blender_playback.py read it): the orbit camera, and the mesh as deform_model
+// deforms it for that camera (its most displaced vertex, the first and the last of each mesh).
+nlohmann::json playback_expectation(const std::string& proj, const std::vector<float>& times, int frames) {
+  Model bun;
+  bun.meshes = make_demo_model(false).meshes;
+  const DeformationField field = build_field(load_project(proj));
+  const OrbitParams params = frame_model(bun, {.width = 320, .height = 240});
+  const auto vec3 = [](const Eigen::Vector3d& x) { return nlohmann::json{x.x(), x.y(), x.z()}; };
+  nlohmann::json out = {{"frames", nlohmann::json::array()}, {"tol", 1e-5}};
+  for (int i = 0; i < frames; ++i) {
+    const OrbitView v{wrap_angle(deg_to_rad(360.0 * i / frames)), deg_to_rad(5.0)};
+    const Camera cam = make_orbit_camera(v, params);
+    const Model deformed = deform_model(field, FieldView(v, cam.eye()), bun);
+    nlohmann::json f = {{"t", times.at(static_cast<size_t>(i))},
+                        {"eye", vec3(cam.eye())},
+                        {"forward", vec3(cam.R.transpose() * Eigen::Vector3d(0, 0, 1))},
+                        {"up", vec3(cam.R.transpose() * Eigen::Vector3d(0, -1, 0))},
+                        {"vertices", nlohmann::json::array()}};
+    for (size_t m = 0; m < bun.meshes.size(); ++m) {
+      const auto& dv = deformed.meshes[m].vertices;
+      Eigen::Index far = 0;
+      (dv - bun.meshes[m].vertices).rowwise().norm().maxCoeff(&far);
+      for (Eigen::Index k : {far, Eigen::Index{0}, dv.rows() - 1})
+        f["vertices"].push_back({m, k, dv(k, 0), dv(k, 1), dv(k, 2)});
+    }
+    out["frames"].push_back(f);
+  }
+  return out;
+}
+
 class CliGltf : public cli_test::CliTest {
  protected:
   // A demo-mesh project with one layer: the left ear pulled 20 px to the right from the front (the
@@ -140,9 +175,8 @@ TEST_F(CliGltf, BakeExportWebAndTurntableGlbAreValid) {
 TEST_F(CliGltf, TurntableBakeGlbHoldsTheOrbitAndTheDeformedMesh) {
   const std::string proj = path("p.anamorph.json");
   MAKE_PROJECT_OR_SKIP(proj);
-  const int frames = 12;
-  const RunResult r = run("turntable " + proj + " --frames 12 --polar 5 --size 320x240 --fps 6 --bake-glb " +
-                          path("shot.glb"));
+  const int frames = kShotFrames;
+  const RunResult r = run("turntable " + proj + kShotArgs + path("shot.glb"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_FALSE(fs::exists(path("shot.mp4")));
   const gltf_check::Glb g = gltf_check::read_glb(path("shot.glb"));
@@ -164,7 +198,6 @@ TEST_F(CliGltf, TurntableBakeGlbHoldsTheOrbitAndTheDeformedMesh) {
   EXPECT_FLOAT_EQ(times[3], 0.5f);  // 6 fps
   ASSERT_EQ(bun.meshes.size(), doc["meshes"][0]["primitives"].size());
   size_t moved_frames = 0;
-  nlohmann::json expect_three = {{"frames", nlohmann::json::array()}, {"tol", 1e-5}};
   for (int i = 0; i < frames; ++i) {
     const OrbitView v{wrap_angle(deg_to_rad(360.0 * i / frames)), deg_to_rad(5.0)};
     const Camera cam = make_orbit_camera(v, params);
@@ -192,22 +225,6 @@ TEST_F(CliGltf, TurntableBakeGlbHoldsTheOrbitAndTheDeformedMesh) {
       }
     }
     moved_frames += moved;
-    // What three.js must show at t_i: this camera, and the deformed mesh (its most displaced vertex,
-    // the first and the last).
-    const auto vec3 = [](const Eigen::Vector3d& x) { return nlohmann::json{x.x(), x.y(), x.z()}; };
-    nlohmann::json f = {{"t", times[i]},
-                        {"eye", vec3(cam.eye())},
-                        {"forward", vec3(cam.R.transpose() * Eigen::Vector3d(0, 0, 1))},
-                        {"up", vec3(cam.R.transpose() * Eigen::Vector3d(0, -1, 0))},
-                        {"vertices", nlohmann::json::array()}};
-    for (size_t m = 0; m < bun.meshes.size(); ++m) {
-      const auto& dv = deformed.meshes[m].vertices;
-      Eigen::Index far = 0;
-      (dv - bun.meshes[m].vertices).rowwise().norm().maxCoeff(&far);
-      for (Eigen::Index k : {far, Eigen::Index{0}, dv.rows() - 1})
-        f["vertices"].push_back({m, k, dv(k, 0), dv(k, 1), dv(k, 2)});
-    }
-    expect_three["frames"].push_back(f);
     EXPECT_EQ(out["weights"][static_cast<size_t>(i) * frames + i], 1.f);
   }
   // The layer acts about the front and fades behind: some frames move, not all, and those sparsely.
@@ -217,11 +234,35 @@ TEST_F(CliGltf, TurntableBakeGlbHoldsTheOrbitAndTheDeformedMesh) {
   EXPECT_NEAR(doc["cameras"][0]["perspective"]["yfov"].get<double>(), deg_to_rad(50.0), 1e-6);
 
   // three.js (GLTFLoader + AnimationMixer, tests/gltf/three_playback.mjs) plays the same at each t_i.
-  std::ofstream(path("expect.json")) << expect_three.dump();
+  std::ofstream(path("expect.json")) << playback_expectation(proj, times, frames);
   EXPECT_NODE_SCRIPT_OK(
       gltf_check::run_node_script("three_playback.mjs",
                                   "--glb '" + path("shot.glb") + "' --expect '" + path("expect.json") + "'"),
       "three.js playback");
+}
+
+// Blender's own glTF importer (headless) plays the shot as made: at each frame its camera and the
+// evaluated shape keys are the orbit camera and the deformed mesh (tests/gltf/blender_playback.py).
+TEST_F(CliGltf, TurntableBakeGlbPlaysInBlender) {
+  const std::string blender = ANAMORPH_BLENDER;
+  if (blender.empty()) {
+    if (gltf_check::require_all()) FAIL() << "blender is not installed (scripts/packages.txt: blender)";
+    GTEST_SKIP() << "blender is not installed (scripts/packages.txt: blender)";
+  }
+  const std::string proj = path("p.anamorph.json");
+  MAKE_PROJECT_OR_SKIP(proj);
+  RunResult r = run("turntable " + proj + kShotArgs + path("shot.glb"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const gltf_check::Glb g = gltf_check::read_glb(path("shot.glb"));
+  const std::vector<float> times =
+      gltf_check::read_floats(g, g.doc["animations"][0]["samplers"][0]["input"].get<int>());
+  std::ofstream(path("expect.json")) << playback_expectation(proj, times, kShotFrames);
+  const std::string cmd = "'" + blender + "' -b --factory-startup --python-exit-code 1 -P '" +
+                          ANAMORPH_SOURCE_DIR + "/tests/gltf/blender_playback.py' -- --glb '" +
+                          path("shot.glb") + "' --expect '" + path("expect.json") + "' --fps 6 2>&1";
+  const gltf_check::Validation b = gltf_check::run_command(cmd);
+  EXPECT_TRUE(b.ok) << b.output;
+  EXPECT_NE(b.output.find("blender_playback: 12 frames, 0 mismatches"), std::string::npos) << b.output;
 }
 
 TEST_F(CliGltf, TurntableNeedsAnOutputAndBakeGlbNeedsMeshes) {

@@ -36,20 +36,9 @@ struct Validation {
   std::string output;  // every issue, one per line, and the summary
 };
 
-// Runs `node tests/gltf/SCRIPT ARGS... --web WEB_DIR` (exit 77: skipped, what it needs is missing).
-inline Validation run_node_script(const std::string& script, const std::string& args) {
+// Runs a shell command; its exit code 77 counts as "did not run" (skipped).
+inline Validation run_command(const std::string& cmd) {
   Validation v;
-  const std::string node = ANAMORPH_NODE;
-  const std::string src = ANAMORPH_SOURCE_DIR;
-  // The web/ folder with node_modules: $ANAMORPH_WEB_DIR (as export-web takes it), else the source tree's.
-  const char* env_web = std::getenv("ANAMORPH_WEB_DIR");
-  const std::string web = env_web && *env_web ? env_web : src + "/web";
-  if (node.empty()) {
-    v.output = "node is not installed (scripts/packages.txt: nodejs)";
-    return v;
-  }
-  const std::string cmd =
-      "'" + node + "' '" + src + "/tests/gltf/" + script + "' --web '" + web + "' " + args + " 2>&1";
   FILE* p = ::popen(cmd.c_str(), "r");
   if (!p) {
     v.output = "cannot run " + cmd;
@@ -63,6 +52,22 @@ inline Validation run_node_script(const std::string& script, const std::string& 
   v.ran = code != 77;
   v.ok = code == 0;
   return v;
+}
+
+// Runs `node tests/gltf/SCRIPT ARGS... --web WEB_DIR` (exit 77: skipped, what it needs is missing).
+inline Validation run_node_script(const std::string& script, const std::string& args) {
+  Validation v;
+  const std::string node = ANAMORPH_NODE;
+  const std::string src = ANAMORPH_SOURCE_DIR;
+  // The web/ folder with node_modules: $ANAMORPH_WEB_DIR (as export-web takes it), else the source tree's.
+  const char* env_web = std::getenv("ANAMORPH_WEB_DIR");
+  const std::string web = env_web && *env_web ? env_web : src + "/web";
+  if (node.empty()) {
+    v.output = "node is not installed (scripts/packages.txt: nodejs)";
+    return v;
+  }
+  return run_command("'" + node + "' '" + src + "/tests/gltf/" + script + "' --web '" + web + "' " + args +
+                     " 2>&1");
 }
 
 // The Khronos validator on one file (tests/gltf/validate.mjs).
