@@ -71,7 +71,7 @@ void write_turntable(Gl& gl, const ProjectSession& s, const std::string& out, co
     Image frame = dr.render(s.field, v, cam).rgba;
     if (o.side_by_side) frame = hconcat({dr.render_rest(cam).rgba, frame});
     writer.add_frame(frame);
-    progress.step(static_cast<size_t>(i + 1));
+    progress.step(static_cast<size_t>(i) + 1);
   }
   progress.finish();
   writer.finish();
@@ -100,7 +100,7 @@ void write_turntable_glb(const ProjectSession& s, const std::string& out, const 
     // As the turntable's render evaluates it: each layer's view about its target from cam's eye.
     deform_model(s.field, FieldView(v, cam.eye()), meshes, deformed);
     writer.add_frame(cam, deformed.meshes);
-    progress.step(static_cast<size_t>(i + 1));
+    progress.step(static_cast<size_t>(i) + 1);
   }
   progress.finish();
   writer.finish();

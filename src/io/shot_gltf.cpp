@@ -283,7 +283,9 @@ json ShotGlbWriter::State::encode_target(size_t p) {
       target["NORMAL"] = add_accessor({{"componentType", kFloat}, {"count", nv}, {"type", "VEC3"}});
     return target;
   }
-  const auto [itype, isize] = index_type(nv - 1);
+  const auto [index_ctype, index_size] = index_type(nv - 1);
+  const int itype = index_ctype;  // clang 14 cannot capture a structured binding
+  const size_t isize = index_size;
   const size_t per_vertex = normals ? 24 : 12;
   if (m * (isize + per_vertex) >= nv * per_vertex) {  // dense is no larger
     auto [lo3, hi3] = bounds3(delta.data(), nv, false);
@@ -395,7 +397,7 @@ void ShotGlbWriter::State::write() {
   const double radius = 0.5 * (hi - lo).norm();
   for (size_t i = 0; i < n; ++i) {
     const Camera& c = cameras[i];
-    times[i] = static_cast<float>(static_cast<double>(i) / options.fps);
+    times[i] = static_cast<float>(static_cast<double>(options.first_frame + i) / options.fps);
     const Eigen::Vector3d eye = c.eye();
     Eigen::Quaterniond q = gltf_rotation(c);
     if (i > 0 && prev.dot(q) < 0) q.coeffs() = -q.coeffs();  // slerp the short way
@@ -452,7 +454,8 @@ void ShotGlbWriter::State::write() {
 
   json weights = json::array(), names = json::array();
   for (size_t i = 0; i < n; ++i)
-    weights.push_back(i == 0 ? 1.0 : 0.0), names.push_back("frame " + std::to_string(i));
+    weights.push_back(i == 0 ? 1.0 : 0.0),
+        names.push_back("frame " + std::to_string(options.first_frame + i));
   json prims = json::array();
   for (const json& p : primitives) prims.push_back(p);
   std::string name;

@@ -80,18 +80,18 @@ inline Validation validate(const std::filesystem::path& file) {
 
 // A node script's result: a skip (what it needs is missing) skips the calling test, or fails it under
 // ANAMORPH_REQUIRE_ALL=1; otherwise it must have passed. Its output is printed either way.
-#define EXPECT_NODE_SCRIPT_OK(result, what)                                             \
-  do {                                                                                  \
-    const ::gltf_check::Validation v_ = (result);                                       \
-    if (!v_.ran) {                                                                      \
-      if (::gltf_check::require_all()) FAIL() << what << " unavailable: " << v_.output; \
-      GTEST_SKIP() << what << " unavailable: " << v_.output;                            \
-    }                                                                                   \
-    EXPECT_TRUE(v_.ok) << v_.output;                                                    \
-    std::printf("%s", v_.output.c_str());                                               \
+#define EXPECT_NODE_SCRIPT_OK(result, what)                                               \
+  do {                                                                                    \
+    const ::gltf_check::Validation v_ = (result);                                         \
+    if (!v_.ran) {                                                                        \
+      if (::gltf_check::require_all()) FAIL() << (what) << " unavailable: " << v_.output; \
+      GTEST_SKIP() << (what) << " unavailable: " << v_.output;                            \
+    }                                                                                     \
+    EXPECT_TRUE(v_.ok) << v_.output;                                                      \
+    std::printf("%s", v_.output.c_str());                                                 \
   } while (0)
 
-struct Glb {
+struct Glb {  // NOLINT(bugprone-exception-escape): nlohmann::json's constructors
   nlohmann::json doc;
   std::string bin;
 };

@@ -292,6 +292,19 @@ TEST_F(ShotGlb, StreamingWriterMatchesOneCallAndTakesDeformedMeshes) {
   EXPECT_THROW(w.finish(), InputError);
 }
 
+// A range of a longer shot keeps the shot's own frame numbers in its times and target names.
+TEST_F(ShotGlb, FirstFrameOffsetsTimesAndNames) {
+  const Shot s = make_shot();
+  write_shot_glb(dir_ / "range.glb", s.rest, s.frames, {.fps = 10, .first_frame = 40});
+  const Glb g = read_glb(dir_ / "range.glb");
+  const std::vector<float> t = read_floats(g, g.doc["animations"][0]["samplers"][0]["input"]);
+  ASSERT_EQ(t.size(), s.frames.size());
+  EXPECT_EQ(t[0], 4.0f);
+  EXPECT_EQ(t[2], 4.2f);
+  EXPECT_EQ(g.doc["meshes"][0]["extras"]["targetNames"][1], "frame 41");
+  EXPECT_GLTF_VALID(dir_ / "range.glb");
+}
+
 TEST_F(ShotGlb, OneFrameShotIsValid) {
   Shot s = make_shot();
   s.frames.resize(1);

@@ -3,7 +3,8 @@
 // glTF player (three.js, Blender's importer, a web page) plays the shot as it was made. Layout and how
 // to play it: docs/gltf.md.
 //
-// Frame i is shown at t_i = i / fps. The file holds:
+// Frame i is shown at t_i = i / fps (the shot's own frame numbers: see ShotGlbOptions::first_frame).
+// The file holds:
 // - node 0 "model": one glTF mesh, one primitive per TriMesh (its attributes as write_meshes writes a
 //   .glb: POSITION, NORMAL made unit length, TEXCOORD_0 with v flipped, COLOR_0 in linear RGB, the
 //   base-colour material and texture), but every vertex kept in order (none joined), and one morph
@@ -54,7 +55,10 @@ struct ShotFrame {
 };
 
 struct ShotGlbOptions {
-  double fps = 24.0;  // frame i at t_i = i / fps
+  double fps = 24.0;  // frame i at t_i = (first_frame + i) / fps
+  // The shot's own number of the first frame added (a range A:B of a longer shot: first_frame = A), so
+  // that times and target names ("frame N") are the shot's.
+  size_t first_frame = 0;
   // A vertex counts as moved when its position changes at all, or its normal by more than this
   // (per component); smaller normal changes of unmoved vertices are not stored (the field's normal
   // update renormalises, which leaves round-off where nothing moves).
