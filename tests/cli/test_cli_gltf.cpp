@@ -122,7 +122,7 @@ TEST_F(CliGltf, ConvertDemoMeshToGltfIsValid) {
 
 TEST_F(CliGltf, ConvertTexturedBoxIsValid) {
   if (!fs::exists(kBoxTextured)) {
-    const std::string why = kBoxTextured.string() + " is absent (scripts/packages.txt: assimp-testmodels)";
+    const std::string why = kBoxTextured.string() + " is absent (scripts/packages-test.txt: assimp-testmodels)";
     if (gltf_check::require_all()) FAIL() << why;
     GTEST_SKIP() << why;
   }
@@ -246,8 +246,8 @@ TEST_F(CliGltf, TurntableBakeGlbHoldsTheOrbitAndTheDeformedMesh) {
 TEST_F(CliGltf, TurntableBakeGlbPlaysInBlender) {
   const std::string blender = ANAMORPH_BLENDER;
   if (blender.empty()) {
-    if (gltf_check::require_all()) FAIL() << "blender is not installed (scripts/packages.txt: blender)";
-    GTEST_SKIP() << "blender is not installed (scripts/packages.txt: blender)";
+    if (gltf_check::require_all()) FAIL() << "blender is not installed (scripts/packages-test.txt: blender)";
+    GTEST_SKIP() << "blender is not installed (scripts/packages-test.txt: blender)";
   }
   const std::string proj = path("p.anamorph.json");
   MAKE_PROJECT_OR_SKIP(proj);

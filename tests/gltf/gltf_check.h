@@ -63,7 +63,7 @@ inline Validation run_node_script(const std::string& script, const std::string& 
   const char* env_web = std::getenv("ANAMORPH_WEB_DIR");
   const std::string web = env_web && *env_web ? env_web : src + "/web";
   if (node.empty()) {
-    v.output = "node is not installed (scripts/packages.txt: nodejs)";
+    v.output = "node is not installed (scripts/packages-test.txt: nodejs)";
     return v;
   }
   return run_command("'" + node + "' '" + src + "/tests/gltf/" + script + "' --web '" + web + "' " + args +
