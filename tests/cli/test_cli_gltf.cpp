@@ -122,7 +122,8 @@ TEST_F(CliGltf, ConvertDemoMeshToGltfIsValid) {
 
 TEST_F(CliGltf, ConvertTexturedBoxIsValid) {
   if (!fs::exists(kBoxTextured)) {
-    const std::string why = kBoxTextured.string() + " is absent (scripts/packages-test.txt: assimp-testmodels)";
+    const std::string why =
+        kBoxTextured.string() + " is absent (scripts/packages-test.txt: assimp-testmodels)";
     if (gltf_check::require_all()) FAIL() << why;
     GTEST_SKIP() << why;
   }
