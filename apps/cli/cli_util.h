@@ -15,7 +15,7 @@
 #include "anamorph/project/project.h"
 #include "anamorph/render/renderer.h"
 
-namespace CLI {
+namespace CLI {  // NOLINT(readability-identifier-naming): CLI11's namespace, declared here
 class App;
 }
 

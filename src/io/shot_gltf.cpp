@@ -24,7 +24,7 @@
 namespace anamorph {
 
 namespace fs = std::filesystem;
-using json = nlohmann::json;
+using nlohmann::json;
 
 namespace {
 
