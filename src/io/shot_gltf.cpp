@@ -548,7 +548,7 @@ void ShotGlbWriter::add_frame(const Camera& camera, const std::vector<TriMesh>& 
   state_->add_frame(camera, pos, nrm);
 }
 
-void ShotGlbWriter::add_frame(const ShotFrame& frame) {
+void ShotGlbWriter::add_frame(const ShotGlbFrame& frame) {
   std::vector<const ShotVertices*> pos, nrm;
   for (size_t k = 0; k < frame.positions.size(); ++k) {
     pos.push_back(&frame.positions[k]);
@@ -567,9 +567,9 @@ void ShotGlbWriter::finish() {
 }
 
 void write_shot_glb(const fs::path& path, const std::vector<TriMesh>& rest,
-                    const std::vector<ShotFrame>& frames, const ShotGlbOptions& options) {
+                    const std::vector<ShotGlbFrame>& frames, const ShotGlbOptions& options) {
   ShotGlbWriter writer(path, rest, options);
-  for (const ShotFrame& f : frames) writer.add_frame(f);
+  for (const ShotGlbFrame& f : frames) writer.add_frame(f);
   writer.finish();
 }
 

@@ -59,7 +59,7 @@ TriMesh textured_quad() {
 
 struct Shot {
   std::vector<TriMesh> rest;
-  std::vector<ShotFrame> frames;
+  std::vector<ShotGlbFrame> frames;
   double fps = 12.0;
 };
 
@@ -73,7 +73,7 @@ Shot make_shot() {
   const OrbitParams params{
       .target = Eigen::Vector3d::Zero(), .radius = 4.0, .fov_y = 0.8, .width = 320, .height = 240};
   for (int i = 0; i < 5; ++i) {
-    ShotFrame f;
+    ShotGlbFrame f;
     OrbitParams p = params;
     if (i == 3) p.fov_y = 1.1;
     // Azimuths that cross ±180°, so the quaternion sign is kept continuous.
@@ -276,7 +276,7 @@ TEST_F(ShotGlb, StreamingWriterMatchesOneCallAndTakesDeformedMeshes) {
   const Shot s = make_shot();
   write_shot_glb(dir_ / "a.glb", s.rest, s.frames, {.fps = s.fps});
   ShotGlbWriter w(dir_ / "b.glb", s.rest, {.fps = s.fps});
-  for (const ShotFrame& f : s.frames) {
+  for (const ShotGlbFrame& f : s.frames) {
     std::vector<TriMesh> deformed = s.rest;
     for (size_t k = 0; k < deformed.size(); ++k) {
       deformed[k].vertices = f.positions[k];

@@ -48,7 +48,7 @@ using ShotVertices = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;  
 // One frame of a shot: the camera and, per rest mesh (same order), the deformed vertex positions and
 // normals. normals[k] may be empty (or the whole vector may be): that mesh's normals do not change in
 // this frame. A mesh without normals at rest ignores them.
-struct ShotFrame {
+struct ShotGlbFrame {
   Camera camera;
   std::vector<ShotVertices> positions;  // per mesh: #V × 3
   std::vector<ShotVertices> normals;    // per mesh: #V × 3, or empty
@@ -85,7 +85,7 @@ class ShotGlbWriter {
   // Frame i (in the order added): positions and normals are taken from the deformed meshes
   // (deform_model's output: the same meshes as the rest, vertices and normals moved).
   void add_frame(const Camera& camera, const std::vector<TriMesh>& deformed);
-  void add_frame(const ShotFrame& frame);
+  void add_frame(const ShotGlbFrame& frame);
   size_t frame_count() const;
   void finish();
 
@@ -96,6 +96,6 @@ class ShotGlbWriter {
 
 // The whole shot at once: ShotGlbWriter, every frame added, finish().
 void write_shot_glb(const std::filesystem::path& path, const std::vector<TriMesh>& rest,
-                    const std::vector<ShotFrame>& frames, const ShotGlbOptions& options = {});
+                    const std::vector<ShotGlbFrame>& frames, const ShotGlbOptions& options = {});
 
 }  // namespace anamorph
