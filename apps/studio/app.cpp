@@ -157,7 +157,7 @@ void App::after_open() {
 
 void App::save(const std::string& path) {
   if (path.empty() && doc_->path().empty()) {
-    ask_save_as_ = true;
+    open_file_dialog(BrowsePurpose::kSaveProject);
     return;
   }
   try {
@@ -275,12 +275,13 @@ void App::request_quit() {
 
 void App::shortcuts() {
   ImGuiIO& io = ImGui::GetIO();
-  if (io.WantTextInput) return;
+  if (io.WantTextInput || dialog_) return;  // a file dialog takes the keys (Esc cancels it)
   const bool ctrl = io.KeyCtrl, shift = io.KeyShift;
   if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_Z, false)) shift ? redo() : undo();
   if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_Y, false)) redo();
-  if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_S, false)) shift ? void(ask_save_as_ = true) : save("");
-  if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_O, false)) ask_open_ = true;
+  if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_S, false))
+    shift ? open_file_dialog(BrowsePurpose::kSaveProject) : save("");
+  if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_O, false)) open_file_dialog(BrowsePurpose::kOpen);
   if (ctrl && ImGui::IsKeyPressed(GLFW_KEY_Q, false)) request_quit();
   if (!ctrl && ImGui::IsKeyPressed(GLFW_KEY_N, false)) new_layer_here("");
   if (!ctrl && ImGui::IsKeyPressed(GLFW_KEY_F, false)) frame_region();

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <chrono>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <future>
 #include <memory>
@@ -19,6 +20,7 @@
 #include "anamorph/io/video_io.h"
 #include "anamorph/render/renderer.h"
 #include "anamorph/studio/document.h"
+#include "anamorph/studio/file_browser.h"
 #include "anamorph/studio/script.h"
 #include "anamorph/studio/session_files.h"
 #include "anamorph/view/deformed_renderer.h"
@@ -65,6 +67,23 @@ struct Job {
   std::string label;
   std::future<std::function<void()>> result;  // the returned function applies the result
   std::chrono::steady_clock::time_point started;
+};
+
+// The file dialog on screen (File > Open, Save as, Bake, Export turntable, View > Reference image):
+// the in-window browser and what the dialog does with its answer (App::finish_file_dialog).
+struct FileDialog {
+  explicit FileDialog(FileBrowser b) : browser(std::move(b)) {}
+  FileBrowser browser;
+  std::string selected;              // the entry clicked once (open dialogs: what "Open" takes)
+  std::vector<BrowserPlace> places;  // home and the folders of the recent files
+  std::string path_field;            // the folder shown, editable (Enter goes there or takes the file)
+  std::filesystem::path shown;       // the folder path_field was last set from
+  std::optional<std::filesystem::path> confirm;  // the file the overwrite question is about
+  std::string question;                          // that question
+  std::string error;                             // the last problem, shown in red
+  int frames = 72;                               // export: turntable frames
+  float opacity = 0.5f;                          // reference: the image's opacity
+  bool opened = false, close = false;            // the popup is up; it closes at its next frame
 };
 
 struct Drag {
@@ -123,6 +142,15 @@ class App {
   void start_turntable(const std::string& path, int frames);  // one frame per UI frame, progress bar
   bool busy() const { return job_.has_value() || turntable_.has_value(); }
   void message(const std::string& text, bool error = false);
+  // The file dialogs (panels.cpp): open one (in the folder it was last left in, else the project's,
+  // else the current one); accept a typed path or a picked name as its Open/Save button or a
+  // double-click does (returns what happened: a folder entered, the dialog done, the overwrite
+  // question asked, or an error, also shown in the dialog); answer the overwrite question; cancel.
+  void open_file_dialog(BrowsePurpose purpose);
+  BrowseOutcome::Kind file_dialog_accept(const std::string& typed);
+  BrowseOutcome::Kind file_dialog_accept_folder();  // export: the frames into the folder shown
+  void file_dialog_confirm(bool replace);
+  void file_dialog_cancel();
   // Where the panes evaluate the field: auto (GPU on a hardware GL), cpu or gpu (View > Field).
   void set_field_path(FieldPath path);
   // GPU transfers of the document's model (its splats; its preview counted too) by the panes' and the
@@ -160,6 +188,8 @@ class App {
   void draw_view_sphere();
   void draw_status_bar();
   void draw_dialogs();
+  void draw_file_dialog();
+  void finish_file_dialog(const std::filesystem::path& path);
 
   GLFWwindow* window_;
   AppOptions options_;
@@ -202,10 +232,10 @@ class App {
   std::vector<int> folds_;  // folded triangles of the selected layer
   bool quit_ = false, quit_requested_ = false;
   std::string pending_open_;  // waiting for the unsaved-changes answer
-  bool ask_unsaved_ = false, ask_recover_ = false, ask_open_ = false, ask_save_as_ = false,
-       ask_export_ = false, ask_reference_ = false;
+  bool ask_unsaved_ = false, ask_recover_ = false;
   std::optional<std::string> offer_recovery_;
-  std::string input_path_;
+  std::optional<FileDialog> dialog_;
+  std::vector<std::pair<BrowsePurpose, std::filesystem::path>> dialog_folders_;  // where each was left
   int exit_code_ = 0;
   // Turntable export in progress: one frame per UI frame.
   struct Turntable {

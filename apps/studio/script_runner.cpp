@@ -183,10 +183,62 @@ void ScriptRunner::run(const ScriptCommand& c) {
                   c.number(1));
     std::printf("expect-weight: %s\n", text);
     if (std::abs(w[i] - c.number(1)) > c.number(2)) fail(c, text, 2);
+  } else if (n.rfind("browse", 0) == 0 || n == "expect-browse") {
+    run_browse(c);
   } else if (n == "quit")
     app_.quit_ = true;
   else
     throw InputError("command not handled");
+}
+
+// The file dialog's commands: the same calls as its path field, list, buttons and question.
+void ScriptRunner::run_browse(const ScriptCommand& c) {
+  const std::string& n = c.name;
+  if (n == "browse") {
+    const BrowsePurpose p = parse_browse_purpose(c.args[0]);
+    app_.open_file_dialog(p);
+    if (c.args.size() > 1 && p == BrowsePurpose::kExport) app_.dialog_->frames = c.integer(1);
+    if (c.args.size() > 1 && p == BrowsePurpose::kReference)
+      app_.dialog_->opacity = static_cast<float>(c.number(1));
+    return;
+  }
+  if (!app_.dialog_ || app_.dialog_->close) throw InputError("no file dialog is open (browse PURPOSE first)");
+  FileDialog& d = *app_.dialog_;
+  FileBrowser& b = d.browser;
+  using Kind = BrowseOutcome::Kind;
+  if (n == "browse-cd") {
+    d.path_field = c.args[0];
+    if (!b.go_to(c.args[0])) throw InputError(d.error = b.error());
+    d.error.clear(), d.selected.clear();
+  } else if (n == "browse-pick") {
+    if (b.saving())
+      b.file_name = c.args[0];
+    else
+      d.selected = c.args[0];
+    if (app_.file_dialog_accept(c.args[0]) == Kind::kError) throw InputError(d.error);
+  } else if (n == "browse-here") {
+    if (app_.file_dialog_accept_folder() == Kind::kError) throw InputError(d.error);
+  } else if (n == "browse-confirm") {
+    if (!d.confirm) throw InputError("the dialog asks no question");
+    app_.file_dialog_confirm(c.args[0] == "yes");
+  } else if (n == "browse-filter") {
+    if (static_cast<size_t>(c.integer(0)) >= b.filters().size())
+      throw InputError("the dialog has " + std::to_string(b.filters().size()) + " filters");
+    b.set_filter(static_cast<size_t>(c.integer(0)));
+  } else if (n == "browse-hidden") {
+    b.set_show_hidden(c.args[0] == "on");
+  } else if (n == "browse-cancel") {
+    app_.file_dialog_cancel();
+  } else if (n == "expect-browse") {
+    std::vector<std::string> have;
+    for (const BrowserEntry& e : b.listing().entries) have.push_back(e.name + (e.folder ? "/" : ""));
+    std::string text = "the dialog lists in " + b.folder().string() + ":";
+    for (const std::string& h : have) text += " " + h;
+    std::printf("expect-browse: %s\n", text.c_str());
+    if (have != c.args) fail(c, text, 2);
+  } else {
+    throw InputError("command not handled");
+  }
 }
 
 // One timed frame: drag handle 0 of the selected layer by one more pixel and orbit the free view by

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "anamorph/core/error.h"
+#include "anamorph/studio/file_browser.h"
 
 namespace anamorph::studio {
 
@@ -63,6 +64,15 @@ const std::map<std::string, Arity>& commands() {
       {"expect-target", {4, 4, 0, 4}},
       {"zoom", {1, 1, 0, 1}},
       {"expect-weight", {3, 3, 0, 3}},
+      {"browse", {1, 2, 1, 2}},
+      {"browse-cd", {1, 1, -1, -1}},
+      {"browse-pick", {1, 1, -1, -1}},
+      {"browse-here", {0, 0, -1, -1}},
+      {"browse-confirm", {1, 1, -1, -1}},
+      {"browse-filter", {1, 1, 0, 1}},
+      {"browse-hidden", {1, 1, -1, -1}},
+      {"browse-cancel", {0, 0, -1, -1}},
+      {"expect-browse", {0, 10000, -1, -1}},
   };
   return table;
 }
@@ -138,6 +148,21 @@ std::vector<ScriptCommand> parse_script(const std::string& text, const std::stri
         c.args[0] != "mask")
       fail(what, line, "expect-region takes none, polygon, pick or mask, got '" + c.args[0] + "'");
     if (c.name == "zoom" && !(c.number(0) > 0)) fail(what, line, "zoom takes a factor > 0");
+    if (c.name == "browse") {
+      try {
+        const BrowsePurpose p = parse_browse_purpose(c.args[0]);
+        if (c.args.size() > 1 && p != BrowsePurpose::kExport && p != BrowsePurpose::kReference)
+          fail(what, line, "browse " + c.args[0] + " takes no second argument");
+        if (c.args.size() > 1 && p == BrowsePurpose::kExport) c.integer(1);
+      } catch (const InputError& e) {
+        fail(what, line, e.what());
+      }
+    }
+    if ((c.name == "browse-confirm" && c.args[0] != "yes" && c.args[0] != "no") ||
+        (c.name == "browse-hidden" && c.args[0] != "on" && c.args[0] != "off"))
+      fail(what, line,
+           c.name + " takes " + (c.name == "browse-confirm" ? "yes or no" : "on or off") + ", got '" +
+               c.args[0] + "'");
     out.push_back(std::move(c));
   }
   return out;

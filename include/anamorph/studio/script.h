@@ -40,6 +40,22 @@
 //   expect-target X Y Z TOL       fail (exit code 2) unless the free view's orbit target is within TOL
 //   expect-weight I W TOL         fail (exit code 2) unless layer I's B_k at the free camera (its
 //                                 direction about the layer's target) is within TOL of W
+//   browse open|save-as|bake|export|reference [N]   open that file dialog (File > Open, Save as,
+//                                 Bake, Export turntable, View > Reference image) in the folder it was
+//                                 last left in, else the project's, else the current one; N: export's
+//                                 frames, reference's opacity
+//   browse-cd DIR                 the dialog's path field: go to DIR (relative to the folder shown,
+//                                 "..", "~/…" or absolute); a folder that cannot be read fails the line
+//   browse-pick NAME              as a double-click on NAME in the list (save dialogs: NAME typed in the
+//                                 file name field, then Save): a folder is entered, a file taken; an
+//                                 error (no such file, a foreign format) fails the line
+//   browse-here                   export's "frames into this folder"
+//   browse-confirm yes|no         answer the dialog's "replace it?" question
+//   browse-filter I               the dialog's format filter I (0: the dialog's default, last: all files)
+//   browse-hidden on|off          show hidden entries
+//   browse-cancel                 close the dialog without an answer
+//   expect-browse [ENTRY ...]     fail (exit code 2) unless the dialog lists exactly these entries, in
+//                                 this order (folders with a trailing '/'); none: an empty folder
 //   wait N                        idle for N frames
 //   quit
 #pragma once
