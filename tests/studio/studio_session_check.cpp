@@ -644,6 +644,119 @@ void check_real_capture(RunSession& run_session, const fs::path& dir) {
         "real capture: a double-click on the background is refused with a message");
 }
 
+// The file dialogs' in-window browser, driven as a user would: File > Open lists a folder (folders
+// first, files by name, hidden and foreign files left out until asked for), goes into a folder and opens
+// the saved project from it; Save as starts there, asks before replacing the project (kept on "no") and
+// saves a copy under a new name (completed to .anamorph.json); Bake and Export write beside it; the
+// reference image is picked from the folder above. The opened project shows the same layer view as the
+// session that made it.
+template <class RunSession>
+void check_file_browser(RunSession& run_session, const fs::path& dir) {
+  const fs::path b = dir / "browser";
+  fs::remove_all(b);
+  fs::create_directories(b / "projects");
+  fs::create_directories(b / "zsub");
+  fs::copy_file(dir / "out.anamorph.json", b / "projects" / "head.anamorph.json");
+  fs::copy_file(dir / "before.png", b / "ref.png");
+  std::ofstream(b / "b.ply") << "ply\n";
+  std::ofstream(b / "notes.txt") << "not a model\n";
+  std::ofstream(b / ".hidden.ply") << "ply\n";
+  const std::string head_bytes = [&] {
+    std::ifstream in(b / "projects" / "head.anamorph.json", std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  }();
+  std::ofstream(dir / "session_browse.txt") << R"(# the file dialogs' browser
+screenshot window browse_none.png
+browse open
+browse-cd browser
+expect-browse projects/ zsub/ b.ply
+browse-hidden on
+expect-browse projects/ zsub/ .hidden.ply b.ply
+browse-hidden off
+browse-filter 4
+expect-browse projects/ zsub/ b.ply notes.txt ref.png
+browse-filter 0
+screenshot window browse_open.png
+browse-cd projects
+expect-browse head.anamorph.json
+browse-pick head.anamorph.json
+expect-layers 1
+expect-handles 4
+screenshot pane2 browse_opened.png
+browse save-as
+expect-browse head.anamorph.json
+browse-pick head
+screenshot window browse_question.png
+browse-confirm no
+browse-pick copy
+browse bake
+browse-pick baked
+browse export 4
+browse-pick frames/
+browse reference 0.4
+browse-cd ..
+expect-browse projects/ zsub/ ref.png
+browse-pick ref.png
+screenshot window browse_reference.png
+browse open
+browse-cancel
+wait 1
+quit
+)";
+  const int rc = run_session("session_browse.txt", "log_browse.txt", "");
+  std::ifstream log(dir / "log_browse.txt");
+  std::stringstream ls;
+  ls << log.rdbuf();
+  std::printf("---- log of the file browser session ----\n%s--------------------\n", ls.str().c_str());
+  check(rc == 0,
+        "the browser session (list, hidden, filter, open, save as with the question, bake, export, "
+        "reference) exits with 0");
+  if (rc != 0) return;
+  check(ls.str().find("opened " + (b / "projects" / "head.anamorph.json").string()) != std::string::npos,
+        "File > Open's browser opened the project it was pointed at");
+  // The layer view of the project opened through the browser is the one the first session drew.
+  const Image made = read_image(dir / "after.png"), opened = read_image(dir / "browse_opened.png");
+  size_t off = 0;
+  for (int y = 0; y < made.height && opened.width == made.width && opened.height == made.height; ++y)
+    for (int x = 0; x < made.width; ++x) off += differs(made, opened, x, y, 2);
+  check(opened.width == made.width && off < static_cast<size_t>(made.width * made.height) / 1000,
+        "the opened project shows the edited layer as it was made (" + std::to_string(off) + " px differ)");
+  std::ifstream in(b / "projects" / "head.anamorph.json", std::ios::binary);
+  std::stringstream now;
+  now << in.rdbuf();
+  check(now.str() == head_bytes, "answering no to \"replace it?\" leaves the project untouched");
+  try {
+    check(project_to_json(load_project(b / "projects" / "copy.anamorph.json")) ==
+              project_to_json(load_project(b / "projects" / "head.anamorph.json")),
+          "Save as wrote copy.anamorph.json (the name completed) beside it, equal to the project");
+    check(load_model(b / "projects" / "baked.ply").splats.size() == 30000,
+          "Bake wrote baked.ply (the suffix completed) in the folder browsed to");
+  } catch (const Error& e) {
+    check(false, std::string("the browser session's files: ") + e.what());
+  }
+  bool frames = true;
+  for (int i = 0; i < 4; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%05d.png", i);
+    frames = frames && fs::exists(b / "projects" / "frames" / name);
+  }
+  check(frames, "Export wrote the 4-frame turntable into the new folder frames/");
+  check(ls.str().find("reference image " + (b / "ref.png").string() + " (400x400") != std::string::npos,
+        "the reference image was picked from the folder above");
+  // The dialog is drawn: the window differs where it stands (the middle of the window).
+  const Image none = read_image(dir / "browse_none.png"), shown = read_image(dir / "browse_open.png"),
+              question = read_image(dir / "browse_question.png");
+  size_t drawn = 0, asked = 0;
+  for (int y = none.height / 4; y < 3 * none.height / 4 && shown.height == none.height; ++y)
+    for (int x = none.width / 4; x < 3 * none.width / 4 && shown.width == none.width; ++x)
+      drawn += differs(none, shown, x, y, 8), asked += differs(shown, question, x, y, 8);
+  const size_t quarter = static_cast<size_t>(none.width) * none.height / 4;
+  check(drawn > quarter / 3, "the Open dialog shows in the window (" + std::to_string(drawn) + " px)");
+  check(asked > 500, "the overwrite question shows (" + std::to_string(asked) + " px differ)");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -858,6 +971,7 @@ quit
     check(back.width == up.width && back_diff == 0,
           "undo turns it back (" + std::to_string(back_diff) + " px differ)");
     check(load_project(dir / "up.anamorph.json").up == UpAxis::kMinusY, "the saved project records up -y");
+    check_file_browser(run_session, dir);
     check_regions_and_framing(run_session, dir);
     check_inside_scene(run_session, dir);
     check_real_capture(run_session, dir);

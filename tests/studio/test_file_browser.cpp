@@ -11,6 +11,7 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/studio/file_browser.h"
+#include "anamorph/studio/script.h"
 #include "scoped_temp_dir.h"
 
 namespace anamorph::studio {
@@ -281,6 +282,30 @@ TEST(FileBrowser, PlacesAreHomeAndTheFoldersOfRecentFiles) {
   EXPECT_FALSE(home_folder());
   EXPECT_EQ(browser_places(recent).size(), 3u);  // the home folder of e.ply is a recent place now
   if (old_home) setenv("HOME", saved.c_str(), 1);
+}
+
+TEST(FileBrowser, ScriptCommandsAreChecked) {
+  auto error_of = [](const std::string& text) {
+    try {
+      parse_script(text, "t");
+    } catch (const FormatError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(error_of("browse open\nbrowse-cd ..\nbrowse-pick a b.ply\n"),
+            "t, line 3: browse-pick takes 1 arguments, got 2");
+  EXPECT_EQ(
+      error_of("browse export 4\nbrowse reference 0.3\nbrowse-here\nbrowse-confirm yes\n"
+               "browse-filter 1\nbrowse-hidden on\nexpect-browse\nexpect-browse a/ b.ply\nbrowse-cancel\n"),
+      "");
+  EXPECT_EQ(error_of("browse print"),
+            "t, line 1: unknown file dialog 'print' (open, save-as, bake, export or reference)");
+  EXPECT_EQ(error_of("browse open 3"), "t, line 1: browse open takes no second argument");
+  EXPECT_EQ(error_of("browse export 2.5"), "script, line 1: browse: '2.5' is not an index ≥ 0");
+  EXPECT_EQ(error_of("browse-confirm maybe"), "t, line 1: browse-confirm takes yes or no, got 'maybe'");
+  EXPECT_EQ(error_of("browse-hidden yes"), "t, line 1: browse-hidden takes on or off, got 'yes'");
+  EXPECT_EQ(error_of("browse-filter x"), "t, line 1: browse-filter: 'x' is not a finite number");
 }
 
 }  // namespace
