@@ -14,8 +14,10 @@
 #include <ctime>
 #include <filesystem>
 
+#include "anamorph/anim/camera_path_io.h"
 #include "anamorph/core/error.h"
 #include "anamorph/io/model_io.h"
+#include "anamorph/studio/shot_edit.h"
 #include "script_runner.h"
 
 namespace anamorph::studio {
@@ -147,6 +149,9 @@ void App::set_up_axis(UpAxis up) {
 void App::after_open() {
   refresh_model();
   drag_.reset();
+  leave_shot_view();
+  shot_time_ = 0;
+  shot_key_.reset();
   if (!doc_->project().layers.empty()) {
     select_layer(0);
     go_to_layer_view(0);
@@ -175,6 +180,122 @@ void App::save(const std::string& path) {
     message("saved " + doc_->path().string());
   } catch (const Error& e) {
     message(std::string("cannot save: ") + e.what(), true);
+  }
+}
+
+// ---- the Shot panel's actions ----
+
+void App::shot_add_key(std::optional<double> t) {
+  if (busy()) return;
+  const double at = t.value_or(shot_time_);
+  try {
+    const bool replace = key_at(doc_->shot(), at).has_value();
+    size_t index = 0;
+    CameraPath p = with_key(doc_->shot(), at, orbit_pose(free_view_, free_params()), &index);
+    doc_->execute(make_set_shot(std::move(p), replace ? "replace key" : "add key"));
+    shot_time_ = at, shot_key_ = index;
+    char text[160];
+    std::snprintf(text, sizeof text, "%s %zu at %.3f s: the free camera at %.1f°, %.1f°",
+                  replace ? "replaced key" : "key", index, at, rad_to_deg(free_view_.azimuth),
+                  rad_to_deg(free_view_.polar));
+    message(text);
+  } catch (const Error& e) {
+    message(std::string("add key: ") + e.what(), true);
+  }
+}
+
+void App::shot_move_key(size_t key, double t, bool merge) {
+  if (busy()) return;
+  try {
+    size_t index = 0;
+    CameraPath p = with_key_moved(doc_->shot(), key, t, &index);
+    doc_->execute(make_set_shot(std::move(p), "move key", true), merge);
+    shot_key_ = index;
+  } catch (const Error& e) {
+    message(std::string("move key: ") + e.what(), true);
+  }
+}
+
+void App::shot_delete_key(size_t key) {
+  if (busy()) return;
+  try {
+    doc_->execute(make_set_shot(without_key(doc_->shot(), key), "delete key"));
+    shot_key_.reset();
+    message("deleted key " + std::to_string(key) + " (" + std::to_string(doc_->shot().keys.size()) +
+            " keys left)");
+  } catch (const Error& e) {
+    message(std::string("delete key: ") + e.what(), true);
+  }
+}
+
+void App::shot_set_interpolation(PathInterpolation interpolation) {
+  if (busy() || doc_->shot().interpolation == interpolation) return;
+  CameraPath p = doc_->shot();
+  p.interpolation = interpolation;
+  doc_->execute(make_set_shot(std::move(p), "set interpolation"));
+}
+
+void App::shot_set_time(double t) {
+  shot_time_ = std::clamp(std::isfinite(t) ? t : 0.0, 0.0, shot_end(doc_->shot()));
+  shot_view_ = !doc_->shot().keys.empty();
+}
+
+void App::shot_play(bool play) {
+  if (play && doc_->shot().keys.size() < 2) {
+    message("play: the shot needs two keys", true);
+    return;
+  }
+  if (play && shot_time_ >= shot_end(doc_->shot())) shot_time_ = 0;  // from the start again
+  shot_playing_ = play;
+  if (play) shot_view_ = true, shot_clock_ = Clock::now(), shot_clock_time_ = shot_time_;
+}
+
+void App::tick_shot() {
+  if (!shot_playing_) return;
+  const CameraPath& path = doc_->shot();
+  // Scripts advance one frame of the shot per UI frame (deterministic); the UI by the wall clock.
+  const double t = script_
+                       ? shot_time_ + 1.0 / path.fps
+                       : shot_clock_time_ + std::chrono::duration<double>(Clock::now() - shot_clock_).count();
+  shot_set_time(t);
+  if (t >= shot_end(path)) shot_playing_ = false;
+}
+
+void App::shot_load(const std::string& path) {
+  if (busy()) return;
+  try {
+    CameraPathReadOptions o;
+    o.up = doc_->project().up;
+    o.default_target = framing_.target;
+    o.default_radius = framing_.radius;
+    CameraPath p = read_camera_path(path, o);
+    const size_t keys = p.keys.size();
+    const char* format = camera_path_format_name(detect_camera_path_format(path));
+    doc_->execute(make_set_shot(std::move(p), "load path"));
+    shot_key_.reset();
+    shot_set_time(0);
+    message("loaded the " + std::string(format) + " camera path " + path + " (" + std::to_string(keys) +
+            " keys, " + std::to_string(shot_end(doc_->shot())) + " s)");
+  } catch (const Error& e) {
+    message(std::string("load path: ") + e.what(), true);
+  }
+}
+
+void App::shot_save(const std::string& path, bool nerfstudio) {
+  try {
+    const CameraPath& p = doc_->shot();
+    if (p.keys.empty()) throw InputError("the shot has no keys");
+    if (nerfstudio) {
+      const OrbitParams fp = free_params();
+      write_nerfstudio_camera_path(path, p, p.render_width.value_or(fp.width),
+                                   p.render_height.value_or(fp.height), doc_->project().up);
+    } else {
+      write_camera_path(path, p, doc_->project().up);
+    }
+    message(std::string("saved the shot (") + std::to_string(p.keys.size()) + " keys) as " +
+            (nerfstudio ? "a nerfstudio camera path " : "a keyframe file ") + path);
+  } catch (const Error& e) {
+    message(std::string("save shot: ") + e.what(), true);
   }
 }
 
@@ -235,6 +356,7 @@ void App::select_layer(std::optional<size_t> layer) {
 }
 
 void App::set_free_view(const OrbitView& v) {
+  leave_shot_view();
   free_view_.azimuth = wrap_angle(v.azimuth);
   free_view_.polar = std::clamp(v.polar, -1.55, 1.55);
 }
@@ -242,7 +364,7 @@ void App::set_free_view(const OrbitView& v) {
 void App::go_to_layer_view(size_t layer) {
   if (layer >= doc_->project().layers.size()) return;
   const Rig& rig = doc_->project().layers[layer].rig;
-  set_free_view(rig.view);
+  set_free_view(rig.view);           // leaves the shot
   free_target_ = rig.camera.target;  // a layer keeps its own camera
   free_radius_scale_ = rig.camera.radius / framing_.radius;
 }
@@ -431,6 +553,7 @@ void App::frame() {
     request_quit();
   }
   poll_job();
+  tick_shot();
   if (!dropped_.empty() && !busy()) {
     const std::string last = dropped_.back();  // several files: the last one
     dropped_.clear();
@@ -453,6 +576,7 @@ void App::frame() {
                ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
   draw_layers_panel();
   draw_view_sphere();
+  draw_shot_panel();
   ImGui::End();
   ImGui::SetNextWindowPos(ImVec2(vp->Pos.x + panel_w, vp->Pos.y + menu_h));
   ImGui::SetNextWindowSize(ImVec2(vp->Size.x - panel_w, vp->Size.y - menu_h - status_h));

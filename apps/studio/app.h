@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "anamorph/anim/camera_path.h"
 #include "anamorph/io/video_io.h"
 #include "anamorph/render/renderer.h"
 #include "anamorph/studio/document.h"
@@ -151,6 +152,21 @@ class App {
   BrowseOutcome::Kind file_dialog_accept_folder();  // export: the frames into the folder shown
   void file_dialog_confirm(bool replace);
   void file_dialog_cancel();
+  // The Shot panel (app.cpp / panels.cpp): the document's camera path (Document::shot), every edit one
+  // undoable command. Keying adds the free camera (its orbit pose) as a key at `t` (default: the
+  // current shot time), replacing a key at that time. Scrubbing (shot_set_time) and playing fly panes 3
+  // and 4 along the path: they draw the path's camera at the shot time, the field evaluated for it,
+  // and the free orbit follows the path, so that orbiting by hand (which leaves the shot) starts there.
+  void shot_add_key(std::optional<double> t = std::nullopt);
+  void shot_move_key(size_t key, double t, bool merge = false);
+  void shot_delete_key(size_t key);
+  void shot_set_interpolation(PathInterpolation interpolation);
+  void shot_set_time(double t);  // clamped to [0, last key]; shows the shot in panes 3 and 4
+  void shot_play(bool play);
+  void shot_load(const std::string& path);                   // any format read_camera_path reads
+  void shot_save(const std::string& path, bool nerfstudio);  // our keyframe file / camera_path.json
+  bool shot_view() const { return shot_view_ && !doc_->shot().keys.empty(); }
+  void leave_shot_view() { shot_view_ = false, shot_playing_ = false; }
   // Where the panes evaluate the field: auto (GPU on a hardware GL), cpu or gpu (View > Field).
   void set_field_path(FieldPath path);
   // GPU transfers of the document's model (its splats; its preview counted too) by the panes' and the
@@ -186,6 +202,8 @@ class App {
   void draw_menu();
   void draw_layers_panel();
   void draw_view_sphere();
+  void draw_shot_panel();
+  void tick_shot();  // playback: advance the shot time
   void draw_status_bar();
   void draw_dialogs();
   void draw_file_dialog();
@@ -235,6 +253,13 @@ class App {
   bool ask_unsaved_ = false, ask_recover_ = false;
   std::optional<std::string> offer_recovery_;
   std::optional<FileDialog> dialog_;
+  // The Shot panel's state (the path itself is the document's).
+  double shot_time_ = 0;    // seconds
+  bool shot_view_ = false;  // panes 3 and 4 show the shot's camera at shot_time_
+  bool shot_playing_ = false;
+  Clock::time_point shot_clock_{};  // playback: when shot_time_ was shot_clock_time_
+  double shot_clock_time_ = 0;
+  std::optional<size_t> shot_key_;  // the key selected in the panel
   std::vector<std::pair<BrowsePurpose, std::filesystem::path>> dialog_folders_;  // where each was left
   int exit_code_ = 0;
   // Turntable export in progress: one frame per UI frame.

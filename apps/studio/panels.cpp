@@ -12,6 +12,7 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/builtin_models.h"
 #include "anamorph/io/model_io.h"
+#include "anamorph/studio/shot_edit.h"
 #include "app.h"
 
 namespace anamorph::studio {
@@ -73,7 +74,7 @@ void App::draw_menu() {
                                    "4 original"};
     for (int i = 0; i <= 4; ++i)
       if (ImGui::MenuItem(names[i], i == 0 ? "Esc" : nullptr, maximized_ == i)) maximized_ = i;
-    if (ImGui::MenuItem("Reset zoom")) free_radius_scale_ = 1.0;
+    if (ImGui::MenuItem("Reset zoom")) set_zoom(1.0);
     if (ImGui::MenuItem("Frame region", "F", false, doc_->selection().layer.has_value())) frame_region();
     if (ImGui::MenuItem("Frame all", "Home")) frame_all();
     if (ImGui::IsItemHovered())
@@ -246,6 +247,83 @@ void App::draw_view_sphere() {
   }
 }
 
+// The Shot panel: keys of the document's camera path, a scrubber and play/pause that fly panes 3 and 4
+// along it, loading and saving path files. Every edit is one undo step.
+void App::draw_shot_panel() {
+  ImGui::Separator();
+  if (!ImGui::CollapsingHeader("Shot (camera path)", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  const CameraPath& path = doc_->shot();
+  if (shot_key_ && *shot_key_ >= path.keys.size()) shot_key_.reset();  // after an undo
+  const bool locked = busy();
+  if (locked) ImGui::BeginDisabled();
+  if (ImGui::Button("Key the free camera")) shot_add_key();
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("The free view's camera becomes a key at the current time (a key there is replaced)");
+  ImGui::SameLine();
+  if (ImGui::Button(shot_playing_ ? "Pause" : "Play")) shot_play(!shot_playing_);
+  ImGui::SameLine();
+  bool fly = shot_view();
+  if (ImGui::Checkbox("fly 3+4", &fly)) fly ? shot_set_time(shot_time_) : leave_shot_view();
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip(
+        "Panes 3 and 4 show the shot's camera at the current time (orbiting by hand leaves it)");
+  const double end = shot_end(path);
+  float t = static_cast<float>(shot_time_);
+  ImGui::SetNextItemWidth(-1);
+  if (ImGui::SliderFloat("##shot time", &t, 0.f, static_cast<float>(std::max(end, 1e-3)), "%.2f s"))
+    shot_set_time(t);
+  if (path.keys.empty())
+    ImGui::TextDisabled("no keys: orbit in pane 3, then key the free camera");
+  else
+    ImGui::Text("t %.2f of %.2f s, frame %d of %d at %.0f fps", shot_time_, end,
+                static_cast<int>(std::floor(shot_time_ * path.fps + 1e-9)), path.frame_count(), path.fps);
+  static const std::pair<PathInterpolation, const char*> kinds[] = {{PathInterpolation::kSmooth, "smooth"},
+                                                                    {PathInterpolation::kLinear, "linear"},
+                                                                    {PathInterpolation::kStep, "step"}};
+  const char* current = "smooth";
+  for (const auto& [k, name] : kinds)
+    if (path.interpolation == k) current = name;
+  ImGui::SetNextItemWidth(120);
+  if (ImGui::BeginCombo("interpolation", current)) {
+    for (const auto& [k, name] : kinds)
+      if (ImGui::Selectable(name, path.interpolation == k)) shot_set_interpolation(k);
+    ImGui::EndCombo();
+  }
+  std::optional<size_t> go;
+  ImGui::BeginChild("keys", ImVec2(0, 6 * ImGui::GetTextLineHeightWithSpacing()), true);
+  for (size_t i = 0; i < path.keys.size(); ++i) {
+    const CameraKey& k = path.keys[i];
+    char label[160];
+    std::snprintf(label, sizeof label, "%zu   %.2f s   eye %.2f %.2f %.2f   fov %.0f°", i, k.t,
+                  k.pose.eye.x(), k.pose.eye.y(), k.pose.eye.z(), rad_to_deg(k.pose.fov_y));
+    ImGui::PushID(static_cast<int>(i));
+    if (ImGui::Selectable(label, shot_key_ == i)) go = i;
+    ImGui::PopID();
+  }
+  ImGui::EndChild();
+  if (go) shot_key_ = *go, shot_set_time(path.keys[*go].t);
+  if (shot_key_ && *shot_key_ < doc_->shot().keys.size()) {
+    const size_t i = *shot_key_;
+    float kt = static_cast<float>(doc_->shot().keys[i].t);
+    ImGui::SetNextItemWidth(120);
+    if (ImGui::DragFloat("key time", &kt, 0.01f, 0.f, 36000.f, "%.3f s"))
+      shot_move_key(i, kt, !ImGui::IsItemActivated());  // one drag = one undo step
+    ImGui::SameLine();
+    if (ImGui::Button("Delete key")) shot_delete_key(i);
+  }
+  if (ImGui::Button("Load path...")) open_file_dialog(BrowsePurpose::kOpenPath);
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip(
+        "Our keyframe .json, nerfstudio camera_path.json, SuperSplat settings/document .json, glTF");
+  ImGui::SameLine();
+  if (path.keys.empty()) ImGui::BeginDisabled();
+  if (ImGui::Button("Save keys...")) open_file_dialog(BrowsePurpose::kSavePath);
+  ImGui::SameLine();
+  if (ImGui::Button("Save nerfstudio...")) open_file_dialog(BrowsePurpose::kSaveNerfstudio);
+  if (path.keys.empty()) ImGui::EndDisabled();
+  if (locked) ImGui::EndDisabled();
+}
+
 void App::draw_status_bar() {
   const ImGuiViewport* vp = ImGui::GetMainViewport();
   const float hgt = ImGui::GetFrameHeightWithSpacing() + 6;
@@ -346,6 +424,12 @@ const char* dialog_title(BrowsePurpose p) {
       return "Export a turntable around the free view###file dialog";
     case BrowsePurpose::kReference:
       return "Reference image over panes 1 and 2###file dialog";
+    case BrowsePurpose::kOpenPath:
+      return "Load a camera path into the shot###file dialog";
+    case BrowsePurpose::kSavePath:
+      return "Save the shot as a keyframe file###file dialog";
+    case BrowsePurpose::kSaveNerfstudio:
+      return "Save the shot as a nerfstudio camera_path.json###file dialog";
   }
   return "###file dialog";
 }
@@ -362,6 +446,11 @@ const char* accept_label(BrowsePurpose p) {
       return "Export";
     case BrowsePurpose::kReference:
       return "Show";
+    case BrowsePurpose::kOpenPath:
+      return "Load";
+    case BrowsePurpose::kSavePath:
+    case BrowsePurpose::kSaveNerfstudio:
+      return "Save";
   }
   return "OK";
 }
@@ -405,8 +494,15 @@ void App::open_file_dialog(BrowsePurpose purpose) {
     case BrowsePurpose::kExport:
       d.browser.file_name = "turntable.mp4";
       break;
+    case BrowsePurpose::kSavePath:
+      d.browser.file_name = stem + "_shot.json";
+      break;
+    case BrowsePurpose::kSaveNerfstudio:
+      d.browser.file_name = "camera_path.json";
+      break;
     case BrowsePurpose::kOpen:
     case BrowsePurpose::kReference:
+    case BrowsePurpose::kOpenPath:
       break;
   }
   d.opacity = reference_opacity_;
@@ -483,6 +579,15 @@ void App::finish_file_dialog(const std::filesystem::path& path) {
       break;
     case BrowsePurpose::kReference:
       set_reference(s, d.opacity);
+      break;
+    case BrowsePurpose::kOpenPath:
+      shot_load(s);
+      break;
+    case BrowsePurpose::kSavePath:
+      shot_save(s, false);
+      break;
+    case BrowsePurpose::kSaveNerfstudio:
+      shot_save(s, true);
       break;
   }
 }

@@ -185,6 +185,8 @@ void ScriptRunner::run(const ScriptCommand& c) {
     if (std::abs(w[i] - c.number(1)) > c.number(2)) fail(c, text, 2);
   } else if (n.rfind("browse", 0) == 0 || n == "expect-browse") {
     run_browse(c);
+  } else if (n.rfind("shot-", 0) == 0 || n == "expect-keys" || n == "expect-shot-camera") {
+    run_shot(c);
   } else if (n == "quit")
     app_.quit_ = true;
   else
@@ -236,6 +238,63 @@ void ScriptRunner::run_browse(const ScriptCommand& c) {
     for (const std::string& h : have) text += " " + h;
     std::printf("expect-browse: %s\n", text.c_str());
     if (have != c.args) fail(c, text, 2);
+  } else {
+    throw InputError("command not handled");
+  }
+}
+
+// The Shot panel's commands: the same calls as its buttons, scrubber and key list.
+void ScriptRunner::run_shot(const ScriptCommand& c) {
+  const std::string& n = c.name;
+  const CameraPath& path = app_.doc_->shot();
+  auto key = [&](size_t i) {
+    const size_t k = static_cast<size_t>(c.integer(i));
+    if (k >= path.keys.size())
+      throw InputError("no key " + c.args[i] + " (the shot has " + std::to_string(path.keys.size()) + ")");
+    return k;
+  };
+  if (n == "shot-key")
+    app_.shot_add_key(c.args.empty() ? std::nullopt : std::optional<double>(c.number(0)));
+  else if (n == "shot-time")
+    app_.shot_set_time(c.number(0));
+  else if (n == "shot-move")
+    app_.shot_move_key(key(0), c.number(1));
+  else if (n == "shot-delete")
+    app_.shot_delete_key(key(0));
+  else if (n == "shot-play")
+    app_.shot_play(true);
+  else if (n == "shot-pause")
+    app_.shot_play(false);
+  else if (n == "shot-interpolation")
+    app_.shot_set_interpolation(c.args[0] == "linear" ? PathInterpolation::kLinear
+                                : c.args[0] == "step" ? PathInterpolation::kStep
+                                                      : PathInterpolation::kSmooth);
+  else if (n == "shot-load")
+    app_.shot_load(c.args[0]);
+  else if (n == "shot-save" || n == "shot-save-nerfstudio")
+    app_.shot_save(c.args[0], n == "shot-save-nerfstudio");
+  else if (n == "expect-keys") {
+    const size_t want = static_cast<size_t>(c.integer(0));
+    if (path.keys.size() != want)
+      fail(c, "expected " + std::to_string(want) + " keys, the shot has " + std::to_string(path.keys.size()),
+           2);
+  } else if (n == "expect-shot-camera") {
+    const size_t k = key(0);
+    if (!app_.shot_view()) {
+      fail(c, "panes 3 and 4 are not on the shot", 2);
+      return;
+    }
+    const Camera& have = app_.free_pane_.camera;
+    const Camera want = camera_at(path.keys[k].pose, have.width, have.height);
+    const double eye = (have.eye() - want.eye()).norm(), rot = (have.R - want.R).cwiseAbs().maxCoeff(),
+                 focal = std::abs(have.fx - want.fx) / want.fx;
+    char text[200];
+    std::snprintf(
+        text, sizeof text,
+        "pane 3's camera at %.4f s is key %zu's within %.3g (eye), %.3g (rotation), %.3g (focal length)",
+        app_.shot_time_, k, eye, rot, focal);
+    std::printf("expect-shot-camera: %s\n", text);
+    if (std::max({eye, rot, focal}) > c.number(1)) fail(c, text, 2);
   } else {
     throw InputError("command not handled");
   }

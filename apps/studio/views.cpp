@@ -12,8 +12,10 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
+#include "anamorph/project/shot.h"
 #include "anamorph/render/surface_pick.h"
 #include "anamorph/rig/preview.h"
+#include "anamorph/studio/shot_edit.h"
 #include "app.h"
 #include "script_runner.h"
 
@@ -94,23 +96,21 @@ void App::update_renders() {
   interactive_frame_ = preview;
   const Model& source = preview ? preview_ : doc_->model();
   const int downscale = preview ? std::max(1, options_.preview_downscale) : 1;
-  auto update = [&](PaneRender& p, const OrbitView& v, const OrbitParams& full_params, bool deform) {
-    OrbitParams params = full_params;
-    params.width = std::max(1, full_params.width / downscale);
-    params.height = std::max(1, full_params.height / downscale);
-    // B_k follows the camera's direction about each layer's own target (FieldView with the eye).
-    const FieldView fv(v, full_params);
+  // One pane: the field at view `fv`, drawn through `cam` (at the preview's size while interactive);
+  // display_width is the pane's full size.
+  auto update = [&](PaneRender& p, const FieldView& fv, const Camera& cam, int display_width, bool deform) {
     const bool identity = !deform || doc_->field().is_identity(fv);
-    const Eigen::Vector3d eye = *fv.eye;
+    const Eigen::Vector3d eye = fv.eye.value_or(Eigen::Vector3d::Zero());
     const uint64_t model_key = mix(
         identity
             ? 1
-            : mix(mix(mix(mix(mix(mix(7, doc_->field_revision()), v.azimuth), v.polar), eye.x()), eye.y()),
+            : mix(mix(mix(mix(mix(mix(7, doc_->field_revision()), fv.view.azimuth), fv.view.polar), eye.x()),
+                      eye.y()),
                   eye.z()),
         uint64_t(preview));
-    uint64_t draw_key =
-        mix(mix(mix(mix(model_key, v.azimuth), v.polar), params.radius), uint64_t(params.width));
-    draw_key = mix(mix(mix(draw_key, params.target.x()), params.target.y()), params.target.z());
+    uint64_t draw_key = mix(mix(mix(model_key, cam.fx), cam.cx), uint64_t(cam.width));
+    for (int k = 0; k < 9; ++k) draw_key = mix(draw_key, cam.R(k / 3, k % 3));
+    draw_key = mix(mix(mix(mix(draw_key, cam.t.x()), cam.t.y()), cam.t.z()), uint64_t(cam.height));
     try {
       if (preview && !p.preview) {
         p.preview_renderer = std::make_unique<Renderer>();
@@ -142,8 +142,8 @@ void App::update_renders() {
         p.drawn_key = ~0ull;
       }
       if (p.drawn_key != draw_key) {
-        p.camera = make_orbit_camera(v, params);
-        p.display_width = full_params.width;
+        p.camera = cam;
+        p.display_width = display_width;
         const auto t = Clock::now();
         dr.renderer().draw(p.camera);
         p.draw_ms = ms_since(t);
@@ -155,19 +155,58 @@ void App::update_renders() {
       p.uploaded_key = p.drawn_key = model_key;  // do not retry every frame
     }
   };
+  // An orbit camera: B_k follows the camera's direction about each layer's own target (FieldView with
+  // the eye); drawn at 1/downscale of its size while interactive.
+  auto orbit = [&](PaneRender& p, const OrbitView& v, const OrbitParams& full_params, bool deform) {
+    OrbitParams params = full_params;
+    params.width = std::max(1, full_params.width / downscale);
+    params.height = std::max(1, full_params.height / downscale);
+    Camera cam;
+    try {
+      cam = make_orbit_camera(v, params);
+    } catch (const Error& e) {
+      message(std::string("render: ") + e.what(), true);
+      return;
+    }
+    update(p, FieldView(v, full_params), cam, full_params.width, deform);
+  };
   const LayerView lv = layer_view_of(*doc_, free_view_, free_params_at(options_.rig_size));
-  update(layer_pane_, lv.view, lv.camera, true);
+  orbit(layer_pane_, lv.view, lv.camera, true);
+  const OrbitParams fp = free_params();
+  if (shot_view()) {
+    // Panes 3 and 4 fly along the shot: its camera at the shot time, the field evaluated for it as
+    // `anamorph shot` does (project/shot.h); the free orbit follows, for a hand orbit to start there.
+    try {
+      const CameraPose pose = doc_->shot().pose_at(shot_time_);
+      const Camera full = camera_at(pose, fp.width, fp.height);
+      const FieldView fv = shot_field_view(pose, full, framing_.target);
+      const Camera cam = downscale > 1 ? camera_at(pose, std::max(1, fp.width / downscale),
+                                                   std::max(1, fp.height / downscale))
+                                       : full;
+      const PoseOrbit o = orbit_of_pose(pose, (framing_.target - pose.eye).norm());
+      free_view_.azimuth = wrap_angle(o.view.azimuth);
+      free_view_.polar = std::clamp(o.view.polar, -1.55, 1.55);
+      free_target_ = o.target;
+      if (o.radius > 0) free_radius_scale_ = o.radius / framing_.radius;
+      share_free_ = false;
+      update(free_pane_, fv, cam, fp.width, true);
+      update(original_pane_, fv, cam, fp.width, false);
+    } catch (const Error& e) {
+      message(std::string("shot: ") + e.what(), true);
+      leave_shot_view();
+    }
+    return;
+  }
   // The free view often sits exactly at the layer's view (right after "new layer here"): then pane 3
   // shows pane 2's render instead of deforming and drawing the same thing again.
-  const OrbitParams fp = free_params();
   share_free_ = lv.view.azimuth == free_view_.azimuth && lv.view.polar == free_view_.polar &&
                 lv.camera.width == fp.width && lv.camera.height == fp.height &&
                 lv.camera.radius == fp.radius && lv.camera.fov_y == fp.fov_y && lv.camera.target == fp.target;
   if (!share_free_)
-    update(free_pane_, free_view_, fp, true);
+    orbit(free_pane_, free_view_, fp, true);
   else
     free_pane_.deform_ms = free_pane_.upload_ms = free_pane_.draw_ms = 0;
-  update(original_pane_, free_view_, fp, false);
+  orbit(original_pane_, free_view_, fp, false);
 }
 
 void App::draw_panes() {
@@ -484,9 +523,13 @@ void App::pick_part(const Eigen::Vector2d& px) {
   set_region(r);
 }
 
-void App::set_zoom(double radius_scale) { free_radius_scale_ = std::clamp(radius_scale, 0.02, 20.0); }
+void App::set_zoom(double radius_scale) {
+  leave_shot_view();
+  free_radius_scale_ = std::clamp(radius_scale, 0.02, 20.0);
+}
 
 bool App::frame_point(int pane, const Eigen::Vector2d& px) {
+  leave_shot_view();
   if (pane < 2 || pane > 4) {
     message("frame this: double-click in pane 2 (the layer's view), 3 or 4 (the free view)", true);
     return false;
@@ -529,6 +572,7 @@ bool App::frame_point(int pane, const Eigen::Vector2d& px) {
 }
 
 void App::frame_region() {
+  leave_shot_view();
   const auto l = doc_->selection().layer;
   if (!l) {
     message("frame region: no layer is selected", true);
@@ -552,6 +596,7 @@ void App::frame_region() {
 }
 
 void App::frame_all() {
+  leave_shot_view();
   free_target_ = framing_.target;
   free_radius_scale_ = 1.0;
   message("framed the whole model (its bulk: model/framing.h)");

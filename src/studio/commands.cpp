@@ -111,7 +111,11 @@ template <typename T, typename Access>
 class SetValue : public Command {
  public:
   SetValue(size_t index, T value, Change::Kind kind, std::string label, Access access, bool mergeable)
-      : index_(index), value_(std::move(value)), kind_(kind), label_(std::move(label)), access_(access),
+      : index_(index),
+        value_(std::move(value)),
+        kind_(kind),
+        label_(std::move(label)),
+        access_(access),
         mergeable_(mergeable) {}
   Change apply(Project& p) override {
     T& slot = access_(layer_at(p, index_, label_.c_str()));
@@ -202,7 +206,8 @@ class MoveHandle final : public Command {
   RigHandle& handle_at(Project& p) {
     Rig& rig = layer_at(p, index_, "move handle").rig;
     if (handle_ >= rig.handles.size())
-      throw InputError("move handle: layer " + std::to_string(index_) + " has no handle " + std::to_string(handle_));
+      throw InputError("move handle: layer " + std::to_string(index_) + " has no handle " +
+                       std::to_string(handle_));
     return rig.handles[handle_];
   }
   size_t index_, handle_;
@@ -249,7 +254,11 @@ class SetProjectField final : public Command {
  public:
   SetProjectField(T Project::*field, T value, Change::Kind kind, std::string label,
                   std::function<void(const Project&, const T&)> check = {})
-      : field_(field), value_(std::move(value)), kind_(kind), label_(std::move(label)), check_(std::move(check)) {}
+      : field_(field),
+        value_(std::move(value)),
+        kind_(kind),
+        label_(std::move(label)),
+        check_(std::move(check)) {}
   Change apply(Project& p) override {
     if (check_) check_(p, value_);
     before_ = p.*field_;
@@ -270,6 +279,32 @@ class SetProjectField final : public Command {
   std::function<void(const Project&, const T&)> check_;
 };
 
+class SetShot final : public Command {
+ public:
+  SetShot(CameraPath after, std::string label, bool mergeable)
+      : after_(std::move(after)), label_(std::move(label)), mergeable_(mergeable) {}
+  Change apply(Project&) override { return {Change::kShot, 0}; }
+  Change revert(Project&) override { return {Change::kShot, 0}; }
+  bool edits_shot() const override { return true; }
+  void apply_shot(CameraPath& shot) override {
+    before_ = shot;
+    shot = after_;
+  }
+  void revert_shot(CameraPath& shot) override { shot = before_; }
+  std::string label() const override { return label_; }
+  bool merge(const Command& next) override {
+    const auto* n = dynamic_cast<const SetShot*>(&next);
+    if (!mergeable_ || !n || !n->mergeable_ || n->label_ != label_) return false;
+    after_ = n->after_;  // before_ stays this command's
+    return true;
+  }
+
+ private:
+  CameraPath before_, after_;
+  std::string label_;
+  bool mergeable_;
+};
+
 }  // namespace
 
 std::unique_ptr<Command> make_replace_layers(std::vector<ProjectLayer> layers) {
@@ -281,16 +316,19 @@ std::unique_ptr<Command> make_add_layer(size_t index, ProjectLayer layer) {
   return std::make_unique<AddLayer>(index, std::move(layer));
 }
 std::unique_ptr<Command> make_remove_layer(size_t index) { return std::make_unique<RemoveLayer>(index); }
-std::unique_ptr<Command> make_move_layer(size_t from, size_t to) { return std::make_unique<MoveLayer>(from, to); }
-std::unique_ptr<Command> make_duplicate_layer(size_t index) { return std::make_unique<DuplicateLayer>(index); }
+std::unique_ptr<Command> make_move_layer(size_t from, size_t to) {
+  return std::make_unique<MoveLayer>(from, to);
+}
+std::unique_ptr<Command> make_duplicate_layer(size_t index) {
+  return std::make_unique<DuplicateLayer>(index);
+}
 std::unique_ptr<Command> make_rename_layer(size_t index, std::string name) {
   return std::make_unique<SetValue<std::string, NameAccess>>(index, std::move(name), Change::kParams,
-                                                              "rename layer", NameAccess{}, false);
+                                                             "rename layer", NameAccess{}, false);
 }
 std::unique_ptr<Command> make_set_layer_enabled(size_t index, bool enabled) {
-  return std::make_unique<SetValue<bool, EnabledAccess>>(index, enabled, Change::kParams,
-                                                         enabled ? "enable layer" : "disable layer",
-                                                         EnabledAccess{}, false);
+  return std::make_unique<SetValue<bool, EnabledAccess>>(
+      index, enabled, Change::kParams, enabled ? "enable layer" : "disable layer", EnabledAccess{}, false);
 }
 std::unique_ptr<Command> make_set_basis(size_t index, ViewBasis basis) {
   return std::make_unique<SetBasis>(index, basis, Change::kParams, "set widths", BasisAccess{}, true);
@@ -301,7 +339,8 @@ std::unique_ptr<Command> make_set_depth(size_t index, LayerDepth depth) {
 std::unique_ptr<Command> make_add_handle(size_t index, Rig after, std::string label) {
   return std::make_unique<ReplaceRig>(index, std::move(after), std::nullopt, std::move(label));
 }
-std::unique_ptr<Command> make_move_handle(size_t index, size_t handle, Eigen::Vector2d translation, double rotation) {
+std::unique_ptr<Command> make_move_handle(size_t index, size_t handle, Eigen::Vector2d translation,
+                                          double rotation) {
   return std::make_unique<MoveHandle>(index, handle, HandlePose{translation, rotation});
 }
 std::unique_ptr<Command> make_remove_handle(size_t index, size_t handle) {
@@ -310,12 +349,18 @@ std::unique_ptr<Command> make_remove_handle(size_t index, size_t handle) {
 
 std::unique_ptr<Command> make_set_up_axis(UpAxis up) {
   return std::make_unique<SetProjectField<UpAxis>>(
-      &Project::up, up, Change::kModelFrame, "set up axis " + up_axis_name(up), [](const Project& p, const UpAxis& to) {
+      &Project::up, up, Change::kModelFrame, "set up axis " + up_axis_name(up),
+      [](const Project& p, const UpAxis& to) {
         if (!p.layers.empty())
-          throw InputError("the up axis can only change before the first layer (layers are authored on the model "
-                           "as it stands): remove the layers first, or start a new project with the right axis");
+          throw InputError(
+              "the up axis can only change before the first layer (layers are authored on the model "
+              "as it stands): remove the layers first, or start a new project with the right axis");
         if (p.up == to) throw InputError("the model's up axis is already " + up_axis_name(to));
       });
+}
+
+std::unique_ptr<Command> make_set_shot(CameraPath after, std::string label, bool mergeable) {
+  return std::make_unique<SetShot>(std::move(after), std::move(label), mergeable);
 }
 
 }  // namespace anamorph::studio

@@ -140,8 +140,20 @@ void Document::save(const fs::path& path) {
   saved_pos_ = undo_pos_;
 }
 
+Change Document::apply(Command& command) {
+  if (!command.edits_shot()) return command.apply(project_);
+  command.apply_shot(shot_);
+  return {Change::kShot, 0};
+}
+
+Change Document::revert(Command& command) {
+  if (!command.edits_shot()) return command.revert(project_);
+  command.revert_shot(shot_);
+  return {Change::kShot, 0};
+}
+
 void Document::execute(std::unique_ptr<Command> command, bool merge) {
-  const Change change = command->apply(project_);  // throws: nothing changed
+  const Change change = apply(*command);  // throws: nothing changed
   if (merge && undo_pos_ > 0 && undo_pos_ == history_.size() && history_[undo_pos_ - 1]->merge(*command)) {
     if (saved_pos_ && *saved_pos_ == undo_pos_) saved_pos_.reset();  // the saved step itself changed
   } else {
@@ -155,14 +167,14 @@ void Document::execute(std::unique_ptr<Command> command, bool merge) {
 
 void Document::undo() {
   if (!can_undo()) return;
-  const Change change = history_[undo_pos_ - 1]->revert(project_);
+  const Change change = revert(*history_[undo_pos_ - 1]);
   --undo_pos_;
   sync(change);
 }
 
 void Document::redo() {
   if (!can_redo()) return;
-  const Change change = history_[undo_pos_]->apply(project_);
+  const Change change = apply(*history_[undo_pos_]);
   ++undo_pos_;
   sync(change);
 }
@@ -298,6 +310,10 @@ void Document::rebuild_field() {
 }
 
 void Document::sync(const Change& c) {
+  if (c.kind == Change::kShot) {
+    ++shot_revision_;
+    return;
+  }
   ++field_revision_;
   if (c.kind == Change::kModelFrame && project_.up != model_up_) {
     // Back to the file's frame, then up from the new axis (−y ↔ +y only flips signs: exact).

@@ -48,20 +48,29 @@ const char* browse_purpose_name(BrowsePurpose purpose) {
       return "export";
     case BrowsePurpose::kReference:
       return "reference";
+    case BrowsePurpose::kOpenPath:
+      return "shot-open";
+    case BrowsePurpose::kSavePath:
+      return "shot-save";
+    case BrowsePurpose::kSaveNerfstudio:
+      return "shot-nerfstudio";
   }
   return "?";
 }
 
 BrowsePurpose parse_browse_purpose(const std::string& name) {
   for (const BrowsePurpose p : {BrowsePurpose::kOpen, BrowsePurpose::kSaveProject, BrowsePurpose::kBake,
-                                BrowsePurpose::kExport, BrowsePurpose::kReference})
+                                BrowsePurpose::kExport, BrowsePurpose::kReference, BrowsePurpose::kOpenPath,
+                                BrowsePurpose::kSavePath, BrowsePurpose::kSaveNerfstudio})
     if (name == browse_purpose_name(p)) return p;
-  throw InputError("unknown file dialog '" + name + "' (open, save-as, bake, export or reference)");
+  throw InputError("unknown file dialog '" + name +
+                   "' (open, save-as, bake, export, reference, shot-open, shot-save or shot-nerfstudio)");
 }
 
 bool is_save_purpose(BrowsePurpose purpose) {
   return purpose == BrowsePurpose::kSaveProject || purpose == BrowsePurpose::kBake ||
-         purpose == BrowsePurpose::kExport;
+         purpose == BrowsePurpose::kExport || purpose == BrowsePurpose::kSavePath ||
+         purpose == BrowsePurpose::kSaveNerfstudio;
 }
 
 bool FileFilter::matches(const std::string& file_name) const {
@@ -101,6 +110,15 @@ std::vector<FileFilter> browse_filters(BrowsePurpose purpose, bool mesh_model) {
       return {{"Videos", {".mp4", ".gif"}}, {"MP4 video", {".mp4"}}, {"Animated GIF", {".gif"}}, all};
     case BrowsePurpose::kReference:
       return {{"Images", {".png", ".jpg", ".jpeg"}}, all};
+    case BrowsePurpose::kOpenPath:
+      return {{"Camera paths", {".json", ".gltf", ".glb"}},
+              {"JSON paths", {".json"}},
+              {"glTF", {".gltf", ".glb"}},
+              all};
+    case BrowsePurpose::kSavePath:
+      return {{"Keyframe files", {".json"}}, all};
+    case BrowsePurpose::kSaveNerfstudio:
+      return {{"nerfstudio camera paths", {".json"}}, all};
   }
   return {all};
 }

@@ -73,6 +73,18 @@ const std::map<std::string, Arity>& commands() {
       {"browse-hidden", {1, 1, -1, -1}},
       {"browse-cancel", {0, 0, -1, -1}},
       {"expect-browse", {0, 10000, -1, -1}},
+      {"shot-key", {0, 1, 0, 1}},
+      {"shot-time", {1, 1, 0, 1}},
+      {"shot-move", {2, 2, 0, 2}},
+      {"shot-delete", {1, 1, 0, 1}},
+      {"shot-play", {0, 0, -1, -1}},
+      {"shot-pause", {0, 0, -1, -1}},
+      {"shot-interpolation", {1, 1, -1, -1}},
+      {"shot-load", {1, 1, -1, -1}},
+      {"shot-save", {1, 1, -1, -1}},
+      {"shot-save-nerfstudio", {1, 1, -1, -1}},
+      {"expect-keys", {1, 1, 0, 1}},
+      {"expect-shot-camera", {2, 2, 0, 2}},
   };
   return table;
 }
@@ -158,6 +170,9 @@ std::vector<ScriptCommand> parse_script(const std::string& text, const std::stri
         fail(what, line, e.what());
       }
     }
+    if (c.name == "shot-interpolation" && c.args[0] != "smooth" && c.args[0] != "linear" &&
+        c.args[0] != "step")
+      fail(what, line, "shot-interpolation takes smooth, linear or step, got '" + c.args[0] + "'");
     if ((c.name == "browse-confirm" && c.args[0] != "yes" && c.args[0] != "no") ||
         (c.name == "browse-hidden" && c.args[0] != "on" && c.args[0] != "off"))
       fail(what, line,

@@ -1,6 +1,6 @@
 anamorph_test(studio
   SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_document.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_session_files.cpp
-          ${CMAKE_CURRENT_SOURCE_DIR}/test_file_browser.cpp
+          ${CMAKE_CURRENT_SOURCE_DIR}/test_file_browser.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_shot_edit.cpp
   DEPS anamorph::studio_doc anamorph::project anamorph::io)
 
 # The app in a real window under Xvfb (skipped, return code 77, when xvfb-run is missing).

@@ -300,7 +300,8 @@ TEST(FileBrowser, ScriptCommandsAreChecked) {
                "browse-filter 1\nbrowse-hidden on\nexpect-browse\nexpect-browse a/ b.ply\nbrowse-cancel\n"),
       "");
   EXPECT_EQ(error_of("browse print"),
-            "t, line 1: unknown file dialog 'print' (open, save-as, bake, export or reference)");
+            "t, line 1: unknown file dialog 'print' (open, save-as, bake, export, reference, shot-open, "
+            "shot-save or shot-nerfstudio)");
   EXPECT_EQ(error_of("browse open 3"), "t, line 1: browse open takes no second argument");
   EXPECT_EQ(error_of("browse export 2.5"), "script, line 1: browse: '2.5' is not an index ≥ 0");
   EXPECT_EQ(error_of("browse-confirm maybe"), "t, line 1: browse-confirm takes yes or no, got 'maybe'");

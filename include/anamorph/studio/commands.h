@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "anamorph/anim/camera_path.h"
 #include "anamorph/model/up_axis.h"
 #include "anamorph/project/project.h"
 
@@ -24,6 +25,7 @@ struct Change {
     kLayer,       // the rig of `layer` (mesh, handles, weights): new warp
     kStructure,   // layers inserted, removed or reordered: rebuild everything
     kModelFrame,  // the model's up axis: turn the model, rebuild everything
+    kShot,        // the document's shot (its camera path): the field is untouched
   };
   Kind kind = kStructure;
   size_t layer = 0;
@@ -40,6 +42,12 @@ class Command {
   // Continuous edits (a drag, a slider) merge into one undo step: returns true when `next` (already
   // applied) was folded into this command, which then reverts to this command's original state.
   virtual bool merge(const Command& next) { return false; }
+  // A command on the document's shot (the Shot panel's camera path) instead of the project says so
+  // here; the document then calls apply_shot / revert_shot with its shot (apply / revert, which such a
+  // command implements as doing nothing, are not called).
+  virtual bool edits_shot() const { return false; }
+  virtual void apply_shot(CameraPath& shot) {}
+  virtual void revert_shot(CameraPath& shot) {}
 };
 
 // Inserts `layer` at `index` (index = layer count appends).
@@ -68,5 +76,9 @@ std::unique_ptr<Command> make_remove_handle(size_t index, size_t handle);
 // Sets the up axis of the project's model file (the document turns the model). Only before the first
 // layer: layers are authored on the model as it stands, so with layers apply throws InputError.
 std::unique_ptr<Command> make_set_up_axis(UpAxis up);
+// Replaces the document's shot by `after` (a key added, moved or deleted, a path loaded, the
+// interpolation changed: see anamorph/studio/shot_edit.h); undo restores the shot as it was. With
+// `mergeable`, consecutive calls with the same label merge (dragging a key's time is one undo step).
+std::unique_ptr<Command> make_set_shot(CameraPath after, std::string label, bool mergeable = false);
 
 }  // namespace anamorph::studio

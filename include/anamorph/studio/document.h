@@ -136,6 +136,12 @@ class Document {
   // The index of the handle whose rest position is within 0.5 px of `point` after add.
   static size_t handle_at(const Rig& rig, const Eigen::Vector2d& point);
 
+  // The shot the Shot panel edits: a camera path (no keys at first), changed only through commands
+  // (make_set_shot), so undo/redo cover it. It lives with the document, not in the project file (the
+  // Shot panel saves it as a path file).
+  const CameraPath& shot() const { return shot_; }
+  uint64_t shot_revision() const { return shot_revision_; }  // bumped whenever the shot changes
+
   Selection& selection() { return selection_; }
   const Selection& selection() const { return selection_; }
 
@@ -143,6 +149,8 @@ class Document {
   void deformed(const FieldView& v, Model& out) const;
 
  private:
+  Change apply(Command& command);  // on the project, or on the shot for a shot command
+  Change revert(Command& command);
   void sync(const Change& change);
   void rebuild_field();
   void clamp_selection();
@@ -158,6 +166,8 @@ class Document {
   uint64_t field_revision_ = 0;
   UpAxis model_up_ = UpAxis::kPlusY;  // the up axis model_ was turned from (follows project_.up)
   uint64_t model_revision_ = 0;
+  CameraPath shot_;
+  uint64_t shot_revision_ = 0;
   std::vector<std::unique_ptr<Command>> history_;
   size_t undo_pos_ = 0;                  // commands [0, undo_pos_) are applied
   std::optional<size_t> saved_pos_ = 0;  // undo_pos_ at the last save; nullopt: unreachable

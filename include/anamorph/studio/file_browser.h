@@ -18,16 +18,20 @@ namespace anamorph::studio {
 
 // What the dialog is for; it decides the filters and whether the name may be new.
 enum class BrowsePurpose {
-  kOpen,         // a model (every format we read) or a project; built-in names (demo, demo-mesh) too
-  kSaveProject,  // a project file (.anamorph.json)
-  kBake,         // a model file the deformed model can be written to (splat or mesh formats)
-  kExport,       // a turntable: .mp4, .gif, or a folder of numbered PNGs
-  kReference,    // a reference image (.png, .jpg)
+  kOpen,            // a model (every format we read) or a project; built-in names (demo, demo-mesh) too
+  kSaveProject,     // a project file (.anamorph.json)
+  kBake,            // a model file the deformed model can be written to (splat or mesh formats)
+  kExport,          // a turntable: .mp4, .gif, or a folder of numbered PNGs
+  kReference,       // a reference image (.png, .jpg)
+  kOpenPath,        // a camera path for the Shot panel (.json: ours, nerfstudio, SuperSplat; .gltf, .glb)
+  kSavePath,        // the shot as our keyframe file (.json)
+  kSaveNerfstudio,  // the shot as a nerfstudio camera_path.json
 };
-const char* browse_purpose_name(BrowsePurpose purpose);  // "open", "save-as", "bake", "export", "reference"
+// "open", "save-as", "bake", "export", "reference", "shot-open", "shot-save", "shot-nerfstudio"
+const char* browse_purpose_name(BrowsePurpose purpose);
 // Parses the names above; throws InputError listing them.
 BrowsePurpose parse_browse_purpose(const std::string& name);
-bool is_save_purpose(BrowsePurpose purpose);  // the name may be new (save as, bake, export)
+bool is_save_purpose(BrowsePurpose purpose);  // the name may be new (save as, bake, export, shot saves)
 
 struct FileFilter {
   std::string label;                  // "Models and projects"

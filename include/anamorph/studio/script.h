@@ -56,6 +56,17 @@
 //   browse-cancel                 close the dialog without an answer
 //   expect-browse [ENTRY ...]     fail (exit code 2) unless the dialog lists exactly these entries, in
 //                                 this order (folders with a trailing '/'); none: an empty folder
+//   shot-key [T]                  the Shot panel's "key the free camera" at T s (default: the shot time)
+//   shot-time T                   scrub to T s: panes 3 and 4 fly to the shot's camera there
+//   shot-move I T | shot-delete I move key I to T s / delete it
+//   shot-play | shot-pause        play (one shot frame per UI frame in a script) / pause
+//   shot-interpolation smooth|linear|step
+//   shot-load FILE                load a camera path (any format read_camera_path reads) as the shot
+//   shot-save FILE | shot-save-nerfstudio FILE    save the shot as our keyframe file / camera_path.json
+//   expect-keys N                 fail (exit code 2) unless the shot has N keys
+//   expect-shot-camera I TOL      fail (exit code 2) unless panes 3 and 4 show the shot and pane 3's
+//                                 camera is key I's (eye distance, rotation entries, relative focal
+//                                 length all within TOL)
 //   wait N                        idle for N frames
 //   quit
 #pragma once

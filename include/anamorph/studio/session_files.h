@@ -53,7 +53,7 @@ class RecentFiles {
  public:
   explicit RecentFiles(std::filesystem::path file, size_t capacity = 10);
   void load();
-  void save() const;  // atomic; creates the folder
+  void save() const;                          // atomic; creates the folder
   void add(const std::string& path_or_name);  // absolute paths for files, built-in names as they are
   void remove(const std::string& path);
   const std::vector<std::string>& entries() const { return entries_; }
