@@ -246,6 +246,11 @@ void App::shot_play(bool play) {
     return;
   }
   if (play && shot_time_ >= shot_end(doc_->shot())) shot_time_ = 0;  // from the start again
+  if (!play && shot_playing_) {
+    char text[64];
+    std::snprintf(text, sizeof text, "shot paused at %.4f s", shot_time_);
+    message(text);
+  }
   shot_playing_ = play;
   if (play) shot_view_ = true, shot_clock_ = Clock::now(), shot_clock_time_ = shot_time_;
 }

@@ -17,6 +17,7 @@
 #include <string>
 #include <thread>
 
+#include "anamorph/anim/camera_path_io.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/field_view.h"
 #include "anamorph/io/image_io.h"
@@ -757,6 +758,129 @@ quit
   check(asked > 500, "the overwrite question shows (" + std::to_string(asked) + " px differ)");
 }
 
+// The Shot panel on the saved project: key the free camera at 0 s (20°, 10°) and at 2 s (60°, 5°,
+// zoomed in); scrubbing to a key's time puts panes 3 and 4 on that key's camera (the script's
+// expect-shot-camera reads pane 3's camera back: exactly the key's) and pane 3 shows what it showed when
+// the key was made, with the field live (pane 3 differs from the undeformed pane 4 there); halfway it
+// shows neither; undo/redo cover the keys; the keyframe file and nerfstudio camera_path.json it saves
+// read back with the keys' cameras; the loaded keyframe file flies pane 3 to the same picture; playing
+// the nerfstudio path moves along it.
+template <class RunSession>
+void check_shot_panel(RunSession& run_session, const fs::path& dir) {
+  std::ofstream(dir / "session_shot.txt") << R"(# the Shot panel
+open out.anamorph.json
+view 20 10
+shot-key 0
+screenshot pane3 shot_k0.png
+view 60 5
+zoom 0.8
+shot-key 2
+screenshot pane3 shot_k1.png
+expect-keys 2
+shot-time 1
+screenshot pane3 shot_mid.png
+shot-time 0
+expect-shot-camera 0 1e-12
+screenshot pane3 shot_t0.png
+screenshot pane4 shot_t0_original.png
+shot-time 2
+expect-shot-camera 1 1e-12
+screenshot pane3 shot_t2.png
+undo
+expect-keys 1
+redo
+expect-keys 2
+shot-save shot.json
+shot-save-nerfstudio camera_path.json
+shot-delete 0
+expect-keys 1
+undo
+expect-keys 2
+shot-delete 0
+shot-load shot.json
+expect-keys 2
+shot-time 2
+screenshot pane3 shot_loaded_t2.png
+shot-load camera_path.json
+expect-keys 49
+shot-time 0
+shot-play
+wait 12
+shot-pause
+screenshot pane3 shot_played.png
+view 30 10
+wait 1
+quit
+)";
+  const int rc = run_session("session_shot.txt", "log_shot.txt", "");
+  std::ifstream log(dir / "log_shot.txt");
+  std::stringstream ls;
+  ls << log.rdbuf();
+  std::printf("---- log of the shot session ----\n%s--------------------\n", ls.str().c_str());
+  check(rc == 0,
+        "the shot session (key, scrub, expect-shot-camera at both keys, undo/redo, save, load, play) exits "
+        "with 0");
+  if (rc != 0) return;
+  auto count_diff = [](const Image& a, const Image& b, int tol) {
+    size_t n = 0;
+    if (a.width != b.width || a.height != b.height) return static_cast<size_t>(a.width) * a.height + 1;
+    for (int y = 0; y < a.height; ++y)
+      for (int x = 0; x < a.width; ++x) n += differs(a, b, x, y, tol);
+    return n;
+  };
+  const Image k0 = read_image(dir / "shot_k0.png"), k1 = read_image(dir / "shot_k1.png"),
+              mid = read_image(dir / "shot_mid.png"), t0 = read_image(dir / "shot_t0.png"),
+              t2 = read_image(dir / "shot_t2.png"), t0_orig = read_image(dir / "shot_t0_original.png");
+  const size_t d0 = count_diff(t0, k0, 2), d2 = count_diff(t2, k1, 2), m0 = count_diff(mid, k0, 24),
+               m1 = count_diff(mid, k1, 24), live = count_diff(t0, t0_orig, 24);
+  std::printf(
+      "shot: at 0 s %zu px differ from key 0's picture, at 2 s %zu from key 1's; halfway %zu / %zu "
+      "px from them; pane 3 vs pane 4 at 0 s: %zu px\n",
+      d0, d2, m0, m1, live);
+  check(d0 == 0 && d2 == 0, "scrubbing to a key's time shows pane 3 as it was when the key was made");
+  check(m0 > 1000 && m1 > 1000, "halfway between the keys pane 3 shows another camera");
+  check(live > 300, "the field is live along the shot (pane 3 deformed, pane 4 not)");
+  try {
+    const Project p = load_project(dir / "out.anamorph.json");
+    // The free view after open is the layer's camera (made at the default framing); zoom 0.8 is 0.8 of
+    // that framing's radius.
+    OrbitParams near = p.layers.at(0).rig.camera;
+    near.radius *= 0.8;
+    const Camera want0 = make_orbit_camera({deg_to_rad(20.0), deg_to_rad(10.0)}, p.layers[0].rig.camera),
+                 want1 = make_orbit_camera({deg_to_rad(60.0), deg_to_rad(5.0)}, near);
+    auto off = [](const Camera& a, const Camera& b) {
+      return std::max(
+          {(a.eye() - b.eye()).norm(), (a.R - b.R).cwiseAbs().maxCoeff(), std::abs(a.fx - b.fx) / b.fx});
+    };
+    const CameraPath ours = read_camera_path(dir / "shot.json");
+    const bool keys_ok = ours.keys.size() == 2 && ours.keys[0].t == 0 && ours.keys[1].t == 2;
+    const double e0 = keys_ok ? off(camera_at(ours.keys[0].pose, 400, 400), want0) : 1,
+                 e1 = keys_ok ? off(camera_at(ours.keys[1].pose, 400, 400), want1) : 1;
+    std::printf("shot.json: keys' cameras within %.3g and %.3g of the free cameras keyed\n", e0, e1);
+    check(keys_ok && e0 < 1e-9 && e1 < 1e-9, "the saved keyframe file holds the two keyed cameras");
+    const CameraPath ns = read_camera_path(dir / "camera_path.json");
+    const bool ns_ok = detect_camera_path_format(dir / "camera_path.json") == CameraPathFormat::kNerfstudio &&
+                       ns.keys.size() == 49;
+    const double n0 = ns_ok ? off(camera_at(ns.pose_at(0), 400, 400), want0) : 1,
+                 n1 = ns_ok ? off(camera_at(ns.pose_at(2), 400, 400), want1) : 1;
+    std::printf("camera_path.json: %zu frames, first and last cameras within %.3g and %.3g\n", ns.keys.size(),
+                n0, n1);
+    check(ns_ok && n0 < 1e-6 && n1 < 1e-6,
+          "the saved nerfstudio camera_path.json reads back with the keys' cameras");
+  } catch (const Error& e) {
+    check(false, std::string("reading the saved shot: ") + e.what());
+  }
+  const size_t dl = count_diff(read_image(dir / "shot_loaded_t2.png"), k1, 2);
+  check(dl < 200,
+        "the loaded keyframe file flies pane 3 to key 1's picture (" + std::to_string(dl) + " px differ)");
+  const std::string key = "shot paused at ";
+  const size_t at = ls.str().find(key);
+  const double paused = at == std::string::npos ? -1 : std::atof(ls.str().c_str() + at + key.size());
+  const size_t moved = count_diff(read_image(dir / "shot_played.png"), t0, 24);
+  std::printf("playback paused at %.4f s; pane 3 then differs from 0 s in %zu px\n", paused, moved);
+  check(paused > 0.3 && paused < 1.0 && moved > 1000, "play moves the panes along the loaded path");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -972,6 +1096,7 @@ quit
           "undo turns it back (" + std::to_string(back_diff) + " px differ)");
     check(load_project(dir / "up.anamorph.json").up == UpAxis::kMinusY, "the saved project records up -y");
     check_file_browser(run_session, dir);
+    check_shot_panel(run_session, dir);
     check_regions_and_framing(run_session, dir);
     check_inside_scene(run_session, dir);
     check_real_capture(run_session, dir);
