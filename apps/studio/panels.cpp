@@ -270,8 +270,10 @@ void App::draw_shot_panel() {
   const double end = shot_end(path);
   float t = static_cast<float>(shot_time_);
   ImGui::SetNextItemWidth(-1);
-  if (ImGui::SliderFloat("##shot time", &t, 0.f, static_cast<float>(std::max(end, 1e-3)), "%.2f s"))
+  if (ImGui::SliderFloat("##shot time", &t, 0.f, static_cast<float>(std::max(end, 1e-3)), "%.2f s")) {
+    if (shot_playing_) shot_play(false);  // scrubbing takes the time over
     shot_set_time(t);
+  }
   if (path.keys.empty())
     ImGui::TextDisabled("no keys: orbit in pane 3, then key the free camera");
   else
@@ -301,7 +303,11 @@ void App::draw_shot_panel() {
     ImGui::PopID();
   }
   ImGui::EndChild();
-  if (go) shot_key_ = *go, shot_set_time(path.keys[*go].t);
+  if (go) {
+    if (shot_playing_) shot_play(false);
+    shot_key_ = *go;
+    shot_set_time(path.keys[*go].t);
+  }
   if (shot_key_ && *shot_key_ < doc_->shot().keys.size()) {
     const size_t i = *shot_key_;
     float kt = static_cast<float>(doc_->shot().keys[i].t);
