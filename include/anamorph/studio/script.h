@@ -40,6 +40,33 @@
 //   expect-target X Y Z TOL       fail (exit code 2) unless the free view's orbit target is within TOL
 //   expect-weight I W TOL         fail (exit code 2) unless layer I's B_k at the free camera (its
 //                                 direction about the layer's target) is within TOL of W
+//   browse open|save-as|bake|export|reference [N]   open that file dialog (File > Open, Save as,
+//                                 Bake, Export turntable, View > Reference image) in the folder it was
+//                                 last left in, else the project's, else the current one; N: export's
+//                                 frames, reference's opacity
+//   browse-cd DIR                 the dialog's path field: go to DIR (relative to the folder shown,
+//                                 "..", "~/…" or absolute); a folder that cannot be read fails the line
+//   browse-pick NAME              as a double-click on NAME in the list (save dialogs: NAME typed in the
+//                                 file name field, then Save): a folder is entered, a file taken; an
+//                                 error (no such file, a foreign format) fails the line
+//   browse-here                   export's "frames into this folder"
+//   browse-confirm yes|no         answer the dialog's "replace it?" question
+//   browse-filter I               the dialog's format filter I (0: the dialog's default, last: all files)
+//   browse-hidden on|off          show hidden entries
+//   browse-cancel                 close the dialog without an answer
+//   expect-browse [ENTRY ...]     fail (exit code 2) unless the dialog lists exactly these entries, in
+//                                 this order (folders with a trailing '/'); none: an empty folder
+//   shot-key [T]                  the Shot panel's "key the free camera" at T s (default: the shot time)
+//   shot-time T                   scrub to T s: panes 3 and 4 fly to the shot's camera there
+//   shot-move I T | shot-delete I move key I to T s / delete it
+//   shot-play | shot-pause        play (one shot frame per UI frame in a script) / pause
+//   shot-interpolation smooth|linear|step
+//   shot-load FILE                load a camera path (any format read_camera_path reads) as the shot
+//   shot-save FILE | shot-save-nerfstudio FILE    save the shot as our keyframe file / camera_path.json
+//   expect-keys N                 fail (exit code 2) unless the shot has N keys
+//   expect-shot-camera I TOL      fail (exit code 2) unless panes 3 and 4 show the shot and pane 3's
+//                                 camera is key I's (eye distance, rotation entries, relative focal
+//                                 length all within TOL)
 //   wait N                        idle for N frames
 //   quit
 #pragma once
