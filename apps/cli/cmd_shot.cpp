@@ -12,6 +12,7 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
+#include "anamorph/io/shot_gltf.h"
 #include "anamorph/io/video_io.h"
 #include "anamorph/model/framing.h"
 #include "anamorph/project/shot.h"
@@ -77,24 +78,27 @@ void run_shot(const ShotArgs& a) {
   if (!a.bake.empty()) {
     const std::string ext = bake_extension(a, s.model);
     ensure_folder(a.bake, "--bake");
-    ShotMeshFrames mesh_frames;  // the per-frame vertex cache an animated shot.glb is written from
+    // A mesh model's shot also goes into one animated DIR/shot.glb (the camera and its animation, the
+    // deformation as a per-frame vertex cache; io/shot_gltf.h), with the shot's own frame numbers.
+    const bool glb = s.model.has_meshes() && frames.size() <= kMaxShotGlbFrames;
+    if (s.model.has_meshes() && !glb)
+      std::fprintf(stderr, "anamorph: note: shot.glb holds at most %zu frames; not written\n",
+                   kMaxShotGlbFrames);
+    std::unique_ptr<ShotGlbWriter> glb_writer;
+    if (glb)
+      glb_writer = std::make_unique<ShotGlbWriter>(
+          fs::path(a.bake) / "shot.glb", s.model.meshes,
+          ShotGlbOptions{.fps = path.fps, .first_frame = static_cast<size_t>(range.first)});
     Progress progress("bake", frames.size());
     for (size_t i = 0; i < frames.size(); ++i) {
       Model deformed = deform_model(s.field, frames[i].view, s.model);
-      if (!deformed.meshes.empty()) {
-        mesh_frames.numbers.push_back(frames[i].number);
-        mesh_frames.times.push_back(frames[i].t);
-        mesh_frames.cameras.push_back(frames[i].camera);
-        mesh_frames.meshes.push_back(deformed.meshes);
-      }
+      if (glb_writer) glb_writer->add_frame(frames[i].camera, deformed.meshes);  // Y-up, as the cameras
       from_y_up(deformed, s.project.up);  // back to the file's own frame
       save_model(shot_frame_file(a.bake, "frame", frames[i].number, ext, digits), deformed);
       progress.step(i + 1);
     }
     progress.finish();
-    // Hook for the animated shot.glb of a mesh model (the camera and its animation, the deformation as
-    // a per-frame vertex cache): it is written from mesh_frames into a.bake + "shot.glb" here.
-    static_cast<void>(mesh_frames);
+    if (glb_writer) glb_writer->finish();
     std::printf("baked %zu frames (%d:%d) to %s\n", frames.size(), range.first, range.last, a.bake.c_str());
   }
   if (a.out.empty()) return;

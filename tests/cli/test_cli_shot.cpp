@@ -191,6 +191,8 @@ TEST_F(CliShot, BakeWritesNumberedDeformedModels) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(fs::exists(path("bake/frame_0000.obj")));
   EXPECT_TRUE(fs::exists(path("bake/frame_0001.obj")));
+  // The mesh's shot also as one animated glTF (io/shot_gltf.h's tests check its content).
+  EXPECT_TRUE(fs::exists(path("bake/shot.glb")));
   int models = 0;  // (an OBJ may come with its .mtl)
   for (const auto& e : fs::directory_iterator(path("bake"))) models += e.path().extension() == ".obj";
   EXPECT_EQ(models, 2);
@@ -285,6 +287,7 @@ TEST_F(CliShot, SplatsBakeToPlyAndSpz) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(fs::exists(path("ply/frame_0001.ply")));
   EXPECT_TRUE(fs::exists(path("ply/frame_0002.ply")));
+  EXPECT_FALSE(fs::exists(path("ply/shot.glb")));  // splats: no shot.glb
   r = run("shot " + proj + " --path " + path("p.json") + " --frames 0 --bake " + path("spz/") +
           " --bake-format spz");
   ASSERT_EQ(r.code, 0) << r.out;

@@ -78,13 +78,4 @@ int shot_frame_digits(int frame_count);
 std::string shot_frame_file(const std::string& dir, const std::string& stem, int number,
                             const std::string& ext, int digits = 4);
 
-// The per-frame mesh vertices and cameras of a baked shot: what an animated shot.glb is written from
-// (the camera and its animation, the deformation as a per-frame vertex cache).
-struct ShotMeshFrames {
-  std::vector<int> numbers;                  // the shot's frame numbers
-  std::vector<double> times;                 // seconds
-  std::vector<Camera> cameras;               // each frame's camera, Y-up world
-  std::vector<std::vector<TriMesh>> meshes;  // [frame][mesh]: the model's meshes as deformed, Y-up
-};
-
 }  // namespace anamorph
