@@ -30,6 +30,6 @@ endif()
 # `anamorph shot` (camera paths): its own binary, so the shot tests run alone.
 if(TARGET anamorph)
   anamorph_test(cli_shot SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_shot.cpp DEPS anamorph::io anamorph::project nlohmann_json::nlohmann_json)
-  target_compile_definitions(test_cli_shot PRIVATE ANAMORPH_CLI="$<TARGET_FILE:anamorph>")
+  target_compile_definitions(test_cli_shot PRIVATE ANAMORPH_CLI="$<TARGET_FILE:anamorph>" ANAMORPH_NODE="${ANAMORPH_NODE_PATH}")
   add_dependencies(test_cli_shot anamorph)
 endif()

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "../gltf/gltf_check.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
@@ -208,6 +209,8 @@ TEST_F(CliShot, BakeWritesNumberedDeformedModels) {
   r = run("shot " + proj + " --path " + p + " --frames 0:0 --bake " + path("bad/") + " --bake-format spz");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("--bake-format spz: a mesh model bakes to"), std::string::npos) << r.out;
+  // The shot.glb passes the Khronos validator (skips where node or the validator is missing).
+  EXPECT_GLTF_VALID(path("bake/shot.glb"));
 }
 
 TEST_F(CliShot, BadPathsAreOneLineAndWriteNothing) {
