@@ -20,6 +20,12 @@ if(TARGET anamorph)
     add_test(NAME web_export COMMAND sh -c "echo 'web_export: SKIP: node is not installed (scripts/packages-test.txt: nodejs)'; test \"\${ANAMORPH_REQUIRE_ALL:-}\" = 1 && exit 1; exit 77")
   endif()
   set_tests_properties(web_export PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800)
+  # A camera path in the page (export-web --path) against `anamorph shot` (tests/web/test_web_shot.mjs).
+  if(ANAMORPH_NODE)
+    add_test(NAME web_shot COMMAND ${ANAMORPH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/test_web_shot.mjs
+             --anamorph $<TARGET_FILE:anamorph> --web ${PROJECT_SOURCE_DIR}/web --work ${CMAKE_CURRENT_BINARY_DIR}/web_shot)
+    set_tests_properties(web_shot PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200)
+  endif()
 endif()
 # The documents against the code (scripts/check-docs.py): links and anchors, repository paths and
 # Type::member names in README.md and docs/*.md exist, and docs/cli.md (docs/studio.md) lists exactly

@@ -1,5 +1,6 @@
-// `anamorph export-web PROJECT -o DIR [--force] [--format ply|spz] [--size WxH] [--web-dir DIR]`: a
-// self-contained web folder in which the project's view-dependent field stays live (project/web_export.h).
+// `anamorph export-web PROJECT -o DIR [--force] [--format ply|spz] [--size WxH] [--path PATH] [--web-dir
+// DIR]`: a self-contained web folder in which the project's view-dependent field stays live
+// (project/web_export.h).
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <cstdlib>
@@ -23,6 +24,7 @@ struct ExportWebArgs {
   std::string format = "spz";
   std::string size = "800x800";
   std::string web_dir;
+  std::string path;  // a camera path for the page's play button and scrubber
 };
 
 void run_export_web(const ExportWebArgs& a) {
@@ -30,6 +32,7 @@ void run_export_web(const ExportWebArgs& a) {
   o.force = a.force;
   o.format = a.format == "spz" ? WebModelFormat::kSpz : WebModelFormat::kPly;
   std::tie(o.width, o.height) = parse_size(a.size);
+  o.camera_path = a.path;
   WebExportInputs in;
   in.project_path = a.project;
   in.field_glsl = field_glsl();
@@ -62,6 +65,10 @@ void add_export_web_command(CLI::App& app) {
   cmd->add_option("--web-dir", a->web_dir,
                   "The web/ folder with the player and node_modules (default: $ANAMORPH_WEB_DIR, "
                   "else the source tree's)");
+  cmd->add_option(
+      "--path", a->path,
+      "A camera path (our keyframe file, nerfstudio camera_path.json, SuperSplat settings/document, "
+      "glTF camera animation): the page gets play/pause and a scrubber along it (docs/shots.md)");
   cmd->callback([a] { run_export_web(*a); });
 }
 

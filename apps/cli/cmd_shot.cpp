@@ -28,6 +28,7 @@ namespace fs = std::filesystem;
 
 struct ShotArgs {
   std::string project, path, out, frames, size, blend, field = "auto", up, bake, bake_format;
+  std::string background = "1,1,1";
   std::optional<double> fps;
   bool side_by_side = false;
 };
@@ -64,6 +65,8 @@ void run_shot(const ShotArgs& a) {
     s.field.set_options(fo);
   }
   if (!a.out.empty()) video_kind_for(a.out);  // a bad output name is refused before any work
+  RenderOptions ro;
+  ro.background = parse_color(a.background);  // and a bad colour
   ShotPathOptions po{.up = s.project.up, .fps = a.fps};
   if (!a.size.empty()) std::tie(po.width, po.height) = parse_size(a.size);
   const ShotSetup setup = read_shot_path(a.path, s.model, po);
@@ -107,8 +110,8 @@ void run_shot(const ShotArgs& a) {
   Progress progress("shot", frames.size());
   for (size_t i = 0; i < frames.size(); ++i) {
     const ShotFrame& f = frames[i];
-    Image image = dr.render(s.field, f.view, f.camera).rgba;
-    if (a.side_by_side) image = hconcat({dr.render_rest(f.camera).rgba, image});
+    Image image = dr.render(s.field, f.view, f.camera, ro).rgba;
+    if (a.side_by_side) image = hconcat({dr.render_rest(f.camera, ro).rgba, image});
     if (folder)
       write_image(shot_frame_file(a.out, "frame", f.number, ".png", digits), image);
     else
@@ -139,6 +142,7 @@ void add_shot_command(CLI::App& app) {
                   "Frame rate: the path is sampled at it and the video plays at it "
                   "(default: the path's; glTF: 24)");
   cmd->add_flag("--side-by-side", a->side_by_side, "Show the undeformed model on the left");
+  cmd->add_option("--background", a->background, "Background R,G,B (0..1 or 0..255)")->capture_default_str();
   cmd->add_option("--blend", a->blend, "Override the project's blend mode")
       ->check(CLI::IsMember({"composition", "vdg"}));
   cmd->add_option("--field", a->field,

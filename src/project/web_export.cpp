@@ -10,6 +10,7 @@
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <set>
 #include <system_error>
@@ -209,8 +210,26 @@ std::string web_field_binary(const FieldGpuData& d) {
   return out;
 }
 
+// A shot's frames as the page flies them: three.js's camera looks down its −z with y up, i.e. our
+// camera's (OpenCV) axes turned half a turn about x; its orientation is camera → world.
+json shot_json(const WebShot& shot) {
+  json frames = json::array();
+  const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  for (const ShotFrame& f : shot.frames) {
+    const Eigen::Vector3d eye = f.camera.eye();
+    const Eigen::Quaterniond q(Eigen::Matrix3d(f.camera.R.transpose() * flip));
+    const double fov_deg = rad_to_deg(2.0 * std::atan((f.camera.height / 2.0) / f.camera.fy));
+    frames.push_back({{"n", f.number},
+                      {"t", f.t},
+                      {"eye", {eye.x(), eye.y(), eye.z()}},
+                      {"quaternion", {q.x(), q.y(), q.z(), q.w()}},
+                      {"fov_deg", fov_deg}});
+  }
+  return {{"source", shot.source}, {"fps", shot.fps}, {"frames", frames}};
+}
+
 std::string web_field_manifest(const Project& project, const DeformationField& field, const FieldGpuData& d,
-                               const OrbitParams& framing, const WebModelInfo& model) {
+                               const OrbitParams& framing, const WebModelInfo& model, const WebShot* shot) {
   const size_t layers_at = 32, uints_at = layers_at + 4 * d.layers.size();
   const size_t rest_at = uints_at + 4 * d.uints.size(), map_at = rest_at + 4 * d.tri_rest.size();
   const bool vdg = field.options().mode == BlendMode::kVdg;
@@ -253,6 +272,7 @@ std::string web_field_manifest(const Project& project, const DeformationField& f
       {"framing", orbit_json(framing)},
       {"layers", layers}};
   if (vdg) m["vdg"] = vdg_json(field);
+  if (shot != nullptr) m["shot"] = shot_json(*shot);
   return m.dump(1) + "\n";
 }
 
@@ -300,6 +320,17 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
                      " texels; WebGL2 guarantees textures of at most " + std::to_string(o.max_texture_size) +
                      " x " + std::to_string(o.max_texture_size));
   const OrbitParams framing = frame_model(model, {.width = o.width, .height = o.height});
+  // A camera path: all its frames at the canvas size, as `anamorph shot --size` draws them.
+  std::optional<WebShot> shot;
+  if (!o.camera_path.empty()) {
+    ShotPathOptions po{.up = project.up, .width = o.width, .height = o.height};
+    const ShotSetup setup = read_shot_path(o.camera_path, model, po);
+    const int count = setup.path.frame_count();
+    shot = WebShot{
+        .source = o.camera_path.filename().string(),
+        .fps = setup.path.fps,
+        .frames = shot_frames(setup.path, {0, count - 1}, setup.width, setup.height, setup.framed.target)};
+  }
 
   // Splats: SPZ (the default) is the compact one, about a tenth of the PLY's size; Spark reads both.
   // Meshes: one .glb (the --format applies to splats only), with normals for three.js's lit material.
@@ -330,7 +361,8 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
     const std::string bin = web_field_binary(data);
     result.field_bytes = bin.size();
     write_bytes(tmp / "field.bin", bin);
-    write_bytes(tmp / "field.json", web_field_manifest(project, field, data, framing, info));
+    write_bytes(tmp / "field.json",
+                web_field_manifest(project, field, data, framing, info, shot ? &*shot : nullptr));
     write_bytes(tmp / "field.glsl", in.field_glsl);
     if (mesh)
       write_meshes(tmp / model_file, model.meshes);

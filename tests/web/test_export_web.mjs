@@ -26,68 +26,25 @@
 // Meshes: three.js shades its own way (its lights and materials, not ours), so a mesh page is compared
 // with `render -p` by silhouette only: the XOR of the two masks over their union (MESH_XOR_TOL); the
 // undeformed page against the deformed render must miss that clearly at the key view.
-import { spawnSync } from "node:child_process";
-import { createReadStream, existsSync, mkdirSync, readFileSync, rmSync, statSync, writeFileSync } from "node:fs";
-import { createServer } from "node:http";
-import { createRequire } from "node:module";
+import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import path from "node:path";
 import { pathToFileURL } from "node:url";
 import { readPng } from "./png.mjs";
+import { BG, IOU_TOL, MAD_TOL, checker, cliRunner, compare, fmt, launchChromium, openPage as open, parseArgs, playwright, serve, skipper } from "./web_util.mjs";
 
-const MAD_TOL = 0.015;  // mean |web − ours| per channel, of full scale (measured: ≤ 0.003 demo, ≤ 0.009 donut)
-const IOU_TOL = 0.97;   // silhouettes, pixels further than 40/255 from the background (measured: ≥ 0.985)
-const BG = [0, 255, 0];
 const WEIGHT_TOL = 1e-9;  // JS vs C++ layer weights (both double precision, the same formulas)
 const MESH_XOR_TOL = 0.01;  // mesh silhouettes: |A xor B| / |A or B|, edge pixels only (measured ≤ 0.001)
 const SIZE = 400;
 
-const args = {};
-for (let i = 2; i < process.argv.length; i += 2) args[process.argv[i].replace(/^--/, "")] = process.argv[i + 1];
-// With ANAMORPH_REQUIRE_ALL=1 (CI) a skip is a failure: a broken install must not pass as a skip.
-const skip = (why) => {
-  if (process.env.ANAMORPH_REQUIRE_ALL === "1") {
-    console.log(`web_export: FAIL: ${why} (ANAMORPH_REQUIRE_ALL=1: this test may not skip here)`);
-    process.exit(1);
-  }
-  console.log(`web_export: SKIP: ${why}`);
-  process.exit(77);
-};
-const failures = [];
-const check = (ok, what) => {
-  console.log(`${ok ? "ok  " : "FAIL"} ${what}`);
-  if (!ok) failures.push(what);
-};
-
+const args = parseArgs();
+const skip = skipper("web_export");
+const { check, failures } = checker();
 const webDir = path.resolve(args.web);
 const work = path.resolve(args.work);
 const bin = path.resolve(args.anamorph);
-if (!existsSync(path.join(webDir, "node_modules", "playwright-core")) || !existsSync(path.join(webDir, "node_modules", "@sparkjsdev", "spark")))
-  skip(`${webDir}/node_modules is absent (run \`npm ci\` in ${webDir})`);
-const require = createRequire(path.join(webDir, "package.json"));
-const { chromium } = require("playwright-core");
+const { chromium } = playwright(webDir, skip);
+const anamorph = cliRunner(bin);
 
-function anamorph(argv, { mayFail = false } = {}) {
-  const r = spawnSync(bin, argv, { encoding: "utf8" });
-  const out = (r.stdout || "") + (r.stderr || "");
-  if (!mayFail && r.status !== 0) throw new Error(`anamorph ${argv.join(" ")} failed (${r.status}):\n${out}`);
-  return { code: r.status, out };
-}
-
-// ---- images
-const covered = (img, i) => Math.max(...[0, 1, 2].map((k) => Math.abs(img.rgb[3 * i + k] - BG[k]))) > 40;
-function compare(a, b) {
-  if (a.width !== b.width || a.height !== b.height) throw new Error(`image sizes differ: ${a.width}x${a.height} vs ${b.width}x${b.height}`);
-  let sum = 0, inter = 0, uni = 0;
-  const n = a.width * a.height;
-  for (let i = 0; i < 3 * n; ++i) sum += Math.abs(a.rgb[i] - b.rgb[i]);
-  for (let i = 0; i < n; ++i) {
-    const ca = covered(a, i), cb = covered(b, i);
-    inter += ca && cb;
-    uni += ca || cb;
-  }
-  return { mad: sum / (3 * n * 255), iou: uni ? inter / uni : 1, xor: uni ? (uni - inter) / uni : 0 };
-}
-const fmt = (m) => `MAD ${m.mad.toFixed(4)}, IoU ${m.iou.toFixed(3)}`;
 function meanColour(img, cx, cy, r) {
   const c = [0, 0, 0];
   let n = 0;
@@ -122,41 +79,7 @@ function writePartsPly(file) {
   writeFileSync(file, Buffer.concat([Buffer.from(header, "latin1"), body]));
 }
 
-// ---- a static server for the work folder
-function serve(root) {
-  const types = { ".glb": "model/gltf-binary", ".html": "text/html", ".js": "text/javascript", ".json": "application/json", ".glsl": "text/plain", ".png": "image/png" };
-  const server = createServer((req, res) => {
-    const rel = decodeURIComponent(new URL(req.url, "http://x").pathname);
-    const file = path.join(root, path.normalize(rel));
-    if (!file.startsWith(root) || !existsSync(file) || !statSync(file).isFile()) {
-      res.writeHead(404);
-      res.end();
-      return;
-    }
-    res.writeHead(200, { "Content-Type": types[path.extname(file)] || "application/octet-stream", "Content-Length": statSync(file).size });
-    createReadStream(file).pipe(res);
-  });
-  return new Promise((resolve) => server.listen(0, "127.0.0.1", () => resolve(server)));
-}
-
-async function openPage(browser, url) {
-  const page = await browser.newPage({ viewport: { width: SIZE, height: SIZE } });
-  // Software WebGL (SwiftShader) on a busy machine can take longer than Playwright's 30 s default for a
-  // screenshot of a large capture; what is checked is the image, not the time.
-  page.setDefaultTimeout(180000);
-  const logs = [];
-  page.on("console", (m) => logs.push(`${m.type()}: ${m.text()}`));
-  page.on("pageerror", (e) => logs.push(`pageerror: ${e.message}`));
-  await page.goto(url);
-  try {
-    await page.waitForFunction(() => window.anamorph && (window.anamorph.ready || window.anamorph.error), null, { timeout: 180000 });
-  } catch (e) {
-    throw new Error(`${url} did not become ready: ${e.message}\n${logs.join("\n")}`);
-  }
-  const err = await page.evaluate(() => window.anamorph.error);
-  if (err) throw new Error(`${url}: ${err}\n${logs.join("\n")}`);
-  return page;
-}
+const openPage = (browser, url) => open(browser, url, SIZE);
 
 async function shot(page, file, view, original) {
   await page.evaluate(async ([v, o]) => {
@@ -169,15 +92,7 @@ async function shot(page, file, view, original) {
 
 async function main() {
   // Chromium first: where it cannot start, the test skips before any work.
-  let browser;
-  try {
-    browser = await chromium.launch({
-      executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
-      args: ["--use-angle=swiftshader", "--use-gl=angle", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist", "--no-sandbox"],
-    });
-  } catch (e) {
-    skip(`Chromium cannot start: ${e.message.split("\n")[0]}`);
-  }
+  const browser = await launchChromium(chromium, skip);
   try {
     await run(browser);
   } finally {

@@ -1,8 +1,11 @@
 // The export's page: the model (splats on Spark, or a lit mesh), orbit/zoom around it (as the studio's free view), a button per
 // layer that flies to its key view, an "original" toggle. URL parameters: ?view=AZ,POLAR (degrees),
 // &size=WxH (a fixed canvas instead of the window), &bg=R,G,B (background, 0..1; white by default),
-// &clean (no controls drawn: for screenshots).
-// window.anamorph is the page's handle for scripts and tests (setView, setOriginal, settled).
+// &clean (no controls drawn: for screenshots). An export with a camera path (`export-web --path`) has a
+// play/pause button and a scrubber that fly the camera along the path's frames (field live); dragging
+// the view, or a layer's button, leaves the path for the free orbit.
+// window.anamorph is the page's handle for scripts and tests (setView, setOriginal, setShotFrame,
+// settled).
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 import { SparkRenderer } from "@sparkjsdev/spark";
@@ -61,8 +64,67 @@ async function main() {
   resize();
   window.addEventListener("resize", resize);
 
+  // The camera path: frame i puts the camera at the frame's eye, orientation and fov (field.json's "shot",
+  // the cameras `anamorph shot` draws); the orbit controls rest meanwhile.
+  const shotInfo = model.field.manifest.shot;
+  let onPath = false, playing = false, playStart = 0, playFrom = 0, shotFrame = 0;
+  const scrub = document.createElement("input");
+  const play = document.createElement("button");
+  const putShotFrame = (i) => {
+    const f = shotInfo.frames[Math.max(0, Math.min(shotInfo.frames.length - 1, Math.round(i)))];
+    shotFrame = shotInfo.frames.indexOf(f);
+    camera.position.set(...f.eye);
+    camera.quaternion.set(...f.quaternion);
+    camera.fov = f.fov_deg;
+    camera.updateProjectionMatrix();
+    camera.updateMatrixWorld(true);
+    scrub.value = String(shotFrame);
+    onPath = true;
+    controls.enabled = false;
+  };
+  const leavePath = () => {
+    if (!onPath) return;
+    onPath = playing = false;
+    play.textContent = "▶";
+    camera.fov = framing.fov_deg;
+    camera.updateProjectionMatrix();
+    controls.enabled = true;
+  };
+  if (shotInfo && shotInfo.frames.length) {
+    play.textContent = "▶";
+    play.title = `play the camera path (${shotInfo.source}, ${shotInfo.frames.length} frames at ${shotInfo.fps} fps)`;
+    play.onclick = () => {
+      if (playing) {
+        playing = false;
+        play.textContent = "▶";
+        return;
+      }
+      putShotFrame(shotFrame >= shotInfo.frames.length - 1 ? 0 : shotFrame);
+      playing = true;
+      playStart = performance.now();
+      playFrom = shotFrame;
+      play.textContent = "⏸";
+    };
+    Object.assign(scrub, { type: "range", min: "0", max: String(shotInfo.frames.length - 1), step: "1", value: "0" });
+    scrub.title = "the camera path's frames";
+    scrub.oninput = () => {
+      playing = false;
+      play.textContent = "▶";
+      putShotFrame(Number(scrub.value));
+    };
+    document.getElementById("bar").append(play, scrub);
+    renderer.domElement.addEventListener("pointerdown", () => {
+      if (!onPath) return;
+      // Orbit on from where the path left the camera, about the framing's target.
+      leavePath();
+      controls.target.copy(target);
+      controls.update();
+    });
+  }
+
   const deg = Math.PI / 180;
   const setView = (azDeg, polarDeg, radius = framing.radius) => {
+    leavePath();
     controls.target.copy(target);
     camera.position.copy(orbitEye({ azimuth: azDeg * deg, polar: polarDeg * deg }, radius, target));
     camera.up.set(0, 1, 0);
@@ -89,12 +151,20 @@ async function main() {
 
   let frames = 0;
   renderer.setAnimationLoop(() => {
-    controls.update();
+    if (playing) {
+      const i = playFrom + Math.floor(((performance.now() - playStart) / 1000) * shotInfo.fps);
+      if (i >= shotInfo.frames.length) {
+        putShotFrame(shotInfo.frames.length - 1);
+        playing = false;
+        play.textContent = "▶";
+      } else putShotFrame(i);
+    }
+    if (!onPath) controls.update();
     renderer.render(scene, camera);
     frames++;
     const v = orbitViewOf(camera.position, target);
     const acting = model.field.acting.layers.map((l, i) => `${model.field.manifest.layers[l].name} ${model.field.acting.weights[i].toFixed(2)}`);
-    status.textContent = `view ${(v.azimuth / deg).toFixed(1)}°, ${(v.polar / deg).toFixed(1)}° · ` +
+    status.textContent = (onPath ? `frame ${shotInfo.frames[shotFrame].n} · ` : "") + `view ${(v.azimuth / deg).toFixed(1)}°, ${(v.polar / deg).toFixed(1)}° · ` +
       (model.original ? "original" : acting.length ? `acting: ${acting.join(", ")}` : "no layer acts");
   });
 
@@ -108,6 +178,16 @@ async function main() {
   window.anamorph = {
     model, spark, camera, controls, manifest: model.field.manifest,
     setView: async (az, polar, radius) => { setView(az, polar, radius); await settled(); },
+    // Frame i (0-based index into the path's frames) of the camera path; resolves once drawn.
+    setShotFrame: async (i) => {
+      if (!shotInfo) throw new Error("this export has no camera path (export-web --path)");
+      playing = false;
+      putShotFrame(i);
+      await settled();
+      return shotInfo.frames[shotFrame].n;
+    },
+    // Where the page is on the camera path: { onPath, playing, index, n } (n: the shot's frame number).
+    shotState: () => ({ onPath, playing, index: shotFrame, n: shotInfo ? shotInfo.frames[shotFrame].n : null }),
     setOriginal: async (on) => { original.checked = !!on; model.original = !!on; await settled(); },
     settled,
     acting: () => ({ layers: [...model.field.acting.layers], weights: [...model.field.acting.weights] }),

@@ -26,7 +26,11 @@
 // (kind, σ_θ, σ_η: B = exp(−σ_θ Δθ² − σ_η Δη²), or exp(−σ_θ angle²) for the geodesic kind) and the
 // rig's own orbit camera (whose target B_k is measured about); "model" (file, kind "splats" with the
 // count and flip_yz for SPZ's axes, or "mesh" with vertex and triangle counts); for the VDG blend, "vdg":
-// the key-view triangulation (directions, hull faces, virtual directions' shares, each view's layer).
+// the key-view triangulation (directions, hull faces, virtual directions' shares, each view's layer);
+// with a camera path (WebExportOptions::camera_path), "shot": its source file, fps and every frame's
+// camera for the page's play button and scrubber — per frame its number n, time t (s), eye (world,
+// Y-up), quaternion [x, y, z, w] (the camera's orientation in three.js's camera axes: x right, y up,
+// looking down −z) and vertical fov_deg, the cameras `anamorph shot` draws for the same path and size.
 #pragma once
 
 #include <cstddef>
@@ -40,6 +44,7 @@
 #include "anamorph/field/field_gpu_data.h"
 #include "anamorph/model/model.h"
 #include "anamorph/project/project.h"
+#include "anamorph/project/shot.h"
 
 namespace anamorph {
 
@@ -58,6 +63,16 @@ struct WebExportOptions {
   int width = 800, height = 800;              // the page's canvas (the framing of `render`), px
   size_t max_splats = kWebMaxSplats;          // refuse bigger models (InputError naming the limit)
   int max_texture_size = kWebMaxTextureSize;  // the field tables' width and most rows
+  // A camera path (any format anim/camera_path_io.h reads; empty: none): the page gets a play button
+  // and a scrubber that fly its camera along the path's frames at the canvas size, field live.
+  std::filesystem::path camera_path;
+};
+
+// A shot's frames for the page (field.json's "shot").
+struct WebShot {
+  std::string source;  // the path file's name
+  double fps = 24.0;
+  std::vector<ShotFrame> frames;
 };
 
 // What the export needs besides the project. field_glsl: the shader source (render/field_shader.h's
@@ -92,9 +107,10 @@ struct WebModelInfo {
   size_t splats = 0;
   size_t vertices = 0, triangles = 0;  // meshes, all of them together
 };
-// field.json's text for a project, its field's packed tables, the framing of the page and the model's file.
+// field.json's text for a project, its field's packed tables, the framing of the page, the model's
+// file and, where not null, a shot.
 std::string web_field_manifest(const Project& project, const DeformationField& field,
                                const FieldGpuData& data, const OrbitParams& framing,
-                               const WebModelInfo& model);
+                               const WebModelInfo& model, const WebShot* shot = nullptr);
 
 }  // namespace anamorph
