@@ -32,7 +32,7 @@ SOURCE_EXTS = (".h", ".hpp", ".cpp", ".cc", ".glsl", ".py", ".pyi", ".js", ".mjs
 PATH_BASES = ("", "include", "include/anamorph", "src")
 # Documents that branches being merged add (linked from the README already); a link to one of them that
 # does not resolve yet is reported as pending, not as a problem. Empty this once they are merged.
-PENDING = ("docs/shots.md", "docs/gltf.md", "docs/blender.md")
+PENDING = ()
 pending = []
 # Namespaces of other libraries: their members are not looked up in the sources.
 FOREIGN = ("Eigen", "CLI", "CGAL", "GL", "Spark", "THREE")
