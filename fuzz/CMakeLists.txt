@@ -25,6 +25,7 @@ anamorph_fuzz(rig DEPS anamorph::rig)
 anamorph_fuzz(project DEPS anamorph::project)
 anamorph_fuzz(handle_script DEPS anamorph::rig)
 anamorph_fuzz(image DEPS anamorph::io)
+anamorph_fuzz(camera_path DEPS anamorph::anim)
 
 # Writes the generated seeds (fuzz/corpus/*/gen-*) with the library's own writers.
 add_executable(fuzz_make_corpus ${CMAKE_CURRENT_SOURCE_DIR}/make_corpus.cpp)

@@ -8,7 +8,7 @@
 #              it holds the fuzz targets too)                            (scripts/check-tidy.sh)
 # Every piece runs even when an earlier one failed; the script prints each piece's time and exits
 # non-zero if any failed. Pieces can be picked: scripts/ci-extras.sh [PIECE...].
-# ANAMORPH_FUZZ_SECONDS: seconds per fuzz target (default 6: about a minute for the nine targets).
+# ANAMORPH_FUZZ_SECONDS: seconds per fuzz target (default 6: about a minute for the ten targets).
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -40,7 +40,7 @@ piece_tidy() {
 # own code is not instrumented and would make the run several times longer than CI allows; the
 # readers, the rig, the field, apply, projects and the studio's document are all covered here).
 sanitize_suites=(test_core test_model test_io test_ply_mutations test_rig test_field test_field_finite test_apply
-                 test_apply_bad_values test_project test_never_lost test_studio)
+                 test_apply_bad_values test_project test_never_lost test_studio test_anim)
 piece_sanitize() {
   configure_asan || return 1
   local fuzz_targets
