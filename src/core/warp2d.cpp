@@ -1,4 +1,4 @@
-// Default batch evaluation of a 2D warp.
+// Default batch evaluation of a 2D warp, and map() through map_batch.
 #include "anamorph/core/warp2d.h"
 
 #include <algorithm>
@@ -38,6 +38,14 @@ void Warp2D::displacement_batch(const float* qx, const float* qy, size_t n, floa
         for (int e = 0; e < 4; ++e) jac[e * stride + b + i] = static_cast<float>(j[4 * i + e]);
     }
   }
+}
+
+Eigen::Vector2d Warp2D::map_via_batch(const Eigen::Vector2d& q, Eigen::Matrix2d* jacobian) const {
+  Eigen::Vector2d out;
+  double j[4];
+  map_batch(q.data(), 1, out.data(), jacobian ? j : nullptr);
+  if (jacobian) *jacobian << j[0], j[1], j[2], j[3];
+  return out;
 }
 
 }  // namespace anamorph

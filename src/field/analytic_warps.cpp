@@ -59,11 +59,7 @@ RadialBulgeWarp::RadialBulgeWarp(const Eigen::Vector2d& c, double r, double s)
 }
 
 Eigen::Vector2d RadialBulgeWarp::map(const Eigen::Vector2d& q, Eigen::Matrix2d* j) const {
-  Eigen::Vector2d out;
-  double jj[4];
-  map_batch(q.data(), 1, out.data(), j ? jj : nullptr);
-  if (j) *j << jj[0], jj[1], jj[2], jj[3];
-  return out;
+  return map_via_batch(q, j);
 }
 
 void RadialBulgeWarp::map_batch(const double* q, size_t n, double* out, double* jac) const {
@@ -84,11 +80,7 @@ SwirlWarp::SwirlWarp(const Eigen::Vector2d& c, double r, double angle)
 }
 
 Eigen::Vector2d SwirlWarp::map(const Eigen::Vector2d& q, Eigen::Matrix2d* j) const {
-  Eigen::Vector2d out;
-  double jj[4];
-  map_batch(q.data(), 1, out.data(), j ? jj : nullptr);
-  if (j) *j << jj[0], jj[1], jj[2], jj[3];
-  return out;
+  return map_via_batch(q, j);
 }
 
 void SwirlWarp::map_batch(const double* q, size_t n, double* out, double* jac) const {
@@ -111,11 +103,7 @@ BumpWarp::BumpWarp(const Eigen::Vector2d& c, double r, const Eigen::Vector2d& t)
 }
 
 Eigen::Vector2d BumpWarp::map(const Eigen::Vector2d& q, Eigen::Matrix2d* j) const {
-  Eigen::Vector2d out;
-  double jj[4];
-  map_batch(q.data(), 1, out.data(), j ? jj : nullptr);
-  if (j) *j << jj[0], jj[1], jj[2], jj[3];
-  return out;
+  return map_via_batch(q, j);
 }
 
 void BumpWarp::map_batch(const double* q, size_t n, double* out, double* jac) const {

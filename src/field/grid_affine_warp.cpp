@@ -77,11 +77,7 @@ GridAffineWarp GridAffineWarp::from_function(double x0, double y0, double cell, 
 }
 
 Eigen::Vector2d GridAffineWarp::map(const Eigen::Vector2d& q, Eigen::Matrix2d* j) const {
-  Eigen::Vector2d out;
-  double jj[4];
-  map_batch(q.data(), 1, out.data(), j ? jj : nullptr);
-  if (j) *j << jj[0], jj[1], jj[2], jj[3];
-  return out;
+  return map_via_batch(q, j);
 }
 
 void GridAffineWarp::map_batch(const double* q, size_t n, double* out, double* jac) const {

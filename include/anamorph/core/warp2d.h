@@ -24,6 +24,10 @@ class Warp2D {
   // The default converts through map_batch in double, in chunks; RigWarp and GridAffineWarp override it.
   virtual void displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
                                   size_t jac_stride) const;
+
+ protected:
+  // map() through a one-point map_batch, for warps whose batch form is the implementation.
+  Eigen::Vector2d map_via_batch(const Eigen::Vector2d& q, Eigen::Matrix2d* jacobian) const;
 };
 
 }  // namespace anamorph
