@@ -1,4 +1,4 @@
-// Default batch evaluation of a 2D warp, and map() through map_batch.
+// Default batch evaluation of a 2D warp, map() through map_batch, no GPU form.
 #include "anamorph/core/warp2d.h"
 
 #include <algorithm>
@@ -39,6 +39,8 @@ void Warp2D::displacement_batch(const float* qx, const float* qy, size_t n, floa
     }
   }
 }
+
+bool Warp2D::affine_triangulation(AffineTriangulation* /*out*/) const { return false; }
 
 Eigen::Vector2d Warp2D::map_via_batch(const Eigen::Vector2d& q, Eigen::Matrix2d* jacobian) const {
   Eigen::Vector2d out;

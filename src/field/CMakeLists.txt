@@ -12,7 +12,7 @@ anamorph_module(field
     ${CMAKE_CURRENT_SOURCE_DIR}/deformation_field.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/field_gpu_data.cpp
   PUBLIC_DEPS anamorph::core
-  PRIVATE_DEPS TBB::tbb anamorph::rig)
+  PRIVATE_DEPS TBB::tbb)
 # The hot loops are branch-free selects; without this GCC will not if-convert (and so not vectorise)
 # them for fear of raising floating-point exceptions, which the library never inspects.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/deformation_field.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)

@@ -7,7 +7,6 @@
 #include <string>
 
 #include "anamorph/core/error.h"
-#include "anamorph/rig/rig_warp.h"
 
 namespace anamorph {
 
@@ -56,22 +55,9 @@ void check_triangulation(const AffineTriangulation& m, const std::string& what) 
 
 }  // namespace
 
-bool affine_triangulation(const Warp2D& warp, AffineTriangulation* out) {
-  const auto* rig = dynamic_cast<const RigWarp*>(&warp);
-  if (!rig) return false;
-  if (out) {
-    out->triangles = rig->all_triangles();
-    out->rest = rig->rest_points();
-    out->deformed = rig->deformed_points();
-    const Eigen::Vector2d lo = out->rest.colwise().minCoeff(), hi = out->rest.colwise().maxCoeff();
-    out->box << lo.x(), lo.y(), hi.x(), hi.y();
-  }
-  return true;
-}
-
 bool field_gpu_supported(const DeformationField& field) {
   for (const FieldLayer& l : field.layers())
-    if (!l.warp || !affine_triangulation(*l.warp, nullptr)) return false;
+    if (!l.warp || !l.warp->affine_triangulation(nullptr)) return false;
   return true;
 }
 
@@ -96,9 +82,10 @@ FieldGpuData pack_field_gpu(const DeformationField& field, const FieldGpuOptions
   for (size_t k = 0; k < nl; ++k) {
     const FieldLayer& L = field.layer(k);
     AffineTriangulation m;
-    if (!L.warp || !affine_triangulation(*L.warp, &m))
+    if (!L.warp || !L.warp->affine_triangulation(&m))
       throw InputError(who(field, k) +
-                       ": its 2D warp is not piecewise affine (the GPU field takes rig warps)");
+                       ": its 2D warp is not piecewise affine (the GPU field takes warps with an affine "
+                       "triangulation, such as rig warps)");
     check_triangulation(m, who(field, k));
     FieldGpuLayerInfo& info = d.info[k];
     const Eigen::Index nt = m.triangles.rows();
@@ -235,7 +222,7 @@ FieldGpuData pack_field_gpu(const DeformationField& field, const FieldGpuOptions
 std::pair<int, int> repack_layer_maps(FieldGpuData& d, size_t layer, const Warp2D& warp) {
   if (layer >= d.info.size()) throw InputError("GPU field: no packed layer " + std::to_string(layer));
   AffineTriangulation m;
-  if (!affine_triangulation(warp, &m))
+  if (!warp.affine_triangulation(&m))
     throw InputError("GPU field: layer " + std::to_string(layer) + ": its 2D warp is not piecewise affine");
   const FieldGpuLayerInfo& info = d.info[layer];
   if (static_cast<size_t>(m.triangles.rows()) != info.tri_count)

@@ -195,6 +195,17 @@ void RigWarp::map_batch(const double* q, size_t n, double* out, double* jac) con
                     [&](size_t c) { range(c * kChunk, std::min(n, (c + 1) * kChunk)); });
 }
 
+bool RigWarp::affine_triangulation(AffineTriangulation* out) const {
+  if (out) {
+    out->triangles = tris_;
+    out->rest = rest_;
+    out->deformed = deformed_;
+    const Eigen::Vector2d lo = rest_.colwise().minCoeff(), hi = rest_.colwise().maxCoeff();
+    out->box << lo.x(), lo.y(), hi.x(), hi.y();
+  }
+  return true;
+}
+
 int RigWarp::locate(const Eigen::Vector2d& q) const {
   const detail::PointLocation& L = *loc_;
   if (!(q.x() >= L.x0() && q.x() <= L.x1() && q.y() >= L.y0() && q.y() <= L.y1())) return -1;

@@ -107,7 +107,7 @@ void DeformedRenderer::Shared::sync_gpu_field(const DeformationField& field) {
     for (size_t k = 0; k < L.size() && !full; ++k) {
       if (L[k].warp.get() == packed[k].warp) continue;
       AffineTriangulation t;
-      if (!affine_triangulation(*L[k].warp, &t) ||
+      if (!L[k].warp->affine_triangulation(&t) ||
           static_cast<size_t>(t.triangles.rows()) != gpu_data.info[k].tri_count) {
         full = true;  // a new rig mesh: new tables
         break;

@@ -8,6 +8,17 @@
 
 namespace anamorph {
 
+// A piecewise-affine 2D warp as triangles: the rest mesh, where its vertices go, the box it covers
+// (px). Inside the box φ is the affine map of the triangle containing q; beyond it
+// φ(q) = φ(p) + (q − p), p the closest box point. This is what the GPU field evaluates
+// (anamorph/field/field_gpu_data.h packs it into a shader's tables).
+struct AffineTriangulation {
+  Eigen::MatrixX3i triangles;                     // #T × 3 indices into rest / deformed
+  Eigen::MatrixX2d rest;                          // #P × 2 rest positions, px
+  Eigen::MatrixX2d deformed;                      // #P × 2 deformed positions, px
+  Eigen::Vector4d box = Eigen::Vector4d::Zero();  // x0, y0, x1, y1: the triangles cover it
+};
+
 class Warp2D {
  public:
   virtual ~Warp2D() = default;
@@ -24,6 +35,10 @@ class Warp2D {
   // The default converts through map_batch in double, in chunks; RigWarp and GridAffineWarp override it.
   virtual void displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
                                   size_t jac_stride) const;
+  // The GPU capability: a warp that is exactly an AffineTriangulation (RigWarp) writes it to *out
+  // (when out is non-null) and returns true; the default returns false — such a warp runs on the CPU
+  // only (the field's GPU path refuses it with an error naming the layer).
+  virtual bool affine_triangulation(AffineTriangulation* out) const;
 
  protected:
   // map() through a one-point map_batch, for warps whose batch form is the implementation.

@@ -5,9 +5,9 @@
 // Four 2D tables, each `width` texels wide (a power of two ≤ 4096; texel i at (i mod width, i / width)):
 //   layers   RGBA32F, 8 texels per field layer (all layers, disabled ones too, in field order):
 //            0–2: rows of the camera's R (world → camera) with fx, fy, cx in .w; 3: t with cy;
-//            4: the rig's skirt box x0 y0 x1 y1 (px); 5: 1/cell, min_depth, 1/min_depth_falloff,
-//            range mode (0 none, 1 hard cut, 2 smooth); 6: near, far, near − falloff, far + falloff;
-//            7: 1/falloff, 0, 0, 0.
+//            4: the triangulation's box (a rig's skirt box) x0 y0 x1 y1 (px); 5: 1/cell, min_depth,
+//            1/min_depth_falloff, range mode (0 none, 1 hard cut, 2 smooth); 6: near, far, near − falloff,
+//            far + falloff; 7: 1/falloff, 0, 0, 0.
 //   uints    R32UI: per layer a header of 8 words at 8·layer (cell base, index base, triangle base,
 //            nx, ny, triangle count, 0, 0), then each layer's grid: nx·ny + 1 cell offsets (relative
 //            to the index base) and the candidate lists (triangle ids local to the layer).
@@ -16,10 +16,11 @@
 //   tri_map  RGBA32F, 2 texels per triangle (the pose): (A00 − 1, A01, A10, A11 − 1), (φ(p0) − p0, 0, 0),
 //            so that φ(q) − q = (A − I)(q − p0) + φ(p0) − p0 inside the triangle (a displacement keeps
 //            float's precision for the motion, as the CPU's float path does).
-// The grid is uniform over the box, cells of `cell_px`; a cell lists every non-degenerate triangle
-// (rig and skirt) that overlaps it. Beyond the box φ(q) = φ(p) + (q − p), p the closest box point,
-// exactly as RigWarp (anamorph/rig/rig_warp.h). Re-posing a rig changes only its layer's tri_map rows
-// (repack_layer_maps).
+// The layers' warps come as AffineTriangulation (anamorph/core/warp2d.h): any Warp2D that has one
+// (Warp2D::affine_triangulation; a rig's RigWarp does) runs on the GPU, others do not. The grid is
+// uniform over the triangulation's box, cells of `cell_px`; a cell lists every non-degenerate triangle
+// (for a rig: rig and skirt) that overlaps it. Beyond the box φ(q) = φ(p) + (q − p), p the closest box
+// point. Re-posing a rig changes only its layer's tri_map rows (repack_layer_maps).
 //
 // Per view, the CPU computes which layers act and their weights (field_gpu_view): the shader's uniforms.
 #pragma once
@@ -34,19 +35,6 @@
 #include "anamorph/field/deformation_field.h"
 
 namespace anamorph {
-
-// A piecewise-affine 2D warp as triangles: the rest mesh, where its vertices go, the box it covers
-// (px). RigWarp gives its rig and skirt triangles (all_triangles, rest_points, deformed_points).
-struct AffineTriangulation {
-  Eigen::MatrixX3i triangles;                     // #T × 3 indices into rest / deformed
-  Eigen::MatrixX2d rest;                          // #P × 2 rest positions, px
-  Eigen::MatrixX2d deformed;                      // #P × 2 deformed positions, px
-  Eigen::Vector4d box = Eigen::Vector4d::Zero();  // x0, y0, x1, y1: the triangles cover it
-};
-
-// The triangulation of a warp the GPU path can evaluate (today: RigWarp, box = the bounds of its rest
-// points, which include the skirt box's corners). Returns false for any other warp.
-bool affine_triangulation(const Warp2D& warp, AffineTriangulation* out);
 
 struct FieldGpuOptions {
   int width = 4096;      // texels per table row: a power of two in [64, 4096] (WebGL2 limits)
@@ -77,10 +65,10 @@ struct FieldGpuData {
   size_t bytes() const { return 4 * (layers.size() + uints.size() + tri_rest.size() + tri_map.size()); }
 };
 
-// Packs every layer of the field (all must have warps affine_triangulation accepts: InputError naming
-// the layer otherwise, and for bad options or a grid of more than 64M cells).
+// Packs every layer of the field (every layer's warp must have an affine triangulation: InputError
+// naming the layer otherwise, and for bad options or a grid of more than 64M cells).
 FieldGpuData pack_field_gpu(const DeformationField& field, const FieldGpuOptions& options = {});
-// Whether pack_field_gpu accepts the field (every layer's warp is piecewise affine).
+// Whether pack_field_gpu accepts the field (every layer's warp has an affine triangulation).
 bool field_gpu_supported(const DeformationField& field);
 
 // After a layer's warp was re-posed (same rest mesh): rewrites only its triangles' tri_map texels and

@@ -59,6 +59,9 @@ class RigWarp final : public Warp2D {
   // that need a test or a sub-cell lookup are listed and done 8 at a time.
   void displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
                           size_t jac_stride) const override;
+  // Its rig and skirt triangles (all_triangles, rest_points, deformed_points) with the bounds of the
+  // rest points (which include the skirt box's corners) as the box: the GPU field runs it.
+  bool affine_triangulation(AffineTriangulation* out) const override;
 
   // Index of the triangle containing q: [0, #F) a rig triangle, [#F, #F + #T) a skirt triangle,
   // −1 outside the skirt box.
