@@ -251,6 +251,35 @@ void embed_gltf_buffer(const fs::path& gltf) {
   write_bytes(gltf, {text.begin(), text.end()});
 }
 
+// The tetrahedron as a big-endian binary PLY with a colour per vertex, a face list and a scalar after it
+// (the shapes the element reader walks that the 3DGS layout does not have).
+std::vector<uint8_t> binary_tet_ply() {
+  const std::string head =
+      "ply\nformat binary_big_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+      "property float z\nproperty uchar red\nelement face 4\nproperty list uchar int vertex_indices\n"
+      "property short flags\nend_header\n";
+  std::vector<uint8_t> b(head.begin(), head.end());
+  auto be = [&](uint32_t v, int bytes) {
+    for (int i = bytes - 1; i >= 0; --i) b.push_back(static_cast<uint8_t>(v >> (8 * i)));
+  };
+  const float xyz[4][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  for (int v = 0; v < 4; ++v) {
+    for (float c : xyz[v]) {
+      uint32_t u;
+      std::memcpy(&u, &c, 4);
+      be(u, 4);
+    }
+    be(static_cast<uint32_t>(60 * v), 1);
+  }
+  const int faces[4][3] = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  for (int f = 0; f < 4; ++f) {
+    be(3, 1);
+    for (int i : faces[f]) be(static_cast<uint32_t>(i), 4);
+    be(static_cast<uint32_t>(f), 2);
+  }
+  return b;
+}
+
 TriMesh tetrahedron() {
   TriMesh m;
   m.name = "tet";
@@ -321,6 +350,14 @@ void make(const fs::path& root, const fs::path& shared) {
     write_with_prefix(dir("mesh") / (std::string("gen-tet") + exts[k]), k, file);
   }
   write_with_prefix(dir("mesh") / "gen-splats.ply", 0, root / "splat_ply" / "gen-le.ply");
+
+  // The PLY element reader shared by both (fuzz_ply_elements.cpp): the splat PLYs, the tetrahedron as
+  // ASCII (assimp's writer) and as binary big endian with a face list.
+  for (const char* f : {"gen-le.ply", "gen-be.ply", "gen-ascii.ply"})
+    fs::copy_file(root / "splat_ply" / f, dir("ply_elements") / f, fs::copy_options::overwrite_existing);
+  fs::copy_file(tmp / "tet.ply", dir("ply_elements") / "gen-tet-ascii.ply",
+                fs::copy_options::overwrite_existing);
+  write_bytes(dir("ply_elements") / "gen-tet-be.ply", binary_tet_ply());
 
   // Images: masks (grey) and references (RGB, RGBA) in the formats write_image knows; the selector
   // byte's low bit asks for the stored channels.

@@ -8,7 +8,7 @@
 #              it holds the fuzz targets too)                            (scripts/check-tidy.sh)
 # Every piece runs even when an earlier one failed; the script prints each piece's time and exits
 # non-zero if any failed. Pieces can be picked: scripts/ci-extras.sh [PIECE...].
-# ANAMORPH_FUZZ_SECONDS: seconds per fuzz target (default 6: about a minute for the nine targets).
+# ANAMORPH_FUZZ_SECONDS: seconds per fuzz target (default 6: about a minute for the ten targets).
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"

@@ -5,11 +5,11 @@
 
 #include <algorithm>
 #include <array>
-#include <charconv>
 #include <cmath>
 #include <limits>
 
 #include "anamorph/core/error.h"
+#include "ply_elements.h"
 
 namespace anamorph::mesh_detail {
 
@@ -106,9 +106,9 @@ struct Raw {
   bool has_vertices = false;
 };
 
-void size_vertex_arrays(const fs::path& path, Raw& raw, const VertexLayout& l, uint64_t n) {
+void size_vertex_arrays(const ply::ErrorPrefix& err, Raw& raw, const VertexLayout& l, uint64_t n) {
   if (n > static_cast<uint64_t>(std::numeric_limits<int>::max()))
-    fail(path, std::to_string(n) + " vertices are more than a mesh can index");
+    err.fail(std::to_string(n) + " vertices are more than a mesh can index");
   raw.vertex_count = n;
   raw.has_vertices = true;
   const auto sz = static_cast<size_t>(n);
@@ -144,178 +144,67 @@ void add_polygon(Raw& raw, uint64_t n, IndexAt index) {
   }
 }
 
-// ---- binary ----
+// ---- rows ----
 
 int64_t read_index(const uint8_t* p, Type t, bool swap) {
   if (is_float(t)) return -1;  // refused by check_mesh_ply_header; never an index
   return static_cast<int64_t>(ply::read_as_double(p, t, swap));
 }
 
-// Smallest number of bytes a row can take (lists empty): rows × this must fit in what is left.
-uint64_t min_row_bytes(const ply::Element& e) {
-  uint64_t n = 0;
-  for (const auto& p : e.properties) n += ply::type_size(p.is_list ? p.count_type : p.type);
-  return n;
-}
-
-void check_rows_fit(const fs::path& path, const ply::Element& e, uint64_t avail) {
-  const uint64_t row = min_row_bytes(e);
-  if (row > 0 && e.count > avail / row)
-    fail(path, "the header announces " + std::to_string(e.count) + " '" + e.name + "' rows of at least " +
-                   std::to_string(row) + " bytes but only " + std::to_string(avail) +
-                   " bytes follow (truncated file or lying header)");
-}
-
-size_t read_binary_vertices(const fs::path& path, const ply::Element& v,
-                            const VertexLayout& l, const uint8_t* data, size_t size, size_t off,
-                            bool swap, Raw& raw) {
-  check_rows_fit(path, v, size - off);
-  size_vertex_arrays(path, raw, l, v.count);
-  for (uint64_t r = 0; r < v.count; ++r) {
-    for (size_t pi = 0; pi < v.properties.size(); ++pi) {
-      const ply::Property& p = v.properties[pi];
-      const size_t ts = ply::type_size(p.type);
-      if (p.is_list) {
-        const size_t cs = ply::type_size(p.count_type);
-        if (cs > size - off) fail(path, "vertex row " + std::to_string(r) + " is truncated");
-        const uint64_t n = ply::read_as_count(data + off, p.count_type, swap);
-        off += cs;
-        if (n > (size - off) / ts) fail(path, "vertex row " + std::to_string(r) + " is truncated");
-        off += static_cast<size_t>(n) * ts;
-        continue;
-      }
-      if (ts > size - off) fail(path, "vertex row " + std::to_string(r) + " is truncated");
-      if (l.targets[pi].slot != Slot::kNone)
-        store_vertex_value(raw, l.targets[pi], p.type, static_cast<size_t>(r),
-                           ply::read_as_double(data + off, p.type, swap));
-      off += ts;
-    }
+// One element's rows: the vertex element's values into raw (is_vertex), the face list's polygons
+// (property index face_list, else -1); other properties and elements are walked over.
+size_t read_binary_element(const ply::Element& e, bool is_vertex, int face_list, const VertexLayout& l,
+                           const uint8_t* data, size_t size, size_t off, bool swap,
+                           const ply::ErrorPrefix& err, Raw& raw) {
+  if (is_vertex) {
+    ply::check_binary_rows_fit(e, off <= size ? size - off : 0, err);  // before sizing the arrays
+    size_vertex_arrays(err, raw, l, e.count);
   }
-  return off;
+  return ply::read_binary_rows(
+      e, data, size, off, swap, err,
+      [&](uint64_t r, size_t i, const uint8_t* p) {
+        if (is_vertex && l.targets[i].slot != Slot::kNone) {
+          const Type t = e.properties[i].type;
+          store_vertex_value(raw, l.targets[i], t, static_cast<size_t>(r), ply::read_as_double(p, t, swap));
+        }
+      },
+      [&](uint64_t, size_t i, uint64_t n, const uint8_t* p) {
+        if (static_cast<int>(i) != face_list) return;
+        const Type t = e.properties[i].type;
+        const size_t ts = ply::type_size(t);
+        add_polygon(raw, n, [&](uint64_t k) { return read_index(p + k * ts, t, swap); });
+      });
 }
 
-size_t read_binary_faces(const fs::path& path, const ply::Element& f, int list, const uint8_t* data,
-                         size_t size, size_t off, bool swap, Raw& raw) {
-  check_rows_fit(path, f, size - off);
-  for (uint64_t r = 0; r < f.count; ++r) {
-    for (size_t pi = 0; pi < f.properties.size(); ++pi) {
-      const ply::Property& p = f.properties[pi];
-      const size_t ts = ply::type_size(p.type);
-      if (!p.is_list) {
-        if (ts > size - off) fail(path, "face " + std::to_string(r) + " is truncated");
-        off += ts;
-        continue;
-      }
-      const size_t cs = ply::type_size(p.count_type);
-      if (cs > size - off) fail(path, "face " + std::to_string(r) + " is truncated");
-      const uint64_t n = ply::read_as_count(data + off, p.count_type, swap);
-      off += cs;
-      if (n > (size - off) / ts)
-        fail(path, "face " + std::to_string(r) + " declares " + std::to_string(n) +
-                       " entries but the file ends first (truncated file?)");
-      if (static_cast<int>(pi) == list)
-        add_polygon(raw, n, [&](uint64_t k) { return read_index(data + off + k * ts, p.type, swap); });
-      off += static_cast<size_t>(n) * ts;
-    }
+void read_ascii_element(const ply::Element& e, bool is_vertex, int face_list, const VertexLayout& l,
+                        ply::AsciiCursor& cur, const ply::ErrorPrefix& err, Raw& raw) {
+  if (is_vertex) {
+    ply::check_ascii_rows_fit(e, cur.remaining(), err);  // before sizing the arrays
+    size_vertex_arrays(err, raw, l, e.count);
   }
-  return off;
-}
-
-// ---- ASCII ----
-
-struct Cursor {
-  const char* p;
-  const char* end;
-  std::string_view next() {
-    while (p < end && (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r')) ++p;
-    const char* b = p;
-    while (p < end && *p != ' ' && *p != '\t' && *p != '\n' && *p != '\r') ++p;
-    return {b, static_cast<size_t>(p - b)};
-  }
-};
-
-std::string shown(std::string_view tok) {
-  std::string s(tok.substr(0, 40));
-  for (char& c : s)
-    if (static_cast<unsigned char>(c) < 32 || static_cast<unsigned char>(c) > 126) c = '?';
-  return s;
-}
-
-template <typename T>
-bool parse_number(std::string_view tok, T& out) {
-  const char* b = tok.data();
-  const char* e = b + tok.size();
-  if (b < e && *b == '+') ++b;
-  const auto r = std::from_chars(b, e, out);
-  return r.ec == std::errc() && r.ptr == e;
-}
-
-std::string_view need_token(const fs::path& path, Cursor& cur, const ply::Element& e, uint64_t row) {
-  const std::string_view tok = cur.next();
-  if (tok.empty())
-    fail(path, "ASCII body ends inside element '" + e.name + "' at row " + std::to_string(row) + " of " +
-                   std::to_string(e.count) + " (truncated file or lying header)");
-  return tok;
-}
-
-double need_number(const fs::path& path, Cursor& cur, const ply::Element& e, const ply::Property& p,
-                   uint64_t row) {
-  const std::string_view tok = need_token(path, cur, e, row);
-  double v = 0;
-  if (!parse_number(tok, v))
-    fail(path, "invalid value '" + shown(tok) + "' for property '" + p.name + "' of element '" + e.name +
-                   "' at row " + std::to_string(row));
-  return v;
-}
-
-uint64_t need_list_count(const fs::path& path, Cursor& cur, const ply::Element& e, const ply::Property& p,
-                         uint64_t row) {
-  const std::string_view tok = need_token(path, cur, e, row);
-  uint64_t n = 0;
-  if (!parse_number(tok, n))
-    fail(path, "invalid list count '" + shown(tok) + "' for '" + p.name + "' of element '" + e.name +
-                   "' at row " + std::to_string(row));
-  return n;
-}
-
-// Every value needs at least one character and a separator.
-void check_ascii_rows_fit(const fs::path& path, const ply::Element& e, const Cursor& cur) {
-  const uint64_t avail = static_cast<uint64_t>(cur.end - cur.p);
-  const uint64_t per_row = 2 * std::max<uint64_t>(1, e.properties.size());
-  if (!e.properties.empty() && e.count > (avail + 1) / per_row)
-    fail(path, "the header announces " + std::to_string(e.count) + " '" + e.name + "' rows of " +
-                   std::to_string(e.properties.size()) + " values but only " + std::to_string(avail) +
-                   " bytes of text follow (truncated file or lying header)");
-}
-
-void read_ascii_element(const fs::path& path, const ply::Element& e, bool is_vertex, int face_list,
-                        const VertexLayout& l, Cursor& cur, Raw& raw) {
-  check_ascii_rows_fit(path, e, cur);
-  if (is_vertex) size_vertex_arrays(path, raw, l, e.count);
   std::vector<int64_t> corners;
-  for (uint64_t r = 0; r < e.count; ++r) {
-    for (size_t pi = 0; pi < e.properties.size(); ++pi) {
-      const ply::Property& p = e.properties[pi];
-      if (!p.is_list) {
-        const double v = need_number(path, cur, e, p, r);
-        if (is_vertex && l.targets[pi].slot != Slot::kNone)
-          store_vertex_value(raw, l.targets[pi], p.type, static_cast<size_t>(r), v);
-        continue;
-      }
-      const uint64_t n = need_list_count(path, cur, e, p, r);
-      const bool indices = static_cast<int>(pi) == face_list;
-      corners.clear();
-      for (uint64_t k = 0; k < n; ++k) {
-        const std::string_view tok = need_token(path, cur, e, r);
-        if (!indices) continue;
-        int64_t idx = 0;
-        if (!parse_number(tok, idx))
-          fail(path, "invalid vertex index '" + shown(tok) + "' in face " + std::to_string(r));
-        corners.push_back(idx);
-      }
-      if (indices) add_polygon(raw, n, [&](uint64_t k) { return corners[static_cast<size_t>(k)]; });
-    }
-  }
+  ply::read_ascii_rows(
+      e, cur, err,
+      [&](uint64_t r, size_t i, std::string_view tok) {
+        const ply::Property& p = e.properties[i];
+        double v = 0;
+        if (!ply::parse_number(tok, v))
+          err.fail("invalid value '" + ply::shown(tok) + "' for property '" + p.name + "' of element '" +
+                   e.name + "' at row " + std::to_string(r));
+        if (is_vertex && l.targets[i].slot != Slot::kNone)
+          store_vertex_value(raw, l.targets[i], p.type, static_cast<size_t>(r), v);
+      },
+      [&](uint64_t r, size_t i, const std::vector<std::string_view>& entries) {
+        if (static_cast<int>(i) != face_list) return;
+        corners.clear();
+        for (const std::string_view tok : entries) {
+          int64_t idx = 0;
+          if (!ply::parse_number(tok, idx))
+            err.fail("invalid vertex index '" + ply::shown(tok) + "' in face " + std::to_string(r));
+          corners.push_back(idx);
+        }
+        add_polygon(raw, corners.size(), [&](uint64_t k) { return corners[static_cast<size_t>(k)]; });
+      });
 }
 
 TriMesh to_mesh(const fs::path& path, Raw& raw) {
@@ -395,13 +284,18 @@ std::vector<TriMesh> read_mesh_ply(const fs::path& path, const ply::Header& h, c
   const int face_list = fi >= 0 ? face_list_index(h.elements[static_cast<size_t>(fi)]) : -1;
   std::vector<std::string> notes;
   Raw raw;
+  const ply::ErrorPrefix err{"cannot read mesh '" + path.string() + "': "};
+  const auto note_skipped = [&](const ply::Element& el, size_t e) {
+    if (static_cast<int>(e) != vi && static_cast<int>(e) != fi && el.count > 0)
+      notes.push_back("skipped element '" + el.name + "' (" + std::to_string(el.count) + " rows)");
+  };
   if (h.encoding == PlyEncoding::kAscii) {
-    Cursor cur{reinterpret_cast<const char*>(data) + h.body_offset, reinterpret_cast<const char*>(data) + size};
+    ply::AsciiCursor cur{reinterpret_cast<const char*>(data) + h.body_offset,
+                         reinterpret_cast<const char*>(data) + size};
     for (size_t e = 0; e < h.elements.size(); ++e) {
-      const bool is_v = static_cast<int>(e) == vi, is_f = static_cast<int>(e) == fi;
-      if (!is_v && !is_f && h.elements[e].count > 0)
-        notes.push_back("skipped element '" + h.elements[e].name + "' (" + std::to_string(h.elements[e].count) + " rows)");
-      read_ascii_element(path, h.elements[e], is_v, is_f ? face_list : -1, layout, cur, raw);
+      note_skipped(h.elements[e], e);
+      read_ascii_element(h.elements[e], static_cast<int>(e) == vi, static_cast<int>(e) == fi ? face_list : -1,
+                         layout, cur, err, raw);
     }
     if (!cur.next().empty()) notes.push_back("trailing data after the last element was ignored");
   } else {
@@ -409,15 +303,12 @@ std::vector<TriMesh> read_mesh_ply(const fs::path& path, const ply::Header& h, c
     size_t off = std::min(h.body_offset, size);
     for (size_t e = 0; e < h.elements.size(); ++e) {
       const ply::Element& el = h.elements[e];
-      if (static_cast<int>(e) == vi) {
-        off = read_binary_vertices(path, el, layout, data, size, off, swap, raw);
-      } else if (static_cast<int>(e) == fi) {
-        off = read_binary_faces(path, el, face_list, data, size, off, swap, raw);
-      } else {
-        if (el.count > 0)
-          notes.push_back("skipped element '" + el.name + "' (" + std::to_string(el.count) + " rows)");
+      note_skipped(el, e);
+      if (static_cast<int>(e) == vi || static_cast<int>(e) == fi)
+        off = read_binary_element(el, static_cast<int>(e) == vi, static_cast<int>(e) == fi ? face_list : -1,
+                                  layout, data, size, off, swap, err, raw);
+      else
         off = ply::binary_element_end(h, e, data, size, off, path);
-      }
     }
     if (off < size) notes.push_back(std::to_string(size - off) + " trailing bytes after the last element");
   }

@@ -1,5 +1,6 @@
 // Internal to anamorph::io: the PLY header (format, elements, properties) and the byte layout of
-// binary element data. Shared by the splat readers (standard and compressed PLY) and is_splat_ply.
+// binary element data. Shared by the splat readers (standard and compressed PLY), is_splat_ply and
+// the mesh reader; the element rows are read by ply_elements.h.
 #pragma once
 
 #include <cstddef>

@@ -14,6 +14,7 @@
 #include <memory>
 
 #include "anamorph/core/error.h"
+#include "ply_elements.h"
 #include "splat_internal.h"
 
 namespace anamorph::splat_detail {
@@ -337,106 +338,29 @@ void stream_binary(const std::filesystem::path& path, const Plan& plan, const pl
 
 // ---- ASCII ----
 
-struct Cursor {
-  const char* p;
-  const char* end;
-  // Next whitespace-separated token, or an empty view at the end of the data.
-  std::string_view next() {
-    while (p < end && (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r')) ++p;
-    const char* b = p;
-    while (p < end && *p != ' ' && *p != '\t' && *p != '\n' && *p != '\r') ++p;
-    return {b, static_cast<size_t>(p - b)};
-  }
-};
-
-template <typename T>
-bool parse_number(std::string_view tok, T& out) {
-  const char* b = tok.data();
-  const char* e = b + tok.size();
-  if (b < e && *b == '+') ++b;
-  const auto r = std::from_chars(b, e, out);
-  return r.ec == std::errc() && r.ptr == e;
+void skip_ascii_element(const ply::Element& e, ply::AsciiCursor& cur, const ply::ErrorPrefix& err) {
+  ply::read_ascii_rows(
+      e, cur, err, [](uint64_t, size_t, std::string_view) {},
+      [](uint64_t, size_t, const std::vector<std::string_view>&) {});
 }
 
-// Parses one ASCII value of type t; writes the float value and, for extras, the host-order bytes.
-bool parse_ascii_value(std::string_view tok, Type t, float* as_float, uint8_t* bytes) {
-  if (t == Type::kFloat32) {
-    float v;
-    if (!parse_number(tok, v)) return false;
-    if (as_float) *as_float = v;
-    if (bytes) std::memcpy(bytes, &v, 4);
-    return true;
-  }
-  if (t == Type::kFloat64) {
-    double v;
-    if (!parse_number(tok, v)) return false;
-    if (as_float) *as_float = static_cast<float>(v);
-    if (bytes) std::memcpy(bytes, &v, 8);
-    return true;
-  }
-  int64_t v;
-  if (!parse_number(tok, v)) return false;
-  auto put = [&](auto typed, int64_t lo, int64_t hi) {
-    if (v < lo || v > hi) return false;
-    typed = static_cast<decltype(typed)>(v);
-    if (bytes) std::memcpy(bytes, &typed, sizeof(typed));
-    if (as_float) *as_float = static_cast<float>(v);
-    return true;
-  };
-  switch (t) {
-    case Type::kInt8:
-      return put(int8_t{}, -128, 127);
-    case Type::kUInt8:
-      return put(uint8_t{}, 0, 255);
-    case Type::kInt16:
-      return put(int16_t{}, -32768, 32767);
-    case Type::kUInt16:
-      return put(uint16_t{}, 0, 65535);
-    case Type::kInt32:
-      return put(int32_t{}, std::numeric_limits<int32_t>::min(),
-                 std::numeric_limits<int32_t>::max());
-    case Type::kUInt32:
-      return put(uint32_t{}, 0, std::numeric_limits<uint32_t>::max());
-    default:
-      return false;
-  }
-}
-
-void skip_ascii_element(const std::filesystem::path& path, const ply::Element& e, Cursor& cur) {
-  for (uint64_t r = 0; r < e.count; ++r) {
-    for (const auto& p : e.properties) {
-      uint64_t n = 1;
-      if (p.is_list) {
-        const auto tok = cur.next();
-        if (tok.empty() || !parse_number(tok, n))
-          fail(path, "element '" + e.name + "' row " + std::to_string(r) + ": bad list count");
-      }
-      for (uint64_t k = 0; k < n; ++k)
-        if (cur.next().empty())
-          fail(path, "ASCII body ends inside element '" + e.name + "' at row " + std::to_string(r) +
-                         " (truncated file?)");
-    }
-  }
-}
-
-void decode_ascii(const std::filesystem::path& path, const Plan& plan, const ply::Element& v,
-                  Cursor& cur, SplatCloud& c) {
-  const size_t n = c.size();
-  for (size_t i = 0; i < n; ++i) {
-    for (const Field& f : plan.fields) {
-      const auto tok = cur.next();
-      if (tok.empty())
-        fail(path, "ASCII body ends at vertex row " + std::to_string(i) + " of " +
-                       std::to_string(n) + " (truncated file or lying header)");
-      float* dst = f.base ? f.base + i * f.stride : nullptr;
-      uint8_t* bytes = nullptr;
-      if (f.extra >= 0)
-        bytes = c.extras[static_cast<size_t>(f.extra)].bytes.data() + i * ply::type_size(f.type);
-      if (!parse_ascii_value(tok, f.type, dst, bytes))
-        fail(path, "invalid value '" + std::string(tok.substr(0, 40)) + "' for property '" +
-                       v.properties[f.prop].name + "' at vertex row " + std::to_string(i));
-    }
-  }
+// The vertex rows (scalars only: make_plan refuses lists), one field per property.
+void decode_ascii(const Plan& plan, const ply::Element& v, ply::AsciiCursor& cur, SplatCloud& c,
+                  const ply::ErrorPrefix& err) {
+  ply::read_ascii_rows(
+      v, cur, err,
+      [&](uint64_t row, size_t prop, std::string_view tok) {
+        const Field& f = plan.fields[prop];
+        const auto i = static_cast<size_t>(row);
+        float* dst = f.base ? f.base + i * f.stride : nullptr;
+        uint8_t* bytes = nullptr;
+        if (f.extra >= 0)
+          bytes = c.extras[static_cast<size_t>(f.extra)].bytes.data() + i * ply::type_size(f.type);
+        if (!ply::parse_ascii_value(tok, f.type, dst, bytes))
+          err.fail("invalid value '" + std::string(tok.substr(0, 40)) + "' for property '" +
+                   v.properties[prop].name + "' at vertex row " + std::to_string(i));
+      },
+      [](uint64_t, size_t, const std::vector<std::string_view>&) {});
 }
 
 }  // namespace
@@ -458,29 +382,19 @@ SplatCloud read_ply(const std::filesystem::path& path, const FileBytes* bytes, u
   Plan plan = make_plan(path, h, v);
   const uint8_t* data = bytes ? bytes->data.get() : nullptr;
   const size_t size = bytes ? bytes->size : static_cast<size_t>(file_size);
-  if (!bytes && !can_stream_ply(h))
-    fail(path, "internal: this layout needs the whole file in memory");
-  const size_t nprops = v.properties.size();
+  if (!bytes && !can_stream_ply(h)) fail(path, "internal: this layout needs the whole file in memory");
 
   SplatCloud cloud;
   if (h.encoding == PlyEncoding::kAscii) {
-    Cursor cur{reinterpret_cast<const char*>(data) + h.body_offset,
-               reinterpret_cast<const char*>(data) + size};
-    for (int e = 0; e < vi; ++e) skip_ascii_element(path, h.elements[static_cast<size_t>(e)], cur);
-    // Every value needs at least one character and one separator: refuse lying counts before
-    // allocating anything.
-    const uint64_t avail = static_cast<uint64_t>(cur.end - cur.p);
-    if (v.count > (avail + 1) / (2 * nprops))
-      fail(path, "header says " + std::to_string(v.count) + " vertices of " +
-                     std::to_string(nprops) + " values (at least " +
-                     std::to_string(v.count > std::numeric_limits<uint64_t>::max() / (2 * nprops)
-                                        ? std::numeric_limits<uint64_t>::max()
-                                        : v.count * 2 * nprops) +
-                     " bytes of text) but only " + std::to_string(avail) +
-                     " bytes follow (truncated file or lying header)");
+    const ply::ErrorPrefix err{"splat PLY '" + path.string() + "': "};
+    ply::AsciiCursor cur{reinterpret_cast<const char*>(data) + h.body_offset,
+                         reinterpret_cast<const char*>(data) + size};
+    for (int e = 0; e < vi; ++e) skip_ascii_element(h.elements[static_cast<size_t>(e)], cur, err);
+    // Refuse lying counts before allocating anything.
+    ply::check_ascii_rows_fit(v, cur.remaining(), err);
     cloud.resize(static_cast<size_t>(v.count), plan.sh_degree, plan.normals);
     bind_plan(plan, v, cloud);
-    decode_ascii(path, plan, v, cur, cloud);
+    decode_ascii(plan, v, cur, cloud, err);
     if (static_cast<size_t>(vi) + 1 == h.elements.size()) {
       if (!cur.next().empty())
         info->warnings.push_back("trailing data after the last vertex row was ignored");

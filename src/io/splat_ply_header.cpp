@@ -1,4 +1,4 @@
-// PLY header parsing and binary element layout (see src/io/ply_header.h).
+// PLY header parsing and binary element extents (see src/io/ply_header.h; rows: ply_elements.h).
 #include <algorithm>
 #include <bit>
 #include <charconv>
@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "anamorph/core/error.h"
+#include "ply_elements.h"
 #include "ply_header.h"
 
 namespace anamorph::ply {
@@ -260,37 +261,15 @@ uint64_t read_as_count(const uint8_t* p, Type t, bool swap) {
 size_t binary_element_end(const Header& h, size_t e, const uint8_t* data, size_t size, size_t begin,
                           const std::filesystem::path& path) {
   const Element& el = h.elements[e];
-  const size_t avail = begin <= size ? size - begin : 0;
-  if (!el.has_lists()) {
-    const uint64_t row = el.row_bytes();
-    if (row != 0 && el.count > std::numeric_limits<uint64_t>::max() / row)
-      fail(path, "element '" + el.name + "' count " + std::to_string(el.count) + " overflows");
-    const uint64_t need = el.count * row;
-    if (need > avail)
-      fail(path, "header says " + std::to_string(el.count) + " '" + el.name + "' rows of " +
-                     std::to_string(row) + " bytes (" + std::to_string(need) + " bytes) but only " +
-                     std::to_string(avail) + " bytes follow (truncated file or lying header)");
-    return begin + static_cast<size_t>(need);
+  const ErrorPrefix err{"PLY file '" + path.string() + "': "};
+  if (!el.has_lists()) {  // fixed rows: the count against the size, without touching the data
+    check_binary_rows_fit(el, begin <= size ? size - begin : 0, err);
+    return begin + static_cast<size_t>(el.count * el.row_bytes());
   }
   const bool swap = (h.encoding == PlyEncoding::kBinaryBigEndian) == host_is_little_endian();
-  size_t off = begin;
-  for (uint64_t r = 0; r < el.count; ++r) {
-    for (const auto& p : el.properties) {
-      if (!p.is_list) {
-        off += type_size(p.type);
-      } else {
-        const size_t cs = type_size(p.count_type);
-        if (off + cs > size)
-          fail(path, "element '" + el.name + "' is truncated at row " + std::to_string(r));
-        const uint64_t n = read_as_count(data + off, p.count_type, swap);
-        off += cs + static_cast<size_t>(n) * type_size(p.type);
-      }
-      if (off > size)
-        fail(path, "element '" + el.name + "' is truncated at row " + std::to_string(r) + " of " +
-                       std::to_string(el.count));
-    }
-  }
-  return off;
+  return read_binary_rows(
+      el, data, size, begin, swap, err, [](uint64_t, size_t, const uint8_t*) {},
+      [](uint64_t, size_t, uint64_t, const uint8_t*) {});
 }
 
 }  // namespace anamorph::ply

@@ -2,6 +2,7 @@
 list(APPEND IO_SOURCES
   io/splat_io.cpp
   io/splat_ply_header.cpp
+  io/ply_elements.cpp
   io/file_probe.cpp
   io/splat_ply.cpp
   io/splat_ply_write.cpp
