@@ -147,22 +147,6 @@ ProjectSession load_project_session(const std::string& path, const std::string& 
   return s;
 }
 
-Renderer& Gl::renderer() {
-  if (!renderer_) {
-    context_ = std::make_unique<HeadlessContext>();
-    renderer_ = std::make_unique<Renderer>();
-  }
-  return *renderer_;
-}
-
-MaskRenderer Gl::mask_renderer() {
-  return [this](const Model& m, const Camera& c, const std::optional<Eigen::Vector2f>& range) {
-    RenderOptions o;
-    o.depth_range = range;
-    return renderer().render(m, c, o).mask;
-  };
-}
-
 Progress::Progress(std::string label, size_t total)
     : label_(std::move(label)), total_(total), tty_(::isatty(STDERR_FILENO) != 0) {}
 

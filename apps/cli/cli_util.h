@@ -14,6 +14,7 @@
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
 #include "anamorph/render/renderer.h"
+#include "anamorph/view/headless.h"
 
 namespace CLI {
 class App;
@@ -81,17 +82,10 @@ RegionRequest region_arg(const std::string& region_file, const std::string& pick
 std::string silhouette_report(const Rig& rig, const SilhouetteOptions& options, double min_opacity,
                               size_t faint);
 
-// The headless GL context and renderer, created on first use (commands that never render need no GL).
-class Gl {
- public:
-  Renderer& renderer();
-  // A mask renderer for author_layer.
-  MaskRenderer mask_renderer();
-
- private:
-  std::unique_ptr<HeadlessContext> context_;
-  std::unique_ptr<Renderer> renderer_;
-};
+// The headless GL context and renderer, created on first use (commands that never render need no GL):
+// the library's facade (anamorph/view/headless.h), shared with the Python module. gl.renderer(),
+// gl.mask_renderer() for author_layer, gl.deformed(model, path) for a DeformedRenderer.
+using Gl = HeadlessRenderer;
 
 // A one-line progress bar on stderr ("label [#####     ] 12/40"), silent when stderr is no terminal
 // unless force is set.

@@ -79,11 +79,7 @@ void run_render(const RenderArgs& a) {
   Progress progress("render", views.size());
   // With a project: the model is uploaded once and deformed per view (DeformedRenderer).
   std::unique_ptr<DeformedRenderer> dr;
-  if (session) {
-    dr = std::make_unique<DeformedRenderer>(gl.renderer());
-    dr->set_field_path(parse_field_path(a.field));
-    dr->set_model(model);
-  }
+  if (session) dr = gl.deformed(model, parse_field_path(a.field));
   for (size_t i = 0; i < views.size(); ++i) {
     const Camera cam = make_orbit_camera(views[i], params);
     RenderResult r =

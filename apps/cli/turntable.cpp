@@ -42,9 +42,8 @@ void write_turntable(Gl& gl, const ProjectSession& s, const std::string& out, co
       {.radius = o.radius, .fov_deg = o.fov_deg, .width = o.width, .height = o.height, .target = o.target});
   VideoWriter writer(out, o.fps);
   Progress progress("turntable", static_cast<size_t>(o.frames));
-  DeformedRenderer dr(gl.renderer());  // one upload, the field evaluated per frame
-  dr.set_field_path(o.field);
-  dr.set_model(s.model);
+  const std::unique_ptr<DeformedRenderer> deformed = gl.deformed(s.model, o.field);  // one upload
+  DeformedRenderer& dr = *deformed;  // the field evaluated per frame
   for (int i = 0; i < o.frames; ++i) {
     const OrbitView v{wrap_angle(deg_to_rad(o.start_azimuth_deg + 360.0 * i / o.frames)),
                       deg_to_rad(o.polar_deg)};
@@ -62,8 +61,8 @@ Image contact_sheet(Gl& gl, const ProjectSession& s, const std::vector<OrbitView
                     int height, double fov_deg, bool with_original) {
   const OrbitParams params = frame_model(s.model, {.fov_deg = fov_deg, .width = width, .height = height});
   std::vector<Image> top, bottom;
-  DeformedRenderer dr(gl.renderer());
-  dr.set_model(s.model);
+  const std::unique_ptr<DeformedRenderer> deformed = gl.deformed(s.model);
+  DeformedRenderer& dr = *deformed;
   for (const auto& v : views) {
     const Camera cam = make_orbit_camera(v, params);
     bottom.push_back(dr.render(s.field, v, cam).rgba);

@@ -79,21 +79,4 @@ Gl& Gl::instance() {
 
 std::unique_lock<std::mutex> Gl::lock() { return std::unique_lock<std::mutex>(mutex_); }
 
-Renderer& Gl::renderer() {
-  if (!renderer_) {
-    context_ = std::make_unique<HeadlessContext>();
-    renderer_ = std::make_unique<Renderer>();
-  }
-  context_->make_current();  // the calling thread may differ from the last one
-  return *renderer_;
-}
-
-MaskRenderer Gl::mask_renderer() {
-  return [this](const Model& m, const Camera& c, const std::optional<Eigen::Vector2f>& range) {
-    RenderOptions o;
-    o.depth_range = range;
-    return renderer().render(m, c, o).mask;
-  };
-}
-
 }  // namespace anamorph::python

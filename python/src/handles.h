@@ -9,6 +9,7 @@
 #include "anamorph/project/pipeline.h"
 #include "anamorph/render/renderer.h"
 #include "anamorph/rig/handle_script.h"
+#include "anamorph/view/headless.h"
 
 namespace anamorph::python {
 
@@ -21,19 +22,17 @@ namespace py = pybind11;
 // InputError naming "handles".
 HandleScript handle_script(py::handle obj, int width, int height);
 
-// The module's one headless GL context and renderer, created on first use and made current on the
-// calling thread; hold the lock while using the renderer (GL calls are serialised).
-class Gl {
+// The module's one headless renderer (anamorph/view/headless.h: context, renderer, model upload),
+// created on first use; hold the lock while using it (GL calls are serialised; the context follows
+// the calling thread).
+class Gl : public HeadlessRenderer {
  public:
   static Gl& instance();
   std::unique_lock<std::mutex> lock();
-  Renderer& renderer();          // needs lock() held; throws anamorph::Error when no GL context can be made
-  MaskRenderer mask_renderer();  // for author_layer; needs lock() held while it is used
 
  private:
+  Gl() = default;
   std::mutex mutex_;
-  std::unique_ptr<HeadlessContext> context_;
-  std::unique_ptr<Renderer> renderer_;
 };
 
 }  // namespace anamorph::python

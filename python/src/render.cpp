@@ -121,10 +121,7 @@ void bind_render(py::module_& m) {
           const Camera cam = make_orbit_camera(v, params);
           if (!s.field || !deformed) return gl.renderer().render(*s.model, cam, ro).rgba;
           // As `anamorph render -p`: the model uploaded once, deformed for the view (DeformedRenderer).
-          DeformedRenderer dr(gl.renderer());
-          dr.set_field_path(path);
-          dr.set_model(*s.model);
-          return dr.render(*s.field, v, cam, ro).rgba;
+          return gl.deformed(*s.model, path)->render(*s.field, v, cam, ro).rgba;
         });
         return to_array(std::move(img));
       },
@@ -157,9 +154,8 @@ InputError for bad arguments and Error when no GL context can be made.)doc");
           VideoWriter writer(out, fps);
           Gl& gl = Gl::instance();
           auto lock = gl.lock();
-          DeformedRenderer dr(gl.renderer());
-          dr.set_field_path(path);
-          dr.set_model(*p->model);
+          const std::unique_ptr<DeformedRenderer> deformed = gl.deformed(*p->model, path);
+          DeformedRenderer& dr = *deformed;
           for (int i = 0; i < frames; ++i) {
             const OrbitView v{wrap_angle(deg_to_rad(start + 360.0 * i / frames)), deg_to_rad(polar)};
             const Camera cam = make_orbit_camera(v, params);
