@@ -125,7 +125,10 @@ py::array view_of(M& matrix, py::handle owner, bool flat = false) {
 
 }  // namespace
 
-void bind_models(py::module_& m) {
+namespace {
+
+// SplatCloud: the splat arrays as views of the cloud's memory.
+void bind_splat_cloud(py::module_& m) {
   py::class_<SplatCloud, SplatPtr> cloud(m, "SplatCloud", R"doc(
 Gaussian splats as a structure of arrays, in the activations of the reference 3DGS code (what its PLY
 files and gsplat/nerfstudio store): means, log scales, unnormalised quaternions (w, x, y, z), logit
@@ -209,7 +212,10 @@ every value must be finite (InputError naming the array and row otherwise).)doc"
         return "<anamorph.SplatCloud " + std::to_string(c.size()) + " splats, SH degree " +
                std::to_string(c.sh_degree) + ">";
       });
+}
 
+// Mesh: vertex and face arrays.
+void bind_mesh(py::module_& m) {
   py::class_<TriMesh, MeshPtr>(m, "Mesh",
                                "A triangle mesh: vertex and face arrays (NumPy views of its memory), "
                                "optional normals, UVs and RGBA colours per vertex.")
@@ -257,7 +263,10 @@ in [0, V) (counter-clockwise), normals (V, 3), uvs (V, 2) (v up, as OBJ), colors
         return "<anamorph.Mesh '" + t.name + "' " + std::to_string(t.vertices.rows()) + " vertices, " +
                std::to_string(t.faces.rows()) + " triangles>";
       });
+}
 
+// Model: splats and meshes together.
+void bind_model(py::module_& m) {
   py::class_<Model, ModelPtr>(m, "Model", R"doc(
 A model: Gaussian splats, triangle meshes, or both. `splats` and `meshes` are views of the model's own
 data (editing their arrays edits the model). Models are in Anamorph's frame: Y up, front +Z.)doc")
@@ -304,7 +313,10 @@ data (editing their arrays edits the model). Models are in Anamorph's frame: Y u
                std::to_string(mo.meshes.size()) + " meshes" +
                (mo.source_path.empty() ? "" : " from '" + mo.source_path + "'") + ">";
       });
+}
 
+// Loading and saving model files; the built-in demo model.
+void bind_model_files(py::module_& m) {
   m.def(
       "load",
       [](const std::filesystem::path& file, const std::string& up, bool keep_invalid) {
@@ -367,6 +379,15 @@ does not fit the format, IoError/FormatError when the file cannot be written or 
       py::arg("mesh_resolution") = 48,
       "The bundled demo bunny, made in code: `count` Gaussians with SH up to `sh_degree` (splats=True) or a "
       "triangle mesh (splats=False). The same seed gives the same splats, bit for bit.");
+}
+
+}  // namespace
+
+void bind_models(py::module_& m) {
+  bind_splat_cloud(m);
+  bind_mesh(m);
+  bind_model(m);
+  bind_model_files(m);
 }
 
 }  // namespace anamorph::python

@@ -71,236 +71,244 @@ std::shared_ptr<PyProject> PyProject::open(const std::string& path, const std::s
   return p;
 }
 
-void bind_projects(py::module_& m) {
-  py::class_<PyProject, std::shared_ptr<PyProject>>(m, "Project", R"doc(
-A project (NAME.anamorph.json): a model and the stack of view-dependent layers authored on it, as the
-CLI's `new`, `edit` and `bake` handle them. Layers are indexed from 0 (negative indices count from the
-end). Changes are in memory until save(). `model` is the undeformed model in Anamorph's Y-up frame,
-`field` the current field (rebuilt after each change to the layers).)doc")
-      .def_static(
-          "open",
-          [](const std::filesystem::path& path, const std::string& model) {
-            return PyProject::open(path.string(), model);
-          },
-          py::arg("path"), py::arg("model") = "",
-          "Opens a project and loads its model (or `model` instead, e.g. another resolution); warns when "
-          "the model file changed since the project was made. Raises IoError / FormatError.")
-      .def_static(
-          "create",
-          [](const std::filesystem::path& model_arg, const std::filesystem::path& file,
-             const std::string& up) {
-            const std::string model = model_arg.string(), path = file.string();
-            auto p = std::make_shared<PyProject>();
-            p->path = path;
-            p->project = new_project(model, path);
-            p->project.up = parse_up_axis(up);
-            {
-              py::gil_scoped_release release;
-              p->model = std::make_shared<Model>(
-                  load_model_or_builtin(resolve_model_path(p->project, path), {}, {}, &p->read_info));
-              if (p->model->empty()) throw InputError("model '" + model + "' is empty");
-              to_y_up(*p->model, p->project.up);
-              p->rebuild();
-            }
-            for (const std::string& w : p->read_info.warnings) warn("'" + model + "': " + w);
-            return p;
-          },
-          py::arg("model"), py::arg("path"), py::arg("up") = "+y",
-          R"doc(Starts a project on a model file or built-in model ("demo", "demo:N", "demo-mesh") to be saved at
+namespace {
+
+using ProjectClass = py::class_<PyProject, std::shared_ptr<PyProject>>;
+
+// Opening, creating and saving project files.
+void bind_project_files(ProjectClass& cls) {
+  cls.def_static(
+      "open",
+      [](const std::filesystem::path& path, const std::string& model) {
+        return PyProject::open(path.string(), model);
+      },
+      py::arg("path"), py::arg("model") = "",
+      "Opens a project and loads its model (or `model` instead, e.g. another resolution); warns when "
+      "the model file changed since the project was made. Raises IoError / FormatError.");
+  cls.def_static(
+      "create",
+      [](const std::filesystem::path& model_arg, const std::filesystem::path& file, const std::string& up) {
+        const std::string model = model_arg.string(), path = file.string();
+        auto p = std::make_shared<PyProject>();
+        p->path = path;
+        p->project = new_project(model, path);
+        p->project.up = parse_up_axis(up);
+        {
+          py::gil_scoped_release release;
+          p->model = std::make_shared<Model>(
+              load_model_or_builtin(resolve_model_path(p->project, path), {}, {}, &p->read_info));
+          if (p->model->empty()) throw InputError("model '" + model + "' is empty");
+          to_y_up(*p->model, p->project.up);
+          p->rebuild();
+        }
+        for (const std::string& w : p->read_info.warnings) warn("'" + model + "': " + w);
+        return p;
+      },
+      py::arg("model"), py::arg("path"), py::arg("up") = "+y",
+      R"doc(Starts a project on a model file or built-in model ("demo", "demo:N", "demo-mesh") to be saved at
 path (the model is recorded relative to it, with its checksum); up: the model file's up axis ("+y",
-"-y", "+z"). Nothing is written until save() (as `anamorph new` does on save).)doc")
-      .def(
-          "save",
-          [](PyProject& p, std::optional<std::filesystem::path> file) {
-            const std::optional<std::string> path =
-                file ? std::optional<std::string>(file->string()) : std::nullopt;
-            const std::string out = path ? *path : p.path;
-            if (out.empty()) throw InputError("save: the project has no path yet; pass one");
-            if (path && *path != p.path && !is_builtin_model(p.project.model_path)) {
-              // The model is stored relative to the project's folder: re-anchor it for the new place.
-              const std::string model = resolve_model_path(p.project, p.path);
-              Project moved = new_project(model, out);
-              p.project.model_path = moved.model_path;
-            }
-            without_gil([&] {
-              save_project(out, p.project);
-              return 0;
-            });
-            p.path = out;
-          },
-          py::arg("path") = py::none(),
-          "Writes the project atomically (to path, or where it was opened / created).")
-      .def_property_readonly(
-          "path", [](const PyProject& p) { return p.path; }, "Where the project is saved.")
-      .def_property_readonly(
-          "model_path", [](const PyProject& p) { return p.project.model_path; },
-          "The model as the project records it (relative to the project's folder, or built-in).")
-      .def_property_readonly(
-          "up", [](const PyProject& p) { return up_axis_name(p.project.up); },
-          "The model file's up axis (\"+y\", \"-y\", \"+z\").")
-      .def_property_readonly(
-          "model", [](const PyProject& p) { return p.model; },
-          "The undeformed model (Y-up). Editing its arrays changes what later renders and "
-          "layers see, not the model file.")
-      .def_property_readonly(
-          "field", [](const PyProject& p) { return p.field; }, "The project's Field (a snapshot).")
-      .def_property(
-          "blend",
-          [](const PyProject& p) { return p.project.blend == BlendMode::kVdg ? "vdg" : "composition"; },
-          [](PyProject& p, const std::string& mode) {
-            if (mode != "composition" && mode != "vdg")
-              throw InputError("blend: expected \"composition\" or \"vdg\", got '" + mode + "'");
-            p.project.blend = mode == "vdg" ? BlendMode::kVdg : BlendMode::kComposition;
-            p.rebuild();
-          },
-          "The blend mode: \"composition\" (the paper's) or \"vdg\" (Rademacher 1999, for comparison).")
-      .def_property(
-          "auto_identity_views", [](const PyProject& p) { return p.project.vdg.auto_identity_views; },
-          [](PyProject& p, bool on) {
-            p.project.vdg.auto_identity_views = on;
-            p.rebuild();
-          },
-          "VDG mode: identity views on a ring 2.5 basis widths around each key view (default True).")
-      .def_property(
-          "identity_views",
-          [](const PyProject& p) {
-            py::list l;
-            for (const auto& v : p.project.vdg.identity_views_deg) l.append(py::make_tuple(v[0], v[1]));
-            return l;
-          },
-          [](PyProject& p, py::iterable views) {
-            std::vector<Eigen::Vector2d> out;
-            for (py::handle v : views) {
-              to_view(v, "identity_views");  // validates
-              out.push_back(to_pair(v, "identity_views", "(azimuth, polar) in degrees"));
-            }
-            p.project.vdg.identity_views_deg = out;
-            p.rebuild();
-          },
-          "VDG mode: identity key views set by hand, (azimuth, polar) in degrees.")
-      .def("__len__", [](const PyProject& p) { return p.project.layers.size(); })
-      .def_property_readonly(
-          "layers",
-          [](const PyProject& p) {
-            py::list l;
-            for (const ProjectLayer& layer : p.project.layers) l.append(layer_dict(layer));
-            return l;
-          },
-          R"doc(The layers in stacking order, as dicts (copies): name, enabled, view (degrees), basis
+"-y", "+z"). Nothing is written until save() (as `anamorph new` does on save).)doc");
+  cls.def(
+      "save",
+      [](PyProject& p, std::optional<std::filesystem::path> file) {
+        const std::optional<std::string> path =
+            file ? std::optional<std::string>(file->string()) : std::nullopt;
+        const std::string out = path ? *path : p.path;
+        if (out.empty()) throw InputError("save: the project has no path yet; pass one");
+        if (path && *path != p.path && !is_builtin_model(p.project.model_path)) {
+          // The model is stored relative to the project's folder: re-anchor it for the new place.
+          const std::string model = resolve_model_path(p.project, p.path);
+          Project moved = new_project(model, out);
+          p.project.model_path = moved.model_path;
+        }
+        without_gil([&] {
+          save_project(out, p.project);
+          return 0;
+        });
+        p.path = out;
+      },
+      py::arg("path") = py::none(),
+      "Writes the project atomically (to path, or where it was opened / created).");
+}
+
+// The project's model, field and blending settings.
+void bind_project_settings(ProjectClass& cls) {
+  cls.def_property_readonly(
+      "path", [](const PyProject& p) { return p.path; }, "Where the project is saved.");
+  cls.def_property_readonly(
+      "model_path", [](const PyProject& p) { return p.project.model_path; },
+      "The model as the project records it (relative to the project's folder, or built-in).");
+  cls.def_property_readonly(
+      "up", [](const PyProject& p) { return up_axis_name(p.project.up); },
+      "The model file's up axis (\"+y\", \"-y\", \"+z\").");
+  cls.def_property_readonly(
+      "model", [](const PyProject& p) { return p.model; },
+      "The undeformed model (Y-up). Editing its arrays changes what later renders and "
+      "layers see, not the model file.");
+  cls.def_property_readonly(
+      "field", [](const PyProject& p) { return p.field; }, "The project's Field (a snapshot).");
+  cls.def_property(
+      "blend", [](const PyProject& p) { return p.project.blend == BlendMode::kVdg ? "vdg" : "composition"; },
+      [](PyProject& p, const std::string& mode) {
+        if (mode != "composition" && mode != "vdg")
+          throw InputError("blend: expected \"composition\" or \"vdg\", got '" + mode + "'");
+        p.project.blend = mode == "vdg" ? BlendMode::kVdg : BlendMode::kComposition;
+        p.rebuild();
+      },
+      "The blend mode: \"composition\" (the paper's) or \"vdg\" (Rademacher 1999, for comparison).");
+  cls.def_property(
+      "auto_identity_views", [](const PyProject& p) { return p.project.vdg.auto_identity_views; },
+      [](PyProject& p, bool on) {
+        p.project.vdg.auto_identity_views = on;
+        p.rebuild();
+      },
+      "VDG mode: identity views on a ring 2.5 basis widths around each key view (default True).");
+  cls.def_property(
+      "identity_views",
+      [](const PyProject& p) {
+        py::list l;
+        for (const auto& v : p.project.vdg.identity_views_deg) l.append(py::make_tuple(v[0], v[1]));
+        return l;
+      },
+      [](PyProject& p, py::iterable views) {
+        std::vector<Eigen::Vector2d> out;
+        for (py::handle v : views) {
+          to_view(v, "identity_views");  // validates
+          out.push_back(to_pair(v, "identity_views", "(azimuth, polar) in degrees"));
+        }
+        p.project.vdg.identity_views_deg = out;
+        p.rebuild();
+      },
+      "VDG mode: identity key views set by hand, (azimuth, polar) in degrees.");
+}
+
+// The layer stack: listing, switching, removing, moving, renaming layers.
+void bind_layer_stack(ProjectClass& cls) {
+  cls.def("__len__", [](const PyProject& p) { return p.project.layers.size(); });
+  cls.def_property_readonly(
+      "layers",
+      [](const PyProject& p) {
+        py::list l;
+        for (const ProjectLayer& layer : p.project.layers) l.append(layer_dict(layer));
+        return l;
+      },
+      R"doc(The layers in stacking order, as dicts (copies): name, enabled, view (degrees), basis
 ("separable" / "geodesic"), width (degrees), depth_range ((near, far) or None), depth_falloff,
-handles and vertices (counts), rig (a Rig).)doc")
-      .def(
-          "enable_layer",
-          [](PyProject& p, long i, bool on) {
-            p.project.layers[layer_index(p, i)].enabled = on;
-            p.rebuild();
-          },
-          py::arg("index"), py::arg("enabled") = true, "Switches a layer on (or off with enabled=False).")
-      .def(
-          "disable_layer",
-          [](PyProject& p, long i) {
-            p.project.layers[layer_index(p, i)].enabled = false;
-            p.rebuild();
-          },
-          py::arg("index"), "Switches a layer off (it stays in the project).")
-      .def(
-          "remove_layer",
-          [](PyProject& p, long i) {
-            p.project.layers.erase(p.project.layers.begin() + static_cast<long>(layer_index(p, i)));
-            p.rebuild();
-          },
-          py::arg("index"), "Removes a layer.")
-      .def(
-          "move_layer",
-          [](PyProject& p, long from, long to) {
-            const size_t a = layer_index(p, from), b = layer_index(p, to);
-            ProjectLayer l = std::move(p.project.layers[a]);
-            p.project.layers.erase(p.project.layers.begin() + static_cast<long>(a));
-            p.project.layers.insert(p.project.layers.begin() + static_cast<long>(b), std::move(l));
-            p.rebuild();
-          },
-          py::arg("index"), py::arg("to"),
-          "Moves a layer to position `to` in the stack (composition order: later layers act on earlier ones' "
-          "result).")
-      .def(
-          "rename_layer",
-          [](PyProject& p, long i, const std::string& name) {
-            p.project.layers[layer_index(p, i)].name = name;
-          },
-          py::arg("index"), py::arg("name"), "Renames a layer.")
-      .def(
-          "add_layer",
-          [](PyProject& p, py::handle view, py::handle handles, py::handle width, bool geodesic,
-             py::handle depth_range, double depth_falloff, const std::string& name, py::handle size,
-             double fov, std::optional<double> radius, double min_angle, double max_area, py::handle target,
-             py::handle region, py::handle pick, double min_opacity) {
-            LayerRequest req;
-            req.name = name;
-            req.view = to_view(view);
-            const auto [w, h] = to_size(size);
-            FramingOptions framing{.radius = radius, .fov_deg = fov, .width = w, .height = h};
-            if (!target.is_none()) {
-              const FloatArray t = float_array(target, "target", {3}, "(3,)");
-              framing.target = Eigen::Vector3d(t.data()[0], t.data()[1], t.data()[2]);
-            }
-            req.camera = frame_model(*p.model, framing);
-            // The region, as `edit --region` / `--pick`: a polygon (N, 2) in px, or a mask (H, W) of the
-            // render's size; or the part under a pixel.
-            if (!region.is_none() && !pick.is_none())
-              throw InputError("add_layer: give region or pick, not both");
-            if (!region.is_none()) {
-              const py::array a = py::array::ensure(region);
-              if (a && a.ndim() == 2 && a.shape(1) == 2 && !(a.shape(0) == h && a.shape(1) == w)) {
-                const FloatArray poly = float_array(region, "region", {-1, 2}, "(N, 2)");
-                for (py::ssize_t k = 0; k < poly.shape(0); ++k)
-                  req.rig.region.polygon.emplace_back(poly.at(k, 0), poly.at(k, 1));
-                req.rig.region.source = "region (polygon array)";
-              } else {
-                int mw = 0, mh = 0;
-                req.rig.region.mask = mask_image(region, &mw, &mh);
-                if (mw != w || mh != h)
-                  throw InputError("region: the mask is " + std::to_string(mw) + "x" + std::to_string(mh) +
-                                   ", the layer's view is " + std::to_string(w) + "x" + std::to_string(h));
-                req.rig.region.source = "region (mask array)";
-              }
-            }
-            if (!pick.is_none()) {
-              req.rig.region.pick = to_pair(pick, "pick", "a pixel (x, y)");
-              req.rig.region.source = "pick";
-            }
-            req.min_opacity = min_opacity;
-            const Eigen::Vector2d widths =
-                to_pair(width, "width", "(azimuth, polar) widths in degrees, e.g. (15, 15)");
-            req.basis.width_azimuth_deg = widths[0];
-            req.basis.width_polar_deg = widths[1];
-            req.basis.kind = geodesic ? BasisKind::kGeodesic : BasisKind::kSeparable;
-            if (!depth_range.is_none()) req.depth_range = to_depth_range(depth_range);
-            req.depth_falloff = depth_falloff;
-            req.rig.mesh.min_angle_deg = min_angle;
-            req.rig.mesh.max_area_px2 = max_area;
-            const HandleScript script = handle_script(handles, w, h);
-            ProjectLayer layer;
-            {
-              py::gil_scoped_release release;
-              Gl& gl = Gl::instance();
-              auto lock = gl.lock();
-              layer = author_layer(p.project, *p.model, req, script, gl.mask_renderer());
-            }
-            const auto folds = folded_triangles(layer.rig);
-            if (!folds.empty())
-              warn("layer '" + layer.name + "': " + std::to_string(folds.size()) +
-                   " rig triangles fold over (det <= 0); the edit tears there");
-            p.project.layers.push_back(std::move(layer));
-            p.rebuild();
-            return p.project.layers.size() - 1;
-          },
-          py::arg("view"), py::arg("handles"), py::kw_only(), py::arg("width") = py::make_tuple(15.0, 15.0),
-          py::arg("geodesic") = false, py::arg("depth_range") = py::none(), py::arg("depth_falloff") = 0.05,
-          py::arg("name") = "", py::arg("size") = py::make_tuple(400, 400), py::arg("fov") = 50.0,
-          py::arg("radius") = py::none(), py::arg("min_angle") = 32.5, py::arg("max_area") = 20.0,
-          py::arg("target") = py::none(), py::arg("region") = py::none(), py::arg("pick") = py::none(),
-          py::arg("min_opacity") = kDefaultMinOpacity,
-          R"doc(Adds a layer on top, as `anamorph edit --add-layer`: renders the model as already deformed
+handles and vertices (counts), rig (a Rig).)doc");
+  cls.def(
+      "enable_layer",
+      [](PyProject& p, long i, bool on) {
+        p.project.layers[layer_index(p, i)].enabled = on;
+        p.rebuild();
+      },
+      py::arg("index"), py::arg("enabled") = true, "Switches a layer on (or off with enabled=False).");
+  cls.def(
+      "disable_layer",
+      [](PyProject& p, long i) {
+        p.project.layers[layer_index(p, i)].enabled = false;
+        p.rebuild();
+      },
+      py::arg("index"), "Switches a layer off (it stays in the project).");
+  cls.def(
+      "remove_layer",
+      [](PyProject& p, long i) {
+        p.project.layers.erase(p.project.layers.begin() + static_cast<long>(layer_index(p, i)));
+        p.rebuild();
+      },
+      py::arg("index"), "Removes a layer.");
+  cls.def(
+      "move_layer",
+      [](PyProject& p, long from, long to) {
+        const size_t a = layer_index(p, from), b = layer_index(p, to);
+        ProjectLayer l = std::move(p.project.layers[a]);
+        p.project.layers.erase(p.project.layers.begin() + static_cast<long>(a));
+        p.project.layers.insert(p.project.layers.begin() + static_cast<long>(b), std::move(l));
+        p.rebuild();
+      },
+      py::arg("index"), py::arg("to"),
+      "Moves a layer to position `to` in the stack (composition order: later layers act on earlier ones' "
+      "result).");
+  cls.def(
+      "rename_layer",
+      [](PyProject& p, long i, const std::string& name) { p.project.layers[layer_index(p, i)].name = name; },
+      py::arg("index"), py::arg("name"), "Renames a layer.");
+}
+
+// Authoring a layer (add_layer), as `anamorph edit --add-layer`.
+void bind_layer_authoring(ProjectClass& cls) {
+  cls.def(
+      "add_layer",
+      [](PyProject& p, py::handle view, py::handle handles, py::handle width, bool geodesic,
+         py::handle depth_range, double depth_falloff, const std::string& name, py::handle size, double fov,
+         std::optional<double> radius, double min_angle, double max_area, py::handle target,
+         py::handle region, py::handle pick, double min_opacity) {
+        LayerRequest req;
+        req.name = name;
+        req.view = to_view(view);
+        const auto [w, h] = to_size(size);
+        FramingOptions framing{.radius = radius, .fov_deg = fov, .width = w, .height = h};
+        if (!target.is_none()) {
+          const FloatArray t = float_array(target, "target", {3}, "(3,)");
+          framing.target = Eigen::Vector3d(t.data()[0], t.data()[1], t.data()[2]);
+        }
+        req.camera = frame_model(*p.model, framing);
+        // The region, as `edit --region` / `--pick`: a polygon (N, 2) in px, or a mask (H, W) of the
+        // render's size; or the part under a pixel.
+        if (!region.is_none() && !pick.is_none())
+          throw InputError("add_layer: give region or pick, not both");
+        if (!region.is_none()) {
+          const py::array a = py::array::ensure(region);
+          if (a && a.ndim() == 2 && a.shape(1) == 2 && !(a.shape(0) == h && a.shape(1) == w)) {
+            const FloatArray poly = float_array(region, "region", {-1, 2}, "(N, 2)");
+            for (py::ssize_t k = 0; k < poly.shape(0); ++k)
+              req.rig.region.polygon.emplace_back(poly.at(k, 0), poly.at(k, 1));
+            req.rig.region.source = "region (polygon array)";
+          } else {
+            int mw = 0, mh = 0;
+            req.rig.region.mask = mask_image(region, &mw, &mh);
+            if (mw != w || mh != h)
+              throw InputError("region: the mask is " + std::to_string(mw) + "x" + std::to_string(mh) +
+                               ", the layer's view is " + std::to_string(w) + "x" + std::to_string(h));
+            req.rig.region.source = "region (mask array)";
+          }
+        }
+        if (!pick.is_none()) {
+          req.rig.region.pick = to_pair(pick, "pick", "a pixel (x, y)");
+          req.rig.region.source = "pick";
+        }
+        req.min_opacity = min_opacity;
+        const Eigen::Vector2d widths =
+            to_pair(width, "width", "(azimuth, polar) widths in degrees, e.g. (15, 15)");
+        req.basis.width_azimuth_deg = widths[0];
+        req.basis.width_polar_deg = widths[1];
+        req.basis.kind = geodesic ? BasisKind::kGeodesic : BasisKind::kSeparable;
+        if (!depth_range.is_none()) req.depth_range = to_depth_range(depth_range);
+        req.depth_falloff = depth_falloff;
+        req.rig.mesh.min_angle_deg = min_angle;
+        req.rig.mesh.max_area_px2 = max_area;
+        const HandleScript script = handle_script(handles, w, h);
+        ProjectLayer layer;
+        {
+          py::gil_scoped_release release;
+          Gl& gl = Gl::instance();
+          auto lock = gl.lock();
+          layer = author_layer(p.project, *p.model, req, script, gl.mask_renderer());
+        }
+        const auto folds = folded_triangles(layer.rig);
+        if (!folds.empty())
+          warn("layer '" + layer.name + "': " + std::to_string(folds.size()) +
+               " rig triangles fold over (det <= 0); the edit tears there");
+        p.project.layers.push_back(std::move(layer));
+        p.rebuild();
+        return p.project.layers.size() - 1;
+      },
+      py::arg("view"), py::arg("handles"), py::kw_only(), py::arg("width") = py::make_tuple(15.0, 15.0),
+      py::arg("geodesic") = false, py::arg("depth_range") = py::none(), py::arg("depth_falloff") = 0.05,
+      py::arg("name") = "", py::arg("size") = py::make_tuple(400, 400), py::arg("fov") = 50.0,
+      py::arg("radius") = py::none(), py::arg("min_angle") = 32.5, py::arg("max_area") = 20.0,
+      py::arg("target") = py::none(), py::arg("region") = py::none(), py::arg("pick") = py::none(),
+      py::arg("min_opacity") = kDefaultMinOpacity,
+      R"doc(Adds a layer on top, as `anamorph edit --add-layer`: renders the model as already deformed
 at view (degrees) through a camera framing it (size px, fov degrees, radius), meshes its silhouette
 with the handles inserted, solves the weights and poses the handles. handles: a handle script as
 dicts {"at": (x, y), "translate": (dx, dy), "rotate_deg": a} (a list, or {"handles": [...]}) or an
@@ -311,32 +319,51 @@ first); depth_range (near, far) camera depths the layer acts on, with a soft edg
 min_angle / max_area: rig mesh quality; target (x, y, z): the orbit target (default: the model's bulk
 centre); region: a polygon (N, 2) in px or a mask (H, W) of the render's size, outside which the layer
 is the identity; pick (x, y): the part of the silhouette under that pixel instead; min_opacity: splats
-fainter than this do not make the silhouette. Returns the new layer's index. Needs EGL.)doc")
-      .def(
-          "deform",
-          [](const PyProject& p, py::handle view) {
-            const OrbitView v = to_view(view);
-            return without_gil([&] { return std::make_shared<Model>(deform_model(*p.field, v, *p.model)); });
-          },
-          py::arg("view"), "The model as deformed for view (degrees), in the Y-up frame.")
-      .def(
-          "bake",
-          [](const PyProject& p, py::handle view, const std::filesystem::path& path) {
-            const OrbitView v = to_view(view);
-            without_gil([&] {
-              Model deformed = deform_model(*p.field, v, *p.model);
-              from_y_up(deformed, p.project.up);  // back to the file's own frame
-              save_model(path, deformed);
-              return 0;
-            });
-          },
-          py::arg("view"), py::arg("path"),
-          "Writes the model as deformed for view, in the model file's own frame (its up axis), as `anamorph "
-          "bake`.")
-      .def("__repr__", [](const PyProject& p) {
-        return "<anamorph.Project '" + p.path + "' model '" + p.project.model_path + "', " +
-               std::to_string(p.project.layers.size()) + " layers>";
-      });
+fainter than this do not make the silhouette. Returns the new layer's index. Needs EGL.)doc");
+}
+
+// The deformed model: in memory and baked to a file.
+void bind_project_outputs(ProjectClass& cls) {
+  cls.def(
+      "deform",
+      [](const PyProject& p, py::handle view) {
+        const OrbitView v = to_view(view);
+        return without_gil([&] { return std::make_shared<Model>(deform_model(*p.field, v, *p.model)); });
+      },
+      py::arg("view"), "The model as deformed for view (degrees), in the Y-up frame.");
+  cls.def(
+      "bake",
+      [](const PyProject& p, py::handle view, const std::filesystem::path& path) {
+        const OrbitView v = to_view(view);
+        without_gil([&] {
+          Model deformed = deform_model(*p.field, v, *p.model);
+          from_y_up(deformed, p.project.up);  // back to the file's own frame
+          save_model(path, deformed);
+          return 0;
+        });
+      },
+      py::arg("view"), py::arg("path"),
+      "Writes the model as deformed for view, in the model file's own frame (its up axis), as `anamorph "
+      "bake`.");
+  cls.def("__repr__", [](const PyProject& p) {
+    return "<anamorph.Project '" + p.path + "' model '" + p.project.model_path + "', " +
+           std::to_string(p.project.layers.size()) + " layers>";
+  });
+}
+
+}  // namespace
+
+void bind_projects(py::module_& m) {
+  ProjectClass cls(m, "Project", R"doc(
+A project (NAME.anamorph.json): a model and the stack of view-dependent layers authored on it, as the
+CLI's `new`, `edit` and `bake` handle them. Layers are indexed from 0 (negative indices count from the
+end). Changes are in memory until save(). `model` is the undeformed model in Anamorph's Y-up frame,
+`field` the current field (rebuilt after each change to the layers).)doc");
+  bind_project_files(cls);
+  bind_project_settings(cls);
+  bind_layer_stack(cls);
+  bind_layer_authoring(cls);
+  bind_project_outputs(cls);
 }
 
 }  // namespace anamorph::python

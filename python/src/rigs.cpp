@@ -96,7 +96,12 @@ OrbitParams orbit_camera(py::handle target, double radius, double fov_deg, py::h
   return p;
 }
 
-void bind_rigs(py::module_& m) {
+namespace {
+
+using RigClass = py::class_<Rig, RigPtr>;
+
+// OrbitCamera and the orbit view helper.
+void bind_orbit_camera(py::module_& m) {
   py::class_<OrbitParams>(m, "OrbitCamera", R"doc(
 An orbit camera around a target: eye = target + radius * (cos polar sin az, sin polar, cos polar cos az);
 OpenCV camera axes (x right, y down, z forward), square pixels, principal point at the image centre.)doc")
@@ -149,123 +154,143 @@ OpenCV camera axes (x right, y down, z forward), square pixels, principal point 
       py::arg("radius") = py::none(),
       "The orbit camera the CLI frames a model with: its bounding-box centre from `radius`, by default from "
       "1.05x the distance at which the bounding sphere fits the field of view (degrees).");
+}
 
-  py::class_<Rig, RigPtr>(m, "Rig", R"doc(
-A 2D rig of one view: the quality triangle mesh of a silhouette (px, x right, y down), its handles with
-their transforms and the bounded biharmonic weights; phi maps the rest mesh onto the skinned one.)doc")
-      .def_static(
-          "build",
-          [](py::handle mask, py::handle view, const OrbitParams& camera, py::handle handles,
-             double min_angle, double max_area, int threshold, int dilation) {
-            int w = 0, h = 0;
-            const Image img = mask_image(mask, &w, &h);
-            OrbitParams cam = camera;
-            if (cam.width != w || cam.height != h)
-              throw InputError("mask: its size " + std::to_string(w) + "x" + std::to_string(h) +
-                               " differs from the camera's " + std::to_string(cam.width) + "x" +
-                               std::to_string(cam.height));
-            const OrbitView v = to_view(view);
-            const std::vector<Eigen::Vector2d> points = points2(handles, "handles");
-            RigOptions opt;
-            opt.mesh.min_angle_deg = min_angle;
-            opt.mesh.max_area_px2 = max_area;
-            opt.silhouette.threshold = threshold;
-            opt.silhouette.dilation_px = dilation;
-            return without_gil([&] { return std::make_shared<Rig>(build_rig(img, v, cam, points, opt)); });
-          },
-          py::arg("mask"), py::arg("view"), py::arg("camera"), py::arg("handles") = py::none(),
-          py::arg("min_angle") = 32.5, py::arg("max_area") = 20.0, py::arg("threshold") = 32,
-          py::arg("dilation") = 3,
-          R"doc(A rig from a coverage mask (H, W) (uint8 0..255, bool, or floats in [0, 1]; an (H, W, 4)
+// Making a rig from a mask, reading and writing rig files.
+void bind_rig_files(RigClass& cls) {
+  cls.def_static(
+      "build",
+      [](py::handle mask, py::handle view, const OrbitParams& camera, py::handle handles, double min_angle,
+         double max_area, int threshold, int dilation) {
+        int w = 0, h = 0;
+        const Image img = mask_image(mask, &w, &h);
+        OrbitParams cam = camera;
+        if (cam.width != w || cam.height != h)
+          throw InputError("mask: its size " + std::to_string(w) + "x" + std::to_string(h) +
+                           " differs from the camera's " + std::to_string(cam.width) + "x" +
+                           std::to_string(cam.height));
+        const OrbitView v = to_view(view);
+        const std::vector<Eigen::Vector2d> points = points2(handles, "handles");
+        RigOptions opt;
+        opt.mesh.min_angle_deg = min_angle;
+        opt.mesh.max_area_px2 = max_area;
+        opt.silhouette.threshold = threshold;
+        opt.silhouette.dilation_px = dilation;
+        return without_gil([&] { return std::make_shared<Rig>(build_rig(img, v, cam, points, opt)); });
+      },
+      py::arg("mask"), py::arg("view"), py::arg("camera"), py::arg("handles") = py::none(),
+      py::arg("min_angle") = 32.5, py::arg("max_area") = 20.0, py::arg("threshold") = 32,
+      py::arg("dilation") = 3,
+      R"doc(A rig from a coverage mask (H, W) (uint8 0..255, bool, or floats in [0, 1]; an (H, W, 4)
 render's alpha is used) seen from view (degrees) through camera (an OrbitCamera of size (W, H)), as
 `anamorph rig`: threshold (0..254) and dilation (px) make the silhouette, min_angle (degrees, at most
-34) and max_area (px^2) bound its triangles; handles (N, 2) px are inserted as vertices (at rest).)doc")
-      .def_static(
-          "load",
-          [](const std::filesystem::path& path) {
-            return without_gil([&] { return std::make_shared<Rig>(load_rig(path)); });
-          },
-          py::arg("path"), "Reads a rig file (RIG.json). Raises IoError / FormatError.")
-      .def(
-          "save",
-          [](const Rig& r, const std::filesystem::path& path, const std::string& model) {
-            without_gil([&] {
-              save_rig(path, r, model);
-              return 0;
-            });
-          },
-          py::arg("path"), py::arg("model") = "",
-          "Writes the rig file atomically (model: the model it records, optional).")
-      .def(
-          "apply_handles",
-          [](Rig& r, py::handle script) {
-            const HandleScript s = handle_script(script, r.camera.width, r.camera.height);
-            const ScriptResult res = without_gil([&] { return apply_handle_script(r, s); });
-            py::dict d;
-            d["updated"] = res.updated;
-            d["added"] = res.added;
-            return d;
-          },
-          py::arg("handles"),
-          R"doc(Applies a handle script (the semantics of `anamorph warp --handles`): a list of dicts
+34) and max_area (px^2) bound its triangles; handles (N, 2) px are inserted as vertices (at rest).)doc");
+  cls.def_static(
+      "load",
+      [](const std::filesystem::path& path) {
+        return without_gil([&] { return std::make_shared<Rig>(load_rig(path)); });
+      },
+      py::arg("path"), "Reads a rig file (RIG.json). Raises IoError / FormatError.");
+  cls.def(
+      "save",
+      [](const Rig& r, const std::filesystem::path& path, const std::string& model) {
+        without_gil([&] {
+          save_rig(path, r, model);
+          return 0;
+        });
+      },
+      py::arg("path"), py::arg("model") = "",
+      "Writes the rig file atomically (model: the model it records, optional).");
+}
+
+// Pinning and posing handles; evaluating phi.
+void bind_rig_posing(RigClass& cls) {
+  cls.def(
+      "apply_handles",
+      [](Rig& r, py::handle script) {
+        const HandleScript s = handle_script(script, r.camera.width, r.camera.height);
+        const ScriptResult res = without_gil([&] { return apply_handle_script(r, s); });
+        py::dict d;
+        d["updated"] = res.updated;
+        d["added"] = res.added;
+        return d;
+      },
+      py::arg("handles"),
+      R"doc(Applies a handle script (the semantics of `anamorph warp --handles`): a list of dicts
 {"at": (x, y), "translate": (dx, dy), "rotate_deg": a} (or {"handles": [...]}), or an array (N, 2)
 of points to pin, (N, 4) of x, y, dx, dy or (N, 5) with rotate_deg; an entry within 0.5 px of a
 handle updates it, the others are added (mesh rebuilt, weights re-solved). Returns {"updated": [...],
-"added": [...]} (handle indices).)doc")
-      .def(
-          "warp",
-          [](const Rig& r, py::handle points, bool jacobians) -> py::object {
-            float_array(points, "points", {-1, 2}, "(N, 2)");  // checks shape, dtype, finiteness
-            // In double, as the rig's map is: float would round px positions to ~1e-5.
-            const auto p = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(
-                py::array::ensure(points));
-            const py::ssize_t n = p.shape(0);
-            const std::vector<double> q(p.data(), p.data() + 2 * n);
-            py::array_t<double> out({n, py::ssize_t{2}});
-            py::array_t<double> jac = jacobians ? py::array_t<double>({n, py::ssize_t{2}, py::ssize_t{2}})
-                                                : py::array_t<double>(std::vector<py::ssize_t>{0});
-            double* o = out.mutable_data();
-            double* j = jacobians ? jac.mutable_data() : nullptr;
-            without_gil([&] {
-              const RigWarp warp(r);
-              warp.map_batch(q.data(), static_cast<size_t>(n), o, j);
-              return 0;
-            });
-            if (jacobians) return py::make_tuple(out, jac);
-            return out;
-          },
-          py::arg("points"), py::arg("jacobians") = true,
-          "phi at image points (N, 2) px: (mapped (N, 2), D phi (N, 2, 2)) as float64, or the points alone. "
-          "phi is piecewise affine on the mesh and continued continuously outside it.")
-      .def_property_readonly(
-          "view", [](const Rig& r) { return from_view(r.view); }, "(azimuth, polar), degrees.")
-      .def_property_readonly(
-          "camera", [](const Rig& r) { return r.camera; }, "The rig's OrbitCamera.")
-      .def_property_readonly(
-          "vertices", [](const Rig& r) { return r.mesh.vertices; }, "(V, 2) rest positions, px (a copy).")
-      .def_property_readonly(
-          "triangles", [](const Rig& r) { return r.mesh.triangles; }, "(F, 3) vertex indices (a copy).")
-      .def_property_readonly(
-          "weights", [](const Rig& r) { return r.weights; }, "(V, H) weights, rows summing to 1 (a copy).")
-      .def_property_readonly(
-          "deformed_vertices", [](const Rig& r) { return deformed_vertices(r); },
-          "(V, 2) skinned vertex positions, px.")
-      .def_property_readonly(
-          "folded_triangles", [](const Rig& r) { return folded_triangles(r); },
-          "Indices of triangles that fold over under the current pose (det <= 0).")
-      .def_property_readonly(
-          "handles",
-          [](const Rig& r) {
-            py::list l;
-            for (const RigHandle& h : r.handles) l.append(handle_dict(h));
-            return l;
-          },
-          "The handles as dicts {\"at\", \"vertex\", \"translate\", \"rotate_deg\"} (px, degrees).")
-      .def("__repr__", [](const Rig& r) {
-        return "<anamorph.Rig " + std::to_string(r.mesh.vertices.rows()) + " vertices, " +
-               std::to_string(r.mesh.triangles.rows()) + " triangles, " + std::to_string(r.handles.size()) +
-               " handles>";
-      });
+"added": [...]} (handle indices).)doc");
+  cls.def(
+      "warp",
+      [](const Rig& r, py::handle points, bool jacobians) -> py::object {
+        float_array(points, "points", {-1, 2}, "(N, 2)");  // checks shape, dtype, finiteness
+        // In double, as the rig's map is: float would round px positions to ~1e-5.
+        const auto p =
+            py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(py::array::ensure(points));
+        const py::ssize_t n = p.shape(0);
+        const std::vector<double> q(p.data(), p.data() + 2 * n);
+        py::array_t<double> out({n, py::ssize_t{2}});
+        py::array_t<double> jac = jacobians ? py::array_t<double>({n, py::ssize_t{2}, py::ssize_t{2}})
+                                            : py::array_t<double>(std::vector<py::ssize_t>{0});
+        double* o = out.mutable_data();
+        double* j = jacobians ? jac.mutable_data() : nullptr;
+        without_gil([&] {
+          const RigWarp warp(r);
+          warp.map_batch(q.data(), static_cast<size_t>(n), o, j);
+          return 0;
+        });
+        if (jacobians) return py::make_tuple(out, jac);
+        return out;
+      },
+      py::arg("points"), py::arg("jacobians") = true,
+      "phi at image points (N, 2) px: (mapped (N, 2), D phi (N, 2, 2)) as float64, or the points alone. "
+      "phi is piecewise affine on the mesh and continued continuously outside it.");
+}
+
+// The rig's mesh, handles and weights as arrays.
+void bind_rig_arrays(RigClass& cls) {
+  cls.def_property_readonly(
+      "view", [](const Rig& r) { return from_view(r.view); }, "(azimuth, polar), degrees.");
+  cls.def_property_readonly(
+      "camera", [](const Rig& r) { return r.camera; }, "The rig's OrbitCamera.");
+  cls.def_property_readonly(
+      "vertices", [](const Rig& r) { return r.mesh.vertices; }, "(V, 2) rest positions, px (a copy).");
+  cls.def_property_readonly(
+      "triangles", [](const Rig& r) { return r.mesh.triangles; }, "(F, 3) vertex indices (a copy).");
+  cls.def_property_readonly(
+      "weights", [](const Rig& r) { return r.weights; }, "(V, H) weights, rows summing to 1 (a copy).");
+  cls.def_property_readonly(
+      "deformed_vertices", [](const Rig& r) { return deformed_vertices(r); },
+      "(V, 2) skinned vertex positions, px.");
+  cls.def_property_readonly(
+      "folded_triangles", [](const Rig& r) { return folded_triangles(r); },
+      "Indices of triangles that fold over under the current pose (det <= 0).");
+  cls.def_property_readonly(
+      "handles",
+      [](const Rig& r) {
+        py::list l;
+        for (const RigHandle& h : r.handles) l.append(handle_dict(h));
+        return l;
+      },
+      "The handles as dicts {\"at\", \"vertex\", \"translate\", \"rotate_deg\"} (px, degrees).");
+  cls.def("__repr__", [](const Rig& r) {
+    return "<anamorph.Rig " + std::to_string(r.mesh.vertices.rows()) + " vertices, " +
+           std::to_string(r.mesh.triangles.rows()) + " triangles, " + std::to_string(r.handles.size()) +
+           " handles>";
+  });
+}
+
+}  // namespace
+
+void bind_rigs(py::module_& m) {
+  bind_orbit_camera(m);
+  RigClass cls(m, "Rig", R"doc(
+A 2D rig of one view: the quality triangle mesh of a silhouette (px, x right, y down), its handles with
+their transforms and the bounded biharmonic weights; phi maps the rest mesh onto the skinned one.)doc");
+  bind_rig_files(cls);
+  bind_rig_posing(cls);
+  bind_rig_arrays(cls);
 }
 
 }  // namespace anamorph::python
