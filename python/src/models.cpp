@@ -176,6 +176,10 @@ every value must be finite (InputError naming the array and row otherwise).)doc"
           "sh_rest",
           [](SplatPtr& c) {
             const py::ssize_t k = sh_coeff_count(c->sh_degree) - 1;
+            // Degree 0 has no coefficients: sh_rest has no columns, and float_view would give (N,).
+            if (k == 0)
+              return py::array(
+                  py::array_t<float>(std::vector<py::ssize_t>{static_cast<py::ssize_t>(c->size()), 0, 3}));
             py::array flat = view_of(c->sh_rest, py::cast(c));
             return py::array(flat.attr("reshape")(static_cast<py::ssize_t>(c->size()), k, 3));
           },
