@@ -80,6 +80,28 @@ Eigen::Vector2d GridAffineWarp::map(const Eigen::Vector2d& q, Eigen::Matrix2d* j
   return map_via_batch(q, j);
 }
 
+bool GridAffineWarp::affine_triangulation(AffineTriangulation* out) const {
+  if (!out) return true;
+  const int vx = nx_ + 1, vy = ny_ + 1;
+  out->rest.resize(static_cast<Eigen::Index>(vx) * vy, 2);
+  for (int j = 0; j < vy; ++j)
+    for (int i = 0; i < vx; ++i)
+      out->rest.row(static_cast<Eigen::Index>(j) * vx + i) << x0_ + i * cell_, y0_ + j * cell_;
+  out->deformed.resize(out->rest.rows(), 2);
+  for (Eigen::Index v = 0; v < out->rest.rows(); ++v)
+    out->deformed.row(v) = map(out->rest.row(v).transpose(), nullptr);
+  out->triangles.resize(static_cast<Eigen::Index>(nx_) * ny_ * 2, 3);
+  for (int j = 0; j < ny_; ++j)
+    for (int i = 0; i < nx_; ++i) {
+      const int v00 = j * vx + i, v10 = v00 + 1, v01 = v00 + vx, v11 = v01 + 1;
+      const Eigen::Index t = (static_cast<Eigen::Index>(j) * nx_ + i) * 2;
+      out->triangles.row(t) << v00, v10, v11;  // the (i,j)–(i+1,j+1) diagonal, as the constructor
+      out->triangles.row(t + 1) << v00, v11, v01;
+    }
+  out->box << x0_, y0_, x0_ + nx_ * cell_, y0_ + ny_ * cell_;
+  return true;
+}
+
 void GridAffineWarp::map_batch(const double* q, size_t n, double* out, double* jac) const {
   const double wmax = nx_, hmax = ny_;
   for (size_t i = 0; i < n; ++i) {

@@ -9,6 +9,7 @@
 #include "anamorph/core/error.h"
 #include "anamorph/field/analytic_warps.h"
 #include "anamorph/field/field_gpu_data.h"
+#include "anamorph/field/grid_affine_warp.h"
 #include "anamorph/rig/rig.h"
 #include "anamorph/rig/rig_warp.h"
 #include "test_helpers.h"
@@ -183,6 +184,39 @@ TEST(FieldGpuData, ReposingRepacksOnlyThatLayersMaps) {
   // A different rest mesh is refused.
   EXPECT_THROW(repack_layer_maps(d, 0, *w1b), InputError);
   EXPECT_THROW(repack_layer_maps(d, 5, *w1b), InputError);
+}
+
+// Any warp with an affine triangulation runs on the GPU, not only a rig's: a GridAffineWarp's φ from
+// the packed tables equals its own at random points over and around its domain.
+TEST(FieldGpuData, GridAffineWarpRunsOnTheGpu) {
+  const auto w = std::make_shared<GridAffineWarp>(
+      GridAffineWarp::from_function(40.0, 30.0, 6.0, 20, 16, [](const Eigen::Vector2d& q) {
+        return SwirlWarp(Eigen::Vector2d(100, 80), 40.0, 0.6).map(q, nullptr);
+      }));
+  const DeformationField f = rig_field({w});
+  ASSERT_TRUE(field_gpu_supported(f));
+  const FieldGpuData d = pack_field_gpu(f, {.width = 256, .cell_px = 2.0});
+  EXPECT_EQ(d.info[0].tri_count, static_cast<size_t>(2 * 20 * 16));
+  const PackedWarp pw{d, 0};
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> ux(0.0, 200.0), uy(0.0, 160.0);  // domain [40, 160] x [30, 126]
+  double worst = 0;
+  int beyond = 0, jac_off = 0;
+  for (int s = 0; s < 20000; ++s) {
+    const Eigen::Vector2d q(ux(rng), uy(rng));
+    beyond += (q.x() < 40 || q.x() > 160 || q.y() < 30 || q.y() > 126) ? 1 : 0;
+    Eigen::Matrix2d J;
+    const Eigen::Vector2d u = w->map(q, &J);
+    float du[2] = {0, 0}, jf[4] = {0, 0, 0, 0};
+    pw.displacement(static_cast<float>(q.x()), static_cast<float>(q.y()), du, jf);
+    worst = std::max(worst, (Eigen::Vector2d(du[0], du[1]) - (u - q)).norm());
+    Eigen::Matrix2d Jf;
+    Jf << jf[0], jf[1], jf[2], jf[3];
+    jac_off += (Jf - J).norm() > 1e-4 ? 1 : 0;
+  }
+  EXPECT_GT(beyond, 5000);
+  EXPECT_LT(worst, 2e-3) << "px";
+  EXPECT_LE(jac_off, 2);
 }
 
 TEST(FieldGpuData, NonAffineWarpsAndBadOptionsAreClearErrors) {

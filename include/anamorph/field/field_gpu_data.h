@@ -17,7 +17,7 @@
 //            so that φ(q) − q = (A − I)(q − p0) + φ(p0) − p0 inside the triangle (a displacement keeps
 //            float's precision for the motion, as the CPU's float path does).
 // The layers' warps come as AffineTriangulation (anamorph/core/warp2d.h): any Warp2D that has one
-// (Warp2D::affine_triangulation; a rig's RigWarp does) runs on the GPU, others do not. The grid is
+// (Warp2D::affine_triangulation: RigWarp and GridAffineWarp) runs on the GPU, others do not. The grid is
 // uniform over the triangulation's box, cells of `cell_px`; a cell lists every non-degenerate triangle
 // (for a rig: rig and skirt) that overlaps it. Beyond the box φ(q) = φ(p) + (q − p), p the closest box
 // point. Re-posing a rig changes only its layer's tri_map rows (repack_layer_maps).

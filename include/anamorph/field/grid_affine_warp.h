@@ -31,6 +31,9 @@ class GridAffineWarp final : public Warp2D {
   void map_batch(const double* q, size_t n, double* out, double* jac) const override;
   void displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
                           size_t jac_stride) const override;
+  // Its triangles (two per cell, as above) over the (nx+1)(ny+1) grid vertices, deformed as map()
+  // gives them, with the domain as the box: the same map, so the GPU field runs it.
+  bool affine_triangulation(AffineTriangulation* out) const override;
 
   size_t memory_bytes() const { return sizeof(*this) + affine_.capacity() * sizeof(float); }
   int nx() const { return nx_; }

@@ -13,10 +13,10 @@
 // renderer culls and depth-sorts them there by their deformed centres (Renderer::
 // update_splat_geometry_gpu; set_gpu_readback(true): read back for the CPU sort instead, to compare).
 // Mesh vertices are read back (small). kAuto (default) takes the GPU where the GL is a hardware one
-// and the field's warps all have a GPU form (Warp2D::affine_triangulation: rig warps), the CPU otherwise. The
-// GPU tables are re-packed when a layer's camera, depth or count changes, and only a layer's triangle maps
-// when its warp object is replaced by one with the same mesh (a re-posed rig; a warp changed in place is not
-// noticed).
+// and the field's warps all have a GPU form (Warp2D::affine_triangulation: rig and grid warps), the CPU
+// otherwise. The GPU tables are re-packed when a layer's camera, depth or count changes, and only a layer's
+// triangle maps when its warp object is replaced by one with the same mesh (a re-posed rig; a warp changed in
+// place is not noticed).
 //
 // Several views of one model (the studio's panes): share_model() makes a DeformedRenderer draw the
 // model another one set, without a second upload: the renderers share the GPU attributes
