@@ -79,25 +79,6 @@ Gl& Gl::instance() {
 
 GlLock Gl::lock() { return GlLock(*this, mutex_); }
 
-GlLock::~GlLock() {
-  if (gl_.context_) gl_.context_->release_current();
-}
-
-Renderer& Gl::renderer() {
-  if (!renderer_) {
-    context_ = std::make_unique<HeadlessContext>();
-    renderer_ = std::make_unique<Renderer>();
-  }
-  context_->make_current();  // the calling thread may differ from the last one
-  return *renderer_;
-}
-
-MaskRenderer Gl::mask_renderer() {
-  return [this](const Model& m, const Camera& c, const std::optional<Eigen::Vector2f>& range) {
-    RenderOptions o;
-    o.depth_range = range;
-    return renderer().render(m, c, o).mask;
-  };
-}
+GlLock::~GlLock() { gl_.release_current(); }
 
 }  // namespace anamorph::python

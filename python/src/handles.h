@@ -9,6 +9,7 @@
 #include "anamorph/project/pipeline.h"
 #include "anamorph/render/renderer.h"
 #include "anamorph/rig/handle_script.h"
+#include "anamorph/view/headless.h"
 
 namespace anamorph::python {
 
@@ -37,21 +38,17 @@ class GlLock {
   std::unique_lock<std::mutex> lock_;
 };
 
-// The module's one headless GL context and renderer, created on first use and made current on the
-// calling thread; hold the lock while using the renderer (GL calls are serialised; objects made with
-// the renderer must go before the lock does).
-class Gl {
+// The module's one headless renderer (anamorph/view/headless.h: context, renderer, model upload),
+// created on first use; hold the lock while using it (GL calls are serialised; the context follows
+// the calling thread, and is released from it when the lock goes).
+class Gl : public HeadlessRenderer {
  public:
   static Gl& instance();
   GlLock lock();
-  Renderer& renderer();          // needs lock() held; throws anamorph::Error when no GL context can be made
-  MaskRenderer mask_renderer();  // for author_layer; needs lock() held while it is used
 
  private:
-  friend class GlLock;
+  Gl() = default;
   std::mutex mutex_;
-  std::unique_ptr<HeadlessContext> context_;
-  std::unique_ptr<Renderer> renderer_;
 };
 
 }  // namespace anamorph::python
