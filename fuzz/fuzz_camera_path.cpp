@@ -33,7 +33,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const auto again = fuzz::temp_path(".again.json");
     write_camera_path(again, p);
     const CameraPath q = read_camera_path(again, options);
-    if (q.keys.size() != p.keys.size()) fuzz::fail("camera_path", "written and read back, the key count differs");
+    if (q.keys.size() != p.keys.size())
+      fuzz::fail("camera_path", "written and read back, the key count differs");
   });
   return 0;
 }

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # CI's checks beyond the Release build and suite (scripts/test.sh), run by .ci/run after it:
-#   format     clang-format on the files changed since .ci/lint-base    (scripts/check-format.sh)
+#   format     clang-format on every C++ file of the tree              (scripts/check-format.sh --all)
 #   sanitize   clang build with ASan + UBSan (and the fuzz targets) in build-asan/, and the GL-free test
 #              suites under it (list below)
 #   fuzz       each fuzz target briefly on its seeds (scripts/fuzz.sh, same build)
@@ -31,7 +31,7 @@ configure_asan() {
     -DANAMORPH_X86_SIMD=OFF "${launcher[@]}"
 }
 
-piece_format() { bash scripts/check-format.sh; }
+piece_format() { bash scripts/check-format.sh --all; }
 piece_tidy() {
   [ -f "$asan_build/compile_commands.json" ] || configure_asan || return 1
   ANAMORPH_TIDY_BUILD="$asan_build" bash scripts/check-tidy.sh

@@ -2,9 +2,9 @@
 // per-frame update a viewer pays (μ', Σ' and the SH frame rotation for splats; vertices and normals
 // for meshes), the bake path, and what each layer holds in memory. Prints a report; --json writes it
 // as a file too (atomically).
-#include <CLI/CLI.hpp>
 #include <tbb/global_control.h>
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -94,21 +94,27 @@ void bench_gpu_field(const ProjectSession& s, const OrbitView& v, int frames, nl
   const char* kind = gl->renderer().software_gl() ? "software GL" : "hardware GL";
   // Software GL (llvmpipe) runs the vertex work outside what its timer queries see: they read 0 there.
   const bool timed = gpu.median_ms > 0.0;
-  std::printf("  GPU field (%s; tables %.2f MB), with the SH rotation: pass (GL timer query) %s; pass + read-back "
-              "(wall clock): min %.2f ms, median %.2f ms\n",
-              kind, static_cast<double>(data.bytes()) / 1e6,
-              timed ? ("min " + std::to_string(gpu.min_ms) + " ms, median " + std::to_string(gpu.median_ms) + " ms").c_str()
-                    : "not measurable on this GL (the timer query reads 0)",
-              wall.min_ms, wall.median_ms);
-  report["gpu_field"] = {{"gl", kind}, {"tables_bytes", data.bytes()}, {"pass", to_json(gpu)}, {"with_readback", to_json(wall)}};
+  std::printf(
+      "  GPU field (%s; tables %.2f MB), with the SH rotation: pass (GL timer query) %s; pass + read-back "
+      "(wall clock): min %.2f ms, median %.2f ms\n",
+      kind, static_cast<double>(data.bytes()) / 1e6,
+      timed ? ("min " + std::to_string(gpu.min_ms) + " ms, median " + std::to_string(gpu.median_ms) + " ms")
+                  .c_str()
+            : "not measurable on this GL (the timer query reads 0)",
+      wall.min_ms, wall.median_ms);
+  report["gpu_field"] = {
+      {"gl", kind}, {"tables_bytes", data.bytes()}, {"pass", to_json(gpu)}, {"with_readback", to_json(wall)}};
 }
 
 void run_benchmark(const BenchArgs& a) {
-  if (a.frames < 1 || a.frames > 100000) throw InputError("--frames must lie in [1, 100000], got " + std::to_string(a.frames));
-  if (a.threads < 0) throw InputError("--threads must be 0 (all cores) or more, got " + std::to_string(a.threads));
+  if (a.frames < 1 || a.frames > 100000)
+    throw InputError("--frames must lie in [1, 100000], got " + std::to_string(a.frames));
+  if (a.threads < 0)
+    throw InputError("--threads must be 0 (all cores) or more, got " + std::to_string(a.threads));
   std::unique_ptr<tbb::global_control> limit;
   if (a.threads > 0)
-    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(a.threads));
+    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                  static_cast<size_t>(a.threads));
   const ProjectSession s = load_project_session(a.project);
   if (s.model.empty()) throw InputError("the project's model is empty: nothing to time");
   // The view: as given, else the first enabled layer's own view (where that layer acts in full).
@@ -132,11 +138,14 @@ void run_benchmark(const BenchArgs& a) {
   report["frames"] = a.frames;
   report["layers"] = s.project.layers.size();
   report["active_layers"] = active.size();
-  std::printf("project: %s, %zu layers, %zu active at view %.1f,%.1f\nthreads: %zu; frames per figure: %d (after one warm-up)\n",
-              a.project.c_str(), s.project.layers.size(), active.size(), rad_to_deg(v.azimuth), rad_to_deg(v.polar),
-              threads, a.frames);
+  std::printf(
+      "project: %s, %zu layers, %zu active at view %.1f,%.1f\nthreads: %zu; frames per figure: %d (after one "
+      "warm-up)\n",
+      a.project.c_str(), s.project.layers.size(), active.size(), rad_to_deg(v.azimuth), rad_to_deg(v.polar),
+      threads, a.frames);
   if (active.empty())
-    std::printf("  (no layer acts at this view: the deformation is the identity and costs nothing; pass --view)\n");
+    std::printf(
+        "  (no layer acts at this view: the deformation is the identity and costs nothing; pass --view)\n");
 
   // What each layer holds (independent of the model's size).
   nlohmann::json mem = nlohmann::json::array();
@@ -146,9 +155,9 @@ void run_benchmark(const BenchArgs& a) {
     const size_t warp_bytes = rig ? rig->memory_bytes() : 0;
     const size_t bytes = DeformationField::bytes_per_layer_record() + warp_bytes;
     const bool acts = std::find(active.begin(), active.end(), i) != active.end();
-    std::printf("  layer %zu '%s': %s, weight %.3g, %.2f MB (record %zu B + warp %.2f MB)\n", i + 1, l.name.c_str(),
-                acts ? "active" : "inactive", weights[i], bytes / 1e6, DeformationField::bytes_per_layer_record(),
-                warp_bytes / 1e6);
+    std::printf("  layer %zu '%s': %s, weight %.3g, %.2f MB (record %zu B + warp %.2f MB)\n", i + 1,
+                l.name.c_str(), acts ? "active" : "inactive", weights[i], bytes / 1e6,
+                DeformationField::bytes_per_layer_record(), warp_bytes / 1e6);
     mem.push_back({{"name", l.name}, {"active", acts}, {"weight", weights[i]}, {"bytes", bytes}});
   }
   report["layer_memory"] = mem;
@@ -157,7 +166,8 @@ void run_benchmark(const BenchArgs& a) {
     const SplatCloud& c = s.model.splats;
     const auto t0 = std::chrono::steady_clock::now();
     const SplatDeformer d(c);
-    const double prep = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double prep =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     DeformedSplatGeometry g;
     const Timing frame = time_frames(a.frames, [&] { d.update(s.field, v, g, false); });
     std::printf("splats: %zu (SH degree %d); preparing the deformer %.1f ms\n", c.size(), c.sh_degree, prep);
@@ -168,7 +178,8 @@ void run_benchmark(const BenchArgs& a) {
     report["frame"] = to_json(frame);
     if (c.sh_degree > 0) {
       const Timing sh = time_frames(a.frames, [&] { d.update(s.field, v, g, true); });
-      std::printf("  per frame with the SH frame rotation: min %.2f ms, median %.2f ms\n", sh.min_ms, sh.median_ms);
+      std::printf("  per frame with the SH frame rotation: min %.2f ms, median %.2f ms\n", sh.min_ms,
+                  sh.median_ms);
       report["frame_sh"] = to_json(sh);
     }
   }
@@ -179,8 +190,8 @@ void run_benchmark(const BenchArgs& a) {
   size_t vertices = 0;
   for (const TriMesh& m : s.model.meshes) vertices += static_cast<size_t>(m.vertices.rows());
   if (vertices > 0) std::printf("meshes: %zu, %zu vertices\n", s.model.meshes.size(), vertices);
-  std::printf("  the whole model as baked (deform_model, %d frames): min %.2f ms, median %.2f ms\n", std::min(a.frames, 5),
-              bake.min_ms, bake.median_ms);
+  std::printf("  the whole model as baked (deform_model, %d frames): min %.2f ms, median %.2f ms\n",
+              std::min(a.frames, 5), bake.min_ms, bake.median_ms);
   report["mesh_vertices"] = vertices;
   report["bake"] = to_json(bake);
   if (!a.json.empty()) {
@@ -193,10 +204,13 @@ void run_benchmark(const BenchArgs& a) {
 
 void add_benchmark_command(CLI::App& app) {
   auto a = std::make_shared<BenchArgs>();
-  auto* cmd = app.add_subcommand("benchmark", "Time a project's deformation on its model at a view (per frame, baked) and report memory per layer");
+  auto* cmd = app.add_subcommand(
+      "benchmark",
+      "Time a project's deformation on its model at a view (per frame, baked) and report memory per layer");
   cmd->add_option("PROJECT", a->project, "Project file")->required();
   cmd->add_option("--view", a->view, "AZIMUTH,POLAR, degrees (default: the first enabled layer's view)");
-  cmd->add_option("--frames", a->frames, "Timed frames per measurement (after one warm-up)")->capture_default_str();
+  cmd->add_option("--frames", a->frames, "Timed frames per measurement (after one warm-up)")
+      ->capture_default_str();
   cmd->add_option("--threads", a->threads, "Worker threads (0: all cores)")->capture_default_str();
   cmd->add_option("--json", a->json, "Also write the report as JSON to this file");
   cmd->add_flag("--no-gpu", a->no_gpu, "Skip the GPU field's timing (it needs a GL context)");

@@ -14,10 +14,14 @@ namespace anamorph::cli {
 namespace {
 const char* format_name(SplatFormat f) {
   switch (f) {
-    case SplatFormat::kPly: return "3DGS PLY";
-    case SplatFormat::kCompressedPly: return "PlayCanvas compressed PLY";
-    case SplatFormat::kSplat: return "antimatter15 .splat";
-    case SplatFormat::kSpz: return "Niantic SPZ";
+    case SplatFormat::kPly:
+      return "3DGS PLY";
+    case SplatFormat::kCompressedPly:
+      return "PlayCanvas compressed PLY";
+    case SplatFormat::kSplat:
+      return "antimatter15 .splat";
+    case SplatFormat::kSpz:
+      return "Niantic SPZ";
   }
   return "?";
 }
@@ -46,8 +50,10 @@ void print_info(const std::string& path) {
   const Model m = load_model_arg(path, &ri);
   std::printf("file: %s\n", path.c_str());
   if (!builtin) {
-    if (ri.splats) std::printf("format: %s\n", format_name(ri.splat_format));
-    else std::printf("format: %s mesh\n", ri.mesh_format.c_str());
+    if (ri.splats)
+      std::printf("format: %s\n", format_name(ri.splat_format));
+    else
+      std::printf("format: %s mesh\n", ri.mesh_format.c_str());
     for (const auto& w : ri.warnings) std::printf("warning: %s\n", w.c_str());
     if (ri.splats) print_defects(ri.defects);
   }
@@ -72,7 +78,8 @@ void print_info(const std::string& path) {
       std::printf("  texture: %s (%dx%d)\n", mesh.base_color_path.c_str(), mesh.base_color_texture.width,
                   mesh.base_color_texture.height);
   }
-  if (!m.meshes.empty()) std::printf("meshes: %zu (%zu vertices, %zu triangles)\n", m.meshes.size(), verts, tris);
+  if (!m.meshes.empty())
+    std::printf("meshes: %zu (%zu vertices, %zu triangles)\n", m.meshes.size(), verts, tris);
   const Bounds b = m.bounds();
   if (b.valid) {
     std::printf("bounds: min (%g, %g, %g) max (%g, %g, %g)\n", b.min.x(), b.min.y(), b.min.z(), b.max.x(),

@@ -70,7 +70,8 @@ const Rig& posed_bear_rig() {
                                                   {80, 240},  {320, 240}, {160, 360}, {240, 360}, {200, 160}};
     Rig rig = build_rig(test::bear_mask(), {}, OrbitParams{}, handles);
     for (size_t j = 0; j < rig.handles.size(); ++j) {
-      rig.handles[j].translation = {6.0 * static_cast<double>(j % 3) - 6.0, -4.0 * static_cast<double>(j % 2)};
+      rig.handles[j].translation = {6.0 * static_cast<double>(j % 3) - 6.0,
+                                    -4.0 * static_cast<double>(j % 2)};
       rig.handles[j].rotation = 0.05 * static_cast<double>(j);
     }
     return rig;
@@ -151,7 +152,12 @@ void BM_RigDisplacement(benchmark::State& st) {
   st.counters["ns_per_point"] = benchmark::Counter(static_cast<double>(st.iterations() * n),
                                                    benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
-BENCHMARK(BM_RigDisplacement)->ArgNames({"sorted", "disk"})->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})
+BENCHMARK(BM_RigDisplacement)
+    ->ArgNames({"sorted", "disk"})
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({0, 1})
+    ->Args({1, 1})
     ->Unit(benchmark::kMillisecond);
 
 // φ alone on the queries the field makes: the bench cloud in the SplatDeformer's (Morton) order, projected
@@ -168,13 +174,15 @@ void BM_RigDisplacementField(benchmark::State& st) {
   const size_t n = kSplats, b = 512;
   std::vector<float> qx(n), qy(n), dx(b), dy(b), j(4 * b);
   for (size_t i = 0; i < n; ++i) {
-    const Eigen::Vector2d q = cam.project(sorted.positions.row(static_cast<Eigen::Index>(i)).cast<double>().transpose());
+    const Eigen::Vector2d q =
+        cam.project(sorted.positions.row(static_cast<Eigen::Index>(i)).cast<double>().transpose());
     qx[i] = static_cast<float>(q.x());
     qy[i] = static_cast<float>(q.y());
   }
   for (auto _ : st) {
     for (size_t i = 0; i < n; i += b) {
-      w->displacement_batch(qx.data() + i, qy.data() + i, std::min(b, n - i), dx.data(), dy.data(), j.data(), b);
+      w->displacement_batch(qx.data() + i, qy.data() + i, std::min(b, n - i), dx.data(), dy.data(), j.data(),
+                            b);
       benchmark::DoNotOptimize(dx.data());
     }
   }
@@ -240,28 +248,48 @@ void BM_SplatsFull(benchmark::State& st) {
 // Args: layers, warp kind (0 bump, 1 grid, 2 rig), Jacobians?
 BENCHMARK(BM_FieldEvaluate)
     ->ArgNames({"layers", "warp", "jac"})
-    ->Args({5, 0, 1})->Args({5, 1, 1})->Args({5, 2, 1})->Args({5, 2, 0})->Args({50, 2, 1})
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Args({5, 0, 1})
+    ->Args({5, 1, 1})
+    ->Args({5, 2, 1})
+    ->Args({5, 2, 0})
+    ->Args({50, 2, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 // Per frame: μ, Σ' and the SH frame rotation (quaternion of the polar rotation of J) for a renderer
 // that evaluates the original SH along Rᵀd (the same colours as rotated coefficients).
-BENCHMARK(BM_SplatDeformer)->ArgNames({"layers", "warp", "shrot"})->Args({5, 2, 0})->Args({5, 2, 1})
-    ->Args({50, 2, 1})->Args({5, 1, 0})->Args({5, 1, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SplatDeformer)
+    ->ArgNames({"layers", "warp", "shrot"})
+    ->Args({5, 2, 0})
+    ->Args({5, 2, 1})
+    ->Args({50, 2, 1})
+    ->Args({5, 1, 0})
+    ->Args({5, 1, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 // Full SplatCloud update: μ, log scales + quaternion from Σ' (eigen), SH degree 0 or 3 rotated.
-BENCHMARK(BM_SplatsFull)->ArgNames({"layers", "warp", "sh"})->Args({5, 2, 0})->Args({5, 2, 3})->Args({50, 2, 3})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SplatsFull)
+    ->ArgNames({"layers", "warp", "sh"})
+    ->Args({5, 2, 0})
+    ->Args({5, 2, 3})
+    ->Args({50, 2, 3})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void print_memory_table() {
   const size_t layer_bytes = DeformationField::bytes_per_layer_record();
   const size_t grid_bytes = grid_warp()->memory_bytes();
   const size_t rig_bytes = rig_warp()->memory_bytes();
   const size_t splats = 250'000;
-  const size_t vdg_deg0 = splats * (12 + 12 + 16);            // per key view: μ, log scale, quaternion
-  const size_t vdg_deg3 = splats * (12 + 12 + 16 + 45 * 4);   // + rotated SH degree 3
-  std::printf("Memory per layer (independent of the model): layer record %zu B + its warp "
-              "(the bear rig's RigWarp, 400x400 px: %zu B; GridAffineWarp 400x400 px, 2 px cells: %zu B)\n",
-              layer_bytes, rig_bytes, grid_bytes);
-  std::printf("the bear rig's warp: %zu grid cells (1 px), %ld triangles (rig and skirt), %.2f candidates per cell\n",
-              rig_warp()->grid_cells(), static_cast<long>(rig_warp()->all_triangles().rows()),
-              rig_warp()->mean_candidates());
+  const size_t vdg_deg0 = splats * (12 + 12 + 16);           // per key view: μ, log scale, quaternion
+  const size_t vdg_deg3 = splats * (12 + 12 + 16 + 45 * 4);  // + rotated SH degree 3
+  std::printf(
+      "Memory per layer (independent of the model): layer record %zu B + its warp "
+      "(the bear rig's RigWarp, 400x400 px: %zu B; GridAffineWarp 400x400 px, 2 px cells: %zu B)\n",
+      layer_bytes, rig_bytes, grid_bytes);
+  std::printf(
+      "the bear rig's warp: %zu grid cells (1 px), %ld triangles (rig and skirt), %.2f candidates per cell\n",
+      rig_warp()->grid_cells(), static_cast<long>(rig_warp()->all_triangles().rows()),
+      rig_warp()->mean_candidates());
   std::printf("%8s %22s %24s %24s\n", "layers", "ours (record+rig) MB", "VDG copies deg0 (250K) MB",
               "VDG copies deg3 (250K) MB");
   for (int n : {1, 5, 10, 20, 50})

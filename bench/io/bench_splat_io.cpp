@@ -31,8 +31,8 @@ struct Fixture {
     std::mt19937 rng(3);
     std::uniform_real_distribution<float> u(-1.f, 1.f);
     cloud.resize(kSplats, 3, true);
-    for (float* m : {cloud.positions.data(), cloud.log_scales.data(), cloud.sh_dc.data(),
-                     cloud.normals.data()})
+    for (float* m :
+         {cloud.positions.data(), cloud.log_scales.data(), cloud.sh_dc.data(), cloud.normals.data()})
       for (size_t i = 0; i < 3 * kSplats; ++i) m[i] = u(rng);
     for (Eigen::Index i = 0; i < cloud.rotations.size(); ++i) cloud.rotations.data()[i] = u(rng);
     for (Eigen::Index i = 0; i < cloud.sh_rest.size(); ++i) cloud.sh_rest.data()[i] = u(rng);
@@ -90,8 +90,7 @@ void BM_WritePly(benchmark::State& state) {
   auto& f = fixture();
   const auto out = f.dir / "written.ply";
   for (auto _ : state) anamorph::write_splats_ply(out, f.cloud);
-  state.SetBytesProcessed(
-      static_cast<int64_t>(state.iterations() * std::filesystem::file_size(out)));
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * std::filesystem::file_size(out)));
 }
 
 BENCHMARK(BM_ReadBytes)->Unit(benchmark::kMillisecond)->UseRealTime();

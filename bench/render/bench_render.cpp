@@ -57,8 +57,14 @@ BENCHMARK(BM_DepthSortStd)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisec
 // A random cloud in [-1, 1]³: σ log-uniform in [0.002, 0.02], opacity in [0.1, 0.99], degree-3 SH.
 Model random_cloud(size_t n) {
   Model m;
-  m.splats = test::random_splats(n, 7, {.half_extent = 1.f, .sigma_min = 0.002f, .sigma_max = 0.02f, .opacity_min = 0.1f,
-                                        .opacity_max = 0.99f, .sh = 0.3f, .rest_scale = 0.3f});
+  m.splats = test::random_splats(n, 7,
+                                 {.half_extent = 1.f,
+                                  .sigma_min = 0.002f,
+                                  .sigma_max = 0.02f,
+                                  .opacity_min = 0.1f,
+                                  .opacity_max = 0.99f,
+                                  .sh = 0.3f,
+                                  .rest_scale = 0.3f});
   return m;
 }
 
@@ -96,9 +102,7 @@ const Model& cloud(size_t n) {
   return *cache.back().second;
 }
 
-Camera bench_camera() {
-  return make_orbit_camera({0.5, 0.3}, {.radius = 3.5, .width = 800, .height = 800});
-}
+Camera bench_camera() { return make_orbit_camera({0.5, 0.3}, {.radius = 3.5, .width = 800, .height = 800}); }
 
 // The CPU part of an upload: validity checks and covariances (TBB).
 void BM_PrepareSplats(benchmark::State& state) {
@@ -178,7 +182,11 @@ void BM_UpdateSplatGeometryData(benchmark::State& state) {
   }
   state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * state.range(0)));
 }
-BENCHMARK(BM_UpdateSplatGeometryData)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_UpdateSplatGeometryData)
+    ->Arg(100000)
+    ->Arg(1000000)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // Renderer::update_splat_geometry (CPU pass + buffer transfers, with SH frame rotations): the
 // per-frame alternative to BM_SplatUpload of a rewritten cloud.
@@ -241,7 +249,11 @@ void BM_SplatProjectShRotation(benchmark::State& state) {
   state.counters["project_ms"] = project / static_cast<double>(state.iterations());
   state.SetLabel(state.range(1) ? "with SH rotation" : "without");
 }
-BENCHMARK(BM_SplatProjectShRotation)->Args({1000000, 0})->Args({1000000, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SplatProjectShRotation)
+    ->Args({1000000, 0})
+    ->Args({1000000, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // Args: splat count, rasteriser (0 quads, 1 tiles).
 BENCHMARK(BM_SplatDrawReadback)

@@ -60,10 +60,10 @@ Camera make_orbit_camera(const OrbitView& v, const OrbitParams& p) {
   const double sa = std::sin(v.azimuth), ca = std::cos(v.azimuth);
   const Eigen::Vector3d offset(ce * sa, se, ce * ca);  // unit vector target → eye
   const Eigen::Vector3d eye = p.target + p.radius * offset;
-  const Eigen::Vector3d forward = -offset;             // camera +z
+  const Eigen::Vector3d forward = -offset;  // camera +z
   // Right = forward × up_world, falling back near the poles to the azimuth's tangent direction.
-  Eigen::Vector3d right(ca, 0.0, -sa);                 // d(offset)/dθ direction, horizontal
-  Eigen::Vector3d down = forward.cross(right);         // camera +y (z × x = y)
+  Eigen::Vector3d right(ca, 0.0, -sa);          // d(offset)/dθ direction, horizontal
+  Eigen::Vector3d down = forward.cross(right);  // camera +y (z × x = y)
   Camera cam;
   cam.R.row(0) = right.normalized();
   cam.R.row(1) = down.normalized();

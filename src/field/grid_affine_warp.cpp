@@ -2,7 +2,6 @@
 #include "anamorph/field/grid_affine_warp.h"
 
 #include <Eigen/LU>
-
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -61,8 +60,9 @@ GridAffineWarp::GridAffineWarp(double x0, double y0, double cell, int nx, int ny
     }
 }
 
-GridAffineWarp GridAffineWarp::from_function(double x0, double y0, double cell, int nx, int ny,
-                                             const std::function<Eigen::Vector2d(const Eigen::Vector2d&)>& f) {
+GridAffineWarp GridAffineWarp::from_function(
+    double x0, double y0, double cell, int nx, int ny,
+    const std::function<Eigen::Vector2d(const Eigen::Vector2d&)>& f) {
   if (nx < 1 || ny < 1 || nx > 1 << 14 || ny > 1 << 14)
     throw InputError("grid affine warp: need 1..16384 cells per axis");
   std::vector<double> d(2 * static_cast<size_t>(nx + 1) * (ny + 1));

@@ -1,12 +1,13 @@
 // Temporary-then-rename file writing.
 #include "anamorph/io/atomic_file.h"
 
+#include <unistd.h>
+
 #include <atomic>
 #include <fstream>
 #include <random>
 #include <string>
 #include <system_error>
-#include <unistd.h>
 
 #include "anamorph/core/error.h"
 
@@ -20,8 +21,8 @@ void write_atomically(const fs::path& path, const std::function<void(const fs::p
   if (!fs::is_directory(dir, ec))
     throw IoError("cannot write '" + path.string() + "': folder '" + dir.string() + "' does not exist");
   static std::atomic<unsigned> counter{0};
-  const fs::path tmp = dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) +
-                              "-" + std::to_string(counter++));
+  const fs::path tmp = dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+                              std::to_string(counter++));
   try {
     write(tmp);
   } catch (...) {

@@ -63,8 +63,9 @@ FileBytes read_whole(const FileProbe& probe) {
   const size_t rest = size - probe.head.size();
   const size_t got = rest ? std::fread(out.data.get() + probe.head.size(), 1, rest, probe.file.get()) : 0;
   if (got != rest)
-    throw IoError("cannot read '" + probe.path.string() + "': got " + std::to_string(probe.head.size() + got) +
-                  " of " + std::to_string(size) + " bytes (changed while being read?)");
+    throw IoError("cannot read '" + probe.path.string() + "': got " +
+                  std::to_string(probe.head.size() + got) + " of " + std::to_string(size) +
+                  " bytes (changed while being read?)");
   out.size = size;
   return out;
 }

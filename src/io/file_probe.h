@@ -19,8 +19,8 @@ namespace anamorph::io_detail {
 struct FileProbe {
   std::filesystem::path path;
   uint64_t size = 0;
-  std::string head;                // the first bytes: up to 16, or what was read to find a PLY header
-  std::optional<ply::Header> ply;  // set when the file starts with the PLY magic
+  std::string head;                 // the first bytes: up to 16, or what was read to find a PLY header
+  std::optional<ply::Header> ply;   // set when the file starts with the PLY magic
   std::shared_ptr<std::FILE> file;  // still open, positioned just after `head`
 };
 

@@ -34,8 +34,10 @@ Image mat_to_image(cv::Mat mat, bool keep_channels, const std::string& what) {
   if (mat.depth() != CV_8U) {
     cv::Mat converted;
     double scale = 1.0;
-    if (mat.depth() == CV_16U) scale = 1.0 / 257.0;
-    else if (mat.depth() == CV_32F || mat.depth() == CV_64F) scale = 255.0;
+    if (mat.depth() == CV_16U)
+      scale = 1.0 / 257.0;
+    else if (mat.depth() == CV_32F || mat.depth() == CV_64F)
+      scale = 255.0;
     mat.convertTo(converted, CV_MAKETYPE(CV_8U, mat.channels()), scale);
     mat = converted;
   }
@@ -51,10 +53,18 @@ Image mat_to_image(cv::Mat mat, bool keep_channels, const std::string& what) {
     for (int x = 0; x < mat.cols; ++x, src += in_ch, dst += channels) {
       uint8_t rgba[4];
       switch (in_ch) {
-        case 1: rgba[0] = rgba[1] = rgba[2] = src[0], rgba[3] = 255; break;
-        case 2: rgba[0] = rgba[1] = rgba[2] = src[0], rgba[3] = src[1]; break;  // grey + alpha
-        case 3: rgba[0] = src[2], rgba[1] = src[1], rgba[2] = src[0], rgba[3] = 255; break;
-        default: rgba[0] = src[2], rgba[1] = src[1], rgba[2] = src[0], rgba[3] = src[3]; break;
+        case 1:
+          rgba[0] = rgba[1] = rgba[2] = src[0], rgba[3] = 255;
+          break;
+        case 2:
+          rgba[0] = rgba[1] = rgba[2] = src[0], rgba[3] = src[1];
+          break;  // grey + alpha
+        case 3:
+          rgba[0] = src[2], rgba[1] = src[1], rgba[2] = src[0], rgba[3] = 255;
+          break;
+        default:
+          rgba[0] = src[2], rgba[1] = src[1], rgba[2] = src[0], rgba[3] = src[3];
+          break;
       }
       std::memcpy(dst, rgba, static_cast<size_t>(channels));
     }
@@ -65,7 +75,9 @@ Image mat_to_image(cv::Mat mat, bool keep_channels, const std::string& what) {
 // Width and height from a PNG or JPEG header (0, 0 when the format is another or the header is cut),
 // so that a lying header is refused before the decoder allocates for it.
 std::pair<uint32_t, uint32_t> peek_dimensions(const uint8_t* b, size_t n) {
-  auto be32 = [&](size_t i) { return (uint32_t(b[i]) << 24) | (uint32_t(b[i + 1]) << 16) | (uint32_t(b[i + 2]) << 8) | b[i + 3]; };
+  auto be32 = [&](size_t i) {
+    return (uint32_t(b[i]) << 24) | (uint32_t(b[i + 1]) << 16) | (uint32_t(b[i + 2]) << 8) | b[i + 3];
+  };
   if (n >= 24 && std::memcmp(b, "\x89PNG\r\n\x1a\n", 8) == 0 && std::memcmp(b + 12, "IHDR", 4) == 0)
     return {be32(16), be32(20)};
   if (n >= 4 && b[0] == 0xFF && b[1] == 0xD8) {  // JPEG: walk the markers to the first SOFn
@@ -73,7 +85,10 @@ std::pair<uint32_t, uint32_t> peek_dimensions(const uint8_t* b, size_t n) {
     while (i + 9 < n) {
       if (b[i] != 0xFF) return {0, 0};
       const uint8_t marker = b[i + 1];
-      if (marker == 0xFF) { ++i; continue; }
+      if (marker == 0xFF) {
+        ++i;
+        continue;
+      }
       const size_t len = (size_t(b[i + 2]) << 8) | b[i + 3];
       const bool sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
       if (sof) return {(uint32_t(b[i + 7]) << 8) | b[i + 8], (uint32_t(b[i + 5]) << 8) | b[i + 6]};
@@ -109,8 +124,7 @@ Image decode_image(const uint8_t* bytes, size_t size, const std::string& what, b
 Image read_image(const fs::path& path, bool keep_channels) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw IoError("cannot read image '" + path.string() + "': no such file");
-  if (fs::is_directory(path, ec))
-    throw IoError("cannot read image '" + path.string() + "': it is a folder");
+  if (fs::is_directory(path, ec)) throw IoError("cannot read image '" + path.string() + "': it is a folder");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("cannot open image '" + path.string() + "' for reading");
   const auto size = fs::file_size(path, ec);
@@ -121,19 +135,18 @@ Image read_image(const fs::path& path, bool keep_channels) {
   return decode_image(bytes.data(), bytes.size(), path.string(), keep_channels);
 }
 
-std::vector<uint8_t> encode_image(const Image& image, std::string_view extension,
-                                  const std::string& what) {
+std::vector<uint8_t> encode_image(const Image& image, std::string_view extension, const std::string& what) {
   if (image.empty())
-    throw InputError("cannot write '" + what + "': the image is empty (" + std::to_string(image.width) +
-                     "×" + std::to_string(image.height) + ")");
+    throw InputError("cannot write '" + what + "': the image is empty (" + std::to_string(image.width) + "×" +
+                     std::to_string(image.height) + ")");
   if (image.channels != 1 && image.channels != 3 && image.channels != 4)
     throw InputError("cannot write '" + what + "': " + std::to_string(image.channels) +
                      " channels (1, 3 or 4 expected)");
   const size_t expected = static_cast<size_t>(image.width) * image.height * image.channels;
   if (image.data.size() != expected)
     throw InputError("cannot write '" + what + "': image holds " + std::to_string(image.data.size()) +
-                     " bytes but " + std::to_string(image.width) + "×" + std::to_string(image.height) +
-                     "×" + std::to_string(image.channels) + " needs " + std::to_string(expected));
+                     " bytes but " + std::to_string(image.width) + "×" + std::to_string(image.height) + "×" +
+                     std::to_string(image.channels) + " needs " + std::to_string(expected));
   std::string ext(extension);
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   std::vector<int> params;

@@ -48,23 +48,23 @@ void check_off_counts(const fs::path& path) {
       throw FormatError("cannot read mesh " + quoted(path) + ": OFF header has no vertex/face counts");
     std::istringstream counts(line);
     if (!(counts >> nv >> nf))
-      throw FormatError("cannot read mesh " + quoted(path) + ": bad OFF counts line '" +
-                        line.substr(0, 80) + "'");
+      throw FormatError("cannot read mesh " + quoted(path) + ": bad OFF counts line '" + line.substr(0, 80) +
+                        "'");
   }
   if (nv < 0 || nf < 0)
-    throw FormatError("cannot read mesh " + quoted(path) + ": negative OFF counts (" +
-                      std::to_string(nv) + " vertices, " + std::to_string(nf) + " faces)");
+    throw FormatError("cannot read mesh " + quoted(path) + ": negative OFF counts (" + std::to_string(nv) +
+                      " vertices, " + std::to_string(nf) + " faces)");
   const auto size = static_cast<long long>(fs::file_size(path));
   if (nv * 6 + nf * 7 > size + 16)
-    throw FormatError("cannot read mesh " + quoted(path) + ": the header announces " +
-                      std::to_string(nv) + " vertices and " + std::to_string(nf) +
-                      " faces, more than its " + std::to_string(size) + " bytes can hold");
+    throw FormatError("cannot read mesh " + quoted(path) + ": the header announces " + std::to_string(nv) +
+                      " vertices and " + std::to_string(nf) + " faces, more than its " +
+                      std::to_string(size) + " bytes can hold");
   long long lines = 0;
   while (lines < nv + nf && next_data_line(line)) ++lines;
   if (lines < nv + nf)
     throw FormatError("cannot read mesh " + quoted(path) + ": truncated: the header announces " +
-                      std::to_string(nv) + " vertices and " + std::to_string(nf) +
-                      " faces but only " + std::to_string(lines) + " data lines follow");
+                      std::to_string(nv) + " vertices and " + std::to_string(nf) + " faces but only " +
+                      std::to_string(lines) + " data lines follow");
 }
 
 }  // namespace anamorph::mesh_detail

@@ -78,13 +78,20 @@ VertexLayout vertex_layout(const ply::Element& v) {
 // stored (assimp's convention for the common types).
 float color_value(double v, Type t) {
   switch (t) {
-    case Type::kUInt8: return static_cast<float>(v / 255.0);
-    case Type::kUInt16: return static_cast<float>(v / 65535.0);
-    case Type::kUInt32: return static_cast<float>(v / 4294967295.0);
-    case Type::kInt8: return static_cast<float>(std::max(0.0, v / 127.0));
-    case Type::kInt16: return static_cast<float>(std::max(0.0, v / 32767.0));
-    case Type::kInt32: return static_cast<float>(std::max(0.0, v / 2147483647.0));
-    default: return static_cast<float>(v);
+    case Type::kUInt8:
+      return static_cast<float>(v / 255.0);
+    case Type::kUInt16:
+      return static_cast<float>(v / 65535.0);
+    case Type::kUInt32:
+      return static_cast<float>(v / 4294967295.0);
+    case Type::kInt8:
+      return static_cast<float>(std::max(0.0, v / 127.0));
+    case Type::kInt16:
+      return static_cast<float>(std::max(0.0, v / 32767.0));
+    case Type::kInt32:
+      return static_cast<float>(std::max(0.0, v / 2147483647.0));
+    default:
+      return static_cast<float>(v);
   }
 }
 
@@ -120,11 +127,20 @@ void size_vertex_arrays(const ply::ErrorPrefix& err, Raw& raw, const VertexLayou
 
 void store_vertex_value(Raw& raw, const Target& t, Type type, size_t row, double v) {
   switch (t.slot) {
-    case Slot::kPos: raw.pos[3 * row + static_cast<size_t>(t.col)] = static_cast<float>(v); break;
-    case Slot::kNormal: raw.normals[3 * row + static_cast<size_t>(t.col)] = static_cast<float>(v); break;
-    case Slot::kColor: raw.colors[4 * row + static_cast<size_t>(t.col)] = color_value(v, type); break;
-    case Slot::kUv: raw.uvs[2 * row + static_cast<size_t>(t.col)] = static_cast<float>(v); break;
-    case Slot::kNone: break;
+    case Slot::kPos:
+      raw.pos[3 * row + static_cast<size_t>(t.col)] = static_cast<float>(v);
+      break;
+    case Slot::kNormal:
+      raw.normals[3 * row + static_cast<size_t>(t.col)] = static_cast<float>(v);
+      break;
+    case Slot::kColor:
+      raw.colors[4 * row + static_cast<size_t>(t.col)] = color_value(v, type);
+      break;
+    case Slot::kUv:
+      raw.uvs[2 * row + static_cast<size_t>(t.col)] = static_cast<float>(v);
+      break;
+    case Slot::kNone:
+      break;
   }
 }
 
@@ -222,13 +238,16 @@ TriMesh to_mesh(const fs::path& path, Raw& raw) {
     for (Eigen::Index i = 0; i < nv; ++i) {
       Eigen::Vector3f n(raw.normals[3 * i], raw.normals[3 * i + 1], raw.normals[3 * i + 2]);
       const float len = n.norm();
-      if (len > 0 && std::isfinite(len)) n /= len;
-      else n.setZero();
+      if (len > 0 && std::isfinite(len))
+        n /= len;
+      else
+        n.setZero();
       t.normals.row(i) = n.transpose();
     }
   }
   if (!raw.colors.empty())
-    t.colors = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, 4, Eigen::RowMajor>>(raw.colors.data(), nv, 4);
+    t.colors =
+        Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, 4, Eigen::RowMajor>>(raw.colors.data(), nv, 4);
   if (!raw.uvs.empty())
     t.uvs = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, 2, Eigen::RowMajor>>(raw.uvs.data(), nv, 2);
   t.faces.resize(static_cast<Eigen::Index>(raw.tris.size()), 3);
@@ -251,7 +270,8 @@ void check_mesh_ply_header(const ply::Header& h, const fs::path& path) {
   if (vi < 0) {
     std::string names;
     for (const auto& e : h.elements) names += " '" + e.name + "'" + h.where(e.line);
-    throw FormatError(head + "it has no 'vertex' element" + (names.empty() ? "" : " (elements:" + names + ")"));
+    throw FormatError(head + "it has no 'vertex' element" +
+                      (names.empty() ? "" : " (elements:" + names + ")"));
   }
   const ply::Element& v = h.elements[static_cast<size_t>(vi)];
   for (const char* axis : {"x", "y", "z"}) {
@@ -262,7 +282,8 @@ void check_mesh_ply_header(const ply::Header& h, const fs::path& path) {
     if (p.is_list) throw FormatError(head + "vertex property '" + p.name + "' is a list" + h.where(p.line));
     for (size_t j = static_cast<size_t>(i) + 1; j < v.properties.size(); ++j)
       if (v.properties[j].name == p.name)
-        throw FormatError(head + "vertex property '" + p.name + "' appears twice" + h.where(v.properties[j].line));
+        throw FormatError(head + "vertex property '" + p.name + "' appears twice" +
+                          h.where(v.properties[j].line));
   }
   const int fi = h.find("face");
   if (fi < 0) return;
@@ -315,7 +336,8 @@ std::vector<TriMesh> read_mesh_ply(const fs::path& path, const ply::Header& h, c
   if (raw.short_faces > 0)
     notes.push_back("skipped " + std::to_string(raw.short_faces) + " faces with fewer than 3 corners");
   if (raw.tris.empty())
-    fail(path, fi < 0 ? "no triangles (only vertices: a point cloud?)" : "no triangles (every face is empty)");
+    fail(path,
+         fi < 0 ? "no triangles (only vertices: a point cloud?)" : "no triangles (every face is empty)");
   TriMesh mesh = to_mesh(path, raw);
   if (warnings) warnings->insert(warnings->end(), notes.begin(), notes.end());
   std::vector<TriMesh> out;

@@ -28,7 +28,6 @@ void check_mesh_ply_header(const ply::Header& h, const std::filesystem::path& pa
 // range, non-finite positions and files without triangles. Notes go to `warnings` (may be null):
 // trailing bytes, skipped faces and elements.
 std::vector<TriMesh> read_mesh_ply(const std::filesystem::path& path, const ply::Header& h,
-                                   const uint8_t* data, size_t size,
-                                   std::vector<std::string>* warnings);
+                                   const uint8_t* data, size_t size, std::vector<std::string>* warnings);
 
 }  // namespace anamorph::mesh_detail

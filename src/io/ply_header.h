@@ -27,7 +27,7 @@ constexpr size_t kMaxHeaderBytes = size_t{1} << 20;
 
 struct Property {
   std::string name;
-  int line = 0;  // header line it was declared on (1-based, the magic is line 1)
+  int line = 0;           // header line it was declared on (1-based, the magic is line 1)
   std::string type_text;  // the type as the file spelled it (kept for writing extras back)
   Type type = Type::kFloat32;
   bool is_list = false;
@@ -50,7 +50,7 @@ struct Element {
 struct Header {
   PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian;
   std::vector<Element> elements;
-  size_t body_offset = 0;  // first byte after "end_header\n"
+  size_t body_offset = 0;          // first byte after "end_header\n"
   std::vector<std::string> lines;  // the header's lines, printable (for messages)
 
   int find(std::string_view element) const;  // index or -1

@@ -38,8 +38,7 @@ struct Col {
   ply::Type type = ply::Type::kFloat32;
 };
 
-Col column(const std::filesystem::path& path, const ply::Element& e, const char* name,
-           ply::Type want) {
+Col column(const std::filesystem::path& path, const ply::Element& e, const char* name, ply::Type want) {
   const int i = e.find(name);
   if (i < 0) fail(path, "element '" + e.name + "' lacks property '" + name + "'");
   Col c;
@@ -74,15 +73,14 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
   const size_t n = static_cast<size_t>(ve.count);
   const size_t chunks = static_cast<size_t>(ce.count);
   if (chunks != (n + kChunkSize - 1) / kChunkSize)
-    fail(path, "has " + std::to_string(chunks) + " chunks for " + std::to_string(n) +
-                   " splats; expected " + std::to_string((n + kChunkSize - 1) / kChunkSize));
+    fail(path, "has " + std::to_string(chunks) + " chunks for " + std::to_string(n) + " splats; expected " +
+                   std::to_string((n + kChunkSize - 1) / kChunkSize));
 
   using T = ply::Type;
   static constexpr std::array<const char*, 12> kBox = {
       "min_x",       "min_y",       "min_z",       "max_x",       "max_y",       "max_z",
       "min_scale_x", "min_scale_y", "min_scale_z", "max_scale_x", "max_scale_y", "max_scale_z"};
-  static constexpr std::array<const char*, 6> kColor = {"min_r", "min_g", "min_b",
-                                                        "max_r", "max_g", "max_b"};
+  static constexpr std::array<const char*, 6> kColor = {"min_r", "min_g", "min_b", "max_r", "max_g", "max_b"};
   std::array<Col, 12> box;
   for (size_t k = 0; k < kBox.size(); ++k) box[k] = column(path, ce, kBox[k], T::kFloat32);
   const bool chunk_colors = ce.find("min_r") >= 0;
@@ -100,11 +98,11 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
   if (she) {
     degree = sh_degree_for_rest_count(she->properties.size());
     if (degree < 0)
-      fail(path, "sh element has " + std::to_string(she->properties.size()) +
-                     " properties; expected 9, 24 or 45");
+      fail(path,
+           "sh element has " + std::to_string(she->properties.size()) + " properties; expected 9, 24 or 45");
     if (she->count != ve.count)
-      fail(path, "sh element has " + std::to_string(she->count) + " rows for " + std::to_string(n) +
-                     " splats");
+      fail(path,
+           "sh element has " + std::to_string(she->count) + " rows for " + std::to_string(n) + " splats");
     for (size_t k = 0; k < she->properties.size(); ++k) {
       const auto& p = she->properties[k];
       if (p.name != "f_rest_" + std::to_string(k) || p.type != T::kUInt8)
@@ -160,8 +158,7 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
     const uint32_t rgba = u32(v + pc.off);
     float cc[3] = {unorm(rgba >> 24, 8), unorm(rgba >> 16, 8), unorm(rgba >> 8, 8)};
     if (chunk_colors)
-      for (size_t k = 0; k < 3; ++k)
-        cc[k] = lerp(f32(ch + col[k].off), f32(ch + col[3 + k].off), cc[k]);
+      for (size_t k = 0; k < 3; ++k) cc[k] = lerp(f32(ch + col[k].off), f32(ch + col[3 + k].off), cc[k]);
     for (int k = 0; k < 3; ++k) c.sh_dc(row, k) = (cc[k] - 0.5f) / kShC0;
     c.opacity_logits[row] = clamped_logit(unorm(rgba, 8));
   }

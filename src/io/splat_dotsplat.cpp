@@ -40,8 +40,7 @@ void store_f32_le(uint8_t* p, float v) {
 
 namespace splat_detail {
 
-SplatCloud read_dotsplat(const std::filesystem::path& path, const FileBytes& bytes,
-                         SplatReadInfo* /*info*/) {
+SplatCloud read_dotsplat(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* /*info*/) {
   if (bytes.size % kBytesPerSplat != 0)
     throw FormatError(".splat file '" + path.string() + "': size " + std::to_string(bytes.size) +
                       " is not a multiple of 32 bytes per splat (truncated or not a .splat file)");
@@ -58,11 +57,9 @@ SplatCloud read_dotsplat(const std::filesystem::path& path, const FileBytes& byt
       // A zero scale gives −inf, a negative or NaN one NaN: read_splats' value rules see them.
       c.log_scales(row, k) = std::log(s);
     }
-    for (int k = 0; k < 3; ++k)
-      c.sh_dc(row, k) = (static_cast<float>(r[24 + k]) / 255.f - 0.5f) / kShC0;
+    for (int k = 0; k < 3; ++k) c.sh_dc(row, k) = (static_cast<float>(r[24 + k]) / 255.f - 0.5f) / kShC0;
     c.opacity_logits[row] = clamped_logit(static_cast<float>(r[27]) / 255.f);
-    for (int k = 0; k < 4; ++k)
-      c.rotations(row, k) = (static_cast<float>(r[28 + k]) - 128.f) / 128.f;
+    for (int k = 0; k < 4; ++k) c.rotations(row, k) = (static_cast<float>(r[28 + k]) - 128.f) / 128.f;
   }
   return c;
 }

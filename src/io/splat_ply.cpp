@@ -59,11 +59,9 @@ Plan make_plan(const std::filesystem::path& path, const ply::Header& h, const pl
   size_t rest_count = 0;
   for (size_t i = 0; i < v.properties.size(); ++i) {
     const auto& p = v.properties[i];
-    if (p.is_list)
-      fail(path, "vertex property '" + p.name + "' is a list; splat PLYs hold scalars");
+    if (p.is_list) fail(path, "vertex property '" + p.name + "' is a list; splat PLYs hold scalars");
     for (size_t j = 0; j < i; ++j)
-      if (v.properties[j].name == p.name)
-        fail(path, "vertex property '" + p.name + "' appears twice");
+      if (v.properties[j].name == p.name) fail(path, "vertex property '" + p.name + "' appears twice");
     if (p.name.rfind("f_rest_", 0) == 0) {
       int k = -1;
       const char* b = p.name.data() + 7;
@@ -92,8 +90,8 @@ Plan make_plan(const std::filesystem::path& path, const ply::Header& h, const pl
              (others.empty() ? std::string() : " other elements:" + others) + ")");
   }
   std::string missing;
-  for (const char* n : {"f_dc_0", "f_dc_1", "f_dc_2", "opacity", "scale_0", "scale_1", "scale_2",
-                        "rot_0", "rot_1", "rot_2", "rot_3"})
+  for (const char* n : {"f_dc_0", "f_dc_1", "f_dc_2", "opacity", "scale_0", "scale_1", "scale_2", "rot_0",
+                        "rot_1", "rot_2", "rot_3"})
     if (v.find(n) < 0) missing += std::string(missing.empty() ? "" : ", ") + n;
   if (!missing.empty()) fail(path, "vertex element lacks required Gaussian properties: " + missing);
 
@@ -216,32 +214,31 @@ void decode_standard_rows(const uint8_t* body, SplatCloud& c, size_t first, size
   float* op = c.opacity_logits.data();
   float* sc = c.log_scales.data();
   float* rot = c.rotations.data();
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048),
-                    [&](const tbb::blocked_range<size_t>& rg) {
-                      for (size_t j = rg.begin(); j != rg.end(); ++j) {
-                        float r[kFloats];
-                        std::memcpy(r, body + j * kFloats * 4, sizeof(r));
-                        const size_t i = first + j;
-                        const float* p = r;
-                        std::memcpy(pos + 3 * i, p, 12);
-                        p += 3;
-                        if constexpr (kNormals) {
-                          std::memcpy(nrm + 3 * i, p, 12);
-                          p += 3;
-                        }
-                        std::memcpy(dc + 3 * i, p, 12);
-                        p += 3;
-                        if constexpr (kPer > 0) {
-                          float* d = rest + 3 * kPer * i;
-                          for (int k = 0; k < kPer; ++k)
-                            for (int ch = 0; ch < 3; ++ch) d[3 * k + ch] = p[ch * kPer + k];
-                        }
-                        p += 3 * kPer;
-                        op[i] = *p++;
-                        std::memcpy(sc + 3 * i, p, 12);
-                        std::memcpy(rot + 4 * i, p + 3, 16);
-                      }
-                    });
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048), [&](const tbb::blocked_range<size_t>& rg) {
+    for (size_t j = rg.begin(); j != rg.end(); ++j) {
+      float r[kFloats];
+      std::memcpy(r, body + j * kFloats * 4, sizeof(r));
+      const size_t i = first + j;
+      const float* p = r;
+      std::memcpy(pos + 3 * i, p, 12);
+      p += 3;
+      if constexpr (kNormals) {
+        std::memcpy(nrm + 3 * i, p, 12);
+        p += 3;
+      }
+      std::memcpy(dc + 3 * i, p, 12);
+      p += 3;
+      if constexpr (kPer > 0) {
+        float* d = rest + 3 * kPer * i;
+        for (int k = 0; k < kPer; ++k)
+          for (int ch = 0; ch < 3; ++ch) d[3 * k + ch] = p[ch * kPer + k];
+      }
+      p += 3 * kPer;
+      op[i] = *p++;
+      std::memcpy(sc + 3 * i, p, 12);
+      std::memcpy(rot + 4 * i, p + 3, 16);
+    }
+  });
 }
 
 void decode_standard(int degree, bool normals, const uint8_t* body, SplatCloud& c, size_t first,
@@ -267,8 +264,8 @@ void decode_standard(int degree, bool normals, const uint8_t* body, SplatCloud& 
 }
 
 // Decodes `rows` binary rows starting at cloud row `first`; `body` points at that row's bytes.
-void decode_binary(const Plan& plan, const ply::Element& v, const uint8_t* body, SplatCloud& c,
-                   bool swap, size_t first, size_t rows) {
+void decode_binary(const Plan& plan, const ply::Element& v, const uint8_t* body, SplatCloud& c, bool swap,
+                   size_t first, size_t rows) {
   if (is_standard_layout(plan, v, swap))
     return decode_standard(plan.sh_degree, plan.normals, body, c, first, rows);
   const std::vector<Run> runs = make_runs(plan);
@@ -276,44 +273,43 @@ void decode_binary(const Plan& plan, const ply::Element& v, const uint8_t* body,
   std::vector<Field> extras;
   for (const auto& f : plan.fields)
     if (f.extra >= 0) extras.push_back(f);
-  tbb::parallel_for(
-      tbb::blocked_range<size_t>(0, rows, 2048), [&](const tbb::blocked_range<size_t>& rg) {
-        for (size_t j = rg.begin(); j != rg.end(); ++j) {
-          const uint8_t* row = body + j * row_bytes;
-          const size_t i = first + j;
-          for (const Run& r : runs) {
-            float* dst = r.base + i * r.stride;
-            const uint8_t* src = row + r.src_off;
-            if (r.type == Type::kFloat32 && !swap) {
-              if (r.count == 1)
-                std::memcpy(dst, src, 4);
-              else
-                std::memcpy(dst, src, 4 * r.count);
-            } else if (r.type == Type::kFloat32) {
-              for (size_t k = 0; k < r.count; ++k) {
-                uint8_t b[4] = {src[4 * k + 3], src[4 * k + 2], src[4 * k + 1], src[4 * k]};
-                std::memcpy(dst + k, b, 4);
-              }
-            } else {
-              const size_t ts = ply::type_size(r.type);
-              for (size_t k = 0; k < r.count; ++k)
-                dst[k] = static_cast<float>(ply::read_as_double(src + k * ts, r.type, swap));
-            }
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 2048), [&](const tbb::blocked_range<size_t>& rg) {
+    for (size_t j = rg.begin(); j != rg.end(); ++j) {
+      const uint8_t* row = body + j * row_bytes;
+      const size_t i = first + j;
+      for (const Run& r : runs) {
+        float* dst = r.base + i * r.stride;
+        const uint8_t* src = row + r.src_off;
+        if (r.type == Type::kFloat32 && !swap) {
+          if (r.count == 1)
+            std::memcpy(dst, src, 4);
+          else
+            std::memcpy(dst, src, 4 * r.count);
+        } else if (r.type == Type::kFloat32) {
+          for (size_t k = 0; k < r.count; ++k) {
+            uint8_t b[4] = {src[4 * k + 3], src[4 * k + 2], src[4 * k + 1], src[4 * k]};
+            std::memcpy(dst + k, b, 4);
           }
-          for (const Field& f : extras) {
-            const size_t ts = ply::type_size(f.type);
-            uint8_t* dst = c.extras[static_cast<size_t>(f.extra)].bytes.data() + i * ts;
-            std::memcpy(dst, row + f.src_off, ts);
-            if (swap) swap_bytes(dst, ts);
-          }
+        } else {
+          const size_t ts = ply::type_size(r.type);
+          for (size_t k = 0; k < r.count; ++k)
+            dst[k] = static_cast<float>(ply::read_as_double(src + k * ts, r.type, swap));
         }
-      });
+      }
+      for (const Field& f : extras) {
+        const size_t ts = ply::type_size(f.type);
+        uint8_t* dst = c.extras[static_cast<size_t>(f.extra)].bytes.data() + i * ts;
+        std::memcpy(dst, row + f.src_off, ts);
+        if (swap) swap_bytes(dst, ts);
+      }
+    }
+  });
 }
 
 // Streams the vertex rows of a binary file through a fixed buffer: no copy of the whole file, and
 // the decode of each block runs while its bytes are still in cache.
-void stream_binary(const std::filesystem::path& path, const Plan& plan, const ply::Element& v,
-                   size_t begin, SplatCloud& c, bool swap) {
+void stream_binary(const std::filesystem::path& path, const Plan& plan, const ply::Element& v, size_t begin,
+                   SplatCloud& c, bool swap) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw IoError("cannot open '" + path.string() + "'");
   struct Closer {
@@ -413,8 +409,7 @@ SplatCloud read_ply(const std::filesystem::path& path, const FileBytes* bytes, u
     else
       stream_binary(path, plan, v, begin, cloud, swap);
     if (static_cast<size_t>(vi) + 1 == h.elements.size() && end < size)
-      info->warnings.push_back(std::to_string(size - end) +
-                               " trailing bytes after the last vertex");
+      info->warnings.push_back(std::to_string(size - end) + " trailing bytes after the last vertex");
   }
   for (size_t e = static_cast<size_t>(vi) + 1; e < h.elements.size(); ++e)
     info->warnings.push_back("skipped element '" + h.elements[e].name + "' (" +

@@ -44,8 +44,8 @@ void check_element_done(const Header& h, const std::filesystem::path& path) {
   if (h.elements.empty()) return;
   const Element& e = h.elements.back();
   if (e.count > 0 && e.properties.empty())
-    fail(path, "element '" + e.name + "' declares " + std::to_string(e.count) +
-                   " rows but no properties" + h.where(e.line));
+    fail(path, "element '" + e.name + "' declares " + std::to_string(e.count) + " rows but no properties" +
+                   h.where(e.line));
 }
 
 template <typename T>
@@ -96,8 +96,7 @@ std::optional<Type> parse_type(std::string_view n) {
 bool host_is_little_endian() { return std::endian::native == std::endian::little; }
 
 bool Element::has_lists() const {
-  return std::any_of(properties.begin(), properties.end(),
-                     [](const Property& p) { return p.is_list; });
+  return std::any_of(properties.begin(), properties.end(), [](const Property& p) { return p.is_list; });
 }
 
 size_t Element::row_bytes() const {
@@ -172,8 +171,8 @@ Header parse_header(const uint8_t* data, size_t size, const std::filesystem::pat
       e.line = line_no;
       const auto r = std::from_chars(w[2].data(), w[2].data() + w[2].size(), e.count);
       if (r.ec != std::errc() || r.ptr != w[2].data() + w[2].size())
-        fail(path, "element '" + printable(e.name) + "' has an invalid count '" + printable(w[2]) + "'" +
-                       where);
+        fail(path,
+             "element '" + printable(e.name) + "' has an invalid count '" + printable(w[2]) + "'" + where);
       if (h.find(e.name) >= 0) fail(path, "element '" + printable(e.name) + "' is declared twice" + where);
       h.elements.push_back(std::move(e));
     } else if (w[0] == "property") {
@@ -194,8 +193,8 @@ Header parse_header(const uint8_t* data, size_t size, const std::filesystem::pat
       } else if (w.size() == 3) {
         const auto t = parse_type(w[1]);
         if (!t)
-          fail(path, "unsupported property type '" + printable(w[1]) + "' for property '" +
-                         printable(w[2]) + "'" + where);
+          fail(path, "unsupported property type '" + printable(w[1]) + "' for property '" + printable(w[2]) +
+                         "'" + where);
         p.type = *t;
         p.type_text = std::string(w[1]);
         p.name = std::string(w[2]);

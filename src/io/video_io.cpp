@@ -2,14 +2,14 @@
 #include "anamorph/io/video_io.h"
 
 #include <gif_lib.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <cstring>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <system_error>
-#include <sys/stat.h>
-#include <unistd.h>
 #include <vector>
 
 #include "anamorph/core/error.h"
@@ -57,10 +57,12 @@ struct VideoWriter::Impl {
     if (kind == VideoKind::kMp4) {
       // H.264 wants even sizes; frames are padded by one pixel when needed.
       const cv::Size size(w + (w & 1), h + (h & 1));
-      for (int fcc : {cv::VideoWriter::fourcc('a', 'v', 'c', '1'), cv::VideoWriter::fourcc('m', 'p', '4', 'v')}) {
+      for (int fcc :
+           {cv::VideoWriter::fourcc('a', 'v', 'c', '1'), cv::VideoWriter::fourcc('m', 'p', '4', 'v')}) {
         if (mp4.open(tmp.string(), cv::CAP_FFMPEG, fcc, fps, size)) return;
       }
-      throw IoError("cannot write MP4 '" + path.string() + "': no H.264/MPEG-4 encoder in OpenCV's FFmpeg backend");
+      throw IoError("cannot write MP4 '" + path.string() +
+                    "': no H.264/MPEG-4 encoder in OpenCV's FFmpeg backend");
     }
     if (kind == VideoKind::kGif) {
       int err = 0;
@@ -73,8 +75,8 @@ struct VideoWriter::Impl {
       const unsigned char app[] = "NETSCAPE2.0";
       const unsigned char loop[] = {1, 0, 0};
       if (EGifPutExtensionLeader(gif, APPLICATION_EXT_FUNC_CODE) == GIF_ERROR ||
-          EGifPutExtensionBlock(gif, 11, app) == GIF_ERROR || EGifPutExtensionBlock(gif, 3, loop) == GIF_ERROR ||
-          EGifPutExtensionTrailer(gif) == GIF_ERROR)
+          EGifPutExtensionBlock(gif, 11, app) == GIF_ERROR ||
+          EGifPutExtensionBlock(gif, 3, loop) == GIF_ERROR || EGifPutExtensionTrailer(gif) == GIF_ERROR)
         throw IoError("cannot write GIF '" + path.string() + "': " + GifErrorString(gif->Error));
     }
   }
@@ -90,7 +92,8 @@ struct VideoWriter::Impl {
     }
     int colors = 256;
     GifColorType palette[256];
-    if (GifQuantizeBuffer(f.width, f.height, &colors, r.data(), g.data(), b.data(), out.data(), palette) == GIF_ERROR)
+    if (GifQuantizeBuffer(f.width, f.height, &colors, r.data(), g.data(), b.data(), out.data(), palette) ==
+        GIF_ERROR)
       throw IoError("cannot write GIF '" + path.string() + "': colour quantisation failed");
     int bits = 1;
     while ((1 << bits) < colors) ++bits;
@@ -119,7 +122,8 @@ struct VideoWriter::Impl {
 };
 
 VideoWriter::VideoWriter(const fs::path& path, double fps) : impl_(std::make_unique<Impl>()) {
-  if (!(fps > 0) || !std::isfinite(fps)) throw InputError("frame rate must be positive, got " + std::to_string(fps));
+  if (!(fps > 0) || !std::isfinite(fps))
+    throw InputError("frame rate must be positive, got " + std::to_string(fps));
   impl_->path = path;
   impl_->kind = video_kind_for(path);
   impl_->fps = fps;
@@ -129,8 +133,10 @@ VideoWriter::VideoWriter(const fs::path& path, double fps) : impl_(std::make_uni
     if (ec) throw IoError("cannot create folder '" + path.string() + "': " + ec.message());
   } else {
     const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-    if (!fs::is_directory(dir, ec)) throw IoError("cannot write '" + path.string() + "': folder '" + dir.string() + "' does not exist");
-    impl_->tmp = dir / ("." + path.stem().string() + ".tmp-" + std::to_string(::getpid()) + path.extension().string());
+    if (!fs::is_directory(dir, ec))
+      throw IoError("cannot write '" + path.string() + "': folder '" + dir.string() + "' does not exist");
+    impl_->tmp =
+        dir / ("." + path.stem().string() + ".tmp-" + std::to_string(::getpid()) + path.extension().string());
   }
 }
 
@@ -168,7 +174,9 @@ void VideoWriter::add_frame(const Image& f) {
       impl_->mp4.write(bgr);
       break;
     }
-    case VideoKind::kGif: impl_->add_gif(f); break;
+    case VideoKind::kGif:
+      impl_->add_gif(f);
+      break;
   }
   ++impl_->count;
 }

@@ -7,12 +7,13 @@
 //           inside-other-part samples dropped, thinned to the exact count, SH from zonal projection
 #include "anamorph/model/demo_model.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <numbers>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include "anamorph/core/error.h"
 
@@ -113,8 +114,8 @@ std::vector<Part> design_parts() {
   for (int side : {1, -1}) {  // +1: the bunny's left (+X)
     const float s = static_cast<float>(side);
     const std::string lr = side > 0 ? "left_" : "right_";
-    parts.push_back(ellipsoid(lr + "eye", {0.15f * s, 0.47f, 0.34f}, Eigen::Vector3f::Constant(0.055f), eye,
-                              0.45f, 0.f));
+    parts.push_back(
+        ellipsoid(lr + "eye", {0.15f * s, 0.47f, 0.34f}, Eigen::Vector3f::Constant(0.055f), eye, 0.45f, 0.f));
     const float tilt = 12.f * std::numbers::pi_v<float> / 180.f;
     const Eigen::Vector3f axis(std::sin(tilt) * s, std::cos(tilt), 0.f);
     const Eigen::Matrix3f frame = frame_with_up(axis);
@@ -126,11 +127,11 @@ std::vector<Part> design_parts() {
                             fur_gloss, fur_rim));
     parts.push_back(capsule(lr + "leg", {0.20f * s, -0.55f, 0.0f}, {0.23f * s, -0.82f, 0.08f}, 0.14f, fur,
                             fur_gloss, fur_rim));
-    parts.push_back(ellipsoid(lr + "foot", {0.24f * s, -0.90f, 0.16f}, {0.13f, 0.08f, 0.22f}, fur, fur_gloss,
-                              fur_rim));
+    parts.push_back(
+        ellipsoid(lr + "foot", {0.24f * s, -0.90f, 0.16f}, {0.13f, 0.08f, 0.22f}, fur, fur_gloss, fur_rim));
   }
-  parts.push_back(ellipsoid("tail", {0.f, -0.55f, -0.40f}, Eigen::Vector3f::Constant(0.12f), cream, 0.f,
-                            0.15f));
+  parts.push_back(
+      ellipsoid("tail", {0.f, -0.55f, -0.40f}, Eigen::Vector3f::Constant(0.12f), cream, 0.f, 0.15f));
   return parts;
 }
 
@@ -140,7 +141,8 @@ void part_box(const Part& p, Eigen::Vector3f* lo, Eigen::Vector3f* hi) {
     for (int i = 0; i < 3; ++i) half[i] = p.axes.row(i).cwiseProduct(p.radii.transpose()).norm();
     *lo = p.center - half, *hi = p.center + half;
   } else {
-    const Eigen::Vector3f a = p.center + p.radii.y() * p.axes.col(1), b = p.center - p.radii.y() * p.axes.col(1);
+    const Eigen::Vector3f a = p.center + p.radii.y() * p.axes.col(1),
+                          b = p.center - p.radii.y() * p.axes.col(1);
     *lo = a.cwiseMin(b).array() - p.radii.x();
     *hi = a.cwiseMax(b).array() + p.radii.x();
   }
@@ -201,7 +203,8 @@ TriMesh tessellate(const Part& part, int segments) {
   m.vertices.resize(nv, 3);
   m.normals.resize(nv, 3);
   auto put = [&](int v, float theta, float phi, float offset) {
-    const Eigen::Vector3f u(std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi));
+    const Eigen::Vector3f u(std::sin(theta) * std::cos(phi), std::cos(theta),
+                            std::sin(theta) * std::sin(phi));
     Eigen::Vector3f p, n;
     if (part.shape == Shape::kEllipsoid) {
       p = part.center + part.axes * u.cwiseProduct(part.radii);
@@ -216,8 +219,8 @@ TriMesh tessellate(const Part& part, int segments) {
   put(0, 0.f, 0.f, h);
   for (int r = 0; r < nr; ++r)
     for (int j = 0; j < segments; ++j)
-      put(1 + r * segments + j, ring[r].first, 2.f * pi * static_cast<float>(j) / static_cast<float>(segments),
-          ring[r].second);
+      put(1 + r * segments + j, ring[r].first,
+          2.f * pi * static_cast<float>(j) / static_cast<float>(segments), ring[r].second);
   put(nv - 1, pi, 0.f, -h);
   m.faces.resize(2 * segments * nr, 3);
   int f = 0;
@@ -316,7 +319,8 @@ SplatCloud make_demo_splats(const DemoOptions& options) {
 
   auto hidden = [&](const Eigen::Vector3f& p, int own) {
     for (int q = 0; q < np; ++q)
-      if (q != own && (p - parts[q].center).squaredNorm() < parts[q].bound_radius() * parts[q].bound_radius() &&
+      if (q != own &&
+          (p - parts[q].center).squaredNorm() < parts[q].bound_radius() * parts[q].bound_radius() &&
           parts[q].inside_value(p) < -1e-4f)
         return true;
     return false;
@@ -347,7 +351,8 @@ SplatCloud make_demo_splats(const DemoOptions& options) {
     out->visible = !hidden(out->position, p);
   };
   std::vector<size_t> part_first(np + 1, 0);
-  for (int p = 0; p < np; ++p) part_first[p + 1] = part_first[p] + static_cast<size_t>(meshes[p].faces.rows());
+  for (int p = 0; p < np; ++p)
+    part_first[p + 1] = part_first[p] + static_cast<size_t>(meshes[p].faces.rows());
   std::vector<double> cum_area(tris.size() + 1, 0.0);
   for (size_t t = 0; t < tris.size(); ++t) cum_area[t + 1] = cum_area[t] + area[t];
   // Visible area: each part's area times the fraction of an area-weighted pilot sample not hidden.
@@ -357,7 +362,8 @@ SplatCloud make_demo_splats(const DemoOptions& options) {
     int seen = 0;
     for (int s = 0; s < pilot; ++s) {
       const double target = cum_area[part_first[p]] + unit_float(hash3(seed, 101 + p, s)) * part_area[p];
-      size_t t = static_cast<size_t>(std::upper_bound(cum_area.begin(), cum_area.end(), target) - cum_area.begin());
+      size_t t =
+          static_cast<size_t>(std::upper_bound(cum_area.begin(), cum_area.end(), target) - cum_area.begin());
       t = std::clamp(t == 0 ? size_t{0} : t - 1, part_first[p], part_first[p + 1] - 1);
       Candidate cand;
       sample(t, static_cast<uint64_t>(s), 202 + p, &cand);
@@ -381,10 +387,11 @@ SplatCloud make_demo_splats(const DemoOptions& options) {
       cum = next;
     }
     cands.assign(offset.back(), Candidate{});
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, tris.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t t = r.begin(); t != r.end(); ++t)
-        for (size_t k = offset[t]; k < offset[t + 1]; ++k) sample(t, k, 404, &cands[k]);
-    });
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, tris.size(), 256),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        for (size_t t = r.begin(); t != r.end(); ++t)
+                          for (size_t k = offset[t]; k < offset[t + 1]; ++k) sample(t, k, 404, &cands[k]);
+                      });
     // Thin the visible candidates to exactly n: keep the n with the smallest random keys.
     std::vector<std::pair<uint64_t, size_t>> keyed;
     keyed.reserve(cands.size());
@@ -447,8 +454,10 @@ SplatCloud make_demo_splats(const DemoOptions& options) {
 
 Model make_demo_model(bool splats, const DemoOptions& options) {
   Model m;
-  if (splats) m.splats = make_demo_splats(options);
-  else m.meshes.push_back(make_demo_mesh(options));
+  if (splats)
+    m.splats = make_demo_splats(options);
+  else
+    m.meshes.push_back(make_demo_mesh(options));
   return m;
 }
 

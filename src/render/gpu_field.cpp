@@ -112,11 +112,11 @@ GpuField::GpuField() : impl_(std::make_unique<Impl>()) {
   const std::string fs = field_null_fragment_shader(ShaderTarget::kGl450);
   const std::string vs_splats = field_vertex_shader(ShaderTarget::kGl450, FieldEntry::kSplats);
   const std::string vs_mesh = field_vertex_shader(ShaderTarget::kGl450, FieldEntry::kMesh);
-  impl_->splats = gl::make_feedback_program("field splats", vs_splats.c_str(), fs.c_str(),
-                                            {"a_position", "a_cov_a", "a_cov_b"},
-                                            {"v_position", "v_cov", "v_rotation"});
-  impl_->mesh = gl::make_feedback_program("field mesh", vs_mesh.c_str(), fs.c_str(), {"a_position", "a_normal"},
-                                          {"v_position", "v_normal"});
+  impl_->splats =
+      gl::make_feedback_program("field splats", vs_splats.c_str(), fs.c_str(),
+                                {"a_position", "a_cov_a", "a_cov_b"}, {"v_position", "v_cov", "v_rotation"});
+  impl_->mesh = gl::make_feedback_program("field mesh", vs_mesh.c_str(), fs.c_str(),
+                                          {"a_position", "a_normal"}, {"v_position", "v_normal"});
   glGetIntegerv(GL_MAX_TEXTURE_SIZE, &impl_->max_texture);
   impl_->splat_vao = gl::make_vertex_array();
   impl_->mesh_vao = gl::make_vertex_array();
@@ -132,11 +132,13 @@ GpuField::~GpuField() = default;
 
 void GpuField::set_field(const FieldGpuData& d) {
   Impl& m = *impl_;
-  const std::pair<const char*, int> rows[3] = {{"layers", d.layer_rows()}, {"uints", d.uint_rows()}, {"triangles", d.tri_rows()}};
+  const std::pair<const char*, int> rows[3] = {
+      {"layers", d.layer_rows()}, {"uints", d.uint_rows()}, {"triangles", d.tri_rows()}};
   for (const auto& [name, r] : rows)
     if (r > m.max_texture || d.width > m.max_texture)
-      throw InputError("GPU field: the " + std::string(name) + " table needs " + std::to_string(d.width) + "x" +
-                       std::to_string(r) + " texels, above this GL's GL_MAX_TEXTURE_SIZE " + std::to_string(m.max_texture));
+      throw InputError("GPU field: the " + std::string(name) + " table needs " + std::to_string(d.width) +
+                       "x" + std::to_string(r) + " texels, above this GL's GL_MAX_TEXTURE_SIZE " +
+                       std::to_string(m.max_texture));
   m.width = d.width;
   m.width_log2 = d.width_log2;
   m.layer_count = d.layer_count();
@@ -146,7 +148,8 @@ void GpuField::set_field(const FieldGpuData& d) {
   m.tri_rest = make_table(GL_RGBA32F, d.width, d.tri_rows());
   m.tri_map = make_table(GL_RGBA32F, d.width, d.tri_rows());
   glTextureSubImage2D(m.layers.get(), 0, 0, 0, d.width, d.layer_rows(), GL_RGBA, GL_FLOAT, d.layers.data());
-  glTextureSubImage2D(m.uints.get(), 0, 0, 0, d.width, d.uint_rows(), GL_RED_INTEGER, GL_UNSIGNED_INT, d.uints.data());
+  glTextureSubImage2D(m.uints.get(), 0, 0, 0, d.width, d.uint_rows(), GL_RED_INTEGER, GL_UNSIGNED_INT,
+                      d.uints.data());
   glTextureSubImage2D(m.tri_rest.get(), 0, 0, 0, d.width, d.tri_rows(), GL_RGBA, GL_FLOAT, d.tri_rest.data());
   glTextureSubImage2D(m.tri_map.get(), 0, 0, 0, d.width, d.tri_rows(), GL_RGBA, GL_FLOAT, d.tri_map.data());
   m.count = 0;  // the old view may name layers this field lacks
@@ -158,10 +161,11 @@ void GpuField::update_layer_maps(const FieldGpuData& d, std::pair<int, int> rows
   if (d.width != m.width || d.tri_rows() != m.tri_rows || rows.first < 0 || rows.second < rows.first ||
       rows.second >= m.tri_rows)
     throw InputError("GpuField::update_layer_maps: rows " + std::to_string(rows.first) + ".." +
-                     std::to_string(rows.second) + " do not fit the uploaded field (re-upload it with set_field)");
+                     std::to_string(rows.second) +
+                     " do not fit the uploaded field (re-upload it with set_field)");
   const size_t offset = static_cast<size_t>(rows.first) * 4 * static_cast<size_t>(d.width);
-  glTextureSubImage2D(m.tri_map.get(), 0, 0, rows.first, d.width, rows.second - rows.first + 1, GL_RGBA, GL_FLOAT,
-                      d.tri_map.data() + offset);
+  glTextureSubImage2D(m.tri_map.get(), 0, 0, rows.first, d.width, rows.second - rows.first + 1, GL_RGBA,
+                      GL_FLOAT, d.tri_map.data() + offset);
   gl::check_error("GpuField::update_layer_maps");
 }
 
@@ -169,7 +173,8 @@ void GpuField::set_view(const FieldGpuView& v) {
   Impl& m = *impl_;
   if (v.layers.size() != v.weights.size() || v.layers.size() > static_cast<size_t>(kFieldGpuMaxActive))
     throw InputError("GpuField::set_view: " + std::to_string(v.layers.size()) + " layers, " +
-                     std::to_string(v.weights.size()) + " weights (at most " + std::to_string(kFieldGpuMaxActive) + ")");
+                     std::to_string(v.weights.size()) + " weights (at most " +
+                     std::to_string(kFieldGpuMaxActive) + ")");
   for (int l : v.layers)
     if (l < 0 || static_cast<size_t>(l) >= m.layer_count)
       throw InputError("GpuField::set_view: layer " + std::to_string(l) + " is not in the uploaded field (" +
@@ -184,7 +189,8 @@ void GpuField::set_view(const FieldGpuView& v) {
 
 void GpuField::set_splats(const float* positions, const float* cov6, size_t n) {
   Impl& m = *impl_;
-  if (n > 0 && (!positions || !cov6)) throw InputError("GpuField::set_splats: null arrays for " + std::to_string(n) + " splats");
+  if (n > 0 && (!positions || !cov6))
+    throw InputError("GpuField::set_splats: null arrays for " + std::to_string(n) + " splats");
   m.n = n;
   m.in_pos.upload(positions, 12 * n);
   m.in_cov.upload(cov6, 24 * n);
@@ -207,7 +213,8 @@ size_t GpuField::splat_count() const { return impl_->n; }
 void GpuField::deform_splats() {
   Impl& m = *impl_;
   if (m.n == 0) return;
-  m.run(m.splats.get(), m.splat_vao.get(), m.n, {m.out_pos.get(), m.out_cov.get(), m.out_rot.get()}, {12, 24, 16});
+  m.run(m.splats.get(), m.splat_vao.get(), m.n, {m.out_pos.get(), m.out_cov.get(), m.out_rot.get()},
+        {12, 24, 16});
 }
 
 unsigned int GpuField::positions_buffer() const { return impl_->out_pos.get(); }
@@ -227,7 +234,8 @@ void GpuField::deform_points(const float* positions, const float* normals, size_
                              float* out_normals) {
   Impl& m = *impl_;
   if (n == 0) return;
-  if (!positions || !out_positions) throw InputError("GpuField::deform_points: null arrays for " + std::to_string(n) + " points");
+  if (!positions || !out_positions)
+    throw InputError("GpuField::deform_points: null arrays for " + std::to_string(n) + " points");
   m.mesh_in_pos.upload(positions, 12 * n);
   if (normals) {
     m.mesh_in_nrm.upload(normals, 12 * n);
@@ -247,7 +255,8 @@ void GpuField::deform_points(const float* positions, const float* normals, size_
   }
   m.run(m.mesh.get(), vao, n, {m.mesh_out_pos.get(), m.mesh_out_nrm.get()}, {12, 12});
   glGetNamedBufferSubData(m.mesh_out_pos.get(), 0, static_cast<GLsizeiptr>(12 * n), out_positions);
-  if (out_normals) glGetNamedBufferSubData(m.mesh_out_nrm.get(), 0, static_cast<GLsizeiptr>(12 * n), out_normals);
+  if (out_normals)
+    glGetNamedBufferSubData(m.mesh_out_nrm.get(), 0, static_cast<GLsizeiptr>(12 * n), out_normals);
   gl::check_error("GpuField::deform_points");
 }
 

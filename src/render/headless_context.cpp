@@ -41,17 +41,28 @@ void release_display(EGLDisplay dpy) {
 
 std::string egl_error_string(EGLint e) {
   switch (e) {
-    case EGL_SUCCESS: return "EGL_SUCCESS";
-    case EGL_NOT_INITIALIZED: return "EGL_NOT_INITIALIZED";
-    case EGL_BAD_ACCESS: return "EGL_BAD_ACCESS";
-    case EGL_BAD_ALLOC: return "EGL_BAD_ALLOC";
-    case EGL_BAD_ATTRIBUTE: return "EGL_BAD_ATTRIBUTE";
-    case EGL_BAD_CONFIG: return "EGL_BAD_CONFIG";
-    case EGL_BAD_CONTEXT: return "EGL_BAD_CONTEXT";
-    case EGL_BAD_DISPLAY: return "EGL_BAD_DISPLAY";
-    case EGL_BAD_MATCH: return "EGL_BAD_MATCH";
-    case EGL_BAD_PARAMETER: return "EGL_BAD_PARAMETER";
-    default: return "EGL error " + std::to_string(e);
+    case EGL_SUCCESS:
+      return "EGL_SUCCESS";
+    case EGL_NOT_INITIALIZED:
+      return "EGL_NOT_INITIALIZED";
+    case EGL_BAD_ACCESS:
+      return "EGL_BAD_ACCESS";
+    case EGL_BAD_ALLOC:
+      return "EGL_BAD_ALLOC";
+    case EGL_BAD_ATTRIBUTE:
+      return "EGL_BAD_ATTRIBUTE";
+    case EGL_BAD_CONFIG:
+      return "EGL_BAD_CONFIG";
+    case EGL_BAD_CONTEXT:
+      return "EGL_BAD_CONTEXT";
+    case EGL_BAD_DISPLAY:
+      return "EGL_BAD_DISPLAY";
+    case EGL_BAD_MATCH:
+      return "EGL_BAD_MATCH";
+    case EGL_BAD_PARAMETER:
+      return "EGL_BAD_PARAMETER";
+    default:
+      return "EGL error " + std::to_string(e);
   }
 }
 
@@ -81,7 +92,12 @@ bool try_display(EGLDisplay dpy, const std::string& what, HeadlessContext::Impl&
                                    surfaceless ? 0 : EGL_PBUFFER_BIT,
                                    EGL_RENDERABLE_TYPE,
                                    EGL_OPENGL_BIT,
-                                   EGL_RED_SIZE, 8, EGL_GREEN_SIZE, 8, EGL_BLUE_SIZE, 8,
+                                   EGL_RED_SIZE,
+                                   8,
+                                   EGL_GREEN_SIZE,
+                                   8,
+                                   EGL_BLUE_SIZE,
+                                   8,
                                    EGL_NONE};
   EGLConfig config = nullptr;
   EGLint n_configs = 0;
@@ -90,8 +106,12 @@ bool try_display(EGLDisplay dpy, const std::string& what, HeadlessContext::Impl&
       return fail("eglChooseConfig (no OpenGL-capable config)");
     config = nullptr;  // EGL_NO_CONFIG_KHR
   }
-  const EGLint ctx_attribs[] = {EGL_CONTEXT_MAJOR_VERSION, 4, EGL_CONTEXT_MINOR_VERSION, 5,
-                                EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
+  const EGLint ctx_attribs[] = {EGL_CONTEXT_MAJOR_VERSION,
+                                4,
+                                EGL_CONTEXT_MINOR_VERSION,
+                                5,
+                                EGL_CONTEXT_OPENGL_PROFILE_MASK,
+                                EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
                                 EGL_NONE};
   EGLContext ctx = eglCreateContext(dpy, config, EGL_NO_CONTEXT, ctx_attribs);
   if (ctx == EGL_NO_CONTEXT) return fail("eglCreateContext(OpenGL 4.5 core)");
@@ -110,8 +130,7 @@ bool try_display(EGLDisplay dpy, const std::string& what, HeadlessContext::Impl&
     return fail("eglMakeCurrent");
   }
   if (epoxy_gl_version() < 45) {
-    log += "  " + what + ": context reports OpenGL " + std::to_string(epoxy_gl_version()) +
-           ", need 4.5\n";
+    log += "  " + what + ": context reports OpenGL " + std::to_string(epoxy_gl_version()) + ", need 4.5\n";
     eglMakeCurrent(dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     if (surf != EGL_NO_SURFACE) eglDestroySurface(dpy, surf);
     eglDestroyContext(dpy, ctx);
@@ -146,8 +165,8 @@ HeadlessContext::HeadlessContext() : impl_(std::make_unique<Impl>()) {
       std::vector<EGLDeviceEXT> devices(static_cast<size_t>(n));
       eglQueryDevicesEXT(n, devices.data(), &n);
       for (EGLint i = 0; i < n && !ok; ++i) {
-        EGLDisplay dpy = eglGetPlatformDisplayEXT(EGL_PLATFORM_DEVICE_EXT, devices[static_cast<size_t>(i)],
-                                                  nullptr);
+        EGLDisplay dpy =
+            eglGetPlatformDisplayEXT(EGL_PLATFORM_DEVICE_EXT, devices[static_cast<size_t>(i)], nullptr);
         ok = try_display(dpy, "EGL device " + std::to_string(i), *impl_, log);
       }
     } else {
@@ -185,8 +204,8 @@ HeadlessContext::~HeadlessContext() {
 
 void HeadlessContext::make_current() {
   if (!eglMakeCurrent(impl_->display, impl_->surface, impl_->surface, impl_->context))
-    throw Error("HeadlessContext::make_current: eglMakeCurrent failed (" +
-                egl_error_string(eglGetError()) + ")");
+    throw Error("HeadlessContext::make_current: eglMakeCurrent failed (" + egl_error_string(eglGetError()) +
+                ")");
 }
 
 void HeadlessContext::release_current() {

@@ -40,8 +40,10 @@ struct Partial {
 void update_splat_geometry_data(const float* positions, const float* cov6, const float* rot, size_t n,
                                 SplatUploadData& data, RowMatrix3f& out_positions, Bounds& out_bounds) {
   const size_t have = data.extent.size();
-  if (have != n || data.cov6.size() != 6 * n || data.opacity.size() != n || data.attributes_invalid.size() != n)
-    throw InputError("update_splat_geometry: " + std::to_string(n) + " splats given, but " + std::to_string(have) +
+  if (have != n || data.cov6.size() != 6 * n || data.opacity.size() != n ||
+      data.attributes_invalid.size() != n)
+    throw InputError("update_splat_geometry: " + std::to_string(n) + " splats given, but " +
+                     std::to_string(have) +
                      " were uploaded (the update must keep the count of the last upload)");
   if (n > 0 && (!positions || !cov6))
     throw InputError("update_splat_geometry: positions and covariances must not be null for " +

@@ -94,8 +94,8 @@ SplatUploadData prepare_splats(const SplatCloud& s) {
   return d;
 }
 
-void cull_splats(const RowMatrix3f& positions, const SplatUploadData& data, const Camera& cam,
-                 float z_min, float z_max, SplatCullResult& out) {
+void cull_splats(const RowMatrix3f& positions, const SplatUploadData& data, const Camera& cam, float z_min,
+                 float z_max, SplatCullResult& out) {
   const size_t n = static_cast<size_t>(positions.rows());
   if (data.extent.size() != n || data.opacity.size() != n || data.cov6.size() != 6 * n)
     throw InputError("cull_splats: upload data for " + std::to_string(data.extent.size()) +
@@ -174,8 +174,8 @@ void bin_splats(const RowMatrix3f& positions, const SplatUploadData& data, const
 
   // Tile rectangle of each sorted splat (empty: x0 > x1), from the exact Σ₂ of the GPU pass.
   std::vector<std::array<int32_t, 4>> rects(m);
-  const size_t blocks = std::clamp<size_t>(std::min(m / 4096, (size_t{1} << 24) / std::max<size_t>(tiles, 1)),
-                                           1, 64);
+  const size_t blocks =
+      std::clamp<size_t>(std::min(m / 4096, (size_t{1} << 24) / std::max<size_t>(tiles, 1)), 1, 64);
   const size_t block_size = (m + blocks - 1) / std::max<size_t>(blocks, 1);
   std::vector<uint32_t> counts(blocks * tiles, 0);
   std::vector<size_t> block_entries(blocks, 0);
@@ -207,8 +207,10 @@ void bin_splats(const RowMatrix3f& positions, const SplatUploadData& data, const
       const float x0 = std::floor((u - hx) / tile_size), x1 = std::floor((u + hx) / tile_size);
       const float y0 = std::floor((v - hy) / tile_size), y1 = std::floor((v + hy) / tile_size);
       const float nx = static_cast<float>(out.tiles_x), ny = static_cast<float>(out.tiles_y);
-      r = {static_cast<int32_t>(std::clamp(x0, 0.f, nx)), static_cast<int32_t>(std::clamp(x1, -1.f, nx - 1.f)),
-           static_cast<int32_t>(std::clamp(y0, 0.f, ny)), static_cast<int32_t>(std::clamp(y1, -1.f, ny - 1.f))};
+      r = {static_cast<int32_t>(std::clamp(x0, 0.f, nx)),
+           static_cast<int32_t>(std::clamp(x1, -1.f, nx - 1.f)),
+           static_cast<int32_t>(std::clamp(y0, 0.f, ny)),
+           static_cast<int32_t>(std::clamp(y1, -1.f, ny - 1.f))};
       for (int32_t ty_ = r[2]; ty_ <= r[3]; ++ty_)
         for (int32_t tx_ = r[0]; tx_ <= r[1]; ++tx_) ++cnt[static_cast<size_t>(ty_) * out.tiles_x + tx_];
       if (r[0] <= r[1] && r[2] <= r[3]) total += static_cast<size_t>(r[1] - r[0] + 1) * (r[3] - r[2] + 1);
@@ -256,7 +258,8 @@ Eigen::Vector3f sh_frame_direction(const Eigen::Vector4f& q, const Eigen::Vector
 
 namespace {
 
-ProjectedSplat project_splat_impl(const SplatCloud& s, size_t i, const Camera& cam, const Eigen::Vector4f* q) {
+ProjectedSplat project_splat_impl(const SplatCloud& s, size_t i, const Camera& cam,
+                                  const Eigen::Vector4f* q) {
   ProjectedSplat ps;
   const auto row = static_cast<Eigen::Index>(i);
   if (!splat_is_valid(s, row)) return ps;

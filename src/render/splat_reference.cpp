@@ -26,8 +26,9 @@ RenderResult render_splats_reference(const SplatCloud& splats, const Camera& cam
   const float z_hi = depth_range ? (*depth_range)[1] : std::numeric_limits<float>::infinity();
   std::vector<ProjectedSplat> proj(splats.size());
   tbb::parallel_for(size_t{0}, splats.size(), [&](size_t i) {
-    proj[i] = sh_rotation ? project_splat(splats, i, cam, Eigen::Map<const Eigen::Vector4f>(sh_rotation + 4 * i))
-                          : project_splat(splats, i, cam);
+    proj[i] = sh_rotation
+                  ? project_splat(splats, i, cam, Eigen::Map<const Eigen::Vector4f>(sh_rotation + 4 * i))
+                  : project_splat(splats, i, cam);
   });
   std::vector<uint32_t> ids;
   std::vector<float> depths;
@@ -51,8 +52,8 @@ RenderResult render_splats_reference(const SplatCloud& splats, const Camera& cam
       for (int y = y0; y <= y1; ++y)
         for (int x = x0; x <= x1; ++x) {
           const float dx = x + 0.5f - p.center.x(), dy = y + 0.5f - p.center.y();
-          const float power = -0.5f * (p.conic(0, 0) * dx * dx + p.conic(1, 1) * dy * dy) -
-                              p.conic(0, 1) * dx * dy;
+          const float power =
+              -0.5f * (p.conic(0, 0) * dx * dx + p.conic(1, 1) * dy * dy) - p.conic(0, 1) * dx * dy;
           const float alpha = std::min(kSplatMaxAlpha, p.opacity * std::exp(power));
           if (alpha < kSplatMinAlpha) continue;
           Eigen::Vector4f& a = acc[static_cast<size_t>(y) * w + x];

@@ -31,7 +31,8 @@ inline float inside(const float* r, float x, float y) {
 }
 
 // One point (the scalar path: tails, crowded cells, CPUs without AVX2, builds without the x86 paths).
-inline void displacement_one(const FloatTables& T, float x, float y, float* dx, float* dy, float* j, size_t stride) {
+inline void displacement_one(const FloatTables& T, float x, float y, float* dx, float* dy, float* j,
+                             size_t stride) {
   // Beyond the box φ continues by the displacement at the closest box point (NaN goes to x0/y0).
   const bool in_x = x >= T.x0 && x <= T.x1, in_y = y >= T.y0 && y <= T.y1;
   const float cx = in_x ? x : (x > T.x1 ? T.x1 : T.x0);
@@ -45,7 +46,7 @@ inline void displacement_one(const FloatTables& T, float x, float y, float* dx, 
     t = e & 0xFFFFu;
     if ((e >> 16) != 0xFFFFu && !(inside(T.test + 8 * static_cast<size_t>(t), cx, cy) >= -1e-6f))
       t = e >> 16;  // not in the first, so in the second
-  } else {  // more: the containing one, else the nearest to containing
+  } else {          // more: the containing one, else the nearest to containing
     const uint16_t* q = T.quad + kQuadStride * static_cast<size_t>(e >> 16);
     float best_min = -std::numeric_limits<float>::infinity();
     auto consider = [&](uint32_t cand) {
@@ -89,20 +90,21 @@ void displacement_scalar(const FloatTables& T, const float* qx, const float* qy,
     displacement_one(T, qx[i], qy[i], dx + i, dy + i, jac ? jac + i : nullptr, stride);
 }
 
-
 // ------------------------------------------------------------------ AVX2 helpers of the passes
 #if ANAMORPH_X86_SIMD
 
-// The 8-float records (of `recs`) of triangles id[0..7], transposed: f[k] holds float k for the 8 lanes. Records k and k + 4 share a register (16-byte loads, the upper ones inserted
-// straight from memory, which needs no shuffle unit), then two in-lane 4×4 transposes: 16 shuffles
-// where a full 8×8 transpose takes 24, and the shuffle port is what this lookup waits on.
+// The 8-float records (of `recs`) of triangles id[0..7], transposed: f[k] holds float k for the 8 lanes.
+// Records k and k + 4 share a register (16-byte loads, the upper ones inserted straight from memory, which
+// needs no shuffle unit), then two in-lane 4×4 transposes: 16 shuffles where a full 8×8 transpose takes 24,
+// and the shuffle port is what this lookup waits on.
 __attribute__((target("avx2,fma"))) inline void load_transposed(const float* recs, const int* id, __m256* f) {
   const float* r[8];
   for (int k = 0; k < 8; ++k) r[k] = recs + 8 * static_cast<size_t>(id[k]);
   for (int h = 0; h < 2; ++h) {
     __m256 in[4];
     for (int k = 0; k < 4; ++k)
-      in[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(r[k] + 4 * h)), _mm_load_ps(r[k + 4] + 4 * h), 1);
+      in[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(r[k] + 4 * h)),
+                                   _mm_load_ps(r[k + 4] + 4 * h), 1);
     const __m256 t0 = _mm256_unpacklo_ps(in[0], in[1]), t1 = _mm256_unpackhi_ps(in[0], in[1]);
     const __m256 t2 = _mm256_unpacklo_ps(in[2], in[3]), t3 = _mm256_unpackhi_ps(in[2], in[3]);
     f[4 * h] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
@@ -114,8 +116,8 @@ __attribute__((target("avx2,fma"))) inline void load_transposed(const float* rec
 
 // The smallest barycentric coordinate of the points (x, y) in the triangles tid[0..7] (their test
 // records: p0, ∇λ1, ∇λ2); NaN for degenerate slivers.
-__attribute__((target("avx2,fma"))) inline __m256 min_barycentric8(const float* tests, const int* tid, __m256 x,
-                                                                   __m256 y) {
+__attribute__((target("avx2,fma"))) inline __m256 min_barycentric8(const float* tests, const int* tid,
+                                                                   __m256 x, __m256 y) {
   __m256 f[8];
   load_transposed(tests, tid, f);
   const __m256 ex = _mm256_sub_ps(x, f[0]), ey = _mm256_sub_ps(y, f[1]);
@@ -126,9 +128,9 @@ __attribute__((target("avx2,fma"))) inline __m256 min_barycentric8(const float* 
 
 // 8 query points clamped to the box (beyond it φ continues by the displacement at the closest box point;
 // NaN goes to x0/y0), with the masks of the coordinates that were inside.
-__attribute__((target("avx2,fma"))) inline void clamp_to_box(const float* qx, const float* qy, __m256 x0, __m256 y0,
-                                                             __m256 x1, __m256 y1, __m256& cx, __m256& cy,
-                                                             __m256& in_x, __m256& in_y) {
+__attribute__((target("avx2,fma"))) inline void clamp_to_box(const float* qx, const float* qy, __m256 x0,
+                                                             __m256 y0, __m256 x1, __m256 y1, __m256& cx,
+                                                             __m256& cy, __m256& in_x, __m256& in_y) {
   const __m256 x = _mm256_loadu_ps(qx), y = _mm256_loadu_ps(qy);
   in_x = _mm256_and_ps(_mm256_cmp_ps(x, x0, _CMP_GE_OQ), _mm256_cmp_ps(x, x1, _CMP_LE_OQ));
   in_y = _mm256_and_ps(_mm256_cmp_ps(y, y0, _CMP_GE_OQ), _mm256_cmp_ps(y, y1, _CMP_LE_OQ));
@@ -139,10 +141,11 @@ __attribute__((target("avx2,fma"))) inline void clamp_to_box(const float* qx, co
 // The 16-bit ids at positions pos of the quad records starting at 32-bit words base (lanes of mask).
 __attribute__((target("avx2,fma"))) inline __m256i quad_id_at(const int* words, __m256i base, __m256i pos,
                                                               __m256i mask) {
-  const __m256i w = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), words, _mm256_add_epi32(base, _mm256_srli_epi32(pos, 1)),
-                                                mask, 4);
-  return _mm256_and_si256(_mm256_srlv_epi32(w, _mm256_slli_epi32(_mm256_and_si256(pos, _mm256_set1_epi32(1)), 4)),
-                          _mm256_set1_epi32(0xFFFF));
+  const __m256i w = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), words,
+                                                _mm256_add_epi32(base, _mm256_srli_epi32(pos, 1)), mask, 4);
+  return _mm256_and_si256(
+      _mm256_srlv_epi32(w, _mm256_slli_epi32(_mm256_and_si256(pos, _mm256_set1_epi32(1)), 4)),
+      _mm256_set1_epi32(0xFFFF));
 }
 
 // The positions of the set bits of every 8-bit mask, packed 4 bits each (low nibble first).
@@ -162,7 +165,8 @@ constexpr std::array<uint32_t, 256> kLaneLists = make_lane_lists();
 // Appends the lanes of each of the vectors v[0..m) selected by mask (8 bits), in order, to out[k] + at
 // (8 ints are written to each); returns the count of selected lanes.
 template <int m>
-__attribute__((target("avx2,fma"))) inline int append_lanes(int* const* out, int at, const __m256i* v, int mask) {
+__attribute__((target("avx2,fma"))) inline int append_lanes(int* const* out, int at, const __m256i* v,
+                                                            int mask) {
   const __m256i shifts = _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28);
   const __m256i lanes = _mm256_and_si256(
       _mm256_srlv_epi32(_mm256_set1_epi32(static_cast<int>(kLaneLists[static_cast<size_t>(mask)])), shifts),
@@ -184,12 +188,12 @@ struct ListGroup {
   __m256i valid;
   __m256 x, y;
 };
-__attribute__((target("avx2,fma"))) inline ListGroup list_group(const int* xs, const int* ys, int g, int count) {
+__attribute__((target("avx2,fma"))) inline ListGroup list_group(const int* xs, const int* ys, int g,
+                                                                int count) {
   const int lanes = std::min(8, count - g);
   return {lanes, first_lanes(lanes), _mm256_loadu_ps(reinterpret_cast<const float*>(xs + g)),
           _mm256_loadu_ps(reinterpret_cast<const float*>(ys + g))};
 }
-
 
 // ------------------------------------------------------------------ the AVX2 body, pass by pass
 // 8 points at a time with AVX2, in passes per chunk of 256 points:
@@ -214,18 +218,18 @@ struct BoxLanes {
   __m256i nxm, nym, nx, none;
 };
 __attribute__((target("avx2,fma"))) ANAMORPH_INLINE BoxLanes box_lanes(const FloatTables& T) {
-  return {_mm256_set1_ps(T.x0),      _mm256_set1_ps(T.y0),         _mm256_set1_ps(T.x1),
-          _mm256_set1_ps(T.y1),      _mm256_set1_ps(T.inv_cell),   _mm256_set1_ps(1.f),
-          _mm256_setzero_ps(),       _mm256_set1_ps(-1e-6f),       _mm256_set1_epi32(T.nx - 1),
+  return {_mm256_set1_ps(T.x0),        _mm256_set1_ps(T.y0),       _mm256_set1_ps(T.x1),
+          _mm256_set1_ps(T.y1),        _mm256_set1_ps(T.inv_cell), _mm256_set1_ps(1.f),
+          _mm256_setzero_ps(),         _mm256_set1_ps(-1e-6f),     _mm256_set1_epi32(T.nx - 1),
           _mm256_set1_epi32(T.ny - 1), _mm256_set1_epi32(T.nx),    _mm256_set1_epi32(kNoId)};
 }
 
 // A chunk's per-point state and lists. The lists: chunk offset, the point clamped to the box (float
 // bits), the cell word's halves (sub, many: the quad record; test: the two candidates).
 struct ChunkLists {
-  alignas(32) int tri[kChunk];                   // each point's triangle
-  alignas(32) float cx[kChunk], cy[kChunk];      // each point clamped to the box
-  uint8_t beyond[kChunk / 8];                    // per 8 points: whether any lies beyond the box
+  alignas(32) int tri[kChunk];               // each point's triangle
+  alignas(32) float cx[kChunk], cy[kChunk];  // each point clamped to the box
+  uint8_t beyond[kChunk / 8];                // per 8 points: whether any lies beyond the box
   alignas(32) int sub_at[kChunk + 8], sub_x[kChunk + 8], sub_y[kChunk + 8], sub_rec[kChunk + 8];
   alignas(32) int test_at[kChunk + 8], test_x[kChunk + 8], test_y[kChunk + 8], test_c0[kChunk + 8],
       test_c1[kChunk + 8];
@@ -239,20 +243,24 @@ struct ListCounts {
 };
 
 // A. The cell words of points [chunk, end).
-__attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_cell_words(const FloatTables& T, const BoxLanes& B,
-                                                                         const float* qx, const float* qy,
-                                                                         size_t chunk, size_t end, ChunkLists& L,
+__attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_cell_words(const FloatTables& T,
+                                                                         const BoxLanes& B, const float* qx,
+                                                                         const float* qy, size_t chunk,
+                                                                         size_t end, ChunkLists& L,
                                                                          ListCounts& len) {
   int* const sub_lists[4] = {L.sub_at, L.sub_x, L.sub_y, L.sub_rec};
   int* const test_lists[5] = {L.test_at, L.test_x, L.test_y, L.test_c0, L.test_c1};
   for (size_t i = chunk; i < end; i += 8) {
     __m256 cx, cy, in_x, in_y;
     clamp_to_box(qx + i, qy + i, B.x0, B.y0, B.x1, B.y1, cx, cy, in_x, in_y);
-    const __m256i ci = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(cx, B.x0), B.inv)), B.nxm);
-    const __m256i cj = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(cy, B.y0), B.inv)), B.nym);
+    const __m256i ci =
+        _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(cx, B.x0), B.inv)), B.nxm);
+    const __m256i cj =
+        _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(cy, B.y0), B.inv)), B.nym);
     const __m256i cell = _mm256_add_epi32(_mm256_mullo_epi32(cj, B.nx), ci);
     const __m256i e = _mm256_i32gather_epi32(reinterpret_cast<const int*>(T.pairs), cell, 4);
-    const __m256i c0 = _mm256_and_si256(e, B.none), c1 = _mm256_srli_epi32(e, 16);  // more: kNoId, quad record
+    const __m256i c0 = _mm256_and_si256(e, B.none),
+                  c1 = _mm256_srli_epi32(e, 16);  // more: kNoId, quad record
     _mm256_store_si256(reinterpret_cast<__m256i*>(L.tri + (i - chunk)), c0);
     _mm256_store_ps(L.cx + (i - chunk), cx);
     _mm256_store_ps(L.cy + (i - chunk), cy);
@@ -271,31 +279,39 @@ __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_cell_words(const F
 
 // B. Sub-cells of the listed points of cells with three or more candidates (coordinates already
 // clamped to the box).
-__attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_subcells(const FloatTables& T, const BoxLanes& B,
-                                                                       ChunkLists& L, ListCounts& len) {
+__attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_subcells(const FloatTables& T,
+                                                                       const BoxLanes& B, ChunkLists& L,
+                                                                       ListCounts& len) {
   const int* words = reinterpret_cast<const int*>(T.quad);
   int* const test_lists[5] = {L.test_at, L.test_x, L.test_y, L.test_c0, L.test_c1};
   int* const many_lists[4] = {L.many_at, L.many_x, L.many_y, L.many_rec};
   int* const slow_lists[1] = {L.slow_at};
   for (int g = 0; g < len.sub; g += 8) {
     const auto [lanes, valid, cx, cy] = list_group(L.sub_x, L.sub_y, g, len.sub);
-    const __m256 gx = _mm256_mul_ps(_mm256_sub_ps(cx, B.x0), B.inv), gy = _mm256_mul_ps(_mm256_sub_ps(cy, B.y0), B.inv);
+    const __m256 gx = _mm256_mul_ps(_mm256_sub_ps(cx, B.x0), B.inv),
+                 gy = _mm256_mul_ps(_mm256_sub_ps(cy, B.y0), B.inv);
     const __m256i ci = _mm256_min_epi32(_mm256_cvttps_epi32(gx), B.nxm);
     const __m256i cj = _mm256_min_epi32(_mm256_cvttps_epi32(gy), B.nym);
     const __m256 sub = _mm256_set1_ps(static_cast<float>(kSub));
     const __m256i top = _mm256_set1_epi32(kSub - 1), zi = _mm256_setzero_si256();
     const __m256i si = _mm256_max_epi32(
-        _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gx, _mm256_cvtepi32_ps(ci)), sub)), top), zi);
+        _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gx, _mm256_cvtepi32_ps(ci)), sub)),
+                         top),
+        zi);
     const __m256i sj = _mm256_max_epi32(
-        _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gy, _mm256_cvtepi32_ps(cj)), sub)), top), zi);
+        _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(gy, _mm256_cvtepi32_ps(cj)), sub)),
+                         top),
+        zi);
     // The sub-cell's byte (record q: 32-bit words 8q … 8q + 7, the bytes from word 4), then the ids at
     // the positions it names (the same cache line).
-    const __m256i rec = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(L.sub_rec + g)), valid);
+    const __m256i rec =
+        _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(L.sub_rec + g)), valid);
     const __m256i base = _mm256_mullo_epi32(rec, _mm256_set1_epi32(kQuadStride / 2));
     const __m256i sidx = _mm256_add_epi32(si, _mm256_mullo_epi32(sj, _mm256_set1_epi32(kSub)));
     const __m256i bw = _mm256_mask_i32gather_epi32(
         _mm256_set1_epi32(-1), words,
-        _mm256_add_epi32(_mm256_add_epi32(base, _mm256_set1_epi32(kQuad / 2)), _mm256_srli_epi32(sidx, 2)), valid, 4);
+        _mm256_add_epi32(_mm256_add_epi32(base, _mm256_set1_epi32(kQuad / 2)), _mm256_srli_epi32(sidx, 2)),
+        valid, 4);
     const __m256i byte = _mm256_and_si256(
         _mm256_srlv_epi32(bw, _mm256_slli_epi32(_mm256_and_si256(sidx, _mm256_set1_epi32(3)), 3)),
         _mm256_set1_epi32(0xFF));
@@ -312,7 +328,8 @@ __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_subcells(const Flo
     _mm256_store_si256(reinterpret_cast<__m256i*>(tri), id0);
     for (int k = 0; k < lanes; ++k) L.tri[at[k]] = tri[k];
     {  // not found: the record's list of up to 8 (in step B'), or a crowded cell's (the scalar path)
-      const __m256i crowded = _mm256_cmpeq_epi32(quad_id_at(words, base, zi, valid), _mm256_set1_epi32(kCrowdedId));
+      const __m256i crowded =
+          _mm256_cmpeq_epi32(quad_id_at(words, base, zi, valid), _mm256_set1_epi32(kCrowdedId));
       const int lost = ~_mm256_movemask_ps(_mm256_castsi256_ps(found)) & ((1 << lanes) - 1);
       const int cm = _mm256_movemask_ps(_mm256_castsi256_ps(crowded));
       len.slow += append_lanes<1>(slow_lists, len.slow, &atv, lost & cm);
@@ -331,7 +348,8 @@ __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_many(const FloatTa
   const int* words = reinterpret_cast<const int*>(T.quad);
   for (int g = 0; g < len.many; g += 8) {
     const auto [lanes, valid, cx, cy] = list_group(L.many_x, L.many_y, g, len.many);
-    const __m256i rec = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(L.many_rec + g)), valid);
+    const __m256i rec =
+        _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(L.many_rec + g)), valid);
     const __m256i base = _mm256_mullo_epi32(rec, _mm256_set1_epi32(kQuadStride / 2));
     __m256i best = quad_id_at(words, base, _mm256_setzero_si256(), valid);
     best = _mm256_and_si256(best, valid);  // unused lanes: triangle 0
@@ -344,10 +362,12 @@ __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_many(const FloatTa
       alignas(32) int tid[8];
       _mm256_store_si256(reinterpret_cast<__m256i*>(tid), _mm256_and_si256(id, exists));
       const __m256 mn = min_barycentric8(T.test, tid, cx, cy);
-      const __m256i better = _mm256_and_si256(exists, _mm256_castps_si256(_mm256_cmp_ps(mn, best_min, _CMP_GT_OQ)));
+      const __m256i better =
+          _mm256_and_si256(exists, _mm256_castps_si256(_mm256_cmp_ps(mn, best_min, _CMP_GT_OQ)));
       best = _mm256_blendv_epi8(best, id, better);
       best_min = _mm256_blendv_ps(best_min, mn, _mm256_castsi256_ps(better));
-      const __m256i inside = _mm256_and_si256(exists, _mm256_castps_si256(_mm256_cmp_ps(mn, B.tol, _CMP_GE_OQ)));
+      const __m256i inside =
+          _mm256_and_si256(exists, _mm256_castps_si256(_mm256_cmp_ps(mn, B.tol, _CMP_GE_OQ)));
       resolved = _mm256_or_si256(resolved, _mm256_or_si256(inside, _mm256_andnot_si256(exists, open)));
     }
     alignas(32) int tri[8];
@@ -362,7 +382,8 @@ __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_tests(const FloatT
                                                                     ChunkLists& L, const ListCounts& len) {
   for (int g = 0; g < len.test; g += 8) {
     const auto [lanes, valid, cx, cy] = list_group(L.test_x, L.test_y, g, len.test);
-    const __m256i c0 = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(L.test_c0 + g)), valid);
+    const __m256i c0 =
+        _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(L.test_c0 + g)), valid);
     const __m256i c1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(L.test_c1 + g));
     alignas(32) int tid[8], best[8];
     _mm256_store_si256(reinterpret_cast<__m256i*>(tid), c0);
@@ -375,9 +396,10 @@ __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_tests(const FloatT
 
 // D. The affine maps of the chosen triangles for points [chunk, end): displacements and Jacobians.
 __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_maps(const FloatTables& T, const BoxLanes& B,
-                                                                   const float* qx, const float* qy, size_t chunk,
-                                                                   size_t end, const ChunkLists& L, float* dx,
-                                                                   float* dy, float* jac, size_t stride) {
+                                                                   const float* qx, const float* qy,
+                                                                   size_t chunk, size_t end,
+                                                                   const ChunkLists& L, float* dx, float* dy,
+                                                                   float* jac, size_t stride) {
   for (size_t i = chunk; i < end; i += 8) {
     const __m256 cx = _mm256_load_ps(L.cx + (i - chunk)), cy = _mm256_load_ps(L.cy + (i - chunk));
     __m256 f[8];
@@ -403,9 +425,11 @@ __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void pass_maps(const FloatTa
   }
 }
 
-__attribute__((target("avx2,fma"))) ANAMORPH_INLINE void displacement_avx2_body(const FloatTables& T, const float* qx,
-                                                                                const float* qy, size_t n, float* dx,
-                                                                                float* dy, float* jac, size_t stride) {
+__attribute__((target("avx2,fma"))) ANAMORPH_INLINE void displacement_avx2_body(const FloatTables& T,
+                                                                                const float* qx,
+                                                                                const float* qy, size_t n,
+                                                                                float* dx, float* dy,
+                                                                                float* jac, size_t stride) {
   const BoxLanes B = box_lanes(T);
   const size_t n8 = n / 8 * 8;
   ChunkLists L;
@@ -427,12 +451,14 @@ __attribute__((target("avx2,fma"))) ANAMORPH_INLINE void displacement_avx2_body(
 
 // The body compiled twice: for AVX2 + FMA, and with AVX-512VL (the same 8 lanes and instructions, but
 // 32 vector registers, so the many constants and lists of the passes stay in registers).
-__attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T, const float* qx, const float* qy,
-                                                           size_t n, float* dx, float* dy, float* jac, size_t stride) {
+__attribute__((target("avx2,fma"))) void displacement_avx2(const FloatTables& T, const float* qx,
+                                                           const float* qy, size_t n, float* dx, float* dy,
+                                                           float* jac, size_t stride) {
   displacement_avx2_body(T, qx, qy, n, dx, dy, jac, stride);
 }
 __attribute__((target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw"))) void displacement_avx512(
-    const FloatTables& T, const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac, size_t stride) {
+    const FloatTables& T, const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
+    size_t stride) {
   displacement_avx2_body(T, qx, qy, n, dx, dy, jac, stride);
 }
 

@@ -19,8 +19,9 @@ namespace {
 
 using test::layer;
 
-
-std::shared_ptr<const Warp2D> swirl() { return std::make_shared<SwirlWarp>(Eigen::Vector2d(200, 200), 120.0, 0.7); }
+std::shared_ptr<const Warp2D> swirl() {
+  return std::make_shared<SwirlWarp>(Eigen::Vector2d(200, 200), 120.0, 0.7);
+}
 
 TEST(ApplySplats, CovarianceMatchesMonteCarloPushForward) {
   DeformationField field;
@@ -39,7 +40,8 @@ TEST(ApplySplats, CovarianceMatchesMonteCarloPushForward) {
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     Eigen::Matrix3d m2 = Eigen::Matrix3d::Zero();
     for (int s = 0; s < samples; ++s) {
-      const Eigen::Vector3d y = field.evaluate_point(mu + L * Eigen::Vector3d(g(rng), g(rng), g(rng)), v, nullptr);
+      const Eigen::Vector3d y =
+          field.evaluate_point(mu + L * Eigen::Vector3d(g(rng), g(rng), g(rng)), v, nullptr);
       mean += y;
       m2 += y * y.transpose();
     }

@@ -23,7 +23,8 @@ using test::orbit_layer;
 
 RowPoints3f to_rows(const std::vector<Eigen::Vector3d>& pts) {
   RowPoints3f m(static_cast<Eigen::Index>(pts.size()), 3);
-  for (size_t i = 0; i < pts.size(); ++i) m.row(static_cast<Eigen::Index>(i)) = pts[i].cast<float>().transpose();
+  for (size_t i = 0; i < pts.size(); ++i)
+    m.row(static_cast<Eigen::Index>(i)) = pts[i].cast<float>().transpose();
   return m;
 }
 
@@ -176,9 +177,12 @@ TEST(DeformationField, FastPathMatchesReference) {
     double worst_p = 0, worst_j = 0;
     for (size_t i = 0; i < pts.size(); ++i) {
       Eigen::Matrix3d jr;
-      const Eigen::Vector3d ref = field.evaluate_point(rows.row(static_cast<Eigen::Index>(i)).transpose().cast<double>(), v, &jr);
-      worst_p = std::max(worst_p, (out.row(static_cast<Eigen::Index>(i)).transpose().cast<double>() - ref).norm());
-      const Eigen::Matrix3d jf = Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(&jac[9 * i]).cast<double>();
+      const Eigen::Vector3d ref =
+          field.evaluate_point(rows.row(static_cast<Eigen::Index>(i)).transpose().cast<double>(), v, &jr);
+      worst_p =
+          std::max(worst_p, (out.row(static_cast<Eigen::Index>(i)).transpose().cast<double>() - ref).norm());
+      const Eigen::Matrix3d jf =
+          Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(&jac[9 * i]).cast<double>();
       worst_j = std::max(worst_j, test::rel_err(jf, jr));
     }
     EXPECT_LT(worst_p, 2e-5) << "mode " << static_cast<int>(mode);
@@ -192,14 +196,15 @@ TEST(DeformationField, CompositeJacobianMatchesFiniteDifferences) {
   DeformationField field;
   field.add_layer(orbit_layer(swirl(), 0, 0, 20));
   field.add_layer(orbit_layer(bump(30, 15), 12, -6, 20));
-  field.add_layer(orbit_layer(std::make_shared<RadialBulgeWarp>(Eigen::Vector2d(190, 210), 90.0, 0.35), -8, 4, 20));
+  field.add_layer(
+      orbit_layer(std::make_shared<RadialBulgeWarp>(Eigen::Vector2d(190, 210), 90.0, 0.35), -8, 4, 20));
   for (const OrbitView& v : {OrbitView{0.05, 0.02}, OrbitView{0.2, -0.1}, OrbitView{-0.1, 0.05}}) {
     EXPECT_EQ(field.active_layers(v).size(), 3u);
     for (const auto& p : test::random_ball(30, 1.0, 5)) {
       Eigen::Matrix3d j;
       field.evaluate_point(p, v, &j);
-      const Eigen::Matrix3d fd = test::fd_jacobian(
-          [&](const Eigen::Vector3d& x) { return field.evaluate_point(x, v, nullptr); }, p);
+      const Eigen::Matrix3d fd =
+          test::fd_jacobian([&](const Eigen::Vector3d& x) { return field.evaluate_point(x, v, nullptr); }, p);
       EXPECT_LT(test::rel_err(j, fd), 1e-6);
     }
   }
@@ -212,7 +217,8 @@ TEST(DeformationField, CompositionDiffersFromVdgAsInThePapersTree) {
   // composition, gives exactly Φ2(p) at v2, which misses layer 1's drag: the two differ by about
   // |Φ1(p) − p| (≈ the 30 px drag lifted to depth, ~0.2 world units near the centre).
   auto l1 = orbit_layer(bump(30, 0), 0, 0, 90, "drag");
-  auto l2 = orbit_layer(std::make_shared<SwirlWarp>(Eigen::Vector2d(225, 200), 100.0, 0.6), 2, 0, 90, "swirl");
+  auto l2 =
+      orbit_layer(std::make_shared<SwirlWarp>(Eigen::Vector2d(225, 200), 100.0, 0.6), 2, 0, 90, "swirl");
   DeformationField comp;
   comp.add_layer(l1);
   comp.add_layer(l2);
@@ -240,11 +246,11 @@ TEST(DeformationField, CompositionDiffersFromVdgAsInThePapersTree) {
     mean_diff += (fc - fv).norm() / pts.size();
     mean_drag += (phi1 - p).norm() / pts.size();
   }
-  EXPECT_LT(worst_comp, 1e-12);            // D_2 = Φ2(B1Φ1(p) + (1 − B1)p) exactly
-  EXPECT_LT(worst_vs_exact_chain, 1e-3);   // ≈ Φ2∘Φ1 (B1 = 0.99975)
-  EXPECT_LT(worst_vdg, 1e-12);             // VDG at a key view = that key's deformation of p
+  EXPECT_LT(worst_comp, 1e-12);           // D_2 = Φ2(B1Φ1(p) + (1 − B1)p) exactly
+  EXPECT_LT(worst_vs_exact_chain, 1e-3);  // ≈ Φ2∘Φ1 (B1 = 0.99975)
+  EXPECT_LT(worst_vdg, 1e-12);            // VDG at a key view = that key's deformation of p
   EXPECT_GT(mean_drag, 0.05);
-  EXPECT_GT(mean_diff, 0.7 * mean_drag);   // VDG misses layer 1 at v2
+  EXPECT_GT(mean_diff, 0.7 * mean_drag);  // VDG misses layer 1 at v2
   EXPECT_LT(mean_diff, 1.5 * mean_drag);
   // Half-way between the key views VDG is the average of the two key deformations of p.
   const OrbitView mid{deg_to_rad(1.0), 0.0};
@@ -265,8 +271,11 @@ TEST(DeformationField, VdgWithoutIdentityViewsActsEverywhereWithThemFades) {
   const Eigen::Vector3d p(0, 0, 0);
   const OrbitView back{deg_to_rad(180), 0};
   EXPECT_GT((vdg.evaluate_point(p, back, nullptr) - p).norm(), 0.05);  // one key view: weight 1 anywhere
-  vdg.set_vdg_identity_views({{deg_to_rad(90), 0}, {deg_to_rad(-90), 0}, {deg_to_rad(180), 0},
-                              {0, deg_to_rad(90)}, {0, deg_to_rad(-90)}});
+  vdg.set_vdg_identity_views({{deg_to_rad(90), 0},
+                              {deg_to_rad(-90), 0},
+                              {deg_to_rad(180), 0},
+                              {0, deg_to_rad(90)},
+                              {0, deg_to_rad(-90)}});
   EXPECT_LT((vdg.evaluate_point(p, back, nullptr) - p).norm(), 1e-12);
   EXPECT_GT((vdg.evaluate_point(p, {0.0, 0.0}, nullptr) - p).norm(), 0.05);
 }
@@ -350,7 +359,8 @@ TEST(DeformationField, BlockSinkSeesEveryPointOnce) {
                           ASSERT_NE(j, nullptr);
                           for (size_t i = 0; i < n; ++i) {
                             ++seen[b + i];
-                            for (int c = 0; c < 3; ++c) got(static_cast<Eigen::Index>(b + i), c) = p[3 * i + c];
+                            for (int c = 0; c < 3; ++c)
+                              got(static_cast<Eigen::Index>(b + i), c) = p[3 * i + c];
                           }
                         });
   for (int s : seen) EXPECT_EQ(s, 1);

@@ -74,7 +74,8 @@ struct PackedWarp {
     const float px = cx - a[0], py = cy - a[1];
     du[0] = m[0] * px + m[1] * py + o[0];
     du[1] = m[2] * px + m[3] * py + o[1];
-    const float inx = (qx >= box[0] && qx <= box[2]) ? 1.f : 0.f, iny = (qy >= box[1] && qy <= box[3]) ? 1.f : 0.f;
+    const float inx = (qx >= box[0] && qx <= box[2]) ? 1.f : 0.f,
+                iny = (qy >= box[1] && qy <= box[3]) ? 1.f : 0.f;
     jac[0] = (m[0] + 1.f) * inx + (1.f - inx);
     jac[1] = m[1] * iny;
     jac[2] = m[2] * inx;
@@ -84,7 +85,8 @@ struct PackedWarp {
 
 DeformationField rig_field(const std::vector<std::shared_ptr<const Warp2D>>& warps) {
   DeformationField f;
-  for (size_t k = 0; k < warps.size(); ++k) f.add_layer(test::orbit_layer(warps[k], 30.0 * k, 0.0, 20.0, "rig"));
+  for (size_t k = 0; k < warps.size(); ++k)
+    f.add_layer(test::orbit_layer(warps[k], 30.0 * k, 0.0, 20.0, "rig"));
   return f;
 }
 
@@ -133,7 +135,8 @@ TEST(FieldGpuData, PackedTablesReproduceTheRigWarp) {
     EXPECT_EQ(d.info[0].tri_count, static_cast<size_t>(w0->all_triangles().rows()));
     EXPECT_EQ(d.info[1].tri_begin, d.info[0].tri_count);
     // The box is the rig's skirt box.
-    for (int i = 0; i < 4; ++i) EXPECT_FLOAT_EQ(d.layers[4 * 4 + i], static_cast<float>(r0.mesh.skirt_box[i]));
+    for (int i = 0; i < 4; ++i)
+      EXPECT_FLOAT_EQ(d.layers[4 * 4 + i], static_cast<float>(r0.mesh.skirt_box[i]));
     expect_matches(d, 0, *w0, r0, 1);
     expect_matches(d, 1, *w1, r1, 2);
   }
@@ -221,7 +224,8 @@ TEST(FieldGpuData, GridAffineWarpRunsOnTheGpu) {
 
 TEST(FieldGpuData, NonAffineWarpsAndBadOptionsAreClearErrors) {
   DeformationField f;
-  f.add_layer(test::orbit_layer(std::make_shared<SwirlWarp>(Eigen::Vector2d(200, 200), 80.0, 0.5), 0, 0, 15, "swirl"));
+  f.add_layer(test::orbit_layer(std::make_shared<SwirlWarp>(Eigen::Vector2d(200, 200), 80.0, 0.5), 0, 0, 15,
+                                "swirl"));
   EXPECT_FALSE(field_gpu_supported(f));
   try {
     pack_field_gpu(f);

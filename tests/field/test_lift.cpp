@@ -57,14 +57,14 @@ TEST(Warp2D, LocalWarpsAreIdentityFarAway) {
 
 TEST(GridAffineWarp, ReproducesTabulatedMapAndIsContinuous) {
   const SwirlWarp swirl({200, 200}, 80.0, 0.6);
-  const auto grid = GridAffineWarp::from_function(0, 0, 4.0, 100, 100,
-                                                  [&](const Eigen::Vector2d& q) { return swirl.map(q, nullptr); });
+  const auto grid = GridAffineWarp::from_function(
+      0, 0, 4.0, 100, 100, [&](const Eigen::Vector2d& q) { return swirl.map(q, nullptr); });
   // Exact at vertices (up to the float table), close in between (piecewise-linear interpolation).
   EXPECT_LT((grid.map({40, 44}, nullptr) - swirl.map({40, 44}, nullptr)).norm(), 1e-4);
   EXPECT_LT((grid.map({201.3, 198.7}, nullptr) - swirl.map({201.3, 198.7}, nullptr)).norm(), 0.05);
   // Continuous across a diagonal, a cell edge and the domain border; Jacobian = the triangle's A.
-  for (const Eigen::Vector2d& q : {Eigen::Vector2d(202, 202), Eigen::Vector2d(204, 201.3), Eigen::Vector2d(400, 150),
-                                  Eigen::Vector2d(0, 0)}) {
+  for (const Eigen::Vector2d& q : {Eigen::Vector2d(202, 202), Eigen::Vector2d(204, 201.3),
+                                   Eigen::Vector2d(400, 150), Eigen::Vector2d(0, 0)}) {
     const Eigen::Vector2d e(1e-7, 3e-8);
     EXPECT_LT((grid.map(q + e, nullptr) - grid.map(q - e, nullptr)).norm(), 1e-4) << q.transpose();
   }
@@ -89,15 +89,15 @@ TEST(Lift, JacobianMatchesFiniteDifferences) {
       const Eigen::Vector3d pc = cam.to_camera(pw);
       Eigen::Matrix3d j;
       lift_camera_ungated(*w, cam, pc, &j);
-      const Eigen::Matrix3d fd = fd_jacobian(
-          [&](const Eigen::Vector3d& x) { return lift_camera_ungated(*w, cam, x, nullptr); }, pc);
+      const Eigen::Matrix3d fd =
+          fd_jacobian([&](const Eigen::Vector3d& x) { return lift_camera_ungated(*w, cam, x, nullptr); }, pc);
       EXPECT_LT(rel_err(j, fd), 1e-6);
       // World form
       Eigen::Matrix3d jw;
       LayerDepth depth;
       lift_world(*w, cam, depth, pw, &jw);
-      const Eigen::Matrix3d fdw = fd_jacobian(
-          [&](const Eigen::Vector3d& x) { return lift_world(*w, cam, depth, x, nullptr); }, pw);
+      const Eigen::Matrix3d fdw =
+          fd_jacobian([&](const Eigen::Vector3d& x) { return lift_world(*w, cam, depth, x, nullptr); }, pw);
       EXPECT_LT(rel_err(jw, fdw), 1e-6);
     }
 }
@@ -148,8 +148,8 @@ TEST(Lift, DepthGateIsContinuousAndInJacobian) {
     const Eigen::Vector3d pc(0.05, -0.04, z);
     Eigen::Matrix3d j;
     const Eigen::Vector3d out = lift_camera(bump, cam, depth, pc, &j);
-    const Eigen::Matrix3d fd =
-        fd_jacobian([&](const Eigen::Vector3d& x) { return lift_camera(bump, cam, depth, x, nullptr); }, pc, 1e-6);
+    const Eigen::Matrix3d fd = fd_jacobian(
+        [&](const Eigen::Vector3d& x) { return lift_camera(bump, cam, depth, x, nullptr); }, pc, 1e-6);
     EXPECT_LT(rel_err(j, fd), 1e-6) << "z=" << z;
     if (z < 2.6 || z > 3.3) {
       EXPECT_EQ(out, pc) << "outside the range a point is left alone";

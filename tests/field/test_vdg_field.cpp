@@ -36,12 +36,14 @@ DeformationField vdg_field(bool auto_identity = true) {
 
 RowPoints3f rows_of(const std::vector<Eigen::Vector3d>& pts) {
   RowPoints3f m(static_cast<Eigen::Index>(pts.size()), 3);
-  for (size_t i = 0; i < pts.size(); ++i) m.row(static_cast<Eigen::Index>(i)) = pts[i].cast<float>().transpose();
+  for (size_t i = 0; i < pts.size(); ++i)
+    m.row(static_cast<Eigen::Index>(i)) = pts[i].cast<float>().transpose();
   return m;
 }
 
 // Largest displacement |f_v(p) − p| over the points (double reference).
-double max_displacement(const DeformationField& f, const std::vector<Eigen::Vector3d>& pts, const OrbitView& v) {
+double max_displacement(const DeformationField& f, const std::vector<Eigen::Vector3d>& pts,
+                        const OrbitView& v) {
   double m = 0;
   for (const auto& p : pts) m = std::max(m, (f.evaluate_point(p, v, nullptr) - p).norm());
   return m;
@@ -57,7 +59,7 @@ TEST(VdgIdentityViews, RingAtTwoAndAHalfWidthsAroundEachKey) {
   // Along the azimuth direction 2.5·10°, along the elevation direction 2.5·20°, geodesically.
   EXPECT_NEAR(rad_to_deg(view_angle(key, ring[0])), 25.0, 1e-9);
   EXPECT_NEAR(rad_to_deg(view_angle(key, ring[2])), 50.0, 1e-9);
-  EXPECT_GT(ring[0].azimuth, key.azimuth);  // east: growing azimuth
+  EXPECT_GT(ring[0].azimuth, key.azimuth);             // east: growing azimuth
   EXPECT_NEAR(rad_to_deg(ring[2].polar), 70.0, 1e-9);  // north: up the meridian
   for (const auto& v : ring) {
     EXPECT_GE(rad_to_deg(view_angle(key, v)), 25.0 - 1e-9);
@@ -65,9 +67,11 @@ TEST(VdgIdentityViews, RingAtTwoAndAHalfWidthsAroundEachKey) {
   }
   // The geodesic basis uses the azimuth width both ways; huge widths stop at 120°.
   b.kind = BasisKind::kGeodesic;
-  for (const auto& v : vdg_auto_identity_views({key}, {b})) EXPECT_NEAR(rad_to_deg(view_angle(key, v)), 25.0, 1e-9);
+  for (const auto& v : vdg_auto_identity_views({key}, {b}))
+    EXPECT_NEAR(rad_to_deg(view_angle(key, v)), 25.0, 1e-9);
   b.width_azimuth_deg = 80;
-  for (const auto& v : vdg_auto_identity_views({key}, {b})) EXPECT_NEAR(rad_to_deg(view_angle(key, v)), 120.0, 1e-9);
+  for (const auto& v : vdg_auto_identity_views({key}, {b}))
+    EXPECT_NEAR(rad_to_deg(view_angle(key, v)), 120.0, 1e-9);
   // Two keys 20° apart (rings at 37.5°): no ring view of one lies inside the other's ring.
   const ViewBasis w15;
   const OrbitView k2{deg_to_rad(50), deg_to_rad(20)};
@@ -183,8 +187,10 @@ TEST(VdgField, TheLayerOrderDoesNotMatter) {
   const std::vector<FieldLayer> layers = {orbit_layer(bump(30, 0), -20, 30, 15, "a"),
                                           orbit_layer(bump(0, 30), 0, 30, 15, "b"),
                                           orbit_layer(bump(-20, 10), 20, 30, 15, "c")};
-  const std::vector<OrbitView> probes = {{deg_to_rad(-5), deg_to_rad(31)}, {deg_to_rad(8), deg_to_rad(27)},
-                                         {deg_to_rad(0), deg_to_rad(45)}, {deg_to_rad(30), deg_to_rad(20)}};
+  const std::vector<OrbitView> probes = {{deg_to_rad(-5), deg_to_rad(31)},
+                                         {deg_to_rad(8), deg_to_rad(27)},
+                                         {deg_to_rad(0), deg_to_rad(45)},
+                                         {deg_to_rad(30), deg_to_rad(20)}};
   const auto pts = test::random_ball(20, 0.8, 23);
   for (bool auto_identity : {false, true}) {
     std::vector<size_t> perm = {0, 1, 2};

@@ -61,8 +61,10 @@ std::vector<Case> cases() {
       {"five at one elevation, uneven", ring(50, {-170, -60, 10, 45, 120})},
       {"three on the equator", ring(0, {0, 90, 180})},
       {"four on the equator, within half a turn", ring(0, {-80, -10, 30, 70})},
-      {"hemisphere", {view_dir(0, 10), view_dir(60, 20), view_dir(-50, 30), view_dir(10, 70), view_dir(170, 80)}},
-      {"ring and its pole", [] {
+      {"hemisphere",
+       {view_dir(0, 10), view_dir(60, 20), view_dir(-50, 30), view_dir(10, 70), view_dir(170, 80)}},
+      {"ring and its pole",
+       [] {
          Dirs d = ring(20, {0, 72, 144, 216, 288});
          d.push_back(view_dir(0, 90));
          return d;
@@ -277,7 +279,8 @@ TEST(ViewTriangulation, ManyViewsTriangulateTheSphere) {
     const Dirs d = random_sphere(n, static_cast<unsigned>(n));
     const auto t0 = std::chrono::steady_clock::now();
     const ViewTriangulation t(d);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     std::printf("  %zu views: built in %.1f ms, %zu faces\n", n, ms, t.face_count());
     EXPECT_EQ(t.virtual_count(), 0u);
     EXPECT_EQ(t.face_count(), 2 * n - 4);

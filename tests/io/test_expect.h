@@ -20,6 +20,8 @@ std::string message_of(const std::function<void()>& f) {
   return "NO EXCEPTION";
 }
 
-inline bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+inline bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 }  // namespace anamorph::test

@@ -18,8 +18,10 @@ namespace {
 class ImageIo : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("anamorph_image_io_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" + std::to_string(::getpid()));
+    dir_ =
+        fs::temp_directory_path() /
+        ("anamorph_image_io_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+         "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -163,7 +165,8 @@ TEST_F(ImageIo, LyingHeaderIsRefusedBeforeDecoding) {
   // JPEG: the same through its SOF marker.
   std::vector<uint8_t> jpg = encode_image(gradient(8, 8, 3), ".jpg", "memory");
   size_t i = 2;
-  while (i + 9 < jpg.size() && !(jpg[i + 1] >= 0xC0 && jpg[i + 1] <= 0xC2)) i += 2 + ((jpg[i + 2] << 8) | jpg[i + 3]);
+  while (i + 9 < jpg.size() && !(jpg[i + 1] >= 0xC0 && jpg[i + 1] <= 0xC2))
+    i += 2 + ((jpg[i + 2] << 8) | jpg[i + 3]);
   ASSERT_LT(i + 9, jpg.size());
   jpg[i + 5] = jpg[i + 6] = jpg[i + 7] = jpg[i + 8] = 0xFF;
   EXPECT_THROW(decode_image(jpg.data(), jpg.size(), "liar.jpg"), FormatError);

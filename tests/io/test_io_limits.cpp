@@ -96,8 +96,8 @@ class IoLimits : public ::testing::Test {
 TEST_F(IoLimits, FourBillionSplatsAreRefusedBeforeAllocating) {
   const std::string row(14 * 4, '\0');
   for (const char* format : {"binary_little_endian", "binary_big_endian", "ascii"}) {
-    const std::string body = std::string(format) == "ascii" ? std::string("0 0 0 0 0 0 0 0 0 0 0 1 0 0 0\n")
-                                                            : row + row;
+    const std::string body =
+        std::string(format) == "ascii" ? std::string("0 0 0 0 0 0 0 0 0 0 0 1 0 0 0\n") : row + row;
     const std::string m = refused(write("big.ply", splat_header(format, "4000000000") + body));
     EXPECT_TRUE(contains(m, "4000000000") && contains(m, "big.ply")) << format << ": " << m;
   }
@@ -107,14 +107,17 @@ TEST_F(IoLimits, FourBillionSplatsAreRefusedBeforeAllocating) {
 }
 
 TEST_F(IoLimits, FourBillionMeshVerticesOrFacesAreRefused) {
-  const std::string v = "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
-                        "property float y\nproperty float z\nelement face 1\n"
-                        "property list uchar int vertex_indices\nend_header\n" + std::string(64, '\0');
+  const std::string v =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n" +
+      std::string(64, '\0');
   std::string m = refused(write("v.ply", v));
   EXPECT_TRUE(contains(m, "4000000000")) << m;
-  const std::string f = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                        "property float z\nelement face 4000000000\nproperty list uchar int vertex_indices\n"
-                        "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  const std::string f =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 4000000000\nproperty list uchar int vertex_indices\n"
+      "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
   m = refused(write("f.ply", f));
   EXPECT_TRUE(contains(m, "4000000000")) << m;
 }
@@ -152,7 +155,8 @@ TEST_F(IoLimits, SpzGzipBombsStopAtTheDeclaredSize) {
   // An honest header (10 splats) followed by 64 MiB of zeros (a 64 KiB file): stopped as soon as
   // the output passes what 10 splats and the extension allowance need.
   const size_t payload = 10 * (9 + 1 + 3 + 3 + 4);
-  const fs::path bomb = write("bomb.spz", gzip(spz_header(3, 10, 0) + std::string(payload + (64u << 20), '\0')));
+  const fs::path bomb =
+      write("bomb.spz", gzip(spz_header(3, 10, 0) + std::string(payload + (64u << 20), '\0')));
   m = refused(bomb);
   EXPECT_TRUE(contains(m, "decompresses to more than")) << m;
   // 70 million splats of degree 3 (4.5 GB) from 5 MB of incompressible data: within deflate's ratio,
@@ -178,7 +182,8 @@ TEST_F(IoLimits, SpzZstdStreamsCannotClaimMoreThanTheyHold) {
     std::string toc;
     for (uint64_t s : sizes) test::put_le<uint64_t>(toc, csize_claim), test::put_le<uint64_t>(toc, s);
     std::string body;
-    for (int k = 0; k < 5; ++k) body += z + std::string(csize_claim > z.size() ? csize_claim - z.size() : 0, '\0');
+    for (int k = 0; k < 5; ++k)
+      body += z + std::string(csize_claim > z.size() ? csize_claim - z.size() : 0, '\0');
     return h + toc + body;
   };
   std::string m = refused(write("z.spz", v4(100000000, 20)));

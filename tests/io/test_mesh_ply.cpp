@@ -35,8 +35,10 @@ struct Body {
   template <typename T>
   void put(T v) {
     if (enc == Enc::kAscii) {
-      if constexpr (sizeof(T) == 1) s += std::to_string(static_cast<int>(v)) + " ";
-      else s += std::to_string(v) + " ";
+      if constexpr (sizeof(T) == 1)
+        s += std::to_string(static_cast<int>(v)) + " ";
+      else
+        s += std::to_string(v) + " ";
     } else if (enc == Enc::kLe) {
       test::put_le(s, v);
     } else {
@@ -52,7 +54,8 @@ struct Body {
 // colours, s/t UVs and an extra int between them; a quad, a triangle and a two-corner face; an edge
 // element after the faces.
 std::string sample(Enc enc) {
-  std::string h = std::string("ply\nformat ") + enc_name(enc) + " 1.0\ncomment sample\nelement vertex 5\n"
+  std::string h = std::string("ply\nformat ") + enc_name(enc) +
+                  " 1.0\ncomment sample\nelement vertex 5\n"
                   "property float x\nproperty float y\nproperty float z\nproperty int flags\n"
                   "property float nx\nproperty float ny\nproperty float nz\n"
                   "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar alpha\n"
@@ -65,7 +68,8 @@ std::string sample(Enc enc) {
     for (float c : p[i]) b.put(c);
     b.put(int32_t{100 + i});
     b.put(0.f), b.put(0.f), b.put(2.f);
-    b.put(static_cast<uint8_t>(51 * i)), b.put(uint8_t{255}), b.put(uint8_t{0}), b.put(static_cast<uint8_t>(255 - i));
+    b.put(static_cast<uint8_t>(51 * i)), b.put(uint8_t{255}), b.put(uint8_t{0}),
+        b.put(static_cast<uint8_t>(255 - i));
     b.put(0.25f * i), b.put(1.f - 0.25f * i);
     b.end_row();
   }
@@ -138,7 +142,8 @@ TEST_F(MeshPly, AnyIntegerIndexAndCountTypeAndNoAlpha) {
         std::string h = std::string("ply\nformat ") + enc_name(enc) +
                         " 1.0\nelement vertex 3\nproperty double x\nproperty double y\nproperty double z\n"
                         "property ushort red\nproperty ushort green\nproperty ushort blue\n"
-                        "element face 1\nproperty list " + count + " " + index + " vertex_index\nend_header\n";
+                        "element face 1\nproperty list " +
+                        count + " " + index + " vertex_index\nend_header\n";
         Body b{enc, {}};
         for (int i = 0; i < 3; ++i) {
           b.put(double(i)), b.put(double(i * i)), b.put(0.5);
@@ -146,12 +151,18 @@ TEST_F(MeshPly, AnyIntegerIndexAndCountTypeAndNoAlpha) {
           b.end_row();
         }
         auto put_as = [&](const std::string& type, int v) {
-          if (type == "uchar") b.put(static_cast<uint8_t>(v));
-          else if (type == "char") b.put(static_cast<int8_t>(v));
-          else if (type == "short") b.put(static_cast<int16_t>(v));
-          else if (type == "ushort") b.put(static_cast<uint16_t>(v));
-          else if (type == "int") b.put(static_cast<int32_t>(v));
-          else b.put(static_cast<uint32_t>(v));
+          if (type == "uchar")
+            b.put(static_cast<uint8_t>(v));
+          else if (type == "char")
+            b.put(static_cast<int8_t>(v));
+          else if (type == "short")
+            b.put(static_cast<int16_t>(v));
+          else if (type == "ushort")
+            b.put(static_cast<uint16_t>(v));
+          else if (type == "int")
+            b.put(static_cast<int32_t>(v));
+          else
+            b.put(static_cast<uint32_t>(v));
         };
         put_as(count, 3), put_as(index, 2), put_as(index, 0), put_as(index, 1);
         b.end_row();

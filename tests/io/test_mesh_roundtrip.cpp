@@ -49,8 +49,9 @@ TriMesh textured_cube(float shift = 0.f) {
   for (int y = 0; y < 8; ++y)
     for (int x = 0; x < 16; ++x) {
       uint8_t* p = m.base_color_texture.pixel(x, y);
-      p[0] = static_cast<uint8_t>(x * 16), p[1] = static_cast<uint8_t>(static_cast<int>(y * 32 + shift * 40) & 255),  // wraps, as before
-      p[2] = static_cast<uint8_t>((x ^ y) * 15), p[3] = 255;
+      p[0] = static_cast<uint8_t>(x * 16),
+      p[1] = static_cast<uint8_t>(static_cast<int>(y * 32 + shift * 40) & 255),  // wraps, as before
+          p[2] = static_cast<uint8_t>((x ^ y) * 15), p[3] = 255;
     }
   m.base_color_factor << 0.9f, 0.8f, 0.7f, 1.f;
   return m;
@@ -60,7 +61,9 @@ class MeshWrite : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("anamorph_mesh_write_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" + std::to_string(::getpid()));
+           ("anamorph_mesh_write_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -73,7 +76,9 @@ class MeshWrite : public ::testing::Test {
   fs::path dir_;
 };
 
-bool close(float a, float b, float rel = 1e-6f) { return std::abs(a - b) <= rel * std::max(1.f, std::abs(a)); }
+bool close(float a, float b, float rel = 1e-6f) {
+  return std::abs(a - b) <= rel * std::max(1.f, std::abs(a));
+}
 
 // Compares corner by corner (triangle f, corner j): exporters keep the triangle order; vertex
 // numbering may change (vertices are joined or split again on reading).
@@ -110,23 +115,25 @@ TEST_F(MeshWrite, EveryFormatRoundTrips) {
     const char* ext;
     bool uvs, colors, texture;
   };
-  for (const Case& c : {Case{".obj", true, true, true}, Case{".ply", true, true, false},
-                        Case{".off", false, false, false}, Case{".gltf", true, true, true},
-                        Case{".glb", true, true, true}}) {
+  for (const Case& c :
+       {Case{".obj", true, true, true}, Case{".ply", true, true, false}, Case{".off", false, false, false},
+        Case{".gltf", true, true, true}, Case{".glb", true, true, true}}) {
     const fs::path p = dir_ / (std::string("cube") + c.ext);
     write_meshes(p, {cube});
     const auto back = read_meshes(p);
     ASSERT_EQ(back.size(), 1u) << c.ext;
-    expect_same_corners(cube, back[0], c.uvs, c.colors, c.ext, std::string(c.ext) == ".ply" ? 1.5f / 255 : 1e-5f);
+    expect_same_corners(cube, back[0], c.uvs, c.colors, c.ext,
+                        std::string(c.ext) == ".ply" ? 1.5f / 255 : 1e-5f);
     if (c.texture) {
       EXPECT_EQ(back[0].base_color_texture.width, 16) << c.ext;
       EXPECT_EQ(back[0].base_color_texture.height, 8) << c.ext;
       EXPECT_EQ(back[0].base_color_texture.data, cube.base_color_texture.data) << c.ext << ": texture pixels";
-      for (int k = 0; k < 3; ++k) EXPECT_NEAR(back[0].base_color_factor[k], cube.base_color_factor[k], 1e-5f) << c.ext;
+      for (int k = 0; k < 3; ++k)
+        EXPECT_NEAR(back[0].base_color_factor[k], cube.base_color_factor[k], 1e-5f) << c.ext;
     }
   }
-  const std::set<std::string> expected = {"cube.obj", "cube.mtl", "cube_texture.png", "cube.ply", "cube.off",
-                                          "cube.gltf", "cube.bin", "cube.glb"};
+  const std::set<std::string> expected = {"cube.obj", "cube.mtl",  "cube_texture.png", "cube.ply",
+                                          "cube.off", "cube.gltf", "cube.bin",         "cube.glb"};
   std::set<std::string> got = files();
   got.erase("cube_texture.png");  // written by .obj and again by .gltf (same name, same content)
   std::set<std::string> want = expected;

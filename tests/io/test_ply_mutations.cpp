@@ -55,11 +55,16 @@ enum class Outcome { kLoaded, kAnamorphError, kOtherException, kCrash, kHang };
 
 const char* outcome_name(Outcome o) {
   switch (o) {
-    case Outcome::kLoaded: return "loaded";
-    case Outcome::kAnamorphError: return "anamorph error";
-    case Outcome::kOtherException: return "other exception";
-    case Outcome::kCrash: return "crash";
-    case Outcome::kHang: return "hang";
+    case Outcome::kLoaded:
+      return "loaded";
+    case Outcome::kAnamorphError:
+      return "anamorph error";
+    case Outcome::kOtherException:
+      return "other exception";
+    case Outcome::kCrash:
+      return "crash";
+    case Outcome::kHang:
+      return "hang";
   }
   return "?";
 }
@@ -129,15 +134,17 @@ void run_in_children(const fs::path& path, size_t count, const std::function<std
     while (read(fds[0], msg, sizeof msg) == sizeof msg) {
       started = msg[0];
       open = msg[1] == 0xffffffffu;
-      if (!open) outcomes[started] = msg[1] == 0 ? Outcome::kLoaded
-                                     : msg[1] == 1 ? Outcome::kAnamorphError
-                                                   : Outcome::kOtherException;
+      if (!open)
+        outcomes[started] = msg[1] == 0   ? Outcome::kLoaded
+                            : msg[1] == 1 ? Outcome::kAnamorphError
+                                          : Outcome::kOtherException;
     }
     close(fds[0]);
     int status = 0;
     waitpid(pid, &status, 0);
     if (open) {
-      outcomes[started] = WIFSIGNALED(status) && WTERMSIG(status) == SIGALRM ? Outcome::kHang : Outcome::kCrash;
+      outcomes[started] =
+          WIFSIGNALED(status) && WTERMSIG(status) == SIGALRM ? Outcome::kHang : Outcome::kCrash;
       next = started + 1;
     }
     first = next;
@@ -179,10 +186,10 @@ std::string spz_v4(size_t n, unsigned seed) {
   test::put_le<uint32_t>(h, 0x5053474e);
   test::put_le<uint32_t>(h, 4);
   test::put_le<uint32_t>(h, static_cast<uint32_t>(n));
-  h += '\0';                    // degree 0
-  h += static_cast<char>(12);   // fractional bits
-  h += '\0';                    // flags
-  h += static_cast<char>(5);    // streams
+  h += '\0';                      // degree 0
+  h += static_cast<char>(12);     // fractional bits
+  h += '\0';                      // flags
+  h += static_cast<char>(5);      // streams
   test::put_le<uint32_t>(h, 32);  // table of contents offset
   h.resize(32, '\0');
   std::string toc, body;
@@ -269,9 +276,22 @@ struct Mutator {
   }
 
   std::string random_type() {
-    static const char* types[] = {"char",  "uchar", "short", "ushort", "int",     "uint",   "float",
-                                  "double", "int8", "uint32", "float64", "list uchar int", "flaot",
-                                  "list float float", "list int uchar", ""};
+    static const char* types[] = {"char",
+                                  "uchar",
+                                  "short",
+                                  "ushort",
+                                  "int",
+                                  "uint",
+                                  "float",
+                                  "double",
+                                  "int8",
+                                  "uint32",
+                                  "float64",
+                                  "list uchar int",
+                                  "flaot",
+                                  "list float float",
+                                  "list int uchar",
+                                  ""};
     return types[pick(std::size(types))];
   }
 
@@ -343,8 +363,7 @@ struct Mutator {
         std::string& l = lines[props[pick(props.size())]];
         const std::string& other = lines[props[pick(props.size())]];
         const size_t sp = l.rfind(' '), osp = other.rfind(' ');
-        if (sp != std::string::npos && osp != std::string::npos)
-          l = l.substr(0, sp) + other.substr(osp);
+        if (sp != std::string::npos && osp != std::string::npos) l = l.substr(0, sp) + other.substr(osp);
         if (pick(4) == 0) l[0] = 'P';
         break;
       }
@@ -404,7 +423,8 @@ class PlyMutations : public ::testing::Test {
       const fs::path path = dir_ / s.name;
       // The unmutated seed must load: the harness itself works, and the seed is a valid file.
       std::vector<Outcome> outcomes;
-      run_in_children(path, 1, [&](size_t) { return s.bytes; }, false, outcomes);
+      run_in_children(
+          path, 1, [&](size_t) { return s.bytes; }, false, outcomes);
       EXPECT_EQ(outcomes[0], Outcome::kLoaded) << "seed " << s.name << " does not load";
       // Mutant k depends on (seed, file, k) only, so it is made again where it is needed.
       auto mutant = [&](size_t k) { return Mutator(base_seed + 7919 * si + 104729 * k).mutate(s.bytes); };
@@ -421,14 +441,15 @@ class PlyMutations : public ::testing::Test {
           fs::create_directories(failed_dir);
           const fs::path keep = failed_dir / (std::to_string(k) + "_" + s.name);
           test::write_all(keep, mutant(k));
-          ADD_FAILURE() << outcome_name(o) << " on mutant " << k << " of " << s.name << " (kept as "
-                        << keep << ")";
+          ADD_FAILURE() << outcome_name(o) << " on mutant " << k << " of " << s.name << " (kept as " << keep
+                        << ")";
         }
       }
     }
-    std::printf("[ mutants  ] %zu: %zu loaded, %zu anamorph errors, %zu other exceptions, %zu crashes, "
-                "%zu hangs\n",
-                total, counts[0], counts[1], counts[2], counts[3], counts[4]);
+    std::printf(
+        "[ mutants  ] %zu: %zu loaded, %zu anamorph errors, %zu other exceptions, %zu crashes, "
+        "%zu hangs\n",
+        total, counts[0], counts[1], counts[2], counts[3], counts[4]);
     EXPECT_GT(counts[1], total / 4) << "most mutants should be refused; the mutations did too little";
   }
 
@@ -472,12 +493,13 @@ TEST_F(PlyMutations, SharedFilesNeverCrashOrHang) {
   const fs::path data = fs::path(ANAMORPH_SHARED_DATA);
   if (!fs::is_directory(data / "splats")) GTEST_SKIP() << "shared test data absent: " << data / "splats";
   std::vector<Seed> seeds;
-  for (const auto& [file, count] : {std::pair{"splats/pc_short.ply", 600}, std::pair{"splats/donut_fused.ply", 80},
-                                    std::pair{"splats/guitar.compressed.ply", 100},
-                                    std::pair{"splats/biker.spz", 20}, std::pair{"meshes/cow.off", 60}}) {
+  for (const auto& [file, count] :
+       {std::pair{"splats/pc_short.ply", 600}, std::pair{"splats/donut_fused.ply", 80},
+        std::pair{"splats/guitar.compressed.ply", 100}, std::pair{"splats/biker.spz", 20},
+        std::pair{"meshes/cow.off", 60}}) {
     if (!fs::is_regular_file(data / file)) continue;
-    seeds.push_back({fs::path(file).filename().string(), test::read_all(data / file),
-                     static_cast<size_t>(count), false});
+    seeds.push_back(
+        {fs::path(file).filename().string(), test::read_all(data / file), static_cast<size_t>(count), false});
   }
   run(seeds);
 }

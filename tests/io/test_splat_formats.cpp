@@ -66,9 +66,9 @@ TEST(SplatFormats, DotSplatRoundTripWithinQuantisation) {
       EXPECT_NEAR(0.5f + kShC0 * r.sh_dc(i, k), want, 0.5f / 255.f + 1e-5f);
     }
     EXPECT_NEAR(sigmoid(r.opacity_logits[i]), sigmoid(c.opacity_logits[i]), 0.5f / 255.f + 1e-5f);
-    EXPECT_GT(quat_agreement(r.unit_rotation(static_cast<size_t>(i)),
-                             c.unit_rotation(static_cast<size_t>(i))),
-              0.999f);
+    EXPECT_GT(
+        quat_agreement(r.unit_rotation(static_cast<size_t>(i)), c.unit_rotation(static_cast<size_t>(i))),
+        0.999f);
   }
   // Raw layout: bytes 24..27 RGBA, 28..31 quaternion w x y z.
   const std::string raw = test::read_all(dir / "a.splat");
@@ -80,29 +80,25 @@ TEST(SplatFormats, DotSplatRoundTripWithinQuantisation) {
 
 // ---- compressed PLY ----
 
-uint32_t pack_unorm(float t, int bits) {
-  return static_cast<uint32_t>(std::lround(t * ((1 << bits) - 1)));
-}
+uint32_t pack_unorm(float t, int bits) { return static_cast<uint32_t>(std::lround(t * ((1 << bits) - 1))); }
 
 TEST(SplatFormats, CompressedPlyDecodesAHandPackedFile) {
   std::string h = "ply\nformat binary_little_endian 1.0\nelement chunk 1\n";
-  for (const char* n : {"min_x", "min_y", "min_z", "max_x", "max_y", "max_z", "min_scale_x",
-                        "min_scale_y", "min_scale_z", "max_scale_x", "max_scale_y", "max_scale_z",
-                        "min_r", "min_g", "min_b", "max_r", "max_g", "max_b"})
+  for (const char* n :
+       {"min_x", "min_y", "min_z", "max_x", "max_y", "max_z", "min_scale_x", "min_scale_y", "min_scale_z",
+        "max_scale_x", "max_scale_y", "max_scale_z", "min_r", "min_g", "min_b", "max_r", "max_g", "max_b"})
     h += std::string("property float ") + n + "\n";
   h += "element vertex 2\nproperty uint packed_position\nproperty uint packed_rotation\n"
        "property uint packed_scale\nproperty uint packed_color\nelement sh 2\n";
   for (int i = 0; i < 9; ++i) h += "property uchar f_rest_" + std::to_string(i) + "\n";
   h += "end_header\n";
-  for (float v : {-1.f, -2.f, -3.f, 1.f, 2.f, 5.f, -8.f, -7.f, -6.f, -2.f, -1.f, 0.f, -0.5f, 0.f,
-                  0.f, 1.5f, 1.f, 1.f})
+  for (float v :
+       {-1.f, -2.f, -3.f, 1.f, 2.f, 5.f, -8.f, -7.f, -6.f, -2.f, -1.f, 0.f, -0.5f, 0.f, 0.f, 1.5f, 1.f, 1.f})
     test::put_le(h, v);
-  const Eigen::Quaternionf q =
-      Eigen::Quaternionf(0.3f, -0.8f, 0.4f, 0.2f).normalized();  // x largest
+  const Eigen::Quaternionf q = Eigen::Quaternionf(0.3f, -0.8f, 0.4f, 0.2f).normalized();  // x largest
   auto rot_bits = [](float v) { return pack_unorm(v / std::sqrt(2.f) + 0.5f, 10); };
   // The largest component is implied positive: encode −q, the same rotation.
-  const uint32_t rot =
-      1u << 30 | rot_bits(-q.w()) << 20 | rot_bits(-q.y()) << 10 | rot_bits(-q.z());
+  const uint32_t rot = 1u << 30 | rot_bits(-q.w()) << 20 | rot_bits(-q.y()) << 10 | rot_bits(-q.z());
   for (int r = 0; r < 2; ++r) {
     test::put_le(h, (2047u << 21) | (0u << 11) | 1023u);                  // position
     test::put_le(h, rot);                                                 // rotation
@@ -174,8 +170,7 @@ std::string spz_payload(const SplatCloud& c, int version) {
     float xyzw[4] = {u.x(), -u.y(), -u.z(), u.w()};  // RUB
     if (version == 2) {
       const float s = xyzw[3] < 0 ? -1.f : 1.f;
-      for (int k = 0; k < 3; ++k)
-        rot.push_back(static_cast<char>(q8(s * xyzw[k] * 127.5f + 127.5f)));
+      for (int k = 0; k < 3; ++k) rot.push_back(static_cast<char>(q8(s * xyzw[k] * 127.5f + 127.5f)));
     } else {
       int big = 0;
       for (int k = 1; k < 4; ++k)
@@ -211,9 +206,8 @@ std::string spz_header(const SplatCloud& c, uint32_t version) {
 
 std::string gzip(const std::string& raw) {
   z_stream zs{};
-  EXPECT_EQ(
-      deflateInit2(&zs, Z_DEFAULT_COMPRESSION, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY),
-      Z_OK);
+  EXPECT_EQ(deflateInit2(&zs, Z_DEFAULT_COMPRESSION, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY),
+            Z_OK);
   std::string out(deflateBound(&zs, raw.size()) + 64, '\0');
   zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(raw.data()));
   zs.avail_in = static_cast<uInt>(raw.size());
@@ -228,8 +222,8 @@ std::string gzip(const std::string& raw) {
 std::string spz_v4(const SplatCloud& c) {
   const std::string all = spz_payload(c, 4);
   const size_t n = c.size();
-  const size_t sizes[6] = {
-      9 * n, n, 3 * n, 3 * n, 4 * n, 3 * static_cast<size_t>(sh_coeff_count(c.sh_degree) - 1) * n};
+  const size_t sizes[6] = {9 * n, n,     3 * n,
+                           3 * n, 4 * n, 3 * static_cast<size_t>(sh_coeff_count(c.sh_degree) - 1) * n};
   const size_t streams = c.sh_degree > 0 ? 6 : 5;
   std::string h = spz_header(c, 4);
   h[15] = static_cast<char>(streams);
@@ -260,10 +254,8 @@ void expect_spz_close(const SplatCloud& want, const SplatCloud& got, int version
       EXPECT_NEAR(got.log_scales(r, k), want.log_scales(r, k), 0.5f / 16.f + 1e-5f);
       EXPECT_NEAR(got.sh_dc(r, k), want.sh_dc(r, k), 0.5f / (0.15f * 255.f) + 1e-4f);
     }
-    EXPECT_NEAR(sigmoid(got.opacity_logits[r]), sigmoid(want.opacity_logits[r]),
-                0.5f / 255.f + 1e-5f);
-    EXPECT_GT(quat_agreement(got.unit_rotation(i), want.unit_rotation(i)),
-              version == 2 ? 0.995f : 0.9999f);
+    EXPECT_NEAR(sigmoid(got.opacity_logits[r]), sigmoid(want.opacity_logits[r]), 0.5f / 255.f + 1e-5f);
+    EXPECT_GT(quat_agreement(got.unit_rotation(i), want.unit_rotation(i)), version == 2 ? 0.995f : 0.9999f);
     for (Eigen::Index k = 0; k < want.sh_rest.cols(); ++k)
       EXPECT_NEAR(got.sh_rest(r, k), want.sh_rest(r, k), 0.5f / 128.f + 1e-5f);
   }
@@ -275,8 +267,7 @@ TEST(SplatFormats, SpzVersions2To4RoundTripFromATestEncoder) {
     const SplatCloud c = test::make_cloud(200, degree, false, 70 + degree);
     for (uint32_t version : {2u, 3u, 4u}) {
       const std::string file =
-          version == 4 ? spz_v4(c)
-                       : gzip(spz_header(c, version) + spz_payload(c, static_cast<int>(version)));
+          version == 4 ? spz_v4(c) : gzip(spz_header(c, version) + spz_payload(c, static_cast<int>(version)));
       const auto p = dir / (std::string("v") += std::to_string(version) + ".spz");
       test::write_all(p, file);
       SplatReadInfo info;

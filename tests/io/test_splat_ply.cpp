@@ -14,8 +14,7 @@ namespace {
 using test::TempDir;
 
 std::string standard_header(size_t n, int degree, bool normals, const char* format) {
-  std::string h =
-      std::string("ply\nformat ") + format + " 1.0\nelement vertex " + std::to_string(n) + "\n";
+  std::string h = std::string("ply\nformat ") + format + " 1.0\nelement vertex " + std::to_string(n) + "\n";
   auto p = [&](const std::string& name) { h += "property float " + name + "\n"; };
   p("x");
   p("y");
@@ -47,8 +46,8 @@ TEST(SplatPly, PcShortReadsExactlyTheDeclaredRowsAndRewritesBitExactly) {
   const size_t header_len = original.find("end_header\n") + 11;
   const size_t body = 100 * 62 * 4;
   ASSERT_EQ(info.warnings.size(), 1u);
-  EXPECT_EQ(info.warnings[0], std::to_string(original.size() - header_len - body) +
-                                  " trailing bytes after the last vertex");
+  EXPECT_EQ(info.warnings[0],
+            std::to_string(original.size() - header_len - body) + " trailing bytes after the last vertex");
 
   TempDir dir;
   write_splats_ply(dir / "out.ply", c);
@@ -91,8 +90,7 @@ TEST(SplatPly, GeneratedCloudsOfEachDegreeRoundTripBitExactly) {
 TEST(SplatPly, StandardFastPathMatchesTheGenericDecoder) {
   TempDir dir;
   for (int degree : {0, 3}) {
-    SplatCloud c =
-        test::make_cloud(20000, degree, degree == 3, 90 + degree);  // > 16912 rows: 2 blocks
+    SplatCloud c = test::make_cloud(20000, degree, degree == 3, 90 + degree);  // > 16912 rows: 2 blocks
     write_splats_ply(dir / "fast.ply", c);
     c.extras.push_back({"id", "int", std::vector<uint8_t>(4 * c.size(), 7)});
     write_splats_ply(dir / "generic.ply", c);
@@ -136,9 +134,8 @@ TEST(SplatPly, AsciiAndBigEndianRoundTripValueExactly) {
       const auto p = dir / "v.ply";
       write_splats_ply(p, c, {.encoding = enc});
       const std::string s = test::read_all(p);
-      EXPECT_NE(
-          s.find(enc == PlyEncoding::kAscii ? "format ascii 1.0" : "format binary_big_endian 1.0"),
-          std::string::npos);
+      EXPECT_NE(s.find(enc == PlyEncoding::kAscii ? "format ascii 1.0" : "format binary_big_endian 1.0"),
+                std::string::npos);
       const SplatCloud r = read_splats(p);
       test::expect_same_cloud(c, r);
     }
@@ -173,18 +170,17 @@ TEST(SplatPly, DonutPropertiesAreFoundByName) {
 
 // A hand-made file with a scrambled order, mixed types, extras and elements around the vertices.
 std::string scrambled_ply(bool big_endian) {
-  std::string h =
-      std::string("ply\nformat ") + (big_endian ? "binary_big_endian" : "binary_little_endian") +
-      " 1.0\ncomment made by a test\n"
-      "element camera 2\nproperty list uchar int ids\nproperty float fov\n"
-      "element vertex 2\n"
-      "property double z\nproperty uchar tag\nproperty float rot_3\nproperty short f_dc_1\n"
-      "property float opacity\nproperty float x\nproperty float rot_0\nproperty float rot_1\n"
-      "property float rot_2\nproperty int8 scale_2\nproperty uint16 scale_1\nproperty float "
-      "scale_0\n"
-      "property float f_dc_0\nproperty float f_dc_2\nproperty float32 y\nproperty float weight\n"
-      "element face 1\nproperty list uchar int vertex_indices\n"
-      "end_header\n";
+  std::string h = std::string("ply\nformat ") + (big_endian ? "binary_big_endian" : "binary_little_endian") +
+                  " 1.0\ncomment made by a test\n"
+                  "element camera 2\nproperty list uchar int ids\nproperty float fov\n"
+                  "element vertex 2\n"
+                  "property double z\nproperty uchar tag\nproperty float rot_3\nproperty short f_dc_1\n"
+                  "property float opacity\nproperty float x\nproperty float rot_0\nproperty float rot_1\n"
+                  "property float rot_2\nproperty int8 scale_2\nproperty uint16 scale_1\nproperty float "
+                  "scale_0\n"
+                  "property float f_dc_0\nproperty float f_dc_2\nproperty float32 y\nproperty float weight\n"
+                  "element face 1\nproperty list uchar int vertex_indices\n"
+                  "end_header\n";
   auto put = [&](auto v) { big_endian ? test::put_be(h, v) : test::put_le(h, v); };
   // camera rows: a list of 3 and of 0 ints, then a float
   put(uint8_t{3});
@@ -228,8 +224,7 @@ TEST(SplatPly, ScrambledOrderMixedTypesExtrasAndOtherElements) {
     ASSERT_EQ(c.size(), 2u);
     EXPECT_EQ(c.sh_degree, 0);
     for (Eigen::Index r = 0; r < 2; ++r) {
-      EXPECT_EQ(c.positions.row(r),
-                Eigen::RowVector3f(10.f + r, -static_cast<float>(r), 0.25f + r));
+      EXPECT_EQ(c.positions.row(r), Eigen::RowVector3f(10.f + r, -static_cast<float>(r), 0.25f + r));
       EXPECT_EQ(c.rotations.row(r), Eigen::RowVector4f(1.f, 0.2f, 0.3f, 0.4f));
       EXPECT_EQ(c.log_scales.row(r), Eigen::RowVector3f(-2.f, 7.f, -5.f));
       EXPECT_EQ(c.sh_dc.row(r), Eigen::RowVector3f(0.5f, -3.f - r, 0.7f));
@@ -252,9 +247,8 @@ TEST(SplatPly, ScrambledOrderMixedTypesExtrasAndOtherElements) {
     // Extras are written back after the standard properties and survive another read.
     write_splats_ply(dir / "w.ply", c);
     const std::string s = test::read_all(dir / "w.ply");
-    EXPECT_NE(
-        s.find("property float rot_3\nproperty uchar tag\nproperty float weight\nend_header\n"),
-        std::string::npos);
+    EXPECT_NE(s.find("property float rot_3\nproperty uchar tag\nproperty float weight\nend_header\n"),
+              std::string::npos);
     test::expect_same_cloud(c, read_splats(dir / "w.ply"));
   }
 }
@@ -264,8 +258,8 @@ TEST(SplatPly, AsciiFileWithElementsBeforeTheVertices) {
   std::string s =
       "ply\r\nformat ascii 1.0\r\nelement camera 1\r\nproperty list uchar float m\r\n"
       "element vertex 2\r\n";
-  for (const char* n : {"x", "y", "z", "f_dc_0", "f_dc_1", "f_dc_2", "opacity", "scale_0",
-                        "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"})
+  for (const char* n : {"x", "y", "z", "f_dc_0", "f_dc_1", "f_dc_2", "opacity", "scale_0", "scale_1",
+                        "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"})
     s += std::string("property float ") + n + "\r\n";
   s += "end_header\r\n2 0.5 0.25\r\n1 2 3 0.1 0.2 0.3 -1 -4 -4 -4 1 0 0 0\r\n"
        "+4 5 6e0 0.1 0.2 0.3 2 -3 -3 -3 0.5 0.5 0.5 0.5\r\n";

@@ -76,8 +76,8 @@ TEST_F(SplatErrors, AbsurdCountsFailBeforeAllocating) {
   EXPECT_NE(format_error(dir / "b.ply").find("1000000000000000"), std::string::npos);
   test::write_all(dir / "a.ply", with_count(good_ascii, "element vertex 10\n", huge));
   EXPECT_NE(format_error(dir / "a.ply").find("1000000000000000"), std::string::npos);
-  test::write_all(dir / "o.ply", with_count(good, "element vertex 10\n",
-                                            "element vertex 99999999999999999999999\n"));
+  test::write_all(dir / "o.ply",
+                  with_count(good, "element vertex 10\n", "element vertex 99999999999999999999999\n"));
   EXPECT_NE(format_error(dir / "o.ply").find("invalid count"), std::string::npos);
 }
 
@@ -122,11 +122,9 @@ TEST_F(SplatErrors, NonFinitePositionsNameTheRow) {
 }
 
 TEST_F(SplatErrors, MissingPropertiesAndBadTypes) {
-  test::write_all(dir / "x.ply",
-                  with_count(good_ascii, "property float x\n", "property float q\n"));
+  test::write_all(dir / "x.ply", with_count(good_ascii, "property float x\n", "property float q\n"));
   EXPECT_NE(format_error(dir / "x.ply").find("(x)"), std::string::npos);
-  test::write_all(dir / "r.ply",
-                  with_count(good_ascii, "property float rot_2\n", "property float rot_9\n"));
+  test::write_all(dir / "r.ply", with_count(good_ascii, "property float rot_2\n", "property float rot_9\n"));
   EXPECT_NE(format_error(dir / "r.ply").find("rot_2"), std::string::npos);
   test::write_all(dir / "t.ply", with_count(good, "property float y\n", "property float16 y\n"));
   const std::string m = format_error(dir / "t.ply");
@@ -138,8 +136,8 @@ TEST_F(SplatErrors, MissingPropertiesAndBadTypes) {
   test::write_all(dir / "c.ply",
                   with_count(good_ascii, "property float f_rest_8\n", "property float other\n"));
   EXPECT_NE(format_error(dir / "c.ply").find("8 f_rest"), std::string::npos);
-  test::write_all(dir / "v.ply", with_count(good_ascii, "property float z\n",
-                                            "property float z\nproperty float z\n"));
+  test::write_all(dir / "v.ply",
+                  with_count(good_ascii, "property float z\n", "property float z\nproperty float z\n"));
   EXPECT_NE(format_error(dir / "v.ply").find("twice"), std::string::npos);
   // A non-numeric value in an ASCII body names the property and row.
   std::string bad = good_ascii;

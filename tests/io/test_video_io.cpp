@@ -15,7 +15,8 @@ using namespace anamorph;
 
 namespace {
 fs::path temp_dir(const char* name) {
-  const fs::path d = fs::temp_directory_path() / (std::string("anamorph_video_") + name + std::to_string(::getpid()));
+  const fs::path d =
+      fs::temp_directory_path() / (std::string("anamorph_video_") + name + std::to_string(::getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

@@ -31,8 +31,10 @@ int main(int argc, char** argv) {
   try {
     Project project;
     Model model;
-    if (is_project(src)) project = load_project(src);
-    else model = load_model(src);
+    if (is_project(src))
+      project = load_project(src);
+    else
+      model = load_model(src);
     if (argc == 4) {
       const rlimit lim{std::strtoull(argv[3], nullptr, 10), RLIM_INFINITY};
       if (setrlimit(RLIMIT_FSIZE, &lim) != 0) {
@@ -43,8 +45,10 @@ int main(int argc, char** argv) {
     std::printf("writing\n");
     std::fflush(stdout);
     const auto t0 = std::chrono::steady_clock::now();
-    if (is_project(dst)) save_project(dst, project);
-    else save_model(dst, model);
+    if (is_project(dst))
+      save_project(dst, project);
+    else
+      save_model(dst, model);
     std::printf("wrote %.3f\n",
                 std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     return 0;

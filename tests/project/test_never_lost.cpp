@@ -100,7 +100,8 @@ struct Files {
 };
 
 // Kills the writer repeatedly while it replaces `old` with `new` at dir/target_name.
-void kill_repeatedly(const Files& f, const std::string& target_name, int random_kills, bool expect_mid_write) {
+void kill_repeatedly(const Files& f, const std::string& target_name, int random_kills,
+                     bool expect_mid_write) {
   const fs::path work = f.dir / "work";
   fs::create_directories(work);
   const fs::path target = work / target_name;
@@ -126,9 +127,10 @@ void kill_repeatedly(const Files& f, const std::string& target_name, int random_
     new_written += is_new;
     mid_write += sweep_temporaries(work, target) > 0;
   }
-  std::printf("%s: write %.1f ms; %d random SIGKILLs: old file kept %d, new file complete %d, killed mid-write "
-              "(a temporary left) %d\n",
-              target_name.c_str(), write_ms, random_kills, old_kept, new_written, mid_write);
+  std::printf(
+      "%s: write %.1f ms; %d random SIGKILLs: old file kept %d, new file complete %d, killed mid-write "
+      "(a temporary left) %d\n",
+      target_name.c_str(), write_ms, random_kills, old_kept, new_written, mid_write);
   if (expect_mid_write) {
     EXPECT_GE(mid_write, random_kills / 10) << "the kills did not land during the write";
   }
@@ -146,7 +148,8 @@ void kill_repeatedly(const Files& f, const std::string& target_name, int random_
     const bool failed_cleanly = WIFEXITED(o.status) && WEXITSTATUS(o.status) != 0;
     EXPECT_TRUE(by_signal || failed_cleanly) << "limit " << limit << ": the writer went on past the limit";
     signalled += by_signal;
-    EXPECT_TRUE(read_bytes(target) == f.old_bytes) << "killed at byte " << limit << ": the old file is damaged";
+    EXPECT_TRUE(read_bytes(target) == f.old_bytes)
+        << "killed at byte " << limit << ": the old file is damaged";
     const int temps = sweep_temporaries(work, target);
     if (failed_cleanly) {
       EXPECT_EQ(temps, 0) << "a failed write must remove its temporary";
@@ -158,7 +161,8 @@ void kill_repeatedly(const Files& f, const std::string& target_name, int random_
 }
 
 fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("anamorph_never_lost_" + name + "_" + std::to_string(::getpid()));
+  const fs::path d =
+      fs::temp_directory_path() / ("anamorph_never_lost_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
@@ -177,7 +181,8 @@ Project sample_project() {
   for (int k = 0; k < 2; ++k) {
     ProjectLayer l;
     l.name = "layer " + std::to_string(k);
-    l.rig = build_rig(mask, {0.4 * k, 0.1}, cam, {{100.5, 120.5}, {150.5, 80.5}, {200.5, 130.5}, {150.5, 170.5}});
+    l.rig =
+        build_rig(mask, {0.4 * k, 0.1}, cam, {{100.5, 120.5}, {150.5, 80.5}, {200.5, 130.5}, {150.5, 170.5}});
     l.rig.handles[0].translation = {3.0 + k, -2.0};
     p.layers.push_back(std::move(l));
   }

@@ -31,8 +31,8 @@ Project one_layer_project() {
 }
 
 std::string with_vdg(const std::string& vdg) {
-  return R"({"format": "anamorph-project", "version": 1, "model": {"path": "demo"}, "blend": "vdg", "vdg": )" + vdg +
-         R"(, "layers": []})";
+  return R"({"format": "anamorph-project", "version": 1, "model": {"path": "demo"}, "blend": "vdg", "vdg": )" +
+         vdg + R"(, "layers": []})";
 }
 
 }  // namespace
@@ -52,7 +52,8 @@ TEST(ProjectVdg, IdentityViewsRoundTripAndOlderFilesKeepTheirText) {
   EXPECT_FALSE(q.vdg.auto_identity_views);
   EXPECT_EQ(q.vdg.identity_views_deg, p.vdg.identity_views_deg);
   // Either field alone is enough; the other keeps its default.
-  const Project only_views = project_from_json(with_vdg(R"({"identity_views": [{"azimuth_deg": 180, "polar_deg": 0}]})"));
+  const Project only_views =
+      project_from_json(with_vdg(R"({"identity_views": [{"azimuth_deg": 180, "polar_deg": 0}]})"));
   EXPECT_TRUE(only_views.vdg.auto_identity_views);
   ASSERT_EQ(only_views.vdg.identity_views_deg.size(), 1u);
   EXPECT_FALSE(project_from_json(with_vdg(R"({"auto_identity_views": false})")).vdg.auto_identity_views);
@@ -72,9 +73,11 @@ TEST(ProjectVdg, BadSettingsNameTheProblem) {
   expect_error(R"({"auto_identity_views": "yes"})", "auto_identity_views");
   expect_error(R"({"identity_views": {}})", "'identity_views' must be an array");
   expect_error(R"({"identity_views": [{"azimuth_deg": 0, "polar_deg": 95}]})", "identity view 1");
-  expect_error(R"({"identity_views": [{"azimuth_deg": 0, "polar_deg": 0}, {"polar_deg": 0}]})", "identity view 2");
+  expect_error(R"({"identity_views": [{"azimuth_deg": 0, "polar_deg": 0}, {"polar_deg": 0}]})",
+               "identity view 2");
   expect_error(R"({"identity_views": [[0, 0]]})", "identity view 1: must be an object");
-  expect_error(R"({"identity_views": [{"azimuth_deg": "east", "polar_deg": 0}]})", "'azimuth_deg' must be a number");
+  expect_error(R"({"identity_views": [{"azimuth_deg": "east", "polar_deg": 0}]})",
+               "'azimuth_deg' must be a number");
   Project p;
   p.vdg.identity_views_deg = {{0.0, 91.0}};
   EXPECT_THROW(vdg_identity_views(p.vdg), InputError);

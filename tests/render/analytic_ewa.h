@@ -21,7 +21,8 @@ inline Eigen::Matrix2d analytic_cov2d(const Camera& cam, const Eigen::Vector3d& 
   const Eigen::Matrix3d sigma = R * s.cwiseAbs2().asDiagonal() * R.transpose();
   const Eigen::Vector3d p = cam.R * mu + cam.t;
   Eigen::Matrix<double, 2, 3> J;
-  J << cam.fx / p.z(), 0, -cam.fx * p.x() / (p.z() * p.z()), 0, cam.fy / p.z(), -cam.fy * p.y() / (p.z() * p.z());
+  J << cam.fx / p.z(), 0, -cam.fx * p.x() / (p.z() * p.z()), 0, cam.fy / p.z(),
+      -cam.fy * p.y() / (p.z() * p.z());
   return J * cam.R * sigma * cam.R.transpose() * J.transpose() + 0.3 * Eigen::Matrix2d::Identity();
 }
 

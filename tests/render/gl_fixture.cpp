@@ -1,14 +1,13 @@
 // Shared GL fixture of the render tests.
 #include "gl_fixture.h"
 
-#include "random_splats.h"
-
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <random>
 
 #include "anamorph/core/error.h"
+#include "random_splats.h"
 
 namespace anamorph::test {
 
@@ -45,9 +44,12 @@ const std::string& renderer_error() { return shared().renderer_error; }
 
 std::string rasterizer_name(const ::testing::TestParamInfo<SplatRasterizer>& info) {
   switch (info.param) {
-    case SplatRasterizer::kQuads: return "Quads";
-    case SplatRasterizer::kTiles: return "Tiles";
-    default: return "Auto";
+    case SplatRasterizer::kQuads:
+      return "Quads";
+    case SplatRasterizer::kTiles:
+      return "Tiles";
+    default:
+      return "Auto";
   }
 }
 

@@ -17,16 +17,16 @@ const std::string& gl_unavailable_reason();
 const std::string& renderer_error();  // non-empty: a context exists but the Renderer failed
 
 // Skips when EGL gives no context; fails when the context exists but the renderer does not build.
-#define ANAMORPH_REQUIRE_GL(r)                                                          \
-  ::anamorph::Renderer* r = ::anamorph::test::shared_renderer();                        \
-  if (!r && !::anamorph::test::renderer_error().empty())                                \
-    FAIL() << "renderer construction failed: " << ::anamorph::test::renderer_error();   \
+#define ANAMORPH_REQUIRE_GL(r)                                                        \
+  ::anamorph::Renderer* r = ::anamorph::test::shared_renderer();                      \
+  if (!r && !::anamorph::test::renderer_error().empty())                              \
+    FAIL() << "renderer construction failed: " << ::anamorph::test::renderer_error(); \
   if (!r) GTEST_SKIP() << ::anamorph::test::gl_unavailable_reason()
 
 // The same for TEST_P suites parameterised by the splat rasteriser: every render of the test uses
 // GetParam() (through the renderer's default for kAuto).
-#define ANAMORPH_REQUIRE_GL_P(r)   \
-  ANAMORPH_REQUIRE_GL(r);          \
+#define ANAMORPH_REQUIRE_GL_P(r) \
+  ANAMORPH_REQUIRE_GL(r);        \
   r->set_default_splat_rasterizer(GetParam())
 
 class RasterizerTest : public ::testing::TestWithParam<SplatRasterizer> {};

@@ -11,17 +11,17 @@
 namespace anamorph::test {
 
 struct RandomSplatRanges {
-  float half_extent = 0.6f;             // centres in [−h, h]³
+  float half_extent = 0.6f;                    // centres in [−h, h]³
   float sigma_min = 0.01f, sigma_max = 0.12f;  // axes, log-uniform
   float opacity_min = 0.05f, opacity_max = 0.99f;
-  float sh = 0.4f;                      // DC colour offsets in [−sh, sh]; rest coefficients rest_scale·U(−sh, sh)
+  float sh = 0.4f;  // DC colour offsets in [−sh, sh]; rest coefficients rest_scale·U(−sh, sh)
   float rest_scale = 0.5f;
 };
 
 inline SplatCloud random_splats(size_t n, unsigned seed, const RandomSplatRanges& r = {}) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-r.half_extent, r.half_extent), ls(std::log(r.sigma_min), std::log(r.sigma_max)),
-      op(r.opacity_min, r.opacity_max), sh(-r.sh, r.sh);
+  std::uniform_real_distribution<float> u(-r.half_extent, r.half_extent),
+      ls(std::log(r.sigma_min), std::log(r.sigma_max)), op(r.opacity_min, r.opacity_max), sh(-r.sh, r.sh);
   std::normal_distribution<float> g;
   SplatCloud s;
   s.resize(n, 3);

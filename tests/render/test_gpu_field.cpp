@@ -11,18 +11,17 @@
 //       double reference (DeformationField::evaluate_point) by up to ~1e-4 on fields of six composed
 //       layers with steep depth ramps (the gate's derivative and the chain rule amplify rounding), the
 //       CPU path as much as the GPU one (measured: ≤ 1.6e-4 for both); so the GPU is also checked against
-//       the double reference on a sample (≤ 5e-4). Dφ is piecewise constant, so a point within float rounding (~1e-5 px)
-//       of a rig edge can take the neighbour's Dφ on one side only: at most max(3, n/20000) such
+//       the double reference on a sample (≤ 5e-4). Dφ is piecewise constant, so a point within float rounding
+//       (~1e-5 px) of a rig edge can take the neighbour's Dφ on one side only: at most max(3, n/20000) such
 //       splats may differ more in Σ' and rotation (their positions must still agree).
 #include <dlfcn.h>
-
-#include <gtest/gtest.h>
 #include <epoxy/egl.h>
 #include <epoxy/gl.h>
+#include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <memory>
 
@@ -47,8 +46,8 @@ GpuField* shared_gpu_field(Renderer* r) {
   return g.get();
 }
 
-#define REQUIRE_GPU_FIELD(g)      \
-  ANAMORPH_REQUIRE_GL(r_);        \
+#define REQUIRE_GPU_FIELD(g) \
+  ANAMORPH_REQUIRE_GL(r_);   \
   GpuField* g = shared_gpu_field(r_)
 
 MaskRenderer mask_renderer(Renderer& r) {
@@ -65,7 +64,8 @@ std::vector<Eigen::Vector2d> handle_points(const Image& mask) {
   int x0 = mask.width, x1 = -1, y0 = mask.height, y1 = -1;
   for (int y = 0; y < mask.height; ++y)
     for (int x = 0; x < mask.width; ++x)
-      if (mask.pixel(x, y)[0] > 200) x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+      if (mask.pixel(x, y)[0] > 200)
+        x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
   const int ym = (y0 + y1) / 2, xm = (x0 + x1) / 2;
   int l = -1, rr = -1, t = -1;
   for (int x = 0; x < mask.width; ++x)
@@ -111,7 +111,9 @@ Project author(Renderer& r, const Model& model, const std::vector<LayerSpec>& sp
       const Image mask = r.render(deform_model(f, req.view, model), cam).mask;
       const std::vector<Eigen::Vector2d> pts = handle_points(mask);
       for (size_t i = 0; i < pts.size(); ++i)
-        script.handles.push_back({.at = pts[i], .translate = i == 0 ? s.move : Eigen::Vector2d(0.0, 0.0), .rotate_deg = i == 2 ? 8.0 : 0.0});
+        script.handles.push_back({.at = pts[i],
+                                  .translate = i == 0 ? s.move : Eigen::Vector2d(0.0, 0.0),
+                                  .rotate_deg = i == 2 ? 8.0 : 0.0});
     }
     p.layers.push_back(author_layer(p, model, req, script, mask_renderer(r)));
   }
@@ -143,12 +145,14 @@ struct Rest {
 // Frobenius distance of two symmetric matrices given as upper triangles (xx xy xz yy yz zz).
 double cov_distance(const float* a, const float* b) {
   double d = 0;
-  for (int k = 0; k < 6; ++k) d += (double(a[k]) - b[k]) * (double(a[k]) - b[k]) * (k == 1 || k == 2 || k == 4 ? 2 : 1);
+  for (int k = 0; k < 6; ++k)
+    d += (double(a[k]) - b[k]) * (double(a[k]) - b[k]) * (k == 1 || k == 2 || k == 4 ? 2 : 1);
   return std::sqrt(d);
 }
 
 // GPU vs SplatDeformer for one view, and both against the double reference on every 16th splat.
-Compared compare_splats(GpuField& g, const DeformationField& f, const Rest& rest, const OrbitView& v, double radius) {
+Compared compare_splats(GpuField& g, const DeformationField& f, const Rest& rest, const OrbitView& v,
+                        double radius) {
   const SplatDeformer& dfm = rest.dfm;
   DeformedSplatGeometry cpu;
   dfm.update(f, v, cpu, true);
@@ -186,7 +190,8 @@ Compared compare_splats(GpuField& g, const DeformationField& f, const Rest& rest
       Eigen::Matrix3d S;
       S << rc[0], rc[1], rc[2], rc[1], rc[3], rc[4], rc[2], rc[4], rc[5];
       const Eigen::Matrix3d R = J * S * J.transpose();
-      const float ref[6] = {float(R(0, 0)), float(R(0, 1)), float(R(0, 2)), float(R(1, 1)), float(R(1, 2)), float(R(2, 2))};
+      const float ref[6] = {float(R(0, 0)), float(R(0, 1)), float(R(0, 2)),
+                            float(R(1, 1)), float(R(1, 2)), float(R(2, 2))};
       c.cov_ref_gpu = std::max(c.cov_ref_gpu, cov_distance(cov.data() + 6 * i, ref) / norm);
       c.cov_ref_cpu = std::max(c.cov_ref_cpu, cov_distance(cpu.cov6.data() + 6 * i, ref) / norm);
     }
@@ -196,11 +201,14 @@ Compared compare_splats(GpuField& g, const DeformationField& f, const Rest& rest
   dfm.update(DeformationField{}, v, id, false);
   for (size_t i = 0; i < n; ++i)
     c.moved = std::max(c.moved, double((cpu.positions.row(static_cast<Eigen::Index>(i)) -
-                                        id.positions.row(static_cast<Eigen::Index>(i))).norm()));
-  std::printf("  view %+7.1f %+6.1f deg, %zu layers act, %zu splats: |dmu| %.1e (radius %.2f), dSigma %.1e (vs double: "
-              "gpu %.1e, cpu %.1e), rotation %.1e rad, outliers %zu, moved %.3f\n",
-              v.azimuth * 180 / M_PI, v.polar * 180 / M_PI, f.active_layers(v).size(), n, c.pos, radius, c.cov,
-              c.cov_ref_gpu, c.cov_ref_cpu, c.rot, c.outliers, c.moved);
+                                        id.positions.row(static_cast<Eigen::Index>(i)))
+                                           .norm()));
+  std::printf(
+      "  view %+7.1f %+6.1f deg, %zu layers act, %zu splats: |dmu| %.1e (radius %.2f), dSigma %.1e (vs "
+      "double: "
+      "gpu %.1e, cpu %.1e), rotation %.1e rad, outliers %zu, moved %.3f\n",
+      v.azimuth * 180 / M_PI, v.polar * 180 / M_PI, f.active_layers(v).size(), n, c.pos, radius, c.cov,
+      c.cov_ref_gpu, c.cov_ref_cpu, c.rot, c.outliers, c.moved);
   EXPECT_LE(c.pos, 2e-5 * radius) << "view " << v.azimuth << ", " << v.polar;
   EXPECT_LE(c.cov, 3e-4);
   EXPECT_LE(c.rot, 1e-3);
@@ -210,7 +218,8 @@ Compared compare_splats(GpuField& g, const DeformationField& f, const Rest& rest
 }
 
 double model_radius(const Model& m) {
-  const Eigen::Vector3f lo = m.splats.positions.colwise().minCoeff(), hi = m.splats.positions.colwise().maxCoeff();
+  const Eigen::Vector3f lo = m.splats.positions.colwise().minCoeff(),
+                        hi = m.splats.positions.colwise().maxCoeff();
   return 0.5 * double((hi - lo).norm());
 }
 
@@ -230,15 +239,33 @@ TEST(GpuField, DemoProjectMatchesSplatDeformer) {
   const int size = 400;
   const OrbitParams op = frame_model(model, {.fov_deg = 50.0, .width = size, .height = size});
   auto at = [&](const char* feature, double az, double el) {
-    return make_orbit_camera({wrap_angle(deg_to_rad(az)), deg_to_rad(el)}, op).project(demo_feature_point(feature).position.cast<double>());
+    return make_orbit_camera({wrap_angle(deg_to_rad(az)), deg_to_rad(el)}, op)
+        .project(demo_feature_point(feature).position.cast<double>());
   };
   // The demo's first two edits (apps/cli/cmd_demo.cpp): big ears from the front, a long nose from the side.
   std::vector<LayerSpec> specs = {
-      {0, 10, 20, {0, 0}, BasisKind::kSeparable, std::nullopt, 0.05,
-       {{at("left_ear_tip", 0, 10), {40, -30}, 0}, {at("right_ear_tip", 0, 10), {-40, -30}, 0}, {at("belly", 0, 10), {0, 0}, 0},
-        {at("left_foot", 0, 10), {0, 0}, 0}, {at("chin", 0, 10), {0, 0}, 0}}},
-      {90, 5, 20, {0, 0}, BasisKind::kSeparable, std::nullopt, 0.05,
-       {{at("nose_tip", 90, 5), {-45, 4}, 0}, {at("head_top", 90, 5), {0, 0}, 0}, {at("belly", 90, 5), {0, 0}, 0},
+      {0,
+       10,
+       20,
+       {0, 0},
+       BasisKind::kSeparable,
+       std::nullopt,
+       0.05,
+       {{at("left_ear_tip", 0, 10), {40, -30}, 0},
+        {at("right_ear_tip", 0, 10), {-40, -30}, 0},
+        {at("belly", 0, 10), {0, 0}, 0},
+        {at("left_foot", 0, 10), {0, 0}, 0},
+        {at("chin", 0, 10), {0, 0}, 0}}},
+      {90,
+       5,
+       20,
+       {0, 0},
+       BasisKind::kSeparable,
+       std::nullopt,
+       0.05,
+       {{at("nose_tip", 90, 5), {-45, 4}, 0},
+        {at("head_top", 90, 5), {0, 0}, 0},
+        {at("belly", 90, 5), {0, 0}, 0},
         {at("tail", 90, 5), {0, 0}, 0}}},
   };
   const Project p = author(*r_, model, specs, size);
@@ -261,7 +288,7 @@ TEST(GpuField, ManyLayersDepthRangesBothBasesAndRepose) {
   std::vector<LayerSpec> specs = {
       {0, 10, 25, {18, -12}},
       {35, 0, 30, {-15, 10}, BasisKind::kGeodesic},
-      {70, 20, 25, {10, 14}, BasisKind::kSeparable, Eigen::Vector2d(0.9, 1.05), 0.04},  // smooth depth range
+      {70, 20, 25, {10, 14}, BasisKind::kSeparable, Eigen::Vector2d(0.9, 1.05), 0.04},   // smooth depth range
       {110, -10, 30, {-12, -8}, BasisKind::kGeodesic, Eigen::Vector2d(0.85, 1.0), 0.0},  // hard cut
       {150, 5, 35, {14, 6}},
       {-60, 30, 30, {-10, 12}, BasisKind::kGeodesic},
@@ -299,12 +326,17 @@ TEST(GpuField, ManyLayersDepthRangesBothBasesAndRepose) {
 }
 
 TEST(GpuField, RealCaptureMatchesSplatDeformer) {
-  const std::filesystem::path file = std::filesystem::path(ANAMORPH_SHARED_DATA) / "splats" / "donut_fused.ply";
-  if (!std::filesystem::exists(file)) GTEST_SKIP() << "no real capture at " << file << " (shared data absent)";
+  const std::filesystem::path file =
+      std::filesystem::path(ANAMORPH_SHARED_DATA) / "splats" / "donut_fused.ply";
+  if (!std::filesystem::exists(file))
+    GTEST_SKIP() << "no real capture at " << file << " (shared data absent)";
   REQUIRE_GPU_FIELD(g);
   Model model;
   model.splats = read_splats(file);
-  const Project p = author(*r_, model, {{20, 25, 25, {20, -15}}, {-40, 10, 25, {-12, 10}, BasisKind::kGeodesic, Eigen::Vector2d(0.8, 1.1), 0.05}}, 300);
+  const Project p = author(*r_, model,
+                           {{20, 25, 25, {20, -15}},
+                            {-40, 10, 25, {-12, 10}, BasisKind::kGeodesic, Eigen::Vector2d(0.8, 1.1), 0.05}},
+                           300);
   const DeformationField f = build_field(p);
   g->set_field(pack_field_gpu(f));
   const Rest rest(model.splats);
@@ -322,7 +354,8 @@ TEST(GpuField, MeshVerticesAndNormalsMatchDeformMesh) {
   REQUIRE_GPU_FIELD(g);
   Model model;
   model.meshes.push_back(make_demo_mesh({.mesh_resolution = 64}));
-  const Project p = author(*r_, model, {{0, 10, 25, {20, -15}}, {60, 0, 25, {-15, 8}, BasisKind::kGeodesic}}, 300);
+  const Project p =
+      author(*r_, model, {{0, 10, 25, {20, -15}}, {60, 0, 25, {-15, 8}, BasisKind::kGeodesic}}, 300);
   const DeformationField f = build_field(p);
   g->set_field(pack_field_gpu(f));
   const TriMesh& m = model.meshes[0];
@@ -340,9 +373,16 @@ TEST(GpuField, MeshVerticesAndNormalsMatchDeformMesh) {
     size_t off = 0;
     for (size_t i = 0; i < n; ++i) {
       const auto row = static_cast<Eigen::Index>(i);
-      dp = std::max(dp, double((Eigen::Vector3f(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]) - cpu.vertices.row(row).transpose()).norm()));
-      const double e = (Eigen::Vector3f(nrm[3 * i], nrm[3 * i + 1], nrm[3 * i + 2]) - cpu.normals.row(row).transpose()).norm();
-      if (e > 1e-3) ++off; else dn = std::max(dn, e);
+      dp = std::max(dp, double((Eigen::Vector3f(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]) -
+                                cpu.vertices.row(row).transpose())
+                                   .norm()));
+      const double e =
+          (Eigen::Vector3f(nrm[3 * i], nrm[3 * i + 1], nrm[3 * i + 2]) - cpu.normals.row(row).transpose())
+              .norm();
+      if (e > 1e-3)
+        ++off;
+      else
+        dn = std::max(dn, e);
       moved = std::max(moved, double((cpu.vertices.row(row) - m.vertices.row(row)).norm()));
     }
     EXPECT_LE(dp, 2e-5 * radius);
@@ -375,7 +415,8 @@ TEST(GpuField, SourceCompilesAsGlslEs300) {
   EGLint major = 0, minor = 0;
   if (dpy == EGL_NO_DISPLAY || !eglInitialize(dpy, &major, &minor)) GTEST_SKIP() << "no EGL display";
   if (!eglBindAPI(EGL_OPENGL_ES_API)) GTEST_SKIP() << "EGL has no OpenGL ES API";
-  const EGLint cfg_attr[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_ES3_BIT, EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_NONE};
+  const EGLint cfg_attr[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_ES3_BIT, EGL_SURFACE_TYPE, EGL_PBUFFER_BIT,
+                             EGL_NONE};
   EGLConfig cfg = nullptr;
   EGLint ncfg = 0;
   const bool have_cfg = eglChooseConfig(dpy, cfg_attr, &cfg, 1, &ncfg) && ncfg > 0;
@@ -434,8 +475,8 @@ TEST(GpuField, SourceCompilesAsGlslEs300) {
     glAttachShader(prog, vs);
     glAttachShader(prog, fs);
     const std::vector<const char*> vary = entry == FieldEntry::kSplats
-                                               ? std::vector<const char*>{"v_position", "v_cov", "v_rotation"}
-                                               : std::vector<const char*>{"v_position", "v_normal"};
+                                              ? std::vector<const char*>{"v_position", "v_cov", "v_rotation"}
+                                              : std::vector<const char*>{"v_position", "v_normal"};
     glTransformFeedbackVaryings(prog, static_cast<GLsizei>(vary.size()), vary.data(), GL_SEPARATE_ATTRIBS);
     glLinkProgram(prog);
     GLint ok = 0;

@@ -14,7 +14,8 @@ namespace {
 class RendererMeshes : public test::RasterizerTest {};
 
 // A quad with corners a, b, c, d (counter-clockwise), uv (0,0) (1,0) (1,1) (0,1).
-TriMesh quad(const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c, const Eigen::Vector3f& d) {
+TriMesh quad(const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c,
+             const Eigen::Vector3f& d) {
   TriMesh m;
   m.name = "quad";
   m.vertices.resize(4, 3);
@@ -46,8 +47,8 @@ double inside_margin(const std::vector<Eigen::Vector2d>& poly, const Eigen::Vect
 
 TEST_P(RendererMeshes, CoverageMatchesCameraProjection) {
   ANAMORPH_REQUIRE_GL_P(r);
-  const Camera cam = make_orbit_camera({0.4, 0.25}, {.target = {0.02, -0.01, 0.0}, .radius = 2.2,
-                                                     .fov_y = 0.9, .width = 97, .height = 83});
+  const Camera cam = make_orbit_camera(
+      {0.4, 0.25}, {.target = {0.02, -0.01, 0.0}, .radius = 2.2, .fov_y = 0.9, .width = 97, .height = 83});
   // A small tilted quad around a known point, and its projected corners.
   const Eigen::Vector3f p(0.13f, 0.07f, -0.05f);
   const Eigen::Vector3f e1(0.15f, 0.025f, 0.05f), e2(-0.025f, 0.12f, 0.075f);
@@ -55,7 +56,8 @@ TEST_P(RendererMeshes, CoverageMatchesCameraProjection) {
   m.meshes.push_back(quad(p - e1 - e2, p + e1 - e2, p + e1 + e2, p - e1 + e2));
   const RenderResult res = r->render(m, cam, {.mesh_shading = false});
   std::vector<Eigen::Vector2d> poly;
-  for (int i = 0; i < 4; ++i) poly.push_back(cam.project(m.meshes[0].vertices.row(i).transpose().cast<double>()));
+  for (int i = 0; i < 4; ++i)
+    poly.push_back(cam.project(m.meshes[0].vertices.row(i).transpose().cast<double>()));
   int checked = 0;
   double sx = 0, sy = 0, sw = 0;
   for (int y = 0; y < res.mask.height; ++y)
@@ -177,7 +179,8 @@ TEST_P(RendererMeshes, DepthRangeCutsPerFragment) {
   // A floor-like quad receding from z = 2 (bottom rows) to z = 6: plane y = 1.
   m.meshes.push_back(quad({-3, 1, 2}, {3, 1, 2}, {3, 1, 6}, {-3, 1, 6}));
   const RenderResult full = r->render(m, cam, {.mesh_shading = false});
-  const RenderResult cut = r->render(m, cam, {.depth_range = Eigen::Vector2f(3.f, 4.f), .mesh_shading = false});
+  const RenderResult cut =
+      r->render(m, cam, {.depth_range = Eigen::Vector2f(3.f, 4.f), .mesh_shading = false});
   // On the plane y = 1, pixel row v sees depth z = f/(v − cy).
   int kept = 0;
   for (int v = 0; v < 100; ++v) {

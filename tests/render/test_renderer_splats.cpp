@@ -3,8 +3,8 @@
 
 #include <cmath>
 
-#include "anamorph/core/error.h"
 #include "analytic_ewa.h"
+#include "anamorph/core/error.h"
 #include "gl_fixture.h"
 
 namespace anamorph {
@@ -28,7 +28,8 @@ void check_footprint(Renderer& r, const FootprintCase& fc) {
   ASSERT_EQ(res.mask.width, fc.camera.width);
   ASSERT_EQ(res.mask.height, fc.camera.height);
   const Eigen::Matrix2d inv =
-      test::analytic_cov2d(fc.camera, fc.mean.cast<double>(), fc.scales.cast<double>(), fc.rot.cast<double>()).inverse();
+      test::analytic_cov2d(fc.camera, fc.mean.cast<double>(), fc.scales.cast<double>(), fc.rot.cast<double>())
+          .inverse();
   const Eigen::Vector2d c = fc.camera.project(fc.mean.cast<double>());
   double max_err = 0, sw = 0, sx = 0, sy = 0;
   int covered = 0;
@@ -58,18 +59,31 @@ void check_footprint(Renderer& r, const FootprintCase& fc) {
 
 TEST_P(RendererSplats, IsotropicFootprintMatchesAnalyticGaussian) {
   ANAMORPH_REQUIRE_GL_P(r);
-  check_footprint(*r, {"isotropic, off-centre principal point", test::make_camera(96, 80, 90, 47.3, 41.9),
-                       {0.031f, -0.017f, 2.5f}, {0.06f, 0.06f, 0.06f}, {1, 0, 0, 0}, 0.8f});
+  check_footprint(*r, {"isotropic, off-centre principal point",
+                       test::make_camera(96, 80, 90, 47.3, 41.9),
+                       {0.031f, -0.017f, 2.5f},
+                       {0.06f, 0.06f, 0.06f},
+                       {1, 0, 0, 0},
+                       0.8f});
 }
 
 TEST_P(RendererSplats, AnisotropicRotatedFootprintMatchesAnalyticGaussian) {
   ANAMORPH_REQUIRE_GL_P(r);
-  const Camera orbit = make_orbit_camera({0.6, -0.35}, {.target = {0.05, 0.02, -0.03}, .radius = 2.5,
-                                                        .fov_y = 0.7, .width = 128, .height = 112});
-  check_footprint(*r, {"anisotropic, rotated, orbit camera", orbit, {0.03f, -0.02f, 0.04f},
-                       {0.16f, 0.025f, 0.05f}, {0.8f, 0.25f, -0.45f, 0.3f}, 0.95f});
-  check_footprint(*r, {"thin, low opacity", test::make_camera(100, 100, 120, 50, 50), {0.f, 0.f, 3.f},
-                       {0.2f, 0.004f, 0.01f}, {0.92388f, 0.f, 0.f, 0.38268f}, 0.35f});
+  const Camera orbit = make_orbit_camera(
+      {0.6, -0.35},
+      {.target = {0.05, 0.02, -0.03}, .radius = 2.5, .fov_y = 0.7, .width = 128, .height = 112});
+  check_footprint(*r, {"anisotropic, rotated, orbit camera",
+                       orbit,
+                       {0.03f, -0.02f, 0.04f},
+                       {0.16f, 0.025f, 0.05f},
+                       {0.8f, 0.25f, -0.45f, 0.3f},
+                       0.95f});
+  check_footprint(*r, {"thin, low opacity",
+                       test::make_camera(100, 100, 120, 50, 50),
+                       {0.f, 0.f, 3.f},
+                       {0.2f, 0.004f, 0.01f},
+                       {0.92388f, 0.f, 0.f, 0.38268f},
+                       0.35f});
 }
 
 TEST_P(RendererSplats, ShColourFollowsViewDirection) {
@@ -85,7 +99,8 @@ TEST_P(RendererSplats, ShColourFollowsViewDirection) {
     const RenderResult res = r->render(m, cam, {.background = Eigen::Vector3f::Zero()});
     const uint8_t* px = res.rgba.pixel(32, 32);  // the mean's pixel: α = 0.99
     for (int ch = 0; ch < 3; ++ch)
-      EXPECT_NEAR(px[ch], 255.0 * std::min(1.f, 0.99f * expected[ch]), 1.5) << "azimuth " << az << " ch " << ch;
+      EXPECT_NEAR(px[ch], 255.0 * std::min(1.f, 0.99f * expected[ch]), 1.5)
+          << "azimuth " << az << " ch " << ch;
   }
   // The three views must really differ (the test would be vacuous otherwise).
   const auto c0 = m.splats.color(0, Eigen::Vector3f(0, 0, -1));
@@ -97,7 +112,7 @@ TEST_P(RendererSplats, NearerSplatDominatesFromBothSides) {
   ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   const float o = 0.9f;
-  m.splats = test::one_splat({0.f, 0.f, 0.5f}, {0.2f, 0.2f, 0.02f}, {1, 0, 0, 0}, o, {1, 0, 0});   // red, +z
+  m.splats = test::one_splat({0.f, 0.f, 0.5f}, {0.2f, 0.2f, 0.02f}, {1, 0, 0, 0}, o, {1, 0, 0});  // red, +z
   test::append(m.splats, test::one_splat({0.f, 0.f, -0.5f}, {0.2f, 0.2f, 0.02f}, {1, 0, 0, 0}, o, {0, 0, 1}));
   // Expected centre pixel: front α·c_f + (1 − α)·α·c_b over black.
   const double front = 255.0 * 0.9, back = 255.0 * 0.1 * 0.9;
@@ -109,7 +124,8 @@ TEST_P(RendererSplats, NearerSplatDominatesFromBothSides) {
       Model mm;
       if (swap) {
         mm.splats = test::one_splat({0.f, 0.f, -0.5f}, {0.2f, 0.2f, 0.02f}, {1, 0, 0, 0}, o, {0, 0, 1});
-        test::append(mm.splats, test::one_splat({0.f, 0.f, 0.5f}, {0.2f, 0.2f, 0.02f}, {1, 0, 0, 0}, o, {1, 0, 0}));
+        test::append(mm.splats,
+                     test::one_splat({0.f, 0.f, 0.5f}, {0.2f, 0.2f, 0.02f}, {1, 0, 0, 0}, o, {1, 0, 0}));
       } else {
         mm = m;
       }
@@ -126,8 +142,10 @@ TEST_P(RendererSplats, InvalidSplatsAreSkippedAndStatsCount) {
   ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   m.splats = test::one_splat({0.f, 0.f, 3.f}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0});
-  test::append(m.splats, test::one_splat({0.2f, 0.f, 3.f}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {0, 1, 0}));
-  test::append(m.splats, test::one_splat({0.f, 0.f, -3.f}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {0, 1, 0}));
+  test::append(m.splats,
+               test::one_splat({0.2f, 0.f, 3.f}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {0, 1, 0}));
+  test::append(m.splats,
+               test::one_splat({0.f, 0.f, -3.f}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {0, 1, 0}));
   m.splats.positions(1, 0) = std::nanf("");
   const Camera cam = test::make_camera(64, 64, 60, 32, 32);
   const RenderResult res = r->render(m, cam);
@@ -145,9 +163,11 @@ TEST_P(RendererSplats, DepthRangeCutsByTheMeansDepth) {
   ANAMORPH_REQUIRE_GL_P(r);
   Model m;
   m.splats = test::one_splat({-0.3f, 0.f, 2.f}, {0.08f, 0.08f, 0.08f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0});
-  test::append(m.splats, test::one_splat({0.3f, 0.f, 4.f}, {0.15f, 0.15f, 0.15f}, {1, 0, 0, 0}, 0.9f, {0, 1, 0}));
+  test::append(m.splats,
+               test::one_splat({0.3f, 0.f, 4.f}, {0.15f, 0.15f, 0.15f}, {1, 0, 0, 0}, 0.9f, {0, 1, 0}));
   const Camera cam = test::make_camera(80, 80, 80, 40, 40);
-  const auto u_near = static_cast<int>(cam.project({-0.3, 0, 2}).x()), u_far = static_cast<int>(cam.project({0.3, 0, 4}).x());
+  const auto u_near = static_cast<int>(cam.project({-0.3, 0, 2}).x()),
+             u_far = static_cast<int>(cam.project({0.3, 0, 4}).x());
   const RenderResult both = r->render(m, cam);
   EXPECT_GT(both.mask.pixel(u_near, 40)[0], 200);
   EXPECT_GT(both.mask.pixel(u_far, 40)[0], 200);

@@ -6,22 +6,24 @@
 #include <cmath>
 #include <random>
 
+#include "analytic_ewa.h"
 #include "anamorph/render/depth_sort.h"
 #include "anamorph/render/splat_projection.h"
-#include "analytic_ewa.h"
 #include "gl_fixture.h"
 
 namespace anamorph {
 namespace {
 
 TEST(SplatProjection, MatchesIndependentEwa) {
-  const Camera cam = make_orbit_camera({0.7, 0.3}, {.target = {0.1, 0.0, -0.2}, .radius = 3.0, .width = 320, .height = 240});
+  const Camera cam =
+      make_orbit_camera({0.7, 0.3}, {.target = {0.1, 0.0, -0.2}, .radius = 3.0, .width = 320, .height = 240});
   const Eigen::Vector3f mu(0.2f, -0.1f, 0.15f), s(0.12f, 0.03f, 0.06f);
   const Eigen::Vector4f q(0.9f, 0.3f, -0.4f, 0.2f);  // unnormalised on purpose
   const SplatCloud cloud = test::one_splat(mu, s, q, 0.7f, {0.2f, 0.5f, 0.9f});
   const ProjectedSplat ps = project_splat(cloud, 0, cam);
   ASSERT_TRUE(ps.visible);
-  const Eigen::Matrix2d ref = test::analytic_cov2d(cam, mu.cast<double>(), s.cast<double>(), q.cast<double>());
+  const Eigen::Matrix2d ref =
+      test::analytic_cov2d(cam, mu.cast<double>(), s.cast<double>(), q.cast<double>());
   EXPECT_LT((ps.cov2d.cast<double>() - ref).norm(), 1e-3 * ref.norm());
   EXPECT_LT((ps.center.cast<double>() - cam.project(mu.cast<double>())).norm(), 1e-3);
   EXPECT_LT((ps.conic.cast<double>() * ref - Eigen::Matrix2d::Identity()).norm(), 1e-3);
@@ -38,9 +40,12 @@ TEST(SplatProjection, MatchesIndependentEwa) {
 TEST(SplatProjection, InvalidAndCulled) {
   const Camera cam = test::make_camera(100, 100, 80, 50, 50);
   SplatCloud c = test::one_splat({0, 0, 3}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0});
-  test::append(c, test::one_splat({0, 0, -3}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));  // behind
-  test::append(c, test::one_splat({0, 0, 0.1f}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));  // z < 0.2
-  test::append(c, test::one_splat({30, 0, 3}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));  // off-image
+  test::append(c,
+               test::one_splat({0, 0, -3}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));  // behind
+  test::append(
+      c, test::one_splat({0, 0, 0.1f}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));  // z < 0.2
+  test::append(
+      c, test::one_splat({30, 0, 3}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));  // off-image
   test::append(c, test::one_splat({0, 0, 8}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));  // far
   test::append(c, test::one_splat({0.1f, 0, 3}, {0.05f, 0.05f, 0.05f}, {1, 0, 0, 0}, 0.9f, {1, 0, 0}));
   c.positions(5, 1) = std::nanf("");  // invalid
@@ -79,9 +84,13 @@ TEST(SplatProjection, TileBinsCoverEveryFootprint) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> u(-0.7f, 0.7f), ls(-4.5f, -2.f), op(0.02f, 0.99f);
   for (int i = 0; i < 300; ++i) {
-    SplatCloud one = test::one_splat({u(rng), u(rng), u(rng)}, {std::exp(ls(rng)), std::exp(ls(rng)), std::exp(ls(rng))},
-                                     {u(rng), u(rng), u(rng), u(rng)}, op(rng), {0.5f, 0.5f, 0.5f});
-    if (i == 0) c = one; else test::append(c, one);
+    SplatCloud one =
+        test::one_splat({u(rng), u(rng), u(rng)}, {std::exp(ls(rng)), std::exp(ls(rng)), std::exp(ls(rng))},
+                        {u(rng), u(rng), u(rng), u(rng)}, op(rng), {0.5f, 0.5f, 0.5f});
+    if (i == 0)
+      c = one;
+    else
+      test::append(c, one);
   }
   const Camera cam = make_orbit_camera({0.3, 0.2}, {.radius = 2.5, .width = 100, .height = 70});
   const SplatUploadData d = prepare_splats(c);
@@ -107,7 +116,8 @@ TEST(SplatProjection, TileBinsCoverEveryFootprint) {
         ++touched;
         const size_t t = static_cast<size_t>(y / 16) * bins.tiles_x + x / 16;
         const auto b = bins.entries.begin() + bins.offsets[t], e = bins.entries.begin() + bins.offsets[t + 1];
-        ASSERT_TRUE(std::binary_search(b, e, static_cast<uint32_t>(k))) << "splat " << k << " pixel " << x << "," << y;
+        ASSERT_TRUE(std::binary_search(b, e, static_cast<uint32_t>(k)))
+            << "splat " << k << " pixel " << x << "," << y;
       }
   }
   EXPECT_GT(touched, 1000);

@@ -167,7 +167,8 @@ FlatMesh jittered_grid(int nx, int ny, double w, double h, unsigned seed) {
   for (int y = 0; y <= ny; ++y)
     for (int x = 0; x <= nx; ++x) {
       const bool inner = x > 0 && x < nx && y > 0 && y < ny;
-      m.V.row(y * (nx + 1) + x) << (x + (inner ? u(rng) : 0.0)) * w / nx, (y + (inner ? u(rng) : 0.0)) * h / ny;
+      m.V.row(y * (nx + 1) + x) << (x + (inner ? u(rng) : 0.0)) * w / nx,
+          (y + (inner ? u(rng) : 0.0)) * h / ny;
     }
   m.F.resize(2 * nx * ny, 3);
   int t = 0;
@@ -214,8 +215,8 @@ double triangle_area_sum(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F) {
 // cotangent weights, which the two null-space properties cannot see); L and M equal the formulas.
 TEST(BbwAssembly, LaplacianAnnihilatesConstantsAndLinearFunctionsInside) {
   std::vector<std::pair<FlatMesh, double>> meshes;  // mesh and its area
-  for (unsigned seed : {1u, 2u, 3u}) meshes.emplace_back(jittered_grid(9 + seed, 7, 90.0, 50.0 + 10 * seed, seed),
-                                                          90.0 * (50.0 + 10 * seed));
+  for (unsigned seed : {1u, 2u, 3u})
+    meshes.emplace_back(jittered_grid(9 + seed, 7, 90.0, 50.0 + 10 * seed, seed), 90.0 * (50.0 + 10 * seed));
   for (const auto& [ax, ay, ang] : {std::tuple{40.0, 25.0, 10.0}, {30.0, 30.0, 0.0}, {45.0, 12.0, -35.0}}) {
     FlatMesh m = ellipse_mesh(ax, ay, ang, 8.0);
     const double area = triangle_area_sum(m.V, m.F);
@@ -269,10 +270,11 @@ TEST(BbwAssembly, BiharmonicIsSymmetricPositiveSemidefinite) {
     const double scale = Q.cwiseAbs().maxCoeff();
     EXPECT_LT((Q - ref.Q).cwiseAbs().maxCoeff(), 1e-12 * scale);
     EXPECT_LT((Q - Q.transpose()).cwiseAbs().maxCoeff(), 1e-14 * scale);
-    const Eigen::VectorXd ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(0.5 * (Q + Q.transpose())).eigenvalues();
+    const Eigen::VectorXd ev =
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(0.5 * (Q + Q.transpose())).eigenvalues();
     EXPECT_GT(ev.minCoeff(), -1e-12 * ev.maxCoeff());
     EXPECT_LT(std::abs(ev[0]), 1e-12 * ev.maxCoeff());  // the constants
-    EXPECT_GT(ev[1], 1e-9 * ev.maxCoeff());              // and nothing else (one component)
+    EXPECT_GT(ev[1], 1e-9 * ev.maxCoeff());             // and nothing else (one component)
     EXPECT_LT((Q * Eigen::VectorXd::Ones(m.V.rows())).cwiseAbs().maxCoeff(), 1e-12 * scale);
   }
   // The solver uses exactly this assembly.
@@ -492,7 +494,7 @@ TEST(Bbw, FastPathMatchesThePlainActiveSetWithHolesAndComponents) {
     std::vector<Eigen::Vector2d> pts;
   };
   const std::vector<Case> cases = {
-      {test::ring_mask(), {{200, 85}, {315, 200}, {200, 315}, {85, 200}, {280, 120}}},     // a hole
+      {test::ring_mask(), {{200, 85}, {315, 200}, {200, 315}, {85, 200}, {280, 120}}},    // a hole
       {test::two_blobs_with_specks(), {{80, 200}, {140, 200}, {290, 200}, {300, 150}}}};  // two parts
   for (const Case& c : cases) {
     const Rig rig = build_rig(c.mask, {}, OrbitParams{}, c.pts);

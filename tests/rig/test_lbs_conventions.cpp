@@ -87,12 +87,12 @@ TEST(LbsConventions, OneRotatedHandleThroughTheRigAndItsWarp) {
   const float qx[2] = {210.f, 200.f}, qy[2] = {200.f, 190.f};
   float dx[2], dy[2], jac[8];
   warp.displacement_batch(qx, qy, 2, dx, dy, jac, 2);  // jac: J00 J00 | J01 J01 | J10 J10 | J11 J11
-  EXPECT_NEAR(dx[0], -5.f, 1e-3f);  // 205 − 210
-  EXPECT_NEAR(dy[0], 7.f, 1e-3f);   // 207 − 200
-  EXPECT_NEAR(dx[1], 15.f, 1e-3f);  // 215 − 200
-  EXPECT_NEAR(dy[1], 7.f, 1e-3f);   // 197 − 190
-  EXPECT_NEAR(jac[2], -1.f, 1e-5f);  // J01 of point 0
-  EXPECT_NEAR(jac[4], 1.f, 1e-5f);   // J10 of point 0
+  EXPECT_NEAR(dx[0], -5.f, 1e-3f);                     // 205 − 210
+  EXPECT_NEAR(dy[0], 7.f, 1e-3f);                      // 207 − 200
+  EXPECT_NEAR(dx[1], 15.f, 1e-3f);                     // 215 − 200
+  EXPECT_NEAR(dy[1], 7.f, 1e-3f);                      // 197 − 190
+  EXPECT_NEAR(jac[2], -1.f, 1e-5f);                    // J01 of point 0
+  EXPECT_NEAR(jac[4], 1.f, 1e-5f);                     // J10 of point 0
 }
 
 TEST(LbsConventions, TranslationAloneAndNegativeAngle) {

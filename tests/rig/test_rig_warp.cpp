@@ -56,7 +56,8 @@ TEST(SimdLevel, FollowsTheEnvironment) {
   const SimdLevel level = simd_level();
   std::printf("vector level: %s\n", simd_level_name(level));
   if (!env)
-    GTEST_SKIP() << "optional: ANAMORPH_SIMD not set: the best level of this CPU (" << simd_level_name(level) << ")";
+    GTEST_SKIP() << "optional: ANAMORPH_SIMD not set: the best level of this CPU (" << simd_level_name(level)
+                 << ")";
   if (std::string(env) == "scalar") {
     EXPECT_EQ(level, SimdLevel::kScalar);
   } else if (std::string(env) == "avx2") {

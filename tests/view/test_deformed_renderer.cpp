@@ -48,7 +48,8 @@ TEST(DeformedRenderer, MatchesDrawingTheDeformedModel) {
   op.width = op.height = 160;
   DeformationField field;
   field.add_layer(layer(std::make_shared<SwirlWarp>(Eigen::Vector2d(80, 80), 60.0, 0.9), 0, op));
-  field.add_layer(layer(std::make_shared<BumpWarp>(Eigen::Vector2d(70, 60), 30.0, Eigen::Vector2d(12, -8)), 15, op));
+  field.add_layer(
+      layer(std::make_shared<BumpWarp>(Eigen::Vector2d(70, 60), 30.0, Eigen::Vector2d(12, -8)), 15, op));
 
   DeformedRenderer dr(*r);
   dr.set_model(model);
@@ -76,7 +77,8 @@ TEST(DeformedRenderer, MatchesDrawingTheDeformedModel) {
 TEST(DeformedRenderer, DrawWithoutModelIsAClearError) {
   ANAMORPH_REQUIRE_GL(r);
   DeformedRenderer dr(*r);
-  EXPECT_THROW(dr.draw(DeformationField{}, OrbitView{}, make_orbit_camera(OrbitView{}, OrbitParams{})), InputError);
+  EXPECT_THROW(dr.draw(DeformationField{}, OrbitView{}, make_orbit_camera(OrbitView{}, OrbitParams{})),
+               InputError);
 }
 
 }  // namespace

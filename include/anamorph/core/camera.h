@@ -37,9 +37,9 @@ struct Camera {
   int width = 0, height = 0;                        // image size, px
 
   Eigen::Matrix3d K() const;
-  Eigen::Vector3d eye() const;                                        // camera centre, world
-  Eigen::Vector3d to_camera(const Eigen::Vector3d& p_world) const;    // R p + t
-  Eigen::Vector3d to_world(const Eigen::Vector3d& p_cam) const;       // Rᵀ (p − t)
+  Eigen::Vector3d eye() const;                                      // camera centre, world
+  Eigen::Vector3d to_camera(const Eigen::Vector3d& p_world) const;  // R p + t
+  Eigen::Vector3d to_world(const Eigen::Vector3d& p_cam) const;     // Rᵀ (p − t)
   // Projects a camera-space point (z > 0) to pixels: (fx x/z + cx, fy y/z + cy).
   Eigen::Vector2d project_camera(const Eigen::Vector3d& p_cam) const;
   Eigen::Vector2d project(const Eigen::Vector3d& p_world) const;

@@ -33,8 +33,8 @@ class Warp2D {
   // jac[i], jac[jac_stride + i], jac[2·jac_stride + i], jac[3·jac_stride + i] (J00 J01 J10 J11).
   // A displacement keeps float's precision for the (small) motion rather than for the pixel position.
   // The default converts through map_batch in double, in chunks; RigWarp and GridAffineWarp override it.
-  virtual void displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy, float* jac,
-                                  size_t jac_stride) const;
+  virtual void displacement_batch(const float* qx, const float* qy, size_t n, float* dx, float* dy,
+                                  float* jac, size_t jac_stride) const;
   // The GPU capability: a warp that is exactly an AffineTriangulation (RigWarp) writes it to *out
   // (when out is non-null) and returns true; the default returns false — such a warp runs on the CPU
   // only (the field's GPU path refuses it with an error naming the layer).

@@ -4,8 +4,9 @@
 //
 // Domain: [x0, x0 + nx·cell] × [y0, y0 + ny·cell] px, (nx+1)(ny+1) grid vertices with deformed
 // positions; each cell is split along its (i,j)–(i+1,j+1) diagonal into two triangles, each with its
-// own affine map φ(q) = A q + b, so φ is continuous (up to the float table: ~1e-5 px at edges). Outside the domain φ(q) = q + (φ(q_c) − q_c) with
-// q_c the closest domain point: continuous everywhere, the identity far away if the border is fixed.
+// own affine map φ(q) = A q + b, so φ is continuous (up to the float table: ~1e-5 px at edges). Outside the
+// domain φ(q) = q + (φ(q_c) − q_c) with q_c the closest domain point: continuous everywhere, the identity far
+// away if the border is fixed.
 #pragma once
 
 #include <Eigen/Core>

@@ -59,13 +59,13 @@ class ViewTriangulation {
     std::vector<double> edge_norm;       // |e_i|
     std::vector<double> corner_det;      // det(q_{i−1}, q_i, q_{i+1}) > 0 (∝ the corner triangle's area)
   };
-  bool build_hull();  // true when every face passes strictly outside the origin
+  bool build_hull();                           // true when every face passes strictly outside the origin
   bool add_virtual(const Eigen::Vector3d& u);  // false when u coincides with a direction
   void face_weights(const Face& f, const Eigen::Vector3d& v, double* w) const;
   void distinct_weights(const Eigen::Vector3d& v, double* w) const;
 
-  size_t count_ = 0;                  // input directions
-  size_t real_count_ = 0;             // distinct directions
+  size_t count_ = 0;                   // input directions
+  size_t real_count_ = 0;              // distinct directions
   std::vector<Eigen::Vector3d> dirs_;  // distinct unit directions (canonical order), then virtual ones
   std::vector<int> group_of_;          // input index → distinct index
   std::vector<int> group_size_;        // members per distinct direction

@@ -25,9 +25,7 @@ void write_image(const std::filesystem::path& path, const Image& image);
 
 // In-memory forms of the above (for textures embedded in glTF binaries and the like).
 // `what` names the source in error messages. `extension` is ".png", ".jpg", ... as for write_image.
-Image decode_image(const uint8_t* bytes, size_t size, const std::string& what,
-                   bool keep_channels = false);
-std::vector<uint8_t> encode_image(const Image& image, std::string_view extension,
-                                  const std::string& what);
+Image decode_image(const uint8_t* bytes, size_t size, const std::string& what, bool keep_channels = false);
+std::vector<uint8_t> encode_image(const Image& image, std::string_view extension, const std::string& what);
 
 }  // namespace anamorph

@@ -9,13 +9,12 @@
 // its left side is +X.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "anamorph/model/mesh.h"
 #include "anamorph/model/model.h"

@@ -17,8 +17,8 @@ struct TriMesh {
   Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> normals;   // #V × 3 or 0 rows
   Eigen::Matrix<float, Eigen::Dynamic, 2, Eigen::RowMajor> uvs;       // #V × 2 or 0 rows (v up, as OBJ)
   Eigen::Matrix<float, Eigen::Dynamic, 4, Eigen::RowMajor> colors;    // #V × 4 RGBA in [0,1], or 0 rows
-  Image base_color_texture;        // RGBA, empty when the material has none
-  std::string base_color_path;     // where the texture came from / is written to (relative), may be ""
+  Image base_color_texture;     // RGBA, empty when the material has none
+  std::string base_color_path;  // where the texture came from / is written to (relative), may be ""
   Eigen::Vector4f base_color_factor = Eigen::Vector4f::Ones();  // material colour, multiplies texture
 
   bool empty() const { return vertices.rows() == 0; }

@@ -31,16 +31,16 @@ using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::
 
 struct SplatCloud {
   // All arrays have size() rows.
-  RowMatrix3f positions;  // μ, world units
-  RowMatrix3f log_scales; // per-axis log σ (3DGS stores log scales)
-  RowMatrix4f rotations;  // quaternion (w, x, y, z) exactly as stored: NOT necessarily unit length
+  RowMatrix3f positions;           // μ, world units
+  RowMatrix3f log_scales;          // per-axis log σ (3DGS stores log scales)
+  RowMatrix4f rotations;           // quaternion (w, x, y, z) exactly as stored: NOT necessarily unit length
   Eigen::VectorXf opacity_logits;  // logit(opacity)
-  RowMatrix3f sh_dc;      // degree-0 SH coefficient per channel (f_dc_0..2)
+  RowMatrix3f sh_dc;               // degree-0 SH coefficient per channel (f_dc_0..2)
   // Higher-order SH, coefficient-major: column 3·(k−1) + c holds coefficient k ∈ [1, (d+1)²) of
   // channel c ∈ {R, G, B}. (The Inria PLY stores f_rest channel-major; io converts.) N × 3·((d+1)²−1).
   RowMatrixXf sh_rest;
-  int sh_degree = 0;      // 0..3
-  RowMatrix3f normals;    // optional (0 rows when absent); the reference files store zeros
+  int sh_degree = 0;    // 0..3
+  RowMatrix3f normals;  // optional (0 rows when absent); the reference files store zeros
   std::vector<ExtraProperty> extras;
 
   size_t size() const { return static_cast<size_t>(positions.rows()); }
@@ -49,10 +49,10 @@ struct SplatCloud {
   void resize(size_t n, int degree, bool with_normals = false);
 
   // Derived, per splat.
-  float opacity(size_t i) const;                       // sigmoid(logit)
-  Eigen::Vector3f scale(size_t i) const;               // exp(log scale)
-  Eigen::Quaternionf unit_rotation(size_t i) const;    // normalised; identity for a zero quaternion
-  Eigen::Matrix3f covariance(size_t i) const;          // R S Sᵀ Rᵀ
+  float opacity(size_t i) const;                     // sigmoid(logit)
+  Eigen::Vector3f scale(size_t i) const;             // exp(log scale)
+  Eigen::Quaternionf unit_rotation(size_t i) const;  // normalised; identity for a zero quaternion
+  Eigen::Matrix3f covariance(size_t i) const;        // R S Sᵀ Rᵀ
   // Colour seen along unit direction d (from the camera towards the splat), SH up to sh_degree,
   // plus 0.5, clamped at 0 below (as the reference rasteriser).
   Eigen::Vector3f color(size_t i, const Eigen::Vector3f& dir) const;

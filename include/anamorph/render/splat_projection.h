@@ -23,14 +23,14 @@ constexpr float kSplatFrustumClamp = 1.3f;   // J is evaluated with x/z, y/z cla
 // Per-splat data derived once per upload. Invalid splats (any non-finite position, log scale,
 // rotation, opacity logit or SH coefficient) get NaN in cov6[6i] and extent[i] and are never drawn.
 struct SplatUploadData {
-  std::vector<float> cov6;    // 6 per splat: Σ upper triangle xx, xy, xz, yy, yz, zz (world units²)
-  std::vector<float> extent;  // per splat: largest scale σ_max (world units), bounds the footprint
-  std::vector<float> opacity; // per splat: sigmoid(logit); 0 when the attributes are invalid
+  std::vector<float> cov6;     // 6 per splat: Σ upper triangle xx, xy, xz, yy, yz, zz (world units²)
+  std::vector<float> extent;   // per splat: largest scale σ_max (world units), bounds the footprint
+  std::vector<float> opacity;  // per splat: sigmoid(logit); 0 when the attributes are invalid
   // Per splat: 1 when the opacity logit (NaN), DC or higher-order SH is non-finite. Geometry updates
   // keep these splats invalid; a splat invalid only by its geometry becomes valid again when an
   // update gives it finite geometry.
   std::vector<uint8_t> attributes_invalid;
-  size_t invalid = 0;         // number of invalid splats
+  size_t invalid = 0;  // number of invalid splats
 };
 SplatUploadData prepare_splats(const SplatCloud& splats);
 
@@ -45,7 +45,8 @@ SplatUploadData prepare_splats(const SplatCloud& splats);
 // is invalid when any of its values is non-finite or its attributes were invalid at preparation.
 // Parallel (TBB); allocates nothing when out_positions already has n rows.
 void update_splat_geometry_data(const float* positions, const float* cov6, const float* sh_rotation_wxyz,
-                                size_t n, SplatUploadData& data, RowMatrix3f& out_positions, Bounds& out_bounds);
+                                size_t n, SplatUploadData& data, RowMatrix3f& out_positions,
+                                Bounds& out_bounds);
 
 // Culls splats for one camera and returns those left, with their camera depths (unsorted).
 // A splat is kept when its data is valid, its mean's camera z lies in [max(z_min, kSplatNearZ),
@@ -55,8 +56,8 @@ struct SplatCullResult {
   std::vector<float> depths;  // camera z of ids[k]
 };
 // positions: N × 3 splat means (world), data: prepare_splats() of the same cloud.
-void cull_splats(const RowMatrix3f& positions, const SplatUploadData& data, const Camera& camera,
-                 float z_min, float z_max, SplatCullResult& out);
+void cull_splats(const RowMatrix3f& positions, const SplatUploadData& data, const Camera& camera, float z_min,
+                 float z_max, SplatCullResult& out);
 
 // Splats binned into square screen tiles for the tiled (compute) rasteriser. For each tile, the
 // entries are indices k into the sorted id array, ascending (so: back to front), of every splat whose
@@ -75,14 +76,14 @@ void bin_splats(const RowMatrix3f& positions, const SplatUploadData& data, const
 
 // The screen footprint of one splat, as drawn (reference implementation of the GPU pass).
 struct ProjectedSplat {
-  bool visible = false;       // false: culled (behind, degenerate, transparent) — other fields unset
-  Eigen::Vector2f center;     // px, image coordinates (camera.project(μ))
-  float depth = 0;            // camera z of the mean
-  Eigen::Matrix2f cov2d;      // Σ₂ including the low-pass, px²
-  Eigen::Matrix2f conic;      // Σ₂⁻¹
-  float opacity = 0;          // sigmoid(logit)
-  Eigen::Vector3f color;      // SH colour along (μ − eye)/|μ − eye| (or Rᵀ of it), + 0.5, ≥ 0
-  int radius = 0;             // ceil(3·sqrt(λmax(Σ₂))), px, as the reference
+  bool visible = false;          // false: culled (behind, degenerate, transparent) — other fields unset
+  Eigen::Vector2f center;        // px, image coordinates (camera.project(μ))
+  float depth = 0;               // camera z of the mean
+  Eigen::Matrix2f cov2d;         // Σ₂ including the low-pass, px²
+  Eigen::Matrix2f conic;         // Σ₂⁻¹
+  float opacity = 0;             // sigmoid(logit)
+  Eigen::Vector3f color;         // SH colour along (μ − eye)/|μ − eye| (or Rᵀ of it), + 0.5, ≥ 0
+  int radius = 0;                // ceil(3·sqrt(λmax(Σ₂))), px, as the reference
   Eigen::Vector2f axis0, axis1;  // half-axes of the drawn rectangle (px): ±axis0 ± axis1 around center
 };
 ProjectedSplat project_splat(const SplatCloud& splats, size_t i, const Camera& camera);
