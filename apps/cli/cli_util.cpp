@@ -88,6 +88,15 @@ Eigen::Vector3d parse_target(const std::string& text, const std::string& option)
   return {v[0], v[1], v[2]};
 }
 
+void add_field_options(CLI::App& cmd, std::string& blend, std::string& field, const std::string& field_when) {
+  cmd.add_option("--field", field,
+                 field_when + "Where the field runs: auto (GPU on hardware GL, CPU on software GL), cpu, gpu")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "cpu", "gpu"}));
+  cmd.add_option("--blend", blend, "Override the project's blend mode")
+      ->check(CLI::IsMember({"composition", "vdg"}));
+}
+
 void add_camera_options(CLI::App& cmd, CameraArgs& a, const std::string& whose) {
   cmd.add_option(
       "--target", a.target,

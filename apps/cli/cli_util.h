@@ -50,6 +50,11 @@ struct CameraArgs {
 void add_camera_options(CLI::App& cmd, CameraArgs& args, const std::string& whose = "camera");
 OrbitParams camera_params(const Model& model, const CameraArgs& args, int width, int height);
 
+// --blend composition|vdg (override the project's blend mode) and --field auto|cpu|gpu (where the
+// field runs) of the commands that draw a project (render -p, turntable, shot): one registration.
+void add_field_options(CLI::App& cmd, std::string& blend, std::string& field,
+                       const std::string& field_when = "");
+
 // The options of every command that reads models (one place, added to each subcommand by main):
 // --keep-invalid (SplatReadOptions::keep_invalid). add_model_read_options registers them on cmd.
 void add_model_read_options(CLI::App& cmd);

@@ -112,12 +112,7 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("-o,--output", a->out, "Output image (.png, .jpg)")->required();
   cmd->add_option("--mask", a->mask, "Also write the coverage mask (alpha) to this image");
   cmd->add_option("-p,--project", a->project, "Render the model as deformed by this project's layers");
-  cmd->add_option("--field", a->field,
-                  "With -p, where the field runs: auto (GPU on hardware GL, CPU on software GL), cpu, gpu")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"auto", "cpu", "gpu"}));
-  cmd->add_option("--blend", a->blend, "Override the project's blend mode")
-      ->check(CLI::IsMember({"composition", "vdg"}));
+  add_field_options(*cmd, a->blend, a->field, "With -p: ");
   cmd->add_option("--up", a->up,
                   "The model file's up axis: +y (default), -y (scenes from COLMAP poses), +z; "
                   "with -p the project's own");

@@ -150,12 +150,7 @@ void add_shot_command(CLI::App& app) {
                   "(default: the path's; glTF: 24)");
   cmd->add_flag("--side-by-side", a->side_by_side, "Show the undeformed model on the left");
   cmd->add_option("--background", a->background, "Background R,G,B (0..1 or 0..255)")->capture_default_str();
-  cmd->add_option("--blend", a->blend, "Override the project's blend mode")
-      ->check(CLI::IsMember({"composition", "vdg"}));
-  cmd->add_option("--field", a->field,
-                  "Where the field runs: auto (GPU on hardware GL, CPU on software GL), cpu, gpu")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"auto", "cpu", "gpu"}));
+  add_field_options(*cmd, a->blend, a->field);
   cmd->add_option("--up", a->up, "The path's and model's up axis (default and only: the project's)");
   cmd->add_option("--bake", a->bake, "Also write the model as deformed for each frame to DIR/frame_NNNN.EXT");
   cmd->add_option(

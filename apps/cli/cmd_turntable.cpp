@@ -31,12 +31,7 @@ void add_turntable_command(CLI::App& app) {
   cmd->add_option("--size", a->size, "Frame size WxH, px (per model)")->capture_default_str();
   add_camera_options(*cmd, a->camera);
   cmd->add_option("--fps", a->options.fps, "Frames per second of the video")->capture_default_str();
-  cmd->add_option("--blend", a->blend, "Override the project's blend mode")
-      ->check(CLI::IsMember({"composition", "vdg"}));
-  cmd->add_option("--field", a->field,
-                  "Where the field runs: auto (GPU on hardware GL, CPU on software GL), cpu, gpu")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"auto", "cpu", "gpu"}));
+  add_field_options(*cmd, a->blend, a->field);
   cmd->callback([a] {
     if (a->out.empty() && a->bake_glb.empty())
       throw InputError("turntable needs -o OUT and/or --bake-glb OUT.glb");

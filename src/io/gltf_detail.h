@@ -2,10 +2,17 @@
 #pragma once
 
 #include <cmath>
+#include <filesystem>
+#include <vector>
 
 #include "anamorph/model/mesh.h"
 
 namespace anamorph::io_detail {
+
+// What every mesh writer checks before it writes (mesh_io.cpp): at least one mesh, each with
+// triangles, finite vertices, face indices in range, per-vertex attributes of the vertex count and a
+// consistent texture. InputError naming the file and the mesh.
+void check_meshes_for_writing(const std::filesystem::path& path, const std::vector<TriMesh>& meshes);
 
 // glTF stores vertex colours (COLOR_0) and the base-colour factor in linear RGB; TriMesh colours are
 // display (sRGB) values, as OBJ's, PLY's and OFF's are and as the renderer draws them. Converted on

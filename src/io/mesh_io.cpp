@@ -350,27 +350,6 @@ std::vector<TriMesh> read_meshes(const fs::path& path) {
 
 namespace {
 
-void validate_for_writing(const fs::path& path, const std::vector<TriMesh>& meshes) {
-  if (meshes.empty()) throw InputError("cannot write " + quoted(path) + ": no meshes given");
-  for (size_t i = 0; i < meshes.size(); ++i) {
-    const TriMesh& m = meshes[i];
-    const std::string who =
-        "cannot write " + quoted(path) + ": mesh " + std::to_string(i) + " ('" + m.name + "') ";
-    const Eigen::Index nv = m.vertices.rows();
-    if (nv == 0 || m.faces.rows() == 0) throw InputError(who + "has no triangles");
-    if (!m.vertices.allFinite()) throw InputError(who + "has non-finite vertex coordinates");
-    if (m.faces.minCoeff() < 0 || m.faces.maxCoeff() >= nv)
-      throw InputError(who + "has a face index outside [0, " + std::to_string(nv) + ")");
-    if ((m.normals.rows() != 0 && m.normals.rows() != nv) || (m.uvs.rows() != 0 && m.uvs.rows() != nv) ||
-        (m.colors.rows() != 0 && m.colors.rows() != nv))
-      throw InputError(who + "has normals/uvs/colors whose row count differs from its " + std::to_string(nv) +
-                       " vertices");
-    const Image& tex = m.base_color_texture;
-    if (!tex.empty() && tex.data.size() != static_cast<size_t>(tex.width) * tex.height * tex.channels)
-      throw InputError(who + "has an inconsistent texture image");
-  }
-}
-
 // Where each mesh's texture goes: "" for none, else a file name (sibling files) or "*k" (embedded).
 struct TexturePlan {
   std::vector<std::string> ref;                                     // per mesh
@@ -569,7 +548,7 @@ void write_meshes(const fs::path& path, const std::vector<TriMesh>& meshes) {
   if (ext != ".obj" && ext != ".ply" && ext != ".off" && ext != ".gltf" && ext != ".glb")
     throw FormatError("cannot write " + quoted(path) + ": unknown mesh extension '" + ext +
                       "' (supported: .obj, .ply, .off, .gltf, .glb)");
-  validate_for_writing(path, meshes);
+  io_detail::check_meshes_for_writing(path, meshes);
   if (ext == ".off") {
     write_file_atomically(path, off_text(meshes));
     return;
@@ -585,5 +564,30 @@ void write_meshes(const fs::path& path, const std::vector<TriMesh>& meshes) {
     export_with_siblings(path, *scene, ext == ".obj" ? "obj" : "gltf2", plan);
   }
 }
+
+namespace io_detail {
+
+void check_meshes_for_writing(const fs::path& path, const std::vector<TriMesh>& meshes) {
+  if (meshes.empty()) throw InputError("cannot write " + quoted(path) + ": no meshes given");
+  for (size_t i = 0; i < meshes.size(); ++i) {
+    const TriMesh& m = meshes[i];
+    const std::string who =
+        "cannot write " + quoted(path) + ": mesh " + std::to_string(i) + " ('" + m.name + "') ";
+    const Eigen::Index nv = m.vertices.rows();
+    if (nv == 0 || m.faces.rows() == 0) throw InputError(who + "has no triangles");
+    if (!m.vertices.allFinite()) throw InputError(who + "has non-finite vertex coordinates");
+    if (m.faces.minCoeff() < 0 || m.faces.maxCoeff() >= nv)
+      throw InputError(who + "has a face index outside [0, " + std::to_string(nv) + ")");
+    if ((m.normals.rows() != 0 && m.normals.rows() != nv) || (m.uvs.rows() != 0 && m.uvs.rows() != nv) ||
+        (m.colors.rows() != 0 && m.colors.rows() != nv))
+      throw InputError(who + "has normals/uvs/colors whose row count differs from its " + std::to_string(nv) +
+                       " vertices");
+    const Image& tex = m.base_color_texture;
+    if (!tex.empty() && tex.data.size() != static_cast<size_t>(tex.width) * tex.height * tex.channels)
+      throw InputError(who + "has an inconsistent texture image");
+  }
+}
+
+}  // namespace io_detail
 
 }  // namespace anamorph

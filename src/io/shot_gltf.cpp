@@ -98,26 +98,14 @@ std::pair<json, json> bounds3(const float* xyz, size_t count, bool with_zero) {
   return {vec(lo, 3), vec(hi, 3)};
 }
 
+// The mesh writers' checks, and finite normals, UVs and colours (they go into morph targets' deltas).
 void check_rest(const fs::path& path, const std::vector<TriMesh>& rest) {
-  if (rest.empty()) throw InputError("cannot write " + quoted(path) + ": no meshes given");
+  io_detail::check_meshes_for_writing(path, rest);
   for (size_t i = 0; i < rest.size(); ++i) {
     const TriMesh& m = rest[i];
-    const std::string who =
-        "cannot write " + quoted(path) + ": mesh " + std::to_string(i) + " ('" + m.name + "') ";
-    const Eigen::Index nv = m.vertices.rows();
-    if (nv == 0 || m.faces.rows() == 0) throw InputError(who + "has no triangles");
-    if (!m.vertices.allFinite()) throw InputError(who + "has non-finite vertex coordinates");
-    if (m.faces.minCoeff() < 0 || m.faces.maxCoeff() >= nv)
-      throw InputError(who + "has a face index outside [0, " + std::to_string(nv) + ")");
-    if ((m.normals.rows() != 0 && m.normals.rows() != nv) || (m.uvs.rows() != 0 && m.uvs.rows() != nv) ||
-        (m.colors.rows() != 0 && m.colors.rows() != nv))
-      throw InputError(who + "has normals/uvs/colors whose row count differs from its " + std::to_string(nv) +
-                       " vertices");
     if (!m.normals.allFinite() || !m.uvs.allFinite() || !m.colors.allFinite())
-      throw InputError(who + "has non-finite normals, UVs or colours");
-    const Image& tex = m.base_color_texture;
-    if (!tex.empty() && tex.data.size() != static_cast<size_t>(tex.width) * tex.height * tex.channels)
-      throw InputError(who + "has an inconsistent texture image");
+      throw InputError("cannot write " + quoted(path) + ": mesh " + std::to_string(i) + " ('" + m.name +
+                       "') has non-finite normals, UVs or colours");
   }
 }
 

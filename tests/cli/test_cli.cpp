@@ -17,6 +17,7 @@
 #include "anamorph/project/project.h"
 #include "anamorph/rig/rig_io.h"
 #include "cli_run.h"
+#include "demo_edit.h"
 
 namespace fs = std::filesystem;
 using namespace anamorph;
@@ -150,16 +151,7 @@ TEST_F(Cli, ProjectPipelineNewEditRenderBakeTurntable) {
   const OrbitView front{0.0, 0.0};
   const Camera cam = make_orbit_camera(front, params);
   const Eigen::Vector2d ear = cam.project(demo_feature_point("left_ear_tip").position.cast<double>() * 0.97);
-  {
-    // The other parts are pinned (no translation) so that the edit stays local.
-    std::ofstream s(path("h.json"));
-    s << "{\"handles\": [{\"at\": [" << ear.x() << ", " << ear.y() << "], \"translate\": [20, 0]}";
-    for (const char* pin : {"belly", "right_ear_tip", "left_foot", "right_foot", "chin"}) {
-      const Eigen::Vector2d at = cam.project(demo_feature_point(pin).position.cast<double>());
-      s << ", {\"at\": [" << at.x() << ", " << at.y() << "]}";
-    }
-    s << "]}";
-  }
+  cli_test::write_ear_pull_handles(path("h.json"));  // the other parts pinned: the edit stays local
   RunResult r =
       run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 20,20 --name ear --handles " +
           path("h.json"));

@@ -22,6 +22,7 @@
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
 #include "cli_run.h"
+#include "demo_edit.h"
 
 namespace fs = std::filesystem;
 using cli_test::run;
@@ -73,20 +74,7 @@ class CliGltf : public cli_test::CliTest {
   // pipeline test's edit). False (the test skips) without headless GL.
   bool make_project(const std::string& proj) {
     EXPECT_EQ(run("new demo-mesh -o " + proj).code, 0);
-    const Model bun = make_demo_model(false);
-    const OrbitParams params = frame_model(bun, {.width = 200, .height = 200});
-    const Camera cam = make_orbit_camera({0.0, 0.0}, params);
-    const Eigen::Vector2d ear =
-        cam.project(demo_feature_point("left_ear_tip").position.cast<double>() * 0.97);
-    {
-      std::ofstream s(path("h.json"));
-      s << "{\"handles\": [{\"at\": [" << ear.x() << ", " << ear.y() << "], \"translate\": [20, 0]}";
-      for (const char* pin : {"belly", "right_ear_tip", "left_foot", "right_foot", "chin"}) {
-        const Eigen::Vector2d at = cam.project(demo_feature_point(pin).position.cast<double>());
-        s << ", {\"at\": [" << at.x() << ", " << at.y() << "]}";
-      }
-      s << "]}";
-    }
+    cli_test::write_ear_pull_handles(path("h.json"));
     const RunResult r = run(
         "edit " + proj + " --add-layer --view 0,0 --size 200x200 --width 20,20 --handles " + path("h.json"));
     if (no_gl(r)) {

@@ -30,7 +30,7 @@ import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node
 import path from "node:path";
 import { pathToFileURL } from "node:url";
 import { readPng } from "./png.mjs";
-import { BG, IOU_TOL, MAD_TOL, checker, cliRunner, compare, fmt, launchChromium, openPage as open, parseArgs, playwright, serve, skipper } from "./web_util.mjs";
+import { BG, IOU_TOL, MAD_TOL, checker, cliRunner, compare, fmt, openPage as open, parseArgs, playwright, runBrowserTest, serve, skipper } from "./web_util.mjs";
 
 const WEIGHT_TOL = 1e-9;  // JS vs C++ layer weights (both double precision, the same formulas)
 const MESH_XOR_TOL = 0.01;  // mesh silhouettes: |A xor B| / |A or B|, edge pixels only (measured ≤ 0.001)
@@ -88,16 +88,6 @@ async function shot(page, file, view, original) {
   }, [view, original]);
   await page.locator("canvas").screenshot({ path: file });
   return readPng(file);
-}
-
-async function main() {
-  // Chromium first: where it cannot start, the test skips before any work.
-  const browser = await launchChromium(chromium, skip);
-  try {
-    await run(browser);
-  } finally {
-    await browser.close();
-  }
 }
 
 async function run(browser) {
@@ -337,14 +327,7 @@ async function run(browser) {
   } finally {
     server.close();
   }
-  if (failures.length) {
-    console.log(`web_export: ${failures.length} check(s) failed`);
-    process.exit(1);
-  }
-  console.log("web_export: all checks passed");
 }
 
-main().catch((e) => {
-  console.error(`web_export: error: ${e.stack || e}`);
-  process.exit(1);
-});
+// Chromium first: where it cannot start, the test skips before any work.
+runBrowserTest("web_export", chromium, skip, failures, run);

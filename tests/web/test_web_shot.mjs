@@ -11,7 +11,7 @@
 import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import path from "node:path";
 import { readPng } from "./png.mjs";
-import { BG, IOU_TOL, MAD_TOL, checker, cliRunner, compare, fmt, launchChromium, openPage, parseArgs, playwright, serve, skipper } from "./web_util.mjs";
+import { BG, IOU_TOL, MAD_TOL, checker, cliRunner, compare, fmt, openPage, parseArgs, playwright, runBrowserTest, serve, skipper } from "./web_util.mjs";
 
 const SIZE = 400;
 
@@ -102,21 +102,4 @@ async function run(browser) {
   }
 }
 
-async function main() {
-  const browser = await launchChromium(chromium, skip);
-  try {
-    await run(browser);
-  } finally {
-    await browser.close();
-  }
-  if (failures.length) {
-    console.log(`web_shot: ${failures.length} check(s) failed`);
-    process.exit(1);
-  }
-  console.log("web_shot: all checks passed");
-}
-
-main().catch((e) => {
-  console.error(`web_shot: error: ${e.stack || e}`);
-  process.exit(1);
-});
+runBrowserTest("web_shot", chromium, skip, failures, run);

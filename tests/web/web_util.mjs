@@ -122,3 +122,25 @@ export async function openPage(browser, url, size) {
   if (err) throw new Error(`${url}: ${err}\n${logs.join("\n")}`);
   return page;
 }
+
+// Runs a browser test: Chromium up (or the skip), run(browser), Chromium down, then the verdict from
+// failures (checker()'s) or an uncaught error, as the process's exit code.
+export function runBrowserTest(name, chromium, skip, failures, run) {
+  const main = async () => {
+    const browser = await launchChromium(chromium, skip);
+    try {
+      await run(browser);
+    } finally {
+      await browser.close();
+    }
+    if (failures.length) {
+      console.log(`${name}: ${failures.length} check(s) failed`);
+      process.exit(1);
+    }
+    console.log(`${name}: all checks passed`);
+  };
+  main().catch((e) => {
+    console.error(`${name}: error: ${e.stack || e}`);
+    process.exit(1);
+  });
+}
