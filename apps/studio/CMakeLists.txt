@@ -6,6 +6,7 @@ add_executable(anamorph-studio
   app.cpp
   views.cpp
   panels.cpp
+  file_dialog.cpp
   script_runner.cpp)
 target_link_libraries(anamorph-studio PRIVATE
   anamorph::studio_doc anamorph::project anamorph::render anamorph::view anamorph::io anamorph::rig anamorph::version

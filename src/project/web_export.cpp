@@ -218,7 +218,7 @@ json shot_json(const WebShot& shot) {
   for (const ShotFrame& f : shot.frames) {
     const Eigen::Vector3d eye = f.camera.eye();
     const Eigen::Quaterniond q(Eigen::Matrix3d(f.camera.R.transpose() * flip));
-    const double fov_deg = rad_to_deg(2.0 * std::atan((f.camera.height / 2.0) / f.camera.fy));
+    const double fov_deg = rad_to_deg(f.pose.fov_y);
     frames.push_back({{"n", f.number},
                       {"t", f.t},
                       {"eye", {eye.x(), eye.y(), eye.z()}},
