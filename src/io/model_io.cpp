@@ -17,6 +17,7 @@
 #include "file_probe.h"
 #include "mesh_file_checks.h"
 #include "mesh_ply.h"
+#include "splat_gltf.h"
 #include "splat_internal.h"
 
 namespace anamorph {
@@ -26,8 +27,11 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kReadable =
-    "splats: .ply (3DGS / compressed), .splat, .spz; meshes: .obj, .ply, .off, .gltf, .glb";
-constexpr const char* kWritable = "splats: .ply, .splat, .spz; meshes: .obj, .ply, .off, .gltf, .glb";
+    "splats: .ply (3DGS / compressed), .splat, .spz, .glb/.gltf (KHR_gaussian_splatting); meshes: .obj, "
+    ".ply, "
+    ".off, .gltf, .glb";
+constexpr const char* kWritable =
+    "splats: .ply, .splat, .spz, .glb/.gltf (KHR_gaussian_splatting); meshes: .obj, .ply, .off, .gltf, .glb";
 
 std::string lower_extension(const fs::path& p) {
   std::string ext = p.extension().string();
@@ -39,7 +43,7 @@ bool is_mesh_extension(const std::string& ext) {
   return ext == ".obj" || ext == ".off" || ext == ".gltf" || ext == ".glb";
 }
 
-enum class Kind { kSplats, kMeshes };
+enum class Kind { kSplats, kMeshes, kBoth };
 
 Kind classify(const io_detail::FileProbe& probe, const std::string& ext) {
   if (ext == ".splat" || ext == ".spz") return Kind::kSplats;
@@ -47,6 +51,10 @@ Kind classify(const io_detail::FileProbe& probe, const std::string& ext) {
     if (splat_detail::is_splat_ply_header_for_routing(*probe.ply)) return Kind::kSplats;
     mesh_detail::check_mesh_ply_header(*probe.ply, probe.path);
     return Kind::kMeshes;
+  }
+  if (ext == ".gltf" || ext == ".glb") {  // KHR_gaussian_splatting primitives → the splat reader
+    const splat_detail::GltfContent g = splat_detail::probe_gltf(probe.path);
+    if (g.splats) return g.meshes ? Kind::kBoth : Kind::kSplats;
   }
   if (ext == ".ply" || is_mesh_extension(ext)) return Kind::kMeshes;  // the mesh reader says why not
   // Unknown extension: a splat file may still be recognised by its content.
@@ -72,14 +80,20 @@ Model load_model(const fs::path& path, const SplatReadOptions& splat_options, Mo
   ModelReadInfo& out = info ? *info : local;
   out = ModelReadInfo{};
   Model model;
-  if (classify(probe, lower_extension(path)) == Kind::kSplats) {
+  const Kind kind = classify(probe, lower_extension(path));
+  if (kind != Kind::kMeshes) {
     SplatReadInfo si;
     model.splats = splat_detail::read_splats_probed(probe, &si, splat_options);
     out.splats = true;
     out.splat_format = si.format;
     out.warnings = std::move(si.warnings);
     out.defects = si.defects;
-  } else {
+  }
+  if (kind == Kind::kBoth) {  // a glTF with splats and meshes: the meshes share the splats' frame
+    model.meshes = mesh_detail::read_meshes_probed(probe, &out.warnings);
+    splat_detail::turn_meshes_half_z(model.meshes);
+    out.mesh_format = lower_extension(path).substr(1);
+  } else if (kind == Kind::kMeshes) {
     model.meshes = mesh_detail::read_meshes_probed(probe, &out.warnings);
     out.mesh_format = probe.ply ? "ply" : lower_extension(path).substr(1);
   }
@@ -97,10 +111,12 @@ void save_model(const fs::path& path, const Model& model) {
   for (const TriMesh& m : model.meshes)
     if (!m.empty()) meshes.push_back(m);
   const bool splats = model.has_splats(), has_meshes = !meshes.empty();
+  if (splats && (ext == ".glb" || ext == ".gltf"))
+    return splat_detail::write_gltf(path, model.splats, meshes);
   if (splats && has_meshes)
     throw InputError(where + "the model holds both splats (" + std::to_string(model.splats.size()) +
                      ") and meshes (" + std::to_string(meshes.size()) +
-                     "); a file holds one kind: save them to separate files");
+                     "); only .glb/.gltf hold both: save them to one, or to separate files");
   if (ext == ".ply") {
     if (splats)
       write_splats_ply(path, model.splats);
@@ -121,7 +137,7 @@ void save_model(const fs::path& path, const Model& model) {
   }
   if (splats)
     throw InputError(where + ext + " is a mesh format but the model holds Gaussian splats (" +
-                     std::to_string(model.splats.size()) + "); use .ply, .splat or .spz");
+                     std::to_string(model.splats.size()) + "); use .ply, .splat, .spz, .glb or .gltf");
   write_meshes(path, meshes);
 }
 

@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "anamorph/core/error.h"
+#include "splat_gltf.h"
 #include "splat_internal.h"
 
 namespace anamorph {
@@ -91,9 +92,10 @@ SplatFormat detect(const FileProbe& p) {
     return splat_detail::is_compressed_ply_header(*p.ply) ? SplatFormat::kCompressedPly : SplatFormat::kPly;
   const auto* d = reinterpret_cast<const uint8_t*>(p.head.data());
   const size_t n = p.head.size();
-  if (n >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;    // gzip: SPZ v1–3
-  if (n >= 4 && std::memcmp(d, "NGSP", 4) == 0) return SplatFormat::kSpz;  // SPZ v4 / raw
-  if (has_extension(p.path, ".splat")) return SplatFormat::kSplat;         // headerless: trust the name
+  if (n >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;          // gzip: SPZ v1–3
+  if (n >= 4 && std::memcmp(d, "NGSP", 4) == 0) return SplatFormat::kSpz;        // SPZ v4 / raw
+  if (splat_detail::looks_like_gltf(p.path, p.head)) return SplatFormat::kGltf;  // GLB magic / .gltf JSON
+  if (has_extension(p.path, ".splat")) return SplatFormat::kSplat;               // headerless: trust the name
   throw FormatError("splat file '" + p.path.string() +
                     "': unknown format (not PLY, not gzip/NGSP SPZ, and no .splat extension)");
 }
@@ -110,6 +112,8 @@ const char* splat_format_name(SplatFormat format) {
       return "splat";
     case SplatFormat::kSpz:
       return "spz";
+    case SplatFormat::kGltf:
+      return "gltf";
   }
   return "unknown";
 }
@@ -167,12 +171,19 @@ SplatCloud read_splats_probed(const FileProbe& probe, SplatReadInfo* info, const
     case SplatFormat::kSpz:
       cloud = read_spz(path, bytes, out);
       break;
+    case SplatFormat::kGltf:
+      cloud = read_gltf(path, bytes, out);
+      break;
   }
   apply_value_rules(cloud, out, options);
   return cloud;
 }
 
 }  // namespace splat_detail
+
+void write_splats_gltf(const std::filesystem::path& path, const SplatCloud& cloud) {
+  splat_detail::write_gltf(path, cloud, {});
+}
 
 SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info,
                        const SplatReadOptions& options) {

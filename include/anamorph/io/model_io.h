@@ -2,7 +2,8 @@
 // bytes, PLY header) and, for writing, from its extension. Everything a file holds that the Model
 // has a place for is kept.
 //
-//   splats: .ply (Inria 3DGS layout; PlayCanvas compressed.ply read-only), .splat, .spz (version 3)
+//   splats: .ply (Inria 3DGS layout; PlayCanvas compressed.ply read-only), .splat, .spz (version 3),
+//           .glb / .gltf with KHR_gaussian_splatting (meshes in the same file too)
 //   meshes: .obj (+ .mtl + textures), .ply (faces), .off, .gltf, .glb
 #pragma once
 

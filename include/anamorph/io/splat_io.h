@@ -5,6 +5,7 @@
 //  - antimatter15 .splat (32 bytes per splat: pos f32×3, scale f32×3, RGBA u8×4, quat u8×4): read/write.
 //  - PlayCanvas / SuperSplat compressed.ply (chunk + packed vertex elements): read.
 //  - Niantic .spz, versions 2–4 (gzip for ≤3, ZSTD streams for 4): read; write (version 3 by default).
+//  - glTF 2.0 (.glb / .gltf) with KHR_gaussian_splatting, as splat-transform writes it: read; write.
 #pragma once
 
 #include <cstddef>
@@ -18,7 +19,7 @@
 
 namespace anamorph {
 
-enum class SplatFormat { kPly, kCompressedPly, kSplat, kSpz };
+enum class SplatFormat { kPly, kCompressedPly, kSplat, kSpz, kGltf };
 
 enum class PlyEncoding { kBinaryLittleEndian, kBinaryBigEndian, kAscii };
 
@@ -68,6 +69,10 @@ void write_splats_ply(const std::filesystem::path& path, const SplatCloud& cloud
                       const PlyWriteOptions& options = {});
 // Writes antimatter15 .splat, atomically (lossy: colour to 8 bits, SH degree > 0 dropped).
 void write_splats_dotsplat(const std::filesystem::path& path, const SplatCloud& cloud);
+// Writes a .glb (or a self-contained .gltf) with one KHR_gaussian_splatting point primitive, atomically,
+// in splat-transform's frame (the PLY convention turned half a turn about Z; read_splats turns it back).
+// Float attributes read back bit-exactly; extras are not stored. See docs/formats.md.
+void write_splats_gltf(const std::filesystem::path& path, const SplatCloud& cloud);
 
 struct SpzWriteOptions {
   // 3 (default): gzip, "smallest three" rotations: what web viewers read (Spark 2.1 reads 1–3 only).
