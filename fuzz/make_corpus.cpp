@@ -334,6 +334,9 @@ void make(const fs::path& root, const fs::path& shared) {
   demo.splat_count = 24;
   demo.sh_degree = 0;
   write_splats_dotsplat(dir("splat_dotsplat") / "gen-24.splat", make_demo_splats(demo));
+  demo.splat_count = 6;
+  demo.sh_degree = 1;
+  write_splats_gltf(dir("splat_gltf") / "gen-sh1.glb", make_demo_splats(demo));
 
   write_bytes(dir("splat_spz") / "gen-v2.spz", spz_gzip(12, 2, 1));
   write_bytes(dir("splat_spz") / "gen-v3.spz", spz_gzip(12, 3, 0));
