@@ -126,7 +126,8 @@ TEST_F(ModelIo, SaveAndLoadEveryWritableFormat) {
 
 TEST_F(ModelIo, MismatchesAreInputErrors) {
   const Model splats = demo_splats(), mesh = demo_mesh();
-  for (const char* ext : {".obj", ".off", ".gltf", ".glb"}) {
+  // (.gltf / .glb hold splats too: KHR_gaussian_splatting, tests/io/test_splat_gltf.cpp.)
+  for (const char* ext : {".obj", ".off"}) {
     const std::string msg =
         message_of<InputError>([&] { save_model(dir_ / (std::string("x") + ext), splats); });
     EXPECT_TRUE(contains(msg, "splats") && contains(msg, ".ply")) << ext << ": " << msg;
