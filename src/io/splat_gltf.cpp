@@ -39,7 +39,7 @@
 namespace anamorph::splat_detail {
 
 namespace fs = std::filesystem;
-using json = nlohmann::json;
+using nlohmann::json;
 
 static_assert(std::endian::native == std::endian::little, "the glTF reader assumes a little-endian host");
 
@@ -77,7 +77,7 @@ std::string shown(const fs::path& p) { return "'" + p.string() + "'"; }
 }
 
 // The JSON and the GLB binary chunk (empty for .gltf).
-struct Container {
+struct Container {  // NOLINT(bugprone-exception-escape): nlohmann::json's constructors
   json doc;
   std::string_view bin;
   bool glb = false;

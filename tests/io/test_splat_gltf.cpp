@@ -19,7 +19,7 @@
 namespace anamorph {
 namespace {
 
-using json = nlohmann::json;
+using nlohmann::json;
 using test::TempDir;
 
 // The Khronos validator on `file`, with exactly the issues it raises for not knowing the extension left
