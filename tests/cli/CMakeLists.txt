@@ -27,6 +27,12 @@ if(TARGET anamorph)
     ANAMORPH_NODE="${ANAMORPH_NODE_PATH}" ANAMORPH_BLENDER="${ANAMORPH_BLENDER_PATH}")
   add_dependencies(test_cli_gltf anamorph)
 endif()
+# glTF splats (KHR_gaussian_splatting) through convert, info and bake.
+if(TARGET anamorph)
+  anamorph_test(cli_splat_gltf SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_splat_gltf.cpp DEPS anamorph::io)
+  target_compile_definitions(test_cli_splat_gltf PRIVATE ANAMORPH_CLI="$<TARGET_FILE:anamorph>")
+  add_dependencies(test_cli_splat_gltf anamorph)
+endif()
 # `anamorph shot` (camera paths): its own binary, so the shot tests run alone.
 if(TARGET anamorph)
   anamorph_test(cli_shot SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_shot.cpp DEPS anamorph::io anamorph::project nlohmann_json::nlohmann_json)
