@@ -62,6 +62,8 @@ Kind classify(const io_detail::FileProbe& probe, const std::string& ext) {
   const size_t n = probe.head.size();
   if ((n >= 2 && d[0] == 0x1f && d[1] == 0x8b) || (n >= 4 && std::memcmp(d, "NGSP", 4) == 0))
     return Kind::kSplats;
+  if (n >= 4 && std::memcmp(d, "glTF", 4) == 0 && splat_detail::probe_gltf(probe.path).splats)
+    return Kind::kSplats;  // a GLB of splats under another name (meshes need .glb / .gltf: assimp)
   throw FormatError("cannot load '" + probe.path.string() + "': unknown model format (extension '" + ext +
                     "'); supported: " + kReadable);
 }

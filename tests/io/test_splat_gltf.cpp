@@ -81,6 +81,14 @@ TEST(SplatGltf, RoundTripIsBitExact) {
   }
 }
 
+TEST(SplatGltf, GlbUnderAnotherNameIsFoundByItsContent) {
+  TempDir dir;
+  const SplatCloud c = test::make_cloud(20, 1, false, 2);
+  write_splats_gltf(dir / "s.glb", c);
+  std::filesystem::rename(dir / "s.glb", dir / "s.bin");
+  test::expect_same_cloud(c, load_model(dir / "s.bin", {.keep_invalid = true}).splats);
+}
+
 TEST(SplatGltf, PlyThroughGlbIsByteIdentical) {
   const auto src = test::shared_splats() / "donut_fused.ply";
   if (!std::filesystem::exists(src)) GTEST_SKIP() << "shared data absent: " << src;
