@@ -17,7 +17,7 @@ void add_convert_command(CLI::App& app) {
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand(
       "convert",
-      "Convert a model: splats .ply/.splat/.spz/compressed.ply -> .ply/.splat/.spz; meshes "
+      "Convert a model: splats .ply/.splat/.spz/compressed.ply/.sog/meta.json -> .ply/.splat/.spz/.sog/meta.json; meshes "
       ".obj/.ply/.off/.gltf/.glb -> .obj/.ply/.off/.gltf/.glb");
   cmd->add_option("IN", a->in, "Input model file, or demo / demo-mesh")->required();
   cmd->add_option("OUT", a->out, "Output file; its extension chooses the format")->required();

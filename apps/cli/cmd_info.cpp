@@ -22,6 +22,8 @@ const char* format_name(SplatFormat f) {
       return "antimatter15 .splat";
     case SplatFormat::kSpz:
       return "Niantic SPZ";
+    case SplatFormat::kSog:
+      return "PlayCanvas SOG";
   }
   return "?";
 }

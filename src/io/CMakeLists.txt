@@ -8,4 +8,5 @@ anamorph_module(io
   SOURCES ${IO_SOURCES}
   PUBLIC_DEPS anamorph::model
   PRIVATE_DEPS ZLIB::ZLIB zstd::libzstd_shared assimp::assimp opencv::core opencv::imgproc opencv::imgcodecs opencv::videoio GIF::GIF TBB::tbb
+               PkgConfig::WEBP PkgConfig::LIBZIP
                nlohmann_json::nlohmann_json)

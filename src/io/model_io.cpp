@@ -26,8 +26,9 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kReadable =
-    "splats: .ply (3DGS / compressed), .splat, .spz; meshes: .obj, .ply, .off, .gltf, .glb";
-constexpr const char* kWritable = "splats: .ply, .splat, .spz; meshes: .obj, .ply, .off, .gltf, .glb";
+    "splats: .ply (3DGS / compressed), .splat, .spz, .sog / meta.json; meshes: .obj, .ply, .off, .gltf, .glb";
+constexpr const char* kWritable =
+    "splats: .ply, .splat, .spz, .sog / meta.json; meshes: .obj, .ply, .off, .gltf, .glb";
 
 std::string lower_extension(const fs::path& p) {
   std::string ext = p.extension().string();
@@ -42,7 +43,7 @@ bool is_mesh_extension(const std::string& ext) {
 enum class Kind { kSplats, kMeshes };
 
 Kind classify(const io_detail::FileProbe& probe, const std::string& ext) {
-  if (ext == ".splat" || ext == ".spz") return Kind::kSplats;
+  if (ext == ".splat" || ext == ".spz" || ext == ".sog") return Kind::kSplats;
   if (probe.ply) {
     if (splat_detail::is_splat_ply_header_for_routing(*probe.ply)) return Kind::kSplats;
     mesh_detail::check_mesh_ply_header(*probe.ply, probe.path);
@@ -52,10 +53,27 @@ Kind classify(const io_detail::FileProbe& probe, const std::string& ext) {
   // Unknown extension: a splat file may still be recognised by its content.
   const auto* d = reinterpret_cast<const uint8_t*>(probe.head.data());
   const size_t n = probe.head.size();
-  if ((n >= 2 && d[0] == 0x1f && d[1] == 0x8b) || (n >= 4 && std::memcmp(d, "NGSP", 4) == 0))
+  if ((n >= 2 && d[0] == 0x1f && d[1] == 0x8b) || (n >= 4 && std::memcmp(d, "NGSP", 4) == 0) ||
+      (n >= 4 && std::memcmp(d, "PK\x03\x04", 4) == 0))
     return Kind::kSplats;
   throw FormatError("cannot load '" + probe.path.string() + "': unknown model format (extension '" + ext +
                     "'); supported: " + kReadable);
+}
+
+// A SOG folder (or its meta.json): splats, read by path (there is no single file to probe).
+Model load_sog_folder(const fs::path& path, const SplatReadOptions& splat_options, ModelReadInfo* info) {
+  ModelReadInfo local;
+  ModelReadInfo& out = info ? *info : local;
+  out = ModelReadInfo{};
+  SplatReadInfo si;
+  Model model;
+  model.splats = read_splats(path, &si, splat_options);
+  out.splats = true;
+  out.splat_format = si.format;
+  out.warnings = std::move(si.warnings);
+  out.defects = si.defects;
+  model.source_path = path.string();
+  return model;
 }
 
 }  // namespace
@@ -65,6 +83,7 @@ Model load_model(const fs::path& path, ModelReadInfo* info) { return load_model(
 Model load_model(const fs::path& path, const SplatReadOptions& splat_options, ModelReadInfo* info) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw IoError("cannot load '" + path.string() + "': no such file");
+  if (is_sog_folder_path(path)) return load_sog_folder(path, splat_options, info);
   if (!fs::is_regular_file(path, ec))
     throw IoError("cannot load '" + path.string() + "': not a regular file");
   const io_detail::FileProbe probe = io_detail::probe_file(path);
@@ -90,7 +109,8 @@ Model load_model(const fs::path& path, const SplatReadOptions& splat_options, Mo
 void save_model(const fs::path& path, const Model& model) {
   const std::string ext = lower_extension(path);
   const std::string where = "cannot save '" + path.string() + "': ";
-  if (ext != ".ply" && ext != ".splat" && ext != ".spz" && !is_mesh_extension(ext))
+  const bool sog = ext == ".sog" || path.filename() == "meta.json";
+  if (ext != ".ply" && ext != ".splat" && ext != ".spz" && !sog && !is_mesh_extension(ext))
     throw FormatError(where + "unknown extension '" + ext + "'; writable: " + kWritable);
   if (model.empty()) throw InputError(where + "the model is empty (no splats, no mesh triangles)");
   std::vector<TriMesh> meshes;
@@ -108,20 +128,22 @@ void save_model(const fs::path& path, const Model& model) {
       write_meshes(path, meshes);
     return;
   }
-  if (ext == ".splat" || ext == ".spz") {
+  if (ext == ".splat" || ext == ".spz" || sog) {
     if (!splats)
       throw InputError(where + ext +
                        " holds Gaussian splats but the model is a mesh; use .obj, .ply, "
                        ".off, .gltf or .glb");
     if (ext == ".splat")
       write_splats_dotsplat(path, model.splats);
+    else if (sog)
+      write_splats_sog(path, model.splats);
     else
       write_splats_spz(path, model.splats);
     return;
   }
   if (splats)
     throw InputError(where + ext + " is a mesh format but the model holds Gaussian splats (" +
-                     std::to_string(model.splats.size()) + "); use .ply, .splat or .spz");
+                     std::to_string(model.splats.size()) + "); use .ply, .splat, .spz or .sog");
   write_meshes(path, meshes);
 }
 

@@ -20,6 +20,10 @@ using io_detail::FileBytes;
 SplatCloud read_splats_probed(const io_detail::FileProbe& probe, SplatReadInfo* info,
                               const SplatReadOptions& options = {});
 
+// read_splats of a SOG folder (is_sog_folder_path), with the value rules every reader applies.
+SplatCloud read_sog_folder_checked(const std::filesystem::path& path, SplatReadInfo* info,
+                                   const SplatReadOptions& options = {});
+
 // Routing for load_model: whether a PLY header is meant as splats. Broader than is_splat_ply: a
 // vertex element with any Gaussian property (f_dc_*, f_rest_*, scale_*, rot_*, opacity) or a
 // compressed layout, so that a damaged splat header gets the splat reader's message (what is
@@ -36,6 +40,9 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
                                const ply::Header& h, SplatReadInfo* info);
 SplatCloud read_dotsplat(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info);
 SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info);
+// SOG (splat_sog.cpp): the bundle (.sog, a zip) from its bytes; the folder by its path or its meta.json.
+SplatCloud read_sog_bundle(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info);
+SplatCloud read_sog_folder(const std::filesystem::path& path, SplatReadInfo* info);
 
 // Whether a parsed PLY header holds PlayCanvas compressed splats (a `chunk` element and a `vertex`
 // element with packed_position).

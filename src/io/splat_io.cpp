@@ -93,6 +93,7 @@ SplatFormat detect(const FileProbe& p) {
   const size_t n = p.head.size();
   if (n >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;    // gzip: SPZ v1–3
   if (n >= 4 && std::memcmp(d, "NGSP", 4) == 0) return SplatFormat::kSpz;  // SPZ v4 / raw
+  if (n >= 4 && std::memcmp(d, "PK\x03\x04", 4) == 0) return SplatFormat::kSog;  // zip: bundled SOG
   if (has_extension(p.path, ".splat")) return SplatFormat::kSplat;         // headerless: trust the name
   throw FormatError("splat file '" + p.path.string() +
                     "': unknown format (not PLY, not gzip/NGSP SPZ, and no .splat extension)");
@@ -110,11 +111,14 @@ const char* splat_format_name(SplatFormat format) {
       return "splat";
     case SplatFormat::kSpz:
       return "spz";
+    case SplatFormat::kSog:
+      return "sog";
   }
   return "unknown";
 }
 
 SplatFormat detect_splat_format(const std::filesystem::path& path) {
+  if (is_sog_folder_path(path)) return SplatFormat::kSog;
   return detect(io_detail::probe_file(path));
 }
 
@@ -167,7 +171,21 @@ SplatCloud read_splats_probed(const FileProbe& probe, SplatReadInfo* info, const
     case SplatFormat::kSpz:
       cloud = read_spz(path, bytes, out);
       break;
+    case SplatFormat::kSog:
+      cloud = read_sog_bundle(path, bytes, out);
+      break;
   }
+  apply_value_rules(cloud, out, options);
+  return cloud;
+}
+
+SplatCloud read_sog_folder_checked(const std::filesystem::path& path, SplatReadInfo* info,
+                                   const SplatReadOptions& options) {
+  SplatReadInfo local;
+  SplatReadInfo* out = info ? info : &local;
+  *out = SplatReadInfo{};
+  out->format = SplatFormat::kSog;
+  SplatCloud cloud = read_sog_folder(path, out);
   apply_value_rules(cloud, out, options);
   return cloud;
 }
@@ -176,6 +194,7 @@ SplatCloud read_splats_probed(const FileProbe& probe, SplatReadInfo* info, const
 
 SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info,
                        const SplatReadOptions& options) {
+  if (is_sog_folder_path(path)) return splat_detail::read_sog_folder_checked(path, info, options);
   return splat_detail::read_splats_probed(io_detail::probe_file(path), info, options);
 }
 

@@ -9,4 +9,5 @@ list(APPEND IO_SOURCES
   io/splat_dotsplat.cpp
   io/splat_compressed_ply.cpp
   io/splat_spz.cpp
-  io/splat_spz_write.cpp)
+  io/splat_spz_write.cpp
+  io/splat_sog.cpp)

@@ -5,6 +5,7 @@
 //  - antimatter15 .splat (32 bytes per splat: pos f32×3, scale f32×3, RGBA u8×4, quat u8×4): read/write.
 //  - PlayCanvas / SuperSplat compressed.ply (chunk + packed vertex elements): read.
 //  - Niantic .spz, versions 2–4 (gzip for ≤3, ZSTD streams for 4): read; write (version 3 by default).
+//  - PlayCanvas SOG version 2 (meta.json + lossless WebP images, as a folder or zipped as .sog): read/write.
 #pragma once
 
 #include <cstddef>
@@ -18,7 +19,7 @@
 
 namespace anamorph {
 
-enum class SplatFormat { kPly, kCompressedPly, kSplat, kSpz };
+enum class SplatFormat { kPly, kCompressedPly, kSplat, kSpz, kSog };
 
 enum class PlyEncoding { kBinaryLittleEndian, kBinaryBigEndian, kAscii };
 
@@ -37,7 +38,7 @@ struct SplatReadInfo {
   SplatDefects defects;  // bad values as found in the file (before any repair), per kind
 };
 
-// Short lower-case name for messages and `info` output: "ply", "compressed-ply", "splat", "spz".
+// Short lower-case name for messages and `info` output: "ply", "compressed-ply", "splat", "spz", "sog".
 const char* splat_format_name(SplatFormat format);
 
 // Detects the format from the file's first bytes (and its PLY header). Throws FormatError if unknown.
@@ -49,7 +50,7 @@ SplatFormat detect_splat_format(const std::filesystem::path& path);
 // Throws IoError when the file cannot be opened.
 bool is_splat_ply(const std::filesystem::path& path);
 
-// Reads any supported splat file. Throws IoError / FormatError naming the file and the problem.
+// Reads any supported splat file (a SOG folder by its path or its meta.json). Throws IoError / FormatError naming the file and the problem.
 // Bad values (NaN, infinities, zero quaternions, absurd magnitudes) follow options.keep_invalid and
 // are reported in info; all other values are kept as stored (bit-exact). SPZ is converted from its RUB axes
 // to the PLY convention (RDF: x right, y down, z forward), as the Niantic library does when asked for PLY
@@ -98,5 +99,31 @@ void write_splats_spz(const std::filesystem::path& path, const SplatCloud& cloud
 // to more than 4 GiB (about 214 million splats of degree 0, 66 million of degree 3 in version 3).
 void check_spz_capacity(const std::filesystem::path& path, uint64_t count, int sh_degree,
                         const SpzWriteOptions& options = {});
+
+struct SogWriteOptions {
+  // Reorders the splats along a Morton (Z-order) curve, as splat-transform does: neighbouring pixels
+  // then hold neighbouring splats and the images compress far better. false keeps the cloud's order.
+  bool morton_order = true;
+  // Lloyd iterations of the k-means behind the SH palette (shN_centroids); more is slower and closer.
+  int sh_iterations = 10;
+};
+
+// Whether `path` names a SOG folder: an existing directory holding meta.json, or a file named
+// meta.json. (A bundled .sog is recognised by read_splats from its zip bytes.)
+bool is_sog_folder_path(const std::filesystem::path& path);
+
+// Writes PlayCanvas SOG version 2, atomically: a path ending in .sog gets the bundle (a zip of
+// meta.json and the images), a path named meta.json the folder form (meta.json and the .webp images
+// beside it; a new folder is written whole under a temporary name and renamed, an existing one gets
+// each file atomically, meta.json last). Kept, in the PLY axes as splat-transform stores them:
+// positions 16 bits per axis after sign(x)·ln(|x|+1) between the meta's mins and maxs; rotations
+// normalised, smallest three at 8 bits each; log scales and DC colours through 256-entry codebooks
+// (1-D k-means); opacity to 1/255 after the sigmoid; SH degree 1–3 as a palette (k-means, up to 65536
+// entries, each coefficient through a 256-entry codebook) with a 16-bit palette index per splat.
+// Deterministic: the same cloud and options give the same bytes. Normals and extras are not stored.
+// Throws InputError naming the file for bad values (see anamorph/model/splat_validity.h), more splats
+// than the format's 16383×16383 images hold, another name, or bad options.
+void write_splats_sog(const std::filesystem::path& path, const SplatCloud& cloud,
+                      const SogWriteOptions& options = {});
 
 }  // namespace anamorph
