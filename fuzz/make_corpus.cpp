@@ -339,6 +339,32 @@ void make(const fs::path& root, const fs::path& shared) {
   write_bytes(dir("splat_spz") / "gen-v3.spz", spz_gzip(12, 3, 0));
   write_bytes(dir("splat_spz") / "gen-v4.spz", spz_v4(12, 1));
   write_bytes(dir("splat_spz") / "gen-v4-dc.spz", spz_v4(8, 0));
+  // SOG: the bundle (selector byte 0) and the folder's files, length-prefixed (selector 1), see
+  // fuzz_splat_sog.cpp.
+  for (int degree : {0, 1}) {
+    DemoOptions sog_demo;
+    sog_demo.splat_count = 20;
+    sog_demo.sh_degree = degree;
+    const SplatCloud sog_cloud = make_demo_splats(sog_demo);
+    const std::string tag = "gen-deg" + std::to_string(degree);
+    write_splats_sog(tmp / "s.sog", sog_cloud);
+    std::vector<uint8_t> bundle{0};
+    const std::vector<uint8_t> zip = read_bytes(tmp / "s.sog");
+    bundle.insert(bundle.end(), zip.begin(), zip.end());
+    write_bytes(dir("splat_sog") / (tag + ".sog.bin"), bundle);
+    fs::remove_all(tmp / "sogdir");
+    write_splats_sog(tmp / "sogdir" / "meta.json", sog_cloud);
+    std::vector<uint8_t> folder{1};
+    for (const char* name : {"meta.json", "means_l.webp", "means_u.webp", "quats.webp", "scales.webp", "sh0.webp",
+                             "shN_centroids.webp", "shN_labels.webp"}) {
+      const std::vector<uint8_t> b = fs::exists(tmp / "sogdir" / name) ? read_bytes(tmp / "sogdir" / name)
+                                                                         : std::vector<uint8_t>{};
+      const auto len = static_cast<uint32_t>(b.size());
+      for (int k = 0; k < 4; ++k) folder.push_back(static_cast<uint8_t>(len >> (8 * k)));
+      folder.insert(folder.end(), b.begin(), b.end());
+    }
+    write_bytes(dir("splat_sog") / (tag + ".folder.bin"), folder);
+  }
 
   // Meshes: the selector byte picks the extension (see fuzz_mesh.cpp: ply obj off gltf glb).
   const std::vector<TriMesh> tet{tetrahedron()};

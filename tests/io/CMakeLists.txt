@@ -7,3 +7,6 @@ anamorph_test(io SOURCES ${IO_TEST_SOURCES} DEPS anamorph::io GIF::GIF opencv::v
 # The mutation run forks a child per load: its own executable, so no other test's threads are live.
 anamorph_test(ply_mutations SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_ply_mutations.cpp
   DEPS anamorph::io TBB::tbb ZLIB::ZLIB zstd::libzstd_shared)
+# SOG (PlayCanvas) round trips, errors and the peer checks against splat-transform (node): its own binary.
+anamorph_test(splat_sog SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_splat_sog.cpp
+  DEPS anamorph::io PkgConfig::LIBZIP nlohmann_json::nlohmann_json)
