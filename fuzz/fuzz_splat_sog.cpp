@@ -13,8 +13,8 @@
 
 namespace {
 
-constexpr const char* kNames[] = {"meta.json",  "means_l.webp",       "means_u.webp",   "quats.webp",
-                                  "scales.webp", "sh0.webp", "shN_centroids.webp", "shN_labels.webp"};
+constexpr const char* kNames[] = {"meta.json",   "means_l.webp", "means_u.webp",       "quats.webp",
+                                  "scales.webp", "sh0.webp",     "shN_centroids.webp", "shN_labels.webp"};
 
 std::string read_all(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -44,8 +44,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       std::memcpy(&len, data + at, 4);
       at += 4;
       const size_t take = std::min<size_t>(len, size - at);
-      std::ofstream(input / name, std::ios::binary).write(reinterpret_cast<const char*>(data + at),
-                                                          static_cast<std::streamsize>(take));
+      std::ofstream(input / name, std::ios::binary)
+          .write(reinterpret_cast<const char*>(data + at), static_cast<std::streamsize>(take));
       at += take;
     }
   }

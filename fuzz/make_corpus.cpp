@@ -355,10 +355,10 @@ void make(const fs::path& root, const fs::path& shared) {
     fs::remove_all(tmp / "sogdir");
     write_splats_sog(tmp / "sogdir" / "meta.json", sog_cloud);
     std::vector<uint8_t> folder{1};
-    for (const char* name : {"meta.json", "means_l.webp", "means_u.webp", "quats.webp", "scales.webp", "sh0.webp",
-                             "shN_centroids.webp", "shN_labels.webp"}) {
-      const std::vector<uint8_t> b = fs::exists(tmp / "sogdir" / name) ? read_bytes(tmp / "sogdir" / name)
-                                                                         : std::vector<uint8_t>{};
+    for (const char* name : {"meta.json", "means_l.webp", "means_u.webp", "quats.webp", "scales.webp",
+                             "sh0.webp", "shN_centroids.webp", "shN_labels.webp"}) {
+      const std::vector<uint8_t> b =
+          fs::exists(tmp / "sogdir" / name) ? read_bytes(tmp / "sogdir" / name) : std::vector<uint8_t>{};
       const auto len = static_cast<uint32_t>(b.size());
       for (int k = 0; k < 4; ++k) folder.push_back(static_cast<uint8_t>(len >> (8 * k)));
       folder.insert(folder.end(), b.begin(), b.end());

@@ -245,7 +245,7 @@ void add_project_commands(CLI::App& app) {
   {
     auto a = std::make_shared<BakeArgs>();
     auto* cmd = app.add_subcommand(
-        "bake", "Write the model as deformed for one view (.ply/.splat/.spz or .obj/.ply/.off/.gltf/.glb)");
+        "bake", "Write the model as deformed for one view (.ply/.splat/.spz/.sog/meta.json or .obj/.ply/.off/.gltf/.glb)");
     cmd->add_option("PROJECT", a->project, "Project file")->required();
     cmd->add_option("--view", a->view, "AZIMUTH,POLAR, degrees")->required();
     add_camera_options(*cmd, a->camera, "camera the model is deformed for");

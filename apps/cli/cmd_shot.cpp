@@ -38,8 +38,8 @@ std::string bake_extension(const ShotArgs& a, const Model& model) {
   std::string f = a.bake_format;
   if (f.empty()) f = model.splats.empty() ? "obj" : "ply";
   const bool splats = !model.splats.empty();
-  if (splats && f != "ply" && f != "spz" && f != "splat")
-    throw InputError("--bake-format " + f + ": a splat model bakes to ply, spz or splat");
+  if (splats && f != "ply" && f != "spz" && f != "splat" && f != "sog")
+    throw InputError("--bake-format " + f + ": a splat model bakes to ply, spz, splat or sog");
   if (!splats && f != "obj" && f != "ply" && f != "glb" && f != "gltf" && f != "off")
     throw InputError("--bake-format " + f + ": a mesh model bakes to obj, ply, glb, gltf or off");
   return "." + f;
@@ -155,7 +155,7 @@ void add_shot_command(CLI::App& app) {
   cmd->add_option("--bake", a->bake, "Also write the model as deformed for each frame to DIR/frame_NNNN.EXT");
   cmd->add_option(
       "--bake-format", a->bake_format,
-      "Baked frames' format: ply (splats, default), spz, splat; obj (meshes, default), ply, glb, gltf, off");
+      "Baked frames' format: ply (splats, default), spz, splat, sog; obj (meshes, default), ply, glb, gltf, off");
   cmd->callback([a] { run_shot(*a); });
 }
 

@@ -3,6 +3,10 @@
 //   BM_ReadBytesFreshBuffer  the same into a newly allocated buffer each time
 //   BM_ReadPly    read_splats (target: within 3× of BM_ReadBytes)
 //   BM_WritePly   write_splats_ply (atomic)
+//   BM_ReadSog    read_splats of a SOG bundle of the same cloud (target: no slower than BM_ReadPly)
+//   BM_ReadPlyDc / BM_ReadSogDc  the same two of its SH degree 0 part (positions, scales, rotations,
+//                 opacity, DC colour: the smallest PLY beside the same SOG images less the SH)
+//   BM_WriteSog   write_splats_sog of the degree-0 cloud (bundle)
 // Run with e.g. --benchmark_min_time=1 (Google Benchmark ≥ 1.8 also takes "1s").
 #include <benchmark/benchmark.h>
 
@@ -38,7 +42,21 @@ struct Fixture {
     for (Eigen::Index i = 0; i < cloud.sh_rest.size(); ++i) cloud.sh_rest.data()[i] = u(rng);
     for (Eigen::Index i = 0; i < cloud.opacity_logits.size(); ++i) cloud.opacity_logits[i] = u(rng);
     anamorph::write_splats_ply(file, cloud);
+    anamorph::SogWriteOptions fast;
+    fast.sh_iterations = 1;  // the palette's quality does not change the reading time
+    anamorph::write_splats_sog(dir / "bench.sog", cloud, fast);
+    dc = cloud;
+    dc.resize(kSplats, 0, false);
+    dc.positions = cloud.positions;
+    dc.log_scales = cloud.log_scales;
+    dc.rotations = cloud.rotations;
+    dc.opacity_logits = cloud.opacity_logits;
+    dc.sh_dc = cloud.sh_dc;
+    dc.extras.clear();
+    anamorph::write_splats_ply(dir / "bench_dc.ply", dc);
+    anamorph::write_splats_sog(dir / "bench_dc.sog", dc);
   }
+  anamorph::SplatCloud dc;
   ~Fixture() {
     std::error_code ec;
     std::filesystem::remove_all(dir, ec);
@@ -93,10 +111,30 @@ void BM_WritePly(benchmark::State& state) {
   state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * std::filesystem::file_size(out)));
 }
 
+void read_file(benchmark::State& state, const std::filesystem::path& p) {
+  for (auto _ : state) {
+    anamorph::SplatCloud c = anamorph::read_splats(p);
+    benchmark::DoNotOptimize(c.positions.data());
+  }
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * std::filesystem::file_size(p)));
+}
+void BM_ReadSog(benchmark::State& state) { read_file(state, fixture().dir / "bench.sog"); }
+void BM_ReadPlyDc(benchmark::State& state) { read_file(state, fixture().dir / "bench_dc.ply"); }
+void BM_ReadSogDc(benchmark::State& state) { read_file(state, fixture().dir / "bench_dc.sog"); }
+void BM_WriteSog(benchmark::State& state) {
+  auto& f = fixture();
+  const auto out = f.dir / "written.sog";
+  for (auto _ : state) anamorph::write_splats_sog(out, f.dc);
+}
+
 BENCHMARK(BM_ReadBytes)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadBytesFreshBuffer)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadPly)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_WritePly)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReadSog)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReadPlyDc)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReadSogDc)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_WriteSog)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

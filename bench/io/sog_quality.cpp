@@ -45,7 +45,8 @@ int main(int argc, char** argv) {
   }
   try {
     const fs::path in = argv[1];
-    const fs::path dir = fs::temp_directory_path() / ("anamorph_sog_quality_" + std::to_string(std::random_device{}()));
+    const fs::path dir =
+        fs::temp_directory_path() / ("anamorph_sog_quality_" + std::to_string(std::random_device{}()));
     fs::create_directories(dir);
     Model model;
     model.splats = read_splats(in);
@@ -62,7 +63,7 @@ int main(int argc, char** argv) {
     write_splats_sog(dir / "ours.sog", model.splats);
     trips.emplace_back("anamorph SOG", dir / "ours.sog");
     if (argc >= 3) {
-      const std::string cmd = std::string("node '") + argv[2] + "' -q -w '" + in.string() + "' '" +
+      const std::string cmd = std::string("node '") + argv[2] + "' -q -w -g cpu '" + in.string() + "' '" +
                               (dir / "theirs.sog").string() + "'";
       if (std::system(cmd.c_str()) == 0)
         trips.emplace_back("splat-transform SOG", dir / "theirs.sog");
@@ -72,8 +73,9 @@ int main(int argc, char** argv) {
     write_splats_spz(dir / "ours.spz", model.splats);
     trips.emplace_back("anamorph SPZ v3", dir / "ours.spz");
 
-    std::printf("%s: %zu splats, SH degree %d; PSNR (dB) of 8 views at 400x400 vs the full-precision render\n",
-                in.filename().string().c_str(), model.splats.size(), model.splats.sh_degree);
+    std::printf(
+        "%s: %zu splats, SH degree %d; PSNR (dB) of 8 views at 400x400 vs the full-precision render\n",
+        in.filename().string().c_str(), model.splats.size(), model.splats.sh_degree);
     std::printf("| round trip | mean | min | file bytes |\n|---|---|---|---|\n");
     for (const auto& [name, path] : trips) {
       const SplatCloud c = read_splats(path);

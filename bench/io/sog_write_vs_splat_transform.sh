@@ -21,7 +21,7 @@ trap 'rm -rf "$work"' EXIT
 node "$root/bench/io/tile_ply.mjs" "$work/capture.ply" "$work/tiled.ply" "$count"
 seconds() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null; t1=$(date +%s.%N); awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }'; }
 ours=$(seconds "$anamorph" convert "$work/tiled.ply" "$work/ours.sog")
-theirs=$(seconds node "$peer" -q -w "$work/tiled.ply" "$work/theirs.sog")
+theirs=$(seconds node "$peer" -q -w -g cpu "$work/tiled.ply" "$work/theirs.sog")
 echo "| writer | seconds | .sog bytes |"
 echo "|---|---|---|"
 echo "| anamorph convert | $ours | $(stat -c %s "$work/ours.sog") |"

@@ -341,7 +341,7 @@ void bind_model_files(py::module_& m) {
       R"doc(Loads a model file, or a built-in model: "demo" / "demo-splats" (the bunny as 300K Gaussians),
 "demo:N" (N Gaussians), "demo-mesh".
 
-Splats: 3DGS .ply, PlayCanvas compressed.ply, .splat, .spz; meshes: .obj, .ply, .off, .gltf, .glb (the
+Splats: 3DGS .ply, PlayCanvas compressed.ply, .splat, .spz, SOG (.sog, or a folder / its meta.json); meshes: .obj, .ply, .off, .gltf, .glb (the
 format is found from the content). up: the file's up axis, "+y", "-y" (scenes trained from COLMAP
 poses) or "+z"; the model is turned to Y-up. keep_invalid keeps bad splat values as stored (else they
 are repaired or their splats dropped, as `anamorph info` reports); the reader's warnings are Python
@@ -365,7 +365,7 @@ UserWarnings. Raises IoError (cannot read), FormatError (malformed), InputError 
       },
       py::arg("path"), py::arg("model"), py::arg("up") = "+y",
       R"doc(Writes a model, atomically (a failed write leaves no file). The format follows the extension:
-splats to .ply (3DGS layout) or .splat; meshes to .obj (+ .mtl, textures), .ply, .off, .gltf, .glb.
+splats to .ply (3DGS layout), .splat, .spz or SOG (.sog, or a path named meta.json: the folder form); meshes to .obj (+ .mtl, textures), .ply, .off, .gltf, .glb.
 up: the file's up axis to turn the model back to ("+y": as it is). Raises InputError when the model
 does not fit the format, IoError/FormatError when the file cannot be written or the extension is unknown.)doc");
 

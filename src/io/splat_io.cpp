@@ -91,10 +91,10 @@ SplatFormat detect(const FileProbe& p) {
     return splat_detail::is_compressed_ply_header(*p.ply) ? SplatFormat::kCompressedPly : SplatFormat::kPly;
   const auto* d = reinterpret_cast<const uint8_t*>(p.head.data());
   const size_t n = p.head.size();
-  if (n >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;    // gzip: SPZ v1–3
-  if (n >= 4 && std::memcmp(d, "NGSP", 4) == 0) return SplatFormat::kSpz;  // SPZ v4 / raw
+  if (n >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;          // gzip: SPZ v1–3
+  if (n >= 4 && std::memcmp(d, "NGSP", 4) == 0) return SplatFormat::kSpz;        // SPZ v4 / raw
   if (n >= 4 && std::memcmp(d, "PK\x03\x04", 4) == 0) return SplatFormat::kSog;  // zip: bundled SOG
-  if (has_extension(p.path, ".splat")) return SplatFormat::kSplat;         // headerless: trust the name
+  if (has_extension(p.path, ".splat")) return SplatFormat::kSplat;               // headerless: trust the name
   throw FormatError("splat file '" + p.path.string() +
                     "': unknown format (not PLY, not gzip/NGSP SPZ, and no .splat extension)");
 }

@@ -57,7 +57,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr int kMaxSide = 16383;                          // WebP's limit on either side
+constexpr int kMaxSide = 16383;                         // WebP's limit on either side
 constexpr uint64_t kMaxEntryBytes = uint64_t{1} << 30;  // per file read from a folder or a zip
 constexpr int kCodebookSize = 256;
 constexpr int kPaletteRow = 64;  // palette entries per row of shN_centroids
@@ -129,12 +129,14 @@ class SogReader {
     }
 
     // The images: per splat (means ×2, quats, scales, sh0 [, shN_labels]) and the palette.
-    std::vector<std::string> names = {mean_files[0], mean_files[1], quat_files[0], scale_files[0], sh0_files[0]};
+    std::vector<std::string> names = {mean_files[0], mean_files[1], quat_files[0], scale_files[0],
+                                      sh0_files[0]};
     if (bands > 0) names.insert(names.end(), {sh_files[1], sh_files[0]});
     std::vector<std::string> bytes(names.size());
     for (size_t i = 0; i < names.size(); ++i) bytes[i] = load_(names[i]);  // loaders are not thread-safe
     std::vector<Image> images(names.size());
-    tbb::parallel_for(size_t{0}, names.size(), [&](size_t i) { images[i] = decode_webp(names[i], bytes[i]); });
+    tbb::parallel_for(size_t{0}, names.size(),
+                      [&](size_t i) { images[i] = decode_webp(names[i], bytes[i]); });
     bytes.clear();
     const size_t per_splat = bands > 0 ? 6 : 5;
     // splat-transform's layout: width = ⌈√n / 4⌉·4, height = ⌈n / width / 4⌉·4; other layouts are
@@ -144,7 +146,8 @@ class SogReader {
     for (size_t i = 0; i < per_splat; ++i) {
       if (images[i].pixels() < count)
         fail(names[i], "image " + size_text(images[i]) + " holds " + std::to_string(images[i].pixels()) +
-                           " pixels, fewer than the " + std::to_string(count) + " splats of meta.json's count");
+                           " pixels, fewer than the " + std::to_string(count) +
+                           " splats of meta.json's count");
       if (images[i].pixels() > most)
         fail(names[i], "image " + size_text(images[i]) + " is far larger than meta.json's count " +
                            std::to_string(count) + " needs");
@@ -153,8 +156,9 @@ class SogReader {
     if (bands > 0) {
       const Image& c = images[6];
       if (c.width != kPaletteRow * coeffs)
-        fail(names[6], "image width " + std::to_string(c.width) + " is not " + std::to_string(kPaletteRow * coeffs) +
-                           " (64 palette entries of " + std::to_string(coeffs) + " coefficients per row)");
+        fail(names[6], "image width " + std::to_string(c.width) + " is not " +
+                           std::to_string(kPaletteRow * coeffs) + " (64 palette entries of " +
+                           std::to_string(coeffs) + " coefficients per row)");
       if (static_cast<uint64_t>(c.height) * kPaletteRow < palette)
         fail(names[6], "image " + size_text(c) + " holds fewer than meta.json's " + std::to_string(palette) +
                            " palette entries");
@@ -233,7 +237,8 @@ class SogReader {
     });
     if (bad_quat < n)
       fail(names[2], "splat " + std::to_string(bad_quat.load()) + " has alpha " +
-                         std::to_string(q[4 * bad_quat + 3]) + ", not 252..255 (the largest component's index)");
+                         std::to_string(q[4 * bad_quat + 3]) +
+                         ", not 252..255 (the largest component's index)");
     if (bad_scale < n)
       fail(names[3], "splat " + std::to_string(bad_scale.load()) + " indexes past the " +
                          std::to_string(scale_book.size()) + "-entry scales codebook");
@@ -261,13 +266,16 @@ class SogReader {
     return *it;
   }
 
-  uint64_t get_uint(const nlohmann::json& obj, const char* key, const std::string& item, uint64_t most) const {
+  uint64_t get_uint(const nlohmann::json& obj, const char* key, const std::string& item,
+                    uint64_t most) const {
     const auto it = obj.find(key);
     if (it == obj.end()) fail(item, std::string("no '") + key + "'");
-    if (!it->is_number_integer() || (it->is_number_integer() && !it->is_number_unsigned() && it->get<int64_t>() < 0))
+    if (!it->is_number_integer() ||
+        (it->is_number_integer() && !it->is_number_unsigned() && it->get<int64_t>() < 0))
       fail(item, std::string("'") + key + "' is not a non-negative integer");
     const auto v = it->get<uint64_t>();
-    if (v > most) fail(item, std::string("'") + key + "' " + std::to_string(v) + " is more than " + std::to_string(most));
+    if (v > most)
+      fail(item, std::string("'") + key + "' " + std::to_string(v) + " is more than " + std::to_string(most));
     return v;
   }
 
@@ -280,7 +288,8 @@ class SogReader {
       if (!(*it)[a].is_number()) fail(item, "not an array of 3 numbers");
       v[a] = (*it)[a].get<double>();
       // ln(|x| + 1) of any float is below 89; beyond that exp() overflows.
-      if (!std::isfinite(v[a]) || std::abs(v[a]) > 89.0) fail(item, "value " + (*it)[a].dump() + " is out of range");
+      if (!std::isfinite(v[a]) || std::abs(v[a]) > 89.0)
+        fail(item, "value " + (*it)[a].dump() + " is out of range");
     }
     return v;
   }
@@ -336,7 +345,8 @@ class SogReader {
 
 std::string read_small_file(const fs::path& p, const std::string& where, const std::string& name) {
   std::error_code ec;
-  if (!fs::is_regular_file(p, ec)) throw FormatError(where + ": " + name + ": missing (no such file beside meta.json)");
+  if (!fs::is_regular_file(p, ec))
+    throw FormatError(where + ": " + name + ": missing (no such file beside meta.json)");
   const auto size = fs::file_size(p, ec);
   if (ec) throw IoError(where + ": " + name + ": cannot read (" + ec.message() + ")");
   if (size > kMaxEntryBytes) throw FormatError(where + ": " + name + ": larger than 1 GiB");
@@ -378,7 +388,8 @@ class ZipArchive {
       throw FormatError(where_ + ": " + name + ": unreadable archive entry");
     if (st.size > kMaxEntryBytes) throw FormatError(where_ + ": " + name + ": larger than 1 GiB");
     zip_file_t* f = zip_fopen_index(za_, static_cast<zip_uint64_t>(idx), 0);
-    if (!f) throw FormatError(where_ + ": " + name + ": cannot open the archive entry (" + zip_strerror(za_) + ")");
+    if (!f)
+      throw FormatError(where_ + ": " + name + ": cannot open the archive entry (" + zip_strerror(za_) + ")");
     std::string s(static_cast<size_t>(st.size), '\0');
     zip_uint64_t got = 0;
     while (got < st.size) {
@@ -429,7 +440,8 @@ Codebook make_codebook(std::vector<float> v) {
     std::vector<double> prefix(n + 1, 0.0);
     for (size_t i = 0; i < n; ++i) prefix[i + 1] = prefix[i] + v[i];
     for (int i = 0; i < kCodebookSize; ++i) {
-      const auto at = std::min(n - 1, static_cast<size_t>((2.0 * i + 1.0) / (2.0 * kCodebookSize) * static_cast<double>(n)));
+      const auto at = std::min(
+          n - 1, static_cast<size_t>((2.0 * i + 1.0) / (2.0 * kCodebookSize) * static_cast<double>(n)));
       if (c.empty() || v[at] != c.back()) c.push_back(v[at]);
     }
     std::vector<size_t> bounds(c.size() + 1);
@@ -511,7 +523,8 @@ MatrixXfR kmeans(const MatrixXfR& points, const std::vector<uint32_t>& rows, int
       ++counts[labels[i]];
     }
     for (int j = 0; j < k; ++j)
-      if (counts[static_cast<size_t>(j)] > 0) c.row(j) = (sums.row(j) / static_cast<double>(counts[static_cast<size_t>(j)])).cast<float>();
+      if (counts[static_cast<size_t>(j)] > 0)
+        c.row(j) = (sums.row(j) / static_cast<double>(counts[static_cast<size_t>(j)])).cast<float>();
   }
   assign_nearest(points, rows, c, labels);
   return c;
@@ -525,7 +538,8 @@ constexpr int kFanout = 16;
 constexpr int kLeaf = 64;
 
 void sh_palette_node(const MatrixXfR& points, std::vector<uint32_t> rows, int k, int iterations,
-                     std::vector<std::vector<float>>& leaves, std::vector<std::pair<uint32_t, uint32_t>>& out) {
+                     std::vector<std::vector<float>>& leaves,
+                     std::vector<std::pair<uint32_t, uint32_t>>& out) {
   // out: (row, index within this node's own entries); leaves: this node's entries, in order.
   const auto d = points.cols();
   if (static_cast<size_t>(k) >= rows.size()) {  // every point its own entry
@@ -566,13 +580,15 @@ void sh_palette_node(const MatrixXfR& points, std::vector<uint32_t> rows, int k,
     if (identical(m)) {
       budget[static_cast<size_t>(j)] = 1;
     } else {
-      const double share = static_cast<double>(k) * static_cast<double>(m.size()) / static_cast<double>(total);
+      const double share =
+          static_cast<double>(k) * static_cast<double>(m.size()) / static_cast<double>(total);
       budget[static_cast<size_t>(j)] = std::clamp(static_cast<int>(share), 1, static_cast<int>(m.size()));
       remainders.emplace_back(share - std::floor(share), j);
     }
     given += budget[static_cast<size_t>(j)];
   }
-  std::stable_sort(remainders.begin(), remainders.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::stable_sort(remainders.begin(), remainders.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
   for (bool progress = true; given < k && progress;) {
     progress = false;
     for (const auto& r : remainders) {
@@ -676,12 +692,11 @@ Encoded encode_sog(const SplatCloud& cloud, const SogWriteOptions& options, cons
   const int width = std::max(4, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n)) / 4.0)) * 4);
   const int height = std::max(4, static_cast<int>(std::ceil(static_cast<double>(n) / width / 4.0)) * 4);
   const size_t pixels = static_cast<size_t>(width) * static_cast<size_t>(height);
-  const std::vector<uint32_t> order = options.morton_order ? morton_order(cloud)
-                                                           : [&] {
-                                                               std::vector<uint32_t> o(n);
-                                                               std::iota(o.begin(), o.end(), 0u);
-                                                               return o;
-                                                             }();
+  const std::vector<uint32_t> order = options.morton_order ? morton_order(cloud) : [&] {
+    std::vector<uint32_t> o(n);
+    std::iota(o.begin(), o.end(), 0u);
+    return o;
+  }();
   auto parallel_rows = [&](const std::function<void(size_t i, size_t src)>& f) {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t i = r.begin(); i != r.end(); ++i) f(i, order[i]);
@@ -692,7 +707,8 @@ Encoded encode_sog(const SplatCloud& cloud, const SogWriteOptions& options, cons
   // Positions.
   std::array<float, 3> mins{}, maxs{};
   for (int a = 0; a < 3; ++a) {
-    const float lo = n ? cloud.positions.col(a).minCoeff() : 0.f, hi = n ? cloud.positions.col(a).maxCoeff() : 0.f;
+    const float lo = n ? cloud.positions.col(a).minCoeff() : 0.f,
+                hi = n ? cloud.positions.col(a).maxCoeff() : 0.f;
     mins[static_cast<size_t>(a)] = log_transform(lo);
     maxs[static_cast<size_t>(a)] = log_transform(hi);
   }
@@ -742,8 +758,10 @@ Encoded encode_sog(const SplatCloud& cloud, const SogWriteOptions& options, cons
   });
 
   std::vector<std::tuple<std::string, std::vector<uint8_t>*, int, int>> images = {
-      {"means_l.webp", &means_l, width, height}, {"means_u.webp", &means_u, width, height},
-      {"scales.webp", &scales, width, height},   {"quats.webp", &quats, width, height},
+      {"means_l.webp", &means_l, width, height},
+      {"means_u.webp", &means_u, width, height},
+      {"scales.webp", &scales, width, height},
+      {"quats.webp", &quats, width, height},
       {"sh0.webp", &sh0, width, height}};
 
   // SH beyond DC: a palette of at most 65536 entries (splat-transform's size for the count:
@@ -853,10 +871,11 @@ void write_folder(const fs::path& meta_path, const Encoded& enc) {
     // A new folder: written whole under a temporary name beside it, then renamed.
     const fs::path parent = dir.parent_path().empty() ? fs::path(".") : dir.parent_path();
     if (!fs::is_directory(parent, ec))
-      throw IoError("cannot write '" + meta_path.string() + "': folder '" + parent.string() + "' does not exist");
+      throw IoError("cannot write '" + meta_path.string() + "': folder '" + parent.string() +
+                    "' does not exist");
     static std::atomic<unsigned> counter{0};
-    const fs::path tmp = parent / ("." + dir.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-                                   std::to_string(counter++));
+    const fs::path tmp = parent / ("." + dir.filename().string() + ".tmp-" + std::to_string(::getpid()) +
+                                   "-" + std::to_string(counter++));
     try {
       fs::create_directory(tmp);
       for (const auto& [name, bytes] : enc.files) {
@@ -875,7 +894,8 @@ void write_folder(const fs::path& meta_path, const Encoded& enc) {
     }
     return;
   }
-  if (!fs::is_directory(dir, ec)) throw IoError("cannot write '" + meta_path.string() + "': '" + dir.string() + "' is not a folder");
+  if (!fs::is_directory(dir, ec))
+    throw IoError("cannot write '" + meta_path.string() + "': '" + dir.string() + "' is not a folder");
   // An existing folder: each file atomically, meta.json (the last of enc.files) last, so that a
   // reader never sees a meta.json whose images are not written yet.
   for (const auto& [name, bytes] : enc.files) write_file_atomically(dir / name, bytes);
@@ -914,9 +934,11 @@ void write_splats_sog(const fs::path& path, const SplatCloud& cloud, const SogWr
   const std::string where = "cannot write '" + path.string() + "'";
   const bool bundle = lower(path.extension().string()) == ".sog";
   if (!bundle && path.filename() != kMeta)
-    throw InputError(where + ": a SOG path ends in .sog (the bundle) or is named meta.json (the folder form)");
+    throw InputError(where +
+                     ": a SOG path ends in .sog (the bundle) or is named meta.json (the folder form)");
   if (options.sh_iterations < 1 || options.sh_iterations > 1000)
-    throw InputError(where + ": SH iterations " + std::to_string(options.sh_iterations) + " are outside 1..1000");
+    throw InputError(where + ": SH iterations " + std::to_string(options.sh_iterations) +
+                     " are outside 1..1000");
   splat_detail::check_cloud_shape(path, cloud);
   const SplatDefects d = find_splat_defects(cloud);
   std::string bad;
@@ -924,8 +946,9 @@ void write_splats_sog(const fs::path& path, const SplatCloud& cloud, const SogWr
                            SplatDefect::kRotation, SplatDefect::kSh}) {
     const size_t count = d.of(kind);
     if (count == 0) continue;
-    bad += (bad.empty() ? "" : "; ") + std::to_string(count) + (count == 1 ? " splat" : " splats") + " with " +
-           splat_defect_name(kind) + " (first: splat " + std::to_string(d.first[static_cast<size_t>(kind)]) + ")";
+    bad += (bad.empty() ? "" : "; ") + std::to_string(count) + (count == 1 ? " splat" : " splats") +
+           " with " + splat_defect_name(kind) + " (first: splat " +
+           std::to_string(d.first[static_cast<size_t>(kind)]) + ")";
   }
   if (!bad.empty())
     throw InputError(where + ": SOG cannot store bad values: " + bad +

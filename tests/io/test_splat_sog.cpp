@@ -12,8 +12,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <numeric>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <string>
 
 #include "anamorph/core/error.h"
@@ -67,8 +67,9 @@ void expect_within_sog(const SplatCloud& a, const SplatCloud& b, const Tolerance
   EXPECT_LE(worst_s, tol.log_scale);
   EXPECT_LE(worst_c, tol.dc);
   EXPECT_LE(worst_o, 0.5f / 255.f + 1e-4f);
-  if (tol.sh_rms > 0.f && a.sh_rest.size() > 0)
+  if (tol.sh_rms > 0.f && a.sh_rest.size() > 0) {
     EXPECT_LE(std::sqrt(sh_err / static_cast<double>(a.sh_rest.size())), tol.sh_rms);
+  }
 }
 
 SogWriteOptions in_order() {
@@ -109,7 +110,8 @@ TEST(SplatSog, SmallCloudsAndTheirShAreExact) {
       c.log_scales(i, k) = -4.f + 0.01f * static_cast<float>(i % 50);
       c.sh_dc(i, k) = 0.1f * static_cast<float>(i % 7 - 3);
     }
-  for (Eigen::Index k = 0; k < c.sh_rest.cols(); ++k) c.sh_rest.col(k).setConstant(0.01f * static_cast<float>(k % 9));
+  for (Eigen::Index k = 0; k < c.sh_rest.cols(); ++k)
+    c.sh_rest.col(k).setConstant(0.01f * static_cast<float>(k % 9));
   write_splats_sog(dir / "s.sog", c, in_order());
   const SplatCloud r = read_splats(dir / "s.sog");
   expect_within_sog(c, r, {.log_scale = 0.f, .dc = 0.f});
@@ -131,7 +133,8 @@ TEST(SplatSog, WritesAreReproducibleAndMortonOrderKeepsTheSplats) {
   ASSERT_EQ(r.size(), c.size());
   EXPECT_NEAR(r.positions.colwise().sum()(0), c.positions.colwise().sum()(0), 0.05f);
   EXPECT_NEAR(r.opacity_logits.array().unaryExpr([](float l) { return 1.f / (1.f + std::exp(-l)); }).sum(),
-              c.opacity_logits.array().unaryExpr([](float l) { return 1.f / (1.f + std::exp(-l)); }).sum(), 5.f);
+              c.opacity_logits.array().unaryExpr([](float l) { return 1.f / (1.f + std::exp(-l)); }).sum(),
+              5.f);
   // Overwriting an existing folder leaves no temporaries beside it.
   write_splats_sog(dir / "fa" / "meta.json", c);
   size_t entries = 0;
@@ -168,7 +171,9 @@ std::string read_error(const fs::path& p) {
 nlohmann::json read_meta(const fs::path& folder) {
   return nlohmann::json::parse(test::read_all(folder / "meta.json"));
 }
-void write_meta(const fs::path& folder, const nlohmann::json& j) { test::write_all(folder / "meta.json", j.dump()); }
+void write_meta(const fs::path& folder, const nlohmann::json& j) {
+  test::write_all(folder / "meta.json", j.dump());
+}
 
 TEST(SplatSog, DamagedFoldersAreOneLineErrors) {
   TempDir dir;
@@ -285,10 +290,35 @@ std::string peer_missing() {
   return "";
 }
 
+// `-g cpu`: its SH k-means would otherwise look for a WebGPU adapter, and fail where there is none.
 void run_peer(const fs::path& in, const fs::path& out) {
-  const std::string cmd = "node '" + splat_transform_cli().string() + "' -q -w '" + in.string() + "' '" +
-                          out.string() + "' > '" + out.string() + ".log' 2>&1";
+  fs::create_directories(out.parent_path());
+  const std::string cmd = "node '" + splat_transform_cli().string() + "' -q -w -g cpu '" + in.string() +
+                          "' '" + out.string() + "' > '" + out.string() + ".log' 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd << "\n" << test::read_all(out.string() + ".log");
+}
+
+// Our decode of a SOG file against the peer's decode of the same file: the same splats in the same
+// order, the same values but for float rounding.
+template <typename M>
+float max_abs_diff(const M& a, const M& b) {
+  return a.size() == 0 ? 0.f : (a - b).cwiseAbs().maxCoeff();
+}
+
+void expect_same_decode(const SplatCloud& ours, const SplatCloud& peer) {
+  ASSERT_EQ(ours.size(), peer.size());
+  ASSERT_EQ(ours.sh_degree, peer.sh_degree);
+  if (ours.empty()) return;
+  EXPECT_LE(max_abs_diff(ours.positions, peer.positions),
+            1e-6f * std::max(1.f, ours.positions.cwiseAbs().maxCoeff()));
+  EXPECT_LE(max_abs_diff(ours.log_scales, peer.log_scales), 0.f);
+  EXPECT_LE(max_abs_diff(ours.sh_dc, peer.sh_dc), 0.f);
+  EXPECT_LE(max_abs_diff(ours.opacity_logits, peer.opacity_logits), 1e-4f);
+  EXPECT_LE(max_abs_diff(ours.sh_rest, peer.sh_rest), 0.f);
+  float worst_q = 0.f;
+  for (size_t i = 0; i < ours.size(); ++i)
+    worst_q = std::max(worst_q, 1.f - std::abs(ours.unit_rotation(i).dot(peer.unit_rotation(i))));
+  EXPECT_LE(worst_q, 1e-6f);
 }
 
 TEST(SplatSogPeer, SplatTransformReadsOurs) {
@@ -307,30 +337,9 @@ TEST(SplatSogPeer, SplatTransformReadsOurs) {
       const SplatCloud peer = read_splats(out);
       expect_within_sog(c, peer, {.sh_rms = 0.15f});
       // And it decodes exactly what we decode.
-      const SplatCloud self = read_splats(in);
-      EXPECT_LE((peer.positions - self.positions).cwiseAbs().maxCoeff(), 1e-5f);
-      EXPECT_LE((peer.sh_dc - self.sh_dc).cwiseAbs().maxCoeff(), 0.f);
-      EXPECT_LE((peer.log_scales - self.log_scales).cwiseAbs().maxCoeff(), 0.f);
-      if (degree > 0) EXPECT_LE((peer.sh_rest - self.sh_rest).cwiseAbs().maxCoeff(), 0.f);
+      expect_same_decode(read_splats(in), peer);
     }
   }
-}
-
-// Ours against the peer's decode of its own file: the same splats in the same (its Morton) order,
-// the same values but for float rounding.
-void expect_same_decode(const SplatCloud& ours, const SplatCloud& peer) {
-  ASSERT_EQ(ours.size(), peer.size());
-  ASSERT_EQ(ours.sh_degree, peer.sh_degree);
-  EXPECT_LE((ours.positions - peer.positions).cwiseAbs().maxCoeff(),
-            1e-6f * std::max(1.f, ours.positions.cwiseAbs().maxCoeff()));
-  EXPECT_LE((ours.log_scales - peer.log_scales).cwiseAbs().maxCoeff(), 0.f);
-  EXPECT_LE((ours.sh_dc - peer.sh_dc).cwiseAbs().maxCoeff(), 0.f);
-  EXPECT_LE((ours.opacity_logits - peer.opacity_logits).cwiseAbs().maxCoeff(), 1e-4f);
-  EXPECT_LE((ours.sh_rest - peer.sh_rest).cwiseAbs().maxCoeff(), 0.f);
-  float worst_q = 0.f;
-  for (size_t i = 0; i < ours.size(); ++i)
-    worst_q = std::max(worst_q, 1.f - std::abs(ours.unit_rotation(i).dot(peer.unit_rotation(i))));
-  EXPECT_LE(worst_q, 1e-6f);
 }
 
 TEST(SplatSogPeer, WeReadSplatTransformsSog) {
@@ -344,15 +353,21 @@ TEST(SplatSogPeer, WeReadSplatTransformsSog) {
   const fs::path pc = test::shared_splats() / "pc_short.ply";
   if (!fs::exists(donut) || !fs::exists(pc)) GTEST_SKIP() << "shared data absent: " << test::shared_splats();
   inputs.emplace_back("donut_fused.ply", donut);
-  inputs.emplace_back("pc_short.ply (real degree-3 SH)", pc);
+  // pc_short.ply has bytes past its last vertex, which splat-transform refuses: the same 100 splats
+  // written back as a standard PLY.
+  write_splats_ply(dir / "pc.ply", read_splats(pc));
+  inputs.emplace_back("pc_short.ply (real degree-3 SH)", dir / "pc.ply");
   for (const auto& [what, in] : inputs) {
     SCOPED_TRACE(what);
+    // Each form written from the capture (its SH k-means is seeded at random, so the two differ) and
+    // decoded by the peer itself.
     run_peer(in, dir / "peer.sog");
-    run_peer(dir / "peer.sog", dir / "peer_folder" / "meta.json");
+    run_peer(in, dir / "peer_folder" / "meta.json");
     run_peer(dir / "peer.sog", dir / "peer_decoded.ply");
+    run_peer(dir / "peer_folder" / "meta.json", dir / "peer_folder_decoded.ply");
     const SplatCloud peer = read_splats(dir / "peer_decoded.ply");
     expect_same_decode(read_splats(dir / "peer.sog"), peer);
-    expect_same_decode(read_splats(dir / "peer_folder"), peer);
+    expect_same_decode(read_splats(dir / "peer_folder"), read_splats(dir / "peer_folder_decoded.ply"));
     // Against the capture itself: the peer's SOG is in Morton order, so each original splat is
     // found by its position (the nearest decoded one), then compared within quantisation.
     const SplatCloud orig = read_splats(in);
