@@ -414,8 +414,8 @@ class ZipArchive {
 // ---------------------------------------------------------------------------------------------------
 // Writing
 
-// A 1-D codebook of up to 256 entries: Lloyd's k-means on the sorted values (each iteration is a
-// binary search per boundary and a mean from prefix sums, so exact and cheap), from quantile seeds.
+// A 1-D codebook of up to 256 entries: weighted Lloyd's k-means on the sorted values (each iteration
+// is a binary search per boundary and a mean from prefix sums, so exact and cheap), from quantile seeds.
 // Fewer distinct values than entries are kept exactly. Padded to 256 with the last entry.
 struct Codebook {
   std::vector<float> entries;  // ascending, kCodebookSize
@@ -436,12 +436,26 @@ Codebook make_codebook(std::vector<float> v) {
   if (distinct.size() <= kCodebookSize) {
     c = distinct;
   } else {
+    // Weighted by density^(−½): a value's weight is the square root of the local spacing of the
+    // sorted values (over ±m ranks), so that a dense region gets entries by the square root of its
+    // count rather than by its count, and sparse tails (the largest splats, the brightest colours,
+    // whose errors show most in a render) keep entries of their own.
     const size_t n = v.size();
-    std::vector<double> prefix(n + 1, 0.0);
-    for (size_t i = 0; i < n; ++i) prefix[i + 1] = prefix[i] + v[i];
-    for (int i = 0; i < kCodebookSize; ++i) {
+    const size_t m = std::max<size_t>(1, n / 2048);
+    const double floor = std::max(1e-12, 1e-7 * static_cast<double>(v.back() - v.front()));
+    std::vector<double> wsum(n + 1, 0.0), wvsum(n + 1, 0.0);
+    for (size_t i = 0; i < n; ++i) {
+      const size_t a = i >= m ? i - m : 0, b = std::min(n - 1, i + m);
+      const double spacing = std::max(floor, static_cast<double>(v[b] - v[a]) / static_cast<double>(b - a));
+      const double w = std::sqrt(spacing);
+      wsum[i + 1] = wsum[i] + w;
+      wvsum[i + 1] = wvsum[i] + w * v[i];
+    }
+    for (int i = 0; i < kCodebookSize; ++i) {  // seeds at the weighted quantiles
+      const double target = (2.0 * i + 1.0) / (2.0 * kCodebookSize) * wsum[n];
       const auto at = std::min(
-          n - 1, static_cast<size_t>((2.0 * i + 1.0) / (2.0 * kCodebookSize) * static_cast<double>(n)));
+          n - 1,
+          static_cast<size_t>(std::lower_bound(wsum.begin() + 1, wsum.end(), target) - (wsum.begin() + 1)));
       if (c.empty() || v[at] != c.back()) c.push_back(v[at]);
     }
     std::vector<size_t> bounds(c.size() + 1);
@@ -456,9 +470,9 @@ Codebook make_codebook(std::vector<float> v) {
       for (size_t k = 0; k < c.size(); ++k) {
         const size_t a = bounds[k], b = bounds[k + 1];
         if (b <= a) continue;  // empty: keep the entry
-        const auto m = static_cast<float>((prefix[b] - prefix[a]) / static_cast<double>(b - a));
-        if (m != c[k]) changed = true;
-        c[k] = m;
+        const auto mean = static_cast<float>((wvsum[b] - wvsum[a]) / (wsum[b] - wsum[a]));
+        if (mean != c[k]) changed = true;
+        c[k] = mean;
       }
       std::sort(c.begin(), c.end());
       if (!changed) break;
