@@ -341,7 +341,7 @@ void make(const fs::path& root, const fs::path& shared) {
   write_bytes(dir("splat_spz") / "gen-v4-dc.spz", spz_v4(8, 0));
   // SOG: the bundle (selector byte 0) and the folder's files, length-prefixed (selector 1), see
   // fuzz_splat_sog.cpp.
-  for (int degree : {0, 1}) {
+  for (int degree : {0, 3}) {
     DemoOptions sog_demo;
     sog_demo.splat_count = 20;
     sog_demo.sh_degree = degree;

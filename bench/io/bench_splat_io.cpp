@@ -7,6 +7,7 @@
 //   BM_ReadPlyDc / BM_ReadSogDc  the same two of its SH degree 0 part (positions, scales, rotations,
 //                 opacity, DC colour: the smallest PLY beside the same SOG images less the SH)
 //   BM_WriteSog   write_splats_sog of the degree-0 cloud (bundle)
+// The SOG and PLY reads also report the process's CPU time (all threads).
 // Run with e.g. --benchmark_min_time=1 (Google Benchmark ≥ 1.8 also takes "1s").
 #include <benchmark/benchmark.h>
 
@@ -129,12 +130,12 @@ void BM_WriteSog(benchmark::State& state) {
 
 BENCHMARK(BM_ReadBytes)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadBytesFreshBuffer)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_ReadPly)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReadPly)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_WritePly)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_ReadSog)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_ReadPlyDc)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_ReadSogDc)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_WriteSog)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReadSog)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_ReadPlyDc)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_ReadSogDc)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_WriteSog)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 
 }  // namespace
 

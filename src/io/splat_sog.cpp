@@ -77,7 +77,7 @@ std::string lower(std::string s) {
 
 struct Image {
   int width = 0, height = 0;
-  std::vector<uint8_t> rgba;
+  std::unique_ptr<uint8_t[]> rgba;  // not zero-filled: pages the decoder never reaches cost nothing
   size_t pixels() const { return static_cast<size_t>(width) * static_cast<size_t>(height); }
 };
 
@@ -135,9 +135,7 @@ class SogReader {
     std::vector<std::string> bytes(names.size());
     for (size_t i = 0; i < names.size(); ++i) bytes[i] = load_(names[i]);  // loaders are not thread-safe
     std::vector<Image> images(names.size());
-    tbb::parallel_for(size_t{0}, names.size(),
-                      [&](size_t i) { images[i] = decode_webp(names[i], bytes[i]); });
-    bytes.clear();
+    for (size_t i = 0; i < names.size(); ++i) images[i] = webp_size(names[i], bytes[i]);
     const size_t per_splat = bands > 0 ? 6 : 5;
     // splat-transform's layout: width = ⌈√n / 4⌉·4, height = ⌈n / width / 4⌉·4; other layouts are
     // accepted, but an image must hold every splat and not be absurdly larger (a hostile file would
@@ -163,17 +161,20 @@ class SogReader {
         fail(names[6], "image " + size_text(c) + " holds fewer than meta.json's " + std::to_string(palette) +
                            " palette entries");
     }
+    // Sizes checked: decode (into buffers of the sizes the headers gave).
+    tbb::parallel_for(size_t{0}, names.size(), [&](size_t i) { decode_webp(names[i], bytes[i], images[i]); });
+    bytes.clear();
 
     SplatCloud cloud;
     cloud.resize(count, bands);
     const auto n = static_cast<size_t>(count);
-    const uint8_t* lo = images[0].rgba.data();
-    const uint8_t* hi = images[1].rgba.data();
-    const uint8_t* q = images[2].rgba.data();
-    const uint8_t* s = images[3].rgba.data();
-    const uint8_t* c0 = images[4].rgba.data();
-    const uint8_t* lab = bands > 0 ? images[5].rgba.data() : nullptr;
-    const uint8_t* cen = bands > 0 ? images[6].rgba.data() : nullptr;
+    const uint8_t* lo = images[0].rgba.get();
+    const uint8_t* hi = images[1].rgba.get();
+    const uint8_t* q = images[2].rgba.get();
+    const uint8_t* s = images[3].rgba.get();
+    const uint8_t* c0 = images[4].rgba.get();
+    const uint8_t* lab = bands > 0 ? images[5].rgba.get() : nullptr;
+    const uint8_t* cen = bands > 0 ? images[6].rgba.get() : nullptr;
     const int cen_width = bands > 0 ? images[6].width : 0;
     std::atomic<size_t> bad_quat{n}, bad_scale{n}, bad_color{n}, bad_label{n}, bad_sh{n};
     auto note = [](std::atomic<size_t>& first, size_t i) {
@@ -181,15 +182,30 @@ class SogReader {
       while (i < cur && !first.compare_exchange_weak(cur, i)) {
       }
     };
+    // A coordinate depends on its 16-bit code only: for large clouds, tables of all 65536 per axis
+    // (the same function, so the same floats) save an exp() per value; opacity likewise per byte.
+    auto coordinate = [&](int a, int v) {
+      const double l = mins[static_cast<size_t>(a)] +
+                       (maxs[static_cast<size_t>(a)] - mins[static_cast<size_t>(a)]) * (v / 65535.0);
+      const double m = std::exp(std::abs(l)) - 1.0;
+      return static_cast<float>(l < 0 ? -m : m);
+    };
+    const bool tables = n >= 65536;
+    std::vector<float> coord_table(tables ? 3 * 65536 : 0);
+    if (tables)
+      tbb::parallel_for(0, 3 * 65536, [&](int k) {
+        coord_table[static_cast<size_t>(k)] = coordinate(k >> 16, k & 0xffff);
+      });
+    std::array<float, 256> logits{};
+    for (int k = 0; k < 256; ++k)
+      logits[static_cast<size_t>(k)] = splat_detail::clamped_logit(static_cast<float>(k) / 255.f);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t i = r.begin(); i != r.end(); ++i) {
         const size_t o = 4 * i;
         const auto e = static_cast<Eigen::Index>(i);
         for (int a = 0; a < 3; ++a) {
           const int v = lo[o + a] | hi[o + a] << 8;
-          const double l = mins[a] + (maxs[a] - mins[a]) * (v / 65535.0);
-          const double m = std::exp(std::abs(l)) - 1.0;
-          cloud.positions(e, a) = static_cast<float>(l < 0 ? -m : m);
+          cloud.positions(e, a) = tables ? coord_table[static_cast<size_t>(a << 16 | v)] : coordinate(a, v);
         }
         const int tag = q[o + 3];
         if (tag < 252) {
@@ -215,7 +231,7 @@ class SogReader {
           cloud.log_scales(e, a) = scale_book[s[o + a]];
           cloud.sh_dc(e, a) = color_book[c0[o + a]];
         }
-        cloud.opacity_logits(e) = splat_detail::clamped_logit(static_cast<float>(c0[o + 3]) / 255.f);
+        cloud.opacity_logits(e) = logits[c0[o + 3]];
         if (bands == 0) continue;
         const size_t label = lab[o] | static_cast<size_t>(lab[o + 1]) << 8;
         if (label >= palette) {
@@ -327,16 +343,22 @@ class SogReader {
     return files;
   }
 
-  Image decode_webp(const std::string& name, const std::string& bytes) const {
-    const auto* d = reinterpret_cast<const uint8_t*>(bytes.data());
+  // The size a WebP header gives (no pixels yet).
+  Image webp_size(const std::string& name, const std::string& bytes) const {
     Image im;
-    if (!WebPGetInfo(d, bytes.size(), &im.width, &im.height)) fail(name, "not a WebP image");
+    if (!WebPGetInfo(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), &im.width, &im.height))
+      fail(name, "not a WebP image");
     if (im.width <= 0 || im.height <= 0 || im.width > kMaxSide || im.height > kMaxSide)
       fail(name, "WebP image " + size_text(im) + " has a bad size");
-    im.rgba.resize(im.pixels() * 4);
-    if (!WebPDecodeRGBAInto(d, bytes.size(), im.rgba.data(), im.rgba.size(), im.width * 4))
-      fail(name, "malformed WebP image (decoding failed)");
     return im;
+  }
+
+  void decode_webp(const std::string& name, const std::string& bytes, Image& im) const {
+    const size_t size = im.pixels() * 4;
+    im.rgba.reset(new uint8_t[size]);
+    if (!WebPDecodeRGBAInto(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), im.rgba.get(), size,
+                            im.width * 4))
+      fail(name, "malformed WebP image (decoding failed)");
   }
 
   std::string where_;
