@@ -4,6 +4,7 @@
 // files are decoded by our reader (the tests check that it decodes exactly what splat-transform does).
 //   sog_quality CAPTURE.ply [SPLAT_TRANSFORM_CLI.mjs]
 // Without the second argument (or without node), only our own round trips are measured.
+// splat-transform is given the capture as we read it, written as a standard PLY.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -63,8 +64,12 @@ int main(int argc, char** argv) {
     write_splats_sog(dir / "ours.sog", model.splats);
     trips.emplace_back("anamorph SOG", dir / "ours.sog");
     if (argc >= 3) {
-      const std::string cmd = std::string("node '") + argv[2] + "' -q -w -g cpu '" + in.string() + "' '" +
-                              (dir / "theirs.sog").string() + "'";
+      // splat-transform gets the cloud as we read it, as a standard PLY: the same splats for both
+      // writers (it refuses PLYs with trailing bytes, and reads .spz with y and z flipped against
+      // the format's documented axes, which we follow).
+      write_splats_ply(dir / "in.ply", model.splats);
+      const std::string cmd = std::string("node '") + argv[2] + "' -q -w -g cpu '" +
+                              (dir / "in.ply").string() + "' '" + (dir / "theirs.sog").string() + "'";
       if (std::system(cmd.c_str()) == 0)
         trips.emplace_back("splat-transform SOG", dir / "theirs.sog");
       else
