@@ -351,12 +351,14 @@ TEST(SplatSogPeer, WeReadSplatTransformsSog) {
   inputs.emplace_back("generated, degree 3", dir / "gen.ply");
   const fs::path donut = test::shared_splats() / "donut_fused.ply";
   const fs::path pc = test::shared_splats() / "pc_short.ply";
-  if (!fs::exists(donut) || !fs::exists(pc)) GTEST_SKIP() << "shared data absent: " << test::shared_splats();
-  inputs.emplace_back("donut_fused.ply", donut);
-  // pc_short.ply has bytes past its last vertex, which splat-transform refuses: the same 100 splats
-  // written back as a standard PLY.
-  write_splats_ply(dir / "pc.ply", read_splats(pc));
-  inputs.emplace_back("pc_short.ply (real degree-3 SH)", dir / "pc.ply");
+  const bool data = fs::exists(donut) && fs::exists(pc);
+  if (data) {
+    inputs.emplace_back("donut_fused.ply", donut);
+    // pc_short.ply has bytes past its last vertex, which splat-transform refuses: the same 100 splats
+    // written back as a standard PLY.
+    write_splats_ply(dir / "pc.ply", read_splats(pc));
+    inputs.emplace_back("pc_short.ply (real degree-3 SH)", dir / "pc.ply");
+  }
   for (const auto& [what, in] : inputs) {
     SCOPED_TRACE(what);
     // Each form written from the capture (its SH k-means is seeded at random, so the two differ) and
@@ -368,8 +370,9 @@ TEST(SplatSogPeer, WeReadSplatTransformsSog) {
     const SplatCloud peer = read_splats(dir / "peer_decoded.ply");
     expect_same_decode(read_splats(dir / "peer.sog"), peer);
     expect_same_decode(read_splats(dir / "peer_folder"), read_splats(dir / "peer_folder_decoded.ply"));
-    // Against the capture itself: the peer's SOG is in Morton order, so each original splat is
-    // found by its position (the nearest decoded one), then compared within quantisation.
+    // Against the capture itself: the peer's SOG is in Morton order, so the x coordinates are
+    // compared as sorted sequences (a monotone quantisation keeps their order): each within one
+    // 16-bit step of the log range (the peer truncates to the code below).
     const SplatCloud orig = read_splats(in);
     ASSERT_EQ(orig.size(), peer.size());
     auto by_pos = [](const SplatCloud& c) {
@@ -383,13 +386,14 @@ TEST(SplatSogPeer, WeReadSplatTransformsSog) {
       return o;
     };
     const auto oa = by_pos(orig), ob = by_pos(peer);
-    // The sorted sequences of x agree within the 16-bit step (each x moves by less than half a step).
     const float lo = log_t(orig.positions.col(0).minCoeff()), hi = log_t(orig.positions.col(0).maxCoeff());
     float worst = 0.f;
     for (size_t i = 0; i < oa.size(); ++i)
       worst = std::max(worst, std::abs(log_t(orig.positions(oa[i], 0)) - log_t(peer.positions(ob[i], 0))));
     EXPECT_LE(worst, (hi - lo) / 65535.f + 1e-5f);
   }
+  if (!data)
+    GTEST_SKIP() << "shared data absent (only the generated cloud was checked): " << test::shared_splats();
 }
 
 }  // namespace
