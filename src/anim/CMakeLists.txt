@@ -4,5 +4,6 @@ anamorph_module(anim
     ${CMAKE_CURRENT_SOURCE_DIR}/camera_path.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/camera_path_io.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/gltf_camera_path.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/skinning.cpp
   PUBLIC_DEPS anamorph::core anamorph::model
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

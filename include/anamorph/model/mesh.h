@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "anamorph/core/image.h"
+#include "anamorph/model/skeleton.h"
 
 namespace anamorph {
 
@@ -20,6 +21,9 @@ struct TriMesh {
   Image base_color_texture;     // RGBA, empty when the material has none
   std::string base_color_path;  // where the texture came from / is written to (relative), may be ""
   Eigen::Vector4f base_color_factor = Eigen::Vector4f::Ones();  // material colour, multiplies texture
+  // Skin weights into the Model's Character::skeleton (0 rows = not skinned); `vertices` and `normals`
+  // are then in bind space (anim/skinning.h poses them).
+  SkinWeights skin;
 
   bool empty() const { return vertices.rows() == 0; }
 };

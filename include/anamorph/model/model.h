@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "anamorph/model/mesh.h"
+#include "anamorph/model/skeleton.h"
 #include "anamorph/model/splat_cloud.h"
 
 namespace anamorph {
@@ -23,6 +24,7 @@ struct Model {
   SplatCloud splats;
   std::vector<TriMesh> meshes;
   std::string source_path;  // file it was loaded from, "" for generated models
+  Character character;      // skeleton and clips of skinned meshes (empty for a still model)
 
   bool has_splats() const { return !splats.empty(); }
   bool has_meshes() const;
