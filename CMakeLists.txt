@@ -32,6 +32,8 @@ find_package(GIF REQUIRED)
 find_package(zstd REQUIRED)
 include(cmake/FindOpenCVComponents.cmake)
 find_package(assimp REQUIRED)
+# Skinned glTF (src/io/gltf_skin.cpp compiles Debian's tinygltf header itself; see the comment there).
+find_path(ANAMORPH_TINYGLTF_INCLUDE tiny_gltf.h REQUIRED)
 find_package(CGAL REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)

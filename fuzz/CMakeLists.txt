@@ -29,6 +29,9 @@ anamorph_fuzz(project DEPS anamorph::project)
 anamorph_fuzz(handle_script DEPS anamorph::rig)
 anamorph_fuzz(image DEPS anamorph::io)
 anamorph_fuzz(camera_path DEPS anamorph::anim)
+# The skinned glTF reader in memory (an internal header of src/io), and the skinning of what it read.
+anamorph_fuzz(gltf_skin DEPS anamorph::io anamorph::anim)
+target_include_directories(fuzz_gltf_skin PRIVATE ${PROJECT_SOURCE_DIR}/src/io)
 
 # Writes the generated seeds (fuzz/corpus/*/gen-*) with the library's own writers.
 add_executable(fuzz_make_corpus ${CMAKE_CURRENT_SOURCE_DIR}/make_corpus.cpp)

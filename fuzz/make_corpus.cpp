@@ -20,7 +20,9 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/mesh_io.h"
+#include "anamorph/io/model_io.h"
 #include "anamorph/io/splat_io.h"
+#include "anamorph/model/demo_character.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/project/project.h"
 #include "anamorph/rig/rig.h"
@@ -350,6 +352,12 @@ void make(const fs::path& root, const fs::path& shared) {
     write_with_prefix(dir("mesh") / (std::string("gen-tet") + exts[k]), k, file);
   }
   write_with_prefix(dir("mesh") / "gen-splats.ply", 0, root / "splat_ply" / "gen-le.ply");
+
+  // The skinned glTF reader (fuzz_gltf_skin.cpp, no selector byte): the demo character, coarse, as GLB
+  // and as glTF with its buffer embedded (the writer embeds it).
+  const Model character = make_demo_character({.mesh_resolution = 8});
+  save_model(dir("gltf_skin") / "gen-character.glb", character);
+  save_model(dir("gltf_skin") / "gen-character.gltf", character);
 
   // The PLY element reader shared by both (fuzz_ply_elements.cpp): the splat PLYs, the tetrahedron as
   // ASCII (assimp's writer) and as binary big endian with a face list.

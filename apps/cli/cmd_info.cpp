@@ -1,5 +1,6 @@
 // `anamorph info MODEL`: what a file holds (format, counts, SH degree, bounds, attributes, warnings).
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 
@@ -43,6 +44,34 @@ void print_defects(const SplatDefects& d) {
   if (d.repaired) std::printf("  splats dropped: %zu\n", d.dropped);
 }
 
+// The skeleton as a tree (one joint a line, indented by depth), the repairs of the weights, the clips.
+void print_character(const Model& m, size_t normalised) {
+  const Skeleton& sk = m.character.skeleton;
+  std::vector<int> depth(sk.joints.size(), 0);
+  std::string roots;
+  size_t skinned = 0, influences = 0;
+  for (const auto& mesh : m.meshes)
+    if (!mesh.skin.empty()) {
+      ++skinned;
+      for (Eigen::Index v = 0; v < mesh.skin.weights.rows(); ++v)
+        influences =
+            std::max(influences, static_cast<size_t>((mesh.skin.weights.row(v).array() > 0.f).count()));
+    }
+  for (size_t j = 0; j < sk.joints.size(); ++j) {
+    const int p = sk.joints[j].parent;
+    depth[j] = p < 0 ? 0 : depth[static_cast<size_t>(p)] + 1;
+    if (p < 0) roots += (roots.empty() ? "'" : ", '") + sk.joints[j].name + "'";
+  }
+  std::printf("skeleton: %zu joints, root %s; %zu skinned mesh%s, up to %zu influences per vertex\n",
+              sk.joints.size(), roots.c_str(), skinned, skinned == 1 ? "" : "es", influences);
+  for (size_t j = 0; j < sk.joints.size(); ++j)
+    std::printf("  %*s%s\n", 2 * depth[j], "", sk.joints[j].name.c_str());
+  std::printf("skin weights normalised on load: %zu vertices\n", normalised);
+  std::printf("clips: %zu\n", m.character.clips.size());
+  for (const Clip& c : m.character.clips)
+    std::printf("  '%s': %g s, %zu channels\n", c.name.c_str(), c.duration(), c.channels.size());
+}
+
 void print_info(const std::string& path) {
   // One load: the format and the reader's warnings come from the same read as the model.
   ModelReadInfo ri;
@@ -70,16 +99,18 @@ void print_info(const std::string& path) {
   for (const auto& mesh : m.meshes) {
     verts += mesh.vertices.rows();
     tris += mesh.faces.rows();
-    std::printf("mesh '%s': %ld vertices, %ld triangles%s%s%s\n", mesh.name.c_str(),
+    std::printf("mesh '%s': %ld vertices, %ld triangles%s%s%s%s\n", mesh.name.c_str(),
                 static_cast<long>(mesh.vertices.rows()), static_cast<long>(mesh.faces.rows()),
                 mesh.uvs.rows() ? ", uvs" : "", mesh.colors.rows() ? ", vertex colours" : "",
-                mesh.base_color_texture.empty() ? "" : ", base-colour texture");
+                mesh.base_color_texture.empty() ? "" : ", base-colour texture",
+                mesh.skin.empty() ? "" : ", skinned");
     if (!mesh.base_color_texture.empty())
       std::printf("  texture: %s (%dx%d)\n", mesh.base_color_path.c_str(), mesh.base_color_texture.width,
                   mesh.base_color_texture.height);
   }
   if (!m.meshes.empty())
     std::printf("meshes: %zu (%zu vertices, %zu triangles)\n", m.meshes.size(), verts, tris);
+  if (!m.character.empty()) print_character(m, ri.skin_weights_normalised);
   const Bounds b = m.bounds();
   if (b.valid) {
     std::printf("bounds: min (%g, %g, %g) max (%g, %g, %g)\n", b.min.x(), b.min.y(), b.min.z(), b.max.x(),
@@ -93,7 +124,7 @@ void print_info(const std::string& path) {
 void add_info_command(CLI::App& app) {
   auto path = std::make_shared<std::string>();
   auto* cmd = app.add_subcommand("info", "Describe a model file (format, counts, SH degree, bounds)");
-  cmd->add_option("MODEL", *path, "Model file, or demo / demo-mesh")->required();
+  cmd->add_option("MODEL", *path, "Model file, or demo / demo-mesh / demo-character")->required();
   cmd->callback([path] { print_info(*path); });
 }
 

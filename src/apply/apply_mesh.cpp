@@ -24,6 +24,7 @@ void deform_mesh(const DeformationField& field, const FieldView& v, const TriMes
     out.base_color_texture = in.base_color_texture;
     out.base_color_path = in.base_color_path;
     out.base_color_factor = in.base_color_factor;
+    out.skin = in.skin;
   }
   out.vertices.resize(nv, 3);
   out.normals.resize(in.normals.rows(), 3);

@@ -9,3 +9,4 @@ anamorph_module(io
   PUBLIC_DEPS anamorph::model
   PRIVATE_DEPS ZLIB::ZLIB zstd::libzstd_shared assimp::assimp opencv::core opencv::imgproc opencv::imgcodecs opencv::videoio GIF::GIF TBB::tbb
                nlohmann_json::nlohmann_json)
+target_include_directories(anamorph_io PRIVATE ${ANAMORPH_TINYGLTF_INCLUDE})

@@ -4,6 +4,7 @@
 #include <algorithm>
 
 #include "anamorph/core/error.h"
+#include "anamorph/model/demo_character.h"
 
 namespace anamorph {
 
@@ -13,7 +14,7 @@ namespace {
 // (0 when the name has no count); not a built-in name: "".
 std::string builtin_base(const std::string& name, std::string* count) {
   if (count) count->clear();
-  if (name == "demo" || name == "demo-splats" || name == "demo-mesh") return name;
+  if (name == "demo" || name == "demo-splats" || name == "demo-mesh" || name == "demo-character") return name;
   for (const char* base : {"demo:", "demo-splats:"}) {
     const std::string b(base);
     if (name.compare(0, b.size(), b) == 0) {
@@ -46,8 +47,9 @@ Model load_model_or_builtin(const std::string& name, const DemoOptions& demo,
   }
   ModelReadInfo local;
   ModelReadInfo* info = read_info ? read_info : &local;
-  Model m =
-      !base.empty() ? make_demo_model(base != "demo-mesh", options) : load_model(name, splat_options, info);
+  Model m = base == "demo-character" ? make_demo_character(options)
+            : !base.empty()          ? make_demo_model(base != "demo-mesh", options)
+                                     : load_model(name, splat_options, info);
   if (m.empty() && info->defects.dropped > 0)
     throw InputError("model '" + name + "' is empty: all its " + std::to_string(info->defects.dropped) +
                      " splats have a non-finite or absurd position, scale or opacity and were dropped");

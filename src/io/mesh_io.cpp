@@ -45,6 +45,7 @@
 #include "anamorph/io/image_io.h"
 #include "file_probe.h"
 #include "gltf_detail.h"
+#include "gltf_skin.h"
 #include "mesh_file_checks.h"
 #include "mesh_ply.h"
 
@@ -306,6 +307,12 @@ std::vector<TriMesh> read_meshes_probed(const io_detail::FileProbe& probe,
   const std::string word = first == std::string::npos ? "" : head.substr(first, word_end - first);
   if (ext == ".off" || (word.size() >= 3 && word.compare(word.size() - 3, 3, "OFF") == 0))
     check_off_counts(path);
+  // A skinned glTF: tinygltf (gltf_skin.cpp), meshes in bind space with their weights.
+  if ((ext == ".gltf" || ext == ".glb") && io_detail::gltf_has_skins(path)) {
+    io_detail::SkinnedGltf s = io_detail::read_skinned_gltf(path);
+    if (warnings) warnings->insert(warnings->end(), s.warnings.begin(), s.warnings.end());
+    return std::move(s.meshes);
+  }
 
   Assimp::Importer importer;
   importer.SetIOHandler(new RegularFilesOnly);  // the importer owns and deletes it

@@ -15,6 +15,7 @@
 #include "anamorph/io/mesh_io.h"
 #include "anamorph/io/splat_io.h"
 #include "file_probe.h"
+#include "gltf_skin.h"
 #include "mesh_file_checks.h"
 #include "mesh_ply.h"
 #include "splat_internal.h"
@@ -79,6 +80,17 @@ Model load_model(const fs::path& path, const SplatReadOptions& splat_options, Mo
     out.splat_format = si.format;
     out.warnings = std::move(si.warnings);
     out.defects = si.defects;
+  } else if (const std::string ext = lower_extension(path);
+             !probe.ply && (ext == ".gltf" || ext == ".glb") && io_detail::gltf_has_skins(path)) {
+    io_detail::SkinnedGltf s = io_detail::read_skinned_gltf(path);
+    model.meshes = std::move(s.meshes);
+    model.character = std::move(s.character);
+    out.skin_weights_normalised = s.weights_normalised;
+    out.warnings = std::move(s.warnings);
+    if (s.weights_normalised > 0)
+      out.warnings.push_back(std::to_string(s.weights_normalised) +
+                             " vertices had skin weights not summing to 1 (or negative): normalised");
+    out.mesh_format = ext.substr(1);
   } else {
     model.meshes = mesh_detail::read_meshes_probed(probe, &out.warnings);
     out.mesh_format = probe.ply ? "ply" : lower_extension(path).substr(1);
@@ -122,6 +134,13 @@ void save_model(const fs::path& path, const Model& model) {
   if (splats)
     throw InputError(where + ext + " is a mesh format but the model holds Gaussian splats (" +
                      std::to_string(model.splats.size()) + "); use .ply, .splat or .spz");
+  const bool skinned =
+      !model.character.empty() &&
+      std::any_of(meshes.begin(), meshes.end(), [](const TriMesh& m) { return !m.skin.empty(); });
+  if (skinned && (ext == ".gltf" || ext == ".glb")) {
+    io_detail::write_skinned_gltf(path, meshes, model.character);
+    return;
+  }
   write_meshes(path, meshes);
 }
 

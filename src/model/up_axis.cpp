@@ -54,6 +54,38 @@ std::vector<float> sh_signs(const Eigen::Matrix3f& r, int degree) {
   return s;
 }
 
+// A skeleton turned with its (bind-space) mesh: every joint's model transform becomes R·G_j, so the
+// roots' rest TRS and their animated translation/rotation (values and cubic tangents, both linear in
+// them) are turned, and IB_j becomes IB_j·Rᵀ; S_j = R·G_j·IB_j·Rᵀ poses R·v as R·(posed v).
+void rotate_character(Character& c, const Eigen::Matrix3d& r, const Eigen::Quaterniond& qr) {
+  Skeleton& sk = c.skeleton;
+  Eigen::Matrix4d back = Eigen::Matrix4d::Identity();
+  back.topLeftCorner<3, 3>() = r.transpose();
+  for (Eigen::Matrix4d& ib : sk.inverse_bind) ib = ib * back;
+  for (Joint& j : sk.joints)
+    if (j.parent < 0) {
+      j.translation = r * j.translation;
+      j.rotation = qr * j.rotation;
+    }
+  for (Clip& clip : c.clips)
+    for (ClipChannel& ch : clip.channels) {
+      if (ch.joint < 0 || static_cast<size_t>(ch.joint) >= sk.joints.size() ||
+          sk.joints[static_cast<size_t>(ch.joint)].parent >= 0 || ch.path == ClipPath::kScale)
+        continue;
+      const size_t n = static_cast<size_t>(ch.components());
+      for (size_t k = 0; k + n <= ch.values.size(); k += n) {
+        double* v = ch.values.data() + k;
+        if (ch.path == ClipPath::kTranslation) {
+          const Eigen::Vector3d t = r * Eigen::Vector3d(v[0], v[1], v[2]);
+          v[0] = t.x(), v[1] = t.y(), v[2] = t.z();
+        } else {
+          const Eigen::Quaterniond q = qr * Eigen::Quaterniond(v[3], v[0], v[1], v[2]);
+          v[0] = q.x(), v[1] = q.y(), v[2] = q.z(), v[3] = q.w();
+        }
+      }
+    }
+}
+
 // Rotates by r, whose quaternion is qr (given, so that the way back uses exactly its conjugate).
 void rotate(Model& m, const Eigen::Matrix3f& r, const Eigen::Quaternionf& qr) {
   const bool flips_only = r.isDiagonal();
@@ -86,6 +118,7 @@ void rotate(Model& m, const Eigen::Matrix3f& r, const Eigen::Quaternionf& qr) {
     for (Eigen::Index i = 0; i < t.normals.rows(); ++i)
       t.normals.row(i) = (r * t.normals.row(i).transpose()).transpose();
   }
+  rotate_character(m.character, r.cast<double>(), qr.cast<double>());
 }
 
 }  // namespace

@@ -11,6 +11,7 @@ namespace anamorph {
 
 void deform_model(const DeformationField& field, const FieldView& v, const Model& model, Model& out) {
   out.source_path = model.source_path;
+  out.character = model.character;  // the field acts in bind space; the rig is the model's
   if (model.has_splats())
     deform_splats(field, v, model.splats, out.splats);
   else

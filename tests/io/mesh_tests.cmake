@@ -11,3 +11,7 @@ endif()
 anamorph_test(shot_gltf SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_shot_gltf.cpp
   DEPS anamorph::io nlohmann_json::nlohmann_json)
 target_compile_definitions(test_shot_gltf PRIVATE ANAMORPH_NODE="${ANAMORPH_NODE_PATH}")
+# Skinned glTF (src/io/gltf_skin.cpp), its own binary: it runs the Khronos validator as shot_gltf does.
+anamorph_test(gltf_skin SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_gltf_skin.cpp
+  DEPS anamorph::io anamorph::anim nlohmann_json::nlohmann_json)
+target_compile_definitions(test_gltf_skin PRIVATE ANAMORPH_NODE="${ANAMORPH_NODE_PATH}")

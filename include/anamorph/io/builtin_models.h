@@ -13,7 +13,8 @@ namespace anamorph {
 
 // Built-in models, usable wherever a model file is: "demo" / "demo-splats" (the splat bunny),
 // "demo:N" / "demo-splats:N" (the same with N Gaussians, 1 … 50,000,000: a project made on it reopens
-// exactly that model) and "demo-mesh" (the same bunny as a triangle mesh).
+// exactly that model), "demo-mesh" (the same bunny as a triangle mesh) and "demo-character" (the mesh
+// bunny rigged and animated: anamorph/model/demo_character.h).
 bool is_builtin_model(const std::string& name);
 // The built-in name of the splat bunny with splat_count Gaussians ("demo:N").
 std::string builtin_model_name(size_t splat_count);
