@@ -134,6 +134,10 @@ std::string name_or(const std::string& name, const char* kind, size_t index) {
   return name.empty() ? std::string(kind) + " " + std::to_string(index) : "'" + name + "'";
 }
 
+std::string skin_label(const std::string& name, size_t index) {
+  return name.empty() ? "skin " + std::to_string(index) : "skin '" + name + "'";
+}
+
 // ---------------------------------------------------------------------------------------------------
 // [SECTION] Reading
 // ---------------------------------------------------------------------------------------------------
@@ -336,14 +340,13 @@ class Reader {
     std::vector<char> in(n, 0);
     for (size_t s = 0; s < m_.skins.size(); ++s) {
       const tg::Skin& skin = m_.skins[s];
-      if (skin.joints.empty()) fail("skin " + name_or(skin.name, "", s) + " has no joints");
+      if (skin.joints.empty()) fail(skin_label(skin.name, s) + " has no joints");
       std::vector<char> seen(n, 0);
       for (int j : skin.joints) {
         if (j < 0 || static_cast<size_t>(j) >= n)
-          fail("skin " + name_or(skin.name, "", s) + ": joint node " + std::to_string(j) + " does not exist");
+          fail(skin_label(skin.name, s) + ": joint node " + std::to_string(j) + " does not exist");
         if (seen[static_cast<size_t>(j)]++)
-          fail("skin " + name_or(skin.name, "", s) + " lists " + node_name(static_cast<size_t>(j)) +
-               " twice");
+          fail(skin_label(skin.name, s) + " lists " + node_name(static_cast<size_t>(j)) + " twice");
         for (int a = j; a >= 0 && !in[static_cast<size_t>(a)]; a = parent_[static_cast<size_t>(a)])
           in[static_cast<size_t>(a)] = 1;
       }
@@ -368,7 +371,7 @@ class Reader {
     std::vector<int> set_by(nj, -1);
     for (size_t s = 0; s < m_.skins.size(); ++s) {
       const tg::Skin& skin = m_.skins[s];
-      const std::string sname = "skin " + name_or(skin.name, "", s);
+      const std::string sname = skin_label(skin.name, s);
       Access a;
       if (skin.inverseBindMatrices >= 0) {
         a = access(skin.inverseBindMatrices, sname + " inverseBindMatrices", {TINYGLTF_TYPE_MAT4}, {kFloat});
@@ -492,7 +495,7 @@ class Reader {
           const uint32_t j = ja.get_uint(v, c);
           if (j >= skin.joints.size())
             fail(what + ": vertex " + std::to_string(v) + " has " + js + " index " + std::to_string(j) +
-                 ", out of range (skin " + name_or(skin.name, "", skin_index) + " has " +
+                 ", out of range (" + skin_label(skin.name, skin_index) + " has " +
                  std::to_string(skin.joints.size()) + " joints)");
           const auto slot = static_cast<Eigen::Index>(set * 4 + c);
           w.joints(static_cast<Eigen::Index>(v), slot) = joint_of_node_[static_cast<size_t>(skin.joints[j])];
