@@ -11,6 +11,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include "../gltf/gltf_check.h"
@@ -20,6 +21,7 @@
 #include "anamorph/io/mesh_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_character.h"
+#include "anamorph/model/up_axis.h"
 #include "test_expect.h"
 
 namespace fs = std::filesystem;
@@ -36,6 +38,15 @@ fs::path work_dir() {
   fs::create_directories(d);
   return d;
 }
+
+// Every test writes into work_dir(); the folder goes when the suite ends.
+class GltfSkin : public ::testing::Test {
+ protected:
+  static void TearDownTestSuite() {
+    std::error_code ec;
+    fs::remove_all(work_dir(), ec);
+  }
+};
 
 std::string base64(const std::string& in) {
   static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -179,7 +190,7 @@ void expect_same_character(const Model& a, const Model& b) {
   }
 }
 
-TEST(GltfSkin, ReadsSkeletonWeightsAndEverySampler) {
+TEST_F(GltfSkin, ReadsSkeletonWeightsAndEverySampler) {
   const fs::path file = two_joint_file().write("two_joints.gltf");
   ModelReadInfo info;
   const Model m = load_model(file, &info);
@@ -225,7 +236,7 @@ TEST(GltfSkin, ReadsSkeletonWeightsAndEverySampler) {
   EXPECT_EQ(meshes[0].skin.weights, t.skin.weights);
 }
 
-TEST(GltfSkin, RoundTripIsBitExactAndValid) {
+TEST_F(GltfSkin, RoundTripIsBitExactAndValid) {
   const fs::path dir = work_dir();
   const Model a = load_model(two_joint_file().write("rt_source.gltf"));
   for (const char* ext : {".glb", ".gltf"}) {
@@ -240,7 +251,7 @@ TEST(GltfSkin, RoundTripIsBitExactAndValid) {
   }
 }
 
-TEST(GltfSkin, DemoCharacterWritesValidAndRoundTrips) {
+TEST_F(GltfSkin, DemoCharacterWritesValidAndRoundTrips) {
   const fs::path dir = work_dir();
   const Model c = make_demo_character({.mesh_resolution = 16});
   ASSERT_EQ(c.character.skeleton.joints.size(), 7u);
@@ -275,7 +286,7 @@ TEST(GltfSkin, DemoCharacterWritesValidAndRoundTrips) {
   }
 }
 
-TEST(GltfSkin, IntegerWeightsAndRepairsAreCounted) {
+TEST_F(GltfSkin, IntegerWeightsAndRepairsAreCounted) {
   // UNSIGNED_BYTE normalised weights summing to 255 (153 + 102): not a repair; read as floats
   // summing to 1.
   Spec s;
@@ -304,7 +315,7 @@ TEST(GltfSkin, IntegerWeightsAndRepairsAreCounted) {
   EXPECT_TRUE(warned);
 }
 
-TEST(GltfSkin, BadSkinsAreOneLineErrorsNamingTheItem) {
+TEST_F(GltfSkin, BadSkinsAreOneLineErrorsNamingTheItem) {
   const auto error_of = [](const Builder& b, const std::string& name) {
     Builder copy = b;
     const fs::path p = copy.write(name);
@@ -338,7 +349,7 @@ TEST(GltfSkin, BadSkinsAreOneLineErrorsNamingTheItem) {
   EXPECT_TRUE(contains(msg, "more than one parent") || contains(msg, "cycle")) << msg;
 }
 
-TEST(GltfSkin, TwoSkinsShareOneSkeleton) {
+TEST_F(GltfSkin, TwoSkinsShareOneSkeleton) {
   // A second mesh skinned by a skin listing the joints in the other order: its indices are remapped.
   Builder b = two_joint_file();
   const int pos = b.add(std::vector<float>{0, 0, 0, 1, 0, 0, 0, 1, 0}, 5126, "VEC3");
@@ -369,7 +380,7 @@ TEST(GltfSkin, TwoSkinsShareOneSkeleton) {
   EXPECT_TRUE(contains(message_of<FormatError>([&] { load_model(p); }), "different inverse bind matrices"));
 }
 
-TEST(GltfSkin, AssimpTestModelSimpleSkin) {
+TEST_F(GltfSkin, AssimpTestModelSimpleSkin) {
   const fs::path file = "/usr/share/assimp/models/glTF2/simple_skin/simple_skin.gltf";
   if (!fs::exists(file)) {
     if (gltf_check::require_all())
@@ -418,7 +429,7 @@ TEST(GltfSkin, AssimpTestModelSimpleSkin) {
   expect_same_character(m, load_model(out));
 }
 
-TEST(GltfSkin, FilesWithoutSkinsStillGoThroughAssimp) {
+TEST_F(GltfSkin, FilesWithoutSkinsStillGoThroughAssimp) {
   // A plain mesh written as .glb has no skin: read as before (no character).
   TriMesh t;
   t.name = "tri";
@@ -435,7 +446,7 @@ TEST(GltfSkin, FilesWithoutSkinsStillGoThroughAssimp) {
   EXPECT_TRUE(r.meshes[0].skin.empty());
 }
 
-TEST(GltfSkin, BuiltinCharacter) {
+TEST_F(GltfSkin, BuiltinCharacter) {
   EXPECT_TRUE(is_builtin_model("demo-character"));
   const Model m = load_model_or_builtin("demo-character", {.mesh_resolution = 16});
   ASSERT_FALSE(m.character.empty());
@@ -467,15 +478,7 @@ TEST(GltfSkin, BuiltinCharacter) {
   EXPECT_LT(t.vertices(hand, 1), 0.f);
 }
 
-}  // namespace
-}  // namespace anamorph
-
-#include "anamorph/model/up_axis.h"
-
-namespace anamorph {
-namespace {
-
-TEST(GltfSkin, UpAxisTurnsTheRigWithTheMesh) {
+TEST_F(GltfSkin, UpAxisTurnsTheRigWithTheMesh) {
   // A character read as Z-up is turned to Y-up with its skeleton and clips: posed at any time, it is
   // the turned pose of the original.
   const Model a = load_model(two_joint_file().write("up.gltf"));
