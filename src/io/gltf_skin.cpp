@@ -5,7 +5,7 @@
 //
 // [SECTION] Accessors: bounds-checked reads of any component type, normalised integers included
 // [SECTION] Reading: node forest → skeleton, skins → weights, meshes, animations → clips
-// [SECTION] Writing: one buffer, one skin over the whole skeleton, one animation per clip
+// (Writing is in gltf_skin_write.cpp, without tinygltf.)
 #include "gltf_skin.h"
 
 // tinygltf is compiled here, from Debian's header, under a namespace of our own: libdraco (which
@@ -26,11 +26,9 @@
 #include <fstream>
 #include <limits>
 #include <optional>
-#include <sstream>
 #include <system_error>
 
 #include "anamorph/core/error.h"
-#include "anamorph/io/atomic_file.h"
 #include "anamorph/io/image_io.h"
 #include "gltf_detail.h"
 
@@ -775,102 +773,6 @@ SkinnedGltf parse(const uint8_t* data, size_t size, bool binary, const fs::path&
   return Reader(model, name.string()).read();
 }
 
-// ---------------------------------------------------------------------------------------------------
-// [SECTION] Writing
-// ---------------------------------------------------------------------------------------------------
-
-class Writer {
- public:
-  Writer() {
-    m_.asset.version = "2.0";
-    m_.asset.generator = "Anamorph";
-    m_.buffers.emplace_back();
-  }
-
-  tg::Model& model() { return m_; }
-
-  int view(const void* bytes, size_t n, int target) {
-    auto& data = m_.buffers[0].data;
-    while (data.size() % 4 != 0) data.push_back(0);
-    tg::BufferView bv;
-    bv.buffer = 0;
-    bv.byteOffset = data.size();
-    bv.byteLength = n;
-    bv.target = target;
-    const auto* p = static_cast<const unsigned char*>(bytes);
-    data.insert(data.end(), p, p + n);
-    m_.bufferViews.push_back(bv);
-    return static_cast<int>(m_.bufferViews.size() - 1);
-  }
-
-  template <typename T>
-  int accessor(const std::vector<T>& values, int ctype, int type, int target, bool with_bounds = false) {
-    const int comps = type_components(type);
-    tg::Accessor a;
-    a.bufferView = view(values.data(), values.size() * sizeof(T), target);
-    a.componentType = ctype;
-    a.type = type;
-    a.count = values.size() / static_cast<size_t>(comps);
-    if (with_bounds && a.count > 0) {
-      a.minValues.assign(static_cast<size_t>(comps), std::numeric_limits<double>::infinity());
-      a.maxValues.assign(static_cast<size_t>(comps), -std::numeric_limits<double>::infinity());
-      for (size_t i = 0; i < values.size(); ++i) {
-        const auto c = i % static_cast<size_t>(comps);
-        a.minValues[c] = std::min(a.minValues[c], static_cast<double>(values[i]));
-        a.maxValues[c] = std::max(a.maxValues[c], static_cast<double>(values[i]));
-      }
-    }
-    m_.accessors.push_back(std::move(a));
-    return static_cast<int>(m_.accessors.size() - 1);
-  }
-
- private:
-  tg::Model m_;
-};
-
-constexpr int kArrayBuffer = TINYGLTF_TARGET_ARRAY_BUFFER,
-              kElementBuffer = TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER;
-
-void check_character(const fs::path& path, const std::vector<TriMesh>& meshes, const Character& ch) {
-  const std::string where = "cannot save '" + path.string() + "': ";
-  const Skeleton& sk = ch.skeleton;
-  const size_t nj = sk.joints.size();
-  if (nj > 65535)
-    throw InputError(where + std::to_string(nj) + " joints (glTF JOINTS hold at most 65535 here)");
-  if (!sk.inverse_bind.empty() && sk.inverse_bind.size() != nj)
-    throw InputError(where + std::to_string(sk.inverse_bind.size()) + " inverse bind matrices for " +
-                     std::to_string(nj) + " joints");
-  for (size_t j = 0; j < nj; ++j)
-    if (sk.joints[j].parent >= static_cast<int>(j))
-      throw InputError(where + "joint '" + sk.joints[j].name + "' comes before its parent");
-  for (const TriMesh& t : meshes) {
-    if (t.skin.empty()) continue;
-    if (t.skin.joints.rows() != t.vertices.rows() || t.skin.weights.rows() != t.vertices.rows())
-      throw InputError(where + "mesh '" + t.name + "': skin rows do not match its " +
-                       std::to_string(t.vertices.rows()) + " vertices");
-    if (t.skin.joints.size() > 0 &&
-        (t.skin.joints.minCoeff() < 0 || t.skin.joints.maxCoeff() >= static_cast<int>(nj)))
-      throw InputError(where + "mesh '" + t.name + "': a skin joint index is out of range (" +
-                       std::to_string(nj) + " joints)");
-    if (!t.skin.weights.allFinite() || (t.skin.weights.size() > 0 && t.skin.weights.minCoeff() < 0.f))
-      throw InputError(where + "mesh '" + t.name + "': skin weights must be finite and non-negative");
-  }
-  for (const Clip& clip : ch.clips)
-    for (const ClipChannel& c : clip.channels) {
-      const std::string cw = where + "clip '" + clip.name + "': a channel";
-      if (c.joint < 0 || static_cast<size_t>(c.joint) >= nj)
-        throw InputError(cw + " names joint " + std::to_string(c.joint));
-      const size_t per = (c.interpolation == ClipInterpolation::kCubicSpline ? 3u : 1u) *
-                         static_cast<size_t>(c.components());
-      if (c.times.empty() || c.values.size() != c.times.size() * per)
-        throw InputError(cw + " has " + std::to_string(c.values.size()) + " values for " +
-                         std::to_string(c.times.size()) + " keys");
-      for (size_t k = 1; k < c.times.size(); ++k)
-        if (!(static_cast<float>(c.times[k]) > static_cast<float>(c.times[k - 1])))
-          throw InputError(cw + " has keyframe times that are not strictly increasing (as floats)");
-    }
-}
-
 }  // namespace
 
 bool gltf_has_skins(const fs::path& path) {
@@ -920,166 +822,6 @@ SkinnedGltf read_skinned_gltf(const fs::path& path) {
   const bool binary = bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0;
   return parse(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), binary, path,
                path.parent_path());
-}
-
-void write_skinned_gltf(const fs::path& path, const std::vector<TriMesh>& meshes, const Character& ch) {
-  check_meshes_for_writing(path, meshes);
-  check_character(path, meshes, ch);
-  Writer w;
-  tg::Model& m = w.model();
-  const Skeleton& sk = ch.skeleton;
-  const size_t nj = sk.joints.size();
-  tg::Scene scene;
-  // Joints: nodes 0 … nj−1, the skeleton's order.
-  for (size_t j = 0; j < nj; ++j) {
-    const Joint& jt = sk.joints[j];
-    tg::Node node;
-    node.name = jt.name;
-    if (jt.translation != Eigen::Vector3d::Zero())
-      node.translation = {jt.translation.x(), jt.translation.y(), jt.translation.z()};
-    if (jt.rotation.coeffs() != Eigen::Quaterniond::Identity().coeffs())
-      node.rotation = {jt.rotation.x(), jt.rotation.y(), jt.rotation.z(), jt.rotation.w()};
-    if (jt.scale != Eigen::Vector3d::Ones()) node.scale = {jt.scale.x(), jt.scale.y(), jt.scale.z()};
-    m.nodes.push_back(std::move(node));
-    if (jt.parent >= 0)
-      m.nodes[static_cast<size_t>(jt.parent)].children.push_back(static_cast<int>(j));
-    else
-      scene.nodes.push_back(static_cast<int>(j));
-  }
-  int skin_index = -1;
-  if (nj > 0) {
-    tg::Skin skin;
-    std::vector<float> ib;
-    ib.reserve(nj * 16);
-    for (size_t j = 0; j < nj; ++j) {
-      skin.joints.push_back(static_cast<int>(j));
-      const Eigen::Matrix4d mat =
-          j < sk.inverse_bind.size() ? sk.inverse_bind[j] : Eigen::Matrix4d::Identity();
-      for (int e = 0; e < 16; ++e) ib.push_back(static_cast<float>(mat(e % 4, e / 4)));
-    }
-    skin.inverseBindMatrices = w.accessor(ib, kFloat, TINYGLTF_TYPE_MAT4, 0);
-    if (scene.nodes.size() == 1) skin.skeleton = scene.nodes[0];
-    m.skins.push_back(std::move(skin));
-    skin_index = 0;
-  }
-  for (size_t i = 0; i < meshes.size(); ++i) {
-    const TriMesh& t = meshes[i];
-    const auto nv = static_cast<size_t>(t.vertices.rows());
-    tg::Primitive prim;
-    prim.mode = TINYGLTF_MODE_TRIANGLES;
-    std::vector<float> pos(t.vertices.data(), t.vertices.data() + nv * 3);
-    prim.attributes["POSITION"] = w.accessor(pos, kFloat, TINYGLTF_TYPE_VEC3, kArrayBuffer, true);
-    if (t.normals.rows() > 0) {
-      Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> n = t.normals;
-      make_unit_normals(n, t.vertices, t);
-      prim.attributes["NORMAL"] = w.accessor(std::vector<float>(n.data(), n.data() + nv * 3), kFloat,
-                                             TINYGLTF_TYPE_VEC3, kArrayBuffer);
-    }
-    if (t.uvs.rows() > 0) {
-      std::vector<float> uv(nv * 2);
-      for (size_t v = 0; v < nv; ++v) {
-        uv[v * 2] = t.uvs(static_cast<Eigen::Index>(v), 0);
-        uv[v * 2 + 1] = 1.f - t.uvs(static_cast<Eigen::Index>(v), 1);
-      }
-      prim.attributes["TEXCOORD_0"] = w.accessor(uv, kFloat, TINYGLTF_TYPE_VEC2, kArrayBuffer);
-    }
-    if (t.colors.rows() > 0) {
-      std::vector<float> col(nv * 4);
-      for (size_t v = 0; v < nv; ++v)
-        for (int c = 0; c < 4; ++c) {
-          const float x = t.colors(static_cast<Eigen::Index>(v), c);
-          col[v * 4 + static_cast<size_t>(c)] = c < 3 ? srgb_to_linear(x) : x;
-        }
-      prim.attributes["COLOR_0"] = w.accessor(col, kFloat, TINYGLTF_TYPE_VEC4, kArrayBuffer);
-    }
-    const bool skinned = !t.skin.empty() && skin_index >= 0;
-    if (skinned) {
-      const bool second = (t.skin.weights.rightCols<4>().array() != 0.f).any();
-      for (int set = 0; set < (second ? 2 : 1); ++set) {
-        std::vector<uint16_t> js(nv * 4);
-        std::vector<float> ws(nv * 4);
-        for (size_t v = 0; v < nv; ++v)
-          for (int c = 0; c < 4; ++c) {
-            js[v * 4 + static_cast<size_t>(c)] =
-                static_cast<uint16_t>(t.skin.joints(static_cast<Eigen::Index>(v), set * 4 + c));
-            ws[v * 4 + static_cast<size_t>(c)] = t.skin.weights(static_cast<Eigen::Index>(v), set * 4 + c);
-          }
-        prim.attributes["JOINTS_" + std::to_string(set)] =
-            w.accessor(js, kUShort, TINYGLTF_TYPE_VEC4, kArrayBuffer);
-        prim.attributes["WEIGHTS_" + std::to_string(set)] =
-            w.accessor(ws, kFloat, TINYGLTF_TYPE_VEC4, kArrayBuffer);
-      }
-    }
-    std::vector<uint32_t> idx(static_cast<size_t>(t.faces.size()));
-    for (Eigen::Index f = 0; f < t.faces.rows(); ++f)
-      for (int c = 0; c < 3; ++c) idx[static_cast<size_t>(f * 3 + c)] = static_cast<uint32_t>(t.faces(f, c));
-    prim.indices = w.accessor(idx, kUInt, TINYGLTF_TYPE_SCALAR, kElementBuffer);
-    // The material: base colour factor (linear in glTF) and texture (embedded PNG).
-    tg::Material mat;
-    mat.name = t.name;
-    mat.pbrMetallicRoughness.baseColorFactor = {
-        srgb_to_linear(t.base_color_factor[0]), srgb_to_linear(t.base_color_factor[1]),
-        srgb_to_linear(t.base_color_factor[2]), t.base_color_factor[3]};
-    mat.pbrMetallicRoughness.metallicFactor = 0.0;
-    mat.pbrMetallicRoughness.roughnessFactor = 1.0;
-    if (!t.base_color_texture.empty()) {
-      const std::vector<uint8_t> png =
-          encode_image(t.base_color_texture, ".png", "texture of mesh '" + t.name + "'");
-      tg::Image img;
-      img.mimeType = "image/png";
-      img.bufferView = w.view(png.data(), png.size(), 0);
-      m.images.push_back(std::move(img));
-      tg::Texture tex;
-      tex.source = static_cast<int>(m.images.size() - 1);
-      m.textures.push_back(tex);
-      mat.pbrMetallicRoughness.baseColorTexture.index = static_cast<int>(m.textures.size() - 1);
-    }
-    m.materials.push_back(std::move(mat));
-    prim.material = static_cast<int>(m.materials.size() - 1);
-    tg::Mesh mesh;
-    mesh.name = t.name;
-    mesh.primitives.push_back(std::move(prim));
-    m.meshes.push_back(std::move(mesh));
-    tg::Node node;
-    node.name = t.name;
-    node.mesh = static_cast<int>(m.meshes.size() - 1);
-    if (skinned) node.skin = skin_index;
-    m.nodes.push_back(std::move(node));
-    scene.nodes.push_back(static_cast<int>(m.nodes.size() - 1));
-  }
-  for (const Clip& clip : ch.clips) {
-    tg::Animation anim;
-    anim.name = clip.name;
-    for (const ClipChannel& c : clip.channels) {
-      tg::AnimationSampler smp;
-      std::vector<float> times(c.times.begin(), c.times.end());
-      smp.input = w.accessor(times, kFloat, TINYGLTF_TYPE_SCALAR, 0, true);
-      std::vector<float> values(c.values.begin(), c.values.end());
-      smp.output = w.accessor(values, kFloat,
-                              c.path == ClipPath::kRotation ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, 0);
-      smp.interpolation = c.interpolation == ClipInterpolation::kStep          ? "STEP"
-                          : c.interpolation == ClipInterpolation::kCubicSpline ? "CUBICSPLINE"
-                                                                               : "LINEAR";
-      anim.samplers.push_back(std::move(smp));
-      tg::AnimationChannel chn;
-      chn.sampler = static_cast<int>(anim.samplers.size() - 1);
-      chn.target_node = c.joint;
-      chn.target_path = c.path == ClipPath::kTranslation ? "translation"
-                        : c.path == ClipPath::kRotation  ? "rotation"
-                                                         : "scale";
-      anim.channels.push_back(std::move(chn));
-    }
-    if (!anim.channels.empty()) m.animations.push_back(std::move(anim));
-  }
-  m.scenes.push_back(std::move(scene));
-  m.defaultScene = 0;
-  std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  std::ostringstream os;
-  tg::TinyGLTF writer;
-  if (!writer.WriteGltfSceneToStream(&m, os, ext != ".glb", ext == ".glb"))
-    throw IoError("cannot save '" + path.string() + "': tinygltf could not serialise the model");
-  write_file_atomically(path, os.str());
 }
 
 }  // namespace anamorph::io_detail

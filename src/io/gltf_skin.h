@@ -1,6 +1,7 @@
-// Internal to anamorph::io: skinned, animated glTF 2.0 (.gltf/.glb) read and written with tinygltf
-// (kept inside gltf_skin.cpp). A glTF file with skins goes through here, every other glTF through
-// assimp as before (mesh_io.cpp); load_model and save_model route (model_io.cpp).
+// Internal to anamorph::io: skinned, animated glTF 2.0 (.gltf/.glb), read with tinygltf (kept inside
+// gltf_skin.cpp) and written with nlohmann::json (gltf_skin_write.cpp). A glTF file with skins goes through
+// here, every other glTF through assimp as before (mesh_io.cpp); load_model and save_model route
+// (model_io.cpp).
 #pragma once
 
 #include <cstddef>
