@@ -12,7 +12,7 @@
 // assimp links) exports the symbols of an older, ABI-incompatible tinygltf of its own, and would
 // interpose on Debian's libtinygltf.so (a crash freeing its strings); renamed, neither sees the other.
 // Images are decoded by OpenCV (decode_image), so tinygltf's stb_image stays out.
-#define tinygltf anamorph_tinygltf
+#define tinygltf anamorph_tinygltf  // NOLINT(readability-identifier-naming): renames the namespace
 #define TINYGLTF_IMPLEMENTATION
 #define TINYGLTF_NO_STB_IMAGE
 #define TINYGLTF_NO_STB_IMAGE_WRITE
@@ -216,7 +216,7 @@ class Reader {
     r.ctype = a.componentType;
     r.normalized = a.normalized;
     r.count = a.count;
-    const size_t elem = static_cast<size_t>(r.comps * component_bytes(r.ctype));
+    const size_t elem = static_cast<size_t>(r.comps) * static_cast<size_t>(component_bytes(r.ctype));
     if (elem == 0) fail(where + ": unsupported accessor layout");
     if (r.count == 0) return r;
     if (a.bufferView < 0 || static_cast<size_t>(a.bufferView) >= m_.bufferViews.size())
@@ -495,7 +495,7 @@ class Reader {
             fail(what + ": vertex " + std::to_string(v) + " has " + js + " index " + std::to_string(j) +
                  ", out of range (" + skin_label(skin.name, skin_index) + " has " +
                  std::to_string(skin.joints.size()) + " joints)");
-          const auto slot = static_cast<Eigen::Index>(set * 4 + c);
+          const Eigen::Index slot = Eigen::Index{set} * 4 + c;
           w.joints(static_cast<Eigen::Index>(v), slot) = joint_of_node_[static_cast<size_t>(skin.joints[j])];
           w.weights(static_cast<Eigen::Index>(v), slot) = static_cast<float>(wa.get(v, c));
         }
