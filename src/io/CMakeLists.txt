@@ -10,3 +10,4 @@ anamorph_module(io
   PRIVATE_DEPS ZLIB::ZLIB zstd::libzstd_shared assimp::assimp opencv::core opencv::imgproc opencv::imgcodecs opencv::videoio GIF::GIF TBB::tbb
                PkgConfig::WEBP PkgConfig::LIBZIP
                nlohmann_json::nlohmann_json)
+target_include_directories(anamorph_io PRIVATE ${ANAMORPH_TINYGLTF_INCLUDE})
