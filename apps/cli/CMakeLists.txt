@@ -2,6 +2,7 @@
 add_executable(anamorph
   main.cpp
   cli_util.cpp
+  character_view.cpp
   cmd_info.cpp
   cmd_convert.cpp
   cmd_render.cpp

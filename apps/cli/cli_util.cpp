@@ -153,6 +153,13 @@ ProjectSession load_project_session(const std::string& path, const std::string& 
   s.model = load_model_arg(model);
   to_y_up(s.model, s.project.up);  // the project works Y-up
   s.field = build_field(s.project);
+  if (s.model.character.empty())
+    for (size_t i = 0; i < s.project.layers.size(); ++i)
+      if (s.project.layers[i].on_character())
+        throw InputError(
+            "project '" + path + "': layer " + std::to_string(i + 1) + " '" + s.project.layers[i].name +
+            "' sits on a skinned character (clip or anchor), but model '" + model + "' has no skeleton");
+  if (!s.model.character.empty()) layer_bindings(s.project, s.model.character);  // names checked now
   return s;
 }
 

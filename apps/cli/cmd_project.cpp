@@ -11,6 +11,7 @@
 #include "anamorph/io/model_io.h"
 #include "anamorph/rig/handle_script.h"
 #include "anamorph/rig/preview.h"
+#include "character_view.h"
 #include "cli_util.h"
 #include "commands.h"
 
@@ -43,6 +44,8 @@ struct EditArgs {
   bool clear_identity = false;
   std::string region, pick;  // the new layer's region: a polygon / mask file, or a picked part
   double min_opacity = kDefaultMinOpacity, min_speck_area = SilhouetteOptions{}.min_component_area_px;
+  TimeArgs time;       // the new layer's pose on a skinned character
+  std::string anchor;  // the new layer's anchor joint
 };
 
 size_t layer_index(const Project& p, int one_based, const char* option) {
@@ -69,19 +72,31 @@ void list_layers(const Project& p) {
   std::printf("layers: %zu\n", p.layers.size());
   for (size_t i = 0; i < p.layers.size(); ++i) {
     const auto& l = p.layers[i];
-    std::printf("  %zu. %-16s %s view %.1f,%.1f  width %.1f,%.1f  %zu handles  %ld vertices%s\n", i + 1,
+    std::string pose;
+    if (!l.clip.empty()) pose += "  clip " + l.clip + " at " + std::to_string(l.time) + " s";
+    if (!l.anchor.empty()) pose += "  anchor " + l.anchor;
+    std::printf("  %zu. %-16s %s view %.1f,%.1f  width %.1f,%.1f  %zu handles  %ld vertices%s%s\n", i + 1,
                 l.name.c_str(), l.enabled ? "on " : "off", rad_to_deg(l.rig.view.azimuth),
                 rad_to_deg(l.rig.view.polar), l.basis.width_azimuth_deg, l.basis.width_polar_deg,
                 l.rig.handles.size(), static_cast<long>(l.rig.mesh.vertices.rows()),
-                l.depth.use_range ? "  depth range" : "");
+                l.depth.use_range ? "  depth range" : "", pose.c_str());
   }
 }
 
 void run_edit(const EditArgs& a) {
   ProjectSession s = load_project_session(a.project);
   bool changed = false;
+  if (!a.add && (a.time.given() || !a.anchor.empty()))
+    throw InputError("--clip, --time and --anchor place a new layer: they need --add-layer");
   if (a.add) {
     if (a.view.empty() || a.handles.empty()) throw InputError("--add-layer needs --view and --handles");
+    // The pose and anchor on a skinned character, checked before any render.
+    const CharacterTime when = time_arg(s.model, a.time, s.project.model_path);
+    if (!a.anchor.empty()) {
+      if (s.model.character.empty())
+        throw InputError("--anchor: model '" + s.project.model_path + "' has no skeleton");
+      find_joint_or_throw(s.model.character, a.anchor, "--anchor");
+    }
     const auto [w, h] = parse_size(a.size);
     LayerRequest req;
     req.name = a.name;
@@ -98,6 +113,11 @@ void run_edit(const EditArgs& a) {
     req.rig.region = region_arg(a.region, a.pick);
     req.min_opacity = a.min_opacity;
     req.rig.silhouette.min_component_area_px = a.min_speck_area;
+    if (!when.is_rest()) {
+      req.clip = s.model.character.clips[static_cast<size_t>(when.clip)].name;
+      req.time = when.time;
+    }
+    req.anchor = a.anchor;
     const HandleScript script = load_handle_script(a.handles, w, h);
     Gl gl;
     ProjectLayer layer = author_layer(s.project, s.model, req, script, gl.mask_renderer());
@@ -109,7 +129,9 @@ void run_edit(const EditArgs& a) {
           layer.name.c_str(), folds.size());
     if (!a.preview.empty()) {
       // The rig over the render of the model as it looked when the layer was authored.
-      const Model seen = deform_model(s.field, FieldView(req.view, req.camera), s.model);
+      const std::unique_ptr<CharacterField> character = session_character_field(s);
+      const Model seen = deform_scene(s.field, character.get(), FieldView(req.view, req.camera),
+                                      request_time(req, s.model.character), s.model);
       const Image base = gl.renderer().render(seen, make_orbit_camera(req.view, req.camera)).rgba;
       write_image(a.preview,
                   draw_rig_overlay(base, layer.rig, true,
@@ -161,6 +183,7 @@ void run_edit(const EditArgs& a) {
 struct BakeArgs {
   std::string project, view, out;
   CameraArgs camera;
+  TimeArgs time;
 };
 
 void run_bake(const BakeArgs& a) {
@@ -168,7 +191,14 @@ void run_bake(const BakeArgs& a) {
   const OrbitView v = parse_view(a.view);
   // The camera the model is deformed for: each layer weighs its direction about the layer's target.
   const OrbitParams camera = camera_params(s.model, a.camera, 400, 400);
-  Model deformed = deform_model(s.field, FieldView(v, camera), s.model);
+  const CharacterTime now = time_arg(s.model, a.time, s.project.model_path);
+  const std::unique_ptr<CharacterField> character = session_character_field(s);
+  // A character with --clip/--time: the still mesh posed then; without: the corrected bind-pose mesh with
+  // its skeleton and clips (the edit as seen from this view, in every pose the clips play).
+  Model deformed = character && a.time.given()
+                       ? deform_character_model(*character, FieldView(v, camera), now, s.model)
+                   : character ? deform_character_bind(*character, FieldView(v, camera), now, s.model)
+                               : deform_model(s.field, FieldView(v, camera), s.model);
   from_y_up(deformed, s.project.up);  // back to the file's own frame
   save_model(a.out, deformed);
   std::printf("wrote %s: the model as deformed for view %s\n", a.out.c_str(), a.view.c_str());
@@ -225,6 +255,10 @@ void add_project_commands(CLI::App& app) {
     cmd->add_option("--min-speck-area", a->min_speck_area,
                     "Silhouette parts smaller than this many px are dropped (specks)")
         ->capture_default_str();
+    add_time_options(*cmd, a->time, "the new layer is authored at (its rig is made on the posed render)");
+    cmd->add_option("--anchor", a->anchor,
+                    "Skinned characters: the joint whose frame the new layer's view is measured in (default: "
+                    "the skeleton's root)");
     cmd->add_option("--remove-layer", a->remove, "Remove layer N (1-based; repeatable)");
     cmd->add_option("--enable", a->enable, "Enable layer N");
     cmd->add_option("--disable", a->disable, "Disable layer N");
@@ -249,6 +283,7 @@ void add_project_commands(CLI::App& app) {
     cmd->add_option("PROJECT", a->project, "Project file")->required();
     cmd->add_option("--view", a->view, "AZIMUTH,POLAR, degrees")->required();
     add_camera_options(*cmd, a->camera, "camera the model is deformed for");
+    add_time_options(*cmd, a->time, "to pose and bake (default: the bind-pose mesh keeps its skeleton)");
     cmd->add_option("-o,--output", a->out, "Output model file")->required();
     cmd->callback([a] { run_bake(*a); });
   }

@@ -9,6 +9,7 @@
 #include "anamorph/io/image_io.h"
 #include "anamorph/render/renderer.h"
 #include "anamorph/view/deformed_renderer.h"
+#include "character_view.h"
 #include "cli_util.h"
 #include "commands.h"
 
@@ -27,6 +28,7 @@ struct RenderArgs {
   std::string blend;
   std::string up;
   std::string field = "auto";
+  TimeArgs time;
 };
 
 // Places images side by side, left to right, wrapping after `columns`.
@@ -74,16 +76,25 @@ void run_render(const RenderArgs& a) {
     }
   }
 
+  const CharacterTime now = time_arg(model, a.time, a.model);  // checked before any GL
+  std::unique_ptr<CharacterField> character;
+  if (session) character = session_character_field(*session);
   Gl gl;
   std::vector<Image> colour, masks;
   Progress progress("render", views.size());
+  // A skinned character: posed at --clip/--time, deformed by the project's field on it.
+  std::unique_ptr<SceneRenderer> posed;
+  if (!model.character.empty())
+    posed = std::make_unique<SceneRenderer>(gl, model, session ? &session->field : nullptr, character.get(),
+                                            parse_field_path(a.field));
   // With a project: the model is uploaded once and deformed per view (DeformedRenderer).
   std::unique_ptr<DeformedRenderer> dr;
-  if (session) dr = gl.deformed(model, parse_field_path(a.field));
+  if (session && !posed) dr = gl.deformed(model, parse_field_path(a.field));
   for (size_t i = 0; i < views.size(); ++i) {
     const Camera cam = make_orbit_camera(views[i], params);
-    RenderResult r =
-        dr ? dr->render(session->field, views[i], cam, ro) : gl.renderer().render(model, cam, ro);
+    RenderResult r = posed ? posed->render(FieldView(views[i], cam.eye()), cam, now, ro)
+                     : dr  ? dr->render(session->field, views[i], cam, ro)
+                           : gl.renderer().render(model, cam, ro);
     colour.push_back(std::move(r.rgba));
     masks.push_back(std::move(r.mask));
     progress.step(i + 1);
@@ -116,6 +127,7 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("--up", a->up,
                   "The model file's up axis: +y (default), -y (scenes from COLMAP poses), +z; "
                   "with -p the project's own");
+  add_time_options(*cmd, a->time, "drawn");
   cmd->callback([a] { run_render(*a); });
 }
 

@@ -17,6 +17,7 @@
 #include "anamorph/model/framing.h"
 #include "anamorph/project/shot.h"
 #include "anamorph/view/deformed_renderer.h"
+#include "character_view.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "turntable.h"
@@ -32,6 +33,7 @@ struct ShotArgs {
   std::string background = "1,1,1";
   std::optional<double> fps;
   bool side_by_side = false;
+  TimeArgs time;
 };
 
 std::string bake_extension(const ShotArgs& a, const Model& model) {
@@ -77,6 +79,12 @@ void run_shot(const ShotArgs& a) {
   const FrameRange range = parse_frame_range(a.frames, count);
   const std::vector<ShotFrame> frames = shot_frames(path, range, width, height, setup.framed.target);
   const int digits = shot_frame_digits(count);
+  // A skinned character plays its clip in time with the path: frame i at TIME + i / fps (looping).
+  const CharacterTime start = time_arg(s.model, a.time, s.project.model_path);
+  const std::unique_ptr<CharacterField> character = session_character_field(s);
+  auto time_of = [&](const ShotFrame& f) {
+    return time_at_frame(s.model.character, start, f.number, path.fps);
+  };
 
   if (!a.bake.empty()) {
     const std::string ext = bake_extension(a, s.model);
@@ -88,13 +96,16 @@ void run_shot(const ShotArgs& a) {
       std::fprintf(stderr, "anamorph: note: shot.glb holds at most %zu frames; not written\n",
                    kMaxShotGlbFrames);
     std::unique_ptr<ShotGlbWriter> glb_writer;
+    std::vector<TriMesh> base = s.model.meshes;  // a character's vertex cache: on its first frame's pose
+    if (character)
+      base = deform_character_model(*character, frames[0].view, time_of(frames[0]), s.model).meshes;
     if (glb)
       glb_writer = std::make_unique<ShotGlbWriter>(
-          fs::path(a.bake) / "shot.glb", s.model.meshes,
+          fs::path(a.bake) / "shot.glb", base,
           ShotGlbOptions{.fps = path.fps, .first_frame = static_cast<size_t>(range.first)});
     Progress progress("bake", frames.size());
     for (size_t i = 0; i < frames.size(); ++i) {
-      Model deformed = deform_model(s.field, frames[i].view, s.model);
+      Model deformed = deform_scene(s.field, character.get(), frames[i].view, time_of(frames[i]), s.model);
       if (glb_writer) glb_writer->add_frame(frames[i].camera, deformed.meshes);  // Y-up, as the cameras
       from_y_up(deformed, s.project.up);  // back to the file's own frame
       save_model(shot_frame_file(a.bake, "frame", frames[i].number, ext, digits), deformed);
@@ -111,14 +122,22 @@ void run_shot(const ShotArgs& a) {
   std::unique_ptr<VideoWriter> writer;
   if (!folder) writer = std::make_unique<VideoWriter>(a.out, path.fps);
   Gl gl;
+  std::unique_ptr<SceneRenderer> scene;  // a skinned character, posed per frame
+  if (character) scene = std::make_unique<SceneRenderer>(gl, s.model, &s.field, character.get());
   DeformedRenderer dr(gl.renderer());  // one upload, the field evaluated per frame
-  dr.set_field_path(parse_field_path(a.field));
-  dr.set_model(s.model);
+  if (!scene) {
+    dr.set_field_path(parse_field_path(a.field));
+    dr.set_model(s.model);
+  }
   Progress progress("shot", frames.size());
   for (size_t i = 0; i < frames.size(); ++i) {
     const ShotFrame& f = frames[i];
-    Image image = dr.render(s.field, f.view, f.camera, ro).rgba;
-    if (a.side_by_side) image = hconcat({dr.render_rest(f.camera, ro).rgba, image});
+    Image image = scene ? scene->render(f.view, f.camera, time_of(f), ro).rgba
+                        : dr.render(s.field, f.view, f.camera, ro).rgba;
+    if (a.side_by_side)
+      image = hconcat(
+          {scene ? scene->render_rest(f.camera, time_of(f), ro).rgba : dr.render_rest(f.camera, ro).rgba,
+           image});
     if (folder)
       write_image(shot_frame_file(a.out, "frame", f.number, ".png", digits), image);
     else
@@ -156,6 +175,7 @@ void add_shot_command(CLI::App& app) {
   cmd->add_option(
       "--bake-format", a->bake_format,
       "Baked frames' format: ply (splats, default), spz, splat; obj (meshes, default), ply, glb, gltf, off");
+  add_time_options(*cmd, a->time, "played from in time with the path (frame i at TIME + i / fps, looping)");
   cmd->callback([a] { run_shot(*a); });
 }
 

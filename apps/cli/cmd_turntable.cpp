@@ -14,6 +14,7 @@ void add_turntable_command(CLI::App& app) {
     std::string project, out, bake_glb, size = "400x400", blend, field = "auto";
     CameraArgs camera;
     TurntableOptions options;
+    TimeArgs time;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand(
@@ -32,6 +33,7 @@ void add_turntable_command(CLI::App& app) {
   add_camera_options(*cmd, a->camera);
   cmd->add_option("--fps", a->options.fps, "Frames per second of the video")->capture_default_str();
   add_field_options(*cmd, a->blend, a->field);
+  add_time_options(*cmd, a->time, "played from (frame i at TIME + i / fps, looping)");
   cmd->callback([a] {
     if (a->out.empty() && a->bake_glb.empty())
       throw InputError("turntable needs -o OUT and/or --bake-glb OUT.glb");
@@ -41,6 +43,7 @@ void add_turntable_command(CLI::App& app) {
     const OrbitParams framed =
         camera_params(s.model, a->camera, a->options.width, a->options.height);  // validates
     a->options.fov_deg = a->camera.fov;
+    a->options.start_time = time_arg(s.model, a->time, s.project.model_path);
     a->options.target = framed.target;
     a->options.radius = framed.radius;
     if (!a->blend.empty()) {

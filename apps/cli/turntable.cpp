@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "anamorph/anim/skinning.h"
 #include "anamorph/core/error.h"
 #include "anamorph/io/shot_gltf.h"
 #include "anamorph/io/video_io.h"
@@ -62,6 +63,22 @@ void write_turntable(Gl& gl, const ProjectSession& s, const std::string& out, co
   const OrbitParams params = turntable_params(s, o);
   VideoWriter writer(out, o.fps);
   Progress progress("turntable", static_cast<size_t>(o.frames));
+  if (!s.model.character.empty()) {  // a skinned character: posed per frame, the field on it
+    const std::unique_ptr<CharacterField> character = session_character_field(s);
+    SceneRenderer scene(gl, s.model, &s.field, character.get());
+    for (int i = 0; i < o.frames; ++i) {
+      const OrbitView v = turntable_view(o, i);
+      const Camera cam = make_orbit_camera(v, params);
+      const CharacterTime now = time_at_frame(s.model.character, o.start_time, i, o.fps);
+      Image frame = scene.render(FieldView(v, cam.eye()), cam, now).rgba;
+      if (o.side_by_side) frame = hconcat({scene.render_rest(cam, now).rgba, frame});
+      writer.add_frame(frame);
+      progress.step(static_cast<size_t>(i) + 1);
+    }
+    progress.finish();
+    writer.finish();
+    return;
+  }
   const std::unique_ptr<DeformedRenderer> deformed = gl.deformed(s.model, o.field);  // one upload
   DeformedRenderer& dr = *deformed;  // the field evaluated per frame
   for (int i = 0; i < o.frames; ++i) {
@@ -90,14 +107,28 @@ void write_turntable_glb(const ProjectSession& s, const std::string& out, const 
   const OrbitParams params = turntable_params(s, o);
   Model meshes;
   meshes.meshes = s.model.meshes;
+  const std::unique_ptr<CharacterField> character = session_character_field(s);
+  // A character's vertex cache holds the posed meshes (its rest shape: the first frame's pose).
+  if (character) {
+    const CharacterTime& t = o.start_time;
+    const Clip* clip = t.is_rest() ? nullptr : &s.model.character.clips[static_cast<size_t>(t.clip)];
+    for (TriMesh& m : meshes.meshes) m = pose_mesh(m, s.model.character, clip, t.time);
+  }
   ShotGlbWriter writer(out, meshes.meshes, {.fps = o.fps});
   Progress progress("shot.glb", static_cast<size_t>(o.frames));
+  Model bind;  // a character's bind-pose meshes, posed per frame
+  bind.meshes = s.model.meshes;
+  bind.character = s.model.character;
   Model deformed;
   for (int i = 0; i < o.frames; ++i) {
     const OrbitView v = turntable_view(o, i);
     const Camera cam = make_orbit_camera(v, params);
     // As the turntable's render evaluates it: each layer's view about its target from cam's eye.
-    deform_model(s.field, FieldView(v, cam.eye()), meshes, deformed);
+    if (character)
+      deform_character_model(*character, FieldView(v, cam.eye()),
+                             time_at_frame(s.model.character, o.start_time, i, o.fps), bind, deformed);
+    else
+      deform_model(s.field, FieldView(v, cam.eye()), meshes, deformed);
     writer.add_frame(cam, deformed.meshes);
     progress.step(static_cast<size_t>(i) + 1);
   }

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "anamorph/view/deformed_renderer.h"
+#include "character_view.h"
 #include "cli_util.h"
 
 namespace anamorph::cli {
@@ -23,6 +24,9 @@ struct TurntableOptions {
   std::optional<double> radius = std::nullopt;  // orbit radius, world units; default: framed
   double fps = 24.0;
   FieldPath field = FieldPath::kAuto;  // where the field runs (DeformedRenderer::set_field_path)
+  // A skinned character: the clip plays from this time, frame i at start + i / fps, looping (the rest
+  // pose: a still character).
+  CharacterTime start_time = {};
 };
 
 // Writes the turntable of session's model to `out` (.mp4, .gif or a folder ending in '/').

@@ -4,5 +4,6 @@ anamorph_module(apply
     ${CMAKE_CURRENT_SOURCE_DIR}/apply_splats.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/splat_deformer.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/apply_mesh.cpp
-  PUBLIC_DEPS anamorph::field anamorph::model
+    ${CMAKE_CURRENT_SOURCE_DIR}/character_field.cpp
+  PUBLIC_DEPS anamorph::field anamorph::model anamorph::anim
   PRIVATE_DEPS TBB::tbb)

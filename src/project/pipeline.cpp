@@ -66,6 +66,57 @@ Model without_faint_splats(const Model& model, double min_opacity) {
   return out;
 }
 
+Model deform_scene(const DeformationField& field, const CharacterField* character_field, const FieldView& v,
+                   const CharacterTime& now, const Model& model) {
+  if (model.character.empty()) return deform_model(field, v, model);
+  if (!character_field) throw InputError("a model with a character needs the field on its character");
+  return deform_character_model(*character_field, v, now, model);
+}
+
+CharacterTime request_time(const LayerRequest& req, const Character& character) {
+  CharacterTime t;
+  t.clip = find_clip_or_throw(character, req.clip, "new layer");
+  if (t.clip >= 0) {
+    if (!std::isfinite(req.time)) throw InputError("new layer: the time is not finite");
+    t.time = req.time;
+  }
+  return t;
+}
+
+namespace {
+
+// Checks the mask's size and channels against the request's camera.
+void check_mask(const Image& mask, const Camera& camera) {
+  if (mask.channels != 1 || mask.width != camera.width || mask.height != camera.height)
+    throw InputError("new layer: the mask renderer returned a " + std::to_string(mask.width) + "x" +
+                     std::to_string(mask.height) + "x" + std::to_string(mask.channels) + " image for a " +
+                     std::to_string(camera.width) + "x" + std::to_string(camera.height) + " view");
+}
+
+void check_min_opacity(const LayerRequest& req) {
+  if (!(req.min_opacity >= 0.0 && req.min_opacity <= 1.0))
+    throw InputError("new layer: the minimum opacity must be in [0, 1], got " +
+                     std::to_string(req.min_opacity));
+}
+
+}  // namespace
+
+Image render_character_layer_mask(const CharacterField& field, const Model& original, const LayerRequest& req,
+                                  const MaskRenderer& render_mask) {
+  if (!render_mask) throw InputError("a new layer needs a mask renderer");
+  check_min_opacity(req);
+  const Camera camera = make_orbit_camera(req.view, req.camera);
+  std::optional<Eigen::Vector2f> range;
+  if (req.depth_range) range = req.depth_range->cast<float>();
+  const CharacterTime now = request_time(req, field.character());
+  Model seen = deform_character_model(field, FieldView(req.view, req.camera), now, original);
+  if (req.min_opacity > 0.0 && count_faint_splats(seen, req.min_opacity) > 0)
+    seen = without_faint_splats(seen, req.min_opacity);
+  Image mask = render_mask(seen, camera, range);
+  check_mask(mask, camera);
+  return mask;
+}
+
 Image render_layer_mask(const DeformationField& field, const Model& original, const LayerRequest& req,
                         const MaskRenderer& render_mask) {
   if (!render_mask) throw InputError("a new layer needs a mask renderer");
@@ -110,10 +161,23 @@ ProjectLayer author_layer(const Project& project, const Model& original, const L
   if (script.handles.empty()) throw InputError("the handle script places no handles");
   LayerRequest named = req;
   named.name = layer_name(req, project.layers.size());
-  const Image mask = render_layer_mask(build_field(project), original, named, render_mask);
+  Image mask;
+  if (original.character.empty()) {
+    if (!req.clip.empty() || !req.anchor.empty())
+      throw InputError("new layer: --clip, --time and --anchor need a model with a skeleton; '" +
+                       project.model_path + "' has none");
+    mask = render_layer_mask(build_field(project), original, named, render_mask);
+  } else {
+    find_joint_or_throw(original.character, req.anchor, "new layer anchor");  // named before any render
+    mask = render_character_layer_mask(build_character_field(project, original.character), original, named,
+                                       render_mask);
+  }
   std::vector<Eigen::Vector2d> points;
   for (const auto& h : script.handles) points.push_back(h.at);
   ProjectLayer layer = layer_from_mask(named, mask, points);
+  layer.clip = req.clip;
+  layer.time = req.clip.empty() ? 0.0 : req.time;
+  layer.anchor = req.anchor;
   if (layer.rig.handles.size() != script.handles.size())
     throw InputError("the rig has " + std::to_string(layer.rig.handles.size()) + " handles for " +
                      std::to_string(script.handles.size()) + " script entries");

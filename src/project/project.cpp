@@ -108,10 +108,16 @@ bool model_matches_checksum(const Project& project, const fs::path& project_path
   return file_checksum(resolve_model_path(project, project_path)) == project.model_checksum;
 }
 
+int project_version_needed(const Project& p) {
+  for (const auto& l : p.layers)
+    if (l.on_character()) return 2;
+  return 1;
+}
+
 std::string project_to_json(const Project& p) {
   json j;
   j["format"] = "anamorph-project";
-  j["version"] = kProjectVersion;
+  j["version"] = project_version_needed(p);  // 1 unless a layer sits on a character: old files unchanged
   j["model"] = {{"path", p.model_path}, {"checksum", p.model_checksum}};
   if (p.up != UpAxis::kPlusY) j["model"]["up"] = up_axis_name(p.up);  // absent: +y (older files too)
   j["blend"] = p.blend == BlendMode::kVdg ? "vdg" : "composition";
@@ -136,6 +142,8 @@ std::string project_to_json(const Project& p) {
                    {"min_depth", l.depth.min_depth},
                    {"min_depth_falloff", l.depth.min_depth_falloff}};
     lj["rig"] = json::parse(rig_to_json(l.rig));
+    if (!l.clip.empty()) lj["pose"] = {{"clip", l.clip}, {"time", l.time}};
+    if (!l.anchor.empty()) lj["anchor"] = l.anchor;
     j["layers"].push_back(std::move(lj));
   }
   return j.dump(1) + "\n";
@@ -228,6 +236,17 @@ Project project_from_json(const std::string& text, const std::string& what) {
       fail(lw, e.what());
     }
     l.rig = rig_from_json(field(lj, "rig", lw).dump(), lw + " rig");
+    if (lj.contains("pose")) {
+      const json& pose = lj["pose"];
+      if (!pose.is_object()) fail(lw, R"('pose' must be an object {"clip": NAME, "time": SECONDS})");
+      l.clip = string(pose, "clip", lw + " pose");
+      if (l.clip.empty()) fail(lw, "pose: the clip name is empty");
+      l.time = number(pose, "time", lw + " pose");
+    }
+    if (lj.contains("anchor")) {
+      l.anchor = string(lj, "anchor", lw);
+      if (l.anchor.empty()) fail(lw, "the anchor joint's name is empty");
+    }
     p.layers.push_back(std::move(l));
   }
   return p;
@@ -252,6 +271,25 @@ FieldLayer field_layer(const ProjectLayer& l, std::shared_ptr<const Warp2D> warp
   f.depth = l.depth;
   f.target = l.rig.camera.target;  // B_k follows the camera about the layer's own orbit target
   return f;
+}
+
+std::vector<LayerBinding> layer_bindings(const Project& project, const Character& character) {
+  std::vector<LayerBinding> out;
+  for (size_t i = 0; i < project.layers.size(); ++i) {
+    const ProjectLayer& l = project.layers[i];
+    const std::string what = "layer " + std::to_string(i + 1) + " '" + l.name + "'";
+    LayerBinding b;
+    b.authored.clip = find_clip_or_throw(character, l.clip, what);
+    b.authored.time = b.authored.clip < 0 ? 0.0 : l.time;
+    b.anchor = find_joint_or_throw(character, l.anchor, what + " anchor");
+    out.push_back(b);
+  }
+  return out;
+}
+
+CharacterField build_character_field(const Project& project, const Character& character,
+                                     const FieldOptions& options) {
+  return CharacterField(build_field(project, options), character, layer_bindings(project, character));
 }
 
 std::vector<OrbitView> vdg_identity_views(const ProjectVdg& vdg) {

@@ -50,6 +50,11 @@ struct LayerRequest {
   // Splats with a lower opacity do not make the silhouette (faint floaters of real captures; they are
   // still deformed like the rest). 0 keeps every splat.
   double min_opacity = kDefaultMinOpacity;
+  // On a skinned character (docs/design.md §21): the clip and time the layer is authored at ("" = the
+  // rest pose) and its anchor joint ("" = the root). The model must have a character when set.
+  std::string clip;
+  double time = 0.0;
+  std::string anchor;
 };
 
 // The name a new layer gets: request.name, or "layer N" for the N-th layer when it is empty.
@@ -64,6 +69,22 @@ LayerDepth layer_depth(const LayerRequest& request);
 // mask renderer or when the renderer returns an image of another size or channel count.
 Image render_layer_mask(const DeformationField& field, const Model& original, const LayerRequest& request,
                         const MaskRenderer& render_mask);
+
+// The model as seen from v at time `now`: deform_model(field, v, model) itself for a model without a
+// character (bit for bit, `now` ignored), else the character posed at `now` and deformed by
+// `character_field` (deform_character_model). character_field may be null only for a model without a
+// character.
+Model deform_scene(const DeformationField& field, const CharacterField* character_field, const FieldView& v,
+                   const CharacterTime& now, const Model& model);
+
+// The time a request names on the model's character (InputError for an unknown clip, listing the clips;
+// a clip on a model without a character; a non-finite time).
+CharacterTime request_time(const LayerRequest& request, const Character& character);
+
+// render_layer_mask for a model with a character: the character posed at the request's time and deformed
+// by the project's layers there, seen from the request's camera.
+Image render_character_layer_mask(const CharacterField& field, const Model& original,
+                                  const LayerRequest& request, const MaskRenderer& render_mask);
 
 // A layer from its mask: the basis and depth validated, the silhouette meshed with `handle_points`
 // inserted as vertices (px), the weights solved, every handle at rest; named request.name as it is.

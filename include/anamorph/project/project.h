@@ -1,8 +1,9 @@
 // Project files (`NAME.anamorph.json`): a model reference and the stack of view-dependent layers
 // authored on it. Versioned, written atomically, validated on load.
 //
-// Schema (version 1):
-//   {"format": "anamorph-project", "version": 1,
+// Schema (version 2; a file that uses nothing of version 2 is written as version 1, byte for byte as
+// before, so that older readers keep reading it):
+//   {"format": "anamorph-project", "version": 1 | 2,
 //    "model": {"path": "bun.ply", "checksum": "fnv1a64:0123456789abcdef", "up": "-y"},  path relative to
 //             the project file's folder, or a built-in name ("demo", "demo-mesh"); "up": the file's up
 //             axis (+y when absent, -y, +z; anamorph/model/up_axis.h)
@@ -12,7 +13,12 @@
 //    "layers": [{"name": "...", "enabled": true,
 //                "basis": {"kind": "separable" | "geodesic", "width_azimuth_deg": 15, "width_polar_deg": 15},
 //                "depth": {"use_range": false, "near": 0, "far": 0, "falloff": 0.05},
-//                "rig": { ...the rig's own JSON (anamorph/rig/rig_io.h)... }}]}
+//                "rig": { ...the rig's own JSON (anamorph/rig/rig_io.h)... },
+//                "pose": {"clip": "walk", "time": 0.5},   version 2, optional: authored at that time of that
+//                                                          clip of the model's character (absent: rest pose)
+//                "anchor": "head"}]}                       version 2, optional: the anchor joint (absent:
+//                root)
+//   (docs/design.md §21: the field on a moving character)
 #pragma once
 
 #include <filesystem>
@@ -20,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "anamorph/apply/character_field.h"
 #include "anamorph/field/deformation_field.h"
 #include "anamorph/field/lift.h"
 #include "anamorph/field/view_basis.h"
@@ -32,7 +39,7 @@
 
 namespace anamorph {
 
-constexpr int kProjectVersion = 1;
+constexpr int kProjectVersion = 2;
 
 struct ProjectLayer {
   std::string name;
@@ -40,6 +47,12 @@ struct ProjectLayer {
   ViewBasis basis;   // angular widths in degrees
   LayerDepth depth;  // optional depth range (camera z of the rig's view, world units)
   Rig rig;           // the 2D rig; its view and orbit camera are the layer's
+  // On a skinned character (docs/design.md §21): the clip and time the layer was authored at (clip ""
+  // = the rest pose, time then 0) and the joint its view is measured from ("" = the skeleton's root).
+  std::string clip;
+  double time = 0.0;
+  std::string anchor;
+  bool on_character() const { return !clip.empty() || !anchor.empty(); }
 };
 
 // The VDG mode's identity key views (anamorph/field/deformation_field.h): the automatic ring around each
@@ -58,6 +71,10 @@ struct Project {
   UpAxis up = UpAxis::kPlusY;  // the model file's up axis: turned to Y-up on load, back on bake
   ProjectVdg vdg = {};         // used in VDG mode only (last: positional initialisers stay valid)
 };
+
+// The version a project needs: 2 when a layer has a pose or an anchor (older readers would ignore them and
+// misplace the layer), else 1.
+int project_version_needed(const Project& project);
 
 // FNV-1a 64 of a file's bytes as "fnv1a64:<16 lowercase hex digits>". Throws IoError.
 std::string file_checksum(const std::filesystem::path& path);
@@ -93,5 +110,13 @@ std::vector<OrbitView> vdg_identity_views(const ProjectVdg& vdg);
 // One layer as the field sees it; its warp is `warp` when given (a caller that keeps its own, e.g. to
 // re-pose it), a new RigWarp of the layer's rig otherwise.
 FieldLayer field_layer(const ProjectLayer& layer, std::shared_ptr<const Warp2D> warp = nullptr);
+
+// The layers' places on the model's character (anamorph/apply/character_field.h): clip and anchor names
+// resolved against `character`. InputError naming the layer for a clip or joint the character lacks
+// (listing those it has), or a pose or anchor on a model without a skeleton.
+std::vector<LayerBinding> layer_bindings(const Project& project, const Character& character);
+// The project's field on the model's character: build_field + layer_bindings.
+CharacterField build_character_field(const Project& project, const Character& character,
+                                     const FieldOptions& options = {});
 
 }  // namespace anamorph

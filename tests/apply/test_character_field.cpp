@@ -1,0 +1,280 @@
+// The field on a moving character (anamorph/apply/character_field.h, docs/design.md §21): an edit
+// authored at a pose lands on the posed model as on a still one; an anchored layer's weight follows its
+// joint, not the world; the Jacobian of skinning ∘ field against finite differences; the float path
+// against the double reference; a model without a character takes the old path bit for bit.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+#include <random>
+
+#include "anamorph/anim/skinning.h"
+#include "anamorph/apply/apply_mesh.h"
+#include "anamorph/apply/character_field.h"
+#include "anamorph/core/error.h"
+#include "anamorph/field/analytic_warps.h"
+#include "anamorph/field/view_basis.h"
+#include "test_helpers.h"
+
+namespace anamorph {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+Eigen::Matrix4d translation(const Eigen::Vector3d& t) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topRightCorner<3, 1>() = t;
+  return m;
+}
+
+// root (origin) → body (origin) → head (0, 0.4, 0). Clip "turn": the body turns +180° about +y in 2 s
+// (90° at t = 1), the head nods 20° about +x by t = 2. Clip "still": nothing moves.
+Character test_character() {
+  Character c;
+  c.skeleton.joints = {Joint{.name = "root"}, Joint{.name = "body", .parent = 0},
+                       Joint{.name = "head", .parent = 1, .translation = {0, 0.4, 0}}};
+  c.skeleton.inverse_bind = {Eigen::Matrix4d::Identity(), Eigen::Matrix4d::Identity(),
+                             translation({0, -0.4, 0})};
+  auto yaw = [](double deg) {
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(deg * kPi / 180, Eigen::Vector3d::UnitY()));
+    return std::vector<double>{q.x(), q.y(), q.z(), q.w()};
+  };
+  std::vector<double> turn;
+  for (double d : {0.0, 90.0, 180.0}) {
+    const auto q = yaw(d);
+    turn.insert(turn.end(), q.begin(), q.end());
+  }
+  const Eigen::Quaterniond nod(Eigen::AngleAxisd(20 * kPi / 180, Eigen::Vector3d::UnitX()));
+  c.clips.push_back(
+      Clip{.name = "turn",
+           .channels = {
+               ClipChannel{.joint = 1, .path = ClipPath::kRotation, .times = {0.0, 1.0, 2.0}, .values = turn},
+               ClipChannel{.joint = 2,
+                           .path = ClipPath::kRotation,
+                           .times = {0.0, 1.0, 2.0},
+                           .values = {0, 0, 0, 1, 0, 0, 0, 1, nod.x(), nod.y(), nod.z(), nod.w()}}}});
+  c.clips.push_back(Clip{.name = "still", .channels = {}});
+  return c;
+}
+
+// Points in a ball of radius 0.5 about (0, 0.25, 0): above y = 0.45 on the head, below 0.25 on the body,
+// blended between; random unit normals. Faces are not needed by the field.
+TriMesh test_mesh(size_t n = 600) {
+  TriMesh m;
+  const auto pts = test::random_ball(n, 0.5, 7);
+  m.vertices.resize(static_cast<Eigen::Index>(n), 3);
+  m.normals.resize(static_cast<Eigen::Index>(n), 3);
+  m.skin.joints =
+      Eigen::Matrix<int, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(static_cast<Eigen::Index>(n), 8);
+  m.skin.weights =
+      Eigen::Matrix<float, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(static_cast<Eigen::Index>(n), 8);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g;
+  for (size_t i = 0; i < n; ++i) {
+    const auto r = static_cast<Eigen::Index>(i);
+    const Eigen::Vector3d p = pts[i] + Eigen::Vector3d(0, 0.25, 0);
+    m.vertices.row(r) = p.cast<float>().transpose();
+    m.normals.row(r) = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized().cast<float>().transpose();
+    const float head = static_cast<float>(std::clamp((p.y() - 0.25) / 0.2, 0.0, 1.0));
+    m.skin.joints(r, 0) = 1;
+    m.skin.joints(r, 1) = 2;
+    m.skin.weights(r, 0) = 1.f - head;
+    m.skin.weights(r, 1) = head;
+  }
+  return m;
+}
+
+OrbitParams test_camera() { return {.target = {0, 0.25, 0}, .radius = 3.0, .width = 300, .height = 300}; }
+
+// A layer authored from `view` of test_camera(): a bump that drags the upper half of the image.
+FieldLayer bump_layer(const OrbitView& view, const char* name = "bump") {
+  FieldLayer l;
+  l.name = name;
+  l.view = view;
+  l.camera = make_orbit_camera(view, test_camera());
+  l.target = test_camera().target;
+  l.warp = std::make_shared<BumpWarp>(Eigen::Vector2d(150, 110), 60.0, Eigen::Vector2d(14, -9));
+  l.basis.width_azimuth_deg = 15;
+  l.basis.width_polar_deg = 15;
+  return l;
+}
+
+FieldView seen_from(const OrbitView& v) { return FieldView(v, test_camera()); }
+
+OrbitView deg(double az, double polar) { return {wrap_angle(az * kPi / 180), polar * kPi / 180}; }
+
+TEST(CharacterField, AtTheAuthoringPoseTheEditLandsOnThePosedModelAsOnAStillOne) {
+  const Character c = test_character();
+  const TriMesh bind = test_mesh();
+  const CharacterTime t0{.clip = 0, .time = 1.3};  // the body turned 117°, the head nodding
+  const OrbitView v = deg(30, 10);
+  DeformationField field;
+  field.add_layer(bump_layer(v));
+  const CharacterField cf(field, c, {LayerBinding{.authored = t0, .anchor = 2}});
+  const CharacterPose pose = pose_character(c, t0);
+  TriMesh out;
+  CharacterMeshDeformer(cf, bind).update(seen_from(v), pose, out);
+  // The still model the layer was rigged on: the character posed at t0.
+  const TriMesh posed = pose_mesh(bind, c, &c.clips[0], t0.time);
+  const Camera cam = field.layer(0).camera;
+  const auto& warp = *field.layer(0).warp;
+  double moved = 0;
+  for (Eigen::Index i = 0; i < bind.vertices.rows(); ++i) {
+    const Eigen::Vector3d y = posed.vertices.row(i).transpose().cast<double>();
+    const Eigen::Vector3d still = field.evaluate_point(y, seen_from(v), nullptr);
+    const Eigen::Vector3d x = out.vertices.row(i).transpose().cast<double>();
+    EXPECT_LT((x - still).norm(), 2e-5) << "vertex " << i;
+    // Alignment: the posed, deformed vertex projects where the 2D edit sends the posed one.
+    const Eigen::Vector2d target = warp.map(cam.project(y), nullptr);
+    EXPECT_LT((cam.project(x) - target).norm(), 2e-3) << "vertex " << i;
+    moved = std::max(moved, (x - y).norm());
+  }
+  EXPECT_GT(moved, 0.05);  // the edit does move the character
+}
+
+TEST(CharacterField, AnAnchoredLayersWeightFollowsItsJointNotTheWorld) {
+  const Character c = test_character();
+  const OrbitView front = deg(0, 0);
+  DeformationField field;
+  field.add_layer(bump_layer(front, "on the body"));
+  field.add_layer(bump_layer(front, "in the world"));
+  // Authored in the rest pose, one anchored to the body, one to the root (which does not move).
+  const CharacterField cf(field, c, {LayerBinding{.authored = {}, .anchor = 1}, LayerBinding{}});
+  EXPECT_EQ(cf.group_count(), 2u);
+  const CharacterPose rest = pose_character(c, {});
+  const std::vector<double> w0 = cf.weights(seen_from(front), rest);
+  EXPECT_DOUBLE_EQ(w0[0], 1.0);
+  EXPECT_DOUBLE_EQ(w0[1], 1.0);
+  // t = 1: the body has turned 90° about +y, so its front (+z) faces +x, seen from azimuth 90°.
+  const CharacterPose turned = pose_character(c, {.clip = 0, .time = 1.0});
+  const std::vector<double> w_side = cf.weights(seen_from(deg(90, 0)), turned);
+  EXPECT_NEAR(w_side[0], 1.0, 1e-9);  // the camera sees the body from its front
+  EXPECT_LT(w_side[1], 1e-6);         // the world-anchored one is 90° off its view
+  const std::vector<double> w_front = cf.weights(seen_from(front), turned);
+  EXPECT_LT(w_front[0], 1e-6);  // from the world's front, the body is seen from its side
+  EXPECT_DOUBLE_EQ(w_front[1], 1.0);
+  // The bind-space correction the body layer makes is the same at both: the edit turned with the body.
+  DeformationField body;
+  body.add_layer(bump_layer(front));
+  const CharacterField bf(body, c, {LayerBinding{.authored = {}, .anchor = 1}});
+  const TriMesh bind = test_mesh();
+  const CharacterMeshDeformer d(bf, bind);
+  TriMesh at_rest, at_turn;
+  d.update_bind(seen_from(front), rest, at_rest);
+  d.update_bind(seen_from(deg(90, 0)), turned, at_turn);
+  EXPECT_LT((at_rest.vertices - at_turn.vertices).cwiseAbs().maxCoeff(), 1e-5f);
+  EXPECT_GT((at_rest.vertices - bind.vertices).cwiseAbs().maxCoeff(), 0.05f);
+  // And posed at t = 1 it is the rest edit turned with the body.
+  TriMesh posed;
+  d.update(seen_from(deg(90, 0)), turned, posed);
+  TriMesh corrected = bind;
+  corrected.vertices = at_rest.vertices;
+  const TriMesh expected = pose_mesh(corrected, c, &c.clips[0], 1.0);
+  EXPECT_LT((posed.vertices - expected.vertices).cwiseAbs().maxCoeff(), 1e-5f);
+}
+
+TEST(CharacterField, JacobianOfSkinningAfterTheFieldMatchesFiniteDifferences) {
+  const Character c = test_character();
+  const TriMesh bind = test_mesh(80);
+  DeformationField field;
+  field.add_layer(bump_layer(deg(20, 5), "first"));
+  field.add_layer(bump_layer(deg(35, 0), "second"));
+  const CharacterField cf(field, c,
+                          {LayerBinding{.authored = {.clip = 0, .time = 0.4}, .anchor = 2},
+                           LayerBinding{.authored = {.clip = 0, .time = 1.5}, .anchor = 1}});
+  const CharacterPose now = pose_character(c, {.clip = 0, .time = 0.9});
+  const FieldView v = seen_from(deg(60, 8));
+  const std::vector<double> w = cf.weights(v, now);
+  ASSERT_GT(w[0] + w[1], 0.05) << "the check needs a view where the layers act";
+  TriMesh out;
+  CharacterMeshDeformer(cf, bind).update(v, now, out);
+  for (Eigen::Index i = 0; i < bind.vertices.rows(); ++i) {
+    const Eigen::Vector3d p = bind.vertices.row(i).transpose().cast<double>();
+    Eigen::Matrix3d j;
+    const Eigen::Vector3d x = cf.evaluate_point(p, bind.skin, i, v, now, &j);
+    const Eigen::Matrix3d fd = test::fd_jacobian(
+        [&](const Eigen::Vector3d& q) { return cf.evaluate_point(q, bind.skin, i, v, now, nullptr); }, p,
+        1e-6);
+    EXPECT_LT(test::rel_err(j, fd), 1e-5) << "vertex " << i;
+    // The float path against the double reference: positions and cof(J)·n.
+    EXPECT_LT((out.vertices.row(i).transpose().cast<double>() - x).norm(), 2e-5) << "vertex " << i;
+    const Eigen::Matrix3d cof = j.determinant() * j.inverse().transpose();
+    const Eigen::Vector3d n = (cof * bind.normals.row(i).transpose().cast<double>()).normalized();
+    EXPECT_LT((out.normals.row(i).transpose().cast<double>() - n).norm(), 2e-4) << "vertex " << i;
+  }
+}
+
+TEST(CharacterField, WithNoLayerActingTheMeshIsOnlySkinned) {
+  const Character c = test_character();
+  const TriMesh bind = test_mesh(50);
+  DeformationField field;
+  field.add_layer(bump_layer(deg(0, 0)));
+  const CharacterField cf(field, c, {LayerBinding{}});
+  const CharacterPose now = pose_character(c, {.clip = 0, .time = 0.7});
+  TriMesh out;
+  CharacterMeshDeformer(cf, bind).update(seen_from(deg(180, 0)), now, out);  // behind: B ≈ 0
+  const TriMesh posed = pose_mesh(bind, c, &c.clips[0], 0.7);
+  EXPECT_LT((out.vertices - posed.vertices).cwiseAbs().maxCoeff(), 1e-6f);
+  EXPECT_LT((out.normals - posed.normals).cwiseAbs().maxCoeff(), 1e-5f);
+}
+
+// A mesh without skin weights on a character (a prop): not posed, deformed as the plain field deforms it.
+TEST(CharacterField, AnUnskinnedMeshOnACharacterIsDeformedAsByThePlainField) {
+  TriMesh m = test_mesh(300);
+  m.skin = SkinWeights{};
+  Model model;
+  model.meshes.push_back(m);
+  DeformationField field;
+  field.add_layer(bump_layer(deg(10, 0)));
+  const FieldView v = seen_from(deg(15, 5));
+  const TriMesh old = deform_mesh(field, v, m);
+  // An unskinned mesh on a character field with every layer at rest and on the root: the same field.
+  const CharacterField cf(field, test_character(), {LayerBinding{}});
+  TriMesh viaCharacter;
+  CharacterMeshDeformer(cf, m).update(v, pose_character(cf.character(), {}), viaCharacter);
+  EXPECT_EQ(0, std::memcmp(old.vertices.data(), viaCharacter.vertices.data(),
+                           sizeof(float) * static_cast<size_t>(old.vertices.size())));
+  EXPECT_LT((old.normals - viaCharacter.normals).cwiseAbs().maxCoeff(), 1e-6f);
+}
+
+TEST(CharacterField, RejectsBadBindingsAndNamesWhatExists) {
+  const Character c = test_character();
+  DeformationField field;
+  field.add_layer(bump_layer(deg(0, 0)));
+  EXPECT_THROW(CharacterField(field, c, {}), InputError);
+  EXPECT_THROW(CharacterField(field, c, {LayerBinding{.authored = {.clip = 5, .time = 0}, .anchor = -1}}),
+               InputError);
+  EXPECT_THROW(CharacterField(field, c, {LayerBinding{.authored = {.clip = 0, .time = NAN}, .anchor = -1}}),
+               InputError);
+  EXPECT_THROW(CharacterField(field, c, {LayerBinding{.authored = {}, .anchor = 9}}), InputError);
+  EXPECT_THROW(CharacterField(field, Character{}, {LayerBinding{.authored = {}, .anchor = 0}}), InputError);
+  try {
+    find_clip_or_throw(c, "walk", "--clip");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("clips: turn, still"), std::string::npos) << e.what();
+  }
+  try {
+    find_joint_or_throw(c, "tail", "--anchor");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("joints: root, body, head"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(find_joint_or_throw(c, "head", "--anchor"), 2);
+  EXPECT_EQ(find_clip_or_throw(c, "", "--clip"), -1);
+  // VDG needs one binding for every layer.
+  FieldOptions vdg;
+  vdg.mode = BlendMode::kVdg;
+  DeformationField two(vdg);
+  two.add_layer(bump_layer(deg(0, 0)));
+  two.add_layer(bump_layer(deg(90, 0)));
+  EXPECT_THROW(CharacterField(two, c, {LayerBinding{}, LayerBinding{.authored = {}, .anchor = 2}}),
+               InputError);
+  EXPECT_NO_THROW(CharacterField(
+      two, c, {LayerBinding{.authored = {}, .anchor = 2}, LayerBinding{.authored = {}, .anchor = 2}}));
+}
+
+}  // namespace
+}  // namespace anamorph
