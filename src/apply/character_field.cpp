@@ -1,10 +1,11 @@
-// The field on a moving character (see anamorph/apply/character_field.h, docs/design.md §21).
+// The field on a moving character (see anamorph/apply/character_field.h, docs/design.md §22).
 #include "anamorph/apply/character_field.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <Eigen/Dense>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -19,10 +20,9 @@ namespace anamorph {
 namespace {
 
 constexpr double kSingularDet = 1e-12;
+constexpr double kIdentityTolerance = 1e-9;
 
 using Affine34d = Eigen::Matrix<double, 3, 4>;
-using Map34f = Eigen::Map<const Eigen::Matrix<float, 3, 4, Eigen::RowMajor>>;
-using Map33f = Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>;
 
 int root_joint(const Skeleton& s) {
   for (size_t j = 0; j < s.joints.size(); ++j)
@@ -37,15 +37,6 @@ void check_time(const Character& c, const CharacterTime& t, const std::string& w
   if (!t.is_rest() && !std::isfinite(t.time)) throw InputError(what + ": the time is not finite");
 }
 
-// cof(M) = det(M)·M⁻ᵀ by cross products of the columns (defined for singular M too).
-Eigen::Matrix3f cofactor(const Eigen::Matrix3f& m) {
-  Eigen::Matrix3f c;
-  c.col(0) = m.col(1).cross(m.col(2));
-  c.col(1) = m.col(2).cross(m.col(0));
-  c.col(2) = m.col(0).cross(m.col(1));
-  return c;
-}
-
 std::string names_of_clips(const Character& c) {
   std::string s;
   for (const Clip& clip : c.clips) s += (s.empty() ? "" : ", ") + clip.name;
@@ -56,6 +47,50 @@ std::string names_of_joints(const Character& c) {
   std::string s;
   for (const Joint& j : c.skeleton.joints) s += (s.empty() ? "" : ", ") + j.name;
   return s.empty() ? "none" : s;
+}
+
+// Row-major 3×4 affine maps (12 floats) and 3×3 matrices (9 floats), unrolled for the hot loops.
+[[gnu::always_inline]] inline void blend_row(const int* joints, const float* weights, const float* s12,
+                                             float* m) {
+  for (int e = 0; e < 12; ++e) m[e] = 0.f;
+  for (int k = 0; k < 8; ++k) {
+    const float w = weights[k];
+    if (w == 0.f) continue;
+    const float* s = s12 + 12 * static_cast<size_t>(joints[k]);
+    for (int e = 0; e < 12; ++e) m[e] += w * s[e];
+  }
+}
+
+[[gnu::always_inline]] inline void apply_affine(const float* m, float x, float y, float z, float* out) {
+  out[0] = m[0] * x + m[1] * y + m[2] * z + m[3];
+  out[1] = m[4] * x + m[5] * y + m[6] * z + m[7];
+  out[2] = m[8] * x + m[9] * y + m[10] * z + m[11];
+}
+
+// c = a·b, a and b 3×3 row-major with row strides sa and sb (4 for the linear part of a 3×4).
+[[gnu::always_inline]] inline void mul33(const float* a, int sa, const float* b, int sb, float* c) {
+  for (int r = 0; r < 3; ++r)
+    for (int q = 0; q < 3; ++q)
+      c[3 * r + q] = a[sa * r] * b[q] + a[sa * r + 1] * b[sb + q] + a[sa * r + 2] * b[2 * sb + q];
+}
+
+// The unit normal cof(M)·n / |cof(M)·n| (M 3×3 row-major, stride sm; cof(M) = det(M)·M⁻ᵀ, its columns
+// the cross products of M's columns); the zero vector stays zero.
+[[gnu::always_inline]] inline void cofactor_normal(const float* m, int sm, const float* n, float* out) {
+  const float a0 = m[0], a1 = m[sm], a2 = m[2 * sm];                                      // column 0
+  const float b0 = m[1], b1 = m[sm + 1], b2 = m[2 * sm + 1];                              // column 1
+  const float c0 = m[2], c1 = m[sm + 2], c2 = m[2 * sm + 2];                              // column 2
+  const float bc0 = b1 * c2 - b2 * c1, bc1 = b2 * c0 - b0 * c2, bc2 = b0 * c1 - b1 * c0;  // b × c
+  const float ca0 = c1 * a2 - c2 * a1, ca1 = c2 * a0 - c0 * a2, ca2 = c0 * a1 - c1 * a0;  // c × a
+  const float ab0 = a1 * b2 - a2 * b1, ab1 = a2 * b0 - a0 * b2, ab2 = a0 * b1 - a1 * b0;  // a × b
+  const float r0 = bc0 * n[0] + ca0 * n[1] + ab0 * n[2];
+  const float r1 = bc1 * n[0] + ca1 * n[1] + ab1 * n[2];
+  const float r2 = bc2 * n[0] + ca2 * n[1] + ab2 * n[2];
+  const float len2 = r0 * r0 + r1 * r1 + r2 * r2;
+  const float inv = len2 > 0.f ? 1.f / std::sqrt(len2) : 0.f;
+  out[0] = len2 > 0.f ? r0 * inv : r0;
+  out[1] = len2 > 0.f ? r1 * inv : r1;
+  out[2] = len2 > 0.f ? r2 * inv : r2;
 }
 
 }  // namespace
@@ -230,11 +265,21 @@ CharacterMeshDeformer::CharacterMeshDeformer(const CharacterField& field, const 
   for (const CharacterField::Group& g : field.groups()) {
     std::vector<float>& fw = forward_.emplace_back(12 * n);
     std::vector<float>& iv = inverse_.emplace_back(12 * n, 0.f);
+    std::vector<float>& pb = posed_bind_.emplace_back(3 * n);
+    std::atomic<bool> identity{true};
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t i = r.begin(); i < r.end(); ++i) {
-        const Affine34d s =
-            blend_vertex_transform(bind.skin, static_cast<Eigen::Index>(i), g.authored.skinning);
+        Affine34d s = blend_vertex_transform(bind.skin, static_cast<Eigen::Index>(i), g.authored.skinning);
+        // The bind pose itself, to far below float precision (a layer authored in the rest pose of a file
+        // exported at rest): exactly the identity.
+        if ((s - Affine34d::Identity()).cwiseAbs().maxCoeff() <= kIdentityTolerance)
+          s = Affine34d::Identity();
+        else
+          identity.store(false, std::memory_order_relaxed);
         Eigen::Map<Eigen::Matrix<float, 3, 4, Eigen::RowMajor>>(fw.data() + 12 * i) = s.cast<float>();
+        apply_affine(fw.data() + 12 * i, bind.vertices(static_cast<Eigen::Index>(i), 0),
+                     bind.vertices(static_cast<Eigen::Index>(i), 1),
+                     bind.vertices(static_cast<Eigen::Index>(i), 2), pb.data() + 3 * i);
         const Eigen::Matrix3d l = s.leftCols<3>();
         if (!(std::abs(l.determinant()) >= kSingularDet)) continue;  // zero: left alone
         Affine34d inv;
@@ -243,6 +288,7 @@ CharacterMeshDeformer::CharacterMeshDeformer(const CharacterField& field, const 
         Eigen::Map<Eigen::Matrix<float, 3, 4, Eigen::RowMajor>>(iv.data() + 12 * i) = inv.cast<float>();
       }
     });
+    identity_.push_back(identity.load() ? 1 : 0);
   }
 }
 
@@ -280,107 +326,140 @@ void CharacterMeshDeformer::run(const FieldView& v, const CharacterPose& now, Tr
   if (nv == 0) return;
   const auto n = static_cast<size_t>(nv);
   const bool normals = in.normals.rows() == nv;
-  // D (bind space, corrected by the groups so far) and its Jacobian, row-major 3×3 per vertex.
-  std::vector<float> d(in.vertices.data(), in.vertices.data() + 3 * n);
-  std::vector<float> jac;
-  std::vector<float> posed;  // S_g · D
-  const auto& groups = field_.groups();
-  for (size_t gi = 0; gi < groups.size(); ++gi) {
-    const CharacterField::Group& g = groups[gi];
-    const FieldView vg = field_.group_view(g, v, now);
-    if (g.field.is_identity(vg)) continue;
-    const bool first_jac = jac.empty();
-    if (normals && first_jac) jac.resize(9 * n);
-    const float* src = d.data();
-    const float* fw = skinned_ ? forward_[gi].data() : nullptr;
-    const float* iv = skinned_ ? inverse_[gi].data() : nullptr;
-    if (skinned_) {
-      posed.resize(3 * n);
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t i = r.begin(); i < r.end(); ++i) {
-          const Map34f s(fw + 12 * i);
-          Eigen::Map<Eigen::Vector3f>(posed.data() + 3 * i) =
-              s.leftCols<3>() * Eigen::Map<const Eigen::Vector3f>(d.data() + 3 * i) + s.col(3);
-        }
-      });
-      src = posed.data();
+  const bool skin_now = skinned_ && posed_out;
+  // The joints' skinning matrices at `now`, 3×4 row-major floats.
+  std::vector<float> s12;
+  if (skin_now) {
+    if (now.skinning.size() != field_.character().skeleton.joints.size())
+      throw InputError("character mesh: a pose of " + std::to_string(now.skinning.size()) + " joints for " +
+                       std::to_string(field_.character().skeleton.joints.size()));
+    s12.resize(now.skinning.size() * 12);
+    for (size_t j = 0; j < now.skinning.size(); ++j)
+      for (int e = 0; e < 12; ++e)
+        s12[12 * j + static_cast<size_t>(e)] = static_cast<float>(now.skinning[j](e / 4, e % 4));
+  }
+  const int* joints = skinned_ ? in.skin.joints.data() : nullptr;
+  const float* weights = skinned_ ? in.skin.weights.data() : nullptr;
+  float* xo = out.vertices.data();
+  float* no = normals ? out.normals.data() : nullptr;
+  const float* bind_n = normals ? in.normals.data() : nullptr;
+  // Vertex i's output from its corrected bind position (x, y, z) and the Jacobian j9 of the field part
+  // (row-major, null = I): skinned at `now` (x = S(t)·D, n ∝ cof(A(t)·J)·n) or kept in bind space.
+  auto finish = [&](size_t i, float x, float y, float z, const float* j9) {
+    if (skin_now) {
+      float m[12];
+      blend_row(joints + 8 * i, weights + 8 * i, s12.data(), m);
+      apply_affine(m, x, y, z, xo + 3 * i);
+      if (!normals) return;
+      if (j9) {
+        float aj[9];
+        mul33(m, 4, j9, 3, aj);
+        cofactor_normal(aj, 3, bind_n + 3 * i, no + 3 * i);
+      } else {
+        cofactor_normal(m, 4, bind_n + 3 * i, no + 3 * i);
+      }
+    } else {
+      xo[3 * i] = x;
+      xo[3 * i + 1] = y;
+      xo[3 * i + 2] = z;
+      if (!normals) return;
+      if (j9) {
+        cofactor_normal(j9, 3, bind_n + 3 * i, no + 3 * i);
+      } else {
+        for (int c = 0; c < 3; ++c)
+          no[3 * i + static_cast<size_t>(c)] = bind_n[3 * i + static_cast<size_t>(c)];
+      }
     }
-    g.field.evaluate_blocks_soa(
-        src, n, vg, normals, [&](size_t begin, size_t count, size_t stride, const float* p, const float* jf) {
+  };
+  const auto& groups = field_.groups();
+  std::vector<size_t> active;
+  std::vector<FieldView> views;
+  for (size_t gi = 0; gi < groups.size(); ++gi) {
+    FieldView vg = field_.group_view(groups[gi], v, now);
+    if (groups[gi].field.is_identity(vg)) continue;
+    active.push_back(gi);
+    views.push_back(vg);
+  }
+  const float* bind_p = in.vertices.data();
+  if (active.empty()) {  // only posed
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t i = r.begin(); i < r.end(); ++i)
+        finish(i, bind_p[3 * i], bind_p[3 * i + 1], bind_p[3 * i + 2], nullptr);
+    });
+    return;
+  }
+  // D and its Jacobian between groups (only with several active groups).
+  if (active.size() > 1) {
+    d_.resize(3 * n);
+    if (normals) jac_.resize(9 * n);
+  }
+  for (size_t ai = 0; ai < active.size(); ++ai) {
+    const size_t gi = active[ai];
+    const bool first = ai == 0, last = ai + 1 == active.size();
+    // A group at the bind pose itself (S_g = I for every vertex) needs no conjugation.
+    const bool conj = skinned_ && identity_[gi] == 0;
+    const float* fw = conj ? forward_[gi].data() : nullptr;
+    const float* iv = conj ? inverse_[gi].data() : nullptr;
+    // The points the group's field sees: S_g·D (S_g·p, prepared, for the first).
+    const float* src = first ? (conj ? posed_bind_[gi].data() : bind_p) : d_.data();
+    if (!first && conj) {
+      posed_.resize(3 * n);
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i < r.end(); ++i)
+          apply_affine(fw + 12 * i, d_[3 * i], d_[3 * i + 1], d_[3 * i + 2], posed_.data() + 3 * i);
+      });
+      src = posed_.data();
+    }
+    groups[gi].field.evaluate_blocks_soa(
+        src, n, views[ai], normals,
+        [&](size_t begin, size_t count, size_t stride, const float* p, const float* jf) {
           for (size_t a = 0; a < count; ++a) {
             const size_t i = begin + a;
-            const Eigen::Vector3f f(p[a], p[stride + a], p[2 * stride + a]);
-            Eigen::Matrix3f df;
-            if (normals)
-              for (int e = 0; e < 9; ++e) df(e / 3, e % 3) = jf[static_cast<size_t>(e) * stride + a];
-            Eigen::Map<Eigen::Vector3f> di(d.data() + 3 * i);
-            Eigen::Map<Eigen::Matrix<float, 3, 3, Eigen::RowMajor>> ji(normals ? jac.data() + 9 * i
-                                                                               : nullptr);
-            if (skinned_) {
-              const Map34f inv(iv + 12 * i);
-              if (inv(0, 0) == 0.f && inv(1, 1) == 0.f && inv(2, 2) == 0.f && inv.leftCols<3>().isZero(0.f)) {
-                if (normals && first_jac) ji.setIdentity();  // singular S_g: this group leaves it alone
-                continue;
+            float dv[3] = {p[a], p[stride + a], p[2 * stride + a]};
+            float j9[9];
+            const float* jold = first ? nullptr : jac_.data() + 9 * i;
+            bool left_alone = false;
+            if (conj) {
+              const float* inv = iv + 12 * i;
+              left_alone = inv[0] == 0.f && inv[1] == 0.f && inv[2] == 0.f && inv[4] == 0.f &&
+                           inv[5] == 0.f && inv[6] == 0.f && inv[8] == 0.f && inv[9] == 0.f && inv[10] == 0.f;
+              if (left_alone) {  // singular S_g: this group leaves the vertex alone
+                const float* prev = first ? bind_p : d_.data();
+                for (int c = 0; c < 3; ++c) dv[c] = prev[3 * i + static_cast<size_t>(c)];
+              } else {
+                const float f[3] = {dv[0], dv[1], dv[2]};
+                apply_affine(inv, f[0], f[1], f[2], dv);
               }
-              di = inv.leftCols<3>() * f + inv.col(3);
-              if (normals) {
-                const Map34f s(fw + 12 * i);
-                const Eigen::Matrix3f c = inv.leftCols<3>() * df * s.leftCols<3>();
-                if (first_jac)
-                  ji = c;
-                else
-                  ji = (c * ji).eval();
+              if (normals && !left_alone) {  // J ← L⁻¹·J_f·L·J
+                float df[9], t[9];
+                for (int e = 0; e < 9; ++e) df[e] = jf[static_cast<size_t>(e) * stride + a];
+                mul33(df, 3, fw + 12 * i, 4, t);  // J_f·L
+                mul33(inv, 4, t, 3, j9);          // L⁻¹·J_f·L
+                if (jold) {
+                  mul33(j9, 3, jold, 3, t);
+                  for (int e = 0; e < 9; ++e) j9[e] = t[e];
+                }
+              } else if (normals) {
+                for (int e = 0; e < 9; ++e) j9[e] = jold ? jold[e] : (e % 4 == 0 ? 1.f : 0.f);
               }
+            } else if (normals) {
+              float df[9];
+              for (int e = 0; e < 9; ++e) df[e] = jf[static_cast<size_t>(e) * stride + a];
+              if (jold)
+                mul33(df, 3, jold, 3, j9);
+              else
+                for (int e = 0; e < 9; ++e) j9[e] = df[e];
+            }
+            if (last) {
+              finish(i, dv[0], dv[1], dv[2], normals ? j9 : nullptr);
             } else {
-              di = f;
-              if (normals) {
-                if (first_jac)
-                  ji = df;
-                else
-                  ji = (df * ji).eval();
-              }
+              for (int c = 0; c < 3; ++c) d_[3 * i + static_cast<size_t>(c)] = dv[c];
+              if (normals)
+                for (int e = 0; e < 9; ++e) jac_[9 * i + static_cast<size_t>(e)] = j9[e];
             }
           }
         });
   }
-  // Skinning at `now` (fused with the normals): x = S(t)·D, n' ∝ cof(A(t)·J)·n.
-  const bool skin_now = skinned_ && posed_out;
-  std::vector<float> s12;
-  if (skin_now) {
-    s12.resize(now.skinning.size() * 12);
-    for (size_t j = 0; j < now.skinning.size(); ++j)
-      Eigen::Map<Eigen::Matrix<float, 3, 4, Eigen::RowMajor>>(s12.data() + 12 * j) =
-          now.skinning[j].topRows<3>().cast<float>();
-  }
-  const bool have_jac = !jac.empty();
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t i = r.begin(); i < r.end(); ++i) {
-      const auto row = static_cast<Eigen::Index>(i);
-      const Eigen::Vector3f di = Eigen::Map<const Eigen::Vector3f>(d.data() + 3 * i);
-      Eigen::Matrix3f lin = Eigen::Matrix3f::Identity();
-      if (skin_now) {
-        Eigen::Matrix<float, 3, 4> m = Eigen::Matrix<float, 3, 4>::Zero();
-        for (int k = 0; k < 8; ++k) {
-          const float w = in.skin.weights(row, k);
-          if (w == 0.f) continue;
-          m += w * Map34f(s12.data() + 12 * static_cast<size_t>(in.skin.joints(row, k)));
-        }
-        out.vertices.row(row) = (m.leftCols<3>() * di + m.col(3)).transpose();
-        lin = m.leftCols<3>();
-      } else {
-        out.vertices.row(row) = di.transpose();
-      }
-      if (!normals) continue;
-      if (!skin_now && !have_jac) {
-        out.normals.row(row) = in.normals.row(row);
-        continue;
-      }
-      if (have_jac) lin = lin * Map33f(jac.data() + 9 * i);
-      const Eigen::Vector3f nn = cofactor(lin) * in.normals.row(row).transpose();
-      const float len = nn.norm();
-      out.normals.row(row) = (len > 0.f ? Eigen::Vector3f(nn / len) : nn).transpose();
-    }
-  });
 }
 
 void deform_character_model(const CharacterField& field, const FieldView& v, const CharacterTime& now,

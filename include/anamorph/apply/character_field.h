@@ -1,4 +1,4 @@
-// The view-dependent field on a moving character (docs/design.md §21, "The field on a moving
+// The view-dependent field on a moving character (docs/design.md §22, "The field on a moving
 // character"). The field lives in the model's bind space; each layer carries the pose it was authored at
 // (a clip and a time, or the rest pose) and an anchor joint.
 //
@@ -110,8 +110,9 @@ class CharacterField {
 };
 
 // One mesh prepared for a CharacterField (like SplatDeformer for a cloud): its blended transforms at each
-// group's authoring pose and their inverses, computed once. `bind` and `field` must outlive it. A vertex
-// whose blended transform at an authoring pose is singular (|det| < 1e-12) is left alone by that group.
+// group's authoring pose, their inverses and S_g·p, computed once. `bind` and `field` must outlive it. A
+// vertex whose blended transform at an authoring pose is singular (|det| < 1e-12) is left alone by that
+// group.
 class CharacterMeshDeformer {
  public:
   CharacterMeshDeformer(const CharacterField& field, const TriMesh& bind);
@@ -134,6 +135,10 @@ class CharacterMeshDeformer {
   bool skinned_ = false;
   std::vector<std::vector<float>> forward_;  // per group: n × 12 (3×4 row-major S_g)
   std::vector<std::vector<float>> inverse_;  // per group: n × 12 (3×4 row-major S_g⁻¹), zero = leave alone
+  std::vector<std::vector<float>> posed_bind_;  // per group: n × 3, S_g·p (what the first active group sees)
+  std::vector<char> identity_;  // per group: S_g = I for every vertex (within 1e-9): no conjugation
+  // Work buffers between groups (several active groups only): not thread-safe, one update at a time.
+  mutable std::vector<float> d_, jac_, posed_;
 };
 
 // A whole model on its character at `now`, deformed as seen from v: every mesh through a
