@@ -11,10 +11,13 @@
 #include "anamorph/io/atomic_file.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
+#include "anamorph/io/video_io.h"
+#include "anamorph/model/demo_character.h"
 #include "anamorph/model/demo_edits.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/rig/handle_script.h"
 #include "anamorph/rig/preview.h"
+#include "character_view.h"
 #include "commands.h"
 #include "turntable.h"
 
@@ -96,6 +99,78 @@ void run_demo(const std::string& dir, int frames, size_t splats) {
       dir.c_str());
 }
 
+// `demo --character`: the rigged bunny with its clip, an ears layer authored from the front in the rest
+// pose and anchored to the head; frames of it turning, with and without the field, from a fixed camera.
+void run_character_demo(const std::string& dir, int frames) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw IoError("cannot create folder '" + dir + "': " + ec.message());
+  const fs::path d(dir);
+  const fs::path project_path = d / "character.anamorph.json";
+  std::printf("demo: making the rigged bunny (demo-character)\n");
+  ProjectSession s;
+  s.path = project_path.string();
+  s.project = new_project("demo-character", project_path);
+  s.model = make_demo_character();
+  const Clip& clip = s.model.character.clips.at(0);
+  Gl gl;
+  const int size = 400;
+  const OrbitParams cam_params = frame_model(s.model, {.fov_deg = 50.0, .width = size, .height = size});
+  const DemoEdit& ears = demo_edits().at(0);  // huge ears seen from the front
+  LayerRequest req;
+  req.name = "ears (head)";
+  req.view = {wrap_angle(deg_to_rad(ears.azimuth_deg)), deg_to_rad(ears.polar_deg)};
+  req.camera = cam_params;
+  req.basis.width_azimuth_deg = ears.width_deg;
+  req.basis.width_polar_deg = ears.width_deg;
+  req.anchor = "head";
+  const Camera cam = make_orbit_camera(req.view, cam_params);
+  HandleScript script;
+  for (const auto& h : ears.handles)  // the rest pose is the bind pose: the feature points hold
+    script.handles.push_back({.at = cam.project(demo_feature_point(h.feature).position.cast<double>()),
+                              .translate = {h.dx, h.dy},
+                              .rotate_deg = 0.0});
+  write_file_atomically(d / "character_ears.handles.json", script_json(script));
+  s.project.layers.push_back(author_layer(s.project, s.model, req, script, gl.mask_renderer()));
+  s.field = build_field(s.project);
+  save_project(project_path, s.project);
+  const std::unique_ptr<CharacterField> character = session_character_field(s);
+  std::printf("demo: layer '%s' at %.0f,%.0f anchored to the head (%s)\n", req.name.c_str(), ears.azimuth_deg,
+              ears.polar_deg, "character_ears.handles.json");
+
+  // A fixed camera in front of the rest pose; the clip turns the bunny in front of it.
+  const int strip = 8, tile = 200;
+  const OrbitParams small = frame_model(s.model, {.fov_deg = 50.0, .width = tile, .height = tile});
+  const OrbitView front{0.0, deg_to_rad(10.0)};
+  const Camera strip_cam = make_orbit_camera(front, small);
+  SceneRenderer scene(gl, s.model, &s.field, character.get());
+  std::vector<Image> top, bottom;
+  for (int i = 0; i < strip; ++i) {
+    const CharacterTime t{.clip = 0, .time = clip.duration() * i / strip};
+    top.push_back(scene.render_rest(strip_cam, t).rgba);
+    bottom.push_back(scene.render(FieldView(front, strip_cam.eye()), strip_cam, t).rgba);
+  }
+  write_image(d / "character_strip.png", vconcat({hconcat(top), hconcat(bottom)}));
+  const Camera gif_cam =
+      make_orbit_camera(front, frame_model(s.model, {.fov_deg = 50.0, .width = 300, .height = 300}));
+  const double fps = frames / std::max(clip.duration(), 1e-3);
+  VideoWriter writer((d / "character.gif").string(), fps);
+  Progress progress("character", static_cast<size_t>(frames));
+  for (int i = 0; i < frames; ++i) {
+    const CharacterTime t{.clip = 0, .time = clip.duration() * i / frames};
+    writer.add_frame(hconcat({scene.render_rest(gif_cam, t).rgba,
+                              scene.render(FieldView(front, gif_cam.eye()), gif_cam, t).rgba}));
+    progress.step(static_cast<size_t>(i) + 1);
+  }
+  progress.finish();
+  writer.finish();
+  std::printf(
+      "demo: wrote %s: character.anamorph.json, character_ears.handles.json, character_strip.png (clip '%s' "
+      "at %d times from the front; top: without the field, bottom: with it), character.gif (the same, "
+      "side by side)\n",
+      dir.c_str(), clip.name.c_str(), strip);
+}
+
 }  // namespace
 
 void add_demo_command(CLI::App& app) {
@@ -103,13 +178,22 @@ void add_demo_command(CLI::App& app) {
     std::string out = "anamorph-demo";
     int frames = 48;
     size_t splats = 200000;
+    bool character = false;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("demo", "Run the whole pipeline on the bundled demo bunny");
   cmd->add_option("-o,--output", a->out, "Folder for the results")->capture_default_str();
   cmd->add_option("--frames", a->frames, "Turntable frames")->capture_default_str();
   cmd->add_option("--splats", a->splats, "Number of Gaussians of the demo model")->capture_default_str();
-  cmd->callback([a] { run_demo(a->out, a->frames, a->splats); });
+  cmd->add_flag("--character", a->character,
+                "The rigged bunny instead: its clip with an ears layer anchored to the head, frames of it "
+                "turning with and without the field (character_strip.png, character.gif)");
+  cmd->callback([a] {
+    if (a->character)
+      run_character_demo(a->out, a->frames);
+    else
+      run_demo(a->out, a->frames, a->splats);
+  });
 }
 
 }  // namespace anamorph::cli
