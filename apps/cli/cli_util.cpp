@@ -141,6 +141,12 @@ Model load_model_arg(const std::string& name, ModelReadInfo* info) {
   return m;
 }
 
+void save_model_arg(const std::string& path, const Model& model) {
+  const std::string drops = save_model_drops(path, model);
+  if (!drops.empty()) std::fprintf(stderr, "anamorph: warning: %s\n", drops.c_str());
+  save_model(path, model);
+}
+
 ProjectSession load_project_session(const std::string& path, const std::string& model_override) {
   ProjectSession s;
   s.path = path;

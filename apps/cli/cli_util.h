@@ -65,6 +65,9 @@ const SplatReadOptions& model_read_options();
 // model_read_options(); the reader's warnings (bad values found, ...) go to stderr, or to *info when
 // info is not null (the caller reports them).
 Model load_model_arg(const std::string& name, ModelReadInfo* info = nullptr);
+// save_model, with a one-line warning on stderr naming the extra PLY data the format drops
+// (save_model_drops).
+void save_model_arg(const std::string& path, const Model& model);
 
 // A project with its model and field, as the project-level commands need it.
 struct ProjectSession {

@@ -17,13 +17,13 @@ void add_convert_command(CLI::App& app) {
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand(
       "convert",
-      "Convert a model: splats .ply/.splat/.spz/compressed.ply -> .ply/.splat/.spz; meshes "
+      "Convert a model: splats .ply/.splat/.spz/.ksplat/compressed.ply -> .ply/.splat/.spz; meshes "
       ".obj/.ply/.off/.gltf/.glb -> .obj/.ply/.off/.gltf/.glb");
   cmd->add_option("IN", a->in, "Input model file, or demo / demo-mesh")->required();
   cmd->add_option("OUT", a->out, "Output file; its extension chooses the format")->required();
   cmd->callback([a] {
     const Model m = load_model_arg(a->in);
-    save_model(a->out, m);
+    save_model_arg(a->out, m);
     std::printf("wrote %s (%zu splats, %zu meshes)\n", a->out.c_str(), m.splats.size(), m.meshes.size());
   });
 }

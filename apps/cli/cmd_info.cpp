@@ -22,6 +22,8 @@ const char* format_name(SplatFormat f) {
       return "antimatter15 .splat";
     case SplatFormat::kSpz:
       return "Niantic SPZ";
+    case SplatFormat::kKsplat:
+      return "GaussianSplats3D .ksplat";
   }
   return "?";
 }
@@ -65,6 +67,20 @@ void print_info(const std::string& path) {
       for (const auto& e : s.extras) std::printf(" %s(%s)", e.name.c_str(), e.type.c_str());
       std::printf("\n");
     }
+    for (const ExtraElement& e : s.extra_elements) {
+      std::printf("extra element: %s (%llu rows):", e.name.c_str(), static_cast<unsigned long long>(e.count));
+      for (const auto& p : e.properties)
+        if (p.count_type.empty())
+          std::printf(" %s(%s)", p.name.c_str(), p.type.c_str());
+        else
+          std::printf(" %s(list %s %s)", p.name.c_str(), p.count_type.c_str(), p.type.c_str());
+      std::printf("\n");
+    }
+    constexpr size_t kShownComments = 10;
+    for (size_t i = 0; i < s.ply_comments.size() && i < kShownComments; ++i)
+      std::printf("header: %s\n", s.ply_comments[i].c_str());
+    if (s.ply_comments.size() > kShownComments)
+      std::printf("header: ... and %zu more comment lines\n", s.ply_comments.size() - kShownComments);
   }
   size_t verts = 0, tris = 0;
   for (const auto& mesh : m.meshes) {

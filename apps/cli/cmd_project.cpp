@@ -170,7 +170,7 @@ void run_bake(const BakeArgs& a) {
   const OrbitParams camera = camera_params(s.model, a.camera, 400, 400);
   Model deformed = deform_model(s.field, FieldView(v, camera), s.model);
   from_y_up(deformed, s.project.up);  // back to the file's own frame
-  save_model(a.out, deformed);
+  save_model_arg(a.out, deformed);
   std::printf("wrote %s: the model as deformed for view %s\n", a.out.c_str(), a.view.c_str());
 }
 

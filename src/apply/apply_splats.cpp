@@ -73,6 +73,9 @@ void prepare_output(const SplatCloud& in, SplatCloud& out, const SplatApplyOptio
     out.opacity_logits = in.opacity_logits;
     out.sh_dc = in.sh_dc;
     out.extras = in.extras;
+    out.ply_comments = in.ply_comments;
+    out.extra_elements = in.extra_elements;
+    out.extra_elements_before = in.extra_elements_before;
     out.sh_degree = in.sh_degree;
   }
 }

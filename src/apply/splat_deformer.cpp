@@ -349,6 +349,9 @@ SplatCloud SplatDeformer::reorder(const SplatCloud& in) const {
       std::memcpy(r.bytes.data() + k * w, e.bytes.data() + order_[k] * w, w);
     out.extras.push_back(std::move(r));
   }
+  out.ply_comments = in.ply_comments;
+  out.extra_elements = in.extra_elements;
+  out.extra_elements_before = in.extra_elements_before;
   return out;
 }
 

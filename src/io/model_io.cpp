@@ -26,7 +26,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kReadable =
-    "splats: .ply (3DGS / compressed), .splat, .spz; meshes: .obj, .ply, .off, .gltf, .glb";
+    "splats: .ply (3DGS / compressed), .splat, .spz, .ksplat; meshes: .obj, .ply, .off, .gltf, .glb";
 constexpr const char* kWritable = "splats: .ply, .splat, .spz; meshes: .obj, .ply, .off, .gltf, .glb";
 
 std::string lower_extension(const fs::path& p) {
@@ -42,7 +42,7 @@ bool is_mesh_extension(const std::string& ext) {
 enum class Kind { kSplats, kMeshes };
 
 Kind classify(const io_detail::FileProbe& probe, const std::string& ext) {
-  if (ext == ".splat" || ext == ".spz") return Kind::kSplats;
+  if (ext == ".splat" || ext == ".spz" || ext == ".ksplat") return Kind::kSplats;
   if (probe.ply) {
     if (splat_detail::is_splat_ply_header_for_routing(*probe.ply)) return Kind::kSplats;
     mesh_detail::check_mesh_ply_header(*probe.ply, probe.path);
@@ -123,6 +123,25 @@ void save_model(const fs::path& path, const Model& model) {
     throw InputError(where + ext + " is a mesh format but the model holds Gaussian splats (" +
                      std::to_string(model.splats.size()) + "); use .ply, .splat or .spz");
   write_meshes(path, meshes);
+}
+
+std::string save_model_drops(const fs::path& path, const Model& model) {
+  const SplatCloud& c = model.splats;
+  if (lower_extension(path) == ".ply" || !model.has_splats()) return {};
+  if (c.extras.empty() && c.extra_elements.empty() && c.ply_comments.empty()) return {};
+  std::string what;
+  const auto part = [&](const std::string& head, const std::string& list) {
+    if (list.empty()) return;
+    what += (what.empty() ? "" : "; ") + head + list;
+  };
+  std::string props, elements;
+  for (const ExtraProperty& e : c.extras) props += (props.empty() ? "" : ", ") + e.name + " (" + e.type + ")";
+  for (const ExtraElement& e : c.extra_elements)
+    elements += (elements.empty() ? "" : ", ") + e.name + " (" + std::to_string(e.count) + " rows)";
+  part("properties ", props);
+  part("elements ", elements);
+  if (!c.ply_comments.empty()) part(std::to_string(c.ply_comments.size()), " header comment line(s)");
+  return "'" + path.string() + "' keeps no extra PLY data: dropped " + what;
 }
 
 }  // namespace anamorph

@@ -32,6 +32,7 @@ struct Property {
   Type type = Type::kFloat32;
   bool is_list = false;
   Type count_type = Type::kUInt8;  // lists only
+  std::string count_type_text;     // lists only: as the file spelled it
 };
 
 struct Element {
@@ -50,8 +51,9 @@ struct Element {
 struct Header {
   PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian;
   std::vector<Element> elements;
-  size_t body_offset = 0;          // first byte after "end_header\n"
-  std::vector<std::string> lines;  // the header's lines, printable (for messages)
+  size_t body_offset = 0;             // first byte after "end_header\n"
+  std::vector<std::string> lines;     // the header's lines, printable (for messages)
+  std::vector<std::string> comments;  // its comment and obj_info lines, verbatim (keyword included)
 
   int find(std::string_view element) const;  // index or -1
   // " (header line N: 'text')" for messages about what line N declared.

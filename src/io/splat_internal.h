@@ -36,6 +36,7 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
                                const ply::Header& h, SplatReadInfo* info);
 SplatCloud read_dotsplat(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info);
 SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info);
+SplatCloud read_ksplat(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info);
 
 // Whether a parsed PLY header holds PlayCanvas compressed splats (a `chunk` element and a `vertex`
 // element with packed_position).

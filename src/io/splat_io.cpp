@@ -94,8 +94,9 @@ SplatFormat detect(const FileProbe& p) {
   if (n >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;    // gzip: SPZ v1–3
   if (n >= 4 && std::memcmp(d, "NGSP", 4) == 0) return SplatFormat::kSpz;  // SPZ v4 / raw
   if (has_extension(p.path, ".splat")) return SplatFormat::kSplat;         // headerless: trust the name
+  if (has_extension(p.path, ".ksplat")) return SplatFormat::kKsplat;       // no magic either
   throw FormatError("splat file '" + p.path.string() +
-                    "': unknown format (not PLY, not gzip/NGSP SPZ, and no .splat extension)");
+                    "': unknown format (not PLY, not gzip/NGSP SPZ, and no .splat or .ksplat extension)");
 }
 
 }  // namespace
@@ -110,6 +111,8 @@ const char* splat_format_name(SplatFormat format) {
       return "splat";
     case SplatFormat::kSpz:
       return "spz";
+    case SplatFormat::kKsplat:
+      return "ksplat";
   }
   return "unknown";
 }
@@ -166,6 +169,9 @@ SplatCloud read_splats_probed(const FileProbe& probe, SplatReadInfo* info, const
       break;
     case SplatFormat::kSpz:
       cloud = read_spz(path, bytes, out);
+      break;
+    case SplatFormat::kKsplat:
+      cloud = read_ksplat(path, bytes, out);
       break;
   }
   apply_value_rules(cloud, out, options);

@@ -15,6 +15,7 @@
 
 #include "anamorph/core/error.h"
 #include "ply_elements.h"
+#include "ply_extra_elements.h"
 #include "splat_internal.h"
 
 namespace anamorph::splat_detail {
@@ -332,13 +333,22 @@ void stream_binary(const std::filesystem::path& path, const Plan& plan, const pl
   }
 }
 
-// ---- ASCII ----
-
-void skip_ascii_element(const ply::Element& e, ply::AsciiCursor& cur, const ply::ErrorPrefix& err) {
-  ply::read_ascii_rows(
-      e, cur, err, [](uint64_t, size_t, std::string_view) {},
-      [](uint64_t, size_t, const std::vector<std::string_view>&) {});
+// Bytes [offset, offset + count) of the file.
+std::vector<uint8_t> read_file_range(const std::filesystem::path& path, size_t offset, size_t count) {
+  std::vector<uint8_t> out(count);
+  if (count == 0) return out;
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) throw IoError("cannot open '" + path.string() + "'");
+  const bool ok =
+      fseeko(f, static_cast<off_t>(offset), SEEK_SET) == 0 && std::fread(out.data(), 1, count, f) == count;
+  std::fclose(f);
+  if (!ok)
+    fail(path, "file ended while reading bytes " + std::to_string(offset) + ".." +
+                   std::to_string(offset + count) + " (changed while being read?)");
+  return out;
 }
+
+// ---- ASCII ----
 
 // The vertex rows (scalars only: make_plan refuses lists), one field per property.
 void decode_ascii(const Plan& plan, const ply::Element& v, ply::AsciiCursor& cur, SplatCloud& c,
@@ -374,49 +384,66 @@ SplatCloud read_ply(const std::filesystem::path& path, const FileBytes* bytes, u
                     const ply::Header& h, SplatReadInfo* info) {
   const int vi = h.find("vertex");
   if (vi < 0) fail(path, "has no 'vertex' element (not a splat file)");
-  const ply::Element& v = h.elements[static_cast<size_t>(vi)];
+  const auto vertex = static_cast<size_t>(vi);
+  const ply::Element& v = h.elements[vertex];
   Plan plan = make_plan(path, h, v);
   const uint8_t* data = bytes ? bytes->data.get() : nullptr;
   const size_t size = bytes ? bytes->size : static_cast<size_t>(file_size);
   if (!bytes && !can_stream_ply(h)) fail(path, "internal: this layout needs the whole file in memory");
+  const ply::ErrorPrefix err{"splat PLY '" + path.string() + "': "};
 
+  // The other elements are kept (SplatCloud::extra_elements), in file order.
   SplatCloud cloud;
+  std::vector<ExtraElement> others(h.elements.size() - 1);
+  const auto other = [&](size_t e) -> ExtraElement& { return others[e < vertex ? e : e - 1]; };
   if (h.encoding == PlyEncoding::kAscii) {
-    const ply::ErrorPrefix err{"splat PLY '" + path.string() + "': "};
     ply::AsciiCursor cur{reinterpret_cast<const char*>(data) + h.body_offset,
                          reinterpret_cast<const char*>(data) + size};
-    for (int e = 0; e < vi; ++e) skip_ascii_element(h.elements[static_cast<size_t>(e)], cur, err);
+    for (size_t e = 0; e < vertex; ++e) ply::read_extra_element_ascii(h.elements[e], cur, err, other(e));
     // Refuse lying counts before allocating anything.
     ply::check_ascii_rows_fit(v, cur.remaining(), err);
     cloud.resize(static_cast<size_t>(v.count), plan.sh_degree, plan.normals);
     bind_plan(plan, v, cloud);
     decode_ascii(plan, v, cur, cloud, err);
-    if (static_cast<size_t>(vi) + 1 == h.elements.size()) {
-      if (!cur.next().empty())
-        info->warnings.push_back("trailing data after the last vertex row was ignored");
-    }
+    for (size_t e = vertex + 1; e < h.elements.size(); ++e)
+      ply::read_extra_element_ascii(h.elements[e], cur, err, other(e));
+    if (!cur.next().empty()) info->warnings.push_back("trailing data after the last element was ignored");
   } else {
-    size_t begin = h.body_offset;
-    for (int e = 0; e < vi; ++e)
-      begin = ply::binary_element_end(h, static_cast<size_t>(e), data, size, begin, path);
-    const size_t end = ply::binary_element_end(h, static_cast<size_t>(vi), data, size, begin, path);
-    cloud.resize(static_cast<size_t>(v.count), plan.sh_degree, plan.normals);
-    bind_plan(plan, v, cloud);
     const bool file_le = h.encoding == PlyEncoding::kBinaryLittleEndian;
     const bool swap = file_le != ply::host_is_little_endian();
+    size_t begin = h.body_offset;
+    for (size_t e = 0; e < vertex; ++e) begin = ply::binary_element_end(h, e, data, size, begin, path);
+    const size_t end = ply::binary_element_end(h, vertex, data, size, begin, path);
+    // Streamed: the bytes around the vertex rows are read on their own (elements before the vertices
+    // have fixed rows there, so `begin` is known without them; after them the whole tail is read).
+    std::vector<uint8_t> head, tail;
+    const uint8_t* head_data = data ? data + h.body_offset : nullptr;
+    const uint8_t* tail_data = data ? data + end : nullptr;
+    if (!data) {
+      head = read_file_range(path, h.body_offset, begin - h.body_offset);
+      tail = read_file_range(path, end, size - end);
+      head_data = head.data();
+      tail_data = tail.data();
+    }
+    size_t off = 0;
+    for (size_t e = 0; e < vertex; ++e)
+      off = ply::read_extra_element_binary(h.elements[e], head_data, begin - h.body_offset, off, swap, err,
+                                           other(e));
+    cloud.resize(static_cast<size_t>(v.count), plan.sh_degree, plan.normals);
+    bind_plan(plan, v, cloud);
     if (data)
       decode_binary(plan, v, data + begin, cloud, swap, 0, cloud.size());
     else
       stream_binary(path, plan, v, begin, cloud, swap);
-    if (static_cast<size_t>(vi) + 1 == h.elements.size() && end < size)
-      info->warnings.push_back(std::to_string(size - end) + " trailing bytes after the last vertex");
+    off = 0;
+    for (size_t e = vertex + 1; e < h.elements.size(); ++e)
+      off = ply::read_extra_element_binary(h.elements[e], tail_data, size - end, off, swap, err, other(e));
+    if (off < size - end)
+      info->warnings.push_back(std::to_string(size - end - off) + " trailing bytes after the last element");
   }
-  for (size_t e = static_cast<size_t>(vi) + 1; e < h.elements.size(); ++e)
-    info->warnings.push_back("skipped element '" + h.elements[e].name + "' (" +
-                             std::to_string(h.elements[e].count) + " rows) after the vertices");
-  for (int e = 0; e < vi; ++e)
-    info->warnings.push_back("skipped element '" + h.elements[static_cast<size_t>(e)].name +
-                             "' before the vertices");
+  cloud.ply_comments = h.comments;
+  cloud.extra_elements = std::move(others);
+  cloud.extra_elements_before = vertex;
   return cloud;
 }
 

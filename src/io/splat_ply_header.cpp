@@ -150,7 +150,10 @@ Header parse_header(const uint8_t* data, size_t size, const std::filesystem::pat
     if (w.empty()) continue;
     const std::string where = h.where(line_no);
     if (w[0] == "end_header") break;
-    if (w[0] == "comment" || w[0] == "obj_info") continue;
+    if (w[0] == "comment" || w[0] == "obj_info") {
+      h.comments.emplace_back(line);
+      continue;
+    }
     if (w[0] == "format") {
       if (have_format) fail(path, "second format line" + where);
       if (w.size() < 2) fail(path, "format line without a format" + where);
@@ -187,6 +190,7 @@ Header parse_header(const uint8_t* data, size_t size, const std::filesystem::pat
           fail(path, "unsupported list count type '" + printable(w[2]) + "'" + where);
         if (!it) fail(path, "unsupported property type '" + printable(w[3]) + "'" + where);
         p.count_type = *ct;
+        p.count_type_text = std::string(w[2]);
         p.type = *it;
         p.type_text = std::string(w[3]);
         p.name = std::string(w[4]);

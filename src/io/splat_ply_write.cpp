@@ -11,6 +11,7 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/atomic_file.h"
+#include "ply_extra_elements.h"
 #include "splat_internal.h"
 
 namespace anamorph {
@@ -40,6 +41,15 @@ std::vector<ExtraLayout> check_cloud(const std::filesystem::path& path, const Sp
       throw InputError(where + "extra property name '" + e.name + "' is empty or has spaces");
     out.push_back({*t, ts});
   }
+  if (c.extra_elements_before > c.extra_elements.size())
+    throw InputError(where + "extra_elements_before (" + std::to_string(c.extra_elements_before) +
+                     ") exceeds the " + std::to_string(c.extra_elements.size()) + " extra elements");
+  for (const auto& x : c.extra_elements) ply::check_extra_element(path, x);
+  for (const auto& line : c.ply_comments)
+    if (line.find_first_of("\r\n") != std::string::npos ||
+        (line.rfind("comment", 0) != 0 && line.rfind("obj_info", 0) != 0))
+      throw InputError(where + "PLY comment '" + line.substr(0, 40) +
+                       "' does not start with 'comment' or 'obj_info' or spans lines");
   return out;
 }
 
@@ -48,7 +58,10 @@ std::string make_header(const SplatCloud& c, PlyEncoding enc) {
   h += enc == PlyEncoding::kAscii             ? "ascii"
        : enc == PlyEncoding::kBinaryBigEndian ? "binary_big_endian"
                                               : "binary_little_endian";
-  h += " 1.0\nelement vertex " + std::to_string(c.size()) + "\n";
+  h += " 1.0\n";
+  for (const auto& line : c.ply_comments) h += line + "\n";
+  for (size_t e = 0; e < c.extra_elements_before; ++e) h += ply::extra_element_header(c.extra_elements[e]);
+  h += "element vertex " + std::to_string(c.size()) + "\n";
   auto prop = [&](const std::string& name) { h += "property float " + name + "\n"; };
   for (const char* n : {"x", "y", "z"}) prop(n);
   if (c.normals.rows() != 0)
@@ -59,6 +72,8 @@ std::string make_header(const SplatCloud& c, PlyEncoding enc) {
   for (int i = 0; i < 3; ++i) prop("scale_" + std::to_string(i));
   for (int i = 0; i < 4; ++i) prop("rot_" + std::to_string(i));
   for (const auto& e : c.extras) h += "property " + e.type + " " + e.name + "\n";
+  for (size_t e = c.extra_elements_before; e < c.extra_elements.size(); ++e)
+    h += ply::extra_element_header(c.extra_elements[e]);
   h += "end_header\n";
   return h;
 }
@@ -124,42 +139,6 @@ void append_float(std::string& out, float v) {
   out.append(buf, r.ptr);
 }
 
-void append_extra(std::string& out, const uint8_t* p, Type t) {
-  char buf[40];
-  std::to_chars_result r{};
-  auto as = [&](auto v) {
-    std::memcpy(&v, p, sizeof(v));
-    r = std::to_chars(buf, buf + sizeof(buf), v);
-  };
-  switch (t) {
-    case Type::kInt8:
-      as(int8_t{});
-      break;
-    case Type::kUInt8:
-      as(uint8_t{});
-      break;
-    case Type::kInt16:
-      as(int16_t{});
-      break;
-    case Type::kUInt16:
-      as(uint16_t{});
-      break;
-    case Type::kInt32:
-      as(int32_t{});
-      break;
-    case Type::kUInt32:
-      as(uint32_t{});
-      break;
-    case Type::kFloat32:
-      as(float{});
-      break;
-    case Type::kFloat64:
-      as(double{});
-      break;
-  }
-  out.append(buf, r.ptr);
-}
-
 std::string encode_ascii(const SplatCloud& c, const std::vector<ExtraLayout>& extras) {
   const std::vector<Source> src = float_sources(c);
   std::string out;
@@ -173,7 +152,7 @@ std::string encode_ascii(const SplatCloud& c, const std::vector<ExtraLayout>& ex
     }
     for (size_t e = 0; e < extras.size(); ++e) {
       out += ' ';
-      append_extra(out, c.extras[e].bytes.data() + i * extras[e].size, extras[e].type);
+      ply::append_ascii_value(out, c.extras[e].bytes.data() + i * extras[e].size, extras[e].type);
     }
     out += '\n';
   }
@@ -195,6 +174,20 @@ void write_splats_ply(const std::filesystem::path& path, const SplatCloud& cloud
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw IoError("cannot open '" + tmp.string() + "' for writing");
     write_or_throw(out, tmp, header.data(), header.size());
+    // The other elements' rows, before or after the vertex rows (SplatCloud::extra_elements).
+    const auto write_elements = [&](size_t first, size_t last) {
+      std::string rows;
+      for (size_t e = first; e < last; ++e) {
+        if (options.encoding == PlyEncoding::kAscii)
+          ply::append_extra_element_ascii(rows, cloud.extra_elements[e]);
+        else
+          ply::append_extra_element_binary(
+              rows, cloud.extra_elements[e],
+              (options.encoding == PlyEncoding::kBinaryLittleEndian) != ply::host_is_little_endian());
+      }
+      write_or_throw(out, tmp, rows.data(), rows.size());
+    };
+    write_elements(0, cloud.extra_elements_before);
     if (options.encoding == PlyEncoding::kAscii) {
       const std::string body = encode_ascii(cloud, extras);
       write_or_throw(out, tmp, body.data(), body.size());
@@ -212,6 +205,7 @@ void write_splats_ply(const std::filesystem::path& path, const SplatCloud& cloud
         write_or_throw(out, tmp, reinterpret_cast<const char*>(buf.get()), rows * row);
       }
     }
+    write_elements(cloud.extra_elements_before, cloud.extra_elements.size());
     out.flush();
     if (!out) throw IoError("cannot write '" + tmp.string() + "' (disk full?)");
   });

@@ -27,7 +27,7 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
 
 // Every format load_model reads (model_io.h: splats .ply .splat .spz; meshes .obj .ply .off .gltf .glb).
-const std::vector<std::string> kSplatRead = {".ply", ".splat", ".spz"};
+const std::vector<std::string> kSplatRead = {".ply", ".splat", ".spz", ".ksplat"};
 const std::vector<std::string> kMeshRead = {".obj", ".ply", ".off", ".gltf", ".glb"};
 // What save_model writes (the same lists: every format we read is written too).
 const std::vector<std::string> kSplatWrite = {".ply", ".spz", ".splat"};

@@ -47,7 +47,7 @@ TEST(SplatPly, PcShortReadsExactlyTheDeclaredRowsAndRewritesBitExactly) {
   const size_t body = 100 * 62 * 4;
   ASSERT_EQ(info.warnings.size(), 1u);
   EXPECT_EQ(info.warnings[0],
-            std::to_string(original.size() - header_len - body) + " trailing bytes after the last vertex");
+            std::to_string(original.size() - header_len - body) + " trailing bytes after the last element");
 
   TempDir dir;
   write_splats_ply(dir / "out.ply", c);
@@ -238,16 +238,30 @@ TEST(SplatPly, ScrambledOrderMixedTypesExtrasAndOtherElements) {
     float w1;
     std::memcpy(&w1, c.extras[1].bytes.data() + 4, 4);
     EXPECT_EQ(w1, 0.125f);
-    bool saw_face = false, saw_camera = false;
-    for (const auto& w : info.warnings) {
-      saw_face |= w.find("'face'") != std::string::npos;
-      saw_camera |= w.find("'camera'") != std::string::npos;
-    }
-    EXPECT_TRUE(saw_face && saw_camera);
+    // The other elements and the comment are kept, in host byte order.
+    EXPECT_TRUE(info.warnings.empty());
+    EXPECT_EQ(c.ply_comments, std::vector<std::string>{"comment made by a test"});
+    ASSERT_EQ(c.extra_elements.size(), 2u);
+    EXPECT_EQ(c.extra_elements_before, 1u);
+    EXPECT_EQ(c.extra_elements[0].name, "camera");
+    EXPECT_EQ(c.extra_elements[0].count, 2u);
+    EXPECT_EQ(c.extra_elements[0].bytes.size(), (1 + 12 + 4) + (1 + 4));
+    EXPECT_EQ(c.extra_elements[1].name, "face");
+    ASSERT_EQ(c.extra_elements[1].properties.size(), 1u);
+    EXPECT_EQ(c.extra_elements[1].properties[0].count_type, "uchar");
+    EXPECT_EQ(c.extra_elements[1].properties[0].type, "int");
+    int32_t second;
+    std::memcpy(&second, c.extra_elements[1].bytes.data() + 1 + 4, 4);
+    EXPECT_EQ(second, 1);
     // Extras are written back after the standard properties and survive another read.
     write_splats_ply(dir / "w.ply", c);
     const std::string s = test::read_all(dir / "w.ply");
-    EXPECT_NE(s.find("property float rot_3\nproperty uchar tag\nproperty float weight\nend_header\n"),
+    EXPECT_EQ(s.rfind("ply\nformat binary_little_endian 1.0\ncomment made by a test\n"
+                      "element camera 2\nproperty list uchar int ids\nproperty float fov\nelement vertex 2\n",
+                      0),
+              0u);
+    EXPECT_NE(s.find("property float rot_3\nproperty uchar tag\nproperty float weight\n"
+                     "element face 1\nproperty list uchar int vertex_indices\nend_header\n"),
               std::string::npos);
     test::expect_same_cloud(c, read_splats(dir / "w.ply"));
   }

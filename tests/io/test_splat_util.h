@@ -93,6 +93,21 @@ inline void expect_same_cloud(const SplatCloud& a, const SplatCloud& b) {
     EXPECT_EQ(a.extras[e].type, b.extras[e].type);
     EXPECT_EQ(a.extras[e].bytes, b.extras[e].bytes);
   }
+  EXPECT_EQ(a.ply_comments, b.ply_comments);
+  EXPECT_EQ(a.extra_elements_before, b.extra_elements_before);
+  ASSERT_EQ(a.extra_elements.size(), b.extra_elements.size());
+  for (size_t e = 0; e < a.extra_elements.size(); ++e) {
+    const ExtraElement &x = a.extra_elements[e], &y = b.extra_elements[e];
+    EXPECT_EQ(x.name, y.name);
+    EXPECT_EQ(x.count, y.count);
+    ASSERT_EQ(x.properties.size(), y.properties.size());
+    for (size_t p = 0; p < x.properties.size(); ++p) {
+      EXPECT_EQ(x.properties[p].name, y.properties[p].name);
+      EXPECT_EQ(x.properties[p].type, y.properties[p].type);
+      EXPECT_EQ(x.properties[p].count_type, y.properties[p].count_type);
+    }
+    EXPECT_EQ(x.bytes, y.bytes) << "element " << x.name;
+  }
 }
 
 // Appends the little-endian bytes of a value.

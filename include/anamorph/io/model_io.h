@@ -2,7 +2,8 @@
 // bytes, PLY header) and, for writing, from its extension. Everything a file holds that the Model
 // has a place for is kept.
 //
-//   splats: .ply (Inria 3DGS layout; PlayCanvas compressed.ply read-only), .splat, .spz (version 3)
+//   splats: .ply (Inria 3DGS layout; PlayCanvas compressed.ply read-only), .splat, .spz (version 3),
+//           .ksplat (read-only)
 //   meshes: .obj (+ .mtl + textures), .ply (faces), .off, .gltf, .glb
 #pragma once
 
@@ -41,5 +42,11 @@ Model load_model(const std::filesystem::path& path, ModelReadInfo* info);  // de
 // .obj/.ply/.off/.gltf/.glb. Throws InputError when the model does not fit the format (splats to
 // .obj, ...).
 void save_model(const std::filesystem::path& path, const Model& model);
+
+// What save_model(path, model) would drop of the splats' extra data (SplatCloud::extras, the other
+// PLY elements and header comments): only .ply keeps them. One line naming them ("'out.spz' keeps
+// no extra PLY data: dropped properties label (int), mask (uchar); elements camera (2 rows)"), or
+// "" when nothing is dropped.
+std::string save_model_drops(const std::filesystem::path& path, const Model& model);
 
 }  // namespace anamorph

@@ -5,6 +5,8 @@
 //  - antimatter15 .splat (32 bytes per splat: pos f32×3, scale f32×3, RGBA u8×4, quat u8×4): read/write.
 //  - PlayCanvas / SuperSplat compressed.ply (chunk + packed vertex elements): read.
 //  - Niantic .spz, versions 2–4 (gzip for ≤3, ZSTD streams for 4): read; write (version 3 by default).
+//  - GaussianSplats3D .ksplat, compression levels 0–2, SH degree ≤ 2 (headerless magic: the
+//    extension routes it): read.
 #pragma once
 
 #include <cstddef>
@@ -18,7 +20,7 @@
 
 namespace anamorph {
 
-enum class SplatFormat { kPly, kCompressedPly, kSplat, kSpz };
+enum class SplatFormat { kPly, kCompressedPly, kSplat, kSpz, kKsplat };
 
 enum class PlyEncoding { kBinaryLittleEndian, kBinaryBigEndian, kAscii };
 
@@ -37,7 +39,8 @@ struct SplatReadInfo {
   SplatDefects defects;  // bad values as found in the file (before any repair), per kind
 };
 
-// Short lower-case name for messages and `info` output: "ply", "compressed-ply", "splat", "spz".
+// Short lower-case name for messages and `info` output: "ply", "compressed-ply", "splat", "spz",
+// "ksplat".
 const char* splat_format_name(SplatFormat format);
 
 // Detects the format from the file's first bytes (and its PLY header). Throws FormatError if unknown.

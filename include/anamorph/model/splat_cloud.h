@@ -25,6 +25,21 @@ struct ExtraProperty {
   std::vector<uint8_t> bytes;
 };
 
+// A PLY element other than the splats' own (a trainer's cameras, metadata), kept as the file stored
+// it so that writing a PLY back loses nothing. `bytes` holds the rows in binary layout, host byte
+// order: per row and property, a scalar's bytes, or a list's count (of count_type) then its entries.
+struct ExtraElement {
+  struct Property {
+    std::string name;
+    std::string type;        // PLY type name as the file spelled it (a list's entry type)
+    std::string count_type;  // a list's count type; empty for a scalar
+  };
+  std::string name;
+  uint64_t count = 0;
+  std::vector<Property> properties;
+  std::vector<uint8_t> bytes;
+};
+
 using RowMatrix3f = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;
 using RowMatrix4f = Eigen::Matrix<float, Eigen::Dynamic, 4, Eigen::RowMajor>;
 using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -39,9 +54,15 @@ struct SplatCloud {
   // Higher-order SH, coefficient-major: column 3·(k−1) + c holds coefficient k ∈ [1, (d+1)²) of
   // channel c ∈ {R, G, B}. (The Inria PLY stores f_rest channel-major; io converts.) N × 3·((d+1)²−1).
   RowMatrixXf sh_rest;
-  int sh_degree = 0;    // 0..3
-  RowMatrix3f normals;  // optional (0 rows when absent); the reference files store zeros
-  std::vector<ExtraProperty> extras;
+  int sh_degree = 0;                  // 0..3
+  RowMatrix3f normals;                // optional (0 rows when absent); the reference files store zeros
+  std::vector<ExtraProperty> extras;  // per splat, in file order (permuted and filtered with the splats)
+  // What a PLY file held besides the splats, written back by the PLY writer: the header's comment
+  // and obj_info lines (verbatim, keyword included, in order) and its other elements in file order,
+  // the first extra_elements_before of them before the splats' element.
+  std::vector<std::string> ply_comments;
+  std::vector<ExtraElement> extra_elements;
+  size_t extra_elements_before = 0;
 
   size_t size() const { return static_cast<size_t>(positions.rows()); }
   bool empty() const { return positions.rows() == 0; }
