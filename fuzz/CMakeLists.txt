@@ -19,6 +19,7 @@ endfunction()
 anamorph_fuzz(splat_ply DEPS anamorph::io)
 anamorph_fuzz(splat_dotsplat DEPS anamorph::io)
 anamorph_fuzz(splat_spz DEPS anamorph::io)
+anamorph_fuzz(splat_ksplat DEPS anamorph::io)
 anamorph_fuzz(compressed_ply DEPS anamorph::io)
 anamorph_fuzz(mesh DEPS anamorph::io)
 # The PLY element reader both of those go through, in memory (an internal header of src/io).

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "../tests/io/ksplat_encoder.h"  // the tests' .ksplat encoder (the library writes none)
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/mesh_io.h"
@@ -339,6 +340,29 @@ void make(const fs::path& root, const fs::path& shared) {
   write_bytes(dir("splat_spz") / "gen-v3.spz", spz_gzip(12, 3, 0));
   write_bytes(dir("splat_spz") / "gen-v4.spz", spz_v4(12, 1));
   write_bytes(dir("splat_spz") / "gen-v4-dc.spz", spz_v4(8, 0));
+
+  // .ksplat at each compression level (one with two sections and partial buckets), and a PLY with
+  // extra properties, other elements and comments (kept by the reader).
+  demo.splat_count = 6;
+  for (int level = 0; level <= 2; ++level) {
+    demo.sh_degree = level;
+    const std::string bytes = test::encode_ksplat(
+        make_demo_splats(demo),
+        {.level = level, .sections = level == 1 ? 2 : 1, .bucket_capacity = 2, .spare = 1});
+    std::ofstream(dir("splat_ksplat") / ("gen-l" + std::to_string(level) + ".ksplat"), std::ios::binary)
+        << bytes;
+  }
+  demo.splat_count = 3;
+  demo.sh_degree = 0;
+  SplatCloud extras = make_demo_splats(demo);
+  extras.extras.push_back({"label", "uchar", {1, 2, 3}});
+  extras.ply_comments = {"comment seed", "obj_info seed"};
+  extras.extra_elements.push_back({"camera",
+                                   1,
+                                   {{"fx", "float", ""}, {"ids", "int", "uchar"}},
+                                   {0, 0, 0x80, 0x3f, 2, 1, 0, 0, 0, 2, 0, 0, 0}});
+  extras.extra_elements_before = 1;
+  write_splats_ply(dir("splat_ply") / "gen-extras.ply", extras);
 
   // Meshes: the selector byte picks the extension (see fuzz_mesh.cpp: ply obj off gltf glb).
   const std::vector<TriMesh> tet{tetrahedron()};

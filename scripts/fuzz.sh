@@ -14,7 +14,7 @@
 # random; CI fixes it so that a finding replays), ANAMORPH_FUZZ_TIMEOUT (seconds per input, default 10), ANAMORPH_FUZZ_RSS_MB (default 2048).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-all_targets=(splat_ply splat_dotsplat splat_spz compressed_ply mesh ply_elements rig project handle_script image camera_path)
+all_targets=(splat_ply splat_dotsplat splat_spz splat_ksplat compressed_ply mesh ply_elements rig project handle_script image camera_path)
 build=${ANAMORPH_FUZZ_BUILD:-$root/build-fuzz}
 findings=${ANAMORPH_FUZZ_FINDINGS:-$root/fuzz-findings}
 seeds=${ANAMORPH_FUZZ_SEEDS:-$root/fuzz/corpus}

@@ -46,6 +46,10 @@ class SplatCloud:
     def scales(self) -> npt.NDArray[np.float32]: ...           # (N, 3) copy
     @property
     def opacities(self) -> npt.NDArray[np.float32]: ...        # (N,) copy
+    extras: dict[str, npt.NDArray[Any]]       # name -> (N,) copy, dtype the PLY type; assign to replace
+    ply_comments: list[str]                   # the PLY header's comment / obj_info lines
+    @property
+    def ply_elements(self) -> list[tuple[str, int]]: ...      # other PLY elements (name, rows), kept
     def copy(self) -> SplatCloud: ...
 
 class Mesh:

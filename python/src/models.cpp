@@ -21,6 +21,70 @@ using SplatPtr = std::shared_ptr<SplatCloud>;
 using MeshPtr = std::shared_ptr<TriMesh>;
 using ModelPtr = std::shared_ptr<Model>;
 
+// The NumPy dtype name of a PLY property type, or "" for none.
+std::string numpy_type_of(const std::string& ply) {
+  static const std::pair<const char*, const char*> kTypes[] = {
+      {"char", "int8"},     {"int8", "int8"},       {"uchar", "uint8"},    {"uint8", "uint8"},
+      {"short", "int16"},   {"int16", "int16"},     {"ushort", "uint16"},  {"uint16", "uint16"},
+      {"int", "int32"},     {"int32", "int32"},     {"uint", "uint32"},    {"uint32", "uint32"},
+      {"float", "float32"}, {"float32", "float32"}, {"double", "float64"}, {"float64", "float64"}};
+  for (const auto& [p, n] : kTypes)
+    if (ply == p) return n;
+  return "";
+}
+
+// SplatCloud.extras: name → a copy of its values as a 1-D array of the property's own type.
+py::dict extras_of(const SplatCloud& c) {
+  py::dict out;
+  for (const ExtraProperty& e : c.extras) {
+    const std::string t = numpy_type_of(e.type);
+    if (t.empty()) throw InputError("extra property '" + e.name + "' has unknown PLY type '" + e.type + "'");
+    const py::dtype dt(t);
+    const auto n = static_cast<py::ssize_t>(c.size());
+    py::array a(dt, {n});
+    if (static_cast<size_t>(n * dt.itemsize()) != e.bytes.size())
+      throw InputError("extra property '" + e.name + "' holds " + std::to_string(e.bytes.size()) +
+                       " bytes, not one " + e.type + " per splat");
+    if (!e.bytes.empty()) std::memcpy(a.mutable_data(), e.bytes.data(), e.bytes.size());
+    out[py::str(e.name)] = a;
+  }
+  return out;
+}
+
+// Sets SplatCloud.extras from a mapping name → 1-D array of N values (its dtype gives the PLY type:
+// int8/uint8/int16/uint16/int32/uint32/float32/float64; bool as uint8), in the mapping's order.
+void set_extras(SplatCloud& c, const py::handle& mapping) {
+  if (!py::isinstance<py::dict>(mapping))
+    throw InputError("extras: expected a dict of arrays, got " + describe(mapping));
+  const py::module_ np = py::module_::import("numpy");
+  static const std::pair<const char*, const char*> kPly[] = {
+      {"int8", "char"},   {"uint8", "uchar"},   {"int16", "short"},    {"uint16", "ushort"}, {"int32", "int"},
+      {"uint32", "uint"}, {"float32", "float"}, {"float64", "double"}, {"bool", "uchar"}};
+  std::vector<ExtraProperty> out;
+  for (const auto& [key, value] : py::reinterpret_borrow<py::dict>(mapping)) {
+    const std::string name = py::str(key);
+    if (name.empty() || name.find_first_of(" \t\r\n") != std::string::npos)
+      throw InputError("extras: property name '" + name + "' is empty or has spaces");
+    py::array a = np.attr("asarray")(value);
+    const std::string dt = py::str(a.dtype().attr("name"));
+    const char* ply = nullptr;
+    for (const auto& [n, p] : kPly)
+      if (dt == n) ply = p;
+    if (!ply)
+      throw InputError("extras['" + name + "']: dtype " + dt +
+                       " has no PLY type (use int8/uint8/int16/uint16/int32/uint32/float32/float64)");
+    if (a.ndim() != 1 || static_cast<size_t>(a.shape(0)) != c.size())
+      throw InputError("extras['" + name + "']: expected shape (" + std::to_string(c.size()) + ",), got " +
+                       std::string(py::str(a.attr("shape"))));
+    // Native byte order, contiguous.
+    a = np.attr("ascontiguousarray")(a, a.dtype().attr("newbyteorder")("="));
+    ExtraProperty e{name, ply, std::vector<uint8_t>(static_cast<size_t>(a.nbytes()))};
+    if (!e.bytes.empty()) std::memcpy(e.bytes.data(), a.data(), e.bytes.size());
+    out.push_back(std::move(e));
+  }
+  c.extras = std::move(out);
+}
+
 // Copies `value` into a cloud's array (the same row count), as the property setters do.
 template <typename M>
 void assign_rows(M& dst, py::handle value, const std::string& what, size_t n) {
@@ -210,6 +274,30 @@ every value must be finite (InputError naming the array and row otherwise).)doc"
             return out;
           },
           "(N,) float32 copy: sigmoid(opacity_logits).")
+      .def_property("extras", &extras_of, &set_extras,
+                    "dict name -> (N,) array (a copy): the splats' extra PLY properties (a trainer's labels, "
+                    "features, masks), their dtypes the PLY types. Assign a dict to replace them (dtypes "
+                    "int8/uint8/int16/uint16/int32/uint32/float32/float64); save writes them to .ply.")
+      .def_property(
+          "ply_comments", [](const SplatCloud& c) { return c.ply_comments; },
+          [](SplatCloud& c, const std::vector<std::string>& lines) {
+            for (const std::string& l : lines)
+              if ((l.rfind("comment", 0) != 0 && l.rfind("obj_info", 0) != 0) ||
+                  l.find_first_of("\r\n") != std::string::npos)
+                throw InputError("ply_comments: '" + l.substr(0, 40) +
+                                 "' is not one 'comment ...' or 'obj_info ...' line");
+            c.ply_comments = lines;
+          },
+          "list of str: the PLY header's comment / obj_info lines, kept and written back to .ply.")
+      .def_property_readonly(
+          "ply_elements",
+          [](const SplatCloud& c) {
+            py::list out;
+            for (const ExtraElement& e : c.extra_elements) out.append(py::make_tuple(e.name, e.count));
+            return out;
+          },
+          "list of (name, rows): the PLY's other elements (cameras, metadata), kept byte for byte and "
+          "written back to .ply.")
       .def(
           "copy", [](const SplatCloud& c) { return std::make_shared<SplatCloud>(c); }, "A deep copy.")
       .def("__repr__", [](const SplatCloud& c) {
@@ -341,7 +429,7 @@ void bind_model_files(py::module_& m) {
       R"doc(Loads a model file, or a built-in model: "demo" / "demo-splats" (the bunny as 300K Gaussians),
 "demo:N" (N Gaussians), "demo-mesh".
 
-Splats: 3DGS .ply, PlayCanvas compressed.ply, .splat, .spz; meshes: .obj, .ply, .off, .gltf, .glb (the
+Splats: 3DGS .ply, PlayCanvas compressed.ply, .splat, .spz, .ksplat; meshes: .obj, .ply, .off, .gltf, .glb (the
 format is found from the content). up: the file's up axis, "+y", "-y" (scenes trained from COLMAP
 poses) or "+z"; the model is turned to Y-up. keep_invalid keeps bad splat values as stored (else they
 are repaired or their splats dropped, as `anamorph info` reports); the reader's warnings are Python
@@ -352,6 +440,8 @@ UserWarnings. Raises IoError (cannot read), FormatError (malformed), InputError 
       [](const std::filesystem::path& path, const ModelPtr& model, const std::string& up) {
         if (!model) throw InputError("save: model is None");
         const UpAxis axis = parse_up_axis(up);
+        const std::string drops = save_model_drops(path, *model);
+        if (!drops.empty()) warn(drops);
         without_gil([&] {
           if (axis == UpAxis::kPlusY) {
             save_model(path, *model);
@@ -365,7 +455,8 @@ UserWarnings. Raises IoError (cannot read), FormatError (malformed), InputError 
       },
       py::arg("path"), py::arg("model"), py::arg("up") = "+y",
       R"doc(Writes a model, atomically (a failed write leaves no file). The format follows the extension:
-splats to .ply (3DGS layout) or .splat; meshes to .obj (+ .mtl, textures), .ply, .off, .gltf, .glb.
+splats to .ply (3DGS layout, extra properties, elements and comments kept) or .splat / .spz (a
+UserWarning names the extra PLY data they drop); meshes to .obj (+ .mtl, textures), .ply, .off, .gltf, .glb.
 up: the file's up axis to turn the model back to ("+y": as it is). Raises InputError when the model
 does not fit the format, IoError/FormatError when the file cannot be written or the extension is unknown.)doc");
 

@@ -136,6 +136,11 @@ void read_extra_element_ascii(const Element& e, AsciiCursor& cur, const ErrorPre
       e, cur, err, [&](uint64_t r, size_t i, std::string_view tok) { value(r, e.properties[i], tok); },
       [&](uint64_t r, size_t i, const std::vector<std::string_view>& entries) {
         const Property& q = e.properties[i];
+        uint8_t count[4];
+        if (!parse_ascii_value(std::to_string(entries.size()), q.count_type, nullptr, count))
+          err.fail("list '" + q.name + "' of element '" + e.name + "' at row " + std::to_string(r) + " has " +
+                   std::to_string(entries.size()) + " entries, more than its count type '" +
+                   q.count_type_text + "' holds");
         store_count(out.bytes, entries.size(), q.count_type);
         for (const std::string_view tok : entries) value(r, q, tok);
       });

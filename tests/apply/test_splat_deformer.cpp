@@ -70,6 +70,35 @@ TEST(SplatDeformer, MatchesDoubleReferenceWithStackedLayers) {
   EXPECT_GT(moved, 300);  // the test is not vacuous
 }
 
+// What the field does not interpret (extra per-splat properties, other PLY elements, comments)
+// leaves deform_splats unchanged, and reorder keeps the elements and comments as they are.
+TEST(SplatDeformer, ExtrasElementsAndCommentsPassThroughUnchanged) {
+  DeformationField field;
+  field.add_layer(layer(std::make_shared<SwirlWarp>(Eigen::Vector2d(200, 200), 120.0, 0.8), 0));
+  SplatCloud c = test::random_cloud(600, 0, 5);
+  ExtraProperty mask{"view_dependent", "uchar", {}};
+  for (size_t i = 0; i < c.size(); ++i) mask.bytes.push_back(static_cast<uint8_t>(i * 13));
+  c.extras.push_back(mask);
+  c.ply_comments = {"comment kept"};
+  c.extra_elements.push_back({"camera", 1, {{"fx", "float", ""}}, {0, 0, 0x80, 0x3f}});
+  c.extra_elements_before = 1;
+  for (bool copy_static : {true, false}) {
+    SplatCloud out;
+    deform_splats(field, {deg_to_rad(5), 0.1}, c, out, {.copy_static = copy_static});
+    ASSERT_EQ(out.extras.size(), 1u);
+    EXPECT_EQ(out.extras[0].bytes, mask.bytes);
+    EXPECT_EQ(out.ply_comments, c.ply_comments);
+    ASSERT_EQ(out.extra_elements.size(), 1u);
+    EXPECT_EQ(out.extra_elements[0].bytes, c.extra_elements[0].bytes);
+    EXPECT_EQ(out.extra_elements_before, 1u);
+    EXPECT_NE(out.positions, c.positions);
+  }
+  const SplatCloud r = SplatDeformer(c).reorder(c);
+  EXPECT_EQ(r.ply_comments, c.ply_comments);
+  ASSERT_EQ(r.extra_elements.size(), 1u);
+  EXPECT_EQ(r.extra_elements[0].bytes, c.extra_elements[0].bytes);
+}
+
 TEST(SplatDeformer, LargeRotationsAndFoldOvers) {
   // An image-plane rotation by 170° about the principal point (the rotation branch of the quaternion
   // far from w) and a reflection (det < 0: the SVD branch of the polar rotation).

@@ -237,3 +237,26 @@ TEST(SplatAttrs, WriterRefusesInconsistentExtraElements) {
   c.ply_comments = {"comment two\nlines"};
   EXPECT_THROW(write_splats_ply(dir / "a.ply", c), InputError);
 }
+
+// An ASCII list longer than its count type can say is refused when read, naming the element.
+TEST(SplatAttrs, AsciiListBeyondItsCountTypeIsRefused) {
+  TempDir dir;
+  std::string s =
+      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+      "property float opacity\nproperty float scale_0\nproperty float scale_1\nproperty float scale_2\n"
+      "property float rot_0\nproperty float rot_1\nproperty float rot_2\nproperty float rot_3\n"
+      "property float f_dc_0\nproperty float f_dc_1\nproperty float f_dc_2\n"
+      "element camera 1\nproperty list int8 uchar ids\nend_header\n0 0 0 0 -4 -4 -4 1 0 0 0 0 0 0\n200";
+  for (int i = 0; i < 200; ++i) s += " 1";
+  s += "\n";
+  test::write_all(dir / "l.ply", s);
+  try {
+    read_splats(dir / "l.ply");
+    FAIL() << "read";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("list 'ids' of element 'camera' at row 0 has 200 entries, more than "
+                                         "its count type 'int8' holds"),
+              std::string::npos)
+        << e.what();
+  }
+}

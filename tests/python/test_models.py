@@ -140,3 +140,54 @@ def test_demo_model_is_deterministic():
     assert am.load("demo:500").splats.sh_degree == 3
     mesh = am.demo_model(splats=False, mesh_resolution=16)
     assert mesh.splats is None and len(mesh.meshes[0].faces) > 100
+
+
+def test_ply_extras_round_trip_and_are_kept_on_save(tmp_path):
+    n = 40
+    cloud = am.SplatCloud(**random_cloud(n=n, degree=1))
+    assert cloud.extras == {} and cloud.ply_comments == [] and cloud.ply_elements == []
+    labels = np.arange(n, dtype=np.uint8)
+    feature = np.linspace(-1, 1, n, dtype=np.float32)
+    ids = np.arange(n, dtype=np.int32) * -3
+    cloud.extras = {"label": labels, "feature_0": feature, "instance": ids, "conf": np.ones(n)}
+    cloud.ply_comments = ["comment from python"]
+    am.save(tmp_path / "e.ply", am.Model(splats=cloud))
+    head = (tmp_path / "e.ply").read_bytes().split(b"end_header")[0].decode()
+    assert head.endswith("property uchar label\nproperty float feature_0\nproperty int instance\n"
+                         "property double conf\n")
+    assert "comment from python\n" in head
+    back = am.load(tmp_path / "e.ply").splats
+    assert list(back.extras) == ["label", "feature_0", "instance", "conf"]
+    assert back.extras["label"].dtype == np.uint8 and np.array_equal(back.extras["label"], labels)
+    assert np.array_equal(back.extras["feature_0"], feature)
+    assert back.extras["instance"].dtype == np.int32 and np.array_equal(back.extras["instance"], ids)
+    assert back.extras["conf"].dtype == np.float64
+    assert back.ply_comments == ["comment from python"]
+    # Saved again: the same bytes.
+    am.save(tmp_path / "f.ply", am.Model(splats=back))
+    assert (tmp_path / "f.ply").read_bytes() == (tmp_path / "e.ply").read_bytes()
+    # A format without room for them warns, naming them.
+    with pytest.warns(UserWarning, match=r"dropped properties label \(uchar\), feature_0 \(float\)"):
+        am.save(tmp_path / "e.spz", am.Model(splats=back))
+    with pytest.raises(am.InputError, match=r"extras\['bad'\]: expected shape \(40,\)"):
+        cloud.extras = {"bad": np.zeros(3, np.float32)}
+    with pytest.raises(am.InputError, match="dtype int64 has no PLY type"):
+        cloud.extras = {"wide": np.zeros(n, np.int64)}
+
+
+def test_ply_elements_of_a_trainer_file_survive_load_and_save(tmp_path):
+    header = ("ply\nformat binary_little_endian 1.0\ncomment cams\nelement camera 1\nproperty float fx\n"
+              "element vertex 2\n" + "".join(f"property float {p}\n" for p in
+              ["x", "y", "z", "f_dc_0", "f_dc_1", "f_dc_2", "opacity", "scale_0", "scale_1", "scale_2",
+               "rot_0", "rot_1", "rot_2", "rot_3"]) + "property ushort mask\nend_header\n")
+    rows = np.zeros((2, 14), np.float32)
+    rows[:, 10] = 1
+    body = np.float32(600).tobytes()
+    for r in range(2):
+        body += rows[r].tobytes() + np.uint16(r + 7).tobytes()
+    (tmp_path / "t.ply").write_bytes(header.encode() + body)
+    cloud = am.load(tmp_path / "t.ply").splats
+    assert cloud.ply_elements == [("camera", 1)]
+    assert np.array_equal(cloud.extras["mask"], [7, 8])
+    am.save(tmp_path / "u.ply", am.Model(splats=cloud))
+    assert (tmp_path / "u.ply").read_bytes() == (tmp_path / "t.ply").read_bytes()
