@@ -87,7 +87,7 @@ void run_shot(const ShotArgs& a) {
     if (s.model.has_meshes() && !glb)
       std::fprintf(stderr, "anamorph: note: shot.glb holds at most %zu frames; not written\n",
                    kMaxShotGlbFrames);
-    const std::string drops = save_model_drops("frame" + ext, s.model);  // once, not per frame
+    const std::string drops = save_model_drops(fs::path(a.bake) / ("frame*" + ext), s.model);  // once
     if (!drops.empty()) std::fprintf(stderr, "anamorph: warning: %s\n", drops.c_str());
     std::unique_ptr<ShotGlbWriter> glb_writer;
     if (glb)

@@ -41,7 +41,7 @@ py::dict extras_of(const SplatCloud& c) {
     if (t.empty()) throw InputError("extra property '" + e.name + "' has unknown PLY type '" + e.type + "'");
     const py::dtype dt(t);
     const auto n = static_cast<py::ssize_t>(c.size());
-    py::array a(dt, {n});
+    py::array a(dt, std::vector<py::ssize_t>{n});
     if (static_cast<size_t>(n * dt.itemsize()) != e.bytes.size())
       throw InputError("extra property '" + e.name + "' holds " + std::to_string(e.bytes.size()) +
                        " bytes, not one " + e.type + " per splat");
