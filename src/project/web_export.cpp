@@ -368,8 +368,16 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
       write_meshes(tmp / model_file, model.meshes);
     else if (spz)
       write_splats_spz(tmp / model_file, model.splats);
-    else
-      write_splats_ply(tmp / model_file, model.splats);
+    else {
+      // The viewer's PLY is the standard layout: what a trainer's file kept beside the splats (extra
+      // properties, other elements, comments) stays out of it.
+      SplatCloud& c = model.splats;
+      c.extras.clear();
+      c.ply_comments.clear();
+      c.extra_elements.clear();
+      c.extra_elements_before = 0;
+      write_splats_ply(tmp / model_file, c);
+    }
     const json marker = {{"format", "anamorph-web-export"},
                          {"version", kWebFieldVersion},
                          {"project", fs::absolute(in.project_path).lexically_normal().string()}};
