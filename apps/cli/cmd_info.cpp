@@ -24,6 +24,8 @@ const char* format_name(SplatFormat f) {
       return "Niantic SPZ";
     case SplatFormat::kKsplat:
       return "GaussianSplats3D .ksplat";
+    case SplatFormat::kGltf:
+      return "glTF KHR_gaussian_splatting";
   }
   return "?";
 }

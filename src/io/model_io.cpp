@@ -17,6 +17,7 @@
 #include "file_probe.h"
 #include "mesh_file_checks.h"
 #include "mesh_ply.h"
+#include "splat_gltf.h"
 #include "splat_internal.h"
 
 namespace anamorph {
@@ -26,8 +27,10 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kReadable =
-    "splats: .ply (3DGS / compressed), .splat, .spz, .ksplat; meshes: .obj, .ply, .off, .gltf, .glb";
-constexpr const char* kWritable = "splats: .ply, .splat, .spz; meshes: .obj, .ply, .off, .gltf, .glb";
+    "splats: .ply (3DGS / compressed), .splat, .spz, .ksplat, .glb/.gltf (KHR_gaussian_splatting); "
+    "meshes: .obj, .ply, .off, .gltf, .glb";
+constexpr const char* kWritable =
+    "splats: .ply, .splat, .spz, .glb/.gltf (KHR_gaussian_splatting); meshes: .obj, .ply, .off, .gltf, .glb";
 
 std::string lower_extension(const fs::path& p) {
   std::string ext = p.extension().string();
@@ -39,7 +42,7 @@ bool is_mesh_extension(const std::string& ext) {
   return ext == ".obj" || ext == ".off" || ext == ".gltf" || ext == ".glb";
 }
 
-enum class Kind { kSplats, kMeshes };
+enum class Kind { kSplats, kMeshes, kBoth };
 
 Kind classify(const io_detail::FileProbe& probe, const std::string& ext) {
   if (ext == ".splat" || ext == ".spz" || ext == ".ksplat") return Kind::kSplats;
@@ -48,12 +51,18 @@ Kind classify(const io_detail::FileProbe& probe, const std::string& ext) {
     mesh_detail::check_mesh_ply_header(*probe.ply, probe.path);
     return Kind::kMeshes;
   }
+  if (ext == ".gltf" || ext == ".glb") {  // KHR_gaussian_splatting primitives → the splat reader
+    const splat_detail::GltfContent g = splat_detail::probe_gltf(probe.path);
+    if (g.splats) return g.meshes ? Kind::kBoth : Kind::kSplats;
+  }
   if (ext == ".ply" || is_mesh_extension(ext)) return Kind::kMeshes;  // the mesh reader says why not
   // Unknown extension: a splat file may still be recognised by its content.
   const auto* d = reinterpret_cast<const uint8_t*>(probe.head.data());
   const size_t n = probe.head.size();
   if ((n >= 2 && d[0] == 0x1f && d[1] == 0x8b) || (n >= 4 && std::memcmp(d, "NGSP", 4) == 0))
     return Kind::kSplats;
+  if (n >= 4 && std::memcmp(d, "glTF", 4) == 0 && splat_detail::probe_gltf(probe.path).splats)
+    return Kind::kSplats;  // a GLB of splats under another name (meshes need .glb / .gltf: assimp)
   throw FormatError("cannot load '" + probe.path.string() + "': unknown model format (extension '" + ext +
                     "'); supported: " + kReadable);
 }
@@ -72,14 +81,20 @@ Model load_model(const fs::path& path, const SplatReadOptions& splat_options, Mo
   ModelReadInfo& out = info ? *info : local;
   out = ModelReadInfo{};
   Model model;
-  if (classify(probe, lower_extension(path)) == Kind::kSplats) {
+  const Kind kind = classify(probe, lower_extension(path));
+  if (kind != Kind::kMeshes) {
     SplatReadInfo si;
     model.splats = splat_detail::read_splats_probed(probe, &si, splat_options);
     out.splats = true;
     out.splat_format = si.format;
     out.warnings = std::move(si.warnings);
     out.defects = si.defects;
-  } else {
+  }
+  if (kind == Kind::kBoth) {  // a glTF with splats and meshes: the meshes share the splats' frame
+    model.meshes = mesh_detail::read_meshes_probed(probe, &out.warnings);
+    splat_detail::turn_meshes_half_z(model.meshes);
+    out.mesh_format = lower_extension(path).substr(1);
+  } else if (kind == Kind::kMeshes) {
     model.meshes = mesh_detail::read_meshes_probed(probe, &out.warnings);
     out.mesh_format = probe.ply ? "ply" : lower_extension(path).substr(1);
   }
@@ -97,10 +112,12 @@ void save_model(const fs::path& path, const Model& model) {
   for (const TriMesh& m : model.meshes)
     if (!m.empty()) meshes.push_back(m);
   const bool splats = model.has_splats(), has_meshes = !meshes.empty();
+  if (splats && (ext == ".glb" || ext == ".gltf"))
+    return splat_detail::write_gltf(path, model.splats, meshes);
   if (splats && has_meshes)
     throw InputError(where + "the model holds both splats (" + std::to_string(model.splats.size()) +
                      ") and meshes (" + std::to_string(meshes.size()) +
-                     "); a file holds one kind: save them to separate files");
+                     "); only .glb/.gltf hold both: save them to one, or to separate files");
   if (ext == ".ply") {
     if (splats)
       write_splats_ply(path, model.splats);
@@ -121,7 +138,7 @@ void save_model(const fs::path& path, const Model& model) {
   }
   if (splats)
     throw InputError(where + ext + " is a mesh format but the model holds Gaussian splats (" +
-                     std::to_string(model.splats.size()) + "); use .ply, .splat or .spz");
+                     std::to_string(model.splats.size()) + "); use .ply, .splat, .spz, .glb or .gltf");
   write_meshes(path, meshes);
 }
 

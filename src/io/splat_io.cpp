@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "anamorph/core/error.h"
+#include "splat_gltf.h"
 #include "splat_internal.h"
 
 namespace anamorph {
@@ -91,10 +92,11 @@ SplatFormat detect(const FileProbe& p) {
     return splat_detail::is_compressed_ply_header(*p.ply) ? SplatFormat::kCompressedPly : SplatFormat::kPly;
   const auto* d = reinterpret_cast<const uint8_t*>(p.head.data());
   const size_t n = p.head.size();
-  if (n >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;    // gzip: SPZ v1–3
-  if (n >= 4 && std::memcmp(d, "NGSP", 4) == 0) return SplatFormat::kSpz;  // SPZ v4 / raw
-  if (has_extension(p.path, ".splat")) return SplatFormat::kSplat;         // headerless: trust the name
-  if (has_extension(p.path, ".ksplat")) return SplatFormat::kKsplat;       // no magic either
+  if (n >= 2 && d[0] == 0x1f && d[1] == 0x8b) return SplatFormat::kSpz;          // gzip: SPZ v1–3
+  if (n >= 4 && std::memcmp(d, "NGSP", 4) == 0) return SplatFormat::kSpz;        // SPZ v4 / raw
+  if (splat_detail::looks_like_gltf(p.path, p.head)) return SplatFormat::kGltf;  // GLB magic / .gltf JSON
+  if (has_extension(p.path, ".splat")) return SplatFormat::kSplat;               // headerless: trust the name
+  if (has_extension(p.path, ".ksplat")) return SplatFormat::kKsplat;             // no magic either
   throw FormatError("splat file '" + p.path.string() +
                     "': unknown format (not PLY, not gzip/NGSP SPZ, and no .splat or .ksplat extension)");
 }
@@ -113,6 +115,8 @@ const char* splat_format_name(SplatFormat format) {
       return "spz";
     case SplatFormat::kKsplat:
       return "ksplat";
+    case SplatFormat::kGltf:
+      return "gltf";
   }
   return "unknown";
 }
@@ -173,12 +177,19 @@ SplatCloud read_splats_probed(const FileProbe& probe, SplatReadInfo* info, const
     case SplatFormat::kKsplat:
       cloud = read_ksplat(path, bytes, out);
       break;
+    case SplatFormat::kGltf:
+      cloud = read_gltf(path, bytes, out);
+      break;
   }
   apply_value_rules(cloud, out, options);
   return cloud;
 }
 
 }  // namespace splat_detail
+
+void write_splats_gltf(const std::filesystem::path& path, const SplatCloud& cloud) {
+  splat_detail::write_gltf(path, cloud, {});
+}
 
 SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info,
                        const SplatReadOptions& options) {

@@ -11,4 +11,5 @@ list(APPEND IO_SOURCES
   io/splat_compressed_ply.cpp
   io/splat_spz.cpp
   io/splat_spz_write.cpp
-  io/splat_ksplat.cpp)
+  io/splat_ksplat.cpp
+  io/splat_gltf.cpp)

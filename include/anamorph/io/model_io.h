@@ -4,6 +4,7 @@
 //
 //   splats: .ply (Inria 3DGS layout; PlayCanvas compressed.ply read-only), .splat, .spz (version 3),
 //           .ksplat (read-only)
+//           .glb / .gltf with KHR_gaussian_splatting (meshes in the same file too)
 //   meshes: .obj (+ .mtl + textures), .ply (faces), .off, .gltf, .glb
 #pragma once
 

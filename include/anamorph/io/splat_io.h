@@ -7,6 +7,7 @@
 //  - Niantic .spz, versions 2–4 (gzip for ≤3, ZSTD streams for 4): read; write (version 3 by default).
 //  - GaussianSplats3D .ksplat, compression levels 0–2, SH degree ≤ 2 (headerless magic: the
 //    extension routes it): read.
+//  - glTF 2.0 (.glb / .gltf) with KHR_gaussian_splatting, as splat-transform writes it: read; write.
 #pragma once
 
 #include <cstddef>
@@ -20,7 +21,7 @@
 
 namespace anamorph {
 
-enum class SplatFormat { kPly, kCompressedPly, kSplat, kSpz, kKsplat };
+enum class SplatFormat { kPly, kCompressedPly, kSplat, kSpz, kGltf, kKsplat };
 
 enum class PlyEncoding { kBinaryLittleEndian, kBinaryBigEndian, kAscii };
 
@@ -71,6 +72,10 @@ void write_splats_ply(const std::filesystem::path& path, const SplatCloud& cloud
                       const PlyWriteOptions& options = {});
 // Writes antimatter15 .splat, atomically (lossy: colour to 8 bits, SH degree > 0 dropped).
 void write_splats_dotsplat(const std::filesystem::path& path, const SplatCloud& cloud);
+// Writes a .glb (or a self-contained .gltf) with one KHR_gaussian_splatting point primitive, atomically,
+// in splat-transform's frame (the PLY convention turned half a turn about Z; read_splats turns it back).
+// Float attributes read back bit-exactly; extras are not stored. See docs/formats.md.
+void write_splats_gltf(const std::filesystem::path& path, const SplatCloud& cloud);
 
 struct SpzWriteOptions {
   // 3 (default): gzip, "smallest three" rotations: what web viewers read (Spark 2.1 reads 1–3 only).
