@@ -16,14 +16,14 @@ void add_convert_command(CLI::App& app) {
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("convert",
-                                 "Convert a model: splats .ply/.splat/.spz/compressed.ply/.sog/meta.json/.glb/.gltf -> "
+                                 "Convert a model: splats .ply/.splat/.spz/.ksplat/compressed.ply/.sog/meta.json/.glb/.gltf -> "
                                  ".ply/.splat/.spz/.sog/meta.json/.glb/.gltf; meshes "
                                  ".obj/.ply/.off/.gltf/.glb -> .obj/.ply/.off/.gltf/.glb");
   cmd->add_option("IN", a->in, "Input model file, or demo / demo-mesh")->required();
   cmd->add_option("OUT", a->out, "Output file; its extension chooses the format")->required();
   cmd->callback([a] {
     const Model m = load_model_arg(a->in);
-    save_model(a->out, m);
+    save_model_arg(a->out, m);
     std::printf("wrote %s (%zu splats, %zu meshes)\n", a->out.c_str(), m.splats.size(), m.meshes.size());
   });
 }

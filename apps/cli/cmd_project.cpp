@@ -200,7 +200,7 @@ void run_bake(const BakeArgs& a) {
                    : character ? deform_character_bind(*character, FieldView(v, camera), now, s.model)
                                : deform_model(s.field, FieldView(v, camera), s.model);
   from_y_up(deformed, s.project.up);  // back to the file's own frame
-  save_model(a.out, deformed);
+  save_model_arg(a.out, deformed);
   std::printf("wrote %s: the model as deformed for view %s\n", a.out.c_str(), a.view.c_str());
 }
 

@@ -95,6 +95,8 @@ void run_shot(const ShotArgs& a) {
     if (s.model.has_meshes() && !glb)
       std::fprintf(stderr, "anamorph: note: shot.glb holds at most %zu frames; not written\n",
                    kMaxShotGlbFrames);
+    const std::string drops = save_model_drops(fs::path(a.bake) / ("frame*" + ext), s.model);  // once
+    if (!drops.empty()) std::fprintf(stderr, "anamorph: warning: %s\n", drops.c_str());
     std::unique_ptr<ShotGlbWriter> glb_writer;
     std::vector<TriMesh> base = s.model.meshes;  // a character's vertex cache: on its first frame's pose
     if (character)

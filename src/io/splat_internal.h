@@ -43,6 +43,7 @@ SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes, S
 // SOG (splat_sog.cpp): the bundle (.sog, a zip) from its bytes; the folder by its path or its meta.json.
 SplatCloud read_sog_bundle(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info);
 SplatCloud read_sog_folder(const std::filesystem::path& path, SplatReadInfo* info);
+SplatCloud read_ksplat(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info);
 
 // Whether a parsed PLY header holds PlayCanvas compressed splats (a `chunk` element and a `vertex`
 // element with packed_position).

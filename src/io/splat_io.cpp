@@ -97,8 +97,9 @@ SplatFormat detect(const FileProbe& p) {
   if (splat_detail::looks_like_gltf(p.path, p.head)) return SplatFormat::kGltf;  // GLB magic / .gltf JSON
   if (n >= 4 && std::memcmp(d, "PK\x03\x04", 4) == 0) return SplatFormat::kSog;  // zip: bundled SOG
   if (has_extension(p.path, ".splat")) return SplatFormat::kSplat;               // headerless: trust the name
+  if (has_extension(p.path, ".ksplat")) return SplatFormat::kKsplat;             // no magic either
   throw FormatError("splat file '" + p.path.string() +
-                    "': unknown format (not PLY, not gzip/NGSP SPZ, and no .splat extension)");
+                    "': unknown format (not PLY, not gzip/NGSP SPZ, and no .splat or .ksplat extension)");
 }
 
 }  // namespace
@@ -113,6 +114,8 @@ const char* splat_format_name(SplatFormat format) {
       return "splat";
     case SplatFormat::kSpz:
       return "spz";
+    case SplatFormat::kKsplat:
+      return "ksplat";
     case SplatFormat::kGltf:
       return "gltf";
     case SplatFormat::kSog:
@@ -174,6 +177,9 @@ SplatCloud read_splats_probed(const FileProbe& probe, SplatReadInfo* info, const
       break;
     case SplatFormat::kSpz:
       cloud = read_spz(path, bytes, out);
+      break;
+    case SplatFormat::kKsplat:
+      cloud = read_ksplat(path, bytes, out);
       break;
     case SplatFormat::kGltf:
       cloud = read_gltf(path, bytes, out);

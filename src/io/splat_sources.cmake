@@ -3,6 +3,7 @@ list(APPEND IO_SOURCES
   io/splat_io.cpp
   io/splat_ply_header.cpp
   io/ply_elements.cpp
+  io/ply_extra_elements.cpp
   io/file_probe.cpp
   io/splat_ply.cpp
   io/splat_ply_write.cpp
@@ -10,5 +11,6 @@ list(APPEND IO_SOURCES
   io/splat_compressed_ply.cpp
   io/splat_spz.cpp
   io/splat_spz_write.cpp
+  io/splat_ksplat.cpp
   io/splat_gltf.cpp
   io/splat_sog.cpp)

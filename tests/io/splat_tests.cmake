@@ -4,7 +4,9 @@ list(APPEND IO_TEST_SOURCES
   io/test_splat_ply_errors.cpp
   io/test_splat_formats.cpp
   io/test_splat_spz_write.cpp
-  io/test_splat_bad_values.cpp)
+  io/test_splat_bad_values.cpp
+  io/test_splat_attrs.cpp
+  io/test_splat_ksplat.cpp)
 # glTF splats (KHR_gaussian_splatting): its own binary, as it runs node (the Khronos validator and the
 # pinned splat-transform in web/node_modules; skipped without them, failed then under ANAMORPH_REQUIRE_ALL=1).
 find_program(ANAMORPH_NODE node)

@@ -3,6 +3,7 @@
 // has a place for is kept.
 //
 //   splats: .ply (Inria 3DGS layout; PlayCanvas compressed.ply read-only), .splat, .spz (version 3),
+//           .ksplat (read-only)
 //           .glb / .gltf with KHR_gaussian_splatting (meshes in the same file too)
 //   meshes: .obj (+ .mtl + textures), .ply (faces), .off, .gltf, .glb
 //   skinned characters: .gltf, .glb with skins (skeleton, weights, clips: Model::character)
@@ -48,5 +49,11 @@ Model load_model(const std::filesystem::path& path, ModelReadInfo* info);  // de
 // the model does not fit the format (splats to
 // .obj, ...).
 void save_model(const std::filesystem::path& path, const Model& model);
+
+// What save_model(path, model) would drop of the splats' extra data (SplatCloud::extras, the other
+// PLY elements and header comments): only .ply keeps them. One line naming them ("'out.spz' keeps
+// no extra PLY data: dropped properties label (int), mask (uchar); elements camera (2 rows)"), or
+// "" when nothing is dropped.
+std::string save_model_drops(const std::filesystem::path& path, const Model& model);
 
 }  // namespace anamorph

@@ -5,6 +5,8 @@
 //  - antimatter15 .splat (32 bytes per splat: pos f32×3, scale f32×3, RGBA u8×4, quat u8×4): read/write.
 //  - PlayCanvas / SuperSplat compressed.ply (chunk + packed vertex elements): read.
 //  - Niantic .spz, versions 2–4 (gzip for ≤3, ZSTD streams for 4): read; write (version 3 by default).
+//  - GaussianSplats3D .ksplat, compression levels 0–2, SH degree ≤ 2 (headerless magic: the
+//    extension routes it): read.
 //  - glTF 2.0 (.glb / .gltf) with KHR_gaussian_splatting, as splat-transform writes it: read; write.
 //  - PlayCanvas SOG version 2 (meta.json + lossless WebP images, as a folder or zipped as .sog): read/write.
 #pragma once
@@ -20,7 +22,7 @@
 
 namespace anamorph {
 
-enum class SplatFormat { kPly, kCompressedPly, kSplat, kSpz, kGltf, kSog };
+enum class SplatFormat { kPly, kCompressedPly, kSplat, kSpz, kGltf, kSog, kKsplat };
 
 enum class PlyEncoding { kBinaryLittleEndian, kBinaryBigEndian, kAscii };
 
@@ -39,7 +41,8 @@ struct SplatReadInfo {
   SplatDefects defects;  // bad values as found in the file (before any repair), per kind
 };
 
-// Short lower-case name for messages and `info` output: "ply", "compressed-ply", "splat", "spz", "sog".
+// Short lower-case name for messages and `info` output: "ply", "compressed-ply", "splat", "spz", "gltf",
+// "sog", "ksplat".
 const char* splat_format_name(SplatFormat format);
 
 // Detects the format from the file's first bytes (and its PLY header). Throws FormatError if unknown.
