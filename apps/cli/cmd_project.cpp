@@ -9,7 +9,9 @@
 #include "anamorph/field/vdg_identity_views.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
+#include "anamorph/render/surface_pick.h"
 #include "anamorph/rig/handle_script.h"
+#include "anamorph/rig/part_select.h"
 #include "anamorph/rig/preview.h"
 #include "cli_util.h"
 #include "commands.h"
@@ -42,6 +44,9 @@ struct EditArgs {
   std::vector<std::string> add_identity;
   bool clear_identity = false;
   std::string region, pick;  // the new layer's region: a polygon / mask file, or a picked part
+  std::string
+      select;  // how a pick or a lasso becomes the region ("": grabcut for a pick, the polygon itself)
+  double select_depth = 0.0;  // the selection's depth threshold, world units (0: automatic)
   double min_opacity = kDefaultMinOpacity, min_speck_area = SilhouetteOptions{}.min_component_area_px;
 };
 
@@ -77,6 +82,28 @@ void list_layers(const Project& p) {
   }
 }
 
+// --select grabcut: the picked / lassoed part segmented on the layer's render and depth; it becomes the
+// region, and its depth span the layer's depth range unless --depth-range is given.
+void select_part_for(const ProjectSession& s, LayerRequest& req, const EditArgs& a, Gl& gl) {
+  const Camera camera = make_orbit_camera(req.view, req.camera);
+  const Model seen = deform_model(s.field, FieldView(req.view, req.camera), s.model);
+  const Image rgba = gl.renderer().render(seen, camera).rgba;
+  const std::vector<float> depth = surface_depth_image(seen, camera);
+  const Image coverage = render_layer_mask(s.field, s.model, req, gl.mask_renderer());
+  PartSelectOptions o;
+  o.depth_threshold = a.select_depth;
+  o.focal_px = camera.fy;
+  const PartSelection sel = select_part(rgba, depth, coverage, req.rig.region, o, req.rig.silhouette);
+  req.rig.region.part = sel.mask;
+  const bool given = req.depth_range.has_value();
+  if (!given) req.depth_range = sel.depth_range;
+  std::printf(
+      "selection (grabcut): %zu px, seen at depths %.4g..%.4g (seed %.4g, threshold %.4g); depth range "
+      "%.4g,%.4g%s\n",
+      sel.pixels, sel.visible_span[0], sel.visible_span[1], sel.seed_depth, sel.depth_threshold,
+      (*req.depth_range)[0], (*req.depth_range)[1], given ? " (--depth-range)" : " (set with --depth-range)");
+}
+
 void run_edit(const EditArgs& a) {
   ProjectSession s = load_project_session(a.project);
   bool changed = false;
@@ -100,6 +127,11 @@ void run_edit(const EditArgs& a) {
     req.rig.silhouette.min_component_area_px = a.min_speck_area;
     const HandleScript script = load_handle_script(a.handles, w, h);
     Gl gl;
+    RegionRequest& region = req.rig.region;
+    const SelectMode mode = a.select.empty() ? (region.pick ? SelectMode::kGrabCut : SelectMode::kConnected)
+                                             : parse_select_mode(a.select);
+    if (mode == SelectMode::kGrabCut && (region.pick || !region.polygon.empty()))
+      select_part_for(s, req, a, gl);
     ProjectLayer layer = author_layer(s.project, s.model, req, script, gl.mask_renderer());
     const auto folds = folded_triangles(layer.rig);
     if (!folds.empty())
@@ -218,7 +250,17 @@ void add_project_commands(CLI::App& app) {
         "in the layer's pixels) or a mask image of the layer's size; outside it nothing moves");
     cmd->add_option(
         "--pick", a->pick,
-        "Restrict the new layer to the part of the silhouette under pixel X,Y (after the depth range)");
+        "Restrict the new layer to the part under pixel X,Y (after the depth range): see --select");
+    cmd->add_option("--select", a->select,
+                    "How --pick and a --region polygon select: grabcut (the part the render's colours and "
+                    "depths tell apart; sets the depth range to its span unless --depth-range is given) or "
+                    "connected (the connected silhouette under the pick / all inside the polygon); default: "
+                    "grabcut for --pick, connected for a polygon")
+        ->check(CLI::IsMember({"grabcut", "connected"}));
+    cmd->add_option("--select-depth", a->select_depth,
+                    "--select grabcut: pixels whose depth differs from the pick's by more than this (world "
+                    "units) are probable background; 0: a tenth of the view's depth spread")
+        ->capture_default_str();
     cmd->add_option("--min-opacity", a->min_opacity,
                     "Splats fainter than this do not make the silhouette (floaters)")
         ->capture_default_str();

@@ -139,8 +139,8 @@ SilhouetteRegion mask_region(const RegionRequest& req, int w, int h) {
 SilhouetteRegion pick_region(const RegionRequest& req, const Image& coverage_mask,
                              const SilhouetteOptions& so) {
   const int w = coverage_mask.width, h = coverage_mask.height;
-  const Eigen::Vector2d p = *req.pick;
-  if (!p.allFinite() || p.x() < 0 || p.y() < 0 || p.x() >= w || p.y() >= h)
+  const Eigen::Vector2d p = req.pick ? *req.pick : Eigen::Vector2d::Zero();
+  if (req.pick && (!p.allFinite() || p.x() < 0 || p.y() < 0 || p.x() >= w || p.y() >= h))
     throw InputError(req.source + ": the picked point " + fmt(p) + " lies outside the " + std::to_string(w) +
                      "x" + std::to_string(h) + " image of the layer's view");
   Image cov;
@@ -150,17 +150,29 @@ SilhouetteRegion pick_region(const RegionRequest& req, const Image& coverage_mas
     throw InputError(req.source + ": nothing to pick: " + e.what());
   }
   cv::Mat bin(h, w, CV_8U, cov.data.data());
-  cv::Mat labels;
-  cv::connectedComponents(bin, labels, 8, CV_32S);
-  const int px = static_cast<int>(std::floor(p.x())), py = static_cast<int>(std::floor(p.y()));
-  const int picked = labels.at<int>(py, px);
-  if (picked == 0)
-    throw InputError(
-        req.source + ": the picked point " + fmt(p) +
-        " is on the background (no part of the silhouette there, after the threshold, the depth range"
-        " and the speck removal)");
-  // Distances to the picked component and to all the others; the region is the picked one's side.
-  cv::Mat mine = labels == picked, others = (labels > 0) & (labels != picked);
+  cv::Mat mine, others;
+  if (!req.part.empty()) {  // a selected part: it, against the rest of the silhouette
+    if (req.part.width != w || req.part.height != h || req.part.channels != 1)
+      throw InputError(req.source + ": the selected part's mask does not match the layer's view");
+    cv::Mat part(h, w, CV_8U, const_cast<uint8_t*>(req.part.data.data()));
+    mine = (part > 0) & (bin > 0);
+    if (cv::countNonZero(mine) == 0)
+      throw InputError(req.source + ": the selected part covers none of the layer's silhouette");
+    others = (bin > 0) & ~mine;
+  } else {
+    cv::Mat labels;
+    cv::connectedComponents(bin, labels, 8, CV_32S);
+    const int px = static_cast<int>(std::floor(p.x())), py = static_cast<int>(std::floor(p.y()));
+    const int picked = labels.at<int>(py, px);
+    if (picked == 0)
+      throw InputError(
+          req.source + ": the picked point " + fmt(p) +
+          " is on the background (no part of the silhouette there, after the threshold, the depth range"
+          " and the speck removal)");
+    // Distances to the picked component and to all the others; the region is the picked one's side.
+    mine = labels == picked;
+    others = (labels > 0) & (labels != picked);
+  }
   cv::Mat not_mine, not_others, d_mine, d_others;
   cv::bitwise_not(mine, not_mine);
   cv::bitwise_not(others, not_others);
@@ -176,7 +188,7 @@ SilhouetteRegion pick_region(const RegionRequest& req, const Image& coverage_mas
       region.at<uint8_t>(y, x) = (a <= kPickBandPx && a < b) ? 255 : 0;
     }
   SilhouetteRegion r;
-  r.kind = "pick";
+  r.kind = req.pick ? "pick" : "mask";
   r.pick = p;
   r.outlines = raster_outlines(region);
   if (r.outlines.empty()) throw InputError(req.source + ": the part at " + fmt(p) + " is too small to rig");
@@ -223,6 +235,7 @@ SilhouetteRegion resolve_region(const RegionRequest& req, const Image& coverage_
   if (given == 0) return {};
   if (given > 1) throw InputError(req.source + ": give one of a polygon, a mask and a pick, not several");
   if (coverage_mask.empty()) throw InputError(req.source + ": no view to resolve the region in");
+  if (!req.part.empty() && req.mask.empty()) return pick_region(req, coverage_mask, so);
   if (!req.polygon.empty()) return polygon_region(req, coverage_mask.width, coverage_mask.height);
   if (!req.mask.empty()) return mask_region(req, coverage_mask.width, coverage_mask.height);
   return pick_region(req, coverage_mask, so);

@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 #include <optional>
+#include <vector>
 
 #include "anamorph/core/camera.h"
 #include "anamorph/model/model.h"
@@ -29,5 +30,17 @@ struct SurfacePick {
 // without a valid image size or an opacity outside (0, 1).
 std::optional<SurfacePick> pick_surface(const Model& model, const Camera& camera, const Eigen::Vector2d& px,
                                         double opacity = 0.5);
+
+}  // namespace anamorph
+
+namespace anamorph {
+
+// The same half-opacity depth for every pixel centre of the camera's image at once (what a selection
+// uses as its depth cue, docs/design.md "Selections that separate parts"): width·height floats, row
+// major, camera z in world units, NaN where the pixel shows the background. Splats are rasterised
+// once each with their drawn footprints (cost O(Σ footprint area), not O(pixels · splats)); mesh
+// triangles by a z-buffer (perspective-correct depth), nearer than the splats' depth wins. Same
+// errors as pick_surface.
+std::vector<float> surface_depth_image(const Model& model, const Camera& camera, double opacity = 0.5);
 
 }  // namespace anamorph

@@ -24,6 +24,10 @@ struct RegionRequest {
   Image mask;                            // the region's pixels (see region_from_mask), the view's size
   std::optional<Eigen::Vector2d> pick;   // a pixel position, px
   std::string source;                    // names it in error messages (a file, "--pick 10,20")
+  // A selected part (select_part in anamorph/rig/part_select.h, 1 channel, the view's size): when set,
+  // the region is this part with the pick's band (kind "pick" with a pick, else "mask") instead of the
+  // connected component under the pick or the polygon itself.
+  Image part;
   bool empty() const { return polygon.empty() && mask.empty() && !pick; }
 };
 

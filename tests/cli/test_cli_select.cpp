@@ -1,0 +1,140 @@
+// `edit --add-layer --pick` with the separating selection (--select grabcut, the default for a pick):
+// on a generated scene — a statue on a plinth on a ground plane, a wall behind, one connected
+// silhouette — picking the statue moves the statue and leaves every splat of the plinth, the ground
+// and the wall bit-identical; `--select connected` (the old behaviour) takes all four and moves the
+// plinth too.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "anamorph/io/splat_io.h"
+#include "anamorph/model/framing.h"
+#include "anamorph/project/project.h"
+#include "cli_run.h"
+
+namespace fs = std::filesystem;
+using namespace anamorph;
+
+namespace {
+
+using cli_test::run;
+using cli_test::RunResult;
+
+class CliSelect : public cli_test::CliTest {};
+
+enum Part { kStatue, kPlinth, kGround, kWall };
+
+struct Scene {
+  SplatCloud splats;
+  std::vector<Part> part;
+};
+
+// A red ball (the statue, radius 0.3, centre (0, 0.5, 0)) resting on a grey box (the plinth, |x|, |z| ≤
+// 0.25, y ∈ [−1, 0.2]) on a green ground (y = −1) with a blue wall behind (z = −1.2). Surface splats.
+Scene statue_scene() {
+  Scene s;
+  std::vector<Eigen::Vector3f> pos, col;
+  std::vector<float> scale;
+  auto add = [&](const Eigen::Vector3f& p, const Eigen::Vector3f& c, float r, Part part) {
+    pos.push_back(p), col.push_back(c), scale.push_back(r), s.part.push_back(part);
+  };
+  const int n_statue = 6000;
+  for (int i = 0; i < n_statue; ++i) {  // Fibonacci sphere
+    const float y = 1.f - 2.f * (i + 0.5f) / n_statue, rr = std::sqrt(1.f - y * y);
+    const float phi = static_cast<float>(i) * 2.39996323f;
+    add(Eigen::Vector3f(0.3f * rr * std::cos(phi), 0.5f + 0.3f * y, 0.3f * rr * std::sin(phi)),
+        Eigen::Vector3f(0.85f, 0.15f, 0.1f), 0.012f, kStatue);
+  }
+  const float step = 0.025f;
+  for (float a = -0.25f; a <= 0.25f; a += step)  // plinth: four sides and the top
+    for (float y = -1.f; y <= 0.2f; y += step) {
+      const Eigen::Vector3f c(0.6f, 0.6f, 0.6f);
+      add({a, y, 0.25f}, c, 0.015f, kPlinth), add({a, y, -0.25f}, c, 0.015f, kPlinth);
+      add({0.25f, y, a}, c, 0.015f, kPlinth), add({-0.25f, y, a}, c, 0.015f, kPlinth);
+    }
+  for (float a = -0.25f; a <= 0.25f; a += step)
+    for (float b = -0.25f; b <= 0.25f; b += step) add({a, 0.2f, b}, {0.6f, 0.6f, 0.6f}, 0.015f, kPlinth);
+  for (float x = -1.5f; x <= 1.5f; x += 0.04f)  // ground
+    for (float z = -1.2f; z <= 1.2f; z += 0.04f) add({x, -1.f, z}, {0.3f, 0.55f, 0.2f}, 0.025f, kGround);
+  for (float x = -1.5f; x <= 1.5f; x += 0.04f)  // wall
+    for (float y = -1.f; y <= 1.5f; y += 0.04f) add({x, y, -1.2f}, {0.25f, 0.35f, 0.8f}, 0.025f, kWall);
+  const auto n = static_cast<Eigen::Index>(pos.size());
+  s.splats.resize(static_cast<size_t>(n), 0);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const auto i = static_cast<size_t>(k);
+    s.splats.positions.row(k) = pos[i].transpose();
+    s.splats.log_scales.row(k).setConstant(std::log(scale[i]));
+    s.splats.rotations.row(k) << 1.f, 0.f, 0.f, 0.f;
+    s.splats.opacity_logits[k] = std::log(0.95f / 0.05f);
+    s.splats.sh_dc.row(k) = ((col[i].array() - 0.5f) / kShC0).matrix().transpose();
+  }
+  return s;
+}
+
+// Largest displacement of each part's splats between two bakes.
+std::array<double, 4> moved(const Scene& scene, const SplatCloud& before, const SplatCloud& after) {
+  std::array<double, 4> m{0, 0, 0, 0};
+  for (size_t i = 0; i < scene.part.size(); ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    const double d = (before.positions.row(k) - after.positions.row(k)).cast<double>().norm();
+    m[scene.part[i]] = std::max(m[scene.part[i]], d);
+  }
+  return m;
+}
+
+}  // namespace
+
+TEST_F(CliSelect, PickingTheStatueMovesItAndLeavesPlinthGroundAndWall) {
+  const Scene scene = statue_scene();
+  write_splats_ply(path("scene.ply"), scene.splats);
+  const std::string view = "0,-3", size = "400x400";
+  // The pixel of the statue's centre, and one on its upper half for the handle.
+  FramingOptions fo;
+  fo.width = 400, fo.height = 400;
+  Model m;
+  m.splats = read_splats(path("scene.ply"));
+  const OrbitParams op = frame_model(m, fo);
+  const Camera cam = make_orbit_camera(OrbitView{0.0, deg_to_rad(-3.0)}, op);
+  const Eigen::Vector2d centre = cam.project(Eigen::Vector3d(0, 0.5, 0.3));
+  const Eigen::Vector2d top = cam.project(Eigen::Vector3d(0, 0.65, 0.26));
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%.1f,%.1f", centre.x(), centre.y());
+  const std::string pick = buf;
+  std::snprintf(buf, sizeof buf, R"({"handles": [{"at": [%.1f, %.1f], "translate": [10, 0]}]})", top.x(),
+                top.y());
+  std::ofstream(path("h.json")) << buf;
+
+  for (const std::string mode : {"grabcut", "connected"}) {
+    const std::string proj = path(mode + ".anamorph.json");
+    ASSERT_EQ(run("new " + path("scene.ply") + " -o " + proj).code, 0);
+    RunResult r = run("bake " + proj + " --view " + view + " -o " + path(mode + "_before.ply"));
+    if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
+    ASSERT_EQ(r.code, 0) << r.out;
+    r = run("edit " + proj + " --add-layer --view " + view + " --size " + size + " --pick " + pick +
+            (mode == "connected" ? " --select connected" : "") + " --handles " + path("h.json"));
+    ASSERT_EQ(r.code, 0) << r.out;
+    ASSERT_EQ(run("bake " + proj + " --view " + view + " -o " + path(mode + "_after.ply")).code, 0);
+    const auto d =
+        moved(scene, read_splats(path(mode + "_before.ply")), read_splats(path(mode + "_after.ply")));
+    std::printf("%s: max displacement statue %g plinth %g ground %g wall %g\n%s", mode.c_str(), d[kStatue],
+                d[kPlinth], d[kGround], d[kWall], r.out.c_str());
+    EXPECT_GT(d[kStatue], 0.03) << mode << ": the statue moves";
+    const Project p = load_project(proj);
+    ASSERT_EQ(p.layers.size(), 1u);
+    EXPECT_EQ(p.layers[0].rig.silhouette.region.kind, "pick");
+    if (mode == "grabcut") {
+      EXPECT_NE(r.out.find("selection (grabcut)"), std::string::npos) << r.out;
+      EXPECT_TRUE(p.layers[0].depth.use_range) << "the statue's depth span becomes the layer's range";
+      EXPECT_EQ(d[kPlinth], 0.0);
+      EXPECT_EQ(d[kGround], 0.0);
+      EXPECT_EQ(d[kWall], 0.0);
+    } else {
+      EXPECT_EQ(r.out.find("selection (grabcut)"), std::string::npos) << r.out;
+      EXPECT_GT(d[kPlinth] + d[kWall], 0.01) << "the connected silhouette takes the plinth and wall too";
+    }
+  }
+}
