@@ -119,6 +119,34 @@ TEST(SurfacePick, AgreesWithTheRenderedCoverage) {
   EXPECT_GT(under, 100);
 }
 
+// The depth image is pick_surface's depth at every pixel centre (splats behind faint floaters, a tilted
+// quad in front of part of them), NaN exactly where pick_surface finds nothing (but for triangle edges).
+TEST(SurfacePick, DepthImageIsThePickAtEveryPixel) {
+  Model m = wall_with_floaters();
+  TriMesh q = quad(0.3f);
+  for (Eigen::Index v = 0; v < q.vertices.rows(); ++v) q.vertices(v, 2) += 0.3f * q.vertices(v, 0);
+  m.meshes.push_back(q);
+  const Camera cam = make_orbit_camera({0.4, 0.2}, {.radius = 3.0, .width = 64, .height = 56});
+  const std::vector<float> img = surface_depth_image(m, cam);
+  ASSERT_EQ(img.size(), 64u * 56u);
+  int found = 0, mismatched = 0;
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      const auto p = pick_surface(m, cam, {x + 0.5, y + 0.5});
+      const float z = img[static_cast<size_t>(y) * cam.width + x];
+      if (p.has_value() != std::isfinite(z)) {
+        ++mismatched;
+        continue;
+      }
+      if (!p) continue;
+      ++found;
+      EXPECT_NEAR(z, p->depth, 1e-4 * p->depth) << x << "," << y;
+    }
+  EXPECT_GT(found, 1000);
+  EXPECT_LE(mismatched, 4);
+  EXPECT_THROW(surface_depth_image(m, cam, 1.0), InputError);
+}
+
 TEST(SurfacePick, BadInput) {
   const Model m = wall_with_floaters();
   Camera none = kFront;
