@@ -148,6 +148,12 @@ PartSelection select_part(const Image& rgba, const std::vector<float>& depth, co
   cv::Mat bgd, fgd;
   cv::grabCut(img, gc, cv::Rect(), bgd, fgd, opt.iterations, cv::GC_INIT_WITH_MASK);
   cv::Mat fg = ((gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD)) & (cv::Mat(h, w, CV_8U, cov.data.data()) > 0);
+  // Pixels off the seed's depth by more than τ stay out (GrabCut may take a few wall pixels beside the
+  // part by colour).
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (const float z = z_at(x, y); !std::isfinite(z) || std::abs(z - out.seed_depth) > out.depth_threshold)
+        fg.at<uint8_t>(y, x) = 0;
   // The component holding the pick (a lasso: the largest).
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(fg, labels, stats, centroids, 8, CV_32S);

@@ -138,3 +138,43 @@ TEST_F(CliSelect, PickingTheStatueMovesItAndLeavesPlinthGroundAndWall) {
     }
   }
 }
+
+// `--select grabcut` with a lasso: a box around the statue that also takes some of the wall and the
+// plinth's top; GrabCut keeps the statue, and the plinth, the wall and the ground stay put.
+TEST_F(CliSelect, ALassoAroundTheStatueSelectsIt) {
+  const Scene scene = statue_scene();
+  write_splats_ply(path("scene.ply"), scene.splats);
+  const std::string view = "0,-3";
+  FramingOptions fo;
+  fo.width = 400, fo.height = 400;
+  Model m;
+  m.splats = read_splats(path("scene.ply"));
+  const Camera cam = make_orbit_camera(OrbitView{0.0, deg_to_rad(-3.0)}, frame_model(m, fo));
+  const Eigen::Vector2d lo = cam.project(Eigen::Vector3d(-0.38, 0.88, 0.3)),
+                        hi = cam.project(Eigen::Vector3d(0.38, 0.12, 0.3)),
+                        top = cam.project({0, 0.65, 0.26});
+  char buf[256];
+  std::snprintf(buf, sizeof buf, R"({"polygon": [[%.1f, %.1f], [%.1f, %.1f], [%.1f, %.1f], [%.1f, %.1f]]})",
+                lo.x(), lo.y(), hi.x(), lo.y(), hi.x(), hi.y(), lo.x(), hi.y());
+  std::ofstream(path("lasso.json")) << buf;
+  std::snprintf(buf, sizeof buf, R"({"handles": [{"at": [%.1f, %.1f], "translate": [10, 0]}]})", top.x(),
+                top.y());
+  std::ofstream(path("h.json")) << buf;
+  const std::string proj = path("l.anamorph.json");
+  ASSERT_EQ(run("new " + path("scene.ply") + " -o " + proj).code, 0);
+  RunResult r = run("bake " + proj + " --view " + view + " -o " + path("before.ply"));
+  if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("edit " + proj + " --add-layer --view " + view + " --size 400x400 --select grabcut --region " +
+          path("lasso.json") + " --handles " + path("h.json"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("selection (grabcut)"), std::string::npos) << r.out;
+  ASSERT_EQ(run("bake " + proj + " --view " + view + " -o " + path("after.ply")).code, 0);
+  const auto d = moved(scene, read_splats(path("before.ply")), read_splats(path("after.ply")));
+  std::printf("lasso: max displacement statue %g plinth %g ground %g wall %g\n%s", d[kStatue], d[kPlinth],
+              d[kGround], d[kWall], r.out.c_str());
+  EXPECT_GT(d[kStatue], 0.03);
+  EXPECT_EQ(d[kGround], 0.0);
+  EXPECT_EQ(d[kWall], 0.0);
+  EXPECT_EQ(d[kPlinth], 0.0);
+}

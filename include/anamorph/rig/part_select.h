@@ -53,7 +53,8 @@ struct PartSelection {
 // the seed reaches without a depth discontinuity probable foreground, the others probable background
 // (as are those whose depth is off the seed's by more than the threshold). A polygon: outside is background,
 // inside probable foreground (probable background by the depth rule against the median depth inside). The
-// part is GrabCut's foreground component that holds the pick (for a lasso: the largest). Throws InputError
+// part is GrabCut's foreground, less the pixels off the seed's depth by more than the threshold: its
+// component that holds the pick (for a lasso: the largest). Throws InputError
 // naming request.source for sizes that do not match, a pick on the background or with no depth, an empty
 // selection.
 PartSelection select_part(const Image& rgba, const std::vector<float>& depth, const Image& coverage,
