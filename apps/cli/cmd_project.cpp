@@ -3,12 +3,14 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 
 #include "anamorph/core/error.h"
 #include "anamorph/field/vdg_identity_views.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
+#include "anamorph/project/mirror.h"
 #include "anamorph/rig/handle_script.h"
 #include "anamorph/rig/preview.h"
 #include "cli_util.h"
@@ -43,7 +45,43 @@ struct EditArgs {
   bool clear_identity = false;
   std::string region, pick;  // the new layer's region: a polygon / mask file, or a picked part
   double min_opacity = kDefaultMinOpacity, min_speck_area = SilhouetteOptions{}.min_component_area_px;
+  int mirror = 0;              // --mirror-layer N (1-based; 0: none)
+  std::string plane = "auto";  // --plane auto | x | y | z | "nx,ny,nz,d"
 };
+
+// The plane of --plane: through the model's centre normal to an axis, given, or fitted (printed).
+MirrorPlane mirror_plane_arg(const std::string& text, const Model& model) {
+  const std::vector<Eigen::Vector3d> pts = model_points(model);
+  if (text == "x" || text == "y" || text == "z") return axis_mirror_plane(pts, text[0] - 'x');
+  if (text == "auto") {
+    const SymmetryFit fit = fit_mirror_plane(pts);
+    std::printf(
+        "mirror plane (auto): normal %.6f,%.6f,%.6f d %.6f, residual %.6g (%.4g%% of the model's size)\n",
+        fit.plane.normal.x(), fit.plane.normal.y(), fit.plane.normal.z(), fit.plane.d, fit.residual,
+        100.0 * fit.relative);
+    return fit.plane;
+  }
+  std::vector<double> v;
+  std::string rest = text;
+  for (size_t start = 0;;) {
+    const size_t comma = rest.find(',', start);
+    const std::string item =
+        rest.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    char* end = nullptr;
+    const double x = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size())
+      throw InputError("--plane: expected auto, x, y, z or NX,NY,NZ,D, got '" + text + "'");
+    v.push_back(x);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  if (v.size() != 4) throw InputError("--plane: expected auto, x, y, z or NX,NY,NZ,D, got '" + text + "'");
+  try {
+    return make_mirror_plane(Eigen::Vector4d(v[0], v[1], v[2], v[3]));
+  } catch (const InputError& e) {
+    throw InputError(std::string("--plane: ") + e.what());
+  }
+}
 
 size_t layer_index(const Project& p, int one_based, const char* option) {
   if (one_based < 1 || static_cast<size_t>(one_based) > p.layers.size())
@@ -124,6 +162,16 @@ void run_edit(const EditArgs& a) {
                 static_cast<long>(layer.rig.mesh.vertices.rows()),
                 static_cast<long>(layer.rig.mesh.triangles.rows()), layer.rig.handles.size());
     s.project.layers.push_back(std::move(layer));
+    changed = true;
+  }
+  if (a.mirror != 0) {
+    const size_t i = layer_index(s.project, a.mirror, "--mirror-layer");
+    const MirrorPlane plane = mirror_plane_arg(a.plane, s.model);
+    ProjectLayer m = mirror_layer(s.project.layers[i], plane);
+    std::printf("added layer %zu '%s': layer %d mirrored through %.6f,%.6f,%.6f,%.6f (view %.1f,%.1f)\n",
+                s.project.layers.size() + 1, m.name.c_str(), a.mirror, plane.normal.x(), plane.normal.y(),
+                plane.normal.z(), plane.d, rad_to_deg(m.rig.view.azimuth), rad_to_deg(m.rig.view.polar));
+    s.project.layers.push_back(std::move(m));
     changed = true;
   }
   if (!a.blend.empty()) {
@@ -224,6 +272,13 @@ void add_project_commands(CLI::App& app) {
         ->capture_default_str();
     cmd->add_option("--min-speck-area", a->min_speck_area,
                     "Silhouette parts smaller than this many px are dropped (specks)")
+        ->capture_default_str();
+    cmd->add_option("--mirror-layer", a->mirror,
+                    "Add the mirror image of layer N (1-based) through --plane: its view, camera, region "
+                    "and warp reflected");
+    cmd->add_option("--plane", a->plane,
+                    "Mirror plane of --mirror-layer: auto (the model's best reflection plane), x, y, z "
+                    "(through the model's centre, normal to that axis) or NX,NY,NZ,D (n.x = d)")
         ->capture_default_str();
     cmd->add_option("--remove-layer", a->remove, "Remove layer N (1-based; repeatable)");
     cmd->add_option("--enable", a->enable, "Enable layer N");
