@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <optional>
 
 #include "anamorph/core/error.h"
 #include "anamorph/field/vdg_identity_views.h"
@@ -45,7 +46,7 @@ struct EditArgs {
   bool clear_identity = false;
   std::string region, pick;  // the new layer's region: a polygon / mask file, or a picked part
   double min_opacity = kDefaultMinOpacity, min_speck_area = SilhouetteOptions{}.min_component_area_px;
-  int mirror = 0;              // --mirror-layer N (1-based; 0: none)
+  std::optional<int> mirror;   // --mirror-layer N (1-based)
   std::string plane = "auto";  // --plane auto | x | y | z | "nx,ny,nz,d"
 };
 
@@ -164,12 +165,12 @@ void run_edit(const EditArgs& a) {
     s.project.layers.push_back(std::move(layer));
     changed = true;
   }
-  if (a.mirror != 0) {
-    const size_t i = layer_index(s.project, a.mirror, "--mirror-layer");
+  if (a.mirror) {
+    const size_t i = layer_index(s.project, *a.mirror, "--mirror-layer");
     const MirrorPlane plane = mirror_plane_arg(a.plane, s.model);
     ProjectLayer m = mirror_layer(s.project.layers[i], plane);
     std::printf("added layer %zu '%s': layer %d mirrored through %.6f,%.6f,%.6f,%.6f (view %.1f,%.1f)\n",
-                s.project.layers.size() + 1, m.name.c_str(), a.mirror, plane.normal.x(), plane.normal.y(),
+                s.project.layers.size() + 1, m.name.c_str(), *a.mirror, plane.normal.x(), plane.normal.y(),
                 plane.normal.z(), plane.d, rad_to_deg(m.rig.view.azimuth), rad_to_deg(m.rig.view.polar));
     s.project.layers.push_back(std::move(m));
     changed = true;
