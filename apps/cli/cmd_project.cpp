@@ -60,7 +60,16 @@ MirrorPlane mirror_plane_arg(const std::string& text, const Model& model) {
         "mirror plane (auto): normal %.6f,%.6f,%.6f d %.6f, residual %.6g (%.4g%% of the model's size)\n",
         fit.plane.normal.x(), fit.plane.normal.y(), fit.plane.normal.z(), fit.plane.d, fit.residual,
         100.0 * fit.relative);
-    return fit.plane;
+    // A mirrored layer keeps the orbit camera's up: the nearest vertical or horizontal plane.
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const auto& q : pts) centre += q;
+    centre /= static_cast<double>(pts.size());
+    double tilt = 0;
+    const MirrorPlane upright = upright_mirror_plane(fit.plane, centre, &tilt);
+    std::printf("mirror plane used: normal %.6f,%.6f,%.6f d %.6f (the nearest %s plane, %.3g degrees off)\n",
+                upright.normal.x(), upright.normal.y(), upright.normal.z(), upright.d,
+                upright.normal.y() == 0 ? "vertical" : "horizontal", tilt);
+    return upright;
   }
   std::vector<double> v;
   std::string rest = text;

@@ -205,6 +205,19 @@ SymmetryFit fit_mirror_plane(const std::vector<Eigen::Vector3d>& all, int max_po
   return best;
 }
 
+MirrorPlane upright_mirror_plane(const MirrorPlane& plane, const Eigen::Vector3d& centre, double* tilt_deg) {
+  const Eigen::Vector3d on = centre - (plane.normal.dot(centre) - plane.d) * plane.normal;
+  MirrorPlane out;
+  const Eigen::Vector3d flat(plane.normal.x(), 0.0, plane.normal.z());
+  if (std::abs(plane.normal.y()) > flat.norm())
+    out.normal = Eigen::Vector3d(0.0, plane.normal.y() > 0 ? 1.0 : -1.0, 0.0);
+  else
+    out.normal = flat.normalized();
+  out.d = out.normal.dot(on);
+  if (tilt_deg) *tilt_deg = rad_to_deg(std::acos(std::clamp(out.normal.dot(plane.normal), -1.0, 1.0)));
+  return out;
+}
+
 ProjectLayer mirror_layer(const ProjectLayer& layer, const MirrorPlane& plane) {
   const Rig& rig = layer.rig;
   const Camera cam = make_orbit_camera(rig.view, rig.camera);

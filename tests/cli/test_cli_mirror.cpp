@@ -142,4 +142,9 @@ TEST_F(CliMirror, BadInputIsAOneLineErrorAndTheProjectIsKept) {
   // The demo bunny's own plane: near x = 0 (it is nearly symmetric), its residual printed.
   const RunResult a = run("edit " + p + " --mirror-layer 1 --plane auto");
   EXPECT_NE(a.out.find("mirror plane (auto): normal"), std::string::npos) << a.out;
+  EXPECT_NE(a.out.find("the nearest vertical plane"), std::string::npos) << a.out;
+  EXPECT_EQ(a.code, 0) << a.out;
+  const Project back = load_project(p);
+  ASSERT_EQ(back.layers.size(), 2u);
+  EXPECT_LT(std::abs(back.layers[1].rig.view.azimuth), 1e-3);  // the front view mirrors onto itself
 }

@@ -152,4 +152,17 @@ TEST(ProjectMirror, AutoFindsATiltedPlaneOfASymmetricCloud) {
   EXPECT_NEAR(sign * fit.plane.d, truth.d, 0.02);
   EXPECT_LT(fit.residual, 0.02);
   EXPECT_GT(fit.iterations, 0);
+  // The nearest upright plane of a slightly tilted one: vertical, through the same point near the centre.
+  MirrorPlane tilted;
+  tilted.normal = Eigen::Vector3d(1, 0.01, 0).normalized();
+  tilted.d = 0.5;
+  double tilt = 0;
+  const Eigen::Vector3d centre(0.3, 2.0, 0.0);
+  const MirrorPlane up = upright_mirror_plane(tilted, centre, &tilt);
+  EXPECT_EQ(up.normal, Eigen::Vector3d(1, 0, 0));
+  EXPECT_NEAR(tilt, rad_to_deg(std::atan(0.01)), 1e-9);
+  const Eigen::Vector3d on = centre - (tilted.normal.dot(centre) - tilted.d) * tilted.normal;
+  EXPECT_NEAR(up.normal.dot(on), up.d, 1e-12);
+  EXPECT_EQ(upright_mirror_plane(make_mirror_plane({0.1, -1, 0, 0}), centre, nullptr).normal,
+            Eigen::Vector3d(0, -1, 0));
 }

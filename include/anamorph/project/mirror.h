@@ -48,6 +48,11 @@ struct SymmetryFit {
 SymmetryFit fit_mirror_plane(const std::vector<Eigen::Vector3d>& points, int max_points = 20000,
                              int max_iterations = 50);
 
+// The plane nearest to `plane` that a mirrored layer takes (a vertical plane, i.e. a horizontal normal,
+// or a horizontal one), through the point of `plane` nearest to `centre`; `tilt_deg` gets the angle
+// between the two normals. A plane more than 45° from vertical becomes horizontal.
+MirrorPlane upright_mirror_plane(const MirrorPlane& plane, const Eigen::Vector3d& centre, double* tilt_deg);
+
 // The mirror image of `layer` through `plane`: the orbit target and the eye reflected (so the view is
 // the reflected one), the camera composed with the image reflection that makes it proper again (R' =
 // F·R·S, F = diag(−1, 1, 1) in camera axes; for a horizontal plane the equivalent flip is the image's
