@@ -13,6 +13,7 @@
 #include "anamorph/field/vdg_identity_views.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/framing.h"
+#include "anamorph/project/mirror.h"
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
 #include "convert.h"
@@ -234,6 +235,44 @@ handles and vertices (counts), rig (a Rig).)doc");
       py::arg("index"), py::arg("name"), "Renames a layer.");
 }
 
+// Mirroring a layer (mirror_layer), as `anamorph edit --mirror-layer`.
+void bind_layer_mirror(ProjectClass& cls) {
+  cls.def(
+      "mirror_layer",
+      [](PyProject& p, long i, const py::object& plane) {
+        const size_t k = layer_index(p, i);
+        MirrorPlane m;
+        if (py::isinstance<py::str>(plane)) {
+          const std::string text = plane.cast<std::string>();
+          const std::vector<Eigen::Vector3d> pts = model_points(*p.model);
+          if (text == "x" || text == "y" || text == "z") {
+            m = axis_mirror_plane(pts, text[0] - 'x');
+          } else if (text == "auto") {
+            Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+            for (const auto& q : pts) centre += q;
+            centre /= static_cast<double>(std::max<size_t>(1, pts.size()));
+            m = upright_mirror_plane(fit_mirror_plane(pts).plane, centre, nullptr);
+          } else {
+            throw InputError("mirror_layer: plane must be 'auto', 'x', 'y', 'z' or (nx, ny, nz, d), got '" +
+                             text + "'");
+          }
+        } else {
+          const auto v = plane.cast<std::vector<double>>();
+          if (v.size() != 4)
+            throw InputError("mirror_layer: plane must be 'auto', 'x', 'y', 'z' or (nx, ny, nz, d)");
+          m = make_mirror_plane(Eigen::Vector4d(v[0], v[1], v[2], v[3]));
+        }
+        p.project.layers.push_back(mirror_layer(p.project.layers[k], m));
+        p.rebuild();
+        return py::make_tuple(m.normal.x(), m.normal.y(), m.normal.z(), m.d);
+      },
+      py::arg("index"), py::arg("plane") = "auto",
+      "Adds the mirror image of layer `index` through a plane on top of the stack (as `anamorph edit "
+      "--mirror-layer`): 'x', 'y', 'z' (through the model's centre), (nx, ny, nz, d) for n.p = d, or "
+      "'auto' (the model's reflection plane, made vertical or horizontal). Returns the plane used as "
+      "(nx, ny, nz, d).");
+}
+
 // Authoring a layer (add_layer), as `anamorph edit --add-layer`.
 void bind_layer_authoring(ProjectClass& cls) {
   cls.def(
@@ -363,6 +402,7 @@ end). Changes are in memory until save(). `model` is the undeformed model in Ana
   bind_project_settings(cls);
   bind_layer_stack(cls);
   bind_layer_authoring(cls);
+  bind_layer_mirror(cls);
   bind_project_outputs(cls);
 }
 

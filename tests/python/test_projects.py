@@ -125,3 +125,25 @@ def test_region_target_and_pick_equal_the_cli(tmp_path, ears_script):
         p.add_layer(FRONT, EARS["handles"][:2], region=np.array(lasso, float), pick=(200, 60))
     with pytest.raises(am.InputError, match="target"):
         p.add_layer(FRONT, EARS["handles"][:2], target=(0, float("nan"), 0))
+
+
+def test_mirror_layer_equals_cli(tmp_path):
+    path = tmp_path / "p.anamorph.json"
+    p = am.Project.create(DEMO, path)
+    p.add_layer((40, 0), [{"at": [200, 200], "translate": [15, 0]}, {"at": [200, 330]}], name="side")
+    p.save()
+    run_cli("edit", path, "--mirror-layer", "1", "--plane", "x")
+    plane = p.mirror_layer(0, "x")
+    assert plane[:3] == (1.0, 0.0, 0.0)
+    cli = am.Project.open(path)
+    assert p.layers[1]["name"] == "side (mirror)" == cli.layers[1]["name"]
+    np.testing.assert_array_equal(p.layers[1]["rig"].deformed_vertices, cli.layers[1]["rig"].deformed_vertices)
+    assert p.field.weights((-40, 0))[1] == pytest.approx(1.0)
+    assert p.field.weights((40, 0))[1] < 1e-3
+    with pytest.raises(am.InputError, match="out of range"):
+        p.mirror_layer(5)
+    with pytest.raises(am.InputError, match="zero"):
+        p.mirror_layer(0, (0, 0, 0, 1))
+    with pytest.raises(am.InputError, match="neither vertical nor horizontal"):
+        p.mirror_layer(0, (1, 1, 0, 0))
+    assert len(p) == 2
