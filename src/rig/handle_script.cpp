@@ -39,18 +39,50 @@ HandleScript parse_handle_script(const std::string& text, int width, int height,
   const json& arr = j["handles"];
   if (!arr.is_array()) throw FormatError(what + ": \"handles\" must be an array");
   for (auto it = j.begin(); it != j.end(); ++it)
-    if (it.key() != "handles") throw FormatError(what + ": unknown key \"" + it.key() + "\"");
+    if (it.key() != "handles" && it.key() != "mirror_line")
+      throw FormatError(what + ": unknown key \"" + it.key() + "\"");
+  // A mirror line: handles with "mirror_of" take their partner's transform mirrored about it.
+  Eigen::Vector2d line0 = Eigen::Vector2d::Zero(), line_dir = Eigen::Vector2d::Zero();
+  const bool has_line = j.contains("mirror_line");
+  if (has_line) {
+    const json& l = j["mirror_line"];
+    if (!l.is_array() || l.size() != 2)
+      throw FormatError(what + ": \"mirror_line\" must be [[x0, y0], [x1, y1]]");
+    line0 = read_pair(l[0], what + ": mirror_line[0]");
+    line_dir = read_pair(l[1], what + ": mirror_line[1]") - line0;
+    if (!(line_dir.norm() > 1e-9)) throw FormatError(what + ": mirror_line has two equal points");
+    line_dir.normalize();
+  }
+  const Eigen::Matrix2d reflect = 2.0 * line_dir * line_dir.transpose() - Eigen::Matrix2d::Identity();
   HandleScript s;
   for (size_t i = 0; i < arr.size(); ++i) {
     const std::string where = what + ": handles[" + std::to_string(i) + "]";
     const json& e = arr[i];
     if (!e.is_object()) throw FormatError(where + " must be an object");
     for (auto it = e.begin(); it != e.end(); ++it)
-      if (it.key() != "at" && it.key() != "translate" && it.key() != "rotate_deg")
-        throw FormatError(where + ": unknown key \"" + it.key() + "\" (expected at, translate, rotate_deg)");
-    if (!e.contains("at")) throw FormatError(where + ": missing \"at\"");
+      if (it.key() != "at" && it.key() != "translate" && it.key() != "rotate_deg" && it.key() != "mirror_of")
+        throw FormatError(where + ": unknown key \"" + it.key() +
+                          "\" (expected at, translate, rotate_deg, mirror_of)");
     HandleMove m;
-    m.at = read_pair(e["at"], where + ".at");
+    if (e.contains("mirror_of")) {
+      // The partner's mirror image: at (when not given) and translation reflected, rotation negated.
+      if (!has_line) throw FormatError(where + ": \"mirror_of\" needs a \"mirror_line\"");
+      const json& k = e["mirror_of"];
+      if (!k.is_number_integer() || k.get<long>() < 0 || k.get<size_t>() >= i)
+        throw FormatError(where + ".mirror_of must be the index of an earlier handle");
+      if (e.contains("translate") || e.contains("rotate_deg") || arr[k.get<size_t>()].contains("mirror_of"))
+        throw FormatError(where +
+                          ": a mirrored handle takes its partner's move (no translate, rotate_deg, "
+                          "and the partner is not mirrored itself)");
+      const HandleMove& partner = s.handles[k.get<size_t>()];
+      m.at = e.contains("at") ? read_pair(e["at"], where + ".at")
+                              : Eigen::Vector2d(line0 + reflect * (partner.at - line0));
+      m.translate = reflect * partner.translate;
+      m.rotate_deg = -partner.rotate_deg;
+    } else {
+      if (!e.contains("at")) throw FormatError(where + ": missing \"at\"");
+      m.at = read_pair(e["at"], where + ".at");
+    }
     if (m.at.x() < 0 || m.at.y() < 0 || m.at.x() > width || m.at.y() > height)
       throw FormatError(where + ".at (" + std::to_string(m.at.x()) + ", " + std::to_string(m.at.y()) +
                         ") lies outside the " + std::to_string(width) + "x" + std::to_string(height) +

@@ -81,3 +81,60 @@ TEST(HandleScript, UpdatesExistingAndAddsNewHandles) {
   EXPECT_EQ(again.updated.size(), 2u);
   EXPECT_TRUE(again.added.empty());
 }
+
+namespace {
+// Two "ears" (discs at x = 150 and x = 250) on a "head" (a disc at the centre), symmetric about x = 200.
+Image two_ears_mask() {
+  Image m(400, 400, 1, 0);
+  for (int y = 0; y < 400; ++y)
+    for (int x = 0; x < 400; ++x) {
+      const auto in = [&](double cx, double cy, double r) {
+        return (x + 0.5 - cx) * (x + 0.5 - cx) + (y + 0.5 - cy) * (y + 0.5 - cy) < r * r;
+      };
+      if (in(200, 240, 90) || in(150, 110, 40) || in(250, 110, 40)) *m.pixel(x, y) = 255;
+    }
+  return m;
+}
+}  // namespace
+
+TEST(HandleScript, MirrorPartnersMoveMirrored) {
+  const HandleScript s = parse_handle_script(
+      R"({"mirror_line": [[200, 0], [200, 400]],
+          "handles": [{"at": [150, 100], "translate": [-30, -20], "rotate_deg": 10},
+                      {"mirror_of": 0}, {"at": [200, 300]}]})",
+      400, 400);
+  ASSERT_EQ(s.handles.size(), 3u);
+  EXPECT_EQ(s.handles[1].at, Eigen::Vector2d(250, 100));
+  EXPECT_EQ(s.handles[1].translate, Eigen::Vector2d(30, -20));
+  EXPECT_EQ(s.handles[1].rotate_deg, -10.0);
+  // A tilted line (y = x): (x, y) → (y, x).
+  const HandleScript t = parse_handle_script(
+      R"({"mirror_line": [[0, 0], [10, 10]], "handles": [{"at": [100, 50], "translate": [4, 1]}, {"mirror_of": 0}]})",
+      400, 400);
+  EXPECT_LT((t.handles[1].at - Eigen::Vector2d(50, 100)).norm(), 1e-12);
+  EXPECT_LT((t.handles[1].translate - Eigen::Vector2d(1, 4)).norm(), 1e-12);
+  // The ears move apart together: each ear's handle moves by its mirrored translation, the head's
+  // bottom stays, and the warp is mirror-symmetric to within the (not exactly symmetric) mesh.
+  Rig rig = build_rig(two_ears_mask(), {}, OrbitParams{}, {});
+  apply_handle_script(rig, s);
+  const RigWarp warp(rig);
+  const Eigen::Vector2d left = warp.map({150, 100}, nullptr), right = warp.map({250, 100}, nullptr);
+  EXPECT_LT((left - Eigen::Vector2d(120, 80)).norm(), 1e-9);
+  EXPECT_LT((right - Eigen::Vector2d(280, 80)).norm(), 1e-9);
+  EXPECT_NEAR((right - left).x(), 160.0, 1e-9);  // 100 px apart at rest
+  for (const Eigen::Vector2d& p :
+       {Eigen::Vector2d(140, 120), Eigen::Vector2d(165, 90), Eigen::Vector2d(175, 200)}) {
+    const Eigen::Vector2d a = warp.map(p, nullptr), b = warp.map({400 - p.x(), p.y()}, nullptr);
+    EXPECT_NEAR(a.x(), 400 - b.x(), 1.0) << p.transpose();
+    EXPECT_NEAR(a.y(), b.y(), 1.0) << p.transpose();
+  }
+  // Bad mirror scripts name the problem.
+  for (
+      const char* bad :
+      {R"({"handles": [{"at": [1, 1]}, {"mirror_of": 0}]})",
+       R"({"mirror_line": [[1, 1], [1, 1]], "handles": [{"at": [1, 1]}, {"mirror_of": 0}]})",
+       R"({"mirror_line": [[200, 0], [200, 1]], "handles": [{"at": [1, 1]}, {"mirror_of": 1}]})",
+       R"({"mirror_line": [[200, 0], [200, 1]], "handles": [{"at": [1, 1]}, {"mirror_of": 0, "translate": [1, 0]}]})",
+       R"({"mirror_line": [[0, 0], [0, 1]], "handles": [{"at": [10, 1]}, {"mirror_of": 0}]})"})
+    EXPECT_THROW(parse_handle_script(bad, 400, 400), FormatError) << bad;
+}

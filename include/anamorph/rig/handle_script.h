@@ -1,10 +1,16 @@
 // Handle scripts: a JSON file that places handles on a rig and sets their transforms (what the CLI's
 // `anamorph warp RIG.json --handles SCRIPT.json` applies).
 //
-// Schema: {"handles": [{"at": [x, y], "translate": [dx, dy], "rotate_deg": a}, ...]}
+// Schema: {"handles": [{"at": [x, y], "translate": [dx, dy], "rotate_deg": a}, ...],
+//          "mirror_line": [[x0, y0], [x1, y1]]}    (optional)
 //   at          required, the handle's rest position, px in the rig's image (0 ≤ x ≤ W, 0 ≤ y ≤ H)
 //   translate   optional, default [0, 0], px
 //   rotate_deg  optional, default 0, DEGREES (positive turns +x towards +y: clockwise on screen)
+// Mirror partners (symmetric edits within one view): a top-level "mirror_line": [[x0, y0], [x1, y1]]
+// (two points of the line, px) and, on a handle, "mirror_of": i (an earlier entry, itself not mirrored)
+// make that handle the partner's mirror image about the line: "at" (when not given) the partner's
+// position reflected, the translation reflected, the rotation negated; it has no translate or
+// rotate_deg of its own. The script is expanded when parsed (HandleScript holds plain moves).
 // Transforms are absolute (they replace a handle's transform, they do not add to it). Unknown keys
 // are errors (they are usually typos).
 #pragma once
