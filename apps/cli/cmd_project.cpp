@@ -3,13 +3,16 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
+#include <optional>
 
 #include "anamorph/core/error.h"
 #include "anamorph/field/vdg_identity_views.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/render/surface_pick.h"
+#include "anamorph/project/mirror.h"
 #include "anamorph/rig/handle_script.h"
 #include "anamorph/rig/part_select.h"
 #include "anamorph/rig/preview.h"
@@ -51,7 +54,52 @@ struct EditArgs {
   double min_opacity = kDefaultMinOpacity, min_speck_area = SilhouetteOptions{}.min_component_area_px;
   TimeArgs time;       // the new layer's pose on a skinned character
   std::string anchor;  // the new layer's anchor joint
+  std::optional<int> mirror;   // --mirror-layer N (1-based)
+  std::string plane = "auto";  // --plane auto | x | y | z | "nx,ny,nz,d"
 };
+
+// The plane of --plane: through the model's centre normal to an axis, given, or fitted (printed).
+MirrorPlane mirror_plane_arg(const std::string& text, const Model& model) {
+  const std::vector<Eigen::Vector3d> pts = model_points(model);
+  if (text == "x" || text == "y" || text == "z") return axis_mirror_plane(pts, text[0] - 'x');
+  if (text == "auto") {
+    const SymmetryFit fit = fit_mirror_plane(pts);
+    std::printf(
+        "mirror plane (auto): normal %.6f,%.6f,%.6f d %.6f, residual %.6g (%.4g%% of the model's size)\n",
+        fit.plane.normal.x(), fit.plane.normal.y(), fit.plane.normal.z(), fit.plane.d, fit.residual,
+        100.0 * fit.relative);
+    // A mirrored layer keeps the orbit camera's up: the nearest vertical or horizontal plane.
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const auto& q : pts) centre += q;
+    centre /= static_cast<double>(pts.size());
+    double tilt = 0;
+    const MirrorPlane upright = upright_mirror_plane(fit.plane, centre, &tilt);
+    std::printf("mirror plane used: normal %.6f,%.6f,%.6f d %.6f (the nearest %s plane, %.3g degrees off)\n",
+                upright.normal.x(), upright.normal.y(), upright.normal.z(), upright.d,
+                upright.normal.y() == 0 ? "vertical" : "horizontal", tilt);
+    return upright;
+  }
+  std::vector<double> v;
+  std::string rest = text;
+  for (size_t start = 0;;) {
+    const size_t comma = rest.find(',', start);
+    const std::string item =
+        rest.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    char* end = nullptr;
+    const double x = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size())
+      throw InputError("--plane: expected auto, x, y, z or NX,NY,NZ,D, got '" + text + "'");
+    v.push_back(x);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  if (v.size() != 4) throw InputError("--plane: expected auto, x, y, z or NX,NY,NZ,D, got '" + text + "'");
+  try {
+    return make_mirror_plane(Eigen::Vector4d(v[0], v[1], v[2], v[3]));
+  } catch (const InputError& e) {
+    throw InputError(std::string("--plane: ") + e.what());
+  }
+}
 
 size_t layer_index(const Project& p, int one_based, const char* option) {
   if (one_based < 1 || static_cast<size_t>(one_based) > p.layers.size())
@@ -180,6 +228,16 @@ void run_edit(const EditArgs& a) {
     s.project.layers.push_back(std::move(layer));
     changed = true;
   }
+  if (a.mirror) {
+    const size_t i = layer_index(s.project, *a.mirror, "--mirror-layer");
+    const MirrorPlane plane = mirror_plane_arg(a.plane, s.model);
+    ProjectLayer m = mirror_layer(s.project.layers[i], plane);
+    std::printf("added layer %zu '%s': layer %d mirrored through %.6f,%.6f,%.6f,%.6f (view %.1f,%.1f)\n",
+                s.project.layers.size() + 1, m.name.c_str(), *a.mirror, plane.normal.x(), plane.normal.y(),
+                plane.normal.z(), plane.d, rad_to_deg(m.rig.view.azimuth), rad_to_deg(m.rig.view.polar));
+    s.project.layers.push_back(std::move(m));
+    changed = true;
+  }
   if (!a.blend.empty()) {
     s.project.blend = a.blend == "vdg" ? BlendMode::kVdg : BlendMode::kComposition;
     changed = true;
@@ -301,6 +359,13 @@ void add_project_commands(CLI::App& app) {
     cmd->add_option("--anchor", a->anchor,
                     "Skinned characters: the joint whose frame the new layer's view is measured in (default: "
                     "the skeleton's root)");
+    cmd->add_option("--mirror-layer", a->mirror,
+                    "Add the mirror image of layer N (1-based) through --plane: its view, camera, region "
+                    "and warp reflected");
+    cmd->add_option("--plane", a->plane,
+                    "Mirror plane of --mirror-layer: auto (the model's best reflection plane), x, y, z "
+                    "(through the model's centre, normal to that axis) or NX,NY,NZ,D (n.x = d)")
+        ->capture_default_str();
     cmd->add_option("--remove-layer", a->remove, "Remove layer N (1-based; repeatable)");
     cmd->add_option("--enable", a->enable, "Enable layer N");
     cmd->add_option("--disable", a->disable, "Disable layer N");
