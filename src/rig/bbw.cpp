@@ -68,7 +68,8 @@ struct Workers {
 struct BbwSolver::Impl {
   int n = 0;
   Eigen::MatrixX2d V;
-  std::vector<int> handles;
+  int nh = 0;                 // handles (columns of the result)
+  Eigen::MatrixX2d anchors;   // per handle: a vertex position where its weight is 1
   int cols = 0;  // QP columns: the handles, then the identity handle of the pinned vertices (if any)
   BbwOptions opt;
   Sparse L, Q;
@@ -443,32 +444,68 @@ BiharmonicSystem assemble_biharmonic(const Eigen::MatrixX2d& V, const Eigen::Mat
 BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const std::vector<int>& handles,
                      const BbwOptions& options, const std::vector<int>& pinned)
     : impl_(std::make_unique<Impl>()) {
+  BbwConstraints c;
+  c.vertices = handles;
+  c.values = Eigen::MatrixXd::Identity(static_cast<Eigen::Index>(handles.size()),
+                                       static_cast<Eigen::Index>(handles.size()));
+  init(V, F, c, options, pinned);
+}
+
+BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const BbwConstraints& constraints,
+                     const BbwOptions& options, const std::vector<int>& pinned)
+    : impl_(std::make_unique<Impl>()) {
+  init(V, F, constraints, options, pinned);
+}
+
+void BbwSolver::init(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const BbwConstraints& constraints,
+                     const BbwOptions& options, const std::vector<int>& pinned) {
   Impl& m = *impl_;
   const auto t0 = Clock::now();
   m.n = static_cast<int>(V.rows());
   m.V = V;
-  m.handles = handles;
   m.opt = options;
   const int n = m.n;
   if (n < 3 || F.rows() < 1) throw InputError("BbwSolver: mesh needs at least 3 vertices and 1 triangle");
   if (!V.allFinite()) throw InputError("BbwSolver: vertex positions are not finite");
   if (options.max_iterations < 0 || !(options.tolerance >= 0))
     throw InputError("BbwSolver: max_iterations and tolerance must be >= 0");
-  if (handles.empty()) throw InputError("BbwSolver: no handles");
-  std::vector<bool> is_handle(n, false);
-  for (int hv : handles) {
-    if (hv < 0 || hv >= n)
-      throw InputError("BbwSolver: handle vertex " + std::to_string(hv) + " out of range");
-    if (is_handle[hv]) throw InputError("BbwSolver: vertex " + std::to_string(hv) + " is two handles");
-    is_handle[hv] = true;
+  const std::vector<int>& cv = constraints.vertices;
+  const Eigen::MatrixXd& cval = constraints.values;
+  const int nh = static_cast<int>(cval.cols());
+  if (cv.empty() || nh == 0) throw InputError("BbwSolver: no handles");
+  if (static_cast<Eigen::Index>(cv.size()) != cval.rows())
+    throw InputError("BbwSolver: " + std::to_string(cv.size()) + " constrained vertices for " +
+                     std::to_string(cval.rows()) + " rows of values");
+  std::vector<bool> is_constrained(n, false);
+  // Per handle: a vertex where its weight is 1 (where the Shepard fallbacks measure distances from).
+  m.anchors = Eigen::MatrixX2d::Zero(nh, 2);
+  std::vector<bool> has_anchor(static_cast<size_t>(nh), false);
+  for (size_t i = 0; i < cv.size(); ++i) {
+    const int v = cv[i];
+    if (v < 0 || v >= n) throw InputError("BbwSolver: handle vertex " + std::to_string(v) + " out of range");
+    if (is_constrained[v]) throw InputError("BbwSolver: vertex " + std::to_string(v) + " is two handles");
+    is_constrained[v] = true;
+    const auto row = cval.row(static_cast<Eigen::Index>(i));
+    if (!row.allFinite() || row.minCoeff() < 0.0 || row.maxCoeff() > 1.0 || std::abs(row.sum() - 1.0) > 1e-9)
+      throw InputError("BbwSolver: the fixed weights of vertex " + std::to_string(v) +
+                       " are not in [0, 1] or do not sum to 1");
+    for (int j = 0; j < nh; ++j)
+      if (row[j] == 1.0 && !has_anchor[static_cast<size_t>(j)]) {
+        has_anchor[static_cast<size_t>(j)] = true;
+        m.anchors.row(j) = V.row(v);
+      }
   }
+  for (int j = 0; j < nh; ++j)
+    if (!has_anchor[static_cast<size_t>(j)])
+      throw InputError("BbwSolver: handle " + std::to_string(j) + " has no vertex with weight 1");
   for (int pv : pinned) {
     if (pv < 0 || pv >= n)
       throw InputError("BbwSolver: pinned vertex " + std::to_string(pv) + " out of range");
-    if (is_handle[pv])
+    if (is_constrained[pv])
       throw InputError("BbwSolver: vertex " + std::to_string(pv) +
                        " is a handle and pinned (on the fixed boundary)");
   }
+  m.nh = nh;
 
   BiharmonicSystem sys = assemble_biharmonic(V, F);
   m.L = std::move(sys.L);
@@ -497,16 +534,15 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
   }
   m.grad_tol = options.tolerance * m.Q.diagonal().cwiseAbs().maxCoeff();
 
-  // Fixed vertices: handles (δ) and components without a handle (Shepard weights).
-  // Pinned vertices are the vertices of one more handle, the identity: its column is 1 there (every
-  // other handle's is 0), so the moving handles' weights vanish on the fixed boundary.
-  const int nh = static_cast<int>(handles.size());
+  // Fixed vertices: the handles' (their rows of values) and components without a handle (Shepard
+  // weights). Pinned vertices are the vertices of one more handle, the identity: its column is 1
+  // there (every other handle's is 0), so the moving handles' weights vanish on the fixed boundary.
   m.cols = nh + (pinned.empty() ? 0 : 1);
   m.fixed.assign(n, false);
   m.fixed_values = Eigen::MatrixXd::Zero(n, m.cols);
-  for (int j = 0; j < nh; ++j) {
-    m.fixed[handles[j]] = true;
-    m.fixed_values(handles[j], j) = 1.0;
+  for (size_t i = 0; i < cv.size(); ++i) {
+    m.fixed[cv[i]] = true;
+    m.fixed_values.row(cv[i]).head(nh) = cval.row(static_cast<Eigen::Index>(i));
   }
   for (int pv : pinned) {
     m.fixed[pv] = true;
@@ -515,7 +551,7 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
   std::vector<int> root(n);
   std::vector<bool> comp_has_handle(n, false);
   for (int i = 0; i < n; ++i) root[i] = find_root(parent, i);
-  for (int hv : handles) comp_has_handle[root[hv]] = true;
+  for (int cvx : cv) comp_has_handle[root[cvx]] = true;
   for (int pv : pinned) comp_has_handle[root[pv]] = true;
   std::vector<Eigen::Vector2d> centroid(n, Eigen::Vector2d::Zero());
   std::vector<int> count(n, 0);
@@ -530,7 +566,7 @@ BbwSolver::BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
     const Eigen::Vector2d c = centroid[r] / count[r];
     Eigen::VectorXd s(nh);
     for (int j = 0; j < nh; ++j)
-      s[j] = 1.0 / std::max((c - V.row(handles[j]).transpose()).squaredNorm(), 1e-12);
+      s[j] = 1.0 / std::max((c - m.anchors.row(j).transpose()).squaredNorm(), 1e-12);
     m.fixed_values.row(i).head(nh) = (s / s.sum()).transpose();
   }
   m.stats.assembly_ms = ms_since(t0);
@@ -543,10 +579,10 @@ BbwSolver::~BbwSolver() = default;
 Eigen::MatrixXd BbwSolver::solve_unnormalized() { return solve_impl(nullptr); }
 Eigen::MatrixXd BbwSolver::solve_unnormalized(const Eigen::MatrixXd& guess) { return solve_impl(&guess); }
 Eigen::MatrixXd BbwSolver::solve() {
-  return normalize(solve_impl(nullptr)).leftCols(static_cast<Eigen::Index>(impl_->handles.size()));
+  return normalize(solve_impl(nullptr)).leftCols(impl_->nh);
 }
 Eigen::MatrixXd BbwSolver::solve(const Eigen::MatrixXd& guess) {
-  return normalize(solve_impl(&guess)).leftCols(static_cast<Eigen::Index>(impl_->handles.size()));
+  return normalize(solve_impl(&guess)).leftCols(impl_->nh);
 }
 
 Eigen::MatrixXd BbwSolver::solve_impl(const Eigen::MatrixXd* guess) {
@@ -620,7 +656,7 @@ Eigen::MatrixXd BbwSolver::solve_impl(const Eigen::MatrixXd* guess) {
 
 Eigen::MatrixXd BbwSolver::normalize(Eigen::MatrixXd W) const {
   const Impl& m = *impl_;
-  const int nh = static_cast<int>(m.handles.size());
+  const int nh = m.nh;
   for (int i = 0; i < m.n; ++i) {
     if (m.fixed[i]) continue;  // handle rows are δ, handle-free components already sum to 1
     const double s = W.row(i).sum();
@@ -629,7 +665,7 @@ Eigen::MatrixXd BbwSolver::normalize(Eigen::MatrixXd W) const {
     } else {
       Eigen::VectorXd r(nh);  // all weights vanished: Shepard fallback (over the moving handles)
       for (int j = 0; j < nh; ++j)
-        r[j] = 1.0 / std::max((m.V.row(i) - m.V.row(m.handles[j])).squaredNorm(), 1e-12);
+        r[j] = 1.0 / std::max((m.V.row(i) - m.anchors.row(j)).squaredNorm(), 1e-12);
       W.row(i).setZero();
       W.row(i).head(nh) = (r / r.sum()).transpose();
     }
@@ -647,6 +683,12 @@ Eigen::MatrixXd bbw_weights(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F
                             const std::vector<int>& handles, const BbwOptions& options,
                             const std::vector<int>& pinned) {
   return BbwSolver(V, F, handles, options, pinned).solve();
+}
+
+Eigen::MatrixXd bbw_weights(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F,
+                            const BbwConstraints& constraints, const BbwOptions& options,
+                            const std::vector<int>& pinned) {
+  return BbwSolver(V, F, constraints, options, pinned).solve();
 }
 
 }  // namespace anamorph

@@ -119,26 +119,74 @@ static Eigen::MatrixXd interpolate_on_mesh(const Eigen::MatrixX2d& C, const Eige
   return out;
 }
 
+namespace {
+
+constexpr double kOnSegment = 1e-6;  // px: a rig vertex this close to a bone or cage edge is on it
+
+double param_on_segment(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                        double& dist) {
+  const Eigen::Vector2d ab = b - a;
+  const double l2 = ab.squaredNorm();
+  double t = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
+  dist = (a + t * ab - p).norm();
+  if (p == a) t = 0.0, dist = 0.0;
+  if (p == b) t = 1.0, dist = 0.0;
+  return t;
+}
+
+// Re-triangulates the rig with all its handles' rest points and its shapes' constraints and re-assigns
+// the handles' vertices (a snapped point handle moves to the new nearest vertex). Bones' first points
+// and cage corners must have been inserted exactly.
+void remesh(Rig& rig) {
+  std::vector<Eigen::Vector2d> pts;
+  for (const RigHandle& h : rig.handles) pts.push_back(h.rest);
+  Triangulation tri = triangulate_silhouette(rig.silhouette, pts, rig.mesh_options, rig_mesh_constraints(rig));
+  rig.mesh = std::move(tri.mesh);
+  for (size_t k = 0; k < rig.handles.size(); ++k) {
+    rig.handles[k].vertex = tri.handle_vertices[k];
+    rig.handles[k].rest = rig.mesh.vertices.row(tri.handle_vertices[k]).transpose();
+  }
+  for (size_t b = 0; b < rig.bones.size(); ++b)
+    if ((rig.handles[static_cast<size_t>(rig.bones[b].handle)].rest - rig.bones[b].from).norm() > 1e-9)
+      throw InputError("bone " + std::to_string(b) + ": its first point " + fmt(rig.bones[b].from) +
+                       " does not lie inside the silhouette (more than 0.5 px from its outline)");
+  for (size_t c = 0; c < rig.cages.size(); ++c)
+    for (size_t k = 0; k < rig.cages[c].corners.size(); ++k)
+      if ((rig.handles[static_cast<size_t>(rig.cages[c].handles[k])].rest - rig.cages[c].corners[k]).norm() > 1e-9)
+        throw InputError("cage " + std::to_string(c) + ": corner " + std::to_string(k) + " " +
+                         fmt(rig.cages[c].corners[k]) +
+                         " does not lie inside the silhouette (more than 0.5 px from its outline)");
+}
+
 // Coarse-to-fine seed for the active sets: the (unnormalised) weights of a kCoarsen× coarser mesh of
-// the same silhouette and handles (itself seeded the same way while it is big), interpolated at the
-// vertices V (NaN → no information). Empty when the coarse mesh cannot be built (e.g. two handles snap
-// to one coarse vertex).
+// the same silhouette, handles and shapes (itself seeded the same way while it is big), interpolated
+// at the vertices V (NaN → no information). Empty when the coarse mesh cannot be built (e.g. two
+// handles snap to one coarse vertex).
 constexpr double kCoarsen = 4.0;
 constexpr Eigen::Index kMinSeeded = 800;
 constexpr double kSeedZero = 1e-4;
 
-static Eigen::MatrixXd coarse_guess(const Silhouette& sil, MeshOptions co,
-                                    const std::vector<Eigen::Vector2d>& pts, const Eigen::MatrixX2d& V,
-                                    const BbwOptions& bbw) {
-  co.max_area_px2 *= kCoarsen;
+Eigen::MatrixXd coarse_guess(const Rig& rig, const Eigen::MatrixX2d& V, const BbwOptions& bbw) {
   try {
-    const Triangulation coarse = triangulate_silhouette(sil, pts, co);
-    BbwSolver solver(coarse.mesh.vertices, coarse.mesh.triangles, coarse.handle_vertices, bbw,
-                     coarse.pinned_vertices);
+    Rig coarse;
+    coarse.silhouette = rig.silhouette;
+    coarse.mesh_options = rig.mesh_options;
+    coarse.mesh_options.max_area_px2 *= kCoarsen;
+    coarse.handles = rig.handles;
+    coarse.bones = rig.bones;
+    coarse.cages = rig.cages;
+    coarse.cuts = rig.cuts;
+    remesh(coarse);
+    BbwSolver solver(coarse.mesh.vertices, coarse.mesh.triangles, rig_bbw_constraints(coarse), bbw,
+                     region_border_vertices(coarse.mesh, coarse.silhouette.region));
     Eigen::MatrixXd seed;
-    if (coarse.mesh.vertices.rows() > kMinSeeded)
-      seed = coarse_guess(sil, co, pts, coarse.mesh.vertices, bbw);
-    const Eigen::MatrixXd Wc = seed.size() ? solver.solve_unnormalized(seed) : solver.solve_unnormalized();
+    if (coarse.mesh.vertices.rows() > kMinSeeded) seed = coarse_guess(coarse, coarse.mesh.vertices, bbw);
+    Eigen::MatrixXd Wc;
+    try {
+      Wc = seed.size() ? solver.solve_unnormalized(seed) : solver.solve_unnormalized();
+    } catch (const InputError&) {
+      Wc = solver.solve_unnormalized();
+    }
     Eigen::MatrixXd guess = interpolate_on_mesh(coarse.mesh.vertices, coarse.mesh.triangles, Wc, V);
     // Interpolation smears the coarse zero front into small positive values; reading those as zero
     // too gives smaller first systems, and the band sweeps release what should be free (measured:
@@ -151,13 +199,143 @@ static Eigen::MatrixXd coarse_guess(const Silhouette& sil, MeshOptions co,
   }
 }
 
+void check_shapes(const Rig& rig, const RigShapes& shapes, const char* fn) {
+  const int w = rig.silhouette.width, h = rig.silhouette.height;
+  auto in_image = [&](const Eigen::Vector2d& p, const std::string& what) {
+    if (!p.allFinite() || p.x() < 0 || p.y() < 0 || p.x() > w || p.y() > h)
+      throw InputError(std::string(fn) + ": " + what + " " + fmt(p) + " is not finite or lies outside the " +
+                       std::to_string(w) + "x" + std::to_string(h) + " image");
+  };
+  const size_t old_bones = rig.bones.size();
+  for (size_t b = 0; b < shapes.bones.size(); ++b) {
+    const RigBone& bone = shapes.bones[b];
+    const std::string name = "bone " + std::to_string(old_bones + b);
+    in_image(bone.from, name + " point");
+    in_image(bone.to, name + " point");
+    if ((bone.to - bone.from).norm() < 0.5) throw InputError(std::string(fn) + ": " + name + " is shorter than 0.5 px");
+    if (bone.parent >= static_cast<int>(old_bones + b) || bone.parent < -1)
+      throw InputError(std::string(fn) + ": " + name + ": parent " + std::to_string(bone.parent) +
+                       " is not an earlier bone");
+  }
+  for (size_t c = 0; c < shapes.cages.size(); ++c) {
+    const RigCage& cage = shapes.cages[c];
+    const std::string name = "cage " + std::to_string(rig.cages.size() + c);
+    if (cage.corners.size() < 3) throw InputError(std::string(fn) + ": " + name + " has fewer than 3 corners");
+    for (const Eigen::Vector2d& p : cage.corners) in_image(p, name + " corner");
+  }
+  for (size_t c = 0; c < shapes.cuts.size(); ++c) {
+    const std::string name = "cut " + std::to_string(rig.cuts.size() + c);
+    if (shapes.cuts[c].points.size() < 2) throw InputError(std::string(fn) + ": " + name + " has fewer than 2 points");
+    for (const Eigen::Vector2d& p : shapes.cuts[c].points) in_image(p, name + " point");
+  }
+}
+
+// Appends the shapes' handles (bones, then cage corners) and the shapes; returns the indices of the
+// new handles, bones and cages (the points' handles are appended by the caller first).
+void append_shapes(Rig& rig, const RigShapes& shapes, AddedShapes& added) {
+  for (const RigBone& b : shapes.bones) {
+    RigBone bone = b;
+    bone.handle = static_cast<int>(rig.handles.size());
+    RigHandle h;
+    h.rest = b.from;
+    rig.handles.push_back(h);
+    added.bones.push_back(static_cast<int>(rig.bones.size()));
+    rig.bones.push_back(bone);
+  }
+  for (const RigCage& c : shapes.cages) {
+    RigCage cage;
+    cage.corners = c.corners;
+    for (const Eigen::Vector2d& p : c.corners) {
+      cage.handles.push_back(static_cast<int>(rig.handles.size()));
+      RigHandle h;
+      h.rest = p;
+      rig.handles.push_back(h);
+    }
+    added.cages.push_back(static_cast<int>(rig.cages.size()));
+    rig.cages.push_back(cage);
+  }
+  rig.cuts.insert(rig.cuts.end(), shapes.cuts.begin(), shapes.cuts.end());
+}
+
+}  // namespace
+
+MeshConstraints rig_mesh_constraints(const Rig& rig) {
+  MeshConstraints c;
+  for (const RigBone& b : rig.bones) c.polylines.push_back({b.from, b.to});
+  for (const RigCage& cage : rig.cages) {
+    std::vector<Eigen::Vector2d> line = cage.corners;
+    line.push_back(cage.corners.front());
+    c.polylines.push_back(std::move(line));
+  }
+  for (const RigCut& cut : rig.cuts) c.cuts.push_back(cut.points);
+  return c;
+}
+
+BbwConstraints rig_bbw_constraints(const Rig& rig) {
+  const Eigen::Index nh = static_cast<Eigen::Index>(rig.handles.size());
+  const Eigen::MatrixX2d& V = rig.mesh.vertices;
+  std::vector<int> shaped(rig.handles.size(), 0);  // handles of bones and cage corners
+  for (const RigBone& b : rig.bones) shaped[static_cast<size_t>(b.handle)] = 1;
+  for (const RigCage& c : rig.cages)
+    for (int h : c.handles) shaped[static_cast<size_t>(h)] = 1;
+  std::vector<int> row_of(static_cast<size_t>(V.rows()), -1);
+  BbwConstraints out;
+  std::vector<Eigen::RowVectorXd> rows;
+  std::vector<std::string> owner;
+  auto set = [&](int v, const Eigen::RowVectorXd& row, const std::string& who) {
+    int& r = row_of[static_cast<size_t>(v)];
+    if (r >= 0) {
+      if ((rows[static_cast<size_t>(r)] - row).cwiseAbs().maxCoeff() > 1e-12)
+        throw InputError("rig vertex " + std::to_string(v) + " " + fmt(V.row(v).transpose()) + " is on " +
+                         owner[static_cast<size_t>(r)] + " and on " + who +
+                         " (handles may not cross or touch)");
+      return;
+    }
+    r = static_cast<int>(rows.size());
+    rows.push_back(row);
+    owner.push_back(who);
+    out.vertices.push_back(v);
+  };
+  for (Eigen::Index j = 0; j < nh; ++j)
+    if (!shaped[static_cast<size_t>(j)])
+      set(rig.handles[static_cast<size_t>(j)].vertex, Eigen::RowVectorXd::Unit(nh, j),
+          "handle " + std::to_string(j));
+  for (size_t b = 0; b < rig.bones.size(); ++b) {
+    const RigBone& bone = rig.bones[b];
+    for (Eigen::Index v = 0; v < V.rows(); ++v) {
+      double d = 0;
+      param_on_segment(V.row(v).transpose(), bone.from, bone.to, d);
+      if (d < kOnSegment) set(static_cast<int>(v), Eigen::RowVectorXd::Unit(nh, bone.handle), "bone " + std::to_string(b));
+    }
+  }
+  for (size_t c = 0; c < rig.cages.size(); ++c) {
+    const RigCage& cage = rig.cages[c];
+    const size_t m = cage.corners.size();
+    for (size_t k = 0; k < m; ++k) {
+      const Eigen::Vector2d a = cage.corners[k], b = cage.corners[(k + 1) % m];
+      const int ha = cage.handles[k], hb = cage.handles[(k + 1) % m];
+      for (Eigen::Index v = 0; v < V.rows(); ++v) {
+        double d = 0;
+        const double t = param_on_segment(V.row(v).transpose(), a, b, d);
+        if (d >= kOnSegment) continue;
+        Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(nh);
+        row[ha] += 1.0 - t;
+        row[hb] += t;
+        set(static_cast<int>(v), row, "cage " + std::to_string(c));
+      }
+    }
+  }
+  out.values.resize(static_cast<Eigen::Index>(rows.size()), nh);
+  for (size_t r = 0; r < rows.size(); ++r) out.values.row(static_cast<Eigen::Index>(r)) = rows[r];
+  return out;
+}
+
 void solve_weights(Rig& rig, const BbwOptions& bbw) {
   if (rig.handles.empty()) {
     rig.weights.resize(rig.mesh.vertices.rows(), 0);
     return;
   }
-  std::vector<int> hv;
-  for (const RigHandle& h : rig.handles) hv.push_back(h.vertex);
+  const BbwConstraints constraints = rig_bbw_constraints(rig);
   // Big meshes: seed the active sets from a coarse solve (the optimum is the same, reached in fewer
   // factorisations: the active-set front otherwise walks in about a ring per iteration). The fine
   // solver's assembly runs meanwhile.
@@ -165,12 +343,10 @@ void solve_weights(Rig& rig, const BbwOptions& bbw) {
   std::unique_ptr<BbwSolver> solver;
   Eigen::MatrixXd guess;
   auto assemble = [&] {
-    solver = std::make_unique<BbwSolver>(rig.mesh.vertices, rig.mesh.triangles, hv, bbw, pinned);
+    solver = std::make_unique<BbwSolver>(rig.mesh.vertices, rig.mesh.triangles, constraints, bbw, pinned);
   };
   if (rig.mesh.vertices.rows() > kMinSeeded && !rig.silhouette.outlines.empty()) {
-    std::vector<Eigen::Vector2d> pts;
-    for (const RigHandle& h : rig.handles) pts.push_back(h.rest);
-    auto seed = [&] { guess = coarse_guess(rig.silhouette, rig.mesh_options, pts, rig.mesh.vertices, bbw); };
+    auto seed = [&] { guess = coarse_guess(rig, rig.mesh.vertices, bbw); };
     if (bbw.parallel) {
       tbb::parallel_invoke(assemble, seed);
     } else {
@@ -181,13 +357,14 @@ void solve_weights(Rig& rig, const BbwOptions& bbw) {
     assemble();
   }
   // A coarse mesh may lack what the fine one has (e.g. no border vertex): then no seed.
-  const Eigen::Index cols = static_cast<Eigen::Index>(hv.size() + (pinned.empty() ? 0 : 1));
+  const Eigen::Index cols = static_cast<Eigen::Index>(rig.handles.size() + (pinned.empty() ? 0 : 1));
   if (guess.size() && guess.cols() != cols) guess.resize(0, 0);
   rig.weights = guess.size() ? solver->solve(guess) : solver->solve();
 }
 
 Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camera,
-              const std::vector<Eigen::Vector2d>& handle_points, const RigOptions& options) {
+              const std::vector<Eigen::Vector2d>& handle_points, const RigOptions& options,
+              const RigShapes& shapes) {
   if (mask.width != camera.width || mask.height != camera.height)
     throw InputError("build_rig: mask is " + std::to_string(mask.width) + "x" + std::to_string(mask.height) +
                      " but the camera image is " + std::to_string(camera.width) + "x" +
@@ -199,26 +376,30 @@ Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camer
   rig.mesh_options = options.mesh;
   rig.silhouette = extract_silhouette(mask, options.silhouette);
   rig.silhouette.region = resolve_region(options.region, mask, options.silhouette);
-  Triangulation tri;
+  check_shapes(rig, shapes, "build_rig");
+  for (const Eigen::Vector2d& p : handle_points) {
+    RigHandle h;
+    h.rest = p;
+    rig.handles.push_back(h);
+  }
+  AddedShapes added;
+  append_shapes(rig, shapes, added);
   try {
-    tri = triangulate_silhouette(rig.silhouette, handle_points, options.mesh);
+    remesh(rig);
   } catch (const InputError& e) {
     if (rig.silhouette.region.empty()) throw;
     throw InputError(options.region.source + ": " + e.what());
   }
+  std::vector<Eigen::Vector2d> shaped_points;
+  for (size_t j = handle_points.size(); j < rig.handles.size(); ++j) shaped_points.push_back(rig.handles[j].rest);
   check_points_in_region(handle_points, rig.silhouette.region, "build_rig", options.region.source);
-  rig.mesh = std::move(tri.mesh);
-  for (int v : tri.handle_vertices) {
-    RigHandle h;
-    h.vertex = v;
-    h.rest = rig.mesh.vertices.row(v).transpose();
-    rig.handles.push_back(h);
-  }
+  check_points_in_region(shaped_points, rig.silhouette.region, "build_rig", options.region.source);
   solve_weights(rig, options.bbw);
   return rig;
 }
 
-std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& points, const BbwOptions& bbw) {
+AddedShapes add_shapes(Rig& rig, const std::vector<Eigen::Vector2d>& points, const RigShapes& shapes,
+                       const BbwOptions& bbw) {
   check_points_in_image(points, rig.silhouette.width, rig.silhouette.height, "add_handles");
   check_points_in_region(points, rig.silhouette.region, "add_handles",
                          "the rig's " + rig.silhouette.region.kind);
@@ -227,41 +408,60 @@ std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& point
       if ((points[i] - rig.handles[j].rest).norm() < 0.5)
         throw InputError("add_handles: point " + fmt(points[i]) + " is within 0.5 px of handle " +
                          std::to_string(j) + " " + fmt(rig.handles[j].rest));
-  if (points.empty()) return {};
-  std::vector<Eigen::Vector2d> all;
-  for (const RigHandle& h : rig.handles) all.push_back(h.rest);
-  all.insert(all.end(), points.begin(), points.end());
-  Triangulation tri = triangulate_silhouette(rig.silhouette, all, rig.mesh_options);
-  rig.mesh = std::move(tri.mesh);
-  std::vector<int> added;
-  for (size_t k = 0; k < all.size(); ++k) {
-    const int v = tri.handle_vertices[k];
-    if (k < rig.handles.size()) {
-      rig.handles[k].vertex = v;
-      rig.handles[k].rest = rig.mesh.vertices.row(v).transpose();
-    } else {
-      RigHandle h;
-      h.vertex = v;
-      h.rest = rig.mesh.vertices.row(v).transpose();
-      added.push_back(static_cast<int>(rig.handles.size()));
-      rig.handles.push_back(h);
-    }
+  check_shapes(rig, shapes, "add_shapes");
+  AddedShapes added;
+  if (points.empty() && shapes.empty()) return added;
+  Rig next = rig;
+  for (const Eigen::Vector2d& p : points) {
+    RigHandle h;
+    h.rest = p;
+    added.handles.push_back(static_cast<int>(next.handles.size()));
+    next.handles.push_back(h);
   }
-  solve_weights(rig, bbw);
+  append_shapes(next, shapes, added);
+  remesh(next);
+  std::vector<Eigen::Vector2d> shaped_points;
+  for (const int b : added.bones) shaped_points.push_back(next.bones[static_cast<size_t>(b)].from);
+  for (const int c : added.cages)
+    for (const Eigen::Vector2d& p : next.cages[static_cast<size_t>(c)].corners) shaped_points.push_back(p);
+  check_points_in_region(shaped_points, next.silhouette.region, "add_shapes",
+                         "the rig's " + next.silhouette.region.kind);
+  solve_weights(next, bbw);
+  rig = std::move(next);
   return added;
+}
+
+std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& points, const BbwOptions& bbw) {
+  return add_shapes(rig, points, {}, bbw).handles;
+}
+
+std::vector<HandlePose> handle_poses(const Rig& rig) {
+  std::vector<HandlePose> out(rig.handles.size());
+  for (size_t j = 0; j < rig.handles.size(); ++j) {
+    const RigHandle& h = rig.handles[j];
+    const double c = std::cos(h.rotation), s = std::sin(h.rotation);
+    out[j].R << c, -s, s, c;
+    out[j].offset = h.rest + h.translation - out[j].R * h.rest;  // T_j(x) = R x + (c_j + t_j − R c_j)
+  }
+  // Bones in order (a parent comes before its children): world = parent's world ∘ own.
+  for (const RigBone& b : rig.bones) {
+    if (b.parent < 0) continue;
+    const HandlePose& p = out[static_cast<size_t>(rig.bones[static_cast<size_t>(b.parent)].handle)];
+    HandlePose& own = out[static_cast<size_t>(b.handle)];
+    own.offset = p.R * own.offset + p.offset;
+    own.R = p.R * own.R;
+  }
+  return out;
 }
 
 Eigen::MatrixX2d deformed_vertices(const Rig& rig) {
   const Eigen::MatrixX2d& V = rig.mesh.vertices;
   if (rig.handles.empty()) return V;
   Eigen::MatrixX2d out = Eigen::MatrixX2d::Zero(V.rows(), 2);
+  const std::vector<HandlePose> poses = handle_poses(rig);
   for (size_t j = 0; j < rig.handles.size(); ++j) {
-    const RigHandle& h = rig.handles[j];
-    const double c = std::cos(h.rotation), s = std::sin(h.rotation);
-    Eigen::Matrix2d R;
-    R << c, -s, s, c;
-    // T_j(x) = R x + (c_j + t_j − R c_j)
-    const Eigen::Vector2d off = h.rest + h.translation - R * h.rest;
+    const Eigen::Matrix2d& R = poses[j].R;
+    const Eigen::Vector2d& off = poses[j].offset;
     const auto wj = rig.weights.col(static_cast<Eigen::Index>(j));
     out += (wj.asDiagonal() * ((V * R.transpose()).rowwise() + off.transpose()));
   }
@@ -335,6 +535,29 @@ void validate_rig(const Rig& rig, const std::string& what) {
     if (h.vertex < 0 || h.vertex >= nv) bad("handle " + std::to_string(j) + " vertex index out of range");
     if (!h.rest.allFinite() || !h.translation.allFinite() || !std::isfinite(h.rotation))
       bad("handle " + std::to_string(j) + " has non-finite values");
+  }
+  const int nh = static_cast<int>(rig.handles.size());
+  for (size_t b = 0; b < rig.bones.size(); ++b) {
+    const RigBone& bone = rig.bones[b];
+    const std::string name = "bone " + std::to_string(b);
+    if (!bone.from.allFinite() || !bone.to.allFinite()) bad(name + " has non-finite points");
+    if (bone.handle < 0 || bone.handle >= nh) bad(name + " handle index out of range");
+    if (bone.parent < -1 || bone.parent >= static_cast<int>(b)) bad(name + " parent is not an earlier bone");
+  }
+  for (size_t c = 0; c < rig.cages.size(); ++c) {
+    const RigCage& cage = rig.cages[c];
+    const std::string name = "cage " + std::to_string(c);
+    if (cage.corners.size() < 3 || cage.handles.size() != cage.corners.size())
+      bad(name + " needs 3 or more corners, one handle each");
+    for (const Eigen::Vector2d& p : cage.corners)
+      if (!p.allFinite()) bad(name + " has non-finite corners");
+    for (int h : cage.handles)
+      if (h < 0 || h >= nh) bad(name + " handle index out of range");
+  }
+  for (size_t c = 0; c < rig.cuts.size(); ++c) {
+    if (rig.cuts[c].points.size() < 2) bad("cut " + std::to_string(c) + " has fewer than 2 points");
+    for (const Eigen::Vector2d& p : rig.cuts[c].points)
+      if (!p.allFinite()) bad("cut " + std::to_string(c) + " has non-finite points");
   }
   if (rig.weights.rows() != nv || rig.weights.cols() != static_cast<Eigen::Index>(rig.handles.size()))
     bad("weights are " + std::to_string(rig.weights.rows()) + "x" + std::to_string(rig.weights.cols()) +

@@ -130,6 +130,35 @@ std::string rig_to_json(const Rig& rig, const std::string& model_path) {
                        {"translation", {h.translation.x(), h.translation.y()}},
                        {"rotation", h.rotation}});
   j["handles"] = handles;
+  // Bones, cages and cuts: written only when present (files without them stay as they were).
+  auto points_json = [](const std::vector<Eigen::Vector2d>& pts) {
+    json a = json::array();
+    for (const Eigen::Vector2d& p : pts) {
+      a.push_back(p.x());
+      a.push_back(p.y());
+    }
+    return a;
+  };
+  if (!rig.bones.empty()) {
+    json bones = json::array();
+    for (const RigBone& b : rig.bones)
+      bones.push_back({{"from", {b.from.x(), b.from.y()}},
+                       {"to", {b.to.x(), b.to.y()}},
+                       {"handle", b.handle},
+                       {"parent", b.parent}});
+    j["bones"] = bones;
+  }
+  if (!rig.cages.empty()) {
+    json cages = json::array();
+    for (const RigCage& cage : rig.cages)
+      cages.push_back({{"corners", points_json(cage.corners)}, {"handles", cage.handles}});
+    j["cages"] = cages;
+  }
+  if (!rig.cuts.empty()) {
+    json cuts = json::array();
+    for (const RigCut& cut : rig.cuts) cuts.push_back({{"points", points_json(cut.points)}});
+    j["cuts"] = cuts;
+  }
   j["weights"] = flatd(rig.weights);
   return j.dump(1);
 }
@@ -224,6 +253,41 @@ Rig rig_from_json(const std::string& text, const std::string& what, std::string*
       h.translation = r.vec2(r.field(hj, "translation"), "handles[].translation");
       h.rotation = r.num(r.field(hj, "rotation"), "handles[].rotation");
       rig.handles.push_back(h);
+    }
+    auto points_of = [&](const json& pj, const char* name) {
+      const Eigen::MatrixXd m = r.matrix(pj, name, 2);
+      std::vector<Eigen::Vector2d> pts;
+      for (Eigen::Index k = 0; k < m.rows(); ++k) pts.emplace_back(m(k, 0), m(k, 1));
+      return pts;
+    };
+    if (j.contains("bones")) {
+      const json& bones = j["bones"];
+      if (!bones.is_array()) r.fail("\"bones\" must be an array");
+      for (const json& bj : bones) {
+        RigBone b;
+        b.from = r.vec2(r.field(bj, "from"), "bones[].from");
+        b.to = r.vec2(r.field(bj, "to"), "bones[].to");
+        b.handle = r.integer(r.field(bj, "handle"), "bones[].handle");
+        b.parent = r.integer(r.field(bj, "parent"), "bones[].parent");
+        rig.bones.push_back(b);
+      }
+    }
+    if (j.contains("cages")) {
+      const json& cages = j["cages"];
+      if (!cages.is_array()) r.fail("\"cages\" must be an array");
+      for (const json& cj : cages) {
+        RigCage c;
+        c.corners = points_of(r.field(cj, "corners"), "cages[].corners");
+        const json& hs = r.field(cj, "handles");
+        if (!hs.is_array()) r.fail("\"cages[].handles\" must be an array");
+        for (const json& h : hs) c.handles.push_back(r.integer(h, "cages[].handles[]"));
+        rig.cages.push_back(std::move(c));
+      }
+    }
+    if (j.contains("cuts")) {
+      const json& cuts = j["cuts"];
+      if (!cuts.is_array()) r.fail("\"cuts\" must be an array");
+      for (const json& cj : cuts) rig.cuts.push_back({points_of(r.field(cj, "points"), "cuts[].points")});
     }
     const auto nh = static_cast<Eigen::Index>(rig.handles.size());
     if (nh == 0) {

@@ -11,6 +11,8 @@
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
 #include <cmath>
+#include <functional>
+#include <numeric>
 #include <limits>
 #include <numbers>
 #include <string>
@@ -67,10 +69,108 @@ void mark_region_domain(CDT& cdt, const Silhouette& s) {
   }
 }
 
+// Splits the mesh along the cuts: every rig vertex on a cut edge (an edge whose ends and midpoint lie
+// on one cut segment) gets one copy per group of its incident triangles (rig and skirt) connected
+// across non-cut edges; groups without a rig triangle stay with the first copy. Copies are appended
+// to the rig vertices (the skirt indices shift); a handle vertex keeps the original.
+void split_along_cuts(RigMesh& mesh, const std::vector<std::vector<Eigen::Vector2d>>& cuts) {
+  const int nv = static_cast<int>(mesh.vertices.rows());
+  const int nf = static_cast<int>(mesh.triangles.rows()), nt = static_cast<int>(mesh.skirt_triangles.rows());
+  auto pos = [&](int i) -> Eigen::Vector2d {
+    return i < nv ? Eigen::Vector2d(mesh.vertices.row(i)) : Eigen::Vector2d(mesh.skirt_points.row(i - nv));
+  };
+  auto tri = [&](int t, int k) { return t < nf ? mesh.triangles(t, k) : mesh.skirt_triangles(t - nf, k); };
+  constexpr double kOnCut = 1e-6;  // px
+  auto on_cut = [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    const Eigen::Vector2d mid = 0.5 * (a + b);
+    for (const auto& line : cuts)
+      for (size_t i = 0; i + 1 < line.size(); ++i)
+        if (segment_distance(a, line[i], line[i + 1]) < kOnCut && segment_distance(b, line[i], line[i + 1]) < kOnCut &&
+            segment_distance(mid, line[i], line[i + 1]) < kOnCut)
+          return true;
+    return false;
+  };
+  // Vertices near a cut, their incident triangles, and the cut edges among their edges.
+  std::vector<uint8_t> near(static_cast<size_t>(nv), 0);
+  for (int v = 0; v < nv; ++v)
+    for (const auto& line : cuts)
+      for (size_t i = 0; i + 1 < line.size() && !near[v]; ++i)
+        near[v] = segment_distance(pos(v), line[i], line[i + 1]) < kOnCut;
+  std::vector<std::vector<int>> incident(static_cast<size_t>(nv));
+  for (int t = 0; t < nf + nt; ++t)
+    for (int k = 0; k < 3; ++k) {
+      const int v = tri(t, k);
+      if (v < nv && near[v]) incident[v].push_back(t);
+    }
+  std::vector<int> new_of;  // per copy: the original vertex
+  std::vector<std::pair<int, int>> reassign;  // (triangle, original vertex) -> the copy nv + new_of index
+  std::vector<int> copy_of_reassign;
+  for (int v = 0; v < nv; ++v) {
+    const std::vector<int>& inc = incident[v];
+    if (inc.size() < 2) continue;
+    std::vector<int> parent(inc.size());
+    std::iota(parent.begin(), parent.end(), 0);
+    std::function<int(int)> root = [&](int i) { return parent[i] == i ? i : parent[i] = root(parent[i]); };
+    bool any_cut = false;
+    for (size_t a = 0; a < inc.size(); ++a)
+      for (size_t b = a + 1; b < inc.size(); ++b)
+        for (int ka = 0; ka < 3; ++ka) {
+          const int w = tri(inc[a], ka);
+          if (w == v) continue;
+          bool shared = false;
+          for (int kb = 0; kb < 3; ++kb) shared |= tri(inc[b], kb) == w;
+          if (!shared) continue;
+          if (on_cut(pos(v), pos(w))) {
+            any_cut = true;
+            continue;
+          }
+          parent[root(static_cast<int>(a))] = root(static_cast<int>(b));
+        }
+    if (!any_cut) continue;
+    // Groups holding rig triangles, in order; the first keeps v.
+    std::vector<int> group_copy(inc.size(), -2);  // per root: -2 unseen, -1 keeps v, else copy index
+    int first_rig_root = -1;
+    for (size_t a = 0; a < inc.size(); ++a)
+      if (inc[a] < nf) {
+        const int r = root(static_cast<int>(a));
+        if (first_rig_root < 0) first_rig_root = r;
+        if (group_copy[r] != -2) continue;
+        if (r == first_rig_root) {
+          group_copy[r] = -1;
+        } else {
+          group_copy[r] = static_cast<int>(new_of.size());
+          new_of.push_back(v);
+        }
+      }
+    for (size_t a = 0; a < inc.size(); ++a) {
+      const int c = group_copy[root(static_cast<int>(a))];
+      if (c >= 0) {
+        reassign.emplace_back(inc[a], v);
+        copy_of_reassign.push_back(nv + c);
+      }
+    }
+  }
+  if (new_of.empty()) return;
+  const int added = static_cast<int>(new_of.size());
+  Eigen::MatrixX2d verts(nv + added, 2);
+  verts.topRows(nv) = mesh.vertices;
+  for (int c = 0; c < added; ++c) verts.row(nv + c) = mesh.vertices.row(new_of[c]);
+  for (Eigen::Index i = 0; i < mesh.skirt_triangles.size(); ++i)
+    if (mesh.skirt_triangles.data()[i] >= nv) mesh.skirt_triangles.data()[i] += added;
+  for (size_t r = 0; r < reassign.size(); ++r) {
+    const auto [t, v] = reassign[r];
+    for (int k = 0; k < 3; ++k) {
+      int& idx = t < nf ? mesh.triangles(t, k) : mesh.skirt_triangles(t - nf, k);
+      if (idx == v) idx = copy_of_reassign[r];
+    }
+  }
+  mesh.vertices = std::move(verts);
+}
+
 }  // namespace
 
 Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eigen::Vector2d>& handle_points,
-                                     const MeshOptions& o) {
+                                     const MeshOptions& o, const MeshConstraints& constraints) {
   if (!(o.min_angle_deg > 0.0 && o.min_angle_deg <= 34.0))
     throw InputError("triangulate_silhouette: min_angle_deg " + std::to_string(o.min_angle_deg) +
                      " outside (0, 34] (larger bounds may not terminate)");
@@ -93,6 +193,16 @@ Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eige
                          fmt(handle_points[j]) + " and " + std::to_string(i) + " " + fmt(handle_points[i]) +
                          " are closer than 0.5 px");
   }
+
+  for (const auto* lines : {&constraints.polylines, &constraints.cuts})
+    for (const auto& line : *lines) {
+      if (line.size() < 2)
+        throw InputError("triangulate_silhouette: a " +
+                         std::string(lines == &constraints.cuts ? "cut" : "constraint") +
+                         " polyline has fewer than 2 points");
+      for (const Eigen::Vector2d& p : line)
+        if (!p.allFinite()) throw InputError("triangulate_silhouette: a constraint point is not finite");
+    }
 
   const double margin = o.skirt_margin_px >= 0 ? o.skirt_margin_px : 0.25 * std::max(s.width, s.height);
   const double x0 = -margin, y0 = -margin, x1 = s.width + margin, y1 = s.height + margin;
@@ -120,7 +230,16 @@ Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eige
   }
   std::vector<Point> seeds;
   for (const Eigen::Vector2d& p : s.hole_seeds) seeds.emplace_back(p.x(), p.y());
-  const bool cut = !s.region.empty();
+  // Bones, cage edges and cuts: constrained edges (crossings get intersection vertices).
+  for (const auto* lines : {&constraints.polylines, &constraints.cuts})
+    for (const auto& line : *lines)
+      for (size_t i = 0; i + 1 < line.size(); ++i) {
+        const Point a(line[i].x(), line[i].y()), b(line[i + 1].x(), line[i + 1].y());
+        if (a != b) cdt.insert_constraint(a, b);
+      }
+  // With a region or extra constraints, the domain is marked face by face (constraints through the
+  // background would otherwise enclose background faces).
+  const bool cut = !s.region.empty() || !constraints.empty();
   if (cut) {
     // The region's border as constraints too (crossings with the outlines get intersection vertices),
     // so every face lies on one side of it: the domain is the faces inside the silhouette and inside
@@ -227,6 +346,7 @@ Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eige
         throw InputError("triangulate_silhouette: handle points " + std::to_string(j) + " " +
                          fmt(handle_points[j]) + " and " + std::to_string(i) + " " + fmt(handle_points[i]) +
                          " fall on the same mesh vertex");
+  if (!constraints.cuts.empty()) split_along_cuts(mesh, constraints.cuts);
   out.pinned_vertices = region_border_vertices(mesh, s.region);
   return out;
 }

@@ -412,7 +412,7 @@ TEST(Bbw, ComponentWithoutHandleFollowsAsABlend) {
 TEST(Bbw, BadInputThrows) {
   std::vector<int> hv;
   const RigMesh m = small_mesh({{20, 30}, {60, 30}}, &hv);
-  EXPECT_THROW(BbwSolver(m.vertices, m.triangles, {}), InputError);
+  EXPECT_THROW(BbwSolver(m.vertices, m.triangles, std::vector<int>{}), InputError);
   EXPECT_THROW(BbwSolver(m.vertices, m.triangles, {hv[0], hv[0]}), InputError);
   EXPECT_THROW(BbwSolver(m.vertices, m.triangles, {static_cast<int>(m.vertices.rows())}), InputError);
   Eigen::MatrixX2d V = m.vertices;

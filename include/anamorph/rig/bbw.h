@@ -1,4 +1,6 @@
-// Bounded biharmonic weights (Jacobson et al. 2011) on a 2D triangle mesh, for point handles.
+// Bounded biharmonic weights (Jacobson et al. 2011) on a 2D triangle mesh, for point handles and, with
+// BbwConstraints, for handles made of several vertices (a bone: w = 1 on all its vertices) and for
+// cage edges (each edge vertex's row is the linear interpolation of its corners' rows).
 //
 // Per handle j: min ½ wᵀ Q w subject to 0 ≤ w ≤ 1, w = 1 at handle j's vertex and 0 at the other
 // handles' vertices, with Q = L M⁻¹ L (L the cotangent Laplacian, M the lumped barycentric mass). Then
@@ -65,6 +67,14 @@ struct BiharmonicSystem {
 // vertex in no triangle.
 BiharmonicSystem assemble_biharmonic(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F);
 
+// General boundary conditions: the weights of vertices[i] are fixed to row i of values (#C × #H, each
+// row in [0, 1] and summing to 1). Handle j is the set of vertices whose row has a 1 in column j; every
+// column needs one. Point handles are the special case of one vertex per handle with row e_j.
+struct BbwConstraints {
+  std::vector<int> vertices;
+  Eigen::MatrixXd values;
+};
+
 class BbwSolver {
  public:
   // V: #V × 2 rest positions (px); F: #F × 3 triangles (indices into V, non-degenerate, every vertex
@@ -74,6 +84,11 @@ class BbwSolver {
   // (w = 1 on them, 0 at the handles) and then left out of the result, so that the returned rows sum
   // to 1 − w_identity ≤ 1 and every handle's weight is exactly 0 on a pinned vertex.
   BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const std::vector<int>& handles,
+            const BbwOptions& options = {}, const std::vector<int>& pinned = {});
+  // The same with general boundary conditions (bones, cage edges; see BbwConstraints). Throws
+  // InputError for a vertex listed twice or out of range, rows outside [0, 1] or not summing to 1, a
+  // column without a vertex at 1, or a pinned vertex that is constrained.
+  BbwSolver(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const BbwConstraints& constraints,
             const BbwOptions& options = {}, const std::vector<int>& pinned = {});
   ~BbwSolver();
   BbwSolver(const BbwSolver&) = delete;
@@ -100,6 +115,8 @@ class BbwSolver {
   const BbwStats& stats() const;
 
  private:
+  void init(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const BbwConstraints& constraints,
+            const BbwOptions& options, const std::vector<int>& pinned);
   Eigen::MatrixXd solve_impl(const Eigen::MatrixXd* guess);
   Eigen::MatrixXd normalize(Eigen::MatrixXd W) const;
   struct Impl;
@@ -109,6 +126,9 @@ class BbwSolver {
 // One-shot form: BbwSolver(V, F, handles, options).solve().
 Eigen::MatrixXd bbw_weights(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F,
                             const std::vector<int>& handles, const BbwOptions& options = {},
+                            const std::vector<int>& pinned = {});
+Eigen::MatrixXd bbw_weights(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F,
+                            const BbwConstraints& constraints, const BbwOptions& options = {},
                             const std::vector<int>& pinned = {});
 
 }  // namespace anamorph

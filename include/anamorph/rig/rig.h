@@ -28,6 +28,41 @@ struct RigHandle {
   double rotation = 0.0;                                  // θ_j, radians
 };
 
+// A bone (Jacobson et al. 2011's skeleton handles): the segment from → to is a constrained edge of the
+// mesh and every rig vertex on it is a vertex of one handle (weight exactly 1 on all of them). Its
+// handle's rest is `from`, so the bone rotates about its first point; with a parent, the bone's world
+// transform is the parent's world transform ∘ its own (2D forward kinematics: the child turns about
+// its own first point, carried by the parent).
+struct RigBone {
+  Eigen::Vector2d from = Eigen::Vector2d::Zero();  // px
+  Eigen::Vector2d to = Eigen::Vector2d::Zero();    // px
+  int handle = -1;                                 // index into Rig::handles
+  int parent = -1;                                 // index into Rig::bones (< this bone's), −1: none
+};
+
+// A cage: a closed polygon whose corners are point handles and whose edges are constrained edges of
+// the mesh; a rig vertex on edge (k, k+1) at parameter t has the fixed weights (1 − t) e_k + t e_k+1
+// (BBW's cage boundary conditions: the edge interpolates its corners' transforms linearly).
+struct RigCage {
+  std::vector<Eigen::Vector2d> corners;  // px, ≥ 3, distinct
+  std::vector<int> handles;              // per corner: index into Rig::handles
+};
+
+// A cut: a polyline along which the mesh is split (triangulate_silhouette's MeshConstraints::cuts), so
+// the weights see it as a boundary and its two sides move independently.
+struct RigCut {
+  std::vector<Eigen::Vector2d> points;  // px, ≥ 2
+};
+
+// What build_rig / add_shapes add beyond point handles (RigBone::handle and RigCage::handles are
+// assigned by them; RigBone::parent indexes the rig's bones after the addition).
+struct RigShapes {
+  std::vector<RigBone> bones;
+  std::vector<RigCage> cages;
+  std::vector<RigCut> cuts;
+  bool empty() const { return bones.empty() && cages.empty() && cuts.empty(); }
+};
+
 struct RigOptions {
   SilhouetteOptions silhouette;
   MeshOptions mesh;
@@ -41,7 +76,10 @@ struct Rig {
   Silhouette silhouette;     // simplified outlines (kept so handles can be added later)
   MeshOptions mesh_options;  // options the mesh was built with (reused when handles are added)
   RigMesh mesh;
-  std::vector<RigHandle> handles;
+  std::vector<RigHandle> handles;  // point handles, bones' handles and cage corners
+  std::vector<RigBone> bones;
+  std::vector<RigCage> cages;
+  std::vector<RigCut> cuts;
   // #V × #H, rows sum to 1 (0 columns when there are no handles). A rig cut to a region
   // (silhouette.region) has one more, implicit handle, the identity, fixed on the region's border:
   // its weight 1 − Σ_j w_vj is left out, so rows sum to ≤ 1 and are 0 on the border.
@@ -54,8 +92,26 @@ struct Rig {
 // is cut to it (triangulate_silhouette); handle points must then lie inside it, off its border.
 // Throws InputError (see extract_silhouette, resolve_region, triangulate_silhouette, BbwSolver) and
 // when the mask size differs from the camera's image size.
+// shapes: bones, cages and cuts; the rig's handles are the points' (in order), then one per bone, then
+// one per cage corner (cage by cage). A bone's first point and a cage's corners must lie inside the
+// silhouette (more than 0.5 px from its outline); InputError otherwise, or for a bone shorter than
+// 0.5 px, a parent that is not an earlier bone, a cage with fewer than 3 corners, a cut with fewer than
+// 2 points, or a rig vertex on two handles (a bone crossing a cage edge, a point on a bone).
 Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camera,
-              const std::vector<Eigen::Vector2d>& handle_points, const RigOptions& options = {});
+              const std::vector<Eigen::Vector2d>& handle_points, const RigOptions& options = {},
+              const RigShapes& shapes = {});
+
+// Indices of what add_shapes added: handles (of the points), bones and cages.
+struct AddedShapes {
+  std::vector<int> handles;  // into Rig::handles, one per point
+  std::vector<int> bones;    // into Rig::bones
+  std::vector<int> cages;    // into Rig::cages
+};
+
+// Adds point handles, bones, cages and cuts (the mesh is rebuilt with all of them, the weights
+// re-solved, old transforms kept, as add_handles). Throws InputError as add_handles and build_rig.
+AddedShapes add_shapes(Rig& rig, const std::vector<Eigen::Vector2d>& points, const RigShapes& shapes,
+                       const BbwOptions& bbw = {});
 
 // Adds handles at the given points: re-triangulates with every handle (old and new) inserted, re-solves
 // the weights (seeded coarse-to-fine, see solve_weights), keeps the old handles' transforms (a handle
@@ -71,10 +127,29 @@ std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& point
 // the same.
 void solve_weights(Rig& rig, const BbwOptions& bbw = {});
 
-// T_j(x) for handle h.
+// T_j(x) for handle h (its own transform; a bone's world transform also has its parents': handle_poses).
 Eigen::Vector2d handle_transform(const RigHandle& h, const Eigen::Vector2d& x);
 
-// Deformed vertex positions x'_v = Σ_j w_vj T_j(x_v) (+ (1 − Σ_j w_vj) x_v for a rig cut to a region),
+// x ↦ R x + offset.
+struct HandlePose {
+  Eigen::Matrix2d R = Eigen::Matrix2d::Identity();
+  Eigen::Vector2d offset = Eigen::Vector2d::Zero();
+  Eigen::Vector2d operator()(const Eigen::Vector2d& x) const { return R * x + offset; }
+};
+
+// Per handle, its world transform: T_j, composed with its parents' for a bone's handle
+// (T_world(child) = T_world(parent) ∘ T_child). What deformed_vertices skins with.
+std::vector<HandlePose> handle_poses(const Rig& rig);
+
+// The mesh constraints of the rig's bones, cage edges and cuts (for triangulate_silhouette).
+MeshConstraints rig_mesh_constraints(const Rig& rig);
+
+// The weights' boundary conditions (BbwSolver): e_j at point handle j's vertex, e_j at every rig vertex
+// on bone j's segment (within 1e-6 px), the linear interpolation of the corners' e at every rig
+// vertex on a cage edge. Throws InputError for a vertex with two different rows.
+BbwConstraints rig_bbw_constraints(const Rig& rig);
+
+// Deformed vertex positions x'_v = Σ_j w_vj T_j(x_v) (T_j the world transform, handle_poses) (+ (1 − Σ_j w_vj) x_v for a rig cut to a region),
 // #V × 2 px (the rest positions when there are no handles).
 Eigen::MatrixX2d deformed_vertices(const Rig& rig);
 

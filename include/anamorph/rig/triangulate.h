@@ -47,8 +47,22 @@ struct Triangulation {
 // With a region (silhouette.region), its border is a constraint too and only the silhouette inside the
 // region is meshed; everything else (outside the region, and between it and the silhouette) is skirt.
 // Throws InputError when the region contains no part of the silhouette.
+//
+// With constraints: each polyline's segments (bones, cage edges) become constrained edges (the mesher
+// puts vertices along them; where they leave the silhouette they are skirt), and each cut's segments
+// too, after which the mesh is split along them: a rig vertex on a cut gets one copy per side (the
+// triangles around it grouped across non-cut edges, the skirt's triangles included), so the two sides
+// share no vertex and move independently. A cut that crosses the outline at both ends separates the
+// part; one that ends inside the silhouette is a slit. The domain is then marked by the faces'
+// centroids (inside the silhouette and its region), as for a region.
+struct MeshConstraints {
+  std::vector<std::vector<Eigen::Vector2d>> polylines;  // open polylines, px (a closed one repeats its first point)
+  std::vector<std::vector<Eigen::Vector2d>> cuts;       // open polylines, px
+  bool empty() const { return polylines.empty() && cuts.empty(); }
+};
+
 Triangulation triangulate_silhouette(const Silhouette& silhouette,
                                      const std::vector<Eigen::Vector2d>& handle_points,
-                                     const MeshOptions& options = {});
+                                     const MeshOptions& options = {}, const MeshConstraints& constraints = {});
 
 }  // namespace anamorph
