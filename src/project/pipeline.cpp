@@ -93,13 +93,13 @@ Image render_layer_mask(const DeformationField& field, const Model& original, co
 }
 
 ProjectLayer layer_from_mask(const LayerRequest& req, const Image& mask,
-                             const std::vector<Eigen::Vector2d>& handle_points) {
+                             const std::vector<Eigen::Vector2d>& handle_points, const RigShapes& shapes) {
   ProjectLayer layer;
   layer.name = req.name;
   layer.basis = req.basis;
   validate_basis(layer.basis);
   layer.depth = layer_depth(req);
-  layer.rig = build_rig(mask, req.view, req.camera, handle_points, req.rig);
+  layer.rig = build_rig(mask, req.view, req.camera, handle_points, req.rig, shapes);
   if (layer.rig.mesh.vertices.rows() == 0)
     throw InputError("the model covers nothing from this view: no silhouette to rig");
   return layer;
@@ -107,20 +107,14 @@ ProjectLayer layer_from_mask(const LayerRequest& req, const Image& mask,
 
 ProjectLayer author_layer(const Project& project, const Model& original, const LayerRequest& req,
                           const HandleScript& script, const MaskRenderer& render_mask) {
-  if (script.handles.empty()) throw InputError("the handle script places no handles");
+  if (script.handle_count() == 0) throw InputError("the handle script places no handles");
   LayerRequest named = req;
   named.name = layer_name(req, project.layers.size());
   const Image mask = render_layer_mask(build_field(project), original, named, render_mask);
   std::vector<Eigen::Vector2d> points;
   for (const auto& h : script.handles) points.push_back(h.at);
-  ProjectLayer layer = layer_from_mask(named, mask, points);
-  if (layer.rig.handles.size() != script.handles.size())
-    throw InputError("the rig has " + std::to_string(layer.rig.handles.size()) + " handles for " +
-                     std::to_string(script.handles.size()) + " script entries");
-  for (size_t i = 0; i < script.handles.size(); ++i) {
-    layer.rig.handles[i].translation = script.handles[i].translate;
-    layer.rig.handles[i].rotation = deg_to_rad(script.handles[i].rotate_deg);
-  }
+  ProjectLayer layer = layer_from_mask(named, mask, points, script_shapes(script));
+  set_script_transforms(layer.rig, script);
   return layer;
 }
 

@@ -75,10 +75,34 @@ Image draw_rig_overlay(const Image& base, const Rig& rig, bool deformed, const s
                    cv::Point(static_cast<int>(std::lround(rig.silhouette.region.pick.x() - 0.5)),
                              static_cast<int>(std::lround(rig.silhouette.region.pick.y() - 0.5))),
                    region, cv::MARKER_CROSS, 12, 2, cv::LINE_AA);
-  for (const RigHandle& hd : rig.handles) {
+  // Bones (a thick violet segment with a dot at its first point), cages (teal polygons) and cuts
+  // (a dashed-looking black-on-white polyline, at rest), each where the handles put them.
+  const std::vector<HandlePose> poses = handle_poses(rig);
+  auto posed = [&](int j, const Eigen::Vector2d& x) {
+    return deformed ? poses[static_cast<size_t>(j)](x) : x;
+  };
+  const cv::Scalar bone_color(150, 40, 200, 255), cage_color(0, 150, 150, 255);
+  for (const RigCut& cut : rig.cuts) {
+    std::vector<cv::Point> pts;
+    for (const Eigen::Vector2d& p : cut.points) pts.push_back(to_cv(p));
+    cv::polylines(m, pts, false, cv::Scalar(255, 255, 255, 255), 4, cv::LINE_AA, kShift);
+    cv::polylines(m, pts, false, cv::Scalar(0, 0, 0, 255), 2, cv::LINE_AA, kShift);
+  }
+  for (const RigCage& cage : rig.cages) {
+    std::vector<cv::Point> pts;
+    for (size_t k = 0; k < cage.corners.size(); ++k) pts.push_back(to_cv(posed(cage.handles[k], cage.corners[k])));
+    cv::polylines(m, pts, true, cage_color, 2, cv::LINE_AA, kShift);
+  }
+  for (const RigBone& bone : rig.bones) {
+    const Eigen::Vector2d a = posed(bone.handle, bone.from), b = posed(bone.handle, bone.to);
+    cv::line(m, to_cv(a), to_cv(b), bone_color, 3, cv::LINE_AA, kShift);
+    cv::circle(m, to_cv(b), 4 << kShift, bone_color, 1, cv::LINE_AA, kShift);
+  }
+  for (size_t j = 0; j < rig.handles.size(); ++j) {
+    const RigHandle& hd = rig.handles[j];
     cv::circle(m, to_cv(hd.rest), 3 << kShift, handle, cv::FILLED, cv::LINE_AA, kShift);
     if (deformed) {
-      const Eigen::Vector2d to = hd.rest + hd.translation;
+      const Eigen::Vector2d to = poses[j](hd.rest);
       cv::arrowedLine(m, to_cv(hd.rest), to_cv(to), moved, 1, cv::LINE_AA, kShift, 0.2);
       cv::circle(m, to_cv(to), 3 << kShift, moved, cv::FILLED, cv::LINE_AA, kShift);
     }

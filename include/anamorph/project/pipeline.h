@@ -66,14 +66,16 @@ Image render_layer_mask(const DeformationField& field, const Model& original, co
                         const MaskRenderer& render_mask);
 
 // A layer from its mask: the basis and depth validated, the silhouette meshed with `handle_points`
-// inserted as vertices (px), the weights solved, every handle at rest; named request.name as it is.
-// Throws InputError for bad options and for a mask that covers nothing.
+// inserted as vertices (px) and the shapes' bones, cages and cuts (build_rig), the weights solved,
+// every handle at rest; named request.name as it is. Throws InputError for bad options and for a mask
+// that covers nothing.
 ProjectLayer layer_from_mask(const LayerRequest& request, const Image& mask,
-                             const std::vector<Eigen::Vector2d>& handle_points = {});
+                             const std::vector<Eigen::Vector2d>& handle_points = {},
+                             const RigShapes& shapes = {});
 
 // Builds a layer: renders the model deformed by the project's current layers at request.view,
-// extracts the silhouette, meshes it with the script's handles inserted, solves the weights and sets
-// the handles' transforms from the script (render_layer_mask + layer_from_mask). The project is not
+// extracts the silhouette, meshes it with the script's handles, bones, cages and cuts, solves the
+// weights and sets the handles' transforms from the script (render_layer_mask + layer_from_mask). The project is not
 // modified.
 ProjectLayer author_layer(const Project& project, const Model& original, const LayerRequest& request,
                           const HandleScript& script, const MaskRenderer& render_mask);

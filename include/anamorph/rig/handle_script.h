@@ -1,10 +1,17 @@
 // Handle scripts: a JSON file that places handles on a rig and sets their transforms (what the CLI's
 // `anamorph warp RIG.json --handles SCRIPT.json` applies).
 //
-// Schema: {"handles": [{"at": [x, y], "translate": [dx, dy], "rotate_deg": a}, ...]}
-//   at          required, the handle's rest position, px in the rig's image (0 ≤ x ≤ W, 0 ≤ y ≤ H)
-//   translate   optional, default [0, 0], px
-//   rotate_deg  optional, default 0, DEGREES (positive turns +x towards +y: clockwise on screen)
+// Schema: {"handles": [ENTRY, ...]}, each entry one of (docs/handles.md):
+//   point  {"at": [x, y], "translate": [dx, dy], "rotate_deg": a}
+//          at: the handle's rest position, px in the rig's image (0 ≤ x ≤ W, 0 ≤ y ≤ H); translate
+//          optional, default [0, 0], px; rotate_deg optional, default 0, DEGREES (positive turns +x
+//          towards +y: clockwise on screen)
+//   bone   {"bone": [[x0, y0], [x1, y1]], "parent": i, "rotate_deg": a, "translate": [dx, dy]}
+//          a segment handle rotating about its first point; parent optional: the index in "handles"
+//          of an earlier bone entry (its transform then carries this one)
+//   cage   {"cage": [[x, y], ...], "moves": [[dx, dy], ...]}: ≥ 3 corners; moves optional (one per
+//          corner, default none)
+//   cut    {"cut": [[x, y], ...]}: ≥ 2 points, the polyline the rig's mesh is split along
 // Transforms are absolute (they replace a handle's transform, they do not add to it). Unknown keys
 // are errors (they are usually typos).
 #pragma once
@@ -24,8 +31,30 @@ struct HandleMove {
   double rotate_deg = 0.0;                              // degrees
 };
 
+struct BoneMove {
+  Eigen::Vector2d from = Eigen::Vector2d::Zero();       // px
+  Eigen::Vector2d to = Eigen::Vector2d::Zero();         // px
+  int parent = -1;                                      // index into HandleScript::bones, −1: none
+  Eigen::Vector2d translate = Eigen::Vector2d::Zero();  // px
+  double rotate_deg = 0.0;                              // degrees, about `from`
+};
+
+struct CageMove {
+  std::vector<Eigen::Vector2d> corners;  // px
+  std::vector<Eigen::Vector2d> moves;    // px, one per corner
+};
+
+struct CutLine {
+  std::vector<Eigen::Vector2d> points;  // px
+};
+
 struct HandleScript {
-  std::vector<HandleMove> handles;
+  std::vector<HandleMove> handles;  // the point entries, in order
+  std::vector<BoneMove> bones;      // the bone entries, in order
+  std::vector<CageMove> cages;
+  std::vector<CutLine> cuts;
+  // Handles the script makes (points, bones, cage corners); a cut makes none.
+  size_t handle_count() const;
 };
 
 // Parses and validates against a width × height image. Throws FormatError (naming `what` and the
@@ -41,9 +70,17 @@ struct ScriptResult {
   std::vector<int> added;    // indices of the handles it created
 };
 
-// Applies a script: an entry within 0.5 px of an existing handle's rest position updates that handle;
-// the others become new handles (the mesh is rebuilt with them inserted as vertices and the weights
-// re-solved, see add_handles). Throws InputError as add_handles does.
+// Applies a script: an entry within 0.5 px of an existing handle's rest position updates that handle
+// (a bone with both ends, a cage with every corner within 0.5 px of an existing one's; a cut equal to
+// an existing one is left as it is); the others become new handles, bones, cages and cuts (the mesh
+// is rebuilt with them and the weights re-solved, see add_shapes). Throws InputError as add_shapes
+// does, and for an existing bone given a new parent.
 ScriptResult apply_handle_script(Rig& rig, const HandleScript& script, const BbwOptions& bbw = {});
+
+// The shapes of a script (for build_rig; parents are script bone indices, which are the new rig's)
+// and its transforms set on a rig built from them: handles in build_rig's order (points, bones, cage
+// corners).
+RigShapes script_shapes(const HandleScript& script);
+void set_script_transforms(Rig& rig, const HandleScript& script);
 
 }  // namespace anamorph

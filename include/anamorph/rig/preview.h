@@ -15,7 +15,9 @@ namespace anamorph {
 // Returns an RGBA copy of `base` (1, 3 or 4 channels, the rig's image size; an empty base gives a
 // white canvas) with the rig triangles' edges, the handles at rest (red dots) and, when `deformed`,
 // the deformed mesh instead and an arrow from each handle's rest position to its moved position
-// c_j + t_j; a rig cut to a region also gets the region's border (orange, and a cross at a picked
+// T_j(c_j) (its world transform, handle_poses); bones (violet segments, a ring at the tip), cages
+// (teal polygons through their corners, deformed when `deformed`) and cuts (black on white, at rest)
+// are drawn too; a rig cut to a region also gets the region's border (orange, and a cross at a picked
 // point). Throws InputError when base has another size than the rig's image.
 // `caption`, when given, is written at the bottom left (what the silhouette left out, for example).
 Image draw_rig_overlay(const Image& base, const Rig& rig, bool deformed, const std::string& caption = "");
