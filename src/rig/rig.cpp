@@ -177,6 +177,9 @@ Eigen::MatrixXd coarse_guess(const Rig& rig, const Eigen::MatrixX2d& V, const Bb
     coarse.cages = rig.cages;
     coarse.cuts = rig.cuts;
     remesh(coarse);
+    // A mesh that refinement keeps fine (small input angles, e.g. where a cut meets a cusp of the
+    // outline) would make the recursion go on and on: no seed then.
+    if (coarse.mesh.vertices.rows() * 2 > V.rows()) return {};
     BbwSolver solver(coarse.mesh.vertices, coarse.mesh.triangles, rig_bbw_constraints(coarse), bbw,
                      region_border_vertices(coarse.mesh, coarse.silhouette.region));
     Eigen::MatrixXd seed;
