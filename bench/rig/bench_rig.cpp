@@ -1,6 +1,6 @@
 // Rig speed on 400×400 silhouettes: the bear of the tests, and the demo bunny seen from the front
 // (its mesh projected and filled without GL, framed as the demo frames it): triangulation, weights for
-// 10 handles, evaluating φ. Mesh sizes are reported as counters (vertices, triangles).
+// 10 handles (and bones and a cage beside point handles), evaluating φ. Mesh sizes are reported as counters (vertices, triangles).
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
@@ -112,6 +112,55 @@ void BM_Bbw10CoarseToFine(benchmark::State& state) {
   state.counters["vertices"] = static_cast<double>(rig.mesh.vertices.rows());
 }
 BENCHMARK(BM_Bbw10CoarseToFine)->Unit(benchmark::kMillisecond);
+
+// Bones and a cage beside point handles on the bear: 6 points (ears, arms, feet), 2 bones (down the
+// upper body, up the head) and a 4-corner cage on the belly, 12 weight columns; the same solve as
+// BM_Bbw10 (its boundary conditions from rig_bbw_constraints), then what build_rig does (seeded).
+Rig mixed_bear_rig() {
+  RigShapes shapes;
+  RigBone body, head;
+  body.from = {200, 150};
+  body.to = {200, 225};
+  head.from = {200, 85};
+  head.to = {200, 130};
+  shapes.bones = {body, head};
+  RigCage cage;
+  cage.corners = {{150, 250}, {250, 250}, {250, 300}, {150, 300}};
+  shapes.cages.push_back(cage);
+  return build_rig(bear(), {}, OrbitParams{},
+                   {{150, 62}, {250, 62}, {80, 240}, {320, 240}, {160, 360}, {240, 360}}, {}, shapes);
+}
+
+void BM_BbwBonesCage(benchmark::State& state) {
+  const Rig rig = mixed_bear_rig();
+  const BbwConstraints c = rig_bbw_constraints(rig);
+  BbwOptions o;
+  o.parallel = state.range(0) != 0;
+  double solve = 0, iters = 0;
+  for (auto _ : state) {
+    BbwSolver solver(rig.mesh.vertices, rig.mesh.triangles, c, o);
+    benchmark::DoNotOptimize(solver.solve());
+    solve += solver.stats().solve_ms;
+    for (int i : solver.stats().iterations) iters += i;
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["solve_ms"] = solve / n;
+  state.counters["factorizations"] = 1 + iters / n;
+  state.counters["vertices"] = static_cast<double>(rig.mesh.vertices.rows());
+  state.counters["fixed_vertices"] = static_cast<double>(c.vertices.size());
+  state.counters["handles"] = static_cast<double>(rig.handles.size());
+}
+BENCHMARK(BM_BbwBonesCage)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_BbwBonesCageCoarseToFine(benchmark::State& state) {
+  Rig rig = mixed_bear_rig();
+  for (auto _ : state) {
+    solve_weights(rig);
+    benchmark::DoNotOptimize(rig.weights.data());
+  }
+  state.counters["vertices"] = static_cast<double>(rig.mesh.vertices.rows());
+}
+BENCHMARK(BM_BbwBonesCageCoarseToFine)->Unit(benchmark::kMillisecond);
 
 void BM_BunnyTriangulate(benchmark::State& state) {
   const Silhouette s = extract_silhouette(bunny().mask);
