@@ -1,6 +1,7 @@
 // Rig speed on 400×400 silhouettes: the bear of the tests, and the demo bunny seen from the front
 // (its mesh projected and filled without GL, framed as the demo frames it): triangulation, weights for
-// 10 handles (and bones and a cage beside point handles), evaluating φ. Mesh sizes are reported as counters (vertices, triangles).
+// 10 handles (and bones and a cage beside point handles), evaluating φ. Mesh sizes are reported as counters
+// (vertices, triangles).
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 

@@ -68,8 +68,8 @@ struct Workers {
 struct BbwSolver::Impl {
   int n = 0;
   Eigen::MatrixX2d V;
-  int nh = 0;                 // handles (columns of the result)
-  Eigen::MatrixX2d anchors;   // per handle: a vertex position where its weight is 1
+  int nh = 0;                // handles (columns of the result)
+  Eigen::MatrixX2d anchors;  // per handle: a vertex position where its weight is 1
   int cols = 0;  // QP columns: the handles, then the identity handle of the pinned vertices (if any)
   BbwOptions opt;
   Sparse L, Q;
@@ -578,9 +578,7 @@ BbwSolver::~BbwSolver() = default;
 
 Eigen::MatrixXd BbwSolver::solve_unnormalized() { return solve_impl(nullptr); }
 Eigen::MatrixXd BbwSolver::solve_unnormalized(const Eigen::MatrixXd& guess) { return solve_impl(&guess); }
-Eigen::MatrixXd BbwSolver::solve() {
-  return normalize(solve_impl(nullptr)).leftCols(impl_->nh);
-}
+Eigen::MatrixXd BbwSolver::solve() { return normalize(solve_impl(nullptr)).leftCols(impl_->nh); }
 Eigen::MatrixXd BbwSolver::solve(const Eigen::MatrixXd& guess) {
   return normalize(solve_impl(&guess)).leftCols(impl_->nh);
 }

@@ -45,11 +45,13 @@ HandleScript parse_handle_script(const std::string& text, int width, int height,
   auto check_in_image = [&](const Eigen::Vector2d& p, const std::string& where) {
     if (p.x() < 0 || p.y() < 0 || p.x() > width || p.y() > height)
       throw FormatError(where + " (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) +
-                        ") lies outside the " + std::to_string(width) + "x" + std::to_string(height) + " image");
+                        ") lies outside the " + std::to_string(width) + "x" + std::to_string(height) +
+                        " image");
   };
   auto read_points = [&](const json& pj, const std::string& where, size_t min_count, bool in_image) {
     if (!pj.is_array() || pj.size() < min_count)
-      throw FormatError(where + " must be an array of " + std::to_string(min_count) + " or more [x, y] points");
+      throw FormatError(where + " must be an array of " + std::to_string(min_count) +
+                        " or more [x, y] points");
     std::vector<Eigen::Vector2d> pts;
     for (size_t k = 0; k < pj.size(); ++k) {
       const std::string w = where + "[" + std::to_string(k) + "]";
@@ -95,7 +97,8 @@ HandleScript parse_handle_script(const std::string& text, int width, int height,
         if (!e["parent"].is_number_integer()) throw FormatError(where + ".parent must be an integer");
         const long long p = e["parent"].get<long long>();
         if (p < 0 || p >= static_cast<long long>(i) || bone_of_entry[static_cast<size_t>(p)] < 0)
-          throw FormatError(where + ".parent " + std::to_string(p) + " is not the index of an earlier bone entry");
+          throw FormatError(where + ".parent " + std::to_string(p) +
+                            " is not the index of an earlier bone entry");
         b.parent = bone_of_entry[static_cast<size_t>(p)];
       }
       if (e.contains("translate")) b.translate = read_pair(e["translate"], where + ".translate");
@@ -259,7 +262,8 @@ ScriptResult apply_handle_script(Rig& rig, const HandleScript& script, const Bbw
     for (size_t e = 0; e < rig.cages.size() && cage_index[k] < 0; ++e) {
       const RigCage& rc = rig.cages[e];
       bool same = rc.corners.size() == c.corners.size();
-      for (size_t i = 0; same && i < c.corners.size(); ++i) same = (rc.corners[i] - c.corners[i]).norm() <= 0.5;
+      for (size_t i = 0; same && i < c.corners.size(); ++i)
+        same = (rc.corners[i] - c.corners[i]).norm() <= 0.5;
       if (same) cage_index[k] = static_cast<int>(e);
     }
     if (cage_index[k] < 0) {
@@ -290,7 +294,8 @@ ScriptResult apply_handle_script(Rig& rig, const HandleScript& script, const Bbw
     for (int b : added.bones) r.added.push_back(rig.bones[static_cast<size_t>(b)].handle);
     for (int c : added.cages)
       for (int h : rig.cages[static_cast<size_t>(c)].handles) r.added.push_back(h);
-    for (size_t i = 0; i < fresh_cages.size(); ++i) cage_index[fresh_cages[i]] = static_cast<int>(old_cages + i);
+    for (size_t i = 0; i < fresh_cages.size(); ++i)
+      cage_index[fresh_cages[i]] = static_cast<int>(old_cages + i);
   }
   for (size_t k = 0; k < script.bones.size(); ++k) {
     const int hj = rig.bones[static_cast<size_t>(bone_index[k])].handle;

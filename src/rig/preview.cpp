@@ -90,7 +90,8 @@ Image draw_rig_overlay(const Image& base, const Rig& rig, bool deformed, const s
   }
   for (const RigCage& cage : rig.cages) {
     std::vector<cv::Point> pts;
-    for (size_t k = 0; k < cage.corners.size(); ++k) pts.push_back(to_cv(posed(cage.handles[k], cage.corners[k])));
+    for (size_t k = 0; k < cage.corners.size(); ++k)
+      pts.push_back(to_cv(posed(cage.handles[k], cage.corners[k])));
     cv::polylines(m, pts, true, cage_color, 2, cv::LINE_AA, kShift);
   }
   for (const RigBone& bone : rig.bones) {

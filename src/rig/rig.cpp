@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <numbers>
 #include <string>
 
 #include "anamorph/core/error.h"
@@ -140,7 +141,8 @@ double param_on_segment(const Eigen::Vector2d& p, const Eigen::Vector2d& a, cons
 void remesh(Rig& rig) {
   std::vector<Eigen::Vector2d> pts;
   for (const RigHandle& h : rig.handles) pts.push_back(h.rest);
-  Triangulation tri = triangulate_silhouette(rig.silhouette, pts, rig.mesh_options, rig_mesh_constraints(rig));
+  Triangulation tri =
+      triangulate_silhouette(rig.silhouette, pts, rig.mesh_options, rig_mesh_constraints(rig));
   rig.mesh = std::move(tri.mesh);
   for (size_t k = 0; k < rig.handles.size(); ++k) {
     rig.handles[k].vertex = tri.handle_vertices[k];
@@ -152,7 +154,8 @@ void remesh(Rig& rig) {
                        " does not lie inside the silhouette (more than 0.5 px from its outline)");
   for (size_t c = 0; c < rig.cages.size(); ++c)
     for (size_t k = 0; k < rig.cages[c].corners.size(); ++k)
-      if ((rig.handles[static_cast<size_t>(rig.cages[c].handles[k])].rest - rig.cages[c].corners[k]).norm() > 1e-9)
+      if ((rig.handles[static_cast<size_t>(rig.cages[c].handles[k])].rest - rig.cages[c].corners[k]).norm() >
+          1e-9)
         throw InputError("cage " + std::to_string(c) + ": corner " + std::to_string(k) + " " +
                          fmt(rig.cages[c].corners[k]) +
                          " does not lie inside the silhouette (more than 0.5 px from its outline)");
@@ -215,7 +218,8 @@ void check_shapes(const Rig& rig, const RigShapes& shapes, const char* fn) {
     const std::string name = "bone " + std::to_string(old_bones + b);
     in_image(bone.from, name + " point");
     in_image(bone.to, name + " point");
-    if ((bone.to - bone.from).norm() < 0.5) throw InputError(std::string(fn) + ": " + name + " is shorter than 0.5 px");
+    if ((bone.to - bone.from).norm() < 0.5)
+      throw InputError(std::string(fn) + ": " + name + " is shorter than 0.5 px");
     if (bone.parent >= static_cast<int>(old_bones + b) || bone.parent < -1)
       throw InputError(std::string(fn) + ": " + name + ": parent " + std::to_string(bone.parent) +
                        " is not an earlier bone");
@@ -223,12 +227,14 @@ void check_shapes(const Rig& rig, const RigShapes& shapes, const char* fn) {
   for (size_t c = 0; c < shapes.cages.size(); ++c) {
     const RigCage& cage = shapes.cages[c];
     const std::string name = "cage " + std::to_string(rig.cages.size() + c);
-    if (cage.corners.size() < 3) throw InputError(std::string(fn) + ": " + name + " has fewer than 3 corners");
+    if (cage.corners.size() < 3)
+      throw InputError(std::string(fn) + ": " + name + " has fewer than 3 corners");
     for (const Eigen::Vector2d& p : cage.corners) in_image(p, name + " corner");
   }
   for (size_t c = 0; c < shapes.cuts.size(); ++c) {
     const std::string name = "cut " + std::to_string(rig.cuts.size() + c);
-    if (shapes.cuts[c].points.size() < 2) throw InputError(std::string(fn) + ": " + name + " has fewer than 2 points");
+    if (shapes.cuts[c].points.size() < 2)
+      throw InputError(std::string(fn) + ": " + name + " has fewer than 2 points");
     for (const Eigen::Vector2d& p : shapes.cuts[c].points) in_image(p, name + " point");
   }
 }
@@ -308,7 +314,8 @@ BbwConstraints rig_bbw_constraints(const Rig& rig) {
     for (Eigen::Index v = 0; v < V.rows(); ++v) {
       double d = 0;
       param_on_segment(V.row(v).transpose(), bone.from, bone.to, d);
-      if (d < kOnSegment) set(static_cast<int>(v), Eigen::RowVectorXd::Unit(nh, bone.handle), "bone " + std::to_string(b));
+      if (d < kOnSegment)
+        set(static_cast<int>(v), Eigen::RowVectorXd::Unit(nh, bone.handle), "bone " + std::to_string(b));
     }
   }
   for (size_t c = 0; c < rig.cages.size(); ++c) {
@@ -394,7 +401,8 @@ Rig build_rig(const Image& mask, const OrbitView& view, const OrbitParams& camer
     throw InputError(options.region.source + ": " + e.what());
   }
   std::vector<Eigen::Vector2d> shaped_points;
-  for (size_t j = handle_points.size(); j < rig.handles.size(); ++j) shaped_points.push_back(rig.handles[j].rest);
+  for (size_t j = handle_points.size(); j < rig.handles.size(); ++j)
+    shaped_points.push_back(rig.handles[j].rest);
   check_points_in_region(handle_points, rig.silhouette.region, "build_rig", options.region.source);
   check_points_in_region(shaped_points, rig.silhouette.region, "build_rig", options.region.source);
   solve_weights(rig, options.bbw);
@@ -455,6 +463,24 @@ std::vector<HandlePose> handle_poses(const Rig& rig) {
     own.R = p.R * own.R;
   }
   return out;
+}
+
+double bone_rotation_towards(const Rig& rig, size_t bone, const Eigen::Vector2d& target) {
+  if (bone >= rig.bones.size()) throw InputError("no bone " + std::to_string(bone));
+  const RigBone& b = rig.bones[bone];
+  const std::vector<HandlePose> poses = handle_poses(rig);
+  const HandlePose& world = poses[static_cast<size_t>(b.handle)];
+  const Eigen::Vector2d d = target - world(b.from);
+  if (!(d.norm() > 1e-9))
+    throw InputError("bone " + std::to_string(bone) + ": the target is its first point");
+  const double parent =
+      b.parent < 0
+          ? 0.0
+          : std::atan2(poses[static_cast<size_t>(rig.bones[static_cast<size_t>(b.parent)].handle)].R(1, 0),
+                       poses[static_cast<size_t>(rig.bones[static_cast<size_t>(b.parent)].handle)].R(0, 0));
+  const Eigen::Vector2d rest = b.to - b.from;
+  return std::remainder(std::atan2(d.y(), d.x()) - std::atan2(rest.y(), rest.x()) - parent,
+                        2.0 * std::numbers::pi);
 }
 
 Eigen::MatrixX2d deformed_vertices(const Rig& rig) {

@@ -12,9 +12,9 @@
 
 #include <cmath>
 #include <functional>
-#include <numeric>
 #include <limits>
 #include <numbers>
+#include <numeric>
 #include <string>
 
 #include "anamorph/core/error.h"
@@ -85,7 +85,8 @@ void split_along_cuts(RigMesh& mesh, const std::vector<std::vector<Eigen::Vector
     const Eigen::Vector2d mid = 0.5 * (a + b);
     for (const auto& line : cuts)
       for (size_t i = 0; i + 1 < line.size(); ++i)
-        if (segment_distance(a, line[i], line[i + 1]) < kOnCut && segment_distance(b, line[i], line[i + 1]) < kOnCut &&
+        if (segment_distance(a, line[i], line[i + 1]) < kOnCut &&
+            segment_distance(b, line[i], line[i + 1]) < kOnCut &&
             segment_distance(mid, line[i], line[i + 1]) < kOnCut)
           return true;
     return false;
@@ -102,7 +103,7 @@ void split_along_cuts(RigMesh& mesh, const std::vector<std::vector<Eigen::Vector
       const int v = tri(t, k);
       if (v < nv && near[v]) incident[v].push_back(t);
     }
-  std::vector<int> new_of;  // per copy: the original vertex
+  std::vector<int> new_of;                    // per copy: the original vertex
   std::vector<std::pair<int, int>> reassign;  // (triangle, original vertex) -> the copy nv + new_of index
   std::vector<int> copy_of_reassign;
   for (int v = 0; v < nv; ++v) {

@@ -45,8 +45,8 @@ TEST_F(CliHandles, BoneTurnsTheEarCageAndCutAreStoredAndPreviewed) {
       {"bone": [[88, 68], [84, 35]], "rotate_deg": -25},
       {"cage": [[80, 150], [95, 150], [95, 175], [80, 175]], "moves": [[0, 0], [0, 0], [6, 4], [0, 0]]},
       {"cut": [[112, 75], [112, 40]]}]})");
-  const RunResult r = run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --handles " + path("h.json") +
-                          " --preview " + path("p.png"));
+  const RunResult r = run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --handles " +
+                          path("h.json") + " --preview " + path("p.png"));
   if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("6 handles"), std::string::npos) << r.out;
@@ -57,7 +57,8 @@ TEST_F(CliHandles, BoneTurnsTheEarCageAndCutAreStoredAndPreviewed) {
   ASSERT_EQ(rig.bones.size(), 1u);
   EXPECT_EQ(rig.bones[0].from, Eigen::Vector2d(88, 68));
   EXPECT_EQ(rig.bones[0].to, Eigen::Vector2d(84, 35));
-  EXPECT_NEAR(rig.handles[static_cast<size_t>(rig.bones[0].handle)].rotation, -25 * std::numbers::pi / 180, 1e-12);
+  EXPECT_NEAR(rig.handles[static_cast<size_t>(rig.bones[0].handle)].rotation, -25 * std::numbers::pi / 180,
+              1e-12);
   ASSERT_EQ(rig.cages.size(), 1u);
   EXPECT_EQ(rig.handles[static_cast<size_t>(rig.cages[0].handles[2])].translation, Eigen::Vector2d(6, 4));
   ASSERT_EQ(rig.cuts.size(), 1u);
@@ -65,8 +66,10 @@ TEST_F(CliHandles, BoneTurnsTheEarCageAndCutAreStoredAndPreviewed) {
   // The render: the ear's tip lands where the bone's transform takes it, and that pixel was background.
   const double c = std::cos(-25 * std::numbers::pi / 180), s = std::sin(-25 * std::numbers::pi / 180);
   const Eigen::Vector2d d = Eigen::Vector2d(84, 35) - Eigen::Vector2d(88, 68);
-  const Eigen::Vector2d tip = Eigen::Vector2d(88, 68) + Eigen::Vector2d(c * d.x() - s * d.y(), s * d.x() + c * d.y());
-  ASSERT_EQ(run("render demo --view 0,0 --size 200x200 -o " + path("a.png") + " --mask " + path("am.png")).code, 0);
+  const Eigen::Vector2d tip =
+      Eigen::Vector2d(88, 68) + Eigen::Vector2d(c * d.x() - s * d.y(), s * d.x() + c * d.y());
+  ASSERT_EQ(
+      run("render demo --view 0,0 --size 200x200 -o " + path("a.png") + " --mask " + path("am.png")).code, 0);
   ASSERT_EQ(run("render demo -p " + proj + " --view 0,0 --size 200x200 -o " + path("e.png") + " --mask " +
                 path("em.png"))
                 .code,
@@ -91,7 +94,8 @@ TEST_F(CliHandles, BoneTurnsTheEarCageAndCutAreStoredAndPreviewed) {
   write("bad2.json", R"({"handles": [{"bone": [[5, 5], [84, 35]]}]})");
   write("bad3.json", R"({"handles": [{"cage": [[80, 150], [95, 150]]}]})");
   for (const char* bad : {"bad1.json", "bad2.json", "bad3.json"}) {
-    const RunResult rb = run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --handles " + path(bad));
+    const RunResult rb =
+        run("edit " + proj + " --add-layer --view 0,0 --size 200x200 --handles " + path(bad));
     EXPECT_EQ(rb.code, 1) << rb.out;
     EXPECT_NE(rb.out.find("anamorph: error:"), std::string::npos) << rb.out;
     EXPECT_EQ(rb.out.find("terminate"), std::string::npos) << rb.out;

@@ -29,7 +29,8 @@ double segment_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& a, cons
 std::vector<int> vertices_on(const Rig& rig, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   std::vector<int> out;
   for (Eigen::Index v = 0; v < rig.mesh.vertices.rows(); ++v)
-    if (segment_distance(rig.mesh.vertices.row(v).transpose(), a, b) < 1e-6) out.push_back(static_cast<int>(v));
+    if (segment_distance(rig.mesh.vertices.row(v).transpose(), a, b) < 1e-6)
+      out.push_back(static_cast<int>(v));
   return out;
 }
 
@@ -77,7 +78,8 @@ TEST(RigShapes, PointBoneAndCageWeightsAreBoundedPartitionOfUnityAndExactOnTheir
   // The cage: corners exactly 1, edge vertices the linear interpolation of their corners (and 0 for
   // every other handle).
   const RigCage& cage = rig.cages[0];
-  for (size_t k = 0; k < 4; ++k) EXPECT_EQ(W(rig.handles[static_cast<size_t>(cage.handles[k])].vertex, cage.handles[k]), 1.0);
+  for (size_t k = 0; k < 4; ++k)
+    EXPECT_EQ(W(rig.handles[static_cast<size_t>(cage.handles[k])].vertex, cage.handles[k]), 1.0);
   size_t edge_vertices = 0;
   for (size_t k = 0; k < 4; ++k) {
     const Eigen::Vector2d a = cage.corners[k], b = cage.corners[(k + 1) % 4];
@@ -142,8 +144,11 @@ TEST(RigShapes, ChildBoneFollowsItsParent) {
   hp.rotation = 20.0 * std::numbers::pi / 180.0;
   hp.translation = {4, 2};
   Eigen::MatrixX2d X = deformed_vertices(rig);
-  auto parent_map = [&](const Eigen::Vector2d& x) -> Eigen::Vector2d { return rot(20) * (x - upper.from) + upper.from + Eigen::Vector2d(4, 2); };
-  for (int v : child) EXPECT_LT((X.row(v).transpose() - parent_map(rig.mesh.vertices.row(v).transpose())).norm(), 1e-9);
+  auto parent_map = [&](const Eigen::Vector2d& x) -> Eigen::Vector2d {
+    return rot(20) * (x - upper.from) + upper.from + Eigen::Vector2d(4, 2);
+  };
+  for (int v : child)
+    EXPECT_LT((X.row(v).transpose() - parent_map(rig.mesh.vertices.row(v).transpose())).norm(), 1e-9);
   // With its own turn as well: parent ∘ own, own about the child's first point.
   hc.rotation = -35.0 * std::numbers::pi / 180.0;
   X = deformed_vertices(rig);
@@ -230,7 +235,7 @@ TEST(RigShapes, CutLetsTouchingPartsMoveIndependently) {
   Rig cut = build_rig(touching_discs(), {}, OrbitParams{}, handles, {}, shapes);
   Rig whole = build_rig(touching_discs(), {}, OrbitParams{}, handles);
   EXPECT_GT(cut.mesh.vertices.rows(), whole.mesh.vertices.rows() - 50);  // (copies along the cut)
-  for (Rig* r : {&cut, &whole}) r->handles[0].translation = {-25, 10};  // pull the left disc away
+  for (Rig* r : {&cut, &whole}) r->handles[0].translation = {-25, 10};   // pull the left disc away
   const Eigen::MatrixX2d Xc = deformed_vertices(cut), Xw = deformed_vertices(whole);
   double right_cut = 0, right_whole = 0, left_cut = 1e9;
   for (Eigen::Index v = 0; v < cut.mesh.vertices.rows(); ++v) {
@@ -239,7 +244,8 @@ TEST(RigShapes, CutLetsTouchingPartsMoveIndependently) {
     if (cut.mesh.vertices(v, 0) < 205.0 - 1e-6) left_cut = std::min(left_cut, d);
   }
   for (Eigen::Index v = 0; v < whole.mesh.vertices.rows(); ++v)
-    if (whole.mesh.vertices(v, 0) > 205.0) right_whole = std::max(right_whole, (Xw.row(v) - whole.mesh.vertices.row(v)).norm());
+    if (whole.mesh.vertices(v, 0) > 205.0)
+      right_whole = std::max(right_whole, (Xw.row(v) - whole.mesh.vertices.row(v)).norm());
   EXPECT_LT(right_cut, 1e-9);   // the right disc stays put, the cut's right side included
   EXPECT_GT(left_cut, 26.9);    // the left disc moves as a whole (|(-25, 10)| = 26.93)
   EXPECT_GT(right_whole, 3.0);  // without the cut the left disc drags the right one's near side
@@ -248,12 +254,14 @@ TEST(RigShapes, CutLetsTouchingPartsMoveIndependently) {
   for (Eigen::Index v = 0; v < cut.mesh.vertices.rows(); ++v) {
     if (std::abs(cut.mesh.vertices(v, 0) - 205.0) > 1e-6) continue;
     for (Eigen::Index u = v + 1; u < cut.mesh.vertices.rows(); ++u)
-      if (cut.mesh.vertices.row(u) == cut.mesh.vertices.row(v) && (Xc.row(u) - Xc.row(v)).norm() > 20) ++split;
+      if (cut.mesh.vertices.row(u) == cut.mesh.vertices.row(v) && (Xc.row(u) - Xc.row(v)).norm() > 20)
+        ++split;
   }
   EXPECT_GE(split, 8u);
   // The warp (what the 3D field samples) agrees: points of the right disc map to themselves.
   const RigWarp warp(cut);
-  for (const Eigen::Vector2d& q : {Eigen::Vector2d(215, 200), Eigen::Vector2d(210, 190), Eigen::Vector2d(300, 230)})
+  for (const Eigen::Vector2d& q :
+       {Eigen::Vector2d(215, 200), Eigen::Vector2d(210, 190), Eigen::Vector2d(300, 230)})
     EXPECT_LT((warp.map(q, nullptr) - q).norm(), 1e-9) << q.transpose();
   EXPECT_LT((warp.map({190, 200}, nullptr) - Eigen::Vector2d(165, 210)).norm(), 1e-6);
 }
@@ -310,18 +318,20 @@ TEST(RigShapes, HandleScriptsPlaceAndMoveBonesCagesAndCuts) {
   EXPECT_TRUE(r.updated.empty());
   ASSERT_EQ(rig.bones.size(), 2u);
   EXPECT_EQ(rig.bones[1].parent, 0);
-  EXPECT_NEAR(rig.handles[static_cast<size_t>(rig.bones[1].handle)].rotation, -20 * std::numbers::pi / 180, 1e-15);
+  EXPECT_NEAR(rig.handles[static_cast<size_t>(rig.bones[1].handle)].rotation, -20 * std::numbers::pi / 180,
+              1e-15);
   EXPECT_EQ(rig.cuts.size(), 1u);
   // The same script again only updates (no new mesh).
   const Eigen::MatrixX2d before = rig.mesh.vertices;
   const HandleScript again = parse_handle_script(
-      R"({"handles": [{"bone": [[200, 150], [200, 200]], "rotate_deg": 40}, {"cut": [[120, 250], [150, 270]]}]})", 400,
-      400);
+      R"({"handles": [{"bone": [[200, 150], [200, 200]], "rotate_deg": 40}, {"cut": [[120, 250], [150, 270]]}]})",
+      400, 400);
   const ScriptResult r2 = apply_handle_script(rig, again);
   EXPECT_TRUE(r2.added.empty());
   EXPECT_EQ(r2.updated, std::vector<int>{rig.bones[0].handle});
   EXPECT_EQ(rig.mesh.vertices, before);
-  EXPECT_NEAR(rig.handles[static_cast<size_t>(rig.bones[0].handle)].rotation, 40 * std::numbers::pi / 180, 1e-15);
+  EXPECT_NEAR(rig.handles[static_cast<size_t>(rig.bones[0].handle)].rotation, 40 * std::numbers::pi / 180,
+              1e-15);
   // Bad entries.
   for (const char* bad : {
            R"({"handles": [{"bone": [[1, 1]]}]})",

@@ -75,8 +75,8 @@ ProjectLayer layer_from_mask(const LayerRequest& request, const Image& mask,
 
 // Builds a layer: renders the model deformed by the project's current layers at request.view,
 // extracts the silhouette, meshes it with the script's handles, bones, cages and cuts, solves the
-// weights and sets the handles' transforms from the script (render_layer_mask + layer_from_mask). The project is not
-// modified.
+// weights and sets the handles' transforms from the script (render_layer_mask + layer_from_mask). The project
+// is not modified.
 ProjectLayer author_layer(const Project& project, const Model& original, const LayerRequest& request,
                           const HandleScript& script, const MaskRenderer& render_mask);
 

@@ -141,6 +141,11 @@ struct HandlePose {
 // (T_world(child) = T_world(parent) ∘ T_child). What deformed_vertices skins with.
 std::vector<HandlePose> handle_poses(const Rig& rig);
 
+// The own rotation (radians) that turns bone `bone` so that, posed, it points from its (posed) first
+// point towards `target` (px): what dragging a bone's tip sets. Throws InputError for a bad index or
+// a target at the posed first point.
+double bone_rotation_towards(const Rig& rig, size_t bone, const Eigen::Vector2d& target);
+
 // The mesh constraints of the rig's bones, cage edges and cuts (for triangulate_silhouette).
 MeshConstraints rig_mesh_constraints(const Rig& rig);
 
@@ -149,8 +154,8 @@ MeshConstraints rig_mesh_constraints(const Rig& rig);
 // vertex on a cage edge. Throws InputError for a vertex with two different rows.
 BbwConstraints rig_bbw_constraints(const Rig& rig);
 
-// Deformed vertex positions x'_v = Σ_j w_vj T_j(x_v) (T_j the world transform, handle_poses) (+ (1 − Σ_j w_vj) x_v for a rig cut to a region),
-// #V × 2 px (the rest positions when there are no handles).
+// Deformed vertex positions x'_v = Σ_j w_vj T_j(x_v) (T_j the world transform, handle_poses) (+ (1 − Σ_j
+// w_vj) x_v for a rig cut to a region), #V × 2 px (the rest positions when there are no handles).
 Eigen::MatrixX2d deformed_vertices(const Rig& rig);
 
 // Rig triangles whose deformed Jacobian has det ≤ 0 (folded over or collapsed), indices into

@@ -56,13 +56,15 @@ struct Triangulation {
 // part; one that ends inside the silhouette is a slit. The domain is then marked by the faces'
 // centroids (inside the silhouette and its region), as for a region.
 struct MeshConstraints {
-  std::vector<std::vector<Eigen::Vector2d>> polylines;  // open polylines, px (a closed one repeats its first point)
-  std::vector<std::vector<Eigen::Vector2d>> cuts;       // open polylines, px
+  std::vector<std::vector<Eigen::Vector2d>>
+      polylines;  // open polylines, px (a closed one repeats its first point)
+  std::vector<std::vector<Eigen::Vector2d>> cuts;  // open polylines, px
   bool empty() const { return polylines.empty() && cuts.empty(); }
 };
 
 Triangulation triangulate_silhouette(const Silhouette& silhouette,
                                      const std::vector<Eigen::Vector2d>& handle_points,
-                                     const MeshOptions& options = {}, const MeshConstraints& constraints = {});
+                                     const MeshOptions& options = {},
+                                     const MeshConstraints& constraints = {});
 
 }  // namespace anamorph
