@@ -116,6 +116,11 @@ class App {
   void set_region(const RegionRequest& region);
   void lasso_region(std::vector<Eigen::Vector2d> polygon);  // the lasso tool released (layer px)
   void pick_part(const Eigen::Vector2d& px);                // the "pick part" tool clicked (layer px)
+  // Pane 1's bone, cage and cut tools (layer px, at rest): add them to the selected layer (a worker
+  // job: re-mesh and weights; one undoable step), and turn a bone so that its tip points at px (a drag
+  // of its tip: one undoable step per drag).
+  void add_rig_shapes(RigShapes shapes);
+  void drag_bone_tip(size_t bone, const Eigen::Vector2d& px);
   // The free view's radius, × the default framing's (the mouse wheel), clamped to [0.02, 20].
   void set_zoom(double radius_scale);
   void select_layer(std::optional<size_t> layer);
@@ -238,9 +243,11 @@ class App {
   bool share_free_ = false;  // pane 3 shows pane 2's render (same view and camera)
   int maximized_ = 0;        // 0: the 2×2 grid, else the pane shown alone
   std::optional<Drag> drag_;
-  enum class PaneTool { kHandles, kLasso, kPick };
+  enum class PaneTool { kHandles, kLasso, kPick, kBone, kCage, kCut };
   PaneTool tool_ = PaneTool::kHandles;  // what a left click in pane 1 does
   std::vector<Eigen::Vector2d> lasso_;  // the lasso being drawn, layer px
+  std::vector<Eigen::Vector2d> poly_;   // the bone (its first point), cage or cut being drawn, layer px
+  std::optional<size_t> tip_bone_;      // the bone whose tip is being dragged
   std::optional<Job> job_;
   std::optional<std::chrono::steady_clock::time_point> job_done_at_;
   std::unique_ptr<Autosaver> autosaver_;

@@ -152,7 +152,45 @@ void ScriptRunner::run(const ScriptCommand& c) {
     app_.lasso_region(std::move(polygon));
   } else if (n == "pick")
     app_.pick_part({c.number(0), c.number(1)});
-  else if (n == "clear-region")
+  else if (n == "add-bone") {
+    RigShapes shapes;
+    RigBone bone;
+    bone.from = {c.number(0), c.number(1)};
+    bone.to = {c.number(2), c.number(3)};
+    if (c.args.size() > 4) bone.parent = c.integer(4);
+    shapes.bones.push_back(bone);
+    app_.add_rig_shapes(std::move(shapes));
+  } else if (n == "add-cage" || n == "add-cut") {
+    std::vector<Eigen::Vector2d> pts;
+    for (size_t i = 0; i < c.args.size(); ++i) pts.push_back(c.point(i));
+    RigShapes shapes;
+    if (n == "add-cage") {
+      RigCage cage;
+      cage.corners = std::move(pts);
+      shapes.cages.push_back(std::move(cage));
+    } else {
+      shapes.cuts.push_back({std::move(pts)});
+    }
+    app_.add_rig_shapes(std::move(shapes));
+  } else if (n == "drag-bone-tip") {
+    const Rig& rig = doc.project().layers[layer()].rig;
+    const size_t b = static_cast<size_t>(c.integer(0));
+    if (b >= rig.bones.size()) throw InputError("no bone " + c.args[0]);
+    app_.begin_drag(static_cast<size_t>(rig.bones[b].handle));
+    if (!app_.drag_) throw InputError("cannot drag bone " + c.args[0]);
+    app_.drag_bone_tip(b, {c.number(1), c.number(2)});
+    app_.end_drag();
+  } else if (n == "expect-shapes") {
+    const Rig& rig = doc.project().layers[layer()].rig;
+    if (rig.bones.size() != static_cast<size_t>(c.integer(0)) ||
+        rig.cages.size() != static_cast<size_t>(c.integer(1)) ||
+        rig.cuts.size() != static_cast<size_t>(c.integer(2)))
+      fail(c,
+           "expected " + c.args[0] + " bones, " + c.args[1] + " cages, " + c.args[2] +
+               " cuts; the layer has " + std::to_string(rig.bones.size()) + ", " +
+               std::to_string(rig.cages.size()) + ", " + std::to_string(rig.cuts.size()),
+           2);
+  } else if (n == "clear-region")
     app_.set_region(RegionRequest{});
   else if (n == "expect-region") {
     const SilhouetteRegion& r = doc.project().layers[layer()].rig.silhouette.region;

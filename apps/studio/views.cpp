@@ -238,6 +238,13 @@ void App::draw_pane(int pane, const char* title, float w, float h) {
     ImGui::RadioButton("lasso", &tool, 1);
     ImGui::SameLine();
     ImGui::RadioButton("pick part", &tool, 2);
+    ImGui::SameLine();
+    ImGui::RadioButton("bone", &tool, 3);
+    ImGui::SameLine();
+    ImGui::RadioButton("cage", &tool, 4);
+    ImGui::SameLine();
+    ImGui::RadioButton("cut", &tool, 5);
+    if (static_cast<PaneTool>(tool) != tool_) poly_.clear();
     tool_ = static_cast<PaneTool>(tool);
     const auto l = doc_->selection().layer;
     if (l && *l < doc_->project().layers.size() &&
@@ -320,10 +327,40 @@ void App::draw_layer_overlay(const Eigen::Vector2f& origin, float scale) {
     dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), IM_COL32(255, 140, 0, 255), ImDrawFlags_None,
                     1.5f);
   }
+  // Bones (violet), cages (teal) as their handles pose them; cuts (black on white) at rest; the shape
+  // being drawn.
+  const std::vector<HandlePose> poses = handle_poses(rig);
+  for (const RigCut& cut : rig.cuts) {
+    std::vector<ImVec2> pts;
+    for (const Eigen::Vector2d& q : cut.points) pts.push_back(to_screen(q));
+    dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), IM_COL32(255, 255, 255, 230), ImDrawFlags_None,
+                    4.f);
+    dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), IM_COL32(0, 0, 0, 255), ImDrawFlags_None, 2.f);
+  }
+  for (const RigCage& cage : rig.cages) {
+    std::vector<ImVec2> pts;
+    for (size_t k = 0; k < cage.corners.size(); ++k)
+      pts.push_back(to_screen(poses[static_cast<size_t>(cage.handles[k])](cage.corners[k])));
+    dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), IM_COL32(0, 150, 150, 255), ImDrawFlags_Closed,
+                    2.f);
+  }
+  for (const RigBone& bone : rig.bones) {
+    const HandlePose& p = poses[static_cast<size_t>(bone.handle)];
+    dl->AddLine(to_screen(p(bone.from)), to_screen(p(bone.to)), IM_COL32(150, 40, 200, 255), 4.f);
+    dl->AddCircle(to_screen(p(bone.to)), 6.f, IM_COL32(150, 40, 200, 255), 0, 2.f);
+  }
+  if (!poly_.empty()) {
+    std::vector<ImVec2> pts;
+    for (const Eigen::Vector2d& q : poly_) pts.push_back(to_screen(q));
+    if (tool_ == PaneTool::kBone) pts.push_back(ImGui::GetMousePos());
+    dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), IM_COL32(150, 40, 200, 200), ImDrawFlags_None,
+                    2.f);
+    for (const ImVec2& q : pts) dl->AddCircleFilled(q, 3.f, IM_COL32(150, 40, 200, 200));
+  }
   const auto sel = doc_->selection().handle;
   for (size_t j = 0; j < rig.handles.size(); ++j) {
     const RigHandle& h = rig.handles[j];
-    const ImVec2 rest = to_screen(h.rest), now = to_screen(h.rest + h.translation);
+    const ImVec2 rest = to_screen(h.rest), now = to_screen(poses[j](h.rest));
     dl->AddLine(rest, now, IM_COL32(120, 120, 120, 200), 1.5f);
     const ImU32 c = sel && *sel == j ? IM_COL32(255, 200, 0, 255) : IM_COL32(220, 30, 30, 255);
     dl->AddCircleFilled(now, 5.f, c);
@@ -374,6 +411,55 @@ void App::pane_input(int pane, const Eigen::Vector2f& origin, float scale) {
   }
   if (tool_ == PaneTool::kPick) {
     if (ImGui::IsItemClicked(ImGuiMouseButton_Left)) pick_part(mouse_px);
+    return;
+  }
+  if (tool_ == PaneTool::kBone) {  // drag from the first point to the tip; drag a tip to turn its bone
+    const auto l = doc_->selection().layer;
+    if (ImGui::IsItemClicked(ImGuiMouseButton_Left) && l) {
+      const Rig& rig = doc_->project().layers[*l].rig;
+      const std::vector<HandlePose> poses = handle_poses(rig);
+      tip_bone_.reset();
+      for (size_t b = 0; b < rig.bones.size() && !tip_bone_; ++b)
+        if ((poses[static_cast<size_t>(rig.bones[b].handle)](rig.bones[b].to) - mouse_px).norm() * scale <
+            8.0)
+          tip_bone_ = b;
+      poly_.clear();
+      if (!tip_bone_) poly_.push_back(mouse_px);
+    }
+    if (tip_bone_ && ImGui::IsMouseDown(ImGuiMouseButton_Left)) {
+      if (!drag_) begin_drag(static_cast<size_t>(doc_->project().layers[*l].rig.bones[*tip_bone_].handle));
+      drag_bone_tip(*tip_bone_, mouse_px);
+    } else if (tip_bone_) {
+      end_drag();
+      tip_bone_.reset();
+    } else if (poly_.size() == 1 && !ImGui::IsMouseDown(ImGuiMouseButton_Left)) {
+      const Eigen::Vector2d from = poly_[0];
+      poly_.clear();
+      if ((mouse_px - from).norm() * scale >= 4.0) {
+        RigShapes s;
+        RigBone bone;
+        bone.from = from;
+        bone.to = mouse_px;
+        s.bones.push_back(bone);
+        add_rig_shapes(std::move(s));
+      }
+    }
+    return;
+  }
+  if (tool_ == PaneTool::kCage || tool_ == PaneTool::kCut) {  // click the points; right-click ends
+    if (ImGui::IsItemClicked(ImGuiMouseButton_Left)) poly_.push_back(mouse_px);
+    if (ImGui::IsItemClicked(ImGuiMouseButton_Right)) {
+      RigShapes s;
+      if (tool_ == PaneTool::kCage && poly_.size() >= 3) {
+        RigCage c;
+        c.corners = poly_;
+        s.cages.push_back(std::move(c));
+      } else if (tool_ == PaneTool::kCut && poly_.size() >= 2) {
+        s.cuts.push_back({poly_});
+      }
+      poly_.clear();
+      if (!s.empty()) add_rig_shapes(std::move(s));
+    }
     return;
   }
   if (ImGui::IsItemClicked(ImGuiMouseButton_Left)) {
@@ -514,6 +600,39 @@ void App::lasso_region(std::vector<Eigen::Vector2d> polygon) {
   r.polygon = std::move(polygon);
   r.source = "lasso";
   set_region(r);
+}
+
+void App::add_rig_shapes(RigShapes shapes) {
+  if (busy()) return;
+  const auto l = doc_->selection().layer;
+  if (!l) {
+    message("no layer to add to: create one first (Layer > New layer here)", true);
+    return;
+  }
+  const size_t layer = *l;
+  const std::string what = !shapes.bones.empty() ? "bone" : !shapes.cages.empty() ? "cage" : "cut";
+  start_job(
+      "adding a " + what,
+      [this, rig_copy = doc_->project().layers[layer].rig, shapes, layer, what]() -> std::function<void()> {
+        auto after = std::make_shared<Rig>(rig_with_shapes(rig_copy, shapes));  // worker: re-mesh + BBW
+        return [this, after, layer, what] {
+          doc_->execute(make_add_handle(layer, *after, "add " + what));
+          select_layer(layer);
+          message(what + " added; weights solved in " + std::to_string(static_cast<int>(last_job_ms_)) +
+                  " ms (" + std::to_string(after->mesh.vertices.rows()) + " vertices)");
+        };
+      });
+}
+
+void App::drag_bone_tip(size_t bone, const Eigen::Vector2d& px) {
+  if (!drag_) return;
+  try {
+    const Rig& rig = doc_->project().layers[drag_->layer].rig;
+    const double theta = bone_rotation_towards(rig, bone, px);
+    update_drag(Eigen::Vector2d::Zero(), theta - drag_->start_rotation);
+  } catch (const Error& e) {
+    message(std::string("turn bone: ") + e.what(), true);
+  }
 }
 
 void App::pick_part(const Eigen::Vector2d& px) {

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <utility>
 
@@ -91,6 +92,12 @@ Rig rig_with_handle(const Rig& rig, const Eigen::Vector2d& point, const BbwOptio
       h.rotation = std::atan2(J(1, 0) - J(0, 1), J(0, 0) + J(1, 1));  // closest rotation's angle
     }
   }
+  return out;
+}
+
+Rig rig_with_shapes(const Rig& rig, const RigShapes& shapes, const BbwOptions& bbw) {
+  Rig out = rig;
+  add_shapes(out, {}, shapes, bbw);
   return out;
 }
 
@@ -215,12 +222,26 @@ void Document::set_region(size_t layer, const RegionRequest& region) {
   RigOptions options;
   options.mesh = l.rig.mesh_options;
   options.region = region;
+  // The same handles, bones, cages and cuts; build_rig orders the handles points, bones, cage corners.
+  std::vector<uint8_t> shaped(l.rig.handles.size(), 0);
+  for (const RigBone& b : l.rig.bones) shaped[static_cast<size_t>(b.handle)] = 1;
+  for (const RigCage& c : l.rig.cages)
+    for (int h : c.handles) shaped[static_cast<size_t>(h)] = 1;
   std::vector<Eigen::Vector2d> points;
-  for (const RigHandle& h : l.rig.handles) points.push_back(h.rest);
-  Rig rig = build_rig(mask, l.rig.view, l.rig.camera, points, options);
-  for (size_t j = 0; j < rig.handles.size(); ++j) {
-    rig.handles[j].translation = l.rig.handles[j].translation;
-    rig.handles[j].rotation = l.rig.handles[j].rotation;
+  std::vector<size_t> old_of;  // new handle index -> old one
+  for (size_t j = 0; j < l.rig.handles.size(); ++j)
+    if (!shaped[j]) points.push_back(l.rig.handles[j].rest), old_of.push_back(j);
+  RigShapes shapes;
+  shapes.bones = l.rig.bones;
+  shapes.cages = l.rig.cages;
+  shapes.cuts = l.rig.cuts;
+  for (const RigBone& b : l.rig.bones) old_of.push_back(static_cast<size_t>(b.handle));
+  for (const RigCage& c : l.rig.cages)
+    for (int h : c.handles) old_of.push_back(static_cast<size_t>(h));
+  Rig rig = build_rig(mask, l.rig.view, l.rig.camera, points, options, shapes);
+  for (size_t j = 0; j < rig.handles.size() && j < old_of.size(); ++j) {
+    rig.handles[j].translation = l.rig.handles[old_of[j]].translation;
+    rig.handles[j].rotation = l.rig.handles[old_of[j]].rotation;
   }
   execute(make_add_handle(layer, std::move(rig), region.empty() ? "clear region" : "set region"));
 }
@@ -292,6 +313,14 @@ size_t Document::add_handle(size_t layer, const Eigen::Vector2d& point) {
   execute(make_add_handle(layer, std::move(after)));
   selection_ = {layer, h};
   return h;
+}
+
+void Document::add_shapes(size_t layer, const RigShapes& shapes) {
+  if (layer >= project_.layers.size()) throw InputError("add shapes: no layer " + std::to_string(layer));
+  execute(make_add_handle(layer, rig_with_shapes(project_.layers[layer].rig, shapes),
+                          !shapes.bones.empty()   ? "add bone"
+                          : !shapes.cages.empty() ? "add cage"
+                                                  : "add cut"));
 }
 
 void Document::deformed(const FieldView& v, Model& out) const { deform_model(field_, v, model_, out); }

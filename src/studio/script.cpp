@@ -56,6 +56,11 @@ const std::map<std::string, Arity>& commands() {
       {"expect-uploads", {1, 1, 0, 1}},
       {"lasso", {3, 10000, -1, -1}},
       {"pick", {2, 2, 0, 2}},
+      {"add-bone", {4, 5, 0, 5}},
+      {"add-cage", {3, 10000, -1, -1}},
+      {"add-cut", {2, 10000, -1, -1}},
+      {"drag-bone-tip", {3, 3, 0, 3}},
+      {"expect-shapes", {3, 3, 0, 3}},
       {"clear-region", {0, 0, -1, -1}},
       {"expect-region", {1, 1, -1, -1}},
       {"double-click", {3, 3, 1, 3}},
@@ -154,7 +159,7 @@ std::vector<ScriptCommand> parse_script(const std::string& text, const std::stri
     if (c.name == "depth" && c.args.size() == 1 && c.args[0] != "off")
       fail(what, line, "depth takes NEAR FAR or 'off'");
     if (c.name == "depth" && c.args.size() == 2) c.number(0), c.number(1);
-    if (c.name == "lasso")
+    if (c.name == "lasso" || c.name == "add-cage" || c.name == "add-cut")
       for (size_t i = 0; i < c.args.size(); ++i) c.point(i);
     if (c.name == "expect-region" && c.args[0] != "none" && c.args[0] != "polygon" && c.args[0] != "pick" &&
         c.args[0] != "mask")

@@ -68,6 +68,11 @@ ProjectLayer build_layer(const LayerSeed& seed);
 // rest. Throws InputError for a point outside the image or within 0.5 px of a handle.
 Rig rig_with_handle(const Rig& rig, const Eigen::Vector2d& point, const BbwOptions& bbw = {});
 
+// The slow half of "add bone / cage / cut" (any thread): a copy of `rig` with the shapes added
+// (add_shapes: re-meshed, weights re-solved, old transforms kept; the new handles at rest). Throws
+// InputError as add_shapes does.
+Rig rig_with_shapes(const Rig& rig, const RigShapes& shapes, const BbwOptions& bbw = {});
+
 struct Selection {
   std::optional<size_t> layer;
   std::optional<size_t> handle;  // in the selected layer
@@ -120,6 +125,8 @@ class Document {
   size_t new_layer(const LayerRequest& request);
   // Synchronous "add handle": rig_with_handle + AddHandle; returns the new handle's index.
   size_t add_handle(size_t layer, const Eigen::Vector2d& point);
+  // Synchronous "add bone / cage / cut": rig_with_shapes + AddHandle (one undoable step).
+  void add_shapes(size_t layer, const RigShapes& shapes);
   // Restricts layer `layer` to a region of its view (a lasso polygon, a mask or a picked part; an empty
   // request lifts the restriction): re-renders the mask it was rigged on (the model as deformed by the
   // layers below it), rebuilds its rig cut to the region with the same handles and transforms, and

@@ -32,6 +32,13 @@
 //   lasso X,Y X,Y X,Y ...         pane 1's lasso: restrict the selected layer to this polygon (layer px)
 //   pick X Y                      pane 1's "pick part": restrict it to the part under (X, Y)
 //   clear-region                  pane 1's "clear region"
+//   add-bone X0 Y0 X1 Y1 [PARENT] pane 1's bone tool: a bone from (X0, Y0) to (X1, Y1), layer px at rest,
+//                                 PARENT an earlier bone's index (waits for the re-mesh)
+//   add-cage X,Y X,Y X,Y ...      pane 1's cage tool: a cage through these corners (waits)
+//   add-cut X,Y X,Y ...           pane 1's cut tool: a cut along this polyline (waits)
+//   drag-bone-tip I X Y           drag bone I's tip to (X, Y) layer px: the bone turns to point there
+//   expect-shapes B C K           fail (exit code 2) unless the selected layer has B bones, C cages and
+//                                 K cuts (cage corners are handles: expect-handles counts them)
 //   expect-region none|polygon|pick|mask   fail (exit code 2) unless the selected layer's region is so
 //   double-click PANE X Y         "frame this": orbit the free view about the point shown at (X, Y),
 //                                 image px of pane2..pane4 at its full size (nothing there: no change)
