@@ -446,6 +446,44 @@ std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& point
   return add_shapes(rig, points, {}, bbw).handles;
 }
 
+void remove_rig_handle(Rig& rig, size_t j) {
+  if (j >= rig.handles.size()) throw InputError("remove handle: no handle " + std::to_string(j));
+  std::vector<uint8_t> drop(rig.handles.size(), 0);
+  drop[j] = 1;
+  std::vector<RigCage> cages;
+  for (const RigCage& c : rig.cages) {
+    if (std::find(c.handles.begin(), c.handles.end(), static_cast<int>(j)) == c.handles.end()) {
+      cages.push_back(c);
+      continue;
+    }
+    for (int h : c.handles) drop[static_cast<size_t>(h)] = 1;
+  }
+  int gone = -1;
+  for (size_t b = 0; b < rig.bones.size(); ++b)
+    if (rig.bones[b].handle == static_cast<int>(j)) gone = static_cast<int>(b);
+  std::vector<RigBone> bones;
+  for (size_t b = 0; b < rig.bones.size(); ++b) {
+    if (static_cast<int>(b) == gone) continue;
+    RigBone bone = rig.bones[b];
+    if (gone >= 0 && bone.parent == gone) bone.parent = rig.bones[static_cast<size_t>(gone)].parent;
+    if (gone >= 0 && bone.parent > gone) --bone.parent;
+    bones.push_back(bone);
+  }
+  std::vector<int> new_index(rig.handles.size(), -1);
+  std::vector<RigHandle> handles;
+  for (size_t k = 0; k < rig.handles.size(); ++k)
+    if (!drop[k]) {
+      new_index[k] = static_cast<int>(handles.size());
+      handles.push_back(rig.handles[k]);
+    }
+  for (RigBone& b : bones) b.handle = new_index[static_cast<size_t>(b.handle)];
+  for (RigCage& c : cages)
+    for (int& h : c.handles) h = new_index[static_cast<size_t>(h)];
+  rig.handles = std::move(handles);
+  rig.bones = std::move(bones);
+  rig.cages = std::move(cages);
+}
+
 std::vector<HandlePose> handle_poses(const Rig& rig) {
   std::vector<HandlePose> out(rig.handles.size());
   for (size_t j = 0; j < rig.handles.size(); ++j) {

@@ -225,7 +225,7 @@ class ReplaceRig final : public Command {
         throw InputError("remove handle: layer " + std::to_string(index_) + " has no handle " +
                          std::to_string(remove_.value_or(0)));
       Rig next = rig;
-      next.handles.erase(next.handles.begin() + static_cast<long>(*remove_));
+      remove_rig_handle(next, *remove_);  // a bone's handle takes its bone, a cage corner its cage
       solve_weights(next);
       after_ = std::move(next);
     }

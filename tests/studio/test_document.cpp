@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <numbers>
 
 #include "anamorph/core/error.h"
 #include "anamorph/rig/rig_warp.h"
@@ -344,6 +345,38 @@ TEST(PreviewModel, KeepsEveryKthSplatGrownBySqrtK) {
   EXPECT_EQ(preview_model(full, 20000).splats.size(), 10000u);  // small enough already
   EXPECT_EQ(preview_model(full, 3000).splats.size(), 2500u);    // k = 4
   EXPECT_THROW(preview_model(full, 0), InputError);
+}
+
+TEST_F(DocumentTest, BonesCagesAndCutsAreUndoableStepsAndRemovable) {
+  const size_t l = doc_->new_layer(request(0, 0));
+  doc_->add_handle(l, {70, 125});
+  RigShapes s;
+  RigBone bone;
+  bone.from = {100, 80};
+  bone.to = {100, 110};
+  s.bones.push_back(bone);
+  doc_->add_shapes(l, s);
+  const Rig& rig = doc_->project().layers[l].rig;
+  ASSERT_EQ(rig.bones.size(), 1u);
+  ASSERT_EQ(rig.handles.size(), 2u);
+  EXPECT_EQ(doc_->undo_label(), "add bone");
+  // Dragging its tip turns it so that it points there: 90 degrees from straight down to the right.
+  const size_t bh = static_cast<size_t>(rig.bones[0].handle);
+  const double theta = bone_rotation_towards(rig, 0, {130, 80});
+  EXPECT_NEAR(theta, -std::numbers::pi / 2, 1e-12);
+  doc_->execute(make_move_handle(l, bh, {0, 0}, theta));
+  const std::vector<HandlePose> poses = handle_poses(doc_->project().layers[l].rig);
+  EXPECT_LT((poses[bh](bone.to) - Eigen::Vector2d(130, 80)).norm(), 1e-9);
+  // Removing the bone's handle removes the bone; undo brings both back.
+  doc_->execute(make_remove_handle(l, bh));
+  EXPECT_TRUE(doc_->project().layers[l].rig.bones.empty());
+  EXPECT_EQ(doc_->project().layers[l].rig.handles.size(), 1u);
+  doc_->undo();
+  EXPECT_EQ(doc_->project().layers[l].rig.bones.size(), 1u);
+  doc_->undo();  // the turn
+  doc_->undo();  // the bone
+  EXPECT_TRUE(doc_->project().layers[l].rig.bones.empty());
+  EXPECT_EQ(doc_->project().layers[l].rig.handles.size(), 1u);
 }
 
 }  // namespace

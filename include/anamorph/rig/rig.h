@@ -121,6 +121,11 @@ AddedShapes add_shapes(Rig& rig, const std::vector<Eigen::Vector2d>& points, con
 std::vector<int> add_handles(Rig& rig, const std::vector<Eigen::Vector2d>& points,
                              const BbwOptions& bbw = {});
 
+// Removes handle j (weights not re-solved: call solve_weights): a bone's handle takes its bone along
+// (its children then hang from the removed bone's parent), a cage corner takes the whole cage. The
+// mesh is kept. Throws InputError for j out of range.
+void remove_rig_handle(Rig& rig, size_t j);
+
 // Recomputes the weights for the current mesh and handles (#H ≥ 1; with no handles: #V × 0). Meshes
 // above 800 vertices seed the active sets from the weights of 4× coarser meshes of the same silhouette
 // (recursively), so far fewer active-set iterations are needed (docs/performance.md); the optimum is
