@@ -218,9 +218,11 @@ void bind_rig_posing(RigClass& cls) {
       py::arg("handles"),
       R"doc(Applies a handle script (the semantics of `anamorph warp --handles`): a list of dicts
 {"at": (x, y), "translate": (dx, dy), "rotate_deg": a} (or {"handles": [...]}), or an array (N, 2)
-of points to pin, (N, 4) of x, y, dx, dy or (N, 5) with rotate_deg; an entry within 0.5 px of a
-handle updates it, the others are added (mesh rebuilt, weights re-solved). Returns {"updated": [...],
-"added": [...]} (handle indices).)doc");
+of points to pin, (N, 4) of x, y, dx, dy or (N, 5) with rotate_deg; bones {"bone": ((x0, y0), (x1,
+y1)), "parent": i, "rotate_deg": a, "translate": (dx, dy)}, cages {"cage": [(x, y), ...], "moves":
+[(dx, dy), ...]} and cuts {"cut": [(x, y), ...]} mix in the same list (docs/handles.md). An entry
+matching a handle (within 0.5 px) updates it, the others are added (mesh rebuilt, weights re-solved).
+Returns {"updated": [...], "added": [...]} (handle indices).)doc");
   cls.def(
       "warp",
       [](const Rig& r, py::handle points, bool jacobians) -> py::object {
@@ -274,6 +276,48 @@ void bind_rig_arrays(RigClass& cls) {
         return l;
       },
       "The handles as dicts {\"at\", \"vertex\", \"translate\", \"rotate_deg\"} (px, degrees).");
+  auto points = [](const std::vector<Eigen::Vector2d>& pts) {
+    py::list l;
+    for (const Eigen::Vector2d& p : pts) l.append(py::make_tuple(p.x(), p.y()));
+    return l;
+  };
+  cls.def_property_readonly(
+      "bones",
+      [](const Rig& r) {
+        py::list l;
+        for (const RigBone& b : r.bones) {
+          py::dict d;
+          d["bone"] =
+              py::make_tuple(py::make_tuple(b.from.x(), b.from.y()), py::make_tuple(b.to.x(), b.to.y()));
+          d["handle"] = b.handle;
+          d["parent"] = b.parent < 0 ? py::object(py::none()) : py::object(py::int_(b.parent));
+          l.append(d);
+        }
+        return l;
+      },
+      "The bones as dicts {\"bone\": ((x0, y0), (x1, y1)), \"handle\", \"parent\"} (px; parent: an index "
+      "into bones or None); the bone's transform is handles[handle]'s, about its first point.");
+  cls.def_property_readonly(
+      "cages",
+      [points](const Rig& r) {
+        py::list l;
+        for (const RigCage& c : r.cages) {
+          py::dict d;
+          d["cage"] = points(c.corners);
+          d["handles"] = c.handles;
+          l.append(d);
+        }
+        return l;
+      },
+      "The cages as dicts {\"cage\": [(x, y), ...], \"handles\": [...]} (px; one handle per corner).");
+  cls.def_property_readonly(
+      "cuts",
+      [points](const Rig& r) {
+        py::list l;
+        for (const RigCut& c : r.cuts) l.append(points(c.points));
+        return l;
+      },
+      "The cuts, each a list of (x, y) points (px).");
   cls.def("__repr__", [](const Rig& r) {
     return "<anamorph.Rig " + std::to_string(r.mesh.vertices.rows()) + " vertices, " +
            std::to_string(r.mesh.triangles.rows()) + " triangles, " + std::to_string(r.handles.size()) +

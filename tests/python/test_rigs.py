@@ -81,3 +81,31 @@ def test_rig_equals_cli_rig(tmp_path):
     (tmp_path / "s.json").write_text(json.dumps({"handles": [{"at": [150, 150]}]}))
     run_cli("warp", tmp_path / "py_rig.json", "--handles", tmp_path / "s.json", "-o", tmp_path / "warped.json")
     assert len(am.Rig.load(tmp_path / "warped.json").handles) == 1
+
+
+def test_bones_cages_and_cuts():
+    cam = am.OrbitCamera(size=(200, 160))
+    rig = am.Rig.build(disc_mask(), (0, 0), cam, handles=[[70, 80]])
+    result = rig.apply_handles([
+        {"bone": [[100, 60], [100, 110]], "rotate_deg": 30, "translate": [2, 1]},
+        {"bone": [[110, 115], [130, 125]], "parent": 0, "rotate_deg": -10},
+        {"cage": [[130, 50], [150, 55], [140, 75]], "moves": [[0, 0], [4, 3], [0, 0]]},
+        {"cut": [[60, 100], [80, 130]]},
+    ])
+    assert len(result["added"]) == 2 + 3
+    assert [b["parent"] for b in rig.bones] == [None, 0]
+    assert rig.bones[0]["bone"] == ((100.0, 60.0), (100.0, 110.0))
+    assert rig.cages[0]["cage"][1] == (150.0, 55.0) and len(rig.cages[0]["handles"]) == 3
+    assert rig.cuts == [[(60.0, 100.0), (80.0, 130.0)]]
+    w = rig.weights
+    assert w.min() >= 0 and w.max() <= 1 and np.allclose(w.sum(axis=1), 1.0)
+    # Every rig vertex on the first bone turns 30 degrees about its first point.
+    v = rig.vertices
+    on = np.abs(v[:, 0] - 100) < 1e-6
+    on &= (v[:, 1] >= 60) & (v[:, 1] <= 110)
+    assert on.sum() >= 5
+    assert np.all(w[on, rig.bones[0]["handle"]] == 1.0)
+    a = np.radians(30)
+    r = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    want = (v[on] - [100, 60]) @ r.T + [100, 60] + [2, 1]
+    assert np.allclose(rig.deformed_vertices[on], want, atol=1e-9)
