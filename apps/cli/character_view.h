@@ -1,6 +1,6 @@
 // The time axis of skinned characters in the commands that show a model (render, edit, bake, turntable,
 // shot): the --clip / --time options, and drawing a model at a time of its clip with the project's field
-// on the moving character (anamorph/apply/character_field.h, docs/design.md §22). A model without a
+// on the moving character (anamorph/apply/character_field.h, docs/design.md §23). A model without a
 // character takes the paths it always took (DeformedRenderer, deform_model), bit for bit.
 #pragma once
 

@@ -15,10 +15,11 @@ void add_convert_command(CLI::App& app) {
     std::string in, out;
   };
   auto a = std::make_shared<Args>();
-  auto* cmd = app.add_subcommand("convert",
-                                 "Convert a model: splats .ply/.splat/.spz/.ksplat/compressed.ply/.sog/meta.json/.glb/.gltf -> "
-                                 ".ply/.splat/.spz/.sog/meta.json/.glb/.gltf; meshes "
-                                 ".obj/.ply/.off/.gltf/.glb -> .obj/.ply/.off/.gltf/.glb");
+  auto* cmd = app.add_subcommand(
+      "convert",
+      "Convert a model: splats .ply/.splat/.spz/.ksplat/compressed.ply/.sog/meta.json/.glb/.gltf -> "
+      ".ply/.splat/.spz/.sog/meta.json/.glb/.gltf; meshes "
+      ".obj/.ply/.off/.gltf/.glb -> .obj/.ply/.off/.gltf/.glb");
   cmd->add_option("IN", a->in, "Input model file, or demo / demo-mesh")->required();
   cmd->add_option("OUT", a->out, "Output file; its extension chooses the format")->required();
   cmd->callback([a] {

@@ -11,8 +11,8 @@
 #include "anamorph/field/vdg_identity_views.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
-#include "anamorph/render/surface_pick.h"
 #include "anamorph/project/mirror.h"
+#include "anamorph/render/surface_pick.h"
 #include "anamorph/rig/handle_script.h"
 #include "anamorph/rig/part_select.h"
 #include "anamorph/rig/preview.h"
@@ -52,8 +52,8 @@ struct EditArgs {
       select;  // how a pick or a lasso becomes the region ("": grabcut for a pick, the polygon itself)
   double select_depth = 0.0;  // the selection's depth threshold, world units (0: automatic)
   double min_opacity = kDefaultMinOpacity, min_speck_area = SilhouetteOptions{}.min_component_area_px;
-  TimeArgs time;       // the new layer's pose on a skinned character
-  std::string anchor;  // the new layer's anchor joint
+  TimeArgs time;               // the new layer's pose on a skinned character
+  std::string anchor;          // the new layer's anchor joint
   std::optional<int> mirror;   // --mirror-layer N (1-based)
   std::string plane = "auto";  // --plane auto | x | y | z | "nx,ny,nz,d"
 };
@@ -385,8 +385,9 @@ void add_project_commands(CLI::App& app) {
   }
   {
     auto a = std::make_shared<BakeArgs>();
-    auto* cmd = app.add_subcommand(
-        "bake", "Write the model as deformed for one view (.ply/.splat/.spz/.sog/meta.json or .obj/.ply/.off/.gltf/.glb)");
+    auto* cmd = app.add_subcommand("bake",
+                                   "Write the model as deformed for one view "
+                                   "(.ply/.splat/.spz/.sog/meta.json or .obj/.ply/.off/.gltf/.glb)");
     cmd->add_option("PROJECT", a->project, "Project file")->required();
     cmd->add_option("--view", a->view, "AZIMUTH,POLAR, degrees")->required();
     add_camera_options(*cmd, a->camera, "camera the model is deformed for");

@@ -174,9 +174,9 @@ void add_shot_command(CLI::App& app) {
   add_field_options(*cmd, a->blend, a->field);
   cmd->add_option("--up", a->up, "The path's and model's up axis (default and only: the project's)");
   cmd->add_option("--bake", a->bake, "Also write the model as deformed for each frame to DIR/frame_NNNN.EXT");
-  cmd->add_option(
-      "--bake-format", a->bake_format,
-      "Baked frames' format: ply (splats, default), spz, splat, sog; obj (meshes, default), ply, glb, gltf, off");
+  cmd->add_option("--bake-format", a->bake_format,
+                  "Baked frames' format: ply (splats, default), spz, splat, sog; obj (meshes, default), ply, "
+                  "glb, gltf, off");
   add_time_options(*cmd, a->time, "played from in time with the path (frame i at TIME + i / fps, looping)");
   cmd->callback([a] { run_shot(*a); });
 }

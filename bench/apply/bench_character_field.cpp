@@ -1,5 +1,5 @@
 // Skinning plus the field for a 100K-vertex skinned mesh per frame against the field alone on the same
-// mesh (docs/design.md §22; the target is at most 1.5×). The field: one layer with a real rig's φ (the
+// mesh (docs/design.md §23; the target is at most 1.5×). The field: one layer with a real rig's φ (the
 // bear silhouette of the rig tests, posed), acting from the view drawn. The character: 8 joints, up to 4
 // influences per vertex, posed by a clip at a time away from the rest pose (so S(t) ≠ I).
 // Run: bench_character_field [--benchmark_filter=...]; threads: TBB's default, or ANAMORPH_BENCH_THREADS=2.

@@ -1,4 +1,4 @@
-// The field on a moving character (see anamorph/apply/character_field.h, docs/design.md §22).
+// The field on a moving character (see anamorph/apply/character_field.h, docs/design.md §23).
 #include "anamorph/apply/character_field.h"
 
 #include <tbb/blocked_range.h>

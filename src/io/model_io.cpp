@@ -28,7 +28,8 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kReadable =
-    "splats: .ply (3DGS / compressed), .splat, .spz, .ksplat, .sog / meta.json, .glb/.gltf (KHR_gaussian_splatting); "
+    "splats: .ply (3DGS / compressed), .splat, .spz, .ksplat, .sog / meta.json, .glb/.gltf "
+    "(KHR_gaussian_splatting); "
     "meshes: .obj, .ply, .off, .gltf, .glb";
 constexpr const char* kWritable =
     "splats: .ply, .splat, .spz, .sog / meta.json, .glb/.gltf (KHR_gaussian_splatting); meshes: .obj, .ply, "

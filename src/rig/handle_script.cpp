@@ -98,8 +98,8 @@ HandleScript parse_handle_script(const std::string& text, int width, int height,
     const json& e = arr[i];
     if (!e.is_object()) throw FormatError(where + " must be an object");
     const int kinds = static_cast<int>(e.contains("at") || e.contains("mirror_of")) +
-                      static_cast<int>(e.contains("bone")) +
-                      static_cast<int>(e.contains("cage")) + static_cast<int>(e.contains("cut"));
+                      static_cast<int>(e.contains("bone")) + static_cast<int>(e.contains("cage")) +
+                      static_cast<int>(e.contains("cut"));
     if (kinds > 1) throw FormatError(where + ": give one of \"at\", \"bone\", \"cage\" or \"cut\"");
     if (e.contains("bone")) {
       check_keys(e, where, {"bone", "parent", "translate", "rotate_deg"});

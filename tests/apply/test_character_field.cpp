@@ -1,4 +1,4 @@
-// The field on a moving character (anamorph/apply/character_field.h, docs/design.md §22): an edit
+// The field on a moving character (anamorph/apply/character_field.h, docs/design.md §23): an edit
 // authored at a pose lands on the posed model as on a still one; an anchored layer's weight follows its
 // joint, not the world; the Jacobian of skinning ∘ field against finite differences; the float path
 // against the double reference; a model without a character takes the old path bit for bit.

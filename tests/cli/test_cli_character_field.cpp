@@ -1,4 +1,4 @@
-// Edits on a moving character from the command line (docs/design.md §22): `edit --add-layer --clip
+// Edits on a moving character from the command line (docs/design.md §23): `edit --add-layer --clip
 // --time --anchor` records the pose and anchor, `bake --clip --time` puts the pulled ear where the
 // handle said at that time and view, the anchored edit shows at another time wherever the head faces
 // the camera, `render -p --clip --time` draws it, and the bad options are one-line errors naming what exists.

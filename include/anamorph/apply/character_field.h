@@ -1,4 +1,4 @@
-// The view-dependent field on a moving character (docs/design.md §22, "The field on a moving
+// The view-dependent field on a moving character (docs/design.md §23, "The field on a moving
 // character"). The field lives in the model's bind space; each layer carries the pose it was authored at
 // (a clip and a time, or the rest pose) and an anchor joint.
 //

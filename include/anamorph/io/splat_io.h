@@ -54,13 +54,13 @@ SplatFormat detect_splat_format(const std::filesystem::path& path);
 // Throws IoError when the file cannot be opened.
 bool is_splat_ply(const std::filesystem::path& path);
 
-// Reads any supported splat file (a SOG folder by its path or its meta.json). Throws IoError / FormatError naming the file and the problem.
-// Bad values (NaN, infinities, zero quaternions, absurd magnitudes) follow options.keep_invalid and
-// are reported in info; all other values are kept as stored (bit-exact). SPZ is converted from its RUB axes
-// to the PLY convention (RDF: x right, y down, z forward), as the Niantic library does when asked for PLY
-// axes, so all formats load alike. Lossy formats (.splat, compressed PLY, SPZ) are decoded to the 3DGS
-// activations (log scales, logit opacities with the 8-bit alphas 0 and 255 clamped to stay finite, SH DC
-// coefficients).
+// Reads any supported splat file (a SOG folder by its path or its meta.json). Throws IoError / FormatError
+// naming the file and the problem. Bad values (NaN, infinities, zero quaternions, absurd magnitudes) follow
+// options.keep_invalid and are reported in info; all other values are kept as stored (bit-exact). SPZ is
+// converted from its RUB axes to the PLY convention (RDF: x right, y down, z forward), as the Niantic library
+// does when asked for PLY axes, so all formats load alike. Lossy formats (.splat, compressed PLY, SPZ) are
+// decoded to the 3DGS activations (log scales, logit opacities with the 8-bit alphas 0 and 255 clamped to
+// stay finite, SH DC coefficients).
 SplatCloud read_splats(const std::filesystem::path& path, SplatReadInfo* info = nullptr,
                        const SplatReadOptions& options = {});
 

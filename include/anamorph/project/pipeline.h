@@ -50,7 +50,7 @@ struct LayerRequest {
   // Splats with a lower opacity do not make the silhouette (faint floaters of real captures; they are
   // still deformed like the rest). 0 keeps every splat.
   double min_opacity = kDefaultMinOpacity;
-  // On a skinned character (docs/design.md §22): the clip and time the layer is authored at ("" = the
+  // On a skinned character (docs/design.md §23): the clip and time the layer is authored at ("" = the
   // rest pose) and its anchor joint ("" = the root). The model must have a character when set.
   std::string clip;
   double time = 0.0;

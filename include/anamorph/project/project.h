@@ -18,7 +18,7 @@
 //                                                          clip of the model's character (absent: rest pose)
 //                "anchor": "head"}]}                       version 2, optional: the anchor joint (absent:
 //                root)
-//   (docs/design.md §22: the field on a moving character)
+//   (docs/design.md §23: the field on a moving character)
 #pragma once
 
 #include <filesystem>
@@ -47,7 +47,7 @@ struct ProjectLayer {
   ViewBasis basis;   // angular widths in degrees
   LayerDepth depth;  // optional depth range (camera z of the rig's view, world units)
   Rig rig;           // the 2D rig; its view and orbit camera are the layer's
-  // On a skinned character (docs/design.md §22): the clip and time the layer was authored at (clip ""
+  // On a skinned character (docs/design.md §23): the clip and time the layer was authored at (clip ""
   // = the rest pose, time then 0) and the joint its view is measured from ("" = the skeleton's root).
   std::string clip;
   double time = 0.0;
