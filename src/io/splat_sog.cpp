@@ -829,7 +829,8 @@ Encoded encode_sog(const SplatCloud& cloud, const SogWriteOptions& options, cons
     for (size_t p = 0; p < palette.size(); ++p)
       for (int j = 0; j < coeffs; ++j) {
         uint8_t* px = &centroids_img[4 * (p * static_cast<size_t>(coeffs) + static_cast<size_t>(j))];
-        for (int ch = 0; ch < 3; ++ch) px[ch] = sh_book.label(palette[p][static_cast<size_t>(3 * j + ch)]);
+        for (int ch = 0; ch < 3; ++ch)
+          px[ch] = sh_book.label(palette[p][3 * static_cast<size_t>(j) + static_cast<size_t>(ch)]);
         px[3] = 255;
       }
     labels_img = image();

@@ -224,7 +224,7 @@ ProjectLayer mirror_layer(const ProjectLayer& layer, const MirrorPlane& plane) {
   const Eigen::Matrix3d S = Eigen::Matrix3d::Identity() - 2.0 * plane.normal * plane.normal.transpose();
   // The reflected camera made proper by the image flip x' = W − x.
   const Eigen::Matrix3d F = Eigen::Vector3d(-1, 1, 1).asDiagonal();
-  const Eigen::Matrix3d Rm = F * cam.R * S;
+  const Eigen::Matrix3d r_m = F * cam.R * S;
   OrbitParams params = rig.camera;
   params.target = plane.reflect(rig.camera.target);
   const Eigen::Vector3d eye = plane.reflect(cam.eye());
@@ -234,25 +234,25 @@ ProjectLayer mirror_layer(const ProjectLayer& layer, const MirrorPlane& plane) {
   if (std::abs(std::cos(view.polar)) > 1e-9) {
     view.azimuth = std::atan2(dir.x(), dir.z());
   } else {  // straight up or down: the azimuth is the one whose right vector is the reflected camera's
-    const Eigen::Vector3d r = Rm.row(0).transpose();
+    const Eigen::Vector3d r = r_m.row(0).transpose();
     view.azimuth = std::atan2(-r.z(), r.x());
   }
   view.azimuth = wrap_angle(view.azimuth);
   const Camera orbit = make_orbit_camera(view, params);
   // Camera-space map from the reflected camera to the orbit camera: a roll about the optical axis.
-  const Eigen::Matrix3d roll = orbit.R * Rm.transpose();
+  const Eigen::Matrix3d roll = orbit.R * r_m.transpose();
   const Eigen::Matrix2d A = roll.topLeftCorner<2, 2>() * Eigen::Vector2d(-1, 1).asDiagonal();
   // The image map M(p) = c + A (p − c) must be a flip along an image axis (the rig's skirt fills an
   // axis-aligned box): x flip for a vertical plane, y flip for a horizontal one.
-  Eigen::Matrix2d Ar = A.array().round().matrix();
-  if ((A - Ar).cwiseAbs().maxCoeff() > 1e-6 || std::abs(Ar.determinant() + 1) > 1e-9 || Ar(0, 1) != 0 ||
-      Ar(1, 0) != 0)
+  Eigen::Matrix2d a_round = A.array().round().matrix();
+  if ((A - a_round).cwiseAbs().maxCoeff() > 1e-6 || std::abs(a_round.determinant() + 1) > 1e-9 ||
+      a_round(0, 1) != 0 || a_round(1, 0) != 0)
     throw InputError(
         "mirror layer '" + layer.name +
         "': the plane is neither vertical nor horizontal (its reflection turns the view's up direction); "
         "a mirrored layer needs a plane with a horizontal normal or a vertical one");
   const Eigen::Vector2d c(0.5 * rig.camera.width, 0.5 * rig.camera.height);
-  const auto M = [&](const Eigen::Vector2d& p) -> Eigen::Vector2d { return c + Ar * (p - c); };
+  const auto M = [&](const Eigen::Vector2d& p) -> Eigen::Vector2d { return c + a_round * (p - c); };
   const auto map_rows = [&](Eigen::MatrixX2d& P) {
     for (Eigen::Index i = 0; i < P.rows(); ++i) P.row(i) = M(P.row(i).transpose()).transpose();
   };
@@ -282,7 +282,7 @@ ProjectLayer mirror_layer(const ProjectLayer& layer, const MirrorPlane& plane) {
   // T'_j = M T_j M: rest c'_j = M(c_j), translation A t_j, rotation −θ_j (A is a reflection).
   for (RigHandle& h : m.handles) {
     h.rest = M(h.rest);
-    h.translation = Ar * h.translation;
+    h.translation = a_round * h.translation;
     h.rotation = -h.rotation;
   }
   return out;

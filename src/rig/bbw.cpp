@@ -19,7 +19,7 @@ namespace {
 
 using Sparse = Eigen::SparseMatrix<double>;
 // LDLᵀ of a matrix given by its upper triangle and already in a fill-reducing order (the reduced
-// systems are assembled that way, see Impl::Qp), factorised in place. Eigen's own compute() with
+// systems are assembled that way, see Impl::qp), factorised in place. Eigen's own compute() with
 // NaturalOrdering<int> still symmetrises and "permutes" a copy (its no-ordering shortcut tests for
 // NaturalOrdering<Index>, which does not compile with int indices), a copy per factorisation that this
 // class skips (its share of the solve: docs/performance.md, "2D rig").
@@ -73,10 +73,10 @@ struct BbwSolver::Impl {
   int cols = 0;  // QP columns: the handles, then the identity handle of the pinned vertices (if any)
   BbwOptions opt;
   Sparse L, Q;
-  // Upper triangle of Q permuted by one AMD ordering of the whole mesh (Qp = P Q Pᵀ); vertex_of[p] is
+  // Upper triangle of Q permuted by one AMD ordering of the whole mesh (qp = P Q Pᵀ); vertex_of[p] is
   // the vertex at position p. A reduced system takes its free variables in this order, which
   // restricts the ordering to them: no minimum-degree pass per active set.
-  Sparse Qp;
+  Sparse qp;
   std::vector<int> vertex_of;
   Eigen::VectorXd mass;
   std::vector<bool> fixed;       // handle vertices and handle-free components
@@ -105,14 +105,14 @@ struct BbwSolver::Impl {
     }
     const int nf = static_cast<int>(work.free.size());
     if (nf == 0) return true;
-    // Upper triangle of Q_FF column by column, from the upper triangle Qp: local order follows the
+    // Upper triangle of Q_FF column by column, from the upper triangle qp: local order follows the
     // positions, so rows stay sorted.
     Sparse& a = work.a;
     a.resize(nf, nf);
-    a.reserve(Qp.nonZeros());
-    const int* outer = Qp.outerIndexPtr();
-    const int* inner = Qp.innerIndexPtr();
-    const double* val = Qp.valuePtr();
+    a.reserve(qp.nonZeros());
+    const int* outer = qp.outerIndexPtr();
+    const int* inner = qp.innerIndexPtr();
+    const double* val = qp.valuePtr();
     const int* lp = work.local_pos.data();
     for (int k = 0; k < nf; ++k) {
       const int c = work.free_pos[static_cast<size_t>(k)];
@@ -295,21 +295,21 @@ struct BbwSolver::Impl {
       }
       return acc;
     };
-    Eigen::VectorXd bF(nf);
-    for (int k = 0; k < nf; ++k) bF[k] = rhs(work.free[static_cast<size_t>(k)]);
+    Eigen::VectorXd b_free(nf);
+    for (int k = 0; k < nf; ++k) b_free[k] = rhs(work.free[static_cast<size_t>(k)]);
     // Columns of [B E] in F's local numbering, then Z = K⁻¹ [B E] and u0 = K⁻¹ b_F.
-    Eigen::MatrixXd BE = Eigen::MatrixXd::Zero(nf, m);
+    Eigen::MatrixXd be_cols = Eigen::MatrixXd::Zero(nf, m);
     for (int c = 0; c < nr; ++c)
       for (int e = outer[R[c]]; e < outer[R[c] + 1]; ++e) {
         const int l = work.local[static_cast<size_t>(inner[e])];
-        if (l >= 0) BE(l, c) = val[e];
+        if (l >= 0) be_cols(l, c) = val[e];
       }
-    for (int c = 0; c < nd; ++c) BE(work.local[static_cast<size_t>(D[c])], nr + c) = 1.0;
-    const Eigen::MatrixXd Z = work.ldlt.solve(BE);
-    const Eigen::VectorXd u0 = work.ldlt.solve(bF);
+    for (int c = 0; c < nd; ++c) be_cols(work.local[static_cast<size_t>(D[c])], nr + c) = 1.0;
+    const Eigen::MatrixXd Z = work.ldlt.solve(be_cols);
+    const Eigen::VectorXd u0 = work.ldlt.solve(b_free);
     // S = [[C − BᵀZ_B, −BᵀZ_E], [−EᵀZ_B, −EᵀZ_E]], r = [b_R − Bᵀu0; x_D − Eᵀu0].
-    Eigen::MatrixXd S = -(BE.transpose() * Z);
-    Eigen::VectorXd r = -(BE.transpose() * u0);
+    Eigen::MatrixXd S = -(be_cols.transpose() * Z);
+    Eigen::VectorXd r = -(be_cols.transpose() * u0);
     for (int a = 0; a < nr; ++a) {
       r[a] += rhs(R[a]);
       for (int e = outer[R[a]]; e < outer[R[a] + 1]; ++e)
@@ -529,8 +529,8 @@ void BbwSolver::init(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F, const
       for (Sparse::InnerIterator it(m.Q, c); it; ++it)
         if (pos[static_cast<size_t>(it.row())] <= pos[c])
           qt.emplace_back(pos[static_cast<size_t>(it.row())], pos[c], it.value());
-    m.Qp.resize(n, n);
-    m.Qp.setFromTriplets(qt.begin(), qt.end());
+    m.qp.resize(n, n);
+    m.qp.setFromTriplets(qt.begin(), qt.end());
   }
   m.grad_tol = options.tolerance * m.Q.diagonal().cwiseAbs().maxCoeff();
 

@@ -13,7 +13,7 @@
 namespace anamorph {
 namespace {
 
-using json = nlohmann::json;
+using json = nlohmann::json;  // NOLINT(readability-identifier-naming): nlohmann's own spelling
 
 Eigen::Vector2d read_pair(const json& j, const std::string& where) {
   if (!j.is_array() || j.size() != 2) throw FormatError(where + " must be an array of 2 numbers");

@@ -15,7 +15,7 @@
 namespace anamorph {
 namespace {
 
-using json = nlohmann::json;
+using json = nlohmann::json;  // NOLINT(readability-identifier-naming): nlohmann's own spelling
 
 std::string fmt(const Eigen::Vector2d& p) {
   char buf[64];

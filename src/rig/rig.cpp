@@ -187,13 +187,13 @@ Eigen::MatrixXd coarse_guess(const Rig& rig, const Eigen::MatrixX2d& V, const Bb
                      region_border_vertices(coarse.mesh, coarse.silhouette.region));
     Eigen::MatrixXd seed;
     if (coarse.mesh.vertices.rows() > kMinSeeded) seed = coarse_guess(coarse, coarse.mesh.vertices, bbw);
-    Eigen::MatrixXd Wc;
+    Eigen::MatrixXd w_coarse;
     try {
-      Wc = seed.size() ? solver.solve_unnormalized(seed) : solver.solve_unnormalized();
+      w_coarse = seed.size() ? solver.solve_unnormalized(seed) : solver.solve_unnormalized();
     } catch (const InputError&) {
-      Wc = solver.solve_unnormalized();
+      w_coarse = solver.solve_unnormalized();
     }
-    Eigen::MatrixXd guess = interpolate_on_mesh(coarse.mesh.vertices, coarse.mesh.triangles, Wc, V);
+    Eigen::MatrixXd guess = interpolate_on_mesh(coarse.mesh.vertices, coarse.mesh.triangles, w_coarse, V);
     // Interpolation smears the coarse zero front into small positive values; reading those as zero
     // too gives smaller first systems, and the band sweeps release what should be free (measured:
     // docs/performance.md, "2D rig").

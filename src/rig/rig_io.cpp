@@ -12,7 +12,7 @@
 namespace anamorph {
 namespace {
 
-using json = nlohmann::json;
+using json = nlohmann::json;  // NOLINT(readability-identifier-naming): nlohmann's own spelling
 constexpr int kVersion = 1;
 
 json flatd(const Eigen::Ref<const Eigen::MatrixXd>& m) {  // row-major

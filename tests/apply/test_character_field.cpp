@@ -232,11 +232,11 @@ TEST(CharacterField, AnUnskinnedMeshOnACharacterIsDeformedAsByThePlainField) {
   const TriMesh old = deform_mesh(field, v, m);
   // An unskinned mesh on a character field with every layer at rest and on the root: the same field.
   const CharacterField cf(field, test_character(), {LayerBinding{}});
-  TriMesh viaCharacter;
-  CharacterMeshDeformer(cf, m).update(v, pose_character(cf.character(), {}), viaCharacter);
-  EXPECT_EQ(0, std::memcmp(old.vertices.data(), viaCharacter.vertices.data(),
+  TriMesh via_character;
+  CharacterMeshDeformer(cf, m).update(v, pose_character(cf.character(), {}), via_character);
+  EXPECT_EQ(0, std::memcmp(old.vertices.data(), via_character.vertices.data(),
                            sizeof(float) * static_cast<size_t>(old.vertices.size())));
-  EXPECT_LT((old.normals - viaCharacter.normals).cwiseAbs().maxCoeff(), 1e-6f);
+  EXPECT_LT((old.normals - via_character.normals).cwiseAbs().maxCoeff(), 1e-6f);
 }
 
 TEST(CharacterField, RejectsBadBindingsAndNamesWhatExists) {

@@ -113,8 +113,10 @@ TEST(SplatPly, FRestIsWrittenChannelMajor) {
   write_splats_ply(dir / "c.ply", c);
   const std::string s = test::read_all(dir / "c.ply");
   const size_t row1 = s.find("end_header\n") + 11 + 23 * 4;
-  for (int j = 0; j < 9; ++j)  // f_rest_j = channel j/3, coefficient j%3 + 1
-    EXPECT_EQ(test::get_f32(s, row1 + 4 * (6 + j)), static_cast<float>(100 * (j / 3) + j % 3)) << j;
+  for (int j = 0; j < 9; ++j) {  // f_rest_j = channel j/3, coefficient j%3 + 1
+    const int channel = j / 3, coefficient = j % 3;
+    EXPECT_EQ(test::get_f32(s, row1 + 4 * (6 + j)), static_cast<float>(100 * channel + coefficient)) << j;
+  }
 }
 
 TEST(SplatPly, AsciiAndBigEndianRoundTripValueExactly) {

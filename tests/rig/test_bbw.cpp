@@ -237,13 +237,13 @@ TEST(BbwAssembly, LaplacianAnnihilatesConstantsAndLinearFunctionsInside) {
     for (int trial = 0; trial < 3; ++trial) {
       const double a = g(rng), b = g(rng), c = g(rng);
       const Eigen::VectorXd u = a * m.V.col(0) + b * m.V.col(1) + c * Eigen::VectorXd::Ones(n);
-      const Eigen::VectorXd Lu = sys.L * u;
+      const Eigen::VectorXd lu = sys.L * u;
       for (Eigen::Index i = 0; i < n; ++i)
         if (m.interior[static_cast<size_t>(i)]) {
-          EXPECT_NEAR(Lu[i], 0.0, 1e-10 * scale * 100) << "mesh " << k << " vertex " << i;
+          EXPECT_NEAR(lu[i], 0.0, 1e-10 * scale * 100) << "mesh " << k << " vertex " << i;
           ++inner;
         } else {
-          boundary_max = std::max(boundary_max, std::abs(Lu[i]));
+          boundary_max = std::max(boundary_max, std::abs(lu[i]));
         }
     }
     EXPECT_GT(inner, 30) << "mesh " << k;

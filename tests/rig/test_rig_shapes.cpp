@@ -236,16 +236,16 @@ TEST(RigShapes, CutLetsTouchingPartsMoveIndependently) {
   Rig whole = build_rig(touching_discs(), {}, OrbitParams{}, handles);
   EXPECT_GT(cut.mesh.vertices.rows(), whole.mesh.vertices.rows() - 50);  // (copies along the cut)
   for (Rig* r : {&cut, &whole}) r->handles[0].translation = {-25, 10};   // pull the left disc away
-  const Eigen::MatrixX2d Xc = deformed_vertices(cut), Xw = deformed_vertices(whole);
+  const Eigen::MatrixX2d x_cut = deformed_vertices(cut), x_whole = deformed_vertices(whole);
   double right_cut = 0, right_whole = 0, left_cut = 1e9;
   for (Eigen::Index v = 0; v < cut.mesh.vertices.rows(); ++v) {
-    const double d = (Xc.row(v) - cut.mesh.vertices.row(v)).norm();
+    const double d = (x_cut.row(v) - cut.mesh.vertices.row(v)).norm();
     if (cut.weights(v, 1) > 0.5 || cut.mesh.vertices(v, 0) > 205.0 + 1e-6) right_cut = std::max(right_cut, d);
     if (cut.mesh.vertices(v, 0) < 205.0 - 1e-6) left_cut = std::min(left_cut, d);
   }
   for (Eigen::Index v = 0; v < whole.mesh.vertices.rows(); ++v)
     if (whole.mesh.vertices(v, 0) > 205.0)
-      right_whole = std::max(right_whole, (Xw.row(v) - whole.mesh.vertices.row(v)).norm());
+      right_whole = std::max(right_whole, (x_whole.row(v) - whole.mesh.vertices.row(v)).norm());
   EXPECT_LT(right_cut, 1e-9);   // the right disc stays put, the cut's right side included
   EXPECT_GT(left_cut, 26.9);    // the left disc moves as a whole (|(-25, 10)| = 26.93)
   EXPECT_GT(right_whole, 3.0);  // without the cut the left disc drags the right one's near side
@@ -254,7 +254,7 @@ TEST(RigShapes, CutLetsTouchingPartsMoveIndependently) {
   for (Eigen::Index v = 0; v < cut.mesh.vertices.rows(); ++v) {
     if (std::abs(cut.mesh.vertices(v, 0) - 205.0) > 1e-6) continue;
     for (Eigen::Index u = v + 1; u < cut.mesh.vertices.rows(); ++u)
-      if (cut.mesh.vertices.row(u) == cut.mesh.vertices.row(v) && (Xc.row(u) - Xc.row(v)).norm() > 20)
+      if (cut.mesh.vertices.row(u) == cut.mesh.vertices.row(v) && (x_cut.row(u) - x_cut.row(v)).norm() > 20)
         ++split;
   }
   EXPECT_GE(split, 8u);
