@@ -243,16 +243,19 @@ TEST(ProjectCharacter, AStillModelTakesTheOldPathBitForBit) {
   const FieldView v(OrbitView{0.35, 0.05}, req.camera);
   const Model a = deform_model(field, v, model);
   const Model b = deform_scene(field, nullptr, v, {.clip = 0, .time = 3.0}, model);
+  // Byte equality of two float arrays of n entries (memcmp's pointers may be null only when n is 0).
+  const auto same = [](const float* x, const float* y, Eigen::Index n) {
+    return n == 0 || std::memcmp(x, y, sizeof(float) * static_cast<size_t>(n)) == 0;
+  };
   ASSERT_EQ(a.meshes.size(), b.meshes.size());
   ASSERT_FALSE(a.meshes.empty());
   for (size_t i = 0; i < a.meshes.size(); ++i) {
     ASSERT_EQ(a.meshes[i].vertices.size(), b.meshes[i].vertices.size());
-    EXPECT_EQ(0, std::memcmp(a.meshes[i].vertices.data(), b.meshes[i].vertices.data(),
-                             sizeof(float) * static_cast<size_t>(a.meshes[i].vertices.size())));
-    EXPECT_EQ(0, std::memcmp(a.meshes[i].normals.data(), b.meshes[i].normals.data(),
-                             sizeof(float) * static_cast<size_t>(a.meshes[i].normals.size())));
+    ASSERT_EQ(a.meshes[i].normals.size(), b.meshes[i].normals.size());
+    EXPECT_TRUE(same(a.meshes[i].vertices.data(), b.meshes[i].vertices.data(), a.meshes[i].vertices.size()));
+    EXPECT_TRUE(same(a.meshes[i].normals.data(), b.meshes[i].normals.data(), a.meshes[i].normals.size()));
   }
-  EXPECT_EQ(0, std::memcmp(a.splats.positions.data(), b.splats.positions.data(),
-                           sizeof(float) * static_cast<size_t>(a.splats.positions.size())));
+  ASSERT_EQ(a.splats.positions.size(), b.splats.positions.size());
+  EXPECT_TRUE(same(a.splats.positions.data(), b.splats.positions.data(), a.splats.positions.size()));
   EXPECT_GT((a.meshes[0].vertices - model.meshes[0].vertices).cwiseAbs().maxCoeff(), 1e-3f);  // it acts
 }
