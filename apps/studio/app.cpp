@@ -332,6 +332,10 @@ void App::new_layer_here(const std::string& name) {
   r.name = name;
   r.view = free_view_;
   r.camera = free_params_at(options_.rig_size);  // the free camera: target, radius and zoom
+  if (doc_->has_character()) {  // authored at the timeline's clip and time, anchored at the root
+    r.clip = doc_->clip_name();
+    r.time = r.clip.empty() ? 0.0 : doc_->timeline().time;
+  }
   LayerSeed seed;
   try {
     seed = doc_->seed_layer(r);  // renders the mask: GL, UI thread
@@ -345,8 +349,11 @@ void App::new_layer_here(const std::string& name) {
       const size_t index = doc_->project().layers.size();
       doc_->execute(make_add_layer(index, *layer));
       select_layer(index);
+      char pose[96] = "";
+      if (!layer->clip.empty())
+        std::snprintf(pose, sizeof pose, ", at %.3f s of clip '%s'", layer->time, layer->clip.c_str());
       message("new layer '" + layer->name + "': " + std::to_string(layer->rig.mesh.vertices.rows()) +
-              " vertices, " + std::to_string(layer->rig.mesh.triangles.rows()) + " triangles (" +
+              " vertices, " + std::to_string(layer->rig.mesh.triangles.rows()) + " triangles" + pose + " (" +
               std::to_string(static_cast<int>(last_job_ms_)) + " ms)");
     };
   });
@@ -372,6 +379,86 @@ void App::go_to_layer_view(size_t layer) {
   set_free_view(rig.view);           // leaves the shot
   free_target_ = rig.camera.target;  // a layer keeps its own camera
   free_radius_scale_ = rig.camera.radius / framing_.radius;
+  if (doc_->has_character()) {  // and to the pose it was authored at
+    const ProjectLayer& l = doc_->project().layers[layer];
+    Timeline& tl = doc_->timeline();
+    tl.playing = false;
+    try {
+      set_timeline_clip(tl, doc_->model().character, l.clip);
+      set_timeline_time(tl, doc_->model().character, l.clip.empty() ? 0.0 : l.time);
+    } catch (const Error& e) {
+      message(std::string("layer's pose: ") + e.what(), true);
+    }
+  }
+}
+
+// ---- the Timeline panel's actions ----
+
+void App::timeline_clip(const std::string& name) {
+  try {
+    set_timeline_clip(doc_->timeline(), doc_->model().character, name);
+    message(name.empty() ? std::string("timeline: the rest pose") : "timeline: clip '" + name + "'");
+  } catch (const Error& e) {
+    message(e.what(), true);
+  }
+}
+
+void App::timeline_time(double t) {
+  try {
+    set_timeline_time(doc_->timeline(), doc_->model().character, t);
+  } catch (const Error& e) {
+    message(e.what(), true);
+  }
+}
+
+void App::timeline_play(bool play) {
+  Timeline& tl = doc_->timeline();
+  const double d = timeline_duration(tl, doc_->model().character);
+  if (play && !(d > 0)) {
+    message("play: choose a clip first (the rest pose does not move)", true);
+    return;
+  }
+  if (play && !tl.loop && tl.time >= d) tl.time = 0;  // from the start again
+  if (!play && tl.playing) {
+    char text[64];
+    std::snprintf(text, sizeof text, "timeline paused at %.4f s", tl.time);
+    message(text);
+  }
+  tl.playing = play;
+  timeline_clock_ = Clock::now();
+}
+
+void App::timeline_loop(bool loop) { doc_->timeline().loop = loop; }
+
+void App::timeline_fps(double fps) {
+  try {
+    set_timeline_fps(doc_->timeline(), fps);
+  } catch (const Error& e) {
+    message(e.what(), true);
+  }
+}
+
+void App::tick_timeline() {
+  Timeline& tl = doc_->timeline();
+  if (!tl.playing) return;
+  // Scripts advance one frame per UI frame (deterministic); the UI by the wall clock.
+  const auto now = Clock::now();
+  const double dt = script_ ? 1.0 / tl.fps : std::chrono::duration<double>(now - timeline_clock_).count();
+  timeline_clock_ = now;
+  advance_timeline(tl, doc_->model().character, dt);
+}
+
+void App::set_anchor(const std::string& joint) {
+  if (busy()) return;
+  const auto l = doc_->selection().layer;
+  try {
+    if (!l) throw InputError("anchor: no layer is selected");
+    doc_->set_anchor(*l, joint);
+    message("layer '" + doc_->project().layers[*l].name + "' anchored to " +
+            (joint.empty() ? std::string("the root") : "joint '" + joint + "'"));
+  } catch (const Error& e) {
+    message(e.what(), true);
+  }
 }
 
 void App::undo() {
@@ -453,10 +540,14 @@ void App::start_turntable(const std::string& path, int frames) {
     t.gl->set_default_splat_rasterizer(options_.rasterizer);
     t.draw = std::make_unique<DeformedRenderer>(*t.gl);
     t.draw->set_field_path(options_.field);
-    if (DeformedRenderer* from = model_holder(false))
+    DeformedRenderer* from = model_holder(false);
+    if (doc_->has_character()) {
+      // a character is posed and deformed per frame (export_turntable_step)
+    } else if (from) {
       t.draw->share_model(*from);  // no second upload
-    else
+    } else {
       t.draw->set_model(doc_->model());
+    }
     turntable_ = std::move(t);
   } catch (const Error& e) {
     message(std::string("turntable: ") + e.what(), true);
@@ -470,8 +561,10 @@ void App::export_turntable_step() {
     const OrbitView v{wrap_angle(free_view_.azimuth + 2 * M_PI * t.done / t.frames), free_view_.polar};
     OrbitParams p = free_params();
     p.width = p.height = t.size;
-    const Image img = t.draw->render(doc_->field(), FieldView(v, p), make_orbit_camera(v, p))
-                          .rgba;  // the field at this frame's view
+    const Camera cam = make_orbit_camera(v, p);
+    const Image img = doc_->has_character()  // the character at the timeline's time, the field live
+                          ? t.gl->render(doc_->scene(FieldView(v, cam.eye())), cam).rgba
+                          : t.draw->render(doc_->field(), FieldView(v, p), cam).rgba;  // at this view
     t.writer->add_frame(img);
     if (++t.done == t.frames) {
       t.writer->finish();
@@ -559,6 +652,7 @@ void App::frame() {
   }
   poll_job();
   tick_shot();
+  tick_timeline();
   if (!dropped_.empty() && !busy()) {
     const std::string last = dropped_.back();  // several files: the last one
     dropped_.clear();
@@ -581,6 +675,7 @@ void App::frame() {
                ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
   draw_layers_panel();
   draw_view_sphere();
+  draw_timeline_panel();
   draw_shot_panel();
   ImGui::End();
   ImGui::SetNextWindowPos(ImVec2(vp->Pos.x + panel_w, vp->Pos.y + menu_h));

@@ -61,6 +61,10 @@ struct PaneRender {
   int display_width = 0;  // the pane's size in image px (camera.width is less while interactive)
   double deform_ms = 0, upload_ms = 0, draw_ms = 0, readback_ms = 0;
   FieldPath field_path = FieldPath::kCpu;  // the path the last deformation took
+  // A skinned character is posed and deformed on the CPU (deform_character_model) and its meshes handed
+  // to `renderer` directly: uploaded once per model (character_gen = App::model_gen_), then only their
+  // vertices; character_key says what the renderer holds (the field's revision, view, clip and time).
+  uint64_t character_gen = 0, character_key = ~0ull;
 };
 
 // A long task on a worker thread, applied on the UI thread when ready.
@@ -172,6 +176,17 @@ class App {
   void shot_save(const std::string& path, bool nerfstudio);  // our keyframe file / camera_path.json
   bool shot_view() const { return shot_view_ && !doc_->shot().keys.empty(); }
   void leave_shot_view() { shot_view_ = false, shot_playing_ = false; }
+  // The Timeline panel (skinned characters; app.cpp / panels.cpp): the clip ("" = the rest pose), the
+  // time (clamped to the clip), play / pause (the wall clock; a script: one frame per UI frame), loop,
+  // the frame rate. The panes draw the character posed at the timeline's time with the field live; a
+  // new layer is authored there. Errors (an unknown clip, no character) are status messages.
+  void timeline_clip(const std::string& name);
+  void timeline_time(double t);
+  void timeline_play(bool play);
+  void timeline_loop(bool loop);
+  void timeline_fps(double fps);
+  // The layer panel's anchor joint of the selected layer ("" = the root); one undoable step.
+  void set_anchor(const std::string& joint);
   // Where the panes evaluate the field: auto (GPU on a hardware GL), cpu or gpu (View > Field).
   void set_field_path(FieldPath path);
   // GPU transfers of the document's model (its splats; its preview counted too) by the panes' and the
@@ -209,6 +224,11 @@ class App {
   void draw_view_sphere();
   void draw_shot_panel();
   void tick_shot();  // playback: advance the shot time
+  void draw_timeline_panel();
+  void tick_timeline();  // playback: advance the character's time
+  // A pane of a character: posed at the timeline's time, deformed at fv (deform) or not.
+  void update_character_pane(PaneRender& p, const FieldView& fv, const Camera& cam, int display_width,
+                             bool deform);
   void draw_status_bar();
   void draw_dialogs();
   void draw_file_dialog();
@@ -266,7 +286,8 @@ class App {
   bool shot_playing_ = false;
   Clock::time_point shot_clock_{};  // playback: when shot_time_ was shot_clock_time_
   double shot_clock_time_ = 0;
-  std::optional<size_t> shot_key_;  // the key selected in the panel
+  std::optional<size_t> shot_key_;      // the key selected in the panel
+  Clock::time_point timeline_clock_{};  // timeline playback: the wall clock of the last advance
   std::vector<std::pair<BrowsePurpose, std::filesystem::path>> dialog_folders_;  // where each was left
   int exit_code_ = 0;
   // Turntable export in progress: one frame per UI frame.

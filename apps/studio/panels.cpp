@@ -97,7 +97,7 @@ void App::draw_menu() {
 
 void App::draw_layers_panel() {
   const Project& p = doc_->project();
-  const auto weights = doc_->field().weights(FieldView(free_view_, free_params()));
+  const auto weights = doc_->weights(FieldView(free_view_, free_params()));  // at the timeline's time
   const bool locked = busy();
   if (locked) ImGui::BeginDisabled();
   if (ImGui::Button("New layer here")) new_layer_here("");
@@ -153,6 +153,29 @@ void App::draw_layers_panel() {
     if (ImGui::Button("Go to this layer's view")) go_to_layer_view(i);
     ImGui::Text("view %.1f°, %.1f°  weight here %.3f", rad_to_deg(l.rig.view.azimuth),
                 rad_to_deg(l.rig.view.polar), i < weights.size() ? weights[i] : 0.0);
+    if (doc_->has_character()) {
+      // Where the layer sits on the character: its authoring pose, and the joint it sees the camera from.
+      if (l.clip.empty())
+        ImGui::TextDisabled("authored in the rest pose");
+      else
+        ImGui::TextDisabled("authored at %.3f s of '%s'", l.time, l.clip.c_str());
+      const Skeleton& sk = doc_->model().character.skeleton;
+      const std::string shown = l.anchor.empty() ? "root (default)" : l.anchor;
+      ImGui::SetNextItemWidth(160);
+      if (ImGui::BeginCombo("anchor joint", shown.c_str())) {
+        if (ImGui::Selectable("root (default)", l.anchor.empty())) set_anchor("");
+        for (const Joint& j : sk.joints)
+          if (ImGui::Selectable(j.name.c_str(), l.anchor == j.name)) set_anchor(j.name);
+        ImGui::EndCombo();
+      }
+      if (ImGui::IsItemHovered())
+        ImGui::SetTooltip(
+            "The layer's view is measured in this joint's frame: it holds while the joint turns");
+      if (doc_->selection().layer != i) {
+        if (locked) ImGui::EndDisabled();
+        return;
+      }
+    }
     ImGui::Text("%zu handles, %ld vertices, %ld triangles", l.rig.handles.size(),
                 static_cast<long>(l.rig.mesh.vertices.rows()),
                 static_cast<long>(l.rig.mesh.triangles.rows()));
@@ -234,17 +257,75 @@ void App::draw_view_sphere() {
   dl->AddLine(ImVec2(cam.x, cam.y - 6), ImVec2(cam.x, cam.y + 6), IM_COL32(255, 80, 80, 255), 2.f);
   // B_k of the selected layer follows the camera's direction about the layer's own target: where the
   // free camera stands as that layer sees it (a ring, when the free view orbits another point).
+  // On a character: as the layer's anchor joint sees it, carried from the joint's frame now into its
+  // frame when the layer was authored (docs/design.md §23), so the ring meets the layer's point whenever
+  // the anchor faces the camera as it did then, whichever way the body has turned.
   if (const auto sl = doc_->selection().layer; sl && *sl < p.layers.size()) {
-    const OrbitView about = FieldView(free_view_, free_params()).about(p.layers[*sl].rig.camera.target);
-    if (std::abs(wrap_angle(about.azimuth - free_view_.azimuth)) + std::abs(about.polar - free_view_.polar) >
-        deg_to_rad(0.5))
-      dl->AddCircle(at(about.azimuth, about.polar), 6.f, IM_COL32(255, 80, 80, 255), 0, 2.f);
+    try {
+      const OrbitView about = doc_->layer_sees(*sl, FieldView(free_view_, free_params()));
+      if (std::abs(wrap_angle(about.azimuth - free_view_.azimuth)) +
+              std::abs(about.polar - free_view_.polar) >
+          deg_to_rad(0.5))
+        dl->AddCircle(at(wrap_angle(about.azimuth), about.polar), 6.f, IM_COL32(255, 80, 80, 255), 0, 2.f);
+      if (doc_->has_character()) {
+        const std::string& anchor = p.layers[*sl].anchor;
+        ImGui::TextDisabled("ring: the camera as %s sees it (%.0f°, %.0f°)",
+                            anchor.empty() ? "the root" : anchor.c_str(),
+                            rad_to_deg(wrap_angle(about.azimuth)), rad_to_deg(about.polar));
+      }
+    } catch (const Error& e) {
+      ImGui::TextDisabled("%s", e.what());
+    }
   }
   ImGui::InvisibleButton("sphere", ImVec2(w, h));
   if (ImGui::IsItemActive()) {
     const ImVec2 m = ImGui::GetIO().MousePos;
     set_free_view({(m.x - o.x) / w * 2 * M_PI - M_PI, M_PI / 2 - (m.y - o.y) / h * M_PI});
   }
+}
+
+// The Timeline panel (a skinned character): the clip, the time slider, play / pause / loop and the frame
+// rate. The panes follow it; "new layer here" authors at it.
+void App::draw_timeline_panel() {
+  if (!doc_->has_character()) return;
+  ImGui::Separator();
+  if (!ImGui::CollapsingHeader("Timeline (character)", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  const Character& c = doc_->model().character;
+  Timeline& tl = doc_->timeline();
+  const std::string current = tl.clip < 0 ? "rest pose" : doc_->clip_name();
+  ImGui::SetNextItemWidth(180);
+  if (ImGui::BeginCombo("clip", current.c_str())) {
+    if (ImGui::Selectable("rest pose", tl.clip < 0)) timeline_clip("");
+    for (size_t k = 0; k < c.clips.size(); ++k)
+      if (ImGui::Selectable(c.clips[k].name.c_str(), tl.clip == static_cast<int>(k)))
+        timeline_clip(c.clips[k].name);
+    ImGui::EndCombo();
+  }
+  const double d = timeline_duration(tl, c);
+  if (d <= 0) ImGui::BeginDisabled();
+  if (ImGui::Button(tl.playing ? "Pause" : "Play")) timeline_play(!tl.playing);
+  ImGui::SameLine();
+  bool loop = tl.loop;
+  if (ImGui::Checkbox("loop", &loop)) timeline_loop(loop);
+  ImGui::SameLine();
+  float fps = static_cast<float>(tl.fps);
+  ImGui::SetNextItemWidth(90);
+  if (ImGui::InputFloat("fps", &fps, 1.f, 10.f, "%.0f", ImGuiInputTextFlags_EnterReturnsTrue))
+    timeline_fps(fps);
+  float t = static_cast<float>(tl.time);
+  ImGui::SetNextItemWidth(-1);
+  if (ImGui::SliderFloat("##character time", &t, 0.f, static_cast<float>(std::max(d, 1e-3)), "%.3f s")) {
+    tl.playing = false;  // scrubbing takes the time over
+    timeline_time(t);
+  }
+  if (ImGui::Button("|<")) timeline_time(0);
+  ImGui::SameLine();
+  if (ImGui::Button("<")) timeline_time(std::max(0.0, (timeline_frame(tl) - 1) / tl.fps));
+  ImGui::SameLine();
+  if (ImGui::Button(">")) timeline_time((timeline_frame(tl) + 1) / tl.fps);
+  ImGui::SameLine();
+  ImGui::Text("frame %d of %d, %.2f of %.2f s", timeline_frame(tl), timeline_frame_count(tl, c), tl.time, d);
+  if (d <= 0) ImGui::EndDisabled();
 }
 
 // The Shot panel: keys of the document's camera path, a scrubber and play/pause that fly panes 3 and 4

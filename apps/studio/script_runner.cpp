@@ -214,13 +214,17 @@ void ScriptRunner::run(const ScriptCommand& c) {
     if ((have - want).norm() > c.number(3)) fail(c, text, 2);
   } else if (n == "expect-weight") {
     const size_t i = static_cast<size_t>(c.integer(0));
-    const auto w = doc.field().weights(FieldView(app_.free_view_, app_.free_params()));  // as the panes
+    const auto w = doc.weights(FieldView(app_.free_view_, app_.free_params()));  // as the panes
     if (i >= w.size()) throw InputError("no layer " + c.args[0]);
     char text[160];
     std::snprintf(text, sizeof text, "layer %zu's weight at the free camera is %.4f, expected %.4f", i, w[i],
                   c.number(1));
     std::printf("expect-weight: %s\n", text);
     if (std::abs(w[i] - c.number(1)) > c.number(2)) fail(c, text, 2);
+  } else if (n == "clip" || n == "time" || n == "fps" || n == "play" || n == "pause" || n == "loop" ||
+             n == "anchor" || n.rfind("expect-time", 0) == 0 || n == "expect-anchor" ||
+             n == "expect-layer-pose" || n == "expect-anchor-view") {
+    run_timeline(c);
   } else if (n.rfind("browse", 0) == 0 || n == "expect-browse") {
     run_browse(c);
   } else if (n.rfind("shot-", 0) == 0 || n == "expect-keys" || n == "expect-shot-camera") {
@@ -333,6 +337,62 @@ void ScriptRunner::run_shot(const ScriptCommand& c) {
         app_.shot_time_, k, eye, rot, focal);
     std::printf("expect-shot-camera: %s\n", text);
     if (std::max({eye, rot, focal}) > c.number(1)) fail(c, text, 2);
+  } else {
+    throw InputError("command not handled");
+  }
+}
+
+// The Timeline panel's and the layer panel's anchor commands (skinned characters).
+void ScriptRunner::run_timeline(const ScriptCommand& c) {
+  Document& doc = *app_.doc_;
+  const std::string& n = c.name;
+  if (!doc.has_character()) throw InputError(n + ": the model has no skeleton (open a skinned character)");
+  auto selected = [&]() -> const ProjectLayer& {
+    if (!doc.selection().layer) throw InputError("no layer is selected");
+    return doc.project().layers[*doc.selection().layer];
+  };
+  if (n == "clip")
+    app_.timeline_clip(c.args[0] == "rest" ? "" : c.args[0]);
+  else if (n == "time")
+    app_.timeline_time(c.number(0));
+  else if (n == "fps")
+    app_.timeline_fps(c.number(0));
+  else if (n == "play" || n == "pause")
+    app_.timeline_play(n == "play");
+  else if (n == "loop")
+    app_.timeline_loop(c.args[0] == "on");
+  else if (n == "anchor")
+    app_.set_anchor(c.args[0] == "root" ? "" : c.args[0]);
+  else if (n == "expect-time") {
+    char text[160];
+    std::snprintf(text, sizeof text, "the timeline is at %.6f s of '%s', expected %.6f", doc.timeline().time,
+                  doc.clip_name().c_str(), c.number(0));
+    std::printf("expect-time: %s\n", text);
+    if (std::abs(doc.timeline().time - c.number(0)) > c.number(1)) fail(c, text, 2);
+  } else if (n == "expect-anchor") {
+    const std::string want = c.args[0] == "root" ? "" : c.args[0], have = selected().anchor;
+    if (have != want) fail(c, "the layer's anchor is '" + (have.empty() ? "root" : have) + "'", 2);
+  } else if (n == "expect-layer-pose") {
+    const ProjectLayer& l = selected();
+    const std::string want = c.args[0] == "rest" ? "" : c.args[0];
+    char text[200];
+    std::snprintf(text, sizeof text, "layer '%s' was authored at %.6f s of '%s'", l.name.c_str(), l.time,
+                  l.clip.empty() ? "rest" : l.clip.c_str());
+    std::printf("expect-layer-pose: %s\n", text);
+    if (l.clip != want || std::abs(l.time - c.number(1)) > 1e-9) fail(c, text, 2);
+  } else if (n == "expect-anchor-view") {
+    selected();
+    const OrbitView v =
+        doc.layer_sees(*doc.selection().layer, FieldView(app_.free_view_, app_.free_params()));
+    const double az = rad_to_deg(wrap_angle(v.azimuth)), pol = rad_to_deg(v.polar);
+    const double off =
+        std::max(std::abs(rad_to_deg(wrap_angle(deg_to_rad(az - c.number(0))))), std::abs(pol - c.number(1)));
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "the anchor sees the free camera at %.3f°, %.3f° (%.3f° from %.3f°, %.3f°)", az, pol, off,
+                  c.number(0), c.number(1));
+    std::printf("expect-anchor-view: %s\n", text);
+    if (off > c.number(2)) fail(c, text, 2);
   } else {
     throw InputError("command not handled");
   }

@@ -24,6 +24,7 @@ class ScriptRunner {
   void run(const ScriptCommand& c);
   void run_browse(const ScriptCommand& c);
   void run_shot(const ScriptCommand& c);
+  void run_timeline(const ScriptCommand& c);
   void fail(const ScriptCommand& c, const std::string& message, int code = 1);
   void timing_step();
 

@@ -99,6 +99,10 @@ void App::update_renders() {
   // One pane: the field at view `fv`, drawn through `cam` (at the preview's size while interactive);
   // display_width is the pane's full size.
   auto update = [&](PaneRender& p, const FieldView& fv, const Camera& cam, int display_width, bool deform) {
+    if (doc_->has_character()) {
+      update_character_pane(p, fv, cam, display_width, deform);
+      return;
+    }
     const bool identity = !deform || doc_->field().is_identity(fv);
     const Eigen::Vector3d eye = fv.eye.value_or(Eigen::Vector3d::Zero());
     const uint64_t model_key = mix(
@@ -207,6 +211,56 @@ void App::update_renders() {
   else
     free_pane_.deform_ms = free_pane_.upload_ms = free_pane_.draw_ms = 0;
   orbit(original_pane_, free_view_, fp, false);
+}
+
+void App::update_character_pane(PaneRender& p, const FieldView& fv, const Camera& cam, int display_width,
+                                bool deform) {
+  // The layers weigh themselves by the camera's eye (as `render -p` does for a character).
+  const FieldView seen = fv.eye ? fv : FieldView(fv.view, cam.eye());
+  const CharacterTime now = doc_->now();
+  const Eigen::Vector3d eye = *seen.eye;
+  uint64_t key = mix(uint64_t{11}, deform ? doc_->field_revision() : uint64_t{0});
+  for (double x : {seen.view.azimuth, seen.view.polar, eye.x(), eye.y(), eye.z(), now.time})
+    key = mix(key, x);
+  key = mix(mix(key, static_cast<uint64_t>(now.clip + 1)), uint64_t(deform));
+  uint64_t draw_key = mix(mix(mix(key, cam.fx), cam.cx), uint64_t(cam.width));
+  for (int k = 0; k < 9; ++k) draw_key = mix(draw_key, cam.R(k / 3, k % 3));
+  draw_key = mix(mix(mix(mix(draw_key, cam.t.x()), cam.t.y()), cam.t.z()), uint64_t(cam.height));
+  try {
+    Renderer& r = *p.renderer;
+    if (p.character_gen != model_gen_ || p.character_key != key) {
+      const CharacterField& field = deform ? *doc_->character_field() : *doc_->rest_character_field();
+      const auto t0 = Clock::now();
+      const Model posed = deform_character_model(field, seen, now, doc_->model());
+      p.deform_ms = ms_since(t0);
+      const auto t1 = Clock::now();
+      if (p.character_gen != model_gen_) {
+        r.upload(posed);  // the model's first draw in this pane: everything
+        p.character_gen = model_gen_;
+        p.full_gen = 0;  // the pane's DeformedRenderer no longer holds what the renderer draws
+      } else {
+        r.update_mesh_vertices(posed.meshes);  // the same meshes, new vertices and normals
+        if (posed.has_splats()) r.upload_splats(posed.splats);
+      }
+      p.upload_ms = ms_since(t1);
+      p.readback_ms = 0;
+      p.field_path = FieldPath::kCpu;
+      p.character_key = key;
+      p.drawn_key = ~0ull;
+    }
+    if (p.drawn_key != draw_key) {
+      p.camera = cam;
+      p.display_width = display_width;
+      const auto t = Clock::now();
+      r.draw(p.camera);
+      p.draw_ms = ms_since(t);
+      p.drawn_key = draw_key;
+      p.shown = &r;
+    }
+  } catch (const Error& e) {
+    message(std::string("render: ") + e.what(), true);
+    p.character_key = key, p.drawn_key = draw_key;  // do not retry every frame
+  }
 }
 
 void App::draw_panes() {
@@ -667,7 +721,11 @@ bool App::frame_point(int pane, const Eigen::Vector2d& px) {
     const FieldView fv(v, params);
     Model deformed;
     const Model* shown = &doc_->model();
-    if (pane != 4 && !doc_->field().is_identity(fv)) {
+    if (doc_->has_character()) {  // posed at the timeline's time, as the pane draws it
+      deformed = deform_character_model(pane == 4 ? *doc_->rest_character_field() : *doc_->character_field(),
+                                        FieldView(v, cam.eye()), doc_->now(), doc_->model());
+      shown = &deformed;
+    } else if (pane != 4 && !doc_->field().is_identity(fv)) {
       deform_model(doc_->field(), fv, doc_->model(), deformed);
       shown = &deformed;
     }

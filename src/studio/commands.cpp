@@ -159,6 +159,9 @@ struct BasisAccess {
 struct DepthAccess {
   LayerDepth& operator()(ProjectLayer& l) const { return l.depth; }
 };
+struct AnchorAccess {
+  std::string& operator()(ProjectLayer& l) const { return l.anchor; }
+};
 
 class SetBasis final : public SetValue<ViewBasis, BasisAccess> {
  public:
@@ -335,6 +338,10 @@ std::unique_ptr<Command> make_set_basis(size_t index, ViewBasis basis) {
 }
 std::unique_ptr<Command> make_set_depth(size_t index, LayerDepth depth) {
   return std::make_unique<SetDepth>(index, depth, Change::kParams, "set depth range", DepthAccess{}, true);
+}
+std::unique_ptr<Command> make_set_anchor(size_t index, std::string anchor) {
+  return std::make_unique<SetValue<std::string, AnchorAccess>>(index, std::move(anchor), Change::kParams,
+                                                               "set anchor", AnchorAccess{}, false);
 }
 std::unique_ptr<Command> make_add_handle(size_t index, Rig after, std::string label) {
   return std::make_unique<ReplaceRig>(index, std::move(after), std::nullopt, std::move(label));

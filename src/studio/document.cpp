@@ -38,7 +38,8 @@ Model preview_model(const Model& model, size_t max_splats) {
   const size_t k = (s.size() + max_splats - 1) / max_splats, n = (s.size() + k - 1) / k;
   Model out;
   out.source_path = model.source_path;
-  out.meshes = model.meshes;
+  out.meshes = model.meshes;        // with their skin weights
+  out.character = model.character;  // the rig: skeleton, inverse binds and clips
   SplatCloud& p = out.splats;
   p.resize(n, s.sh_degree, s.normals.rows() > 0);
   const float grow = 0.5f * std::log(static_cast<float>(k));
@@ -75,7 +76,13 @@ bool is_project_file(const fs::path& path) {
   return head.find("anamorph-project") != std::string::npos;
 }
 
-ProjectLayer build_layer(const LayerSeed& seed) { return layer_from_mask(seed.request, seed.mask); }
+ProjectLayer build_layer(const LayerSeed& seed) {
+  ProjectLayer layer = layer_from_mask(seed.request, seed.mask);
+  layer.clip = seed.request.clip;  // where it sits on a character (as author_layer records it)
+  layer.time = seed.request.clip.empty() ? 0.0 : seed.request.time;
+  layer.anchor = seed.request.anchor;
+  return layer;
+}
 
 Rig rig_with_handle(const Rig& rig, const Eigen::Vector2d& point, const BbwOptions& bbw) {
   Rig out = rig;
@@ -106,7 +113,15 @@ Document::Document(Model model, Project project, MaskRenderer render_mask)
       project_(std::move(project)),
       render_mask_(std::move(render_mask)),
       model_up_(project_.up) {
+  if (!model_.character.empty() && !model_.character.clips.empty()) timeline_.clip = 0;
   rebuild_field();
+}
+
+std::string Document::clip_name() const {
+  const auto& clips = model_.character.clips;
+  return timeline_.clip >= 0 && static_cast<size_t>(timeline_.clip) < clips.size()
+             ? clips[static_cast<size_t>(timeline_.clip)].name
+             : std::string();
 }
 
 Document Document::open(const std::string& path_or_name, const ModelLoadOptions& options,
@@ -195,8 +210,46 @@ LayerSeed Document::seed_layer(const LayerRequest& r) const {
   s.request = r;
   s.request.name = layer_name(r, project_.layers.size());
   layer_depth(r);  // a bad range is reported before the (slow) render
-  s.mask = render_layer_mask(field_, model_, s.request, render_mask_);
+  if (!character_field_) {
+    if (!r.clip.empty() || !r.anchor.empty())
+      throw InputError("new layer: a pose or an anchor needs a model with a skeleton; '" +
+                       project_.model_path + "' has none");
+    s.mask = render_layer_mask(field_, model_, s.request, render_mask_);
+  } else {
+    find_joint_or_throw(model_.character, r.anchor, "new layer anchor");  // named before the render
+    s.mask = render_character_layer_mask(*character_field_, model_, s.request, render_mask_);
+  }
   return s;
+}
+
+void Document::set_anchor(size_t layer, const std::string& joint) {
+  if (layer >= project_.layers.size()) throw InputError("set anchor: no layer " + std::to_string(layer));
+  if (model_.character.empty())
+    throw InputError("set anchor: model '" + project_.model_path + "' has no skeleton");
+  find_joint_or_throw(model_.character, joint, "set anchor");
+  if (project_.layers[layer].anchor == joint) return;
+  if (project_.blend == BlendMode::kVdg) {  // VDG on a character: one pose and anchor for all layers
+    Project p = project_;
+    p.layers[layer].anchor = joint;
+    build_character_field(p, model_.character);  // throws InputError when they differ
+  }
+  execute(make_set_anchor(layer, joint));
+}
+
+std::vector<double> Document::weights(const FieldView& v) const {
+  if (!character_field_) return field_.weights(v);
+  return character_field_->weights(v, pose_character(model_.character, now()));
+}
+
+OrbitView Document::layer_sees(size_t layer, const FieldView& v) const {
+  if (layer >= project_.layers.size()) throw InputError("no layer " + std::to_string(layer));
+  const Eigen::Vector3d& target = project_.layers[layer].rig.camera.target;
+  if (!character_field_) return v.about(target);
+  return character_field_->layer_view(layer, v, pose_character(model_.character, now())).about(target);
+}
+
+Model Document::scene(const FieldView& v) const {
+  return deform_scene(field_, character_field_.get(), v, now(), model_);
 }
 
 size_t Document::new_layer(const LayerRequest& request) {
@@ -217,8 +270,12 @@ void Document::set_region(size_t layer, const RegionRequest& region) {
   LayerRequest req;
   req.view = l.rig.view;
   req.camera = l.rig.camera;
+  req.clip = l.clip, req.time = l.time, req.anchor = l.anchor;  // on a character: the pose it was rigged on
   if (l.depth.use_range) req.depth_range = Eigen::Vector2d(l.depth.near, l.depth.far);
-  const Image mask = render_layer_mask(build_field(below), model_, req, render_mask_);
+  const Image mask = model_.character.empty()
+                         ? render_layer_mask(build_field(below), model_, req, render_mask_)
+                         : render_character_layer_mask(build_character_field(below, model_.character), model_,
+                                                       req, render_mask_);
   RigOptions options;
   options.mesh = l.rig.mesh_options;
   options.region = region;
@@ -253,7 +310,17 @@ OrbitParams Document::frame_layer_region(size_t layer, const FramingOptions& opt
   // What the layer was rigged on: the model as the layers below it deform it at the layer's view.
   Project below = project_;
   below.layers.resize(layer);
-  const Model seen = deform_model(build_field(below), FieldView(rig.view, rig.camera), model_);
+  const DeformationField below_field = build_field(below);
+  Model seen;
+  if (model_.character.empty()) {
+    seen = deform_model(below_field, FieldView(rig.view, rig.camera), model_);
+  } else {  // the character posed as the layer was authored
+    const CharacterField cf(below_field, model_.character, layer_bindings(below, model_.character));
+    LayerRequest at;
+    at.clip = l.clip, at.time = l.time;
+    seen = deform_character_model(cf, FieldView(rig.view, rig.camera), request_time(at, model_.character),
+                                  model_);
+  }
   const Camera cam = make_orbit_camera(rig.view, rig.camera);
   auto acts_on = [&](const Eigen::Vector3d& p) {
     const Eigen::Vector3d c = cam.to_camera(p);
@@ -323,7 +390,25 @@ void Document::add_shapes(size_t layer, const RigShapes& shapes) {
                                                   : "add cut"));
 }
 
-void Document::deformed(const FieldView& v, Model& out) const { deform_model(field_, v, model_, out); }
+void Document::deformed(const FieldView& v, Model& out) const {
+  if (character_field_)
+    out = deform_character_bind(*character_field_, v, now(), model_);
+  else
+    deform_model(field_, v, model_, out);
+}
+
+void Document::rebuild_character() {
+  if (model_.character.empty()) {
+    character_field_.reset(), rest_character_field_.reset();
+    return;
+  }
+  character_field_ =
+      std::make_unique<CharacterField>(field_, model_.character, layer_bindings(project_, model_.character));
+  if (!rest_character_field_ || model_revision_ != rest_revision_)
+    rest_character_field_ =
+        std::make_unique<CharacterField>(DeformationField{}, model_.character, std::vector<LayerBinding>{});
+  rest_revision_ = model_revision_;
+}
 
 void Document::rebuild_field() {
   FieldOptions o = field_.options();
@@ -336,6 +421,7 @@ void Document::rebuild_field() {
     warps_.push_back(warp);
     field_.add_layer(field_layer(l, warp));
   }
+  rebuild_character();
 }
 
 void Document::sync(const Change& c) {
@@ -366,6 +452,7 @@ void Document::sync(const Change& c) {
       warps_[c.layer] = std::make_shared<RigWarp>(l.rig);
     }
     field_.replace_layer(c.layer, field_layer(l, warps_[c.layer]));
+    rebuild_character();
   }
   clamp_selection();
 }

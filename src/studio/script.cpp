@@ -90,6 +90,17 @@ const std::map<std::string, Arity>& commands() {
       {"shot-save-nerfstudio", {1, 1, -1, -1}},
       {"expect-keys", {1, 1, 0, 1}},
       {"expect-shot-camera", {2, 2, 0, 2}},
+      {"clip", {1, 1, -1, -1}},
+      {"time", {1, 1, 0, 1}},
+      {"fps", {1, 1, 0, 1}},
+      {"play", {0, 0, -1, -1}},
+      {"pause", {0, 0, -1, -1}},
+      {"loop", {1, 1, -1, -1}},
+      {"anchor", {1, 1, -1, -1}},
+      {"expect-time", {2, 2, 0, 2}},
+      {"expect-anchor", {1, 1, -1, -1}},
+      {"expect-layer-pose", {2, 2, 1, 2}},
+      {"expect-anchor-view", {3, 3, 0, 3}},
   };
   return table;
 }
@@ -179,7 +190,7 @@ std::vector<ScriptCommand> parse_script(const std::string& text, const std::stri
         c.args[0] != "step")
       fail(what, line, "shot-interpolation takes smooth, linear or step, got '" + c.args[0] + "'");
     if ((c.name == "browse-confirm" && c.args[0] != "yes" && c.args[0] != "no") ||
-        (c.name == "browse-hidden" && c.args[0] != "on" && c.args[0] != "off"))
+        ((c.name == "browse-hidden" || c.name == "loop") && c.args[0] != "on" && c.args[0] != "off"))
       fail(what, line,
            c.name + " takes " + (c.name == "browse-confirm" ? "yes or no" : "on or off") + ", got '" +
                c.args[0] + "'");

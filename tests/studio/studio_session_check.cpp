@@ -18,10 +18,12 @@
 #include <thread>
 
 #include "anamorph/anim/camera_path_io.h"
+#include "anamorph/anim/skinning.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/field_view.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
+#include "anamorph/model/demo_character.h"
 #include "anamorph/model/framing.h"
 #include "anamorph/project/project.h"
 #include "anamorph/studio/document.h"
@@ -881,11 +883,228 @@ quit
   check(paused > 0.3 && paused < 1.0 && moved > 1000, "play moves the panes along the loaded path");
 }
 
+// Polygon area of a rig's silhouette (its outlines, holes subtracted by orientation), px².
+double silhouette_area(const Rig& rig) {
+  double a = 0;
+  for (const Outline& o : rig.silhouette.outlines)
+    for (long i = 0, n = o.points.rows(); i < n; ++i) {
+      const long j = (i + 1) % n;
+      a += o.points(i, 0) * o.points(j, 1) - o.points(j, 0) * o.points(i, 1);
+    }
+  return std::abs(0.5 * a);
+}
+
+// The Timeline on the rigged demo bunny (demo-character): the panes at 1.5 s of turn_and_wave show the
+// posed character (pane 4 differs from 0 s; it matches `anamorph render --clip --time` there), "new layer
+// here" records the pose, the anchor is set from the layer panel's command (undo, redo), the handle's
+// drag is live in the panes, the view sphere's ring is the layer's own view at the authoring time and
+// far from it at 0 s; the saved project equals what `anamorph edit --add-layer --clip --time --anchor`
+// writes with the same view, size and handles (pose, anchor, view, camera, basis, handles; the
+// silhouette within 1%), and the studio's deformed pane matches `anamorph render -p --clip --time`.
+int check_character(const fs::path& exe, const fs::path& dir, const fs::path& cli) {
+  // Where the left ear's tip and the belly are at 1.5 s, seen from (30°, 10°) at 400×400 (as the CLI test
+  // places its handles).
+  const Model bun = make_demo_character();
+  const double t0 = 1.5;
+  const OrbitView v{deg_to_rad(30.0), deg_to_rad(10.0)};
+  const Camera cam = make_orbit_camera(v, frame_model(bun, {.width = 400, .height = 400}));
+  const TriMesh posed = pose_mesh(bun.meshes[0], bun.character, &bun.character.clips[0], t0);
+  auto px_of = [&](const char* feature, double scale) {
+    const Eigen::Vector3f p = demo_feature_point(feature).position * static_cast<float>(scale);
+    Eigen::Index best = 0;
+    (bun.meshes[0].vertices.rowwise() - p.transpose()).rowwise().squaredNorm().minCoeff(&best);
+    return cam.project(posed.vertices.row(best).transpose().cast<double>());
+  };
+  const Eigen::Vector2d ear = px_of("left_ear_tip", 0.97), belly = px_of("belly", 1.0),
+                        foot = px_of("left_foot", 1.0);
+  char handles[400];
+  std::snprintf(handles, sizeof handles, "add-handle %.3f %.3f\nadd-handle %.3f %.3f\nadd-handle %.3f %.3f\n",
+                ear.x(), ear.y(), belly.x(), belly.y(), foot.x(), foot.y());
+  std::ofstream(dir / "session_character.txt") << "# the timeline on the rigged bunny\n"
+                                                  "open demo-character\n"
+                                                  "expect-time 0 0\n"
+                                                  "view 30 10\n"
+                                                  "wait 1\n"
+                                                  "screenshot pane4 char_t0.png\n"
+                                                  "time 1.5\n"
+                                                  "expect-time 1.5 1e-12\n"
+                                                  "wait 1\n"
+                                                  "screenshot pane4 char_t15.png\n"
+                                                  "new-layer ears\n"
+                                                  "expect-layers 1\n"
+                                                  "expect-layer-pose turn_and_wave 1.5\n"
+                                                  "expect-anchor root\n"
+                                                  "anchor head\n"
+                                                  "expect-anchor head\n"
+                                                  "undo\n"
+                                                  "expect-anchor root\n"
+                                                  "redo\n"
+                                                  "expect-anchor head\n"
+                                               << handles
+                                               << "expect-handles 3\n"
+                                                  "drag-handle 0 20 0\n"
+                                                  "wait 1\n"
+                                                  "screenshot pane3 char_edit_t15.png\n"
+                                                  "expect-anchor-view 30 10 0.01\n"
+                                                  "save char.anamorph.json\n"
+                                                  "time 0\n"
+                                                  "expect-anchor-view 0 0 360\n"
+                                                  "wait 1\n"
+                                                  "screenshot pane3 char_edit_t0.png\n"
+                                                  "fps 10\n"
+                                                  "play\n"
+                                                  "wait 4\n"
+                                                  "pause\n"
+                                                  "loop off\n"
+                                                  "time 3.95\n"
+                                                  "play\n"
+                                                  "wait 3\n"
+                                                  "expect-time 4 1e-12\n"
+                                                  "clip rest\n"
+                                                  "wait 1\n"
+                                                  "screenshot pane4 char_rest.png\n"
+                                                  "quit\n";
+  const std::string cmd = "cd '" + dir.string() + "' && HOME='" + dir.string() +
+                          "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() +
+                          "' --script session_character.txt --no-recent > log_character.txt 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream log(dir / "log_character.txt");
+  std::stringstream ls;
+  ls << log.rdbuf();
+  std::printf("---- log of the character session ----\n%s--------------------\n", ls.str().c_str());
+  check(rc == 0,
+        "the character session (time, new layer, anchor, undo/redo, handles, play, loop) exits with 0");
+  if (rc != 0) return 1;
+  auto count_diff = [](const Image& a, const Image& b, int tol) {
+    size_t n = 0;
+    if (a.width != b.width || a.height != b.height) return static_cast<size_t>(a.width) * a.height + 1;
+    for (int y = 0; y < a.height; ++y)
+      for (int x = 0; x < a.width; ++x) n += differs(a, b, x, y, tol);
+    return n;
+  };
+  auto covered = [](const Image& im, int x, int y) {
+    return im.pixel(x, y)[0] < 245 || im.pixel(x, y)[1] < 245;
+  };
+  auto iou = [&](const Image& a, const Image& b) {
+    size_t both = 0, either = 0;
+    for (int y = 0; y < a.height && a.height == b.height && a.width == b.width; ++y)
+      for (int x = 0; x < a.width; ++x)
+        both += covered(a, x, y) && covered(b, x, y), either += covered(a, x, y) || covered(b, x, y);
+    return either ? double(both) / double(either) : 0.0;
+  };
+  try {
+    const Image at0 = read_image(dir / "char_t0.png"), at15 = read_image(dir / "char_t15.png"),
+                rest = read_image(dir / "char_rest.png");
+    // The posed bunny moves: at 1.5 s it has turned 135° and raised its right arm.
+    const size_t moved = count_diff(at0, at15, 24);
+    std::printf("pane 4 at 1.5 s vs 0 s: %zu px differ; rest pose vs 0 s: %zu px\n", moved,
+                count_diff(at0, rest, 24));
+    check(moved > 3000, "pane 4 shows the character posed at the timeline's time (1.5 s differs from 0 s)");
+    check(count_diff(at0, rest, 24) < 50, "the rest pose is the clip's pose at 0 s (the bind pose)");
+    // The CLI: the same layer (view, size, handles, pose, anchor) and renders at 1.5 s.
+    {
+      std::ofstream h(dir / "ears.json");
+      h.precision(17);
+      h << "{\"handles\": [{\"at\": [" << ear.x() << ", " << ear.y()
+        << "], \"translate\": [20, 0]}, {\"at\": [" << belly.x() << ", " << belly.y() << "]}, {\"at\": ["
+        << foot.x() << ", " << foot.y() << "]}]}";
+    }
+    const std::string c = "cd '" + dir.string() + "' && '" + cli.string() + "' ";
+    const int r1 = std::system((c + "new demo-character -o cli.anamorph.json > log_cli.txt 2>&1").c_str());
+    const int r2 =
+        std::system((c + "edit cli.anamorph.json --add-layer --view 30,10 --size 400x400 --handles "
+                         "ears.json --clip turn_and_wave --time 1.5 --anchor head --name ears >> "
+                         "log_cli.txt 2>&1")
+                        .c_str());
+    const int r3 = std::system((c + "render demo-character -p cli.anamorph.json --view 30,10 --size 400x400 "
+                                    "--clip turn_and_wave --time 1.5 -o cli_edit_t15.png >> log_cli.txt 2>&1")
+                                   .c_str());
+    const int r4 = std::system((c + "render demo-character --view 30,10 --size 400x400 --clip turn_and_wave "
+                                    "--time 1.5 -o cli_t15.png >> log_cli.txt 2>&1")
+                                   .c_str());
+    check(r1 == 0 && r2 == 0 && r3 == 0 && r4 == 0,
+          "the CLI's new, edit --clip --time --anchor and render run");
+    if (r1 || r2 || r3 || r4) {
+      std::ifstream l(dir / "log_cli.txt");
+      std::stringstream t;
+      t << l.rdbuf();
+      std::printf("---- CLI log ----\n%s\n", t.str().c_str());
+      return 1;
+    }
+    const Project ours = load_project(dir / "char.anamorph.json"),
+                  theirs = load_project(dir / "cli.anamorph.json");
+    check(ours.layers.size() == 1 && theirs.layers.size() == 1, "both projects hold one layer");
+    if (ours.layers.size() != 1 || theirs.layers.size() != 1) return 1;
+    const ProjectLayer &a = ours.layers[0], &b = theirs.layers[0];
+    check(ours.model_path == "demo-character" && theirs.model_path == "demo-character",
+          "both on demo-character");
+    check(a.clip == b.clip && a.clip == "turn_and_wave" && a.time == b.time && a.time == 1.5 &&
+              a.anchor == b.anchor && a.anchor == "head",
+          "pose (turn_and_wave at 1.5 s) and anchor (head) as the CLI writes them");
+    check(a.name == b.name && a.enabled == b.enabled && a.basis.kind == b.basis.kind &&
+              a.basis.width_azimuth_deg == b.basis.width_azimuth_deg &&
+              a.basis.width_polar_deg == b.basis.width_polar_deg && a.depth.use_range == b.depth.use_range,
+          "name, basis and depth as the CLI writes them");
+    const OrbitParams &ca = a.rig.camera, &cb = b.rig.camera;
+    const double cam_off = std::max(
+        {std::abs(a.rig.view.azimuth - b.rig.view.azimuth), std::abs(a.rig.view.polar - b.rig.view.polar),
+         (ca.target - cb.target).norm(), std::abs(ca.radius - cb.radius), std::abs(ca.fov_y - cb.fov_y)});
+    std::printf("layer view and camera: largest difference %.3g\n", cam_off);
+    check(cam_off < 1e-9 && ca.width == cb.width && ca.height == cb.height,
+          "the layer's view and camera are the CLI's");
+    bool handles_ok = a.rig.handles.size() == 3 && b.rig.handles.size() == 3;
+    double handle_off = 0;
+    for (size_t k = 0; handles_ok && k < 3; ++k)
+      handle_off = std::max({handle_off, (a.rig.handles[k].rest - b.rig.handles[k].rest).norm(),
+                             (a.rig.handles[k].translation - b.rig.handles[k].translation).norm()});
+    std::printf("handles: largest difference %.3g px\n", handle_off);
+    check(handles_ok && handle_off < 1.0, "the handles (rest and the ear's drag) are the CLI's within 1 px");
+    const double sa = silhouette_area(a.rig), sb = silhouette_area(b.rig);
+    std::printf("silhouette areas: studio %.1f px², CLI %.1f px²\n", sa, sb);
+    check(sb > 1000 && std::abs(sa - sb) < 0.01 * sb,
+          "the silhouette (rendered on the posed bunny) is the CLI's within 1%");
+    // The panes against the CLI's renders at 1.5 s: undeformed (pane 4) and deformed (pane 3 at the layer's
+    // view).
+    const Image cli_t15 = read_image(dir / "cli_t15.png"), cli_edit = read_image(dir / "cli_edit_t15.png"),
+                edit15 = read_image(dir / "char_edit_t15.png"), edit0 = read_image(dir / "char_edit_t0.png");
+    const double iou_pose = iou(at15, cli_t15), iou_edit = iou(edit15, cli_edit);
+    const size_t live = count_diff(edit15, at15, 24);
+    std::printf("silhouette IoU with the CLI at 1.5 s: posed %.4f, deformed %.4f; the edit changes %zu px\n",
+                iou_pose, iou_edit, live);
+    check(iou_pose > 0.98, "pane 4 at 1.5 s is `anamorph render --clip --time 1.5`'s pose");
+    check(iou_edit > 0.98, "pane 3 at 1.5 s is `anamorph render -p --clip --time 1.5`'s deformed character");
+    check(live > 100, "the field is live in pane 3 (the ear's drag shows at the authoring time and view)");
+    check(count_diff(edit0, at0, 24) < count_diff(edit15, at15, 24),
+          "at 0 s the head looks away from where the layer was authored: the edit shows less");
+    // The view sphere's ring (printed by expect-anchor-view): the layer's own view at 1.5 s, far from it at 0
+    // s.
+    const std::string key = "the anchor sees the free camera at ";
+    const size_t first = ls.str().find(key),
+                 second = first == std::string::npos ? first : ls.str().find(key, first + 1);
+    const double az1 = first == std::string::npos ? 1e9 : std::atof(ls.str().c_str() + first + key.size());
+    const double az2 = second == std::string::npos ? 1e9 : std::atof(ls.str().c_str() + second + key.size());
+    std::printf("the anchor sees the free camera at azimuth %.3f° at 1.5 s, %.3f° at 0 s\n", az1, az2);
+    check(std::abs(az1 - 30) < 0.01 && std::abs(az2) <= 180 &&
+              std::abs(wrap_angle(deg_to_rad(az2 - 30))) > deg_to_rad(100),
+          "the ring is the layer's view at its authoring time and turns with the head");
+    // play, wait 4, pause: the clip advanced on the frames from the one after play to pause's (6 at 10 fps).
+    const std::string pkey = "timeline paused at ";
+    const size_t at = ls.str().find(pkey);
+    const double paused = at == std::string::npos ? -1 : std::atof(ls.str().c_str() + at + pkey.size());
+    std::printf("playback paused at %.4f s\n", paused);
+    check(std::abs(paused - 0.6) < 1e-9,
+          "play advances one 1/fps frame per UI frame (0.6 s after 6 frames at 10 fps)");
+  } catch (const Error& e) {
+    check(false, std::string("reading the character session's output: ") + e.what());
+  }
+  return failures == 0 ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 3) {
-    std::fprintf(stderr, "usage: studio_session_check STUDIO_EXE WORK_DIR\n");
+  if (argc != 3 && !(argc == 5 && std::string(argv[3]) == "--character")) {
+    std::fprintf(stderr, "usage: studio_session_check STUDIO_EXE WORK_DIR [--character ANAMORPH_EXE]\n");
     return 1;
   }
   if (std::system("command -v xvfb-run > /dev/null 2>&1") != 0) {
@@ -895,6 +1114,7 @@ int main(int argc, char** argv) {
   const fs::path exe = fs::absolute(argv[1]), dir = fs::absolute(argv[2]);
   fs::remove_all(dir);
   fs::create_directories(dir);
+  if (argc == 5) return check_character(exe, dir, fs::absolute(argv[4]));
   // Front view of the demo bunny (400×400 rig): handles on the head, the belly, the feet; drag the head.
   const std::string script = R"(# studio GUI test session
 open demo

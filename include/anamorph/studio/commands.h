@@ -62,6 +62,9 @@ std::unique_ptr<Command> make_set_layer_enabled(size_t index, bool enabled);
 std::unique_ptr<Command> make_set_basis(size_t index, ViewBasis basis);
 // Depth settings (validated on apply); consecutive calls on the same layer merge.
 std::unique_ptr<Command> make_set_depth(size_t index, LayerDepth depth);
+// Sets the layer's anchor joint on a skinned character ("" = the skeleton's root; docs/design.md §23). The
+// name is not checked here (the project knows no skeleton): Document::set_anchor checks it first.
+std::unique_ptr<Command> make_set_anchor(size_t index, std::string anchor);
 // Replaces the layer's rig by `after` (the rig with the new handle, re-meshed and re-solved: see
 // rig_with_handle in document.h); undo restores the rig as it was before.
 std::unique_ptr<Command> make_add_handle(size_t index, Rig after, std::string label = "add handle");

@@ -26,6 +26,7 @@
 #include "anamorph/rig/rig.h"
 #include "anamorph/rig/rig_warp.h"
 #include "anamorph/studio/commands.h"
+#include "anamorph/studio/timeline.h"
 
 namespace anamorph::studio {
 
@@ -51,14 +52,16 @@ FramingOptions framing_options(int size);
 // Whether `path` names a project file (ends with .anamorph.json, or .json holding a project).
 bool is_project_file(const std::filesystem::path& path);
 
-// Inputs of a new layer whose mask has been rendered (on the UI thread).
+// Inputs of a new layer whose mask has been rendered (on the UI thread). On a skinned character the
+// request's clip, time and anchor say where the layer sits (build_layer records them in the layer).
 struct LayerSeed {
   LayerRequest request;  // its name resolved ("layer N" when it was empty)
   Image mask;            // 1 channel, request.camera.width × request.camera.height
 };
 
 // The slow half of "new layer here" (any thread): silhouette, quality mesh, no handles yet
-// (layer_from_mask). Throws InputError (empty mask, bad options).
+// (layer_from_mask), the request's clip, time (0 on the rest pose) and anchor recorded as the layer's
+// pose and anchor. Throws InputError (empty mask, bad options).
 ProjectLayer build_layer(const LayerSeed& seed);
 
 // The slow half of "add handle" (any thread): a copy of `rig` with a handle at `point` (px; inserted
@@ -92,6 +95,19 @@ class Document {
   const Model& model() const { return model_; }
   // The field of the project (equal to build_field(project()) at every point), kept in step.
   const DeformationField& field() const { return field_; }
+  // A model with a skeleton (Model::character): the project's field on it (build_character_field of
+  // project() at every point, rebuilt with the field), and the character with no layers (posed only).
+  // Both null for a model without a character, which never takes the character paths.
+  bool has_character() const { return !model_.character.empty(); }
+  const CharacterField* character_field() const { return character_field_.get(); }
+  const CharacterField* rest_character_field() const { return rest_character_field_.get(); }
+  // The timeline (clip, time, playback, frame rate): view state like the selection, not undone, not
+  // saved. It starts on the character's first clip at 0 s (the rest pose without clips or character).
+  Timeline& timeline() { return timeline_; }
+  const Timeline& timeline() const { return timeline_; }
+  CharacterTime now() const { return timeline_time(timeline_); }  // where the timeline is
+  // The clip the timeline plays ("" on the rest pose).
+  std::string clip_name() const;
   // Bumped whenever the field changes (for the views to know when to re-deform).
   uint64_t field_revision() const { return field_revision_; }
   // Bumped whenever the model itself changes (its up axis: the views upload it again).
@@ -121,6 +137,9 @@ class Document {
   // Renders the mask for a new layer at request.view of the model as deformed by the current layers
   // (UI thread: the mask renderer may use GL). Throws InputError without a mask renderer.
   LayerSeed seed_layer(const LayerRequest& request) const;
+  // On a character seed_layer renders the character posed at the request's clip and time (and deformed
+  // there by the layers before), as `anamorph edit --add-layer --clip --time` does; InputError for an
+  // unknown clip or anchor joint (listing those there are) and for a pose or anchor without a skeleton.
   // Synchronous "new layer here": seed_layer + build_layer + AddLayer; returns the new layer's index.
   size_t new_layer(const LayerRequest& request);
   // Synchronous "add handle": rig_with_handle + AddHandle; returns the new handle's index.
@@ -140,6 +159,20 @@ class Document {
   // (anamorph/model/framing.h), so a few stray splats do not count. Throws InputError for no such layer
   // or when nothing lies inside.
   OrbitParams frame_layer_region(size_t layer, const FramingOptions& options) const;
+  // The layer panel's anchor: sets layer `layer`'s anchor joint ("" = the root) as one undoable step
+  // ("set anchor"). InputError for no such layer, no skeleton, or no joint of that name (listing them).
+  void set_anchor(size_t layer, const std::string& joint);
+  // Every layer's B_k (or VDG weight) as the panes see it at v: the plain field's weights without a
+  // character, else the character field's at the timeline's time (each layer as its anchor sees v).
+  std::vector<double> weights(const FieldView& v) const;
+  // Where the camera of v stands as layer `layer` sees it, an orbit view about the layer's own target:
+  // on a character the view carried from the anchor joint's frame now into its frame at the layer's
+  // authoring pose (CharacterField::layer_view); without one v's own direction about that target.
+  // InputError for no such layer.
+  OrbitView layer_sees(size_t layer, const FieldView& v) const;
+  // The model as the panes draw it from v at the timeline's time: deform_scene (the character posed
+  // and deformed; a still model, no rig) or deform_model without a character.
+  Model scene(const FieldView& v) const;
   // The index of the handle whose rest position is within 0.5 px of `point` after add.
   static size_t handle_at(const Rig& rig, const Eigen::Vector2d& point);
 
@@ -152,7 +185,10 @@ class Document {
   Selection& selection() { return selection_; }
   const Selection& selection() const { return selection_; }
 
-  // The model deformed at view v into `out` (reused). Same as deform_model(field(), v, model(), out).
+  // The model deformed at view v into `out` (reused), what Bake writes. Same as deform_model(field(), v,
+  // model(), out); on a character its bind-space meshes corrected as seen from v with the character at
+  // the timeline's time, skeleton, weights and clips kept (deform_character_bind: `anamorph bake`
+  // without --time), so the baked file still plays its clips.
   void deformed(const FieldView& v, Model& out) const;
 
  private:
@@ -160,6 +196,7 @@ class Document {
   Change revert(Command& command);
   void sync(const Change& change);
   void rebuild_field();
+  void rebuild_character();  // character_field_ from field_ and the layers' bindings
   void clamp_selection();
 
   Model model_;
@@ -170,6 +207,9 @@ class Document {
   // One per project layer, shared with field_ and never changed once handed to it (a re-pose hands
   // it a re-posed copy).
   std::vector<std::shared_ptr<const RigWarp>> warps_;
+  std::unique_ptr<CharacterField> character_field_, rest_character_field_;  // null without a character
+  Timeline timeline_;
+  uint64_t rest_revision_ = 0;  // model_revision_ that rest_character_field_ was made at
   uint64_t field_revision_ = 0;
   UpAxis model_up_ = UpAxis::kPlusY;  // the up axis model_ was turned from (follows project_.up)
   uint64_t model_revision_ = 0;

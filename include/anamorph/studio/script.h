@@ -74,6 +74,17 @@
 //   expect-shot-camera I TOL      fail (exit code 2) unless panes 3 and 4 show the shot and pane 3's
 //                                 camera is key I's (eye distance, rotation entries, relative focal
 //                                 length all within TOL)
+//   clip NAME|rest                the Timeline panel's clip (a skinned character; rest: the rest pose)
+//   time T                        the timeline's time, seconds (clamped to the clip)
+//   fps F                         the timeline's frame rate (a scripted play advances 1/F s per frame)
+//   play | pause                  timeline playback (one frame per UI frame in a script)
+//   loop on|off                   playing past the clip's end wraps (on) or stops there (off)
+//   anchor JOINT|root             the selected layer's anchor joint (the layer panel's dropdown; undoable)
+//   expect-time T TOL             fail (exit code 2) unless the timeline's time is within TOL of T
+//   expect-anchor JOINT|root      fail (exit code 2) unless the selected layer's anchor is JOINT
+//   expect-layer-pose CLIP|rest T fail (exit code 2) unless the selected layer was authored at T s of CLIP
+//   expect-anchor-view AZ POLAR TOL   fail (exit code 2) unless the free camera, as the selected layer's
+//                                 anchor sees it (the view sphere's ring; degrees), is within TOL degrees
 //   wait N                        idle for N frames
 //   quit
 #pragma once
