@@ -945,6 +945,7 @@ int check_character(const fs::path& exe, const fs::path& dir, const fs::path& cl
                                                   "drag-handle 0 20 0\n"
                                                   "wait 1\n"
                                                   "screenshot pane3 char_edit_t15.png\n"
+                                                  "screenshot window char_window.png\n"
                                                   "expect-anchor-view 30 10 0.01\n"
                                                   "save char.anamorph.json\n"
                                                   "time 0\n"
@@ -964,9 +965,9 @@ int check_character(const fs::path& exe, const fs::path& dir, const fs::path& cl
                                                   "wait 1\n"
                                                   "screenshot pane4 char_rest.png\n"
                                                   "quit\n";
-  const std::string cmd = "cd '" + dir.string() + "' && HOME='" + dir.string() +
-                          "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() +
-                          "' --script session_character.txt --no-recent > log_character.txt 2>&1";
+  const std::string cmd =
+      "cd '" + dir.string() + "' && HOME='" + dir.string() + "' xvfb-run -a -s '-screen 0 1600x1000x24' '" +
+      exe.string() + "' demo-character --script session_character.txt --no-recent > log_character.txt 2>&1";
   const int rc = std::system(cmd.c_str());
   std::ifstream log(dir / "log_character.txt");
   std::stringstream ls;
