@@ -260,6 +260,7 @@ void App::draw_view_sphere() {
   // On a character: as the layer's anchor joint sees it, carried from the joint's frame now into its
   // frame when the layer was authored (docs/design.md §23), so the ring meets the layer's point whenever
   // the anchor faces the camera as it did then, whichever way the body has turned.
+  std::string ring_note;  // below the map
   if (const auto sl = doc_->selection().layer; sl && *sl < p.layers.size()) {
     try {
       const OrbitView about = doc_->layer_sees(*sl, FieldView(free_view_, free_params()));
@@ -269,15 +270,18 @@ void App::draw_view_sphere() {
         dl->AddCircle(at(wrap_angle(about.azimuth), about.polar), 6.f, IM_COL32(255, 80, 80, 255), 0, 2.f);
       if (doc_->has_character()) {
         const std::string& anchor = p.layers[*sl].anchor;
-        ImGui::TextDisabled("ring: the camera as %s sees it (%.0f°, %.0f°)",
-                            anchor.empty() ? "the root" : anchor.c_str(),
-                            rad_to_deg(wrap_angle(about.azimuth)), rad_to_deg(about.polar));
+        char text[160];
+        std::snprintf(text, sizeof text, "ring: the camera as %s sees it (%.0f°, %.0f°)",
+                      anchor.empty() ? "the root" : anchor.c_str(), rad_to_deg(wrap_angle(about.azimuth)),
+                      rad_to_deg(about.polar));
+        ring_note = text;
       }
     } catch (const Error& e) {
-      ImGui::TextDisabled("%s", e.what());
+      ring_note = e.what();
     }
   }
   ImGui::InvisibleButton("sphere", ImVec2(w, h));
+  if (!ring_note.empty()) ImGui::TextDisabled("%s", ring_note.c_str());
   if (ImGui::IsItemActive()) {
     const ImVec2 m = ImGui::GetIO().MousePos;
     set_free_view({(m.x - o.x) / w * 2 * M_PI - M_PI, M_PI / 2 - (m.y - o.y) / h * M_PI});
