@@ -1095,6 +1095,21 @@ int check_character(const fs::path& exe, const fs::path& dir, const fs::path& cl
     std::printf("playback paused at %.4f s\n", paused);
     check(std::abs(paused - 0.6) < 1e-9,
           "play advances one 1/fps frame per UI frame (0.6 s after 6 frames at 10 fps)");
+    // A skinned .glb (the CLI's convert of demo-character) opens with its rig: the same pose at 1.5 s.
+    const int rc_glb = std::system((c + "convert demo-character bun.glb >> log_cli.txt 2>&1").c_str());
+    std::ofstream(dir / "session_glb.txt")
+        << "open bun.glb\nexpect-time 0 0\nclip turn_and_wave\nview 30 10\n"
+           "time 1.5\nwait 1\nscreenshot pane4 glb_t15.png\nquit\n";
+    const int rc_open = std::system(("cd '" + dir.string() + "' && HOME='" + dir.string() +
+                                     "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() +
+                                     "' bun.glb --script session_glb.txt --no-recent > log_glb.txt 2>&1")
+                                        .c_str());
+    check(rc_glb == 0 && rc_open == 0, "the studio opens the skinned bun.glb and plays its clip");
+    if (rc_glb == 0 && rc_open == 0) {
+      const double iou_glb = iou(read_image(dir / "glb_t15.png"), at15);
+      std::printf("bun.glb at 1.5 s vs demo-character at 1.5 s: silhouette IoU %.4f\n", iou_glb);
+      check(iou_glb > 0.98, "the .glb's character posed at 1.5 s is demo-character's");
+    }
   } catch (const Error& e) {
     check(false, std::string("reading the character session's output: ") + e.what());
   }
