@@ -355,6 +355,18 @@ void App::draw_layer_overlay(const Eigen::Vector2f& origin, float scale) {
     return;
   }
   const Rig& rig = *lv.rig;
+  if (doc_->has_character()) {  // the rig sits on the character as posed when the layer was made
+    const ProjectLayer& l = doc_->project().layers[lv.layer];
+    if (l.clip != doc_->clip_name() || (!l.clip.empty() && l.time != doc_->timeline().time)) {
+      char text[200];
+      if (l.clip.empty())
+        std::snprintf(text, sizeof text, "rig made in the rest pose: \"Go to this layer's view\" goes there");
+      else
+        std::snprintf(text, sizeof text, "rig made at %.3f s of '%s': \"Go to this layer's view\" goes there",
+                      l.time, l.clip.c_str());
+      dl->AddText(ImVec2(origin.x() + 8, origin.y() + 8), IM_COL32(200, 60, 0, 255), text);
+    }
+  }
   const Eigen::MatrixX2d V = deformed_vertices(rig);
   const Eigen::MatrixX3i& F = rig.mesh.triangles;
   for (long t = 0; t < F.rows(); ++t)

@@ -176,6 +176,14 @@ Change Document::revert(Command& command) {
 
 void Document::execute(std::unique_ptr<Command> command, bool merge) {
   const Change change = apply(*command);  // throws: nothing changed
+  try {
+    sync(change);
+  } catch (const Error&) {
+    // The field does not take the new state (e.g. VDG on a character with layers at several poses):
+    // back to the old one, which it took before.
+    sync(revert(*command));
+    throw;
+  }
   if (merge && undo_pos_ > 0 && undo_pos_ == history_.size() && history_[undo_pos_ - 1]->merge(*command)) {
     if (saved_pos_ && *saved_pos_ == undo_pos_) saved_pos_.reset();  // the saved step itself changed
   } else {
@@ -184,7 +192,6 @@ void Document::execute(std::unique_ptr<Command> command, bool merge) {
     history_.push_back(std::move(command));
     ++undo_pos_;
   }
-  sync(change);
 }
 
 void Document::undo() {
@@ -228,12 +235,7 @@ void Document::set_anchor(size_t layer, const std::string& joint) {
     throw InputError("set anchor: model '" + project_.model_path + "' has no skeleton");
   find_joint_or_throw(model_.character, joint, "set anchor");
   if (project_.layers[layer].anchor == joint) return;
-  if (project_.blend == BlendMode::kVdg) {  // VDG on a character: one pose and anchor for all layers
-    Project p = project_;
-    p.layers[layer].anchor = joint;
-    build_character_field(p, model_.character);  // throws InputError when they differ
-  }
-  execute(make_set_anchor(layer, joint));
+  execute(make_set_anchor(layer, joint));  // VDG with anchors that differ: InputError, reverted
 }
 
 std::vector<double> Document::weights(const FieldView& v) const {

@@ -257,6 +257,37 @@ TEST_F(CharacterDocumentTest, AnchorIsUndoableSavedAndMovesTheRing) {
   EXPECT_TRUE(back_doc.has_character());
 }
 
+TEST(CharacterDocument, AStateTheFieldRefusesIsRevertedWhole) {
+  // VDG on a character takes one pose and anchor for all layers: a second layer at another time, or
+  // another anchor, is refused and the document stays as it was.
+  Model bun = load_studio_model("demo-character", {.demo_mesh_resolution = 16});
+  const OrbitParams cam = frame_model(bun, framing_options(160));
+  Project p = new_project("demo-character", fs::current_path() / "x.anamorph.json");
+  p.blend = BlendMode::kVdg;
+  Document d(std::move(bun), p, RecordingMask{});
+  LayerRequest r;
+  r.view = {0.0, 0.1};
+  r.camera = cam;
+  r.rig.mesh.max_area_px2 = 40;
+  r.clip = "turn_and_wave";
+  d.new_layer(r);
+  r.view = {0.5, 0.1};
+  d.new_layer(r);  // the same pose: fine
+  const std::string before = project_to_json(d.project());
+  const size_t steps = d.history_size();
+  r.time = 1.0;
+  EXPECT_THROW(d.new_layer(r), InputError);
+  EXPECT_THROW(d.set_anchor(0, "head"), InputError);
+  EXPECT_EQ(project_to_json(d.project()), before);
+  EXPECT_EQ(d.history_size(), steps);
+  ASSERT_NE(d.character_field(), nullptr);
+  EXPECT_EQ(d.character_field()->field().layer_count(), 2u);
+  EXPECT_EQ(d.field().layer_count(), 2u);
+  d.undo();
+  EXPECT_EQ(d.project().layers.size(), 1u);
+  EXPECT_EQ(d.character_field()->field().layer_count(), 1u);
+}
+
 TEST_F(CharacterDocumentTest, ScenePosesTheCharacterAndBakeKeepsTheRig) {
   const OrbitParams cam = frame_model(doc_->model(), framing_options(160));
   const FieldView v(OrbitView{0.0, 0.1}, cam);

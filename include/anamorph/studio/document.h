@@ -124,7 +124,8 @@ class Document {
 
   // Commands. execute applies and pushes (clearing redo); with `merge` a command that continues the
   // previous one (same handle, same slider) folds into it. Exceptions from apply leave everything as
-  // it was.
+  // it was, and so does a state the field refuses (VDG on a character whose layers differ in pose or
+  // anchor: InputError, the command reverted).
   void execute(std::unique_ptr<Command> command, bool merge = false);
   bool can_undo() const { return undo_pos_ > 0; }
   bool can_redo() const { return undo_pos_ < history_.size(); }
