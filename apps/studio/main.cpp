@@ -32,7 +32,9 @@ int main(int argc, char** argv) {
   std::string window = "1600x1000";
   CLI::App cli("anamorph-studio: author view-dependent deformations of splats and meshes");
   cli.set_version_flag("--version", std::string("anamorph-studio ") + anamorph::kVersion);
-  cli.add_option("MODEL", o.open, "Model file, project (.anamorph.json) or demo / demo-mesh (default demo)");
+  cli.add_option("MODEL", o.open,
+                 "Model file (a skinned .glb/.gltf plays its clips), project (.anamorph.json) or demo / "
+                 "demo-mesh / demo-character (default demo)");
   cli.add_option("--script", o.script, "Run a session script (one command per frame), then quit");
   cli.add_option("--demo-splats", o.load.demo_splats, "Gaussians of the built-in demo model")
       ->capture_default_str();

@@ -222,7 +222,7 @@ void App::update_character_pane(PaneRender& p, const FieldView& fv, const Camera
   uint64_t key = mix(uint64_t{11}, deform ? doc_->field_revision() : uint64_t{0});
   for (double x : {seen.view.azimuth, seen.view.polar, eye.x(), eye.y(), eye.z(), now.time})
     key = mix(key, x);
-  key = mix(mix(key, static_cast<uint64_t>(now.clip + 1)), uint64_t(deform));
+  key = mix(mix(key, static_cast<uint64_t>(now.clip) + 1), uint64_t(deform));
   uint64_t draw_key = mix(mix(mix(key, cam.fx), cam.cx), uint64_t(cam.width));
   for (int k = 0; k < 9; ++k) draw_key = mix(draw_key, cam.R(k / 3, k % 3));
   draw_key = mix(mix(mix(mix(draw_key, cam.t.x()), cam.t.y()), cam.t.z()), uint64_t(cam.height));
