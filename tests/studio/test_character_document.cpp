@@ -288,6 +288,32 @@ TEST(CharacterDocument, AStateTheFieldRefusesIsRevertedWhole) {
   EXPECT_EQ(d.character_field()->field().layer_count(), 1u);
 }
 
+TEST_F(CharacterDocumentTest, RegionsAndFramingUseTheLayersPose) {
+  set_timeline_time(doc_->timeline(), doc_->model().character, 1.5);
+  LayerRequest r = request(30);
+  r.clip = "turn_and_wave";
+  r.time = 1.5;
+  doc_->new_layer(r);
+  set_timeline_time(doc_->timeline(), doc_->model().character, 0.0);  // elsewhere on the timeline now
+  mask_.seen->meshes.clear();
+  RegionRequest region;
+  region.polygon = {{50, 40}, {110, 40}, {110, 120}, {50, 120}};
+  doc_->set_region(0, region);
+  // The mask was rendered again on the character posed at the layer's time, not the timeline's.
+  const Model& bun = doc_->model();
+  const TriMesh posed = pose_mesh(bun.meshes[0], bun.character, &bun.character.clips[0], 1.5);
+  ASSERT_EQ(mask_.seen->meshes.size(), 1u);
+  EXPECT_LT((mask_.seen->meshes[0].vertices - posed.vertices).cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_EQ(doc_->project().layers[0].rig.silhouette.region.kind, "polygon");
+  EXPECT_EQ(doc_->project().layers[0].clip, "turn_and_wave");
+  EXPECT_EQ(doc_->project().layers[0].time, 1.5);
+  // Frame region: the points of the character posed at 1.5 s inside the region, framed.
+  const OrbitParams f = doc_->frame_layer_region(0, framing_options(160));
+  EXPECT_TRUE(f.target.allFinite());
+  EXPECT_GT(f.radius, 0.0);
+  EXPECT_LT(f.radius, doc_->project().layers[0].rig.camera.radius);
+}
+
 TEST_F(CharacterDocumentTest, ScenePosesTheCharacterAndBakeKeepsTheRig) {
   const OrbitParams cam = frame_model(doc_->model(), framing_options(160));
   const FieldView v(OrbitView{0.0, 0.1}, cam);
