@@ -15,11 +15,13 @@
 #include <set>
 #include <system_error>
 
+#include "anamorph/apply/character_field.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/view_basis.h"
 #include "anamorph/field/view_triangulation.h"
 #include "anamorph/io/atomic_file.h"
 #include "anamorph/io/mesh_io.h"
+#include "anamorph/io/model_io.h"
 #include "anamorph/io/splat_io.h"
 #include "anamorph/model/framing.h"
 #include "anamorph/model/up_axis.h"
@@ -191,6 +193,72 @@ json model_json(const WebModelInfo& m) {
   return {{"file", m.file}, {"kind", "splats"}, {"splats", m.splats}, {"flip_yz", m.file.ends_with(".spz")}};
 }
 
+// A 4×4 matrix as three.js's Matrix4.fromArray takes it (column-major).
+json column_major(const Eigen::Matrix4d& m) {
+  json a = json::array();
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) a.push_back(m(r, c));
+  return a;
+}
+
+// Whether every vertex of the model's meshes has S_g = I (within CharacterMeshDeformer's 1e-9) at the
+// skinning matrices `skinning`: such a group is evaluated without conjugation, as in C++.
+bool identity_on_meshes(const std::vector<TriMesh>& meshes, const std::vector<Eigen::Matrix4d>& skinning) {
+  for (const TriMesh& m : meshes) {
+    if (m.skin.empty()) continue;
+    for (Eigen::Index v = 0; v < m.vertices.rows(); ++v)
+      if ((blend_vertex_transform(m.skin, v, skinning) - Eigen::Matrix<double, 3, 4>::Identity())
+              .cwiseAbs()
+              .maxCoeff() > 1e-9)
+        return false;
+  }
+  return true;
+}
+
+// field.json's "character": the joints and clips, and per layer group (consecutive layers with one
+// authoring pose and anchor, CharacterField::groups) its layer range, its anchor joint, the anchor's
+// joint → model matrix at the authoring pose G_a(t_g) (column-major) and every joint's skinning matrix
+// at that pose K_j(t_g) = joint_world · inverse_bind (its top 3 rows, row-major: 12 numbers per joint).
+json character_json(const CharacterField& cf, const std::vector<TriMesh>& meshes) {
+  const Character& c = cf.character();
+  json joints = json::array(), parents = json::array(), clips = json::array(), groups = json::array();
+  for (const Joint& j : c.skeleton.joints) {
+    joints.push_back(j.name);
+    parents.push_back(j.parent);
+  }
+  for (const Clip& clip : c.clips) clips.push_back({{"name", clip.name}, {"duration", clip.duration()}});
+  for (const CharacterField::Group& g : cf.groups()) {
+    json skinning = json::array();
+    for (const Eigen::Matrix4d& k : g.authored.skinning)
+      for (int r = 0; r < 3; ++r)
+        for (int q = 0; q < 4; ++q) skinning.push_back(k(r, q));
+    const CharacterTime& t = g.binding.authored;
+    groups.push_back(
+        {{"first", g.first},
+         {"count", g.count},
+         {"anchor", g.anchor},
+         {"pose",
+          {{"clip", t.is_rest() ? json(nullptr) : json(c.clips[static_cast<size_t>(t.clip)].name)},
+           {"time", t.is_rest() ? 0.0 : t.time}}},
+         {"identity", identity_on_meshes(meshes, g.authored.skinning)},
+         {"anchor_world", column_major(g.authored.joint_world[static_cast<size_t>(g.anchor)])},
+         {"skinning", skinning}});
+  }
+  return {{"joints", joints}, {"parents", parents}, {"clips", clips}, {"groups", groups}};
+}
+
+// three.js skins with four influences per vertex (JOINTS_0 / WEIGHTS_0 only).
+void check_web_skin(const std::vector<TriMesh>& meshes, const std::string& model_path) {
+  for (const TriMesh& m : meshes) {
+    if (m.skin.empty()) continue;
+    for (Eigen::Index v = 0; v < m.skin.weights.rows(); ++v)
+      if ((m.skin.weights.row(v).rightCols<4>().array() != 0.f).any())
+        throw InputError(
+            "model '" + model_path + "': vertex " + std::to_string(v) + " of mesh '" + m.name +
+            "' has more than 4 joint influences; the web player (three.js) skins with at most 4");
+  }
+}
+
 }  // namespace
 
 std::string web_field_binary(const FieldGpuData& d) {
@@ -229,7 +297,8 @@ json shot_json(const WebShot& shot) {
 }
 
 std::string web_field_manifest(const Project& project, const DeformationField& field, const FieldGpuData& d,
-                               const OrbitParams& framing, const WebModelInfo& model, const WebShot* shot) {
+                               const OrbitParams& framing, const WebModelInfo& model, const WebShot* shot,
+                               const CharacterField* character, const std::vector<TriMesh>* meshes) {
   const size_t layers_at = 32, uints_at = layers_at + 4 * d.layers.size();
   const size_t rest_at = uints_at + 4 * d.uints.size(), map_at = rest_at + 4 * d.tri_rest.size();
   const bool vdg = field.options().mode == BlendMode::kVdg;
@@ -273,6 +342,8 @@ std::string web_field_manifest(const Project& project, const DeformationField& f
       {"layers", layers}};
   if (vdg) m["vdg"] = vdg_json(field);
   if (shot != nullptr) m["shot"] = shot_json(*shot);
+  if (character != nullptr)
+    m["character"] = character_json(*character, meshes ? *meshes : std::vector<TriMesh>{});
   return m.dump(1) + "\n";
 }
 
@@ -310,6 +381,16 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
                      " (2048 x 2048 x 256 texels, Spark's packed layout)");
 
   const DeformationField field = build_field(project);
+  // A skinned character: the glb keeps its skeleton, weights and clips, and the page runs each layer
+  // group in bind space before three.js's skinning (docs/web.md, "Characters").
+  std::optional<CharacterField> character;
+  const bool skinned =
+      mesh && !model.character.empty() &&
+      std::any_of(model.meshes.begin(), model.meshes.end(), [](const TriMesh& t) { return !t.skin.empty(); });
+  if (skinned) {
+    check_web_skin(model.meshes, model_path);
+    character.emplace(field, model.character, layer_bindings(project, model.character));
+  }
   FieldGpuOptions go;
   go.width = o.max_texture_size;
   const FieldGpuData data = pack_field_gpu(field, go);
@@ -362,9 +443,12 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
     result.field_bytes = bin.size();
     write_bytes(tmp / "field.bin", bin);
     write_bytes(tmp / "field.json",
-                web_field_manifest(project, field, data, framing, info, shot ? &*shot : nullptr));
+                web_field_manifest(project, field, data, framing, info, shot ? &*shot : nullptr,
+                                   character ? &*character : nullptr, &model.meshes));
     write_bytes(tmp / "field.glsl", in.field_glsl);
-    if (mesh)
+    if (skinned)
+      save_model(tmp / model_file, model);  // the skinned glTF writer: joints, weights, inverse binds, clips
+    else if (mesh)
       write_meshes(tmp / model_file, model.meshes);
     else if (spz)
       write_splats_spz(tmp / model_file, model.splats);

@@ -23,11 +23,12 @@
 import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 import { SplatMesh, dyno } from "@sparkjsdev/spark";
-import { activeLayers, directionOf, viewOfDirection } from "./anamorph-views.js";
+import { activeLayers, anchorEye, characterActiveLayers, directionOf, viewOfDirection } from "./anamorph-views.js";
 
-export { activeLayers, basisWeight, layerWeights, wrapAngle } from "./anamorph-views.js";
+export { activeLayers, anchorEye, basisWeight, characterActiveLayers, layerWeights, wrapAngle } from "./anamorph-views.js";
 
 const MAX_ACTIVE = 64;  // the uniform arrays' size in field.glsl
+const MAX_GROUPS = 16;  // a character's layer groups (u_anamorph_group)
 
 // The orbit view (azimuth θ, elevation η; radians) of an eye around a target (camera.h's conventions:
 // eye = target + r (cos η sin θ, sin η, cos η cos θ), Y up, the front faces +Z).
@@ -93,6 +94,66 @@ vec3 transformed = anamorph_position;
 #endif
 `;
 
+// A skinned character (field.json's "character"): the field lives in bind space and runs BEFORE three.js's
+// skinning, as anamorph/apply/character_field.h. Per layer group g (consecutive layers with one authoring
+// pose t_g and anchor joint) with S_g = Σ_j w_j K_j(t_g), the vertex's blended skinning transform at the
+// authoring pose (from the skin weights and the pose's skinning matrices, a texture row per group):
+//   D_0 = p,  D_g = S_g⁻¹ f_g(S_g D_{g−1}),  J = Π_g L_g⁻¹ Df_g L_g  (L_g the linear part of S_g),
+// the normal by cof(J); three.js's skinning then poses D_n at the current time (skinning_vertex).
+// f_g is field.glsl's field_eval_range over the group's acting layers, weighed (on the CPU) for the camera
+// as the group's anchor sees it (anchorEye). A group at the bind pose (identity) is not conjugated; a
+// vertex whose S_g is singular is left alone by that group.
+const CHARACTER_GLUE = `
+uniform highp sampler2D u_anamorph_pose;  // RGBA32F: row g, texels 3j..3j+2 the rows of K_j(t_g)
+uniform int u_anamorph_groups;
+uniform ivec4 u_anamorph_group[${MAX_GROUPS}];  // per group: begin, end (into u_field_active), identity, 0
+vec3 anamorph_character(vec3 p, inout vec3 n) {
+  vec3 d = p;
+  mat3 J = mat3(1.0);
+  bool moved = false;
+  for (int g = 0; g < u_anamorph_groups; ++g) {
+    ivec4 gr = u_anamorph_group[g];
+    if (gr.x >= gr.y) continue;
+    mat3 L = mat3(1.0);
+    vec3 c = vec3(0.0);
+#ifdef USE_SKINNING
+    if (gr.z == 0) {
+      vec4 r0 = vec4(0.0), r1 = vec4(0.0), r2 = vec4(0.0);
+      for (int k = 0; k < 4; ++k) {
+        float w = skinWeight[k];
+        if (w == 0.0) continue;
+        int j = int(skinIndex[k]);
+        r0 += w * texelFetch(u_anamorph_pose, ivec2(3 * j, g), 0);
+        r1 += w * texelFetch(u_anamorph_pose, ivec2(3 * j + 1, g), 0);
+        r2 += w * texelFetch(u_anamorph_pose, ivec2(3 * j + 2, g), 0);
+      }
+      L = mat3(r0.x, r1.x, r2.x, r0.y, r1.y, r2.y, r0.z, r1.z, r2.z);
+      c = vec3(r0.w, r1.w, r2.w);
+    }
+#endif
+    if (!(abs(determinant(L)) >= 1e-12)) continue;
+    mat3 Jf;
+    vec3 f = field_eval_range(L * d + c, gr.x, gr.y, Jf);
+    mat3 Li = inverse(L);
+    d = Li * (f - c);
+    J = Li * Jf * L * J;
+    moved = true;
+  }
+  if (moved) {
+    vec3 m = field_normal(J, n);
+    n = dot(m, m) > 0.0 ? m : n;
+  }
+  return d;
+}
+`;
+const CHARACTER_NORMAL = `
+vec3 objectNormal = vec3( normal );
+vec3 anamorph_position = anamorph_character(position, objectNormal);
+#ifdef USE_TANGENT
+  vec3 objectTangent = vec3( tangent.xyz );
+#endif
+`;
+
 function dataTexture(data, width, rows, integer) {
   const tex = integer
     ? new THREE.DataTexture(data, width, rows, THREE.RedIntegerFormat, THREE.UnsignedIntType)
@@ -143,6 +204,22 @@ export class AnamorphField {
     this.eye = orbitEye({ azimuth: 0, polar: 0 }, manifest.framing.radius, this.target);
     this.view = { azimuth: 0, polar: 0 };
     this.acting = { layers: [], weights: [] };
+    const ch = manifest.character;
+    if (ch) {
+      const groups = ch.groups, joints = ch.joints.length;
+      if (groups.length > MAX_GROUPS) throw new Error(`anamorph: ${groups.length} layer groups on the character; the player takes ${MAX_GROUPS}`);
+      const pose = new Float32Array(Math.max(1, groups.length) * 3 * joints * 4);
+      groups.forEach((g, gi) => {
+        if (g.skinning.length !== 12 * joints) throw new Error(`anamorph: field.json's layer group ${gi} has ${g.skinning.length / 12} joints, the character ${joints}`);
+        pose.set(g.skinning, gi * 12 * joints);
+      });
+      this.groupRanges = new Int32Array(4 * MAX_GROUPS);
+      this.anchorsThen = groups.map((g) => g.anchor_world);
+      this.anchorsNow = groups.map((g) => g.anchor_world);
+      this.uniforms.u_anamorph_pose = { value: dataTexture(pose, 3 * joints, Math.max(1, groups.length), false) };
+      this.uniforms.u_anamorph_groups = { value: groups.length };
+      this.uniforms.u_anamorph_group = { value: this.groupRanges };
+    }
   }
 
   static async load(base = "./") {
@@ -161,15 +238,24 @@ export class AnamorphField {
 
   // Sets the uniforms for a camera at `eye` (a THREE.Vector3 in the model's frame). Returns true when
   // they changed.
+  // A character's layers are weighed for the camera as each group's anchor joint sees it now
+  // (setAnchors).
   setEye(eye) {
     this.eye = eye.clone();
     this.view = orbitViewOf(eye, this.target);
-    const acting = this.original ? { layers: [], weights: [] } : activeLayers(this.manifest, [eye.x, eye.y, eye.z]);
+    const e = [eye.x, eye.y, eye.z];
+    const acting = this.original
+      ? { layers: [], weights: [], ranges: [] }
+      : this.manifest.character
+        ? characterActiveLayers(this.manifest, this.anchorsThen.map((then, g) => anchorEye(then, this.anchorsNow[g], e)))
+        : activeLayers(this.manifest, e);
     if (acting.layers.length > MAX_ACTIVE)
       throw new Error(`anamorph: ${acting.layers.length} layers act at this view; the shader takes ${MAX_ACTIVE}`);
+    const sameRanges = (a, b) => (a ?? []).length === (b ?? []).length && (a ?? []).every((r, i) => r[0] === b[i][0] && r[1] === b[i][1]);
     const same =
       acting.layers.length === this.acting.layers.length &&
-      acting.layers.every((l, i) => l === this.acting.layers[i] && Math.fround(acting.weights[i]) === this.weights[i]);
+      acting.layers.every((l, i) => l === this.acting.layers[i] && Math.fround(acting.weights[i]) === this.weights[i]) &&
+      sameRanges(acting.ranges, this.acting.ranges);
     if (same) return false;
     this.acting = acting;
     this.active.fill(0);
@@ -179,7 +265,20 @@ export class AnamorphField {
       this.weights[i] = acting.weights[i];
     });
     this.uniforms.u_field_count.value = acting.layers.length;
+    if (this.manifest.character) {
+      this.groupRanges.fill(0);
+      this.manifest.character.groups.forEach((g, gi) => {
+        const r = acting.ranges[gi] ?? [0, 0];
+        this.groupRanges.set([r[0], r[1], g.identity ? 1 : 0, 0], 4 * gi);
+      });
+    }
     return true;
+  }
+
+  // A character's anchor joints now: per layer group its anchor's joint → model matrix (column-major
+  // 16 numbers, as Matrix4.elements), for the next setEye.
+  setAnchors(now) {
+    this.anchorsNow = now;
   }
 
   // A Spark modifier that deforms a SplatMesh's splats; axes: the file's axes in the model's frame.
@@ -201,16 +300,17 @@ export class AnamorphField {
   }
 
   // Makes a three.js material (any built-in one whose vertex shader uses the standard chunks) run the
-  // field in its vertex stage.
+  // field in its vertex stage (a character's: in bind space, before the skinning chunks).
   patchMaterial(material) {
-    const glsl = this.glsl, uniforms = this.uniforms;
+    const character = !!this.manifest.character;
+    const glsl = character ? `${this.glsl}\n${CHARACTER_GLUE}` : this.glsl, uniforms = this.uniforms;
     material.onBeforeCompile = (shader) => {
       Object.assign(shader.uniforms, uniforms);
       shader.vertexShader = `${glsl}\n${shader.vertexShader}`
-        .replace("#include <beginnormal_vertex>", MESH_NORMAL)
+        .replace("#include <beginnormal_vertex>", character ? CHARACTER_NORMAL : MESH_NORMAL)
         .replace("#include <begin_vertex>", MESH_POSITION);
     };
-    material.customProgramCacheKey = () => "anamorph-field";
+    material.customProgramCacheKey = () => (character ? "anamorph-character" : "anamorph-field");
     material.needsUpdate = true;
     return material;
   }
@@ -266,6 +366,8 @@ export class AnamorphModel {
     const root = gltf.scene;
     let triangles = 0;
     const model = new AnamorphModel(field, root, root);
+    const ch = field.manifest.character;
+    let skeleton = null;
     root.traverse((o) => {
       if (!o.isMesh) return;
       const g = o.geometry;
@@ -273,13 +375,55 @@ export class AnamorphModel {
       o.frustumCulled = false;  // the deformed mesh may leave its rest bounds
       const mats = Array.isArray(o.material) ? o.material : [o.material];
       mats.forEach((mat) => field.patchMaterial(mat));
-      o.onBeforeRender = (_renderer, _scene, camera) => field.setEye(model.eyeOf(camera.matrixWorld));
+      if (o.isSkinnedMesh) skeleton = o.skeleton;
+      o.onBeforeRender = (_renderer, _scene, camera) => {
+        if (ch && skeleton) field.setAnchors(model.anchorsNow());
+        field.setEye(model.eyeOf(camera.matrixWorld));
+      };
     });
     // Triangles, not vertices: writing the .glb joins identical vertices but keeps every triangle.
     if (triangles !== m.triangles)
       throw new Error(`anamorph: ${m.file} has ${triangles} triangles, the field was made for ${m.triangles}`);
     model.changed = () => {};
+    if (ch) {
+      // The skin's joints are the skeleton's, in field.json's order (one skin over all joints).
+      if (!skeleton || skeleton.bones.length !== ch.joints.length)
+        throw new Error(`anamorph: ${m.file} has no skin over the character's ${ch.joints.length} joints`);
+      model.skeleton = skeleton;
+      model.mixer = new THREE.AnimationMixer(root);
+      model.clips = gltf.animations;
+      model.clip = null;
+      model.time = 0;
+      if (gltf.animations.length) model.setClip(gltf.animations[0].name);
+    }
     return model;
+  }
+
+  // A character: per layer group its anchor joint → model matrix now (bone world matrices in the model's
+  // frame, root's local frame), column-major.
+  anchorsNow() {
+    this.frame.updateMatrixWorld();
+    const toModel = new THREE.Matrix4().copy(this.frame.matrixWorld).invert();
+    const m = new THREE.Matrix4();
+    return this.field.manifest.character.groups.map((g) => m.multiplyMatrices(toModel, this.skeleton.bones[g.anchor].matrixWorld).toArray());
+  }
+
+  // A character: the clip it plays (by name) and the time in it (seconds); the pose follows at once.
+  setClip(name) {
+    const clip = this.clips.find((c) => c.name === name);
+    if (!clip) throw new Error(`anamorph: no clip '${name}' (clips: ${this.clips.map((c) => c.name).join(", ") || "none"})`);
+    this.mixer.stopAllAction();
+    this.clip = clip;
+    this.action = this.mixer.clipAction(clip);
+    this.action.play();
+    this.setTime(0);
+  }
+  setTime(t) {
+    if (!this.action) return;
+    const d = this.clip.duration;
+    this.time = d > 0 ? Math.min(Math.max(t, 0), d) : 0;
+    this.action.time = this.time;
+    this.mixer.update(0);
   }
 
   // Shows the undeformed model (true) or the field's (false).

@@ -4,8 +4,11 @@
 // &clean (no controls drawn: for screenshots). An export with a camera path (`export-web --path`) has a
 // play/pause button and a scrubber that fly the camera along the path's frames (field live); dragging
 // the view, or a layer's button, leaves the path for the free orbit.
+// A skinned character (an export of a project on a rigged model) plays its clip: a play/pause button and a
+// time slider (&time=T starts paused at T seconds; &clip=NAME picks the clip), the field live on the
+// moving character.
 // window.anamorph is the page's handle for scripts and tests (setView, setOriginal, setShotFrame,
-// settled).
+// setTime, setPlaying, clipState, settled).
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 import { SparkRenderer } from "@sparkjsdev/spark";
@@ -146,6 +149,44 @@ async function main() {
     b.onclick = () => setView(l.view.azimuth_deg, l.view.polar_deg);
     bar.appendChild(b);
   });
+  // A character's clip: play/pause and a time slider (seconds); playing loops over the clip.
+  const character = model.mixer ? model : null;
+  let clipPlaying = false, clipStart = 0, clipFrom = 0;
+  const clipPlay = document.createElement("button");
+  const clipTime = document.createElement("input");
+  const clipLabel = document.createElement("span");
+  const showTime = () => {
+    clipTime.value = String(character.time);
+    clipLabel.textContent = `${character.clip.name} ${character.time.toFixed(2)} s`;
+  };
+  const setClipPlaying = (on) => {
+    clipPlaying = !!on && character.clip.duration > 0;
+    clipPlay.textContent = clipPlaying ? "⏸" : "▶";
+    clipStart = performance.now();
+    clipFrom = character.time >= character.clip.duration ? 0 : character.time;
+  };
+  if (character && character.clip) {
+    const want = params.get("clip");
+    if (want) character.setClip(want);
+    clipPlay.id = "clip-play";
+    clipPlay.title = `play or pause the clip (${character.clips.map((c) => c.name).join(", ")})`;
+    clipPlay.onclick = () => setClipPlaying(!clipPlaying);
+    Object.assign(clipTime, { id: "clip-time", type: "range", min: "0", max: String(character.clip.duration), step: "0.01", value: "0" });
+    clipTime.title = "the clip's time, s";
+    clipTime.oninput = () => {
+      setClipPlaying(false);
+      character.setTime(Number(clipTime.value));
+      showTime();
+    };
+    document.getElementById("bar").append(clipPlay, clipTime, clipLabel);
+    const t0 = Number(params.get("time"));
+    if (params.has("time") && Number.isFinite(t0)) {
+      character.setTime(t0);
+      setClipPlaying(false);
+    } else setClipPlaying(true);
+    showTime();
+  }
+
   const original = document.getElementById("original");
   original.onchange = () => (model.original = original.checked);
 
@@ -160,11 +201,16 @@ async function main() {
       } else putShotFrame(i);
     }
     if (!onPath) controls.update();
+    if (clipPlaying) {
+      const d = character.clip.duration;
+      character.setTime((clipFrom + (performance.now() - clipStart) / 1000) % d);
+      showTime();
+    }
     renderer.render(scene, camera);
     frames++;
     const v = orbitViewOf(camera.position, target);
     const acting = model.field.acting.layers.map((l, i) => `${model.field.manifest.layers[l].name} ${model.field.acting.weights[i].toFixed(2)}`);
-    status.textContent = (onPath ? `frame ${shotInfo.frames[shotFrame].n} · ` : "") + `view ${(v.azimuth / deg).toFixed(1)}°, ${(v.polar / deg).toFixed(1)}° · ` +
+    status.textContent = (onPath ? `frame ${shotInfo.frames[shotFrame].n} · ` : "") + (character && character.clip ? `${character.clip.name} ${character.time.toFixed(2)} s · ` : "") + `view ${(v.azimuth / deg).toFixed(1)}°, ${(v.polar / deg).toFixed(1)}° · ` +
       (model.original ? "original" : acting.length ? `acting: ${acting.join(", ")}` : "no layer acts");
   });
 
@@ -188,6 +234,21 @@ async function main() {
     },
     // Where the page is on the camera path: { onPath, playing, index, n } (n: the shot's frame number).
     shotState: () => ({ onPath, playing, index: shotFrame, n: shotInfo ? shotInfo.frames[shotFrame].n : null }),
+    // A character: the clip's time t (seconds; pauses the clip), playing or not, and where it is.
+    setTime: async (t, clip) => {
+      if (!character || !character.clip) throw new Error("this export has no animated character");
+      if (clip !== undefined && clip !== character.clip.name) character.setClip(clip);
+      character.setTime(t);
+      setClipPlaying(false);
+      showTime();
+      await settled();
+      return character.time;
+    },
+    setPlaying: (on) => {
+      if (!character || !character.clip) throw new Error("this export has no animated character");
+      setClipPlaying(on);
+    },
+    clipState: () => (character && character.clip ? { clip: character.clip.name, time: character.time, playing: clipPlaying, duration: character.clip.duration } : null),
     setOriginal: async (on) => { original.checked = !!on; model.original = !!on; await settled(); },
     settled,
     acting: () => ({ layers: [...model.field.acting.layers], weights: [...model.field.acting.weights] }),

@@ -161,3 +161,37 @@ export function activeLayers(manifest, eye) {
   });
   return out;
 }
+
+// ---- characters (field.json's "character": the layers in groups of one authoring pose and anchor)
+
+// The camera at `eye` as the anchor sees it: carried from the anchor joint's frame now into its frame
+// at the group's authoring pose, then · now⁻¹ · eye (CharacterField::group_view). then, now: 4×4
+// column-major arrays (joint → model space).
+export function anchorEye(then, now, eye) {
+  const m = (a, r, c) => a[4 * c + r];
+  // now⁻¹ · eye for a rigid-or-affine now: solve now · x = eye (3×3 linear part, Cramer).
+  const b = [eye[0] - m(now, 0, 3), eye[1] - m(now, 1, 3), eye[2] - m(now, 2, 3)];
+  const c0 = [m(now, 0, 0), m(now, 1, 0), m(now, 2, 0)], c1 = [m(now, 0, 1), m(now, 1, 1), m(now, 2, 1)], c2 = [m(now, 0, 2), m(now, 1, 2), m(now, 2, 2)];
+  const det = dot(c0, cross(c1, c2));
+  if (!(Math.abs(det) > 0)) return eye.slice();
+  const x = [dot(b, cross(c1, c2)) / det, dot(c0, cross(b, c2)) / det, dot(c0, cross(c1, b)) / det];
+  return [0, 1, 2].map((r) => m(then, r, 0) * x[0] + m(then, r, 1) * x[1] + m(then, r, 2) * x[2] + m(then, r, 3));
+}
+
+// The acting layers of a character's field: group g's layers weighed for the camera at eyes[g] (its
+// anchorEye), in stacking order, and per group the range [begin, end) of them in `layers`.
+export function characterActiveLayers(manifest, eyes) {
+  const cut = manifest.blend === "vdg" ? 0 : manifest.weight_cutoff;
+  const out = { layers: [], weights: [], ranges: [] };
+  manifest.character.groups.forEach((g, gi) => {
+    const w = layerWeights(manifest, eyes[gi]);
+    const begin = out.layers.length;
+    for (let i = g.first; i < g.first + g.count; ++i)
+      if (w[i] > 0 && w[i] >= cut) {
+        out.layers.push(i);
+        out.weights.push(w[i]);
+      }
+    out.ranges.push([begin, out.layers.length]);
+  });
+  return out;
+}

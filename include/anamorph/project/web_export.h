@@ -108,9 +108,12 @@ struct WebModelInfo {
   size_t vertices = 0, triangles = 0;  // meshes, all of them together
 };
 // field.json's text for a project, its field's packed tables, the framing of the page, the model's
-// file and, where not null, a shot.
+// file and, where not null, a shot and the field on the model's character (with the model's meshes,
+// whose skins tell which layer groups are authored at the bind pose).
 std::string web_field_manifest(const Project& project, const DeformationField& field,
                                const FieldGpuData& data, const OrbitParams& framing,
-                               const WebModelInfo& model, const WebShot* shot = nullptr);
+                               const WebModelInfo& model, const WebShot* shot = nullptr,
+                               const CharacterField* character = nullptr,
+                               const std::vector<TriMesh>* meshes = nullptr);
 
 }  // namespace anamorph

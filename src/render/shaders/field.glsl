@@ -79,11 +79,13 @@ void field_warp(int l, vec2 q, out vec2 du, out vec4 jac) {
 
 float field_smooth(float t) { return t * t * (3.0 - 2.0 * t); }
 
-// f_v(p) and its Jacobian J (world units).
-vec3 field_eval(vec3 p, out mat3 J) {
+// The acting layers a0 <= a < a1 (indices into u_field_active) applied to p, and their Jacobian J:
+// field_eval below for all of them; the web player's character runs each layer group (layers with one
+// authoring pose and anchor, anamorph/apply/character_field.h) as its own range.
+vec3 field_eval_range(vec3 p, int a0, int a1, out mat3 J) {
   vec3 d = p;
   J = mat3(1.0);
-  for (int a = 0; a < u_field_count; ++a) {
+  for (int a = a0; a < a1; ++a) {
     int l = u_field_active[a >> 2][a & 3];
     float blend = u_field_weight[a >> 2][a & 3];
     vec4 t0 = field_layer_texel(8 * l), t1 = field_layer_texel(8 * l + 1), t2 = field_layer_texel(8 * l + 2),
@@ -136,6 +138,9 @@ vec3 field_eval(vec3 p, out mat3 J) {
   }
   return d;
 }
+
+// f_v(p) and its Jacobian J (world units).
+vec3 field_eval(vec3 p, out mat3 J) { return field_eval_range(p, 0, u_field_count, J); }
 
 // ---- the rotation part of J (as SplatDeformer: Newton polar iteration, an SVD-like branch for folds)
 

@@ -1,0 +1,140 @@
+// A skinned character in the web page: `anamorph export-web` of a project on the rigged demo bunny
+// (demo-character) writes a page in which the bunny plays its clip (three.js SkinnedMesh and
+// AnimationMixer from the exported .glb) with the field live, evaluated in bind space before three.js's
+// skinning. Headless Chromium (SwiftShader WebGL2) opens it from a local HTTP server; frames of the page
+// at several (camera, clip time) pairs are compared with `anamorph render -p PROJECT --clip C --time T`
+// from the same cameras, by silhouette (three.js shades its own way), as test_export_web.mjs compares its
+// mesh page (MESH_XOR_TOL, the same green background).
+//
+// The project: `anamorph demo --character` (its ears layer, authored in the rest pose from the front and
+// anchored to the head) and a second layer authored at t = 2 s of the clip (the bunny turned half round)
+// from behind, anchored to the body, stretching the ears up: two layer groups, the second conjugated by
+// the skinning transforms of its authoring pose.
+//
+//   node test_web_character.mjs --anamorph BIN --web WEB_DIR --work WORK_DIR
+//
+// Exit 0: passed; 1: failed; 77 (ctest SKIP_RETURN_CODE): web/node_modules is absent or Chromium cannot
+// start (a failure under ANAMORPH_REQUIRE_ALL=1).
+import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
+import path from "node:path";
+import { readPng } from "./png.mjs";
+import { BG, checker, cliRunner, compare, openPage, parseArgs, playwright, runBrowserTest, serve, skipper } from "./web_util.mjs";
+
+const SIZE = 400;
+const MESH_XOR_TOL = 0.01;  // as test_export_web.mjs's mesh page: |A xor B| / |A or B|
+const CLIP = "turn_and_wave";
+
+const args = parseArgs();
+const skip = skipper("web_character");
+const { check, failures } = checker();
+const webDir = path.resolve(args.web);
+const work = path.resolve(args.work);
+const anamorph = cliRunner(path.resolve(args.anamorph));
+const { chromium } = playwright(webDir, skip);
+const bgArg = BG.map((c) => c / 255).join(",");
+
+// `render` of the model (with -p project, or undeformed) at clip time t from views, cut into SIZE² tiles.
+function refs(project, t, views, file) {
+  anamorph(["render", "demo-character", ...(project ? ["-p", project] : []), ...views.flatMap((v) => ["--view", v.join(",")]),
+    "--clip", CLIP, "--time", String(t), "--size", `${SIZE}x${SIZE}`, "--background", bgArg, "-o", file]);
+  const sheet = readPng(file);
+  return views.map((_, i) => {
+    const ox = (i % 4) * SIZE, oy = Math.floor(i / 4) * SIZE;
+    const rgb = new Uint8Array(SIZE * SIZE * 3);
+    for (let y = 0; y < SIZE; ++y) rgb.set(sheet.rgb.subarray(3 * ((oy + y) * sheet.width + ox), 3 * ((oy + y) * sheet.width + ox + SIZE)), 3 * y * SIZE);
+    return { width: SIZE, height: SIZE, rgb };
+  });
+}
+
+async function shot(page, file, view, t, original) {
+  await page.evaluate(async ([v, time, o]) => {
+    await window.anamorph.setOriginal(o);
+    await window.anamorph.setTime(time);
+    await window.anamorph.setView(v[0], v[1]);
+  }, [view, t, original]);
+  await page.locator("canvas").screenshot({ path: file });
+  return readPng(file);
+}
+
+async function run(browser) {
+  rmSync(work, { recursive: true, force: true });
+  mkdirSync(work, { recursive: true });
+  const demo = path.join(work, "demo");
+  anamorph(["demo", "--character", "-o", demo, "--frames", "2"]);
+  const project = path.join(demo, "character.anamorph.json");
+  // The second layer, at t = 2 s: the bunny faces −Z, seen from behind the rest pose's front (180°, 10°)
+  // it shows its face; the ear tips pulled up, the face and feet held.
+  writeFileSync(path.join(work, "tall.handles.json"), JSON.stringify({ handles: [
+    { at: [162, 51], translate: [0, -45] }, { at: [238, 51], translate: [0, -45] },
+    { at: [200, 285] }, { at: [168, 349] }, { at: [232, 349] }, { at: [200, 210] },
+  ] }));
+  anamorph(["edit", project, "--add-layer", "--view", "180,10", "--width", "25,25", "--handles", path.join(work, "tall.handles.json"),
+    "--size", `${SIZE}x${SIZE}`, "--clip", CLIP, "--time", "2", "--anchor", "body", "--name", "tall ears (t=2)"]);
+  const exp = path.join(work, "exp");
+  const r = anamorph(["export-web", project, "-o", exp, "--size", `${SIZE}x${SIZE}`]);
+  const manifest = JSON.parse(readFileSync(path.join(exp, "field.json"), "utf8"));
+  const ch = manifest.character;
+  check(existsSync(path.join(exp, "model.glb")) && ch && ch.joints.length === 7 && ch.clips.some((c) => c.name === CLIP),
+    `export-web of a character writes its skinned glb and field.json's "character" (${r.out.trim()})`);
+  check(ch && ch.groups.length === 2 && ch.groups[0].identity && !ch.groups[1].identity &&
+    ch.joints[ch.groups[0].anchor] === "head" && ch.joints[ch.groups[1].anchor] === "body" && ch.groups[1].pose.time === 2,
+  `two layer groups: the ears at the rest pose anchored to the head, the tall ears at t = 2 anchored to the body (${JSON.stringify(ch?.groups.map((g) => [g.first, g.count, ch.joints[g.anchor], g.pose, g.identity]))})`);
+  // The glb read back by our own reader keeps the rig (info lists the skeleton and the clip).
+  const info = anamorph(["info", path.join(exp, "model.glb")]).out;
+  check(/turn_and_wave/.test(info) && /ear_l/.test(info), "the exported model.glb keeps its skeleton and clip (anamorph info)");
+
+  // (camera view, clip time) pairs: rest pose from the front (both layers on: the body's turn maps the
+  // camera onto the second layer's key view); turned a quarter, seen from where the face now looks
+  // (strongly on); turned a quarter, seen from the rest pose's front (the side of the head: off); and a
+  // time between keys with the arm up, from a three-quarter view.
+  const cases = [
+    { name: "rest-front", view: [0, 10], t: 0, on: true },
+    { name: "turned-face", view: [90, 10], t: 1, on: true },
+    { name: "turned-side", view: [0, 10], t: 1, on: false },
+    { name: "wave-3/4", view: [-150, 15], t: 2.3, on: null },
+  ];
+  const byTime = new Map();
+  cases.forEach((c) => byTime.set(c.t, [...(byTime.get(c.t) ?? []), c]));
+  for (const [t, cs] of byTime) {
+    const defs = refs(project, t, cs.map((c) => c.view), path.join(work, `ref_t${t}.png`));
+    const origs = refs(null, t, cs.map((c) => c.view), path.join(work, `ref_t${t}_original.png`));
+    cs.forEach((c, i) => Object.assign(c, { ref: defs[i], refOrig: origs[i] }));
+  }
+
+  const server = await serve(work);
+  try {
+    const page = await openPage(browser, `http://127.0.0.1:${server.address().port}/exp/index.html?size=${SIZE}x${SIZE}&clean&bg=${bgArg}`, SIZE);
+    const state = await page.evaluate(() => window.anamorph.clipState());
+    check(state && state.clip === CLIP && state.playing && Math.abs(state.duration - 4) < 1e-9, `the page plays the clip on load (${JSON.stringify(state)})`);
+    for (const c of cases) {
+      const web = await shot(page, path.join(work, `web_${c.name}.png`), c.view, c.t, false);
+      const acting = await page.evaluate(() => window.anamorph.acting());
+      const m = compare(web, c.ref), edit = compare(c.ref, c.refOrig);
+      console.log(`${c.name} (view ${c.view}, t ${c.t}): web vs ours deformed XOR ${m.xor.toFixed(4)}; ours deformed vs undeformed XOR ${edit.xor.toFixed(4)}; acting ${JSON.stringify(acting)}`);
+      check(m.xor <= MESH_XOR_TOL, `${c.name}: the page's silhouette matches \`render -p --clip ${CLIP} --time ${c.t}\` (XOR ${m.xor.toFixed(4)} <= ${MESH_XOR_TOL})`);
+      if (c.on === true) {
+        check(acting.layers.length === 2 && acting.weights.every((w) => w > 0.9) && edit.xor > 5 * MESH_XOR_TOL,
+          `${c.name}: both layers act strongly and the edit shows (weights ${acting.weights.map((w) => w.toFixed(3))}, edit XOR ${edit.xor.toFixed(4)})`);
+        const off = await shot(page, path.join(work, `web_${c.name}_original.png`), c.view, c.t, true);
+        const vsDef = compare(off, c.ref), vsOrig = compare(off, c.refOrig);
+        check(vsDef.xor > 3 * MESH_XOR_TOL && vsOrig.xor <= MESH_XOR_TOL,
+          `${c.name}, field off: the page misses the deformed silhouette (XOR ${vsDef.xor.toFixed(4)}) and matches the posed, undeformed \`render --clip --time\` (${vsOrig.xor.toFixed(4)})`);
+      }
+      if (c.on === false)
+        check(acting.weights.every((w) => w < 0.05) && edit.xor <= MESH_XOR_TOL,
+          `${c.name}: seen from the side of the turned head, no layer acts much (weights ${acting.weights.map((w) => w.toFixed(3))})`);
+    }
+    // Playing moves the clip on; the slider's time is the clip's.
+    await page.evaluate(() => window.anamorph.setPlaying(true));
+    await page.waitForTimeout(800);
+    const s1 = await page.evaluate(() => window.anamorph.clipState());
+    const slider = await page.evaluate(() => Number(document.getElementById("clip-time").value));
+    await page.evaluate(() => window.anamorph.setPlaying(false));
+    check(s1.playing && s1.time > 2.3 && Math.abs(slider - s1.time) < 0.05, `play moves the clip on from ${2.3} s (now ${s1.time.toFixed(2)} s, slider ${slider.toFixed(2)})`);
+    await page.close();
+  } finally {
+    server.close();
+  }
+}
+
+runBrowserTest("web_character", chromium, skip, failures, run);
