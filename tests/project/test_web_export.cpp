@@ -1,7 +1,8 @@
 // The web export's library side: field.bin's layout and manifest, the model (.spz by default, PLY, a
 // mesh as .glb), the VDG triangulation in the manifest, the folder written atomically, and
 // the refusals (existing folder, --force on a non-export, missing or changed model, too many splats,
-// missing runtime). The page itself is tested in a browser by tests/web/test_export_web.mjs.
+// missing runtime), a skinned character's glb and layer groups. The page itself is tested in a browser by
+// tests/web/test_export_web.mjs (and test_web_character.mjs for characters).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -12,10 +13,13 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "anamorph/apply/character_field.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/view_basis.h"
 #include "anamorph/io/mesh_io.h"
+#include "anamorph/io/model_io.h"
 #include "anamorph/io/splat_io.h"
+#include "anamorph/model/demo_character.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/project/web_export.h"
 #include "anamorph/rig/rig.h"
@@ -282,4 +286,88 @@ TEST_F(WebExport, MeshProjectWritesAGlb) {
   EXPECT_EQ(m["model"]["triangles"].get<size_t>(), tris);
   EXPECT_GT(tris, 100u);
   for (const TriMesh& t : back) EXPECT_EQ(t.normals.rows(), t.vertices.rows());
+}
+
+// A project on the rigged demo bunny: the .glb keeps the skeleton, weights and clip (the bind mesh bit for
+// bit), and field.json's "character" carries each layer group's range, anchor, the anchor's matrix and
+// every joint's skinning matrix at the group's authoring pose, exactly (JSON doubles round-trip).
+TEST_F(WebExport, CharacterKeepsItsSkinAndWritesItsLayerGroups) {
+  const fs::path cp = dir / "character.anamorph.json";
+  Project p = new_project("demo-character", cp);
+  ProjectLayer rest;
+  rest.name = "rest";
+  rest.rig = disc_rig();
+  rest.anchor = "head";
+  ProjectLayer turned = rest;
+  turned.name = "turned";
+  turned.clip = "turn_and_wave";
+  turned.time = 2.0;
+  turned.anchor = "body";
+  p.layers = {rest, turned};
+  save_project(cp, p);
+  WebExportInputs in = inputs();
+  in.project_path = cp;
+  export_web(dir / "out", in);
+  const Model ref = make_demo_character();
+  const Model back = load_model(dir / "out" / "model.glb");
+  ASSERT_EQ(back.meshes.size(), 1u);
+  EXPECT_EQ(back.character.skeleton.joints.size(), ref.character.skeleton.joints.size());
+  ASSERT_EQ(back.character.clips.size(), 1u);
+  EXPECT_EQ(back.character.clips[0].name, "turn_and_wave");
+  EXPECT_TRUE(back.meshes[0].vertices == ref.meshes[0].vertices);
+  EXPECT_TRUE(back.meshes[0].skin.joints == ref.meshes[0].skin.joints);
+  EXPECT_TRUE(back.meshes[0].skin.weights == ref.meshes[0].skin.weights);
+
+  const auto m = nlohmann::json::parse(slurp(dir / "out" / "field.json"));
+  ASSERT_TRUE(m.contains("character"));
+  const auto& c = m["character"];
+  EXPECT_EQ(c["joints"].size(), 7u);
+  EXPECT_EQ(c["joints"][2], "head");
+  EXPECT_EQ(c["clips"][0]["duration"].get<double>(), 4.0);
+  ASSERT_EQ(c["groups"].size(), 2u);
+  const auto& g0 = c["groups"][0];
+  const auto& g1 = c["groups"][1];
+  EXPECT_EQ(g0["first"], 0);
+  EXPECT_EQ(g0["count"], 1);
+  EXPECT_EQ(g0["anchor"], ref.character.skeleton.find("head"));
+  EXPECT_TRUE(g0["identity"].get<bool>());
+  EXPECT_TRUE(g0["pose"]["clip"].is_null());
+  EXPECT_EQ(g1["first"], 1);
+  EXPECT_EQ(g1["anchor"], ref.character.skeleton.find("body"));
+  EXPECT_FALSE(g1["identity"].get<bool>());
+  EXPECT_EQ(g1["pose"]["clip"], "turn_and_wave");
+  EXPECT_EQ(g1["pose"]["time"].get<double>(), 2.0);
+  const CharacterPose pose = pose_character(ref.character, {.clip = 0, .time = 2.0});
+  const auto body = static_cast<size_t>(ref.character.skeleton.find("body"));
+  for (int e = 0; e < 16; ++e)
+    EXPECT_EQ(g1["anchor_world"][static_cast<size_t>(e)].get<double>(), pose.joint_world[body](e % 4, e / 4));
+  ASSERT_EQ(g1["skinning"].size(), 12 * pose.skinning.size());
+  for (size_t j = 0; j < pose.skinning.size(); ++j)
+    for (int e = 0; e < 12; ++e)
+      EXPECT_EQ(g1["skinning"][12 * j + static_cast<size_t>(e)].get<double>(),
+                pose.skinning[j](e / 4, e % 4));
+}
+
+// three.js skins with four influences: a vertex with more is refused, naming the model and the vertex.
+TEST_F(WebExport, RefusesASkinWithMoreThanFourInfluences) {
+  Model rig = make_demo_character();
+  SkinWeights& s = rig.meshes[0].skin;
+  s.joints(3, 4) = 1;
+  s.weights(3, 4) = 0.25f;
+  s.weights(3, 0) -= 0.25f;
+  save_model(dir / "rig8.glb", rig);
+  const fs::path cp = dir / "rig8.anamorph.json";
+  Project p = new_project((dir / "rig8.glb").string(), cp);
+  ProjectLayer l;
+  l.name = "disc";
+  l.rig = disc_rig();
+  p.layers.push_back(l);
+  save_project(cp, p);
+  WebExportInputs in = inputs();
+  in.project_path = cp;
+  const std::string e = error_of(dir / "out", in);
+  EXPECT_NE(e.find("rig8.glb"), std::string::npos) << e;
+  EXPECT_NE(e.find("vertex 3"), std::string::npos) << e;
+  EXPECT_NE(e.find("at most 4"), std::string::npos) << e;
+  EXPECT_FALSE(fs::exists(dir / "out"));
 }
