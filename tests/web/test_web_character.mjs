@@ -8,7 +8,7 @@
 //
 // The project: `anamorph demo --character` (its ears layer, authored in the rest pose from the front and
 // anchored to the head) and a second layer authored at t = 2 s of the clip (the bunny turned half round)
-// from behind, anchored to the body, stretching the ears up: two layer groups, the second conjugated by
+// from behind, anchored to the body, pulling one ear out: two layer groups, the second conjugated by
 // the skinning transforms of its authoring pose.
 //
 //   node test_web_character.mjs --anamorph BIN --web WEB_DIR --work WORK_DIR
@@ -63,13 +63,15 @@ async function run(browser) {
   anamorph(["demo", "--character", "-o", demo, "--frames", "2"]);
   const project = path.join(demo, "character.anamorph.json");
   // The second layer, at t = 2 s: the bunny faces −Z, seen from behind the rest pose's front (180°, 10°)
-  // it shows its face; the ear tips pulled up, the face and feet held.
-  writeFileSync(path.join(work, "tall.handles.json"), JSON.stringify({ handles: [
-    { at: [162, 51], translate: [0, -45] }, { at: [238, 51], translate: [0, -45] },
+  // it shows its face; one ear (its left, on the image's right) pulled out and up, the other ear, the face
+  // and the feet held. One-sided, so that a displacement not carried through the pose's half turn would
+  // pull the wrong ear.
+  writeFileSync(path.join(work, "ear.handles.json"), JSON.stringify({ handles: [
+    { at: [162, 51] }, { at: [238, 51], translate: [45, -35] },
     { at: [200, 285] }, { at: [168, 349] }, { at: [232, 349] }, { at: [200, 210] },
   ] }));
-  anamorph(["edit", project, "--add-layer", "--view", "180,10", "--width", "25,25", "--handles", path.join(work, "tall.handles.json"),
-    "--size", `${SIZE}x${SIZE}`, "--clip", CLIP, "--time", "2", "--anchor", "body", "--name", "tall ears (t=2)"]);
+  anamorph(["edit", project, "--add-layer", "--view", "180,10", "--width", "25,25", "--handles", path.join(work, "ear.handles.json"),
+    "--size", `${SIZE}x${SIZE}`, "--clip", CLIP, "--time", "2", "--anchor", "body", "--name", "one ear (t=2)"]);
   const exp = path.join(work, "exp");
   const r = anamorph(["export-web", project, "-o", exp, "--size", `${SIZE}x${SIZE}`]);
   const manifest = JSON.parse(readFileSync(path.join(exp, "field.json"), "utf8"));
@@ -78,7 +80,7 @@ async function run(browser) {
     `export-web of a character writes its skinned glb and field.json's "character" (${r.out.trim()})`);
   check(ch && ch.groups.length === 2 && ch.groups[0].identity && !ch.groups[1].identity &&
     ch.joints[ch.groups[0].anchor] === "head" && ch.joints[ch.groups[1].anchor] === "body" && ch.groups[1].pose.time === 2,
-  `two layer groups: the ears at the rest pose anchored to the head, the tall ears at t = 2 anchored to the body (${JSON.stringify(ch?.groups.map((g) => [g.first, g.count, ch.joints[g.anchor], g.pose, g.identity]))})`);
+  `two layer groups: the ears at the rest pose anchored to the head, one ear at t = 2 anchored to the body (${JSON.stringify(ch?.groups.map((g) => [g.first, g.count, ch.joints[g.anchor], g.pose, g.identity]))})`);
   // The glb read back by our own reader keeps the rig (info lists the skeleton and the clip).
   const info = anamorph(["info", path.join(exp, "model.glb")]).out;
   check(/turn_and_wave/.test(info) && /ear_l/.test(info), "the exported model.glb keeps its skeleton and clip (anamorph info)");
@@ -91,7 +93,7 @@ async function run(browser) {
     { name: "rest-front", view: [0, 10], t: 0, on: true },
     { name: "turned-face", view: [90, 10], t: 1, on: true },
     { name: "turned-side", view: [0, 10], t: 1, on: false },
-    { name: "wave-3/4", view: [-150, 15], t: 2.3, on: null },
+    { name: "wave-three-quarter", view: [-150, 15], t: 2.3, on: null },
   ];
   const byTime = new Map();
   cases.forEach((c) => byTime.set(c.t, [...(byTime.get(c.t) ?? []), c]));
@@ -124,13 +126,41 @@ async function run(browser) {
         check(acting.weights.every((w) => w < 0.05) && edit.xor <= MESH_XOR_TOL,
           `${c.name}: seen from the side of the turned head, no layer acts much (weights ${acting.weights.map((w) => w.toFixed(3))})`);
     }
+    // What the agreement rests on: the same page with the second group NOT conjugated by its authoring
+    // pose's skinning transforms (its bind-space displacement taken as posed-space), or with the anchors
+    // ignored (the view measured in the model's frame), misses `render -p` where the bunny has turned.
+    const turned = cases.find((c) => c.name === "turned-face");
+    for (const [what, broken] of [["no conjugation", "conj"], ["no anchors", "anchor"]]) {
+      await page.evaluate(async (b) => {
+        const { model } = window.anamorph, f = model.field;
+        if (b === "conj") f.manifest.character.groups[1].identity = true;
+        else model.anchorsNow = () => f.anchorsThen;
+        f.acting = { layers: [null], weights: [], ranges: [] };  // rewrite the uniforms
+        await window.anamorph.settled();
+      }, broken);
+      const img = await shot(page, path.join(work, `web_broken_${broken}.png`), turned.view, turned.t, false);
+      const m = compare(img, turned.ref);
+      check(m.xor > 3 * MESH_XOR_TOL, `${what}: the page would miss \`render -p\` at ${turned.name} (XOR ${m.xor.toFixed(4)} > ${3 * MESH_XOR_TOL})`);
+      await page.evaluate(async (b) => {
+        const { model } = window.anamorph, f = model.field;
+        if (b === "conj") f.manifest.character.groups[1].identity = false;
+        else delete model.anchorsNow;
+        f.acting = { layers: [null], weights: [], ranges: [] };
+        await window.anamorph.settled();
+      }, broken);
+    }
+    const again = compare(await shot(page, path.join(work, "web_turned-face_again.png"), turned.view, turned.t, false), turned.ref);
+    check(again.xor <= MESH_XOR_TOL, `restored, the page matches again (XOR ${again.xor.toFixed(4)})`);
+
     // Playing moves the clip on; the slider's time is the clip's.
+    const s0 = await page.evaluate(() => window.anamorph.clipState());
     await page.evaluate(() => window.anamorph.setPlaying(true));
     await page.waitForTimeout(800);
     const s1 = await page.evaluate(() => window.anamorph.clipState());
     const slider = await page.evaluate(() => Number(document.getElementById("clip-time").value));
     await page.evaluate(() => window.anamorph.setPlaying(false));
-    check(s1.playing && s1.time > 2.3 && Math.abs(slider - s1.time) < 0.05, `play moves the clip on from ${2.3} s (now ${s1.time.toFixed(2)} s, slider ${slider.toFixed(2)})`);
+    check(!s0.playing && s1.playing && s1.time > s0.time + 0.2 && Math.abs(slider - s1.time) < 0.05,
+      `play moves the paused clip on from ${s0.time.toFixed(2)} s (now ${s1.time.toFixed(2)} s, slider ${slider.toFixed(2)})`);
     await page.close();
   } finally {
     server.close();
