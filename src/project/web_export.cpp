@@ -390,6 +390,17 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
   if (skinned) {
     check_web_skin(model.meshes, model_path);
     character.emplace(field, model.character, layer_bindings(project, model.character));
+    if (character->group_count() > kWebMaxLayerGroups)
+      throw InputError(
+          "project '" + in.project_path.string() + "': " + std::to_string(character->group_count()) +
+          " layer groups (runs of layers with one pose and anchor) on the character; the web player "
+          "takes at most " +
+          std::to_string(kWebMaxLayerGroups));
+    const size_t joints = model.character.skeleton.joints.size();
+    if (3 * joints > static_cast<size_t>(o.max_texture_size))
+      throw InputError("model '" + model_path + "': " + std::to_string(joints) +
+                       " joints; the web player's pose texture holds at most " +
+                       std::to_string(o.max_texture_size / 3));
   }
   FieldGpuOptions go;
   go.width = o.max_texture_size;

@@ -31,6 +31,14 @@
 // camera for the page's play button and scrubber — per frame its number n, time t (s), eye (world,
 // Y-up), quaternion [x, y, z, w] (the camera's orientation in three.js's camera axes: x right, y up,
 // looking down −z) and vertical fov_deg, the cameras `anamorph shot` draws for the same path and size.
+// A model with a character (a skinned mesh, model/skeleton.h) is written as a skinned model.glb (joints,
+// weights, inverse binds, clips) and field.json gets "character": "joints" (names), "parents", "clips"
+// (name, duration) and "groups", per layer group of CharacterField (consecutive layers with one authoring
+// pose and anchor): "first", "count" (its layers), "anchor" (joint index), "pose" (clip name or null for
+// the rest pose, time), "identity" (the pose is the bind pose for every vertex: no conjugation),
+// "anchor_world" (the anchor's joint → model matrix at the pose, 16 numbers column-major) and "skinning"
+// (every joint's skinning matrix at the pose, its top 3 rows row-major, 12 numbers per joint). The page
+// runs each group in bind space before three.js's skinning (docs/design.md §27).
 #pragma once
 
 #include <cstddef>
@@ -52,6 +60,8 @@ constexpr int kWebFieldVersion = 1;
 // WebGL2 guarantees textures of 2048 × 2048 and 256 array layers (MAX_TEXTURE_SIZE,
 // MAX_ARRAY_TEXTURE_LAYERS).
 constexpr int kWebMaxTextureSize = 2048;
+// A character's layer groups the page takes (anamorph-field.js's MAX_GROUPS).
+constexpr size_t kWebMaxLayerGroups = 16;
 // Spark keeps splats in 2048 × 2048 layers of a 2D array texture: the guaranteed WebGL2 limit.
 constexpr size_t kWebMaxSplats = size_t{2048} * 2048 * 256;
 
@@ -93,9 +103,11 @@ struct WebExportResult {
 
 // Loads the project, checks its model (InputError when it is missing or its checksum differs from the
 // project's), and writes the export to out_dir. InputError for an existing out_dir without force, a
-// non-export folder even with force, a model with both splats and meshes, a splat model beyond
-// options.max_splats or field
-// tables beyond options.max_texture_size (both name the limit), a missing runtime (names `npm ci`).
+// non-export folder even with force, a model with both splats and meshes, a skin with more than 4
+// influences on a vertex (three.js skins with 4), a character with more than kWebMaxLayerGroups layer
+// groups or too many joints for the pose texture (3 texels each), a splat model beyond
+// options.max_splats or field tables beyond options.max_texture_size (both name the limit), a missing
+// runtime (names `npm ci`).
 WebExportResult export_web(const std::filesystem::path& out_dir, const WebExportInputs& inputs,
                            const WebExportOptions& options = {});
 
