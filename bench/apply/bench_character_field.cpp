@@ -3,7 +3,7 @@
 // bear silhouette of the rig tests, posed), acting from the view drawn. The character: 8 joints, up to 4
 // influences per vertex, posed by a clip at a time away from the rest pose (so S(t) ≠ I).
 // Run: bench_character_field [--benchmark_filter=...]; threads: TBB's default, or ANAMORPH_BENCH_THREADS=2.
-// The last lines print the ratio (medians of 30 frames each).
+// The last line prints the ratio (medians of 60 frames each, the two paths in turn).
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
@@ -13,8 +13,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <memory>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "anamorph/apply/apply_mesh.h"
@@ -167,28 +169,47 @@ void BM_SkinningAlone(benchmark::State& state) {
 }
 BENCHMARK(BM_SkinningAlone)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// Wall and process CPU time of f, in ms.
 template <class F>
-double median_ms(F&& f, int frames = 30) {
+std::pair<double, double> time_ms(F&& f) {
+  timespec c0{}, c1{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
+  const auto t0 = std::chrono::steady_clock::now();
   f();
-  std::vector<double> ms;
-  for (int i = 0; i < frames; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    f();
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-  }
-  std::sort(ms.begin(), ms.end());
-  return ms[ms.size() / 2];
+  const auto t1 = std::chrono::steady_clock::now();
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
+  const double cpu =
+      static_cast<double>(c1.tv_sec - c0.tv_sec) * 1e3 + static_cast<double>(c1.tv_nsec - c0.tv_nsec) * 1e-6;
+  return {std::chrono::duration<double, std::milli>(t1 - t0).count(), cpu};
 }
 
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// The two paths frame by frame in turn (so that a load on the machine weighs on both alike), 60 frames
+// each after a warm-up: medians of the wall time and of the process's CPU time (all threads).
 void print_ratio() {
   Scene& s = scene();
   TriMesh a, b;
-  const double field = median_ms([&] { deform_mesh(s.field, s.view, s.still, a, {.copy_static = false}); });
-  const double both = median_ms([&] { s.deformer->update(s.view, s.pose, b, {.copy_static = false}); });
+  auto field = [&] { deform_mesh(s.field, s.view, s.still, a, {.copy_static = false}); };
+  auto both = [&] { s.deformer->update(s.view, s.pose, b, {.copy_static = false}); };
+  field();
+  both();
+  std::vector<double> fw, fc, bw, bc;
+  for (int i = 0; i < 60; ++i) {
+    const auto [w0, c0] = time_ms(field);
+    const auto [w1, c1] = time_ms(both);
+    fw.push_back(w0);
+    fc.push_back(c0);
+    bw.push_back(w1);
+    bc.push_back(c1);
+  }
   std::printf(
       "100K-vertex character, 1 rig layer: field alone %.2f ms, skinning + field %.2f ms, ratio %.2fx "
-      "(target <= 1.5x)\n",
-      field, both, both / field);
+      "(target <= 1.5x); CPU time %.2f ms and %.2f ms, ratio %.2fx\n",
+      median(fw), median(bw), median(bw) / median(fw), median(fc), median(bc), median(bc) / median(fc));
 }
 
 }  // namespace

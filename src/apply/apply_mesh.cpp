@@ -8,13 +8,8 @@
 
 namespace anamorph {
 
-void deform_mesh(const DeformationField& field, const FieldView& v, const TriMesh& in, TriMesh& out,
-                 const MeshApplyOptions& o) {
+void prepare_mesh_output(const TriMesh& in, TriMesh& out, const MeshApplyOptions& o, SkinCopy skin) {
   const auto nv = in.vertices.rows();
-  if (in.normals.rows() != 0 && in.normals.rows() != nv)
-    throw InputError("deform_mesh: mesh '" + in.name + "' has " + std::to_string(in.normals.rows()) +
-                     " normals for " + std::to_string(nv) + " vertices");
-  if (&in == &out) throw InputError("deform_mesh: output must be a different TriMesh than the input");
   const bool resized = out.vertices.rows() != nv || out.normals.rows() != in.normals.rows();
   if (resized || o.copy_static) {
     out.name = in.name;
@@ -24,10 +19,20 @@ void deform_mesh(const DeformationField& field, const FieldView& v, const TriMes
     out.base_color_texture = in.base_color_texture;
     out.base_color_path = in.base_color_path;
     out.base_color_factor = in.base_color_factor;
-    out.skin = in.skin;
+    out.skin = skin == SkinCopy::kKeep ? in.skin : SkinWeights{};
   }
   out.vertices.resize(nv, 3);
   out.normals.resize(in.normals.rows(), 3);
+}
+
+void deform_mesh(const DeformationField& field, const FieldView& v, const TriMesh& in, TriMesh& out,
+                 const MeshApplyOptions& o) {
+  const auto nv = in.vertices.rows();
+  if (in.normals.rows() != 0 && in.normals.rows() != nv)
+    throw InputError("deform_mesh: mesh '" + in.name + "' has " + std::to_string(in.normals.rows()) +
+                     " normals for " + std::to_string(nv) + " vertices");
+  if (&in == &out) throw InputError("deform_mesh: output must be a different TriMesh than the input");
+  prepare_mesh_output(in, out, o);
   if (nv == 0) return;
   const bool normals = in.normals.rows() == nv;
   field.evaluate_blocks(

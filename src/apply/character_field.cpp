@@ -5,6 +5,7 @@
 #include <tbb/parallel_for.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstring>
@@ -13,7 +14,9 @@
 #include "anamorph/anim/skinning.h"
 #include "anamorph/apply/apply_splats.h"
 #include "anamorph/core/error.h"
+#include "anamorph/core/simd.h"
 #include "anamorph/field/view_basis.h"
+#include "core/simd_lanes.h"
 
 namespace anamorph {
 
@@ -47,50 +50,6 @@ std::string names_of_joints(const Character& c) {
   std::string s;
   for (const Joint& j : c.skeleton.joints) s += (s.empty() ? "" : ", ") + j.name;
   return s.empty() ? "none" : s;
-}
-
-// Row-major 3×4 affine maps (12 floats) and 3×3 matrices (9 floats), unrolled for the hot loops.
-[[gnu::always_inline]] inline void blend_row(const int* joints, const float* weights, const float* s12,
-                                             float* m) {
-  for (int e = 0; e < 12; ++e) m[e] = 0.f;
-  for (int k = 0; k < 8; ++k) {
-    const float w = weights[k];
-    if (w == 0.f) continue;
-    const float* s = s12 + 12 * static_cast<size_t>(joints[k]);
-    for (int e = 0; e < 12; ++e) m[e] += w * s[e];
-  }
-}
-
-[[gnu::always_inline]] inline void apply_affine(const float* m, float x, float y, float z, float* out) {
-  out[0] = m[0] * x + m[1] * y + m[2] * z + m[3];
-  out[1] = m[4] * x + m[5] * y + m[6] * z + m[7];
-  out[2] = m[8] * x + m[9] * y + m[10] * z + m[11];
-}
-
-// c = a·b, a and b 3×3 row-major with row strides sa and sb (4 for the linear part of a 3×4).
-[[gnu::always_inline]] inline void mul33(const float* a, int sa, const float* b, int sb, float* c) {
-  for (int r = 0; r < 3; ++r)
-    for (int q = 0; q < 3; ++q)
-      c[3 * r + q] = a[sa * r] * b[q] + a[sa * r + 1] * b[sb + q] + a[sa * r + 2] * b[2 * sb + q];
-}
-
-// The unit normal cof(M)·n / |cof(M)·n| (M 3×3 row-major, stride sm; cof(M) = det(M)·M⁻ᵀ, its columns
-// the cross products of M's columns); the zero vector stays zero.
-[[gnu::always_inline]] inline void cofactor_normal(const float* m, int sm, const float* n, float* out) {
-  const float a0 = m[0], a1 = m[sm], a2 = m[2 * sm];                                      // column 0
-  const float b0 = m[1], b1 = m[sm + 1], b2 = m[2 * sm + 1];                              // column 1
-  const float c0 = m[2], c1 = m[sm + 2], c2 = m[2 * sm + 2];                              // column 2
-  const float bc0 = b1 * c2 - b2 * c1, bc1 = b2 * c0 - b0 * c2, bc2 = b0 * c1 - b1 * c0;  // b × c
-  const float ca0 = c1 * a2 - c2 * a1, ca1 = c2 * a0 - c0 * a2, ca2 = c0 * a1 - c1 * a0;  // c × a
-  const float ab0 = a1 * b2 - a2 * b1, ab1 = a2 * b0 - a0 * b2, ab2 = a0 * b1 - a1 * b0;  // a × b
-  const float r0 = bc0 * n[0] + ca0 * n[1] + ab0 * n[2];
-  const float r1 = bc1 * n[0] + ca1 * n[1] + ab1 * n[2];
-  const float r2 = bc2 * n[0] + ca2 * n[1] + ab2 * n[2];
-  const float len2 = r0 * r0 + r1 * r1 + r2 * r2;
-  const float inv = len2 > 0.f ? 1.f / std::sqrt(len2) : 0.f;
-  out[0] = len2 > 0.f ? r0 * inv : r0;
-  out[1] = len2 > 0.f ? r1 * inv : r1;
-  out[2] = len2 > 0.f ? r2 * inv : r2;
 }
 
 }  // namespace
@@ -246,9 +205,287 @@ Eigen::Vector3d CharacterField::evaluate_point(const Eigen::Vector3d& p, const S
   return d;
 }
 
+// ------------------------------------------------------------------- the 8-lane per-frame kernel
+namespace {
+
+using detail::hmax;
+using detail::kLanes;
+using detail::V;
+using detail::vload;
+using detail::vsplat;
+using detail::vstore;
+
+constexpr size_t kInverseRecord = 13;  // S_g⁻¹ (3×4 row-major) and the left-alone flag
+constexpr size_t kJointRecord = 16;    // a joint's skinning matrix at `now`: 3×4 row-major, 4 zeros
+
+// Square roots and the 8 × 16 transposition of the blended transforms: AVX instructions, or portable
+// lane loops in the baseline copy (IEEE square roots either way, so the copies agree).
+#if ANAMORPH_X86_SIMD
+struct IsaAvx2 {
+  __attribute__((target("avx2,fma"))) static inline V sqrt(V x) {
+    __m256 r = _mm256_sqrt_ps(reinterpret_cast<__m256&>(x));
+    return reinterpret_cast<V&>(r);
+  }
+  // rows: 8 records of 16 floats; m[e] = element e of the 8 records (e < 12).
+  __attribute__((target("avx2,fma"))) static inline void columns(const float* rows, V* m) {
+    __m256 in[8], out[8];
+    for (int r = 0; r < 8; ++r) in[r] = _mm256_loadu_ps(rows + 16 * r);
+    detail::transpose8(in, out);
+    for (int e = 0; e < 8; ++e) m[e] = reinterpret_cast<const V&>(out[e]);
+    for (int r = 0; r < 8; ++r) in[r] = _mm256_loadu_ps(rows + 16 * r + 8);
+    detail::transpose8(in, out);
+    for (int e = 0; e < 4; ++e) m[8 + e] = reinterpret_cast<const V&>(out[e]);
+  }
+};
+#endif
+struct IsaBase {
+  ANAMORPH_INLINE static V sqrt(V x) {
+    float f[8];
+    std::memcpy(f, &x, sizeof f);
+    for (float& v : f) v = std::sqrt(v);
+    V r;
+    std::memcpy(&r, f, sizeof r);
+    return r;
+  }
+  ANAMORPH_INLINE static void columns(const float* rows, V* m) {
+    for (int e = 0; e < 12; ++e)
+      for (size_t a = 0; a < kLanes; ++a) m[e][a] = rows[16 * a + static_cast<size_t>(e)];
+  }
+};
+
+// What one pass of the kernel reads and writes (pointers into the deformer's tables; null = absent).
+struct LaneFrame {
+  // Skinning at `now`: the joints' records and the vertices' influences (null joints: not skinned now).
+  const float* joints16 = nullptr;
+  const uint32_t* influence_start = nullptr;
+  const float* influence_w = nullptr;
+  const int* influence_j = nullptr;
+  // This group's conjugation (null: S_g = I).
+  const float* inverse = nullptr;
+  const float* forward = nullptr;
+  const float* prev_rows = nullptr;     // n × 3, the positions before this group (for left-alone vertices)
+  const float* jac_in = nullptr;        // 9 per vertex in 8-lane records: J so far (null: I)
+  const float* bind_normals = nullptr;  // 3 per vertex in 8-lane records (null: no normals)
+  bool field_jacobians = false;         // jacobians from the field (else: none, or only skinning)
+  bool last = true;
+  float* out_points = nullptr;   // last: n × 3 rows
+  float* out_normals = nullptr;  // last: n × 3 rows, or null
+  float* next_rows = nullptr;    // not last: n × 3 rows, D after this group
+  float* jac_out = nullptr;      // not last: 9 per vertex in 8-lane records
+};
+
+// c = a·b for 3×3 matrices in lanes (row-major).
+ANAMORPH_INLINE void mul33(const V* a, const V* b, V* c) {
+  for (int r = 0; r < 3; ++r)
+    for (int q = 0; q < 3; ++q)
+      c[3 * r + q] = a[3 * r] * b[q] + a[3 * r + 1] * b[3 + q] + a[3 * r + 2] * b[6 + q];
+}
+
+// The unit normals cof(M)·n / |cof(M)·n| in lanes (the columns of cof(M) are cross products of M's
+// columns); a zero vector stays zero.
+template <class Isa>
+ANAMORPH_INLINE void cofactor_normal(const V* m, const V* n, V* out) {
+  const V a0 = m[0], a1 = m[3], a2 = m[6], b0 = m[1], b1 = m[4], b2 = m[7], c0 = m[2], c1 = m[5], c2 = m[8];
+  const V bc0 = b1 * c2 - b2 * c1, bc1 = b2 * c0 - b0 * c2, bc2 = b0 * c1 - b1 * c0;
+  const V ca0 = c1 * a2 - c2 * a1, ca1 = c2 * a0 - c0 * a2, ca2 = c0 * a1 - c1 * a0;
+  const V ab0 = a1 * b2 - a2 * b1, ab1 = a2 * b0 - a0 * b2, ab2 = a0 * b1 - a1 * b0;
+  const V r0 = bc0 * n[0] + ca0 * n[1] + ab0 * n[2];
+  const V r1 = bc1 * n[0] + ca1 * n[1] + ab1 * n[2];
+  const V r2 = bc2 * n[0] + ca2 * n[1] + ab2 * n[2];
+  const V len2 = r0 * r0 + r1 * r1 + r2 * r2;
+  const auto pos = len2 > 0.f;
+  const V inv = pos ? vsplat(1.f) / Isa::sqrt(pos ? len2 : vsplat(1.f)) : vsplat(1.f);
+  out[0] = r0 * inv;
+  out[1] = r1 * inv;
+  out[2] = r2 * inv;
+}
+
+// The blended transforms S(t) = Σ w·S_j of the 8 vertices of record q, in lanes (m[12], 3×4 row-major):
+// each vertex's sum over its own influences in 16-float rows, then transposed.
+template <class Isa>
+ANAMORPH_INLINE void blend8(const LaneFrame& f, size_t q, V* m) {
+  const uint32_t s0 = f.influence_start[q], s1 = f.influence_start[q + 1];
+  alignas(32) float rows[8 * 16];
+  for (size_t a = 0; a < kLanes; ++a) {
+    V lo{}, hi{};
+    for (uint32_t s = s0; s < s1; ++s) {
+      const float w = f.influence_w[8 * s + a];
+      const float* j = f.joints16 + kJointRecord * static_cast<size_t>(f.influence_j[8 * s + a]);
+      lo += w * vload(j);
+      hi += w * vload(j + 8);
+    }
+    vstore(rows + 16 * a, lo);
+    vstore(rows + 16 * a + 8, hi);
+  }
+  Isa::columns(rows, m);
+}
+
+template <class Isa>
+ANAMORPH_INLINE void lane_body(const LaneFrame& f, size_t begin, size_t cnt, size_t stride, const float* p,
+                               const float* jf) {
+  const V one = vsplat(1.f), zero = vsplat(0.f);
+  const bool normals = f.bind_normals != nullptr;
+  for (size_t i = 0; i < cnt; i += kLanes) {
+    const size_t lanes = std::min(kLanes, cnt - i);
+    const size_t v0 = begin + i, q = v0 / kLanes;  // blocks start at multiples of 8
+    V x = vload(p + i), y = vload(p + stride + i), z = vload(p + 2 * stride + i);
+    V j[9];  // the field part's Jacobian so far
+    bool have_j = false;
+    if (f.field_jacobians && jf) {
+      for (int e = 0; e < 9; ++e) j[e] = vload(jf + static_cast<size_t>(e) * stride + i);
+      have_j = true;
+    }
+    V alone = zero;
+    if (f.inverse) {  // D = S_g⁻¹·f,  J ← L⁻¹·J_f·L
+      const float* r = f.inverse + kInverseRecord * kLanes * q;
+      V m[12];
+      for (int e = 0; e < 12; ++e) m[e] = vload(r + kLanes * static_cast<size_t>(e));
+      alone = vload(r + kLanes * 12);
+      const V dx = m[0] * x + m[1] * y + m[2] * z + m[3];
+      const V dy = m[4] * x + m[5] * y + m[6] * z + m[7];
+      const V dz = m[8] * x + m[9] * y + m[10] * z + m[11];
+      x = dx;
+      y = dy;
+      z = dz;
+      if (have_j) {
+        const float* fw = f.forward + 12 * kLanes * q;
+        V l[9], li[9], t[9];
+        for (int r3 = 0; r3 < 3; ++r3)
+          for (int c = 0; c < 3; ++c) {
+            l[3 * r3 + c] = vload(fw + kLanes * static_cast<size_t>(4 * r3 + c));
+            li[3 * r3 + c] = m[4 * r3 + c];
+          }
+        mul33(j, l, t);
+        mul33(li, t, j);
+      }
+    }
+    if (f.jac_in) {
+      V jo[9];
+      const float* src = f.jac_in + 9 * kLanes * q;
+      for (int e = 0; e < 9; ++e) jo[e] = vload(src + kLanes * static_cast<size_t>(e));
+      if (have_j) {
+        V t[9];
+        mul33(j, jo, t);
+        for (int e = 0; e < 9; ++e) j[e] = t[e];
+      } else {
+        for (int e = 0; e < 9; ++e) j[e] = jo[e];
+      }
+      have_j = true;
+    }
+    if (hmax(alone) > 0.f) {  // singular S_g: the group leaves these vertices alone
+      for (size_t a = 0; a < lanes; ++a) {
+        if (alone[a] == 0.f) continue;
+        const float* prev = f.prev_rows + 3 * (v0 + a);
+        x[a] = prev[0];
+        y[a] = prev[1];
+        z[a] = prev[2];
+        if (!have_j) continue;
+        for (int e = 0; e < 9; ++e)
+          j[e][a] = f.jac_in ? f.jac_in[9 * kLanes * q + kLanes * static_cast<size_t>(e) + a]
+                             : (e % 4 == 0 ? 1.f : 0.f);
+      }
+    }
+    if (!f.last) {
+      float* d = f.next_rows + 3 * v0;
+      for (size_t a = 0; a < lanes; ++a) {
+        d[3 * a] = x[a];
+        d[3 * a + 1] = y[a];
+        d[3 * a + 2] = z[a];
+      }
+      if (f.jac_out) {
+        float* dst = f.jac_out + 9 * kLanes * q;
+        if (!have_j)
+          for (int e = 0; e < 9; ++e) j[e] = e % 4 == 0 ? one : zero;
+        for (int e = 0; e < 9; ++e) vstore(dst + kLanes * static_cast<size_t>(e), j[e]);
+      }
+      continue;
+    }
+    V o[3] = {x, y, z};
+    V n[3];
+    if (normals) {
+      const float* bn = f.bind_normals + 3 * kLanes * q;
+      for (int c = 0; c < 3; ++c) n[c] = vload(bn + kLanes * static_cast<size_t>(c));
+    }
+    if (f.joints16) {  // x = S(t)·D,  n ∝ cof(A(t)·J)·n
+      V m[12];
+      blend8<Isa>(f, q, m);
+      for (int r3 = 0; r3 < 3; ++r3)
+        o[r3] = m[4 * r3] * x + m[4 * r3 + 1] * y + m[4 * r3 + 2] * z + m[4 * r3 + 3];
+      if (normals) {
+        V a[9];
+        for (int r3 = 0; r3 < 3; ++r3)
+          for (int c = 0; c < 3; ++c) a[3 * r3 + c] = m[4 * r3 + c];
+        V aj[9];
+        if (have_j)
+          mul33(a, j, aj);
+        else
+          for (int e = 0; e < 9; ++e) aj[e] = a[e];
+        V t[3];
+        cofactor_normal<Isa>(aj, n, t);
+        for (int c = 0; c < 3; ++c) n[c] = t[c];
+      }
+    } else if (normals && have_j) {
+      V t[3];
+      cofactor_normal<Isa>(j, n, t);
+      for (int c = 0; c < 3; ++c) n[c] = t[c];
+    }
+    float* xo = f.out_points + 3 * v0;
+    for (size_t a = 0; a < lanes; ++a) {
+      xo[3 * a] = o[0][a];
+      xo[3 * a + 1] = o[1][a];
+      xo[3 * a + 2] = o[2][a];
+    }
+    if (normals) {
+      float* no = f.out_normals + 3 * v0;
+      for (size_t a = 0; a < lanes; ++a) {
+        no[3 * a] = n[0][a];
+        no[3 * a + 1] = n[1][a];
+        no[3 * a + 2] = n[2][a];
+      }
+    }
+  }
+}
+
+#if ANAMORPH_X86_SIMD
+__attribute__((target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw"), flatten)) void lanes_avx512(
+    const LaneFrame& f, size_t begin, size_t cnt, size_t stride, const float* p, const float* jf) {
+  lane_body<IsaAvx2>(f, begin, cnt, stride, p, jf);
+}
+__attribute__((target("avx2,fma"), flatten)) void lanes_avx2(const LaneFrame& f, size_t begin, size_t cnt,
+                                                             size_t stride, const float* p, const float* jf) {
+  lane_body<IsaAvx2>(f, begin, cnt, stride, p, jf);
+}
+#endif
+__attribute__((flatten)) void lanes_base(const LaneFrame& f, size_t begin, size_t cnt, size_t stride,
+                                         const float* p, const float* jf) {
+  lane_body<IsaBase>(f, begin, cnt, stride, p, jf);
+}
+
+void run_lanes(const LaneFrame& f, size_t begin, size_t cnt, size_t stride, const float* p, const float* jf) {
+#if ANAMORPH_X86_SIMD
+  static const SimdLevel level = simd_level();
+  if (level == SimdLevel::kAvx512) return lanes_avx512(f, begin, cnt, stride, p, jf);
+  if (level == SimdLevel::kAvx2) return lanes_avx2(f, begin, cnt, stride, p, jf);
+#endif
+  lanes_base(f, begin, cnt, stride, p, jf);
+}
+
+// Rows (n × m) into 8-lane records of m elements (the padding zero).
+void to_records(const float* rows, size_t n, size_t m, std::vector<float>& out) {
+  const size_t n8 = (n + kLanes - 1) / kLanes * kLanes;
+  out.assign(n8 * m, 0.f);
+  for (size_t i = 0; i < n; ++i)
+    for (size_t e = 0; e < m; ++e) out[(i / kLanes) * kLanes * m + kLanes * e + i % kLanes] = rows[m * i + e];
+}
+
+}  // namespace
+
 CharacterMeshDeformer::CharacterMeshDeformer(const CharacterField& field, const TriMesh& bind)
     : field_(field), bind_(bind) {
   const Eigen::Index nv = bind.vertices.rows();
+  const auto n = static_cast<size_t>(nv);
+  const size_t n8 = (n + kLanes - 1) / kLanes * kLanes;
+  if (bind.normals.rows() == nv && nv > 0) to_records(bind.normals.data(), n, 3, bind_normals_);
   skinned_ = !bind.skin.empty();
   if (!skinned_) return;
   if (bind.skin.joints.rows() != nv || bind.skin.weights.rows() != nv)
@@ -261,31 +498,62 @@ CharacterMeshDeformer::CharacterMeshDeformer(const CharacterField& field, const 
         throw InputError("mesh '" + bind.name + "': vertex " + std::to_string(v) + " has joint index " +
                          std::to_string(bind.skin.joints(v, k)) + " out of range (" + std::to_string(joints) +
                          " joints)");
-  const auto n = static_cast<size_t>(nv);
+  // Each vertex's non-zero influences in their stored order; 8 vertices share as many slots as the most
+  // influenced of them needs (the others' extra slots weigh 0 on joint 0).
+  influence_start_.assign(n8 / kLanes + 1, 0);
+  for (size_t q = 0; q < n8 / kLanes; ++q) {
+    uint32_t most = 0;
+    for (size_t a = 0; a < kLanes && q * kLanes + a < n; ++a) {
+      uint32_t count = 0;
+      for (int k = 0; k < 8; ++k)
+        count += bind.skin.weights(static_cast<Eigen::Index>(q * kLanes + a), k) != 0.f;
+      most = std::max(most, count);
+    }
+    influence_start_[q + 1] = influence_start_[q] + most;
+  }
+  influence_w_.assign(kLanes * influence_start_.back(), 0.f);
+  influence_j_.assign(kLanes * influence_start_.back(), 0);
+  for (size_t i = 0; i < n; ++i) {
+    uint32_t s = influence_start_[i / kLanes];
+    for (int k = 0; k < 8; ++k) {
+      const auto r = static_cast<Eigen::Index>(i);
+      if (bind.skin.weights(r, k) == 0.f) continue;
+      influence_w_[kLanes * s + i % kLanes] = bind.skin.weights(r, k);
+      influence_j_[kLanes * s + i % kLanes] = bind.skin.joints(r, k);
+      ++s;
+    }
+  }
   for (const CharacterField::Group& g : field.groups()) {
-    std::vector<float>& fw = forward_.emplace_back(12 * n);
-    std::vector<float>& iv = inverse_.emplace_back(12 * n, 0.f);
+    std::vector<float>& fw = forward_.emplace_back(12 * n8, 0.f);
+    std::vector<float>& iv = inverse_.emplace_back(kInverseRecord * n8, 0.f);
     std::vector<float>& pb = posed_bind_.emplace_back(3 * n);
     std::atomic<bool> identity{true};
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t i = r.begin(); i < r.end(); ++i) {
-        Affine34d s = blend_vertex_transform(bind.skin, static_cast<Eigen::Index>(i), g.authored.skinning);
+        const auto row = static_cast<Eigen::Index>(i);
+        Affine34d s = blend_vertex_transform(bind.skin, row, g.authored.skinning);
         // The bind pose itself, to far below float precision (a layer authored in the rest pose of a file
         // exported at rest): exactly the identity.
         if ((s - Affine34d::Identity()).cwiseAbs().maxCoeff() <= kIdentityTolerance)
           s = Affine34d::Identity();
         else
           identity.store(false, std::memory_order_relaxed);
-        Eigen::Map<Eigen::Matrix<float, 3, 4, Eigen::RowMajor>>(fw.data() + 12 * i) = s.cast<float>();
-        apply_affine(fw.data() + 12 * i, bind.vertices(static_cast<Eigen::Index>(i), 0),
-                     bind.vertices(static_cast<Eigen::Index>(i), 1),
-                     bind.vertices(static_cast<Eigen::Index>(i), 2), pb.data() + 3 * i);
+        const Eigen::Matrix<float, 3, 4> sf = s.cast<float>();
+        const size_t at = (i / kLanes) * kLanes, lane = i % kLanes;
+        for (int e = 0; e < 12; ++e) fw[12 * at + kLanes * static_cast<size_t>(e) + lane] = sf(e / 4, e % 4);
+        const Eigen::Vector3f p = bind.vertices.row(row).transpose();
+        Eigen::Map<Eigen::Vector3f>(pb.data() + 3 * i) = sf.leftCols<3>() * p + sf.col(3);
+        float* inv = iv.data() + kInverseRecord * at + lane;
         const Eigen::Matrix3d l = s.leftCols<3>();
-        if (!(std::abs(l.determinant()) >= kSingularDet)) continue;  // zero: left alone
-        Affine34d inv;
-        inv.leftCols<3>() = l.inverse();
-        inv.col(3) = -inv.leftCols<3>() * s.col(3);
-        Eigen::Map<Eigen::Matrix<float, 3, 4, Eigen::RowMajor>>(iv.data() + 12 * i) = inv.cast<float>();
+        if (!(std::abs(l.determinant()) >= kSingularDet)) {  // left alone
+          inv[kLanes * 12] = 1.f;
+          continue;
+        }
+        Affine34d si;
+        si.leftCols<3>() = l.inverse();
+        si.col(3) = -si.leftCols<3>() * s.col(3);
+        for (int e = 0; e < 12; ++e)
+          inv[kLanes * static_cast<size_t>(e)] = static_cast<float>(si(e / 4, e % 4));
       }
     });
     identity_.push_back(identity.load() ? 1 : 0);
@@ -310,67 +578,27 @@ void CharacterMeshDeformer::run(const FieldView& v, const CharacterPose& now, Tr
     throw InputError("mesh '" + in.name + "' has " + std::to_string(in.normals.rows()) + " normals for " +
                      std::to_string(nv) + " vertices");
   if (&in == &out) throw InputError("character mesh: output must be a different TriMesh than the input");
-  const bool resized = out.vertices.rows() != nv || out.normals.rows() != in.normals.rows();
-  if (resized || o.copy_static) {
-    out.name = in.name;
-    out.faces = in.faces;
-    out.uvs = in.uvs;
-    out.colors = in.colors;
-    out.base_color_texture = in.base_color_texture;
-    out.base_color_path = in.base_color_path;
-    out.base_color_factor = in.base_color_factor;
-    out.skin = posed_out ? SkinWeights{} : in.skin;
-  }
-  out.vertices.resize(nv, 3);
-  out.normals.resize(in.normals.rows(), 3);
+  prepare_mesh_output(in, out, o, posed_out ? SkinCopy::kDrop : SkinCopy::kKeep);
   if (nv == 0) return;
   const auto n = static_cast<size_t>(nv);
   const bool normals = in.normals.rows() == nv;
   const bool skin_now = skinned_ && posed_out;
-  // The joints' skinning matrices at `now`, 3×4 row-major floats.
-  std::vector<float> s12;
-  if (skin_now) {
+  LaneFrame base;
+  if (skin_now) {  // the joints' skinning matrices at `now`, 16-float records
     if (now.skinning.size() != field_.character().skeleton.joints.size())
       throw InputError("character mesh: a pose of " + std::to_string(now.skinning.size()) + " joints for " +
                        std::to_string(field_.character().skeleton.joints.size()));
-    s12.resize(now.skinning.size() * 12);
+    joints16_.assign(now.skinning.size() * kJointRecord, 0.f);
     for (size_t j = 0; j < now.skinning.size(); ++j)
       for (int e = 0; e < 12; ++e)
-        s12[12 * j + static_cast<size_t>(e)] = static_cast<float>(now.skinning[j](e / 4, e % 4));
+        joints16_[kJointRecord * j + static_cast<size_t>(e)] =
+            static_cast<float>(now.skinning[j](e / 4, e % 4));
+    base.joints16 = joints16_.data();
+    base.influence_start = influence_start_.data();
+    base.influence_w = influence_w_.data();
+    base.influence_j = influence_j_.data();
   }
-  const int* joints = skinned_ ? in.skin.joints.data() : nullptr;
-  const float* weights = skinned_ ? in.skin.weights.data() : nullptr;
-  float* xo = out.vertices.data();
-  float* no = normals ? out.normals.data() : nullptr;
-  const float* bind_n = normals ? in.normals.data() : nullptr;
-  // Vertex i's output from its corrected bind position (x, y, z) and the Jacobian j9 of the field part
-  // (row-major, null = I): skinned at `now` (x = S(t)·D, n ∝ cof(A(t)·J)·n) or kept in bind space.
-  auto finish = [&](size_t i, float x, float y, float z, const float* j9) {
-    if (skin_now) {
-      float m[12];
-      blend_row(joints + 8 * i, weights + 8 * i, s12.data(), m);
-      apply_affine(m, x, y, z, xo + 3 * i);
-      if (!normals) return;
-      if (j9) {
-        float aj[9];
-        mul33(m, 4, j9, 3, aj);
-        cofactor_normal(aj, 3, bind_n + 3 * i, no + 3 * i);
-      } else {
-        cofactor_normal(m, 4, bind_n + 3 * i, no + 3 * i);
-      }
-    } else {
-      xo[3 * i] = x;
-      xo[3 * i + 1] = y;
-      xo[3 * i + 2] = z;
-      if (!normals) return;
-      if (j9) {
-        cofactor_normal(j9, 3, bind_n + 3 * i, no + 3 * i);
-      } else {
-        for (int c = 0; c < 3; ++c)
-          no[3 * i + static_cast<size_t>(c)] = bind_n[3 * i + static_cast<size_t>(c)];
-      }
-    }
-  };
+  base.bind_normals = normals ? bind_normals_.data() : nullptr;
   const auto& groups = field_.groups();
   std::vector<size_t> active;
   std::vector<FieldView> views;
@@ -381,84 +609,72 @@ void CharacterMeshDeformer::run(const FieldView& v, const CharacterPose& now, Tr
     views.push_back(vg);
   }
   const float* bind_p = in.vertices.data();
-  if (active.empty()) {  // only posed
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t i = r.begin(); i < r.end(); ++i)
-        finish(i, bind_p[3 * i], bind_p[3 * i + 1], bind_p[3 * i + 2], nullptr);
-    });
+  if (active.empty()) {  // only posed: the bind points through the same kernel in 512-point blocks
+    LaneFrame f = base;
+    f.out_points = out.vertices.data();
+    f.out_normals = normals ? out.normals.data() : nullptr;
+    constexpr size_t kBlock = 512;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, (n + kBlock - 1) / kBlock),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        alignas(32) float soa[3 * kBlock];
+                        for (size_t blk = r.begin(); blk < r.end(); ++blk) {
+                          const size_t begin = blk * kBlock, cnt = std::min(kBlock, n - begin);
+                          const size_t n8 = (cnt + kLanes - 1) / kLanes * kLanes;
+                          for (size_t a = 0; a < n8; ++a)
+                            for (size_t c = 0; c < 3; ++c)
+                              soa[c * kBlock + a] = a < cnt ? bind_p[3 * (begin + a) + c] : 0.f;
+                          run_lanes(f, begin, cnt, kBlock, soa, nullptr);
+                        }
+                      });
     return;
   }
-  // D and its Jacobian between groups (only with several active groups).
+  // D (rows, what the next group's field reads) and its Jacobian (8-lane records) between groups.
+  const size_t n8 = (n + kLanes - 1) / kLanes * kLanes;
   if (active.size() > 1) {
     d_.resize(3 * n);
-    if (normals) jac_.resize(9 * n);
+    if (normals) jac_.resize(9 * n8);
   }
   for (size_t ai = 0; ai < active.size(); ++ai) {
     const size_t gi = active[ai];
     const bool first = ai == 0, last = ai + 1 == active.size();
     // A group at the bind pose itself (S_g = I for every vertex) needs no conjugation.
     const bool conj = skinned_ && identity_[gi] == 0;
-    const float* fw = conj ? forward_[gi].data() : nullptr;
-    const float* iv = conj ? inverse_[gi].data() : nullptr;
     // The points the group's field sees: S_g·D (S_g·p, prepared, for the first).
     const float* src = first ? (conj ? posed_bind_[gi].data() : bind_p) : d_.data();
     if (!first && conj) {
       posed_.resize(3 * n);
+      const float* fw = forward_[gi].data();
       tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t i = r.begin(); i < r.end(); ++i)
-          apply_affine(fw + 12 * i, d_[3 * i], d_[3 * i + 1], d_[3 * i + 2], posed_.data() + 3 * i);
+        for (size_t i = r.begin(); i < r.end(); ++i) {
+          const size_t at = (i / kLanes) * kLanes, lane = i % kLanes;
+          const float* m = fw + 12 * at + lane;  // S_g, element e at m[8·e]
+          const float* d = d_.data() + 3 * i;
+          float* pz = posed_.data() + 3 * i;
+          for (size_t r3 = 0; r3 < 3; ++r3)
+            pz[r3] = m[kLanes * (4 * r3)] * d[0] + m[kLanes * (4 * r3 + 1)] * d[1] +
+                     m[kLanes * (4 * r3 + 2)] * d[2] + m[kLanes * (4 * r3 + 3)];
+        }
       });
       src = posed_.data();
     }
-    groups[gi].field.evaluate_blocks_soa(
-        src, n, views[ai], normals,
-        [&](size_t begin, size_t count, size_t stride, const float* p, const float* jf) {
-          for (size_t a = 0; a < count; ++a) {
-            const size_t i = begin + a;
-            float dv[3] = {p[a], p[stride + a], p[2 * stride + a]};
-            float j9[9];
-            const float* jold = first ? nullptr : jac_.data() + 9 * i;
-            bool left_alone = false;
-            if (conj) {
-              const float* inv = iv + 12 * i;
-              left_alone = inv[0] == 0.f && inv[1] == 0.f && inv[2] == 0.f && inv[4] == 0.f &&
-                           inv[5] == 0.f && inv[6] == 0.f && inv[8] == 0.f && inv[9] == 0.f && inv[10] == 0.f;
-              if (left_alone) {  // singular S_g: this group leaves the vertex alone
-                const float* prev = first ? bind_p : d_.data();
-                for (int c = 0; c < 3; ++c) dv[c] = prev[3 * i + static_cast<size_t>(c)];
-              } else {
-                const float f[3] = {dv[0], dv[1], dv[2]};
-                apply_affine(inv, f[0], f[1], f[2], dv);
-              }
-              if (normals && !left_alone) {  // J ← L⁻¹·J_f·L·J
-                float df[9], t[9];
-                for (int e = 0; e < 9; ++e) df[e] = jf[static_cast<size_t>(e) * stride + a];
-                mul33(df, 3, fw + 12 * i, 4, t);  // J_f·L
-                mul33(inv, 4, t, 3, j9);          // L⁻¹·J_f·L
-                if (jold) {
-                  mul33(j9, 3, jold, 3, t);
-                  for (int e = 0; e < 9; ++e) j9[e] = t[e];
-                }
-              } else if (normals) {
-                for (int e = 0; e < 9; ++e) j9[e] = jold ? jold[e] : (e % 4 == 0 ? 1.f : 0.f);
-              }
-            } else if (normals) {
-              float df[9];
-              for (int e = 0; e < 9; ++e) df[e] = jf[static_cast<size_t>(e) * stride + a];
-              if (jold)
-                mul33(df, 3, jold, 3, j9);
-              else
-                for (int e = 0; e < 9; ++e) j9[e] = df[e];
-            }
-            if (last) {
-              finish(i, dv[0], dv[1], dv[2], normals ? j9 : nullptr);
-            } else {
-              for (int c = 0; c < 3; ++c) d_[3 * i + static_cast<size_t>(c)] = dv[c];
-              if (normals)
-                for (int e = 0; e < 9; ++e) jac_[9 * i + static_cast<size_t>(e)] = j9[e];
-            }
-          }
-        });
+    LaneFrame f = base;
+    if (!last) {
+      f.joints16 = nullptr;
+      f.bind_normals = nullptr;
+    }
+    f.inverse = conj ? inverse_[gi].data() : nullptr;
+    f.forward = conj ? forward_[gi].data() : nullptr;
+    f.prev_rows = first ? bind_p : d_.data();
+    f.jac_in = first || !normals ? nullptr : jac_.data();
+    f.field_jacobians = normals;
+    f.last = last;
+    f.out_points = out.vertices.data();
+    f.out_normals = normals ? out.normals.data() : nullptr;
+    f.next_rows = last ? nullptr : d_.data();
+    f.jac_out = last || !normals ? nullptr : jac_.data();
+    groups[gi].field.evaluate_blocks_soa(src, n, views[ai], normals,
+                                         [&](size_t begin, size_t count, size_t stride, const float* p,
+                                             const float* jf) { run_lanes(f, begin, count, stride, p, jf); });
   }
 }
 

@@ -17,6 +17,16 @@ struct MeshApplyOptions {
   bool copy_static = true;
 };
 
+// Whether prepare_mesh_output copies the input's skin weights (a mesh posed by its skin is a still mesh).
+enum class SkinCopy { kKeep, kDrop };
+
+// The part of a deformed mesh that does not move: name, faces, UVs, colours, texture and material (and
+// the skin weights unless kDrop) copied from `input` when the options ask or the output's vertex or
+// normal count differs; the output's vertices and normals sized as the input's (contents left to the
+// caller). Shared by deform_mesh and the character deformer.
+void prepare_mesh_output(const TriMesh& input, TriMesh& output, const MeshApplyOptions& options,
+                         SkinCopy skin = SkinCopy::kKeep);
+
 // Deforms `input` into `output` (buffers reused). A mesh without normals gets none (compute them with
 // compute_vertex_normals if needed).
 void deform_mesh(const DeformationField& field, const FieldView& v, const TriMesh& input, TriMesh& output,

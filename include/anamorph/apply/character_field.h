@@ -19,6 +19,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -133,12 +134,20 @@ class CharacterMeshDeformer {
   const CharacterField& field_;
   const TriMesh& bind_;
   bool skinned_ = false;
-  std::vector<std::vector<float>> forward_;  // per group: n × 12 (3×4 row-major S_g)
-  std::vector<std::vector<float>> inverse_;  // per group: n × 12 (3×4 row-major S_g⁻¹), zero = leave alone
-  std::vector<std::vector<float>> posed_bind_;  // per group: n × 3, S_g·p (what the first active group sees)
+  // Per-vertex tables in 8-lane records (vertex i's element e at [(i / 8)·8·E + 8·e + i % 8] for E
+  // elements; the vertex count rounded up to 8, the padding zero), read by the 8-lane kernel.
+  std::vector<uint32_t> influence_start_;  // per 8 vertices: their first influence slot; one more at the end
+  std::vector<float> influence_w_;         // per slot: 8 lanes of non-zero weights (zero = padding)
+  std::vector<int> influence_j_;           // per slot: 8 lanes of their joints
+  std::vector<float> bind_normals_;        // 3 per vertex
+  std::vector<std::vector<float>> forward_;  // per group: 9 per vertex, the linear part of S_g
+  std::vector<std::vector<float>> inverse_;  // per group: 13 per vertex, S_g⁻¹ (3×4) and 1 = left alone
+  std::vector<std::vector<float>>
+      posed_bind_;              // per group: n × 3 rows, S_g·p (what the first active group sees)
   std::vector<char> identity_;  // per group: S_g = I for every vertex (within 1e-9): no conjugation
-  // Work buffers between groups (several active groups only): not thread-safe, one update at a time.
-  mutable std::vector<float> d_, jac_, posed_;
+  // Work buffers between groups (several active groups only) and the joints at `now`: not thread-safe,
+  // one update at a time.
+  mutable std::vector<float> d_, jac_, posed_, joints16_;
 };
 
 // A whole model on its character at `now`, deformed as seen from v: every mesh through a
