@@ -7,23 +7,18 @@
 
 #include "anamorph/anim/skinning.h"
 #include "anamorph/core/error.h"
+#include "skin_test_helpers.h"
 
 namespace anamorph {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-Eigen::Matrix4d translation(const Eigen::Vector3d& t) {
-  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m.topRightCorner<3, 1>() = t;
-  return m;
-}
-
 // Two joints: "root" at the origin, "tip" one unit up; the clip bends the tip 90° about +z in 1 s.
 Character bend() {
   Character c;
   c.skeleton.joints = {Joint{.name = "root"}, Joint{.name = "tip", .parent = 0, .translation = {0, 1, 0}}};
-  c.skeleton.inverse_bind = {Eigen::Matrix4d::Identity(), translation({0, -1, 0})};
+  c.skeleton.inverse_bind = {Eigen::Matrix4d::Identity(), test::translation({0, -1, 0})};
   const double h = std::sin(kPi / 4);
   const ClipChannel ch{.joint = 1,
                        .path = ClipPath::kRotation,
@@ -40,8 +35,7 @@ TriMesh bend_mesh() {
   m.vertices << 0, 2, 0, 0, 1.5f, 0, 0.1f, 0, 0;
   m.faces.resize(1, 3);
   m.faces << 0, 1, 2;
-  m.skin.joints = Eigen::Matrix<int, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(3, 8);
-  m.skin.weights = Eigen::Matrix<float, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(3, 8);
+  m.skin = test::empty_skin(3);
   m.skin.joints(0, 0) = 1;
   m.skin.weights(0, 0) = 1.f;  // the tip only
   m.skin.joints(1, 0) = 0;
@@ -171,8 +165,7 @@ TEST(Skinning, NormalsAreOrthogonalToPosedTangents) {
   m.normals.resize(1, 3);
   const Eigen::Vector3f n0 = Eigen::Vector3f(0.3f, 0.8f, -0.5f).normalized();
   m.normals.row(0) = n0.transpose();
-  m.skin.joints = Eigen::Matrix<int, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(1, 8);
-  m.skin.weights = Eigen::Matrix<float, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(1, 8);
+  m.skin = test::empty_skin(1);
   m.skin.joints(0, 1) = 1;
   m.skin.weights(0, 0) = 0.6f;
   m.skin.weights(0, 1) = 0.4f;

@@ -16,18 +16,13 @@
 #include "anamorph/core/error.h"
 #include "anamorph/field/analytic_warps.h"
 #include "anamorph/field/view_basis.h"
+#include "skin_test_helpers.h"
 #include "test_helpers.h"
 
 namespace anamorph {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-
-Eigen::Matrix4d translation(const Eigen::Vector3d& t) {
-  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m.topRightCorner<3, 1>() = t;
-  return m;
-}
 
 // root (origin) → body (origin) → head (0, 0.4, 0). Clip "turn": the body turns +180° about +y in 2 s
 // (90° at t = 1), the head nods 20° about +x by t = 2. Clip "still": nothing moves.
@@ -36,7 +31,7 @@ Character test_character() {
   c.skeleton.joints = {Joint{.name = "root"}, Joint{.name = "body", .parent = 0},
                        Joint{.name = "head", .parent = 1, .translation = {0, 0.4, 0}}};
   c.skeleton.inverse_bind = {Eigen::Matrix4d::Identity(), Eigen::Matrix4d::Identity(),
-                             translation({0, -0.4, 0})};
+                             test::translation({0, -0.4, 0})};
   auto yaw = [](double deg) {
     const Eigen::Quaterniond q(Eigen::AngleAxisd(deg * kPi / 180, Eigen::Vector3d::UnitY()));
     return std::vector<double>{q.x(), q.y(), q.z(), q.w()};
@@ -66,10 +61,7 @@ TriMesh test_mesh(size_t n = 600) {
   const auto pts = test::random_ball(n, 0.5, 7);
   m.vertices.resize(static_cast<Eigen::Index>(n), 3);
   m.normals.resize(static_cast<Eigen::Index>(n), 3);
-  m.skin.joints =
-      Eigen::Matrix<int, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(static_cast<Eigen::Index>(n), 8);
-  m.skin.weights =
-      Eigen::Matrix<float, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(static_cast<Eigen::Index>(n), 8);
+  m.skin = test::empty_skin(static_cast<Eigen::Index>(n));
   std::mt19937 rng(3);
   std::normal_distribution<double> g;
   for (size_t i = 0; i < n; ++i) {
@@ -237,6 +229,93 @@ TEST(CharacterField, AnUnskinnedMeshOnACharacterIsDeformedAsByThePlainField) {
   EXPECT_EQ(0, std::memcmp(old.vertices.data(), via_character.vertices.data(),
                            sizeof(float) * static_cast<size_t>(old.vertices.size())));
   EXPECT_LT((old.normals - via_character.normals).cwiseAbs().maxCoeff(), 1e-6f);
+}
+
+// Random skins: up to 8 influences in any of the slots, joints repeated; with `empty`, every 37th vertex
+// has no weight at all (S = 0: left alone by each conjugation, posed onto the origin).
+TriMesh random_skin_mesh(size_t n, bool empty, unsigned seed) {
+  TriMesh m = test_mesh(n);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.05f, 1.f);
+  std::uniform_int_distribution<int> joint(0, 2), slot(0, 7), count(1, 8);
+  m.skin = test::empty_skin(m.vertices.rows());
+  for (Eigen::Index i = 0; i < m.vertices.rows(); ++i) {
+    if (empty && i % 37 == 5) continue;
+    for (int k = count(rng); k > 0; --k) {
+      const int s = slot(rng);
+      m.skin.joints(i, s) = joint(rng);
+      m.skin.weights(i, s) = u(rng);
+    }
+    m.skin.weights.row(i) /= m.skin.weights.row(i).sum();
+  }
+  return m;
+}
+
+// cof(J)·n normalised (zero stays zero), by the columns' cross products: defined for singular J too.
+Eigen::Vector3d cofactor_normal(const Eigen::Matrix3d& j, const Eigen::Vector3d& n) {
+  Eigen::Matrix3d cof;
+  cof.col(0) = j.col(1).cross(j.col(2));
+  cof.col(1) = j.col(2).cross(j.col(0));
+  cof.col(2) = j.col(0).cross(j.col(1));
+  const Eigen::Vector3d r = cof * n;
+  return r.norm() > 0 ? Eigen::Vector3d(r.normalized()) : r;
+}
+
+// The 8-lane path (blend, conjugation, Jacobian products, normals) against the double reference
+// evaluate_point vertex by vertex, on random skins; a count that is not a multiple of 8, small blocks;
+// three groups (two posed and anchored, one at rest: no conjugation where every S_g = I); the posed,
+// the bind-space and the only-posed outputs.
+TEST(CharacterField, TheLanePathMatchesTheScalarReferenceOnRandomSkins) {
+  const Character c = test_character();
+  FieldOptions small_blocks;
+  small_blocks.block_size = 64;
+  DeformationField field(small_blocks);
+  field.add_layer(bump_layer(deg(20, 5), "first"));
+  field.add_layer(bump_layer(deg(110, 5), "second"));
+  field.add_layer(bump_layer(deg(50, 5), "third"));
+  const CharacterField cf(field, c,
+                          {LayerBinding{.authored = {.clip = 0, .time = 0.4}, .anchor = 2},
+                           LayerBinding{.authored = {.clip = 0, .time = 1.5}, .anchor = 1}, LayerBinding{}});
+  ASSERT_EQ(cf.group_count(), 3u);
+  const CharacterPose now = pose_character(c, {.clip = 0, .time = 0.9});
+  const FieldView v = seen_from(deg(60, 8));
+  for (const double w : cf.weights(v, now)) ASSERT_GT(w, 0.5) << "the check needs every layer acting";
+  for (const bool empty : {false, true}) {
+    SCOPED_TRACE(empty ? "with weightless vertices" : "every vertex weighted");
+    const TriMesh bind = random_skin_mesh(203, empty, empty ? 17 : 13);
+    const CharacterMeshDeformer d(cf, bind);
+    TriMesh posed, in_bind, only_posed;
+    d.update(v, now, posed);
+    d.update_bind(v, now, in_bind);
+    d.update(seen_from(deg(200, 0)), now, only_posed);  // behind every layer
+    ASSERT_TRUE(cf.is_identity(seen_from(deg(200, 0)), now));
+    const TriMesh skinned = pose_mesh(bind, c, &c.clips[0], 0.9);
+    double worst_x = 0, worst_n = 0, worst_d = 0;
+    for (Eigen::Index i = 0; i < bind.vertices.rows(); ++i) {
+      const Eigen::Vector3d p = bind.vertices.row(i).transpose().cast<double>();
+      const Eigen::Vector3d n = bind.normals.row(i).transpose().cast<double>();
+      Eigen::Matrix3d j;
+      const Eigen::Vector3d x = cf.evaluate_point(p, bind.skin, i, v, now, &j);
+      worst_x = std::max(worst_x, (posed.vertices.row(i).transpose().cast<double>() - x).norm());
+      worst_n =
+          std::max(worst_n, (posed.normals.row(i).transpose().cast<double>() - cofactor_normal(j, n)).norm());
+      // D_n = S(t)⁻¹·x where S(t) is invertible; a weightless vertex is left where it was.
+      const Eigen::Matrix<double, 3, 4> s = blend_vertex_transform(bind.skin, i, now.skinning);
+      const Eigen::Vector3d dn = in_bind.vertices.row(i).transpose().cast<double>();
+      if (bind.skin.weights.row(i).sum() == 0.f) {
+        EXPECT_EQ(dn, p) << "vertex " << i;
+        EXPECT_EQ(posed.vertices.row(i).norm(), 0.f) << "vertex " << i;
+      } else {
+        worst_d = std::max(worst_d, (s.leftCols<3>() * dn + s.col(3) - x).norm());
+      }
+      EXPECT_LT((only_posed.vertices.row(i) - skinned.vertices.row(i)).norm(), 1e-6f) << "vertex " << i;
+      EXPECT_LT((only_posed.normals.row(i) - skinned.normals.row(i)).norm(), 1e-5f) << "vertex " << i;
+    }
+    EXPECT_LT(worst_x, 2e-5);
+    EXPECT_LT(worst_n, 2e-4);
+    EXPECT_LT(worst_d, 2e-5);
+    EXPECT_GT((posed.vertices - skinned.vertices).cwiseAbs().maxCoeff(), 1e-3f) << "the layers must move it";
+  }
 }
 
 TEST(CharacterField, RejectsBadBindingsAndNamesWhatExists) {
