@@ -3,7 +3,8 @@
 // bear silhouette of the rig tests, posed), acting from the view drawn. The character: 8 joints, up to 4
 // influences per vertex, posed by a clip at a time away from the rest pose (so S(t) ≠ I).
 // Run: bench_character_field [--benchmark_filter=...]; threads: TBB's default, or ANAMORPH_BENCH_THREADS=2.
-// The last line prints the ratio (medians of 60 frames each, the two paths in turn).
+// The last lines print the ratios for the layer authored at rest and at t = 0.3 (then conjugated by S_g):
+// medians of 60 frames each, the two paths in turn.
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
@@ -101,6 +102,9 @@ struct Scene {
   FieldView view{OrbitView{}};
   std::unique_ptr<CharacterField> on_character;
   std::unique_ptr<CharacterMeshDeformer> deformer;
+  // The same layer authored at t = 0.3 of the clip: conjugated by each vertex's S_g.
+  std::unique_ptr<CharacterField> posed_authoring;
+  std::unique_ptr<CharacterMeshDeformer> posed_deformer;
   CharacterPose pose;
   Scene() {
     still = mesh;
@@ -125,6 +129,9 @@ struct Scene {
     on_character =
         std::make_unique<CharacterField>(field, character, std::vector<LayerBinding>{LayerBinding{}});
     deformer = std::make_unique<CharacterMeshDeformer>(*on_character, mesh);
+    posed_authoring = std::make_unique<CharacterField>(
+        field, character, std::vector<LayerBinding>{LayerBinding{.authored = {.clip = 0, .time = 0.3}}});
+    posed_deformer = std::make_unique<CharacterMeshDeformer>(*posed_authoring, mesh);
     pose = pose_character(character, {.clip = 0, .time = 0.6});
   }
 };
@@ -190,11 +197,11 @@ double median(std::vector<double> v) {
 
 // The two paths frame by frame in turn (so that a load on the machine weighs on both alike), 60 frames
 // each after a warm-up: medians of the wall time and of the process's CPU time (all threads).
-void print_ratio() {
+void print_ratio(const char* what, const CharacterMeshDeformer& deformer) {
   Scene& s = scene();
   TriMesh a, b;
   auto field = [&] { deform_mesh(s.field, s.view, s.still, a, {.copy_static = false}); };
-  auto both = [&] { s.deformer->update(s.view, s.pose, b, {.copy_static = false}); };
+  auto both = [&] { deformer.update(s.view, s.pose, b, {.copy_static = false}); };
   field();
   both();
   std::vector<double> fw, fc, bw, bc;
@@ -207,9 +214,9 @@ void print_ratio() {
     bc.push_back(c1);
   }
   std::printf(
-      "100K-vertex character, 1 rig layer: field alone %.2f ms, skinning + field %.2f ms, ratio %.2fx "
+      "100K-vertex character, 1 rig layer %s: field alone %.2f ms, skinning + field %.2f ms, ratio %.2fx "
       "(target <= 1.5x); CPU time %.2f ms and %.2f ms, ratio %.2fx\n",
-      median(fw), median(bw), median(bw) / median(fw), median(fc), median(bc), median(bc) / median(fc));
+      what, median(fw), median(bw), median(bw) / median(fw), median(fc), median(bc), median(bc) / median(fc));
 }
 
 }  // namespace
@@ -225,6 +232,7 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
-  anamorph::print_ratio();
+  anamorph::print_ratio("authored at rest", *anamorph::scene().deformer);
+  anamorph::print_ratio("authored at t = 0.3", *anamorph::scene().posed_deformer);
   return 0;
 }
