@@ -1,7 +1,7 @@
 // `anamorph benchmark PROJECT`: how fast the project's field runs on its own model at a view — the
 // per-frame update a viewer pays (μ', Σ' and the SH frame rotation for splats; vertices and normals
 // for meshes), the bake path, and what each layer holds in memory. Prints a report; --json writes it
-// as a file too (atomically).
+// as a file too (atomically). A skinned character adds skinning + the field against the field alone.
 #include <tbb/global_control.h>
 
 #include <CLI/CLI.hpp>
@@ -13,12 +13,15 @@
 #include <string>
 #include <vector>
 
+#include "anamorph/apply/apply_mesh.h"
+#include "anamorph/apply/character_field.h"
 #include "anamorph/apply/splat_deformer.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/field_gpu_data.h"
 #include "anamorph/io/atomic_file.h"
 #include "anamorph/render/gpu_field.h"
 #include "anamorph/rig/rig_warp.h"
+#include "character_view.h"
 #include "cli_util.h"
 #include "commands.h"
 
@@ -31,6 +34,7 @@ struct BenchArgs {
   int frames = 20;
   int threads = 0;
   bool no_gpu = false;
+  TimeArgs time;
 };
 
 struct Timing {
@@ -104,6 +108,80 @@ void bench_gpu_field(const ProjectSession& s, const OrbitView& v, int frames, nl
       wall.min_ms, wall.median_ms);
   report["gpu_field"] = {
       {"gl", kind}, {"tables_bytes", data.bytes()}, {"pass", to_json(gpu)}, {"with_readback", to_json(wall)}};
+}
+
+// A skinned character's meshes (docs/design.md §23): skinning + the field per frame (each skinned mesh
+// through a CharacterMeshDeformer at `now`: vertices and normals) against the field alone on the same
+// bind meshes (deform_mesh), the two timed frame by frame in turn so that a load on the machine weighs on
+// both alike; and their ratio (medians).
+void bench_character(const ProjectSession& s, const OrbitView& v, const BenchArgs& a,
+                     nlohmann::json& report) {
+  const std::unique_ptr<CharacterField> cf = session_character_field(s);
+  if (!cf) return;
+  std::vector<const TriMesh*> skinned;
+  size_t vertices = 0;
+  for (const TriMesh& m : s.model.meshes)
+    if (!m.skin.empty()) {
+      skinned.push_back(&m);
+      vertices += static_cast<size_t>(m.vertices.rows());
+    }
+  if (skinned.empty()) {
+    std::printf("character: no skinned mesh to time\n");
+    return;
+  }
+  // The cost does not depend on the pose (every vertex is blended and skinned, also at rest).
+  const CharacterTime now = time_arg(s.model, a.time, a.project);
+  const Character& c = cf->character();
+  const CharacterPose pose = pose_character(c, now);
+  std::vector<TriMesh> still, out_field(skinned.size()), out_both(skinned.size());
+  std::vector<std::unique_ptr<CharacterMeshDeformer>> deformers;
+  for (const TriMesh* m : skinned) {
+    TriMesh& st = still.emplace_back(*m);
+    st.skin = SkinWeights{};
+    deformers.push_back(std::make_unique<CharacterMeshDeformer>(*cf, *m));
+  }
+  const FieldView fv(v);
+  auto field_alone = [&] {
+    for (size_t i = 0; i < still.size(); ++i)
+      deform_mesh(s.field, fv, still[i], out_field[i], {.copy_static = false});
+  };
+  auto both = [&] {
+    for (size_t i = 0; i < deformers.size(); ++i)
+      deformers[i]->update(fv, pose, out_both[i], {.copy_static = false});
+  };
+  field_alone();
+  both();
+  std::vector<double> tf, tb;
+  auto ms = [](auto&& f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  };
+  for (int i = 0; i < a.frames; ++i) {
+    tf.push_back(ms(field_alone));
+    tb.push_back(ms(both));
+  }
+  std::sort(tf.begin(), tf.end());
+  std::sort(tb.begin(), tb.end());
+  const Timing f{tf.front(), tf[tf.size() / 2]}, b{tb.front(), tb[tb.size() / 2]};
+  const double ratio = f.median_ms > 0 ? b.median_ms / f.median_ms : 0.0;
+  const std::string at = now.is_rest() ? std::string("the rest pose")
+                                       : "clip '" + c.clips[static_cast<size_t>(now.clip)].name + "' at " +
+                                             std::to_string(now.time) + " s";
+  std::printf("character: %zu joints, %zu skinned meshes, %zu vertices, posed at %s\n",
+              c.skeleton.joints.size(), skinned.size(), vertices, at.c_str());
+  std::printf(
+      "  per frame, the field alone on the bind meshes (deform_mesh): min %.2f ms, median %.2f ms\n"
+      "  per frame, skinning + the field (CharacterMeshDeformer::update): min %.2f ms, median %.2f ms\n"
+      "  skinning + field / field alone: %.2fx (medians)\n",
+      f.min_ms, f.median_ms, b.min_ms, b.median_ms, ratio);
+  report["character"] = {{"joints", c.skeleton.joints.size()},
+                         {"skinned_vertices", vertices},
+                         {"clip", now.is_rest() ? "" : c.clips[static_cast<size_t>(now.clip)].name},
+                         {"time", now.is_rest() ? 0.0 : now.time},
+                         {"field_alone", to_json(f)},
+                         {"skinning_and_field", to_json(b)},
+                         {"ratio", ratio}};
 }
 
 void run_benchmark(const BenchArgs& a) {
@@ -184,6 +262,7 @@ void run_benchmark(const BenchArgs& a) {
     }
   }
   if (s.model.splats.size() > 0 && !a.no_gpu) bench_gpu_field(s, v, a.frames, report);
+  bench_character(s, v, a, report);
   // The bake path (what `bake` writes: scales and rotations, rotated SH coefficients, mesh normals).
   Model out;
   const Timing bake = time_frames(std::min(a.frames, 5), [&] { deform_model(s.field, v, s.model, out); });
@@ -214,6 +293,7 @@ void add_benchmark_command(CLI::App& app) {
   cmd->add_option("--threads", a->threads, "Worker threads (0: all cores)")->capture_default_str();
   cmd->add_option("--json", a->json, "Also write the report as JSON to this file");
   cmd->add_flag("--no-gpu", a->no_gpu, "Skip the GPU field's timing (it needs a GL context)");
+  add_time_options(*cmd, a->time, "timed");
   cmd->callback([a] { run_benchmark(*a); });
 }
 

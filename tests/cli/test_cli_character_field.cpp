@@ -108,6 +108,21 @@ TEST_F(CliCharacterField, EditAtATimeBakesWhereTheHandleSaysAndFollowsTheHead) {
       EXPECT_LT((after - before).norm(), 0.5) << "the edit should be off where the head looks away";
   }
 
+  // `benchmark` times skinning + the field against the field alone on the skinned mesh.
+  const std::string bj = path("bench.json");
+  r = run("benchmark " + proj + " --view " + view_arg(v) +
+          " --clip turn_and_wave --time 2 --frames 3 --no-gpu --json " + bj);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "posed at clip 'turn_and_wave' at 2.0")) << r.out;
+  EXPECT_TRUE(has(r.out, "skinning + field / field alone: ")) << r.out;
+  {
+    std::ifstream bf(bj);
+    const std::string report((std::istreambuf_iterator<char>(bf)), std::istreambuf_iterator<char>());
+    EXPECT_TRUE(has(report, "\"skinning_and_field\"")) << report;
+    EXPECT_TRUE(has(report, "\"ratio\"")) << report;
+  }
+  EXPECT_EQ(run("benchmark " + proj + " --clip walk --frames 1 --no-gpu").code, 1) << "an unknown clip";
+
   // Drawn at a time (GL), and a render at another time differs.
   r = run("render demo-character -p " + proj + " --view " + view_arg(v) +
           " --size 160x160 --clip turn_and_wave --time 2 -o " + path("a.png"));
