@@ -168,8 +168,9 @@ void bench_character(const ProjectSession& s, const OrbitView& v, const BenchArg
   const std::string at = now.is_rest() ? std::string("the rest pose")
                                        : "clip '" + c.clips[static_cast<size_t>(now.clip)].name + "' at " +
                                              std::to_string(now.time) + " s";
-  std::printf("character: %zu joints, %zu skinned meshes, %zu vertices, posed at %s\n",
-              c.skeleton.joints.size(), skinned.size(), vertices, at.c_str());
+  std::printf("character: %zu joints, %zu skinned mesh%s, %zu vertices, posed at %s\n",
+              c.skeleton.joints.size(), skinned.size(), skinned.size() == 1 ? "" : "es", vertices,
+              at.c_str());
   std::printf(
       "  per frame, the field alone on the bind meshes (deform_mesh): min %.2f ms, median %.2f ms\n"
       "  per frame, skinning + the field (CharacterMeshDeformer::update): min %.2f ms, median %.2f ms\n"
