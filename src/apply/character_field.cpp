@@ -584,16 +584,19 @@ void CharacterMeshDeformer::run(const FieldView& v, const CharacterPose& now, Tr
   const bool normals = in.normals.rows() == nv;
   const bool skin_now = skinned_ && posed_out;
   LaneFrame base;
-  if (skin_now) {  // the joints' skinning matrices at `now`, 16-float records
+  // The joints' skinning matrices at `now`, 16-float records (a few KB; local, so that updates of a mesh
+  // with one active group may run concurrently as before).
+  std::vector<float> joints16;
+  if (skin_now) {
     if (now.skinning.size() != field_.character().skeleton.joints.size())
       throw InputError("character mesh: a pose of " + std::to_string(now.skinning.size()) + " joints for " +
                        std::to_string(field_.character().skeleton.joints.size()));
-    joints16_.assign(now.skinning.size() * kJointRecord, 0.f);
+    joints16.assign(now.skinning.size() * kJointRecord, 0.f);
     for (size_t j = 0; j < now.skinning.size(); ++j)
       for (int e = 0; e < 12; ++e)
-        joints16_[kJointRecord * j + static_cast<size_t>(e)] =
+        joints16[kJointRecord * j + static_cast<size_t>(e)] =
             static_cast<float>(now.skinning[j](e / 4, e % 4));
-    base.joints16 = joints16_.data();
+    base.joints16 = joints16.data();
     base.influence_start = influence_start_.data();
     base.influence_w = influence_w_.data();
     base.influence_j = influence_j_.data();

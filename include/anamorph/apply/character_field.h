@@ -145,9 +145,8 @@ class CharacterMeshDeformer {
   std::vector<std::vector<float>>
       posed_bind_;              // per group: n × 3 rows, S_g·p (what the first active group sees)
   std::vector<char> identity_;  // per group: S_g = I for every vertex (within 1e-9): no conjugation
-  // Work buffers between groups (several active groups only) and the joints at `now`: not thread-safe,
-  // one update at a time.
-  mutable std::vector<float> d_, jac_, posed_, joints16_;
+  // Work buffers between groups (several active groups only): not thread-safe, one update at a time.
+  mutable std::vector<float> d_, jac_, posed_;
 };
 
 // A whole model on its character at `now`, deformed as seen from v: every mesh through a
