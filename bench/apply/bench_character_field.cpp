@@ -3,7 +3,8 @@
 // bear silhouette of the rig tests, posed), acting from the view drawn. The character: 8 joints, up to 4
 // influences per vertex, posed by a clip at a time away from the rest pose (so S(t) ≠ I).
 // Run: bench_character_field [--benchmark_filter=...]; threads: TBB's default, or ANAMORPH_BENCH_THREADS=2.
-// The last lines print the ratio (medians of 30 frames each).
+// The last lines print the ratios for the layer authored at rest and at t = 0.3 (then conjugated by S_g):
+// medians of 60 frames each, the two paths in turn.
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
@@ -13,8 +14,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <memory>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "anamorph/apply/apply_mesh.h"
@@ -99,6 +102,9 @@ struct Scene {
   FieldView view{OrbitView{}};
   std::unique_ptr<CharacterField> on_character;
   std::unique_ptr<CharacterMeshDeformer> deformer;
+  // The same layer authored at t = 0.3 of the clip: conjugated by each vertex's S_g.
+  std::unique_ptr<CharacterField> posed_authoring;
+  std::unique_ptr<CharacterMeshDeformer> posed_deformer;
   CharacterPose pose;
   Scene() {
     still = mesh;
@@ -123,6 +129,9 @@ struct Scene {
     on_character =
         std::make_unique<CharacterField>(field, character, std::vector<LayerBinding>{LayerBinding{}});
     deformer = std::make_unique<CharacterMeshDeformer>(*on_character, mesh);
+    posed_authoring = std::make_unique<CharacterField>(
+        field, character, std::vector<LayerBinding>{LayerBinding{.authored = {.clip = 0, .time = 0.3}}});
+    posed_deformer = std::make_unique<CharacterMeshDeformer>(*posed_authoring, mesh);
     pose = pose_character(character, {.clip = 0, .time = 0.6});
   }
 };
@@ -167,28 +176,47 @@ void BM_SkinningAlone(benchmark::State& state) {
 }
 BENCHMARK(BM_SkinningAlone)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// Wall and process CPU time of f, in ms.
 template <class F>
-double median_ms(F&& f, int frames = 30) {
+std::pair<double, double> time_ms(F&& f) {
+  timespec c0{}, c1{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
+  const auto t0 = std::chrono::steady_clock::now();
   f();
-  std::vector<double> ms;
-  for (int i = 0; i < frames; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    f();
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-  }
-  std::sort(ms.begin(), ms.end());
-  return ms[ms.size() / 2];
+  const auto t1 = std::chrono::steady_clock::now();
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
+  const double cpu =
+      static_cast<double>(c1.tv_sec - c0.tv_sec) * 1e3 + static_cast<double>(c1.tv_nsec - c0.tv_nsec) * 1e-6;
+  return {std::chrono::duration<double, std::milli>(t1 - t0).count(), cpu};
 }
 
-void print_ratio() {
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// The two paths frame by frame in turn (so that a load on the machine weighs on both alike), 60 frames
+// each after a warm-up: medians of the wall time and of the process's CPU time (all threads).
+void print_ratio(const char* what, const CharacterMeshDeformer& deformer) {
   Scene& s = scene();
   TriMesh a, b;
-  const double field = median_ms([&] { deform_mesh(s.field, s.view, s.still, a, {.copy_static = false}); });
-  const double both = median_ms([&] { s.deformer->update(s.view, s.pose, b, {.copy_static = false}); });
+  auto field = [&] { deform_mesh(s.field, s.view, s.still, a, {.copy_static = false}); };
+  auto both = [&] { deformer.update(s.view, s.pose, b, {.copy_static = false}); };
+  field();
+  both();
+  std::vector<double> fw, fc, bw, bc;
+  for (int i = 0; i < 60; ++i) {
+    const auto [w0, c0] = time_ms(field);
+    const auto [w1, c1] = time_ms(both);
+    fw.push_back(w0);
+    fc.push_back(c0);
+    bw.push_back(w1);
+    bc.push_back(c1);
+  }
   std::printf(
-      "100K-vertex character, 1 rig layer: field alone %.2f ms, skinning + field %.2f ms, ratio %.2fx "
-      "(target <= 1.5x)\n",
-      field, both, both / field);
+      "100K-vertex character, 1 rig layer %s: field alone %.2f ms, skinning + field %.2f ms, ratio %.2fx "
+      "(target <= 1.5x); CPU time %.2f ms and %.2f ms, ratio %.2fx\n",
+      what, median(fw), median(bw), median(bw) / median(fw), median(fc), median(bc), median(bc) / median(fc));
 }
 
 }  // namespace
@@ -204,6 +232,7 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
-  anamorph::print_ratio();
+  anamorph::print_ratio("authored at rest", *anamorph::scene().deformer);
+  anamorph::print_ratio("authored at t = 0.3", *anamorph::scene().posed_deformer);
   return 0;
 }
