@@ -32,6 +32,7 @@ pybind11_add_module(anamorph_python MODULE
   src/convert.cpp
   src/handles.cpp
   src/models.cpp
+  src/character.cpp
   src/field.cpp
   src/rigs.cpp
   src/projects.cpp

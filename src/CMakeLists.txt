@@ -5,7 +5,7 @@ anamorph_module(core
 
 anamorph_module(model
   SOURCES model/splat_cloud.cpp model/splat_validity.cpp model/mesh.cpp model/model.cpp model/demo_model.cpp model/demo_edits.cpp model/framing.cpp
-          model/sh_rotation.cpp model/up_axis.cpp model/skeleton.cpp model/demo_character.cpp
+          model/sh_rotation.cpp model/up_axis.cpp model/skeleton.cpp model/demo_character.cpp model/splat_skin.cpp
   PUBLIC_DEPS anamorph::core
   PRIVATE_DEPS TBB::tbb)
 

@@ -18,5 +18,6 @@ void add_warp_command(CLI::App& app);  // cmd_warp.cpp
 void add_benchmark_command(CLI::App& app);
 void add_export_web_command(CLI::App& app);  // cmd_export_web.cpp
 void add_shot_command(CLI::App& app);        // cmd_shot.cpp
+void add_bind_command(CLI::App& app);        // cmd_bind.cpp
 
 }  // namespace anamorph::cli

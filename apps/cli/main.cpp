@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   anamorph::cli::add_benchmark_command(app);
   anamorph::cli::add_export_web_command(app);
   anamorph::cli::add_shot_command(app);
+  anamorph::cli::add_bind_command(app);
   for (CLI::App* cmd : app.get_subcommands([](CLI::App* c) { return c->get_name() != "demo"; }))
     anamorph::cli::add_model_read_options(*cmd);  // every command that reads a model file
   try {

@@ -11,6 +11,7 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/version.h"
+#include "character.h"
 #include "convert.h"
 
 namespace anamorph::python {
@@ -69,6 +70,7 @@ PYBIND11_MODULE(_anamorph, m) {
   m.attr("__version__") = ANAMORPH_VERSION;
   bind_errors(m);
   bind_models(m);
+  bind_character(m);
   bind_field(m);
   bind_rigs(m);
   bind_projects(m);

@@ -9,6 +9,7 @@
 
 #include <cstdio>
 
+#include "anamorph/apply/character_field.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/vdg_identity_views.h"
 #include "anamorph/io/model_io.h"
@@ -16,6 +17,7 @@
 #include "anamorph/project/mirror.h"
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
+#include "character.h"
 #include "convert.h"
 #include "handles.h"
 #include "project_session.h"
@@ -46,6 +48,8 @@ py::dict layer_dict(const ProjectLayer& l) {
   d["handles"] = l.rig.handles.size();
   d["vertices"] = l.rig.mesh.vertices.rows();
   d["rig"] = std::make_shared<Rig>(l.rig);
+  d["pose"] = l.clip.empty() ? py::object(py::none()) : py::object(py::make_tuple(l.clip, l.time));
+  d["anchor"] = l.anchor.empty() ? py::object(py::none()) : py::object(py::str(l.anchor));
   return d;
 }
 
@@ -233,6 +237,33 @@ handles and vertices (counts), rig (a Rig).)doc");
       "rename_layer",
       [](PyProject& p, long i, const std::string& name) { p.project.layers[layer_index(p, i)].name = name; },
       py::arg("index"), py::arg("name"), "Renames a layer.");
+  cls.def(
+      "set_layer_pose",
+      [](PyProject& p, long i, const std::optional<std::string>& clip, double time) {
+        ProjectLayer& l = p.project.layers[layer_index(p, i)];
+        const CharacterTime t = character_time(*p.model, clip, time, "set_layer_pose");
+        l.clip = t.is_rest() ? "" : *clip;
+        l.time = t.is_rest() ? 0.0 : t.time;
+      },
+      py::arg("index"), py::arg("clip") = py::none(), py::arg("time") = 0.0,
+      "Sets the pose a layer was authored at on a skinned model: `time` (s) of `clip` (None: the rest "
+      "pose). Its displacement is carried to bind space through each vertex's skinning at that pose "
+      "(docs/design.md §23). Raises InputError for an unknown clip (listing the clips).");
+  cls.def(
+      "set_layer_anchor",
+      [](PyProject& p, long i, const std::optional<std::string>& joint) {
+        ProjectLayer& l = p.project.layers[layer_index(p, i)];
+        const std::string name = joint.value_or("");
+        if (!name.empty()) {
+          if (p.model->character.empty())
+            throw InputError("set_layer_anchor: joint '" + name + "' given, but the model has no skeleton");
+          find_joint_or_throw(p.model->character, name, "set_layer_anchor");
+        }
+        l.anchor = name;
+      },
+      py::arg("index"), py::arg("joint") = py::none(),
+      "Sets the joint whose frame a layer's view is measured in (None: the skeleton's root), as `edit "
+      "--anchor`. Raises InputError for an unknown joint (listing the joints).");
 }
 
 // Mirroring a layer (mirror_layer), as `anamorph edit --mirror-layer`.
@@ -361,29 +392,52 @@ is the identity; pick (x, y): the part of the silhouette under that pixel instea
 fainter than this do not make the silhouette. Returns the new layer's index. Needs EGL.)doc");
 }
 
+// The project's deformation as `anamorph bake` makes it: a model without a skeleton by the plain field; a
+// skinned one posed at the time (a still model) or, without a time, corrected in bind space.
+Model deform_at(const PyProject& p, const OrbitView& v, const std::optional<std::string>& clip,
+                std::optional<double> time) {
+  if (p.model->character.empty()) {
+    if (clip && !clip->empty())
+      throw InputError("deform: clip '" + *clip + "' given, but the model has no skeleton");
+    return deform_model(*p.field, v, *p.model);
+  }
+  const CharacterField field(*p.field, p.model->character, layer_bindings(p.project, p.model->character));
+  // The camera `anamorph bake` deforms for (the framed orbit at 400x400, fov 50).
+  const FieldView seen(v, frame_model(*p.model, {.width = 400, .height = 400}));
+  const CharacterTime now = character_time(*p.model, clip, time.value_or(0.0), "deform");
+  if (time) return deform_character_model(field, seen, now, *p.model);
+  return deform_character_bind(field, seen, now, *p.model);
+}
+
 // The deformed model: in memory and baked to a file.
 void bind_project_outputs(ProjectClass& cls) {
   cls.def(
       "deform",
-      [](const PyProject& p, py::handle view) {
+      [](const PyProject& p, py::handle view, const std::optional<std::string>& clip,
+         std::optional<double> time) {
         const OrbitView v = to_view(view);
-        return without_gil([&] { return std::make_shared<Model>(deform_model(*p.field, v, *p.model)); });
+        return without_gil([&] { return std::make_shared<Model>(deform_at(p, v, clip, time)); });
       },
-      py::arg("view"), "The model as deformed for view (degrees), in the Y-up frame.");
+      py::arg("view"), py::kw_only(), py::arg("clip") = py::none(), py::arg("time") = py::none(),
+      R"doc(The model as deformed for view (degrees), in the Y-up frame. A skinned model: with a time, posed
+at `time` (s) of `clip` and deformed there (a still model, as `bake --clip --time`); without one, corrected
+in bind space with its skeleton kept (as `bake`).)doc");
   cls.def(
       "bake",
-      [](const PyProject& p, py::handle view, const std::filesystem::path& path) {
+      [](const PyProject& p, py::handle view, const std::filesystem::path& path,
+         const std::optional<std::string>& clip, std::optional<double> time) {
         const OrbitView v = to_view(view);
         without_gil([&] {
-          Model deformed = deform_model(*p.field, v, *p.model);
+          Model deformed = deform_at(p, v, clip, time);
           from_y_up(deformed, p.project.up);  // back to the file's own frame
           save_model(path, deformed);
           return 0;
         });
       },
-      py::arg("view"), py::arg("path"),
+      py::arg("view"), py::arg("path"), py::kw_only(), py::arg("clip") = py::none(),
+      py::arg("time") = py::none(),
       "Writes the model as deformed for view, in the model file's own frame (its up axis), as `anamorph "
-      "bake`.");
+      "bake` (clip and time as for deform).");
   cls.def("__repr__", [](const PyProject& p) {
     return "<anamorph.Project '" + p.path + "' model '" + p.project.model_path + "', " +
            std::to_string(p.project.layers.size()) + " layers>";

@@ -9,12 +9,15 @@
 #include <cstring>
 #include <variant>
 
+#include "anamorph/apply/character_field.h"
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/video_io.h"
 #include "anamorph/model/framing.h"
+#include "anamorph/project/project.h"
 #include "anamorph/project/shot.h"
 #include "anamorph/view/deformed_renderer.h"
+#include "character.h"
 #include "convert.h"
 #include "handles.h"
 #include "project_session.h"
@@ -43,6 +46,7 @@ Image hconcat(const Image& a, const Image& b) {
 
 // What to draw: a plain model, or a model with a field (a project's, or one passed along).
 struct Scene {
+  std::shared_ptr<PyProject> project;  // when `what` is a project
   std::shared_ptr<Model> model;
   std::shared_ptr<DeformationField> field;  // null: draw the model as it is
 };
@@ -51,6 +55,7 @@ Scene scene_of(py::handle what, py::handle field) {
   Scene s;
   if (py::isinstance<PyProject>(what)) {
     const auto p = what.cast<std::shared_ptr<PyProject>>();
+    s.project = p;
     s.model = p->model;
     s.field = p->field;
   } else if (py::isinstance<Model>(what)) {
@@ -103,8 +108,19 @@ void bind_render(py::module_& m) {
       "render",
       [](py::handle what, py::handle view, py::handle size, double fov, std::optional<double> radius,
          std::optional<OrbitParams> camera, py::handle background, py::handle depth_range, py::handle field,
-         bool deformed, const std::string& field_path) {
+         bool deformed, const std::string& field_path, const std::optional<std::string>& clip, double time) {
         const Scene s = scene_of(what, field);
+        const CharacterTime now = character_time(*s.model, clip, time, "render");
+        // A skinned model: the character field (a project's layers with their poses and anchors, a Field's
+        // layers in the rest pose, or none), posed at `now` and drawn still, as `anamorph render --clip
+        // --time`.
+        std::unique_ptr<CharacterField> character;
+        if (!s.model->character.empty()) {
+          DeformationField f = s.field && deformed ? *s.field : DeformationField{};
+          std::vector<LayerBinding> bindings(f.layer_count());
+          if (s.project && deformed) bindings = layer_bindings(s.project->project, s.model->character);
+          character = std::make_unique<CharacterField>(f, s.model->character, std::move(bindings));
+        }
         const OrbitView v = to_view(view);
         RenderOptions ro;
         ro.background = to_color(background);
@@ -121,6 +137,10 @@ void bind_render(py::module_& m) {
           Gl& gl = Gl::instance();
           auto lock = gl.lock();
           const Camera cam = make_orbit_camera(v, params);
+          if (character)
+            return gl.renderer()
+                .render(deform_character_model(*character, FieldView(v, cam.eye()), now, *s.model), cam, ro)
+                .rgba;
           if (!s.field || !deformed) return gl.renderer().render(*s.model, cam, ro).rgba;
           // As `anamorph render -p`: the model uploaded once, deformed for the view (DeformedRenderer).
           return gl.deformed(*s.model, path)->render(*s.field, v, cam, ro).rgba;
@@ -131,8 +151,10 @@ void bind_render(py::module_& m) {
       py::arg("fov") = 50.0, py::arg("radius") = py::none(), py::arg("camera") = py::none(),
       py::arg("background") = py::make_tuple(1.0, 1.0, 1.0), py::arg("depth_range") = py::none(),
       py::arg("field") = py::none(), py::arg("deformed") = true, py::arg("field_path") = "auto",
+      py::arg("clip") = py::none(), py::arg("time") = 0.0,
       R"doc(Renders a Model, or a Project's model as deformed by its layers at view (as `anamorph render
-[-p]`), headless through EGL. Returns an (H, W, 4) uint8 array: RGB over `background`, A = coverage.
+[-p]`), headless through EGL. A skinned model is drawn posed at `time` (s) of `clip` (None: the rest
+pose), each layer at its own pose and anchor (as `--clip --time`; on the CPU). Returns an (H, W, 4) uint8 array: RGB over `background`, A = coverage.
 view (azimuth, polar) degrees; size (width, height) px; fov vertical field of view, degrees; radius
 of the orbit (default frames the model) or an explicit camera (an OrbitCamera); depth_range (near,
 far): only draw those camera depths; field: a Field to deform a Model with; deformed=False draws a

@@ -14,6 +14,8 @@
 #include "anamorph/apply/apply_splats.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/view_basis.h"
+#include "anamorph/model/sh_rotation.h"
+#include "anamorph/model/splat_skin.h"
 
 namespace anamorph {
 
@@ -462,12 +464,99 @@ void CharacterMeshDeformer::run(const FieldView& v, const CharacterPose& now, Tr
   }
 }
 
+void deform_character_splats(const CharacterField& field, const FieldView& v, const CharacterPose& now,
+                             const SplatCloud& in, const SkinWeights& skin, SplatCloud& out, bool posed) {
+  const auto n = static_cast<Eigen::Index>(in.size());
+  if (skin.joints.rows() != n || skin.weights.rows() != n)
+    throw InputError("bound splats: skin weights for " + std::to_string(skin.joints.rows()) +
+                     " splats, the cloud has " + std::to_string(n));
+  const auto joints = static_cast<int>(field.character().skeleton.joints.size());
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int k = 0; k < 8; ++k)
+      if (skin.weights(i, k) != 0.f && (skin.joints(i, k) < 0 || skin.joints(i, k) >= joints))
+        throw InputError("bound splats: splat " + std::to_string(i) + " has joint index " +
+                         std::to_string(skin.joints(i, k)) + " out of range (" + std::to_string(joints) +
+                         " joints)");
+  if (posed && now.skinning.size() != static_cast<size_t>(joints))
+    throw InputError("bound splats: a pose of " + std::to_string(now.skinning.size()) + " joints for " +
+                     std::to_string(joints));
+  if (&in == &out) throw InputError("bound splats: output must be a different SplatCloud than the input");
+  out = in;  // static attributes, extras; positions, scales, rotations, SH and normals replaced below
+  std::vector<const CharacterField::Group*> active;
+  std::vector<FieldView> views;
+  for (const CharacterField::Group& g : field.groups()) {
+    FieldView vg = field.group_view(g, v, now);
+    if (g.field.is_identity(vg)) continue;
+    active.push_back(&g);
+    views.push_back(vg);
+  }
+  const Eigen::Index ksh = in.sh_rest.cols();
+  const bool normals = in.normals.rows() == n;
+  tbb::parallel_for(
+      tbb::blocked_range<Eigen::Index>(0, n, 1024), [&](const tbb::blocked_range<Eigen::Index>& r) {
+        for (Eigen::Index i = r.begin(); i < r.end(); ++i) {
+          const Eigen::Vector3d p = in.positions.row(i).transpose().cast<double>();
+          Eigen::Vector3d d = p;
+          Eigen::Matrix3d j = Eigen::Matrix3d::Identity();
+          for (size_t a = 0; a < active.size(); ++a) {
+            const Affine34d s = blend_vertex_transform(skin, i, active[a]->authored.skinning);
+            const Eigen::Matrix3d l = s.leftCols<3>();
+            if (!(std::abs(l.determinant()) >= kSingularDet)) continue;  // left alone, as a mesh vertex
+            Eigen::Matrix3d jf;
+            const Eigen::Vector3d f = active[a]->field.evaluate_point(l * d + s.col(3), views[a], &jf);
+            const Eigen::Matrix3d li = l.inverse();
+            d = li * (f - s.col(3));
+            j = li * jf * l * j;
+          }
+          if (posed) {
+            const Affine34d s = blend_vertex_transform(skin, i, now.skinning);
+            d = s.leftCols<3>() * d + s.col(3);
+            j = s.leftCols<3>() * j;
+          }
+          // The identity map (the bind pose, no layer acting): every stored value kept (out = in already).
+          if ((j - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <= kIdentityTolerance &&
+              (d - p).cwiseAbs().maxCoeff() <= kIdentityTolerance * (1.0 + p.cwiseAbs().maxCoeff()))
+            continue;
+          out.positions.row(i) = d.cast<float>().transpose();
+          const Eigen::Matrix3d rot =
+              in.unit_rotation(static_cast<size_t>(i)).toRotationMatrix().cast<double>();
+          const Eigen::Vector3d sc = in.log_scales.row(i).transpose().cast<double>().array().exp();
+          const Eigen::Matrix3d m = j * rot * sc.asDiagonal();  // Σ' = J Σ Jᵀ = m mᵀ
+          Eigen::Vector3f ls;
+          Eigen::Vector4f q;
+          covariance_to_log_scale_rotation(m * m.transpose(), 1e-12, ls, q);
+          out.log_scales.row(i) = ls.transpose();
+          out.rotations.row(i) = q.transpose();
+          if (ksh > 0) {
+            const Eigen::Matrix3f qr = polar_rotation(j).cast<float>();
+            if ((qr - Eigen::Matrix3f::Identity()).cwiseAbs().maxCoeff() > 1e-7f)
+              rotate_sh_coefficients(qr, in.sh_degree, in.sh_rest.data() + i * ksh,
+                                     out.sh_rest.data() + i * ksh);
+          }
+          if (normals) {
+            const Eigen::Vector3d nin = in.normals.row(i).transpose().cast<double>();
+            if (nin.squaredNorm() == 0) continue;
+            Eigen::Matrix3d cof;
+            cof.col(0) = j.col(1).cross(j.col(2));
+            cof.col(1) = j.col(2).cross(j.col(0));
+            cof.col(2) = j.col(0).cross(j.col(1));
+            const Eigen::Vector3d nn = cof * nin;
+            const double len = nn.norm();
+            out.normals.row(i) = (len > 0 ? (nn / len).eval() : nn).cast<float>().transpose();
+          }
+        }
+      });
+  if (posed) set_splat_skin_weights(out, SkinWeights{});  // a still cloud: the weights no longer apply
+}
+
 void deform_character_model(const CharacterField& field, const FieldView& v, const CharacterTime& now,
                             const Model& model, Model& out) {
   const CharacterPose pose = pose_character(field.character(), now);
   out.source_path = model.source_path;
   out.character = Character{};  // posed: a still model
-  if (model.has_splats())
+  if (model.has_splats() && has_splat_skin(model.splats))
+    deform_character_splats(field, v, pose, model.splats, splat_skin_weights(model.splats), out.splats, true);
+  else if (model.has_splats())
     deform_splats(field.field(), v, model.splats, out.splats);
   else
     out.splats = SplatCloud{};
@@ -489,7 +578,11 @@ Model deform_character_bind(const CharacterField& field, const FieldView& v, con
   Model out;
   out.source_path = model.source_path;
   out.character = model.character;
-  if (model.has_splats()) deform_splats(field.field(), v, model.splats, out.splats);
+  if (model.has_splats() && has_splat_skin(model.splats))
+    deform_character_splats(field, v, pose, model.splats, splat_skin_weights(model.splats), out.splats,
+                            false);
+  else if (model.has_splats())
+    deform_splats(field.field(), v, model.splats, out.splats);
   out.meshes.resize(model.meshes.size());
   for (size_t i = 0; i < model.meshes.size(); ++i)
     CharacterMeshDeformer(field, model.meshes[i]).update_bind(v, pose, out.meshes[i]);

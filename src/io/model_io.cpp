@@ -14,10 +14,12 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/mesh_io.h"
 #include "anamorph/io/splat_io.h"
+#include "anamorph/model/splat_skin.h"
 #include "file_probe.h"
 #include "gltf_skin.h"
 #include "mesh_file_checks.h"
 #include "mesh_ply.h"
+#include "splat_character_ply.h"
 #include "splat_gltf.h"
 #include "splat_internal.h"
 
@@ -110,6 +112,22 @@ Model load_model(const fs::path& path, const SplatReadOptions& splat_options, Mo
     out.splat_format = si.format;
     out.warnings = std::move(si.warnings);
     out.defects = si.defects;
+    // Splats bound to a skeleton (anamorph bind): the skeleton and clips travel as PLY elements.
+    io_detail::take_character_elements(model.splats, model.character, path);
+    if (!model.character.empty() && !has_splat_skin(model.splats))
+      throw FormatError(
+          "cannot load '" + path.string() +
+          "': it holds a skeleton but its splats have no skin_joint_0 / skin_weight_0 properties");
+    if (!model.character.empty()) {
+      const SkinWeights skin = splat_skin_weights(model.splats);
+      const auto joints = static_cast<int>(model.character.skeleton.joints.size());
+      for (Eigen::Index i = 0; i < skin.joints.rows(); ++i)
+        for (int k = 0; k < 8; ++k)
+          if (skin.weights(i, k) != 0.f && (skin.joints(i, k) < 0 || skin.joints(i, k) >= joints))
+            throw FormatError("cannot load '" + path.string() + "': splat " + std::to_string(i) +
+                              " has joint index " + std::to_string(skin.joints(i, k)) + " out of range (" +
+                              std::to_string(joints) + " joints)");
+    }
   }
   if (kind == Kind::kBoth) {  // a glTF with splats and meshes: the meshes share the splats' frame
     model.meshes = mesh_detail::read_meshes_probed(probe, &out.warnings);
@@ -155,7 +173,11 @@ void save_model(const fs::path& path, const Model& model) {
                      ") and meshes (" + std::to_string(meshes.size()) +
                      "); only .glb/.gltf hold both: save them to one, or to separate files");
   if (ext == ".ply") {
-    if (splats)
+    if (splats && !model.character.empty() && has_splat_skin(model.splats)) {  // bound splats + skeleton
+      SplatCloud bound = model.splats;
+      io_detail::put_character_elements(bound, model.character);
+      write_splats_ply(path, bound);
+    } else if (splats)
       write_splats_ply(path, model.splats);
     else
       write_meshes(path, meshes);
@@ -203,6 +225,7 @@ std::string save_model_drops(const fs::path& path, const Model& model) {
   part("properties ", props);
   part("elements ", elements);
   if (!c.ply_comments.empty()) part(std::to_string(c.ply_comments.size()), " header comment line(s)");
+  if (!model.character.empty() && has_splat_skin(c)) part("", "the skeleton and clips of the bound splats");
   return "'" + path.string() + "' keeps no extra PLY data: dropped " + what;
 }
 

@@ -13,4 +13,5 @@ list(APPEND IO_SOURCES
   io/splat_spz_write.cpp
   io/splat_ksplat.cpp
   io/splat_gltf.cpp
-  io/splat_sog.cpp)
+  io/splat_sog.cpp
+  io/splat_character_ply.cpp)

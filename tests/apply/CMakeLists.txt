@@ -14,3 +14,5 @@ anamorph_test_simd_levels(apply_bad_values)
 anamorph_test(character_field SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_character_field.cpp DEPS anamorph::apply anamorph::anim)
 target_include_directories(test_character_field PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../field)  # test_helpers.h
 anamorph_test_simd_levels(character_field)
+# Splats bound to a skeleton: nearest-surface weights, posing (Σ' = MΣMᵀ, SH), the PLY round trip.
+anamorph_test(bind_splats SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_bind_splats.cpp DEPS anamorph::apply anamorph::io)

@@ -21,7 +21,7 @@ if(TARGET anamorph)
   if(ANAMORPH_BLENDER)
     set(ANAMORPH_BLENDER_PATH ${ANAMORPH_BLENDER})
   endif()
-  anamorph_test(cli_gltf SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_gltf.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_character.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_character_field.cpp
+  anamorph_test(cli_gltf SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_gltf.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_character.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_character_field.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_bind.cpp
     DEPS anamorph::io anamorph::project nlohmann_json::nlohmann_json)
   target_compile_definitions(test_cli_gltf PRIVATE ANAMORPH_CLI="$<TARGET_FILE:anamorph>"
     ANAMORPH_NODE="${ANAMORPH_NODE_PATH}" ANAMORPH_BLENDER="${ANAMORPH_BLENDER_PATH}")

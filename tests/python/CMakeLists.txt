@@ -5,7 +5,7 @@ if(NOT _anamorph_pytest EQUAL 0)
   message(FATAL_ERROR "The Python tests need pytest for ${Python_EXECUTABLE} (Debian: apt-get install python3-pytest), "
                       "or configure with -DANAMORPH_BUILD_PYTHON=OFF")
 endif()
-set(ANAMORPH_PYTHON_TESTS test_models test_cloud_formats test_field test_rigs test_projects test_render test_errors test_quickstart test_api test_shot test_shot_dask)
+set(ANAMORPH_PYTHON_TESTS test_models test_cloud_formats test_field test_rigs test_projects test_render test_errors test_quickstart test_api test_shot test_shot_dask test_character)
 foreach(t ${ANAMORPH_PYTHON_TESTS})
   add_test(NAME python_${t}
            COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/${t}.py

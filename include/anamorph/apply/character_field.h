@@ -141,16 +141,27 @@ class CharacterMeshDeformer {
   mutable std::vector<float> d_, jac_, posed_;
 };
 
+// Splats bound to the skeleton (apply/bind_splats.h; `skin` one row per splat) on the character at `now`,
+// seen from v: per splat the same map as a mesh vertex, x = S(t)·D_n, with its full Jacobian J (bind →
+// world; posed = false: D_n and the field's part only, the skin kept): μ' = x, Σ' = J Σ Jᵀ, SH rotated by
+// J's polar rotation, normals by cof(J). A splat whose map is the identity (within 1e-9: the bind pose,
+// no active layer) keeps every stored value bit for bit. InputError for a skin of another row count or a
+// joint index out of range.
+void deform_character_splats(const CharacterField& field, const FieldView& v, const CharacterPose& now,
+                             const SplatCloud& in, const SkinWeights& skin, SplatCloud& out,
+                             bool posed = true);
+
 // A whole model on its character at `now`, deformed as seen from v: every mesh through a
-// CharacterMeshDeformer; splats (not bound to the skeleton) by the plain field at v. The model's
-// result is a still model (no skin, no character).
+// CharacterMeshDeformer; splats bound to the skeleton (model/splat_skin.h) by deform_character_splats, other
+// splats by the plain field at v. The model's result is a still model (no skin, no character).
 void deform_character_model(const CharacterField& field, const FieldView& v, const CharacterTime& now,
                             const Model& model, Model& out);
 Model deform_character_model(const CharacterField& field, const FieldView& v, const CharacterTime& now,
                              const Model& model);
 
 // The model's meshes corrected in bind space as seen from v with the character at `now`
-// (CharacterMeshDeformer::update_bind), skin weights and character kept; splats by the plain field.
+// (CharacterMeshDeformer::update_bind), skin weights and character kept; bound splats likewise
+// (deform_character_splats, posed = false), other splats by the plain field.
 Model deform_character_bind(const CharacterField& field, const FieldView& v, const CharacterTime& now,
                             const Model& model);
 

@@ -1,0 +1,131 @@
+// `anamorph bind CLOUD --to RIGGED -o OUT` (apply/bind_splats.h): splats sampled on the demo character's
+// surface, bound to its skeleton, pose with the clip: the render's silhouette at a time matches the posed
+// mesh's; a project on the bound cloud bakes the splats where the posed mesh's vertices are; bad inputs
+// are one-line errors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include "anamorph/anim/skinning.h"
+#include "anamorph/io/image_io.h"
+#include "anamorph/io/model_io.h"
+#include "anamorph/model/demo_character.h"
+#include "anamorph/model/splat_skin.h"
+#include "cli_run.h"
+
+namespace fs = std::filesystem;
+using cli_test::run;
+using cli_test::RunResult;
+
+namespace anamorph {
+namespace {
+
+class CliBind : public cli_test::CliTest {};
+
+bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+// One round splat per vertex of the built-in demo-character's mesh, about an edge across, opaque.
+SplatCloud splats_on_the_character() {
+  const TriMesh& m = make_demo_character().meshes.at(0);
+  double edge = 0;
+  for (Eigen::Index f = 0; f < m.faces.rows(); ++f)
+    edge += (m.vertices.row(m.faces(f, 0)) - m.vertices.row(m.faces(f, 1))).norm();
+  edge /= static_cast<double>(m.faces.rows());
+  SplatCloud c;
+  c.resize(static_cast<size_t>(m.vertices.rows()), 0);
+  c.positions = m.vertices;
+  c.log_scales.setConstant(static_cast<float>(std::log(0.7 * edge)));
+  c.rotations.setZero();
+  c.rotations.col(0).setOnes();
+  c.opacity_logits.setConstant(5.f);
+  c.sh_dc.setConstant(0.5f);
+  return c;
+}
+
+double iou(const Image& a, const Image& b) {
+  EXPECT_EQ(a.width, b.width);
+  EXPECT_EQ(a.height, b.height);
+  size_t both = 0, either = 0;
+  for (int y = 0; y < a.height; ++y)
+    for (int x = 0; x < a.width; ++x) {
+      const bool p = a.pixel(x, y)[0] > 127, q = b.pixel(x, y)[0] > 127;
+      both += p && q;
+      either += p || q;
+    }
+  return either ? static_cast<double>(both) / static_cast<double>(either) : 0.0;
+}
+
+TEST_F(CliBind, BoundSplatsPoseLikeTheMesh) {
+  Model cloud;
+  cloud.splats = splats_on_the_character();
+  save_model(path("cloud.ply"), cloud);
+  RunResult r = run("bind " + path("cloud.ply") + " --to demo-character -o " + path("bound.ply"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "bound to 7 joints, 1 clips")) << r.out;
+  const Model bound = load_model(path("bound.ply"));
+  ASSERT_TRUE(has_splat_skin(bound.splats));
+  ASSERT_EQ(bound.character.clips.size(), 1u);
+  r = run("info " + path("bound.ply"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "'turn_and_wave': 4 s")) << r.out;
+
+  // Silhouettes at t = 1 (a quarter turn): the bound splats against the posed mesh.
+  const std::string opts = " --view 20,10 --size 160x160 --clip turn_and_wave";
+  for (const auto& [model, mask] : {std::pair{path("bound.ply"), path("splats1.png")},
+                                    std::pair{std::string("demo-character"), path("mesh1.png")}}) {
+    r = run("render " + model + opts + " --time 1 -o " + path("c.png") + " --mask " + mask);
+    ASSERT_EQ(r.code, 0) << r.out;
+  }
+  r = run("render " + path("bound.ply") + " --view 20,10 --size 160x160 -o " + path("c.png") + " --mask " +
+          path("splats0.png"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Image s1 = read_image(path("splats1.png")), m1 = read_image(path("mesh1.png"));
+  const Image s0 = read_image(path("splats0.png"));
+  const double posed = iou(s1, m1), rest = iou(s0, m1);
+  EXPECT_GT(posed, 0.85) << "the bound splats should cover the posed mesh's silhouette";
+  EXPECT_LT(rest, posed - 0.05) << "the rest-pose splats should not (else the test shows nothing)";
+
+  // A project on the bound cloud: bake at a time puts each splat where the posed mesh has its vertex.
+  ASSERT_EQ(run("new " + path("bound.ply") + " -o " + path("p.anamorph.json")).code, 0);
+  r = run("bake " + path("p.anamorph.json") + " --view 0,0 --clip turn_and_wave --time 1 -o " +
+          path("posed.ply"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Model baked = load_model(path("posed.ply"));
+  EXPECT_TRUE(baked.character.empty());
+  const Model ch = make_demo_character();
+  const TriMesh want = pose_mesh(ch.meshes[0], ch.character, &ch.character.clips[0], 1.0);
+  ASSERT_EQ(baked.splats.size(), static_cast<size_t>(want.vertices.rows()));
+  EXPECT_LT((baked.splats.positions - want.vertices).cwiseAbs().maxCoeff(), 1e-5f);
+  // Bake without a time keeps the bound cloud (weights, skeleton, clips) in bind space.
+  r = run("bake " + path("p.anamorph.json") + " --view 0,0 -o " + path("rest.ply"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Model rest_bake = load_model(path("rest.ply"));
+  EXPECT_TRUE(has_splat_skin(rest_bake.splats));
+  EXPECT_EQ(rest_bake.character.skeleton.joints.size(), 7u);
+}
+
+TEST_F(CliBind, BadInputsAreOneLineErrors) {
+  Model cloud;
+  cloud.splats = splats_on_the_character();
+  save_model(path("cloud.ply"), cloud);
+  RunResult r = run("bind " + path("cloud.ply") + " --to demo-mesh -o " + path("x.ply"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(has(r.out, "anamorph: error: cannot bind '" + path("cloud.ply") +
+                             "' to 'demo-mesh': the rigged model has no skeleton"))
+      << r.out;
+  cloud.splats.positions.col(0).array() += 10.f;
+  save_model(path("far.ply"), cloud);
+  r = run("bind " + path("far.ply") + " --to demo-character -o " + path("x.ply"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(has(r.out, "the cloud is not on the mesh")) << r.out;
+  EXPECT_TRUE(has(r.out, "median distance")) << r.out;
+  EXPECT_FALSE(fs::exists(path("x.ply")));
+  r = run("bind demo-mesh --to demo-character -o " + path("x.ply"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(has(r.out, "holds no splats")) << r.out;
+}
+
+}  // namespace
+}  // namespace anamorph
