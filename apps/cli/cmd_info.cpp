@@ -7,6 +7,7 @@
 #include "anamorph/io/model_io.h"
 #include "anamorph/io/splat_io.h"
 #include "anamorph/model/model.h"
+#include "anamorph/model/splat_skin.h"
 #include "cli_util.h"
 #include "commands.h"
 
@@ -72,6 +73,13 @@ void print_character(const Model& m, size_t normalised) {
               sk.joints.size(), roots.c_str(), skinned, skinned == 1 ? "" : "es", influences);
   for (size_t j = 0; j < sk.joints.size(); ++j)
     std::printf("  %*s%s\n", 2 * depth[j], "", sk.joints[j].name.c_str());
+  if (has_splat_skin(m.splats)) {  // anamorph bind
+    const SkinWeights s = splat_skin_weights(m.splats);
+    size_t k = 0;
+    for (Eigen::Index i = 0; i < s.weights.rows(); ++i)
+      k = std::max(k, static_cast<size_t>((s.weights.row(i).array() > 0.f).count()));
+    std::printf("bound splats: %zu, up to %zu influences per splat\n", m.splats.size(), k);
+  }
   std::printf("skin weights normalised on load: %zu vertices\n", normalised);
   std::printf("clips: %zu\n", m.character.clips.size());
   for (const Clip& c : m.character.clips)

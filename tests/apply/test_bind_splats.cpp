@@ -170,7 +170,7 @@ TEST(BindSplats, SplatOnARigidPartMovesTurnsAndRecoloursLikeThePart) {
     rotate_sh_coefficients(q, 3, cloud.sh_rest.data() + i * cloud.sh_rest.cols(), want_sh.data());
     for (Eigen::Index k = 0; k < cloud.sh_rest.cols(); ++k)
       EXPECT_NEAR(posed.splats.sh_rest(i, k), want_sh[static_cast<size_t>(k)], 1e-5f);
-    for (const Eigen::Vector3f d : {Eigen::Vector3f(0, 0, -1), Eigen::Vector3f(0.6f, 0, -0.8f)}) {
+    for (const Eigen::Vector3f& d : {Eigen::Vector3f(0, 0, -1), Eigen::Vector3f(0.6f, 0, -0.8f)}) {
       const Eigen::Vector3f c0 = cloud.color(static_cast<size_t>(i), d);
       const Eigen::Vector3f c1 = posed.splats.color(static_cast<size_t>(i), (q * d).normalized());
       EXPECT_LT((c0 - c1).cwiseAbs().maxCoeff(), 1e-4f);

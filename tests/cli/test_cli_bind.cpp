@@ -70,6 +70,7 @@ TEST_F(CliBind, BoundSplatsPoseLikeTheMesh) {
   r = run("info " + path("bound.ply"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(has(r.out, "'turn_and_wave': 4 s")) << r.out;
+  EXPECT_TRUE(has(r.out, "bound splats: " + std::to_string(bound.splats.size()) + ", up to 2 influences")) << r.out;
 
   // Silhouettes at t = 1 (a quarter turn): the bound splats against the posed mesh.
   const std::string opts = " --view 20,10 --size 160x160 --clip turn_and_wave";
