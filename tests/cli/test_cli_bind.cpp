@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
 #include <filesystem>
 #include <string>
 
@@ -28,7 +29,8 @@ bool has(const std::string& s, const std::string& part) { return s.find(part) !=
 
 // One round splat per vertex of the built-in demo-character's mesh, about an edge across, opaque.
 SplatCloud splats_on_the_character() {
-  const TriMesh& m = make_demo_character().meshes.at(0);
+  const Model character = make_demo_character();
+  const TriMesh& m = character.meshes.at(0);
   double edge = 0;
   for (Eigen::Index f = 0; f < m.faces.rows(); ++f)
     edge += (m.vertices.row(m.faces(f, 0)) - m.vertices.row(m.faces(f, 1))).norm();
@@ -36,7 +38,7 @@ SplatCloud splats_on_the_character() {
   SplatCloud c;
   c.resize(static_cast<size_t>(m.vertices.rows()), 0);
   c.positions = m.vertices;
-  c.log_scales.setConstant(static_cast<float>(std::log(0.7 * edge)));
+  c.log_scales.setConstant(static_cast<float>(std::log(0.5 * edge)));
   c.rotations.setZero();
   c.rotations.col(0).setOnes();
   c.opacity_logits.setConstant(5.f);
@@ -44,17 +46,26 @@ SplatCloud splats_on_the_character() {
   return c;
 }
 
-double iou(const Image& a, const Image& b) {
+// The share of a's covered pixels with a covered pixel of b within 2 px (the splats' soft rims and the
+// mesh's anti-aliased edge differ by a pixel or so; a part in the wrong place is far off).
+double near_share(const Image& a, const Image& b) {
   EXPECT_EQ(a.width, b.width);
   EXPECT_EQ(a.height, b.height);
-  size_t both = 0, either = 0;
+  constexpr int kReach = 2;
+  size_t on = 0, near = 0;
   for (int y = 0; y < a.height; ++y)
     for (int x = 0; x < a.width; ++x) {
-      const bool p = a.pixel(x, y)[0] > 127, q = b.pixel(x, y)[0] > 127;
-      both += p && q;
-      either += p || q;
+      if (a.pixel(x, y)[0] <= 127) continue;
+      ++on;
+      bool hit = false;
+      for (int dy = -kReach; dy <= kReach && !hit; ++dy)
+        for (int dx = -kReach; dx <= kReach && !hit; ++dx) {
+          const int u = x + dx, v = y + dy;
+          hit = u >= 0 && v >= 0 && u < b.width && v < b.height && b.pixel(u, v)[0] > 127;
+        }
+      near += hit;
     }
-  return either ? static_cast<double>(both) / static_cast<double>(either) : 0.0;
+  return on ? static_cast<double>(near) / static_cast<double>(on) : 0.0;
 }
 
 TEST_F(CliBind, BoundSplatsPoseLikeTheMesh) {
@@ -72,21 +83,21 @@ TEST_F(CliBind, BoundSplatsPoseLikeTheMesh) {
   EXPECT_TRUE(has(r.out, "'turn_and_wave': 4 s")) << r.out;
   EXPECT_TRUE(has(r.out, "bound splats: " + std::to_string(bound.splats.size()) + ", up to 2 influences")) << r.out;
 
-  // Silhouettes at t = 1 (a quarter turn): the bound splats against the posed mesh.
-  const std::string opts = " --view 20,10 --size 160x160 --clip turn_and_wave";
+  // Silhouettes at t = 1 (a quarter turn, the arm raised): the bound splats against the posed mesh, from
+  // one camera.
+  const std::string cam = " --view 20,10 --size 320x320 --target 0,0,0 --radius 4";
   for (const auto& [model, mask] : {std::pair{path("bound.ply"), path("splats1.png")},
                                     std::pair{std::string("demo-character"), path("mesh1.png")}}) {
-    r = run("render " + model + opts + " --time 1 -o " + path("c.png") + " --mask " + mask);
+    r = run("render " + model + cam + " --clip turn_and_wave --time 1 -o " + path("c.png") + " --mask " + mask);
     ASSERT_EQ(r.code, 0) << r.out;
   }
-  r = run("render " + path("bound.ply") + " --view 20,10 --size 160x160 -o " + path("c.png") + " --mask " +
-          path("splats0.png"));
+  r = run("render " + path("bound.ply") + cam + " -o " + path("c.png") + " --mask " + path("splats0.png"));
   ASSERT_EQ(r.code, 0) << r.out;
   const Image s1 = read_image(path("splats1.png")), m1 = read_image(path("mesh1.png"));
   const Image s0 = read_image(path("splats0.png"));
-  const double posed = iou(s1, m1), rest = iou(s0, m1);
-  EXPECT_GT(posed, 0.85) << "the bound splats should cover the posed mesh's silhouette";
-  EXPECT_LT(rest, posed - 0.05) << "the rest-pose splats should not (else the test shows nothing)";
+  EXPECT_GT(near_share(s1, m1), 0.99) << "the posed splats should lie on the posed mesh's silhouette";
+  EXPECT_GT(near_share(m1, s1), 0.99) << "the posed splats should cover the posed mesh's silhouette";
+  EXPECT_LT(near_share(s0, m1), 0.9) << "the rest-pose splats should not (else the test shows nothing)";
 
   // A project on the bound cloud: bake at a time puts each splat where the posed mesh has its vertex.
   ASSERT_EQ(run("new " + path("bound.ply") + " -o " + path("p.anamorph.json")).code, 0);
