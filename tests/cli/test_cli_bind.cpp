@@ -5,9 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <utility>
 #include <filesystem>
 #include <string>
+#include <utility>
 
 #include "anamorph/anim/skinning.h"
 #include "anamorph/io/image_io.h"
@@ -81,14 +81,16 @@ TEST_F(CliBind, BoundSplatsPoseLikeTheMesh) {
   r = run("info " + path("bound.ply"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(has(r.out, "'turn_and_wave': 4 s")) << r.out;
-  EXPECT_TRUE(has(r.out, "bound splats: " + std::to_string(bound.splats.size()) + ", up to 2 influences")) << r.out;
+  EXPECT_TRUE(has(r.out, "bound splats: " + std::to_string(bound.splats.size()) + ", up to 2 influences"))
+      << r.out;
 
   // Silhouettes at t = 1 (a quarter turn, the arm raised): the bound splats against the posed mesh, from
   // one camera.
   const std::string cam = " --view 20,10 --size 320x320 --target 0,0,0 --radius 4";
   for (const auto& [model, mask] : {std::pair{path("bound.ply"), path("splats1.png")},
                                     std::pair{std::string("demo-character"), path("mesh1.png")}}) {
-    r = run("render " + model + cam + " --clip turn_and_wave --time 1 -o " + path("c.png") + " --mask " + mask);
+    r = run("render " + model + cam + " --clip turn_and_wave --time 1 -o " + path("c.png") + " --mask " +
+            mask);
     ASSERT_EQ(r.code, 0) << r.out;
   }
   r = run("render " + path("bound.ply") + cam + " -o " + path("c.png") + " --mask " + path("splats0.png"));
