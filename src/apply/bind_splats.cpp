@@ -1,4 +1,4 @@
-// Binding splats to a skinned mesh's skeleton (see anamorph/apply/bind_splats.h, docs/design.md §27).
+// Binding splats to a skinned mesh's skeleton (see anamorph/apply/bind_splats.h, docs/design.md §28).
 #include "anamorph/apply/bind_splats.h"
 
 #include <tbb/blocked_range.h>

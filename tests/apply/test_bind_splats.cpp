@@ -1,4 +1,4 @@
-// Splats bound to a skeleton (apply/bind_splats.h, model/splat_skin.h, design §27): a splat on a mesh
+// Splats bound to a skeleton (apply/bind_splats.h, model/splat_skin.h, design §28): a splat on a mesh
 // vertex takes that vertex's weights; the bind pose leaves the cloud bit for bit; a splat on a rigid part
 // moves, turns its covariance (Σ' = MΣMᵀ) and its SH (by M's rotation) exactly as the part; the bound
 // cloud keeps weights, skeleton and clips through a PLY round trip; bad inputs are errors that say why.

@@ -1,4 +1,4 @@
-// Binding a Gaussian splat cloud to a skinned mesh's skeleton (docs/design.md §27): each splat takes the
+// Binding a Gaussian splat cloud to a skinned mesh's skeleton (docs/design.md §28): each splat takes the
 // skin weights of the nearest point of the mesh's surface (in bind space) — the barycentric blend of
 // that triangle's three vertex weight rows, renormalised, the largest max_influences kept — and the
 // result is a model of the splats, the skeleton and its clips that poses like the mesh (CharacterField:

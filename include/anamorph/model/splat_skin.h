@@ -1,4 +1,4 @@
-// Skin weights of Gaussian splats bound to a skeleton (docs/design.md §27): kept in the cloud as extra
+// Skin weights of Gaussian splats bound to a skeleton (docs/design.md §28): kept in the cloud as extra
 // per-splat properties, skin_joint_k (int) and skin_weight_k (float) for k = 0 … K−1 (K ≤ 8), so that
 // filtering, sorting and the PLY reader and writer carry them with the splats unchanged.
 #pragma once
