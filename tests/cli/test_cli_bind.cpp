@@ -1,11 +1,14 @@
 // `anamorph bind CLOUD --to RIGGED -o OUT` (apply/bind_splats.h): splats sampled on the demo character's
 // surface, bound to its skeleton, pose with the clip: the render's silhouette at a time matches the posed
-// mesh's; a project on the bound cloud bakes the splats where the posed mesh's vertices are; bad inputs
+// mesh's; a project on the bound cloud bakes the splats where the posed mesh's vertices are and takes a
+// head-anchored layer; bad inputs
 // are one-line errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <utility>
 
@@ -26,6 +29,8 @@ namespace {
 class CliBind : public cli_test::CliTest {};
 
 bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+void write_file(const std::string& p, const std::string& text) { std::ofstream(p) << text; }
 
 // One round splat per vertex of the built-in demo-character's mesh, about an edge across, opaque.
 SplatCloud splats_on_the_character() {
@@ -112,6 +117,29 @@ TEST_F(CliBind, BoundSplatsPoseLikeTheMesh) {
   const TriMesh want = pose_mesh(ch.meshes[0], ch.character, &ch.character.clips[0], 1.0);
   ASSERT_EQ(baked.splats.size(), static_cast<size_t>(want.vertices.rows()));
   EXPECT_LT((baked.splats.positions - want.vertices).cwiseAbs().maxCoeff(), 1e-5f);
+  // A layer on the bound cloud, anchored to the head (the ears pulled apart from the front): baked at a
+  // time from the front, the ear splats move; the body's stay where the posed mesh has them.
+  write_file(
+      path("ears.json"),
+      R"({"handles": [{"at": [162, 51], "translate": [-40, -30]}, {"at": [238, 51], "translate": [40, -30]},
+                 {"at": [200, 285]}, {"at": [168, 349]}, {"at": [232, 349]}, {"at": [200, 210]}]})");
+  r = run("edit " + path("p.anamorph.json") + " --add-layer --view 0,10 --width 20,20 --handles " +
+          path("ears.json") + " --anchor head");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("bake " + path("p.anamorph.json") + " --view 0,10 --clip turn_and_wave --time 0 -o " +
+          path("ears.ply"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Model ears = load_model(path("ears.ply"));
+  const TriMesh at0 = pose_mesh(ch.meshes[0], ch.character, &ch.character.clips[0], 0.0);
+  ASSERT_EQ(ears.splats.size(), static_cast<size_t>(at0.vertices.rows()));
+  float ear_moved = 0.f, foot_moved = 0.f;
+  for (Eigen::Index i = 0; i < at0.vertices.rows(); ++i) {
+    const float d = (ears.splats.positions.row(i) - at0.vertices.row(i)).norm();
+    if (at0.vertices(i, 1) > 0.7f) ear_moved = std::max(ear_moved, d);
+    if (at0.vertices(i, 1) < -0.8f) foot_moved = std::max(foot_moved, d);
+  }
+  EXPECT_GT(ear_moved, 0.1f) << "the ears layer should act from the front";
+  EXPECT_LT(foot_moved, 1e-4f) << "the feet are pinned";
   // Bake without a time keeps the bound cloud (weights, skeleton, clips) in bind space.
   r = run("bake " + path("p.anamorph.json") + " --view 0,0 -o " + path("rest.ply"));
   ASSERT_EQ(r.code, 0) << r.out;
