@@ -1,8 +1,7 @@
 // `anamorph bind CLOUD --to RIGGED -o OUT` (apply/bind_splats.h): splats sampled on the demo character's
 // surface, bound to its skeleton, pose with the clip: the render's silhouette at a time matches the posed
 // mesh's; a project on the bound cloud bakes the splats where the posed mesh's vertices are and takes a
-// head-anchored layer; bad inputs
-// are one-line errors.
+// head-anchored layer; bad inputs are one-line errors.
 #include <gtest/gtest.h>
 
 #include <algorithm>
