@@ -193,7 +193,17 @@ void run_edit(const EditArgs& a) {
       req.time = when.time;
     }
     req.anchor = a.anchor;
-    const HandleScript script = load_handle_script(a.handles, w, h);
+    // "mirror_line": "auto": the model's symmetry plane projected into the new layer's image.
+    const HandleScript script = load_handle_script(a.handles, w, h, [&] {
+      SymmetryFit fit;
+      const auto line = model_mirror_line(s.model, make_orbit_camera(req.view, req.camera), &fit);
+      std::printf(
+          "mirror line (auto): the plane normal %.6f,%.6f,%.6f d %.6f (residual %.4g%% of the model's size) "
+          "through (%.2f, %.2f) and (%.2f, %.2f) px\n",
+          fit.plane.normal.x(), fit.plane.normal.y(), fit.plane.normal.z(), fit.plane.d, 100.0 * fit.relative,
+          line[0].x(), line[0].y(), line[1].x(), line[1].y());
+      return line;
+    });
     Gl gl;
     RegionRequest& region = req.rig.region;
     const SelectMode mode = a.select.empty() ? (region.pick ? SelectMode::kGrabCut : SelectMode::kConnected)

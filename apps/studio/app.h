@@ -7,6 +7,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
@@ -20,6 +21,7 @@
 #include "anamorph/anim/camera_path.h"
 #include "anamorph/io/video_io.h"
 #include "anamorph/render/renderer.h"
+#include "anamorph/rig/part_select.h"
 #include "anamorph/studio/document.h"
 #include "anamorph/studio/file_browser.h"
 #include "anamorph/studio/script.h"
@@ -116,6 +118,12 @@ class App {
   void set_region(const RegionRequest& region);
   void lasso_region(std::vector<Eigen::Vector2d> polygon);  // the lasso tool released (layer px)
   void pick_part(const Eigen::Vector2d& px);                // the "pick part" tool clicked (layer px)
+  // Layer > Mirror handle: the selected handle gets a partner across `line` (layer px; none: the
+  // model's symmetry plane projected into the layer's image), moving mirrored with it.
+  void mirror_selected_handle(std::optional<std::array<Eigen::Vector2d, 2>> line);
+  // Layer > Mirror layer: the selected layer's mirror image through `plane` (auto, x, y, z, nx,ny,nz,d)
+  // added on top.
+  void mirror_selected_layer(const std::string& plane);
   // Pane 1's bone, cage and cut tools (layer px, at rest): add them to the selected layer (a worker
   // job: re-mesh and weights; one undoable step), and turn a bone so that its tip points at px (a drag
   // of its tip: one undoable step per drag).
@@ -245,6 +253,8 @@ class App {
   std::optional<Drag> drag_;
   enum class PaneTool { kHandles, kLasso, kPick, kBone, kCage, kCut };
   PaneTool tool_ = PaneTool::kHandles;  // what a left click in pane 1 does
+  SelectMode select_mode_ = SelectMode::kGrabCut;  // how "pick part" selects (grabcut / connected)
+  double select_depth_ = 0.0;                      // GrabCut's depth threshold, world units (0: automatic)
   std::vector<Eigen::Vector2d> lasso_;  // the lasso being drawn, layer px
   std::vector<Eigen::Vector2d> poly_;   // the bone (its first point), cage or cut being drawn, layer px
   std::optional<size_t> tip_bone_;      // the bone whose tip is being dragged

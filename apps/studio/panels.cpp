@@ -51,6 +51,14 @@ void App::draw_menu() {
     if (ImGui::MenuItem("Go to layer's view", nullptr, false, sel.has_value())) go_to_layer_view(*sel);
     if (ImGui::MenuItem("Remove selected handle", "Del", false, sel && doc_->selection().handle && !busy()))
       remove_handle(*doc_->selection().handle);
+    // A partner across the model's symmetry plane (projected into the layer's image), moving mirrored.
+    if (ImGui::MenuItem("Mirror handle", nullptr, false, sel && doc_->selection().handle && !busy()))
+      mirror_selected_handle(std::nullopt);
+    if (ImGui::BeginMenu("Mirror layer", sel.has_value() && !busy())) {
+      for (const char* plane : {"auto", "x", "y", "z"})
+        if (ImGui::MenuItem(plane)) mirror_selected_layer(plane);
+      ImGui::EndMenu();
+    }
     ImGui::EndMenu();
   }
   if (ImGui::BeginMenu("Model")) {

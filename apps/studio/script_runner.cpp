@@ -152,6 +152,25 @@ void ScriptRunner::run(const ScriptCommand& c) {
     app_.lasso_region(std::move(polygon));
   } else if (n == "pick")
     app_.pick_part({c.number(0), c.number(1)});
+  else if (n == "select") {
+    app_.select_mode_ = parse_select_mode(c.args[0]);
+    if (c.args.size() > 1) {
+      if (!(c.number(1) >= 0)) throw InputError("the depth threshold must be >= 0");
+      app_.select_depth_ = c.number(1);
+    }
+  } else if (n == "mirror-handle") {
+    const size_t h = static_cast<size_t>(c.integer(0));
+    if (h >= doc.project().layers[layer()].rig.handles.size()) throw InputError("no handle " + c.args[0]);
+    doc.selection().handle = h;
+    std::optional<std::array<Eigen::Vector2d, 2>> line;
+    if (c.args.size() == 3) line = std::array<Eigen::Vector2d, 2>{c.point(1), c.point(2)};
+    app_.mirror_selected_handle(line);
+  } else if (n == "mirror-layer") {
+    const size_t l = static_cast<size_t>(c.integer(0));
+    if (l >= doc.project().layers.size()) throw InputError("no layer " + c.args[0]);
+    app_.select_layer(l);
+    app_.mirror_selected_layer(c.args.size() > 1 ? c.args[1] : "auto");
+  }
   else if (n == "add-bone") {
     RigShapes shapes;
     RigBone bone;

@@ -14,6 +14,7 @@
 #include "anamorph/io/image_io.h"
 #include "anamorph/project/shot.h"
 #include "anamorph/render/surface_pick.h"
+#include "anamorph/rig/part_select.h"
 #include "anamorph/rig/preview.h"
 #include "anamorph/studio/shot_edit.h"
 #include "app.h"
@@ -238,6 +239,9 @@ void App::draw_pane(int pane, const char* title, float w, float h) {
     ImGui::RadioButton("lasso", &tool, 1);
     ImGui::SameLine();
     ImGui::RadioButton("pick part", &tool, 2);
+    ImGui::SameLine();
+    bool grabcut = select_mode_ == SelectMode::kGrabCut;  // pick by colour and depth, or connected
+    if (ImGui::Checkbox("GrabCut", &grabcut)) select_mode_ = grabcut ? SelectMode::kGrabCut : SelectMode::kConnected;
     ImGui::SameLine();
     ImGui::RadioButton("bone", &tool, 3);
     ImGui::SameLine();
@@ -546,8 +550,10 @@ void App::begin_drag(size_t handle) {
 void App::update_drag(const Eigen::Vector2d& delta_px, double delta_rotation) {
   if (!drag_) return;
   try {
+    // A handle with a mirror partner (Layer > Mirror handle) moves it mirrored in the same step.
     doc_->execute(make_move_handle(drag_->layer, drag_->handle, drag_->start_translation + delta_px,
-                                   drag_->start_rotation + delta_rotation),
+                                   drag_->start_rotation + delta_rotation,
+                                   doc_->mirror_partner(drag_->layer, drag_->handle)),
                   drag_->moved);
     drag_->moved = true;
   } catch (const Error& e) {
@@ -639,7 +645,84 @@ void App::pick_part(const Eigen::Vector2d& px) {
   RegionRequest r;
   r.pick = px;
   r.source = "pick part";
-  set_region(r);
+  const auto l = doc_->selection().layer;
+  if (select_mode_ == SelectMode::kConnected || !l || busy()) {
+    set_region(r);
+    return;
+  }
+  // GrabCut (as `edit --pick`): the part the layer's render and its depth separate; its depth span
+  // becomes the layer's depth range (the Layers panel shows it), in the same undoable step.
+  try {
+    const ProjectLayer& layer = doc_->project().layers[*l];
+    Project below = doc_->project();
+    below.layers.resize(*l);
+    const DeformationField field = build_field(below);
+    const Camera cam = make_orbit_camera(layer.rig.view, layer.rig.camera);
+    const Model seen = deform_model(field, FieldView(layer.rig.view, layer.rig.camera), doc_->model());
+    mask_gen_ = 0;  // mask_gl_ holds another model now
+    const Image rgba = mask_gl_->render(seen, cam).rgba;
+    const std::vector<float> depth = surface_depth_image(seen, cam);
+    LayerRequest req;
+    req.view = layer.rig.view;
+    req.camera = layer.rig.camera;
+    const Image coverage = render_layer_mask(field, doc_->model(), req, mask_renderer_);
+    PartSelectOptions o;
+    o.depth_threshold = select_depth_;
+    o.focal_px = cam.fy;
+    const PartSelection sel = select_part(rgba, depth, coverage, r, o);
+    r.part = sel.mask;
+    LayerDepth d = layer.depth;
+    d.use_range = true;
+    d.near = sel.depth_range[0], d.far = sel.depth_range[1];
+    doc_->set_region(*l, r, d);
+    select_layer(*l);
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "picked part (GrabCut): %zu px; depth range %.4g..%.4g (Layers panel; undo: Ctrl+Z)", sel.pixels,
+                  d.near, d.far);
+    message(text);
+  } catch (const Error& e) {
+    message(std::string("pick part: ") + e.what(), true);
+  }
+}
+
+void App::mirror_selected_handle(std::optional<std::array<Eigen::Vector2d, 2>> line) {
+  const auto l = doc_->selection().layer;
+  const auto h = doc_->selection().handle;
+  if (!l || !h || busy()) {
+    if (!busy()) message("mirror handle: select a handle first", true);
+    return;
+  }
+  try {
+    const auto used = line ? *line : doc_->auto_mirror_line(*l);
+    const size_t b = doc_->mirror_handle(*l, *h, used);
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "handle %zu mirrors handle %zu across the line (%.1f, %.1f)-(%.1f, %.1f)%s: they move together", b,
+                  *h, used[0].x(), used[0].y(), used[1].x(), used[1].y(), line ? "" : " (the model's symmetry plane)");
+    message(text);
+  } catch (const Error& e) {
+    message(std::string("mirror handle: ") + e.what(), true);
+  }
+}
+
+void App::mirror_selected_layer(const std::string& plane) {
+  const auto l = doc_->selection().layer;
+  if (!l || busy()) {
+    if (!busy()) message("mirror layer: select a layer first", true);
+    return;
+  }
+  try {
+    const MirrorPlane p = parse_mirror_plane(plane, doc_->model());
+    const size_t m = doc_->add_mirror_layer(*l, p);
+    select_layer(m);
+    char text[200];
+    std::snprintf(text, sizeof text, "layer %zu mirrors layer %zu through %.4f,%.4f,%.4f,%.4f", m, *l, p.normal.x(),
+                  p.normal.y(), p.normal.z(), p.d);
+    message(text);
+  } catch (const Error& e) {
+    message(std::string("mirror layer: ") + e.what(), true);
+  }
 }
 
 void App::set_zoom(double radius_scale) {

@@ -41,7 +41,7 @@ std::string number(double v) {
 
 }  // namespace
 
-HandleScript handle_script(py::handle obj, int width, int height) {
+HandleScript handle_script(py::handle obj, int width, int height, const MirrorLineSource& auto_mirror_line) {
   std::string text;
   const bool listlike = py::isinstance<py::list>(obj) || py::isinstance<py::tuple>(obj);
   if (py::isinstance<py::dict>(obj)) {
@@ -69,7 +69,7 @@ HandleScript handle_script(py::handle obj, int width, int height) {
     s << "]}";
     text = s.str();
   }
-  return parse_handle_script(text, width, height, "handles");
+  return parse_handle_script(text, width, height, "handles", auto_mirror_line);
 }
 
 Gl& Gl::instance() {

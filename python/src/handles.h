@@ -20,7 +20,8 @@ namespace py = pybind11;
 // (… rotate_deg), validated against a width × height image exactly as a script file is (unknown keys,
 // points outside the image, NaNs and duplicates are errors naming the entry). Throws FormatError /
 // InputError naming "handles".
-HandleScript handle_script(py::handle obj, int width, int height);
+// auto_mirror_line: the line of "mirror_line": "auto" (see parse_handle_script).
+HandleScript handle_script(py::handle obj, int width, int height, const MirrorLineSource& auto_mirror_line = {});
 
 class Gl;
 

@@ -7,6 +7,7 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "anamorph/core/error.h"
@@ -16,6 +17,8 @@
 #include "anamorph/project/mirror.h"
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
+#include "anamorph/render/surface_pick.h"
+#include "anamorph/rig/part_select.h"
 #include "convert.h"
 #include "handles.h"
 #include "project_session.h"
@@ -280,7 +283,8 @@ void bind_layer_authoring(ProjectClass& cls) {
       [](PyProject& p, py::handle view, py::handle handles, py::handle width, bool geodesic,
          py::handle depth_range, double depth_falloff, const std::string& name, py::handle size, double fov,
          std::optional<double> radius, double min_angle, double max_area, py::handle target,
-         py::handle region, py::handle pick, double min_opacity) {
+         py::handle region, py::handle pick, double min_opacity, const std::string& select,
+         double select_depth) {
         LayerRequest req;
         req.name = name;
         req.view = to_view(view);
@@ -325,12 +329,35 @@ void bind_layer_authoring(ProjectClass& cls) {
         req.depth_falloff = depth_falloff;
         req.rig.mesh.min_angle_deg = min_angle;
         req.rig.mesh.max_area_px2 = max_area;
-        const HandleScript script = handle_script(handles, w, h);
+        // How a pick or a polygon becomes the region, as `edit --select`: GrabCut by default for a pick.
+        RegionRequest& rr = req.rig.region;
+        const SelectMode mode =
+            select.empty() ? (rr.pick ? SelectMode::kGrabCut : SelectMode::kConnected) : parse_select_mode(select);
+        if (!(select_depth >= 0) || !std::isfinite(select_depth))
+          throw InputError("select_depth must be a finite depth >= 0 (0: automatic)");
+        const HandleScript script = handle_script(handles, w, h, [&] {
+          return model_mirror_line(*p.model, make_orbit_camera(req.view, req.camera));
+        });
         ProjectLayer layer;
         {
           py::gil_scoped_release release;
           Gl& gl = Gl::instance();
           auto lock = gl.lock();
+          if (mode == SelectMode::kGrabCut && (rr.pick || !rr.polygon.empty())) {
+            // The part segmented on the layer's render and its half-opacity depth (as the CLI does);
+            // its depth span becomes the depth range unless one is given.
+            const Camera camera = make_orbit_camera(req.view, req.camera);
+            const Model seen = deform_model(*p.field, FieldView(req.view, req.camera), *p.model);
+            const Image rgba = gl.renderer().render(seen, camera).rgba;
+            const std::vector<float> depth = surface_depth_image(seen, camera);
+            const Image coverage = render_layer_mask(*p.field, *p.model, req, gl.mask_renderer());
+            PartSelectOptions o;
+            o.depth_threshold = select_depth;
+            o.focal_px = camera.fy;
+            const PartSelection sel = select_part(rgba, depth, coverage, rr, o, req.rig.silhouette);
+            rr.part = sel.mask;
+            if (!req.depth_range) req.depth_range = sel.depth_range;
+          }
           layer = author_layer(p.project, *p.model, req, script, gl.mask_renderer());
         }
         const auto folds = folded_triangles(layer.rig);
@@ -346,7 +373,7 @@ void bind_layer_authoring(ProjectClass& cls) {
       py::arg("name") = "", py::arg("size") = py::make_tuple(400, 400), py::arg("fov") = 50.0,
       py::arg("radius") = py::none(), py::arg("min_angle") = 32.5, py::arg("max_area") = 20.0,
       py::arg("target") = py::none(), py::arg("region") = py::none(), py::arg("pick") = py::none(),
-      py::arg("min_opacity") = kDefaultMinOpacity,
+      py::arg("min_opacity") = kDefaultMinOpacity, py::arg("select") = "", py::arg("select_depth") = 0.0,
       R"doc(Adds a layer on top, as `anamorph edit --add-layer`: renders the model as already deformed
 at view (degrees) through a camera framing it (size px, fov degrees, radius), meshes its silhouette
 with the handles inserted, solves the weights and poses the handles. handles: a handle script as
@@ -357,8 +384,13 @@ from its view the edit acts, (azimuth, polar) degrees (B = e^-1/2 one width away
 first); depth_range (near, far) camera depths the layer acts on, with a soft edge depth_falloff;
 min_angle / max_area: rig mesh quality; target (x, y, z): the orbit target (default: the model's bulk
 centre); region: a polygon (N, 2) in px or a mask (H, W) of the render's size, outside which the layer
-is the identity; pick (x, y): the part of the silhouette under that pixel instead; min_opacity: splats
-fainter than this do not make the silhouette. Returns the new layer's index. Needs EGL.)doc");
+is the identity; pick (x, y): the part under that pixel instead; select: how pick and a polygon region
+select, as `edit --select`: "grabcut" (the part the render's colours and depth separate, GrabCut
+seeded there; its depth span becomes depth_range unless given; the default for pick) or "connected"
+(the connected silhouette; the default for a polygon); select_depth: GrabCut's depth threshold, world
+units (0: automatic); min_opacity: splats fainter than this do not make the silhouette. A handle script
+with "mirror_line": "auto" mirrors across the model's symmetry plane projected into this view. Returns
+the new layer's index. Needs EGL.)doc");
 }
 
 // The deformed model: in memory and baked to a file.

@@ -4,6 +4,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <numeric>
 #include <string>
@@ -286,6 +287,60 @@ ProjectLayer mirror_layer(const ProjectLayer& layer, const MirrorPlane& plane) {
     h.rotation = -h.rotation;
   }
   return out;
+}
+
+std::array<Eigen::Vector2d, 2> mirror_line_in_image(const MirrorPlane& plane, const Camera& camera,
+                                                    const Eigen::Vector3d& centre) {
+  const Eigen::Vector3d n = plane.normal.normalized();
+  const Eigen::Vector3d p0 = centre - (n.dot(centre) - plane.d) * n, eye = camera.eye();
+  const Eigen::Vector3d view = p0 - eye;
+  const double dist = view.norm();
+  if (!(dist > 0) || !(camera.to_camera(p0).z() > 0))
+    throw InputError("mirror line: the mirror plane's centre is not in front of the camera");
+  const Eigen::Vector3d across = n.cross(view / dist);
+  if (!(across.norm() > std::sin(M_PI / 180.0)))
+    throw InputError("mirror line: the mirror plane is seen face on (its normal along the view): it has no line");
+  const Eigen::Vector3d p1 = p0 + 0.1 * dist * across.normalized();
+  return {camera.project(p0), camera.project(p1)};
+}
+
+std::array<Eigen::Vector2d, 2> model_mirror_line(const Model& model, const Camera& camera, SymmetryFit* fit) {
+  const std::vector<Eigen::Vector3d> pts = model_points(model);
+  const SymmetryFit f = fit_mirror_plane(pts);
+  if (fit) *fit = f;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& q : pts) centre += q;
+  centre /= static_cast<double>(pts.size());
+  return mirror_line_in_image(f.plane, camera, centre);
+}
+
+MirrorPlane parse_mirror_plane(const std::string& text, const Model& model, SymmetryFit* fit, double* tilt_deg) {
+  const std::string what = "mirror plane: expected auto, x, y, z or NX,NY,NZ,D, got '" + text + "'";
+  if (text == "x" || text == "y" || text == "z") return axis_mirror_plane(model_points(model), text[0] - 'x');
+  if (text == "auto") {
+    const std::vector<Eigen::Vector3d> pts = model_points(model);
+    const SymmetryFit f = fit_mirror_plane(pts);
+    if (fit) *fit = f;
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& q : pts) centre += q;
+    centre /= static_cast<double>(pts.size());
+    double tilt = 0;
+    const MirrorPlane upright = upright_mirror_plane(f.plane, centre, &tilt);
+    if (tilt_deg) *tilt_deg = tilt;
+    return upright;
+  }
+  Eigen::Vector4d v;
+  size_t start = 0;
+  for (int k = 0; k < 4; ++k) {
+    const size_t comma = text.find(',', start);
+    if ((k < 3) != (comma != std::string::npos)) throw InputError(what);
+    const std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    char* end = nullptr;
+    v[k] = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size()) throw InputError(what);
+    start = comma + 1;
+  }
+  return make_mirror_plane(v);
 }
 
 }  // namespace anamorph

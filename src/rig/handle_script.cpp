@@ -29,7 +29,8 @@ Eigen::Vector2d read_pair(const json& j, const std::string& where) {
 
 }  // namespace
 
-HandleScript parse_handle_script(const std::string& text, int width, int height, const std::string& what) {
+HandleScript parse_handle_script(const std::string& text, int width, int height, const std::string& what,
+                                 const MirrorLineSource& auto_mirror_line) {
   json j;
   try {
     j = json::parse(text);
@@ -45,17 +46,31 @@ HandleScript parse_handle_script(const std::string& text, int width, int height,
   // A mirror line: handles with "mirror_of" take their partner's transform mirrored about it.
   Eigen::Vector2d line0 = Eigen::Vector2d::Zero(), line_dir = Eigen::Vector2d::Zero();
   const bool has_line = j.contains("mirror_line");
+  std::array<Eigen::Vector2d, 2> line{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
   if (has_line) {
     const json& l = j["mirror_line"];
-    if (!l.is_array() || l.size() != 2)
-      throw FormatError(what + ": \"mirror_line\" must be [[x0, y0], [x1, y1]]");
-    line0 = read_pair(l[0], what + ": mirror_line[0]");
-    line_dir = read_pair(l[1], what + ": mirror_line[1]") - line0;
+    if (l.is_string() && l.get<std::string>() == "auto") {
+      if (!auto_mirror_line)
+        throw FormatError(what +
+                          ": \"mirror_line\": \"auto\" needs the model (anamorph edit --add-layer, "
+                          "Project.add_layer); give [[x0, y0], [x1, y1]] here");
+      line = auto_mirror_line();
+      if (!line[0].allFinite() || !line[1].allFinite())
+        throw FormatError(what + ": the automatic mirror line is not finite");
+    } else {
+      if (!l.is_array() || l.size() != 2)
+        throw FormatError(what + ": \"mirror_line\" must be [[x0, y0], [x1, y1]] or \"auto\"");
+      line = {read_pair(l[0], what + ": mirror_line[0]"), read_pair(l[1], what + ": mirror_line[1]")};
+    }
+    line0 = line[0];
+    line_dir = line[1] - line0;
     if (!(line_dir.norm() > 1e-9)) throw FormatError(what + ": mirror_line has two equal points");
     line_dir.normalize();
   }
   const Eigen::Matrix2d reflect = 2.0 * line_dir * line_dir.transpose() - Eigen::Matrix2d::Identity();
   HandleScript s;
+  s.has_mirror_line = has_line;
+  s.mirror_line = line;
   auto check_in_image = [&](const Eigen::Vector2d& p, const std::string& where) {
     if (p.x() < 0 || p.y() < 0 || p.x() > width || p.y() > height)
       throw FormatError(where + " (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) +
@@ -228,12 +243,13 @@ void set_script_transforms(Rig& rig, const HandleScript& script) {
     }
 }
 
-HandleScript load_handle_script(const std::filesystem::path& path, int width, int height) {
+HandleScript load_handle_script(const std::filesystem::path& path, int width, int height,
+                                const MirrorLineSource& auto_mirror_line) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw IoError("load_handle_script: cannot open " + path.string());
   std::ostringstream ss;
   ss << f.rdbuf();
-  return parse_handle_script(ss.str(), width, height, path.string());
+  return parse_handle_script(ss.str(), width, height, path.string(), auto_mirror_line);
 }
 
 ScriptResult apply_handle_script(Rig& rig, const HandleScript& script, const BbwOptions& bbw) {

@@ -178,40 +178,78 @@ struct HandlePose {
 
 class MoveHandle final : public Command {
  public:
-  MoveHandle(size_t index, size_t handle, HandlePose pose) : index_(index), handle_(handle), pose_(pose) {}
+  MoveHandle(size_t index, size_t handle, HandlePose pose, std::optional<MirrorPartner> mirror)
+      : index_(index), handle_(handle), pose_(pose), mirror_(mirror) {}
   Change apply(Project& p) override {
-    RigHandle& h = handle_at(p);
+    RigHandle& h = handle_at(p, handle_);
     if (!pose_.translation.allFinite() || !std::isfinite(pose_.rotation))
       throw InputError("move handle: the transform is not finite");
+    RigHandle* partner = mirror_ ? &handle_at(p, mirror_->handle) : nullptr;
     old_ = {h.translation, h.rotation};
     h.translation = pose_.translation;
     h.rotation = pose_.rotation;
+    if (partner) {
+      old_partner_ = {partner->translation, partner->rotation};
+      partner->translation = mirror_->reflect * pose_.translation;
+      partner->rotation = -pose_.rotation;
+    }
     return {Change::kPose, index_};
   }
   Change revert(Project& p) override {
-    RigHandle& h = handle_at(p);
+    RigHandle& h = handle_at(p, handle_);
     h.translation = old_.translation;
     h.rotation = old_.rotation;
+    if (mirror_) {
+      RigHandle& partner = handle_at(p, mirror_->handle);
+      partner.translation = old_partner_.translation;
+      partner.rotation = old_partner_.rotation;
+    }
     return {Change::kPose, index_};
   }
   std::string label() const override { return "move handle"; }
   bool merge(const Command& next) override {
     const auto* n = dynamic_cast<const MoveHandle*>(&next);
-    if (!n || n->index_ != index_ || n->handle_ != handle_) return false;
+    if (!n || n->index_ != index_ || n->handle_ != handle_ || n->mirror_.has_value() != mirror_.has_value() ||
+        (mirror_ && (n->mirror_->handle != mirror_->handle || n->mirror_->reflect != mirror_->reflect)))
+      return false;
     pose_ = n->pose_;
     return true;
   }
 
  private:
-  RigHandle& handle_at(Project& p) {
+  RigHandle& handle_at(Project& p, size_t handle) {
     Rig& rig = layer_at(p, index_, "move handle").rig;
-    if (handle_ >= rig.handles.size())
+    if (handle >= rig.handles.size())
       throw InputError("move handle: layer " + std::to_string(index_) + " has no handle " +
-                       std::to_string(handle_));
-    return rig.handles[handle_];
+                       std::to_string(handle));
+    return rig.handles[handle];
   }
   size_t index_, handle_;
-  HandlePose pose_, old_;
+  HandlePose pose_, old_, old_partner_;
+  std::optional<MirrorPartner> mirror_;
+};
+
+class ReplaceLayer final : public Command {
+ public:
+  ReplaceLayer(size_t index, ProjectLayer after, std::string label)
+      : index_(index), after_(std::move(after)), label_(std::move(label)) {}
+  Change apply(Project& p) override {
+    ProjectLayer& l = layer_at(p, index_, label_.c_str());
+    validate_depth(after_.depth);
+    before_ = l;
+    l = after_;
+    return {Change::kLayer, index_};
+  }
+  Change revert(Project& p) override {
+    layer_at(p, index_, label_.c_str()) = before_;
+    return {Change::kLayer, index_};
+  }
+  std::string label() const override { return label_; }
+
+ private:
+  size_t index_;
+  ProjectLayer after_, before_;
+  std::string label_;
 };
 
 class ReplaceRig final : public Command {
@@ -340,8 +378,11 @@ std::unique_ptr<Command> make_add_handle(size_t index, Rig after, std::string la
   return std::make_unique<ReplaceRig>(index, std::move(after), std::nullopt, std::move(label));
 }
 std::unique_ptr<Command> make_move_handle(size_t index, size_t handle, Eigen::Vector2d translation,
-                                          double rotation) {
-  return std::make_unique<MoveHandle>(index, handle, HandlePose{translation, rotation});
+                                          double rotation, std::optional<MirrorPartner> mirror) {
+  return std::make_unique<MoveHandle>(index, handle, HandlePose{translation, rotation}, mirror);
+}
+std::unique_ptr<Command> make_replace_layer(size_t index, ProjectLayer after, std::string label) {
+  return std::make_unique<ReplaceLayer>(index, std::move(after), std::move(label));
 }
 std::unique_ptr<Command> make_remove_handle(size_t index, size_t handle) {
   return std::make_unique<ReplaceRig>(index, std::nullopt, handle, "remove handle");

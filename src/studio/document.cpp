@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "anamorph/core/error.h"
+#include "anamorph/field/lift.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/model/framing.h"
@@ -207,7 +208,7 @@ size_t Document::new_layer(const LayerRequest& request) {
   return index;
 }
 
-void Document::set_region(size_t layer, const RegionRequest& region) {
+void Document::set_region(size_t layer, const RegionRequest& region, const std::optional<LayerDepth>& depth) {
   if (layer >= project_.layers.size()) throw InputError("set region: no layer " + std::to_string(layer));
   if (!render_mask_) throw InputError("set region: the document has no mask renderer");
   const ProjectLayer& l = project_.layers[layer];
@@ -217,7 +218,9 @@ void Document::set_region(size_t layer, const RegionRequest& region) {
   LayerRequest req;
   req.view = l.rig.view;
   req.camera = l.rig.camera;
-  if (l.depth.use_range) req.depth_range = Eigen::Vector2d(l.depth.near, l.depth.far);
+  const LayerDepth& d = depth ? *depth : l.depth;
+  if (depth) validate_depth(*depth);
+  if (d.use_range) req.depth_range = Eigen::Vector2d(d.near, d.far);
   const Image mask = render_layer_mask(build_field(below), model_, req, render_mask_);
   RigOptions options;
   options.mesh = l.rig.mesh_options;
@@ -243,7 +246,73 @@ void Document::set_region(size_t layer, const RegionRequest& region) {
     rig.handles[j].translation = l.rig.handles[old_of[j]].translation;
     rig.handles[j].rotation = l.rig.handles[old_of[j]].rotation;
   }
-  execute(make_add_handle(layer, std::move(rig), region.empty() ? "clear region" : "set region"));
+  const std::string label = region.empty() ? "clear region" : "set region";
+  if (!depth) {
+    execute(make_add_handle(layer, std::move(rig), label));
+    return;
+  }
+  ProjectLayer after = l;
+  after.rig = std::move(rig);
+  after.depth = *depth;
+  execute(make_replace_layer(layer, std::move(after), label + " and depth range"));
+}
+
+size_t Document::mirror_handle(size_t layer, size_t handle, const std::array<Eigen::Vector2d, 2>& line) {
+  if (layer >= project_.layers.size()) throw InputError("mirror handle: no layer " + std::to_string(layer));
+  const Rig& rig = project_.layers[layer].rig;
+  if (handle >= rig.handles.size())
+    throw InputError("mirror handle: layer " + std::to_string(layer) + " has no handle " + std::to_string(handle));
+  for (const RigBone& b : rig.bones)
+    if (static_cast<size_t>(b.handle) == handle) throw InputError("mirror handle: a bone is not a point handle");
+  for (const RigCage& c : rig.cages)
+    for (int h : c.handles)
+      if (static_cast<size_t>(h) == handle) throw InputError("mirror handle: a cage corner is not a point handle");
+  const Eigen::Vector2d dir = line[1] - line[0];
+  if (!line[0].allFinite() || !dir.allFinite() || !(dir.norm() > 1e-9))
+    throw InputError("mirror handle: the mirror line needs two distinct finite points");
+  const Eigen::Vector2d u = dir.normalized();
+  const Eigen::Matrix2d reflect = 2.0 * u * u.transpose() - Eigen::Matrix2d::Identity();
+  const RigHandle& h = rig.handles[handle];
+  const Eigen::Vector2d at = line[0] + reflect * (h.rest - line[0]);
+  if (!(at.x() >= 0 && at.y() >= 0 && at.x() <= rig.camera.width && at.y() <= rig.camera.height))
+    throw InputError("mirror handle: the mirror image of handle " + std::to_string(handle) +
+                     " lies outside the layer's image");
+  Rig after = rig_with_handle(rig, at);
+  const size_t b = handle_at(after, at);
+  after.handles[b].translation = reflect * h.translation;
+  after.handles[b].rotation = -h.rotation;
+  execute(make_add_handle(layer, std::move(after), "mirror handle"));
+  mirror_pairs_.push_back({layer, handle, b, line[0], reflect});
+  selection_ = {layer, b};
+  return b;
+}
+
+std::optional<MirrorPartner> Document::mirror_partner(size_t layer, size_t handle) const {
+  if (layer >= project_.layers.size()) return std::nullopt;
+  const Rig& rig = project_.layers[layer].rig;
+  for (auto it = mirror_pairs_.rbegin(); it != mirror_pairs_.rend(); ++it) {
+    if (it->layer != layer || (it->a != handle && it->b != handle)) continue;
+    if (it->a >= rig.handles.size() || it->b >= rig.handles.size()) continue;
+    // Still each other's reflection (the handles were not removed, re-ordered or undone away).
+    const Eigen::Vector2d ra = rig.handles[it->a].rest, rb = rig.handles[it->b].rest;
+    if ((it->origin + it->reflect * (ra - it->origin) - rb).norm() > 1.0) continue;
+    return MirrorPartner{it->a == handle ? it->b : it->a, it->reflect};
+  }
+  return std::nullopt;
+}
+
+std::array<Eigen::Vector2d, 2> Document::auto_mirror_line(size_t layer) const {
+  if (layer >= project_.layers.size()) throw InputError("mirror line: no layer " + std::to_string(layer));
+  const Rig& rig = project_.layers[layer].rig;
+  return model_mirror_line(model_, make_orbit_camera(rig.view, rig.camera));
+}
+
+size_t Document::add_mirror_layer(size_t layer, const MirrorPlane& plane) {
+  if (layer >= project_.layers.size()) throw InputError("mirror layer: no layer " + std::to_string(layer));
+  const size_t at = project_.layers.size();
+  execute(make_add_layer(at, mirror_layer(project_.layers[layer], plane)));
+  selection_ = {at, std::nullopt};
+  return at;
 }
 
 OrbitParams Document::frame_layer_region(size_t layer, const FramingOptions& options) const {

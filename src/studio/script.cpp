@@ -56,6 +56,9 @@ const std::map<std::string, Arity>& commands() {
       {"expect-uploads", {1, 1, 0, 1}},
       {"lasso", {3, 10000, -1, -1}},
       {"pick", {2, 2, 0, 2}},
+      {"select", {1, 2, 1, 2}},
+      {"mirror-handle", {1, 3, 0, 1}},
+      {"mirror-layer", {1, 2, 0, 1}},
       {"add-bone", {4, 5, 0, 5}},
       {"add-cage", {3, 10000, -1, -1}},
       {"add-cut", {2, 10000, -1, -1}},
@@ -159,6 +162,12 @@ std::vector<ScriptCommand> parse_script(const std::string& text, const std::stri
     if (c.name == "depth" && c.args.size() == 1 && c.args[0] != "off")
       fail(what, line, "depth takes NEAR FAR or 'off'");
     if (c.name == "depth" && c.args.size() == 2) c.number(0), c.number(1);
+    if (c.name == "select" && c.args[0] != "grabcut" && c.args[0] != "connected")
+      fail(what, line, "select takes grabcut or connected, got '" + c.args[0] + "'");
+    if (c.name == "mirror-handle" && c.args.size() == 2) fail(what, line, "mirror-handle takes I [auto | X,Y X,Y]");
+    if (c.name == "mirror-handle" && c.args.size() == 2 + 1) c.point(1), c.point(2);
+    if (c.name == "mirror-handle" && c.args.size() == 1 + 1 && c.args[1] != "auto")
+      fail(what, line, "mirror-handle takes I [auto | X,Y X,Y]");
     if (c.name == "lasso" || c.name == "add-cage" || c.name == "add-cut")
       for (size_t i = 0; i < c.args.size(); ++i) c.point(i);
     if (c.name == "expect-region" && c.args[0] != "none" && c.args[0] != "polygon" && c.args[0] != "pick" &&

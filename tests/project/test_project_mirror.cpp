@@ -13,7 +13,10 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/field/field_view.h"
+#include "anamorph/model/demo_model.h"
+#include "anamorph/model/framing.h"
 #include "anamorph/project/mirror.h"
+#include "anamorph/rig/handle_script.h"
 #include "anamorph/project/project.h"
 #include "anamorph/rig/rig_warp.h"
 
@@ -165,4 +168,46 @@ TEST(ProjectMirror, AutoFindsATiltedPlaneOfASymmetricCloud) {
   EXPECT_NEAR(up.normal.dot(on), up.d, 1e-12);
   EXPECT_EQ(upright_mirror_plane(make_mirror_plane({0.1, -1, 0, 0}), centre, nullptr).normal,
             Eigen::Vector3d(0, -1, 0));
+}
+
+// "mirror_line": "auto" on the symmetric demo bunny: the fitted plane (x = 0 up to the fit) projected
+// into a front view is the vertical image line through the plane's centre point, and a handle script
+// with the automatic line mirrors a handle across it.
+TEST(ProjectMirror, AutoMirrorLineIsTheProjectedSymmetryPlane) {
+  DemoOptions o;
+  o.splat_count = 20000;
+  const Model bunny = make_demo_model(true, o);
+  const OrbitParams params = frame_model(bunny, FramingOptions{.width = 400, .height = 400});
+  const Camera cam = make_orbit_camera({0.0, deg_to_rad(10.0)}, params);
+  SymmetryFit fit;
+  const std::array<Eigen::Vector2d, 2> line = model_mirror_line(bunny, cam, &fit);
+  EXPECT_GT(std::abs(fit.plane.normal.x()), 0.999) << fit.plane.normal.transpose();
+  // The projected plane: points of the fitted plane in front of the camera all land on the line.
+  const Eigen::Vector2d dir = (line[1] - line[0]).normalized();
+  const Eigen::Vector3d n = fit.plane.normal;
+  const Eigen::Vector3d u = n.cross(Eigen::Vector3d::UnitY()).normalized();
+  for (double a : {-0.4, 0.0, 0.5})
+    for (double b : {-0.6, 0.3, 0.9}) {
+      const Eigen::Vector3d q = fit.plane.d * n + a * u + b * Eigen::Vector3d::UnitY();
+      const Eigen::Vector2d px = cam.project(q) - line[0];
+      // Exact only for a camera in the plane: the eye is within the fit's offset of it.
+      EXPECT_LT(std::abs(px.x() * dir.y() - px.y() * dir.x()), 1.0) << "plane point " << q.transpose();
+    }
+  // A front view: the line is vertical (within a pixel over the image's height) near the centre.
+  EXPECT_LT(std::abs(dir.x()) * 400, 1.0) << dir.transpose();
+  EXPECT_NEAR(line[0].x(), cam.project(fit.plane.d * n).x(), 1e-6);
+  EXPECT_NEAR(line[0].x(), 200.0, 3.0);
+  // A handle script with "mirror_line": "auto" mirrors across that line.
+  const HandleScript s = parse_handle_script(
+      R"({"mirror_line": "auto", "handles": [{"at": [150, 100], "translate": [-10, 4]}, {"mirror_of": 0}]})",
+      400, 400, "script", [&] { return line; });
+  ASSERT_EQ(s.handles.size(), 2u);
+  EXPECT_TRUE(s.has_mirror_line);
+  const Eigen::Vector2d mid = 0.5 * (s.handles[0].at + s.handles[1].at) - line[0];
+  EXPECT_NEAR(mid.x() * dir.y() - mid.y() * dir.x(), 0.0, 1e-9);
+  EXPECT_NEAR(s.handles[1].translate.x(), -s.handles[0].translate.x(), 1e-2);
+  EXPECT_THROW(parse_handle_script(R"({"mirror_line": "auto", "handles": []})", 400, 400), FormatError);
+  // Seen face on (a side view of the x = 0 plane), a plane has no line.
+  EXPECT_THROW(mirror_line_in_image(fit.plane, make_orbit_camera({M_PI / 2, 0.0}, params), Eigen::Vector3d::Zero()),
+               InputError);
 }

@@ -147,3 +147,89 @@ def test_mirror_layer_equals_cli(tmp_path):
     with pytest.raises(am.InputError, match="neither vertical nor horizontal"):
         p.mirror_layer(0, (1, 1, 0, 0))
     assert len(p) == 2
+
+
+def statue_scene():
+    """A red ball (the statue, radius 0.3 at (0, 0.5, 0)) on a grey plinth on a green ground, a blue wall
+    behind: one connected silhouette (as the CLI's selection test builds it). Returns the model and each
+    splat's part (0 statue, 1 plinth, 2 ground, 3 wall)."""
+    pos, col, scale, part = [], [], [], []
+
+    def add(p, c, r, k):
+        pos.append(p), col.append(c), scale.append(r), part.append(k)
+
+    n = 6000
+    for i in range(n):
+        y = 1 - 2 * (i + 0.5) / n
+        rr, phi = np.sqrt(1 - y * y), i * 2.39996323
+        add((0.3 * rr * np.cos(phi), 0.5 + 0.3 * y, 0.3 * rr * np.sin(phi)), (0.85, 0.15, 0.1), 0.012, 0)
+    grey, step = (0.6, 0.6, 0.6), 0.025
+    for a in np.arange(-0.25, 0.25 + 1e-6, step):
+        for y in np.arange(-1, 0.2 + 1e-6, step):
+            for p in ((a, y, 0.25), (a, y, -0.25), (0.25, y, a), (-0.25, y, a)):
+                add(p, grey, 0.015, 1)
+        for b in np.arange(-0.25, 0.25 + 1e-6, step):
+            add((a, 0.2, b), grey, 0.015, 1)
+    for x in np.arange(-1.5, 1.5 + 1e-6, 0.04):
+        for z in np.arange(-1.2, 1.2 + 1e-6, 0.04):
+            add((x, -1, z), (0.3, 0.55, 0.2), 0.025, 2)
+        for y in np.arange(-1, 1.5 + 1e-6, 0.04):
+            add((x, y, -1.2), (0.25, 0.35, 0.8), 0.025, 3)
+    m = len(pos)
+    cloud = am.SplatCloud(
+        positions=np.array(pos, np.float32),
+        log_scales=np.repeat(np.log(np.array(scale, np.float32))[:, None], 3, axis=1),
+        rotations=np.tile(np.array([1, 0, 0, 0], np.float32), (m, 1)),
+        opacity_logits=np.full(m, np.log(0.95 / 0.05), np.float32),
+        sh_dc=((np.array(col, np.float32) - 0.5) / 0.28209479177387814).astype(np.float32),
+    )
+    return am.Model(splats=cloud), np.array(part)
+
+
+def test_pick_selects_the_statue_with_grabcut(tmp_path):
+    model, part = statue_scene()
+    am.save(tmp_path / "scene.ply", model)
+    view = (0.0, -3.0)
+    cam = am.frame(am.load(tmp_path / "scene.ply"), size=(400, 400))
+    centre, top = cam.project(np.array([[0, 0.5, 0.3], [0, 0.65, 0.26]]), view)
+    handles = [{"at": [round(top[0], 1), round(top[1], 1)], "translate": [10, 0]}]
+    pick = (round(centre[0], 1), round(centre[1], 1))
+    moved = {}
+    for mode in ("grabcut", "connected"):
+        p = am.Project.create(tmp_path / "scene.ply", tmp_path / f"{mode}.anamorph.json")
+        p.add_layer(view, handles, pick=pick, select="" if mode == "grabcut" else mode)
+        pts = p.model.splats.positions
+        d = np.linalg.norm(p.field.evaluate(pts, view, jacobians=False) - pts, axis=1)
+        moved[mode] = [d[part == k].max() for k in range(4)]
+        if mode == "grabcut":
+            assert p.layers[0]["depth_range"] is not None  # the statue's depth span
+            p.save()
+            cli = tmp_path / "cli.anamorph.json"
+            run_cli("new", tmp_path / "scene.ply", "-o", cli)
+            (tmp_path / "h.json").write_text(json.dumps({"handles": handles}))
+            run_cli("edit", cli, "--add-layer", "--view", "0,-3", "--size", "400x400", "--pick",
+                    f"{pick[0]},{pick[1]}", "--handles", tmp_path / "h.json")
+            c = am.Project.open(cli)
+            np.testing.assert_array_equal(p.layers[0]["rig"].vertices, c.layers[0]["rig"].vertices)
+            assert p.layers[0]["depth_range"] == c.layers[0]["depth_range"]
+    statue, plinth, ground, wall = moved["grabcut"]
+    assert statue > 0.03 and plinth == 0 and ground == 0 and wall == 0, moved
+    assert moved["connected"][1] + moved["connected"][3] > 0.01, moved  # the old pick takes them too
+    with pytest.raises(am.InputError, match="grabcut"):
+        p.add_layer(view, handles, pick=pick, select="magic")
+
+
+def test_auto_mirror_line_mirrors_across_the_symmetry_plane(tmp_path):
+    # The demo bunny is symmetric about x = 0: the automatic line in a front view is (nearly) the
+    # image's centre column, so the mirrored ear handle lands at the other ear.
+    p = am.Project.create(DEMO, tmp_path / "m.anamorph.json")
+    script = {"mirror_line": "auto",
+              "handles": [{"at": [160, 60], "translate": [-15, 0]}, {"mirror_of": 0}, {"at": [200, 330]}]}
+    p.add_layer(FRONT, script, width=(20, 20))
+    h = p.layers[0]["rig"].handles
+    (x0, y0), (x1, y1) = h[0]["at"], h[1]["at"]
+    assert abs(0.5 * (x0 + x1) - 200) < 3 and abs(y1 - y0) < 1.5
+    assert h[1]["translate"][0] == pytest.approx(15, abs=0.5)
+    # Without a model (a rig on its own) there is no automatic line.
+    with pytest.raises(am.FormatError, match="auto"):
+        p.layers[0]["rig"].apply_handles({"mirror_line": "auto", "handles": []})

@@ -495,3 +495,76 @@ TEST(FrameLayerRegion, FramesTheRegionsPartOrTheSilhouette) {
 
 }  // namespace
 }  // namespace anamorph::studio
+
+// Mirror handle: the partner sits at the reflected rest position with the reflected transform, one
+// undoable step; a drag of either moves the other mirrored (one command, one undo step). Mirror layer:
+// the mirror image added on top, undoable. A region with a depth range: rig and depth in one step.
+TEST_F(DocumentTest, MirrorHandleMirrorLayerAndRegionWithDepth) {
+  const size_t l = doc_->new_layer(request(0.0, 10.0));
+  doc_->add_handle(l, {60, 50});
+  doc_->add_handle(l, {80, 120});
+  doc_->execute(make_move_handle(l, 0, {-6.0, 3.0}, 0.2));
+  const std::string before = json();
+  const std::array<Eigen::Vector2d, 2> line{Eigen::Vector2d(80, 0), Eigen::Vector2d(80, 160)};  // x = 80
+  const size_t b = doc_->mirror_handle(l, 0, line);
+  const Rig& rig = doc_->project().layers[l].rig;
+  ASSERT_EQ(rig.handles.size(), 3u);
+  EXPECT_NEAR(rig.handles[b].rest.x(), 100.0, 0.5);
+  EXPECT_NEAR(rig.handles[b].rest.y(), 50.0, 0.5);
+  EXPECT_NEAR(rig.handles[b].translation.x(), 6.0, 1e-12);
+  EXPECT_NEAR(rig.handles[b].translation.y(), 3.0, 1e-12);
+  EXPECT_NEAR(rig.handles[b].rotation, -0.2, 1e-12);
+  EXPECT_EQ(doc_->undo_label(), "mirror handle");
+  ASSERT_TRUE(doc_->mirror_partner(l, 0).has_value());
+  EXPECT_EQ(doc_->mirror_partner(l, 0)->handle, b);
+  EXPECT_EQ(doc_->mirror_partner(l, b)->handle, 0u);
+  EXPECT_FALSE(doc_->mirror_partner(l, 1).has_value());
+  // A drag (two merged moves) of the partner moves handle 0 mirrored.
+  const size_t steps = doc_->history_size();
+  doc_->execute(make_move_handle(l, b, {10.0, 1.0}, 0.0, doc_->mirror_partner(l, b)));
+  doc_->execute(make_move_handle(l, b, {12.0, -2.0}, 0.1, doc_->mirror_partner(l, b)), true);
+  EXPECT_EQ(doc_->history_size(), steps + 1);
+  EXPECT_NEAR(doc_->project().layers[l].rig.handles[0].translation.x(), -12.0, 1e-12);
+  EXPECT_NEAR(doc_->project().layers[l].rig.handles[0].translation.y(), -2.0, 1e-12);
+  EXPECT_NEAR(doc_->project().layers[l].rig.handles[0].rotation, -0.1, 1e-12);
+  // The field is the project's (the document's sync of the pose).
+  const DeformationField built = build_field(doc_->project());
+  const FieldView v({0.0, deg_to_rad(10.0)}, doc_->project().layers[l].rig.camera);
+  const Eigen::Vector3d q(0.1, 0.6, 0.2);
+  EXPECT_EQ(doc_->field().evaluate_point(q, v, nullptr), built.evaluate_point(q, v, nullptr));
+  doc_->undo();
+  EXPECT_NEAR(doc_->project().layers[l].rig.handles[0].translation.x(), -6.0, 1e-12);
+  doc_->undo();
+  EXPECT_EQ(json(), before);
+  EXPECT_FALSE(doc_->mirror_partner(l, 0).has_value());  // the partner is gone with the undo
+  doc_->redo();
+  EXPECT_TRUE(doc_->mirror_partner(l, 0).has_value());
+  EXPECT_THROW(doc_->mirror_handle(l, 0, {Eigen::Vector2d(1, 1), Eigen::Vector2d(1, 1)}), InputError);
+  EXPECT_THROW(doc_->mirror_handle(l, 7, line), InputError);
+  // Mirror layer through x = 0: on top, named "(mirror)", one undoable step.
+  const std::string with_handles = json();
+  const size_t m = doc_->add_mirror_layer(l, make_mirror_plane({1, 0, 0, 0}));
+  EXPECT_EQ(m, 1u);
+  EXPECT_EQ(doc_->project().layers[m].name, doc_->project().layers[l].name + " (mirror)");
+  EXPECT_EQ(project_to_json(doc_->project()), [&] {
+    Project p = doc_->project();
+    p.layers.pop_back();
+    p.layers.push_back(mirror_layer(p.layers[l], make_mirror_plane({1, 0, 0, 0})));
+    return project_to_json(p);
+  }());
+  doc_->undo();
+  EXPECT_EQ(json(), with_handles);
+  // A picked region with a depth range: both in one step.
+  LayerDepth d = doc_->project().layers[l].depth;
+  d.use_range = true, d.near = 1.0, d.far = 9.0;
+  RegionRequest pick;
+  pick.pick = Eigen::Vector2d(80, 80);
+  pick.source = "pick";
+  doc_->set_region(l, pick, d);
+  EXPECT_TRUE(doc_->project().layers[l].depth.use_range);
+  EXPECT_EQ(doc_->project().layers[l].depth.far, 9.0);
+  EXPECT_EQ(doc_->project().layers[l].rig.silhouette.region.kind, "pick");
+  EXPECT_EQ(doc_->undo_label(), "set region and depth range");
+  doc_->undo();
+  EXPECT_EQ(json(), with_handles);
+}

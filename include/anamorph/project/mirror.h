@@ -5,8 +5,11 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
+#include <string>
 #include <vector>
 
+#include "anamorph/core/camera.h"
 #include "anamorph/model/model.h"
 #include "anamorph/project/project.h"
 
@@ -52,6 +55,25 @@ SymmetryFit fit_mirror_plane(const std::vector<Eigen::Vector3d>& points, int max
 // or a horizontal one), through the point of `plane` nearest to `centre`; `tilt_deg` gets the angle
 // between the two normals. A plane more than 45° from vertical becomes horizontal.
 MirrorPlane upright_mirror_plane(const MirrorPlane& plane, const Eigen::Vector3d& centre, double* tilt_deg);
+
+// The mirror line of `plane` in `camera`'s image (the in-view mirror line of handle scripts): the
+// projection of the plane's line through its point nearest `centre` that runs across the viewing
+// direction (n × (p0 − eye)), as two image points (px) a tenth of the viewing distance apart on that
+// line. Exact for a camera in the plane; close for a plane seen nearly edge on. Throws InputError for
+// a plane seen face on (normal within 1° of the viewing direction) or behind the camera.
+std::array<Eigen::Vector2d, 2> mirror_line_in_image(const MirrorPlane& plane, const Camera& camera,
+                                                    const Eigen::Vector3d& centre);
+
+// "mirror_line": "auto": the model's best reflection plane (fit_mirror_plane of model_points, not
+// snapped upright) projected into `camera`'s image through the points' centroid. `fit` gets the fit.
+std::array<Eigen::Vector2d, 2> model_mirror_line(const Model& model, const Camera& camera,
+                                                 SymmetryFit* fit = nullptr);
+
+// A plane as `edit --plane` takes it: "x", "y", "z" (axis_mirror_plane of the model's points), "auto"
+// (fit_mirror_plane, then upright_mirror_plane about the points' centroid; `fit` and `tilt_deg` get
+// the fit and the snap) or "nx,ny,nz,d". Throws InputError naming the text.
+MirrorPlane parse_mirror_plane(const std::string& text, const Model& model, SymmetryFit* fit = nullptr,
+                               double* tilt_deg = nullptr);
 
 // The mirror image of `layer` through `plane`: the orbit target and the eye reflected (so the view is
 // the reflected one), the camera composed with the image reflection that makes it proper again (R' =

@@ -16,13 +16,18 @@
 //   point entry, "mirror_of": i (an earlier point entry, itself not mirrored) make that handle the
 //   partner's mirror image about the line: "at" (when not given) the partner's position reflected, the
 //   translation reflected, the rotation negated; it has no translate or rotate_deg of its own. The
-//   script is expanded when parsed (HandleScript holds plain moves).
+//   script is expanded when parsed (HandleScript holds plain moves). "mirror_line": "auto" takes the
+//   line from the caller (the model's symmetry plane projected into the layer's image, see
+//   mirror_line_in_image in anamorph/project/mirror.h; `anamorph edit --add-layer` and Python's
+//   add_layer give it).
 // Transforms are absolute (they replace a handle's transform, they do not add to it). Unknown keys
 // are errors (they are usually typos).
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -58,6 +63,9 @@ struct HandleScript {
   std::vector<BoneMove> bones;      // the bone entries, in order
   std::vector<CageMove> cages;
   std::vector<CutLine> cuts;
+  // The mirror line the script used (two points, px), when it has one.
+  bool has_mirror_line = false;
+  std::array<Eigen::Vector2d, 2> mirror_line{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
   // Handles the script makes (points, bones, cage corners); a cut makes none.
   size_t handle_count() const;
 };
@@ -65,10 +73,15 @@ struct HandleScript {
 // Parses and validates against a width × height image. Throws FormatError (naming `what` and the
 // entry) for malformed JSON, a missing "handles" or "at", unknown keys, non-numeric, NaN or infinite
 // values, a point outside the image, or two entries within 0.5 px of each other.
+// `auto_mirror_line` gives the line of "mirror_line": "auto" (called only then; without it such a
+// script is a FormatError; it may throw InputError, e.g. for a plane seen face on).
+using MirrorLineSource = std::function<std::array<Eigen::Vector2d, 2>()>;
 HandleScript parse_handle_script(const std::string& text, int width, int height,
-                                 const std::string& what = "handle script");
+                                 const std::string& what = "handle script",
+                                 const MirrorLineSource& auto_mirror_line = {});
 // IoError when the file cannot be read.
-HandleScript load_handle_script(const std::filesystem::path& path, int width, int height);
+HandleScript load_handle_script(const std::filesystem::path& path, int width, int height,
+                                const MirrorLineSource& auto_mirror_line = {});
 
 struct ScriptResult {
   std::vector<int> updated;  // indices into rig.handles of the existing handles the script set

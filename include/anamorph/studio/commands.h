@@ -66,9 +66,17 @@ std::unique_ptr<Command> make_set_depth(size_t index, LayerDepth depth);
 // rig_with_handle in document.h); undo restores the rig as it was before.
 std::unique_ptr<Command> make_add_handle(size_t index, Rig after, std::string label = "add handle");
 // Sets handle `handle`'s transform (absolute: translation px, rotation radians); consecutive moves
-// of the same handle merge (one drag = one undo step).
+// of the same handle merge (one drag = one undo step). With `mirror`, handle mirror->handle takes the
+// mirror image of the move (translation mirror->reflect · t, rotation −r) in the same step.
+struct MirrorPartner {
+  size_t handle = 0;
+  Eigen::Matrix2d reflect = Eigen::Matrix2d::Identity();  // the mirror line's linear reflection
+};
 std::unique_ptr<Command> make_move_handle(size_t index, size_t handle, Eigen::Vector2d translation,
-                                          double rotation);
+                                          double rotation, std::optional<MirrorPartner> mirror = std::nullopt);
+// Replaces layer `index` as a whole by `after` (its rig and depth settings together, e.g. a picked
+// region with the part's depth range); undo restores it.
+std::unique_ptr<Command> make_replace_layer(size_t index, ProjectLayer after, std::string label);
 // Replaces all layers (e.g. by those of a recovered autosave).
 std::unique_ptr<Command> make_replace_layers(std::vector<ProjectLayer> layers);
 // Removes a handle and re-solves the weights of the others (the mesh keeps its vertex).

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -21,6 +22,7 @@
 #include "anamorph/field/deformation_field.h"
 #include "anamorph/model/framing.h"
 #include "anamorph/model/model.h"
+#include "anamorph/project/mirror.h"
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
 #include "anamorph/rig/rig.h"
@@ -132,7 +134,24 @@ class Document {
   // layers below it), rebuilds its rig cut to the region with the same handles and transforms, and
   // executes it as one undoable step ("set region" / "clear region"). Throws InputError (bad region,
   // a handle outside it, no mask renderer); the project is then unchanged.
-  void set_region(size_t layer, const RegionRequest& region);
+  // With `depth`, the layer takes these depth settings too (the mask is rendered with them), in the
+  // same undoable step (a GrabCut pick: the part's depth span becomes the depth range).
+  void set_region(size_t layer, const RegionRequest& region,
+                  const std::optional<LayerDepth>& depth = std::nullopt);
+  // "Mirror handle": a partner for point handle `handle` of layer `layer` across the image line through
+  // line[0] and line[1] (layer px): a new handle at the handle's rest position reflected, with the
+  // reflected transform (translation reflected, rotation negated), one undoable step; from then on a
+  // drag of either moves the other mirrored (mirror_partner). The pair lives with the document, not in
+  // the project file (there the two are plain handles). Returns the partner's index. Throws InputError
+  // (no such point handle, a reflected point outside the image or on a handle, a degenerate line).
+  size_t mirror_handle(size_t layer, size_t handle, const std::array<Eigen::Vector2d, 2>& line);
+  // The mirror partner of a handle (made by mirror_handle; still each other's reflection), if any.
+  std::optional<MirrorPartner> mirror_partner(size_t layer, size_t handle) const;
+  // The in-view mirror line of "auto": the model's symmetry plane projected into layer `layer`'s image
+  // (model_mirror_line). Throws InputError as that does.
+  std::array<Eigen::Vector2d, 2> auto_mirror_line(size_t layer) const;
+  // "Mirror layer": adds mirror_layer(layer, plane) on top (one undoable step); returns its index.
+  size_t add_mirror_layer(size_t layer, const MirrorPlane& plane);
   // "Frame region": orbit parameters (options' size, field of view and bulk rule; the target the box's
   // centre unless options.target) that fit what layer `layer` acts on — the model as the layers below
   // it deform it at the layer's view, the splat centres and mesh vertices that project inside the
@@ -179,6 +198,12 @@ class Document {
   size_t undo_pos_ = 0;                  // commands [0, undo_pos_) are applied
   std::optional<size_t> saved_pos_ = 0;  // undo_pos_ at the last save; nullopt: unreachable
   Selection selection_;
+  struct MirrorPair {
+    size_t layer = 0, a = 0, b = 0;
+    Eigen::Vector2d origin = Eigen::Vector2d::Zero();  // a point of the line
+    Eigen::Matrix2d reflect = Eigen::Matrix2d::Identity();
+  };
+  std::vector<MirrorPair> mirror_pairs_;
 };
 
 }  // namespace anamorph::studio

@@ -30,7 +30,15 @@
 //   expect-uploads N              fail (exit code 2) unless the model went to the GPU N times since it
 //                                 was opened (its preview counts too; panes share one upload)
 //   lasso X,Y X,Y X,Y ...         pane 1's lasso: restrict the selected layer to this polygon (layer px)
-//   pick X Y                      pane 1's "pick part": restrict it to the part under (X, Y)
+//   pick X Y                      pane 1's "pick part": restrict it to the part under (X, Y) (GrabCut:
+//                                 its depth span becomes the layer's depth range; see select)
+//   select grabcut|connected [DEPTH]   how "pick part" selects (pane 1's "GrabCut" box), DEPTH its
+//                                 depth threshold in world units (0: automatic)
+//   mirror-handle I [auto | X,Y X,Y]   Layer > Mirror handle: handle I gets a partner across the
+//                                 mirror line (two points, layer px; auto, the default: the model's
+//                                 symmetry plane projected into the layer's image); they move mirrored
+//   mirror-layer I [PLANE]        Layer > Mirror layer: add layer I's mirror image through PLANE
+//                                 (auto, the default, x, y, z or NX,NY,NZ,D)
 //   clear-region                  pane 1's "clear region"
 //   add-bone X0 Y0 X1 Y1 [PARENT] pane 1's bone tool: a bone from (X0, Y0) to (X1, Y1), layer px at rest,
 //                                 PARENT an earlier bone's index (waits for the re-mesh)
