@@ -195,7 +195,12 @@ TEST(ProjectMirror, AutoMirrorLineIsTheProjectedSymmetryPlane) {
     }
   // A front view: the line is vertical (within a pixel over the image's height) near the centre.
   EXPECT_LT(std::abs(dir.x()) * 400, 1.0) << dir.transpose();
-  EXPECT_NEAR(line[0].x(), cam.project(fit.plane.d * n).x(), 1e-6);
+  // Through the plane's point nearest the model's centroid.
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  const std::vector<Eigen::Vector3d> pts = model_points(bunny);
+  for (const Eigen::Vector3d& q : pts) centroid += q;
+  centroid /= static_cast<double>(pts.size());
+  EXPECT_LT((line[0] - cam.project(centroid - (n.dot(centroid) - fit.plane.d) * n)).norm(), 1e-9);
   EXPECT_NEAR(line[0].x(), 200.0, 3.0);
   // A handle script with "mirror_line": "auto" mirrors across that line.
   const HandleScript s = parse_handle_script(

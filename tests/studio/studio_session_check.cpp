@@ -23,6 +23,8 @@
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/framing.h"
+#include "anamorph/project/mirror.h"
+#include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
 #include "anamorph/studio/document.h"
 #include "anamorph/studio/session_files.h"
@@ -521,6 +523,131 @@ void check_inside_scene(RunSession& run_session, const fs::path& dir) {
   check(red_changed > 300, "the statue moved");
 }
 
+// A statue (a red ball, radius 0.3 at (0, 0.5, 0)) on a grey plinth on a green ground with a blue wall
+// behind: one connected silhouette (the scene of tests/cli/test_cli_select.cpp). `part` gets each
+// splat's part: 0 statue, 1 plinth, 2 ground, 3 wall.
+Model statue_scene(std::vector<int>& part) {
+  std::vector<Eigen::Vector3f> pos, col;
+  std::vector<float> scale;
+  part.clear();
+  auto add = [&](const Eigen::Vector3f& p, const Eigen::Vector3f& c, float r, int k) {
+    pos.push_back(p), col.push_back(c), scale.push_back(r), part.push_back(k);
+  };
+  const int n_statue = 6000;
+  for (int i = 0; i < n_statue; ++i) {  // Fibonacci sphere
+    const float y = 1.f - 2.f * (i + 0.5f) / n_statue, rr = std::sqrt(1.f - y * y);
+    const float phi = static_cast<float>(i) * 2.39996323f;
+    add(Eigen::Vector3f(0.3f * rr * std::cos(phi), 0.5f + 0.3f * y, 0.3f * rr * std::sin(phi)),
+        Eigen::Vector3f(0.85f, 0.15f, 0.1f), 0.012f, 0);
+  }
+  const Eigen::Vector3f grey(0.6f, 0.6f, 0.6f);
+  for (float a = -0.25f; a <= 0.25f; a += 0.025f) {  // plinth: four sides and the top
+    for (float y = -1.f; y <= 0.2f; y += 0.025f)
+      add({a, y, 0.25f}, grey, 0.015f, 1), add({a, y, -0.25f}, grey, 0.015f, 1), add({0.25f, y, a}, grey, 0.015f, 1),
+          add({-0.25f, y, a}, grey, 0.015f, 1);
+    for (float b = -0.25f; b <= 0.25f; b += 0.025f) add({a, 0.2f, b}, grey, 0.015f, 1);
+  }
+  for (float x = -1.5f; x <= 1.5f; x += 0.04f) {
+    for (float z = -1.2f; z <= 1.2f; z += 0.04f) add({x, -1.f, z}, {0.3f, 0.55f, 0.2f}, 0.025f, 2);  // ground
+    for (float y = -1.f; y <= 1.5f; y += 0.04f) add({x, y, -1.2f}, {0.25f, 0.35f, 0.8f}, 0.025f, 3);  // wall
+  }
+  Model m;
+  m.splats.resize(pos.size(), 0);
+  for (size_t i = 0; i < pos.size(); ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    m.splats.positions.row(k) = pos[i].transpose();
+    m.splats.log_scales.row(k).setConstant(std::log(scale[i]));
+    m.splats.rotations.row(k) << 1.f, 0.f, 0.f, 0.f;
+    m.splats.opacity_logits[k] = std::log(0.95f / 0.05f);
+    m.splats.sh_dc.row(k) = ((col[i].array() - 0.5f) / kShC0).matrix().transpose();
+  }
+  return m;
+}
+
+// Pane 1's "pick part" with GrabCut on the statue scene: picking the statue and dragging a handle on it
+// moves the statue and leaves every splat of the plinth, the ground and the wall where it was; the
+// layer's depth range is the statue's span. Then `select connected`: the old pick takes them too.
+// Mirror handle and mirror layer on the demo bunny: the partner sits at the mirror image across the
+// model's (auto) line and moves mirrored; the mirrored layer is mirror_layer of the first.
+template <class RunSession>
+void check_grabcut_and_mirror(RunSession& run_session, const fs::path& dir) {
+  std::vector<int> part;
+  save_model(dir / "statue.ply", statue_scene(part));
+  const Model model = load_model(dir / "statue.ply");
+  const OrbitView view{0.0, deg_to_rad(-3.0)};
+  const Camera cam = make_orbit_camera(view, frame_model(model, studio::framing_options(400)));
+  const Eigen::Vector2d centre = cam.project(Eigen::Vector3d(0, 0.5, 0.3)),
+                        top = cam.project(Eigen::Vector3d(0, 0.65, 0.26));
+  for (const std::string mode : {"grabcut", "connected"}) {
+    std::ofstream(dir / ("session_" + mode + ".txt"))
+        << "# pick the statue (" << mode << ")\nopen statue.ply\nview 0 -3\nnew-layer statue\nselect " << mode
+        << "\npick " << px(centre) << "\nexpect-region pick\nadd-handle " << px(top) << "\ndrag-handle 0 10 0\n"
+        << "save " << mode << ".anamorph.json\nquit\n";
+    const int rc = run_session("session_" + mode + ".txt", "log_" + mode + ".txt", "");
+    std::ifstream log(dir / ("log_" + mode + ".txt"));
+    std::stringstream ls;
+    ls << log.rdbuf();
+    std::printf("---- log of the %s pick ----\n%s--------------------\n", mode.c_str(), ls.str().c_str());
+    check(rc == 0, "the " + mode + " pick session exits with 0");
+    if (rc != 0) continue;
+    const Project p = load_project(dir / (mode + ".anamorph.json"));
+    if (p.layers.size() != 1) {
+      check(false, mode + ": one layer saved");
+      continue;
+    }
+    const Model moved = deform_model(build_field(p), FieldView(p.layers[0].rig.view, p.layers[0].rig.camera), model);
+    double d[4] = {0, 0, 0, 0};
+    for (size_t i = 0; i < part.size(); ++i) {
+      const auto k = static_cast<Eigen::Index>(i);
+      d[part[i]] = std::max(
+          d[part[i]], (moved.splats.positions.row(k) - model.splats.positions.row(k)).cast<double>().norm());
+    }
+    std::printf("%s pick: max displacement statue %g plinth %g ground %g wall %g\n", mode.c_str(), d[0], d[1], d[2],
+                d[3]);
+    check(d[0] > 0.03, mode + ": the picked statue moves");
+    if (mode == "grabcut") {
+      check(d[1] == 0 && d[2] == 0 && d[3] == 0, "grabcut: the plinth, the ground and the wall do not move");
+      check(p.layers[0].depth.use_range && p.layers[0].depth.far > p.layers[0].depth.near,
+            "grabcut: the statue's depth span became the layer's depth range");
+      check(ls.str().find("picked part (GrabCut)") != std::string::npos, "grabcut: the status line says so");
+    } else {
+      check(d[1] + d[3] > 0.01, "connected: the connected silhouette takes the plinth and the wall too");
+    }
+  }
+  // Mirror handle (auto line) and mirror layer (plane x) on the demo bunny's front view.
+  std::ofstream(dir / "session_mirror.txt")
+      << "# mirror handle, mirror layer\nopen demo\nview 0 10\nnew-layer front\nadd-handle 176 240\n"
+      << "add-handle 200 120\nmirror-handle 0\nexpect-handles 3\ndrag-handle 2 12 -6\nmirror-layer 0 x\n"
+      << "expect-layers 2\nsave mirror.anamorph.json\nundo\nexpect-layers 1\nundo\nexpect-handles 3\nquit\n";
+  const int rc = run_session("session_mirror.txt", "log_mirror.txt", "");
+  std::ifstream log(dir / "log_mirror.txt");
+  std::stringstream ls;
+  ls << log.rdbuf();
+  std::printf("---- log of the mirror session ----\n%s--------------------\n", ls.str().c_str());
+  check(rc == 0, "the mirror handle / mirror layer session exits with 0");
+  if (rc != 0) return;
+  const Project p = load_project(dir / "mirror.anamorph.json");
+  if (p.layers.size() != 2 || p.layers[0].rig.handles.size() != 3) {
+    check(false, "the mirror session saved 2 layers, the first with 3 handles");
+    return;
+  }
+  const Rig& rig = p.layers[0].rig;
+  const RigHandle &a = rig.handles[0], &b = rig.handles[2];
+  std::printf("mirror handle: handle 0 at %s moved %s; its partner at %s moved %s\n", px(a.rest).c_str(),
+              px(a.translation).c_str(), px(b.rest).c_str(), px(b.translation).c_str());
+  // The bunny is left-right symmetric: the automatic line is (nearly) the image's centre column.
+  check(std::abs(0.5 * (a.rest.x() + b.rest.x()) - 200) < 3 && std::abs(a.rest.y() - b.rest.y()) < 1.5,
+        "the partner sits at the handle's mirror image across the model's symmetry line");
+  check(std::abs(b.translation.x() - 12) < 1e-9 && std::abs(b.translation.y() + 6) < 1e-9 &&
+            std::abs(a.translation.x() + 12) < 0.3 && std::abs(a.translation.y() + 6) < 0.3,
+        "dragging the partner moved the handle mirrored");
+  const ProjectLayer want = mirror_layer(p.layers[0], parse_mirror_plane("x", load_studio_model("demo", {.demo_splats = 30000})));
+  Project one = p, other = p;
+  one.layers = {p.layers[1]};
+  other.layers = {want};
+  check(project_to_json(one) == project_to_json(other), "mirror layer added mirror_layer(layer 0, plane x)");
+}
+
 // The region tools and "frame this" on a real capture: donut_fused.ply (45,624 trained Gaussians, a
 // ring about 0.21 across in the XY plane) with a generated blue ball (radius 0.06) placed beside it at
 // (0.25, 0, 0.04). Pick the donut at one of its opaque splats, drag a handle there: the donut moves, the
@@ -884,10 +1011,11 @@ quit
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 3) {
-    std::fprintf(stderr, "usage: studio_session_check STUDIO_EXE WORK_DIR\n");
+  if (argc != 3 && argc != 4) {
+    std::fprintf(stderr, "usage: studio_session_check STUDIO_EXE WORK_DIR [grabcut-mirror]\n");
     return 1;
   }
+  const std::string only = argc == 4 ? argv[3] : "";  // after the first session, only these checks
   if (std::system("command -v xvfb-run > /dev/null 2>&1") != 0) {
     std::printf("xvfb-run not found: skipped\n");
     return require_all() ? 1 : 77;  // ANAMORPH_REQUIRE_ALL=1 (CI): a skip is a failure
@@ -1095,12 +1223,17 @@ quit
     check(back.width == up.width && back_diff == 0,
           "undo turns it back (" + std::to_string(back_diff) + " px differ)");
     check(load_project(dir / "up.anamorph.json").up == UpAxis::kMinusY, "the saved project records up -y");
+    if (only == "grabcut-mirror") {
+      check_grabcut_and_mirror(run_session, dir);
+      return failures == 0 ? 0 : 1;
+    }
     check_file_browser(run_session, dir);
     check_shot_panel(run_session, dir);
     check_regions_and_framing(run_session, dir);
     check_inside_scene(run_session, dir);
     check_real_capture(run_session, dir);
     check_field_paths(run_session, dir, before);
+    check_grabcut_and_mirror(run_session, dir);
     check_killed_session(exe, dir, p);
   } catch (const Error& e) {
     check(false, std::string("reading the session's output: ") + e.what());
