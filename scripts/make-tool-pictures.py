@@ -146,15 +146,15 @@ def main():
         return os.path.join(tmp, name)
 
     demo, front, size = "demo", "0,10", "400x400"
-    # Point-handle tools on the front view: before = the rig drawn over the render, after = the edit.
+    # Bones, cages, cuts and a mirrored point handle on the front view (one layer each).
     for name in ("bone", "cage", "cut", "mirror"):
         proj = t(name + ".anamorph.json")
         cli("new", demo, "-o", proj)
         cli("edit", proj, "--add-layer", "--view", front, "--size", size, "--width", "20,20", "--handles",
-            os.path.join(TOOLS, name + ".json"), "--preview", t(name + "_rig.png"))
+            os.path.join(TOOLS, name + ".json"))
         cli("render", demo, "-p", proj, "--view", front, "--size", size, "-o", t(name + "_after.png"))
         cli("render", demo, "--view", front, "--size", size, "-o", t(name + "_before.png"))
-        side_by_side(os.path.join(a.out, f"tool_{name}.png"), t(name + "_rig.png"), t(name + "_after.png"))
+        side_by_side(os.path.join(a.out, f"tool_{name}.png"), t(name + "_before.png"), t(name + "_after.png"))
     # A mirrored layer: the edit made from the left (40°), seen from the right (−40°) before and after
     # `edit --mirror-layer`.
     proj = t("side.anamorph.json")

@@ -496,6 +496,8 @@ TEST(FrameLayerRegion, FramesTheRegionsPartOrTheSilhouette) {
 }  // namespace
 }  // namespace anamorph::studio
 
+namespace anamorph::studio {
+
 // Mirror handle: the partner sits at the reflected rest position with the reflected transform, one
 // undoable step; a drag of either moves the other mirrored (one command, one undo step). Mirror layer:
 // the mirror image added on top, undoable. A region with a depth range: rig and depth in one step.
@@ -568,3 +570,5 @@ TEST_F(DocumentTest, MirrorHandleMirrorLayerAndRegionWithDepth) {
   doc_->undo();
   EXPECT_EQ(json(), with_handles);
 }
+
+}  // namespace anamorph::studio
