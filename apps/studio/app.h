@@ -252,12 +252,12 @@ class App {
   int maximized_ = 0;        // 0: the 2×2 grid, else the pane shown alone
   std::optional<Drag> drag_;
   enum class PaneTool { kHandles, kLasso, kPick, kBone, kCage, kCut };
-  PaneTool tool_ = PaneTool::kHandles;  // what a left click in pane 1 does
+  PaneTool tool_ = PaneTool::kHandles;             // what a left click in pane 1 does
   SelectMode select_mode_ = SelectMode::kGrabCut;  // how "pick part" selects (grabcut / connected)
   double select_depth_ = 0.0;                      // GrabCut's depth threshold, world units (0: automatic)
-  std::vector<Eigen::Vector2d> lasso_;  // the lasso being drawn, layer px
-  std::vector<Eigen::Vector2d> poly_;   // the bone (its first point), cage or cut being drawn, layer px
-  std::optional<size_t> tip_bone_;      // the bone whose tip is being dragged
+  std::vector<Eigen::Vector2d> lasso_;             // the lasso being drawn, layer px
+  std::vector<Eigen::Vector2d> poly_;  // the bone (its first point), cage or cut being drawn, layer px
+  std::optional<size_t> tip_bone_;     // the bone whose tip is being dragged
   std::optional<Job> job_;
   std::optional<std::chrono::steady_clock::time_point> job_done_at_;
   std::unique_ptr<Autosaver> autosaver_;

@@ -170,8 +170,7 @@ void ScriptRunner::run(const ScriptCommand& c) {
     if (l >= doc.project().layers.size()) throw InputError("no layer " + c.args[0]);
     app_.select_layer(l);
     app_.mirror_selected_layer(c.args.size() > 1 ? c.args[1] : "auto");
-  }
-  else if (n == "add-bone") {
+  } else if (n == "add-bone") {
     RigShapes shapes;
     RigBone bone;
     bone.from = {c.number(0), c.number(1)};

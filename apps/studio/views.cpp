@@ -241,7 +241,8 @@ void App::draw_pane(int pane, const char* title, float w, float h) {
     ImGui::RadioButton("pick part", &tool, 2);
     ImGui::SameLine();
     bool grabcut = select_mode_ == SelectMode::kGrabCut;  // pick by colour and depth, or connected
-    if (ImGui::Checkbox("GrabCut", &grabcut)) select_mode_ = grabcut ? SelectMode::kGrabCut : SelectMode::kConnected;
+    if (ImGui::Checkbox("GrabCut", &grabcut))
+      select_mode_ = grabcut ? SelectMode::kGrabCut : SelectMode::kConnected;
     ImGui::SameLine();
     ImGui::RadioButton("bone", &tool, 3);
     ImGui::SameLine();
@@ -678,8 +679,8 @@ void App::pick_part(const Eigen::Vector2d& px) {
     select_layer(*l);
     char text[200];
     std::snprintf(text, sizeof text,
-                  "picked part (GrabCut): %zu px; depth range %.4g..%.4g (Layers panel; undo: Ctrl+Z)", sel.pixels,
-                  d.near, d.far);
+                  "picked part (GrabCut): %zu px; depth range %.4g..%.4g (Layers panel; undo: Ctrl+Z)",
+                  sel.pixels, d.near, d.far);
     message(text);
   } catch (const Error& e) {
     message(std::string("pick part: ") + e.what(), true);
@@ -697,9 +698,10 @@ void App::mirror_selected_handle(std::optional<std::array<Eigen::Vector2d, 2>> l
     const auto used = line ? *line : doc_->auto_mirror_line(*l);
     const size_t b = doc_->mirror_handle(*l, *h, used);
     char text[200];
-    std::snprintf(text, sizeof text,
-                  "handle %zu mirrors handle %zu across the line (%.1f, %.1f)-(%.1f, %.1f)%s: they move together", b,
-                  *h, used[0].x(), used[0].y(), used[1].x(), used[1].y(), line ? "" : " (the model's symmetry plane)");
+    std::snprintf(
+        text, sizeof text,
+        "handle %zu mirrors handle %zu across the line (%.1f, %.1f)-(%.1f, %.1f)%s: they move together", b,
+        *h, used[0].x(), used[0].y(), used[1].x(), used[1].y(), line ? "" : " (the model's symmetry plane)");
     message(text);
   } catch (const Error& e) {
     message(std::string("mirror handle: ") + e.what(), true);
@@ -717,8 +719,8 @@ void App::mirror_selected_layer(const std::string& plane) {
     const size_t m = doc_->add_mirror_layer(*l, p);
     select_layer(m);
     char text[200];
-    std::snprintf(text, sizeof text, "layer %zu mirrors layer %zu through %.4f,%.4f,%.4f,%.4f", m, *l, p.normal.x(),
-                  p.normal.y(), p.normal.z(), p.d);
+    std::snprintf(text, sizeof text, "layer %zu mirrors layer %zu through %.4f,%.4f,%.4f,%.4f", m, *l,
+                  p.normal.x(), p.normal.y(), p.normal.z(), p.d);
     message(text);
   } catch (const Error& e) {
     message(std::string("mirror layer: ") + e.what(), true);

@@ -21,7 +21,8 @@ namespace py = pybind11;
 // points outside the image, NaNs and duplicates are errors naming the entry). Throws FormatError /
 // InputError naming "handles".
 // auto_mirror_line: the line of "mirror_line": "auto" (see parse_handle_script).
-HandleScript handle_script(py::handle obj, int width, int height, const MirrorLineSource& auto_mirror_line = {});
+HandleScript handle_script(py::handle obj, int width, int height,
+                           const MirrorLineSource& auto_mirror_line = {});
 
 class Gl;
 

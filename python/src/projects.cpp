@@ -331,8 +331,8 @@ void bind_layer_authoring(ProjectClass& cls) {
         req.rig.mesh.max_area_px2 = max_area;
         // How a pick or a polygon becomes the region, as `edit --select`: GrabCut by default for a pick.
         RegionRequest& rr = req.rig.region;
-        const SelectMode mode =
-            select.empty() ? (rr.pick ? SelectMode::kGrabCut : SelectMode::kConnected) : parse_select_mode(select);
+        const SelectMode mode = select.empty() ? (rr.pick ? SelectMode::kGrabCut : SelectMode::kConnected)
+                                               : parse_select_mode(select);
         if (!(select_depth >= 0) || !std::isfinite(select_depth))
           throw InputError("select_depth must be a finite depth >= 0 (0: automatic)");
         const HandleScript script = handle_script(handles, w, h, [&] {

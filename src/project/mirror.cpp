@@ -299,7 +299,8 @@ std::array<Eigen::Vector2d, 2> mirror_line_in_image(const MirrorPlane& plane, co
     throw InputError("mirror line: the mirror plane's centre is not in front of the camera");
   const Eigen::Vector3d across = n.cross(view / dist);
   if (!(across.norm() > std::sin(M_PI / 180.0)))
-    throw InputError("mirror line: the mirror plane is seen face on (its normal along the view): it has no line");
+    throw InputError(
+        "mirror line: the mirror plane is seen face on (its normal along the view): it has no line");
   const Eigen::Vector3d p1 = p0 + 0.1 * dist * across.normalized();
   return {camera.project(p0), camera.project(p1)};
 }
@@ -314,7 +315,8 @@ std::array<Eigen::Vector2d, 2> model_mirror_line(const Model& model, const Camer
   return mirror_line_in_image(f.plane, camera, centre);
 }
 
-MirrorPlane parse_mirror_plane(const std::string& text, const Model& model, SymmetryFit* fit, double* tilt_deg) {
+MirrorPlane parse_mirror_plane(const std::string& text, const Model& model, SymmetryFit* fit,
+                               double* tilt_deg) {
   const std::string what = "mirror plane: expected auto, x, y, z or NX,NY,NZ,D, got '" + text + "'";
   if (text == "x" || text == "y" || text == "z") return axis_mirror_plane(model_points(model), text[0] - 'x');
   if (text == "auto") {
@@ -334,7 +336,8 @@ MirrorPlane parse_mirror_plane(const std::string& text, const Model& model, Symm
   for (int k = 0; k < 4; ++k) {
     const size_t comma = text.find(',', start);
     if ((k < 3) != (comma != std::string::npos)) throw InputError(what);
-    const std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const std::string item =
+        text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
     char* end = nullptr;
     v[k] = std::strtod(item.c_str(), &end);
     if (item.empty() || end != item.c_str() + item.size()) throw InputError(what);

@@ -261,12 +261,15 @@ size_t Document::mirror_handle(size_t layer, size_t handle, const std::array<Eig
   if (layer >= project_.layers.size()) throw InputError("mirror handle: no layer " + std::to_string(layer));
   const Rig& rig = project_.layers[layer].rig;
   if (handle >= rig.handles.size())
-    throw InputError("mirror handle: layer " + std::to_string(layer) + " has no handle " + std::to_string(handle));
+    throw InputError("mirror handle: layer " + std::to_string(layer) + " has no handle " +
+                     std::to_string(handle));
   for (const RigBone& b : rig.bones)
-    if (static_cast<size_t>(b.handle) == handle) throw InputError("mirror handle: a bone is not a point handle");
+    if (static_cast<size_t>(b.handle) == handle)
+      throw InputError("mirror handle: a bone is not a point handle");
   for (const RigCage& c : rig.cages)
     for (int h : c.handles)
-      if (static_cast<size_t>(h) == handle) throw InputError("mirror handle: a cage corner is not a point handle");
+      if (static_cast<size_t>(h) == handle)
+        throw InputError("mirror handle: a cage corner is not a point handle");
   const Eigen::Vector2d dir = line[1] - line[0];
   if (!line[0].allFinite() || !dir.allFinite() || !(dir.norm() > 1e-9))
     throw InputError("mirror handle: the mirror line needs two distinct finite points");

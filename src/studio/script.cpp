@@ -164,7 +164,8 @@ std::vector<ScriptCommand> parse_script(const std::string& text, const std::stri
     if (c.name == "depth" && c.args.size() == 2) c.number(0), c.number(1);
     if (c.name == "select" && c.args[0] != "grabcut" && c.args[0] != "connected")
       fail(what, line, "select takes grabcut or connected, got '" + c.args[0] + "'");
-    if (c.name == "mirror-handle" && c.args.size() == 2) fail(what, line, "mirror-handle takes I [auto | X,Y X,Y]");
+    if (c.name == "mirror-handle" && c.args.size() == 2)
+      fail(what, line, "mirror-handle takes I [auto | X,Y X,Y]");
     if (c.name == "mirror-handle" && c.args.size() == 2 + 1) c.point(1), c.point(2);
     if (c.name == "mirror-handle" && c.args.size() == 1 + 1 && c.args[1] != "auto")
       fail(what, line, "mirror-handle takes I [auto | X,Y X,Y]");

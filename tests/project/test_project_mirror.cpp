@@ -16,8 +16,8 @@
 #include "anamorph/model/demo_model.h"
 #include "anamorph/model/framing.h"
 #include "anamorph/project/mirror.h"
-#include "anamorph/rig/handle_script.h"
 #include "anamorph/project/project.h"
+#include "anamorph/rig/handle_script.h"
 #include "anamorph/rig/rig_warp.h"
 
 using namespace anamorph;
@@ -213,6 +213,7 @@ TEST(ProjectMirror, AutoMirrorLineIsTheProjectedSymmetryPlane) {
   EXPECT_NEAR(s.handles[1].translate.x(), -s.handles[0].translate.x(), 1e-2);
   EXPECT_THROW(parse_handle_script(R"({"mirror_line": "auto", "handles": []})", 400, 400), FormatError);
   // Seen face on (a side view of the x = 0 plane), a plane has no line.
-  EXPECT_THROW(mirror_line_in_image(fit.plane, make_orbit_camera({M_PI / 2, 0.0}, params), Eigen::Vector3d::Zero()),
-               InputError);
+  EXPECT_THROW(
+      mirror_line_in_image(fit.plane, make_orbit_camera({M_PI / 2, 0.0}, params), Eigen::Vector3d::Zero()),
+      InputError);
 }

@@ -543,8 +543,8 @@ Model statue_scene(std::vector<int>& part) {
   const Eigen::Vector3f grey(0.6f, 0.6f, 0.6f);
   for (float a = -0.25f; a <= 0.25f; a += 0.025f) {  // plinth: four sides and the top
     for (float y = -1.f; y <= 0.2f; y += 0.025f)
-      add({a, y, 0.25f}, grey, 0.015f, 1), add({a, y, -0.25f}, grey, 0.015f, 1), add({0.25f, y, a}, grey, 0.015f, 1),
-          add({-0.25f, y, a}, grey, 0.015f, 1);
+      add({a, y, 0.25f}, grey, 0.015f, 1), add({a, y, -0.25f}, grey, 0.015f, 1),
+          add({0.25f, y, a}, grey, 0.015f, 1), add({-0.25f, y, a}, grey, 0.015f, 1);
     for (float b = -0.25f; b <= 0.25f; b += 0.025f) add({a, 0.2f, b}, grey, 0.015f, 1);
   }
   for (float x = -1.5f; x <= 1.5f; x += 0.04f) {
@@ -581,7 +581,8 @@ void check_grabcut_and_mirror(RunSession& run_session, const fs::path& dir) {
   for (const std::string mode : {"grabcut", "connected"}) {
     std::ofstream(dir / ("session_" + mode + ".txt"))
         << "# pick the statue (" << mode << ")\nopen statue.ply\nview 0 -3\nnew-layer statue\nselect " << mode
-        << "\npick " << px(centre) << "\nexpect-region pick\nadd-handle " << px(top) << "\ndrag-handle 0 10 0\n"
+        << "\npick " << px(centre) << "\nexpect-region pick\nadd-handle " << px(top)
+        << "\ndrag-handle 0 10 0\n"
         << "save " << mode << ".anamorph.json\nquit\n";
     const int rc = run_session("session_" + mode + ".txt", "log_" + mode + ".txt", "");
     std::ifstream log(dir / ("log_" + mode + ".txt"));
@@ -595,15 +596,16 @@ void check_grabcut_and_mirror(RunSession& run_session, const fs::path& dir) {
       check(false, mode + ": one layer saved");
       continue;
     }
-    const Model moved = deform_model(build_field(p), FieldView(p.layers[0].rig.view, p.layers[0].rig.camera), model);
+    const Model moved =
+        deform_model(build_field(p), FieldView(p.layers[0].rig.view, p.layers[0].rig.camera), model);
     double d[4] = {0, 0, 0, 0};
     for (size_t i = 0; i < part.size(); ++i) {
       const auto k = static_cast<Eigen::Index>(i);
       d[part[i]] = std::max(
           d[part[i]], (moved.splats.positions.row(k) - model.splats.positions.row(k)).cast<double>().norm());
     }
-    std::printf("%s pick: max displacement statue %g plinth %g ground %g wall %g\n", mode.c_str(), d[0], d[1], d[2],
-                d[3]);
+    std::printf("%s pick: max displacement statue %g plinth %g ground %g wall %g\n", mode.c_str(), d[0], d[1],
+                d[2], d[3]);
     check(d[0] > 0.03, mode + ": the picked statue moves");
     if (mode == "grabcut") {
       check(d[1] == 0 && d[2] == 0 && d[3] == 0, "grabcut: the plinth, the ground and the wall do not move");
@@ -641,7 +643,8 @@ void check_grabcut_and_mirror(RunSession& run_session, const fs::path& dir) {
   check(std::abs(b.translation.x() - 12) < 1e-9 && std::abs(b.translation.y() + 6) < 1e-9 &&
             std::abs(a.translation.x() + 12) < 0.3 && std::abs(a.translation.y() + 6) < 0.3,
         "dragging the partner moved the handle mirrored");
-  const ProjectLayer want = mirror_layer(p.layers[0], parse_mirror_plane("x", load_studio_model("demo", {.demo_splats = 30000})));
+  const ProjectLayer want =
+      mirror_layer(p.layers[0], parse_mirror_plane("x", load_studio_model("demo", {.demo_splats = 30000})));
   Project one = p, other = p;
   one.layers = {p.layers[1]};
   other.layers = {want};

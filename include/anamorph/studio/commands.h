@@ -73,7 +73,8 @@ struct MirrorPartner {
   Eigen::Matrix2d reflect = Eigen::Matrix2d::Identity();  // the mirror line's linear reflection
 };
 std::unique_ptr<Command> make_move_handle(size_t index, size_t handle, Eigen::Vector2d translation,
-                                          double rotation, std::optional<MirrorPartner> mirror = std::nullopt);
+                                          double rotation,
+                                          std::optional<MirrorPartner> mirror = std::nullopt);
 // Replaces layer `index` as a whole by `after` (its rig and depth settings together, e.g. a picked
 // region with the part's depth range); undo restores it.
 std::unique_ptr<Command> make_replace_layer(size_t index, ProjectLayer after, std::string label);
