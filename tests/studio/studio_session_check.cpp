@@ -643,8 +643,8 @@ void check_grabcut_and_mirror(RunSession& run_session, const fs::path& dir) {
   check(std::abs(b.translation.x() - 12) < 1e-9 && std::abs(b.translation.y() + 6) < 1e-9 &&
             std::abs(a.translation.x() + 12) < 0.3 && std::abs(a.translation.y() + 6) < 0.3,
         "dragging the partner moved the handle mirrored");
-  const ProjectLayer want =
-      mirror_layer(p.layers[0], parse_mirror_plane("x", load_studio_model("demo", {.demo_splats = 30000})));
+  const ProjectLayer want = mirror_layer(
+      p.layers[0], parse_mirror_plane("x", studio::load_studio_model("demo", {.demo_splats = 30000})));
   Project one = p, other = p;
   one.layers = {p.layers[1]};
   other.layers = {want};
