@@ -620,7 +620,8 @@ void check_grabcut_and_mirror(RunSession& run_session, const fs::path& dir) {
   std::ofstream(dir / "session_mirror.txt")
       << "# mirror handle, mirror layer\nopen demo\nview 0 10\nnew-layer front\nadd-handle 176 240\n"
       << "add-handle 200 120\nmirror-handle 0\nexpect-handles 3\ndrag-handle 2 12 -6\nmirror-layer 0 x\n"
-      << "expect-layers 2\nsave mirror.anamorph.json\nundo\nexpect-layers 1\nundo\nexpect-handles 3\nquit\n";
+      << "expect-layers 2\nsave mirror.anamorph.json\nundo\nexpect-layers 1\nselect-layer "
+         "0\nundo\nexpect-handles 3\nquit\n";
   const int rc = run_session("session_mirror.txt", "log_mirror.txt", "");
   std::ifstream log(dir / "log_mirror.txt");
   std::stringstream ls;
