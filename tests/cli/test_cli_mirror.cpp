@@ -148,3 +148,31 @@ TEST_F(CliMirror, BadInputIsAOneLineErrorAndTheProjectIsKept) {
   ASSERT_EQ(back.layers.size(), 2u);
   EXPECT_LT(std::abs(back.layers[1].rig.view.azimuth), 1e-3);  // the front view mirrors onto itself
 }
+
+// "mirror_line": "auto" from the CLI: the demo bunny's symmetry plane projected into the front view
+// (printed); the mirrored handle lands at the handle's mirror image about the image's centre column.
+TEST_F(CliMirror, AutoMirrorLineFromTheModel) {
+  const std::string p = path("auto.anamorph.json");
+  ASSERT_EQ(run("new demo -o " + p).code, 0);
+  std::ofstream(path("m.json"))
+      << R"({"mirror_line": "auto", "handles": [{"at": [88, 120], "translate": [-6, -3]}, {"mirror_of": 0}]})";
+  const RunResult r =
+      run("edit " + p + " --add-layer --view 0,10 --size 200x200 --handles " + path("m.json"));
+  if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("mirror line (auto): the plane normal"), std::string::npos) << r.out;
+  const Project back = load_project(p);
+  ASSERT_EQ(back.layers.size(), 1u);
+  const Rig& rig = back.layers[0].rig;
+  ASSERT_EQ(rig.handles.size(), 2u);
+  EXPECT_NEAR(0.5 * (rig.handles[0].rest.x() + rig.handles[1].rest.x()), 100.0, 1.5);
+  EXPECT_NEAR(rig.handles[1].rest.y(), rig.handles[0].rest.y(), 1.0);
+  EXPECT_NEAR(rig.handles[1].translation.x(), 6.0, 0.2);
+  EXPECT_NEAR(rig.handles[1].translation.y(), -3.0, 0.2);
+  // A rig on its own has no model: "auto" is a one-line error there.
+  ASSERT_EQ(run("rig demo --view 0,10 --size 200x200 -o " + path("r.json")).code, 0);
+  const RunResult w =
+      run("warp " + path("r.json") + " --handles " + path("m.json") + " -o " + path("w.json"));
+  EXPECT_EQ(w.code, 1) << w.out;
+  EXPECT_NE(w.out.find("\"auto\" needs the model"), std::string::npos) << w.out;
+}

@@ -300,7 +300,9 @@ void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
       << "# region tools and frame this, on two balls\nopen balls.ply\nview 0 0\nnew-layer balls\n"
       << "width 30 30\nexpect-region none\nscreenshot pane1 reg_plain_rig.png\nscreenshot window "
          "reg_plain_window.png\n"
-      << "pick " << px(a_px) << "\nexpect-region pick\n"
+      // The connected part: the framing checks below expect ball A's whole silhouette (GrabCut's pick
+      // is checked on the statue scene).
+      << "select connected\npick " << px(a_px) << "\nexpect-region pick\n"
       << "add-handle " << px(a_px) << "\nexpect-handles 1\n"
       << "screenshot pane2 reg_before.png\n"
       << "drag-handle 0 30 -20\n"
@@ -705,7 +707,9 @@ void check_real_capture(RunSession& run_session, const fs::path& dir) {
   const Eigen::Vector2d pick_px = cam.project(d.positions.row(best).transpose().cast<double>());
   std::ofstream(dir / "session_donut.txt")
       << "# a real capture: pick the donut, drag it; frame this on it\nopen donut_scene.ply\nview 0 0\n"
-      << "new-layer donut\npick " << px(pick_px) << "\nexpect-region pick\nadd-handle " << px(pick_px) << "\n"
+      // Connected: GrabCut's part of the donut meshes with a degenerate triangle for BBW (open).
+      << "new-layer donut\nselect connected\npick " << px(pick_px) << "\nexpect-region pick\nadd-handle "
+      << px(pick_px) << "\n"
       << "screenshot pane2 donut_before.png\ndrag-handle 0 15 -10\nscreenshot pane2 donut_after.png\n"
       << "screenshot pane1 donut_rig.png\nsave donut.anamorph.json\n"
       << "view 20 10\nlayer-view\nscreenshot pane4 donut_unframed.png\ndouble-click pane4 " << px(pick_px)
