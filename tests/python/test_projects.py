@@ -163,17 +163,25 @@ def statue_scene():
         y = 1 - 2 * (i + 0.5) / n
         rr, phi = np.sqrt(1 - y * y), i * 2.39996323
         add((0.3 * rr * np.cos(phi), 0.5 + 0.3 * y, 0.3 * rr * np.sin(phi)), (0.85, 0.15, 0.1), 0.012, 0)
-    grey, step = (0.6, 0.6, 0.6), 0.025
-    for a in np.arange(-0.25, 0.25 + 1e-6, step):
-        for y in np.arange(-1, 0.2 + 1e-6, step):
+    def frange(a, b, step):  # float32 steps, as the C++ scene's `for (float a = …; a <= b; a += step)`
+        a, b, step = np.float32(a), np.float32(b), np.float32(step)
+        while a <= b:
+            yield float(a)
+            a = np.float32(a + step)
+
+    grey = (0.6, 0.6, 0.6)
+    for a in frange(-0.25, 0.25, 0.025):
+        for y in frange(-1, 0.2, 0.025):
             for p in ((a, y, 0.25), (a, y, -0.25), (0.25, y, a), (-0.25, y, a)):
                 add(p, grey, 0.015, 1)
-        for b in np.arange(-0.25, 0.25 + 1e-6, step):
+    for a in frange(-0.25, 0.25, 0.025):
+        for b in frange(-0.25, 0.25, 0.025):
             add((a, 0.2, b), grey, 0.015, 1)
-    for x in np.arange(-1.5, 1.5 + 1e-6, 0.04):
-        for z in np.arange(-1.2, 1.2 + 1e-6, 0.04):
+    for x in frange(-1.5, 1.5, 0.04):
+        for z in frange(-1.2, 1.2, 0.04):
             add((x, -1, z), (0.3, 0.55, 0.2), 0.025, 2)
-        for y in np.arange(-1, 1.5 + 1e-6, 0.04):
+    for x in frange(-1.5, 1.5, 0.04):
+        for y in frange(-1, 1.5, 0.04):
             add((x, y, -1.2), (0.25, 0.35, 0.8), 0.025, 3)
     m = len(pos)
     cloud = am.SplatCloud(
