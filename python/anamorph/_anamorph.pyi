@@ -258,6 +258,8 @@ class Project:
         region: ArrayLike | None = None,
         pick: tuple[float, float] | None = None,
         min_opacity: float = 0.1,
+        select: str = "",
+        select_depth: float = 0.0,
     ) -> int: ...
     def deform(self, view: View, *, clip: str | None = None, time: float | None = None) -> Model: ...
     def bake(
