@@ -10,6 +10,7 @@
 #include "anamorph/core/camera.h"
 #include "anamorph/core/warp2d.h"
 #include "anamorph/field/lift.h"
+#include "anamorph/field/turn_layer.h"
 #include "anamorph/field/view_basis.h"
 
 namespace anamorph {
@@ -25,6 +26,10 @@ struct FieldLayer {
   // The orbit target of `camera`, world: B_k measures the viewing camera's direction about this point
   // (anamorph/field/field_view.h). None: B_k takes the field view's orbit view as given.
   std::optional<Eigen::Vector3d> target = std::nullopt;
+  // A turn layer (anamorph/field/turn_layer.h, docs/design.md §27): the part turns toward the camera;
+  // `warp` and `depth` are then unused (the warp is kept non-null, the identity), `camera`, `view`,
+  // `basis` and `target` keep their meaning.
+  std::optional<TurnLayer> turn = std::nullopt;
 };
 
 // Throws InputError naming the layer and the problem: null warp, camera with non-positive or
