@@ -9,6 +9,7 @@ anamorph_module(field
     ${CMAKE_CURRENT_SOURCE_DIR}/view_triangulation.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/vdg_identity_views.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/field_layer.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/turn_layer.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/deformation_field.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/field_gpu_data.cpp
   PUBLIC_DEPS anamorph::core

@@ -23,6 +23,7 @@ void validate_layer(const FieldLayer& l) {
   if (!std::isfinite(l.view.azimuth) || !std::isfinite(l.view.polar))
     throw InputError(who + "view angles must be finite");
   if (l.target && !l.target->allFinite()) throw InputError(who + "orbit target must be finite");
+  if (l.turn) validate_turn(*l.turn, who);
   try {
     validate_basis(l.basis);
     validate_depth(l.depth);

@@ -8,6 +8,7 @@ anamorph_test(field
     ${CMAKE_CURRENT_SOURCE_DIR}/test_view_triangulation.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/test_vdg_field.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/test_field_camera.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/test_turn_layer.cpp
   DEPS anamorph::field anamorph::rig)
 anamorph_test_simd_levels(field)
 # No NaN in the field's outputs at any view on several projects (the demo's layers need anamorph::project).

@@ -41,8 +41,8 @@ struct TurnLayer {
   Eigen::Vector3d box_centre = Eigen::Vector3d::Zero();
   Eigen::Matrix3d box_frame = Eigen::Matrix3d::Identity();
   Eigen::Vector3d box_half = Eigen::Vector3d::Zero();
-  double falloff = 0.1;    // world units, > 0
-  bool always_on = true;   // w = 1; false: w = B_k(v)
+  double falloff = 0.1;   // world units, > 0
+  bool always_on = true;  // w = 1; false: w = B_k(v)
 };
 
 // Throws InputError (prefixed by `who`) for non-finite values, inverted limits, a zero or non-finite
