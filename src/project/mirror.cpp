@@ -219,6 +219,8 @@ MirrorPlane upright_mirror_plane(const MirrorPlane& plane, const Eigen::Vector3d
 }
 
 ProjectLayer mirror_layer(const ProjectLayer& layer, const MirrorPlane& plane) {
+  if (layer.turn)
+    throw InputError("layer '" + layer.name + "' is a turn layer: mirroring a turn layer is not supported");
   const Rig& rig = layer.rig;
   const Camera cam = make_orbit_camera(rig.view, rig.camera);
   const Eigen::Matrix3d S = Eigen::Matrix3d::Identity() - 2.0 * plane.normal * plane.normal.transpose();

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "anamorph/core/error.h"
+#include "anamorph/field/analytic_warps.h"
 #include "anamorph/io/atomic_file.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/rig/rig_io.h"
@@ -62,6 +63,105 @@ std::string string(const json& obj, const char* key, const std::string& what) {
 
 }  // namespace
 
+namespace {
+
+json vec_json(const double* v, int n) {
+  json a = json::array();
+  for (int i = 0; i < n; ++i) a.push_back(v[i]);
+  return a;
+}
+
+// An array of exactly n numbers.
+void vec_from(const json& obj, const char* key, const std::string& what, double* out, int n) {
+  const json& a = field(obj, key, what);
+  if (!a.is_array() || a.size() != static_cast<size_t>(n))
+    fail(what, std::string("field '") + key + "' must be an array of " + std::to_string(n) + " numbers");
+  for (int i = 0; i < n; ++i) {
+    if (!a[static_cast<size_t>(i)].is_number())
+      fail(what, std::string("field '") + key + "' must hold numbers only");
+    out[i] = a[static_cast<size_t>(i)].get<double>();
+  }
+}
+
+json turn_to_json(const TurnLayer& t, const OrbitView& view, const OrbitParams& cam) {
+  json j;
+  j["view"] = {{"azimuth_rad", view.azimuth}, {"polar_rad", view.polar}};
+  j["camera"] = {{"target", vec_json(cam.target.data(), 3)},
+                 {"radius", cam.radius},
+                 {"fov_y_rad", cam.fov_y},
+                 {"width", cam.width},
+                 {"height", cam.height}};
+  j["pivot"] = vec_json(t.pivot.data(), 3);
+  if (t.axis) j["axis"] = vec_json(t.axis->data(), 3);
+  j["gain_azimuth"] = t.gain_azimuth;
+  j["gain_elevation"] = t.gain_elevation;
+  // Radians, as the field holds them: degrees would not survive a load and save bit for bit.
+  const double az[2] = {t.min_azimuth, t.max_azimuth};
+  const double el[2] = {t.min_elevation, t.max_elevation};
+  j["limit_azimuth_rad"] = vec_json(az, 2);
+  j["limit_elevation_rad"] = vec_json(el, 2);
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> frame = t.box_frame;
+  j["box"] = {{"centre", vec_json(t.box_centre.data(), 3)},
+              {"frame", vec_json(frame.data(), 9)},
+              {"half", vec_json(t.box_half.data(), 3)}};
+  j["falloff"] = t.falloff;
+  j["always_on"] = t.always_on;
+  return j;
+}
+
+TurnLayer turn_from_json(const json& j, const std::string& what, OrbitView& view, OrbitParams& cam) {
+  if (!j.is_object()) fail(what, "must be an object");
+  TurnLayer t;
+  const json& v = field(j, "view", what);
+  view.azimuth = number(v, "azimuth_rad", what + " view");
+  view.polar = number(v, "polar_rad", what + " view");
+  const json& c = field(j, "camera", what);
+  vec_from(c, "target", what + " camera", cam.target.data(), 3);
+  cam.radius = number(c, "radius", what + " camera");
+  cam.fov_y = number(c, "fov_y_rad", what + " camera");
+  const double w = number(c, "width", what + " camera"), h = number(c, "height", what + " camera");
+  if (!(w >= 1 && h >= 1 && w <= 1e5 && h <= 1e5 && w == std::floor(w) && h == std::floor(h)))
+    fail(what, "camera width and height must be positive integers");
+  cam.width = static_cast<int>(w);
+  cam.height = static_cast<int>(h);
+  try {
+    make_orbit_camera(view, cam);  // validates the view and the camera
+  } catch (const InputError& e) {
+    fail(what, e.what());
+  }
+  vec_from(j, "pivot", what, t.pivot.data(), 3);
+  if (j.contains("axis")) {
+    Eigen::Vector3d a;
+    vec_from(j, "axis", what, a.data(), 3);
+    t.axis = a;
+  }
+  t.gain_azimuth = number(j, "gain_azimuth", what);
+  t.gain_elevation = number(j, "gain_elevation", what);
+  double az[2], el[2];
+  vec_from(j, "limit_azimuth_rad", what, az, 2);
+  vec_from(j, "limit_elevation_rad", what, el, 2);
+  t.min_azimuth = az[0];
+  t.max_azimuth = az[1];
+  t.min_elevation = el[0];
+  t.max_elevation = el[1];
+  const json& box = field(j, "box", what);
+  vec_from(box, "centre", what + " box", t.box_centre.data(), 3);
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> frame;
+  vec_from(box, "frame", what + " box", frame.data(), 9);
+  t.box_frame = frame;
+  vec_from(box, "half", what + " box", t.box_half.data(), 3);
+  t.falloff = number(j, "falloff", what);
+  t.always_on = boolean(j, "always_on", what);
+  try {
+    validate_turn(t, "");
+  } catch (const InputError& e) {
+    fail(what, e.what());
+  }
+  return t;
+}
+
+}  // namespace
+
 std::string file_checksum(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("cannot open '" + path.string() + "' to compute its checksum");
@@ -109,9 +209,12 @@ bool model_matches_checksum(const Project& project, const fs::path& project_path
 }
 
 int project_version_needed(const Project& p) {
-  for (const auto& l : p.layers)
-    if (l.on_character()) return 2;
-  return 1;
+  int v = 1;
+  for (const auto& l : p.layers) {
+    if (l.turn) return 3;
+    if (l.on_character()) v = 2;
+  }
+  return v;
 }
 
 std::string project_to_json(const Project& p) {
@@ -141,7 +244,10 @@ std::string project_to_json(const Project& p) {
                    {"falloff", l.depth.falloff},
                    {"min_depth", l.depth.min_depth},
                    {"min_depth_falloff", l.depth.min_depth_falloff}};
-    lj["rig"] = json::parse(rig_to_json(l.rig));
+    if (l.turn)  // a turn layer has no rig: its view and camera are stored with the turn
+      lj["turn"] = turn_to_json(*l.turn, l.rig.view, l.rig.camera);
+    else
+      lj["rig"] = json::parse(rig_to_json(l.rig));
     if (!l.clip.empty()) lj["pose"] = {{"clip", l.clip}, {"time", l.time}};
     if (!l.anchor.empty()) lj["anchor"] = l.anchor;
     j["layers"].push_back(std::move(lj));
@@ -235,7 +341,10 @@ Project project_from_json(const std::string& text, const std::string& what) {
     } catch (const InputError& e) {
       fail(lw, e.what());
     }
-    l.rig = rig_from_json(field(lj, "rig", lw).dump(), lw + " rig");
+    if (lj.contains("turn"))
+      l.turn = turn_from_json(lj["turn"], lw + " turn", l.rig.view, l.rig.camera);
+    else
+      l.rig = rig_from_json(field(lj, "rig", lw).dump(), lw + " rig");
     if (lj.contains("pose")) {
       const json& pose = lj["pose"];
       if (!pose.is_object()) fail(lw, R"('pose' must be an object {"clip": NAME, "time": SECONDS})");
@@ -264,7 +373,11 @@ FieldLayer field_layer(const ProjectLayer& l, std::shared_ptr<const Warp2D> warp
   FieldLayer f;
   f.name = l.name;
   f.enabled = l.enabled;
-  f.warp = warp ? std::move(warp) : std::make_shared<RigWarp>(l.rig);
+  if (l.turn)  // the identity: a turn layer's warp is never used (design §27)
+    f.warp = std::make_shared<AffineWarp>(Eigen::Matrix2d::Identity(), Eigen::Vector2d::Zero());
+  else
+    f.warp = warp ? std::move(warp) : std::make_shared<RigWarp>(l.rig);
+  f.turn = l.turn;
   f.camera = make_orbit_camera(l.rig.view, l.rig.camera);
   f.view = l.rig.view;
   f.basis = l.basis;

@@ -1,4 +1,4 @@
-anamorph_test(project SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_project.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_project_character.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_project_vdg.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_project_region.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_project_mirror.cpp DEPS anamorph::project anamorph::io)
+anamorph_test(project SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_project.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_project_character.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_project_vdg.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_project_region.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_project_mirror.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_project_turn.cpp DEPS anamorph::project anamorph::io)
 # Work is never lost: a child saving a project or a model is killed mid-write (test_never_lost.cpp).
 add_executable(never_lost_writer ${CMAKE_CURRENT_SOURCE_DIR}/never_lost_writer.cpp)
 target_link_libraries(never_lost_writer PRIVATE anamorph::project anamorph::io)

@@ -1,9 +1,9 @@
 // Project files (`NAME.anamorph.json`): a model reference and the stack of view-dependent layers
 // authored on it. Versioned, written atomically, validated on load.
 //
-// Schema (version 2; a file that uses nothing of version 2 is written as version 1, byte for byte as
-// before, so that older readers keep reading it):
-//   {"format": "anamorph-project", "version": 1 | 2,
+// Schema (version 3; a file is written with the lowest version that holds what it uses: 1 byte for byte
+// as before, 2 with a pose or anchor, 3 with a turn layer, so that older readers keep reading it):
+//   {"format": "anamorph-project", "version": 1 | 2 | 3,
 //    "model": {"path": "bun.ply", "checksum": "fnv1a64:0123456789abcdef", "up": "-y"},  path relative to
 //             the project file's folder, or a built-in name ("demo", "demo-mesh"); "up": the file's up
 //             axis (+y when absent, -y, +z; anamorph/model/up_axis.h)
@@ -16,13 +16,24 @@
 //                "rig": { ...the rig's own JSON (anamorph/rig/rig_io.h)... },
 //                "pose": {"clip": "walk", "time": 0.5},   version 2, optional: authored at that time of that
 //                                                          clip of the model's character (absent: rest pose)
-//                "anchor": "head"}]}                       version 2, optional: the anchor joint (absent:
-//                root)
+//                "anchor": "head",                         version 2, optional: the anchor joint (absent:
+//                                                          root)
+//                "turn": {"view": {"azimuth_rad": a, "polar_rad": p},  (instead of "rig")
+//                         "camera": {"target": [x, y, z], "radius": r, "fov_y_rad": f, "width": w,
+//                                    "height": h},
+//                         "pivot": [x, y, z], "axis": [x, y, z] (optional), "gain_azimuth": 1,
+//                         "gain_elevation": 1, "limit_azimuth_rad": [-3.14, 3.14],
+//                         "limit_elevation_rad": [-1.57, 1.57], "box": {"centre": [x, y, z],
+//                         "frame": [9 numbers, row major, world → box], "half": [hx, hy, hz]},
+//                         "falloff": 0.1, "always_on": true}}]}
+//                  version 3, optional: a turn layer (docs/design.md §27), with no "rig"; in memory its
+//                  rig holds the view and camera only
 //   (docs/design.md §23: the field on a moving character)
 #pragma once
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,7 +50,7 @@
 
 namespace anamorph {
 
-constexpr int kProjectVersion = 2;
+constexpr int kProjectVersion = 3;
 
 struct ProjectLayer {
   std::string name;
@@ -53,6 +64,9 @@ struct ProjectLayer {
   double time = 0.0;
   std::string anchor;
   bool on_character() const { return !clip.empty() || !anchor.empty(); }
+  // A turn layer (docs/design.md §27): the part turns toward the camera; the rig is unused but for its
+  // view and camera, `depth` is unused.
+  std::optional<TurnLayer> turn;
 };
 
 // The VDG mode's identity key views (anamorph/field/deformation_field.h): the automatic ring around each
@@ -72,8 +86,8 @@ struct Project {
   ProjectVdg vdg = {};         // used in VDG mode only (last: positional initialisers stay valid)
 };
 
-// The version a project needs: 2 when a layer has a pose or an anchor (older readers would ignore them and
-// misplace the layer), else 1.
+// The version a project needs: 3 with a turn layer, 2 when a layer has a pose or an anchor (older readers
+// would ignore them and misplace the layer), else 1.
 int project_version_needed(const Project& project);
 
 // FNV-1a 64 of a file's bytes as "fnv1a64:<16 lowercase hex digits>". Throws IoError.

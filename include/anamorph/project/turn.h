@@ -1,0 +1,51 @@
+// Authoring a turn layer (docs/design.md §27) from a part selected in one view: the part's 3D box from
+// the model's points seen inside the selection (and the selected pixels' surface points), its pivot,
+// and the project layer that stores it. GL-free: the caller renders the selection and the depth image.
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "anamorph/core/camera.h"
+#include "anamorph/core/image.h"
+#include "anamorph/field/turn_layer.h"
+#include "anamorph/field/view_basis.h"
+#include "anamorph/model/model.h"
+#include "anamorph/project/project.h"
+
+namespace anamorph {
+
+struct TurnRequest {
+  std::string name;                      // "" → "turn N"
+  OrbitView view;                        // the layer's view (radians)
+  OrbitParams camera;                    // its orbit camera (its target is the layer's target)
+  ViewBasis basis;                       // B_k's widths (used when !always_on)
+  std::optional<Eigen::Vector3d> pivot;  // none: the point of the part's box nearest the model's centroid
+  std::optional<Eigen::Vector3d> axis;   // fixed axis (normalised here); none: yaw and pitch
+  double gain_azimuth = 1.0, gain_elevation = 1.0;
+  Eigen::Vector2d limit_azimuth_deg{-180.0, 180.0}, limit_elevation_deg{-90.0, 90.0};
+  double falloff = 0.0;  // world units; 0: a quarter of the part's box's largest extent
+  bool always_on = true;
+};
+
+// The part's points: the model's points (splat centres, mesh vertices) that project into the mask
+// (> 127) at camera depths in depth_range, and the surface points of the mask's pixels (depth: the
+// half-opacity depth image of the camera, NaN = background; may be empty).
+std::vector<Eigen::Vector3d> part_points(const Model& seen, const Camera& camera, const Image& mask,
+                                         const Eigen::Vector2d& depth_range, const std::vector<float>& depth);
+
+// The turn layer of a part: its box in the camera's frame around `points` (≥ 1), falloff and pivot as
+// requested (centroid: of `model_points`). Throws InputError naming the bad value (gain NaN, limits
+// inverted, falloff ≤ 0, zero axis, no points).
+TurnLayer make_turn(const TurnRequest& request, const Camera& camera,
+                    const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& model_centroid);
+
+// The project layer: a rig with the view and camera only (no mesh, no handles) and the turn.
+ProjectLayer turn_project_layer(const TurnRequest& request, const TurnLayer& turn, size_t layer_count);
+
+// "pivot p, box c ± h, falloff f, gains g, limits …": one line for the CLI and the studio.
+std::string describe_turn(const TurnLayer& turn);
+
+}  // namespace anamorph
