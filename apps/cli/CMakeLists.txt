@@ -14,6 +14,7 @@ add_executable(anamorph
   cmd_benchmark.cpp
   cmd_export_web.cpp
   cmd_shot.cpp
+  cmd_turn.cpp
   turntable.cpp)
 target_link_libraries(anamorph PRIVATE anamorph::anamorph anamorph::version anamorph::project anamorph::render anamorph::view CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb)
 anamorph_warnings(anamorph)

@@ -19,6 +19,7 @@
 #include "character_view.h"
 #include "cli_util.h"
 #include "commands.h"
+#include "turn_cli.h"
 
 namespace anamorph::cli {
 
@@ -56,6 +57,7 @@ struct EditArgs {
   std::string anchor;          // the new layer's anchor joint
   std::optional<int> mirror;   // --mirror-layer N (1-based)
   std::string plane = "auto";  // --plane auto | x | y | z | "nx,ny,nz,d"
+  TurnArgs turn;               // --add-turn-layer and its options
 };
 
 // The plane of --plane: through the model's centre normal to an axis, given, or fitted (printed).
@@ -158,9 +160,62 @@ void select_part_for(const ProjectSession& s, LayerRequest& req, const EditArgs&
       (*req.depth_range)[0], (*req.depth_range)[1], given ? " (--depth-range)" : " (set with --depth-range)");
 }
 
+// The new layer's view, camera, basis, depth range, rig options and region from the options.
+LayerRequest new_layer_request(const ProjectSession& s, const EditArgs& a) {
+  const auto [w, h] = parse_size(a.size);
+  LayerRequest req;
+  req.name = a.name;
+  req.view = parse_view(a.view);
+  req.camera = camera_params(s.model, a.camera, w, h);  // the layer keeps this camera (and its target)
+  const Eigen::Vector2d widths = parse_pair(a.width, "--width", "AZ_DEG,POLAR_DEG (e.g. 15,15)");
+  req.basis.width_azimuth_deg = widths[0];
+  req.basis.width_polar_deg = widths[1];
+  req.basis.kind = a.geodesic ? BasisKind::kGeodesic : BasisKind::kSeparable;
+  if (!a.depth_range.empty()) req.depth_range = parse_range(a.depth_range).cast<double>();
+  req.depth_falloff = a.depth_falloff;
+  req.rig.mesh.min_angle_deg = a.min_angle;
+  req.rig.mesh.max_area_px2 = a.max_area;
+  req.rig.region = region_arg(a.region, a.pick);
+  req.min_opacity = a.min_opacity;
+  req.rig.silhouette.min_component_area_px = a.min_speck_area;
+  return req;
+}
+
+// --add-turn-layer: the part picked or lassoed (GrabCut, as for --pick) or a mask image turns toward
+// the camera.
+ProjectLayer add_turn_layer(const ProjectSession& s, const EditArgs& a) {
+  if (a.add) throw InputError("--add-layer and --add-turn-layer: give one of them");
+  if (a.view.empty()) throw InputError("--add-turn-layer needs --view (the view the part is picked in)");
+  if (!a.handles.empty()) throw InputError("--add-turn-layer takes no --handles (the part turns rigidly)");
+  if (a.select == "connected")
+    throw InputError("--add-turn-layer selects with grabcut (--select connected is not supported for it)");
+  check_turn_args(a.turn);
+  LayerRequest req = new_layer_request(s, a);
+  RegionRequest& region = req.rig.region;
+  if (region.pick || !region.polygon.empty()) {
+    Gl gl;
+    select_part_for(s, req, a, gl);
+  } else if (!region.mask.empty()) {  // a mask image: its pixels above half are the part
+    Image m(region.mask.width, region.mask.height, 1);
+    for (size_t i = 0; i < m.data.size(); ++i) m.data[i] = region.mask.data[i * region.mask.channels];
+    if (m.width != req.camera.width || m.height != req.camera.height)
+      throw InputError(region.source + ": the mask is " + std::to_string(m.width) + "x" +
+                       std::to_string(m.height) + ", the view " + std::to_string(req.camera.width) + "x" +
+                       std::to_string(req.camera.height));
+    region.part = m;
+  }
+  return author_turn_layer_cli(s, req, a.turn);
+}
+
 void run_edit(const EditArgs& a) {
   ProjectSession s = load_project_session(a.project);
   bool changed = false;
+  if (a.turn.add) {
+    ProjectLayer layer = add_turn_layer(s, a);
+    s.project.layers.push_back(std::move(layer));
+    s.field = build_field(s.project);  // a later --add-layer in the same call sees it
+    changed = true;
+  }
   if (!a.add && (a.time.given() || !a.anchor.empty()))
     throw InputError("--clip, --time and --anchor place a new layer: they need --add-layer");
   if (a.add) {
@@ -172,22 +227,8 @@ void run_edit(const EditArgs& a) {
         throw InputError("--anchor: model '" + s.project.model_path + "' has no skeleton");
       find_joint_or_throw(s.model.character, a.anchor, "--anchor");
     }
-    const auto [w, h] = parse_size(a.size);
-    LayerRequest req;
-    req.name = a.name;
-    req.view = parse_view(a.view);
-    req.camera = camera_params(s.model, a.camera, w, h);  // the layer keeps this camera (and its target)
-    const Eigen::Vector2d widths = parse_pair(a.width, "--width", "AZ_DEG,POLAR_DEG (e.g. 15,15)");
-    req.basis.width_azimuth_deg = widths[0];
-    req.basis.width_polar_deg = widths[1];
-    req.basis.kind = a.geodesic ? BasisKind::kGeodesic : BasisKind::kSeparable;
-    if (!a.depth_range.empty()) req.depth_range = parse_range(a.depth_range).cast<double>();
-    req.depth_falloff = a.depth_falloff;
-    req.rig.mesh.min_angle_deg = a.min_angle;
-    req.rig.mesh.max_area_px2 = a.max_area;
-    req.rig.region = region_arg(a.region, a.pick);
-    req.min_opacity = a.min_opacity;
-    req.rig.silhouette.min_component_area_px = a.min_speck_area;
+    LayerRequest req = new_layer_request(s, a);
+    const int w = req.camera.width, h = req.camera.height;
     if (!when.is_rest()) {
       req.clip = s.model.character.clips[static_cast<size_t>(when.clip)].name;
       req.time = when.time;
@@ -316,6 +357,7 @@ void add_project_commands(CLI::App& app) {
     auto* cmd = app.add_subcommand("edit", "Add, remove, enable or disable layers of a project");
     cmd->add_option("PROJECT", a->project, "Project file")->required();
     cmd->add_flag("--add-layer", a->add, "Add a layer authored at --view from --handles");
+    add_turn_options(*cmd, a->turn);
     cmd->add_option("--view", a->view, "AZIMUTH,POLAR of the new layer, degrees");
     cmd->add_option("--handles", a->handles,
                     "Handle script (JSON, see docs/formats.md) in pixels of the layer's view");

@@ -115,7 +115,9 @@ class App {
   // (px in the layer image), or lift the restriction; one undoable step each.
   void set_region(const RegionRequest& region);
   void lasso_region(std::vector<Eigen::Vector2d> polygon);  // the lasso tool released (layer px)
-  void pick_part(const Eigen::Vector2d& px);                // the "pick part" tool clicked (layer px)
+  // "Turn toward the camera": a turn layer of the selected layer's region (Document::new_turn_layer).
+  void add_turn_layer(const TurnRequest& request);
+  void pick_part(const Eigen::Vector2d& px);  // the "pick part" tool clicked (layer px)
   // Pane 1's bone, cage and cut tools (layer px, at rest): add them to the selected layer (a worker
   // job: re-mesh and weights; one undoable step), and turn a bone so that its tip points at px (a drag
   // of its tip: one undoable step per drag).

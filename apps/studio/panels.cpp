@@ -151,6 +151,19 @@ void App::draw_layers_panel() {
       return;
     }
     if (ImGui::Button("Go to this layer's view")) go_to_layer_view(i);
+    if (!l.rig.silhouette.region.empty()) {
+      ImGui::SameLine();
+      static float gain_az = 1.f, limit_az = 60.f;
+      if (ImGui::Button("Turn toward camera")) {
+        TurnRequest r;
+        r.gain_azimuth = gain_az;
+        r.limit_azimuth_deg = {-limit_az, limit_az};
+        add_turn_layer(r);  // a new turn layer of this layer's region (pick part or lasso)
+      }
+      ImGui::SliderFloat("turn gain", &gain_az, 0.f, 2.f);
+      ImGui::SliderFloat("turn limit (deg)", &limit_az, 0.f, 180.f);
+    }
+    if (l.turn) ImGui::TextUnformatted(("turn layer: " + describe_turn(*l.turn)).c_str());
     ImGui::Text("view %.1f°, %.1f°  weight here %.3f", rad_to_deg(l.rig.view.azimuth),
                 rad_to_deg(l.rig.view.polar), i < weights.size() ? weights[i] : 0.0);
     ImGui::Text("%zu handles, %ld vertices, %ld triangles", l.rig.handles.size(),

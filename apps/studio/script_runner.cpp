@@ -152,7 +152,16 @@ void ScriptRunner::run(const ScriptCommand& c) {
     app_.lasso_region(std::move(polygon));
   } else if (n == "pick")
     app_.pick_part({c.number(0), c.number(1)});
-  else if (n == "add-bone") {
+  else if (n == "add-turn-layer") {  // [GAIN_AZ [MIN_AZ MAX_AZ]]: of the selected layer's region
+    TurnRequest r;
+    if (!c.args.empty()) r.gain_azimuth = c.number(0);
+    if (c.args.size() > 2) r.limit_azimuth_deg = {c.number(1), c.number(2)};
+    app_.add_turn_layer(r);
+  } else if (n == "expect-turn") {  // LAYER (1-based) is a turn layer
+    const size_t k = static_cast<size_t>(c.integer(0));
+    if (k < 1 || k > doc.project().layers.size() || !doc.project().layers[k - 1].turn)
+      fail(c, "expected layer " + c.args[0] + " to be a turn layer", 2);
+  } else if (n == "add-bone") {
     RigShapes shapes;
     RigBone bone;
     bone.from = {c.number(0), c.number(1)};

@@ -591,6 +591,22 @@ void App::set_region(const RegionRequest& region) {
   }
 }
 
+void App::add_turn_layer(const TurnRequest& request) {
+  const auto l = doc_->selection().layer;
+  if (!l || busy()) {
+    if (!l) message("turn layer: select a layer with a region (pick part or lasso) first", true);
+    return;
+  }
+  try {
+    const size_t i = doc_->new_turn_layer(*l, request);  // renders the layer's mask (GL): on the UI thread
+    select_layer(i);
+    message("turn layer added: the part turns toward the camera (undo: Ctrl+Z); " +
+            describe_turn(*doc_->project().layers[i].turn));
+  } catch (const Error& e) {
+    message(std::string("turn layer: ") + e.what(), true);
+  }
+}
+
 void App::lasso_region(std::vector<Eigen::Vector2d> polygon) {
   if (polygon.size() < 3) {
     message("lasso: drag around the part to edit", true);

@@ -8,6 +8,7 @@
 #include <pybind11/stl/filesystem.h>
 
 #include <cstdio>
+#include <limits>
 
 #include "anamorph/core/error.h"
 #include "anamorph/field/vdg_identity_views.h"
@@ -16,6 +17,9 @@
 #include "anamorph/project/mirror.h"
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
+#include "anamorph/project/turn.h"
+#include "anamorph/render/surface_pick.h"
+#include "anamorph/rig/part_select.h"
 #include "convert.h"
 #include "handles.h"
 #include "project_session.h"
@@ -46,6 +50,24 @@ py::dict layer_dict(const ProjectLayer& l) {
   d["handles"] = l.rig.handles.size();
   d["vertices"] = l.rig.mesh.vertices.rows();
   d["rig"] = std::make_shared<Rig>(l.rig);
+  if (l.turn) {  // a turn layer (docs/design.md §27), angles in degrees
+    const TurnLayer& t = *l.turn;
+    py::dict td;
+    td["pivot"] = py::make_tuple(t.pivot.x(), t.pivot.y(), t.pivot.z());
+    td["axis"] =
+        t.axis ? py::object(py::make_tuple(t.axis->x(), t.axis->y(), t.axis->z())) : py::object(py::none());
+    td["gain_az"] = t.gain_azimuth;
+    td["gain_el"] = t.gain_elevation;
+    td["limit_az"] = py::make_tuple(rad_to_deg(t.min_azimuth), rad_to_deg(t.max_azimuth));
+    td["limit_el"] = py::make_tuple(rad_to_deg(t.min_elevation), rad_to_deg(t.max_elevation));
+    td["box_centre"] = py::make_tuple(t.box_centre.x(), t.box_centre.y(), t.box_centre.z());
+    td["box_half"] = py::make_tuple(t.box_half.x(), t.box_half.y(), t.box_half.z());
+    td["falloff"] = t.falloff;
+    td["always_on"] = t.always_on;
+    d["turn"] = td;
+  } else {
+    d["turn"] = py::none();
+  }
   return d;
 }
 
@@ -361,6 +383,109 @@ is the identity; pick (x, y): the part of the silhouette under that pixel instea
 fainter than this do not make the silhouette. Returns the new layer's index. Needs EGL.)doc");
 }
 
+Eigen::Vector3d to_xyz(py::handle obj, const char* what) {
+  const FloatArray a = float_array(obj, what, {3}, "(3,)");
+  return {a.data()[0], a.data()[1], a.data()[2]};
+}
+
+// Authoring a turn layer, as `anamorph edit --add-turn-layer`.
+void bind_turn_authoring(ProjectClass& cls) {
+  cls.def(
+      "add_turn_layer",
+      [](PyProject& p, py::handle view, py::handle pick, py::handle region, py::handle pivot, py::handle axis,
+         double gain_az, double gain_el, py::handle limit_az, py::handle limit_el,
+         std::optional<double> falloff, bool always_on, py::handle width, const std::string& name,
+         py::handle size, double fov, std::optional<double> radius, py::handle target, double select_depth) {
+        if (!p.model->character.empty())
+          throw InputError("add_turn_layer: turn layers on a skinned character are not supported yet");
+        if (pick.is_none() == region.is_none())
+          throw InputError("add_turn_layer: give pick (x, y) or region (a mask (H, W)), one of them");
+        TurnRequest r;
+        r.name = name;
+        r.view = to_view(view);
+        const auto [w, h] = to_size(size);
+        FramingOptions framing{.radius = radius, .fov_deg = fov, .width = w, .height = h};
+        if (!target.is_none()) framing.target = to_xyz(target, "target");
+        r.camera = frame_model(*p.model, framing);
+        const Eigen::Vector2d widths = to_pair(width, "width", "(azimuth, polar) widths in degrees");
+        r.basis.width_azimuth_deg = widths[0];
+        r.basis.width_polar_deg = widths[1];
+        if (!pivot.is_none()) r.pivot = to_xyz(pivot, "pivot");
+        if (!axis.is_none()) r.axis = to_xyz(axis, "axis");
+        r.gain_azimuth = gain_az;
+        r.gain_elevation = gain_el;
+        r.limit_azimuth_deg = to_pair(limit_az, "limit_az", "(min, max) degrees");
+        r.limit_elevation_deg = to_pair(limit_el, "limit_el", "(min, max) degrees");
+        if (falloff) {
+          if (!(*falloff > 0)) throw InputError("add_turn_layer: falloff must be a positive number");
+          r.falloff = *falloff;
+        }
+        r.always_on = always_on;
+        Image mask;
+        std::optional<Eigen::Vector2d> range;
+        if (!region.is_none()) {
+          int mw = 0, mh = 0;
+          mask = mask_image(region, &mw, &mh);
+          if (mw != w || mh != h)
+            throw InputError("region: the mask is " + std::to_string(mw) + "x" + std::to_string(mh) +
+                             ", the layer's view is " + std::to_string(w) + "x" + std::to_string(h));
+        }
+        const Eigen::Vector2d at =
+            pick.is_none() ? Eigen::Vector2d::Zero() : to_pair(pick, "pick", "a pixel (x, y)");
+        ProjectLayer layer;
+        {
+          py::gil_scoped_release release;
+          const Camera camera = make_orbit_camera(r.view, r.camera);
+          const Model seen = deform_model(*p.field, FieldView(r.view, r.camera), *p.model);
+          const std::vector<float> depth = surface_depth_image(seen, camera);
+          if (mask.empty()) {  // the pick, segmented with GrabCut as `edit --pick` does
+            LayerRequest req;
+            req.view = r.view;
+            req.camera = r.camera;
+            req.rig.region.pick = at;
+            req.rig.region.source = "pick";
+            Gl& gl = Gl::instance();
+            auto lock = gl.lock();
+            const Image rgba = gl.renderer().render(seen, camera).rgba;
+            const Image coverage = render_layer_mask(*p.field, *p.model, req, gl.mask_renderer());
+            PartSelectOptions o;
+            o.depth_threshold = select_depth;
+            o.focal_px = camera.fy;
+            const PartSelection sel =
+                select_part(rgba, depth, coverage, req.rig.region, o, req.rig.silhouette);
+            mask = sel.mask;
+            range = sel.depth_range;
+          }
+          const std::vector<Eigen::Vector3d> part =
+              part_points(seen, camera, mask,
+                          range.value_or(Eigen::Vector2d(0, std::numeric_limits<double>::max())), depth);
+          const std::vector<Eigen::Vector3d> all = model_points(seen);
+          Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+          for (const auto& q : all) centroid += q;
+          if (!all.empty()) centroid /= static_cast<double>(all.size());
+          layer = turn_project_layer(r, make_turn(r, camera, part, centroid), p.project.layers.size());
+        }
+        p.project.layers.push_back(std::move(layer));
+        p.rebuild();
+        return p.project.layers.size() - 1;
+      },
+      py::arg("view"), py::kw_only(), py::arg("pick") = py::none(), py::arg("region") = py::none(),
+      py::arg("pivot") = py::none(), py::arg("axis") = py::none(), py::arg("gain_az") = 1.0,
+      py::arg("gain_el") = 1.0, py::arg("limit_az") = py::make_tuple(-180.0, 180.0),
+      py::arg("limit_el") = py::make_tuple(-90.0, 90.0), py::arg("falloff") = py::none(),
+      py::arg("always_on") = true, py::arg("width") = py::make_tuple(15.0, 15.0), py::arg("name") = "",
+      py::arg("size") = py::make_tuple(400, 400), py::arg("fov") = 50.0, py::arg("radius") = py::none(),
+      py::arg("target") = py::none(), py::arg("select_depth") = 0.0,
+      R"doc(Adds a turn layer on top, as `anamorph edit --add-turn-layer` (docs/turn.md): the part under
+pick (x, y) of the render at view (degrees; segmented with GrabCut, needs EGL) or in region (a mask
+(H, W) of that render) turns rigidly about pivot (x, y, z; default: the point of the part's box nearest
+the model's centre) toward the camera, by gain_az / gain_el degrees per degree of camera azimuth /
+elevation away from view, within limit_az / limit_el (min, max) degrees; about a fixed axis (x, y, z)
+when given. falloff: world distance over which the turn fades out around the part (default: half the
+box's largest half extent); always_on=False scales the turn by the layer's basis weight (width).
+Returns the new layer's index; layers[i]["turn"] describes it.)doc");
+}
+
 // The deformed model: in memory and baked to a file.
 void bind_project_outputs(ProjectClass& cls) {
   cls.def(
@@ -403,6 +528,7 @@ end). Changes are in memory until save(). `model` is the undeformed model in Ana
   bind_layer_stack(cls);
   bind_layer_authoring(cls);
   bind_layer_mirror(cls);
+  bind_turn_authoring(cls);
   bind_project_outputs(cls);
 }
 

@@ -5,12 +5,14 @@
 #include <cmath>
 #include <cstdint>
 #include <fstream>
+#include <limits>
 #include <utility>
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/model/framing.h"
+#include "anamorph/project/mirror.h"
 #include "anamorph/rig/region.h"
 #include "anamorph/rig/rig_warp.h"
 
@@ -207,6 +209,45 @@ size_t Document::new_layer(const LayerRequest& request) {
   return index;
 }
 
+size_t Document::new_turn_layer(size_t layer, TurnRequest r) {
+  if (layer >= project_.layers.size()) throw InputError("turn layer: no layer " + std::to_string(layer));
+  if (!render_mask_) throw InputError("turn layer: the document has no mask renderer");
+  const ProjectLayer& l = project_.layers[layer];
+  const SilhouetteRegion& region = l.rig.silhouette.region;
+  if (region.empty())
+    throw InputError("turn layer: layer '" + l.name + "' has no region: pick a part or draw a lasso first");
+  r.view = l.rig.view;
+  r.camera = l.rig.camera;
+  LayerRequest req;
+  req.view = r.view;
+  req.camera = r.camera;
+  const Image coverage = render_layer_mask(field_, model_, req, render_mask_);
+  Image mask(coverage.width, coverage.height, 1, 0);
+  for (int y = 0; y < mask.height; ++y)
+    for (int x = 0; x < mask.width; ++x) {
+      const size_t k = static_cast<size_t>(y) * static_cast<size_t>(mask.width) + static_cast<size_t>(x);
+      if (coverage.data[k * static_cast<size_t>(coverage.channels)] > 127 &&
+          region_contains(region, {x + 0.5, y + 0.5}))
+        mask.data[k] = 255;
+    }
+  const Camera camera = make_orbit_camera(r.view, r.camera);
+  Model seen;
+  deform_model(field_, FieldView(r.view, r.camera), model_, seen);
+  const Eigen::Vector2d range =
+      l.depth.use_range ? Eigen::Vector2d(l.depth.near - l.depth.falloff, l.depth.far + l.depth.falloff)
+                        : Eigen::Vector2d(0, std::numeric_limits<double>::max());
+  const std::vector<Eigen::Vector3d> part = part_points(seen, camera, mask, range, {});
+  const std::vector<Eigen::Vector3d> all = model_points(seen);
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& q : all) centroid += q;
+  if (!all.empty()) centroid /= static_cast<double>(all.size());
+  ProjectLayer t = turn_project_layer(r, make_turn(r, camera, part, centroid), project_.layers.size());
+  const size_t index = project_.layers.size();
+  execute(make_add_layer(index, std::move(t)));
+  selection_ = {index, std::nullopt};
+  return index;
+}
+
 void Document::set_region(size_t layer, const RegionRequest& region) {
   if (layer >= project_.layers.size()) throw InputError("set region: no layer " + std::to_string(layer));
   if (!render_mask_) throw InputError("set region: the document has no mask renderer");
@@ -332,7 +373,8 @@ void Document::rebuild_field() {
   apply_vdg_settings(project_, field_);  // identity views, as build_field sets them
   warps_.clear();
   for (const ProjectLayer& l : project_.layers) {
-    auto warp = std::make_shared<RigWarp>(l.rig);
+    // A turn layer has no rig to warp with (design §27): its field layer makes its own identity warp.
+    std::shared_ptr<const RigWarp> warp = l.turn ? nullptr : std::make_shared<RigWarp>(l.rig);
     warps_.push_back(warp);
     field_.add_layer(field_layer(l, warp));
   }
@@ -356,7 +398,9 @@ void Document::sync(const Change& c) {
     rebuild_field();
   } else {
     const ProjectLayer& l = project_.layers[c.layer];
-    if (c.kind == Change::kPose) {
+    if (l.turn) {
+      warps_[c.layer] = nullptr;
+    } else if (c.kind == Change::kPose) {
       // A re-posed copy goes to the field: a warp the field holds is never changed under it (a view
       // may be deforming with it). The copy keeps the location tables; only the pose is recomputed.
       auto posed = std::make_shared<RigWarp>(*warps_[c.layer]);

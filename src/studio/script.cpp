@@ -56,6 +56,8 @@ const std::map<std::string, Arity>& commands() {
       {"expect-uploads", {1, 1, 0, 1}},
       {"lasso", {3, 10000, -1, -1}},
       {"pick", {2, 2, 0, 2}},
+      {"add-turn-layer", {0, 3, 0, 3}},
+      {"expect-turn", {1, 1, 0, 1}},
       {"add-bone", {4, 5, 0, 5}},
       {"add-cage", {3, 10000, -1, -1}},
       {"add-cut", {2, 10000, -1, -1}},

@@ -147,3 +147,28 @@ def test_mirror_layer_equals_cli(tmp_path):
     with pytest.raises(am.InputError, match="neither vertical nor horizontal"):
         p.mirror_layer(0, (1, 1, 0, 0))
     assert len(p) == 2
+
+
+def test_turn_layer_equals_cli(tmp_path):
+    """add_turn_layer makes the layer `edit --add-turn-layer` makes; the ears turn, the feet stay."""
+    path = tmp_path / "p.anamorph.json"
+    p = am.Project.create(DEMO, path)
+    p.save()
+    i = p.add_turn_layer(FRONT, pick=(165, 75), limit_az=(-60, 60), gain_el=0, name="ears")
+    t = p.layers[i]["turn"]
+    assert t["limit_az"] == pytest.approx((-60, 60)) and t["gain_el"] == 0 and t["always_on"]
+    run_cli("edit", path, "--add-turn-layer", "--view", "0,10", "--pick", "165,75", "--limit-az", "-60,60",
+            "--gain-el", "0", "--name", "ears")
+    cli = am.Project.open(path)
+    for key in ("pivot", "box_centre", "box_half", "falloff"):
+        assert cli.layers[0]["turn"][key] == pytest.approx(t[key], abs=1e-12), key
+    pts = p.model.splats.positions
+    turned = p.deform((40, 10)).splats.positions
+    np.testing.assert_array_equal(p.deform(FRONT).splats.positions, pts)  # no turn at its own view
+    feet = pts[:, 1] < pts[:, 1].min() + 0.2 * (pts[:, 1].max() - pts[:, 1].min())
+    np.testing.assert_array_equal(turned[feet], pts[feet])
+    assert np.abs(turned - pts).max() > 0.05
+    with pytest.raises(am.InputError, match="--limit-az"):
+        p.add_turn_layer(FRONT, pick=(165, 75), limit_az=(10, -10))
+    with pytest.raises(am.InputError, match="pick"):
+        p.add_turn_layer(FRONT)

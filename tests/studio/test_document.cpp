@@ -493,5 +493,41 @@ TEST(FrameLayerRegion, FramesTheRegionsPartOrTheSilhouette) {
   EXPECT_THROW(doc.frame_layer_region(5, o), InputError);
 }
 
+TEST_F(DocumentTest, TurnLayerFromTheRegionIsOneUndoableStep) {
+  const size_t l = doc_->new_layer(request(0.0, 10.0));
+  TurnRequest t;
+  t.limit_azimuth_deg = {-50, 50};
+  EXPECT_THROW(doc_->new_turn_layer(l, t), InputError);  // no region yet
+  RegionRequest lasso;                                   // the top of the view: the ears
+  lasso.polygon = {{30, 5}, {130, 5}, {130, 45}, {30, 45}};
+  lasso.source = "lasso";
+  doc_->set_region(l, lasso);
+  const std::string before = json();
+  const size_t k = doc_->new_turn_layer(l, t);
+  ASSERT_EQ(k, 1u);
+  ASSERT_TRUE(doc_->project().layers[k].turn.has_value());
+  EXPECT_EQ(doc_->project().layers[k].rig.view.polar, doc_->project().layers[l].rig.view.polar);
+  ASSERT_TRUE(doc_->field().layer(k).turn.has_value());
+  EXPECT_EQ(doc_->field().layer(k).turn->max_azimuth, deg_to_rad(50.0));
+  // The document's field is the project's: the ears turn from the side, the feet do not.
+  const DeformationField built = build_field(doc_->project());
+  const FieldView side(OrbitView{deg_to_rad(40), deg_to_rad(10)});
+  const SplatCloud& s = doc_->model().splats;
+  size_t moved = 0;
+  for (size_t i = 0; i < s.size(); ++i) {
+    const Eigen::Vector3d p = s.positions.row(static_cast<Eigen::Index>(i)).cast<double>().transpose();
+    const Eigen::Vector3d a = doc_->field().evaluate_point(p, side, nullptr);
+    EXPECT_EQ(a, built.evaluate_point(p, side, nullptr));
+    moved += (a - p).norm() > 1e-3;
+    if (p.y() < -0.4) {
+      EXPECT_EQ(a, p);
+    }
+  }
+  EXPECT_GT(moved, 20u);
+  doc_->undo();
+  EXPECT_EQ(json(), before);
+  EXPECT_EQ(doc_->field().layer_count(), 1u);
+}
+
 }  // namespace
 }  // namespace anamorph::studio

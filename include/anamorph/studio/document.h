@@ -23,6 +23,7 @@
 #include "anamorph/model/model.h"
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
+#include "anamorph/project/turn.h"
 #include "anamorph/rig/rig.h"
 #include "anamorph/rig/rig_warp.h"
 #include "anamorph/studio/commands.h"
@@ -133,6 +134,12 @@ class Document {
   // executes it as one undoable step ("set region" / "clear region"). Throws InputError (bad region,
   // a handle outside it, no mask renderer); the project is then unchanged.
   void set_region(size_t layer, const RegionRequest& region);
+  // "Turn toward the camera" (docs/design.md §27): a turn layer, added on top as one undoable step, of
+  // the part of layer `layer`'s view inside its region (the pick or the lasso set on it) and coverage,
+  // measured from that layer's view and camera; request's view and camera are replaced by the layer's.
+  // Returns the new layer's index. Throws InputError (no such layer, no region, bad values, a part
+  // with no point of the model); the project is then unchanged.
+  size_t new_turn_layer(size_t layer, TurnRequest request);
   // "Frame region": orbit parameters (options' size, field of view and bulk rule; the target the box's
   // centre unless options.target) that fit what layer `layer` acts on — the model as the layers below
   // it deform it at the layer's view, the splat centres and mesh vertices that project inside the

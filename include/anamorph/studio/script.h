@@ -31,6 +31,9 @@
 //                                 was opened (its preview counts too; panes share one upload)
 //   lasso X,Y X,Y X,Y ...         pane 1's lasso: restrict the selected layer to this polygon (layer px)
 //   pick X Y                      pane 1's "pick part": restrict it to the part under (X, Y)
+//   add-turn-layer [G [MIN MAX]]  "Turn toward camera": a turn layer of the selected layer's region, gain G
+//                                 (degrees per degree of azimuth), azimuth limits MIN..MAX degrees
+//   expect-turn N                 fail (exit code 2) unless layer N (from 1) is a turn layer
 //   clear-region                  pane 1's "clear region"
 //   add-bone X0 Y0 X1 Y1 [PARENT] pane 1's bone tool: a bone from (X0, Y0) to (X1, Y1), layer px at rest,
 //                                 PARENT an earlier bone's index (waits for the re-mesh)
