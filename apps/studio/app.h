@@ -128,6 +128,8 @@ class App {
   // Layer > Mirror layer: the selected layer's mirror image through `plane` (auto, x, y, z, nx,ny,nz,d)
   // added on top.
   void mirror_selected_layer(const std::string& plane);
+  // "Turn toward the camera": a turn layer of the selected layer's region (Document::new_turn_layer).
+  void add_turn_layer(const TurnRequest& request);
   // Pane 1's bone, cage and cut tools (layer px, at rest): add them to the selected layer (a worker
   // job: re-mesh and weights; one undoable step), and turn a bone so that its tip points at px (a drag
   // of its tip: one undoable step per drag).

@@ -59,6 +59,8 @@ const std::map<std::string, Arity>& commands() {
       {"select", {1, 2, 1, 2}},
       {"mirror-handle", {1, 3, 0, 1}},
       {"mirror-layer", {1, 2, 0, 1}},
+      {"add-turn-layer", {0, 3, 0, 3}},
+      {"expect-turn", {1, 1, 0, 1}},
       {"add-bone", {4, 5, 0, 5}},
       {"add-cage", {3, 10000, -1, -1}},
       {"add-cut", {2, 10000, -1, -1}},
