@@ -25,6 +25,11 @@ if(TARGET anamorph)
     add_test(NAME web_shot COMMAND ${ANAMORPH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/test_web_shot.mjs
              --anamorph $<TARGET_FILE:anamorph> --web ${PROJECT_SOURCE_DIR}/web --work ${CMAKE_CURRENT_BINARY_DIR}/web_shot)
     set_tests_properties(web_shot PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200)
+    # Turn layers in the page: its field values (WebGL2) against `bake`, its frames against `render -p`
+    # (tests/web/test_web_turn.mjs).
+    add_test(NAME web_turn COMMAND ${ANAMORPH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/test_web_turn.mjs
+             --anamorph $<TARGET_FILE:anamorph> --web ${PROJECT_SOURCE_DIR}/web --work ${CMAKE_CURRENT_BINARY_DIR}/web_turn)
+    set_tests_properties(web_turn PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200)
   endif()
 endif()
 # The documents against the code (scripts/check-docs.py): links and anchors, repository paths and

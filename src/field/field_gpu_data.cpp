@@ -7,6 +7,7 @@
 #include <string>
 
 #include "anamorph/core/error.h"
+#include "anamorph/field/turn_layer.h"
 
 namespace anamorph {
 
@@ -14,6 +15,7 @@ namespace {
 
 constexpr int kLayerTexels = 8;
 constexpr int kHeaderWords = 8;
+constexpr float kTurnKind = 3.f;  // texel 5's .w of a turn layer (a rig layer's range mode is 0–2)
 
 size_t round_up(size_t n, size_t w) { return std::max<size_t>(1, (n + w - 1) / w) * w; }
 
@@ -42,6 +44,27 @@ void write_map(const AffineTriangulation& m, Eigen::Index t, float* dst) {
   dst[5] = static_cast<float>(o.y() - p0.y());
 }
 
+// A turn layer's record (field_gpu_data.h): box frame rows with the pivot, box centre and falloff,
+// axes and the kind.
+void write_turn_record(const TurnLayer& t, const OrbitView& view, float* r) {
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) r[4 * i + j] = static_cast<float>(t.box_frame(i, j));
+    r[4 * i + 3] = static_cast<float>(t.pivot[i]);
+    r[12 + i] = static_cast<float>(t.box_centre[i]);
+    r[16 + i] = static_cast<float>(t.box_half[i]);
+  }
+  r[15] = static_cast<float>(t.falloff * t.falloff);
+  r[19] = static_cast<float>(1.0 / t.falloff);
+  const Eigen::Vector3d a = t.axis ? *t.axis : Eigen::Vector3d(0, 1, 0);
+  const Eigen::Vector3d ap(-std::cos(view.azimuth), 0, std::sin(view.azimuth));
+  for (int i = 0; i < 3; ++i) {
+    r[20 + i] = static_cast<float>(a[i]);
+    r[24 + i] = static_cast<float>(ap[i]);
+  }
+  r[23] = kTurnKind;
+  r[27] = t.axis ? 1.f : 0.f;
+}
+
 void check_triangulation(const AffineTriangulation& m, const std::string& what) {
   const Eigen::Index np = m.rest.rows();
   if (m.triangles.rows() == 0 || np == 0) throw InputError(what + ": the warp has no triangles");
@@ -56,8 +79,14 @@ void check_triangulation(const AffineTriangulation& m, const std::string& what) 
 }  // namespace
 
 bool field_gpu_supported(const DeformationField& field) {
-  for (const FieldLayer& l : field.layers())
+  const bool vdg = field.options().mode == BlendMode::kVdg;
+  for (const FieldLayer& l : field.layers()) {
+    if (l.turn) {
+      if (vdg) return false;
+      continue;
+    }
     if (!l.warp || !l.warp->affine_triangulation(nullptr)) return false;
+  }
   return true;
 }
 
@@ -81,6 +110,14 @@ FieldGpuData pack_field_gpu(const DeformationField& field, const FieldGpuOptions
 
   for (size_t k = 0; k < nl; ++k) {
     const FieldLayer& L = field.layer(k);
+    if (L.turn) {  // no triangles: its own record, its header words zero
+      if (field.options().mode == BlendMode::kVdg)
+        throw InputError(who(field, k) + ": a turn layer, which the VDG blend mode does not take");
+      d.info[k].tri_begin = rest.size() / 8;
+      d.info[k].cells_begin = d.info[k].index_begin = words.size();
+      write_turn_record(*L.turn, L.view, d.layers.data() + 4 * kLayerTexels * k);
+      continue;
+    }
     AffineTriangulation m;
     if (!L.warp || !L.warp->affine_triangulation(&m))
       throw InputError(who(field, k) +
@@ -225,6 +262,9 @@ std::pair<int, int> repack_layer_maps(FieldGpuData& d, size_t layer, const Warp2
   if (!warp.affine_triangulation(&m))
     throw InputError("GPU field: layer " + std::to_string(layer) + ": its 2D warp is not piecewise affine");
   const FieldGpuLayerInfo& info = d.info[layer];
+  if (info.tri_count == 0)
+    throw InputError("GPU field: layer " + std::to_string(layer) +
+                     " is packed without triangles (a turn layer); re-pack the field");
   if (static_cast<size_t>(m.triangles.rows()) != info.tri_count)
     throw InputError("GPU field: layer " + std::to_string(layer) + " has " +
                      std::to_string(m.triangles.rows()) + " triangles, the packed layer " +
@@ -244,6 +284,14 @@ FieldGpuView field_gpu_view(const DeformationField& field, const FieldView& v) {
   for (size_t i : idx) {
     out.layers.push_back(static_cast<int>(i));
     out.weights.push_back(static_cast<float>(w[i]));
+    const FieldLayer& l = field.layer(i);
+    Eigen::Vector2d ang = Eigen::Vector2d::Zero();
+    if (l.turn) {
+      ang = turn_angles(*l.turn, l.view, v.about(l.target));
+      if (l.turn->axis) ang = Eigen::Vector2d(ang[0] + ang[1], 0.0);
+    }
+    out.turn.push_back(static_cast<float>(ang[0]));
+    out.turn.push_back(static_cast<float>(ang[1]));
   }
   if (out.layers.size() > static_cast<size_t>(kFieldGpuMaxActive))
     throw InputError("GPU field: " + std::to_string(out.layers.size()) +

@@ -74,6 +74,15 @@ json view_json(const OrbitView& v) {
   return {{"azimuth_deg", rad_to_deg(v.azimuth)}, {"polar_deg", rad_to_deg(v.polar)}};
 }
 
+// A turn layer's view law for the page (anamorph-views.js's turnAngles); its part, pivot and axes are in
+// the tables. Limits in radians, as turn_angles takes them.
+json turn_json(const TurnLayer& t) {
+  return {{"gain_azimuth", t.gain_azimuth},   {"gain_elevation", t.gain_elevation},
+          {"min_azimuth", t.min_azimuth},     {"max_azimuth", t.max_azimuth},
+          {"min_elevation", t.min_elevation}, {"max_elevation", t.max_elevation},
+          {"fixed_axis", t.axis.has_value()}, {"always_on", t.always_on}};
+}
+
 json orbit_json(const OrbitParams& p) {
   return {{"target", {p.target.x(), p.target.y(), p.target.z()}},
           {"radius", p.radius},
@@ -248,6 +257,8 @@ std::string web_field_manifest(const Project& project, const DeformationField& f
                         {"width_polar_deg", l.basis.width_polar_deg}}},
                       {"camera", orbit_json(l.rig.camera)},
                       {"triangles", d.info[i].tri_count}});
+    if (i < field.layer_count() && field.layer(i).turn)
+      layers.back()["turn"] = turn_json(*field.layer(i).turn);
   }
   json m = {
       {"format", "anamorph-web-field"},

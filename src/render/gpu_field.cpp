@@ -22,6 +22,7 @@ struct GpuField::Impl {
   int count = 0, vdg = 0;
   std::array<GLint, kFieldGpuMaxActive> active{};
   std::array<GLfloat, kFieldGpuMaxActive> weight{};
+  std::array<GLfloat, 2 * kFieldGpuMaxActive> turn{};  // drive angles, 2 per acting layer
   // Splats: rest inputs and outputs; mesh points: inputs and outputs.
   gl::VertexArray splat_vao, mesh_vao;
   gl::GrowingBuffer in_pos, in_cov, out_pos, out_cov, out_rot;
@@ -69,6 +70,7 @@ void GpuField::Impl::set_uniforms(GLuint p) const {
   glProgramUniform1i(p, glGetUniformLocation(p, "u_field_vdg"), vdg);
   glProgramUniform4iv(p, glGetUniformLocation(p, "u_field_active"), kFieldGpuMaxActive / 4, active.data());
   glProgramUniform4fv(p, glGetUniformLocation(p, "u_field_weight"), kFieldGpuMaxActive / 4, weight.data());
+  glProgramUniform4fv(p, glGetUniformLocation(p, "u_field_turn"), kFieldGpuMaxActive / 2, turn.data());
 }
 
 void GpuField::Impl::run(GLuint program, GLuint vao, size_t points, std::initializer_list<GLuint> outputs,
@@ -171,10 +173,12 @@ void GpuField::update_layer_maps(const FieldGpuData& d, std::pair<int, int> rows
 
 void GpuField::set_view(const FieldGpuView& v) {
   Impl& m = *impl_;
-  if (v.layers.size() != v.weights.size() || v.layers.size() > static_cast<size_t>(kFieldGpuMaxActive))
+  if (v.layers.size() != v.weights.size() || v.layers.size() > static_cast<size_t>(kFieldGpuMaxActive) ||
+      (!v.turn.empty() && v.turn.size() != 2 * v.layers.size()))
     throw InputError("GpuField::set_view: " + std::to_string(v.layers.size()) + " layers, " +
-                     std::to_string(v.weights.size()) + " weights (at most " +
-                     std::to_string(kFieldGpuMaxActive) + ")");
+                     std::to_string(v.weights.size()) + " weights, " + std::to_string(v.turn.size()) +
+                     " turn angles (at most " + std::to_string(kFieldGpuMaxActive) +
+                     " layers, 2 angles each or none)");
   for (int l : v.layers)
     if (l < 0 || static_cast<size_t>(l) >= m.layer_count)
       throw InputError("GpuField::set_view: layer " + std::to_string(l) + " is not in the uploaded field (" +
@@ -185,6 +189,8 @@ void GpuField::set_view(const FieldGpuView& v) {
   m.weight.fill(0.f);
   std::copy(v.layers.begin(), v.layers.end(), m.active.begin());
   std::copy(v.weights.begin(), v.weights.end(), m.weight.begin());
+  m.turn.fill(0.f);
+  std::copy(v.turn.begin(), v.turn.end(), m.turn.begin());
 }
 
 void GpuField::set_splats(const float* positions, const float* cov6, size_t n) {

@@ -22,6 +22,16 @@ bool same_depth(const LayerDepth& a, const LayerDepth& b) {
          a.use_range == b.use_range && a.near == b.near && a.far == b.far && a.falloff == b.falloff;
 }
 
+// Whether two layers' turns (or their absence) pack the same record at the same layer views.
+bool same_turn(const FieldLayer& a, const std::optional<TurnLayer>& b, const OrbitView& b_view) {
+  if (a.turn.has_value() != b.has_value()) return false;
+  if (!b) return true;
+  const TurnLayer &x = *a.turn, &y = *b;
+  return x.pivot == y.pivot && x.axis == y.axis && x.box_centre == y.box_centre &&
+         x.box_frame == y.box_frame && x.box_half == y.box_half && x.falloff == y.falloff &&
+         a.view.azimuth == b_view.azimuth;
+}
+
 }  // namespace
 
 const char* field_path_name(FieldPath p) {
@@ -49,6 +59,8 @@ struct DeformedRenderer::Shared {
     const Warp2D* warp = nullptr;
     Camera camera;
     LayerDepth depth;
+    std::optional<TurnLayer> turn;  // a turn layer's record depends on it and on the view's azimuth
+    OrbitView view;
   };
   std::unique_ptr<GpuField> gpu;
   FieldGpuData gpu_data;
@@ -102,10 +114,11 @@ void DeformedRenderer::Shared::sync_gpu_field(const DeformationField& field) {
   const std::vector<FieldLayer>& L = field.layers();
   bool full = !gpu_packed || L.size() != packed.size();
   for (size_t k = 0; k < L.size() && !full; ++k)
-    full = !same_camera(L[k].camera, packed[k].camera) || !same_depth(L[k].depth, packed[k].depth);
+    full = !same_camera(L[k].camera, packed[k].camera) || !same_depth(L[k].depth, packed[k].depth) ||
+           !same_turn(L[k], packed[k].turn, packed[k].view);
   if (!full) {
     for (size_t k = 0; k < L.size() && !full; ++k) {
-      if (L[k].warp.get() == packed[k].warp) continue;
+      if (L[k].warp.get() == packed[k].warp || L[k].turn) continue;  // a turn's angles are per view
       AffineTriangulation t;
       if (!L[k].warp->affine_triangulation(&t) ||
           static_cast<size_t>(t.triangles.rows()) != gpu_data.info[k].tri_count) {
@@ -120,7 +133,7 @@ void DeformedRenderer::Shared::sync_gpu_field(const DeformationField& field) {
   gpu_data = pack_field_gpu(field);
   gpu->set_field(gpu_data);
   packed.clear();
-  for (const FieldLayer& l : L) packed.push_back({l.warp.get(), l.camera, l.depth});
+  for (const FieldLayer& l : L) packed.push_back({l.warp.get(), l.camera, l.depth, l.turn, l.view});
   gpu_packed = true;
 }
 
@@ -192,7 +205,8 @@ void DeformedRenderer::update(const DeformationField& field, const FieldView& v)
   if (path_ == FieldPath::kGpu || (path_ == FieldPath::kAuto && gpu_path_for(field))) {
     if (!field_gpu_supported(field))
       throw InputError(
-          "GPU field: the project has a layer whose 2D warp is not a rig warp; use the CPU field");
+          "GPU field: the project has a layer whose 2D warp is not a rig warp, or a turn layer in the VDG "
+          "blend mode; use the CPU field");
     update_gpu(field, v);
     return;
   }

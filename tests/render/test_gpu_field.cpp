@@ -2,7 +2,8 @@
 // μ', Σ' and the SH rotation read back from the GPU vs SplatDeformer (the CPU float path), mesh
 // vertices and normals vs deform_mesh, for projects authored with the real pipeline (rigs from rendered
 // silhouettes): the demo bunny's edits, a real capture, many layers, depth ranges, both bases, VDG; a
-// re-posed handle through update_layer_maps; and the same source compiled as GLSL ES 3.00.
+// re-posed handle through update_layer_maps; turn layers (a part turned rigidly toward the camera, with
+// its falloff shell) composed on a rig layer; and the same source compiled as GLSL ES 3.00.
 //
 // Tolerances (float on both sides, different operation order and FMA contraction):
 //   μ'  |Δ| ≤ 2e-5 × the model's radius (about 20 float ulps of the coordinates, ~1e-3 px in a 400-px
@@ -19,6 +20,7 @@
 #include <epoxy/gl.h>
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -28,6 +30,7 @@
 #include "anamorph/apply/apply_mesh.h"
 #include "anamorph/apply/splat_deformer.h"
 #include "anamorph/core/error.h"
+#include "anamorph/field/analytic_warps.h"
 #include "anamorph/io/splat_io.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/project/pipeline.h"
@@ -392,6 +395,144 @@ TEST(GpuField, MeshVerticesAndNormalsMatchDeformMesh) {
   EXPECT_GT(moved, 0.02 * radius);
 }
 
+// Turn layers (field/turn_layer.h) on top of a rig layer: one turning the ears about the head toward the
+// camera (yaw and pitch, always on, an upright box), one turning the nose about a fixed tilted axis with
+// its basis weight B_k (a tilted box); the falloff shells hold many splats, so the Jacobian's ∇s term is
+// exercised. Splats (μ', Σ', rotation) against SplatDeformer and the double reference, mesh vertices and
+// normals against deform_mesh, at the key view, views within and beyond the limits, and one where B_k is
+// partial.
+DeformationField turn_field(Renderer& r, const Model& splat_model, double radius) {
+  const Project p = author(r, splat_model, {{0, 10, 25, {16, -10}}}, 300);
+  DeformationField f = build_field(p);
+  auto feature = [](const char* n) { return demo_feature_point(n).position.cast<double>().eval(); };
+  const Eigen::Vector3d ears = 0.5 * (feature("left_ear_tip") + feature("right_ear_tip"));
+  FieldLayer a = f.layer(0);
+  a.name = "ears turn";
+  a.warp = std::make_shared<AffineWarp>(Eigen::Matrix2d::Identity(), Eigen::Vector2d::Zero());
+  TurnLayer t;
+  t.pivot = feature("head_top");
+  t.box_centre = ears;
+  t.box_half = Eigen::Vector3d(0.25, 0.15, 0.12) * radius;
+  t.falloff = 0.2 * radius;
+  t.gain_azimuth = 0.8;
+  t.min_azimuth = deg_to_rad(-50.0);
+  t.max_azimuth = deg_to_rad(40.0);
+  t.gain_elevation = 1.0;
+  t.min_elevation = deg_to_rad(-20.0);
+  t.max_elevation = deg_to_rad(25.0);
+  a.turn = t;
+  f.add_layer(a);
+  FieldLayer b = f.layer(0);
+  b.name = "nose turn";
+  b.warp = a.warp;
+  b.view = {deg_to_rad(30.0), deg_to_rad(5.0)};
+  b.basis.width_azimuth_deg = b.basis.width_polar_deg = 60.0;
+  TurnLayer u;
+  u.pivot = feature("chin");
+  u.axis = Eigen::Vector3d(0.2, 1.0, -0.3).normalized();
+  u.box_centre = feature("nose_tip");
+  u.box_frame = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 0.5, 0).normalized()).toRotationMatrix();
+  u.box_half = Eigen::Vector3d(0.1, 0.08, 0.1) * radius;
+  u.falloff = 0.15 * radius;
+  u.always_on = false;
+  u.gain_azimuth = -1.2;
+  u.gain_elevation = 0.5;
+  b.turn = u;
+  f.add_layer(b);
+  return f;
+}
+
+std::vector<OrbitView> turn_views() {
+  std::vector<OrbitView> v;
+  for (const auto& [az, el] : std::vector<std::pair<double, double>>{
+           {0, 10}, {25, 15}, {-35, 0}, {80, 30}, {-100, -25}, {150, 10}, {60, 5}})
+    v.push_back({wrap_angle(deg_to_rad(az)), deg_to_rad(el)});
+  return v;
+}
+
+TEST(GpuField, TurnLayersMatchSplatDeformer) {
+  REQUIRE_GPU_FIELD(g);
+  const Model model = make_demo_model(true, {.splat_count = 30000});
+  const double radius = model_radius(model);
+  const DeformationField f = turn_field(*r_, model, radius);
+  ASSERT_TRUE(field_gpu_supported(f));
+  const FieldGpuData data = pack_field_gpu(f);
+  EXPECT_EQ(data.info[1].tri_count, 0u);
+  g->set_field(data);
+  const Rest rest(model.splats);
+  rest.upload(*g);
+  // The same field without its turn layers, to show that the turns move the part.
+  DeformationField rig_only;
+  rig_only.add_layer(f.layer(0));
+  size_t partial = 0;
+  double turned = 0;
+  for (const OrbitView& v : turn_views()) {
+    compare_splats(*g, f, rest, v, radius);
+    const std::vector<double> w = f.weights(v);
+    partial += w[2] > 0.05 && w[2] < 0.95;
+    std::vector<float> pos(3 * rest.dfm.size());
+    g->read_splats(pos.data(), nullptr, nullptr);
+    DeformedSplatGeometry base;
+    rest.dfm.update(rig_only, v, base, false);
+    for (size_t i = 0; i < rest.dfm.size(); ++i)
+      turned = std::max(turned, double((Eigen::Vector3f(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]) -
+                                        base.positions.row(static_cast<Eigen::Index>(i)).transpose())
+                                           .norm()));
+  }
+  EXPECT_GE(partial, 2u);            // views where the nose turn's B_k is partial
+  EXPECT_GT(turned, 0.05 * radius);  // the turns move the parts
+  // The VDG blend does not take turn layers: refused with the layer's name.
+  DeformationField vdg = f;
+  FieldOptions o = vdg.options();
+  o.mode = BlendMode::kVdg;
+  vdg.set_options(o);
+  EXPECT_FALSE(field_gpu_supported(vdg));
+  try {
+    pack_field_gpu(vdg);
+    ADD_FAILURE() << "a VDG field with a turn layer was packed";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("ears turn"), std::string::npos) << e.what();
+  }
+  FieldGpuData d2 = data;
+  EXPECT_THROW(repack_layer_maps(d2, 1, *f.layer(1).warp), InputError);
+}
+
+TEST(GpuField, TurnLayersMoveMeshVerticesAndNormalsAsDeformMesh) {
+  REQUIRE_GPU_FIELD(g);
+  const Model splats = make_demo_model(true, {.splat_count = 20000});
+  Model model;
+  model.meshes.push_back(make_demo_mesh({.mesh_resolution = 64}));
+  const TriMesh& m = model.meshes[0];
+  const Eigen::Vector3f lo = m.vertices.colwise().minCoeff(), hi = m.vertices.colwise().maxCoeff();
+  const double radius = 0.5 * double((hi - lo).norm());
+  const DeformationField f = turn_field(*r_, splats, model_radius(splats));
+  g->set_field(pack_field_gpu(f));
+  const size_t n = static_cast<size_t>(m.vertices.rows());
+  double moved = 0;
+  for (const OrbitView& v : turn_views()) {
+    const TriMesh cpu = deform_mesh(f, v, m);
+    g->set_view(field_gpu_view(f, v));
+    std::vector<float> pos(3 * n), nrm(3 * n);
+    g->deform_points(m.vertices.data(), m.normals.data(), n, pos.data(), nrm.data());
+    double dp = 0, dn = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const auto row = static_cast<Eigen::Index>(i);
+      dp = std::max(dp, double((Eigen::Vector3f(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]) -
+                                cpu.vertices.row(row).transpose())
+                                   .norm()));
+      dn = std::max(dn, double((Eigen::Vector3f(nrm[3 * i], nrm[3 * i + 1], nrm[3 * i + 2]) -
+                                cpu.normals.row(row).transpose())
+                                   .norm()));
+      moved = std::max(moved, double((cpu.vertices.row(row) - m.vertices.row(row)).norm()));
+    }
+    std::printf("  turn mesh view %+7.1f %+6.1f deg: |dp| %.1e (radius %.2f), |dn| %.1e\n",
+                v.azimuth * 180 / M_PI, v.polar * 180 / M_PI, dp, radius, dn);
+    EXPECT_LE(dp, 2e-5 * radius);
+    EXPECT_LE(dn, 1e-3);
+  }
+  EXPECT_GT(moved, 0.05 * radius);
+}
+
 TEST(GpuField, BadViewsAndTablesAreClearErrors) {
   REQUIRE_GPU_FIELD(g);
   g->set_field(pack_field_gpu(DeformationField{}));
@@ -401,6 +542,9 @@ TEST(GpuField, BadViewsAndTablesAreClearErrors) {
   EXPECT_THROW(g->set_view(v), InputError);  // no layer 0
   v.weights.clear();
   EXPECT_THROW(g->set_view(v), InputError);
+  FieldGpuView odd;  // turn angles: 2 per layer or none
+  odd.turn = {0.1f};
+  EXPECT_THROW(g->set_view(odd), InputError);
   FieldGpuData d = pack_field_gpu(DeformationField{});
   EXPECT_THROW(g->update_layer_maps(d, {0, 5}), InputError);
 }

@@ -129,6 +129,7 @@ export class AnamorphField {
     this.original = false;  // true: the undeformed model (the page's "original" toggle)
     this.active = new Int32Array(4 * 16);
     this.weights = new Float32Array(4 * 16);
+    this.turn = new Float32Array(4 * 32);  // turn layers' drive angles, 2 per acting layer
     this.uniforms = {
       u_field_layers: { value: dataTexture(new Float32Array(binary, at.layers, 4 * w * t.layer_rows), w, t.layer_rows, false) },
       u_field_uints: { value: dataTexture(new Uint32Array(binary, at.uints, w * t.uint_rows), w, t.uint_rows, true) },
@@ -138,11 +139,12 @@ export class AnamorphField {
       u_field_count: { value: 0 },
       u_field_active: { value: this.active },
       u_field_weight: { value: this.weights },
+      u_field_turn: { value: this.turn },
       u_field_vdg: { value: manifest.blend === "vdg" ? 1 : 0 },
     };
     this.eye = orbitEye({ azimuth: 0, polar: 0 }, manifest.framing.radius, this.target);
     this.view = { azimuth: 0, polar: 0 };
-    this.acting = { layers: [], weights: [] };
+    this.acting = { layers: [], weights: [], turn: [] };
   }
 
   static async load(base = "./") {
@@ -164,20 +166,23 @@ export class AnamorphField {
   setEye(eye) {
     this.eye = eye.clone();
     this.view = orbitViewOf(eye, this.target);
-    const acting = this.original ? { layers: [], weights: [] } : activeLayers(this.manifest, [eye.x, eye.y, eye.z]);
+    const acting = this.original ? { layers: [], weights: [], turn: [] } : activeLayers(this.manifest, [eye.x, eye.y, eye.z]);
     if (acting.layers.length > MAX_ACTIVE)
       throw new Error(`anamorph: ${acting.layers.length} layers act at this view; the shader takes ${MAX_ACTIVE}`);
     const same =
       acting.layers.length === this.acting.layers.length &&
-      acting.layers.every((l, i) => l === this.acting.layers[i] && Math.fround(acting.weights[i]) === this.weights[i]);
+      acting.layers.every((l, i) => l === this.acting.layers[i] && Math.fround(acting.weights[i]) === this.weights[i]) &&
+      acting.turn.every((a, i) => Math.fround(a) === this.turn[i]);
     if (same) return false;
     this.acting = acting;
     this.active.fill(0);
     this.weights.fill(0);
+    this.turn.fill(0);
     acting.layers.forEach((l, i) => {
       this.active[i] = l;
       this.weights[i] = acting.weights[i];
     });
+    acting.turn.forEach((a, i) => (this.turn[i] = a));
     this.uniforms.u_field_count.value = acting.layers.length;
     return true;
   }
@@ -285,7 +290,7 @@ export class AnamorphModel {
   // Shows the undeformed model (true) or the field's (false).
   set original(on) {
     this.field.original = !!on;
-    this.field.acting = { layers: [null], weights: [] };  // differs from any: setEye rewrites the uniforms
+    this.field.acting = { layers: [null], weights: [], turn: [] };  // differs from any: setEye rewrites the uniforms
     this.field.setEye(this.field.eye);
     this.changed();
   }

@@ -7,6 +7,8 @@
 //     (field/view_triangulation.h), v = the camera's direction about the first enabled layer's target;
 //     the hull, its virtual directions and their shares come precomputed in field.json's "vdg"; every
 //     non-zero weight acts (a partition of unity, no cutoff).
+//   turn layers (field/turn_layer.h): an always-on one weighs 1; each acting one gets its drive angles
+//     (α, β) from the view about its target (turnAngles), which the shader turns its part by.
 // Angles are radians; directions follow core/camera.h: (cos η sin θ, sin η, cos η cos θ), Y up.
 
 // Wraps an angle to (−π, π], as core/camera.h's wrap_angle.
@@ -46,6 +48,15 @@ export function basisWeight(basis, key, v) {
   }
   const dt = wrapAngle(v.azimuth - key.azimuth), de = wrapAngle(v.polar - key.polar);
   return Math.exp(-basis.sigma_azimuth * dt * dt - basis.sigma_polar * de * de);
+}
+
+// A turn layer's drive angles at view v (turn_angles): α = clamp(g_θ wrap(θ − θ_k)), β = clamp(g_η (η − η_k)).
+export function turnAngles(turn, key, v) {
+  const clamp = (x, lo, hi) => Math.min(Math.max(x, lo), hi);
+  return [
+    clamp(turn.gain_azimuth * wrapAngle(v.azimuth - key.azimuth), turn.min_azimuth, turn.max_azimuth),
+    clamp(turn.gain_elevation * (v.polar - key.polar), turn.min_elevation, turn.max_elevation),
+  ];
 }
 
 // ---- VDG: ViewTriangulation::weights on the exported hull
@@ -143,20 +154,33 @@ export function layerWeights(manifest, eye) {
     return w;
   }
   return manifest.layers.map((l) => {
+    if (l.enabled && l.turn && l.turn.always_on) return 1;
     const v = about(l.camera.target);
     return l.enabled && v ? basisWeight(l.basis, degView(l.view), v) : 0;
   });
 }
 
-// The acting layers for a camera at `eye`, in stacking order, with their weights
+// The shader's two angles of layer l for a camera at `eye`: a turn layer's (α, β), or (α + β, 0) with a
+// fixed axis (field_gpu_view); [0, 0] for a rig layer.
+export function layerTurn(manifest, l, eye) {
+  const layer = manifest.layers[l];
+  if (!layer.turn) return [0, 0];
+  const target = layer.camera.target ?? manifest.framing.target;
+  const v = viewOfDirection(sub(eye, target)) ?? degView(layer.view);
+  const [a, b] = turnAngles(layer.turn, degView(layer.view), v);
+  return layer.turn.fixed_axis ? [a + b, 0] : [a, b];
+}
+
+// The acting layers for a camera at `eye`, in stacking order, with their weights and turn angles (2 each)
 // (DeformationField::active_layers: weight > 0 and ≥ the cutoff; no cutoff in VDG mode).
 export function activeLayers(manifest, eye) {
   const cut = manifest.blend === "vdg" ? 0 : manifest.weight_cutoff;
-  const out = { layers: [], weights: [] };
+  const out = { layers: [], weights: [], turn: [] };
   layerWeights(manifest, eye).forEach((w, i) => {
     if (w > 0 && w >= cut) {
       out.layers.push(i);
       out.weights.push(w);
+      out.turn.push(...layerTurn(manifest, i, eye));
     }
   });
   return out;

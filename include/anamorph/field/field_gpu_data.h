@@ -8,6 +8,11 @@
 //            4: the triangulation's box (a rig's skirt box) x0 y0 x1 y1 (px); 5: 1/cell, min_depth,
 //            1/min_depth_falloff, range mode (0 none, 1 hard cut, 2 smooth); 6: near, far, near − falloff,
 //            far + falloff; 7: 1/falloff, 0, 0, 0.
+//            A turn layer (FieldLayer::turn, anamorph/field/turn_layer.h) has no triangles and its own
+//            record: 0–2: rows of the box frame F with the pivot's x, y, z in .w; 3: box centre,
+//            falloff²; 4: box half extents, 1/falloff; 5: axis a (the fixed axis, else +Y), 3 (the
+//            kind, where a rig layer keeps its range mode 0–2); 6: a_p = (−cos θ_k, 0, sin θ_k), 1 for a
+//            fixed axis else 0; 7: zeros. Its angles are per view (FieldGpuView::turn).
 //   uints    R32UI: per layer a header of 8 words at 8·layer (cell base, index base, triangle base,
 //            nx, ny, triangle count, 0, 0), then each layer's grid: nx·ny + 1 cell offsets (relative
 //            to the index base) and the candidate lists (triangle ids local to the layer).
@@ -65,22 +70,29 @@ struct FieldGpuData {
   size_t bytes() const { return 4 * (layers.size() + uints.size() + tri_rest.size() + tri_map.size()); }
 };
 
-// Packs every layer of the field (every layer's warp must have an affine triangulation: InputError
-// naming the layer otherwise, and for bad options or a grid of more than 64M cells).
+// Packs every layer of the field (every layer is a turn layer or its warp has an affine triangulation:
+// InputError naming the layer otherwise, for a turn layer in the VDG blend mode, and for bad options or
+// a grid of more than 64M cells).
 FieldGpuData pack_field_gpu(const DeformationField& field, const FieldGpuOptions& options = {});
-// Whether pack_field_gpu accepts the field (every layer's warp has an affine triangulation).
+// Whether pack_field_gpu accepts the field (every layer is a turn layer or its warp has an affine
+// triangulation; no turn layer in the VDG blend mode).
 bool field_gpu_supported(const DeformationField& field);
 
 // After a layer's warp was re-posed (same rest mesh): rewrites only its triangles' tri_map texels and
 // returns the rows [first, last] of tri_map that changed (for a partial texture upload). Throws
-// InputError when the layer's triangulation differs in size from the packed one.
+// InputError when the layer's triangulation differs in size from the packed one (a turn layer has none:
+// re-pack the field when it changes).
 std::pair<int, int> repack_layer_maps(FieldGpuData& data, size_t layer, const Warp2D& warp);
 
 // What the shader needs per view: the acting layers in stacking order and their weights (composition:
-// B_k(v); VDG: the barycentric weights), as DeformationField::active_layers / weights give them.
+// B_k(v), 1 for an always-on turn layer; VDG: the barycentric weights), as DeformationField::
+// active_layers / weights give them, and per acting layer two drive angles (turn, 2 per layer: a turn
+// layer's (α, β) of turn_angles at the view about its target, or (α + β, 0) for a fixed axis; zeros
+// for a rig layer).
 struct FieldGpuView {
   std::vector<int> layers;
   std::vector<float> weights;
+  std::vector<float> turn;
   bool vdg = false;
 };
 FieldGpuView field_gpu_view(const DeformationField& field, const FieldView& v);

@@ -24,10 +24,11 @@
 // binary, its size and the tables' offsets, the blend mode, the weight cutoff, the page's framing (orbit
 // target, radius, vertical fov, size) and per layer its name, enabled flag, key view (degrees), the basis
 // (kind, σ_θ, σ_η: B = exp(−σ_θ Δθ² − σ_η Δη²), or exp(−σ_θ angle²) for the geodesic kind) and the
-// rig's own orbit camera (whose target B_k is measured about); "model" (file, kind "splats" with the
-// count and flip_yz for SPZ's axes, or "mesh" with vertex and triangle counts); for the VDG blend, "vdg":
-// the key-view triangulation (directions, hull faces, virtual directions' shares, each view's layer);
-// with a camera path (WebExportOptions::camera_path), "shot": its source file, fps and every frame's
+// rig's own orbit camera (whose target B_k is measured about), and for a turn layer "turn" (its gains,
+// limits in radians, fixed_axis, always_on: what the page needs for the drive angles); "model" (file, kind
+// "splats" with the count and flip_yz for SPZ's axes, or "mesh" with vertex and triangle counts); for the VDG
+// blend, "vdg": the key-view triangulation (directions, hull faces, virtual directions' shares, each view's
+// layer); with a camera path (WebExportOptions::camera_path), "shot": its source file, fps and every frame's
 // camera for the page's play button and scrubber — per frame its number n, time t (s), eye (world,
 // Y-up), quaternion [x, y, z, w] (the camera's orientation in three.js's camera axes: x right, y up,
 // looking down −z) and vertical fov_deg, the cameras `anamorph shot` draws for the same path and size.

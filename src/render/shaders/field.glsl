@@ -12,6 +12,9 @@
 //   3x3 Jacobian, the depth gate g(z) with g'(z), then
 //   composition: D_k = B_k Phi_k(D_{k-1}) + (1 - B_k) D_{k-1},  J_k = (I + B_k (DPhi_k - I)) J_{k-1}
 //   VDG:         f = p + sum_k w_k (Phi_k(p) - p),                J = I + sum_k w_k (DPhi_k - I).
+// A turn layer (docs/design.md, turn layers; composition only) instead turns its part rigidly about its
+// pivot: D_k = T(D_{k-1}) = D + (R(sigma) - I)(D - pivot), J_k = DT J_{k-1}, sigma = B_k s(D), s the
+// smooth falloff around the part's box, R from the view's drive angles (u_field_turn).
 // Entry points (define one before including the source, or none for the library functions only):
 //   ANAMORPH_FIELD_SPLATS  vertex main: mu', S' = JSJ^T (upper triangle), the polar rotation of J as a
 //                          unit quaternion (w, x, y, z; w >= 0) -- outputs for transform feedback.
@@ -26,6 +29,7 @@ uniform int u_field_count;                 // acting layers at this view (<= 64)
 uniform ivec4 u_field_active[16];          // their indices, 4 per entry, in stacking order
 uniform vec4 u_field_weight[16];           // their weights B_k(v) (or VDG weights)
 uniform int u_field_vdg;                   // 1: the VDG blend, 0: composition
+uniform vec4 u_field_turn[32];             // per acting layer 2 drive angles (alpha, beta), 2 layers per entry
 
 ivec2 field_texel(int i) {
   return ivec2(i & ((1 << u_field_width_log2) - 1), i >> u_field_width_log2);
@@ -79,6 +83,52 @@ void field_warp(int l, vec2 q, out vec2 du, out vec4 jac) {
 
 float field_smooth(float t) { return t * t * (3.0 - 2.0 * t); }
 
+// [a]x: [a]x v = a x v (columns a x e_i).
+mat3 field_skew(vec3 a) { return mat3(0.0, a.z, -a.y, -a.z, 0.0, a.x, a.y, -a.x, 0.0); }
+// Rot(a, phi) - I (Rodrigues): exactly zero at phi = 0.
+mat3 field_rot_minus_identity(vec3 a, float phi) {
+  mat3 k = field_skew(a);
+  return sin(phi) * k + (1.0 - cos(phi)) * (k * k);
+}
+
+// Turn layer l with weight w and drive angles ang on the point d with Jacobian J (composition). As the
+// CPU's float kernel: beyond the falloff nothing changes (bit for bit), inside the box sigma = w.
+void field_turn(int l, float w, vec2 ang, inout vec3 d, inout mat3 J) {
+  vec4 t0 = field_layer_texel(8 * l), t1 = field_layer_texel(8 * l + 1), t2 = field_layer_texel(8 * l + 2);
+  vec4 t3 = field_layer_texel(8 * l + 3), t4 = field_layer_texel(8 * l + 4);
+  vec3 x = d, c = x - t3.xyz;
+  vec3 q = vec3(dot(t0.xyz, c), dot(t1.xyz, c), dot(t2.xyz, c));  // F (x - centre)
+  vec3 e = max(abs(q) - t4.xyz, vec3(0.0));
+  float d2 = dot(e, e);
+  if (d2 >= t3.w) return;  // s = 0: T = identity, DT = I
+  vec4 t5 = field_layer_texel(8 * l + 5), t6 = field_layer_texel(8 * l + 6);
+  vec3 pivot = vec3(t0.w, t1.w, t2.w), axis_a = t5.xyz, axis_b = t6.xyz;
+  bool fixed_axis = t6.w != 0.0;
+  float inv_f = t4.w;
+  float t = d2 == 0.0 ? 0.0 : sqrt(d2) * inv_f;
+  float sig = d2 == 0.0 ? w : w * (1.0 - field_smooth(t));
+  mat3 I = mat3(1.0), rmi, dr;
+  if (fixed_axis) {
+    rmi = field_rot_minus_identity(axis_a, sig * ang.x);
+    dr = ang.x * field_skew(axis_a) * (I + rmi);
+  } else {
+    mat3 ry = field_rot_minus_identity(axis_a, sig * ang.x);
+    mat3 rp = field_rot_minus_identity(axis_b, sig * ang.y);
+    rmi = ry + rp + ry * rp;
+    dr = ang.x * field_skew(axis_a) * (I + rmi) + ang.y * (I + ry) * field_skew(axis_b) * (I + rp);
+  }
+  vec3 r = x - pivot;
+  mat3 dt = I + rmi;
+  if (d2 > 0.0) {  // the shell: w grad s = w F^T g, g_i = -6 (1 - t) sign(q_i) e_i / f^2
+    vec3 g = (-6.0 * (1.0 - t) * inv_f * inv_f) * vec3(q.x < 0.0 ? -e.x : e.x, q.y < 0.0 ? -e.y : e.y,
+                                                     q.z < 0.0 ? -e.z : e.z);
+    vec3 grad = w * (g.x * t0.xyz + g.y * t1.xyz + g.z * t2.xyz);
+    dt += outerProduct(dr * r, grad);
+  }
+  d = x + rmi * r;
+  J = dt * J;
+}
+
 // f_v(p) and its Jacobian J (world units).
 vec3 field_eval(vec3 p, out mat3 J) {
   vec3 d = p;
@@ -86,8 +136,14 @@ vec3 field_eval(vec3 p, out mat3 J) {
   for (int a = 0; a < u_field_count; ++a) {
     int l = u_field_active[a >> 2][a & 3];
     float blend = u_field_weight[a >> 2][a & 3];
+    vec4 t5 = field_layer_texel(8 * l + 5);
+    if (t5.w == 3.0) {  // a turn layer
+      vec4 tv = u_field_turn[a >> 1];
+      field_turn(l, blend, (a & 1) == 0 ? tv.xy : tv.zw, d, J);
+      continue;
+    }
     vec4 t0 = field_layer_texel(8 * l), t1 = field_layer_texel(8 * l + 1), t2 = field_layer_texel(8 * l + 2),
-         t3 = field_layer_texel(8 * l + 3), t5 = field_layer_texel(8 * l + 5);
+         t3 = field_layer_texel(8 * l + 3);
     vec3 r0 = t0.xyz, r1 = t1.xyz, r2 = t2.xyz;  // rows of R (world -> camera)
     float fx = t0.w, fy = t1.w, cx = t2.w, cy = t3.w;
     vec3 src = u_field_vdg != 0 ? p : d;
