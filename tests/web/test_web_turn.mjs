@@ -13,6 +13,7 @@
 // Exit 0: passed; 1: failed; 77: skipped (web/node_modules absent or Chromium cannot start).
 import { copyFileSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import path from "node:path";
+import { deflateSync } from "node:zlib";
 import { fileURLToPath, pathToFileURL } from "node:url";
 import { readPng } from "./png.mjs";
 import { BG, IOU_TOL, MAD_TOL, checker, cliRunner, compare, fmt, openPage, parseArgs, playwright, runBrowserTest, serve, skipper } from "./web_util.mjs";
@@ -60,6 +61,45 @@ function plyPositions(file) {
   return out;
 }
 
+// A grey 8-bit PNG (CRC-32 and zlib from node): white where inside(x, y), else black.
+function writeMaskPng(file, width, height, inside) {
+  const crcTable = Array.from({ length: 256 }, (_, n) => {
+    let c = n;
+    for (let k = 0; k < 8; ++k) c = c & 1 ? 0xedb88320 ^ (c >>> 1) : c >>> 1;
+    return c >>> 0;
+  });
+  const crc = (buf) => {
+    let c = 0xffffffff;
+    for (const b of buf) c = crcTable[(c ^ b) & 0xff] ^ (c >>> 8);
+    return (c ^ 0xffffffff) >>> 0;
+  };
+  const chunk = (type, data) => {
+    const len = Buffer.alloc(4), sum = Buffer.alloc(4);
+    len.writeUInt32BE(data.length);
+    const td = Buffer.concat([Buffer.from(type, "latin1"), data]);
+    sum.writeUInt32BE(crc(td));
+    return Buffer.concat([len, td, sum]);
+  };
+  const ihdr = Buffer.alloc(13);
+  ihdr.writeUInt32BE(width, 0);
+  ihdr.writeUInt32BE(height, 4);
+  ihdr.set([8, 0, 0, 0, 0], 8);  // 8-bit grey
+  const raw = Buffer.alloc((width + 1) * height);
+  for (let y = 0; y < height; ++y) for (let x = 0; x < width; ++x) raw[y * (width + 1) + 1 + x] = inside(x, y) ? 255 : 0;
+  writeFileSync(file, Buffer.concat([Buffer.from([137, 80, 78, 71, 13, 10, 26, 10]), chunk("IHDR", ihdr), chunk("IDAT", deflateSync(raw)), chunk("IEND", Buffer.alloc(0))]));
+}
+
+// The turn layer: the ears (the top of the front view, as a mask) turn toward the camera about the
+// point of their box nearest the bunny's centre, at 0.8 of the camera's azimuth within [-50, 40] degrees
+// and its full elevation within [-20, 25].
+function addTurnLayer(project, dir) {
+  const mask = path.join(dir, "ears_mask.png");
+  writeMaskPng(mask, SIZE, SIZE, (_x, y) => y < 115);
+  const r = anamorph(["edit", project, "--add-turn-layer", "--view", "0,10", "--region", mask, "--size", `${SIZE}x${SIZE}`,
+    "--name", "ears turn", "--gain-az", "0.8", "--limit-az", "-50,40", "--limit-el", "-20,25"]);
+  console.log(r.out.trim());
+}
+
 async function shot(page, file, view, original) {
   await page.evaluate(async ([v, o]) => {
     await window.anamorph.setOriginal(o);
@@ -95,7 +135,7 @@ async function run(browser) {
   ] }));
   anamorph(["edit", project, "--add-layer", "--view", "0,10", "--width", "25,25", "--handles", path.join(work, "ears.handles.json"),
     "--size", `${SIZE}x${SIZE}`, "--name", "ears apart"]);
-  addTurnLayer(project);
+  addTurnLayer(project, work);
   const noTurn = path.join(work, "noturn.anamorph.json");
   copyFileSync(project, noTurn);
   anamorph(["edit", noTurn, "--disable", "2"]);
