@@ -135,10 +135,9 @@ async function run(browser) {
   ] }));
   anamorph(["edit", project, "--add-layer", "--view", "0,10", "--width", "25,25", "--handles", path.join(work, "ears.handles.json"),
     "--size", `${SIZE}x${SIZE}`, "--name", "ears apart"]);
-  addTurnLayer(project, work);
-  const noTurn = path.join(work, "noturn.anamorph.json");
+  const noTurn = path.join(work, "noturn.anamorph.json");  // the same project without the turn layer
   copyFileSync(project, noTurn);
-  anamorph(["edit", noTurn, "--disable", "2"]);
+  addTurnLayer(project, work);
 
   const exp = path.join(work, "exp");
   const r = anamorph(["export-web", project, "-o", exp, "--size", `${SIZE}x${SIZE}`, "--format", "ply"]);
