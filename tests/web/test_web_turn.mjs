@@ -13,7 +13,6 @@
 // Exit 0: passed; 1: failed; 77: skipped (web/node_modules absent or Chromium cannot start).
 import { copyFileSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import path from "node:path";
-import { deflateSync } from "node:zlib";
 import { fileURLToPath, pathToFileURL } from "node:url";
 import { readPng } from "./png.mjs";
 import { BG, IOU_TOL, MAD_TOL, checker, cliRunner, compare, fmt, openPage, parseArgs, playwright, runBrowserTest, serve, skipper } from "./web_util.mjs";
@@ -61,43 +60,30 @@ function plyPositions(file) {
   return out;
 }
 
-// A grey 8-bit PNG (CRC-32 and zlib from node): white where inside(x, y), else black.
-function writeMaskPng(file, width, height, inside) {
-  const crcTable = Array.from({ length: 256 }, (_, n) => {
-    let c = n;
-    for (let k = 0; k < 8; ++k) c = c & 1 ? 0xedb88320 ^ (c >>> 1) : c >>> 1;
-    return c >>> 0;
+// The turn layer, written into the project file (its format: src/project/project.cpp): the ears turn
+// toward the camera about a point at the top of the head, at 0.8 of the camera's azimuth within
+// [-50, 40] degrees and its full elevation within [-20, 25]; their box is that of the front camera
+// (elevation 10 degrees: a tilted frame), with a falloff shell that holds the ears' base.
+function addTurnLayer(project) {
+  const p = JSON.parse(readFileSync(project, "utf8"));
+  const rig = p.layers[0].rig;
+  const e = (10 * Math.PI) / 180, rad = (d) => (d * Math.PI) / 180;
+  p.version = Math.max(p.version, 3);
+  p.layers.push({
+    name: "ears turn", enabled: true,
+    basis: { kind: "separable", width_azimuth_deg: 15, width_polar_deg: 15 },
+    depth: p.layers[0].depth,
+    turn: {
+      view: { azimuth_rad: rig.view.azimuth, polar_rad: rig.view.polar },
+      camera: { target: rig.camera.target, radius: rig.camera.radius, fov_y_rad: rig.camera.fov_y, width: rig.camera.width, height: rig.camera.height },
+      pivot: [0, 0.566, -0.04],
+      gain_azimuth: 0.8, gain_elevation: 1,
+      limit_azimuth_rad: [rad(-50), rad(40)], limit_elevation_rad: [rad(-20), rad(25)],
+      box: { centre: [0, 0.813, -0.01], frame: [1, 0, 0, 0, -Math.cos(e), Math.sin(e), 0, -Math.sin(e), -Math.cos(e)], half: [0.384, 0.238, 0.072] },
+      falloff: 0.19, always_on: true,
+    },
   });
-  const crc = (buf) => {
-    let c = 0xffffffff;
-    for (const b of buf) c = crcTable[(c ^ b) & 0xff] ^ (c >>> 8);
-    return (c ^ 0xffffffff) >>> 0;
-  };
-  const chunk = (type, data) => {
-    const len = Buffer.alloc(4), sum = Buffer.alloc(4);
-    len.writeUInt32BE(data.length);
-    const td = Buffer.concat([Buffer.from(type, "latin1"), data]);
-    sum.writeUInt32BE(crc(td));
-    return Buffer.concat([len, td, sum]);
-  };
-  const ihdr = Buffer.alloc(13);
-  ihdr.writeUInt32BE(width, 0);
-  ihdr.writeUInt32BE(height, 4);
-  ihdr.set([8, 0, 0, 0, 0], 8);  // 8-bit grey
-  const raw = Buffer.alloc((width + 1) * height);
-  for (let y = 0; y < height; ++y) for (let x = 0; x < width; ++x) raw[y * (width + 1) + 1 + x] = inside(x, y) ? 255 : 0;
-  writeFileSync(file, Buffer.concat([Buffer.from([137, 80, 78, 71, 13, 10, 26, 10]), chunk("IHDR", ihdr), chunk("IDAT", deflateSync(raw)), chunk("IEND", Buffer.alloc(0))]));
-}
-
-// The turn layer: the ears (the top of the front view, as a mask) turn toward the camera about the
-// point of their box nearest the bunny's centre, at 0.8 of the camera's azimuth within [-50, 40] degrees
-// and its full elevation within [-20, 25].
-function addTurnLayer(project, dir) {
-  const mask = path.join(dir, "ears_mask.png");
-  writeMaskPng(mask, SIZE, SIZE, (_x, y) => y < 115);
-  const r = anamorph(["edit", project, "--add-turn-layer", "--view", "0,10", "--region", mask, "--size", `${SIZE}x${SIZE}`,
-    "--name", "ears turn", "--gain-az", "0.8", "--limit-az", "-50,40", "--limit-el", "-20,25"]);
-  console.log(r.out.trim());
+  writeFileSync(project, JSON.stringify(p, null, 1));
 }
 
 async function shot(page, file, view, original) {
@@ -137,7 +123,7 @@ async function run(browser) {
     "--size", `${SIZE}x${SIZE}`, "--name", "ears apart"]);
   const noTurn = path.join(work, "noturn.anamorph.json");  // the same project without the turn layer
   copyFileSync(project, noTurn);
-  addTurnLayer(project, work);
+  addTurnLayer(project);
 
   const exp = path.join(work, "exp");
   const r = anamorph(["export-web", project, "-o", exp, "--size", `${SIZE}x${SIZE}`, "--format", "ply"]);
