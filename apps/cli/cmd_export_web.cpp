@@ -1,4 +1,4 @@
-// `anamorph export-web PROJECT -o DIR [--force] [--format ply|spz] [--size WxH] [--path PATH] [--web-dir
+// `anamorph export-web PROJECT -o DIR [--force] [--format spz|ply|sog] [--size WxH] [--path PATH] [--web-dir
 // DIR]`: a self-contained web folder in which the project's view-dependent field stays live
 // (project/web_export.h).
 #include <CLI/CLI.hpp>
@@ -30,7 +30,9 @@ struct ExportWebArgs {
 void run_export_web(const ExportWebArgs& a) {
   WebExportOptions o;
   o.force = a.force;
-  o.format = a.format == "spz" ? WebModelFormat::kSpz : WebModelFormat::kPly;
+  o.format = a.format == "spz"   ? WebModelFormat::kSpz
+             : a.format == "sog" ? WebModelFormat::kSog
+                                 : WebModelFormat::kPly;
   std::tie(o.width, o.height) = parse_size(a.size);
   o.camera_path = a.path;
   WebExportInputs in;
@@ -57,9 +59,10 @@ void add_export_web_command(CLI::App& app) {
       ->required();
   cmd->add_flag("--force", a->force, "Replace an earlier export in the output folder");
   cmd->add_option("--format", a->format,
-                  "Model format in the export: spz (compact, quantised) or ply (full precision)")
+                  "Model format in the export: spz (compact, quantised), ply (full precision) or sog "
+                  "(PlayCanvas SOG, quantised)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"ply", "spz"}));
+      ->check(CLI::IsMember({"ply", "spz", "sog"}));
   cmd->add_option("--size", a->size, "The page's canvas WIDTHxHEIGHT, px (the framing `render` uses)")
       ->capture_default_str();
   cmd->add_option("--web-dir", a->web_dir,

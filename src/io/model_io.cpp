@@ -189,21 +189,29 @@ void save_model(const fs::path& path, const Model& model) {
 
 std::string save_model_drops(const fs::path& path, const Model& model) {
   const SplatCloud& c = model.splats;
-  if (lower_extension(path) == ".ply" || !model.has_splats()) return {};
-  if (c.extras.empty() && c.extra_elements.empty() && c.ply_comments.empty()) return {};
+  const std::string ext = lower_extension(path);
+  if (ext == ".ply" || !model.has_splats()) return {};
+  // glTF keeps the extra per-splat properties (as _ANAMORPH_EXTRA_ accessors), not the rest.
+  const bool props_kept = ext == ".glb" || ext == ".gltf";
+  if ((c.extras.empty() || props_kept) && c.extra_elements.empty() && c.ply_comments.empty()) return {};
   std::string what;
   const auto part = [&](const std::string& head, const std::string& list) {
     if (list.empty()) return;
     what += (what.empty() ? "" : "; ") + head + list;
   };
   std::string props, elements;
-  for (const ExtraProperty& e : c.extras) props += (props.empty() ? "" : ", ") + e.name + " (" + e.type + ")";
+  if (!props_kept)
+    for (const ExtraProperty& e : c.extras)
+      props += (props.empty() ? "" : ", ") + e.name + " (" + e.type + ")";
   for (const ExtraElement& e : c.extra_elements)
     elements += (elements.empty() ? "" : ", ") + e.name + " (" + std::to_string(e.count) + " rows)";
   part("properties ", props);
   part("elements ", elements);
   if (!c.ply_comments.empty()) part(std::to_string(c.ply_comments.size()), " header comment line(s)");
-  return "'" + path.string() + "' keeps no extra PLY data: dropped " + what;
+  return "'" + path.string() +
+         (props_kept ? "' keeps the extra properties but no other PLY data: dropped "
+                     : "' keeps no extra PLY data: dropped ") +
+         what;
 }
 
 }  // namespace anamorph

@@ -13,6 +13,7 @@
 #include <cstring>
 
 #include "anamorph/core/error.h"
+#include "ply_extra_elements.h"
 #include "splat_internal.h"
 
 namespace anamorph::splat_detail {
@@ -56,12 +57,24 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
     fail(path, "only binary_little_endian compressed PLYs exist; this one is not");
   const uint8_t* data = bytes.data.get();
   const size_t size = bytes.size;
-  // Locate every element (all are fixed-size here).
+  // Locate every element: chunk, vertex and sh are fixed-size; the others (a tool's cameras or
+  // metadata) are kept as they are (SplatCloud::extra_elements), lists included, in file order.
   std::vector<size_t> begin(h.elements.size()), end(h.elements.size());
   size_t off = h.body_offset;
+  const ply::ErrorPrefix err{"compressed PLY '" + path.string() + "': "};
+  std::vector<ExtraElement> others;
+  size_t others_before = 0;
   for (size_t e = 0; e < h.elements.size(); ++e) {
-    if (h.elements[e].has_lists()) fail(path, "element '" + h.elements[e].name + "' has lists");
+    const std::string& nm = h.elements[e].name;
     begin[e] = off;
+    if (nm != "chunk" && nm != "vertex" && nm != "sh") {
+      others.emplace_back();
+      off = end[e] = ply::read_extra_element_binary(h.elements[e], data, size, off,
+                                                    !ply::host_is_little_endian(), err, others.back());
+      if (static_cast<int>(e) < h.find("vertex")) ++others_before;
+      continue;
+    }
+    if (h.elements[e].has_lists()) fail(path, "element '" + nm + "' has lists");
     off = end[e] = ply::binary_element_end(h, e, data, size, off, path);
   }
   if (off < size)
@@ -177,11 +190,9 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
       }
     }
   }
-  for (size_t e = 0; e < h.elements.size(); ++e) {
-    const auto& nm = h.elements[e].name;
-    if (nm != "chunk" && nm != "vertex" && nm != "sh")
-      info->warnings.push_back("skipped element '" + nm + "'");
-  }
+  c.extra_elements = std::move(others);
+  c.extra_elements_before = others_before;
+  c.ply_comments = h.comments;
   return c;
 }
 

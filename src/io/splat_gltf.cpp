@@ -34,6 +34,8 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/atomic_file.h"
 #include "anamorph/io/mesh_io.h"
+#include "ply_header.h"
+#include "splat_gltf_format.h"
 #include "splat_internal.h"
 
 namespace anamorph::splat_detail {
@@ -45,43 +47,11 @@ static_assert(std::endian::native == std::endian::little, "the glTF reader assum
 
 namespace {
 
-constexpr uint32_t kGlbMagic = 0x46546C67;  // "glTF"
-constexpr uint32_t kJsonChunk = 0x4E4F534A;
-constexpr uint32_t kBinChunk = 0x004E4942;
-constexpr int kByte = 5120, kUByte = 5121, kShort = 5122, kUShort = 5123, kFloat = 5126;
-constexpr const char* kExtension = "KHR_gaussian_splatting";
-constexpr const char* kGenerator = "Anamorph";
-
-const std::string kPrefix = "KHR_gaussian_splatting:";
-const std::string kLogScale = "_ANAMORPH_LOG_SCALE";
-const std::string kOpacityLogit = "_ANAMORPH_OPACITY_LOGIT";
-const std::string kNormal = "_ANAMORPH_NORMAL";
-
-// Sign of SH coefficient k (1..15, 3DGS order) under the half turn about Z: odd |m| flips.
-constexpr std::array<float, 16> kShHalfTurnSign = {1, -1, 1, -1, 1, -1, 1, -1, 1, -1, 1, -1, 1, -1, 1, -1};
-// k = l² + n with m = n − l: |m| odd ⇔ (k − l² − l) odd ⇔ k odd, as l² + l is even: the table above.
-
-float exp_f(float x) { return static_cast<float>(std::exp(static_cast<double>(x))); }
-float sigmoid_f(float x) { return static_cast<float>(1.0 / (1.0 + std::exp(-static_cast<double>(x)))); }
-
-uint32_t le32(const uint8_t* p) {
-  uint32_t v;
-  std::memcpy(&v, p, 4);
-  return v;
-}
-
-std::string shown(const fs::path& p) { return "'" + p.string() + "'"; }
-
 [[noreturn]] void fail(const fs::path& path, const std::string& what) {
   throw FormatError("cannot read glTF splats from " + shown(path) + ": " + what);
 }
 
-// The JSON and the GLB binary chunk (empty for .gltf).
-struct Container {  // NOLINT(bugprone-exception-escape): nlohmann::json's constructors
-  json doc;
-  std::string_view bin;
-  bool glb = false;
-};
+}  // namespace
 
 Container parse_container(const fs::path& path, const uint8_t* data, size_t size,
                           std::vector<std::string>* warnings) {
@@ -127,6 +97,8 @@ bool is_splat_primitive(const json& prim) {
   return prim.is_object() && prim.contains("extensions") && prim["extensions"].is_object() &&
          prim["extensions"].contains(kExtension);
 }
+
+namespace {
 
 // ---------------------------------------------------------------------------------------------------
 // Reading
@@ -234,11 +206,18 @@ class Reader {
     return bytes;
   }
 
-  // Accessor `index` as floats (count × components), decoded from one of `types` (integer types
-  // normalised); FormatError naming `item` when its type, component type or count is not as expected,
-  // when it does not fit its buffer view, or when a value is not finite.
-  std::vector<float> floats(int64_t index, const std::string& item, const char* type, int components,
-                            std::initializer_list<int> types, size_t count) {
+  // Where accessor `index`'s elements lie, checked: its type, component type (one of `types`), count
+  // and fit within its buffer view; FormatError naming `item` otherwise.
+  struct Located {
+    const uint8_t* base = nullptr;
+    uint64_t stride = 0;
+    int component_type = kFloat;
+    size_t component_size = 4;
+    bool normalized = false;
+    std::string what;
+  };
+  Located locate(int64_t index, const std::string& item, const char* type, int components,
+                 std::initializer_list<int> types, size_t count) {
     const json& a = element("accessors", index, item);
     const std::string what = item + " (accessors[" + std::to_string(index) + "])";
     if (!a.contains("type") || !a["type"].is_string() || a["type"].get<std::string>() != type)
@@ -250,13 +229,12 @@ class Reader {
       fail(path_, what + " has component type " + std::to_string(ct) + ", which this attribute cannot have");
     const bool normalized =
         a.contains("normalized") && a["normalized"].is_boolean() && a["normalized"].get<bool>();
-    if (ct != kFloat && !normalized) fail(path_, what + " is an integer accessor that is not normalized");
     if (!a.contains("count") || !a["count"].is_number_unsigned()) fail(path_, what + " has no count");
     const uint64_t n = a["count"].get<uint64_t>();
     if (n != count)
       fail(path_, what + " has " + std::to_string(n) + " elements but POSITION has " + std::to_string(count));
     if (a.contains("sparse")) fail(path_, what + " is sparse (not supported for splat attributes)");
-    const size_t csize = ct == kFloat ? 4 : (ct == kShort || ct == kUShort) ? 2 : 1;
+    const size_t csize = (ct == kFloat || ct == kUInt) ? 4 : (ct == kShort || ct == kUShort) ? 2 : 1;
     const size_t esize = csize * static_cast<size_t>(components);
     if (!a.contains("bufferView") || !a["bufferView"].is_number_integer())
       fail(path_, what + " has no bufferView (splat attributes need data)");
@@ -284,8 +262,22 @@ class Reader {
         fail(path_, what + " needs " + std::to_string(static_cast<uint64_t>(need)) +
                         " bytes but its buffer view has " + std::to_string(vlen));
     }
+    return {reinterpret_cast<const uint8_t*>(buf.data()) + voff + aoff, stride, ct, csize, normalized, what};
+  }
+
+  // Accessor `index` as floats (count × components), decoded from one of `types` (integer types
+  // normalised); FormatError naming `item` when its type, component type or count is not as expected,
+  // when it does not fit its buffer view, or when a value is not finite.
+  std::vector<float> floats(int64_t index, const std::string& item, const char* type, int components,
+                            std::initializer_list<int> types, size_t count) {
+    const Located at = locate(index, item, type, components, types, count);
+    const int ct = at.component_type;
+    const size_t csize = at.component_size;
+    const uint64_t stride = at.stride;
+    const std::string& what = at.what;
+    if (ct != kFloat && !at.normalized) fail(path_, what + " is an integer accessor that is not normalized");
+    const uint8_t* base = at.base;
     std::vector<float> out(count * static_cast<size_t>(components));
-    const auto* base = reinterpret_cast<const uint8_t*>(buf.data()) + voff + aoff;
     for (size_t i = 0; i < count; ++i) {
       const uint8_t* e = base + i * stride;
       for (int k = 0; k < components; ++k) {
@@ -320,6 +312,15 @@ class Reader {
         out[i * static_cast<size_t>(components) + static_cast<size_t>(k)] = f;
       }
     }
+    return out;
+  }
+
+  // Accessor `index`'s elements of `esize` bytes, packed, exactly as stored.
+  std::vector<uint8_t> raw(int64_t index, const std::string& item, const char* type, int components,
+                           std::initializer_list<int> types, size_t count, size_t esize) {
+    const Located at = locate(index, item, type, components, types, count);
+    std::vector<uint8_t> out(count * esize);
+    for (size_t i = 0; i < count; ++i) std::memcpy(out.data() + i * esize, at.base + i * at.stride, esize);
     return out;
   }
 
@@ -472,6 +473,71 @@ SplatCloud read_primitive(Reader& r, const fs::path& path, const json& prim, con
     for (size_t i = 0; i < n; ++i)
       c.normals.row(static_cast<Eigen::Index>(i)) << -nrm[i * 3], -nrm[i * 3 + 1], nrm[i * 3 + 2];
   }
+  // Extra PLY properties (splat_gltf_format.h), in accessor order.
+  std::vector<std::pair<int64_t, std::string>> extras;
+  for (const auto& [name, value] : attrs.items())
+    if (name.rfind(kExtraPrefix, 0) == 0 && name.size() > kExtraPrefix.size())
+      extras.emplace_back(index_of(name), name);
+  std::sort(extras.begin(), extras.end());
+  for (const auto& [index, name] : extras) {
+    const json& a = r.element("accessors", index, where + " " + name);
+    const json* declared = a.contains("extras") && a["extras"].is_object() &&
+                                   a["extras"].contains("anamorph_ply_type") &&
+                                   a["extras"]["anamorph_ply_type"].is_string()
+                               ? &a["extras"]["anamorph_ply_type"]
+                               : nullptr;
+    const int ct = a.contains("componentType") && a["componentType"].is_number_integer()
+                       ? a["componentType"].get<int>()
+                       : 0;
+    // The PLY type: as declared where it fits the component type, else the component type's own.
+    std::string type;
+    switch (ct) {
+      case kByte:
+        type = "char";
+        break;
+      case kUByte:
+        type = "uchar";
+        break;
+      case kShort:
+        type = "short";
+        break;
+      case kUShort:
+        type = "ushort";
+        break;
+      case kUInt:
+        type = "uint";
+        break;
+      case kFloat:
+        type = "float";
+        break;
+      default:
+        fail(path, where + ": " + name + " has component type " + std::to_string(ct));
+    }
+    const bool is_double =
+        a.contains("type") && a["type"].is_string() && a["type"].get<std::string>() == "VEC2";
+    if (declared) {
+      const auto t = ply::parse_type(declared->get<std::string>());
+      const int want = !t                          ? -1
+                       : *t == ply::Type::kInt8    ? kByte
+                       : *t == ply::Type::kUInt8   ? kUByte
+                       : *t == ply::Type::kInt16   ? kShort
+                       : *t == ply::Type::kUInt16  ? kUShort
+                       : *t == ply::Type::kFloat32 ? kFloat
+                                                   : kUInt;
+      if (want != ct || (t && (*t == ply::Type::kFloat64) != is_double))
+        fail(path, where + ": " + name + " declares PLY type '" + declared->get<std::string>() +
+                       "', which its accessor's type does not hold");
+      type = declared->get<std::string>();
+    } else if (is_double) {
+      fail(path, where + ": " + name + " is a VEC2 without the 'double' PLY type");
+    }
+    const size_t esize = ply::type_size(*ply::parse_type(type));
+    ExtraProperty e;
+    e.name = name.substr(kExtraPrefix.size());
+    e.type = type;
+    e.bytes = r.raw(index, name, is_double ? "VEC2" : "SCALAR", is_double ? 2 : 1, {ct}, n, esize);
+    c.extras.push_back(std::move(e));
+  }
   // Our exact values, where they still agree with the standard attributes.
   if (index_of(kLogScale) >= 0 && index_of(kOpacityLogit) >= 0) {
     const std::vector<float> ls = r.floats(index_of(kLogScale), kLogScale, "VEC3", 3, {kFloat}, n);
@@ -496,10 +562,22 @@ SplatCloud read_primitive(Reader& r, const fs::path& path, const json& prim, con
   return c;
 }
 
-void append(SplatCloud& all, SplatCloud part) {
-  if (all.empty() && all.sh_rest.cols() == 0 && all.normals.rows() == 0) {
+// Appends a primitive's splats; extra properties are kept where both have the same names and types.
+void append(SplatCloud& all, SplatCloud part, bool first, std::vector<std::string>& warnings) {
+  if (first) {
     all = std::move(part);
     return;
+  }
+  std::vector<ExtraProperty> extras = std::move(all.extras);
+  bool same = extras.size() == part.extras.size();
+  for (size_t i = 0; same && i < extras.size(); ++i)
+    same = extras[i].name == part.extras[i].name && extras[i].type == part.extras[i].type;
+  if (same) {
+    for (size_t i = 0; i < extras.size(); ++i)
+      extras[i].bytes.insert(extras[i].bytes.end(), part.extras[i].bytes.begin(), part.extras[i].bytes.end());
+  } else {
+    extras.clear();
+    warnings.emplace_back("the splat primitives carry different extra properties: none is kept");
   }
   const int degree = std::max(all.sh_degree, part.sh_degree);
   const bool normals = all.normals.rows() > 0 || part.normals.rows() > 0;
@@ -521,6 +599,7 @@ void append(SplatCloud& all, SplatCloud part) {
   put(all, 0);
   put(part, na);
   all = std::move(out);
+  all.extras = std::move(extras);
 }
 
 }  // namespace
@@ -598,7 +677,7 @@ SplatCloud read_gltf(const fs::path& path, const io_detail::FileBytes& bytes, Sp
               fail(path, "nodes[" + std::to_string(k) + "] moves the splats of " + where +
                              " (a node transform on splats is not supported)");
         }
-        append(all, read_primitive(r, path, p, where, info));
+        append(all, read_primitive(r, path, p, where, info), !found, info->warnings);
         found = true;
       }
     }
@@ -607,258 +686,6 @@ SplatCloud read_gltf(const fs::path& path, const io_detail::FileBytes& bytes, Sp
   } catch (const json::exception& e) {
     fail(path, std::string("unexpected JSON: ") + e.what());
   }
-}
-
-// ---------------------------------------------------------------------------------------------------
-// Writing
-// ---------------------------------------------------------------------------------------------------
-
-namespace {
-
-struct BinWriter {
-  std::string bin;
-  json views = json::array(), accessors = json::array();
-  size_t view_base = 0, accessor_base = 0;
-
-  // Appends `data` (4-byte aligned) as a new buffer view and accessor; returns the accessor index.
-  template <typename T>
-  size_t add(const std::vector<T>& data, int component_type, const char* type, size_t count,
-             bool normalized = false, const json& min = nullptr, const json& max = nullptr) {
-    while (bin.size() % 4 != 0) bin.push_back('\0');
-    const size_t offset = bin.size(), length = data.size() * sizeof(T);
-    bin.append(reinterpret_cast<const char*>(data.data()), length);
-    views.push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", length}, {"target", 34962}});
-    json a = {{"bufferView", view_base + views.size() - 1},
-              {"componentType", component_type},
-              {"count", count},
-              {"type", type}};
-    if (normalized) a["normalized"] = true;
-    if (!min.is_null()) {
-      a["min"] = min;
-      a["max"] = max;
-    }
-    accessors.push_back(std::move(a));
-    return accessor_base + accessors.size() - 1;
-  }
-};
-
-void check_finite(const fs::path& path, const SplatCloud& c) {
-  const auto bad = [&](const char* what) {
-    throw InputError("cannot write '" + path.string() + "': the cloud has non-finite " + what +
-                     " (read without keep_invalid to repair them)");
-  };
-  if (!c.positions.allFinite()) bad("positions");
-  if (!c.rotations.allFinite()) bad("rotations");
-  if (!c.log_scales.allFinite()) bad("log scales");
-  if (!c.opacity_logits.allFinite()) bad("opacities");
-  if (!c.sh_dc.allFinite() || !c.sh_rest.allFinite()) bad("SH coefficients");
-  if (c.normals.rows() > 0 && !c.normals.allFinite()) bad("normals");
-  if (c.log_scales.size() > 0 && c.log_scales.maxCoeff() > 80.f)
-    throw InputError("cannot write '" + path.string() +
-                     "': a log scale above 80 (its exp overflows a float)");
-}
-
-std::string base64_encode(std::string_view in) {
-  static const char* a = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  out.reserve((in.size() + 2) / 3 * 4);
-  size_t i = 0;
-  for (; i + 2 < in.size(); i += 3) {
-    const uint32_t v = static_cast<uint32_t>(static_cast<uint8_t>(in[i])) << 16 |
-                       static_cast<uint32_t>(static_cast<uint8_t>(in[i + 1])) << 8 |
-                       static_cast<uint8_t>(in[i + 2]);
-    for (int s = 18; s >= 0; s -= 6) out.push_back(a[(v >> s) & 63]);
-  }
-  if (i < in.size()) {
-    uint32_t v = static_cast<uint32_t>(static_cast<uint8_t>(in[i])) << 16;
-    if (i + 1 < in.size()) v |= static_cast<uint32_t>(static_cast<uint8_t>(in[i + 1])) << 8;
-    out.push_back(a[(v >> 18) & 63]);
-    out.push_back(a[(v >> 12) & 63]);
-    out.push_back(i + 1 < in.size() ? a[(v >> 6) & 63] : '=');
-    out.push_back('=');
-  }
-  return out;
-}
-
-std::string read_file_bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (!in && !in.eof()) throw IoError("cannot read " + shown(p));
-  return std::move(ss).str();
-}
-
-void put32(std::string& s, uint32_t v) { s.append(reinterpret_cast<const char*>(&v), 4); }
-
-}  // namespace
-
-void turn_meshes_half_z(std::vector<TriMesh>& meshes) {
-  for (TriMesh& m : meshes) {
-    m.vertices.leftCols<2>() *= -1.f;
-    if (m.normals.rows() > 0) m.normals.leftCols<2>() *= -1.f;
-  }
-}
-
-void write_gltf(const fs::path& path, const SplatCloud& cloud, const std::vector<TriMesh>& meshes) {
-  check_cloud_shape(path, cloud);
-  check_finite(path, cloud);
-  if (cloud.empty()) throw InputError("cannot write '" + path.string() + "': the cloud has no splats");
-  if (cloud.size() > (size_t{1} << 31))
-    throw InputError("cannot write '" + path.string() + "': too many splats for glTF accessors");
-  std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
-  const bool glb = ext == ".glb";
-
-  // The meshes first, through the mesh writer (to a temporary GLB beside the destination), turned
-  // into the file's frame with the splats.
-  json doc;
-  std::string bin;
-  if (!meshes.empty()) {
-    std::vector<TriMesh> turned = meshes;
-    turn_meshes_half_z(turned);
-    const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".meshes.tmp.glb");
-    struct Remove {
-      fs::path p;
-      ~Remove() {
-        std::error_code ec;
-        fs::remove(p, ec);
-      }
-    } remove{tmp};
-    write_meshes(tmp, turned);
-    const std::string bytes = read_file_bytes(tmp);
-    io_detail::FileBytes fb;
-    fb.size = bytes.size();
-    fb.data = std::make_unique<uint8_t[]>(bytes.size());
-    std::memcpy(fb.data.get(), bytes.data(), bytes.size());
-    Container c = parse_container(tmp, fb.data.get(), fb.size, nullptr);
-    doc = std::move(c.doc);
-    bin = std::string(c.bin);
-    if (doc.contains("buffers") && doc["buffers"].size() > 1)
-      throw Error("internal: the mesh writer's GLB has more than one buffer");
-  } else {
-    doc = {{"asset", {{"version", "2.0"}}}};
-  }
-  doc["asset"]["generator"] = kGenerator;
-  for (const char* key : {"accessors", "bufferViews", "meshes", "nodes", "scenes"})
-    if (!doc.contains(key)) doc[key] = json::array();
-
-  BinWriter w;
-  w.bin = std::move(bin);
-  w.view_base = doc["bufferViews"].size();
-  w.accessor_base = doc["accessors"].size();
-
-  const size_t n = cloud.size();
-  const auto N = static_cast<Eigen::Index>(n);
-  std::vector<float> v3(n * 3), v4(n * 4), v1(n);
-  json attributes = json::object();
-  // POSITION, with bounds (in the file's frame).
-  std::array<float, 3> lo{}, hi{};
-  lo.fill(std::numeric_limits<float>::infinity());
-  hi.fill(-std::numeric_limits<float>::infinity());
-  for (Eigen::Index i = 0; i < N; ++i) {
-    const std::array<float, 3> p = {-cloud.positions(i, 0), -cloud.positions(i, 1), cloud.positions(i, 2)};
-    for (size_t k = 0; k < 3; ++k) {
-      v3[static_cast<size_t>(i) * 3 + k] = p[k];
-      lo[k] = std::min(lo[k], p[k]);
-      hi[k] = std::max(hi[k], p[k]);
-    }
-  }
-  attributes["POSITION"] = w.add(v3, kFloat, "VEC3", n, false, lo, hi);
-  // COLOR_0: display colour of the DC term and sigmoid alpha, as splat-transform writes it.
-  std::vector<uint8_t> rgba(n * 4);
-  const auto to8 = [](double x) {
-    return static_cast<uint8_t>(std::clamp(std::round(x * 255.0), 0.0, 255.0));
-  };
-  for (Eigen::Index i = 0; i < N; ++i) {
-    for (Eigen::Index k = 0; k < 3; ++k)
-      rgba[static_cast<size_t>(i * 4 + k)] = to8(static_cast<double>(cloud.sh_dc(i, k)) * kShC0 + 0.5);
-    rgba[static_cast<size_t>(i * 4 + 3)] = to8(sigmoid_f(cloud.opacity_logits(i)));
-  }
-  attributes["COLOR_0"] = w.add(rgba, kUByte, "VEC4", n, true);
-  // ROTATION (x, y, z, w) of r_z(π) ⊗ q: (−y, x, w, −z).
-  for (Eigen::Index i = 0; i < N; ++i) {
-    const float qw = cloud.rotations(i, 0), qx = cloud.rotations(i, 1), qy = cloud.rotations(i, 2),
-                qz = cloud.rotations(i, 3);
-    float* o = &v4[static_cast<size_t>(i) * 4];
-    o[0] = -qy;
-    o[1] = qx;
-    o[2] = qw;
-    o[3] = -qz;
-  }
-  attributes[kPrefix + "ROTATION"] = w.add(v4, kFloat, "VEC4", n);
-  for (size_t i = 0; i < n * 3; ++i) v3[i] = exp_f(cloud.log_scales.data()[i]);
-  attributes[kPrefix + "SCALE"] = w.add(v3, kFloat, "VEC3", n);
-  for (size_t i = 0; i < n; ++i) v1[i] = sigmoid_f(cloud.opacity_logits(static_cast<Eigen::Index>(i)));
-  attributes[kPrefix + "OPACITY"] = w.add(v1, kFloat, "SCALAR", n);
-  std::memcpy(v3.data(), cloud.sh_dc.data(), n * 3 * sizeof(float));
-  attributes[kPrefix + "SH_DEGREE_0_COEF_0"] = w.add(v3, kFloat, "VEC3", n);
-  for (int l = 1; l <= cloud.sh_degree; ++l)
-    for (int m = 0; m <= 2 * l; ++m) {
-      const int k = l * l + m;
-      const float sign = kShHalfTurnSign[static_cast<size_t>(k)];
-      for (Eigen::Index i = 0; i < N; ++i)
-        for (Eigen::Index ch = 0; ch < 3; ++ch)
-          v3[static_cast<size_t>(i * 3 + ch)] = sign * cloud.sh_rest(i, 3 * (k - 1) + ch);
-      attributes[kPrefix + "SH_DEGREE_" + std::to_string(l) + "_COEF_" + std::to_string(m)] =
-          w.add(v3, kFloat, "VEC3", n);
-    }
-  // Our exact values (see the file comment).
-  std::memcpy(v3.data(), cloud.log_scales.data(), n * 3 * sizeof(float));
-  attributes[kLogScale] = w.add(v3, kFloat, "VEC3", n);
-  std::memcpy(v1.data(), cloud.opacity_logits.data(), n * sizeof(float));
-  attributes[kOpacityLogit] = w.add(v1, kFloat, "SCALAR", n);
-  if (cloud.normals.rows() > 0) {
-    for (Eigen::Index i = 0; i < N; ++i) {
-      v3[static_cast<size_t>(i) * 3] = -cloud.normals(i, 0);
-      v3[static_cast<size_t>(i) * 3 + 1] = -cloud.normals(i, 1);
-      v3[static_cast<size_t>(i) * 3 + 2] = cloud.normals(i, 2);
-    }
-    attributes[kNormal] = w.add(v3, kFloat, "VEC3", n);
-  }
-  while (w.bin.size() % 4 != 0) w.bin.push_back('\0');
-
-  for (json& v : w.views) doc["bufferViews"].push_back(std::move(v));
-  for (json& a : w.accessors) doc["accessors"].push_back(std::move(a));
-  json ext_obj = {{"kernel", "ellipse"},
-                  {"colorSpace", "srgb_rec709_display"},
-                  {"sortingMethod", "cameraDistance"},
-                  {"projection", "perspective"}};
-  json prim = {{"attributes", attributes}, {"mode", 0}, {"extensions", {{kExtension, ext_obj}}}};
-  doc["meshes"].push_back({{"name", "splats"}, {"primitives", json::array({prim})}});
-  doc["nodes"].push_back({{"name", "splats"}, {"mesh", doc["meshes"].size() - 1}});
-  const size_t node = doc["nodes"].size() - 1;
-  if (doc["scenes"].empty()) doc["scenes"].push_back({{"nodes", json::array()}});
-  const size_t scene =
-      doc.contains("scene") && doc["scene"].is_number_unsigned() ? doc["scene"].get<size_t>() : 0;
-  doc["scene"] = scene;
-  doc["scenes"][scene]["nodes"].push_back(node);
-  if (!doc.contains("extensionsUsed")) doc["extensionsUsed"] = json::array();
-  doc["extensionsUsed"].push_back(kExtension);
-  doc["buffers"] = json::array({{{"byteLength", w.bin.size()}}});
-
-  std::string out;
-  if (glb) {
-    std::string text = doc.dump();
-    while (text.size() % 4 != 0) text.push_back(' ');
-    const uint64_t total = 12 + 8 + text.size() + 8 + w.bin.size();
-    if (total > std::numeric_limits<uint32_t>::max())
-      throw InputError("cannot write '" + path.string() + "': " + std::to_string(total) +
-                       " bytes exceed the GLB's 4 GiB limit (write .gltf)");
-    out.reserve(total);
-    put32(out, kGlbMagic);
-    put32(out, 2);
-    put32(out, static_cast<uint32_t>(total));
-    put32(out, static_cast<uint32_t>(text.size()));
-    put32(out, kJsonChunk);
-    out += text;
-    put32(out, static_cast<uint32_t>(w.bin.size()));
-    put32(out, kBinChunk);
-    out += w.bin;
-  } else {
-    doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64_encode(w.bin);
-    out = doc.dump();
-  }
-  write_file_atomically(path, out);
 }
 
 }  // namespace anamorph::splat_detail

@@ -80,4 +80,8 @@ float clamped_logit(float p);
 // normals absent or n rows. Throws InputError naming the file ("cannot write 'PATH': ...").
 void check_cloud_shape(const std::filesystem::path& path, const SplatCloud& c);
 
+// The bad values of a cloud (find_splat_defects) in words, for a writer whose format cannot store them:
+// "2 splats with a non-finite position (first: splat 7); …", or "" when there are none.
+std::string describe_defects(const SplatCloud& cloud);
+
 }  // namespace anamorph::splat_detail

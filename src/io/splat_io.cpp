@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "anamorph/core/error.h"
+#include "anamorph/model/splat_validity.h"
 #include "splat_gltf.h"
 #include "splat_internal.h"
 
@@ -24,6 +25,20 @@ void check_cloud_shape(const std::filesystem::path& path, const SplatCloud& c) {
       (c.normals.rows() != 0 && c.normals.rows() != n))
     throw InputError(where + "the cloud's arrays do not all have " + std::to_string(n) +
                      " rows (or sh_rest does not have " + std::to_string(rest_cols) + " columns)");
+}
+
+std::string describe_defects(const SplatCloud& cloud) {
+  const SplatDefects d = find_splat_defects(cloud);
+  std::string bad;
+  for (SplatDefect kind : {SplatDefect::kPosition, SplatDefect::kScale, SplatDefect::kOpacity,
+                           SplatDefect::kRotation, SplatDefect::kSh}) {
+    const size_t count = d.of(kind);
+    if (count == 0) continue;
+    bad += (bad.empty() ? "" : "; ") + std::to_string(count) + (count == 1 ? " splat" : " splats") +
+           " with " + splat_defect_name(kind) + " (first: splat " +
+           std::to_string(d.first[static_cast<size_t>(kind)]) + ")";
+  }
+  return bad;
 }
 
 bool is_compressed_ply_header(const ply::Header& h) {

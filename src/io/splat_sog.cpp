@@ -48,8 +48,8 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/atomic_file.h"
-#include "anamorph/model/splat_validity.h"
 #include "splat_internal.h"
+#include "splat_sog_internal.h"
 
 namespace anamorph {
 
@@ -57,20 +57,13 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr int kMaxSide = 16383;                         // WebP's limit on either side
+using sog_detail::kCodebookSize;
+using sog_detail::kMaxSide;
+using sog_detail::kMeta;
+using sog_detail::kPaletteRow;
+using sog_detail::kSqrt2;
+using sog_detail::sh_coeffs;
 constexpr uint64_t kMaxEntryBytes = uint64_t{1} << 30;  // per file read from a folder or a zip
-constexpr int kCodebookSize = 256;
-constexpr int kPaletteRow = 64;  // palette entries per row of shN_centroids
-constexpr float kSqrt2 = 1.41421356237309504880f;
-constexpr const char* kMeta = "meta.json";
-
-// SH coefficients per channel beyond DC for a band count (0..3).
-constexpr int sh_coeffs(int bands) { return (bands + 1) * (bands + 1) - 1; }
-
-std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
-  return s;
-}
 
 // ---------------------------------------------------------------------------------------------------
 // Reading
@@ -196,6 +189,30 @@ class SogReader {
       tbb::parallel_for(0, 3 * 65536, [&](int k) {
         coord_table[static_cast<size_t>(k)] = coordinate(k >> 16, k & 0xffff);
       });
+    // The palette decoded once (entries × 3·coeffs floats, in sh_rest's coefficient-major order), so
+    // that each splat's SH is one copy; an entry that indexes past the codebook is marked, and fails
+    // only where a splat uses it.
+    const size_t dims = 3 * static_cast<size_t>(coeffs);
+    std::vector<float> palette_values(bands > 0 ? static_cast<size_t>(palette) * dims : 0);
+    std::vector<uint8_t> palette_bad(bands > 0 ? static_cast<size_t>(palette) : 0, 0);
+    if (bands > 0)
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, static_cast<size_t>(palette), 1024),
+                        [&](const tbb::blocked_range<size_t>& r) {
+                          for (size_t entry = r.begin(); entry != r.end(); ++entry) {
+                            const size_t row = entry / kPaletteRow;
+                            const size_t col = (entry % kPaletteRow) * static_cast<size_t>(coeffs);
+                            float* out = palette_values.data() + entry * dims;
+                            for (int j = 0; j < coeffs; ++j) {
+                              const uint8_t* p = cen + 4 * (row * static_cast<size_t>(cen_width) + col +
+                                                            static_cast<size_t>(j));
+                              for (int ch = 0; ch < 3; ++ch) {
+                                const bool bad = p[ch] >= sh_book.size();
+                                palette_bad[entry] |= static_cast<uint8_t>(bad);
+                                out[3 * j + ch] = bad ? 0.f : sh_book[p[ch]];
+                              }
+                            }
+                          }
+                        });
     std::array<float, 256> logits{};
     for (int k = 0; k < 256; ++k)
       logits[static_cast<size_t>(k)] = splat_detail::clamped_logit(static_cast<float>(k) / 255.f);
@@ -238,17 +255,12 @@ class SogReader {
           note(bad_label, i);
           continue;
         }
-        const size_t row = label / kPaletteRow, col = (label % kPaletteRow) * static_cast<size_t>(coeffs);
-        for (int j = 0; j < coeffs; ++j) {
-          const uint8_t* p = cen + 4 * (row * static_cast<size_t>(cen_width) + col + static_cast<size_t>(j));
-          for (int ch = 0; ch < 3; ++ch) {
-            if (p[ch] >= sh_book.size()) {
-              note(bad_sh, i);
-              continue;
-            }
-            cloud.sh_rest(e, 3 * j + ch) = sh_book[p[ch]];
-          }
+        if (palette_bad[label] != 0) {
+          note(bad_sh, i);
+          continue;
         }
+        std::memcpy(cloud.sh_rest.data() + i * dims, palette_values.data() + label * dims,
+                    dims * sizeof(float));
       }
     });
     if (bad_quat < n)
@@ -433,511 +445,6 @@ class ZipArchive {
   zip_t* za_ = nullptr;
 };
 
-// ---------------------------------------------------------------------------------------------------
-// Writing
-
-// A 1-D codebook of up to 256 entries: weighted Lloyd's k-means on the sorted values (each iteration
-// is a binary search per boundary and a mean from prefix sums, so exact and cheap), from quantile seeds.
-// Fewer distinct values than entries are kept exactly. Padded to 256 with the last entry.
-struct Codebook {
-  std::vector<float> entries;  // ascending, kCodebookSize
-  std::vector<float> mids;     // kCodebookSize − 1 midpoints, for the nearest-entry search
-  uint8_t label(float v) const {
-    return static_cast<uint8_t>(std::upper_bound(mids.begin(), mids.end(), v) - mids.begin());
-  }
-};
-
-Codebook make_codebook(std::vector<float> v) {
-  Codebook cb;
-  if (v.empty()) v.push_back(0.f);
-  tbb::parallel_sort(v.begin(), v.end());
-  std::vector<float> c;
-  std::vector<float> distinct;
-  for (size_t i = 0; i < v.size() && distinct.size() <= kCodebookSize; ++i)
-    if (i == 0 || v[i] != v[i - 1]) distinct.push_back(v[i]);
-  if (distinct.size() <= kCodebookSize) {
-    c = distinct;
-  } else {
-    // Weighted by density^(−½): a value's weight is the square root of the local spacing of the
-    // sorted values (over ±m ranks), so that a dense region gets entries by the square root of its
-    // count rather than by its count, and sparse tails (the largest splats, the brightest colours,
-    // whose errors show most in a render) keep entries of their own.
-    const size_t n = v.size();
-    const size_t m = std::max<size_t>(1, n / 2048);
-    const double floor = std::max(1e-12, 1e-7 * static_cast<double>(v.back() - v.front()));
-    std::vector<double> wsum(n + 1, 0.0), wvsum(n + 1, 0.0);
-    for (size_t i = 0; i < n; ++i) {
-      const size_t a = i >= m ? i - m : 0, b = std::min(n - 1, i + m);
-      const double spacing = std::max(floor, static_cast<double>(v[b] - v[a]) / static_cast<double>(b - a));
-      const double w = std::sqrt(spacing);
-      wsum[i + 1] = wsum[i] + w;
-      wvsum[i + 1] = wvsum[i] + w * v[i];
-    }
-    for (int i = 0; i < kCodebookSize; ++i) {  // seeds at the weighted quantiles
-      const double target = (2.0 * i + 1.0) / (2.0 * kCodebookSize) * wsum[n];
-      const auto at = std::min(
-          n - 1,
-          static_cast<size_t>(std::lower_bound(wsum.begin() + 1, wsum.end(), target) - (wsum.begin() + 1)));
-      if (c.empty() || v[at] != c.back()) c.push_back(v[at]);
-    }
-    std::vector<size_t> bounds(c.size() + 1);
-    for (int iter = 0; iter < 300; ++iter) {
-      bounds[0] = 0;
-      bounds[c.size()] = n;
-      for (size_t k = 1; k < c.size(); ++k) {
-        const float mid = 0.5f * (c[k - 1] + c[k]);
-        bounds[k] = static_cast<size_t>(std::upper_bound(v.begin(), v.end(), mid) - v.begin());
-      }
-      bool changed = false;
-      for (size_t k = 0; k < c.size(); ++k) {
-        const size_t a = bounds[k], b = bounds[k + 1];
-        if (b <= a) continue;  // empty: keep the entry
-        const auto mean = static_cast<float>((wvsum[b] - wvsum[a]) / (wsum[b] - wsum[a]));
-        if (mean != c[k]) changed = true;
-        c[k] = mean;
-      }
-      std::sort(c.begin(), c.end());
-      if (!changed) break;
-    }
-  }
-  cb.entries = c;
-  cb.entries.resize(kCodebookSize, c.back());
-  for (int k = 0; k + 1 < kCodebookSize; ++k) cb.mids.push_back(0.5f * (cb.entries[k] + cb.entries[k + 1]));
-  return cb;
-}
-
-using MatrixXfR = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-
-// Nearest of the rows of `centroids` for each of the rows `rows` of `points` (squared distance,
-// ties to the lower index), through one matrix product per block.
-void assign_nearest(const MatrixXfR& points, const std::vector<uint32_t>& rows, const MatrixXfR& centroids,
-                    std::vector<uint32_t>& labels) {
-  const auto k = centroids.rows(), d = centroids.cols();
-  const Eigen::VectorXf cn = centroids.rowwise().squaredNorm();
-  constexpr size_t kBlock = 1024;
-  MatrixXfR block, dots;
-  for (size_t start = 0; start < rows.size(); start += kBlock) {
-    const size_t len = std::min(kBlock, rows.size() - start);
-    block.resize(static_cast<Eigen::Index>(len), d);
-    for (size_t i = 0; i < len; ++i) block.row(static_cast<Eigen::Index>(i)) = points.row(rows[start + i]);
-    dots.noalias() = block * centroids.transpose();
-    for (size_t i = 0; i < len; ++i) {
-      const auto r = static_cast<Eigen::Index>(i);
-      Eigen::Index best = 0;
-      float best_d = cn(0) - 2.f * dots(r, 0);
-      for (Eigen::Index j = 1; j < k; ++j) {
-        const float dd = cn(j) - 2.f * dots(r, j);
-        if (dd < best_d) {
-          best_d = dd;
-          best = j;
-        }
-      }
-      labels[start + i] = static_cast<uint32_t>(best);
-    }
-  }
-}
-
-// Flat k-means of the points `rows` into k centroids: seeds spread over the rows (they come in
-// Morton order, so spread in space too), then Lloyd iterations. Deterministic.
-MatrixXfR kmeans(const MatrixXfR& points, const std::vector<uint32_t>& rows, int k, int iterations,
-                 std::vector<uint32_t>& labels) {
-  const auto d = points.cols();
-  MatrixXfR c(k, d);
-  for (int j = 0; j < k; ++j) {
-    const auto at = static_cast<size_t>((j + 0.5) * static_cast<double>(rows.size()) / k);
-    c.row(j) = points.row(rows[std::min(at, rows.size() - 1)]);
-  }
-  labels.assign(rows.size(), 0);
-  Eigen::MatrixXd sums(k, d);
-  std::vector<size_t> counts(static_cast<size_t>(k));
-  for (int it = 0; it < iterations; ++it) {
-    assign_nearest(points, rows, c, labels);
-    sums.setZero();
-    std::fill(counts.begin(), counts.end(), 0);
-    for (size_t i = 0; i < rows.size(); ++i) {
-      sums.row(labels[i]) += points.row(rows[i]).cast<double>();
-      ++counts[labels[i]];
-    }
-    for (int j = 0; j < k; ++j)
-      if (counts[static_cast<size_t>(j)] > 0)
-        c.row(j) = (sums.row(j) / static_cast<double>(counts[static_cast<size_t>(j)])).cast<float>();
-  }
-  assign_nearest(points, rows, c, labels);
-  return c;
-}
-
-// The SH palette: a k-means tree. A set of points with a budget of k entries is split into up to
-// kFanout clusters by k-means, the budget shared among them by their sizes, and each part split again,
-// until a budget is small enough for one flat k-means (kLeaf). Its cost grows with n·(kFanout·depth +
-// kLeaf) instead of the n·k of one flat k-means over 65536 entries, which is out of reach on a CPU.
-constexpr int kFanout = 16;
-constexpr int kLeaf = 64;
-
-void sh_palette_node(const MatrixXfR& points, std::vector<uint32_t> rows, int k, int iterations,
-                     std::vector<std::vector<float>>& leaves,
-                     std::vector<std::pair<uint32_t, uint32_t>>& out) {
-  // out: (row, index within this node's own entries); leaves: this node's entries, in order.
-  const auto d = points.cols();
-  if (static_cast<size_t>(k) >= rows.size()) {  // every point its own entry
-    for (size_t i = 0; i < rows.size(); ++i) {
-      leaves.emplace_back(points.row(rows[i]).data(), points.row(rows[i]).data() + d);
-      out.emplace_back(rows[i], static_cast<uint32_t>(i));
-    }
-    return;
-  }
-  std::vector<uint32_t> labels;
-  if (k <= kLeaf) {
-    const MatrixXfR c = kmeans(points, rows, k, iterations, labels);
-    for (int j = 0; j < k; ++j) leaves.emplace_back(c.row(j).data(), c.row(j).data() + d);
-    for (size_t i = 0; i < rows.size(); ++i) out.emplace_back(rows[i], labels[i]);
-    return;
-  }
-  const int parts = std::min(kFanout, k);
-  kmeans(points, rows, parts, iterations, labels);
-  std::vector<std::vector<uint32_t>> members(static_cast<size_t>(parts));
-  for (size_t i = 0; i < rows.size(); ++i) members[labels[i]].push_back(rows[i]);
-  rows.clear();
-  rows.shrink_to_fit();
-  // Budgets by size (largest remainders), at least 1 for a non-empty part, 1 for a part of identical
-  // points, never more than the part's size.
-  std::vector<int> budget(static_cast<size_t>(parts), 0);
-  size_t total = 0;
-  for (const auto& m : members) total += m.size();
-  auto identical = [&](const std::vector<uint32_t>& m) {
-    for (size_t i = 1; i < m.size(); ++i)
-      if (points.row(m[i]) != points.row(m[0])) return false;
-    return true;
-  };
-  int given = 0;
-  std::vector<std::pair<double, int>> remainders;
-  for (int j = 0; j < parts; ++j) {
-    const auto& m = members[static_cast<size_t>(j)];
-    if (m.empty()) continue;
-    if (identical(m)) {
-      budget[static_cast<size_t>(j)] = 1;
-    } else {
-      const double share =
-          static_cast<double>(k) * static_cast<double>(m.size()) / static_cast<double>(total);
-      budget[static_cast<size_t>(j)] = std::clamp(static_cast<int>(share), 1, static_cast<int>(m.size()));
-      remainders.emplace_back(share - std::floor(share), j);
-    }
-    given += budget[static_cast<size_t>(j)];
-  }
-  std::stable_sort(remainders.begin(), remainders.end(),
-                   [](const auto& a, const auto& b) { return a.first > b.first; });
-  for (bool progress = true; given < k && progress;) {
-    progress = false;
-    for (const auto& r : remainders) {
-      auto& b = budget[static_cast<size_t>(r.second)];
-      if (given < k && b < static_cast<int>(members[static_cast<size_t>(r.second)].size())) {
-        ++b;
-        ++given;
-        progress = true;
-      }
-    }
-  }
-  while (given > k) {  // only when more parts than budget: take back from the largest
-    auto it = std::max_element(budget.begin(), budget.end());
-    --*it;
-    --given;
-  }
-  // Children in parallel; each is deterministic, and their results are joined in order.
-  std::vector<std::vector<std::vector<float>>> child_leaves(static_cast<size_t>(parts));
-  std::vector<std::vector<std::pair<uint32_t, uint32_t>>> child_out(static_cast<size_t>(parts));
-  tbb::parallel_for(0, parts, [&](int j) {
-    const auto u = static_cast<size_t>(j);
-    if (members[u].empty() || budget[u] == 0) return;
-    sh_palette_node(points, std::move(members[u]), budget[u], iterations, child_leaves[u], child_out[u]);
-  });
-  for (int j = 0; j < parts; ++j) {
-    const auto u = static_cast<size_t>(j);
-    const auto base = static_cast<uint32_t>(leaves.size());
-    for (auto& l : child_leaves[u]) leaves.push_back(std::move(l));
-    for (const auto& [row, idx] : child_out[u]) out.emplace_back(row, base + idx);
-  }
-}
-
-struct Encoded {
-  std::vector<std::pair<std::string, std::string>> files;  // images, then meta.json
-};
-
-std::string encode_webp(const std::vector<uint8_t>& rgba, int width, int height, const std::string& where,
-                        const std::string& name) {
-  WebPConfig config;
-  WebPPicture pic;
-  if (!WebPConfigInit(&config) || !WebPPictureInit(&pic))
-    throw Error(where + ": " + name + ": libwebp version mismatch");
-  config.lossless = 1;
-  config.exact = 1;  // keep RGB where alpha is 0 (sh0's RGB under a zero opacity)
-  config.method = 1;
-  config.quality = 50;
-  pic.use_argb = 1;
-  pic.width = width;
-  pic.height = height;
-  WebPMemoryWriter writer;
-  WebPMemoryWriterInit(&writer);
-  pic.writer = WebPMemoryWrite;
-  pic.custom_ptr = &writer;
-  const bool ok = WebPPictureImportRGBA(&pic, rgba.data(), width * 4) && WebPEncode(&config, &pic);
-  const int code = pic.error_code;
-  WebPPictureFree(&pic);
-  std::string out(reinterpret_cast<const char*>(writer.mem), writer.size);
-  WebPMemoryWriterClear(&writer);
-  if (!ok || out.empty())
-    throw Error(where + ": " + name + ": WebP encoding failed (libwebp error " + std::to_string(code) + ")");
-  return out;
-}
-
-float log_transform(float x) { return std::copysign(std::log(std::abs(x) + 1.f), x); }
-
-std::vector<uint32_t> morton_order(const SplatCloud& c) {
-  const size_t n = c.size();
-  std::vector<uint32_t> order(n);
-  std::iota(order.begin(), order.end(), 0u);
-  if (n < 2) return order;
-  const Eigen::Vector3f lo = c.positions.colwise().minCoeff(), hi = c.positions.colwise().maxCoeff();
-  const Eigen::Vector3f ext = (hi - lo).cwiseMax(1e-30f);
-  auto spread = [](uint64_t v) {  // 21 bits → every third of 63
-    v &= 0x1fffff;
-    v = (v | v << 32) & 0x1f00000000ffffULL;
-    v = (v | v << 16) & 0x1f0000ff0000ffULL;
-    v = (v | v << 8) & 0x100f00f00f00f00fULL;
-    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-    v = (v | v << 2) & 0x1249249249249249ULL;
-    return v;
-  };
-  std::vector<std::pair<uint64_t, uint32_t>> keys(n);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t i = r.begin(); i != r.end(); ++i) {
-      uint64_t code = 0;
-      for (int a = 0; a < 3; ++a) {
-        const float t = (c.positions(static_cast<Eigen::Index>(i), a) - lo[a]) / ext[a];
-        const auto q = static_cast<uint64_t>(std::clamp(t, 0.f, 1.f) * 2097151.f);
-        code |= spread(q) << (2 - a);
-      }
-      keys[i] = {code, static_cast<uint32_t>(i)};
-    }
-  });
-  tbb::parallel_sort(keys.begin(), keys.end());
-  for (size_t i = 0; i < n; ++i) order[i] = keys[i].second;
-  return order;
-}
-
-Encoded encode_sog(const SplatCloud& cloud, const SogWriteOptions& options, const std::string& where) {
-  const size_t n = cloud.size();
-  const int width = std::max(4, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n)) / 4.0)) * 4);
-  const int height = std::max(4, static_cast<int>(std::ceil(static_cast<double>(n) / width / 4.0)) * 4);
-  const size_t pixels = static_cast<size_t>(width) * static_cast<size_t>(height);
-  const std::vector<uint32_t> order = options.morton_order ? morton_order(cloud) : [&] {
-    std::vector<uint32_t> o(n);
-    std::iota(o.begin(), o.end(), 0u);
-    return o;
-  }();
-  auto parallel_rows = [&](const std::function<void(size_t i, size_t src)>& f) {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t i = r.begin(); i != r.end(); ++i) f(i, order[i]);
-    });
-  };
-  auto image = [&] { return std::vector<uint8_t>(pixels * 4, 0); };
-
-  // Positions.
-  std::array<float, 3> mins{}, maxs{};
-  for (int a = 0; a < 3; ++a) {
-    const float lo = n ? cloud.positions.col(a).minCoeff() : 0.f,
-                hi = n ? cloud.positions.col(a).maxCoeff() : 0.f;
-    mins[static_cast<size_t>(a)] = log_transform(lo);
-    maxs[static_cast<size_t>(a)] = log_transform(hi);
-  }
-  std::vector<uint8_t> means_l = image(), means_u = image(), quats = image(), scales = image(), sh0 = image();
-  parallel_rows([&](size_t i, size_t src) {
-    const auto e = static_cast<Eigen::Index>(src);
-    for (int a = 0; a < 3; ++a) {
-      const auto u = static_cast<size_t>(a);
-      const float range = maxs[u] - mins[u];
-      const float t = range > 0.f ? (log_transform(cloud.positions(e, a)) - mins[u]) / range : 0.f;
-      const auto v = static_cast<uint32_t>(std::lround(std::clamp(t, 0.f, 1.f) * 65535.f));
-      means_l[4 * i + u] = static_cast<uint8_t>(v & 0xff);
-      means_u[4 * i + u] = static_cast<uint8_t>(v >> 8);
-    }
-    means_l[4 * i + 3] = means_u[4 * i + 3] = 255;
-    // Rotation: unit (w, x, y, z), largest component positive, the other three at 8 bits.
-    const Eigen::Quaternionf uq = cloud.unit_rotation(src);
-    float q[4] = {uq.w(), uq.x(), uq.y(), uq.z()};
-    int largest = 0;
-    for (int k = 1; k < 4; ++k)
-      if (std::abs(q[k]) > std::abs(q[largest])) largest = k;
-    const float sign = q[largest] < 0 ? -1.f : 1.f;
-    for (int k = 0, j = 0; k < 4; ++k) {
-      if (k == largest) continue;
-      const float v = (sign * q[k] * kSqrt2 * 0.5f + 0.5f) * 255.f;
-      quats[4 * i + static_cast<size_t>(j++)] = static_cast<uint8_t>(std::clamp(std::lround(v), 0L, 255L));
-    }
-    quats[4 * i + 3] = static_cast<uint8_t>(252 + largest);
-    const float alpha = splat_detail::sigmoid(cloud.opacity_logits(e)) * 255.f;
-    sh0[4 * i + 3] = static_cast<uint8_t>(std::clamp(std::lround(alpha), 0L, 255L));
-    scales[4 * i + 3] = 255;
-  });
-  for (size_t p = n; p < pixels; ++p) quats[4 * p + 3] = 252;  // padding: the identity
-
-  // Codebooks of log scales and DC colours, pooled over the three channels.
-  auto pooled = [&](const RowMatrix3f& m) {
-    std::vector<float> v(m.data(), m.data() + m.size());
-    return make_codebook(std::move(v));
-  };
-  const Codebook scale_book = pooled(cloud.log_scales), color_book = pooled(cloud.sh_dc);
-  parallel_rows([&](size_t i, size_t src) {
-    const auto e = static_cast<Eigen::Index>(src);
-    for (int a = 0; a < 3; ++a) {
-      scales[4 * i + static_cast<size_t>(a)] = scale_book.label(cloud.log_scales(e, a));
-      sh0[4 * i + static_cast<size_t>(a)] = color_book.label(cloud.sh_dc(e, a));
-    }
-  });
-
-  std::vector<std::tuple<std::string, std::vector<uint8_t>*, int, int>> images = {
-      {"means_l.webp", &means_l, width, height},
-      {"means_u.webp", &means_u, width, height},
-      {"scales.webp", &scales, width, height},
-      {"quats.webp", &quats, width, height},
-      {"sh0.webp", &sh0, width, height}};
-
-  // SH beyond DC: a palette of at most 65536 entries (splat-transform's size for the count:
-  // min(64, 2^⌊log₂(n / 1024)⌋) · 1024) and a codebook of its values.
-  const int bands = cloud.sh_degree;
-  std::vector<uint8_t> centroids_img, labels_img;
-  nlohmann::ordered_json shn;
-  if (bands > 0 && n > 0) {
-    const int coeffs = sh_coeffs(bands), dims = 3 * coeffs;
-    const double e = std::floor(std::log2(static_cast<double>(n) / 1024.0));
-    const int target = static_cast<int>(std::min(64.0, std::pow(2.0, e)) * 1024.0);
-    const int k = std::clamp(target, 1, 65536);
-    MatrixXfR points(static_cast<Eigen::Index>(n), dims);
-    parallel_rows([&](size_t i, size_t src) {
-      points.row(static_cast<Eigen::Index>(i)) = cloud.sh_rest.row(static_cast<Eigen::Index>(src));
-    });
-    std::vector<uint32_t> rows(n);
-    std::iota(rows.begin(), rows.end(), 0u);
-    std::vector<std::vector<float>> palette;
-    std::vector<std::pair<uint32_t, uint32_t>> assigned;
-    sh_palette_node(points, std::move(rows), k, options.sh_iterations, palette, assigned);
-    std::vector<float> values;
-    values.reserve(palette.size() * static_cast<size_t>(dims));
-    for (const auto& p : palette) values.insert(values.end(), p.begin(), p.end());
-    const Codebook sh_book = make_codebook(values);
-    const auto entries = static_cast<int>(palette.size());
-    const int rows_img = (entries + kPaletteRow - 1) / kPaletteRow;
-    centroids_img.assign(static_cast<size_t>(kPaletteRow * coeffs) * static_cast<size_t>(rows_img) * 4, 0);
-    for (size_t p = 0; p < palette.size(); ++p)
-      for (int j = 0; j < coeffs; ++j) {
-        uint8_t* px = &centroids_img[4 * (p * static_cast<size_t>(coeffs) + static_cast<size_t>(j))];
-        for (int ch = 0; ch < 3; ++ch)
-          px[ch] = sh_book.label(palette[p][3 * static_cast<size_t>(j) + static_cast<size_t>(ch)]);
-        px[3] = 255;
-      }
-    labels_img = image();
-    for (const auto& [row, label] : assigned) {
-      labels_img[4 * row] = static_cast<uint8_t>(label & 0xff);
-      labels_img[4 * row + 1] = static_cast<uint8_t>(label >> 8);
-      labels_img[4 * row + 3] = 255;
-    }
-    images.emplace_back("shN_centroids.webp", &centroids_img, kPaletteRow * coeffs, rows_img);
-    images.emplace_back("shN_labels.webp", &labels_img, width, height);
-    shn["count"] = entries;
-    shn["bands"] = bands;
-    shn["codebook"] = sh_book.entries;
-    shn["files"] = {"shN_centroids.webp", "shN_labels.webp"};
-  }
-
-  Encoded enc;
-  enc.files.resize(images.size());
-  tbb::parallel_for(size_t{0}, images.size(), [&](size_t i) {
-    const auto& [name, rgba, w, h] = images[i];
-    enc.files[i] = {name, encode_webp(*rgba, w, h, where, name)};
-  });
-
-  nlohmann::ordered_json meta;
-  meta["version"] = 2;
-  meta["asset"] = {{"generator", "anamorph"}};
-  meta["count"] = n;
-  meta["means"] = {{"mins", mins}, {"maxs", maxs}, {"files", {"means_l.webp", "means_u.webp"}}};
-  meta["scales"] = {{"codebook", scale_book.entries}, {"files", {"scales.webp"}}};
-  meta["quats"] = {{"files", {"quats.webp"}}};
-  meta["sh0"] = {{"codebook", color_book.entries}, {"files", {"sh0.webp"}}};
-  if (!shn.empty()) meta["shN"] = shn;
-  enc.files.emplace_back(kMeta, meta.dump());
-  return enc;
-}
-
-void write_zip(const fs::path& tmp, const Encoded& enc, const std::string& where) {
-  int code = 0;
-  zip_t* za = zip_open(tmp.string().c_str(), ZIP_CREATE | ZIP_TRUNCATE, &code);
-  if (!za) {
-    zip_error_t err;
-    zip_error_init_with_code(&err, code);
-    const std::string why = zip_error_strerror(&err);
-    zip_error_fini(&err);
-    throw IoError(where + ": cannot create the zip (" + why + ")");
-  }
-  auto fail = [&](const std::string& what) {
-    const std::string why = zip_strerror(za);
-    zip_discard(za);
-    throw IoError(where + ": " + what + " (" + why + ")");
-  };
-  // A fixed time stamp (2000-01-01), so that the same cloud gives the same bytes.
-  constexpr time_t kStamp = 946684800;
-  for (const auto& [name, bytes] : enc.files) {
-    zip_source_t* src = zip_source_buffer(za, bytes.data(), bytes.size(), 0);
-    if (!src) fail("cannot add " + name);
-    const zip_int64_t idx = zip_file_add(za, name.c_str(), src, ZIP_FL_ENC_UTF_8 | ZIP_FL_OVERWRITE);
-    if (idx < 0) {
-      zip_source_free(src);
-      fail("cannot add " + name);
-    }
-    const auto u = static_cast<zip_uint64_t>(idx);
-    // The images are compressed already; meta.json is small.
-    if (zip_set_file_compression(za, u, ZIP_CM_STORE, 0) != 0 || zip_file_set_mtime(za, u, kStamp, 0) != 0)
-      fail("cannot add " + name);
-  }
-  if (zip_close(za) != 0) fail("cannot write the zip");
-}
-
-void write_folder(const fs::path& meta_path, const Encoded& enc) {
-  fs::path dir = meta_path.parent_path();
-  if (dir.empty()) dir = ".";
-  std::error_code ec;
-  if (!fs::exists(dir, ec)) {
-    // A new folder: written whole under a temporary name beside it, then renamed.
-    const fs::path parent = dir.parent_path().empty() ? fs::path(".") : dir.parent_path();
-    if (!fs::is_directory(parent, ec))
-      throw IoError("cannot write '" + meta_path.string() + "': folder '" + parent.string() +
-                    "' does not exist");
-    static std::atomic<unsigned> counter{0};
-    const fs::path tmp = parent / ("." + dir.filename().string() + ".tmp-" + std::to_string(::getpid()) +
-                                   "-" + std::to_string(counter++));
-    try {
-      fs::create_directory(tmp);
-      for (const auto& [name, bytes] : enc.files) {
-        std::ofstream out(tmp / name, std::ios::binary);
-        out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-        out.close();
-        if (!out) throw IoError("cannot write '" + (tmp / name).string() + "'");
-      }
-      fs::rename(tmp, dir);
-    } catch (const fs::filesystem_error& e) {
-      fs::remove_all(tmp, ec);
-      throw IoError("cannot write '" + meta_path.string() + "': " + e.what());
-    } catch (...) {
-      fs::remove_all(tmp, ec);
-      throw;
-    }
-    return;
-  }
-  if (!fs::is_directory(dir, ec))
-    throw IoError("cannot write '" + meta_path.string() + "': '" + dir.string() + "' is not a folder");
-  // An existing folder: each file atomically, meta.json (the last of enc.files) last, so that a
-  // reader never sees a meta.json whose images are not written yet.
-  for (const auto& [name, bytes] : enc.files) write_file_atomically(dir / name, bytes);
-}
-
 }  // namespace
 
 bool is_sog_folder_path(const fs::path& path) {
@@ -966,38 +473,5 @@ SplatCloud read_sog_folder(const fs::path& path, SplatReadInfo* /*info*/) {
 }
 
 }  // namespace splat_detail
-
-void write_splats_sog(const fs::path& path, const SplatCloud& cloud, const SogWriteOptions& options) {
-  const std::string where = "cannot write '" + path.string() + "'";
-  const bool bundle = lower(path.extension().string()) == ".sog";
-  if (!bundle && path.filename() != kMeta)
-    throw InputError(where +
-                     ": a SOG path ends in .sog (the bundle) or is named meta.json (the folder form)");
-  if (options.sh_iterations < 1 || options.sh_iterations > 1000)
-    throw InputError(where + ": SH iterations " + std::to_string(options.sh_iterations) +
-                     " are outside 1..1000");
-  splat_detail::check_cloud_shape(path, cloud);
-  const SplatDefects d = find_splat_defects(cloud);
-  std::string bad;
-  for (SplatDefect kind : {SplatDefect::kPosition, SplatDefect::kScale, SplatDefect::kOpacity,
-                           SplatDefect::kRotation, SplatDefect::kSh}) {
-    const size_t count = d.of(kind);
-    if (count == 0) continue;
-    bad += (bad.empty() ? "" : "; ") + std::to_string(count) + (count == 1 ? " splat" : " splats") +
-           " with " + splat_defect_name(kind) + " (first: splat " +
-           std::to_string(d.first[static_cast<size_t>(kind)]) + ")";
-  }
-  if (!bad.empty())
-    throw InputError(where + ": SOG cannot store bad values: " + bad +
-                     " (a cloud read without keep_invalid has them repaired)");
-  if (cloud.size() > uint64_t{kMaxSide} * kMaxSide / 2)
-    throw InputError(where + ": " + std::to_string(cloud.size()) +
-                     " splats do not fit SOG's 16383x16383 images");
-  const Encoded enc = encode_sog(cloud, options, where);
-  if (bundle)
-    write_atomically(path, [&](const fs::path& tmp) { write_zip(tmp, enc, where); });
-  else
-    write_folder(path, enc);
-}
 
 }  // namespace anamorph

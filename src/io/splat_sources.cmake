@@ -13,4 +13,7 @@ list(APPEND IO_SOURCES
   io/splat_spz_write.cpp
   io/splat_ksplat.cpp
   io/splat_gltf.cpp
-  io/splat_sog.cpp)
+  io/splat_gltf_write.cpp
+  io/splat_sog.cpp
+  io/splat_sog_write.cpp
+  io/sog_codebook.cpp)

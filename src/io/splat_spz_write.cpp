@@ -18,7 +18,6 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/atomic_file.h"
-#include "anamorph/model/splat_validity.h"
 #include "splat_internal.h"
 
 namespace anamorph {
@@ -133,17 +132,7 @@ void check_cloud(const std::filesystem::path& path, const SplatCloud& c) {
   const std::string where = "cannot write '" + path.string() + "': ";
   // SPZ has no code for these (a tiny scale saturates to the smallest stored one; normals are not
   // stored).
-  const SplatDefects d = find_splat_defects(c);
-  std::string bad;
-  for (SplatDefect kind : {SplatDefect::kPosition, SplatDefect::kScale, SplatDefect::kOpacity,
-                           SplatDefect::kRotation, SplatDefect::kSh}) {
-    const size_t count = d.of(kind);
-    if (count == 0) continue;
-    bad += (bad.empty() ? "" : "; ") + std::to_string(count) + (count == 1 ? " splat" : " splats") +
-           " with " + splat_defect_name(kind) + " (first: splat " +
-           std::to_string(d.first[static_cast<size_t>(kind)]) + ")";
-  }
-  if (!bad.empty())
+  if (const std::string bad = splat_detail::describe_defects(c); !bad.empty())
     throw InputError(where + "SPZ cannot store bad values: " + bad +
                      " (a cloud read without keep_invalid has them repaired)");
 }

@@ -335,8 +335,9 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
   // Splats: SPZ (the default) is the compact one, about a tenth of the PLY's size; Spark reads both.
   // Meshes: one .glb (the --format applies to splats only), with normals for three.js's lit material.
   const bool spz = !mesh && o.format == WebModelFormat::kSpz;
+  const bool sog = !mesh && o.format == WebModelFormat::kSog;
   WebModelInfo info;
-  info.file = mesh ? "model.glb" : spz ? "model.spz" : "model.ply";
+  info.file = mesh ? "model.glb" : spz ? "model.spz" : sog ? "model.sog" : "model.ply";
   info.splats = n;
   for (TriMesh& m : model.meshes) {
     if (m.normals.rows() != m.vertices.rows()) m.normals = compute_vertex_normals(m);
@@ -368,6 +369,8 @@ WebExportResult export_web(const fs::path& out_dir, const WebExportInputs& in, c
       write_meshes(tmp / model_file, model.meshes);
     else if (spz)
       write_splats_spz(tmp / model_file, model.splats);
+    else if (sog)
+      write_splats_sog(tmp / model_file, model.splats);
     else {
       // The viewer's PLY is the standard layout: what a trainer's file kept beside the splats (extra
       // properties, other elements, comments) stays out of it.

@@ -26,11 +26,14 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 
 std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
 
-// Every format load_model reads (model_io.h: splats .ply .splat .spz; meshes .obj .ply .off .gltf .glb).
-const std::vector<std::string> kSplatRead = {".ply", ".splat", ".spz", ".ksplat"};
+// Every format load_model reads (model_io.h): splats .ply .splat .spz .ksplat, SOG as .sog or a folder's
+// meta.json (a whole name, see FileFilter::matches), glTF with KHR_gaussian_splatting; meshes .obj .ply
+// .off .gltf .glb.
+const std::vector<std::string> kSplatRead = {".ply", ".splat",    ".spz", ".ksplat",
+                                             ".sog", "meta.json", ".glb", ".gltf"};
 const std::vector<std::string> kMeshRead = {".obj", ".ply", ".off", ".gltf", ".glb"};
-// What save_model writes (the same lists: every format we read is written too).
-const std::vector<std::string> kSplatWrite = {".ply", ".spz", ".splat"};
+// What save_model writes: every splat format but .ksplat (read only); a SOG folder by its meta.json.
+const std::vector<std::string> kSplatWrite = {".ply", ".spz", ".splat", ".sog", ".glb", ".gltf", "meta.json"};
 const std::vector<std::string> kMeshWrite = {".obj", ".glb", ".gltf", ".ply", ".off"};
 const std::string kProjectSuffix = ".anamorph.json";
 
@@ -76,14 +79,17 @@ bool is_save_purpose(BrowsePurpose purpose) {
 bool FileFilter::matches(const std::string& file_name) const {
   if (suffixes.empty()) return true;
   const std::string l = lower(file_name);
-  return std::any_of(suffixes.begin(), suffixes.end(),
-                     [&](const std::string& s) { return l.size() > s.size() && ends_with(l, s); });
+  // A suffix starting with '.' needs a name before it; any other (meta.json) is a whole file name.
+  return std::any_of(suffixes.begin(), suffixes.end(), [&](const std::string& s) {
+    return s.front() == '.' ? l.size() > s.size() && ends_with(l, s) : l == s;
+  });
 }
 
 std::string FileFilter::description() const {
   if (suffixes.empty()) return label;
   std::string d = label + " (";
-  for (size_t i = 0; i < suffixes.size(); ++i) d += (i ? " *" : "*") + suffixes[i];
+  for (size_t i = 0; i < suffixes.size(); ++i)
+    d += std::string(i ? " " : "") + (suffixes[i].front() == '.' ? "*" : "") + suffixes[i];
   return d + ")";
 }
 

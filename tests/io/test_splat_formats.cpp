@@ -135,6 +135,62 @@ TEST(SplatFormats, CompressedPlyDecodesAHandPackedFile) {
   EXPECT_FLOAT_EQ(c.sh_rest(1, 8), (60.5f / 256.f - 0.5f) * 8.f);
 }
 
+// Elements beyond chunk / vertex / sh (a tool's cameras with a list, metadata) are kept, in order,
+// with the header's comments, and a PLY written from the cloud holds them byte for byte.
+TEST(SplatFormats, CompressedPlyKeepsItsOtherElements) {
+  std::string h =
+      "ply\nformat binary_little_endian 1.0\ncomment made by a test\nelement camera 2\n"
+      "property float fx\nproperty list uchar int ids\nelement chunk 1\n";
+  for (const char* n : {"min_x", "min_y", "min_z", "max_x", "max_y", "max_z", "min_scale_x", "min_scale_y",
+                        "min_scale_z", "max_scale_x", "max_scale_y", "max_scale_z"})
+    h += std::string("property float ") + n + "\n";
+  h += "element vertex 1\nproperty uint packed_position\nproperty uint packed_rotation\n"
+       "property uint packed_scale\nproperty uint packed_color\nelement meta 1\nproperty ushort version\n"
+       "end_header\n";
+  test::put_le(h, 500.f);  // camera 0: fx 500, ids [7]
+  test::put_le(h, uint8_t{1});
+  test::put_le(h, int32_t{7});
+  test::put_le(h, 600.f);  // camera 1: fx 600, ids [-1, 2]
+  test::put_le(h, uint8_t{2});
+  test::put_le(h, int32_t{-1});
+  test::put_le(h, int32_t{2});
+  for (float v : {-1.f, -1.f, -1.f, 1.f, 1.f, 1.f, -4.f, -4.f, -4.f, -2.f, -2.f, -2.f}) test::put_le(h, v);
+  for (uint32_t v : {0u, 1u << 30 | 512u << 20 | 512u << 10 | 512u, 0u, 0xff8040c0u}) test::put_le(h, v);
+  test::put_le(h, uint16_t{3});
+  TempDir dir;
+  test::write_all(dir / "c.ply", h);
+  SplatReadInfo info;
+  const SplatCloud c = read_splats(dir / "c.ply", &info);
+  EXPECT_EQ(info.format, SplatFormat::kCompressedPly);
+  EXPECT_TRUE(info.warnings.empty()) << info.warnings.front();
+  ASSERT_EQ(c.size(), 1u);
+  ASSERT_EQ(c.extra_elements.size(), 2u);
+  EXPECT_EQ(c.extra_elements_before, 1u);  // camera came before the splats
+  EXPECT_EQ(c.extra_elements[0].name, "camera");
+  EXPECT_EQ(c.extra_elements[0].count, 2u);
+  ASSERT_EQ(c.extra_elements[0].properties.size(), 2u);
+  EXPECT_EQ(c.extra_elements[0].properties[1].count_type, "uchar");
+  EXPECT_EQ(c.extra_elements[0].bytes.size(), 4u + 1 + 4 + 4 + 1 + 8);
+  EXPECT_EQ(c.extra_elements[1].name, "meta");
+  EXPECT_EQ(c.extra_elements[1].bytes, (std::vector<uint8_t>{3, 0}));
+  EXPECT_EQ(c.ply_comments, std::vector<std::string>{"comment made by a test"});
+  // Written as a standard PLY and read again: the same elements, bytes and comments.
+  write_splats_ply(dir / "s.ply", c);
+  const SplatCloud s = read_splats(dir / "s.ply");
+  ASSERT_EQ(s.extra_elements.size(), 2u);
+  EXPECT_EQ(s.extra_elements_before, 1u);
+  for (size_t k = 0; k < 2; ++k) EXPECT_EQ(s.extra_elements[k].bytes, c.extra_elements[k].bytes);
+  EXPECT_EQ(s.ply_comments, c.ply_comments);
+  // A list that runs past the end is a one-line error naming the file.
+  test::write_all(dir / "t.ply", h.substr(0, h.find("end_header\n") + 11 + 6));
+  try {
+    read_splats(dir / "t.ply");
+    ADD_FAILURE() << "a truncated camera element was accepted";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("t.ply"), std::string::npos) << e.what();
+  }
+}
+
 TEST(SplatFormats, CompressedPlyGuitar) {
   const auto src = test::shared_splats() / "guitar.compressed.ply";
   if (!std::filesystem::exists(src)) GTEST_SKIP() << "shared data absent: " << src;

@@ -5,8 +5,11 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 #include <string>
 
@@ -179,6 +182,67 @@ TEST(SplatGltf, KhronosValidatorFindsNoOtherErrors) {
   expect_valid_but_extension_names(dir / "s.glb");
   write_splats_gltf(dir / "s.gltf", test::make_cloud(100, 1, false, 8));
   expect_valid_but_extension_names(dir / "s.gltf");
+}
+
+// Extra per-splat PLY properties of every PLY type (both spellings) go through glTF as
+// _ANAMORPH_EXTRA_<name> accessors and come back in order and type; PLY → .glb → PLY is byte-identical;
+// the validator still has nothing to say but the extension's names.
+TEST(SplatGltf, ExtraPropertiesSurviveInOrderAndType) {
+  TempDir dir;
+  SplatCloud c = test::make_cloud(301, 2, false, 21);
+  const std::vector<std::pair<std::string, size_t>> types = {{"uchar", 1}, {"char", 1},   {"ushort", 2},
+                                                             {"int16", 2}, {"int", 4},    {"uint", 4},
+                                                             {"float", 4}, {"double", 8}, {"uint8", 1}};
+  std::mt19937 rng(5);
+  for (size_t t = 0; t < types.size(); ++t) {
+    ExtraProperty e{"z_label_" + std::to_string(types.size() - t), types[t].first, {}};
+    e.bytes.resize(types[t].second * c.size());
+    for (auto& b : e.bytes) b = static_cast<uint8_t>(rng());
+    // A float and a double NaN payload and a signed minimum: kept as bits, not as values.
+    if (types[t].first == "float") std::memcpy(e.bytes.data(), "\x01\x00\xc0\x7f", 4);
+    if (types[t].first == "int") std::memcpy(e.bytes.data(), "\x00\x00\x00\x80", 4);
+    c.extras.push_back(std::move(e));
+  }
+  write_splats_ply(dir / "src.ply", c);
+  const Model m = load_model(dir / "src.ply", {.keep_invalid = true});
+  ASSERT_EQ(m.splats.extras.size(), types.size());
+  for (const char* ext : {".glb", ".gltf"}) {
+    SCOPED_TRACE(ext);
+    const auto gl = dir / (std::string("x") + ext);
+    save_model(gl, m);
+    SplatReadInfo info;
+    const SplatCloud back = read_exact(gl, &info);
+    EXPECT_TRUE(info.warnings.empty());
+    test::expect_same_cloud(c, back);  // extras: names, types and bytes, in order
+    save_model(dir / "back.ply", load_model(gl, {.keep_invalid = true}));
+    EXPECT_EQ(test::read_all(dir / "back.ply"), test::read_all(dir / "src.ply"));
+    // The accessors: component types by PLY type, 1- and 2-byte values on 4-byte strides.
+    const std::string bytes = test::read_all(gl);
+    uint32_t json_length = 0;
+    if (std::string(ext) == ".glb") std::memcpy(&json_length, bytes.data() + 12, 4);
+    const json doc =
+        std::string(ext) == ".glb" ? json::parse(bytes.substr(20, json_length)) : json::parse(bytes);
+    const json& attrs = doc["meshes"][0]["primitives"][0]["attributes"];
+    const std::map<std::string, std::pair<int, std::string>> want = {
+        {"uchar", {5121, "SCALAR"}}, {"char", {5120, "SCALAR"}}, {"ushort", {5123, "SCALAR"}},
+        {"int16", {5122, "SCALAR"}}, {"int", {5125, "SCALAR"}},  {"uint", {5125, "SCALAR"}},
+        {"float", {5126, "SCALAR"}}, {"double", {5125, "VEC2"}}, {"uint8", {5121, "SCALAR"}}};
+    int64_t last = -1;
+    for (const ExtraProperty& e : c.extras) {
+      ASSERT_TRUE(attrs.contains("_ANAMORPH_EXTRA_" + e.name)) << e.name;
+      const int64_t index = attrs["_ANAMORPH_EXTRA_" + e.name].get<int64_t>();
+      EXPECT_GT(index, last) << "accessors out of the properties' order";
+      last = index;
+      const json& a = doc["accessors"][static_cast<size_t>(index)];
+      EXPECT_EQ(a["componentType"].get<int>(), want.at(e.type).first) << e.type;
+      EXPECT_EQ(a["type"].get<std::string>(), want.at(e.type).second) << e.type;
+      EXPECT_EQ(a["extras"]["anamorph_ply_type"].get<std::string>(), e.type);
+      const json& v = doc["bufferViews"][a["bufferView"].get<size_t>()];
+      const size_t stride = v.contains("byteStride") ? v["byteStride"].get<size_t>() : 4;
+      EXPECT_EQ(stride % 4, 0u) << e.type;
+    }
+  }
+  expect_valid_but_extension_names(dir / "x.glb");
 }
 
 // ---- meshes and splats in one file ----------------------------------------------------------------

@@ -177,6 +177,35 @@ TEST_F(WebExport, SpzModelReadsBackToTheModelWithinQuantisation) {
   EXPECT_EQ(nlohmann::json::parse(slurp(dir / "out_ply" / "field.json"))["model"]["file"], "model.ply");
 }
 
+// --format sog: model.sog, our SOG writer's bundle of the same model, in the model's axes (flip_yz
+// false: SOG stores the PLY frame); it reads back to the model within SOG's quantisation (16-bit
+// log-mapped positions, 8-bit opacity and rotations; codebooks for scales and colours).
+TEST_F(WebExport, SogModelIsTheModelsSog) {
+  const SplatCloud model = read_splats(dir / "model.ply");
+  WebExportOptions sog;
+  sog.format = WebModelFormat::kSog;
+  export_web(dir / "out_sog", inputs(), sog);
+  EXPECT_FALSE(fs::exists(dir / "out_sog" / "model.spz"));
+  const nlohmann::json m = nlohmann::json::parse(slurp(dir / "out_sog" / "field.json"))["model"];
+  EXPECT_EQ(m["file"], "model.sog");
+  EXPECT_EQ(m["flip_yz"], false);
+  SplatReadInfo info;
+  const SplatCloud back = read_splats(dir / "out_sog" / "model.sog", &info);
+  EXPECT_EQ(info.format, SplatFormat::kSog);
+  ASSERT_EQ(back.size(), model.size());
+  // The writer reorders the splats (Morton order): compare each with its nearest.
+  const float extent =
+      (model.positions.colwise().maxCoeff() - model.positions.colwise().minCoeff()).maxCoeff();
+  float worst = 0;
+  for (size_t i = 0; i < back.size(); i += 97) {
+    const auto r = static_cast<Eigen::Index>(i);
+    Eigen::Index at = 0;
+    const float d = (model.positions.rowwise() - back.positions.row(r)).rowwise().norm().minCoeff(&at);
+    worst = std::max(worst, d);
+  }
+  EXPECT_LT(worst, 1e-3f * extent);
+}
+
 TEST_F(WebExport, RefusesAnExistingFolderAndReplacesOnlyAnExport) {
   const fs::path out = dir / "out";
   export_web(out, inputs());

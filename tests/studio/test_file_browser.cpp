@@ -82,7 +82,7 @@ TEST(FileBrowser, FiltersByTheFormatsEachDialogTakes) {
   EXPECT_EQ(listed(BrowsePurpose::kOpen, 1), with_folders({"shot.anamorph.json"}));
   EXPECT_EQ(listed(BrowsePurpose::kSaveProject, 0), with_folders({"shot.anamorph.json"}));
   EXPECT_EQ(listed(BrowsePurpose::kBake, 0),
-            with_folders({"Alpha.spz", "bunny.ply", "scene.splat", "zeta.PLY"}));
+            with_folders({"Alpha.spz", "bunny.ply", "car.glb", "car.gltf", "scene.splat", "zeta.PLY"}));
   EXPECT_EQ(listed(BrowsePurpose::kBake, 0, true),
             with_folders({"bunny.ply", "car.glb", "car.gltf", "cube.off", "mesh.obj", "zeta.PLY"}));
   EXPECT_EQ(listed(BrowsePurpose::kExport, 0), with_folders({"movie.mp4"}));
@@ -99,6 +99,38 @@ TEST(FileBrowser, FiltersByTheFormatsEachDialogTakes) {
   EXPECT_EQ(browse_filters(BrowsePurpose::kReference)[0].description(), "Images (*.png *.jpg *.jpeg)");
   // A suffix alone is not a match (".ply" is a hidden file, not a PLY).
   EXPECT_FALSE((FileFilter{"x", {".ply"}}).matches(".ply"));
+}
+
+// Splat models in every format load_model reads: .sog, a SOG folder's meta.json, .ksplat and glTF
+// (with KHR_gaussian_splatting); a SOG folder is entered and its meta.json chosen; bake writes them too.
+TEST(FileBrowser, OffersEverySplatFormat) {
+  const test::ScopedTempDir tmp("browse_splat_formats");
+  for (const char* f : {"a.sog", "b.KSPLAT", "c.glb", "d.gltf", "e.spz", "notes.txt", "meta.json.txt"})
+    touch(tmp.path() / f);
+  fs::create_directory(tmp.path() / "scene");
+  touch(tmp.path() / "scene" / "meta.json");
+  touch(tmp.path() / "scene" / "means_l.webp");
+  const std::vector<std::string> splats = {"scene/", "a.sog", "b.KSPLAT", "c.glb", "d.gltf", "e.spz"};
+  for (size_t filter : {size_t{0}, size_t{2}}) {  // "Models and projects", "Splat models"
+    SCOPED_TRACE(browse_filters(BrowsePurpose::kOpen).at(filter).label);
+    EXPECT_EQ(names(list_folder(tmp.path(), browse_filters(BrowsePurpose::kOpen).at(filter))), splats);
+    EXPECT_EQ(names(list_folder(tmp.path() / "scene", browse_filters(BrowsePurpose::kOpen).at(filter))),
+              std::vector<std::string>{"meta.json"});
+  }
+  EXPECT_NE(browse_filters(BrowsePurpose::kOpen)[2].description().find("*.sog meta.json *.glb"),
+            std::string::npos)
+      << browse_filters(BrowsePurpose::kOpen)[2].description();
+  FileBrowser b(BrowsePurpose::kOpen, tmp.path());
+  EXPECT_EQ(b.accept("scene").kind, Kind::kEntered);
+  const BrowseOutcome o = b.accept("meta.json");
+  EXPECT_EQ(o.kind, Kind::kChosen);
+  EXPECT_EQ(o.path, tmp.path() / "scene" / "meta.json");
+  // Bake of a splat model: the formats save_model writes (not .ksplat, which is read only).
+  EXPECT_EQ(names(list_folder(tmp.path(), browse_filters(BrowsePurpose::kBake, false).at(0))),
+            (std::vector<std::string>{"scene/", "a.sog", "c.glb", "d.gltf", "e.spz"}));
+  FileBrowser k(BrowsePurpose::kBake, tmp.path());
+  EXPECT_EQ(k.accept("out.sog").kind, Kind::kChosen);
+  EXPECT_EQ(k.accept("out.ksplat").kind, Kind::kError);
 }
 
 TEST(FileBrowser, GoesIntoAndUpAndKeepsItsPlaceOnAnUnreadableFolder) {
@@ -230,7 +262,8 @@ TEST(FileBrowser, SaveCompletesTheNameAndAsksBeforeOverwriting) {
   EXPECT_EQ(k.accept("bunny").kind, Kind::kConfirmOverwrite);
   o = k.accept("baked.obj");
   EXPECT_EQ(o.kind, Kind::kError);
-  EXPECT_EQ(o.message, "'.obj' is not a format this can be written as (.ply .spz .splat)");
+  EXPECT_EQ(o.message,
+            "'.obj' is not a format this can be written as (.ply .spz .splat .sog .glb .gltf meta.json)");
   FileBrowser km(BrowsePurpose::kBake, tmp.path(), true);
   EXPECT_EQ(km.accept("baked").path, tmp.path() / "baked.obj");
   EXPECT_EQ(km.accept("baked.glb").kind, Kind::kChosen);

@@ -55,7 +55,9 @@ constexpr int kWebMaxTextureSize = 2048;
 // Spark keeps splats in 2048 × 2048 layers of a 2D array texture: the guaranteed WebGL2 limit.
 constexpr size_t kWebMaxSplats = size_t{2048} * 2048 * 256;
 
-enum class WebModelFormat { kPly, kSpz };
+// Splat models in the export: SPZ (compact), PLY (full precision) or SOG (PlayCanvas, the bundled
+// .sog). Spark reads all three; SOG, like PLY, keeps the model's axes.
+enum class WebModelFormat { kPly, kSpz, kSog };
 
 struct WebExportOptions {
   bool force = false;  // replace an existing export (never any other folder)

@@ -34,8 +34,9 @@ BrowsePurpose parse_browse_purpose(const std::string& name);
 bool is_save_purpose(BrowsePurpose purpose);  // the name may be new (save as, bake, export, shot saves)
 
 struct FileFilter {
-  std::string label;                  // "Models and projects"
-  std::vector<std::string> suffixes;  // lower case, with the dot (".anamorph.json"); empty: every file
+  std::string label;  // "Models and projects"
+  // Lower case, with the dot (".anamorph.json"), or a whole file name ("meta.json"); empty: every file.
+  std::vector<std::string> suffixes;
   // Whether the file name ends with one of the suffixes, ignoring case (always, without suffixes).
   bool matches(const std::string& file_name) const;
   std::string description() const;  // "Models and projects (*.anamorph.json *.ply ...)"
