@@ -234,7 +234,7 @@ class Reader {
     if (n != count)
       fail(path_, what + " has " + std::to_string(n) + " elements but POSITION has " + std::to_string(count));
     if (a.contains("sparse")) fail(path_, what + " is sparse (not supported for splat attributes)");
-    const size_t csize = (ct == kFloat || ct == kUInt) ? 4 : (ct == kShort || ct == kUShort) ? 2 : 1;
+    const size_t csize = ct == kFloat ? 4 : (ct == kShort || ct == kUShort) ? 2 : 1;
     const size_t esize = csize * static_cast<size_t>(components);
     if (!a.contains("bufferView") || !a["bufferView"].is_number_integer())
       fail(path_, what + " has no bufferView (splat attributes need data)");
@@ -347,6 +347,47 @@ bool is_identity_node(const json& node) {
     return true;
   };
   return is("translation", {0, 0, 0}) && is("rotation", {0, 0, 0, 1}) && is("scale", {1, 1, 1});
+}
+
+// One _ANAMORPH_EXTRA_ accessor as a PLY property (layouts in splat_gltf_format.h): the declared PLY
+// type, else its component type's; FormatError where the accessor's layout cannot hold that type.
+ExtraProperty read_extra(Reader& r, const fs::path& path, const std::string& where, const std::string& name,
+                         int64_t index, size_t n) {
+  const json& a = r.element("accessors", index, where + " " + name);
+  const std::string what = where + ": " + name + " (accessors[" + std::to_string(index) + "])";
+  const int ct = a.contains("componentType") && a["componentType"].is_number_integer()
+                     ? a["componentType"].get<int>()
+                     : 0;
+  const std::string layout = a.contains("type") && a["type"].is_string() ? a["type"].get<std::string>() : "";
+  std::string type;
+  if (a.contains("extras") && a["extras"].is_object() && a["extras"].contains("anamorph_ply_type")) {
+    if (!a["extras"]["anamorph_ply_type"].is_string())
+      fail(path, what + ": anamorph_ply_type is not a string");
+    type = a["extras"]["anamorph_ply_type"].get<std::string>();
+  } else {
+    const std::map<int, std::string> own = {
+        {kByte, "char"}, {kUByte, "uchar"}, {kShort, "short"}, {kUShort, "ushort"}, {kFloat, "float"}};
+    if (own.count(ct) == 0) fail(path, what + " has component type " + std::to_string(ct));
+    type = own.at(ct);
+  }
+  const auto t = ply::parse_type(type);
+  if (!t) fail(path, what + ": '" + type + "' is not a PLY type");
+  const size_t size = ply::type_size(*t);
+  const int natural = *t == ply::Type::kInt8      ? kByte
+                      : *t == ply::Type::kUInt8   ? kUByte
+                      : *t == ply::Type::kInt16   ? kShort
+                      : *t == ply::Type::kUInt16  ? kUShort
+                      : *t == ply::Type::kFloat32 ? kFloat
+                                                  : -1;
+  const bool words = ct == kUShort && size >= 4 && layout == (size == 4 ? "VEC2" : "VEC4");
+  if (!words && !(ct == natural && layout == "SCALAR"))
+    fail(path, what + ": a " + layout + " of component type " + std::to_string(ct) +
+                   " cannot hold PLY type '" + type + "'");
+  ExtraProperty e;
+  e.name = name.substr(kExtraPrefix.size());
+  e.type = type;
+  e.bytes = r.raw(index, name, layout.c_str(), words ? static_cast<int>(size / 2) : 1, {ct}, n, size);
+  return e;
 }
 
 // One primitive's splats, in the file's frame and encodings, turned into a cloud in ours.
@@ -479,65 +520,7 @@ SplatCloud read_primitive(Reader& r, const fs::path& path, const json& prim, con
     if (name.rfind(kExtraPrefix, 0) == 0 && name.size() > kExtraPrefix.size())
       extras.emplace_back(index_of(name), name);
   std::sort(extras.begin(), extras.end());
-  for (const auto& [index, name] : extras) {
-    const json& a = r.element("accessors", index, where + " " + name);
-    const json* declared = a.contains("extras") && a["extras"].is_object() &&
-                                   a["extras"].contains("anamorph_ply_type") &&
-                                   a["extras"]["anamorph_ply_type"].is_string()
-                               ? &a["extras"]["anamorph_ply_type"]
-                               : nullptr;
-    const int ct = a.contains("componentType") && a["componentType"].is_number_integer()
-                       ? a["componentType"].get<int>()
-                       : 0;
-    // The PLY type: as declared where it fits the component type, else the component type's own.
-    std::string type;
-    switch (ct) {
-      case kByte:
-        type = "char";
-        break;
-      case kUByte:
-        type = "uchar";
-        break;
-      case kShort:
-        type = "short";
-        break;
-      case kUShort:
-        type = "ushort";
-        break;
-      case kUInt:
-        type = "uint";
-        break;
-      case kFloat:
-        type = "float";
-        break;
-      default:
-        fail(path, where + ": " + name + " has component type " + std::to_string(ct));
-    }
-    const bool is_double =
-        a.contains("type") && a["type"].is_string() && a["type"].get<std::string>() == "VEC2";
-    if (declared) {
-      const auto t = ply::parse_type(declared->get<std::string>());
-      const int want = !t                          ? -1
-                       : *t == ply::Type::kInt8    ? kByte
-                       : *t == ply::Type::kUInt8   ? kUByte
-                       : *t == ply::Type::kInt16   ? kShort
-                       : *t == ply::Type::kUInt16  ? kUShort
-                       : *t == ply::Type::kFloat32 ? kFloat
-                                                   : kUInt;
-      if (want != ct || (t && (*t == ply::Type::kFloat64) != is_double))
-        fail(path, where + ": " + name + " declares PLY type '" + declared->get<std::string>() +
-                       "', which its accessor's type does not hold");
-      type = declared->get<std::string>();
-    } else if (is_double) {
-      fail(path, where + ": " + name + " is a VEC2 without the 'double' PLY type");
-    }
-    const size_t esize = ply::type_size(*ply::parse_type(type));
-    ExtraProperty e;
-    e.name = name.substr(kExtraPrefix.size());
-    e.type = type;
-    e.bytes = r.raw(index, name, is_double ? "VEC2" : "SCALAR", is_double ? 2 : 1, {ct}, n, esize);
-    c.extras.push_back(std::move(e));
-  }
+  for (const auto& [index, name] : extras) c.extras.push_back(read_extra(r, path, where, name, index, n));
   // Our exact values, where they still agree with the standard attributes.
   if (index_of(kLogScale) >= 0 && index_of(kOpacityLogit) >= 0) {
     const std::vector<float> ls = r.floats(index_of(kLogScale), kLogScale, "VEC3", 3, {kFloat}, n);

@@ -47,10 +47,11 @@ inline uint32_t le32(const uint8_t* p) {
 
 inline std::string shown(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
 
-inline constexpr int kUInt = 5125;
-// Extra per-splat PLY properties: one SCALAR accessor each (a double: VEC2 of its two 32-bit words),
-// named kExtraPrefix + the property's name, in the cloud's order (accessor order), the PLY type in the
-// accessor's extras as {"anamorph_ply_type": TYPE}.
+// Extra per-splat PLY properties: one accessor each, named kExtraPrefix + the property's name, in the
+// cloud's order (accessor order), the PLY type in the accessor's extras as {"anamorph_ply_type": TYPE}.
+// char / uchar / short / ushort and finite floats are SCALARs of their own component type; int, uint,
+// non-finite floats and doubles are their 16-bit words (VEC2 / VEC4 of unsigned short): glTF's mesh
+// attributes have no 32-bit integer or double component, and the validator refuses NaN floats.
 inline const std::string kExtraPrefix = "_ANAMORPH_EXTRA_";
 
 // The JSON and the GLB binary chunk (empty for .gltf).

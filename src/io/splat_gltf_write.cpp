@@ -254,32 +254,22 @@ void write_gltf(const fs::path& path, const SplatCloud& cloud, const std::vector
     if (attributes.contains(kExtraPrefix + e.name))
       throw InputError("cannot write '" + path.string() + "': two extra properties are named '" + e.name +
                        "'");
-    int component = kFloat;
-    const char* type = "SCALAR";
-    switch (*t) {
-      case ply::Type::kInt8:
-        component = kByte;
-        break;
-      case ply::Type::kUInt8:
-        component = kUByte;
-        break;
-      case ply::Type::kInt16:
-        component = kShort;
-        break;
-      case ply::Type::kUInt16:
-        component = kUShort;
-        break;
-      case ply::Type::kInt32:  // glTF has no signed 32-bit component: its bits as unsigned
-      case ply::Type::kUInt32:
-        component = kUInt;
-        break;
-      case ply::Type::kFloat32:
-        component = kFloat;
-        break;
-      case ply::Type::kFloat64:  // nor doubles: the two 32-bit words of each
-        component = kUInt;
-        type = "VEC2";
-        break;
+    // 1- and 2-byte types and finite floats as themselves; the rest (glTF's mesh attributes have no
+    // 32-bit integer or double, and the validator refuses non-finite floats) as their 16-bit words.
+    bool finite = *t == ply::Type::kFloat32;
+    for (size_t i = 0; finite && i < n; ++i) {
+      float f = 0.f;
+      std::memcpy(&f, e.bytes.data() + 4 * i, 4);
+      finite = std::isfinite(f);
+    }
+    int component = kUShort;
+    const char* type = size == 4 ? "VEC2" : size == 8 ? "VEC4" : "SCALAR";
+    if (*t == ply::Type::kInt8) component = kByte;
+    if (*t == ply::Type::kUInt8) component = kUByte;
+    if (*t == ply::Type::kInt16) component = kShort;
+    if (finite) {
+      component = kFloat;
+      type = "SCALAR";
     }
     const size_t index = w.add_strided(e.bytes.data(), size, component, type, n);
     w.accessors.back()["extras"] = {{"anamorph_ply_type", e.type}};

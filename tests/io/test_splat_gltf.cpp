@@ -190,16 +190,21 @@ TEST(SplatGltf, KhronosValidatorFindsNoOtherErrors) {
 TEST(SplatGltf, ExtraPropertiesSurviveInOrderAndType) {
   TempDir dir;
   SplatCloud c = test::make_cloud(301, 2, false, 21);
-  const std::vector<std::pair<std::string, size_t>> types = {{"uchar", 1}, {"char", 1},   {"ushort", 2},
-                                                             {"int16", 2}, {"int", 4},    {"uint", 4},
-                                                             {"float", 4}, {"double", 8}, {"uint8", 1}};
+  const std::vector<std::pair<std::string, size_t>> types = {
+      {"uchar", 1}, {"char", 1},  {"ushort", 2},  {"int16", 2},  {"int", 4},
+      {"uint", 4},  {"float", 4}, {"float32", 4}, {"double", 8}, {"uint8", 1}};
   std::mt19937 rng(5);
   for (size_t t = 0; t < types.size(); ++t) {
     ExtraProperty e{"z_label_" + std::to_string(types.size() - t), types[t].first, {}};
     e.bytes.resize(types[t].second * c.size());
     for (auto& b : e.bytes) b = static_cast<uint8_t>(rng());
-    // A float and a double NaN payload and a signed minimum: kept as bits, not as values.
-    if (types[t].first == "float") std::memcpy(e.bytes.data(), "\x01\x00\xc0\x7f", 4);
+    if (types[t].first == "float")  // finite values: stored as glTF floats
+      for (size_t i = 0; i < c.size(); ++i) {
+        const float f = std::uniform_real_distribution<float>(-1e6f, 1e6f)(rng);
+        std::memcpy(e.bytes.data() + 4 * i, &f, 4);
+      }
+    // A NaN payload and a signed minimum: kept as bits, not as values.
+    if (types[t].first == "float32") std::memcpy(e.bytes.data(), "\x01\x00\xc0\x7f", 4);
     if (types[t].first == "int") std::memcpy(e.bytes.data(), "\x00\x00\x00\x80", 4);
     c.extras.push_back(std::move(e));
   }
@@ -216,7 +221,9 @@ TEST(SplatGltf, ExtraPropertiesSurviveInOrderAndType) {
     test::expect_same_cloud(c, back);  // extras: names, types and bytes, in order
     save_model(dir / "back.ply", load_model(gl, {.keep_invalid = true}));
     EXPECT_EQ(test::read_all(dir / "back.ply"), test::read_all(dir / "src.ply"));
-    // The accessors: component types by PLY type, 1- and 2-byte values on 4-byte strides.
+    // The accessors: component types by PLY type (32-bit integers, doubles and floats with a NaN as
+    // 16-bit words: glTF mesh attributes have no 32-bit integer or double, the validator no NaN), 1- and
+    // 2-byte values on 4-byte strides.
     const std::string bytes = test::read_all(gl);
     uint32_t json_length = 0;
     if (std::string(ext) == ".glb") std::memcpy(&json_length, bytes.data() + 12, 4);
@@ -224,9 +231,10 @@ TEST(SplatGltf, ExtraPropertiesSurviveInOrderAndType) {
         std::string(ext) == ".glb" ? json::parse(bytes.substr(20, json_length)) : json::parse(bytes);
     const json& attrs = doc["meshes"][0]["primitives"][0]["attributes"];
     const std::map<std::string, std::pair<int, std::string>> want = {
-        {"uchar", {5121, "SCALAR"}}, {"char", {5120, "SCALAR"}}, {"ushort", {5123, "SCALAR"}},
-        {"int16", {5122, "SCALAR"}}, {"int", {5125, "SCALAR"}},  {"uint", {5125, "SCALAR"}},
-        {"float", {5126, "SCALAR"}}, {"double", {5125, "VEC2"}}, {"uint8", {5121, "SCALAR"}}};
+        {"uchar", {5121, "SCALAR"}}, {"char", {5120, "SCALAR"}},  {"ushort", {5123, "SCALAR"}},
+        {"int16", {5122, "SCALAR"}}, {"int", {5123, "VEC2"}},     {"uint", {5123, "VEC2"}},
+        {"float", {5126, "SCALAR"}}, {"float32", {5123, "VEC2"}}, {"double", {5123, "VEC4"}},
+        {"uint8", {5121, "SCALAR"}}};
     int64_t last = -1;
     for (const ExtraProperty& e : c.extras) {
       ASSERT_TRUE(attrs.contains("_ANAMORPH_EXTRA_" + e.name)) << e.name;
