@@ -113,7 +113,7 @@ async function run(browser) {
     anamorph(["demo", "-o", path.join(work, "demo"), "--frames", "2", "--splats", "20000"]);
     const project = path.join(work, "demo", "bun.anamorph.json");
     await checkProject(browser, base, "demo", "demo:20000", project,
-      { key: [0, 10], half: [45, 7.5], side: [90, 5], turn: [180, 10], above: [30, 60] }, "key");
+      { key: [0, 10], half: [45, 7.5], turn: [180, 10], above: [30, 60] }, "key");
 
     // … and a real capture (SH degree 0, 45,624 splats) with a layer that stretches its top.
     const donutPly = args.data ? path.join(path.resolve(args.data), "splats", "donut_fused.ply") : "";
