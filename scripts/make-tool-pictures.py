@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Writes the README's before/after pictures of the editing tools (bones, cages, cuts, a mirrored point
-handle, a mirrored layer, the GrabCut selection) with the anamorph CLI and the handle scripts in
+handle, a mirrored layer, a turn layer, the GrabCut selection) with the anamorph CLI and the handle scripts in
 examples/tools/: each picture is two panels, before | after, half size.
 
     python3 scripts/make-tool-pictures.py [--cli build/apps/cli/anamorph] [--out docs/pictures]
@@ -166,6 +166,15 @@ def main():
     cli("render", demo, "-p", proj, "--view", "-40,10", "--size", size, "-o", t("mirror_layer_after.png"))
     side_by_side(os.path.join(a.out, "tool_mirror_layer.png"), t("mirror_layer_before.png"),
                  t("mirror_layer_after.png"))
+    # A turn layer: the ears (picked in the front view) turn toward a camera at 75°; before | after, both
+    # from 75°.
+    proj = t("turn.anamorph.json")
+    cli("new", demo, "-o", proj)
+    cli("edit", proj, "--add-turn-layer", "--view", "0,0", "--size", size, "--pick", "160,60", "--limit-az",
+        "-60,60", "--gain-el", "0", "--name", "ears")
+    cli("render", demo, "--view", "75,0", "--size", size, "-o", t("turn_before.png"))
+    cli("render", demo, "-p", proj, "--view", "75,0", "--size", size, "-o", t("turn_after.png"))
+    side_by_side(os.path.join(a.out, "tool_turn.png"), t("turn_before.png"), t("turn_after.png"))
     # GrabCut: the statue picked on the generated scene moves alone (the connected pick takes the plinth,
     # the ground and the wall too). The pick: the red statue's centroid in the render.
     scene = t("scene.ply")
