@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "anamorph/core/error.h"
+#include "anamorph/field/field_gpu_data.h"
 
 namespace anamorph::cli {
 
@@ -57,7 +58,7 @@ std::unique_ptr<CharacterField> session_character_field(const ProjectSession& s)
 
 SceneRenderer::SceneRenderer(Gl& gl, const Model& model, const DeformationField* field,
                              const CharacterField* character_field, FieldPath path)
-    : gl_(gl), model_(model), field_(field), character_field_(character_field) {
+    : gl_(gl), model_(model), field_(field), character_field_(character_field), path_(path) {
   if (model.character.empty()) {
     deformed_ = gl.deformed(model, path);
     return;
@@ -70,17 +71,35 @@ SceneRenderer::SceneRenderer(Gl& gl, const Model& model, const DeformationField*
 
 SceneRenderer::~SceneRenderer() = default;
 
-RenderResult SceneRenderer::draw_character(const CharacterField& field, Deformers& d, const FieldView& v,
+bool SceneRenderer::gpu_for(const CharacterField& field) const {
+  if (path_ == FieldPath::kCpu) return false;
+  if (path_ == FieldPath::kAuto)
+    return !model_.has_splats() && !gl_.renderer().software_gl() && field_gpu_supported(field.field());
+  if (model_.has_splats())
+    throw InputError(
+        "--field gpu: the GPU character pass deforms meshes only; this character has splats (use --field "
+        "cpu)");
+  return true;
+}
+
+RenderResult SceneRenderer::draw_character(const CharacterField& field, Deformers& d,
+                                           std::unique_ptr<GpuCharacterDeformer>& gpu, const FieldView& v,
                                            const Camera& cam, const CharacterTime& now,
                                            const RenderOptions& options) {
   Renderer& r = gl_.renderer();
   const FieldView seen = v.eye ? v : FieldView(v.view, cam.eye());
+  const bool on_gpu = gpu_for(field);
   if (model_.has_splats()) return r.render(deform_character_model(field, seen, now, model_), cam, options);
-  if (d.empty())
-    for (const TriMesh& m : model_.meshes) d.push_back(std::make_unique<CharacterMeshDeformer>(field, m));
   const CharacterPose pose = pose_character(field.character(), now);
-  posed_.resize(model_.meshes.size());
-  for (size_t i = 0; i < model_.meshes.size(); ++i) d[i]->update(seen, pose, posed_[i]);
+  if (on_gpu) {  // deformed and skinned in one GPU pass
+    if (!gpu) gpu = std::make_unique<GpuCharacterDeformer>(field, model_.meshes);
+    gpu->update(seen, pose, posed_);
+  } else {
+    if (d.empty())
+      for (const TriMesh& m : model_.meshes) d.push_back(std::make_unique<CharacterMeshDeformer>(field, m));
+    posed_.resize(model_.meshes.size());
+    for (size_t i = 0; i < model_.meshes.size(); ++i) d[i]->update(seen, pose, posed_[i]);
+  }
   if (!uploaded_) {
     r.upload_meshes(posed_);
     uploaded_ = true;
@@ -95,14 +114,16 @@ RenderResult SceneRenderer::render(const FieldView& v, const Camera& cam, const 
                                    const RenderOptions& options) {
   if (deformed_)
     return field_ ? deformed_->render(*field_, v, cam, options) : deformed_->render_rest(cam, options);
-  if (field_) return draw_character(*character_field_, field_meshes_, v, cam, now, options);
-  return draw_character(*rest_field_, rest_meshes_, v, cam, now, options);
+  if (field_)
+    return draw_character(*character_field_, field_meshes_, gpu_field_meshes_, v, cam, now, options);
+  return draw_character(*rest_field_, rest_meshes_, gpu_rest_meshes_, v, cam, now, options);
 }
 
 RenderResult SceneRenderer::render_rest(const Camera& cam, const CharacterTime& now,
                                         const RenderOptions& options) {
   if (deformed_) return deformed_->render_rest(cam, options);
-  return draw_character(*rest_field_, rest_meshes_, FieldView(OrbitView{}, cam.eye()), cam, now, options);
+  return draw_character(*rest_field_, rest_meshes_, gpu_rest_meshes_, FieldView(OrbitView{}, cam.eye()), cam,
+                        now, options);
 }
 
 }  // namespace anamorph::cli

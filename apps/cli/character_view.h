@@ -11,6 +11,7 @@
 
 #include "anamorph/apply/character_field.h"
 #include "anamorph/view/deformed_renderer.h"
+#include "anamorph/view/gpu_character.h"
 #include "cli_util.h"
 
 namespace anamorph::cli {
@@ -38,7 +39,9 @@ std::unique_ptr<CharacterField> session_character_field(const ProjectSession& se
 
 // Draws a model frame after frame: a model without a character through a DeformedRenderer (one upload,
 // the field per frame, as render -p always did); a character posed at each frame's time and deformed by
-// the field on it (CharacterMeshDeformer per mesh, the vertices handed to the renderer per frame).
+// the field on it (CharacterMeshDeformer per mesh, the vertices handed to the renderer per frame). With
+// FieldPath::kGpu (or kAuto on a hardware GL with rig warps) a character's meshes are deformed and skinned
+// on the GPU in one pass (GpuCharacterDeformer); kGpu on a character with splats is an InputError.
 class SceneRenderer {
  public:
   // field null: the model undeformed (posed, for a character). The session (or model) and field must
@@ -53,8 +56,10 @@ class SceneRenderer {
 
  private:
   using Deformers = std::vector<std::unique_ptr<CharacterMeshDeformer>>;  // one per mesh, made on first use
-  RenderResult draw_character(const CharacterField& field, Deformers& deformers, const FieldView& v,
+  RenderResult draw_character(const CharacterField& field, Deformers& deformers,
+                              std::unique_ptr<GpuCharacterDeformer>& gpu, const FieldView& v,
                               const Camera& cam, const CharacterTime& now, const RenderOptions& options);
+  bool gpu_for(const CharacterField& field) const;
   Gl& gl_;
   const Model& model_;
   const DeformationField* field_;
@@ -62,6 +67,8 @@ class SceneRenderer {
   std::unique_ptr<CharacterField> rest_field_;  // no layers: the character only posed
   std::unique_ptr<DeformedRenderer> deformed_;
   Deformers field_meshes_, rest_meshes_;
+  std::unique_ptr<GpuCharacterDeformer> gpu_field_meshes_, gpu_rest_meshes_;  // made on first use
+  FieldPath path_ = FieldPath::kAuto;
   std::vector<TriMesh> posed_;
   bool uploaded_ = false;
 };

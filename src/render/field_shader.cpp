@@ -13,6 +13,7 @@ std::string field_vertex_shader(ShaderTarget target, FieldEntry entry) {
   std::string s = shader_preamble(target);
   if (entry == FieldEntry::kSplats) s += "#define ANAMORPH_FIELD_SPLATS 1\n";
   if (entry == FieldEntry::kMesh) s += "#define ANAMORPH_FIELD_MESH 1\n";
+  if (entry == FieldEntry::kCharacter) s += "#define ANAMORPH_FIELD_CHARACTER 1\n";
   return s + field_glsl();
 }
 

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -34,6 +36,17 @@ struct GpuField::Impl {
   gl::Texture fbo_color;
   bool timing = false;
   double last_ms = 0;
+  // Characters: the program (compiled on first use), the joints' texture, the uploaded bind meshes.
+  struct CharacterMesh {
+    gl::VertexArray vao;
+    gl::GrowingBuffer pos, nrm, joints, weights, out_pos, out_nrm;
+    size_t n = 0;
+    bool skinned = false;
+  };
+  gl::Program character;
+  gl::Texture char_pose;
+  int char_joints = 0, char_groups = 0, char_width = 0, char_rows = 0;
+  std::vector<std::unique_ptr<CharacterMesh>> char_meshes;
 
   void bind_tables(GLuint program) const;
   void set_uniforms(GLuint program) const;
@@ -258,6 +271,121 @@ void GpuField::deform_points(const float* positions, const float* normals, size_
   if (out_normals)
     glGetNamedBufferSubData(m.mesh_out_nrm.get(), 0, static_cast<GLsizeiptr>(12 * n), out_normals);
   gl::check_error("GpuField::deform_points");
+}
+
+size_t GpuField::add_character_mesh(const float* positions, const float* normals, const int* joints,
+                                    const float* weights, size_t n) {
+  Impl& m = *impl_;
+  if (n > 0 && !positions)
+    throw InputError("GpuField::add_character_mesh: null positions for " + std::to_string(n) + " vertices");
+  if ((joints == nullptr) != (weights == nullptr))
+    throw InputError("GpuField::add_character_mesh: joints and weights go together");
+  if (m.character.get() == 0) {
+    const std::string fs = field_null_fragment_shader(ShaderTarget::kGl450);
+    const std::string vs = field_vertex_shader(ShaderTarget::kGl450, FieldEntry::kCharacter);
+    m.character = gl::make_feedback_program(
+        "field character", vs.c_str(), fs.c_str(),
+        {"a_position", "a_normal", "a_joints0", "a_joints1", "a_weights0", "a_weights1"},
+        {"v_position", "v_normal"});
+  }
+  auto mesh = std::make_unique<Impl::CharacterMesh>();
+  mesh->n = n;
+  mesh->skinned = joints != nullptr;
+  const size_t bytes = std::max<size_t>(n, 1);
+  const std::vector<float> zero3(3 * bytes, 0.f);
+  const std::vector<int> zero8(8 * bytes, 0);
+  mesh->pos.upload(n > 0 ? positions : zero3.data(), 12 * bytes);
+  mesh->nrm.upload(normals && n > 0 ? normals : zero3.data(), 12 * bytes);
+  mesh->joints.upload(joints && n > 0 ? static_cast<const void*>(joints) : zero8.data(), 32 * bytes);
+  mesh->weights.upload(weights && n > 0 ? static_cast<const void*>(weights) : zero8.data(), 32 * bytes);
+  mesh->out_pos.upload(nullptr, 12 * bytes);
+  mesh->out_nrm.upload(nullptr, 12 * bytes);
+  mesh->vao = gl::make_vertex_array();
+  const GLuint vao = mesh->vao.get();
+  glVertexArrayVertexBuffer(vao, 0, mesh->pos.get(), 0, 12);
+  glVertexArrayVertexBuffer(vao, 1, mesh->nrm.get(), 0, 12);
+  glVertexArrayVertexBuffer(vao, 2, mesh->joints.get(), 0, 32);
+  glVertexArrayVertexBuffer(vao, 3, mesh->weights.get(), 0, 32);
+  for (GLuint a = 0; a < 6; ++a) glEnableVertexArrayAttrib(vao, a);
+  glVertexArrayAttribFormat(vao, 0, 3, GL_FLOAT, GL_FALSE, 0);
+  glVertexArrayAttribFormat(vao, 1, 3, GL_FLOAT, GL_FALSE, 0);
+  glVertexArrayAttribIFormat(vao, 2, 4, GL_INT, 0);
+  glVertexArrayAttribIFormat(vao, 3, 4, GL_INT, 16);
+  glVertexArrayAttribFormat(vao, 4, 4, GL_FLOAT, GL_FALSE, 0);
+  glVertexArrayAttribFormat(vao, 5, 4, GL_FLOAT, GL_FALSE, 16);
+  const GLuint binding[6] = {0, 1, 2, 2, 3, 3};
+  for (GLuint a = 0; a < 6; ++a) glVertexArrayAttribBinding(vao, a, binding[a]);
+  gl::check_error("GpuField::add_character_mesh");
+  m.char_meshes.push_back(std::move(mesh));
+  return m.char_meshes.size() - 1;
+}
+
+void GpuField::set_character_pose(int joints, const float* now, const std::vector<const float*>& groups) {
+  Impl& m = *impl_;
+  if (groups.size() > static_cast<size_t>(kGpuCharacterMaxGroups))
+    throw InputError(
+        "GPU field: the character has " + std::to_string(groups.size()) +
+        " layer groups (layers with one authoring pose and anchor); the GPU pass takes at most " +
+        std::to_string(kGpuCharacterMaxGroups) + " (use --field cpu)");
+  if (joints < 0 || 3 * static_cast<int64_t>(joints) > m.max_texture)
+    throw InputError("GPU field: the character has " + std::to_string(joints) +
+                     " joints; this GL's GL_MAX_TEXTURE_SIZE " + std::to_string(m.max_texture) +
+                     " holds at most " + std::to_string(m.max_texture / 3) + " (use --field cpu)");
+  if (!now) throw InputError("GpuField::set_character_pose: no skinning matrices for now");
+  for (const float* g : groups)
+    if (!g) throw InputError("GpuField::set_character_pose: a group without skinning matrices");
+  const int width = std::max(3 * joints, 1), rows = 1 + static_cast<int>(groups.size());
+  if (m.char_pose.get() == 0 || width != m.char_width || rows != m.char_rows) {
+    m.char_pose = make_table(GL_RGBA32F, width, rows);
+    m.char_width = width;
+    m.char_rows = rows;
+  }
+  if (joints > 0) {
+    glTextureSubImage2D(m.char_pose.get(), 0, 0, 0, 3 * joints, 1, GL_RGBA, GL_FLOAT, now);
+    for (size_t g = 0; g < groups.size(); ++g)
+      glTextureSubImage2D(m.char_pose.get(), 0, 0, static_cast<GLint>(1 + g), 3 * joints, 1, GL_RGBA,
+                          GL_FLOAT, groups[g]);
+  }
+  m.char_joints = joints;
+  m.char_groups = static_cast<int>(groups.size());
+  gl::check_error("GpuField::set_character_pose");
+}
+
+void GpuField::deform_character(size_t id, const std::vector<std::pair<int, int>>& ranges,
+                                const std::vector<char>& identity, float* out_positions, float* out_normals) {
+  Impl& m = *impl_;
+  if (id >= m.char_meshes.size())
+    throw InputError("GpuField::deform_character: no character mesh " + std::to_string(id));
+  if (m.char_pose.get() == 0) throw InputError("GpuField::deform_character: no pose (set_character_pose)");
+  if (ranges.size() != static_cast<size_t>(m.char_groups) || identity.size() != ranges.size())
+    throw InputError("GpuField::deform_character: " + std::to_string(ranges.size()) + " ranges and " +
+                     std::to_string(identity.size()) + " identity flags for " +
+                     std::to_string(m.char_groups) + " groups");
+  for (const auto& [a, b] : ranges)
+    if (a < 0 || b < a || b > m.count)
+      throw InputError("GpuField::deform_character: layers " + std::to_string(a) + ".." + std::to_string(b) +
+                       " are not in the view's " + std::to_string(m.count));
+  Impl::CharacterMesh& mesh = *m.char_meshes[id];
+  if (mesh.n == 0) return;
+  if (!out_positions) throw InputError("GpuField::deform_character: null output");
+  const GLuint p = m.character.get();
+  std::array<GLint, 4 * kGpuCharacterMaxGroups> group{};
+  for (size_t g = 0; g < ranges.size(); ++g) {
+    group[4 * g] = ranges[g].first;
+    group[4 * g + 1] = ranges[g].second;
+    group[4 * g + 2] = identity[g] != 0 ? 1 : 0;
+  }
+  glProgramUniform1i(p, glGetUniformLocation(p, "u_char_pose"), 4);
+  glProgramUniform1i(p, glGetUniformLocation(p, "u_char_skinned"), mesh.skinned ? 1 : 0);
+  glProgramUniform1i(p, glGetUniformLocation(p, "u_char_groups"), m.char_groups);
+  glProgramUniform4iv(p, glGetUniformLocation(p, "u_char_group"), kGpuCharacterMaxGroups, group.data());
+  glBindTextureUnit(4, m.char_pose.get());
+  m.run(p, mesh.vao.get(), mesh.n, {mesh.out_pos.get(), mesh.out_nrm.get()}, {12, 12});
+  glBindTextureUnit(4, 0);
+  glGetNamedBufferSubData(mesh.out_pos.get(), 0, static_cast<GLsizeiptr>(12 * mesh.n), out_positions);
+  if (out_normals)
+    glGetNamedBufferSubData(mesh.out_nrm.get(), 0, static_cast<GLsizeiptr>(12 * mesh.n), out_normals);
+  gl::check_error("GpuField::deform_character");
 }
 
 void GpuField::set_timing(bool on) { impl_->timing = on; }

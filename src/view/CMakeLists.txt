@@ -2,5 +2,6 @@
 # headless facade (context + renderer + upload) of the CLI and the Python module.
 anamorph_module(view
   SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/deformed_renderer.cpp ${CMAKE_CURRENT_SOURCE_DIR}/headless.cpp
+          ${CMAKE_CURRENT_SOURCE_DIR}/gpu_character.cpp
   PUBLIC_DEPS anamorph::render anamorph::apply
   PRIVATE_DEPS)

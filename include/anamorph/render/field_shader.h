@@ -13,9 +13,10 @@ enum class ShaderTarget {
 };
 
 enum class FieldEntry {
-  kLibrary,  // the functions only (field_eval, field_polar_rotation, field_quaternion, …)
-  kSplats,   // the splat transform-feedback vertex main (ANAMORPH_FIELD_SPLATS)
-  kMesh,     // the mesh vertex main (ANAMORPH_FIELD_MESH)
+  kLibrary,    // the functions only (field_eval, field_polar_rotation, field_quaternion, …)
+  kSplats,     // the splat transform-feedback vertex main (ANAMORPH_FIELD_SPLATS)
+  kMesh,       // the mesh vertex main (ANAMORPH_FIELD_MESH)
+  kCharacter,  // a skinned character mesh's vertex main (ANAMORPH_FIELD_CHARACTER)
 };
 
 // The source exactly as in src/render/shaders/field.glsl (ASCII only, no #version line).

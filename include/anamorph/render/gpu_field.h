@@ -10,10 +10,13 @@
 #include <cstddef>
 #include <memory>
 #include <utility>
+#include <vector>
 
 #include "anamorph/field/field_gpu_data.h"
 
 namespace anamorph {
+
+constexpr int kGpuCharacterMaxGroups = 16;  // a character's layer groups in one pass (field.glsl)
 
 class GpuField {
  public:
@@ -47,6 +50,23 @@ class GpuField {
   // back f_v(p) and the normalised cofactor normals cof(J)·n (out_normals may be null).
   void deform_points(const float* positions, const float* normals, size_t n, float* out_positions,
                      float* out_normals);
+
+  // Skinned characters (anamorph/apply/character_field.h's CharacterMeshDeformer in one pass: the field
+  // per layer group conjugated by the vertex's blended skinning transform at the group's authoring pose,
+  // then skinning at the current time; field.glsl's ANAMORPH_FIELD_CHARACTER entry).
+  // A bind-space mesh uploaded once: n points and normals (n × 3; normals may be null), and n × 8 joint
+  // indices and weights (both null: an unskinned mesh). Returns its id for deform_character.
+  size_t add_character_mesh(const float* positions, const float* normals, const int* joints,
+                            const float* weights, size_t n);
+  // The joints for the next passes: `joints` skinning matrices (3×4 row-major, 12 floats each) now, and
+  // per layer group at its authoring pose. InputError for more than kGpuCharacterMaxGroups groups or
+  // more joints than a texture row holds (GL_MAX_TEXTURE_SIZE / 3).
+  void set_character_pose(int joints, const float* now, const std::vector<const float*>& groups);
+  // Runs the pass over mesh `id` for the current view (set_view): group g acts with the view's layers
+  // [ranges[g].first, ranges[g].second); identity[g] != 0 where S_g = I on this mesh (no conjugation).
+  // Reads back the posed, deformed points and the cofactor normals (out_normals may be null).
+  void deform_character(size_t id, const std::vector<std::pair<int, int>>& ranges,
+                        const std::vector<char>& identity, float* out_positions, float* out_normals);
 
   // GL timer query around each pass (waits for the result: for benchmarks). Off by default.
   void set_timing(bool on);

@@ -16,6 +16,9 @@
 //   ANAMORPH_FIELD_SPLATS  vertex main: mu', S' = JSJ^T (upper triangle), the polar rotation of J as a
 //                          unit quaternion (w, x, y, z; w >= 0) -- outputs for transform feedback.
 //   ANAMORPH_FIELD_MESH    vertex main: deformed vertex and its cofactor normal cof(J)*n, normalised.
+//   ANAMORPH_FIELD_CHARACTER  vertex main of a skinned mesh (anamorph/apply/character_field.h): per layer
+//                          group the field conjugated by the vertex's blended skinning transform at the
+//                          group's authoring pose, then skinning at the current time, in one pass.
 
 uniform highp sampler2D u_field_layers;    // RGBA32F, 8 texels per layer
 uniform highp usampler2D u_field_uints;    // R32UI: layer headers, grid cell offsets, candidates
@@ -277,6 +280,83 @@ void main() {
   mat3 J;
   v_position = field_eval(a_position, J);
   v_normal = field_normal(J, a_normal);
+  gl_Position = vec4(0.0, 0.0, 0.0, 1.0);
+}
+#endif
+
+#ifdef ANAMORPH_FIELD_CHARACTER
+// A character's mesh in bind space (CharacterMeshDeformer's float path on the GPU). Per layer group g
+// (u_char_group[g]: its acting layers [x, y) of u_field_active, z = 1 where S_g = I on this mesh) with
+// S_g = sum_k w_k K_j(t_g) = [L_g | c_g], the vertex's blended skinning transform at the group's
+// authoring pose:  D_0 = p,  D_g = S_g^-1 f_g(S_g D_{g-1}),  x = S(t) D_n,
+// J = A(t) prod_g L_g^-1 Df_g L_g, the normal cof(J) n. f_g is field_eval_range over the group's layers
+// (weighed on the CPU at the view as the group's anchor sees it). A vertex whose S_g is singular is
+// left alone by that group; an unskinned mesh (u_char_skinned = 0) is neither conjugated nor posed.
+uniform highp sampler2D u_char_pose;  // RGBA32F: row 0 K_j(t) now, row 1 + g K_j(t_g); texel 3j + r = row r
+uniform int u_char_skinned;
+uniform int u_char_groups;
+uniform ivec4 u_char_group[16];
+in vec3 a_position;
+in vec3 a_normal;
+in ivec4 a_joints0;
+in ivec4 a_joints1;
+in vec4 a_weights0;
+in vec4 a_weights1;
+out vec3 v_position;
+out vec3 v_normal;
+
+// The blended transform of this vertex at pose row `row`: L (linear part) and c (translation).
+void char_blend(int row, out mat3 L, out vec3 c) {
+  vec4 r0 = vec4(0.0), r1 = vec4(0.0), r2 = vec4(0.0);
+  for (int k = 0; k < 8; ++k) {
+    float w = k < 4 ? a_weights0[k] : a_weights1[k - 4];
+    if (w == 0.0) continue;
+    int j = k < 4 ? a_joints0[k] : a_joints1[k - 4];
+    r0 += w * texelFetch(u_char_pose, ivec2(3 * j, row), 0);
+    r1 += w * texelFetch(u_char_pose, ivec2(3 * j + 1, row), 0);
+    r2 += w * texelFetch(u_char_pose, ivec2(3 * j + 2, row), 0);
+  }
+  L = mat3(r0.x, r1.x, r2.x, r0.y, r1.y, r2.y, r0.z, r1.z, r2.z);
+  c = vec3(r0.w, r1.w, r2.w);
+}
+
+void main() {
+  vec3 d = a_position;
+  mat3 J = mat3(1.0);
+  bool moved = false;
+  for (int g = 0; g < u_char_groups; ++g) {
+    ivec4 gr = u_char_group[g];
+    if (gr.x >= gr.y) continue;
+    mat3 L = mat3(1.0);
+    vec3 c = vec3(0.0);
+    bool conj = u_char_skinned != 0 && gr.z == 0;
+    if (conj) {
+      char_blend(1 + g, L, c);
+      if (!(abs(determinant(L)) >= 1e-12)) continue;
+    }
+    mat3 Jf;
+    vec3 f = field_eval_range(conj ? L * d + c : d, gr.x, gr.y, Jf);
+    if (conj) {
+      mat3 Li = inverse(L);
+      d = Li * (f - c);
+      J = Li * Jf * L * J;
+    } else {
+      d = f;
+      J = Jf * J;
+    }
+    moved = true;
+  }
+  vec3 n = a_normal;
+  if (u_char_skinned != 0) {
+    mat3 A;
+    vec3 t;
+    char_blend(0, A, t);
+    d = A * d + t;
+    J = A * J;
+    moved = true;
+  }
+  v_position = d;
+  v_normal = moved ? field_normal(J, n) : n;
   gl_Position = vec4(0.0, 0.0, 0.0, 1.0);
 }
 #endif
