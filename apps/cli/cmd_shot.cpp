@@ -125,7 +125,9 @@ void run_shot(const ShotArgs& a) {
   if (!folder) writer = std::make_unique<VideoWriter>(a.out, path.fps);
   Gl gl;
   std::unique_ptr<SceneRenderer> scene;  // a skinned character, posed per frame
-  if (character) scene = std::make_unique<SceneRenderer>(gl, s.model, &s.field, character.get());
+  if (character)
+    scene =
+        std::make_unique<SceneRenderer>(gl, s.model, &s.field, character.get(), parse_field_path(a.field));
   DeformedRenderer dr(gl.renderer());  // one upload, the field evaluated per frame
   if (!scene) {
     dr.set_field_path(parse_field_path(a.field));

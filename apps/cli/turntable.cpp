@@ -65,7 +65,7 @@ void write_turntable(Gl& gl, const ProjectSession& s, const std::string& out, co
   Progress progress("turntable", static_cast<size_t>(o.frames));
   if (!s.model.character.empty()) {  // a skinned character: posed per frame, the field on it
     const std::unique_ptr<CharacterField> character = session_character_field(s);
-    SceneRenderer scene(gl, s.model, &s.field, character.get());
+    SceneRenderer scene(gl, s.model, &s.field, character.get(), o.field);
     for (int i = 0; i < o.frames; ++i) {
       const OrbitView v = turntable_view(o, i);
       const Camera cam = make_orbit_camera(v, params);

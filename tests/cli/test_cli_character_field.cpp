@@ -12,6 +12,7 @@
 
 #include "anamorph/anim/skinning.h"
 #include "anamorph/field/field_view.h"
+#include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_character.h"
 #include "anamorph/model/framing.h"
@@ -128,6 +129,34 @@ TEST_F(CliCharacterField, EditAtATimeBakesWhereTheHandleSaysAndFollowsTheHead) {
           " --size 160x160 --clip turn_and_wave --time 2 -o " + path("a.png"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(fs::exists(path("a.png")));
+
+  // --field gpu deforms and skins on the GPU in one pass and draws what the CPU path draws: at the
+  // layer's authoring time (its conjugation by the pose at t = 2 in full) and at another time and view.
+  for (const auto& [time, view] : {std::make_pair(2.0, v), std::make_pair(0.5, OrbitView{0.3, v.polar})}) {
+    SCOPED_TRACE("t = " + std::to_string(time));
+    Image img[2];
+    for (int k = 0; k < 2; ++k) {
+      const std::string out = path(k ? "gpu.png" : "cpu.png");
+      r = run("render demo-character -p " + proj + " --view " + view_arg(view) + " --size 160x160 --clip " +
+              "turn_and_wave --time " + std::to_string(time) + " --field " + (k ? "gpu" : "cpu") + " -o " +
+              out);
+      ASSERT_EQ(r.code, 0) << r.out;
+      img[k] = read_image(out);
+    }
+    ASSERT_EQ(img[0].data.size(), img[1].data.size());
+    size_t off = 0;
+    double sum = 0;
+    for (size_t i = 0; i < img[0].data.size(); ++i) {
+      const int d = std::abs(int(img[0].data[i]) - int(img[1].data[i]));
+      sum += d;
+      off += d > 8;
+    }
+    EXPECT_LT(sum / static_cast<double>(img[0].data.size()), 0.05);
+    EXPECT_LE(off, img[0].data.size() / 1000) << "channels more than 8 levels apart";
+  }
+  r = run("turntable " + proj + " --frames 2 --size 96x96 --clip turn_and_wave --time 1 --field gpu -o " +
+          path("tt.gif"));
+  EXPECT_EQ(r.code, 0) << r.out;
 }
 
 TEST_F(CliCharacterField, BadTimesClipsAndJointsAreOneLineErrors) {
