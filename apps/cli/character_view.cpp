@@ -6,6 +6,7 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/field/field_gpu_data.h"
+#include "anamorph/render/gpu_field.h"
 
 namespace anamorph::cli {
 
@@ -74,7 +75,8 @@ SceneRenderer::~SceneRenderer() = default;
 bool SceneRenderer::gpu_for(const CharacterField& field) const {
   if (path_ == FieldPath::kCpu) return false;
   if (path_ == FieldPath::kAuto)
-    return !model_.has_splats() && !gl_.renderer().software_gl() && field_gpu_supported(field.field());
+    return !model_.has_splats() && !gl_.renderer().software_gl() && field_gpu_supported(field.field()) &&
+           field.group_count() <= static_cast<size_t>(kGpuCharacterMaxGroups);
   if (model_.has_splats())
     throw InputError(
         "--field gpu: the GPU character pass deforms meshes only; this character has splats (use --field "
