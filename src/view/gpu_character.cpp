@@ -104,9 +104,11 @@ void GpuCharacterDeformer::update(const FieldView& v, const CharacterPose& now, 
   for (const std::vector<float>& a : authored_) authored.push_back(a.data());
   gpu_->set_character_pose(static_cast<int>(joints), now12.data(), authored);
   out.resize(bind_.size());
+  MeshApplyOptions mo;
+  mo.copy_static = false;  // faces, UVs, texture: copied when the output's sizes differ (the first frame)
   for (size_t i = 0; i < bind_.size(); ++i) {
     const TriMesh& in = bind_[i];
-    prepare_mesh_output(in, out[i], {}, SkinCopy::kDrop);
+    prepare_mesh_output(in, out[i], mo, SkinCopy::kDrop);
     const bool normals = in.normals.rows() == in.vertices.rows() && in.vertices.rows() > 0;
     gpu_->deform_character(ids_[i], ranges, identity_[i], out[i].vertices.data(),
                            normals ? out[i].normals.data() : nullptr);
