@@ -21,6 +21,7 @@
 #include "anamorph/io/atomic_file.h"
 #include "anamorph/render/gpu_field.h"
 #include "anamorph/rig/rig_warp.h"
+#include "anamorph/view/gpu_character.h"
 #include "character_view.h"
 #include "cli_util.h"
 #include "commands.h"
@@ -110,6 +111,38 @@ void bench_gpu_field(const ProjectSession& s, const OrbitView& v, int frames, nl
       {"gl", kind}, {"tables_bytes", data.bytes()}, {"pass", to_json(gpu)}, {"with_readback", to_json(wall)}};
 }
 
+// The GPU character pass (GpuCharacterDeformer: the field and the skinning in one vertex pass) on the
+// same skinned meshes, per frame with the read-back of the posed vertices and normals (wall clock).
+void bench_gpu_character(const CharacterField& cf, const std::vector<const TriMesh*>& skinned,
+                         const FieldView& fv, const CharacterPose& pose, int frames, nlohmann::json& report) {
+  if (!field_gpu_supported(cf.field()) || cf.group_count() > static_cast<size_t>(kGpuCharacterMaxGroups)) {
+    std::printf("  GPU character pass: not available for this project (a non-rig warp or over %d groups)\n",
+                kGpuCharacterMaxGroups);
+    return;
+  }
+  std::vector<TriMesh> meshes;
+  for (const TriMesh* m : skinned) meshes.push_back(*m);
+  std::unique_ptr<Gl> gl;
+  std::unique_ptr<GpuCharacterDeformer> g;
+  try {
+    gl = std::make_unique<Gl>();
+    gl->renderer();
+    g = std::make_unique<GpuCharacterDeformer>(cf, meshes);
+  } catch (const Error& e) {
+    std::printf("  GPU character pass: no GL (%s)\n", e.what());
+    return;
+  }
+  std::vector<TriMesh> out;
+  g->update(fv, pose, out);
+  const Timing t = time_frames(frames, [&] { g->update(fv, pose, out); });
+  const char* kind = gl->renderer().software_gl() ? "software GL" : "hardware GL";
+  std::printf(
+      "  per frame on the GPU (%s), field + skinning in one pass + read-back: min %.2f ms, median %.2f ms\n",
+      kind, t.min_ms, t.median_ms);
+  report["gpu_pass_with_readback"] = to_json(t);
+  report["gpu_gl"] = kind;
+}
+
 // A skinned character's meshes (docs/design.md §23): skinning + the field per frame (each skinned mesh
 // through a CharacterMeshDeformer at `now`: vertices and normals) against the field alone on the same
 // bind meshes (deform_mesh), the two timed frame by frame in turn so that a load on the machine weighs on
@@ -183,6 +216,7 @@ void bench_character(const ProjectSession& s, const OrbitView& v, const BenchArg
                          {"field_alone", to_json(f)},
                          {"skinning_and_field", to_json(b)},
                          {"ratio", ratio}};
+  if (!a.no_gpu) bench_gpu_character(*cf, skinned, fv, pose, a.frames, report["character"]);
 }
 
 void run_benchmark(const BenchArgs& a) {
