@@ -51,6 +51,14 @@ void App::draw_menu() {
     if (ImGui::MenuItem("Go to layer's view", nullptr, false, sel.has_value())) go_to_layer_view(*sel);
     if (ImGui::MenuItem("Remove selected handle", "Del", false, sel && doc_->selection().handle && !busy()))
       remove_handle(*doc_->selection().handle);
+    // A partner across the model's symmetry plane (projected into the layer's image), moving mirrored.
+    if (ImGui::MenuItem("Mirror handle", nullptr, false, sel && doc_->selection().handle && !busy()))
+      mirror_selected_handle(std::nullopt);
+    if (ImGui::BeginMenu("Mirror layer", sel.has_value() && !busy())) {
+      for (const char* plane : {"auto", "x", "y", "z"})
+        if (ImGui::MenuItem(plane)) mirror_selected_layer(plane);
+      ImGui::EndMenu();
+    }
     ImGui::EndMenu();
   }
   if (ImGui::BeginMenu("Model")) {
@@ -151,6 +159,19 @@ void App::draw_layers_panel() {
       return;
     }
     if (ImGui::Button("Go to this layer's view")) go_to_layer_view(i);
+    if (!l.rig.silhouette.region.empty()) {
+      ImGui::SameLine();
+      static float gain_az = 1.f, limit_az = 60.f;
+      if (ImGui::Button("Turn toward camera")) {
+        TurnRequest r;
+        r.gain_azimuth = gain_az;
+        r.limit_azimuth_deg = {-limit_az, limit_az};
+        add_turn_layer(r);  // a new turn layer of this layer's region (pick part or lasso)
+      }
+      ImGui::SliderFloat("turn gain", &gain_az, 0.f, 2.f);
+      ImGui::SliderFloat("turn limit (deg)", &limit_az, 0.f, 180.f);
+    }
+    if (l.turn) ImGui::TextUnformatted(("turn layer: " + describe_turn(*l.turn)).c_str());
     ImGui::Text("view %.1f°, %.1f°  weight here %.3f", rad_to_deg(l.rig.view.azimuth),
                 rad_to_deg(l.rig.view.polar), i < weights.size() ? weights[i] : 0.0);
     if (doc_->has_character()) {

@@ -7,8 +7,11 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <cmath>
 #include <cstdio>
+#include <limits>
 
+#include "anamorph/apply/character_field.h"
 #include "anamorph/core/error.h"
 #include "anamorph/field/vdg_identity_views.h"
 #include "anamorph/io/model_io.h"
@@ -16,6 +19,10 @@
 #include "anamorph/project/mirror.h"
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
+#include "anamorph/project/turn.h"
+#include "anamorph/render/surface_pick.h"
+#include "anamorph/rig/part_select.h"
+#include "character.h"
 #include "convert.h"
 #include "handles.h"
 #include "project_session.h"
@@ -46,6 +53,26 @@ py::dict layer_dict(const ProjectLayer& l) {
   d["handles"] = l.rig.handles.size();
   d["vertices"] = l.rig.mesh.vertices.rows();
   d["rig"] = std::make_shared<Rig>(l.rig);
+  d["pose"] = l.clip.empty() ? py::object(py::none()) : py::object(py::make_tuple(l.clip, l.time));
+  d["anchor"] = l.anchor.empty() ? py::object(py::none()) : py::object(py::str(l.anchor));
+  if (l.turn) {  // a turn layer (docs/design.md §29), angles in degrees
+    const TurnLayer& t = *l.turn;
+    py::dict td;
+    td["pivot"] = py::make_tuple(t.pivot.x(), t.pivot.y(), t.pivot.z());
+    td["axis"] =
+        t.axis ? py::object(py::make_tuple(t.axis->x(), t.axis->y(), t.axis->z())) : py::object(py::none());
+    td["gain_az"] = t.gain_azimuth;
+    td["gain_el"] = t.gain_elevation;
+    td["limit_az"] = py::make_tuple(rad_to_deg(t.min_azimuth), rad_to_deg(t.max_azimuth));
+    td["limit_el"] = py::make_tuple(rad_to_deg(t.min_elevation), rad_to_deg(t.max_elevation));
+    td["box_centre"] = py::make_tuple(t.box_centre.x(), t.box_centre.y(), t.box_centre.z());
+    td["box_half"] = py::make_tuple(t.box_half.x(), t.box_half.y(), t.box_half.z());
+    td["falloff"] = t.falloff;
+    td["always_on"] = t.always_on;
+    d["turn"] = td;
+  } else {
+    d["turn"] = py::none();
+  }
   return d;
 }
 
@@ -233,6 +260,33 @@ handles and vertices (counts), rig (a Rig).)doc");
       "rename_layer",
       [](PyProject& p, long i, const std::string& name) { p.project.layers[layer_index(p, i)].name = name; },
       py::arg("index"), py::arg("name"), "Renames a layer.");
+  cls.def(
+      "set_layer_pose",
+      [](PyProject& p, long i, const std::optional<std::string>& clip, double time) {
+        ProjectLayer& l = p.project.layers[layer_index(p, i)];
+        const CharacterTime t = character_time(*p.model, clip, time, "set_layer_pose");
+        l.clip = t.is_rest() ? "" : *clip;
+        l.time = t.is_rest() ? 0.0 : t.time;
+      },
+      py::arg("index"), py::arg("clip") = py::none(), py::arg("time") = 0.0,
+      "Sets the pose a layer was authored at on a skinned model: `time` (s) of `clip` (None: the rest "
+      "pose). Its displacement is carried to bind space through each vertex's skinning at that pose "
+      "(docs/design.md §23). Raises InputError for an unknown clip (listing the clips).");
+  cls.def(
+      "set_layer_anchor",
+      [](PyProject& p, long i, const std::optional<std::string>& joint) {
+        ProjectLayer& l = p.project.layers[layer_index(p, i)];
+        const std::string name = joint.value_or("");
+        if (!name.empty()) {
+          if (p.model->character.empty())
+            throw InputError("set_layer_anchor: joint '" + name + "' given, but the model has no skeleton");
+          find_joint_or_throw(p.model->character, name, "set_layer_anchor");
+        }
+        l.anchor = name;
+      },
+      py::arg("index"), py::arg("joint") = py::none(),
+      "Sets the joint whose frame a layer's view is measured in (None: the skeleton's root), as `edit "
+      "--anchor`. Raises InputError for an unknown joint (listing the joints).");
 }
 
 // Mirroring a layer (mirror_layer), as `anamorph edit --mirror-layer`.
@@ -280,7 +334,8 @@ void bind_layer_authoring(ProjectClass& cls) {
       [](PyProject& p, py::handle view, py::handle handles, py::handle width, bool geodesic,
          py::handle depth_range, double depth_falloff, const std::string& name, py::handle size, double fov,
          std::optional<double> radius, double min_angle, double max_area, py::handle target,
-         py::handle region, py::handle pick, double min_opacity) {
+         py::handle region, py::handle pick, double min_opacity, const std::string& select,
+         double select_depth) {
         LayerRequest req;
         req.name = name;
         req.view = to_view(view);
@@ -325,12 +380,35 @@ void bind_layer_authoring(ProjectClass& cls) {
         req.depth_falloff = depth_falloff;
         req.rig.mesh.min_angle_deg = min_angle;
         req.rig.mesh.max_area_px2 = max_area;
-        const HandleScript script = handle_script(handles, w, h);
+        // How a pick or a polygon becomes the region, as `edit --select`: GrabCut by default for a pick.
+        RegionRequest& rr = req.rig.region;
+        const SelectMode mode = select.empty() ? (rr.pick ? SelectMode::kGrabCut : SelectMode::kConnected)
+                                               : parse_select_mode(select);
+        if (!(select_depth >= 0) || !std::isfinite(select_depth))
+          throw InputError("select_depth must be a finite depth >= 0 (0: automatic)");
+        const HandleScript script = handle_script(handles, w, h, [&] {
+          return model_mirror_line(*p.model, make_orbit_camera(req.view, req.camera));
+        });
         ProjectLayer layer;
         {
           py::gil_scoped_release release;
           Gl& gl = Gl::instance();
           auto lock = gl.lock();
+          if (mode == SelectMode::kGrabCut && (rr.pick || !rr.polygon.empty())) {
+            // The part segmented on the layer's render and its half-opacity depth (as the CLI does);
+            // its depth span becomes the depth range unless one is given.
+            const Camera camera = make_orbit_camera(req.view, req.camera);
+            const Model seen = deform_model(*p.field, FieldView(req.view, req.camera), *p.model);
+            const Image rgba = gl.renderer().render(seen, camera).rgba;
+            const std::vector<float> depth = surface_depth_image(seen, camera);
+            const Image coverage = render_layer_mask(*p.field, *p.model, req, gl.mask_renderer());
+            PartSelectOptions o;
+            o.depth_threshold = select_depth;
+            o.focal_px = camera.fy;
+            const PartSelection sel = select_part(rgba, depth, coverage, rr, o, req.rig.silhouette);
+            rr.part = sel.mask;
+            if (!req.depth_range) req.depth_range = sel.depth_range;
+          }
           layer = author_layer(p.project, *p.model, req, script, gl.mask_renderer());
         }
         const auto folds = folded_triangles(layer.rig);
@@ -346,7 +424,7 @@ void bind_layer_authoring(ProjectClass& cls) {
       py::arg("name") = "", py::arg("size") = py::make_tuple(400, 400), py::arg("fov") = 50.0,
       py::arg("radius") = py::none(), py::arg("min_angle") = 32.5, py::arg("max_area") = 20.0,
       py::arg("target") = py::none(), py::arg("region") = py::none(), py::arg("pick") = py::none(),
-      py::arg("min_opacity") = kDefaultMinOpacity,
+      py::arg("min_opacity") = kDefaultMinOpacity, py::arg("select") = "", py::arg("select_depth") = 0.0,
       R"doc(Adds a layer on top, as `anamorph edit --add-layer`: renders the model as already deformed
 at view (degrees) through a camera framing it (size px, fov degrees, radius), meshes its silhouette
 with the handles inserted, solves the weights and poses the handles. handles: a handle script as
@@ -357,33 +435,164 @@ from its view the edit acts, (azimuth, polar) degrees (B = e^-1/2 one width away
 first); depth_range (near, far) camera depths the layer acts on, with a soft edge depth_falloff;
 min_angle / max_area: rig mesh quality; target (x, y, z): the orbit target (default: the model's bulk
 centre); region: a polygon (N, 2) in px or a mask (H, W) of the render's size, outside which the layer
-is the identity; pick (x, y): the part of the silhouette under that pixel instead; min_opacity: splats
-fainter than this do not make the silhouette. Returns the new layer's index. Needs EGL.)doc");
+is the identity; pick (x, y): the part under that pixel instead; select: how pick and a polygon region
+select, as `edit --select`: "grabcut" (the part the render's colours and depth separate, GrabCut
+seeded there; its depth span becomes depth_range unless given; the default for pick) or "connected"
+(the connected silhouette; the default for a polygon); select_depth: GrabCut's depth threshold, world
+units (0: automatic); min_opacity: splats fainter than this do not make the silhouette. A handle script
+with "mirror_line": "auto" mirrors across the model's symmetry plane projected into this view. Returns
+the new layer's index. Needs EGL.)doc");
+}
+
+// The project's deformation as `anamorph bake` makes it: a model without a skeleton by the plain field; a
+// skinned one posed at the time (a still model) or, without a time, corrected in bind space.
+Model deform_at(const PyProject& p, const OrbitView& v, const std::optional<std::string>& clip,
+                std::optional<double> time) {
+  if (p.model->character.empty()) {
+    if (clip && !clip->empty())
+      throw InputError("deform: clip '" + *clip + "' given, but the model has no skeleton");
+    return deform_model(*p.field, v, *p.model);
+  }
+  const CharacterField field(*p.field, p.model->character, layer_bindings(p.project, p.model->character));
+  // The camera `anamorph bake` deforms for (the framed orbit at 400x400, fov 50).
+  const FieldView seen(v, frame_model(*p.model, {.width = 400, .height = 400}));
+  const CharacterTime now = character_time(*p.model, clip, time.value_or(0.0), "deform");
+  if (time) return deform_character_model(field, seen, now, *p.model);
+  return deform_character_bind(field, seen, now, *p.model);
+}
+
+Eigen::Vector3d to_xyz(py::handle obj, const char* what) {
+  const FloatArray a = float_array(obj, what, {3}, "(3,)");
+  return {a.data()[0], a.data()[1], a.data()[2]};
+}
+
+// Authoring a turn layer, as `anamorph edit --add-turn-layer`.
+void bind_turn_authoring(ProjectClass& cls) {
+  cls.def(
+      "add_turn_layer",
+      [](PyProject& p, py::handle view, py::handle pick, py::handle region, py::handle pivot, py::handle axis,
+         double gain_az, double gain_el, py::handle limit_az, py::handle limit_el,
+         std::optional<double> falloff, bool always_on, py::handle width, const std::string& name,
+         py::handle size, double fov, std::optional<double> radius, py::handle target, double select_depth) {
+        if (!p.model->character.empty())
+          throw InputError("add_turn_layer: turn layers on a skinned character are not supported yet");
+        if (pick.is_none() == region.is_none())
+          throw InputError("add_turn_layer: give pick (x, y) or region (a mask (H, W)), one of them");
+        TurnRequest r;
+        r.name = name;
+        r.view = to_view(view);
+        const auto [w, h] = to_size(size);
+        FramingOptions framing{.radius = radius, .fov_deg = fov, .width = w, .height = h};
+        if (!target.is_none()) framing.target = to_xyz(target, "target");
+        r.camera = frame_model(*p.model, framing);
+        const Eigen::Vector2d widths = to_pair(width, "width", "(azimuth, polar) widths in degrees");
+        r.basis.width_azimuth_deg = widths[0];
+        r.basis.width_polar_deg = widths[1];
+        if (!pivot.is_none()) r.pivot = to_xyz(pivot, "pivot");
+        if (!axis.is_none()) r.axis = to_xyz(axis, "axis");
+        r.gain_azimuth = gain_az;
+        r.gain_elevation = gain_el;
+        r.limit_azimuth_deg = to_pair(limit_az, "limit_az", "(min, max) degrees");
+        r.limit_elevation_deg = to_pair(limit_el, "limit_el", "(min, max) degrees");
+        if (falloff) {
+          if (!(*falloff > 0)) throw InputError("add_turn_layer: falloff must be a positive number");
+          r.falloff = *falloff;
+        }
+        r.always_on = always_on;
+        Image mask;
+        std::optional<Eigen::Vector2d> range;
+        if (!region.is_none()) {
+          int mw = 0, mh = 0;
+          mask = mask_image(region, &mw, &mh);
+          if (mw != w || mh != h)
+            throw InputError("region: the mask is " + std::to_string(mw) + "x" + std::to_string(mh) +
+                             ", the layer's view is " + std::to_string(w) + "x" + std::to_string(h));
+        }
+        const Eigen::Vector2d at =
+            pick.is_none() ? Eigen::Vector2d::Zero() : to_pair(pick, "pick", "a pixel (x, y)");
+        ProjectLayer layer;
+        {
+          py::gil_scoped_release release;
+          const Camera camera = make_orbit_camera(r.view, r.camera);
+          const Model seen = deform_model(*p.field, FieldView(r.view, r.camera), *p.model);
+          const std::vector<float> depth = surface_depth_image(seen, camera);
+          if (mask.empty()) {  // the pick, segmented with GrabCut as `edit --pick` does
+            LayerRequest req;
+            req.view = r.view;
+            req.camera = r.camera;
+            req.rig.region.pick = at;
+            req.rig.region.source = "pick";
+            Gl& gl = Gl::instance();
+            auto lock = gl.lock();
+            const Image rgba = gl.renderer().render(seen, camera).rgba;
+            const Image coverage = render_layer_mask(*p.field, *p.model, req, gl.mask_renderer());
+            PartSelectOptions o;
+            o.depth_threshold = select_depth;
+            o.focal_px = camera.fy;
+            const PartSelection sel =
+                select_part(rgba, depth, coverage, req.rig.region, o, req.rig.silhouette);
+            mask = sel.mask;
+            range = sel.depth_range;
+          }
+          const std::vector<Eigen::Vector3d> part =
+              part_points(seen, camera, mask,
+                          range.value_or(Eigen::Vector2d(0, std::numeric_limits<double>::max())), depth);
+          const std::vector<Eigen::Vector3d> all = model_points(seen);
+          Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+          for (const auto& q : all) centroid += q;
+          if (!all.empty()) centroid /= static_cast<double>(all.size());
+          layer = turn_project_layer(r, make_turn(r, camera, part, centroid), p.project.layers.size());
+        }
+        p.project.layers.push_back(std::move(layer));
+        p.rebuild();
+        return p.project.layers.size() - 1;
+      },
+      py::arg("view"), py::kw_only(), py::arg("pick") = py::none(), py::arg("region") = py::none(),
+      py::arg("pivot") = py::none(), py::arg("axis") = py::none(), py::arg("gain_az") = 1.0,
+      py::arg("gain_el") = 1.0, py::arg("limit_az") = py::make_tuple(-180.0, 180.0),
+      py::arg("limit_el") = py::make_tuple(-90.0, 90.0), py::arg("falloff") = py::none(),
+      py::arg("always_on") = true, py::arg("width") = py::make_tuple(15.0, 15.0), py::arg("name") = "",
+      py::arg("size") = py::make_tuple(400, 400), py::arg("fov") = 50.0, py::arg("radius") = py::none(),
+      py::arg("target") = py::none(), py::arg("select_depth") = 0.0,
+      R"doc(Adds a turn layer on top, as `anamorph edit --add-turn-layer` (docs/turn.md): the part under
+pick (x, y) of the render at view (degrees; segmented with GrabCut, needs EGL) or in region (a mask
+(H, W) of that render) turns rigidly about pivot (x, y, z; default: the point of the part's box nearest
+the model's centre) toward the camera, by gain_az / gain_el degrees per degree of camera azimuth /
+elevation away from view, within limit_az / limit_el (min, max) degrees; about a fixed axis (x, y, z)
+when given. falloff: world distance over which the turn fades out around the part (default: half the
+box's largest half extent); always_on=False scales the turn by the layer's basis weight (width).
+Returns the new layer's index; layers[i]["turn"] describes it.)doc");
 }
 
 // The deformed model: in memory and baked to a file.
 void bind_project_outputs(ProjectClass& cls) {
   cls.def(
       "deform",
-      [](const PyProject& p, py::handle view) {
+      [](const PyProject& p, py::handle view, const std::optional<std::string>& clip,
+         std::optional<double> time) {
         const OrbitView v = to_view(view);
-        return without_gil([&] { return std::make_shared<Model>(deform_model(*p.field, v, *p.model)); });
+        return without_gil([&] { return std::make_shared<Model>(deform_at(p, v, clip, time)); });
       },
-      py::arg("view"), "The model as deformed for view (degrees), in the Y-up frame.");
+      py::arg("view"), py::kw_only(), py::arg("clip") = py::none(), py::arg("time") = py::none(),
+      R"doc(The model as deformed for view (degrees), in the Y-up frame. A skinned model: with a time, posed
+at `time` (s) of `clip` and deformed there (a still model, as `bake --clip --time`); without one, corrected
+in bind space with its skeleton kept (as `bake`).)doc");
   cls.def(
       "bake",
-      [](const PyProject& p, py::handle view, const std::filesystem::path& path) {
+      [](const PyProject& p, py::handle view, const std::filesystem::path& path,
+         const std::optional<std::string>& clip, std::optional<double> time) {
         const OrbitView v = to_view(view);
         without_gil([&] {
-          Model deformed = deform_model(*p.field, v, *p.model);
+          Model deformed = deform_at(p, v, clip, time);
           from_y_up(deformed, p.project.up);  // back to the file's own frame
           save_model(path, deformed);
           return 0;
         });
       },
-      py::arg("view"), py::arg("path"),
+      py::arg("view"), py::arg("path"), py::kw_only(), py::arg("clip") = py::none(),
+      py::arg("time") = py::none(),
       "Writes the model as deformed for view, in the model file's own frame (its up axis), as `anamorph "
-      "bake`.");
+      "bake` (clip and time as for deform).");
   cls.def("__repr__", [](const PyProject& p) {
     return "<anamorph.Project '" + p.path + "' model '" + p.project.model_path + "', " +
            std::to_string(p.project.layers.size()) + " layers>";
@@ -403,6 +612,7 @@ end). Changes are in memory until save(). `model` is the undeformed model in Ana
   bind_layer_stack(cls);
   bind_layer_authoring(cls);
   bind_layer_mirror(cls);
+  bind_turn_authoring(cls);
   bind_project_outputs(cls);
 }
 

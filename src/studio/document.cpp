@@ -5,12 +5,15 @@
 #include <cmath>
 #include <cstdint>
 #include <fstream>
+#include <limits>
 #include <utility>
 
 #include "anamorph/core/error.h"
+#include "anamorph/field/lift.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/model/framing.h"
+#include "anamorph/project/mirror.h"
 #include "anamorph/rig/region.h"
 #include "anamorph/rig/rig_warp.h"
 
@@ -262,7 +265,46 @@ size_t Document::new_layer(const LayerRequest& request) {
   return index;
 }
 
-void Document::set_region(size_t layer, const RegionRequest& region) {
+size_t Document::new_turn_layer(size_t layer, TurnRequest r) {
+  if (layer >= project_.layers.size()) throw InputError("turn layer: no layer " + std::to_string(layer));
+  if (!render_mask_) throw InputError("turn layer: the document has no mask renderer");
+  const ProjectLayer& l = project_.layers[layer];
+  const SilhouetteRegion& region = l.rig.silhouette.region;
+  if (region.empty())
+    throw InputError("turn layer: layer '" + l.name + "' has no region: pick a part or draw a lasso first");
+  r.view = l.rig.view;
+  r.camera = l.rig.camera;
+  LayerRequest req;
+  req.view = r.view;
+  req.camera = r.camera;
+  const Image coverage = render_layer_mask(field_, model_, req, render_mask_);
+  Image mask(coverage.width, coverage.height, 1, 0);
+  for (int y = 0; y < mask.height; ++y)
+    for (int x = 0; x < mask.width; ++x) {
+      const size_t k = static_cast<size_t>(y) * static_cast<size_t>(mask.width) + static_cast<size_t>(x);
+      if (coverage.data[k * static_cast<size_t>(coverage.channels)] > 127 &&
+          region_contains(region, {x + 0.5, y + 0.5}))
+        mask.data[k] = 255;
+    }
+  const Camera camera = make_orbit_camera(r.view, r.camera);
+  Model seen;
+  deform_model(field_, FieldView(r.view, r.camera), model_, seen);
+  const Eigen::Vector2d range =
+      l.depth.use_range ? Eigen::Vector2d(l.depth.near - l.depth.falloff, l.depth.far + l.depth.falloff)
+                        : Eigen::Vector2d(0, std::numeric_limits<double>::max());
+  const std::vector<Eigen::Vector3d> part = part_points(seen, camera, mask, range, {});
+  const std::vector<Eigen::Vector3d> all = model_points(seen);
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& q : all) centroid += q;
+  if (!all.empty()) centroid /= static_cast<double>(all.size());
+  ProjectLayer t = turn_project_layer(r, make_turn(r, camera, part, centroid), project_.layers.size());
+  const size_t index = project_.layers.size();
+  execute(make_add_layer(index, std::move(t)));
+  selection_ = {index, std::nullopt};
+  return index;
+}
+
+void Document::set_region(size_t layer, const RegionRequest& region, const std::optional<LayerDepth>& depth) {
   if (layer >= project_.layers.size()) throw InputError("set region: no layer " + std::to_string(layer));
   if (!render_mask_) throw InputError("set region: the document has no mask renderer");
   const ProjectLayer& l = project_.layers[layer];
@@ -273,7 +315,9 @@ void Document::set_region(size_t layer, const RegionRequest& region) {
   req.view = l.rig.view;
   req.camera = l.rig.camera;
   req.clip = l.clip, req.time = l.time, req.anchor = l.anchor;  // on a character: the pose it was rigged on
-  if (l.depth.use_range) req.depth_range = Eigen::Vector2d(l.depth.near, l.depth.far);
+  const LayerDepth& d = depth ? *depth : l.depth;
+  if (depth) validate_depth(*depth);
+  if (d.use_range) req.depth_range = Eigen::Vector2d(d.near, d.far);
   const Image mask = model_.character.empty()
                          ? render_layer_mask(build_field(below), model_, req, render_mask_)
                          : render_character_layer_mask(build_character_field(below, model_.character), model_,
@@ -302,7 +346,76 @@ void Document::set_region(size_t layer, const RegionRequest& region) {
     rig.handles[j].translation = l.rig.handles[old_of[j]].translation;
     rig.handles[j].rotation = l.rig.handles[old_of[j]].rotation;
   }
-  execute(make_add_handle(layer, std::move(rig), region.empty() ? "clear region" : "set region"));
+  const std::string label = region.empty() ? "clear region" : "set region";
+  if (!depth) {
+    execute(make_add_handle(layer, std::move(rig), label));
+    return;
+  }
+  ProjectLayer after = l;
+  after.rig = std::move(rig);
+  after.depth = *depth;
+  execute(make_replace_layer(layer, std::move(after), label + " and depth range"));
+}
+
+size_t Document::mirror_handle(size_t layer, size_t handle, const std::array<Eigen::Vector2d, 2>& line) {
+  if (layer >= project_.layers.size()) throw InputError("mirror handle: no layer " + std::to_string(layer));
+  const Rig& rig = project_.layers[layer].rig;
+  if (handle >= rig.handles.size())
+    throw InputError("mirror handle: layer " + std::to_string(layer) + " has no handle " +
+                     std::to_string(handle));
+  for (const RigBone& b : rig.bones)
+    if (static_cast<size_t>(b.handle) == handle)
+      throw InputError("mirror handle: a bone is not a point handle");
+  for (const RigCage& c : rig.cages)
+    for (int h : c.handles)
+      if (static_cast<size_t>(h) == handle)
+        throw InputError("mirror handle: a cage corner is not a point handle");
+  const Eigen::Vector2d dir = line[1] - line[0];
+  if (!line[0].allFinite() || !dir.allFinite() || !(dir.norm() > 1e-9))
+    throw InputError("mirror handle: the mirror line needs two distinct finite points");
+  const Eigen::Vector2d u = dir.normalized();
+  const Eigen::Matrix2d reflect = 2.0 * u * u.transpose() - Eigen::Matrix2d::Identity();
+  const RigHandle& h = rig.handles[handle];
+  const Eigen::Vector2d at = line[0] + reflect * (h.rest - line[0]);
+  if (!(at.x() >= 0 && at.y() >= 0 && at.x() <= rig.camera.width && at.y() <= rig.camera.height))
+    throw InputError("mirror handle: the mirror image of handle " + std::to_string(handle) +
+                     " lies outside the layer's image");
+  Rig after = rig_with_handle(rig, at);
+  const size_t b = handle_at(after, at);
+  after.handles[b].translation = reflect * h.translation;
+  after.handles[b].rotation = -h.rotation;
+  execute(make_add_handle(layer, std::move(after), "mirror handle"));
+  mirror_pairs_.push_back({layer, handle, b, line[0], reflect});
+  selection_ = {layer, b};
+  return b;
+}
+
+std::optional<MirrorPartner> Document::mirror_partner(size_t layer, size_t handle) const {
+  if (layer >= project_.layers.size()) return std::nullopt;
+  const Rig& rig = project_.layers[layer].rig;
+  for (auto it = mirror_pairs_.rbegin(); it != mirror_pairs_.rend(); ++it) {
+    if (it->layer != layer || (it->a != handle && it->b != handle)) continue;
+    if (it->a >= rig.handles.size() || it->b >= rig.handles.size()) continue;
+    // Still each other's reflection (the handles were not removed, re-ordered or undone away).
+    const Eigen::Vector2d ra = rig.handles[it->a].rest, rb = rig.handles[it->b].rest;
+    if ((it->origin + it->reflect * (ra - it->origin) - rb).norm() > 1.0) continue;
+    return MirrorPartner{it->a == handle ? it->b : it->a, it->reflect};
+  }
+  return std::nullopt;
+}
+
+std::array<Eigen::Vector2d, 2> Document::auto_mirror_line(size_t layer) const {
+  if (layer >= project_.layers.size()) throw InputError("mirror line: no layer " + std::to_string(layer));
+  const Rig& rig = project_.layers[layer].rig;
+  return model_mirror_line(model_, make_orbit_camera(rig.view, rig.camera));
+}
+
+size_t Document::add_mirror_layer(size_t layer, const MirrorPlane& plane) {
+  if (layer >= project_.layers.size()) throw InputError("mirror layer: no layer " + std::to_string(layer));
+  const size_t at = project_.layers.size();
+  execute(make_add_layer(at, mirror_layer(project_.layers[layer], plane)));
+  selection_ = {at, std::nullopt};
+  return at;
 }
 
 OrbitParams Document::frame_layer_region(size_t layer, const FramingOptions& options) const {
@@ -419,7 +532,8 @@ void Document::rebuild_field() {
   apply_vdg_settings(project_, field_);  // identity views, as build_field sets them
   warps_.clear();
   for (const ProjectLayer& l : project_.layers) {
-    auto warp = std::make_shared<RigWarp>(l.rig);
+    // A turn layer has no rig to warp with (design §29): its field layer makes its own identity warp.
+    std::shared_ptr<const RigWarp> warp = l.turn ? nullptr : std::make_shared<RigWarp>(l.rig);
     warps_.push_back(warp);
     field_.add_layer(field_layer(l, warp));
   }
@@ -444,7 +558,9 @@ void Document::sync(const Change& c) {
     rebuild_field();
   } else {
     const ProjectLayer& l = project_.layers[c.layer];
-    if (c.kind == Change::kPose) {
+    if (l.turn) {
+      warps_[c.layer] = nullptr;
+    } else if (c.kind == Change::kPose) {
       // A re-posed copy goes to the field: a warp the field holds is never changed under it (a view
       // may be deforming with it). The copy keeps the location tables; only the pose is recomputed.
       auto posed = std::make_shared<RigWarp>(*warps_[c.layer]);

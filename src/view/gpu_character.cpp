@@ -33,7 +33,9 @@ GpuCharacterDeformer::GpuCharacterDeformer(const CharacterField& field, const st
         " layer groups (layers with one authoring pose and anchor); the GPU pass takes at most " +
         std::to_string(kGpuCharacterMaxGroups) + " (use --field cpu)");
   if (!field_gpu_supported(field.field()))
-    throw InputError("GPU field: the project has a layer whose 2D warp is not a rig warp; use the CPU field");
+    throw InputError(
+        "GPU field: the project has a layer whose 2D warp is not a rig warp, or a turn layer in the VDG "
+        "blend mode; use the CPU field");
   gpu_ = std::make_unique<GpuField>();
   gpu_->set_field(pack_field_gpu(field.field()));
   for (const CharacterField::Group& g : groups) authored_.push_back(rows12(g.authored.skinning));
@@ -89,6 +91,10 @@ void GpuCharacterDeformer::update(const FieldView& v, const CharacterPose& now, 
       for (size_t k = 0; k < gv.layers.size(); ++k) {
         all.layers.push_back(static_cast<int>(g.first) + gv.layers[k]);
         all.weights.push_back(gv.weights[k]);
+        // Two drive angles per acting layer (a turn layer's; zeros for a rig layer or none given).
+        const bool angles = gv.turn.size() == 2 * gv.layers.size();
+        all.turn.push_back(angles ? gv.turn[2 * k] : 0.f);
+        all.turn.push_back(angles ? gv.turn[2 * k + 1] : 0.f);
       }
       all.vdg = gv.vdg;
     }

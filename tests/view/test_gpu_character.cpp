@@ -1,7 +1,8 @@
 // The GPU character pass (GpuCharacterDeformer, field.glsl's ANAMORPH_FIELD_CHARACTER) against the CPU
 // reference CharacterMeshDeformer: the demo character with two layer groups — one authored at t = 0.8 s
 // of its clip and anchored to the head (conjugated by every vertex's skinning transform at that pose),
-// one at the rest pose anchored to the root — at two times; a copy of the mesh with random skins of up to
+// with a turn layer turning the head toward the camera in the same group, and one at the rest pose
+// anchored to the root — at three times; a copy of the mesh with random skins of up to
 // 8 influences, some vertices weightless; an unskinned mesh beside it. Positions within float rounding
 // of the CPU's float path, normals too. The refusals: a warp without a GPU form, too many groups.
 #include <gtest/gtest.h>
@@ -12,6 +13,7 @@
 #include "anamorph/core/error.h"
 #include "anamorph/field/analytic_warps.h"
 #include "anamorph/field/grid_affine_warp.h"
+#include "anamorph/field/turn_layer.h"
 #include "anamorph/model/demo_character.h"
 #include "anamorph/model/framing.h"
 #include "anamorph/render/gpu_field.h"
@@ -79,12 +81,25 @@ CharacterScene make_scene() {
   s.model.meshes.push_back(still);
   s.op = frame_model(s.model, {.fov_deg = 40.0, .width = 240, .height = 240});
   s.field.add_layer(bump_layer(deg(20, 10), s.op, "posed, head"));
-  s.field.add_layer(bump_layer(deg(-30, 5), s.op, "rest, root"));
+  // A turn layer in the same group: the head turned toward the camera about itself (posed at 0.8 s).
   const int head = c.skeleton.find("head");
-  s.cf = std::make_unique<CharacterField>(
-      s.field, c,
-      std::vector<LayerBinding>{LayerBinding{.authored = {.clip = 0, .time = 0.8}, .anchor = head},
-                                LayerBinding{}});
+  const LayerBinding posed{.authored = {.clip = 0, .time = 0.8}, .anchor = head};
+  const Eigen::Vector3d head_at =
+      pose_character(c, posed.authored).joint_world[static_cast<size_t>(head)].col(3).head<3>();
+  FieldLayer turn = bump_layer(deg(20, 10), s.op, "head turn");
+  turn.warp = std::make_shared<AffineWarp>(Eigen::Matrix2d::Identity(), Eigen::Vector2d::Zero());
+  TurnLayer t;
+  t.pivot = head_at;
+  t.box_centre = head_at + Eigen::Vector3d(0, 0.2, 0);
+  t.box_half = Eigen::Vector3d(0.3, 0.25, 0.3);
+  t.falloff = 0.2;
+  t.gain_azimuth = 0.8;
+  t.gain_elevation = 0.5;
+  turn.turn = t;
+  s.field.add_layer(turn);
+  s.field.add_layer(bump_layer(deg(-30, 5), s.op, "rest, root"));
+  s.cf =
+      std::make_unique<CharacterField>(s.field, c, std::vector<LayerBinding>{posed, posed, LayerBinding{}});
   return s;
 }
 
@@ -111,15 +126,15 @@ TEST(GpuCharacter, DeformsAndSkinsAsTheCpuDeformer) {
       for (double az = -180; az < 180; az += 10) {
         const FieldView c(deg(az, 8), make_orbit_camera(deg(az, 8), s.op).eye());
         const std::vector<double> w = s.cf->weights(c, now);
-        if (std::min(w[0], w[1]) > best) {
-          best = std::min(w[0], w[1]);
+        if (std::min(w[0], w[2]) > best) {
+          best = std::min(w[0], w[2]);
           k.view = deg(az, 8);
         }
       }
     }
     const FieldView v(k.view, make_orbit_camera(k.view, s.op).eye());
     const std::vector<double> w = s.cf->weights(v, now);
-    ASSERT_GT(std::max(w[0], w[1]), 0.3) << "the check needs a layer acting";
+    ASSERT_GT(std::max(w[0], w[2]), 0.3) << "the check needs a layer acting";
     std::vector<TriMesh> a;
     gpu.update(v, now, a);
     ASSERT_EQ(a.size(), s.model.meshes.size());

@@ -190,6 +190,7 @@ export class AnamorphField {
     this.original = false;  // true: the undeformed model (the page's "original" toggle)
     this.active = new Int32Array(4 * 16);
     this.weights = new Float32Array(4 * 16);
+    this.turn = new Float32Array(4 * 32);  // turn layers' drive angles, 2 per acting layer
     this.uniforms = {
       u_field_layers: { value: dataTexture(new Float32Array(binary, at.layers, 4 * w * t.layer_rows), w, t.layer_rows, false) },
       u_field_uints: { value: dataTexture(new Uint32Array(binary, at.uints, w * t.uint_rows), w, t.uint_rows, true) },
@@ -199,11 +200,12 @@ export class AnamorphField {
       u_field_count: { value: 0 },
       u_field_active: { value: this.active },
       u_field_weight: { value: this.weights },
+      u_field_turn: { value: this.turn },
       u_field_vdg: { value: manifest.blend === "vdg" ? 1 : 0 },
     };
     this.eye = orbitEye({ azimuth: 0, polar: 0 }, manifest.framing.radius, this.target);
     this.view = { azimuth: 0, polar: 0 };
-    this.acting = { layers: [], weights: [] };
+    this.acting = { layers: [], weights: [], turn: [] };
     const ch = manifest.character;
     if (ch) {
       const groups = ch.groups, joints = ch.joints.length;
@@ -245,25 +247,29 @@ export class AnamorphField {
     this.view = orbitViewOf(eye, this.target);
     const e = [eye.x, eye.y, eye.z];
     const acting = this.original
-      ? { layers: [], weights: [], ranges: [] }
+      ? { layers: [], weights: [], ranges: [], turn: [] }
       : this.manifest.character
         ? characterActiveLayers(this.manifest, this.anchorsThen.map((then, g) => anchorEye(then, this.anchorsNow[g], e)))
         : activeLayers(this.manifest, e);
+    if (!acting.turn) acting.turn = [];  // a character's groups: no turn layers (refused on characters)
     if (acting.layers.length > MAX_ACTIVE)
       throw new Error(`anamorph: ${acting.layers.length} layers act at this view; the shader takes ${MAX_ACTIVE}`);
     const sameRanges = (a, b) => (a ?? []).length === (b ?? []).length && (a ?? []).every((r, i) => r[0] === b[i][0] && r[1] === b[i][1]);
     const same =
       acting.layers.length === this.acting.layers.length &&
       acting.layers.every((l, i) => l === this.acting.layers[i] && Math.fround(acting.weights[i]) === this.weights[i]) &&
-      sameRanges(acting.ranges, this.acting.ranges);
+      sameRanges(acting.ranges, this.acting.ranges) &&
+      acting.turn.every((a, i) => Math.fround(a) === this.turn[i]);
     if (same) return false;
     this.acting = acting;
     this.active.fill(0);
     this.weights.fill(0);
+    this.turn.fill(0);
     acting.layers.forEach((l, i) => {
       this.active[i] = l;
       this.weights[i] = acting.weights[i];
     });
+    acting.turn.forEach((a, i) => (this.turn[i] = a));
     this.uniforms.u_field_count.value = acting.layers.length;
     if (this.manifest.character) {
       this.groupRanges.fill(0);
@@ -429,7 +435,7 @@ export class AnamorphModel {
   // Shows the undeformed model (true) or the field's (false).
   set original(on) {
     this.field.original = !!on;
-    this.field.acting = { layers: [null], weights: [] };  // differs from any: setEye rewrites the uniforms
+    this.field.acting = { layers: [null], weights: [], turn: [] };  // differs from any: setEye rewrites the uniforms
     this.field.setEye(this.field.eye);
     this.changed();
   }
