@@ -86,7 +86,7 @@ void run_render(const RenderArgs& a) {
   std::unique_ptr<SceneRenderer> posed;
   if (!model.character.empty())
     posed = std::make_unique<SceneRenderer>(gl, model, session ? &session->field : nullptr, character.get(),
-                                            parse_field_path(a.field));
+                                            session ? parse_field_path(a.field) : FieldPath::kAuto);
   // With a project: the model is uploaded once and deformed per view (DeformedRenderer).
   std::unique_ptr<DeformedRenderer> dr;
   if (session && !posed) dr = gl.deformed(model, parse_field_path(a.field));
