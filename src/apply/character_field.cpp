@@ -16,9 +16,9 @@
 #include "anamorph/core/error.h"
 #include "anamorph/core/simd.h"
 #include "anamorph/field/view_basis.h"
-#include "core/simd_lanes.h"
 #include "anamorph/model/sh_rotation.h"
 #include "anamorph/model/splat_skin.h"
+#include "core/simd_lanes.h"
 
 namespace anamorph {
 
