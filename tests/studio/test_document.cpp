@@ -511,6 +511,9 @@ TEST_F(DocumentTest, TurnLayerFromTheRegionIsOneUndoableStep) {
   EXPECT_EQ(doc_->field().layer(k).turn->max_azimuth, deg_to_rad(50.0));
   // The document's field is the project's: the ears turn from the side, the feet do not.
   const DeformationField built = build_field(doc_->project());
+  Project below_turn = doc_->project();  // the rig layer alone: the feet must be where it puts them
+  below_turn.layers.resize(k);
+  const DeformationField below = build_field(below_turn);
   const FieldView side(OrbitView{deg_to_rad(40), deg_to_rad(10)});
   const SplatCloud& s = doc_->model().splats;
   size_t moved = 0;
@@ -520,7 +523,7 @@ TEST_F(DocumentTest, TurnLayerFromTheRegionIsOneUndoableStep) {
     EXPECT_EQ(a, built.evaluate_point(p, side, nullptr));
     moved += (a - p).norm() > 1e-3;
     if (p.y() < -0.4) {
-      EXPECT_EQ(a, p);
+      EXPECT_EQ(a, below.evaluate_point(p, side, nullptr));
     }
   }
   EXPECT_GT(moved, 20u);
