@@ -11,6 +11,7 @@
 #include "anamorph/field/vdg_identity_views.h"
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
+#include "anamorph/project/layer_part.h"
 #include "anamorph/project/mirror.h"
 #include "anamorph/render/surface_pick.h"
 #include "anamorph/rig/handle_script.h"
@@ -60,45 +61,25 @@ struct EditArgs {
 
 // The plane of --plane: through the model's centre normal to an axis, given, or fitted (printed).
 MirrorPlane mirror_plane_arg(const std::string& text, const Model& model) {
-  const std::vector<Eigen::Vector3d> pts = model_points(model);
-  if (text == "x" || text == "y" || text == "z") return axis_mirror_plane(pts, text[0] - 'x');
+  SymmetryFit fit;
+  double tilt = 0;
+  MirrorPlane plane;
+  try {
+    plane = parse_mirror_plane(text, model, &fit, &tilt);
+  } catch (const InputError& e) {
+    throw InputError(std::string("--plane: ") + e.what());
+  }
   if (text == "auto") {
-    const SymmetryFit fit = fit_mirror_plane(pts);
     std::printf(
         "mirror plane (auto): normal %.6f,%.6f,%.6f d %.6f, residual %.6g (%.4g%% of the model's size)\n",
         fit.plane.normal.x(), fit.plane.normal.y(), fit.plane.normal.z(), fit.plane.d, fit.residual,
         100.0 * fit.relative);
     // A mirrored layer keeps the orbit camera's up: the nearest vertical or horizontal plane.
-    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-    for (const auto& q : pts) centre += q;
-    centre /= static_cast<double>(pts.size());
-    double tilt = 0;
-    const MirrorPlane upright = upright_mirror_plane(fit.plane, centre, &tilt);
     std::printf("mirror plane used: normal %.6f,%.6f,%.6f d %.6f (the nearest %s plane, %.3g degrees off)\n",
-                upright.normal.x(), upright.normal.y(), upright.normal.z(), upright.d,
-                upright.normal.y() == 0 ? "vertical" : "horizontal", tilt);
-    return upright;
+                plane.normal.x(), plane.normal.y(), plane.normal.z(), plane.d,
+                plane.normal.y() == 0 ? "vertical" : "horizontal", tilt);
   }
-  std::vector<double> v;
-  std::string rest = text;
-  for (size_t start = 0;;) {
-    const size_t comma = rest.find(',', start);
-    const std::string item =
-        rest.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    char* end = nullptr;
-    const double x = std::strtod(item.c_str(), &end);
-    if (item.empty() || end != item.c_str() + item.size())
-      throw InputError("--plane: expected auto, x, y, z or NX,NY,NZ,D, got '" + text + "'");
-    v.push_back(x);
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  if (v.size() != 4) throw InputError("--plane: expected auto, x, y, z or NX,NY,NZ,D, got '" + text + "'");
-  try {
-    return make_mirror_plane(Eigen::Vector4d(v[0], v[1], v[2], v[3]));
-  } catch (const InputError& e) {
-    throw InputError(std::string("--plane: ") + e.what());
-  }
+  return plane;
 }
 
 size_t layer_index(const Project& p, int one_based, const char* option) {
@@ -139,15 +120,13 @@ void list_layers(const Project& p) {
 // --select grabcut: the picked / lassoed part segmented on the layer's render and depth; it becomes the
 // region, and its depth span the layer's depth range unless --depth-range is given.
 void select_part_for(const ProjectSession& s, LayerRequest& req, const EditArgs& a, Gl& gl) {
-  const Camera camera = make_orbit_camera(req.view, req.camera);
-  const Model seen = deform_model(s.field, FieldView(req.view, req.camera), s.model);
-  const Image rgba = gl.renderer().render(seen, camera).rgba;
-  const std::vector<float> depth = surface_depth_image(seen, camera);
-  const Image coverage = render_layer_mask(s.field, s.model, req, gl.mask_renderer());
+  PartRenderers renderers;
+  renderers.color = [&gl](const Model& m, const Camera& c) { return gl.renderer().render(m, c).rgba; };
+  renderers.depth = [](const Model& m, const Camera& c) { return surface_depth_image(m, c); };
+  renderers.mask = gl.mask_renderer();
   PartSelectOptions o;
   o.depth_threshold = a.select_depth;
-  o.focal_px = camera.fy;
-  const PartSelection sel = select_part(rgba, depth, coverage, req.rig.region, o, req.rig.silhouette);
+  const PartSelection sel = select_layer_part(s.field, s.model, req, renderers, o);
   req.rig.region.part = sel.mask;
   const bool given = req.depth_range.has_value();
   if (!given) req.depth_range = sel.depth_range;

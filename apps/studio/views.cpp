@@ -12,6 +12,7 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
+#include "anamorph/project/layer_part.h"
 #include "anamorph/project/shot.h"
 #include "anamorph/render/surface_pick.h"
 #include "anamorph/rig/part_select.h"
@@ -724,19 +725,20 @@ void App::pick_part(const Eigen::Vector2d& px) {
     Project below = doc_->project();
     below.layers.resize(*l);
     const DeformationField field = build_field(below);
-    const Camera cam = make_orbit_camera(layer.rig.view, layer.rig.camera);
-    const Model seen = deform_model(field, FieldView(layer.rig.view, layer.rig.camera), doc_->model());
-    mask_gen_ = 0;  // mask_gl_ holds another model now
-    const Image rgba = mask_gl_->render(seen, cam).rgba;
-    const std::vector<float> depth = surface_depth_image(seen, cam);
     LayerRequest req;
     req.view = layer.rig.view;
     req.camera = layer.rig.camera;
-    const Image coverage = render_layer_mask(field, doc_->model(), req, mask_renderer_);
+    req.rig.region = r;
+    PartRenderers renderers;
+    renderers.color = [this](const Model& m, const Camera& c) {
+      mask_gen_ = 0;  // mask_gl_ holds another model now
+      return mask_gl_->render(m, c).rgba;
+    };
+    renderers.depth = [](const Model& m, const Camera& c) { return surface_depth_image(m, c); };
+    renderers.mask = mask_renderer_;
     PartSelectOptions o;
     o.depth_threshold = select_depth_;
-    o.focal_px = cam.fy;
-    const PartSelection sel = select_part(rgba, depth, coverage, r, o);
+    const PartSelection sel = select_layer_part(field, doc_->model(), req, renderers, o);
     r.part = sel.mask;
     LayerDepth d = layer.depth;
     d.use_range = true;

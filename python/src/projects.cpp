@@ -15,6 +15,7 @@
 #include "anamorph/field/vdg_identity_views.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/framing.h"
+#include "anamorph/project/layer_part.h"
 #include "anamorph/project/mirror.h"
 #include "anamorph/project/pipeline.h"
 #include "anamorph/project/project.h"
@@ -278,18 +279,10 @@ void bind_layer_mirror(ProjectClass& cls) {
         MirrorPlane m;
         if (py::isinstance<py::str>(plane)) {
           const std::string text = plane.cast<std::string>();
-          const std::vector<Eigen::Vector3d> pts = model_points(*p.model);
-          if (text == "x" || text == "y" || text == "z") {
-            m = axis_mirror_plane(pts, text[0] - 'x');
-          } else if (text == "auto") {
-            Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-            for (const auto& q : pts) centre += q;
-            centre /= static_cast<double>(std::max<size_t>(1, pts.size()));
-            m = upright_mirror_plane(fit_mirror_plane(pts).plane, centre, nullptr);
-          } else {
+          if (text != "auto" && text != "x" && text != "y" && text != "z")
             throw InputError("mirror_layer: plane must be 'auto', 'x', 'y', 'z' or (nx, ny, nz, d), got '" +
                              text + "'");
-          }
+          m = parse_mirror_plane(text, *p.model);
         } else {
           const auto v = plane.cast<std::vector<double>>();
           if (v.size() != 4)
@@ -377,15 +370,15 @@ void bind_layer_authoring(ProjectClass& cls) {
           if (mode == SelectMode::kGrabCut && (rr.pick || !rr.polygon.empty())) {
             // The part segmented on the layer's render and its half-opacity depth (as the CLI does);
             // its depth span becomes the depth range unless one is given.
-            const Camera camera = make_orbit_camera(req.view, req.camera);
-            const Model seen = deform_model(*p.field, FieldView(req.view, req.camera), *p.model);
-            const Image rgba = gl.renderer().render(seen, camera).rgba;
-            const std::vector<float> depth = surface_depth_image(seen, camera);
-            const Image coverage = render_layer_mask(*p.field, *p.model, req, gl.mask_renderer());
+            PartRenderers renderers;
+            renderers.color = [&gl](const Model& m, const Camera& c) {
+              return gl.renderer().render(m, c).rgba;
+            };
+            renderers.depth = [](const Model& m, const Camera& c) { return surface_depth_image(m, c); };
+            renderers.mask = gl.mask_renderer();
             PartSelectOptions o;
             o.depth_threshold = select_depth;
-            o.focal_px = camera.fy;
-            const PartSelection sel = select_part(rgba, depth, coverage, rr, o, req.rig.silhouette);
+            const PartSelection sel = select_layer_part(*p.field, *p.model, req, renderers, o);
             rr.part = sel.mask;
             if (!req.depth_range) req.depth_range = sel.depth_range;
           }
