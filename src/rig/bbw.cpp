@@ -418,7 +418,13 @@ BiharmonicSystem assemble_biharmonic(const Eigen::MatrixX2d& V, const Eigen::Mat
     const Eigen::Vector2d p0 = V.row(idx[0]), p1 = V.row(idx[1]), p2 = V.row(idx[2]);
     const Eigen::Vector2d e1 = p1 - p0, e2 = p2 - p0;
     const double area2 = std::abs(e1.x() * e2.y() - e1.y() * e2.x());
-    if (!(area2 > 1e-12)) throw InputError("BbwSolver: triangle " + std::to_string(f) + " is degenerate");
+    if (!(area2 > 1e-12)) {
+      auto at = [](const Eigen::Vector2d& p) {
+        return "(" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ")";
+      };
+      throw InputError("BbwSolver: triangle " + std::to_string(f) + " " + at(p0) + " " + at(p1) + " " +
+                       at(p2) + " is degenerate");
+    }
     for (int k = 0; k < 3; ++k) {
       const int i = idx[k], j = idx[(k + 1) % 3], o = idx[(k + 2) % 3];
       const Eigen::Vector2d a = V.row(i).transpose() - V.row(o).transpose();

@@ -10,6 +10,7 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -57,6 +58,84 @@ std::string fmt(const Eigen::Vector2d& p) {
 }
 
 // Domain of a rig cut to a region: faces whose centroid is inside the silhouette and the region.
+// Mesh vertices closer than this are one point: constraint crossings are constructed in floating point
+// (the kernel's predicates are exact, its constructions are not), so a constraint split at one crossing
+// can pass a hair off a vertex it runs through, and the crossings there come out a few 1e-6 px apart
+// (e.g. a selected part's band border running along the silhouette's outline). Input and Steiner
+// points of a mesh this coarse are at least ~0.1 px apart.
+constexpr double kCoincidentPx = 1e-4;
+
+// Merges every cluster of mesh vertices closer than kCoincidentPx into its first vertex and drops the
+// triangles (rig and skirt) that collapse, so that no zero-area triangle reaches the weight solver.
+// Returns the old → new index map of every vertex (mesh vertices first, then skirt points).
+std::vector<int> merge_coincident_vertices(RigMesh& mesh) {
+  const auto nv = static_cast<int>(mesh.vertices.rows()), ns = static_cast<int>(mesh.skirt_points.rows());
+  std::vector<int> order(static_cast<size_t>(nv));
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](int a, int b) { return mesh.vertices(a, 0) < mesh.vertices(b, 0); });
+  std::vector<int> rep(static_cast<size_t>(nv));
+  std::iota(rep.begin(), rep.end(), 0);
+  bool any = false;
+  for (size_t i = 0; i < order.size(); ++i)
+    for (size_t j = i + 1; j < order.size(); ++j) {
+      const int a = order[i], b = order[j];
+      if (mesh.vertices(b, 0) - mesh.vertices(a, 0) > kCoincidentPx) break;
+      if ((mesh.vertices.row(a) - mesh.vertices.row(b)).norm() > kCoincidentPx) continue;
+      const int ra = rep[static_cast<size_t>(a)], rb = rep[static_cast<size_t>(b)];
+      const int r = std::min(ra, rb);
+      for (int& x : rep)
+        if (x == ra || x == rb) x = r;
+      any = true;
+    }
+  std::vector<int> map(static_cast<size_t>(nv + ns));
+  std::iota(map.begin(), map.end(), 0);
+  if (!any) return map;
+  // The triangles on the representatives (old indices), less those that collapse.
+  auto collapse = [&](Eigen::MatrixX3i& tris) {
+    Eigen::MatrixX3i out(tris.rows(), 3);
+    Eigen::Index n = 0;
+    for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+      int t[3];
+      for (int k = 0; k < 3; ++k) t[k] = tris(f, k) < nv ? rep[static_cast<size_t>(tris(f, k))] : tris(f, k);
+      if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;
+      out.row(n++) << t[0], t[1], t[2];
+    }
+    tris = out.topRows(n);
+  };
+  collapse(mesh.triangles);
+  collapse(mesh.skirt_triangles);
+  // Mesh vertices are those of a rig triangle; a representative left with none becomes a skirt point.
+  std::vector<bool> used(static_cast<size_t>(nv), false);
+  for (Eigen::Index f = 0; f < mesh.triangles.rows(); ++f)
+    for (int k = 0; k < 3; ++k) used[static_cast<size_t>(mesh.triangles(f, k))] = true;
+  std::vector<int> fresh(static_cast<size_t>(nv + ns), -1);
+  std::vector<Eigen::Vector2d> verts, skirt;
+  for (int v = 0; v < nv; ++v)
+    if (rep[static_cast<size_t>(v)] == v && used[static_cast<size_t>(v)])
+      fresh[static_cast<size_t>(v)] = static_cast<int>(verts.size()),
+      verts.emplace_back(mesh.vertices.row(v));
+  const auto nv_new = static_cast<int>(verts.size());
+  for (int v = 0; v < nv; ++v)
+    if (rep[static_cast<size_t>(v)] == v && !used[static_cast<size_t>(v)])
+      fresh[static_cast<size_t>(v)] = nv_new + static_cast<int>(skirt.size()),
+      skirt.emplace_back(mesh.vertices.row(v));
+  for (int k = 0; k < ns; ++k)
+    fresh[static_cast<size_t>(nv + k)] = nv_new + static_cast<int>(skirt.size()),
+                                   skirt.emplace_back(mesh.skirt_points.row(k));
+  for (int v = 0; v < nv + ns; ++v)
+    map[static_cast<size_t>(v)] = fresh[static_cast<size_t>(v < nv ? rep[static_cast<size_t>(v)] : v)];
+  mesh.vertices.resize(nv_new, 2);
+  for (int k = 0; k < nv_new; ++k) mesh.vertices.row(k) = verts[static_cast<size_t>(k)].transpose();
+  mesh.skirt_points.resize(static_cast<Eigen::Index>(skirt.size()), 2);
+  for (size_t k = 0; k < skirt.size(); ++k)
+    mesh.skirt_points.row(static_cast<Eigen::Index>(k)) = skirt[k].transpose();
+  for (Eigen::MatrixX3i* tris : {&mesh.triangles, &mesh.skirt_triangles})
+    for (Eigen::Index f = 0; f < tris->rows(); ++f)
+      for (int k = 0; k < 3; ++k) (*tris)(f, k) = fresh[static_cast<size_t>((*tris)(f, k))];
+  return map;
+}
+
 void mark_region_domain(CDT& cdt, const Silhouette& s) {
   for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) {
     if (cdt.is_infinite(f)) {
@@ -330,11 +409,12 @@ Triangulation triangulate_silhouette(const Silhouette& s, const std::vector<Eige
     row << f->vertex(0)->info(), f->vertex(1)->info(), f->vertex(2)->info();
   }
   mesh.skirt_box << x0, y0, x1, y1;
+  const std::vector<int> merged = merge_coincident_vertices(mesh);
 
   out.handle_vertices.resize(handle_points.size());
   for (size_t i = 0; i < handle_points.size(); ++i) {
     if (is_inserted[i]) {
-      out.handle_vertices[i] = inserted[i]->info();
+      out.handle_vertices[i] = merged[static_cast<size_t>(inserted[i]->info())];
       continue;
     }
     Eigen::Index best = 0;

@@ -5,6 +5,7 @@
 // plinth too.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -177,4 +178,78 @@ TEST_F(CliSelect, ALassoAroundTheStatueSelectsIt) {
   EXPECT_EQ(d[kGround], 0.0);
   EXPECT_EQ(d[kWall], 0.0);
   EXPECT_EQ(d[kPlinth], 0.0);
+}
+
+// A GrabCut pick on a real capture, then a handle on it (the studio's donut session): donut_fused.ply
+// (45,624 trained Gaussians, a ring about 0.21 across in the XY plane) with a generated blue ball
+// (radius 0.06, 3,000 opaque splats) beside it at (0.25, 0, 0.04). GrabCut's part of the donut used to
+// mesh with a zero-area triangle ("BbwSolver: triangle … is degenerate"); the layer must rig and the
+// donut move while the ball stays put. Skipped without ../shared/data.
+TEST_F(CliSelect, GrabCutPickOfARealCaptureRigs) {
+  const fs::path data = fs::path(ANAMORPH_SHARED_DATA) / "splats" / "donut_fused.ply";
+  if (!fs::exists(data)) GTEST_SKIP() << "no shared test data at " << data;
+  const SplatCloud d = read_splats(data);
+  const auto nd = static_cast<Eigen::Index>(d.size());
+  const Eigen::Index nb = 3000;
+  SplatCloud s;
+  s.resize(static_cast<size_t>(nd + nb), 0);
+  s.positions.topRows(nd) = d.positions;
+  s.log_scales.topRows(nd) = d.log_scales;
+  s.rotations.topRows(nd) = d.rotations;
+  s.opacity_logits.head(nd) = d.opacity_logits;
+  s.sh_dc.topRows(nd) = d.sh_dc;
+  const Eigen::Vector3d ball(0.25, 0.0, 0.04);
+  for (Eigen::Index i = 0; i < nb; ++i) {
+    const double y = 1 - 2 * (static_cast<double>(i) + 0.5) / static_cast<double>(nb),
+                 r = std::sqrt(1 - y * y);
+    const double phi = static_cast<double>(i) * 2.399963229728653;
+    s.positions.row(nd + i) =
+        (ball + 0.06 * Eigen::Vector3d(r * std::cos(phi), y, r * std::sin(phi))).cast<float>().transpose();
+    s.log_scales.row(nd + i).setConstant(std::log(0.008f));
+    s.rotations.row(nd + i) << 1, 0, 0, 0;
+    s.opacity_logits[nd + i] = std::log(0.95f / 0.05f);
+    s.sh_dc.row(nd + i) << -0.4f / kShC0, -0.3f / kShC0, 0.45f / kShC0;
+  }
+  write_splats_ply(path("scene.ply"), s);
+  Model m;
+  m.splats = read_splats(path("scene.ply"));
+  FramingOptions fo;
+  fo.width = fo.height = 400;
+  const Camera cam = make_orbit_camera(OrbitView{0.0, 0.0}, frame_model(m, fo));
+  // An opaque donut splat on the ring's left side, in front: its pixel is on the donut.
+  Eigen::Index best = -1;
+  double best_score = 1e300;
+  for (Eigen::Index i = 0; i < nd; ++i) {
+    if (d.opacity(static_cast<size_t>(i)) < 0.9f) continue;
+    const Eigen::Vector3f p = d.positions.row(i).transpose();
+    const double score = std::abs(p.x() + 0.075) + std::abs(p.y()) - 0.5 * p.z();
+    if (score < best_score) best_score = score, best = i;
+  }
+  ASSERT_GE(best, 0) << "the donut has an opaque splat to pick";
+  const Eigen::Vector2d at = cam.project(d.positions.row(best).transpose().cast<double>());
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%.1f,%.1f", at.x(), at.y());
+  const std::string pick = buf;
+  std::snprintf(buf, sizeof buf, R"({"handles": [{"at": [%.1f, %.1f], "translate": [15, -10]}]})", at.x(),
+                at.y());
+  std::ofstream(path("h.json")) << buf;
+  const std::string proj = path("donut.anamorph.json");
+  ASSERT_EQ(run("new " + path("scene.ply") + " -o " + proj).code, 0);
+  RunResult r = run("bake " + proj + " --view 0,0 -o " + path("before.ply"));
+  if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("edit " + proj + " --add-layer --view 0,0 --size 400x400 --pick " + pick + " --handles " +
+          path("h.json"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("selection (grabcut)"), std::string::npos) << r.out;
+  ASSERT_EQ(run("bake " + proj + " --view 0,0 -o " + path("after.ply")).code, 0);
+  const SplatCloud before = read_splats(path("before.ply")), after = read_splats(path("after.ply"));
+  double donut = 0, other = 0;
+  for (Eigen::Index i = 0; i < nd + nb; ++i) {
+    const double dist = (before.positions.row(i) - after.positions.row(i)).cast<double>().norm();
+    (i < nd ? donut : other) = std::max(i < nd ? donut : other, dist);
+  }
+  std::printf("donut: max displacement donut %g ball %g\n%s", donut, other, r.out.c_str());
+  EXPECT_GT(donut, 0.005) << "the donut moves";
+  EXPECT_EQ(other, 0.0) << "the ball stays put";
 }
