@@ -709,9 +709,8 @@ void check_real_capture(RunSession& run_session, const fs::path& dir) {
   const Eigen::Vector2d pick_px = cam.project(d.positions.row(best).transpose().cast<double>());
   std::ofstream(dir / "session_donut.txt")
       << "# a real capture: pick the donut, drag it; frame this on it\nopen donut_scene.ply\nview 0 0\n"
-      // Connected: GrabCut's part of the donut meshes with a degenerate triangle for BBW (open).
-      << "new-layer donut\nselect connected\npick " << px(pick_px) << "\nexpect-region pick\nadd-handle "
-      << px(pick_px) << "\n"
+      // GrabCut (the default): its part of the donut once meshed with a zero-area triangle for BBW.
+      << "new-layer donut\npick " << px(pick_px) << "\nexpect-region pick\nadd-handle " << px(pick_px) << "\n"
       << "screenshot pane2 donut_before.png\ndrag-handle 0 15 -10\nscreenshot pane2 donut_after.png\n"
       << "screenshot pane1 donut_rig.png\nsave donut.anamorph.json\n"
       << "view 20 10\nlayer-view\nscreenshot pane4 donut_unframed.png\ndouble-click pane4 " << px(pick_px)
