@@ -10,6 +10,9 @@
 #include "cli_util.h"
 #include "commands.h"
 
+// Only building the app (CLI11) runs outside the try below, and it throws only on a programming error,
+// where ending the process is right.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 int main(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress on stderr and results on stdout stay in order
   CLI::App app{"anamorph — view-dependent deformation of Gaussian splats and meshes"};

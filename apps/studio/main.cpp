@@ -27,6 +27,9 @@ void on_glfw_error(int code, const char* text) {
 
 }  // namespace
 
+// Building the options (CLI11) throws only on a programming error, where ending the process is right;
+// the app itself runs inside a try.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 int main(int argc, char** argv) {
   anamorph::studio::AppOptions o;
   std::string window = "1600x1000";

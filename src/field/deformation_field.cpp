@@ -174,14 +174,14 @@ Eigen::Vector3d DeformationField::evaluate_point(const Eigen::Vector3d& p, const
   Eigen::Matrix3d J = I;
   if (options_.mode == BlendMode::kVdg) {
     Eigen::Vector3d out = p;
-    Eigen::Matrix3d Js = Eigen::Matrix3d::Zero();
+    Eigen::Matrix3d j_sum = Eigen::Matrix3d::Zero();
     for (size_t a = 0; a < idx.size(); ++a) {
       const FieldLayer& L = layers_[idx[a]];
       Eigen::Matrix3d jl;
       out += w[a] * (lift_world(*L.warp, L.camera, L.depth, p, &jl) - p);
-      Js += w[a] * (jl - I);
+      j_sum += w[a] * (jl - I);
     }
-    if (jac) *jac = I + Js;
+    if (jac) *jac = I + j_sum;
     return out;
   }
   Eigen::Vector3d d = p;

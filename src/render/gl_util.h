@@ -10,7 +10,7 @@
 namespace anamorph::gl {
 
 // Owns one GL object name; Deleter is a function deleting one name.
-template <void (*Deleter)(GLuint)>
+template <void (*Deleter)(GLuint)>  // NOLINT(readability-identifier-naming): reads as the type it is
 class Handle {
  public:
   Handle() = default;

@@ -121,8 +121,8 @@ std::vector<int> merge_coincident_vertices(RigMesh& mesh) {
       fresh[static_cast<size_t>(v)] = nv_new + static_cast<int>(skirt.size()),
       skirt.emplace_back(mesh.vertices.row(v));
   for (int k = 0; k < ns; ++k)
-    fresh[static_cast<size_t>(nv + k)] = nv_new + static_cast<int>(skirt.size()),
-                                   skirt.emplace_back(mesh.skirt_points.row(k));
+    fresh[static_cast<size_t>(nv) + static_cast<size_t>(k)] = nv_new + static_cast<int>(skirt.size()),
+                                    skirt.emplace_back(mesh.skirt_points.row(k));
   for (int v = 0; v < nv + ns; ++v)
     map[static_cast<size_t>(v)] = fresh[static_cast<size_t>(v < nv ? rep[static_cast<size_t>(v)] : v)];
   mesh.vertices.resize(nv_new, 2);

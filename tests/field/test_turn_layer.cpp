@@ -117,8 +117,11 @@ TEST(TurnLayer, OutsideTheFalloffIsBitIdentical) {
     const Eigen::Vector3d e = ((t.box_frame * (d - t.box_centre)).cwiseAbs() - t.box_half).cwiseMax(0.0);
     if (e.norm() > t.falloff * (1 + 1e-5)) {
       ++outside;
+      // Bit for bit, not by value: the claim is that these points come back untouched.
+      // NOLINTBEGIN(bugprone-suspicious-memory-comparison)
       EXPECT_EQ(std::memcmp(&a[3 * i], &b[3 * i], 3 * sizeof(float)), 0) << "point " << i;
       EXPECT_EQ(std::memcmp(&ja[9 * i], &jb[9 * i], 9 * sizeof(float)), 0) << "point " << i;
+      // NOLINTEND(bugprone-suspicious-memory-comparison)
     } else if (e.norm() == 0.0) {
       moved += (Eigen::Vector3f(b[3 * i], b[3 * i + 1], b[3 * i + 2]).cast<double>() - d).norm() > 1e-3;
     }

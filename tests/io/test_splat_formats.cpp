@@ -236,7 +236,7 @@ std::string spz_payload(const SplatCloud& c, int version) {
       for (int k = 0; k < 4; ++k) {
         if (k == big) continue;
         const uint32_t sign = (xyzw[k] < 0) != neg;
-        const auto mag = static_cast<uint32_t>(511.f * std::abs(xyzw[k]) / std::sqrt(0.5f) + 0.5f);
+        const auto mag = static_cast<uint32_t>(std::lround(511.f * std::abs(xyzw[k]) / std::sqrt(0.5f)));
         comp = comp << 10 | sign << 9 | mag;
       }
       test::put_le(rot, comp);

@@ -118,7 +118,8 @@ TEST(ProjectTurn, PartBoxAndAutomaticPivot) {
   for (int j = 0; j < op.height; ++j)
     for (int i = 0; i < op.width; ++i) {
       const Eigen::Vector3d w = cam.to_world(cam.unproject({i + 0.5, j + 0.5}, 2.0));
-      if (w.y() > 0.25) mask.data[static_cast<size_t>(j * op.width + i)] = 255;
+      if (w.y() > 0.25)
+        mask.data[static_cast<size_t>(j) * static_cast<size_t>(op.width) + static_cast<size_t>(i)] = 255;
     }
   const std::vector<Eigen::Vector3d> part = part_points(m, cam, mask, {1.0, 3.0}, {});
   EXPECT_EQ(part.size(), 25u);

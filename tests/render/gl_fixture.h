@@ -17,6 +17,8 @@ const std::string& gl_unavailable_reason();
 const std::string& renderer_error();  // non-empty: a context exists but the Renderer failed
 
 // Skips when EGL gives no context; fails when the context exists but the renderer does not build.
+// The macros declare a variable named by their argument, which cannot be parenthesised.
+// NOLINTBEGIN(bugprone-macro-parentheses)
 #define ANAMORPH_REQUIRE_GL(r)                                                        \
   ::anamorph::Renderer* r = ::anamorph::test::shared_renderer();                      \
   if (!r && !::anamorph::test::renderer_error().empty())                              \
@@ -28,6 +30,7 @@ const std::string& renderer_error();  // non-empty: a context exists but the Ren
 #define ANAMORPH_REQUIRE_GL_P(r) \
   ANAMORPH_REQUIRE_GL(r);        \
   r->set_default_splat_rasterizer(GetParam())
+// NOLINTEND(bugprone-macro-parentheses)
 
 class RasterizerTest : public ::testing::TestWithParam<SplatRasterizer> {};
 std::string rasterizer_name(const ::testing::TestParamInfo<SplatRasterizer>& info);

@@ -49,9 +49,11 @@ GpuField* shared_gpu_field(Renderer* r) {
   return g.get();
 }
 
+// NOLINTBEGIN(bugprone-macro-parentheses): g names the declared variable
 #define REQUIRE_GPU_FIELD(g) \
   ANAMORPH_REQUIRE_GL(r_);   \
   GpuField* g = shared_gpu_field(r_)
+// NOLINTEND(bugprone-macro-parentheses)
 
 MaskRenderer mask_renderer(Renderer& r) {
   return [&r](const Model& m, const Camera& c, const std::optional<Eigen::Vector2f>& range) {
