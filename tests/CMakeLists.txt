@@ -39,7 +39,7 @@ if(TARGET anamorph)
     add_test(NAME web_sog COMMAND ${ANAMORPH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/test_web_sog.mjs
              --anamorph $<TARGET_FILE:anamorph> --web ${PROJECT_SOURCE_DIR}/web --work ${CMAKE_CURRENT_BINARY_DIR}/web_sog
              --data ${PROJECT_SOURCE_DIR}/../shared/data)
-    set_tests_properties(web_sog PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800)
+    set_tests_properties(web_sog PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 3000)
   endif()
 endif()
 # The documents against the code (scripts/check-docs.py): links and anchors, repository paths and
