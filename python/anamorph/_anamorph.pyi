@@ -261,6 +261,28 @@ class Project:
         select: str = "",
         select_depth: float = 0.0,
     ) -> int: ...
+    def add_turn_layer(
+        self,
+        view: View,
+        *,
+        pick: tuple[float, float] | None = None,
+        region: ArrayLike | None = None,
+        pivot: tuple[float, float, float] | None = None,
+        axis: tuple[float, float, float] | None = None,
+        gain_az: float = 1.0,
+        gain_el: float = 1.0,
+        limit_az: tuple[float, float] = (-180.0, 180.0),
+        limit_el: tuple[float, float] = (-90.0, 90.0),
+        falloff: float | None = None,
+        always_on: bool = True,
+        width: tuple[float, float] = (15.0, 15.0),
+        name: str = "",
+        size: Size = (400, 400),
+        fov: float = 50.0,
+        radius: float | None = None,
+        target: tuple[float, float, float] | None = None,
+        select_depth: float = 0.0,
+    ) -> int: ...
     def deform(self, view: View, *, clip: str | None = None, time: float | None = None) -> Model: ...
     def bake(
         self, view: View, path: StrPath, *, clip: str | None = None, time: float | None = None
