@@ -1,6 +1,6 @@
 # One static library per module; anamorph::anamorph is the whole GL-free library.
 anamorph_module(core
-  SOURCES core/camera.cpp core/simd.cpp core/warp2d.cpp
+  SOURCES core/camera.cpp core/huge_pages.cpp core/simd.cpp core/warp2d.cpp
   PUBLIC_DEPS Eigen3::Eigen)
 
 anamorph_module(model

@@ -58,10 +58,10 @@ FileProbe probe_file(const fs::path& path) {
 FileBytes read_whole(const FileProbe& probe) {
   const size_t size = static_cast<size_t>(std::max<uint64_t>(probe.size, probe.head.size()));
   FileBytes out;
-  out.data.reset(new uint8_t[std::max<size_t>(size, 1)]);
-  std::memcpy(out.data.get(), probe.head.data(), probe.head.size());
+  out.data = detail::ByteBuffer(size);
+  std::memcpy(out.data.data(), probe.head.data(), probe.head.size());
   const size_t rest = size - probe.head.size();
-  const size_t got = rest ? std::fread(out.data.get() + probe.head.size(), 1, rest, probe.file.get()) : 0;
+  const size_t got = rest ? std::fread(out.data.data() + probe.head.size(), 1, rest, probe.file.get()) : 0;
   if (got != rest)
     throw IoError("cannot read '" + probe.path.string() + "': got " +
                   std::to_string(probe.head.size() + got) + " of " + std::to_string(size) +

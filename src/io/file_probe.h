@@ -12,6 +12,7 @@
 #include <optional>
 #include <string>
 
+#include "../core/huge_pages.h"
 #include "ply_header.h"
 
 namespace anamorph::io_detail {
@@ -30,7 +31,7 @@ FileProbe probe_file(const std::filesystem::path& path);
 
 // A whole file in memory (no zero-initialisation of the buffer).
 struct FileBytes {
-  std::unique_ptr<uint8_t[]> data;
+  detail::ByteBuffer data;  // huge pages for a large file (core/huge_pages.h)
   size_t size = 0;
 };
 // The probed file's bytes: `head` followed by the rest, read from the probe's open handle (so the

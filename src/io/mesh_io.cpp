@@ -285,7 +285,7 @@ std::vector<TriMesh> read_meshes_probed(const io_detail::FileProbe& probe,
     // Our own reader: untrusted PLY bytes never reach assimp (its PLY reader crashes or hangs on
     // damaged headers).
     const io_detail::FileBytes bytes = io_detail::read_whole(probe);
-    return read_mesh_ply(path, *probe.ply, bytes.data.get(), bytes.size, warnings);
+    return read_mesh_ply(path, *probe.ply, bytes.data.data(), bytes.size, warnings);
   }
   const std::string ext = lower(path.extension().string());
   if (ext == ".ply")

@@ -55,7 +55,7 @@ SplatCloud read_compressed_ply(const std::filesystem::path& path, const FileByte
                                const ply::Header& h, SplatReadInfo* info) {
   if (h.encoding != PlyEncoding::kBinaryLittleEndian)
     fail(path, "only binary_little_endian compressed PLYs exist; this one is not");
-  const uint8_t* data = bytes.data.get();
+  const uint8_t* data = bytes.data.data();
   const size_t size = bytes.size;
   // Locate every element: chunk, vertex and sh are fixed-size; the others (a tool's cameras or
   // metadata) are kept as they are (SplatCloud::extra_elements), lists included, in file order.

@@ -47,7 +47,7 @@ SplatCloud read_dotsplat(const std::filesystem::path& path, const FileBytes& byt
   const size_t n = bytes.size / kBytesPerSplat;
   SplatCloud c;
   c.resize(n, 0);
-  const uint8_t* d = bytes.data.get();
+  const uint8_t* d = bytes.data.data();
   for (size_t i = 0; i < n; ++i) {
     const uint8_t* r = d + i * kBytesPerSplat;
     const auto row = static_cast<Eigen::Index>(i);

@@ -629,7 +629,7 @@ GltfContent probe_gltf(const fs::path& path) {
 }
 
 SplatCloud read_gltf(const fs::path& path, const io_detail::FileBytes& bytes, SplatReadInfo* info) {
-  Reader r(path, parse_container(path, bytes.data.get(), bytes.size, &info->warnings));
+  Reader r(path, parse_container(path, bytes.data.data(), bytes.size, &info->warnings));
   try {
     const json& meshes = r.array("meshes");
     // Which meshes the nodes place, and whether any of them moves its mesh (not supported for splats).

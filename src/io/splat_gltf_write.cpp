@@ -155,11 +155,7 @@ void write_gltf(const fs::path& path, const SplatCloud& cloud, const std::vector
     } remove{tmp};
     write_meshes(tmp, turned);
     const std::string bytes = read_file_bytes(tmp);
-    io_detail::FileBytes fb;
-    fb.size = bytes.size();
-    fb.data = std::make_unique<uint8_t[]>(bytes.size());
-    std::memcpy(fb.data.get(), bytes.data(), bytes.size());
-    Container c = parse_container(tmp, fb.data.get(), fb.size, nullptr);
+    Container c = parse_container(tmp, reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), nullptr);
     doc = std::move(c.doc);
     bin = std::string(c.bin);
     if (doc.contains("buffers") && doc["buffers"].size() > 1)

@@ -86,7 +86,7 @@ SplatCloud read_ksplat(const std::filesystem::path& path, const FileBytes& bytes
   const auto fail = [&](const std::string& what) {
     throw FormatError(".ksplat file '" + path.string() + "': " + what);
   };
-  const uint8_t* d = bytes.data.get();
+  const uint8_t* d = bytes.data.data();
   const uint64_t size = bytes.size;
   if (size < kMainHeader)
     fail("is " + std::to_string(size) +

@@ -387,7 +387,7 @@ SplatCloud read_ply(const std::filesystem::path& path, const FileBytes* bytes, u
   const auto vertex = static_cast<size_t>(vi);
   const ply::Element& v = h.elements[vertex];
   Plan plan = make_plan(path, h, v);
-  const uint8_t* data = bytes ? bytes->data.get() : nullptr;
+  const uint8_t* data = bytes ? bytes->data.data() : nullptr;
   const size_t size = bytes ? bytes->size : static_cast<size_t>(file_size);
   if (!bytes && !can_stream_ply(h)) fail(path, "internal: this layout needs the whole file in memory");
   const ply::ErrorPrefix err{"splat PLY '" + path.string() + "': "};

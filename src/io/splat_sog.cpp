@@ -33,10 +33,12 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <fstream>
 #include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <random>
@@ -46,6 +48,7 @@
 #include <utility>
 #include <vector>
 
+#include "../core/huge_pages.h"
 #include "anamorph/core/error.h"
 #include "anamorph/io/atomic_file.h"
 #include "splat_internal.h"
@@ -70,12 +73,12 @@ constexpr uint64_t kMaxEntryBytes = uint64_t{1} << 30;  // per file read from a 
 
 struct Image {
   int width = 0, height = 0;
-  std::unique_ptr<uint8_t[]> rgba;  // not zero-filled: pages the decoder never reaches cost nothing
+  detail::ByteBuffer rgba;  // not zero-filled: pages the decoder never reaches cost nothing
   size_t pixels() const { return static_cast<size_t>(width) * static_cast<size_t>(height); }
 };
 
 // What the reader needs of the files: meta.json's bytes and a loader of the other files by name.
-using Loader = std::function<std::string(const std::string& name)>;
+using Loader = std::function<detail::ByteBuffer(const std::string& name)>;
 
 class SogReader {
  public:
@@ -86,8 +89,9 @@ class SogReader {
   }
 
   SplatCloud read() {
-    const std::string meta_bytes = load_(kMeta);
-    const nlohmann::json meta = nlohmann::json::parse(meta_bytes, nullptr, /*allow_exceptions=*/false);
+    const detail::ByteBuffer meta_bytes = load_(kMeta);
+    const nlohmann::json meta = nlohmann::json::parse(
+        meta_bytes.data(), meta_bytes.data() + meta_bytes.size(), nullptr, /*allow_exceptions=*/false);
     if (meta.is_discarded()) fail(kMeta, "not valid JSON");
     if (!meta.is_object()) fail(kMeta, "not a JSON object");
     if (!meta.contains("version"))
@@ -125,49 +129,44 @@ class SogReader {
     std::vector<std::string> names = {mean_files[0], mean_files[1], quat_files[0], scale_files[0],
                                       sh0_files[0]};
     if (bands > 0) names.insert(names.end(), {sh_files[1], sh_files[0]});
-    std::vector<std::string> bytes(names.size());
-    for (size_t i = 0; i < names.size(); ++i) bytes[i] = load_(names[i]);  // loaders are not thread-safe
-    std::vector<Image> images(names.size());
-    for (size_t i = 0; i < names.size(); ++i) images[i] = webp_size(names[i], bytes[i]);
     const size_t per_splat = bands > 0 ? 6 : 5;
-    // splat-transform's layout: width = ⌈√n / 4⌉·4, height = ⌈n / width / 4⌉·4; other layouts are
-    // accepted, but an image must hold every splat and not be absurdly larger (a hostile file would
-    // make the reader allocate for it).
-    const uint64_t most = 2 * count + 65536;
-    for (size_t i = 0; i < per_splat; ++i) {
-      if (images[i].pixels() < count)
-        fail(names[i], "image " + size_text(images[i]) + " holds " + std::to_string(images[i].pixels()) +
-                           " pixels, fewer than the " + std::to_string(count) +
-                           " splats of meta.json's count");
-      if (images[i].pixels() > most)
-        fail(names[i], "image " + size_text(images[i]) + " is far larger than meta.json's count " +
-                           std::to_string(count) + " needs");
-    }
     const int coeffs = sh_coeffs(bands);
-    if (bands > 0) {
-      const Image& c = images[6];
-      if (c.width != kPaletteRow * coeffs)
-        fail(names[6], "image width " + std::to_string(c.width) + " is not " +
-                           std::to_string(kPaletteRow * coeffs) + " (64 palette entries of " +
-                           std::to_string(coeffs) + " coefficients per row)");
-      if (static_cast<uint64_t>(c.height) * kPaletteRow < palette)
-        fail(names[6], "image " + size_text(c) + " holds fewer than meta.json's " + std::to_string(palette) +
-                           " palette entries");
-    }
-    // Sizes checked: decode (into buffers of the sizes the headers gave).
-    tbb::parallel_for(size_t{0}, names.size(), [&](size_t i) { decode_webp(names[i], bytes[i], images[i]); });
-    bytes.clear();
+    // One task per image: read it (one at a time: loaders are not thread-safe), check its size, and
+    // decode it, so that one image is read while others decode. libwebp decodes an image on one
+    // thread. The first image in order that fails gives the error, whichever task finished first.
+    std::vector<Image> images(names.size());
+    std::vector<std::exception_ptr> errors(names.size());
+    std::mutex loading;
+    tbb::parallel_for(size_t{0}, names.size(), [&](size_t i) {
+      try {
+        detail::ByteBuffer bytes;
+        {
+          const std::lock_guard<std::mutex> lock(loading);
+          bytes = load_(names[i]);
+        }
+        images[i] = webp_size(names[i], bytes);
+        if (i < per_splat)
+          check_splat_image(names[i], images[i], count);
+        else
+          check_palette_image(names[i], images[i], coeffs, palette);
+        decode_webp(names[i], bytes, images[i]);  // into a buffer of the size the header gave
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+    });
+    for (const auto& e : errors)
+      if (e) std::rethrow_exception(e);
 
     SplatCloud cloud;
     cloud.resize(count, bands);
     const auto n = static_cast<size_t>(count);
-    const uint8_t* lo = images[0].rgba.get();
-    const uint8_t* hi = images[1].rgba.get();
-    const uint8_t* q = images[2].rgba.get();
-    const uint8_t* s = images[3].rgba.get();
-    const uint8_t* c0 = images[4].rgba.get();
-    const uint8_t* lab = bands > 0 ? images[5].rgba.get() : nullptr;
-    const uint8_t* cen = bands > 0 ? images[6].rgba.get() : nullptr;
+    const uint8_t* lo = images[0].rgba.data();
+    const uint8_t* hi = images[1].rgba.data();
+    const uint8_t* q = images[2].rgba.data();
+    const uint8_t* s = images[3].rgba.data();
+    const uint8_t* c0 = images[4].rgba.data();
+    const uint8_t* lab = bands > 0 ? images[5].rgba.data() : nullptr;
+    const uint8_t* cen = bands > 0 ? images[6].rgba.data() : nullptr;
     const int cen_width = bands > 0 ? images[6].width : 0;
     std::atomic<size_t> bad_quat{n}, bad_scale{n}, bad_color{n}, bad_label{n}, bad_sh{n};
     auto note = [](std::atomic<size_t>& first, size_t i) {
@@ -193,7 +192,8 @@ class SogReader {
     // that each splat's SH is one copy; an entry that indexes past the codebook is marked, and fails
     // only where a splat uses it.
     const size_t dims = 3 * static_cast<size_t>(coeffs);
-    std::vector<float> palette_values(bands > 0 ? static_cast<size_t>(palette) * dims : 0);
+    detail::ByteBuffer palette_bytes(bands > 0 ? static_cast<size_t>(palette) * dims * sizeof(float) : 0);
+    auto* palette_values = reinterpret_cast<float*>(palette_bytes.data());
     std::vector<uint8_t> palette_bad(bands > 0 ? static_cast<size_t>(palette) : 0, 0);
     if (bands > 0)
       tbb::parallel_for(tbb::blocked_range<size_t>(0, static_cast<size_t>(palette), 1024),
@@ -201,7 +201,7 @@ class SogReader {
                           for (size_t entry = r.begin(); entry != r.end(); ++entry) {
                             const size_t row = entry / kPaletteRow;
                             const size_t col = (entry % kPaletteRow) * static_cast<size_t>(coeffs);
-                            float* out = palette_values.data() + entry * dims;
+                            float* out = palette_values + entry * dims;
                             for (int j = 0; j < coeffs; ++j) {
                               const uint8_t* p = cen + 4 * (row * static_cast<size_t>(cen_width) + col +
                                                             static_cast<size_t>(j));
@@ -259,8 +259,7 @@ class SogReader {
           note(bad_sh, i);
           continue;
         }
-        std::memcpy(cloud.sh_rest.data() + i * dims, palette_values.data() + label * dims,
-                    dims * sizeof(float));
+        std::memcpy(cloud.sh_rest.data() + i * dims, palette_values + label * dims, dims * sizeof(float));
       }
     });
     if (bad_quat < n)
@@ -283,6 +282,29 @@ class SogReader {
   }
 
  private:
+  // splat-transform's layout: width = ⌈√n / 4⌉·4, height = ⌈n / width / 4⌉·4; other layouts are
+  // accepted, but an image must hold every splat and not be absurdly larger (a hostile file would
+  // make the reader allocate for it).
+  void check_splat_image(const std::string& name, const Image& im, uint64_t count) const {
+    const uint64_t most = 2 * count + 65536;
+    if (im.pixels() < count)
+      fail(name, "image " + size_text(im) + " holds " + std::to_string(im.pixels()) +
+                     " pixels, fewer than the " + std::to_string(count) + " splats of meta.json's count");
+    if (im.pixels() > most)
+      fail(name, "image " + size_text(im) + " is far larger than meta.json's count " + std::to_string(count) +
+                     " needs");
+  }
+
+  void check_palette_image(const std::string& name, const Image& im, int coeffs, uint64_t palette) const {
+    if (im.width != kPaletteRow * coeffs)
+      fail(name, "image width " + std::to_string(im.width) + " is not " +
+                     std::to_string(kPaletteRow * coeffs) + " (64 palette entries of " +
+                     std::to_string(coeffs) + " coefficients per row)");
+    if (static_cast<uint64_t>(im.height) * kPaletteRow < palette)
+      fail(name, "image " + size_text(im) + " holds fewer than meta.json's " + std::to_string(palette) +
+                     " palette entries");
+  }
+
   static std::string size_text(const Image& im) {
     return std::to_string(im.width) + "x" + std::to_string(im.height);
   }
@@ -356,20 +378,18 @@ class SogReader {
   }
 
   // The size a WebP header gives (no pixels yet).
-  Image webp_size(const std::string& name, const std::string& bytes) const {
+  Image webp_size(const std::string& name, const detail::ByteBuffer& bytes) const {
     Image im;
-    if (!WebPGetInfo(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), &im.width, &im.height))
-      fail(name, "not a WebP image");
+    if (!WebPGetInfo(bytes.data(), bytes.size(), &im.width, &im.height)) fail(name, "not a WebP image");
     if (im.width <= 0 || im.height <= 0 || im.width > kMaxSide || im.height > kMaxSide)
       fail(name, "WebP image " + size_text(im) + " has a bad size");
     return im;
   }
 
-  void decode_webp(const std::string& name, const std::string& bytes, Image& im) const {
+  void decode_webp(const std::string& name, const detail::ByteBuffer& bytes, Image& im) const {
     const size_t size = im.pixels() * 4;
-    im.rgba.reset(new uint8_t[size]);
-    if (!WebPDecodeRGBAInto(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), im.rgba.get(), size,
-                            im.width * 4))
+    im.rgba = detail::ByteBuffer(size);
+    if (!WebPDecodeRGBAInto(bytes.data(), bytes.size(), im.rgba.data(), size, im.width * 4))
       fail(name, "malformed WebP image (decoding failed)");
   }
 
@@ -377,7 +397,7 @@ class SogReader {
   Loader load_;
 };
 
-std::string read_small_file(const fs::path& p, const std::string& where, const std::string& name) {
+detail::ByteBuffer read_small_file(const fs::path& p, const std::string& where, const std::string& name) {
   std::error_code ec;
   if (!fs::is_regular_file(p, ec))
     throw FormatError(where + ": " + name + ": missing (no such file beside meta.json)");
@@ -385,8 +405,8 @@ std::string read_small_file(const fs::path& p, const std::string& where, const s
   if (ec) throw IoError(where + ": " + name + ": cannot read (" + ec.message() + ")");
   if (size > kMaxEntryBytes) throw FormatError(where + ": " + name + ": larger than 1 GiB");
   std::ifstream in(p, std::ios::binary);
-  std::string s(static_cast<size_t>(size), '\0');
-  if (!in || !in.read(s.data(), static_cast<std::streamsize>(size)))
+  detail::ByteBuffer s(static_cast<size_t>(size));
+  if (!in || !in.read(reinterpret_cast<char*>(s.data()), static_cast<std::streamsize>(size)))
     throw IoError(where + ": " + name + ": cannot read");
   return s;
 }
@@ -413,7 +433,7 @@ class ZipArchive {
   ZipArchive(const ZipArchive&) = delete;
   ZipArchive& operator=(const ZipArchive&) = delete;
 
-  std::string load(const std::string& name) const {
+  detail::ByteBuffer load(const std::string& name) const {
     const zip_int64_t idx = zip_name_locate(za_, name.c_str(), 0);
     if (idx < 0) throw FormatError(where_ + ": " + name + ": missing from the archive");
     zip_stat_t st;
@@ -424,7 +444,7 @@ class ZipArchive {
     zip_file_t* f = zip_fopen_index(za_, static_cast<zip_uint64_t>(idx), 0);
     if (!f)
       throw FormatError(where_ + ": " + name + ": cannot open the archive entry (" + zip_strerror(za_) + ")");
-    std::string s(static_cast<size_t>(st.size), '\0');
+    detail::ByteBuffer s(static_cast<size_t>(st.size));
     zip_uint64_t got = 0;
     while (got < st.size) {
       const zip_int64_t r = zip_fread(f, s.data() + got, st.size - got);
@@ -457,7 +477,7 @@ namespace splat_detail {
 
 SplatCloud read_sog_bundle(const fs::path& path, const FileBytes& bytes, SplatReadInfo* /*info*/) {
   const std::string where = "SOG file '" + path.string() + "'";
-  const ZipArchive zip(where, bytes.data.get(), bytes.size);
+  const ZipArchive zip(where, bytes.data.data(), bytes.size);
   SogReader reader(where, [&](const std::string& name) { return zip.load(name); });
   return reader.read();
 }

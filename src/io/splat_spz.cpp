@@ -220,7 +220,7 @@ void spz_unpack_rotation(const uint8_t* p, int version, float xyzw[4]) {
 }
 
 SplatCloud read_spz(const std::filesystem::path& path, const FileBytes& bytes, SplatReadInfo* info) {
-  const uint8_t* d = bytes.data.get();
+  const uint8_t* d = bytes.data.data();
   const size_t size = bytes.size;
   std::vector<uint8_t> inflated;
   const bool gzip = size >= 2 && d[0] == 0x1f && d[1] == 0x8b;

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "../core/huge_pages.h"
+
 namespace anamorph {
 
 namespace {
@@ -49,6 +51,17 @@ void SplatCloud::resize(size_t n, int degree, bool with_normals) {
   sh_dc.resize(rows, 3);
   sh_rest.resize(rows, 3 * (sh_coeff_count(degree) - 1));
   normals.resize(with_normals ? rows : 0, 3);
+  // The arrays are about to be filled: huge pages spare most of the first-write page faults.
+  auto advise = [](auto& m) {
+    detail::advise_huge_pages(m.data(), static_cast<size_t>(m.size()) * sizeof(float));
+  };
+  advise(positions);
+  advise(log_scales);
+  advise(rotations);
+  advise(opacity_logits);
+  advise(sh_dc);
+  advise(sh_rest);
+  advise(normals);
 }
 
 float SplatCloud::opacity(size_t i) const {

@@ -220,6 +220,14 @@ TEST(SplatSog, DamagedFoldersAreOneLineErrors) {
     expect_error(f, "sh0.webp", "not a WebP image");
   }
   {
+    // Images are read and decoded in parallel; where several are damaged, the error is still the
+    // first in meta.json's order (means, quats, scales, sh0), every time.
+    const fs::path f = fresh("two");
+    test::write_all(f / "sh0.webp", "not an image at all");
+    fs::remove(f / "quats.webp");
+    for (int k = 0; k < 8; ++k) expect_error(f, "quats.webp", "missing");
+  }
+  {
     const fs::path f = fresh("escape");
     auto j = read_meta(f);
     j["quats"]["files"][0] = "../quats.webp";
