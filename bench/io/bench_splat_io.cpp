@@ -6,14 +6,10 @@
 //   BM_ReadSog    read_splats of a SOG bundle of the same cloud (target: no slower than BM_ReadPly)
 //   BM_ReadPlyDc / BM_ReadSogDc  the same two of its SH degree 0 part (positions, scales, rotations,
 //                 opacity, DC colour: the smallest PLY beside the same SOG images less the SH)
-//   BM_Read*FromDisk  the same four reads, each from a file just dropped from the page cache
-//                 (posix_fadvise DONTNEED, untimed): opening a file not read recently
 //   BM_WriteSog   write_splats_sog of the degree-0 cloud (bundle)
 // The SOG and PLY reads also report the process's CPU time (all threads).
 // Run with e.g. --benchmark_min_time=1 (Google Benchmark ≥ 1.8 also takes "1s").
 #include <benchmark/benchmark.h>
-#include <fcntl.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -106,23 +102,8 @@ void BM_WritePly(benchmark::State& state) {
   state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * std::filesystem::file_size(out)));
 }
 
-// Drops the file's pages from the page cache (untimed), so that the next read comes from the disk.
-void drop_cached(const std::filesystem::path& p) {
-  const int fd = ::open(p.c_str(), O_RDONLY);
-  if (fd < 0) return;
-  ::fdatasync(fd);
-  ::posix_fadvise(fd, 0, 0, POSIX_FADV_DONTNEED);
-  ::close(fd);
-}
-
-// read_splats of `p`; with from_disk, each read starts with the file out of the page cache.
-void read_file(benchmark::State& state, const std::filesystem::path& p, bool from_disk = false) {
+void read_file(benchmark::State& state, const std::filesystem::path& p) {
   for (auto _ : state) {
-    if (from_disk) {
-      state.PauseTiming();
-      drop_cached(p);
-      state.ResumeTiming();
-    }
     anamorph::SplatCloud c = anamorph::read_splats(p);
     benchmark::DoNotOptimize(c.positions.data());
   }
@@ -132,10 +113,6 @@ void BM_ReadPly(benchmark::State& state) { read_file(state, fixture().file); }
 void BM_ReadSog(benchmark::State& state) { read_file(state, fixture().dir / "bench.sog"); }
 void BM_ReadPlyDc(benchmark::State& state) { read_file(state, fixture().dir / "bench_dc.ply"); }
 void BM_ReadSogDc(benchmark::State& state) { read_file(state, fixture().dir / "bench_dc.sog"); }
-void BM_ReadPlyFromDisk(benchmark::State& state) { read_file(state, fixture().file, true); }
-void BM_ReadSogFromDisk(benchmark::State& state) { read_file(state, fixture().dir / "bench.sog", true); }
-void BM_ReadPlyDcFromDisk(benchmark::State& state) { read_file(state, fixture().dir / "bench_dc.ply", true); }
-void BM_ReadSogDcFromDisk(benchmark::State& state) { read_file(state, fixture().dir / "bench_dc.sog", true); }
 void BM_WriteSog(benchmark::State& state) {
   auto& f = fixture();
   const auto out = f.dir / "written.sog";
@@ -149,10 +126,6 @@ BENCHMARK(BM_WritePly)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadSog)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_ReadPlyDc)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_ReadSogDc)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
-BENCHMARK(BM_ReadPlyFromDisk)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
-BENCHMARK(BM_ReadSogFromDisk)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
-BENCHMARK(BM_ReadPlyDcFromDisk)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
-BENCHMARK(BM_ReadSogDcFromDisk)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_WriteSog)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 
 }  // namespace
