@@ -5,6 +5,8 @@ add_executable(anamorph-studio
   main.cpp
   app.cpp
   views.cpp
+  overlays.cpp
+  app_actions.cpp
   panels.cpp
   file_dialog.cpp
   script_runner.cpp)

@@ -1,6 +1,8 @@
 // anamorph-studio: the authoring window. [SECTION] index of the implementation files:
 //   app.cpp      frame loop, documents (open/save/recover), worker jobs, keyboard shortcuts
-//   views.cpp    the four panes: rendering into the Renderer's FBOs, overlays, picking and dragging
+//   views.cpp    the four panes: rendering into the Renderer's FBOs, framing, the reference image
+//   overlays.cpp pane 1's overlays (mesh, region, bones, cages, cuts, handles) and the panes' mouse input
+//   app_actions.cpp  layer edits: handles and drags, regions (lasso, pick), shapes, mirror, turn layers
 //   panels.cpp   menus, dialogs, the layers panel, the view-sphere widget, the status bar
 //   script.cpp   the scripted session (`--script`), one command per frame through the UI's actions
 // Everything that is not GL or ImGui lives in the document model (anamorph/studio/document.h).
@@ -107,7 +109,7 @@ class App {
   // Runs until quit; returns the process exit code.
   int run();
 
-  // ---- actions shared by the UI and the script (app.cpp / views.cpp) ----
+  // ---- actions shared by the UI and the script (app.cpp / app_actions.cpp / views.cpp) ----
   void open(const std::string& path_or_name);  // asks about unsaved changes first (UI), see force
   void open_now(const std::string& path_or_name);
   void save(const std::string& path);  // "" → current path (Save As when untitled)
@@ -222,12 +224,13 @@ class App {
   size_t splat_uploads_total() const;
   void draw_panes();
   void draw_pane(int pane, const char* title, float w, float h);
-  void draw_layer_overlay(const Eigen::Vector2f& origin, float scale);
-  void pane_input(int pane, const Eigen::Vector2f& origin, float scale);
   OrbitParams free_params() const;
   OrbitParams free_params_at(int size) const;  // the free camera at size × size px (new layers: rig size)
-  std::optional<size_t> handle_near(const Eigen::Vector2d& px, double radius_px) const;
   Image pane_image(int pane);
+  // overlays.cpp
+  void draw_layer_overlay(const Eigen::Vector2f& origin, float scale);
+  void pane_input(int pane, const Eigen::Vector2f& origin, float scale);
+  std::optional<size_t> handle_near(const Eigen::Vector2d& px, double radius_px) const;
   // panels.cpp
   void draw_menu();
   void draw_layers_panel();
