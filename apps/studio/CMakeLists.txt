@@ -4,6 +4,7 @@ pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
 add_executable(anamorph-studio
   main.cpp
   app.cpp
+  app_time.cpp
   views.cpp
   overlays.cpp
   app_actions.cpp

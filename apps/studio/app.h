@@ -1,5 +1,6 @@
 // anamorph-studio: the authoring window. [SECTION] index of the implementation files:
 //   app.cpp      frame loop, documents (open/save/recover), worker jobs, keyboard shortcuts
+//   app_time.cpp the Shot panel's and the Timeline panel's actions (camera path; a character's time)
 //   views.cpp    the four panes: rendering into the Renderer's FBOs, framing, the reference image
 //   overlays.cpp pane 1's overlays (mesh, region, bones, cages, cuts, handles) and the panes' mouse input
 //   app_actions.cpp  layer edits: handles and drags, regions (lasso, pick), shapes, mirror, turn layers
@@ -173,7 +174,7 @@ class App {
   BrowseOutcome::Kind file_dialog_accept_folder();  // export: the frames into the folder shown
   void file_dialog_confirm(bool replace);
   void file_dialog_cancel();
-  // The Shot panel (app.cpp / panels.cpp): the document's camera path (Document::shot), every edit one
+  // The Shot panel (app_time.cpp / panels.cpp): the document's camera path (Document::shot), every edit one
   // undoable command. Keying adds the free camera (its orbit pose) as a key at `t` (default: the
   // current shot time), replacing a key at that time. Scrubbing (shot_set_time) and playing fly panes 3
   // and 4 along the path: they draw the path's camera at the shot time, the field evaluated for it,
@@ -188,7 +189,7 @@ class App {
   void shot_save(const std::string& path, bool nerfstudio);  // our keyframe file / camera_path.json
   bool shot_view() const { return shot_view_ && !doc_->shot().keys.empty(); }
   void leave_shot_view() { shot_view_ = false, shot_playing_ = false; }
-  // The Timeline panel (skinned characters; app.cpp / panels.cpp): the clip ("" = the rest pose), the
+  // The Timeline panel (skinned characters; app_time.cpp / panels.cpp): the clip ("" = the rest pose), the
   // time (clamped to the clip), play / pause (the wall clock; a script: one frame per UI frame), loop,
   // the frame rate. The panes draw the character posed at the timeline's time with the field live; a
   // new layer is authored there. Errors (an unknown clip, no character) are status messages.
@@ -236,9 +237,9 @@ class App {
   void draw_layers_panel();
   void draw_view_sphere();
   void draw_shot_panel();
-  void tick_shot();  // playback: advance the shot time
+  void tick_shot();  // playback: advance the shot time (app_time.cpp)
   void draw_timeline_panel();
-  void tick_timeline();  // playback: advance the character's time
+  void tick_timeline();  // playback: advance the character's time (app_time.cpp)
   // A pane of a character: posed at the timeline's time, deformed at fv (deform) or not.
   void update_character_pane(PaneRender& p, const FieldView& fv, const Camera& cam, int display_width,
                              bool deform);
