@@ -1,11 +1,13 @@
-// Skinned, animated glTF 2.0 through tinygltf (Debian's libtinygltf-dev): the only file that includes
-// it. tinygltf parses the JSON, the GLB container, data URIs and external buffers; everything after
-// that (accessor bounds, the node forest, skins, samplers, the repairs) is checked here, since
-// tinygltf leaves most of it to the caller. See docs/design.md, "Skinned characters: data and files".
+// Skinned, animated glTF 2.0 through tinygltf (Debian's libtinygltf-dev), which is compiled here.
+// tinygltf parses the JSON, the GLB container, data URIs and external buffers; everything after
+// that (accessor bounds, the node forest, skins, samplers, the repairs) is checked by the reader
+// (SkinnedGltfReader, gltf_read.h), since tinygltf leaves most of it to the caller. See docs/design.md,
+// "Skinned characters: data and files".
 //
 // [SECTION] Accessors: bounds-checked reads of any component type, normalised integers included
-// [SECTION] Reading: node forest → skeleton, skins → weights, meshes, animations → clips
-// (Writing is in gltf_skin_write.cpp, without tinygltf.)
+// [SECTION] Reading: skins → inverse binds and weights, meshes, materials; parsing with tinygltf
+// (The node forest → skeleton and animations → clips are in gltf_anim.cpp; writing is in
+// gltf_skin_write.cpp, without tinygltf.)
 #include "gltf_skin.h"
 
 // tinygltf is compiled here, from Debian's header, under a namespace of our own: libdraco (which
@@ -31,17 +33,18 @@
 #include "anamorph/core/error.h"
 #include "anamorph/io/image_io.h"
 #include "gltf_detail.h"
+#include "gltf_read.h"
 
 namespace anamorph::io_detail {
 
 namespace fs = std::filesystem;
-namespace tg = ::anamorph_tinygltf;
+
+// gltf_read.h names glTF's component types by their numbers; tinygltf agrees.
+static_assert(kByte == TINYGLTF_COMPONENT_TYPE_BYTE && kUByte == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
+              kShort == TINYGLTF_COMPONENT_TYPE_SHORT && kUShort == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+              kUInt == TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT && kFloat == TINYGLTF_COMPONENT_TYPE_FLOAT);
 
 namespace {
-
-constexpr int kByte = TINYGLTF_COMPONENT_TYPE_BYTE, kUByte = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
-              kShort = TINYGLTF_COMPONENT_TYPE_SHORT, kUShort = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
-              kUInt = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, kFloat = TINYGLTF_COMPONENT_TYPE_FLOAT;
 
 // ---------------------------------------------------------------------------------------------------
 // [SECTION] Accessors
@@ -80,53 +83,49 @@ int type_components(int type) {
   }
 }
 
-struct Access {
-  const uint8_t* data = nullptr;
-  size_t stride = 0, count = 0;
-  int comps = 0, ctype = 0;
-  bool normalized = false;
+}  // namespace
 
-  double get(size_t i, int c) const {
-    const uint8_t* p = data + i * stride + static_cast<size_t>(c * component_bytes(ctype));
-    switch (ctype) {
-      case kFloat: {
-        float f;
-        std::memcpy(&f, p, 4);
-        return f;
-      }
-      case kUInt: {
-        uint32_t u;
-        std::memcpy(&u, p, 4);
-        return u;
-      }
-      case kUShort: {
-        uint16_t u;
-        std::memcpy(&u, p, 2);
-        return normalized ? u / 65535.0 : u;
-      }
-      case kShort: {
-        int16_t s;
-        std::memcpy(&s, p, 2);
-        return normalized ? std::max(s / 32767.0, -1.0) : s;
-      }
-      case kUByte:
-        return normalized ? p[0] / 255.0 : p[0];
-      case kByte: {
-        const auto s = static_cast<int8_t>(p[0]);
-        return normalized ? std::max(s / 127.0, -1.0) : s;
-      }
-      default:
-        return 0.0;
+double Access::get(size_t i, int c) const {
+  const uint8_t* p = data + i * stride + static_cast<size_t>(c * component_bytes(ctype));
+  switch (ctype) {
+    case kFloat: {
+      float f;
+      std::memcpy(&f, p, 4);
+      return f;
     }
+    case kUInt: {
+      uint32_t u;
+      std::memcpy(&u, p, 4);
+      return u;
+    }
+    case kUShort: {
+      uint16_t u;
+      std::memcpy(&u, p, 2);
+      return normalized ? u / 65535.0 : u;
+    }
+    case kShort: {
+      int16_t s;
+      std::memcpy(&s, p, 2);
+      return normalized ? std::max(s / 32767.0, -1.0) : s;
+    }
+    case kUByte:
+      return normalized ? p[0] / 255.0 : p[0];
+    case kByte: {
+      const auto s = static_cast<int8_t>(p[0]);
+      return normalized ? std::max(s / 127.0, -1.0) : s;
+    }
+    default:
+      return 0.0;
   }
-  uint32_t get_uint(size_t i, int c) const {
-    const bool was = normalized;
-    const_cast<Access*>(this)->normalized = false;
-    const double v = get(i, c);
-    const_cast<Access*>(this)->normalized = was;
-    return static_cast<uint32_t>(v);
-  }
-};
+}
+
+uint32_t Access::get_uint(size_t i, int c) const {
+  const bool was = normalized;
+  const_cast<Access*>(this)->normalized = false;
+  const double v = get(i, c);
+  const_cast<Access*>(this)->normalized = was;
+  return static_cast<uint32_t>(v);
+}
 
 std::string name_or(const std::string& name, const char* kind, size_t index) {
   return name.empty() ? std::string(kind) + " " + std::to_string(index) : "'" + name + "'";
@@ -139,6 +138,8 @@ std::string skin_label(const std::string& name, size_t index) {
 // ---------------------------------------------------------------------------------------------------
 // [SECTION] Reading
 // ---------------------------------------------------------------------------------------------------
+
+namespace {
 
 // tinygltf's file access, restricted to regular files (a buffer URI naming /dev/zero or a FIFO must not
 // hang the reader); nothing is written through it.
@@ -171,583 +172,371 @@ bool keep_image_bytes(tg::Image* image, const int, std::string*, std::string*, i
   return true;
 }
 
-class Reader {
- public:
-  Reader(const tg::Model& model, std::string file) : m_(model), file_(std::move(file)) {}
+}  // namespace
 
-  SkinnedGltf read() {
-    build_forest();
-    build_skeleton();
-    read_inverse_binds();
-    for (int root : scene_roots()) visit_meshes(root);
-    if (out_.meshes.empty()) fail("no triangles");
-    read_animations();
-    if (dropped_channels_ > 0)
-      out_.warnings.push_back(std::to_string(dropped_channels_) +
-                              " animation channel(s) dropped: they move morph-target weights or nodes that "
-                              "are not joints");
-    if (morph_primitives_ > 0)
-      out_.warnings.push_back(std::to_string(morph_primitives_) +
-                              " primitive(s) with morph targets: targets ignored");
-    if (skipped_primitives_ > 0)
-      out_.warnings.push_back(std::to_string(skipped_primitives_) +
-                              " primitive(s) of points or lines skipped (not triangles)");
-    return std::move(out_);
-  }
+SkinnedGltf SkinnedGltfReader::read() {
+  build_forest();
+  build_skeleton();
+  read_inverse_binds();
+  for (int root : scene_roots()) visit_meshes(root);
+  if (out_.meshes.empty()) fail("no triangles");
+  read_animations();
+  if (dropped_channels_ > 0)
+    out_.warnings.push_back(std::to_string(dropped_channels_) +
+                            " animation channel(s) dropped: they move morph-target weights or nodes that "
+                            "are not joints");
+  if (morph_primitives_ > 0)
+    out_.warnings.push_back(std::to_string(morph_primitives_) +
+                            " primitive(s) with morph targets: targets ignored");
+  if (skipped_primitives_ > 0)
+    out_.warnings.push_back(std::to_string(skipped_primitives_) +
+                            " primitive(s) of points or lines skipped (not triangles)");
+  return std::move(out_);
+}
 
- private:
-  [[noreturn]] void fail(const std::string& what) const {
-    throw FormatError("cannot read mesh '" + file_ + "': " + what);
-  }
+void SkinnedGltfReader::fail(const std::string& what) const {
+  throw FormatError("cannot read mesh '" + file_ + "': " + what);
+}
 
-  Access access(int index, const std::string& what, std::initializer_list<int> types,
-                std::initializer_list<int> ctypes) const {
-    if (index < 0 || static_cast<size_t>(index) >= m_.accessors.size())
-      fail(what + ": accessor " + std::to_string(index) + " does not exist");
-    const tg::Accessor& a = m_.accessors[static_cast<size_t>(index)];
-    const std::string where = what + " (accessor " + std::to_string(index) + ")";
-    if (std::find(types.begin(), types.end(), a.type) == types.end())
-      fail(where + ": wrong accessor type " + std::to_string(a.type));
-    if (std::find(ctypes.begin(), ctypes.end(), a.componentType) == ctypes.end())
-      fail(where + ": wrong component type " + std::to_string(a.componentType));
-    if (a.sparse.isSparse) fail(where + ": sparse accessors are not supported");
-    Access r;
-    r.comps = type_components(a.type);
-    r.ctype = a.componentType;
-    r.normalized = a.normalized;
-    r.count = a.count;
-    const size_t elem = static_cast<size_t>(r.comps) * static_cast<size_t>(component_bytes(r.ctype));
-    if (elem == 0) fail(where + ": unsupported accessor layout");
-    if (r.count == 0) return r;
-    if (a.bufferView < 0 || static_cast<size_t>(a.bufferView) >= m_.bufferViews.size())
-      fail(where + ": no bufferView (" + std::to_string(a.bufferView) + ")");
-    const tg::BufferView& bv = m_.bufferViews[static_cast<size_t>(a.bufferView)];
-    if (bv.buffer < 0 || static_cast<size_t>(bv.buffer) >= m_.buffers.size())
-      fail(where + ": bufferView " + std::to_string(a.bufferView) + " names buffer " +
-           std::to_string(bv.buffer) + ", which does not exist");
-    const auto& data = m_.buffers[static_cast<size_t>(bv.buffer)].data;
-    if (bv.byteOffset > data.size() || bv.byteLength > data.size() - bv.byteOffset)
-      fail(where + ": bufferView " + std::to_string(a.bufferView) + " lies outside its buffer");
-    r.stride = bv.byteStride != 0 ? bv.byteStride : elem;
-    if (r.stride < elem)
-      fail(where + ": byteStride " + std::to_string(bv.byteStride) + " is less than an element");
-    const size_t len = bv.byteLength;
-    if (a.byteOffset > len || elem > len - a.byteOffset ||
-        (r.count - 1) > (len - a.byteOffset - elem) / r.stride)
-      fail(where + ": " + std::to_string(r.count) + " elements do not fit in bufferView " +
-           std::to_string(a.bufferView));
-    r.data = data.data() + bv.byteOffset + a.byteOffset;
-    return r;
-  }
+Access SkinnedGltfReader::access(int index, const std::string& what, std::initializer_list<int> types,
+                                 std::initializer_list<int> ctypes) const {
+  if (index < 0 || static_cast<size_t>(index) >= m_.accessors.size())
+    fail(what + ": accessor " + std::to_string(index) + " does not exist");
+  const tg::Accessor& a = m_.accessors[static_cast<size_t>(index)];
+  const std::string where = what + " (accessor " + std::to_string(index) + ")";
+  if (std::find(types.begin(), types.end(), a.type) == types.end())
+    fail(where + ": wrong accessor type " + std::to_string(a.type));
+  if (std::find(ctypes.begin(), ctypes.end(), a.componentType) == ctypes.end())
+    fail(where + ": wrong component type " + std::to_string(a.componentType));
+  if (a.sparse.isSparse) fail(where + ": sparse accessors are not supported");
+  Access r;
+  r.comps = type_components(a.type);
+  r.ctype = a.componentType;
+  r.normalized = a.normalized;
+  r.count = a.count;
+  const size_t elem = static_cast<size_t>(r.comps) * static_cast<size_t>(component_bytes(r.ctype));
+  if (elem == 0) fail(where + ": unsupported accessor layout");
+  if (r.count == 0) return r;
+  if (a.bufferView < 0 || static_cast<size_t>(a.bufferView) >= m_.bufferViews.size())
+    fail(where + ": no bufferView (" + std::to_string(a.bufferView) + ")");
+  const tg::BufferView& bv = m_.bufferViews[static_cast<size_t>(a.bufferView)];
+  if (bv.buffer < 0 || static_cast<size_t>(bv.buffer) >= m_.buffers.size())
+    fail(where + ": bufferView " + std::to_string(a.bufferView) + " names buffer " +
+         std::to_string(bv.buffer) + ", which does not exist");
+  const auto& data = m_.buffers[static_cast<size_t>(bv.buffer)].data;
+  if (bv.byteOffset > data.size() || bv.byteLength > data.size() - bv.byteOffset)
+    fail(where + ": bufferView " + std::to_string(a.bufferView) + " lies outside its buffer");
+  r.stride = bv.byteStride != 0 ? bv.byteStride : elem;
+  if (r.stride < elem)
+    fail(where + ": byteStride " + std::to_string(bv.byteStride) + " is less than an element");
+  const size_t len = bv.byteLength;
+  if (a.byteOffset > len || elem > len - a.byteOffset ||
+      (r.count - 1) > (len - a.byteOffset - elem) / r.stride)
+    fail(where + ": " + std::to_string(r.count) + " elements do not fit in bufferView " +
+         std::to_string(a.bufferView));
+  r.data = data.data() + bv.byteOffset + a.byteOffset;
+  return r;
+}
 
-  std::string node_name(size_t n) const { return name_or(m_.nodes[n].name, "node", n); }
-
-  Eigen::Matrix4d local_matrix(size_t n) const {
-    const tg::Node& node = m_.nodes[n];
-    Eigen::Matrix4d mat = Eigen::Matrix4d::Identity();
-    if (node.matrix.size() == 16) {
-      for (int k = 0; k < 16; ++k) mat(k % 4, k / 4) = node.matrix[static_cast<size_t>(k)];
-    } else {
-      const Joint j = trs_of(n);
-      mat.topLeftCorner<3, 3>() = j.rotation.toRotationMatrix() * j.scale.asDiagonal();
-      mat.topRightCorner<3, 1>() = j.translation;
+void SkinnedGltfReader::read_inverse_binds() {
+  Skeleton& sk = out_.character.skeleton;
+  const size_t nj = sk.joints.size();
+  sk.inverse_bind.assign(nj, Eigen::Matrix4d::Identity());
+  std::vector<int> set_by(nj, -1);
+  for (size_t s = 0; s < m_.skins.size(); ++s) {
+    const tg::Skin& skin = m_.skins[s];
+    const std::string sname = skin_label(skin.name, s);
+    Access a;
+    if (skin.inverseBindMatrices >= 0) {
+      a = access(skin.inverseBindMatrices, sname + " inverseBindMatrices", {TINYGLTF_TYPE_MAT4}, {kFloat});
+      if (a.count < skin.joints.size())
+        fail(sname + ": " + std::to_string(a.count) + " inverse bind matrices for " +
+             std::to_string(skin.joints.size()) + " joints");
     }
-    if (!mat.allFinite()) fail(node_name(n) + ": transform is not finite");
-    return mat;
-  }
-
-  // A node's rest TRS: as stored, or decomposed from its matrix (glTF requires it decomposable).
-  Joint trs_of(size_t n) const {
-    const tg::Node& node = m_.nodes[n];
-    Joint j;
-    if (node.matrix.size() == 16) {
-      Eigen::Matrix4d mat;
-      for (int k = 0; k < 16; ++k) mat(k % 4, k / 4) = node.matrix[static_cast<size_t>(k)];
-      j.translation = mat.topRightCorner<3, 1>();
-      Eigen::Matrix3d a = mat.topLeftCorner<3, 3>();
-      for (int c = 0; c < 3; ++c) j.scale[c] = a.col(c).norm();
-      if (a.determinant() < 0) j.scale[0] = -j.scale[0];
-      for (int c = 0; c < 3; ++c)
-        if (j.scale[c] != 0.0) a.col(c) /= j.scale[c];
-      j.rotation = j.scale.cwiseAbs().minCoeff() > 0.0 ? Eigen::Quaterniond(a).normalized()
-                                                       : Eigen::Quaterniond::Identity();
-    } else {
-      if (node.translation.size() == 3)
-        j.translation = {node.translation[0], node.translation[1], node.translation[2]};
-      if (node.rotation.size() == 4)
-        j.rotation =
-            Eigen::Quaterniond(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2]);
-      if (node.scale.size() == 3) j.scale = {node.scale[0], node.scale[1], node.scale[2]};
-    }
-    if (!j.translation.allFinite() || !j.rotation.coeffs().allFinite() || !j.scale.allFinite())
-      fail(node_name(n) + ": transform is not finite");
-    if (j.rotation.coeffs().norm() < 1e-12) fail(node_name(n) + ": rotation is the zero quaternion");
-    return j;
-  }
-
-  // Parents, a parents-first order of every node, and rest model-space transforms.
-  void build_forest() {
-    const size_t n = m_.nodes.size();
-    parent_.assign(n, -1);
-    for (size_t i = 0; i < n; ++i)
-      for (int c : m_.nodes[i].children) {
-        if (c < 0 || static_cast<size_t>(c) >= n)
-          fail(node_name(i) + ": child " + std::to_string(c) + " does not exist");
-        if (parent_[static_cast<size_t>(c)] != -1 || static_cast<size_t>(c) == i)
-          fail(node_name(static_cast<size_t>(c)) +
-               " has more than one parent (the nodes must form a forest)");
-        parent_[static_cast<size_t>(c)] = static_cast<int>(i);
-      }
-    std::vector<size_t> stack;
-    for (size_t i = n; i-- > 0;)
-      if (parent_[i] < 0) stack.push_back(i);
-    while (!stack.empty()) {
-      const size_t i = stack.back();
-      stack.pop_back();
-      order_.push_back(i);
-      const auto& ch = m_.nodes[i].children;
-      for (auto it = ch.rbegin(); it != ch.rend(); ++it) stack.push_back(static_cast<size_t>(*it));
-    }
-    if (order_.size() != n) fail("the node hierarchy has a cycle");
-    global_.assign(n, Eigen::Matrix4d::Identity());
-    for (size_t i : order_) {
-      const Eigen::Matrix4d local = local_matrix(i);
-      global_[i] = parent_[i] < 0 ? local : Eigen::Matrix4d(global_[static_cast<size_t>(parent_[i])] * local);
-    }
-  }
-
-  std::vector<int> scene_roots() const {
-    if (m_.scenes.empty()) {
-      std::vector<int> roots;
-      for (size_t i = 0; i < parent_.size(); ++i)
-        if (parent_[i] < 0) roots.push_back(static_cast<int>(i));
-      return roots;
-    }
-    const size_t s = m_.defaultScene >= 0 && static_cast<size_t>(m_.defaultScene) < m_.scenes.size()
-                         ? static_cast<size_t>(m_.defaultScene)
-                         : 0;
-    for (int r : m_.scenes[s].nodes)
-      if (r < 0 || static_cast<size_t>(r) >= m_.nodes.size())
-        fail("scene " + std::to_string(s) + ": node " + std::to_string(r) + " does not exist");
-    return m_.scenes[s].nodes;
-  }
-
-  // The skeleton: every skin's joints and their ancestors, parents first.
-  void build_skeleton() {
-    const size_t n = m_.nodes.size();
-    std::vector<char> in(n, 0);
-    for (size_t s = 0; s < m_.skins.size(); ++s) {
-      const tg::Skin& skin = m_.skins[s];
-      if (skin.joints.empty()) fail(skin_label(skin.name, s) + " has no joints");
-      std::vector<char> seen(n, 0);
-      for (int j : skin.joints) {
-        if (j < 0 || static_cast<size_t>(j) >= n)
-          fail(skin_label(skin.name, s) + ": joint node " + std::to_string(j) + " does not exist");
-        if (seen[static_cast<size_t>(j)]++)
-          fail(skin_label(skin.name, s) + " lists " + node_name(static_cast<size_t>(j)) + " twice");
-        for (int a = j; a >= 0 && !in[static_cast<size_t>(a)]; a = parent_[static_cast<size_t>(a)])
-          in[static_cast<size_t>(a)] = 1;
-      }
-    }
-    joint_of_node_.assign(n, -1);
-    Skeleton& sk = out_.character.skeleton;
-    for (size_t i : order_) {
-      if (!in[i]) continue;
-      joint_of_node_[i] = static_cast<int>(sk.joints.size());
-      node_of_joint_.push_back(i);
-      Joint j = trs_of(i);
-      j.name = m_.nodes[i].name.empty() ? "node" + std::to_string(i) : m_.nodes[i].name;
-      j.parent = parent_[i] < 0 ? -1 : joint_of_node_[static_cast<size_t>(parent_[i])];
-      sk.joints.push_back(std::move(j));
-    }
-  }
-
-  void read_inverse_binds() {
-    Skeleton& sk = out_.character.skeleton;
-    const size_t nj = sk.joints.size();
-    sk.inverse_bind.assign(nj, Eigen::Matrix4d::Identity());
-    std::vector<int> set_by(nj, -1);
-    for (size_t s = 0; s < m_.skins.size(); ++s) {
-      const tg::Skin& skin = m_.skins[s];
-      const std::string sname = skin_label(skin.name, s);
-      Access a;
-      if (skin.inverseBindMatrices >= 0) {
-        a = access(skin.inverseBindMatrices, sname + " inverseBindMatrices", {TINYGLTF_TYPE_MAT4}, {kFloat});
-        if (a.count < skin.joints.size())
-          fail(sname + ": " + std::to_string(a.count) + " inverse bind matrices for " +
-               std::to_string(skin.joints.size()) + " joints");
-      }
-      for (size_t k = 0; k < skin.joints.size(); ++k) {
-        const auto node = static_cast<size_t>(skin.joints[k]);
-        const auto j = static_cast<size_t>(joint_of_node_[node]);
-        Eigen::Matrix4d ib = Eigen::Matrix4d::Identity();
-        if (a.count > 0)
-          for (int e = 0; e < 16; ++e) ib(e % 4, e / 4) = a.get(k, e);
-        const Eigen::Matrix3d lin = ib.topLeftCorner<3, 3>();
-        const double size = lin.norm() / std::sqrt(3.0);
-        if (!ib.allFinite() || !(std::abs(lin.determinant()) > 1e-12 * size * size * size))
-          fail(sname + ": the inverse bind matrix of joint " + node_name(node) +
-               " is singular or not finite");
-        if (ib.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
-          fail(sname + ": the inverse bind matrix of joint " + node_name(node) + " is not affine (last row)");
-        if (set_by[j] >= 0) {
-          const double scale = std::max(1.0, sk.inverse_bind[j].cwiseAbs().maxCoeff());
-          if ((sk.inverse_bind[j] - ib).cwiseAbs().maxCoeff() > 1e-6 * scale)
-            fail("skins " + std::to_string(set_by[j]) + " and " + std::to_string(s) + " give joint " +
-                 node_name(node) + " different inverse bind matrices (one skeleton per model)");
-          continue;
-        }
-        sk.inverse_bind[j] = ib;
-        set_by[j] = static_cast<int>(s);
-      }
-    }
-    // Ancestors that no skin lists: bound where they rest (they carry no weights).
-    for (size_t j = 0; j < nj; ++j)
-      if (set_by[j] < 0) {
-        const Eigen::Matrix4d& g = global_[node_of_joint_[j]];
-        if (std::abs(g.topLeftCorner<3, 3>().determinant()) > 1e-300) sk.inverse_bind[j] = g.inverse();
-      }
-  }
-
-  void visit_meshes(int root) {
-    std::vector<size_t> stack{static_cast<size_t>(root)};
-    while (!stack.empty()) {
-      const size_t i = stack.back();
-      stack.pop_back();
-      const tg::Node& node = m_.nodes[i];
-      if (node.mesh >= 0) {
-        if (static_cast<size_t>(node.mesh) >= m_.meshes.size())
-          fail(node_name(i) + ": mesh " + std::to_string(node.mesh) + " does not exist");
-        if (node.skin >= 0 && static_cast<size_t>(node.skin) >= m_.skins.size())
-          fail(node_name(i) + ": skin " + std::to_string(node.skin) + " does not exist");
-        const tg::Mesh& mesh = m_.meshes[static_cast<size_t>(node.mesh)];
-        for (size_t p = 0; p < mesh.primitives.size(); ++p) read_primitive(i, mesh, p);
-      }
-      const auto& ch = node.children;
-      for (auto it = ch.rbegin(); it != ch.rend(); ++it) stack.push_back(static_cast<size_t>(*it));
-    }
-  }
-
-  std::vector<uint32_t> triangle_indices(const tg::Primitive& prim, size_t nv,
-                                         const std::string& what) const {
-    std::vector<uint32_t> idx;
-    if (prim.indices >= 0) {
-      const Access a =
-          access(prim.indices, what + " indices", {TINYGLTF_TYPE_SCALAR}, {kUByte, kUShort, kUInt});
-      idx.resize(a.count);
-      for (size_t k = 0; k < a.count; ++k) {
-        idx[k] = a.get_uint(k, 0);
-        if (idx[k] >= nv)
-          fail(what + ": index " + std::to_string(k) + " refers to vertex " + std::to_string(idx[k]) +
-               " of " + std::to_string(nv));
-      }
-    } else {
-      idx.resize(nv);
-      for (size_t k = 0; k < nv; ++k) idx[k] = static_cast<uint32_t>(k);
-    }
-    const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
-    std::vector<uint32_t> tri;
-    if (mode == TINYGLTF_MODE_TRIANGLES) {
-      tri.assign(idx.begin(), idx.begin() + static_cast<std::ptrdiff_t>(idx.size() / 3 * 3));
-    } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
-      for (size_t k = 0; k + 2 < idx.size(); ++k) {
-        const bool even = k % 2 == 0;
-        tri.insert(tri.end(), {idx[even ? k : k + 1], idx[even ? k + 1 : k], idx[k + 2]});
-      }
-    } else if (mode == TINYGLTF_MODE_TRIANGLE_FAN) {
-      for (size_t k = 1; k + 1 < idx.size(); ++k) tri.insert(tri.end(), {idx[0], idx[k], idx[k + 1]});
-    }
-    return tri;
-  }
-
-  // Per-vertex joints and weights of a skinned primitive, joints remapped to the skeleton; weights
-  // not summing to 1 (or negative, or not finite) are normalised and counted.
-  SkinWeights read_skin(const tg::Primitive& prim, const tg::Skin& skin, size_t skin_index, size_t nv,
-                        const std::string& what) {
-    SkinWeights w;
-    w.joints = Eigen::Matrix<int, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(static_cast<Eigen::Index>(nv), 8);
-    w.weights =
-        Eigen::Matrix<float, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(static_cast<Eigen::Index>(nv), 8);
-    double tolerance = 0.0;
-    bool integer = false;
-    for (int set = 0; set < 2; ++set) {
-      const std::string js = "JOINTS_" + std::to_string(set), ws = "WEIGHTS_" + std::to_string(set);
-      const auto ji = prim.attributes.find(js), wi = prim.attributes.find(ws);
-      if (ji == prim.attributes.end() && wi == prim.attributes.end()) continue;
-      if (ji == prim.attributes.end() || wi == prim.attributes.end())
-        fail(what + ": " + (ji == prim.attributes.end() ? ws + " without " + js : js + " without " + ws));
-      const Access ja = access(ji->second, what + " " + js, {TINYGLTF_TYPE_VEC4}, {kUByte, kUShort});
-      Access wa = access(wi->second, what + " " + ws, {TINYGLTF_TYPE_VEC4}, {kFloat, kUByte, kUShort});
-      if (ja.count != nv || wa.count != nv)
-        fail(what + ": " + js + "/" + ws + " have " + std::to_string(ja.count) + "/" +
-             std::to_string(wa.count) + " elements for " + std::to_string(nv) + " vertices");
-      if (wa.ctype != kFloat) {
-        wa.normalized = true;  // integer weights are normalised by definition
-        integer = true;
-        tolerance = std::max(tolerance, wa.ctype == kUByte ? 0.5 / 255 : 0.5 / 65535);
-      } else {
-        tolerance = std::max(tolerance, 1e-5);
-      }
-      for (size_t v = 0; v < nv; ++v)
-        for (int c = 0; c < 4; ++c) {
-          const uint32_t j = ja.get_uint(v, c);
-          if (j >= skin.joints.size())
-            fail(what + ": vertex " + std::to_string(v) + " has " + js + " index " + std::to_string(j) +
-                 ", out of range (" + skin_label(skin.name, skin_index) + " has " +
-                 std::to_string(skin.joints.size()) + " joints)");
-          const Eigen::Index slot = Eigen::Index{set} * 4 + c;
-          w.joints(static_cast<Eigen::Index>(v), slot) = joint_of_node_[static_cast<size_t>(skin.joints[j])];
-          w.weights(static_cast<Eigen::Index>(v), slot) = static_cast<float>(wa.get(v, c));
-        }
-    }
-    for (Eigen::Index v = 0; v < w.weights.rows(); ++v) {
-      bool bad = false;
-      double sum = 0.0;
-      for (int k = 0; k < 8; ++k) {
-        float& x = w.weights(v, k);
-        if (!std::isfinite(x) || x < 0.f) {
-          x = 0.f;
-          bad = true;
-        }
-        sum += x;
-      }
-      if (!(sum > 0.0)) {
-        w.weights(v, 0) = 1.f;
-        for (int k = 1; k < 8; ++k) w.weights(v, k) = 0.f;
-        ++out_.weights_normalised;
+    for (size_t k = 0; k < skin.joints.size(); ++k) {
+      const auto node = static_cast<size_t>(skin.joints[k]);
+      const auto j = static_cast<size_t>(joint_of_node_[node]);
+      Eigen::Matrix4d ib = Eigen::Matrix4d::Identity();
+      if (a.count > 0)
+        for (int e = 0; e < 16; ++e) ib(e % 4, e / 4) = a.get(k, e);
+      const Eigen::Matrix3d lin = ib.topLeftCorner<3, 3>();
+      const double size = lin.norm() / std::sqrt(3.0);
+      if (!ib.allFinite() || !(std::abs(lin.determinant()) > 1e-12 * size * size * size))
+        fail(sname + ": the inverse bind matrix of joint " + node_name(node) + " is singular or not finite");
+      if (ib.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
+        fail(sname + ": the inverse bind matrix of joint " + node_name(node) + " is not affine (last row)");
+      if (set_by[j] >= 0) {
+        const double scale = std::max(1.0, sk.inverse_bind[j].cwiseAbs().maxCoeff());
+        if ((sk.inverse_bind[j] - ib).cwiseAbs().maxCoeff() > 1e-6 * scale)
+          fail("skins " + std::to_string(set_by[j]) + " and " + std::to_string(s) + " give joint " +
+               node_name(node) + " different inverse bind matrices (one skeleton per model)");
         continue;
       }
-      bad = bad || std::abs(sum - 1.0) > tolerance;
-      if (bad || integer)
-        for (int k = 0; k < 8; ++k) w.weights(v, k) = static_cast<float>(w.weights(v, k) / sum);
-      if (bad) ++out_.weights_normalised;
+      sk.inverse_bind[j] = ib;
+      set_by[j] = static_cast<int>(s);
     }
-    return w;
   }
+  // Ancestors that no skin lists: bound where they rest (they carry no weights).
+  for (size_t j = 0; j < nj; ++j)
+    if (set_by[j] < 0) {
+      const Eigen::Matrix4d& g = global_[node_of_joint_[j]];
+      if (std::abs(g.topLeftCorner<3, 3>().determinant()) > 1e-300) sk.inverse_bind[j] = g.inverse();
+    }
+}
 
-  void read_primitive(size_t node_index, const tg::Mesh& mesh, size_t p) {
-    const tg::Node& node = m_.nodes[node_index];
-    const tg::Primitive& prim = mesh.primitives[p];
-    const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
-    if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
-        mode != TINYGLTF_MODE_TRIANGLE_FAN) {
-      ++skipped_primitives_;
-      return;
+void SkinnedGltfReader::visit_meshes(int root) {
+  std::vector<size_t> stack{static_cast<size_t>(root)};
+  while (!stack.empty()) {
+    const size_t i = stack.back();
+    stack.pop_back();
+    const tg::Node& node = m_.nodes[i];
+    if (node.mesh >= 0) {
+      if (static_cast<size_t>(node.mesh) >= m_.meshes.size())
+        fail(node_name(i) + ": mesh " + std::to_string(node.mesh) + " does not exist");
+      if (node.skin >= 0 && static_cast<size_t>(node.skin) >= m_.skins.size())
+        fail(node_name(i) + ": skin " + std::to_string(node.skin) + " does not exist");
+      const tg::Mesh& mesh = m_.meshes[static_cast<size_t>(node.mesh)];
+      for (size_t p = 0; p < mesh.primitives.size(); ++p) read_primitive(i, mesh, p);
     }
-    if (!prim.targets.empty()) ++morph_primitives_;
-    TriMesh t;
-    t.name = !mesh.name.empty() ? mesh.name : node.name;
-    const std::string what =
-        "mesh " + name_or(t.name, "mesh", static_cast<size_t>(node.mesh)) + " primitive " + std::to_string(p);
-    const auto pos = prim.attributes.find("POSITION");
-    if (pos == prim.attributes.end()) fail(what + ": no POSITION");
-    const Access pa = access(pos->second, what + " POSITION", {TINYGLTF_TYPE_VEC3}, {kFloat});
-    const size_t nv = pa.count;
-    const auto rows = static_cast<Eigen::Index>(nv);
-    t.vertices.resize(rows, 3);
-    for (size_t v = 0; v < nv; ++v)
-      for (int c = 0; c < 3; ++c) {
-        const double x = pa.get(v, c);
-        if (!std::isfinite(x))
-          fail(what + ": vertex " + std::to_string(v) + " is not finite (NaN or infinite coordinate)");
-        t.vertices(static_cast<Eigen::Index>(v), c) = static_cast<float>(x);
-      }
-    const auto attribute = [&](const char* name, std::initializer_list<int> types,
-                               std::initializer_list<int> ctypes) -> std::optional<Access> {
-      const auto it = prim.attributes.find(name);
-      if (it == prim.attributes.end()) return std::nullopt;
-      Access a = access(it->second, what + " " + name, types, ctypes);
-      if (a.count != nv)
-        fail(what + ": " + name + " has " + std::to_string(a.count) + " elements for " + std::to_string(nv) +
-             " vertices");
-      if (a.ctype != kFloat) a.normalized = true;
-      return a;
-    };
-    if (const auto na = attribute("NORMAL", {TINYGLTF_TYPE_VEC3}, {kFloat})) {
-      t.normals.resize(rows, 3);
-      for (size_t v = 0; v < nv; ++v)
-        for (int c = 0; c < 3; ++c)
-          t.normals(static_cast<Eigen::Index>(v), c) = static_cast<float>(na->get(v, c));
-    }
-    if (const auto ua = attribute("TEXCOORD_0", {TINYGLTF_TYPE_VEC2}, {kFloat, kUByte, kUShort})) {
-      t.uvs.resize(rows, 2);
-      for (size_t v = 0; v < nv; ++v)
-        t.uvs.row(static_cast<Eigen::Index>(v)) << static_cast<float>(ua->get(v, 0)),
-            static_cast<float>(1.0 - ua->get(v, 1));
-    }
-    if (const auto ca =
-            attribute("COLOR_0", {TINYGLTF_TYPE_VEC3, TINYGLTF_TYPE_VEC4}, {kFloat, kUByte, kUShort})) {
-      t.colors.resize(rows, 4);
-      for (size_t v = 0; v < nv; ++v) {
-        const auto r = static_cast<Eigen::Index>(v);
-        for (int c = 0; c < 3; ++c) t.colors(r, c) = linear_to_srgb(static_cast<float>(ca->get(v, c)));
-        t.colors(r, 3) = ca->comps == 4 ? static_cast<float>(ca->get(v, 3)) : 1.f;
-      }
-    }
-    const std::vector<uint32_t> tri = triangle_indices(prim, nv, what);
-    if (tri.empty()) return;
-    t.faces.resize(static_cast<Eigen::Index>(tri.size() / 3), 3);
-    for (size_t f = 0; f < tri.size() / 3; ++f)
-      for (int c = 0; c < 3; ++c)
-        t.faces(static_cast<Eigen::Index>(f), c) = static_cast<int>(tri[f * 3 + static_cast<size_t>(c)]);
-    read_material(prim, t, what);
+    const auto& ch = node.children;
+    for (auto it = ch.rbegin(); it != ch.rend(); ++it) stack.push_back(static_cast<size_t>(*it));
+  }
+}
 
-    const bool skinned = node.skin >= 0 && prim.attributes.count("JOINTS_0") > 0;
-    if (skinned) {
-      // Bind space, as stored: glTF ignores a skinned mesh node's own transform.
-      const auto s = static_cast<size_t>(node.skin);
-      t.skin = read_skin(prim, m_.skins[s], s, nv, what);
+std::vector<uint32_t> SkinnedGltfReader::triangle_indices(const tg::Primitive& prim, size_t nv,
+                                                          const std::string& what) const {
+  std::vector<uint32_t> idx;
+  if (prim.indices >= 0) {
+    const Access a =
+        access(prim.indices, what + " indices", {TINYGLTF_TYPE_SCALAR}, {kUByte, kUShort, kUInt});
+    idx.resize(a.count);
+    for (size_t k = 0; k < a.count; ++k) {
+      idx[k] = a.get_uint(k, 0);
+      if (idx[k] >= nv)
+        fail(what + ": index " + std::to_string(k) + " refers to vertex " + std::to_string(idx[k]) + " of " +
+             std::to_string(nv));
+    }
+  } else {
+    idx.resize(nv);
+    for (size_t k = 0; k < nv; ++k) idx[k] = static_cast<uint32_t>(k);
+  }
+  const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
+  std::vector<uint32_t> tri;
+  if (mode == TINYGLTF_MODE_TRIANGLES) {
+    tri.assign(idx.begin(), idx.begin() + static_cast<std::ptrdiff_t>(idx.size() / 3 * 3));
+  } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
+    for (size_t k = 0; k + 2 < idx.size(); ++k) {
+      const bool even = k % 2 == 0;
+      tri.insert(tri.end(), {idx[even ? k : k + 1], idx[even ? k + 1 : k], idx[k + 2]});
+    }
+  } else if (mode == TINYGLTF_MODE_TRIANGLE_FAN) {
+    for (size_t k = 1; k + 1 < idx.size(); ++k) tri.insert(tri.end(), {idx[0], idx[k], idx[k + 1]});
+  }
+  return tri;
+}
+
+// Per-vertex joints and weights of a skinned primitive, joints remapped to the skeleton; weights
+// not summing to 1 (or negative, or not finite) are normalised and counted.
+SkinWeights SkinnedGltfReader::read_skin(const tg::Primitive& prim, const tg::Skin& skin, size_t skin_index,
+                                         size_t nv, const std::string& what) {
+  SkinWeights w;
+  w.joints = Eigen::Matrix<int, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(static_cast<Eigen::Index>(nv), 8);
+  w.weights =
+      Eigen::Matrix<float, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(static_cast<Eigen::Index>(nv), 8);
+  double tolerance = 0.0;
+  bool integer = false;
+  for (int set = 0; set < 2; ++set) {
+    const std::string js = "JOINTS_" + std::to_string(set), ws = "WEIGHTS_" + std::to_string(set);
+    const auto ji = prim.attributes.find(js), wi = prim.attributes.find(ws);
+    if (ji == prim.attributes.end() && wi == prim.attributes.end()) continue;
+    if (ji == prim.attributes.end() || wi == prim.attributes.end())
+      fail(what + ": " + (ji == prim.attributes.end() ? ws + " without " + js : js + " without " + ws));
+    const Access ja = access(ji->second, what + " " + js, {TINYGLTF_TYPE_VEC4}, {kUByte, kUShort});
+    Access wa = access(wi->second, what + " " + ws, {TINYGLTF_TYPE_VEC4}, {kFloat, kUByte, kUShort});
+    if (ja.count != nv || wa.count != nv)
+      fail(what + ": " + js + "/" + ws + " have " + std::to_string(ja.count) + "/" +
+           std::to_string(wa.count) + " elements for " + std::to_string(nv) + " vertices");
+    if (wa.ctype != kFloat) {
+      wa.normalized = true;  // integer weights are normalised by definition
+      integer = true;
+      tolerance = std::max(tolerance, wa.ctype == kUByte ? 0.5 / 255 : 0.5 / 65535);
     } else {
-      place_rigid(node_index, t);
+      tolerance = std::max(tolerance, 1e-5);
     }
-    out_.meshes.push_back(std::move(t));
-  }
-
-  // An unskinned mesh is placed by its node's transform; under a joint it follows that joint rigidly
-  // (weight 1), its vertices carried to bind space: v' = IB_j⁻¹ · G_j⁻¹ · G_node · v.
-  void place_rigid(size_t node_index, TriMesh& t) {
-    int joint = -1;
-    for (int a = static_cast<int>(node_index); a >= 0 && joint < 0; a = parent_[static_cast<size_t>(a)])
-      joint = joint_of_node_[static_cast<size_t>(a)];
-    Eigen::Matrix4d to = global_[node_index];
-    if (joint >= 0) {
-      const auto j = static_cast<size_t>(joint);
-      to = (global_[node_of_joint_[j]] * out_.character.skeleton.inverse_bind[j]).inverse() * to;
-      if (!to.allFinite()) fail(node_name(node_index) + ": its joint's rest transform is not invertible");
-      t.skin.joints =
-          Eigen::Matrix<int, Eigen::Dynamic, 8, Eigen::RowMajor>::Constant(t.vertices.rows(), 8, 0);
-      t.skin.joints.col(0).setConstant(joint);
-      t.skin.weights = Eigen::Matrix<float, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(t.vertices.rows(), 8);
-      t.skin.weights.col(0).setOnes();
-    }
-    if (to == Eigen::Matrix4d::Identity()) return;
-    const Eigen::Matrix3d lin = to.topLeftCorner<3, 3>();
-    const Eigen::Vector3d off = to.topRightCorner<3, 1>();
-    for (Eigen::Index v = 0; v < t.vertices.rows(); ++v)
-      t.vertices.row(v) =
-          (lin * t.vertices.row(v).transpose().cast<double>() + off).cast<float>().transpose();
-    if (t.normals.rows() > 0) {
-      const Eigen::Matrix3d nm = lin.inverse().transpose();
-      for (Eigen::Index v = 0; v < t.normals.rows(); ++v) {
-        const Eigen::Vector3d n = nm * t.normals.row(v).transpose().cast<double>();
-        const double len = n.norm();
-        t.normals.row(v) =
-            (len > 0 && std::isfinite(len) ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero())
-                .cast<float>()
-                .transpose();
-      }
-    }
-    if (lin.determinant() < 0) t.faces.col(1).swap(t.faces.col(2));  // mirrored: keep counter-clockwise
-  }
-
-  void read_material(const tg::Primitive& prim, TriMesh& t, const std::string& what) {
-    if (prim.material < 0) return;
-    if (static_cast<size_t>(prim.material) >= m_.materials.size())
-      fail(what + ": material " + std::to_string(prim.material) + " does not exist");
-    const tg::PbrMetallicRoughness& pbr =
-        m_.materials[static_cast<size_t>(prim.material)].pbrMetallicRoughness;
-    if (pbr.baseColorFactor.size() == 4)
+    for (size_t v = 0; v < nv; ++v)
       for (int c = 0; c < 4; ++c) {
-        const auto f = static_cast<float>(pbr.baseColorFactor[static_cast<size_t>(c)]);
-        t.base_color_factor[c] = c < 3 ? linear_to_srgb(f) : f;
+        const uint32_t j = ja.get_uint(v, c);
+        if (j >= skin.joints.size())
+          fail(what + ": vertex " + std::to_string(v) + " has " + js + " index " + std::to_string(j) +
+               ", out of range (" + skin_label(skin.name, skin_index) + " has " +
+               std::to_string(skin.joints.size()) + " joints)");
+        const Eigen::Index slot = Eigen::Index{set} * 4 + c;
+        w.joints(static_cast<Eigen::Index>(v), slot) = joint_of_node_[static_cast<size_t>(skin.joints[j])];
+        w.weights(static_cast<Eigen::Index>(v), slot) = static_cast<float>(wa.get(v, c));
       }
-    const int tex = pbr.baseColorTexture.index;
-    if (tex < 0) return;
-    if (static_cast<size_t>(tex) >= m_.textures.size())
-      fail(what + ": texture " + std::to_string(tex) + " does not exist");
-    const int src = m_.textures[static_cast<size_t>(tex)].source;
-    if (src < 0 || static_cast<size_t>(src) >= m_.images.size())
-      fail(what + ": texture " + std::to_string(tex) + " has no image");
-    const tg::Image& img = m_.images[static_cast<size_t>(src)];
-    const std::string iname = img.uri.empty() ? "image " + std::to_string(src) : "'" + img.uri + "'";
-    if (img.image.empty()) fail(what + ": texture " + iname + " is missing or empty");
-    t.base_color_texture = decode_image(img.image.data(), img.image.size(), file_ + " texture " + iname);
-    t.base_color_path = img.uri.rfind("data:", 0) == 0 ? "" : img.uri;
   }
-
-  void read_animations() {
-    for (size_t ai = 0; ai < m_.animations.size(); ++ai) {
-      const tg::Animation& anim = m_.animations[ai];
-      Clip clip;
-      clip.name = anim.name.empty() ? "animation" + std::to_string(ai) : anim.name;
-      for (size_t ci = 0; ci < anim.channels.size(); ++ci) {
-        const tg::AnimationChannel& ch = anim.channels[ci];
-        const std::string what = "animation '" + clip.name + "' channel " + std::to_string(ci);
-        if (ch.target_node < 0 || static_cast<size_t>(ch.target_node) >= m_.nodes.size())
-          fail(what + ": target node " + std::to_string(ch.target_node) + " does not exist");
-        if (ch.sampler < 0 || static_cast<size_t>(ch.sampler) >= anim.samplers.size())
-          fail(what + ": sampler " + std::to_string(ch.sampler) + " does not exist");
-        ClipChannel c;
-        if (ch.target_path == "translation")
-          c.path = ClipPath::kTranslation;
-        else if (ch.target_path == "rotation")
-          c.path = ClipPath::kRotation;
-        else if (ch.target_path == "scale")
-          c.path = ClipPath::kScale;
-        else {
-          ++dropped_channels_;
-          continue;
-        }
-        c.joint = joint_of_node_[static_cast<size_t>(ch.target_node)];
-        if (c.joint < 0) {
-          ++dropped_channels_;
-          continue;
-        }
-        const tg::AnimationSampler& smp = anim.samplers[static_cast<size_t>(ch.sampler)];
-        const std::string sw =
-            what + " (" + node_name(static_cast<size_t>(ch.target_node)) + " " + ch.target_path + ")";
-        if (smp.interpolation == "LINEAR" || smp.interpolation.empty())
-          c.interpolation = ClipInterpolation::kLinear;
-        else if (smp.interpolation == "STEP")
-          c.interpolation = ClipInterpolation::kStep;
-        else if (smp.interpolation == "CUBICSPLINE")
-          c.interpolation = ClipInterpolation::kCubicSpline;
-        else
-          fail(sw + ": unknown interpolation '" + smp.interpolation + "'");
-        const Access in = access(smp.input, sw + " input", {TINYGLTF_TYPE_SCALAR}, {kFloat});
-        if (in.count == 0) fail(sw + ": no keyframes");
-        c.times.resize(in.count);
-        for (size_t k = 0; k < in.count; ++k) {
-          c.times[k] = in.get(k, 0);
-          if (!std::isfinite(c.times[k]))
-            fail(sw + ": keyframe time " + std::to_string(k) + " is not finite");
-          if (k > 0 && !(c.times[k] > c.times[k - 1]))
-            fail(sw + ": keyframe times are not increasing (key " + std::to_string(k) + " at " +
-                 std::to_string(c.times[k]) + " s after " + std::to_string(c.times[k - 1]) + " s)");
-        }
-        const int comps = c.components();
-        Access out = c.path == ClipPath::kRotation
-                         ? access(smp.output, sw + " output", {TINYGLTF_TYPE_VEC4},
-                                  {kFloat, kByte, kUByte, kShort, kUShort})
-                         : access(smp.output, sw + " output", {TINYGLTF_TYPE_VEC3}, {kFloat});
-        if (out.ctype != kFloat) out.normalized = true;
-        const size_t per = c.interpolation == ClipInterpolation::kCubicSpline ? 3 : 1;
-        if (out.count != in.count * per)
-          fail(sw + ": " + std::to_string(out.count) + " output values for " + std::to_string(in.count) +
-               " keyframes");
-        c.values.resize(out.count * static_cast<size_t>(comps));
-        for (size_t k = 0; k < out.count; ++k)
-          for (int e = 0; e < comps; ++e) {
-            const double x = out.get(k, e);
-            if (!std::isfinite(x)) fail(sw + ": output value " + std::to_string(k) + " is not finite");
-            c.values[k * static_cast<size_t>(comps) + static_cast<size_t>(e)] = x;
-          }
-        clip.channels.push_back(std::move(c));
+  for (Eigen::Index v = 0; v < w.weights.rows(); ++v) {
+    bool bad = false;
+    double sum = 0.0;
+    for (int k = 0; k < 8; ++k) {
+      float& x = w.weights(v, k);
+      if (!std::isfinite(x) || x < 0.f) {
+        x = 0.f;
+        bad = true;
       }
-      out_.character.clips.push_back(std::move(clip));
+      sum += x;
+    }
+    if (!(sum > 0.0)) {
+      w.weights(v, 0) = 1.f;
+      for (int k = 1; k < 8; ++k) w.weights(v, k) = 0.f;
+      ++out_.weights_normalised;
+      continue;
+    }
+    bad = bad || std::abs(sum - 1.0) > tolerance;
+    if (bad || integer)
+      for (int k = 0; k < 8; ++k) w.weights(v, k) = static_cast<float>(w.weights(v, k) / sum);
+    if (bad) ++out_.weights_normalised;
+  }
+  return w;
+}
+
+void SkinnedGltfReader::read_primitive(size_t node_index, const tg::Mesh& mesh, size_t p) {
+  const tg::Node& node = m_.nodes[node_index];
+  const tg::Primitive& prim = mesh.primitives[p];
+  const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
+  if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
+      mode != TINYGLTF_MODE_TRIANGLE_FAN) {
+    ++skipped_primitives_;
+    return;
+  }
+  if (!prim.targets.empty()) ++morph_primitives_;
+  TriMesh t;
+  t.name = !mesh.name.empty() ? mesh.name : node.name;
+  const std::string what =
+      "mesh " + name_or(t.name, "mesh", static_cast<size_t>(node.mesh)) + " primitive " + std::to_string(p);
+  const auto pos = prim.attributes.find("POSITION");
+  if (pos == prim.attributes.end()) fail(what + ": no POSITION");
+  const Access pa = access(pos->second, what + " POSITION", {TINYGLTF_TYPE_VEC3}, {kFloat});
+  const size_t nv = pa.count;
+  const auto rows = static_cast<Eigen::Index>(nv);
+  t.vertices.resize(rows, 3);
+  for (size_t v = 0; v < nv; ++v)
+    for (int c = 0; c < 3; ++c) {
+      const double x = pa.get(v, c);
+      if (!std::isfinite(x))
+        fail(what + ": vertex " + std::to_string(v) + " is not finite (NaN or infinite coordinate)");
+      t.vertices(static_cast<Eigen::Index>(v), c) = static_cast<float>(x);
+    }
+  const auto attribute = [&](const char* name, std::initializer_list<int> types,
+                             std::initializer_list<int> ctypes) -> std::optional<Access> {
+    const auto it = prim.attributes.find(name);
+    if (it == prim.attributes.end()) return std::nullopt;
+    Access a = access(it->second, what + " " + name, types, ctypes);
+    if (a.count != nv)
+      fail(what + ": " + name + " has " + std::to_string(a.count) + " elements for " + std::to_string(nv) +
+           " vertices");
+    if (a.ctype != kFloat) a.normalized = true;
+    return a;
+  };
+  if (const auto na = attribute("NORMAL", {TINYGLTF_TYPE_VEC3}, {kFloat})) {
+    t.normals.resize(rows, 3);
+    for (size_t v = 0; v < nv; ++v)
+      for (int c = 0; c < 3; ++c)
+        t.normals(static_cast<Eigen::Index>(v), c) = static_cast<float>(na->get(v, c));
+  }
+  if (const auto ua = attribute("TEXCOORD_0", {TINYGLTF_TYPE_VEC2}, {kFloat, kUByte, kUShort})) {
+    t.uvs.resize(rows, 2);
+    for (size_t v = 0; v < nv; ++v)
+      t.uvs.row(static_cast<Eigen::Index>(v)) << static_cast<float>(ua->get(v, 0)),
+          static_cast<float>(1.0 - ua->get(v, 1));
+  }
+  if (const auto ca =
+          attribute("COLOR_0", {TINYGLTF_TYPE_VEC3, TINYGLTF_TYPE_VEC4}, {kFloat, kUByte, kUShort})) {
+    t.colors.resize(rows, 4);
+    for (size_t v = 0; v < nv; ++v) {
+      const auto r = static_cast<Eigen::Index>(v);
+      for (int c = 0; c < 3; ++c) t.colors(r, c) = linear_to_srgb(static_cast<float>(ca->get(v, c)));
+      t.colors(r, 3) = ca->comps == 4 ? static_cast<float>(ca->get(v, 3)) : 1.f;
     }
   }
+  const std::vector<uint32_t> tri = triangle_indices(prim, nv, what);
+  if (tri.empty()) return;
+  t.faces.resize(static_cast<Eigen::Index>(tri.size() / 3), 3);
+  for (size_t f = 0; f < tri.size() / 3; ++f)
+    for (int c = 0; c < 3; ++c)
+      t.faces(static_cast<Eigen::Index>(f), c) = static_cast<int>(tri[f * 3 + static_cast<size_t>(c)]);
+  read_material(prim, t, what);
 
-  const tg::Model& m_;
-  std::string file_;
-  SkinnedGltf out_;
-  std::vector<int> parent_;
-  std::vector<size_t> order_;
-  std::vector<Eigen::Matrix4d> global_;
-  std::vector<int> joint_of_node_;
-  std::vector<size_t> node_of_joint_;
-  size_t dropped_channels_ = 0, morph_primitives_ = 0, skipped_primitives_ = 0;
-};
+  const bool skinned = node.skin >= 0 && prim.attributes.count("JOINTS_0") > 0;
+  if (skinned) {
+    // Bind space, as stored: glTF ignores a skinned mesh node's own transform.
+    const auto s = static_cast<size_t>(node.skin);
+    t.skin = read_skin(prim, m_.skins[s], s, nv, what);
+  } else {
+    place_rigid(node_index, t);
+  }
+  out_.meshes.push_back(std::move(t));
+}
+
+// An unskinned mesh is placed by its node's transform; under a joint it follows that joint rigidly
+// (weight 1), its vertices carried to bind space: v' = IB_j⁻¹ · G_j⁻¹ · G_node · v.
+void SkinnedGltfReader::place_rigid(size_t node_index, TriMesh& t) {
+  int joint = -1;
+  for (int a = static_cast<int>(node_index); a >= 0 && joint < 0; a = parent_[static_cast<size_t>(a)])
+    joint = joint_of_node_[static_cast<size_t>(a)];
+  Eigen::Matrix4d to = global_[node_index];
+  if (joint >= 0) {
+    const auto j = static_cast<size_t>(joint);
+    to = (global_[node_of_joint_[j]] * out_.character.skeleton.inverse_bind[j]).inverse() * to;
+    if (!to.allFinite()) fail(node_name(node_index) + ": its joint's rest transform is not invertible");
+    t.skin.joints = Eigen::Matrix<int, Eigen::Dynamic, 8, Eigen::RowMajor>::Constant(t.vertices.rows(), 8, 0);
+    t.skin.joints.col(0).setConstant(joint);
+    t.skin.weights = Eigen::Matrix<float, Eigen::Dynamic, 8, Eigen::RowMajor>::Zero(t.vertices.rows(), 8);
+    t.skin.weights.col(0).setOnes();
+  }
+  if (to == Eigen::Matrix4d::Identity()) return;
+  const Eigen::Matrix3d lin = to.topLeftCorner<3, 3>();
+  const Eigen::Vector3d off = to.topRightCorner<3, 1>();
+  for (Eigen::Index v = 0; v < t.vertices.rows(); ++v)
+    t.vertices.row(v) = (lin * t.vertices.row(v).transpose().cast<double>() + off).cast<float>().transpose();
+  if (t.normals.rows() > 0) {
+    const Eigen::Matrix3d nm = lin.inverse().transpose();
+    for (Eigen::Index v = 0; v < t.normals.rows(); ++v) {
+      const Eigen::Vector3d n = nm * t.normals.row(v).transpose().cast<double>();
+      const double len = n.norm();
+      t.normals.row(v) = (len > 0 && std::isfinite(len) ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero())
+                             .cast<float>()
+                             .transpose();
+    }
+  }
+  if (lin.determinant() < 0) t.faces.col(1).swap(t.faces.col(2));  // mirrored: keep counter-clockwise
+}
+
+void SkinnedGltfReader::read_material(const tg::Primitive& prim, TriMesh& t, const std::string& what) {
+  if (prim.material < 0) return;
+  if (static_cast<size_t>(prim.material) >= m_.materials.size())
+    fail(what + ": material " + std::to_string(prim.material) + " does not exist");
+  const tg::PbrMetallicRoughness& pbr = m_.materials[static_cast<size_t>(prim.material)].pbrMetallicRoughness;
+  if (pbr.baseColorFactor.size() == 4)
+    for (int c = 0; c < 4; ++c) {
+      const auto f = static_cast<float>(pbr.baseColorFactor[static_cast<size_t>(c)]);
+      t.base_color_factor[c] = c < 3 ? linear_to_srgb(f) : f;
+    }
+  const int tex = pbr.baseColorTexture.index;
+  if (tex < 0) return;
+  if (static_cast<size_t>(tex) >= m_.textures.size())
+    fail(what + ": texture " + std::to_string(tex) + " does not exist");
+  const int src = m_.textures[static_cast<size_t>(tex)].source;
+  if (src < 0 || static_cast<size_t>(src) >= m_.images.size())
+    fail(what + ": texture " + std::to_string(tex) + " has no image");
+  const tg::Image& img = m_.images[static_cast<size_t>(src)];
+  const std::string iname = img.uri.empty() ? "image " + std::to_string(src) : "'" + img.uri + "'";
+  if (img.image.empty()) fail(what + ": texture " + iname + " is missing or empty");
+  t.base_color_texture = decode_image(img.image.data(), img.image.size(), file_ + " texture " + iname);
+  t.base_color_path = img.uri.rfind("data:", 0) == 0 ? "" : img.uri;
+}
+
+namespace {
 
 SkinnedGltf parse(const uint8_t* data, size_t size, bool binary, const fs::path& name,
                   const fs::path& base_dir) {
@@ -770,7 +559,7 @@ SkinnedGltf parse(const uint8_t* data, size_t size, bool binary, const fs::path&
     throw FormatError("cannot read mesh '" + name.string() +
                       "': " + (why.empty() ? "tinygltf could not parse it" : why));
   }
-  return Reader(model, name.string()).read();
+  return SkinnedGltfReader(model, name.string()).read();
 }
 
 }  // namespace
