@@ -1,6 +1,9 @@
 // anamorph-studio: the authoring window. [SECTION] index of the implementation files:
 //   app.cpp      frame loop, documents (open/save/recover), worker jobs, keyboard shortcuts
-//   views.cpp    the four panes: rendering into the Renderer's FBOs, overlays, picking and dragging
+//   app_time.cpp the Shot panel's and the Timeline panel's actions (camera path; a character's time)
+//   views.cpp    the four panes: rendering into the Renderer's FBOs, framing, the reference image
+//   overlays.cpp pane 1's overlays (mesh, region, bones, cages, cuts, handles) and the panes' mouse input
+//   app_actions.cpp  layer edits: handles and drags, regions (lasso, pick), shapes, mirror, turn layers
 //   panels.cpp   menus, dialogs, the layers panel, the view-sphere widget, the status bar
 //   script.cpp   the scripted session (`--script`), one command per frame through the UI's actions
 // Everything that is not GL or ImGui lives in the document model (anamorph/studio/document.h).
@@ -107,7 +110,7 @@ class App {
   // Runs until quit; returns the process exit code.
   int run();
 
-  // ---- actions shared by the UI and the script (app.cpp / views.cpp) ----
+  // ---- actions shared by the UI and the script (app.cpp / app_actions.cpp / views.cpp) ----
   void open(const std::string& path_or_name);  // asks about unsaved changes first (UI), see force
   void open_now(const std::string& path_or_name);
   void save(const std::string& path);  // "" → current path (Save As when untitled)
@@ -171,7 +174,7 @@ class App {
   BrowseOutcome::Kind file_dialog_accept_folder();  // export: the frames into the folder shown
   void file_dialog_confirm(bool replace);
   void file_dialog_cancel();
-  // The Shot panel (app.cpp / panels.cpp): the document's camera path (Document::shot), every edit one
+  // The Shot panel (app_time.cpp / panels.cpp): the document's camera path (Document::shot), every edit one
   // undoable command. Keying adds the free camera (its orbit pose) as a key at `t` (default: the
   // current shot time), replacing a key at that time. Scrubbing (shot_set_time) and playing fly panes 3
   // and 4 along the path: they draw the path's camera at the shot time, the field evaluated for it,
@@ -186,7 +189,7 @@ class App {
   void shot_save(const std::string& path, bool nerfstudio);  // our keyframe file / camera_path.json
   bool shot_view() const { return shot_view_ && !doc_->shot().keys.empty(); }
   void leave_shot_view() { shot_view_ = false, shot_playing_ = false; }
-  // The Timeline panel (skinned characters; app.cpp / panels.cpp): the clip ("" = the rest pose), the
+  // The Timeline panel (skinned characters; app_time.cpp / panels.cpp): the clip ("" = the rest pose), the
   // time (clamped to the clip), play / pause (the wall clock; a script: one frame per UI frame), loop,
   // the frame rate. The panes draw the character posed at the timeline's time with the field live; a
   // new layer is authored there. Errors (an unknown clip, no character) are status messages.
@@ -222,20 +225,21 @@ class App {
   size_t splat_uploads_total() const;
   void draw_panes();
   void draw_pane(int pane, const char* title, float w, float h);
-  void draw_layer_overlay(const Eigen::Vector2f& origin, float scale);
-  void pane_input(int pane, const Eigen::Vector2f& origin, float scale);
   OrbitParams free_params() const;
   OrbitParams free_params_at(int size) const;  // the free camera at size × size px (new layers: rig size)
-  std::optional<size_t> handle_near(const Eigen::Vector2d& px, double radius_px) const;
   Image pane_image(int pane);
+  // overlays.cpp
+  void draw_layer_overlay(const Eigen::Vector2f& origin, float scale);
+  void pane_input(int pane, const Eigen::Vector2f& origin, float scale);
+  std::optional<size_t> handle_near(const Eigen::Vector2d& px, double radius_px) const;
   // panels.cpp
   void draw_menu();
   void draw_layers_panel();
   void draw_view_sphere();
   void draw_shot_panel();
-  void tick_shot();  // playback: advance the shot time
+  void tick_shot();  // playback: advance the shot time (app_time.cpp)
   void draw_timeline_panel();
-  void tick_timeline();  // playback: advance the character's time
+  void tick_timeline();  // playback: advance the character's time (app_time.cpp)
   // A pane of a character: posed at the timeline's time, deformed at fv (deform) or not.
   void update_character_pane(PaneRender& p, const FieldView& fv, const Camera& cam, int display_width,
                              bool deform);
