@@ -17,6 +17,7 @@
 #include "anamorph/core/simd.h"
 #include "anamorph/field/vdg_identity_views.h"
 #include "core/simd_lanes.h"
+#include "field/turn_kernel.h"
 
 namespace anamorph {
 
@@ -218,53 +219,17 @@ struct Kernel {
   bool hard_range;
   float near, far;
   float blend;  // B_k(v) or the VDG weight
-  // A turn layer (design §29), null for a rig layer: its box, pivot, angles (α, β already scaled by
-  // nothing: σ multiplies them per point), axes, and R(w) − I, the rotation inside the box.
+  // A turn layer (design §29), null for a rig layer, and its float kernel's data (turn_layer.cpp).
   const TurnLayer* turn = nullptr;
-  Eigen::Matrix3f box_frame, in_rmi;
-  Eigen::Vector3f box_centre, box_half, pivot, axis_a, axis_b;
-  float falloff2 = 1, inv_falloff = 1, alpha = 0, beta = 0;
-  bool fixed_axis = false;
+  detail::TurnKernel turn_kernel;
 };
-
-Eigen::Matrix3f skew3f(const Eigen::Vector3f& a) {
-  Eigen::Matrix3f k;
-  k << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
-  return k;
-}
-// Rot(a, φ) − I (Rodrigues; exactly zero at φ = 0).
-Eigen::Matrix3f rot_minus_identity3f(const Eigen::Vector3f& a, float phi) {
-  const Eigen::Matrix3f k = skew3f(a);
-  return std::sin(phi) * k + (1.f - std::cos(phi)) * (k * k);
-}
 
 Kernel make_kernel(const FieldLayer& L, double blend, const OrbitView& seen) {
   Kernel k{};
   if (L.turn) {
-    const TurnLayer& t = *L.turn;
-    k.turn = &t;
+    k.turn = &*L.turn;
     k.blend = static_cast<float>(blend);
-    k.box_frame = t.box_frame.cast<float>();
-    k.box_centre = t.box_centre.cast<float>();
-    k.box_half = t.box_half.cast<float>();
-    k.pivot = t.pivot.cast<float>();
-    k.falloff2 = static_cast<float>(t.falloff * t.falloff);
-    k.inv_falloff = static_cast<float>(1.0 / t.falloff);
-    const Eigen::Vector2d ang = turn_angles(t, L.view, seen);
-    k.fixed_axis = t.axis.has_value();
-    if (k.fixed_axis) {
-      k.alpha = static_cast<float>(ang[0] + ang[1]);
-      k.axis_a = t.axis->cast<float>();
-      k.in_rmi = rot_minus_identity3f(k.axis_a, k.blend * k.alpha);
-    } else {
-      k.alpha = static_cast<float>(ang[0]);
-      k.beta = static_cast<float>(ang[1]);
-      k.axis_a = Eigen::Vector3f(0, 1, 0);
-      k.axis_b = Eigen::Vector3d(-std::cos(L.view.azimuth), 0, std::sin(L.view.azimuth)).cast<float>();
-      const Eigen::Matrix3f ry = rot_minus_identity3f(k.axis_a, k.blend * k.alpha);
-      const Eigen::Matrix3f rp = rot_minus_identity3f(k.axis_b, k.blend * k.beta);
-      k.in_rmi = ry + rp + ry * rp;
-    }
+    k.turn_kernel = detail::make_turn_kernel(*L.turn, L.view, blend, seen);
     return k;
   }
   k.warp = L.warp.get();
@@ -508,59 +473,6 @@ ANAMORPH_INLINE void run_layer_dispatch(const Kernel& k, size_t n, size_t b, Scr
     run_layer_range<kJac, kVdg, false>(k, n, b, s);
 }
 
-// A turn layer on a block (design §29), point by point: T(x) = x + (R(σ) − I)(x − p), J ← DT·J. Points
-// beyond the falloff (s = 0) are left as they are, bit for bit; inside the box R(σ) = R(w) is the
-// kernel's; only the shell between needs its own sines.
-void run_turn_layer(const Kernel& k, size_t n, size_t b, bool jac, Scratch& s) {
-  float* px = s.p.data();
-  float* J = s.jac.data();
-  const Eigen::Matrix3f I = Eigen::Matrix3f::Identity();
-  for (size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3f x(px[i], px[b + i], px[2 * b + i]);
-    const Eigen::Vector3f q = k.box_frame * (x - k.box_centre);
-    const Eigen::Vector3f e = (q.cwiseAbs() - k.box_half).cwiseMax(0.f);
-    const float d2 = e.squaredNorm();
-    if (d2 >= k.falloff2) continue;  // s = 0: T = identity, DT = I
-    Eigen::Matrix3f rmi, dt = I;
-    if (d2 == 0.f) {
-      rmi = k.in_rmi;
-      dt = I + rmi;  // ∇s = 0 inside the box
-    } else {
-      const float t = std::sqrt(d2) * k.inv_falloff;
-      const float sig = k.blend * (1.f - t * t * (3.f - 2.f * t));
-      Eigen::Matrix3f dr;
-      if (k.fixed_axis) {
-        rmi = rot_minus_identity3f(k.axis_a, sig * k.alpha);
-        dr = k.alpha * skew3f(k.axis_a) * (I + rmi);
-      } else {
-        const Eigen::Matrix3f ry = rot_minus_identity3f(k.axis_a, sig * k.alpha);
-        const Eigen::Matrix3f rp = rot_minus_identity3f(k.axis_b, sig * k.beta);
-        rmi = ry + rp + ry * rp;
-        dr = k.alpha * skew3f(k.axis_a) * (I + rmi) + k.beta * (I + ry) * skew3f(k.axis_b) * (I + rp);
-      }
-      if (jac) {
-        Eigen::Vector3f g;
-        const float c = -6.f * (1.f - t) * k.inv_falloff * k.inv_falloff;
-        for (int a = 0; a < 3; ++a) g[a] = c * (q[a] < 0 ? -e[a] : e[a]);
-        const Eigen::Vector3f grad = k.blend * (k.box_frame.transpose() * g);
-        dt = I + rmi + (dr * (x - k.pivot)) * grad.transpose();
-      }
-    }
-    const Eigen::Vector3f y = x + rmi * (x - k.pivot);
-    px[i] = y.x();
-    px[b + i] = y.y();
-    px[2 * b + i] = y.z();
-    if (jac) {
-      Eigen::Matrix3f jo;
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) jo(r, c) = J[(3 * r + c) * b + i];
-      const Eigen::Matrix3f jn = dt * jo;
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) J[(3 * r + c) * b + i] = jn(r, c);
-    }
-  }
-}
-
 }  // namespace
 
 // --------------------------------------------------------------------------- [SECTION] parallel drivers
@@ -615,7 +527,7 @@ ANAMORPH_INLINE void process_block_body(const BlockContext& ctx, const float* po
   bool first = true;
   for (const Kernel& k : ctx.kernels) {
     if (k.turn) {  // composition only (active_with_weights refuses VDG with turn layers)
-      run_turn_layer(k, n, b, jac, s);
+      detail::run_turn_kernel(k.turn_kernel, n, b, jac, s.p.data(), s.jac.data());
       first = false;
       continue;
     }

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "anamorph/core/error.h"
+#include "field/turn_kernel.h"
 
 namespace anamorph {
 
@@ -92,5 +93,104 @@ Eigen::Vector3d turn_map(const TurnLayer& t, const OrbitView& k, const Eigen::Ve
   if (jac) *jac = I + rmi + (dr * r) * (w * grad).transpose();
   return x + rmi * r;
 }
+
+// --------------------------------------------------------------------------------- the float kernel
+namespace detail {
+
+namespace {
+
+Eigen::Matrix3f skew3f(const Eigen::Vector3f& a) {
+  Eigen::Matrix3f k;
+  k << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
+  return k;
+}
+// Rot(a, φ) − I (Rodrigues; exactly zero at φ = 0).
+Eigen::Matrix3f rot_minus_identity3f(const Eigen::Vector3f& a, float phi) {
+  const Eigen::Matrix3f k = skew3f(a);
+  return std::sin(phi) * k + (1.f - std::cos(phi)) * (k * k);
+}
+
+}  // namespace
+
+TurnKernel make_turn_kernel(const TurnLayer& t, const OrbitView& layer_view, double blend,
+                            const OrbitView& seen) {
+  TurnKernel k;
+  k.blend = static_cast<float>(blend);
+  k.box_frame = t.box_frame.cast<float>();
+  k.box_centre = t.box_centre.cast<float>();
+  k.box_half = t.box_half.cast<float>();
+  k.pivot = t.pivot.cast<float>();
+  k.falloff2 = static_cast<float>(t.falloff * t.falloff);
+  k.inv_falloff = static_cast<float>(1.0 / t.falloff);
+  const Eigen::Vector2d ang = turn_angles(t, layer_view, seen);
+  k.fixed_axis = t.axis.has_value();
+  if (k.fixed_axis) {
+    k.alpha = static_cast<float>(ang[0] + ang[1]);
+    k.axis_a = t.axis->cast<float>();
+    k.in_rmi = rot_minus_identity3f(k.axis_a, k.blend * k.alpha);
+  } else {
+    k.alpha = static_cast<float>(ang[0]);
+    k.beta = static_cast<float>(ang[1]);
+    k.axis_a = Eigen::Vector3f(0, 1, 0);
+    k.axis_b = Eigen::Vector3d(-std::cos(layer_view.azimuth), 0, std::sin(layer_view.azimuth)).cast<float>();
+    const Eigen::Matrix3f ry = rot_minus_identity3f(k.axis_a, k.blend * k.alpha);
+    const Eigen::Matrix3f rp = rot_minus_identity3f(k.axis_b, k.blend * k.beta);
+    k.in_rmi = ry + rp + ry * rp;
+  }
+  return k;
+}
+
+// A turn layer on a block (design §29), point by point: T(x) = x + (R(σ) − I)(x − p), J ← DT·J. Points
+// beyond the falloff (s = 0) are left as they are, bit for bit; inside the box R(σ) = R(w) is the
+// kernel's; only the shell between needs its own sines.
+void run_turn_kernel(const TurnKernel& k, size_t n, size_t b, bool jac, float* px, float* J) {
+  const Eigen::Matrix3f I = Eigen::Matrix3f::Identity();
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f x(px[i], px[b + i], px[2 * b + i]);
+    const Eigen::Vector3f q = k.box_frame * (x - k.box_centre);
+    const Eigen::Vector3f e = (q.cwiseAbs() - k.box_half).cwiseMax(0.f);
+    const float d2 = e.squaredNorm();
+    if (d2 >= k.falloff2) continue;  // s = 0: T = identity, DT = I
+    Eigen::Matrix3f rmi, dt = I;
+    if (d2 == 0.f) {
+      rmi = k.in_rmi;
+      dt = I + rmi;  // ∇s = 0 inside the box
+    } else {
+      const float t = std::sqrt(d2) * k.inv_falloff;
+      const float sig = k.blend * (1.f - t * t * (3.f - 2.f * t));
+      Eigen::Matrix3f dr;
+      if (k.fixed_axis) {
+        rmi = rot_minus_identity3f(k.axis_a, sig * k.alpha);
+        dr = k.alpha * skew3f(k.axis_a) * (I + rmi);
+      } else {
+        const Eigen::Matrix3f ry = rot_minus_identity3f(k.axis_a, sig * k.alpha);
+        const Eigen::Matrix3f rp = rot_minus_identity3f(k.axis_b, sig * k.beta);
+        rmi = ry + rp + ry * rp;
+        dr = k.alpha * skew3f(k.axis_a) * (I + rmi) + k.beta * (I + ry) * skew3f(k.axis_b) * (I + rp);
+      }
+      if (jac) {
+        Eigen::Vector3f g;
+        const float c = -6.f * (1.f - t) * k.inv_falloff * k.inv_falloff;
+        for (int a = 0; a < 3; ++a) g[a] = c * (q[a] < 0 ? -e[a] : e[a]);
+        const Eigen::Vector3f grad = k.blend * (k.box_frame.transpose() * g);
+        dt = I + rmi + (dr * (x - k.pivot)) * grad.transpose();
+      }
+    }
+    const Eigen::Vector3f y = x + rmi * (x - k.pivot);
+    px[i] = y.x();
+    px[b + i] = y.y();
+    px[2 * b + i] = y.z();
+    if (jac) {
+      Eigen::Matrix3f jo;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) jo(r, c) = J[(3 * r + c) * b + i];
+      const Eigen::Matrix3f jn = dt * jo;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) J[(3 * r + c) * b + i] = jn(r, c);
+    }
+  }
+}
+
+}  // namespace detail
 
 }  // namespace anamorph
