@@ -11,7 +11,7 @@ anamorph_test(apply_bad_values SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_apply_ba
 target_include_directories(test_apply_bad_values PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../field)  # test_helpers.h
 anamorph_test_simd_levels(apply_bad_values)
 # The field on a moving character: skinning ∘ field, anchors, the authoring pose (character_field.h).
-anamorph_test(character_field SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_character_field.cpp DEPS anamorph::apply anamorph::anim)
+anamorph_test(character_field SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_character_field.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_character_turn.cpp DEPS anamorph::apply anamorph::anim)
 target_include_directories(test_character_field PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../field  # test_helpers.h
                            ${CMAKE_CURRENT_SOURCE_DIR}/../support)  # skin_test_helpers.h
 anamorph_test_simd_levels(character_field)

@@ -16,6 +16,7 @@
 #include "anamorph/core/error.h"
 #include "anamorph/field/analytic_warps.h"
 #include "anamorph/field/view_basis.h"
+#include "character_test_scene.h"
 #include "skin_test_helpers.h"
 #include "test_helpers.h"
 
@@ -24,61 +25,11 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-// root (origin) → body (origin) → head (0, 0.4, 0). Clip "turn": the body turns +180° about +y in 2 s
-// (90° at t = 1), the head nods 20° about +x by t = 2. Clip "still": nothing moves.
-Character test_character() {
-  Character c;
-  c.skeleton.joints = {Joint{.name = "root"}, Joint{.name = "body", .parent = 0},
-                       Joint{.name = "head", .parent = 1, .translation = {0, 0.4, 0}}};
-  c.skeleton.inverse_bind = {Eigen::Matrix4d::Identity(), Eigen::Matrix4d::Identity(),
-                             test::translation({0, -0.4, 0})};
-  auto yaw = [](double deg) {
-    const Eigen::Quaterniond q(Eigen::AngleAxisd(deg * kPi / 180, Eigen::Vector3d::UnitY()));
-    return std::vector<double>{q.x(), q.y(), q.z(), q.w()};
-  };
-  std::vector<double> turn;
-  for (double d : {0.0, 90.0, 180.0}) {
-    const auto q = yaw(d);
-    turn.insert(turn.end(), q.begin(), q.end());
-  }
-  const Eigen::Quaterniond nod(Eigen::AngleAxisd(20 * kPi / 180, Eigen::Vector3d::UnitX()));
-  c.clips.push_back(
-      Clip{.name = "turn",
-           .channels = {
-               ClipChannel{.joint = 1, .path = ClipPath::kRotation, .times = {0.0, 1.0, 2.0}, .values = turn},
-               ClipChannel{.joint = 2,
-                           .path = ClipPath::kRotation,
-                           .times = {0.0, 1.0, 2.0},
-                           .values = {0, 0, 0, 1, 0, 0, 0, 1, nod.x(), nod.y(), nod.z(), nod.w()}}}});
-  c.clips.push_back(Clip{.name = "still", .channels = {}});
-  return c;
-}
-
-// Points in a ball of radius 0.5 about (0, 0.25, 0): above y = 0.45 on the head, below 0.25 on the body,
-// blended between; random unit normals. Faces are not needed by the field.
-TriMesh test_mesh(size_t n = 600) {
-  TriMesh m;
-  const auto pts = test::random_ball(n, 0.5, 7);
-  m.vertices.resize(static_cast<Eigen::Index>(n), 3);
-  m.normals.resize(static_cast<Eigen::Index>(n), 3);
-  m.skin = test::empty_skin(static_cast<Eigen::Index>(n));
-  std::mt19937 rng(3);
-  std::normal_distribution<double> g;
-  for (size_t i = 0; i < n; ++i) {
-    const auto r = static_cast<Eigen::Index>(i);
-    const Eigen::Vector3d p = pts[i] + Eigen::Vector3d(0, 0.25, 0);
-    m.vertices.row(r) = p.cast<float>().transpose();
-    m.normals.row(r) = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized().cast<float>().transpose();
-    const float head = static_cast<float>(std::clamp((p.y() - 0.25) / 0.2, 0.0, 1.0));
-    m.skin.joints(r, 0) = 1;
-    m.skin.joints(r, 1) = 2;
-    m.skin.weights(r, 0) = 1.f - head;
-    m.skin.weights(r, 1) = head;
-  }
-  return m;
-}
-
-OrbitParams test_camera() { return {.target = {0, 0.25, 0}, .radius = 3.0, .width = 300, .height = 300}; }
+using test::deg;
+using test::seen_from;
+using test::test_camera;
+using test::test_character;
+using test::test_mesh;
 
 // A layer authored from `view` of test_camera(): a bump that drags the upper half of the image.
 FieldLayer bump_layer(const OrbitView& view, const char* name = "bump") {
@@ -92,10 +43,6 @@ FieldLayer bump_layer(const OrbitView& view, const char* name = "bump") {
   l.basis.width_polar_deg = 15;
   return l;
 }
-
-FieldView seen_from(const OrbitView& v) { return FieldView(v, test_camera()); }
-
-OrbitView deg(double az, double polar) { return {wrap_angle(az * kPi / 180), polar * kPi / 180}; }
 
 TEST(CharacterField, AtTheAuthoringPoseTheEditLandsOnThePosedModelAsOnAStillOne) {
   const Character c = test_character();
