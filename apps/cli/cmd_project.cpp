@@ -119,8 +119,9 @@ void list_layers(const Project& p) {
   }
 }
 
-// --select grabcut: the picked / lassoed part segmented on the layer's render and depth; it becomes the
-// region, and its depth span the layer's depth range unless --depth-range is given.
+// --select grabcut: the picked / lassoed part segmented on the layer's render and depth (on a skinned
+// character, posed at the request's --clip/--time); it becomes the region, and its depth span the layer's
+// depth range unless --depth-range is given.
 void select_part_for(const ProjectSession& s, LayerRequest& req, const EditArgs& a, Gl& gl) {
   PartRenderers renderers;
   renderers.color = [&gl](const Model& m, const Camera& c) { return gl.renderer().render(m, c).rgba; };
@@ -128,7 +129,7 @@ void select_part_for(const ProjectSession& s, LayerRequest& req, const EditArgs&
   renderers.mask = gl.mask_renderer();
   PartSelectOptions o;
   o.depth_threshold = a.select_depth;
-  const PartSelection sel = select_layer_part(s.field, s.model, req, renderers, o);
+  const PartSelection sel = select_layer_part(s.project, s.field, s.model, req, renderers, o);
   req.rig.region.part = sel.mask;
   const bool given = req.depth_range.has_value();
   if (!given) req.depth_range = sel.depth_range;
@@ -160,6 +161,22 @@ LayerRequest new_layer_request(const ProjectSession& s, const EditArgs& a) {
   return req;
 }
 
+// --clip/--time/--anchor: where on a skinned character the new layer is authored (checked before any
+// render).
+void place_request(const ProjectSession& s, const EditArgs& a, LayerRequest& req) {
+  const CharacterTime when = time_arg(s.model, a.time, s.project.model_path);
+  if (!a.anchor.empty()) {
+    if (s.model.character.empty())
+      throw InputError("--anchor: model '" + s.project.model_path + "' has no skeleton");
+    find_joint_or_throw(s.model.character, a.anchor, "--anchor");
+  }
+  if (!when.is_rest()) {
+    req.clip = s.model.character.clips[static_cast<size_t>(when.clip)].name;
+    req.time = when.time;
+  }
+  req.anchor = a.anchor;
+}
+
 // --add-turn-layer: the part picked or lassoed (GrabCut, as for --pick) or a mask image turns toward
 // the camera.
 ProjectLayer add_turn_layer(const ProjectSession& s, const EditArgs& a) {
@@ -170,6 +187,7 @@ ProjectLayer add_turn_layer(const ProjectSession& s, const EditArgs& a) {
     throw InputError("--add-turn-layer selects with grabcut (--select connected is not supported for it)");
   check_turn_args(a.turn);
   LayerRequest req = new_layer_request(s, a);
+  place_request(s, a, req);
   RegionRequest& region = req.rig.region;
   if (region.pick || !region.polygon.empty()) {
     Gl gl;
@@ -195,24 +213,14 @@ void run_edit(const EditArgs& a) {
     s.field = build_field(s.project);  // a later --add-layer in the same call sees it
     changed = true;
   }
-  if (!a.add && (a.time.given() || !a.anchor.empty()))
-    throw InputError("--clip, --time and --anchor place a new layer: they need --add-layer");
+  if (!a.add && !a.turn.add && (a.time.given() || !a.anchor.empty()))
+    throw InputError(
+        "--clip, --time and --anchor place a new layer: they need --add-layer or --add-turn-layer");
   if (a.add) {
     if (a.view.empty() || a.handles.empty()) throw InputError("--add-layer needs --view and --handles");
-    // The pose and anchor on a skinned character, checked before any render.
-    const CharacterTime when = time_arg(s.model, a.time, s.project.model_path);
-    if (!a.anchor.empty()) {
-      if (s.model.character.empty())
-        throw InputError("--anchor: model '" + s.project.model_path + "' has no skeleton");
-      find_joint_or_throw(s.model.character, a.anchor, "--anchor");
-    }
     LayerRequest req = new_layer_request(s, a);
+    place_request(s, a, req);
     const int w = req.camera.width, h = req.camera.height;
-    if (!when.is_rest()) {
-      req.clip = s.model.character.clips[static_cast<size_t>(when.clip)].name;
-      req.time = when.time;
-    }
-    req.anchor = a.anchor;
     // "mirror_line": "auto": the model's symmetry plane projected into the new layer's image.
     const HandleScript script = load_handle_script(a.handles, w, h, [&] {
       SymmetryFit fit;
@@ -387,9 +395,10 @@ void add_project_commands(CLI::App& app) {
                     "Silhouette parts smaller than this many px are dropped (specks)")
         ->capture_default_str();
     add_time_options(*cmd, a->time, "the new layer is authored at (its rig is made on the posed render)");
-    cmd->add_option("--anchor", a->anchor,
-                    "Skinned characters: the joint whose frame the new layer's view is measured in (default: "
-                    "the skeleton's root)");
+    cmd->add_option(
+        "--anchor", a->anchor,
+        "Skinned characters: the joint whose frame the new layer's view (and a turn layer's drive "
+        "angles) is measured in (default: the skeleton's root)");
     cmd->add_option("--mirror-layer", a->mirror,
                     "Add the mirror image of layer N (1-based) through --plane: its view, camera, region "
                     "and warp reflected");

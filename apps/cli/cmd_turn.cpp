@@ -5,6 +5,7 @@
 #include <string>
 
 #include "anamorph/core/error.h"
+#include "anamorph/project/layer_part.h"
 #include "anamorph/project/mirror.h"
 #include "anamorph/project/turn.h"
 #include "anamorph/render/surface_pick.h"
@@ -78,33 +79,37 @@ void check_turn_args(const TurnArgs& a) {
 }
 
 ProjectLayer author_turn_layer_cli(const ProjectSession& s, const LayerRequest& req, const TurnArgs& a) {
-  if (!s.model.character.empty())
-    throw InputError("--add-turn-layer: turn layers on a skinned character are not supported yet");
   TurnRequest r = turn_request(a);
   r.name = req.name;
   r.view = req.view;
   r.camera = req.camera;
   r.basis = req.basis;
+  r.clip = req.clip;
+  r.time = req.time;
+  r.anchor = req.anchor;
   const Image& mask = req.rig.region.part;
   if (mask.empty())
     throw InputError("--add-turn-layer needs the part that turns: --pick X,Y or --region FILE in the view");
-  const Camera camera = make_orbit_camera(req.view, req.camera);
-  const Model seen = deform_model(s.field, FieldView(req.view, req.camera), s.model);
-  const std::vector<float> depth = surface_depth_image(seen, camera);
+  // The model as the layer is authored on: on a character, posed at --clip/--time and deformed there.
+  const Model seen = layer_scene(s.project, s.field, s.model, req);
+  const std::vector<float> depth = surface_depth_image(seen, make_orbit_camera(req.view, req.camera));
   const Eigen::Vector2d range =
       req.depth_range.value_or(Eigen::Vector2d(0, std::numeric_limits<double>::max()));
-  const std::vector<Eigen::Vector3d> part = part_points(seen, camera, mask, range, depth);
-  if (part.empty())
-    throw InputError("--add-turn-layer: the selection (" + req.rig.region.source +
-                     ") holds no point of the model");
-  const std::vector<Eigen::Vector3d> all = model_points(seen);
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& p : all) centroid += p;
-  if (!all.empty()) centroid /= static_cast<double>(all.size());
-  const TurnLayer t = make_turn(r, camera, part, centroid);
-  ProjectLayer layer = turn_project_layer(r, t, s.project.layers.size());
-  std::printf("added turn layer %zu '%s' (%zu part points): %s\n", s.project.layers.size() + 1,
-              layer.name.c_str(), part.size(), describe_turn(t).c_str());
+  size_t points = 0;
+  ProjectLayer layer;
+  try {
+    layer = author_turn_layer(r, seen, mask, range, depth, s.project.layers.size(), &points);
+  } catch (const InputError&) {
+    if (points == 0)
+      throw InputError("--add-turn-layer: the selection (" + req.rig.region.source +
+                       ") holds no point of the model");
+    throw;
+  }
+  std::string place;  // on a character: where it was authored and what it follows
+  if (!layer.clip.empty()) place += "; at " + layer.clip + " " + std::to_string(layer.time) + " s";
+  if (!layer.anchor.empty()) place += "; anchored to " + layer.anchor;
+  std::printf("added turn layer %zu '%s' (%zu part points%s): %s\n", s.project.layers.size() + 1,
+              layer.name.c_str(), points, place.c_str(), describe_turn(*layer.turn).c_str());
   return layer;
 }
 

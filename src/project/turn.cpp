@@ -91,7 +91,23 @@ ProjectLayer turn_project_layer(const TurnRequest& r, const TurnLayer& turn, siz
   l.rig.view = r.view;
   l.rig.camera = r.camera;
   l.turn = turn;
+  l.clip = r.clip;
+  l.time = r.clip.empty() ? 0.0 : r.time;
+  l.anchor = r.anchor;
   return l;
+}
+
+ProjectLayer author_turn_layer(const TurnRequest& r, const Model& seen, const Image& mask,
+                               const Eigen::Vector2d& depth_range, const std::vector<float>& depth,
+                               size_t layer_count, size_t* part_count) {
+  const Camera camera = make_orbit_camera(r.view, r.camera);
+  const std::vector<Eigen::Vector3d> part = part_points(seen, camera, mask, depth_range, depth);
+  if (part_count) *part_count = part.size();
+  const std::vector<Eigen::Vector3d> all = model_points(seen);
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : all) centroid += p;
+  if (!all.empty()) centroid /= static_cast<double>(all.size());
+  return turn_project_layer(r, make_turn(r, camera, part, centroid), layer_count);
 }
 
 std::string describe_turn(const TurnLayer& t) {

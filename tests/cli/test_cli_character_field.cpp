@@ -2,6 +2,9 @@
 // --time --anchor` records the pose and anchor, `bake --clip --time` puts the pulled ear where the
 // handle said at that time and view, the anchored edit shows at another time wherever the head faces
 // the camera, `render -p --clip --time` draws it, and the bad options are one-line errors naming what exists.
+// A turn layer on a skinned glTF (`edit --add-turn-layer --clip --time --anchor`, design §30) is made on the
+// posed character, does nothing from its own view at its time, turns the ear elsewhere, and at another
+// time turns it as the head sees the camera; `bake` and `render -p` at two times, on the CPU and the GPU.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -15,7 +18,9 @@
 #include "anamorph/io/image_io.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_character.h"
+#include "anamorph/model/demo_model.h"
 #include "anamorph/model/framing.h"
+#include "anamorph/project/project.h"
 #include "cli_run.h"
 
 namespace fs = std::filesystem;
@@ -159,6 +164,105 @@ TEST_F(CliCharacterField, EditAtATimeBakesWhereTheHandleSaysAndFollowsTheHead) {
   EXPECT_EQ(r.code, 0) << r.out;
 }
 
+TEST_F(CliCharacterField, TurnLayerOnASkinnedGltfIsMadeAtItsPoseAndRidesOnTheHead) {
+  const std::string glb = path("bun.glb"), proj = path("bun.anamorph.json");
+  ASSERT_EQ(run("convert demo-character " + glb).code, 0);
+  ASSERT_EQ(run("new " + glb + " -o " + proj).code, 0);
+  const Model bun = load_model(glb);
+  ASSERT_FALSE(bun.character.empty());
+  const TriMesh& bind = bun.meshes[0];
+  const Clip& clip = bun.character.clips[0];
+  // At t0 = 2 s the bunny has turned half round: the view of its face is (180, 0); at t1 = 1 s a quarter.
+  const double t0 = 2.0, t1 = 1.0;
+  auto face_view = [&](double t) {
+    const Eigen::Vector3d f =
+        pose_joints(bun.character.skeleton, &clip, t)[0].topLeftCorner<3, 3>() * Eigen::Vector3d::UnitZ();
+    return orbit_view_of(Eigen::Vector3d(f.x(), 0.0, f.z()));
+  };
+  const OrbitView v0 = face_view(t0), v1 = face_view(t1);
+  const OrbitParams params = frame_model(bun, {.width = 200, .height = 200});
+  const TriMesh posed0 = pose_mesh(bind, bun.character, &clip, t0),
+                posed1 = pose_mesh(bind, bun.character, &clip, t1);
+  const Eigen::Index ear = nearest_vertex(bind, demo_feature_point("left_ear_tip").position * 0.9f);
+  const Eigen::Index foot = nearest_vertex(bind, demo_feature_point("left_foot").position);
+  const Eigen::Vector2d px =
+      make_orbit_camera(v0, params).project(posed0.vertices.row(ear).transpose().cast<double>());
+  char pick[64];
+  std::snprintf(pick, sizeof pick, "%.0f,%.0f", px.x(), px.y());
+  RunResult r =
+      run("edit " + proj + " --add-turn-layer --view " + view_arg(v0) + " --size 200x200 --pick " + pick +
+          " --clip turn_and_wave --time 2 --anchor head --limit-az -60,60 --gain-el 0 --name ear");
+  if (no_gl(r)) GTEST_SKIP() << "no headless GL here: " << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(has(r.out, "at turn_and_wave 2.000000 s; anchored to head")) << r.out;
+  const Project p = load_project(proj);
+  ASSERT_EQ(p.layers.size(), 1u);
+  ASSERT_TRUE(p.layers[0].turn.has_value());
+  EXPECT_EQ(p.layers[0].clip, "turn_and_wave");
+  EXPECT_EQ(p.layers[0].time, 2.0);
+  EXPECT_EQ(p.layers[0].anchor, "head");
+  // The part was taken from the character posed at t0: its box holds the posed ear, not the bind one
+  // (half a turn away).
+  EXPECT_EQ(turn_falloff(*p.layers[0].turn, posed0.vertices.row(ear).transpose().cast<double>()), 1.0);
+  EXPECT_EQ(turn_falloff(*p.layers[0].turn, bind.vertices.row(ear).transpose().cast<double>()), 0.0);
+
+  // The displacement of a vertex from the posed character at time t, baked as seen from `view`.
+  int n = 0;
+  auto baked = [&](const OrbitView& view, double t) {
+    const std::string out = path("b" + std::to_string(n++) + ".obj");
+    const RunResult b = run("bake " + proj + " --view " + view_arg(view) + " --clip turn_and_wave --time " +
+                            std::to_string(t) + " -o " + out);
+    EXPECT_EQ(b.code, 0) << b.out;
+    const TriMesh m = load_model(out).meshes[0];
+    const TriMesh& posed = t == t0 ? posed0 : posed1;
+    return [m, &posed](Eigen::Index vertex) {
+      return (m.vertices.row(vertex) - posed.vertices.row(vertex)).norm();
+    };
+  };
+  const OrbitView side0{wrap_angle(v0.azimuth + deg_to_rad(40.0)), 0.0};
+  const OrbitView side1{wrap_angle(v1.azimuth + deg_to_rad(40.0)), 0.0};
+  EXPECT_LT(baked(v0, t0)(ear), 1e-4) << "from its own view at its time the turn is zero";
+  const auto at_side0 = baked(side0, t0);
+  const float turned0 = at_side0(ear);
+  EXPECT_GT(turned0, 0.02f) << "40 degrees to the side the ear turns";
+  EXPECT_LT(at_side0(foot), 1e-5) << "the feet stay";
+  // At t1 the head has turned with the body: seen from where the face now looks the ear keeps still,
+  // and 40 degrees to the side of that it turns as it did at t0 (the view measured in the head's frame);
+  // from the t0 face view, 90 degrees off the face at t1, it turns to its 60 degree limit.
+  EXPECT_LT(baked(v1, t1)(ear), 0.2f * turned0);
+  EXPECT_NEAR(baked(side1, t1)(ear), turned0, 0.2f * turned0);
+  EXPECT_GT(baked(v0, t1)(ear), 1.25f * turned0);
+
+  // Drawn at the two times, it differs from the plain posed render around the ear only, and the GPU pass
+  // draws what the CPU path draws.
+  for (const auto& [t, view] : {std::make_pair(t0, side0), std::make_pair(t1, side1)}) {
+    SCOPED_TRACE("t = " + std::to_string(t));
+    const std::string common = " --view " + view_arg(view) + " --size 160x160 --clip turn_and_wave --time " +
+                               std::to_string(t) + " -o ";
+    ASSERT_EQ(run("render " + glb + common + path("plain.png")).code, 0);
+    Image img[2];
+    for (int k = 0; k < 2; ++k) {
+      const std::string out = path(k ? "gpu.png" : "cpu.png");
+      r = run("render " + glb + " -p " + proj + " --field " + (k ? "gpu" : "cpu") + common + out);
+      ASSERT_EQ(r.code, 0) << r.out;
+      img[k] = read_image(out);
+    }
+    const Image plain = read_image(path("plain.png"));
+    ASSERT_EQ(img[0].data.size(), plain.data.size());
+    size_t changed = 0, gpu_off = 0;
+    double gpu_sum = 0;
+    for (size_t i = 0; i < plain.data.size(); ++i) {
+      changed += std::abs(int(img[0].data[i]) - int(plain.data[i])) > 32;
+      const int d = std::abs(int(img[0].data[i]) - int(img[1].data[i]));
+      gpu_sum += d;
+      gpu_off += d > 8;
+    }
+    EXPECT_GT(changed, 20u) << "the turned ear shows";
+    EXPECT_LT(gpu_sum / static_cast<double>(plain.data.size()), 0.05);
+    EXPECT_LE(gpu_off, plain.data.size() / 1000) << "GPU and CPU channels more than 8 levels apart";
+  }
+}
+
 TEST_F(CliCharacterField, BadTimesClipsAndJointsAreOneLineErrors) {
   const std::string proj = path("bun.anamorph.json");
   ASSERT_EQ(run("new demo-character -o " + proj).code, 0);
@@ -173,7 +277,10 @@ TEST_F(CliCharacterField, BadTimesClipsAndJointsAreOneLineErrors) {
   EXPECT_TRUE(has(r.out, "no joint 'tail' (joints: root, body, head, ear_l, ear_r, arm_l, arm_r)")) << r.out;
   r = run("edit " + proj + " --time 1");
   EXPECT_EQ(r.code, 1);
-  EXPECT_TRUE(has(r.out, "need --add-layer")) << r.out;
+  EXPECT_TRUE(has(r.out, "need --add-layer or --add-turn-layer")) << r.out;
+  r = run("edit " + proj + " --add-turn-layer --view 0,0 --pick 100,40 --anchor tail");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_TRUE(has(r.out, "--anchor: no joint 'tail'")) << r.out;
   const std::string still = path("still.anamorph.json");
   ASSERT_EQ(run("new demo-mesh -o " + still).code, 0);
   r = run("bake " + still + " --view 0,0 --time 1 -o " + path("x.obj"));

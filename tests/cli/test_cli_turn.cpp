@@ -116,5 +116,6 @@ TEST_F(CliTurn, BadValuesAreOneLineErrors) {
   expect_error("--pick 100,40 --falloff -1", "--falloff");
   expect_error("--pick 100,40 --pivot 1,2", "--pivot");
   expect_error("", "--pick X,Y or --region");
+  expect_error("--pick 100,40 --clip walk", "has no skeleton");
   expect_error("--pick 100,40 --handles x.json", "--handles");
 }

@@ -6,7 +6,11 @@
 #include <cmath>
 #include <string>
 
+#include "anamorph/anim/skinning.h"
 #include "anamorph/core/error.h"
+#include "anamorph/model/demo_character.h"
+#include "anamorph/model/framing.h"
+#include "anamorph/project/layer_part.h"
 #include "anamorph/project/project.h"
 #include "anamorph/project/turn.h"
 
@@ -152,6 +156,84 @@ TEST(ProjectTurn, PartBoxAndAutomaticPivot) {
   b.axis = Eigen::Vector3d::Zero();
   EXPECT_NE(message(b, part).find("--axis"), std::string::npos);
   EXPECT_NE(message(r, {}).find("no point"), std::string::npos);
+}
+
+// On a skinned character (design §30): the layer's pose and anchor are saved with the turn and loaded bit
+// for bit, and bind it to that clip and joint.
+TEST(ProjectTurn, OnACharacterThePoseAndAnchorRoundTripAndBindTheLayer) {
+  Project p = turn_project();
+  p.model_path = "demo-character";
+  TurnRequest r;
+  r.view = {0.3, 0.1};
+  r.clip = "turn_and_wave";
+  r.time = 1.0 / 3.0;
+  r.anchor = "head";
+  p.layers.push_back(turn_project_layer(r, sample_turn(), 1));
+  const std::string text = project_to_json(p);
+  EXPECT_NE(text.find("\"version\": 3"), std::string::npos);
+  const Project q = project_from_json(text);
+  ASSERT_EQ(q.layers.size(), 2u);
+  EXPECT_TRUE(q.layers[0].clip.empty() && q.layers[0].anchor.empty());
+  EXPECT_EQ(q.layers[1].clip, "turn_and_wave");
+  EXPECT_EQ(q.layers[1].time, 1.0 / 3.0);  // bit for bit
+  EXPECT_EQ(q.layers[1].anchor, "head");
+  ASSERT_TRUE(q.layers[1].turn.has_value());
+  EXPECT_EQ(q.layers[1].turn->pivot, p.layers[1].turn->pivot);
+  EXPECT_EQ(project_to_json(q), text);
+  const Model bun = make_demo_character();
+  const std::vector<LayerBinding> b = layer_bindings(q, bun.character);
+  ASSERT_EQ(b.size(), 2u);
+  EXPECT_TRUE(b[0].authored.is_rest());
+  EXPECT_EQ(b[1].authored.clip, 0);
+  EXPECT_EQ(b[1].authored.time, 1.0 / 3.0);
+  EXPECT_EQ(b[1].anchor, bun.character.skeleton.find("head"));
+  EXPECT_EQ(build_character_field(q, bun.character).group_count(), 2u);
+}
+
+// Authored at a time, the part's box is made on the character as posed there (layer_scene), so it holds
+// the posed ear, not the bind-pose one; the layer records the pose and anchor.
+TEST(ProjectTurn, AuthoredAtATimeThePartIsTakenFromThePosedCharacter) {
+  const Model bun = make_demo_character();
+  Project p;
+  p.model_path = "demo-character";
+  LayerRequest req;
+  req.view = {0.0, 0.0};
+  req.camera = frame_model(bun, {.width = 200, .height = 200});
+  req.clip = "turn_and_wave";
+  req.time = 1.0;  // the bunny turned a quarter round
+  req.anchor = "head";
+  const DeformationField field = build_field(p);
+  const Model seen = layer_scene(p, field, bun, req);
+  const TriMesh posed = pose_mesh(bun.meshes[0], bun.character, &bun.character.clips[0], 1.0);
+  ASSERT_EQ(seen.meshes[0].vertices.rows(), posed.vertices.rows());
+  EXPECT_LT((seen.meshes[0].vertices - posed.vertices).cwiseAbs().maxCoeff(), 1e-5f);
+  // The mask: every pixel (the part: the whole posed model), so the box is the posed model's.
+  const Camera cam = make_orbit_camera(req.view, req.camera);
+  const Image mask(cam.width, cam.height, 1, 255);
+  TurnRequest r;
+  r.view = req.view;
+  r.camera = req.camera;
+  r.clip = req.clip;
+  r.time = req.time;
+  r.anchor = req.anchor;
+  size_t points = 0;
+  const ProjectLayer l = author_turn_layer(r, seen, mask, {0.0, 1e9}, {}, 0, &points);
+  EXPECT_EQ(points, static_cast<size_t>(posed.vertices.rows()));
+  EXPECT_EQ(l.clip, "turn_and_wave");
+  EXPECT_EQ(l.time, 1.0);
+  EXPECT_EQ(l.anchor, "head");
+  ASSERT_TRUE(l.turn.has_value());
+  // Every posed vertex is in the box; the bind pose (turned a quarter back) is not.
+  size_t outside = 0;
+  for (Eigen::Index i = 0; i < posed.vertices.rows(); ++i) {
+    ASSERT_EQ(turn_falloff(*l.turn, posed.vertices.row(i).transpose().cast<double>()), 1.0) << i;
+    outside += turn_falloff(*l.turn, bun.meshes[0].vertices.row(i).transpose().cast<double>()) < 1.0;
+  }
+  EXPECT_GT(outside, static_cast<size_t>(posed.vertices.rows()) / 100);
+  // A time on a model without a skeleton is refused, naming the model.
+  Model still = bun;
+  still.character = Character{};
+  EXPECT_THROW(layer_scene(p, field, still, req), InputError);
 }
 
 }  // namespace

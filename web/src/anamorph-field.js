@@ -251,7 +251,6 @@ export class AnamorphField {
       : this.manifest.character
         ? characterActiveLayers(this.manifest, this.anchorsThen.map((then, g) => anchorEye(then, this.anchorsNow[g], e)))
         : activeLayers(this.manifest, e);
-    if (!acting.turn) acting.turn = [];  // a character's groups: no turn layers (refused on characters)
     if (acting.layers.length > MAX_ACTIVE)
       throw new Error(`anamorph: ${acting.layers.length} layers act at this view; the shader takes ${MAX_ACTIVE}`);
     const sameRanges = (a, b) => (a ?? []).length === (b ?? []).length && (a ?? []).every((r, i) => r[0] === b[i][0] && r[1] === b[i][1]);

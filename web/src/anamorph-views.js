@@ -203,10 +203,11 @@ export function anchorEye(then, now, eye) {
 }
 
 // The acting layers of a character's field: group g's layers weighed for the camera at eyes[g] (its
-// anchorEye), in stacking order, and per group the range [begin, end) of them in `layers`.
+// anchorEye), in stacking order, with their turn angles (2 each, from the same eye: a turn layer turns
+// toward the camera as its anchor sees it), and per group the range [begin, end) of them in `layers`.
 export function characterActiveLayers(manifest, eyes) {
   const cut = manifest.blend === "vdg" ? 0 : manifest.weight_cutoff;
-  const out = { layers: [], weights: [], ranges: [] };
+  const out = { layers: [], weights: [], turn: [], ranges: [] };
   manifest.character.groups.forEach((g, gi) => {
     const w = layerWeights(manifest, eyes[gi]);
     const begin = out.layers.length;
@@ -214,6 +215,7 @@ export function characterActiveLayers(manifest, eyes) {
       if (w[i] > 0 && w[i] >= cut) {
         out.layers.push(i);
         out.weights.push(w[i]);
+        out.turn.push(...layerTurn(manifest, i, eyes[gi]));
       }
     out.ranges.push([begin, out.layers.length]);
   });

@@ -38,4 +38,17 @@ PartSelection select_layer_part(const DeformationField& field, const Model& orig
                                 const LayerRequest& request, const PartRenderers& renderers,
                                 PartSelectOptions options = {});
 
+// The model a new layer at `request` is authored on: as `field` (the project's layers) deforms it at the
+// request's view; on a skinned character (original.character set), the character posed at the request's
+// clip and time and deformed there by the project's layers on it (`project` gives their poses and
+// anchors), as render_character_layer_mask renders it. InputError for an unknown clip or joint.
+Model layer_scene(const Project& project, const DeformationField& field, const Model& original,
+                  const LayerRequest& request);
+
+// select_layer_part on layer_scene: on a skinned character the part is segmented on the character as
+// posed at the request's time, with render_character_layer_mask's coverage; other models as above.
+PartSelection select_layer_part(const Project& project, const DeformationField& field, const Model& original,
+                                const LayerRequest& request, const PartRenderers& renderers,
+                                PartSelectOptions options = {});
+
 }  // namespace anamorph

@@ -28,6 +28,11 @@ struct TurnRequest {
   Eigen::Vector2d limit_azimuth_deg{-180.0, 180.0}, limit_elevation_deg{-90.0, 90.0};
   double falloff = 0.0;  // world units; 0: a quarter of the part's box's largest extent
   bool always_on = true;
+  // On a skinned character (docs/design.md §30): the clip and time the layer is authored at ("" = the
+  // rest pose) and its anchor joint ("" = the root), as LayerRequest's.
+  std::string clip;
+  double time = 0.0;
+  std::string anchor;
 };
 
 // The part's points: the model's points (splat centres, mesh vertices) that project into the mask
@@ -42,8 +47,19 @@ std::vector<Eigen::Vector3d> part_points(const Model& seen, const Camera& camera
 TurnLayer make_turn(const TurnRequest& request, const Camera& camera,
                     const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& model_centroid);
 
-// The project layer: a rig with the view and camera only (no mesh, no handles) and the turn.
+// The project layer: a rig with the view and camera only (no mesh, no handles), the turn, and the
+// request's pose and anchor.
 ProjectLayer turn_project_layer(const TurnRequest& request, const TurnLayer& turn, size_t layer_count);
+
+// The turn layer of the part `mask` (1 channel of the request's camera size; pixels > 127) of `seen`, the
+// model as the new layer is authored on (layer_scene of anamorph/project/layer_part.h: on a character,
+// posed at the request's clip and time): part_points at camera depths in `depth_range` with `depth` (the
+// camera's half-opacity depth image, may be empty), the pivot from the centroid of seen's points,
+// make_turn and turn_project_layer. `part_count`, when given, gets the number of part points. Throws
+// InputError as make_turn does and when the selection holds no point of the model.
+ProjectLayer author_turn_layer(const TurnRequest& request, const Model& seen, const Image& mask,
+                               const Eigen::Vector2d& depth_range, const std::vector<float>& depth,
+                               size_t layer_count, size_t* part_count = nullptr);
 
 // "pivot p, box c ± h, falloff f, gains g, limits …": one line for the CLI and the studio.
 std::string describe_turn(const TurnLayer& turn);
