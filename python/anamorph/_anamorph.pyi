@@ -282,6 +282,9 @@ class Project:
         radius: float | None = None,
         target: tuple[float, float, float] | None = None,
         select_depth: float = 0.0,
+        clip: str | None = None,
+        time: float = 0.0,
+        anchor: str | None = None,
     ) -> int: ...
     def deform(self, view: View, *, clip: str | None = None, time: float | None = None) -> Model: ...
     def bake(

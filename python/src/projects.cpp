@@ -466,9 +466,8 @@ void bind_turn_authoring(ProjectClass& cls) {
       [](PyProject& p, py::handle view, py::handle pick, py::handle region, py::handle pivot, py::handle axis,
          double gain_az, double gain_el, py::handle limit_az, py::handle limit_el,
          std::optional<double> falloff, bool always_on, py::handle width, const std::string& name,
-         py::handle size, double fov, std::optional<double> radius, py::handle target, double select_depth) {
-        if (!p.model->character.empty())
-          throw InputError("add_turn_layer: turn layers on a skinned character are not supported yet");
+         py::handle size, double fov, std::optional<double> radius, py::handle target, double select_depth,
+         const std::optional<std::string>& clip, double time, const std::optional<std::string>& anchor) {
         if (pick.is_none() == region.is_none())
           throw InputError("add_turn_layer: give pick (x, y) or region (a mask (H, W)), one of them");
         TurnRequest r;
@@ -492,6 +491,19 @@ void bind_turn_authoring(ProjectClass& cls) {
           r.falloff = *falloff;
         }
         r.always_on = always_on;
+        // On a skinned character: the pose it is authored at and its anchor joint, as `edit --clip --time
+        // --anchor` (checked before any render).
+        const CharacterTime when = character_time(*p.model, clip, time, "add_turn_layer");
+        if (!when.is_rest()) {
+          r.clip = *clip;
+          r.time = time;
+        }
+        if (anchor && !anchor->empty()) {
+          if (p.model->character.empty())
+            throw InputError("add_turn_layer: joint '" + *anchor + "' given, but the model has no skeleton");
+          find_joint_or_throw(p.model->character, *anchor, "add_turn_layer anchor");
+          r.anchor = *anchor;
+        }
         Image mask;
         std::optional<Eigen::Vector2d> range;
         if (!region.is_none()) {
@@ -506,35 +518,36 @@ void bind_turn_authoring(ProjectClass& cls) {
         ProjectLayer layer;
         {
           py::gil_scoped_release release;
+          LayerRequest req;  // the new layer's place: its view, camera, pose and anchor
+          req.view = r.view;
+          req.camera = r.camera;
+          req.clip = r.clip;
+          req.time = r.time;
+          req.anchor = r.anchor;
+          // The model as the layer is authored on: on a character, posed at the clip and time.
+          const Model seen = layer_scene(p.project, *p.field, *p.model, req);
           const Camera camera = make_orbit_camera(r.view, r.camera);
-          const Model seen = deform_model(*p.field, FieldView(r.view, r.camera), *p.model);
           const std::vector<float> depth = surface_depth_image(seen, camera);
           if (mask.empty()) {  // the pick, segmented with GrabCut as `edit --pick` does
-            LayerRequest req;
-            req.view = r.view;
-            req.camera = r.camera;
             req.rig.region.pick = at;
             req.rig.region.source = "pick";
             Gl& gl = Gl::instance();
             auto lock = gl.lock();
-            const Image rgba = gl.renderer().render(seen, camera).rgba;
-            const Image coverage = render_layer_mask(*p.field, *p.model, req, gl.mask_renderer());
+            PartRenderers renderers;
+            renderers.color = [&gl](const Model& m, const Camera& c) {
+              return gl.renderer().render(m, c).rgba;
+            };
+            renderers.depth = [](const Model& m, const Camera& c) { return surface_depth_image(m, c); };
+            renderers.mask = gl.mask_renderer();
             PartSelectOptions o;
             o.depth_threshold = select_depth;
-            o.focal_px = camera.fy;
-            const PartSelection sel =
-                select_part(rgba, depth, coverage, req.rig.region, o, req.rig.silhouette);
+            const PartSelection sel = select_layer_part(p.project, *p.field, *p.model, req, renderers, o);
             mask = sel.mask;
             range = sel.depth_range;
           }
-          const std::vector<Eigen::Vector3d> part =
-              part_points(seen, camera, mask,
-                          range.value_or(Eigen::Vector2d(0, std::numeric_limits<double>::max())), depth);
-          const std::vector<Eigen::Vector3d> all = model_points(seen);
-          Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-          for (const auto& q : all) centroid += q;
-          if (!all.empty()) centroid /= static_cast<double>(all.size());
-          layer = turn_project_layer(r, make_turn(r, camera, part, centroid), p.project.layers.size());
+          layer = author_turn_layer(r, seen, mask,
+                                    range.value_or(Eigen::Vector2d(0, std::numeric_limits<double>::max())),
+                                    depth, p.project.layers.size());
         }
         p.project.layers.push_back(std::move(layer));
         p.rebuild();
@@ -546,15 +559,19 @@ void bind_turn_authoring(ProjectClass& cls) {
       py::arg("limit_el") = py::make_tuple(-90.0, 90.0), py::arg("falloff") = py::none(),
       py::arg("always_on") = true, py::arg("width") = py::make_tuple(15.0, 15.0), py::arg("name") = "",
       py::arg("size") = py::make_tuple(400, 400), py::arg("fov") = 50.0, py::arg("radius") = py::none(),
-      py::arg("target") = py::none(), py::arg("select_depth") = 0.0,
+      py::arg("target") = py::none(), py::arg("select_depth") = 0.0, py::arg("clip") = py::none(),
+      py::arg("time") = 0.0, py::arg("anchor") = py::none(),
       R"doc(Adds a turn layer on top, as `anamorph edit --add-turn-layer` (docs/turn.md): the part under
 pick (x, y) of the render at view (degrees; segmented with GrabCut, needs EGL) or in region (a mask
 (H, W) of that render) turns rigidly about pivot (x, y, z; default: the point of the part's box nearest
 the model's centre) toward the camera, by gain_az / gain_el degrees per degree of camera azimuth /
 elevation away from view, within limit_az / limit_el (min, max) degrees; about a fixed axis (x, y, z)
 when given. falloff: world distance over which the turn fades out around the part (default: half the
-box's largest half extent); always_on=False scales the turn by the layer's basis weight (width).
-Returns the new layer's index; layers[i]["turn"] describes it.)doc");
+box's largest half extent); always_on=False scales the turn by the layer's basis weight (width). On a
+skinned model, clip and time (s) pose the character the part is picked on (as `edit --clip --time`; the
+layer is authored there) and anchor names the joint whose frame its view and drive angles are measured in
+(default: the root); the pivot and box then ride on the skin (docs/design.md §30). Returns the new layer's
+index; layers[i]["turn"] describes it.)doc");
 }
 
 // The deformed model: in memory and baked to a file.

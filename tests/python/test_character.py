@@ -119,6 +119,36 @@ def test_layer_pose_and_anchor(tmp_path):
     assert p.layers[0]["pose"] is None and p.layers[0]["anchor"] is None
 
 
+def test_turn_layer_at_a_time_equals_cli(tmp_path):
+    """add_turn_layer(clip=, time=, anchor=) makes the layer `edit --add-turn-layer --clip --time --anchor`
+    makes, on the character posed there; it turns the ear away from its view and rides on the head."""
+    path = tmp_path / "t.anamorph.json"
+    p = am.Project.create("demo-character", path)
+    p.save()
+    # At 2 s the bunny has turned half round: its face is seen from (180, 0); its left ear on the right.
+    args = dict(pick=(115, 50), size=(200, 200), limit_az=(-60, 60), gain_el=0, name="ear")
+    i = p.add_turn_layer((180, 0), clip=CLIP, time=2.0, anchor="head", **args)
+    assert p.layers[i]["pose"] == (CLIP, 2.0) and p.layers[i]["anchor"] == "head"
+    run_cli("edit", path, "--add-turn-layer", "--view", "180,0", "--size", "200x200", "--pick", "115,50",
+            "--limit-az", "-60,60", "--gain-el", "0", "--name", "ear", "--clip", CLIP, "--time", "2",
+            "--anchor", "head")
+    cli = am.Project.open(path)
+    assert cli.layers[0]["pose"] == (CLIP, 2.0) and cli.layers[0]["anchor"] == "head"
+    for key in ("pivot", "box_centre", "box_half", "falloff"):
+        assert cli.layers[0]["turn"][key] == pytest.approx(p.layers[i]["turn"][key], abs=1e-12), key
+    posed = p.model.pose_mesh(CLIP, 2.0).vertices
+    np.testing.assert_allclose(p.deform((180, 0), clip=CLIP, time=2.0).meshes[0].vertices, posed, atol=1e-5)
+    turned = p.deform((220, 0), clip=CLIP, time=2.0).meshes[0].vertices
+    assert np.abs(turned - posed).max() > 0.02
+    # At 1 s the head looks toward azimuth 90: 40 degrees to the side of that the ear turns as much.
+    at1 = p.deform((130, 0), clip=CLIP, time=1.0).meshes[0].vertices - p.model.pose_mesh(CLIP, 1.0).vertices
+    assert np.abs(at1).max() == pytest.approx(np.abs(turned - posed).max(), rel=0.2)
+    with pytest.raises(am.InputError, match="ear_l"):
+        p.add_turn_layer((180, 0), clip=CLIP, time=2.0, anchor="tail", **args)
+    with pytest.raises(am.InputError, match="no skeleton"):
+        am.Project.create("demo", tmp_path / "d.anamorph.json").add_turn_layer((0, 0), pick=(100, 40), clip=CLIP)
+
+
 def test_bind_equals_cli_and_poses_like_the_mesh(character, tmp_path):
     cloud = splats_at_vertices(character.meshes[0], stride=3)
     am.save(tmp_path / "cloud.ply", cloud)
