@@ -13,6 +13,7 @@
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_model.h"
 #include "anamorph/model/framing.h"
+#include "anamorph/project/layer_part.h"
 #include "anamorph/project/mirror.h"
 #include "anamorph/rig/region.h"
 #include "anamorph/rig/rig_warp.h"
@@ -274,10 +275,20 @@ size_t Document::new_turn_layer(size_t layer, TurnRequest r) {
     throw InputError("turn layer: layer '" + l.name + "' has no region: pick a part or draw a lasso first");
   r.view = l.rig.view;
   r.camera = l.rig.camera;
+  // On a character: at the layer's pose with its anchor, the part taken from the posed render its region
+  // was drawn on (design §30).
+  r.clip = l.clip;
+  r.time = l.time;
+  r.anchor = l.anchor;
   LayerRequest req;
   req.view = r.view;
   req.camera = r.camera;
-  const Image coverage = render_layer_mask(field_, model_, req, render_mask_);
+  req.clip = r.clip;
+  req.time = r.time;
+  req.anchor = r.anchor;
+  const Image coverage = character_field_
+                             ? render_character_layer_mask(*character_field_, model_, req, render_mask_)
+                             : render_layer_mask(field_, model_, req, render_mask_);
   Image mask(coverage.width, coverage.height, 1, 0);
   for (int y = 0; y < mask.height; ++y)
     for (int x = 0; x < mask.width; ++x) {
@@ -286,18 +297,11 @@ size_t Document::new_turn_layer(size_t layer, TurnRequest r) {
           region_contains(region, {x + 0.5, y + 0.5}))
         mask.data[k] = 255;
     }
-  const Camera camera = make_orbit_camera(r.view, r.camera);
-  Model seen;
-  deform_model(field_, FieldView(r.view, r.camera), model_, seen);
+  const Model seen = layer_scene(project_, field_, model_, req);
   const Eigen::Vector2d range =
       l.depth.use_range ? Eigen::Vector2d(l.depth.near - l.depth.falloff, l.depth.far + l.depth.falloff)
                         : Eigen::Vector2d(0, std::numeric_limits<double>::max());
-  const std::vector<Eigen::Vector3d> part = part_points(seen, camera, mask, range, {});
-  const std::vector<Eigen::Vector3d> all = model_points(seen);
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& q : all) centroid += q;
-  if (!all.empty()) centroid /= static_cast<double>(all.size());
-  ProjectLayer t = turn_project_layer(r, make_turn(r, camera, part, centroid), project_.layers.size());
+  ProjectLayer t = author_turn_layer(r, seen, mask, range, {}, project_.layers.size());
   const size_t index = project_.layers.size();
   execute(make_add_layer(index, std::move(t)));
   selection_ = {index, std::nullopt};

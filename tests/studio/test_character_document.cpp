@@ -11,8 +11,10 @@
 
 #include "anamorph/anim/skinning.h"
 #include "anamorph/core/error.h"
+#include "anamorph/field/turn_layer.h"
 #include "anamorph/io/model_io.h"
 #include "anamorph/model/demo_character.h"
+#include "anamorph/rig/region.h"
 #include "anamorph/studio/document.h"
 #include "scoped_temp_dir.h"
 
@@ -312,6 +314,30 @@ TEST_F(CharacterDocumentTest, RegionsAndFramingUseTheLayersPose) {
   EXPECT_TRUE(f.target.allFinite());
   EXPECT_GT(f.radius, 0.0);
   EXPECT_LT(f.radius, doc_->project().layers[0].rig.camera.radius);
+  // A turn layer of the region (design §30): at the layer's pose with its anchor, its part taken from the
+  // character posed there (the posed vertices in the region lie in its box, the bind-pose ones need not).
+  doc_->set_anchor(0, "head");
+  mask_.seen->meshes.clear();
+  const size_t k = doc_->new_turn_layer(0, TurnRequest{});
+  const ProjectLayer& t = doc_->project().layers.at(k);
+  ASSERT_TRUE(t.turn.has_value());
+  EXPECT_EQ(t.clip, "turn_and_wave");
+  EXPECT_EQ(t.time, 1.5);
+  EXPECT_EQ(t.anchor, "head");
+  ASSERT_EQ(mask_.seen->meshes.size(), 1u);
+  EXPECT_LT((mask_.seen->meshes[0].vertices - posed.vertices).cwiseAbs().maxCoeff(), 1e-4);
+  const Camera cam = make_orbit_camera(t.rig.view, t.rig.camera);
+  size_t inside = 0, in_region = 0;
+  for (Eigen::Index i = 0; i < posed.vertices.rows(); ++i) {
+    const Eigen::Vector3d y = posed.vertices.row(i).transpose().cast<double>();
+    if (!region_contains(doc_->project().layers[0].rig.silhouette.region, cam.project(y))) continue;
+    ++in_region;
+    inside += turn_falloff(*t.turn, y) == 1.0;
+  }
+  EXPECT_GT(in_region, 0u);
+  EXPECT_GT(inside, in_region / 2) << "the box is the posed part's";
+  doc_->undo();
+  EXPECT_EQ(doc_->project().layers.size(), 1u);
 }
 
 TEST_F(CharacterDocumentTest, ScenePosesTheCharacterAndBakeKeepsTheRig) {
