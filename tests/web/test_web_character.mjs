@@ -9,7 +9,8 @@
 // The project: `anamorph demo --character` (its ears layer, authored in the rest pose from the front and
 // anchored to the head) and a second layer authored at t = 2 s of the clip (the bunny turned half round)
 // from behind, anchored to the body, pulling one ear out: two layer groups, the second conjugated by
-// the skinning transforms of its authoring pose.
+// the skinning transforms of its authoring pose. Then a turn layer on the character (an ear, authored at
+// t = 2 s, anchored to the head) against `render -p --clip --time` at two times.
 //
 //   node test_web_character.mjs --anamorph BIN --web WEB_DIR --work WORK_DIR
 //
@@ -162,6 +163,38 @@ async function run(browser) {
     check(!s0.playing && s1.playing && s1.time > s0.time + 0.2 && Math.abs(slider - s1.time) < 0.05,
       `play moves the paused clip on from ${s0.time.toFixed(2)} s (now ${s1.time.toFixed(2)} s, slider ${slider.toFixed(2)})`);
     await page.close();
+
+    // A turn layer on the character (design §30): the left ear, picked at t = 2 s from the face view and
+    // anchored to the head, turns toward the camera as the head sees it. Its drive angles in the page come
+    // from the anchor's eye; without them (the page before) the ear would not turn.
+    const turnProject = path.join(work, "turn.anamorph.json");
+    anamorph(["new", "demo-character", "-o", turnProject]);
+    anamorph(["edit", turnProject, "--add-turn-layer", "--view", "180,0", "--size", "200x200", "--pick", "115,50",
+      "--clip", CLIP, "--time", "2", "--anchor", "head", "--limit-az", "-60,60", "--gain-el", "0", "--name", "ear"]);
+    const turnExp = path.join(work, "turn_exp");
+    anamorph(["export-web", turnProject, "-o", turnExp, "--size", `${SIZE}x${SIZE}`]);
+    const turnCases = [
+      { name: "turn-key", view: [180, 0], t: 2, alpha: 0 },
+      { name: "turn-side-t2", view: [220, 0], t: 2, alpha: 40 },
+      { name: "turn-side-t1", view: [130, 0], t: 1, alpha: 40 },
+      { name: "turn-limit-t1", view: [200, 0], t: 1, alpha: 60 },
+    ];
+    for (const c of turnCases) {
+      [c.ref] = refs(turnProject, c.t, [c.view], path.join(work, `turn_ref_${c.name}.png`));
+      [c.refOrig] = refs(null, c.t, [c.view], path.join(work, `turn_orig_${c.name}.png`));
+    }
+    const turnPage = await openPage(browser, `http://127.0.0.1:${server.address().port}/turn_exp/index.html?size=${SIZE}x${SIZE}&clean&bg=${bgArg}`, SIZE);
+    for (const c of turnCases) {
+      const web = await shot(turnPage, path.join(work, `web_${c.name}.png`), c.view, c.t, false);
+      const angles = await turnPage.evaluate(() => [...window.anamorph.model.field.acting.turn]);
+      const m = compare(web, c.ref), edit = compare(c.ref, c.refOrig), vsOrig = compare(web, c.refOrig);
+      console.log(`${c.name} (view ${c.view}, t ${c.t}): web vs ours XOR ${m.xor.toFixed(4)}; ours turned vs plain ${edit.xor.toFixed(4)}; web vs plain ${vsOrig.xor.toFixed(4)}; angles ${JSON.stringify(angles)}`);
+      check(m.xor <= MESH_XOR_TOL, `${c.name}: the page's turned ear matches \`render -p --clip ${CLIP} --time ${c.t}\` (XOR ${m.xor.toFixed(4)} <= ${MESH_XOR_TOL})`);
+      const a = (angles[0] ?? 0) * 180 / Math.PI;
+      check(Math.abs(Math.abs(a) - c.alpha) < 1.5, `${c.name}: the ear's azimuth turn is ${c.alpha} degrees as the head sees the camera (${a.toFixed(2)})`);
+      if (c.alpha >= 40) check(edit.xor > 2 * m.xor, `${c.name}: the turn shows (turned vs plain XOR ${edit.xor.toFixed(4)} > 2 × ${m.xor.toFixed(4)})`);
+    }
+    await turnPage.close();
   } finally {
     server.close();
   }
