@@ -745,6 +745,9 @@ void App::pick_part(const Eigen::Vector2d& px) {
     req.view = layer.rig.view;
     req.camera = layer.rig.camera;
     req.rig.region = r;
+    req.clip = layer.clip;  // on a character: segmented on the render at the layer's pose
+    req.time = layer.time;
+    req.anchor = layer.anchor;
     PartRenderers renderers;
     renderers.color = [this](const Model& m, const Camera& c) {
       mask_gen_ = 0;  // mask_gl_ holds another model now
@@ -754,7 +757,7 @@ void App::pick_part(const Eigen::Vector2d& px) {
     renderers.mask = mask_renderer_;
     PartSelectOptions o;
     o.depth_threshold = select_depth_;
-    const PartSelection sel = select_layer_part(field, doc_->model(), req, renderers, o);
+    const PartSelection sel = select_layer_part(below, field, doc_->model(), req, renderers, o);
     r.part = sel.mask;
     LayerDepth d = layer.depth;
     d.use_range = true;

@@ -398,7 +398,7 @@ void bind_layer_authoring(ProjectClass& cls) {
             renderers.mask = gl.mask_renderer();
             PartSelectOptions o;
             o.depth_threshold = select_depth;
-            const PartSelection sel = select_layer_part(*p.field, *p.model, req, renderers, o);
+            const PartSelection sel = select_layer_part(p.project, *p.field, *p.model, req, renderers, o);
             rr.part = sel.mask;
             if (!req.depth_range) req.depth_range = sel.depth_range;
           }
