@@ -111,10 +111,17 @@ void list_layers(const Project& p) {
     std::string pose;
     if (!l.clip.empty()) pose += "  clip " + l.clip + " at " + std::to_string(l.time) + " s";
     if (!l.anchor.empty()) pose += "  anchor " + l.anchor;
-    std::printf("  %zu. %-16s %s view %.1f,%.1f  width %.1f,%.1f  %zu handles  %ld vertices%s%s\n", i + 1,
-                l.name.c_str(), l.enabled ? "on " : "off", rad_to_deg(l.rig.view.azimuth),
-                rad_to_deg(l.rig.view.polar), l.basis.width_azimuth_deg, l.basis.width_polar_deg,
-                l.rig.handles.size(), static_cast<long>(l.rig.mesh.vertices.rows()),
+    // A turn layer has no rig of its own to count: it is told by its turn (docs/turn.md).
+    char what[160];
+    if (l.turn)
+      std::snprintf(what, sizeof what, "turn about %.4g,%.4g,%.4g  gains %g,%g", l.turn->pivot.x(),
+                    l.turn->pivot.y(), l.turn->pivot.z(), l.turn->gain_azimuth, l.turn->gain_elevation);
+    else
+      std::snprintf(what, sizeof what, "%zu handles  %ld vertices", l.rig.handles.size(),
+                    static_cast<long>(l.rig.mesh.vertices.rows()));
+    std::printf("  %zu. %-16s %s view %.1f,%.1f  width %.1f,%.1f  %s%s%s\n", i + 1, l.name.c_str(),
+                l.enabled ? "on " : "off", rad_to_deg(l.rig.view.azimuth), rad_to_deg(l.rig.view.polar),
+                l.basis.width_azimuth_deg, l.basis.width_polar_deg, what,
                 l.depth.use_range ? "  depth range" : "", pose.c_str());
   }
 }

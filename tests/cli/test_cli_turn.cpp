@@ -80,6 +80,13 @@ TEST_F(CliTurn, EarsTurnTowardTheCamera) {
   const TurnLayer& t = *proj.layers[0].turn;
   EXPECT_GT(turn_falloff(t, tip + 0.25 * (Eigen::Vector3d(0.1, 0.62, 0.0) - tip)), 0.99);
   EXPECT_EQ(turn_falloff(t, Eigen::Vector3d(0.0, -0.5, 0.2)), 0.0);
+  // `edit --list` tells the layer by its turn (pivot, gains), not by a rig it does not use.
+  const RunResult list = run("edit " + p + " --list");
+  ASSERT_EQ(list.code, 0) << list.out;
+  EXPECT_NE(list.out.find("1. ears"), std::string::npos) << list.out;
+  EXPECT_NE(list.out.find("turn about"), std::string::npos) << list.out;
+  EXPECT_NE(list.out.find("gains 1,0"), std::string::npos) << list.out;
+  EXPECT_EQ(list.out.find("0 handles"), std::string::npos) << list.out;
 
   const auto render = [&](const std::string& view, const std::string& out, bool with_project) {
     const RunResult rr = run("render demo" + (with_project ? " -p " + p : std::string()) + " --view " + view +
