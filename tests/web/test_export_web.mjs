@@ -26,24 +26,15 @@
 // Meshes: three.js shades its own way (its lights and materials, not ours), so a mesh page is compared
 // with `render -p` by silhouette only: the XOR of the two masks over their union (MESH_XOR_TOL); the
 // undeformed page against the deformed render must miss that clearly at the key view.
-import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
+import { existsSync, mkdirSync, readFileSync, writeFileSync } from "node:fs";
 import path from "node:path";
 import { pathToFileURL } from "node:url";
-import { readPng } from "./png.mjs";
-import { BG, IOU_TOL, MAD_TOL, checker, cliRunner, compare, fmt, openPage as open, parseArgs, playwright, runBrowserTest, serve, skipper } from "./web_util.mjs";
+import { MESH_XOR_TOL, SIZE, agrees, browserTest, shot } from "./harness.mjs";
+import { compare, fmt } from "./web_util.mjs";
 
 const WEIGHT_TOL = 1e-9;  // JS vs C++ layer weights (both double precision, the same formulas)
-const MESH_XOR_TOL = 0.01;  // mesh silhouettes: |A xor B| / |A or B|, edge pixels only (measured ≤ 0.001)
-const SIZE = 400;
 
-const args = parseArgs();
-const skip = skipper("web_export");
-const { check, failures } = checker();
-const webDir = path.resolve(args.web);
-const work = path.resolve(args.work);
-const bin = path.resolve(args.anamorph);
-const { chromium } = playwright(webDir, skip);
-const anamorph = cliRunner(bin);
+const { check, webDir, work, anamorph, refs, demoProject, donutProject, weightsAgainstField, run } = browserTest("web_export");
 
 function meanColour(img, cx, cy, r) {
   const c = [0, 0, 0];
@@ -79,24 +70,9 @@ function writePartsPly(file) {
   writeFileSync(file, Buffer.concat([Buffer.from(header, "latin1"), body]));
 }
 
-const openPage = (browser, url) => open(browser, url, SIZE);
-
-async function shot(page, file, view, original) {
-  await page.evaluate(async ([v, o]) => {
-    await window.anamorph.setOriginal(o);
-    await window.anamorph.setView(v[0], v[1]);
-  }, [view, original]);
-  await page.locator("canvas").screenshot({ path: file });
-  return readPng(file);
-}
-
-async function run(browser) {
-  rmSync(work, { recursive: true, force: true });
-  mkdirSync(work, { recursive: true });
-
+run(async (browser, site) => {
   // The demo project (three layers: front 0°/10°, side 90°/5°, 3/4 back −135°/15°).
-  anamorph(["demo", "-o", path.join(work, "demo"), "--frames", "2", "--splats", "20000"]);
-  const project = path.join(work, "demo", "bun.anamorph.json");
+  const project = demoProject();
   const exp = path.join(work, "exp");
   const r = anamorph(["export-web", project, "-o", exp, "--size", `${SIZE}x${SIZE}`]);
   check(/wrote .*20000 splats, 3 layers/.test(r.out), `export-web writes the demo (${r.out.trim()})`);
@@ -147,187 +123,145 @@ async function run(browser) {
   check(existsSync(path.join(work, "exp_mesh", "model.glb")), `a mesh project exports its mesh as model.glb (${rm.out.trim()})`);
 
   // The page's layer weights are DeformationField's (composition and VDG), at views around the sphere.
-  const views = await import(pathToFileURL(path.join(webDir, "src", "anamorph-views.js")).href);
+  const viewsJs = await import(pathToFileURL(path.join(webDir, "src", "anamorph-views.js")).href);
   for (const [name, proj, exp] of [["composition", project, "exp"], ["vdg", vdgProject, "exp_vdg"]]) {
     const manifest = JSON.parse(readFileSync(path.join(work, exp, "field.json"), "utf8"));
     const target = manifest.layers[0].camera.target;
-    let worst = 0, partial = 0;
-    for (const v of [[0, 10], [12, 10], [30, 8], [45, 7.5], [70, 20], [100, 5], [-120, 15], [-150, -20], [180, 10], [0, -80]]) {
-      const json = path.join(work, `weights_${name}.json`);
-      anamorph(["benchmark", proj, "--view", v.join(","), "--frames", "1", "--no-gpu", "--json", json]);
-      const ours = JSON.parse(readFileSync(json, "utf8")).layer_memory.map((l) => l.weight);
-      const eye = views.directionOf({ azimuth: (v[0] * Math.PI) / 180, polar: (v[1] * Math.PI) / 180 }).map((d, k) => target[k] + 3 * d);
-      const web = views.layerWeights(manifest, eye);
-      worst = Math.max(worst, ...web.map((w, i) => Math.abs(w - ours[i])));
-      partial += web.some((w) => w > 0.05 && w < 0.95);
-    }
+    const sample = [[0, 10], [12, 10], [30, 8], [45, 7.5], [70, 20], [100, 5], [-120, 15], [-150, -20], [180, 10], [0, -80]];
+    const eyeOf = (v) => viewsJs.directionOf({ azimuth: (v[0] * Math.PI) / 180, polar: (v[1] * Math.PI) / 180 }).map((d, k) => target[k] + 3 * d);
+    const { worst, partial } = weightsAgainstField(viewsJs, proj, manifest, sample, eyeOf, path.join(work, `weights_${name}.json`));
     check(worst <= WEIGHT_TOL && partial >= 2, `${name}: the page's layer weights are DeformationField's at 10 views (worst |difference| ${worst.toExponential(2)}, ${partial} views with a partial weight)`);
   }
 
   // Our renders from the same cameras (the framing of `render` is the page's): one `render` per model and
-  // project for all views (its contact sheet, SIZE × SIZE tiles, 4 to a row), cut into the views.
-  const refs = (model, proj, views, file) => {
-    anamorph(["render", model, ...(proj ? ["-p", proj] : []), ...views.flatMap((v) => ["--view", v.join(",")]),
-      "--size", `${SIZE}x${SIZE}`, "--background", BG.map((c) => c / 255).join(","), "-o", file]);
-    const sheet = readPng(file);
-    return views.map((_, i) => {
-      const ox = (i % 4) * SIZE, oy = Math.floor(i / 4) * SIZE;
-      const rgb = new Uint8Array(SIZE * SIZE * 3);
-      for (let y = 0; y < SIZE; ++y) rgb.set(sheet.rgb.subarray(3 * ((oy + y) * sheet.width + ox), 3 * ((oy + y) * sheet.width + ox + SIZE)), 3 * y * SIZE);
-      return { width: SIZE, height: SIZE, rgb };
-    });
-  };
+  // project for all views (its contact sheet), cut into the views.
   const ref = (model, proj, view, file) => refs(model, proj, [view], file)[0];
 
-  const server = await serve(work);
-  const base = `http://127.0.0.1:${server.address().port}`;
-  try {
-    const page = await openPage(browser, `${base}/exp/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`);
-    const gl = await page.evaluate(() => {
-      const c = document.createElement("canvas").getContext("webgl2");
-      const d = c && c.getExtension("WEBGL_debug_renderer_info");
-      return c ? (d ? c.getParameter(d.UNMASKED_RENDERER_WEBGL) : c.getParameter(c.RENDERER)) : "none";
-    });
-    console.log(`WebGL2 renderer: ${gl}`);
-    const views = {
-      key: [0, 10],        // layer 1's key view
-      half: [45, 7.5],     // halfway between layers 1 and 2
-      turn: [180, 10],     // half a turn from layer 1
-      none: [0, -80],      // from below: every weight < 1e-3
-    };
-    const model = "demo:20000";
-    const results = {};
-    const refDefs = refs(model, project, Object.values(views), path.join(work, "ref.png"));
-    const refOrigs = refs(model, null, Object.values(views), path.join(work, "ref_original.png"));
-    for (const [index, [name, v]] of Object.entries(views).entries()) {
-      const webDef = await shot(page, path.join(work, `web_${name}.png`), v, false);
-      const acting = await page.evaluate(() => window.anamorph.acting());
-      const webOrig = await shot(page, path.join(work, `web_${name}_original.png`), v, true);
-      const refDef = refDefs[index], refOrig = refOrigs[index];
-      const m = { def: compare(webDef, refDef), orig: compare(webOrig, refOrig), webEdit: compare(webDef, webOrig),
-        refEdit: compare(refDef, refOrig), cross: compare(webDef, refOrig), acting };
-      results[name] = m;
-      console.log(`view ${name} (${v}): web vs ours deformed ${fmt(m.def)}; undeformed ${fmt(m.orig)}; ` +
-        `web deformed vs undeformed ${fmt(m.webEdit)}; ours ${fmt(m.refEdit)}; acting ${JSON.stringify(acting)}`);
-      check(m.def.mad <= MAD_TOL && m.def.iou >= IOU_TOL, `${name}: the page matches \`render -p\` (${fmt(m.def)})`);
-      check(m.orig.mad <= MAD_TOL && m.orig.iou >= IOU_TOL, `${name}: the page's original matches \`render\` (${fmt(m.orig)})`);
-    }
-    const k = results.key;
-    check(k.refEdit.iou < 0.97 && k.webEdit.iou < 0.97, `key view: the edit changes the silhouette (ours IoU ${k.refEdit.iou.toFixed(3)}, web ${k.webEdit.iou.toFixed(3)})`);
-    check(k.def.mad < 0.5 * k.cross.mad, `key view: the page is nearer our deformed render (MAD ${k.def.mad.toFixed(4)}) than our undeformed one (${k.cross.mad.toFixed(4)})`);
-    const h = results.half;
-    check(h.acting.layers.length >= 2, `halfway: two layers act (${JSON.stringify(h.acting)})`);
-    const nn = results.none;
-    check(Math.max(0, ...nn.acting.weights) < 1e-3, `from below no layer acts (weights ${JSON.stringify(nn.acting.weights)})`);
-    check(nn.webEdit.mad < 0.004 && nn.webEdit.iou > 0.99, `from below the page's deformed and original images agree (${fmt(nn.webEdit)})`);
-    // Orbiting with the mouse moves the camera and keeps the field live (the view updates the uniforms).
-    await page.evaluate(async () => {
-      await window.anamorph.setOriginal(false);
-      await window.anamorph.setView(0, 10);
-    });
-    const before = await page.evaluate(() => window.anamorph.acting());
-    await page.mouse.move(200, 200);
-    await page.mouse.down();
-    await page.mouse.move(320, 200, { steps: 8 });
-    await page.mouse.up();
-    await page.evaluate(() => window.anamorph.settled());
-    const after = await page.evaluate(() => window.anamorph.acting());
-    check(JSON.stringify(before) !== JSON.stringify(after), `dragging orbits the camera and the weights follow (${JSON.stringify(before.weights)} -> ${JSON.stringify(after.weights)})`);
-    await page.close();
-
-    // The depth order follows the deformed centres.
-    const pp = await openPage(browser, `${base}/exp_parts/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`);
-    const side = [90, 0];
-    const c = SIZE / 2;
-    const webDef = meanColour(await shot(pp, path.join(work, "parts_web.png"), side, false), c, c, 3);
-    const webOrig = meanColour(await shot(pp, path.join(work, "parts_web_original.png"), side, true), c, c, 3);
-    const ours = meanColour(ref(path.join(parts, "parts.ply"), partsProject, side, path.join(work, "parts_ref.png")), c, c, 3);
-    const ourOrig = meanColour(ref(path.join(parts, "parts.ply"), null, side, path.join(work, "parts_ref_original.png")), c, c, 3);
-    const rgb = (x) => x.map((v) => v.toFixed(0)).join(",");
-    console.log(`parts from +X, centre colour: web ${rgb(webDef)}, web original ${rgb(webOrig)}, ours ${rgb(ours)}, ours original ${rgb(ourOrig)}`);
-    check(ourOrig[2] > ourOrig[0] + 80 && webOrig[2] > webOrig[0] + 80, "undeformed, the blue part is in front (both renderers)");
-    check(ours[0] > ours[2] + 80, "deformed, our renderer draws the red part in front");
-    check(webDef[0] > webDef[2] + 80, "deformed, the page draws the red part in front: Spark sorts by the deformed centres");
-    await pp.close();
-
-    // VDG: at a view between the front key view and its identity ring, a partial weight acts.
-    const vp = await openPage(browser, `${base}/exp_vdg/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`);
-    const vview = [12, 10];
-    const vweb = await shot(vp, path.join(work, "vdg_web.png"), vview, false);
-    const vacting = await vp.evaluate(() => window.anamorph.acting());
-    const vweborig = await shot(vp, path.join(work, "vdg_web_original.png"), vview, true);
-    const [vref] = refs(model, vdgProject, [vview], path.join(work, "vdg_ref.png"));
-    const [vcomp] = refs(model, project, [vview], path.join(work, "vdg_ref_composition.png"));
-    const vm = compare(vweb, vref), vedit = compare(vweb, vweborig), vcross = compare(vweb, vcomp), vrefcomp = compare(vref, vcomp);
-    console.log(`vdg (${vview}): web vs ours ${fmt(vm)}; web deformed vs undeformed ${fmt(vedit)}; web vs our composition ${fmt(vcross)} (ours vdg vs composition ${fmt(vrefcomp)}); acting ${JSON.stringify(vacting)}`);
-    check(vacting.weights.some((w) => w > 0.05 && w < 0.95), `vdg: a partial weight acts at ${vview} (${JSON.stringify(vacting.weights)})`);
-    check(vm.mad <= MAD_TOL && vm.iou >= IOU_TOL, `vdg: the page matches \`render -p\` of the VDG project (${fmt(vm)})`);
-    check(vm.mad < vcross.mad, `vdg: the page is nearer our VDG render (MAD ${vm.mad.toFixed(4)}) than our composition one (${vcross.mad.toFixed(4)})`);
-    check(vedit.mad > 2 * vm.mad, `vdg: the page's edit shows (deformed vs undeformed MAD ${vedit.mad.toFixed(4)} > 2 x ${vm.mad.toFixed(4)})`);
-    await vp.close();
-
-    // Meshes: the page's silhouettes against `render -p` at the key view, halfway (a partial weight) and
-    // half a turn away; undeformed vs deformed must differ clearly at the key view.
-    const mp = await openPage(browser, `${base}/exp_mesh/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`);
-    const mviews = { key: [0, 10], half: [20, 10], turn: [180, 10] };
-    const mrefs = refs("demo-mesh", meshProject, Object.values(mviews), path.join(work, "mesh_ref.png"));
-    const mrefOrig = refs("demo-mesh", null, [mviews.key], path.join(work, "mesh_ref_original.png"))[0];
-    for (const [index, [name, v]] of Object.entries(mviews).entries()) {
-      const wd = await shot(mp, path.join(work, `mesh_web_${name}.png`), v, false);
-      const acting = await mp.evaluate(() => window.anamorph.acting());
-      const md = compare(wd, mrefs[index]);
-      console.log(`mesh ${name} (${v}): web vs ours deformed silhouette XOR ${md.xor.toFixed(4)}, IoU ${md.iou.toFixed(3)}; acting ${JSON.stringify(acting)}`);
-      check(md.xor <= MESH_XOR_TOL, `mesh ${name}: the page's silhouette matches \`render -p\` (XOR ${md.xor.toFixed(4)} <= ${MESH_XOR_TOL})`);
-      if (name === "half") check(acting.weights.length === 1 && acting.weights[0] > 0.2 && acting.weights[0] < 0.9, `mesh halfway: a partial weight acts (${acting.weights})`);
-      if (name === "key") {
-        const wo = await shot(mp, path.join(work, "mesh_web_key_original.png"), v, true);
-        const off = compare(wo, mrefs[index]), orig = compare(wo, mrefOrig);
-        console.log(`mesh key, field off: web original vs ours deformed XOR ${off.xor.toFixed(4)}; vs ours undeformed XOR ${orig.xor.toFixed(4)}`);
-        check(off.xor > 3 * MESH_XOR_TOL && orig.xor <= MESH_XOR_TOL, `mesh key: with the field off the page misses the deformed silhouette (XOR ${off.xor.toFixed(4)}) and matches the undeformed one (${orig.xor.toFixed(4)})`);
-      }
-    }
-    await mp.close();
-
-    // A real capture: a layer that stretches the donut's top, checked at its key view and half a turn away.
-    const donutPly = args.data ? path.join(path.resolve(args.data), "splats", "donut_fused.ply") : "";
-    if (!donutPly || !existsSync(donutPly)) {
-      const why = `the real capture ${donutPly || "(no --data)"} is absent`;
-      if (process.env.ANAMORPH_REQUIRE_ALL === "1") failures.push(`${why} (ANAMORPH_REQUIRE_ALL=1: this part may not skip here)`);
-      else console.log(`skip: ${why}`);
-    }
-    else {
-      const dd = path.join(work, "donut");
-      mkdirSync(dd);
-      const dp = path.join(dd, "donut.anamorph.json");
-      writeFileSync(path.join(dd, "stretch.handles.json"), JSON.stringify({ handles: [
-        { at: [200, 95], translate: [0, -45], rotate_deg: 0 },
-        { at: [200, 305], translate: [0, 0], rotate_deg: 0 },
-        { at: [95, 200], translate: [0, 0], rotate_deg: 0 },
-        { at: [305, 200], translate: [0, 0], rotate_deg: 0 },
-      ] }));
-      anamorph(["new", donutPly, "-o", dp]);
-      anamorph(["edit", dp, "--add-layer", "--view", "0,0", "--handles", path.join(dd, "stretch.handles.json"), "--size", "400x400", "--name", "stretch"]);
-      anamorph(["export-web", dp, "-o", path.join(work, "exp_donut"), "--size", `${SIZE}x${SIZE}`]);
-      const dpage = await openPage(browser, `${base}/exp_donut/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`);
-      const dviews = { key: [0, 0], turn: [180, 0] };
-      const rds = refs(donutPly, dp, Object.values(dviews), path.join(work, "donut_ref.png"));
-      const ros = refs(donutPly, null, Object.values(dviews), path.join(work, "donut_ref_original.png"));
-      for (const [index, [name, v]] of Object.entries(dviews).entries()) {
-        const wd = await shot(dpage, path.join(work, `donut_web_${name}.png`), v, false);
-        const wo = await shot(dpage, path.join(work, `donut_web_${name}_original.png`), v, true);
-        const rd = rds[index], ro = ros[index];
-        const md = compare(wd, rd), mo = compare(wo, ro), edit = compare(rd, ro), cross = compare(wd, ro);
-        console.log(`donut ${name} (${v}): web vs ours deformed ${fmt(md)}; undeformed ${fmt(mo)}; ours deformed vs undeformed ${fmt(edit)}`);
-        check(md.mad <= MAD_TOL && md.iou >= IOU_TOL, `donut ${name}: the page matches \`render -p\` (${fmt(md)})`);
-        check(mo.mad <= MAD_TOL && mo.iou >= IOU_TOL, `donut ${name}: the page's original matches \`render\` (${fmt(mo)})`);
-        if (name === "key") check(edit.iou < 0.95 && md.mad < 0.5 * cross.mad, `donut key view: the edit shows and the page has it (${fmt(edit)})`);
-      }
-      await dpage.close();
-    }
-  } finally {
-    server.close();
+  const page = await site.open("exp");
+  const gl = await page.evaluate(() => {
+    const c = document.createElement("canvas").getContext("webgl2");
+    const d = c && c.getExtension("WEBGL_debug_renderer_info");
+    return c ? (d ? c.getParameter(d.UNMASKED_RENDERER_WEBGL) : c.getParameter(c.RENDERER)) : "none";
+  });
+  console.log(`WebGL2 renderer: ${gl}`);
+  const views = {
+    key: [0, 10],        // layer 1's key view
+    half: [45, 7.5],     // halfway between layers 1 and 2
+    turn: [180, 10],     // half a turn from layer 1
+    none: [0, -80],      // from below: every weight < 1e-3
+  };
+  const model = "demo:20000";
+  const results = {};
+  const refDefs = refs(model, project, Object.values(views), path.join(work, "ref.png"));
+  const refOrigs = refs(model, null, Object.values(views), path.join(work, "ref_original.png"));
+  for (const [index, [name, v]] of Object.entries(views).entries()) {
+    const webDef = await shot(page, path.join(work, `web_${name}.png`), v, false);
+    const acting = await page.evaluate(() => window.anamorph.acting());
+    const webOrig = await shot(page, path.join(work, `web_${name}_original.png`), v, true);
+    const refDef = refDefs[index], refOrig = refOrigs[index];
+    const m = { def: compare(webDef, refDef), orig: compare(webOrig, refOrig), webEdit: compare(webDef, webOrig),
+      refEdit: compare(refDef, refOrig), cross: compare(webDef, refOrig), acting };
+    results[name] = m;
+    console.log(`view ${name} (${v}): web vs ours deformed ${fmt(m.def)}; undeformed ${fmt(m.orig)}; ` +
+      `web deformed vs undeformed ${fmt(m.webEdit)}; ours ${fmt(m.refEdit)}; acting ${JSON.stringify(acting)}`);
+    check(agrees(m.def), `${name}: the page matches \`render -p\` (${fmt(m.def)})`);
+    check(agrees(m.orig), `${name}: the page's original matches \`render\` (${fmt(m.orig)})`);
   }
-}
+  const k = results.key;
+  check(k.refEdit.iou < 0.97 && k.webEdit.iou < 0.97, `key view: the edit changes the silhouette (ours IoU ${k.refEdit.iou.toFixed(3)}, web ${k.webEdit.iou.toFixed(3)})`);
+  check(k.def.mad < 0.5 * k.cross.mad, `key view: the page is nearer our deformed render (MAD ${k.def.mad.toFixed(4)}) than our undeformed one (${k.cross.mad.toFixed(4)})`);
+  const h = results.half;
+  check(h.acting.layers.length >= 2, `halfway: two layers act (${JSON.stringify(h.acting)})`);
+  const nn = results.none;
+  check(Math.max(0, ...nn.acting.weights) < 1e-3, `from below no layer acts (weights ${JSON.stringify(nn.acting.weights)})`);
+  check(nn.webEdit.mad < 0.004 && nn.webEdit.iou > 0.99, `from below the page's deformed and original images agree (${fmt(nn.webEdit)})`);
+  // Orbiting with the mouse moves the camera and keeps the field live (the view updates the uniforms).
+  await page.evaluate(async () => {
+    await window.anamorph.setOriginal(false);
+    await window.anamorph.setView(0, 10);
+  });
+  const before = await page.evaluate(() => window.anamorph.acting());
+  await page.mouse.move(200, 200);
+  await page.mouse.down();
+  await page.mouse.move(320, 200, { steps: 8 });
+  await page.mouse.up();
+  await page.evaluate(() => window.anamorph.settled());
+  const after = await page.evaluate(() => window.anamorph.acting());
+  check(JSON.stringify(before) !== JSON.stringify(after), `dragging orbits the camera and the weights follow (${JSON.stringify(before.weights)} -> ${JSON.stringify(after.weights)})`);
+  await page.close();
 
-// Chromium first: where it cannot start, the test skips before any work.
-runBrowserTest("web_export", chromium, skip, failures, run);
+  // The depth order follows the deformed centres.
+  const pp = await site.open("exp_parts");
+  const side = [90, 0];
+  const c = SIZE / 2;
+  const webDef = meanColour(await shot(pp, path.join(work, "parts_web.png"), side, false), c, c, 3);
+  const webOrig = meanColour(await shot(pp, path.join(work, "parts_web_original.png"), side, true), c, c, 3);
+  const ours = meanColour(ref(path.join(parts, "parts.ply"), partsProject, side, path.join(work, "parts_ref.png")), c, c, 3);
+  const ourOrig = meanColour(ref(path.join(parts, "parts.ply"), null, side, path.join(work, "parts_ref_original.png")), c, c, 3);
+  const rgb = (x) => x.map((v) => v.toFixed(0)).join(",");
+  console.log(`parts from +X, centre colour: web ${rgb(webDef)}, web original ${rgb(webOrig)}, ours ${rgb(ours)}, ours original ${rgb(ourOrig)}`);
+  check(ourOrig[2] > ourOrig[0] + 80 && webOrig[2] > webOrig[0] + 80, "undeformed, the blue part is in front (both renderers)");
+  check(ours[0] > ours[2] + 80, "deformed, our renderer draws the red part in front");
+  check(webDef[0] > webDef[2] + 80, "deformed, the page draws the red part in front: Spark sorts by the deformed centres");
+  await pp.close();
+
+  // VDG: at a view between the front key view and its identity ring, a partial weight acts.
+  const vp = await site.open("exp_vdg");
+  const vview = [12, 10];
+  const vweb = await shot(vp, path.join(work, "vdg_web.png"), vview, false);
+  const vacting = await vp.evaluate(() => window.anamorph.acting());
+  const vweborig = await shot(vp, path.join(work, "vdg_web_original.png"), vview, true);
+  const [vref] = refs(model, vdgProject, [vview], path.join(work, "vdg_ref.png"));
+  const [vcomp] = refs(model, project, [vview], path.join(work, "vdg_ref_composition.png"));
+  const vm = compare(vweb, vref), vedit = compare(vweb, vweborig), vcross = compare(vweb, vcomp), vrefcomp = compare(vref, vcomp);
+  console.log(`vdg (${vview}): web vs ours ${fmt(vm)}; web deformed vs undeformed ${fmt(vedit)}; web vs our composition ${fmt(vcross)} (ours vdg vs composition ${fmt(vrefcomp)}); acting ${JSON.stringify(vacting)}`);
+  check(vacting.weights.some((w) => w > 0.05 && w < 0.95), `vdg: a partial weight acts at ${vview} (${JSON.stringify(vacting.weights)})`);
+  check(agrees(vm), `vdg: the page matches \`render -p\` of the VDG project (${fmt(vm)})`);
+  check(vm.mad < vcross.mad, `vdg: the page is nearer our VDG render (MAD ${vm.mad.toFixed(4)}) than our composition one (${vcross.mad.toFixed(4)})`);
+  check(vedit.mad > 2 * vm.mad, `vdg: the page's edit shows (deformed vs undeformed MAD ${vedit.mad.toFixed(4)} > 2 x ${vm.mad.toFixed(4)})`);
+  await vp.close();
+
+  // Meshes: the page's silhouettes against `render -p` at the key view, halfway (a partial weight) and
+  // half a turn away; undeformed vs deformed must differ clearly at the key view.
+  const mp = await site.open("exp_mesh");
+  const mviews = { key: [0, 10], half: [20, 10], turn: [180, 10] };
+  const mrefs = refs("demo-mesh", meshProject, Object.values(mviews), path.join(work, "mesh_ref.png"));
+  const mrefOrig = refs("demo-mesh", null, [mviews.key], path.join(work, "mesh_ref_original.png"))[0];
+  for (const [index, [name, v]] of Object.entries(mviews).entries()) {
+    const wd = await shot(mp, path.join(work, `mesh_web_${name}.png`), v, false);
+    const acting = await mp.evaluate(() => window.anamorph.acting());
+    const md = compare(wd, mrefs[index]);
+    console.log(`mesh ${name} (${v}): web vs ours deformed silhouette XOR ${md.xor.toFixed(4)}, IoU ${md.iou.toFixed(3)}; acting ${JSON.stringify(acting)}`);
+    check(md.xor <= MESH_XOR_TOL, `mesh ${name}: the page's silhouette matches \`render -p\` (XOR ${md.xor.toFixed(4)} <= ${MESH_XOR_TOL})`);
+    if (name === "half") check(acting.weights.length === 1 && acting.weights[0] > 0.2 && acting.weights[0] < 0.9, `mesh halfway: a partial weight acts (${acting.weights})`);
+    if (name === "key") {
+      const wo = await shot(mp, path.join(work, "mesh_web_key_original.png"), v, true);
+      const off = compare(wo, mrefs[index]), orig = compare(wo, mrefOrig);
+      console.log(`mesh key, field off: web original vs ours deformed XOR ${off.xor.toFixed(4)}; vs ours undeformed XOR ${orig.xor.toFixed(4)}`);
+      check(off.xor > 3 * MESH_XOR_TOL && orig.xor <= MESH_XOR_TOL, `mesh key: with the field off the page misses the deformed silhouette (XOR ${off.xor.toFixed(4)}) and matches the undeformed one (${orig.xor.toFixed(4)})`);
+    }
+  }
+  await mp.close();
+
+  // A real capture: a layer that stretches the donut's top, checked at its key view and half a turn away.
+  const donut = donutProject();
+  if (donut) {
+    const { ply: donutPly, project: dp } = donut;
+    anamorph(["export-web", dp, "-o", path.join(work, "exp_donut"), "--size", `${SIZE}x${SIZE}`]);
+    const dpage = await site.open("exp_donut");
+    const dviews = { key: [0, 0], turn: [180, 0] };
+    const rds = refs(donutPly, dp, Object.values(dviews), path.join(work, "donut_ref.png"));
+    const ros = refs(donutPly, null, Object.values(dviews), path.join(work, "donut_ref_original.png"));
+    for (const [index, [name, v]] of Object.entries(dviews).entries()) {
+      const wd = await shot(dpage, path.join(work, `donut_web_${name}.png`), v, false);
+      const wo = await shot(dpage, path.join(work, `donut_web_${name}_original.png`), v, true);
+      const rd = rds[index], ro = ros[index];
+      const md = compare(wd, rd), mo = compare(wo, ro), edit = compare(rd, ro), cross = compare(wd, ro);
+      console.log(`donut ${name} (${v}): web vs ours deformed ${fmt(md)}; undeformed ${fmt(mo)}; ours deformed vs undeformed ${fmt(edit)}`);
+      check(agrees(md), `donut ${name}: the page matches \`render -p\` (${fmt(md)})`);
+      check(agrees(mo), `donut ${name}: the page's original matches \`render\` (${fmt(mo)})`);
+      if (name === "key") check(edit.iou < 0.95 && md.mad < 0.5 * cross.mad, `donut key view: the edit shows and the page has it (${fmt(edit)})`);
+    }
+    await dpage.close();
+  }
+});

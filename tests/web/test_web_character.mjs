@@ -15,50 +15,19 @@
 //
 // Exit 0: passed; 1: failed; 77 (ctest SKIP_RETURN_CODE): web/node_modules is absent or Chromium cannot
 // start (a failure under ANAMORPH_REQUIRE_ALL=1).
-import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
+import { existsSync, readFileSync, writeFileSync } from "node:fs";
 import path from "node:path";
-import { readPng } from "./png.mjs";
-import { BG, checker, cliRunner, compare, openPage, parseArgs, playwright, runBrowserTest, serve, skipper } from "./web_util.mjs";
+import { MESH_XOR_TOL, SIZE, browserTest, shot } from "./harness.mjs";
+import { compare } from "./web_util.mjs";
 
-const SIZE = 400;
-const MESH_XOR_TOL = 0.01;  // as test_export_web.mjs's mesh page: |A xor B| / |A or B|
 const CLIP = "turn_and_wave";
 
-const args = parseArgs();
-const skip = skipper("web_character");
-const { check, failures } = checker();
-const webDir = path.resolve(args.web);
-const work = path.resolve(args.work);
-const anamorph = cliRunner(path.resolve(args.anamorph));
-const { chromium } = playwright(webDir, skip);
-const bgArg = BG.map((c) => c / 255).join(",");
+const { check, work, anamorph, refs: render, run } = browserTest("web_character");
 
 // `render` of the model (with -p project, or undeformed) at clip time t from views, cut into SIZE² tiles.
-function refs(project, t, views, file) {
-  anamorph(["render", "demo-character", ...(project ? ["-p", project] : []), ...views.flatMap((v) => ["--view", v.join(",")]),
-    "--clip", CLIP, "--time", String(t), "--size", `${SIZE}x${SIZE}`, "--background", bgArg, "-o", file]);
-  const sheet = readPng(file);
-  return views.map((_, i) => {
-    const ox = (i % 4) * SIZE, oy = Math.floor(i / 4) * SIZE;
-    const rgb = new Uint8Array(SIZE * SIZE * 3);
-    for (let y = 0; y < SIZE; ++y) rgb.set(sheet.rgb.subarray(3 * ((oy + y) * sheet.width + ox), 3 * ((oy + y) * sheet.width + ox + SIZE)), 3 * y * SIZE);
-    return { width: SIZE, height: SIZE, rgb };
-  });
-}
+const refs = (project, t, views, file) => render("demo-character", project, views, file, ["--clip", CLIP, "--time", String(t)]);
 
-async function shot(page, file, view, t, original) {
-  await page.evaluate(async ([v, time, o]) => {
-    await window.anamorph.setOriginal(o);
-    await window.anamorph.setTime(time);
-    await window.anamorph.setView(v[0], v[1]);
-  }, [view, t, original]);
-  await page.locator("canvas").screenshot({ path: file });
-  return readPng(file);
-}
-
-async function run(browser) {
-  rmSync(work, { recursive: true, force: true });
-  mkdirSync(work, { recursive: true });
+run(async (browser, site) => {
   const demo = path.join(work, "demo");
   anamorph(["demo", "--character", "-o", demo, "--frames", "2"]);
   const project = path.join(demo, "character.anamorph.json");
@@ -103,68 +72,61 @@ async function run(browser) {
     cs.forEach((c, i) => Object.assign(c, { ref: defs[i], refOrig: origs[i] }));
   }
 
-  const server = await serve(work);
-  try {
-    const page = await openPage(browser, `http://127.0.0.1:${server.address().port}/exp/index.html?size=${SIZE}x${SIZE}&clean&bg=${bgArg}`, SIZE);
-    const state = await page.evaluate(() => window.anamorph.clipState());
-    check(state && state.clip === CLIP && state.playing && Math.abs(state.duration - 4) < 1e-9, `the page plays the clip on load (${JSON.stringify(state)})`);
-    for (const c of cases) {
-      const web = await shot(page, path.join(work, `web_${c.name}.png`), c.view, c.t, false);
-      const acting = await page.evaluate(() => window.anamorph.acting());
-      const m = compare(web, c.ref), edit = compare(c.ref, c.refOrig);
-      console.log(`${c.name} (view ${c.view}, t ${c.t}): web vs ours deformed XOR ${m.xor.toFixed(4)}; ours deformed vs undeformed XOR ${edit.xor.toFixed(4)}; acting ${JSON.stringify(acting)}`);
-      check(m.xor <= MESH_XOR_TOL, `${c.name}: the page's silhouette matches \`render -p --clip ${CLIP} --time ${c.t}\` (XOR ${m.xor.toFixed(4)} <= ${MESH_XOR_TOL})`);
-      if (c.on === true) {
-        check(acting.layers.length === 2 && acting.weights.every((w) => w > 0.9) && edit.xor > 5 * MESH_XOR_TOL,
-          `${c.name}: both layers act strongly and the edit shows (weights ${acting.weights.map((w) => w.toFixed(3))}, edit XOR ${edit.xor.toFixed(4)})`);
-        const off = await shot(page, path.join(work, `web_${c.name}_original.png`), c.view, c.t, true);
-        const vsDef = compare(off, c.ref), vsOrig = compare(off, c.refOrig);
-        check(vsDef.xor > 3 * MESH_XOR_TOL && vsOrig.xor <= MESH_XOR_TOL,
-          `${c.name}, field off: the page misses the deformed silhouette (XOR ${vsDef.xor.toFixed(4)}) and matches the posed, undeformed \`render --clip --time\` (${vsOrig.xor.toFixed(4)})`);
-      }
-      if (c.on === false)
-        check(acting.weights.every((w) => w < 0.05) && edit.xor <= MESH_XOR_TOL,
-          `${c.name}: seen from the side of the turned head, no layer acts much (weights ${acting.weights.map((w) => w.toFixed(3))})`);
+  const page = await site.open("exp");
+  const state = await page.evaluate(() => window.anamorph.clipState());
+  check(state && state.clip === CLIP && state.playing && Math.abs(state.duration - 4) < 1e-9, `the page plays the clip on load (${JSON.stringify(state)})`);
+  for (const c of cases) {
+    const web = await shot(page, path.join(work, `web_${c.name}.png`), c.view, false, c.t);
+    const acting = await page.evaluate(() => window.anamorph.acting());
+    const m = compare(web, c.ref), edit = compare(c.ref, c.refOrig);
+    console.log(`${c.name} (view ${c.view}, t ${c.t}): web vs ours deformed XOR ${m.xor.toFixed(4)}; ours deformed vs undeformed XOR ${edit.xor.toFixed(4)}; acting ${JSON.stringify(acting)}`);
+    check(m.xor <= MESH_XOR_TOL, `${c.name}: the page's silhouette matches \`render -p --clip ${CLIP} --time ${c.t}\` (XOR ${m.xor.toFixed(4)} <= ${MESH_XOR_TOL})`);
+    if (c.on === true) {
+      check(acting.layers.length === 2 && acting.weights.every((w) => w > 0.9) && edit.xor > 5 * MESH_XOR_TOL,
+        `${c.name}: both layers act strongly and the edit shows (weights ${acting.weights.map((w) => w.toFixed(3))}, edit XOR ${edit.xor.toFixed(4)})`);
+      const off = await shot(page, path.join(work, `web_${c.name}_original.png`), c.view, true, c.t);
+      const vsDef = compare(off, c.ref), vsOrig = compare(off, c.refOrig);
+      check(vsDef.xor > 3 * MESH_XOR_TOL && vsOrig.xor <= MESH_XOR_TOL,
+        `${c.name}, field off: the page misses the deformed silhouette (XOR ${vsDef.xor.toFixed(4)}) and matches the posed, undeformed \`render --clip --time\` (${vsOrig.xor.toFixed(4)})`);
     }
-    // What the agreement rests on: the same page with the second group NOT conjugated by its authoring
-    // pose's skinning transforms (its bind-space displacement taken as posed-space), or with the anchors
-    // ignored (the view measured in the model's frame), misses `render -p` where the bunny has turned.
-    const turned = cases.find((c) => c.name === "turned-face");
-    for (const [what, broken] of [["no conjugation", "conj"], ["no anchors", "anchor"]]) {
-      await page.evaluate(async (b) => {
-        const { model } = window.anamorph, f = model.field;
-        if (b === "conj") f.manifest.character.groups[1].identity = true;
-        else model.anchorsNow = () => f.anchorsThen;
-        f.acting = { layers: [null], weights: [], ranges: [] };  // rewrite the uniforms
-        await window.anamorph.settled();
-      }, broken);
-      const img = await shot(page, path.join(work, `web_broken_${broken}.png`), turned.view, turned.t, false);
-      const m = compare(img, turned.ref);
-      check(m.xor > 3 * MESH_XOR_TOL, `${what}: the page would miss \`render -p\` at ${turned.name} (XOR ${m.xor.toFixed(4)} > ${3 * MESH_XOR_TOL})`);
-      await page.evaluate(async (b) => {
-        const { model } = window.anamorph, f = model.field;
-        if (b === "conj") f.manifest.character.groups[1].identity = false;
-        else delete model.anchorsNow;
-        f.acting = { layers: [null], weights: [], ranges: [] };
-        await window.anamorph.settled();
-      }, broken);
-    }
-    const again = compare(await shot(page, path.join(work, "web_turned-face_again.png"), turned.view, turned.t, false), turned.ref);
-    check(again.xor <= MESH_XOR_TOL, `restored, the page matches again (XOR ${again.xor.toFixed(4)})`);
-
-    // Playing moves the clip on; the slider's time is the clip's.
-    const s0 = await page.evaluate(() => window.anamorph.clipState());
-    await page.evaluate(() => window.anamorph.setPlaying(true));
-    await page.waitForTimeout(800);
-    const s1 = await page.evaluate(() => window.anamorph.clipState());
-    const slider = await page.evaluate(() => Number(document.getElementById("clip-time").value));
-    await page.evaluate(() => window.anamorph.setPlaying(false));
-    check(!s0.playing && s1.playing && s1.time > s0.time + 0.2 && Math.abs(slider - s1.time) < 0.05,
-      `play moves the paused clip on from ${s0.time.toFixed(2)} s (now ${s1.time.toFixed(2)} s, slider ${slider.toFixed(2)})`);
-    await page.close();
-  } finally {
-    server.close();
+    if (c.on === false)
+      check(acting.weights.every((w) => w < 0.05) && edit.xor <= MESH_XOR_TOL,
+        `${c.name}: seen from the side of the turned head, no layer acts much (weights ${acting.weights.map((w) => w.toFixed(3))})`);
   }
-}
+  // What the agreement rests on: the same page with the second group NOT conjugated by its authoring
+  // pose's skinning transforms (its bind-space displacement taken as posed-space), or with the anchors
+  // ignored (the view measured in the model's frame), misses `render -p` where the bunny has turned.
+  const turned = cases.find((c) => c.name === "turned-face");
+  for (const [what, broken] of [["no conjugation", "conj"], ["no anchors", "anchor"]]) {
+    await page.evaluate(async (b) => {
+      const { model } = window.anamorph, f = model.field;
+      if (b === "conj") f.manifest.character.groups[1].identity = true;
+      else model.anchorsNow = () => f.anchorsThen;
+      f.acting = { layers: [null], weights: [], ranges: [] };  // rewrite the uniforms
+      await window.anamorph.settled();
+    }, broken);
+    const img = await shot(page, path.join(work, `web_broken_${broken}.png`), turned.view, false, turned.t);
+    const m = compare(img, turned.ref);
+    check(m.xor > 3 * MESH_XOR_TOL, `${what}: the page would miss \`render -p\` at ${turned.name} (XOR ${m.xor.toFixed(4)} > ${3 * MESH_XOR_TOL})`);
+    await page.evaluate(async (b) => {
+      const { model } = window.anamorph, f = model.field;
+      if (b === "conj") f.manifest.character.groups[1].identity = false;
+      else delete model.anchorsNow;
+      f.acting = { layers: [null], weights: [], ranges: [] };
+      await window.anamorph.settled();
+    }, broken);
+  }
+  const again = compare(await shot(page, path.join(work, "web_turned-face_again.png"), turned.view, false, turned.t), turned.ref);
+  check(again.xor <= MESH_XOR_TOL, `restored, the page matches again (XOR ${again.xor.toFixed(4)})`);
 
-runBrowserTest("web_character", chromium, skip, failures, run);
+  // Playing moves the clip on; the slider's time is the clip's.
+  const s0 = await page.evaluate(() => window.anamorph.clipState());
+  await page.evaluate(() => window.anamorph.setPlaying(true));
+  await page.waitForTimeout(800);
+  const s1 = await page.evaluate(() => window.anamorph.clipState());
+  const slider = await page.evaluate(() => Number(document.getElementById("clip-time").value));
+  await page.evaluate(() => window.anamorph.setPlaying(false));
+  check(!s0.playing && s1.playing && s1.time > s0.time + 0.2 && Math.abs(slider - s1.time) < 0.05,
+    `play moves the paused clip on from ${s0.time.toFixed(2)} s (now ${s1.time.toFixed(2)} s, slider ${slider.toFixed(2)})`);
+  await page.close();
+});

@@ -8,24 +8,15 @@
 //
 // Exit 0: passed; 1: failed; 77 (ctest SKIP_RETURN_CODE): web/node_modules is absent or Chromium cannot
 // start (a failure under ANAMORPH_REQUIRE_ALL=1).
-import { existsSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
+import { existsSync, readFileSync, writeFileSync } from "node:fs";
 import path from "node:path";
 import { readPng } from "./png.mjs";
-import { BG, IOU_TOL, MAD_TOL, checker, cliRunner, compare, fmt, openPage, parseArgs, playwright, runBrowserTest, serve, skipper } from "./web_util.mjs";
+import { BG_ARG, SIZE, agrees, browserTest } from "./harness.mjs";
+import { compare, fmt } from "./web_util.mjs";
 
-const SIZE = 400;
+const { check, work, anamorph, run } = browserTest("web_shot");
 
-const args = parseArgs();
-const skip = skipper("web_shot");
-const { check, failures } = checker();
-const webDir = path.resolve(args.web);
-const work = path.resolve(args.work);
-const anamorph = cliRunner(path.resolve(args.anamorph));
-const { chromium } = playwright(webDir, skip);
-
-async function run(browser) {
-  rmSync(work, { recursive: true, force: true });
-  mkdirSync(work, { recursive: true });
+run(async (browser, site) => {
   // The demo bunny with one layer: the ears pulled apart at the front view (the README's first edit).
   const project = path.join(work, "bun.anamorph.json");
   writeFileSync(path.join(work, "ears.json"), JSON.stringify({ handles: [
@@ -53,53 +44,46 @@ async function run(browser) {
 
   // `anamorph shot` of the same path at the same size: the reference frames.
   const frames = path.join(work, "frames") + "/";
-  anamorph(["shot", project, "--path", pathFile, "--size", `${SIZE}x${SIZE}`, "--background", BG.map((c) => c / 255).join(","), "-o", frames]);
-  const server = await serve(work);
-  try {
-    const page = await openPage(browser, `http://127.0.0.1:${server.address().port}/exp/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`, SIZE);
-    const shotOf = async (i, original) => {
-      const n = await page.evaluate(async ([k, o]) => {
-        await window.anamorph.setOriginal(o);
-        return window.anamorph.setShotFrame(k);
-      }, [i, original]);
-      const file = path.join(work, `web_frame_${n}${original ? "_original" : ""}.png`);
-      await page.locator("canvas").screenshot({ path: file });
-      return { n, img: readPng(file) };
-    };
-    for (const i of [0, 3, 8]) {
-      const { n, img } = await shotOf(i, false);
-      const ref = readPng(path.join(frames, `frame_${String(n).padStart(4, "0")}.png`));
-      const m = compare(img, ref);
-      const state = await page.evaluate(() => window.anamorph.shotState());
-      const acting = await page.evaluate(() => window.anamorph.acting());
-      console.log(`frame ${n}: web vs \`anamorph shot\` ${fmt(m)}; acting ${JSON.stringify(acting)}`);
-      check(n === i && state.onPath && state.index === i, `frame ${i}: the page is on the path at that frame (${JSON.stringify(state)})`);
-      check(m.mad <= MAD_TOL && m.iou >= IOU_TOL, `frame ${n}: the page matches \`anamorph shot\` (${fmt(m)})`);
-      if (i === 0) {
-        const orig = (await shotOf(0, true)).img;
-        const edit = compare(img, orig);
-        check(edit.iou < 0.97 && acting.weights[0] > 0.99, `frame 0 (the key view): the edit shows (deformed vs original IoU ${edit.iou.toFixed(3)})`);
-        await page.evaluate(() => window.anamorph.setOriginal(false));
-      }
-      if (i === 8) check(acting.layers.length === 0 || acting.weights[0] < 0.01, `frame 8 (from the side): the layer has faded (${JSON.stringify(acting)})`);
+  anamorph(["shot", project, "--path", pathFile, "--size", `${SIZE}x${SIZE}`, "--background", BG_ARG, "-o", frames]);
+  const page = await site.open("exp");
+  const shotOf = async (i, original) => {
+    const n = await page.evaluate(async ([k, o]) => {
+      await window.anamorph.setOriginal(o);
+      return window.anamorph.setShotFrame(k);
+    }, [i, original]);
+    const file = path.join(work, `web_frame_${n}${original ? "_original" : ""}.png`);
+    await page.locator("canvas").screenshot({ path: file });
+    return { n, img: readPng(file) };
+  };
+  for (const i of [0, 3, 8]) {
+    const { n, img } = await shotOf(i, false);
+    const ref = readPng(path.join(frames, `frame_${String(n).padStart(4, "0")}.png`));
+    const m = compare(img, ref);
+    const state = await page.evaluate(() => window.anamorph.shotState());
+    const acting = await page.evaluate(() => window.anamorph.acting());
+    console.log(`frame ${n}: web vs \`anamorph shot\` ${fmt(m)}; acting ${JSON.stringify(acting)}`);
+    check(n === i && state.onPath && state.index === i, `frame ${i}: the page is on the path at that frame (${JSON.stringify(state)})`);
+    check(agrees(m), `frame ${n}: the page matches \`anamorph shot\` (${fmt(m)})`);
+    if (i === 0) {
+      const orig = (await shotOf(0, true)).img;
+      const edit = compare(img, orig);
+      check(edit.iou < 0.97 && acting.weights[0] > 0.99, `frame 0 (the key view): the edit shows (deformed vs original IoU ${edit.iou.toFixed(3)})`);
+      await page.evaluate(() => window.anamorph.setOriginal(false));
     }
-    // Play runs the path forward in time; a drag leaves it for the free orbit.
-    await page.evaluate(() => window.anamorph.setShotFrame(0));
-    await page.evaluate(() => [...document.querySelectorAll("#bar button")].find((b) => b.textContent === "▶").click());
-    // Software WebGL draws a frame in a good part of a second: wait for the page's clock, not ours.
-    const moved = await page.waitForFunction(() => window.anamorph.shotState().index > 0, null, { timeout: 60000 }).then(() => true, () => false);
-    const playing = await page.evaluate(() => window.anamorph.shotState());
-    check(moved && playing.onPath, `play moves along the path (${JSON.stringify(playing)})`);
-    await page.mouse.move(200, 200);
-    await page.mouse.down();
-    await page.mouse.move(260, 200, { steps: 4 });
-    await page.mouse.up();
-    const free = await page.evaluate(() => window.anamorph.shotState());
-    check(!free.onPath && !free.playing, `a drag leaves the path (${JSON.stringify(free)})`);
-    await page.close();
-  } finally {
-    server.close();
+    if (i === 8) check(acting.layers.length === 0 || acting.weights[0] < 0.01, `frame 8 (from the side): the layer has faded (${JSON.stringify(acting)})`);
   }
-}
-
-runBrowserTest("web_shot", chromium, skip, failures, run);
+  // Play runs the path forward in time; a drag leaves it for the free orbit.
+  await page.evaluate(() => window.anamorph.setShotFrame(0));
+  await page.evaluate(() => [...document.querySelectorAll("#bar button")].find((b) => b.textContent === "▶").click());
+  // Software WebGL draws a frame in a good part of a second: wait for the page's clock, not ours.
+  const moved = await page.waitForFunction(() => window.anamorph.shotState().index > 0, null, { timeout: 60000 }).then(() => true, () => false);
+  const playing = await page.evaluate(() => window.anamorph.shotState());
+  check(moved && playing.onPath, `play moves along the path (${JSON.stringify(playing)})`);
+  await page.mouse.move(200, 200);
+  await page.mouse.down();
+  await page.mouse.move(260, 200, { steps: 4 });
+  await page.mouse.up();
+  const free = await page.evaluate(() => window.anamorph.shotState());
+  check(!free.onPath && !free.playing, `a drag leaves the path (${JSON.stringify(free)})`);
+  await page.close();
+});

@@ -11,28 +11,20 @@
 //
 //   node test_web_turn.mjs --anamorph BIN --web WEB_DIR --work WORK_DIR
 // Exit 0: passed; 1: failed; 77: skipped (web/node_modules absent or Chromium cannot start).
-import { copyFileSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
+import { copyFileSync, readFileSync, writeFileSync } from "node:fs";
 import path from "node:path";
 import { fileURLToPath, pathToFileURL } from "node:url";
-import { readPng } from "./png.mjs";
-import { BG, IOU_TOL, MAD_TOL, checker, cliRunner, compare, fmt, openPage, parseArgs, playwright, runBrowserTest, serve, skipper } from "./web_util.mjs";
+import { SIZE, agrees, browserTest, shot } from "./harness.mjs";
+import { compare, fmt } from "./web_util.mjs";
 
-const SIZE = 400;
 const WEIGHT_TOL = 1e-9;
 // |web − ours| / radius. Where no turn acts the two agree to 1e-7 of the radius; turned points differ by
 // up to ~7e-5 of it in SwiftShader, whose sin/cos are approximations (the same shader on llvmpipe agrees
 // with the CPU to 1e-7: test_gpu_field), still three orders below the turn's own motion (checked too).
 const POINT_TOL = 2e-4;
 
-const args = parseArgs();
-const skip = skipper("web_turn");
-const { check, failures } = checker();
-const webDir = path.resolve(args.web);
-const work = path.resolve(args.work);
-const bin = path.resolve(args.anamorph);
+const { check, webDir, work, anamorph, refs, weightsAgainstField, run } = browserTest("web_turn");
 const here = path.dirname(fileURLToPath(import.meta.url));
-const { chromium } = playwright(webDir, skip);
-const anamorph = cliRunner(bin);
 
 // The x, y, z of every vertex of a binary little-endian PLY.
 function plyPositions(file) {
@@ -89,31 +81,7 @@ function addTurnLayer(project) {
   writeFileSync(project, JSON.stringify(p, null, 1));
 }
 
-async function shot(page, file, view, original) {
-  await page.evaluate(async ([v, o]) => {
-    await window.anamorph.setOriginal(o);
-    await window.anamorph.setView(v[0], v[1]);
-  }, [view, original]);
-  await page.locator("canvas").screenshot({ path: file });
-  return readPng(file);
-}
-
-// Our renders (one contact sheet, SIZE × SIZE tiles, 4 to a row) cut into the views.
-function refs(model, proj, views, file) {
-  anamorph(["render", model, ...(proj ? ["-p", proj] : []), ...views.flatMap((v) => ["--view", v.join(",")]),
-    "--size", `${SIZE}x${SIZE}`, "--background", BG.map((c) => c / 255).join(","), "-o", file]);
-  const sheet = readPng(file);
-  return views.map((_, i) => {
-    const ox = (i % 4) * SIZE, oy = Math.floor(i / 4) * SIZE;
-    const rgb = new Uint8Array(SIZE * SIZE * 3);
-    for (let y = 0; y < SIZE; ++y) rgb.set(sheet.rgb.subarray(3 * ((oy + y) * sheet.width + ox), 3 * ((oy + y) * sheet.width + ox + SIZE)), 3 * y * SIZE);
-    return { width: SIZE, height: SIZE, rgb };
-  });
-}
-
-async function run(browser) {
-  rmSync(work, { recursive: true, force: true });
-  mkdirSync(work, { recursive: true });
+run(async (browser, site) => {
   const model = "demo:20000";
   const project = path.join(work, "turn.anamorph.json");
   anamorph(["new", model, "-o", project]);
@@ -141,73 +109,58 @@ async function run(browser) {
   const target = manifest.layers[0].camera.target;
   const eyeOf = (v) => views.directionOf({ azimuth: (v[0] * Math.PI) / 180, polar: (v[1] * Math.PI) / 180 }).map((d, k) => target[k] + manifest.framing.radius * d);
   const pageEye = (v) => views.directionOf({ azimuth: (v[0] * Math.PI) / 180, polar: (v[1] * Math.PI) / 180 }).map((d, k) => manifest.framing.target[k] + manifest.framing.radius * d);
-  let worst = 0;
   const sample = [[0, 10], [20, 15], [-35, 0], [70, 25], [120, -10], [180, 10]];
-  for (const v of sample) {
-    const json = path.join(work, "weights.json");
-    anamorph(["benchmark", project, "--view", v.join(","), "--frames", "1", "--no-gpu", "--json", json]);
-    const ours = JSON.parse(readFileSync(json, "utf8")).layer_memory.map((l) => l.weight);
-    const web = views.layerWeights(manifest, eyeOf(v));
-    worst = Math.max(worst, ...web.map((w, i) => Math.abs(w - ours[i])));
-  }
+  const { worst } = weightsAgainstField(views, project, manifest, sample, eyeOf, path.join(work, "weights.json"));
   check(worst <= WEIGHT_TOL, `the page's layer weights are DeformationField's at ${sample.length} views (worst ${worst.toExponential(2)})`);
 
-  const server = await serve(work);
-  const base = `http://127.0.0.1:${server.address().port}`;
-  try {
-    // 2. field values: the browser's WebGL2 with the page's uniforms vs `anamorph bake`.
-    copyFileSync(path.join(here, "turn_probe.html"), path.join(work, "turn_probe.html"));
-    const probe = await browser.newPage();
-    const logs = [];
-    probe.on("console", (m) => logs.push(m.text()));
-    probe.on("pageerror", (e) => logs.push(`pageerror: ${e.message}`));
-    await probe.goto(`${base}/turn_probe.html?export=exp/`);
-    await probe.waitForFunction(() => window.probeReady, null, { timeout: 120000 }).catch((e) => {
-      throw new Error(`turn_probe.html did not start: ${e.message}\n${logs.join("\n")}`);
-    });
-    const rest = plyPositions(path.join(exp, "model.ply"));
-    const n = rest.length / 3;
-    let lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
-    for (let i = 0; i < n; ++i) for (let k = 0; k < 3; ++k) (lo[k] = Math.min(lo[k], rest[3 * i + k])), (hi[k] = Math.max(hi[k], rest[3 * i + k]));
-    const radius = 0.5 * Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
-    for (const v of [[0, 10], [30, 15], [-50, -5], [95, 20]]) {
-      const baked = path.join(work, `baked_${v.join("_")}.ply`);
-      anamorph(["bake", project, "--view", v.join(","), "-o", baked]);
-      const ours = plyPositions(baked);
-      // The eye of bake's camera (the model's framing), as the page's camera stands.
-      const { points, acting } = await probe.evaluate(([p, e]) => window.deform(p, e), [Array.from(rest), pageEye(v)]);
-      let err = 0, moved = 0, turnedMoved = 0;
-      const noTurnBaked = path.join(work, `baked_noturn_${v.join("_")}.ply`);
-      anamorph(["bake", noTurn, "--view", v.join(","), "-o", noTurnBaked]);
-      const base0 = plyPositions(noTurnBaked);
-      for (let i = 0; i < 3 * n; i += 3) {
-        err = Math.max(err, Math.hypot(points[i] - ours[i], points[i + 1] - ours[i + 1], points[i + 2] - ours[i + 2]));
-        moved = Math.max(moved, Math.hypot(ours[i] - rest[i], ours[i + 1] - rest[i + 1], ours[i + 2] - rest[i + 2]));
-        turnedMoved = Math.max(turnedMoved, Math.hypot(ours[i] - base0[i], ours[i + 1] - base0[i + 1], ours[i + 2] - base0[i + 2]));
-      }
-      console.log(`view ${v}: web field vs bake |d| ${err.toExponential(2)} (radius ${radius.toFixed(3)}), moved ${moved.toFixed(4)}, by the turn ${turnedMoved.toFixed(4)}; acting ${JSON.stringify(acting)}`);
-      check(err <= POINT_TOL * radius, `view ${v}: the page's field (WebGL2, its JS uniforms) gives bake's points (|d| ${err.toExponential(2)} <= ${(POINT_TOL * radius).toExponential(2)})`);
-      if (v[0] !== 0) check(turnedMoved > 0.02 * radius, `view ${v}: the turn moves the ears (${turnedMoved.toFixed(4)} > ${(0.02 * radius).toFixed(4)})`);
+  // 2. field values: the browser's WebGL2 with the page's uniforms vs `anamorph bake`.
+  copyFileSync(path.join(here, "turn_probe.html"), path.join(work, "turn_probe.html"));
+  const probe = await browser.newPage();
+  const logs = [];
+  probe.on("console", (m) => logs.push(m.text()));
+  probe.on("pageerror", (e) => logs.push(`pageerror: ${e.message}`));
+  await probe.goto(`${site.base}/turn_probe.html?export=exp/`);
+  await probe.waitForFunction(() => window.probeReady, null, { timeout: 120000 }).catch((e) => {
+    throw new Error(`turn_probe.html did not start: ${e.message}\n${logs.join("\n")}`);
+  });
+  const rest = plyPositions(path.join(exp, "model.ply"));
+  const n = rest.length / 3;
+  let lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+  for (let i = 0; i < n; ++i) for (let k = 0; k < 3; ++k) (lo[k] = Math.min(lo[k], rest[3 * i + k])), (hi[k] = Math.max(hi[k], rest[3 * i + k]));
+  const radius = 0.5 * Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
+  for (const v of [[0, 10], [30, 15], [-50, -5], [95, 20]]) {
+    const baked = path.join(work, `baked_${v.join("_")}.ply`);
+    anamorph(["bake", project, "--view", v.join(","), "-o", baked]);
+    const ours = plyPositions(baked);
+    // The eye of bake's camera (the model's framing), as the page's camera stands.
+    const { points, acting } = await probe.evaluate(([p, e]) => window.deform(p, e), [Array.from(rest), pageEye(v)]);
+    let err = 0, moved = 0, turnedMoved = 0;
+    const noTurnBaked = path.join(work, `baked_noturn_${v.join("_")}.ply`);
+    anamorph(["bake", noTurn, "--view", v.join(","), "-o", noTurnBaked]);
+    const base0 = plyPositions(noTurnBaked);
+    for (let i = 0; i < 3 * n; i += 3) {
+      err = Math.max(err, Math.hypot(points[i] - ours[i], points[i + 1] - ours[i + 1], points[i + 2] - ours[i + 2]));
+      moved = Math.max(moved, Math.hypot(ours[i] - rest[i], ours[i + 1] - rest[i + 1], ours[i + 2] - rest[i + 2]));
+      turnedMoved = Math.max(turnedMoved, Math.hypot(ours[i] - base0[i], ours[i + 1] - base0[i + 1], ours[i + 2] - base0[i + 2]));
     }
-    await probe.close();
-
-    // 3. frames vs `render -p`.
-    const page = await openPage(browser, `${base}/exp/index.html?size=${SIZE}x${SIZE}&clean&bg=${BG.map((c) => c / 255).join(",")}`, SIZE);
-    const shots = { key: [0, 10], side: [35, 10], up: [-20, 30], far: [100, 5] };
-    const withTurn = refs(model, project, Object.values(shots), path.join(work, "ref.png"));
-    const without = refs(model, noTurn, Object.values(shots), path.join(work, "ref_noturn.png"));
-    for (const [i, [name, v]] of Object.entries(shots).entries()) {
-      const web = await shot(page, path.join(work, `web_${name}.png`), v, false);
-      const m = compare(web, withTurn[i]), cross = compare(web, without[i]), edit = compare(withTurn[i], without[i]);
-      console.log(`${name} (${v}): web vs ours ${fmt(m)}; vs ours without the turn ${fmt(cross)}; ours with vs without ${fmt(edit)}`);
-      check(m.mad <= MAD_TOL && m.iou >= IOU_TOL, `${name}: the page matches \`render -p\` (${fmt(m)})`);
-      if (name === "side" || name === "far") check(edit.mad > 0.004 && m.mad < 0.5 * cross.mad,
-        `${name}: the turn shows (ours with vs without ${fmt(edit)}) and the page has it (MAD ${m.mad.toFixed(4)} < half of ${cross.mad.toFixed(4)})`);
-    }
-    await page.close();
-  } finally {
-    server.close();
+    console.log(`view ${v}: web field vs bake |d| ${err.toExponential(2)} (radius ${radius.toFixed(3)}), moved ${moved.toFixed(4)}, by the turn ${turnedMoved.toFixed(4)}; acting ${JSON.stringify(acting)}`);
+    check(err <= POINT_TOL * radius, `view ${v}: the page's field (WebGL2, its JS uniforms) gives bake's points (|d| ${err.toExponential(2)} <= ${(POINT_TOL * radius).toExponential(2)})`);
+    if (v[0] !== 0) check(turnedMoved > 0.02 * radius, `view ${v}: the turn moves the ears (${turnedMoved.toFixed(4)} > ${(0.02 * radius).toFixed(4)})`);
   }
-}
+  await probe.close();
 
-runBrowserTest("web_turn", chromium, skip, failures, run);
+  // 3. frames vs `render -p`.
+  const page = await site.open("exp");
+  const shots = { key: [0, 10], side: [35, 10], up: [-20, 30], far: [100, 5] };
+  const withTurn = refs(model, project, Object.values(shots), path.join(work, "ref.png"));
+  const without = refs(model, noTurn, Object.values(shots), path.join(work, "ref_noturn.png"));
+  for (const [i, [name, v]] of Object.entries(shots).entries()) {
+    const web = await shot(page, path.join(work, `web_${name}.png`), v, false);
+    const m = compare(web, withTurn[i]), cross = compare(web, without[i]), edit = compare(withTurn[i], without[i]);
+    console.log(`${name} (${v}): web vs ours ${fmt(m)}; vs ours without the turn ${fmt(cross)}; ours with vs without ${fmt(edit)}`);
+    check(agrees(m), `${name}: the page matches \`render -p\` (${fmt(m)})`);
+    if (name === "side" || name === "far") check(edit.mad > 0.004 && m.mad < 0.5 * cross.mad,
+      `${name}: the turn shows (ours with vs without ${fmt(edit)}) and the page has it (MAD ${m.mad.toFixed(4)} < half of ${cross.mad.toFixed(4)})`);
+  }
+  await page.close();
+});
