@@ -147,6 +147,11 @@ void save_model_arg(const std::string& path, const Model& model) {
   save_model(path, model);
 }
 
+void write_model_arg(const std::string& path, const Model& model, const std::string& summary) {
+  save_model_arg(path, model);
+  std::printf("wrote %s (%s)\n", path.c_str(), summary.c_str());
+}
+
 ProjectSession load_project_session(const std::string& path, const std::string& model_override) {
   ProjectSession s;
   s.path = path;

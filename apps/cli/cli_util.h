@@ -68,6 +68,9 @@ Model load_model_arg(const std::string& name, ModelReadInfo* info = nullptr);
 // save_model, with a one-line warning on stderr naming the extra PLY data the format drops
 // (save_model_drops).
 void save_model_arg(const std::string& path, const Model& model);
+// The tail of the commands that write a model (convert, bind): save_model_arg, then "wrote PATH
+// (SUMMARY)" on stdout.
+void write_model_arg(const std::string& path, const Model& model, const std::string& summary);
 
 // A project with its model and field, as the project-level commands need it.
 struct ProjectSession {

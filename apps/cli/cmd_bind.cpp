@@ -2,9 +2,7 @@
 // takes the skin weights of the nearest surface point of the mesh; apply/bind_splats.h) and writes the
 // bound cloud with the skeleton and clips (a .ply; docs/formats.md, "Bound splats").
 #include <CLI/CLI.hpp>
-#include <cctype>
 #include <cstdio>
-#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -50,24 +48,19 @@ void add_bind_command(CLI::App& app) {
     } catch (const InputError& e) {
       throw InputError("cannot bind '" + a->cloud + "' to '" + a->rigged + "': " + e.what());
     }
-    std::string ext = std::filesystem::path(a->out).extension().string();
-    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    if (ext != ".ply")
-      std::fprintf(stderr,
-                   "anamorph: warning: only .ply keeps the skeleton and skin weights of bound splats; "
-                   "'%s' will hold the still cloud\n",
-                   a->out.c_str());
     if (rep.beyond > 0)
       std::fprintf(
           stderr,
           "anamorph: warning: %zu of %zu splats lie farther than %g from the surface of '%s' (farthest: "
           "splat %zu at %g); they take the weights of the nearest point all the same\n",
           rep.beyond, rep.splats, rep.limit, a->rigged.c_str(), rep.farthest, rep.max_distance);
-    save_model_arg(a->out, bound);
-    std::printf(
-        "wrote %s (%zu splats bound to %zu joints, %zu clips; distance to the surface: median %g, max %g)\n",
-        a->out.c_str(), bound.splats.size(), bound.character.skeleton.joints.size(),
-        bound.character.clips.size(), rep.median_distance, rep.max_distance);
+    // A format other than .ply drops the skeleton: save_model_arg's warning says so.
+    char summary[160];
+    std::snprintf(summary, sizeof summary,
+                  "%zu splats bound to %zu joints, %zu clips; distance to the surface: median %g, max %g",
+                  bound.splats.size(), bound.character.skeleton.joints.size(), bound.character.clips.size(),
+                  rep.median_distance, rep.max_distance);
+    write_model_arg(a->out, bound, summary);
   });
 }
 

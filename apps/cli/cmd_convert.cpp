@@ -1,8 +1,8 @@
 // `anamorph convert IN OUT`: between splat formats, or between mesh formats; the output format
 // follows OUT's extension. The output is written atomically.
 #include <CLI/CLI.hpp>
-#include <cstdio>
 #include <memory>
+#include <string>
 
 #include "anamorph/io/model_io.h"
 #include "cli_util.h"
@@ -24,8 +24,9 @@ void add_convert_command(CLI::App& app) {
   cmd->add_option("OUT", a->out, "Output file; its extension chooses the format")->required();
   cmd->callback([a] {
     const Model m = load_model_arg(a->in);
-    save_model_arg(a->out, m);
-    std::printf("wrote %s (%zu splats, %zu meshes)\n", a->out.c_str(), m.splats.size(), m.meshes.size());
+    write_model_arg(
+        a->out, m,
+        std::to_string(m.splats.size()) + " splats, " + std::to_string(m.meshes.size()) + " meshes");
   });
 }
 
