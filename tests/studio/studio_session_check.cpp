@@ -30,6 +30,7 @@
 #include "anamorph/project/project.h"
 #include "anamorph/studio/document.h"
 #include "anamorph/studio/session_files.h"
+#include "statue_scene.h"
 
 namespace fs = std::filesystem;
 using namespace anamorph;
@@ -527,47 +528,6 @@ void check_inside_scene(RunSession& run_session, const fs::path& dir) {
   check(red_changed > 300, "the statue moved");
 }
 
-// A statue (a red ball, radius 0.3 at (0, 0.5, 0)) on a grey plinth on a green ground with a blue wall
-// behind: one connected silhouette (the scene of tests/cli/test_cli_select.cpp). `part` gets each
-// splat's part: 0 statue, 1 plinth, 2 ground, 3 wall.
-Model statue_scene(std::vector<int>& part) {
-  std::vector<Eigen::Vector3f> pos, col;
-  std::vector<float> scale;
-  part.clear();
-  auto add = [&](const Eigen::Vector3f& p, const Eigen::Vector3f& c, float r, int k) {
-    pos.push_back(p), col.push_back(c), scale.push_back(r), part.push_back(k);
-  };
-  const int n_statue = 6000;
-  for (int i = 0; i < n_statue; ++i) {  // Fibonacci sphere
-    const float y = 1.f - 2.f * (i + 0.5f) / n_statue, rr = std::sqrt(1.f - y * y);
-    const float phi = static_cast<float>(i) * 2.39996323f;
-    add(Eigen::Vector3f(0.3f * rr * std::cos(phi), 0.5f + 0.3f * y, 0.3f * rr * std::sin(phi)),
-        Eigen::Vector3f(0.85f, 0.15f, 0.1f), 0.012f, 0);
-  }
-  const Eigen::Vector3f grey(0.6f, 0.6f, 0.6f);
-  for (float a = -0.25f; a <= 0.25f; a += 0.025f) {  // plinth: four sides and the top
-    for (float y = -1.f; y <= 0.2f; y += 0.025f)
-      add({a, y, 0.25f}, grey, 0.015f, 1), add({a, y, -0.25f}, grey, 0.015f, 1),
-          add({0.25f, y, a}, grey, 0.015f, 1), add({-0.25f, y, a}, grey, 0.015f, 1);
-    for (float b = -0.25f; b <= 0.25f; b += 0.025f) add({a, 0.2f, b}, grey, 0.015f, 1);
-  }
-  for (float x = -1.5f; x <= 1.5f; x += 0.04f) {
-    for (float z = -1.2f; z <= 1.2f; z += 0.04f) add({x, -1.f, z}, {0.3f, 0.55f, 0.2f}, 0.025f, 2);  // ground
-    for (float y = -1.f; y <= 1.5f; y += 0.04f) add({x, y, -1.2f}, {0.25f, 0.35f, 0.8f}, 0.025f, 3);  // wall
-  }
-  Model m;
-  m.splats.resize(pos.size(), 0);
-  for (size_t i = 0; i < pos.size(); ++i) {
-    const auto k = static_cast<Eigen::Index>(i);
-    m.splats.positions.row(k) = pos[i].transpose();
-    m.splats.log_scales.row(k).setConstant(std::log(scale[i]));
-    m.splats.rotations.row(k) << 1.f, 0.f, 0.f, 0.f;
-    m.splats.opacity_logits[k] = std::log(0.95f / 0.05f);
-    m.splats.sh_dc.row(k) = ((col[i].array() - 0.5f) / kShC0).matrix().transpose();
-  }
-  return m;
-}
-
 // Pane 1's "pick part" with GrabCut on the statue scene: picking the statue and dragging a handle on it
 // moves the statue and leaves every splat of the plinth, the ground and the wall where it was; the
 // layer's depth range is the statue's span. Then `select connected`: the old pick takes them too.
@@ -575,8 +535,11 @@ Model statue_scene(std::vector<int>& part) {
 // model's (auto) line and moves mirrored; the mirrored layer is mirror_layer of the first.
 template <class RunSession>
 void check_grabcut_and_mirror(RunSession& run_session, const fs::path& dir) {
-  std::vector<int> part;
-  save_model(dir / "statue.ply", statue_scene(part));
+  const test::StatueScene scene = test::statue_scene();  // tests/support/statue_scene.h
+  const std::vector<test::StatuePart>& part = scene.part;
+  Model statue;
+  statue.splats = scene.splats;
+  save_model(dir / "statue.ply", statue);
   const Model model = load_model(dir / "statue.ply");
   const OrbitView view{0.0, deg_to_rad(-3.0)};
   const Camera cam = make_orbit_camera(view, frame_model(model, studio::framing_options(400)));
