@@ -40,6 +40,14 @@ Rig disc_rig() {
   return rig;
 }
 
+// The layer most tests export: disc_rig's.
+ProjectLayer disc_layer() {
+  ProjectLayer l;
+  l.name = "disc";
+  l.rig = disc_rig();
+  return l;
+}
+
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::stringstream ss;
@@ -70,16 +78,30 @@ struct WebExport : ::testing::Test {
     DemoOptions demo;
     demo.splat_count = 500;
     write_splats_ply(dir / "model.ply", make_demo_splats(demo));
-    project_path = dir / "p.anamorph.json";
-    Project p = new_project((dir / "model.ply").string(), project_path);
-    ProjectLayer l;
-    l.name = "disc";
-    l.rig = disc_rig();
-    p.layers.push_back(l);
-    save_project(project_path, p);
+    project_path = save_project_on((dir / "model.ply").string(), "p");
   }
   void TearDown() override { fs::remove_all(dir); }
   WebExportInputs inputs() const { return {project_path, "// field\n", runtime}; }
+  // A project on `model` with `layers`, saved as dir/NAME.anamorph.json: its path.
+  fs::path save_project_on(const std::string& model, const std::string& name,
+                           const std::vector<ProjectLayer>& layers = {disc_layer()}) const {
+    const fs::path path = dir / (name + ".anamorph.json");
+    Project p = new_project(model, path);
+    p.layers = layers;
+    save_project(path, p);
+    return path;
+  }
+  // The inputs that export that project.
+  WebExportInputs inputs_on(const std::string& model, const std::string& name,
+                            const std::vector<ProjectLayer>& layers = {disc_layer()}) const {
+    WebExportInputs in = inputs();
+    in.project_path = save_project_on(model, name, layers);
+    return in;
+  }
+  // field.json of the export in dir/OUT.
+  nlohmann::json manifest(const std::string& out = "out") const {
+    return nlohmann::json::parse(slurp(dir / out / "field.json"));
+  }
 };
 
 std::string error_of(const fs::path& out, const WebExportInputs& in, const WebExportOptions& o = {}) {
@@ -178,7 +200,7 @@ TEST_F(WebExport, SpzModelReadsBackToTheModelWithinQuantisation) {
   const SplatCloud same = read_splats(dir / "out_ply" / "model.ply");
   EXPECT_EQ(same.positions, model.positions);
   EXPECT_EQ(same.log_scales, model.log_scales);
-  EXPECT_EQ(nlohmann::json::parse(slurp(dir / "out_ply" / "field.json"))["model"]["file"], "model.ply");
+  EXPECT_EQ(manifest("out_ply")["model"]["file"], "model.ply");
 }
 
 // --format sog: model.sog, our SOG writer's bundle of the same model, in the model's axes (flip_yz
@@ -190,7 +212,7 @@ TEST_F(WebExport, SogModelIsTheModelsSog) {
   sog.format = WebModelFormat::kSog;
   export_web(dir / "out_sog", inputs(), sog);
   EXPECT_FALSE(fs::exists(dir / "out_sog" / "model.spz"));
-  const nlohmann::json m = nlohmann::json::parse(slurp(dir / "out_sog" / "field.json"))["model"];
+  const nlohmann::json m = manifest("out_sog")["model"];
   EXPECT_EQ(m["file"], "model.sog");
   EXPECT_EQ(m["flip_yz"], false);
   SplatReadInfo info;
@@ -263,7 +285,7 @@ TEST_F(WebExport, VdgProjectCarriesItsKeyViewTriangulation) {
   p.blend = BlendMode::kVdg;
   save_project(project_path, p);
   export_web(dir / "out", inputs());
-  const auto m = nlohmann::json::parse(slurp(dir / "out" / "field.json"));
+  const auto m = manifest();
   EXPECT_EQ(m["blend"], "vdg");
   ASSERT_TRUE(m.contains("vdg"));
   const auto& v = m["vdg"];
@@ -285,7 +307,7 @@ TEST_F(WebExport, VdgProjectCarriesItsKeyViewTriangulation) {
   WebExportOptions force;
   force.force = true;
   export_web(dir / "out", inputs(), force);
-  const auto c = nlohmann::json::parse(slurp(dir / "out" / "field.json"));
+  const auto c = manifest();
   EXPECT_EQ(c["blend"], "composition");
   EXPECT_FALSE(c.contains("vdg"));
 }
@@ -293,20 +315,11 @@ TEST_F(WebExport, VdgProjectCarriesItsKeyViewTriangulation) {
 // A mesh project exports its mesh as one .glb (meshes were refused before) that reads back with its
 // triangles, and the manifest says "mesh" with the counts the page checks.
 TEST_F(WebExport, MeshProjectWritesAGlb) {
-  const fs::path mp = dir / "mesh.anamorph.json";
-  Project p = new_project("demo-mesh", mp);
-  ProjectLayer l;
-  l.name = "disc";
-  l.rig = disc_rig();
-  p.layers.push_back(l);
-  save_project(mp, p);
-  WebExportInputs in = inputs();
-  in.project_path = mp;
-  const WebExportResult r = export_web(dir / "out", in);
+  const WebExportResult r = export_web(dir / "out", inputs_on("demo-mesh", "mesh"));
   EXPECT_EQ(r.splats, 0u);
   EXPECT_TRUE(fs::exists(dir / "out" / "model.glb"));
   EXPECT_FALSE(fs::exists(dir / "out" / "model.spz"));
-  const auto m = nlohmann::json::parse(slurp(dir / "out" / "field.json"));
+  const auto m = manifest();
   EXPECT_EQ(m["model"]["kind"], "mesh");
   EXPECT_EQ(m["model"]["file"], "model.glb");
   const std::vector<TriMesh> back = read_meshes(dir / "out" / "model.glb");
@@ -321,22 +334,15 @@ TEST_F(WebExport, MeshProjectWritesAGlb) {
 // bit), and field.json's "character" carries each layer group's range, anchor, the anchor's matrix and
 // every joint's skinning matrix at the group's authoring pose, exactly (JSON doubles round-trip).
 TEST_F(WebExport, CharacterKeepsItsSkinAndWritesItsLayerGroups) {
-  const fs::path cp = dir / "character.anamorph.json";
-  Project p = new_project("demo-character", cp);
-  ProjectLayer rest;
+  ProjectLayer rest = disc_layer();
   rest.name = "rest";
-  rest.rig = disc_rig();
   rest.anchor = "head";
   ProjectLayer turned = rest;
   turned.name = "turned";
   turned.clip = "turn_and_wave";
   turned.time = 2.0;
   turned.anchor = "body";
-  p.layers = {rest, turned};
-  save_project(cp, p);
-  WebExportInputs in = inputs();
-  in.project_path = cp;
-  export_web(dir / "out", in);
+  export_web(dir / "out", inputs_on("demo-character", "character", {rest, turned}));
   const Model ref = make_demo_character();
   const Model back = load_model(dir / "out" / "model.glb");
   ASSERT_EQ(back.meshes.size(), 1u);
@@ -347,7 +353,7 @@ TEST_F(WebExport, CharacterKeepsItsSkinAndWritesItsLayerGroups) {
   EXPECT_TRUE(back.meshes[0].skin.joints == ref.meshes[0].skin.joints);
   EXPECT_TRUE(back.meshes[0].skin.weights == ref.meshes[0].skin.weights);
 
-  const auto m = nlohmann::json::parse(slurp(dir / "out" / "field.json"));
+  const auto m = manifest();
   ASSERT_TRUE(m.contains("character"));
   const auto& c = m["character"];
   EXPECT_EQ(c["joints"].size(), 7u);
@@ -385,16 +391,7 @@ TEST_F(WebExport, RefusesASkinWithMoreThanFourInfluences) {
   s.weights(3, 4) = 0.25f;
   s.weights(3, 0) -= 0.25f;
   save_model(dir / "rig8.glb", rig);
-  const fs::path cp = dir / "rig8.anamorph.json";
-  Project p = new_project((dir / "rig8.glb").string(), cp);
-  ProjectLayer l;
-  l.name = "disc";
-  l.rig = disc_rig();
-  p.layers.push_back(l);
-  save_project(cp, p);
-  WebExportInputs in = inputs();
-  in.project_path = cp;
-  const std::string e = error_of(dir / "out", in);
+  const std::string e = error_of(dir / "out", inputs_on((dir / "rig8.glb").string(), "rig8"));
   EXPECT_NE(e.find("rig8.glb"), std::string::npos) << e;
   EXPECT_NE(e.find("vertex 3"), std::string::npos) << e;
   EXPECT_NE(e.find("at most 4"), std::string::npos) << e;
