@@ -54,6 +54,34 @@ bool differs(const Image& a, const Image& b, int x, int y, int tol = 24) {
   return false;
 }
 
+// What a scripted studio session left: its exit status and its log.
+struct SessionRun {
+  int rc = -1;
+  std::string log;
+};
+
+// Runs the studio `exe` on the script dir/SCRIPT ("session….txt") in a 1600×1000 virtual screen, HOME in
+// dir, `model` (if any) opened first and `args` the studio's other arguments; its output goes to the log
+// named like the script ("log….txt"), which is read back and printed under "log of NAME".
+SessionRun run_studio(const fs::path& exe, const fs::path& dir, const std::string& script,
+                      const std::string& name, const std::string& model, const std::string& args) {
+  const std::string stem = "session";
+  if (script.rfind(stem, 0) != 0) throw Error("session script '" + script + "' is not named session…");
+  const std::string log_file = "log" + script.substr(stem.size());
+  const std::string cmd = "cd '" + dir.string() + "' && HOME='" + dir.string() +
+                          "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() + "'" +
+                          (model.empty() ? "" : " " + model) + " --script " + script + " " + args + " > " +
+                          log_file + " 2>&1";
+  SessionRun r;
+  r.rc = std::system(cmd.c_str());
+  std::ifstream in(dir / log_file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  r.log = ss.str();
+  std::printf("---- log of %s ----\n%s--------------------\n", name.c_str(), r.log.c_str());
+  return r;
+}
+
 // Work is never lost: the studio is killed (SIGKILL) while a handle is being dragged, after its
 // autosave (every 0.5 s here) caught the edit; the project file is untouched, the autosave holds the
 // edit, and the studio reopening the project offers it for recovery.
@@ -138,16 +166,11 @@ void check_killed_session(const fs::path& exe, const fs::path& dir, const Projec
   check(candidate && *candidate == autosave, "recovery_candidate offers the autosave");
   // Reopened, the studio offers it.
   std::ofstream(dir / "session5.txt") << "open crash.anamorph.json\nexpect-layers 1\nquit\n";
-  const std::string cmd5 = "cd '" + dir.string() + "' && HOME='" + dir.string() +
-                           "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() +
-                           "' --script session5.txt --demo-splats 30000 --no-recent > log5.txt 2>&1";
-  const int rc5 = std::system(cmd5.c_str());
-  std::ifstream log5(dir / "log5.txt");
-  std::stringstream l5;
-  l5 << log5.rdbuf();
-  std::printf("---- log of the reopened session ----\n%s--------------------\n", l5.str().c_str());
-  check(rc5 == 0, "the reopened session exits with 0");
-  check(l5.str().find("an autosave newer than the project exists: " + autosave.string()) != std::string::npos,
+  const SessionRun reopened =
+      run_studio(exe, dir, "session5.txt", "the reopened session", "", "--demo-splats 30000 --no-recent");
+  check(reopened.rc == 0, "the reopened session exits with 0");
+  check(reopened.log.find("an autosave newer than the project exists: " + autosave.string()) !=
+            std::string::npos,
         "the reopened studio offers the autosave for recovery");
 }
 
@@ -177,14 +200,11 @@ field auto
 wait 1
 quit
 )";
-  const int rc = run_session("session_field.txt", "log_field.txt", "--preview-splats 10000");
-  std::ifstream log(dir / "log_field.txt");
-  std::stringstream ls;
-  ls << log.rdbuf();
-  std::printf("---- log of the field session ----\n%s--------------------\n", ls.str().c_str());
-  check(rc == 0, "the field session (cpu, gpu, time-frames, expect-uploads 2 with a preview) exits with 0");
-  if (rc != 0) return;
-  check(ls.str().find("gpu field") != std::string::npos, "time-frames ran on the GPU field");
+  const SessionRun session = run_session("session_field.txt", "the field session", "--preview-splats 10000");
+  check(session.rc == 0,
+        "the field session (cpu, gpu, time-frames, expect-uploads 2 with a preview) exits with 0");
+  if (session.rc != 0) return;
+  check(session.log.find("gpu field") != std::string::npos, "time-frames ran on the GPU field");
   for (const char* pane : {"2", "3"}) {
     const Image cpu = read_image(dir / (std::string("field_cpu") + pane + ".png"));
     const Image gpu = read_image(dir / (std::string("field_gpu") + pane + ".png"));
@@ -315,13 +335,10 @@ void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
       << "undo\nundo\nundo\nexpect-region none\nexpect-handles 0\nsave regions_undone.anamorph.json\n"
       << "redo\nexpect-region pick\nclear-region\nexpect-region none\nundo\nexpect-region pick\n"
       << "lasso 10,10 190,10 190,390 10,390\nexpect-region polygon\nquit\n";
-  const int rc = run_session("session_regions.txt", "log_regions.txt", "");
-  std::ifstream log(dir / "log_regions.txt");
-  std::stringstream ls;
-  ls << log.rdbuf();
-  std::printf("---- log of the regions and framing session ----\n%s--------------------\n", ls.str().c_str());
-  check(rc == 0, "the regions session (pick, drag, undo, clear-region, lasso, expect-region) exits with 0");
-  if (rc != 0) return;
+  const SessionRun session = run_session("session_regions.txt", "the regions and framing session");
+  check(session.rc == 0,
+        "the regions session (pick, drag, undo, clear-region, lasso, expect-region) exits with 0");
+  if (session.rc != 0) return;
   // The free view on the saved project: frame all, double-click ball B, then the background, frame
   // region, frame all. B_k (width 30°) follows the camera's direction about the layer's target: after
   // the double-click the camera stands elsewhere than the bare orbit view (30°, 10°) about that target.
@@ -354,15 +371,11 @@ void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
       << "screenshot pane4 frame_region.png\n"
       << "frame-all\nexpect-target " << vec(fr.target) << " 1e-12\nexpect-weight 0 " << w_bare
       << " 1e-6\nquit\n";
-  const int rc2 = run_session("session_framing.txt", "log_framing.txt", "");
-  std::ifstream log2(dir / "log_framing.txt");
-  std::stringstream ls2;
-  ls2 << log2.rdbuf();
-  std::printf("---- log of the framing session ----\n%s--------------------\n", ls2.str().c_str());
-  check(rc2 == 0,
+  const SessionRun framing = run_session("session_framing.txt", "the framing session");
+  check(framing.rc == 0,
         "the framing session (double-click, frame-region, frame-all, expect-target, expect-weight) exits "
         "with 0");
-  if (rc2 != 0) return;
+  if (framing.rc != 0) return;
   // The layer pane: A moved, B's pixels are bit-identical.
   const Image before = read_image(dir / "reg_before.png"), after = read_image(dir / "reg_after.png");
   size_t b_pixels = 0, b_changed = 0, a_changed = 0;
@@ -430,7 +443,7 @@ void check_regions_and_framing(RunSession& run_session, const fs::path& dir) {
   check(fgpu.width == fb.width && gpu_diff == 0,
         "after the double-click the GPU field renders as the CPU field (" + std::to_string(gpu_diff) +
             " px differ by more than 8 levels)");
-  check(ls2.str().find("frame this: nothing of the model at") != std::string::npos,
+  check(framing.log.find("frame this: nothing of the model at") != std::string::npos,
         "a double-click on the background says so in the status line");
   // Frame region frames the part as it was rigged: pane 4 (the undeformed model) shows it centred.
   check(n2 > 1000 && (a2 - centre).norm() < 3, "frame region shows the region's part (ball A) at the centre");
@@ -494,13 +507,9 @@ void check_inside_scene(RunSession& run_session, const fs::path& dir) {
       << "new-layer inside\npick " << px(statue_px) << "\nadd-handle " << px(statue_px) << "\n"
       << "screenshot pane2 inside_before.png\ndrag-handle 0 20 10\nscreenshot pane2 inside_after.png\n"
       << "screenshot pane3 inside_free.png\nsave inside.anamorph.json\nquit\n";
-  const int rc = run_session("session_inside.txt", "log_inside.txt", "");
-  std::ifstream log(dir / "log_inside.txt");
-  std::stringstream ls;
-  ls << log.rdbuf();
-  std::printf("---- log of the session inside the scene ----\n%s--------------------\n", ls.str().c_str());
-  check(rc == 0, "the session that authors a layer from inside the courtyard exits with 0");
-  if (rc != 0) return;
+  const SessionRun session = run_session("session_inside.txt", "the session inside the scene");
+  check(session.rc == 0, "the session that authors a layer from inside the courtyard exits with 0");
+  if (session.rc != 0) return;
   const Project p = load_project(dir / "inside.anamorph.json");
   const Bounds b = model.bounds();
   bool inside = p.layers.size() == 1;
@@ -551,13 +560,9 @@ void check_grabcut_and_mirror(RunSession& run_session, const fs::path& dir) {
         << "\npick " << px(centre) << "\nexpect-region pick\nadd-handle " << px(top)
         << "\ndrag-handle 0 10 0\n"
         << "save " << mode << ".anamorph.json\nquit\n";
-    const int rc = run_session("session_" + mode + ".txt", "log_" + mode + ".txt", "");
-    std::ifstream log(dir / ("log_" + mode + ".txt"));
-    std::stringstream ls;
-    ls << log.rdbuf();
-    std::printf("---- log of the %s pick ----\n%s--------------------\n", mode.c_str(), ls.str().c_str());
-    check(rc == 0, "the " + mode + " pick session exits with 0");
-    if (rc != 0) continue;
+    const SessionRun session = run_session("session_" + mode + ".txt", "the " + mode + " pick");
+    check(session.rc == 0, "the " + mode + " pick session exits with 0");
+    if (session.rc != 0) continue;
     const Project p = load_project(dir / (mode + ".anamorph.json"));
     if (p.layers.size() != 1) {
       check(false, mode + ": one layer saved");
@@ -578,7 +583,8 @@ void check_grabcut_and_mirror(RunSession& run_session, const fs::path& dir) {
       check(d[1] == 0 && d[2] == 0 && d[3] == 0, "grabcut: the plinth, the ground and the wall do not move");
       check(p.layers[0].depth.use_range && p.layers[0].depth.far > p.layers[0].depth.near,
             "grabcut: the statue's depth span became the layer's depth range");
-      check(ls.str().find("picked part (GrabCut)") != std::string::npos, "grabcut: the status line says so");
+      check(session.log.find("picked part (GrabCut)") != std::string::npos,
+            "grabcut: the status line says so");
     } else {
       check(d[1] + d[3] > 0.01, "connected: the connected silhouette takes the plinth and the wall too");
     }
@@ -589,13 +595,9 @@ void check_grabcut_and_mirror(RunSession& run_session, const fs::path& dir) {
       << "add-handle 200 120\nmirror-handle 0\nexpect-handles 3\ndrag-handle 2 12 -6\nmirror-layer 0 x\n"
       << "expect-layers 2\nsave mirror.anamorph.json\nundo\nexpect-layers 1\nselect-layer "
          "0\nundo\nexpect-handles 3\nquit\n";
-  const int rc = run_session("session_mirror.txt", "log_mirror.txt", "");
-  std::ifstream log(dir / "log_mirror.txt");
-  std::stringstream ls;
-  ls << log.rdbuf();
-  std::printf("---- log of the mirror session ----\n%s--------------------\n", ls.str().c_str());
-  check(rc == 0, "the mirror handle / mirror layer session exits with 0");
-  if (rc != 0) return;
+  const SessionRun session = run_session("session_mirror.txt", "the mirror session");
+  check(session.rc == 0, "the mirror handle / mirror layer session exits with 0");
+  if (session.rc != 0) return;
   const Project p = load_project(dir / "mirror.anamorph.json");
   if (p.layers.size() != 2 || p.layers[0].rig.handles.size() != 3) {
     check(false, "the mirror session saved 2 layers, the first with 3 handles");
@@ -679,13 +681,9 @@ void check_real_capture(RunSession& run_session, const fs::path& dir) {
       << "view 20 10\nlayer-view\nscreenshot pane4 donut_unframed.png\ndouble-click pane4 " << px(pick_px)
       << "\nscreenshot pane4 donut_framed.png\n"
       << "double-click pane4 4 4\nquit\n";
-  const int rc = run_session("session_donut.txt", "log_donut.txt", "");
-  std::ifstream log(dir / "log_donut.txt");
-  std::stringstream ls;
-  ls << log.rdbuf();
-  std::printf("---- log of the real-capture session ----\n%s--------------------\n", ls.str().c_str());
-  check(rc == 0, "the real-capture session (donut_fused.ply beside a ball) exits with 0");
-  if (rc != 0) return;
+  const SessionRun session = run_session("session_donut.txt", "the real-capture session");
+  check(session.rc == 0, "the real-capture session (donut_fused.ply beside a ball) exits with 0");
+  if (session.rc != 0) return;
   const Image before = read_image(dir / "donut_before.png"), after = read_image(dir / "donut_after.png");
   // The ball's pixels: its disc in the layer's view and 4 px around it (the donut has blue sprinkles).
   const Eigen::Vector2d ball_px = cam.project(ball);
@@ -706,10 +704,11 @@ void check_real_capture(RunSession& run_session, const fs::path& dir) {
         "real capture: the saved project holds the picked region");
   // "Frame this" on the donut: the target is on the donut, the pane's centre shows it.
   const std::string key = "orbiting about (";
-  const size_t at = ls.str().find(key);
+  const size_t at = session.log.find(key);
   Eigen::Vector3d target = Eigen::Vector3d::Constant(1e9);
   if (at != std::string::npos)
-    std::sscanf(ls.str().c_str() + at + key.size(), "%lf, %lf, %lf", &target.x(), &target.y(), &target.z());
+    std::sscanf(session.log.c_str() + at + key.size(), "%lf, %lf, %lf", &target.x(), &target.y(),
+                &target.z());
   const Bounds b = donut.bounds();
   const bool on_donut = ((target.cast<float>().array() > b.min.array() - 0.01f) &&
                          (target.cast<float>().array() < b.max.array() + 0.01f))
@@ -740,7 +739,7 @@ void check_real_capture(RunSession& run_session, const fs::path& dir) {
   // Covered (the donut is pink with blue sprinkles; the ball lies far to the right of the centre now).
   check(c[0] < 235 || c[1] < 235 || c[2] < 235,
         "real capture: after the double-click the pane's centre shows the donut");
-  check(ls.str().find("frame this: nothing of the model at (4, 4) in pane 4") != std::string::npos,
+  check(session.log.find("frame this: nothing of the model at (4, 4) in pane 4") != std::string::npos,
         "real capture: a double-click on the background is refused with a message");
 }
 
@@ -805,16 +804,12 @@ browse-cancel
 wait 1
 quit
 )";
-  const int rc = run_session("session_browse.txt", "log_browse.txt", "");
-  std::ifstream log(dir / "log_browse.txt");
-  std::stringstream ls;
-  ls << log.rdbuf();
-  std::printf("---- log of the file browser session ----\n%s--------------------\n", ls.str().c_str());
-  check(rc == 0,
+  const SessionRun session = run_session("session_browse.txt", "the file browser session");
+  check(session.rc == 0,
         "the browser session (list, hidden, filter, open, save as with the question, bake, export, "
         "reference) exits with 0");
-  if (rc != 0) return;
-  check(ls.str().find("opened " + (b / "projects" / "head.anamorph.json").string()) != std::string::npos,
+  if (session.rc != 0) return;
+  check(session.log.find("opened " + (b / "projects" / "head.anamorph.json").string()) != std::string::npos,
         "File > Open's browser opened the project it was pointed at");
   // The layer view of the project opened through the browser is the one the first session drew.
   const Image made = read_image(dir / "after.png"), opened = read_image(dir / "browse_opened.png");
@@ -843,7 +838,7 @@ quit
     frames = frames && fs::exists(b / "projects" / "frames" / name);
   }
   check(frames, "Export wrote the 4-frame turntable into the new folder frames/");
-  check(ls.str().find("reference image " + (b / "ref.png").string() + " (400x400") != std::string::npos,
+  check(session.log.find("reference image " + (b / "ref.png").string() + " (400x400") != std::string::npos,
         "the reference image was picked from the folder above");
   // The dialog is drawn: the window differs where it stands (the middle of the window).
   const Image none = read_image(dir / "browse_none.png"), shown = read_image(dir / "browse_open.png"),
@@ -911,15 +906,11 @@ view 30 10
 wait 1
 quit
 )";
-  const int rc = run_session("session_shot.txt", "log_shot.txt", "");
-  std::ifstream log(dir / "log_shot.txt");
-  std::stringstream ls;
-  ls << log.rdbuf();
-  std::printf("---- log of the shot session ----\n%s--------------------\n", ls.str().c_str());
-  check(rc == 0,
+  const SessionRun session = run_session("session_shot.txt", "the shot session");
+  check(session.rc == 0,
         "the shot session (key, scrub, expect-shot-camera at both keys, undo/redo, save, load, play) exits "
         "with 0");
-  if (rc != 0) return;
+  if (session.rc != 0) return;
   auto count_diff = [](const Image& a, const Image& b, int tol) {
     size_t n = 0;
     if (a.width != b.width || a.height != b.height) return static_cast<size_t>(a.width) * a.height + 1;
@@ -973,8 +964,8 @@ quit
   check(dl < 200,
         "the loaded keyframe file flies pane 3 to key 1's picture (" + std::to_string(dl) + " px differ)");
   const std::string key = "shot paused at ";
-  const size_t at = ls.str().find(key);
-  const double paused = at == std::string::npos ? -1 : std::atof(ls.str().c_str() + at + key.size());
+  const size_t at = session.log.find(key);
+  const double paused = at == std::string::npos ? -1 : std::atof(session.log.c_str() + at + key.size());
   const size_t moved = count_diff(read_image(dir / "shot_played.png"), t0, 24);
   std::printf("playback paused at %.4f s; pane 3 then differs from 0 s in %zu px\n", paused, moved);
   check(paused > 0.3 && paused < 1.0 && moved > 1000, "play moves the panes along the loaded path");
@@ -1062,17 +1053,11 @@ int check_character(const fs::path& exe, const fs::path& dir, const fs::path& cl
                                                   "wait 1\n"
                                                   "screenshot pane4 char_rest.png\n"
                                                   "quit\n";
-  const std::string cmd =
-      "cd '" + dir.string() + "' && HOME='" + dir.string() + "' xvfb-run -a -s '-screen 0 1600x1000x24' '" +
-      exe.string() + "' demo-character --script session_character.txt --no-recent > log_character.txt 2>&1";
-  const int rc = std::system(cmd.c_str());
-  std::ifstream log(dir / "log_character.txt");
-  std::stringstream ls;
-  ls << log.rdbuf();
-  std::printf("---- log of the character session ----\n%s--------------------\n", ls.str().c_str());
-  check(rc == 0,
+  const SessionRun session =
+      run_studio(exe, dir, "session_character.txt", "the character session", "demo-character", "--no-recent");
+  check(session.rc == 0,
         "the character session (time, new layer, anchor, undo/redo, handles, play, loop) exits with 0");
-  if (rc != 0) return 1;
+  if (session.rc != 0) return 1;
   auto count_diff = [](const Image& a, const Image& b, int tol) {
     size_t n = 0;
     if (a.width != b.width || a.height != b.height) return static_cast<size_t>(a.width) * a.height + 1;
@@ -1177,18 +1162,19 @@ int check_character(const fs::path& exe, const fs::path& dir, const fs::path& cl
     // The view sphere's ring (printed by expect-anchor-view): the layer's own view at 1.5 s, far from it at 0
     // s.
     const std::string key = "the anchor sees the free camera at ";
-    const size_t first = ls.str().find(key),
-                 second = first == std::string::npos ? first : ls.str().find(key, first + 1);
-    const double az1 = first == std::string::npos ? 1e9 : std::atof(ls.str().c_str() + first + key.size());
-    const double az2 = second == std::string::npos ? 1e9 : std::atof(ls.str().c_str() + second + key.size());
+    const size_t first = session.log.find(key),
+                 second = first == std::string::npos ? first : session.log.find(key, first + 1);
+    const double az1 = first == std::string::npos ? 1e9 : std::atof(session.log.c_str() + first + key.size());
+    const double az2 =
+        second == std::string::npos ? 1e9 : std::atof(session.log.c_str() + second + key.size());
     std::printf("the anchor sees the free camera at azimuth %.3f° at 1.5 s, %.3f° at 0 s\n", az1, az2);
     check(std::abs(az1 - 30) < 0.01 && std::abs(az2) <= 180 &&
               std::abs(wrap_angle(deg_to_rad(az2 - 30))) > deg_to_rad(100),
           "the ring is the layer's view at its authoring time and turns with the head");
     // play, wait 4, pause: the clip advanced on the frames from the one after play to pause's (6 at 10 fps).
     const std::string pkey = "timeline paused at ";
-    const size_t at = ls.str().find(pkey);
-    const double paused = at == std::string::npos ? -1 : std::atof(ls.str().c_str() + at + pkey.size());
+    const size_t at = session.log.find(pkey);
+    const double paused = at == std::string::npos ? -1 : std::atof(session.log.c_str() + at + pkey.size());
     std::printf("playback paused at %.4f s\n", paused);
     check(std::abs(paused - 0.6) < 1e-9,
           "play advances one 1/fps frame per UI frame (0.6 s after 6 frames at 10 fps)");
@@ -1197,10 +1183,8 @@ int check_character(const fs::path& exe, const fs::path& dir, const fs::path& cl
     std::ofstream(dir / "session_glb.txt")
         << "open bun.glb\nexpect-time 0 0\nclip turn_and_wave\nview 30 10\n"
            "time 1.5\nwait 1\nscreenshot pane4 glb_t15.png\nquit\n";
-    const int rc_open = std::system(("cd '" + dir.string() + "' && HOME='" + dir.string() +
-                                     "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() +
-                                     "' bun.glb --script session_glb.txt --no-recent > log_glb.txt 2>&1")
-                                        .c_str());
+    const int rc_open =
+        run_studio(exe, dir, "session_glb.txt", "the bun.glb session", "bun.glb", "--no-recent").rc;
     check(rc_glb == 0 && rc_open == 0, "the studio opens the skinned bun.glb and plays its clip");
     if (rc_glb == 0 && rc_open == 0) {
       const double iou_glb = iou(read_image(dir / "glb_t15.png"), at15);
@@ -1269,22 +1253,14 @@ expect-uploads 1
 quit
 )";
   std::ofstream(dir / "session.txt") << script;
-  // Runs a session script in a 1600×1000 virtual screen, HOME in the work folder; returns its exit status.
-  auto run_session = [&](const std::string& script_file, const std::string& log_file,
+  // The sessions on the demo (30,000 splats): run_session(script, name[, more arguments]).
+  auto run_session = [&](const std::string& script_file, const std::string& name,
                          const std::string& extra = "") {
-    const std::string cmd = "cd '" + dir.string() + "' && HOME='" + dir.string() +
-                            "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() + "' --script " +
-                            script_file + " --demo-splats 30000 --no-recent " + extra + " > " + log_file +
-                            " 2>&1";
-    return std::system(cmd.c_str());
+    return run_studio(exe, dir, script_file, name, "", "--demo-splats 30000 --no-recent " + extra);
   };
-  const int rc = run_session("session.txt", "log.txt");
-  std::ifstream log(dir / "log.txt");
-  std::stringstream ls;
-  ls << log.rdbuf();
-  std::printf("---- studio log ----\n%s--------------------\n", ls.str().c_str());
-  check(rc == 0, "the scripted session exits with 0 (rc " + std::to_string(rc) + ")");
-  if (rc != 0) return 1;
+  const SessionRun session = run_session("session.txt", "the scripted session");
+  check(session.rc == 0, "the scripted session exits with 0 (rc " + std::to_string(session.rc) + ")");
+  if (session.rc != 0) return 1;
   try {
     const Project p = load_project(dir / "out.anamorph.json");
     std::ifstream in(dir / "out.anamorph.json");
@@ -1345,10 +1321,10 @@ quit
       frames = frames && fs::exists(dir / "turntable" / name);
     }
     check(frames && !fs::exists(dir / "turntable" / "frame_00004.png"), "the turntable wrote 4 frames");
-    check(ls.str().find("time-frames: 10 frames") != std::string::npos, "the timing command reports");
+    check(session.log.find("time-frames: 10 frames") != std::string::npos, "the timing command reports");
     // expect-uploads 1 passed (else the session's exit code): the four panes and the turntable drew
     // the model from one upload.
-    check(ls.str().find("expected the model uploaded") == std::string::npos,
+    check(session.log.find("expected the model uploaded") == std::string::npos,
           "the panes and the turntable share one upload");
     // A second session: reopen the saved project and edit its layers.
     std::ofstream(dir / "session2.txt") << R"(# reopen and edit layers
@@ -1371,7 +1347,7 @@ expect-layers 2
 save out2.anamorph.json
 quit
 )";
-    check(run_session("session2.txt", "log2.txt") == 0,
+    check(run_session("session2.txt", "the second session").rc == 0,
           "the second session (reopen, duplicate, move, rename, disable, depth, delete, undo) exits with 0");
     const Project q = load_project(dir / "out2.anamorph.json");
     check(q.layers.size() == 2 && q.layers[0].name == "copy" && q.layers[1].name == "head" &&
@@ -1404,7 +1380,7 @@ redo
 save up.anamorph.json
 quit
 )";
-    check(run_session("session3.txt", "log3.txt") == 0,
+    check(run_session("session3.txt", "the third session").rc == 0,
           "the third session (up -y, undo, redo, save) exits with 0");
     const Image up = read_image(dir / "up_plus.png"), down = read_image(dir / "up_minus.png"),
                 back = read_image(dir / "up_back.png");
