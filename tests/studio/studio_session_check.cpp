@@ -62,12 +62,13 @@ struct SessionRun {
 
 // Runs the studio `exe` on the script dir/SCRIPT ("session….txt") in a 1600×1000 virtual screen, HOME in
 // dir, `model` (if any) opened first and `args` the studio's other arguments; its output goes to the log
-// named like the script ("log….txt"), which is read back and printed under "log of NAME".
+// named like the script ("log….txt"; "log_SCRIPT" for another name), which is read back and printed
+// under "log of NAME".
 SessionRun run_studio(const fs::path& exe, const fs::path& dir, const std::string& script,
                       const std::string& name, const std::string& model, const std::string& args) {
   const std::string stem = "session";
-  if (script.rfind(stem, 0) != 0) throw Error("session script '" + script + "' is not named session…");
-  const std::string log_file = "log" + script.substr(stem.size());
+  const std::string log_file =
+      script.rfind(stem, 0) == 0 ? "log" + script.substr(stem.size()) : "log_" + script;
   const std::string cmd = "cd '" + dir.string() + "' && HOME='" + dir.string() +
                           "' xvfb-run -a -s '-screen 0 1600x1000x24' '" + exe.string() + "'" +
                           (model.empty() ? "" : " " + model) + " --script " + script + " " + args + " > " +
