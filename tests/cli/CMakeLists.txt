@@ -2,7 +2,7 @@
 if(TARGET anamorph)
   anamorph_test(cli SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_bad_values.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_vdg.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_camera.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_region.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_splat_attrs.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_select.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_mirror.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_handles.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_turn.cpp DEPS anamorph::io anamorph::project nlohmann_json::nlohmann_json)
   target_compile_definitions(test_cli PRIVATE ANAMORPH_CLI="$<TARGET_FILE:anamorph>")
-  target_include_directories(test_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../support)  # statue_scene.h
+  target_include_directories(test_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../support)  # pick_scenes.h
   add_dependencies(test_cli anamorph)
   target_compile_definitions(test_cli PRIVATE ANAMORPH_CMAKE_VERSION="${PROJECT_VERSION}")
   if(TARGET anamorph-studio)  # its --version is checked too (it answers before opening a window)

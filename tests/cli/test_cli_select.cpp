@@ -16,7 +16,7 @@
 #include "anamorph/model/framing.h"
 #include "anamorph/project/project.h"
 #include "cli_run.h"
-#include "statue_scene.h"
+#include "pick_scenes.h"
 
 namespace fs = std::filesystem;
 using namespace anamorph;
@@ -149,26 +149,7 @@ TEST_F(CliSelect, GrabCutPickOfARealCaptureRigs) {
   if (!fs::exists(data)) GTEST_SKIP() << "no shared test data at " << data;
   const SplatCloud d = read_splats(data);
   const auto nd = static_cast<Eigen::Index>(d.size());
-  const Eigen::Index nb = 3000;
-  SplatCloud s;
-  s.resize(static_cast<size_t>(nd + nb), 0);
-  s.positions.topRows(nd) = d.positions;
-  s.log_scales.topRows(nd) = d.log_scales;
-  s.rotations.topRows(nd) = d.rotations;
-  s.opacity_logits.head(nd) = d.opacity_logits;
-  s.sh_dc.topRows(nd) = d.sh_dc;
-  const Eigen::Vector3d ball(0.25, 0.0, 0.04);
-  for (Eigen::Index i = 0; i < nb; ++i) {
-    const double y = 1 - 2 * (static_cast<double>(i) + 0.5) / static_cast<double>(nb),
-                 r = std::sqrt(1 - y * y);
-    const double phi = static_cast<double>(i) * 2.399963229728653;
-    s.positions.row(nd + i) =
-        (ball + 0.06 * Eigen::Vector3d(r * std::cos(phi), y, r * std::sin(phi))).cast<float>().transpose();
-    s.log_scales.row(nd + i).setConstant(std::log(0.008f));
-    s.rotations.row(nd + i) << 1, 0, 0, 0;
-    s.opacity_logits[nd + i] = std::log(0.95f / 0.05f);
-    s.sh_dc.row(nd + i) << -0.4f / kShC0, -0.3f / kShC0, 0.45f / kShC0;
-  }
+  const SplatCloud s = test::with_blue_ball(d);  // tests/support/pick_scenes.h
   write_splats_ply(path("scene.ply"), s);
   Model m;
   m.splats = read_splats(path("scene.ply"));
@@ -176,14 +157,7 @@ TEST_F(CliSelect, GrabCutPickOfARealCaptureRigs) {
   fo.width = fo.height = 400;
   const Camera cam = make_orbit_camera(OrbitView{0.0, 0.0}, frame_model(m, fo));
   // An opaque donut splat on the ring's left side, in front: its pixel is on the donut.
-  Eigen::Index best = -1;
-  double best_score = 1e300;
-  for (Eigen::Index i = 0; i < nd; ++i) {
-    if (d.opacity(static_cast<size_t>(i)) < 0.9f) continue;
-    const Eigen::Vector3f p = d.positions.row(i).transpose();
-    const double score = std::abs(p.x() + 0.075) + std::abs(p.y()) - 0.5 * p.z();
-    if (score < best_score) best_score = score, best = i;
-  }
+  const Eigen::Index best = test::donut_pick_splat(d);
   ASSERT_GE(best, 0) << "the donut has an opaque splat to pick";
   const Eigen::Vector2d at = cam.project(d.positions.row(best).transpose().cast<double>());
   char buf[256];
@@ -204,7 +178,7 @@ TEST_F(CliSelect, GrabCutPickOfARealCaptureRigs) {
   ASSERT_EQ(run("bake " + proj + " --view 0,0 -o " + path("after.ply")).code, 0);
   const SplatCloud before = read_splats(path("before.ply")), after = read_splats(path("after.ply"));
   double donut = 0, other = 0;
-  for (Eigen::Index i = 0; i < nd + nb; ++i) {
+  for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(s.size()); ++i) {
     const double dist = (before.positions.row(i) - after.positions.row(i)).cast<double>().norm();
     (i < nd ? donut : other) = std::max(i < nd ? donut : other, dist);
   }

@@ -9,7 +9,7 @@ if(TARGET anamorph-studio)
   add_executable(studio_session_check ${CMAKE_CURRENT_SOURCE_DIR}/studio_session_check.cpp)
   target_link_libraries(studio_session_check PRIVATE anamorph::project anamorph::io anamorph::studio_doc)
   anamorph_warnings(studio_session_check)
-  target_include_directories(studio_session_check PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../support)  # statue_scene.h
+  target_include_directories(studio_session_check PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../support)  # pick_scenes.h
   target_compile_definitions(studio_session_check PRIVATE ANAMORPH_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
   add_test(NAME studio_gui_session
            COMMAND studio_session_check $<TARGET_FILE:anamorph-studio> ${CMAKE_CURRENT_BINARY_DIR}/gui_session)

@@ -30,7 +30,7 @@
 #include "anamorph/project/project.h"
 #include "anamorph/studio/document.h"
 #include "anamorph/studio/session_files.h"
-#include "statue_scene.h"
+#include "pick_scenes.h"
 
 namespace fs = std::filesystem;
 using namespace anamorph;
@@ -545,7 +545,7 @@ void check_inside_scene(RunSession& run_session, const fs::path& dir) {
 // model's (auto) line and moves mirrored; the mirrored layer is mirror_layer of the first.
 template <class RunSession>
 void check_grabcut_and_mirror(RunSession& run_session, const fs::path& dir) {
-  const test::StatueScene scene = test::statue_scene();  // tests/support/statue_scene.h
+  const test::StatueScene scene = test::statue_scene();  // tests/support/pick_scenes.h
   const std::vector<test::StatuePart>& part = scene.part;
   Model statue;
   statue.splats = scene.splats;
@@ -637,37 +637,14 @@ void check_real_capture(RunSession& run_session, const fs::path& dir) {
   }
   const Model donut = load_model(donut_file);
   const SplatCloud& d = donut.splats;
-  const Eigen::Index nd = static_cast<Eigen::Index>(d.size()), nb = 3000;
   Model scene;
-  SplatCloud& s = scene.splats;
-  s.resize(static_cast<size_t>(nd + nb), 0);
-  s.positions.topRows(nd) = d.positions;
-  s.log_scales.topRows(nd) = d.log_scales;
-  s.rotations.topRows(nd) = d.rotations;
-  s.opacity_logits.head(nd) = d.opacity_logits;
-  s.sh_dc.topRows(nd) = d.sh_dc;
-  const Eigen::Vector3d ball(0.25, 0.0, 0.04);
-  for (Eigen::Index i = 0; i < nb; ++i) {
-    const double y = 1 - 2 * (i + 0.5) / nb, r = std::sqrt(1 - y * y), phi = i * 2.399963229728653;
-    s.positions.row(nd + i) =
-        (ball + 0.06 * Eigen::Vector3d(r * std::cos(phi), y, r * std::sin(phi))).cast<float>().transpose();
-    s.log_scales.row(nd + i).setConstant(std::log(0.008f));
-    s.rotations.row(nd + i) << 1, 0, 0, 0;
-    s.opacity_logits[nd + i] = std::log(0.95f / 0.05f);
-    s.sh_dc.row(nd + i) << -0.4f / kShC0, -0.3f / kShC0, 0.45f / kShC0;
-  }
+  scene.splats = test::with_blue_ball(d);  // tests/support/pick_scenes.h
+  const Eigen::Vector3d ball = test::blue_ball_centre();
   save_model(dir / "donut_scene.ply", scene);
   const OrbitParams fr = frame_model(load_model(dir / "donut_scene.ply"), studio::framing_options(400));
   const Camera cam = make_orbit_camera({0.0, 0.0}, fr);
   // An opaque donut splat on the ring's left side, in front: its pixel is on the donut.
-  Eigen::Index best = -1;
-  double best_score = 1e300;
-  for (Eigen::Index i = 0; i < nd; ++i) {
-    if (d.opacity(static_cast<size_t>(i)) < 0.9f) continue;
-    const Eigen::Vector3f p = d.positions.row(i).transpose();
-    const double score = std::abs(p.x() + 0.075) + std::abs(p.y()) - 0.5 * p.z();
-    if (score < best_score) best_score = score, best = i;
-  }
+  const Eigen::Index best = test::donut_pick_splat(d);
   if (best < 0) {
     check(false, "the donut has an opaque splat to pick");
     return;
@@ -688,7 +665,7 @@ void check_real_capture(RunSession& run_session, const fs::path& dir) {
   const Image before = read_image(dir / "donut_before.png"), after = read_image(dir / "donut_after.png");
   // The ball's pixels: its disc in the layer's view and 4 px around it (the donut has blue sprinkles).
   const Eigen::Vector2d ball_px = cam.project(ball);
-  const double ball_r = 0.06 * cam.fx / cam.to_camera(ball).z() + 4;
+  const double ball_r = test::kBlueBallRadius * cam.fx / cam.to_camera(ball).z() + 4;
   size_t blue = 0, blue_changed = 0, changed = 0;
   for (int y = 0; y < before.height; ++y)
     for (int x = 0; x < before.width; ++x) {
