@@ -16,6 +16,7 @@
 #include "anamorph/model/framing.h"
 #include "anamorph/project/project.h"
 #include "cli_run.h"
+#include "pick_scenes.h"
 
 namespace fs = std::filesystem;
 using namespace anamorph;
@@ -27,54 +28,12 @@ using cli_test::RunResult;
 
 class CliSelect : public cli_test::CliTest {};
 
-enum Part { kStatue, kPlinth, kGround, kWall };
-
-struct Scene {
-  SplatCloud splats;
-  std::vector<Part> part;
-};
-
-// A red ball (the statue, radius 0.3, centre (0, 0.5, 0)) resting on a grey box (the plinth, |x|, |z| ≤
-// 0.25, y ∈ [−1, 0.2]) on a green ground (y = −1) with a blue wall behind (z = −1.2). Surface splats.
-Scene statue_scene() {
-  Scene s;
-  std::vector<Eigen::Vector3f> pos, col;
-  std::vector<float> scale;
-  auto add = [&](const Eigen::Vector3f& p, const Eigen::Vector3f& c, float r, Part part) {
-    pos.push_back(p), col.push_back(c), scale.push_back(r), s.part.push_back(part);
-  };
-  const int n_statue = 6000;
-  for (int i = 0; i < n_statue; ++i) {  // Fibonacci sphere
-    const float y = 1.f - 2.f * (i + 0.5f) / n_statue, rr = std::sqrt(1.f - y * y);
-    const float phi = static_cast<float>(i) * 2.39996323f;
-    add(Eigen::Vector3f(0.3f * rr * std::cos(phi), 0.5f + 0.3f * y, 0.3f * rr * std::sin(phi)),
-        Eigen::Vector3f(0.85f, 0.15f, 0.1f), 0.012f, kStatue);
-  }
-  const float step = 0.025f;
-  for (float a = -0.25f; a <= 0.25f; a += step)  // plinth: four sides and the top
-    for (float y = -1.f; y <= 0.2f; y += step) {
-      const Eigen::Vector3f c(0.6f, 0.6f, 0.6f);
-      add({a, y, 0.25f}, c, 0.015f, kPlinth), add({a, y, -0.25f}, c, 0.015f, kPlinth);
-      add({0.25f, y, a}, c, 0.015f, kPlinth), add({-0.25f, y, a}, c, 0.015f, kPlinth);
-    }
-  for (float a = -0.25f; a <= 0.25f; a += step)
-    for (float b = -0.25f; b <= 0.25f; b += step) add({a, 0.2f, b}, {0.6f, 0.6f, 0.6f}, 0.015f, kPlinth);
-  for (float x = -1.5f; x <= 1.5f; x += 0.04f)  // ground
-    for (float z = -1.2f; z <= 1.2f; z += 0.04f) add({x, -1.f, z}, {0.3f, 0.55f, 0.2f}, 0.025f, kGround);
-  for (float x = -1.5f; x <= 1.5f; x += 0.04f)  // wall
-    for (float y = -1.f; y <= 1.5f; y += 0.04f) add({x, y, -1.2f}, {0.25f, 0.35f, 0.8f}, 0.025f, kWall);
-  const auto n = static_cast<Eigen::Index>(pos.size());
-  s.splats.resize(static_cast<size_t>(n), 0);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const auto i = static_cast<size_t>(k);
-    s.splats.positions.row(k) = pos[i].transpose();
-    s.splats.log_scales.row(k).setConstant(std::log(scale[i]));
-    s.splats.rotations.row(k) << 1.f, 0.f, 0.f, 0.f;
-    s.splats.opacity_logits[k] = std::log(0.95f / 0.05f);
-    s.splats.sh_dc.row(k) = ((col[i].array() - 0.5f) / kShC0).matrix().transpose();
-  }
-  return s;
-}
+using test::kGround;
+using test::kPlinth;
+using test::kStatue;
+using test::kWall;
+using test::statue_scene;
+using Scene = test::StatueScene;
 
 // Largest displacement of each part's splats between two bakes.
 std::array<double, 4> moved(const Scene& scene, const SplatCloud& before, const SplatCloud& after) {
@@ -190,26 +149,7 @@ TEST_F(CliSelect, GrabCutPickOfARealCaptureRigs) {
   if (!fs::exists(data)) GTEST_SKIP() << "no shared test data at " << data;
   const SplatCloud d = read_splats(data);
   const auto nd = static_cast<Eigen::Index>(d.size());
-  const Eigen::Index nb = 3000;
-  SplatCloud s;
-  s.resize(static_cast<size_t>(nd + nb), 0);
-  s.positions.topRows(nd) = d.positions;
-  s.log_scales.topRows(nd) = d.log_scales;
-  s.rotations.topRows(nd) = d.rotations;
-  s.opacity_logits.head(nd) = d.opacity_logits;
-  s.sh_dc.topRows(nd) = d.sh_dc;
-  const Eigen::Vector3d ball(0.25, 0.0, 0.04);
-  for (Eigen::Index i = 0; i < nb; ++i) {
-    const double y = 1 - 2 * (static_cast<double>(i) + 0.5) / static_cast<double>(nb),
-                 r = std::sqrt(1 - y * y);
-    const double phi = static_cast<double>(i) * 2.399963229728653;
-    s.positions.row(nd + i) =
-        (ball + 0.06 * Eigen::Vector3d(r * std::cos(phi), y, r * std::sin(phi))).cast<float>().transpose();
-    s.log_scales.row(nd + i).setConstant(std::log(0.008f));
-    s.rotations.row(nd + i) << 1, 0, 0, 0;
-    s.opacity_logits[nd + i] = std::log(0.95f / 0.05f);
-    s.sh_dc.row(nd + i) << -0.4f / kShC0, -0.3f / kShC0, 0.45f / kShC0;
-  }
+  const SplatCloud s = test::with_blue_ball(d);  // tests/support/pick_scenes.h
   write_splats_ply(path("scene.ply"), s);
   Model m;
   m.splats = read_splats(path("scene.ply"));
@@ -217,14 +157,7 @@ TEST_F(CliSelect, GrabCutPickOfARealCaptureRigs) {
   fo.width = fo.height = 400;
   const Camera cam = make_orbit_camera(OrbitView{0.0, 0.0}, frame_model(m, fo));
   // An opaque donut splat on the ring's left side, in front: its pixel is on the donut.
-  Eigen::Index best = -1;
-  double best_score = 1e300;
-  for (Eigen::Index i = 0; i < nd; ++i) {
-    if (d.opacity(static_cast<size_t>(i)) < 0.9f) continue;
-    const Eigen::Vector3f p = d.positions.row(i).transpose();
-    const double score = std::abs(p.x() + 0.075) + std::abs(p.y()) - 0.5 * p.z();
-    if (score < best_score) best_score = score, best = i;
-  }
+  const Eigen::Index best = test::donut_pick_splat(d);
   ASSERT_GE(best, 0) << "the donut has an opaque splat to pick";
   const Eigen::Vector2d at = cam.project(d.positions.row(best).transpose().cast<double>());
   char buf[256];
@@ -245,7 +178,7 @@ TEST_F(CliSelect, GrabCutPickOfARealCaptureRigs) {
   ASSERT_EQ(run("bake " + proj + " --view 0,0 -o " + path("after.ply")).code, 0);
   const SplatCloud before = read_splats(path("before.ply")), after = read_splats(path("after.ply"));
   double donut = 0, other = 0;
-  for (Eigen::Index i = 0; i < nd + nb; ++i) {
+  for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(s.size()); ++i) {
     const double dist = (before.positions.row(i) - after.positions.row(i)).cast<double>().norm();
     (i < nd ? donut : other) = std::max(i < nd ? donut : other, dist);
   }
