@@ -5,11 +5,13 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <algorithm>
 #include <numbers>
 #include <random>
 #include <vector>
 
+#include "anamorph/apply/character_field.h"
 #include "anamorph/core/camera.h"
 #include "anamorph/field/field_view.h"
 #include "anamorph/model/model.h"
@@ -81,6 +83,23 @@ inline FieldView seen_from(const OrbitView& v) { return FieldView(v, test_camera
 
 inline OrbitView deg(double az, double polar) {
   return {wrap_angle(az * std::numbers::pi / 180), polar * std::numbers::pi / 180};
+}
+
+// Vertex i of `out` (CharacterMeshDeformer's float path at view v and pose now) against the double
+// reference CharacterField::evaluate_point: its Jacobian against finite differences, the position, and
+// the normal as cof(J)·n.
+inline void expect_vertex_matches_reference(const CharacterField& cf, const TriMesh& bind, const TriMesh& out,
+                                            Eigen::Index i, const FieldView& v, const CharacterPose& now) {
+  const Eigen::Vector3d p = bind.vertices.row(i).transpose().cast<double>();
+  Eigen::Matrix3d j;
+  const Eigen::Vector3d x = cf.evaluate_point(p, bind.skin, i, v, now, &j);
+  const Eigen::Matrix3d fd = fd_jacobian(
+      [&](const Eigen::Vector3d& q) { return cf.evaluate_point(q, bind.skin, i, v, now, nullptr); }, p, 1e-6);
+  EXPECT_LT(rel_err(j, fd), 1e-5) << "vertex " << i;
+  EXPECT_LT((out.vertices.row(i).transpose().cast<double>() - x).norm(), 2e-5) << "vertex " << i;
+  const Eigen::Matrix3d cof = j.determinant() * j.inverse().transpose();
+  const Eigen::Vector3d n = (cof * bind.normals.row(i).transpose().cast<double>()).normalized();
+  EXPECT_LT((out.normals.row(i).transpose().cast<double>() - n).norm(), 2e-4) << "vertex " << i;
 }
 
 }  // namespace anamorph::test

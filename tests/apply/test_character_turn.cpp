@@ -171,17 +171,7 @@ TEST(CharacterTurn, JacobianMatchesFiniteDifferencesAndTheLanePathTheReference) 
   CharacterMeshDeformer(cf, bind).update(v, now, out);
   int shell = 0;
   for (Eigen::Index i = 0; i < bind.vertices.rows(); ++i) {
-    const Eigen::Vector3d p = bind.vertices.row(i).transpose().cast<double>();
-    Eigen::Matrix3d j;
-    const Eigen::Vector3d x = cf.evaluate_point(p, bind.skin, i, v, now, &j);
-    const Eigen::Matrix3d fd = test::fd_jacobian(
-        [&](const Eigen::Vector3d& q) { return cf.evaluate_point(q, bind.skin, i, v, now, nullptr); }, p,
-        1e-6);
-    EXPECT_LT(test::rel_err(j, fd), 1e-5) << "vertex " << i;
-    EXPECT_LT((out.vertices.row(i).transpose().cast<double>() - x).norm(), 2e-5) << "vertex " << i;
-    const Eigen::Matrix3d cof = j.determinant() * j.inverse().transpose();
-    const Eigen::Vector3d n = (cof * bind.normals.row(i).transpose().cast<double>()).normalized();
-    EXPECT_LT((out.normals.row(i).transpose().cast<double>() - n).norm(), 2e-4) << "vertex " << i;
+    test::expect_vertex_matches_reference(cf, bind, out, i, v, now);
     const float w = bind.skin.weights(i, 1);
     if (w > 0.f && w < 1.f) ++shell;
   }
