@@ -204,7 +204,7 @@ void spz_unpack_rotation(const uint8_t* p, int version, float xyzw[4]) {
     xyzw[3] = std::sqrt(std::max(0.f, 1.f - sq));
     return;
   }
-  constexpr float kSqrt1_2 = 0.70710678118654752f;
+  constexpr float kSqrtHalf = 0.70710678118654752f;
   uint32_t comp = u32le(p);
   const int largest = static_cast<int>(comp >> 30);
   float sq = 0.f;
@@ -213,7 +213,7 @@ void spz_unpack_rotation(const uint8_t* p, int version, float xyzw[4]) {
     const uint32_t mag = comp & 511u;
     const bool neg = (comp >> 9) & 1u;
     comp >>= 10;
-    xyzw[k] = kSqrt1_2 * static_cast<float>(mag) / 511.f * (neg ? -1.f : 1.f);
+    xyzw[k] = kSqrtHalf * static_cast<float>(mag) / 511.f * (neg ? -1.f : 1.f);
     sq += xyzw[k] * xyzw[k];
   }
   xyzw[largest] = std::sqrt(std::max(0.f, 1.f - sq));
