@@ -518,12 +518,7 @@ void bind_turn_authoring(ProjectClass& cls) {
         ProjectLayer layer;
         {
           py::gil_scoped_release release;
-          LayerRequest req;  // the new layer's place: its view, camera, pose and anchor
-          req.view = r.view;
-          req.camera = r.camera;
-          req.clip = r.clip;
-          req.time = r.time;
-          req.anchor = r.anchor;
+          LayerRequest req = turn_layer_place(r);  // its view, camera, pose and anchor
           // The model as the layer is authored on: on a character, posed at the clip and time.
           const Model seen = layer_scene(p.project, *p.field, *p.model, req);
           const Camera camera = make_orbit_camera(r.view, r.camera);

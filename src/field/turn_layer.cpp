@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <type_traits>
 
 #include "anamorph/core/error.h"
 #include "field/turn_kernel.h"
@@ -15,16 +16,19 @@ namespace anamorph {
 
 namespace {
 
-Eigen::Matrix3d skew(const Eigen::Vector3d& a) {
-  Eigen::Matrix3d k;
+// [a]×, in double for the reference and in float for the kernel.
+template <class S>
+Eigen::Matrix<S, 3, 3> skew(const Eigen::Matrix<S, 3, 1>& a) {
+  Eigen::Matrix<S, 3, 3> k;
   k << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
   return k;
 }
 
 // Rot(a, φ) − I by Rodrigues: exactly zero at φ = 0.
-Eigen::Matrix3d rot_minus_identity(const Eigen::Vector3d& a, double phi) {
-  const Eigen::Matrix3d k = skew(a);
-  return std::sin(phi) * k + (1.0 - std::cos(phi)) * (k * k);
+template <class S>
+Eigen::Matrix<S, 3, 3> rot_minus_identity(const Eigen::Matrix<S, 3, 1>& a, std::type_identity_t<S> phi) {
+  const Eigen::Matrix<S, 3, 3> k = skew(a);
+  return std::sin(phi) * k + (S(1) - std::cos(phi)) * (k * k);
 }
 
 }  // namespace
@@ -97,21 +101,6 @@ Eigen::Vector3d turn_map(const TurnLayer& t, const OrbitView& k, const Eigen::Ve
 // --------------------------------------------------------------------------------- the float kernel
 namespace detail {
 
-namespace {
-
-Eigen::Matrix3f skew3f(const Eigen::Vector3f& a) {
-  Eigen::Matrix3f k;
-  k << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
-  return k;
-}
-// Rot(a, φ) − I (Rodrigues; exactly zero at φ = 0).
-Eigen::Matrix3f rot_minus_identity3f(const Eigen::Vector3f& a, float phi) {
-  const Eigen::Matrix3f k = skew3f(a);
-  return std::sin(phi) * k + (1.f - std::cos(phi)) * (k * k);
-}
-
-}  // namespace
-
 TurnKernel make_turn_kernel(const TurnLayer& t, const OrbitView& layer_view, double blend,
                             const OrbitView& seen) {
   TurnKernel k;
@@ -127,14 +116,14 @@ TurnKernel make_turn_kernel(const TurnLayer& t, const OrbitView& layer_view, dou
   if (k.fixed_axis) {
     k.alpha = static_cast<float>(ang[0] + ang[1]);
     k.axis_a = t.axis->cast<float>();
-    k.in_rmi = rot_minus_identity3f(k.axis_a, k.blend * k.alpha);
+    k.in_rmi = rot_minus_identity(k.axis_a, k.blend * k.alpha);
   } else {
     k.alpha = static_cast<float>(ang[0]);
     k.beta = static_cast<float>(ang[1]);
     k.axis_a = Eigen::Vector3f(0, 1, 0);
     k.axis_b = Eigen::Vector3d(-std::cos(layer_view.azimuth), 0, std::sin(layer_view.azimuth)).cast<float>();
-    const Eigen::Matrix3f ry = rot_minus_identity3f(k.axis_a, k.blend * k.alpha);
-    const Eigen::Matrix3f rp = rot_minus_identity3f(k.axis_b, k.blend * k.beta);
+    const Eigen::Matrix3f ry = rot_minus_identity(k.axis_a, k.blend * k.alpha);
+    const Eigen::Matrix3f rp = rot_minus_identity(k.axis_b, k.blend * k.beta);
     k.in_rmi = ry + rp + ry * rp;
   }
   return k;
@@ -160,13 +149,13 @@ void run_turn_kernel(const TurnKernel& k, size_t n, size_t b, bool jac, float* p
       const float sig = k.blend * (1.f - t * t * (3.f - 2.f * t));
       Eigen::Matrix3f dr;
       if (k.fixed_axis) {
-        rmi = rot_minus_identity3f(k.axis_a, sig * k.alpha);
-        dr = k.alpha * skew3f(k.axis_a) * (I + rmi);
+        rmi = rot_minus_identity(k.axis_a, sig * k.alpha);
+        dr = k.alpha * skew(k.axis_a) * (I + rmi);
       } else {
-        const Eigen::Matrix3f ry = rot_minus_identity3f(k.axis_a, sig * k.alpha);
-        const Eigen::Matrix3f rp = rot_minus_identity3f(k.axis_b, sig * k.beta);
+        const Eigen::Matrix3f ry = rot_minus_identity(k.axis_a, sig * k.alpha);
+        const Eigen::Matrix3f rp = rot_minus_identity(k.axis_b, sig * k.beta);
         rmi = ry + rp + ry * rp;
-        dr = k.alpha * skew3f(k.axis_a) * (I + rmi) + k.beta * (I + ry) * skew3f(k.axis_b) * (I + rp);
+        dr = k.alpha * skew(k.axis_a) * (I + rmi) + k.beta * (I + ry) * skew(k.axis_b) * (I + rp);
       }
       if (jac) {
         Eigen::Vector3f g;

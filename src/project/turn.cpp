@@ -9,6 +9,7 @@
 
 #include "anamorph/core/error.h"
 #include "anamorph/project/mirror.h"
+#include "anamorph/project/pipeline.h"
 
 namespace anamorph {
 
@@ -121,6 +122,16 @@ std::string describe_turn(const TurnLayer& t) {
                 rad_to_deg(t.min_elevation), rad_to_deg(t.max_elevation),
                 t.always_on ? "always on" : "weighted by its basis", t.axis ? "; fixed axis" : "");
   return buf;
+}
+
+LayerRequest turn_layer_place(const TurnRequest& request) {
+  LayerRequest req;
+  req.view = request.view;
+  req.camera = request.camera;
+  req.clip = request.clip;
+  req.time = request.time;
+  req.anchor = request.anchor;
+  return req;
 }
 
 }  // namespace anamorph

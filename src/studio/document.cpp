@@ -280,12 +280,7 @@ size_t Document::new_turn_layer(size_t layer, TurnRequest r) {
   r.clip = l.clip;
   r.time = l.time;
   r.anchor = l.anchor;
-  LayerRequest req;
-  req.view = r.view;
-  req.camera = r.camera;
-  req.clip = r.clip;
-  req.time = r.time;
-  req.anchor = r.anchor;
+  const LayerRequest req = turn_layer_place(r);
   const Image coverage = character_field_
                              ? render_character_layer_mask(*character_field_, model_, req, render_mask_)
                              : render_layer_mask(field_, model_, req, render_mask_);

@@ -16,6 +16,10 @@
 #include "anamorph/project/project.h"
 
 namespace anamorph {
+struct LayerRequest;  // anamorph/project/pipeline.h
+}  // namespace anamorph
+
+namespace anamorph {
 
 struct TurnRequest {
   std::string name;                      // "" → "turn N"
@@ -60,6 +64,10 @@ ProjectLayer turn_project_layer(const TurnRequest& request, const TurnLayer& tur
 ProjectLayer author_turn_layer(const TurnRequest& request, const Model& seen, const Image& mask,
                                const Eigen::Vector2d& depth_range, const std::vector<float>& depth,
                                size_t layer_count, size_t* part_count = nullptr);
+
+// Where a turn layer is authored, as layer_scene and the part selection take it (a LayerRequest with the
+// request's view, camera, clip, time and anchor; the rest default).
+LayerRequest turn_layer_place(const TurnRequest& request);
 
 // "pivot p, box c ± h, falloff f, gains g, limits …": one line for the CLI and the studio.
 std::string describe_turn(const TurnLayer& turn);
